@@ -1,0 +1,161 @@
+"""Least-squares fits between corresponding point sets: rotation (Kabsch), similarity, affine.
+
+All functions take leading batch dimensions: ``(..., n, d)`` point sets give ``(...)`` results.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .tolerances import TOL
+
+__all__ = ["rotation_from_covariance", "Similarity", "fit_similarity", "fit_affine"]
+
+
+def rotation_from_covariance(cov, *, check_rank: bool = True) -> np.ndarray:
+    """The rotation R maximising ``trace(R @ cov)``: the Kabsch solution for ``cov = sum a b^T``.
+
+    With ``cov = sum_j a_j b_j^T`` of centred source points ``a`` and target points ``b``, R minimises
+    ``sum_j |R a_j - b_j|^2``.
+
+    Parameters
+    ----------
+    cov : array_like, shape (..., d, d)
+        Cross-covariances, d = 2 or 3.
+    check_rank : bool
+        In 3D, refuse covariances of rank < 2 (neighbourhoods on a line), for which the rotation is
+        not unique. (In 2D a rank-1 covariance still fixes the rotation.)
+
+    Returns
+    -------
+    ndarray, shape (..., d, d)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> a = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, -1.0]])
+    >>> b = a @ np.array([[0.0, -1.0], [1.0, 0.0]]).T  # a turned by +90 degrees
+    >>> rotation_from_covariance(a.T @ b).round(12).tolist()
+    [[0.0, -1.0], [1.0, 0.0]]
+    """
+    h = np.asarray(cov, dtype=np.float64)
+    d = h.shape[-1]
+    if d == 2:
+        # trace(R H) = cos(a) (H00 + H11) + sin(a) (H01 - H10): maximal at atan2 of the two.
+        a = np.arctan2(h[..., 0, 1] - h[..., 1, 0], h[..., 0, 0] + h[..., 1, 1])
+        c, s = np.cos(a), np.sin(a)
+        return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
+    u, sv, vt = np.linalg.svd(h)
+    if check_rank:
+        bad = sv[..., 1] <= TOL.degenerate_singular * np.maximum(sv[..., 0], np.finfo(float).tiny)
+        if np.any(bad):
+            idx = np.unravel_index(int(np.argmax(bad)), bad.shape)
+            where = idx[0] if len(idx) == 1 else idx
+            raise ValueError(
+                f"neighbourhood at index {where} is degenerate (its points lie on a line or coincide): "
+                "its best-fit rotation is not unique; use more neighbours or mesh frames"
+            )
+    v = np.swapaxes(vt, -1, -2)
+    ut = np.swapaxes(u, -1, -2)
+    det = np.linalg.det(v @ ut)
+    v = v.copy()
+    v[..., :, -1] *= np.where(det < 0, -1.0, 1.0)[..., None]
+    return v @ ut
+
+
+@dataclass(frozen=True)
+class Similarity:
+    """``x -> scale * rotation @ x + translation``, each of leading shape ``batch``."""
+
+    scale: np.ndarray
+    rotation: np.ndarray
+    translation: np.ndarray
+
+    def apply(self, points) -> np.ndarray:
+        """Apply to points ``batch + (n, d)``."""
+        p = np.asarray(points, dtype=np.float64)
+        return self.scale[..., None, None] * (p @ np.swapaxes(self.rotation, -1, -2)) + self.translation[..., None, :]
+
+    def inverse(self) -> "Similarity":
+        rt = np.swapaxes(self.rotation, -1, -2)
+        inv_s = 1.0 / self.scale
+        t = -inv_s[..., None] * np.einsum("...ij,...j->...i", rt, self.translation)
+        return Similarity(inv_s, rt, t)
+
+
+def fit_similarity(source, target, *, scale: bool = True, rotation: bool = True) -> Similarity:
+    """Least-squares similarity (Procrustes / Umeyama) mapping ``source`` onto ``target``.
+
+    Parameters
+    ----------
+    source, target : array_like, shape (..., n, d)
+        Corresponding points.
+    scale, rotation : bool
+        Fit a uniform scale / a rotation; with both False only the translation is fitted.
+
+    Returns
+    -------
+    Similarity
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> a = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 2.0]])
+    >>> s = fit_similarity(a, 3 * a + [1.0, -1.0])
+    >>> round(float(s.scale), 12), s.translation.round(12).tolist()
+    (3.0, [1.0, -1.0])
+    """
+    a = np.asarray(source, dtype=np.float64)
+    b = np.asarray(target, dtype=np.float64)
+    d = a.shape[-1]
+    ca, cb = a.mean(axis=-2), b.mean(axis=-2)
+    a0, b0 = a - ca[..., None, :], b - cb[..., None, :]
+    batch = a.shape[:-2]
+    if rotation:
+        rot = rotation_from_covariance(np.swapaxes(a0, -1, -2) @ b0, check_rank=False)
+    else:
+        rot = np.broadcast_to(np.eye(d), batch + (d, d)).copy()
+    if scale:
+        num = np.einsum("...ni,...ni->...", b0, a0 @ np.swapaxes(rot, -1, -2))
+        den = np.einsum("...ni,...ni->...", a0, a0)
+        s = num / den
+    else:
+        s = np.ones(batch)
+    t = cb - s[..., None] * np.einsum("...ij,...j->...i", rot, ca)
+    return Similarity(np.asarray(s, dtype=np.float64), rot, t)
+
+
+def fit_affine(source, target) -> tuple[np.ndarray, np.ndarray]:
+    """Least-squares affine map ``x -> A x + b`` from ``source`` onto ``target``.
+
+    Parameters
+    ----------
+    source, target : array_like, shape (..., n, d)
+        Corresponding points; the source must span d dimensions.
+
+    Returns
+    -------
+    A : ndarray, shape (..., d, d)
+    b : ndarray, shape (..., d)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> x = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0]])
+    >>> A, b = fit_affine(x, x @ np.array([[2.0, 1.0], [0.0, 1.0]]).T + 5)
+    >>> A.round(12).tolist(), b.round(12).tolist()
+    ([[2.0, 1.0], [0.0, 1.0]], [5.0, 5.0])
+    """
+    a = np.asarray(source, dtype=np.float64)
+    b = np.asarray(target, dtype=np.float64)
+    ca, cb = a.mean(axis=-2), b.mean(axis=-2)
+    a0, b0 = a - ca[..., None, :], b - cb[..., None, :]
+    saa = np.swapaxes(a0, -1, -2) @ a0
+    sba = np.swapaxes(b0, -1, -2) @ a0
+    # A saa = sba  <=>  saa A^T = sba^T (saa symmetric)
+    at = np.linalg.solve(saa, np.swapaxes(sba, -1, -2))
+    mat = np.swapaxes(at, -1, -2)
+    off = cb - np.einsum("...ij,...j->...i", mat, ca)
+    return mat, off

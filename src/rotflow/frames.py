@@ -1,0 +1,266 @@
+"""Frames from real data: curves, triangle meshes and point sets.
+
+The paper assumes a frame at every sample; users bring curves and meshes. Two ways to get the
+relative rotation each vertex needs:
+
+* *geometric frames* from each shape on its own: the tangent-normal frame of a curve
+  (:func:`curve_frames`), the tangent-bitangent-normal frame of a mesh (:func:`mesh_frames`);
+* *neighbourhood rotations* from the pair (:func:`neighbourhood_rotations`): the best-fit rotation
+  of each vertex's neighbourhood from shape 0 to shape 1, used as ``E0 = I``, ``E1 = R``.
+
+All frames hold their basis vectors as COLUMNS and are right-handed (det = +1).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import so2
+from ._checks import as_faces, as_frames, as_points, same_shape
+from .fit import rotation_from_covariance
+from .neighbours import adjacency
+from .tolerances import TOL
+
+__all__ = [
+    "validate_frames",
+    "curve_frames",
+    "mesh_normals",
+    "mesh_frames",
+    "neighbourhood_rotations",
+]
+
+
+def validate_frames(frames, *, project: bool = False, name: str = "frames") -> np.ndarray:
+    """Check frames ``(..., d, d)`` are rotations (orthonormal, det +1) or project them by SVD.
+
+    Parameters
+    ----------
+    frames : array_like, shape (..., d, d)
+        Basis vectors as columns.
+    project : bool
+        Replace each frame by its nearest rotation instead of refusing non-orthonormal ones
+        (reflections, det <= 0, are refused either way).
+
+    Raises
+    ------
+    ValueError
+        Naming the first offending index.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> validate_frames(np.diag([1.0, 1.001]), project=True).round(12).tolist()
+    [[1.0, 0.0], [0.0, 1.0]]
+    """
+    arr = np.asarray(frames, dtype=np.float64)
+    if arr.ndim < 2 or arr.shape[-1] != arr.shape[-2] or arr.shape[-1] not in (2, 3):
+        raise ValueError(f"{name}: expected shape (n, d, d) with d = 2 or 3, got {arr.shape}")
+    return as_frames(name, arr, arr.shape[:-2], arr.shape[-1], project=project)
+
+
+def _unit(v: np.ndarray, what: str, scale: float) -> np.ndarray:
+    n = np.linalg.norm(v, axis=-1)
+    bad = n <= TOL.degenerate_length * scale
+    if bad.any():
+        raise ValueError(f"{what} at vertex {int(np.argmax(bad))}")
+    return v / n[..., None]
+
+
+def _size(p: np.ndarray) -> float:
+    return float(np.ptp(p, axis=0).max()) or 1.0
+
+
+def curve_frames(points, closed: bool = False) -> np.ndarray:
+    """Tangent-normal frames of an ordered planar polyline.
+
+    The tangent at a vertex is the bisector of its two unit edge directions (one edge at the ends of
+    an open curve), which is exact for points sampled on a circle however unevenly; the normal is the
+    tangent turned counter-clockwise by 90 degrees.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 2)
+        Vertices in order, n >= 2 (n >= 3 if closed).
+    closed : bool
+        Whether the last vertex joins the first.
+
+    Returns
+    -------
+    ndarray, shape (n, 2, 2)
+        Columns ``(tangent, normal)``.
+
+    Raises
+    ------
+    ValueError
+        For repeated consecutive points or a cusp (the curve doubles back on itself).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> s = np.linspace(0, 2 * np.pi, 4, endpoint=False)
+    >>> f = curve_frames(np.c_[np.cos(s), np.sin(s)], closed=True)
+    >>> f[0].round(12).tolist()  # tangent (0, 1), normal (-1, 0) at (1, 0)
+    [[0.0, -1.0], [1.0, 0.0]]
+    """
+    p = as_points("points", points, dim=2)
+    if p.ndim != 2:
+        raise ValueError(f"points: expected shape (n, 2), got {p.shape}")
+    n = len(p)
+    if n < (3 if closed else 2):
+        raise ValueError(f"points: a {'closed' if closed else 'open'} curve needs at least {3 if closed else 2} points, got {n}")
+    scale = _size(p)
+    nxt = np.roll(p, -1, axis=0) - p  # edge i -> i+1 (the last wraps)
+    if not closed:
+        nxt = nxt[:-1]
+    lens = np.linalg.norm(nxt, axis=1)
+    bad = lens <= TOL.degenerate_length * scale
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise ValueError(f"points: vertices {i} and {(i + 1) % n} coincide; a curve needs distinct consecutive points")
+    unit_e = nxt / lens[:, None]
+    if closed:
+        tangent = unit_e + np.roll(unit_e, 1, axis=0)
+    else:
+        tangent = np.empty_like(p)
+        tangent[0] = unit_e[0]
+        tangent[-1] = unit_e[-1]
+        tangent[1:-1] = unit_e[1:] + unit_e[:-1]
+    tangent = _unit(tangent, "points: the curve doubles back (cusp)", 1.0)
+    return np.stack([tangent, so2.perp(tangent)], axis=-1)
+
+
+def mesh_normals(points, faces) -> np.ndarray:
+    """Area-weighted vertex normals of a polygon mesh (sum of the incident faces' vector areas).
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 3)
+    faces : array_like of int, shape (m, k)
+        Polygons, consistently oriented (counter-clockwise seen from outside for outward normals).
+
+    Returns
+    -------
+    ndarray, shape (n, 3)
+        Unit normals.
+
+    Raises
+    ------
+    ValueError
+        For a vertex in no face, or whose incident faces have zero total vector area.
+    """
+    p = as_points("points", points, dim=3)
+    f = as_faces("faces", faces, len(p))
+    return _unit(_vector_area_at_vertices(p, f), "faces: zero-area neighbourhood (or a vertex in no face)", _size(p) ** 2)
+
+
+def _vector_area_at_vertices(p: np.ndarray, f: np.ndarray) -> np.ndarray:
+    corners = p[f]  # (m, k, 3)
+    area = 0.5 * np.cross(corners, np.roll(corners, -1, axis=1)).sum(axis=1)  # (m, 3)
+    out = np.zeros_like(p)
+    idx = f.reshape(-1)
+    rep = np.repeat(area, f.shape[1], axis=0)
+    for k in range(3):
+        out[:, k] = np.bincount(idx, weights=rep[:, k], minlength=len(p))
+    return out
+
+
+def _first_neighbour(f: np.ndarray, n: int) -> np.ndarray:
+    """For each vertex, the next corner of the first face that contains it (-1 if none)."""
+    flat = f.reshape(-1)
+    nxt = np.roll(f, -1, axis=1).reshape(-1)
+    vertices, first = np.unique(flat, return_index=True)
+    out = np.full(n, -1, dtype=np.int64)
+    out[vertices] = nxt[first]
+    return out
+
+
+def mesh_frames(points, faces) -> np.ndarray:
+    """Tangent-bitangent-normal frames of a polygon mesh, chosen the same way on every shape.
+
+    The normal is the area-weighted vertex normal; the tangent is the edge from the vertex to the
+    next corner of the first face (in face order) that contains it, projected onto the tangent plane.
+    Two shapes with the same faces therefore pick the tangent along the *same* edge, so their frames
+    are comparable, and moving a mesh rigidly moves its frames with it.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 3)
+    faces : array_like of int, shape (m, k)
+
+    Returns
+    -------
+    ndarray, shape (n, 3, 3)
+        Columns ``(tangent, normal x tangent, normal)``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> p = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+    >>> mesh_frames(p, [[0, 1, 2]])[0].round(12).tolist()
+    [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+    """
+    p = as_points("points", points, dim=3)
+    if p.ndim != 2:
+        raise ValueError(f"points: expected shape (n, 3), got {p.shape}")
+    f = as_faces("faces", faces, len(p))
+    scale = _size(p)
+    nb = _first_neighbour(f, len(p))
+    if (nb < 0).any():
+        raise ValueError(f"faces: vertex {int(np.argmax(nb < 0))} is in no face, so it has no normal")
+    normal = _unit(_vector_area_at_vertices(p, f), "faces: zero-area neighbourhood", scale**2)
+    edge = p[nb] - p
+    tangent = edge - np.einsum("ni,ni->n", edge, normal)[:, None] * normal
+    tangent = _unit(tangent, "points: the tangent edge is parallel to the normal", scale)
+    bitangent = np.cross(normal, tangent)
+    return np.stack([tangent, bitangent, normal], axis=-1)
+
+
+def neighbourhood_rotations(points0, points1, edges) -> np.ndarray:
+    """Best-fit rotation of each vertex's neighbourhood from shape 0 to shape 1 (Kabsch).
+
+    The neighbourhood of vertex i is i itself and its neighbours along ``edges``; both copies are
+    centred on their own centroid, and R_i minimises ``sum_j |R_i a_j - b_j|^2``. Use the result as
+    ``frames0 = I``, ``frames1 = R`` of a flow.
+
+    Parameters
+    ----------
+    points0, points1 : array_like, shape (n, d)
+        Corresponding vertices.
+    edges : array_like of int, shape (m, 2)
+        Neighbour pairs: :func:`~rotflow.neighbours.mesh_edges` (one-ring),
+        :func:`~rotflow.neighbours.polyline_edges` or :func:`~rotflow.neighbours.knn_edges`.
+
+    Returns
+    -------
+    ndarray, shape (n, d, d)
+
+    Raises
+    ------
+    ValueError
+        In 3D, for a neighbourhood whose points lie on a line (its rotation is not unique).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rotflow.neighbours import polyline_edges
+    >>> p = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 1.0]])
+    >>> r = neighbourhood_rotations(p, p @ np.array([[0.0, -1.0], [1.0, 0.0]]).T, polyline_edges(3))
+    >>> r[1].round(12).tolist()
+    [[0.0, -1.0], [1.0, 0.0]]
+    """
+    p0 = as_points("points0", points0)
+    p1 = as_points("points1", points1, dim=p0.shape[-1])
+    same_shape("points0", p0, "points1", p1)
+    if p0.ndim != 2:
+        raise ValueError(f"points0: expected shape (n, d), got {p0.shape}")
+    n = len(p0)
+    adj = adjacency(edges, n, self_loops=True)
+    indptr, cols = adj.indptr, adj.indices
+    deg = np.diff(indptr).astype(np.float64)
+    rows = np.repeat(np.arange(n), np.diff(indptr))
+    c0 = (adj @ p0) / deg[:, None]
+    c1 = (adj @ p1) / deg[:, None]
+    a = p0[cols] - c0[rows]
+    b = p1[cols] - c1[rows]
+    cov = np.add.reduceat(a[:, :, None] * b[:, None, :], indptr[:-1], axis=0)
+    return rotation_from_covariance(cov)

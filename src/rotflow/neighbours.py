@@ -1,0 +1,105 @@
+"""Who neighbours whom: edges of meshes, polylines and point sets, as ``(m, 2)`` index arrays.
+
+Edges are undirected, listed once with ``i < j``, sorted. They feed the neighbourhood rotations
+(:func:`rotflow.frames.neighbourhood_rotations`) and the consistent choice of turning direction at
+angle pi (``axis_sign="consistent"`` of :class:`rotflow.RotationalFlow`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import sparse
+
+from ._checks import as_faces, as_points
+
+__all__ = ["mesh_edges", "polyline_edges", "knn_edges", "adjacency"]
+
+
+def _unique_edges(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    keep = lo != hi
+    e = np.stack([lo[keep], hi[keep]], axis=1)
+    return np.unique(e, axis=0) if len(e) else e.reshape(0, 2)
+
+
+def mesh_edges(faces, n_points: int) -> np.ndarray:
+    """Undirected edges of a polygon mesh.
+
+    Parameters
+    ----------
+    faces : array_like of int, shape (m, k)
+        Polygons (k = 3 for triangles) as vertex indices.
+    n_points : int
+        Number of vertices (for index checks).
+
+    Returns
+    -------
+    ndarray of int64, shape (e, 2)
+
+    Examples
+    --------
+    >>> mesh_edges([[0, 1, 2], [0, 2, 3]], 4).tolist()
+    [[0, 1], [0, 2], [0, 3], [1, 2], [2, 3]]
+    """
+    f = as_faces("faces", faces, n_points)
+    a = f.reshape(-1)
+    b = np.roll(f, -1, axis=1).reshape(-1)
+    return _unique_edges(a, b)
+
+
+def polyline_edges(n_points: int, closed: bool = False) -> np.ndarray:
+    """Edges ``(i, i+1)`` of an ordered polyline, with ``(0, n-1)`` when closed.
+
+    Examples
+    --------
+    >>> polyline_edges(4, closed=True).tolist()
+    [[0, 1], [0, 3], [1, 2], [2, 3]]
+    """
+    i = np.arange(n_points - 1)
+    a, b = i, i + 1
+    if closed and n_points > 2:
+        a, b = np.append(a, n_points - 1), np.append(b, 0)
+    return _unique_edges(a, b)
+
+
+def knn_edges(points, k: int = 8) -> np.ndarray:
+    """Edges joining each point to its ``k`` nearest neighbours (symmetrised), for point sets.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, d)
+    k : int
+        Neighbours per point (fewer if the set is smaller).
+
+    Examples
+    --------
+    >>> knn_edges([[0, 0], [1, 0], [5, 0]], k=1).tolist()
+    [[0, 1], [1, 2]]
+    """
+    from scipy.spatial import cKDTree
+
+    p = as_points("points", points)
+    n = len(p)
+    k = int(min(k, n - 1))
+    if k < 1:
+        return np.zeros((0, 2), dtype=np.int64)
+    _, idx = cKDTree(p).query(p, k=k + 1)
+    a = np.repeat(np.arange(n), k)
+    b = idx[:, 1:].reshape(-1)
+    return _unique_edges(a, b.astype(np.int64))
+
+
+def adjacency(edges, n_points: int, *, self_loops: bool = False) -> sparse.csr_array:
+    """Symmetric CSR adjacency matrix of ``edges`` (optionally with each vertex its own neighbour)."""
+    e = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    rows = np.concatenate([e[:, 0], e[:, 1]])
+    cols = np.concatenate([e[:, 1], e[:, 0]])
+    if self_loops:
+        ar = np.arange(n_points)
+        rows, cols = np.concatenate([rows, ar]), np.concatenate([cols, ar])
+    data = np.ones(len(rows), dtype=np.float64)
+    a = sparse.csr_array((data, (rows, cols)), shape=(n_points, n_points))
+    a.sum_duplicates()
+    a.data[:] = 1.0
+    a.sort_indices()
+    return a

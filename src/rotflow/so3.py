@@ -1,0 +1,166 @@
+"""Spatial rotations, SO(3), on batches of ``(..., 3, 3)`` matrices and axis-angle pairs.
+
+Conventions: a rotation matrix holds the rotated basis vectors as columns and has det = +1; an
+axis-angle pair is a unit axis ``z`` and an angle ``phi`` in [0, pi] (radians, right-hand rule).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .tolerances import TOL
+
+__all__ = [
+    "hat",
+    "matrix_from_axis_angle",
+    "axis_angle_from_matrix",
+    "rotate_about_axis",
+    "nearest_rotation",
+    "geodesic_angle",
+]
+
+_DEFAULT_AXIS = np.array([0.0, 0.0, 1.0])
+
+
+def hat(v) -> np.ndarray:
+    """Skew-symmetric matrices ``K`` with ``K @ w == cross(v, w)``, shape ``(..., 3, 3)``."""
+    v = np.asarray(v, dtype=np.float64)
+    x, y, z = v[..., 0], v[..., 1], v[..., 2]
+    o = np.zeros_like(x)
+    return np.stack(
+        [np.stack([o, -z, y], axis=-1), np.stack([z, o, -x], axis=-1), np.stack([-y, x, o], axis=-1)], axis=-2
+    )
+
+
+def matrix_from_axis_angle(axis, angle) -> np.ndarray:
+    """Rotation matrices by Rodrigues' formula, ``I + sin(a) K + 2 sin^2(a/2) K^2``.
+
+    Parameters
+    ----------
+    axis : array_like, shape (..., 3)
+        Unit rotation axes.
+    angle : array_like, shape (...)
+        Angles in radians (any real value; the right-hand rule about ``axis``).
+
+    Returns
+    -------
+    ndarray, shape (..., 3, 3)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> matrix_from_axis_angle([0, 0, 1], np.pi / 2).round(12).tolist()
+    [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]
+    """
+    axis = np.asarray(axis, dtype=np.float64)
+    a = np.asarray(angle, dtype=np.float64)[..., None, None]
+    k = hat(axis)
+    # 1 - cos(a) written as 2 sin^2(a/2): no cancellation at small angles.
+    return np.eye(3) + np.sin(a) * k + 2.0 * np.sin(0.5 * a) ** 2 * (k @ k)
+
+
+def rotate_about_axis(axis, angle, v) -> np.ndarray:
+    """Rotate vectors ``v`` (..., 3) about unit ``axis`` (..., 3) by ``angle`` (...), broadcasting."""
+    axis = np.asarray(axis, dtype=np.float64)
+    v = np.asarray(v, dtype=np.float64)
+    a = np.asarray(angle, dtype=np.float64)[..., None]
+    c = np.cross(axis, v)
+    return v + np.sin(a) * c + 2.0 * np.sin(0.5 * a) ** 2 * np.cross(axis, c)
+
+
+def axis_angle_from_matrix(matrix) -> tuple[np.ndarray, np.ndarray]:
+    """Axis and angle of rotation matrices (the logarithm of SO(3)), robust at 0 and at pi.
+
+    Parameters
+    ----------
+    matrix : array_like, shape (..., 3, 3)
+        Rotation matrices.
+
+    Returns
+    -------
+    axis : ndarray, shape (..., 3)
+        Unit axes. Where the angle is exactly 0 the axis is arbitrary and ``(0, 0, 1)`` is returned.
+        Where the angle is exactly pi the sign is ambiguous; the returned axis is the one whose
+        largest-magnitude component is positive (deterministic).
+    angle : ndarray, shape (...)
+        Angles in [0, pi], by atan2 of ``|skew part|`` and ``(trace - 1)/2``.
+
+    Notes
+    -----
+    The skew part of ``R`` is ``sin(phi) [z]_x``; it determines the axis well while ``sin(phi)`` is
+    large, and not at all at pi. Past 90 degrees (``cos(phi) <`` :attr:`Tolerances.symmetric_log_cos`)
+    the axis is read instead from the symmetric part ``(R + R^T)/2 - cos(phi) I = (1 - cos phi) z z^T``,
+    whose column of largest diagonal entry is parallel to ``z`` with relative accuracy of order
+    machine epsilon; the skew part then only chooses the sign.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> axis, angle = axis_angle_from_matrix(matrix_from_axis_angle([0, 1, 0], 3.0))
+    >>> axis.round(12).tolist(), round(float(angle), 12)
+    ([0.0, 1.0, 0.0], 3.0)
+    >>> axis, angle = axis_angle_from_matrix(np.diag([-1.0, -1.0, 1.0]))  # exactly pi
+    >>> axis.tolist(), float(angle)
+    ([0.0, 0.0, 1.0], 3.141592653589793)
+    """
+    r = np.asarray(matrix, dtype=np.float64)
+    skew = 0.5 * np.stack([r[..., 2, 1] - r[..., 1, 2], r[..., 0, 2] - r[..., 2, 0], r[..., 1, 0] - r[..., 0, 1]], axis=-1)
+    sin_phi = np.linalg.norm(skew, axis=-1)
+    cos_phi = 0.5 * (np.trace(r, axis1=-2, axis2=-1) - 1.0)
+    angle = np.arctan2(sin_phi, cos_phi)
+
+    with np.errstate(invalid="ignore", divide="ignore"):
+        axis_skew = skew / sin_phi[..., None]
+
+    sym = 0.5 * (r + np.swapaxes(r, -1, -2)) - cos_phi[..., None, None] * np.eye(3)
+    diag = np.diagonal(sym, axis1=-2, axis2=-1)
+    k = np.argmax(diag, axis=-1)
+    col = np.take_along_axis(sym, k[..., None, None], axis=-1)[..., 0]
+    col_norm = np.linalg.norm(col, axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        axis_sym = col / col_norm[..., None]
+    # col[k] > 0, so the default sign already makes the largest component positive.
+    sign = np.sign(np.sum(axis_sym * skew, axis=-1))
+    sign = np.where(sign == 0, 1.0, sign)
+    axis_sym = axis_sym * sign[..., None]
+
+    use_sym = (cos_phi < TOL.symmetric_log_cos) & (col_norm > 0)
+    axis = np.where(use_sym[..., None], axis_sym, axis_skew)
+    zero = ~use_sym & (sin_phi == 0)
+    axis = np.where(zero[..., None], _DEFAULT_AXIS, axis)
+    return axis, angle
+
+
+def nearest_rotation(matrix) -> np.ndarray:
+    """Project square matrices ``(..., d, d)`` onto SO(d) by SVD (the polar factor, det fixed to +1).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> r = nearest_rotation(np.array([[1.0, 0.01], [0.0, 1.0]]))
+    >>> bool(np.allclose(r @ r.T, np.eye(2))), round(float(np.linalg.det(r)), 12)
+    (True, 1.0)
+    """
+    m = np.asarray(matrix, dtype=np.float64)
+    u, _, vt = np.linalg.svd(m)
+    det = np.linalg.det(u @ vt)
+    u = u.copy()
+    u[..., :, -1] *= np.where(det < 0, -1.0, 1.0)[..., None]
+    return u @ vt
+
+
+def geodesic_angle(rot0, rot1) -> np.ndarray:
+    """Angle in [0, pi] of the rotation ``rot1 rot0^T`` (the geodesic distance on SO(d)), d = 2 or 3.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> float(geodesic_angle(np.eye(3), matrix_from_axis_angle([1, 0, 0], 0.5)))
+    0.5
+    """
+    r0 = np.asarray(rot0, dtype=np.float64)
+    r1 = np.asarray(rot1, dtype=np.float64)
+    rel = r1 @ np.swapaxes(r0, -1, -2)
+    if rel.shape[-1] == 2:
+        return np.abs(np.arctan2(rel[..., 1, 0] - rel[..., 0, 1], rel[..., 0, 0] + rel[..., 1, 1]))
+    return axis_angle_from_matrix(rel)[1]

@@ -1,0 +1,56 @@
+"""Named numerical tolerances, in one place.
+
+Every threshold the library uses is a field of :class:`Tolerances` with the reason beside it, so that
+a reader can see at once which numbers decide a branch and why.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["Tolerances", "TOL"]
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    """Named tolerances used across rotflow (all dimensionless unless stated).
+
+    Attributes
+    ----------
+    frame_orthonormal : float
+        Largest entry of ``|E^T E - I|`` accepted for a given frame. Frames read from float32 files
+        (VTK point data, GIfTI) are orthonormal only to about 1e-7, so 1e-6 accepts them while still
+        rejecting frames that are wrong rather than rounded.
+    symmetric_log_cos : float
+        Below this value of ``cos(phi)`` (angles past 90 degrees) the rotation axis is read from the
+        symmetric part ``(R + R^T)/2 - cos(phi) I = (1 - cos phi) z z^T`` instead of the skew part,
+        whose magnitude ``sin(phi)`` vanishes at pi and leaves the axis undetermined there.
+    near_pi : float
+        In the ``axis_sign="consistent"`` mode, vertices whose angle is within this many radians of pi
+        are treated as having an ambiguous turning direction and are made to agree with their
+        connected neighbours. pi/4 covers the scatter of per-vertex rotations seen on meshes turned by
+        about 180 degrees while leaving clearly-determined rotations (below 135 degrees) alone.
+    tiny_half_angle : float
+        Half angles are clamped from below to this value before ``sin(t q) / sin(q)`` is evaluated.
+        The ratio is exact (to rounding) for every q != 0 because sin keeps full relative accuracy at
+        small arguments; clamping q = 0 to 1e-150 turns the 0/0 at angle 0 into ``t`` with an error
+        of order 1e-150 relative, far below double precision, so no branch is needed.
+    degenerate_singular : float
+        A neighbourhood whose second singular value (of its cross-covariance) is below this fraction
+        of the first spans a line, and its best-fit 3D rotation is not unique.
+    degenerate_length : float
+        Vectors shorter than this fraction of the shape's size (tangents, normals, spoke differences)
+        are treated as zero.
+    """
+
+    frame_orthonormal: float = 1e-6
+    symmetric_log_cos: float = 0.0
+    near_pi: float = np.pi / 4
+    tiny_half_angle: float = 1e-150
+    degenerate_singular: float = 1e-10
+    degenerate_length: float = 1e-12
+
+
+TOL = Tolerances()

@@ -1,0 +1,97 @@
+"""Which way to turn near a half turn: making neighbouring vertices agree.
+
+A rotation by pi about ``z`` equals a rotation by pi about ``-z``, and a rotation by ``pi - e``
+about ``z`` equals one by ``pi + e`` about ``-z``. The logarithm picks angles in [0, pi] (3D) or
+(-pi, pi] (2D), so when a shape turns by about 180 degrees, noise in the per-vertex rotations makes
+some vertices turn one way and their neighbours the other, and the interpolated shape tears apart.
+:func:`consistent_turning` re-chooses the turning direction of the ambiguous vertices (angle within
+:attr:`~rotflow.tolerances.Tolerances.near_pi` of pi) so that every connected group of them turns
+the same way; the direction of a group is voted by its members, each weighted by how far its angle is
+from pi (a vertex at exactly pi carries no information about the direction).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.sparse.csgraph import connected_components
+
+from .neighbours import adjacency
+from .tolerances import TOL
+
+__all__ = ["consistent_turning"]
+
+
+def _components(ambiguous: np.ndarray, edges: np.ndarray) -> tuple[int, np.ndarray]:
+    n = len(ambiguous)
+    e = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    e = e[ambiguous[e[:, 0]] & ambiguous[e[:, 1]]]
+    ncomp, labels = connected_components(adjacency(e, n), directed=False)
+    return ncomp, labels
+
+
+def consistent_turning(angles, edges, axes=None, near_pi: float | None = None):
+    """Make the turning direction of near-half-turn vertices agree across ``edges``.
+
+    Parameters
+    ----------
+    angles : array_like, shape (n,)
+        2D: signed angles in (-pi, pi]. 3D: angles in [0, pi].
+    edges : array_like of int, shape (m, 2)
+        Neighbouring vertex pairs (mesh edges, polyline edges, k-nearest-neighbour edges).
+    axes : array_like, shape (n, 3), optional
+        3D unit rotation axes; omit in 2D.
+    near_pi : float, optional
+        Half-width of the ambiguous band below pi; default :attr:`Tolerances.near_pi`.
+
+    Returns
+    -------
+    angles : ndarray, shape (n,)
+        2D: flipped vertices get ``theta - 2 pi sign(theta)`` (so they may leave (-pi, pi]).
+        3D: flipped vertices get ``2 pi - phi`` (in (pi, 2 pi)).
+    axes : ndarray, shape (n, 3) or None
+        3D: flipped vertices get ``-z``. Each pair describes the same rotation as before.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> a, _ = consistent_turning([3.1, -3.1, 3.0], [[0, 1], [1, 2]])
+    >>> np.round(a, 4).tolist()  # all three now turn counter-clockwise
+    [3.1, 3.1832, 3.0]
+    """
+    near_pi = TOL.near_pi if near_pi is None else float(near_pi)
+    ang = np.array(angles, dtype=np.float64)
+    n = len(ang)
+    if axes is None:
+        ambiguous = np.abs(ang) > np.pi - near_pi
+        ncomp, lab = _components(ambiguous, edges)
+        weight = np.where(ambiguous, np.pi - np.abs(ang), 0.0)
+        vote = np.bincount(lab, weights=weight * np.sign(ang), minlength=ncomp)
+        direction = np.where(vote < 0, -1.0, 1.0)[lab]
+        flip = ambiguous & (np.sign(ang) != direction) & (ang != 0)
+        ang[flip] -= 2 * np.pi * np.sign(ang[flip])
+        return ang, None
+
+    ax = np.array(axes, dtype=np.float64)
+    if ax.shape != (n, 3):
+        raise ValueError(f"axes: expected shape ({n}, 3), got {ax.shape}")
+    ambiguous = ang > np.pi - near_pi
+    ncomp, lab = _components(ambiguous, edges)
+    # The group's axis line: principal direction of sum z z^T over its members.
+    outer = np.einsum("ni,nj->nij", ax, ax) * ambiguous[:, None, None]
+    tensor = np.zeros((ncomp, 3, 3))
+    np.add.at(tensor, lab, outer)
+    _, vecs = np.linalg.eigh(tensor)
+    line = vecs[..., -1]
+    # Its sign: the members' axes, weighted by their distance from pi.
+    weight = np.where(ambiguous, np.pi - ang, 0.0)
+    vote = np.zeros((ncomp, 3))
+    np.add.at(vote, lab, ax * weight[:, None])
+    s = np.sum(line * vote, axis=-1)
+    # A tie (all at exactly pi) falls back on the largest-component-positive rule of so3.
+    big = np.take_along_axis(line, np.argmax(np.abs(line), axis=-1)[:, None], axis=-1)[:, 0]
+    s = np.where(s == 0, big, s)
+    line = line * np.where(s < 0, -1.0, 1.0)[:, None]
+    flip = ambiguous & (np.sum(ax * line[lab], axis=-1) < 0)
+    ax[flip] = -ax[flip]
+    ang[flip] = 2 * np.pi - ang[flip]
+    return ang, ax
