@@ -8,8 +8,12 @@ Conventions, used everywhere: frames hold their basis vectors as COLUMNS and are
 3D angles are in [0, pi] about a unit axis.
 """
 
-from . import so2, so3
+from . import correspondence, fit, frames, metrics, neighbours, shapes, so2, so3
+from .align import AlignedFlow
 from .flow import RotationalFlow, StraightFlow
+from .frames import curve_frames, mesh_frames, neighbourhood_rotations, validate_frames
+from .interpolate import flow_between, frames_for
+from .keyframes import KeyframeFlow
 from .tolerances import TOL, Tolerances
 
 __version__ = "0.1.0"
@@ -17,8 +21,22 @@ __version__ = "0.1.0"
 __all__ = [
     "RotationalFlow",
     "StraightFlow",
+    "AlignedFlow",
+    "KeyframeFlow",
+    "flow_between",
+    "frames_for",
+    "curve_frames",
+    "mesh_frames",
+    "neighbourhood_rotations",
+    "validate_frames",
     "TOL",
     "Tolerances",
+    "correspondence",
+    "fit",
+    "frames",
+    "metrics",
+    "neighbours",
+    "shapes",
     "so2",
     "so3",
     "__version__",

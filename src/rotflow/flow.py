@@ -199,7 +199,7 @@ class RotationalFlow(_GeodesicFrames):
     >>> flow = RotationalFlow([[1.0, 0.0]], np.eye(2), [[0.0, 1.0]], so2.matrix_from_angle(np.pi / 2))
     >>> flow.positions(0.5).round(12).tolist()  # on the unit circle, not the chord
     [[0.707106781187, 0.707106781187]]
-    >>> flow.centers.round(12).tolist()
+    >>> (flow.centers.round(12) + 0.0).tolist()
     [[0.0, 0.0]]
     >>> flow.positions([0.0, 1.0]).shape
     (2, 1, 2)

@@ -76,7 +76,7 @@ def relative_angle(frames0, frames1) -> np.ndarray:
 
     Examples
     --------
-    >>> float(relative_angle(matrix_from_angle(0.25), matrix_from_angle(1.0)))
+    >>> round(float(relative_angle(matrix_from_angle(0.25), matrix_from_angle(1.0))), 12)
     0.75
     """
     e0 = np.asarray(frames0, dtype=np.float64)

@@ -1,0 +1,102 @@
+"""Correspondence helpers for closed curves: arclength resampling and the best cyclic shift.
+
+rotflow never reorders a user's vertices on its own; these functions *return* a resampled curve or a
+re-indexing that the user applies on purpose (the paper's Fig. 4, last pane: the same curves with a
+repaired correspondence).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._checks import as_points, same_shape
+from .fit import rotation_from_covariance
+
+__all__ = ["resample_closed", "best_cyclic_shift"]
+
+
+def resample_closed(points, n: int) -> np.ndarray:
+    """Resample a closed polyline to ``n`` points evenly spaced in arclength, starting at point 0.
+
+    Parameters
+    ----------
+    points : array_like, shape (m, d)
+    n : int
+
+    Returns
+    -------
+    ndarray, shape (n, d)
+
+    Examples
+    --------
+    >>> resample_closed([[0, 0], [2, 0], [2, 2], [0, 2]], 8).tolist()[:3]
+    [[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]]
+    """
+    p = as_points("points", points)
+    if p.ndim != 2 or len(p) < 3:
+        raise ValueError(f"points: a closed curve needs shape (m, d) with m >= 3, got {p.shape}")
+    if int(n) < 3:
+        raise ValueError(f"n: expected at least 3 points, got {n}")
+    loop = np.vstack([p, p[:1]])
+    seg = np.linalg.norm(np.diff(loop, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    if s[-1] <= 0:
+        raise ValueError("points: the curve has zero length")
+    target = np.linspace(0.0, s[-1], int(n), endpoint=False)
+    return np.stack([np.interp(target, s, loop[:, k]) for k in range(p.shape[1])], axis=1)
+
+
+def best_cyclic_shift(points0, points1, *, allow_reverse: bool = True) -> tuple[np.ndarray, float]:
+    """Re-indexing of closed curve ``points1`` that best matches ``points0`` after rigid alignment.
+
+    Every cyclic shift (and, with ``allow_reverse``, every shift of the reversed order) is scored
+    by the residual of the best rigid motion, all at once through FFT cross-correlation
+    (O(n log n)). The same order is also best under similarity alignment, since the optimal scale
+    does not change which order wins.
+
+    Parameters
+    ----------
+    points0, points1 : array_like, shape (n, d)
+        Two closed curves with the same number of points.
+    allow_reverse : bool
+        Also consider traversing ``points1`` the other way.
+
+    Returns
+    -------
+    order : ndarray of int, shape (n,)
+        ``points1[order]`` corresponds to ``points0``.
+    residual : float
+        RMS distance after the best rigid alignment, with that order.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rotflow import shapes
+    >>> a = shapes.bladder(40)
+    >>> order, res = best_cyclic_shift(a, np.roll(a, 7, axis=0))
+    >>> int(order[0]), bool(res < 1e-9)
+    (7, True)
+    """
+    a = as_points("points0", points0)
+    b = as_points("points1", points1, dim=a.shape[-1])
+    same_shape("points0", a, "points1", b)
+    n, d = a.shape
+    a = a - a.mean(axis=0)
+    b = b - b.mean(axis=0)
+    candidates = [(False, b)] + ([(True, b[::-1])] if allow_reverse else [])
+    best = None
+    fa = np.fft.rfft(a, axis=0)
+    base = np.sum(a * a) + np.sum(b * b)
+    for reverse, bb in candidates:
+        fb = np.fft.rfft(bb, axis=0)
+        # cov[s, p, q] = sum_i a[i, p] * bb[(i + s) % n, q]
+        cov = np.fft.irfft(np.conj(fa)[:, :, None] * fb[:, None, :], n=n, axis=0)
+        rot = rotation_from_covariance(cov, check_rank=False)
+        score = np.einsum("spq,sqp->s", rot, cov)  # trace(R cov)
+        s = int(np.argmax(score))
+        res = max(base - 2.0 * score[s], 0.0)
+        if best is None or res < best[0]:
+            idx = (np.arange(n) + s) % n
+            order = (n - 1 - idx) if reverse else idx
+            best = (res, order)
+    return best[1], float(np.sqrt(best[0] / n))

@@ -1,0 +1,173 @@
+"""One call from two shapes to a flow: frames from the data, prealignment, key frames.
+
+:func:`flow_between` is what the command line and most users call: it takes the shapes as the user
+has them (points, and faces for meshes), derives the frames the method needs, and builds the flow.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._checks import as_faces, as_points, same_shape
+from .align import ALIGN_MODES, AlignedFlow
+from .flow import RotationalFlow, StraightFlow
+from .frames import curve_frames, mesh_frames, neighbourhood_rotations
+from .keyframes import KeyframeFlow
+from .neighbours import knn_edges, mesh_edges, polyline_edges
+
+__all__ = ["flow_between", "shape_edges", "frames_for", "FRAME_METHODS", "FLOW_METHODS"]
+
+FRAME_METHODS = ("auto", "neighbourhood", "normals")
+FLOW_METHODS = {"rotational": RotationalFlow, "straight": StraightFlow}
+
+#: Default frames for every kind of shape. Neighbourhood rotations won the comparison on the bent
+#: ellipsoids (docs/frames.md): lower FA, steadier volume, no more folds than normal frames.
+DEFAULT_FRAMES = "neighbourhood"
+
+
+def shape_edges(points, *, faces=None, closed: bool | None = None, k: int = 8) -> np.ndarray:
+    """Neighbour pairs of a shape: mesh edges with ``faces``, polyline edges for a 2D curve, else k-NN.
+
+    A 2D point array without faces is taken as an ordered curve, closed unless ``closed=False``.
+    A 3D point array without faces is a point set, joined to its ``k`` nearest neighbours.
+    """
+    p = as_points("points", points)
+    if faces is not None:
+        return mesh_edges(faces, len(p))
+    if p.shape[-1] == 2 and closed is not False:
+        return polyline_edges(len(p), closed=True)
+    if p.shape[-1] == 2:
+        return polyline_edges(len(p), closed=False)
+    return knn_edges(p, k)
+
+
+def frames_for(points0, points1, *, faces=None, closed: bool | None = None, method: str = "auto", k: int = 8):
+    """Frames ``(frames0, frames1)``, each ``(n, d, d)``, derived from two corresponding shapes.
+
+    Parameters
+    ----------
+    points0, points1 : array_like, shape (n, d)
+    faces : array_like of int, shape (m, 3), optional
+        Shared faces of two meshes.
+    closed : bool, optional
+        For 2D curves: closed (default) or open.
+    method : {"auto", "neighbourhood", "normals"}
+        "neighbourhood": ``E0 = I`` and ``E1`` the best-fit rotation of each vertex's neighbourhood
+        (one-ring, polyline neighbours, or k nearest neighbours). "normals": each shape's own
+        geometric frames (curve tangent-normal, mesh tangent-bitangent-normal). "auto" is
+        ``DEFAULT_FRAMES``.
+    k : int
+        Neighbours per point for 3D point sets.
+    """
+    p0 = as_points("points0", points0)
+    p1 = as_points("points1", points1, dim=p0.shape[-1])
+    same_shape("points0", p0, "points1", p1)
+    d = p0.shape[-1]
+    method = DEFAULT_FRAMES if method == "auto" else method
+    if method == "neighbourhood":
+        edges = shape_edges(p0, faces=faces, closed=closed, k=k)
+        rot = neighbourhood_rotations(p0, p1, edges)
+        return np.broadcast_to(np.eye(d), rot.shape).copy(), rot
+    if method == "normals":
+        if faces is not None:
+            return mesh_frames(p0, faces), mesh_frames(p1, faces)
+        if d == 2:
+            c = closed is not False
+            return curve_frames(p0, closed=c), curve_frames(p1, closed=c)
+        raise ValueError("method='normals' needs faces for 3D points (a point set has no normals); use 'neighbourhood'")
+    raise ValueError(f"method: expected one of {FRAME_METHODS}, got {method!r}")
+
+
+def flow_between(
+    points0,
+    points1,
+    *,
+    frames0=None,
+    frames1=None,
+    faces=None,
+    closed: bool | None = None,
+    frames: str = "auto",
+    method: str = "rotational",
+    align: str = "none",
+    keys=(),
+    axis_sign: str = "consistent",
+    k: int = 8,
+    project: bool = False,
+):
+    """Build the flow between two corresponding shapes.
+
+    Parameters
+    ----------
+    points0, points1 : array_like, shape (n, d)
+        S[0] and S[1], vertex i of one corresponding to vertex i of the other.
+    frames0, frames1 : array_like, shape (n, d, d), optional
+        Frames if the user has them (columns, right-handed); otherwise derived by ``frames``.
+    faces : array_like of int, shape (m, 3), optional
+        Shared triangles of two meshes.
+    closed : bool, optional
+        2D curves: closed (default) or open.
+    frames : {"auto", "neighbourhood", "normals"}
+        How to derive frames when none are given (see :func:`frames_for`).
+    method : {"rotational", "straight"}
+        The rotational flow or the straight-line baseline.
+    align : {"none", "translate", "rigid", "similarity"}
+        Prealignment (:class:`~rotflow.AlignedFlow`).
+    keys : sequence of (points, time)
+        Key shapes the flow must pass through, e.g. ``[(ellipse, 0.5)]``; their frames are derived
+        against S[0] the same way.
+    axis_sign : {"consistent", "canonical"}
+        Turning direction near a half turn (see :mod:`rotflow.turning`); "consistent" uses the shape's
+        edges.
+    k : int
+        Neighbours per point for 3D point sets.
+    project : bool
+        Project given frames onto SO(d) instead of refusing non-orthonormal ones.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rotflow import shapes
+    >>> p0 = shapes.ellipse(32)
+    >>> p1 = shapes.similarity_2d(p0, angle=1.0, scale=1.5, translation=(3.0, 1.0))
+    >>> flow = flow_between(p0, p1)
+    >>> from rotflow.metrics import procrustes_over_time
+    >>> bool(procrustes_over_time(flow, np.linspace(0, 1, 5)).max() < 1e-9)  # similar at every t
+    True
+    """
+    if method not in FLOW_METHODS:
+        raise ValueError(f"method: expected one of {tuple(FLOW_METHODS)}, got {method!r}")
+    if align not in ALIGN_MODES:
+        raise ValueError(f"align: expected one of {ALIGN_MODES}, got {align!r}")
+    p0 = as_points("points0", points0)
+    p1 = as_points("points1", points1, dim=p0.shape[-1])
+    same_shape("points0", p0, "points1", p1)
+    if p0.ndim != 2:
+        raise ValueError(f"points0: expected shape (n, d), got {p0.shape}")
+    if faces is not None:
+        faces = as_faces("faces", faces, len(p0))
+    if (frames0 is None) != (frames1 is None):
+        raise ValueError("frames0 and frames1: give both or neither")
+    cls = FLOW_METHODS[method]
+    edges = shape_edges(p0, faces=faces, closed=closed, k=k) if axis_sign == "consistent" else None
+    kwargs = dict(axis_sign=axis_sign, edges=edges, project=project)
+    if align != "none":
+        kwargs = dict(align=align, flow=cls, **kwargs)
+        cls = AlignedFlow
+
+    shapes_ = [p0] + [as_points(f"keys[{i}]", kp, dim=p0.shape[-1]) for i, (kp, _) in enumerate(keys)] + [p1]
+    for i, s in enumerate(shapes_[1:-1]):
+        same_shape("points0", p0, f"keys[{i}]", s)
+    times = [0.0] + [float(kt) for _, kt in keys] + [1.0]
+    if frames0 is not None:
+        if keys:
+            raise ValueError("keys: key shapes with user-given frames are not supported; derive frames instead")
+        fr = [frames0, frames1]
+    elif (DEFAULT_FRAMES if frames == "auto" else frames) == "neighbourhood":
+        # Rotations are relative, so chain them through the keys: E_k = R(S0 -> S_k).
+        fr = [None] + [frames_for(p0, s, faces=faces, closed=closed, method=frames, k=k)[1] for s in shapes_[1:]]
+        fr[0] = np.broadcast_to(np.eye(p0.shape[-1]), fr[1].shape).copy()
+    else:
+        fr = [frames_for(p0, s, faces=faces, closed=closed, method=frames, k=k)[1] for s in shapes_]
+    if len(shapes_) == 2:
+        return cls(p0, fr[0], p1, fr[1], **kwargs)
+    return KeyframeFlow(shapes_, fr, times, flow=cls, **kwargs)

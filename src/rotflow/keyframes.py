@@ -1,0 +1,90 @@
+"""Flows through key frames (paper section 3.1): S0 -> K1 -> ... -> S1, piecewise.
+
+A well-known technique from animation: force the interpolation through an intermediate shape (for
+example the unbent ellipse at t = 0.5). Each piece is an ordinary flow between consecutive keys,
+run on its own time interval; times before the first key or after the last extrapolate the first or
+last piece.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._checks import as_times
+from .flow import RotationalFlow
+
+__all__ = ["KeyframeFlow"]
+
+
+class KeyframeFlow:
+    """A piecewise flow through shapes at given times.
+
+    Parameters
+    ----------
+    points : sequence of array_like, each (n, d)
+        The key shapes, in time order (at least two).
+    frames : sequence of array_like, each (n, d, d)
+        Their frames (columns, right-handed).
+    times : sequence of float
+        Strictly increasing key times, e.g. ``[0, 0.5, 1]``.
+    flow : type
+        Flow class for each piece (:class:`~rotflow.RotationalFlow`, :class:`~rotflow.StraightFlow`,
+        :class:`~rotflow.AlignedFlow`, ...).
+    **kwargs
+        Passed to every piece.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rotflow import shapes
+    >>> a, b, k = shapes.ellipse(8), shapes.ellipse(8) + 4.0, shapes.ellipse(8) + [0.0, 10.0]
+    >>> flow = KeyframeFlow([a, k, b], [np.eye(2)] * 3, [0.0, 0.5, 1.0])
+    >>> bool(np.allclose(flow.positions(0.5), k))
+    True
+    """
+
+    def __init__(self, points, frames, times, *, flow=RotationalFlow, **kwargs):
+        times = np.asarray(times, dtype=np.float64)
+        if len(points) != len(frames) or len(points) != len(times):
+            raise ValueError(
+                f"points, frames and times must have the same length, got {len(points)}, {len(frames)} and {len(times)}"
+            )
+        if len(times) < 2:
+            raise ValueError("times: a key-frame flow needs at least two keys")
+        if not np.all(np.isfinite(times)) or np.any(np.diff(times) <= 0):
+            i = int(np.argmax(~(np.diff(times) > 0))) + 1
+            raise ValueError(f"times: key times must be finite and strictly increasing; key {i} is not")
+        self.times = times
+        self.pieces = [
+            flow(points[k], frames[k], points[k + 1], frames[k + 1], **kwargs) for k in range(len(times) - 1)
+        ]
+        self._dim = self.pieces[0].dim
+
+    @property
+    def dim(self) -> int:
+        return self._dim
+
+    def _evaluate(self, t, method: str) -> np.ndarray:
+        tt, scalar = as_times(t)
+        flat = np.atleast_1d(tt)
+        piece = np.clip(np.searchsorted(self.times, flat, side="right") - 1, 0, len(self.pieces) - 1)
+        out = None
+        for k in np.unique(piece):  # loop over pieces (few), each evaluated on all its times at once
+            sel = piece == k
+            local = (flat[sel] - self.times[k]) / (self.times[k + 1] - self.times[k])
+            vals = getattr(self.pieces[k], method)(local)
+            if out is None:
+                out = np.empty((len(flat),) + vals.shape[1:])
+            out[sel] = vals
+        return out[0] if scalar else out
+
+    def positions(self, t) -> np.ndarray:
+        """Positions ``(n, d)`` for a float t, ``(T, n, d)`` for an array; exactly the keys at key times."""
+        return self._evaluate(t, "positions")
+
+    def frames(self, t) -> np.ndarray:
+        """Frames ``(n, d, d)`` for a float t, ``(T, n, d, d)`` for an array."""
+        return self._evaluate(t, "frames")
+
+    def __call__(self, t):
+        return self.positions(t), self.frames(t)
