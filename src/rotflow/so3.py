@@ -15,6 +15,7 @@ __all__ = [
     "matrix_from_axis_angle",
     "axis_angle_from_matrix",
     "rotate_about_axis",
+    "canonical_sign",
     "nearest_rotation",
     "geodesic_angle",
 ]
@@ -80,8 +81,9 @@ def axis_angle_from_matrix(matrix) -> tuple[np.ndarray, np.ndarray]:
     -------
     axis : ndarray, shape (..., 3)
         Unit axes. Where the angle is exactly 0 the axis is arbitrary and ``(0, 0, 1)`` is returned.
-        Where the angle is exactly pi the sign is ambiguous; the returned axis is the one whose
-        largest-magnitude component is positive (deterministic).
+        Where the angle is pi (to rounding, :attr:`Tolerances.half_turn_skew`) the sign is
+        ambiguous; the returned axis is the one whose first non-negligible component is positive
+        (:func:`canonical_sign`), so that it is deterministic.
     angle : ndarray, shape (...)
         Angles in [0, pi], by atan2 of ``|skew part|`` and ``(trace - 1)/2``.
 
@@ -117,11 +119,13 @@ def axis_angle_from_matrix(matrix) -> tuple[np.ndarray, np.ndarray]:
     k = np.argmax(diag, axis=-1)
     col = np.take_along_axis(sym, k[..., None, None], axis=-1)[..., 0]
     col_norm = np.linalg.norm(col, axis=-1)
-    with np.errstate(invalid="ignore", divide="ignore"):
+    with np.errstate(invalid="ignore", divide="ignore"):  # col_norm = 0 only at angle 0, not used there
         axis_sym = col / col_norm[..., None]
-    # col[k] > 0, so the default sign already makes the largest component positive.
-    sign = np.sign(np.sum(axis_sym * skew, axis=-1))
-    sign = np.where(sign == 0, 1.0, sign)
+        # The skew part chooses the sign, unless it is rounding noise (an exact half turn): then the
+        # canonical sign, so that vertices sharing one half turn all get the same axis.
+        sign = np.sign(np.sum(axis_sym * skew, axis=-1))
+    at_pi = sin_phi <= TOL.half_turn_skew
+    sign = np.where(at_pi | (sign == 0), canonical_sign(axis_sym), sign)
     axis_sym = axis_sym * sign[..., None]
 
     use_sym = (cos_phi < TOL.symmetric_log_cos) & (col_norm > 0)
@@ -129,6 +133,24 @@ def axis_angle_from_matrix(matrix) -> tuple[np.ndarray, np.ndarray]:
     zero = ~use_sym & (sin_phi == 0)
     axis = np.where(zero[..., None], _DEFAULT_AXIS, axis)
     return axis, angle
+
+
+def canonical_sign(axis) -> np.ndarray:
+    """+1 or -1 per axis ``(..., 3)``: the sign making its first non-negligible component positive.
+
+    "Non-negligible" means larger in magnitude than :attr:`Tolerances.canonical_component`, so
+    that axes like ``(0, 1, -1)/sqrt(2)`` get the same sign whatever the rounding of their zeros.
+
+    Examples
+    --------
+    >>> canonical_sign([[0.0, -0.6, 0.8], [1e-17, 0.6, -0.8]]).tolist()
+    [-1.0, 1.0]
+    """
+    a = np.asarray(axis, dtype=np.float64)
+    big = np.abs(a) > TOL.canonical_component
+    first = np.argmax(big, axis=-1)
+    comp = np.take_along_axis(a, first[..., None], axis=-1)[..., 0]
+    return np.where(comp < 0, -1.0, 1.0)
 
 
 def nearest_rotation(matrix) -> np.ndarray:

@@ -32,6 +32,14 @@ class Tolerances:
         are treated as having an ambiguous turning direction and are made to agree with their
         connected neighbours. pi/4 covers the scatter of per-vertex rotations seen on meshes turned by
         about 180 degrees while leaving clearly-determined rotations (below 135 degrees) alone.
+    half_turn_skew : float
+        A rotation whose skew part ``sin(phi)`` is below this is a half turn up to rounding: the sign
+        of that skew part is noise (1e-16 for a rotation built from float64 frames), so the axis gets
+        the canonical sign instead. 1e-12 is far above float64 rounding of products of unit frames and
+        far below any rotation a user could mean to be short of pi.
+    canonical_component : float
+        Axis components below this magnitude are ignored when choosing the canonical sign of an axis
+        at a half turn (so rounding of a zero component cannot flip the choice).
     tiny_half_angle : float
         Half angles are clamped from below to this value before ``sin(t q) / sin(q)`` is evaluated.
         The ratio is exact (to rounding) for every q != 0 because sin keeps full relative accuracy at
@@ -48,6 +56,8 @@ class Tolerances:
     frame_orthonormal: float = 1e-6
     symmetric_log_cos: float = 0.0
     near_pi: float = np.pi / 4
+    half_turn_skew: float = 1e-12
+    canonical_component: float = 1e-9
     tiny_half_angle: float = 1e-150
     degenerate_singular: float = 1e-10
     degenerate_length: float = 1e-12

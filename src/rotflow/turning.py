@@ -16,6 +16,7 @@ import numpy as np
 from scipy.sparse.csgraph import connected_components
 
 from .neighbours import adjacency
+from .so3 import canonical_sign
 from .tolerances import TOL
 
 __all__ = ["consistent_turning"]
@@ -87,9 +88,8 @@ def consistent_turning(angles, edges, axes=None, near_pi: float | None = None):
     vote = np.zeros((ncomp, 3))
     np.add.at(vote, lab, ax * weight[:, None])
     s = np.sum(line * vote, axis=-1)
-    # A tie (all at exactly pi) falls back on the largest-component-positive rule of so3.
-    big = np.take_along_axis(line, np.argmax(np.abs(line), axis=-1)[:, None], axis=-1)[:, 0]
-    s = np.where(s == 0, big, s)
+    # A tie (all at exactly pi) falls back on the canonical sign of so3.
+    s = np.where(s == 0, canonical_sign(line), s)
     line = line * np.where(s < 0, -1.0, 1.0)[:, None]
     flip = ambiguous & (np.sum(ax * line[lab], axis=-1) < 0)
     ax[flip] = -ax[flip]

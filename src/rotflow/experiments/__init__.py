@@ -1,0 +1,1 @@
+"""Experiments that measure rotflow's choices and the paper's claims; each returns plain numbers."""

@@ -1,0 +1,72 @@
+"""Which frames should meshes get? Mesh normal frames against neighbourhood rotations.
+
+For pairs of corresponding meshes (and rigidly moved copies) the rotational flow is run with each way
+of getting per-vertex rotations, and with the straight line, and scored by:
+
+* ``max_fa``: max over t of the FA of the least-squares affine map S[0] -> S[t] (eq. 15);
+* ``fa_excess``: how far an interior S[t] is more anisotropic than the target,
+  ``max_t FA(t) - FA(1)`` (0 when, as the paper reports for rotational flows, FA peaks at t = 1);
+* ``vol_dev``: max over t of ``|V(t) - ((1 - t) V0 + t V1)|`` relative to ``(V0 + V1) / 2``;
+* ``folds``: triangles that flip or collapse at some sampled t (:func:`rotflow.metrics.folds`);
+* ``rigid_res``: for a shape and its own rigidly moved copy, max over t of the Procrustes residual
+  (0 when every S[t] is congruent to S[0]).
+"""
+
+from __future__ import annotations
+
+from itertools import combinations
+
+import numpy as np
+
+from .. import metrics
+from ..interpolate import flow_between
+from ..so3 import matrix_from_axis_angle
+
+__all__ = ["score", "compare_on_pairs", "rigid_copy", "VARIANTS"]
+
+#: (label, flow_between keyword arguments)
+VARIANTS = {
+    "rotational, neighbourhood rotations": dict(method="rotational", frames="neighbourhood"),
+    "rotational, mesh normal frames": dict(method="rotational", frames="normals"),
+    "straight line": dict(method="straight", frames="neighbourhood"),
+}
+
+
+def rigid_copy(points, angle: float, axis=(1.0, 2.0, 0.5), shift=(30.0, -10.0, 5.0)) -> np.ndarray:
+    """``points`` turned by ``angle`` about ``axis`` through their centroid and shifted."""
+    p = np.asarray(points, dtype=np.float64)
+    ax = np.asarray(axis, dtype=np.float64)
+    rot = matrix_from_axis_angle(ax / np.linalg.norm(ax), angle)
+    c = p.mean(axis=0)
+    return (p - c) @ rot.T + c + np.asarray(shift)
+
+
+def score(p0, p1, faces, times=None, **kwargs) -> dict:
+    """The scores of one flow between meshes ``p0`` and ``p1`` with shared ``faces``."""
+    times = np.linspace(0.0, 1.0, 21) if times is None else np.asarray(times)
+    flow = flow_between(p0, p1, faces=faces, **kwargs)
+    fa = metrics.fa_over_time(flow, times)
+    vol = metrics.size_over_time(flow, times, faces=faces)
+    lin = (1 - times) * vol[0] + times * vol[-1]
+    return {
+        "max_fa": float(fa.max()),
+        "fa_excess": float(fa.max() - fa[-1]),
+        "vol_dev": float(np.abs(vol - lin).max() / (0.5 * abs(vol[0] + vol[-1]))),
+        "folds": int(metrics.folds(flow, times, faces).any(axis=0).sum()),
+        "rigid_res": float(metrics.procrustes_over_time(flow, times).max()),
+    }
+
+
+def compare_on_pairs(meshes, faces, *, angles=(0.0, np.pi / 2, 5 * np.pi / 6), pairs=None) -> list[dict]:
+    """Score every variant on every pair of ``meshes``, each target also rigidly moved by ``angles``.
+
+    Returns one row per (pair, angle, variant) with the scores of :func:`score`.
+    """
+    pairs = list(combinations(range(len(meshes)), 2)) if pairs is None else pairs
+    rows = []
+    for i, j in pairs:
+        for ang in angles:
+            target = rigid_copy(meshes[j], ang) if ang else meshes[j]
+            for label, kw in VARIANTS.items():
+                rows.append(dict(pair=(i, j), angle=float(ang), variant=label, **score(meshes[i], target, faces, **kw)))
+    return rows

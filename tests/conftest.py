@@ -1,0 +1,72 @@
+"""Shared strategies and helpers for the tests.
+
+Tolerances: the flows are closed-form, so on well-conditioned inputs (coordinates of order 1-10,
+angles away from the stated degenerate values) results agree with independent computations to
+about 1e-14; tests use 1e-9 (the bound the issue asks for) unless a tighter one is the point.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import settings, strategies as st
+from hypothesis.extra import numpy as hnp
+
+from rotflow import so2, so3
+
+settings.register_profile("default", max_examples=60, deadline=None)
+settings.load_profile("default")
+
+DATA = Path(__file__).parent / "data"
+
+coord = st.floats(-10, 10, allow_nan=False, width=64)
+angle = st.floats(-np.pi, np.pi, allow_nan=False, exclude_min=True)
+
+
+def points(n_min=1, n_max=12, d=2):
+    return st.integers(n_min, n_max).flatmap(lambda n: hnp.arrays(np.float64, (n, d), elements=coord))
+
+
+@st.composite
+def rotations3(draw, n=None):
+    """Rotation matrices (n, 3, 3) (or (3, 3) when n is None) from unit quaternions."""
+    shape = (4,) if n is None else (n, 4)
+    q = draw(hnp.arrays(np.float64, shape, elements=st.floats(-1, 1, allow_nan=False)))
+    norm = np.linalg.norm(q, axis=-1, keepdims=True)
+    q = np.where(norm < 1e-3, np.array([1.0, 0.0, 0.0, 0.0]), q / np.maximum(norm, 1e-3))
+    w, x, y, z = np.moveaxis(q, -1, 0)
+    return np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+            np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+            np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
+        ],
+        -2,
+    )
+
+
+def rotations2(n):
+    return hnp.arrays(np.float64, (n,), elements=angle).map(so2.matrix_from_angle)
+
+
+def random_rotations(rng, n):
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.random(n, rng=rng).as_matrix()
+
+
+def geodesic(a, b):
+    return so3.geodesic_angle(a, b)
+
+
+@pytest.fixture(scope="session")
+def bent_meshes():
+    """The ten bent ellipsoid meshes of tests/data/bent (legacy VTK, read through pyvista)."""
+    import pyvista as pv  # in the test extra: a missing reader must fail the run, not skip it
+    files = sorted((DATA / "bent").glob("*.vtk"))
+    assert len(files) == 10
+    meshes = [pv.read(f) for f in files]
+    faces = meshes[0].faces.reshape(-1, 4)[:, 1:].astype(np.int64)
+    return [np.asarray(m.points, dtype=np.float64) for m in meshes], faces
