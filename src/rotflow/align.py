@@ -75,8 +75,10 @@ class AlignedFlow:
         e1a = sim.rotation @ e1
         self.inner = flow(p0, e0, p1a, e1a, **kwargs)
         self._dim = d
+        # The global motion turns and scales about S[0]'s centroid c0 while c0 travels to where the
+        # inverse alignment sends it (S[1]'s centroid, for a Procrustes fit).
         self._c0 = p0.mean(axis=0)
-        self._c1 = p1.mean(axis=0)
+        self._c1 = sim.inverse().apply(self._c0[None])[0]
         back = np.swapaxes(sim.rotation, -1, -2)  # global rotation from aligned S[1] back to S[1]
         if d == 2:
             self._angle = float(so2.angle_from_matrix(back))

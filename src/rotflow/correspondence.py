@@ -86,7 +86,6 @@ def best_cyclic_shift(points0, points1, *, allow_reverse: bool = True) -> tuple[
     candidates = [(False, b)] + ([(True, b[::-1])] if allow_reverse else [])
     best = None
     fa = np.fft.rfft(a, axis=0)
-    base = np.sum(a * a) + np.sum(b * b)
     for reverse, bb in candidates:
         fb = np.fft.rfft(bb, axis=0)
         # cov[s, p, q] = sum_i a[i, p] * bb[(i + s) % n, q]
@@ -94,9 +93,11 @@ def best_cyclic_shift(points0, points1, *, allow_reverse: bool = True) -> tuple[
         rot = rotation_from_covariance(cov, check_rank=False)
         score = np.einsum("spq,sqp->s", rot, cov)  # trace(R cov)
         s = int(np.argmax(score))
-        res = max(base - 2.0 * score[s], 0.0)
+        idx = (np.arange(n) + s) % n
+        order = (n - 1 - idx) if reverse else idx
+        # base - 2 score cancels to ~eps * base for a perfect match; score the winner directly.
+        moved = a @ np.swapaxes(rot[s], -1, -2)
+        res = float(np.sum((moved - b[order]) ** 2))
         if best is None or res < best[0]:
-            idx = (np.arange(n) + s) % n
-            order = (n - 1 - idx) if reverse else idx
             best = (res, order)
     return best[1], float(np.sqrt(best[0] / n))

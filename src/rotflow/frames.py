@@ -73,9 +73,10 @@ def _size(p: np.ndarray) -> float:
 def curve_frames(points, closed: bool = False) -> np.ndarray:
     """Tangent-normal frames of an ordered planar polyline.
 
-    The tangent at a vertex is the bisector of its two unit edge directions (one edge at the ends of
-    an open curve), which is exact for points sampled on a circle however unevenly; the normal is the
-    tangent turned counter-clockwise by 90 degrees.
+    The tangent at a vertex is that of the circle through it and its two neighbours,
+    ``|e-| e+/|e+| + |e+| e-/|e-|`` for the edges ``e-`` (in) and ``e+`` (out), which is exact for
+    points sampled on a circle however unevenly and second-order accurate elsewhere; at the ends of an
+    open curve it is the end edge. The normal is the tangent turned counter-clockwise by 90 degrees.
 
     Parameters
     ----------
@@ -118,13 +119,16 @@ def curve_frames(points, closed: bool = False) -> np.ndarray:
         i = int(np.argmax(bad))
         raise ValueError(f"points: vertices {i} and {(i + 1) % n} coincide; a curve needs distinct consecutive points")
     unit_e = nxt / lens[:, None]
+    # Inscribed-angle weights: chord i -> i+1 leans off the tangent by half its arc, so each unit
+    # chord is weighted by the other chord's length.
     if closed:
-        tangent = unit_e + np.roll(unit_e, 1, axis=0)
+        prev_u, prev_l = np.roll(unit_e, 1, axis=0), np.roll(lens, 1)
+        tangent = unit_e * prev_l[:, None] + prev_u * lens[:, None]
     else:
         tangent = np.empty_like(p)
         tangent[0] = unit_e[0]
         tangent[-1] = unit_e[-1]
-        tangent[1:-1] = unit_e[1:] + unit_e[:-1]
+        tangent[1:-1] = unit_e[1:] * lens[:-1, None] + unit_e[:-1] * lens[1:, None]
     tangent = _unit(tangent, "points: the curve doubles back (cusp)", 1.0)
     return np.stack([tangent, so2.perp(tangent)], axis=-1)
 

@@ -6,6 +6,8 @@ has them (points, and faces for meshes), derives the frames the method needs, an
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 
 from ._checks import as_faces, as_points, same_shape
@@ -151,8 +153,7 @@ def flow_between(
     edges = shape_edges(p0, faces=faces, closed=closed, k=k) if axis_sign == "consistent" else None
     kwargs = dict(axis_sign=axis_sign, edges=edges, project=project)
     if align != "none":
-        kwargs = dict(align=align, flow=cls, **kwargs)
-        cls = AlignedFlow
+        cls = partial(AlignedFlow, align=align, flow=cls)
 
     shapes_ = [p0] + [as_points(f"keys[{i}]", kp, dim=p0.shape[-1]) for i, (kp, _) in enumerate(keys)] + [p1]
     for i, s in enumerate(shapes_[1:-1]):
