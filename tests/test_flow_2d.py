@@ -283,3 +283,21 @@ def test_straight_flow_moves_on_chord_with_geodesic_frames():
     f = StraightFlow([[0.0, 0.0]], np.eye(2), [[2.0, 4.0]], so2.matrix_from_angle([1.0]))
     np.testing.assert_allclose(f.positions(0.25), [[0.5, 1.0]])
     np.testing.assert_allclose(f.frames(0.25)[0], so2.matrix_from_angle(0.25), atol=1e-15)
+
+
+def test_consistent_turning_2d_closed_curve_half_turn():
+    from rotflow.neighbours import polyline_edges
+    from rotflow.metrics import procrustes_residual
+    from rotflow import shapes
+
+    p = shapes.ellipse(60)
+    rng = np.random.default_rng(4)
+    th = np.pi + rng.normal(scale=0.02, size=60)  # about a half turn, some just past it
+    e1 = so2.matrix_from_angle(th)
+    p1 = so2.rotate(np.pi, p) + [3.0, 0.0]
+    canonical = RotationalFlow(p, np.eye(2), p1, e1)
+    consistent = RotationalFlow(p, np.eye(2), p1, e1, axis_sign="consistent", edges=polyline_edges(60, closed=True))
+    assert (canonical.angles > 0).any() and (canonical.angles < 0).any()
+    assert (consistent.angles > 0).all() or (consistent.angles < 0).all()
+    np.testing.assert_allclose(so2.matrix_from_angle(consistent.angles), so2.matrix_from_angle(canonical.angles), atol=1e-12)
+    assert procrustes_residual(p, consistent.positions(0.5)) < 0.1 * procrustes_residual(p, canonical.positions(0.5))

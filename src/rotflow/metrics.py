@@ -11,6 +11,7 @@ import numpy as np
 
 from ._checks import as_faces, as_times
 from .fit import fit_affine, fit_similarity
+from .tolerances import TOL
 
 __all__ = [
     "fractional_anisotropy",
@@ -24,6 +25,7 @@ __all__ = [
     "size_over_time",
     "folds",
     "closest_approach",
+    "summarize",
 ]
 
 
@@ -169,7 +171,8 @@ def folds(flow, times, elements) -> np.ndarray:
     An element's orientation at t (segment direction, triangle normal) is compared with its
     orientation at 0 carried along by the flow's own rotations (the mean over its vertices of
     ``E_t E_0^T``): the element folds at t when the two point into opposite half-spaces or the
-    element has collapsed (zero length or area). Comparing against the transported orientation, not
+    element has collapsed (its length or area, along the carried direction, below
+    :attr:`Tolerances.collapse` of its initial one). Comparing against the transported orientation, not
     the raw one, keeps a shape that simply turns by 180 degrees from counting as folded. For 2D
     triangles the sign of the area is compared.
 
@@ -190,10 +193,14 @@ def folds(flow, times, elements) -> np.ndarray:
     o0 = element_orientations(flow.positions(0.0), e)
     ot = element_orientations(pts, e)
     if o0.ndim == 1:  # 2D triangles: signed areas
-        return (ot * o0) <= 0
+        return (ot * o0) <= TOL.collapse * o0 * o0
     q = flow.frames(t) @ np.swapaxes(flow.frames(0.0), -1, -2)  # (T, n, d, d)
     carried = np.einsum("tmkij,mj->tmi", q[:, e], o0)
-    return np.einsum("tmi,tmi->tm", carried, ot) <= 0
+    # carried has |o0| per vertex of the element (k of them): cos(angle) * |o_t| / |o0| below the
+    # collapse tolerance means flipped (negative) or shrunk to nothing.
+    k = e.shape[1]
+    size0 = np.einsum("mi,mi->m", o0, o0)
+    return np.einsum("tmi,tmi->tm", carried, ot) <= TOL.collapse * k * size0
 
 
 def closest_approach(flow, times) -> np.ndarray:
@@ -210,3 +217,55 @@ def closest_approach(flow, times) -> np.ndarray:
         d, _ = cKDTree(p).query(p, k=2)
         out.append(d[:, 1].min())
     return np.asarray(out)
+
+
+def summarize(flow, times=None, *, faces=None, closed: bool = True) -> dict:
+    """The comparison numbers of one flow, as used by ``rotflow compare`` and the demo.
+
+    Parameters
+    ----------
+    flow : a flow between two shapes
+    times : array_like, shape (T,), optional
+        Sampled times; default 41 evenly spaced in [0, 1].
+    faces : array_like of int, shape (m, 3), optional
+        Triangles of a 3D mesh (for volume and folds). Without faces a 2D shape is a polyline,
+        closed unless ``closed=False``.
+
+    Returns
+    -------
+    dict
+        ``max_fa``: max over t of FA(S[0] -> S[t]); ``fa_excess``: ``max_t FA - FA(1)``;
+        ``size_dev``: max over t of ``|A(t) - ((1 - t) A0 + t A1)|`` relative to ``(A0 + A1)/2``,
+        A the enclosed area (2D, closed) or volume (3D, faces), NaN when there is none;
+        ``folds``: number of elements that fold at some t; ``closest``: smallest distance between
+        two vertices over t divided by that at the ends (below 1: vertices approach on the way).
+    """
+    t = np.linspace(0.0, 1.0, 41) if times is None else _times(times)
+    pts0 = flow.positions(0.0)
+    d = pts0.shape[-1]
+    n = pts0.shape[-2]
+    fa = fa_over_time(flow, t)
+    if d == 2:
+        elements = np.c_[np.arange(n), (np.arange(n) + 1) % n]
+        if not closed:
+            elements = elements[:-1]
+        has_size = closed
+    else:
+        elements = None if faces is None else as_faces("faces", faces, n)
+        has_size = faces is not None
+    if has_size:
+        size = size_over_time(flow, t, faces=faces, closed=closed)
+        lin = (1 - t) * size[0] + t * size[-1]
+        size_dev = float(np.abs(size - lin).max() / (0.5 * abs(size[0] + size[-1])))
+    else:
+        size_dev = float("nan")
+    n_folds = int(folds(flow, t, elements).any(axis=0).sum()) if elements is not None else 0
+    close = closest_approach(flow, t)
+    ends = min(close[0], close[-1])
+    return {
+        "max_fa": float(fa.max()),
+        "fa_excess": float(fa.max() - fa[-1]),
+        "size_dev": size_dev,
+        "folds": n_folds,
+        "closest": float(close.min() / ends) if ends > 0 else float("nan"),
+    }

@@ -45,6 +45,10 @@ class Tolerances:
         The ratio is exact (to rounding) for every q != 0 because sin keeps full relative accuracy at
         small arguments; clamping q = 0 to 1e-150 turns the 0/0 at angle 0 into ``t`` with an error
         of order 1e-150 relative, far below double precision, so no branch is needed.
+    collapse : float
+        An element (segment, triangle) whose length or area shrinks below this fraction of its size
+        at t = 0 counts as folded (collapsed): 1e-9 is far below any visible shrinking and far above
+        the rounding left when a straight-line path passes every point through the same spot.
     degenerate_singular : float
         A neighbourhood whose second singular value (of its cross-covariance) is below this fraction
         of the first spans a line, and its best-fit 3D rotation is not unique.
@@ -59,6 +63,7 @@ class Tolerances:
     half_turn_skew: float = 1e-12
     canonical_component: float = 1e-9
     tiny_half_angle: float = 1e-150
+    collapse: float = 1e-9
     degenerate_singular: float = 1e-10
     degenerate_length: float = 1e-12
 

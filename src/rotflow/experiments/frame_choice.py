@@ -70,3 +70,41 @@ def compare_on_pairs(meshes, faces, *, angles=(0.0, np.pi / 2, 5 * np.pi / 6), p
             for label, kw in VARIANTS.items():
                 rows.append(dict(pair=(i, j), angle=float(ang), variant=label, **score(meshes[i], target, faces, **kw)))
     return rows
+
+
+def markdown_table(rows) -> str:
+    """Mean (and max) of each score per rigid angle and variant, as a Markdown table."""
+    lines = [
+        "| target turned by | variant | mean max FA | FA excess mean / max | volume deviation mean / max | folded triangles mean / max | pairs with folds |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    keys = sorted({(r["angle"], r["variant"]) for r in rows}, key=lambda k: (k[0], list(VARIANTS).index(k[1])))
+    for ang, var in keys:
+        sel = [r for r in rows if r["angle"] == ang and r["variant"] == var]
+        g = {k: np.array([r[k] for r in sel]) for k in ("max_fa", "fa_excess", "vol_dev", "folds")}
+        lines.append(
+            f"| {np.degrees(ang):.0f} deg | {var} | {g['max_fa'].mean():.4f} | {g['fa_excess'].mean():.4f} / "
+            f"{g['fa_excess'].max():.4f} | {g['vol_dev'].mean():.4f} / {g['vol_dev'].max():.4f} | "
+            f"{g['folds'].mean():.2f} / {g['folds'].max()} | {(g['folds'] > 0).sum()} of {len(sel)} |"
+        )
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    """``python -m rotflow.experiments.frame_choice FILE.vtk ...``: print the comparison table."""
+    import sys
+
+    files = sys.argv[1:] if argv is None else argv
+    try:
+        import pyvista as pv
+    except ImportError as exc:  # pragma: no cover - depends on the environment
+        raise SystemExit("reading .vtk meshes needs pyvista: pip install 'rotflow[io]'") from exc
+    meshes = [pv.read(f) for f in files]
+    faces = meshes[0].faces.reshape(-1, 4)[:, 1:]
+    pts = [np.asarray(m.points, dtype=np.float64) for m in meshes]
+    print(markdown_table(compare_on_pairs(pts, faces)))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

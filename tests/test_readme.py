@@ -1,0 +1,22 @@
+"""The README's example runs as written and prints what it says."""
+
+import re
+from pathlib import Path
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+
+
+def test_readme_starts_with_the_two_setup_commands():
+    text = README.read_text()
+    block = re.search(r"```sh\n(.*?)```", text, re.S).group(1).strip().splitlines()
+    assert text.index("```sh") < 20
+    assert block == ['pip install . && rotflow demo', 'pip install -e ".[test]" && python -m pytest']
+
+
+def test_readme_python_example_runs(capsys):
+    code = re.search(r"```python\n(.*?)```", README.read_text(), re.S).group(1)
+    exec(compile(code, str(README), "exec"), {})
+    out = capsys.readouterr().out.splitlines()
+    assert float(out[0]) < 1e-12
+    assert float(out[1]) < 1
+    assert "0.7071" in out[2]
