@@ -1,0 +1,154 @@
+"""Reading and writing shapes, by file format.
+
+| suffix | what | through |
+| --- | --- | --- |
+| ``.vtk`` | legacy VTK POLYDATA (SPHARM-PDM, 3D Slicer) | pyvista |
+| ``.vtp`` | VTK XML PolyData | pyvista |
+| ``.ply``, ``.obj``, ``.off`` | triangle meshes | meshio |
+| ``.stl`` | triangle soup (no shared vertices; read without merging) | trimesh / meshio |
+| ``.gii``, ``.gii.gz`` | GIfTI surfaces | nibabel |
+| ``.csv``, ``.txt``, ``.xy``, ``.xyz`` | curves and point sets, one point per line | numpy |
+| ``.npy``, ``.npz`` | arrays (``.npz``: points, faces, frames, closed) | numpy |
+
+Readers never reorder or merge vertices. Writers are atomic (:mod:`rotflow.io.atomic`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .atomic import OutputError, atomic_paths, check_output
+from .shape import Shape, ShapeFileError
+
+__all__ = [
+    "Shape",
+    "ShapeFileError",
+    "OutputError",
+    "read_shape",
+    "write_shape",
+    "format_of",
+    "MESH_FORMATS",
+    "CURVE_FORMATS",
+    "atomic_paths",
+    "check_output",
+]
+
+MESH_FORMATS = (".vtk", ".vtp", ".ply", ".obj", ".off", ".stl", ".gii", ".gii.gz")
+CURVE_FORMATS = (".csv", ".txt", ".xy", ".xyz", ".npy", ".npz")
+
+
+def format_of(path) -> str:
+    """The format key of a path: its suffix in lower case (``.gii.gz`` counts as one)."""
+    name = Path(path).name.lower()
+    if name.endswith(".gii.gz"):
+        return ".gii.gz"
+    return Path(name).suffix
+
+
+def _reader(fmt: str):
+    from . import arrays, gifti, meshfiles, vtk
+
+    return {
+        ".vtk": vtk.read_vtk,
+        ".vtp": vtk.read_vtk,
+        ".ply": meshfiles.read_meshio,
+        ".obj": meshfiles.read_meshio,
+        ".off": meshfiles.read_meshio,
+        ".stl": meshfiles.read_stl,
+        ".gii": gifti.read_gifti,
+        ".gii.gz": gifti.read_gifti,
+        ".csv": arrays.read_text,
+        ".txt": arrays.read_text,
+        ".xy": arrays.read_text,
+        ".xyz": arrays.read_text,
+        ".npy": arrays.read_npy,
+        ".npz": arrays.read_npz,
+    }.get(fmt)
+
+
+def _writer(fmt: str):
+    from . import arrays, gifti, meshfiles, vtk
+
+    return {
+        ".vtk": vtk.write_vtk,
+        ".vtp": vtk.write_vtk,
+        ".ply": meshfiles.write_meshio,
+        ".obj": meshfiles.write_meshio,
+        ".off": meshfiles.write_meshio,
+        ".stl": meshfiles.write_meshio,
+        ".gii": gifti.write_gifti,
+        ".gii.gz": gifti.write_gifti,
+        ".csv": arrays.write_text,
+        ".txt": arrays.write_text,
+        ".xy": arrays.write_text,
+        ".xyz": arrays.write_text,
+        ".npy": arrays.write_npy,
+        ".npz": arrays.write_npz,
+    }.get(fmt)
+
+
+def read_shape(path, *, closed: bool = True) -> Shape:
+    """Read a shape file, choosing the reader by suffix.
+
+    Parameters
+    ----------
+    path : str or Path
+    closed : bool
+        For curves (2D points without faces): whether the curve is closed.
+
+    Raises
+    ------
+    ShapeFileError
+        Unknown suffix, missing or unreadable file, no points, bad faces, NaN or inf coordinates; the
+        message names the file.
+    ImportError
+        When the format's library is missing (the message names the extra to install).
+    """
+    p = Path(path)
+    fmt = format_of(p)
+    reader = _reader(fmt)
+    if reader is None:
+        known = ", ".join(MESH_FORMATS + CURVE_FORMATS)
+        raise ShapeFileError(p, f"unknown file type '{fmt or p.name}' (known: {known})")
+    if not p.exists():
+        raise ShapeFileError(p, "no such file")
+    if p.is_dir():
+        raise ShapeFileError(p, "is a folder, not a shape file")
+    try:
+        shape = reader(p)
+    except UnicodeDecodeError as exc:
+        raise ShapeFileError(p, "is not a text file") from exc
+    import numpy as np
+
+    bad = ~np.isfinite(shape.points).all(axis=1)
+    if bad.any():
+        raise ShapeFileError(p, f"has non-finite coordinates (NaN or inf) at vertex {int(np.argmax(bad))}")
+    if shape.faces is not None:
+        f = shape.faces
+        if f.ndim != 2 or f.shape[1] != 3:
+            raise ShapeFileError(p, f"faces must be triangles, got an array of shape {f.shape}")
+        if f.size and (f.min() < 0 or f.max() >= len(shape.points)):
+            raise ShapeFileError(p, f"a face refers to vertex {int(f.max())}, but there are only {len(shape.points)}")
+    if shape.kind == "curve":
+        shape.closed = closed
+    shape.path = str(p)
+    return shape
+
+
+def write_shape(path, shape: Shape, *, force: bool = False, inputs=()) -> Path:
+    """Write ``shape`` to ``path`` atomically, choosing the writer by suffix."""
+    p = Path(path)
+    writer = _writer(format_of(p))
+    if writer is None:
+        raise ShapeFileError(p, f"unknown file type '{format_of(p) or p.name}' for writing")
+    with atomic_paths(p, force=force, inputs=inputs) as (tmp,):
+        writer(tmp, shape)
+    return p
+
+
+def write_raw(path, shape: Shape) -> None:
+    """Write without the atomic wrapper (for files inside a temporary folder)."""
+    writer = _writer(format_of(path))
+    if writer is None:
+        raise ShapeFileError(path, f"unknown file type '{format_of(path)}' for writing")
+    writer(path, shape)
