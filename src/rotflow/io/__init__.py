@@ -87,14 +87,15 @@ def _writer(fmt: str):
     }.get(fmt)
 
 
-def read_shape(path, *, closed: bool = True) -> Shape:
+def read_shape(path, *, closed: bool | None = None) -> Shape:
     """Read a shape file, choosing the reader by suffix.
 
     Parameters
     ----------
     path : str or Path
-    closed : bool
-        For curves (2D points without faces): whether the curve is closed.
+    closed : bool, optional
+        For curves (2D points without faces): whether the curve is closed. Default: as the file
+        says (a VTK polyline that returns to its start), else closed.
 
     Raises
     ------
@@ -129,8 +130,8 @@ def read_shape(path, *, closed: bool = True) -> Shape:
             raise ShapeFileError(p, f"faces must be triangles, got an array of shape {f.shape}")
         if f.size and (f.min() < 0 or f.max() >= len(shape.points)):
             raise ShapeFileError(p, f"a face refers to vertex {int(f.max())}, but there are only {len(shape.points)}")
-    if shape.kind == "curve":
-        shape.closed = closed
+    if shape.kind == "curve" and closed is not None:
+        shape.closed = bool(closed)
     shape.path = str(p)
     return shape
 

@@ -1,0 +1,114 @@
+"""Time series of shapes, written frame by frame (never all frames in memory at once).
+
+* a folder of meshes in one format, ``<stem>_<k>.<ext>`` plus ``times.csv``;
+* a ParaView collection: ``OUT.pvd`` with one ``.vtp`` per time in the folder ``OUT/``, time values
+  set, so ParaView's time slider plays it;
+* ``.npz``: ``positions (T, n, d)``, ``frames (T, n, d, d)``, ``times (T,)``, and ``faces`` or
+  ``closed``; the arrays are streamed into the archive.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+import numpy as np
+
+from . import format_of, write_raw
+from .atomic import atomic_paths
+from .shape import Shape
+
+__all__ = ["write_folder", "write_pvd", "write_npz_series"]
+
+
+def _iterate(flow, times, progress):
+    for k, t in enumerate(times):
+        yield k, float(t), flow.positions(float(t))
+        if progress is not None:
+            progress(1)
+
+
+def write_folder(out, template: Shape, flow, times, *, fmt: str, force=False, inputs=(), progress=None) -> Path:
+    """Write one mesh (or curve) file per time into the folder ``out``."""
+    out = Path(out)
+    stem = Path(template.path).name.split(".")[0] if template.path else "shape"
+    width = max(3, len(str(len(times) - 1)))
+    with atomic_paths(out, force=force, inputs=inputs) as (tmp,):
+        tmp.mkdir()
+        rows = []
+        for k, t, pts in _iterate(flow, times, progress):
+            name = f"{stem}_{k:0{width}d}{fmt}"
+            write_raw(tmp / name, template.with_points(pts))
+            rows.append(f"{k},{t!r},{name}")
+        (tmp / "times.csv").write_text("index,t,file\n" + "\n".join(rows) + "\n")
+    return out
+
+
+def write_pvd(out, template: Shape, flow, times, *, force=False, inputs=(), progress=None) -> Path:
+    """Write ``out`` (``.pvd``) and its folder of ``.vtp`` files, one per time."""
+    from .vtk import polydata
+
+    out = Path(out)
+    folder = out.with_suffix("")
+    mesh = polydata(template)
+    pad = template.dim == 2
+    root = ET.Element("VTKFile", type="Collection", version="0.1", byte_order="LittleEndian")
+    coll = ET.SubElement(root, "Collection")
+    width = max(3, len(str(len(times) - 1)))
+    with atomic_paths(folder, out, force=force, inputs=inputs) as (tmp_dir, tmp_pvd):
+        tmp_dir.mkdir()
+        for k, t, pts in _iterate(flow, times, progress):
+            name = f"{folder.name}_{k:0{width}d}.vtp"
+            if pad:
+                mesh.points[:, :2] = pts
+            else:
+                mesh.points[:] = pts  # one PolyData reused: only the points change
+            mesh.save(str(tmp_dir / name), binary=True)
+            ET.SubElement(coll, "DataSet", timestep=repr(t), group="", part="0", file=f"{folder.name}/{name}")
+        ET.ElementTree(root).write(tmp_pvd, xml_declaration=True, encoding="utf-8")
+    return out
+
+
+def _npy_header(fh, shape, dtype) -> None:
+    np.lib.format.write_array_header_2_0(fh, {"descr": np.dtype(dtype).str, "fortran_order": False, "shape": tuple(shape)})
+
+
+def write_npz_series(out, template: Shape, flow, times, *, force=False, inputs=(), progress=None, dtype=np.float64) -> Path:
+    """Write positions, frames and times to ``out`` (``.npz``), streaming one time at a time."""
+    out = Path(out)
+    times = np.asarray(times, dtype=np.float64)
+    n, d = template.points.shape
+    with atomic_paths(out, force=force, inputs=inputs) as (tmp,), tempfile.TemporaryDirectory(dir=out.parent) as work:
+        pos_path, frm_path = os.path.join(work, "positions.npy"), os.path.join(work, "frames.npy")
+        with open(pos_path, "wb") as fp, open(frm_path, "wb") as ff:
+            _npy_header(fp, (len(times), n, d), dtype)
+            _npy_header(ff, (len(times), n, d, d), dtype)
+            for k, t in enumerate(times):
+                fp.write(np.ascontiguousarray(flow.positions(float(t)), dtype=dtype).tobytes())
+                ff.write(np.ascontiguousarray(flow.frames(float(t)), dtype=dtype).tobytes())
+                if progress is not None:
+                    progress(1)
+        extra = {"times": times}
+        if template.faces is not None:
+            extra["faces"] = np.asarray(template.faces)
+        else:
+            extra["closed"] = np.bool_(template.closed)
+        with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_STORED, allowZip64=True) as zf:
+            zf.write(pos_path, "positions.npy")
+            zf.write(frm_path, "frames.npy")
+            for key, arr in extra.items():
+                with zf.open(f"{key}.npy", "w", force_zip64=True) as fh:
+                    np.lib.format.write_array(fh, np.asarray(arr), allow_pickle=False)
+    return out
+
+
+def default_format(shape: Shape) -> str:
+    """The format a series of ``shape`` is written in by default: the input's own (else .vtp)."""
+    if shape.path:
+        fmt = format_of(shape.path)
+        if fmt:
+            return fmt
+    return ".vtp" if shape.faces is not None else ".csv"

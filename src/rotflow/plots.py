@@ -1,0 +1,239 @@
+"""Pictures and animations with matplotlib (headless, Agg), written with imageio.
+
+* 2D: the paper's Fig. 4 style, one axes per method with S[t] drawn thicker as t grows, and Fig. 2
+  style, the centres of rotation beside the shapes.
+* 3D: shaded snapshots of S[t] at a few times, the same camera and scale for every panel; the
+  animation uses the same renderer.
+
+matplotlib's 3D axes draw with the painter's algorithm, which is enough for the closed, convex-ish
+surfaces of this field at the sizes a picture can show (it needs no GPU and no display).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .io._optional import require
+
+__all__ = [
+    "figure_curves",
+    "figure_centres",
+    "figure_snapshots",
+    "animation_frames",
+    "write_animation",
+    "save_figure",
+]
+
+_METHOD_COLOURS = {"rotational": "viridis", "straight": "magma"}
+_LIGHT = np.array([0.4, -0.5, 0.75]) / np.linalg.norm([0.4, -0.5, 0.75])
+
+
+def _plt():
+    mpl = require("matplotlib", "drawing pictures")
+    mpl.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _closed(p: np.ndarray, closed: bool) -> np.ndarray:
+    return np.vstack([p, p[:1]]) if closed else p
+
+
+def _limits(arrays, pad=0.05):
+    allp = np.concatenate([a.reshape(-1, a.shape[-1]) for a in arrays])
+    lo, hi = allp.min(axis=0), allp.max(axis=0)
+    span = np.maximum(hi - lo, 1e-12)
+    return lo - pad * span, hi + pad * span
+
+
+def figure_curves(paths: dict, times, *, closed: bool = True, title: str | None = None, centres=None):
+    """Fig. 4 style: per method, S[t] for each time, the line thickening with t.
+
+    Parameters
+    ----------
+    paths : dict of str -> ndarray (T, n, 2)
+        Positions over ``times`` for each method label.
+    times : array_like, shape (T,)
+    closed : bool
+    centres : ndarray (n, 2), optional
+        Centres of rotation to draw (purple) in the first panel (Fig. 2 style).
+    """
+    plt = _plt()
+    times = np.asarray(times)
+    _check_times(paths, times)
+    lo, hi = _limits(list(paths.values()) + ([centres[np.isfinite(centres).all(1)]] if centres is not None else []))
+    aspect = float(np.clip((hi[1] - lo[1]) / (hi[0] - lo[0]), 0.3, 2.0))
+    fig, axes = plt.subplots(1, len(paths), figsize=(4.2 * len(paths), 4.2 * aspect + 0.6), squeeze=False)
+    for ax, (label, pos) in zip(axes[0], paths.items()):
+        cmap = plt.get_cmap(_METHOD_COLOURS.get(label, "viridis"))
+        span = max(times.max() - times.min(), 1e-12)
+        for k, t in enumerate(times):
+            u = (t - times.min()) / span
+            ax.plot(*_closed(pos[k], closed).T, color=cmap(0.1 + 0.75 * u), lw=0.6 + 2.6 * u, solid_capstyle="round")
+        if centres is not None and ax is axes[0][0]:
+            c = centres[np.isfinite(centres).all(1)]
+            ax.plot(*_closed(c, closed).T, color="#8e44ad", lw=1.0, ls=":", marker=".", ms=3, label="centres of rotation")
+            ax.legend(loc="best", fontsize=8, frameon=False)
+        ax.set_xlim(lo[0], hi[0])
+        ax.set_ylim(lo[1], hi[1])
+        ax.set_aspect("equal")
+        ax.set_title(f"{label} flow" if label != "straight" else "straight line", fontsize=10)
+        ax.set_xticks([])
+        ax.set_yticks([])
+    if title:
+        fig.suptitle(title, fontsize=11)
+    fig.tight_layout()
+    return fig
+
+
+def figure_centres(p0, p1, centres, mid, *, closed: bool = True, title: str | None = None):
+    """Fig. 2 style: S[0] and S[1] (black), their centres of rotation (purple), S[0.5] dashed."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(4.5, 4.5))
+    ax.plot(*_closed(p0, closed).T, color="k", lw=1.0, label="S[0]")
+    ax.plot(*_closed(p1, closed).T, color="k", lw=2.0, label="S[1]")
+    ok = np.isfinite(centres).all(1)
+    ax.plot(*_closed(centres[ok], closed).T, color="#8e44ad", lw=1.2, label="centres C")
+    ax.plot(*_closed(mid, closed).T, color="#2a7ab9", lw=1.5, ls="--", label="S[0.5]")
+    ax.set_aspect("equal")
+    ax.legend(fontsize=8, frameon=False)
+    ax.set_xticks([])
+    ax.set_yticks([])
+    if title:
+        ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def _shade(verts: np.ndarray, base) -> np.ndarray:
+    n = np.cross(verts[:, 1] - verts[:, 0], verts[:, 2] - verts[:, 0])
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+    lum = 0.35 + 0.65 * np.abs(n @ _LIGHT)  # two-sided: a fold stays visible
+    rgb = np.clip(np.asarray(base)[None, :3] * lum[:, None], 0, 1)
+    return np.c_[rgb, np.ones(len(rgb))]
+
+
+def _check_times(paths: dict, times) -> None:
+    for label, pos in paths.items():
+        if len(pos) != len(times):
+            raise ValueError(f"paths[{label!r}] has {len(pos)} shapes for {len(times)} times")
+
+
+def _setup_3d(ax, lo, hi, elev, azim):
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_zlim(lo[2], hi[2])
+    ax.set_box_aspect(hi - lo, zoom=1.25)
+    ax.view_init(elev=elev, azim=azim)
+    ax.set_axis_off()
+
+
+def figure_snapshots(paths: dict, faces, times, *, title: str | None = None, elev=20.0, azim=-60.0):
+    """3D snapshots: one row per method, one column per time, shaded, one camera for all."""
+    plt = _plt()
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    times = np.asarray(times)
+    _check_times(paths, times)
+    rows, cols = len(paths), len(times)
+    fig = plt.figure(figsize=(2.3 * cols, 2.4 * rows))
+    lo, hi = _limits(list(paths.values()))
+    faces = np.asarray(faces)
+    for r, (label, pos) in enumerate(paths.items()):
+        cmap = plt.get_cmap(_METHOD_COLOURS.get(label, "viridis"))
+        for c, t in enumerate(times):
+            ax = fig.add_subplot(rows, cols, r * cols + c + 1, projection="3d")
+            verts = pos[c][faces]
+            ax.add_collection3d(Poly3DCollection(verts, facecolors=_shade(verts, cmap(0.3 + 0.5 * c / max(cols - 1, 1))), edgecolor="none"))
+            _setup_3d(ax, lo, hi, elev, azim)
+            ax.set_title(f"{'straight' if label == 'straight' else label}  t = {t:.2f}", fontsize=8)
+    if title:
+        fig.suptitle(title, fontsize=11)
+    fig.subplots_adjust(left=0, right=1, bottom=0, top=0.9 if title else 0.95, wspace=0, hspace=0.1)
+    return fig
+
+
+def animation_frames(paths: dict, times, *, faces=None, closed: bool = True, title: str | None = None, size=(8.0, 4.0), dpi=80):
+    """Yield RGB images ``(h, w, 3)``, one per time, the methods side by side (2D or 3D).
+
+    One figure is drawn once and only the geometry is updated per frame.
+    """
+    plt = _plt()
+    times = np.asarray(times)
+    _check_times(paths, times)
+    labels = list(paths)
+    lo, hi = _limits(list(paths.values()))
+    three_d = next(iter(paths.values())).shape[-1] == 3
+    fig = plt.figure(figsize=size, dpi=dpi)
+    artists = []
+    for i, label in enumerate(labels):
+        pos = paths[label]
+        name = "straight line" if label == "straight" else f"{label} flow"
+        if three_d:
+            from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+            ax = fig.add_subplot(1, len(labels), i + 1, projection="3d")
+            ghost = Poly3DCollection(pos[-1][faces], facecolors=(0.6, 0.6, 0.6, 0.08), edgecolor="none")
+            ax.add_collection3d(ghost)
+            coll = Poly3DCollection(pos[0][faces], edgecolor="none")
+            ax.add_collection3d(coll)
+            _setup_3d(ax, lo, hi, 20.0, -60.0)
+            artists.append(("3d", coll, pos, plt.get_cmap(_METHOD_COLOURS.get(label, "viridis"))))
+        else:
+            ax = fig.add_subplot(1, len(labels), i + 1)
+            ax.plot(*_closed(pos[0], closed).T, color="0.75", lw=1.0)
+            ax.plot(*_closed(pos[-1], closed).T, color="0.55", lw=1.0)
+            (line,) = ax.plot(*_closed(pos[0], closed).T, color="#1f6fb2", lw=2.2)
+            ax.set_xlim(lo[0], hi[0])
+            ax.set_ylim(lo[1], hi[1])
+            ax.set_aspect("equal")
+            ax.set_xticks([])
+            ax.set_yticks([])
+            artists.append(("2d", line, pos, None))
+        ax.set_title(name, fontsize=10)
+    label_text = fig.text(0.5, 0.02, "", ha="center", fontsize=10)
+    if title:
+        fig.suptitle(title, fontsize=11)
+    for k, t in enumerate(times):
+        for kind, art, pos, cmap in artists:
+            if kind == "3d":
+                verts = pos[k][faces]
+                art.set_verts(verts)
+                art.set_facecolor(_shade(verts, cmap(0.35)))
+            else:
+                art.set_data(*_closed(pos[k], closed).T)
+        label_text.set_text(f"t = {t:.2f}")
+        fig.canvas.draw()
+        yield np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+    plt.close(fig)
+
+
+def write_animation(path, frames, *, fps: float = 12.0) -> None:
+    """Write images to ``.gif`` (looping) or ``.mp4`` (H.264 through imageio-ffmpeg)."""
+    iio = require("imageio.v3", f"writing {path}")
+    path = Path(path)
+    frames = list(frames)
+    if path.suffix.lower() == ".gif":
+        iio.imwrite(path, np.stack(frames), extension=".gif", duration=1000.0 / fps, loop=0)
+    elif path.suffix.lower() == ".mp4":
+        require("imageio_ffmpeg", f"writing {path}")
+        # H.264 wants even sizes
+        h, w = frames[0].shape[:2]
+        frames = [f[: h - h % 2, : w - w % 2] for f in frames]
+        import imageio.v2 as iio2
+
+        with iio2.get_writer(str(path), format="FFMPEG", mode="I", fps=fps, codec="libx264", macro_block_size=2) as w:
+            for f in frames:
+                w.append_data(f)
+    else:
+        raise ValueError(f"{path}: animations are written as .gif or .mp4")
+
+
+def save_figure(fig, path, dpi=110) -> None:
+    """Save a matplotlib figure and close it."""
+    plt = _plt()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)

@@ -1,0 +1,115 @@
+"""The browser viewer: one self-contained HTML file (plotly.js embedded, works offline).
+
+A time slider and play/pause buttons drive the interpolation; the source and target are drawn
+ghosted; the rotational flow and the straight line are shown side by side (2D curves or 3D meshes).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .io._optional import require
+
+__all__ = ["viewer_figure", "write_viewer"]
+
+_COLOURS = {"rotational": "#1f6fb2", "straight": "#c0392b"}
+
+
+def _loop(p: np.ndarray, closed: bool) -> np.ndarray:
+    return np.vstack([p, p[:1]]) if closed else p
+
+
+def _trace(go, pos, faces, closed, colour, opacity, name, showlegend=True):
+    if pos.shape[-1] == 3:
+        if faces is None:
+            return go.Scatter3d(x=pos[:, 0], y=pos[:, 1], z=pos[:, 2], mode="markers", marker=dict(size=2, color=colour),
+                                opacity=opacity, name=name, showlegend=showlegend)
+        f = np.asarray(faces)
+        return go.Mesh3d(x=pos[:, 0], y=pos[:, 1], z=pos[:, 2], i=f[:, 0], j=f[:, 1], k=f[:, 2], color=colour,
+                         opacity=opacity, flatshading=False, name=name, showlegend=showlegend,
+                         lighting=dict(ambient=0.45, diffuse=0.7, specular=0.15))
+    p = _loop(pos, closed)
+    return go.Scatter(x=p[:, 0], y=p[:, 1], mode="lines", line=dict(color=colour, width=3 if opacity == 1 else 1.5),
+                      opacity=opacity, name=name, showlegend=showlegend)
+
+
+def viewer_figure(paths: dict, times, *, faces=None, closed: bool = True, title: str = "rotflow"):
+    """A plotly figure with one panel per method, ghosted ends, animation frames and a slider.
+
+    Parameters
+    ----------
+    paths : dict of str -> ndarray (T, n, d)
+        Positions over ``times`` per method label ("rotational", "straight").
+    times : array_like, shape (T,)
+    faces : array_like of int, shape (m, 3), optional
+        Triangles (3D meshes); without them 3D points are drawn as markers.
+    """
+    go = require("plotly.graph_objects", "the viewer")
+    from plotly.subplots import make_subplots
+
+    times = np.asarray(times, dtype=float)
+    labels = list(paths)
+    d = next(iter(paths.values())).shape[-1]
+    kind = "scene" if d == 3 else "xy"
+    names = ["rotational flow" if k == "rotational" else "straight line" if k == "straight" else k for k in labels]
+    fig = make_subplots(rows=1, cols=len(labels), specs=[[{"type": kind}] * len(labels)], subplot_titles=names,
+                        horizontal_spacing=0.02)
+    moving = []
+    for c, label in enumerate(labels, start=1):
+        pos = paths[label]
+        first = c == 1
+        fig.add_trace(_trace(go, pos[0], faces, closed, "#7f8c8d", 0.18, "source (t = 0)", first), row=1, col=c)
+        fig.add_trace(_trace(go, pos[-1], faces, closed, "#2c3e50", 0.18, "target (t = 1)", first), row=1, col=c)
+        fig.add_trace(_trace(go, pos[0], faces, closed, _COLOURS.get(label, "#1f6fb2"), 1.0, names[c - 1]), row=1, col=c)
+        moving.append(len(fig.data) - 1)
+
+    frames = []
+    for k, t in enumerate(times):
+        data = []
+        for label in labels:
+            p = paths[label][k]
+            if d == 3:
+                data.append(dict(type="mesh3d" if faces is not None else "scatter3d", x=p[:, 0], y=p[:, 1], z=p[:, 2]))
+            else:
+                q = _loop(p, closed)
+                data.append(dict(type="scatter", x=q[:, 0], y=q[:, 1]))
+        frames.append(go.Frame(name=f"{t:.4f}", data=data, traces=moving))
+    fig.frames = frames
+
+    anim = dict(frame=dict(duration=60, redraw=True), transition=dict(duration=0), mode="immediate")
+    steps = [dict(label=f"{t:.2f}", method="animate", args=[[f"{t:.4f}"], anim]) for t in times]
+    fig.update_layout(
+        title=dict(text=title, x=0.5),
+        sliders=[dict(active=0, steps=steps, currentvalue=dict(prefix="t = "), pad=dict(t=30), len=0.9, x=0.05)],
+        updatemenus=[dict(type="buttons", direction="left", x=0.05, y=-0.02, xanchor="left", yanchor="top", pad=dict(t=60),
+                          buttons=[dict(label="Play", method="animate", args=[None, dict(anim, fromcurrent=True)]),
+                                   dict(label="Pause", method="animate", args=[[None], dict(anim, mode="immediate")])])],
+        legend=dict(orientation="h", x=0.5, xanchor="center", y=1.08),
+        margin=dict(l=10, r=10, t=90, b=90),
+        height=620,
+    )
+    allp = np.concatenate([p.reshape(-1, d) for p in paths.values()])
+    lo, hi = allp.min(0), allp.max(0)
+    pad = 0.05 * (hi - lo).max()
+    if d == 3:
+        span = hi - lo + 2 * pad
+        for c in range(1, len(labels) + 1):
+            key = "scene" if c == 1 else f"scene{c}"
+            fig.layout[key].update(
+                xaxis=dict(range=[lo[0] - pad, hi[0] + pad], visible=False),
+                yaxis=dict(range=[lo[1] - pad, hi[1] + pad], visible=False),
+                zaxis=dict(range=[lo[2] - pad, hi[2] + pad], visible=False),
+                aspectmode="manual", aspectratio=dict(x=span[0] / span.max(), y=span[1] / span.max(), z=span[2] / span.max()),
+            )
+    else:
+        fig.update_xaxes(range=[lo[0] - pad, hi[0] + pad], visible=False)
+        for c in range(1, len(labels) + 1):
+            fig.update_yaxes(range=[lo[1] - pad, hi[1] + pad], visible=False, scaleanchor=f"x{'' if c == 1 else c}", row=1, col=c)
+    return fig
+
+
+def write_viewer(path, paths: dict, times, *, faces=None, closed: bool = True, title: str = "rotflow") -> None:
+    """Write the viewer page: one HTML file with plotly.js inside it (no network needed)."""
+    fig = viewer_figure(paths, times, faces=faces, closed=closed, title=title)
+    fig.write_html(str(path), include_plotlyjs=True, full_html=True, auto_play=False,
+                   config=dict(displaylogo=False, responsive=True))
