@@ -81,7 +81,7 @@ def viewer_figure(paths: dict, times, *, faces=None, closed: bool = True, title:
     fig.update_layout(
         title=dict(text=title, x=0.5),
         sliders=[dict(active=0, steps=steps, currentvalue=dict(prefix="t = "), pad=dict(t=30), len=0.9, x=0.05)],
-        updatemenus=[dict(type="buttons", direction="left", x=0.05, y=-0.02, xanchor="left", yanchor="top", pad=dict(t=60),
+        updatemenus=[dict(type="buttons", direction="left", x=0.0, y=1.16, xanchor="left", yanchor="top",
                           buttons=[dict(label="Play", method="animate", args=[None, dict(anim, fromcurrent=True)]),
                                    dict(label="Pause", method="animate", args=[[None], dict(anim, mode="immediate")])])],
         legend=dict(orientation="h", x=0.5, xanchor="center", y=1.08),

@@ -15,13 +15,24 @@ from .shape import Shape, ShapeFileError
 __all__ = ["read_meshio", "write_meshio", "read_stl"]
 
 
+def _one_line(exc: BaseException, limit: int = 160) -> str:
+    text = " ".join(f"{type(exc).__name__}: {exc}".split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def read_meshio(path) -> Shape:
     """Read PLY, OBJ or OFF through meshio (vertex order kept)."""
     meshio = require("meshio", f"reading {path}")
+    if str(path).lower().endswith(".ply"):
+        # meshio loops forever on a PLY whose header is cut short: check the header ends first.
+        with open(path, "rb") as fh:
+            head = fh.read(1 << 16)
+        if not head.startswith(b"ply") or b"end_header" not in head:
+            raise ShapeFileError(path, "not a readable mesh file (no complete PLY header)")
     try:
         m = meshio.read(str(path))
     except Exception as exc:  # meshio raises many types for bad files
-        raise ShapeFileError(path, f"not a readable mesh file ({type(exc).__name__}: {exc})") from exc
+        raise ShapeFileError(path, f"not a readable mesh file ({_one_line(exc)})") from exc
     points = np.asarray(m.points, dtype=np.float64)
     if len(points) == 0:
         raise ShapeFileError(path, "has no points (empty or truncated file)")
@@ -43,7 +54,7 @@ def read_stl(path) -> Shape:
     try:
         m = trimesh.load(str(path), file_type="stl", process=False, force="mesh")
     except Exception as exc:
-        raise ShapeFileError(path, f"not a readable STL file ({type(exc).__name__}: {exc})") from exc
+        raise ShapeFileError(path, f"not a readable STL file ({_one_line(exc)})") from exc
     points = np.asarray(m.vertices, dtype=np.float64)
     if len(points) == 0:
         raise ShapeFileError(path, "has no triangles (empty or truncated file)")

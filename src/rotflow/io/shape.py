@@ -14,8 +14,8 @@ class ShapeFileError(ValueError):
 
     def __init__(self, path, problem: str):
         self.path = str(path)
-        self.problem = problem
-        super().__init__(f"{self.path}: {problem}")
+        self.problem = " ".join(str(problem).split())  # one line, whatever a library said
+        super().__init__(f"{self.path}: {self.problem}")
 
 
 @dataclass

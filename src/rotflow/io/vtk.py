@@ -2,12 +2,28 @@
 
 from __future__ import annotations
 
+import re
+from contextlib import contextmanager
+
 import numpy as np
 
 from ._optional import require
 from .shape import Shape, ShapeFileError
 
 __all__ = ["read_vtk", "write_vtk", "polydata"]
+
+
+@contextmanager
+def _vtk_quiet():
+    """Keep VTK's own logger off stderr: errors reach the user once, as one line of ours."""
+    from vtkmodules.vtkCommonCore import vtkLogger
+
+    old = vtkLogger.GetCurrentVerbosityCutoff()
+    vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_OFF)
+    try:
+        yield
+    finally:
+        vtkLogger.SetStderrVerbosity(old)
 
 
 def _triangles(mesh, path) -> np.ndarray | None:
@@ -30,10 +46,11 @@ def read_vtk(path) -> Shape:
     from pyvista.core.utilities.observers import VtkErrorCatcher
 
     try:
-        with VtkErrorCatcher(raise_errors=True, send_to_logging=False):
+        with _vtk_quiet(), VtkErrorCatcher(raise_errors=True, send_to_logging=False):
             mesh = pv.read(str(path))
     except (RuntimeError, ValueError, OSError) as exc:
         msg = str(exc).strip().splitlines()[-1] if str(exc).strip() else type(exc).__name__
+        msg = re.sub(r"^.*?\(0x[0-9a-f]+\):\s*", "", msg)  # drop VTK's "vtkReader (0x...):" prefix
         raise ShapeFileError(path, f"not a readable VTK file ({msg})") from exc
     if isinstance(mesh, pv.MultiBlock):
         raise ShapeFileError(path, "holds several blocks; expected one polygon mesh")
