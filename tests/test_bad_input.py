@@ -80,3 +80,14 @@ def test_inputs_are_not_modified():
     for a, b in zip((p0, p1, e), copies):
         np.testing.assert_array_equal(a, b)
     np.testing.assert_array_equal(f.positions(0.0), p0)
+
+
+def test_flow_keeps_its_own_copy_of_the_inputs():
+    p0 = shapes.ellipse(12)
+    p1 = p0 * 2 + 1
+    e = so2.matrix_from_angle(np.linspace(0, 1, 12))
+    f = RotationalFlow(p0, e, p1, e)
+    expected = f.positions(0.5)
+    p0 += 100.0  # the caller reuses its arrays
+    e[:] = np.eye(2)
+    np.testing.assert_array_equal(f.positions(0.5), expected)

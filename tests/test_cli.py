@@ -1,23 +1,237 @@
+"""The rotflow command: real files in, every output form out, bad input refused with exit code 2."""
+
+import json
+import shutil
+import sys
+
 import numpy as np
+import pytest
 
-from rotflow.cli import main
+from rotflow import flow_between
+from rotflow.cli import build_parser, main
+from rotflow.io import read_shape, write_shape
+from conftest import DATA
+
+A = str(DATA / "bent" / "g01_bent00.vtk")
+B = str(DATA / "bent" / "g01_bent05.vtk")
 
 
-def test_demo_prints_comparison_table(capsys):
-    assert main(["demo"]) == 0
-    out = capsys.readouterr().out
+def run(argv, capsys):
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_demo_writes_pictures_and_prints_table(tmp_path, capsys):
+    code, out, err = run(["demo", "-o", tmp_path / "demo"], capsys)
+    assert code == 0, err
     rows = {tuple(line.split()[:2]): line.split()[2:] for line in out.splitlines() if line.startswith(("similar", "bent", "congruent"))}
     assert len(rows) == 8
-    # the congruent pair turned by 160 degrees: rotational keeps shape (FA 0), straight line does not
+    # the congruent pair turned by 160 degrees: rotational keeps shape (FA 0), the straight line does not
     assert float(rows[("congruent-3d", "rotational")][0]) < 1e-4
     assert float(rows[("congruent-3d", "straight")][0]) > 0.5
+    names = sorted(p.name for p in (tmp_path / "demo").iterdir())
+    for ex in ("similar-2d", "bent-ellipse-2d", "congruent-3d", "bent-surface-3d"):
+        for ext in (".png", ".gif", ".html"):
+            assert f"{ex}{ext}" in names
+    summary = json.loads((tmp_path / "demo" / "summary.json").read_text())
+    assert summary["congruent-3d"]["rotational"]["folds"] == 0
+    # run again: refused without --force, replaced with it
+    code, _, err = run(["demo", "-o", tmp_path / "demo", "-q"], capsys)
+    assert code == 2 and "--force" in err
+    assert run(["demo", "-o", tmp_path / "demo", "-q", "--force"], capsys)[0] == 0
 
 
-def test_no_command_prints_help(capsys):
-    assert main([]) == 0
-    assert "demo" in capsys.readouterr().out
+def test_help_of_every_command(capsys):
+    parser = build_parser()
+    for cmd in ("demo", "interpolate", "compare", "view"):
+        with pytest.raises(SystemExit) as info:
+            parser.parse_args([cmd, "--help"])
+        assert info.value.code == 0
+        text = capsys.readouterr().out
+        assert "--quiet" in text
+        if cmd != "demo":
+            for opt in ("--steps", "--times", "--frames", "--align", "--key"):
+                assert opt in text
+    assert main([]) == 0 and "interpolate" in capsys.readouterr().out
 
 
-def test_quiet_demo_prints_nothing(capsys):
-    assert main(["demo", "-q"]) == 0
-    assert capsys.readouterr().out == ""
+def test_interpolate_npz_equals_python_api(tmp_path, capsys):
+    out = tmp_path / "series.npz"
+    code, _, err = run(["interpolate", A, B, "-o", out, "--steps", "7", "-q"], capsys)
+    assert code == 0, err
+    a, b = read_shape(A), read_shape(B)
+    flow = flow_between(a.points, b.points, faces=a.faces)
+    t = np.linspace(0, 1, 7)
+    with np.load(out) as z:
+        np.testing.assert_array_equal(z["times"], t)
+        np.testing.assert_array_equal(z["positions"], flow.positions(t))
+        np.testing.assert_array_equal(z["frames"], flow.frames(t))
+        np.testing.assert_array_equal(z["faces"], a.faces)
+
+
+def test_interpolate_pvd_opens_in_vtk_with_time_values(tmp_path, capsys):
+    import pyvista as pv
+
+    out = tmp_path / "series.pvd"
+    assert run(["interpolate", A, B, "-o", out, "--times", "0,0.25,0.5,1", "-q"], capsys)[0] == 0
+    reader = pv.get_reader(str(out))
+    np.testing.assert_allclose(reader.time_values, [0, 0.25, 0.5, 1])
+    a, b = read_shape(A), read_shape(B)
+    expected = flow_between(a.points, b.points, faces=a.faces).positions(0.5)
+    reader.set_active_time_value(0.5)
+    block = reader.read()
+    mesh = block[0] if isinstance(block, pv.MultiBlock) else block
+    np.testing.assert_array_equal(np.asarray(mesh.points), expected)
+    np.testing.assert_array_equal(mesh.faces.reshape(-1, 4)[:, 1:], a.faces)
+
+
+@pytest.mark.parametrize("fmt", [None, "ply", ".obj", ".gii", ".vtp"])
+def test_interpolate_folder_in_input_format_or_format(tmp_path, capsys, fmt):
+    out = tmp_path / "frames"
+    args = ["interpolate", A, B, "-o", out, "--steps", "3", "-q"] + (["--format", fmt] if fmt else [])
+    assert run(args, capsys)[0] == 0
+    ext = "." + (fmt or "vtk").lstrip(".")
+    files = sorted(p.name for p in out.iterdir())
+    assert files == [f"g01_bent00_{k:03d}{ext}" for k in range(3)] + ["times.csv"]
+    mid = read_shape(out / f"g01_bent00_001{ext}")
+    a, b = read_shape(A), read_shape(B)
+    expected = flow_between(a.points, b.points, faces=a.faces).positions(0.5)
+    np.testing.assert_allclose(mid.points, expected, rtol=0, atol=1e-5 if ext == ".gii" else 0)
+    np.testing.assert_array_equal(mid.faces, a.faces)
+
+
+@pytest.mark.parametrize("suffix", [".gif", ".mp4", ".html", ".png"])
+def test_interpolate_pictures_animations_viewer(tmp_path, capsys, suffix):
+    out = tmp_path / f"anim{suffix}"
+    code, _, err = run(["interpolate", A, B, "-o", out, "--steps", "5", "--method", "both", "-q"], capsys)
+    assert code == 0, err
+    data = out.read_bytes()
+    assert len(data) > 1000
+    magic = {".gif": b"GIF8", ".png": b"\x89PNG", ".html": b"<html"}
+    if suffix == ".mp4":
+        assert data[4:8] == b"ftyp"
+    else:
+        assert magic[suffix] in data[:200]
+
+
+def test_2d_curves_and_keys_and_align(tmp_path, capsys):
+    from rotflow import shapes
+    from rotflow.io import Shape
+
+    e = shapes.ellipse(40)
+    write_shape(tmp_path / "a.csv", Shape(shapes.bend(e, 0.4)))
+    write_shape(tmp_path / "b.csv", Shape(shapes.bend(e, -0.4) + [5, 0]))
+    write_shape(tmp_path / "k.csv", Shape(e + [2.5, 0]))
+    out = tmp_path / "o.npz"
+    code, _, err = run(["interpolate", tmp_path / "a.csv", tmp_path / "b.csv", "--key", f"{tmp_path / 'k.csv'}@0.5",
+                        "--align", "translate", "-o", out, "--steps", "5", "-q"], capsys)
+    assert code == 0, err
+    with np.load(out) as z:
+        np.testing.assert_allclose(z["positions"][2], e + [2.5, 0], atol=1e-12)
+        assert bool(z["closed"])
+    code, out_txt, _ = run(["compare", tmp_path / "a.csv", tmp_path / "b.csv", "--json"], capsys)
+    rows = json.loads(out_txt)["metrics"]
+    assert set(rows) == {"rotational", "straight"}
+    assert rows["rotational"]["size_dev"] < rows["straight"]["size_dev"]
+
+
+def test_compare_table(capsys):
+    code, out, _ = run(["compare", A, B], capsys)
+    assert code == 0 and "rotational" in out and "straight" in out
+
+
+def _assert_refused(tmp_path, capsys, argv, message):
+    before = sorted(p.name for p in tmp_path.iterdir())
+    code, out, err = run(argv, capsys)
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert message in lines[0], lines[0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == before  # nothing written
+
+
+def test_bad_inputs_exit_2_one_line_nothing_written(tmp_path, capsys):
+    from rotflow import shapes
+    from rotflow.io import Shape
+
+    bent = read_shape(A)
+    small = tmp_path / "small.vtk"
+    write_shape(small, Shape(*shapes.icosphere(1)))
+    other_faces = tmp_path / "faces.vtk"
+    write_shape(other_faces, Shape(bent.points, np.roll(bent.faces, 1, axis=0)))
+    nan = tmp_path / "nan.csv"
+    nan.write_text("0,0\n1,nan\n2,2\n")
+    cut = tmp_path / "cut.vtk"
+    cut.write_bytes((DATA / "bent" / "g01_bent00.vtk").read_bytes()[:20000])  # inside POLYGONS
+    cut_early = tmp_path / "cut_early.vtk"
+    cut_early.write_bytes((DATA / "bent" / "g01_bent00.vtk").read_bytes()[:9000])  # POINTS complete, no POLYGONS
+    unknown = tmp_path / "shape.wrl"
+    unknown.write_text("#VRML V2.0 utf8\n")
+    out = tmp_path / "out.npz"
+    _assert_refused(tmp_path, capsys, ["interpolate", A, small, "-o", out], "has 42 vertices but")
+    _assert_refused(tmp_path, capsys, ["interpolate", A, other_faces, "-o", out], "faces differ")
+    _assert_refused(tmp_path, capsys, ["interpolate", nan, nan, "-o", out], "non-finite coordinates")
+    _assert_refused(tmp_path, capsys, ["interpolate", A, cut, "-o", out], "cut.vtk: not a readable VTK file")
+    _assert_refused(tmp_path, capsys, ["interpolate", A, cut_early, "-o", out], "cut_early.vtk: has no faces but")
+    _assert_refused(tmp_path, capsys, ["interpolate", A, unknown, "-o", out], "unknown file type '.wrl'")
+    _assert_refused(tmp_path, capsys, ["interpolate", A, tmp_path / "missing.vtk", "-o", out], "missing.vtk: no such file")
+    _assert_refused(tmp_path, capsys, ["interpolate", A, B, "-o", tmp_path / "x.vtk"], "cannot hold a time series")
+    _assert_refused(tmp_path, capsys, ["interpolate", A, B, "-o", tmp_path / "x.abc"], "unknown output form")
+    _assert_refused(tmp_path, capsys, ["interpolate", A, B, "-o", out, "--times", "0,a"], "--times")
+    _assert_refused(tmp_path, capsys, ["interpolate", A, B, "-o", out, "--key", "nothing"], "--key")
+    _assert_refused(tmp_path, capsys, ["view", A, B, "-o", tmp_path / "v.png"], "viewer is written as an .html")
+    _assert_refused(tmp_path, capsys, ["interpolate", A, B, "-o", out, "--frames", "data"], "needs a point-data array 'frames'")
+
+
+def test_missing_optional_dependency_names_the_extra(tmp_path, capsys, monkeypatch):
+    for name in [m for m in sys.modules if m == "pyvista" or m.startswith("pyvista.")]:
+        monkeypatch.delitem(sys.modules, name)
+    monkeypatch.setitem(sys.modules, "pyvista", None)  # import pyvista now raises ImportError
+    _assert_refused(tmp_path, capsys, ["interpolate", A, B, "-o", tmp_path / "o.npz"], "pip install 'rotflow[io]'")
+
+
+def test_outputs_are_not_overwritten_and_inputs_never(tmp_path, capsys):
+    a = tmp_path / "a.vtk"
+    shutil.copy(A, a)
+    original = a.read_bytes()
+    out = tmp_path / "o.npz"
+    assert run(["interpolate", a, B, "-o", out, "-q"], capsys)[0] == 0
+    first = out.read_bytes()
+    _assert_refused(tmp_path, capsys, ["interpolate", a, B, "-o", out, "--steps", "3"], "exists already; pass --force")
+    assert out.read_bytes() == first
+    assert run(["interpolate", a, B, "-o", out, "--steps", "3", "--force", "-q"], capsys)[0] == 0
+    assert out.read_bytes() != first
+    code, _, err = run(["interpolate", a, B, "-o", tmp_path, "--force"], capsys)  # the folder holding an input
+    assert code == 2 and "holds an input" in err
+    code, _, err = run(["interpolate", a, B, "-o", a, "--force"], capsys)
+    assert code == 2
+    assert a.read_bytes() == original
+
+
+def test_failure_midway_leaves_nothing(tmp_path, capsys, monkeypatch):
+    import rotflow.io.series as series
+
+    calls = {"n": 0}
+    real = series.write_raw
+
+    def flaky(path, shape):
+        calls["n"] += 1
+        if calls["n"] == 2:
+            raise OSError(28, "No space left on device", str(path))
+        return real(path, shape)
+
+    monkeypatch.setattr(series, "write_raw", flaky)
+    code, _, err = run(["interpolate", A, B, "-o", tmp_path / "frames", "--steps", "4"], capsys)
+    assert code == 2 and "No space left" in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_progress_bar_only_on_a_terminal(tmp_path, capsys, monkeypatch):
+    code, out, err = run(["interpolate", A, B, "-o", tmp_path / "o.pvd"], capsys)
+    assert code == 0 and err == ""  # not a terminal: no bar
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True, raising=False)
+    code, out, err = run(["interpolate", A, B, "-o", tmp_path / "p.pvd", "--steps", "30"], capsys)
+    assert code == 0 and "frame" in err  # tqdm's bar
+    code, out, err = run(["interpolate", A, B, "-o", tmp_path / "q.pvd", "--quiet"], capsys)
+    assert code == 0 and err == "" and out == ""

@@ -10,7 +10,9 @@ def test_readme_starts_with_the_two_setup_commands():
     text = README.read_text()
     block = re.search(r"```sh\n(.*?)```", text, re.S).group(1).strip().splitlines()
     assert text.index("```sh") < 20
-    assert block == ['pip install . && rotflow demo', 'pip install -e ".[test]" && python -m pytest']
+    assert block == ['pip install ".[all]" && rotflow demo', 'pip install -e ".[test]" && python -m pytest']
+    image = re.search(r"!\[[^]]*\]\(([^)]+\.png)\)", text).group(1)
+    assert (README.parent / image).is_file()
 
 
 def test_readme_python_example_runs(capsys):

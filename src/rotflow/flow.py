@@ -63,10 +63,11 @@ class _GeodesicFrames:
         n = int(np.prod(batch, dtype=np.int64))
         self._batch = batch
         self._dim = d
-        self._p0 = p0.reshape(n, d)
-        self._p1 = p1.reshape(n, d)
-        self._e0 = e0.reshape(n, d, d)
-        self._e1 = e1.reshape(n, d, d)
+        # Own copies: a flow must not change when the caller later reuses its arrays.
+        self._p0 = np.array(p0.reshape(n, d))
+        self._p1 = np.array(p1.reshape(n, d))
+        self._e0 = np.array(e0.reshape(n, d, d))
+        self._e1 = np.array(e1.reshape(n, d, d))
         rel = self._e1 @ np.swapaxes(self._e0, -1, -2)
         if d == 2:
             angle = so2.angle_from_matrix(rel)

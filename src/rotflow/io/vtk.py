@@ -79,7 +79,7 @@ def read_vtk(path) -> Shape:
 def polydata(shape: Shape):
     """The shape as a ``pyvista.PolyData`` (2D points padded with z = 0; curves as a polyline)."""
     pv = require("pyvista", "writing VTK files")
-    pts = shape.points
+    pts = np.array(shape.points, dtype=np.float64)  # a copy: VTK may share, and writers reuse it
     if pts.shape[1] == 2:
         pts = np.c_[pts, np.zeros(len(pts))]
     if shape.faces is not None:
