@@ -1,0 +1,93 @@
+"""The implied boundary of a medial model: the spoke ends, triangulated in lattice order.
+
+Vertices: the up spoke ends (atom order), then the down spoke ends, then the crest spoke ends (crest
+order), so the boundaries of two corresponding models correspond vertex by vertex. Faces: the up
+sheet and the down sheet of the lattice (two triangles per cell), and around the crest a band from
+the up ends through the crest ends to the down ends; oriented so the enclosed volume is positive.
+
+:func:`smooth_boundary` refines it by Loop subdivision (trimesh), a fixed linear operator on the
+spoke ends: smooth enough to look at (the paper's Fig. 7, bottom), and still in correspondence
+between models, since the same operator is applied to every one.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .model import MedialModel
+
+__all__ = ["boundary_faces", "boundary_points", "boundary_mesh", "smooth_boundary"]
+
+
+def _sheet(model: MedialModel) -> np.ndarray:
+    a, b = model.grid
+    if model.layout == "radial":
+        l = np.arange(a)[:, None]
+        s = np.arange(b - 1)[None, :]
+        l1 = (l + 1) % a
+        i00, i01 = model.index(l, s), model.index(l, s + 1)
+        i10, i11 = model.index(l1, s), model.index(l1, s + 1)
+        t1 = np.stack([i00, i01, i11], -1)
+        t2 = np.stack([i00, i11, i10], -1)
+    else:
+        if a < 2 or b < 2:
+            raise ValueError(f"a {a} x {b} lattice has no cells to triangulate")
+        r = np.arange(a - 1)[:, None]
+        c = np.arange(b - 1)[None, :]
+        i00, i01 = model.index(r, c), model.index(r, c + 1)
+        i10, i11 = model.index(r + 1, c), model.index(r + 1, c + 1)
+        t1 = np.stack([i00, i01, i11], -1)
+        t2 = np.stack([i00, i11, i10], -1)
+    return np.concatenate([t1.reshape(-1, 3), t2.reshape(-1, 3)])
+
+
+def boundary_faces(model: MedialModel) -> np.ndarray:
+    """Triangles ``(m, 3)`` over :func:`boundary_points` (the same for every model of one structure)."""
+    n = model.n_atoms
+    up = _sheet(model)
+    down = up[:, ::-1] + n
+    ring = model.edge_atoms()
+    pos = np.full(n, -1)
+    pos[model.crest_atoms] = np.arange(len(model.crest_atoms))
+    if np.any(pos[ring] < 0):
+        raise ValueError("every edge atom needs a crest spoke to close the boundary")
+    u0, u1 = ring, np.roll(ring, -1)
+    c0, c1 = 2 * n + pos[u0], 2 * n + pos[u1]
+    d0, d1 = u0 + n, u1 + n
+    band = np.concatenate([
+        np.stack([u1, u0, c0], 1), np.stack([u1, c0, c1], 1),
+        np.stack([c1, c0, d0], 1), np.stack([c1, d0, d1], 1),
+    ])
+    return np.concatenate([up, down, band]).astype(np.int64)
+
+
+def boundary_points(model: MedialModel) -> np.ndarray:
+    """Up ends, down ends, crest ends: ``(2 n + m, 3)``."""
+    return np.concatenate([model.up_ends(), model.down_ends(), model.crest_ends()])
+
+
+def boundary_mesh(model: MedialModel) -> tuple[np.ndarray, np.ndarray]:
+    """``(points, faces)`` of the implied boundary, oriented outward (positive volume)."""
+    from ..metrics import mesh_volume
+
+    pts = boundary_points(model)
+    faces = boundary_faces(model)
+    if mesh_volume(pts, faces) < 0:
+        faces = faces[:, ::-1].copy()
+    return pts, faces
+
+
+def smooth_boundary(model: MedialModel, iterations: int = 2, faces=None) -> tuple[np.ndarray, np.ndarray]:
+    """The implied boundary refined by ``iterations`` of Loop subdivision (needs trimesh).
+
+    Pass the ``faces`` of one model's :func:`boundary_mesh` to refine others with the very same
+    connectivity (and orientation).
+    """
+    from ..io._optional import require
+
+    remesh = require("trimesh.remesh", "the smooth implied boundary")
+    pts = boundary_points(model)
+    if faces is None:
+        _, faces = boundary_mesh(model)
+    v, f = remesh.subdivide_loop(pts, faces, iterations=int(iterations))
+    return np.asarray(v), np.asarray(f, dtype=np.int64)

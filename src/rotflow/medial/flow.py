@@ -1,0 +1,177 @@
+"""Interpolating medial models (paper section 2.3), and the straight-line baseline.
+
+:class:`MedialFlow`: the hubs follow the 3D rotational flow with the frames of
+:func:`~rotflow.medial.frames.medial_frames`; spoke lengths (the radius, and the crest spoke's
+``r * eta``) are interpolated geometrically, ``r_t = r0 (r1 / r0)^t``; each spoke direction is
+interpolated geodesically in its atom's frame coordinates (eq. 11-13) and expressed in the
+interpolated frame (eq. 14). Since both ends have ``U+1 - U-1`` along e1, the interpolated spokes
+keep their difference along the interpolated e1, normal to the interpolated medial sheet.
+
+:class:`MedialStraightFlow`: hubs on straight lines, spokes slerped in world coordinates, lengths
+geometric: the Fletcher-style geodesic the paper contrasts with.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..flow import RotationalFlow, StraightFlow
+from ..so3 import rotate_about_axis
+from .boundary import boundary_points
+from .frames import medial_frames
+from .model import MedialModel
+
+__all__ = ["MedialFlow", "MedialStraightFlow", "lattice_edges", "vector_geodesic"]
+
+
+def lattice_edges(model: MedialModel) -> np.ndarray:
+    """Neighbouring atoms along u and v (cyclic across lines in the radial layout)."""
+    a, b = model.grid
+    i, j = np.meshgrid(np.arange(a), np.arange(b), indexing="ij")
+    edges = [np.stack([model.index(i[:, :-1], j[:, :-1]), model.index(i[:, 1:], j[:, 1:])], -1).reshape(-1, 2)]
+    if model.layout == "radial":
+        edges.append(np.stack([model.index(i, j), model.index((i + 1) % a, j)], -1).reshape(-1, 2))
+    else:
+        edges.append(np.stack([model.index(i[:-1], j[:-1]), model.index(i[1:], j[1:])], -1).reshape(-1, 2))
+    return np.concatenate(edges)
+
+
+def vector_geodesic(u0: np.ndarray, u1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Axis ``b`` (eq. 12, normalised) and angle ``phi`` (eq. 11, by atan2) from unit u0 to unit u1.
+
+    Where the two are parallel the axis is any unit vector perpendicular to u0 (the angle is 0, or
+    pi for opposite vectors, where every perpendicular axis is a geodesic).
+    """
+    cross = np.cross(u0, u1)
+    s = np.linalg.norm(cross, axis=-1)
+    c = np.sum(u0 * u1, axis=-1)
+    angle = np.arctan2(s, c)
+    axis = np.empty_like(cross)
+    ok = s > 1e-15
+    axis[ok] = cross[ok] / s[ok, None]
+    if (~ok).any():
+        other = np.eye(3)[np.argmin(np.abs(u0[~ok]), axis=1)]
+        perp = np.cross(u0[~ok], other)
+        axis[~ok] = perp / np.linalg.norm(perp, axis=1, keepdims=True)
+    return axis, angle
+
+
+def _geometric(l0, l1, t):
+    return np.exp((1.0 - t) * np.log(l0) + t * np.log(l1))
+
+
+class _MedialBase:
+    def __init__(self, model0: MedialModel, model1: MedialModel):
+        diff = model0.same_structure(model1)
+        if diff is not None:
+            raise ValueError(f"the two medial models do not correspond: {diff}")
+        self.model0 = model0
+        self.model1 = model1.in_crest_order_of(model0)
+        self._ca = self.model0.crest_atoms
+
+    def _lengths(self, t):
+        m0, m1 = self.model0, self.model1
+        return (_geometric(m0.up_lengths, m1.up_lengths, t), _geometric(m0.down_lengths, m1.down_lengths, t),
+                _geometric(m0.crest_lengths, m1.crest_lengths, t))
+
+    def model(self, t: float) -> MedialModel:
+        """The interpolated model at time ``t`` (exactly model0 at 0 and model1 at 1)."""
+        t = float(t)
+        if t == 0.0:
+            return self.model0.copy()
+        if t == 1.0:
+            return self.model1.copy()
+        return self._model(t)
+
+    def models(self, times) -> list:
+        return [self.model(t) for t in np.atleast_1d(times)]
+
+    def boundary(self, t) -> np.ndarray:
+        """Implied boundary points (up ends, down ends, crest ends) at ``t``; ``(T, p, 3)`` for arrays."""
+        ts = np.atleast_1d(np.asarray(t, dtype=float))
+        out = np.stack([boundary_points(self.model(x)) for x in ts])
+        return out if np.ndim(t) else out[0]
+
+    def positions(self, t):
+        """Hub positions (for the shape metrics of :mod:`rotflow.metrics`)."""
+        return self.hub_flow.positions(t)
+
+    def frames(self, t):
+        return self.hub_flow.frames(t)
+
+
+class MedialFlow(_MedialBase):
+    """Rotational-flow interpolation of two medial models of one structure (section 2.3).
+
+    Parameters
+    ----------
+    model0, model1 : MedialModel
+        Same layout, grid and crest atoms (the crest order may differ; it is matched by atom).
+    axis_sign : {"consistent", "canonical"}
+        Turning direction of the hubs near a half turn (see :mod:`rotflow.turning`), over the
+        lattice's edges.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rotflow.medial import ellipsoid_model, bend_model
+    >>> a = ellipsoid_model(3, 7)
+    >>> flow = MedialFlow(a, bend_model(a, 0.3))
+    >>> m = flow.model(0.5)
+    >>> e1 = flow.frames(0.5)[:, :, 0]
+    >>> d = m.up_dirs - m.down_dirs
+    >>> bool(np.abs(np.cross(d, e1)).max() < 1e-12)  # U+1 - U-1 stays along e1
+    True
+    """
+
+    def __init__(self, model0: MedialModel, model1: MedialModel, *, axis_sign: str = "consistent"):
+        super().__init__(model0, model1)
+        m0, m1 = self.model0, self.model1
+        e0, e1 = medial_frames(m0), medial_frames(m1)
+        edges = lattice_edges(m0) if axis_sign == "consistent" else None
+        self.hub_flow = RotationalFlow(m0.hubs, e0, m1.hubs, e1, axis_sign=axis_sign, edges=edges)
+        local = lambda e, v: np.einsum("nji,nj->ni", e, v)  # noqa: E731  E^T v: frame coordinates
+        self._spokes = {}
+        for key, a0, a1, ea, eb in (
+            ("up", m0.up_dirs, m1.up_dirs, e0, e1),
+            ("down", m0.down_dirs, m1.down_dirs, e0, e1),
+            ("crest", m0.crest_dirs, m1.crest_dirs, e0[self._ca], e1[self._ca]),
+        ):
+            u0, u1 = local(ea, a0), local(eb, a1)
+            axis, angle = vector_geodesic(u0, u1)
+            self._spokes[key] = (u0, axis, angle)
+        self._offset0 = local(e0[self._ca], m0.crest_bases - m0.hubs[self._ca])
+        self._offset1 = local(e1[self._ca], m1.crest_bases - m1.hubs[self._ca])
+
+    def _model(self, t: float) -> MedialModel:
+        hubs = self.hub_flow.positions(t)
+        frames = self.hub_flow.frames(t)
+        dirs = {}
+        for key, (u0, axis, angle) in self._spokes.items():
+            e = frames if key != "crest" else frames[self._ca]
+            dirs[key] = np.einsum("nij,nj->ni", e, rotate_about_axis(axis, t * angle, u0))
+        up_l, down_l, crest_l = self._lengths(t)
+        offset = (1.0 - t) * self._offset0 + t * self._offset1
+        bases = hubs[self._ca] + np.einsum("nij,nj->ni", frames[self._ca], offset)
+        return self.model0.copy(hubs=hubs, up_dirs=dirs["up"], down_dirs=dirs["down"], crest_dirs=dirs["crest"],
+                                up_lengths=up_l, down_lengths=down_l, crest_lengths=crest_l, crest_bases=bases)
+
+
+class MedialStraightFlow(_MedialBase):
+    """The baseline: hubs on straight lines, spokes slerped in world coordinates, lengths geometric."""
+
+    def __init__(self, model0: MedialModel, model1: MedialModel):
+        super().__init__(model0, model1)
+        m0, m1 = self.model0, self.model1
+        e0, e1 = medial_frames(m0), medial_frames(m1)
+        self.hub_flow = StraightFlow(m0.hubs, e0, m1.hubs, e1)
+        self._spokes = {key: (a0,) + vector_geodesic(a0, a1) for key, a0, a1 in (
+            ("up", m0.up_dirs, m1.up_dirs), ("down", m0.down_dirs, m1.down_dirs), ("crest", m0.crest_dirs, m1.crest_dirs))}
+
+    def _model(self, t: float) -> MedialModel:
+        dirs = {k: rotate_about_axis(axis, t * angle, u0) for k, (u0, axis, angle) in self._spokes.items()}
+        up_l, down_l, crest_l = self._lengths(t)
+        m0, m1 = self.model0, self.model1
+        return m0.copy(hubs=(1 - t) * m0.hubs + t * m1.hubs, up_dirs=dirs["up"], down_dirs=dirs["down"],
+                       crest_dirs=dirs["crest"], up_lengths=up_l, down_lengths=down_l, crest_lengths=crest_l,
+                       crest_bases=(1 - t) * m0.crest_bases + t * m1.crest_bases)

@@ -1,0 +1,83 @@
+"""The paper's frame at each medial atom (section 2.3).
+
+``e1`` along ``U+1 - U-1`` (the spoke difference is normal to the medial sheet); ``e2`` along
+``dx/du`` made orthogonal to e1 (dx/du by finite differences over the lattice: central inside,
+one-sided at its edge); ``e3 = e1 x e2``. Frames hold these as COLUMNS and are right-handed.
+
+Fallbacks, in order, each used only where the previous choice vanishes (below
+:attr:`~rotflow.tolerances.Tolerances.degenerate_length` relative to the model's size):
+
+* e1: the sheet normal ``dx/du x dx/dv``, signed toward the up spoke;
+* e2: ``dx/dv`` made orthogonal to e1, then the coordinate axis least aligned with e1.
+
+Atoms that are one point (the shared spine points of the radial layout) share one frame.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..tolerances import TOL
+from .model import MedialModel
+
+__all__ = ["medial_frames", "lattice_derivatives"]
+
+
+def lattice_derivatives(model: MedialModel) -> tuple[np.ndarray, np.ndarray]:
+    """``dx/du`` and ``dx/dv`` at every hub, shape ``(n, 3)`` each (see the layouts in :mod:`.model`)."""
+    a, b = model.grid
+    x = model.hubs.reshape(a, b, 3)
+    # u runs along the second grid axis; v along the first (cyclic across the lines of a radial model)
+    dxdu = np.gradient(x, axis=1, edge_order=1) if b > 1 else np.zeros_like(x)
+    if model.layout == "radial":
+        dxdv = 0.5 * (np.roll(x, -1, axis=0) - np.roll(x, 1, axis=0))
+    else:
+        dxdv = np.gradient(x, axis=0, edge_order=1) if a > 1 else np.zeros_like(x)
+    return dxdu.reshape(-1, 3), dxdv.reshape(-1, 3)
+
+
+def _size(model: MedialModel) -> float:
+    span = np.ptp(np.vstack([model.hubs, model.up_ends(), model.down_ends()]), axis=0).max()
+    return float(span) or 1.0
+
+
+def medial_frames(model: MedialModel) -> np.ndarray:
+    """Frames ``(n, 3, 3)`` (columns e1, e2, e3) of the model's atoms, by section 2.3.
+
+    Examples
+    --------
+    >>> from rotflow.medial import ellipsoid_model
+    >>> f = medial_frames(ellipsoid_model(3, 5))
+    >>> f.shape, bool(abs(np.linalg.det(f) - 1).max() < 1e-12)
+    ((15, 3, 3), True)
+    """
+    eps = TOL.degenerate_length * _size(model)
+    dxdu, dxdv = lattice_derivatives(model)
+    diff = model.up_dirs - model.down_dirs
+    e1 = diff.copy()
+    weak = np.linalg.norm(diff, axis=1) <= TOL.degenerate_length * 2.0
+    if weak.any():
+        normal = np.cross(dxdu[weak], dxdv[weak])
+        side = np.sign(np.sum(normal * model.up_dirs[weak], axis=1))
+        normal *= np.where(side < 0, -1.0, 1.0)[:, None]
+        if np.any(np.linalg.norm(normal, axis=1) <= eps * eps):
+            i = int(np.flatnonzero(weak)[np.argmax(np.linalg.norm(normal, axis=1) <= eps * eps)])
+            raise ValueError(f"atom {i}: its up and down spokes coincide and the lattice gives no sheet normal there")
+        e1[weak] = normal
+    e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
+
+    def orth(v):
+        return v - np.sum(v * e1, axis=1, keepdims=True) * e1
+
+    e2 = orth(dxdu)
+    bad = np.linalg.norm(e2, axis=1) <= eps
+    if bad.any():
+        e2[bad] = orth(dxdv)[bad]
+        bad = np.linalg.norm(e2, axis=1) <= eps
+    if bad.any():
+        axis = np.eye(3)[np.argmin(np.abs(e1[bad]), axis=1)]
+        e2[bad] = axis - np.sum(axis * e1[bad], axis=1, keepdims=True) * e1[bad]
+    e2 /= np.linalg.norm(e2, axis=1, keepdims=True)
+    e3 = np.cross(e1, e2)
+    frames = np.stack([e1, e2, e3], axis=-1)
+    return frames[model.spine_twins()]
