@@ -32,7 +32,8 @@ def _unit_rows(name: str, v: np.ndarray) -> np.ndarray:
     bad = ~(n > 0) | ~np.isfinite(n)
     if bad.any():
         raise ValueError(f"{name}: spoke {int(np.argmax(bad))} has zero or non-finite direction")
-    return v / n[:, None]
+    # Directions already unit to rounding are kept bit for bit, so files round-trip exactly.
+    return np.where(np.abs(n - 1.0)[:, None] <= 1e-12, v, v / n[:, None])
 
 
 @dataclass

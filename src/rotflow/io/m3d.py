@@ -1,0 +1,196 @@
+"""Pablo ``.m3d`` files (UNC's m-rep tool), both primitive kinds.
+
+Syntax: nested ``key = value;`` lines and ``name { ... }`` blocks; key order, tabs and spacing vary,
+so the tokenizer splits on ``{``, ``}`` and ``;`` only. Atoms are ``primitive[r][c] { ... }`` inside
+``figure[0] { numRows; numColumns; ... }``, row-major.
+
+* s-rep primitives: ``x, y, z, r[k], ux[k], uy[k], uz[k]`` with k = 0 up, 1 down, 2 crest (the crest
+  only on ``EndPrimitive`` atoms; standard atoms may carry a dummy third spoke, which is ignored).
+* classic ("Lie") primitives: ``x, y, z, r, qw, qx, qy, qz, theta`` (degrees) and ``elongation`` on
+  end atoms. With ``q`` the rotation of the quaternion: ``U-1 = q (cos theta, -sin theta, 0)``,
+  ``U+1 = q (cos theta, +sin theta, 0)``, the end spoke ``q (1, 0, 0)`` of length ``r * elongation``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..medial.model import MedialModel
+from .shape import ShapeFileError
+from .srep_common import refuse_merge_markers
+
+__all__ = ["parse_m3d", "format_m3d", "read_m3d", "write_m3d"]
+
+
+def parse_m3d(text: str, path="<m3d>") -> dict:
+    """Parse m3d text into nested dicts (values as stripped strings), order kept."""
+    root: dict = {}
+    stack = [root]
+    buf = []
+    line = 1
+    for ch in text:
+        if ch == "\n":
+            line += 1
+        if ch in "{};":
+            token = "".join(buf).strip()
+            buf = []
+            if ch == "{":
+                if not token:
+                    raise ShapeFileError(path, f"line {line}: a block without a name")
+                block: dict = {}
+                stack[-1][token] = block
+                stack.append(block)
+            elif ch == ";":
+                if "=" not in token:
+                    raise ShapeFileError(path, f"line {line}: expected 'key = value;', got {token!r}")
+                key, value = token.split("=", 1)
+                stack[-1][key.strip()] = value.strip()
+            else:
+                if token:
+                    raise ShapeFileError(path, f"line {line}: {token!r} before '}}' (missing ';')")
+                if len(stack) == 1:
+                    raise ShapeFileError(path, f"line {line}: '}}' without a block")
+                stack.pop()
+        else:
+            buf.append(ch)
+    if len(stack) != 1:
+        raise ShapeFileError(path, "ends inside a block (truncated file?)")
+    if "".join(buf).strip():
+        raise ShapeFileError(path, f"text after the last block: {''.join(buf).strip()[:40]!r}")
+    return root
+
+
+def format_m3d(tree: dict, indent: int = 0) -> str:
+    out = []
+    pad = "\t" * indent
+    for key, val in tree.items():
+        if isinstance(val, dict):
+            out.append(f"{pad}{key} {{\n{format_m3d(val, indent + 1)}{pad}}}\n")
+        else:
+            out.append(f"{pad}{key} = {val};\n")
+    return "".join(out)
+
+
+def _num(block, key, path, where):
+    try:
+        return float(block[key])
+    except KeyError as exc:
+        raise ShapeFileError(path, f"{where}: missing '{key}'") from exc
+    except ValueError as exc:
+        raise ShapeFileError(path, f"{where}: '{key} = {block[key]}' is not a number") from exc
+
+
+def _quat_matrix(w, x, y, z):
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_quat([w, x, y, z], scalar_first=True).as_matrix()
+
+
+def read_m3d(path) -> MedialModel:
+    p = Path(path)
+    text = refuse_merge_markers(p).decode("utf-8", errors="replace")
+    tree = parse_m3d(text, p)
+    try:
+        fig = tree["model"]["figure[0]"]
+    except KeyError as exc:
+        raise ShapeFileError(p, "has no model { figure[0] { ... } }") from exc
+    rows, cols = int(_num(fig, "numRows", p, "figure[0]")), int(_num(fig, "numColumns", p, "figure[0]"))
+    n = rows * cols
+    hubs = np.zeros((n, 3))
+    dirs = np.zeros((3, n, 3))
+    lengths = np.zeros((3, n))
+    end = np.zeros(n, dtype=bool)
+    kinds = set()
+    for r in range(rows):
+        for c in range(cols):
+            where = f"primitive[{r}][{c}]"
+            if where not in fig:
+                raise ShapeFileError(p, f"figure[0] has no {where} for its {rows} x {cols} lattice")
+            a = fig[where]
+            i = r * cols + c
+            hubs[i] = [_num(a, k, p, where) for k in "xyz"]
+            end[i] = a.get("type", "StandardPrimitive") == "EndPrimitive"
+            if "r[0]" in a or "ux[0]" in a:
+                kinds.add("srep")
+                for k in range(2 + end[i]):
+                    dirs[k, i] = [_num(a, f"u{ax}[{k}]", p, where) for ax in "xyz"]
+                    lengths[k, i] = _num(a, f"r[{k}]", p, where)
+            else:
+                kinds.add("classic")
+                rot = _quat_matrix(*(_num(a, k, p, where) for k in ("qw", "qx", "qy", "qz")))
+                th = np.radians(_num(a, "theta", p, where))
+                radius = _num(a, "r", p, where)
+                dirs[0, i] = rot @ [np.cos(th), np.sin(th), 0.0]
+                dirs[1, i] = rot @ [np.cos(th), -np.sin(th), 0.0]
+                lengths[0, i] = lengths[1, i] = radius
+                if end[i]:
+                    dirs[2, i] = rot[:, 0]
+                    lengths[2, i] = radius * _num(a, "elongation", p, where)
+    if len(kinds) > 1:
+        raise ShapeFileError(p, "mixes s-rep and classic primitives")
+    rest = {k: v for k, v in fig.items() if not k.startswith("primitive[")}
+    meta = {"format": "m3d", "m3d_kind": kinds.pop() if kinds else "srep", "m3d_tree": tree, "m3d_figure": rest}
+    crest = np.flatnonzero(end)
+    try:
+        return MedialModel("lattice", (rows, cols), hubs, dirs[0], lengths[0], dirs[1], lengths[1], crest,
+                           dirs[2, crest], lengths[2, crest], hubs[crest].copy(), meta)
+    except ValueError as exc:
+        raise ShapeFileError(p, str(exc)) from exc
+
+
+def _f(x) -> str:
+    return repr(float(x))
+
+
+def _classic(model: MedialModel, i: int, crest_k) -> dict:
+    from scipy.spatial.transform import Rotation
+
+    u1, u0 = model.up_dirs[i], model.down_dirs[i]
+    if not np.isclose(model.up_lengths[i], model.down_lengths[i], rtol=1e-12):
+        raise ValueError(f"atom {i}: a classic m3d atom has one radius, but its up and down lengths differ")
+    b = u1 + u0
+    b /= np.linalg.norm(b)
+    nrm = u1 - u0
+    nrm /= np.linalg.norm(nrm)
+    rot = np.stack([b, nrm, np.cross(b, nrm)], axis=1)
+    w, x, y, z = Rotation.from_matrix(rot).as_quat(scalar_first=True)
+    theta = np.degrees(np.arctan2(np.linalg.norm(np.cross(b, u1)), b @ u1))
+    out = {"type": "EndPrimitive" if crest_k is not None else "StandardPrimitive",
+           "x": _f(model.hubs[i, 0]), "y": _f(model.hubs[i, 1]), "z": _f(model.hubs[i, 2]), "r": _f(model.up_lengths[i]),
+           "qw": _f(w), "qx": _f(x), "qy": _f(y), "qz": _f(z), "theta": _f(theta)}
+    if crest_k is not None:
+        out["elongation"] = _f(model.crest_lengths[crest_k] / model.up_lengths[i])
+    return out
+
+
+def write_m3d(path, model: MedialModel, *, kind: str | None = None) -> None:
+    """Write a lattice model as ``.m3d`` (s-rep primitives, or classic with ``kind="classic"``)."""
+    if model.layout != "lattice":
+        raise ShapeFileError(path, "an .m3d holds a lattice; this model has the radial layout (write .srep.json)")
+    kind = kind or model.meta.get("m3d_kind", "srep")
+    rows, cols = model.grid
+    crest_of = {int(a): k for k, a in enumerate(model.crest_atoms)}
+    fig = dict(model.meta.get("m3d_figure") or {"numRows": str(rows), "numColumns": str(cols), "type": "QuadFigure"})
+    fig["numRows"], fig["numColumns"] = str(rows), str(cols)
+    for r in range(rows):
+        for c in range(cols):
+            i = r * cols + c
+            k = crest_of.get(i)
+            if kind == "classic":
+                fig[f"primitive[{r}][{c}]"] = _classic(model, i, k)
+                continue
+            a = {"selected": "1", "type": "EndPrimitive" if k is not None else "StandardPrimitive",
+                 "x": _f(model.hubs[i, 0]), "y": _f(model.hubs[i, 1]), "z": _f(model.hubs[i, 2])}
+            spokes = [(model.up_dirs[i], model.up_lengths[i]), (model.down_dirs[i], model.down_lengths[i])]
+            if k is not None:
+                spokes.append((model.crest_dirs[k], model.crest_lengths[k]))
+            for j, (d, l) in enumerate(spokes):
+                a[f"ux[{j}]"], a[f"uy[{j}]"], a[f"uz[{j}]"] = _f(d[0]), _f(d[1]), _f(d[2])
+                a[f"r[{j}]"] = _f(l)
+            fig[f"primitive[{r}][{c}]"] = a
+    tree = dict(model.meta.get("m3d_tree") or {"model": {"figureCount": "1", "name": "rotflow"}})
+    tree["model"] = dict(tree.get("model", {}))
+    tree["model"]["figure[0]"] = fig
+    Path(path).write_text(format_m3d(tree))

@@ -1,0 +1,176 @@
+"""``.srep.json``: the EllipticalSRep of current 3D Slicer / SlicerSALT (radial layout).
+
+``{"EllipticalSRep": {"CrestPoints": L, "Steps": S, "Skeleton": [...]}, "Display": {...}}``: lines
+l = 0..L-1, each of S + 1 points from the spine (s = 0) to the crest (s = S); every point has an
+UpSpoke and a DownSpoke, the last also a CrestSpoke. A spoke is ``{"SkeletalPoint": V, "Direction": V}``
+with ``V = {"CoordinateSystem": "LPS" | "RAS", "Value": [x, y, z]}``; Direction is the whole spoke
+vector (unit direction times length). rotflow holds RAS internally and honours each vector's system
+on reading; it writes the system the file was read in (LPS, Slicer's default, for new models). Slicer's
+reader is strict: coordinates are written as JSON doubles (``0.0``, never ``0``), counts as integers.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from ..medial.model import MedialModel
+from .shape import ShapeFileError
+from .srep_common import refuse_merge_markers
+
+__all__ = ["read_srep_json", "write_srep_json", "slicer_type_errors"]
+
+_SIGN = {"RAS": np.array([1.0, 1.0, 1.0]), "LPS": np.array([-1.0, -1.0, 1.0])}
+
+
+def _vector(v, where, path, systems):
+    try:
+        system = v["CoordinateSystem"]
+        value = np.asarray(v["Value"], dtype=np.float64)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ShapeFileError(path, f"{where}: expected {{'CoordinateSystem': ..., 'Value': [x, y, z]}}") from exc
+    if system not in _SIGN:
+        raise ShapeFileError(path, f"{where}: unknown CoordinateSystem {system!r} (expected 'LPS' or 'RAS')")
+    if value.shape != (3,):
+        raise ShapeFileError(path, f"{where}: Value must hold 3 numbers")
+    systems.append(system)
+    return value * _SIGN[system]  # to RAS
+
+
+def _spoke(s, where, path, systems):
+    if not isinstance(s, dict) or "SkeletalPoint" not in s or "Direction" not in s:
+        raise ShapeFileError(path, f"{where}: a spoke needs 'SkeletalPoint' and 'Direction'")
+    base = _vector(s["SkeletalPoint"], where + ".SkeletalPoint", path, systems)
+    vec = _vector(s["Direction"], where + ".Direction", path, systems)
+    length = float(np.linalg.norm(vec))
+    if not length > 0:
+        raise ShapeFileError(path, f"{where}: zero-length spoke")
+    return base, vec / length, length
+
+
+def read_srep_json(path) -> MedialModel:
+    p = Path(path)
+    text = refuse_merge_markers(p)
+    try:
+        doc = json.loads(text)
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ShapeFileError(p, f"not valid JSON ({exc})") from exc
+    if not isinstance(doc, dict) or "EllipticalSRep" not in doc:
+        raise ShapeFileError(p, "has no 'EllipticalSRep' (not a Slicer s-rep)")
+    srep = doc["EllipticalSRep"]
+    try:
+        lines, steps, skel = srep["CrestPoints"], srep["Steps"], srep["Skeleton"]
+    except (KeyError, TypeError) as exc:
+        raise ShapeFileError(p, "EllipticalSRep needs CrestPoints, Steps and Skeleton") from exc
+    if not (isinstance(lines, int) and isinstance(steps, int)) or lines < 3 or steps < 1:
+        raise ShapeFileError(p, f"CrestPoints and Steps must be integers (>= 3 and >= 1), got {lines!r} and {steps!r}")
+    if not isinstance(skel, list) or len(skel) != lines or any(not isinstance(l, list) or len(l) != steps + 1 for l in skel):
+        raise ShapeFileError(p, f"Skeleton must hold {lines} lines of {steps + 1} points")
+    systems: list = []
+    hubs, up, down = [], [], []
+    cb, cd, cl = [], [], []
+    for l, line in enumerate(skel):
+        for s, point in enumerate(line):
+            where = f"Skeleton[{l}][{s}]"
+            if not isinstance(point, dict) or "UpSpoke" not in point or "DownSpoke" not in point:
+                raise ShapeFileError(p, f"{where}: needs an UpSpoke and a DownSpoke")
+            ub, ud, ul = _spoke(point["UpSpoke"], where + ".UpSpoke", p, systems)
+            db, dd, dl = _spoke(point["DownSpoke"], where + ".DownSpoke", p, systems)
+            if not np.allclose(ub, db, rtol=0, atol=1e-9 * (1 + np.abs(ub).max())):
+                raise ShapeFileError(p, f"{where}: up and down spokes start at different skeletal points")
+            hubs.append(ub), up.append((ud, ul)), down.append((dd, dl))
+            has_crest = "CrestSpoke" in point
+            if s == steps and not has_crest:
+                raise ShapeFileError(p, f"{where}: the last step of a line needs a CrestSpoke")
+            if s < steps and has_crest:
+                raise ShapeFileError(p, f"{where}: a CrestSpoke is allowed only at the last step ({steps})")
+            if has_crest:
+                b, d, length = _spoke(point["CrestSpoke"], where + ".CrestSpoke", p, systems)
+                cb.append(b), cd.append(d), cl.append(length)
+    meta = {"format": "srep.json", "coordinate_system": max(set(systems), key=systems.count) if systems else "LPS"}
+    if "Display" in doc:
+        meta["Display"] = doc["Display"]
+    grid = (lines, steps + 1)
+    return MedialModel(
+        "radial", grid, np.array(hubs), np.array([u[0] for u in up]), np.array([u[1] for u in up]),
+        np.array([d[0] for d in down]), np.array([d[1] for d in down]),
+        np.arange(lines) * (steps + 1) + steps, np.array(cd), np.array(cl), np.array(cb), meta,
+    )
+
+
+def _v(x, system):
+    return {"CoordinateSystem": system, "Value": [float(c) for c in np.asarray(x) * _SIGN[system]]}
+
+
+def write_srep_json(path, model: MedialModel, *, system: str | None = None) -> None:
+    """Write a ``.srep.json`` (radial layout only) that Slicer's strict reader accepts."""
+    if model.layout != "radial":
+        raise ShapeFileError(path, f"a .srep.json holds the radial layout; this model is a {model.grid[0]} x {model.grid[1]} lattice (write header.xml or .m3d)")
+    system = system or model.meta.get("coordinate_system", "LPS")
+    lines, npts = model.grid
+    steps = npts - 1
+    crest_of = {int(a): k for k, a in enumerate(model.crest_atoms)}
+    skel = []
+    for l in range(lines):
+        line = []
+        for s in range(npts):
+            i = int(model.index(l, s))
+            point = {
+                "UpSpoke": {"SkeletalPoint": _v(model.hubs[i], system), "Direction": _v(model.up_dirs[i] * model.up_lengths[i], system)},
+                "DownSpoke": {"SkeletalPoint": _v(model.hubs[i], system), "Direction": _v(model.down_dirs[i] * model.down_lengths[i], system)},
+            }
+            if s == steps:
+                k = crest_of[i]
+                point["CrestSpoke"] = {"SkeletalPoint": _v(model.crest_bases[k], system),
+                                       "Direction": _v(model.crest_dirs[k] * model.crest_lengths[k], system)}
+            line.append(point)
+        skel.append(line)
+    doc = {"EllipticalSRep": {"CrestPoints": int(lines), "Steps": int(steps), "Skeleton": skel}}
+    if "Display" in model.meta:
+        doc["Display"] = model.meta["Display"]
+    Path(path).write_text(json.dumps(doc, indent=2, allow_nan=True))
+
+
+class _Int(int):
+    pass
+
+
+def slicer_type_errors(text: str) -> list[str]:
+    """Where a .srep.json breaks Slicer's typing rules (empty when it follows them).
+
+    Numbers in every ``Value`` must be JSON doubles (not integer literals); CrestPoints and Steps
+    integers; Display colours integers 0-255 and visibilities booleans.
+    """
+    doc = json.loads(text, parse_int=_Int)
+    errors = []
+
+    def walk(node, where):
+        if isinstance(node, dict):
+            if "Value" in node and isinstance(node["Value"], list):
+                for k, x in enumerate(node["Value"]):
+                    if isinstance(x, _Int) or not isinstance(x, float):
+                        errors.append(f"{where}.Value[{k}] is {x!r}, not a double")
+            for key, val in node.items():
+                walk(val, f"{where}.{key}")
+        elif isinstance(node, list):
+            for k, val in enumerate(node):
+                walk(val, f"{where}[{k}]")
+
+    srep = doc.get("EllipticalSRep", {})
+    for key in ("CrestPoints", "Steps"):
+        if not isinstance(srep.get(key), _Int):
+            errors.append(f"EllipticalSRep.{key} is {srep.get(key)!r}, not an integer")
+    walk(srep, "EllipticalSRep")
+    display = doc.get("Display", {})
+    for key, val in (display.get("Colors") or {}).items():
+        vals = val if isinstance(val, list) else [val]
+        if not all(isinstance(c, _Int) and 0 <= c <= 255 for c in vals):
+            errors.append(f"Display.Colors.{key} must be integers 0-255")
+    for key, val in (display.get("PiecewiseVisibility") or {}).items():
+        if not isinstance(val, bool):
+            errors.append(f"Display.PiecewiseVisibility.{key} must be a boolean")
+    if "Visibility" in display and not isinstance(display["Visibility"], bool):
+        errors.append("Display.Visibility must be a boolean")
+    return errors

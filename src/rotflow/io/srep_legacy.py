@@ -1,0 +1,149 @@
+"""Legacy s-rep files: ``header.xml`` with ``up.vtp``, ``down.vtp``, ``crest.vtp`` (VTK XML, via pyvista).
+
+Facts (from 3D Slicer's SkeletalRepresentation extension): the header's root ``<s-rep>`` holds nRows,
+nCols, meshType, color, isMean, meanStatPath, the three spoke file paths and optionally crestShift.
+Each .vtp holds the spokes' tail points with point data ``spokeDirection`` (unit) and ``spokeLength``.
+Up and down share the skeletal points, row-major ``r * nCols + c``; the crest has
+``2 nRows + 2 (nCols - 2)`` spokes in a writer-dependent order, each matched to the nearest edge hub
+(one to one), its tail shifted outward by crestShift along its direction.
+
+A radial layout written with the same header fields is recognised from the point counts: up and
+down then hold ``lines * (steps + 1)`` points line by line (line-major), the crest one per line.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+import numpy as np
+
+from ..medial.model import MedialModel
+from ._optional import require
+from .shape import ShapeFileError
+from .srep_common import refuse_merge_markers, resolve_path
+
+__all__ = ["read_legacy", "write_legacy"]
+
+_FIELDS = ("nRows", "nCols", "meshType", "color", "isMean", "meanStatPath", "upSpoke", "downSpoke", "crestSpoke", "crestShift")
+
+
+def _read_vtp(path: Path):
+    pv = require("pyvista", f"reading {path}")
+    from .vtk import _vtk_quiet
+    from pyvista.core.utilities.observers import VtkErrorCatcher
+
+    refuse_merge_markers(path)
+    try:
+        with _vtk_quiet(), VtkErrorCatcher(raise_errors=True, send_to_logging=False):
+            mesh = pv.read(str(path))
+    except (RuntimeError, ValueError, OSError) as exc:
+        raise ShapeFileError(path, f"not a readable VTK file ({str(exc).strip().splitlines()[-1] if str(exc).strip() else exc})") from exc
+    for name in ("spokeDirection", "spokeLength"):
+        if name not in mesh.point_data:
+            raise ShapeFileError(path, f"has no point-data array '{name}' (not an s-rep spoke file)")
+    d = np.asarray(mesh.point_data["spokeDirection"], dtype=np.float64).reshape(-1, 3)
+    l = np.asarray(mesh.point_data["spokeLength"], dtype=np.float64).reshape(-1)
+    return np.asarray(mesh.points, dtype=np.float64), d, l
+
+
+def read_legacy(path) -> MedialModel:
+    """Read a legacy s-rep from its ``header.xml``."""
+    header = Path(path)
+    data = refuse_merge_markers(header)
+    try:
+        root = ET.fromstring(data)
+    except ET.ParseError as exc:
+        raise ShapeFileError(header, f"not a readable XML header ({exc})") from exc
+    if root.tag != "s-rep":
+        raise ShapeFileError(header, f"root element is <{root.tag}>, expected <s-rep>")
+    meta = {}
+    for child in root:
+        if child.tag == "color":
+            meta["color"] = {c.tag: (c.text or "").strip() for c in child}
+        else:
+            meta[child.tag] = (child.text or "").strip()
+    for key in ("nRows", "nCols", "upSpoke", "downSpoke", "crestSpoke"):
+        if not meta.get(key):
+            raise ShapeFileError(header, f"has no <{key}>")
+    try:
+        rows, cols = int(meta["nRows"]), int(meta["nCols"])
+        shift = float(meta.get("crestShift") or 0.0)
+    except ValueError as exc:
+        raise ShapeFileError(header, f"bad number in the header ({exc})") from exc
+    up = _read_vtp(resolve_path(meta["upSpoke"], header))
+    down = _read_vtp(resolve_path(meta["downSpoke"], header))
+    crest = _read_vtp(resolve_path(meta["crestSpoke"], header))
+    n, m = len(up[0]), len(crest[0])
+    if len(down[0]) != n:
+        raise ShapeFileError(header, f"up and down spoke files hold {n} and {len(down[0])} points")
+    if not np.allclose(up[0], down[0], rtol=0, atol=1e-9 * (1 + np.abs(up[0]).max())):
+        raise ShapeFileError(header, "up and down spokes start at different skeletal points")
+    if n == rows * cols:
+        layout, grid = "lattice", (rows, cols)
+    elif m and n % m == 0 and n // m >= 2:
+        layout, grid = "radial", (m, n // m)
+    else:
+        raise ShapeFileError(header, f"{n} up spokes fit neither the {rows} x {cols} lattice nor a radial layout with {m} crest spokes")
+    base = dict(layout=layout, grid=grid, hubs=up[0], up_dirs=up[1], up_lengths=up[2], down_dirs=down[1], down_lengths=down[2])
+    probe = MedialModel(**base, crest_atoms=[], crest_dirs=np.zeros((0, 3)), crest_lengths=[], crest_bases=np.zeros((0, 3)))
+    edge = probe.edge_atoms()
+    if len(edge) != m:
+        raise ShapeFileError(header, f"{m} crest spokes for {len(edge)} edge atoms of the {grid[0]} x {grid[1]} {layout} layout")
+    from scipy.optimize import linear_sum_assignment
+
+    seat = crest[0] - shift * crest[1]  # undo the outward shift, then match one to one
+    cost = np.linalg.norm(seat[:, None, :] - up[0][edge][None, :, :], axis=-1)
+    rows_i, cols_i = linear_sum_assignment(cost)
+    atoms = np.empty(m, dtype=np.int64)
+    atoms[rows_i] = edge[cols_i]
+    meta["files"] = {"up": Path(meta["upSpoke"]).name, "down": Path(meta["downSpoke"]).name, "crest": Path(meta["crestSpoke"]).name}
+    meta["format"] = "legacy"
+    try:
+        return MedialModel(**base, crest_atoms=atoms, crest_dirs=crest[1], crest_lengths=crest[2], crest_bases=crest[0], meta=meta)
+    except ValueError as exc:
+        raise ShapeFileError(header, str(exc)) from exc
+
+
+def _polydata(pv, points, dirs, lengths, cells=None, lines=None):
+    mesh = pv.PolyData(np.array(points, dtype=np.float64), faces=cells, lines=lines)
+    mesh.point_data["spokeDirection"] = np.array(dirs, dtype=np.float64)
+    mesh.point_data["spokeLength"] = np.array(lengths, dtype=np.float64)
+    return mesh
+
+
+def write_legacy(path, model: MedialModel, *, binary: bool = True) -> None:
+    """Write ``path`` (the header) and ``STEM-up.vtp``, ``STEM-down.vtp``, ``STEM-crest.vtp`` beside it."""
+    pv = require("pyvista", f"writing {path}")
+    header = Path(path)
+    stem = header.stem
+    names = {k: f"{stem}-{k}.vtp" for k in ("up", "down", "crest")}
+    a, b = model.grid
+    cells = None
+    if model.layout == "lattice" and a > 1 and b > 1:
+        r, c = np.meshgrid(np.arange(a - 1), np.arange(b - 1), indexing="ij")
+        q = np.stack([model.index(r, c), model.index(r, c + 1), model.index(r + 1, c + 1), model.index(r + 1, c)], -1).reshape(-1, 4)
+        cells = np.c_[np.full(len(q), 4), q].ravel()
+    m = len(model.crest_atoms)
+    ring = np.r_[m, np.arange(m)] if m else None
+    _polydata(pv, model.hubs, model.up_dirs, model.up_lengths, cells).save(str(header.parent / names["up"]), binary=binary)
+    _polydata(pv, model.hubs, model.down_dirs, model.down_lengths, cells).save(str(header.parent / names["down"]), binary=binary)
+    _polydata(pv, model.crest_bases, model.crest_dirs, model.crest_lengths, lines=ring).save(str(header.parent / names["crest"]), binary=binary)
+    meta = model.meta if model.meta.get("format") == "legacy" else {}
+    root = ET.Element("s-rep")
+    values = {
+        "nRows": str(a), "nCols": str(b), "meshType": meta.get("meshType", "Quad"), "isMean": meta.get("isMean", "False"),
+        "meanStatPath": meta.get("meanStatPath", ""), "upSpoke": f"./{names['up']}", "downSpoke": f"./{names['down']}",
+        "crestSpoke": f"./{names['crest']}",
+    }
+    if meta.get("crestShift"):
+        values["crestShift"] = meta["crestShift"]
+    for key in _FIELDS:
+        if key == "color":
+            col = ET.SubElement(root, "color")
+            for ck, cv in (meta.get("color") or {"red": "0", "green": "0.5", "blue": "0"}).items():
+                ET.SubElement(col, ck).text = cv
+        elif key in values:
+            ET.SubElement(root, key).text = values[key]
+    ET.indent(root)
+    ET.ElementTree(root).write(header, xml_declaration=True, encoding="utf-8")
