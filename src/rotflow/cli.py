@@ -227,7 +227,96 @@ def _compare(flow_of, times, faces, closed) -> dict:
     return {m: summarize(flow_of(m), times, faces=faces, closed=closed) for m in ("rotational", "straight")}
 
 
+def _medial_pair(args):
+    from .io.medial import read_medial
+
+    a, b = read_medial(args.source), read_medial(args.target)
+    diff = a.same_structure(b)
+    if diff is not None:
+        raise InputError(f"{args.target}: does not correspond to {args.source}: {diff}")
+    return a, b
+
+
+def _is_medial(args) -> bool:
+    from .io.medial import is_medial_path
+
+    return is_medial_path(args.source) or is_medial_path(args.target)
+
+
+def _medial_compare(args, times) -> dict:
+    from .medial.boundary import boundary_mesh
+    from .medial.flow import BoundaryFlow
+    from .medial.outputs import medial_flows
+
+    a, b = _medial_pair(args)
+    flows = medial_flows(a, b)
+    _, faces = boundary_mesh(a)
+    return _compare(lambda m: BoundaryFlow(flows[m]), times, faces, True)
+
+
+def _medial_interpolate(args, times) -> Path:
+    from .io import atomic_paths, format_of
+    from .io.medial import MEDIAL_FORMATS, medial_format
+    from .io.series import write_npz_series, write_pvd
+    from .medial.flow import BoundaryFlow
+    from .medial.outputs import figure_medial, medial_flows, smooth_paths, write_medial_series
+    from .io import Shape
+
+    a, b = _medial_pair(args)
+    out = Path(args.output)
+    inputs = [args.source, args.target]
+    suffix = format_of(out)
+    title = f"{Path(args.source).name} -> {Path(args.target).name}"
+    methods = ("rotational", "straight") if args.method == "both" else (args.method,)
+    flows = medial_flows(a, b, methods)
+    main_flow = flows[methods[0]]
+    try:
+        if suffix in (".gif", ".mp4", ".html"):
+            paths, faces = smooth_paths(flows, times)
+            shape = Shape(paths[methods[0]][0], faces)
+            with atomic_paths(out, force=args.force, inputs=inputs) as (tmp,):
+                _write_pictures(out, paths, times, shape, title=title, fps=args.fps, tmp=tmp)
+            return out
+        if suffix == ".png":
+            from . import plots
+
+            pick = np.unique(np.linspace(0, len(times) - 1, min(len(times), 5)).round().astype(int))
+            with atomic_paths(out, force=args.force, inputs=inputs) as (tmp,):
+                plots.save_figure(figure_medial(main_flow, times[pick], title=title), tmp)
+            return out
+        boundary = BoundaryFlow(main_flow)
+        from .medial.boundary import boundary_mesh
+
+        shape = Shape(boundary.positions(0.0), boundary_mesh(a)[1])
+        if suffix == ".pvd":
+            return write_pvd(out, shape, boundary, times, force=args.force, inputs=inputs)
+        if suffix == ".npz":
+            return write_npz_series(out, shape, boundary, times, force=args.force, inputs=inputs)
+        if suffix:
+            raise InputError(f"{out}: unknown output form '{suffix}' for medial models (a folder, or one of {', '.join(SERIES_FORMS)})")
+        fmt = args.format or medial_format(args.source)
+        fmt = fmt if fmt.startswith(".") else "." + fmt
+        if fmt not in MEDIAL_FORMATS:
+            raise InputError(f"--format: medial models are written as {', '.join(MEDIAL_FORMATS)}, not '{fmt}'")
+        stem = Path(args.source).name.split(".")[0]
+        with atomic_paths(out, force=args.force, inputs=inputs) as (tmp,):
+            write_medial_series(tmp, main_flow, times, fmt=fmt, stem=stem)
+        return out
+    except ValueError as exc:
+        if isinstance(exc, (InputError,)) or type(exc).__name__ in ("ShapeFileError", "OutputError"):
+            raise
+        raise InputError(f"{args.source} -> {args.target}: {exc}") from exc
+
+
 def cmd_compare(args) -> int:
+    if _is_medial(args):
+        rows = _medial_compare(args, _times(args))
+        if args.json:
+            print(json.dumps({"source": str(args.source), "target": str(args.target), "metrics": rows}, indent=2))
+        elif not args.quiet:
+            print(format_table({Path(args.source).stem + " (boundary)": rows}))
+            print(LEGEND)
+        return 0
     a, b = _load_pair(args)
     times = _times(args)
     rows = _compare(lambda m: _build(args, a, b, m), times, a.faces, a.closed)
@@ -240,8 +329,13 @@ def cmd_compare(args) -> int:
 
 
 def cmd_interpolate(args) -> int:
-    a, b = _load_pair(args)
     times = _times(args)
+    if _is_medial(args):
+        out = _medial_interpolate(args, times)
+        if not args.quiet:
+            print(f"wrote {out} ({len(times)} times, medial models)")
+        return 0
+    a, b = _load_pair(args)
     out = write_output(args.output, args, a, b, times)
     if not args.quiet:
         print(f"wrote {out} ({len(times)} times, {len(a.points)} vertices)")
@@ -303,7 +397,8 @@ def cmd_demo(args) -> int:
 # -- parser ----------------------------------------------------------------------------------------
 
 def _pair_options(p: argparse.ArgumentParser, *, outputs: bool) -> None:
-    p.add_argument("source", metavar="SOURCE", help="S[0]: a mesh (.vtk .vtp .ply .obj .off .stl .gii .gii.gz) or a curve/point set (.csv .txt .npy .npz)")
+    p.add_argument("source", metavar="SOURCE", help="S[0]: a mesh (.vtk .vtp .ply .obj .off .stl .gii .gii.gz), a curve/point set "
+                   "(.csv .txt .npy .npz), or a medial model (s-rep header.xml, .srep.json, Pablo .m3d)")
     p.add_argument("target", metavar="TARGET", help="S[1], in vertex correspondence with SOURCE (same count, same faces)")
     g = p.add_argument_group("times")
     g.add_argument("--steps", type=int, default=11, metavar="N", help="N evenly spaced times in [0, 1] (default 11)")

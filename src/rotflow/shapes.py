@@ -65,15 +65,13 @@ def bend(points, curvature: float, *, axis: int = 0, up: int = 1) -> np.ndarray:
     [[0.0, 0.0], [1.0, 1.0]]
     """
     p = np.array(points, dtype=np.float64)
-    if curvature == 0:
-        return p
     x, y = p[..., axis], p[..., up]
-    r = 1.0 / curvature
-    ang = curvature * x
+    a = curvature * x
+    h = 0.5 * a
+    # (1/k - y) sin(a) and (1/k - y) 2 sin^2(a/2) with the 1/k folded into sinc: exact at k -> 0.
     out = p.copy()
-    out[..., axis] = (r - y) * np.sin(ang)
-    # 1 - cos written as 2 sin^2(ang/2) to stay exact at small curvature.
-    out[..., up] = y + (r - y) * 2.0 * np.sin(0.5 * ang) ** 2
+    out[..., axis] = x * np.sinc(a / np.pi) - y * np.sin(a)
+    out[..., up] = y + x * np.sin(h) * np.sinc(h / np.pi) - y * 2.0 * np.sin(h) ** 2
     return out
 
 

@@ -21,7 +21,7 @@ from .boundary import boundary_points
 from .frames import medial_frames
 from .model import MedialModel
 
-__all__ = ["MedialFlow", "MedialStraightFlow", "lattice_edges", "vector_geodesic"]
+__all__ = ["MedialFlow", "MedialStraightFlow", "BoundaryFlow", "lattice_edges", "vector_geodesic"]
 
 
 def lattice_edges(model: MedialModel) -> np.ndarray:
@@ -175,3 +175,23 @@ class MedialStraightFlow(_MedialBase):
         return m0.copy(hubs=(1 - t) * m0.hubs + t * m1.hubs, up_dirs=dirs["up"], down_dirs=dirs["down"],
                        crest_dirs=dirs["crest"], up_lengths=up_l, down_lengths=down_l, crest_lengths=crest_l,
                        crest_bases=(1 - t) * m0.crest_bases + t * m1.crest_bases)
+
+
+class BoundaryFlow:
+    """The implied boundary of a medial flow as a flow of points (for metrics, pictures, viewer).
+
+    ``positions(t)`` are the spoke ends (:func:`~rotflow.medial.boundary.boundary_points`) and
+    ``frames(t)`` each end's atom frame, so :mod:`rotflow.metrics` (FA, volume, folds) applies.
+    """
+
+    def __init__(self, medial_flow):
+        self.medial = medial_flow
+        m = medial_flow.model0
+        self.atom_of_vertex = np.concatenate([np.arange(m.n_atoms), np.arange(m.n_atoms), m.crest_atoms])
+
+    def positions(self, t):
+        return self.medial.boundary(t)
+
+    def frames(self, t):
+        f = self.medial.frames(t)
+        return f[..., self.atom_of_vertex, :, :]

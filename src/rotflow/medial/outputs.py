@@ -1,0 +1,84 @@
+"""What ``rotflow interpolate`` writes for medial models, and the medial figure."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .boundary import boundary_mesh, smooth_boundary
+from .flow import BoundaryFlow, MedialFlow, MedialStraightFlow
+
+__all__ = ["medial_flows", "smooth_paths", "figure_medial", "write_medial_series"]
+
+
+def medial_flows(m0, m1, methods=("rotational", "straight")) -> dict:
+    cls = {"rotational": MedialFlow, "straight": MedialStraightFlow}
+    return {m: cls[m](m0, m1) for m in methods}
+
+
+def smooth_paths(flows: dict, times, iterations: int = 2):
+    """Smooth boundary points over ``times`` per method, and the shared faces."""
+    first = next(iter(flows.values()))
+    _, coarse = boundary_mesh(first.model0)
+    faces = None
+    paths = {}
+    for name, flow in flows.items():
+        seq = []
+        for t in np.atleast_1d(times):
+            v, f = smooth_boundary(flow.model(float(t)), iterations, faces=coarse)
+            seq.append(v)
+            faces = f
+        paths[name] = np.stack(seq)
+    return paths, faces
+
+
+def figure_medial(flow, times, *, title=None, iterations: int = 2):
+    """Fig. 7 style: top row the model (hubs, up/down/crest spokes), bottom row its boundary."""
+    from ..plots import _LIGHT, _limits, _plt, _setup_3d, _shade  # noqa: F401 (shared look)
+    from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
+
+    plt = _plt()
+    times = np.atleast_1d(np.asarray(times, dtype=float))
+    models = [flow.model(t) for t in times]
+    _, coarse = boundary_mesh(flow.model0)
+    surfaces = [smooth_boundary(m, iterations, faces=coarse) for m in models]
+    lo, hi = _limits([s[0] for s in surfaces])
+    fig = plt.figure(figsize=(2.4 * len(times), 4.8))
+    for k, (t, m, (v, f)) in enumerate(zip(times, models, surfaces)):
+        ax = fig.add_subplot(2, len(times), k + 1, projection="3d")
+        ax.scatter(*m.hubs.T, s=4, color="k", depthshade=False)
+        for ends, base, colour in ((m.up_ends(), m.hubs, "#1f6fb2"), (m.down_ends(), m.hubs, "#c0392b"),
+                                   (m.crest_ends(), m.crest_bases, "#27ae60")):
+            ax.add_collection3d(Line3DCollection(np.stack([base, ends], axis=1), colors=colour, linewidths=0.8))
+        _setup_3d(ax, lo, hi, 25.0, -60.0)
+        ax.set_title(f"t = {t:.2f}", fontsize=9)
+        ax = fig.add_subplot(2, len(times), len(times) + k + 1, projection="3d")
+        verts = v[f]
+        ax.add_collection3d(Poly3DCollection(verts, facecolors=_shade(verts, (0.85, 0.55, 0.45)), edgecolor="none"))
+        _setup_3d(ax, lo, hi, 25.0, -60.0)
+    if title:
+        fig.suptitle(title, fontsize=11)
+    fig.subplots_adjust(left=0, right=1, bottom=0, top=0.9, wspace=0, hspace=0.05)
+    return fig
+
+
+def write_medial_series(out: Path, flow, times, *, fmt: str, stem: str, progress=None) -> None:
+    """Into the (temporary) folder ``out``: one model file per time in ``fmt``, its implied boundary
+    (``_boundary.vtp``, coarse, in lattice order) and ``times.csv``."""
+    from ..io import Shape, write_raw
+    from ..io.medial import write_medial
+
+    out.mkdir()
+    _, faces = boundary_mesh(flow.model0)
+    width = max(3, len(str(len(times) - 1)))
+    rows = []
+    for k, t in enumerate(times):
+        m = flow.model(float(t))
+        name = f"{stem}_{k:0{width}d}"
+        write_medial(out / f"{name}{fmt}", m, fmt)
+        write_raw(out / f"{name}_boundary.vtp", Shape(BoundaryFlow(flow).positions(float(t)), faces))
+        rows.append(f"{k},{float(t)!r},{name}{fmt}")
+        if progress is not None:
+            progress(1)
+    (out / "times.csv").write_text("index,t,file\n" + "\n".join(rows) + "\n")
