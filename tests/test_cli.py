@@ -25,13 +25,13 @@ def run(argv, capsys):
 def test_demo_writes_pictures_and_prints_table(tmp_path, capsys):
     code, out, err = run(["demo", "-o", tmp_path / "demo"], capsys)
     assert code == 0, err
-    rows = {tuple(line.split()[:2]): line.split()[2:] for line in out.splitlines() if line.startswith(("similar", "bent", "congruent"))}
-    assert len(rows) == 8
+    rows = {tuple(line.split()[:2]): line.split()[2:] for line in out.splitlines() if line.startswith(("similar", "bent", "congruent", "mrep"))}
+    assert len(rows) == 10
     # the congruent pair turned by 160 degrees: rotational keeps shape (FA 0), the straight line does not
     assert float(rows[("congruent-3d", "rotational")][0]) < 1e-4
     assert float(rows[("congruent-3d", "straight")][0]) > 0.5
     names = sorted(p.name for p in (tmp_path / "demo").iterdir())
-    for ex in ("similar-2d", "bent-ellipse-2d", "congruent-3d", "bent-surface-3d"):
+    for ex in ("similar-2d", "bent-ellipse-2d", "congruent-3d", "bent-surface-3d", "mrep"):
         for ext in (".png", ".gif", ".html"):
             assert f"{ex}{ext}" in names
     summary = json.loads((tmp_path / "demo" / "summary.json").read_text())

@@ -266,7 +266,7 @@ def _medial_interpolate(args, times) -> Path:
     out = Path(args.output)
     inputs = [args.source, args.target]
     suffix = format_of(out)
-    title = f"{Path(args.source).name} -> {Path(args.target).name}"
+    title = f"{Path(args.source).parent.name}/{Path(args.source).name} -> {Path(args.target).parent.name}/{Path(args.target).name}"
     methods = ("rotational", "straight") if args.method == "both" else (args.method,)
     flows = medial_flows(a, b, methods)
     main_flow = flows[methods[0]]
@@ -349,6 +349,28 @@ def cmd_view(args) -> int:
     return cmd_interpolate(args)
 
 
+def _demo_mrep(tmp: Path, times, results: dict) -> None:
+    """The m-rep example (Fig. 7-like): an ellipsoid m-rep and a bent, twisted, shrunken copy."""
+    from . import plots, viewer
+    from .medial import bend_model, ellipsoid_model, twist_model
+    from .medial.boundary import boundary_mesh
+    from .medial.flow import BoundaryFlow
+    from .medial.outputs import figure_medial, medial_flows, smooth_paths
+    from .so3 import matrix_from_axis_angle
+
+    a = ellipsoid_model(5, 9)
+    b = twist_model(bend_model(a, 0.35), 0.25).transformed(matrix_from_axis_angle([0, 0, 1], 0.6), [0.5, 0.8, 0.3], 0.85)
+    flows = medial_flows(a, b)
+    title = "an ellipsoid m-rep and a bent, twisted, smaller copy"
+    plots.save_figure(figure_medial(flows["rotational"], np.linspace(0, 1, 5), title=title), tmp / "mrep.png")
+    sub = times[::2]
+    paths, faces = smooth_paths(flows, sub)
+    plots.write_animation(tmp / "mrep.gif", plots.animation_frames(paths, sub, faces=faces, title=title))
+    viewer.write_viewer(tmp / "mrep.html", paths, sub, faces=faces, title=title)
+    _, coarse = boundary_mesh(a)
+    results["mrep-boundary"] = _compare(lambda m: BoundaryFlow(flows[m]), times, coarse, True)
+
+
 def cmd_demo(args) -> int:
     from . import plots, viewer
     from .examples import example_pairs
@@ -360,7 +382,7 @@ def cmd_demo(args) -> int:
     times = np.linspace(0.0, 1.0, 41)
     snap = np.linspace(0.0, 1.0, 5)
     results = {}
-    bar = _progress(len(pairs), "demo", args.quiet)
+    bar = _progress(len(pairs) + 1, "demo", args.quiet)
     with atomic_paths(out, force=args.force) as (tmp,):
         tmp.mkdir()
         for pair in pairs:
@@ -383,6 +405,7 @@ def cmd_demo(args) -> int:
             results[pair.name] = _compare(flows.__getitem__, times, faces, True)
             if bar is not None:
                 bar.update(1)
+        _demo_mrep(tmp, times, results)
         (tmp / "summary.json").write_text(json.dumps(results, indent=2))
     if bar is not None:
         bar.close()

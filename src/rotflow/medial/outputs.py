@@ -82,3 +82,31 @@ def write_medial_series(out: Path, flow, times, *, fmt: str, stem: str, progress
         if progress is not None:
             progress(1)
     (out / "times.csv").write_text("index,t,file\n" + "\n".join(rows) + "\n")
+
+
+def figure_frames(model, *, title=None, scale: float = 0.35):
+    """The section 2.3 frames of a model: e1 (red, along U+1 - U-1), e2 (green, along dx/du), e3 (blue)."""
+    from ..plots import _limits, _plt, _setup_3d
+    from mpl_toolkits.mplot3d.art3d import Line3DCollection
+    from .frames import medial_frames
+
+    plt = _plt()
+    f = medial_frames(model)
+    fig = plt.figure(figsize=(6.0, 4.2))
+    ax = fig.add_subplot(1, 1, 1, projection="3d")
+    from .frames import lattice_derivatives
+
+    size = 1.6 * scale * float(np.median(np.linalg.norm(lattice_derivatives(model)[0], axis=1)))
+    for k, colour in enumerate(("#c0392b", "#27ae60", "#1f6fb2")):
+        seg = np.stack([model.hubs, model.hubs + size * f[:, :, k]], axis=1)
+        ax.add_collection3d(Line3DCollection(seg, colors=colour, linewidths=1.4, label=f"e{k + 1}"))
+    for ends, colour in ((model.up_ends(), "0.6"), (model.down_ends(), "0.8")):
+        ax.add_collection3d(Line3DCollection(np.stack([model.hubs, ends], axis=1), colors=colour, linewidths=0.6))
+    ax.scatter(*model.hubs.T, s=6, color="k", depthshade=False)
+    lo, hi = _limits([model.up_ends(), model.down_ends(), model.crest_ends()])
+    _setup_3d(ax, lo, hi, 28.0, -70.0)
+    ax.set_box_aspect(hi - lo, zoom=1.45)
+    ax.legend(loc="upper left", fontsize=8, frameon=False)
+    if title:
+        ax.set_title(title, fontsize=10)
+    return fig
