@@ -417,6 +417,24 @@ def cmd_demo(args) -> int:
     return 0
 
 
+def cmd_reproduce(args) -> int:
+    from .experiments.report import reproduce
+    from .io import atomic_paths
+
+    out = Path(args.output)
+    bar = _progress(6, "reproduce", args.quiet)
+    with atomic_paths(out, force=args.force) as (tmp,):
+        tmp.mkdir()
+        claims = reproduce(tmp, progress=bar.update if bar is not None else None)
+    if bar is not None:
+        bar.close()
+    if not args.quiet:
+        for c in claims:
+            print(f"{'holds        ' if c['holds'] else 'DOES NOT HOLD'}  {c['claim']}  [{c['measured']}]")
+        print(f"figures, numbers (CSV) and report.md in {out}/")
+    return 0
+
+
 # -- parser ----------------------------------------------------------------------------------------
 
 def _pair_options(p: argparse.ArgumentParser, *, outputs: bool) -> None:
@@ -468,6 +486,14 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--force", action="store_true", help="replace DIR if it exists")
     demo.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors; no progress bars")
     demo.set_defaults(func=cmd_demo)
+
+    rep = sub.add_parser("reproduce", help="remake the paper's figures and check its claims by numbers",
+                         description="Regenerate Figs. 1, 2, 4, 5, 6 and 7 of the paper from shapes built in code; write "
+                         "the PNGs, the plotted numbers as CSV and report.md (each claim, the measured numbers, holds or not).")
+    rep.add_argument("-o", "--output", default="rotflow-paper", metavar="DIR", help="output folder (default rotflow-paper)")
+    rep.add_argument("--force", action="store_true", help="replace DIR if it exists")
+    rep.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors; no progress bars")
+    rep.set_defaults(func=cmd_reproduce)
 
     interp = sub.add_parser("interpolate", help="write the in-between shapes (files, ParaView series, npz, animation, viewer, picture)",
                             description="Interpolate from SOURCE to TARGET and write the shapes at the requested times, in the "

@@ -18,6 +18,7 @@ import numpy as np
 from .io._optional import require
 
 __all__ = [
+    "draw_curves",
     "figure_curves",
     "figure_centres",
     "figure_snapshots",
@@ -49,6 +50,23 @@ def _limits(arrays, pad=0.05):
     return lo - pad * span, hi + pad * span
 
 
+def draw_curves(ax, pos, times, *, closed: bool = True, cmap="viridis", lo=None, hi=None) -> None:
+    """Draw S[t] for each time on ``ax``, the line thickening and its colour advancing with t."""
+    plt = _plt()
+    cm = plt.get_cmap(cmap)
+    times = np.asarray(times, dtype=float)
+    span = max(times.max() - times.min(), 1e-12)
+    for k, t in enumerate(times):
+        u = (t - times.min()) / span
+        ax.plot(*_closed(pos[k], closed).T, color=cm(0.1 + 0.75 * u), lw=0.6 + 2.6 * u, solid_capstyle="round")
+    if lo is not None:
+        ax.set_xlim(lo[0], hi[0])
+        ax.set_ylim(lo[1], hi[1])
+    ax.set_aspect("equal")
+    ax.set_xticks([])
+    ax.set_yticks([])
+
+
 def figure_curves(paths: dict, times, *, closed: bool = True, title: str | None = None, centres=None):
     """Fig. 4 style: per method, S[t] for each time, the line thickening with t.
 
@@ -68,11 +86,7 @@ def figure_curves(paths: dict, times, *, closed: bool = True, title: str | None 
     aspect = float(np.clip((hi[1] - lo[1]) / (hi[0] - lo[0]), 0.3, 2.0))
     fig, axes = plt.subplots(1, len(paths), figsize=(4.2 * len(paths), 4.2 * aspect + 0.6), squeeze=False)
     for ax, (label, pos) in zip(axes[0], paths.items()):
-        cmap = plt.get_cmap(_METHOD_COLOURS.get(label, "viridis"))
-        span = max(times.max() - times.min(), 1e-12)
-        for k, t in enumerate(times):
-            u = (t - times.min()) / span
-            ax.plot(*_closed(pos[k], closed).T, color=cmap(0.1 + 0.75 * u), lw=0.6 + 2.6 * u, solid_capstyle="round")
+        draw_curves(ax, pos, times, closed=closed, cmap=_METHOD_COLOURS.get(label, "viridis"))
         if centres is not None and ax is axes[0][0]:
             c = centres[np.isfinite(centres).all(1)]
             ax.plot(*_closed(c, closed).T, color="#8e44ad", lw=1.0, ls=":", marker=".", ms=3, label="centres of rotation")
