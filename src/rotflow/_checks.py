@@ -50,9 +50,8 @@ def as_points(name: str, value, dim: int | None = None, *, allow_empty: bool = F
         raise ValueError(f"{name}: expected shape (n, {dim}), got shape {arr.shape}")
     if arr.size == 0 and not allow_empty:
         raise ValueError(f"{name}: expected at least one point, got shape {arr.shape}")
-    bad = ~np.isfinite(arr).all(axis=-1)
-    if bad.any():
-        idx = first_index(bad)
+    if not np.isfinite(arr).all():  # one pass; the per-row search only for the message
+        idx = first_index(~np.isfinite(arr).all(axis=-1))
         raise ValueError(f"{name}: non-finite coordinates (NaN or inf) at index {_fmt_index(idx)}")
     return arr
 

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import so2, so3
+from . import kernels, so2, so3
 from ._checks import as_frames, as_points, as_times, same_shape
 from .tolerances import TOL
 from .turning import consistent_turning
@@ -53,8 +53,22 @@ class _GeodesicFrames:
         p1 = as_points("points1", points1, dim=d)
         same_shape("points0", p0, "points1", p1)
         batch = p0.shape[:-1]
-        e0 = as_frames("frames0", frames0, batch, d, project=project)
-        e1 = as_frames("frames1", frames1, batch, d, project=project)
+        fused = None
+        if d == 3 and not project and kernels.available() and np.shape(frames0) == batch + (3, 3) and np.shape(frames1) == batch + (3, 3):
+            # One fused pass validates both frames and takes the logarithm of E1 E0^T.
+            e0 = np.ascontiguousarray(frames0, dtype=np.float64).reshape(-1, 3, 3)
+            e1 = np.ascontiguousarray(frames1, dtype=np.float64).reshape(-1, 3, 3)
+            fused = kernels.precompute3(p0.reshape(-1, 3), p1.reshape(-1, 3), e0, e1, TOL)
+            err, det = fused[2], fused[3]
+            if not (np.all(err <= TOL.frame_orthonormal) and np.all(det > 0)):
+                # let the reference validation name the argument and the first offending index
+                as_frames("frames0", frames0, batch, d)
+                as_frames("frames1", frames1, batch, d)
+                raise ValueError("frames0, frames1: not rotations")  # pragma: no cover
+            e0, e1 = e0.reshape(batch + (3, 3)), e1.reshape(batch + (3, 3))
+        else:
+            e0 = as_frames("frames0", frames0, batch, d, project=project)
+            e1 = as_frames("frames1", frames1, batch, d, project=project)
         if axis_sign not in ("canonical", "consistent"):
             raise ValueError(f"axis_sign: expected 'canonical' or 'consistent', got {axis_sign!r}")
         if axis_sign == "consistent" and edges is None:
@@ -63,17 +77,19 @@ class _GeodesicFrames:
         n = int(np.prod(batch, dtype=np.int64))
         self._batch = batch
         self._dim = d
-        # Own copies: a flow must not change when the caller later reuses its arrays.
+        # Own copies: a flow must not change when the caller later reuses its arrays (the fused
+        # kernel has already written copies of the frames while reading them).
         self._p0 = np.array(p0.reshape(n, d))
         self._p1 = np.array(p1.reshape(n, d))
-        self._e0 = np.array(e0.reshape(n, d, d))
-        self._e1 = np.array(e1.reshape(n, d, d))
-        rel = self._e1 @ np.swapaxes(self._e0, -1, -2)
-        if d == 2:
-            angle = so2.angle_from_matrix(rel)
+        self._e0 = fused[4] if fused is not None else np.array(e0.reshape(n, d, d))
+        self._e1 = fused[5] if fused is not None else np.array(e1.reshape(n, d, d))
+        if fused is not None:
+            axis, angle = fused[0], fused[1]
+        elif d == 2:
+            angle = so2.angle_from_matrix(self._e1 @ np.swapaxes(self._e0, -1, -2))
             axis = None
         else:
-            axis, angle = so3.axis_angle_from_matrix(rel)
+            axis, angle = so3.axis_angle_from_matrix(self._e1 @ np.swapaxes(self._e0, -1, -2))
         if axis_sign == "consistent":
             edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
             if edges.size and (edges.min() < 0 or edges.max() >= n):
@@ -208,6 +224,12 @@ class RotationalFlow(_GeodesicFrames):
 
     def __init__(self, points0, frames0, points1, frames1, *, project=False, axis_sign="canonical", edges=None):
         super().__init__(points0, frames0, points1, frames1, project=project, axis_sign=axis_sign, edges=edges)
+        fused = None
+        if self._dim == 3:
+            fused = kernels.helix3(self._p0, self._p1, np.ascontiguousarray(self._axis), np.ascontiguousarray(self._angle), TOL.tiny_half_angle)
+        if fused is not None:
+            self._u, self._w, self._v, self._q, self._cos_q, self._sin_q, self._inv_sin_q = fused
+            return
         dx = self._p1 - self._p0
         if self._dim == 2:
             self._u = None
@@ -242,30 +264,54 @@ class RotationalFlow(_GeodesicFrames):
         c[self._angle == 0] = np.nan
         return c.reshape(self._batch + (self._dim,))
 
-    def positions(self, t) -> np.ndarray:
+    def positions(self, t, dtype=None) -> np.ndarray:
         """Positions ``x_t`` on the arcs (2D, eq. 2) or helices (3D, eq. 10).
 
         Parameters
         ----------
         t : float or array_like, shape (T,)
-            Times; t = 0 and t = 1 return points0 and points1 exactly.
+            Times; t = 0 and t = 1 return points0 and points1 exactly. Evenly spaced times are
+            evaluated incrementally (see :mod:`rotflow.kernels`).
+        dtype : numpy dtype, optional
+            ``np.float32`` returns float32 positions, computed in float64 and rounded once (relative
+            error below 6e-8 of the coordinates' magnitude).
 
         Returns
         -------
         ndarray, shape ``batch + (d,)`` for a float, ``(T,) + batch + (d,)`` for an array.
         """
         tt, _ = as_times(t)
-        flat = tt.reshape(-1, 1)
-        a = flat * self._q  # (T, n)
-        sa, ca = np.sin(a), np.cos(a)
-        s = sa * self._inv_sin_q
-        coef_w = s * (ca * self._cos_q + sa * self._sin_q)  # s * cos((t-1) q)
-        coef_v = s * (sa * self._cos_q - ca * self._sin_q)  # s * sin((t-1) q)
-        out = self._p0 + coef_w[..., None] * self._w + coef_v[..., None] * self._v
-        if self._u is not None:
-            out += flat[..., None] * self._u
-        out = self._snap(tt, out, self._p0, self._p1)
-        return out.reshape(self._shape_out(tt, (self._dim,)))
+        flat = tt.reshape(-1)
+        dt = (flat[-1] - flat[0]) / (len(flat) - 1) if kernels.evenly_spaced(flat) else None
+        out = self._evaluate(flat, dt)
+        out = out.reshape(self._shape_out(tt, (self._dim,)))
+        return out if dtype is None or np.dtype(dtype) == np.float64 else out.astype(dtype)
+
+    def _evaluate(self, flat: np.ndarray, dt) -> np.ndarray:
+        n, d = self._p0.shape
+        args = (self._p0, self._u, self._w, self._v, self._q, self._cos_q, self._sin_q, self._inv_sin_q)
+        out = np.empty((len(flat), n, d), dtype=np.float64)
+        if dt is not None:
+            kernels.sequence(flat, dt, *args, out)
+        else:
+            for k, tk in enumerate(flat):
+                kernels.positions(tk, *args, out[k])
+        return self._snap(flat, out, self._p0, self._p1)
+
+    def iter_positions(self, times, batch: int = kernels.RESEED):
+        """Yield ``positions(t)`` ``(n, d)`` for each time, evaluating ``batch`` times at once.
+
+        The results are bit-identical to ``positions(times)`` (blocks start at multiples of
+        :data:`rotflow.kernels.RESEED`), and at most ``batch`` frames are held in memory.
+        """
+        flat, _ = as_times(times)
+        flat = np.atleast_1d(flat)
+        batch = max(kernels.RESEED, batch - batch % kernels.RESEED)
+        dt = (flat[-1] - flat[0]) / (len(flat) - 1) if kernels.evenly_spaced(flat) else None
+        for k0 in range(0, len(flat), batch):
+            block = self._evaluate(flat[k0:k0 + batch], dt)
+            for k in range(len(block)):
+                yield block[k].reshape(self._batch + (self._dim,))
 
 
 class StraightFlow(_GeodesicFrames):

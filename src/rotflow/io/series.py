@@ -24,9 +24,18 @@ from .shape import Shape
 __all__ = ["write_folder", "write_pvd", "write_npz_series"]
 
 
+def positions_stream(flow, times):
+    """Each time's positions, a few frames at a time when the flow can (never all at once)."""
+    if hasattr(flow, "iter_positions"):
+        yield from flow.iter_positions(times)
+    else:
+        for t in times:
+            yield flow.positions(float(t))
+
+
 def _iterate(flow, times, progress):
-    for k, t in enumerate(times):
-        yield k, float(t), flow.positions(float(t))
+    for k, (t, pts) in enumerate(zip(times, positions_stream(flow, times))):
+        yield k, float(t), pts
         if progress is not None:
             progress(1)
 
@@ -86,8 +95,8 @@ def write_npz_series(out, template: Shape, flow, times, *, force=False, inputs=(
         with open(pos_path, "wb") as fp, open(frm_path, "wb") as ff:
             _npy_header(fp, (len(times), n, d), dtype)
             _npy_header(ff, (len(times), n, d, d), dtype)
-            for k, t in enumerate(times):
-                fp.write(np.ascontiguousarray(flow.positions(float(t)), dtype=dtype).tobytes())
+            for k, (t, pts) in enumerate(zip(times, positions_stream(flow, times))):
+                fp.write(np.ascontiguousarray(pts, dtype=dtype).tobytes())
                 ff.write(np.ascontiguousarray(flow.frames(float(t)), dtype=dtype).tobytes())
                 if progress is not None:
                     progress(1)
