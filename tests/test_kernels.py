@@ -59,10 +59,10 @@ def test_iter_positions_is_bit_identical_and_bounded():
     f = RotationalFlow(*_pair(rng, 300, 3))
     times = np.linspace(0.0, 1.0, 101)
     full = f.positions(times)
-    streamed = np.stack(list(f.iter_positions(times, batch=32)))
+    streamed = np.stack([p.copy() for p in f.iter_positions(times, batch=32)])  # each view is valid until the next
     np.testing.assert_array_equal(streamed, full)
     uneven = np.array([0.0, 0.1, 0.35, 0.9])
-    np.testing.assert_array_equal(np.stack(list(f.iter_positions(uneven))), f.positions(uneven))
+    np.testing.assert_array_equal(np.stack([p.copy() for p in f.iter_positions(uneven)]), f.positions(uneven))
 
 
 def test_float32_on_request():

@@ -417,6 +417,29 @@ def cmd_demo(args) -> int:
     return 0
 
 
+def cmd_batch(args) -> int:
+    from .batch import read_manifest, run_batch, write_summary
+
+    try:
+        rows = read_manifest(args.manifest)
+    except ValueError as exc:
+        raise InputError(str(exc)) from exc
+    summary = Path(args.summary) if args.summary else Path(args.manifest).with_name(Path(args.manifest).stem + "-summary.csv")
+    if summary.exists() and summary.resolve() == Path(args.manifest).resolve():
+        raise InputError(f"{summary}: refusing to write the summary over the manifest")
+    results = run_batch(rows, workers=args.workers, scheduler=args.scheduler, force=args.force,
+                        progress=not args.quiet and sys.stderr.isatty())
+    write_summary(summary, results)
+    failed = [r for r in results if r["status"] == "failed"]
+    if not args.quiet:
+        done = sum(r["status"] == "ok" for r in results)
+        skipped = sum(r["status"].startswith("skipped") for r in results)
+        print(f"{done} done, {skipped} skipped (complete), {len(failed)} failed; summary in {summary}")
+        for r in failed:
+            print(f"  failed: {r['source']} -> {r['target']}: {r['error']}")
+    return 1 if failed else 0
+
+
 def cmd_reproduce(args) -> int:
     from .experiments.report import reproduce
     from .io import atomic_paths
@@ -494,6 +517,19 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--force", action="store_true", help="replace DIR if it exists")
     rep.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors; no progress bars")
     rep.set_defaults(func=cmd_reproduce)
+
+    batch = sub.add_parser("batch", help="run many pairs from a CSV manifest on dask.distributed",
+                           description="Run one interpolation per manifest row (columns source, target, output and optional "
+                           "options) on a local dask cluster or an existing scheduler; failures are recorded without stopping "
+                           "the others, complete outputs are skipped on a rerun, and a summary CSV gives each pair's metrics "
+                           "for both methods. Exit code 1 if any pair failed.")
+    batch.add_argument("manifest", metavar="MANIFEST.csv")
+    batch.add_argument("--workers", type=int, default=2, help="worker processes of the local cluster (default 2)")
+    batch.add_argument("--scheduler", metavar="ADDRESS", help="use an existing dask scheduler, e.g. tcp://host:8786")
+    batch.add_argument("--summary", metavar="CSV", help="summary file (default MANIFEST-summary.csv beside the manifest)")
+    batch.add_argument("--force", action="store_true", help="recompute and replace complete outputs")
+    batch.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors; no progress bar")
+    batch.set_defaults(func=cmd_batch)
 
     interp = sub.add_parser("interpolate", help="write the in-between shapes (files, ParaView series, npz, animation, viewer, picture)",
                             description="Interpolate from SOURCE to TARGET and write the shapes at the requested times, in the "

@@ -54,7 +54,19 @@ class _GeodesicFrames:
         same_shape("points0", p0, "points1", p1)
         batch = p0.shape[:-1]
         fused = None
-        if d == 3 and not project and kernels.available() and np.shape(frames0) == batch + (3, 3) and np.shape(frames1) == batch + (3, 3):
+        self._fused2 = None
+        if d == 2 and not project and kernels.available() and np.shape(frames0) == batch + (2, 2) and np.shape(frames1) == batch + (2, 2):
+            e0 = np.ascontiguousarray(frames0, dtype=np.float64).reshape(-1, 2, 2)
+            e1 = np.ascontiguousarray(frames1, dtype=np.float64).reshape(-1, 2, 2)
+            f2 = kernels.precompute2(p0.reshape(-1, 2), p1.reshape(-1, 2), e0, e1, TOL)
+            if not (np.all(f2["err"] <= TOL.frame_orthonormal) and np.all(f2["det"] > 0)):
+                as_frames("frames0", frames0, batch, d)
+                as_frames("frames1", frames1, batch, d)
+                raise ValueError("frames0, frames1: not rotations")  # pragma: no cover
+            fused = (None, f2["angle"], None, None, f2["c0"], f2["c1"])
+            self._fused2 = f2
+            e0, e1 = e0.reshape(batch + (2, 2)), e1.reshape(batch + (2, 2))
+        elif d == 3 and not project and kernels.available() and np.shape(frames0) == batch + (3, 3) and np.shape(frames1) == batch + (3, 3):
             # One fused pass validates both frames and takes the logarithm of E1 E0^T.
             e0 = np.ascontiguousarray(frames0, dtype=np.float64).reshape(-1, 3, 3)
             e1 = np.ascontiguousarray(frames1, dtype=np.float64).reshape(-1, 3, 3)
@@ -84,7 +96,7 @@ class _GeodesicFrames:
         self._e0 = fused[4] if fused is not None else np.array(e0.reshape(n, d, d))
         self._e1 = fused[5] if fused is not None else np.array(e1.reshape(n, d, d))
         if fused is not None:
-            axis, angle = fused[0], fused[1]
+            axis, angle = (fused[0], fused[1]) if d == 3 else (None, fused[1])
         elif d == 2:
             angle = so2.angle_from_matrix(self._e1 @ np.swapaxes(self._e0, -1, -2))
             axis = None
@@ -225,6 +237,13 @@ class RotationalFlow(_GeodesicFrames):
     def __init__(self, points0, frames0, points1, frames1, *, project=False, axis_sign="canonical", edges=None):
         super().__init__(points0, frames0, points1, frames1, project=project, axis_sign=axis_sign, edges=edges)
         fused = None
+        f2 = self._fused2
+        if f2 is not None and np.array_equal(f2["angle"], self._angle):  # not changed by axis_sign
+            self._u, self._w, self._v = None, f2["w"], f2["v"]
+            self._q, self._cos_q, self._sin_q, self._inv_sin_q = f2["q"], f2["cq"], f2["sq"], f2["iq"]
+            self._fused2 = None
+            return
+        self._fused2 = None
         if self._dim == 3:
             fused = kernels.helix3(self._p0, self._p1, np.ascontiguousarray(self._axis), np.ascontiguousarray(self._angle), TOL.tiny_half_angle)
         if fused is not None:
@@ -264,7 +283,7 @@ class RotationalFlow(_GeodesicFrames):
         c[self._angle == 0] = np.nan
         return c.reshape(self._batch + (self._dim,))
 
-    def positions(self, t, dtype=None) -> np.ndarray:
+    def positions(self, t, dtype=None, out=None) -> np.ndarray:
         """Positions ``x_t`` on the arcs (2D, eq. 2) or helices (3D, eq. 10).
 
         Parameters
@@ -275,6 +294,8 @@ class RotationalFlow(_GeodesicFrames):
         dtype : numpy dtype, optional
             ``np.float32`` returns float32 positions, computed in float64 and rounded once (relative
             error below 6e-8 of the coordinates' magnitude).
+        out : ndarray, optional
+            A float64 array of the result's shape to write into (saves allocating a large result).
 
         Returns
         -------
@@ -283,14 +304,20 @@ class RotationalFlow(_GeodesicFrames):
         tt, _ = as_times(t)
         flat = tt.reshape(-1)
         dt = (flat[-1] - flat[0]) / (len(flat) - 1) if kernels.evenly_spaced(flat) else None
-        out = self._evaluate(flat, dt)
-        out = out.reshape(self._shape_out(tt, (self._dim,)))
-        return out if dtype is None or np.dtype(dtype) == np.float64 else out.astype(dtype)
+        if out is not None:
+            expected = self._shape_out(tt, (self._dim,))
+            if out.shape != expected or out.dtype != np.float64 or not out.flags.c_contiguous:
+                raise ValueError(f"out: expected a C-contiguous float64 array of shape {expected}, got {out.dtype} {out.shape}")
+            out = out.reshape(len(flat), *self._p0.shape)
+        res = self._evaluate(flat, dt, out)
+        res = res.reshape(self._shape_out(tt, (self._dim,)))
+        return res if dtype is None or np.dtype(dtype) == np.float64 else res.astype(dtype)
 
-    def _evaluate(self, flat: np.ndarray, dt) -> np.ndarray:
+    def _evaluate(self, flat: np.ndarray, dt, out=None) -> np.ndarray:
         n, d = self._p0.shape
         args = (self._p0, self._u, self._w, self._v, self._q, self._cos_q, self._sin_q, self._inv_sin_q)
-        out = np.empty((len(flat), n, d), dtype=np.float64)
+        if out is None:
+            out = np.empty((len(flat), n, d), dtype=np.float64)
         if dt is not None:
             kernels.sequence(flat, dt, *args, out)
         else:
@@ -302,14 +329,17 @@ class RotationalFlow(_GeodesicFrames):
         """Yield ``positions(t)`` ``(n, d)`` for each time, evaluating ``batch`` times at once.
 
         The results are bit-identical to ``positions(times)`` (blocks start at multiples of
-        :data:`rotflow.kernels.RESEED`), and at most ``batch`` frames are held in memory.
+        :data:`rotflow.kernels.RESEED`), and at most ``batch`` frames are held in memory: one
+        buffer, reused, so each yielded array is valid until the next is requested.
         """
         flat, _ = as_times(times)
         flat = np.atleast_1d(flat)
         batch = max(kernels.RESEED, batch - batch % kernels.RESEED)
         dt = (flat[-1] - flat[0]) / (len(flat) - 1) if kernels.evenly_spaced(flat) else None
+        buf = np.empty((min(batch, len(flat)),) + self._p0.shape)
         for k0 in range(0, len(flat), batch):
-            block = self._evaluate(flat[k0:k0 + batch], dt)
+            chunk = flat[k0:k0 + batch]
+            block = self._evaluate(chunk, dt, buf[: len(chunk)])
             for k in range(len(block)):
                 yield block[k].reshape(self._batch + (self._dim,))
 

@@ -266,5 +266,9 @@ def neighbourhood_rotations(points0, points1, edges) -> np.ndarray:
     c1 = (adj @ p1) / deg[:, None]
     a = p0[cols] - c0[rows]
     b = p1[cols] - c1[rows]
-    cov = np.add.reduceat(a[:, :, None] * b[:, None, :], indptr[:-1], axis=0)
+    d = p0.shape[1]
+    cov = np.empty((n, d, d))
+    for i in range(d):  # component by component: temporaries of one column per edge, not d*d
+        for j in range(d):
+            cov[:, i, j] = np.add.reduceat(a[:, i] * b[:, j], indptr[:-1])
     return rotation_from_covariance(cov)

@@ -214,6 +214,65 @@ if _HAVE:  # pragma: no cover - compiled code is measured by the tests through i
             iq[i] = 1.0 / s
 
 
+    @_njit
+    def _precompute2(p0, p1, e0, e1, tiny, angle, err, det, w, v, q, cq, sq, iq, c0, c1):
+        n = p0.shape[0]
+        pi = np.pi
+        for i in _nb.prange(n):
+            em = 0.0
+            nan = False
+            for f in range(2):
+                e = e0 if f == 0 else e1
+                g00 = abs(e[i, 0, 0] * e[i, 0, 0] + e[i, 1, 0] * e[i, 1, 0] - 1.0)
+                g11 = abs(e[i, 0, 1] * e[i, 0, 1] + e[i, 1, 1] * e[i, 1, 1] - 1.0)
+                g01 = abs(e[i, 0, 0] * e[i, 0, 1] + e[i, 1, 0] * e[i, 1, 1])
+                for g in (g00, g11, g01):
+                    if g != g:
+                        nan = True
+                    elif g > em:
+                        em = g
+                det[f, i] = e[i, 0, 0] * e[i, 1, 1] - e[i, 0, 1] * e[i, 1, 0]
+            err[i] = np.nan if nan else em
+            for a in range(2):
+                for b in range(2):
+                    c0[i, a, b] = e0[i, a, b]
+                    c1[i, a, b] = e1[i, a, b]
+            # R = E1 E0^T; theta = atan2(R10 - R01, R00 + R11) in (-pi, pi]
+            r00 = e1[i, 0, 0] * e0[i, 0, 0] + e1[i, 0, 1] * e0[i, 0, 1]
+            r01 = e1[i, 0, 0] * e0[i, 1, 0] + e1[i, 0, 1] * e0[i, 1, 1]
+            r10 = e1[i, 1, 0] * e0[i, 0, 0] + e1[i, 1, 1] * e0[i, 0, 1]
+            r11 = e1[i, 1, 0] * e0[i, 1, 0] + e1[i, 1, 1] * e0[i, 1, 1]
+            th = np.arctan2(r10 - r01, r00 + r11)
+            if th <= -pi:
+                th += 2.0 * pi
+            angle[i] = th
+            dx = p1[i, 0] - p0[i, 0]
+            dy = p1[i, 1] - p0[i, 1]
+            w[i, 0], w[i, 1] = dx, dy
+            v[i, 0], v[i, 1] = -dy, dx
+            qq = 0.5 * th
+            if abs(qq) < tiny:
+                qq = tiny
+            q[i] = qq
+            cq[i] = np.cos(qq)
+            s = np.sin(qq)
+            sq[i] = s
+            iq[i] = 1.0 / s
+
+
+def precompute2(p0, p1, e0, e1, tol):
+    """2D: angle, validation figures, frame copies and the flow's w, v, q, cos q, sin q, 1/sin q; None without numba."""
+    if not _HAVE:
+        return None
+    n = len(p0)
+    angle, err, det = np.empty(n), np.empty(n), np.empty((2, n))
+    w, v = np.empty((n, 2)), np.empty((n, 2))
+    q, cq, sq, iq = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    c0, c1 = np.empty((n, 2, 2)), np.empty((n, 2, 2))
+    _precompute2(p0, p1, e0, e1, tol.tiny_half_angle, angle, err, det, w, v, q, cq, sq, iq, c0, c1)
+    return dict(angle=angle, err=err, det=det, w=w, v=v, q=q, cq=cq, sq=sq, iq=iq, c0=c0, c1=c1)
+
+
 def helix3(p0, p1, axis, angle, tiny):
     """``u, w, v, q, cos q, sin q, 1/sin q`` of the 3D flow (see :mod:`rotflow.flow`), fused; None without numba."""
     if not _HAVE:

@@ -1,0 +1,54 @@
+"""rotflow batch on a two-worker local dask cluster: the 45 pairs of the bent meshes, one broken."""
+
+import csv
+from itertools import combinations
+
+import numpy as np
+
+from rotflow.cli import main
+from conftest import DATA
+
+
+def test_batch_bent_cohort_on_local_cluster(tmp_path, capsys):
+    files = sorted((DATA / "bent").glob("*.vtk"))
+    broken = tmp_path / "broken.vtk"
+    broken.write_bytes(files[3].read_bytes()[:15000])  # cut inside its polygons
+    manifest = tmp_path / "pairs.csv"
+    rows = [("source", "target", "output", "options")]
+    for k, (i, j) in enumerate(combinations(range(10), 2)):
+        tgt = broken if k == 7 else files[j]
+        rows.append((str(files[i]), str(tgt), f"out/pair{k:02d}.npz", "--steps 5"))
+    with open(manifest, "w", newline="") as fh:
+        csv.writer(fh).writerows(rows)
+    assert len(rows) == 46
+
+    code = main(["batch", str(manifest), "--workers", "2"])
+    out = capsys.readouterr().out
+    assert code == 1  # one pair failed
+    assert "44 done, 0 skipped (complete), 1 failed" in out and "broken.vtk: not a readable VTK file" in out
+    with open(tmp_path / "pairs-summary.csv") as fh:
+        summary = list(csv.DictReader(fh))
+    assert len(summary) == 45
+    assert [r["status"] for r in summary].count("ok") == 44
+    bad = summary[7]
+    assert bad["status"] == "failed" and "broken.vtk" in bad["error"]
+    ok = [r for r in summary if r["status"] == "ok"]
+    assert all(float(r["rotational_max_fa"]) >= 0 and r["straight_folds"] != "" for r in ok)
+    assert not (tmp_path / "out" / "pair07.npz").exists()
+    with np.load(tmp_path / "out" / "pair00.npz") as z:
+        assert z["positions"].shape == (5, 492, 3)
+
+    # a rerun skips the complete outputs and tries the broken pair again
+    code = main(["batch", str(manifest), "--workers", "2"])
+    out = capsys.readouterr().out
+    assert code == 1 and "0 done, 44 skipped (complete), 1 failed" in out
+    with open(tmp_path / "pairs-summary.csv") as fh:
+        again = list(csv.DictReader(fh))
+    assert again[0]["rotational_max_fa"] == summary[0]["rotational_max_fa"]
+
+
+def test_bad_manifest(tmp_path, capsys):
+    m = tmp_path / "m.csv"
+    m.write_text("a,b\n1,2\n")
+    assert main(["batch", str(m)]) == 2
+    assert "needs the columns source, target, output" in capsys.readouterr().err

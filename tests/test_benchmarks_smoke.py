@@ -1,0 +1,20 @@
+"""The benchmark scripts run (smoke size). Timing is never asserted in tests: see benchmarks/."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_benchmark_script_runs():
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "run.py"), "--smoke"], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    assert "3D sequence of 10 frames, per frame" in proc.stdout and "scipy RigidTransform" in proc.stdout
+
+
+def test_memory_script_runs(tmp_path):
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "memory.py"), "--n", "2500", "--frames", "4", "--dir", str(tmp_path)],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    assert "| .pvd | rotational |" in proc.stdout and "| .npz | straight |" in proc.stdout
