@@ -76,6 +76,8 @@ def bench(n, frames, repeat):
         flow = rotflow.RotationalFlow(x0, e0, x1, e1)
         rows[f"floor {d}D (ms per frame)"] = floor * 1e3
         rows[f"{d}D sequence of {frames} frames, per frame"] = median_time(lambda: flow.positions(times), repeat) / frames / floor
+        buf = np.empty((frames, n, d))
+        rows[f"{d}D sequence into a reused buffer, per frame"] = median_time(lambda: flow.positions(times, out=buf), repeat) / frames / floor
         rows[f"{d}D one arbitrary t"] = median_time(lambda: flow.positions(0.37), repeat) / floor
         rows[f"{d}D constructor (precompute)"] = median_time(lambda: rotflow.RotationalFlow(x0, e0, x1, e1), max(3, repeat // 2)) / floor
         rows[f"{d}D float32 sequence, per frame"] = median_time(lambda: flow.positions(times, dtype=np.float32), repeat) / frames / floor

@@ -89,3 +89,13 @@ def test_fused_validation_names_the_offending_frame():
     bad[9, 1, 1] = np.nan
     with pytest.raises(ValueError, match="frames0: non-finite entries .* index 9"):
         RotationalFlow(x0, bad, x1, e1)
+
+
+def test_fused_mesh_frames_equal_numpy(monkeypatch):
+    from rotflow import mesh_frames, shapes
+
+    p, f = shapes.ellipsoid((2.0, 1.0, 0.6), 3)
+    p = shapes.bend(p, 0.3, axis=0, up=2)
+    fused = mesh_frames(p, f)
+    monkeypatch.setattr(kernels, "_HAVE", False)
+    np.testing.assert_allclose(fused, mesh_frames(p, f), rtol=0, atol=1e-12)

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import so2
+from . import kernels, so2
 from ._checks import as_faces, as_frames, as_points, same_shape
 from .fit import rotation_from_covariance
 from .neighbours import adjacency
@@ -208,10 +208,22 @@ def mesh_frames(points, faces) -> np.ndarray:
         raise ValueError(f"points: expected shape (n, 3), got {p.shape}")
     f = as_faces("faces", faces, len(p))
     scale = _size(p)
-    nb = _first_neighbour(f, len(p))
+    fused = kernels.mesh_accumulate(np.ascontiguousarray(p), np.ascontiguousarray(f))
+    area, nb = fused if fused is not None else (_vector_area_at_vertices(p, f), _first_neighbour(f, len(p)))
     if (nb < 0).any():
         raise ValueError(f"faces: vertex {int(np.argmax(nb < 0))} is in no face, so it has no normal")
-    normal = _unit(_vector_area_at_vertices(p, f), "faces: zero-area neighbourhood", scale**2)
+    if fused is not None:
+        # the fused pass; the same checks as below, on its results
+        norms = np.linalg.norm(area, axis=1)
+        bad = norms <= TOL.degenerate_length * scale**2
+        if bad.any():
+            raise ValueError(f"faces: zero-area neighbourhood at vertex {int(np.argmax(bad))}")
+        out = kernels.mesh_frames(p, area, nb)
+        bad = ~np.isfinite(out).all(axis=(1, 2))
+        if bad.any():
+            raise ValueError(f"points: the tangent edge is parallel to the normal at vertex {int(np.argmax(bad))}")
+        return out
+    normal = _unit(area, "faces: zero-area neighbourhood", scale**2)
     edge = p[nb] - p
     tangent = edge - np.einsum("ni,ni->n", edge, normal)[:, None] * normal
     tangent = _unit(tangent, "points: the tangent edge is parallel to the normal", scale)

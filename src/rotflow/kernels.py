@@ -69,9 +69,10 @@ if _HAVE:  # pragma: no cover - compiled code is measured by the tests through i
 
     @_njit
     def _sequence(times, dt, x0, u, w, v, q, cq, sq, iq, out, chunk, reseed):
+        # vertices in chunks (one per task), times inside: the chunk's state stays in cache, and the
+        # coordinates are written out explicitly (2D or 3D) so the inner loop has no branch
         nt = times.shape[0]
         n, d = x0.shape
-        has_u = u.shape[0] == n
         nchunks = (n + chunk - 1) // chunk
         for c in _nb.prange(nchunks):
             lo = c * chunk
@@ -92,21 +93,28 @@ if _HAVE:  # pragma: no cover - compiled code is measured by the tests through i
                         a = t * q[lo + j]
                         sa[j] = np.sin(a)
                         ca[j] = np.cos(a)
+                if d == 3:
+                    for j in range(m):
+                        i = lo + j
+                        s = sa[j] * iq[i]
+                        cw = s * (ca[j] * cq[i] + sa[j] * sq[i])
+                        cv = s * (sa[j] * cq[i] - ca[j] * sq[i])
+                        out[k, i, 0] = x0[i, 0] + t * u[i, 0] + cw * w[i, 0] + cv * v[i, 0]
+                        out[k, i, 1] = x0[i, 1] + t * u[i, 1] + cw * w[i, 1] + cv * v[i, 1]
+                        out[k, i, 2] = x0[i, 2] + t * u[i, 2] + cw * w[i, 2] + cv * v[i, 2]
+                else:
+                    for j in range(m):
+                        i = lo + j
+                        s = sa[j] * iq[i]
+                        cw = s * (ca[j] * cq[i] + sa[j] * sq[i])
+                        cv = s * (sa[j] * cq[i] - ca[j] * sq[i])
+                        out[k, i, 0] = x0[i, 0] + cw * w[i, 0] + cv * v[i, 0]
+                        out[k, i, 1] = x0[i, 1] + cw * w[i, 1] + cv * v[i, 1]
                 for j in range(m):
-                    i = lo + j
-                    s = sa[j] * iq[i]
-                    cw = s * (ca[j] * cq[i] + sa[j] * sq[i])
-                    cv = s * (sa[j] * cq[i] - ca[j] * sq[i])
-                    for kk in range(d):
-                        val = x0[i, kk] + cw * w[i, kk] + cv * v[i, kk]
-                        if has_u:
-                            val += t * u[i, kk]
-                        out[k, i, kk] = val
                     # advance (sin, cos) of t q by dt q: the angle-addition formulas
                     s1 = sa[j] * cd[j] + ca[j] * sd[j]
-                    c1 = ca[j] * cd[j] - sa[j] * sd[j]
+                    ca[j] = ca[j] * cd[j] - sa[j] * sd[j]
                     sa[j] = s1
-                    ca[j] = c1
 
     @_inline
     def _gram_det(e, i):
@@ -271,6 +279,63 @@ def precompute2(p0, p1, e0, e1, tol):
     c0, c1 = np.empty((n, 2, 2)), np.empty((n, 2, 2))
     _precompute2(p0, p1, e0, e1, tol.tiny_half_angle, angle, err, det, w, v, q, cq, sq, iq, c0, c1)
     return dict(angle=angle, err=err, det=det, w=w, v=v, q=q, cq=cq, sq=sq, iq=iq, c0=c0, c1=c1)
+
+
+if _HAVE:  # pragma: no cover - compiled code is measured by the tests through its results
+
+    @_nb.njit(cache=True, nogil=True)
+    def _mesh_accumulate(p, f, normal, first):
+        # serial over faces: vector areas summed at the corners, first face's next corner per vertex
+        m, k = f.shape
+        for j in range(m):
+            ax = ay = az = 0.0
+            for c in range(k):
+                a = f[j, c]
+                b = f[j, (c + 1) % k]
+                ax += p[a, 1] * p[b, 2] - p[a, 2] * p[b, 1]
+                ay += p[a, 2] * p[b, 0] - p[a, 0] * p[b, 2]
+                az += p[a, 0] * p[b, 1] - p[a, 1] * p[b, 0]
+            for c in range(k):
+                a = f[j, c]
+                normal[a, 0] += 0.5 * ax
+                normal[a, 1] += 0.5 * ay
+                normal[a, 2] += 0.5 * az
+                if first[a] < 0:
+                    first[a] = f[j, (c + 1) % k]
+
+    @_njit
+    def _mesh_frames(p, normal, first, out):
+        n = p.shape[0]
+        for i in _nb.prange(n):
+            nx, ny, nz = normal[i, 0], normal[i, 1], normal[i, 2]
+            nn = np.sqrt(nx * nx + ny * ny + nz * nz)
+            nx, ny, nz = nx / nn, ny / nn, nz / nn
+            j = first[i]
+            ex, ey, ez = p[j, 0] - p[i, 0], p[j, 1] - p[i, 1], p[j, 2] - p[i, 2]
+            h = ex * nx + ey * ny + ez * nz
+            tx, ty, tz = ex - h * nx, ey - h * ny, ez - h * nz
+            tn = np.sqrt(tx * tx + ty * ty + tz * tz)
+            tx, ty, tz = tx / tn, ty / tn, tz / tn
+            out[i, 0, 0], out[i, 1, 0], out[i, 2, 0] = tx, ty, tz
+            out[i, 0, 1], out[i, 1, 1], out[i, 2, 1] = ny * tz - nz * ty, nz * tx - nx * tz, nx * ty - ny * tx
+            out[i, 0, 2], out[i, 1, 2], out[i, 2, 2] = nx, ny, nz
+
+
+
+def mesh_accumulate(p, f):
+    """Vector-area sums at the vertices and each vertex's first neighbour (-1 if in no face); None without numba."""
+    if not _HAVE:
+        return None
+    normal = np.zeros_like(p)
+    first = np.full(len(p), -1, dtype=np.int64)
+    _mesh_accumulate(p, f, normal, first)
+    return normal, first
+
+
+def mesh_frames(p, normal, first):
+    out = np.empty((len(p), 3, 3))
+    _mesh_frames(p, normal, first, out)
+    return out
 
 
 def helix3(p0, p1, axis, angle, tiny):

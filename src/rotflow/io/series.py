@@ -58,11 +58,20 @@ def write_folder(out, template: Shape, flow, times, *, fmt: str, force=False, in
 
 def write_pvd(out, template: Shape, flow, times, *, force=False, inputs=(), progress=None) -> Path:
     """Write ``out`` (``.pvd``) and its folder of ``.vtp`` files, one per time."""
+    from vtkmodules.vtkIOXML import vtkXMLPolyDataWriter
+
     from .vtk import polydata
 
     out = Path(out)
     folder = out.with_suffix("")
     mesh = polydata(template)
+    # One writer, raw appended binary: no base64, no compression (zlib would cost ~40x the writing
+    # itself on large meshes); ParaView and VTK read it as any .vtp.
+    writer = vtkXMLPolyDataWriter()
+    writer.SetInputData(mesh)
+    writer.SetDataModeToAppended()
+    writer.EncodeAppendedDataOff()
+    writer.SetCompressorTypeToNone()
     pad = template.dim == 2
     root = ET.Element("VTKFile", type="Collection", version="0.1", byte_order="LittleEndian")
     coll = ET.SubElement(root, "Collection")
@@ -75,7 +84,10 @@ def write_pvd(out, template: Shape, flow, times, *, force=False, inputs=(), prog
                 mesh.points[:, :2] = pts
             else:
                 mesh.points[:] = pts  # one PolyData reused: only the points change
-            mesh.save(str(tmp_dir / name), binary=True)
+            mesh.Modified()
+            writer.SetFileName(str(tmp_dir / name))
+            if not writer.Write():
+                raise OSError(f"{tmp_dir / name}: VTK could not write the file")
             ET.SubElement(coll, "DataSet", timestep=repr(t), group="", part="0", file=f"{folder.name}/{name}")
         ET.ElementTree(root).write(tmp_pvd, xml_declaration=True, encoding="utf-8")
     return out
