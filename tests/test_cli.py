@@ -96,8 +96,12 @@ def test_interpolate_folder_in_input_format_or_format(tmp_path, capsys, fmt):
     assert files == [f"g01_bent00_{k:03d}{ext}" for k in range(3)] + ["times.csv"]
     mid = read_shape(out / f"g01_bent00_001{ext}")
     a, b = read_shape(A), read_shape(B)
-    expected = flow_between(a.points, b.points, faces=a.faces).positions(0.5)
+    flow = flow_between(a.points, b.points, faces=a.faces)
+    # the files hold exactly what the API gives for the same times (evenly spaced times are
+    # evaluated incrementally, so t = 0.5 of the sequence agrees with positions(0.5) to 1e-14)
+    expected = flow.positions(np.linspace(0, 1, 3))[1]
     np.testing.assert_allclose(mid.points, expected, rtol=0, atol=1e-5 if ext == ".gii" else 0)
+    np.testing.assert_allclose(mid.points, flow.positions(0.5), rtol=0, atol=1e-5 if ext == ".gii" else 1e-12 * np.abs(expected).max())
     np.testing.assert_array_equal(mid.faces, a.faces)
 
 

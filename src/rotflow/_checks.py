@@ -16,6 +16,7 @@ __all__ = [
     "as_times",
     "as_faces",
     "same_shape",
+    "as_point_pair",
     "first_index",
 ]
 
@@ -131,6 +132,16 @@ def as_faces(name: str, value, n_points: int) -> np.ndarray:
             f"{name}: vertex index {int(arr[idx])} at face {idx[0]} is outside [0, {n_points}) for {n_points} points"
         )
     return arr
+
+
+def as_point_pair(points0, points1, names=("points0", "points1")) -> tuple[np.ndarray, np.ndarray]:
+    """Two corresponding point arrays ``(n, d)`` (same d, same n), validated as :func:`as_points`."""
+    p0 = as_points(names[0], points0)
+    p1 = as_points(names[1], points1, dim=p0.shape[-1])
+    same_shape(names[0], p0, names[1], p1)
+    if p0.ndim != 2:
+        raise ValueError(f"{names[0]}: expected shape (n, d), got {p0.shape}")
+    return p0, p1
 
 
 def same_shape(name0: str, a: np.ndarray, name1: str, b: np.ndarray) -> None:

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import so2, so3
-from ._checks import as_frames, as_points, as_times, same_shape
+from ._checks import as_point_pair, as_frames, as_times
 from .fit import fit_similarity
 from .flow import RotationalFlow
 
@@ -55,11 +55,7 @@ class AlignedFlow:
     def __init__(self, points0, frames0, points1, frames1, *, align: str = "translate", flow=RotationalFlow, **kwargs):
         if align not in ALIGN_MODES:
             raise ValueError(f"align: expected one of {ALIGN_MODES}, got {align!r}")
-        p0 = as_points("points0", points0)
-        p1 = as_points("points1", points1, dim=p0.shape[-1])
-        same_shape("points0", p0, "points1", p1)
-        if p0.ndim != 2:
-            raise ValueError(f"points0: expected shape (n, d), got {p0.shape}")
+        p0, p1 = as_point_pair(points0, points1)
         d = p0.shape[-1]
         project = kwargs.get("project", False)
         e0 = as_frames("frames0", frames0, p0.shape[:-1], d, project=project)

@@ -491,6 +491,14 @@ def _pair_options(p: argparse.ArgumentParser, *, outputs: bool) -> None:
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors; no progress bars")
 
 
+def _folder_options(p: argparse.ArgumentParser, default: str, func) -> None:
+    """-o DIR, --force, --quiet: the options of the commands that write one output folder."""
+    p.add_argument("-o", "--output", default=default, metavar="DIR", help=f"output folder (default {default})")
+    p.add_argument("--force", action="store_true", help="replace DIR if it exists")
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors; no progress bars")
+    p.set_defaults(func=func)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="rotflow",
@@ -505,18 +513,12 @@ def build_parser() -> argparse.ArgumentParser:
                           description="Run rotational flows and straight lines on built-in shapes (similar 2D contours, bent "
                           "ellipses, a congruent 3D pair turned by 160 degrees, bent surfaces); write a figure, an animation "
                           "and a viewer page for each into DIR and print a table of shape metrics.")
-    demo.add_argument("-o", "--output", default="rotflow-demo", metavar="DIR", help="output folder (default rotflow-demo)")
-    demo.add_argument("--force", action="store_true", help="replace DIR if it exists")
-    demo.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors; no progress bars")
-    demo.set_defaults(func=cmd_demo)
+    _folder_options(demo, "rotflow-demo", cmd_demo)
 
     rep = sub.add_parser("reproduce", help="remake the paper's figures and check its claims by numbers",
                          description="Regenerate Figs. 1, 2, 4, 5, 6 and 7 of the paper from shapes built in code; write "
                          "the PNGs, the plotted numbers as CSV and report.md (each claim, the measured numbers, holds or not).")
-    rep.add_argument("-o", "--output", default="rotflow-paper", metavar="DIR", help="output folder (default rotflow-paper)")
-    rep.add_argument("--force", action="store_true", help="replace DIR if it exists")
-    rep.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors; no progress bars")
-    rep.set_defaults(func=cmd_reproduce)
+    _folder_options(rep, "rotflow-paper", cmd_reproduce)
 
     batch = sub.add_parser("batch", help="run many pairs from a CSV manifest on dask.distributed",
                            description="Run one interpolation per manifest row (columns source, target, output and optional "

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import kernels, so2
-from ._checks import as_faces, as_frames, as_points, same_shape
+from ._checks import as_point_pair, as_faces, as_frames, as_points
 from .fit import rotation_from_covariance
 from .neighbours import adjacency
 from .tolerances import TOL
@@ -264,11 +264,7 @@ def neighbourhood_rotations(points0, points1, edges) -> np.ndarray:
     >>> r[1].round(12).tolist()
     [[0.0, -1.0], [1.0, 0.0]]
     """
-    p0 = as_points("points0", points0)
-    p1 = as_points("points1", points1, dim=p0.shape[-1])
-    same_shape("points0", p0, "points1", p1)
-    if p0.ndim != 2:
-        raise ValueError(f"points0: expected shape (n, d), got {p0.shape}")
+    p0, p1 = as_point_pair(points0, points1)
     n = len(p0)
     adj = adjacency(edges, n, self_loops=True)
     indptr, cols = adj.indptr, adj.indices

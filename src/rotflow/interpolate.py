@@ -10,7 +10,7 @@ from functools import partial
 
 import numpy as np
 
-from ._checks import as_faces, as_points, same_shape
+from ._checks import as_point_pair, as_faces, as_points, same_shape
 from .align import ALIGN_MODES, AlignedFlow
 from .flow import RotationalFlow, StraightFlow
 from .frames import curve_frames, mesh_frames, neighbourhood_rotations
@@ -140,11 +140,7 @@ def flow_between(
         raise ValueError(f"method: expected one of {tuple(FLOW_METHODS)}, got {method!r}")
     if align not in ALIGN_MODES:
         raise ValueError(f"align: expected one of {ALIGN_MODES}, got {align!r}")
-    p0 = as_points("points0", points0)
-    p1 = as_points("points1", points1, dim=p0.shape[-1])
-    same_shape("points0", p0, "points1", p1)
-    if p0.ndim != 2:
-        raise ValueError(f"points0: expected shape (n, d), got {p0.shape}")
+    p0, p1 = as_point_pair(points0, points1)
     if faces is not None:
         faces = as_faces("faces", faces, len(p0))
     if (frames0 is None) != (frames1 is None):

@@ -117,6 +117,17 @@ if _HAVE:  # pragma: no cover - compiled code is measured by the tests through i
                     sa[j] = s1
 
     @_inline
+    def _half_angle(qq, tiny, i, q, cq, sq, iq):
+        """q, cos q, sin q and 1/sin q of vertex i, q clamped away from 0 (Tolerances.tiny_half_angle)."""
+        if abs(qq) < tiny:
+            qq = tiny
+        q[i] = qq
+        cq[i] = np.cos(qq)
+        s = np.sin(qq)
+        sq[i] = s
+        iq[i] = 1.0 / s
+
+    @_inline
     def _gram_det(e, i):
         """max |E^T E - I| (NaN for non-finite entries) and det of frame i."""
         em = 0.0
@@ -212,14 +223,7 @@ if _HAVE:  # pragma: no cover - compiled code is measured by the tests through i
             wx, wy, wz = dx - h * zx, dy - h * zy, dz - h * zz
             w[i, 0], w[i, 1], w[i, 2] = wx, wy, wz
             v[i, 0], v[i, 1], v[i, 2] = zy * wz - zz * wy, zz * wx - zx * wz, zx * wy - zy * wx
-            qq = 0.5 * angle[i]
-            if abs(qq) < tiny:
-                qq = tiny
-            q[i] = qq
-            cq[i] = np.cos(qq)
-            s = np.sin(qq)
-            sq[i] = s
-            iq[i] = 1.0 / s
+            _half_angle(0.5 * angle[i], tiny, i, q, cq, sq, iq)
 
 
     @_njit
@@ -258,14 +262,7 @@ if _HAVE:  # pragma: no cover - compiled code is measured by the tests through i
             dy = p1[i, 1] - p0[i, 1]
             w[i, 0], w[i, 1] = dx, dy
             v[i, 0], v[i, 1] = -dy, dx
-            qq = 0.5 * th
-            if abs(qq) < tiny:
-                qq = tiny
-            q[i] = qq
-            cq[i] = np.cos(qq)
-            s = np.sin(qq)
-            sq[i] = s
-            iq[i] = 1.0 / s
+            _half_angle(0.5 * th, tiny, i, q, cq, sq, iq)
 
 
 def precompute2(p0, p1, e0, e1, tol):

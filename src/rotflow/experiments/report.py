@@ -5,8 +5,6 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
-import numpy as np
-
 from . import paper
 
 __all__ = ["reproduce", "markdown_report", "CAPTIONS"]

@@ -35,7 +35,7 @@ def smooth_paths(flows: dict, times, iterations: int = 2):
 
 def figure_medial(flow, times, *, title=None, iterations: int = 2):
     """Fig. 7 style: top row the model (hubs, up/down/crest spokes), bottom row its boundary."""
-    from ..plots import _LIGHT, _limits, _plt, _setup_3d, _shade  # noqa: F401 (shared look)
+    from ..plots import _limits, _plt, _setup_3d, _shade
     from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
 
     plt = _plt()
