@@ -157,8 +157,8 @@ def main(argv=None) -> int:
     ap.add_argument("--sizes", default="1000,10000,100000,1000000")
     ap.add_argument("--frames", type=int, default=20)
     ap.add_argument("--repeat", type=int, default=7)
-    ap.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "..", "docs", "performance-table.md"),
-                    help="Markdown file for the table, or - for stdout only")
+    ap.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "..", "docs", "performance.md"),
+                    help="Markdown file whose table section (between the table markers) is replaced, or - for stdout only")
     ap.add_argument("--smoke", action="store_true", help="tiny sizes, one repeat: only check that it runs")
     args = ap.parse_args(argv)
     sizes = [int(float(s)) for s in args.sizes.split(",")]
@@ -180,9 +180,20 @@ def main(argv=None) -> int:
     text = "\n".join(lines) + "\n"
     print(text)
     if args.out != "-" and not args.smoke:
-        with open(args.out, "w") as fh:
-            fh.write(text)
+        write_table(args.out, text)
     return 0
+
+
+def write_table(path: str, text: str) -> None:
+    """Put ``text`` between the table markers of ``path`` (a new file holds just the table)."""
+    begin, end = "<!-- table: written by benchmarks/run.py -->\n", "<!-- /table -->\n"
+    old = open(path).read() if os.path.exists(path) else begin + end
+    if begin not in old or end not in old:
+        old = old + "\n" + begin + end
+    head, rest = old.split(begin, 1)
+    _, tail = rest.split(end, 1)
+    with open(path, "w") as fh:
+        fh.write(head + begin + text + end + tail)
 
 
 if __name__ == "__main__":
