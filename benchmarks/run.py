@@ -119,6 +119,7 @@ def bench(n, frames, repeat):
     rows["mesh for frames: vertices (an icosphere near n)"] = f"{m}"
     rows["mesh frames (normals) of both meshes"] = median_time(lambda: (mesh_frames(p, f), mesh_frames(q, f)), max(3, repeat // 2)) / mfloor
     rows["neighbourhood rotations (one-ring Kabsch)"] = median_time(lambda: neighbourhood_rotations(p, q, edges), max(3, repeat // 2)) / mfloor
+    rows["mesh edges (once per mesh structure)"] = median_time(lambda: mesh_edges(f, m), max(3, repeat // 2)) / mfloor
     rows["kernels"] = "numba" if kernels.available() else "numpy"
     return rows, floor3
 

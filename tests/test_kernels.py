@@ -99,3 +99,4 @@ def test_fused_mesh_frames_equal_numpy(monkeypatch):
     fused = mesh_frames(p, f)
     monkeypatch.setattr(kernels, "_HAVE", False)
     np.testing.assert_allclose(fused, mesh_frames(p, f), rtol=0, atol=1e-12)
+

@@ -43,7 +43,7 @@ def shape_edges(points, *, faces=None, closed: bool | None = None, k: int = 8) -
     return knn_edges(p, k)
 
 
-def frames_for(points0, points1, *, faces=None, closed: bool | None = None, method: str = "auto", k: int = 8):
+def frames_for(points0, points1, *, faces=None, closed: bool | None = None, method: str = "auto", k: int = 8, edges=None):
     """Frames ``(frames0, frames1)``, each ``(n, d, d)``, derived from two corresponding shapes.
 
     Parameters
@@ -60,6 +60,8 @@ def frames_for(points0, points1, *, faces=None, closed: bool | None = None, meth
         ``DEFAULT_FRAMES``.
     k : int
         Neighbours per point for 3D point sets.
+    edges : array_like of int, shape (m, 2), optional
+        The shape's edges if already known (:func:`shape_edges`).
     """
     p0 = as_points("points0", points0)
     p1 = as_points("points1", points1, dim=p0.shape[-1])
@@ -67,7 +69,7 @@ def frames_for(points0, points1, *, faces=None, closed: bool | None = None, meth
     d = p0.shape[-1]
     method = DEFAULT_FRAMES if method == "auto" else method
     if method == "neighbourhood":
-        edges = shape_edges(p0, faces=faces, closed=closed, k=k)
+        edges = shape_edges(p0, faces=faces, closed=closed, k=k) if edges is None else edges
         rot = neighbourhood_rotations(p0, p1, edges)
         return np.broadcast_to(np.eye(d), rot.shape).copy(), rot
     if method == "normals":
@@ -146,8 +148,10 @@ def flow_between(
     if (frames0 is None) != (frames1 is None):
         raise ValueError("frames0 and frames1: give both or neither")
     cls = FLOW_METHODS[method]
-    edges = shape_edges(p0, faces=faces, closed=closed, k=k) if axis_sign == "consistent" else None
-    kwargs = dict(axis_sign=axis_sign, edges=edges, project=project)
+    resolved = DEFAULT_FRAMES if frames == "auto" else frames
+    needs_edges = axis_sign == "consistent" or (frames0 is None and resolved == "neighbourhood")
+    edges = shape_edges(p0, faces=faces, closed=closed, k=k) if needs_edges else None  # computed once
+    kwargs = dict(axis_sign=axis_sign, edges=edges if axis_sign == "consistent" else None, project=project)
     if align != "none":
         cls = partial(AlignedFlow, align=align, flow=cls)
 
@@ -161,7 +165,7 @@ def flow_between(
         fr = [frames0, frames1]
     elif (DEFAULT_FRAMES if frames == "auto" else frames) == "neighbourhood":
         # Rotations are relative, so chain them through the keys: E_k = R(S0 -> S_k).
-        fr = [None] + [frames_for(p0, s, faces=faces, closed=closed, method=frames, k=k)[1] for s in shapes_[1:]]
+        fr = [None] + [frames_for(p0, s, faces=faces, closed=closed, method=frames, k=k, edges=edges)[1] for s in shapes_[1:]]
         fr[0] = np.broadcast_to(np.eye(p0.shape[-1]), fr[1].shape).copy()
     else:
         fr = [frames_for(p0, s, faces=faces, closed=closed, method=frames, k=k)[1] for s in shapes_]

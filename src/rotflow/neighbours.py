@@ -18,8 +18,15 @@ __all__ = ["mesh_edges", "polyline_edges", "knn_edges", "adjacency"]
 def _unique_edges(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     lo, hi = np.minimum(a, b), np.maximum(a, b)
     keep = lo != hi
-    e = np.stack([lo[keep], hi[keep]], axis=1)
-    return np.unique(e, axis=0) if len(e) else e.reshape(0, 2)
+    lo, hi = lo[keep].astype(np.int64), hi[keep].astype(np.int64)
+    if not len(lo):
+        return np.zeros((0, 2), dtype=np.int64)
+    # one int64 key per edge, sorted, duplicates dropped: far faster than np.unique(axis=0) on rows
+    # (and than np.unique on the keys, which is slow for large int arrays in current numpy)
+    span = int(hi.max()) + 1
+    keys = np.sort(lo * span + hi)
+    keys = keys[np.r_[True, keys[1:] != keys[:-1]]]
+    return np.stack([keys // span, keys % span], axis=1)
 
 
 def mesh_edges(faces, n_points: int) -> np.ndarray:
