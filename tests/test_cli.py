@@ -30,7 +30,7 @@ def test_demo_writes_pictures_and_prints_table(tmp_path, capsys):
     # the congruent pair turned by 160 degrees: rotational keeps shape (FA 0), the straight line does not
     assert float(rows[("congruent-3d", "rotational")][0]) < 1e-4
     assert float(rows[("congruent-3d", "straight")][0]) > 0.5
-    names = sorted(p.name for p in (tmp_path / "demo").iterdir())
+    names = sorted(p.name for p in (tmp_path / "demo").iterdir() if p.name != ".rotflow-output.json")
     for ex in ("similar-2d", "bent-ellipse-2d", "congruent-3d", "bent-surface-3d", "mrep"):
         for ext in (".png", ".gif", ".html"):
             assert f"{ex}{ext}" in names
@@ -92,7 +92,7 @@ def test_interpolate_folder_in_input_format_or_format(tmp_path, capsys, fmt):
     args = ["interpolate", A, B, "-o", out, "--steps", "3", "-q"] + (["--format", fmt] if fmt else [])
     assert run(args, capsys)[0] == 0
     ext = "." + (fmt or "vtk").lstrip(".")
-    files = sorted(p.name for p in out.iterdir())
+    files = sorted(p.name for p in out.iterdir() if p.name != ".rotflow-output.json")
     assert files == [f"g01_bent00_{k:03d}{ext}" for k in range(3)] + ["times.csv"]
     mid = read_shape(out / f"g01_bent00_001{ext}")
     a, b = read_shape(A), read_shape(B)
@@ -227,7 +227,7 @@ def test_failure_midway_leaves_nothing(tmp_path, capsys, monkeypatch):
 
     monkeypatch.setattr(series, "write_raw", flaky)
     code, _, err = run(["interpolate", A, B, "-o", tmp_path / "frames", "--steps", "4"], capsys)
-    assert code == 2 and "No space left" in err
+    assert code == 2 and "no space left on device" in err
     assert list(tmp_path.iterdir()) == []
 
 

@@ -51,7 +51,7 @@ def test_measured_comparisons_as_reported(numbers):
 def test_reproduce_writes_every_figure_and_report(tmp_path, capsys):
     out = tmp_path / "paper"
     assert main(["reproduce", "-o", str(out), "-q"]) == 0
-    names = {p.name for p in out.iterdir()}
+    names = {p.name for p in out.iterdir()} - {".rotflow-output.json"}
     for f in ("fig1.png", "fig2.png", "fig4.png", "fig5-similar.png", "fig5-non-similar.png", "fig6.png", "fig7.png",
               "report.md", "claims.csv", "fig6-angle.csv", "fig6-scale.csv", "fig4.csv"):
         assert f in names

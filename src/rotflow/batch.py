@@ -1,52 +1,148 @@
 """``rotflow batch``: many shape pairs on dask.distributed, one task per pair.
 
 The manifest is a CSV with one row per pair and the columns ``source``, ``target``, ``output`` and,
-optionally, ``options`` (more ``rotflow interpolate`` options, e.g. ``--steps 21 --align rigid``).
-Relative paths are taken from the manifest's folder. Each pair runs as one task on a local cluster
-(``--workers N`` processes) or on an existing scheduler (``--scheduler ADDRESS``). A failing pair is
-recorded with its error and does not stop the others. Outputs are written atomically, so an output
-that exists is complete: a rerun skips it (and reuses its recorded metrics, ``OUTPUT.metrics.json``).
-The summary CSV gives each pair's status, seconds and the metrics of both methods.
+optionally, ``options`` (flow and output options from an allow-list, e.g. ``--steps 21 --align
+rigid``; see :data:`BATCH_OPTIONS`). Relative source and target paths are taken from the manifest's
+folder; outputs must be relative paths without ``..`` and stay under the output root (the
+manifest's folder unless given). Every row is checked before any work starts: unknown or forbidden
+options (``--force``, ``-o``), outputs outside the root, two rows with one output, an output that is
+an input. Each pair runs in a child process of its dask worker under a time limit, so a pair that
+hangs, crashes or exhausts memory is recorded as failed and the batch goes on; no worker dies for
+a bad pair. Outputs are atomic, so an output that exists is complete: a rerun skips it (and reuses
+its recorded metrics, ``OUTPUT.metrics.json``).
 """
 
 from __future__ import annotations
 
+import argparse
 import csv
 import json
+import os
+import select
 import shlex
+import signal
+import subprocess
+import sys
+import threading
 import time
 from pathlib import Path
 
-__all__ = ["read_manifest", "run_pair", "run_batch", "SUMMARY_FIELDS"]
+from .pipeline import OUTPUT_OPTIONS, PAIR_OPTIONS, InputError
+
+__all__ = ["read_manifest", "run_pair", "run_batch", "write_summary", "SUMMARY_FIELDS", "BATCH_OPTIONS", "DEFAULT_TIMEOUT"]
 
 METRICS = ("max_fa", "fa_excess", "size_dev", "folds", "closest")
 SUMMARY_FIELDS = ["source", "target", "output", "status", "seconds", "error"] + [
     f"{m}_{k}" for m in ("rotational", "straight") for k in METRICS
 ]
+#: Seconds one pair may take before its process is ended and the pair recorded as timed out.
+DEFAULT_TIMEOUT = 600.0
+
+#: The options a manifest row may give (the pipeline's flow and output options, and --method).
+BATCH_OPTIONS = tuple(o for o in PAIR_OPTIONS + OUTPUT_OPTIONS if o.in_batch)
 
 
-def read_manifest(path) -> list[dict]:
-    """Rows of the manifest with paths resolved against its folder."""
+class _RowParser(argparse.ArgumentParser):
+    def error(self, message):
+        raise InputError(message)
+
+
+def _row_parser() -> argparse.ArgumentParser:
+    p = _RowParser(prog="options", add_help=False, allow_abbrev=False, exit_on_error=False)
+    for o in BATCH_OPTIONS:
+        p.add_argument(*o.flags, **o.kwargs)
+    p.add_argument("--method", choices=("rotational", "straight"), default="rotational")
+    return p
+
+
+def parse_options(cell: str, where: str, base: Path) -> dict:
+    """A manifest row's options cell as pipeline keyword arguments (allow-listed options only)."""
+    try:
+        tokens = shlex.split(cell or "")
+    except ValueError as exc:
+        raise InputError(f"{where}: options {cell!r} cannot be split ({exc})") from exc
+    try:
+        ns = _row_parser().parse_args(tokens)
+    except (InputError, argparse.ArgumentError) as exc:
+        allowed = ", ".join(o.flags[0] for o in BATCH_OPTIONS) + ", --method"
+        raise InputError(f"{where}: options {cell!r}: {exc} (a row may give only {allowed})") from exc
+    keys = []
+    for spec in ns.key or ():
+        path, sep, t = spec.rpartition("@")
+        keys.append(f"{path if not sep or Path(path).is_absolute() else base / path}{sep}{t}")
+    return dict(steps=ns.steps, times=ns.times, frames=ns.frames, align=ns.align, keys=tuple(keys), axis_sign=ns.axis_sign,
+                neighbours=ns.neighbours, project_frames=ns.project_frames, open_curves=ns.open, method=ns.method,
+                format=ns.format, fps=ns.fps)
+
+
+def _confined(output: str, root: Path, where: str) -> Path:
+    p = Path(output)
+    if p.is_absolute() or ".." in p.parts or output.startswith("~"):
+        raise InputError(f"{where}: output {output!r} must be a relative path under the output root ({root}), without '..'")
+    full = root / p
+    real, real_root = Path(os.path.realpath(full)), Path(os.path.realpath(root))
+    if not real.is_relative_to(real_root) or real == real_root:
+        raise InputError(f"{where}: output {output!r} leaves the output root ({root}) through a link")
+    return full
+
+
+def read_manifest(path, *, output_root=None) -> list[dict]:
+    """Rows of the manifest, every one checked (see the module notes); InputError names the line."""
     path = Path(path)
+    root = Path(output_root) if output_root else path.parent
     try:
         with open(path, newline="") as fh:
-            reader = csv.DictReader(fh)
-            missing = {"source", "target", "output"} - set(reader.fieldnames or [])
-            if missing:
-                raise ValueError(f"{path}: the manifest needs the columns source, target, output (missing: {', '.join(sorted(missing))})")
-            rows = []
-            for k, r in enumerate(reader, start=2):
-                if not any((v or "").strip() for v in r.values()):
-                    continue
-                for key in ("source", "target", "output"):
-                    if not (r.get(key) or "").strip():
-                        raise ValueError(f"{path}: line {k}: empty {key}")
-                resolve = lambda p: str(p if Path(p).is_absolute() else path.parent / p)  # noqa: E731
-                rows.append({"source": resolve(r["source"].strip()), "target": resolve(r["target"].strip()),
-                             "output": resolve(r["output"].strip()), "options": (r.get("options") or "").strip(), "line": k})
-    except OSError as exc:
-        raise ValueError(f"{path}: cannot be read ({exc.strerror})") from exc
+            text = fh.read(64 << 20)
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path}: cannot be read ({getattr(exc, 'strerror', None) or exc})") from exc
+    try:
+        records = list(csv.DictReader(text.splitlines()))
+        fields = csv.DictReader(text.splitlines()).fieldnames or []
+    except csv.Error as exc:
+        raise InputError(f"{path}: not a readable CSV manifest ({exc})") from exc
+    missing = {"source", "target", "output"} - set(fields)
+    if missing:
+        raise InputError(f"{path}: the manifest needs the columns source, target, output (missing: {', '.join(sorted(missing))})")
+    rows, seen = [], {}
+    for k, r in enumerate(records, start=2):
+        where = f"{path}: line {k}"
+        if not any((v or "").strip() for v in r.values() if isinstance(v, str)):
+            continue
+        if None in r:
+            raise InputError(f"{where}: more cells than columns")
+        for key in ("source", "target", "output"):
+            if not (r.get(key) or "").strip():
+                raise InputError(f"{where}: empty {key}")
+        resolve = lambda p: str(p if Path(p).is_absolute() else path.parent / p)  # noqa: E731
+        source, target = resolve(r["source"].strip()), resolve(r["target"].strip())
+        output = _confined(r["output"].strip(), root, where)
+        opts = parse_options((r.get("options") or "").strip(), where, path.parent)
+        claims = [output] + ([output.with_suffix("")] if output.suffix.lower() == ".pvd" else [])
+        for c in claims:
+            key = os.path.normcase(os.path.realpath(c))
+            if key in seen:
+                raise InputError(f"{where}: output {r['output'].strip()!r} is also written by line {seen[key]}")
+            seen[key] = k
+        rows.append({"source": source, "target": target, "output": str(output), "options": opts, "line": k})
+    _refuse_overlaps(rows, path)
     return rows
+
+
+def _refuse_overlaps(rows: list[dict], manifest: Path) -> None:
+    """No output may be an input, the manifest, or hold (as a folder) another row's output or an input."""
+    real = lambda p: Path(os.path.realpath(p))  # noqa: E731
+    inputs = {real(manifest): "the manifest"}
+    for r in rows:
+        inputs[real(r["source"])] = f"an input of line {r['line']}"
+        inputs[real(r["target"])] = f"an input of line {r['line']}"
+    outs = [(real(r["output"]), r) for r in rows]
+    for out, r in outs:
+        for src, what in inputs.items():
+            if src == out or src.is_relative_to(out):
+                raise InputError(f"{manifest}: line {r['line']}: output {out} would replace {what}")
+        for other, r2 in outs:
+            if r2 is not r and other != out and other.is_relative_to(out):
+                raise InputError(f"{manifest}: line {r['line']}: output {out} holds the output of line {r2['line']}")
 
 
 def _metrics_path(output: str) -> Path:
@@ -54,47 +150,131 @@ def _metrics_path(output: str) -> Path:
     return p.with_name(p.name + ".metrics.json")
 
 
-def run_pair(row: dict, force: bool = False) -> dict:
-    """Interpolate one pair (a dask task): write its output and metrics; never raises."""
-    from .cli import InputError, _compare, _is_medial, _load_pair, _build, _medial_compare, build_parser, write_output, _times, _medial_interpolate
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
+def pair_job(row: dict, force: bool = False) -> dict:
+    """Interpolate one pair in this process: write its output and metrics; never raises an Exception."""
+    from . import pipeline
     from .io import atomic_paths
 
+    out = {"source": row["source"], "target": row["target"], "output": row["output"], "status": "ok", "error": ""}
+    try:
+        opts = dict(row.get("options") or {})
+        pipeline.interpolate(row["source"], row["target"], row["output"], force=force, **opts)
+        opts.pop("format", None), opts.pop("fps", None), opts.pop("method", None)
+        rows = pipeline.compare(row["source"], row["target"], **opts)
+        flat = {f"{m}_{k}": rows[m][k] for m in rows for k in METRICS}
+        with atomic_paths(_metrics_path(row["output"]), force=True) as (tmp,):
+            tmp.write_text(json.dumps(flat))
+        out.update(flat)
+    except Exception as exc:  # a failing pair is reported, not raised: the batch goes on
+        out["status"] = "failed"
+        out["error"] = _one_line(exc)
+    return out
+
+
+# -- one child process per worker: pairs run there, under a time limit --------------------------
+
+def serve() -> None:
+    """The child's loop: one JSON task per line on stdin, one JSON result per line on the protocol fd."""
+    from .cli import quiet_process, terminate_on_signals
+
+    proto = os.fdopen(os.dup(1), "w")
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, 1)  # third-party prints must not corrupt the protocol
+    quiet_process()
+    terminate_on_signals()
+    for line in sys.stdin:
+        task = json.loads(line)
+        result = pair_job(task["row"], task["force"])
+        proto.write(json.dumps(result) + "\n")
+        proto.flush()
+
+
+def _die_with_parent() -> None:  # pragma: no cover - runs in the child between fork and exec
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
+class _Child:
+    """A worker's child process that runs pairs; replaced after a timeout or a crash."""
+
+    def __init__(self):
+        self.proc = None
+        self.lock = threading.Lock()
+
+    def _start(self):
+        self.proc = subprocess.Popen([sys.executable, "-c", "from rotflow.batch import serve; serve()"],
+                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+                                     text=True, bufsize=1, preexec_fn=_die_with_parent if sys.platform == "linux" else None)
+
+    def _end(self):
+        if self.proc is not None:
+            self.proc.kill()
+            self.proc.wait()
+        self.proc = None
+
+    def run(self, row: dict, force: bool, timeout: float) -> dict:
+        with self.lock:
+            if self.proc is None or self.proc.poll() is not None:
+                self._start()
+            try:
+                self.proc.stdin.write(json.dumps({"row": row, "force": force}) + "\n")
+                self.proc.stdin.flush()
+            except OSError:
+                self._end()
+                raise RuntimeError("the pair's process could not be started") from None
+            ready, _, _ = select.select([self.proc.stdout], [], [], timeout)
+            if not ready:
+                self._end()
+                _clean_after_kill(row["output"])
+                raise TimeoutError(f"timed out after {timeout:g} s (the pair's process was ended)")
+            line = self.proc.stdout.readline()
+            if not line:
+                code = self.proc.wait()
+                self.proc = None
+                _clean_after_kill(row["output"])
+                how = f"signal {-code}" if code < 0 else f"exit code {code}"
+                raise RuntimeError(f"the pair's process ended ({how}) before finishing")
+            return json.loads(line)
+
+
+def _clean_after_kill(output: str) -> None:
+    from .io.atomic import clean_stale
+
+    out = Path(output)
+    for p in [out] + ([out.with_suffix("")] if out.suffix.lower() == ".pvd" else []) + [_metrics_path(output)]:
+        clean_stale(p)
+
+
+_CHILD = _Child()
+
+
+def run_pair(row: dict, force: bool = False, timeout: float = DEFAULT_TIMEOUT) -> dict:
+    """One pair as a dask task: skipped if complete, else run in the worker's child process."""
     start = time.perf_counter()
     out = {"source": row["source"], "target": row["target"], "output": row["output"], "status": "ok", "error": ""}
     mpath = _metrics_path(row["output"])
     try:
         if Path(row["output"]).exists() and mpath.exists() and not force:
             out.update(json.loads(mpath.read_text()))
-            out["status"] = "skipped (complete)"
-            out["seconds"] = 0.0
+            out.update(status="skipped (complete)", seconds=0.0)
             return out
-        argv = ["interpolate", row["source"], row["target"], "-o", row["output"], "-q"] + shlex.split(row.get("options", ""))
-        if force:
-            argv.append("--force")
-        try:
-            args = build_parser().parse_args(argv)
-        except SystemExit as exc:
-            raise InputError(f"options {row.get('options', '')!r} are not valid rotflow interpolate options") from exc
-        times = _times(args)
-        if _is_medial(args):
-            _medial_interpolate(args, times)
-            rows = _medial_compare(args, times)
-        else:
-            a, b = _load_pair(args)
-            write_output(args.output, args, a, b, times)
-            rows = _compare(lambda m: _build(args, a, b, m), times, a.faces, a.closed)
-        flat = {f"{m}_{k}": rows[m][k] for m in rows for k in METRICS}
-        with atomic_paths(mpath, force=True) as (tmp,):
-            tmp.write_text(json.dumps(flat))
-        out.update(flat)
-    except Exception as exc:  # a failing pair is reported, not raised: the batch goes on
-        out["status"] = "failed"
-        out["error"] = " ".join(str(exc).split()) or type(exc).__name__
+        out = _CHILD.run(row, force, timeout)
+    except Exception as exc:
+        out.update(status="timed out" if isinstance(exc, TimeoutError) else "failed", error=_one_line(exc))
     out["seconds"] = round(time.perf_counter() - start, 3)
     return out
 
 
-def run_batch(rows: list[dict], *, workers: int = 2, scheduler: str | None = None, force: bool = False, progress: bool = False) -> list[dict]:
+def run_batch(rows: list[dict], *, workers: int = 2, scheduler: str | None = None, force: bool = False,
+              timeout: float = DEFAULT_TIMEOUT, progress: bool = False) -> list[dict]:
     """Run every row on dask.distributed and return one result per row, in manifest order."""
     from .io._optional import require
 
@@ -107,7 +287,7 @@ def run_batch(rows: list[dict], *, workers: int = 2, scheduler: str | None = Non
                                            dashboard_address=None, silence_logs=50)
         client = distributed.Client(cluster)
     try:
-        futures = [client.submit(run_pair, row, force, pure=False, key=f"rotflow-pair-{i}") for i, row in enumerate(rows)]
+        futures = [client.submit(run_pair, row, force, timeout, pure=False, key=f"rotflow-pair-{i}") for i, row in enumerate(rows)]
         index = {f.key: i for i, f in enumerate(futures)}
         results = [None] * len(rows)
         bar = None
@@ -122,9 +302,9 @@ def run_batch(rows: list[dict], *, workers: int = 2, scheduler: str | None = Non
             i = index[fut.key]
             try:
                 results[i] = fut.result()
-            except Exception as exc:  # a worker that died: record it, go on
+            except Exception as exc:  # the worker itself died: record it, go on
                 results[i] = {"source": rows[i]["source"], "target": rows[i]["target"], "output": rows[i]["output"],
-                              "status": "failed", "error": f"worker failure: {exc}", "seconds": 0.0}
+                              "status": "failed", "error": f"worker failure: {_one_line(exc)}", "seconds": 0.0}
             if bar is not None:
                 bar.update(1)
         if bar is not None:
@@ -136,12 +316,21 @@ def run_batch(rows: list[dict], *, workers: int = 2, scheduler: str | None = Non
             cluster.close()
 
 
-def write_summary(path, results: list[dict]) -> None:
+def write_summary(path, results: list[dict], *, force: bool = True) -> None:
     from .io import atomic_paths
 
-    with atomic_paths(path, force=True) as (tmp,):
+    with atomic_paths(path, force=force) as (tmp,):
         with open(tmp, "w", newline="") as fh:
             w = csv.DictWriter(fh, fieldnames=SUMMARY_FIELDS, extrasaction="ignore")
             w.writeheader()
             for r in results:
                 w.writerow({k: r.get(k, "") for k in SUMMARY_FIELDS})
+
+
+def summary_is_ours(path: Path) -> bool:
+    """Whether ``path`` is a summary rotflow wrote (its header is ours): a rerun may replace it."""
+    try:
+        with open(path, newline="") as fh:
+            return fh.readline().strip() == ",".join(SUMMARY_FIELDS)
+    except (OSError, UnicodeDecodeError):
+        return False

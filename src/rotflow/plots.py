@@ -98,7 +98,7 @@ def figure_curves(paths: dict, times, *, closed: bool = True, title: str | None 
         ax.set_xticks([])
         ax.set_yticks([])
     if title:
-        fig.suptitle(title, fontsize=11)
+        fig.suptitle(title, fontsize=11, parse_math=False)
     fig.tight_layout()
     return fig
 
@@ -117,7 +117,7 @@ def figure_centres(p0, p1, centres, mid, *, closed: bool = True, title: str | No
     ax.set_xticks([])
     ax.set_yticks([])
     if title:
-        ax.set_title(title, fontsize=10)
+        ax.set_title(title, fontsize=10, parse_math=False)
     fig.tight_layout()
     return fig
 
@@ -165,7 +165,7 @@ def figure_snapshots(paths: dict, faces, times, *, title: str | None = None, ele
             _setup_3d(ax, lo, hi, elev, azim)
             ax.set_title(f"{'straight' if label == 'straight' else label}  t = {t:.2f}", fontsize=8)
     if title:
-        fig.suptitle(title, fontsize=11)
+        fig.suptitle(title, fontsize=11, parse_math=False)
     fig.subplots_adjust(left=0, right=1, bottom=0, top=0.9 if title else 0.95, wspace=0, hspace=0.1)
     return fig
 
@@ -210,7 +210,7 @@ def animation_frames(paths: dict, times, *, faces=None, closed: bool = True, tit
         ax.set_title(name, fontsize=10)
     label_text = fig.text(0.5, 0.02, "", ha="center", fontsize=10)
     if title:
-        fig.suptitle(title, fontsize=11)
+        fig.suptitle(title, fontsize=11, parse_math=False)
     for k, t in enumerate(times):
         for kind, art, pos, cmap in artists:
             if kind == "3d":

@@ -6,6 +6,8 @@ ghosted; the rotational flow and the straight line are shown side by side (2D cu
 
 from __future__ import annotations
 
+import html
+
 import numpy as np
 
 from .io._optional import require
@@ -79,7 +81,7 @@ def viewer_figure(paths: dict, times, *, faces=None, closed: bool = True, title:
     anim = dict(frame=dict(duration=60, redraw=True), transition=dict(duration=0), mode="immediate")
     steps = [dict(label=f"{t:.2f}", method="animate", args=[[f"{t:.4f}"], anim]) for t in times]
     fig.update_layout(
-        title=dict(text=title, x=0.5),
+        title=dict(text=html.escape(str(title)), x=0.5),  # file names are text, never markup
         sliders=[dict(active=0, steps=steps, currentvalue=dict(prefix="t = "), pad=dict(t=30), len=0.9, x=0.05)],
         updatemenus=[dict(type="buttons", direction="left", x=0.0, y=1.16, xanchor="left", yanchor="top",
                           buttons=[dict(label="Play", method="animate", args=[None, dict(anim, fromcurrent=True)]),

@@ -1,75 +1,322 @@
-"""Outputs that are complete or absent: written under a temporary name, renamed when done.
+"""Outputs that are complete or absent, and replaced only when rotflow wrote them.
 
-An existing output is refused unless ``force``; an input is never written to, not even with force.
+Every output is written under a temporary name beside it (``.NAME.partial-PID...``) while the run
+holds an exclusive lock on ``.NAME.rotflow-lock`` (``flock``: released by the kernel when the process
+dies, so a killed run never blocks the next one), then renamed into place. The promises, each
+tested in ``tests/test_safety.py`` and stated in ``docs/safety.md``:
+
+* An input is never written to, nor a folder that holds one, nor ``.``, ``..``, the working folder
+  or any folder that holds it, a symbolic link, a device or other special file: with or without
+  ``force``.
+* An existing output is replaced only with ``force``, and then only if it is a regular file of the
+  output's kind (a file output) or a folder that rotflow marked as its own when it made it (a file
+  ``.rotflow-output.json`` listing every file it wrote, with its size) and that holds nothing else.
+* Two runs writing one output: the second fails at once, naming the output.
+* If the body fails or the process is interrupted, the temporaries are removed; temporaries left by
+  a killed process are recognised by their name and removed by the next run for the same output.
+* Errors name the user's output, never the temporary, and a full disk is one line
+  ("no space left on device").
 """
 
 from __future__ import annotations
 
+import errno
+import fcntl
+import json
 import os
 import shutil
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 from pathlib import Path
 
-__all__ = ["OutputError", "check_output", "atomic_paths"]
+__all__ = ["OutputError", "check_output", "atomic_paths", "clean_stale", "MARKER", "owned_folder"]
+
+MARKER = ".rotflow-output.json"
+_LOCK = ".{}.rotflow-lock"
+_PARTIAL = ".{}.partial-"
+_SPACE = (errno.ENOSPC, errno.EFBIG, errno.EDQUOT)
 
 
 class OutputError(ValueError):
-    """An output that must not be written (it exists, or it is an input)."""
+    """An output that must not be written (it exists, is an input, is not rotflow's, is busy)."""
 
 
-def _same(a: Path, b: Path) -> bool:
+def _lexists(p: Path) -> bool:
+    return os.path.lexists(p)
+
+
+def _holds(folder: Path, other: Path) -> bool:
+    """Whether ``other`` is ``folder`` or inside it (both resolved, so links count)."""
     try:
-        return a.exists() and b.exists() and os.path.samefile(a, b)
-    except OSError:
+        return Path(os.path.realpath(other)).is_relative_to(Path(os.path.realpath(folder)))
+    except (OSError, ValueError):
         return False
 
 
-def check_output(path, *, force: bool = False, inputs=()) -> Path:
-    """Raise OutputError if ``path`` is an input, or exists and ``force`` is False."""
+def _listing(folder: Path) -> dict:
+    """Every file under ``folder`` (relative name -> size), the marker excluded."""
+    out = {}
+    for root, dirs, files in os.walk(folder, followlinks=False):
+        for name in files + [d for d in dirs if os.path.islink(os.path.join(root, d))]:
+            full = os.path.join(root, name)
+            rel = os.path.relpath(full, folder)
+            if rel == MARKER:
+                continue
+            st = os.lstat(full)
+            out[rel] = st.st_size if os.path.isfile(full) and not os.path.islink(full) else -1
+    return out
+
+
+def owned_folder(folder: Path) -> str | None:
+    """None if ``folder`` is a complete rotflow output holding only what rotflow wrote, else why not."""
+    marker = folder / MARKER
+    try:
+        info = json.loads(marker.read_text())
+        files = info["files"] if info.get("state") == "complete" else None
+    except (OSError, ValueError, KeyError, TypeError):
+        files = None
+    if not isinstance(files, dict):
+        return "is a folder that rotflow did not write (no complete .rotflow-output.json in it)"
+    try:
+        now = _listing(folder)
+    except OSError as exc:
+        return f"cannot be listed ({exc.strerror})"
+    extra = sorted(set(now) - set(files))
+    if extra:
+        return f"holds files that rotflow did not write (for example {extra[0]!r})"
+    changed = sorted(k for k in now if now[k] != files[k])
+    if changed:
+        return f"holds a file that changed since rotflow wrote it ({changed[0]!r})"
+    return None
+
+
+def check_output(path, *, force: bool = False, inputs=(), folder: bool | None = None) -> Path:
+    """Raise OutputError unless ``path`` may be written (see the module notes); return it as a Path.
+
+    ``folder``: whether the output is a folder (default: a path without a suffix is one).
+    """
+    if str(path) == "":
+        raise OutputError("the output name is empty")
     p = Path(path)
+    folder = (p.suffix == "") if folder is None else folder
+    cwd = Path.cwd()
+    if p.name in ("", ".", "..") or _holds(p, cwd):
+        raise OutputError(f"{p}: refusing to write over the working folder or a folder that holds it; name a new output")
     for src in inputs:
         s = Path(src)
-        if _same(p, s) or p.resolve() == s.resolve():
-            raise OutputError(f"{p}: refusing to write over an input file")
-        if p.exists() and p.is_dir() and s.resolve().is_relative_to(p.resolve()):
-            raise OutputError(f"{p}: refusing to replace a folder that holds an input file ({s})")
-    if p.exists() and not force:
+        if str(src) and (_holds(p, s) or (_lexists(s) and _lexists(p) and os.path.samefile(p, s))):
+            what = "an input file" if os.path.realpath(p) == os.path.realpath(s) else f"a folder that holds an input ({s})"
+            raise OutputError(f"{p}: refusing to write over {what}")
+    if os.path.islink(p):
+        raise OutputError(f"{p}: is a symbolic link; rotflow does not replace links (name the output itself)")
+    if not _lexists(p):
+        return p
+    if p.is_dir():
+        if not folder:
+            raise OutputError(f"{p}: is a folder; this output is a file")
+        why = owned_folder(p)
+        if why is not None:
+            raise OutputError(f"{p}: {why}; rotflow replaces only its own outputs, even with --force")
+    elif p.is_file():
+        if folder:
+            raise OutputError(f"{p}: is a file; this output is a folder")
+    else:
+        raise OutputError(f"{p}: is a device or other special file; rotflow writes only regular files and folders")
+    if not force:
         raise OutputError(f"{p}: exists already; pass --force to replace it")
     return p
 
 
-def _remove(p: Path) -> None:
-    if p.is_dir() and not p.is_symlink():
-        shutil.rmtree(p)
-    elif p.exists() or p.is_symlink():
-        p.unlink()
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 @contextmanager
-def atomic_paths(*paths, force: bool = False, inputs=()):
+def _claim(final: Path):
+    """Hold the exclusive lock of ``final`` (fails at once if another process holds it)."""
+    lock = final.parent / _LOCK.format(final.name)
+    while True:
+        try:
+            fd = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o644)
+        except OSError as exc:
+            raise OutputError(f"{final}: cannot be claimed ({exc.strerror})") from exc
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            try:
+                holder = os.pread(fd, 32, 0).decode(errors="replace").strip()
+            except OSError:
+                holder = ""
+            os.close(fd)
+            raise OutputError(f"{final}: another rotflow run is writing it{f' (pid {holder})' if holder else ''}; "
+                              "wait for it or choose another output") from None
+        # the file may have been unlinked by its previous holder between our open and our lock
+        try:
+            same = os.fstat(fd).st_ino == os.stat(lock, follow_symlinks=False).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        os.close(fd)
+    os.ftruncate(fd, 0)
+    os.pwrite(fd, str(os.getpid()).encode(), 0)
+    try:
+        _remove_stale(final)
+        yield
+    finally:
+        try:
+            os.unlink(lock)
+        except OSError:
+            pass
+        os.close(fd)
+
+
+def _remove_stale(final: Path) -> None:
+    """Remove temporaries of ``final`` left by a killed run (we hold the lock, so none is live)."""
+    prefix = _PARTIAL.format(final.name)
+    try:
+        names = os.listdir(final.parent)
+    except OSError:
+        return
+    for name in names:
+        if not name.startswith(prefix):
+            continue
+        t = final.parent / name
+        if t.is_dir() and not t.is_symlink():
+            if (t / MARKER).is_file():  # ours: made by atomic_paths with its marker first
+                shutil.rmtree(t, ignore_errors=True)
+        else:
+            try:
+                t.unlink()
+            except OSError:
+                pass
+
+
+def _temp_name(final: Path, folder: bool) -> Path:
+    name = final.name
+    suffix = "" if folder else (".gii.gz" if name.lower().endswith(".gii.gz") else final.suffix)
+    return final.with_name(f"{_PARTIAL.format(name)}{os.getpid()}{suffix}")
+
+
+def _remove(p: Path) -> None:
+    if p.is_dir() and not p.is_symlink():
+        shutil.rmtree(p, ignore_errors=True)
+    elif _lexists(p):
+        try:
+            p.unlink()
+        except OSError:
+            pass
+
+
+def _mark(folder: Path, state: str) -> None:
+    info = {"rotflow": "output", "state": state, "pid": os.getpid()}
+    if state == "complete":
+        info["files"] = _listing(folder)
+    (folder / MARKER).write_text(json.dumps(info, indent=1, sort_keys=True))
+
+
+def _user_error(exc: BaseException, temps, finals) -> ValueError:
+    """The failure as one line naming the user's output (never the temporary)."""
+    final = finals[0]
+    text = str(exc)
+    for t, f in zip(temps, finals):
+        if str(t) in text:
+            final = f
+            text = text.replace(str(t), str(f))
+    if isinstance(exc, OSError) and exc.errno in _SPACE:
+        return OutputError(f"{final}: no space left on device (or over the file-size limit); nothing was written")
+    if isinstance(exc, OSError):
+        return OutputError(f"{final}: cannot be written ({exc.strerror or text})")
+    from .shape import ShapeFileError
+
+    if isinstance(exc, ShapeFileError):
+        path = exc.path
+        for t, f in zip(temps, finals):
+            path = path.replace(str(t), str(f))
+        return ShapeFileError(path, exc.problem)
+    return OutputError(text if text.startswith(str(final)) else f"{final}: {text}")
+
+
+@contextmanager
+def atomic_paths(*paths, force: bool = False, inputs=(), folders=None):
     """Yield temporary siblings of ``paths``; on success rename them into place, in order.
 
-    Use one temporary per final path (a file or a folder). If the body raises, every temporary is
-    removed and no final path is touched. With several paths the last is renamed last, so a
-    complete last file (a ``.pvd`` index) implies complete data before it.
+    Parameters
+    ----------
+    paths : str or Path
+        The final outputs. A folder output (``folders``, default: a path without a suffix) is
+        yielded as an existing empty temporary folder, marked as rotflow's; a file output as a free
+        temporary name with the final's suffix (writers choose the format by it).
+    force : bool
+        Replace existing outputs that rotflow may replace (see the module notes).
+    inputs : sequence of paths
+        Files that must never be written or be inside an output folder.
+
+    Raises
+    ------
+    OutputError
+        Before anything is written, if an output may not be written or another run holds it; after,
+        for a failure while writing (the temporaries are removed first). KeyboardInterrupt and other
+        BaseExceptions remove the temporaries and propagate.
+
+    With several paths the last is renamed last, so a complete last file (a ``.pvd`` index) implies
+    complete data before it.
     """
-    finals = [check_output(p, force=force, inputs=inputs) for p in paths]
-    temps = []
-    for f in finals:
-        f.parent.mkdir(parents=True, exist_ok=True)
-        # keep the suffixes: writers choose the format from them
-        temps.append(f.with_name(f".{f.stem}.partial-{os.getpid()}{''.join(f.suffixes[-2:]) if f.suffix else ''}"))
-    for t in temps:
-        _remove(t)
+    paths = [Path(p) for p in paths]
+    kinds = [(p.suffix == "") for p in paths] if folders is None else list(folders)
+    finals = [check_output(p, force=force, inputs=inputs, folder=k) for p, k in zip(paths, kinds)]
+    with ExitStack() as stack:
+        for f in finals:
+            try:
+                f.parent.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise OutputError(f"{f}: its folder cannot be made ({exc.strerror})") from exc
+            stack.enter_context(_claim(f))
+        # checked again under the locks: another run may have finished meanwhile
+        finals = [check_output(p, force=force, inputs=inputs, folder=k) for p, k in zip(paths, kinds)]
+        temps = [_temp_name(f, k) for f, k in zip(finals, kinds)]
+        try:
+            for t, k in zip(temps, kinds):
+                if k:
+                    t.mkdir()
+                    _mark(t, "partial")
+            yield temps
+            for t, k, f in zip(temps, kinds, finals):
+                if not _lexists(t) or (k and not any(n != MARKER for n in os.listdir(t))):
+                    raise OutputError(f"{f}: nothing was written")
+                if k:
+                    _mark(t, "complete")
+        except (OSError, ValueError) as exc:
+            for t in temps:
+                _remove(t)
+            if isinstance(exc, OutputError) and not any(str(t) in str(exc) for t in temps):
+                raise
+            raise _user_error(exc, temps, finals) from exc
+        except BaseException:
+            for t in temps:
+                _remove(t)
+            raise
+        for t, k, f in zip(temps, kinds, finals):
+            old = None
+            if _lexists(f):
+                if k:  # a folder cannot be replaced by rename: move the old one aside first
+                    old = f.with_name(f"{_PARTIAL.format(f.name)}{os.getpid()}-old")
+                    os.rename(f, old)
+                    _mark(old, "partial")
+            os.replace(t, f)
+            if old is not None:
+                shutil.rmtree(old, ignore_errors=True)
+
+
+def clean_stale(final) -> None:
+    """Remove the temporaries a killed run left for ``final`` (a no-op while another run holds it)."""
     try:
-        yield temps
-    except BaseException:
-        for t in temps:
-            _remove(t)
-        raise
-    for t, f in zip(temps, finals):
-        if not (t.exists() or t.is_symlink()):
-            raise OutputError(f"{f}: nothing was written")
-        if f.exists():
-            _remove(f)
-        os.replace(t, f)
+        with _claim(Path(final)):
+            pass
+    except OutputError:
+        pass

@@ -9,8 +9,6 @@
 
 from __future__ import annotations
 
-import os
-import tempfile
 import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
@@ -18,6 +16,7 @@ from xml.etree import ElementTree as ET
 import numpy as np
 
 from . import format_of, write_raw
+from .vtk import write_bytes
 from .atomic import atomic_paths
 from .shape import Shape
 
@@ -45,8 +44,7 @@ def write_folder(out, template: Shape, flow, times, *, fmt: str, force=False, in
     out = Path(out)
     stem = Path(template.path).name.split(".")[0] if template.path else "shape"
     width = max(3, len(str(len(times) - 1)))
-    with atomic_paths(out, force=force, inputs=inputs) as (tmp,):
-        tmp.mkdir()
+    with atomic_paths(out, force=force, inputs=inputs, folders=[True]) as (tmp,):
         rows = []
         for k, t, pts in _iterate(flow, times, progress):
             name = f"{stem}_{k:0{width}d}{fmt}"
@@ -72,12 +70,12 @@ def write_pvd(out, template: Shape, flow, times, *, force=False, inputs=(), prog
     writer.SetDataModeToAppended()
     writer.EncodeAppendedDataOff()
     writer.SetCompressorTypeToNone()
+    writer.WriteToOutputStringOn()
     pad = template.dim == 2
     root = ET.Element("VTKFile", type="Collection", version="0.1", byte_order="LittleEndian")
     coll = ET.SubElement(root, "Collection")
     width = max(3, len(str(len(times) - 1)))
-    with atomic_paths(folder, out, force=force, inputs=inputs) as (tmp_dir, tmp_pvd):
-        tmp_dir.mkdir()
+    with atomic_paths(folder, out, force=force, inputs=inputs, folders=[True, False]) as (tmp_dir, tmp_pvd):
         for k, t, pts in _iterate(flow, times, progress):
             name = f"{folder.name}_{k:0{width}d}.vtp"
             if pad:
@@ -85,9 +83,11 @@ def write_pvd(out, template: Shape, flow, times, *, force=False, inputs=(), prog
             else:
                 mesh.points[:] = pts  # one PolyData reused: only the points change
             mesh.Modified()
-            writer.SetFileName(str(tmp_dir / name))
+            # VTK's own file output crashes on a full disk: write its bytes through Python instead,
+            # which reports ENOSPC / EFBIG as an error.
             if not writer.Write():
                 raise OSError(f"{tmp_dir / name}: VTK could not write the file")
+            write_bytes(tmp_dir / name, writer.GetOutputString())
             ET.SubElement(coll, "DataSet", timestep=repr(t), group="", part="0", file=f"{folder.name}/{name}")
         ET.ElementTree(root).write(tmp_pvd, xml_declaration=True, encoding="utf-8")
     return out
@@ -98,28 +98,33 @@ def _npy_header(fh, shape, dtype) -> None:
 
 
 def write_npz_series(out, template: Shape, flow, times, *, force=False, inputs=(), progress=None, dtype=np.float64) -> Path:
-    """Write positions, frames and times to ``out`` (``.npz``), streaming one time at a time."""
+    """Write positions, frames and times to ``out`` (``.npz``), streamed into the archive.
+
+    Two passes over the times (positions, then frames), each member written as it is computed, so
+    memory does not grow with the number of times and nothing but the archive touches the disk.
+    """
     out = Path(out)
     times = np.asarray(times, dtype=np.float64)
     n, d = template.points.shape
-    with atomic_paths(out, force=force, inputs=inputs) as (tmp,), tempfile.TemporaryDirectory(dir=out.parent) as work:
-        pos_path, frm_path = os.path.join(work, "positions.npy"), os.path.join(work, "frames.npy")
-        with open(pos_path, "wb") as fp, open(frm_path, "wb") as ff:
-            _npy_header(fp, (len(times), n, d), dtype)
-            _npy_header(ff, (len(times), n, d, d), dtype)
-            for k, (t, pts) in enumerate(zip(times, positions_stream(flow, times))):
-                fp.write(np.ascontiguousarray(pts, dtype=dtype).tobytes())
-                ff.write(np.ascontiguousarray(flow.frames(float(t)), dtype=dtype).tobytes())
-                if progress is not None:
-                    progress(1)
-        extra = {"times": times}
-        if template.faces is not None:
-            extra["faces"] = np.asarray(template.faces)
-        else:
-            extra["closed"] = np.bool_(template.closed)
+    extra = {"times": times}
+    if template.faces is not None:
+        extra["faces"] = np.asarray(template.faces)
+    else:
+        extra["closed"] = np.bool_(template.closed)
+    with atomic_paths(out, force=force, inputs=inputs) as (tmp,):
         with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_STORED, allowZip64=True) as zf:
-            zf.write(pos_path, "positions.npy")
-            zf.write(frm_path, "frames.npy")
+            with zf.open("positions.npy", "w", force_zip64=True) as fh:
+                _npy_header(fh, (len(times), n, d), dtype)
+                for pts in positions_stream(flow, times):
+                    fh.write(np.ascontiguousarray(pts, dtype=dtype).tobytes())
+                    if progress is not None:
+                        progress(0.5)
+            with zf.open("frames.npy", "w", force_zip64=True) as fh:
+                _npy_header(fh, (len(times), n, d, d), dtype)
+                for t in times:
+                    fh.write(np.ascontiguousarray(flow.frames(float(t)), dtype=dtype).tobytes())
+                    if progress is not None:
+                        progress(0.5)
             for key, arr in extra.items():
                 with zf.open(f"{key}.npy", "w", force_zip64=True) as fh:
                     np.lib.format.write_array(fh, np.asarray(arr), allow_pickle=False)

@@ -126,9 +126,11 @@ def write_legacy(path, model: MedialModel, *, binary: bool = True) -> None:
         cells = np.c_[np.full(len(q), 4), q].ravel()
     m = len(model.crest_atoms)
     ring = np.r_[m, np.arange(m)] if m else None
-    _polydata(pv, model.hubs, model.up_dirs, model.up_lengths, cells).save(str(header.parent / names["up"]), binary=binary)
-    _polydata(pv, model.hubs, model.down_dirs, model.down_lengths, cells).save(str(header.parent / names["down"]), binary=binary)
-    _polydata(pv, model.crest_bases, model.crest_dirs, model.crest_lengths, lines=ring).save(str(header.parent / names["crest"]), binary=binary)
+    from .vtk import save_polydata
+
+    save_polydata(_polydata(pv, model.hubs, model.up_dirs, model.up_lengths, cells), header.parent / names["up"], binary=binary)
+    save_polydata(_polydata(pv, model.hubs, model.down_dirs, model.down_lengths, cells), header.parent / names["down"], binary=binary)
+    save_polydata(_polydata(pv, model.crest_bases, model.crest_dirs, model.crest_lengths, lines=ring), header.parent / names["crest"], binary=binary)
     meta = model.meta if model.meta.get("format") == "legacy" else {}
     root = ET.Element("s-rep")
     values = {

@@ -10,7 +10,7 @@ import numpy as np
 from ._optional import require
 from .shape import Shape, ShapeFileError
 
-__all__ = ["read_vtk", "write_vtk", "polydata"]
+__all__ = ["read_vtk", "write_vtk", "polydata", "save_polydata", "write_bytes"]
 
 
 @contextmanager
@@ -96,6 +96,40 @@ def polydata(shape: Shape):
     return mesh
 
 
+def write_bytes(path, data) -> None:
+    """Write ``data`` to ``path`` through Python, so a full disk or a file-size limit is an OSError."""
+    with open(path, "wb") as fh:
+        fh.write(data)
+
+
+def save_polydata(mesh, path, *, binary: bool = True) -> None:
+    """Write a PolyData as legacy ``.vtk`` or XML ``.vtp`` by suffix.
+
+    VTK renders the file into memory and Python writes it: VTK's own file output crashes the
+    process (SIGSEGV) when the disk fills up, where Python raises ENOSPC and the output is removed.
+    """
+    from vtkmodules.vtkIOLegacy import vtkPolyDataWriter
+    from vtkmodules.vtkIOXML import vtkXMLPolyDataWriter
+
+    if str(path).lower().endswith(".vtk"):
+        w = vtkPolyDataWriter()
+        w.SetFileTypeToBinary() if binary else w.SetFileTypeToASCII()
+    else:
+        w = vtkXMLPolyDataWriter()
+        if binary:
+            w.SetDataModeToAppended()
+            w.EncodeAppendedDataOff()
+        else:
+            w.SetDataModeToAscii()
+    w.SetInputData(mesh)
+    w.WriteToOutputStringOn()
+    with _vtk_quiet():
+        ok = w.Write()
+    if not ok:
+        raise ShapeFileError(path, "VTK could not render the file")
+    write_bytes(path, w.GetOutputStdString() if isinstance(w, vtkPolyDataWriter) else w.GetOutputString())
+
+
 def write_vtk(path, shape: Shape, *, binary: bool = True) -> None:
     """Write ``.vtk`` (legacy) or ``.vtp`` (XML); float64 points are kept as float64."""
-    polydata(shape).save(str(path), binary=binary)
+    save_polydata(polydata(shape), path, binary=binary)

@@ -58,7 +58,7 @@ def figure_medial(flow, times, *, title=None, iterations: int = 2):
         ax.add_collection3d(Poly3DCollection(verts, facecolors=_shade(verts, (0.85, 0.55, 0.45)), edgecolor="none"))
         _setup_3d(ax, lo, hi, 25.0, -60.0)
     if title:
-        fig.suptitle(title, fontsize=11)
+        fig.suptitle(title, fontsize=11, parse_math=False)
     fig.subplots_adjust(left=0, right=1, bottom=0, top=0.9, wspace=0, hspace=0.05)
     return fig
 
@@ -69,7 +69,7 @@ def write_medial_series(out: Path, flow, times, *, fmt: str, stem: str, progress
     from ..io import Shape, write_raw
     from ..io.medial import write_medial
 
-    out.mkdir()
+    out.mkdir(exist_ok=True)  # atomic_paths made it, marked as rotflow's
     _, faces = boundary_mesh(flow.model0)
     width = max(3, len(str(len(times) - 1)))
     rows = []
@@ -108,5 +108,5 @@ def figure_frames(model, *, title=None, scale: float = 0.35):
     ax.set_box_aspect(hi - lo, zoom=1.45)
     ax.legend(loc="upper left", fontsize=8, frameon=False)
     if title:
-        ax.set_title(title, fontsize=10)
+        ax.set_title(title, fontsize=10, parse_math=False)
     return fig

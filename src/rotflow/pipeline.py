@@ -1,0 +1,446 @@
+"""What a front end does with a pair of shapes: load, check, build the flow, compare, write.
+
+``rotflow.cli`` parses the command line into these functions' keyword arguments and prints;
+``rotflow.batch`` reads a manifest into them and schedules. Neither knows the other. The options a
+pair takes are declared once here (:data:`PAIR_OPTIONS`): the command line adds all of them, a
+batch manifest row may use those marked ``in_batch``.
+
+Every user error is an :class:`InputError`, :class:`~rotflow.io.ShapeFileError` or
+:class:`~rotflow.io.OutputError`: one line naming the user's file and the problem.
+"""
+
+from __future__ import annotations
+
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+__all__ = [
+    "InputError", "PAIR_OPTIONS", "OUTPUT_OPTIONS", "MAX_STEPS", "time_grid", "parse_times", "parse_key",
+    "load_pair", "check_pair", "build_flow", "compare", "interpolate", "is_medial",
+]
+
+#: Most times one run may ask for: 10^5 files or frames is already far past any animation.
+MAX_STEPS = 100_000
+#: Pictures, animations and viewer pages hold every frame in memory (and the page on disk):
+#: at most this many coordinates over all times and methods (~1 GB of page text, 0.8 GB in memory).
+MAX_PICTURE_VALUES = 100_000_000
+#: Animations draw one frame at a time (about 0.1 s each on a 2-core machine).
+MAX_ANIMATION_FRAMES = 5_000
+#: Coordinates beyond this size are refused: float64 keeps fewer than 4 decimals there, and squared
+#: distances of a large mesh would overflow the covariances and SVDs every frame derives from.
+COORD_MAX = 1e12
+
+
+class InputError(ValueError):
+    """A problem with the user's input, reported as one line and exit code 2."""
+
+
+@dataclass(frozen=True)
+class Option:
+    flags: tuple
+    kwargs: dict
+    in_batch: bool = True
+
+
+_FRAMES_HELP = ("per-vertex rotations: best-fit rotation of each neighbourhood (neighbourhood), the shapes' own "
+                "normal/tangent frames (normals), or the files' point-data array 'frames' (data). auto: data if "
+                "both files carry frames, else neighbourhood (default)")
+
+PAIR_OPTIONS = (
+    Option(("--steps",), dict(type=int, default=11, metavar="N", help=f"N evenly spaced times in [0, 1] (default 11, at most {MAX_STEPS})")),
+    Option(("--times",), dict(metavar="T,T,...", help="explicit times, e.g. 0,0.25,0.5,1 (values outside [0, 1] extrapolate)")),
+    Option(("--frames",), dict(choices=("auto", "neighbourhood", "normals", "data"), default="auto", help=_FRAMES_HELP)),
+    Option(("--align",), dict(choices=("none", "translate", "rigid", "similarity"), default="none",
+                              help="prealign TARGET onto SOURCE, run the flow, put the global motion back (default none)")),
+    Option(("--key",), dict(action="append", metavar="SHAPE@T", help="a key shape the flow passes through at time T (repeatable)")),
+    Option(("--axis-sign",), dict(choices=("consistent", "canonical"), default="consistent",
+                                  help="turning direction near a half turn: make neighbours agree (default) or the per-vertex canonical choice")),
+    Option(("--neighbours",), dict(type=int, default=8, metavar="K", help="neighbours per point for 3D point sets (default 8)")),
+    Option(("--project-frames",), dict(action="store_true", help="project given frames onto rotations instead of refusing non-orthonormal ones")),
+    Option(("--open",), dict(action="store_true", help="curves are open (default closed)")),
+    Option(("--max-vertices",), dict(type=int, default=None, metavar="N",
+                                     help="refuse shapes with more vertices (default 10000000, or ROTFLOW_MAX_VERTICES)"), in_batch=False),
+)
+
+OUTPUT_OPTIONS = (
+    Option(("--format",), dict(metavar="EXT", help="file format inside an output folder (default: SOURCE's)")),
+    Option(("--fps",), dict(type=float, default=12.0, help="frames per second of animations (default 12)")),
+)
+
+#: The option values a pipeline call takes, with the command line's defaults.
+DEFAULTS = dict(steps=11, times=None, frames="auto", align="none", keys=(), axis_sign="consistent", neighbours=8,
+                project_frames=False, open_curves=False, method="rotational", format=None, fps=12.0)
+
+
+# -- times and keys --------------------------------------------------------------------------------
+
+def parse_times(text) -> list[float]:
+    """``"0,0.5,1"`` (or a sequence of numbers) as a list of floats; InputError if it is not."""
+    if isinstance(text, str):
+        try:
+            return [float(x) for x in text.split(",") if x.strip()]
+        except ValueError as exc:
+            raise InputError(f"--times: expected comma-separated numbers, got {text!r}") from exc
+    return [float(x) for x in text]
+
+
+def time_grid(steps: int = 11, times=None) -> np.ndarray:
+    """The times of a run: ``times`` if given, else ``steps`` evenly spaced in [0, 1]."""
+    if times is not None:
+        t = np.asarray(parse_times(times), dtype=np.float64)
+        if t.size == 0 or not np.all(np.isfinite(t)) or np.any(np.abs(t) > 1e6):
+            raise InputError(f"--times: expected finite numbers of magnitude up to 1e6, got {times!r}")
+        if t.size > MAX_STEPS:
+            raise InputError(f"--times: {t.size} times, more than the limit of {MAX_STEPS}")
+        return t
+    if not isinstance(steps, (int, np.integer)) or isinstance(steps, bool):
+        raise InputError(f"--steps: expected an integer, got {steps!r}")
+    if not 2 <= steps <= MAX_STEPS:
+        raise InputError(f"--steps: expected 2 to {MAX_STEPS}, got {steps}")
+    return np.linspace(0.0, 1.0, int(steps))
+
+
+def parse_key(spec) -> tuple[str, float]:
+    """``"shape.csv@0.5"`` (or a ``(path, t)`` pair) as ``(path, t)`` with 0 < t < 1."""
+    if isinstance(spec, str):
+        path, sep, t = spec.rpartition("@")
+        if not sep or not path:
+            raise InputError(f"--key: expected SHAPE@T (for example ellipse.csv@0.5), got {spec!r}")
+    else:
+        path, t = spec
+    try:
+        tk = float(t)
+    except ValueError as exc:
+        raise InputError(f"--key {spec}: the time {t!r} is not a number") from exc
+    if not 0.0 < tk < 1.0:
+        raise InputError(f"--key {spec}: key times must lie strictly between 0 and 1")
+    return str(path), tk
+
+
+# -- loading and checking --------------------------------------------------------------------------
+
+def check_values(name, shape) -> None:
+    """Refuse coordinates no computation can hold, and shapes of zero extent."""
+    p = shape.points
+    big = np.abs(p).max(axis=1) > COORD_MAX
+    if big.any():
+        i = int(np.argmax(big))
+        raise InputError(f"{name}: coordinate {np.abs(p[i]).max():.3g} at vertex {i} is beyond +-{COORD_MAX:.0e}; rescale the shape")
+    if len(p) > 1 and not np.ptp(p, axis=0).any():
+        raise InputError(f"{name}: all {len(p)} points coincide (the shape has zero extent)")
+
+
+def _read(path, *, closed, max_vertices):
+    from .io import read_shape
+
+    if str(path) == "":
+        raise InputError("an input file name is empty")
+    if max_vertices is not None:
+        if max_vertices < 1:
+            raise InputError(f"--max-vertices: expected a positive integer, got {max_vertices}")
+        from .io.limits import vertex_cap
+
+        with vertex_cap(max_vertices):
+            shape = read_shape(path, closed=closed)
+    else:
+        shape = read_shape(path, closed=closed)
+    check_values(path, shape)
+    return shape
+
+
+def load_pair(source, target, *, open_curves: bool = False, max_vertices: int | None = None):
+    """Read two shape files and check that they correspond (same dimension, count and faces)."""
+    closed = False if open_curves else None
+    a = _read(source, closed=closed, max_vertices=max_vertices)
+    b = _read(target, closed=closed, max_vertices=max_vertices)
+    check_pair(source, a, target, b)
+    return a, b
+
+
+def check_pair(name_a, a, name_b, b) -> None:
+    """InputError naming the file that differs, and where, unless ``a`` and ``b`` correspond."""
+    if a.dim != b.dim:
+        raise InputError(f"{name_b}: has {b.dim}D points but {name_a} has {a.dim}D points")
+    if len(a.points) != len(b.points):
+        raise InputError(f"{name_b}: has {len(b.points)} vertices but {name_a} has {len(a.points)}; the shapes must correspond vertex by vertex")
+    if (a.faces is None) != (b.faces is None):
+        which, other = (name_a, name_b) if a.faces is None else (name_b, name_a)
+        raise InputError(f"{which}: has no faces but {other} is a mesh")
+    if a.faces is not None:
+        if a.faces.shape != b.faces.shape:
+            raise InputError(f"{name_b}: has {len(b.faces)} triangles but {name_a} has {len(a.faces)}; the shapes must share their faces")
+        diff = np.any(a.faces != b.faces, axis=1)
+        if diff.any():
+            i = int(np.argmax(diff))
+            raise InputError(f"{name_b}: faces differ from {name_a}'s, first at triangle {i} ({b.faces[i].tolist()} vs "
+                             f"{a.faces[i].tolist()}); the shapes must share their faces")
+
+
+def load_keys(keys, a, source, *, max_vertices=None):
+    """Key shapes ``[(points, t), ...]`` sorted by time, each checked against S[0]."""
+    out = []
+    for spec in keys or ():
+        path, t = parse_key(spec)
+        k = _read(path, closed=a.closed if a.kind == "curve" else None, max_vertices=max_vertices)
+        check_pair(source, a, path, k)
+        out.append((k.points, t))
+    return sorted(out, key=lambda kt: kt[1])
+
+
+def build_flow(a, b, *, source, target, method="rotational", frames="auto", align="none", keys=(), axis_sign="consistent",
+               neighbours=8, project_frames=False, max_vertices=None):
+    """The flow between two loaded shapes, frames from the files (``frames="data"``) or the data."""
+    from .interpolate import flow_between
+
+    frames0 = frames1 = None
+    if frames in ("auto", "data"):
+        f0, f1 = a.frames(), b.frames()
+        if f0 is not None and f1 is not None:
+            frames0, frames1 = f0, f1
+        elif frames == "data":
+            missing = source if f0 is None else target
+            raise InputError(f"{missing}: --frames data needs a point-data array 'frames' ({a.dim * a.dim} values per vertex)")
+        frames = "auto"
+    if not 1 <= int(neighbours) <= 1000:
+        raise InputError(f"--neighbours: expected 1 to 1000, got {neighbours}")
+    key_shapes = load_keys(keys, a, source, max_vertices=max_vertices)
+    try:
+        return flow_between(a.points, b.points, frames0=frames0, frames1=frames1, faces=a.faces, closed=a.closed,
+                            frames=frames, method=method, align=align, keys=key_shapes, axis_sign=axis_sign,
+                            k=int(neighbours), project=project_frames)
+    except ValueError as exc:
+        raise InputError(f"{source} -> {target}: {exc}") from exc
+
+
+def _flow_options(opts: dict) -> dict:
+    keys = ("frames", "align", "keys", "axis_sign", "neighbours", "project_frames", "max_vertices")
+    return {k: opts[k] for k in keys if k in opts}
+
+
+def _options(given: dict) -> dict:
+    unknown = set(given) - set(DEFAULTS) - {"max_vertices", "progress"}
+    if unknown:
+        raise TypeError(f"unknown options: {', '.join(sorted(unknown))}")
+    return {**DEFAULTS, **given}
+
+
+def is_medial(*paths) -> bool:
+    from .io.medial import is_medial_path
+
+    return any(is_medial_path(p) for p in paths)
+
+
+# -- comparing -------------------------------------------------------------------------------------
+
+def _summaries(flow_of, times, faces, closed) -> dict:
+    from .metrics import summarize
+
+    return {m: summarize(flow_of(m), times, faces=faces, closed=closed) for m in ("rotational", "straight")}
+
+
+def compare(source, target, **options) -> dict:
+    """Shape metrics of both methods: ``{"rotational": {...}, "straight": {...}}`` (see metrics.summarize)."""
+    o = _options(options)
+    times = time_grid(o["steps"], o["times"])
+    if is_medial(source, target):
+        from .medial.boundary import boundary_mesh
+        from .medial.flow import BoundaryFlow
+        from .medial.outputs import medial_flows
+
+        a, b = medial_pair(source, target)
+        flows = medial_flows(a, b)
+        return _summaries(lambda m: BoundaryFlow(flows[m]), times, boundary_mesh(a)[1], True)
+    a, b = load_pair(source, target, open_curves=o["open_curves"], max_vertices=o.get("max_vertices"))
+    return _summaries(lambda m: build_flow(a, b, source=source, target=target, method=m, **_flow_options(o)), times, a.faces, a.closed)
+
+
+def medial_pair(source, target):
+    from .io.medial import read_medial
+
+    a, b = read_medial(source), read_medial(target)
+    diff = a.same_structure(b)
+    if diff is not None:
+        raise InputError(f"{target}: does not correspond to {source}: {diff}")
+    return a, b
+
+
+# -- writing ---------------------------------------------------------------------------------------
+
+SERIES_FORMS = (".pvd", ".npz", ".gif", ".mp4", ".html", ".png")
+PICTURE_FORMS = (".gif", ".mp4", ".html", ".png")
+
+
+def _picture_budget(out, times, n, d, methods) -> None:
+    values = len(times) * n * d * len(methods)
+    if values > MAX_PICTURE_VALUES:
+        raise InputError(f"{out}: {len(times)} times of {n} vertices is too much for one {Path(out).suffix} "
+                         f"(at most {MAX_PICTURE_VALUES // (n * d * len(methods))} times); write a .pvd or .npz series")
+    if Path(out).suffix.lower() in (".gif", ".mp4") and len(times) > MAX_ANIMATION_FRAMES:
+        raise InputError(f"{out}: {len(times)} frames; an animation holds at most {MAX_ANIMATION_FRAMES}")
+
+
+def _disk_budget(out, times, n, d, faces) -> None:
+    """Refuse a series that cannot fit on its disk before writing any of it."""
+    per = n * d * 8 + (0 if faces is None else faces.size * 8) + 4096
+    if Path(out).suffix.lower() == ".npz":
+        per = n * (d + d * d) * 8
+    need = len(times) * per
+    parent = Path(out).absolute().parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    try:
+        free = shutil.disk_usage(parent).free
+    except OSError:
+        return
+    if need > free:
+        raise InputError(f"{out}: needs about {need / 1e9:.2f} GB but {free / 1e9:.2f} GB are free on its disk")
+
+
+def _title(source, target) -> str:
+    return f"{Path(source).name} -> {Path(target).name}"
+
+
+def _write_pictures(tmp: Path, suffix: str, paths: dict, times, shape, *, title: str, fps: float, out) -> None:
+    from . import plots, viewer
+
+    if suffix in (".gif", ".mp4"):
+        plots.write_animation(tmp, plots.animation_frames(paths, times, faces=shape.faces, closed=shape.closed, title=title), fps=fps)
+    elif suffix == ".html":
+        viewer.write_viewer(tmp, paths, times, faces=shape.faces, closed=shape.closed, title=title)
+    else:
+        pick = np.unique(np.linspace(0, len(times) - 1, min(len(times), 5)).round().astype(int))
+        if shape.faces is not None:
+            fig = plots.figure_snapshots({k: v[pick] for k, v in paths.items()}, shape.faces, times[pick], title=title)
+        elif shape.dim == 2:
+            step = max(1, len(times) // 50)  # a picture of curves draws at most ~50 of them
+            fig = plots.figure_curves({k: v[::step] for k, v in paths.items()}, times[::step], closed=shape.closed, title=title)
+        else:
+            raise InputError(f"{out}: pictures of 3D point sets are not drawn; write .html for the viewer")
+        plots.save_figure(fig, tmp)
+
+
+def _check_fps(fps) -> float:
+    fps = float(fps)
+    if not (np.isfinite(fps) and 0.1 <= fps <= 240):
+        raise InputError(f"--fps: expected 0.1 to 240 frames per second, got {fps}")
+    return fps
+
+
+def _series_form(out: Path, method: str) -> tuple[str, tuple]:
+    from .io import CURVE_FORMATS, MESH_FORMATS, format_of
+
+    suffix = format_of(out)
+    if suffix in SERIES_FORMS:
+        pass
+    elif suffix in MESH_FORMATS + CURVE_FORMATS:
+        raise InputError(f"{out}: one {suffix} file cannot hold a time series; give a folder (OUT without a suffix, "
+                         f"--format {suffix}), a .pvd series or an .npz")
+    elif suffix:
+        raise InputError(f"{out}: unknown output form '{suffix}' (a folder, or one of {', '.join(SERIES_FORMS)})")
+    methods = ("rotational", "straight") if method == "both" else (method,)
+    return suffix, methods
+
+
+def interpolate(source, target, output, *, force: bool = False, progress=None, **options) -> dict:
+    """Interpolate SOURCE to TARGET and write what OUTPUT's form asks for; returns what was written.
+
+    Forms: a folder (one file per time, ``format`` or SOURCE's), ``.pvd``, ``.npz``, ``.gif``/``.mp4``,
+    ``.html`` (viewer), ``.png``. Options are :data:`DEFAULTS`' keys. Nothing is read or computed
+    for an output that may not be written (it exists without ``force``, is an input, ...).
+    """
+    from .io import atomic_paths, check_output
+
+    o = _options(options)
+    out = Path(output)
+    times = time_grid(o["steps"], o["times"])
+    fps = _check_fps(o["fps"])
+    suffix, methods = _series_form(out, o["method"])
+    inputs = [source, target] + [parse_key(k)[0] for k in o["keys"] or ()]
+    check_output(out, force=force, inputs=inputs, folder=not suffix)  # before any work; checked again when claimed
+    if suffix == ".pvd":
+        check_output(out.with_suffix(""), force=force, inputs=inputs, folder=True)
+    if is_medial(source, target):
+        return _medial_interpolate(source, target, out, suffix, methods, times, o, fps=fps, force=force, inputs=inputs, progress=progress)
+    from .io.series import default_format, write_folder, write_npz_series, write_pvd
+
+    a, b = load_pair(source, target, open_curves=o["open_curves"], max_vertices=o.get("max_vertices"))
+    n, d = a.points.shape
+    info = {"output": str(out), "times": len(times), "vertices": n, "kind": a.kind}
+    flow_opts = _flow_options(o)
+    if suffix in PICTURE_FORMS:
+        _picture_budget(out, times, n, d, methods)
+        paths = {m: build_flow(a, b, source=source, target=target, method=m, **flow_opts).positions(times) for m in methods}
+        with atomic_paths(out, force=force, inputs=inputs) as (tmp,):
+            _write_pictures(tmp, suffix, paths, times, a, title=_title(source, target), fps=fps, out=out)
+        return info
+    fmt = None
+    if not suffix:
+        from .io import CURVE_FORMATS, MESH_FORMATS
+
+        fmt = o["format"] or default_format(a)
+        fmt = fmt if fmt.startswith(".") else "." + fmt
+        if fmt not in MESH_FORMATS + CURVE_FORMATS:
+            raise InputError(f"--format: unknown format '{fmt}' (known: {', '.join(MESH_FORMATS + CURVE_FORMATS)})")
+    _disk_budget(out, times, n, d, a.faces)
+    flow = build_flow(a, b, source=source, target=target, method=methods[0], **flow_opts)
+    if suffix == ".pvd":
+        write_pvd(out, a, flow, times, force=force, inputs=inputs, progress=progress)
+    elif suffix == ".npz":
+        write_npz_series(out, a, flow, times, force=force, inputs=inputs, progress=progress)
+    else:
+        write_folder(out, a, flow, times, fmt=fmt, force=force, inputs=inputs, progress=progress)
+    return info
+
+
+def _medial_interpolate(source, target, out, suffix, methods, times, o, *, fps, force, inputs, progress) -> dict:
+    from .io import Shape, atomic_paths
+    from .io.medial import MEDIAL_FORMATS, medial_format
+    from .io.series import write_npz_series, write_pvd
+    from .medial.boundary import boundary_mesh
+    from .medial.flow import BoundaryFlow
+    from .medial.outputs import figure_medial, medial_flows, smooth_paths, write_medial_series
+
+    a, b = medial_pair(source, target)
+    title = f"{Path(source).parent.name}/{Path(source).name} -> {Path(target).parent.name}/{Path(target).name}"
+    flows = medial_flows(a, b, methods)
+    main_flow = flows[methods[0]]
+    info = {"output": str(out), "times": len(times), "vertices": len(a.hubs), "kind": "medial"}
+    try:
+        if suffix in (".gif", ".mp4", ".html"):
+            _picture_budget(out, times, 16 * len(a.hubs), 3, methods)
+            paths, faces = smooth_paths(flows, times)
+            with atomic_paths(out, force=force, inputs=inputs) as (tmp,):
+                _write_pictures(tmp, suffix, paths, times, Shape(paths[methods[0]][0], faces), title=title, fps=fps, out=out)
+            return info
+        if suffix == ".png":
+            from . import plots
+
+            pick = np.unique(np.linspace(0, len(times) - 1, min(len(times), 5)).round().astype(int))
+            with atomic_paths(out, force=force, inputs=inputs) as (tmp,):
+                plots.save_figure(figure_medial(main_flow, times[pick], title=title), tmp)
+            return info
+        boundary = BoundaryFlow(main_flow)
+        shape = Shape(boundary.positions(0.0), boundary_mesh(a)[1])
+        _disk_budget(out, times, len(shape.points) * 4, 3, shape.faces)
+        if suffix == ".pvd":
+            write_pvd(out, shape, boundary, times, force=force, inputs=inputs, progress=progress)
+        elif suffix == ".npz":
+            write_npz_series(out, shape, boundary, times, force=force, inputs=inputs, progress=progress)
+        else:
+            fmt = o["format"] or medial_format(source)
+            fmt = fmt if fmt.startswith(".") else "." + fmt
+            if fmt not in MEDIAL_FORMATS:
+                raise InputError(f"--format: medial models are written as {', '.join(MEDIAL_FORMATS)}, not '{fmt}'")
+            stem = Path(source).name.split(".")[0]
+            with atomic_paths(out, force=force, inputs=inputs) as (tmp,):
+                write_medial_series(tmp, main_flow, times, fmt=fmt, stem=stem, progress=progress)
+        return info
+    except ValueError as exc:
+        from .io import OutputError, ShapeFileError
+
+        if isinstance(exc, (InputError, ShapeFileError, OutputError)):
+            raise
+        raise InputError(f"{source} -> {target}: {exc}") from exc
