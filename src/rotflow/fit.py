@@ -14,6 +14,12 @@ from .tolerances import TOL
 __all__ = ["rotation_from_covariance", "Similarity", "fit_similarity", "fit_affine"]
 
 
+
+def _finite(m: np.ndarray, what: str) -> None:
+    """LAPACK may never return on Inf or NaN input: refuse it before any decomposition sees it."""
+    if not np.isfinite(m).all():
+        raise ValueError(f"the {what} of the points overflows (coordinates too large for float64 products); rescale the shapes")
+
 def rotation_from_covariance(cov, *, check_rank: bool = True) -> np.ndarray:
     """The rotation R maximising ``trace(R @ cov)``: the Kabsch solution for ``cov = sum a b^T``.
 
@@ -47,6 +53,7 @@ def rotation_from_covariance(cov, *, check_rank: bool = True) -> np.ndarray:
         a = np.arctan2(h[..., 0, 1] - h[..., 1, 0], h[..., 0, 0] + h[..., 1, 1])
         c, s = np.cos(a), np.sin(a)
         return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
+    _finite(h, "cross-covariance")
     u, sv, vt = np.linalg.svd(h)
     if check_rank:
         bad = sv[..., 1] <= TOL.degenerate_singular * np.maximum(sv[..., 0], np.finfo(float).tiny)
@@ -154,6 +161,8 @@ def fit_affine(source, target) -> tuple[np.ndarray, np.ndarray]:
     a0, b0 = a - ca[..., None, :], b - cb[..., None, :]
     saa = np.swapaxes(a0, -1, -2) @ a0
     sba = np.swapaxes(b0, -1, -2) @ a0
+    _finite(saa, "covariance")
+    _finite(sba, "cross-covariance")
     # A saa = sba  <=>  saa A^T = sba^T (saa symmetric)
     at = np.linalg.solve(saa, np.swapaxes(sba, -1, -2))
     mat = np.swapaxes(at, -1, -2)

@@ -276,7 +276,8 @@ def neighbourhood_rotations(points0, points1, edges) -> np.ndarray:
     b = p1[cols] - c1[rows]
     d = p0.shape[1]
     cov = np.empty((n, d, d))
-    for i in range(d):  # component by component: temporaries of one column per edge, not d*d
-        for j in range(d):
-            cov[:, i, j] = np.add.reduceat(a[:, i] * b[:, j], indptr[:-1])
+    with np.errstate(over="ignore", invalid="ignore"):  # an overflow is refused by name just below
+        for i in range(d):  # component by component: temporaries of one column per edge, not d*d
+            for j in range(d):
+                cov[:, i, j] = np.add.reduceat(a[:, i] * b[:, j], indptr[:-1])
     return rotation_from_covariance(cov)

@@ -96,7 +96,12 @@ def read_m3d(path) -> MedialModel:
         fig = tree["model"]["figure[0]"]
     except KeyError as exc:
         raise ShapeFileError(p, "has no model { figure[0] { ... } }") from exc
-    rows, cols = int(_num(fig, "numRows", p, "figure[0]")), int(_num(fig, "numColumns", p, "figure[0]"))
+    rows, cols = _num(fig, "numRows", p, "figure[0]"), _num(fig, "numColumns", p, "figure[0]")
+    blocks = sum(1 for k in fig if k.startswith("primitive["))
+    if not (rows == int(rows) and cols == int(cols) and rows >= 1 and cols >= 1 and rows * cols <= blocks):
+        raise ShapeFileError(p, f"figure[0] declares numRows = {fig['numRows']} and numColumns = {fig['numColumns']} "
+                                f"but holds {blocks} primitives")
+    rows, cols = int(rows), int(cols)
     n = rows * cols
     hubs = np.zeros((n, 3))
     dirs = np.zeros((3, n, 3))

@@ -34,17 +34,23 @@ def read_medial(path):
         raise ShapeFileError(p, f"not a medial-model file (expected one of {', '.join(MEDIAL_FORMATS)})")
     if not p.is_file():
         raise ShapeFileError(p, "no such file")
-    if fmt == ".xml":
-        from .srep_legacy import read_legacy
+    try:
+        if fmt == ".xml":
+            from .srep_legacy import read_legacy
 
-        return read_legacy(p)
-    if fmt == ".srep.json":
-        from .srep_json import read_srep_json
+            return read_legacy(p)
+        if fmt == ".srep.json":
+            from .srep_json import read_srep_json
 
-        return read_srep_json(p)
-    from .m3d import read_m3d
+            return read_srep_json(p)
+        from .m3d import read_m3d
 
-    return read_m3d(p)
+        return read_m3d(p)
+    except ShapeFileError:
+        raise
+    except (ValueError, IndexError, KeyError, TypeError, RecursionError, OverflowError) as exc:
+        # the model's own checks (lengths, unit directions, finite values) name the array, not the file
+        raise ShapeFileError(p, f"not a valid medial model ({exc})") from exc
 
 
 def write_medial(path, model, fmt: str | None = None) -> None:

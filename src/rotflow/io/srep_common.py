@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from .shape import ShapeFileError
@@ -27,10 +28,25 @@ def refuse_merge_markers(path) -> bytes:
 
 
 def resolve_path(given: str, header: Path) -> Path:
-    """A path named in a header: as given, then relative to the header's folder, then its basename there."""
-    g = Path(given.strip())
-    candidates = [g, header.parent / g, header.parent / g.name]
+    """A spoke file named in a header, looked up in the header's own folder only.
+
+    A relative path is taken from the header's folder (never the working directory) and must stay
+    inside it; a path that leaves it (absolute, or with ``..``) falls back to its base name in the
+    header's folder. Anything else is refused: rotflow reads only the files the user named and the
+    files beside them that they name. The check is on the path as written, so a spoke file that the
+    user linked into the folder is read.
+    """
+    text = given.strip()
+    if not text:
+        raise ShapeFileError(header, "names an empty spoke file path")
+    folder = os.path.normpath(os.path.abspath(header.parent))
+    g = Path(text)
+    inside = os.path.normpath(os.path.join(folder, text))
+    candidates = []
+    if not g.is_absolute() and (inside == folder or inside.startswith(folder + os.sep)):
+        candidates.append(Path(inside))
+    candidates.append(Path(folder) / g.name)
     for c in candidates:
         if c.is_file():
             return c
-    raise ShapeFileError(header, f"names '{given}', found neither as given, nor beside the header, nor as '{g.name}' beside it")
+    raise ShapeFileError(header, f"names '{given}', which is neither in the header's folder nor there as '{g.name}'")

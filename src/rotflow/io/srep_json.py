@@ -35,6 +35,8 @@ def _vector(v, where, path, systems):
         raise ShapeFileError(path, f"{where}: unknown CoordinateSystem {system!r} (expected 'LPS' or 'RAS')")
     if value.shape != (3,):
         raise ShapeFileError(path, f"{where}: Value must hold 3 numbers")
+    if not (np.isfinite(value).all() and np.abs(value).max() <= 1e12):
+        raise ShapeFileError(path, f"{where}: Value {value.tolist()} is not a finite coordinate of magnitude up to 1e12")
     systems.append(system)
     return value * _SIGN[system]  # to RAS
 
@@ -57,6 +59,8 @@ def read_srep_json(path) -> MedialModel:
         doc = json.loads(text)
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise ShapeFileError(p, f"not valid JSON ({exc})") from exc
+    except RecursionError as exc:
+        raise ShapeFileError(p, "is nested too deeply to be an s-rep") from exc
     if not isinstance(doc, dict) or "EllipticalSRep" not in doc:
         raise ShapeFileError(p, "has no 'EllipticalSRep' (not a Slicer s-rep)")
     srep = doc["EllipticalSRep"]

@@ -71,6 +71,8 @@ def read_legacy(path) -> MedialModel:
         shift = float(meta.get("crestShift") or 0.0)
     except ValueError as exc:
         raise ShapeFileError(header, f"bad number in the header ({exc})") from exc
+    if not (np.isfinite(shift) and abs(shift) < 1e12) or rows < 1 or cols < 1:
+        raise ShapeFileError(header, f"bad header values (nRows {rows}, nCols {cols}, crestShift {meta.get('crestShift')})")
     up = _read_vtp(resolve_path(meta["upSpoke"], header))
     down = _read_vtp(resolve_path(meta["downSpoke"], header))
     crest = _read_vtp(resolve_path(meta["crestSpoke"], header))

@@ -22,6 +22,9 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+#: As pipeline.COORD_MAX: beyond it float64 keeps too few decimals and covariances overflow.
+_COORD_MAX = 1e12
+
 __all__ = ["MedialModel", "LAYOUTS"]
 
 LAYOUTS = ("lattice", "radial")
@@ -81,6 +84,8 @@ class MedialModel:
         if self.layout not in LAYOUTS:
             raise ValueError(f"layout: expected one of {LAYOUTS}, got {self.layout!r}")
         self.grid = tuple(int(g) for g in self.grid)
+        if len(self.grid) != 2 or min(self.grid) < 1:
+            raise ValueError(f"grid: expected two positive sizes, got {self.grid}")
         n = self.grid[0] * self.grid[1]
         f = lambda a, shape: np.asarray(a, dtype=np.float64).reshape(shape)  # noqa: E731
         self.hubs = f(self.hubs, (n, 3))
@@ -97,6 +102,8 @@ class MedialModel:
             arr = getattr(self, name)
             if not np.all(np.isfinite(arr)):
                 raise ValueError(f"{name}: non-finite values")
+            if arr.size and np.abs(arr).max() > _COORD_MAX:
+                raise ValueError(f"{name}: values up to {np.abs(arr).max():.3g}, beyond +-{_COORD_MAX:.0e}; rescale the model")
         for name in ("up_lengths", "down_lengths", "crest_lengths"):
             arr = getattr(self, name)
             if np.any(arr <= 0):
