@@ -52,3 +52,54 @@ def test_bad_manifest(tmp_path, capsys):
     m.write_text("a,b\n1,2\n")
     assert main(["batch", str(m)]) == 2
     assert "needs the columns source, target, output" in capsys.readouterr().err
+
+
+def _manifest(tmp_path, rows, name="m.csv"):
+    m = tmp_path / name
+    with open(m, "w", newline="") as fh:
+        csv.writer(fh).writerows([("source", "target", "output", "options")] + rows)
+    return m
+
+
+def test_slow_pairs_time_out_and_leave_nothing(tmp_path, capsys):
+    files = sorted((DATA / "bent").glob("*.vtk"))
+    # 2000 files per pair cannot be written in 50 ms: both pairs are ended by the time limit
+    m = _manifest(tmp_path, [(str(files[0]), str(files[1]), "out/a.pvd", "--steps 2000"),
+                             (str(files[2]), str(files[3]), "out/b.pvd", "--steps 2000")])
+    code = main(["batch", str(m), "--workers", "1", "--timeout", "0.05"])
+    out = capsys.readouterr().out
+    assert code == 1 and "0 done, 0 skipped (complete), 2 failed" in out
+    with open(tmp_path / "m-summary.csv") as fh:
+        summary = list(csv.DictReader(fh))
+    assert [r["status"] for r in summary] == ["timed out", "timed out"]
+    assert "timed out after 0.05 s" in summary[0]["error"]
+    left = sorted(p.name for p in (tmp_path / "out").iterdir()) if (tmp_path / "out").exists() else []
+    assert left == []  # the ended pairs' temporaries and locks were removed
+
+
+def test_a_crashed_pair_process_is_recorded_and_replaced(tmp_path):
+    import threading
+
+    from rotflow.batch import _Child, read_manifest
+
+    files = sorted((DATA / "bent").glob("*.vtk"))
+    m = _manifest(tmp_path, [(str(files[0]), str(files[1]), "a.pvd", "--steps 3000"),
+                             (str(files[0]), str(files[1]), "b.npz", "--steps 3")])
+    slow, quick = read_manifest(m)
+    child = _Child()
+    child._start()
+    pid = child.proc.pid
+    killer = threading.Timer(1.0, lambda: child.proc.kill())
+    killer.start()
+    try:
+        child.run(slow, False, 120.0)
+        raise AssertionError("the killed process was not noticed")
+    except RuntimeError as exc:
+        assert "ended (signal 9)" in str(exc)
+    killer.join()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.csv"]  # its temporaries removed
+    result = child.run(quick, False, 120.0)  # a new process takes the next pair
+    assert result["status"] == "ok" and child.proc.pid != pid
+    with np.load(tmp_path / "b.npz") as z:
+        assert z["positions"].shape == (3, 492, 3)
+    child._end()

@@ -37,6 +37,8 @@ SUMMARY_FIELDS = ["source", "target", "output", "status", "seconds", "error"] + 
 ]
 #: Seconds one pair may take before its process is ended and the pair recorded as timed out.
 DEFAULT_TIMEOUT = 600.0
+#: Seconds a worker's child process may take to import rotflow (not counted in a pair's time).
+STARTUP_TIMEOUT = 120.0
 
 #: The options a manifest row may give (the pipeline's flow and output options, and --method).
 BATCH_OPTIONS = tuple(o for o in PAIR_OPTIONS + OUTPUT_OPTIONS if o.in_batch)
@@ -186,6 +188,11 @@ def serve() -> None:
     os.dup2(devnull, 1)  # third-party prints must not corrupt the protocol
     quiet_process()
     terminate_on_signals()
+    from . import pipeline  # noqa: F401  (imported before "ready", so a pair's time limit excludes it)
+    from .io import series, vtk  # noqa: F401
+
+    proto.write('{"ready": true}\n')
+    proto.flush()
     for line in sys.stdin:
         task = json.loads(line)
         result = pair_job(task["row"], task["force"])
@@ -213,6 +220,10 @@ class _Child:
         self.proc = subprocess.Popen([sys.executable, "-c", "from rotflow.batch import serve; serve()"],
                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
                                      text=True, bufsize=1, preexec_fn=_die_with_parent if sys.platform == "linux" else None)
+        ready, _, _ = select.select([self.proc.stdout], [], [], STARTUP_TIMEOUT)
+        if not ready or '"ready"' not in self.proc.stdout.readline():
+            self._end()
+            raise RuntimeError(f"the pair's process did not start within {STARTUP_TIMEOUT:g} s")
 
     def _end(self):
         if self.proc is not None:
