@@ -66,8 +66,26 @@ def test_header_paths_are_resolved_beside_the_header(tmp_path):
     assert m.grid == (5, 5)
     shutil.copytree(SREP / "hippo-3x8", tmp_path / "h")
     (tmp_path / "h" / "up.vtp").unlink()
-    with pytest.raises(ShapeFileError, match="names './up.vtp', found neither"):
+    with pytest.raises(ShapeFileError, match="names './up.vtp', which is neither in the header's folder"):
         read_medial(tmp_path / "h" / "header.xml")
+
+
+def test_spoke_files_never_come_from_the_working_directory(tmp_path, monkeypatch):
+    shutil.copytree(SREP / "hippo-3x8", tmp_path / "h")
+    shutil.copytree(SREP / "hippocampus-5x5", tmp_path / "cwd")
+    (tmp_path / "h" / "up.vtp").unlink()
+    monkeypatch.chdir(tmp_path / "cwd")  # holds an up.vtp of another model
+    with pytest.raises(ShapeFileError, match="neither in the header's folder"):
+        read_medial(tmp_path / "h" / "header.xml")
+    # a header naming ../ or absolute paths reads the files of its own folder, by base name
+    shutil.copy(SREP / "hippo-3x8" / "up.vtp", tmp_path / "h" / "up.vtp")
+    own = read_medial(tmp_path / "h" / "header.xml")
+    text = (tmp_path / "h" / "header.xml").read_text()
+    for named in ("../cwd/up.vtp", str(tmp_path / "cwd" / "up.vtp")):
+        (tmp_path / "h" / "header.xml").write_text(text.replace("./up.vtp", named))
+        m = read_medial(tmp_path / "h" / "header.xml")
+        np.testing.assert_array_equal(m.up_dirs, own.up_dirs)
+        assert m.grid == own.grid == (3, 8)
 
 
 def test_compressed_appended_vtp_is_read():
