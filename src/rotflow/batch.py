@@ -181,7 +181,7 @@ def pair_job(row: dict, force: bool = False) -> dict:
 
 def serve() -> None:
     """The child's loop: one JSON task per line on stdin, one JSON result per line on the protocol fd."""
-    from .cli import quiet_process, terminate_on_signals
+    from ._process import quiet_process, terminate_on_signals
 
     proto = os.fdopen(os.dup(1), "w")
     devnull = os.open(os.devnull, os.O_WRONLY)

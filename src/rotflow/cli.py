@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import logging
 import os
 import signal
 import sys
@@ -21,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__, pipeline
+from ._process import Terminated, quiet_process, terminate_on_signals
 from .pipeline import InputError
 
 __all__ = ["main", "InputError", "quiet_process", "terminate_on_signals", "Terminated"]
@@ -28,36 +28,6 @@ __all__ = ["main", "InputError", "quiet_process", "terminate_on_signals", "Termi
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130
 EXIT_TERMINATED = 143
-
-
-class Terminated(BaseException):
-    """SIGTERM, raised so that every temporary output is removed on the way out."""
-
-
-def terminate_on_signals():
-    """Make SIGTERM raise :class:`Terminated` (once; a second one during clean-up is ignored).
-
-    Returns the previous handler, or None outside the main thread (where signals cannot be set).
-    """
-    def handler(signum, frame):
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)
-        raise Terminated()
-
-    try:
-        return signal.signal(signal.SIGTERM, handler)
-    except ValueError:
-        return None
-
-
-def quiet_process() -> None:
-    """Keep third-party log lines (VTK, dask, Python's last-resort logger) off the terminal."""
-    logging.getLogger().addHandler(logging.NullHandler())
-    try:
-        from vtkmodules.vtkCommonCore import vtkLogger
-
-        vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_OFF)
-    except ImportError:
-        pass
 
 
 @contextmanager
