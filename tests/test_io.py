@@ -97,7 +97,7 @@ def _truncate(src, dst, keep):
         ("a.npy", b"\x93NUMPY garbage", "not a readable .npy"),
         ("a.gii", b"<?xml version='1.0'?><GIFTI", "not a readable GIfTI"),
         ("a.stl", b"", "has no triangles|not a readable STL"),
-        ("b.ply", b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nend_header\n0 0 0\n1 0", "not a readable mesh file"),
+        ("b.ply", b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nend_header\n0 0 0\n1 0", "declares 3 'vertex' records .* truncated or corrupt"),
         ("a.vtk", b"", "not a readable VTK file"),
     ],
 )
@@ -112,7 +112,7 @@ def test_bad_files_are_refused_naming_the_file(tmp_path, name, content, message)
 def test_truncated_real_vtk_is_refused(tmp_path, capfd):
     for keep in (100, 12000):
         path = _truncate(BENT, tmp_path / f"t{keep}.vtk", keep)
-        with pytest.raises(ShapeFileError, match="not a readable VTK file"):
+        with pytest.raises(ShapeFileError, match="not a readable VTK file|truncated or corrupt"):
             read_shape(path)
     assert capfd.readouterr().err == ""  # VTK's own logger kept quiet
 

@@ -135,15 +135,20 @@ def _refuse_overlaps(rows: list[dict], manifest: Path) -> None:
     real = lambda p: Path(os.path.realpath(p))  # noqa: E731
     inputs = {real(manifest): "the manifest"}
     for r in rows:
-        inputs[real(r["source"])] = f"an input of line {r['line']}"
-        inputs[real(r["target"])] = f"an input of line {r['line']}"
-    outs = [(real(r["output"]), r) for r in rows]
+        keys = [k.rpartition("@")[0] for k in r["options"].get("keys", ())]
+        for p in [r["source"], r["target"]] + keys:
+            inputs[real(p)] = f"an input of line {r['line']}"
+    outs = []
+    for r in rows:
+        outs.append((real(r["output"]), r))
+        if r["output"].lower().endswith(".pvd"):  # a .pvd writes the folder beside it too
+            outs.append((real(Path(r["output"]).with_suffix("")), r))
     for out, r in outs:
         for src, what in inputs.items():
             if src == out or src.is_relative_to(out):
                 raise InputError(f"{manifest}: line {r['line']}: output {out} would replace {what}")
         for other, r2 in outs:
-            if r2 is not r and other != out and other.is_relative_to(out):
+            if r2 is not r and other.is_relative_to(out):
                 raise InputError(f"{manifest}: line {r['line']}: output {out} holds the output of line {r2['line']}")
 
 
@@ -169,7 +174,7 @@ def pair_job(row: dict, force: bool = False) -> dict:
         rows = pipeline.compare(row["source"], row["target"], **opts)
         flat = {f"{m}_{k}": rows[m][k] for m in rows for k in METRICS}
         with atomic_paths(_metrics_path(row["output"]), force=True) as (tmp,):
-            tmp.write_text(json.dumps(flat))
+            tmp.write_text(json.dumps({k: (v if v == v else None) for k, v in flat.items()}, allow_nan=False))
         out.update(flat)
     except Exception as exc:  # a failing pair is reported, not raised: the batch goes on
         out["status"] = "failed"
@@ -274,7 +279,7 @@ def run_pair(row: dict, force: bool = False, timeout: float = DEFAULT_TIMEOUT) -
     mpath = _metrics_path(row["output"])
     try:
         if Path(row["output"]).exists() and mpath.exists() and not force:
-            out.update(json.loads(mpath.read_text()))
+            out.update({k: ("nan" if v is None else v) for k, v in json.loads(mpath.read_text()).items()})
             out.update(status="skipped (complete)", seconds=0.0)
             return out
         out = _CHILD.run(row, force, timeout)

@@ -41,7 +41,7 @@ class _Parser(argparse.ArgumentParser):
     """Usage errors as one line on stderr, exit 2 (argparse prints the whole usage otherwise)."""
 
     def error(self, message):
-        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+        self.exit(EXIT_BAD_INPUT, f"rotflow: error: {message} (see {self.prog} --help)\n")
 
 
 # -- shared helpers --------------------------------------------------------------------------------
@@ -96,12 +96,22 @@ def _compare(flow_of, times, faces, closed) -> dict:
     return {m: summarize(flow_of(m), times, faces=faces, closed=closed) for m in ("rotational", "straight")}
 
 
+def json_safe(value):
+    """NaN and infinities (a metric that does not apply, e.g. the size of a point set) as JSON null."""
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    return value
+
+
 def cmd_compare(args) -> int:
     rows = pipeline.compare(args.source, args.target, **_pair_kwargs(args))
     name = Path(args.source).stem + (" (boundary)" if pipeline.is_medial(args.source, args.target) else "")
     if args.json:
         times = len(pipeline.time_grid(args.steps, args.times))
-        print(json.dumps({"source": str(args.source), "target": str(args.target), "times": times, "metrics": rows}, indent=2))
+        doc = {"source": str(args.source), "target": str(args.target), "times": times, "metrics": json_safe(rows)}
+        print(json.dumps(doc, indent=2, allow_nan=False))
     elif not args.quiet:
         print(format_table({name: rows}))
         print(LEGEND)

@@ -164,7 +164,11 @@ def fit_affine(source, target) -> tuple[np.ndarray, np.ndarray]:
     _finite(saa, "covariance")
     _finite(sba, "cross-covariance")
     # A saa = sba  <=>  saa A^T = sba^T (saa symmetric)
-    at = np.linalg.solve(saa, np.swapaxes(sba, -1, -2))
+    try:
+        at = np.linalg.solve(saa, np.swapaxes(sba, -1, -2))
+    except np.linalg.LinAlgError:
+        # points on a line (2D) or a plane (3D): the map is not unique; take the least-norm one
+        at = np.linalg.pinv(saa) @ np.swapaxes(sba, -1, -2)
     mat = np.swapaxes(at, -1, -2)
     off = cb - np.einsum("...ij,...j->...i", mat, ca)
     return mat, off

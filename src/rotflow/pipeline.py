@@ -32,6 +32,8 @@ MAX_ANIMATION_FRAMES = 5_000
 #: Coordinates beyond this size are refused: float64 keeps fewer than 4 decimals there, and squared
 #: distances of a large mesh would overflow the covariances and SVDs every frame derives from.
 COORD_MAX = 1e12
+#: Shapes smaller than this are refused: their squared distances are subnormal or underflow to 0.
+COORD_MIN_EXTENT = 1e-100
 
 
 class InputError(ValueError):
@@ -129,24 +131,33 @@ def check_values(name, shape) -> None:
     if big.any():
         i = int(np.argmax(big))
         raise InputError(f"{name}: coordinate {np.abs(p[i]).max():.3g} at vertex {i} is beyond +-{COORD_MAX:.0e}; rescale the shape")
-    if len(p) > 1 and not np.ptp(p, axis=0).any():
+    if len(p) < 3:
+        raise InputError(f"{name}: has {len(p)} point{'s' if len(p) != 1 else ''}; a shape needs at least 3")
+    extent = float(np.ptp(p, axis=0).max())
+    if extent == 0:
         raise InputError(f"{name}: all {len(p)} points coincide (the shape has zero extent)")
+    if extent < COORD_MIN_EXTENT:
+        raise InputError(f"{name}: the shape's extent {extent:.3g} is below {COORD_MIN_EXTENT:.0e}; rescale the shape")
 
 
 def _read(path, *, closed, max_vertices):
-    from .io import read_shape
+    from .io import ShapeFileError, read_shape
+    from .io.limits import vertex_cap
 
     if str(path) == "":
         raise InputError("an input file name is empty")
-    if max_vertices is not None:
-        if max_vertices < 1:
-            raise InputError(f"--max-vertices: expected a positive integer, got {max_vertices}")
-        from .io.limits import vertex_cap
-
-        with vertex_cap(max_vertices):
+    if max_vertices is not None and max_vertices < 1:
+        raise InputError(f"--max-vertices: expected a positive integer, got {max_vertices}")
+    try:
+        if max_vertices is not None:
+            with vertex_cap(max_vertices):
+                shape = read_shape(path, closed=closed)
+        else:
             shape = read_shape(path, closed=closed)
-    else:
-        shape = read_shape(path, closed=closed)
+    except ShapeFileError:
+        raise
+    except ValueError as exc:  # the user's settings (ROTFLOW_MAX_VERTICES), not the file
+        raise InputError(str(exc)) from exc
     check_values(path, shape)
     return shape
 

@@ -226,22 +226,38 @@ def animation_frames(paths: dict, times, *, faces=None, closed: bool = True, tit
 
 
 def write_animation(path, frames, *, fps: float = 12.0) -> None:
-    """Write images to ``.gif`` (looping) or ``.mp4`` (H.264 through imageio-ffmpeg)."""
+    """Write images to ``.gif`` (looping) or ``.mp4`` (H.264 through imageio-ffmpeg).
+
+    A GIF is encoded in memory and written through Python, so a full disk is an OSError; ffmpeg
+    writes the MP4 itself and reports nothing when its disk fills up, so the written video is probed
+    and a short one is an error.
+    """
     iio = require("imageio.v3", f"writing {path}")
     path = Path(path)
     frames = list(frames)
     if path.suffix.lower() == ".gif":
-        iio.imwrite(path, np.stack(frames), extension=".gif", duration=1000.0 / fps, loop=0)
+        data = iio.imwrite("<bytes>", np.stack(frames), extension=".gif", duration=1000.0 / fps, loop=0)
+        with open(path, "wb") as fh:
+            fh.write(data)
     elif path.suffix.lower() == ".mp4":
-        require("imageio_ffmpeg", f"writing {path}")
+        ffmpeg = require("imageio_ffmpeg", f"writing {path}")
         # H.264 wants even sizes
         h, w = frames[0].shape[:2]
-        frames = [f[: h - h % 2, : w - w % 2] for f in frames]
-        import imageio.v2 as iio2
-
-        with iio2.get_writer(str(path), format="FFMPEG", mode="I", fps=fps, codec="libx264", macro_block_size=2) as w:
+        frames = [np.ascontiguousarray(f[: h - h % 2, : w - w % 2, :3]) for f in frames]
+        writer = ffmpeg.write_frames(str(path), (w - w % 2, h - h % 2), fps=fps, codec="libx264", macro_block_size=2,
+                                     ffmpeg_log_level="error")
+        writer.send(None)
+        try:
             for f in frames:
-                w.append_data(f)
+                writer.send(f)
+        finally:
+            writer.close()
+        try:
+            count, _ = ffmpeg.count_frames_and_secs(str(path))
+        except (RuntimeError, OSError):
+            count = 0
+        if count != len(frames):
+            raise ValueError(f"{path}: ffmpeg wrote {count} of {len(frames)} frames (no space left on device, or a file-size limit?)")
     else:
         raise ValueError(f"{path}: animations are written as .gif or .mp4")
 

@@ -90,6 +90,10 @@ def _writer(fmt: str):
 def read_shape(path, *, closed: bool | None = None) -> Shape:
     """Read a shape file, choosing the reader by suffix.
 
+    Before the reader runs, :func:`rotflow.io.limits.precheck` checks the counts the file declares
+    against its size and the vertex cap (:func:`rotflow.io.limits.max_vertices`), so that a small
+    hostile file cannot make a library allocate gigabytes.
+
     Parameters
     ----------
     path : str or Path
@@ -100,11 +104,16 @@ def read_shape(path, *, closed: bool | None = None) -> Shape:
     Raises
     ------
     ShapeFileError
-        Unknown suffix, missing or unreadable file, no points, bad faces, NaN or inf coordinates; the
-        message names the file.
+        Unknown suffix, missing or unreadable file, counts the file cannot hold or over the vertex
+        cap, no points, bad faces, NaN or inf coordinates, or anything else a reader's library
+        raised; the message names the file.
     ImportError
         When the format's library is missing (the message names the extra to install).
+    ValueError
+        When ``ROTFLOW_MAX_VERTICES`` is set but is not a positive integer.
     """
+    from .limits import max_vertices, precheck
+
     p = Path(path)
     fmt = format_of(p)
     reader = _reader(fmt)
@@ -115,10 +124,22 @@ def read_shape(path, *, closed: bool | None = None) -> Shape:
         raise ShapeFileError(p, "no such file")
     if p.is_dir():
         raise ShapeFileError(p, "is a folder, not a shape file")
+    max_vertices()  # a bad ROTFLOW_MAX_VERTICES is the user's setting, not this file's fault
     try:
+        precheck(p, fmt)
         shape = reader(p)
+    except (ShapeFileError, ImportError):
+        raise
     except UnicodeDecodeError as exc:
         raise ShapeFileError(p, "is not a text file") from exc
+    except MemoryError as exc:
+        raise ShapeFileError(p, "is too large to read into memory") from exc
+    except OSError as exc:
+        raise ShapeFileError(p, f"cannot be read ({exc.strerror or type(exc).__name__})") from exc
+    except (Exception, SystemExit) as exc:
+        # A library's unexpected error (or its sys.exit) on a bad file; KeyboardInterrupt passes.
+        text = " ".join(str(exc).split())[:160]
+        raise ShapeFileError(p, f"not a readable {fmt} file ({type(exc).__name__}{': ' + text if text else ''})") from exc
     import numpy as np
 
     bad = ~np.isfinite(shape.points).all(axis=1)

@@ -5,20 +5,61 @@ A ``.npz`` holds ``points`` and optionally ``faces`` (a mesh), ``frames`` ``(n, 
 
 from __future__ import annotations
 
+import math
+import re
+import zipfile
+import zlib
+
 import numpy as np
 
+from . import limits
 from .shape import Shape, ShapeFileError
 
 __all__ = ["read_text", "write_text", "read_npy", "write_npy", "read_npz", "write_npz"]
+__all__ += ["check_text", "check_npy", "check_npz"]
+
+# What a corrupt .npz can raise from zipfile and its decompressors (BadZipFile derives from
+# Exception only), besides numpy's ValueError.
+_ZIP_ERRORS = (zipfile.BadZipFile, zipfile.LargeZipFile, zlib.error, NotImplementedError, EOFError, OSError)
+_NPZ_KEYS = ("points", "faces", "frames", "closed")
+
+
+def _dtype_problem(dtype: np.dtype, what: str = "coordinates") -> str | None:
+    """Why an array of this dtype cannot hold ``what``, or None."""
+    if dtype.hasobject:
+        return "holds Python objects, not numbers"
+    if dtype.kind == "c":
+        return f"holds complex numbers; {what} must be real"
+    if dtype.kind not in "iuf":
+        return f"holds non-numeric values (dtype {dtype})"
+    return None
 
 
 def _check(points, path) -> np.ndarray:
     p = np.asarray(points)
+    if p.dtype.kind == "c":  # before the shape, which may look right: astype would drop the imaginary part
+        raise ShapeFileError(path, _dtype_problem(p.dtype))
     if p.ndim != 2 or p.shape[1] not in (2, 3) or len(p) == 0:
         raise ShapeFileError(path, f"expected rows of 2 or 3 coordinates, got an array of shape {p.shape}")
-    if not np.issubdtype(p.dtype, np.number):
-        raise ShapeFileError(path, "holds non-numeric values")
+    problem = _dtype_problem(p.dtype)
+    if problem:
+        raise ShapeFileError(path, problem)
     return p.astype(np.float64)
+
+
+def _faces(arr, path) -> np.ndarray:
+    """Faces as int64; floats are accepted when every value is a whole number."""
+    f = np.asarray(arr)
+    if f.dtype.kind in "iu":
+        return f.astype(np.int64)
+    if f.dtype.kind != "f":
+        raise ShapeFileError(path, f"faces must be integers; got dtype {f.dtype}")
+    bad = ~np.isfinite(f) | (f != np.round(f))
+    if bad.any():
+        at = np.unravel_index(int(np.argmax(bad)), f.shape)
+        raise ShapeFileError(path, f"faces must be integers; got {f[at]} at face {at[0] if at else 0}")
+    # whole numbers beyond int64 stay out of range once clipped: read_shape refuses them as indices
+    return np.clip(f, -(2.0**62), 2.0**62).astype(np.int64)
 
 
 def read_text(path) -> Shape:
@@ -34,6 +75,7 @@ def read_text(path) -> Shape:
             arr = np.loadtxt(path, delimiter=delim, ndmin=2, comments="#", skiprows=1)
         except (ValueError, UnicodeDecodeError):
             raise ShapeFileError(path, f"not a table of numbers ({exc})") from exc
+    limits.check_vertices(path, len(arr))  # exact, where the precheck estimated rows
     return Shape(_check(arr, path), None, True, {}, str(path))
 
 
@@ -66,13 +108,13 @@ def read_npz(path) -> Shape:
             if "points" not in z:
                 raise ShapeFileError(path, f"has no 'points' array (arrays: {sorted(z.files)})")
             points = _check(z["points"], path)
-            faces = np.asarray(z["faces"], dtype=np.int64) if "faces" in z else None
+            faces = _faces(z["faces"], path) if "faces" in z else None
             data = {"frames": np.asarray(z["frames"], dtype=np.float64)} if "frames" in z else {}
             closed = bool(z["closed"]) if "closed" in z else True
-    except (ValueError, OSError, EOFError, KeyError) as exc:
+    except (ValueError, KeyError, *_ZIP_ERRORS) as exc:
         if isinstance(exc, ShapeFileError):
             raise
-        raise ShapeFileError(path, f"not a readable .npz archive ({exc})") from exc
+        raise ShapeFileError(path, f"not a readable .npz archive ({type(exc).__name__}: {exc})") from exc
     return Shape(points, faces, closed, data, str(path))
 
 
@@ -85,3 +127,109 @@ def write_npz(path, shape: Shape) -> None:
         arrays["frames"] = fr
     with open(path, "wb") as fh:
         np.savez(fh, **arrays)
+
+
+# --- header checks, run by rotflow.io.limits.precheck before numpy allocates ---------------------
+
+
+def check_text(path, size: int) -> None:
+    """Count a text table's rows (streamed) against the vertex cap.
+
+    Rows are lines that are neither blank nor ``#`` comments, less a first line that is a header.
+    """
+    starts, comments, blank, blank_crlf = limits.count_in_file(path, b"", b"#", b"\n", b"\r\n")
+    with open(path, "rb") as fh:
+        first = fh.readline(4096)
+        fh.seek(-1, 2)
+        ends_with_newline = fh.read(1) == b"\n"
+    header = bool(first.strip()) and not first.startswith(b"#") and re.search(rb"[^\d\s,.eE+-]", first) is not None
+    limits.check_vertices(path, starts - ends_with_newline - comments - blank - blank_crlf - header)
+
+
+def _npy_header(fh):
+    """``(shape, fortran_order, dtype)`` from an open .npy stream, left just after the header.
+
+    None for a format version numpy does not read (``np.load`` refuses it in its own words).
+    """
+    version = np.lib.format.read_magic(fh)
+    if version == (1, 0):
+        return np.lib.format.read_array_header_1_0(fh)
+    if version in ((2, 0), (3, 0)):  # 3.0 differs only in allowing utf-8 field names
+        return np.lib.format.read_array_header_2_0(fh)
+    return None
+
+
+def check_npy(path, size: int) -> None:
+    """Check a .npy header: real numbers, a data size that fits in the file, rows within the cap."""
+    with open(path, "rb") as fh:
+        try:
+            header = _npy_header(fh)
+        except ValueError as exc:
+            raise ShapeFileError(path, f"not a readable .npy array ({exc})") from exc
+        start = fh.tell()
+    if header is None:
+        return
+    shape, _, dtype = header
+    problem = _dtype_problem(dtype)
+    if problem:
+        raise ShapeFileError(path, problem)
+    need = math.prod(shape) * dtype.itemsize
+    limits.check_fits(path, f"an array of shape {shape}", f"{limits.human_bytes(need)} of {dtype}", need, size - start, size)
+    limits.check_vertices(path, shape[0] if shape else 1)
+    limits.check_values(path, math.prod(shape))
+
+
+def check_npz(path, size: int) -> None:
+    """Check the .npz members the reader loads before ``np.load`` decompresses any of them.
+
+    Each member's .npy header (its first bytes only are decompressed) must match the size the zip
+    declares for it, hold real numbers and keep within the caps. Python's zipfile never returns
+    more than the declared size, so this also bounds decompression.
+    """
+    try:
+        with zipfile.ZipFile(path) as zf:
+            names = set(zf.namelist())
+            for key in _NPZ_KEYS:
+                # the member np.load takes for this key: the name itself first, then name + ".npy"
+                member = key if key in names else f"{key}.npy" if f"{key}.npy" in names else None
+                if member is not None:
+                    _check_member(path, zf, key, zf.getinfo(member))
+    except _ZIP_ERRORS as exc:
+        raise ShapeFileError(path, f"not a readable .npz archive ({type(exc).__name__}: {exc})") from exc
+
+
+def _check_member(path, zf: zipfile.ZipFile, key: str, info: zipfile.ZipInfo) -> None:
+    with zf.open(info) as fh:
+        try:
+            header = _npy_header(fh)
+        except ValueError as exc:
+            raise ShapeFileError(path, f"array '{key}' is not a .npy array ({exc})") from exc
+        start = fh.tell()
+    if header is None:
+        return
+    shape, _, dtype = header
+    if dtype.hasobject:
+        raise ShapeFileError(path, f"array '{key}' holds Python objects, not numbers")
+    need = math.prod(shape) * dtype.itemsize
+    if start + need != info.file_size:
+        raise ShapeFileError(
+            path,
+            f"array '{key}' declares shape {shape} of {dtype} ({need} bytes) but the archive stores "
+            f"{max(info.file_size - start, 0)} bytes for it; corrupt",
+        )
+    if key == "closed":
+        problem = None if dtype.kind in "biuf" else f"must be one true or false value; got dtype {dtype}"
+    elif key == "faces" and dtype.kind == "b":
+        problem = "holds booleans; faces must be integers"
+    else:
+        problem = _dtype_problem(dtype, "coordinates" if key == "points" else key)
+    if problem:
+        raise ShapeFileError(path, f"array '{key}' {problem}")
+    rows, values = (shape[0] if shape else 1), math.prod(shape)
+    if key == "closed" and values != 1:
+        raise ShapeFileError(path, f"array 'closed' must be one true or false value; got shape {shape}")
+    if key == "faces":
+        limits.check_faces(path, rows)
+    elif key != "closed":
+        limits.check_vertices(path, rows)
+    limits.check_values(path, values, f"values in array '{key}'")

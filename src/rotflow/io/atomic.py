@@ -53,16 +53,16 @@ def _holds(folder: Path, other: Path) -> bool:
 
 
 def _listing(folder: Path) -> dict:
-    """Every file under ``folder`` (relative name -> size), the marker excluded."""
+    """Every entry under ``folder`` (relative name -> size; -2 a folder, -1 a link or special), the marker excluded."""
     out = {}
     for root, dirs, files in os.walk(folder, followlinks=False):
-        for name in files + [d for d in dirs if os.path.islink(os.path.join(root, d))]:
+        for name in files + dirs:  # folders too: an empty folder the user added is not ours
             full = os.path.join(root, name)
             rel = os.path.relpath(full, folder)
             if rel == MARKER:
                 continue
             st = os.lstat(full)
-            out[rel] = st.st_size if os.path.isfile(full) and not os.path.islink(full) else -1
+            out[rel] = st.st_size if os.path.isfile(full) and not os.path.islink(full) else (-2 if os.path.isdir(full) else -1)
     return out
 
 

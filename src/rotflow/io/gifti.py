@@ -1,25 +1,171 @@
-"""GIfTI surfaces (.gii, .gii.gz) through nibabel: brain surfaces from FreeSurfer, Workbench, fMRIPrep."""
+"""GIfTI surfaces (.gii, .gii.gz) through nibabel: brain surfaces from FreeSurfer, Workbench, fMRIPrep.
+
+rotflow reads the bytes itself, bounded (:func:`rotflow.io.limits.max_gifti_bytes`, also for what
+a ``.gii.gz`` decompresses to), checks each ``<DataArray>``'s declared dimensions, and only then lets
+nibabel parse the bytes from memory. From memory, nibabel cannot follow an ``ExternalFileName`` to
+another file: rotflow reads only the files it is given.
+"""
 
 from __future__ import annotations
 
+import base64
+import binascii
 import gzip
+import io
+import math
+import os
+import zlib
+from xml.etree import ElementTree
 
 import numpy as np
 
+from . import limits
 from ._optional import require
 from .shape import Shape, ShapeFileError
 
 __all__ = ["read_gifti", "write_gifti"]
 
+_CHUNK = 1 << 20
+_EXTERNAL = "rotflow reads only the files it is given"
+
+
+def _read_bytes(path) -> bytes:
+    """The file's XML, refusing more than :func:`~rotflow.io.limits.max_gifti_bytes` of it."""
+    limit = limits.max_gifti_bytes()
+    why = f"more than a surface within the limit of {limits.max_vertices()} vertices needs"
+    why += f" (raise it with --max-vertices or {limits.ENV_VAR})"
+    if not str(path).lower().endswith(".gz"):
+        size = os.path.getsize(path)
+        if size > limit:
+            raise ShapeFileError(path, f"holds {limits.human_bytes(size)}, {why}")
+        with open(path, "rb") as fh:
+            return fh.read()
+    try:
+        # First pass: count what it decompresses to, 1 MB a read (gzip never inflates more than
+        # asked), so a gzip bomb is refused without ever being held in memory.
+        total = 0
+        with gzip.open(path, "rb") as fh:
+            while chunk := fh.read(_CHUNK):
+                total += len(chunk)
+                if total > limit:
+                    raise ShapeFileError(path, f"decompresses to more than {limits.human_bytes(limit)}, {why}")
+        with gzip.open(path, "rb") as fh:  # bounded now
+            return fh.read()
+    except (OSError, EOFError, zlib.error) as exc:
+        raise ShapeFileError(path, f"not a readable gzip file ({type(exc).__name__}: {exc})") from exc
+
+
+def _declared(path, index: int, attrs: dict):
+    """``(shape, dtype, encoding, intent)`` a DataArray declares, read as nibabel reads them.
+
+    Missing attributes take nibabel's defaults (so a DataArray without ``Encoding`` is
+    GZipBase64Binary). None when nibabel would refuse the attributes before decoding any data.
+    """
+    from nibabel.gifti.gifti import gifti_encoding_codes
+    from nibabel.nifti1 import data_type_codes, intent_codes
+
+    external = attrs.get("ExternalFileName", "").strip()
+    try:
+        encoding = gifti_encoding_codes.label[attrs.get("Encoding", "GZipBase64Binary")]
+    except KeyError:
+        encoding = None
+    if external or encoding == "External":
+        ref = f"ExternalFileName={external}" if external else "Encoding=ExternalFileBinary"
+        raise ShapeFileError(path, f"DataArray {index} uses an external data file ({ref}); {_EXTERNAL}")
+    try:
+        ndim = int(attrs.get("Dimensionality", 0))
+        shape = tuple(int(attrs[f"Dim{i}"]) for i in range(ndim) if f"Dim{i}" in attrs)
+        dtype = np.dtype(data_type_codes.dtype[attrs.get("DataType", 0)])
+        intent = intent_codes.label[attrs.get("Intent", 0)]
+    except (KeyError, ValueError, TypeError):
+        return None
+    if encoding is None:
+        return None
+    if any(d < 0 for d in shape):  # numpy would infer a -1 from the data, unbounded
+        raise ShapeFileError(path, f"DataArray {index} declares a negative dimension {shape}")
+    return shape, dtype, encoding, intent
+
+
+def _check_data(path, index: int, declared, text: str) -> None:
+    """Refuse ``<Data>`` that cannot hold the declared values, or that inflates beyond them."""
+    shape, dtype, encoding, _ = declared
+    values = math.prod(shape)
+    raw = values * dtype.itemsize
+    what = f"DataArray {index} declares {' x '.join(map(str, shape))} values of {dtype}"
+    if encoding == "ASCII":
+        if limits.ascii_bytes(values) > len(text):
+            raise ShapeFileError(path, f"{what} but its data hold {limits.human_bytes(len(text))} of text; truncated or corrupt")
+        return
+    try:
+        packed = base64.b64decode(text)  # as nibabel decodes it: at most 3/4 of the text
+    except (binascii.Error, ValueError):
+        return  # nibabel refuses it in its own words
+    if encoding == "B64BIN":
+        if raw > len(packed):
+            held = limits.human_bytes(len(packed))
+            raise ShapeFileError(path, f"{what} ({limits.human_bytes(raw)}) but its data hold {held}; truncated or corrupt")
+        return
+    # B64GZ: inflate 1 MB at a time, keeping nothing, and stop past the declared size
+    inflater, produced = zlib.decompressobj(), 0
+    try:
+        while not inflater.eof:
+            out = inflater.decompress(packed, _CHUNK)
+            packed, produced = inflater.unconsumed_tail, produced + len(out)
+            if produced > raw:
+                why = "but its compressed data expand to more; corrupt, or a decompression bomb"
+                raise ShapeFileError(path, f"{what} ({limits.human_bytes(raw)}) {why}")
+            if not out and not packed:
+                break  # the stream ends early: nibabel refuses it
+    except zlib.error:
+        return
+
+
+def _check_arrays(path, data: bytes) -> None:
+    """Check every DataArray's attributes and data before nibabel decodes any of them."""
+    index, declared = -1, None
+    try:
+        for event, elem in ElementTree.iterparse(io.BytesIO(data), events=("start", "end")):
+            if event == "start" and elem.tag == "DataArray":
+                index += 1
+                declared = _declared(path, index, elem.attrib)
+            elif event == "end" and elem.tag == "Data" and declared is not None:
+                _check_data(path, index, declared, elem.text or "")
+            elif event == "end" and elem.tag == "DataArray" and declared is not None:
+                shape, dtype, _, intent = declared
+                rows = shape[0] if shape else 1
+                if intent == "pointset":
+                    if dtype.kind == "c":
+                        raise ShapeFileError(path, f"DataArray {index} holds complex numbers; coordinates must be real")
+                    limits.check_vertices(path, rows)
+                else:
+                    limits.check_faces(path, rows, "faces" if intent == "triangle" else f"rows in DataArray {index}")
+                limits.check_values(path, math.prod(shape), f"values in DataArray {index}")
+                declared = None
+            if event == "end":
+                elem.clear()  # drop each array's text once checked: memory stays at one array
+    except ElementTree.ParseError:
+        return  # malformed XML: nibabel refuses it in its own words
+
 
 def read_gifti(path) -> Shape:
-    """Read the POINTSET and TRIANGLE arrays of a GIfTI surface."""
+    """Read the POINTSET and TRIANGLE arrays of a GIfTI surface (``.gii`` or ``.gii.gz``).
+
+    Raises
+    ------
+    ShapeFileError
+        Too large for the vertex cap, declared dimensions its data cannot hold or inflate beyond,
+        an external data file, or anything nibabel cannot parse.
+    """
     nib = require("nibabel", f"reading {path}")
+    data = _read_bytes(path)
+    _check_arrays(path, data)
     try:
-        img = nib.load(str(path))
+        img = nib.gifti.GiftiImage.from_bytes(data)
         points = img.agg_data("NIFTI_INTENT_POINTSET")
         faces = img.agg_data("NIFTI_INTENT_TRIANGLE")
     except Exception as exc:
+        if "ExternalFileBinary" in str(exc):  # nibabel's own refusal when parsing from memory
+            raise ShapeFileError(path, f"uses an external data file (Encoding=ExternalFileBinary); {_EXTERNAL}") from exc
         raise ShapeFileError(path, f"not a readable GIfTI surface ({type(exc).__name__}: {exc})") from exc
     if points is None or (isinstance(points, tuple) and not points):
         raise ShapeFileError(path, "has no NIFTI_INTENT_POINTSET array (not a surface)")

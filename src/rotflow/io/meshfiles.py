@@ -9,10 +9,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import limits
 from ._optional import require
 from .shape import Shape, ShapeFileError
 
-__all__ = ["read_meshio", "write_meshio", "read_stl"]
+__all__ = ["read_meshio", "write_meshio", "read_stl", "check_ply", "check_off", "check_obj", "check_stl"]
+
+_HEAD = 1 << 16  # a PLY or OFF header longer than this is not one meshio would read either
+_PLY_SIZES = {"char": 1, "int8": 1, "uchar": 1, "uint8": 1, "short": 2, "int16": 2, "ushort": 2, "uint16": 2}
+_PLY_SIZES.update({"int": 4, "int32": 4, "uint": 4, "uint32": 4, "float": 4, "float32": 4, "double": 8, "float64": 8})
 
 
 def _one_line(exc: BaseException, limit: int = 160) -> str:
@@ -44,6 +49,8 @@ def read_meshio(path) -> Shape:
             raise ShapeFileError(path, f"holds cells of type {sorted(set(others))}; expected triangles or quads")
         tris += [q[:, [0, 1, 2]] for q in quads] + [q[:, [0, 2, 3]] for q in quads]
     faces = np.concatenate(tris) if tris else None
+    if str(path).lower().endswith(".obj"):
+        limits.check_vertices(path, len(points))  # the precheck counted "v " lines; this is exact
     data = {k: np.asarray(v) for k, v in m.point_data.items()}
     return Shape(points, faces, True, data, str(path))
 
@@ -58,6 +65,7 @@ def read_stl(path) -> Shape:
     points = np.asarray(m.vertices, dtype=np.float64)
     if len(points) == 0:
         raise ShapeFileError(path, "has no triangles (empty or truncated file)")
+    limits.check_vertices(path, len(points), "vertices (triangle corners)")  # exact, where ASCII was estimated
     return Shape(points, np.asarray(m.faces, dtype=np.int64), True, {}, str(path))
 
 
@@ -69,3 +77,101 @@ def write_meshio(path, shape: Shape) -> None:
     kwargs = {"binary": False} if str(path).lower().endswith((".ply", ".stl")) else {}
     faces = np.asarray(shape.faces, dtype=np.int32)  # every one of these formats stores 32-bit indices
     meshio.write(str(path), meshio.Mesh(shape.points, [("triangle", faces)]), **kwargs)
+
+
+# --- header checks, run by rotflow.io.limits.precheck before meshio or trimesh allocates ----------
+
+
+def check_ply(path, size: int) -> None:
+    """Check a PLY header's ``element`` counts against the file's size and the caps.
+
+    Binary: each record needs its scalar properties' bytes and each list's count; ASCII: 2 bytes a
+    value at least (a list: its count at least).
+    """
+    with open(path, "rb") as fh:
+        head = fh.read(_HEAD)
+    end = head.find(b"end_header")
+    if not head.startswith(b"ply") or end < 0:
+        return  # read_meshio refuses an incomplete header in its own words
+    start = head.find(b"\n", end) + 1 or len(head)  # the data follow the end_header line
+    binary, elements = False, []  # [name, count, bytes per record, values per record]
+    for line in head[:end].decode("latin-1").splitlines():
+        t = line.split()
+        if len(t) >= 2 and t[0] == "format":
+            binary = t[1].startswith("binary")
+        elif len(t) >= 3 and t[0] == "element" and t[2].isascii() and t[2].isdigit():
+            elements.append([t[1], int(t[2]), 0, 0])
+        elif len(t) >= 3 and t[0] == "property" and elements:
+            # a list property holds its count, then maybe no items: count its count only
+            elements[-1][2] += _PLY_SIZES.get(t[2] if t[1] == "list" else t[1], 1)
+            elements[-1][3] += 1
+    total = 0
+    for name, count, record, values in elements:
+        if binary:
+            need = count * record
+            detail = f"{limits.human_bytes(need)} at {record} bytes each"
+        else:
+            need = limits.ascii_bytes(count * values)
+            detail = f"{count * values} values, at least {limits.human_bytes(need)} as text"
+        total += need
+        limits.check_fits(path, f"{count} '{name}' records", detail, need, size - start, size)
+        detail += f", after {limits.human_bytes(total - need)} of earlier records"
+        limits.check_fits(path, f"{count} '{name}' records", detail, total, size - start, size)
+    for name, count, _, _ in elements:
+        if name == "vertex":
+            limits.check_vertices(path, count)
+        else:
+            limits.check_faces(path, count, "faces" if name == "face" else f"'{name}' records")
+
+
+def check_off(path, size: int) -> None:
+    """Check an OFF file's counts line (``nv nf ne``) against its size and the caps.
+
+    meshio reads 3 values per vertex and 4 per face (``3 i j k``): 2 bytes each at least.
+    """
+    with open(path, "rb") as fh:
+        head = fh.read(_HEAD)
+    lines = head.split(b"\n")
+    if lines[0].strip() != b"OFF":
+        return  # meshio refuses it
+    pos = len(lines[0]) + 1
+    for line in lines[1:-1]:  # the last one may be cut short by the read
+        pos += len(line) + 1
+        t = line.split()
+        if not t or t[0].startswith(b"#"):
+            continue
+        if len(t) < 2 or not (t[0].isdigit() and t[1].isdigit()):
+            return  # not a counts line: meshio refuses it
+        nv, nf = int(t[0]), int(t[1])
+        values = 3 * nv + 4 * nf
+        need = limits.ascii_bytes(values)
+        detail = f"{values} values, at least {limits.human_bytes(need)} as text"
+        limits.check_fits(path, f"{nv} vertices and {nf} faces", detail, need, size - pos, size)
+        limits.check_vertices(path, nv)
+        limits.check_faces(path, nf)
+        return
+
+
+def check_obj(path, size: int) -> None:
+    """Count an OBJ file's ``v`` and ``f`` lines (streamed) against the caps; OBJ declares no counts."""
+    v, v_tab, f, f_tab = limits.count_in_file(path, b"v ", b"v\t", b"f ", b"f\t")
+    limits.check_vertices(path, v + v_tab)
+    limits.check_faces(path, f + f_tab)
+
+
+def check_stl(path, size: int) -> None:
+    """Check an STL file's triangle count: binary (exactly ``84 + 50 n`` bytes) or ASCII (``vertex`` lines).
+
+    A file that is neither and whose binary count needs more bytes than it holds is refused.
+    """
+    with open(path, "rb") as fh:
+        head = fh.read(84)
+    n = int.from_bytes(head[80:84], "little") if len(head) == 84 else -1
+    if n >= 0 and size == 84 + 50 * n:
+        limits.check_vertices(path, 3 * n, f"vertices ({n} triangles of 3 corners)")
+    elif head.lstrip()[:5].lower() == b"solid":
+        corners = sum(limits.count_in_file(path, b"vertex", b"VERTEX", line_start=False))
+        limits.check_vertices(path, corners, "vertices (triangle corners)")
+    elif n >= 0:
+        need = 84 + 50 * n
+        limits.check_fits(path, f"{n} triangles", f"{limits.human_bytes(need)} as binary STL", need, size, size)

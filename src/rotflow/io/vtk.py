@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import math
 import re
+import struct
 from contextlib import contextmanager
 
 import numpy as np
 
+from . import limits
 from ._optional import require
 from .shape import Shape, ShapeFileError
 
@@ -133,3 +136,217 @@ def save_polydata(mesh, path, *, binary: bool = True) -> None:
 def write_vtk(path, shape: Shape, *, binary: bool = True) -> None:
     """Write ``.vtk`` (legacy) or ``.vtp`` (XML); float64 points are kept as float64."""
     save_polydata(polydata(shape), path, binary=binary)
+
+
+# --- header checks, run by rotflow.io.limits.precheck before VTK allocates -------------------------
+
+__all__ += ["check_legacy", "check_xml"]
+
+# Bytes per value of each legacy VTK data type as VTK reads binary files on this machine, and the
+# name users know it by. A type VTK does not know counts as 1 byte: VTK refuses it anyway.
+_LEGACY_TYPES = {
+    "bit": (0.125, "bits"),
+    "char": (1, "int8"),
+    "signed_char": (1, "int8"),
+    "unsigned_char": (1, "uint8"),
+    "short": (2, "int16"),
+    "unsigned_short": (2, "uint16"),
+    "int": (4, "int32"),
+    "unsigned_int": (4, "uint32"),
+    "long": (struct.calcsize("l"), f"int{8 * struct.calcsize('l')}"),
+    "unsigned_long": (struct.calcsize("L"), f"uint{8 * struct.calcsize('L')}"),
+    "vtkidtype": (4, "int32"),  # legacy files store ids as 32-bit ints
+    "vtktypeint64": (8, "int64"),
+    "vtktypeuint64": (8, "uint64"),
+    "float": (4, "float32"),
+    "double": (8, "float64"),
+    "string": (1, "strings"),
+    "utf8_string": (1, "strings"),
+}
+_CELL_NOUNS = {
+    "POLYGONS": "polygons",
+    "LINES": "lines",
+    "VERTICES": "vertex cells",
+    "TRIANGLE_STRIPS": "triangle strips",
+    "CELLS": "cells",
+}
+# A line that starts with a word: every declaration does, and no ASCII number does. The words are
+# told apart in Python; binary blobs rarely hold such a line, and a false match only refuses a file
+# when the size it implies exceeds the file.
+_LEGACY_LINE = re.compile(rb"\n[ \t]*([^\s\d.+-][^ \t\r\n]{0,255})[ \t]+([^\r\n]{1,512})")
+_FIELD_ARRAY = re.compile(r"(\d+)\s+(\d+)\s+([A-Za-z_]\w*)\s*$", re.ASCII)  # "name ncomp ntuples type"
+
+
+def _num(text: str) -> int | None:
+    return int(text) if text.isascii() and text.isdigit() else None  # not "²": binary decodes as latin-1
+
+
+def _legacy_blocks(path, mm, v5: bool):
+    """The data blocks a legacy VTK file declares, in file order.
+
+    Yields ``(declared, values, vtk_type, cap)``: what the header says (for messages), how many
+    values follow, their type, and the cap check to apply, ``(check, count, noun)`` or None.
+    """
+    section, tuples = "point-data", 0  # the POINT_DATA or CELL_DATA section in force
+    pending = None  # a 5.x cell block (noun, offsets, connectivity) awaiting OFFSETS / CONNECTIVITY
+    for m in _LEGACY_LINE.finditer(mm):
+        word = m.group(1).decode("latin-1")
+        key, args = word.upper(), m.group(2).decode("latin-1").split()
+        n = [_num(a) for a in args]
+        field = _FIELD_ARRAY.match(" ".join(args))
+        if key == "POINTS" and len(n) >= 2 and n[0] is not None:
+            yield f"{n[0]} points", 3 * n[0], args[1], (limits.check_vertices, n[0], "vertices")
+        elif key in _CELL_NOUNS and len(n) >= 2 and None not in n[:2]:
+            noun = _CELL_NOUNS[key]
+            if v5:  # "POLYGONS offsets connectivity"; the types follow as OFFSETS and CONNECTIVITY
+                pending = (noun, n[0], n[1])
+            else:  # "POLYGONS cells size": size int32 values (each cell's count, then its ids)
+                yield f"{n[0]} {noun} in {n[1]} values", n[1], "int", (limits.check_faces, n[0], noun)
+        elif key in ("OFFSETS", "CONNECTIVITY") and pending and args:
+            noun, offsets, connectivity = pending
+            if key == "OFFSETS":  # one more offset than cells
+                yield f"{offsets} offsets of {noun}", offsets, args[0], (limits.check_faces, max(offsets - 1, 0), noun)
+            else:
+                yield f"{connectivity} connectivity values of {noun}", connectivity, args[0], None
+        elif key == "CELL_TYPES" and n and n[0] is not None:
+            yield f"{n[0]} cell types", n[0], "int", (limits.check_faces, n[0], "cells")
+        elif key in ("POINT_DATA", "CELL_DATA") and n and n[0] is not None:
+            section, tuples = key.lower().replace("_", "-"), n[0]
+            cap = (limits.check_vertices, tuples, "vertices") if key == "POINT_DATA" else (limits.check_faces, tuples, "cells")
+            yield f"{key} {tuples}", 0, "int", cap
+        elif key in ("SCALARS", "VECTORS", "NORMALS", "TENSORS", "TENSORS6", "TEXTURE_COORDINATES", "COLOR_SCALARS") and len(args) >= 2:
+            comps = {"VECTORS": 3, "NORMALS": 3, "TENSORS": 9, "TENSORS6": 6}.get(key)
+            vtype = args[1]
+            if key == "SCALARS":
+                comps = n[2] if len(n) > 2 and n[2] is not None else 1
+            elif key == "TEXTURE_COORDINATES" and len(n) > 2:
+                comps, vtype = n[1], args[2]
+            elif key == "COLOR_SCALARS":
+                comps, vtype = n[1], "unsigned_char"
+            if comps is not None:
+                yield f"{section} array '{args[0]}' of {tuples} x {comps} values", tuples * comps, vtype, None
+        elif key == "LOOKUP_TABLE" and len(n) >= 2 and n[1] is not None:
+            yield f"lookup table '{args[0]}' of {n[1]} colours", 4 * n[1], "unsigned_char", None
+        elif key in ("X_COORDINATES", "Y_COORDINATES", "Z_COORDINATES") and len(n) >= 2 and n[0] is not None:
+            yield f"{n[0]} {key[0].lower()}-coordinates", n[0], args[1], None
+        elif key == "DIMENSIONS" and len(n) >= 3 and None not in n[:3]:
+            yield f"dimensions {n[0]} x {n[1]} x {n[2]}", 0, "int", (limits.check_vertices, n[0] * n[1] * n[2], "vertices")
+        elif field and field.group(3).lower() in _LEGACY_TYPES:
+            comps, count = int(field.group(1)), int(field.group(2))
+            yield f"field array '{word}' of {count} x {comps} values", comps * count, field.group(3), None
+
+
+def check_legacy(path, size: int) -> None:
+    """Check a legacy ``.vtk`` file's declared counts against its size and the caps.
+
+    Binary blocks need ``count x sizeof(type)`` bytes, ASCII ones 2 bytes a value at least; the
+    blocks together must fit in the file too. Works for versions up to 4.x and for 5.x (OFFSETS /
+    CONNECTIVITY cells). Maps the file, never copies it.
+
+    Raises
+    ------
+    ShapeFileError
+        A block that cannot fit in the file, or a count over the caps of :mod:`rotflow.io.limits`.
+    """
+    with limits.mapped(path) as mm:
+        head = mm[:1024].split(b"\n", 3)
+        version = re.match(rb"\s*#\s*vtk\s+DataFile\s+Version\s+(\d+)", head[0], re.IGNORECASE)
+        if version is None or len(head) < 4:
+            return  # not a legacy VTK header: VTK refuses it in its own words
+        binary = head[2].strip().upper().startswith(b"BINARY")
+        total = 0
+        for declared, values, vtype, cap in _legacy_blocks(path, mm, int(version.group(1)) >= 5):
+            if values:
+                item, name = _LEGACY_TYPES.get(vtype.lower(), (1, vtype))
+                if binary:
+                    need = math.ceil(values * item)
+                    detail = f"{limits.human_bytes(need)} of {name}"
+                else:
+                    need = limits.ascii_bytes(values)
+                    detail = f"{values} values, at least {limits.human_bytes(need)} as text"
+                limits.check_fits(path, declared, detail, need, size, size)
+                total += need
+                if total > size:
+                    detail += f", after {limits.human_bytes(total - need)} of earlier blocks"
+                    limits.check_fits(path, declared, detail, total, size, size)
+            if cap is not None:
+                cap[0](path, cap[1], cap[2])
+            limits.check_values(path, values)
+
+
+# Deflate expands at most 1032 times; LZ4 about 255 times; LZMA several thousand times (zeros).
+_RATIOS = {"vtkzlibdatacompressor": 1032, "vtklz4datacompressor": 256, "vtklzmadatacompressor": 10_000}
+_XML_TYPES = {"Int8": 1, "UInt8": 1, "Int16": 2, "UInt16": 2, "Int32": 4, "UInt32": 4, "Int64": 8, "UInt64": 8, "Float32": 4, "Float64": 8}
+_XML_TAG = re.compile(rb"<(VTKFile|Piece|Points|PointData|CellData|Verts|Lines|Strips|Polys|FieldData|DataArray)\b([^>]*)>")
+_XML_ATTR = re.compile(rb"""([A-Za-z_][\w.-]*)\s*=\s*(?:"([^"]*)"|'([^']*)')""")
+_XML_CELLS = ("Verts", "Lines", "Strips", "Polys")
+
+
+def check_xml(path, size: int) -> None:
+    """Check a ``.vtp`` file's ``<Piece>`` counts and arrays against its size and the caps.
+
+    Reads the XML head only: up to ``<AppendedData`` if there is one (raw appended data is not
+    XML). Inline base64 data is larger than the raw values, so each array's raw size must fit in
+    the file; with a ``compressor`` the file may be smaller by the compressor's largest ratio.
+
+    Raises
+    ------
+    ShapeFileError
+        An array that cannot fit in the file, or counts over the caps of :mod:`rotflow.io.limits`.
+    """
+    with limits.mapped(path) as mm:
+        end = mm.find(b"<AppendedData")
+        ratio, piece, section, total, pieces, largest = 1, {}, "", 0, [], 0
+        for m in _XML_TAG.finditer(mm, 0, size if end < 0 else end):
+            tag = m.group(1).decode()
+            attrs = {a.decode(): (b + c).decode("utf-8", "replace") for a, b, c in _XML_ATTR.findall(m.group(2))}  # one of b, c is empty
+            counts = {k: _num(v.strip()) or 0 for k, v in attrs.items() if k.startswith("Number")}
+            if tag == "VTKFile" and attrs.get("compressor"):
+                ratio = _RATIOS.get(attrs["compressor"].lower(), 10_000)  # unknown: the most generous
+            elif tag == "Piece":
+                piece = {k: counts.get(f"NumberOf{k}", 0) for k in ("Points",) + _XML_CELLS}
+                pieces.append(piece)
+            elif tag != "DataArray":
+                section = tag
+            else:
+                tuples, comps = _xml_tuples(section, piece), counts.get("NumberOfComponents", 1)
+                tuples = counts.get("NumberOfTuples", tuples)
+                values, item = tuples * max(comps, 1), _XML_TYPES.get(attrs.get("type", ""), 1)
+                raw = values * item
+                if attrs.get("format", "").lower() == "ascii":
+                    need = limits.ascii_bytes(values)
+                    detail = f"{values} values, at least {limits.human_bytes(need)} as text"
+                else:
+                    need = math.ceil(raw / ratio)
+                    detail = f"{limits.human_bytes(raw)} of {attrs.get('type', 'data')}"
+                    detail += f", at least {limits.human_bytes(need)} compressed" if ratio > 1 else ""
+                declared = _xml_declared(section, tuples, comps, attrs.get("Name", ""))
+                limits.check_fits(path, declared, detail, need, size, size)
+                total += need
+                limits.check_fits(path, declared, f"{detail}, after {limits.human_bytes(total - need)} of earlier arrays", total, size, size)
+                largest = max(largest, values)
+    # the caps once the sizes are known to fit: a file that cannot be true is reported as such
+    for p in pieces:
+        limits.check_vertices(path, p["Points"])
+        for k in _XML_CELLS:
+            limits.check_faces(path, p[k], k.lower())
+    limits.check_vertices(path, sum(p["Points"] for p in pieces))
+    limits.check_values(path, largest)
+
+
+def _xml_tuples(section: str, piece: dict) -> int:
+    """Tuples of a DataArray by where it stands (a cell array's connectivity: 1 per cell at least)."""
+    if section in ("Points", "PointData"):
+        return piece.get("Points", 0)
+    if section == "CellData":
+        return sum(piece.get(k, 0) for k in _XML_CELLS)
+    return piece.get(section, 0) if section in _XML_CELLS else 0
+
+
+def _xml_declared(section: str, tuples: int, comps: int, name: str) -> str:
+    if section == "Points":
+        return f"{tuples} points"
+    if section in _XML_CELLS:
+        return f"{tuples} {section.lower()} ({name or 'array'})"
+    kind = {"PointData": "point-data", "CellData": "cell-data", "FieldData": "field"}.get(section, "data")
+    return f"{kind} array '{name}' of {tuples} x {comps} values"

@@ -1,0 +1,260 @@
+"""Limits on what a shape file may declare, checked before a library allocates for it.
+
+The libraries behind the readers trust the counts a header declares and allocate for them before
+they read any data: a 114-byte legacy VTK file that declares 2e9 points makes VTK ask for 24 GB. So
+:func:`precheck` reads only headers (or streams the file) and refuses, with a
+:class:`~rotflow.io.shape.ShapeFileError` naming the count and the file size,
+
+* a count whose data cannot fit in the file (the file is truncated or corrupt), and
+* more vertices than the cap in force (:func:`max_vertices`), or more faces or array values than
+  the cap implies (:func:`max_faces`, :func:`max_values`).
+
+The per-format header scanners live beside their readers (``check_*`` functions in
+:mod:`~rotflow.io.vtk`, :mod:`~rotflow.io.meshfiles`, :mod:`~rotflow.io.arrays`); GIfTI is checked
+inside :func:`~rotflow.io.gifti.read_gifti`, which reads the bytes itself. None of them reads a
+file other than the one named.
+"""
+
+from __future__ import annotations
+
+import contextvars
+import mmap
+import os
+from contextlib import contextmanager
+
+from .shape import ShapeFileError
+
+__all__ = [
+    "DEFAULT_MAX_VERTICES",
+    "ENV_VAR",
+    "max_vertices",
+    "vertex_cap",
+    "max_faces",
+    "max_values",
+    "max_gifti_bytes",
+    "human_bytes",
+    "ascii_bytes",
+    "check_vertices",
+    "check_faces",
+    "check_values",
+    "check_fits",
+    "count_in_file",
+    "mapped",
+    "precheck",
+]
+
+DEFAULT_MAX_VERTICES = 10_000_000
+ENV_VAR = "ROTFLOW_MAX_VERTICES"
+_RAISE = f"raise it with --max-vertices or {ENV_VAR}"
+
+# None: no context has set a cap (fall back to the environment, then the default).
+_CAP: contextvars.ContextVar[int | None] = contextvars.ContextVar("rotflow_max_vertices", default=None)
+
+
+def _positive(value, what: str) -> int:
+    try:
+        n = int(str(value).strip())
+    except ValueError:
+        n = 0
+    if n <= 0:
+        raise ValueError(f"{what} must be a positive integer, got {value!r}")
+    return n
+
+
+def max_vertices() -> int:
+    """The vertex cap in force.
+
+    Returns
+    -------
+    int
+        The value set by the innermost :func:`vertex_cap`, else the environment variable
+        ``ROTFLOW_MAX_VERTICES``, else :data:`DEFAULT_MAX_VERTICES`.
+
+    Raises
+    ------
+    ValueError
+        When ``ROTFLOW_MAX_VERTICES`` is set but is not a positive integer (the message names it).
+    """
+    cap = _CAP.get()
+    if cap is not None:
+        return cap
+    env = os.environ.get(ENV_VAR)
+    if env is None or not env.strip():
+        return DEFAULT_MAX_VERTICES
+    return _positive(env, f"the environment variable {ENV_VAR}")
+
+
+@contextmanager
+def vertex_cap(n: int):
+    """Set the vertex cap for the code inside a ``with`` block (this thread or task only).
+
+    Parameters
+    ----------
+    n : int
+        The largest number of vertices a file may hold; a positive integer.
+    """
+    token = _CAP.set(_positive(n, "the vertex cap"))
+    try:
+        yield
+    finally:
+        _CAP.reset(token)
+
+
+def max_faces() -> int:
+    """Faces (or cells, or records of any other element) allowed: 4 x the vertex cap + 1024.
+
+    A closed triangle mesh has about 2 faces per vertex; the constant lets tiny caps still hold
+    small meshes.
+    """
+    return 4 * max_vertices() + 1024
+
+
+def max_values() -> int:
+    """Values allowed in one array: 16 x the vertex cap + 4096.
+
+    That holds 16 components per vertex (a 3 x 3 frame needs 9) and the legacy VTK connectivity of
+    :func:`max_faces` triangles (4 values each).
+    """
+    return 16 * max_vertices() + 4096
+
+
+def max_gifti_bytes() -> int:
+    """Bytes a GIfTI surface may decompress to: 200 per allowed vertex + 64 MB.
+
+    ASCII-encoded vertices with their faces take well under 200 bytes; base64 takes about 45.
+    """
+    return 200 * max_vertices() + (64 << 20)
+
+
+def human_bytes(n: int | float) -> str:
+    """A byte count in user terms: ``"114 bytes"``, ``"24.0 GB"`` (decimal units)."""
+    if n < 1000:
+        return f"{int(n)} bytes"
+    for unit in ("kB", "MB", "GB", "TB", "PB"):
+        n /= 1000
+        if n < 1000 or unit == "PB":
+            return f"{n:.1f} {unit}"
+    raise AssertionError("unreachable")
+
+
+def ascii_bytes(values: int) -> int:
+    """The fewest bytes ``values`` numbers take as text: one digit and one separator each.
+
+    The last value may end the file without a separator, hence the ``- 1``.
+    """
+    return max(0, 2 * values - 1)
+
+
+def _over(path, n: int, noun: str, limit: int, why: str = "") -> ShapeFileError:
+    why = f"{why}; " if why else ""
+    return ShapeFileError(path, f"has {n} {noun}, more than the limit of {limit} ({why}{_RAISE})")
+
+
+def check_vertices(path, n: int, noun: str = "vertices") -> None:
+    """Refuse more than :func:`max_vertices` vertices."""
+    if n > max_vertices():
+        raise _over(path, n, noun, max_vertices())
+
+
+def check_faces(path, n: int, noun: str = "faces") -> None:
+    """Refuse more than :func:`max_faces` faces (or cells, or other records)."""
+    if n > max_faces():
+        raise _over(path, n, noun, max_faces(), "4 x the vertex limit + 1024")
+
+
+def check_values(path, n: int, noun: str = "values in one array") -> None:
+    """Refuse more than :func:`max_values` values in one array."""
+    if n > max_values():
+        raise _over(path, n, noun, max_values(), "16 x the vertex limit + 4096")
+
+
+def check_fits(path, declared: str, detail: str, need: int, available: int, size: int) -> None:
+    """Refuse a declaration whose data (``need`` bytes) cannot fit in ``available`` bytes.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file, for the message.
+    declared : str
+        What the header declares, e.g. ``"2000000000 points"``.
+    detail : str
+        The bytes it implies in user terms, e.g. ``"24.0 GB of float32"``.
+    need, available : int
+        Bytes the declaration needs at least, and bytes left for it in the file.
+    size : int
+        The whole file's size, for the message.
+    """
+    if need > available:
+        held = human_bytes(size) + (f" ({human_bytes(available)} after its header)" if available < size else "")
+        raise ShapeFileError(path, f"declares {declared} ({detail}) but the file holds {held}; truncated or corrupt")
+
+
+def count_in_file(path, *needles: bytes, line_start: bool = True, chunk: int = 1 << 22) -> list[int]:
+    """How often each byte string occurs in the file (by default only at the start of a line).
+
+    Streams the file in chunks, so memory stays at ``chunk`` bytes whatever its size. At a line
+    start means after a ``b"\\n"`` or at the very start of the file.
+    """
+    patterns = [b"\n" + n if line_start else n for n in needles]
+    counts = [0] * len(needles)
+    tails = [b"\n"] * len(needles)  # as if a newline preceded the file
+    with open(path, "rb") as fh:
+        while block := fh.read(chunk):
+            for i, pattern in enumerate(patterns):
+                # keep len(pattern) - 1 bytes of the previous chunk: a match can straddle two
+                # chunks, and none fits in so short a tail, so nothing is counted twice
+                buf = tails[i] + block
+                counts[i] += buf.count(pattern)
+                tails[i] = buf[len(buf) - len(pattern) + 1 :]
+    return counts
+
+
+@contextmanager
+def mapped(path):
+    """The file's bytes as a read-only ``mmap`` (pages are read on demand, never copied)."""
+    with open(path, "rb") as fh, mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as mm:
+        yield mm
+
+
+def _checks() -> dict:
+    from . import arrays, meshfiles, vtk
+
+    return {
+        ".vtk": vtk.check_legacy,
+        ".vtp": vtk.check_xml,
+        ".ply": meshfiles.check_ply,
+        ".off": meshfiles.check_off,
+        ".obj": meshfiles.check_obj,
+        ".stl": meshfiles.check_stl,
+        ".csv": arrays.check_text,
+        ".txt": arrays.check_text,
+        ".xy": arrays.check_text,
+        ".xyz": arrays.check_text,
+        ".npy": arrays.check_npy,
+        ".npz": arrays.check_npz,
+    }
+
+
+def precheck(path, fmt: str) -> None:
+    """Check the counts a shape file declares against its size and the caps, before reading it.
+
+    Cheap: reads headers only, or streams or maps the file; never loads it into Python objects.
+    GIfTI (``.gii``, ``.gii.gz``) is checked by its reader, which reads the bytes itself.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file (it exists and is not a folder).
+    fmt : str
+        Its format key in lower case, as :func:`rotflow.io.format_of` gives (``".vtk"``,
+        ``".gii.gz"``, ...).
+
+    Raises
+    ------
+    ShapeFileError
+        A declared count that the file's size cannot hold, or one over the caps.
+    """
+    size = os.stat(path).st_size
+    check = _checks().get(fmt)
+    if check is not None and size > 0:  # an empty file: the reader says so in its own words
+        check(path, size)
