@@ -25,7 +25,7 @@ def test_batch_bent_cohort_on_local_cluster(tmp_path, capsys):
     code = main(["batch", str(manifest), "--workers", "2"])
     out = capsys.readouterr().out
     assert code == 1  # one pair failed
-    assert "44 done, 0 skipped (complete), 1 failed" in out and "broken.vtk: not a readable VTK file" in out
+    assert "44 done, 0 skipped (complete), 1 failed" in out and "broken.vtk: declares" in out and "truncated or corrupt" in out
     with open(tmp_path / "pairs-summary.csv") as fh:
         summary = list(csv.DictReader(fh))
     assert len(summary) == 45

@@ -169,15 +169,15 @@ def test_bad_inputs_exit_2_one_line_nothing_written(tmp_path, capsys):
     cut = tmp_path / "cut.vtk"
     cut.write_bytes((DATA / "bent" / "g01_bent00.vtk").read_bytes()[:20000])  # inside POLYGONS
     cut_early = tmp_path / "cut_early.vtk"
-    cut_early.write_bytes((DATA / "bent" / "g01_bent00.vtk").read_bytes()[:9000])  # POINTS complete, no POLYGONS
+    cut_early.write_bytes((DATA / "bent" / "g01_bent00.vtk").read_bytes()[:9000])  # inside POINTS (VTK fills the rest with garbage)
     unknown = tmp_path / "shape.wrl"
     unknown.write_text("#VRML V2.0 utf8\n")
     out = tmp_path / "out.npz"
     _assert_refused(tmp_path, capsys, ["interpolate", A, small, "-o", out], "has 42 vertices but")
     _assert_refused(tmp_path, capsys, ["interpolate", A, other_faces, "-o", out], "faces differ")
     _assert_refused(tmp_path, capsys, ["interpolate", nan, nan, "-o", out], "non-finite coordinates")
-    _assert_refused(tmp_path, capsys, ["interpolate", A, cut, "-o", out], "cut.vtk: not a readable VTK file")
-    _assert_refused(tmp_path, capsys, ["interpolate", A, cut_early, "-o", out], "cut_early.vtk: has no faces but")
+    _assert_refused(tmp_path, capsys, ["interpolate", A, cut, "-o", out], "cut.vtk: declares 980 polygons in 3920 values but holds only 2004 there")
+    _assert_refused(tmp_path, capsys, ["interpolate", A, cut_early, "-o", out], "cut_early.vtk: declares 492 points (1476 values) but holds only 1040")
     _assert_refused(tmp_path, capsys, ["interpolate", A, unknown, "-o", out], "unknown file type '.wrl'")
     _assert_refused(tmp_path, capsys, ["interpolate", A, tmp_path / "missing.vtk", "-o", out], "missing.vtk: no such file")
     _assert_refused(tmp_path, capsys, ["interpolate", A, B, "-o", tmp_path / "x.vtk"], "cannot hold a time series")

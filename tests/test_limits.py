@@ -503,7 +503,7 @@ def test_hostile_files_are_refused_in_bounded_memory(tmp_path):
         files[tmp_path / name] = HOSTILE[name][1]
     files[npz_bomb(tmp_path / "bomb.npz", rows=100 << 20)] = r"has 104857600 vertices"  # 1.7 GB inside
     files[gii_b64gz_bomb(tmp_path / "bomb.gii", 100)] = r"compressed data expand to more"  # 1.7 GB inside 2.2 MB
-    files[gii_gz_bomb(tmp_path / "bomb.gii.gz", 128)] = r"decompresses to more than 267\.1 MB"  # 2.1 GB inside 2.1 MB
+    files[gii_gz_bomb(tmp_path / "bomb.gii.gz", 128)] = r"decompresses to more than 64 times its 2\.1 MB"  # 2.1 GB inside 2.1 MB
     env = {**os.environ, "ROTFLOW_MAX_VERTICES": "1000000"}  # the .gii.gz budget: 267 MB
     run = subprocess.run([sys.executable, "-c", CHILD, *map(str, files)], capture_output=True, text=True, env=env, timeout=300)
     assert run.returncode == 0, run.stderr[-2000:]
@@ -557,3 +557,9 @@ def test_ascii_vtk_with_point_data_reads(tmp_path, bent, fmt):
     np.testing.assert_array_equal(back.points, pv.read(str(path)).points)  # legacy ASCII keeps 11 digits
     np.testing.assert_allclose(back.points, bent.points, rtol=1e-9)
     np.testing.assert_array_equal(back.point_data["frames"], fr)
+
+
+def test_gii_gz_far_past_any_surface_ratio_is_refused_early(tmp_path):
+    path = gii_gz_bomb(tmp_path / "bomb.gii.gz", 8)  # far more than 64 times its size, past 128 MB
+    with vertex_cap(1_000_000):  # the cap alone would let 264 MB through
+        refused(path, r"decompresses to more than 64 times its .*; a surface does not compress that well")

@@ -112,7 +112,8 @@ def read_shape(path, *, closed: bool | None = None) -> Shape:
     ValueError
         When ``ROTFLOW_MAX_VERTICES`` is set but is not a positive integer.
     """
-    from .limits import max_vertices, precheck
+    from ._quiet import silenced
+    from .limits import max_vertices, precheck, regular_file
 
     p = Path(path)
     fmt = format_of(p)
@@ -120,14 +121,13 @@ def read_shape(path, *, closed: bool | None = None) -> Shape:
     if reader is None:
         known = ", ".join(MESH_FORMATS + CURVE_FORMATS)
         raise ShapeFileError(p, f"unknown file type '{fmt or p.name}' (known: {known})")
-    if not p.exists():
-        raise ShapeFileError(p, "no such file")
-    if p.is_dir():
-        raise ShapeFileError(p, "is a folder, not a shape file")
+    regular_file(p)  # a FIFO or a device could block or never end
     max_vertices()  # a bad ROTFLOW_MAX_VERTICES is the user's setting, not this file's fault
+    said = None
     try:
         precheck(p, fmt)
-        shape = reader(p)
+        with silenced() as said:  # libraries print, log, warn and sys.exit; we say one line
+            shape = reader(p)
     except (ShapeFileError, ImportError):
         raise
     except UnicodeDecodeError as exc:
@@ -139,6 +139,8 @@ def read_shape(path, *, closed: bool | None = None) -> Shape:
     except (Exception, SystemExit) as exc:
         # A library's unexpected error (or its sys.exit) on a bad file; KeyboardInterrupt passes.
         text = " ".join(str(exc).split())[:160]
+        if isinstance(exc, SystemExit) and said is not None and said.last_line:
+            text = said.last_line  # meshio says why before it exits
         raise ShapeFileError(p, f"not a readable {fmt} file ({type(exc).__name__}{': ' + text if text else ''})") from exc
     import numpy as np
 
@@ -149,8 +151,10 @@ def read_shape(path, *, closed: bool | None = None) -> Shape:
         f = shape.faces
         if f.ndim != 2 or f.shape[1] != 3:
             raise ShapeFileError(p, f"faces must be triangles, got an array of shape {f.shape}")
-        if f.size and (f.min() < 0 or f.max() >= len(shape.points)):
-            raise ShapeFileError(p, f"a face refers to vertex {int(f.max())}, but there are only {len(shape.points)}")
+        bad = (f < 0) | (f >= len(shape.points))
+        if bad.any():
+            k = int(np.argmax(bad.any(axis=1)))
+            raise ShapeFileError(p, f"face {k} refers to vertex {int(f[k][bad[k]][0])}, but the vertices are 0 to {len(shape.points) - 1}")
     if shape.kind == "curve" and closed is not None:
         shape.closed = bool(closed)
     shape.path = str(p)

@@ -13,7 +13,7 @@ import zlib
 import numpy as np
 
 from . import limits
-from .shape import Shape, ShapeFileError
+from .shape import Shape, ShapeFileError, integer_faces
 
 __all__ = ["read_text", "write_text", "read_npy", "write_npy", "read_npz", "write_npz"]
 __all__ += ["check_text", "check_npy", "check_npz"]
@@ -47,19 +47,7 @@ def _check(points, path) -> np.ndarray:
     return p.astype(np.float64)
 
 
-def _faces(arr, path) -> np.ndarray:
-    """Faces as int64; floats are accepted when every value is a whole number."""
-    f = np.asarray(arr)
-    if f.dtype.kind in "iu":
-        return f.astype(np.int64)
-    if f.dtype.kind != "f":
-        raise ShapeFileError(path, f"faces must be integers; got dtype {f.dtype}")
-    bad = ~np.isfinite(f) | (f != np.round(f))
-    if bad.any():
-        at = np.unravel_index(int(np.argmax(bad)), f.shape)
-        raise ShapeFileError(path, f"faces must be integers; got {f[at]} at face {at[0] if at else 0}")
-    # whole numbers beyond int64 stay out of range once clipped: read_shape refuses them as indices
-    return np.clip(f, -(2.0**62), 2.0**62).astype(np.int64)
+_faces = integer_faces
 
 
 def read_text(path) -> Shape:

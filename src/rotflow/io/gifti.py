@@ -21,11 +21,12 @@ import numpy as np
 
 from . import limits
 from ._optional import require
-from .shape import Shape, ShapeFileError
+from .shape import Shape, ShapeFileError, integer_faces
 
 __all__ = ["read_gifti", "write_gifti"]
 
 _CHUNK = 1 << 20
+_MAX_RATIO = 64  # gzip of GIfTI XML: base64 data barely compresses, ASCII numbers 3 to 6 times
 _EXTERNAL = "rotflow reads only the files it is given"
 
 
@@ -44,11 +45,18 @@ def _read_bytes(path) -> bytes:
         # First pass: count what it decompresses to, 1 MB a read (gzip never inflates more than
         # asked), so a gzip bomb is refused without ever being held in memory.
         total = 0
+        # Surface XML (base64 or ASCII numbers) compresses a few times at most; far past that the
+        # file is a bomb, refused after a few hundred MB rather than after gigabytes.
+        packed = os.path.getsize(path)
+        ratio_limit = max(128 << 20, _MAX_RATIO * packed)
         with gzip.open(path, "rb") as fh:
             while chunk := fh.read(_CHUNK):
                 total += len(chunk)
                 if total > limit:
                     raise ShapeFileError(path, f"decompresses to more than {limits.human_bytes(limit)}, {why}")
+                if total > ratio_limit:
+                    raise ShapeFileError(path, f"decompresses to more than {_MAX_RATIO} times its {limits.human_bytes(packed)}; "
+                                               "a surface does not compress that well (corrupt, or a decompression bomb)")
         with gzip.open(path, "rb") as fh:  # bounded now
             return fh.read()
     except (OSError, EOFError, zlib.error) as exc:
@@ -170,7 +178,7 @@ def read_gifti(path) -> Shape:
     if points is None or (isinstance(points, tuple) and not points):
         raise ShapeFileError(path, "has no NIFTI_INTENT_POINTSET array (not a surface)")
     points = np.asarray(points, dtype=np.float64)
-    faces = None if faces is None or (isinstance(faces, tuple) and not faces) else np.asarray(faces, dtype=np.int64)
+    faces = None if faces is None or (isinstance(faces, tuple) and not faces) else integer_faces(faces, path)
     return Shape(points, faces, True, {}, str(path))
 
 

@@ -20,6 +20,8 @@ from __future__ import annotations
 import contextvars
 import mmap
 import os
+from pathlib import Path
+import stat
 from contextlib import contextmanager
 
 from .shape import ShapeFileError
@@ -38,6 +40,7 @@ __all__ = [
     "check_faces",
     "check_values",
     "check_fits",
+    "regular_file",
     "count_in_file",
     "mapped",
     "precheck",
@@ -233,6 +236,26 @@ def _checks() -> dict:
         ".npy": arrays.check_npy,
         ".npz": arrays.check_npz,
     }
+
+
+def regular_file(path) -> Path:
+    """``path`` as a Path if it is a regular file (links followed); else a ShapeFileError.
+
+    A FIFO, device or socket is refused before anything opens it: reading a FIFO blocks until some
+    other process writes to it, and ``/dev/zero`` never ends.
+    """
+    p = Path(path)
+    try:
+        st = os.stat(p)
+    except FileNotFoundError as exc:
+        raise ShapeFileError(p, "no such file") from exc
+    except OSError as exc:
+        raise ShapeFileError(p, f"cannot be read ({exc.strerror})") from exc
+    if stat.S_ISDIR(st.st_mode):
+        raise ShapeFileError(p, "is a folder, not a shape file")
+    if not stat.S_ISREG(st.st_mode):
+        raise ShapeFileError(p, "is not a regular file (a FIFO, device or socket); rotflow reads files")
+    return p
 
 
 def precheck(path, fmt: str) -> None:

@@ -32,8 +32,9 @@ def read_medial(path):
     fmt = medial_format(p)
     if fmt is None:
         raise ShapeFileError(p, f"not a medial-model file (expected one of {', '.join(MEDIAL_FORMATS)})")
-    if not p.is_file():
-        raise ShapeFileError(p, "no such file")
+    from .limits import regular_file
+
+    regular_file(p)  # a FIFO or device could block or never end
     try:
         if fmt == ".xml":
             from .srep_legacy import read_legacy

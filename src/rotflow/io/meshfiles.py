@@ -11,7 +11,7 @@ import numpy as np
 
 from . import limits
 from ._optional import require
-from .shape import Shape, ShapeFileError
+from .shape import Shape, ShapeFileError, integer_faces
 
 __all__ = ["read_meshio", "write_meshio", "read_stl", "check_ply", "check_off", "check_obj", "check_stl"]
 
@@ -41,10 +41,10 @@ def read_meshio(path) -> Shape:
     points = np.asarray(m.points, dtype=np.float64)
     if len(points) == 0:
         raise ShapeFileError(path, "has no points (empty or truncated file)")
-    tris = [np.asarray(c.data, dtype=np.int64) for c in m.cells if c.type == "triangle"]
+    tris = [integer_faces(c.data, path) for c in m.cells if c.type == "triangle"]
     others = [c.type for c in m.cells if c.type not in ("triangle", "vertex")]
     if others:
-        quads = [np.asarray(c.data, dtype=np.int64) for c in m.cells if c.type == "quad"]
+        quads = [integer_faces(c.data, path) for c in m.cells if c.type == "quad"]
         if len(quads) + len(tris) != len([c for c in m.cells if c.type != "vertex"]):
             raise ShapeFileError(path, f"holds cells of type {sorted(set(others))}; expected triangles or quads")
         tris += [q[:, [0, 1, 2]] for q in quads] + [q[:, [0, 2, 3]] for q in quads]

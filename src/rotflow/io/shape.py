@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Shape", "ShapeFileError"]
+__all__ = ["Shape", "ShapeFileError", "integer_faces"]
 
 
 class ShapeFileError(ValueError):
@@ -70,3 +70,18 @@ class Shape:
         """A copy with new points (same faces) and optionally new frames as point data."""
         pd = {} if frames is None else {"frames": np.asarray(frames).reshape(len(points), -1)}
         return Shape(np.asarray(points), self.faces, self.closed, pd, None)
+
+
+def integer_faces(arr, path) -> np.ndarray:
+    """Faces as int64; floats are accepted when every value is a whole number."""
+    f = np.asarray(arr)
+    if f.dtype.kind in "iu":
+        return f.astype(np.int64)
+    if f.dtype.kind != "f":
+        raise ShapeFileError(path, f"faces must be integers; got dtype {f.dtype}")
+    bad = ~np.isfinite(f) | (f != np.round(f))
+    if bad.any():
+        at = np.unravel_index(int(np.argmax(bad)), f.shape)
+        raise ShapeFileError(path, f"faces must be integers; got {f[at]} at face {at[0] if at else 0}")
+    # whole numbers beyond int64 stay out of range once clipped: read_shape refuses them as indices
+    return np.clip(f, -(2.0**62), 2.0**62).astype(np.int64)

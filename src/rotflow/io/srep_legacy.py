@@ -29,21 +29,17 @@ _FIELDS = ("nRows", "nCols", "meshType", "color", "isMean", "meanStatPath", "upS
 
 
 def _read_vtp(path: Path):
-    pv = require("pyvista", f"reading {path}")
-    from .vtk import _vtk_quiet
-    from pyvista.core.utilities.observers import VtkErrorCatcher
+    from .vtk import load_polydata
 
     refuse_merge_markers(path)
-    try:
-        with _vtk_quiet(), VtkErrorCatcher(raise_errors=True, send_to_logging=False):
-            mesh = pv.read(str(path))
-    except (RuntimeError, ValueError, OSError) as exc:
-        raise ShapeFileError(path, f"not a readable VTK file ({str(exc).strip().splitlines()[-1] if str(exc).strip() else exc})") from exc
+    mesh = load_polydata(path)  # counts checked against the file first; VTK's messages silenced
     for name in ("spokeDirection", "spokeLength"):
         if name not in mesh.point_data:
             raise ShapeFileError(path, f"has no point-data array '{name}' (not an s-rep spoke file)")
     d = np.asarray(mesh.point_data["spokeDirection"], dtype=np.float64).reshape(-1, 3)
     l = np.asarray(mesh.point_data["spokeLength"], dtype=np.float64).reshape(-1)
+    if len(d) != mesh.n_points or len(l) != mesh.n_points:
+        raise ShapeFileError(path, f"has {mesh.n_points} points but {len(d)} directions and {len(l)} lengths")
     return np.asarray(mesh.points, dtype=np.float64), d, l
 
 

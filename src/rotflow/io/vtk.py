@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import bisect
 import math
 import re
 import struct
@@ -43,18 +44,51 @@ def _triangles(mesh, path) -> np.ndarray | None:
     return np.concatenate(tris).astype(np.int64)
 
 
-def read_vtk(path) -> Shape:
-    """Read a legacy ``.vtk`` or XML ``.vtp`` file: points, triangles (polygons fan-triangulated)."""
+def load_polydata(path):
+    """A ``.vtk`` (legacy) or ``.vtp`` (XML) file as a pyvista dataset, read safely.
+
+    The declared counts are checked first (:func:`check_legacy`, :func:`check_xml`); Python reads
+    the bytes and VTK parses them from memory (so no fallback reader runs, any file name works, and a
+    FIFO or device was refused before); VTK's messages are silenced and its errors become one line.
+    """
     pv = require("pyvista", f"reading {path}")
     from pyvista.core.utilities.observers import VtkErrorCatcher
+    from vtkmodules.vtkIOLegacy import vtkGenericDataObjectReader
+    from vtkmodules.vtkIOXML import vtkXMLPolyDataReader
 
+    from ._quiet import silenced
+
+    p = limits.regular_file(path)
+    size = p.stat().st_size
+    xml = p.name.lower().endswith(".vtp")
+    if size:
+        (check_xml if xml else check_legacy)(p, size)
+    data = p.read_bytes()
     try:
-        with _vtk_quiet(), VtkErrorCatcher(raise_errors=True, send_to_logging=False):
-            mesh = pv.read(str(path))
+        with _vtk_quiet(), silenced() as said, VtkErrorCatcher(raise_errors=True, send_to_logging=False):
+            if xml:
+                reader = vtkXMLPolyDataReader()
+                reader.ReadFromInputStringOn()
+                reader.SetInputString(data)
+            else:
+                reader = vtkGenericDataObjectReader()
+                reader.ReadFromInputStringOn()
+                reader.SetBinaryInputString(data, len(data))
+            reader.Update()
+            out = reader.GetOutput()
     except (RuntimeError, ValueError, OSError) as exc:
         msg = str(exc).strip().splitlines()[-1] if str(exc).strip() else type(exc).__name__
         msg = re.sub(r"^.*?\(0x[0-9a-f]+\):\s*", "", msg)  # drop VTK's "vtkReader (0x...):" prefix
-        raise ShapeFileError(path, f"not a readable VTK file ({msg})") from exc
+        raise ShapeFileError(p, f"not a readable VTK file ({msg})") from exc
+    if out is None or (xml and reader.GetErrorCode()):
+        raise ShapeFileError(p, f"not a readable VTK file ({said.last_line or 'VTK read nothing'})")
+    return pv.wrap(out)
+
+
+def read_vtk(path) -> Shape:
+    """Read a legacy ``.vtk`` or XML ``.vtp`` file: points, triangles (polygons fan-triangulated)."""
+    pv = require("pyvista", f"reading {path}")
+    mesh = load_polydata(path)
     if isinstance(mesh, pv.MultiBlock):
         raise ShapeFileError(path, "holds several blocks; expected one polygon mesh")
     if not isinstance(mesh, pv.PolyData):
@@ -130,7 +164,8 @@ def save_polydata(mesh, path, *, binary: bool = True) -> None:
         ok = w.Write()
     if not ok:
         raise ShapeFileError(path, "VTK could not render the file")
-    write_bytes(path, w.GetOutputStdString() if isinstance(w, vtkPolyDataWriter) else w.GetOutputString())
+    data = w.GetOutputStdString() if isinstance(w, vtkPolyDataWriter) else w.GetOutputString()
+    write_bytes(path, data.encode() if isinstance(data, str) else data)  # ASCII mode gives text
 
 
 def write_vtk(path, shape: Shape, *, binary: bool = True) -> None:
@@ -181,6 +216,17 @@ def _num(text: str) -> int | None:
     return int(text) if text.isascii() and text.isdigit() else None  # not "²": binary decodes as latin-1
 
 
+def _count_tokens(mm, start: int, stop: int, chunk: int = 1 << 24) -> int:
+    """White-space separated tokens in ``mm[start:stop]``, counted in chunks of bounded memory."""
+    count, prev_space = 0, True
+    for a in range(start, stop, chunk):
+        buf = np.frombuffer(mm, dtype=np.uint8, count=min(chunk, stop - a), offset=a)
+        space = (buf == 32) | (buf == 10) | (buf == 13) | (buf == 9)
+        count += int(np.count_nonzero(~space[1:] & space[:-1])) + int(prev_space and not space[0])
+        prev_space = bool(space[-1])
+    return count
+
+
 def _legacy_blocks(path, mm, v5: bool):
     """The data blocks a legacy VTK file declares, in file order.
 
@@ -195,25 +241,25 @@ def _legacy_blocks(path, mm, v5: bool):
         n = [_num(a) for a in args]
         field = _FIELD_ARRAY.match(" ".join(args))
         if key == "POINTS" and len(n) >= 2 and n[0] is not None:
-            yield f"{n[0]} points", 3 * n[0], args[1], (limits.check_vertices, n[0], "vertices")
+            yield f"{n[0]} points", 3 * n[0], args[1], (limits.check_vertices, n[0], "vertices"), m.end()
         elif key in _CELL_NOUNS and len(n) >= 2 and None not in n[:2]:
             noun = _CELL_NOUNS[key]
             if v5:  # "POLYGONS offsets connectivity"; the types follow as OFFSETS and CONNECTIVITY
                 pending = (noun, n[0], n[1])
             else:  # "POLYGONS cells size": size int32 values (each cell's count, then its ids)
-                yield f"{n[0]} {noun} in {n[1]} values", n[1], "int", (limits.check_faces, n[0], noun)
+                yield f"{n[0]} {noun} in {n[1]} values", n[1], "int", (limits.check_faces, n[0], noun), m.end()
         elif key in ("OFFSETS", "CONNECTIVITY") and pending and args:
             noun, offsets, connectivity = pending
             if key == "OFFSETS":  # one more offset than cells
-                yield f"{offsets} offsets of {noun}", offsets, args[0], (limits.check_faces, max(offsets - 1, 0), noun)
+                yield f"{offsets} offsets of {noun}", offsets, args[0], (limits.check_faces, max(offsets - 1, 0), noun), m.end()
             else:
-                yield f"{connectivity} connectivity values of {noun}", connectivity, args[0], None
+                yield f"{connectivity} connectivity values of {noun}", connectivity, args[0], None, m.end()
         elif key == "CELL_TYPES" and n and n[0] is not None:
-            yield f"{n[0]} cell types", n[0], "int", (limits.check_faces, n[0], "cells")
+            yield f"{n[0]} cell types", n[0], "int", (limits.check_faces, n[0], "cells"), m.end()
         elif key in ("POINT_DATA", "CELL_DATA") and n and n[0] is not None:
             section, tuples = key.lower().replace("_", "-"), n[0]
             cap = (limits.check_vertices, tuples, "vertices") if key == "POINT_DATA" else (limits.check_faces, tuples, "cells")
-            yield f"{key} {tuples}", 0, "int", cap
+            yield f"{key} {tuples}", 0, "int", cap, m.end()
         elif key in ("SCALARS", "VECTORS", "NORMALS", "TENSORS", "TENSORS6", "TEXTURE_COORDINATES", "COLOR_SCALARS") and len(args) >= 2:
             comps = {"VECTORS": 3, "NORMALS": 3, "TENSORS": 9, "TENSORS6": 6}.get(key)
             vtype = args[1]
@@ -224,16 +270,16 @@ def _legacy_blocks(path, mm, v5: bool):
             elif key == "COLOR_SCALARS":
                 comps, vtype = n[1], "unsigned_char"
             if comps is not None:
-                yield f"{section} array '{args[0]}' of {tuples} x {comps} values", tuples * comps, vtype, None
+                yield f"{section} array '{args[0]}' of {tuples} x {comps} values", tuples * comps, vtype, None, m.end()
         elif key == "LOOKUP_TABLE" and len(n) >= 2 and n[1] is not None:
-            yield f"lookup table '{args[0]}' of {n[1]} colours", 4 * n[1], "unsigned_char", None
+            yield f"lookup table '{args[0]}' of {n[1]} colours", 4 * n[1], "unsigned_char", None, m.end()
         elif key in ("X_COORDINATES", "Y_COORDINATES", "Z_COORDINATES") and len(n) >= 2 and n[0] is not None:
-            yield f"{n[0]} {key[0].lower()}-coordinates", n[0], args[1], None
+            yield f"{n[0]} {key[0].lower()}-coordinates", n[0], args[1], None, m.end()
         elif key == "DIMENSIONS" and len(n) >= 3 and None not in n[:3]:
-            yield f"dimensions {n[0]} x {n[1]} x {n[2]}", 0, "int", (limits.check_vertices, n[0] * n[1] * n[2], "vertices")
+            yield f"dimensions {n[0]} x {n[1]} x {n[2]}", 0, "int", (limits.check_vertices, n[0] * n[1] * n[2], "vertices"), m.end()
         elif field and field.group(3).lower() in _LEGACY_TYPES:
             comps, count = int(field.group(1)), int(field.group(2))
-            yield f"field array '{word}' of {count} x {comps} values", comps * count, field.group(3), None
+            yield f"field array '{word}' of {count} x {comps} values", comps * count, field.group(3), None, m.end()
 
 
 def check_legacy(path, size: int) -> None:
@@ -253,9 +299,16 @@ def check_legacy(path, size: int) -> None:
         version = re.match(rb"\s*#\s*vtk\s+DataFile\s+Version\s+(\d+)", head[0], re.IGNORECASE)
         if version is None or len(head) < 4:
             return  # not a legacy VTK header: VTK refuses it in its own words
+        exact = re.match(rb"\s*#\s*vtk\s+DataFile\s+Version\s+(\d{1,2})\.(\d{1,2})\s*$", head[0].rstrip(b"\r"), re.IGNORECASE)
+        if exact is None or int(exact.group(1)) > 5:
+            shown = head[0][:60].decode("latin-1", "replace").strip()
+            raise ShapeFileError(path, f"declares '{shown}'; rotflow reads legacy VTK files of versions 1.0 to 5.1")
         binary = head[2].strip().upper().startswith(b"BINARY")
         total = 0
-        for declared, values, vtype, cap in _legacy_blocks(path, mm, int(version.group(1)) >= 5):
+        # every declaration line bounds the data before it: ASCII blocks are counted token by token
+        # (VTK fills a truncated ASCII block with whatever memory held, and says nothing)
+        bounds = [m.start() for m in _LEGACY_LINE.finditer(mm)] + [size]
+        for declared, values, vtype, cap, at in _legacy_blocks(path, mm, int(version.group(1)) >= 5):
             if values:
                 item, name = _LEGACY_TYPES.get(vtype.lower(), (1, vtype))
                 if binary:
@@ -272,6 +325,11 @@ def check_legacy(path, size: int) -> None:
             if cap is not None:
                 cap[0](path, cap[1], cap[2])
             limits.check_values(path, values)
+            if values and not binary:
+                found = _count_tokens(mm, at, bounds[bisect.bisect_right(bounds, at)])
+                if found < values:
+                    what = declared if "values" in declared else f"{declared} ({values} values)"
+                    raise ShapeFileError(path, f"declares {what} but holds only {found} there; truncated or corrupt")
 
 
 # Deflate expands at most 1032 times; LZ4 about 255 times; LZMA several thousand times (zeros).
@@ -300,7 +358,12 @@ def check_xml(path, size: int) -> None:
         for m in _XML_TAG.finditer(mm, 0, size if end < 0 else end):
             tag = m.group(1).decode()
             attrs = {a.decode(): (b + c).decode("utf-8", "replace") for a, b, c in _XML_ATTR.findall(m.group(2))}  # one of b, c is empty
-            counts = {k: _num(v.strip()) or 0 for k, v in attrs.items() if k.startswith("Number")}
+            counts = {}
+            for k, v in attrs.items():
+                if k.startswith("Number"):
+                    counts[k] = _num(v.strip())
+                    if counts[k] is None:
+                        raise ShapeFileError(path, f"<{tag}> declares {k}=\"{v[:40]}\", not a count (a whole number >= 0)")
             if tag == "VTKFile" and attrs.get("compressor"):
                 ratio = _RATIOS.get(attrs["compressor"].lower(), 10_000)  # unknown: the most generous
             elif tag == "Piece":
