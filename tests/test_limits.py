@@ -563,3 +563,49 @@ def test_gii_gz_far_past_any_surface_ratio_is_refused_early(tmp_path):
     path = gii_gz_bomb(tmp_path / "bomb.gii.gz", 8)  # far more than 64 times its size, past 128 MB
     with vertex_cap(1_000_000):  # the cap alone would let 264 MB through
         refused(path, r"decompresses to more than 64 times its .*; a surface does not compress that well")
+
+
+# -- structure VTK trusts and walks unchecked (found by tests/test_fuzz.py: segfaults, aborts) ------
+
+def test_a_cell_count_past_its_list_is_refused(tmp_path):
+    text = BENT[0].read_text()
+    head, rest = text.split("POLYGONS", 1)
+    line, body = rest.split("\n", 1)
+    bad = tmp_path / "count.vtk"  # the second triangle claims 3000009 vertices (VTK read far past the list)
+    bad.write_text(head + "POLYGONS" + line + "\n" + body.replace("\n3 ", "\n3000009 ", 1))
+    refused(bad, r"polygons: a cell at value \d+ claims 3000009 vertices, past the 3920 values declared; corrupt")
+    short = tmp_path / "fill.vtk"  # counts that end before the declared size
+    short.write_text(head + "POLYGONS" + line + "\n" + body.replace("\n3 ", "\n2 ", 1))
+    with pytest.raises(ShapeFileError, match="polygons: "):
+        read_shape(short)
+
+
+def test_binary_51_offsets_must_rise_from_zero_to_the_connectivity(tmp_path):
+    good = tmp_path / "good.vtk"
+    write_shape(good, read_shape(BENT[0]))  # binary 5.1: OFFSETS / CONNECTIVITY, int64 big-endian
+    data = bytearray(good.read_bytes())
+    at = data.index(b"OFFSETS")
+    start = data.index(b"\n", at) + 1
+    data[start + 8 * 5:start + 8 * 6] = struct.pack(">q", 10**6)  # one offset far past the rest
+    bad = tmp_path / "offsets.vtk"
+    bad.write_bytes(bytes(data))
+    refused(bad, r"polygons: offsets must rise from 0 to the 2940 connectivity values; corrupt")  # 980 triangles
+    assert read_shape(good).points.shape == (492, 3)
+
+
+def test_compressed_vtp_block_headers_must_describe_the_array(tmp_path):
+    import pyvista as pv
+
+    mesh = pv.read(BENT[0])
+    path = tmp_path / "z.vtp"
+    mesh.save(path)  # pyvista's default: zlib-compressed inline base64 blocks
+    assert read_shape(path).points.shape == (492, 3)
+    text = path.read_text()
+    at = text.index('Name="Points"')
+    start = text.index(">", at) + 1
+    blob = text[start:text.index("<", start)].strip()
+    header = bytearray(base64.b64decode(blob[:16]))
+    header[8:12] = struct.pack("<I", 8)  # its one block now holds 8 bytes, not the 492 points
+    bad = tmp_path / "bad.vtp"
+    bad.write_text(text.replace(blob[:16], base64.b64encode(bytes(header)).decode(), 1))
+    refused(bad, r"the compressed data of 492 points declare \d+ bytes in 1 blocks .* but the array needs \d+ bytes")

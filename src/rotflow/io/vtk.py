@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import base64
+import binascii
 import bisect
 import math
 import re
@@ -227,6 +229,53 @@ def _count_tokens(mm, start: int, stop: int, chunk: int = 1 << 24) -> int:
     return count
 
 
+def _ints(mm, at: int, stop: int, count: int, binary: bool, vtype: str) -> np.ndarray:
+    """The first ``count`` integers of the block after the declaration line ending at ``at``."""
+    if binary:
+        item = 8 if vtype.lower() in ("vtktypeint64", "vtktypeuint64", "long", "unsigned_long") else 4
+        start = mm.find(b"\n", at) + 1
+        return np.frombuffer(mm, dtype=f">i{item}", count=count, offset=start).astype(np.int64)
+    text = bytes(mm[at:stop]).decode("latin-1")
+    return np.array(text.split(maxsplit=count)[:count], dtype=np.float64)
+
+
+def _check_cell_lists(path, mm, binary: bool, v5: bool, bounds: list) -> None:
+    """Cell lists must be consistent: VTK walks them unchecked and reads far past a wrong count.
+
+    4.x: ``POLYGONS n size`` holds n runs ``k id_1 .. id_k`` filling exactly ``size`` values.
+    5.x: the ``OFFSETS`` of ``POLYGONS n+1 m`` rise from 0 to m.
+    """
+    pending = None
+    for m in _LEGACY_LINE.finditer(mm):
+        key = m.group(1).decode("latin-1").upper()
+        args = m.group(2).decode("latin-1").split()
+        n = [_num(a) for a in args]
+        stop = bounds[bisect.bisect_right(bounds, m.end())]
+        if key in _CELL_NOUNS and len(n) >= 2 and None not in n[:2]:
+            if v5:
+                pending = (_CELL_NOUNS[key], n[0], n[1])
+                continue
+            cells, total = n[0], n[1]
+            v = _ints(mm, m.end(), stop, total, binary, "int")
+            if cells and total == 4 * cells and np.all(v[0::4] == 3):
+                continue  # triangles: the common case, checked at numpy speed
+            i = 0
+            for _ in range(cells):
+                k = int(v[i]) if i < total else -1
+                if k < 0 or i + k + 1 > total:
+                    raise ShapeFileError(path, f"{_CELL_NOUNS[key]}: a cell at value {i} claims {k} vertices, past the "
+                                               f"{total} values declared; corrupt")
+                i += k + 1
+            if i != total:
+                raise ShapeFileError(path, f"{_CELL_NOUNS[key]}: {cells} cells fill {i} of the {total} values declared; corrupt")
+        elif key == "OFFSETS" and pending and args:
+            noun, offsets, connectivity = pending
+            pending = None
+            off = _ints(mm, m.end(), stop, offsets, binary, args[0])
+            if offsets and (off[0] != 0 or off[-1] != connectivity or np.any(np.diff(off) < 0)):
+                raise ShapeFileError(path, f"{noun}: offsets must rise from 0 to the {connectivity} connectivity values; corrupt")
+
+
 def _legacy_blocks(path, mm, v5: bool):
     """The data blocks a legacy VTK file declares, in file order.
 
@@ -330,6 +379,7 @@ def check_legacy(path, size: int) -> None:
                 if found < values:
                     what = declared if "values" in declared else f"{declared} ({values} values)"
                     raise ShapeFileError(path, f"declares {what} but holds only {found} there; truncated or corrupt")
+        _check_cell_lists(path, mm, binary, int(version.group(1)) >= 5, bounds)  # once every block fits
 
 
 # Deflate expands at most 1032 times; LZ4 about 255 times; LZMA several thousand times (zeros).
@@ -366,6 +416,8 @@ def check_xml(path, size: int) -> None:
                         raise ShapeFileError(path, f"<{tag}> declares {k}=\"{v[:40]}\", not a count (a whole number >= 0)")
             if tag == "VTKFile" and attrs.get("compressor"):
                 ratio = _RATIOS.get(attrs["compressor"].lower(), 10_000)  # unknown: the most generous
+            if tag == "VTKFile":
+                word = 8 if attrs.get("header_type", "UInt32") == "UInt64" else 4
             elif tag == "Piece":
                 piece = {k: counts.get(f"NumberOf{k}", 0) for k in ("Points",) + _XML_CELLS}
                 pieces.append(piece)
@@ -387,6 +439,9 @@ def check_xml(path, size: int) -> None:
                 limits.check_fits(path, declared, detail, need, size, size)
                 total += need
                 limits.check_fits(path, declared, f"{detail}, after {limits.human_bytes(total - need)} of earlier arrays", total, size, size)
+                if ratio > 1 and attrs.get("format", "").lower() in ("binary", "appended"):
+                    exact = section in ("Points", "PointData", "CellData") or attrs.get("Name") == "offsets"
+                    _check_blocks(path, mm, m.end(), attrs, raw, word, declared, end, exact=exact)
                 largest = max(largest, values)
     # the caps once the sizes are known to fit: a file that cannot be true is reported as such
     for p in pieces:
@@ -395,6 +450,52 @@ def check_xml(path, size: int) -> None:
             limits.check_faces(path, p[k], k.lower())
     limits.check_vertices(path, sum(p["Points"] for p in pieces))
     limits.check_values(path, largest)
+
+
+def _check_blocks(path, mm, after: int, attrs: dict, raw: int, word: int, declared: str, appended_at: int, *, exact: bool) -> None:
+    """The block header of a compressed array must describe the array and fit in the file.
+
+    VTK trusts these headers (block count, block sizes, compressed sizes): a corrupt one makes it
+    read memory it never wrote, which ends in a crash or a huge allocation, so they are checked here.
+    Inline data are base64 (header and blocks encoded separately); appended data raw or base64.
+    """
+    fmt = "<I" if word == 4 else "<Q"
+
+    def words(blob: bytes, k: int):
+        return struct.unpack(f"<{k}{fmt[1]}", blob[: k * word])
+
+    try:
+        if attrs.get("format", "").lower() == "binary":
+            stop = mm.find(b"<", after)
+            text = b"".join(bytes(mm[after:stop if stop >= 0 else len(mm)]).split())
+            first = base64.b64decode(text[: 4 * math.ceil(3 * word / 3)])
+            nblocks, bsize, last = words(first, 3)
+            hlen = 4 * math.ceil((3 + nblocks) * word / 3)
+            if nblocks > 8 * limits.max_values() or hlen > len(text):
+                raise ValueError
+            sizes = words(base64.b64decode(text[:hlen]), 3 + nblocks)[3:]
+            packed_len = len(base64.b64decode(text[hlen:]))
+        else:
+            if appended_at < 0 or "offset" not in attrs:
+                return
+            start = mm.find(b"_", appended_at) + 1 + int(attrs["offset"])
+            encoded = b'encoding="base64"' in bytes(mm[appended_at:appended_at + 200])
+            if encoded:
+                return  # rare in practice; VTK's own checks stand
+            nblocks, bsize, last = words(bytes(mm[start:start + 3 * word]), 3)
+            if nblocks > 8 * limits.max_values() or start + (3 + nblocks) * word > len(mm):
+                raise ValueError
+            sizes = words(bytes(mm[start:start + (3 + nblocks) * word]), 3 + nblocks)[3:]
+            packed_len = len(mm) - start - (3 + nblocks) * word
+    except (ValueError, struct.error, binascii.Error):
+        raise ShapeFileError(path, f"the compressed data of {declared} has a corrupt block header") from None
+    whole = (nblocks - 1) * bsize + (last or bsize) if nblocks else 0
+    # a cell connectivity array's length is not declared: at least one value per cell, within the caps
+    fits = whole == raw if exact else raw <= whole <= 8 * limits.max_values()
+    if not fits or sum(sizes) > packed_len:
+        raise ShapeFileError(path, f"the compressed data of {declared} declare {whole} bytes in {nblocks} blocks "
+                                   f"({sum(sizes)} compressed), but the array needs {'' if exact else 'at least '}{raw} bytes and the file holds "
+                                   f"{packed_len} there; corrupt")
 
 
 def _xml_tuples(section: str, piece: dict) -> int:
