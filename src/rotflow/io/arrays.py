@@ -147,14 +147,19 @@ def _npy_header(fh):
     return None
 
 
+def _header_of(fh, path, problem: str):
+    """``(header or None, offset of the data)``; a header numpy cannot read is ``problem``."""
+    try:
+        header = _npy_header(fh)
+    except ValueError as exc:
+        raise ShapeFileError(path, f"{problem} ({exc})") from exc
+    return header, fh.tell()
+
+
 def check_npy(path, size: int) -> None:
     """Check a .npy header: real numbers, a data size that fits in the file, rows within the cap."""
     with open(path, "rb") as fh:
-        try:
-            header = _npy_header(fh)
-        except ValueError as exc:
-            raise ShapeFileError(path, f"not a readable .npy array ({exc})") from exc
-        start = fh.tell()
+        header, start = _header_of(fh, path, "not a readable .npy array")
     if header is None:
         return
     shape, _, dtype = header
@@ -188,11 +193,7 @@ def check_npz(path, size: int) -> None:
 
 def _check_member(path, zf: zipfile.ZipFile, key: str, info: zipfile.ZipInfo) -> None:
     with zf.open(info) as fh:
-        try:
-            header = _npy_header(fh)
-        except ValueError as exc:
-            raise ShapeFileError(path, f"array '{key}' is not a .npy array ({exc})") from exc
-        start = fh.tell()
+        header, start = _header_of(fh, path, f"array '{key}' is not a .npy array")
     if header is None:
         return
     shape, _, dtype = header
