@@ -99,6 +99,7 @@ def _quote(a: str) -> str:
 # from threads (the forked child may deadlock on a lock another thread held), the stub is not.
 _STUB = r"""
 import os, resource, sys
+os.chdir(sys.argv.pop(1))
 mem, fsize = int(sys.argv[1]), int(sys.argv[2])
 if mem > 0:
     resource.setrlimit(resource.RLIMIT_AS, (mem, mem))
@@ -124,12 +125,15 @@ class Running:
         self.argv, self.cwd, self.timeout = list(argv), str(cwd), timeout
         self._out = tempfile.TemporaryFile()
         self._err = tempfile.TemporaryFile()
-        cmd = [sys.executable, "-S", "-c", _STUB, str(mem), str(-1 if fsize is None else fsize),
+        cmd = [sys.executable, "-S", "-c", _STUB, self.cwd, str(mem), str(-1 if fsize is None else fsize),
                sys.executable, *program, *self.argv]
         self.start = time.monotonic()
-        self.proc = subprocess.Popen(cmd, cwd=self.cwd, stdin=subprocess.DEVNULL, stdout=self._out, stderr=self._err,
-                                     env=clean_env(env), start_new_session=True)
-        self.pid = self.proc.pid
+        # posix_spawn, not fork: a forked child of this (large) test process would carry the
+        # parent's resident size into its peak RSS (Linux keeps the high-water mark across exec).
+        actions = [(os.POSIX_SPAWN_OPEN, 0, os.devnull, os.O_RDONLY, 0),
+                   (os.POSIX_SPAWN_DUP2, self._out.fileno(), 1), (os.POSIX_SPAWN_DUP2, self._err.fileno(), 2)]
+        self.pid = os.posix_spawn(sys.executable, cmd, clean_env(env), file_actions=actions, setsid=True)
+        self.returncode = None
         self._result = None
 
     def poll(self) -> bool:
@@ -167,13 +171,13 @@ class Running:
 
     def _finish(self, status, usage, timed_out):
         seconds = time.monotonic() - self.start
-        self.proc.returncode = os.waitstatus_to_exitcode(status)  # Popen must not reap it again
+        self.returncode = os.waitstatus_to_exitcode(status)
         self.kill_group()  # strays (a batch's workers) must not outlive the run
         self._out.seek(0), self._err.seek(0)
         out = self._out.read().decode("utf-8", "backslashreplace")
         err = self._err.read().decode("utf-8", "backslashreplace")
         self._out.close(), self._err.close()
-        self._result = Result(self.argv, self.cwd, self.proc.returncode, out, err, seconds, usage.ru_maxrss * 1024, timed_out)
+        self._result = Result(self.argv, self.cwd, self.returncode, out, err, seconds, usage.ru_maxrss * 1024, timed_out)
 
 
 def spawn(argv, cwd, *, mem=MEM_LIMIT, fsize=None, timeout=WALL_LIMIT, env=None, program=("-m", "rotflow")) -> Running:

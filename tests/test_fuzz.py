@@ -271,7 +271,7 @@ def fuzz_outcomes(request, tmp_path_factory):
     from concurrent.futures import ThreadPoolExecutor
 
     wanted = {it.callspec.params["cid"] for it in request.session.items
-              if it.module.__name__ == __name__ and hasattr(it, "callspec") and "cid" in it.callspec.params}
+              if getattr(getattr(it, "module", None), "__name__", None) == __name__ and hasattr(it, "callspec") and "cid" in it.callspec.params}
     specs = [s for s in SPECS if s[0] in wanted]
     root = tmp_path_factory.mktemp("fuzz")
     samples = make_samples(root / "_samples")

@@ -322,15 +322,20 @@ def _write_pictures(tmp: Path, suffix: str, paths: dict, times, shape, *, title:
     elif suffix == ".html":
         viewer.write_viewer(tmp, paths, times, faces=shape.faces, closed=shape.closed, title=title)
     else:
-        pick = np.unique(np.linspace(0, len(times) - 1, min(len(times), 5)).round().astype(int))
         if shape.faces is not None:
-            fig = plots.figure_snapshots({k: v[pick] for k, v in paths.items()}, shape.faces, times[pick], title=title)
+            fig = plots.figure_snapshots(paths, shape.faces, times, title=title)
         elif shape.dim == 2:
-            step = max(1, len(times) // 50)  # a picture of curves draws at most ~50 of them
-            fig = plots.figure_curves({k: v[::step] for k, v in paths.items()}, times[::step], closed=shape.closed, title=title)
+            fig = plots.figure_curves(paths, times, closed=shape.closed, title=title)
         else:
             raise InputError(f"{out}: pictures of 3D point sets are not drawn; write .html for the viewer")
         plots.save_figure(fig, tmp)
+
+
+def _png_times(times, shape) -> np.ndarray:
+    """The times a picture draws: five snapshots of a mesh, about fifty curves."""
+    if shape.faces is not None:
+        return times[np.unique(np.linspace(0, len(times) - 1, min(len(times), 5)).round().astype(int))]
+    return times[:: max(1, len(times) // 50)]
 
 
 def _check_fps(fps) -> float:
@@ -382,10 +387,12 @@ def interpolate(source, target, output, *, force: bool = False, progress=None, *
     info = {"output": str(out), "times": len(times), "vertices": n, "kind": a.kind}
     flow_opts = _flow_options(o)
     if suffix in PICTURE_FORMS:
-        _picture_budget(out, times, n, d, methods)
-        paths = {m: build_flow(a, b, source=source, target=target, method=m, **flow_opts).positions(times) for m in methods}
+        if suffix != ".png":
+            _picture_budget(out, times, n, d, methods)
+        drawn = times if suffix != ".png" else _png_times(times, a)  # a picture draws a few times only
+        paths = {m: build_flow(a, b, source=source, target=target, method=m, **flow_opts).positions(drawn) for m in methods}
         with atomic_paths(out, force=force, inputs=inputs) as (tmp,):
-            _write_pictures(tmp, suffix, paths, times, a, title=_title(source, target), fps=fps, out=out)
+            _write_pictures(tmp, suffix, paths, drawn, a, title=_title(source, target), fps=fps, out=out)
         return info
     fmt = None
     if not suffix:
