@@ -96,7 +96,7 @@ class _Outcomes(dict):
 def outcomes(request, tmp_path_factory):
     """Run every selected case (in parallel) and return {id: exception or None}."""
     wanted = [it.callspec.params["name"] for it in request.session.items
-              if it.module.__name__ == __name__ and hasattr(it, "callspec") and "name" in it.callspec.params]
+              if getattr(getattr(it, "module", None), "__name__", None) == __name__ and hasattr(it, "callspec") and "name" in it.callspec.params]
     root = tmp_path_factory.mktemp("safety")
     data_before = Tree(DATA)
     samples = make_samples(root / "_samples")
@@ -1167,7 +1167,7 @@ family("big-request", {
     "steps-100000-html": dict(extra=("--steps", 100000), out="x.html", mentions=("x.html",)),
     "steps-100000-gif": dict(extra=("--steps", 100000), out="x.gif", mentions=("x.gif",)),
     "steps-10000-gif": dict(extra=("--steps", 10000), out="x.gif", mentions=("x.gif",)),
-    "steps-100000-png": dict(extra=("--steps", 100000), out="x.png", mentions=("x.png",)),
+    "steps-100000-png": dict(extra=("--steps", 100000), out="x.png", expect="clean"),  # draws 5 of them only
     "steps-60000-png": dict(extra=("--steps", 60000), out="x.png", expect="clean"),
     "steps-2-to-the-63": dict(extra=("--steps", 2**63), out="x.npz", mentions=("--steps",)),
     "times-100001": dict(extra=("--times", ",".join(["0.5"] * 100001)), out="x.npz", mentions=("--times",)),
@@ -1679,6 +1679,223 @@ def _bytes_names(ctx):
     assert_ok(r, json_out=True)
     r = ctx.fresh("compare", os.fsdecode(b"n\xfd.vtk"), B)
     assert_refused(r, tree=ctx.tmp)
+
+
+# == found by a later hostile pass (each fails until rotflow is fixed) ==============================
+
+def _curves(folder: Path, n: int = 16):
+    """A small corresponding pair of closed curves (c0.csv, c1.csv): a batch pair that runs in ~1 s."""
+    np.savetxt(folder / "c0.csv", curve(0, n), delimiter=",")
+    np.savetxt(folder / "c1.csv", curve(1, n), delimiter=",")
+
+
+def _harness_reached(r) -> bool:
+    """Whether a run with ``forbid=[...]`` got as far as the forbidden function (work started)."""
+    return r.code == 99 and "[test harness]" in r.stderr
+
+
+# A manifest (or summary) that is a FIFO: open() blocks forever waiting for a writer. "It never
+# hangs": refused at once. (batch.read_manifest and batch.summary_is_ours open without a check.)
+@case("later-batch-manifest-is-fifo")
+def _later_manifest_fifo(ctx):
+    os.mkfifo(ctx.tmp / "m.csv")
+    tree = Tree(ctx.tmp)
+    r = ctx.run("batch", "m.csv", cwd=ctx.tmp, forbid=["rotflow.batch.run_batch"], timeout=6)
+    assert_refused(r, tree=ctx.tmp, trees=[tree], mentions=("m.csv",), max_seconds=5)
+
+
+def _later_summary_fifo(ctx, summary):
+    shutil.copy(A, ctx.tmp / "a.vtk"), shutil.copy(B, ctx.tmp / "b.vtk")
+    _manifest(ctx.tmp / "m.csv", [("a.vtk", "b.vtk", "out/x.npz", "--steps 3")])
+    os.mkfifo(ctx.tmp / summary)
+    tree = Tree(ctx.tmp)
+    r = ctx.run("batch", "m.csv", *(["--summary", summary] if summary != "m-summary.csv" else []), cwd=ctx.tmp,
+                forbid=["rotflow.batch.run_batch"], timeout=6)
+    assert_refused(r, tree=ctx.tmp, trees=[tree], mentions=(summary,), max_seconds=5)
+
+
+family("later-batch-summary-is-fifo", {"given": dict(summary="s.csv"), "default-name": dict(summary="m-summary.csv")},
+       _later_summary_fifo)
+
+
+# A NUL byte in a manifest cell: os.path.realpath raises ValueError("embedded null byte"), which
+# read_manifest / _confined / _refuse_overlaps do not turn into an InputError -> "internal error", exit 1.
+family("later-batch-refused-nul", {
+    "in-output": dict(rows=[], raw=b"source,target,output\na.vtk,b.vtk,out/x\x00.npz\n", mentions=("m.csv",)),
+    "in-source": dict(rows=[], raw=b"source,target,output\na\x00.vtk,b.vtk,out/x.npz\n", mentions=("m.csv",)),
+    "in-key": dict(rows=[], raw=b"source,target,output,options\na.vtk,b.vtk,out/x.npz,--key a\x00.vtk@0.5\n", mentions=("m.csv",)),
+}, _batch_case)
+
+
+def _later_truncated_manifest(d):
+    """A manifest longer than read_manifest's 64 Mi-character read, so the read ends inside the last row's
+    output cell: rotflow then runs 'a.vtk,b.vtk,out/tw' (writing a folder out/tw nobody named) and
+    silently drops whatever follows. Whitespace-only lines are skipped as blank rows."""
+    head, row1, row2 = "source,target,output\n", "a.vtk,b.vtk,out/one.npz\n", "a.vtk,b.vtk,out/two.npz\n"
+    limit, cut = 64 << 20, len("a.vtk,b.vtk,out/tw")
+    line = " " * 99999 + "\n"
+    n, rest = divmod(limit - len(head) - len(row1) - cut, len(line))
+    text = head + line * n + " " * (rest - 1) + "\n" + row1 + row2
+    assert text[limit - 6:limit] == "out/tw"
+    (d / "m.csv").write_text(text)
+
+
+@case("later-batch-manifest-longer-than-read-limit")
+def _later_long_manifest(ctx):
+    """A manifest rotflow cannot read whole must be refused, not cut (work would start on a row that
+    is not the user's). Fails with exit 99: run_batch was reached with the truncated rows."""
+    root = ctx.tmp / "root"
+    root.mkdir()
+    shutil.copy(A, root / "a.vtk"), shutil.copy(B, root / "b.vtk")
+    _later_truncated_manifest(root)
+    tree = Tree(ctx.tmp)
+    r = ctx.run("batch", "m.csv", cwd=root, forbid=["rotflow.batch.run_batch"], timeout=30)
+    assert_refused(r, tree=ctx.tmp, trees=[tree], mentions=("m.csv",))
+
+
+@case("later-batch-quoted-newline-kept-in-output")
+def _later_quoted_newline(ctx):
+    """A quoted cell with a newline is one CSV value: 'out/x<newline>y.npz' and 'out/xy.npz' are two
+    outputs. read_manifest splits the text into lines first and the csv module rejoins the quoted
+    field without its newline, so rotflow writes 'out/xy.npz' for the first row (and here calls the two
+    rows one output). Either refuse names with newlines, or keep them: never write another name."""
+    root = ctx.tmp
+    shutil.copy(A, root / "a.vtk"), shutil.copy(B, root / "b.vtk")
+    _manifest(root / "m.csv", [("a.vtk", "b.vtk", "out/x\ny.npz", ""), ("a.vtk", "b.vtk", "out/xy.npz", "")])
+    tree = Tree(root)
+    r = ctx.run("batch", "m.csv", cwd=root, forbid=["rotflow.batch.run_batch"])
+    if not _harness_reached(r):
+        assert_refused(r, tree=root, trees=[tree], absent=("also written by",))
+
+
+@case("later-batch-manifest-with-bom")
+def _later_bom(ctx):
+    """Spreadsheets save "CSV UTF-8" with a byte-order mark; rotflow reads the first column as
+    '\\ufeffsource' and says the manifest lacks 'source' although its header shows it. Accept it, or
+    say what is wrong."""
+    root = ctx.tmp
+    shutil.copy(A, root / "a.vtk"), shutil.copy(B, root / "b.vtk")
+    (root / "m.csv").write_bytes(b"\xef\xbb\xbfsource,target,output\r\na.vtk,b.vtk,out/x.npz\r\n")
+    r = ctx.run("batch", "m.csv", cwd=root, forbid=["rotflow.batch.run_batch"])
+    if not _harness_reached(r):
+        assert_refused(r, tree=root, absent=("missing: source",))
+
+
+@case("later-batch-summary-is-key-input-force")
+def _later_summary_key(ctx):
+    """--summary naming a row's --key shape: the key is an input, never written, even with --force.
+    cmd_batch's check covers the manifest, sources, targets and outputs, not keys, so the key file is
+    replaced by the summary CSV (fails here with exit 99: the batch started)."""
+    _batch_case(ctx, [("a.vtk", "b.vtk", "out/x.npz", "--steps 3 --key data/a.vtk@0.5")],
+                args=("--summary", "data/a.vtk", "--force"), mentions=("data/a.vtk",))
+
+
+@case("later-batch-summary-without-suffix", fresh=True)
+def _later_summary_folder(ctx):
+    """--summary results (no suffix): cmd_batch checks it as a folder output, the batch runs every pair,
+    then write_summary fails ("cannot be written (Is a directory)"), exit 2 after the work, no summary.
+    Either refuse before any work, or write the summary there."""
+    root = ctx.tmp
+    _curves(root)
+    _manifest(root / "m.csv", [("c0.csv", "c1.csv", "out/x.npz", "--steps 2")])
+    with ctx.gate:
+        r = run_cli(["batch", "m.csv", "--workers", "1", "--summary", "results"], root, timeout=90)
+    if r.code == 2:
+        assert_refused(r, tree=root, mentions=("results",))
+        assert not (root / "out").exists(), f"refused after the work was done (out/ written){r.describe()}"
+    else:
+        assert r.code == 0 and r.stderr == "", f"expected success or an up-front refusal{r.describe()}"
+        assert (root / "results").is_file(), "no summary written"
+
+
+@case("later-batch-summary-user-file-made-during-run", fresh=True)
+def _later_summary_race(ctx):
+    """The summary is checked once at the start and written with force=True at the end: a file of the
+    user's that appears at the summary's name while the batch runs is replaced without --force."""
+    root = ctx.tmp
+    _curves(root)
+    _manifest(root / "m.csv", [("c0.csv", "c1.csv", "out/x.npz", "--steps 2")])
+    mine = "the user's own spreadsheet\n"
+    with ctx.gate:
+        run = spawn(["batch", "m.csv", "--workers", "1"], root, timeout=90)
+        started = wait_for(lambda: run.poll() or any("multiprocessing" in c for _, c in session_processes(run.pid)), 60)
+        (root / "m-summary.csv").write_text(mine)
+        r = run.wait()
+    assert started and r.code is not None, f"the batch never started its cluster (precondition){r.describe()}"
+    assert (root / "m-summary.csv").read_text() == mine, f"the user's m-summary.csv was replaced without --force{r.describe()}"
+    assert leftovers(root) == []
+
+
+@case("later-batch-ctrl-c-whole-group", fresh=True)
+def _later_batch_ctrl_c(ctx):
+    """Ctrl-C at a terminal sends SIGINT to the whole foreground process group, dask's worker
+    processes too: each prints a KeyboardInterrupt traceback on stderr (the workers inherit it).
+    Promise: exit 130 with one line, nothing left."""
+    root = ctx.tmp
+    _curves(root)
+    _manifest(root / "m.csv", [("c0.csv", "c1.csv", "out/x.npz", "--steps 40000")])
+    with ctx.gate:
+        run = spawn(["batch", "m.csv", "--workers", "1"], root, timeout=90)
+        reached = wait_for(lambda: run.poll() or ((root / "out").is_dir() and _partial_seen(root / "out")), 60)
+        mid = reached and not run.poll()
+        if mid:
+            time.sleep(0.5)
+            os.killpg(run.pid, signal.SIGINT)
+        r = run.wait()
+    assert mid, f"the batch was not caught writing (precondition){r.describe()}"
+    assert r.code == 130, f"expected exit 130{r.describe()}"
+    assert "Traceback" not in r.stderr and len(r.stderr.splitlines()) <= 1 and r.stdout == "", f"not one line{r.describe()}"
+    assert leftovers(root) == [], f"left {leftovers(root)}"
+
+
+@case("later-own-long-name-folder-replaced-leaves-temporary")
+def _later_long_name(ctx):
+    """A 238-byte folder name: the temporary .NAME.partial-PID fits in 255 bytes, the '-old' name the old
+    folder is moved to while it is replaced does not. atomic_paths renames outside its clean-up, so
+    the complete temporary is left beside the output (exit 2 'File name too long')."""
+    name = "n" * 238
+    _made(ctx, name)
+    tree = Tree(ctx.tmp / name)
+    r = ctx.run(*interp("-o", name, "--steps", 4, "--force"))
+    assert_clean(r, tree=ctx.tmp)
+    if r.code != 0:
+        tree.assert_unchanged()
+
+
+# python -c: close a descriptor (or leave a removed working folder), then exec `python -m rotflow ARGS`,
+# so the interpreter starts the way a daemon or cron job would start it.
+_CLOSE_STDERR = ("-c", "import os, sys; os.close(2); os.execv(sys.executable, [sys.executable, '-m', 'rotflow'] + sys.argv[1:])")
+_GONE_CWD = ("-c", "import os, sys; os.mkdir('gone'); os.chdir('gone'); os.rmdir('../gone'); "
+                   "os.execv(sys.executable, [sys.executable, '-m', 'rotflow'] + sys.argv[1:])")
+
+
+@case("later-stderr-closed-interpolate", fresh=True)
+def _later_stderr_closed(ctx):
+    """stderr closed (sys.stderr is None): cli._progress calls sys.stderr.isatty() -> 'internal error
+    (AttributeError ...)', exit 1, printed on stdout, nothing written."""
+    with ctx.gate:
+        r = run_cli(interp("-o", "x.npz", "--steps", 3), ctx.tmp, program=_CLOSE_STDERR)  # no -q: the progress check runs
+    assert r.code == 0 and "error" not in r.stdout, f"a plain run fails when stderr is closed{r.describe()}"
+    assert (ctx.tmp / "x.npz").is_file()
+
+
+@case("later-stderr-closed-json-stdout-clean", fresh=True)
+def _later_stderr_closed_json(ctx):
+    """stderr closed: the error line is printed with print(file=sys.stderr), i.e. to stdout, so a
+    consumer of `compare --json` reads 'rotflow: error: ...' as its JSON."""
+    with ctx.gate:
+        r = run_cli(["compare", "nope.vtk", str(B), "--json"], ctx.tmp, program=_CLOSE_STDERR)
+    assert r.code == 2 and r.stdout == "", f"stdout must hold JSON or nothing{r.describe()}"
+
+
+@case("later-working-folder-removed", fresh=True)
+def _later_gone_cwd(ctx):
+    """The working folder was removed: check_output's Path.cwd() raises FileNotFoundError without a
+    file name, and the one line is just 'rotflow: error: No such file or directory'."""
+    out = ctx.tmp / "o.npz"
+    with ctx.gate:
+        r = run_cli(interp("-o", out, "--steps", 3), ctx.tmp, program=_GONE_CWD)
+    assert_clean(r, mentions=(re.compile(r"o\.npz|working"),))
 
 
 # == the reports (after every case is registered) ===================================================

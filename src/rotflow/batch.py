@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import io
 import json
 import os
 import select
@@ -37,6 +38,8 @@ SUMMARY_FIELDS = ["source", "target", "output", "status", "seconds", "error"] + 
 ]
 #: Seconds one pair may take before its process is ended and the pair recorded as timed out.
 DEFAULT_TIMEOUT = 600.0
+#: Larger manifests are refused (about 300,000 rows of typical paths): split them.
+MAX_MANIFEST_BYTES = 64 << 20
 #: Seconds a worker's child process may take to import rotflow (not counted in a pair's time).
 STARTUP_TIMEOUT = 120.0
 
@@ -82,7 +85,10 @@ def _confined(output: str, root: Path, where: str) -> Path:
     if p.is_absolute() or ".." in p.parts or output.startswith("~"):
         raise InputError(f"{where}: output {output!r} must be a relative path under the output root ({root}), without '..'")
     full = root / p
-    real, real_root = Path(os.path.realpath(full)), Path(os.path.realpath(root))
+    try:
+        real, real_root = Path(os.path.realpath(full)), Path(os.path.realpath(root))
+    except (ValueError, OSError) as exc:
+        raise InputError(f"{where}: output {output!r} is not a usable path ({exc})") from exc
     if not real.is_relative_to(real_root) or real == real_root:
         raise InputError(f"{where}: output {output!r} leaves the output root ({root}) through a link")
     return full
@@ -90,23 +96,36 @@ def _confined(output: str, root: Path, where: str) -> Path:
 
 def read_manifest(path, *, output_root=None) -> list[dict]:
     """Rows of the manifest, every one checked (see the module notes); InputError names the line."""
+    from .io import ShapeFileError
+    from .io.limits import regular_file
+
     path = Path(path)
     root = Path(output_root) if output_root else path.parent
+    if output_root and os.path.exists(root) and not os.path.isdir(root):
+        raise InputError(f"{root}: the output root is not a folder")
     try:
-        with open(path, newline="") as fh:
-            text = fh.read(64 << 20)
+        regular_file(path)  # a FIFO would block for ever
+        if path.stat().st_size > MAX_MANIFEST_BYTES:
+            raise InputError(f"{path}: a manifest of more than {MAX_MANIFEST_BYTES >> 20} MB is not read (split it)")
+        with open(path, newline="", encoding="utf-8-sig") as fh:  # -sig: Excel's "CSV UTF-8" starts with a BOM
+            text = fh.read()
+    except ShapeFileError as exc:
+        raise InputError(str(exc)) from exc
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(f"{path}: cannot be read ({getattr(exc, 'strerror', None) or exc})") from exc
+    if "\0" in text:
+        raise InputError(f"{path}: holds a NUL byte at line {text[:text.index(chr(0))].count(chr(10)) + 1}; not a text manifest")
     try:
-        records = list(csv.DictReader(text.splitlines()))
-        fields = csv.DictReader(text.splitlines()).fieldnames or []
+        reader = csv.DictReader(io.StringIO(text, newline=""))  # quoted newlines stay in their cell
+        fields = reader.fieldnames or []
+        records = [(reader.line_num, r) for r in reader]
     except csv.Error as exc:
         raise InputError(f"{path}: not a readable CSV manifest ({exc})") from exc
     missing = {"source", "target", "output"} - set(fields)
     if missing:
         raise InputError(f"{path}: the manifest needs the columns source, target, output (missing: {', '.join(sorted(missing))})")
     rows, seen = [], {}
-    for k, r in enumerate(records, start=2):
+    for k, r in records:
         where = f"{path}: line {k}"
         if not any((v or "").strip() for v in r.values() if isinstance(v, str)):
             continue
@@ -299,8 +318,15 @@ def run_batch(rows: list[dict], *, workers: int = 2, scheduler: str | None = Non
         client = distributed.Client(scheduler)
         cluster = None
     else:
-        cluster = distributed.LocalCluster(n_workers=int(workers), threads_per_worker=1, processes=True,
-                                           dashboard_address=None, silence_logs=50)
+        # Ctrl-C is the batch's to handle: workers (and their pair processes) inherit an ignored
+        # SIGINT, so they end when the batch closes the cluster instead of printing tracebacks.
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if threading.current_thread() is threading.main_thread() else None
+        try:
+            cluster = distributed.LocalCluster(n_workers=int(workers), threads_per_worker=1, processes=True,
+                                               dashboard_address=None, silence_logs=50)
+        finally:
+            if previous is not None:
+                signal.signal(signal.SIGINT, previous)
         client = distributed.Client(cluster)
     try:
         futures = [client.submit(run_pair, row, force, timeout, pure=False, key=f"rotflow-pair-{i}") for i, row in enumerate(rows)]
@@ -345,7 +371,11 @@ def write_summary(path, results: list[dict], *, force: bool = True) -> None:
 
 def summary_is_ours(path: Path) -> bool:
     """Whether ``path`` is a summary rotflow wrote (its header is ours): a rerun may replace it."""
+    import stat
+
     try:
+        if not stat.S_ISREG(os.stat(path).st_mode):  # never open a FIFO or a device
+            return False
         with open(path, newline="") as fh:
             return fh.readline().strip() == ",".join(SUMMARY_FIELDS)
     except (OSError, UnicodeDecodeError):

@@ -48,7 +48,7 @@ class _Parser(argparse.ArgumentParser):
 
 def _progress(total: int, desc: str, quiet: bool):
     """A tqdm bar on a terminal (off with --quiet or when stderr is not a terminal), else a no-op."""
-    if quiet or not sys.stderr.isatty():
+    if quiet or sys.stderr is None or not sys.stderr.isatty():
         return None
     try:
         from tqdm import tqdm
@@ -216,15 +216,18 @@ def cmd_batch(args) -> int:
         raise InputError(f"--workers: expected 1 to 256, got {args.workers}")
     rows = read_manifest(args.manifest, output_root=args.output_root)
     summary = Path(args.summary) if args.summary else Path(args.manifest).with_name(Path(args.manifest).stem + "-summary.csv")
-    taken = [Path(args.manifest)] + [Path(p) for r in rows for p in (r["source"], r["target"], r["output"])]
+    keys = [k.rpartition("@")[0] for r in rows for k in r["options"].get("keys", ())]
+    taken = [Path(args.manifest)] + [Path(p) for r in rows for p in (r["source"], r["target"], r["output"])] + [Path(k) for k in keys]
     if any(os.path.realpath(summary) == os.path.realpath(p) for p in taken):
         raise InputError(f"{summary}: the summary would replace the manifest, an input or an output; choose another --summary")
+    if summary.suffix.lower() != ".csv":
+        raise InputError(f"{summary}: the summary is a .csv file")
     from .io import check_output
 
-    check_output(summary, force=args.force or summary_is_ours(summary), inputs=[args.manifest])
+    check_output(summary, force=args.force or summary_is_ours(summary), inputs=[args.manifest], folder=False)
     results = run_batch(rows, workers=args.workers, scheduler=args.scheduler, force=args.force, timeout=args.timeout,
-                        progress=not args.quiet and sys.stderr.isatty())
-    write_summary(summary, results)
+                        progress=not args.quiet and sys.stderr is not None and sys.stderr.isatty())
+    write_summary(summary, results, force=args.force or summary_is_ours(summary))  # checked again: it may have appeared
     failed = [r for r in results if r["status"] in ("failed", "timed out")]
     if not args.quiet:
         done = sum(r["status"] == "ok" for r in results)
@@ -385,7 +388,8 @@ def main(argv=None) -> int:
 
 def _error(message, prefix: str = "rotflow: error: ") -> None:
     text = " ".join(str(message).split())
-    print(f"{prefix}{text}", file=sys.stderr)
+    if sys.stderr is not None:  # a closed stderr: say nothing rather than pollute stdout
+        print(f"{prefix}{text}", file=sys.stderr)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import errno
 import fcntl
+import hashlib
 import json
 import os
 import shutil
@@ -98,7 +99,10 @@ def check_output(path, *, force: bool = False, inputs=(), folder: bool | None = 
         raise OutputError("the output name is empty")
     p = Path(path)
     folder = (p.suffix == "") if folder is None else folder
-    cwd = Path.cwd()
+    try:
+        cwd = Path.cwd()
+    except FileNotFoundError:
+        raise OutputError(f"{p}: the working folder no longer exists; run rotflow from an existing folder") from None
     if p.name in ("", ".", "..") or _holds(p, cwd):
         raise OutputError(f"{p}: refusing to write over the working folder or a folder that holds it; name a new output")
     for src in inputs:
@@ -126,6 +130,14 @@ def check_output(path, *, force: bool = False, inputs=(), folder: bool | None = 
     return p
 
 
+def _tag(final: Path) -> str:
+    """The output's name in its lock and temporaries; a digest for names too long to extend."""
+    name = final.name
+    if len(name.encode(errors="surrogateescape")) <= 200:
+        return name
+    return "long-" + hashlib.sha1(name.encode(errors="surrogateescape")).hexdigest()[:24]
+
+
 def _pid_alive(pid: int) -> bool:
     try:
         os.kill(pid, 0)
@@ -139,7 +151,7 @@ def _pid_alive(pid: int) -> bool:
 @contextmanager
 def _claim(final: Path):
     """Hold the exclusive lock of ``final`` (fails at once if another process holds it)."""
-    lock = final.parent / _LOCK.format(final.name)
+    lock = final.parent / _LOCK.format(_tag(final))
     while True:
         try:
             fd = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o644)
@@ -178,7 +190,7 @@ def _claim(final: Path):
 
 def _remove_stale(final: Path) -> None:
     """Remove temporaries of ``final`` left by a killed run (we hold the lock, so none is live)."""
-    prefix = _PARTIAL.format(final.name)
+    prefix = _PARTIAL.format(_tag(final))
     try:
         names = os.listdir(final.parent)
     except OSError:
@@ -200,7 +212,7 @@ def _remove_stale(final: Path) -> None:
 def _temp_name(final: Path, folder: bool) -> Path:
     name = final.name
     suffix = "" if folder else (".gii.gz" if name.lower().endswith(".gii.gz") else final.suffix)
-    return final.with_name(f"{_PARTIAL.format(name)}{os.getpid()}{suffix}")
+    return final.with_name(f"{_PARTIAL.format(_tag(final))}{os.getpid()}{suffix}")
 
 
 def _remove(p: Path) -> None:
@@ -301,16 +313,22 @@ def atomic_paths(*paths, force: bool = False, inputs=(), folders=None):
             for t in temps:
                 _remove(t)
             raise
-        for t, k, f in zip(temps, kinds, finals):
-            old = None
-            if _lexists(f):
-                if k:  # a folder cannot be replaced by rename: move the old one aside first
-                    old = f.with_name(f"{_PARTIAL.format(f.name)}{os.getpid()}-old")
-                    os.rename(f, old)
-                    _mark(old, "partial")
-            os.replace(t, f)
-            if old is not None:
-                shutil.rmtree(old, ignore_errors=True)
+        try:
+            for t, k, f in zip(temps, kinds, finals):
+                old = None
+                if _lexists(f):
+                    # a folder cannot be replaced by rename: move the old one aside first (it keeps
+                    # its marker, so a run killed before the rmtree leaves a temporary the next removes)
+                    if k:
+                        old = f.with_name(f"{_PARTIAL.format(_tag(f))}{os.getpid()}-old")
+                        os.rename(f, old)
+                os.replace(t, f)
+                if old is not None:
+                    shutil.rmtree(old, ignore_errors=True)
+        except OSError as exc:
+            for t in temps:
+                _remove(t)
+            raise _user_error(exc, temps, finals) from exc
 
 
 def clean_stale(final) -> None:
