@@ -128,18 +128,43 @@ class Running:
         cmd = [sys.executable, "-S", "-c", _STUB, self.cwd, str(mem), str(-1 if fsize is None else fsize),
                sys.executable, *program, *self.argv]
         self.start = time.monotonic()
-        # posix_spawn, not fork: a forked child of this (large) test process would carry the
-        # parent's resident size into its peak RSS (Linux keeps the high-water mark across exec).
+        # posix_spawn: no copy of this (large) process's memory, and no preexec_fn in threads
         actions = [(os.POSIX_SPAWN_OPEN, 0, os.devnull, os.O_RDONLY, 0),
                    (os.POSIX_SPAWN_DUP2, self._out.fileno(), 1), (os.POSIX_SPAWN_DUP2, self._err.fileno(), 2)]
         self.pid = os.posix_spawn(sys.executable, cmd, clean_env(env), file_actions=actions, setsid=True)
         self.returncode = None
         self._result = None
+        self._hwm = 0  # the kernel's high-water mark of the run's own memory, sampled while it lives
+        threading.Thread(target=self._sampler, daemon=True).start()
+
+    def _sampler(self) -> None:
+        while self._result is None and os.path.exists(f"/proc/{self.pid}"):
+            self._sample()
+            time.sleep(0.01)
+
+    def _sample(self) -> None:
+        """Read VmHWM of the final program (not the stub: until its exec it shares this process's memory).
+
+        Not ``wait4``'s ``ru_maxrss``: Linux carries the spawning process's high-water mark into the
+        child across exec, so a child of this large test process would report the test's size.
+        """
+        try:
+            with open(f"/proc/{self.pid}/cmdline", "rb") as fh:
+                if b"\0-S\0-c\0" in fh.read():
+                    return
+            with open(f"/proc/{self.pid}/status") as fh:
+                for line in fh:
+                    if line.startswith("VmHWM:"):
+                        self._hwm = max(self._hwm, int(line.split()[1]) * 1024)
+                        return
+        except (OSError, ValueError, IndexError):
+            pass
 
     def poll(self) -> bool:
         """True once the run has ended (it is then reaped, its usage recorded)."""
         if self._result is not None:
             return True
+        self._sample()
         pid, status, usage = os.wait4(self.pid, os.WNOHANG)
         if pid == 0:
             return False
@@ -177,7 +202,8 @@ class Running:
         out = self._out.read().decode("utf-8", "backslashreplace")
         err = self._err.read().decode("utf-8", "backslashreplace")
         self._out.close(), self._err.close()
-        self._result = Result(self.argv, self.cwd, self.returncode, out, err, seconds, usage.ru_maxrss * 1024, timed_out)
+        peak = self._hwm or usage.ru_maxrss * 1024  # (ru_maxrss over-counts; only if never sampled)
+        self._result = Result(self.argv, self.cwd, self.returncode, out, err, seconds, peak, timed_out)
 
 
 def spawn(argv, cwd, *, mem=MEM_LIMIT, fsize=None, timeout=WALL_LIMIT, env=None, program=("-m", "rotflow")) -> Running:
