@@ -609,3 +609,11 @@ def test_compressed_vtp_block_headers_must_describe_the_array(tmp_path):
     bad = tmp_path / "bad.vtp"
     bad.write_text(text.replace(blob[:16], base64.b64encode(bytes(header)).decode(), 1))
     refused(bad, r"the compressed data of 492 points declare \d+ bytes in 1 blocks .* but the array needs \d+ bytes")
+
+
+@pytest.mark.parametrize("version", [b"-5.1", b"9223372036854775808", b"9.0", b"five"])
+def test_a_mangled_version_line_is_refused_before_vtk_parses_it(tmp_path, version):
+    data = BENT[0].read_bytes()
+    bad = tmp_path / "v.vtk"  # VTK crashed (SIGSEGV) on "-5.1" and on a huge version number
+    bad.write_bytes(data.replace(b"Version 4.2", b"Version " + version, 1))
+    refused(bad, r"not a legacy VTK file|rotflow reads legacy VTK files of versions 1\.0 to 5\.1")

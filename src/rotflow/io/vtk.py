@@ -347,7 +347,9 @@ def check_legacy(path, size: int) -> None:
         head = mm[:1024].split(b"\n", 3)
         version = re.match(rb"\s*#\s*vtk\s+DataFile\s+Version\s+(\d+)", head[0], re.IGNORECASE)
         if version is None or len(head) < 4:
-            return  # not a legacy VTK header: VTK refuses it in its own words
+            # VTK parses a mangled version line on its own and can crash on it (a fuzzed "-5.1")
+            shown = head[0][:60].decode("latin-1", "replace").strip()
+            raise ShapeFileError(path, f"not a legacy VTK file (it starts '{shown}', not '# vtk DataFile Version N.N' and 3 more header lines)")
         exact = re.match(rb"\s*#\s*vtk\s+DataFile\s+Version\s+(\d{1,2})\.(\d{1,2})\s*$", head[0].rstrip(b"\r"), re.IGNORECASE)
         if exact is None or int(exact.group(1)) > 5:
             shown = head[0][:60].decode("latin-1", "replace").strip()
