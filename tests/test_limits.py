@@ -521,7 +521,9 @@ def test_hostile_files_are_refused_in_bounded_memory(tmp_path):
 def test_real_samples_still_read_as_the_library_reads_them(path):
     import pyvista as pv
 
-    precheck(path, ".vtk")
+    from rotflow.io.vtk import check_legacy
+
+    check_legacy(path, path.stat().st_size)  # what load_polydata runs before VTK reads
     shape = read_shape(path)
     mesh = pv.read(str(path))
     np.testing.assert_array_equal(shape.points, np.asarray(mesh.points, dtype=np.float64))

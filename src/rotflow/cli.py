@@ -90,12 +90,6 @@ LEGEND = (
 )
 
 
-def _compare(flow_of, times, faces, closed) -> dict:
-    from .metrics import summarize
-
-    return {m: summarize(flow_of(m), times, faces=faces, closed=closed) for m in ("rotational", "straight")}
-
-
 def json_safe(value):
     """NaN and infinities (a metric that does not apply, e.g. the size of a point set) as JSON null."""
     if isinstance(value, dict):
@@ -159,7 +153,7 @@ def _demo_mrep(tmp: Path, times, results: dict) -> None:
     plots.write_animation(tmp / "mrep.gif", plots.animation_frames(paths, sub, faces=faces, title=title))
     viewer.write_viewer(tmp / "mrep.html", paths, sub, faces=faces, title=title)
     _, coarse = boundary_mesh(a)
-    results["mrep-boundary"] = _compare(lambda m: BoundaryFlow(flows[m]), times, coarse, True)
+    results["mrep-boundary"] = pipeline.summaries(lambda m: BoundaryFlow(flows[m]), times, coarse, True)
 
 
 def cmd_demo(args) -> int:
@@ -192,7 +186,7 @@ def cmd_demo(args) -> int:
             plots.write_animation(tmp / f"{pair.name}.gif",
                                   plots.animation_frames({m: p[sub] for m, p in paths.items()}, times[sub], faces=faces, title=pair.description))
             viewer.write_viewer(tmp / f"{pair.name}.html", {m: p[sub] for m, p in paths.items()}, times[sub], faces=faces, title=pair.description)
-            results[pair.name] = _compare(flows.__getitem__, times, faces, True)
+            results[pair.name] = pipeline.summaries(flows.__getitem__, times, faces, True)
             if bar is not None:
                 bar.update(1)
         _demo_mrep(tmp, times, results)

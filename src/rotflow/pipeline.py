@@ -19,7 +19,7 @@ import numpy as np
 
 __all__ = [
     "InputError", "PAIR_OPTIONS", "OUTPUT_OPTIONS", "MAX_STEPS", "time_grid", "parse_times", "parse_key",
-    "load_pair", "check_pair", "build_flow", "compare", "interpolate", "is_medial",
+    "load_pair", "check_pair", "build_flow", "compare", "summaries", "interpolate", "is_medial",
 ]
 
 #: Most times one run may ask for: 10^5 files or frames is already far past any animation.
@@ -246,7 +246,8 @@ def is_medial(*paths) -> bool:
 
 # -- comparing -------------------------------------------------------------------------------------
 
-def _summaries(flow_of, times, faces, closed) -> dict:
+def summaries(flow_of, times, faces, closed) -> dict:
+    """``{method: metrics.summarize(...)}`` for both methods, ``flow_of(method)`` giving each flow."""
     from .metrics import summarize
 
     return {m: summarize(flow_of(m), times, faces=faces, closed=closed) for m in ("rotational", "straight")}
@@ -263,9 +264,9 @@ def compare(source, target, **options) -> dict:
 
         a, b = medial_pair(source, target)
         flows = medial_flows(a, b)
-        return _summaries(lambda m: BoundaryFlow(flows[m]), times, boundary_mesh(a)[1], True)
+        return summaries(lambda m: BoundaryFlow(flows[m]), times, boundary_mesh(a)[1], True)
     a, b = load_pair(source, target, open_curves=o["open_curves"], max_vertices=o.get("max_vertices"))
-    return _summaries(lambda m: build_flow(a, b, source=source, target=target, method=m, **_flow_options(o)), times, a.faces, a.closed)
+    return summaries(lambda m: build_flow(a, b, source=source, target=target, method=m, **_flow_options(o)), times, a.faces, a.closed)
 
 
 def medial_pair(source, target):

@@ -220,11 +220,9 @@ def mapped(path):
 
 
 def _checks() -> dict:
-    from . import arrays, meshfiles, vtk
+    from . import arrays, meshfiles
 
     return {
-        ".vtk": vtk.check_legacy,
-        ".vtp": vtk.check_xml,
         ".ply": meshfiles.check_ply,
         ".off": meshfiles.check_off,
         ".obj": meshfiles.check_obj,
@@ -262,7 +260,9 @@ def precheck(path, fmt: str) -> None:
     """Check the counts a shape file declares against its size and the caps, before reading it.
 
     Cheap: reads headers only, or streams or maps the file; never loads it into Python objects.
-    GIfTI (``.gii``, ``.gii.gz``) is checked by its reader, which reads the bytes itself.
+    GIfTI (``.gii``, ``.gii.gz``) is checked by its reader, which reads the bytes itself; VTK
+    (``.vtk``, ``.vtp``) by :func:`rotflow.io.vtk.load_polydata`, which s-rep spoke files also go
+    through, so each file is checked once.
 
     Parameters
     ----------
