@@ -11,7 +11,7 @@ Conventions, used everywhere: frames hold their basis vectors as COLUMNS and are
 from . import correspondence, fit, frames, kernels, metrics, neighbours, shapes, so2, so3
 from .align import AlignedFlow
 from .flow import RotationalFlow, StraightFlow
-from .frames import curve_frames, mesh_frames, neighbourhood_rotations, validate_frames
+from .frames import curve_frames, mesh_frames, neighbourhood_rotations, smooth_rotations, validate_frames
 from .interpolate import flow_between, frames_for
 from .keyframes import KeyframeFlow
 from .tolerances import TOL, Tolerances
@@ -28,6 +28,7 @@ __all__ = [
     "curve_frames",
     "mesh_frames",
     "neighbourhood_rotations",
+    "smooth_rotations",
     "validate_frames",
     "TOL",
     "Tolerances",

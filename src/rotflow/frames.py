@@ -6,7 +6,8 @@ relative rotation each vertex needs:
 * *geometric frames* from each shape on its own: the tangent-normal frame of a curve
   (:func:`curve_frames`), the tangent-bitangent-normal frame of a mesh (:func:`mesh_frames`);
 * *neighbourhood rotations* from the pair (:func:`neighbourhood_rotations`): the best-fit rotation
-  of each vertex's neighbourhood from shape 0 to shape 1, used as ``E0 = I``, ``E1 = R``.
+  of each vertex's neighbourhood from shape 0 to shape 1, used as ``E0 = I``, ``E1 = R``,
+  optionally smoothed over the neighbours (:func:`smooth_rotations`).
 
 All frames hold their basis vectors as COLUMNS and are right-handed (det = +1).
 """
@@ -27,6 +28,7 @@ __all__ = [
     "mesh_normals",
     "mesh_frames",
     "neighbourhood_rotations",
+    "smooth_rotations",
 ]
 
 
@@ -231,7 +233,7 @@ def mesh_frames(points, faces) -> np.ndarray:
     return np.stack([tangent, bitangent, normal], axis=-1)
 
 
-def neighbourhood_rotations(points0, points1, edges) -> np.ndarray:
+def neighbourhood_rotations(points0, points1, edges, *, smooth: int = 0) -> np.ndarray:
     """Best-fit rotation of each vertex's neighbourhood from shape 0 to shape 1 (Kabsch).
 
     The neighbourhood of vertex i is i itself and its neighbours along ``edges``; both copies are
@@ -245,15 +247,20 @@ def neighbourhood_rotations(points0, points1, edges) -> np.ndarray:
     edges : array_like of int, shape (m, 2)
         Neighbour pairs: :func:`~rotflow.neighbours.mesh_edges` (one-ring),
         :func:`~rotflow.neighbours.polyline_edges` or :func:`~rotflow.neighbours.knn_edges`.
+    smooth : int
+        Iterations of neighbour averaging of the rotations (:func:`smooth_rotations`) over the
+        same ``edges``; 0 (the default) leaves the best-fit rotations as they are.
 
     Returns
     -------
     ndarray, shape (n, d, d)
+        Rotations (orthonormal, det +1), each the map of column vectors ``b = R a``.
 
     Raises
     ------
     ValueError
-        In 3D, for a neighbourhood whose points lie on a line (its rotation is not unique).
+        In 3D, for a neighbourhood whose points lie on a line (its rotation is not unique); for
+        ``smooth`` not a non-negative integer.
 
     Examples
     --------
@@ -264,6 +271,7 @@ def neighbourhood_rotations(points0, points1, edges) -> np.ndarray:
     >>> r[1].round(12).tolist()
     [[0.0, -1.0], [1.0, 0.0]]
     """
+    smooth = _iterations(smooth, "smooth")
     p0, p1 = as_point_pair(points0, points1)
     n = len(p0)
     adj = adjacency(edges, n, self_loops=True)
@@ -280,4 +288,87 @@ def neighbourhood_rotations(points0, points1, edges) -> np.ndarray:
         for i in range(d):  # component by component: temporaries of one column per edge, not d*d
             for j in range(d):
                 cov[:, i, j] = np.add.reduceat(a[:, i] * b[:, j], indptr[:-1])
-    return rotation_from_covariance(cov)
+    rot = rotation_from_covariance(cov)
+    return _smooth(rot, adj, smooth) if smooth else rot
+
+
+def _iterations(value, name: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+        raise ValueError(f"{name}: expected a non-negative integer (iterations), got {value!r}")
+    return int(value)
+
+
+def smooth_rotations(rotations, edges, iterations: int = 1) -> np.ndarray:
+    """Smooth a field of rotations by repeated averaging over each vertex's neighbours.
+
+    One iteration replaces the rotation of vertex i by the normalised sum of the unit quaternions
+    of i and of its neighbours along ``edges``, each neighbour's quaternion first given the sign
+    that puts it in the same hemisphere as i's own (``q_j`` and ``-q_j`` are the same rotation).
+    Vertex i's own quaternion is in the sum with weight 1 and every other term has a non-negative
+    dot product with it, so the sum is never zero. (A neighbour exactly a half turn away, quaternion
+    dot product 0, is a tie and is taken with the sign it has.) All vertices are updated together (Jacobi), in
+    one sparse product per iteration. A field of one rotation is unchanged; the operation commutes
+    with turning every rotation by the same rotation on either side.
+
+    In 2D a turn by ``a`` is the quaternion of the same turn about z, ``(cos a/2, sin a/2)``, and
+    is averaged the same way, so a 2D field and its embedding in 3D smooth alike.
+
+    Parameters
+    ----------
+    rotations : array_like, shape (n, d, d), d = 2 or 3
+        Rotations (orthonormal, det +1; columns are the images of the basis vectors, so the frame
+        convention of the library: basis vectors as columns, right-handed).
+    edges : array_like of int, shape (m, 2)
+        Neighbour pairs (:mod:`rotflow.neighbours`).
+    iterations : int
+        Number of averaging passes; 0 returns a copy.
+
+    Returns
+    -------
+    ndarray, shape (n, d, d)
+        Rotations.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from scipy.spatial.transform import Rotation
+    >>> from rotflow.neighbours import polyline_edges
+    >>> r = Rotation.from_rotvec([[0, 0, 0.1], [0, 0, 0.2], [0, 0, 0.6]]).as_matrix()
+    >>> out = smooth_rotations(r, polyline_edges(3), 1)
+    >>> np.round(Rotation.from_matrix(out).as_rotvec()[:, 2], 4).tolist()
+    [0.15, 0.2997, 0.4]
+    """
+    iterations = _iterations(iterations, "iterations")
+    arr = np.asarray(rotations, dtype=np.float64)
+    if arr.ndim != 3 or arr.shape[1] != arr.shape[2] or arr.shape[1] not in (2, 3):
+        raise ValueError(f"rotations: expected shape (n, d, d) with d = 2 or 3, got {arr.shape}")
+    r = as_frames("rotations", arr, arr.shape[:1], arr.shape[-1])
+    return _smooth(r, adjacency(edges, len(r), self_loops=True), iterations)
+
+
+def _smooth(r: np.ndarray, adj, iterations: int) -> np.ndarray:
+    """:func:`smooth_rotations` on checked rotations with a CSR adjacency that has self loops."""
+    if iterations == 0 or len(r) == 0:
+        return r.copy()
+    if r.shape[-1] == 2:  # a turn by a about z: quaternion (cos a/2, sin a/2), as in 3D
+        half = 0.5 * np.arctan2(r[:, 1, 0], r[:, 0, 0])
+        q = _smooth_quaternions(np.c_[np.cos(half), np.sin(half)], adj, iterations)
+        return so2.matrix_from_angle(2.0 * np.arctan2(q[:, 1], q[:, 0]))
+    from scipy.spatial.transform import Rotation
+
+    q = _smooth_quaternions(Rotation.from_matrix(r).as_quat(), adj, iterations)
+    return Rotation.from_quat(q).as_matrix()
+
+
+def _smooth_quaternions(q: np.ndarray, adj, iterations: int) -> np.ndarray:
+    """Sign-aligned neighbour averaging of unit quaternions ``(n, k)`` (any component order)."""
+    from scipy import sparse
+
+    indptr, cols = adj.indptr, adj.indices
+    rows = np.repeat(np.arange(adj.shape[0]), np.diff(indptr))
+    for _ in range(iterations):
+        sign = np.where(np.einsum("ij,ij->i", q[rows], q[cols]) < 0.0, -1.0, 1.0)
+        w = sparse.csr_array((sign, cols, indptr), shape=adj.shape)
+        q = w @ q
+        q = q / np.linalg.norm(q, axis=1, keepdims=True)  # >= 1: q_i . sum >= |q_i|^2 = 1
+    return q

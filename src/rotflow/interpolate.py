@@ -43,7 +43,9 @@ def shape_edges(points, *, faces=None, closed: bool | None = None, k: int = 8) -
     return knn_edges(p, k)
 
 
-def frames_for(points0, points1, *, faces=None, closed: bool | None = None, method: str = "auto", k: int = 8, edges=None):
+def frames_for(
+    points0, points1, *, faces=None, closed: bool | None = None, method: str = "auto", k: int = 8, edges=None, smooth: int = 0
+):
     """Frames ``(frames0, frames1)``, each ``(n, d, d)``, derived from two corresponding shapes.
 
     Parameters
@@ -62,15 +64,23 @@ def frames_for(points0, points1, *, faces=None, closed: bool | None = None, meth
         Neighbours per point for 3D point sets.
     edges : array_like of int, shape (m, 2), optional
         The shape's edges if already known (:func:`shape_edges`).
+    smooth : int
+        For "neighbourhood": iterations of sign-aligned quaternion averaging of each vertex's
+        rotation with its neighbours' (:func:`~rotflow.frames.smooth_rotations`); 0 (default) none.
+        Must be 0 for "normals".
+
+    Frames hold their basis vectors as columns and are right-handed (det +1).
     """
     p0 = as_points("points0", points0)
     p1 = as_points("points1", points1, dim=p0.shape[-1])
     same_shape("points0", p0, "points1", p1)
     d = p0.shape[-1]
     method = DEFAULT_FRAMES if method == "auto" else method
+    if method == "normals" and smooth != 0:
+        raise ValueError("smooth: applies to method='neighbourhood' only (normal frames are not smoothed)")
     if method == "neighbourhood":
         edges = shape_edges(p0, faces=faces, closed=closed, k=k) if edges is None else edges
-        rot = neighbourhood_rotations(p0, p1, edges)
+        rot = neighbourhood_rotations(p0, p1, edges, smooth=smooth)
         return np.broadcast_to(np.eye(d), rot.shape).copy(), rot
     if method == "normals":
         if faces is not None:
@@ -97,6 +107,7 @@ def flow_between(
     axis_sign: str = "consistent",
     k: int = 8,
     project: bool = False,
+    smooth: int = 0,
 ):
     """Build the flow between two corresponding shapes.
 
@@ -126,6 +137,9 @@ def flow_between(
         Neighbours per point for 3D point sets.
     project : bool
         Project given frames onto SO(d) instead of refusing non-orthonormal ones.
+    smooth : int
+        Iterations of neighbour averaging of derived neighbourhood rotations (see
+        :func:`frames_for`); 0 (default) none. Not applied to given frames or normal frames.
 
     Examples
     --------
@@ -147,6 +161,8 @@ def flow_between(
         faces = as_faces("faces", faces, len(p0))
     if (frames0 is None) != (frames1 is None):
         raise ValueError("frames0 and frames1: give both or neither")
+    if frames0 is not None and smooth != 0:
+        raise ValueError("smooth: smooths derived frames only; smooth given frames with rotflow.frames.smooth_rotations")
     cls = FLOW_METHODS[method]
     resolved = DEFAULT_FRAMES if frames == "auto" else frames
     needs_edges = axis_sign == "consistent" or (frames0 is None and resolved == "neighbourhood")
@@ -165,10 +181,12 @@ def flow_between(
         fr = [frames0, frames1]
     elif (DEFAULT_FRAMES if frames == "auto" else frames) == "neighbourhood":
         # Rotations are relative, so chain them through the keys: E_k = R(S0 -> S_k).
-        fr = [None] + [frames_for(p0, s, faces=faces, closed=closed, method=frames, k=k, edges=edges)[1] for s in shapes_[1:]]
+        fr = [None] + [
+            frames_for(p0, s, faces=faces, closed=closed, method=frames, k=k, edges=edges, smooth=smooth)[1] for s in shapes_[1:]
+        ]
         fr[0] = np.broadcast_to(np.eye(p0.shape[-1]), fr[1].shape).copy()
     else:
-        fr = [frames_for(p0, s, faces=faces, closed=closed, method=frames, k=k)[1] for s in shapes_]
+        fr = [frames_for(p0, s, faces=faces, closed=closed, method=frames, k=k, smooth=smooth)[1] for s in shapes_]
     if len(shapes_) == 2:
         return cls(p0, fr[0], p1, fr[1], **kwargs)
     return KeyframeFlow(shapes_, fr, times, flow=cls, **kwargs)
