@@ -1,0 +1,416 @@
+"""Exact collision detection along a flow's whole path, t in (0, 1).
+
+Method
+------
+1. The time line is cut into chords (break times of key-frame flows are always cut). On each chord
+   ``[a, b]`` every point runs on the straight segment from ``x(a)`` to ``x(b)`` and may stray at most
+   ``e = M (b - a)^2 / 8`` from it (:mod:`rotflow.collisions.bounds`).
+2. Broad phase: every point's swept box (its segment's box grown by ``e`` and the tolerance), every
+   element's box the union of its points', overlapping boxes found on a hash grid
+   (:mod:`~rotflow.collisions.broadphase`); pairs sharing a vertex are never candidates.
+3. Narrow phase: conservative advancement along the chords (:func:`~rotflow.collisions.geometry.chord_ccd`)
+   clears a pair or flags the earliest time it may come within ``tol``.
+4. A flagged pair is refined on ever shorter chords between its true positions (the slack ``e``
+   shrinks fourfold per halving) until it is cleared or its contact time is pinned to ``time_tol``.
+
+Nothing is sampled: a contact between chord ends cannot be missed, and a reported contact is a pair
+of elements that came within ``tol`` (default 1e-9 of the shapes' size) at the reported time, give
+or take ``time_tol``. Pairs already touching or crossing in S[0] or S[1] are reported apart
+(``in_source``, ``in_target``) and left out of the path's verdict.
+
+Contacts sought: for triangle meshes vertex-face and edge-edge (any two non-adjacent triangles that
+meet; a triangle folding onto its neighbour is a vertex meeting that neighbour) and, within each
+triangle, a vertex meeting its opposite edge (the triangle degenerates); for curves and segments,
+vertex-edge (2D) or edge-edge (3D segments); for point sets, two points meeting.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import geometry as geo
+from .broadphase import box_pairs, primitive_boxes
+from .sweep import chord_pass
+from .trajectory import Trajectory, trajectory_of
+
+__all__ = ["Contact", "CollisionReport", "find_collisions", "static_contacts"]
+
+KINDS = {(1, 3): "vertex-face", (2, 2): "edge-edge", (1, 2): "vertex-edge", (1, 1): "vertex-vertex"}
+
+
+@dataclass
+class Contact:
+    """Two elements meeting at ``time``: their vertex indices, the meeting point and distance."""
+
+    time: float
+    kind: str
+    first: tuple
+    second: tuple
+    point: np.ndarray
+    distance: float
+
+    def to_dict(self, dim: int = 3) -> dict:
+        return {"time": self.time, "kind": self.kind, "elements": [list(self.first), list(self.second)],
+                "point": [float(v) for v in self.point[:dim]], "distance": self.distance}
+
+
+@dataclass
+class CollisionReport:
+    """What :func:`find_collisions` found.
+
+    Attributes
+    ----------
+    collision_free : bool
+        No contact at any t in (0, 1) beyond those already in S[0] or S[1].
+    first_collision : float or None
+        t* of the first contact.
+    contacts : list of Contact
+        The contacts at t* (or, with ``all_contacts=True``, each colliding pair's first contact).
+    in_source, in_target : list of (tuple, tuple)
+        Element pairs (triangles, segments or points, as vertex indices) already touching or crossing
+        in S[0] and S[1].
+    stats : dict
+        Chords, candidate pairs, refinements, tolerances.
+    """
+
+    collision_free: bool
+    first_collision: float | None
+    contacts: list = field(default_factory=list)
+    in_source: list = field(default_factory=list)
+    in_target: list = field(default_factory=list)
+    stats: dict = field(default_factory=dict)
+    dim: int = 3
+
+    def to_dict(self, max_contacts: int = 100) -> dict:
+        """A JSON-ready summary (at most ``max_contacts`` contacts listed; counts are exact)."""
+        return {
+            "collision_free": self.collision_free,
+            "first_collision": self.first_collision,
+            "contacts": [c.to_dict(self.dim) for c in self.contacts[:max_contacts]],
+            "n_contacts": len(self.contacts),
+            "in_source": len(self.in_source),
+            "in_target": len(self.in_target),
+            **{k: v for k, v in self.stats.items()},
+        }
+
+
+@dataclass
+class _Group:
+    kind: str
+    ea: np.ndarray
+    eb: np.ndarray
+    self_join: bool
+    extra: np.ndarray  # pairs not found by the broad phase (within-triangle degeneracy)
+    excluded: np.ndarray | None = None  # sorted codes i * len(eb) + j of pre-existing pairs
+
+
+def _groups(traj: Trajectory) -> list[_Group]:
+    n = traj.n_points
+    verts = np.arange(n, dtype=np.int64)[:, None]
+    empty = np.empty((0, 2), dtype=np.int64)
+    out = []
+    if traj.faces is not None:
+        from ..neighbours import mesh_edges
+
+        f = traj.faces
+        edges = np.ascontiguousarray(mesh_edges(f, n), dtype=np.int64)
+        out.append(_Group("vertex-face", verts, f, False, empty))
+        out.append(_Group("edge-edge", edges, edges, True, empty))
+        # a triangle degenerates when a vertex meets its opposite edge: (vertex, edge) rows
+        opp = np.concatenate([f[:, [1, 2]], f[:, [2, 0]], f[:, [0, 1]]])
+        opp_edges = np.ascontiguousarray(opp)
+        extra = np.c_[np.concatenate([f[:, 0], f[:, 1], f[:, 2]]), np.arange(len(opp))]
+        out.append(_Group("degenerate", verts, opp_edges, False, np.ascontiguousarray(extra, dtype=np.int64)))
+    if traj.segments is not None:
+        s = traj.segments
+        if traj.dim == 2:
+            out.append(_Group("vertex-edge", verts, s, False, empty))
+        else:
+            out.append(_Group("edge-edge", s, s, True, empty))
+    if traj.faces is None and (traj.segments is None or not len(traj.segments)):
+        out.append(_Group("vertex-vertex", verts, verts, True, empty))
+    return out
+
+
+def _flagged(g: _Group, lo_v, hi_v, xa, xb, dev, tol):
+    """The pairs of one group the chord cannot clear, with their local times."""
+    lo_a, hi_a = primitive_boxes(lo_v, hi_v, g.ea)
+    if g.self_join:
+        lo_b, hi_b = lo_a, hi_a
+    else:
+        lo_b, hi_b = primitive_boxes(lo_v, hi_v, g.eb)
+    pairs, toi = chord_pass(lo_a, hi_a, g.ea, lo_b, hi_b, g.eb, g.self_join, g.excluded, xa, xb, dev, tol)
+    if len(g.extra):
+        extra = g.extra
+        if g.excluded is not None and len(g.excluded):
+            extra = extra[~np.isin(extra[:, 0] * len(g.eb) + extra[:, 1], g.excluded)]
+        t2 = geo.chord_ccd(extra, g.ea, g.eb, xa, xb, dev, tol, 10_000)
+        hit = t2 < geo.NONE
+        pairs, toi = np.concatenate([pairs, extra[hit]]), np.concatenate([toi, t2[hit]])
+    return pairs, toi
+
+
+def _size(x: np.ndarray) -> float:
+    return float(np.linalg.norm(x.max(axis=0) - x.min(axis=0)))
+
+
+def _typical_length(traj: Trajectory, x: np.ndarray) -> float:
+    if traj.faces is not None:
+        f = traj.faces
+        e = np.linalg.norm(x[f[:, 0]] - x[f[:, 1]], axis=1)
+    elif traj.segments is not None:
+        s = traj.segments
+        e = np.linalg.norm(x[s[:, 0]] - x[s[:, 1]], axis=1)
+    else:
+        from scipy.spatial import cKDTree
+
+        e = cKDTree(x).query(x, k=2)[0][:, 1] if len(x) > 1 else np.ones(1)
+    e = e[e > 0]
+    return float(np.median(e)) if len(e) else max(_size(x), 1.0)
+
+
+def static_contacts(traj: Trajectory, x: np.ndarray, tol: float) -> list:
+    """Element pairs touching (within ``tol``) or crossing at positions x: list of (tuple, tuple)."""
+    lo, hi = x - tol, x + tol
+    found = set()
+    if traj.faces is not None:
+        from ..neighbours import mesh_edges
+
+        f = traj.faces
+        edges = np.ascontiguousarray(mesh_edges(f, traj.n_points), dtype=np.int64)
+        lo_e, hi_e = primitive_boxes(lo, hi, edges)
+        lo_f, hi_f = primitive_boxes(lo, hi, f)
+        pairs = box_pairs(lo_e, hi_e, edges, lo_f, hi_f, f)
+        if len(pairs):
+            hit = geo.segment_triangle_hits(pairs, edges, f, x, tol)
+            for e, g in pairs[hit]:
+                a, b = edges[e]
+                found.add((tuple(sorted((int(a), int(b)))), tuple(sorted(int(v) for v in f[g]))))
+    if traj.segments is not None:
+        s = traj.segments
+        lo_s, hi_s = primitive_boxes(lo, hi, s)
+        pairs = box_pairs(lo_s, hi_s, s)
+        if len(pairs):
+            d = geo.pair_distances(pairs, s, s, x)
+            for i, j in pairs[d <= tol]:
+                found.add((tuple(int(v) for v in s[i]), tuple(int(v) for v in s[j])))
+    if traj.faces is None and (traj.segments is None or not len(traj.segments)):
+        v = np.arange(traj.n_points, dtype=np.int64)[:, None]
+        pairs = box_pairs(lo, hi, v)
+        if len(pairs):
+            d = geo.pair_distances(pairs, v, v, x)
+            for i, j in pairs[d <= tol]:
+                found.add(((int(i),), (int(j),)))
+    return sorted(found)
+
+
+def _exclusions(groups, contacts, n) -> None:
+    """Leave out of the path every primitive pair with a vertex in each of two elements already meeting."""
+    if not contacts:
+        return
+    bad = set()
+    for a, b in contacts:
+        for u in a:
+            for v in b:
+                bad.add(u * n + v)
+                bad.add(v * n + u)
+    vs = np.unique(np.fromiter(bad, dtype=np.int64) // n)
+    for g in groups:
+        ia = np.flatnonzero(np.isin(g.ea, vs).any(axis=1))
+        ib = np.flatnonzero(np.isin(g.eb, vs).any(axis=1))
+        codes = [int(i) * len(g.eb) + int(j) for i in ia for j in ib
+                 if any(int(u) * n + int(v) in bad for u in g.ea[i] for v in g.eb[j])]
+        g.excluded = np.unique(np.asarray(codes, dtype=np.int64))
+
+
+class _Positions:
+    """Positions of the trajectory at float times, with a small cache (refinement revisits times)."""
+
+    def __init__(self, traj: Trajectory, size: int = 256):
+        self.traj = traj
+        self.cache: OrderedDict = OrderedDict()
+        self.size = size
+        self.evaluations = 0
+
+    def __call__(self, t: float) -> np.ndarray:
+        t = float(t)
+        x = self.cache.get(t)
+        if x is None:
+            x = np.ascontiguousarray(self.traj.evaluate(t), dtype=np.float64)
+            if not np.all(np.isfinite(x)):
+                raise ValueError(f"the flow's positions at t = {t:.6g} are not finite")
+            self.evaluations += 1
+            self.cache[t] = x
+            if len(self.cache) > self.size:
+                self.cache.popitem(last=False)
+        else:
+            self.cache.move_to_end(t)
+        return x
+
+
+def _compensation(xa: np.ndarray, xb: np.ndarray, dim: int):
+    """The best affine map from the chord's start to its end, ``(yb, |L^-1 - I|, max |(1-s) I + s L^-1|)``.
+
+    Contacts are unchanged by any invertible affine map applied to every point at one time, so the
+    chord is checked in coordinates ``y(t) = ((1 - s) I + s A^-1) x(t)``, ``s = (t - a) / (b - a)``,
+    that follow the shape's overall motion: its points barely move there, its swept boxes stay small,
+    and chords can be long. The price is in the bound on how far ``y`` strays from its chord (see
+    :func:`find_collisions`). Returns the identity when the map is far from it (not invertible
+    along the blend, or a fit of too few points).
+    """
+    n = len(xa)
+    if n < dim + 2:
+        return xb, 0.0, 1.0
+    X = np.c_[xa[:, :dim], np.ones(n)]
+    try:
+        w, *_ = np.linalg.lstsq(X, xb[:, :dim], rcond=None)
+        lin, shift = w[:dim].T, w[dim]
+        inv = np.linalg.inv(lin)
+    except np.linalg.LinAlgError:
+        return xb, 0.0, 1.0
+    off = float(np.linalg.norm(inv - np.eye(dim), 2))
+    if not np.isfinite(off) or off >= 0.5:
+        return xb, 0.0, 1.0
+    yb = xb.copy()
+    yb[:, :dim] = (xb[:, :dim] - shift) @ inv.T
+    return yb, off, max(1.0, float(np.linalg.norm(inv, 2)))
+
+
+def _refine(g: _Group, pair, lo: float, hi: float, pos: _Positions, accel, tol, time_tol, limit) -> float | None:
+    """Earliest contact time of one pair in [lo, hi], or None (depth-first, earliest half first)."""
+    one = np.asarray([pair], dtype=np.int64)
+    stack = [(lo, hi)]
+    while stack:
+        a, b = stack.pop()
+        if a >= limit:
+            continue
+        dev = accel * ((b - a) ** 2 / 8.0)
+        toi = geo.chord_ccd(one, g.ea, g.eb, pos(a), pos(b), dev, tol, 10_000)[0]
+        if toi >= geo.NONE:
+            continue
+        tc = a + toi * (b - a)
+        if b - a <= time_tol or toi == 0.0 and b - a <= 4 * time_tol:
+            return tc
+        mid = 0.5 * (tc + b)
+        if mid <= tc or mid >= b:  # no more room in floating point
+            return tc
+        stack.append((mid, b))
+        stack.append((tc, mid))
+    return None
+
+
+def find_collisions(flow, *, faces=None, closed: bool | None = None, segments=None, tol: float | None = None,
+                    time_tol: float = 1e-9, all_contacts: bool = False, max_chords: int = 100_000,
+                    progress=None) -> CollisionReport:
+    """Find the first time t* in (0, 1) at which the shape touches or passes through itself.
+
+    Parameters
+    ----------
+    flow : a flow (rotational, straight, aligned, key-frame, medial, or with ``motion_bounds()``)
+        or a :class:`~rotflow.collisions.trajectory.Trajectory`.
+    faces : array_like of int (m, 3), optional
+        Triangles of a 3D mesh (its contacts: non-adjacent triangles meeting, folds, degeneracy).
+    closed : bool, optional
+        2D curves: closed unless ``closed=False``.
+    segments : array_like of int (s, 2), optional
+        For 3D curves: the segments to check.
+    tol : float, optional
+        Distance at which two elements count as touching; default 1e-9 of the shapes' size.
+    time_tol : float
+        Accuracy of t*.
+    all_contacts : bool
+        Go on past t* and report every colliding pair's first contact (slower after a collision).
+    max_chords : int
+        Upper bound on chords per smooth piece of the path.
+    progress : callable, optional
+        ``progress(t)`` after each chord (t the time reached).
+
+    Returns
+    -------
+    CollisionReport
+
+    Examples
+    --------
+    Two points turning on circles about the origin, one by 0.9 pi counter-clockwise, the other by
+    0.9 pi clockwise from the opposite side, meet at t = 1 / 1.8 (an empty segment list makes the
+    two a point set):
+
+    >>> import numpy as np
+    >>> from rotflow import RotationalFlow, so2
+    >>> p0 = np.array([[1.0, 0.0], [-1.0, 0.0]])
+    >>> e1 = so2.matrix_from_angle(np.array([0.9, -0.9]) * np.pi)
+    >>> flow = RotationalFlow(p0, np.eye(2), np.einsum("nij,nj->ni", e1, p0), e1)
+    >>> rep = find_collisions(flow, segments=np.zeros((0, 2), int))
+    >>> rep.collision_free, round(rep.first_collision, 6), rep.contacts[0].kind
+    (False, 0.555556, 'vertex-vertex')
+    """
+    traj = flow if isinstance(flow, Trajectory) else trajectory_of(flow, faces=faces, closed=closed, segments=segments)
+    pos = _Positions(traj)
+    x0, x1 = pos(0.0), pos(1.0)
+    size = max(_size(np.concatenate([x0, x1])), 1e-300)
+    tol = 1e-9 * size if tol is None else float(tol)
+    groups = _groups(traj)
+    in_source = static_contacts(traj, x0, tol)
+    in_target = static_contacts(traj, x1, tol)
+    _exclusions(groups, sorted(set(in_source) | set(in_target)), traj.n_points)
+    length = _typical_length(traj, x0)
+    speed, accel = traj.speed, traj.accel
+    pieces = np.unique(np.concatenate([[0.0], traj.breaks, [1.0]]))
+    best = math.inf
+    contacts: list[Contact] = []
+    n_flag = n_chords = n_retries = 0
+    m_max = float(accel.max()) if len(accel) else 0.0
+    for p, q in zip(pieces[:-1], pieces[1:]):
+        min_step = (q - p) / max_chords
+        step = min(q - p, math.sqrt(length / (3.0 * m_max))) if m_max > 0 else q - p
+        t = float(p)
+        while t < q and (all_contacts or t < best):
+            b = float(min(q, t + step))
+            if q - b < 1e-12 * (q - p):
+                b = float(q)
+            xa, xb = pos(t), pos(b)
+            yb, off, stretch = _compensation(xa, xb, traj.dim)
+            span = b - t
+            dev = (2.0 * off * speed * span + stretch * accel * span * span) / 8.0
+            resid = float(np.max(np.abs(yb - xa))) if len(xa) else 0.0
+            if (dev.max(initial=0.0) > length / 8 or resid > 2 * length) and span > 2 * min_step:
+                step = span / 2
+                n_retries += 1
+                continue
+            n_chords += 1
+            grow = (dev + tol)[:, None]
+            lo_v = np.minimum(xa, yb) - grow
+            hi_v = np.maximum(xa, yb) + grow
+            for g in groups:
+                pairs, toi = _flagged(g, lo_v, hi_v, xa, yb, dev, tol)
+                n_flag += len(pairs)
+                for i in np.argsort(toi, kind="stable"):
+                    start = t + toi[i] * span
+                    limit = math.inf if all_contacts else best
+                    if start > limit:
+                        continue
+                    t_hit = _refine(g, pairs[i], start, b, pos, accel, tol, time_tol, limit)
+                    if t_hit is None or t_hit <= 0.0:
+                        continue
+                    x = pos(t_hit)
+                    cp = geo.closest_points(pairs[i:i + 1], g.ea, g.eb, x)[0]
+                    contacts.append(Contact(float(t_hit), g.kind, tuple(int(v) for v in g.ea[pairs[i, 0]]),
+                                            tuple(int(v) for v in g.eb[pairs[i, 1]]), 0.5 * (cp[0] + cp[1]),
+                                            float(np.linalg.norm(cp[0] - cp[1]))))
+                    best = min(best, t_hit)
+            t = b
+            if dev.max(initial=0.0) < length / 32 and resid < length / 2:
+                step = span * 1.5
+            if progress is not None:
+                progress(t)
+    first = None if not contacts else float(min(c.time for c in contacts))
+    if not all_contacts and contacts:
+        contacts = [c for c in contacts if c.time <= first + max(time_tol, 1e-12) * 4]
+    contacts.sort(key=lambda c: c.time)
+    stats = {"chords": n_chords, "retries": n_retries, "flagged": int(n_flag),
+             "evaluations": pos.evaluations, "tol": tol, "time_tol": time_tol}
+    return CollisionReport(first is None, first, contacts, in_source, in_target, stats, traj.dim)

@@ -1,0 +1,152 @@
+"""One chord of the path, broad and narrow phase fused: the pairs that may touch on it.
+
+The broad phase of :mod:`~rotflow.collisions.broadphase` hands every overlapping pair to the narrow
+phase; on a path cut into many chords most pairs are neighbours that stay apart, and materialising
+them costs more than testing them. Here each element of A walks the hash-grid cells its swept box
+covers, and every overlapping element of B that shares no vertex is tested at once by
+:func:`~rotflow.collisions.geometry.chord_ccd`'s advancement; only the pairs it cannot clear are
+returned. The grid is a hash table filled by counting sort (no sorting of keys, linear time).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._jit import jit, pjit, prange
+from .broadphase import _share
+from .geometry import NONE, advance
+
+__all__ = ["chord_pass"]
+
+_P1, _P2, _P3 = 73856093, 19349663, 83492791
+
+
+@jit
+def _hash(x, y, z, size):
+    return ((x * _P1) ^ (y * _P2) ^ (z * _P3)) % size
+
+
+@jit
+def _cell(v, o, h):
+    return int(math.floor((v - o) / h))
+
+
+@jit
+def _table(lo_b, hi_b, origin, h, size):
+    nb = lo_b.shape[0]
+    counts = np.zeros(size + 1, dtype=np.int64)
+    for j in range(nb):
+        for z in range(_cell(lo_b[j, 2], origin[2], h), _cell(hi_b[j, 2], origin[2], h) + 1):
+            for y in range(_cell(lo_b[j, 1], origin[1], h), _cell(hi_b[j, 1], origin[1], h) + 1):
+                for x in range(_cell(lo_b[j, 0], origin[0], h), _cell(hi_b[j, 0], origin[0], h) + 1):
+                    counts[_hash(x, y, z, size) + 1] += 1
+    start = np.cumsum(counts)
+    fill = start[:-1].copy()
+    entries = np.empty(start[-1], dtype=np.int64)
+    for j in range(nb):
+        for z in range(_cell(lo_b[j, 2], origin[2], h), _cell(hi_b[j, 2], origin[2], h) + 1):
+            for y in range(_cell(lo_b[j, 1], origin[1], h), _cell(hi_b[j, 1], origin[1], h) + 1):
+                for x in range(_cell(lo_b[j, 0], origin[0], h), _cell(hi_b[j, 0], origin[0], h) + 1):
+                    b = _hash(x, y, z, size)
+                    entries[fill[b]] = j
+                    fill[b] += 1
+    return start, entries
+
+
+@jit
+def _excluded(codes, code):
+    if codes.shape[0] == 0:
+        return False
+    s = np.searchsorted(codes, code)
+    return s < codes.shape[0] and codes[s] == code
+
+
+@pjit
+def _pass(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join, excluded, xa, xb, dev, tol, origin, h, size, start,
+          entries, cap, out_j, out_t, counts):
+    na = lo_a.shape[0]
+    ka, kb = ea.shape[1], eb.shape[1]
+    nbb = eb.shape[0]
+    for i in prange(na):
+        P0 = np.empty((4, 3))
+        D = np.empty((4, 3))
+        P = np.empty((4, 3))
+        n = 0
+        cz0, cz1 = _cell(lo_a[i, 2], origin[2], h), _cell(hi_a[i, 2], origin[2], h)
+        cy0, cy1 = _cell(lo_a[i, 1], origin[1], h), _cell(hi_a[i, 1], origin[1], h)
+        cx0, cx1 = _cell(lo_a[i, 0], origin[0], h), _cell(hi_a[i, 0], origin[0], h)
+        e_a = 0.0
+        for q in range(ka):
+            e_a = max(e_a, dev[ea[i, q]])
+        for z in range(cz0, cz1 + 1):
+            for y in range(cy0, cy1 + 1):
+                for x in range(cx0, cx1 + 1):
+                    bkt = _hash(x, y, z, size)
+                    for s in range(start[bkt], start[bkt + 1]):
+                        j = entries[s]
+                        if self_join and j <= i:
+                            continue
+                        if (lo_a[i, 0] > hi_b[j, 0] or lo_b[j, 0] > hi_a[i, 0] or lo_a[i, 1] > hi_b[j, 1]
+                                or lo_b[j, 1] > hi_a[i, 1] or lo_a[i, 2] > hi_b[j, 2] or lo_b[j, 2] > hi_a[i, 2]):
+                            continue
+                        # the cell of the intersection's low corner reports the pair (once)
+                        if (_cell(max(lo_a[i, 0], lo_b[j, 0]), origin[0], h) != x
+                                or _cell(max(lo_a[i, 1], lo_b[j, 1]), origin[1], h) != y
+                                or _cell(max(lo_a[i, 2], lo_b[j, 2]), origin[2], h) != z):
+                            continue
+                        if _share(ea, eb, i, j):
+                            continue
+                        if _excluded(excluded, i * nbb + j):
+                            continue
+                        e_b = 0.0
+                        for q in range(ka):
+                            v = ea[i, q]
+                            for c in range(3):
+                                P0[q, c] = xa[v, c]
+                                D[q, c] = xb[v, c] - xa[v, c]
+                        for q in range(kb):
+                            v = eb[j, q]
+                            e_b = max(e_b, dev[v])
+                            for c in range(3):
+                                P0[ka + q, c] = xa[v, c]
+                                D[ka + q, c] = xb[v, c] - xa[v, c]
+                        toi = advance(P0, D, P, ka, kb, e_a + e_b + tol, tol, 10_000)
+                        if toi < NONE:
+                            if n < cap:
+                                out_j[i, n] = j
+                                out_t[i, n] = toi
+                            n += 1
+        counts[i] = n
+
+
+def chord_pass(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join, excluded, xa, xb, dev, tol):
+    """Pairs ``(i, j)`` and local times that the chord's advancement cannot clear, and the tested count.
+
+    Returns ``(pairs (p, 2), toi (p,))``. A element of A with more than 32 flagged partners is
+    re-run with room for all of them.
+    """
+    if len(lo_a) == 0 or len(lo_b) == 0:
+        return np.empty((0, 2), dtype=np.int64), np.empty(0)
+    origin = np.minimum(lo_a.min(axis=0), lo_b.min(axis=0))
+    ext_b = np.max(hi_b - lo_b, axis=1)
+    ext_a = np.max(hi_a - lo_a, axis=1)
+    med = float(np.median(ext_b))
+    h = max(med, float(np.quantile(ext_a, 0.9)), float(ext_b.max()) / 8.0,
+            float(np.max(np.maximum(lo_a.max(axis=0), lo_b.max(axis=0)) - origin)) / 2 ** 20, 1e-300)
+    size = int(2 * len(lo_b) + 1)
+    start, entries = _table(lo_b, hi_b, origin, h, size)
+    excluded = np.empty(0, dtype=np.int64) if excluded is None else excluded
+    for cap in (32, None):
+        c = cap if cap is not None else int(counts.max())
+        out_j = np.empty((len(lo_a), c), dtype=np.int64)
+        out_t = np.empty((len(lo_a), c))
+        counts = np.zeros(len(lo_a), dtype=np.int64)
+        _pass(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join, excluded, xa, xb, dev, tol, origin, h, size, start,
+              entries, c, out_j, out_t, counts)
+        if counts.max(initial=0) <= c:
+            break
+    rows = np.repeat(np.arange(len(lo_a)), counts)
+    cols = np.concatenate([np.arange(k) for k in counts]) if len(rows) else np.empty(0, dtype=np.int64)
+    return np.c_[rows, out_j[rows, cols]].astype(np.int64), out_t[rows, cols]
