@@ -377,7 +377,7 @@ def find_collisions(flow, *, faces=None, closed: bool | None = None, segments=No
             span = b - t
             dev = (2.0 * off * speed * span + stretch * accel * span * span) / 8.0
             resid = float(np.max(np.abs(yb - xa))) if len(xa) else 0.0
-            if (dev.max(initial=0.0) > length / 8 or resid > 2 * length) and span > 2 * min_step:
+            if (dev.max(initial=0.0) > length / 16 or resid > 2 * length) and span > 2 * min_step:
                 step = span / 2
                 n_retries += 1
                 continue
@@ -403,7 +403,7 @@ def find_collisions(flow, *, faces=None, closed: bool | None = None, segments=No
                                             float(np.linalg.norm(cp[0] - cp[1]))))
                     best = min(best, t_hit)
             t = b
-            if dev.max(initial=0.0) < length / 32 and resid < length / 2:
+            if dev.max(initial=0.0) < length / 64 and resid < length / 2:
                 step = span * 1.5
             if progress is not None:
                 progress(t)

@@ -45,14 +45,18 @@ def _table(lo_b, hi_b, origin, h, size):
     start = np.cumsum(counts)
     fill = start[:-1].copy()
     entries = np.empty(start[-1], dtype=np.int64)
+    boxes = np.empty((start[-1], 6))
     for j in range(nb):
         for z in range(_cell(lo_b[j, 2], origin[2], h), _cell(hi_b[j, 2], origin[2], h) + 1):
             for y in range(_cell(lo_b[j, 1], origin[1], h), _cell(hi_b[j, 1], origin[1], h) + 1):
                 for x in range(_cell(lo_b[j, 0], origin[0], h), _cell(hi_b[j, 0], origin[0], h) + 1):
                     b = _hash(x, y, z, size)
                     entries[fill[b]] = j
+                    for c in range(3):  # the box beside its index: buckets are scanned in order
+                        boxes[fill[b], c] = lo_b[j, c]
+                        boxes[fill[b], 3 + c] = hi_b[j, c]
                     fill[b] += 1
-    return start, entries
+    return start, entries, boxes
 
 
 @jit
@@ -64,8 +68,8 @@ def _excluded(codes, code):
 
 
 @pjit
-def _pass(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join, excluded, xa, xb, dev, tol, origin, h, size, start,
-          entries, cap, out_j, out_t, counts):
+def _pass(lo_a, hi_a, ea, eb, self_join, excluded, xa, xb, dev, tol, origin, h, size, start,
+          entries, boxes, cap, out_j, out_t, counts):
     na = lo_a.shape[0]
     ka, kb = ea.shape[1], eb.shape[1]
     nbb = eb.shape[0]
@@ -80,21 +84,23 @@ def _pass(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join, excluded, xa, xb, dev, tol,
         e_a = 0.0
         for q in range(ka):
             e_a = max(e_a, dev[ea[i, q]])
+        ax0, ay0, az0 = lo_a[i, 0], lo_a[i, 1], lo_a[i, 2]
+        ax1, ay1, az1 = hi_a[i, 0], hi_a[i, 1], hi_a[i, 2]
         for z in range(cz0, cz1 + 1):
             for y in range(cy0, cy1 + 1):
                 for x in range(cx0, cx1 + 1):
                     bkt = _hash(x, y, z, size)
                     for s in range(start[bkt], start[bkt + 1]):
+                        if not ((ax0 <= boxes[s, 3]) & (boxes[s, 0] <= ax1) & (ay0 <= boxes[s, 4])
+                                & (boxes[s, 1] <= ay1) & (az0 <= boxes[s, 5]) & (boxes[s, 2] <= az1)):
+                            continue
                         j = entries[s]
                         if self_join and j <= i:
                             continue
-                        if (lo_a[i, 0] > hi_b[j, 0] or lo_b[j, 0] > hi_a[i, 0] or lo_a[i, 1] > hi_b[j, 1]
-                                or lo_b[j, 1] > hi_a[i, 1] or lo_a[i, 2] > hi_b[j, 2] or lo_b[j, 2] > hi_a[i, 2]):
-                            continue
                         # the cell of the intersection's low corner reports the pair (once)
-                        if (_cell(max(lo_a[i, 0], lo_b[j, 0]), origin[0], h) != x
-                                or _cell(max(lo_a[i, 1], lo_b[j, 1]), origin[1], h) != y
-                                or _cell(max(lo_a[i, 2], lo_b[j, 2]), origin[2], h) != z):
+                        if (_cell(max(ax0, boxes[s, 0]), origin[0], h) != x
+                                or _cell(max(ay0, boxes[s, 1]), origin[1], h) != y
+                                or _cell(max(az0, boxes[s, 2]), origin[2], h) != z):
                             continue
                         if _share(ea, eb, i, j):
                             continue
@@ -136,15 +142,15 @@ def chord_pass(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join, excluded, xa, xb, dev,
     h = max(med, float(np.quantile(ext_a, 0.9)), float(ext_b.max()) / 8.0,
             float(np.max(np.maximum(lo_a.max(axis=0), lo_b.max(axis=0)) - origin)) / 2 ** 20, 1e-300)
     size = int(2 * len(lo_b) + 1)
-    start, entries = _table(lo_b, hi_b, origin, h, size)
+    start, entries, boxes = _table(lo_b, hi_b, origin, h, size)
     excluded = np.empty(0, dtype=np.int64) if excluded is None else excluded
     for cap in (32, None):
         c = cap if cap is not None else int(counts.max())
         out_j = np.empty((len(lo_a), c), dtype=np.int64)
         out_t = np.empty((len(lo_a), c))
         counts = np.zeros(len(lo_a), dtype=np.int64)
-        _pass(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join, excluded, xa, xb, dev, tol, origin, h, size, start,
-              entries, c, out_j, out_t, counts)
+        _pass(lo_a, hi_a, ea, eb, self_join, excluded, xa, xb, dev, tol, origin, h, size, start,
+              entries, boxes, c, out_j, out_t, counts)
         if counts.max(initial=0) <= c:
             break
     rows = np.repeat(np.arange(len(lo_a)), counts)
