@@ -8,7 +8,8 @@ first time t* at which that happens, exactly (no sampling), with the elements in
 
 from .bounds import motion_bounds
 from .detect import CollisionReport, Contact, find_collisions, static_contacts
+from .repair import RepairError, RepairInfo, repair
 from .trajectory import Trajectory, trajectory_of
 
-__all__ = ["find_collisions", "CollisionReport", "Contact", "static_contacts", "motion_bounds", "Trajectory",
+__all__ = ["find_collisions", "repair", "RepairError", "RepairInfo", "CollisionReport", "Contact", "static_contacts", "motion_bounds", "Trajectory",
            "trajectory_of"]

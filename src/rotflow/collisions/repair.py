@@ -1,0 +1,274 @@
+"""Repair a flow whose path passes the shape through itself, keeping both ends exact.
+
+The cause, measured on real anatomy (docs/collisions.md): neighbourhood rotations between two
+subjects are noisy, and where neighbouring vertices turn by quite different rotations their helices
+cross. The repair therefore makes the rotations agree where it matters, by the least amount found:
+
+1. **Local blend.** Around the vertices of the first contact (a region grown ring by ring over the
+   shape's edges), each vertex's relative rotation ``R_i = E1_i E0_i^T`` is moved along the SO(d)
+   geodesic toward the shape's global rotation ``R_g`` (the best rigid fit of S[0] onto S[1]):
+   ``R_i(lam) = exp((1 - lam w_i) log(R_i R_g^T)) R_g``, with ``w_i = 1`` in the region, falling to 0
+   over as many rings again. With ``lam w_i = 1`` a vertex turns exactly as the shape does, and where
+   all do, the flow is the global screw motion plus the remaining deformation carried along
+   linearly. The smallest ``lam`` (bisection) and region that the exact detector finds collision-free
+   is kept; the region grows (doubling its rings) while blending it fully is not enough.
+2. **Fallbacks**, when even the whole shape blended fully collides: the rigidly prealigned
+   rotational flow (:class:`~rotflow.AlignedFlow`), then the straight line, each accepted only if the
+   detector finds it collision-free.
+
+Every returned flow is checked by :func:`~rotflow.collisions.find_collisions`; positions at t = 0
+and t = 1 are the inputs' exactly (frames at t = 1 change where rotations were blended; they are
+derived data). When nothing works, :class:`RepairError` says so.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import sparse
+
+from .detect import CollisionReport, find_collisions
+
+__all__ = ["repair", "RepairError", "RepairInfo"]
+
+
+class RepairError(RuntimeError):
+    """No collision-free flow was found; ``report`` is the detector's verdict on the original."""
+
+    def __init__(self, message: str, report: CollisionReport | None = None):
+        super().__init__(message)
+        self.report = report
+
+
+@dataclass
+class RepairInfo:
+    """What :func:`repair` changed.
+
+    Attributes
+    ----------
+    method : str
+        "none" (already collision-free), "local blend", "global blend", "rigid prealignment" or
+        "straight line".
+    blend : float
+        The blend ``lam`` toward the global rotation (0 = unchanged, 1 = fully).
+    rings : int or None
+        Size of the blended region, in rings of edges around the contact vertices.
+    vertices_changed : int
+        Vertices whose rotation changed.
+    max_rotation_change_deg : float
+        Largest change of a vertex's relative rotation, degrees.
+    before, after : CollisionReport
+        The detector's verdicts on the original and the repaired flow.
+    attempts : list of dict
+        Every candidate tried, in order, with its verdict.
+    """
+
+    method: str
+    blend: float = 0.0
+    rings: int | None = None
+    vertices_changed: int = 0
+    max_rotation_change_deg: float = 0.0
+    before: CollisionReport | None = None
+    after: CollisionReport | None = None
+    attempts: list = field(default_factory=list)
+
+    def to_dict(self) -> dict:
+        return {"method": self.method, "blend": self.blend, "rings": self.rings,
+                "vertices_changed": self.vertices_changed, "max_rotation_change_deg": self.max_rotation_change_deg,
+                "first_collision_before": None if self.before is None else self.before.first_collision,
+                "attempts": len(self.attempts)}
+
+
+def _log_blend(rel: np.ndarray, rg: np.ndarray, keep: np.ndarray) -> np.ndarray:
+    """``exp(keep * log(rel rg^T)) rg`` per vertex: keep = 1 leaves rel, 0 gives rg."""
+    d = rel.shape[-1]
+    dev = rel @ rg.T
+    if d == 2:
+        from .. import so2
+
+        a = so2.angle_from_matrix(dev)
+        return so2.matrix_from_angle(keep * a) @ rg
+    from scipy.spatial.transform import Rotation
+
+    rv = Rotation.from_matrix(dev).as_rotvec()
+    return Rotation.from_rotvec(keep[:, None] * rv).as_matrix() @ rg
+
+
+def _rings(edges: np.ndarray, n: int, seeds: np.ndarray, k: int) -> np.ndarray:
+    """Ring distance (0 at the seeds, up to k; k + 1 beyond) of every vertex over ``edges``."""
+    adj = sparse.coo_matrix((np.ones(2 * len(edges)), (np.r_[edges[:, 0], edges[:, 1]], np.r_[edges[:, 1], edges[:, 0]])),
+                            shape=(n, n)).tocsr()
+    dist = np.full(n, k + 1, dtype=np.int64)
+    front = np.zeros(n, dtype=bool)
+    front[seeds] = True
+    dist[front] = 0
+    seen = front.copy()
+    for r in range(1, k + 1):
+        front = (adj @ front.astype(np.float64) > 0) & ~seen
+        if not front.any():
+            break
+        dist[front] = r
+        seen |= front
+    return dist
+
+
+def repair(flow, *, faces=None, closed: bool | None = None, segments=None, edges=None, report=None,
+           max_rings: int | None = None, bisect_steps: int = 4, fallback: bool = True, **detect_options):
+    """A collision-free flow with the same end shapes, as close to ``flow`` as the search finds.
+
+    Parameters
+    ----------
+    flow : RotationalFlow (as built by :func:`~rotflow.flow_between` or directly), or an AlignedFlow
+        whose inner flow is one
+    faces, closed, segments
+        The shape's elements, as for :func:`~rotflow.collisions.find_collisions`.
+    edges : array_like of int (m, 2), optional
+        Neighbour pairs for growing the region; default the mesh's or curve's edges.
+    report : CollisionReport, optional
+        The detector's verdict on ``flow`` if already computed.
+    max_rings : int, optional
+        Largest region tried before blending everywhere (default: until it covers the shape).
+    bisect_steps : int
+        Bisection steps on the blend once a collision-free one is found.
+    fallback : bool
+        Try the rigidly prealigned flow and the straight line when blending fails.
+    **detect_options
+        Passed to :func:`~rotflow.collisions.find_collisions` (``tol``, ``time_tol``).
+
+    Returns
+    -------
+    flow
+        Collision-free by the detector; its ``repair_info`` attribute is a :class:`RepairInfo`.
+
+    Raises
+    ------
+    RepairError
+        When no candidate is collision-free (for example when S[0] or S[1] already collides in a
+        way no path avoids), or for a flow class it cannot change.
+    """
+    from ..align import AlignedFlow
+    from ..fit import fit_similarity
+    from ..flow import RotationalFlow, StraightFlow
+    from ..neighbours import mesh_edges, polyline_edges
+
+    elements = dict(faces=faces, closed=closed, segments=segments)
+
+    def check(candidate):
+        return find_collisions(candidate, **elements, **detect_options)
+
+    before = check(flow) if report is None else report
+    info = RepairInfo("none", before=before, after=before)
+    if before.collision_free:
+        flow.repair_info = info
+        return flow
+    inner = flow.inner if isinstance(flow, AlignedFlow) else flow
+    if not isinstance(inner, RotationalFlow):
+        raise RepairError(f"repair: cannot change a {type(inner).__name__}; give a rotational flow", before)
+    n = inner.n_vertices
+    if edges is None:
+        if faces is not None:
+            edges = mesh_edges(faces, n)
+        elif segments is not None:
+            edges = np.asarray(segments, dtype=np.int64).reshape(-1, 2)
+        elif inner.dim == 2:
+            edges = polyline_edges(n, closed=closed is not False)
+        else:
+            from ..neighbours import knn_edges
+
+            edges = knn_edges(inner._p0, 8)
+    edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    rel = inner._e1 @ np.swapaxes(inner._e0, -1, -2)
+    rg = fit_similarity(inner._p0, inner._p1, scale=False).rotation
+    rg = np.asarray(rg, dtype=np.float64)
+    kwargs = {"axis_sign": "consistent", "edges": edges}
+
+    def candidate(keep):
+        e1 = _log_blend(rel, rg, keep) @ inner._e0
+        new_inner = RotationalFlow(inner._p0, inner._e0, inner._p1, e1, **kwargs)
+        if isinstance(flow, AlignedFlow):
+            out = AlignedFlow.__new__(AlignedFlow)
+            out.__dict__.update(flow.__dict__)
+            out.inner = new_inner
+            return out
+        return new_inner
+
+    def attempt(weights, lam, rings, method):
+        keep = 1.0 - lam * weights
+        cand = candidate(keep)
+        rep = check(cand)
+        info.attempts.append({"method": method, "rings": rings, "blend": lam, "collision_free": rep.collision_free,
+                              "first_collision": rep.first_collision})
+        return cand, rep, keep
+
+    def vertices_of(rep):
+        vs = set()
+        for c in rep.contacts:
+            vs.update(c.first)
+            vs.update(c.second)
+        return np.fromiter((v for v in vs if v < n), dtype=np.int64)
+
+    seeds = vertices_of(before)
+    rings = 2
+    limit = max_rings if max_rings is not None else n
+    best = None
+    while rings <= limit:
+        dist = _rings(edges, n, seeds, 2 * rings)
+        weights = np.clip((2 * rings + 1 - dist) / (rings + 1.0), 0.0, 1.0)
+        weights[dist <= rings] = 1.0
+        cand, rep, keep = attempt(weights, 1.0, rings, "local blend")
+        if rep.collision_free:
+            lo, hi = 0.0, 1.0
+            best = (cand, rep, keep, 1.0)
+            for _ in range(bisect_steps):
+                mid = 0.5 * (lo + hi)
+                c2, r2, k2 = attempt(weights, mid, rings, "local blend")
+                if r2.collision_free:
+                    hi, best = mid, (c2, r2, k2, mid)
+                else:
+                    lo = mid
+            method = "local blend" if (dist > 2 * rings).any() else "global blend"
+            break
+        seeds = np.union1d(seeds, vertices_of(rep))
+        if (dist <= rings).all():
+            break
+        rings *= 2
+    if best is not None:
+        cand, rep, keep, lam = best
+        change = np.degrees(np.abs(1.0 - keep) * _angles(rel, rg))
+        info.method, info.blend, info.rings = method, lam, rings
+        info.vertices_changed = int((keep < 1.0).sum())
+        info.max_rotation_change_deg = float(change.max(initial=0.0))
+        info.after = rep
+        cand.repair_info = info
+        return cand
+    if fallback:
+        p0, p1 = inner._p0, inner._p1
+        e0, e1 = inner._e0, inner._e1
+        if isinstance(flow, AlignedFlow):
+            p1, e1 = flow._p1, flow._e1
+        for method, make in (("rigid prealignment", lambda: AlignedFlow(p0, e0, p1, e1, align="rigid", **kwargs)),
+                             ("straight line", lambda: StraightFlow(p0, e0, p1, e1))):
+            cand = make()
+            rep = check(cand)
+            info.attempts.append({"method": method, "rings": None, "blend": None, "collision_free": rep.collision_free,
+                                  "first_collision": rep.first_collision})
+            if rep.collision_free:
+                info.method, info.after = method, rep
+                info.vertices_changed = n
+                cand.repair_info = info
+                return cand
+    raise RepairError(
+        f"repair: no collision-free flow found ({len(info.attempts)} candidates tried; the original first collides at "
+        f"t = {before.first_collision:.6g})", before)
+
+
+def _angles(rel, rg):
+    d = rel.shape[-1]
+    dev = rel @ rg.T
+    if d == 2:
+        from .. import so2
+
+        return np.abs(so2.angle_from_matrix(dev))
+    tr = np.clip((np.trace(dev, axis1=-2, axis2=-1) - 1) / 2, -1, 1)
+    return np.arccos(tr)
