@@ -15,8 +15,9 @@ Method
 
 Nothing is sampled: a contact between chord ends cannot be missed, and a reported contact is a pair
 of elements that came within ``tol`` (default 1e-9 of the shapes' size) at the reported time, give
-or take ``time_tol``. Pairs already touching or crossing in S[0] or S[1] are reported apart
-(``in_source``, ``in_target``) and left out of the path's verdict.
+or take ``time_tol``. Element pairs already touching or crossing in S[0] are reported apart
+(``in_source``) and left out of the path's verdict; those of S[1] are listed too (``in_target``),
+but every path to S[1] must create them, so they count against it (no repair can remove them).
 
 Contacts sought: for triangle meshes vertex-face and edge-edge (any two non-adjacent triangles that
 meet; a triangle folding onto its neighbour is a vertex meeting that neighbour) and, within each
@@ -65,7 +66,7 @@ class CollisionReport:
     Attributes
     ----------
     collision_free : bool
-        No contact at any t in (0, 1) beyond those already in S[0] or S[1].
+        No contact at any t in (0, 1], apart from element pairs already meeting in S[0].
     first_collision : float or None
         t* of the first contact.
     contacts : list of Contact
@@ -118,7 +119,8 @@ def _groups(traj: Trajectory) -> list[_Group]:
 
         f = traj.faces
         edges = np.ascontiguousarray(mesh_edges(f, n), dtype=np.int64)
-        out.append(_Group("vertex-face", verts, f, False, empty))
+        on_mesh = np.ascontiguousarray(np.unique(f)[:, None], dtype=np.int64)  # not the hubs of a medial model
+        out.append(_Group("vertex-face", on_mesh, f, False, empty))
         out.append(_Group("edge-edge", edges, edges, True, empty))
         # a triangle degenerates when a vertex meets its opposite edge: (vertex, edge) rows
         opp = np.concatenate([f[:, [1, 2]], f[:, [2, 0]], f[:, [0, 1]]])
@@ -356,7 +358,7 @@ def find_collisions(flow, *, faces=None, closed: bool | None = None, segments=No
     groups = _groups(traj)
     in_source = static_contacts(traj, x0, tol)
     in_target = static_contacts(traj, x1, tol)
-    _exclusions(groups, sorted(set(in_source) | set(in_target)), traj.n_points)
+    _exclusions(groups, in_source, traj.n_points)  # the path cannot be blamed for what S[0] has
     length = _typical_length(traj, x0)
     speed, accel = traj.speed, traj.accel
     pieces = np.unique(np.concatenate([[0.0], traj.breaks, [1.0]]))

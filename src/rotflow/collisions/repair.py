@@ -163,6 +163,9 @@ def repair(flow, *, faces=None, closed: bool | None = None, segments=None, edges
         flow.repair_info = info
         return flow
     inner = flow.inner if isinstance(flow, AlignedFlow) else flow
+    if before.in_target:
+        raise RepairError(f"repair: S[1] itself touches or crosses itself ({len(before.in_target)} element pairs); "
+                          "every path to it collides", before)
     if not isinstance(inner, RotationalFlow):
         raise RepairError(f"repair: cannot change a {type(inner).__name__}; give a rotational flow", before)
     n = inner.n_vertices
