@@ -98,12 +98,31 @@ class AlignedFlow:
         tt, scalar = as_times(t)
         flat = np.atleast_1d(tt)
         inner = self.inner.positions(flat)  # (T, n, d)
-        rot, scale = self._global(flat)
-        centre = self._c0 + flat[:, None] * (self._c1 - self._c0)
-        out = scale[:, None, None] * ((inner - self._c0) @ np.swapaxes(rot, -1, -2)) + centre[:, None, :]
-        out[flat == 0.0] = self._p0
-        out[flat == 1.0] = self._p1
+        out = np.empty_like(inner)
+        for k, tk in enumerate(flat):  # time by time, exactly as iter_positions does
+            out[k] = self._place(tk, inner[k])
         return out[0] if scalar else out
+
+    def _place(self, t: float, inner: np.ndarray) -> np.ndarray:
+        """The global motion at time t applied to the inner flow's positions ``(n, d)``."""
+        if t == 0.0:
+            return self._p0.copy()
+        if t == 1.0:
+            return self._p1.copy()
+        rot, scale = self._global(np.array([t]))
+        centre = self._c0 + t * (self._c1 - self._c0)
+        return scale[0] * ((inner - self._c0) @ rot[0].T) + centre
+
+    def iter_positions(self, times, batch: int = 64):
+        """Yield ``positions(t)`` ``(n, d)`` for each time, bit-identical to ``positions(times)``."""
+        flat = np.atleast_1d(as_times(times)[0])
+        if hasattr(self.inner, "iter_positions"):
+            inner = self.inner.iter_positions(flat, batch)
+        else:
+            inner = (self.inner.positions(flat[k:k + batch]) for k in range(0, len(flat), batch))
+            inner = (x for block in inner for x in block)
+        for tk, x in zip(flat, inner):
+            yield self._place(float(tk), x)
 
     def frames(self, t) -> np.ndarray:
         """Frames ``(n, d, d)`` for a float t, ``(T, n, d, d)`` for an array."""

@@ -176,7 +176,7 @@ def cmd_demo(args) -> int:
             if faces is None:
                 fig = plots.figure_curves({m: f.positions(times[::5]) for m, f in flows.items()}, times[::5], title=pair.description)
                 plots.save_figure(fig, tmp / f"{pair.name}.png")
-                rf = flows["rotational"]
+                rf = flow_between(pair.points0, pair.points1, align="none")  # the paper's arcs and their centres
                 fig = plots.figure_centres(pair.points0, pair.points1, rf.centers, rf.positions(0.5), title="centres of rotation")
                 plots.save_figure(fig, tmp / f"{pair.name}-centres.png")
             else:

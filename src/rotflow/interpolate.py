@@ -25,6 +25,8 @@ FLOW_METHODS = {"rotational": RotationalFlow, "straight": StraightFlow}
 #: Default frames for every kind of shape. Neighbourhood rotations won the comparison on the bent
 #: ellipsoids (docs/frames.md): lower FA, steadier volume, no more folds than normal frames.
 DEFAULT_FRAMES = "neighbourhood"
+#: Default prealignment of the rotational flow (``align="auto"``): see :func:`flow_between`.
+DEFAULT_ALIGN = "rigid"
 
 
 def shape_edges(points, *, faces=None, closed: bool | None = None, k: int = 8) -> np.ndarray:
@@ -102,7 +104,7 @@ def flow_between(
     closed: bool | None = None,
     frames: str = "auto",
     method: str = "rotational",
-    align: str = "none",
+    align: str = "auto",
     keys=(),
     axis_sign: str = "consistent",
     k: int = 8,
@@ -125,8 +127,13 @@ def flow_between(
         How to derive frames when none are given (see :func:`frames_for`).
     method : {"rotational", "straight"}
         The rotational flow or the straight-line baseline.
-    align : {"none", "translate", "rigid", "similarity"}
-        Prealignment (:class:`~rotflow.AlignedFlow`).
+    align : {"auto", "none", "translate", "rigid", "similarity"}
+        Prealignment (:class:`~rotflow.AlignedFlow`). "auto" (the default) is :data:`DEFAULT_ALIGN`
+        for the rotational flow and "none" for the straight line, which stays the plain baseline.
+        Rigid prealignment is the default because, measured on two subjects' caudates turned by 0 to
+        170 degrees (docs/collisions.md), the unaligned rotational flow passes the surface through
+        itself from 60 degrees on while the rigidly prealigned one never does, with lower FA excess
+        and volume deviation; between similar or congruent shapes it keeps the paper's guarantees.
     keys : sequence of (points, time)
         Key shapes the flow must pass through, e.g. ``[(ellipse, 0.5)]``; their frames are derived
         against S[0] the same way.
@@ -154,6 +161,8 @@ def flow_between(
     """
     if method not in FLOW_METHODS:
         raise ValueError(f"method: expected one of {tuple(FLOW_METHODS)}, got {method!r}")
+    if align == "auto":
+        align = DEFAULT_ALIGN if method == "rotational" else "none"
     if align not in ALIGN_MODES:
         raise ValueError(f"align: expected one of {ALIGN_MODES}, got {align!r}")
     p0, p1 = as_point_pair(points0, points1)

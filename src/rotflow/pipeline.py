@@ -55,8 +55,9 @@ PAIR_OPTIONS = (
     Option(("--steps",), dict(type=int, default=11, metavar="N", help=f"N evenly spaced times in [0, 1] (default 11, at most {MAX_STEPS})")),
     Option(("--times",), dict(metavar="T,T,...", help="explicit times, e.g. 0,0.25,0.5,1 (values outside [0, 1] extrapolate)")),
     Option(("--frames",), dict(choices=("auto", "neighbourhood", "normals", "data"), default="auto", help=_FRAMES_HELP)),
-    Option(("--align",), dict(choices=("none", "translate", "rigid", "similarity"), default="none",
-                              help="prealign TARGET onto SOURCE, run the flow, put the global motion back (default none)")),
+    Option(("--align",), dict(choices=("auto", "none", "translate", "rigid", "similarity"), default="auto",
+                              help="prealign TARGET onto SOURCE, run the flow, put the global motion back "
+                                   "(default auto: rigid for the rotational flow, none for the straight line)")),
     Option(("--key",), dict(action="append", metavar="SHAPE@T", help="a key shape the flow passes through at time T (repeatable)")),
     Option(("--axis-sign",), dict(choices=("consistent", "canonical"), default="consistent",
                                   help="turning direction near a half turn: make neighbours agree (default) or the per-vertex canonical choice")),
@@ -73,7 +74,7 @@ OUTPUT_OPTIONS = (
 )
 
 #: The option values a pipeline call takes, with the command line's defaults.
-DEFAULTS = dict(steps=11, times=None, frames="auto", align="none", keys=(), axis_sign="consistent", neighbours=8,
+DEFAULTS = dict(steps=11, times=None, frames="auto", align="auto", keys=(), axis_sign="consistent", neighbours=8,
                 project_frames=False, open_curves=False, method="rotational", format=None, fps=12.0)
 
 
@@ -201,7 +202,7 @@ def load_keys(keys, a, source, *, max_vertices=None):
     return sorted(out, key=lambda kt: kt[1])
 
 
-def build_flow(a, b, *, source, target, method="rotational", frames="auto", align="none", keys=(), axis_sign="consistent",
+def build_flow(a, b, *, source, target, method="rotational", frames="auto", align="auto", keys=(), axis_sign="consistent",
                neighbours=8, project_frames=False, max_vertices=None):
     """The flow between two loaded shapes, frames from the files (``frames="data"``) or the data."""
     from .interpolate import flow_between

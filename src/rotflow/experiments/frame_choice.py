@@ -44,7 +44,7 @@ def rigid_copy(points, angle: float, axis=(1.0, 2.0, 0.5), shift=(30.0, -10.0, 5
 def score(p0, p1, faces, times=None, **kwargs) -> dict:
     """The scores of one flow between meshes ``p0`` and ``p1`` with shared ``faces``."""
     times = np.linspace(0.0, 1.0, 21) if times is None else np.asarray(times)
-    flow = flow_between(p0, p1, faces=faces, **kwargs)
+    flow = flow_between(p0, p1, faces=faces, **{"align": "none", **kwargs})  # as measured in docs/frames.md
     fa = metrics.fa_over_time(flow, times)
     vol = metrics.size_over_time(flow, times, faces=faces)
     lin = (1 - times) * vol[0] + times * vol[-1]

@@ -73,7 +73,7 @@ def fig2(phi=2.2, sigma=1.6, tau=(3.0, 1.5)):
     """A curve, a similar copy, their centres of rotation (a similar curve), rotations about them."""
     s0 = shapes.bladder(80)
     s1 = shapes.similarity_2d(s0, angle=phi, scale=sigma, translation=tau)
-    flow = flow_between(s0, s1)
+    flow = flow_between(s0, s1, align="none")  # the paper's own flow
     c = flow.centers
     sim = fit_similarity(s0, c)
     # eq. (7)'s linear part: C = sigma' R_{phi'} S0 + const, sigma' = (sigma - 1) / (2 sin(phi/2))
@@ -158,7 +158,7 @@ def fig4():
 
     fig, axes = plt.subplots(3, 4, figsize=(13, 8.2))
     for ax, (name, a, b, kw) in zip(axes.ravel(), _fig4_cases()):
-        flow = flow_between(a, b, **kw)
+        flow = flow_between(a, b, **{"align": "none", **kw})
         x = flow.positions(TIMES)
         area = metrics.polygon_area(x)
         i, j = np.triu_indices(len(a), 1)
@@ -198,7 +198,7 @@ def _non_similar(p):
 
 
 def _fa_pair(p0, p1, faces, times=TIMES):
-    return {m: metrics.fa_over_time(flow_between(p0, p1, faces=faces, method=m), times) for m in ("rotational", "straight")}
+    return {m: metrics.fa_over_time(flow_between(p0, p1, faces=faces, method=m, align="none"), times) for m in ("rotational", "straight")}
 
 
 def fig5():
@@ -208,7 +208,7 @@ def fig5():
     p, f = _surface()
     figs = {}
     for key, p1 in (("similar", _similar(p, **SIM)), ("non-similar", _non_similar(p))):
-        paths = {m: flow_between(p, p1, faces=f, method=m).positions(np.linspace(0, 1, 5)) for m in ("rotational", "straight")}
+        paths = {m: flow_between(p, p1, faces=f, method=m, align="none").positions(np.linspace(0, 1, 5)) for m in ("rotational", "straight")}
         figs[key] = figure_snapshots(paths, f, np.linspace(0, 1, 5), title=f"Fig. 5 ({key} surfaces)")
     return {}, figs
 
