@@ -77,7 +77,7 @@ def parse_options(cell: str, where: str, base: Path) -> dict:
         keys.append(f"{path if not sep or Path(path).is_absolute() else base / path}{sep}{t}")
     return dict(steps=ns.steps, times=ns.times, frames=ns.frames, align=ns.align, keys=tuple(keys), axis_sign=ns.axis_sign,
                 neighbours=ns.neighbours, project_frames=ns.project_frames, open_curves=ns.open, method=ns.method,
-                format=ns.format, fps=ns.fps)
+                format=ns.format, fps=ns.fps, repair=ns.repair)
 
 
 def _confined(output: str, root: Path, where: str) -> Path:

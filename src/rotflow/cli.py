@@ -61,7 +61,7 @@ def _pair_kwargs(args) -> dict:
     """The pipeline's keyword arguments from parsed options."""
     kw = dict(steps=args.steps, times=args.times, frames=args.frames, align=args.align, keys=tuple(args.key or ()),
               axis_sign=args.axis_sign, neighbours=args.neighbours, project_frames=args.project_frames,
-              open_curves=args.open, max_vertices=args.max_vertices)
+              open_curves=args.open, max_vertices=args.max_vertices, repair=args.repair)
     for name in ("method", "format", "fps"):
         if getattr(args, name, None) is not None:
             kw[name] = getattr(args, name)
@@ -99,6 +99,57 @@ def json_safe(value):
     return value
 
 
+def repair_line(note: dict | None) -> str | None:
+    """One line saying what --repair changed, or None."""
+    if note is None:
+        return None
+    if note["method"] == "none":
+        return "repair: the rotational flow's path is collision-free; nothing changed"
+    was = note["first_collision_before"]
+    if note["method"] in ("local blend", "global blend"):
+        where = (f"within {note['rings']} rings of the contact" if note["method"] == "local blend" else "everywhere")
+        how = (f"rotations of {note['vertices_changed']} vertices {where} blended {note['blend']:.3g} of the way to the "
+               f"shape's global rotation (at most {note['max_rotation_change_deg']:.1f} degrees)")
+    else:
+        how = f"replaced by the {note['method']} flow (blending rotations was not enough)"
+    return f"repair: the path first collided at t = {was:.6g}; {how}; now collision-free (checked exactly), ends unchanged"
+
+
+def _contact_text(c: dict) -> str:
+    names = {"vertex-face": ("vertex", "triangle"), "edge-edge": ("edge", "edge"), "vertex-edge": ("vertex", "edge"),
+             "vertex-vertex": ("vertex", "vertex"), "degenerate": ("vertex", "opposite edge")}
+    a, b = names.get(c["kind"], ("element", "element"))
+    first, second = ("-".join(map(str, e)) for e in c["elements"])
+    point = ", ".join(f"{v:.6g}" for v in c["point"])
+    return f"{a} {first} meets {b} {second} at ({point})"
+
+
+def cmd_check(args) -> int:
+    methods = ("rotational", "straight") if args.method == "both" else (args.method,)
+    kw = _pair_kwargs(args)
+    kw.pop("method", None)
+    rows = pipeline.check(args.source, args.target, methods=methods, picture=args.picture, force=args.force, **kw)
+    if args.json:
+        print(json.dumps(json_safe(rows), indent=2, allow_nan=False))
+    elif not args.quiet:
+        for m, r in rows.items():
+            if r["collision_free"]:
+                head = f"{m}: collision-free along the whole path (checked exactly, {r['chords']} chords)"
+            else:
+                more = f"; {r['n_contacts'] - 1} more contacts at t*" if r["n_contacts"] > 1 else ""
+                head = f"{m}: passes through itself at t* = {r['first_collision']:.6g}: {_contact_text(r['contacts'][0])}{more}"
+            extra = []
+            if r["in_source"] or r["in_target"]:
+                extra.append(f"already meeting in S[0]: {r['in_source']} element pairs, in S[1]: {r['in_target']}")
+            extra.append(f"folds at the sampled times: {r['folds']}")
+            print(head)
+            print("  " + "; ".join(extra))
+            line = repair_line(r.get("repair"))
+            if line:
+                print("  " + line)
+    return 0 if all(r["collision_free"] for r in rows.values()) else 1
+
+
 def cmd_compare(args) -> int:
     rows = pipeline.compare(args.source, args.target, **_pair_kwargs(args))
     name = Path(args.source).stem + (" (boundary)" if pipeline.is_medial(args.source, args.target) else "")
@@ -109,6 +160,9 @@ def cmd_compare(args) -> int:
     elif not args.quiet:
         print(format_table({name: rows}))
         print(LEGEND)
+        line = repair_line(rows["rotational"].get("repair"))
+        if line:
+            print(line)
     return 0
 
 
@@ -124,6 +178,9 @@ def cmd_interpolate(args) -> int:
     if not args.quiet:
         what = "medial models" if info["kind"] == "medial" else f"{info['vertices']} vertices"
         print(f"wrote {info['output']} ({info['times']} times, {what})")
+        line = repair_line(info.get("repair"))
+        if line:
+            print(line)
     return 0
 
 
@@ -283,7 +340,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="rotflow",
         description="Interpolate between corresponding shapes along rotational flows (arcs in 2D, helices in 3D), "
         "with the straight line as the baseline.",
-        epilog="Exit codes: 0 success, 2 bad input. Conventions: frames are columns, right-handed; angles in radians.",
+        epilog="Exit codes: 0 success (check: collision-free), 1 a collision found (check) or a batch pair failed, 2 bad input. Conventions: frames are columns, right-handed; angles in radians.",
     )
     parser.add_argument("--version", action="version", version=f"rotflow {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
@@ -329,6 +386,19 @@ def build_parser() -> argparse.ArgumentParser:
     _pair_options(comp, outputs=False)
     comp.add_argument("--json", action="store_true", help="print JSON instead of a table")
     comp.set_defaults(func=cmd_compare)
+
+    check = sub.add_parser("check", help="find exactly where and when the path passes the shape through itself",
+                           description="Check each method's whole path t in (0, 1] for collisions: non-adjacent triangles "
+                           "or segments meeting, a triangle folding onto its neighbour or collapsing. Exact, not sampled: "
+                           "no collision between times is missed. Prints t*, the elements and the point; exit code 0 when "
+                           "every checked method is collision-free, 1 when one collides, 2 for bad input.")
+    _pair_options(check, outputs=False)
+    check.add_argument("--method", choices=("rotational", "straight", "both"), default="both",
+                       help="which paths to check (default both)")
+    check.add_argument("--json", action="store_true", help="print one JSON object keyed by method")
+    check.add_argument("--picture", metavar="OUT.png", help="also draw the shape at t* with the colliding elements marked")
+    check.add_argument("--force", action="store_true", help="replace OUT.png if rotflow wrote it")
+    check.set_defaults(func=cmd_check)
 
     view = sub.add_parser("view", help="write the browser viewer page alone",
                           description="Write a self-contained HTML page (works offline) with a time slider, play/pause, "

@@ -64,6 +64,9 @@ PAIR_OPTIONS = (
     Option(("--neighbours",), dict(type=int, default=8, metavar="K", help="neighbours per point for 3D point sets (default 8)")),
     Option(("--project-frames",), dict(action="store_true", help="project given frames onto rotations instead of refusing non-orthonormal ones")),
     Option(("--open",), dict(action="store_true", help="curves are open (default closed)")),
+    Option(("--repair",), dict(action="store_true", help="check the rotational flow's whole path for collisions (exactly, "
+                               "not by sampling) and, if it passes through itself, repair it with both ends kept exact; "
+                               "what changed is reported")),
     Option(("--max-vertices",), dict(type=int, default=None, metavar="N",
                                      help="refuse shapes with more vertices (default 10000000, or ROTFLOW_MAX_VERTICES)"), in_batch=False),
 )
@@ -75,7 +78,7 @@ OUTPUT_OPTIONS = (
 
 #: The option values a pipeline call takes, with the command line's defaults.
 DEFAULTS = dict(steps=11, times=None, frames="auto", align="auto", keys=(), axis_sign="consistent", neighbours=8,
-                project_frames=False, open_curves=False, method="rotational", format=None, fps=12.0)
+                project_frames=False, open_curves=False, method="rotational", format=None, fps=12.0, repair=False)
 
 
 # -- times and keys --------------------------------------------------------------------------------
@@ -227,6 +230,30 @@ def build_flow(a, b, *, source, target, method="rotational", frames="auto", alig
         raise InputError(f"{source} -> {target}: {exc}") from exc
 
 
+def repaired(flow, a, *, source, target):
+    """``flow`` checked along its whole path and repaired if it collides (:func:`rotflow.collisions.repair`)."""
+    from .collisions import RepairError, repair
+
+    try:
+        return repair(flow, faces=a.faces, closed=a.closed)
+    except RepairError as exc:
+        raise InputError(f"{source} -> {target}: {exc}") from exc
+
+
+def pair_flow(a, b, *, source, target, method, opts: dict):
+    """The flow of one method with the pipeline's options, repaired when ``opts['repair']`` asks."""
+    flow = build_flow(a, b, source=source, target=target, method=method, **_flow_options(opts))
+    if opts.get("repair") and method == "rotational":
+        flow = repaired(flow, a, source=source, target=target)
+    return flow
+
+
+def repair_note(flow) -> dict | None:
+    """What a repair changed (``None`` when none was asked for)."""
+    info = getattr(flow, "repair_info", None)
+    return None if info is None else info.to_dict()
+
+
 def _flow_options(opts: dict) -> dict:
     keys = ("frames", "align", "keys", "axis_sign", "neighbours", "project_frames", "max_vertices")
     return {k: opts[k] for k in keys if k in opts}
@@ -263,11 +290,99 @@ def compare(source, target, **options) -> dict:
         from .medial.flow import BoundaryFlow
         from .medial.outputs import medial_flows
 
+        _no_medial_repair(o)
         a, b = medial_pair(source, target)
         flows = medial_flows(a, b)
         return summaries(lambda m: BoundaryFlow(flows[m]), times, boundary_mesh(a)[1], True)
     a, b = load_pair(source, target, open_curves=o["open_curves"], max_vertices=o.get("max_vertices"))
-    return summaries(lambda m: build_flow(a, b, source=source, target=target, method=m, **_flow_options(o)), times, a.faces, a.closed)
+    flows = {m: pair_flow(a, b, source=source, target=target, method=m, opts=o) for m in ("rotational", "straight")}
+    rows = summaries(flows.__getitem__, times, a.faces, a.closed)
+    note = repair_note(flows["rotational"])
+    if note is not None:
+        rows["rotational"]["repair"] = note
+    return rows
+
+
+def _no_medial_repair(o: dict) -> None:
+    if o.get("repair"):
+        raise InputError("--repair: medial models are checked for collisions (rotflow check) but not yet repaired")
+
+
+def check(source, target, *, methods=("rotational", "straight"), max_contacts: int = 20, picture=None, force: bool = False,
+          **options) -> dict:
+    """Exact collision check of each method's whole path: ``{method: {...}}``.
+
+    Each entry holds ``collision_free``, ``first_collision`` (t* or None), the contacts at t* (kind,
+    elements as vertex indices, point), ``in_source``/``in_target`` (element pairs already meeting in
+    S[0]/S[1]), ``folds`` (elements that flip at the sampled times, :func:`rotflow.metrics.folds`) and
+    the detector's figures. With ``repair=True`` the rotational flow is the repaired one, and its
+    entry says what changed. ``picture`` (a .png path) draws each method's shape at t* with the
+    colliding elements marked.
+    """
+    if picture is not None:
+        from .io import check_output
+
+        if Path(picture).suffix.lower() != ".png":
+            raise InputError(f"{picture}: the collision picture is written as a .png")
+        check_output(Path(picture), force=force, inputs=[source, target], folder=False)
+    from .collisions import find_collisions
+    from .metrics import folds
+
+    o = _options(options)
+    times = time_grid(o["steps"], o["times"])
+    out = {}
+    if is_medial(source, target):
+        from .medial.boundary import boundary_mesh
+        from .medial.flow import BoundaryFlow
+        from .medial.outputs import medial_flows
+
+        _no_medial_repair(o)
+        a, b = medial_pair(source, target)
+        flows = medial_flows(a, b, tuple(methods))
+        faces = boundary_mesh(a)[1]
+        shots = {}
+        nb = BoundaryFlow(flows[methods[0]]).positions(0.0).shape[0]
+        for m in methods:
+            rep = find_collisions(flows[m])
+            out[m] = {**rep.to_dict(max_contacts), "folds": int(folds(BoundaryFlow(flows[m]), times, faces).any(axis=0).sum())}
+            t = rep.first_collision if rep.first_collision is not None else 0.5
+            on_boundary = [c for c in out[m]["contacts"] if max(max(e) for e in c["elements"]) < nb]
+            shots[m] = (t, BoundaryFlow(flows[m]).positions(t), on_boundary if rep.contacts else None)
+        if picture is not None:
+            _collision_picture(picture, shots, faces, True, _title(source, target), force, [source, target])
+        return out
+    a, b = load_pair(source, target, open_curves=o["open_curves"], max_vertices=o.get("max_vertices"))
+    if a.faces is None and a.dim == 3:
+        elements = None
+    elif a.faces is not None:
+        elements = a.faces
+    else:
+        n = len(a.points)
+        elements = np.c_[np.arange(n), (np.arange(n) + 1) % n][: n if a.closed else n - 1]
+    shots = {}
+    for m in methods:
+        flow = pair_flow(a, b, source=source, target=target, method=m, opts=o)
+        info = getattr(flow, "repair_info", None)
+        rep = info.after if info is not None else find_collisions(flow, faces=a.faces, closed=a.closed)
+        row = rep.to_dict(max_contacts)
+        row["folds"] = 0 if elements is None else int(folds(flow, times, elements).any(axis=0).sum())
+        if info is not None:
+            row["repair"] = info.to_dict()
+        out[m] = row
+        t = rep.first_collision if rep.first_collision is not None else 0.5
+        shots[m] = (t, flow.positions(t), row["contacts"] or None)
+    if picture is not None:
+        _collision_picture(picture, shots, a.faces, a.closed, _title(source, target), force, [source, target])
+    return out
+
+
+def _collision_picture(path, shots, faces, closed, title, force, inputs) -> None:
+    from . import plots
+    from .io import atomic_paths
+
+    fig = plots.figure_collisions(shots, faces=faces, closed=closed, title=title)
+    with atomic_paths(Path(path), force=force, inputs=inputs) as (tmp,):
+        plots.save_figure(fig, tmp)
 
 
 def medial_pair(source, target):
@@ -316,13 +431,13 @@ def _title(source, target) -> str:
     return f"{Path(source).name} -> {Path(target).name}"
 
 
-def _write_pictures(tmp: Path, suffix: str, paths: dict, times, shape, *, title: str, fps: float, out) -> None:
+def _write_pictures(tmp: Path, suffix: str, paths: dict, times, shape, *, title: str, fps: float, out, marks=None) -> None:
     from . import plots, viewer
 
     if suffix in (".gif", ".mp4"):
         plots.write_animation(tmp, plots.animation_frames(paths, times, faces=shape.faces, closed=shape.closed, title=title), fps=fps)
     elif suffix == ".html":
-        viewer.write_viewer(tmp, paths, times, faces=shape.faces, closed=shape.closed, title=title)
+        viewer.write_viewer(tmp, paths, times, faces=shape.faces, closed=shape.closed, title=title, marks=marks)
     else:
         if shape.faces is not None:
             fig = plots.figure_snapshots(paths, shape.faces, times, title=title)
@@ -387,14 +502,25 @@ def interpolate(source, target, output, *, force: bool = False, progress=None, *
     a, b = load_pair(source, target, open_curves=o["open_curves"], max_vertices=o.get("max_vertices"))
     n, d = a.points.shape
     info = {"output": str(out), "times": len(times), "vertices": n, "kind": a.kind}
-    flow_opts = _flow_options(o)
     if suffix in PICTURE_FORMS:
         if suffix != ".png":
             _picture_budget(out, times, n, d, methods)
         drawn = times if suffix != ".png" else _png_times(times, a)  # a picture draws a few times only
-        paths = {m: build_flow(a, b, source=source, target=target, method=m, **flow_opts).positions(drawn) for m in methods}
+        flows = {m: pair_flow(a, b, source=source, target=target, method=m, opts=o) for m in methods}
+        paths = {m: f.positions(drawn) for m, f in flows.items()}
+        if "rotational" in flows and repair_note(flows["rotational"]) is not None:
+            info["repair"] = repair_note(flows["rotational"])
+        marks = None
+        if suffix == ".html":  # the viewer marks where each path first passes the shape through itself
+            from .collisions import find_collisions
+
+            marks = {}
+            for m, f in flows.items():
+                info_m = getattr(f, "repair_info", None)
+                rep = info_m.after if info_m is not None else find_collisions(f, faces=a.faces, closed=a.closed)
+                marks[m] = (rep.first_collision, np.array([c.point[:d] for c in rep.contacts]).reshape(-1, d))
         with atomic_paths(out, force=force, inputs=inputs) as (tmp,):
-            _write_pictures(tmp, suffix, paths, drawn, a, title=_title(source, target), fps=fps, out=out)
+            _write_pictures(tmp, suffix, paths, drawn, a, title=_title(source, target), fps=fps, out=out, marks=marks)
         return info
     fmt = None
     if not suffix:
@@ -405,7 +531,9 @@ def interpolate(source, target, output, *, force: bool = False, progress=None, *
         if fmt not in MESH_FORMATS + CURVE_FORMATS:
             raise InputError(f"--format: unknown format '{fmt}' (known: {', '.join(MESH_FORMATS + CURVE_FORMATS)})")
     _disk_budget(out, times, n, d, a.faces)
-    flow = build_flow(a, b, source=source, target=target, method=methods[0], **flow_opts)
+    flow = pair_flow(a, b, source=source, target=target, method=methods[0], opts=o)
+    if repair_note(flow) is not None:
+        info["repair"] = repair_note(flow)
     if suffix == ".pvd":
         write_pvd(out, a, flow, times, force=force, inputs=inputs, progress=progress)
     elif suffix == ".npz":
@@ -423,6 +551,7 @@ def _medial_interpolate(source, target, out, suffix, methods, times, o, *, fps, 
     from .medial.flow import BoundaryFlow
     from .medial.outputs import figure_medial, medial_flows, smooth_paths, write_medial_series
 
+    _no_medial_repair(o)
     a, b = medial_pair(source, target)
     title = f"{Path(source).parent.name}/{Path(source).name} -> {Path(target).parent.name}/{Path(target).name}"
     flows = medial_flows(a, b, methods)

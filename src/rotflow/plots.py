@@ -170,6 +170,57 @@ def figure_snapshots(paths: dict, faces, times, *, title: str | None = None, ele
     return fig
 
 
+def figure_collisions(shots: dict, *, faces=None, closed: bool = True, title: str | None = None, elev=20.0, azim=-60.0):
+    """The shape at each method's first collision, the colliding elements in red and the points marked.
+
+    ``shots`` maps a method to ``(t, positions (n, d), contacts)``, contacts as
+    :meth:`rotflow.collisions.Contact.to_dict` gives them (``None`` for a collision-free path: the
+    shape is drawn at t = 0.5 and the panel says so).
+    """
+    plt = _plt()
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    fig = plt.figure(figsize=(4.6 * len(shots), 4.4))
+    for k, (label, (t, pos, contacts)) in enumerate(shots.items()):
+        pos = np.asarray(pos)
+        d = pos.shape[-1]
+        marked = set()
+        for c in contacts or ():
+            marked.update(c["elements"][0])
+            marked.update(c["elements"][1])
+        pts = np.array([c["point"] for c in contacts or ()]).reshape(-1, d)
+        state = "collision-free" if not contacts else f"first collision t* = {t:.4f}"
+        if d == 3:
+            ax = fig.add_subplot(1, len(shots), k + 1, projection="3d")
+            if faces is not None:
+                f = np.asarray(faces)
+                hit = np.array([bool(set(row) & marked) and len(set(row) & marked) >= 2 for row in f.tolist()])
+                base = plt.get_cmap(_METHOD_COLOURS.get(label, "viridis"))(0.5)
+                colours = _shade(pos[f], base)
+                colours[hit] = (0.85, 0.1, 0.1, 1.0)
+                ax.add_collection3d(Poly3DCollection(pos[f], facecolors=colours, edgecolor="none", alpha=0.55))
+            else:
+                ax.scatter(*pos.T, s=2, c="0.5")
+            if len(pts):
+                ax.scatter(*pts.T, s=40, c="red", marker="x", depthshade=False)
+            lo, hi = _limits([pos])
+            _setup_3d(ax, lo, hi, elev, azim)
+        else:
+            ax = fig.add_subplot(1, len(shots), k + 1)
+            ax.plot(*_closed(pos, closed).T, color="0.3", lw=1)
+            for c in contacts or ():
+                for e in c["elements"]:
+                    ax.plot(*pos[list(e)].T, color="red", lw=2.5, marker="o", ms=3)
+            if len(pts):
+                ax.scatter(*pts.T, s=60, c="red", marker="x", zorder=5)
+            ax.set_aspect("equal")
+            ax.axis("off")
+        ax.set_title(f"{label}: {state}", fontsize=9)
+    if title:
+        fig.suptitle(title, fontsize=11, parse_math=False)
+    return fig
+
+
 def animation_frames(paths: dict, times, *, faces=None, closed: bool = True, title: str | None = None, size=(8.0, 4.0), dpi=80):
     """Yield RGB images ``(h, w, 3)``, one per time, the methods side by side (2D or 3D).
 

@@ -35,7 +35,7 @@ def _trace(go, pos, faces, closed, colour, opacity, name, showlegend=True):
                       opacity=opacity, name=name, showlegend=showlegend)
 
 
-def viewer_figure(paths: dict, times, *, faces=None, closed: bool = True, title: str = "rotflow"):
+def viewer_figure(paths: dict, times, *, faces=None, closed: bool = True, title: str = "rotflow", marks=None):
     """A plotly figure with one panel per method, ghosted ends, animation frames and a slider.
 
     Parameters
@@ -45,6 +45,9 @@ def viewer_figure(paths: dict, times, *, faces=None, closed: bool = True, title:
     times : array_like, shape (T,)
     faces : array_like of int, shape (m, 3), optional
         Triangles (3D meshes); without them 3D points are drawn as markers.
+    marks : dict of str -> (float or None, ndarray (k, d)), optional
+        Per method, the first collision's time t* and the points where elements meet
+        (:func:`rotflow.collisions.find_collisions`); drawn as red crosses, the time in the panel title.
     """
     go = require("plotly.graph_objects", "the viewer")
     from plotly.subplots import make_subplots
@@ -54,7 +57,14 @@ def viewer_figure(paths: dict, times, *, faces=None, closed: bool = True, title:
     d = next(iter(paths.values())).shape[-1]
     kind = "scene" if d == 3 else "xy"
     names = ["rotational flow" if k == "rotational" else "straight line" if k == "straight" else k for k in labels]
-    fig = make_subplots(rows=1, cols=len(labels), specs=[[{"type": kind}] * len(labels)], subplot_titles=names,
+    marks = marks or {}
+    titles = []
+    for k, name in zip(labels, names):
+        if k in marks:
+            t_star = marks[k][0]
+            name += " (collision-free)" if t_star is None else f" (passes through itself at t* = {t_star:.3f}, marked)"
+        titles.append(name)
+    fig = make_subplots(rows=1, cols=len(labels), specs=[[{"type": kind}] * len(labels)], subplot_titles=titles,
                         horizontal_spacing=0.02)
     moving = []
     for c, label in enumerate(labels, start=1):
@@ -64,6 +74,16 @@ def viewer_figure(paths: dict, times, *, faces=None, closed: bool = True, title:
         fig.add_trace(_trace(go, pos[-1], faces, closed, "#2c3e50", 0.18, "target (t = 1)", first), row=1, col=c)
         fig.add_trace(_trace(go, pos[0], faces, closed, _COLOURS.get(label, "#1f6fb2"), 1.0, names[c - 1]), row=1, col=c)
         moving.append(len(fig.data) - 1)
+        if label in marks and marks[label][0] is not None and len(marks[label][1]):
+            q = np.asarray(marks[label][1], dtype=float).reshape(-1, d)
+            name = f"collision at t* = {marks[label][0]:.3f}"
+            if d == 3:
+                tr = go.Scatter3d(x=q[:, 0], y=q[:, 1], z=q[:, 2], mode="markers", name=name,
+                                  marker=dict(size=6, color="#e31a1c", symbol="x"))
+            else:
+                tr = go.Scatter(x=q[:, 0], y=q[:, 1], mode="markers", name=name,
+                                marker=dict(size=12, color="#e31a1c", symbol="x"))
+            fig.add_trace(tr, row=1, col=c)
 
     frames = []
     for k, t in enumerate(times):
@@ -110,8 +130,8 @@ def viewer_figure(paths: dict, times, *, faces=None, closed: bool = True, title:
     return fig
 
 
-def write_viewer(path, paths: dict, times, *, faces=None, closed: bool = True, title: str = "rotflow") -> None:
+def write_viewer(path, paths: dict, times, *, faces=None, closed: bool = True, title: str = "rotflow", marks=None) -> None:
     """Write the viewer page: one HTML file with plotly.js inside it (no network needed)."""
-    fig = viewer_figure(paths, times, faces=faces, closed=closed, title=title)
+    fig = viewer_figure(paths, times, faces=faces, closed=closed, title=title, marks=marks)
     fig.write_html(str(path), include_plotlyjs=True, full_html=True, auto_play=False,
                    config=dict(displaylogo=False, responsive=True))
