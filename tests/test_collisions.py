@@ -102,7 +102,7 @@ def test_a_turned_frame_folds_a_triangle_onto_its_neighbour_at_the_closed_form_t
     p0 = np.array([a, b, c, d])
     half, rad = 1.0 - y0, np.hypot(1.0 - y0, z0)
     phi_star = 2 * np.arcsin(half / rad)  # the minor arc from d down to the plane at y = 2 y0 - 1
-    theta = min(np.pi, phi_star * extra)
+    theta = min(0.97 * np.pi, phi_star * extra)  # not a half turn: its direction would be ambiguous
     centre = np.array([0.5, y0, z0])
     rot_d = so3.matrix_from_axis_angle([1.0, 0, 0], theta)  # up and over toward -y
     p1 = p0.copy()

@@ -19,6 +19,9 @@ or take ``time_tol``. Element pairs already touching or crossing in S[0] are rep
 (``in_source``) and left out of the path's verdict; those of S[1] are listed too (``in_target``),
 but every path to S[1] must create them, so they count against it (no repair can remove them).
 
+A prealigned flow (:class:`~rotflow.AlignedFlow`) is its inner flow moved by one similarity per
+time, which changes no contact: its inner flow is checked, and the contact points mapped back.
+
 Contacts sought: for triangle meshes vertex-face and edge-edge (any two non-adjacent triangles that
 meet; a triangle folding onto its neighbour is a vertex meeting that neighbour) and, within each
 triangle, a vertex meeting its opposite edge (the triangle degenerates); for curves and segments,
@@ -107,6 +110,7 @@ class _Group:
     self_join: bool
     extra: np.ndarray  # pairs not found by the broad phase (within-triangle degeneracy)
     excluded: np.ndarray | None = None  # sorted codes i * len(eb) + j of pre-existing pairs
+    broad: bool = True  # search all pairs (False: only the explicit ``extra`` ones)
 
 
 def _groups(traj: Trajectory) -> list[_Group]:
@@ -126,7 +130,7 @@ def _groups(traj: Trajectory) -> list[_Group]:
         opp = np.concatenate([f[:, [1, 2]], f[:, [2, 0]], f[:, [0, 1]]])
         opp_edges = np.ascontiguousarray(opp)
         extra = np.c_[np.concatenate([f[:, 0], f[:, 1], f[:, 2]]), np.arange(len(opp))]
-        out.append(_Group("degenerate", verts, opp_edges, False, np.ascontiguousarray(extra, dtype=np.int64)))
+        out.append(_Group("degenerate", verts, opp_edges, False, np.ascontiguousarray(extra, dtype=np.int64), broad=False))
     if traj.segments is not None:
         s = traj.segments
         if traj.dim == 2:
@@ -140,17 +144,21 @@ def _groups(traj: Trajectory) -> list[_Group]:
 
 def _flagged(g: _Group, lo_v, hi_v, xa, xb, dev, tol):
     """The pairs of one group the chord cannot clear, with their local times."""
-    lo_a, hi_a = primitive_boxes(lo_v, hi_v, g.ea)
-    if g.self_join:
-        lo_b, hi_b = lo_a, hi_a
+    if g.broad:
+        lo_a, hi_a = primitive_boxes(lo_v, hi_v, g.ea)
+        if g.self_join:
+            lo_b, hi_b = lo_a, hi_a
+        else:
+            lo_b, hi_b = primitive_boxes(lo_v, hi_v, g.eb)
+        pairs, toi = chord_pass(lo_a, hi_a, g.ea, lo_b, hi_b, g.eb, g.self_join, g.excluded, xa, xb, dev, tol)
     else:
-        lo_b, hi_b = primitive_boxes(lo_v, hi_v, g.eb)
-    pairs, toi = chord_pass(lo_a, hi_a, g.ea, lo_b, hi_b, g.eb, g.self_join, g.excluded, xa, xb, dev, tol)
+        pairs, toi = np.empty((0, 2), dtype=np.int64), np.empty(0)
     if len(g.extra):
         extra = g.extra
         if g.excluded is not None and len(g.excluded):
             extra = extra[~np.isin(extra[:, 0] * len(g.eb) + extra[:, 1], g.excluded)]
-        t2 = geo.chord_ccd(extra, g.ea, g.eb, xa, xb, dev, tol, 10_000)
+        ccd = geo.chord_ccd if len(extra) >= 20_000 else geo.chord_ccd_serial
+        t2 = ccd(extra, g.ea, g.eb, xa, xb, dev, tol, 10_000)
         hit = t2 < geo.NONE
         pairs, toi = np.concatenate([pairs, extra[hit]]), np.concatenate([toi, t2[hit]])
     return pairs, toi
@@ -291,7 +299,7 @@ def _refine(g: _Group, pair, lo: float, hi: float, pos: _Positions, accel, tol, 
         if a >= limit:
             continue
         dev = accel * ((b - a) ** 2 / 8.0)
-        toi = geo.chord_ccd(one, g.ea, g.eb, pos(a), pos(b), dev, tol, 10_000)[0]
+        toi = geo.chord_ccd_serial(one, g.ea, g.eb, pos(a), pos(b), dev, tol, 10_000)[0]
         if toi >= geo.NONE:
             continue
         tc = a + toi * (b - a)
@@ -400,6 +408,8 @@ def find_collisions(flow, *, faces=None, closed: bool | None = None, segments=No
                         continue
                     x = pos(t_hit)
                     cp = geo.closest_points(pairs[i:i + 1], g.ea, g.eb, x)[0]
+                    if traj.to_world is not None:
+                        cp = traj.to_world(t_hit, cp)
                     contacts.append(Contact(float(t_hit), g.kind, tuple(int(v) for v in g.ea[pairs[i, 0]]),
                                             tuple(int(v) for v in g.eb[pairs[i, 1]]), 0.5 * (cp[0] + cp[1]),
                                             float(np.linalg.norm(cp[0] - cp[1]))))

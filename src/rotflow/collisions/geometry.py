@@ -188,8 +188,7 @@ def closest_points(pairs, ea, eb, x):
     return out
 
 
-@pjit
-def chord_ccd(pairs, ea, eb, xa, xb, dev, tol, max_iter):
+def _chord_ccd(pairs, ea, eb, xa, xb, dev, tol, max_iter):
     """First local time in [0, 1] at which a primitive pair may come within ``tol``.
 
     Each vertex runs along its chord ``xa -> xb`` and may stray ``dev`` from it. Returns ``(m,)``:
@@ -220,6 +219,11 @@ def chord_ccd(pairs, ea, eb, xa, xb, dev, tol, max_iter):
                     D[j, q] -= P0[j, q]
             out[i] = advance(P0, D, P, ka, kb, e_a + e_b + tol, tol, max_iter)
     return out
+
+
+#: Parallel on all cores (many pairs) and serial (a few pairs: thread start-up costs more than the work).
+chord_ccd = pjit(_chord_ccd)
+chord_ccd_serial = jit(_chord_ccd)
 
 
 @jit

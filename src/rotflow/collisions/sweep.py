@@ -67,8 +67,7 @@ def _excluded(codes, code):
     return s < codes.shape[0] and codes[s] == code
 
 
-@pjit
-def _pass(lo_a, hi_a, ea, eb, self_join, excluded, xa, xb, dev, tol, origin, h, size, start,
+def _pass_py(lo_a, hi_a, ea, eb, self_join, excluded, xa, xb, dev, tol, origin, h, size, start,
           entries, boxes, cap, out_j, out_t, counts):
     na = lo_a.shape[0]
     ka, kb = ea.shape[1], eb.shape[1]
@@ -127,6 +126,12 @@ def _pass(lo_a, hi_a, ea, eb, self_join, excluded, xa, xb, dev, tol, origin, h, 
         counts[i] = n
 
 
+_pass_par = pjit(_pass_py)
+_pass_ser = jit(_pass_py)
+#: Below this many elements the pass runs on one thread (waking the pool costs more than it saves).
+PARALLEL_FROM = 20_000
+
+
 def chord_pass(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join, excluded, xa, xb, dev, tol):
     """Pairs ``(i, j)`` and local times that the chord's advancement cannot clear, and the tested count.
 
@@ -149,7 +154,8 @@ def chord_pass(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join, excluded, xa, xb, dev,
         out_j = np.empty((len(lo_a), c), dtype=np.int64)
         out_t = np.empty((len(lo_a), c))
         counts = np.zeros(len(lo_a), dtype=np.int64)
-        _pass(lo_a, hi_a, ea, eb, self_join, excluded, xa, xb, dev, tol, origin, h, size, start,
+        kernel = _pass_par if len(lo_a) >= PARALLEL_FROM else _pass_ser
+        kernel(lo_a, hi_a, ea, eb, self_join, excluded, xa, xb, dev, tol, origin, h, size, start,
               entries, boxes, c, out_j, out_t, counts)
         if counts.max(initial=0) <= c:
             break

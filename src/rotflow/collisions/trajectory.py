@@ -36,6 +36,9 @@ class Trajectory:
         Triangles ``(m, 3)`` and segments ``(s, 2)`` over the points.
     labels : dict
         Names of the point ranges (for reports), e.g. ``{"boundary": (0, 120), "hubs": (120, 170)}``.
+    to_world : callable, optional
+        ``to_world(t, points)``: where points of ``evaluate``'s frame lie in the flow's own space (a
+        prealigned flow is checked in its inner flow's frame; see :func:`trajectory_of`).
     """
 
     evaluate: object
@@ -46,6 +49,7 @@ class Trajectory:
     faces: np.ndarray | None = None
     segments: np.ndarray | None = None
     labels: dict | None = None
+    to_world: object = None
 
     @property
     def n_points(self) -> int:
@@ -124,6 +128,23 @@ def trajectory_of(flow, *, faces=None, closed: bool | None = None, segments=None
     """
     if hasattr(flow, "model0") and hasattr(flow, "hub_flow"):
         return _medial(flow)
+    from ..align import AlignedFlow
+
+    if isinstance(flow, AlignedFlow):
+        # S[t] is one similarity transform of the inner flow's shape, the same for every point, and
+        # such a transform neither makes nor removes a contact: check the inner flow (whose paths
+        # bend far less than the global turn makes them) and map the contact points back.
+        inner = trajectory_of(flow.inner, faces=faces, closed=closed, segments=segments)
+        dim = inner.dim
+
+        def to_world(t, pts, _flow=flow, _dim=dim):
+            rot, scale = _flow._global(np.array([float(t)]))
+            centre = _flow._c0 + float(t) * (_flow._c1 - _flow._c0)
+            world = scale[0] * ((np.asarray(pts)[..., :_dim] - _flow._c0) @ rot[0].T) + centre
+            return _lift(world)
+
+        inner.to_world = to_world
+        return inner
     speed, accel = motion_bounds(flow)
     p0 = np.asarray(flow.positions(0.0))
     n, dim = p0.shape[-2], p0.shape[-1]
