@@ -141,7 +141,8 @@ def cmd_check(args) -> int:
             extra = []
             if r["in_source"] or r["in_target"]:
                 extra.append(f"already meeting in S[0]: {r['in_source']} element pairs, in S[1]: {r['in_target']}")
-            extra.append(f"folds at the sampled times: {r['folds']}")
+            extra.append(f"folds at the sampled times: {r['folds']} (elements flipped against the flow's own rotations, "
+                         "as rotflow compare counts them)")
             print(head)
             print("  " + "; ".join(extra))
             line = repair_line(r.get("repair"))
