@@ -46,6 +46,7 @@ def _table(lo_b, hi_b, origin, h, size):
     fill = start[:-1].copy()
     entries = np.empty(start[-1], dtype=np.int64)
     boxes = np.empty((start[-1], 6))
+    cells = np.empty((start[-1], 3), dtype=np.int64)  # the cell of each box's low corner
     for j in range(nb):
         for z in range(_cell(lo_b[j, 2], origin[2], h), _cell(hi_b[j, 2], origin[2], h) + 1):
             for y in range(_cell(lo_b[j, 1], origin[1], h), _cell(hi_b[j, 1], origin[1], h) + 1):
@@ -55,8 +56,9 @@ def _table(lo_b, hi_b, origin, h, size):
                     for c in range(3):  # the box beside its index: buckets are scanned in order
                         boxes[fill[b], c] = lo_b[j, c]
                         boxes[fill[b], 3 + c] = hi_b[j, c]
+                        cells[fill[b], c] = _cell(lo_b[j, c], origin[c], h)
                     fill[b] += 1
-    return start, entries, boxes
+    return start, entries, boxes, cells
 
 
 @jit
@@ -68,7 +70,7 @@ def _excluded(codes, code):
 
 
 def _pass_py(lo_a, hi_a, ea, eb, self_join, excluded, xa, xb, dev, tol, origin, h, size, start,
-          entries, boxes, cap, out_j, out_t, counts):
+             entries, boxes, cells, cap, out_j, out_t, counts):
     na = lo_a.shape[0]
     ka, kb = ea.shape[1], eb.shape[1]
     nbb = eb.shape[0]
@@ -76,6 +78,7 @@ def _pass_py(lo_a, hi_a, ea, eb, self_join, excluded, xa, xb, dev, tol, origin, 
         P0 = np.empty((4, 3))
         D = np.empty((4, 3))
         P = np.empty((4, 3))
+        hits = np.empty(512, dtype=np.int64)
         n = 0
         cz0, cz1 = _cell(lo_a[i, 2], origin[2], h), _cell(hi_a[i, 2], origin[2], h)
         cy0, cy1 = _cell(lo_a[i, 1], origin[1], h), _cell(hi_a[i, 1], origin[1], h)
@@ -89,40 +92,46 @@ def _pass_py(lo_a, hi_a, ea, eb, self_join, excluded, xa, xb, dev, tol, origin, 
             for y in range(cy0, cy1 + 1):
                 for x in range(cx0, cx1 + 1):
                     bkt = _hash(x, y, z, size)
-                    for s in range(start[bkt], start[bkt + 1]):
-                        if not ((ax0 <= boxes[s, 3]) & (boxes[s, 0] <= ax1) & (ay0 <= boxes[s, 4])
-                                & (boxes[s, 1] <= ay1) & (az0 <= boxes[s, 5]) & (boxes[s, 2] <= az1)):
-                            continue
-                        j = entries[s]
-                        if self_join and j <= i:
-                            continue
-                        # the cell of the intersection's low corner reports the pair (once)
-                        if (_cell(max(ax0, boxes[s, 0]), origin[0], h) != x
-                                or _cell(max(ay0, boxes[s, 1]), origin[1], h) != y
-                                or _cell(max(az0, boxes[s, 2]), origin[2], h) != z):
-                            continue
-                        if _share(ea, eb, i, j):
-                            continue
-                        if _excluded(excluded, i * nbb + j):
-                            continue
-                        e_b = 0.0
-                        for q in range(ka):
-                            v = ea[i, q]
-                            for c in range(3):
-                                P0[q, c] = xa[v, c]
-                                D[q, c] = xb[v, c] - xa[v, c]
-                        for q in range(kb):
-                            v = eb[j, q]
-                            e_b = max(e_b, dev[v])
-                            for c in range(3):
-                                P0[ka + q, c] = xa[v, c]
-                                D[ka + q, c] = xb[v, c] - xa[v, c]
-                        toi = advance(P0, D, P, ka, kb, e_a + e_b + tol, tol, 10_000)
-                        if toi < NONE:
-                            if n < cap:
-                                out_j[i, n] = j
-                                out_t[i, n] = toi
-                            n += 1
+                    for c0 in range(start[bkt], start[bkt + 1], 512):
+                        # box tests without branches first (they mispredict), the few hits after
+                        k = 0
+                        for s in range(c0, min(start[bkt + 1], c0 + 512)):
+                            ok = ((ax0 <= boxes[s, 3]) & (boxes[s, 0] <= ax1) & (ay0 <= boxes[s, 4])
+                                  & (boxes[s, 1] <= ay1) & (az0 <= boxes[s, 5]) & (boxes[s, 2] <= az1))
+                            hits[k] = s
+                            k += np.int64(ok)
+                        for hq in range(k):
+                            s = hits[hq]
+                            j = entries[s]
+                            if self_join and j <= i:
+                                continue
+                            # the cell of the intersection's low corner reports the pair (once);
+                            # floor is monotonic, so that cell is the larger of the two low cells
+                            if (max(cx0, cells[s, 0]) != x or max(cy0, cells[s, 1]) != y
+                                    or max(cz0, cells[s, 2]) != z):
+                                continue
+                            if _share(ea, eb, i, j):
+                                continue
+                            if _excluded(excluded, i * nbb + j):
+                                continue
+                            e_b = 0.0
+                            for q in range(ka):
+                                v = ea[i, q]
+                                for c in range(3):
+                                    P0[q, c] = xa[v, c]
+                                    D[q, c] = xb[v, c] - xa[v, c]
+                            for q in range(kb):
+                                v = eb[j, q]
+                                e_b = max(e_b, dev[v])
+                                for c in range(3):
+                                    P0[ka + q, c] = xa[v, c]
+                                    D[ka + q, c] = xb[v, c] - xa[v, c]
+                            toi = advance(P0, D, P, ka, kb, e_a + e_b + tol, tol, 10_000)
+                            if toi < NONE:
+                                if n < cap:
+                                    out_j[i, n] = j
+                                    out_t[i, n] = toi
+                                n += 1
         counts[i] = n
 
 
@@ -147,7 +156,7 @@ def chord_pass(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join, excluded, xa, xb, dev,
     h = max(med, float(np.quantile(ext_a, 0.9)), float(ext_b.max()) / 8.0,
             float(np.max(np.maximum(lo_a.max(axis=0), lo_b.max(axis=0)) - origin)) / 2 ** 20, 1e-300)
     size = int(2 * len(lo_b) + 1)
-    start, entries, boxes = _table(lo_b, hi_b, origin, h, size)
+    start, entries, boxes, cells = _table(lo_b, hi_b, origin, h, size)
     excluded = np.empty(0, dtype=np.int64) if excluded is None else excluded
     for cap in (32, None):
         c = cap if cap is not None else int(counts.max())
@@ -156,7 +165,7 @@ def chord_pass(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join, excluded, xa, xb, dev,
         counts = np.zeros(len(lo_a), dtype=np.int64)
         kernel = _pass_par if len(lo_a) >= PARALLEL_FROM else _pass_ser
         kernel(lo_a, hi_a, ea, eb, self_join, excluded, xa, xb, dev, tol, origin, h, size, start,
-              entries, boxes, c, out_j, out_t, counts)
+               entries, boxes, cells, c, out_j, out_t, counts)
         if counts.max(initial=0) <= c:
             break
     rows = np.repeat(np.arange(len(lo_a)), counts)
