@@ -218,23 +218,37 @@ def static_contacts(traj: Trajectory, x: np.ndarray, tol: float) -> list:
     return sorted(found)
 
 
+def _rows_of(elems: np.ndarray, n: int):
+    """Inverted index: for vertex v, the rows of ``elems`` holding it are ``order[start[v]:start[v+1]]``."""
+    flat = elems.ravel()
+    order = np.argsort(flat, kind="stable")
+    start = np.searchsorted(flat[order], np.arange(n + 1))
+    return order // elems.shape[1], start
+
+
 def _exclusions(groups, contacts, n) -> None:
     """Leave out of the path every primitive pair with a vertex in each of two elements already meeting."""
     if not contacts:
         return
-    bad = set()
+    uv = set()
     for a, b in contacts:
         for u in a:
             for v in b:
-                bad.add(u * n + v)
-                bad.add(v * n + u)
-    vs = np.unique(np.fromiter(bad, dtype=np.int64) // n)
+                uv.add((u, v))
+                uv.add((v, u))
+    uv = np.array(sorted(uv), dtype=np.int64).reshape(-1, 2)
     for g in groups:
-        ia = np.flatnonzero(np.isin(g.ea, vs).any(axis=1))
-        ib = np.flatnonzero(np.isin(g.eb, vs).any(axis=1))
-        codes = [int(i) * len(g.eb) + int(j) for i in ia for j in ib
-                 if any(int(u) * n + int(v) in bad for u in g.ea[i] for v in g.eb[j])]
-        g.excluded = np.unique(np.asarray(codes, dtype=np.int64))
+        rows_a, start_a = _rows_of(g.ea, n)
+        rows_b, start_b = _rows_of(g.eb, n)
+        ca = start_a[uv[:, 0] + 1] - start_a[uv[:, 0]]
+        cb = start_b[uv[:, 1] + 1] - start_b[uv[:, 1]]
+        codes = []
+        for (u, v), na, nb in zip(uv, ca, cb):  # one small product per vertex pair (few rows each)
+            if na and nb:
+                ia = rows_a[start_a[u]:start_a[u + 1]]
+                ib = rows_b[start_b[v]:start_b[v + 1]]
+                codes.append((ia[:, None] * len(g.eb) + ib[None, :]).ravel())
+        g.excluded = np.unique(np.concatenate(codes)) if codes else np.empty(0, dtype=np.int64)
 
 
 class _Positions:
