@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from rotflow import RotationalFlow, StraightFlow, flow_between, so2, so3
@@ -303,3 +303,68 @@ def test_repair_leaves_a_collision_free_flow_alone_and_refuses_what_it_cannot_ch
     assert find_collisions(StraightFlow(a, np.eye(3), b, np.eye(3)), segments=none).first_collision == pytest.approx(0.5)
     with pytest.raises(RepairError, match="cannot change a StraightFlow"):
         repair(StraightFlow(a, np.eye(3), b, np.eye(3)), segments=none)
+
+
+def test_a_key_frame_flow_is_checked_piece_by_piece_at_the_closed_form_time():
+    """Through a pinched key shape at t = 1/2 and back: the pinch of the first piece at 1/2 * 2/3."""
+    from rotflow.keyframes import KeyframeFlow
+
+    n = 16
+    a = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    p0 = np.c_[np.cos(a), np.sin(a)]
+    key = p0.copy()
+    key[0], key[n // 2] = p0[0] - [1.5, 0], p0[n // 2] + [1.5, 0]  # they meet at 2/3 of the piece
+    flow = KeyframeFlow([p0, key, p0], [np.eye(2)] * 3, [0.0, 0.5, 1.0], flow=StraightFlow)
+    rep = find_collisions(flow, closed=True)
+    assert rep.in_target == [] and not rep.collision_free
+    assert 1 / 3 - 1e-6 <= rep.first_collision <= 1 / 3 + 1e-8
+
+
+def _sphere(level):
+    """An octahedron Loop-free midpoint-subdivided ``level`` times, on the unit sphere."""
+    v = np.array([[1.0, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]])
+    f = np.array([[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4], [2, 0, 5], [1, 2, 5], [3, 1, 5], [0, 3, 5]])
+    for _ in range(level):
+        edges = {}
+        verts = list(v)
+
+        def mid(i, j):
+            key = (min(i, j), max(i, j))
+            if key not in edges:
+                m = (verts[i] + verts[j]) / 2
+                verts.append(m / np.linalg.norm(m))
+                edges[key] = len(verts) - 1
+            return edges[key]
+
+        nf = []
+        for i, j, k in f:
+            a, b, c = mid(i, j), mid(j, k), mid(k, i)
+            nf += [[i, a, c], [a, j, b], [c, b, k], [a, b, c]]
+        v, f = np.array(verts), np.array(nf)
+    return v, f
+
+
+@pytest.mark.fuzz
+@settings(deadline=None, max_examples=300, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 2**31), turn=st.floats(0.0, 3.1), noise=st.floats(0.0, 0.08),
+       method=st.sampled_from(["rotational", "straight"]), align=st.sampled_from(["none", "rigid"]))
+def test_fuzz_meshes_the_detector_finds_every_collision_ipctk_sampling_finds(seed, turn, noise, method, align):
+    """Ellipsoids, bumped along a random direction, noisy, turned: about a quarter collide on the way."""
+    ipctk = pytest.importorskip("ipctk")
+    rng = np.random.default_rng(seed)
+    p0, faces = _sphere(2)
+    p0 = p0 * rng.uniform(0.5, 1.5, 3)
+    p1 = p0 * (1 + 0.4 * np.sin(2 * p0 @ rng.normal(size=3)))[:, None] + rng.normal(size=p0.shape) * noise
+    axis = rng.normal(size=3)
+    p1 = p1 @ so3.matrix_from_axis_angle(axis / np.linalg.norm(axis), turn).T
+    mesh = ipctk.CollisionMesh(p0, ipctk.edges(faces), faces)
+    if ipctk.has_intersections(mesh, p0) or ipctk.has_intersections(mesh, p1):
+        return
+    flow = flow_between(p0, p1, faces=faces, method=method, align=align if method == "rotational" else "none")
+    rep = find_collisions(flow, faces=faces)
+    times = np.linspace(0, 1, 257)[1:-1]
+    hit = [t for t, x in zip(times, flow.positions(times)) if ipctk.has_intersections(mesh, x)]
+    event("sampling sees a collision" if hit else "sampling sees none")
+    event("detector: collides" if not rep.collision_free else "detector: free")
+    if hit:
+        assert not rep.collision_free and rep.first_collision <= hit[0] + 1e-9
