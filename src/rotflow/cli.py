@@ -46,7 +46,7 @@ class _Parser(argparse.ArgumentParser):
 
 # -- shared helpers --------------------------------------------------------------------------------
 
-def _progress(total: int, desc: str, quiet: bool):
+def _progress(total: int, desc: str, quiet: bool, unit: str = "frame"):
     """A tqdm bar on a terminal (off with --quiet or when stderr is not a terminal), else a no-op."""
     if quiet or sys.stderr is None or not sys.stderr.isatty():
         return None
@@ -54,7 +54,7 @@ def _progress(total: int, desc: str, quiet: bool):
         from tqdm import tqdm
     except ImportError:
         return None
-    return tqdm(total=total, desc=desc, unit="frame", leave=False)
+    return tqdm(total=total, desc=desc, unit=unit, leave=False)
 
 
 def _pair_kwargs(args) -> dict:
@@ -128,7 +128,21 @@ def cmd_check(args) -> int:
     methods = ("rotational", "straight") if args.method == "both" else (args.method,)
     kw = _pair_kwargs(args)
     kw.pop("method", None)
-    rows = pipeline.check(args.source, args.target, methods=methods, picture=args.picture, force=args.force, **kw)
+    bar = None if args.json else _progress(1000 * len(methods), "check", args.quiet, unit="/1000 of a path")
+    done = {m: 0 for m in methods}
+
+    def advance(method, t):
+        step = int(1000 * min(max(t, 0.0), 1.0)) - done[method]
+        if step > 0:
+            done[method] += step
+            bar.update(step)
+
+    try:
+        rows = pipeline.check(args.source, args.target, methods=methods, picture=args.picture, force=args.force,
+                              progress=advance if bar is not None else None, **kw)
+    finally:
+        if bar is not None:
+            bar.close()
     if args.json:
         print(json.dumps(json_safe(rows), indent=2, allow_nan=False))
     elif not args.quiet:

@@ -309,7 +309,7 @@ def _no_medial_repair(o: dict) -> None:
 
 
 def check(source, target, *, methods=("rotational", "straight"), max_contacts: int = 20, picture=None, force: bool = False,
-          **options) -> dict:
+          progress=None, **options) -> dict:
     """Exact collision check of each method's whole path: ``{method: {...}}``.
 
     Each entry holds ``collision_free``, ``first_collision`` (t* or None), the contacts at t* (kind,
@@ -317,7 +317,7 @@ def check(source, target, *, methods=("rotational", "straight"), max_contacts: i
     S[0]/S[1]), ``folds`` (elements that flip at the sampled times, :func:`rotflow.metrics.folds`) and
     the detector's figures. With ``repair=True`` the rotational flow is the repaired one, and its
     entry says what changed. ``picture`` (a .png path) draws each method's shape at t* with the
-    colliding elements marked.
+    colliding elements marked. ``progress(method, t)`` is called as each path is checked up to t.
     """
     if picture is not None:
         from .io import check_output
@@ -343,7 +343,7 @@ def check(source, target, *, methods=("rotational", "straight"), max_contacts: i
         shots = {}
         nb = BoundaryFlow(flows[methods[0]]).positions(0.0).shape[0]
         for m in methods:
-            rep = find_collisions(flows[m])
+            rep = find_collisions(flows[m], progress=None if progress is None else (lambda t, m=m: progress(m, t)))
             out[m] = {**rep.to_dict(max_contacts), "folds": int(folds(BoundaryFlow(flows[m]), times, faces).any(axis=0).sum())}
             t = rep.first_collision if rep.first_collision is not None else 0.5
             on_boundary = [c for c in out[m]["contacts"] if max(max(e) for e in c["elements"]) < nb]
@@ -363,7 +363,8 @@ def check(source, target, *, methods=("rotational", "straight"), max_contacts: i
     for m in methods:
         flow = pair_flow(a, b, source=source, target=target, method=m, opts=o)
         info = getattr(flow, "repair_info", None)
-        rep = info.after if info is not None else find_collisions(flow, faces=a.faces, closed=a.closed)
+        rep = info.after if info is not None else find_collisions(
+            flow, faces=a.faces, closed=a.closed, progress=None if progress is None else (lambda t, m=m: progress(m, t)))
         row = rep.to_dict(max_contacts)
         row["folds"] = 0 if elements is None else int(folds(flow, times, elements).any(axis=0).sum())
         if info is not None:

@@ -254,10 +254,11 @@ def _exclusions(groups, contacts, n) -> None:
 class _Positions:
     """Positions of the trajectory at float times, with a small cache (refinement revisits times)."""
 
-    def __init__(self, traj: Trajectory, size: int = 256):
+    def __init__(self, traj: Trajectory, size: int = 256, budget: float = 5e8):
         self.traj = traj
         self.cache: OrderedDict = OrderedDict()
-        self.size = size
+        # at most ``size`` times and about ``budget`` bytes (a 10^7-vertex mesh keeps two)
+        self.size = int(max(4, min(size, budget // max(1, 24 * traj.n_points))))
         self.evaluations = 0
 
     def __call__(self, t: float) -> np.ndarray:

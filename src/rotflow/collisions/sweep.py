@@ -69,70 +69,81 @@ def _excluded(codes, code):
     return s < codes.shape[0] and codes[s] == code
 
 
+@jit
+def _one(i, lo_a, hi_a, ea, eb, self_join, excluded, xa, xb, dev, tol, origin, h, size, start, entries, boxes, cells,
+         cap, out_j, out_t, counts, P0, D, P, hits):
+    """The pairs of element i of A: box tests, then advancement of the few that overlap."""
+    ka, kb = ea.shape[1], eb.shape[1]
+    nbb = eb.shape[0]
+    n = 0
+    cz0, cz1 = _cell(lo_a[i, 2], origin[2], h), _cell(hi_a[i, 2], origin[2], h)
+    cy0, cy1 = _cell(lo_a[i, 1], origin[1], h), _cell(hi_a[i, 1], origin[1], h)
+    cx0, cx1 = _cell(lo_a[i, 0], origin[0], h), _cell(hi_a[i, 0], origin[0], h)
+    e_a = 0.0
+    for q in range(ka):
+        e_a = max(e_a, dev[ea[i, q]])
+    ax0, ay0, az0 = lo_a[i, 0], lo_a[i, 1], lo_a[i, 2]
+    ax1, ay1, az1 = hi_a[i, 0], hi_a[i, 1], hi_a[i, 2]
+    for z in range(cz0, cz1 + 1):
+        for y in range(cy0, cy1 + 1):
+            for x in range(cx0, cx1 + 1):
+                bkt = _hash(x, y, z, size)
+                for c0 in range(start[bkt], start[bkt + 1], 512):
+                    # box tests without branches first (they mispredict), the few hits after
+                    k = 0
+                    for s in range(c0, min(start[bkt + 1], c0 + 512)):
+                        ok = ((ax0 <= boxes[s, 3]) & (boxes[s, 0] <= ax1) & (ay0 <= boxes[s, 4])
+                              & (boxes[s, 1] <= ay1) & (az0 <= boxes[s, 5]) & (boxes[s, 2] <= az1))
+                        hits[k] = s
+                        k += np.int64(ok)
+                    for hq in range(k):
+                        s = hits[hq]
+                        j = entries[s]
+                        if self_join and j <= i:
+                            continue
+                        # the cell of the intersection's low corner reports the pair (once);
+                        # floor is monotonic, so that cell is the larger of the two low cells
+                        if (max(cx0, cells[s, 0]) != x or max(cy0, cells[s, 1]) != y
+                                or max(cz0, cells[s, 2]) != z):
+                            continue
+                        if _share(ea, eb, i, j):
+                            continue
+                        if _excluded(excluded, i * nbb + j):
+                            continue
+                        e_b = 0.0
+                        for q in range(ka):
+                            v = ea[i, q]
+                            for c in range(3):
+                                P0[q, c] = xa[v, c]
+                                D[q, c] = xb[v, c] - xa[v, c]
+                        for q in range(kb):
+                            v = eb[j, q]
+                            e_b = max(e_b, dev[v])
+                            for c in range(3):
+                                P0[ka + q, c] = xa[v, c]
+                                D[ka + q, c] = xb[v, c] - xa[v, c]
+                        toi = advance(P0, D, P, ka, kb, e_a + e_b + tol, tol, 10_000)
+                        if toi < NONE:
+                            if n < cap:
+                                out_j[i, n] = j
+                                out_t[i, n] = toi
+                            n += 1
+    counts[i] = n
+
+
 def _pass_py(lo_a, hi_a, ea, eb, self_join, excluded, xa, xb, dev, tol, origin, h, size, start,
              entries, boxes, cells, cap, out_j, out_t, counts):
     na = lo_a.shape[0]
-    ka, kb = ea.shape[1], eb.shape[1]
-    nbb = eb.shape[0]
-    for i in prange(na):
+    block = 256
+    for blk in prange((na + block - 1) // block):
+        # buffers once per block of elements (an allocation per element costs more than its test)
         P0 = np.empty((4, 3))
         D = np.empty((4, 3))
         P = np.empty((4, 3))
         hits = np.empty(512, dtype=np.int64)
-        n = 0
-        cz0, cz1 = _cell(lo_a[i, 2], origin[2], h), _cell(hi_a[i, 2], origin[2], h)
-        cy0, cy1 = _cell(lo_a[i, 1], origin[1], h), _cell(hi_a[i, 1], origin[1], h)
-        cx0, cx1 = _cell(lo_a[i, 0], origin[0], h), _cell(hi_a[i, 0], origin[0], h)
-        e_a = 0.0
-        for q in range(ka):
-            e_a = max(e_a, dev[ea[i, q]])
-        ax0, ay0, az0 = lo_a[i, 0], lo_a[i, 1], lo_a[i, 2]
-        ax1, ay1, az1 = hi_a[i, 0], hi_a[i, 1], hi_a[i, 2]
-        for z in range(cz0, cz1 + 1):
-            for y in range(cy0, cy1 + 1):
-                for x in range(cx0, cx1 + 1):
-                    bkt = _hash(x, y, z, size)
-                    for c0 in range(start[bkt], start[bkt + 1], 512):
-                        # box tests without branches first (they mispredict), the few hits after
-                        k = 0
-                        for s in range(c0, min(start[bkt + 1], c0 + 512)):
-                            ok = ((ax0 <= boxes[s, 3]) & (boxes[s, 0] <= ax1) & (ay0 <= boxes[s, 4])
-                                  & (boxes[s, 1] <= ay1) & (az0 <= boxes[s, 5]) & (boxes[s, 2] <= az1))
-                            hits[k] = s
-                            k += np.int64(ok)
-                        for hq in range(k):
-                            s = hits[hq]
-                            j = entries[s]
-                            if self_join and j <= i:
-                                continue
-                            # the cell of the intersection's low corner reports the pair (once);
-                            # floor is monotonic, so that cell is the larger of the two low cells
-                            if (max(cx0, cells[s, 0]) != x or max(cy0, cells[s, 1]) != y
-                                    or max(cz0, cells[s, 2]) != z):
-                                continue
-                            if _share(ea, eb, i, j):
-                                continue
-                            if _excluded(excluded, i * nbb + j):
-                                continue
-                            e_b = 0.0
-                            for q in range(ka):
-                                v = ea[i, q]
-                                for c in range(3):
-                                    P0[q, c] = xa[v, c]
-                                    D[q, c] = xb[v, c] - xa[v, c]
-                            for q in range(kb):
-                                v = eb[j, q]
-                                e_b = max(e_b, dev[v])
-                                for c in range(3):
-                                    P0[ka + q, c] = xa[v, c]
-                                    D[ka + q, c] = xb[v, c] - xa[v, c]
-                            toi = advance(P0, D, P, ka, kb, e_a + e_b + tol, tol, 10_000)
-                            if toi < NONE:
-                                if n < cap:
-                                    out_j[i, n] = j
-                                    out_t[i, n] = toi
-                                n += 1
-        counts[i] = n
+        for i in range(blk * block, min(na, (blk + 1) * block)):
+            _one(i, lo_a, hi_a, ea, eb, self_join, excluded, xa, xb, dev, tol, origin, h, size, start, entries, boxes,
+                 cells, cap, out_j, out_t, counts, P0, D, P, hits)
 
 
 _pass_par = pjit(_pass_py)
@@ -144,7 +155,7 @@ PARALLEL_FROM = 20_000
 def chord_pass(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join, excluded, xa, xb, dev, tol):
     """Pairs ``(i, j)`` and local times that the chord's advancement cannot clear, and the tested count.
 
-    Returns ``(pairs (p, 2), toi (p,))``. A element of A with more than 32 flagged partners is
+    Returns ``(pairs (p, 2), toi (p,))``. An element of A with more than two flagged partners is
     re-run with room for all of them.
     """
     if len(lo_a) == 0 or len(lo_b) == 0:
@@ -158,7 +169,7 @@ def chord_pass(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join, excluded, xa, xb, dev,
     size = int(2 * len(lo_b) + 1)
     start, entries, boxes, cells = _table(lo_b, hi_b, origin, h, size)
     excluded = np.empty(0, dtype=np.int64) if excluded is None else excluded
-    for cap in (32, None):
+    for cap in (2, None):  # flagged pairs are rare: room for two per element, re-run if more
         c = cap if cap is not None else int(counts.max())
         out_j = np.empty((len(lo_a), c), dtype=np.int64)
         out_t = np.empty((len(lo_a), c))
