@@ -454,6 +454,12 @@ def main(argv=None) -> int:
     except Terminated:
         return EXIT_TERMINATED
     except Exception as exc:  # a bug of ours: one line, not a traceback, unless asked for
+        signalled = _signal_behind(exc)
+        if isinstance(signalled, KeyboardInterrupt):  # a Ctrl-C that landed inside compiled code
+            _error("interrupted; nothing was left behind", prefix="rotflow: ")
+            return EXIT_INTERRUPTED
+        if signalled is not None:
+            return EXIT_TERMINATED
         if os.environ.get("ROTFLOW_DEBUG"):
             raise
         _error(f"internal error ({type(exc).__name__}: {' '.join(str(exc).split())}); please report it "
@@ -463,6 +469,18 @@ def main(argv=None) -> int:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
     return EXIT_BAD_INPUT
+
+
+def _signal_behind(exc: BaseException):
+    """The KeyboardInterrupt or Terminated an exception was raised from (numba's dispatcher wraps a
+    signal that arrives inside a compiled call in a SystemError), or None."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        seen.add(id(exc))
+        if isinstance(exc, (KeyboardInterrupt, Terminated)):
+            return exc
+        exc = exc.__cause__ or exc.__context__
+    return None
 
 
 def _error(message, prefix: str = "rotflow: error: ") -> None:

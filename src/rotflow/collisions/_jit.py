@@ -13,8 +13,9 @@ try:  # pragma: no cover - depends on the environment
         raise ImportError
     import numba as _nb
 
-    jit = _nb.njit(cache=True, nogil=True)
-    pjit = _nb.njit(cache=True, nogil=True, parallel=True)
+    # error_model="numpy": a division by zero gives inf or NaN (handled by the callers), not an exception
+    jit = _nb.njit(cache=True, nogil=True, error_model="numpy")
+    pjit = _nb.njit(cache=True, nogil=True, parallel=True, error_model="numpy")
     prange = _nb.prange
     HAVE_NUMBA = True
 except ImportError:  # pragma: no cover

@@ -164,6 +164,19 @@ def _flagged(g: _Group, lo_v, hi_v, xa, xb, dev, tol):
     return pairs, toi
 
 
+def _normalised(traj: Trajectory, centre: np.ndarray, size: float) -> Trajectory:
+    """The trajectory in units of ``size`` about ``centre``; ``to_world`` maps points back."""
+    inner = traj.evaluate
+    back = traj.to_world
+
+    def to_world(t, pts):
+        world = np.asarray(pts) * size + centre
+        return world if back is None else back(t, world)
+
+    return Trajectory(lambda t: (inner(t) - centre) / size, traj.speed / size, traj.accel / size, traj.breaks,
+                      traj.dim, traj.faces, traj.segments, traj.labels, to_world)
+
+
 def _size(x: np.ndarray) -> float:
     return float(np.linalg.norm(x.max(axis=0) - x.min(axis=0)))
 
@@ -184,9 +197,27 @@ def _typical_length(traj: Trajectory, x: np.ndarray) -> float:
 
 
 def static_contacts(traj: Trajectory, x: np.ndarray, tol: float) -> list:
-    """Element pairs touching (within ``tol``) or crossing at positions x: list of (tuple, tuple)."""
+    """Element pairs touching (within ``tol``) or crossing at positions x: list of (tuple, tuple).
+
+    Touching: every kind of pair the path is checked for (so a vertex lying on its curve's opposite
+    segment, or on a triangle, counts); crossing: an edge through a triangle, two segments across.
+    """
     lo, hi = x - tol, x + tol
     found = set()
+    for g in _groups(traj):
+        if g.broad:
+            la, ha = primitive_boxes(lo, hi, g.ea)
+            if g.self_join:
+                pairs = box_pairs(la, ha, g.ea)
+            else:
+                lb, hb = primitive_boxes(lo, hi, g.eb)
+                pairs = box_pairs(la, ha, g.ea, lb, hb, g.eb)
+        else:
+            pairs = g.extra
+        if len(pairs):
+            d = geo.pair_distances(pairs, g.ea, g.eb, x)
+            for i, j in pairs[~(d > tol)]:  # NaN (a degenerate element) counts as touching
+                found.add((tuple(int(v) for v in g.ea[i]), tuple(int(v) for v in g.eb[j])))
     if traj.faces is not None:
         from ..neighbours import mesh_edges
 
@@ -208,13 +239,6 @@ def static_contacts(traj: Trajectory, x: np.ndarray, tol: float) -> list:
             d = geo.pair_distances(pairs, s, s, x)
             for i, j in pairs[d <= tol]:
                 found.add((tuple(int(v) for v in s[i]), tuple(int(v) for v in s[j])))
-    if traj.faces is None and (traj.segments is None or not len(traj.segments)):
-        v = np.arange(traj.n_points, dtype=np.int64)[:, None]
-        pairs = box_pairs(lo, hi, v)
-        if len(pairs):
-            d = geo.pair_distances(pairs, v, v, x)
-            for i, j in pairs[d <= tol]:
-                found.add(((int(i),), (int(j),)))
     return sorted(found)
 
 
@@ -374,10 +398,21 @@ def find_collisions(flow, *, faces=None, closed: bool | None = None, segments=No
     (False, 0.555556, 'vertex-vertex')
     """
     traj = flow if isinstance(flow, Trajectory) else trajectory_of(flow, faces=faces, closed=closed, segments=segments)
+    raw0, raw1 = traj.evaluate(0.0), traj.evaluate(1.0)
+    both = np.concatenate([raw0, raw1])
+    if not np.all(np.isfinite(both)):
+        raise ValueError("the flow's end positions are not finite")
+    size = _size(both)
+    if not size > 0:
+        size = 1.0
+    tol = 1e-9 * size if tol is None else float(tol)
+    # Work in units of the shapes' size about their centre: contacts do not depend on units or
+    # position, and products of four coordinates (the point-triangle test) neither underflow for a
+    # shape of 1e-80 nor lose digits far from the origin.
+    traj = _normalised(traj, 0.5 * (both.min(axis=0) + both.max(axis=0)), size)
+    tol = tol / size
     pos = _Positions(traj)
     x0, x1 = pos(0.0), pos(1.0)
-    size = max(_size(np.concatenate([x0, x1])), 1e-300)
-    tol = 1e-9 * size if tol is None else float(tol)
     groups = _groups(traj)
     in_source = static_contacts(traj, x0, tol)
     in_target = static_contacts(traj, x1, tol)
@@ -422,9 +457,7 @@ def find_collisions(flow, *, faces=None, closed: bool | None = None, segments=No
                     if t_hit is None or t_hit <= 0.0:
                         continue
                     x = pos(t_hit)
-                    cp = geo.closest_points(pairs[i:i + 1], g.ea, g.eb, x)[0]
-                    if traj.to_world is not None:
-                        cp = traj.to_world(t_hit, cp)
+                    cp = traj.to_world(t_hit, geo.closest_points(pairs[i:i + 1], g.ea, g.eb, x)[0])
                     contacts.append(Contact(float(t_hit), g.kind, tuple(int(v) for v in g.ea[pairs[i, 0]]),
                                             tuple(int(v) for v in g.eb[pairs[i, 1]]), 0.5 * (cp[0] + cp[1]),
                                             float(np.linalg.norm(cp[0] - cp[1]))))
@@ -439,5 +472,5 @@ def find_collisions(flow, *, faces=None, closed: bool | None = None, segments=No
         contacts = [c for c in contacts if c.time <= first + max(time_tol, 1e-12) * 4]
     contacts.sort(key=lambda c: c.time)
     stats = {"chords": n_chords, "retries": n_retries, "flagged": int(n_flag),
-             "evaluations": pos.evaluations, "tol": tol, "time_tol": time_tol}
+             "evaluations": pos.evaluations, "tol": tol * size, "time_tol": time_tol}
     return CollisionReport(first is None, first, contacts, in_source, in_target, stats, traj.dim)

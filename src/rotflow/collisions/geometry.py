@@ -60,7 +60,7 @@ def _pt_tri(px, py, pz, ax, ay, az, bx, by, bz, cx, cy, cz):
         return bx, by, bz
     vc = d1 * d4 - d3 * d2
     if vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0:
-        v = d1 / (d1 - d3)
+        v = d1 / (d1 - d3) if d1 != d3 else 0.0  # d1 = d3 = 0: a and b coincide
         return ax + v * abx, ay + v * aby, az + v * abz
     cpx, cpy, cpz = px - cx, py - cy, pz - cz
     d5 = abx * cpx + aby * cpy + abz * cpz
@@ -69,11 +69,12 @@ def _pt_tri(px, py, pz, ax, ay, az, bx, by, bz, cx, cy, cz):
         return cx, cy, cz
     vb = d5 * d2 - d1 * d6
     if vb <= 0.0 and d2 >= 0.0 and d6 <= 0.0:
-        w = d2 / (d2 - d6)
+        w = d2 / (d2 - d6) if d2 != d6 else 0.0
         return ax + w * acx, ay + w * acy, az + w * acz
     va = d3 * d6 - d5 * d4
     if va <= 0.0 and (d4 - d3) >= 0.0 and (d5 - d6) >= 0.0:
-        w = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+        den = (d4 - d3) + (d5 - d6)
+        w = (d4 - d3) / den if den > 0.0 else 0.0
         return bx + w * (cx - bx), by + w * (cy - by), bz + w * (cz - bz)
     s = va + vb + vc
     if not (s > 0.0) or not math.isfinite(1.0 / s):
@@ -255,7 +256,7 @@ def advance(P0, D, P, ka, kb, slack, tol, max_iter):
             P[j, 1] = P0[j, 1] + t * D[j, 1]
             P[j, 2] = P0[j, 2] + t * D[j, 2]
         d = _dist(ka, kb, P) - slack
-        if d <= tol or it == max_iter:
+        if not (d > tol) or it == max_iter:  # NaN (a degenerate element): flagged, never cleared
             return t
         if lp <= 0.0:
             return NONE
