@@ -1,7 +1,8 @@
 """Hostile inputs for ``rotflow check`` / the exact collision detector (found by a hostile test run).
 
-Each test marked ``xfail(strict=True)`` reproduces a confirmed problem; when it is fixed the test
-passes, the strict xfail fails, and the mark should be removed.
+Each test reproduces a problem a hostile test run found in ``rotflow check`` and the detector
+(tiny and far-off shapes, degenerate triangles, a closed 3-point curve, a signal inside compiled
+code, a source with thousands of contacts); all are fixed and kept as regression tests.
 """
 
 from __future__ import annotations
@@ -55,9 +56,6 @@ def _t_star(p0, p1, faces):
 
 # -- contacts do not depend on the units or the position of the shapes --------------------------
 
-@pytest.mark.xfail(strict=True, reason="below about 1e-77 of size the detector's fourth-power terms (va, vb, vc of the "
-                   "point-triangle test, a*e - b*b of segment-segment) underflow, and a colliding path is declared "
-                   "collision-free; the CLI accepts shapes down to an extent of 1e-100")
 def test_a_tiny_shape_collides_exactly_like_the_same_shape_at_unit_scale(caudates):
     p0, p1, f = caudates
     ref = _t_star(p0, p1, f)
@@ -66,7 +64,6 @@ def test_a_tiny_shape_collides_exactly_like_the_same_shape_at_unit_scale(caudate
     assert t is not None and abs(t - ref) < 1e-6
 
 
-@pytest.mark.xfail(strict=True, reason="the tiny pair is accepted (extent > 1e-100) but check says collision-free, exit 0")
 def test_check_of_a_tiny_colliding_pair_exits_one(caudates, tmp_path, capsys):
     p0, p1, f = caudates
     a = write_shape(tmp_path / "tiny_a.vtk", Shape(p0 * 1e-90, f))
@@ -76,10 +73,6 @@ def test_check_of_a_tiny_colliding_pair_exits_one(caudates, tmp_path, capsys):
     assert json.loads(out)["straight"]["first_collision"] is not None
 
 
-@pytest.mark.xfail(strict=True, reason="_compensation's affine fit (lstsq on [x, 1]) loses precision far from the origin: "
-                   "at an offset of 1e9 the straight line's t* is reported at 0.4456 while the path already passes "
-                   "through itself at 0.435 (0.4332 centred); recentring the positions or skipping the compensation "
-                   "gives 0.4332")
 def test_t_star_does_not_move_when_the_shapes_are_far_from_the_origin(caudates):
     p0, p1, f = caudates
     ref = _t_star(p0, p1, f)
@@ -89,9 +82,6 @@ def test_t_star_does_not_move_when_the_shapes_are_far_from_the_origin(caudates):
 
 # -- degenerate elements: an answer, never a crash ----------------------------------------------
 
-@pytest.mark.xfail(strict=True, reason="_pt_tri divides 0/0 (v = d1 / (d1 - d3)) for a triangle with two coincident "
-                   "vertices and a point on it; numba raises ZeroDivisionError (later calls: SystemError from "
-                   "_numba_unpickle)")
 def test_a_triangle_with_coincident_vertices_touched_by_another_is_a_contact_not_a_crash():
     faces = np.array([[0, 1, 2], [3, 4, 5]])
     s0 = np.array([[0, 0, 0], [0, 0.2, 0], [1, 0, 0], [0.5, 0, 2], [0.5, 1, 2], [0.5, 0, 3.0]])
@@ -103,9 +93,6 @@ def test_a_triangle_with_coincident_vertices_touched_by_another_is_a_contact_not
     assert not rep.collision_free
 
 
-@pytest.mark.xfail(strict=True, reason="a flattened icosphere (triangles seen edge-on collapse, vertex pairs coincide) "
-                   "as S[0] or S[1]: check, view and --repair end in 'internal error (ZeroDivisionError ...)' or "
-                   "'(SystemError: <function _numba_unpickle ...> returned a result with an exception set)'")
 @pytest.mark.parametrize("flat_first", [True, False])
 def test_check_of_a_flattened_mesh_answers_instead_of_an_internal_error(tmp_path, capsys, flat_first):
     trimesh = pytest.importorskip("trimesh")
@@ -149,10 +136,6 @@ def test_a_source_with_many_contacts_is_checked_in_bounded_time(tmp_path):
 
 # -- a closed curve of three points ------------------------------------------------------------
 
-@pytest.mark.xfail(strict=True, reason="static_contacts checks only segment pairs that share no vertex; in a closed "
-                   "3-point curve every pair shares one, so a target whose vertex lies on the opposite segment "
-                   "reports in_target = 0 (the path still collides at t = 1) and --repair tries 3 candidates "
-                   "instead of saying S[1] itself touches itself")
 def test_a_collinear_three_point_target_is_reported_as_meeting_itself(tmp_path, capsys):
     a, b = tmp_path / "tri.csv", tmp_path / "line.csv"
     np.savetxt(a, [[0, 0], [1, 0], [0, 1]], delimiter=",")
@@ -203,9 +186,6 @@ def _wrapped(exc_type):
     return boom
 
 
-@pytest.mark.xfail(strict=True, reason="Ctrl-C / SIGTERM landing inside a numba call (sweep._table, _numba_unpickle) "
-                   "reaches main as SystemError chained from KeyboardInterrupt / Terminated: 'internal error', exit 1 "
-                   "(about 1 in 6 signals during check --repair of the 16k-vertex caudates)")
 @pytest.mark.parametrize("signal_exc, code_expected", [("KeyboardInterrupt", 130), ("Terminated", 143)])
 def test_an_interrupt_inside_a_kernel_is_still_an_interrupt(monkeypatch, capsys, signal_exc, code_expected):
     import rotflow.collisions as collisions

@@ -124,8 +124,13 @@ def _contact_text(c: dict) -> str:
     return f"{a} {first} meets {b} {second} at ({point})"
 
 
+STRAIGHT_NOT_REPAIRED = "repair: only the rotational flow is repaired; the straight line is the baseline and is left as it is"
+
+
 def cmd_check(args) -> int:
     methods = ("rotational", "straight") if args.method == "both" else (args.method,)
+    if args.repair and "rotational" not in methods and not args.quiet:
+        print(STRAIGHT_NOT_REPAIRED, file=sys.stderr)
     kw = _pair_kwargs(args)
     kw.pop("method", None)
     bar = None if args.json else _progress(1000 * len(methods), "check", args.quiet, unit="/1000 of a path")
@@ -183,6 +188,8 @@ def cmd_compare(args) -> int:
 
 def cmd_interpolate(args) -> int:
     kw = _pair_kwargs(args)
+    if args.repair and args.method == "straight" and not args.quiet:
+        print(STRAIGHT_NOT_REPAIRED, file=sys.stderr)
     bar = _progress(len(pipeline.time_grid(args.steps, args.times)), Path(args.output).name, args.quiet)
     try:
         info = pipeline.interpolate(args.source, args.target, args.output, force=args.force,
