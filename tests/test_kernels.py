@@ -100,3 +100,24 @@ def test_fused_mesh_frames_equal_numpy(monkeypatch):
     monkeypatch.setattr(kernels, "_HAVE", False)
     np.testing.assert_allclose(fused, mesh_frames(p, f), rtol=0, atol=1e-12)
 
+
+
+def test_every_kernel_entry_point_says_none_without_numba():
+    """Under ROTFLOW_KERNELS=numpy every fused entry point returns None (the callers then take the
+    numpy path); none may raise (kernels.mesh_frames raised NameError)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import numpy as np\n"
+        "from rotflow import kernels\n"
+        "assert not kernels.available()\n"
+        "p = np.random.default_rng(0).normal(size=(5, 3))\n"
+        "assert kernels.mesh_accumulate(p, np.array([[0, 1, 2]])) is None\n"
+        "assert kernels.mesh_frames(p, np.ones((5, 3)), np.zeros(5, dtype=np.int64)) is None\n"
+        "assert kernels.helix3(p, p + 1, np.tile([0.0, 0, 1], (5, 1)), np.ones(5), 1e-8) is None\n"
+        "print('ok')\n"
+    )
+    env = {**__import__("os").environ, "ROTFLOW_KERNELS": "numpy"}
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=60)
+    assert done.returncode == 0 and done.stdout.strip() == "ok", done.stderr

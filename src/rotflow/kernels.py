@@ -330,6 +330,9 @@ def mesh_accumulate(p, f):
 
 
 def mesh_frames(p, normal, first):
+    """Per-vertex frames from the accumulated normals and first neighbours, fused; None without numba."""
+    if not _HAVE:
+        return None
     out = np.empty((len(p), 3, 3))
     _mesh_frames(p, normal, first, out)
     return out
