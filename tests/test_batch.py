@@ -4,6 +4,7 @@ import csv
 from itertools import combinations
 
 import numpy as np
+import pytest
 
 from rotflow.cli import main
 from conftest import DATA
@@ -33,7 +34,13 @@ def test_batch_bent_cohort_on_local_cluster(tmp_path, capsys):
     bad = summary[7]
     assert bad["status"] == "failed" and "broken.vtk" in bad["error"]
     ok = [r for r in summary if r["status"] == "ok"]
-    assert all(float(r["rotational_max_fa"]) >= 0 and r["straight_folds"] != "" for r in ok)
+    from rotflow import pipeline
+
+    for r in (ok[0], ok[-1]):  # the summary holds the pair's own numbers, as compare computes them
+        want = pipeline.compare(r["source"], r["target"], steps=5)
+        for m in ("rotational", "straight"):
+            assert float(r[f"{m}_max_fa"]) == pytest.approx(want[m]["max_fa"], rel=1e-9, abs=1e-12)
+            assert int(r[f"{m}_folds"]) == want[m]["folds"]
     assert not (tmp_path / "out" / "pair07.npz").exists()
     with np.load(tmp_path / "out" / "pair00.npz") as z:
         assert z["positions"].shape == (5, 492, 3)

@@ -126,9 +126,13 @@ def test_srep_json_lps_and_ras_and_slicer_typing(tmp_path):
     write_srep_json(tmp_path / "r.srep.json", m, system="RAS")
     _same(m, read_medial(tmp_path / "r.srep.json"), 1e-12)
     # the typing check itself catches an integer literal
-    bad = text.replace('"Value": [', '"Value": [0, ', 1).replace("[0, ", "[0, ", 1)
-    assert slicer_type_errors(json.dumps({"EllipticalSRep": {"CrestPoints": 1.0, "Steps": 2, "Skeleton": [[{"Value": [0, 1.0, 2.0]}]]}}))
+    import re
+
+    bad = re.sub(r'("Value": \[\s*)-?[0-9.eE+-]+', r"\g<1>0", text, count=1)  # the first coordinate as an integer
     assert bad != text
+    errors = slicer_type_errors(bad)
+    assert len(errors) == 1 and errors[0].endswith("Value[0] is 0, not a double"), errors
+    assert slicer_type_errors(json.dumps({"EllipticalSRep": {"CrestPoints": 1.0, "Steps": 2, "Skeleton": [[{"Value": [0, 1.0, 2.0]}]]}}))
 
 
 @pytest.mark.parametrize(
