@@ -89,10 +89,11 @@ def test_every_flow_keeps_the_contract(name):
     assert np.abs(flow.positions(eps) - p0).max() <= 1e-6 * size, "jump at t = 0"
     assert np.abs(flow.positions(1.0 - eps) - p1).max() <= 1e-6 * size, "jump at t = 1"
     # an array of times is the same as one time at a time (uneven times: no incremental shortcut)
-    times = np.array([0.0, 0.013, 0.31, 0.5, 0.77, 0.999, 1.0])
-    batch = flow.positions(times)
-    for k, t in enumerate(times):
-        np.testing.assert_allclose(batch[k], flow.positions(float(t)), rtol=0, atol=1e-12 * size)
+    for times in (np.array([0.0, 0.013, 0.31, 0.5, 0.77, 0.999, 1.0]),
+                  np.array([0.0, 0.1, 0.2, 0.3005])):  # nearly even: must not be taken for evenly spaced
+        batch = flow.positions(times)
+        for k, t in enumerate(times):
+            np.testing.assert_allclose(batch[k], flow.positions(float(t)), rtol=0, atol=1e-12 * size)
     frames = flow.frames(times)
     d = frames.shape[-1]
     np.testing.assert_allclose(np.swapaxes(frames, -1, -2) @ frames, np.broadcast_to(np.eye(d), frames.shape), atol=1e-12)
