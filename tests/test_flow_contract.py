@@ -56,9 +56,17 @@ def _medial_cases():
 
     a = ellipsoid_model(3, 5)
     b = twist_model(bend_model(a, 0.4), 0.3).transformed(so3.matrix_from_axis_angle([0, 0, 1], 2.5), [1, 0, 0], 1.3)
+    from pathlib import Path
+
+    from rotflow.io.medial import read_medial
+
+    refined = Path(__file__).parent / "data" / "srep" / "ellipsoid-refined"
+    r0, r1 = read_medial(refined / "header.xml"), read_medial(refined / "refined_header.xml")  # crest shift 0.02
     return {"medial-rotational": lambda: MedialFlow(a, b), "medial-straight": lambda: MedialStraightFlow(a, b),
             "boundary-rotational": lambda: BoundaryFlow(MedialFlow(a, b)),
-            "boundary-straight": lambda: BoundaryFlow(MedialStraightFlow(a, b))}
+            "boundary-straight": lambda: BoundaryFlow(MedialStraightFlow(a, b)),
+            "boundary-refined-srep": lambda: BoundaryFlow(MedialFlow(r0, r1)),
+            "boundary-refined-srep-straight": lambda: BoundaryFlow(MedialStraightFlow(r0, r1))}
 
 
 CASES = {**_cases(), **_medial_cases()}
@@ -203,3 +211,28 @@ def test_fused_kernels_equal_the_numpy_reference_for_every_option(tmp_path):
     assert outs["fused"].keys() == outs["numpy"].keys()
     for key, ref in outs["numpy"].items():
         np.testing.assert_allclose(outs["fused"][key], ref, rtol=0, atol=1e-11, err_msg=key)
+
+
+def test_boundary_frames_are_the_frames_of_each_vertex_s_own_atom():
+    """Vertex k of the implied boundary (up ends, down ends, crest ends) carries its atom's frame."""
+    from rotflow.medial import MedialFlow, bend_model, ellipsoid_model
+    from rotflow.medial.flow import BoundaryFlow
+
+    a = ellipsoid_model(3, 5)
+    flow = MedialFlow(a, bend_model(a, 0.5))
+    boundary = BoundaryFlow(flow)
+    n = a.n_atoms
+    atom = np.concatenate([np.arange(n), np.arange(n), a.crest_atoms])  # written out, not taken from the class
+    for t in (0.0, 0.4, 1.0):
+        np.testing.assert_array_equal(boundary.frames(t), flow.frames(t)[atom])
+
+
+def test_geodesic_angle_is_the_angle_between_two_rotations_by_hand():
+    rng = np.random.default_rng(2)
+    a, b = rng.uniform(-np.pi, np.pi, 200), rng.uniform(-np.pi, np.pi, 200)
+    want = np.abs((b - a + np.pi) % (2 * np.pi) - np.pi)
+    np.testing.assert_allclose(so3.geodesic_angle(so2.matrix_from_angle(a), so2.matrix_from_angle(b)), want, atol=1e-12)
+    r0, r1 = _rot3(rng, 200), _rot3(rng, 200)
+    rel = r1 @ np.swapaxes(r0, -1, -2)
+    want3 = np.arccos(np.clip((np.trace(rel, axis1=-2, axis2=-1) - 1) / 2, -1, 1))
+    np.testing.assert_allclose(so3.geodesic_angle(r0, r1), want3, atol=1e-7)
