@@ -55,6 +55,16 @@ class Tolerances:
     degenerate_length : float
         Vectors shorter than this fraction of the shape's size (tangents, normals, spoke differences)
         are treated as zero.
+    contact : float
+        Two elements closer than this fraction of the shapes' size touch (the collision detector's
+        default ``tol``): far above the rounding of positions on arcs and helices (1e-15 relative),
+        far below any gap a user could see or a mesh could mean.
+    contact_time : float
+        How exactly the detector pins the first contact time t* (it reports a lower bound within this).
+    chord_slack : float
+        The detector cuts the path into chords short enough that a point strays at most this fraction
+        of the median edge from its chord: small against the gaps between non-adjacent elements (few
+        pairs to refine), large enough that a big turn needs few chords.
     """
 
     frame_orthonormal: float = 1e-6
@@ -66,6 +76,9 @@ class Tolerances:
     collapse: float = 1e-9
     degenerate_singular: float = 1e-10
     degenerate_length: float = 1e-12
+    contact: float = 1e-9
+    contact_time: float = 1e-9
+    chord_slack: float = 1.0 / 16.0
 
 
 TOL = Tolerances()

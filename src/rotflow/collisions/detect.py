@@ -39,6 +39,7 @@ import numpy as np
 from . import geometry as geo
 from .broadphase import box_pairs, primitive_boxes
 from .sweep import chord_pass
+from ..tolerances import TOL
 from .trajectory import Trajectory, trajectory_of
 
 __all__ = ["Contact", "CollisionReport", "find_collisions", "static_contacts"]
@@ -353,7 +354,7 @@ def _refine(g: _Group, pair, lo: float, hi: float, pos: _Positions, accel, tol, 
 
 
 def find_collisions(flow, *, faces=None, closed: bool | None = None, segments=None, tol: float | None = None,
-                    time_tol: float = 1e-9, all_contacts: bool = False, max_chords: int = 100_000,
+                    time_tol: float = TOL.contact_time, all_contacts: bool = False, max_chords: int = 100_000,
                     progress=None) -> CollisionReport:
     """Find the first time t* in (0, 1) at which the shape touches or passes through itself.
 
@@ -405,7 +406,7 @@ def find_collisions(flow, *, faces=None, closed: bool | None = None, segments=No
     size = _size(both)
     if not size > 0:
         size = 1.0
-    tol = 1e-9 * size if tol is None else float(tol)
+    tol = TOL.contact * size if tol is None else float(tol)
     # Work in units of the shapes' size about their centre: contacts do not depend on units or
     # position, and products of four coordinates (the point-triangle test) neither underflow for a
     # shape of 1e-80 nor lose digits far from the origin.
@@ -437,7 +438,7 @@ def find_collisions(flow, *, faces=None, closed: bool | None = None, segments=No
             span = b - t
             dev = (2.0 * off * speed * span + stretch * accel * span * span) / 8.0
             resid = float(np.max(np.abs(yb - xa))) if len(xa) else 0.0
-            if (dev.max(initial=0.0) > length / 16 or resid > 2 * length) and span > 2 * min_step:
+            if (dev.max(initial=0.0) > TOL.chord_slack * length or resid > 2 * length) and span > 2 * min_step:
                 step = span / 2
                 n_retries += 1
                 continue
@@ -463,7 +464,7 @@ def find_collisions(flow, *, faces=None, closed: bool | None = None, segments=No
                                             float(np.linalg.norm(cp[0] - cp[1]))))
                     best = min(best, t_hit)
             t = b
-            if dev.max(initial=0.0) < length / 64 and resid < length / 2:
+            if dev.max(initial=0.0) < TOL.chord_slack * length / 4 and resid < length / 2:
                 step = span * 1.5
             if progress is not None:
                 progress(t)
