@@ -232,7 +232,7 @@ def static_contacts(traj: Trajectory, x: np.ndarray, tol: float) -> list:
             for e, g in pairs[hit]:
                 a, b = edges[e]
                 found.add((tuple(sorted((int(a), int(b)))), tuple(sorted(int(v) for v in f[g]))))
-    if traj.segments is not None:
+    if traj.segments is not None and traj.dim == 2:  # 2D crossings (3D segments: the edge-edge group above)
         s = traj.segments
         lo_s, hi_s = primitive_boxes(lo, hi, s)
         pairs = box_pairs(lo_s, hi_s, s)

@@ -189,6 +189,28 @@ def closest_points(pairs, ea, eb, x):
     return out
 
 
+@jit
+def load_pair(P0, D, ia, ib, ea, eb, xa, xb, dev):
+    """Rows of P0: the pair's points at the chord's start (A's, then B's); of D: their displacements
+    along the chord. Returns how far the two primitives together may stray from their chords."""
+    ka, kb = ea.shape[1], eb.shape[1]
+    e_a = 0.0
+    for q in range(ka):
+        v = ea[ia, q]
+        e_a = max(e_a, dev[v])
+        for c in range(3):
+            P0[q, c] = xa[v, c]
+            D[q, c] = xb[v, c] - xa[v, c]
+    e_b = 0.0
+    for q in range(kb):
+        v = eb[ib, q]
+        e_b = max(e_b, dev[v])
+        for c in range(3):
+            P0[ka + q, c] = xa[v, c]
+            D[ka + q, c] = xb[v, c] - xa[v, c]
+    return e_a + e_b
+
+
 def _chord_ccd(pairs, ea, eb, xa, xb, dev, tol, max_iter):
     """First local time in [0, 1] at which a primitive pair may come within ``tol``.
 
@@ -206,19 +228,8 @@ def _chord_ccd(pairs, ea, eb, xa, xb, dev, tol, max_iter):
         D = np.empty((4, 3))
         P = np.empty((4, 3))
         for i in range(c * nchunk, min(m, (c + 1) * nchunk)):
-            ia, ib = pairs[i, 0], pairs[i, 1]
-            _gather(P0, ia, ib, ea, eb, ka, kb, xa)
-            _gather(D, ia, ib, ea, eb, ka, kb, xb)
-            e_a = 0.0
-            for j in range(ka):
-                e_a = max(e_a, dev[ea[ia, j]])
-            e_b = 0.0
-            for j in range(kb):
-                e_b = max(e_b, dev[eb[ib, j]])
-            for j in range(ka + kb):
-                for q in range(3):
-                    D[j, q] -= P0[j, q]
-            out[i] = advance(P0, D, P, ka, kb, e_a + e_b + tol, tol, max_iter)
+            slack = load_pair(P0, D, pairs[i, 0], pairs[i, 1], ea, eb, xa, xb, dev)
+            out[i] = advance(P0, D, P, ka, kb, slack + tol, tol, max_iter)
     return out
 
 

@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import sparse
 
+from .. import so3
 from .detect import CollisionReport, find_collisions
 
 __all__ = ["repair", "RepairError", "RepairInfo"]
@@ -238,7 +239,7 @@ def repair(flow, *, faces=None, closed: bool | None = None, segments=None, edges
         rings *= 2
     if best is not None:
         cand, rep, keep, lam = best
-        change = np.degrees(np.abs(1.0 - keep) * _angles(rel, rg))
+        change = np.degrees(np.abs(1.0 - keep) * so3.geodesic_angle(rg, rel))  # angle of rel rg^T
         info.method, info.blend, info.rings = method, lam, rings
         info.vertices_changed = int((keep < 1.0).sum())
         info.max_rotation_change_deg = float(change.max(initial=0.0))
@@ -265,13 +266,3 @@ def repair(flow, *, faces=None, closed: bool | None = None, segments=None, edges
         f"repair: no collision-free flow found ({len(info.attempts)} candidates tried; the original first collides at "
         f"t = {before.first_collision:.6g})", before)
 
-
-def _angles(rel, rg):
-    d = rel.shape[-1]
-    dev = rel @ rg.T
-    if d == 2:
-        from .. import so2
-
-        return np.abs(so2.angle_from_matrix(dev))
-    tr = np.clip((np.trace(dev, axis1=-2, axis2=-1) - 1) / 2, -1, 1)
-    return np.arccos(tr)

@@ -16,7 +16,7 @@ import numpy as np
 
 from ._jit import jit, pjit, prange
 from .broadphase import _share
-from .geometry import NONE, advance
+from .geometry import NONE, advance, load_pair
 
 __all__ = ["chord_pass"]
 
@@ -79,9 +79,6 @@ def _one(i, lo_a, hi_a, ea, eb, self_join, excluded, xa, xb, dev, tol, origin, h
     cz0, cz1 = _cell(lo_a[i, 2], origin[2], h), _cell(hi_a[i, 2], origin[2], h)
     cy0, cy1 = _cell(lo_a[i, 1], origin[1], h), _cell(hi_a[i, 1], origin[1], h)
     cx0, cx1 = _cell(lo_a[i, 0], origin[0], h), _cell(hi_a[i, 0], origin[0], h)
-    e_a = 0.0
-    for q in range(ka):
-        e_a = max(e_a, dev[ea[i, q]])
     ax0, ay0, az0 = lo_a[i, 0], lo_a[i, 1], lo_a[i, 2]
     ax1, ay1, az1 = hi_a[i, 0], hi_a[i, 1], hi_a[i, 2]
     for z in range(cz0, cz1 + 1):
@@ -110,19 +107,8 @@ def _one(i, lo_a, hi_a, ea, eb, self_join, excluded, xa, xb, dev, tol, origin, h
                             continue
                         if _excluded(excluded, i * nbb + j):
                             continue
-                        e_b = 0.0
-                        for q in range(ka):
-                            v = ea[i, q]
-                            for c in range(3):
-                                P0[q, c] = xa[v, c]
-                                D[q, c] = xb[v, c] - xa[v, c]
-                        for q in range(kb):
-                            v = eb[j, q]
-                            e_b = max(e_b, dev[v])
-                            for c in range(3):
-                                P0[ka + q, c] = xa[v, c]
-                                D[ka + q, c] = xb[v, c] - xa[v, c]
-                        toi = advance(P0, D, P, ka, kb, e_a + e_b + tol, tol, 10_000)
+                        slack = load_pair(P0, D, i, j, ea, eb, xa, xb, dev)
+                        toi = advance(P0, D, P, ka, kb, slack + tol, tol, 10_000)
                         if toi < NONE:
                             if n < cap:
                                 out_j[i, n] = j
