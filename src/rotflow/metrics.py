@@ -219,6 +219,17 @@ def closest_approach(flow, times) -> np.ndarray:
     return np.asarray(out)
 
 
+def shape_elements(n: int, dim: int, *, faces=None, closed: bool = True):
+    """The elements whose folds :func:`summarize` counts: in 2D the segments ``(i, i+1)`` of the
+    polyline, closed by ``(n-1, 0)`` unless ``closed=False``; in 3D the triangles, or None for a
+    point set."""
+    if dim == 2:
+        i = np.arange(n)
+        segments = np.c_[i, (i + 1) % n]
+        return segments if closed else segments[:-1]
+    return None if faces is None else as_faces("faces", faces, n)
+
+
 def summarize(flow, times=None, *, faces=None, closed: bool = True) -> dict:
     """The comparison numbers of one flow, as used by ``rotflow compare`` and the demo.
 
@@ -245,14 +256,8 @@ def summarize(flow, times=None, *, faces=None, closed: bool = True) -> dict:
     d = pts0.shape[-1]
     n = pts0.shape[-2]
     fa = fa_over_time(flow, t)
-    if d == 2:
-        elements = np.c_[np.arange(n), (np.arange(n) + 1) % n]
-        if not closed:
-            elements = elements[:-1]
-        has_size = closed
-    else:
-        elements = None if faces is None else as_faces("faces", faces, n)
-        has_size = faces is not None
+    elements = shape_elements(n, d, faces=faces, closed=closed)
+    has_size = closed if d == 2 else faces is not None
     if has_size:
         size = size_over_time(flow, t, faces=faces, closed=closed)
         lin = (1 - t) * size[0] + t * size[-1]

@@ -326,7 +326,7 @@ def check(source, target, *, methods=("rotational", "straight"), max_contacts: i
             raise InputError(f"{picture}: the collision picture is written as a .png")
         check_output(Path(picture), force=force, inputs=[source, target], folder=False)
     from .collisions import find_collisions
-    from .metrics import folds
+    from .metrics import folds, shape_elements
 
     o = _options(options)
     times = time_grid(o["steps"], o["times"])
@@ -352,13 +352,7 @@ def check(source, target, *, methods=("rotational", "straight"), max_contacts: i
             _collision_picture(picture, shots, faces, True, _title(source, target), force, [source, target])
         return out
     a, b = load_pair(source, target, open_curves=o["open_curves"], max_vertices=o.get("max_vertices"))
-    if a.faces is None and a.dim == 3:
-        elements = None
-    elif a.faces is not None:
-        elements = a.faces
-    else:
-        n = len(a.points)
-        elements = np.c_[np.arange(n), (np.arange(n) + 1) % n][: n if a.closed else n - 1]
+    elements = shape_elements(len(a.points), a.dim, faces=a.faces, closed=a.closed)
     shots = {}
     for m in methods:
         flow = pair_flow(a, b, source=source, target=target, method=m, opts=o)

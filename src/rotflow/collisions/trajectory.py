@@ -155,8 +155,9 @@ def trajectory_of(flow, *, faces=None, closed: bool | None = None, segments=None
     elif segments is not None:
         segments = np.ascontiguousarray(segments, dtype=np.int64).reshape(-1, 2)
     elif dim == 2:
-        i = np.arange(n)
-        segments = np.c_[i, (i + 1) % n] if closed is not False else np.c_[i[:-1], i[1:]]
+        from ..metrics import shape_elements
+
+        segments = np.ascontiguousarray(shape_elements(n, 2, closed=closed is not False), dtype=np.int64)
     return Trajectory(lambda t: _lift(flow.positions(float(t))).reshape(n, 3), np.asarray(speed, dtype=np.float64),
                       np.asarray(accel, dtype=np.float64),
                       breakpoints(flow), dim, faces, segments, None)
