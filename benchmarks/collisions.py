@@ -557,7 +557,9 @@ def main(argv=None) -> int:
     ap.add_argument("--rounds", type=int, default=3, help="interleaved timing rounds")
     ap.add_argument("--quick", action="store_true", help="a few cases, fewer samples (smoke run)")
     ap.add_argument("--json", type=Path, help="also write the rows as JSON")
+    ap.add_argument("--parts", default="1,2,3", help="which parts to run, e.g. 2 for the speed comparison alone")
     args = ap.parse_args(argv)
+    parts = {int(p) for p in args.parts.split(",")}
     args.axis = np.asarray(args.axis, dtype=np.float64) / np.linalg.norm(args.axis)
     global N_DENSE
     if args.quick:
@@ -578,12 +580,16 @@ def main(argv=None) -> int:
     find_collisions(rotflow.flow_between(p0, p1, faces=f, method="rotational", align="none"), faces=f)
     times = np.linspace(0.0, 1.0, N_DENSE)
 
-    with tempfile.TemporaryDirectory() as tmp:
-        rows, keep = part1(args, args.data, times, Path(tmp))
+    rows, keep, sp, rep_rows = [], [], None, []
+    if 1 in parts or 3 in parts:
+        with tempfile.TemporaryDirectory() as tmp:
+            rows, keep = part1(args, args.data, times, Path(tmp))
     t1 = time.perf_counter()
-    sp = part2(args, args.data)
+    if 2 in parts:
+        sp = part2(args, args.data)
     t2 = time.perf_counter()
-    rep_rows = part3(keep, times)
+    if 3 in parts:
+        rep_rows = part3(keep, times)
     wall = time.perf_counter() - start
 
     from importlib.metadata import version
@@ -593,9 +599,12 @@ def main(argv=None) -> int:
           f"numpy {np.__version__}, python {platform.python_version()}, {platform.machine()}. Targets turned about their centroid "
           f"about the axis ({', '.join(f'{x:.4f}' for x in args.axis)}); every flow built with an explicit `align=\"none\"` "
           "(part 2 also `align=\"rigid\"`). Produced by `python benchmarks/collisions.py`.\n")
-    print_part1(rows)
-    print_part2(sp, args.rounds)
-    print_part3(rep_rows)
+    if 1 in parts:
+        print_part1(rows)
+    if sp is not None:
+        print_part2(sp, args.rounds)
+    if 3 in parts:
+        print_part3(rep_rows)
     print(f"\nwall time {wall:.0f} s (part 1 {t1 - start:.0f} s, part 2 {t2 - t1:.0f} s, part 3 {wall - (t2 - start):.0f} s)")
     if args.json:
         def clean(o):
