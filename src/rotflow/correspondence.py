@@ -21,11 +21,21 @@ def resample_closed(points, n: int) -> np.ndarray:
     Parameters
     ----------
     points : array_like, shape (m, d)
+        A closed polyline (the last point joins the first), m >= 3.
     n : int
+        Number of output points, at least 3.
 
     Returns
     -------
     ndarray, shape (n, d)
+        Points at arclengths ``k L / n`` (``L`` the perimeter, closing segment included) along the
+        polyline, by linear interpolation; point 0 is ``points[0]``.
+
+    Raises
+    ------
+    ValueError
+        If ``points`` is not a finite ``(m, d)`` array with d = 2 or 3 and m >= 3, if ``n < 3``, or if the curve
+        has zero length.
 
     Examples
     --------
@@ -66,7 +76,13 @@ def best_cyclic_shift(points0, points1, *, allow_reverse: bool = True) -> tuple[
     order : ndarray of int, shape (n,)
         ``points1[order]`` corresponds to ``points0``.
     residual : float
-        RMS distance after the best rigid alignment, with that order.
+        RMS distance after the best rigid alignment, with that order:
+        ``sqrt(sum_i |R (a_i - mean a) - (b_order[i] - mean b)|**2 / n)``.
+
+    Raises
+    ------
+    ValueError
+        If the curves are not finite ``(n, d)`` arrays (d = 2 or 3) of the same shape.
 
     Examples
     --------

@@ -14,7 +14,27 @@ __all__ = ["ExamplePair", "example_pairs"]
 
 @dataclass(frozen=True)
 class ExamplePair:
-    """Two corresponding shapes; ``faces`` is None for a closed 2D curve."""
+    """Two corresponding shapes; ``faces`` is None for a closed 2D curve.
+
+    Attributes
+    ----------
+    name : str
+        Short identifier, used by ``rotflow demo`` for its output folder.
+    description : str
+        One sentence on what the pair shows.
+    points0, points1 : ndarray, shape (n, d)
+        The source and target shape, vertex ``i`` of one corresponding to vertex ``i`` of the
+        other; d = 2 (a closed curve) or 3 (a triangle mesh).
+    faces : ndarray of int, shape (m, 3), optional
+        Triangles shared by both meshes; None for a 2D curve.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> pair = ExamplePair("tiny", "a segment moved by one", np.zeros((2, 2)), np.ones((2, 2)))
+    >>> pair.name, pair.points1.shape, pair.faces is None
+    ('tiny', (2, 2), True)
+    """
 
     name: str
     description: str
@@ -26,10 +46,19 @@ class ExamplePair:
 def example_pairs() -> list[ExamplePair]:
     """The demo's pairs: 2D similarity, bent ellipses, a congruent 3D pair turned far, bent surfaces.
 
+    Returns
+    -------
+    list of ExamplePair
+        Four pairs, built anew on each call: two 80-point closed curves, then two ellipsoid
+        meshes of 642 vertices and 1280 triangles.
+
     Examples
     --------
-    >>> [p.name for p in example_pairs()]
+    >>> pairs = example_pairs()
+    >>> [p.name for p in pairs]
     ['similar-2d', 'bent-ellipse-2d', 'congruent-3d', 'bent-surface-3d']
+    >>> pairs[2].points0.shape, pairs[2].faces.shape
+    ((642, 3), (1280, 3))
     """
     blad = shapes.bladder(80)
     similar = shapes.similarity_2d(blad, angle=2.2, scale=1.6, translation=(3.0, 1.5))

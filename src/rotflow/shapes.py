@@ -22,6 +22,30 @@ __all__ = [
 def ellipse(n: int = 64, a: float = 2.0, b: float = 1.0, *, center=(0.0, 0.0), angle: float = 0.0, phase: float = 0.0) -> np.ndarray:
     """``n`` points of an ellipse with semi-axes ``a`` (along x before turning) and ``b``.
 
+    Parameters
+    ----------
+    n : int
+        Number of points, evenly spaced in the ellipse's parameter ``s`` (not in arclength).
+    a, b : float
+        Semi-axes along x and y, before the turn by ``angle``.
+    center : array_like, shape (2,)
+        Where the center goes (applied after the turn).
+    angle : float
+        Turn about the center, in radians, counter-clockwise.
+    phase : float
+        Parameter of the first point, in radians: point ``k`` is at
+        ``s = phase + 2 pi k / n``.
+
+    Returns
+    -------
+    ndarray, shape (n, 2)
+        ``(a cos s, b sin s)`` turned by ``angle`` and moved to ``center``, counter-clockwise
+        for positive ``a`` and ``b``.
+
+    See Also
+    --------
+    similarity_2d : the turn and translation applied.
+
     Examples
     --------
     >>> ellipse(4).round(12).tolist()
@@ -37,6 +61,24 @@ def bladder(n: int = 80) -> np.ndarray:
 
     Its radius varies as ``1 + 0.18 cos 2s - 0.08 cos 3s + 0.06 sin s``: one flattened side, one
     rounder dome, no symmetry that would hide a wrong correspondence.
+
+    Parameters
+    ----------
+    n : int
+        Number of points, evenly spaced in the angle ``s``.
+
+    Returns
+    -------
+    ndarray, shape (n, 2)
+        The points ``(1.3 r cos s, r sin s)``, counter-clockwise, starting on the positive x axis.
+
+    Examples
+    --------
+    >>> c = bladder(80)
+    >>> c.shape
+    (80, 2)
+    >>> c[0].round(12).tolist()  # s = 0: r = 1 + 0.18 - 0.08 = 1.1, x = 1.3 r
+    [1.43, 0.0]
     """
     s = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
     r = 1.0 + 0.18 * np.cos(2 * s) - 0.08 * np.cos(3 * s) + 0.06 * np.sin(s)
@@ -44,7 +86,30 @@ def bladder(n: int = 80) -> np.ndarray:
 
 
 def similarity_2d(points, *, angle: float = 0.0, scale: float = 1.0, translation=(0.0, 0.0)) -> np.ndarray:
-    """Rotate by ``angle`` about the origin, scale, then translate: the transform of Theorem 1."""
+    """Rotate by ``angle`` about the origin, scale, then translate: the transform of Theorem 1.
+
+    Parameters
+    ----------
+    points : array_like, shape (..., 2)
+        The points to transform.
+    angle : float
+        Counter-clockwise turn about the origin, in radians.
+    scale : float
+        Uniform scale factor, applied about the origin.
+    translation : array_like, shape (2,)
+        Added last.
+
+    Returns
+    -------
+    ndarray, shape (..., 2)
+        ``scale * R(angle) p + translation`` for every point ``p``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> similarity_2d([[1.0, 0.0]], angle=np.pi / 2, scale=2.0, translation=(1.0, 1.0)).round(12).tolist()
+    [[1.0, 3.0]]
+    """
     p = np.asarray(points, dtype=np.float64)
     c, s = np.cos(angle), np.sin(angle)
     return scale * p @ np.array([[c, -s], [s, c]]).T + np.asarray(translation, dtype=np.float64)
@@ -56,6 +121,29 @@ def bend(points, curvature: float, *, axis: int = 0, up: int = 1) -> np.ndarray:
     The line ``up = 0`` is wrapped onto a circle of radius ``1/curvature`` without stretching it;
     other points keep their distance from that line along the circle's normals. Curvature 0 is the
     identity; a negative curvature bends the other way. Works for 2D and 3D points.
+
+    Parameters
+    ----------
+    points : array_like, shape (..., d)
+        The points to bend (d = 2 or 3); not modified.
+    curvature : float
+        Curvature ``k`` of the arc the line ``up = 0`` is wrapped onto; the circle's center is at
+        ``up = 1/k`` (above the line for ``k > 0``).
+    axis : int
+        Coordinate along which the shape is bent (arclength along the arc).
+    up : int
+        Coordinate that points toward the circle's center for positive curvature.
+
+    Returns
+    -------
+    ndarray, shape (..., d)
+        A bent copy; coordinates other than ``axis`` and ``up`` are unchanged.
+
+    Notes
+    -----
+    With ``a = k x`` and ``x``, ``y`` the ``axis`` and ``up`` coordinates, a point goes to
+    ``x' = (1/k - y) sin a`` and ``y' = 1/k - (1/k - y) cos a``, evaluated through ``sinc`` so
+    that the limit ``k -> 0`` is exact.
 
     Examples
     --------
@@ -79,6 +167,19 @@ def icosphere(subdivisions: int = 3) -> tuple[np.ndarray, np.ndarray]:
     """Unit sphere triangulated by subdividing an icosahedron; faces counter-clockwise from outside.
 
     ``10 * 4**k + 2`` vertices and ``20 * 4**k`` triangles for ``k`` subdivisions.
+
+    Parameters
+    ----------
+    subdivisions : int
+        Number ``k`` of times each triangle is split into four (new vertices pushed onto the
+        sphere); 0 gives the icosahedron.
+
+    Returns
+    -------
+    points : ndarray, shape (10 * 4**k + 2, 3)
+        Unit vectors; the 12 icosahedron vertices come first.
+    faces : ndarray of int64, shape (20 * 4**k, 3)
+        Vertex indices of each triangle.
 
     Examples
     --------
@@ -115,6 +216,30 @@ def icosphere(subdivisions: int = 3) -> tuple[np.ndarray, np.ndarray]:
 
 
 def ellipsoid(radii=(2.0, 1.0, 0.7), subdivisions: int = 3) -> tuple[np.ndarray, np.ndarray]:
-    """An ellipsoid mesh: the :func:`icosphere` scaled by ``radii`` along x, y, z."""
+    """An ellipsoid mesh: the :func:`icosphere` scaled by ``radii`` along x, y, z.
+
+    Parameters
+    ----------
+    radii : array_like, shape (3,)
+        Semi-axes along x, y and z.
+    subdivisions : int
+        Passed to :func:`icosphere`.
+
+    Returns
+    -------
+    points : ndarray, shape (10 * 4**k + 2, 3)
+        The icosphere's vertices scaled by ``radii``.
+    faces : ndarray of int64, shape (20 * 4**k, 3)
+        The icosphere's triangles (scaling by positive radii keeps them counter-clockwise from
+        outside).
+
+    Examples
+    --------
+    >>> p, f = ellipsoid((2.0, 1.0, 0.5), 1)
+    >>> p.shape, f.shape
+    ((42, 3), (80, 3))
+    >>> p.max(axis=0).round(12).tolist()
+    [2.0, 1.0, 0.5]
+    """
     p, f = icosphere(subdivisions)
     return p * np.asarray(radii, dtype=np.float64), f
