@@ -38,7 +38,25 @@ _SPACE = (errno.ENOSPC, errno.EFBIG, errno.EDQUOT)
 
 
 class OutputError(ValueError):
-    """An output that must not be written (it exists, is an input, is not rotflow's, is busy)."""
+    """An output that must not be written (it exists, is an input, is not rotflow's, is busy).
+
+    A :class:`ValueError` whose message starts with the user's output path (never a temporary) and
+    says, in one line, why it is refused or what failed while writing it. Raised by
+    :func:`check_output` and :func:`atomic_paths`, and so by every rotflow writer.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     out = Path(tmp, "curve.csv")
+    ...     _ = out.write_text("x,y\\n0,0\\n")
+    ...     try:
+    ...         check_output(out)
+    ...     except OutputError as exc:
+    ...         print(str(exc).replace(str(out), "curve.csv"))
+    curve.csv: exists already; pass --force to replace it
+    """
 
 
 def _lexists(p: Path) -> bool:
@@ -68,7 +86,39 @@ def _listing(folder: Path) -> dict:
 
 
 def owned_folder(folder: Path) -> str | None:
-    """None if ``folder`` is a complete rotflow output holding only what rotflow wrote, else why not."""
+    """None if ``folder`` is a complete rotflow output holding only what rotflow wrote, else why not.
+
+    A folder is rotflow's when it holds a marker file ``.rotflow-output.json`` (:data:`MARKER`) in the
+    state "complete" that lists every file, with its size, and the folder holds exactly those: no file
+    or folder added, none changed in size. Only such a folder may be replaced, even with ``force``.
+
+    Parameters
+    ----------
+    folder : Path
+        An existing folder.
+
+    Returns
+    -------
+    str or None
+        None if rotflow may replace the folder; otherwise the reason, a phrase to follow the
+        folder's name in a message (as :func:`check_output` uses it).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     out = Path(tmp, "frames")
+    ...     with atomic_paths(out) as (work,):
+    ...         _ = (work / "shape_000.csv").write_text("x,y\\n0,0\\n")
+    ...     print(owned_folder(out))
+    ...     _ = (out / "notes.txt").write_text("mine")
+    ...     print(owned_folder(out))
+    ...     print(owned_folder(Path(tmp)))
+    None
+    holds files that rotflow did not write (for example 'notes.txt')
+    is a folder that rotflow did not write (no complete .rotflow-output.json in it)
+    """
     marker = folder / MARKER
     try:
         info = json.loads(marker.read_text())
@@ -93,7 +143,53 @@ def owned_folder(folder: Path) -> str | None:
 def check_output(path, *, force: bool = False, inputs=(), folder: bool | None = None) -> Path:
     """Raise OutputError unless ``path`` may be written (see the module notes); return it as a Path.
 
-    ``folder``: whether the output is a folder (default: a path without a suffix is one).
+    Checks only; nothing is written or locked (:func:`atomic_paths` checks again under its lock).
+
+    Parameters
+    ----------
+    path : str or Path
+        The output, a file or a folder.
+    force : bool
+        Allow replacing an existing output: a regular file (for a file output), or a folder that
+        rotflow wrote and nobody changed since (:func:`owned_folder`). Inputs, the working folder
+        and the folders that hold it, links and special files are refused even so.
+    inputs : iterable of str or Path
+        The run's input files: the output may be none of them, nor a folder that holds one.
+    folder : bool, optional
+        Whether the output is a folder. Default: a path without a suffix is one.
+
+    Returns
+    -------
+    Path
+        ``path``, as a Path.
+
+    Raises
+    ------
+    OutputError
+        When the name is empty; the output is the working folder (or ``.``, ``..``, a folder that
+        holds the working folder), an input or a folder holding one, a symbolic link, a device or
+        other special file; a folder where a file is wanted or the reverse; a folder rotflow does not
+        own; or it exists and ``force`` is not given. The message names the output and, where there
+        is one, the way out (``--force``, another name).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     out = Path(tmp, "mesh.vtk")
+    ...     print(check_output(out) == out)  # free: may be written
+    ...     _ = out.write_bytes(b"old")
+    ...     print(check_output(out, force=True) == out)  # exists: only with force
+    ...     for kwargs in ({}, {"force": True, "inputs": [out]}):
+    ...         try:
+    ...             check_output(out, **kwargs)
+    ...         except OutputError as exc:
+    ...             print(str(exc).replace(str(out), "mesh.vtk"))
+    True
+    True
+    mesh.vtk: exists already; pass --force to replace it
+    mesh.vtk: refusing to write over an input file
     """
     if str(path) == "":
         raise OutputError("the output name is empty")
@@ -258,12 +354,15 @@ def _user_error(exc: BaseException, temps, finals) -> ValueError:
 def atomic_paths(*paths, force: bool = False, inputs=(), folders=None):
     """Yield temporary siblings of ``paths``; on success rename them into place, in order.
 
+    The positional arguments ``*paths`` (str or Path) are the final outputs, one or more. A folder
+    output is yielded as an existing empty temporary folder, marked as rotflow's; a file output as a
+    free temporary name with the final's suffix (writers choose the format by it). The context
+    manager yields the list of temporaries, in the order of ``paths``.
+
     Parameters
     ----------
-    paths : str or Path
-        The final outputs. A folder output (``folders``, default: a path without a suffix) is
-        yielded as an existing empty temporary folder, marked as rotflow's; a file output as a free
-        temporary name with the final's suffix (writers choose the format by it).
+    folders : sequence of bool, optional
+        For each of ``paths``, whether it is a folder output. Default: a path without a suffix is one.
     force : bool
         Replace existing outputs that rotflow may replace (see the module notes).
     inputs : sequence of paths
@@ -276,8 +375,32 @@ def atomic_paths(*paths, force: bool = False, inputs=(), folders=None):
         for a failure while writing (the temporaries are removed first). KeyboardInterrupt and other
         BaseExceptions remove the temporaries and propagate.
 
-    With several paths the last is renamed last, so a complete last file (a ``.pvd`` index) implies
-    complete data before it.
+    Notes
+    -----
+    With several paths the last is renamed last, so a complete last file (a ``.pvd`` index, as
+    ParaView opens it) implies complete data before it. An output the body left unwritten (a file
+    never created, a folder left empty) is an error: "nothing was written".
+
+    Examples
+    --------
+    >>> import os
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     out = Path(tmp, "times.csv")
+    ...     with atomic_paths(out) as (work,):
+    ...         print(work.parent == out.parent, work.name.startswith(".times.csv.partial-"), work.suffix)
+    ...         _ = work.write_text("t\\n0.0\\n1.0\\n")
+    ...     print(sorted(os.listdir(tmp)))  # renamed into place; lock and temporary gone
+    ...     try:
+    ...         with atomic_paths(Path(tmp, "broken.csv")) as (work,):
+    ...             raise RuntimeError("the body failed")
+    ...     except RuntimeError:
+    ...         pass
+    ...     print(sorted(os.listdir(tmp)))  # nothing left of the failed output
+    True True .csv
+    ['times.csv']
+    ['times.csv']
     """
     paths = [Path(p) for p in paths]
     kinds = [(p.suffix == "") for p in paths] if folders is None else list(folders)
@@ -332,7 +455,27 @@ def atomic_paths(*paths, force: bool = False, inputs=(), folders=None):
 
 
 def clean_stale(final) -> None:
-    """Remove the temporaries a killed run left for ``final`` (a no-op while another run holds it)."""
+    """Remove the temporaries a killed run left for ``final`` (a no-op while another run holds it).
+
+    :func:`atomic_paths` does this itself when it claims an output; call this to tidy up without
+    writing. The output itself is never touched.
+
+    Parameters
+    ----------
+    final : str or Path
+        The output whose leftover temporaries (``.NAME.partial-PID...`` beside it) are removed.
+
+    Examples
+    --------
+    >>> import os
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     _ = Path(tmp, ".mesh.vtk.partial-4242.vtk").write_bytes(b"half a mesh")  # a killed run's
+    ...     clean_stale(Path(tmp, "mesh.vtk"))
+    ...     print(os.listdir(tmp))
+    []
+    """
     try:
         with _claim(Path(final)):
             pass

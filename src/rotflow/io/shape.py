@@ -10,7 +10,28 @@ __all__ = ["Shape", "ShapeFileError", "integer_faces"]
 
 
 class ShapeFileError(ValueError):
-    """A file that cannot be read or written as a shape; the message names the file."""
+    """A file that cannot be read or written as a shape; the message names the file.
+
+    A :class:`ValueError`, so that callers that catch bad input in general catch it too.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file, as the user named it (kept as :attr:`path`, a str).
+    problem : str
+        What is wrong with it, in words; white space (a library's multi-line message) is collapsed
+        to single spaces, so the message is one line. Kept as :attr:`problem`.
+
+    Examples
+    --------
+    >>> err = ShapeFileError("heart.vtk", "has no points\\n  (empty or truncated file)")
+    >>> str(err)
+    'heart.vtk: has no points (empty or truncated file)'
+    >>> err.path, err.problem
+    ('heart.vtk', 'has no points (empty or truncated file)')
+    >>> isinstance(err, ValueError)
+    True
+    """
 
     def __init__(self, path, problem: str):
         self.path = str(path)
@@ -34,6 +55,21 @@ class Shape:
         Per-vertex arrays read with the shape (for example ``"frames"``, ``(n, d*d)`` row-major).
     path : str or None
         Where it was read from.
+
+    Examples
+    --------
+    A closed 2D curve and a 3D triangle mesh:
+
+    >>> from rotflow import shapes
+    >>> curve = Shape(shapes.ellipse(8))
+    >>> curve.kind, curve.dim, curve.closed
+    ('curve', 2, True)
+    >>> points, faces = shapes.icosphere(0)
+    >>> mesh = Shape(points, faces)
+    >>> mesh.kind, mesh.points.shape, mesh.faces.shape
+    ('mesh', (12, 3), (20, 3))
+    >>> Shape(points).kind  # 3D without faces
+    'points'
     """
 
     points: np.ndarray
@@ -44,6 +80,7 @@ class Shape:
 
     @property
     def dim(self) -> int:
+        """The number of coordinates per point: 2 or 3."""
         return int(self.points.shape[1])
 
     @property
@@ -54,7 +91,29 @@ class Shape:
         return "curve" if self.dim == 2 else "points"
 
     def frames(self) -> np.ndarray | None:
-        """The ``"frames"`` point-data array as ``(n, d, d)`` (columns are basis vectors), if any."""
+        """The ``"frames"`` point-data array as ``(n, d, d)`` (columns are basis vectors), if any.
+
+        Returns
+        -------
+        ndarray, shape (n, d, d), or None
+            The frames as float64; None when the shape carries no ``"frames"`` array. Files store
+            them flattened, ``(n, d*d)`` row-major (VTK point data has one row per vertex).
+
+        Raises
+        ------
+        ShapeFileError
+            When the ``"frames"`` array is neither ``(n, d, d)`` nor ``(n, d*d)``; the message names
+            the file and the shape expected.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> s = Shape(np.zeros((2, 2)), point_data={"frames": np.tile(np.eye(2).ravel(), (2, 1))})
+        >>> s.frames().shape
+        (2, 2, 2)
+        >>> print(Shape(np.zeros((2, 2))).frames())
+        None
+        """
         arr = self.point_data.get("frames")
         if arr is None:
             return None
@@ -67,13 +126,69 @@ class Shape:
         raise ShapeFileError(self.path, f"point-data array 'frames' has shape {arr.shape}; expected ({len(self.points)}, {d * d})")
 
     def with_points(self, points, frames=None) -> "Shape":
-        """A copy with new points (same faces) and optionally new frames as point data."""
+        """A copy with new points (same faces) and optionally new frames as point data.
+
+        Parameters
+        ----------
+        points : array_like, shape (n, d)
+            The new vertices, in the order of the old ones.
+        frames : array_like, shape (n, d, d), optional
+            New frames, stored flattened as the ``"frames"`` point data. Without them the copy has
+            no point data at all (the old arrays belong to the old points).
+
+        Returns
+        -------
+        Shape
+            A new shape sharing :attr:`faces` and :attr:`closed`, with no :attr:`path`.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from rotflow import shapes
+        >>> points, faces = shapes.icosphere(0)
+        >>> moved = Shape(points, faces, path="sphere.ply").with_points(2 * points, np.tile(np.eye(3), (12, 1, 1)))
+        >>> moved.faces is faces, moved.path, moved.point_data["frames"].shape
+        (True, None, (12, 9))
+        """
         pd = {} if frames is None else {"frames": np.asarray(frames).reshape(len(points), -1)}
         return Shape(np.asarray(points), self.faces, self.closed, pd, None)
 
 
 def integer_faces(arr, path) -> np.ndarray:
-    """Faces as int64; floats are accepted when every value is a whole number."""
+    """Faces as int64; floats are accepted when every value is a whole number.
+
+    Some writers (and ``.npz`` files made by hand) store triangle indices as floats; they are
+    accepted when exact. Range is not checked here: :func:`rotflow.io.read_shape` refuses indices
+    outside the vertices.
+
+    Parameters
+    ----------
+    arr : array_like of int or float
+        The face array as the file held it.
+    path : str or Path
+        The file, for the message.
+
+    Returns
+    -------
+    ndarray of int64
+        The faces, same shape.
+
+    Raises
+    ------
+    ShapeFileError
+        When the values are not numbers, or a float is not a whole number (or is NaN or inf); the
+        message names the first such face.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> integer_faces(np.array([[0.0, 1.0, 2.0]]), "tri.npz")
+    array([[0, 1, 2]])
+    >>> integer_faces(np.array([[0.0, 1.5, 2.0]]), "tri.npz")
+    Traceback (most recent call last):
+        ...
+    rotflow.io.shape.ShapeFileError: tri.npz: faces must be integers; got 1.5 at face 0
+    """
     f = np.asarray(arr)
     if f.dtype.kind in "iu":
         return f.astype(np.int64)
