@@ -63,7 +63,7 @@ def bench(n, frames, repeat):
     from scipy.spatial.transform import RigidTransform, Rotation
 
     import rotflow
-    from rotflow import kernels
+    from rotflow import _kernels as kernels
     from rotflow.frames import mesh_frames, neighbourhood_rotations
     from rotflow.neighbours import mesh_edges
 

@@ -193,7 +193,7 @@ def test_fused_kernels_equal_the_numpy_reference_for_every_option(tmp_path):
     import subprocess
     import sys
 
-    from rotflow import kernels
+    from rotflow import _kernels as kernels
 
     if not kernels.available():
         pytest.skip("numba is not installed: there is no fused path to compare")

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from rotflow import RotationalFlow, kernels, so2
+from rotflow import RotationalFlow, so2
+from rotflow import _kernels as kernels
 
 
 def _pair(rng, n, d):
@@ -110,7 +111,7 @@ def test_every_kernel_entry_point_says_none_without_numba():
 
     code = (
         "import numpy as np\n"
-        "from rotflow import kernels\n"
+        "from rotflow import _kernels as kernels\n"
         "assert not kernels.available()\n"
         "p = np.random.default_rng(0).normal(size=(5, 3))\n"
         "assert kernels.mesh_accumulate(p, np.array([[0, 1, 2]])) is None\n"

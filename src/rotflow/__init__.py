@@ -8,7 +8,7 @@ Conventions, used everywhere: frames hold their basis vectors as COLUMNS and are
 3D angles are in [0, pi] about a unit axis.
 """
 
-from . import correspondence, fit, frames, kernels, metrics, neighbours, shapes, so2, so3
+from . import correspondence, fit, frames, metrics, neighbours, shapes, so2, so3
 from .align import AlignedFlow
 from .flow import RotationalFlow, StraightFlow
 from .frames import curve_frames, mesh_frames, neighbourhood_rotations, smooth_rotations, validate_frames
@@ -35,7 +35,6 @@ __all__ = [
     "correspondence",
     "fit",
     "frames",
-    "kernels",
     "metrics",
     "neighbours",
     "shapes",

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import kernels, so2, so3
+from . import _kernels as kernels, so2, so3
 from ._checks import as_frames, as_points, as_times, same_shape
 from .tolerances import TOL
 from .turning import consistent_turning

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import kernels, so2
+from . import _kernels, so2
 from ._checks import as_point_pair, as_faces, as_frames, as_points
 from .fit import rotation_from_covariance
 from .neighbours import adjacency
@@ -156,28 +156,8 @@ def mesh_normals(points, faces) -> np.ndarray:
     """
     p = as_points("points", points, dim=3)
     f = as_faces("faces", faces, len(p))
-    return _unit(_vector_area_at_vertices(p, f), "faces: zero-area neighbourhood (or a vertex in no face)", _size(p) ** 2)
-
-
-def _vector_area_at_vertices(p: np.ndarray, f: np.ndarray) -> np.ndarray:
-    corners = p[f]  # (m, k, 3)
-    area = 0.5 * np.cross(corners, np.roll(corners, -1, axis=1)).sum(axis=1)  # (m, 3)
-    out = np.zeros_like(p)
-    idx = f.reshape(-1)
-    rep = np.repeat(area, f.shape[1], axis=0)
-    for k in range(3):
-        out[:, k] = np.bincount(idx, weights=rep[:, k], minlength=len(p))
-    return out
-
-
-def _first_neighbour(f: np.ndarray, n: int) -> np.ndarray:
-    """For each vertex, the next corner of the first face that contains it (-1 if none)."""
-    flat = f.reshape(-1)
-    nxt = np.roll(f, -1, axis=1).reshape(-1)
-    vertices, first = np.unique(flat, return_index=True)
-    out = np.full(n, -1, dtype=np.int64)
-    out[vertices] = nxt[first]
-    return out
+    normal, _ = _kernels.mesh_accumulate(p, f)
+    return _unit(normal, "faces: zero-area neighbourhood (or a vertex in no face)", _size(p) ** 2)
 
 
 def mesh_frames(points, faces) -> np.ndarray:
@@ -210,27 +190,17 @@ def mesh_frames(points, faces) -> np.ndarray:
         raise ValueError(f"points: expected shape (n, 3), got {p.shape}")
     f = as_faces("faces", faces, len(p))
     scale = _size(p)
-    fused = kernels.mesh_accumulate(np.ascontiguousarray(p), np.ascontiguousarray(f))
-    area, nb = fused if fused is not None else (_vector_area_at_vertices(p, f), _first_neighbour(f, len(p)))
+    area, nb = _kernels.mesh_accumulate(p, f)
     if (nb < 0).any():
         raise ValueError(f"faces: vertex {int(np.argmax(nb < 0))} is in no face, so it has no normal")
-    if fused is not None:
-        # the fused pass; the same checks as below, on its results
-        norms = np.linalg.norm(area, axis=1)
-        bad = norms <= TOL.degenerate_length * scale**2
-        if bad.any():
-            raise ValueError(f"faces: zero-area neighbourhood at vertex {int(np.argmax(bad))}")
-        out = kernels.mesh_frames(p, area, nb)
-        bad = ~np.isfinite(out).all(axis=(1, 2))
-        if bad.any():
-            raise ValueError(f"points: the tangent edge is parallel to the normal at vertex {int(np.argmax(bad))}")
-        return out
-    normal = _unit(area, "faces: zero-area neighbourhood", scale**2)
-    edge = p[nb] - p
-    tangent = edge - np.einsum("ni,ni->n", edge, normal)[:, None] * normal
-    tangent = _unit(tangent, "points: the tangent edge is parallel to the normal", scale)
-    bitangent = np.cross(normal, tangent)
-    return np.stack([tangent, bitangent, normal], axis=-1)
+    bad = np.linalg.norm(area, axis=1) <= TOL.degenerate_length * scale**2
+    if bad.any():
+        raise ValueError(f"faces: zero-area neighbourhood at vertex {int(np.argmax(bad))}")
+    out = _kernels.mesh_frames(p, area, nb, TOL.degenerate_length * scale)
+    bad = ~np.isfinite(out).all(axis=(1, 2))
+    if bad.any():
+        raise ValueError(f"points: the tangent edge is parallel to the normal at vertex {int(np.argmax(bad))}")
+    return out
 
 
 def neighbourhood_rotations(points0, points1, edges, *, smooth: int = 0) -> np.ndarray:

@@ -278,66 +278,6 @@ def precompute2(p0, p1, e0, e1, tol):
     return dict(angle=angle, err=err, det=det, w=w, v=v, q=q, cq=cq, sq=sq, iq=iq, c0=c0, c1=c1)
 
 
-if _HAVE:  # pragma: no cover - compiled code is measured by the tests through its results
-
-    @_nb.njit(cache=True, nogil=True)
-    def _mesh_accumulate(p, f, normal, first):
-        # serial over faces: vector areas summed at the corners, first face's next corner per vertex
-        m, k = f.shape
-        for j in range(m):
-            ax = ay = az = 0.0
-            for c in range(k):
-                a = f[j, c]
-                b = f[j, (c + 1) % k]
-                ax += p[a, 1] * p[b, 2] - p[a, 2] * p[b, 1]
-                ay += p[a, 2] * p[b, 0] - p[a, 0] * p[b, 2]
-                az += p[a, 0] * p[b, 1] - p[a, 1] * p[b, 0]
-            for c in range(k):
-                a = f[j, c]
-                normal[a, 0] += 0.5 * ax
-                normal[a, 1] += 0.5 * ay
-                normal[a, 2] += 0.5 * az
-                if first[a] < 0:
-                    first[a] = f[j, (c + 1) % k]
-
-    @_njit
-    def _mesh_frames(p, normal, first, out):
-        n = p.shape[0]
-        for i in _nb.prange(n):
-            nx, ny, nz = normal[i, 0], normal[i, 1], normal[i, 2]
-            nn = np.sqrt(nx * nx + ny * ny + nz * nz)
-            nx, ny, nz = nx / nn, ny / nn, nz / nn
-            j = first[i]
-            ex, ey, ez = p[j, 0] - p[i, 0], p[j, 1] - p[i, 1], p[j, 2] - p[i, 2]
-            h = ex * nx + ey * ny + ez * nz
-            tx, ty, tz = ex - h * nx, ey - h * ny, ez - h * nz
-            tn = np.sqrt(tx * tx + ty * ty + tz * tz)
-            tx, ty, tz = tx / tn, ty / tn, tz / tn
-            out[i, 0, 0], out[i, 1, 0], out[i, 2, 0] = tx, ty, tz
-            out[i, 0, 1], out[i, 1, 1], out[i, 2, 1] = ny * tz - nz * ty, nz * tx - nx * tz, nx * ty - ny * tx
-            out[i, 0, 2], out[i, 1, 2], out[i, 2, 2] = nx, ny, nz
-
-
-
-def mesh_accumulate(p, f):
-    """Vector-area sums at the vertices and each vertex's first neighbour (-1 if in no face); None without numba."""
-    if not _HAVE:
-        return None
-    normal = np.zeros_like(p)
-    first = np.full(len(p), -1, dtype=np.int64)
-    _mesh_accumulate(p, f, normal, first)
-    return normal, first
-
-
-def mesh_frames(p, normal, first):
-    """Per-vertex frames from the accumulated normals and first neighbours, fused; None without numba."""
-    if not _HAVE:
-        return None
-    out = np.empty((len(p), 3, 3))
-    _mesh_frames(p, normal, first, out)
-    return out
-
-
 def helix3(p0, p1, axis, angle, tiny):
     """``u, w, v, q, cos q, sin q, 1/sin q`` of the 3D flow (see :mod:`rotflow.flow`), fused; None without numba."""
     if not _HAVE:
