@@ -42,12 +42,46 @@ def viewer_figure(paths: dict, times, *, faces=None, closed: bool = True, title:
     ----------
     paths : dict of str -> ndarray (T, n, d)
         Positions over ``times`` per method label ("rotational", "straight").
+        Every array must have the same T and d; d = 2 draws curves, d = 3 meshes or points.
     times : array_like, shape (T,)
+        The times of the rows of each path; they label the slider steps and animation frames.
     faces : array_like of int, shape (m, 3), optional
         Triangles (3D meshes); without them 3D points are drawn as markers.
+    closed : bool
+        Whether 2D curves are drawn closed (the last vertex joined to the first).
+    title : str
+        Figure title, shown as text (HTML-escaped, never interpreted as markup).
     marks : dict of str -> (float or None, ndarray (k, d)), optional
         Per method, the first collision's time t* and the points where elements meet
         (:func:`rotflow.collisions.find_collisions`); drawn as red crosses, the time in the panel title.
+        A time of None labels the panel "collision-free".
+
+    Returns
+    -------
+    plotly.graph_objects.Figure
+        One panel per entry of ``paths``, in their order, each with the source and target ghosted
+        and the moving shape animated by one frame per time.
+
+    Raises
+    ------
+    ImportError
+        If plotly is not installed (``pip install 'rotflow[view]'``).
+
+    See Also
+    --------
+    write_viewer : the same figure written as a self-contained HTML page.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rotflow import RotationalFlow, StraightFlow, shapes, so2
+    >>> a = shapes.ellipse(16)
+    >>> args = (a, np.eye(2), -a, so2.matrix_from_angle(np.pi))
+    >>> t = np.linspace(0.0, 1.0, 5)
+    >>> paths = {"rotational": RotationalFlow(*args).positions(t), "straight": StraightFlow(*args).positions(t)}
+    >>> fig = viewer_figure(paths, t, title="half turn")
+    >>> len(fig.frames), [a.text for a in fig.layout.annotations]
+    (5, ['rotational flow', 'straight line'])
     """
     go = require("plotly.graph_objects", "the viewer")
     from plotly.subplots import make_subplots
@@ -131,7 +165,50 @@ def viewer_figure(paths: dict, times, *, faces=None, closed: bool = True, title:
 
 
 def write_viewer(path, paths: dict, times, *, faces=None, closed: bool = True, title: str = "rotflow", marks=None) -> None:
-    """Write the viewer page: one HTML file with plotly.js inside it (no network needed)."""
+    """Write the viewer page: one HTML file with plotly.js inside it (no network needed).
+
+    The page holds the figure of :func:`viewer_figure` (a few megabytes, most of it plotly.js) and
+    does not start playing on its own.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The HTML file to write; an existing file is overwritten.
+    paths : dict of str -> ndarray (T, n, d)
+        Positions over ``times`` per method label ("rotational", "straight").
+    times : array_like, shape (T,)
+        The times of the rows of each path.
+    faces : array_like of int, shape (m, 3), optional
+        Triangles (3D meshes); without them 3D points are drawn as markers.
+    closed : bool
+        Whether 2D curves are drawn closed.
+    title : str
+        Page title, shown as text.
+    marks : dict of str -> (float or None, ndarray (k, d)), optional
+        Per method, the first collision's time and the contact points, as in :func:`viewer_figure`.
+
+    Raises
+    ------
+    ImportError
+        If plotly is not installed (``pip install 'rotflow[view]'``).
+    OSError
+        If the file cannot be written.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import numpy as np
+    >>> from rotflow import RotationalFlow, shapes
+    >>> a = shapes.ellipse(12)
+    >>> t = np.linspace(0.0, 1.0, 3)
+    >>> paths = {"rotational": RotationalFlow(a, np.eye(2), a + 1.0, np.eye(2)).positions(t)}
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     write_viewer(os.path.join(tmp, "view.html"), paths, t)
+    ...     with open(os.path.join(tmp, "view.html"), encoding="utf-8") as f:
+    ...         page = f.read()
+    >>> "<html>" in page, "Plotly.newPlot" in page
+    (True, True)
+    """
     fig = viewer_figure(paths, times, faces=faces, closed=closed, title=title, marks=marks)
     fig.write_html(str(path), include_plotlyjs=True, full_html=True, auto_play=False,
                    config=dict(displaylogo=False, responsive=True))
