@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .drawing import METHOD_COLOURS, check_times, closed_loop, limits, pyplot, save_figure, setup_3d, shade
 from .io._optional import require
 
 __all__ = [
@@ -27,38 +28,43 @@ __all__ = [
     "save_figure",
 ]
 
-_METHOD_COLOURS = {"rotational": "viridis", "straight": "magma"}
-_LIGHT = np.array([0.4, -0.5, 0.75]) / np.linalg.norm([0.4, -0.5, 0.75])
-
-
-def _plt():
-    mpl = require("matplotlib", "drawing pictures")
-    mpl.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _closed(p: np.ndarray, closed: bool) -> np.ndarray:
-    return np.vstack([p, p[:1]]) if closed else p
-
-
-def _limits(arrays, pad=0.05):
-    allp = np.concatenate([a.reshape(-1, a.shape[-1]) for a in arrays])
-    lo, hi = allp.min(axis=0), allp.max(axis=0)
-    span = np.maximum(hi - lo, 1e-12)
-    return lo - pad * span, hi + pad * span
-
 
 def draw_curves(ax, pos, times, *, closed: bool = True, cmap="viridis", lo=None, hi=None) -> None:
-    """Draw S[t] for each time on ``ax``, the line thickening and its colour advancing with t."""
-    plt = _plt()
+    """Draw S[t] for each time on ``ax``, the line thickening and its colour advancing with t.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        2D axes to draw on.
+    pos : array_like, shape (T, n, 2)
+        S[t] for each of ``times``.
+    times : array_like, shape (T,)
+        The times; the earliest is drawn thinnest, the latest thickest.
+    closed : bool
+        Join each curve's last vertex to its first.
+    cmap : str
+        matplotlib colour map along t.
+    lo, hi : array_like, shape (2,), optional
+        Axis limits (both or neither); by default matplotlib's.
+
+    Examples
+    --------
+    >>> from rotflow import shapes
+    >>> from rotflow.drawing import pyplot
+    >>> e = shapes.ellipse(16)
+    >>> fig, ax = pyplot().subplots()
+    >>> draw_curves(ax, np.stack([e, 1.5 * e]), [0.0, 1.0])
+    >>> len(ax.lines)
+    2
+    >>> pyplot().close(fig)
+    """
+    plt = pyplot()
     cm = plt.get_cmap(cmap)
     times = np.asarray(times, dtype=float)
     span = max(times.max() - times.min(), 1e-12)
     for k, t in enumerate(times):
         u = (t - times.min()) / span
-        ax.plot(*_closed(pos[k], closed).T, color=cm(0.1 + 0.75 * u), lw=0.6 + 2.6 * u, solid_capstyle="round")
+        ax.plot(*closed_loop(pos[k], closed).T, color=cm(0.1 + 0.75 * u), lw=0.6 + 2.6 * u, solid_capstyle="round")
     if lo is not None:
         ax.set_xlim(lo[0], hi[0])
         ax.set_ylim(lo[1], hi[1])
@@ -75,21 +81,39 @@ def figure_curves(paths: dict, times, *, closed: bool = True, title: str | None 
     paths : dict of str -> ndarray (T, n, 2)
         Positions over ``times`` for each method label.
     times : array_like, shape (T,)
+        The times of the shapes in ``paths``.
     closed : bool
+        Closed curves (the last vertex joins the first).
+    title : str, optional
+        Figure title.
     centres : ndarray (n, 2), optional
         Centres of rotation to draw (purple) in the first panel (Fig. 2 style).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> from rotflow import shapes
+    >>> from rotflow.drawing import pyplot
+    >>> e = shapes.ellipse(16)
+    >>> fig = figure_curves({"rotational": np.stack([e, e + 1.0])}, [0.0, 1.0], title="a shift")
+    >>> len(fig.axes)
+    1
+    >>> pyplot().close(fig)
     """
-    plt = _plt()
+    plt = pyplot()
     times = np.asarray(times)
-    _check_times(paths, times)
-    lo, hi = _limits(list(paths.values()) + ([centres[np.isfinite(centres).all(1)]] if centres is not None else []))
+    check_times(paths, times)
+    lo, hi = limits(list(paths.values()) + ([centres[np.isfinite(centres).all(1)]] if centres is not None else []))
     aspect = float(np.clip((hi[1] - lo[1]) / (hi[0] - lo[0]), 0.3, 2.0))
     fig, axes = plt.subplots(1, len(paths), figsize=(4.2 * len(paths), 4.2 * aspect + 0.6), squeeze=False)
     for ax, (label, pos) in zip(axes[0], paths.items()):
-        draw_curves(ax, pos, times, closed=closed, cmap=_METHOD_COLOURS.get(label, "viridis"))
+        draw_curves(ax, pos, times, closed=closed, cmap=METHOD_COLOURS.get(label, "viridis"))
         if centres is not None and ax is axes[0][0]:
             c = centres[np.isfinite(centres).all(1)]
-            ax.plot(*_closed(c, closed).T, color="#8e44ad", lw=1.0, ls=":", marker=".", ms=3, label="centres of rotation")
+            ax.plot(*closed_loop(c, closed).T, color="#8e44ad", lw=1.0, ls=":", marker=".", ms=3, label="centres of rotation")
             ax.legend(loc="best", fontsize=8, frameon=False)
         ax.set_xlim(lo[0], hi[0])
         ax.set_ylim(lo[1], hi[1])
@@ -104,14 +128,42 @@ def figure_curves(paths: dict, times, *, closed: bool = True, title: str | None 
 
 
 def figure_centres(p0, p1, centres, mid, *, closed: bool = True, title: str | None = None):
-    """Fig. 2 style: S[0] and S[1] (black), their centres of rotation (purple), S[0.5] dashed."""
-    plt = _plt()
+    """Fig. 2 style: S[0] and S[1] (black), their centres of rotation (purple), S[0.5] dashed.
+
+    Parameters
+    ----------
+    p0, p1 : array_like, shape (n, 2)
+        S[0] and S[1].
+    centres : ndarray, shape (n, 2)
+        Centres of rotation (rows that are not finite, from vertices that do not turn, are left out).
+    mid : array_like, shape (n, 2)
+        S[0.5].
+    closed : bool
+        Closed curves.
+    title : str, optional
+        Axes title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> from rotflow import flow_between, shapes
+    >>> from rotflow.drawing import pyplot
+    >>> e = shapes.ellipse(16)
+    >>> e1 = shapes.similarity_2d(e, angle=1.0, scale=1.5, translation=(3.0, 0.0))
+    >>> f = flow_between(e, e1, align="none")
+    >>> fig = figure_centres(e, e1, f.centers, f.positions(0.5))
+    >>> pyplot().close(fig)
+    """
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(4.5, 4.5))
-    ax.plot(*_closed(p0, closed).T, color="k", lw=1.0, label="S[0]")
-    ax.plot(*_closed(p1, closed).T, color="k", lw=2.0, label="S[1]")
+    ax.plot(*closed_loop(p0, closed).T, color="k", lw=1.0, label="S[0]")
+    ax.plot(*closed_loop(p1, closed).T, color="k", lw=2.0, label="S[1]")
     ok = np.isfinite(centres).all(1)
-    ax.plot(*_closed(centres[ok], closed).T, color="#8e44ad", lw=1.2, label="centres C")
-    ax.plot(*_closed(mid, closed).T, color="#2a7ab9", lw=1.5, ls="--", label="S[0.5]")
+    ax.plot(*closed_loop(centres[ok], closed).T, color="#8e44ad", lw=1.2, label="centres C")
+    ax.plot(*closed_loop(mid, closed).T, color="#2a7ab9", lw=1.5, ls="--", label="S[0.5]")
     ax.set_aspect("equal")
     ax.legend(fontsize=8, frameon=False)
     ax.set_xticks([])
@@ -122,47 +174,52 @@ def figure_centres(p0, p1, centres, mid, *, closed: bool = True, title: str | No
     return fig
 
 
-def _shade(verts: np.ndarray, base) -> np.ndarray:
-    n = np.cross(verts[:, 1] - verts[:, 0], verts[:, 2] - verts[:, 0])
-    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
-    lum = 0.35 + 0.65 * np.abs(n @ _LIGHT)  # two-sided: a fold stays visible
-    rgb = np.clip(np.asarray(base)[None, :3] * lum[:, None], 0, 1)
-    return np.c_[rgb, np.ones(len(rgb))]
-
-
-def _check_times(paths: dict, times) -> None:
-    for label, pos in paths.items():
-        if len(pos) != len(times):
-            raise ValueError(f"paths[{label!r}] has {len(pos)} shapes for {len(times)} times")
-
-
-def _setup_3d(ax, lo, hi, elev, azim):
-    ax.set_xlim(lo[0], hi[0])
-    ax.set_ylim(lo[1], hi[1])
-    ax.set_zlim(lo[2], hi[2])
-    ax.set_box_aspect(hi - lo, zoom=1.25)
-    ax.view_init(elev=elev, azim=azim)
-    ax.set_axis_off()
-
-
 def figure_snapshots(paths: dict, faces, times, *, title: str | None = None, elev=20.0, azim=-60.0):
-    """3D snapshots: one row per method, one column per time, shaded, one camera for all."""
-    plt = _plt()
+    """3D snapshots: one row per method, one column per time, shaded, one camera for all.
+
+    Parameters
+    ----------
+    paths : dict of str -> ndarray, shape (T, n, 3)
+        Positions over ``times`` per method.
+    faces : array_like of int, shape (m, 3)
+        Shared triangles.
+    times : array_like, shape (T,)
+        The times of the shapes.
+    title : str, optional
+        Figure title.
+    elev, azim : float
+        Camera elevation and azimuth in degrees.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> from rotflow import shapes
+    >>> from rotflow.drawing import pyplot
+    >>> p, f = shapes.icosphere(1)
+    >>> fig = figure_snapshots({"rotational": np.stack([p, 2 * p])}, f, [0.0, 1.0])
+    >>> len(fig.axes)
+    2
+    >>> pyplot().close(fig)
+    """
+    plt = pyplot()
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     times = np.asarray(times)
-    _check_times(paths, times)
+    check_times(paths, times)
     rows, cols = len(paths), len(times)
     fig = plt.figure(figsize=(2.3 * cols, 2.4 * rows))
-    lo, hi = _limits(list(paths.values()))
+    lo, hi = limits(list(paths.values()))
     faces = np.asarray(faces)
     for r, (label, pos) in enumerate(paths.items()):
-        cmap = plt.get_cmap(_METHOD_COLOURS.get(label, "viridis"))
+        cmap = plt.get_cmap(METHOD_COLOURS.get(label, "viridis"))
         for c, t in enumerate(times):
             ax = fig.add_subplot(rows, cols, r * cols + c + 1, projection="3d")
             verts = pos[c][faces]
-            ax.add_collection3d(Poly3DCollection(verts, facecolors=_shade(verts, cmap(0.3 + 0.5 * c / max(cols - 1, 1))), edgecolor="none"))
-            _setup_3d(ax, lo, hi, elev, azim)
+            ax.add_collection3d(Poly3DCollection(verts, facecolors=shade(verts, cmap(0.3 + 0.5 * c / max(cols - 1, 1))), edgecolor="none"))
+            setup_3d(ax, lo, hi, elev, azim)
             ax.set_title(f"{'straight' if label == 'straight' else label}  t = {t:.2f}", fontsize=8)
     if title:
         fig.suptitle(title, fontsize=11, parse_math=False)
@@ -177,7 +234,7 @@ def figure_collisions(shots: dict, *, faces=None, closed: bool = True, title: st
     :meth:`rotflow.collisions.Contact.to_dict` gives them (``None`` for a collision-free path: the
     shape is drawn at t = 0.5 and the panel says so).
     """
-    plt = _plt()
+    plt = pyplot()
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     fig = plt.figure(figsize=(4.6 * len(shots), 4.4))
@@ -195,19 +252,19 @@ def figure_collisions(shots: dict, *, faces=None, closed: bool = True, title: st
             if faces is not None:
                 f = np.asarray(faces)
                 hit = np.array([bool(set(row) & marked) and len(set(row) & marked) >= 2 for row in f.tolist()])
-                base = plt.get_cmap(_METHOD_COLOURS.get(label, "viridis"))(0.5)
-                colours = _shade(pos[f], base)
+                base = plt.get_cmap(METHOD_COLOURS.get(label, "viridis"))(0.5)
+                colours = shade(pos[f], base)
                 colours[hit] = (0.85, 0.1, 0.1, 1.0)
                 ax.add_collection3d(Poly3DCollection(pos[f], facecolors=colours, edgecolor="none", alpha=0.55))
             else:
                 ax.scatter(*pos.T, s=2, c="0.5")
             if len(pts):
                 ax.scatter(*pts.T, s=40, c="red", marker="x", depthshade=False)
-            lo, hi = _limits([pos])
-            _setup_3d(ax, lo, hi, elev, azim)
+            lo, hi = limits([pos])
+            setup_3d(ax, lo, hi, elev, azim)
         else:
             ax = fig.add_subplot(1, len(shots), k + 1)
-            ax.plot(*_closed(pos, closed).T, color="0.3", lw=1)
+            ax.plot(*closed_loop(pos, closed).T, color="0.3", lw=1)
             for c in contacts or ():
                 for e in c["elements"]:
                     ax.plot(*pos[list(e)].T, color="red", lw=2.5, marker="o", ms=3)
@@ -225,12 +282,41 @@ def animation_frames(paths: dict, times, *, faces=None, closed: bool = True, tit
     """Yield RGB images ``(h, w, 3)``, one per time, the methods side by side (2D or 3D).
 
     One figure is drawn once and only the geometry is updated per frame.
+
+    Parameters
+    ----------
+    paths : dict of str -> ndarray, shape (T, n, d)
+        Positions over ``times`` per method (d = 2 or 3).
+    times : array_like, shape (T,)
+        The times, printed under each frame.
+    faces : array_like of int, shape (m, 3), optional
+        Shared triangles (3D).
+    closed : bool
+        Closed curves (2D).
+    title : str, optional
+        Figure title.
+    size : tuple of float
+        Figure size in inches.
+    dpi : float
+        Pixels per inch.
+
+    Yields
+    ------
+    ndarray, shape (h, w, 3), uint8
+
+    Examples
+    --------
+    >>> from rotflow import shapes
+    >>> e = shapes.ellipse(16)
+    >>> frames = list(animation_frames({"rotational": np.stack([e, e + 1.0])}, [0.0, 1.0], size=(2, 1), dpi=20))
+    >>> len(frames), frames[0].shape
+    (2, (20, 40, 3))
     """
-    plt = _plt()
+    plt = pyplot()
     times = np.asarray(times)
-    _check_times(paths, times)
+    check_times(paths, times)
     labels = list(paths)
-    lo, hi = _limits(list(paths.values()))
+    lo, hi = limits(list(paths.values()))
     three_d = next(iter(paths.values())).shape[-1] == 3
     fig = plt.figure(figsize=size, dpi=dpi)
     artists = []
@@ -245,13 +331,13 @@ def animation_frames(paths: dict, times, *, faces=None, closed: bool = True, tit
             ax.add_collection3d(ghost)
             coll = Poly3DCollection(pos[0][faces], edgecolor="none")
             ax.add_collection3d(coll)
-            _setup_3d(ax, lo, hi, 20.0, -60.0)
-            artists.append(("3d", coll, pos, plt.get_cmap(_METHOD_COLOURS.get(label, "viridis"))))
+            setup_3d(ax, lo, hi, 20.0, -60.0)
+            artists.append(("3d", coll, pos, plt.get_cmap(METHOD_COLOURS.get(label, "viridis"))))
         else:
             ax = fig.add_subplot(1, len(labels), i + 1)
-            ax.plot(*_closed(pos[0], closed).T, color="0.75", lw=1.0)
-            ax.plot(*_closed(pos[-1], closed).T, color="0.55", lw=1.0)
-            (line,) = ax.plot(*_closed(pos[0], closed).T, color="#1f6fb2", lw=2.2)
+            ax.plot(*closed_loop(pos[0], closed).T, color="0.75", lw=1.0)
+            ax.plot(*closed_loop(pos[-1], closed).T, color="0.55", lw=1.0)
+            (line,) = ax.plot(*closed_loop(pos[0], closed).T, color="#1f6fb2", lw=2.2)
             ax.set_xlim(lo[0], hi[0])
             ax.set_ylim(lo[1], hi[1])
             ax.set_aspect("equal")
@@ -267,9 +353,9 @@ def animation_frames(paths: dict, times, *, faces=None, closed: bool = True, tit
             if kind == "3d":
                 verts = pos[k][faces]
                 art.set_verts(verts)
-                art.set_facecolor(_shade(verts, cmap(0.35)))
+                art.set_facecolor(shade(verts, cmap(0.35)))
             else:
-                art.set_data(*_closed(pos[k], closed).T)
+                art.set_data(*closed_loop(pos[k], closed).T)
         label_text.set_text(f"t = {t:.2f}")
         fig.canvas.draw()
         yield np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
@@ -282,6 +368,24 @@ def write_animation(path, frames, *, fps: float = 12.0) -> None:
     A GIF is encoded in memory and written through Python, so a full disk is an OSError; ffmpeg
     writes the MP4 itself and reports nothing when its disk fills up, so the written video is probed
     and a short one is an error.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        Output file, ``.gif`` or ``.mp4``.
+    frames : iterable of ndarray, shape (h, w, 3)
+        RGB images (see :func:`animation_frames`).
+    fps : float
+        Frames per second.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> images = [np.full((8, 8, 3), v, dtype=np.uint8) for v in (0, 255)]
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     write_animation(pathlib.Path(d) / "a.gif", images, fps=2)
+    ...     print(sorted(p.name for p in pathlib.Path(d).iterdir()))
+    ['a.gif']
     """
     iio = require("imageio.v3", f"writing {path}")
     path = Path(path)
@@ -311,10 +415,3 @@ def write_animation(path, frames, *, fps: float = 12.0) -> None:
             raise ValueError(f"{path}: ffmpeg wrote {count} of {len(frames)} frames (no space left on device, or a file-size limit?)")
     else:
         raise ValueError(f"{path}: animations are written as .gif or .mp4")
-
-
-def save_figure(fig, path, dpi=110) -> None:
-    """Save a matplotlib figure and close it."""
-    plt = _plt()
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)

@@ -23,7 +23,7 @@ DRAW = np.linspace(0.0, 1.0, 6)
 
 
 def _plt():
-    from ..plots import _plt as get
+    from ..drawing import pyplot as get
 
     return get()
 
@@ -98,7 +98,7 @@ def fig2(phi=2.2, sigma=1.6, tau=(3.0, 1.5)):
         "scale2_eq8": _scale_eq8(TIMES, phi, sigma),
     }
     plt = _plt()
-    from ..plots import _closed
+    from ..drawing import closed_loop as _closed
 
     fig, axes = plt.subplots(1, 3, figsize=(11, 3.8))
     ax = axes[0]

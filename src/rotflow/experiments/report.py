@@ -65,7 +65,7 @@ def markdown_report(claims: list[dict]) -> str:
 
 def reproduce(out: Path, progress=None) -> list[dict]:
     """Write every figure, its numbers and report.md into the folder ``out`` (which must exist)."""
-    from ..plots import save_figure
+    from ..drawing import save_figure
 
     out = Path(out)
     step = progress or (lambda k: None)

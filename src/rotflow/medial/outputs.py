@@ -13,12 +13,57 @@ __all__ = ["medial_flows", "smooth_paths", "figure_medial", "write_medial_series
 
 
 def medial_flows(m0, m1, methods=("rotational", "straight")) -> dict:
+    """The flows between two medial models, one per method.
+
+    Parameters
+    ----------
+    m0, m1 : MedialModel
+        S[0] and S[1], same layout.
+    methods : sequence of {"rotational", "straight"}
+        ``"rotational"`` is :class:`~rotflow.medial.flow.MedialFlow` (section 2.3), ``"straight"``
+        :class:`~rotflow.medial.flow.MedialStraightFlow` (hubs on straight lines).
+
+    Returns
+    -------
+    dict of str -> flow
+
+    Examples
+    --------
+    >>> from rotflow.medial import bend_model, ellipsoid_model
+    >>> a = ellipsoid_model(3, 5)
+    >>> flows = medial_flows(a, bend_model(a, 0.3))
+    >>> sorted(flows)
+    ['rotational', 'straight']
+    """
     cls = {"rotational": MedialFlow, "straight": MedialStraightFlow}
     return {m: cls[m](m0, m1) for m in methods}
 
 
 def smooth_paths(flows: dict, times, iterations: int = 2):
-    """Smooth boundary points over ``times`` per method, and the shared faces."""
+    """Smooth boundary points over ``times`` per method, and the shared faces.
+
+    Parameters
+    ----------
+    flows : dict of str -> flow
+        Medial flows (see :func:`medial_flows`).
+    times : array_like
+        Times in [0, 1].
+    iterations : int
+        Subdivision steps of the implied boundary.
+
+    Returns
+    -------
+    paths : dict of str -> ndarray, shape (T, n, 3)
+    faces : ndarray of int, shape (m, 3)
+
+    Examples
+    --------
+    >>> from rotflow.medial import bend_model, ellipsoid_model
+    >>> a = ellipsoid_model(3, 5)
+    >>> paths, faces = smooth_paths(medial_flows(a, bend_model(a, 0.3)), [0.0, 1.0], iterations=1)
+    >>> paths["rotational"].shape[:1], faces.shape[1]
+    ((2,), 3)
+    """
     first = next(iter(flows.values()))
     _, coarse = boundary_mesh(first.model0)
     faces = None
@@ -34,16 +79,42 @@ def smooth_paths(flows: dict, times, iterations: int = 2):
 
 
 def figure_medial(flow, times, *, title=None, iterations: int = 2):
-    """Fig. 7 style: top row the model (hubs, up/down/crest spokes), bottom row its boundary."""
-    from ..plots import _limits, _plt, _setup_3d, _shade
+    """Fig. 7 style: top row the model (hubs, up/down/crest spokes), bottom row its boundary.
+
+    Parameters
+    ----------
+    flow : MedialFlow or MedialStraightFlow
+        The interpolation to draw.
+    times : array_like
+        One column per time.
+    title : str, optional
+        Figure title.
+    iterations : int
+        Subdivision steps of the drawn boundary.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> from rotflow.drawing import pyplot
+    >>> from rotflow.medial import bend_model, ellipsoid_model
+    >>> a = ellipsoid_model(3, 5)
+    >>> fig = figure_medial(medial_flows(a, bend_model(a, 0.3))["rotational"], [0.0, 1.0], iterations=1)
+    >>> len(fig.axes)
+    4
+    >>> pyplot().close(fig)
+    """
+    from ..drawing import limits, pyplot, setup_3d, shade
     from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
 
-    plt = _plt()
+    plt = pyplot()
     times = np.atleast_1d(np.asarray(times, dtype=float))
     models = [flow.model(t) for t in times]
     _, coarse = boundary_mesh(flow.model0)
     surfaces = [smooth_boundary(m, iterations, faces=coarse) for m in models]
-    lo, hi = _limits([s[0] for s in surfaces])
+    lo, hi = limits([s[0] for s in surfaces])
     fig = plt.figure(figsize=(2.4 * len(times), 4.8))
     for k, (t, m, (v, f)) in enumerate(zip(times, models, surfaces)):
         ax = fig.add_subplot(2, len(times), k + 1, projection="3d")
@@ -51,12 +122,12 @@ def figure_medial(flow, times, *, title=None, iterations: int = 2):
         for ends, base, colour in ((m.up_ends(), m.hubs, "#1f6fb2"), (m.down_ends(), m.hubs, "#c0392b"),
                                    (m.crest_ends(), m.crest_bases, "#27ae60")):
             ax.add_collection3d(Line3DCollection(np.stack([base, ends], axis=1), colors=colour, linewidths=0.8))
-        _setup_3d(ax, lo, hi, 25.0, -60.0)
+        setup_3d(ax, lo, hi, 25.0, -60.0)
         ax.set_title(f"t = {t:.2f}", fontsize=9)
         ax = fig.add_subplot(2, len(times), len(times) + k + 1, projection="3d")
         verts = v[f]
-        ax.add_collection3d(Poly3DCollection(verts, facecolors=_shade(verts, (0.85, 0.55, 0.45)), edgecolor="none"))
-        _setup_3d(ax, lo, hi, 25.0, -60.0)
+        ax.add_collection3d(Poly3DCollection(verts, facecolors=shade(verts, (0.85, 0.55, 0.45)), edgecolor="none"))
+        setup_3d(ax, lo, hi, 25.0, -60.0)
     if title:
         fig.suptitle(title, fontsize=11, parse_math=False)
     fig.subplots_adjust(left=0, right=1, bottom=0, top=0.9, wspace=0, hspace=0.05)
@@ -65,7 +136,34 @@ def figure_medial(flow, times, *, title=None, iterations: int = 2):
 
 def write_medial_series(out: Path, flow, times, *, fmt: str, stem: str, progress=None) -> None:
     """Into the (temporary) folder ``out``: one model file per time in ``fmt``, its implied boundary
-    (``_boundary.vtp``, coarse, in lattice order) and ``times.csv``."""
+    (``_boundary.vtp``, coarse, in lattice order) and ``times.csv``.
+
+    Parameters
+    ----------
+    out : pathlib.Path
+        Folder to write into (made if missing).
+    flow : MedialFlow or MedialStraightFlow
+        The interpolation.
+    times : sequence of float
+        Times in [0, 1], one model file each.
+    fmt : {".srep.json", ".xml", ".m3d"}
+        Model file format.
+    stem : str
+        File name stem; files are ``{stem}_{index}{fmt}``.
+    progress : callable, optional
+        Called with 1 after each time.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> from rotflow.medial import bend_model, ellipsoid_model
+    >>> a = ellipsoid_model(3, 5)
+    >>> flow = medial_flows(a, bend_model(a, 0.3), methods=("rotational",))["rotational"]
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     write_medial_series(pathlib.Path(d) / "s", flow, [0.0, 1.0], fmt=".m3d", stem="m")
+    ...     print(sorted(p.name for p in (pathlib.Path(d) / "s").iterdir()))
+    ['m_000.m3d', 'm_000_boundary.vtp', 'm_001.m3d', 'm_001_boundary.vtp', 'times.csv']
+    """
     from ..io import Shape, write_raw
     from ..io.medial import write_medial
 
@@ -86,11 +184,11 @@ def write_medial_series(out: Path, flow, times, *, fmt: str, stem: str, progress
 
 def figure_frames(model, *, title=None, scale: float = 0.35):
     """The section 2.3 frames of a model: e1 (red, along U+1 - U-1), e2 (green, along dx/du), e3 (blue)."""
-    from ..plots import _limits, _plt, _setup_3d
+    from ..drawing import limits, pyplot, setup_3d
     from mpl_toolkits.mplot3d.art3d import Line3DCollection
     from .frames import medial_frames
 
-    plt = _plt()
+    plt = pyplot()
     f = medial_frames(model)
     fig = plt.figure(figsize=(6.0, 4.2))
     ax = fig.add_subplot(1, 1, 1, projection="3d")
@@ -103,8 +201,8 @@ def figure_frames(model, *, title=None, scale: float = 0.35):
     for ends, colour in ((model.up_ends(), "0.6"), (model.down_ends(), "0.8")):
         ax.add_collection3d(Line3DCollection(np.stack([model.hubs, ends], axis=1), colors=colour, linewidths=0.6))
     ax.scatter(*model.hubs.T, s=6, color="k", depthshade=False)
-    lo, hi = _limits([model.up_ends(), model.down_ends(), model.crest_ends()])
-    _setup_3d(ax, lo, hi, 28.0, -70.0)
+    lo, hi = limits([model.up_ends(), model.down_ends(), model.crest_ends()])
+    setup_3d(ax, lo, hi, 28.0, -70.0)
     ax.set_box_aspect(hi - lo, zoom=1.45)
     ax.legend(loc="upper left", fontsize=8, frameon=False)
     if title:

@@ -1,0 +1,216 @@
+"""Drawing helpers shared by every matplotlib figure of rotflow (plots, medial figures, the paper).
+
+matplotlib is an optional extra (``pip install 'rotflow[plot]'``): :func:`pyplot` imports it on first
+use, selects the headless Agg backend, and raises an ImportError naming the extra when it is missing.
+The other helpers are plain numpy, except :func:`setup_3d` and :func:`save_figure`, which act on
+matplotlib objects handed to them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .io._optional import require
+
+__all__ = [
+    "pyplot",
+    "closed_loop",
+    "limits",
+    "setup_3d",
+    "shade",
+    "check_times",
+    "save_figure",
+    "METHOD_COLOURS",
+    "LIGHT",
+]
+
+#: colour map of each method's drawings
+METHOD_COLOURS = {"rotational": "viridis", "straight": "magma"}
+#: unit direction of the light that :func:`shade` uses
+LIGHT = np.array([0.4, -0.5, 0.75]) / np.linalg.norm([0.4, -0.5, 0.75])
+
+
+def pyplot():
+    """``matplotlib.pyplot`` on the headless Agg backend, imported on first use.
+
+    Returns
+    -------
+    module
+        ``matplotlib.pyplot``.
+
+    Raises
+    ------
+    ImportError
+        When matplotlib is not installed; the message names the ``plot`` extra.
+
+    Examples
+    --------
+    >>> plt = pyplot()
+    >>> fig, ax = plt.subplots()
+    >>> plt.close(fig)
+    """
+    mpl = require("matplotlib", "drawing pictures")
+    mpl.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def closed_loop(points, closed: bool = True) -> np.ndarray:
+    """The points of a curve ready to draw: the first point repeated at the end when ``closed``.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, d)
+        Vertices of a polyline.
+    closed : bool
+        Whether the curve is closed (its last vertex joins its first).
+
+    Returns
+    -------
+    ndarray, shape (n + 1, d) or (n, d)
+
+    Examples
+    --------
+    >>> closed_loop([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]).tolist()
+    [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [0.0, 0.0]]
+    >>> closed_loop([[0.0, 0.0], [1.0, 0.0]], closed=False).shape
+    (2, 2)
+    """
+    p = np.asarray(points)
+    return np.vstack([p, p[:1]]) if closed else p
+
+
+def limits(arrays, pad: float = 0.05):
+    """Common axis limits of several point arrays, padded by ``pad`` times their span.
+
+    Parameters
+    ----------
+    arrays : sequence of array_like, each shape (..., d)
+        Point sets that are to fit in the same axes.
+    pad : float
+        Margin on each side, as a fraction of the span along each coordinate.
+
+    Returns
+    -------
+    lo, hi : ndarray, shape (d,)
+        Lower and upper limits per coordinate.
+
+    Examples
+    --------
+    >>> lo, hi = limits([[[0.0, 0.0], [1.0, 2.0]], [[3.0, 1.0]]], pad=0.0)
+    >>> lo.tolist(), hi.tolist()
+    ([0.0, 0.0], [3.0, 2.0])
+    """
+    arrays = [np.asarray(a, dtype=float) for a in arrays]
+    allp = np.concatenate([a.reshape(-1, a.shape[-1]) for a in arrays])
+    lo, hi = allp.min(axis=0), allp.max(axis=0)
+    span = np.maximum(hi - lo, 1e-12)
+    return lo - pad * span, hi + pad * span
+
+
+def setup_3d(ax, lo, hi, elev: float, azim: float) -> None:
+    """Give a 3D axes the limits ``lo``-``hi`` at true scale, a camera, and no axis decorations.
+
+    Parameters
+    ----------
+    ax : mpl_toolkits.mplot3d.Axes3D
+        The axes to set up.
+    lo, hi : array_like, shape (3,)
+        Lower and upper limits per coordinate (see :func:`limits`).
+    elev, azim : float
+        Camera elevation and azimuth in degrees.
+
+    Examples
+    --------
+    >>> plt = pyplot()
+    >>> fig = plt.figure()
+    >>> ax = fig.add_subplot(projection="3d")
+    >>> setup_3d(ax, np.zeros(3), np.array([2.0, 1.0, 1.0]), 20.0, -60.0)
+    >>> tuple(float(v) for v in ax.get_xlim())
+    (0.0, 2.0)
+    >>> plt.close(fig)
+    """
+    lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_zlim(lo[2], hi[2])
+    ax.set_box_aspect(hi - lo, zoom=1.25)
+    ax.view_init(elev=elev, azim=azim)
+    ax.set_axis_off()
+
+
+def shade(verts, base) -> np.ndarray:
+    """RGBA colours of triangles lit by :data:`LIGHT`, two-sided (a fold stays visible).
+
+    Parameters
+    ----------
+    verts : array_like, shape (m, 3, 3)
+        The triangles' corners.
+    base : sequence of float
+        Base colour (RGB or RGBA, 0 to 1); a triangle facing the light keeps it, one seen
+        edge-on is darkened to 35 percent.
+
+    Returns
+    -------
+    ndarray, shape (m, 4)
+
+    Examples
+    --------
+    >>> tri = np.array([[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]])
+    >>> shade(tri, (1.0, 0.5, 0.0)).round(3).tolist()
+    [[0.844, 0.422, 0.0, 1.0]]
+    """
+    verts = np.asarray(verts, dtype=float)
+    n = np.cross(verts[:, 1] - verts[:, 0], verts[:, 2] - verts[:, 0])
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+    lum = 0.35 + 0.65 * np.abs(n @ LIGHT)
+    rgb = np.clip(np.asarray(base, dtype=float)[None, :3] * lum[:, None], 0, 1)
+    return np.c_[rgb, np.ones(len(rgb))]
+
+
+def check_times(paths: dict, times) -> None:
+    """Raise ValueError unless every path holds one shape per time.
+
+    Parameters
+    ----------
+    paths : dict of str -> array_like, shape (T, n, d)
+        Positions over time per method.
+    times : array_like, shape (T,)
+
+    Examples
+    --------
+    >>> check_times({"rotational": np.zeros((3, 4, 2))}, [0.0, 0.5, 1.0])
+    >>> check_times({"rotational": np.zeros((2, 4, 2))}, [0.0, 0.5, 1.0])
+    Traceback (most recent call last):
+    ...
+    ValueError: paths['rotational'] has 2 shapes for 3 times
+    """
+    for label, pos in paths.items():
+        if len(pos) != len(times):
+            raise ValueError(f"paths[{label!r}] has {len(pos)} shapes for {len(times)} times")
+
+
+def save_figure(fig, path, dpi: float = 110) -> None:
+    """Save a matplotlib figure and close it.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+    path : str or os.PathLike
+        Output file; its suffix (``.png``, ``.svg``, ``.pdf``) picks the format.
+    dpi : float
+        Resolution of raster formats.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> fig, ax = pyplot().subplots(figsize=(1, 1))
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_figure(fig, pathlib.Path(d) / "x.png", dpi=20)
+    ...     print(sorted(p.name for p in pathlib.Path(d).iterdir()))
+    ['x.png']
+    """
+    plt = pyplot()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
