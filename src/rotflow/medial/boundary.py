@@ -42,7 +42,32 @@ def _sheet(model: MedialModel) -> np.ndarray:
 
 
 def boundary_faces(model: MedialModel) -> np.ndarray:
-    """Triangles ``(m, 3)`` over :func:`boundary_points` (the same for every model of one structure)."""
+    """Triangles ``(m, 3)`` over :func:`boundary_points` (the same for every model of one structure).
+
+    Two triangles per lattice cell on the up sheet, the same reversed on the down sheet, and four
+    per crest edge in the band up end -> crest end -> down end. The orientation is consistent but
+    not necessarily outward; :func:`boundary_mesh` fixes the sign.
+
+    Parameters
+    ----------
+    model : MedialModel
+        The model; only its layout, grid and crest atoms are used.
+
+    Returns
+    -------
+    ndarray of int64, shape (m, 3)
+
+    Raises
+    ------
+    ValueError
+        If a lattice has a single row or column (no cells), or an edge atom has no crest spoke.
+
+    Examples
+    --------
+    >>> from rotflow.medial import ellipsoid_model
+    >>> boundary_faces(ellipsoid_model(3, 5)).shape  # 2 x 8 cells x 2 sheets + 4 x 12 in the band
+    (80, 3)
+    """
     n = model.n_atoms
     up = _sheet(model)
     down = up[:, ::-1] + n
@@ -62,12 +87,57 @@ def boundary_faces(model: MedialModel) -> np.ndarray:
 
 
 def boundary_points(model: MedialModel) -> np.ndarray:
-    """Up ends, down ends, crest ends: ``(2 n + m, 3)``."""
+    """Up ends, down ends, crest ends: ``(2 n + m, 3)``.
+
+    Parameters
+    ----------
+    model : MedialModel
+        The model whose spoke ends are listed.
+
+    Returns
+    -------
+    ndarray, shape (2 n + m, 3)
+        :meth:`MedialModel.up_ends` (atom order), :meth:`MedialModel.down_ends`, then
+        :meth:`MedialModel.crest_ends` (crest order).
+
+    Examples
+    --------
+    >>> from rotflow.medial import ellipsoid_model
+    >>> boundary_points(ellipsoid_model(3, 5)).shape  # 15 + 15 + 12
+    (42, 3)
+    """
     return np.concatenate([model.up_ends(), model.down_ends(), model.crest_ends()])
 
 
 def boundary_mesh(model: MedialModel) -> tuple[np.ndarray, np.ndarray]:
-    """``(points, faces)`` of the implied boundary, oriented outward (positive volume)."""
+    """``(points, faces)`` of the implied boundary, oriented outward (positive volume).
+
+    Parameters
+    ----------
+    model : MedialModel
+        The model whose implied boundary is built.
+
+    Returns
+    -------
+    points : ndarray, shape (2 n + m, 3)
+        :func:`boundary_points`.
+    faces : ndarray of int64, shape (k, 3)
+        :func:`boundary_faces`, reversed if needed so that
+        :func:`rotflow.metrics.mesh_volume` is not negative.
+
+    Raises
+    ------
+    ValueError
+        As :func:`boundary_faces`.
+
+    Examples
+    --------
+    >>> from rotflow.medial import ellipsoid_model
+    >>> from rotflow.metrics import mesh_volume
+    >>> p, f = boundary_mesh(ellipsoid_model(3, 5))
+    >>> p.shape, f.shape, bool(mesh_volume(p, f) > 0)
+    ((42, 3), (80, 3), True)
+    """
     from ..metrics import mesh_volume
 
     pts = boundary_points(model)
@@ -82,6 +152,36 @@ def smooth_boundary(model: MedialModel, iterations: int = 2, faces=None) -> tupl
 
     Pass the ``faces`` of one model's :func:`boundary_mesh` to refine others with the very same
     connectivity (and orientation).
+
+    Parameters
+    ----------
+    model : MedialModel
+        The model whose implied boundary is refined.
+    iterations : int
+        Loop subdivision steps; each one multiplies the number of triangles by 4.
+    faces : array_like of int, shape (k, 3), optional
+        Triangles over :func:`boundary_points`; default those of :func:`boundary_mesh` of ``model``.
+
+    Returns
+    -------
+    points : ndarray, shape (p, 3)
+        Refined vertices; the first ``2 n + m`` correspond to :func:`boundary_points`, moved by
+        the subdivision's smoothing.
+    faces : ndarray of int64, shape (4**iterations * k, 3)
+
+    Raises
+    ------
+    ImportError
+        If trimesh is not installed (``pip install 'rotflow[io]'``).
+    ValueError
+        As :func:`boundary_faces`, when ``faces`` is not given.
+
+    Examples
+    --------
+    >>> from rotflow.medial import ellipsoid_model
+    >>> v, f = smooth_boundary(ellipsoid_model(3, 5), iterations=1)
+    >>> v.shape, f.shape
+    ((162, 3), (320, 3))
     """
     from ..io._optional import require
 

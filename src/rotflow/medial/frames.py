@@ -24,7 +24,32 @@ __all__ = ["medial_frames", "lattice_derivatives"]
 
 
 def lattice_derivatives(model: MedialModel) -> tuple[np.ndarray, np.ndarray]:
-    """``dx/du`` and ``dx/dv`` at every hub, shape ``(n, 3)`` each (see the layouts in :mod:`.model`)."""
+    """``dx/du`` and ``dx/dv`` at every hub, shape ``(n, 3)`` each (see the layouts in :mod:`.model`).
+
+    Finite differences per grid step (unit spacing): ``u`` along the second grid axis, central
+    inside and one-sided at the ends (``numpy.gradient``, ``edge_order=1``); ``v`` along the first
+    axis likewise for a lattice, and cyclic central differences across the lines of a radial
+    model. A grid axis of size 1 gives zero derivatives along it.
+
+    Parameters
+    ----------
+    model : MedialModel
+        The model whose hubs are differentiated.
+
+    Returns
+    -------
+    dxdu, dxdv : ndarray, shape (n, 3)
+        In atom order.
+
+    Examples
+    --------
+    >>> from rotflow.medial import ellipsoid_model
+    >>> dxdu, dxdv = lattice_derivatives(ellipsoid_model(3, 5))
+    >>> dxdu.shape
+    (15, 3)
+    >>> (dxdu[7].round(4) + 0.0).tolist(), (dxdv[7].round(4) + 0.0).tolist()  # center: u along x, v along y
+    ([1.3919, 0.0, 0.0], [0.0, 1.1988, 0.0])
+    """
     a, b = model.grid
     x = model.hubs.reshape(a, b, 3)
     # u runs along the second grid axis; v along the first (cyclic across the lines of a radial model)
@@ -44,8 +69,29 @@ def _size(model: MedialModel) -> float:
 def medial_frames(model: MedialModel) -> np.ndarray:
     """Frames ``(n, 3, 3)`` (columns e1, e2, e3) of the model's atoms, by section 2.3.
 
+    ``e1`` is ``U+1 - U-1`` normalized, ``e2`` is ``dx/du`` (:func:`lattice_derivatives`) minus its
+    component along e1, normalized, and ``e3 = e1 x e2``; the fallbacks of the module docstring
+    apply where these vanish, and atoms that are one point share the frame of their
+    :meth:`~rotflow.medial.MedialModel.spine_twins` atom.
+
+    Parameters
+    ----------
+    model : MedialModel
+        The model whose atoms get frames.
+
+    Returns
+    -------
+    ndarray, shape (n, 3, 3)
+        Right-handed orthonormal frames, basis vectors as columns, in atom order.
+
+    Raises
+    ------
+    ValueError
+        If an atom's up and down spokes coincide and the lattice gives no sheet normal there.
+
     Examples
     --------
+    >>> import numpy as np
     >>> from rotflow.medial import ellipsoid_model
     >>> f = medial_frames(ellipsoid_model(3, 5))
     >>> f.shape, bool(abs(np.linalg.det(f) - 1).max() < 1e-12)

@@ -23,11 +23,34 @@ def ellipsoid_model(rows: int = 3, cols: int = 7, radii=(3.0, 1.6, 0.8)) -> Medi
     The lattice covers the medial ellipse by ``u`` (columns) along the long axis and ``v`` (rows)
     across it; edge atoms get a crest spoke in the sheet's plane, ending on the surface.
 
+    Parameters
+    ----------
+    rows, cols : int
+        Lattice size: ``rows`` across the long axis (v), ``cols`` along it (u).
+    radii : array_like, shape (3,)
+        Semi-axes ``a > b > c`` of the ellipsoid along x, y, z.
+
+    Returns
+    -------
+    MedialModel
+        A ``"lattice"`` model with ``rows * cols`` atoms in the plane z = 0, equal up and down
+        lengths, and a crest spoke (based at the hub) on each of the
+        :meth:`~MedialModel.edge_atoms`.
+
+    Notes
+    -----
+    The square ``[-1, 1]^2`` of lattice parameters is mapped onto the unit disc (so the lattice's
+    edge lies on its circle), then onto the medial ellipse; hubs are pulled in by a factor 0.999
+    so that edge atoms keep distinct up and down spokes. Crest spokes end on the ellipse
+    ``(a cos s, b sin s, 0)`` at the hub's polar angle ``s``.
+
     Examples
     --------
     >>> m = ellipsoid_model(3, 5)
     >>> m.grid, len(m.crest_atoms)
     ((3, 5), 12)
+    >>> m.up_ends()[7].tolist(), float(m.up_lengths[7])  # the center atom, spokes along z
+    ([0.0, 0.0, 0.8], 0.8)
     """
     a, b, c = (float(r) for r in radii)
     am, bm = (a * a - c * c) / a, (b * b - c * c) / b
@@ -72,14 +95,63 @@ def _warp(model: MedialModel, fn) -> MedialModel:
 
 
 def bend_model(model: MedialModel, curvature: float) -> MedialModel:
-    """Bend the model along x toward +z (the map of :func:`rotflow.shapes.bend`)."""
+    """Bend the model along x toward +z (the map of :func:`rotflow.shapes.bend`).
+
+    Hubs, spoke ends and crest bases are mapped by ``bend(p, curvature, axis=0, up=2)``; spoke
+    directions and lengths are re-derived from the mapped ends, so spokes stay straight.
+
+    Parameters
+    ----------
+    model : MedialModel
+        The model to bend; not changed.
+    curvature : float
+        Curvature of the arc the plane z = 0 is wrapped onto (0: no change; negative: toward -z).
+
+    Returns
+    -------
+    MedialModel
+        A copy with the same structure.
+
+    Examples
+    --------
+    >>> from rotflow.medial import ellipsoid_model
+    >>> m = ellipsoid_model(3, 5)
+    >>> b = bend_model(m, 0.3)
+    >>> b.same_structure(m) is None, bool(b.hubs[0, 2] > 0)  # the ends rise toward +z
+    (True, True)
+    """
     from ..shapes import bend
 
     return _warp(model, lambda p: bend(p, curvature, axis=0, up=2))
 
 
 def twist_model(model: MedialModel, turns_per_unit: float) -> MedialModel:
-    """Twist the model about the x axis by ``turns_per_unit * x`` radians."""
+    """Twist the model about the x axis by ``turns_per_unit * x`` radians.
+
+    Every point ``p`` of hubs, spoke ends and crest bases is turned about the x axis by the angle
+    ``turns_per_unit * p[0]``; spoke directions and lengths are re-derived from the mapped ends.
+
+    Parameters
+    ----------
+    model : MedialModel
+        The model to twist; not changed.
+    turns_per_unit : float
+        Twist rate in radians per unit of x (despite the name, not in full turns).
+
+    Returns
+    -------
+    MedialModel
+        A copy with the same structure.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rotflow.medial import ellipsoid_model
+    >>> m = ellipsoid_model(3, 5)
+    >>> tw = twist_model(m, np.pi / 2 / 3.0)  # a quarter turn at x = 3
+    >>> np.allclose(tw.hubs[:, 0], m.hubs[:, 0]), np.allclose(tw.up_ends()[7], m.up_ends()[7])
+    (True, True)
+    """
 
     def fn(p):
         ang = turns_per_unit * p[:, 0]
