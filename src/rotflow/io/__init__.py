@@ -38,7 +38,28 @@ CURVE_FORMATS = (".csv", ".txt", ".xy", ".xyz", ".npy", ".npz")
 
 
 def format_of(path) -> str:
-    """The format key of a path: its suffix in lower case (``.gii.gz`` counts as one)."""
+    """The format key of a path: its suffix in lower case (``.gii.gz`` counts as one).
+
+    The key :func:`read_shape` and :func:`write_shape` choose the reader and writer by; compare it
+    with :data:`MESH_FORMATS` and :data:`CURVE_FORMATS`. The file need not exist.
+
+    Parameters
+    ----------
+    path : str or Path
+        A file name, with or without folders.
+
+    Returns
+    -------
+    str
+        The suffix with its dot, in lower case; ``""`` for a name without one.
+
+    Examples
+    --------
+    >>> format_of("lh.pial.GII.GZ"), format_of("subjects/bladder.VTK"), format_of("README")
+    ('.gii.gz', '.vtk', '')
+    >>> format_of("mesh.ply") in MESH_FORMATS
+    True
+    """
     name = Path(path).name.lower()
     if name.endswith(".gii.gz"):
         return ".gii.gz"
@@ -97,9 +118,16 @@ def read_shape(path, *, closed: bool | None = None) -> Shape:
     Parameters
     ----------
     path : str or Path
+        The file; its suffix (see :func:`format_of`) chooses the reader, whatever its content.
     closed : bool, optional
         For curves (2D points without faces): whether the curve is closed. Default: as the file
         says (a VTK polyline that returns to its start), else closed.
+
+    Returns
+    -------
+    Shape
+        Points as float64 in the file's order (never reordered or merged), triangles for a mesh
+        (polygons fan-triangulated, quads split in two), the file's point data, and ``path`` set.
 
     Raises
     ------
@@ -111,6 +139,29 @@ def read_shape(path, *, closed: bool | None = None) -> Shape:
         When the format's library is missing (the message names the extra to install).
     ValueError
         When ``ROTFLOW_MAX_VERTICES`` is set but is not a positive integer.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> from rotflow import shapes
+    >>> points, faces = shapes.icosphere(1)
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = write_shape(Path(tmp, "sphere.vtp"), Shape(points, faces))
+    ...     mesh = read_shape(path)
+    ...     _ = Path(tmp, "outline.csv").write_text("x,y\\n0,0\\n1,0\\n1,1\\n")
+    ...     curve = read_shape(Path(tmp, "outline.csv"), closed=False)
+    ...     try:
+    ...         read_shape(Path(tmp, "notes.docx"))
+    ...     except ShapeFileError as exc:
+    ...         problem = exc.problem
+    >>> mesh.kind, mesh.faces.shape, np.array_equal(mesh.points, points)
+    ('mesh', (80, 3), True)
+    >>> curve.kind, curve.closed, curve.points.tolist()
+    ('curve', False, [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]])
+    >>> problem[:30]
+    "unknown file type '.docx' (kno"
     """
     from ._quiet import silenced
     from .limits import max_vertices, precheck, regular_file
@@ -162,7 +213,58 @@ def read_shape(path, *, closed: bool | None = None) -> Shape:
 
 
 def write_shape(path, shape: Shape, *, force: bool = False, inputs=()) -> Path:
-    """Write ``shape`` to ``path`` atomically, choosing the writer by suffix."""
+    """Write ``shape`` to ``path`` atomically, choosing the writer by suffix.
+
+    The file is written under a temporary name beside ``path`` and renamed into place when complete
+    (:func:`rotflow.io.atomic.atomic_paths`): ``path`` is never left half-written.
+
+    Parameters
+    ----------
+    path : str or Path
+        The output; its suffix (see :func:`format_of`) chooses the format.
+    shape : Shape
+        What to write. Meshes go to any of :data:`MESH_FORMATS` and to ``.npz``; curves and point
+        sets to ``.vtk``/``.vtp`` (2D padded with z = 0, a curve as a polyline) and to
+        :data:`CURVE_FORMATS`. Point data (``"frames"``, ...) is kept by ``.vtk``, ``.vtp`` and
+        (frames only) ``.npz``.
+    force : bool
+        Replace an existing regular file at ``path``.
+    inputs : iterable of str or Path
+        The run's input files, which ``path`` must not be.
+
+    Returns
+    -------
+    Path
+        ``path``, as a Path.
+
+    Raises
+    ------
+    ShapeFileError
+        An unknown suffix, or a format that cannot hold the shape (a mesh as a text table or
+        ``.npy``, a curve as a triangle-mesh format or GIfTI); the message names ``path``.
+    OutputError
+        When ``path`` exists and ``force`` is not given, is an input, a folder, a link or a special
+        file, another run is writing it, or the disk is full; nothing is written then.
+    ImportError
+        When the format's library is missing (the message names the extra to install).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from rotflow import shapes
+    >>> curve = Shape(shapes.ellipse(6))
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = write_shape(Path(tmp, "ellipse.csv"), curve)
+    ...     print(path.read_text().splitlines()[:2])
+    ...     _ = write_shape(path, curve, force=True)  # replaced only with force
+    ...     try:
+    ...         write_shape(path, curve)
+    ...     except OutputError as exc:
+    ...         print(str(exc).replace(str(path), "ellipse.csv"))
+    ['x,y', '2,0']
+    ellipse.csv: exists already; pass --force to replace it
+    """
     p = Path(path)
     writer = _writer(format_of(p))
     if writer is None:

@@ -51,7 +51,42 @@ _faces = integer_faces
 
 
 def read_text(path) -> Shape:
-    """Read ``x y`` or ``x y z`` rows separated by commas or white space; ``#`` starts a comment."""
+    """Read ``x y`` or ``x y z`` rows separated by commas or white space; ``#`` starts a comment.
+
+    The separator is a comma if the first 4 kB hold one, else white space. A first line that is not
+    numbers (a CSV header such as ``x,y``) is skipped.
+
+    Parameters
+    ----------
+    path : str or Path
+        A UTF-8 text file (``.csv``, ``.txt``, ``.xy``, ``.xyz``).
+
+    Returns
+    -------
+    Shape
+        The points as float64, no faces, ``closed`` True (:func:`rotflow.io.read_shape` applies its
+        ``closed`` argument).
+
+    Raises
+    ------
+    ShapeFileError
+        Rows that are not numbers or not all of 2 or 3 values, no rows, or more rows than the
+        vertex cap; the message names the file.
+    UnicodeDecodeError
+        When the file is not UTF-8 text (:func:`rotflow.io.read_shape` reports it as a
+        ShapeFileError, "is not a text file").
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = Path(tmp, "outline.csv")
+    ...     _ = path.write_text("x,y\\n0,0\\n1,0  # a comment\\n\\n1,1\\n")
+    ...     curve = read_text(path)
+    >>> curve.kind, curve.points.tolist()
+    ('curve', [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]])
+    """
     with open(path, encoding="utf-8", errors="strict") as fh:
         sample = fh.read(4096)
     delim = "," if "," in sample else None
@@ -68,7 +103,40 @@ def read_text(path) -> Shape:
 
 
 def write_text(path, shape: Shape) -> None:
-    """Write one point per line, comma separated, with 17 significant digits (exact round trip)."""
+    """Write one point per line, comma separated, with 17 significant digits (exact round trip).
+
+    The first line is a header, ``x,y`` or ``x,y,z``. Only the points are written: a text table
+    keeps neither ``closed`` nor point data (read back, a curve is closed unless told otherwise).
+
+    Parameters
+    ----------
+    path : str or Path
+        The file, written directly (:func:`rotflow.io.write_shape` makes it atomic).
+    shape : Shape
+        A curve or point set.
+
+    Raises
+    ------
+    ShapeFileError
+        When ``shape`` is a mesh (it has faces); the message suggests the mesh formats.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> points = np.array([[0.1, 0.2], [1.0 / 3.0, 2.0]])
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = Path(tmp, "curve.csv")
+    ...     write_text(path, Shape(points))
+    ...     print(path.read_text(), end="")
+    ...     same = np.array_equal(read_text(path).points, points)
+    x,y
+    0.10000000000000001,0.20000000000000001
+    0.33333333333333331,2
+    >>> same
+    True
+    """
     if shape.faces is not None:
         raise ShapeFileError(path, "a text table holds curves and point sets, not meshes; use .vtk, .vtp, .ply, ...")
     header = ",".join("xyz"[: shape.dim])
@@ -76,6 +144,38 @@ def write_text(path, shape: Shape) -> None:
 
 
 def read_npy(path) -> Shape:
+    """Read a ``.npy`` array of points, ``(n, 2)`` or ``(n, 3)``, as a curve or point set.
+
+    Loaded without pickles (``allow_pickle=False``): an object array is refused, never executed.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+
+    Returns
+    -------
+    Shape
+        The points as float64, no faces, ``closed`` True.
+
+    Raises
+    ------
+    ShapeFileError
+        Not a readable ``.npy`` file, or an array that is not ``(n, 2)`` or ``(n, 3)`` real numbers
+        with n >= 1 (complex, object or string arrays are refused, not converted).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = Path(tmp, "points.npy")
+    ...     np.save(path, np.arange(6).reshape(3, 2))
+    ...     shape = read_npy(path)
+    >>> shape.kind, shape.points.dtype, shape.points.shape
+    ('curve', dtype('float64'), (3, 2))
+    """
     try:
         arr = np.load(path, allow_pickle=False)
     except (ValueError, OSError, EOFError) as exc:
@@ -84,6 +184,34 @@ def read_npy(path) -> Shape:
 
 
 def write_npy(path, shape: Shape) -> None:
+    """Write the points of a curve or point set as one ``.npy`` array (their dtype kept).
+
+    Only the points are written; ``closed`` and point data are not (use ``.npz`` to keep frames).
+
+    Parameters
+    ----------
+    path : str or Path
+        The file, written directly (:func:`rotflow.io.write_shape` makes it atomic).
+    shape : Shape
+        A curve or point set.
+
+    Raises
+    ------
+    ShapeFileError
+        When ``shape`` is a mesh; the message suggests ``.npz``, ``.vtk`` or ``.vtp``.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> from rotflow import shapes
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = Path(tmp, "ellipse.npy")
+    ...     write_npy(path, Shape(shapes.ellipse(16)))
+    ...     print(np.load(path).shape)
+    (16, 2)
+    """
     if shape.faces is not None:
         raise ShapeFileError(path, ".npy holds one array; write meshes as .npz, .vtk, .vtp, ...")
     with open(path, "wb") as fh:
@@ -91,6 +219,50 @@ def write_npy(path, shape: Shape) -> None:
 
 
 def read_npz(path) -> Shape:
+    """Read a ``.npz`` archive: ``points`` and optionally ``faces``, ``frames`` and ``closed``.
+
+    Other arrays in the archive are ignored. Loaded without pickles (``allow_pickle=False``).
+
+    Parameters
+    ----------
+    path : str or Path
+        The archive.
+
+    Returns
+    -------
+    Shape
+        A mesh if the archive holds ``faces``, else a curve or point set; ``frames`` ``(n, d, d)``
+        (or flattened ``(n, d*d)``) as the ``"frames"`` point data; ``closed`` as stored, default
+        True.
+
+    Raises
+    ------
+    ShapeFileError
+        No ``points`` array (the message lists the arrays there are), points that are not
+        ``(n, 2)`` or ``(n, 3)`` real numbers, faces that are not whole numbers, or an archive that
+        zip or numpy cannot read.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> from rotflow import shapes
+    >>> points, faces = shapes.icosphere(0)
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = Path(tmp, "sphere.npz")
+    ...     np.savez(path, points=points, faces=faces, frames=np.tile(np.eye(3), (12, 1, 1)))
+    ...     mesh = read_npz(path)
+    ...     np.savez(path, vertices=points)
+    ...     try:
+    ...         read_npz(path)
+    ...     except ShapeFileError as exc:
+    ...         problem = exc.problem
+    >>> mesh.kind, mesh.faces.shape, mesh.frames().shape
+    ('mesh', (20, 3), (12, 3, 3))
+    >>> problem
+    "has no 'points' array (arrays: ['vertices'])"
+    """
     try:
         with np.load(path, allow_pickle=False) as z:
             if "points" not in z:
@@ -107,6 +279,39 @@ def read_npz(path) -> Shape:
 
 
 def write_npz(path, shape: Shape) -> None:
+    """Write a shape as a ``.npz`` archive that :func:`read_npz` reads back whole.
+
+    The archive holds ``points``, ``closed`` (a numpy bool), ``faces`` for a mesh and ``frames``
+    ``(n, d, d)`` when the shape has them; other point data are not written. Uncompressed.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file, written directly (:func:`rotflow.io.write_shape` makes it atomic).
+    shape : Shape
+        Any shape: mesh, curve or point set.
+
+    Raises
+    ------
+    ShapeFileError
+        When the shape's ``"frames"`` point data has the wrong shape (see :meth:`Shape.frames`).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> from rotflow import shapes
+    >>> curve = Shape(shapes.ellipse(8), closed=False)
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = Path(tmp, "open.npz")
+    ...     write_npz(path, curve)
+    ...     print(sorted(np.load(path).files))
+    ...     back = read_npz(path)
+    ['closed', 'points']
+    >>> back.closed, np.array_equal(back.points, curve.points)
+    (False, True)
+    """
     arrays = {"points": shape.points, "closed": np.bool_(shape.closed)}
     if shape.faces is not None:
         arrays["faces"] = np.asarray(shape.faces)
@@ -124,6 +329,35 @@ def check_text(path, size: int) -> None:
     """Count a text table's rows (streamed) against the vertex cap.
 
     Rows are lines that are neither blank nor ``#`` comments, less a first line that is a header.
+    Run by :func:`rotflow.io.limits.precheck` before numpy reads the table.
+
+    Parameters
+    ----------
+    path : str or Path
+        A non-empty text file.
+    size : int
+        The file's size in bytes (unused: the rows are counted; every header check takes it).
+
+    Raises
+    ------
+    ShapeFileError
+        More rows than the vertex cap (:func:`rotflow.io.limits.max_vertices`).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from rotflow.io.limits import vertex_cap
+    >>> with tempfile.TemporaryDirectory() as tmp, vertex_cap(2):
+    ...     path = Path(tmp, "outline.csv")
+    ...     _ = path.write_text("x,y\\n0,0\\n# a comment\\n1,0\\n")
+    ...     check_text(path, path.stat().st_size)  # 2 rows: within the cap
+    ...     _ = path.write_text("x,y\\n0,0\\n1,0\\n1,1\\n")
+    ...     try:
+    ...         check_text(path, path.stat().st_size)
+    ...     except ShapeFileError as exc:
+    ...         print(exc.problem)
+    has 3 vertices, more than the limit of 2 (raise it with --max-vertices or ROTFLOW_MAX_VERTICES)
     """
     starts, comments, blank, blank_crlf = limits.count_in_file(path, b"", b"#", b"\n", b"\r\n")
     with open(path, "rb") as fh:
@@ -157,7 +391,39 @@ def _header_of(fh, path, problem: str):
 
 
 def check_npy(path, size: int) -> None:
-    """Check a .npy header: real numbers, a data size that fits in the file, rows within the cap."""
+    """Check a .npy header: real numbers, a data size that fits in the file, rows within the cap.
+
+    Reads the header only; run by :func:`rotflow.io.limits.precheck` before numpy allocates the
+    array. A format version numpy does not read is left to ``np.load`` to refuse.
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``.npy`` file.
+    size : int
+        The file's size in bytes.
+
+    Raises
+    ------
+    ShapeFileError
+        A header numpy cannot read; an array of complex numbers, Python objects or other non-numeric
+        values; a declared shape whose data the file cannot hold (truncated or corrupt); more rows
+        than the vertex cap or more values than :func:`rotflow.io.limits.max_values`.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = Path(tmp, "points.npy")
+    ...     np.save(path, np.zeros((4, 3), dtype=complex))
+    ...     try:
+    ...         check_npy(path, path.stat().st_size)
+    ...     except ShapeFileError as exc:
+    ...         print(exc.problem)
+    holds complex numbers; coordinates must be real
+    """
     with open(path, "rb") as fh:
         header, start = _header_of(fh, path, "not a readable .npy array")
     if header is None:
@@ -177,7 +443,42 @@ def check_npz(path, size: int) -> None:
 
     Each member's .npy header (its first bytes only are decompressed) must match the size the zip
     declares for it, hold real numbers and keep within the caps. Python's zipfile never returns
-    more than the declared size, so this also bounds decompression.
+    more than the declared size, so this also bounds decompression. Run by
+    :func:`rotflow.io.limits.precheck`.
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``.npz`` archive.
+    size : int
+        The file's size in bytes (unused: the zip directory declares each member's size).
+
+    Raises
+    ------
+    ShapeFileError
+        An archive zip cannot read; a member whose header numpy cannot read, that holds the wrong
+        kind of values (complex or non-numeric points, boolean faces, a ``closed`` that is not one
+        value) or whose declared shape disagrees with its stored size; counts over the caps.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> from rotflow import shapes
+    >>> from rotflow.io.limits import vertex_cap
+    >>> points, faces = shapes.icosphere(0)
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = Path(tmp, "sphere.npz")
+    ...     np.savez(path, points=points, faces=faces)
+    ...     with vertex_cap(12):
+    ...         check_npz(path, path.stat().st_size)  # 12 vertices: within the cap
+    ...     with vertex_cap(10):
+    ...         try:
+    ...             check_npz(path, path.stat().st_size)
+    ...         except ShapeFileError as exc:
+    ...             print(exc.problem)
+    has 12 vertices, more than the limit of 10 (raise it with --max-vertices or ROTFLOW_MAX_VERTICES)
     """
     try:
         with zipfile.ZipFile(path) as zf:
