@@ -158,11 +158,51 @@ def _check_arrays(path, data: bytes) -> None:
 def read_gifti(path) -> Shape:
     """Read the POINTSET and TRIANGLE arrays of a GIfTI surface (``.gii`` or ``.gii.gz``).
 
+    The bytes are read by rotflow, bounded by :func:`rotflow.io.limits.max_gifti_bytes` (for a
+    ``.gii.gz``, what it decompresses to), and every ``<DataArray>``'s declared dimensions are
+    checked against its data and the caps before nibabel parses them from memory.
+
+    Parameters
+    ----------
+    path : str or Path
+        The surface file; a name ending in ``.gz`` is read as gzip.
+
+    Returns
+    -------
+    Shape
+        A mesh (points as float64, in the file's order) when the file has a
+        ``NIFTI_INTENT_TRIANGLE`` array, else its points alone; no point data.
+
     Raises
     ------
     ShapeFileError
         Too large for the vertex cap, declared dimensions its data cannot hold or inflate beyond,
-        an external data file, or anything nibabel cannot parse.
+        an external data file, no ``NIFTI_INTENT_POINTSET`` array, or anything nibabel cannot
+        parse.
+    ImportError
+        When nibabel is not installed (the message names the extra, ``rotflow[io]``).
+
+    Notes
+    -----
+    GIfTI lets a ``<DataArray>`` keep its values in another file (``ExternalFileName``); such files
+    are refused, since rotflow reads only the files it is given. Surfaces from FreeSurfer,
+    Workbench and fMRIPrep store their data inline.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> from rotflow import shapes
+    >>> points, faces = shapes.icosphere(1)
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = Path(tmp, "lh.sphere.gii.gz")
+    ...     write_gifti(path, Shape(points, faces))
+    ...     surface = read_gifti(path)
+    >>> surface.kind, surface.points.shape, surface.faces.shape
+    ('mesh', (42, 3), (80, 3))
+    >>> bool(np.abs(surface.points - points).max() < 1e-6)  # stored as float32
+    True
     """
     nib = require("nibabel", f"reading {path}")
     data = _read_bytes(path)
@@ -183,7 +223,44 @@ def read_gifti(path) -> Shape:
 
 
 def write_gifti(path, shape: Shape) -> None:
-    """Write a GIfTI surface; coordinates as float32, the type every GIfTI reader accepts."""
+    """Write a GIfTI surface; coordinates as float32, the type every GIfTI reader accepts.
+
+    Two data arrays, ``NIFTI_INTENT_POINTSET`` (float32) and ``NIFTI_INTENT_TRIANGLE`` (int32), in
+    nibabel's default encoding; a name ending in ``.gz`` is gzip-compressed as a whole.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file, written directly (:func:`rotflow.io.write_shape` makes it atomic).
+    shape : Shape
+        A 3D triangle mesh. Point data is not written.
+
+    Raises
+    ------
+    ShapeFileError
+        When ``shape`` is not a 3D mesh.
+    ImportError
+        When nibabel is not installed.
+
+    Notes
+    -----
+    Coordinates are rounded to float32 (about 7 significant digits), so a round trip through
+    GIfTI is not exact; write ``.vtk``, ``.vtp`` or ``.npz`` to keep float64.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import nibabel
+    >>> from rotflow import shapes
+    >>> points, faces = shapes.icosphere(0)
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = Path(tmp, "sphere.gii")
+    ...     write_gifti(path, Shape(points, faces))
+    ...     image = nibabel.load(path)
+    ...     print([(a.intent, a.data.dtype.name, a.data.shape) for a in image.darrays])
+    [(1008, 'float32', (12, 3)), (1009, 'int32', (20, 3))]
+    """
     nib = require("nibabel", f"writing {path}")
     if shape.faces is None or shape.dim != 3:
         raise ShapeFileError(path, "GIfTI holds 3D triangle surfaces")

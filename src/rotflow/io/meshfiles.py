@@ -26,7 +26,42 @@ def _one_line(exc: BaseException, limit: int = 160) -> str:
 
 
 def read_meshio(path) -> Shape:
-    """Read PLY, OBJ or OFF through meshio (vertex order kept)."""
+    """Read PLY, OBJ or OFF through meshio (vertex order kept).
+
+    Parameters
+    ----------
+    path : str or Path
+        The mesh file; meshio chooses the format by its suffix.
+
+    Returns
+    -------
+    Shape
+        The points as float64 in the file's order, the triangles (quads split in two along a
+        diagonal), and the file's per-vertex arrays as point data.
+
+    Raises
+    ------
+    ShapeFileError
+        An incomplete PLY header, anything meshio cannot read, no points, cells other than
+        triangles and quads (lines, polygons of 5 or more), faces that are not whole numbers, or
+        (OBJ) more vertices than the cap.
+    ImportError
+        When meshio is not installed (the message names the extra, ``rotflow[io]``).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> from rotflow import shapes
+    >>> points, faces = shapes.icosphere(1)
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = Path(tmp, "sphere.ply")
+    ...     write_meshio(path, Shape(points, faces))
+    ...     mesh = read_meshio(path)
+    >>> mesh.faces.shape, np.array_equal(mesh.points, points), np.array_equal(mesh.faces, faces)
+    ((80, 3), True, True)
+    """
     meshio = require("meshio", f"reading {path}")
     if str(path).lower().endswith(".ply"):
         # meshio loops forever on a PLY whose header is cut short: check the header ends first.
@@ -56,7 +91,46 @@ def read_meshio(path) -> Shape:
 
 
 def read_stl(path) -> Shape:
-    """Read STL (ascii or binary) as its triangles' corners, in file order (see module notes)."""
+    """Read STL (ascii or binary) as its triangles' corners, in file order (see module notes).
+
+    Parameters
+    ----------
+    path : str or Path
+        The STL file.
+
+    Returns
+    -------
+    Shape
+        ``3 m`` points for ``m`` triangles (vertex ``3k + j`` is corner j of triangle k; corners
+        shared by several triangles are repeated, not merged) and faces ``[[0, 1, 2], [3, 4, 5], ...]``.
+
+    Raises
+    ------
+    ShapeFileError
+        Anything trimesh cannot read, no triangles, or more corners than the vertex cap.
+    ImportError
+        When trimesh is not installed (the message names the extra, ``rotflow[io]``).
+
+    Notes
+    -----
+    STL has no shared vertices. Merging equal corners (as meshio's STL reader does, which also
+    sorts them) would lose the correspondence between files that rotflow relies on, so none is
+    done: meshes meant to correspond vertex by vertex are better stored in a format that shares
+    vertices (PLY, OBJ, OFF, VTK).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from rotflow import shapes
+    >>> points, faces = shapes.icosphere(0)
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = Path(tmp, "sphere.stl")
+    ...     write_meshio(path, Shape(points, faces))
+    ...     soup = read_stl(path)
+    >>> soup.points.shape, soup.faces[:2].tolist()  # 20 triangles, 3 corners each
+    ((60, 3), [[0, 1, 2], [3, 4, 5]])
+    """
     trimesh = require("trimesh", f"reading {path}")
     try:
         m = trimesh.load(str(path), file_type="stl", process=False, force="mesh")
@@ -70,7 +144,38 @@ def read_stl(path) -> Shape:
 
 
 def write_meshio(path, shape: Shape) -> None:
-    """Write PLY, OBJ, OFF or STL through meshio (3D meshes only)."""
+    """Write PLY, OBJ, OFF or STL through meshio (3D meshes only).
+
+    PLY and STL are written as ASCII; indices as 32-bit integers, which every one of these formats
+    stores. Point data is not written.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file, written directly (:func:`rotflow.io.write_shape` makes it atomic); its suffix
+        (``.ply``, ``.obj``, ``.off``, ``.stl``) chooses the format.
+    shape : Shape
+        A 3D triangle mesh.
+
+    Raises
+    ------
+    ShapeFileError
+        When ``shape`` is not a 3D mesh (the message suggests formats for curves and point sets).
+    ImportError
+        When meshio is not installed.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from rotflow import shapes
+    >>> points, faces = shapes.icosphere(0)
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = Path(tmp, "sphere.off")
+    ...     write_meshio(path, Shape(points, faces))
+    ...     print([line for line in path.read_text().splitlines() if line][:3])
+    ['OFF', '# Created by meshio', '12 20 0']
+    """
     meshio = require("meshio", f"writing {path}")
     if shape.faces is None or shape.dim != 3:
         raise ShapeFileError(path, "this format holds 3D triangle meshes; write curves and point sets as .csv, .npy or .vtp")
@@ -86,7 +191,40 @@ def check_ply(path, size: int) -> None:
     """Check a PLY header's ``element`` counts against the file's size and the caps.
 
     Binary: each record needs its scalar properties' bytes and each list's count; ASCII: 2 bytes a
-    value at least (a list: its count at least).
+    value at least (a list: its count at least). Reads the header only (up to 64 kB); run by
+    :func:`rotflow.io.limits.precheck` before meshio allocates. An incomplete header is left to
+    :func:`read_meshio` to refuse.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file (non-empty).
+    size : int
+        The file's size in bytes.
+
+    Raises
+    ------
+    ShapeFileError
+        Elements whose records cannot fit in the file after its header (truncated or corrupt),
+        or counts over the caps.
+
+    Examples
+    --------
+    A PLY file cut short after 300 bytes:
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from rotflow import shapes
+    >>> points, faces = shapes.icosphere(1)
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = Path(tmp, "sphere.ply")
+    ...     write_meshio(path, Shape(points, faces))
+    ...     _ = path.write_bytes(path.read_bytes()[:300])
+    ...     try:
+    ...         check_ply(path, 300)
+    ...     except ShapeFileError as exc:
+    ...         print(exc.problem)
+    declares 42 'vertex' records (126 values, at least 251 bytes as text) but the file holds 300 bytes (78 bytes after its header); truncated or corrupt
     """
     with open(path, "rb") as fh:
         head = fh.read(_HEAD)
@@ -127,7 +265,33 @@ def check_ply(path, size: int) -> None:
 def check_off(path, size: int) -> None:
     """Check an OFF file's counts line (``nv nf ne``) against its size and the caps.
 
-    meshio reads 3 values per vertex and 4 per face (``3 i j k``): 2 bytes each at least.
+    meshio reads 3 values per vertex and 4 per face (``3 i j k``): 2 bytes each at least. Reads
+    the first 64 kB only; run by :func:`rotflow.io.limits.precheck` before meshio allocates.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file (non-empty).
+    size : int
+        The file's size in bytes.
+
+    Raises
+    ------
+    ShapeFileError
+        Counts whose values cannot fit in the file after the counts line, or over the caps.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = Path(tmp, "huge.off")
+    ...     _ = path.write_text("OFF\\n1000 2000 0\\n0 0 0\\n")
+    ...     try:
+    ...         check_off(path, path.stat().st_size)
+    ...     except ShapeFileError as exc:
+    ...         print(exc.problem)
+    declares 1000 vertices and 2000 faces (11000 values, at least 22.0 kB as text) but the file holds 22 bytes (6 bytes after its header); truncated or corrupt
     """
     with open(path, "rb") as fh:
         head = fh.read(_HEAD)
@@ -153,7 +317,36 @@ def check_off(path, size: int) -> None:
 
 
 def check_obj(path, size: int) -> None:
-    """Count an OBJ file's ``v`` and ``f`` lines (streamed) against the caps; OBJ declares no counts."""
+    """Count an OBJ file's ``v`` and ``f`` lines (streamed) against the caps; OBJ declares no counts.
+
+    Run by :func:`rotflow.io.limits.precheck` before meshio reads the file.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file (non-empty).
+    size : int
+        The file's size in bytes (unused: the lines are counted; every header check takes it).
+
+    Raises
+    ------
+    ShapeFileError
+        More ``v`` lines than the vertex cap, or more ``f`` lines than the face cap.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from rotflow.io.limits import vertex_cap
+    >>> with tempfile.TemporaryDirectory() as tmp, vertex_cap(2):
+    ...     path = Path(tmp, "triangle.obj")
+    ...     _ = path.write_text("v 0 0 0\\nv 1 0 0\\nv 0 1 0\\nf 1 2 3\\n")
+    ...     try:
+    ...         check_obj(path, path.stat().st_size)
+    ...     except ShapeFileError as exc:
+    ...         print(exc.problem)
+    has 3 vertices, more than the limit of 2 (raise it with --max-vertices or ROTFLOW_MAX_VERTICES)
+    """
     v, v_tab, f, f_tab = limits.count_in_file(path, b"v ", b"v\t", b"f ", b"f\t")
     limits.check_vertices(path, v + v_tab)
     limits.check_faces(path, f + f_tab)
@@ -162,7 +355,36 @@ def check_obj(path, size: int) -> None:
 def check_stl(path, size: int) -> None:
     """Check an STL file's triangle count: binary (exactly ``84 + 50 n`` bytes) or ASCII (``vertex`` lines).
 
-    A file that is neither and whose binary count needs more bytes than it holds is refused.
+    A file that is neither and whose binary count needs more bytes than it holds is refused. Run by
+    :func:`rotflow.io.limits.precheck` before trimesh allocates; an STL of n triangles is read as
+    3 n vertices (:func:`read_stl`), and those are checked against the vertex cap.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file (non-empty).
+    size : int
+        The file's size in bytes.
+
+    Raises
+    ------
+    ShapeFileError
+        A binary count the file cannot hold, or more triangle corners than the vertex cap.
+
+    Examples
+    --------
+    A binary STL header that declares 1000 triangles, followed by one:
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = Path(tmp, "cut.stl")
+    ...     _ = path.write_bytes(bytes(80) + (1000).to_bytes(4, "little") + bytes(50))
+    ...     try:
+    ...         check_stl(path, path.stat().st_size)
+    ...     except ShapeFileError as exc:
+    ...         print(exc.problem)
+    declares 1000 triangles (50.1 kB as binary STL) but the file holds 134 bytes; truncated or corrupt
     """
     with open(path, "rb") as fh:
         head = fh.read(84)
