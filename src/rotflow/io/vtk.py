@@ -88,7 +88,49 @@ def load_polydata(path):
 
 
 def read_vtk(path) -> Shape:
-    """Read a legacy ``.vtk`` or XML ``.vtp`` file: points, triangles (polygons fan-triangulated)."""
+    """Read a legacy ``.vtk`` or XML ``.vtp`` file: points, triangles (polygons fan-triangulated).
+
+    The file's declared counts are checked against its size and the caps before VTK parses it
+    (:func:`check_legacy`, :func:`check_xml`); VTK's own messages are silenced and its errors
+    become one line.
+
+    Parameters
+    ----------
+    path : str or Path
+        A legacy VTK file (``.vtk``, versions 1.0 to 5.1, as SPHARM-PDM and 3D Slicer write) or a
+        VTK XML PolyData file (``.vtp``).
+
+    Returns
+    -------
+    Shape
+        The points as float64 in the file's order and, for a surface, its triangles (a polygon of
+        k vertices becomes k - 2 triangles around its first vertex, adding no vertex); every
+        point-data array of the file as point data. A polyline without faces in the plane z = 0 is
+        read as a 2D curve (as :func:`write_vtk` writes them), closed if it returns to its start.
+        A dataset that is not PolyData (an unstructured grid) gives its triangle cells.
+
+    Raises
+    ------
+    ShapeFileError
+        Counts the file cannot hold or over the caps, a file VTK cannot parse, several blocks, a
+        dataset without triangles that is not PolyData, polygons with fewer than 3 vertices, or no
+        points.
+    ImportError
+        When pyvista is not installed (the message names the extra, ``rotflow[io]``).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> from rotflow import shapes
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = Path(tmp, "open.vtp")
+    ...     write_vtk(path, Shape(shapes.ellipse(6), closed=False))
+    ...     curve = read_vtk(path)
+    >>> curve.kind, curve.closed, curve.points.shape
+    ('curve', False, (6, 2))
+    """
     pv = require("pyvista", f"reading {path}")
     mesh = load_polydata(path)
     if isinstance(mesh, pv.MultiBlock):
@@ -116,7 +158,35 @@ def read_vtk(path) -> Shape:
 
 
 def polydata(shape: Shape):
-    """The shape as a ``pyvista.PolyData`` (2D points padded with z = 0; curves as a polyline)."""
+    """The shape as a ``pyvista.PolyData`` (2D points padded with z = 0; curves as a polyline).
+
+    Parameters
+    ----------
+    shape : Shape
+        A mesh (its faces become polygons), a 2D curve (one polyline, which repeats its first
+        point when ``closed``) or a 3D point set (points only). Its point data become point-data
+        arrays of the same names.
+
+    Returns
+    -------
+    pyvista.PolyData
+        A new dataset whose points (float64) are a copy of the shape's.
+
+    Raises
+    ------
+    ImportError
+        When pyvista is not installed.
+
+    Examples
+    --------
+    >>> from rotflow import shapes
+    >>> mesh = polydata(Shape(*shapes.icosphere(0)))
+    >>> mesh.n_points, mesh.n_cells, mesh.points.dtype
+    (12, 20, dtype('float64'))
+    >>> loop = polydata(Shape(shapes.ellipse(6)))  # closed: 7 indices, back to 0
+    >>> loop.points[0].tolist(), loop.lines.tolist()
+    ([2.0, 0.0, 0.0], [7, 0, 1, 2, 3, 4, 5, 0])
+    """
     pv = require("pyvista", "writing VTK files")
     pts = np.array(shape.points, dtype=np.float64)  # a copy: VTK may share, and writers reuse it
     if pts.shape[1] == 2:
@@ -136,7 +206,30 @@ def polydata(shape: Shape):
 
 
 def write_bytes(path, data) -> None:
-    """Write ``data`` to ``path`` through Python, so a full disk or a file-size limit is an OSError."""
+    """Write ``data`` to ``path`` through Python, so a full disk or a file-size limit is an OSError.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file, created or truncated.
+    data : bytes-like
+        The whole content (for example the output string of a VTK writer).
+
+    Raises
+    ------
+    OSError
+        When the file cannot be written: ENOSPC on a full disk, EFBIG over the file-size limit
+        (:func:`rotflow.io.atomic.atomic_paths` turns these into one-line OutputErrors).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     write_bytes(Path(tmp, "a.bin"), b"\\x00\\x01")
+    ...     print(Path(tmp, "a.bin").read_bytes())
+    b'\\x00\\x01'
+    """
     with open(path, "wb") as fh:
         fh.write(data)
 
@@ -146,6 +239,36 @@ def save_polydata(mesh, path, *, binary: bool = True) -> None:
 
     VTK renders the file into memory and Python writes it: VTK's own file output crashes the
     process (SIGSEGV) when the disk fills up, where Python raises ENOSPC and the output is removed.
+
+    Parameters
+    ----------
+    mesh : pyvista.PolyData or vtkPolyData
+        The dataset, with any point data (s-rep spoke files carry ``spokeDirection`` and
+        ``spokeLength``, as Slicer's SkeletalRepresentation reads them).
+    path : str or Path
+        The file; a name ending in ``.vtk`` (any case) is written as legacy VTK, anything else as
+        XML PolyData (``.vtp``). Its folder must exist.
+    binary : bool
+        Legacy: BINARY rather than ASCII. XML: appended binary data (raw, not base64, and
+        zlib-compressed, VTK's default) rather than ASCII.
+
+    Raises
+    ------
+    ShapeFileError
+        When VTK cannot render the dataset.
+    OSError
+        When the file cannot be written (a missing folder, a full disk).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from rotflow import shapes
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = Path(tmp, "sphere.vtk")
+    ...     save_polydata(polydata(Shape(*shapes.icosphere(0))), path, binary=False)
+    ...     print(path.read_text().splitlines()[2:5])
+    ['ASCII', 'DATASET POLYDATA', 'POINTS 12 double']
     """
     from vtkmodules.vtkIOLegacy import vtkPolyDataWriter
     from vtkmodules.vtkIOXML import vtkXMLPolyDataWriter
@@ -171,7 +294,50 @@ def save_polydata(mesh, path, *, binary: bool = True) -> None:
 
 
 def write_vtk(path, shape: Shape, *, binary: bool = True) -> None:
-    """Write ``.vtk`` (legacy) or ``.vtp`` (XML); float64 points are kept as float64."""
+    """Write ``.vtk`` (legacy) or ``.vtp`` (XML); float64 points are kept as float64.
+
+    Point data (``"frames"`` and any other array) is written with the points, so
+    :func:`read_vtk` gives it back.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file, written directly (:func:`rotflow.io.write_shape` makes it atomic); a name ending
+        in ``.vtk`` is legacy VTK, any other XML PolyData.
+    shape : Shape
+        A mesh, a curve (2D points get z = 0 and are written as a polyline) or a point set.
+    binary : bool
+        Binary data (the default) or ASCII text.
+
+    Raises
+    ------
+    ShapeFileError
+        When VTK cannot render the dataset.
+    ImportError
+        When pyvista is not installed.
+
+    Notes
+    -----
+    VTK writes legacy files as version 5.1 (OFFSETS / CONNECTIVITY cells); :func:`read_vtk` reads
+    versions 1.0 to 5.1.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> from rotflow import shapes
+    >>> points, faces = shapes.icosphere(0)
+    >>> frames = np.tile(np.eye(3).ravel(), (12, 1))
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = Path(tmp, "sphere.vtk")
+    ...     write_vtk(path, Shape(points, faces, point_data={"frames": frames}))
+    ...     print(path.read_bytes()[:26])
+    ...     back = read_vtk(path)
+    b'# vtk DataFile Version 5.1'
+    >>> np.array_equal(back.points, points), back.frames().shape
+    (True, (12, 3, 3))
+    """
     save_polydata(polydata(shape), path, binary=binary)
 
 
@@ -338,10 +504,36 @@ def check_legacy(path, size: int) -> None:
     blocks together must fit in the file too. Works for versions up to 4.x and for 5.x (OFFSETS /
     CONNECTIVITY cells). Maps the file, never copies it.
 
+    Parameters
+    ----------
+    path : str or Path
+        The legacy VTK file (non-empty).
+    size : int
+        Its size in bytes.
+
     Raises
     ------
     ShapeFileError
-        A block that cannot fit in the file, or a count over the caps of :mod:`rotflow.io.limits`.
+        A first line that is not ``# vtk DataFile Version N.N`` (or a version above 5), a block that
+        cannot fit in the file, an ASCII block with fewer values than declared, inconsistent cell
+        lists, or a count over the caps of :mod:`rotflow.io.limits`.
+
+    Examples
+    --------
+    A binary file cut short after 400 bytes:
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from rotflow import shapes
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = Path(tmp, "sphere.vtk")
+    ...     write_vtk(path, Shape(*shapes.icosphere(1)))
+    ...     _ = path.write_bytes(path.read_bytes()[:400])
+    ...     try:
+    ...         check_legacy(path, 400)
+    ...     except ShapeFileError as exc:
+    ...         print(exc.problem)
+    declares 42 points (1.0 kB of float64) but the file holds 400 bytes; truncated or corrupt
     """
     with limits.mapped(path) as mm:
         head = mm[:1024].split(b"\n", 3)
@@ -399,10 +591,34 @@ def check_xml(path, size: int) -> None:
     XML). Inline base64 data is larger than the raw values, so each array's raw size must fit in
     the file; with a ``compressor`` the file may be smaller by the compressor's largest ratio.
 
+    Parameters
+    ----------
+    path : str or Path
+        The ``.vtp`` file (non-empty).
+    size : int
+        Its size in bytes.
+
     Raises
     ------
     ShapeFileError
-        An array that cannot fit in the file, or counts over the caps of :mod:`rotflow.io.limits`.
+        A ``NumberOf...`` attribute that is not a count, an array that cannot fit in the file, a
+        corrupt block header of compressed data, or counts over the caps of :mod:`rotflow.io.limits`.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from rotflow import shapes
+    >>> from rotflow.io.limits import vertex_cap
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = Path(tmp, "sphere.vtp")
+    ...     write_vtk(path, Shape(*shapes.icosphere(1)))
+    ...     with vertex_cap(10):
+    ...         try:
+    ...             check_xml(path, path.stat().st_size)
+    ...         except ShapeFileError as exc:
+    ...             print(exc.problem)
+    has 42 vertices, more than the limit of 10 (raise it with --max-vertices or ROTFLOW_MAX_VERTICES)
     """
     with limits.mapped(path) as mm:
         end = mm.find(b"<AppendedData")
