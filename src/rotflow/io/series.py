@@ -235,9 +235,9 @@ def write_npz_series(out, template: Shape, flow, times, *, force=False, inputs=(
     template : Shape
         The shape whose faces (or ``closed``) every frame keeps.
     flow : flow object
-        Anything with ``positions(t)`` (an ``(n, d)`` array per time) and ``frames(t)`` (``(n, d, d)``), such as
-        :class:`rotflow.RotationalFlow`; with ``iter_positions(times)`` the positions are computed
-        a few frames at a time.
+        Anything with ``positions(t)`` (an ``(n, d)`` array per time) and ``frames(t)``
+        (``(n, d, d)``), such as :class:`rotflow.RotationalFlow`; with ``iter_positions(times)``
+        the positions are computed a few frames at a time.
     times : sequence of float
         The times to write, in order; usually in [0, 1].
     force : bool
