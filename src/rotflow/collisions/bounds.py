@@ -67,12 +67,15 @@ def motion_bounds(flow) -> tuple[np.ndarray, np.ndarray]:
 
     Parameters
     ----------
-    flow : RotationalFlow, StraightFlow, AlignedFlow, KeyframeFlow, or any object with a
-        ``motion_bounds()`` method
+    flow : RotationalFlow, StraightFlow, AlignedFlow, KeyframeFlow, or any object with a ``motion_bounds()`` method
+        The flow whose vertex paths are bounded. An object's own ``motion_bounds()`` is used
+        first, whatever its class (the medial flows have one).
 
     Returns
     -------
     V, M : ndarray, shape (n,)
+        Per vertex, bounds valid at every t in [0, 1] (formulas in the module docstring); for a
+        rotational or straight flow they are the exact, constant speed and acceleration.
 
     Raises
     ------
@@ -113,7 +116,26 @@ def motion_bounds(flow) -> tuple[np.ndarray, np.ndarray]:
 
 
 def breakpoints(flow) -> np.ndarray:
-    """Times in (0, 1) where a flow's paths may bend abruptly (key times); no chord spans one."""
+    """Times in (0, 1) where a flow's paths may bend abruptly (key times); no chord spans one.
+
+    Parameters
+    ----------
+    flow : flow
+        A flow with a ``times`` attribute (key-frame flows: their key times), or with a
+        ``breakpoints()`` method; any other flow has none.
+
+    Returns
+    -------
+    ndarray, shape (k,)
+        The key times strictly inside (0, 1), in the flow's order; empty for a smooth flow.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rotflow import RotationalFlow
+    >>> breakpoints(RotationalFlow([[0.0, 0.0]], np.eye(2), [[1.0, 0.0]], np.eye(2))).tolist()
+    []
+    """
     times = getattr(flow, "times", None)
     if times is None:
         inner = getattr(flow, "breakpoints", None)

@@ -117,7 +117,28 @@ def _fill(lo_a, hi_a, lo_b, hi_b, ea, eb, self_join, origin, h, dims, keys, owne
 
 @jit
 def primitive_boxes(lo_v, hi_v, elems):
-    """Boxes of primitives (rows of vertex indices) from per-vertex boxes: ``(lo, hi)``, each (m, 3)."""
+    """Boxes of primitives (rows of vertex indices) from per-vertex boxes: ``(lo, hi)``, each (m, 3).
+
+    Parameters
+    ----------
+    lo_v, hi_v : ndarray of float64, shape (n, 3)
+        Low and high corners of each vertex's box (e.g. its swept chord, grown by a slack).
+    elems : ndarray of int64, shape (m, k)
+        Primitives as rows of k >= 1 vertex indices.
+
+    Returns
+    -------
+    lo, hi : ndarray, shape (m, 3)
+        The smallest box holding the boxes of each primitive's vertices.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> lo_v = np.array([[0.0, 0.0, 0.0], [2.0, -1.0, 0.0], [1.0, 1.0, 1.0]])
+    >>> lo, hi = primitive_boxes(lo_v, lo_v + 0.5, np.array([[0, 1], [1, 2]]))
+    >>> lo.tolist(), hi.tolist()
+    ([[0.0, -1.0, 0.0], [1.0, -1.0, 0.0]], [[2.5, 0.5, 0.5], [2.5, 1.5, 1.5]])
+    """
     m, k = elems.shape
     lo = np.empty((m, 3))
     hi = np.empty((m, 3))
@@ -137,6 +158,39 @@ def box_pairs(lo_a, hi_a, ea, lo_b=None, hi_b=None, eb=None, *, cell: float | No
     """Index pairs ``(p, 2)`` of overlapping boxes of A and B whose primitives share no vertex.
 
     With ``lo_b`` omitted, A is joined with itself and each pair is reported once (``i < j``).
+
+    Boxes that touch (a shared face, edge or corner) count as overlapping.
+
+    Parameters
+    ----------
+    lo_a, hi_a : ndarray of float64, shape (ma, 3)
+        Low and high corners of the boxes of A.
+    ea : ndarray of int64, shape (ma, ka)
+        The primitives of A as rows of vertex indices (to leave out pairs sharing a vertex).
+    lo_b, hi_b : ndarray of float64, shape (mb, 3), optional
+        The boxes of B; omit all three of ``lo_b``, ``hi_b``, ``eb`` to join A with itself.
+    eb : ndarray of int64, shape (mb, kb), optional
+        The primitives of B.
+    cell : float, optional
+        Grid cell size; default the median of B's box sizes (their largest side), and never below
+        ``1 / 2**20`` of the boxes' total extent.
+
+    Returns
+    -------
+    ndarray of int64, shape (p, 2)
+        Rows ``(i, j)``: box ``i`` of A overlaps box ``j`` of B, and ``ea[i]`` and ``eb[j]``
+        share no vertex. Each pair appears once, in no particular order.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> lo = np.array([[0.0, 0.0, 0.0], [0.5, 0.5, 0.0], [3.0, 0.0, 0.0]])
+    >>> points = np.arange(3)[:, None]  # three points: no shared vertices
+    >>> box_pairs(lo, lo + 1.0, points).tolist()
+    [[0, 1]]
+    >>> segments = np.array([[0, 1], [1, 2], [2, 0]])  # every pair shares a vertex
+    >>> box_pairs(lo, lo + 1.0, segments).shape
+    (0, 2)
     """
     self_join = lo_b is None
     if self_join:

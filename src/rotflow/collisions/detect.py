@@ -49,7 +49,30 @@ KINDS = {(1, 3): "vertex-face", (2, 2): "edge-edge", (1, 2): "vertex-edge", (1, 
 
 @dataclass
 class Contact:
-    """Two elements meeting at ``time``: their vertex indices, the meeting point and distance."""
+    """Two elements meeting at ``time``: their vertex indices, the meeting point and distance.
+
+    Attributes
+    ----------
+    time : float
+        When they meet, in (0, 1], to the detector's ``time_tol``.
+    kind : str
+        "vertex-face", "edge-edge", "vertex-edge", "vertex-vertex", or "degenerate" (a triangle's
+        vertex on its opposite edge).
+    first, second : tuple of int
+        The two elements as vertex indices (a vertex, a segment or a triangle).
+    point : ndarray, shape (3,)
+        Midpoint of their closest points at ``time``, in the flow's own coordinates (2D shapes
+        lifted to z = 0).
+    distance : float
+        Distance between the closest points at ``time`` (at most the detector's ``tol``, about).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> c = Contact(0.5, "vertex-edge", (3,), (7, 8), np.array([1.0, 2.0, 0.0]), 1e-10)
+    >>> c.to_dict(dim=2)
+    {'time': 0.5, 'kind': 'vertex-edge', 'elements': [[3], [7, 8]], 'point': [1.0, 2.0], 'distance': 1e-10}
+    """
 
     time: float
     kind: str
@@ -59,6 +82,23 @@ class Contact:
     distance: float
 
     def to_dict(self, dim: int = 3) -> dict:
+        """A JSON-ready dict: time, kind, elements (two lists), point (``dim`` floats), distance.
+
+        Parameters
+        ----------
+        dim : int
+            How many coordinates of ``point`` to keep (2 for a planar shape).
+
+        Returns
+        -------
+        dict
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> Contact(0.25, "vertex-vertex", (0,), (1,), np.zeros(3), 0.0).to_dict()["point"]
+        [0.0, 0.0, 0.0]
+        """
         return {"time": self.time, "kind": self.kind, "elements": [list(self.first), list(self.second)],
                 "point": [float(v) for v in self.point[:dim]], "distance": self.distance}
 
@@ -79,7 +119,20 @@ class CollisionReport:
         Element pairs (triangles, segments or points, as vertex indices) already touching or crossing
         in S[0] and S[1].
     stats : dict
-        Chords, candidate pairs, refinements, tolerances.
+        Chords, candidate pairs, refinements, tolerances: ``chords`` (chords checked), ``retries``
+        (chords halved before checking), ``flagged`` (pairs the chords could not clear),
+        ``evaluations`` (position evaluations), ``tol`` and ``time_tol`` (as used).
+    dim : int
+        The shape's own dimension (2 or 3), for :meth:`to_dict`'s contact points.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rotflow import RotationalFlow, shapes
+    >>> a = shapes.ellipse(16)
+    >>> rep = find_collisions(RotationalFlow(a, np.eye(2), a + 1.0, np.eye(2)))  # a translation
+    >>> rep.collision_free, rep.first_collision, rep.contacts
+    (True, None, [])
     """
 
     collision_free: bool
@@ -91,7 +144,28 @@ class CollisionReport:
     dim: int = 3
 
     def to_dict(self, max_contacts: int = 100) -> dict:
-        """A JSON-ready summary (at most ``max_contacts`` contacts listed; counts are exact)."""
+        """A JSON-ready summary (at most ``max_contacts`` contacts listed; counts are exact).
+
+        Parameters
+        ----------
+        max_contacts : int
+            How many contacts to list under ``contacts``; ``n_contacts`` counts them all.
+
+        Returns
+        -------
+        dict
+            ``collision_free``, ``first_collision``, ``contacts`` (:meth:`Contact.to_dict` each),
+            ``n_contacts``, ``in_source`` and ``in_target`` (counts of pairs), then the
+            :attr:`stats` entries.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> rep = CollisionReport(False, 0.5, [Contact(0.5, "vertex-vertex", (0,), (1,), np.zeros(3), 0.0)], dim=2)
+        >>> d = rep.to_dict(max_contacts=0)
+        >>> d["first_collision"], d["contacts"], d["n_contacts"]
+        (0.5, [], 1)
+        """
         return {
             "collision_free": self.collision_free,
             "first_collision": self.first_collision,
@@ -202,6 +276,36 @@ def static_contacts(traj: Trajectory, x: np.ndarray, tol: float) -> list:
 
     Touching: every kind of pair the path is checked for (so a vertex lying on its curve's opposite
     segment, or on a triangle, counts); crossing: an edge through a triangle, two segments across.
+
+    Elements sharing a vertex are never reported (they always touch there).
+
+    Parameters
+    ----------
+    traj : Trajectory
+        Gives the elements (faces, segments, or a point set) and the dimension; its positions
+        are not used.
+    x : ndarray of float64, shape (n, 3)
+        The positions of all points of ``traj``.
+    tol : float
+        Distance at which two elements count as touching, in the units of ``x``.
+
+    Returns
+    -------
+    list of (tuple, tuple)
+        Sorted pairs of elements as vertex indices; a triangle crossed by an edge appears as
+        ``(edge, triangle)`` with both sorted.
+
+    Examples
+    --------
+    A closed curve shaped like a bow tie crosses itself:
+
+    >>> import numpy as np
+    >>> from rotflow import StraightFlow
+    >>> from rotflow.collisions import trajectory_of
+    >>> bow = [[0.0, 0.0], [1.0, 1.0], [1.0, 0.0], [0.0, 1.0]]
+    >>> traj = trajectory_of(StraightFlow(bow, np.eye(2), bow, np.eye(2)))
+    >>> static_contacts(traj, traj.evaluate(0.0), 1e-9)
+    [((0, 1), (2, 3))]
     """
     lo, hi = x - tol, x + tol
     found = set()
@@ -382,6 +486,24 @@ def find_collisions(flow, *, faces=None, closed: bool | None = None, segments=No
     Returns
     -------
     CollisionReport
+        ``collision_free`` and ``first_collision`` (t*), the contacts at t*, the pairs already
+        meeting in S[0] and S[1], and counters.
+
+    Raises
+    ------
+    ValueError
+        If the flow's positions are not finite at t = 0, t = 1 or a time the detector visits, or
+        ``faces`` are given for a 2D shape.
+    TypeError
+        For a flow with no known bound on its paths' curvature (see
+        :func:`~rotflow.collisions.motion_bounds`).
+
+    Notes
+    -----
+    The result is exact up to ``tol`` and ``time_tol``: contacts are found on chords of the path
+    whose deviation from the true path is bounded (module docstring), never by sampling. Contacts
+    between elements already touching in S[0] are left out; those of S[1] are reached at t = 1
+    and count.
 
     Examples
     --------

@@ -162,7 +162,33 @@ def _gather(P, ia, ib, ea, eb, ka, kb, x):
 
 @pjit
 def pair_distances(pairs, ea, eb, x):
-    """Distance ``(m,)`` between primitive ``ea[pairs[:, 0]]`` and ``eb[pairs[:, 1]]`` at positions x."""
+    """Distance ``(m,)`` between primitive ``ea[pairs[:, 0]]`` and ``eb[pairs[:, 1]]`` at positions x.
+
+    Parameters
+    ----------
+    pairs : ndarray of int64, shape (m, 2)
+        Rows ``(i, j)``: primitive ``ea[i]`` of A against ``eb[j]`` of B.
+    ea : ndarray of int64, shape (ma, ka)
+        Primitives of A as rows of vertex indices (ka = 1 point, 2 segment).
+    eb : ndarray of int64, shape (mb, kb)
+        Primitives of B (kb = 1 point, 2 segment, 3 triangle).
+    x : ndarray of float64, shape (n, 3)
+        Positions of all vertices.
+
+    Returns
+    -------
+    ndarray, shape (m,)
+        Euclidean distance between the closest points of each pair; NaN is possible for a
+        degenerate element (callers treat it as touching).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> x = np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [1.0, 3.0, 0.0]])
+    >>> points, segments = np.arange(3)[:, None], np.array([[0, 1]])
+    >>> pair_distances(np.array([[2, 0]]), points, segments, x).tolist()  # point 2 to segment 0-1
+    [3.0]
+    """
     m = pairs.shape[0]
     ka, kb = ea.shape[1], eb.shape[1]
     out = np.empty(m)
@@ -175,7 +201,32 @@ def pair_distances(pairs, ea, eb, x):
 
 @pjit
 def closest_points(pairs, ea, eb, x):
-    """Closest points ``(m, 2, 3)`` of each primitive pair at positions x (where they touch)."""
+    """Closest points ``(m, 2, 3)`` of each primitive pair at positions x (where they touch).
+
+    Parameters
+    ----------
+    pairs : ndarray of int64, shape (m, 2)
+        Rows ``(i, j)``: primitive ``ea[i]`` of A against ``eb[j]`` of B.
+    ea : ndarray of int64, shape (ma, ka)
+        Primitives of A as rows of vertex indices (ka = 1 point, 2 segment).
+    eb : ndarray of int64, shape (mb, kb)
+        Primitives of B (kb = 1 point, 2 segment, 3 triangle).
+    x : ndarray of float64, shape (n, 3)
+        Positions of all vertices.
+
+    Returns
+    -------
+    ndarray, shape (m, 2, 3)
+        For each pair, the point of A's primitive and the point of B's primitive closest to each
+        other.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> x = np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [1.0, 3.0, 0.0]])
+    >>> closest_points(np.array([[2, 0]]), np.arange(3)[:, None], np.array([[0, 1]]), x).tolist()
+    [[[1.0, 3.0, 0.0], [1.0, 0.0, 0.0]]]
+    """
     m = pairs.shape[0]
     ka, kb = ea.shape[1], eb.shape[1]
     out = np.empty((m, 2, 3))
@@ -218,6 +269,47 @@ def _chord_ccd(pairs, ea, eb, xa, xb, dev, tol, max_iter):
     a conservative lower bound on that time (no contact earlier), or :data:`NONE`. A pair whose
     advancement has not settled after ``max_iter`` steps is returned at the time reached (flagged,
     never cleared).
+
+    Parameters
+    ----------
+    pairs : ndarray of int64, shape (m, 2)
+        Rows ``(i, j)``: primitive ``ea[i]`` of A against ``eb[j]`` of B.
+    ea : ndarray of int64, shape (ma, ka)
+        Primitives of A as rows of vertex indices (ka = 1 point, 2 segment).
+    eb : ndarray of int64, shape (mb, kb)
+        Primitives of B (kb = 1 point, 2 segment, 3 triangle).
+    xa, xb : ndarray of float64, shape (n, 3)
+        Positions of all vertices at the chord's start (local time 0) and end (1).
+    dev : ndarray of float64, shape (n,)
+        How far each vertex may stray from its chord; a pair is inflated by the largest ``dev``
+        of A's vertices plus that of B's.
+    tol : float
+        Distance at which two primitives count as touching.
+    max_iter : int
+        Advancement steps per pair before giving up (and flagging it).
+
+    Returns
+    -------
+    ndarray, shape (m,)
+        Local times in [0, 1], or :data:`NONE` (2.0) for a pair cleared on the whole chord.
+
+    Notes
+    -----
+    ``chord_ccd`` runs the pairs in parallel; ``chord_ccd_serial`` is the same on one thread,
+    faster for a few pairs.
+
+    Examples
+    --------
+    A point crossing a segment half-way along the chord, and one passing at distance 1:
+
+    >>> import numpy as np
+    >>> xa = np.array([[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, -1.0, 1.0]])
+    >>> xb = xa + [0.0, 2.0, 0.0]
+    >>> xb[1:3] = xa[1:3]  # the segment stays put
+    >>> pairs = np.array([[0, 0], [3, 0]])
+    >>> toi = chord_ccd(pairs, np.arange(4)[:, None], np.array([[1, 2]]), xa, xb, np.zeros(4), 1e-9, 1000)
+    >>> round(float(toi[0]), 6), float(toi[1]) == NONE
+    (0.5, True)
     """
     m = pairs.shape[0]
     ka, kb = ea.shape[1], eb.shape[1]
@@ -279,7 +371,38 @@ def advance(P0, D, P, ka, kb, slack, tol, max_iter):
 
 @pjit
 def segment_triangle_hits(pairs, edges, faces, x, tol):
-    """Whether segment ``edges[p0]`` meets triangle ``faces[p1]`` (within ``tol``), ``(m,)`` bool."""
+    """Whether segment ``edges[p0]`` meets triangle ``faces[p1]`` (within ``tol``), ``(m,)`` bool.
+
+    A hit is the segment crossing the triangle's plane at a point within ``tol`` of the triangle,
+    an end of the segment within ``tol`` of the triangle, or the segment within ``tol`` of one of
+    its edges.
+
+    Parameters
+    ----------
+    pairs : ndarray of int64, shape (m, 2)
+        Rows ``(p0, p1)``: an index into ``edges`` and one into ``faces``.
+    edges : ndarray of int64, shape (me, 2)
+        Segments as vertex index pairs.
+    faces : ndarray of int64, shape (mf, 3)
+        Triangles as vertex index triples.
+    x : ndarray of float64, shape (n, 3)
+        Positions of all vertices.
+    tol : float
+        Distance at which they count as meeting.
+
+    Returns
+    -------
+    ndarray of bool, shape (m,)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> x = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0],
+    ...               [0.2, 0.2, -1.0], [0.2, 0.2, 1.0], [2.0, 2.0, -1.0], [2.0, 2.0, 1.0]])
+    >>> edges, faces = np.array([[3, 4], [5, 6]]), np.array([[0, 1, 2]])
+    >>> segment_triangle_hits(np.array([[0, 0], [1, 0]]), edges, faces, x, 1e-9).tolist()
+    [True, False]
+    """
     m = pairs.shape[0]
     out = np.zeros(m, dtype=np.bool_)
     for i in prange(m):

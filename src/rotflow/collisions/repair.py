@@ -35,7 +35,21 @@ __all__ = ["repair", "RepairError", "RepairInfo"]
 
 
 class RepairError(RuntimeError):
-    """No collision-free flow was found; ``report`` is the detector's verdict on the original."""
+    """No collision-free flow was found; ``report`` is the detector's verdict on the original.
+
+    Parameters
+    ----------
+    message : str
+        What was tried and why it failed.
+    report : CollisionReport, optional
+        The detector's verdict on the flow that was to be repaired, kept as ``report``.
+
+    Examples
+    --------
+    >>> err = RepairError("repair: nothing worked")
+    >>> isinstance(err, RuntimeError), str(err), err.report is None
+    (True, 'repair: nothing worked', True)
+    """
 
     def __init__(self, message: str, report: CollisionReport | None = None):
         super().__init__(message)
@@ -62,7 +76,14 @@ class RepairInfo:
     before, after : CollisionReport
         The detector's verdicts on the original and the repaired flow.
     attempts : list of dict
-        Every candidate tried, in order, with its verdict.
+        Every candidate tried, in order, with its verdict: ``method``, ``rings``, ``blend``,
+        ``collision_free`` and ``first_collision``.
+
+    Examples
+    --------
+    >>> info = RepairInfo("local blend", blend=0.5, rings=2, vertices_changed=12)
+    >>> info.to_dict()["vertices_changed"], info.to_dict()["first_collision_before"]
+    (12, None)
     """
 
     method: str
@@ -75,6 +96,21 @@ class RepairInfo:
     attempts: list = field(default_factory=list)
 
     def to_dict(self) -> dict:
+        """A JSON-ready summary: the scalar fields, the original's first collision, the number of attempts.
+
+        Returns
+        -------
+        dict
+            ``method``, ``blend``, ``rings``, ``vertices_changed``, ``max_rotation_change_deg``,
+            ``first_collision_before`` (None without a ``before`` report) and ``attempts`` (a
+            count).
+
+        Examples
+        --------
+        >>> sorted(RepairInfo("none").to_dict())  # doctest: +NORMALIZE_WHITESPACE
+        ['attempts', 'blend', 'first_collision_before', 'max_rotation_change_deg', 'method',
+         'rings', 'vertices_changed']
+        """
         return {"method": self.method, "blend": self.blend, "rings": self.rings,
                 "vertices_changed": self.vertices_changed, "max_rotation_change_deg": self.max_rotation_change_deg,
                 "first_collision_before": None if self.before is None else self.before.first_collision,
@@ -122,8 +158,12 @@ def repair(flow, *, faces=None, closed: bool | None = None, segments=None, edges
     ----------
     flow : RotationalFlow (as built by :func:`~rotflow.flow_between` or directly), or an AlignedFlow
         whose inner flow is one
-    faces, closed, segments
-        The shape's elements, as for :func:`~rotflow.collisions.find_collisions`.
+    faces : array_like of int (m, 3), optional
+        Triangles of a 3D mesh, as for :func:`~rotflow.collisions.find_collisions`.
+    closed : bool, optional
+        2D curves: closed unless ``closed=False``.
+    segments : array_like of int (s, 2), optional
+        Segments to check (3D curves; an empty array makes the shape a point set).
     edges : array_like of int (m, 2), optional
         Neighbour pairs for growing the region; default the mesh's or curve's edges.
     report : CollisionReport, optional
@@ -134,6 +174,9 @@ def repair(flow, *, faces=None, closed: bool | None = None, segments=None, edges
         Bisection steps on the blend once a collision-free one is found.
     fallback : bool
         Try the rigidly prealigned flow and the straight line when blending fails.
+
+    Other Parameters
+    ----------------
     **detect_options
         Passed to :func:`~rotflow.collisions.find_collisions` (``tol``, ``time_tol``).
 
@@ -147,6 +190,28 @@ def repair(flow, *, faces=None, closed: bool | None = None, segments=None, edges
     RepairError
         When no candidate is collision-free (for example when S[0] or S[1] already collides in a
         way no path avoids), or for a flow class it cannot change.
+
+    Notes
+    -----
+    A flow that is already collision-free is returned itself, with ``repair_info.method ==
+    "none"``. The repaired flow has the same positions at t = 0 and t = 1; its frames at t = 1
+    differ where rotations were blended.
+
+    Examples
+    --------
+    The two points of :func:`~rotflow.collisions.find_collisions`' example, which meet on the way,
+    turned instead as the pair does as a whole:
+
+    >>> import numpy as np
+    >>> from rotflow import RotationalFlow, so2
+    >>> p0 = np.array([[1.0, 0.0], [-1.0, 0.0]])
+    >>> e1 = so2.matrix_from_angle(np.array([0.9, -0.9]) * np.pi)
+    >>> flow = RotationalFlow(p0, np.eye(2), np.einsum("nij,nj->ni", e1, p0), e1)
+    >>> fixed = repair(flow, segments=np.zeros((0, 2), int))
+    >>> fixed.repair_info.method, fixed.repair_info.after.collision_free
+    ('global blend', True)
+    >>> bool(np.allclose(fixed.positions(1.0), flow.positions(1.0), atol=1e-12))
+    True
     """
     from ..align import AlignedFlow
     from ..fit import fit_similarity

@@ -139,10 +139,54 @@ PARALLEL_FROM = 20_000
 
 
 def chord_pass(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join, excluded, xa, xb, dev, tol):
-    """Pairs ``(i, j)`` and local times that the chord's advancement cannot clear, and the tested count.
+    """Pairs ``(i, j)`` and local times that the chord's advancement cannot clear.
 
-    Returns ``(pairs (p, 2), toi (p,))``. An element of A with more than two flagged partners is
-    re-run with room for all of them.
+    Every element of A whose box overlaps a box of B (in the hash grid) and that shares no vertex
+    with it, and whose pair is not ``excluded``, is tested by conservative advancement along the
+    chord (:func:`~rotflow.collisions.geometry.advance`); the pairs it cannot clear are returned.
+    An element of A with more than two flagged partners is re-run with room for all of them.
+
+    Parameters
+    ----------
+    lo_a, hi_a : ndarray of float64, shape (ma, 3)
+        Swept boxes of the elements of A over the chord (grown by their slack and ``tol``).
+    ea : ndarray of int64, shape (ma, ka)
+        Elements of A as rows of vertex indices (ka = 1 point, 2 segment).
+    lo_b, hi_b : ndarray of float64, shape (mb, 3)
+        Swept boxes of the elements of B.
+    eb : ndarray of int64, shape (mb, kb)
+        Elements of B (kb = 1, 2 or 3).
+    self_join : bool
+        A and B are the same set: only pairs ``i < j`` are tested.
+    excluded : ndarray of int64 or None
+        Sorted codes ``i * mb + j`` of pairs to leave out (those already meeting in S[0]).
+    xa, xb : ndarray of float64, shape (n, 3)
+        All vertices at the chord's start and end.
+    dev : ndarray of float64, shape (n,)
+        How far each vertex may stray from its chord.
+    tol : float
+        Distance at which two elements count as touching.
+
+    Returns
+    -------
+    pairs : ndarray of int64, shape (p, 2)
+        Rows ``(i, j)`` of flagged pairs, grouped by ``i`` in increasing order.
+    toi : ndarray, shape (p,)
+        For each, a lower bound in [0, 1] on the local time (fraction of the chord) at which the
+        pair may come within ``tol``: no contact happens earlier.
+
+    Examples
+    --------
+    Two points swapping places along the x axis meet half-way:
+
+    >>> import numpy as np
+    >>> xa = np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0]])
+    >>> xb = xa[::-1].copy()
+    >>> pts = np.arange(2)[:, None]
+    >>> lo, hi = np.minimum(xa, xb) - 1e-9, np.maximum(xa, xb) + 1e-9
+    >>> pairs, toi = chord_pass(lo, hi, pts, lo, hi, pts, True, None, xa, xb, np.zeros(2), 1e-9)
+    >>> pairs.tolist(), round(float(toi[0]), 6)
+    ([[0, 1]], 0.5)
     """
     if len(lo_a) == 0 or len(lo_b) == 0:
         return np.empty((0, 2), dtype=np.int64), np.empty(0)

@@ -39,6 +39,23 @@ class Trajectory:
     to_world : callable, optional
         ``to_world(t, points)``: where points of ``evaluate``'s frame lie in the flow's own space (a
         prealigned flow is checked in its inner flow's frame; see :func:`trajectory_of`).
+
+    See Also
+    --------
+    trajectory_of : the trajectory of a flow; :func:`~rotflow.collisions.find_collisions` also
+        accepts a trajectory built by hand.
+
+    Examples
+    --------
+    Two points moving at constant speed on straight lines (no bend, so ``accel`` is 0):
+
+    >>> import numpy as np
+    >>> from rotflow.collisions import find_collisions
+    >>> start, end = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]), np.array([[1.0, 1.0, 0.0], [0.0, 1.0, 0.0]])
+    >>> traj = Trajectory(lambda t: (1 - t) * start + t * end, np.linalg.norm(end - start, axis=1),
+    ...                   np.zeros(2), np.zeros(0), 3)
+    >>> traj.n_points, round(find_collisions(traj).first_collision, 6)
+    (2, 0.5)
     """
 
     evaluate: object
@@ -53,6 +70,7 @@ class Trajectory:
 
     @property
     def n_points(self) -> int:
+        """Number of moving points (the length of ``accel``)."""
         return len(self.accel)
 
 
@@ -117,14 +135,43 @@ def trajectory_of(flow, *, faces=None, closed: bool | None = None, segments=None
 
     Parameters
     ----------
-    flow : any rotflow flow (rotational, straight, aligned, key-frame, medial) or one with
-        ``positions(t)`` and ``motion_bounds()``
+    flow : any rotflow flow (rotational, straight, aligned, key-frame, medial) or one with ``positions(t)`` and ``motion_bounds()``
+        The flow to check. A medial flow becomes its implied boundary (triangles) and spokes
+        (segments), and ignores the other arguments; a prealigned flow becomes its inner flow's
+        trajectory, with ``to_world`` mapping points back.
     faces : array_like of int (m, 3), optional
         Triangles of a 3D mesh.
     closed : bool, optional
         A 2D shape without faces is a polyline, closed unless ``closed=False``.
     segments : array_like of int (s, 2), optional
-        Segments to check instead (3D curves).
+        Segments to check instead (3D curves). With neither ``faces`` nor ``segments``, a 3D
+        shape is a point set.
+
+    Returns
+    -------
+    Trajectory
+        Positions lifted to 3D, the flow's :func:`~rotflow.collisions.motion_bounds`, its
+        break times and the elements.
+
+    Raises
+    ------
+    ValueError
+        If ``faces`` are given for a 2D shape.
+    TypeError
+        For a flow with no known bound on its paths' curvature.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rotflow import RotationalFlow, shapes
+    >>> a = shapes.ellipse(6)
+    >>> traj = trajectory_of(RotationalFlow(a, np.eye(2), a + 1.0, np.eye(2)))
+    >>> traj.n_points, traj.dim, traj.segments[-1].tolist()  # a closed curve: segment (5, 0)
+    (6, 2, [5, 0])
+    >>> traj.evaluate(1.0)[0].tolist()  # lifted to z = 0
+    [3.0, 1.0, 0.0]
+    >>> len(trajectory_of(RotationalFlow(a, np.eye(2), a, np.eye(2)), closed=False).segments)
+    5
     """
     if hasattr(flow, "model0") and hasattr(flow, "hub_flow"):
         return _medial(flow)
