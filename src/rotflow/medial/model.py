@@ -228,8 +228,8 @@ class MedialModel:
     def copy(self, **changes) -> "MedialModel":
         """A copy with its own arrays and ``meta`` dict, with ``changes`` replacing fields.
 
-        Parameters
-        ----------
+        Other Parameters
+        ----------------
         **changes
             New values for any of the fields (``hubs=...``, ``crest_atoms=...``); the result is
             checked as by the constructor.
