@@ -25,7 +25,37 @@ __all__ = ["parse_m3d", "format_m3d", "read_m3d", "write_m3d"]
 
 
 def parse_m3d(text: str, path="<m3d>") -> dict:
-    """Parse m3d text into nested dicts (values as stripped strings), order kept."""
+    """Parse m3d text into nested dicts (values as stripped strings), order kept.
+
+    Parameters
+    ----------
+    text : str
+        The file's text.
+    path : str or Path
+        The file, for messages.
+
+    Returns
+    -------
+    dict
+        ``name { ... }`` blocks as dicts, ``key = value;`` lines as str values, in file order; a
+        repeated key keeps its last value.
+
+    Raises
+    ------
+    ShapeFileError
+        A block without a name, a line without ``=``, a missing ``;`` before ``}``, an unmatched
+        ``}``, a file that ends inside a block or has text after the last one; the message gives
+        the line.
+
+    Examples
+    --------
+    >>> parse_m3d("model {\\n  name = demo;\\n  figure[0] { numRows = 1; }\\n}\\n")
+    {'model': {'name': 'demo', 'figure[0]': {'numRows': '1'}}}
+    >>> parse_m3d("model {\\n  name = demo\\n}\\n", "demo.m3d")
+    Traceback (most recent call last):
+        ...
+    rotflow.io.shape.ShapeFileError: demo.m3d: line 3: 'name = demo' before '}' (missing ';')
+    """
     root: dict = {}
     stack = [root]
     buf = []
@@ -63,6 +93,26 @@ def parse_m3d(text: str, path="<m3d>") -> dict:
 
 
 def format_m3d(tree: dict, indent: int = 0) -> str:
+    """The m3d text of a tree as :func:`parse_m3d` returns it, one tab per level.
+
+    Parameters
+    ----------
+    tree : dict
+        Blocks as dicts, values as anything ``str()`` writes (Pablo reads numbers as text).
+    indent : int
+        The nesting level of ``tree`` (tabs before its lines).
+
+    Returns
+    -------
+    str
+        ``key = value;`` lines and ``name {`` ... ``}`` blocks, in the dicts' order; parsing it gives
+        ``tree`` back (with str values).
+
+    Examples
+    --------
+    >>> format_m3d({"model": {"name": "demo", "figure[0]": {"numRows": "1"}}}).splitlines()
+    ['model {', '\\tname = demo;', '\\tfigure[0] {', '\\t\\tnumRows = 1;', '\\t}', '}']
+    """
     out = []
     pad = "\t" * indent
     for key, val in tree.items():
@@ -89,6 +139,40 @@ def _quat_matrix(w, x, y, z):
 
 
 def read_m3d(path) -> MedialModel:
+    """Read the lattice of ``figure[0]`` of a Pablo ``.m3d`` file (s-rep or classic primitives).
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+
+    Returns
+    -------
+    MedialModel
+        A lattice of ``numRows x numColumns`` atoms, row-major; ``EndPrimitive`` atoms carry the
+        crest spokes. ``meta`` keeps the kind (``"m3d_kind"``: ``"srep"`` or ``"classic"``) and the
+        rest of the file's tree, which :func:`write_m3d` writes back.
+
+    Raises
+    ------
+    ShapeFileError
+        Merge-conflict markers, a syntax error, no ``model { figure[0] { ... } }``, a lattice size
+        that the primitives do not fill, a missing or non-numeric value (the message names the
+        primitive and key), s-rep and classic primitives mixed, or a model that fails its own checks.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> from rotflow.medial.synthetic import ellipsoid_model
+    >>> model = ellipsoid_model(3, 5)
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     write_m3d(Path(tmp, "ellipsoid.m3d"), model)
+    ...     back = read_m3d(Path(tmp, "ellipsoid.m3d"))
+    >>> back.grid, back.meta["m3d_kind"], np.array_equal(back.hubs, model.hubs)
+    ((3, 5), 'srep', True)
+    """
     p = Path(path)
     text = refuse_merge_markers(p).decode("utf-8", errors="replace")
     tree = parse_m3d(text, p)
@@ -171,7 +255,42 @@ def _classic(model: MedialModel, i: int, crest_k) -> dict:
 
 
 def write_m3d(path, model: MedialModel, *, kind: str | None = None) -> None:
-    """Write a lattice model as ``.m3d`` (s-rep primitives, or classic with ``kind="classic"``)."""
+    """Write a lattice model as ``.m3d`` (s-rep primitives, or classic with ``kind="classic"``).
+
+    Numbers are written with ``repr`` (exact round trip). A model read from an ``.m3d`` keeps the
+    rest of its file (other figure fields, the model's name); a new one gets a minimal
+    ``QuadFigure``.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file, written directly (not atomic by itself).
+    model : MedialModel
+        A lattice model.
+    kind : {"srep", "classic"}, optional
+        The primitives: s-rep atoms (``x, y, z, r[k], ux[k], uy[k], uz[k]``) or classic m-rep atoms
+        (``x, y, z, r, qw, qx, qy, qz, theta``, ``elongation`` at the ends). Default: the kind the
+        model was read as, else ``"srep"``.
+
+    Raises
+    ------
+    ShapeFileError
+        When the model has the radial layout (the message suggests ``.srep.json``).
+    ValueError
+        With ``kind="classic"``, for an atom whose up and down spokes differ in length (a classic
+        atom has one radius).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from rotflow.medial.synthetic import ellipsoid_model
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = Path(tmp, "ellipsoid.m3d")
+    ...     write_m3d(path, ellipsoid_model(3, 5))
+    ...     print(path.read_text().splitlines()[:7])
+    ['model {', '\\tfigureCount = 1;', '\\tname = rotflow;', '\\tfigure[0] {', '\\t\\tnumRows = 3;', '\\t\\tnumColumns = 5;', '\\t\\ttype = QuadFigure;']
+    """
     if model.layout != "lattice":
         raise ShapeFileError(path, "an .m3d holds a lattice; this model has the radial layout (write .srep.json)")
     kind = kind or model.meta.get("m3d_kind", "srep")
