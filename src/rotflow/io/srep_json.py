@@ -53,6 +53,53 @@ def _spoke(s, where, path, systems):
 
 
 def read_srep_json(path) -> MedialModel:
+    """Read a Slicer / SlicerSALT ``.srep.json`` (EllipticalSRep) as a radial model.
+
+    Each vector is converted from its own ``CoordinateSystem`` (LPS or RAS) to RAS.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+
+    Returns
+    -------
+    MedialModel
+        The radial layout, ``grid = (CrestPoints, Steps + 1)``, spokes split into unit directions
+        and lengths. ``meta`` holds the system most vectors were in (``"coordinate_system"``, which
+        :func:`write_srep_json` writes back) and the file's ``Display`` settings.
+
+    Raises
+    ------
+    ShapeFileError
+        Merge-conflict markers; invalid or too deeply nested JSON; no ``EllipticalSRep``; counts
+        that are not integers (CrestPoints >= 3, Steps >= 1) or a Skeleton of another size; a point
+        without UpSpoke and DownSpoke, or whose two spokes start at different points; a CrestSpoke
+        missing at the last step or present elsewhere; a vector that is not 3 finite numbers in
+        LPS or RAS; a zero-length spoke. The message names the file and the place in it
+        (``Skeleton[l][s].UpSpoke...``).
+
+    Examples
+    --------
+    A tiny radial model of 4 lines of 2 points, written and read back:
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> from rotflow.medial import MedialModel
+    >>> rim = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+    >>> hubs = np.stack([np.zeros((4, 3)), rim], axis=1).reshape(-1, 3)  # 4 lines: spine, then crest
+    >>> up = np.tile([0.0, 0.0, 1.0], (8, 1))
+    >>> model = MedialModel("radial", (4, 2), hubs, up, np.ones(8), -up, np.ones(8),
+    ...                     [1, 3, 5, 7], rim, np.full(4, 0.5), rim)
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     write_srep_json(Path(tmp, "disc.srep.json"), model)
+    ...     back = read_srep_json(Path(tmp, "disc.srep.json"))
+    >>> back.layout, back.grid, back.crest_atoms.tolist(), back.meta["coordinate_system"]
+    ('radial', (4, 2), [1, 3, 5, 7], 'LPS')
+    >>> np.allclose(back.hubs, model.hubs), np.allclose(back.crest_lengths, 0.5)
+    (True, True)
+    """
     p = Path(path)
     text = refuse_merge_markers(p)
     try:
@@ -109,7 +156,48 @@ def _v(x, system):
 
 
 def write_srep_json(path, model: MedialModel, *, system: str | None = None) -> None:
-    """Write a ``.srep.json`` (radial layout only) that Slicer's strict reader accepts."""
+    """Write a ``.srep.json`` (radial layout only) that Slicer's strict reader accepts.
+
+    Every coordinate is a JSON double (``0.0``, never ``0``), CrestPoints and Steps are integers
+    (:func:`slicer_type_errors` finds nothing); a spoke's Direction is its whole vector, unit
+    direction times length. A model read from a ``.srep.json`` keeps its ``Display`` settings.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file, written directly (not atomic by itself).
+    model : MedialModel
+        A model with the radial layout.
+    system : {"LPS", "RAS"}, optional
+        The coordinate system of every vector written. Default: the one the model was read in,
+        else LPS (Slicer's default).
+
+    Raises
+    ------
+    ShapeFileError
+        When the model is a lattice (the message suggests ``header.xml`` or ``.m3d``).
+
+    Examples
+    --------
+    >>> import json
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> from rotflow.medial import MedialModel
+    >>> rim = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+    >>> hubs = np.stack([np.zeros((4, 3)), rim], axis=1).reshape(-1, 3)  # 4 lines: spine, then crest
+    >>> up = np.tile([0.0, 0.0, 1.0], (8, 1))
+    >>> model = MedialModel("radial", (4, 2), hubs, up, np.ones(8), -up, np.ones(8),
+    ...                     [1, 3, 5, 7], rim, np.full(4, 0.5), rim)
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = Path(tmp, "disc.srep.json")
+    ...     write_srep_json(path, model, system="LPS")
+    ...     text = path.read_text()
+    >>> json.loads(text)["EllipticalSRep"]["Skeleton"][0][1]["CrestSpoke"]["Direction"]  # LPS: x and y negated
+    {'CoordinateSystem': 'LPS', 'Value': [-0.5, -0.0, 0.0]}
+    >>> slicer_type_errors(text)
+    []
+    """
     if model.layout != "radial":
         raise ShapeFileError(path, f"a .srep.json holds the radial layout; this model is a {model.grid[0]} x {model.grid[1]} lattice (write header.xml or .m3d)")
     system = system or model.meta.get("coordinate_system", "LPS")
@@ -146,6 +234,27 @@ def slicer_type_errors(text: str) -> list[str]:
 
     Numbers in every ``Value`` must be JSON doubles (not integer literals); CrestPoints and Steps
     integers; Display colours integers 0-255 and visibilities booleans.
+
+    Parameters
+    ----------
+    text : str
+        The JSON text (JSON literals are told apart as written: ``1`` is an integer, ``1.0`` a
+        double).
+
+    Returns
+    -------
+    list of str
+        One line per breach, naming its place (``EllipticalSRep.Skeleton[0]...Value[1]``).
+
+    Raises
+    ------
+    json.JSONDecodeError
+        When ``text`` is not JSON.
+
+    Examples
+    --------
+    >>> slicer_type_errors('{"EllipticalSRep": {"CrestPoints": 4.0, "Steps": 1, "Skeleton": [{"Value": [0, 1.0, 2.5]}]}}')
+    ['EllipticalSRep.CrestPoints is 4.0, not an integer', 'EllipticalSRep.Skeleton[0].Value[0] is 0, not a double']
     """
     doc = json.loads(text, parse_int=_Int)
     errors = []

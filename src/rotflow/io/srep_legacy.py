@@ -44,7 +44,50 @@ def _read_vtp(path: Path):
 
 
 def read_legacy(path) -> MedialModel:
-    """Read a legacy s-rep from its ``header.xml``."""
+    """Read a legacy s-rep from its ``header.xml``.
+
+    The header's ``upSpoke``, ``downSpoke`` and ``crestSpoke`` files are looked up in the header's
+    folder only (:func:`rotflow.io.srep_common.resolve_path`). Each crest spoke is matched one to
+    one to the nearest edge atom, after undoing the header's ``crestShift``.
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``header.xml`` (its root element ``<s-rep>``), as Slicer's SkeletalRepresentation
+        extension writes it.
+
+    Returns
+    -------
+    MedialModel
+        A lattice of ``nRows x nCols`` atoms, or the radial layout when the point counts say so
+        (see the module notes). ``meta`` keeps the header's fields (colour, meshType, ...) and the
+        spoke files' names.
+
+    Raises
+    ------
+    ShapeFileError
+        Merge-conflict markers, XML that does not parse or whose root is not ``<s-rep>``, missing or
+        bad header values, a spoke file that is missing or is not a VTK file with ``spokeDirection``
+        and ``spokeLength`` point data, up and down files that disagree, or counts that fit neither
+        layout. Messages about a spoke file name that file, the others the header.
+    ImportError
+        When pyvista is not installed.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> from rotflow.medial.synthetic import ellipsoid_model
+    >>> model = ellipsoid_model(3, 5)
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     write_legacy(Path(tmp, "header.xml"), model)
+    ...     back = read_legacy(Path(tmp, "header.xml"))
+    >>> back.layout, back.grid, back.meta["files"]["up"]
+    ('lattice', (3, 5), 'header-up.vtp')
+    >>> np.array_equal(back.hubs, model.hubs), np.allclose(back.crest_dirs, model.crest_dirs)
+    (True, True)
+    """
     header = Path(path)
     data = refuse_merge_markers(header)
     try:
@@ -111,7 +154,44 @@ def _polydata(pv, points, dirs, lengths, cells=None, lines=None):
 
 
 def write_legacy(path, model: MedialModel, *, binary: bool = True) -> None:
-    """Write ``path`` (the header) and ``STEM-up.vtp``, ``STEM-down.vtp``, ``STEM-crest.vtp`` beside it."""
+    """Write ``path`` (the header) and ``STEM-up.vtp``, ``STEM-down.vtp``, ``STEM-crest.vtp`` beside it.
+
+    The header names the spoke files relative to itself (``./STEM-up.vtp``), so the four files
+    move together. Up and down files hold the hubs with ``spokeDirection`` and ``spokeLength``
+    point data (and, for a lattice, its quads); the crest file the crest spokes' tails, as a closed
+    line. A model read from a legacy header keeps its fields (colour, meshType, isMean,
+    crestShift, ...).
+
+    Parameters
+    ----------
+    path : str or Path
+        The header file (``header.xml`` or ``STEM.xml``); its folder must exist. Not atomic by
+        itself.
+    model : MedialModel
+        The model, a lattice for the legacy readers.
+    binary : bool
+        Spoke files in appended binary (the default) or ASCII ``.vtp``.
+
+    Raises
+    ------
+    ImportError
+        When pyvista is not installed.
+    OSError
+        When a file cannot be written.
+
+    Examples
+    --------
+    >>> import os
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from rotflow.medial.synthetic import ellipsoid_model
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     write_legacy(Path(tmp, "caudate.xml"), ellipsoid_model(3, 5))
+    ...     print(sorted(os.listdir(tmp)))
+    ...     print([line.strip() for line in Path(tmp, "caudate.xml").read_text().splitlines()[2:4]])
+    ['caudate-crest.vtp', 'caudate-down.vtp', 'caudate-up.vtp', 'caudate.xml']
+    ['<nRows>3</nRows>', '<nCols>5</nCols>']
+    """
     pv = require("pyvista", f"writing {path}")
     header = Path(path)
     stem = header.stem
