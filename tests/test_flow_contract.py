@@ -150,69 +150,6 @@ def test_summarize_matches_a_hand_computation():
     assert got["folds"] == sum(flips) > 0
 
 
-_CONFIGS = '''
-import numpy as np
-from rotflow import RotationalFlow, StraightFlow, shapes, so2, so3
-from rotflow.neighbours import polyline_edges
-
-def rot3(rng, n):
-    axes = rng.normal(size=(n, 3))
-    return so3.matrix_from_axis_angle(axes / np.linalg.norm(axes, axis=1, keepdims=True), rng.uniform(0, np.pi, n))
-
-rng = np.random.default_rng(5)
-e = shapes.ellipse(60)
-t2 = shapes.similarity_2d(e, angle=np.pi, scale=1.2, translation=(1.0, 0.5))
-half = so2.matrix_from_angle(np.where(np.arange(60) % 2 == 0, 1.0, -1.0) * (np.pi - 1e-3))  # turning both ways
-eye2 = np.stack([np.eye(2)] * 60)
-p3, q3 = rng.normal(size=(40, 3)), rng.normal(size=(40, 3))
-a3, b3 = rot3(rng, 40), rot3(rng, 40)
-near_pi = so3.matrix_from_axis_angle(np.tile([0.0, 0.6, 0.8], (40, 1)), np.full(40, np.pi - 1e-9))
-edges2, edges3 = polyline_edges(60, closed=True), polyline_edges(40)
-flows = {
-    "2d-half-consistent-batched": RotationalFlow(e, eye2, t2, half, axis_sign="consistent", edges=edges2),
-    "2d-half-canonical-batched": RotationalFlow(e, eye2, t2, half),
-    "2d-random-batched": RotationalFlow(e, eye2, t2, so2.matrix_from_angle(rng.uniform(-3, 3, 60))),
-    "3d-random": RotationalFlow(p3, a3, q3, b3),
-    "3d-near-pi-consistent": RotationalFlow(p3, np.stack([np.eye(3)] * 40), q3, near_pi, axis_sign="consistent", edges=edges3),
-    "3d-straight": StraightFlow(p3, a3, q3, b3),
-}
-times = np.array([0.0, 0.1, 0.25, 0.5, 0.9, 1.0])
-even = np.linspace(0.0, 1.0, 21)
-np.savez(OUT, **{f"{k}|pos": f.positions(times) for k, f in flows.items()},
-         **{f"{k}|even": f.positions(even) for k, f in flows.items()},
-         **{f"{k}|frames": f.frames(times) for k, f in flows.items()},
-         **{f"{k}|angles": f.angles for k, f in flows.items()})
-'''
-
-
-def test_fused_kernels_equal_the_numpy_reference_for_every_option(tmp_path):
-    """The same flows built with numba's fused kernels and with ROTFLOW_KERNELS=numpy (the reference):
-    2D half turns with per-vertex frames under both turning rules (the fused 2D coefficients must
-    not be reused once consistent turning changed the angles), random 2D and 3D, near-half-turn 3D."""
-    import os
-    import subprocess
-    import sys
-
-    from rotflow import _kernels as kernels
-
-    if not kernels.available():
-        pytest.skip("numba is not installed: there is no fused path to compare")
-    outs = {}
-    for mode in ("fused", "numpy"):
-        out = tmp_path / f"{mode}.npz"
-        env = {**os.environ}
-        env.pop("ROTFLOW_KERNELS", None)
-        if mode == "numpy":
-            env["ROTFLOW_KERNELS"] = "numpy"
-        code = f"OUT = {str(out)!r}\n" + _CONFIGS
-        done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
-        assert done.returncode == 0, done.stderr
-        outs[mode] = dict(np.load(out))
-    assert outs["fused"].keys() == outs["numpy"].keys()
-    for key, ref in outs["numpy"].items():
-        np.testing.assert_allclose(outs["fused"][key], ref, rtol=0, atol=1e-11, err_msg=key)
-
-
 def test_boundary_frames_are_the_frames_of_each_vertex_s_own_atom():
     """Vertex k of the implied boundary (up ends, down ends, crest ends) carries its atom's frame."""
     from rotflow.medial import MedialFlow, bend_model, ellipsoid_model

@@ -1,4 +1,8 @@
-"""The fused kernels against the numpy reference, and the incremental evaluation's error bound."""
+"""The fused kernels against the numpy reference for every option, and the incremental evaluation's error bound.
+
+The reference runs in a child process with ``ROTFLOW_KERNELS=numpy`` (the backend is chosen once, at
+import), the fused path in another child with the same script, and every array is compared.
+"""
 
 import numpy as np
 import pytest
@@ -26,24 +30,6 @@ def test_kernels_in_use():
 
 
 @pytest.mark.parametrize("d", [2, 3])
-def test_fused_equals_numpy_to_1e12(monkeypatch, d):
-    rng = np.random.default_rng(5)
-    args = _pair(rng, 2000, d)
-    times = np.array([0.0, 0.13, 0.5, 0.77, 1.0, 1.4, -0.2])
-    even = np.linspace(0, 1, 37)
-    fused = RotationalFlow(*args)
-    a, b = fused.positions(times), fused.positions(even)
-    angles, centers = fused.angles, fused.centers
-    monkeypatch.setattr(kernels, "_HAVE", False)
-    ref = RotationalFlow(*args)
-    scale = 1 + np.abs(args[0]).max() + np.abs(args[2]).max()
-    np.testing.assert_allclose(a, ref.positions(times), rtol=0, atol=1e-12 * scale)
-    np.testing.assert_allclose(b, ref.positions(even), rtol=0, atol=1e-12 * scale)
-    np.testing.assert_allclose(angles, ref.angles, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(centers[2:], ref.centers[2:], rtol=0, atol=1e-9 * scale)
-
-
-@pytest.mark.parametrize("d", [2, 3])
 def test_incremental_error_bounded_over_1000_steps(d):
     rng = np.random.default_rng(6)
     f = RotationalFlow(*_pair(rng, 500, d))
@@ -60,7 +46,7 @@ def test_iter_positions_is_bit_identical_and_bounded():
     f = RotationalFlow(*_pair(rng, 300, 3))
     times = np.linspace(0.0, 1.0, 101)
     full = f.positions(times)
-    streamed = np.stack([p.copy() for p in f.iter_positions(times, batch=32)])  # each view is valid until the next
+    streamed = np.stack([p.copy() for p in f.iter_positions(times, chunk=32)])  # each view is valid until the next
     np.testing.assert_array_equal(streamed, full)
     uneven = np.array([0.0, 0.1, 0.35, 0.9])
     np.testing.assert_array_equal(np.stack([p.copy() for p in f.iter_positions(uneven)]), f.positions(uneven))
@@ -92,33 +78,106 @@ def test_fused_validation_names_the_offending_frame():
         RotationalFlow(x0, bad, x1, e1)
 
 
-def test_fused_mesh_frames_equal_numpy(monkeypatch):
-    from rotflow import mesh_frames, shapes
 
-    p, f = shapes.ellipsoid((2.0, 1.0, 0.6), 3)
-    p = shapes.bend(p, 0.3, axis=0, up=2)
-    fused = mesh_frames(p, f)
-    monkeypatch.setattr(kernels, "_HAVE", False)
-    np.testing.assert_allclose(fused, mesh_frames(p, f), rtol=0, atol=1e-12)
+_CONFIGS = """
+import numpy as np
+from rotflow import AlignedFlow, KeyframeFlow, RotationalFlow, StraightFlow, flow_between, mesh_frames, shapes, so2, so3
+from rotflow.neighbours import mesh_edges, polyline_edges
+
+def rot3(rng, n):
+    axes = rng.normal(size=(n, 3))
+    return so3.matrix_from_axis_angle(axes / np.linalg.norm(axes, axis=1, keepdims=True), rng.uniform(0, np.pi, n))
+
+rng = np.random.default_rng(5)
+e = shapes.ellipse(60)
+t2 = shapes.similarity_2d(e, angle=np.pi, scale=1.2, translation=(1.0, 0.5))
+half = so2.matrix_from_angle(np.where(np.arange(60) % 2 == 0, 1.0, -1.0) * (np.pi - 1e-3))  # turning both ways
+eye2 = np.stack([np.eye(2)] * 60)
+p3, q3 = rng.normal(size=(40, 3)) * 10, rng.normal(size=(40, 3)) * 10
+a3, b3 = rot3(rng, 40), rot3(rng, 40)
+# exact degenerate vertices: angle 0, exact half turn, coincident points
+b3[0] = a3[0]
+b3[1] = np.diag([-1.0, -1.0, 1.0]) @ a3[1]
+q3[2] = p3[2]
+near_pi = so3.matrix_from_axis_angle(np.tile([0.0, 0.6, 0.8], (40, 1)), np.full(40, np.pi - 1e-9))
+noisy = a3 + 1e-3 * rng.normal(size=a3.shape)  # for project=True
+edges2, edges3 = polyline_edges(60, closed=True), polyline_edges(40)
+mesh, faces = shapes.ellipsoid((2.0, 1.0, 0.6), 2)
+bent = shapes.bend(mesh, 0.8, axis=0, up=2)
+flows = {
+    "2d-half-consistent-batched": RotationalFlow(e, eye2, t2, half, axis_sign="consistent", edges=edges2),
+    "2d-half-canonical-batched": RotationalFlow(e, eye2, t2, half, axis_sign="canonical"),
+    "2d-half-auto-edges": RotationalFlow(e, eye2, t2, half, edges=edges2),
+    "2d-single-frames": RotationalFlow(e, np.eye(2), t2, so2.matrix_from_angle(2.5)),
+    "2d-random-batched": RotationalFlow(e, eye2, t2, so2.matrix_from_angle(rng.uniform(-3, 3, 60))),
+    "2d-project": RotationalFlow(e, eye2 + 1e-3, t2, half, project=True),
+    "2d-straight": StraightFlow(e, eye2, t2, half),
+    "3d-random": RotationalFlow(p3, a3, q3, b3),
+    "3d-single-frames": RotationalFlow(p3, np.eye(3), q3, b3[5]),
+    "3d-project": RotationalFlow(p3, noisy, q3, b3, project=True),
+    "3d-near-pi-consistent": RotationalFlow(p3, np.stack([np.eye(3)] * 40), q3, near_pi, axis_sign="consistent", edges=edges3),
+    "3d-near-pi-canonical": RotationalFlow(p3, np.eye(3), q3, near_pi),
+    "3d-batched-shape": RotationalFlow(p3.reshape(4, 10, 3), a3.reshape(4, 10, 3, 3), q3.reshape(4, 10, 3), b3.reshape(4, 10, 3, 3)),
+    "3d-straight": StraightFlow(p3, a3, q3, b3),
+    "3d-aligned": AlignedFlow(p3, a3, q3, b3, align="similarity"),
+    "3d-keyframes": KeyframeFlow([p3, 0.5 * (p3 + q3), q3], [a3, a3, b3], [0.0, 0.4, 1.0]),
+    "mesh-default": flow_between(mesh, bent, faces=faces),
+    "mesh-normals": flow_between(mesh, bent, faces=faces, frames="normals", align="none"),
+}
+times = np.array([0.0, 1e-9, 0.1, 0.25, 0.5, 0.9, 1 - 1e-9, 1.0, 1.3, -0.2])
+even = np.linspace(0.0, 1.0, 37)
+out = {}
+for k, f in flows.items():
+    out[f"{k}|pos"] = f.positions(times)
+    out[f"{k}|even"] = f.positions(even)
+    out[f"{k}|frames"] = f.frames(times)
+    if hasattr(f, "angles"):
+        out[f"{k}|angles"] = f.angles
+        out[f"{k}|axes"] = f.axes
+        out[f"{k}|float32"] = f.positions(even, dtype=np.float32)
+        out[f"{k}|scalar"] = f.positions(0.37)
+    if hasattr(f, "centers"):
+        c = f.centers
+        out[f"{k}|centers"] = np.where(np.isfinite(c), c, 0.0)
+# the logarithms on their own, over the cases that branch: 0, small, 90 degrees, past 90, pi, pi - 1e-9
+angles = np.array([0.0, 1e-12, 0.3, np.pi / 2, 2.5, np.pi - 1e-9, np.pi, np.pi, np.pi])
+axes = np.array([[0, 0, 1.0], [1, 0, 0], [0.6, 0.8, 0], [0, 0, 1], [0.48, -0.6, 0.64], [0, 0.6, 0.8],
+                 [0, -1.0, 0], [0, 0.6, -0.8], [1e-17, -0.6, 0.8]])
+r = so3.matrix_from_axis_angle(axes, angles)
+r = np.concatenate([r, rot3(rng, 200)])
+out["log3|axis"], out["log3|angle"] = so3.axis_angle_from_matrix(r)
+out["log2"] = so2.angle_from_matrix(so2.matrix_from_angle(np.concatenate([[np.pi, -np.pi, 0.0], rng.uniform(-4, 4, 50)])))
+out["mesh_frames"] = mesh_frames(bent, faces)
+np.savez(OUT, **out)
+"""
 
 
-
-def test_every_kernel_entry_point_says_none_without_numba():
-    """Under ROTFLOW_KERNELS=numpy every fused entry point returns None (the callers then take the
-    numpy path); none may raise (kernels.mesh_frames raised NameError)."""
+def _run_configs(tmp_path, mode):
+    import os
     import subprocess
     import sys
 
-    code = (
-        "import numpy as np\n"
-        "from rotflow import _kernels as kernels\n"
-        "assert not kernels.available()\n"
-        "p = np.random.default_rng(0).normal(size=(5, 3))\n"
-        "assert kernels.mesh_accumulate(p, np.array([[0, 1, 2]])) is None\n"
-        "assert kernels.mesh_frames(p, np.ones((5, 3)), np.zeros(5, dtype=np.int64)) is None\n"
-        "assert kernels.helix3(p, p + 1, np.tile([0.0, 0, 1], (5, 1)), np.ones(5), 1e-8) is None\n"
-        "print('ok')\n"
-    )
-    env = {**__import__("os").environ, "ROTFLOW_KERNELS": "numpy"}
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=60)
-    assert done.returncode == 0 and done.stdout.strip() == "ok", done.stderr
+    out = tmp_path / f"{mode}.npz"
+    env = {**os.environ}
+    env.pop("ROTFLOW_KERNELS", None)
+    if mode == "numpy":
+        env["ROTFLOW_KERNELS"] = "numpy"
+    code = f"OUT = {str(out)!r}\n" + _CONFIGS
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
+    assert done.returncode == 0, done.stderr
+    return dict(np.load(out))
+
+
+def test_fused_kernels_equal_the_numpy_reference_for_every_option(tmp_path):
+    """Every flow class and option (axis_sign auto/canonical/consistent, project, single or batched
+    frames, 2D and 3D, float32, a float t, extrapolation, 1e-9 from the ends), the two logarithms on
+    their branch cases and the mesh frames: numba's fused kernels against ROTFLOW_KERNELS=numpy."""
+    assert kernels.available(), "numba is in the test extra; there must be a fused path to compare"
+    fused, ref = _run_configs(tmp_path, "fused"), _run_configs(tmp_path, "numpy")
+    assert fused.keys() == ref.keys()
+    for key, want in ref.items():
+        got = fused[key]
+        assert got.dtype == want.dtype and got.shape == want.shape, key
+        scale = 1.0 + np.abs(want).max()
+        atol = (1e-6 if want.dtype == np.float32 else 1e-11) * scale
+        np.testing.assert_allclose(got, want, rtol=0, atol=atol, err_msg=key)

@@ -8,11 +8,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._kernels.logarithm import frame_errors
 from .tolerances import TOL
 
 __all__ = [
     "as_points",
     "as_frames",
+    "frame_array",
+    "check_frames",
     "as_times",
     "as_faces",
     "same_shape",
@@ -57,6 +60,21 @@ def as_points(name: str, value, dim: int | None = None, *, allow_empty: bool = F
     return arr
 
 
+def frame_array(name: str, value, batch_shape: tuple[int, ...], dim: int) -> np.ndarray:
+    """``value`` as float64 of shape ``batch_shape + (dim, dim)``, a single ``(dim, dim)`` frame
+    broadcast to all; only the shape is checked (the values by :func:`check_frames`)."""
+    expected = batch_shape + (dim, dim)
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name}: expected a numeric array of shape {expected}") from exc
+    if arr.shape == (dim, dim) and arr.shape != expected:
+        return np.broadcast_to(arr, expected)
+    if arr.shape != expected:
+        raise ValueError(f"{name}: expected shape {expected} (frames as columns), got shape {arr.shape}")
+    return arr
+
+
 def as_frames(name: str, value, batch_shape: tuple[int, ...], dim: int, *, project: bool = False) -> np.ndarray:
     """Return ``value`` as float64 frames of shape ``batch_shape + (dim, dim)`` in SO(dim).
 
@@ -65,42 +83,38 @@ def as_frames(name: str, value, batch_shape: tuple[int, ...], dim: int, *, proje
     is replaced by its nearest rotation (SVD) instead; reflections are refused in both modes, since
     the nearest rotation to a reflection is not a sensible reading of the user's intent.
     """
-    expected = batch_shape + (dim, dim)
-    try:
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name}: expected a numeric array of shape {expected}") from exc
-    if arr.shape != expected:
-        # A single frame may be given for all vertices.
-        if arr.shape == (dim, dim):
-            arr = np.broadcast_to(arr, expected)
-        else:
-            raise ValueError(f"{name}: expected shape {expected} (frames as columns), got shape {arr.shape}")
-    bad = ~np.isfinite(arr).all(axis=(-2, -1))
-    if bad.any():
-        raise ValueError(f"{name}: non-finite entries (NaN or inf) in the frame at index {_fmt_index(first_index(bad))}")
-    det = np.linalg.det(arr) if arr.size else np.zeros(batch_shape)
-    reflected = det <= 0
-    if reflected.any():
-        idx = first_index(reflected)
-        raise ValueError(
-            f"{name}: frame at index {_fmt_index(idx)} has determinant {float(det[idx]):.3g}; frames must be "
-            "right-handed rotations (det = +1)"
-        )
+    arr = frame_array(name, value, batch_shape, dim)
+    err, det = frame_errors(arr.reshape((-1, dim, dim)))
+    if project:  # only non-finite entries and reflections are refused; the rest is projected
+        err = np.where(np.isfinite(err), 0.0, err)
+    check_frames(name, err, det, batch_shape, dim)
     if project:
         from .so3 import nearest_rotation
 
         return nearest_rotation(arr)
-    gram = np.swapaxes(arr, -1, -2) @ arr
-    err = np.abs(gram - np.eye(dim)).max(axis=(-2, -1))
-    off = err > TOL.frame_orthonormal
-    if off.any():
-        idx = first_index(off)
-        raise ValueError(
-            f"{name}: frame at index {_fmt_index(idx)} is not orthonormal (max |E^T E - I| = {float(err[idx]):.3g} > "
-            f"{TOL.frame_orthonormal:g}); pass project=True to project frames onto SO({dim})"
-        )
     return np.ascontiguousarray(arr)
+
+
+def check_frames(name: str, err: np.ndarray, det: np.ndarray, batch_shape: tuple[int, ...], dim: int) -> None:
+    """Refuse frames by their validation figures (flat ``(n,)``: max ``|E^T E - I|``, NaN for a
+    non-finite entry, and the determinant), naming the first offending index in ``batch_shape``.
+
+    The order of the checks is the order of the messages: non-finite, reflected (det <= 0), not
+    orthonormal to :attr:`Tolerances.frame_orthonormal`.
+    """
+    if err.size == 0:
+        return
+    for bad, message in (
+        (~np.isfinite(err) | ~np.isfinite(det), lambda i: "non-finite entries (NaN or inf) in the frame at index {}"),
+        (det <= 0, lambda i: f"frame at index {{}} has determinant {float(det[i]):.3g}; frames must be right-handed rotations (det = +1)"),
+        (err > TOL.frame_orthonormal, lambda i: (
+            f"frame at index {{}} is not orthonormal (max |E^T E - I| = {float(err[i]):.3g} > {TOL.frame_orthonormal:g}); "
+            f"pass project=True to project frames onto SO({dim})")),
+    ):
+        if bad.any():
+            i = int(np.argmax(bad))
+            idx = tuple(int(k) for k in np.unravel_index(i, batch_shape)) if batch_shape else (0,)
+            raise ValueError(f"{name}: " + message(i).format(_fmt_index(idx)))
 
 
 def as_times(t) -> tuple[np.ndarray, bool]:

@@ -26,89 +26,64 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import _kernels as kernels, so2, so3
-from ._checks import as_frames, as_points, as_times, same_shape
+from . import _kernels, so2, so3
+from ._checks import as_frames, as_points, check_frames, frame_array, same_shape
+from ._times import Times, pin_ends, times_of
 from .tolerances import TOL
 from .turning import consistent_turning
 
-__all__ = ["RotationalFlow", "StraightFlow"]
+__all__ = ["RotationalFlow", "StraightFlow", "AXIS_SIGNS"]
+
+#: Turning rules near a half turn; "auto" is "consistent" where neighbour edges are given, else "canonical".
+AXIS_SIGNS = ("auto", "canonical", "consistent")
+
+
+def turning_rule(axis_sign: str, edges) -> str:
+    """Resolve ``axis_sign`` ("auto" -> "consistent" with edges, "canonical" without) and check it."""
+    if axis_sign not in AXIS_SIGNS:
+        raise ValueError(f"axis_sign: expected one of {AXIS_SIGNS}, got {axis_sign!r}")
+    if axis_sign == "auto":
+        return "canonical" if edges is None else "consistent"
+    if axis_sign == "consistent" and edges is None:
+        raise ValueError("axis_sign='consistent' needs edges (mesh, polyline or k-nearest-neighbour edges)")
+    return axis_sign
 
 
 class _GeodesicFrames:
-    """Shared part of both flows: validated inputs, relative rotations, geodesic frames."""
+    """What both flows share: the inputs read in one order (validate, logarithm, turning), the
+    geodesic frames, and evaluation at times with exact ends."""
 
-    def __init__(
-        self,
-        points0,
-        frames0,
-        points1,
-        frames1,
-        *,
-        project: bool = False,
-        axis_sign: str = "canonical",
-        edges=None,
-    ) -> None:
+    def __init__(self, points0, frames0, points1, frames1, *, project: bool = False, axis_sign: str = "auto", edges=None) -> None:
+        # 1. validate: points, the turning rule, the frames' shapes (their values in step 2)
         p0 = as_points("points0", points0)
         d = p0.shape[-1]
         p1 = as_points("points1", points1, dim=d)
         same_shape("points0", p0, "points1", p1)
         batch = p0.shape[:-1]
-        fused = None
-        self._fused2 = None
-        if d == 2 and not project and kernels.available() and np.shape(frames0) == batch + (2, 2) and np.shape(frames1) == batch + (2, 2):
-            e0 = np.ascontiguousarray(frames0, dtype=np.float64).reshape(-1, 2, 2)
-            e1 = np.ascontiguousarray(frames1, dtype=np.float64).reshape(-1, 2, 2)
-            f2 = kernels.precompute2(p0.reshape(-1, 2), p1.reshape(-1, 2), e0, e1, TOL)
-            if not (np.all(f2["err"] <= TOL.frame_orthonormal) and np.all(f2["det"] > 0)):
-                as_frames("frames0", frames0, batch, d)
-                as_frames("frames1", frames1, batch, d)
-                raise ValueError("frames0, frames1: not rotations")  # pragma: no cover
-            fused = (None, f2["angle"], None, None, f2["c0"], f2["c1"])
-            self._fused2 = f2
-            e0, e1 = e0.reshape(batch + (2, 2)), e1.reshape(batch + (2, 2))
-        elif d == 3 and not project and kernels.available() and np.shape(frames0) == batch + (3, 3) and np.shape(frames1) == batch + (3, 3):
-            # One fused pass validates both frames and takes the logarithm of E1 E0^T.
-            e0 = np.ascontiguousarray(frames0, dtype=np.float64).reshape(-1, 3, 3)
-            e1 = np.ascontiguousarray(frames1, dtype=np.float64).reshape(-1, 3, 3)
-            fused = kernels.precompute3(p0.reshape(-1, 3), p1.reshape(-1, 3), e0, e1, TOL)
-            err, det = fused[2], fused[3]
-            if not (np.all(err <= TOL.frame_orthonormal) and np.all(det > 0)):
-                # let the reference validation name the argument and the first offending index
-                as_frames("frames0", frames0, batch, d)
-                as_frames("frames1", frames1, batch, d)
-                raise ValueError("frames0, frames1: not rotations")  # pragma: no cover
-            e0, e1 = e0.reshape(batch + (3, 3)), e1.reshape(batch + (3, 3))
-        else:
-            e0 = as_frames("frames0", frames0, batch, d, project=project)
-            e1 = as_frames("frames1", frames1, batch, d, project=project)
-        if axis_sign not in ("canonical", "consistent"):
-            raise ValueError(f"axis_sign: expected 'canonical' or 'consistent', got {axis_sign!r}")
-        if axis_sign == "consistent" and edges is None:
-            raise ValueError("axis_sign='consistent' needs edges (mesh, polyline or k-nearest-neighbour edges)")
-
         n = int(np.prod(batch, dtype=np.int64))
-        self._batch = batch
-        self._dim = d
-        # Own copies: a flow must not change when the caller later reuses its arrays (the fused
-        # kernel has already written copies of the frames while reading them).
-        self._p0 = np.array(p0.reshape(n, d))
-        self._p1 = np.array(p1.reshape(n, d))
-        self._e0 = fused[4] if fused is not None else np.array(e0.reshape(n, d, d))
-        self._e1 = fused[5] if fused is not None else np.array(e1.reshape(n, d, d))
-        if fused is not None:
-            axis, angle = (fused[0], fused[1]) if d == 3 else (None, fused[1])
-        elif d == 2:
-            angle = so2.angle_from_matrix(self._e1 @ np.swapaxes(self._e0, -1, -2))
-            axis = None
+        rule = turning_rule(axis_sign, edges)
+        if project:
+            e0 = as_frames("frames0", frames0, batch, d, project=True)
+            e1 = as_frames("frames1", frames1, batch, d, project=True)
         else:
-            axis, angle = so3.axis_angle_from_matrix(self._e1 @ np.swapaxes(self._e0, -1, -2))
-        if axis_sign == "consistent":
+            e0, e1 = frame_array("frames0", frames0, batch, d), frame_array("frames1", frames1, batch, d)
+        # 2. logarithm of E1 E0^T, with both frames' validation figures, in one pass; the flow keeps
+        # its own copies of the frames (it must not change when the caller reuses its arrays)
+        log = _kernels.relative_log(e0.reshape(n, d, d), e1.reshape(n, d, d), TOL)
+        check_frames("frames0", log.err[0], log.det[0], batch, d)
+        check_frames("frames1", log.err[1], log.det[1], batch, d)
+        angle, axis = log.angle, log.axis
+        # 3. turning: which way the near-half-turn vertices go
+        if rule == "consistent":
             edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
             if edges.size and (edges.min() < 0 or edges.max() >= n):
                 raise ValueError(f"edges: vertex indices must lie in [0, {n})")
             angle, axis = consistent_turning(angle, edges, axis)
-        self._angle = angle
-        self._axis = axis
+        self._batch, self._dim = batch, d
+        self._p0 = np.array(p0.reshape(n, d))
+        self._p1 = np.array(p1.reshape(n, d))
+        self._e0, self._e1 = log.frames0, log.frames1
+        self._angle, self._axis = angle, axis
 
     # -- properties -------------------------------------------------------------------------------
     @property
@@ -142,18 +117,12 @@ class _GeodesicFrames:
 
     @property
     def n_vertices(self) -> int:
+        """Number of oriented points."""
         return len(self._p0)
 
     # -- evaluation -------------------------------------------------------------------------------
-    def _shape_out(self, t: np.ndarray, tail: tuple[int, ...]) -> tuple[int, ...]:
-        return t.shape + self._batch + tail
-
-    def _snap(self, t: np.ndarray, out: np.ndarray, at0: np.ndarray, at1: np.ndarray) -> np.ndarray:
-        """Return the given data exactly at t = 0 and t = 1 (out has shape (T, n, ...))."""
-        flat_t = t.reshape(-1)
-        out[flat_t == 0.0] = at0
-        out[flat_t == 1.0] = at1
-        return out
+    def _shaped(self, times: Times, out: np.ndarray, tail: tuple[int, ...]) -> np.ndarray:
+        return times.shaped(out.reshape((len(times.flat),) + self._batch + tail))
 
     def frames(self, t) -> np.ndarray:
         """Interpolated frames ``E_t = R_{t angle} E0`` (the geodesic of SO(d)).
@@ -166,20 +135,98 @@ class _GeodesicFrames:
         Returns
         -------
         ndarray, shape ``batch + (d, d)`` or ``(T,) + batch + (d, d)``
-        """
-        tt, _ = as_times(t)
-        flat = tt.reshape(-1, 1)
-        a = flat * self._angle  # (T, n)
-        if self._dim == 2:
-            rot = so2.matrix_from_angle(a)
-        else:
-            rot = so3.matrix_from_axis_angle(self._axis, a)
-        out = rot @ self._e0
-        out = self._snap(tt, out, self._e0, self._e1)
-        return out.reshape(self._shape_out(tt, (self._dim, self._dim)))
 
-    def positions(self, t) -> np.ndarray:  # pragma: no cover - abstract
-        raise NotImplementedError
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from rotflow import RotationalFlow, so2
+        >>> flow = RotationalFlow([[1.0, 0.0]], np.eye(2), [[0.0, 1.0]], so2.matrix_from_angle(np.pi / 2))
+        >>> float(so2.angle_from_matrix(flow.frames(0.5)[0]))  # half of the quarter turn
+        0.7853981633974483
+        """
+        times = times_of(t)
+        a = times.flat[:, None] * self._angle  # (T, n)
+        rot = so2.matrix_from_angle(a) if self._dim == 2 else so3.matrix_from_axis_angle(self._axis, a)
+        out = times.pin(rot @ self._e0, self._e0, self._e1)
+        return self._shaped(times, out, (self._dim, self._dim))
+
+    def positions(self, t, dtype=None, out=None) -> np.ndarray:
+        """Positions at times ``t``: on the arcs or helices (:class:`RotationalFlow`) or the segments
+        (:class:`StraightFlow`).
+
+        Parameters
+        ----------
+        t : float or array_like, shape (T,)
+            Times; t = 0 and t = 1 return points0 and points1 exactly, others interpolate (in [0, 1])
+            or extrapolate. Evenly spaced times are evaluated incrementally (see
+            :mod:`rotflow._kernels.helix`).
+        dtype : numpy dtype, optional
+            ``np.float32`` returns float32 positions, computed in float64 and rounded once (relative
+            error below 6e-8 of the coordinates' magnitude).
+        out : ndarray, optional
+            A C-contiguous float64 array of the result's shape to write into (saves allocating a
+            large result).
+
+        Returns
+        -------
+        ndarray, shape ``batch + (d,)`` for a float, ``(T,) + batch + (d,)`` for an array
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from rotflow import RotationalFlow, so2
+        >>> flow = RotationalFlow([[1.0, 0.0]], np.eye(2), [[-1.0, 0.0]], so2.matrix_from_angle(np.pi))
+        >>> flow.positions([0.0, 0.5, 1.0]).round(12).tolist()  # a half circle about the origin
+        [[[1.0, 0.0]], [[0.0, 1.0]], [[-1.0, 0.0]]]
+        """
+        times = times_of(t)
+        if out is not None:
+            expected = (len(times.flat),) + self._batch + (self._dim,)
+            expected = expected[1:] if times.scalar else expected
+            if out.shape != expected or out.dtype != np.float64 or not out.flags.c_contiguous:
+                raise ValueError(f"out: expected a C-contiguous float64 array of shape {expected}, got {out.dtype} {out.shape}")
+            out = out.reshape((len(times.flat),) + self._p0.shape)
+        res = self._shaped(times, self._evaluate(times.flat, times.step, out), (self._dim,))
+        return res if dtype is None or np.dtype(dtype) == np.float64 else res.astype(dtype)
+
+    def iter_positions(self, times, chunk: int = _kernels.RESEED):
+        """Yield ``positions(t)`` for each time, evaluating ``chunk`` times at once.
+
+        Parameters
+        ----------
+        times : array_like, shape (T,)
+            The times.
+        chunk : int
+            Times evaluated together (rounded down to a multiple of
+            :data:`~rotflow._kernels.helix.RESEED`, at least one multiple). At most ``chunk`` frames
+            are held in memory: one buffer, reused, so each yielded array is valid until the next is
+            requested.
+
+        Yields
+        ------
+        ndarray, shape ``batch + (d,)``
+            Bit-identical to ``positions(times)[k]`` (blocks start at multiples of RESEED).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from rotflow import RotationalFlow, so2
+        >>> flow = RotationalFlow([[1.0, 0.0]], np.eye(2), [[0.0, 1.0]], so2.matrix_from_angle(np.pi / 2))
+        >>> times = np.linspace(0, 1, 40)
+        >>> all(np.array_equal(x, y) for x, y in zip(flow.iter_positions(times), flow.positions(times)))
+        True
+        """
+        tt = times_of(times)
+        chunk = max(_kernels.RESEED, chunk - chunk % _kernels.RESEED)
+        buf = np.empty((min(chunk, len(tt.flat)),) + self._p0.shape)
+        for k0 in range(0, len(tt.flat), chunk):
+            block = tt.flat[k0:k0 + chunk]
+            for x in self._evaluate(block, tt.step, buf[: len(block)]):
+                yield x.reshape(self._batch + (self._dim,))
+
+    def _evaluate(self, flat: np.ndarray, step, out=None) -> np.ndarray:
+        """Positions ``(T, n, d)`` at ``flat`` (``step``: their even spacing or None), ends pinned."""
+        raise NotImplementedError  # pragma: no cover - abstract
 
     def __call__(self, t) -> tuple[np.ndarray, np.ndarray]:
         """``(positions(t), frames(t))``: the paper's ``f(t)``."""
@@ -201,10 +248,12 @@ class RotationalFlow(_GeodesicFrames):
         :attr:`Tolerances.frame_orthonormal`. A single ``(d, d)`` frame is broadcast to all points.
     project : bool
         Project frames onto SO(d) by SVD instead of refusing non-orthonormal ones.
-    axis_sign : {"canonical", "consistent"}
+    axis_sign : {"auto", "canonical", "consistent"}
         At a half turn the direction of turning is ambiguous. "canonical" keeps the deterministic
-        logarithm (2D: theta = +pi; 3D: the axis with positive largest component). "consistent" makes
-        near-half-turn vertices connected by ``edges`` turn the same way (see :mod:`rotflow.turning`).
+        logarithm (2D: theta = +pi; 3D: the axis whose first non-negligible component is positive).
+        "consistent" makes near-half-turn vertices connected by ``edges`` turn the same way (see
+        :mod:`rotflow.turning`). "auto" (the default, as everywhere in rotflow) is "consistent" when
+        ``edges`` are given and "canonical" otherwise.
     edges : array_like of int, shape (m, 2), optional
         Neighbour pairs, required by ``axis_sign="consistent"``.
 
@@ -234,40 +283,10 @@ class RotationalFlow(_GeodesicFrames):
     (2, 1, 2)
     """
 
-    def __init__(self, points0, frames0, points1, frames1, *, project=False, axis_sign="canonical", edges=None):
+    def __init__(self, points0, frames0, points1, frames1, *, project=False, axis_sign="auto", edges=None):
         super().__init__(points0, frames0, points1, frames1, project=project, axis_sign=axis_sign, edges=edges)
-        fused = None
-        f2 = self._fused2
-        if f2 is not None and np.array_equal(f2["angle"], self._angle):  # not changed by axis_sign
-            self._u, self._w, self._v = None, f2["w"], f2["v"]
-            self._q, self._cos_q, self._sin_q, self._inv_sin_q = f2["q"], f2["cq"], f2["sq"], f2["iq"]
-            self._fused2 = None
-            return
-        self._fused2 = None
-        if self._dim == 3:
-            fused = kernels.helix3(self._p0, self._p1, np.ascontiguousarray(self._axis), np.ascontiguousarray(self._angle), TOL.tiny_half_angle)
-        if fused is not None:
-            self._u, self._w, self._v, self._q, self._cos_q, self._sin_q, self._inv_sin_q = fused
-            return
-        dx = self._p1 - self._p0
-        if self._dim == 2:
-            self._u = None
-            self._w = dx
-            self._v = so2.perp(dx)
-        else:
-            z = self._axis
-            h = np.einsum("ni,ni->n", dx, z)
-            self._u = h[:, None] * z
-            self._w = dx - self._u
-            self._v = np.cross(z, self._w)
-        q = 0.5 * self._angle
-        # q = 0 exactly would make sin(tq)/sin(q) = 0/0; see Tolerances.tiny_half_angle for why a
-        # clamp (not a branch) is exact here.
-        q = np.where(np.abs(q) < TOL.tiny_half_angle, TOL.tiny_half_angle, q)
-        self._q = q
-        self._cos_q = np.cos(q)
-        self._sin_q = np.sin(q)
-        self._inv_sin_q = 1.0 / self._sin_q
+        # 4. the coefficients of each vertex's arc or helix
+        self._helix = _kernels.helix_coefficients(self._p0, self._p1, self._angle, self._axis, TOL.tiny_half_angle)
 
     @property
     def centers(self) -> np.ndarray:
@@ -277,71 +296,17 @@ class RotationalFlow(_GeodesicFrames):
         centre of the projected points, lifted to ``x0``'s height along the axis). Where the angle is
         0 the centre is at infinity and NaN is returned.
         """
+        h = self._helix
         with np.errstate(divide="ignore", invalid="ignore"):
-            cot = self._cos_q / self._sin_q
-            c = self._p0 + 0.5 * (self._w + cot[:, None] * self._v)
+            c = self._p0 + 0.5 * (h.w + (h.cos_q / h.sin_q)[:, None] * h.v)
         c[self._angle == 0] = np.nan
         return c.reshape(self._batch + (self._dim,))
 
-    def positions(self, t, dtype=None, out=None) -> np.ndarray:
-        """Positions ``x_t`` on the arcs (2D, eq. 2) or helices (3D, eq. 10).
-
-        Parameters
-        ----------
-        t : float or array_like, shape (T,)
-            Times; t = 0 and t = 1 return points0 and points1 exactly. Evenly spaced times are
-            evaluated incrementally (see :mod:`rotflow.kernels`).
-        dtype : numpy dtype, optional
-            ``np.float32`` returns float32 positions, computed in float64 and rounded once (relative
-            error below 6e-8 of the coordinates' magnitude).
-        out : ndarray, optional
-            A float64 array of the result's shape to write into (saves allocating a large result).
-
-        Returns
-        -------
-        ndarray, shape ``batch + (d,)`` for a float, ``(T,) + batch + (d,)`` for an array.
-        """
-        tt, _ = as_times(t)
-        flat = tt.reshape(-1)
-        dt = (flat[-1] - flat[0]) / (len(flat) - 1) if kernels.evenly_spaced(flat) else None
-        if out is not None:
-            expected = self._shape_out(tt, (self._dim,))
-            if out.shape != expected or out.dtype != np.float64 or not out.flags.c_contiguous:
-                raise ValueError(f"out: expected a C-contiguous float64 array of shape {expected}, got {out.dtype} {out.shape}")
-            out = out.reshape(len(flat), *self._p0.shape)
-        res = self._evaluate(flat, dt, out)
-        res = res.reshape(self._shape_out(tt, (self._dim,)))
-        return res if dtype is None or np.dtype(dtype) == np.float64 else res.astype(dtype)
-
-    def _evaluate(self, flat: np.ndarray, dt, out=None) -> np.ndarray:
-        n, d = self._p0.shape
-        args = (self._p0, self._u, self._w, self._v, self._q, self._cos_q, self._sin_q, self._inv_sin_q)
+    def _evaluate(self, flat, step, out=None):
         if out is None:
-            out = np.empty((len(flat), n, d), dtype=np.float64)
-        if dt is not None:
-            kernels.sequence(flat, dt, *args, out)
-        else:
-            for k, tk in enumerate(flat):
-                kernels.positions(tk, *args, out[k])
-        return self._snap(flat, out, self._p0, self._p1)
-
-    def iter_positions(self, times, batch: int = kernels.RESEED):
-        """Yield ``positions(t)`` ``(n, d)`` for each time, evaluating ``batch`` times at once.
-
-        The results are bit-identical to ``positions(times)`` (blocks start at multiples of
-        :data:`rotflow.kernels.RESEED`), and at most ``batch`` frames are held in memory: one
-        buffer, reused, so each yielded array is valid until the next is requested.
-        """
-        flat, _ = as_times(times)
-        flat = np.atleast_1d(flat)
-        batch = max(kernels.RESEED, batch - batch % kernels.RESEED)
-        dt = (flat[-1] - flat[0]) / (len(flat) - 1) if kernels.evenly_spaced(flat) else None
-        buf = np.empty((min(batch, len(flat)),) + self._p0.shape)
-        for k0 in range(0, len(flat), batch):
-            chunk = flat[k0:k0 + batch]
-            block = self._evaluate(chunk, dt, buf[: len(chunk)])
-            for k in range(len(block)):
-                yield block[k].reshape(self._batch + (self._dim,))
+            out = np.empty((len(flat),) + self._p0.shape)
+        _kernels.positions_at(flat, self._p0, self._helix, out, step)
+        return pin_ends(flat, out, self._p0, self._p1)
 
 
 class StraightFlow(_GeodesicFrames):
@@ -359,10 +324,11 @@ class StraightFlow(_GeodesicFrames):
     [[0.5, 0.5]]
     """
 
-    def positions(self, t) -> np.ndarray:
-        """Positions on the straight segments, shape ``batch + (d,)`` or ``(T,) + batch + (d,)``."""
-        tt, _ = as_times(t)
-        flat = tt.reshape(-1, 1, 1)
-        out = self._p0 + flat * (self._p1 - self._p0)
-        out = self._snap(tt, out, self._p0, self._p1)
-        return out.reshape(self._shape_out(tt, (self._dim,)))
+    def _evaluate(self, flat, step, out=None):
+        if out is None:
+            out = np.empty((len(flat),) + self._p0.shape)
+        dx = self._p1 - self._p0
+        for k, tk in enumerate(flat):
+            np.multiply(tk, dx, out=out[k])
+            out[k] += self._p0
+        return pin_ends(flat, out, self._p0, self._p1)

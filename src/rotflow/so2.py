@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import _kernels
+
 __all__ = ["wrap_angle", "matrix_from_angle", "angle_from_matrix", "relative_angle", "rotate", "perp"]
 
 
@@ -60,10 +62,8 @@ def angle_from_matrix(matrix) -> np.ndarray:
     >>> float(angle_from_matrix(-np.eye(2)))  # a half turn is +pi, never -pi
     3.141592653589793
     """
-    m = np.asarray(matrix, dtype=np.float64)
-    # Using both columns averages out small non-orthogonality symmetrically.
-    a = np.arctan2(m[..., 1, 0] - m[..., 0, 1], m[..., 0, 0] + m[..., 1, 1])
-    return np.where(a <= -np.pi, a + 2 * np.pi, a)
+    # both columns are used, which averages out small non-orthogonality symmetrically
+    return _kernels.log2(np.asarray(matrix, dtype=np.float64))
 
 
 def relative_angle(frames0, frames1) -> np.ndarray:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import _kernels
 from .tolerances import TOL
 
 __all__ = [
@@ -19,9 +20,6 @@ __all__ = [
     "nearest_rotation",
     "geodesic_angle",
 ]
-
-_DEFAULT_AXIS = np.array([0.0, 0.0, 1.0])
-
 
 def hat(v) -> np.ndarray:
     """Skew-symmetric matrices ``K`` with ``K @ w == cross(v, w)``, shape ``(..., 3, 3)``."""
@@ -105,34 +103,7 @@ def axis_angle_from_matrix(matrix) -> tuple[np.ndarray, np.ndarray]:
     >>> axis.tolist(), float(angle)
     ([0.0, 0.0, 1.0], 3.141592653589793)
     """
-    r = np.asarray(matrix, dtype=np.float64)
-    skew = 0.5 * np.stack([r[..., 2, 1] - r[..., 1, 2], r[..., 0, 2] - r[..., 2, 0], r[..., 1, 0] - r[..., 0, 1]], axis=-1)
-    sin_phi = np.linalg.norm(skew, axis=-1)
-    cos_phi = 0.5 * (np.trace(r, axis1=-2, axis2=-1) - 1.0)
-    angle = np.arctan2(sin_phi, cos_phi)
-
-    with np.errstate(invalid="ignore", divide="ignore"):
-        axis_skew = skew / sin_phi[..., None]
-
-    sym = 0.5 * (r + np.swapaxes(r, -1, -2)) - cos_phi[..., None, None] * np.eye(3)
-    diag = np.diagonal(sym, axis1=-2, axis2=-1)
-    k = np.argmax(diag, axis=-1)
-    col = np.take_along_axis(sym, k[..., None, None], axis=-1)[..., 0]
-    col_norm = np.linalg.norm(col, axis=-1)
-    with np.errstate(invalid="ignore", divide="ignore"):  # col_norm = 0 only at angle 0, not used there
-        axis_sym = col / col_norm[..., None]
-        # The skew part chooses the sign, unless it is rounding noise (an exact half turn): then the
-        # canonical sign, so that vertices sharing one half turn all get the same axis.
-        sign = np.sign(np.sum(axis_sym * skew, axis=-1))
-    at_pi = sin_phi <= TOL.half_turn_skew
-    sign = np.where(at_pi | (sign == 0), canonical_sign(axis_sym), sign)
-    axis_sym = axis_sym * sign[..., None]
-
-    use_sym = (cos_phi < TOL.symmetric_log_cos) & (col_norm > 0)
-    axis = np.where(use_sym[..., None], axis_sym, axis_skew)
-    zero = ~use_sym & (sin_phi == 0)
-    axis = np.where(zero[..., None], _DEFAULT_AXIS, axis)
-    return axis, angle
+    return _kernels.log3(np.asarray(matrix, dtype=np.float64), TOL)
 
 
 def canonical_sign(axis) -> np.ndarray:
@@ -146,11 +117,7 @@ def canonical_sign(axis) -> np.ndarray:
     >>> canonical_sign([[0.0, -0.6, 0.8], [1e-17, 0.6, -0.8]]).tolist()
     [-1.0, 1.0]
     """
-    a = np.asarray(axis, dtype=np.float64)
-    big = np.abs(a) > TOL.canonical_component
-    first = np.argmax(big, axis=-1)
-    comp = np.take_along_axis(a, first[..., None], axis=-1)[..., 0]
-    return np.where(comp < 0, -1.0, 1.0)
+    return _kernels.logarithm.canonical_sign(np.asarray(axis, dtype=np.float64), TOL.canonical_component)
 
 
 def nearest_rotation(matrix) -> np.ndarray:
@@ -184,5 +151,5 @@ def geodesic_angle(rot0, rot1) -> np.ndarray:
     r1 = np.asarray(rot1, dtype=np.float64)
     rel = r1 @ np.swapaxes(r0, -1, -2)
     if rel.shape[-1] == 2:
-        return np.abs(np.arctan2(rel[..., 1, 0] - rel[..., 0, 1], rel[..., 0, 0] + rel[..., 1, 1]))
+        return np.abs(_kernels.log2(rel))
     return axis_angle_from_matrix(rel)[1]

@@ -61,6 +61,14 @@ class Tolerances:
         far below any gap a user could see or a mesh could mean.
     contact_time : float
         How exactly the detector pins the first contact time t* (it reports a lower bound within this).
+    even_step : float
+        Times count as evenly spaced (and are evaluated incrementally, see
+        :mod:`rotflow._kernels.helix`) when every step equals the first to this fraction of it: far
+        above the rounding of ``np.linspace`` (a few eps), far below any spacing a user means to vary.
+    near_parallel : float
+        Two unit vectors whose cross product is shorter than this are parallel (or opposite) for the
+        spoke geodesics of the medial flows: the rotation axis is then chosen perpendicular instead of
+        read from the cross product, which is rounding noise there (about 1e-16).
     chord_slack : float
         The detector cuts the path into chords short enough that a point strays at most this fraction
         of the median edge from its chord: small against the gaps between non-adjacent elements (few
@@ -79,6 +87,8 @@ class Tolerances:
     contact: float = 1e-9
     contact_time: float = 1e-9
     chord_slack: float = 1.0 / 16.0
+    even_step: float = 1e-12
+    near_parallel: float = 1e-15
 
 
 TOL = Tolerances()

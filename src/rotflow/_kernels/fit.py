@@ -1,0 +1,283 @@
+"""Best-fit rotations of CSR neighbourhoods, fused: Horn's quaternion per vertex; numpy reference beside it.
+
+Vertex i's neighbourhood is ``cols[indptr[i]:indptr[i + 1]]`` (the vertex itself included by the
+caller). Both copies of it are centred on their own centroid, ``a_j = p0_j - c0`` and
+``b_j = p1_j - c1``, and the rotation R maximising ``trace(R M)`` for ``M = sum_j a_j b_j^T`` is
+sought (Kabsch: R minimises ``sum_j |R a_j - b_j|^2``).
+
+* 2D: the closed form ``R = rot(atan2(sum a x b, sum a . b))``.
+* 3D: Horn (1987). The unit quaternion q of R maximises ``q^T N q`` for the symmetric traceless 4 x 4
+  matrix N built from M, so q is the eigenvector of N's largest eigenvalue ``l1``. The eigenvalues
+  of N are ``l1 = s1 + s2 + s3'``, ``l2 = s1 - s2 - s3'``, ... for the singular values s of M and
+  ``s3' = sign(det M) s3``, so Horn and the det-corrected SVD are the same rotation, always proper.
+
+The fused kernel does, per vertex and in one pass over its neighbourhood (all cores): the two
+centroids, M (centred, two passes over the few neighbours in cache), M scaled by its largest
+entry (so nothing below can overflow or underflow), N, ``l1`` by Newton's method on N's
+characteristic polynomial ``l^4 - 2|M|^2 l^2 - 8 det(M) l + det(N)`` from above (it is convex
+and increasing right of its largest root, so the iteration falls monotonically onto ``l1``), the
+adjugate of ``N - l1 I`` (rank one, ``prod_{j>1} (l_j - l1) q q^T``): its column of largest
+diagonal entry, then that column multiplied twice more by the adjugate (inverse iteration with
+the shift ``l1``, which removes the error that ``l1``'s rounding left in the column), and R
+from q.
+
+**Well posed.** The eigenvector is as accurate as ``eps |N| / (l1 - l2)`` allows, and
+``l1 - l2 = 2 (s2 + s3')`` vanishes when the neighbourhood lies on a line (s2 = s3 = 0, the
+rotation is not unique) and when M's two smaller singular values tie under a reflection
+(det M < 0, s2 = s3: the det-corrected SVD itself is then not unique). Each vertex gets the figure
+``gap = -trace(adj(N - l1 I)) / (12 |N|_M^3)``, with ``|N|_M = |M|_F`` after the scaling; it equals
+``(l1 - l2)(l1 - l3)(l1 - l4) / (12 |M|^3)`` and, since ``l1 - l_j <= 2 sqrt(3) |M|``, is a lower bound
+of ``(l1 - l2) / |M|_F``. The caller refits vertices whose gap is below its tolerance (or NaN: a
+zero or non-finite M) by the SVD, which decides and words the degenerate cases.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .backend import HAVE_NUMBA, inline, pjit, prange
+
+__all__ = ["neighbourhood_rotations", "cross_covariances"]
+
+#: Newton steps on the characteristic polynomial at most (from the upper bound a handful suffice;
+#: near a double root, a degenerate vertex the gap figure sends to the SVD, the count runs out).
+_NEWTON = 60
+
+
+@inline
+def _adjugate(a00, a01, a02, a03, a11, a12, a13, a22, a23, a33):  # pragma: no cover - compiled
+    # adjugate (det times inverse) of a symmetric 4 x 4 by the 2 x 2 minors of rows (0, 1) and (2, 3):
+    # its upper triangle b00, b01, b02, b03, b11, b12, b13, b22, b23, b33, and the determinant
+    s0 = a00 * a11 - a01 * a01
+    s1 = a00 * a12 - a01 * a02
+    s2 = a00 * a13 - a01 * a03
+    s3 = a01 * a12 - a11 * a02
+    s4 = a01 * a13 - a11 * a03
+    s5 = a02 * a13 - a12 * a03
+    c5 = a22 * a33 - a23 * a23
+    c4 = a12 * a33 - a13 * a23
+    c3 = a12 * a23 - a13 * a22
+    c2 = a02 * a33 - a03 * a23
+    c1 = a02 * a23 - a03 * a22
+    c0 = a02 * a13 - a03 * a12
+    return (
+        a11 * c5 - a12 * c4 + a13 * c3,
+        -a01 * c5 + a02 * c4 - a03 * c3,
+        a13 * s5 - a23 * s4 + a33 * s3,
+        -a12 * s5 + a22 * s4 - a23 * s3,
+        a00 * c5 - a02 * c2 + a03 * c1,
+        -a03 * s5 + a23 * s2 - a33 * s1,
+        a02 * s5 - a22 * s2 + a23 * s1,
+        a03 * s4 - a13 * s2 + a33 * s0,
+        -a02 * s4 + a12 * s2 - a23 * s0,
+        a02 * s3 - a12 * s1 + a22 * s0,
+        s0 * c5 - s1 * c4 + s2 * c3 + s3 * c2 - s4 * c1 + s5 * c0,
+    )
+
+
+@pjit
+def _horn3(p0, p1, indptr, cols, rot, gap):  # pragma: no cover - compiled; measured through its results
+    n = indptr.shape[0] - 1
+    for i in prange(n):
+        lo, hi = indptr[i], indptr[i + 1]
+        k = hi - lo
+        u0 = u1 = u2 = v0 = v1 = v2 = 0.0
+        for t in range(lo, hi):
+            j = cols[t]
+            u0 += p0[j, 0]
+            u1 += p0[j, 1]
+            u2 += p0[j, 2]
+            v0 += p1[j, 0]
+            v1 += p1[j, 1]
+            v2 += p1[j, 2]
+        u0, u1, u2, v0, v1, v2 = u0 / k, u1 / k, u2 / k, v0 / k, v1 / k, v2 / k
+        sxx = sxy = sxz = syx = syy = syz = szx = szy = szz = 0.0
+        ga = gb = 0.0
+        for t in range(lo, hi):
+            j = cols[t]
+            ax, ay, az = p0[j, 0] - u0, p0[j, 1] - u1, p0[j, 2] - u2
+            bx, by, bz = p1[j, 0] - v0, p1[j, 1] - v1, p1[j, 2] - v2
+            sxx += ax * bx
+            sxy += ax * by
+            sxz += ax * bz
+            syx += ay * bx
+            syy += ay * by
+            syz += ay * bz
+            szx += az * bx
+            szy += az * by
+            szz += az * bz
+            ga += ax * ax + ay * ay + az * az
+            gb += bx * bx + by * by + bz * bz
+        m = max(abs(sxx), abs(sxy), abs(sxz), abs(syx), abs(syy), abs(syz), abs(szx), abs(szy), abs(szz))
+        if not (m > 0.0 and m < np.inf):  # zero (coincident points) or not finite: the SVD decides
+            gap[i] = np.nan
+            for r in range(3):
+                for c in range(3):
+                    rot[i, r, c] = np.nan
+            continue
+        sxx, sxy, sxz, syx, syy, syz, szx, szy, szz = sxx / m, sxy / m, sxz / m, syx / m, syy / m, syz / m, szx / m, szy / m, szz / m
+        # Horn's N (symmetric, traceless)
+        n00 = sxx + syy + szz
+        n01 = syz - szy
+        n02 = szx - sxz
+        n03 = sxy - syx
+        n11 = sxx - syy - szz
+        n12 = sxy + syx
+        n13 = szx + sxz
+        n22 = -sxx + syy - szz
+        n23 = syz + szy
+        n33 = -sxx - syy + szz
+        f2 = sxx * sxx + sxy * sxy + sxz * sxz + syx * syx + syy * syy + syz * syz + szx * szx + szy * szy + szz * szz
+        det_m = sxx * (syy * szz - syz * szy) - sxy * (syx * szz - syz * szx) + sxz * (syx * szy - syy * szx)
+        det_n = _adjugate(n00, n01, n02, n03, n11, n12, n13, n22, n23, n33)[10]
+        c2, c1 = -2.0 * f2, -8.0 * det_m
+        # upper bounds of l1 = max trace(R M): the nuclear norm <= sqrt(3) |M|_F, and (|a|^2 + |b|^2) / 2
+        lam = min(np.sqrt(3.0 * f2), 0.5 * (ga + gb) / m)
+        for _ in range(_NEWTON):
+            pv = ((lam * lam + c2) * lam + c1) * lam + det_n
+            dv = (4.0 * lam * lam + 2.0 * c2) * lam + c1
+            if not dv > 0.0:
+                break
+            step = pv / dv
+            lam -= step
+            if abs(step) <= 1e-15 * lam:
+                break
+        b00, b01, b02, b03, b11, b12, b13, b22, b23, b33, _ = _adjugate(
+            n00 - lam, n01, n02, n03, n11 - lam, n12, n13, n22 - lam, n23, n33 - lam
+        )
+        gap[i] = -(b00 + b11 + b22 + b33) / (12.0 * f2 * np.sqrt(f2))
+        # the column of the largest diagonal entry (|q_c|^2 >= 1/4 of it), then inverse iteration
+        q0, q1, q2, q3, big = b00, b01, b02, b03, abs(b00)
+        if abs(b11) > big:
+            q0, q1, q2, q3, big = b01, b11, b12, b13, abs(b11)
+        if abs(b22) > big:
+            q0, q1, q2, q3, big = b02, b12, b22, b23, abs(b22)
+        if abs(b33) > big:
+            q0, q1, q2, q3 = b03, b13, b23, b33
+        for _ in range(2):
+            s = 1.0 / np.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+            q0, q1, q2, q3 = q0 * s, q1 * s, q2 * s, q3 * s
+            q0, q1, q2, q3 = (
+                b00 * q0 + b01 * q1 + b02 * q2 + b03 * q3,
+                b01 * q0 + b11 * q1 + b12 * q2 + b13 * q3,
+                b02 * q0 + b12 * q1 + b22 * q2 + b23 * q3,
+                b03 * q0 + b13 * q1 + b23 * q2 + b33 * q3,
+            )
+        s = 1.0 / np.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+        w, x, y, z = q0 * s, q1 * s, q2 * s, q3 * s
+        rot[i, 0, 0] = 1.0 - 2.0 * (y * y + z * z)
+        rot[i, 0, 1] = 2.0 * (x * y - z * w)
+        rot[i, 0, 2] = 2.0 * (x * z + y * w)
+        rot[i, 1, 0] = 2.0 * (x * y + z * w)
+        rot[i, 1, 1] = 1.0 - 2.0 * (x * x + z * z)
+        rot[i, 1, 2] = 2.0 * (y * z - x * w)
+        rot[i, 2, 0] = 2.0 * (x * z - y * w)
+        rot[i, 2, 1] = 2.0 * (y * z + x * w)
+        rot[i, 2, 2] = 1.0 - 2.0 * (x * x + y * y)
+
+
+@pjit
+def _turn2(p0, p1, indptr, cols, rot):  # pragma: no cover - compiled; measured through its results
+    n = indptr.shape[0] - 1
+    for i in prange(n):
+        lo, hi = indptr[i], indptr[i + 1]
+        k = hi - lo
+        u0 = u1 = v0 = v1 = 0.0
+        for t in range(lo, hi):
+            j = cols[t]
+            u0 += p0[j, 0]
+            u1 += p0[j, 1]
+            v0 += p1[j, 0]
+            v1 += p1[j, 1]
+        u0, u1, v0, v1 = u0 / k, u1 / k, v0 / k, v1 / k
+        dot = cross = 0.0
+        for t in range(lo, hi):
+            j = cols[t]
+            ax, ay = p0[j, 0] - u0, p0[j, 1] - u1
+            bx, by = p1[j, 0] - v0, p1[j, 1] - v1
+            dot += ax * bx + ay * by
+            cross += ax * by - ay * bx
+        a = np.arctan2(cross, dot)
+        c, s = np.cos(a), np.sin(a)
+        rot[i, 0, 0], rot[i, 0, 1], rot[i, 1, 0], rot[i, 1, 1] = c, -s, s, c
+
+
+def cross_covariances(p0: np.ndarray, p1: np.ndarray, indptr: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    """``M_i = sum_j a_j b_j^T`` ``(n, d, d)`` of the centred neighbourhoods (numpy; every row non-empty)."""
+    n, d = len(indptr) - 1, p0.shape[1]
+    cov = np.empty((n, d, d))
+    if n == 0:
+        return cov
+    deg = np.diff(indptr).astype(np.float64)
+    start = indptr[:-1]
+    rows = np.repeat(np.arange(n), np.diff(indptr))
+    a, b = p0[cols], p1[cols]
+    with np.errstate(over="ignore", invalid="ignore"):  # an overflow is refused by the caller
+        a -= (np.add.reduceat(a, start, axis=0) / deg[:, None])[rows]
+        b -= (np.add.reduceat(b, start, axis=0) / deg[:, None])[rows]
+        for i in range(d):  # component by component: temporaries of one column per edge, not d*d
+            for j in range(d):
+                cov[:, i, j] = np.add.reduceat(a[:, i] * b[:, j], start)
+    return cov
+
+
+def _horn_numpy(cov: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The reference of :func:`_horn3`: the same N and gap figure, its eigenvector by LAPACK."""
+    n = len(cov)
+    m = np.abs(cov).max(axis=(1, 2), initial=0.0)
+    ok = (m > 0.0) & (m < np.inf)
+    h = np.where(ok[:, None, None], cov / np.where(ok, m, 1.0)[:, None, None], 0.0)
+    (sxx, sxy, sxz), (syx, syy, syz), (szx, szy, szz) = np.moveaxis(h, 0, -1)
+    nm = np.empty((n, 4, 4))
+    entries = {
+        (0, 0): sxx + syy + szz, (0, 1): syz - szy, (0, 2): szx - sxz, (0, 3): sxy - syx,
+        (1, 1): sxx - syy - szz, (1, 2): sxy + syx, (1, 3): szx + sxz,
+        (2, 2): -sxx + syy - szz, (2, 3): syz + szy, (3, 3): -sxx - syy + szz,
+    }
+    for (r, c), v in entries.items():
+        nm[:, r, c] = nm[:, c, r] = v
+    w, vec = np.linalg.eigh(nm)
+    f2 = np.einsum("nij,nij->n", h, h)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        gap = np.prod(w[:, 3:] - w[:, :3], axis=1) / (12.0 * f2 * np.sqrt(f2))
+    gap[~ok] = np.nan
+    w_, x, y, z = np.moveaxis(vec[:, :, 3], -1, 0)
+    rot = np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w_), 2 * (x * z + y * w_)], -1),
+            np.stack([2 * (x * y + z * w_), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w_)], -1),
+            np.stack([2 * (x * z - y * w_), 2 * (y * z + x * w_), 1 - 2 * (x * x + y * y)], -1),
+        ],
+        -2,
+    )
+    rot[~ok] = np.nan
+    return rot, gap
+
+
+def neighbourhood_rotations(p0: np.ndarray, p1: np.ndarray, indptr: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Best-fit rotations ``(n, d, d)`` of the CSR neighbourhoods and their gap figures ``(n,)``.
+
+    ``p0``, ``p1`` float64 ``(n, d)``, d = 2 or 3; ``indptr`` ``(n + 1,)`` and ``cols`` integer, every
+    neighbourhood non-empty. 3D: the gap figure is the lower bound of ``(l1 - l2) / |M|_F`` of the
+    module docstring, NaN (and the rotation NaN) where M is zero or not finite; the rotation is
+    trustworthy only where the gap is well above rounding. 2D: the closed form is exact, gap inf.
+    """
+    p0 = np.ascontiguousarray(p0, dtype=np.float64)
+    p1 = np.ascontiguousarray(p1, dtype=np.float64)
+    n, d = len(indptr) - 1, p0.shape[1]
+    if HAVE_NUMBA:
+        indptr, cols = np.ascontiguousarray(indptr), np.ascontiguousarray(cols)
+        rot = np.empty((n, d, d))
+        if d == 2:
+            _turn2(p0, p1, indptr, cols, rot)
+            return rot, np.full(n, np.inf)
+        gap = np.empty(n)
+        _horn3(p0, p1, indptr, cols, rot, gap)
+        return rot, gap
+    cov = cross_covariances(p0, p1, indptr, cols)
+    if d == 2:
+        with np.errstate(invalid="ignore"):
+            a = np.arctan2(cov[:, 0, 1] - cov[:, 1, 0], cov[:, 0, 0] + cov[:, 1, 1])
+        c, s = np.cos(a), np.sin(a)
+        return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2), np.full(n, np.inf)
+    return _horn_numpy(cov)

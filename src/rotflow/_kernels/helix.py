@@ -1,0 +1,209 @@
+"""Positions on the arcs and helices: the per-vertex coefficients and their evaluation at times.
+
+Every flow position is ``x_t = x0 + t u + A(t) w + B(t) v`` with, for ``q = angle / 2``,
+``A(t) = s (cos(tq) cos q + sin(tq) sin q)`` and ``B(t) = s (sin(tq) cos q - cos(tq) sin q)``,
+``s = sin(tq) / sin q`` (see :mod:`rotflow.flow`). :func:`helix_coefficients` computes ``u, w, v`` and
+``q, cos q, sin q, 1/sin q`` once per flow; :func:`positions_at` evaluates them at times, one fused
+pass per vertex with numba (on all cores), whole-array passes with numpy.
+
+For evenly spaced times (``step`` given) each vertex's ``(sin, cos)`` of ``t q`` is advanced by the
+rotation of ``step q`` instead of calling sin and cos again, re-seeded from a direct evaluation at
+every time index that is a multiple of :data:`RESEED`, so that the accumulated error stays below
+``RESEED * 2 eps`` relative, and evaluating a sequence in blocks that start at multiples of RESEED
+gives bit-identical results.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from .backend import HAVE_NUMBA, inline, pjit, prange
+
+__all__ = ["RESEED", "Helix", "helix_coefficients", "positions_at"]
+
+#: Steps of the incremental rotation between two direct evaluations of sin and cos.
+RESEED = 16
+#: Vertices per task of the sequence kernel (its state stays in cache while the times run).
+_CHUNK = 2048
+
+
+class Helix(NamedTuple):
+    """Per-vertex coefficients of ``x_t`` (see the module)."""
+
+    u: np.ndarray  #: (n, 3) travel along the axis; (0, d) in 2D (none)
+    w: np.ndarray  #: (n, d) the in-plane part of x1 - x0
+    v: np.ndarray  #: (n, d) w turned by 90 degrees about the axis
+    q: np.ndarray  #: (n,) half angles, clamped away from 0 (Tolerances.tiny_half_angle)
+    cos_q: np.ndarray
+    sin_q: np.ndarray
+    inv_sin_q: np.ndarray
+
+
+# -- numba kernels -----------------------------------------------------------------------------
+@inline
+def _half_angle(qq, tiny, i, q, cq, sq, iq):  # pragma: no cover - compiled
+    if abs(qq) < tiny:
+        qq = tiny
+    q[i] = qq
+    cq[i] = np.cos(qq)
+    s = np.sin(qq)
+    sq[i] = s
+    iq[i] = 1.0 / s
+
+
+@pjit
+def _coefficients(p0, p1, angle, axis, tiny, u, w, v, q, cq, sq, iq):  # pragma: no cover - compiled
+    n, d = p0.shape
+    for i in prange(n):
+        if d == 3:
+            zx, zy, zz = axis[i, 0], axis[i, 1], axis[i, 2]
+            dx, dy, dz = p1[i, 0] - p0[i, 0], p1[i, 1] - p0[i, 1], p1[i, 2] - p0[i, 2]
+            h = dx * zx + dy * zy + dz * zz
+            u[i, 0], u[i, 1], u[i, 2] = h * zx, h * zy, h * zz
+            wx, wy, wz = dx - h * zx, dy - h * zy, dz - h * zz
+            w[i, 0], w[i, 1], w[i, 2] = wx, wy, wz
+            v[i, 0], v[i, 1], v[i, 2] = zy * wz - zz * wy, zz * wx - zx * wz, zx * wy - zy * wx
+        else:
+            dx, dy = p1[i, 0] - p0[i, 0], p1[i, 1] - p0[i, 1]
+            w[i, 0], w[i, 1] = dx, dy
+            v[i, 0], v[i, 1] = -dy, dx
+        _half_angle(0.5 * angle[i], tiny, i, q, cq, sq, iq)
+
+
+@pjit
+def _direct(t, x0, u, w, v, q, cq, sq, iq, out):  # pragma: no cover - compiled
+    n, d = x0.shape
+    has_u = u.shape[0] == n
+    for i in prange(n):
+        a = t * q[i]
+        sa = np.sin(a)
+        ca = np.cos(a)
+        s = sa * iq[i]
+        cw = s * (ca * cq[i] + sa * sq[i])
+        cv = s * (sa * cq[i] - ca * sq[i])
+        for k in range(d):
+            val = x0[i, k] + cw * w[i, k] + cv * v[i, k]
+            if has_u:
+                val += t * u[i, k]
+            out[i, k] = val
+
+
+@pjit
+def _sequence(times, dt, x0, u, w, v, q, cq, sq, iq, out, chunk, reseed):  # pragma: no cover - compiled
+    # vertices in chunks (one per task), times inside: the chunk's state stays in cache, and the
+    # coordinates are written out explicitly (2D or 3D) so the inner loop has no branch
+    nt = times.shape[0]
+    n, d = x0.shape
+    nchunks = (n + chunk - 1) // chunk
+    for c in prange(nchunks):
+        lo = c * chunk
+        hi = min(n, lo + chunk)
+        m = hi - lo
+        sa = np.empty(m)
+        ca = np.empty(m)
+        sd = np.empty(m)
+        cd = np.empty(m)
+        for j in range(m):
+            qq = q[lo + j]
+            sd[j] = np.sin(dt * qq)
+            cd[j] = np.cos(dt * qq)
+        for k in range(nt):
+            t = times[k]
+            if k % reseed == 0:
+                for j in range(m):
+                    a = t * q[lo + j]
+                    sa[j] = np.sin(a)
+                    ca[j] = np.cos(a)
+            if d == 3:
+                for j in range(m):
+                    i = lo + j
+                    s = sa[j] * iq[i]
+                    cw = s * (ca[j] * cq[i] + sa[j] * sq[i])
+                    cv = s * (sa[j] * cq[i] - ca[j] * sq[i])
+                    out[k, i, 0] = x0[i, 0] + t * u[i, 0] + cw * w[i, 0] + cv * v[i, 0]
+                    out[k, i, 1] = x0[i, 1] + t * u[i, 1] + cw * w[i, 1] + cv * v[i, 1]
+                    out[k, i, 2] = x0[i, 2] + t * u[i, 2] + cw * w[i, 2] + cv * v[i, 2]
+            else:
+                for j in range(m):
+                    i = lo + j
+                    s = sa[j] * iq[i]
+                    cw = s * (ca[j] * cq[i] + sa[j] * sq[i])
+                    cv = s * (sa[j] * cq[i] - ca[j] * sq[i])
+                    out[k, i, 0] = x0[i, 0] + cw * w[i, 0] + cv * v[i, 0]
+                    out[k, i, 1] = x0[i, 1] + cw * w[i, 1] + cv * v[i, 1]
+            for j in range(m):
+                # advance (sin, cos) of t q by dt q: the angle-addition formulas
+                s1 = sa[j] * cd[j] + ca[j] * sd[j]
+                ca[j] = ca[j] * cd[j] - sa[j] * sd[j]
+                sa[j] = s1
+
+
+# -- numpy references -------------------------------------------------------------------------------
+def _coefficients_numpy(p0, p1, angle, axis, tiny) -> Helix:
+    dx = p1 - p0
+    if axis is None:
+        u = np.empty((0, 2))
+        w = dx
+        v = np.stack([-dx[:, 1], dx[:, 0]], axis=-1)
+    else:
+        h = np.einsum("ni,ni->n", dx, axis)
+        u = h[:, None] * axis
+        w = dx - u
+        v = np.cross(axis, w)
+    # q = 0 exactly would make sin(tq)/sin(q) = 0/0; see Tolerances.tiny_half_angle for why a clamp
+    # (not a branch) is exact here.
+    q = 0.5 * angle
+    q = np.where(np.abs(q) < tiny, tiny, q)
+    sin_q = np.sin(q)
+    return Helix(u, w, v, q, np.cos(q), sin_q, 1.0 / sin_q)
+
+
+def _direct_numpy(t, x0, h: Helix, out):
+    a = t * h.q
+    sa, ca = np.sin(a), np.cos(a)
+    s = sa * h.inv_sin_q
+    np.multiply((s * (ca * h.cos_q + sa * h.sin_q))[:, None], h.w, out=out)
+    out += (s * (sa * h.cos_q - ca * h.sin_q))[:, None] * h.v
+    out += x0
+    if len(h.u):
+        out += t * h.u
+    return out
+
+
+# -- the entry points ----------------------------------------------------------------------------------
+def helix_coefficients(p0: np.ndarray, p1: np.ndarray, angle: np.ndarray, axis: np.ndarray | None, tiny: float) -> Helix:
+    """Coefficients of every vertex's arc (2D, ``axis`` None) or helix (3D, unit ``axis`` ``(n, 3)``).
+
+    ``p0, p1`` float64 ``(n, d)``; ``angle`` ``(n,)`` (2D signed, 3D about ``axis``; any real value);
+    ``tiny``: the clamp of the half angle (:attr:`~rotflow.tolerances.Tolerances.tiny_half_angle`).
+    """
+    if not HAVE_NUMBA:
+        return _coefficients_numpy(p0, p1, angle, axis, tiny)
+    n, d = p0.shape
+    u = np.empty((n, 3)) if d == 3 else np.empty((0, 2))
+    w, v = np.empty((n, d)), np.empty((n, d))
+    q, cq, sq, iq = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    ax = np.ascontiguousarray(axis) if axis is not None else np.empty((0, 3))
+    _coefficients(p0, p1, np.ascontiguousarray(angle), ax, tiny, u, w, v, q, cq, sq, iq)
+    return Helix(u, w, v, q, cq, sq, iq)
+
+
+def positions_at(times: np.ndarray, x0: np.ndarray, h: Helix, out: np.ndarray, step: float | None = None) -> np.ndarray:
+    """Write the positions at ``times`` ``(T,)`` into ``out`` ``(T, n, d)`` and return it.
+
+    With ``step`` (the spacing of evenly spaced ``times``, whose first element is a multiple of
+    :data:`RESEED` steps from the sequence's start) sin and cos are advanced incrementally (see the
+    module); otherwise each time is evaluated directly. Both backends take the same decisions.
+    """
+    times = np.ascontiguousarray(times, dtype=np.float64)
+    if step is not None and HAVE_NUMBA:
+        _sequence(times, float(step), x0, h.u, h.w, h.v, h.q, h.cos_q, h.sin_q, h.inv_sin_q, out, _CHUNK, RESEED)
+        return out
+    for k, tk in enumerate(times):
+        if HAVE_NUMBA:
+            _direct(float(tk), x0, h.u, h.w, h.v, h.q, h.cos_q, h.sin_q, h.inv_sin_q, out[k])
+        else:
+            _direct_numpy(float(tk), x0, h, out[k])
+    return out

@@ -1,0 +1,60 @@
+"""Times and endpoints, one helper for every flow.
+
+Every flow evaluates at a float t (result without a time axis) or at an array of times ``(T,)``; at
+t = 0 and t = 1 exactly it returns the user's data bit for bit (``Times.pin``), and only there: the
+contract test checks that the flow at ``1e-9`` from each end is within ``1e-9`` of it, so pinning
+cannot hide a jump. Evenly spaced times (at least 3, equal steps to
+:attr:`~rotflow.tolerances.Tolerances.even_step`) carry their step, which lets the kernels advance
+sin and cos incrementally.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from ._checks import as_times
+from .tolerances import TOL
+
+__all__ = ["Times", "times_of", "step_of", "pin_ends"]
+
+
+def step_of(flat: np.ndarray) -> float | None:
+    """The common step of evenly spaced times ``(T,)``, T >= 3; None if they are not evenly spaced."""
+    if flat.ndim != 1 or len(flat) < 3:
+        return None
+    d = np.diff(flat)
+    if d[0] == 0 or not np.all(np.abs(d - d[0]) <= TOL.even_step * abs(d[0])):
+        return None
+    return float((flat[-1] - flat[0]) / (len(flat) - 1))
+
+
+def pin_ends(flat: np.ndarray, out: np.ndarray, at0, at1) -> np.ndarray:
+    """Write ``at0`` where t == 0 and ``at1`` where t == 1 into ``out`` ``(T, ...)``; return it."""
+    out[flat == 0.0] = at0
+    out[flat == 1.0] = at1
+    return out
+
+
+class Times(NamedTuple):
+    """Validated times: ``flat`` ``(T,)``, whether the input was a float, and the even step or None."""
+
+    flat: np.ndarray
+    scalar: bool
+    step: float | None
+
+    def shaped(self, out: np.ndarray) -> np.ndarray:
+        """``out`` ``(T, ...)`` without its time axis when the input was a float."""
+        return out[0] if self.scalar else out
+
+    def pin(self, out: np.ndarray, at0, at1) -> np.ndarray:
+        """:func:`pin_ends` at these times."""
+        return pin_ends(self.flat, out, at0, at1)
+
+
+def times_of(t) -> Times:
+    """Validate ``t`` (a float or ``(T,)``, finite) into :class:`Times`."""
+    arr, scalar = as_times(t)
+    flat = np.atleast_1d(arr)
+    return Times(flat, scalar, step_of(flat))
