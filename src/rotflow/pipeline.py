@@ -37,7 +37,19 @@ COORD_MIN_EXTENT = 1e-100
 
 
 class InputError(ValueError):
-    """A problem with the user's input, reported as one line and exit code 2."""
+    """A problem with the user's input, reported as one line and exit code 2.
+
+    A :class:`ValueError`, so that callers catching bad input in general catch it too. The message
+    names the option or file at fault.
+
+    Examples
+    --------
+    >>> try:
+    ...     time_grid(steps=1)
+    ... except InputError as err:
+    ...     print(err)
+    --steps: expected 2 to 100000, got 1
+    """
 
 
 @dataclass(frozen=True)
@@ -84,7 +96,32 @@ DEFAULTS = dict(steps=11, times=None, frames="auto", align="auto", keys=(), axis
 # -- times and keys --------------------------------------------------------------------------------
 
 def parse_times(text) -> list[float]:
-    """``"0,0.5,1"`` (or a sequence of numbers) as a list of floats; InputError if it is not."""
+    """``"0,0.5,1"`` (or a sequence of numbers) as a list of floats; InputError if it is not.
+
+    Parameters
+    ----------
+    text : str or sequence of float
+        Comma-separated numbers (empty items are skipped), or numbers.
+
+    Returns
+    -------
+    list of float
+        In the given order; not checked for range or finiteness (see :func:`time_grid`).
+
+    Raises
+    ------
+    InputError
+        If an item of the text is not a number.
+    ValueError, TypeError
+        If an item of a sequence is not a number.
+
+    Examples
+    --------
+    >>> parse_times("0, 0.25,1,")
+    [0.0, 0.25, 1.0]
+    >>> parse_times([0, 1])
+    [0.0, 1.0]
+    """
     if isinstance(text, str):
         try:
             return [float(x) for x in text.split(",") if x.strip()]
@@ -94,7 +131,34 @@ def parse_times(text) -> list[float]:
 
 
 def time_grid(steps: int = 11, times=None) -> np.ndarray:
-    """The times of a run: ``times`` if given, else ``steps`` evenly spaced in [0, 1]."""
+    """The times of a run: ``times`` if given, else ``steps`` evenly spaced in [0, 1].
+
+    Parameters
+    ----------
+    steps : int
+        Number of evenly spaced times in [0, 1], from 2 to :data:`MAX_STEPS`; ignored when
+        ``times`` is given.
+    times : str or sequence of float, optional
+        Explicit times (see :func:`parse_times`), at most :data:`MAX_STEPS` of them, finite and of
+        magnitude up to 1e6 (outside [0, 1] the flow extrapolates).
+
+    Returns
+    -------
+    ndarray of float64, shape (T,)
+
+    Raises
+    ------
+    InputError
+        If ``steps`` is not an integer in range, or ``times`` is empty, not numbers, not finite,
+        too large or too many.
+
+    Examples
+    --------
+    >>> time_grid(5).tolist()
+    [0.0, 0.25, 0.5, 0.75, 1.0]
+    >>> time_grid(times="0,0.1,1").tolist()
+    [0.0, 0.1, 1.0]
+    """
     if times is not None:
         t = np.asarray(parse_times(times), dtype=np.float64)
         if t.size == 0 or not np.all(np.isfinite(t)) or np.any(np.abs(t) > 1e6):
@@ -110,7 +174,32 @@ def time_grid(steps: int = 11, times=None) -> np.ndarray:
 
 
 def parse_key(spec) -> tuple[str, float]:
-    """``"shape.csv@0.5"`` (or a ``(path, t)`` pair) as ``(path, t)`` with 0 < t < 1."""
+    """``"shape.csv@0.5"`` (or a ``(path, t)`` pair) as ``(path, t)`` with 0 < t < 1.
+
+    Parameters
+    ----------
+    spec : str or (path, float)
+        ``"SHAPE@T"`` (split at the last ``@``, so the path may contain one) or a pair.
+
+    Returns
+    -------
+    path : str
+        The key shape's file (not checked here).
+    t : float
+        Its time, strictly between 0 and 1.
+
+    Raises
+    ------
+    InputError
+        If the text has no ``@`` or no path, the time is not a number or not in (0, 1).
+
+    Examples
+    --------
+    >>> parse_key("mid.csv@0.5")
+    ('mid.csv', 0.5)
+    >>> parse_key(("mid.csv", "0.25"))
+    ('mid.csv', 0.25)
+    """
     if isinstance(spec, str):
         path, sep, t = spec.rpartition("@")
         if not sep or not path:
@@ -167,7 +256,47 @@ def _read(path, *, closed, max_vertices):
 
 
 def load_pair(source, target, *, open_curves: bool = False, max_vertices: int | None = None):
-    """Read two shape files and check that they correspond (same dimension, count and faces)."""
+    """Read two shape files and check that they correspond (same dimension, count and faces).
+
+    Parameters
+    ----------
+    source, target : str or path-like
+        The shape files; the suffix chooses the reader (:func:`rotflow.io.read_shape`).
+    open_curves : bool
+        Read curves as open polylines (default: closed, or as the file says).
+    max_vertices : int, optional
+        Refuse files with more vertices (default the library's cap,
+        :func:`rotflow.io.limits.max_vertices`).
+
+    Returns
+    -------
+    a, b : rotflow.io.Shape
+        The two shapes, vertices in the files' order.
+
+    Raises
+    ------
+    rotflow.io.ShapeFileError
+        If a file cannot be read as a shape.
+    InputError
+        If a name is empty, ``max_vertices`` is not positive, a shape has fewer than 3 points, zero
+        or subnormal extent or coordinates beyond +-1e12, or the shapes do not correspond
+        (:func:`check_pair`).
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> from rotflow import shapes
+    >>> from rotflow.io import Shape, write_shape
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> source, target = os.path.join(tmp.name, "a.csv"), os.path.join(tmp.name, "b.csv")
+    >>> curve = shapes.bladder(40)
+    >>> _ = write_shape(source, Shape(curve))
+    >>> _ = write_shape(target, Shape(shapes.similarity_2d(curve, angle=2.0, scale=1.5)))
+    >>> a, b = load_pair(source, target)
+    >>> a.kind, a.closed, b.points.shape
+    ('curve', True, (40, 2))
+    >>> tmp.cleanup()
+    """
     closed = False if open_curves else None
     a = _read(source, closed=closed, max_vertices=max_vertices)
     b = _read(target, closed=closed, max_vertices=max_vertices)
@@ -176,7 +305,39 @@ def load_pair(source, target, *, open_curves: bool = False, max_vertices: int | 
 
 
 def check_pair(name_a, a, name_b, b) -> None:
-    """InputError naming the file that differs, and where, unless ``a`` and ``b`` correspond."""
+    """InputError naming the file that differs, and where, unless ``a`` and ``b`` correspond.
+
+    Shapes correspond when they have the same dimension, the same number of vertices and, for
+    meshes, the very same faces (vertex ``i`` of one is vertex ``i`` of the other).
+
+    Parameters
+    ----------
+    name_a : str or path-like
+        How to name ``a`` in a message (its file).
+    a : rotflow.io.Shape
+        The first shape.
+    name_b : str or path-like
+        How to name ``b`` in a message.
+    b : rotflow.io.Shape
+        The shape checked against ``a``.
+
+    Raises
+    ------
+    InputError
+        On a difference in dimension, vertex count, presence of faces, face count, or the first
+        differing triangle.
+
+    Examples
+    --------
+    >>> from rotflow import shapes
+    >>> from rotflow.io import Shape
+    >>> c = shapes.ellipse(8)
+    >>> check_pair("a.csv", Shape(c), "b.csv", Shape(2 * c))  # corresponds: no error
+    >>> check_pair("a.csv", Shape(c), "c.csv", Shape(c[:-1]))
+    Traceback (most recent call last):
+        ...
+    rotflow.pipeline.InputError: c.csv: has 7 vertices but a.csv has 8; the shapes must correspond vertex by vertex
+    """
     if a.dim != b.dim:
         raise InputError(f"{name_b}: has {b.dim}D points but {name_a} has {a.dim}D points")
     if len(a.points) != len(b.points):
@@ -207,7 +368,60 @@ def load_keys(keys, a, source, *, max_vertices=None):
 
 def build_flow(a, b, *, source, target, method="rotational", frames="auto", align="auto", keys=(), axis_sign="consistent",
                neighbours=8, project_frames=False, max_vertices=None):
-    """The flow between two loaded shapes, frames from the files (``frames="data"``) or the data."""
+    """The flow between two loaded shapes, frames from the files (``frames="data"``) or the data.
+
+    Parameters
+    ----------
+    a, b : rotflow.io.Shape
+        Corresponding shapes (see :func:`check_pair`), S[0] and S[1].
+    source, target : str or path-like
+        Their files, to name in messages (and to check key shapes against).
+    method : {"rotational", "straight"}
+        The rotational flow or the straight-line baseline.
+    frames : {"auto", "neighbourhood", "normals", "data"}
+        Where the per-vertex rotations come from: "data" the files' point-data array
+        ``frames``, "auto" that when both files carry one and else the neighbourhood fits;
+        otherwise as :func:`rotflow.flow_between`.
+    align : {"auto", "none", "translate", "rigid", "similarity"}
+        Prealignment (:func:`rotflow.flow_between`).
+    keys : sequence of str or (path, float)
+        Key shapes the flow passes through, ``"SHAPE@T"`` (:func:`parse_key`); read and checked
+        against ``a``.
+    axis_sign : {"consistent", "canonical"}
+        Turning direction near a half turn.
+    neighbours : int
+        Neighbours per point for 3D point sets, 1 to 1000.
+    project_frames : bool
+        Project given frames onto rotations instead of refusing non-orthonormal ones.
+    max_vertices : int, optional
+        Vertex cap for the key shapes' files.
+
+    Returns
+    -------
+    flow
+        A :class:`~rotflow.RotationalFlow`, :class:`~rotflow.StraightFlow`,
+        :class:`~rotflow.AlignedFlow` or key-frame flow, as :func:`rotflow.flow_between` builds it.
+
+    Raises
+    ------
+    InputError
+        If ``frames="data"`` and a file has no frames, ``neighbours`` is out of range, a key is
+        bad, or the flow cannot be built (the message starts ``"SOURCE -> TARGET:"``).
+    rotflow.io.ShapeFileError
+        If a key shape's file cannot be read.
+
+    Examples
+    --------
+    >>> from rotflow import shapes
+    >>> from rotflow.io import Shape
+    >>> c = shapes.bladder(40)
+    >>> a, b = Shape(c), Shape(shapes.similarity_2d(c, angle=2.0, translation=(3.0, 0.0)))
+    >>> flow = build_flow(a, b, source="a.csv", target="b.csv")
+    >>> type(flow).__name__, flow.positions(0.5).shape  # rigidly prealigned by default
+    ('AlignedFlow', (40, 2))
+    >>> bool(abs(flow.positions(1.0) - b.points).max() < 1e-9)
+    True
+    """
     from .interpolate import flow_between
 
     frames0 = frames1 = None
@@ -267,6 +481,22 @@ def _options(given: dict) -> dict:
 
 
 def is_medial(*paths) -> bool:
+    """Whether any of the files is a medial model (s-rep / m-rep), judged by its name.
+
+    Other Parameters
+    ----------------
+    *paths : str or path-like
+        File names; only their suffixes are looked at (:func:`rotflow.io.medial.is_medial_path`).
+
+    Returns
+    -------
+    bool
+
+    Examples
+    --------
+    >>> is_medial("a.vtk", "b.vtk"), is_medial("a.vtk", "caudate.srep.json")
+    (False, True)
+    """
     from .io.medial import is_medial_path
 
     return any(is_medial_path(p) for p in paths)
@@ -275,14 +505,94 @@ def is_medial(*paths) -> bool:
 # -- comparing -------------------------------------------------------------------------------------
 
 def summaries(flow_of, times, faces, closed) -> dict:
-    """``{method: metrics.summarize(...)}`` for both methods, ``flow_of(method)`` giving each flow."""
+    """``{method: metrics.summarize(...)}`` for both methods, ``flow_of(method)`` giving each flow.
+
+    Parameters
+    ----------
+    flow_of : callable
+        ``flow_of("rotational")`` and ``flow_of("straight")`` return the two flows.
+    times : array_like, shape (T,), optional
+        Sampled times, from 0 to 1 (None: :func:`rotflow.metrics.summarize`'s default).
+    faces : array_like of int, shape (m, 3), optional
+        Triangles of a mesh.
+    closed : bool
+        Whether a curve is closed.
+
+    Returns
+    -------
+    dict
+        ``{"rotational": {...}, "straight": {...}}``, each :func:`rotflow.metrics.summarize`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rotflow import RotationalFlow, StraightFlow, shapes, so2
+    >>> a = shapes.bladder(40)
+    >>> turn = so2.matrix_from_angle(2.5)
+    >>> args = (a, np.eye(2), a @ turn.T, turn)
+    >>> flows = {"rotational": RotationalFlow(*args), "straight": StraightFlow(*args)}
+    >>> rows = summaries(flows.__getitem__, np.linspace(0, 1, 5), None, True)
+    >>> round(rows["rotational"]["closest"], 6), round(rows["straight"]["closest"], 2)  # the straight line shrinks it
+    (1.0, 0.32)
+    """
     from .metrics import summarize
 
     return {m: summarize(flow_of(m), times, faces=faces, closed=closed) for m in ("rotational", "straight")}
 
 
 def compare(source, target, **options) -> dict:
-    """Shape metrics of both methods: ``{"rotational": {...}, "straight": {...}}`` (see metrics.summarize)."""
+    """Shape metrics of both methods: ``{"rotational": {...}, "straight": {...}}`` (see metrics.summarize).
+
+    What ``rotflow compare`` prints. Medial models (:func:`is_medial`) are compared by their
+    implied boundaries.
+
+    Parameters
+    ----------
+    source, target : str or path-like
+        The two shape files (or medial model files).
+
+    Other Parameters
+    ----------------
+    **options
+        The run's options, keys of ``DEFAULTS`` (the command line's option names with ``_``):
+        ``steps`` (int, default 11) or ``times`` (comma-separated text or numbers), ``frames``,
+        ``align``, ``keys``, ``axis_sign``, ``neighbours``, ``project_frames`` (as for
+        :func:`build_flow`), ``open_curves`` (bool: curves are open), ``repair`` (bool: repair the
+        rotational flow if its path collides), ``max_vertices``; and, for writing, ``method``,
+        ``format`` and ``fps``.
+
+    Returns
+    -------
+    dict
+        ``{"rotational": {...}, "straight": {...}}``, each :func:`rotflow.metrics.summarize` at
+        the run's times; with ``repair=True`` the rotational entry also has ``"repair"``
+        (:meth:`rotflow.collisions.RepairInfo.to_dict`).
+
+    Raises
+    ------
+    InputError
+        On bad options, shapes that do not correspond, a flow that cannot be built or repaired,
+        or ``repair`` asked for medial models.
+    rotflow.io.ShapeFileError
+        If a file cannot be read.
+    TypeError
+        On an unknown option.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> from rotflow import shapes
+    >>> from rotflow.io import Shape, write_shape
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> source, target = os.path.join(tmp.name, "a.csv"), os.path.join(tmp.name, "b.csv")
+    >>> curve = shapes.bladder(40)
+    >>> _ = write_shape(source, Shape(curve))
+    >>> _ = write_shape(target, Shape(shapes.similarity_2d(curve, angle=2.0, scale=1.5)))
+    >>> rows = compare(source, target, steps=5)
+    >>> sorted(rows), rows["rotational"]["max_fa"] < 1e-9, rows["straight"]["closest"] < 1
+    (['rotational', 'straight'], True, True)
+    >>> tmp.cleanup()
+    """
     o = _options(options)
     times = time_grid(o["steps"], o["times"])
     if is_medial(source, target):
@@ -478,6 +788,67 @@ def interpolate(source, target, output, *, force: bool = False, progress=None, *
     Forms: a folder (one file per time, ``format`` or SOURCE's), ``.pvd``, ``.npz``, ``.gif``/``.mp4``,
     ``.html`` (viewer), ``.png``. Options are :data:`DEFAULTS`' keys. Nothing is read or computed
     for an output that may not be written (it exists without ``force``, is an input, ...).
+
+    Parameters
+    ----------
+    source, target : str or path-like
+        The two shape files (or medial model files).
+    output : str or path-like
+        What to write; its suffix chooses the form (none: a folder). Files are written
+        atomically: a failed run leaves no half-written output.
+    force : bool
+        Replace an existing output.
+    progress : callable, optional
+        Called as the files of a series are written (see :mod:`rotflow.io.series`).
+
+    Other Parameters
+    ----------------
+    **options
+        The run's options, keys of ``DEFAULTS`` (the command line's option names with ``_``):
+        ``steps`` (int, default 11) or ``times`` (comma-separated text or numbers), ``frames``,
+        ``align``, ``keys``, ``axis_sign``, ``neighbours``, ``project_frames`` (as for
+        :func:`build_flow`), ``open_curves`` (bool: curves are open), ``repair`` (bool: repair the
+        rotational flow if its path collides), ``max_vertices``; and, for writing, ``method``,
+        ``format`` and ``fps``.
+        ``method`` is "rotational", "straight" or, for pictures and the viewer, "both"; a
+        folder, ``.pvd`` or ``.npz`` holds one method's series (the first of "both").
+
+    Returns
+    -------
+    dict
+        ``output`` (str), ``times`` (count), ``vertices``, ``kind`` ("curve", "mesh", "points" or
+        "medial"), and ``repair`` when a repair changed the flow.
+
+    Raises
+    ------
+    InputError
+        On bad options, an unknown output form, a single shape file asked to hold a series, a
+        series too large for the pictures' budget or the disk, or the errors of
+        :func:`compare`.
+    rotflow.io.OutputError
+        If the output exists (without ``force``), is an input, or cannot be written.
+    rotflow.io.ShapeFileError
+        If an input file cannot be read.
+    TypeError
+        On an unknown option.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> from rotflow import shapes
+    >>> from rotflow.io import Shape, write_shape
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> source, target = os.path.join(tmp.name, "a.csv"), os.path.join(tmp.name, "b.csv")
+    >>> curve = shapes.bladder(40)
+    >>> _ = write_shape(source, Shape(curve))
+    >>> _ = write_shape(target, Shape(shapes.similarity_2d(curve, angle=2.0, scale=1.5)))
+    >>> info = interpolate(source, target, os.path.join(tmp.name, "series.npz"), steps=3)
+    >>> info["times"], info["vertices"], info["kind"]
+    (3, 40, 'curve')
+    >>> _ = interpolate(source, target, os.path.join(tmp.name, "frames"), steps=3)  # one file per time
+    >>> sorted(f for f in os.listdir(os.path.join(tmp.name, "frames")) if f.startswith("a_"))
+    ['a_000.csv', 'a_001.csv', 'a_002.csv']
+    >>> tmp.cleanup()
     """
     from .io import atomic_paths, check_output
 
