@@ -95,7 +95,57 @@ def _confined(output: str, root: Path, where: str) -> Path:
 
 
 def read_manifest(path, *, output_root=None) -> list[dict]:
-    """Rows of the manifest, every one checked (see the module notes); InputError names the line."""
+    """Rows of the manifest, every one checked (see the module notes); InputError names the line.
+
+    Blank rows are skipped. Nothing is read but the manifest: whether the shape files exist is
+    found out when each pair runs.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The manifest: a UTF-8 CSV file (a byte-order mark is allowed) with the columns
+        ``source``, ``target``, ``output`` and optionally ``options``, at most 64 MB.
+    output_root : str or path-like, optional
+        Folder the outputs are relative to, and must stay under; default the manifest's folder.
+
+    Returns
+    -------
+    list of dict
+        One per row, in order: ``source`` and ``target`` (str, relative paths resolved against the
+        manifest's folder), ``output`` (str, under the root), ``options`` (the pipeline's keyword
+        arguments, defaults filled in) and ``line`` (the row's line number in the file).
+
+    Raises
+    ------
+    InputError
+        If the manifest cannot be read or is not a CSV with the required columns; or, naming the
+        line, on an empty cell, extra cells, an option not allowed in a row (:data:`BATCH_OPTIONS`),
+        an output that is absolute, holds ``..``, leaves the root or is also written by another
+        row, or an output that would replace an input or the manifest.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> manifest = os.path.join(tmp.name, "pairs.csv")
+    >>> with open(manifest, "w") as f:
+    ...     _ = f.write("source,target,output,options\\n"
+    ...                 "a.vtk,b.vtk,out/ab.npz,--steps 21 --align rigid\\n"
+    ...                 "a.vtk,c.vtk,out/ac,\\n")
+    >>> rows = read_manifest(manifest)
+    >>> [os.path.relpath(r["output"], tmp.name) for r in rows]
+    ['out/ab.npz', 'out/ac']
+    >>> rows[0]["options"]["steps"], rows[0]["options"]["align"], rows[1]["line"]
+    (21, 'rigid', 3)
+    >>> with open(manifest, "w") as f:
+    ...     _ = f.write("source,target,output,options\\na.vtk,b.vtk,ab.npz,--force\\n")
+    >>> try:
+    ...     read_manifest(manifest)
+    ... except InputError as err:
+    ...     print(str(err).split(": ", 1)[1].split(" (")[0])
+    line 2: options '--force': unrecognized arguments: --force
+    >>> tmp.cleanup()
+    """
     from .io import ShapeFileError
     from .io.limits import regular_file
 
@@ -292,7 +342,45 @@ _CHILD = _Child()
 
 
 def run_pair(row: dict, force: bool = False, timeout: float = DEFAULT_TIMEOUT) -> dict:
-    """One pair as a dask task: skipped if complete, else run in the worker's child process."""
+    """One pair as a dask task: skipped if complete, else run in the worker's child process.
+
+    A pair is complete when its output and its ``OUTPUT.metrics.json`` both exist; then the
+    recorded metrics are returned and nothing runs. Otherwise the pair is interpolated and
+    compared (:func:`rotflow.pipeline.interpolate`, :func:`rotflow.pipeline.compare`) in a child
+    process of this one, started once and reused, and replaced after a timeout or a crash.
+
+    Parameters
+    ----------
+    row : dict
+        A row of :func:`read_manifest`: ``source``, ``target``, ``output`` and ``options``.
+    force : bool
+        Run the pair even if complete, replacing its output.
+    timeout : float
+        Seconds the pair may take; then its process is ended and partial outputs removed.
+
+    Returns
+    -------
+    dict
+        ``source``, ``target``, ``output``, ``status`` ("ok", "failed", "timed out" or
+        "skipped (complete)"), ``error`` (one line, empty when ok), ``seconds``, and the metrics
+        ``{method}_{metric}`` (see :data:`SUMMARY_FIELDS`). A failing pair never raises.
+
+    Examples
+    --------
+    A pair already done by an earlier run is skipped, its metrics read back:
+
+    >>> import json, os, tempfile
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> out = os.path.join(tmp.name, "pair.npz")
+    >>> open(out, "wb").close()  # a complete output and its recorded metrics, as a former run left them
+    >>> with open(out + ".metrics.json", "w") as f:
+    ...     json.dump({"rotational_max_fa": 0.0}, f)
+    >>> row = {"source": "a.csv", "target": "b.csv", "output": out, "options": {}}
+    >>> result = run_pair(row)
+    >>> result["status"], result["rotational_max_fa"], result["seconds"]
+    ('skipped (complete)', 0.0, 0.0)
+    >>> tmp.cleanup()
+    """
     start = time.perf_counter()
     out = {"source": row["source"], "target": row["target"], "output": row["output"], "status": "ok", "error": ""}
     mpath = _metrics_path(row["output"])
@@ -310,7 +398,56 @@ def run_pair(row: dict, force: bool = False, timeout: float = DEFAULT_TIMEOUT) -
 
 def run_batch(rows: list[dict], *, workers: int = 2, scheduler: str | None = None, force: bool = False,
               timeout: float = DEFAULT_TIMEOUT, progress: bool = False) -> list[dict]:
-    """Run every row on dask.distributed and return one result per row, in manifest order."""
+    """Run every row on dask.distributed and return one result per row, in manifest order.
+
+    Each row is one :func:`run_pair` task. A worker that dies is recorded as a failed pair and the
+    batch goes on.
+
+    Parameters
+    ----------
+    rows : list of dict
+        Rows of :func:`read_manifest`.
+    workers : int
+        Worker processes of the local cluster started when no ``scheduler`` is given (one thread
+        each); the cluster is closed at the end.
+    scheduler : str or distributed cluster, optional
+        A running scheduler to use instead: its address (``"tcp://host:8786"``) or anything
+        :class:`distributed.Client` accepts, such as a cluster object (left running).
+    force : bool
+        Run complete pairs again, replacing their outputs.
+    timeout : float
+        Seconds each pair may take.
+    progress : bool
+        Show a progress bar (when tqdm is installed).
+
+    Returns
+    -------
+    list of dict
+        :func:`run_pair`'s result for each row, in the order of ``rows``.
+
+    Raises
+    ------
+    ImportError
+        If dask.distributed is not installed (``pip install 'rotflow[batch]'``).
+
+    Examples
+    --------
+    On a small in-process cluster (a complete pair is skipped, so nothing is computed):
+
+    >>> import distributed
+    >>> import json, os, tempfile
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> out = os.path.join(tmp.name, "pair.npz")
+    >>> open(out, "wb").close()  # a complete output and its recorded metrics, as a former run left them
+    >>> with open(out + ".metrics.json", "w") as f:
+    ...     json.dump({"rotational_max_fa": 0.0}, f)
+    >>> row = {"source": "a.csv", "target": "b.csv", "output": out, "options": {}}
+    >>> with distributed.LocalCluster(n_workers=1, processes=False, dashboard_address=None) as cluster:
+    ...     results = run_batch([row], scheduler=cluster)
+    >>> [r["status"] for r in results]
+    ['skipped (complete)']
+    >>> tmp.cleanup()
+    """
     from .io._optional import require
 
     distributed = require("distributed", "rotflow batch")
@@ -359,6 +496,33 @@ def run_batch(rows: list[dict], *, workers: int = 2, scheduler: str | None = Non
 
 
 def write_summary(path, results: list[dict], *, force: bool = True) -> None:
+    """Write the batch's results as a CSV with the columns :data:`SUMMARY_FIELDS`, atomically.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The CSV file to write.
+    results : list of dict
+        :func:`run_pair` results; missing fields are left empty, extra ones are dropped.
+    force : bool
+        Replace an existing file.
+
+    Raises
+    ------
+    rotflow.io.OutputError
+        If the file exists and ``force`` is False, or cannot be written.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     summary = os.path.join(tmp, "summary.csv")
+    ...     write_summary(summary, [{"source": "a.vtk", "target": "b.vtk", "output": "ab.npz", "status": "ok"}])
+    ...     with open(summary) as f:
+    ...         header, first = f.read().splitlines()[:2]
+    >>> header.split(",")[:6], first.split(",")[:4]
+    (['source', 'target', 'output', 'status', 'seconds', 'error'], ['a.vtk', 'b.vtk', 'ab.npz', 'ok'])
+    """
     from .io import atomic_paths
 
     with atomic_paths(path, force=force) as (tmp,):
