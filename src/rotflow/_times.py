@@ -17,7 +17,7 @@ import numpy as np
 from ._checks import as_times
 from .tolerances import TOL
 
-__all__ = ["Times", "times_of", "step_of", "pin_ends"]
+__all__ = ["Times", "times_of", "step_of", "pin_ends", "which_end"]
 
 
 def step_of(flat: np.ndarray) -> float | None:
@@ -35,6 +35,11 @@ def pin_ends(flat: np.ndarray, out: np.ndarray, at0, at1) -> np.ndarray:
     out[flat == 0.0] = at0
     out[flat == 1.0] = at1
     return out
+
+
+def which_end(t: float) -> int | None:
+    """0 or 1 when the float ``t`` is exactly that end, else None (for flows of whole models)."""
+    return 0 if t == 0.0 else 1 if t == 1.0 else None
 
 
 class Times(NamedTuple):

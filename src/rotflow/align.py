@@ -13,9 +13,11 @@ from __future__ import annotations
 import numpy as np
 
 from . import so2, so3
-from ._checks import as_point_pair, as_frames, as_times
+from ._checks import as_frames, as_point_pair
+from ._times import pin_ends, times_of
 from .fit import fit_similarity
 from .flow import RotationalFlow
+from .protocol import iter_positions
 
 __all__ = ["AlignedFlow", "ALIGN_MODES"]
 
@@ -86,53 +88,101 @@ class AlignedFlow:
 
     @property
     def dim(self) -> int:
+        """Spatial dimension d (2 or 3)."""
         return self._dim
 
-    def _global(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _global(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The global motion at times ``(T,)``: rotations ``(T, d, d)``, scales ``(T,)``, centres ``(T, d)``."""
         a = t * self._angle
         rot = so2.matrix_from_angle(a) if self._dim == 2 else so3.matrix_from_axis_angle(self._axis, a)
-        return rot, np.exp(t * self._log_scale)
+        centre = self._c0 + t[:, None] * (self._c1 - self._c0)
+        return rot, np.exp(t * self._log_scale), centre
+
+    def _place(self, flat: np.ndarray, inner: np.ndarray) -> np.ndarray:
+        """The global motion at times ``flat`` applied to the inner flow's positions ``(T, n, d)``."""
+        rot, scale, centre = self._global(flat)
+        out = scale[:, None, None] * ((inner - self._c0) @ np.swapaxes(rot, -1, -2)) + centre[:, None]
+        return pin_ends(flat, out, self._p0, self._p1)
 
     def positions(self, t) -> np.ndarray:
-        """Positions ``(n, d)`` for a float t, ``(T, n, d)`` for an array."""
-        tt, scalar = as_times(t)
-        flat = np.atleast_1d(tt)
-        inner = self.inner.positions(flat)  # (T, n, d)
-        out = np.empty_like(inner)
-        for k, tk in enumerate(flat):  # time by time, exactly as iter_positions does
-            out[k] = self._place(tk, inner[k])
-        return out[0] if scalar else out
+        """Positions: the inner flow's, moved by the interpolated global motion.
 
-    def _place(self, t: float, inner: np.ndarray) -> np.ndarray:
-        """The global motion at time t applied to the inner flow's positions ``(n, d)``."""
-        if t == 0.0:
-            return self._p0.copy()
-        if t == 1.0:
-            return self._p1.copy()
-        rot, scale = self._global(np.array([t]))
-        centre = self._c0 + t * (self._c1 - self._c0)
-        return scale[0] * ((inner - self._c0) @ rot[0].T) + centre
+        Parameters
+        ----------
+        t : float or array_like, shape (T,)
+            Times; 0 and 1 give the user's shapes exactly.
 
-    def iter_positions(self, times, batch: int = 64):
-        """Yield ``positions(t)`` ``(n, d)`` for each time, bit-identical to ``positions(times)``."""
-        flat = np.atleast_1d(as_times(times)[0])
-        if hasattr(self.inner, "iter_positions"):
-            inner = self.inner.iter_positions(flat, batch)
-        else:
-            inner = (self.inner.positions(flat[k:k + batch]) for k in range(0, len(flat), batch))
-            inner = (x for block in inner for x in block)
-        for tk, x in zip(flat, inner):
-            yield self._place(float(tk), x)
+        Returns
+        -------
+        ndarray, shape (n, d) for a float, (T, n, d) for an array
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from rotflow import shapes
+        >>> p0 = shapes.ellipse(16)
+        >>> flow = AlignedFlow(p0, np.eye(2), 2.0 * p0, np.eye(2), align="similarity")
+        >>> bool(np.allclose(flow.positions(0.5), np.sqrt(2.0) * p0))  # the scale geometrically
+        True
+        """
+        times = times_of(t)
+        return times.shaped(self._place(times.flat, self.inner.positions(times.flat)))
+
+    def iter_positions(self, times, chunk: int = 64):
+        """Yield ``positions(t)`` ``(n, d)`` for each time, ``chunk`` at once, bit-identical to ``positions(times)``.
+
+        Parameters
+        ----------
+        times : array_like, shape (T,)
+            The times.
+        chunk : int
+            Times evaluated (and held in memory) together.
+
+        Yields
+        ------
+        ndarray, shape (n, d)
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from rotflow import shapes
+        >>> p0 = shapes.ellipse(16)
+        >>> flow = AlignedFlow(p0, np.eye(2), p0 + 1.0, np.eye(2))
+        >>> times = np.linspace(0, 1, 5)
+        >>> all(np.array_equal(a, b) for a, b in zip(flow.iter_positions(times, 2), flow.positions(times)))
+        True
+        """
+        flat = times_of(times).flat
+        inner = iter_positions(self.inner, flat, chunk)
+        for k0 in range(0, len(flat), chunk):
+            block = flat[k0:k0 + chunk]
+            yield from self._place(block, np.stack([next(inner) for _ in block]))
 
     def frames(self, t) -> np.ndarray:
-        """Frames ``(n, d, d)`` for a float t, ``(T, n, d, d)`` for an array."""
-        tt, scalar = as_times(t)
-        flat = np.atleast_1d(tt)
-        rot, _ = self._global(flat)
-        out = rot[:, None] @ self.inner.frames(flat)
-        out[flat == 0.0] = self._e0
-        out[flat == 1.0] = self._e1
-        return out[0] if scalar else out
+        """Frames: the inner flow's, turned by the interpolated global rotation.
+
+        Parameters
+        ----------
+        t : float or array_like, shape (T,)
+            Times; 0 and 1 give the user's frames exactly.
+
+        Returns
+        -------
+        ndarray, shape (n, d, d) for a float, (T, n, d, d) for an array
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from rotflow import shapes, so2
+        >>> p0 = shapes.ellipse(16)
+        >>> flow = AlignedFlow(p0, np.eye(2), so2.rotate(1.0, p0), so2.matrix_from_angle(1.0), align="rigid")
+        >>> round(float(so2.angle_from_matrix(flow.frames(0.5)[3])), 12)
+        0.5
+        """
+        times = times_of(t)
+        rot, _, _ = self._global(times.flat)
+        return times.shaped(times.pin(rot[:, None] @ self.inner.frames(times.flat), self._e0, self._e1))
 
     def __call__(self, t):
+        """``(positions(t), frames(t))``."""
         return self.positions(t), self.frames(t)

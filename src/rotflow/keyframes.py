@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._checks import as_times
+from ._times import times_of
 from .flow import RotationalFlow
 
 __all__ = ["KeyframeFlow"]
@@ -62,11 +62,12 @@ class KeyframeFlow:
 
     @property
     def dim(self) -> int:
+        """Spatial dimension d (2 or 3)."""
         return self._dim
 
     def _evaluate(self, t, method: str) -> np.ndarray:
-        tt, scalar = as_times(t)
-        flat = np.atleast_1d(tt)
+        times = times_of(t)
+        flat = times.flat
         piece = np.clip(np.searchsorted(self.times, flat, side="right") - 1, 0, len(self.pieces) - 1)
         out = None
         for k in np.unique(piece):  # loop over pieces (few), each evaluated on all its times at once
@@ -76,15 +77,55 @@ class KeyframeFlow:
             if out is None:
                 out = np.empty((len(flat),) + vals.shape[1:])
             out[sel] = vals
-        return out[0] if scalar else out
+        return times.shaped(out)
 
     def positions(self, t) -> np.ndarray:
-        """Positions ``(n, d)`` for a float t, ``(T, n, d)`` for an array; exactly the keys at key times."""
+        """Positions, each time evaluated on its piece; exactly the keys at key times.
+
+        Parameters
+        ----------
+        t : float or array_like, shape (T,)
+            Times (before the first or after the last key: the first or last piece extrapolated).
+
+        Returns
+        -------
+        ndarray, shape (n, d) for a float, (T, n, d) for an array
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from rotflow import shapes
+        >>> a = shapes.ellipse(8)
+        >>> flow = KeyframeFlow([a, a + 1.0, a + 3.0], [np.eye(2)] * 3, [0.0, 0.5, 1.0])
+        >>> (flow.positions([0.25, 0.75])[:, 0] - a[0]).round(12).tolist()  # halfway along each piece
+        [[0.5, 0.5], [2.0, 2.0]]
+        """
         return self._evaluate(t, "positions")
 
     def frames(self, t) -> np.ndarray:
-        """Frames ``(n, d, d)`` for a float t, ``(T, n, d, d)`` for an array."""
+        """Frames, each time evaluated on its piece; exactly the keys' frames at key times.
+
+        Parameters
+        ----------
+        t : float or array_like, shape (T,)
+            Times.
+
+        Returns
+        -------
+        ndarray, shape (n, d, d) for a float, (T, n, d, d) for an array
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from rotflow import shapes, so2
+        >>> a = shapes.ellipse(8)
+        >>> keys = [np.eye(2), so2.matrix_from_angle(1.0), so2.matrix_from_angle(1.5)]
+        >>> flow = KeyframeFlow([a, a, a], keys, [0.0, 0.5, 1.0])
+        >>> so2.angle_from_matrix(flow.frames([0.25, 0.75])[:, 0]).round(12).tolist()
+        [0.5, 1.25]
+        """
         return self._evaluate(t, "frames")
 
     def __call__(self, t):
+        """``(positions(t), frames(t))``."""
         return self.positions(t), self.frames(t)

@@ -16,7 +16,10 @@ from __future__ import annotations
 import numpy as np
 
 from ..flow import RotationalFlow, StraightFlow
+from .._times import times_of, which_end
+from ..flow import turning_rule
 from ..so3 import rotate_about_axis
+from ..tolerances import TOL
 from .boundary import boundary_points
 from .frames import medial_frames
 from .model import MedialModel
@@ -25,7 +28,24 @@ __all__ = ["MedialFlow", "MedialStraightFlow", "BoundaryFlow", "lattice_edges", 
 
 
 def lattice_edges(model: MedialModel) -> np.ndarray:
-    """Neighbouring atoms along u and v (cyclic across lines in the radial layout)."""
+    """Neighbouring atoms along u and v (cyclic across lines in the radial layout).
+
+    Parameters
+    ----------
+    model : MedialModel
+        Any model; only its grid and layout are read.
+
+    Returns
+    -------
+    ndarray of int, shape (m, 2)
+        Atom index pairs, for :mod:`rotflow.turning` and smoothing.
+
+    Examples
+    --------
+    >>> from rotflow.medial import ellipsoid_model
+    >>> lattice_edges(ellipsoid_model(3, 5)).shape  # 3 x 4 along v, 2 x 5 along u
+    (22, 2)
+    """
     a, b = model.grid
     i, j = np.meshgrid(np.arange(a), np.arange(b), indexing="ij")
     edges = [np.stack([model.index(i[:, :-1], j[:, :-1]), model.index(i[:, 1:], j[:, 1:])], -1).reshape(-1, 2)]
@@ -39,15 +59,35 @@ def lattice_edges(model: MedialModel) -> np.ndarray:
 def vector_geodesic(u0: np.ndarray, u1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Axis ``b`` (eq. 12, normalised) and angle ``phi`` (eq. 11, by atan2) from unit u0 to unit u1.
 
-    Where the two are parallel the axis is any unit vector perpendicular to u0 (the angle is 0, or
-    pi for opposite vectors, where every perpendicular axis is a geodesic).
+    Where the two are parallel (cross product shorter than :attr:`Tolerances.near_parallel`) the axis
+    is a unit vector perpendicular to u0 (the angle is 0, or pi for opposite vectors, where every
+    perpendicular axis is a geodesic).
+
+    Parameters
+    ----------
+    u0, u1 : ndarray, shape (n, 3)
+        Unit vectors.
+
+    Returns
+    -------
+    axis : ndarray, shape (n, 3)
+        Unit axes ``u0 x u1 / |u0 x u1|``.
+    angle : ndarray, shape (n,)
+        Angles in [0, pi] by ``atan2(|u0 x u1|, u0 . u1)``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> axis, angle = vector_geodesic(np.array([[1.0, 0, 0]]), np.array([[0.0, 1, 0]]))
+    >>> axis.tolist(), round(float(angle[0]), 12)
+    ([[0.0, 0.0, 1.0]], 1.570796326795)
     """
     cross = np.cross(u0, u1)
     s = np.linalg.norm(cross, axis=-1)
     c = np.sum(u0 * u1, axis=-1)
     angle = np.arctan2(s, c)
     axis = np.empty_like(cross)
-    ok = s > 1e-15
+    ok = s > TOL.near_parallel
     axis[ok] = cross[ok] / s[ok, None]
     if (~ok).any():
         other = np.eye(3)[np.argmin(np.abs(u0[~ok]), axis=1)]
@@ -74,29 +114,120 @@ class _MedialBase:
         return (_geometric(m0.up_lengths, m1.up_lengths, t), _geometric(m0.down_lengths, m1.down_lengths, t),
                 _geometric(m0.crest_lengths, m1.crest_lengths, t))
 
+    @property
+    def dim(self) -> int:
+        """Spatial dimension: 3."""
+        return 3
+
     def model(self, t: float) -> MedialModel:
-        """The interpolated model at time ``t`` (exactly model0 at 0 and model1 at 1)."""
+        """The interpolated model at time ``t`` (exactly model0 at 0 and model1 at 1).
+
+        Parameters
+        ----------
+        t : float
+            The time (others than [0, 1] extrapolate).
+
+        Returns
+        -------
+        MedialModel
+
+        Examples
+        --------
+        >>> from rotflow.medial import MedialFlow, bend_model, ellipsoid_model
+        >>> a = ellipsoid_model(3, 5)
+        >>> flow = MedialFlow(a, bend_model(a, 0.4))
+        >>> bool((flow.model(1.0).hubs == flow.model1.hubs).all())
+        True
+        """
         t = float(t)
-        if t == 0.0:
-            return self.model0.copy()
-        if t == 1.0:
-            return self.model1.copy()
+        end = which_end(t)
+        if end is not None:
+            return (self.model0, self.model1)[end].copy()
         return self._model(t)
 
     def models(self, times) -> list:
-        return [self.model(t) for t in np.atleast_1d(times)]
+        """The interpolated models at each of ``times``.
+
+        Parameters
+        ----------
+        times : array_like, shape (T,)
+            The times.
+
+        Returns
+        -------
+        list of MedialModel
+
+        Examples
+        --------
+        >>> from rotflow.medial import MedialFlow, bend_model, ellipsoid_model
+        >>> a = ellipsoid_model(3, 5)
+        >>> len(MedialFlow(a, bend_model(a, 0.4)).models([0.0, 0.5, 1.0]))
+        3
+        """
+        return [self.model(t) for t in times_of(times).flat]
 
     def boundary(self, t) -> np.ndarray:
-        """Implied boundary points (up ends, down ends, crest ends) at ``t``; ``(T, p, 3)`` for arrays."""
-        ts = np.atleast_1d(np.asarray(t, dtype=float))
-        out = np.stack([boundary_points(self.model(x)) for x in ts])
-        return out if np.ndim(t) else out[0]
+        """Implied boundary points (up ends, down ends, crest ends) at ``t``.
+
+        Parameters
+        ----------
+        t : float or array_like, shape (T,)
+            Times.
+
+        Returns
+        -------
+        ndarray, shape (p, 3) for a float, (T, p, 3) for an array
+
+        Examples
+        --------
+        >>> from rotflow.medial import MedialFlow, bend_model, ellipsoid_model
+        >>> a = ellipsoid_model(3, 5)
+        >>> MedialFlow(a, bend_model(a, 0.4)).boundary([0.0, 0.5]).shape  # 15 up, 15 down, 12 crest ends
+        (2, 42, 3)
+        """
+        times = times_of(t)
+        return times.shaped(np.stack([boundary_points(self.model(x)) for x in times.flat]))
 
     def positions(self, t):
-        """Hub positions (for the shape metrics of :mod:`rotflow.metrics`)."""
+        """Hub positions (for the shape metrics of :mod:`rotflow.metrics`).
+
+        Parameters
+        ----------
+        t : float or array_like, shape (T,)
+            Times.
+
+        Returns
+        -------
+        ndarray, shape (n_atoms, 3) or (T, n_atoms, 3)
+
+        Examples
+        --------
+        >>> from rotflow.medial import MedialFlow, bend_model, ellipsoid_model
+        >>> a = ellipsoid_model(3, 5)
+        >>> MedialFlow(a, bend_model(a, 0.4)).positions([0.0, 1.0]).shape
+        (2, 15, 3)
+        """
         return self.hub_flow.positions(t)
 
     def frames(self, t):
+        """Hub frames (the medial frames of :func:`~rotflow.medial.frames.medial_frames`, interpolated).
+
+        Parameters
+        ----------
+        t : float or array_like, shape (T,)
+            Times.
+
+        Returns
+        -------
+        ndarray, shape (n_atoms, 3, 3) or (T, n_atoms, 3, 3)
+
+        Examples
+        --------
+        >>> from rotflow.medial import MedialFlow, bend_model, ellipsoid_model
+        >>> a = ellipsoid_model(3, 5)
+        >>> MedialFlow(a, bend_model(a, 0.4)).frames(0.5).shape
+        (15, 3, 3)
+        """
         return self.hub_flow.frames(t)
 
 
@@ -107,9 +238,9 @@ class MedialFlow(_MedialBase):
     ----------
     model0, model1 : MedialModel
         Same layout, grid and crest atoms (the crest order may differ; it is matched by atom).
-    axis_sign : {"consistent", "canonical"}
-        Turning direction of the hubs near a half turn (see :mod:`rotflow.turning`), over the
-        lattice's edges.
+    axis_sign : {"auto", "consistent", "canonical"}
+        Turning direction of the hubs near a half turn (see :mod:`rotflow.turning`); "auto" (the
+        default) is "consistent" over the lattice's edges.
 
     Examples
     --------
@@ -124,11 +255,12 @@ class MedialFlow(_MedialBase):
     True
     """
 
-    def __init__(self, model0: MedialModel, model1: MedialModel, *, axis_sign: str = "consistent"):
+    def __init__(self, model0: MedialModel, model1: MedialModel, *, axis_sign: str = "auto"):
         super().__init__(model0, model1)
         m0, m1 = self.model0, self.model1
         e0, e1 = medial_frames(m0), medial_frames(m1)
-        edges = lattice_edges(m0) if axis_sign == "consistent" else None
+        edges = lattice_edges(m0)
+        axis_sign = turning_rule(axis_sign, edges)
         self.hub_flow = RotationalFlow(m0.hubs, e0, m1.hubs, e1, axis_sign=axis_sign, edges=edges)
         local = lambda e, v: np.einsum("nji,nj->ni", e, v)  # noqa: E731  E^T v: frame coordinates
         self._spokes = {}
@@ -158,7 +290,23 @@ class MedialFlow(_MedialBase):
 
 
 class MedialStraightFlow(_MedialBase):
-    """The baseline: hubs on straight lines, spokes slerped in world coordinates, lengths geometric."""
+    """The baseline: hubs on straight lines, spokes slerped in world coordinates, lengths geometric.
+
+    Parameters
+    ----------
+    model0, model1 : MedialModel
+        Same layout, grid and crest atoms (the crest order may differ; it is matched by atom).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rotflow.medial import ellipsoid_model, bend_model
+    >>> a = ellipsoid_model(3, 5)
+    >>> b = bend_model(a, 0.4)
+    >>> flow = MedialStraightFlow(a, b)
+    >>> bool(np.allclose(flow.model(0.5).hubs, 0.5 * (a.hubs + b.hubs)))
+    True
+    """
 
     def __init__(self, model0: MedialModel, model1: MedialModel):
         super().__init__(model0, model1)
@@ -182,6 +330,24 @@ class BoundaryFlow:
 
     ``positions(t)`` are the spoke ends (:func:`~rotflow.medial.boundary.boundary_points`) and
     ``frames(t)`` each end's atom frame, so :mod:`rotflow.metrics` (FA, volume, folds) applies.
+
+    Parameters
+    ----------
+    medial_flow : MedialFlow or MedialStraightFlow
+        The medial flow whose boundary is followed.
+
+    Attributes
+    ----------
+    atom_of_vertex : ndarray of int, shape (p,)
+        The atom each boundary point belongs to (up ends, down ends, then crest ends).
+
+    Examples
+    --------
+    >>> from rotflow.medial import MedialFlow, bend_model, ellipsoid_model
+    >>> a = ellipsoid_model(3, 5)
+    >>> boundary = BoundaryFlow(MedialFlow(a, bend_model(a, 0.4)))
+    >>> boundary.positions(0.5).shape, boundary.frames(0.5).shape
+    ((42, 3), (42, 3, 3))
     """
 
     def __init__(self, medial_flow):
@@ -189,9 +355,50 @@ class BoundaryFlow:
         m = medial_flow.model0
         self.atom_of_vertex = np.concatenate([np.arange(m.n_atoms), np.arange(m.n_atoms), m.crest_atoms])
 
+    @property
+    def dim(self) -> int:
+        """Spatial dimension: 3."""
+        return 3
+
     def positions(self, t):
+        """The implied boundary points (see :meth:`MedialFlow.boundary`).
+
+        Parameters
+        ----------
+        t : float or array_like, shape (T,)
+            Times.
+
+        Returns
+        -------
+        ndarray, shape (p, 3) or (T, p, 3)
+
+        Examples
+        --------
+        >>> from rotflow.medial import MedialFlow, bend_model, ellipsoid_model
+        >>> a = ellipsoid_model(3, 5)
+        >>> BoundaryFlow(MedialFlow(a, bend_model(a, 0.4))).positions([0.0, 1.0]).shape
+        (2, 42, 3)
+        """
         return self.medial.boundary(t)
 
     def frames(self, t):
+        """The frame of each boundary point's atom.
+
+        Parameters
+        ----------
+        t : float or array_like, shape (T,)
+            Times.
+
+        Returns
+        -------
+        ndarray, shape (p, 3, 3) or (T, p, 3, 3)
+
+        Examples
+        --------
+        >>> from rotflow.medial import MedialFlow, bend_model, ellipsoid_model
+        >>> a = ellipsoid_model(3, 5)
+        >>> BoundaryFlow(MedialFlow(a, bend_model(a, 0.4))).frames([0.0, 1.0]).shape
+        (2, 42, 3, 3)
+        """
         f = self.medial.frames(t)
         return f[..., self.atom_of_vertex, :, :]
