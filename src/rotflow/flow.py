@@ -315,6 +315,11 @@ class StraightFlow(_GeodesicFrames):
     Same signature, attributes and methods as :class:`RotationalFlow` (except ``centers``); the frames
     are identical to the rotational flow's, so comparisons isolate the effect of the paths.
 
+    Parameters
+    ----------
+    points0, frames0, points1, frames1, project, axis_sign, edges
+        As for :class:`RotationalFlow`; ``axis_sign`` and ``edges`` decide only the frames' turning.
+
     Examples
     --------
     >>> import numpy as np

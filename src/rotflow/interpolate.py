@@ -34,6 +34,27 @@ def shape_edges(points, *, faces=None, closed: bool | None = None, k: int = 8) -
 
     A 2D point array without faces is taken as an ordered curve, closed unless ``closed=False``.
     A 3D point array without faces is a point set, joined to its ``k`` nearest neighbours.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, d)
+        The shape's vertices.
+    faces : array_like of int, shape (m, k), optional
+        Mesh faces.
+    closed : bool, optional
+        2D curves: closed (default) or open.
+    k : int
+        Neighbours per point for 3D point sets.
+
+    Returns
+    -------
+    ndarray of int, shape (m, 2)
+
+    Examples
+    --------
+    >>> from rotflow import shapes
+    >>> shape_edges(shapes.ellipse(6)).tolist()  # a closed curve
+    [[0, 1], [0, 5], [1, 2], [2, 3], [3, 4], [4, 5]]
     """
     p = as_points("points", points)
     if faces is not None:
@@ -53,6 +74,7 @@ def frames_for(
     Parameters
     ----------
     points0, points1 : array_like, shape (n, d)
+        Corresponding vertices of S[0] and S[1].
     faces : array_like of int, shape (m, 3), optional
         Shared faces of two meshes.
     closed : bool, optional
@@ -71,7 +93,19 @@ def frames_for(
         rotation with its neighbours' (:func:`~rotflow.frames.smooth_rotations`); 0 (default) none.
         Must be 0 for "normals".
 
-    Frames hold their basis vectors as columns and are right-handed (det +1).
+    Returns
+    -------
+    frames0, frames1 : ndarray, shape (n, d, d)
+        Basis vectors as columns, right-handed (det +1).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rotflow import shapes, so2
+    >>> p0 = shapes.ellipse(12)
+    >>> e0, e1 = frames_for(p0, so2.rotate(0.5, p0))
+    >>> float(so2.angle_from_matrix(e1).round(12).max()), bool((e0 == np.eye(2)).all())
+    (0.5, True)
     """
     p0 = as_points("points0", points0)
     p1 = as_points("points1", points1, dim=p0.shape[-1])

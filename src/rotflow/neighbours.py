@@ -57,6 +57,18 @@ def mesh_edges(faces, n_points: int) -> np.ndarray:
 def polyline_edges(n_points: int, closed: bool = False) -> np.ndarray:
     """Edges ``(i, i+1)`` of an ordered polyline, with ``(0, n-1)`` when closed.
 
+    Parameters
+    ----------
+    n_points : int
+        Number of vertices, in order along the line.
+    closed : bool
+        Join the last vertex to the first (for more than two vertices).
+
+    Returns
+    -------
+    ndarray of int, shape (m, 2)
+        Sorted pairs ``(i, j)``, ``i < j``.
+
     Examples
     --------
     >>> polyline_edges(4, closed=True).tolist()
@@ -75,8 +87,14 @@ def knn_edges(points, k: int = 8) -> np.ndarray:
     Parameters
     ----------
     points : array_like, shape (n, d)
+        The point set.
     k : int
         Neighbours per point (fewer if the set is smaller).
+
+    Returns
+    -------
+    ndarray of int, shape (m, 2)
+        Sorted unique pairs ``(i, j)``, ``i < j``.
 
     Examples
     --------
@@ -97,7 +115,27 @@ def knn_edges(points, k: int = 8) -> np.ndarray:
 
 
 def adjacency(edges, n_points: int, *, self_loops: bool = False) -> sparse.csr_array:
-    """Symmetric CSR adjacency matrix of ``edges`` (optionally with each vertex its own neighbour)."""
+    """Symmetric CSR adjacency matrix of ``edges`` (optionally with each vertex its own neighbour).
+
+    Parameters
+    ----------
+    edges : array_like of int, shape (m, 2)
+        Neighbour pairs (duplicates and both orders allowed).
+    n_points : int
+        Number of vertices.
+    self_loops : bool
+        Put each vertex in its own neighbourhood (the diagonal).
+
+    Returns
+    -------
+    scipy.sparse.csr_array, shape (n_points, n_points)
+        Entries 1.0, sorted indices.
+
+    Examples
+    --------
+    >>> adjacency([[0, 1], [1, 2]], 3, self_loops=True).toarray().tolist()
+    [[1.0, 1.0, 0.0], [1.0, 1.0, 1.0], [0.0, 1.0, 1.0]]
+    """
     e = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
     rows = np.concatenate([e[:, 0], e[:, 1]])
     cols = np.concatenate([e[:, 1], e[:, 0]])

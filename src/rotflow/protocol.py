@@ -43,10 +43,44 @@ class Flow(Protocol):
         """Spatial dimension, 2 or 3."""
 
     def positions(self, t) -> np.ndarray:
-        """Positions at a float t ``(n, d)`` or at times ``(T,)`` ``(T, n, d)``."""
+        """Positions at a float t or at times.
+
+        Parameters
+        ----------
+        t : float or array_like, shape (T,)
+            Times; 0 and 1 give the shapes exactly.
+
+        Returns
+        -------
+        ndarray, shape (n, d) or (T, n, d)
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from rotflow import StraightFlow
+        >>> StraightFlow([[0.0, 0.0]], np.eye(2), [[2.0, 0.0]], np.eye(2)).positions(0.5).tolist()
+        [[1.0, 0.0]]
+        """
 
     def frames(self, t) -> np.ndarray:
-        """Frames at a float t ``(n, d, d)`` or at times ``(T,)`` ``(T, n, d, d)``."""
+        """Frames at a float t or at times: basis vectors as columns, right-handed.
+
+        Parameters
+        ----------
+        t : float or array_like, shape (T,)
+            Times; 0 and 1 give the frames exactly.
+
+        Returns
+        -------
+        ndarray, shape (n, d, d) or (T, n, d, d)
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from rotflow import StraightFlow
+        >>> StraightFlow([[0.0, 0.0]], np.eye(2), [[2.0, 0.0]], np.eye(2)).frames([0.0, 1.0]).shape
+        (2, 1, 2, 2)
+        """
 
 
 def iter_positions(flow: Flow, times, chunk: int = 64) -> Iterator[np.ndarray]:

@@ -38,7 +38,16 @@ def wrap_angle(angle) -> np.ndarray:
 
 
 def matrix_from_angle(angle) -> np.ndarray:
-    """Rotation matrices ``[[cos a, -sin a], [sin a, cos a]]`` of shape ``(..., 2, 2)``.
+    """Rotation matrices ``[[cos a, -sin a], [sin a, cos a]]``.
+
+    Parameters
+    ----------
+    angle : array_like, shape (...)
+        Angles in radians, counter-clockwise positive.
+
+    Returns
+    -------
+    ndarray, shape (..., 2, 2)
 
     Examples
     --------
@@ -52,7 +61,18 @@ def matrix_from_angle(angle) -> np.ndarray:
 
 
 def angle_from_matrix(matrix) -> np.ndarray:
-    """Signed angle in (-pi, pi] of rotation matrices ``(..., 2, 2)``, by atan2.
+    """Signed angle in (-pi, pi] of rotation matrices, by atan2 (the logarithm of SO(2)).
+
+    Parameters
+    ----------
+    matrix : array_like, shape (..., 2, 2)
+        Rotations; both columns are used (``atan2(R10 - R01, R00 + R11)``), which averages small
+        non-orthogonality symmetrically.
+
+    Returns
+    -------
+    ndarray, shape (...)
+        Angles in (-pi, pi]; a half turn is +pi.
 
     Examples
     --------
@@ -85,13 +105,46 @@ def relative_angle(frames0, frames1) -> np.ndarray:
 
 
 def perp(v) -> np.ndarray:
-    """Vectors ``(..., 2)`` rotated counter-clockwise by 90 degrees: ``(x, y) -> (-y, x)``."""
+    """Vectors rotated counter-clockwise by 90 degrees: ``(x, y) -> (-y, x)``.
+
+    Parameters
+    ----------
+    v : array_like, shape (..., 2)
+        Vectors.
+
+    Returns
+    -------
+    ndarray, shape (..., 2)
+
+    Examples
+    --------
+    >>> perp([[1.0, 0.0], [0.0, 2.0]]).tolist()
+    [[-0.0, 1.0], [-2.0, 0.0]]
+    """
     v = np.asarray(v, dtype=np.float64)
     return np.stack([-v[..., 1], v[..., 0]], axis=-1)
 
 
 def rotate(angle, v) -> np.ndarray:
-    """Rotate vectors ``(..., 2)`` counter-clockwise by ``angle`` (broadcast over the batch)."""
+    """Rotate vectors counter-clockwise by angles (broadcast over the batch).
+
+    Parameters
+    ----------
+    angle : array_like, shape (...)
+        Angles in radians.
+    v : array_like, shape (..., 2)
+        Vectors.
+
+    Returns
+    -------
+    ndarray, shape (..., 2)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> rotate(np.pi / 2, [1.0, 0.0]).round(12).tolist()
+    [0.0, 1.0]
+    """
     a = np.asarray(angle, dtype=np.float64)[..., None]
     v = np.asarray(v, dtype=np.float64)
     return np.cos(a) * v + np.sin(a) * perp(v)

@@ -22,7 +22,23 @@ __all__ = [
 ]
 
 def hat(v) -> np.ndarray:
-    """Skew-symmetric matrices ``K`` with ``K @ w == cross(v, w)``, shape ``(..., 3, 3)``."""
+    """Skew-symmetric matrices ``K`` with ``K @ w == cross(v, w)``.
+
+    Parameters
+    ----------
+    v : array_like, shape (..., 3)
+        Vectors.
+
+    Returns
+    -------
+    ndarray, shape (..., 3, 3)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> bool(np.allclose(hat([1.0, 2.0, 3.0]) @ [0.5, -1.0, 2.0], np.cross([1.0, 2.0, 3.0], [0.5, -1.0, 2.0])))
+    True
+    """
     v = np.asarray(v, dtype=np.float64)
     x, y, z = v[..., 0], v[..., 1], v[..., 2]
     o = np.zeros_like(x)
@@ -59,7 +75,27 @@ def matrix_from_axis_angle(axis, angle) -> np.ndarray:
 
 
 def rotate_about_axis(axis, angle, v) -> np.ndarray:
-    """Rotate vectors ``v`` (..., 3) about unit ``axis`` (..., 3) by ``angle`` (...), broadcasting."""
+    """Rotate vectors about unit axes by angles (right-hand rule), broadcasting over the batch.
+
+    Parameters
+    ----------
+    axis : array_like, shape (..., 3)
+        Unit rotation axes.
+    angle : array_like, shape (...)
+        Angles in radians.
+    v : array_like, shape (..., 3)
+        Vectors to rotate.
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> rotate_about_axis([0, 0, 1], np.pi / 2, [1.0, 0.0, 0.0]).round(12).tolist()
+    [0.0, 1.0, 0.0]
+    """
     axis = np.asarray(axis, dtype=np.float64)
     v = np.asarray(v, dtype=np.float64)
     a = np.asarray(angle, dtype=np.float64)[..., None]
@@ -112,6 +148,15 @@ def canonical_sign(axis) -> np.ndarray:
     "Non-negligible" means larger in magnitude than :attr:`Tolerances.canonical_component`, so
     that axes like ``(0, 1, -1)/sqrt(2)`` get the same sign whatever the rounding of their zeros.
 
+    Parameters
+    ----------
+    axis : array_like, shape (..., 3)
+        Axes (any length).
+
+    Returns
+    -------
+    ndarray, shape (...)
+
     Examples
     --------
     >>> canonical_sign([[0.0, -0.6, 0.8], [1e-17, 0.6, -0.8]]).tolist()
@@ -121,7 +166,17 @@ def canonical_sign(axis) -> np.ndarray:
 
 
 def nearest_rotation(matrix) -> np.ndarray:
-    """Project square matrices ``(..., d, d)`` onto SO(d) by SVD (the polar factor, det fixed to +1).
+    """Project square matrices onto SO(d) by SVD (the polar factor, det fixed to +1).
+
+    Parameters
+    ----------
+    matrix : array_like, shape (..., d, d)
+        Square matrices.
+
+    Returns
+    -------
+    ndarray, shape (..., d, d)
+        The nearest rotations in the Frobenius norm (for matrices with positive determinant).
 
     Examples
     --------
@@ -140,6 +195,15 @@ def nearest_rotation(matrix) -> np.ndarray:
 
 def geodesic_angle(rot0, rot1) -> np.ndarray:
     """Angle in [0, pi] of the rotation ``rot1 rot0^T`` (the geodesic distance on SO(d)), d = 2 or 3.
+
+    Parameters
+    ----------
+    rot0, rot1 : array_like, shape (..., d, d)
+        Rotations (broadcast against each other).
+
+    Returns
+    -------
+    ndarray, shape (...)
 
     Examples
     --------

@@ -73,6 +73,14 @@ class Tolerances:
         The detector cuts the path into chords short enough that a point strays at most this fraction
         of the median edge from its chord: small against the gaps between non-adjacent elements (few
         pairs to refine), large enough that a big turn needs few chords.
+
+    Examples
+    --------
+    >>> from rotflow import TOL, Tolerances
+    >>> TOL.frame_orthonormal
+    1e-06
+    >>> Tolerances(frame_orthonormal=1e-4).frame_orthonormal  # a looser copy for float16 data
+    0.0001
     """
 
     frame_orthonormal: float = 1e-6
