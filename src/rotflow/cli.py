@@ -323,7 +323,7 @@ def cmd_reproduce(args) -> int:
         bar.close()
     if not args.quiet:
         for c in claims:
-            print(f"{'holds        ' if c['holds'] else 'DOES NOT HOLD'}  {c['claim']}  [{c['measured']}]")
+            print(f"{c['verdict']}:  {c['claim']}  [{c['measured']}]")
         print(f"figures, numbers (CSV) and report.md in {out}/")
     return 0
 

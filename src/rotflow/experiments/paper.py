@@ -2,7 +2,10 @@
 
 Each ``fig*`` function returns ``(numbers, figure)``: ``numbers`` is a dict of arrays and scalars
 (written as CSV by :func:`rotflow.experiments.report.reproduce`), the figure a matplotlib figure
-or None. :func:`claims` turns the numbers into the paper's claims with a verdict each.
+(a dict of them for Fig. 5). :func:`theory` checks the equations of section 2 on grids of
+parameters, :func:`sweeps` runs the Fig. 4 cases whose outcome depends on the shapes over a range of
+their parameter, and :mod:`rotflow.experiments.claims` turns all the numbers into the paper's claims
+with a verdict each.
 """
 
 from __future__ import annotations
@@ -11,32 +14,57 @@ import numpy as np
 
 from .. import metrics, shapes, so2
 from ..correspondence import best_cyclic_shift
+from ..drawing import closed_loop, pyplot
 from ..fit import fit_similarity
-from ..flow import RotationalFlow
+from ..flow import RotationalFlow, StraightFlow
 from ..interpolate import flow_between
 from ..so3 import matrix_from_axis_angle
+from . import measures
+from .measures import scale2_eq8 as _scale_eq8
 
-__all__ = ["fig1", "fig2", "fig4", "fig5", "fig6", "fig7", "claims", "TIMES"]
+__all__ = ["fig1", "fig2", "fig4", "sweeps", "fig5", "fig6", "fig7", "theory", "TIMES", "BEND_K", "AFFINE"]
 
 TIMES = np.linspace(0.0, 1.0, 41)
 DRAW = np.linspace(0.0, 1.0, 6)
+#: Fig. 4: the bend of the bottom row's curves, and the full affine map of center 4
+BEND_K = 0.5
+AFFINE = np.array([[1.4, 0.6], [-0.3, 0.9]])
 
 
 def _plt():
-    from ..drawing import pyplot as get
-
-    return get()
+    return pyplot()
 
 
-def _scale_eq8(t, phi, sigma):
-    s2 = np.sin(phi / 2)
-    return 1 + (sigma - 1) ** 2 / (2 * s2**2) - (sigma - 1) / s2 * (np.sin(phi / 2 - t * phi) - s2 + (sigma - 1) / (2 * s2) * np.cos(t * phi))
+_closed = closed_loop
 
 
 # -- Fig. 1 ----------------------------------------------------------------------------------------
 
+def _angle_at(c, p, q) -> float:
+    """Signed angle from p - c to q - c."""
+    u, v = np.asarray(p) - c, np.asarray(q) - c
+    return float(np.arctan2(u[0] * v[1] - u[1] * v[0], u @ v))
+
+
 def fig1():
-    """One oriented point's arc, and resumption from x_t continuing on the same arc."""
+    """Fig. 1's three panes: an oriented point's arc, the geometry of eq. 1, and resumption.
+
+    Returns
+    -------
+    numbers : dict
+        ``resumption_max_error`` (section 2.1.2), ``radius_spread`` (the path is a circle),
+        ``subtended_error`` (the angle x0-c-x1 equals theta, eq. 1), ``concurrency_error`` (the
+        frame turns with the point, eq. 2), ``resumed_angle_error`` (angle x_t-c-x1 equals
+        (1 - t) theta), ``theta``.
+    figure : matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> numbers, fig = fig1()
+    >>> bool(numbers["resumption_max_error"] < 1e-12), round(numbers["theta"], 6)
+    (True, 2.0)
+    >>> pyplot().close(fig)
+    """
     x0, x1 = np.array([[0.0, 0.0]]), np.array([[3.0, 1.0]])
     e0, e1 = so2.matrix_from_angle([0.3]), so2.matrix_from_angle([0.3 + 2.0])
     f = RotationalFlow(x0, e0, x1, e1)
@@ -46,31 +74,113 @@ def fig1():
     resumed = g.positions(s)[:, 0]
     on_arc = f.positions(t_res + s * (1 - t_res))[:, 0]
     c = f.centers[0]
+    theta = float(f.angles[0])
+    path = f.positions(TIMES)[:, 0]
+    point_turn = np.array([_angle_at(c, x0[0], p) for p in path])
+    frame_turn = so2.wrap_angle(so2.angle_from_matrix(f.frames(TIMES)[:, 0]) - 0.3)
+    xt = f.positions(t_res)[0]
     numbers = {
         "resumption_max_error": float(np.abs(resumed - on_arc).max()),
-        "radius_spread": float(np.ptp(np.linalg.norm(f.positions(TIMES)[:, 0] - c, axis=1))),
-        "theta": float(f.angles[0]),
+        "radius_spread": float(np.ptp(np.linalg.norm(path - c, axis=1))),
+        "subtended_error": abs(_angle_at(c, x0[0], x1[0]) - theta),
+        "concurrency_error": float(np.abs(so2.wrap_angle(point_turn - frame_turn)).max()),
+        "resumed_angle_error": abs(_angle_at(c, xt, x1[0]) - (1 - t_res) * theta),
+        "resumed_centre_error": float(np.abs(g.centers[0] - c).max()),
+        "theta": theta,
     }
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(4.6, 4.2))
-    path = f.positions(TIMES)[:, 0]
-    ax.plot(*path.T, color="0.6", lw=1.0, label="x_t, t in [0, 1]")
-    ax.plot(*resumed.T, color="#c0392b", lw=2.5, ls=(0, (3, 3)), label=f"resumed from x_{t_res}")
-    for t in DRAW:
-        p, e = f.positions(t)[0], f.frames(t)[0]
-        ax.arrow(*p, *(0.45 * e[:, 0]), head_width=0.06, color="#1f6fb2", length_includes_head=True)
-        ax.arrow(*p, *(0.45 * e[:, 1]), head_width=0.06, color="#1f6fb2", ls=":", length_includes_head=True)
-    ax.plot(*c, "+", color="#8e44ad", ms=10, label="centre c (eq. 1)")
-    ax.set_aspect("equal")
+    fig, axes = plt.subplots(1, 3, figsize=(12.5, 4.3))
+    blue, light, purple = "#1f3f8f", "#8fb3e0", "#8e44ad"
+
+    def frame(ax, p, e, colour, size=0.45):
+        ax.arrow(*p, *(size * e[:, 0]), head_width=0.07, color=colour, length_includes_head=True)
+        ax.plot(*np.c_[p, p + size * e[:, 1]], color=colour, ls=":", lw=1.4)
+
+    ax = axes[0]  # left: the interpolated oriented points, the frame turning with the point
+    ax.plot(*path.T, color=light, lw=1.0)
+    for t in np.linspace(0.2, 0.8, 4):
+        frame(ax, f.positions(t)[0], f.frames(t)[0], light)
+    for p, e, name in ((x0[0], e0[0], "x0, E0"), (x1[0], e1[0], "x1, E1")):
+        frame(ax, p, e, blue)
+        ax.plot(*p, "o", color=blue, ms=4)
+        ax.annotate(name, p, textcoords="offset points", xytext=(6, -12), fontsize=8)
+    ax.set_title("left: the point and its frame turn together", fontsize=9)
+    ax = axes[1]  # centre: the geometry of eq. 1
+    xbar, dx = 0.5 * (x0[0] + x1[0]), x1[0] - x0[0]
+    perp = so2.perp(dx / np.linalg.norm(dx))
+    r = np.linalg.norm(x0[0] - c)
+    u = np.linspace(0, 2 * np.pi, 200)
+    ax.plot(c[0] + r * np.cos(u), c[1] + r * np.sin(u), color="0.85", lw=0.8)
+    ax.plot(*path.T, color=blue, lw=1.6)
+    ax.plot(*np.c_[x0[0], x1[0]], color="0.5", lw=0.8, ls="--")
+    ax.plot(*np.c_[xbar - 1.2 * perp, xbar + 2.6 * perp], color="0.5", lw=0.8, ls="-.")
+    ax.plot(*np.c_[x0[0], c, x1[0]], color=purple, lw=1.0)
+    a0 = np.arctan2(*(x0[0] - c)[::-1])
+    arc = a0 + np.linspace(0, theta, 30)
+    ax.plot(c[0] + 0.4 * np.cos(arc), c[1] + 0.4 * np.sin(arc), color=purple, lw=1.0)
+    ax.annotate("theta", c + 0.55 * np.array([np.cos(a0 + theta / 2), np.sin(a0 + theta / 2)]), fontsize=8, color=purple)
+    for p, name in ((x0[0], "x0"), (x1[0], "x1"), (xbar, "x-bar"), (c, "c")):
+        ax.plot(*p, "o", color=purple if name == "c" else blue, ms=4)
+        ax.annotate(name, p, textcoords="offset points", xytext=(5, 4), fontsize=8)
+    ax.annotate("x-bar + alpha x_perp", xbar + 2.0 * perp, fontsize=7, color="0.4")
+    inset = ax.inset_axes([0.68, 0.02, 0.3, 0.3])
+    frame(inset, np.zeros(2), e0[0], blue, 1.0)
+    frame(inset, np.zeros(2), e1[0], light, 1.0)
+    inset.set_xlim(-1.1, 1.1)
+    inset.set_ylim(-1.1, 1.1)
+    inset.set_aspect("equal")
+    inset.set_xticks([])
+    inset.set_yticks([])
+    inset.set_title("E0 to E1: theta", fontsize=7)
+    ax.set_title("centre: c on the bisector, angle x0-c-x1 = theta (eq. 1)", fontsize=9)
+    ax = axes[2]  # right: resumption from x_t
+    ax.plot(*path.T, color=light, lw=1.0, label="f: x0 to x1")
+    ax.plot(*resumed.T, color="#c0392b", lw=2.5, ls=(0, (3, 3)), label=f"g: from x_{t_res} to x1")
+    frame(ax, xt, f.frames(t_res)[0], blue)
+    ax.plot(*np.c_[xt, c, x1[0]], color=purple, lw=0.8)
+    ax.plot(*c, "+", color=purple, ms=10)
+    ax.annotate(f"x_{t_res}, E_{t_res}", xt, textcoords="offset points", xytext=(6, -12), fontsize=8)
     ax.legend(fontsize=7, frameon=False, loc="upper left")
-    ax.set_title("Fig. 1: an oriented point's arc and its resumption", fontsize=9)
+    ax.set_title("right: resumed from x_t, the path stays on the arc", fontsize=9)
+    lo, hi = np.minimum(path.min(0), c) - 0.6, np.maximum(path.max(0), c) + 0.6
+    for ax in axes:
+        ax.set_xlim(lo[0], hi[0])
+        ax.set_ylim(lo[1], hi[1])
+        ax.set_aspect("equal")
+        ax.set_xticks([])
+        ax.set_yticks([])
+    fig.suptitle("Fig. 1: rotational flow of one oriented point in the plane", fontsize=10)
+    fig.tight_layout()
     return numbers, fig
 
 
 # -- Fig. 2 ----------------------------------------------------------------------------------------
 
 def fig2(phi=2.2, sigma=1.6, tau=(3.0, 1.5)):
-    """A curve, a similar copy, their centres of rotation (a similar curve), rotations about them."""
+    """A curve, a similar copy, their centres of rotation (a similar curve), rotations about them.
+
+    Parameters
+    ----------
+    phi, sigma : float
+        Rotation angle and scale of the similarity S[0] -> S[1].
+    tau : tuple of float
+        Its translation.
+
+    Returns
+    -------
+    numbers : dict
+        Theorem 1 (``centres_*``), Theorem 2 (``rotations_about_centres_max_residual``), Theorem 3
+        (``similar_max_residual``, ``eq8_max_error``), eq. 7's constant (``eq7_*``), ``scale2`` over
+        ``t``.
+    figure : matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> numbers, fig = fig2()
+    >>> bool(numbers["centres_procrustes_residual"] < 1e-9)
+    True
+    >>> pyplot().close(fig)
+    """
     s0 = shapes.bladder(80)
     s1 = shapes.similarity_2d(s0, angle=phi, scale=sigma, translation=tau)
     flow = flow_between(s0, s1, align="none")  # the paper's own flow
@@ -93,13 +203,13 @@ def fig2(phi=2.2, sigma=1.6, tau=(3.0, 1.5)):
         "rotations_about_centres_max_residual": float(max(metrics.procrustes_residual(s0, r) for r in rotated.values())),
         "similar_max_residual": float(metrics.procrustes_over_time(flow, TIMES).max()),
         "eq8_max_error": float(np.abs(scale2 - _scale_eq8(TIMES, phi, sigma)).max()),
+        "eq7_corrected_error": float(np.abs(c - measures.centres_eq7(s0, phi, sigma, tau)).max()),
+        "eq7_printed_error": float(np.abs(c - measures.centres_eq7(s0, phi, sigma, tau, printed=True)).max()),
         "t": TIMES,
         "scale2": scale2,
         "scale2_eq8": _scale_eq8(TIMES, phi, sigma),
     }
     plt = _plt()
-    from ..drawing import closed_loop as _closed
-
     fig, axes = plt.subplots(1, 3, figsize=(11, 3.8))
     ax = axes[0]
     ax.plot(*_closed(s0, True).T, "k", lw=1)
@@ -128,11 +238,20 @@ def fig2(phi=2.2, sigma=1.6, tau=(3.0, 1.5)):
 
 # -- Fig. 4 ----------------------------------------------------------------------------------------
 
+def _bent_pair(k):
+    e = shapes.ellipse(64, 2.0, 1.0)
+    return shapes.bend(e, k), shapes.bend(e, -k) + [0.0, 0.6]
+
+
+def _affine_target(e, strength=1.0):
+    a = np.eye(2) + strength * (AFFINE - np.eye(2))
+    return e @ a.T + [3.0, 1.0]
+
+
 def _fig4_cases():
     e = shapes.ellipse(64, 2.0, 1.0)
     rigid = shapes.similarity_2d(e, angle=2.0, translation=(5.0, 1.0))
-    k = 0.5
-    b0, b1 = shapes.bend(e, k), shapes.bend(e, -k) + [0.0, 0.6]
+    b0, b1 = _bent_pair(BEND_K)
     order, _ = best_cyclic_shift(b0, b1, allow_reverse=True)
     return [
         ("top 1: congruent (rigid)", e, rigid, {}),
@@ -142,7 +261,7 @@ def _fig4_cases():
         ("center 1: affine scaling + translation", e, e * [1.2, 2.0] + [4.0, 0.0], {}),
         ("center 2: affine scaling + rotation", e, (e * [1.3, 2.2]) @ so2.matrix_from_angle(1.0).T, {}),
         ("center 3: bending", e, shapes.bend(e, 0.5) + [3.0, 0.0], {}),
-        ("center 4: full affine", e, e @ np.array([[1.4, 0.6], [-0.3, 0.9]]).T + [3.0, 1.0], {}),
+        ("center 4: full affine", e, _affine_target(e), {}),
         ("bottom 1: concave to convex", b0, b1, {}),
         ("bottom 2: through the ellipse at t = 0.5", b0, b1, {"keys": [(e, 0.5)]}),
         ("bottom 3: prealigned, through the ellipse", b0, b1, {"keys": [(e + 0.5 * (b0.mean(0) + b1.mean(0)), 0.5)], "align": "translate"}),
@@ -150,33 +269,166 @@ def _fig4_cases():
     ]
 
 
+def _at(times, t):
+    return int(np.argmin(np.abs(times - t)))
+
+
+def _pane_numbers(name, a, b, flow):
+    e = shapes.ellipse(64, 2.0, 1.0)
+    x = flow.positions(TIMES)
+    area = metrics.polygon_area(x)
+    i, j = np.triu_indices(len(a), 1)
+    d0 = np.linalg.norm(a[i] - a[j], axis=1)
+    dt = np.linalg.norm(x[:, i] - x[:, j], axis=-1)
+    sim = fit_similarity(a[None], x)
+    dent = np.array([measures.indentation(p) for p in x])
+    h, q1, q3 = _at(TIMES, 0.5), _at(TIMES, 0.25), _at(TIMES, 0.75)
+    tips = [measures.end_protrusions(x[k]) for k in (h, q1, q3)]
+    inner = slice(1, -1)
+    return {
+        "pane": name,
+        "max_similarity_residual": float(metrics.procrustes_over_time(flow, TIMES).max()),
+        "max_distance_change": float(np.abs(dt - d0).max() / d0.max()),
+        "max_rotation_of_fit": float(np.abs(so2.angle_from_matrix(sim.rotation)).max()),
+        "max_translation_of_fit": float(np.linalg.norm(sim.translation, axis=-1).max()),
+        "min_area_ratio": float(area.min() / min(area[0], area[-1])),
+        "max_area_ratio": float(area.max() / max(area[0], area[-1])),
+        "folds": int(metrics.summarize(flow, TIMES)["folds"]),
+        "indentation_excess": float(dent[inner].max() - max(dent[0], dent[-1])),
+        "max_conic_residual": float(max(measures.conic_residual(p) for p in x[inner])),
+        "max_bent_ellipse_residual": float(max(measures.bent_ellipse_residual(p, e)[0] for p in x[::5])) if name.startswith("bottom") else float("nan"),
+        "tips_min_t0.5": min(tips[0]), "tips_max_t0.5": max(tips[0]),
+        "tips_min_t0.25_0.75": min(tips[1] + tips[2]), "tips_max_t0.25_0.75": max(tips[1] + tips[2]),
+        "max_turn_deg": float(np.degrees(np.abs(flow.angles).max())) if hasattr(flow, "angles") else float("nan"),
+    }
+
+
 def fig4():
-    """All twelve panes: similar, non-similar and concave-to-convex interpolations of ellipses."""
+    """All twelve panes: similar, non-similar and concave-to-convex interpolations of ellipses.
+
+    Top 3 also shows the centres of rotation (purple) with S[0.5] and its own centres' curve.
+
+    Returns
+    -------
+    numbers : dict
+        ``panes``: one dict of measures per pane (similarity residual, fitted rotation and
+        translation, indentation excess, conic and bent-ellipse residuals, tips at each end, ...);
+        ``top3_centres_residual``: Procrustes residual of top 3's centres against S[0].
+    figure : matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> numbers, fig = fig4()
+    >>> [r["pane"] for r in numbers["panes"]][:2]
+    ['top 1: congruent (rigid)', 'top 2: scaling only']
+    >>> pyplot().close(fig)
+    """
     rows = []
     plt = _plt()
     from ..plots import draw_curves
 
     fig, axes = plt.subplots(3, 4, figsize=(13, 8.2))
+    extra = {}
     for ax, (name, a, b, kw) in zip(axes.ravel(), _fig4_cases()):
         flow = flow_between(a, b, **{"align": "none", **kw})
-        x = flow.positions(TIMES)
-        area = metrics.polygon_area(x)
-        i, j = np.triu_indices(len(a), 1)
-        d0 = np.linalg.norm(a[i] - a[j], axis=1)
-        dt = np.linalg.norm(x[:, i] - x[:, j], axis=-1)
-        rows.append({
-            "pane": name,
-            "max_similarity_residual": float(metrics.procrustes_over_time(flow, TIMES).max()),
-            "max_distance_change": float(np.abs(dt - d0).max() / d0.max()),
-            "min_area_ratio": float(area.min() / min(area[0], area[-1])),
-            "max_area_ratio": float(area.max() / max(area[0], area[-1])),
-            "folds": int(metrics.summarize(flow, TIMES)["folds"]),
-        })
+        rows.append(_pane_numbers(name, a, b, flow))
         draw_curves(ax, flow.positions(DRAW), DRAW)
+        if name.startswith("top 3"):
+            c = flow.centers
+            extra["top3_centres_residual"] = float(metrics.procrustes_residual(a, c))
+            ax.plot(*_closed(c, True).T, color="#8e44ad", lw=1.2, ls=":", marker=".", ms=2, label="centres of rotation")
+            ax.legend(fontsize=6, frameon=False, loc="lower right")
         ax.set_title(name, fontsize=8)
     fig.suptitle("Fig. 4: rotational flows between curves (line thickness grows with t)", fontsize=10)
     fig.tight_layout()
-    return {"panes": rows}, fig
+    return {"panes": rows, **extra}, fig
+
+
+def sweeps(strengths=np.arange(0.0, 3.01, 0.25), bends=np.round(np.arange(0.2, 0.951, 0.05), 2)):
+    """Fig. 4's shape-dependent statements over a range of their parameter.
+
+    * center 4 (an indentation forms between ellipses): the full affine map scaled,
+      ``I + s (A - I)`` for each strength ``s`` (``s = 1`` is the pane);
+    * bottom 1 (a pair of protrusions at each end of S[0.5]): the bend ``k`` of the concave and
+      convex curves (``k = 0.5`` is the pane), once with each vertex turning the short way, as the
+      paper defines theta in (-pi, pi] (``axis_sign="canonical"``), and once with rotflow's default
+      consistent turning.
+
+    Parameters
+    ----------
+    strengths : array_like
+        Strengths of the affine map.
+    bends : array_like
+        Curvatures ``k``, below 1 (the bent ellipse's inner side folds at k = 1).
+
+    Returns
+    -------
+    numbers : dict
+        ``strength`` and ``indentation`` (max over interior t, over the curve's width);
+        ``bend``, ``max_turn_deg`` (largest frame turn of a vertex), and per turning rule
+        ``tips_<rule>`` (fewest tips over the two ends of S[0.5]) and ``folds_<rule>``.
+    figure : matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> numbers, fig = sweeps(strengths=[1.0, 3.0], bends=[0.5, 0.85])
+    >>> numbers["tips_canonical"].tolist()
+    [1, 2]
+    >>> pyplot().close(fig)
+    """
+    e = shapes.ellipse(64, 2.0, 1.0)
+    strengths, bends = np.asarray(strengths, dtype=float), np.asarray(bends, dtype=float)
+    dent = []
+    for s in strengths:
+        x = flow_between(e, _affine_target(e, s), align="none").positions(TIMES[1:-1])
+        dent.append(max(measures.indentation(p) for p in x))
+    out = {"strength": strengths, "indentation": np.array(dent), "bend": bends}
+    turn = []
+    for rule in ("canonical", "consistent"):
+        tips, folds = [], []
+        for k in bends:
+            b0, b1 = _bent_pair(k)
+            flow = flow_between(b0, b1, align="none", axis_sign=rule)
+            tips.append(min(measures.end_protrusions(flow.positions(0.5))))
+            folds.append(int(metrics.summarize(flow, TIMES)["folds"]))
+            if rule == "canonical":
+                turn.append(float(np.degrees(np.abs(flow.angles).max())))
+        out[f"tips_{rule}"] = np.array(tips)
+        out[f"folds_{rule}"] = np.array(folds)
+    out["max_turn_deg"] = np.array(turn)
+    plt = _plt()
+    from ..plots import draw_curves
+
+    fig = plt.figure(figsize=(13, 6.4))
+    ax = fig.add_subplot(2, 4, (1, 2))
+    ax.plot(strengths, 100 * out["indentation"], marker=".", color="#1f6fb2")
+    ax.axhline(1.0, color="0.6", lw=0.8, ls=":")
+    ax.axvline(1.0, color="0.6", lw=0.8, ls="--")
+    ax.set_xlabel("strength s of the affine map I + s (A - I)  (Fig. 4 center 4: s = 1)", fontsize=8)
+    ax.set_ylabel("deepest indentation, % of width", fontsize=8)
+    ax.set_title("center 4: an indentation forms as the map grows", fontsize=9)
+    ax = fig.add_subplot(2, 4, (3, 4))
+    for rule, style in (("canonical", dict(color="#c0392b", marker="o", label="each vertex the short way (paper)")),
+                        ("consistent", dict(color="#1f6fb2", marker=".", ls="--", label="consistent turning (rotflow)"))):
+        ax.plot(bends, out[f"tips_{rule}"], **style)
+    ax.axvline(BEND_K, color="0.6", lw=0.8, ls="--")
+    ax.set_yticks([1, 2])
+    ax.set_xlabel("bend k  (Fig. 4 bottom: k = 0.5)", fontsize=8)
+    ax.set_ylabel("tips at each end of S[0.5]", fontsize=8)
+    ax.legend(fontsize=7, frameon=False)
+    ax.set_title("bottom 1: a pair of protrusions at each end", fontsize=9)
+    pick_s = strengths[np.argmax(out["indentation"])]
+    k_show = next((k for k, n in zip(bends, out["tips_canonical"]) if n >= 2), bends[-1])
+    shows = [(f"center 4 at s = {pick_s:g}", e, _affine_target(e, pick_s), {}),
+             (f"bottom 1 at k = {k_show:g}, short way", *_bent_pair(k_show), {"axis_sign": "canonical"}),
+             (f"bottom 1 at k = {k_show:g}, consistent", *_bent_pair(k_show), {"axis_sign": "consistent"})]
+    for n, (title, a, b, kw) in enumerate(shows):
+        ax = fig.add_subplot(2, 4, 6 + n) if n else fig.add_subplot(2, 4, 5)
+        draw_curves(ax, flow_between(a, b, align="none", **kw).positions(DRAW), DRAW)
+        ax.set_title(title, fontsize=8)
+    fig.suptitle("Fig. 4, swept: where the paper's center 4 and bottom 1 behaviour appears", fontsize=10)
+    fig.tight_layout()
+    return out, fig
 
 
 # -- Figs. 5 and 6 ---------------------------------------------------------------------------------
@@ -193,16 +445,32 @@ def _similar(p, angle, scale, translation):
     return scale * p @ matrix_from_axis_angle(SIM_AXIS, angle).T + translation
 
 
-def _non_similar(p):
-    return shapes.bend(p * [1.2, 0.8, 1.1], 0.35, axis=0, up=2) @ matrix_from_axis_angle([0, 0, 1], 0.9).T + [2.0, 0.0, 1.0]
+def _non_similar(p, turn=0.9, bend=0.35):
+    return shapes.bend(p * [1.2, 0.8, 1.1], bend, axis=0, up=2) @ matrix_from_axis_angle([0, 0, 1], turn).T + [2.0, 0.0, 1.0]
 
 
-def _fa_pair(p0, p1, faces, times=TIMES):
-    return {m: metrics.fa_over_time(flow_between(p0, p1, faces=faces, method=m, align="none"), times) for m in ("rotational", "straight")}
+def _fa_pair(p0, p1, faces, times=TIMES, **kw):
+    return {m: metrics.fa_over_time(flow_between(p0, p1, faces=faces, method=m, align="none", **kw), times) for m in ("rotational", "straight")}
 
 
 def fig5():
-    """3D flows between similar and between non-similar surfaces (snapshots, both methods)."""
+    """3D flows between similar and between non-similar surfaces (snapshots, both methods).
+
+    Returns
+    -------
+    numbers : dict
+        Empty (Fig. 6 measures these pairs).
+    figures : dict of str -> matplotlib.figure.Figure
+        ``"similar"`` and ``"non-similar"``.
+
+    Examples
+    --------
+    >>> _, figs = fig5()
+    >>> sorted(figs)
+    ['non-similar', 'similar']
+    >>> for f in figs.values():
+    ...     pyplot().close(f)
+    """
     from ..plots import figure_snapshots
 
     p, f = _surface()
@@ -213,51 +481,166 @@ def fig5():
     return {}, figs
 
 
-def fig6(angles_deg=np.arange(0, 181, 10), scales=np.geomspace(0.25, 4.0, 13)):
-    """FA of S[0] -> S[t]: over t (similar pair); max over t vs scale; vs angle; over t (non-similar)."""
+NEAR_180 = np.r_[np.arange(0, 161, 10), np.arange(164, 181, 2)]
+NON_SIMILAR_TURNS = np.arange(0, 181, 10)
+
+
+def fig6(angles_deg=NEAR_180, scales=np.geomspace(0.25, 4.0, 13), turns_deg=NON_SIMILAR_TURNS, frame_noise=0.02):
+    """FA of S[0] -> S[t]: over t (similar pair); max over t vs scale; vs angle; over t (non-similar).
+
+    Beyond the paper's four panes: the rotational flow's FA against its closed form
+    (:func:`rotflow.experiments.measures.fa_similar_3d`); the angle sweep again with frames carrying
+    ``frame_noise`` radians of noise, once with each vertex turning the short way (the paper's
+    definition) and once with rotflow's consistent turning; and the non-similar pair with its turn
+    about z swept over ``turns_deg``.
+
+    Parameters
+    ----------
+    angles_deg : array_like
+        Rotation angles of the similar target, in degrees (0 to 180).
+    scales : array_like
+        Scales of the similar target.
+    turns_deg : array_like
+        Turns of the non-similar target about z, in degrees (the pair of Fig. 5 turns by 0.9 rad).
+    frame_noise : float
+        Angle of the random rotation applied to each target frame in the noisy sweep.
+
+    Returns
+    -------
+    numbers : dict of arrays
+    figure : matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> n, fig = fig6(angles_deg=[0, 90, 180], scales=[1.5], turns_deg=[50])
+    >>> bool(abs(n["maxfa_angle_rotational"][-1] - n["maxfa_angle_closed_form"][-1]) < 1e-9)
+    True
+    >>> pyplot().close(fig)
+    """
     p, f = _surface()
+    angles_deg, scales, turns_deg = (np.asarray(v, dtype=float) for v in (angles_deg, scales, turns_deg))
     over_t = _fa_pair(p, _similar(p, **SIM), f)
     by_scale = {m: [] for m in over_t}
     for s in scales:
         for m, fa in _fa_pair(p, _similar(p, SIM["angle"], s, SIM["translation"]), f).items():
             by_scale[m].append(fa.max())
     by_angle = {m: [] for m in over_t}
+    closed_form, noisy, proc_noisy, flipped = [], {"canonical": [], "consistent": []}, {"canonical": [], "consistent": []}, []
+    rng = np.random.default_rng(0)
+    v = rng.normal(size=(len(p), 3))
+    noise = matrix_from_axis_angle(v / np.linalg.norm(v, axis=1, keepdims=True), np.full(len(p), frame_noise))
+    e0 = np.broadcast_to(np.eye(3), (len(p), 3, 3))
     for a in angles_deg:
-        for m, fa in _fa_pair(p, _similar(p, np.radians(a), SIM["scale"], SIM["translation"]), f).items():
+        q = _similar(p, np.radians(a), SIM["scale"], SIM["translation"])
+        for m, fa in _fa_pair(p, q, f).items():
             by_angle[m].append(fa.max())
+        closed_form.append(measures.fa_similar_3d(TIMES, np.radians(a), SIM["scale"]).max() if a > 0 else 0.0)
+        e1 = matrix_from_axis_angle(SIM_AXIS, np.radians(a)) @ noise
+        for rule in noisy:
+            fl = RotationalFlow(p, e0, q, e1, axis_sign=rule, edges=_edges(f) if rule == "consistent" else None)
+            noisy[rule].append(metrics.fa_over_time(fl, TIMES).max())
+            proc_noisy[rule].append(metrics.procrustes_over_time(fl, TIMES).max())
+            if rule == "canonical":
+                flipped.append(int(np.sum(fl.axes @ SIM_AXIS < 0)))
     non = _fa_pair(p, _non_similar(p), f)
+    sweep = {k: [] for k in ("rot_monotone", "rot_argmax_t", "straight_argmax_t", "straight_excess", "rot_below_fraction")}
+    for turn in turns_deg:
+        fa = _fa_pair(p, _non_similar(p, np.radians(turn)), f)
+        r, s_ = fa["rotational"], fa["straight"]
+        sweep["rot_monotone"].append(float(np.all(np.diff(r) >= -1e-12)))
+        sweep["rot_argmax_t"].append(TIMES[np.argmax(r)])
+        sweep["straight_argmax_t"].append(TIMES[np.argmax(s_)])
+        sweep["straight_excess"].append(s_.max() - s_[-1])
+        sweep["rot_below_fraction"].append(np.mean(r[1:-1] < s_[1:-1]))
     numbers = {
         "t": TIMES,
         "fa_similar_rotational": over_t["rotational"], "fa_similar_straight": over_t["straight"],
-        "scales": np.asarray(scales), "maxfa_scale_rotational": np.array(by_scale["rotational"]),
+        "fa_similar_closed_form": measures.fa_similar_3d(TIMES, SIM["angle"], SIM["scale"]),
+        "procrustes_similar_rotational": metrics.procrustes_over_time(flow_between(p, _similar(p, **SIM), faces=f, align="none"), TIMES),
+        "procrustes_similar_straight": metrics.procrustes_over_time(flow_between(p, _similar(p, **SIM), faces=f, method="straight", align="none"), TIMES),
+        "scales": scales, "maxfa_scale_rotational": np.array(by_scale["rotational"]),
         "maxfa_scale_straight": np.array(by_scale["straight"]),
-        "angles_deg": np.asarray(angles_deg, dtype=float), "maxfa_angle_rotational": np.array(by_angle["rotational"]),
-        "maxfa_angle_straight": np.array(by_angle["straight"]),
+        "maxfa_scale_closed_form": np.array([measures.fa_similar_3d(TIMES, SIM["angle"], s).max() for s in scales]),
+        "angles_deg": angles_deg, "maxfa_angle_rotational": np.array(by_angle["rotational"]),
+        "maxfa_angle_straight": np.array(by_angle["straight"]), "maxfa_angle_closed_form": np.array(closed_form),
+        "maxfa_angle_noisy_canonical": np.array(noisy["canonical"]), "maxfa_angle_noisy_consistent": np.array(noisy["consistent"]),
+        "procrustes_angle_noisy_canonical": np.array(proc_noisy["canonical"]),
+        "procrustes_angle_noisy_consistent": np.array(proc_noisy["consistent"]),
+        "flipped_axes_noisy_canonical": np.array(flipped), "frame_noise": frame_noise, "vertices": len(p),
         "fa_nonsimilar_rotational": non["rotational"], "fa_nonsimilar_straight": non["straight"],
+        "turns_deg": turns_deg, **{f"turn_{k}": np.array(v_) for k, v_ in sweep.items()},
     }
     plt = _plt()
-    fig, axes = plt.subplots(1, 4, figsize=(14, 3.4))
+    fig, axes = plt.subplots(2, 4, figsize=(14, 6.6))
     style = {"rotational": dict(color="#1f6fb2", label="rotational flow"), "straight": dict(color="#c0392b", ls="--", label="straight line")}
+    top = axes[0]
     for m in style:
-        axes[0].plot(TIMES, numbers[f"fa_similar_{m}"], **style[m])
-        axes[1].plot(scales, numbers[f"maxfa_scale_{m}"], marker=".", **style[m])
-        axes[2].plot(angles_deg, numbers[f"maxfa_angle_{m}"], marker=".", **style[m])
-        axes[3].plot(TIMES, numbers[f"fa_nonsimilar_{m}"], **style[m])
-    for ax, (title, xl) in zip(axes, (("similar pair: FA over t", "t"), ("max over t of FA vs scale", "scale"),
-                                      ("max over t of FA vs angle", "rotation angle (degrees)"), ("non-similar pair: FA over t", "t"))):
+        top[0].plot(TIMES, numbers[f"fa_similar_{m}"], **style[m])
+        top[1].plot(scales, numbers[f"maxfa_scale_{m}"], marker=".", **style[m])
+        top[2].plot(angles_deg, numbers[f"maxfa_angle_{m}"], marker=".", **style[m])
+        top[3].plot(TIMES, numbers[f"fa_nonsimilar_{m}"], **style[m])
+    for ax, (title, xl) in zip(top, (("similar pair: FA over t", "t"), ("max over t of FA vs scale", "scale"),
+                                     ("max over t of FA vs angle", "rotation angle (degrees)"), ("non-similar pair: FA over t", "t"))):
         ax.set_title(title, fontsize=9)
         ax.set_xlabel(xl, fontsize=8)
         ax.set_ylabel("FA", fontsize=8)
         ax.tick_params(labelsize=7)
-    axes[1].set_xscale("log", base=2)
-    axes[0].legend(fontsize=7, frameon=False)
-    fig.suptitle("Fig. 6: fractional anisotropy of S[0] -> S[t]", fontsize=10)
+    top[1].set_xscale("log", base=2)
+    top[0].legend(fontsize=7, frameon=False)
+    low = axes[1]
+    low[0].plot(angles_deg, numbers["maxfa_angle_rotational"], color="#1f6fb2", marker=".", label="rotational flow")
+    low[0].plot(angles_deg, numbers["maxfa_angle_closed_form"], color="k", lw=0.8, ls=":", label="closed form (eq. 8, axial)")
+    low[0].set_title("rotational flow only, exact frames", fontsize=9)
+    low[1].semilogy(angles_deg, numbers["maxfa_angle_noisy_canonical"], color="#c0392b", marker="o", ms=3, label="each vertex the short way")
+    low[1].semilogy(angles_deg, numbers["maxfa_angle_noisy_consistent"], color="#1f6fb2", marker=".", ls="--", label="consistent turning")
+    low[1].set_title(f"frames with {frame_noise:g} rad noise", fontsize=9)
+    for ax in low[:2]:
+        ax.set_xlabel("rotation angle (degrees)", fontsize=8)
+        ax.set_ylabel("max over t of FA", fontsize=8)
+        ax.legend(fontsize=7, frameon=False)
+    low[2].plot(turns_deg, numbers["turn_straight_excess"], color="#c0392b", marker=".", label="straight: interior max - FA(1)")
+    low[2].plot(turns_deg, numbers["turn_rot_below_fraction"], color="#1f6fb2", marker=".", label="fraction of t with rotational < straight")
+    low[2].plot(turns_deg, numbers["turn_rot_monotone"], color="k", lw=0.8, ls=":", label="rotational monotone (1 = yes)")
+    low[2].axvline(np.degrees(0.9), color="0.6", lw=0.8, ls="--")
+    low[2].set_xlabel("turn of the non-similar target about z (degrees)", fontsize=8)
+    low[2].set_title("non-similar pair, swept", fontsize=9)
+    low[2].legend(fontsize=6, frameon=False)
+    low[3].plot(TIMES, numbers["procrustes_similar_rotational"], **style["rotational"])
+    low[3].plot(TIMES, numbers["procrustes_similar_straight"], **style["straight"])
+    low[3].set_title("similar pair: Procrustes residual of S[t]", fontsize=9)
+    low[3].set_xlabel("t", fontsize=8)
+    for ax in low:
+        ax.tick_params(labelsize=7)
+    fig.suptitle("Fig. 6: fractional anisotropy of S[0] -> S[t] (top: the paper's panes; bottom: what lies behind them)", fontsize=10)
     fig.tight_layout()
     return numbers, fig
 
 
+def _edges(faces):
+    f = np.asarray(faces)
+    e = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
+    return np.unique(e, axis=0)
+
+
 def fig7():
-    """An m-rep interpolation and its implied boundary (bent, twisted, shrinking: an exhalation-like change)."""
+    """An m-rep interpolation and its implied boundary (bent, twisted, shrinking: an exhalation-like change).
+
+    Returns
+    -------
+    numbers : dict
+        Boundary volumes at ``t`` per method; ``spoke_normal_error``: the largest angle (radians)
+        between ``U+1 - U-1`` and the interpolated frame's e1 over atoms and times (section 2.3);
+        ``radius_geometric_error``: the largest relative deviation of the spoke lengths from
+        ``r0 (r1 / r0)^t``.
+    figure : matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> n, fig = fig7()
+    >>> bool(n["spoke_normal_error"] < 1e-9)
+    True
+    >>> pyplot().close(fig)
+    """
     from ..medial import bend_model, ellipsoid_model, twist_model
     from ..medial.boundary import boundary_mesh, smooth_boundary
     from ..medial.outputs import figure_medial, medial_flows
@@ -267,68 +650,126 @@ def fig7():
     flows = medial_flows(a, b)
     _, coarse = boundary_mesh(a)
     vols = {m: np.array([metrics.mesh_volume(*smooth_boundary(fl.model(t), 2, faces=coarse)) for t in DRAW]) for m, fl in flows.items()}
-    fig = figure_medial(flows["rotational"], np.linspace(0, 1, 5), title="Fig. 7: an m-rep interpolation and its boundary")
-    return {"t": DRAW, "volume_rotational": vols["rotational"], "volume_straight": vols["straight"]}, fig
+    rot = flows["rotational"]
+    normal_err, radius_err = 0.0, 0.0
+    m0, m1 = rot.model(0.0), rot.model(1.0)
+    for t in DRAW:
+        m = rot.model(t)
+        d = m.up_dirs - m.down_dirs
+        d = d / np.linalg.norm(d, axis=1, keepdims=True)
+        e1 = rot.frames(t)[:, :, 0]
+        normal_err = max(normal_err, float(np.arcsin(np.clip(np.linalg.norm(np.cross(d, e1), axis=1), 0, 1)).max()))
+        for key in ("up_lengths", "down_lengths"):
+            r0, r1, rt = getattr(m0, key), getattr(m1, key), getattr(m, key)
+            radius_err = max(radius_err, float(np.abs(rt / (r0 * (r1 / r0) ** t) - 1).max()))
+    fig = figure_medial(rot, np.linspace(0, 1, 5), title="Fig. 7: an m-rep interpolation and its boundary")
+    return {"t": DRAW, "volume_rotational": vols["rotational"], "volume_straight": vols["straight"],
+            "spoke_normal_error": normal_err, "radius_geometric_error": radius_err}, fig
 
 
-# -- claims ----------------------------------------------------------------------------------------
+# -- section 2, on grids of parameters -------------------------------------------------------------
 
-def claims(n1, n2, n4, n6, n7) -> list[dict]:
-    """The paper's claims beside the measured numbers, each with ``holds`` True or False."""
-    panes = {r["pane"].split(":")[0]: r for r in n4["panes"]}
-    out = []
+def theory(phis=np.linspace(-np.pi, np.pi, 17), sigmas=(0.25, 0.5, 0.8, 1.25, 2.0, 4.0), psis=np.linspace(-3.0, 3.0, 13)):
+    """The equations of section 2 checked on grids of the similarity's angle and scale.
 
-    def add(claim, measured, holds, where):
-        out.append({"claim": claim, "measured": measured, "holds": bool(holds), "where": where})
+    Parameters
+    ----------
+    phis : array_like
+        Rotation angles of the similarity (0 is left out: it is eq. 3's case, checked apart).
+    sigmas : sequence of float
+        Its scales (not 1: the rigid case is checked apart).
+    psis : array_like
+        Rotation angles about the similar set (Theorem 2).
 
-    sim_res = max(panes[k]["max_similarity_residual"] for k in ("top 1", "top 2", "top 3"))
-    sim_res = max(sim_res, n2["similar_max_residual"])
-    add("2D: between similar curves every S[t] is similar to S[0] (Theorem 3)",
-        f"max Procrustes residual over t = {sim_res:.2e}", sim_res < 1e-9, "Fig. 2, Fig. 4 top 1-3")
-    dist = panes["top 1"]["max_distance_change"]
-    add("2D: between congruent curves size and shape are kept", f"max change of a vertex distance / diameter = {dist:.2e}",
-        dist < 1e-9, "Fig. 4 top 1")
-    add("2D: the squared scale of S[t] follows eq. 8", f"max |scale^2 - eq. 8| = {n2['eq8_max_error']:.2e}",
-        n2["eq8_max_error"] < 1e-9, "Fig. 2")
-    mono = np.all(np.diff(n2["scale2"]) > 0)
-    add("2D: for sigma > 1 the scale grows monotonically in t", f"scale^2 from {n2['scale2'][0]:.3f} to {n2['scale2'][-1]:.3f}, strictly increasing: {bool(mono)}",
-        mono, "Fig. 2")
-    add("2D: the centres of rotation form a curve similar to S[0] (Theorem 1)",
-        f"Procrustes residual of C = {n2['centres_procrustes_residual']:.2e}", n2["centres_procrustes_residual"] < 1e-9, "Fig. 2")
-    add("2D: its scale is |sigma - 1| / (2 sin(phi/2)) (eq. 5)",
-        f"{n2['centres_scale']:.12f} vs {n2['centres_scale_eq5']:.12f}", abs(n2["centres_scale"] - n2["centres_scale_eq5"]) < 1e-9, "Fig. 2")
-    ang_err = abs(float(so2.wrap_angle(n2["centres_angle"] - n2["centres_angle_eq6"])))
-    add("2D: its rotation is (pi + phi)/2 (eq. 6; plus pi when sigma' < 0)", f"|angle - eq. 6| = {ang_err:.2e} rad", ang_err < 1e-9, "Fig. 2")
-    add("2D: rotating a shape about a similar set gives a similar shape (Theorem 2, eq. 9)",
-        f"max Procrustes residual = {n2['rotations_about_centres_max_residual']:.2e}", n2["rotations_about_centres_max_residual"] < 1e-9, "Fig. 2")
-    add("2D: a corrupted correspondence breaks the shape", f"max similarity residual = {panes['top 4']['max_similarity_residual']:.3f}",
-        panes["top 4"]["max_similarity_residual"] > 1e-2, "Fig. 4 top 4")
-    add("2D: with the correspondence repaired, the concave-to-convex pair is a rigid rotation",
-        f"max similarity residual = {panes['bottom 4']['max_similarity_residual']:.2e}", panes["bottom 4"]["max_similarity_residual"] < 1e-9, "Fig. 4 bottom 4")
-    add("resumption: from (x_t, E_t) the flow continues on the same arc (2.1.2)", f"max deviation = {n1['resumption_max_error']:.2e}",
-        n1["resumption_max_error"] < 1e-12, "Fig. 1")
-    ratio_s = np.array(n6["maxfa_scale_straight"]) / np.maximum(n6["maxfa_scale_rotational"], 1e-300)
-    ok_s = np.all(np.array(n6["maxfa_scale_rotational"]) < np.array(n6["maxfa_scale_straight"]))
-    add("3D: rotational flow's max FA is below the straight line's for every sampled scale",
-        f"min ratio straight / rotational = {ratio_s.min():.2f} (over {len(ratio_s)} scales 0.25 to 4)", ok_s, "Fig. 6 inner left")
-    ra, sa, angs = (np.array(n6[k]) for k in ("maxfa_angle_rotational", "maxfa_angle_straight", "angles_deg"))
-    inner = angs > 0
-    ok_a = np.all(ra[inner] < sa[inner])
-    add("3D: rotational flow's max FA is below the straight line's for every sampled angle",
-        f"min ratio straight / rotational = {np.min(sa[inner] / np.maximum(ra[inner], 1e-300)):.2f} (angles 10 to 180 degrees; both 0 at 0)",
-        ok_a, "Fig. 6 inner right")
-    small = ra[(angs > 0) & (angs <= 90)].max()
-    add("3D: near 180 degrees the rotational flow loses its ability to keep shape",
-        f"max FA {ra[-1]:.3f} at 180 degrees vs at most {small:.3f} up to 90 degrees (straight line: {sa[-1]:.3f} at 180)",
-        ra[-1] > 2 * small, "Fig. 6 inner right")
-    rn, sn = np.array(n6["fa_nonsimilar_rotational"]), np.array(n6["fa_nonsimilar_straight"])
-    mono_r = np.all(np.diff(rn) >= -1e-12)
-    add("3D non-similar pair: FA of the rotational flow is monotone in t with its maximum at t = 1",
-        f"monotone: {bool(mono_r)}; argmax at t = {n6['t'][np.argmax(rn)]:.2f}", mono_r and np.argmax(rn) == len(rn) - 1, "Fig. 6 right")
-    interior = sn.max() > sn[-1] + 1e-9
-    add("3D non-similar pair: the straight line shows a spurious interior maximum of FA",
-        f"max FA {sn.max():.4f} at t = {n6['t'][np.argmax(sn)]:.2f} vs {sn[-1]:.4f} at t = 1", interior, "Fig. 6 right")
-    v = n7["volume_rotational"]
-    add("m-reps: a model interpolated toward a smaller one shrinks steadily, as a lung breathing out (boundary volume monotone in t)",
-        "volumes at t = 0, 0.2, ..., 1: " + ", ".join(f"{x:.2f}" for x in v), np.all(np.diff(v) < 0), "Fig. 7")
+    Returns
+    -------
+    dict
+        Largest errors over the grids (``eq3_*``, ``eq4_error``, ``eq9_error``, ``theorem2_residual``,
+        ``reverse_centres_error``, ``eq7_grid_error`` (eq. 7 with its sign and constant corrected),
+        ``rigid_centres_spread``, ``eq10_error``, ``affine_3d_residual``)
+        and the monotonicity of eq. 8 (``monotone_cases``, ``cases``, ``min_scale2``,
+        ``endpoint_slope_at_pi``).
+
+    Examples
+    --------
+    >>> n = theory(phis=[-2.0, 1.0, np.pi], sigmas=[0.5, 2.0], psis=[1.0])
+    >>> n["monotone_cases"] == n["cases"], bool(n["eq9_error"] < 1e-9)
+    (True, True)
+    """
+    rng = np.random.default_rng(11)
+    s0 = shapes.bladder(40)
+    out = {}
+    # eq. 3: equal frames -> straight line; and the limit theta -> 0
+    x0, x1 = rng.normal(size=(20, 2)), rng.normal(size=(20, 2))
+    e = so2.matrix_from_angle(rng.uniform(-3, 3, 20))
+    straight = x0 + TIMES[:, None, None] * (x1 - x0)
+    out["eq3_equal_frames_error"] = float(np.abs(RotationalFlow(x0, e, x1, e).positions(TIMES) - straight).max())
+    tiny = RotationalFlow(x0, e, x1, so2.matrix_from_angle(so2.angle_from_matrix(e) + 1e-7))
+    out["eq3_limit_error"] = float(np.abs(tiny.positions(TIMES) - straight).max())
+    # eq. 4: similarity invariance of f, for random oriented points and similarities
+    worst = 0.0
+    for _ in range(20):
+        ang, sc, tau = rng.uniform(-3, 3), rng.uniform(0.3, 3), rng.normal(size=2)
+        r = so2.matrix_from_angle(ang)
+        e0, e1 = so2.matrix_from_angle(rng.uniform(-3, 3, 20)), so2.matrix_from_angle(rng.uniform(-3, 3, 20))
+        f = RotationalFlow(x0, e0, x1, e1)
+        g = RotationalFlow(sc * x0 @ r.T + tau, r @ e0, sc * x1 @ r.T + tau, r @ e1)
+        worst = max(worst, float(np.abs(g.positions(TIMES) - (sc * f.positions(TIMES) @ r.T + tau)).max()),
+                    float(np.abs(g.frames(TIMES) - r @ f.frames(TIMES)).max()))
+    out["eq4_error"] = worst
+    # Theorems 1-3 over the grid
+    mono, cases, min_s2, rev, t2, e9, e7 = 0, 0, np.inf, 0.0, 0.0, 0.0, 0.0
+    f0 = flow_between(s0, s0 + 1.0, align="none").frames(0.0)  # S[0]'s curve frames; S[1]'s are R_phi times them
+    for phi in np.asarray(phis, dtype=float):
+        if abs(phi) < 1e-9:
+            continue
+        for sig in sigmas:
+            s1 = shapes.similarity_2d(s0, angle=phi, scale=sig, translation=(2.0, -1.0))
+            f1 = so2.matrix_from_angle(phi) @ f0
+            fwd, back = RotationalFlow(s0, f0, s1, f1), RotationalFlow(s1, f1, s0, f0)
+            rev = max(rev, float(np.abs(fwd.centers - back.centers).max() / np.ptp(s0, axis=0).max()))
+            e7 = max(e7, float(np.abs(fwd.centers - measures.centres_eq7(s0, phi, sig, (2.0, -1.0))).max()))
+            s2 = fit_similarity(s0[None], fwd.positions(TIMES)).scale ** 2
+            slope = np.diff(s2)
+            cases += 1
+            mono += bool(np.all(np.sign(slope) == np.sign(sig - 1)))
+            min_s2 = min(min_s2, float(s2.min()))
+            psi = np.asarray(psis, dtype=float)  # Theorem 2: rotate S0 by psi about nu = S1
+            mu = s1 + np.einsum("kij,nj->kni", so2.matrix_from_angle(psi), s0 - s1)
+            t2 = max(t2, float(np.max(metrics.procrustes_residual(s0[None], mu))))
+            e9 = max(e9, float(np.abs(fit_similarity(s0[None], mu).scale ** 2 - measures.scale2_eq9(phi, sig, psi)).max()))
+    out.update(monotone_cases=mono, cases=cases, min_scale2=min_s2, reverse_centres_error=rev, theorem2_residual=t2, eq9_error=e9,
+               eq7_grid_error=e7)
+    # the slope of eq. 8 at the ends when |phi| = pi (the closed form's derivative)
+    h = 1e-6
+    out["endpoint_slope_at_pi"] = float(max(abs(measures.scale2_eq8(h, np.pi, 2.0) - 1) / h,
+                                            abs(measures.scale2_eq8(1.0, np.pi, 2.0) - measures.scale2_eq8(1 - h, np.pi, 2.0)) / h))
+    # sigma = 1: the centres collapse to the one centre of the rigid motion
+    rigid = flow_between(s0, shapes.similarity_2d(s0, angle=1.3, translation=(2.0, 1.0)), align="none")
+    out["rigid_centres_spread"] = float(np.ptp(rigid.centers, axis=0).max() / np.ptp(s0, axis=0).max())
+    # eq. 10: in 3D the point turns by t phi about z in the plane normal to z and moves linearly along z
+    p0, p1 = rng.normal(size=(30, 3)), rng.normal(size=(30, 3))
+    axes_ = rng.normal(size=(30, 3))
+    axes_ /= np.linalg.norm(axes_, axis=1, keepdims=True)
+    ang = rng.uniform(0.1, 3.0, 30)
+    w = rng.normal(size=(30, 3))
+    ea = matrix_from_axis_angle(w / np.linalg.norm(w, axis=1, keepdims=True), rng.uniform(0, 3, 30))
+    eb = matrix_from_axis_angle(axes_, ang) @ ea
+    f3 = RotationalFlow(p0, ea, p1, eb)
+    err = 0.0
+    for i in range(30):
+        z = axes_[i]
+        u = np.cross(z, [1.0, 0.0, 0.0] if abs(z[0]) < 0.9 else [0.0, 1.0, 0.0])
+        u /= np.linalg.norm(u)
+        basis = np.c_[u, np.cross(z, u)]
+        f2 = RotationalFlow((p0[i] @ basis)[None], np.eye(2)[None], (p1[i] @ basis)[None], so2.matrix_from_angle([ang[i]]))
+        expect = f2.positions(TIMES)[:, 0] @ basis.T + ((1 - TIMES) * (p0[i] @ z) + TIMES * (p1[i] @ z))[:, None] * z
+        err = max(err, float(np.abs(f3.positions(TIMES)[:, i] - expect).max()))
+    out["eq10_error"] = err
+    # section 2.2: between similar surfaces S[0] -> S[t] is affine (linear in homogeneous coordinates)
+    p, faces = _surface()
+    x = flow_between(p, _similar(p, **SIM), faces=faces, align="none").positions(TIMES)
+    h0 = np.c_[p, np.ones(len(p))]
+    res = [np.abs(h0 @ np.linalg.lstsq(h0, xt, rcond=None)[0] - xt).max() for xt in x]
+    out["affine_3d_residual"] = float(max(res) / np.ptp(p, axis=0).max())
     return out
