@@ -16,6 +16,7 @@ import pytest
 from rotflow import AlignedFlow, RotationalFlow, StraightFlow, shapes, so2, so3
 from rotflow.keyframes import KeyframeFlow
 from rotflow.neighbours import polyline_edges
+from rotflow.protocol import Flow, iter_positions
 
 
 def _rot3(rng, n):
@@ -88,7 +89,9 @@ def _ends(flow):
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_every_flow_keeps_the_contract(name):
     flow = CASES[name]()
+    assert isinstance(flow, Flow)
     p0, p1 = _ends(flow)
+    assert flow.dim == p0.shape[-1]
     np.testing.assert_array_equal(flow.positions(0.0), p0)
     np.testing.assert_array_equal(flow.positions(1.0), p1)
     size = float(np.ptp(np.concatenate([p0, p1]), axis=0).max())
@@ -96,6 +99,8 @@ def test_every_flow_keeps_the_contract(name):
     # continuous at both ends: snapping must not hide a jump
     assert np.abs(flow.positions(eps) - p0).max() <= 1e-6 * size, "jump at t = 0"
     assert np.abs(flow.positions(1.0 - eps) - p1).max() <= 1e-6 * size, "jump at t = 1"
+    assert np.abs(flow.frames(eps) - flow.frames(0.0)).max() <= 1e-6, "frames jump at t = 0"
+    assert np.abs(flow.frames(1.0 - eps) - flow.frames(1.0)).max() <= 1e-6, "frames jump at t = 1"
     # an array of times is the same as one time at a time (uneven times: no incremental shortcut)
     for times in (np.array([0.0, 0.013, 0.31, 0.5, 0.77, 0.999, 1.0]),
                   np.array([0.0, 0.1, 0.2, 0.3005])):  # nearly even: must not be taken for evenly spaced
@@ -110,9 +115,13 @@ def test_every_flow_keeps_the_contract(name):
     even = np.linspace(0.0, 1.0, 37)
     direct = np.stack([flow.positions(float(t)) for t in even])
     np.testing.assert_allclose(flow.positions(even), direct, rtol=0, atol=1e-11 * size)
-    if hasattr(flow, "iter_positions"):
-        for got, want in zip(flow.iter_positions(even), flow.positions(even)):
+    streamed = [x.copy() for x in iter_positions(flow, even, chunk=5)]  # each valid until the next
+    assert len(streamed) == len(even)
+    for got, want in zip(streamed, flow.positions(even)):
+        if hasattr(flow, "iter_positions"):  # its own: bit-identical
             np.testing.assert_array_equal(got, want)
+        else:  # positions on blocks of 5 times: the same to rounding
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * size)
 
 
 def test_summarize_matches_a_hand_computation():

@@ -101,7 +101,13 @@ class AlignedFlow:
     def _place(self, flat: np.ndarray, inner: np.ndarray) -> np.ndarray:
         """The global motion at times ``flat`` applied to the inner flow's positions ``(T, n, d)``."""
         rot, scale, centre = self._global(flat)
-        out = scale[:, None, None] * ((inner - self._c0) @ np.swapaxes(rot, -1, -2)) + centre[:, None]
+        x = inner - self._c0
+        # R x summed column by column in a fixed order (elementwise, not matmul), so that a block of
+        # times gives the same bits whatever its length: iter_positions equals positions exactly
+        turned = x[..., 0, None] * rot[:, None, :, 0]
+        for j in range(1, self._dim):
+            turned += x[..., j, None] * rot[:, None, :, j]
+        out = scale[:, None, None] * turned + centre[:, None]
         return pin_ends(flat, out, self._p0, self._p1)
 
     def positions(self, t) -> np.ndarray:
@@ -154,9 +160,12 @@ class AlignedFlow:
         """
         flat = times_of(times).flat
         inner = iter_positions(self.inner, flat, chunk)
+        buf = np.empty((min(chunk, len(flat)),) + self._p0.shape)
         for k0 in range(0, len(flat), chunk):
             block = flat[k0:k0 + chunk]
-            yield from self._place(block, np.stack([next(inner) for _ in block]))
+            for k in range(len(block)):  # copied at once: the inner flow may reuse its buffer
+                buf[k] = next(inner)
+            yield from self._place(block, buf[: len(block)])
 
     def frames(self, t) -> np.ndarray:
         """Frames: the inner flow's, turned by the interpolated global rotation.
