@@ -1,7 +1,8 @@
 """The ``rotflow`` command line: it parses arguments, calls :mod:`rotflow.pipeline`, and prints.
 
 ``main(argv=None) -> int`` is the console script's entry point and is called directly by the tests.
-Exit codes: 0 success, 1 a batch pair failed (or an internal error), 2 bad input (one line on
+Exit codes: 0 success, 1 a collision found by ``check``, a batch pair failed (or an internal
+error), 2 bad input (one line on
 stderr naming the file and the problem; nothing written), 130 interrupted (Ctrl-C), 143 terminated
 (SIGTERM). Third-party warnings and log lines never reach the terminal; stdout holds only results.
 """
