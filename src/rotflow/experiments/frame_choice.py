@@ -33,7 +33,30 @@ VARIANTS = {
 
 
 def rigid_copy(points, angle: float, axis=(1.0, 2.0, 0.5), shift=(30.0, -10.0, 5.0)) -> np.ndarray:
-    """``points`` turned by ``angle`` about ``axis`` through their centroid and shifted."""
+    """``points`` turned by ``angle`` about ``axis`` through their centroid and shifted.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 3)
+        The shape.
+    angle : float
+        Turn in radians.
+    axis : sequence of float
+        Axis direction (normalised here).
+    shift : sequence of float
+        Translation applied after the turn.
+
+    Returns
+    -------
+    ndarray, shape (n, 3)
+
+    Examples
+    --------
+    >>> p = np.eye(3)
+    >>> q = rigid_copy(p, np.pi / 2, shift=(0.0, 0.0, 0.0))
+    >>> bool(np.allclose(np.linalg.norm(q - q.mean(0), axis=1), np.linalg.norm(p - p.mean(0), axis=1)))
+    True
+    """
     p = np.asarray(points, dtype=np.float64)
     ax = np.asarray(axis, dtype=np.float64)
     rot = matrix_from_axis_angle(ax / np.linalg.norm(ax), angle)
@@ -42,7 +65,32 @@ def rigid_copy(points, angle: float, axis=(1.0, 2.0, 0.5), shift=(30.0, -10.0, 5
 
 
 def score(p0, p1, faces, times=None, **kwargs) -> dict:
-    """The scores of one flow between meshes ``p0`` and ``p1`` with shared ``faces``."""
+    """The scores of one flow between meshes ``p0`` and ``p1`` with shared ``faces``.
+
+    Parameters
+    ----------
+    p0, p1 : array_like, shape (n, 3)
+        Corresponding meshes.
+    faces : array_like of int, shape (m, 3)
+        Shared triangles.
+    times : array_like, optional
+        Sample times (21 evenly spaced by default).
+    **kwargs
+        Passed to :func:`rotflow.flow_between` (``align`` defaults to ``"none"``).
+
+    Returns
+    -------
+    dict
+        ``max_fa``, ``fa_excess``, ``vol_dev``, ``folds``, ``rigid_res`` (see the module).
+
+    Examples
+    --------
+    >>> from rotflow import shapes
+    >>> p, f = shapes.icosphere(1)
+    >>> s = score(p, rigid_copy(p, 1.0), f, times=np.linspace(0, 1, 5))
+    >>> bool(s["rigid_res"] < 1e-9), s["folds"]
+    (True, 0)
+    """
     times = np.linspace(0.0, 1.0, 21) if times is None else np.asarray(times)
     flow = flow_between(p0, p1, faces=faces, **{"align": "none", **kwargs})  # as measured in docs/frames.md
     fa = metrics.fa_over_time(flow, times)
@@ -60,7 +108,29 @@ def score(p0, p1, faces, times=None, **kwargs) -> dict:
 def compare_on_pairs(meshes, faces, *, angles=(0.0, np.pi / 2, 5 * np.pi / 6), pairs=None) -> list[dict]:
     """Score every variant on every pair of ``meshes``, each target also rigidly moved by ``angles``.
 
-    Returns one row per (pair, angle, variant) with the scores of :func:`score`.
+    Parameters
+    ----------
+    meshes : sequence of array_like, shape (n, 3)
+        Corresponding meshes.
+    faces : array_like of int, shape (m, 3)
+        Their shared triangles.
+    angles : sequence of float
+        Rigid turns applied to each target (0: the target as it is).
+    pairs : sequence of (int, int), optional
+        Index pairs to compare (all by default).
+
+    Returns
+    -------
+    list of dict
+        One row per (pair, angle, variant) with the scores of :func:`score`.
+
+    Examples
+    --------
+    >>> from rotflow import shapes
+    >>> p, f = shapes.icosphere(1)
+    >>> rows = compare_on_pairs([p, 1.2 * p], f, angles=(0.0,))
+    >>> len(rows) == len(VARIANTS)
+    True
     """
     pairs = list(combinations(range(len(meshes)), 2)) if pairs is None else pairs
     rows = []
@@ -73,7 +143,24 @@ def compare_on_pairs(meshes, faces, *, angles=(0.0, np.pi / 2, 5 * np.pi / 6), p
 
 
 def markdown_table(rows) -> str:
-    """Mean (and max) of each score per rigid angle and variant, as a Markdown table."""
+    """Mean (and max) of each score per rigid angle and variant, as a Markdown table.
+
+    Parameters
+    ----------
+    rows : list of dict
+        Rows of :func:`compare_on_pairs`.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> from rotflow import shapes
+    >>> p, f = shapes.icosphere(1)
+    >>> print(markdown_table(compare_on_pairs([p, 1.2 * p], f, angles=(0.0,))).splitlines()[0][:20])
+    | target turned by |
+    """
     lines = [
         "| target turned by | variant | mean max FA | FA excess mean / max | volume deviation mean / max | folded triangles mean / max | pairs with folds |",
         "| --- | --- | --- | --- | --- | --- | --- |",
@@ -91,7 +178,22 @@ def markdown_table(rows) -> str:
 
 
 def main(argv=None) -> int:
-    """``python -m rotflow.experiments.frame_choice FILE.vtk ...``: print the comparison table."""
+    """``python -m rotflow.experiments.frame_choice FILE.vtk ...``: print the comparison table.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Mesh files (by default the command line's).
+
+    Returns
+    -------
+    int
+        0.
+
+    Examples
+    --------
+    >>> main([])  # doctest: +SKIP
+    """
     import sys
 
     files = sys.argv[1:] if argv is None else argv

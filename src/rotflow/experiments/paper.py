@@ -423,7 +423,7 @@ def sweeps(strengths=np.arange(0.0, 3.01, 0.25), bends=np.round(np.arange(0.2, 0
              (f"bottom 1 at k = {k_show:g}, short way", *_bent_pair(k_show), {"axis_sign": "canonical"}),
              (f"bottom 1 at k = {k_show:g}, consistent", *_bent_pair(k_show), {"axis_sign": "consistent"})]
     for n, (title, a, b, kw) in enumerate(shows):
-        ax = fig.add_subplot(2, 4, 6 + n) if n else fig.add_subplot(2, 4, 5)
+        ax = fig.add_subplot(2, 4, 5 + n)
         draw_curves(ax, flow_between(a, b, align="none", **kw).positions(DRAW), DRAW)
         ax.set_title(title, fontsize=8)
     fig.suptitle("Fig. 4, swept: where the paper's center 4 and bottom 1 behaviour appears", fontsize=10)
