@@ -35,11 +35,12 @@ __all__ = ["motion_bounds", "breakpoints"]
 
 
 def _helix(flow) -> tuple[np.ndarray, np.ndarray]:
-    w = np.linalg.norm(flow._w, axis=-1)
-    q = np.abs(np.asarray(flow._q, dtype=np.float64))
-    inv = np.abs(np.asarray(flow._inv_sin_q, dtype=np.float64))
+    helix = flow._helix  # the flow's own coefficients (rotflow._kernels.helix.Helix)
+    w = np.linalg.norm(helix.w, axis=-1)
+    q = np.abs(helix.q)
+    inv = np.abs(helix.inv_sin_q)
     rtheta = w * q * inv  # r * theta = |w| q / sin q
-    h = np.zeros_like(w) if flow._u is None else np.linalg.norm(flow._u, axis=-1)
+    h = np.linalg.norm(helix.u, axis=-1) if len(helix.u) else np.zeros_like(w)
     return np.hypot(rtheta, h), 2.0 * rtheta * q  # V, M = r theta^2 = (r theta) * 2q
 
 
