@@ -121,3 +121,230 @@ def test_validate_frames():
         validate_frames(refl, project=True)
     # float32-rounded frames pass the stated tolerance
     validate_frames(good.astype(np.float32))
+
+
+# -- neighbourhood rotations: Horn's closed form against the SVD ----------------------------------
+
+from rotflow import _kernels as kernel_backend  # noqa: E402
+from rotflow._kernels import fit as fit_kernels  # noqa: E402
+from rotflow.frames import WELL_POSED  # noqa: E402
+from rotflow.neighbours import adjacency  # noqa: E402
+
+
+def _svd_kabsch(p0, p1, edges):
+    """Vertex by vertex, written out: the det-corrected SVD fit of {i} and its neighbours, and the
+    gap (s2 + sign(det H) s3) / s1 of the covariance H (zero where the fit is not unique)."""
+    n = len(p0)
+    nbrs = [{i} for i in range(n)]
+    for a, b in np.asarray(edges).reshape(-1, 2):
+        nbrs[a].add(b)
+        nbrs[b].add(a)
+    rot, gap = np.empty((n, p0.shape[1], p0.shape[1])), np.empty(n)
+    for i, js in enumerate(nbrs):
+        js = sorted(js)
+        a = p0[js] - p0[js].mean(axis=0)
+        b = p1[js] - p1[js].mean(axis=0)
+        h = a.T @ b
+        u, s, vt = np.linalg.svd(h)
+        fix = np.eye(len(s))
+        fix[-1, -1] = np.sign(np.linalg.det(vt.T @ u.T))
+        rot[i] = vt.T @ fix @ u.T
+        gap[i] = (s[1] + (np.sign(np.linalg.det(h)) * s[2] if len(s) == 3 else 0.0)) / s[0]
+    return rot, gap
+
+
+def _horn_took(p0, p1, edges):
+    """Whether the closed form itself (not the SVD the caller falls back to) fitted every vertex."""
+    adj = adjacency(edges, len(p0), self_loops=True)
+    _, gap = fit_kernels.neighbourhood_rotations(p0, p1, adj.indptr, adj.indices)
+    return bool((gap >= WELL_POSED).all())
+
+
+@given(st.integers(0, 2**32 - 1), st.sampled_from([0.0, 1e-6, 0.05, 0.3, 1.0]), st.integers(3, 9))
+def test_neighbourhood_rotations_equal_the_svd_fit_on_noisy_point_sets(seed, noise, k):
+    rng = np.random.default_rng(seed)
+    p0 = rng.normal(size=(40, 3)) * [3.0, 1.0, 0.3] + rng.uniform(-100, 100, 3)
+    r = Rotation.random(rng=rng).as_matrix()
+    p1 = p0 @ r.T + noise * rng.normal(size=p0.shape) + rng.uniform(-100, 100, 3)
+    edges = knn_edges(p0, k)
+    want, gap = _svd_kabsch(p0, p1, edges)
+    got = neighbourhood_rotations(p0, p1, edges)
+    well = gap > 1e-3  # where the fit is unique and not close to a tie
+    np.testing.assert_allclose(got[well], want[well], rtol=0, atol=1e-10)
+    np.testing.assert_allclose(np.linalg.det(got), 1.0, atol=1e-12)
+
+
+@given(rotations3(), st.integers(0, 2**32 - 1), st.sampled_from([0.0, 0.01, 0.2]))
+def test_planar_one_rings_equal_the_svd_fit(r, seed, noise):
+    # A flat triangulated grid: every one-ring lies in the plane z = 0 (rank-2 covariances, the
+    # smallest singular value exactly 0), moved rigidly and jittered.
+    rng = np.random.default_rng(seed)
+    g = np.stack(np.meshgrid(np.arange(6.0), np.arange(5.0), indexing="ij"), -1).reshape(-1, 2)
+    p0 = np.c_[g + rng.uniform(-0.2, 0.2, g.shape), np.zeros(len(g))]
+    idx = np.arange(30).reshape(6, 5)
+    faces = np.r_[np.c_[idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel()],
+                  np.c_[idx[:-1, :-1].ravel(), idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()]]
+    p1 = p0 @ r.T + noise * rng.normal(size=p0.shape)
+    edges = mesh_edges(faces, len(p0))
+    want, gap = _svd_kabsch(p0, p1, edges)
+    assert gap.min() > 1e-2 and _horn_took(p0, p1, edges)  # well posed, and fitted by Horn itself
+    np.testing.assert_allclose(neighbourhood_rotations(p0, p1, edges), want, rtol=0, atol=1e-10)
+
+
+@given(st.floats(-12, -1), st.integers(0, 2**32 - 1), st.sampled_from([0.0, 1e-3]))
+def test_near_half_turns_equal_the_svd_fit(log_eps, seed, noise):
+    rng = np.random.default_rng(seed)
+    axis = rng.normal(size=3)
+    r = so3.matrix_from_axis_angle(axis / np.linalg.norm(axis), np.pi - 10.0**log_eps)
+    p, f = shapes.ellipsoid((2, 1, 0.5), 1)
+    q = p @ r.T + noise * rng.normal(size=p.shape)
+    edges = mesh_edges(f, len(p))
+    want, gap = _svd_kabsch(p, q, edges)
+    assert _horn_took(p, q, edges)
+    np.testing.assert_allclose(neighbourhood_rotations(p, q, edges), want, rtol=0, atol=1e-10)
+    if noise == 0.0:
+        np.testing.assert_allclose(neighbourhood_rotations(p, q, edges), np.broadcast_to(r, want.shape), atol=1e-10)
+
+
+@given(st.integers(0, 2**32 - 1), st.sampled_from([0.0, 0.1]))
+def test_reflected_targets_give_the_det_corrected_svd_rotation(seed, noise):
+    # The target is a mirror image: the unconstrained orthogonal fit would be a reflection; Horn's
+    # quaternion is always a proper rotation, and it must be the SVD's det-corrected one.
+    rng = np.random.default_rng(seed)
+    p0 = rng.normal(size=(30, 3)) * [2.0, 1.0, 0.5]
+    mirror = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    mirror = mirror if np.linalg.det(mirror) < 0 else -mirror  # an improper orthogonal map
+    p1 = p0 @ mirror.T + noise * rng.normal(size=p0.shape)
+    edges = knn_edges(p0, 6)
+    want, gap = _svd_kabsch(p0, p1, edges)
+    got = neighbourhood_rotations(p0, p1, edges)
+    well = gap > 1e-3
+    assert well.mean() > 0.5  # most mirrored neighbourhoods are still well posed
+    np.testing.assert_allclose(got[well], want[well], rtol=0, atol=1e-10)
+    np.testing.assert_allclose(np.linalg.det(got), 1.0, atol=1e-12)
+
+
+def _with_component(extra):
+    """A well-posed five-point cloud (vertices 0-4) followed by the points ``extra``, each group
+    joined all to all (so every neighbourhood is its whole group), and the edges."""
+    rng = np.random.default_rng(5)
+    pts = np.vstack([rng.normal(size=(5, 3)), extra])
+    groups = [range(5), range(5, len(pts))]
+    return pts, np.array([[i, j] for g in groups for i in g for j in g if i < j])
+
+
+@pytest.mark.parametrize(
+    "extra",
+    [np.array([[0.0, 0.0, 0.0], [1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [3.0, 6.0, 9.0]]),  # on a line
+     np.full((4, 3), 7.0)],  # coincident
+    ids=["collinear", "coincident"],
+)
+def test_degenerate_neighbourhoods_are_refused_by_name(extra):
+    pts, edges = _with_component(extra)
+    r = so3.matrix_from_axis_angle([0, 0, 1], 0.4)
+    with pytest.raises(ValueError, match=r"neighbourhood at index 5 is degenerate \(its points lie on a line or coincide\)"):
+        neighbourhood_rotations(pts, pts @ r.T, edges)
+    # Only the first offending vertex is named: the cloud alone is fine.
+    np.testing.assert_allclose(neighbourhood_rotations(pts[:5], pts[:5] @ r.T, edges[:10]), np.broadcast_to(r, (5, 3, 3)), atol=1e-12)
+
+
+def test_a_nearly_collinear_neighbourhood_falls_back_to_the_svd():
+    # Vertices 5-8 see four points, one off their line by 1e-3: well posed for the SVD (s2 / s1
+    # about 1.5e-7, the square of the relative offset, above its 1e-10 rank check), too close to a
+    # tie for Horn's eigenvector, so the SVD fits them.
+    extra = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 1e-3], [2.0, 0.0, 0.0], [3.0, 0.0, 0.0]])
+    pts, edges = _with_component(extra)
+    r = so3.matrix_from_axis_angle(np.array([1.0, 2.0, 2.0]) / 3.0, 0.7)
+    assert not _horn_took(pts, pts @ r.T, edges)
+    got = neighbourhood_rotations(pts, pts @ r.T, edges)
+    np.testing.assert_allclose(got[5:], np.broadcast_to(r, (4, 3, 3)), atol=1e-7)  # the SVD's accuracy at s2 / s1 = 1e-7
+    np.testing.assert_allclose(got[:5], np.broadcast_to(r, (5, 3, 3)), atol=1e-12)
+
+
+def test_overflowing_neighbourhoods_are_refused_as_before():
+    p = np.random.default_rng(1).normal(size=(12, 3))
+    with pytest.raises(ValueError, match="cross-covariance of the points overflows"):
+        neighbourhood_rotations(p * 1e160, p * 1e160, knn_edges(p, 4))
+
+
+@given(st.integers(0, 2**32 - 1), st.sampled_from([0.0, 0.05, 0.5]))
+def test_2d_closed_form_equals_the_svd_fit(seed, noise):
+    rng = np.random.default_rng(seed)
+    p0 = shapes.bladder(25) + 0.05 * rng.normal(size=(25, 2))
+    p1 = p0 @ so2.matrix_from_angle(rng.uniform(-np.pi, np.pi)).T + noise * rng.normal(size=p0.shape)
+    edges = polyline_edges(25, closed=True)
+    want, _ = _svd_kabsch(p0, p1, edges)  # 2 x 2 SVD, det-corrected
+    np.testing.assert_allclose(neighbourhood_rotations(p0, p1, edges), want, rtol=0, atol=1e-10)
+
+
+def test_real_caudate_pair_equals_the_svd_fit():
+    from conftest import DATA
+    from rotflow.io import read_shape
+
+    a, b = read_shape(DATA / "caudate" / "caudate_a.vtk"), read_shape(DATA / "caudate" / "caudate_b.vtk")
+    r = so3.matrix_from_axis_angle([0.0, 0.6, 0.8], 2.5)
+    p0, p1 = a.points, b.points @ r.T
+    edges = mesh_edges(a.faces, len(p0))
+    want, gap = _svd_kabsch(p0, p1, edges)
+    assert gap.min() > 1e-3 and _horn_took(p0, p1, edges)
+    got = neighbourhood_rotations(p0, p1, edges)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-10)
+    # and the same through flow_between's frames (E1 of the unaligned rotational flow)
+    from rotflow.interpolate import frames_for
+
+    np.testing.assert_array_equal(frames_for(p0, p1, faces=a.faces)[1], got)
+
+
+_REFERENCE_CASES = """
+import numpy as np
+from scipy.spatial.transform import Rotation
+from rotflow import neighbourhood_rotations, shapes, so2
+from rotflow.io import read_shape
+from rotflow.neighbours import knn_edges, mesh_edges, polyline_edges
+rng = np.random.default_rng(3)
+out = {}
+a, b = read_shape(DATA + "/caudate/caudate_a.vtk"), read_shape(DATA + "/caudate/caudate_b.vtk")
+q = b.points @ Rotation.from_rotvec([0.3, -2.0, 1.0]).as_matrix().T
+e = mesh_edges(a.faces, len(a.points))
+out["caudate"] = neighbourhood_rotations(a.points, q, e)
+out["caudate smooth 3"] = neighbourhood_rotations(a.points, q, e, smooth=3)
+c = rng.normal(size=(300, 3))
+d = c @ Rotation.random(rng=rng).as_matrix().T + 0.3 * rng.normal(size=c.shape)
+out["cloud"] = neighbourhood_rotations(c, d, knn_edges(c, 5))
+m = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+out["mirrored"] = neighbourhood_rotations(c, c @ (m if np.linalg.det(m) < 0 else -m).T, knn_edges(c, 6))
+p, f = shapes.ellipsoid((2, 1, 0.5), 2)
+out["half turn"] = neighbourhood_rotations(p, p @ Rotation.from_rotvec([0, np.pi - 1e-9, 0]).as_matrix().T, mesh_edges(f, len(p)))
+s = shapes.bladder(50)
+t = s @ so2.matrix_from_angle(2.9).T + 0.1 * rng.normal(size=s.shape)
+out["2d"] = neighbourhood_rotations(s, t, polyline_edges(50, closed=True))
+out["2d smooth 2"] = neighbourhood_rotations(s, t, polyline_edges(50, closed=True), smooth=2)
+np.savez(OUT, **out)
+"""
+
+
+def test_fused_horn_equals_the_numpy_reference(tmp_path):
+    """The fused kernel and the numpy reference (ROTFLOW_KERNELS=numpy: covariances by reduceat,
+    the 4 x 4 eigenvector by LAPACK) give the same rotations, with and without smoothing."""
+    import os
+    import subprocess
+    import sys
+
+    from conftest import DATA
+
+    if not kernel_backend.available():
+        pytest.skip("numba is not installed: there is no fused path to compare")
+    outs = {}
+    for mode in ("fused", "numpy"):
+        out = tmp_path / f"{mode}.npz"
+        env = {**os.environ}
+        env.pop("ROTFLOW_KERNELS", None)
+        if mode == "numpy":
+            env["ROTFLOW_KERNELS"] = "numpy"
+        code = f"OUT = {str(out)!r}\nDATA = {str(DATA)!r}\n" + _REFERENCE_CASES
+        done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
+        assert done.returncode == 0, done.stderr
+        outs[mode] = dict(np.load(out))
+    assert outs["fused"].keys() == outs["numpy"].keys()
+    for key, ref in outs["numpy"].items():
+        np.testing.assert_allclose(outs["fused"][key], ref, rtol=0, atol=1e-11, err_msg=key)

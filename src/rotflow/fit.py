@@ -37,6 +37,15 @@ def rotation_from_covariance(cov, *, check_rank: bool = True) -> np.ndarray:
     Returns
     -------
     ndarray, shape (..., d, d)
+        Rotations (det +1): in 2D the closed form ``atan2(H01 - H10, H00 + H11)``; in 3D by SVD,
+        ``V diag(1, 1, det(V U^T)) U^T`` for ``cov = U S V^T`` (the reflection corrected).
+
+    Raises
+    ------
+    ValueError
+        In 3D with ``check_rank``, for a covariance whose second singular value is at most
+        ``TOL.degenerate_singular`` times the first, naming its index; for a covariance with Inf or
+        NaN entries (an overflow of the products).
 
     Examples
     --------
@@ -46,46 +55,95 @@ def rotation_from_covariance(cov, *, check_rank: bool = True) -> np.ndarray:
     >>> rotation_from_covariance(a.T @ b).round(12).tolist()
     [[0.0, -1.0], [1.0, 0.0]]
     """
-    h = np.asarray(cov, dtype=np.float64)
+    rot, bad = _kabsch(np.asarray(cov, dtype=np.float64), check_rank)
+    if np.any(bad):
+        idx = np.unravel_index(int(np.argmax(bad)), bad.shape)
+        raise _degenerate(idx[0] if len(idx) == 1 else idx)
+    return rot
+
+
+def _degenerate(where) -> ValueError:
+    """The error for a neighbourhood whose best-fit rotation is not unique, naming its index."""
+    return ValueError(
+        f"neighbourhood at index {where} is degenerate (its points lie on a line or coincide): "
+        "its best-fit rotation is not unique; use more neighbours or mesh frames"
+    )
+
+
+def _kabsch(h: np.ndarray, check_rank: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Kabsch rotations of float64 covariances ``(..., d, d)`` and where the rank check fails (SVD)."""
     d = h.shape[-1]
     if d == 2:
         # trace(R H) = cos(a) (H00 + H11) + sin(a) (H01 - H10): maximal at atan2 of the two.
         a = np.arctan2(h[..., 0, 1] - h[..., 1, 0], h[..., 0, 0] + h[..., 1, 1])
         c, s = np.cos(a), np.sin(a)
-        return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
+        return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2), np.zeros(h.shape[:-2], dtype=bool)
     _finite(h, "cross-covariance")
     u, sv, vt = np.linalg.svd(h)
     if check_rank:
         bad = sv[..., 1] <= TOL.degenerate_singular * np.maximum(sv[..., 0], np.finfo(float).tiny)
-        if np.any(bad):
-            idx = np.unravel_index(int(np.argmax(bad)), bad.shape)
-            where = idx[0] if len(idx) == 1 else idx
-            raise ValueError(
-                f"neighbourhood at index {where} is degenerate (its points lie on a line or coincide): "
-                "its best-fit rotation is not unique; use more neighbours or mesh frames"
-            )
+    else:
+        bad = np.zeros(h.shape[:-2], dtype=bool)
     v = np.swapaxes(vt, -1, -2)
     ut = np.swapaxes(u, -1, -2)
     det = np.linalg.det(v @ ut)
     v = v.copy()
     v[..., :, -1] *= np.where(det < 0, -1.0, 1.0)[..., None]
-    return v @ ut
+    return v @ ut, bad
 
 
 @dataclass(frozen=True)
 class Similarity:
-    """``x -> scale * rotation @ x + translation``, each of leading shape ``batch``."""
+    """``x -> scale * rotation @ x + translation``, each of leading shape ``batch``.
+
+    Attributes
+    ----------
+    scale : ndarray, shape batch
+    rotation : ndarray, shape batch + (d, d)
+    translation : ndarray, shape batch + (d,)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> s = Similarity(np.array(2.0), np.array([[0.0, -1.0], [1.0, 0.0]]), np.array([1.0, 0.0]))
+    >>> s.apply([[1.0, 0.0]]).round(12).tolist()
+    [[1.0, 2.0]]
+    """
 
     scale: np.ndarray
     rotation: np.ndarray
     translation: np.ndarray
 
     def apply(self, points) -> np.ndarray:
-        """Apply to points ``batch + (n, d)``."""
+        """Apply to points ``batch + (n, d)``.
+
+        Parameters
+        ----------
+        points : array_like, shape batch + (n, d)
+
+        Returns
+        -------
+        ndarray, shape batch + (n, d)
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> Similarity(np.array(3.0), np.eye(2), np.array([0.0, 1.0])).apply([[1.0, 1.0]]).tolist()
+        [[3.0, 4.0]]
+        """
         p = np.asarray(points, dtype=np.float64)
         return self.scale[..., None, None] * (p @ np.swapaxes(self.rotation, -1, -2)) + self.translation[..., None, :]
 
     def inverse(self) -> "Similarity":
+        """The similarity undoing this one: ``x -> (rotation^T @ (x - translation)) / scale``.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> s = Similarity(np.array(2.0), np.array([[0.0, -1.0], [1.0, 0.0]]), np.array([1.0, 0.0]))
+        >>> s.inverse().apply(s.apply([[0.5, -3.0]])).round(12).tolist()
+        [[0.5, -3.0]]
+        """
         rt = np.swapaxes(self.rotation, -1, -2)
         inv_s = 1.0 / self.scale
         t = -inv_s[..., None] * np.einsum("...ij,...j->...i", rt, self.translation)

@@ -18,7 +18,8 @@ import numpy as np
 
 from . import _kernels, so2
 from ._checks import as_point_pair, as_faces, as_frames, as_points
-from .fit import rotation_from_covariance
+from ._kernels import fit as fit_kernels
+from .fit import _degenerate as degenerate_neighbourhood, _kabsch as kabsch
 from .neighbours import adjacency
 from .tolerances import TOL
 
@@ -42,6 +43,13 @@ def validate_frames(frames, *, project: bool = False, name: str = "frames") -> n
     project : bool
         Replace each frame by its nearest rotation instead of refusing non-orthonormal ones
         (reflections, det <= 0, are refused either way).
+    name : str
+        What the error messages call the array.
+
+    Returns
+    -------
+    ndarray, shape (..., d, d)
+        The frames as float64 (projected if ``project``).
 
     Raises
     ------
@@ -153,6 +161,14 @@ def mesh_normals(points, faces) -> np.ndarray:
     ------
     ValueError
         For a vertex in no face, or whose incident faces have zero total vector area.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> p = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    >>> n = mesh_normals(p, [[0, 1, 2], [0, 3, 1]])  # two faces folded at edge 0-1: normals +z and +y
+    >>> n.round(6).tolist()  # the vertices of the shared edge get the mean direction
+    [[0.0, 0.707107, 0.707107], [0.0, 0.707107, 0.707107], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]]
     """
     p = as_points("points", points, dim=3)
     f = as_faces("faces", faces, len(p))
@@ -210,6 +226,16 @@ def neighbourhood_rotations(points0, points1, edges, *, smooth: int = 0) -> np.n
     centred on their own centroid, and R_i minimises ``sum_j |R_i a_j - b_j|^2``. Use the result as
     ``frames0 = I``, ``frames1 = R`` of a flow.
 
+    How: one fused pass per vertex (:mod:`rotflow._kernels.fit`) forms the centroids and the
+    cross-covariance ``M = sum_j a_j b_j^T``; in 2D the rotation is the closed form
+    ``atan2(sum a x b, sum a . b)``, in 3D Horn's unit quaternion, the eigenvector of the largest
+    eigenvalue of a symmetric 4 x 4 matrix built from M (always a proper rotation: the SVD solution
+    with its reflection corrected). Where that eigenvalue is not well separated (the gap figure
+    below :data:`WELL_POSED`: points on or near a line, coincident points, a tie under a reflection,
+    a covariance that overflows) the vertex is fitted by the SVD of
+    :func:`~rotflow.fit.rotation_from_covariance` instead, which also words the errors. The two
+    agree to 1e-10 wherever the fit is well posed (about 1e-12 measured; ``tests/test_frames.py``).
+
     Parameters
     ----------
     points0, points1 : array_like, shape (n, d)
@@ -246,20 +272,28 @@ def neighbourhood_rotations(points0, points1, edges, *, smooth: int = 0) -> np.n
     n = len(p0)
     adj = adjacency(edges, n, self_loops=True)
     indptr, cols = adj.indptr, adj.indices
-    deg = np.diff(indptr).astype(np.float64)
-    rows = np.repeat(np.arange(n), np.diff(indptr))
-    c0 = (adj @ p0) / deg[:, None]
-    c1 = (adj @ p1) / deg[:, None]
-    a = p0[cols] - c0[rows]
-    b = p1[cols] - c1[rows]
-    d = p0.shape[1]
-    cov = np.empty((n, d, d))
-    with np.errstate(over="ignore", invalid="ignore"):  # an overflow is refused by name just below
-        for i in range(d):  # component by component: temporaries of one column per edge, not d*d
-            for j in range(d):
-                cov[:, i, j] = np.add.reduceat(a[:, i] * b[:, j], indptr[:-1])
-    rot = rotation_from_covariance(cov)
+    rot, gap = fit_kernels.neighbourhood_rotations(p0, p1, indptr, cols)
+    redo = ~(gap >= WELL_POSED)  # also NaN: a zero or non-finite covariance
+    if redo.any():
+        # The few fits Horn's eigenvector cannot settle to 1e-10 (lines, coincident points, tied
+        # reflections, overflow) by the SVD, which refuses them by name or fits them as before.
+        idx = np.flatnonzero(redo)
+        deg = np.diff(indptr)[idx]
+        sub_ptr = np.r_[0, np.cumsum(deg)]
+        sub_cols = cols[np.repeat(indptr[idx] - sub_ptr[:-1], deg) + np.arange(sub_ptr[-1])]
+        fixed, bad = kabsch(fit_kernels.cross_covariances(p0, p1, sub_ptr, sub_cols), check_rank=True)
+        if bad.any():
+            raise degenerate_neighbourhood(int(idx[np.argmax(bad)]))
+        rot[idx] = fixed
     return _smooth(rot, adj, smooth) if smooth else rot
+
+
+#: Horn's fit is taken where the gap figure of its 4 x 4 eigenproblem (a lower bound of the gap
+#: between its two largest eigenvalues relative to ``|M|_F``, see :mod:`rotflow._kernels.fit`) is at
+#: least this: there it equals the det-corrected SVD to about ``1e-16 / gap`` (measured: at most
+#: 1.1e-12 over random, planar, anisotropic, near-half-turn and reflected neighbourhoods); below it the
+#: SVD decides.
+WELL_POSED = 1e-4
 
 
 def _iterations(value, name: str) -> int:
@@ -321,7 +355,7 @@ def _smooth(r: np.ndarray, adj, iterations: int) -> np.ndarray:
     if iterations == 0 or len(r) == 0:
         return r.copy()
     if r.shape[-1] == 2:  # a turn by a about z: quaternion (cos a/2, sin a/2), as in 3D
-        half = 0.5 * np.arctan2(r[:, 1, 0], r[:, 0, 0])
+        half = 0.5 * so2.angle_from_matrix(r)
         q = _smooth_quaternions(np.c_[np.cos(half), np.sin(half)], adj, iterations)
         return so2.matrix_from_angle(2.0 * np.arctan2(q[:, 1], q[:, 0]))
     from scipy.spatial.transform import Rotation

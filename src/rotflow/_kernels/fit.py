@@ -90,7 +90,8 @@ def _horn3(p0, p1, indptr, cols, rot, gap):  # pragma: no cover - compiled; meas
             v0 += p1[j, 0]
             v1 += p1[j, 1]
             v2 += p1[j, 2]
-        u0, u1, u2, v0, v1, v2 = u0 / k, u1 / k, u2 / k, v0 / k, v1 / k, v2 / k
+        ik = 1.0 / k
+        u0, u1, u2, v0, v1, v2 = u0 * ik, u1 * ik, u2 * ik, v0 * ik, v1 * ik, v2 * ik
         sxx = sxy = sxz = syx = syy = syz = szx = szy = szz = 0.0
         ga = gb = 0.0
         for t in range(lo, hi):
@@ -115,7 +116,8 @@ def _horn3(p0, p1, indptr, cols, rot, gap):  # pragma: no cover - compiled; meas
                 for c in range(3):
                     rot[i, r, c] = np.nan
             continue
-        sxx, sxy, sxz, syx, syy, syz, szx, szy, szz = sxx / m, sxy / m, sxz / m, syx / m, syy / m, syz / m, szx / m, szy / m, szz / m
+        im = 1.0 / m
+        sxx, sxy, sxz, syx, syy, syz, szx, szy, szz = sxx * im, sxy * im, sxz * im, syx * im, syy * im, syz * im, szx * im, szy * im, szz * im
         # Horn's N (symmetric, traceless)
         n00 = sxx + syy + szz
         n01 = syz - szy
@@ -132,7 +134,7 @@ def _horn3(p0, p1, indptr, cols, rot, gap):  # pragma: no cover - compiled; meas
         det_n = _adjugate(n00, n01, n02, n03, n11, n12, n13, n22, n23, n33)[10]
         c2, c1 = -2.0 * f2, -8.0 * det_m
         # upper bounds of l1 = max trace(R M): the nuclear norm <= sqrt(3) |M|_F, and (|a|^2 + |b|^2) / 2
-        lam = min(np.sqrt(3.0 * f2), 0.5 * (ga + gb) / m)
+        lam = min(np.sqrt(3.0 * f2), 0.5 * (ga + gb) * im)
         for _ in range(_NEWTON):
             pv = ((lam * lam + c2) * lam + c1) * lam + det_n
             dv = (4.0 * lam * lam + 2.0 * c2) * lam + c1
@@ -140,7 +142,7 @@ def _horn3(p0, p1, indptr, cols, rot, gap):  # pragma: no cover - compiled; meas
                 break
             step = pv / dv
             lam -= step
-            if abs(step) <= 1e-15 * lam:
+            if abs(step) <= 1e-9 * lam:  # quadratic convergence: the error left is about step^2
                 break
         b00, b01, b02, b03, b11, b12, b13, b22, b23, b33, _ = _adjugate(
             n00 - lam, n01, n02, n03, n11 - lam, n12, n13, n22 - lam, n23, n33 - lam
@@ -154,9 +156,7 @@ def _horn3(p0, p1, indptr, cols, rot, gap):  # pragma: no cover - compiled; meas
             q0, q1, q2, q3, big = b02, b12, b22, b23, abs(b22)
         if abs(b33) > big:
             q0, q1, q2, q3 = b03, b13, b23, b33
-        for _ in range(2):
-            s = 1.0 / np.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
-            q0, q1, q2, q3 = q0 * s, q1 * s, q2 * s, q3 * s
+        for _ in range(2):  # no overflow: after the scaling the entries are at most about 6^3
             q0, q1, q2, q3 = (
                 b00 * q0 + b01 * q1 + b02 * q2 + b03 * q3,
                 b01 * q0 + b11 * q1 + b12 * q2 + b13 * q3,
