@@ -74,6 +74,17 @@ class Tolerances:
         of the median edge from its chord: small against the gaps between non-adjacent elements (few
         pairs to refine), large enough that a big turn needs few chords.
 
+    parallel_segments : float
+        Two segments whose ``|d1|^2 |d2|^2 - (d1 . d2)^2`` is below this fraction of ``|d1|^2 |d2|^2``
+        are parallel for the segment-segment distance (the closest point on the first is then taken
+        at its start): the relative rounding of that difference is a few eps, 1e-14 is above it.
+    time_snap : float
+        A chord end within this fraction of its piece from the piece's end is moved onto it (the
+        detector never leaves a sliver of a piece unchecked because of rounding in ``t + step``).
+    unit_length : float
+        Spoke directions whose length is within this of 1 are kept as given (bit for bit) rather
+        than divided by their length, so files written by rotflow read back unchanged.
+
     Examples
     --------
     >>> from rotflow import TOL, Tolerances
@@ -97,6 +108,9 @@ class Tolerances:
     chord_slack: float = 1.0 / 16.0
     even_step: float = 1e-12
     near_parallel: float = 1e-15
+    parallel_segments: float = 1e-14
+    time_snap: float = 1e-12
+    unit_length: float = 1e-12
 
 
 TOL = Tolerances()

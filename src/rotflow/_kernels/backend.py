@@ -12,7 +12,12 @@ from __future__ import annotations
 
 import os
 
-__all__ = ["HAVE_NUMBA", "jit", "pjit", "inline", "prange"]
+__all__ = ["HAVE_NUMBA", "jit", "pjit", "inline", "prange", "sized", "PARALLEL_FROM"]
+
+#: Below this many elements a kernel runs on one core: waking the thread pool costs more than it
+#: saves (tens of microseconds idle, milliseconds on a loaded machine), and the collision detector
+#: calls the flow kernels thousands of times on small shapes.
+PARALLEL_FROM = 20_000
 
 try:  # pragma: no cover - depends on the environment
     if os.environ.get("ROTFLOW_KERNELS", "").lower() == "numpy":
@@ -34,3 +39,23 @@ except ImportError:  # pragma: no cover
     pjit = inline = jit
     prange = range
     HAVE_NUMBA = False
+
+
+class sized:
+    """A kernel compiled twice, serial and parallel, run in parallel from :data:`PARALLEL_FROM` elements.
+
+    ``sized(arg)(f)``: the number of elements is ``len`` of positional argument ``arg`` of each call.
+    Without numba both are the plain function.
+    """
+
+    def __init__(self, arg: int = 0):
+        self.arg = arg
+
+    def __call__(self, f):
+        serial, parallel, arg = jit(f), pjit(f), self.arg
+
+        def run(*args):
+            return (parallel if len(args[arg]) >= PARALLEL_FROM else serial)(*args)
+
+        run.__name__, run.__doc__, run.__wrapped__ = f.__name__, f.__doc__, f
+        return run

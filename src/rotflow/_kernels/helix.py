@@ -19,7 +19,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .backend import HAVE_NUMBA, inline, pjit, prange
+from .backend import HAVE_NUMBA, inline, prange, sized
 
 __all__ = ["RESEED", "Helix", "helix_coefficients", "positions_at"]
 
@@ -53,7 +53,7 @@ def _half_angle(qq, tiny, i, q, cq, sq, iq):  # pragma: no cover - compiled
     iq[i] = 1.0 / s
 
 
-@pjit
+@sized(0)
 def _coefficients(p0, p1, angle, axis, tiny, u, w, v, q, cq, sq, iq):  # pragma: no cover - compiled
     n, d = p0.shape
     for i in prange(n):
@@ -72,7 +72,7 @@ def _coefficients(p0, p1, angle, axis, tiny, u, w, v, q, cq, sq, iq):  # pragma:
         _half_angle(0.5 * angle[i], tiny, i, q, cq, sq, iq)
 
 
-@pjit
+@sized(1)
 def _direct(t, x0, u, w, v, q, cq, sq, iq, out):  # pragma: no cover - compiled
     n, d = x0.shape
     has_u = u.shape[0] == n
@@ -90,7 +90,7 @@ def _direct(t, x0, u, w, v, q, cq, sq, iq, out):  # pragma: no cover - compiled
             out[i, k] = val
 
 
-@pjit
+@sized(2)
 def _sequence(times, dt, x0, u, w, v, q, cq, sq, iq, out, chunk, reseed):  # pragma: no cover - compiled
     # vertices in chunks (one per task), times inside: the chunk's state stays in cache, and the
     # coordinates are written out explicitly (2D or 3D) so the inner loop has no branch

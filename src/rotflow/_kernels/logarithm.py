@@ -20,7 +20,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .backend import HAVE_NUMBA, inline, pjit, prange
+from .backend import HAVE_NUMBA, inline, prange, sized
 
 __all__ = ["log2", "log3", "frame_errors", "relative_log", "RelativeLog", "canonical_sign"]
 
@@ -110,7 +110,7 @@ def _log3_one(r00, r01, r02, r10, r11, r12, r20, r21, r22, sym_cos, skew_tol, co
     return angle, 0.0, 0.0, 1.0
 
 
-@pjit
+@sized(0)
 def _log3_kernel(r, sym_cos, skew_tol, comp_tol, axis, angle):  # pragma: no cover - compiled
     for i in prange(r.shape[0]):
         a, x, y, z = _log3_one(r[i, 0, 0], r[i, 0, 1], r[i, 0, 2], r[i, 1, 0], r[i, 1, 1], r[i, 1, 2],
@@ -145,7 +145,7 @@ def _errors_one(e, i, d):  # pragma: no cover - compiled
     return em, dd
 
 
-@pjit
+@sized(0)
 def _relative_log_kernel(e0, e1, sym_cos, skew_tol, comp_tol, angle, axis, err, det, c0, c1):  # pragma: no cover
     n, d = e0.shape[0], e0.shape[1]
     pi = np.pi

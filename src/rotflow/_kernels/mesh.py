@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .backend import HAVE_NUMBA, jit, pjit, prange
+from .backend import HAVE_NUMBA, jit, prange, sized
 
 __all__ = ["mesh_accumulate", "mesh_frames"]
 
@@ -34,7 +34,7 @@ def _accumulate(p, f, normal, first):  # pragma: no cover - compiled; measured t
                 first[a] = f[j, (c + 1) % k]
 
 
-@pjit
+@sized(0)
 def _frames(p, normal, first, tiny, out):  # pragma: no cover - compiled; measured through its results
     n = p.shape[0]
     for i in prange(n):

@@ -553,7 +553,7 @@ def find_collisions(flow, *, faces=None, closed: bool | None = None, segments=No
         t = float(p)
         while t < q and (all_contacts or t < best):
             b = float(min(q, t + step))
-            if q - b < 1e-12 * (q - p):
+            if q - b < TOL.time_snap * (q - p):
                 b = float(q)
             xa, xb = pos(t), pos(b)
             yb, off, stretch = _compensation(xa, xb, traj.dim)
@@ -592,7 +592,7 @@ def find_collisions(flow, *, faces=None, closed: bool | None = None, segments=No
                 progress(t)
     first = None if not contacts else float(min(c.time for c in contacts))
     if not all_contacts and contacts:
-        contacts = [c for c in contacts if c.time <= first + max(time_tol, 1e-12) * 4]
+        contacts = [c for c in contacts if c.time <= first + max(time_tol, TOL.time_snap) * 4]
     contacts.sort(key=lambda c: c.time)
     stats = {"chords": n_chords, "retries": n_retries, "flagged": int(n_flag),
              "evaluations": pos.evaluations, "tol": tol * size, "time_tol": time_tol}

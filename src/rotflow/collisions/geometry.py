@@ -19,12 +19,16 @@ import math
 
 import numpy as np
 
+from ..tolerances import TOL
 from ._jit import jit, pjit, prange
 
 __all__ = ["pair_distances", "chord_ccd", "closest_points", "segment_triangle_hits", "NONE"]
 
 #: Returned by :func:`chord_ccd` for a pair that does not come within the tolerance.
 NONE = 2.0
+
+#: Tolerances.parallel_segments, a compile-time constant of the kernels
+_PARALLEL = TOL.parallel_segments
 
 
 @jit
@@ -116,7 +120,7 @@ def _seg_seg(p1x, p1y, p1z, q1x, q1y, q1z, p2x, p2y, p2z, q2x, q2y, q2z):
         else:
             b = d1x * d2x + d1y * d2y + d1z * d2z
             denom = a * e - b * b
-            if denom > 1e-14 * a * e:
+            if denom > _PARALLEL * a * e:
                 s = _clamp01((b * f - c * e) / denom)
             t = (b * s + f) / e
             if t < 0.0:

@@ -22,6 +22,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from ..tolerances import TOL
+
 #: As pipeline.COORD_MAX: beyond it float64 keeps too few decimals and covariances overflow.
 _COORD_MAX = 1e12
 
@@ -36,7 +38,7 @@ def _unit_rows(name: str, v: np.ndarray) -> np.ndarray:
     if bad.any():
         raise ValueError(f"{name}: spoke {int(np.argmax(bad))} has zero or non-finite direction")
     # Directions already unit to rounding are kept bit for bit, so files round-trip exactly.
-    return np.where(np.abs(n - 1.0)[:, None] <= 1e-12, v, v / n[:, None])
+    return np.where(np.abs(n - 1.0)[:, None] <= TOL.unit_length, v, v / n[:, None])
 
 
 @dataclass
