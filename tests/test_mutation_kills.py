@@ -171,3 +171,184 @@ def test_consistent_turning_3d_through_the_flow():
     canon = RotationalFlow(x0, np.eye(3), x1, e1)
     np.testing.assert_allclose(canon.angles, angles, atol=1e-12)
     np.testing.assert_allclose(canon.axes, axes, atol=1e-12)
+
+
+# -- align ----------------------------------------------------------------------------------------
+def _star(n=24):
+    k = np.arange(n)
+    r = 1.0 + 0.3 * np.cos(3 * 2 * np.pi * k / n)
+    return np.c_[r * np.cos(2 * np.pi * k / n) * 2.0, r * np.sin(2 * np.pi * k / n)]
+
+
+def test_translate_alignment_removes_no_rotation():
+    p0 = _star()
+    r = so2.matrix_from_angle(np.pi / 2)
+    p1 = p0 @ r.T + [5.0, -1.0]
+    e0, e1 = np.eye(2), r
+    f = AlignedFlow(p0, e0, p1, e1, align="translate")
+    np.testing.assert_array_equal(f.alignment.rotation, np.eye(2))
+    assert float(f.alignment.scale) == 1.0
+    # S[1] is moved onto S[0]'s centroid only; the inner flow does the turning, and the centroid
+    # offset c1 - c0 is added back linearly in t
+    shift = p1.mean(0) - p0.mean(0)
+    inner = RotationalFlow(p0, e0, p1 - shift, e1)
+    for t in (0.25, 0.5, 0.8):
+        np.testing.assert_allclose(f.positions(t), inner.positions(t) + t * shift, atol=1e-12)
+        np.testing.assert_allclose(f.frames(t), inner.frames(t), atol=1e-14)
+
+
+def test_rigid_alignment_keeps_the_scale():
+    p0 = _star()
+    r = so2.matrix_from_angle(2.0)
+    p1 = 1.5 * p0 @ r.T + [3.0, 4.0]
+    f = AlignedFlow(p0, np.eye(2), p1, r, align="rigid")
+    assert float(f.alignment.scale) == 1.0
+    np.testing.assert_allclose(f.alignment.rotation, r.T, atol=1e-12)
+    # similarity alignment takes the scale too: the aligned target is S[0] and the inner flow stands
+    g = AlignedFlow(p0, np.eye(2), p1, r, align="similarity")
+    assert float(g.alignment.scale) == pytest.approx(1 / 1.5, rel=1e-12)
+    # halfway: turned by 1.0 about the centroid, scaled by sqrt(1.5), centroid halfway
+    c0, c1 = p0.mean(0), p1.mean(0)
+    expect = np.sqrt(1.5) * (p0 - c0) @ so2.matrix_from_angle(1.0).T + (c0 + c1) / 2
+    np.testing.assert_allclose(g.positions(0.5), expect, atol=1e-12)
+
+
+# -- metrics --------------------------------------------------------------------------------------
+T11 = np.linspace(0.0, 1.0, 11)
+SQUARE = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+
+
+def test_element_orientations_by_hand():
+    p = np.array([[0.0, 0.0], [2.0, 0.0], [0.0, 3.0]])
+    np.testing.assert_array_equal(metrics.element_orientations(p, [[0, 1], [2, 1]]), [[2.0, 0.0], [2.0, -3.0]])
+    np.testing.assert_array_equal(metrics.element_orientations(p, [[0, 1, 2], [0, 2, 1]]), [6.0, -6.0])
+    p3 = np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [0.0, 3.0, 0.0]])
+    np.testing.assert_array_equal(metrics.element_orientations(p3, [[0, 1, 2]]), [[0.0, 0.0, 6.0]])
+    # a batch of shapes
+    got = metrics.element_orientations(np.stack([p, 2 * p]), [[0, 1, 2]])
+    np.testing.assert_array_equal(got, [[6.0], [24.0]])
+
+
+def test_folds_of_a_2d_triangle_by_hand():
+    # vertices 1 and 2 swap on straight lines: the signed double area is 1 - 2t, folded from t = 1/2
+    p = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    q = p[[0, 2, 1]]
+    f = StraightFlow(p, np.eye(2), q, np.eye(2))
+    np.testing.assert_array_equal(metrics.folds(f, T11, [[0, 1, 2]])[:, 0], T11 >= 0.5)
+
+
+def test_fa_over_time_of_a_linear_stretch_by_hand():
+    rng = np.random.default_rng(3)
+    p = rng.normal(size=(12, 2))
+    f = StraightFlow(p, np.eye(2), p @ np.diag([3.0, 1.0]), np.eye(2))
+    # the map S[0] -> S[t] is diag(1 + 2t, 1): FA = |l1 - l2| / sqrt(l1^2 + l2^2)
+    l1 = 1 + 2 * T11
+    np.testing.assert_allclose(metrics.fa_over_time(f, T11), 2 * T11 / np.sqrt(l1**2 + 1), atol=1e-12)
+    p3 = rng.normal(size=(12, 3))
+    f3 = StraightFlow(p3, np.eye(3), p3 @ np.diag([3.0, 1.0, 1.0]), np.eye(3))
+    lam = np.stack([1 + 2 * T11, np.ones(11), np.ones(11)], -1)
+    dev = lam - lam.mean(1, keepdims=True)
+    expect = np.sqrt(1.5 * (dev**2).sum(1) / (lam**2).sum(1))  # eq. 15
+    np.testing.assert_allclose(metrics.fa_over_time(f3, T11), expect, atol=1e-12)
+
+
+def test_procrustes_residual_by_hand():
+    cross = np.array([[-1.0, 0.0], [1.0, 0.0], [0.0, -1.0], [0.0, 1.0]])
+    stretched = cross * [2.0, 1.0]
+    # best similarity: identity rotation, scale 1.5; residual 1 against a spread of 10
+    assert float(metrics.procrustes_residual(cross, stretched)) == pytest.approx(np.sqrt(0.1), rel=1e-12)
+    got = metrics.procrustes_residual(np.stack([cross, cross]), np.stack([stretched, 3 * cross + 1]))
+    np.testing.assert_allclose(got, [np.sqrt(0.1), 0.0], atol=1e-12)
+    f = StraightFlow(cross, np.eye(2), stretched, np.eye(2))
+    # S[t] = cross * (1 + t, 1): the same computation with scale (2 + t)/2
+    a = 1 + T11
+    s = (2 * a + 2) / 4
+    res = 2 * (a - s) ** 2 + 2 * (1 - s) ** 2
+    np.testing.assert_allclose(metrics.procrustes_over_time(f, T11), np.sqrt(res / (2 * a**2 + 2)), atol=1e-12)
+
+
+def test_size_over_time_and_summarize_of_a_growing_square_by_hand():
+    f = StraightFlow(SQUARE, np.eye(2), 2 * SQUARE, np.eye(2))
+    np.testing.assert_allclose(metrics.size_over_time(f, T11), (1 + T11) ** 2, atol=1e-14)
+    with pytest.raises(ValueError, match="open curve"):
+        metrics.size_over_time(f, T11, closed=False)
+    s = metrics.summarize(f)
+    # A(t) = (1 + t)^2 against the linear (1 + 3t): largest gap 1/4 at t = 1/2, relative to 5/2
+    assert s["size_dev"] == pytest.approx(0.1, rel=1e-12)
+    assert s["max_fa"] < 1e-12 and abs(s["fa_excess"]) < 1e-12
+    assert s["folds"] == 0
+    assert s["closest"] == pytest.approx(1.0, rel=1e-12)  # the closest pair only grows apart
+    # an open polyline encloses nothing: no size, and its closing segment is not an element
+    o = metrics.summarize(f, closed=False)
+    assert np.isnan(o["size_dev"]) and o["folds"] == 0
+    # the square mirrored on straight lines: x -> (1 - 2t) x about x = 1/2. At t = 1/2 vertices 0, 1
+    # (and 2, 3) meet and the shape is a segment (a rank-one map, FA 1); at t = 1 a mirror image
+    # (FA 0). Of the open polyline's segments (0,1) and (2,3) reverse, (1,2) keeps its direction.
+    g = StraightFlow(SQUARE, np.eye(2), SQUARE[[1, 0, 3, 2]], np.eye(2))
+    sg = metrics.summarize(g, times=T11, closed=False)
+    assert sg["closest"] == 0.0
+    assert sg["folds"] == 2
+    assert sg["max_fa"] == pytest.approx(1.0, abs=1e-12) and sg["fa_excess"] == pytest.approx(1.0, abs=1e-12)
+    np.testing.assert_array_equal(metrics.folds(g, T11, [[0, 1], [1, 2], [2, 3]]).any(axis=0), [True, False, True])
+
+
+def test_summarize_in_3d_with_faces_by_hand():
+    p = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], float)
+    faces = [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]]
+    f = StraightFlow(p, np.eye(3), 2 * p, np.eye(3))
+    t = np.linspace(0, 1, 41)
+    vol = (1 + t) ** 3 / 6
+    np.testing.assert_allclose(metrics.size_over_time(f, t, faces=faces), vol, atol=1e-14)
+    lin = (1 - t) / 6 + t * 8 / 6
+    s = metrics.summarize(f, faces=faces)
+    assert s["size_dev"] == pytest.approx(np.abs(vol - lin).max() / (4.5 / 6), rel=1e-12)
+    assert s["folds"] == 0
+    assert np.isnan(metrics.summarize(f)["size_dev"])  # a 3D point set without faces has no volume
+
+
+def test_closest_approach_by_hand():
+    p = np.array([[0.0, 0.0], [3.0, 0.0], [3.0, 1.0]])
+    q = np.array([[0.0, 0.0], [1.0, 0.0], [5.0, 5.0]])
+    f = StraightFlow(p, np.eye(2), q, np.eye(2))
+    # pairs at t: |p0 p1| = 3 - 2t, |p1 p2| = |(2t, 1 + 4t)|, |p0 p2| grows
+    t = np.array([0.0, 0.5, 1.0])
+    expect = np.minimum(3 - 2 * t, np.hypot(2 * t, 1 + 4 * t))
+    np.testing.assert_allclose(metrics.closest_approach(f, t), expect, atol=1e-14)
+
+
+# -- key frames -----------------------------------------------------------------------------------
+def _keys():
+    a = _star(12)
+    k = so2.rotate(0.8, a) + [1.0, 2.0]
+    b = 1.3 * so2.rotate(2.0, a) - [3.0, 0.5]
+    frames = [so2.matrix_from_angle(np.full(12, x)) for x in (0.0, 0.8, 2.0)]
+    return [a, k, b], frames
+
+
+def test_keyframe_pieces_on_uneven_key_times_and_extrapolation():
+    pts, fr = _keys()
+    f = KeyframeFlow(pts, fr, [0, 0.25, 1])  # integer-valued times are fine
+    assert isinstance(f.times, np.ndarray) and f.times.dtype == np.float64
+    np.testing.assert_array_equal(f.times * 2, [0.0, 0.5, 2.0])
+    first, second = RotationalFlow(pts[0], fr[0], pts[1], fr[1]), RotationalFlow(pts[1], fr[1], pts[2], fr[2])
+    # local time (t - t_k) / (t_{k+1} - t_k) on each piece; before the first key and after the last,
+    # the first and last pieces continue
+    cases = {0.1: (first, 0.4), 0.625: (second, 0.5), -0.5: (first, -2.0), 1.5: (second, 5 / 3), 0.25: (second, 0.0)}
+    got = f.positions(list(cases))
+    for row, (t, (piece, local)) in zip(got, cases.items()):
+        np.testing.assert_allclose(row, piece.positions(local), atol=1e-12)
+        np.testing.assert_allclose(f.frames(t), piece.frames(local), atol=1e-14)
+    np.testing.assert_array_equal(f.positions(0.25), pts[1])
+    np.testing.assert_array_equal(f.frames(1.0), fr[2])
+
+
+def test_keyframe_validation_names_the_offending_key():
+    pts, fr = _keys()
+    with pytest.raises(ValueError, match="at least two keys"):
+        KeyframeFlow(pts[:1], fr[:1], [0.0])
+    with pytest.raises(ValueError, match="key 2 is not"):
+        KeyframeFlow(pts, fr, [0.0, 0.7, 0.5])
+    with pytest.raises(ValueError, match="key 1 is not"):
+        KeyframeFlow(pts, fr, [0.0, 0.0, 0.5])
+    with pytest.raises(ValueError, match="finite"):
+        KeyframeFlow(pts, fr, [0.0, np.nan, 1.0])

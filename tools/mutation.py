@@ -421,10 +421,13 @@ class Runner:
         self.log = root / "mutant.log"
         self.preloaded = False
 
-    def run(self, args: list[str], timeout: float, trace: str | None = None) -> tuple[int | None, float, dict]:
+    def run(self, args: list[str], timeout: float, trace: str | None = None, own_cache: bool = True) -> tuple[int | None, float, dict]:
         if self.fresh:
             env = dict(os.environ)
-            cache = tempfile.mkdtemp(prefix="numba-cache-")
+            # a mutated kernels module gets an empty numba cache (a cache keyed on the file's mtime
+            # and size could serve the unmutated compile); other modules share one, so the
+            # unmutated kernels are compiled once
+            cache = tempfile.mkdtemp(prefix="numba-cache-") if own_cache else str(self.root / ".numba-cache")
             env["NUMBA_CACHE_DIR"] = cache
             t0 = time.monotonic()
             with open(self.log, "w") as log:
@@ -436,7 +439,8 @@ class Runner:
                     os.killpg(p.pid, signal.SIGKILL)
                     p.wait()
                     code = None
-            shutil.rmtree(cache, ignore_errors=True)
+            if own_cache:
+                shutil.rmtree(cache, ignore_errors=True)
             return code, time.monotonic() - t0, {}
         r, w = os.pipe() if trace is not None else (None, None)
         pid = os.fork()
@@ -509,6 +513,10 @@ def main(argv=None) -> int:
     ap.add_argument("modules", nargs="*", help="PATH or 'PATH::PYTEST ARGS' (default: the core modules)")
     ap.add_argument("--rev", default="HEAD", help="git revision to copy and mutate (default HEAD)")
     ap.add_argument("--working-tree", action="store_true", help="copy the working tree's files instead of --rev")
+    ap.add_argument("--tests-rev", help="take tests/ from this revision instead (e.g. new tests against older code)")
+    ap.add_argument("--tests-working-tree", action="store_true", help="take tests/ from the working tree")
+    ap.add_argument("--add-tests", nargs="*", default=[], metavar="FILE",
+                    help="copy these files (paths from the repository root) from the working tree into the copy")
     ap.add_argument("--kernels", choices=("numpy", "numba"), default="numpy")
     ap.add_argument("--fresh", action="store_true", help="a fresh interpreter per mutant (default under numba)")
     ap.add_argument("--sample", type=int, default=0, help="at most N mutants per module, uniformly drawn")
@@ -549,7 +557,17 @@ def main(argv=None) -> int:
     results = {"revision": None, "kernels": ns.kernels, "sample": ns.sample, "seed": ns.seed, "modules": {}, "mutants": []}
     try:
         results["revision"] = _make_copy(repo, None if ns.working_tree else ns.rev, root)
-        print(f"revision {results['revision']}, kernels {ns.kernels}", flush=True)
+        if ns.tests_rev or ns.tests_working_tree:
+            shutil.rmtree(root / "tests")
+            t = tmp / "tests-source"
+            t.mkdir()
+            results["tests_revision"] = _make_copy(repo, None if ns.tests_working_tree else ns.tests_rev, t)
+            shutil.move(str(t / "tests"), str(root / "tests"))
+        for f in ns.add_tests:
+            shutil.copy2(repo / f, root / f)
+        if ns.add_tests:
+            results["added_tests"] = ns.add_tests
+        print(f"revision {results['revision']}, tests {results.get('tests_revision', 'same')}, kernels {ns.kernels}", flush=True)
         os.environ["PYTHONPATH"] = str(root / "src")
         sys.path.insert(0, str(root / "src"))
         os.chdir(root)
@@ -575,7 +593,7 @@ def main(argv=None) -> int:
                     if not (a.split("::")[0].endswith(".py") and not (root / a.split("::")[0]).exists())]
             original = (root / path).read_text()
             trace = None if (ns.no_coverage or runner.fresh) else str((root / path).resolve())
-            code, base_secs, report = runner.run(args, 900.0, trace)
+            code, base_secs, report = runner.run(args, 900.0, trace, own_cache=False)
             if code != 0:
                 print(f"{path}: the unmutated selection fails (exit {code}); see {runner.log}", flush=True)
                 print(runner.log.read_text()[-3000:])
@@ -599,7 +617,7 @@ def main(argv=None) -> int:
                 else:
                     (root / path).write_text(m.source)
                     try:
-                        code, m.seconds, _ = runner.run(args, timeout)
+                        code, m.seconds, _ = runner.run(args, timeout, own_cache="kernels" in path)
                     finally:
                         (root / path).write_text(original)
                     m.outcome = _outcome(code)
