@@ -66,7 +66,7 @@ def test_flow_between_bad_input():
         bad[1, 2] = 99
         flow_between(pts, pts, faces=bad)
     with pytest.raises(ValueError, match="needs faces"):
-        flow_between(pts, pts, frames="normals")
+        flow_between(pts, pts, frame_method="normals")
 
 
 def test_inputs_are_not_modified():

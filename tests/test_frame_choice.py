@@ -25,7 +25,7 @@ def test_default_is_neighbourhood_and_wins_on_folds(bent_meshes):
 def test_rigid_copy_of_real_mesh_is_interpolated_rigidly(bent_meshes):
     pts, faces = bent_meshes
     for frames in ("neighbourhood", "normals"):
-        s = score(pts[2], rigid_copy(pts[2], 2.8), faces, method="rotational", frames=frames)
+        s = score(pts[2], rigid_copy(pts[2], 2.8), faces, method="rotational", frame_method=frames)
         assert s["rigid_res"] < 1e-9 and s["folds"] == 0 and s["max_fa"] < 1e-9
     s = score(pts[2], rigid_copy(pts[2], 2.8), faces, method="straight")
     assert s["rigid_res"] > 0.1

@@ -122,7 +122,7 @@ flows = {
     "3d-aligned": AlignedFlow(p3, a3, q3, b3, align="similarity"),
     "3d-keyframes": KeyframeFlow([p3, 0.5 * (p3 + q3), q3], [a3, a3, b3], [0.0, 0.4, 1.0]),
     "mesh-default": flow_between(mesh, bent, faces=faces),
-    "mesh-normals": flow_between(mesh, bent, faces=faces, frames="normals", align="none"),
+    "mesh-normals": flow_between(mesh, bent, faces=faces, frame_method="normals", align="none"),
 }
 times = np.array([0.0, 1e-9, 0.1, 0.25, 0.5, 0.9, 1 - 1e-9, 1.0, 1.3, -0.2])
 even = np.linspace(0.0, 1.0, 37)

@@ -178,4 +178,4 @@ def test_smooth_is_refused_where_it_would_be_ignored():
     with pytest.raises(ValueError, match="smooth"):
         flow_between(P, P, faces=F, frames0=eye, frames1=eye, smooth=1)
     with pytest.raises(ValueError, match="smooth"):
-        flow_between(P, P, faces=F, frames="normals", smooth=1)
+        flow_between(P, P, faces=F, frame_method="normals", smooth=1)

@@ -75,7 +75,7 @@ def parse_options(cell: str, where: str, base: Path) -> dict:
     for spec in ns.key or ():
         path, sep, t = spec.rpartition("@")
         keys.append(f"{path if not sep or Path(path).is_absolute() else base / path}{sep}{t}")
-    return dict(steps=ns.steps, times=ns.times, frames=ns.frames, align=ns.align, keys=tuple(keys), axis_sign=ns.axis_sign,
+    return dict(steps=ns.steps, times=ns.times, frame_method=ns.frames, align=ns.align, keys=tuple(keys), axis_sign=ns.axis_sign,
                 neighbours=ns.neighbours, project_frames=ns.project_frames, open_curves=ns.open, method=ns.method,
                 format=ns.format, fps=ns.fps, repair=ns.repair)
 

@@ -60,7 +60,7 @@ def _progress(total: int, desc: str, quiet: bool, unit: str = "frame"):
 
 def _pair_kwargs(args) -> dict:
     """The pipeline's keyword arguments from parsed options."""
-    kw = dict(steps=args.steps, times=args.times, frames=args.frames, align=args.align, keys=tuple(args.key or ()),
+    kw = dict(steps=args.steps, times=args.times, frame_method=args.frames, align=args.align, keys=tuple(args.key or ()),
               axis_sign=args.axis_sign, neighbours=args.neighbours, project_frames=args.project_frames,
               open_curves=args.open, max_vertices=args.max_vertices, repair=args.repair)
     for name in ("method", "format", "fps"):
@@ -257,7 +257,7 @@ def cmd_demo(args) -> int:
                 fig = plots.figure_curves({m: f.positions(times[::5]) for m, f in flows.items()}, times[::5], title=pair.description)
                 plots.save_figure(fig, tmp / f"{pair.name}.png")
                 rf = flow_between(pair.points0, pair.points1, align="none")  # the paper's arcs and their centres
-                fig = plots.figure_centres(pair.points0, pair.points1, rf.centers, rf.positions(0.5), title="centres of rotation")
+                fig = plots.figure_centers(pair.points0, pair.points1, rf.centers, rf.positions(0.5), title="centres of rotation")
                 plots.save_figure(fig, tmp / f"{pair.name}-centres.png")
             else:
                 fig = plots.figure_snapshots({m: f.positions(snap) for m, f in flows.items()}, faces, snap, title=pair.description)

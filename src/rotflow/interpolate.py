@@ -12,7 +12,7 @@ import numpy as np
 
 from ._checks import as_point_pair, as_faces, as_points, same_shape
 from .align import ALIGN_MODES, AlignedFlow
-from .flow import RotationalFlow, StraightFlow
+from .flow import AXIS_SIGNS, RotationalFlow, StraightFlow
 from .frames import curve_frames, mesh_frames, neighbourhood_rotations
 from .keyframes import KeyframeFlow
 from .neighbours import knn_edges, mesh_edges, polyline_edges
@@ -67,7 +67,7 @@ def shape_edges(points, *, faces=None, closed: bool | None = None, k: int = 8) -
 
 
 def frames_for(
-    points0, points1, *, faces=None, closed: bool | None = None, method: str = "auto", k: int = 8, edges=None, smooth: int = 0
+    points0, points1, *, faces=None, closed: bool | None = None, frame_method: str = "auto", k: int = 8, edges=None, smooth: int = 0
 ):
     """Frames ``(frames0, frames1)``, each ``(n, d, d)``, derived from two corresponding shapes.
 
@@ -79,7 +79,7 @@ def frames_for(
         Shared faces of two meshes.
     closed : bool, optional
         For 2D curves: closed (default) or open.
-    method : {"auto", "neighbourhood", "normals"}
+    frame_method : {"auto", "neighbourhood", "normals"}
         "neighbourhood": ``E0 = I`` and ``E1`` the best-fit rotation of each vertex's neighbourhood
         (one-ring, polyline neighbours, or k nearest neighbours). "normals": each shape's own
         geometric frames (curve tangent-normal, mesh tangent-bitangent-normal). "auto" is
@@ -111,9 +111,9 @@ def frames_for(
     p1 = as_points("points1", points1, dim=p0.shape[-1])
     same_shape("points0", p0, "points1", p1)
     d = p0.shape[-1]
-    method = DEFAULT_FRAMES if method == "auto" else method
+    method = DEFAULT_FRAMES if frame_method == "auto" else frame_method
     if method == "normals" and smooth != 0:
-        raise ValueError("smooth: applies to method='neighbourhood' only (normal frames are not smoothed)")
+        raise ValueError("smooth: applies to frame_method='neighbourhood' only (normal frames are not smoothed)")
     if method == "neighbourhood":
         edges = shape_edges(p0, faces=faces, closed=closed, k=k) if edges is None else edges
         rot = neighbourhood_rotations(p0, p1, edges, smooth=smooth)
@@ -124,8 +124,8 @@ def frames_for(
         if d == 2:
             c = closed is not False
             return curve_frames(p0, closed=c), curve_frames(p1, closed=c)
-        raise ValueError("method='normals' needs faces for 3D points (a point set has no normals); use 'neighbourhood'")
-    raise ValueError(f"method: expected one of {FRAME_METHODS}, got {method!r}")
+        raise ValueError("frame_method='normals' needs faces for 3D points (a point set has no normals); use 'neighbourhood'")
+    raise ValueError(f"frame_method: expected one of {FRAME_METHODS}, got {method!r}")
 
 
 def flow_between(
@@ -136,11 +136,11 @@ def flow_between(
     frames1=None,
     faces=None,
     closed: bool | None = None,
-    frames: str = "auto",
+    frame_method: str = "auto",
     method: str = "rotational",
     align: str = "auto",
     keys=(),
-    axis_sign: str = "consistent",
+    axis_sign: str = "auto",
     k: int = 8,
     project: bool = False,
     smooth: int = 0,
@@ -157,7 +157,7 @@ def flow_between(
         Shared triangles of two meshes.
     closed : bool, optional
         2D curves: closed (default) or open.
-    frames : {"auto", "neighbourhood", "normals"}
+    frame_method : {"auto", "neighbourhood", "normals"}
         How to derive frames when none are given (see :func:`frames_for`).
     method : {"rotational", "straight"}
         The rotational flow or the straight-line baseline.
@@ -171,9 +171,9 @@ def flow_between(
     keys : sequence of (points, time)
         Key shapes the flow must pass through, e.g. ``[(ellipse, 0.5)]``; their frames are derived
         against S[0] the same way.
-    axis_sign : {"consistent", "canonical"}
-        Turning direction near a half turn (see :mod:`rotflow.turning`); "consistent" uses the shape's
-        edges.
+    axis_sign : {"auto", "consistent", "canonical"}
+        Turning direction near a half turn (see :mod:`rotflow.turning`); "auto" (the default) is
+        "consistent" over the shape's edges, which :func:`flow_between` always knows.
     k : int
         Neighbours per point for 3D point sets.
     project : bool
@@ -207,10 +207,13 @@ def flow_between(
     if frames0 is not None and smooth != 0:
         raise ValueError("smooth: smooths derived frames only; smooth given frames with rotflow.frames.smooth_rotations")
     cls = FLOW_METHODS[method]
-    resolved = DEFAULT_FRAMES if frames == "auto" else frames
-    needs_edges = axis_sign == "consistent" or (frames0 is None and resolved == "neighbourhood")
+    resolved = DEFAULT_FRAMES if frame_method == "auto" else frame_method
+    if axis_sign not in AXIS_SIGNS:
+        raise ValueError(f"axis_sign: expected one of {AXIS_SIGNS}, got {axis_sign!r}")
+    rule = "canonical" if axis_sign == "canonical" else "consistent"  # the edges are known here
+    needs_edges = rule == "consistent" or (frames0 is None and resolved == "neighbourhood")
     edges = shape_edges(p0, faces=faces, closed=closed, k=k) if needs_edges else None  # computed once
-    kwargs = dict(axis_sign=axis_sign, edges=edges if axis_sign == "consistent" else None, project=project)
+    kwargs = dict(axis_sign=rule, edges=edges if rule == "consistent" else None, project=project)
     if align != "none":
         cls = partial(AlignedFlow, align=align, flow=cls)
 
@@ -222,14 +225,14 @@ def flow_between(
         if keys:
             raise ValueError("keys: key shapes with user-given frames are not supported; derive frames instead")
         fr = [frames0, frames1]
-    elif (DEFAULT_FRAMES if frames == "auto" else frames) == "neighbourhood":
+    elif resolved == "neighbourhood":
         # Rotations are relative, so chain them through the keys: E_k = R(S0 -> S_k).
         fr = [None] + [
-            frames_for(p0, s, faces=faces, closed=closed, method=frames, k=k, edges=edges, smooth=smooth)[1] for s in shapes_[1:]
+            frames_for(p0, s, faces=faces, closed=closed, frame_method=resolved, k=k, edges=edges, smooth=smooth)[1] for s in shapes_[1:]
         ]
         fr[0] = np.broadcast_to(np.eye(p0.shape[-1]), fr[1].shape).copy()
     else:
-        fr = [frames_for(p0, s, faces=faces, closed=closed, method=frames, k=k, smooth=smooth)[1] for s in shapes_]
+        fr = [frames_for(p0, s, faces=faces, closed=closed, frame_method=resolved, k=k, smooth=smooth)[1] for s in shapes_]
     if len(shapes_) == 2:
         return cls(p0, fr[0], p1, fr[1], **kwargs)
     return KeyframeFlow(shapes_, fr, times, flow=cls, **kwargs)

@@ -71,7 +71,7 @@ PAIR_OPTIONS = (
                               help="prealign TARGET onto SOURCE, run the flow, put the global motion back "
                                    "(default auto: rigid for the rotational flow, none for the straight line)")),
     Option(("--key",), dict(action="append", metavar="SHAPE@T", help="a key shape the flow passes through at time T (repeatable)")),
-    Option(("--axis-sign",), dict(choices=("consistent", "canonical"), default="consistent",
+    Option(("--axis-sign",), dict(choices=("auto", "consistent", "canonical"), default="auto",
                                   help="turning direction near a half turn: make neighbours agree (default) or the per-vertex canonical choice")),
     Option(("--neighbours",), dict(type=int, default=8, metavar="K", help="neighbours per point for 3D point sets (default 8)")),
     Option(("--project-frames",), dict(action="store_true", help="project given frames onto rotations instead of refusing non-orthonormal ones")),
@@ -89,7 +89,7 @@ OUTPUT_OPTIONS = (
 )
 
 #: The option values a pipeline call takes, with the command line's defaults.
-DEFAULTS = dict(steps=11, times=None, frames="auto", align="auto", keys=(), axis_sign="consistent", neighbours=8,
+DEFAULTS = dict(steps=11, times=None, frame_method="auto", align="auto", keys=(), axis_sign="auto", neighbours=8,
                 project_frames=False, open_curves=False, method="rotational", format=None, fps=12.0, repair=False)
 
 
@@ -366,9 +366,9 @@ def load_keys(keys, a, source, *, max_vertices=None):
     return sorted(out, key=lambda kt: kt[1])
 
 
-def build_flow(a, b, *, source, target, method="rotational", frames="auto", align="auto", keys=(), axis_sign="consistent",
+def build_flow(a, b, *, source, target, method="rotational", frame_method="auto", align="auto", keys=(), axis_sign="auto",
                neighbours=8, project_frames=False, max_vertices=None):
-    """The flow between two loaded shapes, frames from the files (``frames="data"``) or the data.
+    """The flow between two loaded shapes, frames from the files (``frame_method="data"``) or the data.
 
     Parameters
     ----------
@@ -378,7 +378,7 @@ def build_flow(a, b, *, source, target, method="rotational", frames="auto", alig
         Their files, to name in messages (and to check key shapes against).
     method : {"rotational", "straight"}
         The rotational flow or the straight-line baseline.
-    frames : {"auto", "neighbourhood", "normals", "data"}
+    frame_method : {"auto", "neighbourhood", "normals", "data"}
         Where the per-vertex rotations come from: "data" the files' point-data array
         ``frames``, "auto" that when both files carry one and else the neighbourhood fits;
         otherwise as :func:`rotflow.flow_between`.
@@ -387,8 +387,8 @@ def build_flow(a, b, *, source, target, method="rotational", frames="auto", alig
     keys : sequence of str or (path, float)
         Key shapes the flow passes through, ``"SHAPE@T"`` (:func:`parse_key`); read and checked
         against ``a``.
-    axis_sign : {"consistent", "canonical"}
-        Turning direction near a half turn.
+    axis_sign : {"auto", "consistent", "canonical"}
+        Turning direction near a half turn ("auto": consistent over the shape's edges).
     neighbours : int
         Neighbours per point for 3D point sets, 1 to 1000.
     project_frames : bool
@@ -405,7 +405,7 @@ def build_flow(a, b, *, source, target, method="rotational", frames="auto", alig
     Raises
     ------
     InputError
-        If ``frames="data"`` and a file has no frames, ``neighbours`` is out of range, a key is
+        If ``frame_method="data"`` and a file has no frames, ``neighbours`` is out of range, a key is
         bad, or the flow cannot be built (the message starts ``"SOURCE -> TARGET:"``).
     rotflow.io.ShapeFileError
         If a key shape's file cannot be read.
@@ -425,20 +425,20 @@ def build_flow(a, b, *, source, target, method="rotational", frames="auto", alig
     from .interpolate import flow_between
 
     frames0 = frames1 = None
-    if frames in ("auto", "data"):
+    if frame_method in ("auto", "data"):
         f0, f1 = a.frames(), b.frames()
         if f0 is not None and f1 is not None:
             frames0, frames1 = f0, f1
-        elif frames == "data":
+        elif frame_method == "data":
             missing = source if f0 is None else target
             raise InputError(f"{missing}: --frames data needs a point-data array 'frames' ({a.dim * a.dim} values per vertex)")
-        frames = "auto"
+        frame_method = "auto"
     if not 1 <= int(neighbours) <= 1000:
         raise InputError(f"--neighbours: expected 1 to 1000, got {neighbours}")
     key_shapes = load_keys(keys, a, source, max_vertices=max_vertices)
     try:
         return flow_between(a.points, b.points, frames0=frames0, frames1=frames1, faces=a.faces, closed=a.closed,
-                            frames=frames, method=method, align=align, keys=key_shapes, axis_sign=axis_sign,
+                            frame_method=frame_method, method=method, align=align, keys=key_shapes, axis_sign=axis_sign,
                             k=int(neighbours), project=project_frames)
     except ValueError as exc:
         raise InputError(f"{source} -> {target}: {exc}") from exc
@@ -469,7 +469,7 @@ def repair_note(flow) -> dict | None:
 
 
 def _flow_options(opts: dict) -> dict:
-    keys = ("frames", "align", "keys", "axis_sign", "neighbours", "project_frames", "max_vertices")
+    keys = ("frame_method", "align", "keys", "axis_sign", "neighbours", "project_frames", "max_vertices")
     return {k: opts[k] for k in keys if k in opts}
 
 

@@ -21,7 +21,7 @@ from .io._optional import require
 __all__ = [
     "draw_curves",
     "figure_curves",
-    "figure_centres",
+    "figure_centers",
     "figure_snapshots",
     "animation_frames",
     "write_animation",
@@ -73,7 +73,7 @@ def draw_curves(ax, pos, times, *, closed: bool = True, cmap="viridis", lo=None,
     ax.set_yticks([])
 
 
-def figure_curves(paths: dict, times, *, closed: bool = True, title: str | None = None, centres=None):
+def figure_curves(paths: dict, times, *, closed: bool = True, title: str | None = None, centers=None):
     """Fig. 4 style: per method, S[t] for each time, the line thickening with t.
 
     Parameters
@@ -86,7 +86,7 @@ def figure_curves(paths: dict, times, *, closed: bool = True, title: str | None 
         Closed curves (the last vertex joins the first).
     title : str, optional
         Figure title.
-    centres : ndarray (n, 2), optional
+    centers : ndarray (n, 2), optional
         Centres of rotation to draw (purple) in the first panel (Fig. 2 style).
 
     Returns
@@ -106,13 +106,13 @@ def figure_curves(paths: dict, times, *, closed: bool = True, title: str | None 
     plt = pyplot()
     times = np.asarray(times)
     check_times(paths, times)
-    lo, hi = limits(list(paths.values()) + ([centres[np.isfinite(centres).all(1)]] if centres is not None else []))
+    lo, hi = limits(list(paths.values()) + ([centers[np.isfinite(centers).all(1)]] if centers is not None else []))
     aspect = float(np.clip((hi[1] - lo[1]) / (hi[0] - lo[0]), 0.3, 2.0))
     fig, axes = plt.subplots(1, len(paths), figsize=(4.2 * len(paths), 4.2 * aspect + 0.6), squeeze=False)
     for ax, (label, pos) in zip(axes[0], paths.items()):
         draw_curves(ax, pos, times, closed=closed, cmap=METHOD_COLOURS.get(label, "viridis"))
-        if centres is not None and ax is axes[0][0]:
-            c = centres[np.isfinite(centres).all(1)]
+        if centers is not None and ax is axes[0][0]:
+            c = centers[np.isfinite(centers).all(1)]
             ax.plot(*closed_loop(c, closed).T, color="#8e44ad", lw=1.0, ls=":", marker=".", ms=3, label="centres of rotation")
             ax.legend(loc="best", fontsize=8, frameon=False)
         ax.set_xlim(lo[0], hi[0])
@@ -127,14 +127,14 @@ def figure_curves(paths: dict, times, *, closed: bool = True, title: str | None 
     return fig
 
 
-def figure_centres(p0, p1, centres, mid, *, closed: bool = True, title: str | None = None):
+def figure_centers(p0, p1, centers, mid, *, closed: bool = True, title: str | None = None):
     """Fig. 2 style: S[0] and S[1] (black), their centres of rotation (purple), S[0.5] dashed.
 
     Parameters
     ----------
     p0, p1 : array_like, shape (n, 2)
         S[0] and S[1].
-    centres : ndarray, shape (n, 2)
+    centers : ndarray, shape (n, 2)
         Centres of rotation (rows that are not finite, from vertices that do not turn, are left out).
     mid : array_like, shape (n, 2)
         S[0.5].
@@ -154,15 +154,15 @@ def figure_centres(p0, p1, centres, mid, *, closed: bool = True, title: str | No
     >>> e = shapes.ellipse(16)
     >>> e1 = shapes.similarity_2d(e, angle=1.0, scale=1.5, translation=(3.0, 0.0))
     >>> f = flow_between(e, e1, align="none")
-    >>> fig = figure_centres(e, e1, f.centers, f.positions(0.5))
+    >>> fig = figure_centers(e, e1, f.centers, f.positions(0.5))
     >>> pyplot().close(fig)
     """
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(4.5, 4.5))
     ax.plot(*closed_loop(p0, closed).T, color="k", lw=1.0, label="S[0]")
     ax.plot(*closed_loop(p1, closed).T, color="k", lw=2.0, label="S[1]")
-    ok = np.isfinite(centres).all(1)
-    ax.plot(*closed_loop(centres[ok], closed).T, color="#8e44ad", lw=1.2, label="centres C")
+    ok = np.isfinite(centers).all(1)
+    ax.plot(*closed_loop(centers[ok], closed).T, color="#8e44ad", lw=1.2, label="centres C")
     ax.plot(*closed_loop(mid, closed).T, color="#2a7ab9", lw=1.5, ls="--", label="S[0.5]")
     ax.set_aspect("equal")
     ax.legend(fontsize=8, frameon=False)

@@ -26,9 +26,9 @@ __all__ = ["score", "compare_on_pairs", "rigid_copy", "VARIANTS"]
 
 #: (label, flow_between keyword arguments)
 VARIANTS = {
-    "rotational, neighbourhood rotations": dict(method="rotational", frames="neighbourhood"),
-    "rotational, mesh normal frames": dict(method="rotational", frames="normals"),
-    "straight line": dict(method="straight", frames="neighbourhood"),
+    "rotational, neighbourhood rotations": dict(method="rotational", frame_method="neighbourhood"),
+    "rotational, mesh normal frames": dict(method="rotational", frame_method="normals"),
+    "straight line": dict(method="straight", frame_method="neighbourhood"),
 }
 
 
