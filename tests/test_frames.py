@@ -348,3 +348,19 @@ def test_fused_horn_equals_the_numpy_reference(tmp_path):
     assert outs["fused"].keys() == outs["numpy"].keys()
     for key, ref in outs["numpy"].items():
         np.testing.assert_allclose(outs["fused"][key], ref, rtol=0, atol=1e-11, err_msg=key)
+
+
+@given(st.integers(0, 2**32 - 1), st.integers(1, 40), st.integers(0, 200))
+def test_one_rings_are_the_sparse_adjacency_with_self_loops(seed, n, m):
+    # random pairs: duplicates, both orders and self-loop edges among them
+    e = np.random.default_rng(seed).integers(0, n, size=(m, 2))
+    indptr, cols = fit_kernels.one_rings(e, n)
+    adj = adjacency(e, n, self_loops=True)
+    np.testing.assert_array_equal(indptr, adj.indptr)
+    np.testing.assert_array_equal(cols, adj.indices)
+
+
+def test_edges_that_are_not_vertex_indices_are_refused():
+    p = np.random.default_rng(0).normal(size=(3, 3))
+    with pytest.raises(ValueError, match="index 5 exceeds matrix dimension 3"):
+        neighbourhood_rotations(p, p, [[0, 1], [1, 5]])

@@ -132,7 +132,9 @@ class Similarity:
         [[3.0, 4.0]]
         """
         p = np.asarray(points, dtype=np.float64)
-        return self.scale[..., None, None] * (p @ np.swapaxes(self.rotation, -1, -2)) + self.translation[..., None, :]
+        # einsum, not p @ R^T: matmul hands the (n, d) x (d, d) product to BLAS, several times slower
+        turned = np.einsum("...ij,...nj->...ni", self.rotation, p)
+        return self.scale[..., None, None] * turned + self.translation[..., None, :]
 
     def inverse(self) -> "Similarity":
         """The similarity undoing this one: ``x -> (rotation^T @ (x - translation)) / scale``.

@@ -270,8 +270,13 @@ def neighbourhood_rotations(points0, points1, edges, *, smooth: int = 0) -> np.n
     smooth = _iterations(smooth, "smooth")
     p0, p1 = as_point_pair(points0, points1)
     n = len(p0)
-    adj = adjacency(edges, n, self_loops=True)
-    indptr, cols = adj.indptr, adj.indices
+    e = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    if len(e) and (e.min() < 0 or e.max() >= n):  # not vertex indices: the sparse adjacency says so
+        adj = adjacency(edges, n, self_loops=True)
+        indptr, cols = adj.indptr, adj.indices
+    else:
+        adj = None
+        indptr, cols = fit_kernels.one_rings(e, n)
     rot, gap = fit_kernels.neighbourhood_rotations(p0, p1, indptr, cols)
     redo = ~(gap >= WELL_POSED)  # also NaN: a zero or non-finite covariance
     if redo.any():
@@ -285,7 +290,13 @@ def neighbourhood_rotations(points0, points1, edges, *, smooth: int = 0) -> np.n
         if bad.any():
             raise degenerate_neighbourhood(int(idx[np.argmax(bad)]))
         rot[idx] = fixed
-    return _smooth(rot, adj, smooth) if smooth else rot
+    if not smooth:
+        return rot
+    if adj is None:
+        from scipy import sparse
+
+        adj = sparse.csr_array((np.ones(len(cols)), cols, indptr), shape=(n, n))
+    return _smooth(rot, adj, smooth)
 
 
 #: Horn's fit is taken where the gap figure of its 4 x 4 eigenproblem (a lower bound of the gap

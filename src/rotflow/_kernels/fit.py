@@ -35,9 +35,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .backend import HAVE_NUMBA, inline, pjit, prange
+from .backend import HAVE_NUMBA, inline, jit, pjit, prange
 
-__all__ = ["neighbourhood_rotations", "cross_covariances"]
+__all__ = ["one_rings", "neighbourhood_rotations", "cross_covariances"]
 
 #: Newton steps on the characteristic polynomial at most (from the upper bound a handful suffice;
 #: near a double root, a degenerate vertex the gap figure sends to the SVD, the count runs out).
@@ -200,6 +200,84 @@ def _turn2(p0, p1, indptr, cols, rot):  # pragma: no cover - compiled; measured 
         a = np.arctan2(cross, dot)
         c, s = np.cos(a), np.sin(a)
         rot[i, 0, 0], rot[i, 0, 1], rot[i, 1, 0], rot[i, 1, 1] = c, -s, s, c
+
+
+@jit
+def _scatter(e, n, start, cols):  # pragma: no cover - compiled; measured through its results
+    # each vertex itself first, then both ends of every edge (self-loop edges add nothing)
+    count = np.ones(n, dtype=np.int64)
+    for t in range(e.shape[0]):
+        a, b = e[t, 0], e[t, 1]
+        if a != b:
+            count[a] += 1
+            count[b] += 1
+    start[0] = 0
+    for i in range(n):
+        start[i + 1] = start[i] + count[i]
+    for i in range(n):
+        cols[start[i]] = i
+        count[i] = start[i] + 1
+    for t in range(e.shape[0]):
+        a, b = e[t, 0], e[t, 1]
+        if a != b:
+            cols[count[a]] = b
+            count[a] += 1
+            cols[count[b]] = a
+            count[b] += 1
+
+
+@pjit
+def _sort_rows(start, cols, kept):  # pragma: no cover - compiled; measured through its results
+    # sort each row (insertion sort: rows are short) and move its distinct entries to its front
+    n = start.shape[0] - 1
+    for i in prange(n):
+        lo, hi = start[i], start[i + 1]
+        for t in range(lo + 1, hi):
+            v = cols[t]
+            u = t - 1
+            while u >= lo and cols[u] > v:
+                cols[u + 1] = cols[u]
+                u -= 1
+            cols[u + 1] = v
+        w = lo + 1
+        for t in range(lo + 1, hi):
+            if cols[t] != cols[w - 1]:
+                cols[w] = cols[t]
+                w += 1
+        kept[i] = w - lo
+
+
+@pjit
+def _compact(start, cols, indptr, out):  # pragma: no cover - compiled; measured through its results
+    n = start.shape[0] - 1
+    for i in prange(n):
+        lo, k = start[i], indptr[i + 1] - indptr[i]
+        for t in range(k):
+            out[indptr[i] + t] = cols[lo + t]
+
+
+def one_rings(edges: np.ndarray, n: int):
+    """The CSR neighbourhoods ``(indptr, cols)`` of ``n`` vertices: each vertex and its neighbours
+    along ``edges`` (int64 ``(m, 2)``, every index in ``[0, n)``), sorted, each listed once, as
+    :func:`rotflow.neighbours.adjacency` with ``self_loops=True`` gives them (its numpy reference)."""
+    if not HAVE_NUMBA:
+        from ..neighbours import adjacency
+
+        adj = adjacency(edges, n, self_loops=True)
+        return adj.indptr, adj.indices
+    e = np.ascontiguousarray(edges, dtype=np.int64)
+    start = np.empty(n + 1, dtype=np.int64)
+    cols = np.empty(n + 2 * len(e), dtype=np.int64)
+    _scatter(e, n, start, cols)
+    kept = np.empty(n, dtype=np.int64)
+    _sort_rows(start, cols, kept)
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(kept, out=indptr[1:])
+    if indptr[-1] == len(cols):  # no duplicates: already compact
+        return indptr, cols
+    out = np.empty(indptr[-1], dtype=np.int64)
+    _compact(start, cols, indptr, out)
+    return indptr, out
 
 
 def cross_covariances(p0: np.ndarray, p1: np.ndarray, indptr: np.ndarray, cols: np.ndarray) -> np.ndarray:
