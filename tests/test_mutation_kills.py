@@ -352,3 +352,27 @@ def test_keyframe_validation_names_the_offending_key():
         KeyframeFlow(pts, fr, [0.0, 0.0, 0.5])
     with pytest.raises(ValueError, match="finite"):
         KeyframeFlow(pts, fr, [0.0, np.nan, 1.0])
+
+
+def test_area_and_volume_of_far_off_shapes():
+    # shoelace and divergence-theorem sums cancel badly far from the origin unless centred first
+    far = SQUARE + [3e7, -2e7]
+    assert float(metrics.polygon_area(far)) == pytest.approx(1.0, abs=1e-6)
+    assert float(metrics.polygon_area(np.array(SQUARE * 2, dtype=int))) == 4.0  # integer input
+    p = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], float)
+    faces = [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]]
+    for offset in ([1e7, 0.0, 0.0], [0.0, -3e6, 5e6]):
+        assert float(metrics.mesh_volume(p + offset, faces)) == pytest.approx(1 / 6, abs=1e-6)
+    np.testing.assert_allclose(metrics.mesh_volume(np.stack([p + [1e7, 0, 0], 2 * p]), faces), [1 / 6, 8 / 6], atol=1e-6)
+
+
+def test_summarize_counts_the_closing_segment_only_for_closed_curves():
+    # an L whose corner vertex 0 slides to (3, 0): segments (0,1) and (1,2) keep their direction,
+    # the closing segment (2,0) goes from (-1, -1) to (2, -1), folding from t = 2/3
+    p = np.array([[0.0, 0.0], [0.0, 1.0], [1.0, 1.0]])
+    q = p.copy()
+    q[0] = [3.0, 0.0]
+    f = StraightFlow(p, np.eye(2), q, np.eye(2))
+    assert metrics.summarize(f, closed=False)["folds"] == 0
+    assert metrics.summarize(f)["folds"] == 1
+    np.testing.assert_array_equal(metrics.folds(f, T11, [[2, 0]])[:, 0], T11 >= 2 / 3)
