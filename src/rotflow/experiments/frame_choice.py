@@ -93,14 +93,12 @@ def score(p0, p1, faces, times=None, **kwargs) -> dict:
     """
     times = np.linspace(0.0, 1.0, 21) if times is None else np.asarray(times)
     flow = flow_between(p0, p1, faces=faces, **{"align": "none", **kwargs})  # as measured in docs/frames.md
-    fa = metrics.fa_over_time(flow, times)
-    vol = metrics.size_over_time(flow, times, faces=faces)
-    lin = (1 - times) * vol[0] + times * vol[-1]
+    summary = metrics.summarize(flow, times, faces=faces)  # the numbers rotflow compare reports
     return {
-        "max_fa": float(fa.max()),
-        "fa_excess": float(fa.max() - fa[-1]),
-        "vol_dev": float(np.abs(vol - lin).max() / (0.5 * abs(vol[0] + vol[-1]))),
-        "folds": int(metrics.folds(flow, times, faces).any(axis=0).sum()),
+        "max_fa": summary["max_fa"],
+        "fa_excess": summary["fa_excess"],
+        "vol_dev": summary["size_dev"],
+        "folds": summary["folds"],
         "rigid_res": float(metrics.procrustes_over_time(flow, times).max()),
     }
 
@@ -192,7 +190,16 @@ def main(argv=None) -> int:
 
     Examples
     --------
-    >>> main([])  # doctest: +SKIP
+    >>> import os, tempfile
+    >>> from rotflow import shapes
+    >>> from rotflow.io import Shape, write_shape
+    >>> p, f = shapes.icosphere(1)
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     files = [os.path.join(d, f"s{k}.vtk") for k in range(2)]
+    ...     _ = write_shape(files[0], Shape(p, f)), write_shape(files[1], Shape(shapes.bend(p, 0.3), f))
+    ...     main(files)  # doctest: +ELLIPSIS
+    | target turned by | variant | ...
+    0
     """
     import sys
 

@@ -117,7 +117,7 @@ def reproduce(out: Path, progress=None) -> list[dict]:
     Examples
     --------
     >>> import tempfile, pathlib
-    >>> with tempfile.TemporaryDirectory() as d:  # doctest: +SKIP
+    >>> with tempfile.TemporaryDirectory() as d:  # doctest: +SKIP  (a minute; tests/test_paper.py runs it)
     ...     rows = reproduce(pathlib.Path(d))
     """
     from ..drawing import save_figure
