@@ -140,9 +140,21 @@ def test_2d_curves_and_keys_and_align(tmp_path, capsys):
     assert rows["rotational"]["size_dev"] < rows["straight"]["size_dev"]
 
 
-def test_compare_table(capsys):
+def test_compare_table_holds_the_metrics_of_the_flows(capsys):
+    """Each row of the printed table is metrics.summarize of the flow the Python API builds."""
+    from rotflow.metrics import summarize
+
     code, out, _ = run(["compare", A, B], capsys)
-    assert code == 0 and "rotational" in out and "straight" in out
+    assert code == 0
+    a, b = read_shape(A), read_shape(B)
+    rows = {line.split()[1]: [float(x) for x in line.split()[2:]] for line in out.splitlines()
+            if line.startswith("g01_bent00 ")}
+    assert set(rows) == {"rotational", "straight"}
+    for method, printed in rows.items():
+        want = summarize(flow_between(a.points, b.points, faces=a.faces, method=method), faces=a.faces)
+        expected = [want["max_fa"], want["fa_excess"], want["size_dev"], want["folds"], want["closest"]]
+        for got, value, digits in zip(printed, expected, (4, 4, 4, 0, 3)):  # as the table rounds them
+            assert abs(got - value) <= 0.5 * 10.0**-digits + 1e-12, (method, printed, expected)
 
 
 def _assert_refused(tmp_path, capsys, argv, message):
