@@ -85,6 +85,13 @@ class Tolerances:
         Spoke directions whose length is within this of 1 are kept as given (bit for bit) rather
         than divided by their length, so files written by rotflow read back unchanged.
 
+    stored_twice : float
+        A value a medial file stores twice (an atom's hub as the base of both its up and down spokes;
+        a classic m-rep's one radius as both spoke lengths) must agree with itself to this fraction
+        of its magnitude (plus this much absolutely): files written in text keep 15-17 digits, and
+        programs that wrote them in float32 keep 7, so 1e-9 accepts honest rounding of float64 and
+        refuses a file whose two copies really differ.
+
     Examples
     --------
     >>> from rotflow import TOL, Tolerances
@@ -111,6 +118,7 @@ class Tolerances:
     parallel_segments: float = 1e-14
     time_snap: float = 1e-12
     unit_length: float = 1e-12
+    stored_twice: float = 1e-9
 
 
 TOL = Tolerances()

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ..medial.model import MedialModel
+from ..tolerances import TOL
 from .shape import ShapeFileError
 from .srep_common import refuse_merge_markers
 
@@ -237,7 +238,7 @@ def _classic(model: MedialModel, i: int, crest_k) -> dict:
     from scipy.spatial.transform import Rotation
 
     u1, u0 = model.up_dirs[i], model.down_dirs[i]
-    if not np.isclose(model.up_lengths[i], model.down_lengths[i], rtol=1e-12):
+    if not np.isclose(model.up_lengths[i], model.down_lengths[i], rtol=TOL.stored_twice, atol=0):
         raise ValueError(f"atom {i}: a classic m3d atom has one radius, but its up and down lengths differ")
     b = u1 + u0
     b /= np.linalg.norm(b)

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..medial.model import MedialModel
+from ..tolerances import TOL
 from .shape import ShapeFileError
 from .srep_common import refuse_merge_markers
 
@@ -129,7 +130,7 @@ def read_srep_json(path) -> MedialModel:
                 raise ShapeFileError(p, f"{where}: needs an UpSpoke and a DownSpoke")
             ub, ud, ul = _spoke(point["UpSpoke"], where + ".UpSpoke", p, systems)
             db, dd, dl = _spoke(point["DownSpoke"], where + ".DownSpoke", p, systems)
-            if not np.allclose(ub, db, rtol=0, atol=1e-9 * (1 + np.abs(ub).max())):
+            if not np.allclose(ub, db, rtol=0, atol=TOL.stored_twice * (1 + np.abs(ub).max())):
                 raise ShapeFileError(p, f"{where}: up and down spokes start at different skeletal points")
             hubs.append(ub), up.append((ud, ul)), down.append((dd, dl))
             has_crest = "CrestSpoke" in point

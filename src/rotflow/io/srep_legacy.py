@@ -19,6 +19,7 @@ from xml.etree import ElementTree as ET
 import numpy as np
 
 from ..medial.model import MedialModel
+from ..tolerances import TOL
 from ._optional import require
 from .shape import ShapeFileError
 from .srep_common import refuse_merge_markers, resolve_path
@@ -118,7 +119,7 @@ def read_legacy(path) -> MedialModel:
     n, m = len(up[0]), len(crest[0])
     if len(down[0]) != n:
         raise ShapeFileError(header, f"up and down spoke files hold {n} and {len(down[0])} points")
-    if not np.allclose(up[0], down[0], rtol=0, atol=1e-9 * (1 + np.abs(up[0]).max())):
+    if not np.allclose(up[0], down[0], rtol=0, atol=TOL.stored_twice * (1 + np.abs(up[0]).max())):
         raise ShapeFileError(header, "up and down spokes start at different skeletal points")
     if n == rows * cols:
         layout, grid = "lattice", (rows, cols)
