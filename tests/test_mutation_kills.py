@@ -376,3 +376,28 @@ def test_summarize_counts_the_closing_segment_only_for_closed_curves():
     assert metrics.summarize(f, closed=False)["folds"] == 0
     assert metrics.summarize(f)["folds"] == 1
     np.testing.assert_array_equal(metrics.folds(f, T11, [[2, 0]])[:, 0], T11 >= 2 / 3)
+
+
+# -- medial ---------------------------------------------------------------------------------------
+def _hand_lattice_edges(a, b, radial):
+    along = {(i * b + j, i * b + j + 1) for i in range(a) for j in range(b - 1)}
+    rows = range(a) if radial else range(a - 1)
+    across = {(i * b + j, ((i + 1) % a) * b + j) for i in rows for j in range(b)}
+    return along | across
+
+
+def test_lattice_edges_by_hand():
+    from conftest import DATA
+    from rotflow.io.medial import read_medial
+    from rotflow.medial import ellipsoid_model
+    from rotflow.medial.flow import lattice_edges
+
+    lat = ellipsoid_model(3, 7)
+    assert lat.layout == "lattice"
+    got = lattice_edges(lat)
+    assert {tuple(e) for e in got.tolist()} == _hand_lattice_edges(*lat.grid, radial=False) and len(got) == 3 * 6 + 2 * 7
+    rad = read_medial(DATA / "srep" / "reordered_srep.srep.json")
+    assert rad.layout == "radial"
+    a, b = rad.grid
+    got = lattice_edges(rad)
+    assert {tuple(e) for e in got.tolist()} == _hand_lattice_edges(a, b, radial=True) and len(got) == a * (b - 1) + a * b
