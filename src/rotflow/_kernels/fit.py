@@ -39,6 +39,11 @@ from .backend import HAVE_NUMBA, inline, jit, pjit, prange
 
 __all__ = ["one_rings", "neighbourhood_rotations", "cross_covariances"]
 
+#: From this many vertices on the per-vertex loops run on all cores; below it, serially: starting
+#: the threads costs tens of microseconds on an idle machine and milliseconds on a loaded one, more
+#: than the whole loop over a few thousand vertices (about 0.2 microseconds per vertex).
+PARALLEL = 1 << 16
+
 #: Newton steps on the characteristic polynomial at most (from the upper bound a handful suffice;
 #: near a double root, a degenerate vertex the gap figure sends to the SVD, the count runs out).
 _NEWTON = 60
@@ -75,131 +80,155 @@ def _adjugate(a00, a01, a02, a03, a11, a12, a13, a22, a23, a33):  # pragma: no c
     )
 
 
-@pjit
-def _horn3(p0, p1, indptr, cols, rot, gap):  # pragma: no cover - compiled; measured through its results
-    n = indptr.shape[0] - 1
-    for i in prange(n):
-        lo, hi = indptr[i], indptr[i + 1]
-        k = hi - lo
-        u0 = u1 = u2 = v0 = v1 = v2 = 0.0
-        for t in range(lo, hi):
-            j = cols[t]
-            u0 += p0[j, 0]
-            u1 += p0[j, 1]
-            u2 += p0[j, 2]
-            v0 += p1[j, 0]
-            v1 += p1[j, 1]
-            v2 += p1[j, 2]
-        ik = 1.0 / k
-        u0, u1, u2, v0, v1, v2 = u0 * ik, u1 * ik, u2 * ik, v0 * ik, v1 * ik, v2 * ik
-        sxx = sxy = sxz = syx = syy = syz = szx = szy = szz = 0.0
-        ga = gb = 0.0
-        for t in range(lo, hi):
-            j = cols[t]
-            ax, ay, az = p0[j, 0] - u0, p0[j, 1] - u1, p0[j, 2] - u2
-            bx, by, bz = p1[j, 0] - v0, p1[j, 1] - v1, p1[j, 2] - v2
-            sxx += ax * bx
-            sxy += ax * by
-            sxz += ax * bz
-            syx += ay * bx
-            syy += ay * by
-            syz += ay * bz
-            szx += az * bx
-            szy += az * by
-            szz += az * bz
-            ga += ax * ax + ay * ay + az * az
-            gb += bx * bx + by * by + bz * bz
-        m = max(abs(sxx), abs(sxy), abs(sxz), abs(syx), abs(syy), abs(syz), abs(szx), abs(szy), abs(szz))
-        if not (m > 0.0 and m < np.inf):  # zero (coincident points) or not finite: the SVD decides
-            gap[i] = np.nan
-            for r in range(3):
-                for c in range(3):
-                    rot[i, r, c] = np.nan
-            continue
-        im = 1.0 / m
-        sxx, sxy, sxz, syx, syy, syz, szx, szy, szz = sxx * im, sxy * im, sxz * im, syx * im, syy * im, syz * im, szx * im, szy * im, szz * im
-        # Horn's N (symmetric, traceless)
-        n00 = sxx + syy + szz
-        n01 = syz - szy
-        n02 = szx - sxz
-        n03 = sxy - syx
-        n11 = sxx - syy - szz
-        n12 = sxy + syx
-        n13 = szx + sxz
-        n22 = -sxx + syy - szz
-        n23 = syz + szy
-        n33 = -sxx - syy + szz
-        f2 = sxx * sxx + sxy * sxy + sxz * sxz + syx * syx + syy * syy + syz * syz + szx * szx + szy * szy + szz * szz
-        det_m = sxx * (syy * szz - syz * szy) - sxy * (syx * szz - syz * szx) + sxz * (syx * szy - syy * szx)
-        det_n = _adjugate(n00, n01, n02, n03, n11, n12, n13, n22, n23, n33)[10]
-        c2, c1 = -2.0 * f2, -8.0 * det_m
-        # upper bounds of l1 = max trace(R M): the nuclear norm <= sqrt(3) |M|_F, and (|a|^2 + |b|^2) / 2
-        lam = min(np.sqrt(3.0 * f2), 0.5 * (ga + gb) * im)
-        for _ in range(_NEWTON):
-            pv = ((lam * lam + c2) * lam + c1) * lam + det_n
-            dv = (4.0 * lam * lam + 2.0 * c2) * lam + c1
-            if not dv > 0.0:
-                break
-            step = pv / dv
-            lam -= step
-            if abs(step) <= 1e-9 * lam:  # quadratic convergence: the error left is about step^2
-                break
-        b00, b01, b02, b03, b11, b12, b13, b22, b23, b33, _ = _adjugate(
-            n00 - lam, n01, n02, n03, n11 - lam, n12, n13, n22 - lam, n23, n33 - lam
+@inline
+def _horn3_one(p0, p1, indptr, cols, rot, gap, i):  # pragma: no cover - compiled; measured through its results
+    lo, hi = indptr[i], indptr[i + 1]
+    k = hi - lo
+    u0 = u1 = u2 = v0 = v1 = v2 = 0.0
+    for t in range(lo, hi):
+        j = cols[t]
+        u0 += p0[j, 0]
+        u1 += p0[j, 1]
+        u2 += p0[j, 2]
+        v0 += p1[j, 0]
+        v1 += p1[j, 1]
+        v2 += p1[j, 2]
+    ik = 1.0 / k
+    u0, u1, u2, v0, v1, v2 = u0 * ik, u1 * ik, u2 * ik, v0 * ik, v1 * ik, v2 * ik
+    sxx = sxy = sxz = syx = syy = syz = szx = szy = szz = 0.0
+    ga = gb = 0.0
+    for t in range(lo, hi):
+        j = cols[t]
+        ax, ay, az = p0[j, 0] - u0, p0[j, 1] - u1, p0[j, 2] - u2
+        bx, by, bz = p1[j, 0] - v0, p1[j, 1] - v1, p1[j, 2] - v2
+        sxx += ax * bx
+        sxy += ax * by
+        sxz += ax * bz
+        syx += ay * bx
+        syy += ay * by
+        syz += ay * bz
+        szx += az * bx
+        szy += az * by
+        szz += az * bz
+        ga += ax * ax + ay * ay + az * az
+        gb += bx * bx + by * by + bz * bz
+    m = max(abs(sxx), abs(sxy), abs(sxz), abs(syx), abs(syy), abs(syz), abs(szx), abs(szy), abs(szz))
+    if not (m > 0.0 and m < np.inf):  # zero (coincident points) or not finite: the SVD decides
+        gap[i] = np.nan
+        for r in range(3):
+            for c in range(3):
+                rot[i, r, c] = np.nan
+        return
+    im = 1.0 / m
+    sxx, sxy, sxz, syx, syy, syz, szx, szy, szz = sxx * im, sxy * im, sxz * im, syx * im, syy * im, syz * im, szx * im, szy * im, szz * im
+    # Horn's N (symmetric, traceless)
+    n00 = sxx + syy + szz
+    n01 = syz - szy
+    n02 = szx - sxz
+    n03 = sxy - syx
+    n11 = sxx - syy - szz
+    n12 = sxy + syx
+    n13 = szx + sxz
+    n22 = -sxx + syy - szz
+    n23 = syz + szy
+    n33 = -sxx - syy + szz
+    f2 = sxx * sxx + sxy * sxy + sxz * sxz + syx * syx + syy * syy + syz * syz + szx * szx + szy * szy + szz * szz
+    det_m = sxx * (syy * szz - syz * szy) - sxy * (syx * szz - syz * szx) + sxz * (syx * szy - syy * szx)
+    det_n = _adjugate(n00, n01, n02, n03, n11, n12, n13, n22, n23, n33)[10]
+    c2, c1 = -2.0 * f2, -8.0 * det_m
+    # upper bounds of l1 = max trace(R M): the nuclear norm <= sqrt(3) |M|_F, and (|a|^2 + |b|^2) / 2
+    lam = min(np.sqrt(3.0 * f2), 0.5 * (ga + gb) * im)
+    for _ in range(_NEWTON):
+        pv = ((lam * lam + c2) * lam + c1) * lam + det_n
+        dv = (4.0 * lam * lam + 2.0 * c2) * lam + c1
+        if not dv > 0.0:
+            break
+        step = pv / dv
+        lam -= step
+        if abs(step) <= 1e-9 * lam:  # quadratic convergence: the error left is about step^2
+            break
+    b00, b01, b02, b03, b11, b12, b13, b22, b23, b33, _ = _adjugate(
+        n00 - lam, n01, n02, n03, n11 - lam, n12, n13, n22 - lam, n23, n33 - lam
+    )
+    gap[i] = -(b00 + b11 + b22 + b33) / (12.0 * f2 * np.sqrt(f2))
+    # the column of the largest diagonal entry (|q_c|^2 >= 1/4 of it), then inverse iteration
+    q0, q1, q2, q3, big = b00, b01, b02, b03, abs(b00)
+    if abs(b11) > big:
+        q0, q1, q2, q3, big = b01, b11, b12, b13, abs(b11)
+    if abs(b22) > big:
+        q0, q1, q2, q3, big = b02, b12, b22, b23, abs(b22)
+    if abs(b33) > big:
+        q0, q1, q2, q3 = b03, b13, b23, b33
+    for _ in range(2):  # no overflow: after the scaling the entries are at most about 6^3
+        q0, q1, q2, q3 = (
+            b00 * q0 + b01 * q1 + b02 * q2 + b03 * q3,
+            b01 * q0 + b11 * q1 + b12 * q2 + b13 * q3,
+            b02 * q0 + b12 * q1 + b22 * q2 + b23 * q3,
+            b03 * q0 + b13 * q1 + b23 * q2 + b33 * q3,
         )
-        gap[i] = -(b00 + b11 + b22 + b33) / (12.0 * f2 * np.sqrt(f2))
-        # the column of the largest diagonal entry (|q_c|^2 >= 1/4 of it), then inverse iteration
-        q0, q1, q2, q3, big = b00, b01, b02, b03, abs(b00)
-        if abs(b11) > big:
-            q0, q1, q2, q3, big = b01, b11, b12, b13, abs(b11)
-        if abs(b22) > big:
-            q0, q1, q2, q3, big = b02, b12, b22, b23, abs(b22)
-        if abs(b33) > big:
-            q0, q1, q2, q3 = b03, b13, b23, b33
-        for _ in range(2):  # no overflow: after the scaling the entries are at most about 6^3
-            q0, q1, q2, q3 = (
-                b00 * q0 + b01 * q1 + b02 * q2 + b03 * q3,
-                b01 * q0 + b11 * q1 + b12 * q2 + b13 * q3,
-                b02 * q0 + b12 * q1 + b22 * q2 + b23 * q3,
-                b03 * q0 + b13 * q1 + b23 * q2 + b33 * q3,
-            )
-        s = 1.0 / np.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
-        w, x, y, z = q0 * s, q1 * s, q2 * s, q3 * s
-        rot[i, 0, 0] = 1.0 - 2.0 * (y * y + z * z)
-        rot[i, 0, 1] = 2.0 * (x * y - z * w)
-        rot[i, 0, 2] = 2.0 * (x * z + y * w)
-        rot[i, 1, 0] = 2.0 * (x * y + z * w)
-        rot[i, 1, 1] = 1.0 - 2.0 * (x * x + z * z)
-        rot[i, 1, 2] = 2.0 * (y * z - x * w)
-        rot[i, 2, 0] = 2.0 * (x * z - y * w)
-        rot[i, 2, 1] = 2.0 * (y * z + x * w)
-        rot[i, 2, 2] = 1.0 - 2.0 * (x * x + y * y)
+    s = 1.0 / np.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+    w, x, y, z = q0 * s, q1 * s, q2 * s, q3 * s
+    rot[i, 0, 0] = 1.0 - 2.0 * (y * y + z * z)
+    rot[i, 0, 1] = 2.0 * (x * y - z * w)
+    rot[i, 0, 2] = 2.0 * (x * z + y * w)
+    rot[i, 1, 0] = 2.0 * (x * y + z * w)
+    rot[i, 1, 1] = 1.0 - 2.0 * (x * x + z * z)
+    rot[i, 1, 2] = 2.0 * (y * z - x * w)
+    rot[i, 2, 0] = 2.0 * (x * z - y * w)
+    rot[i, 2, 1] = 2.0 * (y * z + x * w)
+    rot[i, 2, 2] = 1.0 - 2.0 * (x * x + y * y)
+
+
+@jit
+def _horn3_serial(p0, p1, indptr, cols, rot, gap):  # pragma: no cover - compiled
+    n = indptr.shape[0] - 1
+    for i in range(n):
+        _horn3_one(p0, p1, indptr, cols, rot, gap, i)
 
 
 @pjit
-def _turn2(p0, p1, indptr, cols, rot):  # pragma: no cover - compiled; measured through its results
+def _horn3_parallel(p0, p1, indptr, cols, rot, gap):  # pragma: no cover - compiled
     n = indptr.shape[0] - 1
     for i in prange(n):
-        lo, hi = indptr[i], indptr[i + 1]
-        k = hi - lo
-        u0 = u1 = v0 = v1 = 0.0
-        for t in range(lo, hi):
-            j = cols[t]
-            u0 += p0[j, 0]
-            u1 += p0[j, 1]
-            v0 += p1[j, 0]
-            v1 += p1[j, 1]
-        u0, u1, v0, v1 = u0 / k, u1 / k, v0 / k, v1 / k
-        dot = cross = 0.0
-        for t in range(lo, hi):
-            j = cols[t]
-            ax, ay = p0[j, 0] - u0, p0[j, 1] - u1
-            bx, by = p1[j, 0] - v0, p1[j, 1] - v1
-            dot += ax * bx + ay * by
-            cross += ax * by - ay * bx
-        a = np.arctan2(cross, dot)
-        c, s = np.cos(a), np.sin(a)
-        rot[i, 0, 0], rot[i, 0, 1], rot[i, 1, 0], rot[i, 1, 1] = c, -s, s, c
+        _horn3_one(p0, p1, indptr, cols, rot, gap, i)
+
+
+@inline
+def _turn2_one(p0, p1, indptr, cols, rot, i):  # pragma: no cover - compiled; measured through its results
+    lo, hi = indptr[i], indptr[i + 1]
+    k = hi - lo
+    u0 = u1 = v0 = v1 = 0.0
+    for t in range(lo, hi):
+        j = cols[t]
+        u0 += p0[j, 0]
+        u1 += p0[j, 1]
+        v0 += p1[j, 0]
+        v1 += p1[j, 1]
+    u0, u1, v0, v1 = u0 / k, u1 / k, v0 / k, v1 / k
+    dot = cross = 0.0
+    for t in range(lo, hi):
+        j = cols[t]
+        ax, ay = p0[j, 0] - u0, p0[j, 1] - u1
+        bx, by = p1[j, 0] - v0, p1[j, 1] - v1
+        dot += ax * bx + ay * by
+        cross += ax * by - ay * bx
+    a = np.arctan2(cross, dot)
+    c, s = np.cos(a), np.sin(a)
+    rot[i, 0, 0], rot[i, 0, 1], rot[i, 1, 0], rot[i, 1, 1] = c, -s, s, c
+
+
+@jit
+def _turn2_serial(p0, p1, indptr, cols, rot):  # pragma: no cover - compiled
+    n = indptr.shape[0] - 1
+    for i in range(n):
+        _turn2_one(p0, p1, indptr, cols, rot, i)
+
+
+@pjit
+def _turn2_parallel(p0, p1, indptr, cols, rot):  # pragma: no cover - compiled
+    n = indptr.shape[0] - 1
+    for i in prange(n):
+        _turn2_one(p0, p1, indptr, cols, rot, i)
 
 
 @jit
@@ -226,34 +255,58 @@ def _scatter(e, n, start, cols):  # pragma: no cover - compiled; measured throug
             count[b] += 1
 
 
-@pjit
-def _sort_rows(start, cols, kept):  # pragma: no cover - compiled; measured through its results
+@inline
+def _sort_rows_one(start, cols, kept, i):  # pragma: no cover - compiled; measured through its results
     # sort each row (insertion sort: rows are short) and move its distinct entries to its front
+    lo, hi = start[i], start[i + 1]
+    for t in range(lo + 1, hi):
+        v = cols[t]
+        u = t - 1
+        while u >= lo and cols[u] > v:
+            cols[u + 1] = cols[u]
+            u -= 1
+        cols[u + 1] = v
+    w = lo + 1
+    for t in range(lo + 1, hi):
+        if cols[t] != cols[w - 1]:
+            cols[w] = cols[t]
+            w += 1
+    kept[i] = w - lo
+
+
+@jit
+def _sort_rows_serial(start, cols, kept):  # pragma: no cover - compiled
     n = start.shape[0] - 1
-    for i in prange(n):
-        lo, hi = start[i], start[i + 1]
-        for t in range(lo + 1, hi):
-            v = cols[t]
-            u = t - 1
-            while u >= lo and cols[u] > v:
-                cols[u + 1] = cols[u]
-                u -= 1
-            cols[u + 1] = v
-        w = lo + 1
-        for t in range(lo + 1, hi):
-            if cols[t] != cols[w - 1]:
-                cols[w] = cols[t]
-                w += 1
-        kept[i] = w - lo
+    for i in range(n):
+        _sort_rows_one(start, cols, kept, i)
 
 
 @pjit
-def _compact(start, cols, indptr, out):  # pragma: no cover - compiled; measured through its results
+def _sort_rows_parallel(start, cols, kept):  # pragma: no cover - compiled
     n = start.shape[0] - 1
     for i in prange(n):
-        lo, k = start[i], indptr[i + 1] - indptr[i]
-        for t in range(k):
-            out[indptr[i] + t] = cols[lo + t]
+        _sort_rows_one(start, cols, kept, i)
+
+
+@inline
+def _compact_one(start, cols, indptr, out, i):  # pragma: no cover - compiled; measured through its results
+    lo, k = start[i], indptr[i + 1] - indptr[i]
+    for t in range(k):
+        out[indptr[i] + t] = cols[lo + t]
+
+
+@jit
+def _compact_serial(start, cols, indptr, out):  # pragma: no cover - compiled
+    n = start.shape[0] - 1
+    for i in range(n):
+        _compact_one(start, cols, indptr, out, i)
+
+
+@pjit
+def _compact_parallel(start, cols, indptr, out):  # pragma: no cover - compiled
+    n = start.shape[0] - 1
+    for i in prange(n):
+        _compact_one(start, cols, indptr, out, i)
 
 
 def one_rings(edges: np.ndarray, n: int):
@@ -270,13 +323,13 @@ def one_rings(edges: np.ndarray, n: int):
     cols = np.empty(n + 2 * len(e), dtype=np.int64)
     _scatter(e, n, start, cols)
     kept = np.empty(n, dtype=np.int64)
-    _sort_rows(start, cols, kept)
+    (_sort_rows_parallel if n >= PARALLEL else _sort_rows_serial)(start, cols, kept)
     indptr = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(kept, out=indptr[1:])
     if indptr[-1] == len(cols):  # no duplicates: already compact
         return indptr, cols
     out = np.empty(indptr[-1], dtype=np.int64)
-    _compact(start, cols, indptr, out)
+    (_compact_parallel if n >= PARALLEL else _compact_serial)(start, cols, indptr, out)
     return indptr, out
 
 
@@ -300,7 +353,7 @@ def cross_covariances(p0: np.ndarray, p1: np.ndarray, indptr: np.ndarray, cols: 
 
 
 def _horn_numpy(cov: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The reference of :func:`_horn3`: the same N and gap figure, its eigenvector by LAPACK."""
+    """The reference of :func:`_horn3_one`: the same N and gap figure, its eigenvector by LAPACK."""
     n = len(cov)
     m = np.abs(cov).max(axis=(1, 2), initial=0.0)
     ok = (m > 0.0) & (m < np.inf)
@@ -347,10 +400,10 @@ def neighbourhood_rotations(p0: np.ndarray, p1: np.ndarray, indptr: np.ndarray, 
         indptr, cols = np.ascontiguousarray(indptr), np.ascontiguousarray(cols)
         rot = np.empty((n, d, d))
         if d == 2:
-            _turn2(p0, p1, indptr, cols, rot)
+            (_turn2_parallel if n >= PARALLEL else _turn2_serial)(p0, p1, indptr, cols, rot)
             return rot, np.full(n, np.inf)
         gap = np.empty(n)
-        _horn3(p0, p1, indptr, cols, rot, gap)
+        (_horn3_parallel if n >= PARALLEL else _horn3_serial)(p0, p1, indptr, cols, rot, gap)
         return rot, gap
     cov = cross_covariances(p0, p1, indptr, cols)
     if d == 2:
