@@ -116,8 +116,10 @@ def reproduce(out: Path, progress=None) -> list[dict]:
 
     Examples
     --------
+    Not run here (it takes a minute; tests/test_paper.py runs it in full):
+
     >>> import tempfile, pathlib
-    >>> with tempfile.TemporaryDirectory() as d:  # doctest: +SKIP  (a minute; tests/test_paper.py runs it)
+    >>> with tempfile.TemporaryDirectory() as d:  # doctest: +SKIP
     ...     rows = reproduce(pathlib.Path(d))
     """
     from ..drawing import save_figure
