@@ -118,7 +118,10 @@ def bench(n, frames, repeat):
     mfloor = median_time(lambda: p + 0.37 * (q - p), repeat)
     rows["mesh for frames: vertices (an icosphere near n)"] = f"{m}"
     rows["mesh frames (normals) of both meshes"] = median_time(lambda: (mesh_frames(p, f), mesh_frames(q, f)), max(3, repeat // 2)) / mfloor
-    rows["neighbourhood rotations (one-ring Kabsch)"] = median_time(lambda: neighbourhood_rotations(p, q, edges), max(3, repeat // 2)) / mfloor
+    rows["neighbourhood rotations (one-ring Kabsch, Horn's quaternion)"] = median_time(lambda: neighbourhood_rotations(p, q, edges), max(3, repeat // 2)) / mfloor
+    # the whole call from two meshes to a flow: edges, neighbourhood rotations, rigid prealignment,
+    # consistent turning, the constructor (default options)
+    rows["flow_between on the mesh (frames derived, default options)"] = median_time(lambda: rotflow.flow_between(p, q, faces=f), max(3, repeat // 2)) / mfloor
     rows["mesh edges (once per mesh structure)"] = median_time(lambda: mesh_edges(f, m), max(3, repeat // 2)) / mfloor
     rows["kernels"] = "numba" if kernels.available() else "numpy"
     return rows, floor3
