@@ -150,7 +150,7 @@ def test_summarize_matches_a_hand_computation():
     assert got["max_fa"] == pytest.approx(fa.max(), abs=1e-12)
     assert got["fa_excess"] == pytest.approx(fa.max() - fa[-1], abs=1e-12)
     assert got["fa_excess"] > 0.1  # the path overshoots the target's anisotropy on the way: a real excess
-    assert got["size_dev"] == pytest.approx(np.abs(area - lin).max() / (0.5 * (area[0] + area[-1])), abs=1e-12)
+    assert got["size_dev"] == pytest.approx(np.abs(area - lin).max() / (0.5 * (abs(area[0]) + abs(area[-1]))), abs=1e-12)
     # a segment folds when it turns against its own start (the frames do not turn here)
     from rotflow.tolerances import TOL
 

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 from hypothesis import given, strategies as st
 
-from rotflow import RotationalFlow, StraightFlow, flow_between, metrics, shapes, so2, so3
+from rotflow import KeyframeFlow, RotationalFlow, StraightFlow, flow_between, metrics, shapes, so2, so3
 from rotflow.fit import fit_affine, fit_similarity
 from conftest import rotations3
 
@@ -83,3 +83,29 @@ def test_size_over_time_needs_faces_in_3d():
     np.testing.assert_allclose(metrics.size_over_time(flow, [0, 1], faces=f)[1] / metrics.size_over_time(flow, [0], faces=f)[0], 8)
     with pytest.raises(ValueError, match="needs faces"):
         metrics.size_over_time(flow, T)
+
+
+def test_a_collapse_onto_one_point_has_the_worst_fa_not_nan():
+    """A straight line through a half turn of a point-symmetric shape passes every vertex through the
+    centroid at t = 0.5: the map S[0] -> S[0.5] is zero; its FA is 1 by definition (no warning)."""
+    square = np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]])
+    flow = StraightFlow(square, np.eye(2), square[[2, 3, 0, 1]], np.eye(2))
+    assert metrics.fractional_anisotropy(np.zeros((3, 3))) == 1.0
+    fa = metrics.fa_over_time(flow, [0.0, 0.25, 0.5, 1.0])
+    np.testing.assert_allclose(fa, [0.0, 0.0, 1.0, 0.0], atol=1e-12)  # S[0.25] is S[0] scaled by 1/2
+    assert metrics.summarize(flow, np.linspace(0, 1, 5))["max_fa"] == 1.0
+
+
+def test_size_deviation_of_a_mirror_image_is_relative_to_the_mean_size():
+    """The signed area of a mirror image has the opposite sign: the trend passes through 0 and the
+    deviation is taken relative to the mean of the two sizes, 0.5 (|A0| + |A1|), not |A0 + A1| = 0."""
+    square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    mirror = square * [-1.0, 1.0]  # area -1
+    flow = StraightFlow(square, np.eye(2), mirror, np.eye(2))
+    t = np.linspace(0.0, 1.0, 5)
+    # x scales by (1 - 2t): area(t) = 1 - 2t exactly, on its linear trend
+    np.testing.assert_allclose(metrics.size_over_time(flow, t), 1 - 2 * t, atol=1e-15)
+    assert metrics.summarize(flow, t)["size_dev"] == pytest.approx(0.0, abs=1e-15)
+    bulge = KeyframeFlow([square, square * [1.0, 2.0], mirror], [np.eye(2)] * 3, [0.0, 0.5, 1.0], flow=StraightFlow)
+    # through a key of area 2 at t = 0.5, where the trend (1 - 2t) is 0; the mean size is 1
+    assert metrics.summarize(bulge, t)["size_dev"] == pytest.approx(2.0, rel=1e-12)

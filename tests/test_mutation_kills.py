@@ -401,3 +401,18 @@ def test_lattice_edges_by_hand():
     a, b = rad.grid
     got = lattice_edges(rad)
     assert {tuple(e) for e in got.tolist()} == _hand_lattice_edges(a, b, radial=True) and len(got) == a * (b - 1) + a * b
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_a_group_at_exactly_a_half_turn_takes_the_canonical_axis(sign):
+    """All members at exactly pi: no vote decides the direction, so the group turns about the
+    canonical axis (first non-negligible component positive), whichever sign the frames gave."""
+    axes = np.tile(sign * np.array([0.0, -0.6, 0.8]), (3, 1))
+    angles, out = consistent_turning(np.full(3, np.pi), [[0, 1], [1, 2]], axes)
+    np.testing.assert_allclose(out, np.tile([0.0, 0.6, -0.8], (3, 1)), atol=1e-12)
+    np.testing.assert_allclose(angles, np.pi, atol=1e-12)  # 2 pi - pi for the flipped: the same turn
+
+
+def test_consistent_turning_refuses_axes_of_the_wrong_shape():
+    with pytest.raises(ValueError, match=r"axes: expected shape \(3, 3\)"):
+        consistent_turning(np.full(3, 3.0), [[0, 1]], np.zeros((2, 3)))

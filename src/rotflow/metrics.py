@@ -47,8 +47,9 @@ def fractional_anisotropy(matrix) -> np.ndarray:
     Returns
     -------
     ndarray, shape (...)
-        Values in [0, 1]; NaN (with a numpy warning) for the zero matrix, whose ``sum lambda_i^2``
-        is 0.
+        Values in [0, 1]. The zero matrix (``sum lambda_i^2 = 0``: the shape collapsed onto one
+        point, as a straight line through a half turn of a point-symmetric shape does) gets 1, the
+        worst value: nothing of the shape is left.
 
     Notes
     -----
@@ -69,7 +70,8 @@ def fractional_anisotropy(matrix) -> np.ndarray:
     dev = lam - lam.mean(axis=-1, keepdims=True)
     num = np.sum(dev * dev, axis=-1)
     den = np.sum(lam * lam, axis=-1)
-    return np.sqrt(d / (d - 1) * num / den)
+    collapsed = den == 0
+    return np.where(collapsed, 1.0, np.sqrt(d / (d - 1) * num / np.where(collapsed, 1.0, den)))
 
 
 def affine_fa(source, target) -> np.ndarray:
@@ -540,8 +542,9 @@ def summarize(flow, times=None, *, faces=None, closed: bool = True) -> dict:
         ``fa_excess``
             ``max_k FA(t_k) - FA(t_{T-1})``.
         ``size_dev``
-            ``max_k |A(t_k) - ((1 - t_k) A(t_0) + t_k A(t_{T-1}))| / (0.5 |A(t_0) + A(t_{T-1})|)``,
-            NaN when there is no area or volume.
+            ``max_k |A(t_k) - ((1 - t_k) A(t_0) + t_k A(t_{T-1}))| / (0.5 (|A(t_0)| + |A(t_{T-1})|))``
+            (signed sizes: a mirror image has the opposite sign), NaN when there is no area or
+            volume.
         ``folds``
             The number of elements (:func:`shape_elements`: segments in 2D, faces in 3D) that
             :func:`folds` flags at one sampled time or more; 0 for a 3D point set.
@@ -576,7 +579,8 @@ def summarize(flow, times=None, *, faces=None, closed: bool = True) -> dict:
     if has_size:
         size = size_over_time(flow, t, faces=faces, closed=closed)
         lin = (1 - t) * size[0] + t * size[-1]
-        size_dev = float(np.abs(size - lin).max() / (0.5 * abs(size[0] + size[-1])))
+        scale = 0.5 * (abs(size[0]) + abs(size[-1]))  # not |A0 + A1|: a mirror image has the opposite sign
+        size_dev = float(np.abs(size - lin).max() / scale) if scale > 0 else float("nan")
     else:
         size_dev = float("nan")
     n_folds = int(folds(flow, t, elements).any(axis=0).sum()) if elements is not None else 0
