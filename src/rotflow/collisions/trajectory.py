@@ -185,9 +185,8 @@ def trajectory_of(flow, *, faces=None, closed: bool | None = None, segments=None
         dim = inner.dim
 
         def to_world(t, pts, _flow=flow, _dim=dim):
-            rot, scale = _flow._global(np.array([float(t)]))
-            centre = _flow._c0 + float(t) * (_flow._c1 - _flow._c0)
-            world = scale[0] * ((np.asarray(pts)[..., :_dim] - _flow._c0) @ rot[0].T) + centre
+            rot, scale, centre = _flow._global(np.array([float(t)]))
+            world = scale[0] * ((np.asarray(pts)[..., :_dim] - _flow._c0) @ rot[0].T) + centre[0]
             return _lift(world)
 
         inner.to_world = to_world
