@@ -261,7 +261,7 @@ def test_refusals_name_argument_and_index():
 
 
 def test_inf_frame_refused_without_runtime_warning_numpy_backend():
-    """BUG (numpy backend only). Observed: with RuntimeWarnings as errors (the project's own pytest
+    """Was a bug (numpy backend only). Observed: with RuntimeWarnings as errors (the project's own pytest
     setting), ``RotationalFlow(p, I, q, E1)`` with ``E1[2, 1, 1] = inf`` in 3D raises
     ``RuntimeWarning: invalid value encountered in multiply`` from ``_log3_numpy`` (called outside
     the ``np.errstate`` of ``relative_log``); expected: the named ValueError "frames1: non-finite
@@ -336,7 +336,7 @@ def test_serial_parallel_switch_identical(d):
 
 @pytest.mark.skipif(not NUMBA, reason="numba only")
 def test_parallel_variant_really_runs_in_parallel(tmp_path):
-    """BUG (numba cache). ``backend.sized`` compiles ONE Python function twice (``njit`` and
+    """Was a bug (numba cache). ``backend.sized`` compiles ONE Python function twice (``njit`` and
     ``njit(parallel=True)``), both with ``cache=True``. numba's cache index keys an entry by the
     signature and the bytecode, not the target options, so both variants share one cache entry and
     whichever is compiled first is loaded for both. Reproducer, with a fresh ``NUMBA_CACHE_DIR``:
@@ -405,7 +405,7 @@ def test_flow_survives_mutation_of_inputs(kind, d):
 @pytest.mark.parametrize("d", [2, 3])
 @pytest.mark.parametrize("kind", ["aligned_rigid", "aligned_none", "flow_between_frames", "flow_between_derived"])
 def test_aligned_flow_survives_mutation_of_inputs(kind, d):
-    """BUG. ``AlignedFlow`` keeps the caller's arrays (``as_point_pair`` / ``as_frames`` return them
+    """Was a bug. ``AlignedFlow`` keeps the caller's arrays (``as_point_pair`` / ``as_frames`` return them
     uncopied when they are float64 C-contiguous) and pins t = 0 and t = 1 to them, so does
     ``flow_between`` (rigid prealignment by default). Reproducer:
     ``a = p0.copy(); f = flow_between(a, p1); a += 5; f.positions(0.0)`` returns ``p0 + 5``.
@@ -424,7 +424,7 @@ def test_aligned_flow_survives_mutation_of_inputs(kind, d):
 
 
 def test_keyframe_flow_survives_mutation_of_key_times():
-    """BUG. ``KeyframeFlow`` stores ``np.asarray(times)``: the caller's float64 array itself.
+    """Was a bug. ``KeyframeFlow`` stores ``np.asarray(times)``: the caller's float64 array itself.
     Reproducer: ``kt = np.array([0, .5, 1.]); f = KeyframeFlow([a, a+1, a+3], [I]*3, kt);
     kt[1] = 0.9`` changes ``f.positions(0.75)`` (a + 2.0 -> a + 1.6). Expected: unchanged."""
     a = shapes.ellipse(8)
@@ -466,12 +466,12 @@ def test_out_argument_written_and_not_aliased():
     assert np.array_equal(one, f.positions(0.3))
     for bad in (np.empty((len(t), 5, 3), order="F"), np.empty((len(t), 5, 3), np.float32), np.empty((len(t), 3, 5)),
                 np.empty((1, 5, 3))):
-        with pytest.raises(ValueError, match="out: expected a C-contiguous float64"):
+        with pytest.raises(ValueError, match="out: expected a C-contiguous, writeable float64"):
             f.positions(t if bad.shape[0] != 1 else 0.3, out=bad)
 
 
 def test_read_only_out_refused_with_value_error():
-    """BUG (numba backend). Observed: ``f.positions([0.1, 0.2], out=ro)`` with ``ro`` a read-only
+    """Was a bug (numba backend). Observed: ``f.positions([0.1, 0.2], out=ro)`` with ``ro`` a read-only
     float64 array of the right shape raises numba's ``TypingError`` ("No implementation of function
     setitem ... readonly array") after an attempted compile; the numpy backend raises
     ``ValueError: output array is read-only``. Expected: a ValueError naming ``out`` (or at least
@@ -513,7 +513,7 @@ def test_time_forms():
 
 
 def test_large_linspace_is_evaluated_incrementally():
-    """BUG (performance, documentation). ``Tolerances.even_step`` (1e-12) is documented as "far above
+    """Was a bug (performance, documentation). ``Tolerances.even_step`` (1e-12) is documented as "far above
     the rounding of np.linspace (a few eps)", but the rounding of ``np.diff(np.linspace(0, 1, T))``
     relative to the step is about ``eps * T``: ``times_of(np.linspace(0, 1, 100000)).step`` is
     None (also ``np.linspace(0, 1, 10000)[::-1]``), so long animations, where the incremental
@@ -526,7 +526,7 @@ def test_large_linspace_is_evaluated_incrementally():
 
 
 def test_keyframe_flow_empty_times():
-    """BUG. ``KeyframeFlow.positions([])`` and ``.frames([])`` return None (``out`` is only
+    """Was a bug. ``KeyframeFlow.positions([])`` and ``.frames([])`` return None (``out`` is only
     allocated inside the loop over pieces); expected arrays of shape (0, n, d) and (0, n, d, d),
     as every other flow returns."""
     a = shapes.ellipse(8)
@@ -578,15 +578,17 @@ def test_iter_positions_refuses_non_positive_chunk_protocol():
     for chunk in (0, -5):
         with pytest.raises(ValueError, match="chunk"):
             list(iter_positions(f, [0.1, 0.2], chunk))
-    # RotationalFlow clamps to one multiple of RESEED: still exact
-    g = _iter_subjects()["rotational"]
-    for chunk in (0, -5):
-        assert all(np.array_equal(x, y) for x, y in zip(g.iter_positions([0.1, 0.2], chunk), g.positions([0.1, 0.2])))
+    # every flow's own iter_positions refuses it the same way (RotationalFlow rounds positive chunks
+    # to multiples of RESEED, but a non-positive one is an error, not a request)
+    for kind in ("rotational", "straight", "aligned"):
+        for chunk in (0, -5, 2.5):
+            with pytest.raises(ValueError, match="chunk: expected a positive number of times"):
+                list(_iter_subjects()[kind].iter_positions([0.1, 0.2], chunk))
 
 
 @pytest.mark.parametrize("chunk", [0, -1])
 def test_aligned_iter_positions_non_positive_chunk(chunk):
-    """BUG. ``AlignedFlow.iter_positions(times, 0)`` raises ``ValueError: range() arg 3 must not be
+    """Was a bug. ``AlignedFlow.iter_positions(times, 0)`` raises ``ValueError: range() arg 3 must not be
     zero`` and ``chunk=-1`` ``ValueError: negative dimensions are not allowed``: neither names the
     argument, and ``rotflow.protocol.iter_positions`` refuses with "chunk: expected a positive
     number of times" while RotationalFlow clamps. Expected: the protocol's named refusal (or the
@@ -635,7 +637,7 @@ def test_flow_between_options_and_messages():
 
 
 def test_flow_between_refuses_bad_frame_method_with_given_frames():
-    """BUG. ``flow_between(p0, p1, frames0=E0, frames1=E1, frame_method="tangent")`` is accepted
+    """Was a bug. ``flow_between(p0, p1, frames0=E0, frames1=E1, frame_method="tangent")`` is accepted
     (the value is only checked when frames are derived), while every other option (``axis_sign``,
     ``align``, ``method``) is checked whatever the other arguments. Expected: ValueError naming
     ``frame_method``."""
@@ -702,12 +704,12 @@ def test_neighbourhood_fit_huge_coordinates():
     ell = shapes.ellipse(12)
     r = neighbourhood_rotations(ell * 1e12, so2.rotate(0.5, ell) * 1e12, polyline_edges(12, closed=True))
     np.testing.assert_allclose(so2.angle_from_matrix(r), 0.5, atol=1e-12)
-    with pytest.raises(ValueError, match="overflows"):
-        neighbourhood_rotations(p * 1e160, q * 1e160, e)
+    # far past float64's products (1e320): the fit is scale invariant and rescales first
+    np.testing.assert_allclose(neighbourhood_rotations(p * 1e160, q * 1e160, e), neighbourhood_rotations(p, q, e), atol=1e-12)
 
 
 def test_neighbourhood_fit_2d_tiny_coordinates():
-    """BUG. The 2D fit forms ``sum a . b`` and ``sum a x b`` unscaled: at coordinates 1e-300 both
+    """Was a bug. The 2D fit forms ``sum a . b`` and ``sum a x b`` unscaled: at coordinates 1e-300 both
     underflow to 0 and ``atan2(0, 0) = 0``. Reproducer: ``e = shapes.ellipse(12);
     neighbourhood_rotations(e * 1e-300, so2.rotate(0.5, e) * 1e-300, polyline_edges(12, True))``
     gives identity rotations (angle 0, silently); expected angle 0.5 (the fit is scale invariant,
@@ -718,7 +720,7 @@ def test_neighbourhood_fit_2d_tiny_coordinates():
 
 
 def test_neighbourhood_fit_3d_tiny_coordinates():
-    """BUG. In 3D at coordinates 1e-300 the cross-covariance underflows to 0 and the SVD fallback
+    """Was a bug. In 3D at coordinates 1e-300 the cross-covariance underflows to 0 and the SVD fallback
     refuses a well-spread ellipsoid mesh with "neighbourhood at index 0 is degenerate (its points
     lie on a line or coincide)", which is false. Expected: the same rotations as the unscaled mesh
     (or a message saying the coordinates are too small, as the overflow case says too large)."""
@@ -734,7 +736,7 @@ def test_neighbourhood_fit_3d_tiny_coordinates():
 
 
 def test_flow_between_2d_overflow_message():
-    """BUG. ``flow_between(e * 1e160, so2.rotate(0.5, e) * 1e160)`` (no frames given) fails with
+    """Was a bug. ``flow_between(e * 1e160, so2.rotate(0.5, e) * 1e160)`` (no frames given) fails with
     "frames1: non-finite entries (NaN or inf) in the frame at index 0": the 2D neighbourhood fit
     overflows silently to NaN and the error names frames the user never passed. The 3D fit says
     "the cross-covariance of the points overflows ...; rescale the shapes". Expected: that message

@@ -261,10 +261,16 @@ def test_a_nearly_collinear_neighbourhood_falls_back_to_the_svd():
     np.testing.assert_allclose(got[:5], np.broadcast_to(r, (5, 3, 3)), atol=1e-12)
 
 
-def test_overflowing_neighbourhoods_are_refused_as_before():
-    p = np.random.default_rng(1).normal(size=(12, 3))
-    with pytest.raises(ValueError, match="cross-covariance of the points overflows"):
-        neighbourhood_rotations(p * 1e160, p * 1e160, knn_edges(p, 4))
+@pytest.mark.parametrize("scale", [1e-300, 1e-160, 1e160, 1e300])
+def test_the_fit_does_not_depend_on_the_scale(scale):
+    """Coordinates whose products would underflow (1e-300) or overflow (1e160: it was refused) give
+    the rotations of the same shapes at scale 1: both are rescaled by one power of two first."""
+    rng = np.random.default_rng(1)
+    p = rng.normal(size=(12, 3))
+    q = p @ so3.matrix_from_axis_angle([0.0, 0.6, 0.8], 1.1).T + 0.01 * rng.normal(size=p.shape)
+    edges = knn_edges(p, 4)
+    np.testing.assert_allclose(neighbourhood_rotations(p * scale, q * scale, edges), neighbourhood_rotations(p, q, edges),
+                               rtol=0, atol=1e-12)
 
 
 @given(st.integers(0, 2**32 - 1), st.sampled_from([0.0, 0.05, 0.5]))

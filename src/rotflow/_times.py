@@ -17,17 +17,27 @@ import numpy as np
 from ._checks import as_times
 from .tolerances import TOL
 
-__all__ = ["Times", "times_of", "step_of", "pin_ends", "which_end"]
+__all__ = ["Times", "times_of", "step_of", "pin_ends", "which_end", "check_chunk"]
 
 
 def step_of(flat: np.ndarray) -> float | None:
-    """The common step of evenly spaced times ``(T,)``, T >= 3; None if they are not evenly spaced."""
+    """The common step of evenly spaced times ``(T,)``, T >= 3; None if they are not evenly spaced.
+
+    Evenly spaced: every ``t_k`` within :attr:`~rotflow.tolerances.Tolerances.even_step` of
+    ``max(|t_0|, |t_{T-1}|)`` from ``t_0 + k step``, ``step = (t_{T-1} - t_0) / (T - 1)`` (the
+    incremental evaluation advances the angle by exactly that step, so this is the error it makes in
+    the time). ``np.linspace`` of any length rounds each time to a few eps of that magnitude.
+    """
     if flat.ndim != 1 or len(flat) < 3:
         return None
-    d = np.diff(flat)
-    if d[0] == 0 or not np.all(np.abs(d - d[0]) <= TOL.even_step * abs(d[0])):
+    step = (flat[-1] - flat[0]) / (len(flat) - 1)
+    if step == 0:
         return None
-    return float((flat[-1] - flat[0]) / (len(flat) - 1))
+    scale = max(abs(flat[0]), abs(flat[-1]))
+    ideal = flat[0] + step * np.arange(len(flat))
+    if not np.all(np.abs(flat - ideal) <= TOL.even_step * scale):
+        return None
+    return float(step)
 
 
 def pin_ends(flat: np.ndarray, out: np.ndarray, at0, at1) -> np.ndarray:
@@ -35,6 +45,13 @@ def pin_ends(flat: np.ndarray, out: np.ndarray, at0, at1) -> np.ndarray:
     out[flat == 0.0] = at0
     out[flat == 1.0] = at1
     return out
+
+
+def check_chunk(chunk) -> int:
+    """``chunk`` (times evaluated together) as a positive int, or a ValueError naming it."""
+    if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
+        raise ValueError(f"chunk: expected a positive number of times, got {chunk!r}")
+    return int(chunk)
 
 
 def which_end(t: float) -> int | None:

@@ -13,8 +13,8 @@ from __future__ import annotations
 import numpy as np
 
 from . import so2, so3
-from ._checks import as_frames, as_point_pair
-from ._times import pin_ends, times_of
+from ._checks import as_frames, as_point_pair, frame_array
+from ._times import check_chunk, pin_ends, times_of
 from .fit import fit_similarity
 from .flow import RotationalFlow
 from .protocol import iter_positions
@@ -59,19 +59,25 @@ class AlignedFlow:
             raise ValueError(f"align: expected one of {ALIGN_MODES}, got {align!r}")
         p0, p1 = as_point_pair(points0, points1)
         d = p0.shape[-1]
-        project = kwargs.get("project", False)
-        e0 = as_frames("frames0", frames0, p0.shape[:-1], d, project=project)
-        e1 = as_frames("frames1", frames1, p1.shape[:-1], d, project=project)
+        if kwargs.get("project", False):
+            e0 = as_frames("frames0", frames0, p0.shape[:-1], d, project=True)
+            e1 = as_frames("frames1", frames1, p1.shape[:-1], d, project=True)
+        else:  # only the shapes here: the inner flow validates the frames (E1 turned by the alignment)
+            e0, e1 = frame_array("frames0", frames0, p0.shape[:-1], d), frame_array("frames1", frames1, p1.shape[:-1], d)
         if align == "none":
             sim = fit_similarity(p1, p0, scale=False, rotation=False)
             sim = type(sim)(np.float64(1.0), np.eye(d), np.zeros(d))
         else:
             sim = fit_similarity(p1, p0, scale=align == "similarity", rotation=align in ("rigid", "similarity"))
         self.alignment = sim
-        self._p0, self._p1, self._e0, self._e1 = p0, p1, e0, e1
-        p1a = sim.apply(p1)
-        e1a = sim.rotation @ e1
-        self.inner = flow(p0, e0, p1a, e1a, **kwargs)
+        # own copies: the flow must not change when the caller later reuses its arrays
+        self._p0, self._p1 = np.array(p0), np.array(p1)
+        self._e0, self._e1 = np.array(e0, dtype=np.float64), np.array(e1, dtype=np.float64)
+        n = len(p1)
+        # R E1 for every vertex as one (d, d) x (d, n d) product: numpy's matmul of a stack of small
+        # matrices by one matrix loops over the stack and is several times slower
+        e1a = (sim.rotation @ np.swapaxes(self._e1, 0, 1).reshape(d, n * d)).reshape(d, n, d).swapaxes(0, 1)
+        self.inner = flow(self._p0, self._e0, sim.apply(p1), np.ascontiguousarray(e1a), **kwargs)
         self._dim = d
         # The global motion turns and scales about S[0]'s centroid c0 while c0 travels to where the
         # inverse alignment sends it (S[1]'s centroid, for a Procrustes fit).
@@ -159,6 +165,7 @@ class AlignedFlow:
         True
         """
         flat = times_of(times).flat
+        chunk = check_chunk(chunk)
         inner = iter_positions(self.inner, flat, chunk)
         buf = np.empty((min(chunk, len(flat)),) + self._p0.shape)
         for k0 in range(0, len(flat), chunk):

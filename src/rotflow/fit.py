@@ -179,6 +179,12 @@ def fit_similarity(source, target, *, scale: bool = True, rotation: bool = True)
     d = a.shape[-1]
     ca, cb = a.mean(axis=-2), b.mean(axis=-2)
     a0, b0 = a - ca[..., None, :], b - cb[..., None, :]
+    # neither the rotation nor the scale depends on a common scale of both: one power of two brings
+    # the largest centred coordinate to about 1 (exactly), so the products cannot under- or overflow
+    big = max(float(np.abs(a0).max(initial=0.0)), float(np.abs(b0).max(initial=0.0)))
+    if big > 0:
+        shift = -int(np.frexp(big)[1])
+        a0, b0 = np.ldexp(a0, shift), np.ldexp(b0, shift)
     batch = a.shape[:-2]
     if rotation:
         rot = rotation_from_covariance(np.swapaxes(a0, -1, -2) @ b0, check_rank=False)

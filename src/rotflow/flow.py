@@ -28,7 +28,7 @@ import numpy as np
 
 from . import _kernels, so2, so3
 from ._checks import as_frames, as_points, check_frames, frame_array, same_shape
-from ._times import Times, pin_ends, times_of
+from ._times import Times, check_chunk, pin_ends, times_of
 from .tolerances import TOL
 from .turning import consistent_turning
 
@@ -183,8 +183,10 @@ class _GeodesicFrames:
         if out is not None:
             expected = (len(times.flat),) + self._batch + (self._dim,)
             expected = expected[1:] if times.scalar else expected
-            if out.shape != expected or out.dtype != np.float64 or not out.flags.c_contiguous:
-                raise ValueError(f"out: expected a C-contiguous float64 array of shape {expected}, got {out.dtype} {out.shape}")
+            if out.shape != expected or out.dtype != np.float64 or not out.flags.c_contiguous or not out.flags.writeable:
+                got = "a read-only array" if not out.flags.writeable else (
+                    "a non-contiguous array" if not out.flags.c_contiguous else f"{out.dtype} {out.shape}")
+                raise ValueError(f"out: expected a C-contiguous, writeable float64 array of shape {expected}, got {got}")
             out = out.reshape((len(times.flat),) + self._p0.shape)
         res = self._shaped(times, self._evaluate(times.flat, times.step, out), (self._dim,))
         return res if dtype is None or np.dtype(dtype) == np.float64 else res.astype(dtype)
@@ -217,6 +219,7 @@ class _GeodesicFrames:
         True
         """
         tt = times_of(times)
+        chunk = check_chunk(chunk)
         chunk = max(_kernels.RESEED, chunk - chunk % _kernels.RESEED)
         buf = np.empty((min(chunk, len(tt.flat)),) + self._p0.shape)
         for k0 in range(0, len(tt.flat), chunk):

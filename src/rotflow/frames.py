@@ -269,6 +269,13 @@ def neighbourhood_rotations(points0, points1, edges, *, smooth: int = 0) -> np.n
     """
     smooth = _iterations(smooth, "smooth")
     p0, p1 = as_point_pair(points0, points1)
+    # Rotations do not depend on the scale: both shapes are scaled by one power of two (exactly) so
+    # that their largest coordinate is about 1, and the products the fit sums can neither underflow
+    # (coordinates of 1e-300) nor overflow (1e160).
+    big = max(float(np.abs(p0).max()), float(np.abs(p1).max()))
+    if big > 0:
+        shift = -int(np.frexp(big)[1])
+        p0, p1 = np.ldexp(p0, shift), np.ldexp(p1, shift)
     n = len(p0)
     e = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
     if len(e) and (e.min() < 0 or e.max() >= n):  # not vertex indices: the sparse adjacency says so

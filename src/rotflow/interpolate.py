@@ -195,6 +195,8 @@ def flow_between(
     """
     if method not in FLOW_METHODS:
         raise ValueError(f"method: expected one of {tuple(FLOW_METHODS)}, got {method!r}")
+    if frame_method not in FRAME_METHODS:
+        raise ValueError(f"frame_method: expected one of {FRAME_METHODS}, got {frame_method!r}")
     if align == "auto":
         align = DEFAULT_ALIGN if method == "rotational" else "none"
     if align not in ALIGN_MODES:

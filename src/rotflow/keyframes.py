@@ -44,7 +44,7 @@ class KeyframeFlow:
     """
 
     def __init__(self, points, frames, times, *, flow=RotationalFlow, **kwargs):
-        times = np.asarray(times, dtype=np.float64)
+        times = np.array(times, dtype=np.float64)  # a copy: the caller may reuse the array
         if len(points) != len(frames) or len(points) != len(times):
             raise ValueError(
                 f"points, frames and times must have the same length, got {len(points)}, {len(frames)} and {len(times)}"
@@ -70,6 +70,8 @@ class KeyframeFlow:
         flat = times.flat
         piece = np.clip(np.searchsorted(self.times, flat, side="right") - 1, 0, len(self.pieces) - 1)
         out = None
+        if len(flat) == 0:  # no times: the shape of the result from one evaluation
+            out = np.empty((0,) + getattr(self.pieces[0], method)(0.0).shape)
         for k in np.unique(piece):  # loop over pieces (few), each evaluated on all its times at once
             sel = piece == k
             local = (flat[sel] - self.times[k]) / (self.times[k + 1] - self.times[k])

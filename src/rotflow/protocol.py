@@ -23,6 +23,8 @@ from typing import Iterator, Protocol, runtime_checkable
 
 import numpy as np
 
+from ._times import check_chunk
+
 __all__ = ["Flow", "iter_positions"]
 
 
@@ -111,8 +113,7 @@ def iter_positions(flow: Flow, times, chunk: int = 64) -> Iterator[np.ndarray]:
     >>> [float(x[0, 0] - a[0, 0]) for x in iter_positions(flow, [0.0, 0.5, 1.0], chunk=2)]
     [0.0, 1.0, 3.0]
     """
-    if chunk < 1:
-        raise ValueError(f"chunk: expected a positive number of times, got {chunk!r}")
+    chunk = check_chunk(chunk)
     flat = np.atleast_1d(np.asarray(times, dtype=np.float64))
     own = getattr(flow, "iter_positions", None)
     if own is not None:

@@ -63,8 +63,10 @@ class Tolerances:
         How exactly the detector pins the first contact time t* (it reports a lower bound within this).
     even_step : float
         Times count as evenly spaced (and are evaluated incrementally, see
-        :mod:`rotflow._kernels.helix`) when every step equals the first to this fraction of it: far
-        above the rounding of ``np.linspace`` (a few eps), far below any spacing a user means to vary.
+        :mod:`rotflow._kernels.helix`) when each lies within this fraction of the times' magnitude
+        from ``t_0 + k step``: far above the rounding of ``np.linspace`` of any length (a few eps),
+        and an error in the time that small moves a point by as little as the incremental evaluation
+        itself does.
     near_parallel : float
         Two unit vectors whose cross product is shorter than this are parallel (or opposite) for the
         spoke geodesics of the medial flows: the rotation axis is then chosen perpendicular instead of

@@ -11,6 +11,7 @@ instead of an exception raised from compiled code.
 from __future__ import annotations
 
 import os
+import types
 
 __all__ = ["HAVE_NUMBA", "jit", "pjit", "inline", "prange", "sized", "PARALLEL_FROM"]
 
@@ -52,7 +53,12 @@ class sized:
         self.arg = arg
 
     def __call__(self, f):
-        serial, parallel, arg = jit(f), pjit(f), self.arg
+        # numba's cache keys an entry by the function's qualified name and line, not by its options:
+        # the parallel twin is compiled from a copy of f under its own name, or the two would share
+        # one cache entry and whichever was compiled first would be loaded for both
+        twin = types.FunctionType(f.__code__, f.__globals__, f.__name__ + "_parallel", f.__defaults__, f.__closure__)
+        twin.__qualname__ = f.__qualname__ + "_parallel"
+        serial, parallel, arg = jit(f), pjit(twin), self.arg
 
         def run(*args):
             return (parallel if len(args[arg]) >= PARALLEL_FROM else serial)(*args)

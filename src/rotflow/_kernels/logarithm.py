@@ -186,7 +186,8 @@ def log3(r: np.ndarray, tol) -> tuple[np.ndarray, np.ndarray]:
     """Axis ``(..., 3)`` and angle ``(...)`` in [0, pi] of rotations ``(..., 3, 3)`` (see the module)."""
     r = np.asarray(r, dtype=np.float64)
     if not HAVE_NUMBA:
-        return _log3_numpy(r, tol)
+        with np.errstate(invalid="ignore", over="ignore"):  # non-finite input gives NaN, refused by callers
+            return _log3_numpy(r, tol)
     batch = r.shape[:-2]
     flat = np.ascontiguousarray(r.reshape(-1, 3, 3))
     axis, angle = np.empty((len(flat), 3)), np.empty(len(flat))
@@ -225,8 +226,8 @@ def relative_log(e0: np.ndarray, e1: np.ndarray, tol) -> RelativeLog:
     (err0, det0), (err1, det1) = frame_errors(c0), frame_errors(c1)
     with np.errstate(invalid="ignore", over="ignore"):
         rel = c1 @ np.swapaxes(c0, -1, -2)
-    if d == 2:
-        angle, axis = log2(rel), None
-    else:
-        axis, angle = _log3_numpy(rel, tol)
+        if d == 2:
+            angle, axis = log2(rel), None
+        else:
+            axis, angle = _log3_numpy(rel, tol)
     return RelativeLog(angle, axis, np.stack([err0, err1]), np.stack([det0, det1]), c0, c1)
