@@ -59,20 +59,22 @@ class AlignedFlow:
             raise ValueError(f"align: expected one of {ALIGN_MODES}, got {align!r}")
         p0, p1 = as_point_pair(points0, points1)
         d = p0.shape[-1]
-        if kwargs.get("project", False):
+        # own copies: the flow must not change when the caller later reuses its arrays
+        if kwargs.get("project", False):  # projected copies
             e0 = as_frames("frames0", frames0, p0.shape[:-1], d, project=True)
             e1 = as_frames("frames1", frames1, p1.shape[:-1], d, project=True)
         else:  # only the shapes here: the inner flow validates the frames (E1 turned by the alignment)
-            e0, e1 = frame_array("frames0", frames0, p0.shape[:-1], d), frame_array("frames1", frames1, p1.shape[:-1], d)
+            frame_array("frames0", frames0, p0.shape[:-1], d)
+            # a single (d, d) frame0 is kept as given (the pinning at t = 0 broadcasts it)
+            e0 = np.array(frames0, dtype=np.float64)
+            e1 = np.array(frame_array("frames1", frames1, p1.shape[:-1], d))
         if align == "none":
             sim = fit_similarity(p1, p0, scale=False, rotation=False)
             sim = type(sim)(np.float64(1.0), np.eye(d), np.zeros(d))
         else:
             sim = fit_similarity(p1, p0, scale=align == "similarity", rotation=align in ("rigid", "similarity"))
         self.alignment = sim
-        # own copies: the flow must not change when the caller later reuses its arrays
-        self._p0, self._p1 = np.array(p0), np.array(p1)
-        self._e0, self._e1 = np.array(e0, dtype=np.float64), np.array(e1, dtype=np.float64)
+        self._p0, self._p1, self._e0, self._e1 = np.array(p0), np.array(p1), e0, e1
         n = len(p1)
         # R E1 for every vertex as one (d, d) x (d, n d) product: numpy's matmul of a stack of small
         # matrices by one matrix loops over the stack and is several times slower

@@ -232,7 +232,7 @@ def flow_between(
         fr = [None] + [
             frames_for(p0, s, faces=faces, closed=closed, frame_method=resolved, k=k, edges=edges, smooth=smooth)[1] for s in shapes_[1:]
         ]
-        fr[0] = np.broadcast_to(np.eye(p0.shape[-1]), fr[1].shape).copy()
+        fr[0] = np.eye(p0.shape[-1])  # one frame for every vertex (the flows broadcast it)
     else:
         fr = [frames_for(p0, s, faces=faces, closed=closed, frame_method=resolved, k=k, smooth=smooth)[1] for s in shapes_]
     if len(shapes_) == 2:

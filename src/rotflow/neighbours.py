@@ -15,18 +15,19 @@ from ._checks import as_faces, as_points
 __all__ = ["mesh_edges", "polyline_edges", "knn_edges", "adjacency"]
 
 
-def _unique_edges(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    lo, hi = np.minimum(a, b), np.maximum(a, b)
-    keep = lo != hi
-    lo, hi = lo[keep].astype(np.int64), hi[keep].astype(np.int64)
-    if not len(lo):
-        return np.zeros((0, 2), dtype=np.int64)
-    # one int64 key per edge, sorted, duplicates dropped: far faster than np.unique(axis=0) on rows
-    # (and than np.unique on the keys, which is slow for large int arrays in current numpy)
-    span = int(hi.max()) + 1
-    keys = np.sort(lo * span + hi)
-    keys = keys[np.r_[True, keys[1:] != keys[:-1]]]
-    return np.stack([keys // span, keys % span], axis=1)
+def _unique_edges(a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
+    """Pairs ``(a_k, b_k)`` of vertices in ``[0, n)`` as sorted unique undirected edges ``i < j``.
+
+    Through the CSR one-rings (one scatter and a short sort per row, fused with numba): far faster
+    than sorting one key per edge, and the same order (by i, then j).
+    """
+    from ._kernels.fit import one_rings
+
+    e = np.stack([np.asarray(a, dtype=np.int64).reshape(-1), np.asarray(b, dtype=np.int64).reshape(-1)], axis=1)
+    indptr, cols = one_rings(e, n)
+    rows = np.repeat(np.arange(n, dtype=np.int64), np.diff(indptr))
+    keep = cols > rows  # each vertex's own entry and the lower half go
+    return np.stack([rows[keep], cols[keep]], axis=1)
 
 
 def mesh_edges(faces, n_points: int) -> np.ndarray:
@@ -51,7 +52,7 @@ def mesh_edges(faces, n_points: int) -> np.ndarray:
     f = as_faces("faces", faces, n_points)
     a = f.reshape(-1)
     b = np.roll(f, -1, axis=1).reshape(-1)
-    return _unique_edges(a, b)
+    return _unique_edges(a, b, n_points)
 
 
 def polyline_edges(n_points: int, closed: bool = False) -> np.ndarray:
@@ -78,7 +79,7 @@ def polyline_edges(n_points: int, closed: bool = False) -> np.ndarray:
     a, b = i, i + 1
     if closed and n_points > 2:
         a, b = np.append(a, n_points - 1), np.append(b, 0)
-    return _unique_edges(a, b)
+    return _unique_edges(a, b, n_points)
 
 
 def knn_edges(points, k: int = 8) -> np.ndarray:
@@ -111,7 +112,7 @@ def knn_edges(points, k: int = 8) -> np.ndarray:
     _, idx = cKDTree(p).query(p, k=k + 1)
     a = np.repeat(np.arange(n), k)
     b = idx[:, 1:].reshape(-1)
-    return _unique_edges(a, b.astype(np.int64))
+    return _unique_edges(a, b.astype(np.int64), n)
 
 
 def adjacency(edges, n_points: int, *, self_loops: bool = False) -> sparse.csr_array:

@@ -22,12 +22,19 @@ from .tolerances import TOL
 __all__ = ["consistent_turning"]
 
 
-def _components(ambiguous: np.ndarray, edges: np.ndarray) -> tuple[int, np.ndarray]:
-    n = len(ambiguous)
+def _groups(ambiguous: np.ndarray, edges) -> tuple[np.ndarray, int, np.ndarray]:
+    """The ambiguous vertices, the number of connected groups among them and each one's group.
+
+    Only the ambiguous vertices enter the graph (on a mesh turned by less than 135 degrees there are
+    none, and the work is one comparison per vertex).
+    """
+    idx = np.flatnonzero(ambiguous)
     e = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
     e = e[ambiguous[e[:, 0]] & ambiguous[e[:, 1]]]
-    ncomp, labels = connected_components(adjacency(e, n), directed=False)
-    return ncomp, labels
+    local = np.full(len(ambiguous), -1, dtype=np.int64)
+    local[idx] = np.arange(len(idx))
+    ncomp, labels = connected_components(adjacency(local[e], len(idx)), directed=False)
+    return idx, ncomp, labels
 
 
 def consistent_turning(angles, edges, axes=None, near_pi: float | None = None):
@@ -64,34 +71,35 @@ def consistent_turning(angles, edges, axes=None, near_pi: float | None = None):
     n = len(ang)
     if axes is None:
         ambiguous = np.abs(ang) > np.pi - near_pi
-        ncomp, lab = _components(ambiguous, edges)
-        weight = np.where(ambiguous, np.pi - np.abs(ang), 0.0)
-        vote = np.bincount(lab, weights=weight * np.sign(ang), minlength=ncomp)
+        idx, ncomp, lab = _groups(ambiguous, edges)
+        a = ang[idx]
+        vote = np.bincount(lab, weights=(np.pi - np.abs(a)) * np.sign(a), minlength=ncomp)
         direction = np.where(vote < 0, -1.0, 1.0)[lab]
-        flip = ambiguous & (np.sign(ang) != direction) & (ang != 0)
-        ang[flip] -= 2 * np.pi * np.sign(ang[flip])
+        flip = (np.sign(a) != direction) & (a != 0)
+        ang[idx[flip]] -= 2 * np.pi * np.sign(a[flip])
         return ang, None
 
     ax = np.array(axes, dtype=np.float64)
     if ax.shape != (n, 3):
         raise ValueError(f"axes: expected shape ({n}, 3), got {ax.shape}")
     ambiguous = ang > np.pi - near_pi
-    ncomp, lab = _components(ambiguous, edges)
+    idx, ncomp, lab = _groups(ambiguous, edges)
+    if len(idx) == 0:
+        return ang, ax
+    a, z = ang[idx], ax[idx]
     # The group's axis line: principal direction of sum z z^T over its members.
-    outer = np.einsum("ni,nj->nij", ax, ax) * ambiguous[:, None, None]
     tensor = np.zeros((ncomp, 3, 3))
-    np.add.at(tensor, lab, outer)
+    np.add.at(tensor, lab, np.einsum("ni,nj->nij", z, z))
     _, vecs = np.linalg.eigh(tensor)
     line = vecs[..., -1]
     # Its sign: the members' axes, weighted by their distance from pi.
-    weight = np.where(ambiguous, np.pi - ang, 0.0)
     vote = np.zeros((ncomp, 3))
-    np.add.at(vote, lab, ax * weight[:, None])
+    np.add.at(vote, lab, z * (np.pi - a)[:, None])
     s = np.sum(line * vote, axis=-1)
     # A tie (all at exactly pi) falls back on the canonical sign of so3.
     s = np.where(s == 0, canonical_sign(line), s)
     line = line * np.where(s < 0, -1.0, 1.0)[:, None]
-    flip = ambiguous & (np.sum(ax * line[lab], axis=-1) < 0)
+    flip = idx[np.sum(z * line[lab], axis=-1) < 0]
     ax[flip] = -ax[flip]
     ang[flip] = 2 * np.pi - ang[flip]
     return ang, ax
