@@ -102,8 +102,8 @@ def check_frames(name: str, err: np.ndarray, det: np.ndarray, batch_shape: tuple
     The order of the checks is the order of the messages: non-finite, reflected (det <= 0), not
     orthonormal to :attr:`Tolerances.frame_orthonormal`.
     """
-    if err.size == 0:
-        return
+    if err.size == 0 or (bool((err <= TOL.frame_orthonormal).all()) and bool((det > 0).all())):
+        return  # the usual case in two passes (NaN fails both comparisons); the messages below
     for bad, message in (
         (~np.isfinite(err) | ~np.isfinite(det), lambda i: "non-finite entries (NaN or inf) in the frame at index {}"),
         (det <= 0, lambda i: f"frame at index {{}} has determinant {float(det[i]):.3g}; frames must be right-handed rotations (det = +1)"),

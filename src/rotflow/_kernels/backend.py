@@ -15,10 +15,11 @@ import types
 
 __all__ = ["HAVE_NUMBA", "jit", "pjit", "inline", "prange", "sized", "PARALLEL_FROM"]
 
-#: Below this many elements a kernel runs on one core: waking the thread pool costs more than it
-#: saves (tens of microseconds idle, milliseconds on a loaded machine), and the collision detector
-#: calls the flow kernels thousands of times on small shapes.
-PARALLEL_FROM = 20_000
+#: Below this much work (elements, times elements for a sequence) a kernel runs on one core: waking
+#: the thread pool costs more than it saves (tens of microseconds idle, milliseconds on a loaded
+#: machine), and the collision detector calls the flow kernels thousands of times on small shapes.
+#: On an idle 2-core machine two threads win from about 10^4 vertices (benchmarks/run.py).
+PARALLEL_FROM = 8192
 
 try:  # pragma: no cover - depends on the environment
     if os.environ.get("ROTFLOW_KERNELS", "").lower() == "numpy":
@@ -45,12 +46,13 @@ except ImportError:  # pragma: no cover
 class sized:
     """A kernel compiled twice, serial and parallel, run in parallel from :data:`PARALLEL_FROM` elements.
 
-    ``sized(arg)(f)``: the number of elements is ``len`` of positional argument ``arg`` of each call.
-    Without numba both are the plain function.
+    ``sized(arg)(f)``: the work of a call is ``len`` of its positional argument ``arg``, times
+    ``len`` of argument ``times`` when given (a kernel looping over times inside). Without numba
+    both are the plain function.
     """
 
-    def __init__(self, arg: int = 0):
-        self.arg = arg
+    def __init__(self, arg: int = 0, times: int | None = None):
+        self.arg, self.times = arg, times
 
     def __call__(self, f):
         # numba's cache keys an entry by the function's qualified name and line, not by its options:
@@ -58,10 +60,11 @@ class sized:
         # one cache entry and whichever was compiled first would be loaded for both
         twin = types.FunctionType(f.__code__, f.__globals__, f.__name__ + "_parallel", f.__defaults__, f.__closure__)
         twin.__qualname__ = f.__qualname__ + "_parallel"
-        serial, parallel, arg = jit(f), pjit(twin), self.arg
+        serial, parallel, arg, times = jit(f), pjit(twin), self.arg, self.times
 
         def run(*args):
-            return (parallel if len(args[arg]) >= PARALLEL_FROM else serial)(*args)
+            work = len(args[arg]) * (1 if times is None else max(1, len(args[times])))
+            return (parallel if work >= PARALLEL_FROM else serial)(*args)
 
         run.__name__, run.__doc__, run.__wrapped__ = f.__name__, f.__doc__, f
         return run

@@ -35,14 +35,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .backend import HAVE_NUMBA, inline, jit, pjit, prange
+from .backend import HAVE_NUMBA, inline, jit, prange, sized
 
 __all__ = ["one_rings", "neighbourhood_rotations", "cross_covariances"]
-
-#: From this many vertices on the per-vertex loops run on all cores; below it, serially: starting
-#: the threads costs tens of microseconds on an idle machine and milliseconds on a loaded one, more
-#: than the whole loop over a few thousand vertices (about 0.2 microseconds per vertex).
-PARALLEL = 1 << 16
 
 #: Newton steps on the characteristic polynomial at most (from the upper bound a handful suffice;
 #: near a double root, a degenerate vertex the gap figure sends to the SVD, the count runs out).
@@ -179,15 +174,8 @@ def _horn3_one(p0, p1, indptr, cols, rot, gap, i):  # pragma: no cover - compile
     rot[i, 2, 2] = 1.0 - 2.0 * (x * x + y * y)
 
 
-@jit
-def _horn3_serial(p0, p1, indptr, cols, rot, gap):  # pragma: no cover - compiled
-    n = indptr.shape[0] - 1
-    for i in range(n):
-        _horn3_one(p0, p1, indptr, cols, rot, gap, i)
-
-
-@pjit
-def _horn3_parallel(p0, p1, indptr, cols, rot, gap):  # pragma: no cover - compiled
+@sized(2)
+def _horn3(p0, p1, indptr, cols, rot, gap):  # pragma: no cover - compiled; serial below backend.PARALLEL_FROM
     n = indptr.shape[0] - 1
     for i in prange(n):
         _horn3_one(p0, p1, indptr, cols, rot, gap, i)
@@ -217,15 +205,8 @@ def _turn2_one(p0, p1, indptr, cols, rot, i):  # pragma: no cover - compiled; me
     rot[i, 0, 0], rot[i, 0, 1], rot[i, 1, 0], rot[i, 1, 1] = c, -s, s, c
 
 
-@jit
-def _turn2_serial(p0, p1, indptr, cols, rot):  # pragma: no cover - compiled
-    n = indptr.shape[0] - 1
-    for i in range(n):
-        _turn2_one(p0, p1, indptr, cols, rot, i)
-
-
-@pjit
-def _turn2_parallel(p0, p1, indptr, cols, rot):  # pragma: no cover - compiled
+@sized(2)
+def _turn2(p0, p1, indptr, cols, rot):  # pragma: no cover - compiled; serial below backend.PARALLEL_FROM
     n = indptr.shape[0] - 1
     for i in prange(n):
         _turn2_one(p0, p1, indptr, cols, rot, i)
@@ -274,15 +255,8 @@ def _sort_rows_one(start, cols, kept, i):  # pragma: no cover - compiled; measur
     kept[i] = w - lo
 
 
-@jit
-def _sort_rows_serial(start, cols, kept):  # pragma: no cover - compiled
-    n = start.shape[0] - 1
-    for i in range(n):
-        _sort_rows_one(start, cols, kept, i)
-
-
-@pjit
-def _sort_rows_parallel(start, cols, kept):  # pragma: no cover - compiled
+@sized(0)
+def _sort_rows(start, cols, kept):  # pragma: no cover - compiled; serial below backend.PARALLEL_FROM
     n = start.shape[0] - 1
     for i in prange(n):
         _sort_rows_one(start, cols, kept, i)
@@ -295,15 +269,8 @@ def _compact_one(start, cols, indptr, out, i):  # pragma: no cover - compiled; m
         out[indptr[i] + t] = cols[lo + t]
 
 
-@jit
-def _compact_serial(start, cols, indptr, out):  # pragma: no cover - compiled
-    n = start.shape[0] - 1
-    for i in range(n):
-        _compact_one(start, cols, indptr, out, i)
-
-
-@pjit
-def _compact_parallel(start, cols, indptr, out):  # pragma: no cover - compiled
+@sized(2)
+def _compact(start, cols, indptr, out):  # pragma: no cover - compiled; serial below backend.PARALLEL_FROM
     n = start.shape[0] - 1
     for i in prange(n):
         _compact_one(start, cols, indptr, out, i)
@@ -323,13 +290,13 @@ def one_rings(edges: np.ndarray, n: int):
     cols = np.empty(n + 2 * len(e), dtype=np.int64)
     _scatter(e, n, start, cols)
     kept = np.empty(n, dtype=np.int64)
-    (_sort_rows_parallel if n >= PARALLEL else _sort_rows_serial)(start, cols, kept)
+    _sort_rows(start, cols, kept)
     indptr = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(kept, out=indptr[1:])
     if indptr[-1] == len(cols):  # no duplicates: already compact
         return indptr, cols
     out = np.empty(indptr[-1], dtype=np.int64)
-    (_compact_parallel if n >= PARALLEL else _compact_serial)(start, cols, indptr, out)
+    _compact(start, cols, indptr, out)
     return indptr, out
 
 
@@ -400,10 +367,10 @@ def neighbourhood_rotations(p0: np.ndarray, p1: np.ndarray, indptr: np.ndarray, 
         indptr, cols = np.ascontiguousarray(indptr), np.ascontiguousarray(cols)
         rot = np.empty((n, d, d))
         if d == 2:
-            (_turn2_parallel if n >= PARALLEL else _turn2_serial)(p0, p1, indptr, cols, rot)
+            _turn2(p0, p1, indptr, cols, rot)
             return rot, np.full(n, np.inf)
         gap = np.empty(n)
-        (_horn3_parallel if n >= PARALLEL else _horn3_serial)(p0, p1, indptr, cols, rot, gap)
+        _horn3(p0, p1, indptr, cols, rot, gap)
         return rot, gap
     cov = cross_covariances(p0, p1, indptr, cols)
     if d == 2:

@@ -90,7 +90,7 @@ def _direct(t, x0, u, w, v, q, cq, sq, iq, out):  # pragma: no cover - compiled
             out[i, k] = val
 
 
-@sized(2)
+@sized(2, times=0)
 def _sequence(times, dt, x0, u, w, v, q, cq, sq, iq, out, chunk, reseed):  # pragma: no cover - compiled
     # vertices in chunks (one per task), times inside: the chunk's state stays in cache, and the
     # coordinates are written out explicitly (2D or 3D) so the inner loop has no branch

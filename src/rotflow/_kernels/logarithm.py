@@ -120,29 +120,36 @@ def _log3_kernel(r, sym_cos, skew_tol, comp_tol, axis, angle):  # pragma: no cov
 
 
 @inline
-def _errors_one(e, i, d):  # pragma: no cover - compiled
-    """max |E^T E - I| (NaN for non-finite entries) and det of frame i of e (n, d, d)."""
+def _errors3(e, i):  # pragma: no cover - compiled
+    """max |E^T E - I| (NaN for non-finite entries) and det of the 3 x 3 frame i of e."""
     em = 0.0
     nan = False
-    for a in range(d):
-        for b in range(a, d):
-            g = 0.0
-            for k in range(d):
-                g += e[i, k, a] * e[i, k, b]
+    for a in range(3):  # literal bounds: unrolled
+        for b in range(a, 3):
+            g = e[i, 0, a] * e[i, 0, b] + e[i, 1, a] * e[i, 1, b] + e[i, 2, a] * e[i, 2, b]
             g = abs(g - (1.0 if a == b else 0.0))
             if g != g:
                 nan = True
             elif g > em:
                 em = g
-    if d == 2:
-        dd = e[i, 0, 0] * e[i, 1, 1] - e[i, 0, 1] * e[i, 1, 0]
-    else:
-        dd = (e[i, 0, 0] * (e[i, 1, 1] * e[i, 2, 2] - e[i, 1, 2] * e[i, 2, 1])
-              - e[i, 0, 1] * (e[i, 1, 0] * e[i, 2, 2] - e[i, 1, 2] * e[i, 2, 0])
-              + e[i, 0, 2] * (e[i, 1, 0] * e[i, 2, 1] - e[i, 1, 1] * e[i, 2, 0]))
-    if nan:
+    dd = (e[i, 0, 0] * (e[i, 1, 1] * e[i, 2, 2] - e[i, 1, 2] * e[i, 2, 1])
+          - e[i, 0, 1] * (e[i, 1, 0] * e[i, 2, 2] - e[i, 1, 2] * e[i, 2, 0])
+          + e[i, 0, 2] * (e[i, 1, 0] * e[i, 2, 1] - e[i, 1, 1] * e[i, 2, 0]))
+    if nan or dd != dd:
         return np.nan, np.nan
     return em, dd
+
+
+@inline
+def _errors2(e, i):  # pragma: no cover - compiled
+    """max |E^T E - I| (NaN for non-finite entries) and det of the 2 x 2 frame i of e."""
+    g00 = abs(e[i, 0, 0] * e[i, 0, 0] + e[i, 1, 0] * e[i, 1, 0] - 1.0)
+    g11 = abs(e[i, 0, 1] * e[i, 0, 1] + e[i, 1, 1] * e[i, 1, 1] - 1.0)
+    g01 = abs(e[i, 0, 0] * e[i, 0, 1] + e[i, 1, 0] * e[i, 1, 1])
+    dd = e[i, 0, 0] * e[i, 1, 1] - e[i, 0, 1] * e[i, 1, 0]
+    if g00 != g00 or g11 != g11 or g01 != g01 or dd != dd:
+        return np.nan, np.nan
+    return max(g00, g11, g01), dd
 
 
 @sized(0)
@@ -151,10 +158,14 @@ def _relative_log_kernel(e0, e1, sym_cos, skew_tol, comp_tol, angle, axis, err, 
     pi = np.pi
     for i in prange(n):
         # validation figures of both frames, and the flow's own copies of them, in the same pass
-        err[0, i], det[0, i] = _errors_one(e0, i, d)
-        err[1, i], det[1, i] = _errors_one(e1, i, d)
-        for a in range(d):
-            for b in range(d):
+        if d == 2:
+            err[0, i], det[0, i] = _errors2(e0, i)
+            err[1, i], det[1, i] = _errors2(e1, i)
+        else:
+            err[0, i], det[0, i] = _errors3(e0, i)
+            err[1, i], det[1, i] = _errors3(e1, i)
+        for a in range(e0.shape[1]):
+            for b in range(e0.shape[2]):
                 c0[i, a, b] = e0[i, a, b]
                 c1[i, a, b] = e1[i, a, b]
         if d == 2:
