@@ -67,6 +67,16 @@ def _parameters(obj) -> list[str]:
     return out
 
 
+def _variadic(obj) -> set[str]:
+    """Names of ``*args`` / ``**kwargs``-style parameters: documenting them is allowed, not required."""
+    target = obj.__init__ if inspect.isclass(obj) else obj
+    try:
+        sig = inspect.signature(target)
+    except (TypeError, ValueError):  # pragma: no cover - builtins
+        return set()
+    return {p.name for p in sig.parameters.values() if p.kind in (p.VAR_POSITIONAL, p.VAR_KEYWORD)}
+
+
 def _problems(qualname: str, obj) -> list[str]:
     doc = inspect.getdoc(obj)
     if not doc:
@@ -89,7 +99,7 @@ def _problems(qualname: str, obj) -> list[str]:
         problems.append(f"{qualname}: no Parameters section (parameters {wanted})")
     else:
         missing = [w for w in wanted if w not in documented]
-        extra = [d for d in documented if d and d not in wanted and d not in ("args", "kwargs")]
+        extra = [d for d in documented if d and d not in wanted and d not in _variadic(obj)]
         if missing:
             problems.append(f"{qualname}: parameters not documented: {missing}")
         if extra:

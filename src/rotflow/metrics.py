@@ -26,6 +26,7 @@ __all__ = [
     "folds",
     "closest_approach",
     "summarize",
+    "shape_elements",
 ]
 
 
@@ -504,9 +505,33 @@ def closest_approach(flow, times) -> np.ndarray:
 
 
 def shape_elements(n: int, dim: int, *, faces=None, closed: bool = True):
-    """The elements whose folds :func:`summarize` counts: in 2D the segments ``(i, i+1)`` of the
-    polyline, closed by ``(n-1, 0)`` unless ``closed=False``; in 3D the triangles, or None for a
-    point set."""
+    """The elements whose folds :func:`summarize` counts (and the collision detector checks).
+
+    Parameters
+    ----------
+    n : int
+        Number of vertices.
+    dim : int
+        2 or 3.
+    faces : array_like of int, shape (m, 3), optional
+        3D: the triangles.
+    closed : bool
+        2D: whether the polyline closes with the segment ``(n-1, 0)``.
+
+    Returns
+    -------
+    ndarray of int, shape (m, 2) or (m, 3), or None
+        2D: the segments ``(i, i+1)``; 3D: the faces (checked against ``n``), None for a point set.
+
+    Examples
+    --------
+    >>> shape_elements(4, 2).tolist()
+    [[0, 1], [1, 2], [2, 3], [3, 0]]
+    >>> shape_elements(4, 2, closed=False).tolist()
+    [[0, 1], [1, 2], [2, 3]]
+    >>> shape_elements(4, 3) is None
+    True
+    """
     if dim == 2:
         i = np.arange(n)
         segments = np.c_[i, (i + 1) % n]

@@ -19,7 +19,7 @@ import numpy as np
 
 __all__ = [
     "InputError", "PAIR_OPTIONS", "OUTPUT_OPTIONS", "MAX_STEPS", "time_grid", "parse_times", "parse_key",
-    "load_pair", "check_pair", "build_flow", "compare", "summaries", "interpolate", "is_medial",
+    "load_pair", "check_pair", "build_flow", "compare", "summaries", "interpolate", "is_medial", "check",
 ]
 
 #: Most times one run may ask for: 10^5 files or frames is already far past any animation.
@@ -628,6 +628,48 @@ def check(source, target, *, methods=("rotational", "straight"), max_contacts: i
     the detector's figures. With ``repair=True`` the rotational flow is the repaired one, and its
     entry says what changed. ``picture`` (a .png path) draws each method's shape at t* with the
     colliding elements marked. ``progress(method, t)`` is called as each path is checked up to t.
+
+    Parameters
+    ----------
+    source, target : str or pathlib.Path
+        The two shape files (or medial model files) in correspondence.
+    methods : sequence of {"rotational", "straight"}
+        The paths to check.
+    max_contacts : int
+        At most this many contacts listed per method.
+    picture : str or pathlib.Path, optional
+        A .png to draw the shapes at their first contact into (refused if it exists, without
+        ``force``, or if it is an input).
+    force : bool
+        Overwrite ``picture``.
+    progress : callable, optional
+        ``progress(method, t)``.
+    **options
+        The pair options of :data:`PAIR_OPTIONS` (``frame_method``, ``align``, ``repair``, ...).
+
+    Returns
+    -------
+    dict
+        ``{method: {...}}`` as above (JSON-ready).
+
+    Raises
+    ------
+    InputError
+        Bad files or options (one line, naming the file or option).
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> from rotflow import shapes
+    >>> from rotflow.io import Shape, write_shape
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> a, b = os.path.join(tmp.name, "a.csv"), os.path.join(tmp.name, "b.csv")
+    >>> e = shapes.ellipse(24)
+    >>> _ = write_shape(a, Shape(e)), write_shape(b, Shape(shapes.bend(e, 0.4) + [3.0, 0.0]))
+    >>> out = check(a, b)
+    >>> sorted(out), out["rotational"]["collision_free"]
+    (['rotational', 'straight'], True)
+    >>> tmp.cleanup()
     """
     if picture is not None:
         from .io import check_output
