@@ -70,3 +70,25 @@ def bent_meshes():
     meshes = [pv.read(f) for f in files]
     faces = meshes[0].faces.reshape(-1, 4)[:, 1:].astype(np.int64)
     return [np.asarray(m.points, dtype=np.float64) for m in meshes], faces
+
+
+def run_under_backend(tmp_path, backend: str, code: str, **constants) -> dict:
+    """Run ``code`` in a child process with the kernels backend ``"numba"`` or ``"numpy"``
+    (``ROTFLOW_KERNELS``, read once at import) and return the arrays it saved to ``OUT``.
+
+    ``constants`` are defined in the child before ``code`` (their repr); ``OUT`` is a file in
+    ``tmp_path``. The fused-against-reference tests compare the two backends with it.
+    """
+    import os
+    import subprocess
+    import sys
+
+    out = tmp_path / f"{backend}.npz"
+    env = {k: v for k, v in os.environ.items() if k != "ROTFLOW_KERNELS"}
+    if backend == "numpy":
+        env["ROTFLOW_KERNELS"] = "numpy"
+    head = "".join(f"{k} = {v!r}\n" for k, v in {"OUT": str(out), **constants}.items())
+    done = subprocess.run([sys.executable, "-c", head + code], capture_output=True, text=True, env=env, timeout=300)
+    assert done.returncode == 0, done.stderr
+    with np.load(out) as z:
+        return dict(z)

@@ -332,25 +332,11 @@ np.savez(OUT, **out)
 def test_fused_horn_equals_the_numpy_reference(tmp_path):
     """The fused kernel and the numpy reference (ROTFLOW_KERNELS=numpy: covariances by reduceat,
     the 4 x 4 eigenvector by LAPACK) give the same rotations, with and without smoothing."""
-    import os
-    import subprocess
-    import sys
+    from conftest import DATA, run_under_backend
 
-    from conftest import DATA
-
-    if not kernel_backend.available():
-        pytest.skip("numba is not installed: there is no fused path to compare")
-    outs = {}
-    for mode in ("fused", "numpy"):
-        out = tmp_path / f"{mode}.npz"
-        env = {**os.environ}
-        env.pop("ROTFLOW_KERNELS", None)
-        if mode == "numpy":
-            env["ROTFLOW_KERNELS"] = "numpy"
-        code = f"OUT = {str(out)!r}\nDATA = {str(DATA)!r}\n" + _REFERENCE_CASES
-        done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
-        assert done.returncode == 0, done.stderr
-        outs[mode] = dict(np.load(out))
+    assert kernel_backend.available(), "numba is in the test extra; there must be a fused path to compare"
+    outs = {mode: run_under_backend(tmp_path, backend, _REFERENCE_CASES, DATA=str(DATA))
+            for mode, backend in (("fused", "numba"), ("numpy", "numpy"))}
     assert outs["fused"].keys() == outs["numpy"].keys()
     for key, ref in outs["numpy"].items():
         np.testing.assert_allclose(outs["fused"][key], ref, rtol=0, atol=1e-11, err_msg=key)

@@ -10,6 +10,7 @@ from scipy.spatial.transform import Rotation
 
 from rotflow import RotationalFlow, so2
 from rotflow import _kernels as kernels
+from conftest import run_under_backend
 
 
 def _pair(rng, n, d):
@@ -152,28 +153,12 @@ np.savez(OUT, **out)
 """
 
 
-def _run_configs(tmp_path, mode):
-    import os
-    import subprocess
-    import sys
-
-    out = tmp_path / f"{mode}.npz"
-    env = {**os.environ}
-    env.pop("ROTFLOW_KERNELS", None)
-    if mode == "numpy":
-        env["ROTFLOW_KERNELS"] = "numpy"
-    code = f"OUT = {str(out)!r}\n" + _CONFIGS
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
-    assert done.returncode == 0, done.stderr
-    return dict(np.load(out))
-
-
 def test_fused_kernels_equal_the_numpy_reference_for_every_option(tmp_path):
     """Every flow class and option (axis_sign auto/canonical/consistent, project, single or batched
     frames, 2D and 3D, float32, a float t, extrapolation, 1e-9 from the ends), the two logarithms on
     their branch cases and the mesh frames: numba's fused kernels against ROTFLOW_KERNELS=numpy."""
     assert kernels.available(), "numba is in the test extra; there must be a fused path to compare"
-    fused, ref = _run_configs(tmp_path, "fused"), _run_configs(tmp_path, "numpy")
+    fused, ref = run_under_backend(tmp_path, "numba", _CONFIGS), run_under_backend(tmp_path, "numpy", _CONFIGS)
     assert fused.keys() == ref.keys()
     for key, want in ref.items():
         got = fused[key]
