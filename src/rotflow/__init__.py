@@ -8,12 +8,13 @@ Conventions, used everywhere: frames hold their basis vectors as COLUMNS and are
 3D angles are in [0, pi] about a unit axis.
 """
 
-from . import correspondence, fit, frames, metrics, neighbours, shapes, so2, so3
+from . import correspondence, fit, frames, metrics, neighbours, protocol, shapes, so2, so3
 from .align import AlignedFlow
 from .flow import RotationalFlow, StraightFlow
 from .frames import curve_frames, mesh_frames, neighbourhood_rotations, smooth_rotations, validate_frames
 from .interpolate import flow_between, frames_for
 from .keyframes import KeyframeFlow
+from .protocol import Flow
 from .tolerances import TOL, Tolerances
 
 __version__ = "0.1.0"
@@ -23,6 +24,7 @@ __all__ = [
     "StraightFlow",
     "AlignedFlow",
     "KeyframeFlow",
+    "Flow",
     "flow_between",
     "frames_for",
     "curve_frames",
@@ -37,6 +39,7 @@ __all__ = [
     "frames",
     "metrics",
     "neighbours",
+    "protocol",
     "shapes",
     "so2",
     "so3",
