@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import given, strategies as st
+from hypothesis import assume, given, strategies as st
 from scipy.spatial.transform import Rotation
 
 from rotflow import curve_frames, mesh_frames, neighbourhood_rotations, shapes, so2, so3, validate_frames
@@ -127,7 +127,7 @@ def test_validate_frames():
 
 from rotflow import _kernels as kernel_backend  # noqa: E402
 from rotflow._kernels import fit as fit_kernels  # noqa: E402
-from rotflow.frames import WELL_POSED  # noqa: E402
+from rotflow.tolerances import TOL  # noqa: E402
 from rotflow.neighbours import adjacency  # noqa: E402
 
 
@@ -157,7 +157,7 @@ def _horn_took(p0, p1, edges):
     """Whether the closed form itself (not the SVD the caller falls back to) fitted every vertex."""
     adj = adjacency(edges, len(p0), self_loops=True)
     _, gap = fit_kernels.neighbourhood_rotations(p0, p1, adj.indptr, adj.indices)
-    return bool((gap >= WELL_POSED).all())
+    return bool((gap >= TOL.horn_gap).all())
 
 
 @given(st.integers(0, 2**32 - 1), st.sampled_from([0.0, 1e-6, 0.05, 0.3, 1.0]), st.integers(3, 9))
@@ -187,7 +187,8 @@ def test_planar_one_rings_equal_the_svd_fit(r, seed, noise):
     p1 = p0 @ r.T + noise * rng.normal(size=p0.shape)
     edges = mesh_edges(faces, len(p0))
     want, gap = _svd_kabsch(p0, p1, edges)
-    assert gap.min() > 1e-2 and _horn_took(p0, p1, edges)  # well posed, and fitted by Horn itself
+    assume(gap.min() > 1e-2)  # well posed (noise 0.2 can make a one-ring nearly degenerate: rare)
+    assert _horn_took(p0, p1, edges)  # and fitted by Horn itself, not the SVD fallback
     np.testing.assert_allclose(neighbourhood_rotations(p0, p1, edges), want, rtol=0, atol=1e-10)
 
 

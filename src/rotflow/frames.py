@@ -231,7 +231,7 @@ def neighbourhood_rotations(points0, points1, edges, *, smooth: int = 0) -> np.n
     ``atan2(sum a x b, sum a . b)``, in 3D Horn's unit quaternion, the eigenvector of the largest
     eigenvalue of a symmetric 4 x 4 matrix built from M (always a proper rotation: the SVD solution
     with its reflection corrected). Where that eigenvalue is not well separated (the gap figure
-    below :data:`WELL_POSED`: points on or near a line, coincident points, a tie under a reflection,
+    below :attr:`Tolerances.horn_gap`: points on or near a line, coincident points, a tie under a reflection,
     a covariance that overflows) the vertex is fitted by the SVD of
     :func:`~rotflow.fit.rotation_from_covariance` instead, which also words the errors. The two
     agree to 1e-10 wherever the fit is well posed (about 1e-12 measured; ``tests/test_frames.py``).
@@ -269,6 +269,18 @@ def neighbourhood_rotations(points0, points1, edges, *, smooth: int = 0) -> np.n
     """
     smooth = _iterations(smooth, "smooth")
     p0, p1 = as_point_pair(points0, points1)
+    n = len(p0)
+    e = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    if len(e) and (e.min() < 0 or e.max() >= n):  # not vertex indices: the sparse adjacency says so
+        adj = adjacency(edges, n, self_loops=True)
+        return rotations_on_rings(p0, p1, (adj.indptr, adj.indices), smooth)
+    return rotations_on_rings(p0, p1, fit_kernels.one_rings(e, n), smooth)
+
+
+def rotations_on_rings(p0: np.ndarray, p1: np.ndarray, rings, smooth: int = 0) -> np.ndarray:
+    """:func:`neighbourhood_rotations` of checked point arrays on CSR one-rings ``(indptr, cols)``
+    (each vertex's own index and its neighbours', sorted), as :func:`rotflow.neighbours.rings_and_edges`
+    builds them: for callers that have the rings already."""
     # Rotations do not depend on the scale: both shapes are scaled by one power of two (exactly) so
     # that their largest coordinate is about 1, and the products the fit sums can neither underflow
     # (coordinates of 1e-300) nor overflow (1e160).
@@ -277,15 +289,9 @@ def neighbourhood_rotations(points0, points1, edges, *, smooth: int = 0) -> np.n
         shift = -int(np.frexp(big)[1])
         p0, p1 = np.ldexp(p0, shift), np.ldexp(p1, shift)
     n = len(p0)
-    e = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
-    if len(e) and (e.min() < 0 or e.max() >= n):  # not vertex indices: the sparse adjacency says so
-        adj = adjacency(edges, n, self_loops=True)
-        indptr, cols = adj.indptr, adj.indices
-    else:
-        adj = None
-        indptr, cols = fit_kernels.one_rings(e, n)
+    indptr, cols = rings
     rot, gap = fit_kernels.neighbourhood_rotations(p0, p1, indptr, cols)
-    redo = ~(gap >= WELL_POSED)  # also NaN: a zero or non-finite covariance
+    redo = ~(gap >= TOL.horn_gap)  # also NaN: a zero or non-finite covariance
     if redo.any():
         # The few fits Horn's eigenvector cannot settle to 1e-10 (lines, coincident points, tied
         # reflections, overflow) by the SVD, which refuses them by name or fits them as before.
@@ -299,19 +305,11 @@ def neighbourhood_rotations(points0, points1, edges, *, smooth: int = 0) -> np.n
         rot[idx] = fixed
     if not smooth:
         return rot
-    if adj is None:
-        from scipy import sparse
+    from scipy import sparse
 
-        adj = sparse.csr_array((np.ones(len(cols)), cols, indptr), shape=(n, n))
-    return _smooth(rot, adj, smooth)
+    return _smooth(rot, sparse.csr_array((np.ones(len(cols)), cols, indptr), shape=(n, n)), smooth)
 
 
-#: Horn's fit is taken where the gap figure of its 4 x 4 eigenproblem (a lower bound of the gap
-#: between its two largest eigenvalues relative to ``|M|_F``, see :mod:`rotflow._kernels.fit`) is at
-#: least this: there it equals the det-corrected SVD to about ``1e-16 / gap`` (measured: at most
-#: 1.1e-12 over random, planar, anisotropic, near-half-turn and reflected neighbourhoods); below it the
-#: SVD decides.
-WELL_POSED = 1e-4
 
 
 def _iterations(value, name: str) -> int:

@@ -13,9 +13,9 @@ import numpy as np
 from ._checks import as_point_pair, as_faces, as_points, same_shape
 from .align import ALIGN_MODES, AlignedFlow
 from .flow import AXIS_SIGNS, RotationalFlow, StraightFlow
-from .frames import curve_frames, mesh_frames, neighbourhood_rotations
+from .frames import _iterations, curve_frames, mesh_frames, neighbourhood_rotations, rotations_on_rings
 from .keyframes import KeyframeFlow
-from .neighbours import knn_edges, mesh_edges, polyline_edges
+from .neighbours import knn_edges, polyline_edges, rings_and_edges
 
 __all__ = ["flow_between", "shape_edges", "frames_for", "FRAME_METHODS", "FLOW_METHODS"]
 
@@ -56,14 +56,20 @@ def shape_edges(points, *, faces=None, closed: bool | None = None, k: int = 8) -
     >>> shape_edges(shapes.ellipse(6)).tolist()  # a closed curve
     [[0, 1], [0, 5], [1, 2], [2, 3], [3, 4], [4, 5]]
     """
-    p = as_points("points", points)
+    return _structure(as_points("points", points), faces, closed, k)[1]
+
+
+def _structure(p: np.ndarray, faces, closed, k: int):
+    """The one-rings ``(indptr, cols)`` and the edges of a shape (see :func:`shape_edges`), built once."""
+    n = len(p)
     if faces is not None:
-        return mesh_edges(faces, len(p))
-    if p.shape[-1] == 2 and closed is not False:
-        return polyline_edges(len(p), closed=True)
+        f = as_faces("faces", faces, n)
+        return rings_and_edges(f.reshape(-1), np.roll(f, -1, axis=1).reshape(-1), n)
     if p.shape[-1] == 2:
-        return polyline_edges(len(p), closed=False)
-    return knn_edges(p, k)
+        edges = polyline_edges(n, closed=closed is not False)
+    else:
+        edges = knn_edges(p, k)
+    return rings_and_edges(edges[:, 0], edges[:, 1], n)
 
 
 def frames_for(
@@ -214,7 +220,7 @@ def flow_between(
         raise ValueError(f"axis_sign: expected one of {AXIS_SIGNS}, got {axis_sign!r}")
     rule = "canonical" if axis_sign == "canonical" else "consistent"  # the edges are known here
     needs_edges = rule == "consistent" or (frames0 is None and resolved == "neighbourhood")
-    edges = shape_edges(p0, faces=faces, closed=closed, k=k) if needs_edges else None  # computed once
+    rings, edges = _structure(p0, faces, closed, k) if needs_edges else (None, None)  # computed once
     kwargs = dict(axis_sign=rule, edges=edges if rule == "consistent" else None, project=project)
     if align != "none":
         cls = partial(AlignedFlow, align=align, flow=cls)
@@ -229,9 +235,7 @@ def flow_between(
         fr = [frames0, frames1]
     elif resolved == "neighbourhood":
         # Rotations are relative, so chain them through the keys: E_k = R(S0 -> S_k).
-        fr = [None] + [
-            frames_for(p0, s, faces=faces, closed=closed, frame_method=resolved, k=k, edges=edges, smooth=smooth)[1] for s in shapes_[1:]
-        ]
+        fr = [None] + [rotations_on_rings(p0, s, rings, smooth=_iterations(smooth, "smooth")) for s in shapes_[1:]]
         fr[0] = np.eye(p0.shape[-1])  # one frame for every vertex (the flows broadcast it)
     else:
         fr = [frames_for(p0, s, faces=faces, closed=closed, frame_method=resolved, k=k, smooth=smooth)[1] for s in shapes_]

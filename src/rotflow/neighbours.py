@@ -15,19 +15,22 @@ from ._checks import as_faces, as_points
 __all__ = ["mesh_edges", "polyline_edges", "knn_edges", "adjacency"]
 
 
-def _unique_edges(a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
-    """Pairs ``(a_k, b_k)`` of vertices in ``[0, n)`` as sorted unique undirected edges ``i < j``.
+def rings_and_edges(a, b, n: int):
+    """The CSR one-rings ``(indptr, cols)`` of the pairs ``(a_k, b_k)`` of vertices in ``[0, n)``
+    (each vertex and its neighbours, sorted, once) and their sorted unique edges ``i < j``.
 
-    Through the CSR one-rings (one scatter and a short sort per row, fused with numba): far faster
-    than sorting one key per edge, and the same order (by i, then j).
+    One numba scatter and a short sort per row: far faster than sorting one key per edge, and the
+    neighbourhood rotations reuse the rings (:func:`rotflow.interpolate.flow_between`).
     """
-    from ._kernels.fit import one_rings
+    from ._kernels.fit import one_rings, upper_edges
 
     e = np.stack([np.asarray(a, dtype=np.int64).reshape(-1), np.asarray(b, dtype=np.int64).reshape(-1)], axis=1)
     indptr, cols = one_rings(e, n)
-    rows = np.repeat(np.arange(n, dtype=np.int64), np.diff(indptr))
-    keep = cols > rows  # each vertex's own entry and the lower half go
-    return np.stack([rows[keep], cols[keep]], axis=1)
+    return (indptr, cols), upper_edges(indptr, cols)
+
+
+def _unique_edges(a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
+    return rings_and_edges(a, b, n)[1]
 
 
 def mesh_edges(faces, n_points: int) -> np.ndarray:

@@ -87,6 +87,12 @@ class Tolerances:
         Spoke directions whose length is within this of 1 are kept as given (bit for bit) rather
         than divided by their length, so files written by rotflow read back unchanged.
 
+    horn_gap : float
+        Horn's quaternion fit of a neighbourhood rotation is taken where the gap figure of its 4 x 4
+        eigenproblem (a lower bound of the gap between its two largest eigenvalues relative to
+        ``|M|_F``, see :mod:`rotflow._kernels.fit`) is at least this: there it equals the
+        det-corrected SVD to about ``1e-16 / gap`` (measured: at most 1.1e-12 over random, planar,
+        anisotropic, near-half-turn and reflected neighbourhoods); below it the SVD decides.
     stored_twice : float
         A value a medial file stores twice (an atom's hub as the base of both its up and down spokes;
         a classic m-rep's one radius as both spoke lengths) must agree with itself to this fraction
@@ -121,6 +127,7 @@ class Tolerances:
     time_snap: float = 1e-12
     unit_length: float = 1e-12
     stored_twice: float = 1e-9
+    horn_gap: float = 1e-4
 
 
 TOL = Tolerances()

@@ -37,7 +37,7 @@ import numpy as np
 
 from .backend import HAVE_NUMBA, inline, jit, prange, sized
 
-__all__ = ["one_rings", "neighbourhood_rotations", "cross_covariances"]
+__all__ = ["one_rings", "upper_edges", "neighbourhood_rotations", "cross_covariances"]
 
 #: Newton steps on the characteristic polynomial at most (from the upper bound a handful suffice;
 #: near a double root, a degenerate vertex the gap figure sends to the SVD, the count runs out).
@@ -298,6 +298,30 @@ def one_rings(edges: np.ndarray, n: int):
     out = np.empty(indptr[-1], dtype=np.int64)
     _compact(start, cols, indptr, out)
     return indptr, out
+
+
+@jit
+def _upper(indptr, cols, out):  # pragma: no cover - compiled; measured through its results
+    m = 0
+    for i in range(indptr.shape[0] - 1):
+        for t in range(indptr[i], indptr[i + 1]):
+            if cols[t] > i:
+                out[m, 0] = i
+                out[m, 1] = cols[t]
+                m += 1
+    return m
+
+
+def upper_edges(indptr: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    """The edges ``(i, j)``, ``i < j``, of CSR one-rings (sorted rows): sorted by i, then j."""
+    n = len(indptr) - 1
+    if not HAVE_NUMBA:
+        rows = np.repeat(np.arange(n, dtype=np.int64), np.diff(indptr))
+        keep = cols > rows
+        return np.stack([rows[keep], cols[keep]], axis=1)
+    out = np.empty(((len(cols) - n) // 2 + 1, 2), dtype=np.int64)  # each edge is in two rows
+    m = _upper(indptr, cols, out)
+    return out[:m]
 
 
 def cross_covariances(p0: np.ndarray, p1: np.ndarray, indptr: np.ndarray, cols: np.ndarray) -> np.ndarray:
