@@ -74,16 +74,24 @@ DEFAULT_TESTS = {
     "rotflow/so3.py": "tests/test_so2_so3.py tests/test_mutation_kills.py tests/test_flow_contract.py",
     "rotflow/flow.py": "tests/test_flow_contract.py tests/test_mutation_kills.py tests/test_flow_2d.py",
     "rotflow/kernels.py": "tests/test_flow_contract.py tests/test_mutation_kills.py tests/test_kernels.py",
-    "rotflow/_kernels/flow.py": "tests/test_flow_contract.py tests/test_mutation_kills.py tests/test_kernels.py",
+    "rotflow/_kernels/logarithm.py": "tests/test_so2_so3.py tests/test_flow_contract.py tests/test_mutation_kills.py tests/test_kernels.py",
+    "rotflow/_kernels/helix.py": "tests/test_flow_contract.py tests/test_mutation_kills.py tests/test_kernels.py tests/test_flow_2d.py",
+    "rotflow/_times.py": "tests/test_flow_contract.py tests/test_kernels.py",
     "rotflow/turning.py": "tests/test_flow_contract.py tests/test_mutation_kills.py tests/test_flow_2d.py -k 'turn or half or contract or kill'",
     "rotflow/align.py": "tests/test_align_keys_correspondence.py tests/test_flow_contract.py tests/test_mutation_kills.py",
     "rotflow/keyframes.py": "tests/test_align_keys_correspondence.py tests/test_flow_contract.py tests/test_mutation_kills.py",
     "rotflow/metrics.py": "tests/test_metrics.py tests/test_flow_contract.py tests/test_mutation_kills.py",
     "rotflow/medial/flow.py": "tests/test_flow_contract.py tests/test_mutation_kills.py tests/test_medial.py",
 }
-DEFAULT_MODULES = ["src/" + k for k in DEFAULT_TESTS if k != "rotflow/_kernels/flow.py"]
+#: The core as it is now (kernels.py, the module before the refactor into _kernels/, stays in the
+#: table for runs at older revisions).
+DEFAULT_MODULES = ["src/" + k for k in DEFAULT_TESTS if k != "rotflow/kernels.py"]
 #: Tests that only make sense with numba in use, deselected under ``--kernels numpy``.
-NUMBA_ONLY = ["tests/test_kernels.py::test_kernels_in_use"]
+NUMBA_ONLY = [
+    "tests/test_kernels.py::test_kernels_in_use",
+    "tests/test_kernels.py::test_fused_kernels_equal_the_numpy_reference_for_every_option",
+    "tests/test_frames.py::test_fused_horn_equals_the_numpy_reference",
+]
 PYTEST_FLAGS = ["-x", "-q", "-p", "no:cacheprovider", "--hypothesis-seed=0", "--no-header"]
 
 
