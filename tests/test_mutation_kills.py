@@ -416,3 +416,67 @@ def test_a_group_at_exactly_a_half_turn_takes_the_canonical_axis(sign):
 def test_consistent_turning_refuses_axes_of_the_wrong_shape():
     with pytest.raises(ValueError, match=r"axes: expected shape \(3, 3\)"):
         consistent_turning(np.full(3, 3.0), [[0, 1]], np.zeros((2, 3)))
+
+
+# -- flow: the constructor's options and refusals (survivors of the run at the refactored core) --------
+def _half_turn_2d(n=20, seed=3):
+    """A closed curve whose frames turn by pi -+ 0.3: the two turning rules differ on it."""
+    from rotflow import shapes
+    from rotflow.neighbours import polyline_edges
+
+    rng = np.random.default_rng(seed)
+    p = shapes.ellipse(n)
+    turn = np.pi - 0.3 * np.where(np.arange(n) % 2 == 0, 1.0, -1.0) + 0.01 * rng.normal(size=n)
+    return p, np.eye(2), 1.5 * p, so2.matrix_from_angle(turn), polyline_edges(n, closed=True)
+
+
+def test_turning_rules_by_name_and_by_default():
+    p, e0, q, e1, edges = _half_turn_2d()
+    canonical = RotationalFlow(p, e0, q, e1).angles  # no edges: "auto" is the plain logarithm
+    np.testing.assert_allclose(canonical, so2.angle_from_matrix(e1), rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(RotationalFlow(p, e0, q, e1, axis_sign="canonical", edges=edges).angles, canonical)
+    consistent = RotationalFlow(p, e0, q, e1, axis_sign="consistent", edges=edges).angles
+    assert np.all(consistent > 0) and np.any(canonical < 0)  # one direction for the whole group
+    np.testing.assert_array_equal(RotationalFlow(p, e0, q, e1, edges=edges).angles, consistent)  # "auto" with edges
+    with pytest.raises(ValueError, match="axis_sign='consistent' needs edges"):
+        RotationalFlow(p, e0, q, e1, axis_sign="consistent")
+    with pytest.raises(ValueError, match="axis_sign: expected one of"):
+        RotationalFlow(p, e0, q, e1, axis_sign="both")
+    with pytest.raises(ValueError, match=r"edges: vertex indices must lie in \[0, 20\)"):
+        RotationalFlow(p, e0, q, e1, axis_sign="consistent", edges=[[0, 1], [5, 20]])
+    with pytest.raises(ValueError, match=r"edges: vertex indices must lie in \[0, 20\)"):
+        RotationalFlow(p, e0, q, e1, axis_sign="consistent", edges=[[-1, 1]])
+
+
+def test_project_applies_to_both_frame_arrays_and_checks_name_each():
+    rng = np.random.default_rng(4)
+    p, q = rng.normal(size=(6, 3)), rng.normal(size=(6, 3))
+    r0 = so3.matrix_from_axis_angle(np.tile([0.0, 0.0, 1.0], (6, 1)), rng.uniform(0, 3, 6))
+    r1 = so3.matrix_from_axis_angle(np.tile([0.6, 0.8, 0.0], (6, 1)), rng.uniform(0, 3, 6))
+    noisy1 = r1 + 1e-3 * rng.normal(size=r1.shape)
+    with pytest.raises(ValueError, match="frames1: frame at index 0 is not orthonormal"):
+        RotationalFlow(p, r0, q, noisy1)
+    f = RotationalFlow(p, r0, q, noisy1, project=True)
+    np.testing.assert_allclose(f.frames(1.0), so3.nearest_rotation(noisy1), atol=1e-12)
+    reflected = r1.copy()
+    reflected[3, :, 0] *= -1
+    with pytest.raises(ValueError, match="frames1: frame at index 3 has determinant"):
+        RotationalFlow(p, r0, q, reflected)  # frames0 fine, frames1 not: the check reads frames1's figures
+
+
+def test_float32_positions_and_chunks_and_out_checks():
+    p, e0, q, e1, _ = _half_turn_2d()
+    f = RotationalFlow(p, e0, q, e1)
+    t = np.linspace(0, 1, 5)
+    got = f.positions(t, dtype=np.float32)
+    assert got.dtype == np.float32 and np.array_equal(got, f.positions(t).astype(np.float32))
+    assert f.positions(t, dtype=np.float64).dtype == np.float64
+    for chunk in (0, -3):
+        with pytest.raises(ValueError, match="chunk: expected a positive number of times"):
+            next(f.iter_positions(t, chunk))
+    with pytest.raises(ValueError, match="out: expected a C-contiguous, writeable float64 array of shape"):
+        f.positions(t, out=np.empty((4, 20, 2)))
+    ro = np.empty((5, 20, 2))
+    ro.flags.writeable = False
+    with pytest.raises(ValueError, match="got a read-only array"):
+        f.positions(t, out=ro)
