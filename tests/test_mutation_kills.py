@@ -480,3 +480,24 @@ def test_float32_positions_and_chunks_and_out_checks():
     ro.flags.writeable = False
     with pytest.raises(ValueError, match="got a read-only array"):
         f.positions(t, out=ro)
+
+
+def test_even_steps_and_chunks_by_hand():
+    """The times helper every flow reads: which times are evenly spaced (the kernels then advance sin
+    and cos by the step; under the numpy backend the step is unused, so it is tested directly)."""
+    from rotflow._times import check_chunk, step_of
+
+    assert step_of(np.linspace(0.0, 1.0, 5)) == 0.25
+    assert step_of(np.linspace(1.0, 0.0, 5)) == -0.25
+    assert step_of(np.linspace(2.0, 3.0, 100001)) == pytest.approx(1e-5, rel=1e-12)  # long: still even
+    assert step_of(np.array([0.0, 0.5, 1.0])) == 0.5  # three times are enough
+    assert step_of(np.array([0.0, 1.0])) is None  # two are not a sequence
+    assert step_of(np.array([0.0, 0.1, 0.2, 0.3005])) is None  # nearly even is not even
+    assert step_of(np.array([0.0, 0.2, 0.1, 0.3])) is None  # the ends alone do not decide
+    assert step_of(np.array([0.4, 0.4, 0.4])) is None  # no step
+    assert step_of(np.array([0.0, 0.5 + 1e-13, 1.0])) == 0.5  # rounding of the times' size is even
+    assert step_of(np.array([0.0, 0.5 + 1e-10, 1.0])) is None
+    assert check_chunk(1) == 1 and check_chunk(np.int64(7)) == 7
+    for bad in (0, -1, True, 2.5, "3"):
+        with pytest.raises(ValueError, match="chunk: expected a positive number of times"):
+            check_chunk(bad)

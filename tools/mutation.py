@@ -76,7 +76,7 @@ DEFAULT_TESTS = {
     "rotflow/kernels.py": "tests/test_flow_contract.py tests/test_mutation_kills.py tests/test_kernels.py",
     "rotflow/_kernels/logarithm.py": "tests/test_so2_so3.py tests/test_flow_contract.py tests/test_mutation_kills.py tests/test_kernels.py",
     "rotflow/_kernels/helix.py": "tests/test_flow_contract.py tests/test_mutation_kills.py tests/test_kernels.py tests/test_flow_2d.py",
-    "rotflow/_times.py": "tests/test_flow_contract.py tests/test_kernels.py",
+    "rotflow/_times.py": "tests/test_mutation_kills.py tests/test_flow_contract.py tests/test_kernels.py",
     "rotflow/turning.py": "tests/test_flow_contract.py tests/test_mutation_kills.py tests/test_flow_2d.py -k 'turn or half or contract or kill'",
     "rotflow/align.py": "tests/test_align_keys_correspondence.py tests/test_flow_contract.py tests/test_mutation_kills.py",
     "rotflow/keyframes.py": "tests/test_align_keys_correspondence.py tests/test_flow_contract.py tests/test_mutation_kills.py",
