@@ -403,13 +403,15 @@ def test_lattice_edges_by_hand():
     assert {tuple(e) for e in got.tolist()} == _hand_lattice_edges(a, b, radial=True) and len(got) == a * (b - 1) + a * b
 
 
+@pytest.mark.parametrize("n", [1, 3])
 @pytest.mark.parametrize("sign", [1.0, -1.0])
-def test_a_group_at_exactly_a_half_turn_takes_the_canonical_axis(sign):
-    """All members at exactly pi: no vote decides the direction, so the group turns about the
-    canonical axis (first non-negligible component positive), whichever sign the frames gave."""
-    axes = np.tile(sign * np.array([0.0, -0.6, 0.8]), (3, 1))
-    angles, out = consistent_turning(np.full(3, np.pi), [[0, 1], [1, 2]], axes)
-    np.testing.assert_allclose(out, np.tile([0.0, 0.6, -0.8], (3, 1)), atol=1e-12)
+def test_a_group_at_exactly_a_half_turn_takes_the_canonical_axis(sign, n):
+    """All members at exactly pi (also a group of one): no vote decides the direction, so the group
+    turns about the canonical axis (first non-negligible component positive), whichever sign the
+    frames gave."""
+    axes = np.tile(sign * np.array([0.0, -0.6, 0.8]), (n, 1))
+    angles, out = consistent_turning(np.full(n, np.pi), [[0, 1], [1, 2]][: n - 1], axes)
+    np.testing.assert_allclose(out, np.tile([0.0, 0.6, -0.8], (n, 1)), atol=1e-12)
     np.testing.assert_allclose(angles, np.pi, atol=1e-12)  # 2 pi - pi for the flipped: the same turn
 
 
@@ -501,3 +503,36 @@ def test_even_steps_and_chunks_by_hand():
     for bad in (0, -1, True, 2.5, "3"):
         with pytest.raises(ValueError, match="chunk: expected a positive number of times"):
             check_chunk(bad)
+
+
+def test_aligned_chunks_and_two_keys_and_folds_at_any_scale():
+    from rotflow import shapes
+
+    p = shapes.ellipse(12)
+    f = AlignedFlow(p, np.eye(2), so2.rotate(0.4, p) + 2.0, so2.matrix_from_angle(0.4), align="rigid")
+    with pytest.raises(ValueError, match="chunk: expected a positive number of times"):
+        next(f.iter_positions([0.1, 0.2], 0))
+    # two keys are a plain flow between them, on [0, 1]
+    two = KeyframeFlow([p, 2.0 * p], [np.eye(2)] * 2, [0.0, 1.0])
+    np.testing.assert_allclose(two.positions(0.25), 1.25 * p, atol=1e-12)
+    # a triangle collapsing to area ratio 1e-10 (below Tolerances.collapse: folded) or 1e-8 (not),
+    # the same at every scale: the threshold is relative to the element's size at t = 0
+    tri = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    for scale in (1e-3, 1.0, 1e3):
+        for ratio, folded in ((1e-10, True), (1e-8, False)):
+            flat = tri * [1.0, ratio]
+            g = StraightFlow(scale * tri, np.eye(2), scale * flat, np.eye(2))
+            assert bool(metrics.folds(g, [1.0], [[0, 1, 2]])[0, 0]) is folded, (scale, ratio)
+
+
+def test_summarize_of_a_shape_without_area_and_of_a_doubled_approach():
+    line = np.c_[np.linspace(0.0, 1.0, 5), np.zeros(5)]  # a closed polyline of zero area at both ends
+    f = StraightFlow(line, np.eye(2), 2.0 * line, np.eye(2))
+    assert np.isnan(metrics.summarize(f, np.linspace(0, 1, 3))["size_dev"])
+    # summarize's closest is the approach on the way relative to the nearer end (here not 1: the ratio
+    # must be formed, not the product)
+    a = np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 4.0], [0.0, 4.0]])
+    b = 0.5 * a[[2, 3, 0, 1]]  # a half turn and half the size: straight lines pass near the centre
+    got = metrics.summarize(StraightFlow(a, np.eye(2), b, np.eye(2)), np.linspace(0, 1, 5))["closest"]
+    c = metrics.closest_approach(StraightFlow(a, np.eye(2), b, np.eye(2)), np.linspace(0, 1, 5))
+    assert got == pytest.approx(c.min() / min(c[0], c[-1]), rel=1e-12) and c[0] != 1.0

@@ -75,7 +75,7 @@ def consistent_turning(angles, edges, axes=None, near_pi: float | None = None):
         a = ang[idx]
         vote = np.bincount(lab, weights=(np.pi - np.abs(a)) * np.sign(a), minlength=ncomp)
         direction = np.where(vote < 0, -1.0, 1.0)[lab]
-        flip = (np.sign(a) != direction) & (a != 0)
+        flip = np.sign(a) != direction  # a != 0: ambiguous angles are near pi
         ang[idx[flip]] -= 2 * np.pi * np.sign(a[flip])
         return ang, None
 
