@@ -536,3 +536,31 @@ def test_summarize_of_a_shape_without_area_and_of_a_doubled_approach():
     got = metrics.summarize(StraightFlow(a, np.eye(2), b, np.eye(2)), np.linspace(0, 1, 5))["closest"]
     c = metrics.closest_approach(StraightFlow(a, np.eye(2), b, np.eye(2)), np.linspace(0, 1, 5))
     assert got == pytest.approx(c.min() / min(c[0], c[-1]), rel=1e-12) and c[0] != 1.0
+
+
+def test_lines_no_selection_ran_before():
+    """Covered for the first time: key-frame flows at no times and as f(t); a prealigned flow
+    projecting its frames1; the relative rotations, the 2D axes and a float t written into out."""
+    from rotflow import shapes
+
+    a = shapes.ellipse(8)
+    kf = KeyframeFlow([a, a + 1.0, a + 3.0], [np.eye(2)] * 3, [0.0, 0.5, 1.0])
+    assert kf.positions([]).shape == (0, 8, 2) and kf.frames([]).shape == (0, 8, 2, 2)
+    pos, fr = kf(0.75)
+    np.testing.assert_array_equal(pos, kf.positions(0.75))
+    np.testing.assert_array_equal(fr, kf.frames(0.75))
+    rng = np.random.default_rng(9)
+    p = rng.normal(size=(6, 3))
+    r1 = so3.matrix_from_axis_angle(np.tile([0.0, 0.6, 0.8], (6, 1)), rng.uniform(0, 3, 6))
+    noisy = r1 + 1e-3 * rng.normal(size=r1.shape)
+    al = AlignedFlow(p, np.eye(3), p @ r1[0].T, noisy, align="rigid", project=True)
+    np.testing.assert_allclose(al.frames(1.0), so3.nearest_rotation(noisy), atol=1e-12)
+    f2 = RotationalFlow(a, np.eye(2), a + 1.0, so2.matrix_from_angle(np.linspace(0.1, 0.8, 8)))
+    np.testing.assert_allclose(f2.relative_rotations, so2.matrix_from_angle(np.linspace(0.1, 0.8, 8)), atol=1e-15)
+    np.testing.assert_array_equal(f2.axes, np.tile([0.0, 0.0, 1.0], (8, 1)))
+    one = np.empty((8, 2))
+    assert f2.positions(0.3, out=one) is not None
+    np.testing.assert_array_equal(one, f2.positions(0.3))
+    from rotflow._times import step_of
+
+    assert step_of(np.linspace(1000.0, 1001.0, 101)) == pytest.approx(0.01, rel=1e-9)  # the tolerance scales with |t|
