@@ -564,3 +564,17 @@ def test_lines_no_selection_ran_before():
     from rotflow._times import step_of
 
     assert step_of(np.linspace(1000.0, 1001.0, 101)) == pytest.approx(0.01, rel=1e-9)  # the tolerance scales with |t|
+
+
+def test_spoke_geodesic_of_parallel_and_opposite_directions():
+    """Parallel (angle 0) and opposite (angle pi) spokes have no cross product: the axis is then a unit
+    vector perpendicular to u0, and turning u0 by the angle about it reaches u1."""
+    from rotflow.medial.flow import vector_geodesic
+
+    u0 = np.array([[0.0, 0.6, 0.8], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.6, 0.0, 0.8]])
+    u1 = np.array([[0.0, 0.6, 0.8], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [-0.6, 0.0, -0.8]])
+    axis, angle = vector_geodesic(u0, u1)
+    np.testing.assert_allclose(angle, [0.0, np.pi, np.pi / 2, np.pi], atol=1e-15)
+    np.testing.assert_allclose(np.linalg.norm(axis, axis=1), 1.0, atol=1e-15)
+    np.testing.assert_allclose(np.sum(axis * u0, axis=1), 0.0, atol=1e-15)
+    np.testing.assert_allclose(so3.rotate_about_axis(axis, angle, u0), u1, atol=1e-15)
