@@ -563,7 +563,11 @@ def test_lines_no_selection_ran_before():
     np.testing.assert_array_equal(one, f2.positions(0.3))
     from rotflow._times import step_of
 
-    assert step_of(np.linspace(1000.0, 1001.0, 101)) == pytest.approx(0.01, rel=1e-9)  # the tolerance scales with |t|
+    late = np.linspace(1000.0, 1001.0, 101)
+    late[50] += 1e-11  # 1e-14 of the times' size: rounding there, although 1e-9 of the step
+    assert step_of(late) == pytest.approx(0.01, rel=1e-9)  # the tolerance scales with |t|
+    late[50] += 1e-8
+    assert step_of(late) is None
 
 
 def test_spoke_geodesic_of_parallel_and_opposite_directions():
