@@ -582,3 +582,18 @@ def test_spoke_geodesic_of_parallel_and_opposite_directions():
     np.testing.assert_allclose(np.linalg.norm(axis, axis=1), 1.0, atol=1e-15)
     np.testing.assert_allclose(np.sum(axis * u0, axis=1), 0.0, atol=1e-15)
     np.testing.assert_allclose(so3.rotate_about_axis(axis, angle, u0), u1, atol=1e-15)
+
+
+def test_rotation_helpers_compute_in_float64_from_float32_input():
+    """float32 input (read from files) is computed in float64, as every array rotflow returns is."""
+    v = np.array([[0.3, -1.2], [2.0, 0.7]], dtype=np.float32)
+    a = np.array([0.4, -2.0], dtype=np.float32)
+    assert so2.perp(v).dtype == np.float64 and so2.rotate(a, v).dtype == np.float64
+    np.testing.assert_allclose(so2.rotate(a, v), so2.rotate(a.astype(float), v.astype(float)), rtol=0, atol=0)
+    e32 = so2.matrix_from_angle(a).astype(np.float32)
+    assert so2.relative_angle(e32, e32[::-1]).dtype == np.float64
+    axis = np.array([[0.0, 0.6, 0.8], [1.0, 0.0, 0.0]], dtype=np.float32)
+    w = np.array([[1.0, 2.0, 3.0], [0.5, -1.0, 0.25]], dtype=np.float32)
+    for got in (so3.matrix_from_axis_angle(axis, a), so3.rotate_about_axis(axis, a, w)):
+        assert got.dtype == np.float64
+    np.testing.assert_array_equal(so3.rotate_about_axis(axis, a, w), so3.rotate_about_axis(axis.astype(float), a.astype(float), w.astype(float)))
