@@ -582,6 +582,9 @@ def test_spoke_geodesic_of_parallel_and_opposite_directions():
     np.testing.assert_allclose(np.linalg.norm(axis, axis=1), 1.0, atol=1e-15)
     np.testing.assert_allclose(np.sum(axis * u0, axis=1), 0.0, atol=1e-15)
     np.testing.assert_allclose(so3.rotate_about_axis(axis, angle, u0), u1, atol=1e-15)
+    axis, angle = vector_geodesic(u0[:2], u1[:2])  # only parallel and opposite ones
+    np.testing.assert_allclose(np.linalg.norm(axis, axis=1), 1.0, atol=1e-15)
+    np.testing.assert_allclose(so3.rotate_about_axis(axis, angle, u0[:2]), u1[:2], atol=1e-15)
 
 
 def test_rotation_helpers_compute_in_float64_from_float32_input():
