@@ -20,6 +20,7 @@ import numpy as np
 __all__ = [
     "InputError", "PAIR_OPTIONS", "OUTPUT_OPTIONS", "MAX_STEPS", "time_grid", "parse_times", "parse_key",
     "load_pair", "check_pair", "build_flow", "compare", "summaries", "interpolate", "is_medial", "check",
+    "require_for_output",
 ]
 
 #: Most times one run may ask for: 10^5 files or frames is already far past any animation.
@@ -809,6 +810,52 @@ def _check_fps(fps) -> float:
     return fps
 
 
+#: The optional packages each output form needs (a picture form, or a folder's file format), checked
+#: before any work so that a minimal install (numpy and scipy) is told at once which extra to add.
+_FORM_NEEDS = {
+    ".png": ("matplotlib",), ".gif": ("matplotlib", "imageio"), ".mp4": ("matplotlib", "imageio", "imageio_ffmpeg"),
+    ".html": ("plotly",), ".pvd": ("pyvista",),
+    ".vtk": ("pyvista",), ".vtp": ("pyvista",), ".ply": ("meshio",), ".obj": ("meshio",), ".off": ("meshio",),
+    ".stl": ("meshio",), ".gii": ("nibabel",), ".gii.gz": ("nibabel",),
+}
+#: What medial outputs need besides: the coarse boundary of a folder or .pvd is a .vtp, the smooth
+#: boundary of pictures and the viewer is subdivided by trimesh.
+_MEDIAL_NEEDS = {"": ("pyvista",), ".pvd": ("pyvista",), ".gif": ("trimesh",), ".mp4": ("trimesh",),
+                 ".html": ("trimesh",), ".png": ("trimesh",)}
+
+
+def require_for_output(out, suffix: str, fmt: str | None = None, medial: bool = False) -> None:
+    """Raise ImportError naming the extra to install if writing ``out`` needs a missing package.
+
+    Parameters
+    ----------
+    out : str or pathlib.Path
+        The output, for the message.
+    suffix : str
+        Its form (``""`` for a folder, ``".pvd"``, ``".gif"``, ...).
+    fmt : str, optional
+        A folder's file format (``".vtk"``, ...).
+    medial : bool
+        Whether the series is of medial models.
+
+    Raises
+    ------
+    ImportError
+        ``writing OUT needs the Python package 'pyvista', which is not installed: pip install 'rotflow[io]'``.
+
+    Examples
+    --------
+    >>> require_for_output("series.npz", ".npz")  # numpy only: nothing to ask for
+    """
+    from .io._optional import require
+
+    needs = _FORM_NEEDS.get(suffix, ()) + (_FORM_NEEDS.get(fmt, ()) if fmt else ())
+    if medial:
+        needs += _MEDIAL_NEEDS.get(suffix, ())
+    for module in dict.fromkeys(needs):
+        require(module, f"writing {out}")
+
+
 def _series_form(out: Path, method: str) -> tuple[str, tuple]:
     from .io import CURVE_FORMATS, MESH_FORMATS, format_of
 
@@ -903,7 +950,10 @@ def interpolate(source, target, output, *, force: bool = False, progress=None, *
     check_output(out, force=force, inputs=inputs, folder=not suffix)  # before any work; checked again when claimed
     if suffix == ".pvd":
         check_output(out.with_suffix(""), force=force, inputs=inputs, folder=True)
-    if is_medial(source, target):
+    medial = is_medial(source, target)
+    if suffix or medial:  # a folder's own format is known once the inputs are (checked below)
+        require_for_output(out, suffix, medial=medial)
+    if medial:
         return _medial_interpolate(source, target, out, suffix, methods, times, o, fps=fps, force=force, inputs=inputs, progress=progress)
     from .io.series import default_format, write_folder, write_npz_series, write_pvd
 
@@ -938,6 +988,7 @@ def interpolate(source, target, output, *, force: bool = False, progress=None, *
         fmt = fmt if fmt.startswith(".") else "." + fmt
         if fmt not in MESH_FORMATS + CURVE_FORMATS:
             raise InputError(f"--format: unknown format '{fmt}' (known: {', '.join(MESH_FORMATS + CURVE_FORMATS)})")
+        require_for_output(out, suffix, fmt)
     _disk_budget(out, times, n, d, a.faces)
     flow = pair_flow(a, b, source=source, target=target, method=methods[0], opts=o)
     if repair_note(flow) is not None:
@@ -991,6 +1042,7 @@ def _medial_interpolate(source, target, out, suffix, methods, times, o, *, fps, 
             fmt = fmt if fmt.startswith(".") else "." + fmt
             if fmt not in MEDIAL_FORMATS:
                 raise InputError(f"--format: medial models are written as {', '.join(MEDIAL_FORMATS)}, not '{fmt}'")
+            require_for_output(out, "", fmt, medial=True)
             stem = Path(source).name.split(".")[0]
             with atomic_paths(out, force=force, inputs=inputs) as (tmp,):
                 write_medial_series(tmp, main_flow, times, fmt=fmt, stem=stem, progress=progress)
