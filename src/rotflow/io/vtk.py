@@ -16,7 +16,69 @@ from . import limits
 from ._optional import require
 from .shape import Shape, ShapeFileError
 
-__all__ = ["read_vtk", "write_vtk", "polydata", "save_polydata", "write_bytes"]
+__all__ = ["read_vtk", "write_vtk", "polydata", "save_polydata", "write_bytes", "space_of", "tag_space"]
+
+# 3D Slicer's coordinate tag (vtkMRMLModelStorageNode): "SPACE=RAS" or "SPACE=LPS" in a legacy
+# file's header line, a string array "SPACE" in the field data of a .vtp. Without it Slicer takes
+# the file as LPS (its default since 4.11) and shows an RAS mesh mirrored.
+SPACES = ("RAS", "LPS")
+_HEADER_SPACE = re.compile(rb"SPACE=(RAS|LPS)")
+
+
+def space_of(shape) -> str | None:
+    """The coordinate system ``shape`` is tagged with (``"RAS"``, ``"LPS"``), or None.
+
+    Kept in ``shape.meta["space"]`` by :func:`read_vtk`; shapes without ``meta`` have none.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> print(space_of(Shape(np.zeros((3, 3)))))
+    None
+    """
+    meta = getattr(shape, "meta", None) or {}
+    space = meta.get("space")
+    return space if space in SPACES else None
+
+
+def tag_space(mesh, space) -> None:
+    """Set (or, with None, remove) the field-data array ``SPACE`` of a PolyData, as Slicer reads it.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> mesh = polydata(Shape(np.zeros((3, 3))))
+    >>> tag_space(mesh, "RAS")
+    >>> mesh.field_data["SPACE"].tolist()
+    ['RAS']
+    """
+    fd = mesh.GetFieldData()
+    if fd.GetAbstractArray("SPACE") is not None:
+        fd.RemoveArray("SPACE")
+    if space is not None:
+        from vtkmodules.vtkCommonCore import vtkStringArray
+
+        arr = vtkStringArray()
+        arr.SetName("SPACE")
+        arr.InsertNextValue(str(space))
+        fd.AddArray(arr)
+
+
+def _file_space(path, mesh) -> str | None:
+    """Slicer's tag of a file: its legacy header line, else the field data ``SPACE``."""
+    if not str(path).lower().endswith(".vtp"):
+        with open(path, "rb") as fh:
+            lines = fh.read(600).split(b"\n", 2)  # line 2 is the header (at most 256 bytes)
+        m = _HEADER_SPACE.search(lines[1]) if len(lines) > 1 else None
+        if m:
+            return m.group(1).decode()
+    arr = mesh.GetFieldData().GetAbstractArray("SPACE") if mesh.GetFieldData() is not None else None
+    if arr is not None and arr.GetNumberOfValues() > 0 and hasattr(arr, "GetValue"):
+        value = str(arr.GetValue(0))
+        for space in SPACES:
+            if space in value:
+                return space
+    return None
 
 
 @contextmanager
@@ -107,7 +169,10 @@ def read_vtk(path) -> Shape:
         k vertices becomes k - 2 triangles around its first vertex, adding no vertex); every
         point-data array of the file as point data. A polyline without faces in the plane z = 0 is
         read as a 2D curve (as :func:`write_vtk` writes them), closed if it returns to its start.
-        A dataset that is not PolyData (an unstructured grid) gives its triangle cells.
+        A dataset that is not PolyData (an unstructured grid) gives its triangle cells. 3D Slicer's
+        coordinate tag (a legacy header ``3D Slicer output. SPACE=RAS``, or the field data
+        ``SPACE``) is kept as ``meta["space"]`` (``"RAS"`` or ``"LPS"``), which :func:`write_vtk`
+        writes back.
 
     Raises
     ------
@@ -154,7 +219,11 @@ def read_vtk(path) -> Shape:
         line = np.asarray(mesh.lines)
         closed = bool(line[0] > 1 and line[1] == line[line[0]])
         points = points[:, :2]
-    return Shape(points, faces, closed, data, str(path))
+    shape = Shape(points, faces, closed, data, str(path))
+    space = _file_space(path, mesh)
+    if space is not None and isinstance(getattr(shape, "meta", None), dict):
+        shape.meta["space"] = space
+    return shape
 
 
 def polydata(shape: Shape):
@@ -234,7 +303,7 @@ def write_bytes(path, data) -> None:
         fh.write(data)
 
 
-def save_polydata(mesh, path, *, binary: bool = True) -> None:
+def save_polydata(mesh, path, *, binary: bool = True, space: str | None = None) -> None:
     """Write a PolyData as legacy ``.vtk`` or XML ``.vtp`` by suffix.
 
     VTK renders the file into memory and Python writes it: VTK's own file output crashes the
@@ -251,6 +320,12 @@ def save_polydata(mesh, path, *, binary: bool = True) -> None:
     binary : bool
         Legacy: BINARY rather than ASCII. XML: appended binary data (raw, not base64, and
         zlib-compressed, VTK's default) rather than ASCII.
+    space : {"RAS", "LPS"}, optional
+        3D Slicer's coordinate tag, written as Slicer writes it: in a legacy file the header line
+        ``rotflow output. SPACE=RAS`` (Slicer looks for ``SPACE=RAS`` in it), in a ``.vtp`` the
+        field-data string array ``SPACE``. A legacy file gets no ``SPACE`` field data: Slicer would
+        keep such an array with the mesh and write it, unchanged, into a ``.vtp`` saved in another
+        coordinate system.
 
     Raises
     ------
@@ -273,10 +348,20 @@ def save_polydata(mesh, path, *, binary: bool = True) -> None:
     from vtkmodules.vtkIOLegacy import vtkPolyDataWriter
     from vtkmodules.vtkIOXML import vtkXMLPolyDataWriter
 
+    if space is not None and space not in SPACES:
+        raise ValueError(f"space must be one of {SPACES} or None, got {space!r}")
     if str(path).lower().endswith(".vtk"):
         w = vtkPolyDataWriter()
         w.SetFileTypeToBinary() if binary else w.SetFileTypeToASCII()
+        if space is not None:
+            w.SetHeader(f"rotflow output. SPACE={space}")
+        if mesh.GetFieldData() is not None and mesh.GetFieldData().GetAbstractArray("SPACE") is not None:
+            mesh = _shallow(mesh)
+            mesh.GetFieldData().RemoveArray("SPACE")
     else:
+        if space is not None:
+            mesh = _shallow(mesh)
+            tag_space(mesh, space)
         w = vtkXMLPolyDataWriter()
         if binary:
             w.SetDataModeToAppended()
@@ -293,11 +378,25 @@ def save_polydata(mesh, path, *, binary: bool = True) -> None:
     write_bytes(path, data.encode() if isinstance(data, str) else data)  # ASCII mode gives text
 
 
+def _shallow(mesh):
+    """A shallow copy with its own field data, so tagging it leaves the caller's mesh alone."""
+    from vtkmodules.vtkCommonDataModel import vtkFieldData, vtkPolyData
+
+    out = vtkPolyData()
+    out.ShallowCopy(mesh)
+    fd = vtkFieldData()
+    if mesh.GetFieldData() is not None:
+        fd.ShallowCopy(mesh.GetFieldData())
+    out.SetFieldData(fd)
+    return out
+
+
 def write_vtk(path, shape: Shape, *, binary: bool = True) -> None:
     """Write ``.vtk`` (legacy) or ``.vtp`` (XML); float64 points are kept as float64.
 
     Point data (``"frames"`` and any other array) is written with the points, so
-    :func:`read_vtk` gives it back.
+    :func:`read_vtk` gives it back; so is 3D Slicer's coordinate tag ``meta["space"]``
+    (see :func:`save_polydata`).
 
     Parameters
     ----------
@@ -338,7 +437,7 @@ def write_vtk(path, shape: Shape, *, binary: bool = True) -> None:
     >>> np.array_equal(back.points, points), back.frames().shape
     (True, (12, 3, 3))
     """
-    save_polydata(polydata(shape), path, binary=binary)
+    save_polydata(polydata(shape), path, binary=binary, space=space_of(shape))
 
 
 # --- header checks, run by rotflow.io.limits.precheck before VTK allocates -------------------------
