@@ -9,6 +9,14 @@ so the tokenizer splits on ``{``, ``}`` and ``;`` only. Atoms are ``primitive[r]
 * classic ("Lie") primitives: ``x, y, z, r, qw, qx, qy, qz, theta`` (degrees) and ``elongation`` on
   end atoms. With ``q`` the rotation of the quaternion: ``U-1 = q (cos theta, -sin theta, 0)``,
   ``U+1 = q (cos theta, +sin theta, 0)``, the end spoke ``q (1, 0, 0)`` of length ``r * elongation``.
+
+Every file written has Pablo's full header, in the order Pablo and shanapy write it:
+``pabloVersion``, ``coordSystem { yDirection }``, ``model { figureCount; name; figureTrees { ... };
+figure[0] { ...fields...; color { blue; green; red } primitive[0][0] { ... } ... } }``. Inside the
+figure the ``key = value;`` fields come first, then ``color``, then the primitives row-major, then
+any other block a read file held: shanapy's ``readSrepFromM3D`` reads the lines between
+``figure[0] {`` and the first ``color {`` as fields and takes the blocks right after the colour's
+``}`` as the primitives, so any other order breaks it.
 """
 
 from __future__ import annotations
@@ -150,8 +158,9 @@ def read_m3d(path) -> MedialModel:
     Returns
     -------
     MedialModel
-        A lattice of ``numRows x numColumns`` atoms, row-major; ``EndPrimitive`` atoms carry the
-        crest spokes. ``meta`` keeps the kind (``"m3d_kind"``: ``"srep"`` or ``"classic"``) and the
+        A lattice of ``numRows x numColumns`` atoms, row-major (the radial layout when the figure
+        has ``rotflowLayout = radial``, as ``write_m3d(..., radial=True)`` writes); ``EndPrimitive``
+        atoms carry the crest spokes. ``meta`` keeps the kind (``"m3d_kind"``: ``"srep"`` or ``"classic"``) and the
         rest of the file's tree, which :func:`write_m3d` writes back.
 
     Raises
@@ -223,8 +232,9 @@ def read_m3d(path) -> MedialModel:
     rest = {k: v for k, v in fig.items() if not k.startswith("primitive[")}
     meta = {"format": "m3d", "m3d_kind": kinds.pop() if kinds else "srep", "m3d_tree": tree, "m3d_figure": rest}
     crest = np.flatnonzero(end)
+    layout = "radial" if fig.get("rotflowLayout") == "radial" else "lattice"
     try:
-        return MedialModel("lattice", (rows, cols), hubs, dirs[0], lengths[0], dirs[1], lengths[1], crest,
+        return MedialModel(layout, (rows, cols), hubs, dirs[0], lengths[0], dirs[1], lengths[1], crest,
                            dirs[2, crest], lengths[2, crest], hubs[crest].copy(), meta)
     except ValueError as exc:
         raise ShapeFileError(p, str(exc)) from exc
@@ -255,28 +265,70 @@ def _classic(model: MedialModel, i: int, crest_k) -> dict:
     return out
 
 
-def write_m3d(path, model: MedialModel, *, kind: str | None = None) -> None:
+#: Pablo's version line, as Pablo 9974 and shanapy write it.
+PABLO_VERSION = "9974 2009/07/24 19:36:23"
+_FIGURE_FIELDS = {"name": "rotflow", "numColumns": "1", "numLandmarks": "0", "numRows": "1", "positivePolarity": "1",
+                  "positiveSpace": "1", "smoothness": "50", "type": "QuadFigure"}
+_FIGURE_TREES = {"count": "1", "tree[0]": {"attachmentMode": "0", "blendAmount": "0", "blendExtent": "0", "childCount": "0",
+                                         "figureId": "0", "linkCount": "0"}}
+_COLOR = {"blue": "0", "green": "1", "red": "0"}
+
+
+def _color(model: MedialModel) -> dict:
+    kept = (model.meta.get("m3d_figure") or {}).get("color")
+    if isinstance(kept, dict) and kept:
+        return dict(kept)
+    legacy = model.meta.get("color") if model.meta.get("format") == "legacy" else None
+    if isinstance(legacy, dict) and all(k in legacy for k in ("red", "green", "blue")):
+        return {k: str(legacy[k]) for k in ("blue", "green", "red")}
+    return dict(_COLOR)
+
+
+def _figure(model: MedialModel, primitives: dict, radial: bool) -> dict:
+    rows, cols = model.grid
+    kept = dict(model.meta.get("m3d_figure") or {})
+    fields = dict(_FIGURE_FIELDS)
+    fields.update({k: v for k, v in kept.items() if not isinstance(v, dict)})
+    fields["numRows"], fields["numColumns"] = str(rows), str(cols)
+    if radial:
+        fields["rotflowLayout"] = "radial"
+    else:
+        fields.pop("rotflowLayout", None)
+    fig = {**fields, "color": _color(model), **primitives}
+    fig.update({k: v for k, v in kept.items() if isinstance(v, dict) and k != "color"})
+    return fig
+
+
+def write_m3d(path, model: MedialModel, *, kind: str | None = None, radial: bool = False) -> None:
     """Write a lattice model as ``.m3d`` (s-rep primitives, or classic with ``kind="classic"``).
 
-    Numbers are written with ``repr`` (exact round trip). A model read from an ``.m3d`` keeps the
-    rest of its file (other figure fields, the model's name); a new one gets a minimal
-    ``QuadFigure``.
+    Numbers are written with ``repr`` (exact round trip). The file always has Pablo's full header
+    (``pabloVersion``, ``coordSystem``, ``figureCount``, ``figureTrees``, the figure's fields and its
+    ``color`` block, in the order shanapy's reader needs, see the module notes). A model read from
+    an ``.m3d`` keeps the rest of its file (other figure fields and blocks, the model's name, its
+    colour); a model read from a legacy header keeps its colour; any other gets Pablo's defaults.
 
     Parameters
     ----------
     path : str or Path
         The file, written directly (not atomic by itself).
     model : MedialModel
-        A lattice model.
+        A lattice model (or a radial one, with ``radial=True``).
     kind : {"srep", "classic"}, optional
         The primitives: s-rep atoms (``x, y, z, r[k], ux[k], uy[k], uz[k]``) or classic m-rep atoms
         (``x, y, z, r, qw, qx, qy, qz, theta``, ``elongation`` at the ends). Default: the kind the
-        model was read as, else ``"srep"``.
+        model was read as, else ``"srep"``. shanapy reads only s-rep primitives.
+    radial : bool
+        Allow a radial model: written as a ``lines x (steps + 1)`` figure with its crest atoms as
+        ``EndPrimitive`` and the field ``rotflowLayout = radial``, from which :func:`read_m3d` gives
+        the radial model back. Pablo and shanapy read it as a lattice, whose perimeter is not the
+        crest and whose shared spine points are repeated: an opt-in, never the default.
 
     Raises
     ------
     ShapeFileError
-        When the model has the radial layout (the message suggests ``.srep.json``).
+        When the model has the radial layout and ``radial`` is false (the message suggests
+        ``.srep.json``).
     ValueError
         With ``kind="classic"``, for an atom whose up and down spokes differ in length (a classic
         atom has one radius).
@@ -289,22 +341,25 @@ def write_m3d(path, model: MedialModel, *, kind: str | None = None) -> None:
     >>> with tempfile.TemporaryDirectory() as tmp:
     ...     path = Path(tmp, "ellipsoid.m3d")
     ...     write_m3d(path, ellipsoid_model(3, 5))
-    ...     print(path.read_text().splitlines()[:7])
-    ['model {', '\\tfigureCount = 1;', '\\tname = rotflow;', '\\tfigure[0] {', '\\t\\tnumRows = 3;', '\\t\\tnumColumns = 5;', '\\t\\ttype = QuadFigure;']
+    ...     lines = [line.strip() for line in path.read_text().splitlines()]
+    >>> lines[:6]
+    ['pabloVersion = 9974 2009/07/24 19:36:23;', 'coordSystem {', 'yDirection = 1;', '}', 'model {', 'figureCount = 1;']
+    >>> lines[lines.index('figure[0] {') + 1:lines.index('color {') + 5]
+    ['name = rotflow;', 'numColumns = 5;', 'numLandmarks = 0;', 'numRows = 3;', 'positivePolarity = 1;', 'positiveSpace = 1;', 'smoothness = 50;', 'type = QuadFigure;', 'color {', 'blue = 0;', 'green = 1;', 'red = 0;', '}']
     """
-    if model.layout != "lattice":
+    radial = radial or (model.meta.get("m3d_figure") or {}).get("rotflowLayout") == "radial"
+    if model.layout != "lattice" and not radial:
         raise ShapeFileError(path, "an .m3d holds a lattice; this model has the radial layout (write .srep.json)")
     kind = kind or model.meta.get("m3d_kind", "srep")
     rows, cols = model.grid
     crest_of = {int(a): k for k, a in enumerate(model.crest_atoms)}
-    fig = dict(model.meta.get("m3d_figure") or {"numRows": str(rows), "numColumns": str(cols), "type": "QuadFigure"})
-    fig["numRows"], fig["numColumns"] = str(rows), str(cols)
+    prims = {}
     for r in range(rows):
         for c in range(cols):
             i = r * cols + c
             k = crest_of.get(i)
             if kind == "classic":
-                fig[f"primitive[{r}][{c}]"] = _classic(model, i, k)
+                prims[f"primitive[{r}][{c}]"] = _classic(model, i, k)
                 continue
             a = {"selected": "1", "type": "EndPrimitive" if k is not None else "StandardPrimitive",
                  "x": _f(model.hubs[i, 0]), "y": _f(model.hubs[i, 1]), "z": _f(model.hubs[i, 2])}
@@ -314,8 +369,13 @@ def write_m3d(path, model: MedialModel, *, kind: str | None = None) -> None:
             for j, (d, l) in enumerate(spokes):
                 a[f"ux[{j}]"], a[f"uy[{j}]"], a[f"uz[{j}]"] = _f(d[0]), _f(d[1]), _f(d[2])
                 a[f"r[{j}]"] = _f(l)
-            fig[f"primitive[{r}][{c}]"] = a
-    tree = dict(model.meta.get("m3d_tree") or {"model": {"figureCount": "1", "name": "rotflow"}})
-    tree["model"] = dict(tree.get("model", {}))
-    tree["model"]["figure[0]"] = fig
+            prims[f"primitive[{r}][{c}]"] = a
+    fig = _figure(model, prims, model.layout == "radial")
+    kept = dict(model.meta.get("m3d_tree") or {})
+    tree = {"pabloVersion": PABLO_VERSION, "coordSystem": {"yDirection": "1"}}
+    tree.update(kept)
+    mdl = {"figureCount": "1", "name": "rotflow", "figureTrees": _FIGURE_TREES}
+    mdl.update(kept.get("model") or {})
+    mdl["figure[0]"] = fig
+    tree["model"] = mdl
     Path(path).write_text(format_m3d(tree))
