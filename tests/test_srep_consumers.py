@@ -92,3 +92,48 @@ def test_m3d_of_a_radial_srep_json_model(tmp_path):
         np.testing.assert_array_equal(getattr(back, name), getattr(model, name), err_msg=name)
     write_m3d(tmp_path / "again.m3d", back)  # read back as radial, it writes as radial without asking
     assert read_m3d(tmp_path / "again.m3d").layout == "radial"
+
+
+# -- (b) active attributes of written spoke .vtp files ----------------------------------------------
+def _active(path):
+    import vtk
+
+    reader = vtk.vtkXMLPolyDataReader()
+    reader.SetFileName(str(path))
+    reader.Update()
+    pd = reader.GetOutput().GetPointData()
+    s, v = pd.GetScalars(), pd.GetVectors()
+    return (s.GetName() if s else None), (v.GetName() if v else None)
+
+
+ORIGINALS = sorted(p for p in SREP.glob("*/*.vtp") if "corrupt" not in p.parent.name)
+
+
+def test_original_spoke_files_have_these_active_attributes():
+    assert ORIGINALS
+    for p in ORIGINALS:
+        assert _active(p) == ("spokeLength", "spokeDirection"), p
+
+
+@pytest.mark.parametrize("binary", [True, False])
+@pytest.mark.parametrize("source", ["hippo-3x8/header.xml", "ellipsoid-refined/refined_header.xml", "synthetic"])
+def test_written_spoke_files_keep_the_active_attributes(tmp_path, source, binary):
+    import pyvista as pv
+
+    from rotflow.io.srep_legacy import write_legacy
+
+    model = ellipsoid_model(3, 5) if source == "synthetic" else read_medial(SREP / source)
+    write_legacy(tmp_path / "m.xml", model, binary=binary)
+    for kind in ("up", "down", "crest"):
+        path = tmp_path / f"m-{kind}.vtp"
+        assert _active(path) == ("spokeLength", "spokeDirection"), kind
+        mesh = pv.read(path)
+        assert mesh.point_data.active_scalars_name == "spokeLength"
+        assert mesh.point_data.active_vectors_name == "spokeDirection"
+    if source != "synthetic":  # the same as the original file beside the header
+        folder = (SREP / source).parent
+        orig = {"up": "up.vtp", "down": "down.vtp", "crest": "crest.vtp"}
+        if "refined" in source:
+            orig = {"up": "refined_up.vtp", "down": "refined_down.vtp", "crest": "crest.vtp"}
+        for kind, name in orig.items():
+            assert _active(tmp_path / f"m-{kind}.vtp") == _active(folder / name)

@@ -151,6 +151,10 @@ def _polydata(pv, points, dirs, lengths, cells=None, lines=None):
     mesh = pv.PolyData(np.array(points, dtype=np.float64), faces=cells, lines=lines)
     mesh.point_data["spokeDirection"] = np.array(dirs, dtype=np.float64)
     mesh.point_data["spokeLength"] = np.array(lengths, dtype=np.float64)
+    # the active attributes of Slicer's files (<PointData Scalars="spokeLength" Vectors="spokeDirection">):
+    # pyvista would otherwise make the first array the active scalars and set no vectors
+    mesh.point_data.active_scalars_name = "spokeLength"
+    mesh.point_data.active_vectors_name = "spokeDirection"
     return mesh
 
 
@@ -160,7 +164,8 @@ def write_legacy(path, model: MedialModel, *, binary: bool = True) -> None:
     The header names the spoke files relative to itself (``./STEM-up.vtp``), so the four files
     move together. Up and down files hold the hubs with ``spokeDirection`` and ``spokeLength``
     point data (and, for a lattice, its quads); the crest file the crest spokes' tails, as a closed
-    line. A model read from a legacy header keeps its fields (colour, meshType, isMean,
+    line. As in Slicer's files, ``spokeLength`` is the active scalars and ``spokeDirection`` the
+    active vectors (``<PointData Scalars="spokeLength" Vectors="spokeDirection">``). A model read from a legacy header keeps its fields (colour, meshType, isMean,
     crestShift, ...).
 
     Parameters
