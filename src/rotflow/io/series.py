@@ -1,14 +1,23 @@
 """Time series of shapes, written frame by frame (never all frames in memory at once).
 
-* a folder of meshes in one format, ``<stem>_<k>.<ext>`` plus ``times.csv``;
+* a folder of meshes in one format, ``<stem>_<k>.<ext>`` plus ``times.csv`` (and, for ``.vtk`` and
+  ``.vtp``, ParaView's ``OUT.vtk.series`` / ``OUT.vtp.series`` beside the folder ``OUT``, so its
+  time slider gets the times rather than the file index);
 * a ParaView collection: ``OUT.pvd`` with one ``.vtp`` per time in the folder ``OUT/``, time values
   set, so ParaView's time slider plays it;
+
+VTK files of a series carry point data true at their own time (see :func:`step_point_data`):
+``displacement``, ``velocity``, ``angle``, ``frame_e1`` ... ``frame_e3``, the source's normals
+recomputed on the step's mesh, and the source's other arrays interpolated towards the target's.
+Times are written as the shortest decimal that reads back as the same float (``repr``).
 * ``.npz``: ``positions (T, n, d)``, ``frames (T, n, d, d)``, ``times (T,)``, and ``faces`` or
   ``closed``; the arrays are streamed into the archive.
 """
 
 from __future__ import annotations
 
+import json
+import warnings
 import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
@@ -16,11 +25,185 @@ from xml.etree import ElementTree as ET
 import numpy as np
 
 from . import format_of, write_raw
-from .vtk import write_bytes
+from .vtk import space_of, tag_space, write_bytes
 from .atomic import atomic_paths
 from .shape import Shape
 
-__all__ = ["write_folder", "write_pvd", "write_npz_series"]
+__all__ = ["write_folder", "write_pvd", "write_npz_series", "step_point_data", "VELOCITY_STEP"]
+
+VTK_FORMATS = (".vtk", ".vtp")
+VELOCITY_STEP = 1e-6  # h of the finite differences of ``velocity``
+_OURS = ("displacement", "velocity", "angle", "frame_e1", "frame_e2", "frame_e3")
+
+
+def _time(t) -> str:
+    """The shortest decimal that reads back as ``t`` (``repr`` of the float, never ``np.float64(...)``)."""
+    return repr(float(t))
+
+
+def _is_normals(name: str, arr) -> bool:
+    return "normal" in name.lower() and np.ndim(arr) == 2 and np.shape(arr)[1] == 3
+
+
+def _pad3(v: np.ndarray) -> np.ndarray:
+    """Vectors with 3 components (2D ones get z = 0), as ParaView's filters want them."""
+    return v if v.shape[-1] == 3 else np.concatenate([v, np.zeros(v.shape[:-1] + (3 - v.shape[-1],))], axis=-1)
+
+
+def _normals(points, faces) -> np.ndarray:
+    """Area-weighted unit vertex normals (:func:`rotflow.frames.mesh_normals`); NaN at a vertex
+    whose neighbourhood has no area, rather than no file."""
+    from ..frames import mesh_normals
+
+    try:
+        return mesh_normals(points, faces)
+    except ValueError:
+        p, f = np.asarray(points, dtype=np.float64), np.asarray(faces)
+        area = np.cross(p[f[:, 1]] - p[f[:, 0]], p[f[:, 2]] - p[f[:, 0]])
+        acc = np.zeros_like(p)
+        for k in range(3):
+            np.add.at(acc, f[:, k], area)
+        norm = np.linalg.norm(acc, axis=1, keepdims=True)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(norm > 0, acc / norm, np.nan)
+
+
+def velocity(flow, t: float, h: float = VELOCITY_STEP) -> np.ndarray:
+    """``d x / d t`` of ``flow.positions`` at ``t`` by finite differences (numerical, ~1e-9 relative).
+
+    Central, ``(x(t + h) - x(t - h)) / 2h``, inside [0, 1]; within ``h`` of an end of [0, 1] (and
+    t in it) one-sided of second order, ``(-3 x(t) + 4 x(t + h) - x(t + 2h)) / 2h`` (mirrored at
+    t = 1), so no time outside [0, 1] is evaluated there. Outside [0, 1] (extrapolation) central.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rotflow import StraightFlow
+    >>> flow = StraightFlow([[0.0, 0.0]], np.eye(2), [[2.0, 0.0]], np.eye(2))
+    >>> velocity(flow, 0.0).round(9).tolist(), velocity(flow, 0.5).round(9).tolist()
+    ([[2.0, 0.0]], [[2.0, 0.0]])
+    """
+    t = float(t)
+    x = lambda s: np.asarray(flow.positions(float(s)), dtype=np.float64)  # noqa: E731
+    if 0.0 <= t < h:
+        return (-3.0 * x(t) + 4.0 * x(t + h) - x(t + 2 * h)) / (2 * h)
+    if 1.0 - h < t <= 1.0:
+        return (3.0 * x(t) - 4.0 * x(t - h) + x(t - 2 * h)) / (2 * h)
+    return (x(t + h) - x(t - h)) / (2 * h)
+
+
+class _StepData:
+    """Sorts the template's point data once; gives each step's arrays (see :func:`step_point_data`)."""
+
+    def __init__(self, template: Shape, flow, target: Shape | None = None, *, warn: bool = True):
+        self.faces = template.faces
+        self.flow = flow
+        self.has_frames = callable(getattr(flow, "frames", None))
+        self.p0 = np.asarray(flow.positions(0.0), dtype=np.float64)
+        self.f0 = np.asarray(flow.frames(0.0), dtype=np.float64) if self.has_frames else None
+        self.normals, self.frames, self.kept, self.mixed, dropped = [], [], {}, {}, []
+        other = target.point_data if target is not None else {}
+        for name, arr in template.point_data.items():
+            a0 = np.asarray(arr)
+            if name in _OURS:
+                dropped.append(f"{name} (replaced by the step's own)")
+            elif _is_normals(name, a0):
+                if self.faces is not None:
+                    self.normals.append((name, a0.dtype if a0.dtype.kind == "f" else np.float64))
+                else:
+                    dropped.append(f"{name} (no faces to recompute it on)")
+            elif name == "frames":
+                if self.has_frames:
+                    self.frames.append(name)
+                else:
+                    dropped.append(f"{name} (the flow has no frames)")
+            elif name in other and np.shape(other[name]) == a0.shape:
+                a1 = np.asarray(other[name])
+                if np.array_equal(a0, a1):
+                    self.kept[name] = a0
+                elif a0.dtype.kind in "biuf" and a1.dtype.kind in "biuf":
+                    kind = a0.dtype if a0.dtype.kind == "f" else np.float64
+                    self.mixed[name] = (a0.astype(np.float64), a1.astype(np.float64), kind)
+                else:
+                    dropped.append(f"{name} (not numbers)")
+            else:
+                dropped.append(name)
+        self.dropped = dropped
+        if dropped and warn:
+            note = "" if target is not None else " (no target shape was given)"
+            warnings.warn(f"point data of {template.path or 'the source'} not written to the series: {', '.join(dropped)}; "
+                          f"an array other than normals is written only where the target has one of the same name and shape, "
+                          f"interpolated in t{note}", stacklevel=3)
+
+    def __call__(self, t: float, pts) -> dict:
+        pts = np.asarray(pts, dtype=np.float64)
+        out = {"displacement": _pad3(pts - self.p0), "velocity": _pad3(velocity(self.flow, t))}
+        if self.has_frames:
+            ft = np.asarray(self.flow.frames(float(t)), dtype=np.float64)
+            from .. import so3
+
+            out["angle"] = np.asarray(so3.geodesic_angle(self.f0, ft), dtype=np.float64)
+            for k in range(ft.shape[-1]):
+                out[f"frame_e{k + 1}"] = _pad3(ft[..., :, k])
+            for name in self.frames:
+                out[name] = ft.reshape(len(ft), -1)
+        if self.normals:
+            n = _normals(_pad3(pts), self.faces)
+            for name, dtype in self.normals:
+                out[name] = n.astype(dtype)
+        out.update(self.kept)
+        for name, (a0, a1, dtype) in self.mixed.items():
+            out[name] = ((1.0 - t) * a0 + t * a1).astype(dtype)
+        return out
+
+
+def step_point_data(template: Shape, flow, t: float, points=None, *, target: Shape | None = None) -> dict:
+    """The point data a VTK file of the series holds at time ``t``.
+
+    Parameters
+    ----------
+    template : Shape
+        The source shape: its faces, and its point data to carry on.
+    flow : flow object
+        ``positions(t)`` and, for the frame arrays, ``frames(t)``.
+    t : float
+        The time.
+    points : array_like, shape (n, d), optional
+        ``flow.positions(t)`` if already computed.
+    target : Shape, optional
+        The target shape, whose point data the source's is interpolated towards.
+
+    Returns
+    -------
+    dict of str -> ndarray (n, ...)
+        * ``displacement``: ``x_t - x_0``; ``velocity``: ``d x_t / d t`` by finite differences of
+          the flow's positions (:func:`velocity`, h = 1e-6: numerical, to about 1e-9 relative);
+          both with 3 components (z = 0 in 2D);
+        * with ``flow.frames``: ``angle``, the rotation angle from the frames at 0 to those at t
+          (:func:`rotflow.so3.geodesic_angle`), and ``frame_e1``, ``frame_e2`` (, ``frame_e3``),
+          the columns of ``flow.frames(t)``; a ``frames`` array of the template is replaced by
+          ``flow.frames(t)`` flattened row-major;
+        * each normals array of the template (a name containing ``normal``, any case, with 3
+          components) recomputed on the step's mesh: area-weighted unit vertex normals
+          (:func:`rotflow.frames.mesh_normals`), in the template's float type;
+        * each other array of the template the target has with the same name and shape:
+          ``(1 - t) a0 + t a1`` (unchanged when the two are equal); the rest is dropped, with one
+          warning (:class:`UserWarning`) naming the arrays.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rotflow import StraightFlow
+    >>> flow = StraightFlow([[0.0, 0.0], [1.0, 0.0]], np.tile(np.eye(2), (2, 1, 1)), [[0.0, 2.0], [1.0, 2.0]], np.tile(np.eye(2), (2, 1, 1)))
+    >>> a, b = Shape(flow.positions(0.0), point_data={"heat": np.array([0.0, 1.0])}), Shape(flow.positions(1.0), point_data={"heat": np.array([2.0, 3.0])})
+    >>> data = step_point_data(a, flow, 0.25, target=b)
+    >>> sorted(data)
+    ['angle', 'displacement', 'frame_e1', 'frame_e2', 'heat', 'velocity']
+    >>> data["heat"].tolist(), data["displacement"][0].tolist()
+    ([0.5, 1.5], [0.0, 0.5, 0.0])
+    """
+    pts = flow.positions(float(t)) if points is None else points
+    return _StepData(template, flow, target)(float(t), pts)
 
 
 def positions_stream(flow, times):
@@ -39,12 +222,19 @@ def _iterate(flow, times, progress):
             progress(1)
 
 
-def write_folder(out, template: Shape, flow, times, *, fmt: str, force=False, inputs=(), progress=None) -> Path:
+def write_folder(out, template: Shape, flow, times, *, fmt: str, force=False, inputs=(), progress=None, target=None) -> Path:
     """Write one mesh (or curve) file per time into the folder ``out``.
 
     The files are ``<stem>_<k>.<ext>`` (k zero-padded to at least 3 digits) and ``times.csv``, whose
     rows ``index,t,file`` give each file's time. The folder is written atomically and marked as
     rotflow's (:func:`rotflow.io.atomic.atomic_paths`), so a later run may replace it with ``force``.
+
+    In ``.vtk`` and ``.vtp`` each file carries the point data of its time (:func:`step_point_data`)
+    and the template's coordinate tag (``meta["space"]``, 3D Slicer's ``SPACE``), and ParaView's
+    ``<out><ext>.series`` is written beside the folder (``frames.vtk.series`` for ``frames/``; JSON,
+    ``{"file-series-version": "1.0", "files": [{"name": "frames/<stem>_000.vtk", "time": 0.0},
+    ...]}``, names relative to it), which ParaView opens as one dataset with these times; it is
+    renamed into place with the folder. Other formats hold the points and faces only.
 
     Parameters
     ----------
@@ -69,6 +259,8 @@ def write_folder(out, template: Shape, flow, times, *, fmt: str, force=False, in
     progress : callable, optional
         Called with 1 after each file as the work advances (one per time),
         e.g. a progress bar's ``update``.
+    target : Shape, optional
+        The target shape, whose point data the template's is interpolated towards (VTK formats).
 
     Returns
     -------
@@ -104,17 +296,27 @@ def write_folder(out, template: Shape, flow, times, *, fmt: str, force=False, in
     out = Path(out)
     stem = Path(template.path).name.split(".")[0] if template.path else "shape"
     width = max(3, len(str(len(times) - 1)))
-    with atomic_paths(out, force=force, inputs=inputs, folders=[True]) as (tmp,):
-        rows = []
+    vtk = fmt.lower() in VTK_FORMATS
+    step = _StepData(template, flow, target) if vtk else None
+    paths = [out] + ([out.with_name(out.name + fmt + ".series")] if vtk else [])
+    with atomic_paths(*paths, force=force, inputs=inputs, folders=[True, False][: len(paths)]) as (tmp, *tmp_series):
+        rows, files = [], []
         for k, t, pts in _iterate(flow, times, progress):
             name = f"{stem}_{k:0{width}d}{fmt}"
-            write_raw(tmp / name, template.with_points(pts))
-            rows.append(f"{k},{t!r},{name}")
+            shape = template.with_points(pts)
+            if vtk:
+                shape.point_data = step(t, pts)
+            write_raw(tmp / name, shape)
+            rows.append(f"{k},{_time(t)},{name}")
+            files.append({"name": f"{out.name}/{name}", "time": float(t)})  # json writes repr: shortest
         (tmp / "times.csv").write_text("index,t,file\n" + "\n".join(rows) + "\n")
+        if vtk:
+            series = {"file-series-version": "1.0", "files": files}
+            Path(tmp_series[0]).write_text(json.dumps(series, indent=1) + "\n")
     return out
 
 
-def write_pvd(out, template: Shape, flow, times, *, force=False, inputs=(), progress=None) -> Path:
+def write_pvd(out, template: Shape, flow, times, *, force=False, inputs=(), progress=None, target=None) -> Path:
     """Write ``out`` (``.pvd``) and its folder of ``.vtp`` files, one per time.
 
     The folder is ``out`` without its suffix; it holds ``<name>_<k>.vtp`` (raw appended binary,
@@ -127,8 +329,10 @@ def write_pvd(out, template: Shape, flow, times, *, force=False, inputs=(), prog
         The ``.pvd`` file to write.
     template : Shape
         The shape whose faces (or ``closed``) every frame keeps (2D points get z = 0, a curve is a
-        polyline). Only the points change from frame to frame: the template's point data, if it
-        has any, is written unchanged into every file.
+        polyline). Each file carries the point data of its time (:func:`step_point_data`:
+        ``displacement``, ``velocity``, ``angle``, ``frame_e1`` ..., the template's normals
+        recomputed, its other arrays interpolated towards ``target``'s) and the template's
+        coordinate tag as the field data ``SPACE`` (``meta["space"]``, as 3D Slicer writes it).
     flow : flow object
         Anything with ``positions(t)`` (an ``(n, d)`` array per time), such as
         :class:`rotflow.RotationalFlow`; with ``iter_positions(times)`` the positions are computed
@@ -142,6 +346,8 @@ def write_pvd(out, template: Shape, flow, times, *, force=False, inputs=(), prog
     progress : callable, optional
         Called with 1 after each file as the work advances (one per time),
         e.g. a progress bar's ``update``.
+    target : Shape, optional
+        The target shape, whose point data the template's is interpolated towards.
 
     Returns
     -------
@@ -157,7 +363,8 @@ def write_pvd(out, template: Shape, flow, times, *, force=False, inputs=(), prog
     Notes
     -----
     ParaView opens the ``.pvd`` as one dataset whose time slider plays the series: each ``DataSet``
-    entry carries its ``timestep`` and a path relative to the ``.pvd``.
+    entry carries its ``timestep`` (the shortest decimal of the time that reads back as it) and a
+    path relative to the ``.pvd``.
 
     Examples
     --------
@@ -183,7 +390,9 @@ def write_pvd(out, template: Shape, flow, times, *, force=False, inputs=(), prog
 
     out = Path(out)
     folder = out.with_suffix("")
-    mesh = polydata(template)
+    mesh = polydata(Shape(template.points, template.faces, template.closed))  # point data per step
+    tag_space(mesh, space_of(template))
+    step = _StepData(template, flow, target)
     # One writer, raw appended binary: no base64, no compression (zlib would cost ~40x the writing
     # itself on large meshes); ParaView and VTK read it as any .vtp.
     writer = vtkXMLPolyDataWriter()
@@ -202,14 +411,16 @@ def write_pvd(out, template: Shape, flow, times, *, force=False, inputs=(), prog
             if pad:
                 mesh.points[:, :2] = pts
             else:
-                mesh.points[:] = pts  # one PolyData reused: only the points change
+                mesh.points[:] = pts  # one PolyData reused: the points and point data change
+            for key, arr in step(t, pts).items():
+                mesh.point_data[key] = arr
             mesh.Modified()
             # VTK's own file output crashes on a full disk: write its bytes through Python instead,
             # which reports ENOSPC / EFBIG as an error.
             if not writer.Write():
                 raise OSError(f"{tmp_dir / name}: VTK could not write the file")
             write_bytes(tmp_dir / name, writer.GetOutputString())
-            ET.SubElement(coll, "DataSet", timestep=repr(t), group="", part="0", file=f"{folder.name}/{name}")
+            ET.SubElement(coll, "DataSet", timestep=_time(t), group="", part="0", file=f"{folder.name}/{name}")
         ET.ElementTree(root).write(tmp_pvd, xml_declaration=True, encoding="utf-8")
     return out
 
