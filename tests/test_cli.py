@@ -251,3 +251,22 @@ def test_progress_bar_only_on_a_terminal(tmp_path, capsys, monkeypatch):
     assert code == 0 and "frame" in err  # tqdm's bar
     code, out, err = run(["interpolate", A, B, "-o", tmp_path / "q.pvd", "--quiet"], capsys)
     assert code == 0 and err == "" and out == ""
+
+
+def test_one_time_into_one_shape_file_and_no_stdout_series(tmp_path, capsys, monkeypatch):
+    """``--times 0.5 -o mid.vtk`` writes the shape at t = 0.5 (it was refused); ``-o -`` is refused
+    by name (it made a folder called '-')."""
+    out = tmp_path / "mid.vtk"
+    code, _, err = run(["interpolate", A, B, "--times", "0.5", "-o", out, "-q"], capsys)
+    assert code == 0, err
+    a, b = read_shape(A), read_shape(B)
+    flow = flow_between(a.points, b.points, faces=a.faces)
+    mid = read_shape(out)
+    np.testing.assert_allclose(mid.points, flow.positions(0.5), rtol=0, atol=1e-12 * np.abs(a.points).max())
+    np.testing.assert_array_equal(mid.faces, a.faces)
+    np.testing.assert_allclose(mid.frames(), flow.frames(0.5), atol=1e-6)  # stored as float32 point data
+    _assert_refused(tmp_path, capsys, ["interpolate", A, B, "--times", "0.2,0.5", "-o", tmp_path / "two.vtk"],
+                    "cannot hold a time series; give one time")
+    monkeypatch.chdir(tmp_path)  # where a folder named '-' would appear
+    _assert_refused(tmp_path, capsys, ["interpolate", A, B, "-o", "-"], "-o -: rotflow does not stream")
+    assert not (tmp_path / "-").exists()

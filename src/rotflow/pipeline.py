@@ -856,15 +856,18 @@ def require_for_output(out, suffix: str, fmt: str | None = None, medial: bool = 
         require(module, f"writing {out}")
 
 
-def _series_form(out: Path, method: str) -> tuple[str, tuple]:
+def _series_form(out: Path, method: str, n_times: int = 2) -> tuple[str, tuple]:
     from .io import CURVE_FORMATS, MESH_FORMATS, format_of
 
+    if str(out) == "-":
+        raise InputError("-o -: rotflow does not stream a series to standard output; give a file or a folder to write")
     suffix = format_of(out)
     if suffix in SERIES_FORMS:
         pass
     elif suffix in MESH_FORMATS + CURVE_FORMATS:
-        raise InputError(f"{out}: one {suffix} file cannot hold a time series; give a folder (OUT without a suffix, "
-                         f"--format {suffix}), a .pvd series or an .npz")
+        if n_times != 1:
+            raise InputError(f"{out}: one {suffix} file cannot hold a time series; give one time (--times 0.5), a "
+                             f"folder (OUT without a suffix, --format {suffix}), a .pvd series or an .npz")
     elif suffix:
         raise InputError(f"{out}: unknown output form '{suffix}' (a folder, or one of {', '.join(SERIES_FORMS)})")
     methods = ("rotational", "straight") if method == "both" else (method,)
@@ -945,7 +948,7 @@ def interpolate(source, target, output, *, force: bool = False, progress=None, *
     out = Path(output)
     times = time_grid(o["steps"], o["times"])
     fps = _check_fps(o["fps"])
-    suffix, methods = _series_form(out, o["method"])
+    suffix, methods = _series_form(out, o["method"], len(times))
     inputs = [source, target] + [parse_key(k)[0] for k in o["keys"] or ()]
     check_output(out, force=force, inputs=inputs, folder=not suffix)  # before any work; checked again when claimed
     if suffix == ".pvd":
@@ -981,6 +984,15 @@ def interpolate(source, target, output, *, force: bool = False, progress=None, *
             _write_pictures(tmp, suffix, paths, drawn, a, title=_title(source, target), fps=fps, out=out, marks=marks)
         return info
     fmt = None
+    if suffix not in SERIES_FORMS and suffix:  # one time into one shape file
+        from .io import write_shape
+
+        require_for_output(out, "", suffix)
+        flow = pair_flow(a, b, source=source, target=target, method=methods[0], opts=o)
+        if repair_note(flow) is not None:
+            info["repair"] = repair_note(flow)
+        write_shape(out, _shape_at(a, flow, float(times[0])), force=force, inputs=inputs)
+        return info
     if not suffix:
         from .io import CURVE_FORMATS, MESH_FORMATS
 
@@ -1000,6 +1012,13 @@ def interpolate(source, target, output, *, force: bool = False, progress=None, *
     else:
         write_folder(out, a, flow, times, fmt=fmt, force=force, inputs=inputs, progress=progress)
     return info
+
+
+def _shape_at(a, flow, t: float):
+    """The shape ``a`` moved to the flow's positions and frames at ``t`` (what a series writes for
+    one of its times: faces, closedness and file metadata kept, the source's other point data not,
+    since it belongs to the source's points)."""
+    return a.with_points(flow.positions(t), flow.frames(t))
 
 
 def _medial_interpolate(source, target, out, suffix, methods, times, o, *, fps, force, inputs, progress) -> dict:
