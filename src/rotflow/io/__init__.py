@@ -6,9 +6,15 @@
 | ``.vtp`` | VTK XML PolyData | pyvista |
 | ``.ply``, ``.obj``, ``.off`` | triangle meshes | meshio |
 | ``.stl`` | triangle soup (no shared vertices; read without merging) | trimesh / meshio |
-| ``.gii``, ``.gii.gz`` | GIfTI surfaces | nibabel |
+| ``.gii``, ``.gii.gz`` | GIfTI surfaces (metadata and coordinate systems kept) | nibabel |
+| ``.white``, ``.pial``, ``.inflated``, ``.sphere``, ``.orig``, ``.smoothwm``, or no suffix | FreeSurfer surfaces (``lh.white``; volume geometry kept) | nibabel |
 | ``.csv``, ``.txt``, ``.xy``, ``.xyz`` | curves and point sets, one point per line | numpy |
 | ``.npy``, ``.npz`` | arrays (``.npz``: points, faces, frames, closed) | numpy |
+
+A file without a suffix is read as a FreeSurfer surface when it starts with FreeSurfer's magic
+number; written files need a suffix (an output without one is a folder). What a reader keeps about
+the shape as a whole (GIfTI metadata, FreeSurfer volume geometry) is in :attr:`Shape.meta`; the
+writer of the same family writes it again.
 
 Readers never reorder or merge vertices. Writers are atomic (:mod:`rotflow.io.atomic`).
 """
@@ -29,11 +35,13 @@ __all__ = [
     "format_of",
     "MESH_FORMATS",
     "CURVE_FORMATS",
+    "FREESURFER_FORMATS",
     "atomic_paths",
     "check_output",
 ]
 
-MESH_FORMATS = (".vtk", ".vtp", ".ply", ".obj", ".off", ".stl", ".gii", ".gii.gz")
+FREESURFER_FORMATS = (".white", ".pial", ".inflated", ".sphere", ".orig", ".smoothwm")
+MESH_FORMATS = (".vtk", ".vtp", ".ply", ".obj", ".off", ".stl", ".gii", ".gii.gz") + FREESURFER_FORMATS
 CURVE_FORMATS = (".csv", ".txt", ".xy", ".xyz", ".npy", ".npz")
 
 
@@ -57,6 +65,8 @@ def format_of(path) -> str:
     --------
     >>> format_of("lh.pial.GII.GZ"), format_of("subjects/bladder.VTK"), format_of("README")
     ('.gii.gz', '.vtk', '')
+    >>> format_of("surf/lh.white") in FREESURFER_FORMATS
+    True
     >>> format_of("mesh.ply") in MESH_FORMATS
     True
     """
@@ -66,9 +76,24 @@ def format_of(path) -> str:
     return Path(name).suffix
 
 
-def _reader(fmt: str):
-    from . import arrays, gifti, meshfiles, vtk
+def _no_suffix(path) -> Shape:
+    """A file without a suffix: a FreeSurfer surface if it starts with FreeSurfer's magic number."""
+    from . import freesurfer
 
+    if not freesurfer.is_freesurfer_file(path):
+        known = ", ".join(MESH_FORMATS + CURVE_FORMATS)
+        raise ShapeFileError(path, f"unknown file type: no suffix, and not a FreeSurfer surface (it does not start with "
+                                   f"FreeSurfer's magic number); known: {known}")
+    return freesurfer.read_freesurfer(path)
+
+
+def _reader(fmt: str):
+    from . import arrays, freesurfer, gifti, meshfiles, vtk
+
+    if fmt in FREESURFER_FORMATS:
+        return freesurfer.read_freesurfer
+    if fmt == "":
+        return _no_suffix
     return {
         ".vtk": vtk.read_vtk,
         ".vtp": vtk.read_vtk,
@@ -88,8 +113,10 @@ def _reader(fmt: str):
 
 
 def _writer(fmt: str):
-    from . import arrays, gifti, meshfiles, vtk
+    from . import arrays, freesurfer, gifti, meshfiles, vtk
 
+    if fmt in FREESURFER_FORMATS:
+        return freesurfer.write_freesurfer
     return {
         ".vtk": vtk.write_vtk,
         ".vtp": vtk.write_vtk,
@@ -118,7 +145,9 @@ def read_shape(path, *, closed: bool | None = None) -> Shape:
     Parameters
     ----------
     path : str or Path
-        The file; its suffix (see :func:`format_of`) chooses the reader, whatever its content.
+        The file; its suffix (see :func:`format_of`) chooses the reader, whatever its content. A
+        file without a suffix is read as a FreeSurfer surface if it starts with FreeSurfer's magic
+        number (FreeSurfer names such as ``lh.white`` have a suffix, ``.white``).
     closed : bool, optional
         For curves (2D points without faces): whether the curve is closed. Default: as the file
         says (a VTK polyline that returns to its start), else closed.
@@ -127,7 +156,8 @@ def read_shape(path, *, closed: bool | None = None) -> Shape:
     -------
     Shape
         Points as float64 in the file's order (never reordered or merged), triangles for a mesh
-        (polygons fan-triangulated, quads split in two), the file's point data, and ``path`` set.
+        (polygons fan-triangulated, quads split in two), the file's point data, ``path`` set, and
+        in ``meta`` what a GIfTI or FreeSurfer file says about the surface as a whole.
 
     Raises
     ------
@@ -226,7 +256,9 @@ def write_shape(path, shape: Shape, *, force: bool = False, inputs=()) -> Path:
         What to write. Meshes go to any of :data:`MESH_FORMATS` and to ``.npz``; curves and point
         sets to ``.vtk``/``.vtp`` (2D padded with z = 0, a curve as a polyline) and to
         :data:`CURVE_FORMATS`. Point data (``"frames"``, ...) is kept by ``.vtk``, ``.vtp`` and
-        (frames only) ``.npz``.
+        (frames only) ``.npz``. ``shape.meta`` is written by the format it was read from: GIfTI
+        metadata and coordinate systems to GIfTI, FreeSurfer volume geometry to FreeSurfer names
+        (:data:`FREESURFER_FORMATS`).
     force : bool
         Replace an existing regular file at ``path``.
     inputs : iterable of str or Path

@@ -23,7 +23,7 @@ from . import limits
 from ._optional import require
 from .shape import Shape, ShapeFileError, integer_faces
 
-__all__ = ["read_gifti", "write_gifti"]
+__all__ = ["read_gifti", "write_gifti", "gifti_meta"]
 
 _CHUNK = 1 << 20
 _MAX_RATIO = 64  # gzip of GIfTI XML: base64 data barely compresses, ASCII numbers 3 to 6 times
@@ -171,7 +171,9 @@ def read_gifti(path) -> Shape:
     -------
     Shape
         A mesh (points as float64, in the file's order) when the file has a
-        ``NIFTI_INTENT_TRIANGLE`` array, else its points alone; no point data.
+        ``NIFTI_INTENT_TRIANGLE`` array, else its points alone; no point data. Its
+        :attr:`~rotflow.io.Shape.meta` ``"gifti"`` holds the image's and the arrays' metadata and
+        coordinate systems (:func:`gifti_meta`), which :func:`write_gifti` writes again.
 
     Raises
     ------
@@ -219,21 +221,86 @@ def read_gifti(path) -> Shape:
         raise ShapeFileError(path, "has no NIFTI_INTENT_POINTSET array (not a surface)")
     points = np.asarray(points, dtype=np.float64)
     faces = None if faces is None or (isinstance(faces, tuple) and not faces) else integer_faces(faces, path)
-    return Shape(points, faces, True, {}, str(path))
+    return Shape(points, faces, True, {}, str(path), {"gifti": gifti_meta(img)})
+
+
+def _coordsys(coordsys) -> dict | None:
+    if coordsys is None:
+        return None
+    return {"dataspace": int(coordsys.dataspace), "xformspace": int(coordsys.xformspace),
+            "xform": np.array(coordsys.xform, dtype=np.float64)}
+
+
+def _array_meta(img, intent: str) -> dict | None:
+    arrays = img.get_arrays_from_intent(intent)
+    if not arrays:
+        return None
+    first = arrays[0]
+    return {"meta": dict(first.meta), "coordsys": _coordsys(first.coordsys)}
+
+
+def gifti_meta(img) -> dict:
+    """What a GIfTI image says about its surface, as plain Python: kept in :attr:`Shape.meta`.
+
+    Parameters
+    ----------
+    img : nibabel.gifti.GiftiImage
+        The image as nibabel read it.
+
+    Returns
+    -------
+    dict
+        ``"meta"``: the image's metadata (``{name: value}``, for example
+        ``AnatomicalStructurePrimary``); ``"pointset"`` and ``"triangle"``: for the first array
+        of that intent, its metadata (``GeometricType``, ``TopologicalType``, ...) as ``"meta"``
+        and its coordinate system as ``"coordsys"`` (``dataspace`` and ``xformspace``, NIfTI
+        xform codes, and ``xform``, a 4 x 4 float64 array), or None without such an array.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import nibabel
+    >>> from nibabel.gifti import GiftiCoordSystem, GiftiDataArray, GiftiImage, GiftiMetaData
+    >>> pointset = GiftiDataArray(np.zeros((3, 3), np.float32), intent="NIFTI_INTENT_POINTSET",
+    ...                           meta=GiftiMetaData(GeometricType="Anatomical"),
+    ...                           coordsys=GiftiCoordSystem(3, 3, np.diag([1.0, 1, 1, 1])))
+    >>> img = GiftiImage(meta=GiftiMetaData(AnatomicalStructurePrimary="CortexLeft"), darrays=[pointset])
+    >>> info = gifti_meta(img)
+    >>> info["meta"], info["pointset"]["meta"], info["pointset"]["coordsys"]["dataspace"], info["triangle"]
+    ({'AnatomicalStructurePrimary': 'CortexLeft'}, {'GeometricType': 'Anatomical'}, 3, None)
+    """
+    return {"meta": dict(img.meta),
+            "pointset": _array_meta(img, "NIFTI_INTENT_POINTSET"),
+            "triangle": _array_meta(img, "NIFTI_INTENT_TRIANGLE")}
+
+
+def _nib_coordsys(nib, info):
+    if not info:
+        return None
+    return nib.gifti.GiftiCoordSystem(int(info["dataspace"]), int(info["xformspace"]),
+                                      np.asarray(info["xform"], dtype=np.float64).reshape(4, 4))
+
+
+def _nib_meta(nib, meta):
+    return nib.gifti.GiftiMetaData({str(k): str(v) for k, v in (meta or {}).items()})
 
 
 def write_gifti(path, shape: Shape) -> None:
     """Write a GIfTI surface; coordinates as float32, the type every GIfTI reader accepts.
 
     Two data arrays, ``NIFTI_INTENT_POINTSET`` (float32) and ``NIFTI_INTENT_TRIANGLE`` (int32), in
-    nibabel's default encoding; a name ending in ``.gz`` is gzip-compressed as a whole.
+    nibabel's default encoding; a name ending in ``.gz`` is gzip-compressed as a whole. When the
+    shape was read from GIfTI (its :attr:`~rotflow.io.Shape.meta` has ``"gifti"``, see
+    :func:`gifti_meta`), the image's metadata (``AnatomicalStructurePrimary``, ...), each array's
+    metadata (``GeometricType``, ``TopologicalType``, ...) and coordinate system (``dataspace``,
+    ``xformspace``, ``xform``) are written as they were read.
 
     Parameters
     ----------
     path : str or Path
         The file, written directly (:func:`rotflow.io.write_shape` makes it atomic).
     shape : Shape
-        A 3D triangle mesh. Point data is not written.
+        A 3D triangle mesh. Point data is not written; ``shape.meta["gifti"]``, if any, is.
 
     Raises
     ------
@@ -264,12 +331,17 @@ def write_gifti(path, shape: Shape) -> None:
     nib = require("nibabel", f"writing {path}")
     if shape.faces is None or shape.dim != 3:
         raise ShapeFileError(path, "GIfTI holds 3D triangle surfaces")
-    img = nib.gifti.GiftiImage(
-        darrays=[
-            nib.gifti.GiftiDataArray(shape.points.astype(np.float32), intent="NIFTI_INTENT_POINTSET"),
-            nib.gifti.GiftiDataArray(np.asarray(shape.faces, dtype=np.int32), intent="NIFTI_INTENT_TRIANGLE"),
-        ]
-    )
+    kept = (shape.meta or {}).get("gifti") or {}
+    arrays = []
+    for data, intent, key in ((shape.points.astype(np.float32), "NIFTI_INTENT_POINTSET", "pointset"),
+                              (np.asarray(shape.faces, dtype=np.int32), "NIFTI_INTENT_TRIANGLE", "triangle")):
+        info = kept.get(key) or {}
+        extra = {}
+        coordsys = _nib_coordsys(nib, info.get("coordsys"))
+        if coordsys is not None:
+            extra["coordsys"] = coordsys
+        arrays.append(nib.gifti.GiftiDataArray(data, intent=intent, meta=_nib_meta(nib, info.get("meta")), **extra))
+    img = nib.gifti.GiftiImage(meta=_nib_meta(nib, kept.get("meta")), darrays=arrays)
     if str(path).lower().endswith(".gz"):
         with gzip.open(path, "wb") as fh:
             fh.write(img.to_bytes())

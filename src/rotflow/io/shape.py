@@ -55,6 +55,11 @@ class Shape:
         Per-vertex arrays read with the shape (for example ``"frames"``, ``(n, d*d)`` row-major).
     path : str or None
         Where it was read from.
+    meta : dict
+        What the file said about the shape as a whole, for writers of the same family to carry on
+        (empty for most formats): ``"gifti"`` (the image's and the arrays' metadata and coordinate
+        systems, see :mod:`rotflow.io.gifti`) or ``"freesurfer"`` (the volume geometry and creation
+        stamp, see :mod:`rotflow.io.freesurfer`). Kept by :meth:`with_points`.
 
     Examples
     --------
@@ -77,6 +82,7 @@ class Shape:
     closed: bool = True
     point_data: dict = field(default_factory=dict)
     path: str | None = None
+    meta: dict = field(default_factory=dict)
 
     @property
     def dim(self) -> int:
@@ -139,7 +145,9 @@ class Shape:
         Returns
         -------
         Shape
-            A new shape sharing :attr:`faces` and :attr:`closed`, with no :attr:`path`.
+            A new shape sharing :attr:`faces`, :attr:`closed` and :attr:`meta` (the same vertices,
+            moved: a surface's anatomical labels and coordinate system still hold), with no
+            :attr:`path`.
 
         Examples
         --------
@@ -151,7 +159,7 @@ class Shape:
         (True, None, (12, 9))
         """
         pd = {} if frames is None else {"frames": np.asarray(frames).reshape(len(points), -1)}
-        return Shape(np.asarray(points), self.faces, self.closed, pd, None)
+        return Shape(np.asarray(points), self.faces, self.closed, pd, None, self.meta)
 
 
 def integer_faces(arr, path) -> np.ndarray:

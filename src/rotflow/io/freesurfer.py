@@ -1,0 +1,198 @@
+"""FreeSurfer surfaces (``lh.white``, ``rh.pial``, ``lh.inflated``, ``lh.sphere``, ...) through nibabel.
+
+FreeSurfer names its surfaces ``<hemisphere>.<surface>`` with no file-type suffix: rotflow reads a
+file as FreeSurfer geometry when its suffix is one of :data:`FREESURFER_FORMATS`, or when it has no
+suffix and starts with one of FreeSurfer's magic numbers. nibabel parses it
+(:func:`nibabel.freesurfer.io.read_geometry`); quad files (old ``.orig``) are split into triangles
+by nibabel, the vertices untouched. The volume geometry at the end of the file (``volume_info``:
+``valid``, ``filename``, ``volume``, ``voxelsize``, ``xras``, ``yras``, ``zras``, ``cras``) and the
+creation stamp are kept in :attr:`Shape.meta` ``"freesurfer"`` and written again by
+:func:`write_freesurfer`, so that FreeSurfer and Freeview place an output as they place its input.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+
+import numpy as np
+
+from . import FREESURFER_FORMATS, limits
+from ._optional import require
+from .shape import Shape, ShapeFileError, integer_faces
+
+__all__ = ["FREESURFER_FORMATS", "read_freesurfer", "write_freesurfer", "is_freesurfer_file"]
+
+STAMP = "created by rotflow"
+_HEADER = 1 << 16  # magic, stamp, counts and the volume-geometry footer fit well within this
+
+
+# FreeSurfer's surface magic numbers (3 bytes, big-endian), as nibabel's read_geometry tests them:
+# triangles, quads with int16 coordinates, quads with float32 coordinates.
+_TRIANGLE_MAGIC, _QUAD_MAGIC, _NEW_QUAD_MAGIC = 16777214, 16777215, 16777213
+
+
+def _magics() -> tuple[int, ...]:
+    return _TRIANGLE_MAGIC, _QUAD_MAGIC, _NEW_QUAD_MAGIC
+
+
+def is_freesurfer_file(path) -> bool:
+    """Whether the file starts with one of FreeSurfer's surface magic numbers (triangle or quad).
+
+    Parameters
+    ----------
+    path : str or Path
+        An existing file.
+
+    Returns
+    -------
+    bool
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import nibabel.freesurfer
+    >>> from rotflow import shapes
+    >>> points, faces = shapes.icosphere(0)
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     nibabel.freesurfer.write_geometry(Path(tmp, "lh.white"), points, faces)
+    ...     _ = Path(tmp, "notes").write_text("not a surface")
+    ...     print(is_freesurfer_file(Path(tmp, "lh.white")), is_freesurfer_file(Path(tmp, "notes")))
+    True False
+    """
+    require("nibabel", f"reading {path}")
+    return _magic(path) in _magics()
+
+
+def _magic(path) -> int | None:
+    with open(path, "rb") as fh:
+        head = fh.read(3)
+    return int.from_bytes(head, "big") if len(head) == 3 else None
+
+
+def read_freesurfer(path) -> Shape:
+    """Read a FreeSurfer surface (triangle or quad geometry) through nibabel.
+
+    Parameters
+    ----------
+    path : str or Path
+        The surface file, such as ``lh.white`` or ``rh.sphere``.
+
+    Returns
+    -------
+    Shape
+        A mesh: points as float64 in the file's order, triangles (a quad file's quads split in two
+        by nibabel), no point data; :attr:`~rotflow.io.Shape.meta` ``"freesurfer"`` holds
+        ``volume_info`` (the volume geometry, a dict, empty when the file has none) and
+        ``create_stamp`` (the file's creation line; None for a quad file).
+
+    Raises
+    ------
+    ShapeFileError
+        When the file is larger than a surface within the vertex cap needs, holds more vertices or
+        faces than the caps, does not start with a FreeSurfer magic number, or nibabel cannot
+        parse it (truncated, corrupt).
+    ImportError
+        When nibabel is not installed (the message names the extra, ``rotflow[io]``).
+
+    Notes
+    -----
+    A volume-geometry footer that nibabel cannot parse is dropped (the geometry is still read), as
+    FreeSurfer itself does with a warning.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> import nibabel.freesurfer
+    >>> from rotflow import shapes
+    >>> points, faces = shapes.icosphere(1)
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     nibabel.freesurfer.write_geometry(Path(tmp, "lh.sphere"), points, faces)
+    ...     surface = read_freesurfer(Path(tmp, "lh.sphere"))
+    >>> surface.kind, surface.points.shape, bool((surface.faces == faces).all())
+    ('mesh', (42, 3), True)
+    >>> bool(np.abs(surface.points - points).max() < 1e-6)  # stored as float32
+    True
+    """
+    require("nibabel", f"reading {path}")
+    from nibabel.freesurfer import read_geometry
+
+    size = os.path.getsize(path)
+    cap = limits.max_vertices()
+    most = 12 * cap + 24 * limits.max_faces() + _HEADER  # float32 xyz per vertex, int32 (or 3-byte) corners per face
+    if size > most:
+        raise ShapeFileError(path, f"holds {limits.human_bytes(size)}, more than a surface within the limit of {cap} vertices needs "
+                                   f"(raise it with --max-vertices or {limits.ENV_VAR})")
+    magic = _magic(path)
+    if magic not in _magics():
+        raise ShapeFileError(path, "is not a FreeSurfer surface (it does not start with a FreeSurfer triangle or quad magic "
+                                   "number); FreeSurfer curvature, label and annotation files are not surfaces")
+    quad = magic != _TRIANGLE_MAGIC
+    volume_info, stamp = {}, None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # "No volume information contained in the file"
+        try:
+            if quad:
+                points, faces = read_geometry(str(path))
+            else:
+                points, faces, volume_info, stamp = read_geometry(str(path), read_metadata=True, read_stamp=True)
+        except (OSError, UnicodeDecodeError):  # an unparsable volume-geometry footer: keep the geometry
+            points, faces, stamp = read_geometry(str(path), read_stamp=True)
+            volume_info = {}
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    limits.check_vertices(path, len(points))
+    limits.check_faces(path, len(faces))
+    faces = integer_faces(np.asarray(faces).reshape(-1, 3), path)
+    info = {"volume_info": {k: (np.array(v) if isinstance(v, np.ndarray) else v) for k, v in dict(volume_info).items()},
+            "create_stamp": stamp}
+    return Shape(points, faces, True, {}, str(path), {"freesurfer": info})
+
+
+def write_freesurfer(path, shape: Shape) -> None:
+    """Write a FreeSurfer triangle surface through nibabel (coordinates as float32, big-endian).
+
+    Parameters
+    ----------
+    path : str or Path
+        The file, written directly (:func:`rotflow.io.write_shape` makes it atomic).
+    shape : Shape
+        A 3D triangle mesh. When it was read from a FreeSurfer surface, its volume geometry
+        (``shape.meta["freesurfer"]["volume_info"]``) is written again; the creation stamp is
+        ``created by rotflow`` (no user name, no date). Point data and GIfTI metadata are not
+        written: FreeSurfer geometry cannot hold them.
+
+    Raises
+    ------
+    ShapeFileError
+        When ``shape`` is not a 3D triangle mesh, or has more vertices or faces than FreeSurfer's
+        32-bit counts hold.
+    ImportError
+        When nibabel is not installed.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import nibabel.freesurfer
+    >>> from rotflow import shapes
+    >>> points, faces = shapes.icosphere(0)
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     write_freesurfer(Path(tmp, "lh.pial"), Shape(points, faces))
+    ...     coords, tris, stamp = nibabel.freesurfer.read_geometry(Path(tmp, "lh.pial"), read_stamp=True)
+    >>> coords.shape, tris.shape, stamp
+    ((12, 3), (20, 3), 'created by rotflow')
+    """
+    require("nibabel", f"writing {path}")
+    from nibabel.freesurfer import write_geometry
+
+    if shape.faces is None or shape.dim != 3:
+        raise ShapeFileError(path, "FreeSurfer geometry holds 3D triangle surfaces")
+    if max(len(shape.points), len(shape.faces)) >= 2**31:
+        raise ShapeFileError(path, "has more vertices or faces than FreeSurfer's 32-bit counts hold")
+    kept = (shape.meta or {}).get("freesurfer") or {}
+    volume_info = kept.get("volume_info") or None
+    write_geometry(str(path), np.asarray(shape.points, dtype=np.float64), np.asarray(shape.faces, dtype=np.int64),
+                   create_stamp=STAMP, volume_info=volume_info)
