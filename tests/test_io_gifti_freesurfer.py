@@ -208,3 +208,20 @@ def test_refusals(tmp_path, surfaces):
         write_shape(tmp_path / "curve.white", Shape(shapes.ellipse(12)))
     with pytest.raises(ShapeFileError, match=r"GIfTI holds 3D triangle surfaces"):
         write_shape(tmp_path / "curve.gii", Shape(shapes.ellipse(12)))
+
+
+def test_interpolate_one_time_into_one_gifti_or_freesurfer_file(tmp_path, surfaces):
+    points, bent, faces = surfaces
+    a = gifti(tmp_path / "A.gii", points, faces)
+    b = gifti(tmp_path / "B.gii", bent, faces)
+    assert main(["interpolate", str(a), str(b), "-o", str(tmp_path / "mid.gii"), "--times", "0.5"]) == 0
+    img = assert_gifti_meta(tmp_path / "mid.gii")
+    np.testing.assert_array_equal(img.agg_data("NIFTI_INTENT_TRIANGLE"), faces)
+    write_geometry(str(tmp_path / "lh.white"), points, faces, volume_info=VOLUME_INFO)
+    write_geometry(str(tmp_path / "lh.pial"), bent, faces, volume_info=VOLUME_INFO)
+    out = tmp_path / "lh.mid.white"
+    assert main(["interpolate", str(tmp_path / "lh.white"), str(tmp_path / "lh.pial"), "-o", str(out), "--times", "1"]) == 0
+    coords, tris, volume_info = read_geometry(str(out), read_metadata=True)
+    np.testing.assert_allclose(coords, bent, atol=1e-4)
+    np.testing.assert_array_equal(tris, faces)
+    np.testing.assert_allclose(volume_info["cras"], VOLUME_INFO["cras"])
