@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__, pipeline
+from . import pipeline
 from ._process import Terminated, quiet_process, terminate_on_signals
 from .pipeline import InputError
 
@@ -331,6 +331,26 @@ def cmd_reproduce(args) -> int:
 
 # -- parser ----------------------------------------------------------------------------------------
 
+def _version() -> str:
+    """The installed distribution's version (the package's ``__version__`` when run from a source tree)."""
+    try:
+        from importlib.metadata import version
+
+        return version("rotflow")
+    except Exception:  # PackageNotFoundError, or broken metadata
+        from . import __version__
+
+        return __version__
+
+
+class _VersionAction(argparse._VersionAction):
+    """``--version``, the version looked up only when it is asked for (``--help`` does not pay for it)."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        self.version = f"rotflow {_version()}"
+        super().__call__(parser, namespace, values, option_string)
+
+
 def _pair_options(p: argparse.ArgumentParser, *, outputs: bool) -> None:
     p.add_argument("source", metavar="SOURCE", help="S[0]: a mesh (.vtk .vtp .ply .obj .off .stl .gii .gii.gz), a curve/point set "
                    "(.csv .txt .npy .npz), or a medial model (s-rep header.xml, .srep.json, Pablo .m3d)")
@@ -365,7 +385,7 @@ def build_parser() -> argparse.ArgumentParser:
         "with the straight line as the baseline.",
         epilog="Exit codes: 0 success (check: collision-free), 1 a collision found (check) or a batch pair failed, 2 bad input. Conventions: frames are columns, right-handed; angles in radians.",
     )
-    parser.add_argument("--version", action="version", version=f"rotflow {__version__}")
+    parser.add_argument("--version", action=_VersionAction)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
 
     demo = sub.add_parser("demo", help="the main job on built-in shapes: pictures, animations, viewer pages and a comparison table",
@@ -473,8 +493,6 @@ def main(argv=None) -> int:
     >>> code, sorted(json.loads(out.getvalue())["metrics"]), missing
     (0, ['rotational', 'straight'], 2)
     """
-    from .io import OutputError, ShapeFileError
-
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
@@ -483,6 +501,8 @@ def main(argv=None) -> int:
     if not getattr(args, "command", None):
         parser.print_help()
         return 0
+    from .io import OutputError, ShapeFileError  # after parsing: --help and --version do not import the readers
+
     quiet_process()
     previous = terminate_on_signals()
     try:

@@ -7,10 +7,14 @@ angle pi (``axis_sign="consistent"`` of :class:`rotflow.RotationalFlow`).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-from scipy import sparse
 
 from ._checks import as_faces, as_points
+
+if TYPE_CHECKING:  # scipy is imported where it is used: ``import rotflow`` does not pay for scipy.sparse
+    from scipy import sparse
 
 __all__ = ["mesh_edges", "polyline_edges", "knn_edges", "adjacency"]
 
@@ -140,6 +144,8 @@ def adjacency(edges, n_points: int, *, self_loops: bool = False) -> sparse.csr_a
     >>> adjacency([[0, 1], [1, 2]], 3, self_loops=True).toarray().tolist()
     [[1.0, 1.0, 0.0], [1.0, 1.0, 1.0], [0.0, 1.0, 1.0]]
     """
+    from scipy import sparse
+
     e = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
     rows = np.concatenate([e[:, 0], e[:, 1]])
     cols = np.concatenate([e[:, 1], e[:, 0]])

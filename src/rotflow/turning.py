@@ -13,7 +13,6 @@ from pi (a vertex at exactly pi carries no information about the direction).
 from __future__ import annotations
 
 import numpy as np
-from scipy.sparse.csgraph import connected_components
 
 from .neighbours import adjacency
 from .so3 import canonical_sign
@@ -28,6 +27,8 @@ def _groups(ambiguous: np.ndarray, edges) -> tuple[np.ndarray, int, np.ndarray]:
     Only the ambiguous vertices enter the graph (on a mesh turned by less than 135 degrees there are
     none, and the work is one comparison per vertex).
     """
+    from scipy.sparse.csgraph import connected_components  # here: ``import rotflow`` does not import scipy.sparse
+
     idx = np.flatnonzero(ambiguous)
     e = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
     e = e[ambiguous[e[:, 0]] & ambiguous[e[:, 1]]]
