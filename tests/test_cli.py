@@ -62,7 +62,7 @@ def test_interpolate_npz_equals_python_api(tmp_path, capsys):
     assert code == 0, err
     a, b = read_shape(A), read_shape(B)
     flow = flow_between(a.points, b.points, faces=a.faces)
-    t = np.linspace(0, 1, 7)
+    t = np.arange(7) / 6  # the grid of --steps: k / (steps - 1), each the nearest double to its decimal
     with np.load(out) as z:
         np.testing.assert_array_equal(z["times"], t)
         np.testing.assert_array_equal(z["positions"], flow.positions(t))
@@ -270,3 +270,23 @@ def test_one_time_into_one_shape_file_and_no_stdout_series(tmp_path, capsys, mon
     monkeypatch.chdir(tmp_path)  # where a folder named '-' would appear
     _assert_refused(tmp_path, capsys, ["interpolate", A, B, "-o", "-"], "-o -: rotflow does not stream")
     assert not (tmp_path / "-").exists()
+
+
+def test_the_cli_interpolates_the_source_arrays_towards_the_target_and_times_are_short_decimals(tmp_path, capsys):
+    """``rotflow interpolate`` hands the target to the series writer: a scalar array the two files
+    share is written as (1 - t) a0 + t a1; the steps' times are the decimals they stand for."""
+    import pyvista as pv
+
+    from rotflow.io import Shape
+    from rotflow.pipeline import time_grid
+
+    a, b = read_shape(A), read_shape(B)
+    n = len(a.points)
+    write_shape(tmp_path / "a.vtk", Shape(a.points, a.faces, point_data={"thickness": np.full(n, 2.0)}))
+    write_shape(tmp_path / "b.vtk", Shape(b.points, b.faces, point_data={"thickness": np.full(n, 4.0)}))
+    out = tmp_path / "s.pvd"
+    assert run(["interpolate", tmp_path / "a.vtk", tmp_path / "b.vtk", "-o", out, "--steps", "21", "-q"], capsys)[0] == 0
+    assert "0.15" in out.read_text() and "0.15000000000000002" not in out.read_text()
+    assert repr(float(time_grid(21)[3])) == "0.15"
+    step = pv.read(next((tmp_path / "s").glob("*_003.vtp")))
+    np.testing.assert_allclose(np.asarray(step.point_data["thickness"]), 2.0 + 2.0 * 0.15, rtol=1e-6)

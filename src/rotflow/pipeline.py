@@ -171,7 +171,9 @@ def time_grid(steps: int = 11, times=None) -> np.ndarray:
         raise InputError(f"--steps: expected an integer, got {steps!r}")
     if not 2 <= steps <= MAX_STEPS:
         raise InputError(f"--steps: expected 2 to {MAX_STEPS}, got {steps}")
-    return np.linspace(0.0, 1.0, int(steps))
+    # k / (steps - 1), not np.linspace: the times are then the nearest doubles to the decimals they
+    # stand for (0.15, not linspace's 0.15000000000000002), as written into .pvd, .series and times.csv
+    return np.arange(int(steps), dtype=np.float64) / (int(steps) - 1)
 
 
 def parse_key(spec) -> tuple[str, float]:
@@ -988,6 +990,7 @@ def interpolate(source, target, output, *, force: bool = False, progress=None, *
         from .io import write_shape
 
         require_for_output(out, "", suffix)
+        _note_correspondence(out, suffix)
         flow = pair_flow(a, b, source=source, target=target, method=methods[0], opts=o)
         if repair_note(flow) is not None:
             info["repair"] = repair_note(flow)
@@ -1001,17 +1004,27 @@ def interpolate(source, target, output, *, force: bool = False, progress=None, *
         if fmt not in MESH_FORMATS + CURVE_FORMATS:
             raise InputError(f"--format: unknown format '{fmt}' (known: {', '.join(MESH_FORMATS + CURVE_FORMATS)})")
         require_for_output(out, suffix, fmt)
+        _note_correspondence(out, fmt)
     _disk_budget(out, times, n, d, a.faces)
     flow = pair_flow(a, b, source=source, target=target, method=methods[0], opts=o)
     if repair_note(flow) is not None:
         info["repair"] = repair_note(flow)
     if suffix == ".pvd":
-        write_pvd(out, a, flow, times, force=force, inputs=inputs, progress=progress)
+        write_pvd(out, a, flow, times, force=force, inputs=inputs, progress=progress, target=b)
     elif suffix == ".npz":
         write_npz_series(out, a, flow, times, force=force, inputs=inputs, progress=progress)
     else:
-        write_folder(out, a, flow, times, fmt=fmt, force=force, inputs=inputs, progress=progress)
+        write_folder(out, a, flow, times, fmt=fmt, force=force, inputs=inputs, progress=progress, target=b)
     return info
+
+
+def _note_correspondence(out, fmt: str) -> None:
+    """A note when the output format cannot keep the vertex correspondence (STL: corners per triangle)."""
+    if fmt == ".stl":
+        from .notes import note
+
+        note(f"{out}: STL stores every triangle's corners separately, so the vertex correspondence is not "
+             "kept in the files (rotflow reads them back without merging; other programs merge or reorder)")
 
 
 def _shape_at(a, flow, t: float):
