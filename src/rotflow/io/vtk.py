@@ -30,6 +30,15 @@ def space_of(shape) -> str | None:
 
     Kept in ``shape.meta["space"]`` by :func:`read_vtk`; shapes without ``meta`` have none.
 
+    Parameters
+    ----------
+    shape : Shape
+        A shape read by rotflow.
+
+    Returns
+    -------
+    str or None
+
     Examples
     --------
     >>> import numpy as np
@@ -43,6 +52,13 @@ def space_of(shape) -> str | None:
 
 def tag_space(mesh, space) -> None:
     """Set (or, with None, remove) the field-data array ``SPACE`` of a PolyData, as Slicer reads it.
+
+    Parameters
+    ----------
+    mesh : pyvista.PolyData
+        The mesh to tag (changed in place).
+    space : {"RAS", "LPS"} or None
+        The coordinate system, or None to remove the tag.
 
     Examples
     --------
