@@ -1,6 +1,9 @@
 """Files rotflow writes, read by the consumers of s-reps: shanapy's .m3d reader, VTK's active
 attributes of spoke files, shanapy's own spoke-line .vtk (issue 12, items 5-7)."""
 
+import os
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -137,3 +140,125 @@ def test_written_spoke_files_keep_the_active_attributes(tmp_path, source, binary
             orig = {"up": "refined_up.vtp", "down": "refined_down.vtp", "crest": "crest.vtp"}
         for kind, name in orig.items():
             assert _active(tmp_path / f"m-{kind}.vtp") == _active(folder / name)
+
+
+# -- (c) shanapy's own s-rep files: one .vtk of spokes as 2-point lines ----------------------------
+SHANAPY = sorted((SREP / "shanapy").glob("*/*.vtk"))
+# the shared data folder, as benchmarks/collisions.py finds it (../shared/data next to the repository)
+COHORT = Path(os.environ.get("ROTFLOW_SHARED_DATA", DATA.parents[2] / "shared" / "data")) / "cohorts" / "srep-twist"
+
+
+def _round_trip(src, tmp):
+    import pyvista as pv
+
+    from rotflow.io.srep_shanapy import read_shanapy, write_shanapy
+
+    a = read_shanapy(src)
+    assert a.layout == "radial" and a.grid == (24, 3)
+    out = tmp / f"{src.parent.name}-{src.name}"
+    write_shanapy(out, a)
+    b = read_shanapy(out)
+    assert b.grid == a.grid and np.array_equal(b.crest_atoms, a.crest_atoms)
+    for name in ("hubs", "up_dirs", "up_lengths", "down_dirs", "down_lengths", "crest_dirs", "crest_lengths", "crest_bases"):
+        assert np.array_equal(getattr(b, name), getattr(a, name)), (src, name)
+    orig, back = pv.read(src), pv.read(out)
+    assert back.n_points == orig.n_points == 336 and back.n_cells == back.n_lines == orig.n_lines == 168
+    assert np.array_equal(back.lines, orig.lines)
+    assert back.points.dtype == orig.points.dtype and np.array_equal(back.points, orig.points)
+    return out
+
+
+@pytest.mark.parametrize("src", SHANAPY, ids=lambda p: f"{p.parent.name}/{p.stem}")
+def test_shanapy_sample_round_trip(tmp_path, src):
+    out = _round_trip(src, tmp_path)
+    assert out.read_bytes() == src.read_bytes()  # shanapy's float32 ascii, written back to the same file
+
+
+def test_shanapy_layout_of_the_model():
+    from rotflow.io.srep_shanapy import read_shanapy
+
+    m = read_shanapy(SHANAPY[0])
+    lines, s = m.grid
+    np.testing.assert_array_equal(m.crest_atoms, np.arange(lines) * s + s - 1)
+    hubs = m.hubs.reshape(lines, s, 3)
+    for l in range(1, lines // 2):  # lines l and L - l share their spine point
+        np.testing.assert_allclose(hubs[l, 0], hubs[lines - l, 0], atol=1e-4)
+    np.testing.assert_allclose(m.crest_bases, m.hubs[m.crest_atoms], atol=1e-4)
+
+
+def test_shanapy_vtk_told_apart_from_mesh_vtk(tmp_path):
+    from rotflow.io import ShapeFileError
+    from rotflow.io.medial import is_medial_path, medial_format
+
+    assert medial_format(SHANAPY[0]) == ".vtk" and is_medial_path(SHANAPY[0])
+    meshes = [DATA / "caudate" / "caudate_a.vtk", sorted((DATA / "bent").glob("*.vtk"))[0]]
+    for mesh in meshes:
+        assert medial_format(mesh) is None and not is_medial_path(mesh)
+        with pytest.raises(ShapeFileError, match="not a shanapy s-rep"):
+            read_medial(mesh)
+    assert medial_format(tmp_path / "missing.vtk") is None
+    # lines that are not the 2-point spokes in point order: a mesh
+    import pyvista as pv
+
+    from rotflow.io.vtk import save_polydata
+
+    m = pv.read(SHANAPY[0])
+    save_polydata(pv.PolyData(np.asarray(m.points), lines=np.r_[3, 0, 1, 2]), tmp_path / "poly.vtk", binary=False)
+    assert medial_format(tmp_path / "poly.vtk") is None
+    # the right cells but the bases of up and down differ: no layout
+    p = np.asarray(m.points, dtype=np.float64).copy()
+    p[144] += 1.0
+    save_polydata(pv.PolyData(p, lines=np.asarray(m.lines)), tmp_path / "moved.vtk", binary=False)
+    assert medial_format(tmp_path / "moved.vtk") is None
+    with pytest.raises(ShapeFileError, match="fit no layout"):
+        read_medial(tmp_path / "moved.vtk")
+
+
+def test_shanapy_through_read_medial_and_write_medial(tmp_path):
+    from rotflow.io import ShapeFileError
+    from rotflow.io.medial import write_medial
+
+    a = read_medial(SHANAPY[0])
+    write_medial(tmp_path / "a.vtk", a)
+    assert (tmp_path / "a.vtk").read_bytes() == SHANAPY[0].read_bytes()
+    # a radial .srep.json model as a shanapy file (new models: binary float64, exact)
+    j = read_medial(SREP / "reordered_srep.srep.json")
+    write_medial(tmp_path / "j.vtk", j)
+    back = read_medial(tmp_path / "j.vtk")
+    assert back.grid == j.grid
+    for name in ("hubs", "up_lengths", "down_lengths", "crest_lengths", "crest_bases"):
+        np.testing.assert_allclose(getattr(back, name), getattr(j, name), rtol=0, atol=1e-12, err_msg=name)
+    with pytest.raises(ShapeFileError, match="radial layout"):
+        write_medial(tmp_path / "lattice.vtk", ellipsoid_model(3, 5))
+
+
+def test_shanapy_pair_on_the_command_line(tmp_path, capsys):
+    from rotflow.cli import main
+    from rotflow.medial import MedialFlow
+
+    src, dst = SREP / "shanapy" / "control" / "top_srep_twist0.vtk", SREP / "shanapy" / "bent" / "top_srep_twist0.vtk"
+    code = main(["interpolate", str(src), str(dst), "-o", str(tmp_path / "series"), "--steps", "3", "-q"])
+    assert code == 0, capsys.readouterr().err
+    mid = read_medial(tmp_path / "series" / "top_srep_twist0_001.vtk")
+    flow = MedialFlow(read_medial(src), read_medial(dst))
+    # shanapy's float32 ascii would round the model at t = 0.5 to 6 digits: written exact instead
+    assert mid.meta["points_dtype"] == "float64" and mid.meta["binary"]
+    np.testing.assert_allclose(mid.hubs, flow.model(0.5).hubs, rtol=0, atol=1e-12)
+    first = tmp_path / "series" / "top_srep_twist0_000.vtk"  # t = 0 is the source itself: its own form
+    assert first.read_bytes() == src.read_bytes()
+
+
+@pytest.mark.fuzz
+@pytest.mark.skipif(not COHORT.is_dir(), reason="the shared twisted-ellipsoid cohort is not on this machine")
+def test_shanapy_cohort_round_trip(tmp_path):
+    import time
+
+    files = sorted(COHORT.glob("*/*.vtk"))
+    files = [f for f in files if f.parent.name in ("bent", "control")]
+    assert len(files) == 110
+    t = time.perf_counter()
+    for f in files:
+        _round_trip(f, tmp_path)
+    took = time.perf_counter() - t
+    print(f"{len(files)} cohort s-reps round-tripped in {took:.2f} s")
+    assert took < 30

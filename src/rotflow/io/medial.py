@@ -1,4 +1,10 @@
-"""Medial-model files by format: legacy ``header.xml`` (+ .vtp), ``.srep.json``, Pablo ``.m3d``."""
+"""Medial-model files by format: legacy ``header.xml`` (+ .vtp), ``.srep.json``, Pablo ``.m3d``, shanapy ``.vtk``.
+
+A ``.vtk`` name is a mesh unless the file exists and holds a shanapy s-rep (spokes as 2-point line
+cells; the rule is :func:`rotflow.io.srep_shanapy.is_shanapy_srep`): the suffix alone cannot tell
+them apart, so for ``.vtk`` the content decides. Writing a medial model to a ``.vtk`` always writes
+the shanapy form.
+"""
 
 from __future__ import annotations
 
@@ -8,7 +14,7 @@ from .shape import ShapeFileError
 
 __all__ = ["is_medial_path", "medial_format", "read_medial", "write_medial", "MEDIAL_FORMATS"]
 
-MEDIAL_FORMATS = (".xml", ".srep.json", ".m3d")
+MEDIAL_FORMATS = (".xml", ".srep.json", ".m3d", ".vtk")
 
 
 def medial_format(path) -> str | None:
@@ -17,13 +23,15 @@ def medial_format(path) -> str | None:
     Parameters
     ----------
     path : str or Path
-        A file name; the file need not exist.
+        A file name; the file need not exist, except for ``.vtk``.
 
     Returns
     -------
     str or None
         One of :data:`MEDIAL_FORMATS`: ``".xml"`` (a legacy s-rep header), ``".srep.json"``
-        (Slicer's EllipticalSRep) or ``".m3d"`` (Pablo); None for any other name.
+        (Slicer's EllipticalSRep), ``".m3d"`` (Pablo), or ``".vtk"`` for an existing file that
+        holds a shanapy s-rep (:func:`rotflow.io.srep_shanapy.is_shanapy_srep`; a mesh ``.vtk`` or
+        a missing one gives None); None for any other name.
 
     Examples
     --------
@@ -39,11 +47,15 @@ def medial_format(path) -> str | None:
         return ".m3d"
     if name.endswith(".xml"):
         return ".xml"
+    if name.endswith(".vtk"):
+        from .srep_shanapy import is_shanapy_srep
+
+        return ".vtk" if is_shanapy_srep(path) else None
     return None
 
 
 def is_medial_path(path) -> bool:
-    """Whether the path names a medial-model file by its suffix (see :func:`medial_format`).
+    """Whether the path names a medial-model file (see :func:`medial_format`: by its suffix, for ``.vtk`` by content).
 
     Parameters
     ----------
@@ -68,8 +80,8 @@ def read_medial(path):
     Parameters
     ----------
     path : str or Path
-        A legacy s-rep ``header.xml`` (its spoke ``.vtp`` files beside it), a ``.srep.json`` or a
-        ``.m3d`` file.
+        A legacy s-rep ``header.xml`` (its spoke ``.vtp`` files beside it), a ``.srep.json``, a
+        ``.m3d`` or a shanapy s-rep ``.vtk`` file.
 
     Returns
     -------
@@ -80,7 +92,8 @@ def read_medial(path):
     Raises
     ------
     ShapeFileError
-        An unknown suffix, a missing file or one that is not a regular file, unresolved
+        An unknown suffix, a ``.vtk`` that is not a shanapy s-rep (the message says why: a mesh has
+        cells other than lines), a missing file or one that is not a regular file, unresolved
         merge-conflict markers, anything the format's reader refuses, or a model whose own checks
         fail (lengths, unit directions, finite values); the message names the file.
 
@@ -93,16 +106,16 @@ def read_medial(path):
     ...     write_medial(Path(tmp, "ellipsoid.m3d"), ellipsoid_model(3, 5))
     ...     model = read_medial(Path(tmp, "ellipsoid.m3d"))
     ...     try:
-    ...         read_medial(Path(tmp, "ellipsoid.vtk"))
+    ...         read_medial(Path(tmp, "ellipsoid.ply"))
     ...     except ShapeFileError as exc:
     ...         problem = exc.problem
     >>> model.layout, model.grid, len(model.crest_atoms)
     ('lattice', (3, 5), 12)
     >>> problem
-    'not a medial-model file (expected one of .xml, .srep.json, .m3d)'
+    'not a medial-model file (expected one of .xml, .srep.json, .m3d, .vtk)'
     """
     p = Path(path)
-    fmt = medial_format(p)
+    fmt = ".vtk" if p.name.lower().endswith(".vtk") else medial_format(p)
     if fmt is None:
         raise ShapeFileError(p, f"not a medial-model file (expected one of {', '.join(MEDIAL_FORMATS)})")
     from .limits import regular_file
@@ -117,6 +130,10 @@ def read_medial(path):
             from .srep_json import read_srep_json
 
             return read_srep_json(p)
+        if fmt == ".vtk":
+            from .srep_shanapy import read_shanapy
+
+            return read_shanapy(p)
         from .m3d import read_m3d
 
         return read_m3d(p)
@@ -139,8 +156,8 @@ def write_medial(path, model, fmt: str | None = None) -> None:
         The file to write.
     model : MedialModel
         The model. ``.srep.json`` holds only the radial layout, ``.m3d`` only the lattice; ``.xml``
-        is the legacy s-rep of a lattice.
-    fmt : {".xml", ".srep.json", ".m3d"}, optional
+        is the legacy s-rep of a lattice; ``.vtk`` is shanapy's s-rep of a radial model.
+    fmt : {".xml", ".srep.json", ".m3d", ".vtk"}, optional
         The format, when ``path``'s suffix does not say it.
 
     Raises
@@ -160,7 +177,7 @@ def write_medial(path, model, fmt: str | None = None) -> None:
     ...     print(sorted(os.listdir(tmp)))
     ['ellipsoid-crest.vtp', 'ellipsoid-down.vtp', 'ellipsoid-up.vtp', 'ellipsoid.xml']
     """
-    fmt = fmt or medial_format(path)
+    fmt = fmt or (".vtk" if Path(path).name.lower().endswith(".vtk") else medial_format(path))
     if fmt == ".xml":
         from .srep_legacy import write_legacy
 
@@ -173,4 +190,8 @@ def write_medial(path, model, fmt: str | None = None) -> None:
         from .m3d import write_m3d
 
         return write_m3d(path, model)
+    if fmt == ".vtk":
+        from .srep_shanapy import write_shanapy
+
+        return write_shanapy(path, model)
     raise ShapeFileError(path, f"unknown medial format {fmt!r} (expected one of {', '.join(MEDIAL_FORMATS)})")
