@@ -484,12 +484,14 @@ def _options(given: dict) -> dict:
 
 
 def is_medial(*paths) -> bool:
-    """Whether any of the files is a medial model (s-rep / m-rep), judged by its name.
+    """Whether any of the files is a medial model (s-rep / m-rep).
 
     Other Parameters
     ----------------
     *paths : str or path-like
-        File names; only their suffixes are looked at (:func:`rotflow.io.medial.is_medial_path`).
+        Files, judged by :func:`rotflow.io.medial.is_medial_path`: by the suffix, and for a legacy
+        ``.vtk`` by its content (shanapy's s-reps are POLYDATA of spoke lines only; see
+        :mod:`rotflow.io.srep_shanapy`).
 
     Returns
     -------
