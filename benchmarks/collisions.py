@@ -79,39 +79,9 @@ def fig4_bottom():
     return {"bottom 1 (concave to convex)": (b0, b1), "bottom 4 (correspondence repaired)": (b0, b1[order])}
 
 
-def read_shanapy_srep(path):
-    """A shanapy s-rep (legacy VTK POLYDATA, 2-point line cells base -> tip) as a radial MedialModel.
-
-    The 168 spokes of the twisted-ellipsoid cohort: 72 up spokes (24 lines x 3 steps, spine to
-    crest, line-major), 72 down spokes in the same order, 24 crest spokes on the crest atoms (s = 2).
-    rotflow.io has no reader of this form, so it is read here.
-    """
-    import pyvista as pv
-
-    from rotflow.medial import MedialModel
-
-    mesh = pv.read(str(path))
-    p = np.asarray(mesh.points, dtype=np.float64)
-    lines = np.asarray(mesh.lines).reshape(-1, 3)
-    if not (np.all(lines[:, 0] == 2) and np.array_equal(lines[:, 1:], np.arange(len(p)).reshape(-1, 2))):
-        raise SystemExit(f"{path}: expected spokes as 2-point lines (base, tip) in point order")
-    base, tip = p[0::2], p[1::2]
-    vec = tip - base
-    length = np.linalg.norm(vec, axis=1)
-    n_crest, steps = 24, 3
-    n = n_crest * steps
-    if len(base) != 2 * n + n_crest:
-        raise SystemExit(f"{path}: {len(base)} spokes, expected {2 * n + n_crest}")
-    up, down, crest = slice(0, n), slice(n, 2 * n), slice(2 * n, 2 * n + n_crest)
-    if not np.allclose(base[up], base[down], atol=1e-4):
-        raise SystemExit(f"{path}: up and down spokes do not share their skeletal points")
-    dirs = vec / length[:, None]
-    atoms = np.arange(n_crest) * steps + steps - 1
-    return MedialModel("radial", (n_crest, steps), base[up], dirs[up], length[up], dirs[down], length[down],
-                       atoms, dirs[crest], length[crest], base[crest])
-
-
 def srep_pairs(data: Path, quick: bool):
+    from rotflow.io.srep_shanapy import read_shanapy
+
     root = data / "cohorts" / "srep-twist"
     pairs = [("bent", "top_srep_twist0", "bent", "top_srep_twist1"), ("bent", "top_srep_twist0", "bent", "top_srep_twist5"),
              ("bent", "top_srep_twist0", "bent", "top_srep_twist10"), ("control", "top_srep_twist0", "control", "top_srep_twist1"),
@@ -121,7 +91,7 @@ def srep_pairs(data: Path, quick: bool):
         pairs = pairs[:2]
     out = []
     for g0, a, g1, b in pairs:
-        out.append((f"{g0}/{a} -> {g1}/{b}", read_shanapy_srep(root / g0 / f"{a}.vtk"), read_shanapy_srep(root / g1 / f"{b}.vtk")))
+        out.append((f"{g0}/{a} -> {g1}/{b}", read_shanapy(root / g0 / f"{a}.vtk"), read_shanapy(root / g1 / f"{b}.vtk")))
     return out
 
 
