@@ -53,7 +53,9 @@ def test_help_of_every_command(capsys):
         if cmd != "demo":
             for opt in ("--steps", "--times", "--frames", "--align", "--key"):
                 assert opt in text
-    assert main([]) == 0 and "interpolate" in capsys.readouterr().out
+    assert main([]) == 2  # bare rotflow: a usage error, exit 2, the usage on stderr
+    captured = capsys.readouterr()
+    assert captured.out == "" and "usage: rotflow" in captured.err and "rotflow: error: a command is needed" in captured.err
 
 
 def test_interpolate_npz_equals_python_api(tmp_path, capsys):
@@ -290,3 +292,17 @@ def test_the_cli_interpolates_the_source_arrays_towards_the_target_and_times_are
     assert repr(float(time_grid(21)[3])) == "0.15"
     step = pv.read(next((tmp_path / "s").glob("*_003.vtp")))
     np.testing.assert_allclose(np.asarray(step.point_data["thickness"]), 2.0 + 2.0 * 0.15, rtol=1e-6)
+
+
+def test_irrelevant_output_options_are_refused_and_notes_reach_stderr(tmp_path, capsys):
+    """--fps with anything but an animation, --format with anything but a folder: refused by name
+    (they were ignored); a format that cannot keep the correspondence (STL) gets a note on stderr."""
+    _assert_refused(tmp_path, capsys, ["view", A, B, "-o", tmp_path / "v.html", "--fps", "5"], "--fps: only .gif and .mp4")
+    _assert_refused(tmp_path, capsys, ["view", A, B, "-o", tmp_path / "v.html", "--format", ".vtk"], "--format: chooses the file format of a folder")
+    _assert_refused(tmp_path, capsys, ["interpolate", A, B, "-o", tmp_path / "s.npz", "--fps", "5"], "--fps: only .gif and .mp4")
+    _assert_refused(tmp_path, capsys, ["interpolate", A, B, "-o", tmp_path / "s.pvd", "--format", ".vtp"], "--format: chooses")
+    code, _, err = run(["interpolate", A, B, "-o", tmp_path / "frames", "--format", ".stl", "--steps", "3", "-q"], capsys)
+    assert code == 0, err
+    notes = [line for line in err.splitlines() if line.startswith("rotflow: note: ")]
+    assert len(notes) == 1 and "STL stores every triangle's corners separately" in notes[0], err
+    assert not [line for line in err.splitlines() if "Warning" in line]  # third-party warnings stay off

@@ -33,8 +33,17 @@ EXIT_TERMINATED = 143
 
 @contextmanager
 def _quiet_warnings():
+    """Third-party warnings off the terminal; rotflow's own notes (:mod:`rotflow.notes`) on stderr."""
+    from .notes import Note
+
+    def show(message, category, *rest, **kw):
+        if issubclass(category, Note):
+            _error(message, prefix="rotflow: note: ")
+
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore")
+        warnings.simplefilter("always", Note)
+        warnings.showwarning = show
         yield
 
 
@@ -187,7 +196,21 @@ def cmd_compare(args) -> int:
     return 0
 
 
+def _irrelevant_options(args) -> None:
+    """Refuse output options the output does not use (they were ignored silently)."""
+    from .io import format_of
+
+    form = format_of(args.output)
+    if getattr(args, "fps", None) is not None and form not in (".gif", ".mp4"):
+        raise InputError(f"--fps: only .gif and .mp4 animations have a frame rate; {args.output} is "
+                         f"{'a folder' if not form else 'a ' + form + ' output'}")
+    if getattr(args, "format", None) is not None and form:
+        raise InputError(f"--format: chooses the file format of a folder series (OUT without a suffix); "
+                         f"{args.output} is a {form} output")
+
+
 def cmd_interpolate(args) -> int:
+    _irrelevant_options(args)
     kw = _pair_kwargs(args)
     if args.repair and args.method == "straight" and not args.quiet:
         print(STRAIGHT_NOT_REPAIRED, file=sys.stderr)
@@ -353,7 +376,7 @@ class _VersionAction(argparse._VersionAction):
 
 def _pair_options(p: argparse.ArgumentParser, *, outputs: bool) -> None:
     p.add_argument("source", metavar="SOURCE", help="S[0]: a mesh (.vtk .vtp .ply .obj .off .stl .gii .gii.gz), a curve/point set "
-                   "(.csv .txt .npy .npz), or a medial model (s-rep header.xml, .srep.json, Pablo .m3d)")
+                   "(.csv .txt .npy .npz), or a medial model (s-rep header.xml, .srep.json, Pablo .m3d, shanapy spoke .vtk)")
     p.add_argument("target", metavar="TARGET", help="S[1], in vertex correspondence with SOURCE (same count, same faces)")
     g = p.add_argument_group("times and the flow")
     for o in pipeline.PAIR_OPTIONS:
@@ -498,9 +521,11 @@ def main(argv=None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # --help, --version, usage errors (already printed, one line)
         return int(exc.code or 0)
-    if not getattr(args, "command", None):
-        parser.print_help()
-        return 0
+    if not getattr(args, "command", None):  # bare `rotflow`: a usage error, like a missing argument
+        if sys.stderr is not None:
+            parser.print_usage(sys.stderr)
+        _error(f"a command is needed (see {parser.prog} --help)")
+        return EXIT_BAD_INPUT
     from .io import OutputError, ShapeFileError  # after parsing: --help and --version do not import the readers
 
     quiet_process()

@@ -86,7 +86,7 @@ PAIR_OPTIONS = (
 
 OUTPUT_OPTIONS = (
     Option(("--format",), dict(metavar="EXT", help="file format inside an output folder (default: SOURCE's)")),
-    Option(("--fps",), dict(type=float, default=12.0, help="frames per second of animations (default 12)")),
+    Option(("--fps",), dict(type=float, default=None, help="frames per second of .gif and .mp4 animations (default 12)")),
 )
 
 #: The option values a pipeline call takes, with the command line's defaults.

@@ -27,6 +27,7 @@ import numpy as np
 from . import format_of, write_raw
 from .vtk import space_of, tag_space, write_bytes
 from .atomic import atomic_paths
+from ..notes import Note
 from .shape import Shape
 
 __all__ = ["write_folder", "write_pvd", "write_npz_series", "step_point_data", "VELOCITY_STEP"]
@@ -131,9 +132,9 @@ class _StepData:
         self.dropped = dropped
         if dropped and warn:
             note = "" if target is not None else " (no target shape was given)"
-            warnings.warn(f"point data of {template.path or 'the source'} not written to the series: {', '.join(dropped)}; "
-                          f"an array other than normals is written only where the target has one of the same name and shape, "
-                          f"interpolated in t{note}", stacklevel=3)
+            warnings.warn(Note(f"point data of {template.path or 'the source'} not written to the series: {', '.join(dropped)}; "
+                               f"an array other than normals is written only where the target has one of the same name and "
+                               f"shape, interpolated in t{note}"), stacklevel=3)
 
     def __call__(self, t: float, pts) -> dict:
         pts = np.asarray(pts, dtype=np.float64)
