@@ -33,18 +33,22 @@ EXIT_TERMINATED = 143
 
 @contextmanager
 def _quiet_warnings():
-    """Third-party warnings off the terminal; rotflow's own notes (:mod:`rotflow.notes`) on stderr."""
+    """Third-party warnings off the terminal; rotflow's own notes (:mod:`rotflow.notes`) collected
+    into the yielded list, for :func:`main` to print once the command has succeeded (a failed run
+    says one line: its error)."""
     from .notes import Note
 
+    notes: list[str] = []
+
     def show(message, category, *rest, **kw):
-        if issubclass(category, Note):
-            _error(message, prefix="rotflow: note: ")
+        if issubclass(category, Note) and str(message) not in notes:
+            notes.append(str(message))
 
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore")
         warnings.simplefilter("always", Note)
         warnings.showwarning = show
-        yield
+        yield notes
 
 
 class _Parser(argparse.ArgumentParser):
@@ -531,8 +535,11 @@ def main(argv=None) -> int:
     quiet_process()
     previous = terminate_on_signals()
     try:
-        with _quiet_warnings():
-            return args.func(args)
+        with _quiet_warnings() as notes:
+            code = args.func(args)
+        for text in notes:
+            _error(text, prefix="rotflow: note: ")
+        return code
     except (InputError, ShapeFileError, OutputError) as exc:
         _error(exc)
     except ImportError as exc:

@@ -808,7 +808,7 @@ def _png_times(times, shape) -> np.ndarray:
 
 
 def _check_fps(fps) -> float:
-    fps = float(fps)
+    fps = DEFAULTS["fps"] if fps is None else float(fps)  # None: not given (the default)
     if not (np.isfinite(fps) and 0.1 <= fps <= 240):
         raise InputError(f"--fps: expected 0.1 to 240 frames per second, got {fps}")
     return fps
