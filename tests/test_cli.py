@@ -306,3 +306,13 @@ def test_irrelevant_output_options_are_refused_and_notes_reach_stderr(tmp_path, 
     notes = [line for line in err.splitlines() if line.startswith("rotflow: note: ")]
     assert len(notes) == 1 and "STL stores every triangle's corners separately" in notes[0], err
     assert not [line for line in err.splitlines() if "Warning" in line]  # third-party warnings stay off
+
+
+@pytest.mark.parametrize("suffix", [".gif", ".mp4"])
+def test_animations_report_progress_frame_by_frame(tmp_path, suffix):
+    """GIF and MP4, the slowest outputs, move the progress bar once per frame (they did not at all)."""
+    from rotflow import pipeline
+
+    calls = []
+    info = pipeline.interpolate(A, B, tmp_path / f"a{suffix}", steps=5, progress=calls.append)
+    assert info["times"] == 5 and calls == [1] * 5

@@ -783,11 +783,20 @@ def _title(source, target) -> str:
     return f"{Path(source).name} -> {Path(target).name}"
 
 
-def _write_pictures(tmp: Path, suffix: str, paths: dict, times, shape, *, title: str, fps: float, out, marks=None) -> None:
+def _counted(frames, progress):
+    """The frames, calling ``progress(1)`` as each is handed on (the animation's progress bar)."""
+    for frame in frames:
+        yield frame
+        progress(1)
+
+
+def _write_pictures(tmp: Path, suffix: str, paths: dict, times, shape, *, title: str, fps: float, out, marks=None,
+                    progress=None) -> None:
     from . import plots, viewer
 
     if suffix in (".gif", ".mp4"):
-        plots.write_animation(tmp, plots.animation_frames(paths, times, faces=shape.faces, closed=shape.closed, title=title), fps=fps)
+        frames = plots.animation_frames(paths, times, faces=shape.faces, closed=shape.closed, title=title)
+        plots.write_animation(tmp, frames if progress is None else _counted(frames, progress), fps=fps)
     elif suffix == ".html":
         viewer.write_viewer(tmp, paths, times, faces=shape.faces, closed=shape.closed, title=title, marks=marks)
     else:
@@ -895,7 +904,7 @@ def interpolate(source, target, output, *, force: bool = False, progress=None, *
     force : bool
         Replace an existing output.
     progress : callable, optional
-        Called as the files of a series are written (see :mod:`rotflow.io.series`).
+        Called with 1 as each file of a series or each frame of an animation is written.
 
     Other Parameters
     ----------------
@@ -985,7 +994,8 @@ def interpolate(source, target, output, *, force: bool = False, progress=None, *
                 rep = info_m.after if info_m is not None else find_collisions(f, faces=a.faces, closed=a.closed)
                 marks[m] = (rep.first_collision, np.array([c.point[:d] for c in rep.contacts]).reshape(-1, d))
         with atomic_paths(out, force=force, inputs=inputs) as (tmp,):
-            _write_pictures(tmp, suffix, paths, drawn, a, title=_title(source, target), fps=fps, out=out, marks=marks)
+            _write_pictures(tmp, suffix, paths, drawn, a, title=_title(source, target), fps=fps, out=out, marks=marks,
+                            progress=progress)
         return info
     fmt = None
     if suffix not in SERIES_FORMS and suffix:  # one time into one shape file
@@ -1055,7 +1065,8 @@ def _medial_interpolate(source, target, out, suffix, methods, times, o, *, fps, 
             _picture_budget(out, times, 16 * len(a.hubs), 3, methods)
             paths, faces = smooth_paths(flows, times)
             with atomic_paths(out, force=force, inputs=inputs) as (tmp,):
-                _write_pictures(tmp, suffix, paths, times, Shape(paths[methods[0]][0], faces), title=title, fps=fps, out=out)
+                _write_pictures(tmp, suffix, paths, times, Shape(paths[methods[0]][0], faces), title=title, fps=fps, out=out,
+                                progress=progress)
             return info
         if suffix == ".png":
             from . import plots
