@@ -584,7 +584,8 @@ def test_a_cell_count_past_its_list_is_refused(tmp_path):
 
 def test_binary_51_offsets_must_rise_from_zero_to_the_connectivity(tmp_path):
     good = tmp_path / "good.vtk"
-    write_shape(good, read_shape(BENT[0]))  # binary 5.1: OFFSETS / CONNECTIVITY, int64 big-endian
+    bent = read_shape(BENT[0])
+    write_shape(good, Shape(bent.points, bent.faces))  # binary 5.1 (no older input version to keep): OFFSETS / CONNECTIVITY, int64 big-endian
     data = bytearray(good.read_bytes())
     at = data.index(b"OFFSETS")
     start = data.index(b"\n", at) + 1

@@ -237,9 +237,27 @@ def read_vtk(path) -> Shape:
         points = points[:, :2]
     shape = Shape(points, faces, closed, data, str(path))
     space = _file_space(path, mesh)
-    if space is not None and isinstance(getattr(shape, "meta", None), dict):
-        shape.meta["space"] = space
+    if isinstance(getattr(shape, "meta", None), dict):
+        if space is not None:
+            shape.meta["space"] = space
+        legacy = _legacy_form(path)
+        if legacy is not None:  # written back in the same version and encoding (Slicer writes 4.2)
+            shape.meta["vtk_legacy"] = legacy
     return shape
+
+
+def _legacy_form(path) -> dict | None:
+    """``{"version": "4.2", "binary": False}`` of a legacy file (its first and third lines), else None.
+
+    The version is written back (:func:`write_vtk`); the encoding is kept for information."""
+    if not str(path).lower().endswith(".vtk"):
+        return None
+    with open(path, "rb") as fh:
+        lines = fh.read(600).split(b"\n", 3)
+    m = re.match(rb"# vtk DataFile Version (\d+\.\d+)", lines[0]) if lines else None
+    if m is None or len(lines) < 3:
+        return None
+    return {"version": m.group(1).decode(), "binary": lines[2].strip().upper() == b"BINARY"}
 
 
 def polydata(shape: Shape):
@@ -319,7 +337,7 @@ def write_bytes(path, data) -> None:
         fh.write(data)
 
 
-def save_polydata(mesh, path, *, binary: bool = True, space: str | None = None) -> None:
+def save_polydata(mesh, path, *, binary: bool = True, space: str | None = None, version_42: bool = False) -> None:
     """Write a PolyData as legacy ``.vtk`` or XML ``.vtp`` by suffix.
 
     VTK renders the file into memory and Python writes it: VTK's own file output crashes the
@@ -342,6 +360,8 @@ def save_polydata(mesh, path, *, binary: bool = True, space: str | None = None) 
         field-data string array ``SPACE``. A legacy file gets no ``SPACE`` field data: Slicer would
         keep such an array with the mesh and write it, unchanged, into a ``.vtp`` saved in another
         coordinate system.
+    version_42 : bool
+        Legacy: write file version 4.2 (cells as one list per cell) instead of VTK's 5.1.
 
     Raises
     ------
@@ -369,6 +389,8 @@ def save_polydata(mesh, path, *, binary: bool = True, space: str | None = None) 
     if str(path).lower().endswith(".vtk"):
         w = vtkPolyDataWriter()
         w.SetFileTypeToBinary() if binary else w.SetFileTypeToASCII()
+        if version_42:
+            w.SetFileVersion(42)  # vtkDataWriter.VTK_LEGACY_READER_VERSION_4_2
         if space is not None:
             w.SetHeader(f"rotflow output. SPACE={space}")
         if mesh.GetFieldData() is not None and mesh.GetFieldData().GetAbstractArray("SPACE") is not None:
@@ -407,7 +429,7 @@ def _shallow(mesh):
     return out
 
 
-def write_vtk(path, shape: Shape, *, binary: bool = True) -> None:
+def write_vtk(path, shape: Shape, *, binary: bool | None = None) -> None:
     """Write ``.vtk`` (legacy) or ``.vtp`` (XML); float64 points are kept as float64.
 
     Point data (``"frames"`` and any other array) is written with the points, so
@@ -421,8 +443,10 @@ def write_vtk(path, shape: Shape, *, binary: bool = True) -> None:
         in ``.vtk`` is legacy VTK, any other XML PolyData.
     shape : Shape
         A mesh, a curve (2D points get z = 0 and are written as a polyline) or a point set.
-    binary : bool
-        Binary data (the default) or ASCII text.
+    binary : bool, optional
+        Binary data (the default) or ASCII text. The default stays binary even for a shape read
+        from an ASCII file: VTK's ASCII writer keeps about 11 significant digits of a double, binary
+        keeps every bit (so S[0] written back is the input exactly).
 
     Raises
     ------
@@ -433,7 +457,9 @@ def write_vtk(path, shape: Shape, *, binary: bool = True) -> None:
 
     Notes
     -----
-    VTK writes legacy files as version 5.1 (OFFSETS / CONNECTIVITY cells); :func:`read_vtk` reads
+    A legacy file is written in the version of the file the shape was read from when that is
+    older than 5 (as 4.2: what 3D Slicer writes, and the last version older readers such as
+    SPHARM-PDM's read), else as VTK's 5.1 (OFFSETS / CONNECTIVITY cells); :func:`read_vtk` reads
     versions 1.0 to 5.1.
 
     Examples
@@ -453,7 +479,11 @@ def write_vtk(path, shape: Shape, *, binary: bool = True) -> None:
     >>> np.array_equal(back.points, points), back.frames().shape
     (True, (12, 3, 3))
     """
-    save_polydata(polydata(shape), path, binary=binary, space=space_of(shape))
+    legacy = (getattr(shape, "meta", None) or {}).get("vtk_legacy") or {}
+    if binary is None:
+        binary = True
+    old = legacy.get("version", "5.1").split(".")[0] < "5"
+    save_polydata(polydata(shape), path, binary=binary, space=space_of(shape), version_42=old)
 
 
 # --- header checks, run by rotflow.io.limits.precheck before VTK allocates -------------------------
