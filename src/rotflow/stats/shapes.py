@@ -65,9 +65,11 @@ class ShapeMean(NamedTuple):
 def member_rotations(ref, x, rings) -> np.ndarray:
     """Best-fit rotations ``(k, n, d, d)`` of every vertex's neighbourhood from ``ref`` to each member.
 
-    One call of :func:`rotflow.frames.rotations_on_rings` on all members at once (the one-rings
-    repeated for each member, the reference beside each): the same fits as member by member (the
-    common scaling by a power of two is exact), in one parallel pass.
+    One parallel pass over every (member, vertex) (:func:`rotflow._kernels.fit.member_rotations`,
+    reading the reference in place), after the same exact scaling by a power of two as
+    :func:`rotflow.frames.rotations_on_rings`: the same fits as member by member. The rare fits
+    Horn's eigenvector cannot settle are redone by the member-by-member path (the SVD, or its
+    refusal naming the vertex).
 
     Parameters
     ----------
@@ -99,24 +101,24 @@ def member_rotations(ref, x, rings) -> np.ndarray:
     >>> rot.shape, round(float(so2.angle_from_matrix(rot[1, 5])), 12)
     ((2, 16, 2, 2), 0.3)
     """
+    from .._kernels import fit as fit_kernels
     from ..frames import rotations_on_rings
+    from ..tolerances import TOL as _TOL
 
     k, n, d = x.shape
     indptr, cols = (np.asarray(a) for a in rings)
-    nnz = int(indptr[-1])
-    offsets = np.arange(k, dtype=indptr.dtype)
-    big_ptr = np.append((indptr[:-1][None, :] + nnz * offsets[:, None]).ravel(), k * nnz)
-    big_cols = (cols[None, :] + n * offsets.astype(cols.dtype)[:, None]).ravel()
-    try:
-        rot = rotations_on_rings(np.tile(ref, (k, 1)), x.reshape(k * n, d), (big_ptr, big_cols))
-    except ValueError:
-        for j in range(k):  # the same refusal, naming the vertex of the member
-            rotations_on_rings(ref, x[j], rings)
-        raise
-    return rot.reshape(k, n, d, d)
+    # as rotations_on_rings: one power of two (exact) brings the largest coordinate near 1
+    big = max(float(np.abs(ref).max()), float(np.abs(x).max()))
+    shift = -int(np.frexp(big)[1]) if big > 0 else 0
+    rot, gap = fit_kernels.member_rotations(np.ldexp(ref, shift), np.ldexp(x, shift), indptr, cols)
+    # the few fits Horn's eigenvector cannot settle (rotations_on_rings redoes them by the SVD, or
+    # refuses naming the vertex): those members again through rotations_on_rings
+    for j in np.flatnonzero((~(gap >= _TOL.horn_gap)).any(axis=1)):
+        rot[j] = rotations_on_rings(ref, x[j], rings)
+    return rot
 
 
-def _neighbourhood_mean(x, w, rings, start, tol, max_iter, poses=None):
+def _neighbourhood_mean(x, w, rings, start, tol, max_iter, poses=None, steps=None):
     """Mean poses with neighbourhood frames: each member's frames are the best-fit rotations of the
     neighbourhoods from a reference shape (frames I) to the member; the reference is moved to the mean
     until the two agree, so that no member is privileged. ``start``: the first reference; ``poses``:
@@ -126,7 +128,11 @@ def _neighbourhood_mean(x, w, rings, start, tol, max_iter, poses=None):
     ``c`` the last ratio of successive changes, the distance of the mean to the fixed point is at most
     ``c / (1 - c)`` times the last change, and the loop stops when that bound (or the change itself)
     is below the tolerance. While the reference is still far, the barycentre is solved only to a
-    fraction of its distance (an inexact inner solve), then to ``tol`` at the last step."""
+    fraction of its distance (an inexact inner solve), then to ``tol`` at the last step.
+
+    ``steps``: at most this many reference steps (a caller that iterates to convergence itself, as
+    the alignment loop does, takes one step per round: the alignments and the reference then
+    converge together, to the same fixed point, in about as many rounds as either alone)."""
     k, n, d = x.shape
     ref = start
     length_scale = max(float(np.abs(x).max()), np.finfo(float).tiny)
@@ -136,9 +142,13 @@ def _neighbourhood_mean(x, w, rings, start, tol, max_iter, poses=None):
     previous = poses
     change = last = np.inf
     inner_tol = tol if poses is not None else max(tol, 1e-6)  # a warm start is close already
-    for _ in range(max_iter):
+    if steps is not None:
+        inner_tol = tol
+    for step in range(max_iter):
         rot = member_rotations(ref, x, rings)
         m, r = barycentre(x, rot, wk, tol=inner_tol, max_iter=max_iter, start=previous, length_scale=spread)
+        if steps is not None and step + 1 >= steps:
+            return m, r, rot
         change = float(np.abs(m - ref).max())
         ratio = change / last if np.isfinite(last) and last > 0 else np.inf  # unknown at the first step
         bound = change * ratio / (1.0 - ratio) if ratio < 0.5 else change
@@ -225,7 +235,7 @@ def mean_shape(points, *, faces=None, closed: bool | None = None, frames=None, f
 
     last = {}  # the previous mean: the next one's warm start (the alignments change less and less)
 
-    def inner(sims, accuracy=tol):
+    def inner(sims, accuracy=tol, steps=None):
         aligned = sims.apply(x)
         if "points" in last:  # the previous mean, moved as the alignments moved
             step = change_of(sims, last["sims"])
@@ -234,7 +244,7 @@ def mean_shape(points, *, faces=None, closed: bool | None = None, frames=None, f
         else:
             start, poses = np.tensordot(w, aligned, axes=1), None
         if method == "neighbourhood":
-            out = _neighbourhood_mean(aligned, w, rings, start, accuracy, max_iter, poses)
+            out = _neighbourhood_mean(aligned, w, rings, start, accuracy, max_iter, poses, steps)
         else:
             e = np.einsum("kij,knjl->knil", sims.rotation, given) if method == "given" else _own_frames(aligned, faces, closed)
             out = barycentre(aligned, e, w[:, None], tol=accuracy, max_iter=max_iter, start=poses) + (e,)
@@ -242,7 +252,7 @@ def mean_shape(points, *, faces=None, closed: bool | None = None, frames=None, f
         return (aligned,) + out
 
     def mean_points(sims, accuracy):
-        return inner(sims, accuracy)[1]
+        return inner(sims, accuracy, steps=1)[1]  # one reference step per alignment round
 
     sims, iterations = procrustes(x, mean_points, align, w, tol=tol, max_iter=max_iter)
     aligned, m, r, e = inner(sims)
