@@ -256,6 +256,17 @@ def test_the_stopping_rules_give_the_mean_to_its_tolerance(bent, align):
     assert np.abs(loose.points - tight.points).max() <= 1e-9 * size(tight.points)
     res = barycentre_residual(tight.members, tight.member_frames, tight.points, tight.frames)
     assert np.abs(res[:, :3]).max() <= 1e-13
+    # the mean kept from the alignment loop's last round is a whole answer: its members are the
+    # alignments applied, it solves the barycentre equation to its tolerance, and its frames are the
+    # fits from the mean itself (the reference moved to the mean) to about the tolerance
+    from rotflow.interpolate import _structure
+    from rotflow.stats.shapes import member_rotations
+
+    np.testing.assert_array_equal(loose.members, loose.alignments.apply(x))
+    res = barycentre_residual(loose.members, loose.member_frames, loose.points, loose.frames)
+    assert np.abs(res[:, :3]).max() <= 1e-10 and np.abs(res[:, 3:]).max() <= 1e-10 * np.abs(loose.members).max()
+    refit = member_rotations(loose.points, loose.members, _structure(x[0], faces, None, 8)[0])
+    assert np.abs(refit - loose.member_frames).max() <= 1e-8
 
 
 def test_no_convergence_names_the_point():

@@ -81,6 +81,26 @@ def change_of(new: Similarity, old: Similarity) -> Similarity:
     return Similarity(np.float64(s), rot, shift)
 
 
+def _euclidean_start(points, weights, rotation, scale, target, rounds: int = 20, tol: float = 1e-4):
+    """The straight-line (Euclidean) Procrustes mean, to a loose ``tol``: the alignment loop's start.
+
+    Each of its rounds costs a fit and a weighted average (no flow mean), and it brings the
+    alignments to within the difference of the two means, so the loop proper starts closer."""
+    m = points[0]
+    d = points.shape[-1]
+    for _ in range(rounds):
+        sims = fit_similarity(points, m[None], scale=scale, rotation=rotation)
+        new = np.tensordot(weights, sims.apply(points), axes=1)
+        new = fit_similarity(new, m, scale=False, rotation=rotation).apply(new)
+        if target is not None:
+            c = new.mean(axis=0)
+            new = c + (target / size(new)) * (new - c)
+        change, m = float(np.abs(new - m).max()), new
+        if change <= tol * max(size(m), np.finfo(float).tiny):
+            break
+    return m
+
+
 def procrustes(points, mean_points, align: str, weights, *, tol: float, max_iter: int):
     """Alignments of the members' ``points`` for which ``mean_points`` of the aligned members is stable.
 
@@ -106,7 +126,10 @@ def procrustes(points, mean_points, align: str, weights, *, tol: float, max_iter
     Returns
     -------
     similarities : Similarity
-        Batch ``(k,)``, member -> aligned member (identities for ``"none"``).
+        Batch ``(k,)``, member -> aligned member (identities for ``"none"``). When the last round's
+        mean was computed to ``tol`` (the loop predicts its last round from the ratio of changes),
+        this is the very object that round passed to ``mean_points``, so that the caller may keep
+        that mean rather than compute it again.
     iterations : int
 
     Raises
@@ -133,14 +156,14 @@ def procrustes(points, mean_points, align: str, weights, *, tol: float, max_iter
         raise ValueError(f"points: member {int(np.argmax(sizes <= 0))} has all its points at one place")
     rotation, scale = align in ("rigid", "similarity"), align == "similarity"
     target = float(np.exp(np.average(np.log(sizes), weights=weights))) if scale else None
-    m = points[0]  # the first alignment is to the first member
+    m = _euclidean_start(points, weights, rotation, scale, target)
     change = np.inf
     accuracy = max(tol, 1e-6)  # inexact means while the alignments move (each a fraction of the last change)
     for iterations in range(1, max_iter + 1):
-        sims = fit_similarity(points, m[None], scale=scale, rotation=rotation)
-        new = mean_points(sims, accuracy)
+        used, exact = fit_similarity(points, m[None], scale=scale, rotation=rotation), accuracy <= tol
+        new = mean_points(used, accuracy)
         hold = fit_similarity(new, m, scale=False, rotation=rotation)
-        sims, new = _then(hold, sims), hold.apply(new)
+        sims, new = _then(hold, used), hold.apply(new)
         if target is not None:
             c, f = new.mean(axis=0), target / size(new)
             about = Similarity(np.float64(f), np.eye(d), (1.0 - f) * c)
@@ -153,7 +176,12 @@ def procrustes(points, mean_points, align: str, weights, *, tol: float, max_iter
         ratio = change / last if np.isfinite(last) and last > 0 else np.inf
         bound = change * ratio / (1.0 - ratio) if ratio < 0.5 else change
         if min(change, bound) <= tol * scale_m:
-            return sims, iterations
+            # a mean computed to ``tol`` is final as it is: its alignments are returned as used for
+            # it (the drift that the hold would take back is below the tolerance), so the caller
+            # can keep it instead of computing it again
+            return (used if exact else sims), iterations
         if np.isfinite(change):
             accuracy = max(tol, min(accuracy, 1e-2 * change / scale_m))
+            if ratio < 0.5 and change * ratio * ratio / (1.0 - ratio) <= tol * scale_m:
+                accuracy = tol  # the next round is expected to be the last: its mean to the full tolerance
     raise ValueError(f"the alignment did not converge in {max_iter} iterations (last change {change:.3g})")

@@ -20,9 +20,12 @@ With ``align`` the mean is found inside a generalized Procrustes loop
 Speed (benchmarks/stats_speed.py): all members' neighbourhood rotations are fitted in one parallel
 pass (:func:`member_rotations`); the barycentre runs per point to convergence in one fused kernel
 (:func:`rotflow._kernels.barycentre`), on arrays validated once; every mean starts from the previous
-one (the reference loop, and the alignment loop, whose alignments change less and less); the
-reference loop stops on its linear-convergence bound, with inexact inner solves while the reference
-is far (see ``_neighbourhood_mean``); the final twists come from one fused kernel.
+one, moved as the alignments moved. Without alignment the reference loop stops on its
+linear-convergence bound, with inexact inner solves while the reference is far (see
+``_neighbourhood_mean``). With alignment the alignment loop starts from the straight-line Procrustes
+mean and takes one reference step per round, so that the alignments and the reference converge
+together (about four rounds on smooth cohorts, each a rotation fit and a barycentre); its last round
+is solved to the full tolerance and kept as the mean. The final twists come from one fused kernel.
 """
 
 from __future__ import annotations
@@ -249,12 +252,18 @@ def mean_shape(points, *, faces=None, closed: bool | None = None, frames=None, f
             e = np.einsum("kij,knjl->knil", sims.rotation, given) if method == "given" else _own_frames(aligned, faces, closed)
             out = barycentre(aligned, e, w[:, None], tol=accuracy, max_iter=max_iter, start=poses) + (e,)
         last["points"], last["poses"], last["sims"] = out[0], out[:2], sims
+        # a mean to the full tolerance is final when it is the last round's (with neighbourhood frames
+        # the alignment loop's convergence bound covers the reference step too: both are in its change)
+        last["out"], last["final"] = (aligned,) + out, accuracy <= tol
         return (aligned,) + out
 
     def mean_points(sims, accuracy):
         return inner(sims, accuracy, steps=1)[1]  # one reference step per alignment round
 
     sims, iterations = procrustes(x, mean_points, align, w, tol=tol, max_iter=max_iter)
-    aligned, m, r, e = inner(sims)
+    if last.get("sims") is sims and last.get("final"):
+        aligned, m, r, e = last["out"]  # the last round's mean, to the full tolerance already
+    else:
+        aligned, m, r, e = inner(sims)
     twists = kernels.relative_twists(aligned, e, m, r, TOL)
     return ShapeMean(m, r, aligned, e, twists, sims, w, iterations)
