@@ -9,6 +9,12 @@ leaves the mean equation as it is (the means are equivariant under common simila
 similarity alignment the mean's size is held at the geometric mean of the members' sizes. The members
 end aligned to each other through the mean, up to one common motion: the flow mean of members aligned
 to a shape is that shape moved a little, not the shape itself.
+
+The loop starts from the straight-line (Euclidean) Procrustes mean, found first by a few cheap
+rounds of fits and averages. Its means are solved loosely while the alignments move and, in the
+last round (predicted from the ratio of successive changes), to the full tolerance; that round's
+mean is final, returned with the alignments it was computed for (the drift the hold would take
+back is below the tolerance).
 """
 
 from __future__ import annotations
