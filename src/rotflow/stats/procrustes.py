@@ -10,9 +10,8 @@ similarity alignment the mean's size is held at the geometric mean of the member
 end aligned to each other through the mean, up to one common motion: the flow mean of members aligned
 to a shape is that shape moved a little, not the shape itself.
 
-The loop starts from the straight-line (Euclidean) Procrustes mean, found first by a few cheap
-rounds of fits and averages. Its means are solved loosely while the alignments move and, in the
-last round (predicted from the ratio of successive changes), to the full tolerance; that round's
+The loop starts by aligning to the first member. Its means are solved loosely while the
+alignments move and, in the last round (predicted from the ratio of successive changes), to the full tolerance; that round's
 mean is final, returned with the alignments it was computed for (the drift the hold would take
 back is below the tolerance).
 """
@@ -87,26 +86,6 @@ def change_of(new: Similarity, old: Similarity) -> Similarity:
     return Similarity(np.float64(s), rot, shift)
 
 
-def _euclidean_start(points, weights, rotation, scale, target, rounds: int = 20, tol: float = 1e-4):
-    """The straight-line (Euclidean) Procrustes mean, to a loose ``tol``: the alignment loop's start.
-
-    Each of its rounds costs a fit and a weighted average (no flow mean), and it brings the
-    alignments to within the difference of the two means, so the loop proper starts closer."""
-    m = points[0]
-    d = points.shape[-1]
-    for _ in range(rounds):
-        sims = fit_similarity(points, m[None], scale=scale, rotation=rotation)
-        new = np.tensordot(weights, sims.apply(points), axes=1)
-        new = fit_similarity(new, m, scale=False, rotation=rotation).apply(new)
-        if target is not None:
-            c = new.mean(axis=0)
-            new = c + (target / size(new)) * (new - c)
-        change, m = float(np.abs(new - m).max()), new
-        if change <= tol * max(size(m), np.finfo(float).tiny):
-            break
-    return m
-
-
 def procrustes(points, mean_points, align: str, weights, *, tol: float, max_iter: int):
     """Alignments of the members' ``points`` for which ``mean_points`` of the aligned members is stable.
 
@@ -162,7 +141,7 @@ def procrustes(points, mean_points, align: str, weights, *, tol: float, max_iter
         raise ValueError(f"points: member {int(np.argmax(sizes <= 0))} has all its points at one place")
     rotation, scale = align in ("rigid", "similarity"), align == "similarity"
     target = float(np.exp(np.average(np.log(sizes), weights=weights))) if scale else None
-    m = _euclidean_start(points, weights, rotation, scale, target)
+    m = points[0]  # the first alignment is to the first member (a straight-line Procrustes start was measured: no round fewer)
     change = np.inf
     accuracy = max(tol, 1e-6)  # inexact means while the alignments move (each a fraction of the last change)
     for iterations in range(1, max_iter + 1):

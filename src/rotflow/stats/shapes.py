@@ -22,8 +22,7 @@ pass (:func:`member_rotations`); the barycentre runs per point to convergence in
 (:func:`rotflow._kernels.barycentre`), on arrays validated once; every mean starts from the previous
 one, moved as the alignments moved. Without alignment the reference loop stops on its
 linear-convergence bound, with inexact inner solves while the reference is far (see
-``_neighbourhood_mean``). With alignment the alignment loop starts from the straight-line Procrustes
-mean and takes one reference step per round, so that the alignments and the reference converge
+``_neighbourhood_mean``). With alignment the alignment loop takes one reference step per round, so that the alignments and the reference converge
 together (about four rounds on smooth cohorts, each a rotation fit and a barycentre); its last round
 is solved to the full tolerance and kept as the mean. The final twists come from one fused kernel.
 """
