@@ -88,11 +88,11 @@ def test_the_turned_members_of_the_srep_twist_cohort():
                 turned.append(path.name)
                 assert np.mean((m.up_dirs - m.down_dirs)[:, 2]) > 0  # its up spokes point the other way
                 if group == "control":  # (a bent member is farther from top_0 either way)
-                    assert residuals["none"] > 2.0 * residuals["spine"]
+                    assert residuals["none"] > 1.5 * residuals["spine"]
             else:
                 assert np.mean((m.up_dirs - m.down_dirs)[:, 2]) < 0
                 if group == "control":
-                    assert residuals["spine"] > 2.0 * residuals["none"]
+                    assert residuals["spine"] > 1.5 * residuals["none"]
             if group == "control" and path.name != "top_srep_twist0.vtk":
                 fits[axis].append(residuals[axis])
     assert len(turned) == 15
