@@ -8,7 +8,8 @@
 * :mod:`.boundary`: the implied boundary surface, coarse and smooth;
 * :mod:`.resample`: a lattice resampled onto the radial layout of Slicer's EllipticalSRep, and the
   distance between two implied boundaries;
-* :mod:`.synthetic`: ellipsoid models built analytically, and bent and twisted variants.
+* :mod:`.synthetic`: ellipsoid models built analytically, and bent and twisted variants;
+* :mod:`.symmetry`: the radial layout's half turns, re-indexing a model stored with its labels turned.
 """
 
 from .boundary import boundary_mesh, smooth_boundary

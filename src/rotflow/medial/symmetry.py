@@ -133,12 +133,11 @@ def half_turn(model: MedialModel, axis: str = "spine") -> MedialModel:
 
 
 def _rigid_residual(p: np.ndarray, q: np.ndarray) -> float:
-    """Root mean square distance of corresponding points after the best rotation and translation of p onto q."""
-    pc, qc = p - p.mean(axis=0), q - q.mean(axis=0)
-    u, _, vt = np.linalg.svd(pc.T @ qc)
-    d = np.sign(np.linalg.det(u @ vt)) or 1.0
-    r = (u * [1.0, 1.0, d]) @ vt
-    return float(np.sqrt(np.mean(np.sum((pc @ r - qc) ** 2, axis=1))))
+    """Root mean square distance of corresponding points after the best rigid motion of p onto q."""
+    from ..fit import fit_similarity
+
+    moved = fit_similarity(p, q, scale=False).apply(p)
+    return float(np.sqrt(np.mean(np.sum((moved - q) ** 2, axis=1))))
 
 
 def best_half_turn(model: MedialModel, reference: MedialModel, axes=("none", "spine")) -> tuple[MedialModel, str, dict]:
@@ -146,7 +145,7 @@ def best_half_turn(model: MedialModel, reference: MedialModel, axes=("none", "sp
 
     Each candidate (:func:`half_turn`) is fitted to ``reference`` by the rotation and translation
     that minimise the root mean square distance of hubs and up, down and crest spoke ends
-    (:func:`rotflow.stats.medial.model_points`, Kabsch), and the one with the smallest residual
+    (:func:`rotflow.stats.medial.model_points`; :func:`rotflow.fit.fit_similarity` without scale), and the one with the smallest residual
     is returned (the first of equal ones, in the order given). The default candidates, ``"none"`` and ``"spine"``, tell a model stored with its
     layout turned about the long axis from one stored as the reference is; ``"normal"`` and
     ``"across"`` are the other two, but an object nearly symmetric under the half turn about its
