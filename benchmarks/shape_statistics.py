@@ -13,14 +13,22 @@ Sections (the keys of ``statistics.json``):
   and writes ``.npz`` files (``--geomstats-python``, or the ``GEOMSTATS_PYTHON`` variable); without one
   the section says "geomstats: not available". Make it with
   ``python -m venv gs && gs/bin/pip install geomstats "numpy<2" scipy``.
+* ``turned`` -- the top s-reps stored with their layout turned half a turn about the long axis, found
+  and re-indexed by :func:`rotflow.medial.symmetry.best_half_turn` against ``control/top_0`` (the
+  re-indexed members are what every later section uses), with the rigid residuals before and after.
 * ``separation`` -- the s-rep cohort ``srep-twist`` (bent, control): permutation test of the ratio of
-  between- to within-group mean distance and leave-one-out nearest-neighbour accuracy, for the flow
-  distance of the models' oriented points beside the straight-line (Procrustes) distance of the same
-  points; the principal modes' scores (flow PCA of the twists at the mean, Euclidean PCA of the points).
+  between- to within-group mean distance and leave-one-out nearest-neighbour accuracy, for the medial
+  flow distance (:func:`rotflow.stats.medial_distance`) of the aligned models beside the straight-line
+  (Procrustes) distance of their hubs and spoke ends; the principal modes' scores (the medial PCA of
+  :func:`rotflow.stats.principal_modes` on the MedialMean, the Euclidean PCA of the points).
 * ``bending`` -- the bending angle and volume of the rotational mean and of the Euclidean mean of the
   same aligned members, beside the members' mean values (bent meshes; bent s-reps' implied boundaries).
-* ``triangle`` -- how often ``d(a, c) > d(a, b) + d(b, c)`` over all ordered triples of the cohorts.
+* ``triangle`` -- how often ``d(a, c) > d(a, b) + d(b, c)`` over all ordered triples of the cohorts
+  (meshes: the flow distance; s-reps: the medial distance).
 * ``mean_timing`` -- the means of the cohorts used here (benchmarks/stats_speed.py times the large ones).
+
+``--sections separation,bending`` runs only those sections and merges them into the existing JSON
+(each section records the command, load average and seconds of the run that made it, under ``runs``).
 
 Not a test: timings are never asserted (tests/test_benchmarks_stats.py runs ``--quick``).
 """
@@ -46,12 +54,13 @@ from scipy.spatial.transform import RigidTransform, Rotation  # noqa: E402
 from rotflow.io import read_shape  # noqa: E402
 from rotflow.io.medial import read_medial  # noqa: E402
 from rotflow.medial.boundary import boundary_mesh  # noqa: E402
-from rotflow.medial.frames import medial_frames  # noqa: E402
+from rotflow.medial.symmetry import best_half_turn  # noqa: E402
 from rotflow.metrics import mesh_volume  # noqa: E402
 from rotflow.stats import barycentre_residual, frechet_mean, mean_medial, mean_shape, principal_modes  # noqa: E402
 from rotflow.stats import se  # noqa: E402
 from rotflow.stats.distance import path_lengths, size  # noqa: E402
 from rotflow.stats.medial import model_points  # noqa: E402
+from rotflow.stats.medial_twists import medial_scale, medial_twists  # noqa: E402
 
 #: the two-group s-rep cohort, copied into the project (tests/data/SOURCES.md)
 DEFAULT_SREPS = ROOT / "tests" / "data" / "cohorts" / "srep-twist"
@@ -205,13 +214,7 @@ def pose_section(args):
     return out
 
 
-# -- medial models as oriented points -------------------------------------------------------------------
-def oriented_points(model, hub_frames=None):
-    """A medial model's hubs and up, down, crest spoke ends, each with its hub's frame (section 2.3)."""
-    f = medial_frames(model) if hub_frames is None else hub_frames
-    return model_points(model), np.concatenate([f, f, f, f[model.crest_atoms]])
-
-
+# -- distances and tests ------------------------------------------------------------------------------
 def flow_matrix(points, frames, rho):
     """Flow distances d^2 = mean_i (L_i^2 + rho^2 phi_i^2) between all members, (k, k)."""
     k = len(points)
@@ -280,11 +283,19 @@ def _flipped(model):
     return bool(top and np.mean((model.up_dirs - model.down_dirs)[:, 2]) > 0)
 
 
-class _Twists:
-    """What principal_modes reads: points, twists and weights at the mean."""
+def medial_matrix(models, rho):
+    """Medial flow distances (:func:`rotflow.stats.medial_distance`, one ``rho``) between all members, (k, k)."""
+    k = len(models)
+    d = np.zeros((k, k))
+    for a in range(k - 1):
+        y = medial_twists(models[a], models[a + 1:]) * medial_scale(models[a], rho)
+        d[a, a + 1:] = np.linalg.norm(y, axis=1)
+    return d + d.T
 
-    def __init__(self, points, twists, weights):
-        self.points, self.twists, self.weights = points, twists, weights
+
+def cohort_rho(models):
+    """The cohort's size: root mean square of the members' sizes (hubs and spoke ends)."""
+    return float(np.sqrt(np.mean([size(model_points(m)) ** 2 for m in models])))
 
 
 def separation_case(models, labels, align, n_perm):
@@ -293,26 +304,29 @@ def separation_case(models, labels, align, n_perm):
     mean = mean_medial(models, align=align)
     t_mean = time.perf_counter() - t
     members = mean.members
-    pts, frs = zip(*(oriented_points(m, f) for m, f in zip(members, mean.member_frames)))
-    pts, frs = np.stack(pts), np.stack(frs)
-    rho = float(np.sqrt(np.mean([size(p) ** 2 for p in pts])))
-    dists = {"flow": flow_matrix(pts, frs, rho), "euclidean": euclid_matrix(pts)}
+    pts = np.stack([model_points(m) for m in members])
+    rho = cohort_rho(members)
+    t = time.perf_counter()
+    flow = medial_matrix(members, rho)
+    t_dist = time.perf_counter() - t
+    dists = {"flow": flow, "euclidean": euclid_matrix(pts)}
+    turns = np.degrees(np.linalg.norm(Rotation.from_matrix(mean.alignments.rotation).as_rotvec(), axis=1))
     out = {"members": len(models), "groups": {"bent": int(np.sum(labels)), "control": int(len(labels) - np.sum(labels))},
-           "align": align, "rho": rho, "mean_seconds": t_mean,
-           "up_spokes_flipped_in_files": int(sum(_flipped(m) for m in models))}
+           "align": align, "rho": rho, "mean_seconds": t_mean, "distance_matrix_seconds": t_dist,
+           "members_turned_by_the_alignment": int(np.sum(turns > 90.0)),
+           "up_spokes_flipped_after_reindexing": int(sum(_flipped(m) for m in models))}
     nulls = {}
     for name, d in dists.items():
         test, nulls[name] = permutation_test(d, labels, n_perm)
         out[name] = dict(test, loo_nn=loo_nn(d, labels))
-    # modes: flow PCA of the oriented points' twists at the mean; Euclidean PCA of the same points
-    mp, mf = oriented_points(mean.model, mean.frames)
-    twists = se.relative_twists(frs, pts, mf[None], mp[None])
-    fm = principal_modes(_Twists(mp, twists, mean.weights), rho=rho)
+    # modes: the medial PCA of the members' medial twists at the mean (the rows whose norms are the
+    # medial distances from the mean); the Euclidean PCA of the same points the straight line measures
+    fm = principal_modes(mean, rho=rho)
     x = pts.reshape(len(pts), -1) / np.sqrt(pts.shape[1])
     xc = x - x.mean(axis=0)
-    _, s, vt = np.linalg.svd(xc / np.sqrt(len(x)), full_matrices=False)
-    e_scores = xc @ vt.T / np.where(s > 0, s, 1.0)
-    modes = {"flow": (fm.scores, fm.explained, fm.sd), "euclidean": (e_scores, s**2 / np.sum(s**2), s)}
+    _, sv, vt = np.linalg.svd(xc / np.sqrt(len(x)), full_matrices=False)
+    e_scores = xc @ vt.T / np.where(sv > 0, sv, 1.0)
+    modes = {"flow": (fm.scores, fm.explained, fm.sd), "euclidean": (e_scores, sv**2 / np.sum(sv**2), sv)}
     for name, (scores, explained, sd) in modes.items():
         out[name]["modes"] = {"explained": [float(v) for v in explained[:5]],
                               "cohen_d": [float(v) for v in cohen_d(scores[:, :3], labels)],
@@ -328,7 +342,43 @@ def read_sreps(folder, limit=None):
     for group, prefix in (("bent", "top"), ("control", "top"), ("control", "bot")):
         files = sorted(Path(folder, group).glob(f"{prefix}_*.vtk"), key=lambda p: int("".join(filter(str.isdigit, p.stem))))
         groups[f"{group}_{prefix}"] = [read_medial(f) for f in files[:limit]]
+        groups[f"{group}_{prefix}_names"] = [f.name for f in files[:limit]]
     return groups
+
+
+def reindex_turned(sreps):
+    """The top members stored with the layout turned about the long axis, re-indexed (the cohort in place).
+
+    Each top member is compared with ``control/top_0`` as stored and re-indexed by the layout's half turn
+    about its spine (:func:`rotflow.medial.symmetry.best_half_turn`, rigid residual of hubs and spoke
+    ends) and kept in the better indexing. The bottom objects are not re-indexed: they are another
+    object, whose residual to top_0 is about 2.4 either way, and the rigid alignment turns them.
+    """
+    ref = sreps["control_top"][0]
+    out = {"reference": "control/" + sreps["control_top_names"][0], "axes": ["none", "spine"], "members": {}}
+    residual = {"turned_as_stored": [], "turned_reindexed": [], "unturned": []}
+    for group in ("bent_top", "control_top"):
+        names, fixed = [], []
+        for name, m in zip(sreps[f"{group}_names"], sreps[group]):
+            best, axis, res = best_half_turn(m, ref)
+            fixed.append(best)
+            if axis != "none":
+                names.append(name)
+            if group == "control_top" and name != sreps["control_top_names"][0]:
+                if axis == "none":
+                    residual["unturned"].append(res["none"])
+                else:
+                    residual["turned_as_stored"].append(res["none"])
+                    residual["turned_reindexed"].append(res[axis])
+            if axis != "none" and not _flipped(m):
+                raise AssertionError(f"{group} {name}: re-indexed, but its up spokes point as the reference's")
+        out["members"][group] = names
+        sreps[group] = fixed
+    out["count"] = sum(len(v) for v in out["members"].values())
+    out["control_residual_to_reference"] = {key: _summary(v) for key, v in residual.items()}
+    out["definition"] = ("rigid residual: root mean square distance of hubs and up, down, crest spoke ends to the reference's "
+                         "after the best rotation and translation (rotflow.fit.fit_similarity without scale); control top members")
+    return out
 
 
 def separation_section(args, sreps, images):
@@ -368,7 +418,7 @@ def bending_angle(points):
 
 def _summary(values):
     v = np.asarray(values, dtype=float)
-    return {"mean": float(v.mean()), "sd": float(v.std(ddof=1)) if len(v) > 1 else 0.0, "min": float(v.min()), "max": float(v.max())}
+    return {"mean": float(v.mean()), "median": float(np.median(v)), "sd": float(v.std(ddof=1)) if len(v) > 1 else 0.0, "min": float(v.min()), "max": float(v.max())}
 
 
 def euclidean_medial_mean(members):
@@ -447,12 +497,12 @@ def triangle_section(args, sreps):
     models = sreps["bent_top"] + sreps["control_top"] + sreps["control_bot"]
     for align in ("none", "rigid"):
         members = mean_medial(models, align="rigid").members if align == "rigid" else models
-        pts, frs = zip(*(oriented_points(mm) for mm in members))
-        pts, frs = np.stack(pts), np.stack(frs)
-        rho = float(np.sqrt(np.mean([size(p) ** 2 for p in pts])))
-        out["sreps"][align] = {"flow": triangle_failures(flow_matrix(pts, frs, rho)), "euclidean": triangle_failures(euclid_matrix(pts))}
-    out["frames"] = ("meshes: each member's neighbourhood frames as mean_shape fits them (from the mean); s-reps: the "
-                     "section 2.3 hub frames, spoke ends carrying their hub's frame; rho the cohort's size")
+        pts = np.stack([model_points(mm) for mm in members])
+        out["sreps"][align] = {"flow": triangle_failures(medial_matrix(members, cohort_rho(members))),
+                               "euclidean": triangle_failures(euclid_matrix(pts))}
+    out["frames"] = ("meshes: the flow distance, each member's neighbourhood frames as mean_shape fits them (from the mean); "
+                     "s-reps: the medial distance (rotflow.stats.medial_distance), the turned top members re-indexed; "
+                     "rho the cohort's size")
     return out
 
 
@@ -504,7 +554,7 @@ def separation_pictures(images, figures, lab2, sub):
                 ax.scatter(scores[sel, 0] * sd[0], scores[sel, 1] * sd[1], s=16, c=colours[g], label=names[g])
             ax.set_xlabel(f"PC1 ({100 * explained[0]:.1f} %)")
             ax.set_ylabel(f"PC2 ({100 * explained[1]:.1f} %)")
-            ax.set_title(f"{'flow (twists at the mean)' if kind == 'flow' else 'Euclidean (points)'}: "
+            ax.set_title(f"{'medial flow (medial twists at the mean)' if kind == 'flow' else 'Euclidean (hubs, spoke ends)'}: "
                          f"{'bent vs control top' if row == 0 else 'all 110'}", fontsize=10)
             ax.legend(fontsize=8)
     fig.tight_layout()
@@ -526,7 +576,7 @@ def separation_pictures(images, figures, lab2, sub):
     fig, axes = plt.subplots(1, 3, figsize=(14, 4))
     for ax, kind in zip(axes[:2], ("flow", "euclidean")):
         im = ax.imshow(dists[kind], cmap="viridis")
-        ax.set_title(f"{kind} distance (20 bent, then 45 control top)", fontsize=9)
+        ax.set_title(f"{'medial flow' if kind == 'flow' else 'straight-line'} distance (20 bent, then 45 control top)", fontsize=9)
         fig.colorbar(im, ax=ax, shrink=0.8)
     for kind, c in (("flow", "tab:green"), ("euclidean", "tab:gray")):
         d = dists[kind]
@@ -579,20 +629,37 @@ def main(argv=None):
     parser.add_argument("--meshes", type=Path, default=DEFAULT_MESHES, help="folder of the bent .vtk meshes")
     parser.add_argument("--geomstats-python", default=os.environ.get("GEOMSTATS_PYTHON"),
                         help="python of an environment with geomstats (numpy < 2); default $GEOMSTATS_PYTHON")
+    parser.add_argument("--sections", default=",".join(SECTIONS),
+                        help="comma-separated sections to run (default all); a subset is merged into the existing --out JSON")
     args = parser.parse_args(argv)
+    wanted = [key.strip() for key in args.sections.split(",") if key.strip()]
+    unknown = sorted(set(wanted) - set(SECTIONS))
+    if unknown or not wanted:
+        parser.error(f"--sections: expected some of {', '.join(SECTIONS)}; got {args.sections!r}")
     images = None if args.no_images else args.images
     if images:
         images.mkdir(parents=True, exist_ok=True)
-    result = {"command": "python benchmarks/shape_statistics.py" + (" --quick" if args.quick else ""),
-              "load_average": list(os.getloadavg()), "numpy": np.__version__}
+    command = "python benchmarks/shape_statistics.py" + (" --quick" if args.quick else "") + \
+        ("" if set(wanted) == set(SECTIONS) else " --sections " + ",".join(wanted))
+    merge = set(wanted) != set(SECTIONS) and args.out.exists()
+    result = json.loads(args.out.read_text()) if merge else {}
+    result.update(command=command, load_average=list(os.getloadavg()), numpy=np.__version__)
+    runs = result.setdefault("runs", {})
     t0 = time.perf_counter()
     sreps = read_sreps(args.sreps, limit=None)
-    result["sreps"] = {key: len(v) for key, v in sreps.items()}
-    for key, fn in (("pose_mean", lambda: pose_section(args)), ("separation", lambda: separation_section(args, sreps, images)),
-                    ("bending", lambda: bending_section(args, sreps, images)), ("triangle", lambda: triangle_section(args, sreps)),
-                    ("mean_timing", lambda: timing_section(args, sreps))):
+    result["sreps"] = {key: len(v) for key, v in sreps.items() if not key.endswith("_names")}
+    result["turned"] = reindex_turned(sreps)  # every later section uses the re-indexed members
+    sections = {"pose_mean": lambda: pose_section(args), "separation": lambda: separation_section(args, sreps, images),
+                "bending": lambda: bending_section(args, sreps, images), "triangle": lambda: triangle_section(args, sreps),
+                "mean_timing": lambda: timing_section(args, sreps)}
+    for key in SECTIONS:
+        if key not in wanted:
+            continue
+        load = list(os.getloadavg())
         t = time.perf_counter()
-        result[key] = fn()
+        result[key] = sections[key]()
+        runs[key] = {"command": command, "load_average_before": load, "load_average_after": list(os.getloadavg()),
+                     "seconds": time.perf_counter() - t}
         print(f"{key}: {time.perf_counter() - t:.1f} s", file=sys.stderr)
     result["seconds"] = time.perf_counter() - t0
     args.out.parent.mkdir(parents=True, exist_ok=True)
@@ -602,8 +669,22 @@ def main(argv=None):
     report(result)
 
 
+#: the sections, in the order they run (the keys of the JSON)
+SECTIONS = ("pose_mean", "separation", "bending", "triangle", "mean_timing")
+
+
 def report(r):
-    p = r["pose_mean"]
+    t = r["turned"]
+    c = t["control_residual_to_reference"]
+    print(f"turned: {t['count']} top members re-indexed ({', '.join(f'{g} {len(v)}' for g, v in t['members'].items())}); "
+          f"control residual to {t['reference']}: unturned median {c['unturned']['median']:.2f}, turned as stored "
+          f"{c['turned_as_stored']['median']:.2f}, re-indexed {c['turned_reindexed']['median']:.2f}")
+    if "pose_mean" in r:
+        report_poses(r["pose_mean"])
+    report_rest(r)
+
+
+def report_poses(p):
     print(f"pose mean, {p['members']} members per point: rotflow {p['rotflow_s_per_point'] * 1e6:.2f} us/point "
           f"({p['points_timed']} points), scipy RigidTransform loop {p['scipy_s_per_point'] * 1e3:.2f} ms/point "
           f"({p['speedup_vs_scipy']:.0f}x); rotflow vs scipy: positions {p['rotflow_vs_scipy']['position']:.1e}, "
@@ -616,26 +697,29 @@ def report(r):
               f"matrix {g['rotflow_vs_matrix']['position']:.1e} / {g['rotflow_vs_matrix']['frame']:.1e}")
     else:
         print(f"  {g['label']}")
-    for case, c in r["separation"].items():
+
+
+def report_rest(r):
+    for case, c in r.get("separation", {}).items():
         for kind in ("flow", "euclidean"):
             k = c[kind]
             print(f"separation {case} {kind}: ratio {k['ratio']:.4f} p {k['p']:.2g} z {k['z']:.1f} LOO-NN {k['loo_nn']:.3f}; "
                   f"modes explained {k['modes']['explained'][:3]}, Cohen d {[round(v, 2) for v in k['modes']['cohen_d']]}, "
                   f"LOO-NN(3 modes) {k['modes']['loo_nn_3_modes']:.3f}")
-    b = r["bending"]
-    for what in ("meshes", "sreps"):
+    b = r.get("bending", {})
+    for what in [w for w in ("meshes", "sreps") if w in b]:
         s = b[what]
         res = s.get("rigid", s)
         print(f"bending {what}: members {s['member_bending']['mean']:.1f} deg / volume {s['member_volume']['mean']:.5g}; "
               f"rotational mean {res['rotational']['bending']:.1f} / {res['rotational']['volume']:.5g}; "
               f"Euclidean mean {res['euclidean']['bending']:.1f} / {res['euclidean']['volume']:.5g}")
-    for what, cases in r["triangle"].items():
+    for what, cases in r.get("triangle", {}).items():
         if what == "frames":
             continue
         for align, kinds in cases.items():
             print(f"triangle {what} {align}: flow {kinds['flow']['failures']}/{kinds['flow']['triples']}, "
                   f"euclidean {kinds['euclidean']['failures']}/{kinds['euclidean']['triples']}")
-    for row in r["mean_timing"]:
+    for row in r.get("mean_timing", []):
         print(f"timing {row['case']}: median {row['median_s']:.3f} s")
 
 

@@ -38,6 +38,14 @@ def test_json_has_every_section(quick):
     for key in ("pose_mean", "separation", "bending", "triangle", "mean_timing", "sreps"):
         assert key in result
     assert result["sreps"] == {"bent_top": 20, "control_top": 45, "control_bot": 45}
+    # the 15 top members stored with the layout turned about the long axis are re-indexed, and then fit
+    # the reference about as well as the unturned members do
+    turned = result["turned"]
+    assert turned["count"] == 15 and {g: len(v) for g, v in turned["members"].items()} == {"bent_top": 7, "control_top": 8}
+    res = turned["control_residual_to_reference"]
+    assert res["turned_reindexed"]["max"] < res["turned_as_stored"]["min"]
+    assert res["turned_reindexed"]["median"] < 2 * res["unturned"]["median"] < res["turned_as_stored"]["median"]
+    assert set(result["runs"]) == {"pose_mean", "separation", "bending", "triangle", "mean_timing"}
     pose = result["pose_mean"]
     assert pose["members"] == 40 and not pose["geomstats"]["available"]
     assert "geomstats: not available" in stdout
@@ -50,6 +58,7 @@ def test_json_has_every_section(quick):
             assert set(c[kind]["modes"]) == {"explained", "cohen_d", "loo_nn_3_modes"}
             assert abs(sum(c[kind]["modes"]["explained"]) - 1) < 0.5
         assert set(c["winner"]) == {"ratio_z", "loo_nn"}
+        assert c["up_spokes_flipped_after_reindexing"] == 0
     for what in ("meshes", "sreps"):
         b = result["bending"][what]
         res = b.get("rigid", b)
@@ -85,3 +94,19 @@ def test_bending_angle_of_an_arc():
     assert abs(module.bending_angle(tube) - 60.0) < 6.0  # a quadratic fit of a 60 degree arc
     straight = np.stack([np.linspace(-10, 10, 50), np.zeros(50), np.zeros(50)], axis=1)
     assert module.bending_angle(np.concatenate([straight + [0, 0.5, 0], straight - [0, 0.5, 0]])) < 1e-6
+
+
+def test_sections_merge_into_the_existing_json(quick, tmp_path):
+    # a subset of sections replaces those keys of an existing JSON and keeps the others
+    _, result, _ = quick
+    out = tmp_path / "statistics.json"
+    old = dict(result, pose_mean=dict(result["pose_mean"], kept=True))
+    out.write_text(json.dumps(old))
+    proc = subprocess.run([sys.executable, str(SCRIPT), "--quick", "--out", str(out), "--no-images", "--sections", "triangle"],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    new = json.loads(out.read_text())
+    assert new["pose_mean"]["kept"] and new["separation"] == result["separation"]
+    assert new["triangle"] == result["triangle"]  # the same computation again
+    assert new["runs"]["triangle"]["command"].endswith("--quick --sections triangle")
+    assert new["runs"]["separation"] == result["runs"]["separation"]
