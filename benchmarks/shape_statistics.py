@@ -373,7 +373,7 @@ def reindex_turned(sreps):
             if axis != "none" and not _flipped(m):
                 raise AssertionError(f"{group} {name}: re-indexed, but its up spokes point as the reference's")
         out["members"][group] = names
-        sreps[group] = fixed
+        sreps[f"{group}_as_stored"], sreps[group] = sreps[group], fixed
     out["count"] = sum(len(v) for v in out["members"].values())
     out["control_residual_to_reference"] = {key: _summary(v) for key, v in residual.items()}
     out["definition"] = ("rigid residual: root mean square distance of hubs and up, down, crest spoke ends to the reference's "
@@ -387,10 +387,13 @@ def separation_section(args, sreps, images):
     cases, figures = {}, {}
     two = bent + ctop
     lab2 = np.array([1] * len(bent) + [0] * len(ctop))
-    # no "none": 16 of the 65 top members are the object turned 180 degrees about its long axis (their up
-    # spokes point the other way), so unaligned hub frames are up to 180 degrees apart and have no mean
+    # no "none": 3 bent members are the object (and its layout) turned 180 degrees about the sheet normal,
+    # the bottom objects 180 degrees about the long axis, so unaligned hub frames have no mean
     for align in ("rigid", "similarity"):
         cases[f"bent_vs_control_top/{align}"], *figures[f"bent_vs_control_top/{align}"] = separation_case(two, lab2, align, n_perm)
+    # the same with the 15 turned top members as stored (not re-indexed): what the re-indexing changes
+    cases["bent_vs_control_top/rigid/as_stored"] = separation_case(sreps["bent_top_as_stored"] + sreps["control_top_as_stored"],
+                                                                   lab2, "rigid", n_perm)[0]
     everyone = bent + ctop + cbot
     lab3 = np.array([1] * len(bent) + [0] * (len(ctop) + len(cbot)))
     cases["all/rigid"], *figures["all/rigid"] = separation_case(everyone, lab3, "rigid", n_perm)
@@ -647,7 +650,7 @@ def main(argv=None):
     runs = result.setdefault("runs", {})
     t0 = time.perf_counter()
     sreps = read_sreps(args.sreps, limit=None)
-    result["sreps"] = {key: len(v) for key, v in sreps.items() if not key.endswith("_names")}
+    result["sreps"] = {key: len(v) for key, v in sreps.items() if not key.endswith(("_names", "_as_stored"))}
     result["turned"] = reindex_turned(sreps)  # every later section uses the re-indexed members
     sections = {"pose_mean": lambda: pose_section(args), "separation": lambda: separation_section(args, sreps, images),
                 "bending": lambda: bending_section(args, sreps, images), "triangle": lambda: triangle_section(args, sreps),

@@ -51,6 +51,7 @@ def test_json_has_every_section(quick):
     assert "geomstats: not available" in stdout
     # the rotflow mean and the scipy reference loop solve the same equation
     assert pose["rotflow_vs_scipy"]["position"] < 1e-9 and pose["rotflow_vs_scipy"]["frame"] < 1e-10
+    assert result["separation"]["bent_vs_control_top/rigid/as_stored"]["up_spokes_flipped_after_reindexing"] == 15
     for case in ("bent_vs_control_top/rigid", "bent_vs_control_top/similarity", "all/rigid"):
         c = result["separation"][case]
         for kind in ("flow", "euclidean"):
