@@ -646,8 +646,11 @@ def main(argv=None):
         ("" if set(wanted) == set(SECTIONS) else " --sections " + ",".join(wanted))
     merge = set(wanted) != set(SECTIONS) and args.out.exists()
     result = json.loads(args.out.read_text()) if merge else {}
-    result.update(command=command, load_average=list(os.getloadavg()), numpy=np.__version__)
     runs = result.setdefault("runs", {})
+    for key in SECTIONS:  # sections kept from a run before "runs" existed: that run's command and load
+        if key in result and key not in runs and "command" in result:
+            runs[key] = {"command": result["command"], "load_average_before": result.get("load_average")}
+    result.update(command=command, load_average=list(os.getloadavg()), numpy=np.__version__)
     t0 = time.perf_counter()
     sreps = read_sreps(args.sreps, limit=None)
     result["sreps"] = {key: len(v) for key, v in sreps.items() if not key.endswith(("_names", "_as_stored"))}
