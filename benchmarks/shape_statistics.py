@@ -576,7 +576,7 @@ def separation_pictures(images, figures, lab2, sub):
     fig.savefig(Path(images, "stats-explained.png"), dpi=90)
     plt.close(fig)
     dists, nulls, _ = figures["bent_vs_control_top/rigid"]
-    fig, axes = plt.subplots(1, 3, figsize=(14, 4))
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.6))
     for ax, kind in zip(axes[:2], ("flow", "euclidean")):
         im = ax.imshow(dists[kind], cmap="viridis")
         ax.set_title(f"{'medial flow' if kind == 'flow' else 'straight-line'} distance (20 bent, then 45 control top)", fontsize=9)
