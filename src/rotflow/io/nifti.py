@@ -1,0 +1,718 @@
+"""NIfTI images in and out: volumes, series of volumes streamed one at a time, displacement fields.
+
+Everything goes through nibabel (the ``io`` extra); nothing here parses a header by hand.
+
+* :func:`read_image` reads a 3D NIfTI-1/NIfTI-2 image: its voxels, its affine (voxel indices to
+  RAS+ millimetres, as nibabel gives it) and its header, with one-line errors for files that are
+  not NIfTI, are corrupt or are not one 3D volume.
+* :func:`world_affine` is the affine in the shapes' coordinates: the NIfTI affine for shapes in
+  RAS, ``diag(-1, -1, 1, 1) @ affine`` for shapes in LPS (3D Slicer's models since 4.11, ITK, ANTs).
+* :class:`VolumeStream` writes a 3D file, or a 4D file with time on the 4th axis, one 3D frame at a
+  time: the data of a NIfTI file are in Fortran order, so each frame of a 4D image is one
+  contiguous block at the end of the file. The header (nibabel's) is written first, then each
+  frame's bytes, through gzip for ``.nii.gz``; memory holds one frame. :func:`write_volumes`
+  does this atomically (:func:`rotflow.io.atomic_paths`), or writes a folder of 3D files.
+* :func:`displacement_image` and :func:`write_displacement`: a displacement field in the form
+  ITK reads as a ``DisplacementFieldTransform`` (see "Displacement fields" below).
+
+Displacement fields
+-------------------
+ITK resamples backwards: a transform maps each point ``x`` of the OUTPUT grid to the point of the
+INPUT image whose value it takes, ``out(x) = in(T(x))``. A displacement-field transform is
+``T(x) = x + d(x)``. So the field rotflow writes for the image at time ``t`` is
+
+    d(x) = phi_t^-1(x) - x,
+
+``phi_t`` the warp from time 0 to ``t`` (:class:`rotflow.warp.Warp`), in LPS millimetres, the
+physical space of ITK. It is stored on the image's own grid (its affine) as ITK writes vector
+images: a 5D float32 NIfTI of shape ``(X, Y, Z, 1, 3)`` (time axis of length 1, the vector on the
+5th axis), intent ``vector`` (1007), the three components ``(d_L, d_P, d_S)``. ITK's NiftiImageIO
+reads the components of a ``vector`` image as they are (LPS); only the ``displacement vector``
+intent (1006) makes ITK 5.4 negate the first two components (its ``ConvertRASDisplacementVectors``),
+and older ITK never does, so ``vector`` with LPS components means one thing to every version. That
+is the form of ANTs' own ``*Warp.nii.gz`` (``antsApplyTransforms -t``), of SimpleITK's
+``DisplacementFieldTransform``, and of a 3D Slicer grid transform read from an image file (Slicer
+reads the file through ITK and converts the LPS vectors to RAS itself).
+``tests/test_io_nifti.py`` applies a written field with SimpleITK's ``Resample`` and compares it
+with the same backward resampling done with scipy.
+
+ITK keeps only a rotation and a spacing of a NIfTI affine; an image whose affine has shear is
+refused by :func:`displacement_image` (ITK would place the field elsewhere).
+"""
+
+from __future__ import annotations
+
+import gzip
+import json
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+
+from ._optional import require
+from .shape import ShapeFileError
+
+__all__ = ["Image", "ImageFileError", "read_image", "world_affine", "VolumeStream", "write_volumes",
+           "displacement_image", "write_displacement", "save_image", "image_suffix", "LPS_FROM_RAS", "SPACES"]
+
+#: RAS <-> LPS: the same point's coordinates in the other convention (its own inverse).
+LPS_FROM_RAS = np.diag([-1.0, -1.0, 1.0, 1.0])
+#: The coordinate conventions of the shapes (``space=``, CLI ``--space``).
+SPACES = ("ras", "lps")
+#: The gzip level of ``.nii.gz`` outputs (nibabel's own default).
+COMPRESSLEVEL = 1
+_INTENT_VECTOR = 1007
+
+
+def _nib():
+    return require("nibabel", "reading and writing NIfTI images")
+
+
+class ImageFileError(ShapeFileError):
+    """An image file that cannot be read or written; the message names the file.
+
+    A :class:`rotflow.io.ShapeFileError` (so a :class:`ValueError`), which the command line reports
+    as bad input in one line.
+
+    Examples
+    --------
+    >>> str(ImageFileError("scan.nii.gz", "is not a NIfTI image"))
+    'scan.nii.gz: is not a NIfTI image'
+    """
+
+
+class Image(NamedTuple):
+    """A 3D image read by :func:`read_image`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> im = Image(np.zeros((2, 3, 4), np.float32), np.eye(4), None, "scan.nii")
+    >>> im.shape
+    (2, 3, 4)
+    """
+
+    data: np.ndarray  #: (X, Y, Z) voxels: float32 intensities, or the stored integers for labels
+    affine: np.ndarray  #: (4, 4) voxel indices -> RAS+ millimetres (nibabel's ``best affine``)
+    header: object  #: the nibabel header, for the outputs
+    path: str  #: the file as the user named it
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        """The number of voxels along each axis.
+
+        Returns
+        -------
+        tuple of int
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> Image(np.zeros((5, 1, 2)), np.eye(4), None, "a.nii").shape
+        (5, 1, 2)
+        """
+        return tuple(int(s) for s in self.data.shape[:3])
+
+
+def image_suffix(path) -> str:
+    """``".nii.gz"``, ``".nii"`` or ``""`` (not a NIfTI name), in lower case.
+
+    Parameters
+    ----------
+    path : str or Path
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> image_suffix("out/Scan.NII.GZ"), image_suffix("a.nii"), image_suffix("a.mgz")
+    ('.nii.gz', '.nii', '')
+    """
+    name = Path(path).name.lower()
+    for s in (".nii.gz", ".nii"):
+        if name.endswith(s) and len(name) > len(s):
+            return s
+    return ""
+
+
+def read_image(path, *, labels: bool = False) -> Image:
+    """Read a 3D NIfTI image (``.nii`` or ``.nii.gz``, NIfTI-1 or NIfTI-2) with nibabel.
+
+    Parameters
+    ----------
+    path : str or Path
+        The image.
+    labels : bool
+        A label map: the voxels are returned as stored (the file's integer type, unscaled; the
+        header's scaling is written back with them). Otherwise float32 intensities with the
+        header's scaling applied.
+
+    Returns
+    -------
+    Image
+        ``data`` (X, Y, Z), ``affine`` (nibabel's: the sform if set, else the qform), ``header``.
+        A 4D image with one volume (X, Y, Z, 1) counts as 3D.
+
+    Raises
+    ------
+    ImageFileError
+        The file is missing, not a regular file, not NIfTI (another format nibabel knows, or none),
+        corrupt or truncated, not one 3D volume, holds NaN or infinite values, has a singular
+        affine, or (``labels``) holds non-integer values.
+    ImportError
+        Without nibabel (``pip install 'rotflow[io]'``).
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import nibabel as nib
+    >>> import numpy as np
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     f = os.path.join(tmp, "scan.nii.gz")
+    ...     nib.save(nib.Nifti1Image(np.arange(24, dtype=np.int16).reshape(2, 3, 4), np.diag([2.0, 2, 2, 1])), f)
+    ...     im = read_image(f)
+    ...     lab = read_image(f, labels=True)
+    >>> im.shape, im.data.dtype, float(im.data[1, 2, 3]), im.affine[0, 0], lab.data.dtype
+    ((2, 3, 4), dtype('float32'), 23.0, np.float64(2.0), dtype('int16'))
+    """
+    nib = _nib()
+    name = str(path)
+    p = Path(path)
+    if not p.exists():
+        raise ImageFileError(name, "no such file")
+    if not p.is_file():
+        raise ImageFileError(name, "is not a regular file")
+    try:
+        img = nib.load(name)
+    except Exception as exc:  # nibabel's ImageFileError, gzip/EOF errors, header errors
+        raise ImageFileError(name, f"cannot be read as a NIfTI image ({type(exc).__name__}: {exc})") from exc
+    if not isinstance(img, (nib.Nifti1Image, nib.Nifti2Image)):
+        raise ImageFileError(name, f"is a {type(img).__name__}, not a NIfTI image; convert it to .nii.gz "
+                                   "(e.g. with nibabel or 3D Slicer)")
+    shape = tuple(int(s) for s in img.shape)
+    while len(shape) > 3 and shape[-1] == 1:
+        shape = shape[:-1]
+    if len(shape) != 3 or min(shape) < 1:
+        what = f"{len(shape)}D image of shape {tuple(img.shape)}"
+        hint = "; warp one volume at a time (e.g. nibabel's image.slicer[..., k])" if len(shape) == 4 else ""
+        raise ImageFileError(name, f"is a {what}, not one 3D volume{hint}")
+    try:
+        if labels:
+            data = np.asanyarray(img.dataobj.get_unscaled() if hasattr(img.dataobj, "get_unscaled") else img.dataobj)
+        else:
+            data = img.get_fdata(dtype=np.float32)
+    except Exception as exc:  # truncated data, bad gzip stream
+        raise ImageFileError(name, f"its voxels cannot be read (corrupt or truncated: {type(exc).__name__}: {exc})") from exc
+    data = data.reshape(shape)
+    if labels:
+        data = data.astype(data.dtype.type, copy=False)  # native byte order
+        if data.dtype.kind not in "iub":
+            if data.dtype.kind == "f" and np.isfinite(data).all() and np.array_equal(data, np.round(data)):
+                pass
+            else:
+                raise ImageFileError(name, f"--labels: a label map holds integers; its voxels are {data.dtype} with "
+                                           "non-integer values")
+    elif not np.isfinite(data).all():
+        raise ImageFileError(name, "holds NaN or infinite values")
+    affine = np.asarray(img.affine, dtype=np.float64)
+    if not np.isfinite(affine).all() or abs(np.linalg.det(affine[:3, :3])) < 1e-12:
+        raise ImageFileError(name, "its affine (voxel to world) is singular or not finite")
+    return Image(data, affine, img.header, name)
+
+
+def world_affine(affine, space: str = "ras") -> np.ndarray:
+    """The voxel -> world affine in the shapes' coordinates.
+
+    Parameters
+    ----------
+    affine : array_like, shape (4, 4)
+        The NIfTI affine (voxel indices to RAS+).
+    space : {"ras", "lps"}
+        The shapes' convention: RAS (NIfTI, FreeSurfer, nibabel) or LPS (ITK, ANTs, 3D Slicer's
+        model files since 4.11).
+
+    Returns
+    -------
+    ndarray, shape (4, 4)
+        ``affine`` for RAS, ``diag(-1, -1, 1, 1) @ affine`` for LPS.
+
+    Raises
+    ------
+    ValueError
+        For another ``space``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> world_affine(np.eye(4), "lps")[:3, :3].diagonal().tolist()
+    [-1.0, -1.0, 1.0]
+    """
+    s = str(space).lower()
+    if s not in SPACES:
+        raise ValueError(f"space: expected 'ras' or 'lps', got {space!r}")
+    a = np.asarray(affine, dtype=np.float64)
+    return a.copy() if s == "ras" else LPS_FROM_RAS @ a
+
+
+def _output_header(header, shape, dtype, affine, *, times=None, slope_inter=(1.0, 0.0), intent=None):
+    """A NIfTI-1 header for an output: the input's (units, descrip...) with the output's geometry."""
+    nib = _nib()
+    if header is None:
+        hdr = nib.Nifti1Header()
+    else:
+        hdr = nib.Nifti1Header.from_header(header)  # a copy, NIfTI-2 converted
+        hdr.extensions.clear()
+    hdr.set_data_shape(shape)
+    hdr.set_data_dtype(dtype)
+    hdr.set_qform(affine, code=int(hdr["qform_code"]) or 1)
+    hdr.set_sform(affine, code=int(hdr["sform_code"]) or 1)
+    hdr["scl_slope"], hdr["scl_inter"] = np.nan, np.nan
+    hdr.set_slope_inter(*slope_inter)
+    hdr["vox_offset"] = 0
+    hdr["cal_min"] = hdr["cal_max"] = 0
+    hdr["glmin"] = hdr["glmax"] = 0
+    space_units = hdr.get_xyzt_units()[0]
+    if len(shape) >= 4:
+        step = 1.0
+        if times is not None and len(times) > 1:
+            d = np.diff(np.asarray(times, dtype=np.float64))
+            step = float(d[0]) if np.allclose(d, d[0]) and d[0] > 0 else 1.0
+        zooms = list(hdr.get_zooms()[:3]) + [step] + [1.0] * (len(shape) - 4)
+        hdr.set_zooms(zooms)
+        hdr.set_xyzt_units(space_units, "unknown")
+    if intent is not None:
+        hdr.set_intent(intent, ())
+    else:
+        hdr.set_intent("none", ())
+    if times is not None:
+        text = json.dumps({"rotflow": {"times": [float(t) for t in times]}})
+        hdr.extensions.append(nib.nifti1.Nifti1Extension("comment", text.encode()))
+    return hdr
+
+
+class VolumeStream:
+    """Write a 3D NIfTI file, or a 4D one (time on the 4th axis), one 3D frame at a time.
+
+    The header is written when the stream opens (its shape says how many frames will follow);
+    each :meth:`write` appends one frame's bytes in Fortran order (x fastest), through gzip when
+    the file is ``.nii.gz`` (or ``compress`` says so). :meth:`close` raises if fewer frames were
+    written than announced. The file is the same as nibabel's ``save`` of the whole 4D array
+    (tests/test_io_nifti.py compares them), in the memory of one frame. Not atomic: write to a
+    temporary (:func:`rotflow.io.atomic_paths`), as :func:`write_volumes` does.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file to write (created or truncated).
+    shape : tuple of 3 int
+        The frame's shape (X, Y, Z).
+    count : int
+        The number of frames: 1 writes a 3D image, more a 4D image.
+    dtype : dtype-like
+        The on-disk type; each frame is cast to it (float to integer types only after a check
+        that the values are integers that fit).
+    affine : array_like, shape (4, 4)
+        Voxel to RAS+ (NIfTI's convention), written as both the qform and the sform.
+    header : nibabel header, optional
+        The input's header: its units, description and form codes are kept.
+    times : sequence of float, optional
+        The frames' times, kept in a NIfTI comment extension (JSON) and as the time step.
+    slope_inter : (float, float)
+        The scaling of the stored values (``scl_slope``, ``scl_inter``); (1, 0) stores values as they are.
+    compress : bool, optional
+        Gzip the file; default: if its name ends with ``.gz``.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import nibabel as nib
+    >>> import numpy as np
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     f = os.path.join(tmp, "series.nii.gz")
+    ...     with VolumeStream(f, (2, 3, 4), 5, np.float32, np.eye(4), times=np.linspace(0, 1, 5)) as s:
+    ...         for k in range(5):
+    ...             s.write(np.full((2, 3, 4), k, np.float32))
+    ...     back = nib.load(f)
+    ...     print(back.shape, float(back.get_fdata()[1, 2, 3, 4]), back.header.get_zooms()[3])
+    (2, 3, 4, 5) 4.0 0.25
+    """
+
+    def __init__(self, path, shape, count: int, dtype, affine, header=None, *, times=None, slope_inter=(1.0, 0.0),
+                 compress: bool | None = None):
+        self.path = Path(path)
+        self.shape = tuple(int(s) for s in shape)
+        if len(self.shape) != 3 or min(self.shape) < 1:
+            raise ValueError(f"a frame is a 3D volume of positive size, got shape {shape}")
+        self.count = int(count)
+        if self.count < 1:
+            raise ValueError(f"count: at least one frame, got {count}")
+        self.dtype = np.dtype(dtype)
+        if times is not None and len(times) != self.count:
+            raise ValueError(f"times: {len(times)} times for {self.count} frames")
+        full = self.shape if self.count == 1 else self.shape + (self.count,)
+        self.header = _output_header(header, full, self.dtype, np.asarray(affine, dtype=np.float64), times=times,
+                                     slope_inter=slope_inter)
+        self.written = 0
+        if compress is None:
+            compress = self.path.name.lower().endswith(".gz")
+        raw = open(self.path, "wb")
+        try:
+            self._file = gzip.GzipFile(fileobj=raw, mode="wb", compresslevel=COMPRESSLEVEL, mtime=0) if compress else raw
+        except BaseException:
+            raw.close()
+            raise
+        self._raw = raw
+        self.header.write_to(self._file)
+        pad = int(self.header.get_data_offset()) - (348 + 4 + self.header.extensions.get_sizeondisk())
+        if pad > 0:
+            self._file.write(b"\x00" * pad)
+
+    def write(self, frame) -> None:
+        """Append one frame.
+
+        Parameters
+        ----------
+        frame : array_like, shape (X, Y, Z)
+
+        Raises
+        ------
+        ValueError
+            A frame of another shape, one more frame than announced, non-finite values, or (integer
+            types) values that are not integers in the type's range.
+
+        Examples
+        --------
+        >>> import os, tempfile
+        >>> import numpy as np
+        >>> with tempfile.TemporaryDirectory() as tmp:
+        ...     with VolumeStream(os.path.join(tmp, "a.nii"), (1, 1, 2), 1, np.uint8, np.eye(4)) as s:
+        ...         s.write([[[3, 4]]])
+        ...         print(s.written)
+        1
+        """
+        a = np.asarray(frame)
+        if a.shape != self.shape:
+            raise ValueError(f"a frame of shape {a.shape}; the stream's frames are {self.shape}")
+        if self.written >= self.count:
+            raise ValueError(f"more than the {self.count} frames announced")
+        if a.dtype != self.dtype:
+            if self.dtype.kind in "iub":
+                info = np.iinfo(self.dtype)
+                if a.dtype.kind == "f" and not (np.isfinite(a).all() and np.array_equal(a, np.round(a))):
+                    raise ValueError(f"non-integer values for an integer ({self.dtype}) image")
+                if a.size and (a.min() < info.min or a.max() > info.max):
+                    raise ValueError(f"values beyond the range of {self.dtype}")
+            a = a.astype(self.dtype)
+        a = a.astype(a.dtype.newbyteorder(self.header.endianness), copy=False)  # the header's byte order
+        self._file.write(np.asfortranarray(a).tobytes(order="F"))
+        self.written += 1
+
+    def close(self) -> None:
+        """Finish the file (flush the gzip stream).
+
+        Raises
+        ------
+        ValueError
+            If fewer frames were written than announced (the file is then incomplete).
+
+        Examples
+        --------
+        >>> import os, tempfile
+        >>> import numpy as np
+        >>> with tempfile.TemporaryDirectory() as tmp:
+        ...     s = VolumeStream(os.path.join(tmp, "a.nii"), (1, 1, 1), 2, np.float32, np.eye(4))
+        ...     s.write(np.zeros((1, 1, 1)))
+        ...     try:
+        ...         s.close()
+        ...     except ValueError as exc:
+        ...         print(exc)
+        1 of the 2 frames announced were written
+        """
+        if self._file is None:
+            return
+        try:
+            if self._file is not self._raw:
+                self._file.close()
+        finally:
+            self._raw.close()
+            self._file = None
+        if self.written != self.count:
+            raise ValueError(f"{self.written} of the {self.count} frames announced were written")
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, kind, exc, tb):
+        if kind is None:
+            self.close()
+        else:  # the body failed: close the file, report the body's error (the caller removes it)
+            try:
+                self.close()
+            except ValueError:
+                pass
+        return False
+
+
+def _frame_names(folder: Path, count: int, suffix: str = ".nii.gz") -> list[str]:
+    width = max(3, len(str(count - 1)))
+    return [f"{folder.name}_{k:0{width}d}{suffix}" for k in range(count)]
+
+
+def write_volumes(path, frames, affine, header=None, *, count: int | None = None, dtype=None, times=None,
+                  slope_inter=(1.0, 0.0), force: bool = False, inputs=(), progress=None) -> Path:
+    """Write volumes: a 3D file for one, a 4D file (time on the 4th axis) for more, or a folder.
+
+    Streamed (:class:`VolumeStream`): the frames may be a generator, computed one at a time; memory
+    holds one. Written atomically (:func:`rotflow.io.atomic_paths`): refused if ``path`` exists
+    without ``force``, never onto an input, and nothing is left if a frame fails.
+
+    Parameters
+    ----------
+    path : str or Path
+        ``OUT.nii.gz`` or ``OUT.nii``: one file; a name without a suffix: a folder of 3D files
+        ``OUT_000.nii.gz``, ``OUT_001.nii.gz`` ... and ``times.csv`` (when ``times`` are given).
+    frames : iterable of array_like, shape (X, Y, Z)
+        The volumes, in order.
+    affine : array_like, shape (4, 4)
+        Voxel to RAS+.
+    header : nibabel header, optional
+        The input's, for units, description and form codes.
+    count : int, optional
+        The number of frames; default ``len(frames)`` (give it for a generator).
+    dtype : dtype-like, optional
+        The on-disk type; default the first frame's.
+    times : sequence of float, optional
+        The frames' times (kept in the file, see :class:`VolumeStream`).
+    slope_inter : (float, float)
+        Stored-value scaling, (1, 0) for none.
+    force : bool
+        Replace an existing output that rotflow may replace.
+    inputs : sequence of paths
+        Files that must not be written.
+    progress : callable, optional
+        Called with 1 after each frame.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    rotflow.io.OutputError
+        The output may not be written (exists, is an input, ...), another suffix than ``.nii``,
+        ``.nii.gz`` or none, a frame of the wrong shape or number, or a failure while writing.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import nibabel as nib
+    >>> import numpy as np
+    >>> frames = (np.full((4, 4, 2), k, np.float32) for k in range(3))
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     out = write_volumes(os.path.join(tmp, "warped.nii.gz"), frames, np.eye(4), count=3)
+    ...     print(nib.load(out).shape)
+    ...     folder = write_volumes(os.path.join(tmp, "frames"), [np.zeros((2, 2, 2))] * 2, np.eye(4), times=[0, 1])
+    ...     print(sorted(os.listdir(folder)))
+    (4, 4, 2, 3)
+    ['.rotflow-output.json', 'frames_000.nii.gz', 'frames_001.nii.gz', 'times.csv']
+    """
+    from .atomic import OutputError, atomic_paths
+
+    out = Path(path)
+    suffix = image_suffix(out)
+    folder = out.suffix == "" and suffix == ""
+    if not folder and not suffix:
+        raise OutputError(f"{out}: an image output is OUT.nii.gz, OUT.nii or a folder (no suffix)")
+    if count is None:
+        count = len(frames)
+    it = iter(frames)
+    with atomic_paths(out, force=force, inputs=inputs, folders=[folder]) as (tmp,):
+        stream = None
+        try:
+            for k in range(int(count)):
+                try:
+                    frame = np.asarray(next(it))
+                except StopIteration:
+                    raise OutputError(f"{out}: {k} frames for the {count} announced") from None
+                if k == 0:
+                    dt = np.dtype(dtype) if dtype is not None else frame.dtype
+                    if folder:
+                        names = _frame_names(out, int(count))
+                        if times is not None:
+                            (tmp / "times.csv").write_text("frame,file,t\n" + "".join(
+                                f"{j},{n},{float(t)!r}\n" for j, (n, t) in enumerate(zip(names, times))))
+                    else:
+                        stream = VolumeStream(tmp, frame.shape, int(count), dt, affine, header, times=times,
+                                              slope_inter=slope_inter, compress=suffix == ".nii.gz")
+                if folder:
+                    with VolumeStream(tmp / names[k], frame.shape, 1, dt, affine, header,
+                                      times=None if times is None else [times[k]], slope_inter=slope_inter) as one:
+                        one.write(frame)
+                else:
+                    stream.write(frame)
+                if progress is not None:
+                    progress(1)
+            if int(count) < 1:
+                raise OutputError(f"{out}: no frames to write")
+        except BaseException:
+            if stream is not None:
+                stream.__exit__(ValueError, None, None)
+            raise
+        if stream is not None:
+            stream.close()
+    return out
+
+
+def displacement_image(displacement, affine, *, space: str = "ras", header=None):
+    """The ITK displacement field of a backward map, as a nibabel image (see the module notes).
+
+    Parameters
+    ----------
+    displacement : array_like, shape (X, Y, Z, 3)
+        ``d(x) = phi^-1(x) - x`` at the voxel centres of the image's grid, in the shapes'
+        coordinates (``space``): the map that ITK's resampling applies to each output point to
+        find the input point it samples.
+    affine : array_like, shape (4, 4)
+        The image's NIfTI affine (voxel to RAS+); the field is written on that grid.
+    space : {"ras", "lps"}
+        The coordinates of ``displacement``; converted to LPS (ITK's physical space) if RAS.
+    header : nibabel header, optional
+        The image's (spatial units kept).
+
+    Returns
+    -------
+    nibabel.Nifti1Image
+        float32, shape (X, Y, Z, 1, 3), intent ``vector``, components in LPS millimetres.
+
+    Raises
+    ------
+    ValueError
+        A displacement that is not (X, Y, Z, 3) or not finite, an unknown ``space``, or an affine
+        with shear (ITK keeps only rotation and spacing, and would put the field elsewhere).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> d = np.zeros((2, 2, 2, 3))
+    >>> d[..., 0] = 1.0  # 1 mm towards R, in RAS
+    >>> img = displacement_image(d, np.eye(4))
+    >>> img.shape, img.header.get_intent()[0], float(img.dataobj[0, 0, 0, 0, 0])  # -1 mm along L
+    ((2, 2, 2, 1, 3), 'vector', -1.0)
+    """
+    nib = _nib()
+    d = np.asarray(displacement, dtype=np.float64)
+    if d.ndim != 4 or d.shape[3] != 3:
+        raise ValueError(f"a displacement field is (X, Y, Z, 3), got shape {d.shape}")
+    if not np.isfinite(d).all():
+        raise ValueError("the displacement field holds NaN or infinite values")
+    s = str(space).lower()
+    if s not in SPACES:
+        raise ValueError(f"space: expected 'ras' or 'lps', got {space!r}")
+    a = np.asarray(affine, dtype=np.float64)
+    m = a[:3, :3]
+    zooms = np.linalg.norm(m, axis=0)
+    cos = m / zooms
+    if not np.allclose(cos.T @ cos, np.eye(3), atol=1e-5):
+        raise ValueError("the image's affine has shear; ITK keeps only rotation and spacing, so the field would be "
+                         "misplaced (resample the image to a grid without shear first)")
+    if s == "ras":
+        d = d * np.array([-1.0, -1.0, 1.0])
+    data = d.astype(np.float32)[:, :, :, None, :]
+    hdr = _output_header(header, data.shape, np.float32, a, intent="vector")
+    hdr.set_xyzt_units(hdr.get_xyzt_units()[0] if header is not None else "mm", "unknown")
+    hdr.set_zooms(tuple(zooms) + (1.0, 1.0))
+    img = nib.Nifti1Image(data, a, header=hdr)
+    img.header.set_intent("vector", (), name="rotflow phi^-1-x")
+    return img
+
+
+def write_displacement(path, displacement, affine, *, space: str = "ras", header=None, force: bool = False,
+                       inputs=()) -> Path:
+    """Write the ITK displacement field of a backward map (:func:`displacement_image`), atomically.
+
+    Parameters
+    ----------
+    path : str or Path
+        ``.nii.gz`` or ``.nii``.
+    displacement : array_like, shape (X, Y, Z, 3)
+        ``phi^-1(x) - x`` at the voxel centres, in the shapes' coordinates.
+    affine : array_like, shape (4, 4)
+        The image's NIfTI affine.
+    space : {"ras", "lps"}
+        The coordinates of ``displacement``.
+    header : nibabel header, optional
+        The image's.
+    force : bool
+        Replace an existing output.
+    inputs : sequence of paths
+        Files that must not be written.
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    rotflow.io.OutputError
+        Not a NIfTI name, the output may not be written, or the field is refused
+        (:func:`displacement_image`).
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import nibabel as nib
+    >>> import numpy as np
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     f = write_displacement(os.path.join(tmp, "warp.nii.gz"), np.zeros((3, 3, 3, 3)), np.eye(4))
+    ...     print(nib.load(f).shape)
+    (3, 3, 3, 1, 3)
+    """
+    from .atomic import OutputError, atomic_paths
+
+    out = Path(path)
+    suffix = image_suffix(out)
+    if not suffix:
+        raise OutputError(f"{out}: a displacement field is written as .nii.gz or .nii")
+    img = displacement_image(displacement, affine, space=space, header=header)
+    with atomic_paths(out, force=force, inputs=inputs, folders=[False]) as (tmp,):
+        _save(img, tmp, suffix)
+    return out
+
+
+def _save(img, path: Path, suffix: str) -> None:
+    """nibabel's save to a name whose suffix may not be nibabel's (a temporary ``...partial-PID.gz``)."""
+    nib = _nib()
+    if suffix == ".nii.gz":
+        with open(path, "wb") as raw, gzip.GzipFile(fileobj=raw, mode="wb", compresslevel=COMPRESSLEVEL, mtime=0) as f:
+            img.to_file_map({"image": nib.FileHolder(fileobj=f), "header": nib.FileHolder(fileobj=f)})
+    else:
+        with open(path, "wb") as f:
+            img.to_file_map({"image": nib.FileHolder(fileobj=f), "header": nib.FileHolder(fileobj=f)})
+
+
+def save_image(img, path) -> None:
+    """Save a nibabel image to ``path`` (``.nii`` or ``.nii.gz``, or a temporary name ending ``.gz``).
+
+    Not atomic: for files inside an output folder that :func:`rotflow.io.atomic_paths` made.
+
+    Parameters
+    ----------
+    img : nibabel.Nifti1Image
+    path : str or Path
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import nibabel as nib
+    >>> import numpy as np
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     save_image(nib.Nifti1Image(np.zeros((2, 2, 2), np.float32), np.eye(4)), os.path.join(tmp, "a.nii.gz"))
+    ...     print(nib.load(os.path.join(tmp, "a.nii.gz")).shape)
+    (2, 2, 2)
+    """
+    p = Path(path)
+    _save(img, p, ".nii.gz" if p.name.lower().endswith(".gz") else ".nii")
+
