@@ -207,7 +207,8 @@ def read_image(path, *, labels: bool = False) -> Image:
         raise ImageFileError(name, f"its voxels cannot be read (corrupt or truncated: {type(exc).__name__}: {exc})") from exc
     data = data.reshape(shape)
     if labels:
-        data = data.astype(data.dtype.type, copy=False)  # native byte order
+        native = np.dtype(data.dtype.type)  # the native byte order
+        data = data.view(native) if data.dtype.isnative else data.astype(native)
         if data.dtype.kind not in "iub":
             if data.dtype.kind == "f" and np.isfinite(data).all() and np.array_equal(data, np.round(data)):
                 pass
