@@ -581,6 +581,61 @@ def cmd_modes(args) -> int:
     return 0
 
 
+# -- images --------------------------------------------------------------------------------------
+
+def cmd_warp(args) -> int:
+    from . import warping
+
+    times = ",".join(args.times) if args.times else None
+    count = len(pipeline.time_grid(args.steps, times))
+    bar = args.display.counter(count, "times", unit="time")
+    info = warping.warp_image(args.image, args.source, args.target, args.output, steps=args.steps, times=times,
+                              labels=args.labels, fields=args.fields, far=args.far, space=args.space, order=args.order,
+                              force=args.force, max_vertices=args.max_vertices, progress=bar)
+    if not args.quiet:
+        out = info["outputs"]
+        x, y, z = info["shape"]
+        what = "label map" if args.labels else "image"
+        print(f"wrote {out['volumes']} ({x}x{y}x{z} {what} at {len(info['times'])} times), {out['picture']} (slices) and "
+              f"{out['viewer']} (slice viewer)" + (f"; fields, Jacobians and summary in {out['fields']}/" if args.fields else ""))
+        cols = ["t", "residual_max", "residual_mean"] + (["min_jacobian", "folded_voxels"] if args.fields else [])
+        print(" ".join(f"{c:>13s}" for c in cols))
+        for r in info["rows"]:
+            print(" ".join(f"{r[c]:13d}" if isinstance(r[c], int) else f"{r[c]:13.6g}" for c in cols))
+        print("residual: |phi_t(A_i) - S[t]_i| at the vertices (shape units)"
+              + ("; min_jacobian, folded_voxels (det <= 0) of the backward map written as the field" if args.fields else ""))
+    return 0
+
+
+def _warp_parser(sub) -> None:
+    w = sub.add_parser("warp", help="carry an image (or label map) along the flow between two shapes: volumes, fields, viewer",
+                       description="Deform IMAGE, in which shape A lies, along the rotational flow from A to B (a dense, "
+                       "invertible warp: the vertices' screw motions fused into a stationary velocity field). Writes OUT.nii.gz "
+                       "(the image at each time on its own grid, time on the 4th axis; 3D for one time) or a folder OUT of 3D "
+                       "volumes, OUT-slices.png (slices over t with the shape's contour) and OUT.html (a slice viewer); with "
+                       "--fields also OUT-fields/ (ITK displacement fields for antsApplyTransforms, SimpleITK, 3D Slicer; "
+                       "Jacobian-determinant maps; summary.json and summary.csv).")
+    w.add_argument("image", metavar="IMAGE", help="a 3D NIfTI image (.nii, .nii.gz) in which A lies")
+    w.add_argument("source", metavar="A", help="the shape in IMAGE: a 3D mesh or point set in the image's world coordinates")
+    w.add_argument("target", metavar="B", help="the corresponding shape (same vertex count and faces)")
+    w.add_argument("-o", "--output", required=True, metavar="OUT", help="OUT.nii.gz or OUT.nii (one file), or a folder OUT")
+    when = w.add_mutually_exclusive_group()
+    when.add_argument("--steps", type=int, default=11, metavar="N", help="N evenly spaced times in [0, 1] (default 11)")
+    when.add_argument("--times", nargs="+", metavar="T", help="explicit times, e.g. --times 0 0.5 1 (or 0,0.5,1)")
+    w.add_argument("--labels", action="store_true", help="IMAGE is a label map: label-preserving resampling (no new "
+                   "values), its stored type kept")
+    w.add_argument("--fields", action="store_true", help="also write the displacement fields, Jacobian maps and summary")
+    w.add_argument("--far", choices=("still", "rigid"), default="still", help="far from the shape the image stays still "
+                   "(default) or follows the shapes' least-squares rigid motion")
+    w.add_argument("--space", choices=("ras", "lps"), default="ras", help="the shapes' coordinates: ras (NIfTI, "
+                   "FreeSurfer; default) or lps (3D Slicer models since 4.11, ITK, ANTs)")
+    w.add_argument("--order", type=int, choices=(1, 3), default=1, help="intensity interpolation: 1 linear (default), 3 cubic")
+    w.add_argument("--max-vertices", type=int, default=None, metavar="N", help="refuse shapes with more vertices")
+    w.add_argument("--force", action="store_true", help="replace the outputs if rotflow wrote them (inputs are never replaced)")
+    _talk_options(w, "progress bar")
+    w.set_defaults(func=cmd_warp)
+
+
 # -- parser ----------------------------------------------------------------------------------------
 
 def _version() -> str:
@@ -713,6 +768,7 @@ def build_parser() -> argparse.ArgumentParser:
     _pair_options(view, outputs=True)
     view.set_defaults(func=cmd_view)
     _cohort_parsers(sub)
+    _warp_parser(sub)
     return parser
 
 

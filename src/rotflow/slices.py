@@ -182,9 +182,10 @@ def figure_slices(volumes, times, contours, *, labels: bool = False, centre=None
             _show(ax, plane, labels=labels, window=window)
             others = [a for a in range(3) if a != axis]
             if faces is not None:
-                segs = plane_segments(pts, faces, axis, float(c[axis]))
-                for s in segs:
-                    ax.plot(s[:, 0], s[:, 1], color="#ff3b30", lw=1.0)
+                from matplotlib.collections import LineCollection
+
+                ax.add_collection(LineCollection(plane_segments(pts, faces, axis, float(c[axis])), colors="#ff3b30",
+                                                 linewidths=1.0))
             else:
                 near = np.abs(pts[:, axis] - c[axis]) <= 0.5
                 ax.plot(pts[near, others[0]], pts[near, others[1]], ".", color="#ff3b30", ms=2)
