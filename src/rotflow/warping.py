@@ -119,10 +119,10 @@ def check_in_view(image, shapes: dict, space: str) -> None:
     >>> im = Image(np.zeros((10, 10, 10)), np.eye(4), None, "scan.nii")
     >>> check_in_view(im, {"a.vtk": np.full((4, 3), 5.0)}, "ras")  # inside: no error
     >>> try:
-    ...     check_in_view(im, {"a.vtk": np.array([[-5.0, -5.0, 5.0]] * 4)}, "lps")
+    ...     check_in_view(im, {"a.vtk": np.array([[-5.0, -5.0, 5.0]] * 4)}, "ras")  # LPS points read as RAS
     ... except InputError as exc:
-    ...     print(str(exc)[:72])
-    a.vtk: 0% of its vertices lie inside the field of view of scan.nii (the
+    ...     print(str(exc).split("; ")[1])
+    read as LPS, 100% do: pass --space lps if the shapes are in LPS (3D Slicer models, ITK, ANTs)
     """
     from .io.nifti import world_affine
 
