@@ -1,0 +1,467 @@
+"""The dense stationary velocity field fused from the vertices' screw motions, and its exponential.
+
+Conventions: world coordinates are the shapes' coordinates; frames are columns, right-handed. Twists
+are ``(omega, v)``, rotation vector first (scipy's exp-coordinate layout), acting on points as the
+velocity ``u(y) = omega x y + v``.
+
+The method (docs/images.md; issue 14):
+
+* per vertex i, the rotational flow from S0 to S1 with no prealignment
+  (``rotflow.flow_between(..., align="none")``) is the screw ``g_t = exp(t xi_i) g_0``; its twist is
+  ``xi_i = log(g_1 g_0^-1)`` taken with the flow's own turning angle and axis (so that vertices the
+  flow turns past a half turn keep that turn); its velocity field ``u_i(y) = omega_i x y + v_i`` is
+  affine;
+* CENTRES: vertex i's helix sampled at up to ``samples`` times in [0, 1], each sample carrying
+  ``xi_i``; a vertex whose path is shorter than half a mean edge length per interval keeps fewer
+  samples (at least its start, and its end when it moves at all);
+* the fused field at ``y`` is the twist ``(1 - beta) sum_j W_j xi_j / sum_j W_j + beta xi_far`` over
+  the k nearest centres, ``W_j = (1 - (d_j / d_{k+1})^2)^2`` with ``d_{k+1}`` the distance of the
+  (k+1)-th nearest centre (every one of the k weighs, and the weights are C1 where the neighbour set
+  changes); ``beta`` the smoothstep of ``(d_1 - margin) / margin`` (``d_1`` the nearest centre);
+  ``xi_far`` 0 ("still") or the twist of the least-squares rigid fit S0 -> S1 ("rigid"). Fusing the
+  twists is fusing the velocities (both are linear in the twist at a fixed ``y``);
+* the FIELD GRID covers the centres plus 2 margins and 2 spacings on every side; outside it the
+  field is ``xi_far`` and ``phi_t`` its closed form. The nodes' twists are exact within about three
+  coarse spacings of the centres and trilinear from a grid 4 times coarser elsewhere (where the
+  neighbourhood radius ``d_{k+1}`` is larger than that, the field is smooth on that scale);
+* ``phi_t = exp(t u)`` by scaling and squaring (:mod:`rotflow.warp.svf`).
+"""
+
+from __future__ import annotations
+
+from typing import Iterator
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .._kernels import warp as _k
+from ..stats import se
+from .grid import FieldGrid
+from .svf import compose, evaluate, exponential, far_matrix
+
+__all__ = ["Warp", "FAR_MODES"]
+
+#: the far-field choices of :meth:`Warp.between`
+FAR_MODES = ("still", "rigid")
+_STRIDE = 4  # the coarse grid's stride in fine nodes
+_EXACT_WITHIN = 3.0  # coarse spacings: nodes whose neighbourhood radius is below this are computed exactly
+_CHUNK = 1 << 16
+
+
+def _flow_twists(flow, p0, p1) -> np.ndarray:
+    """``xi_i = log(g1 g0^-1)`` with the flow's angles and axes (which may carry a turn past pi)."""
+    omega = flow.angles[:, None] * flow.axes
+    rot = flow.relative_rotations
+    shift = p1 - np.einsum("nij,nj->ni", rot, p0)
+    _, _, _, d = se._coefficients_3d(np.linalg.norm(omega, axis=1))
+    kx = np.cross(omega, shift)
+    v = shift - 0.5 * kx + d[:, None] * np.cross(omega, kx)
+    return np.concatenate([omega, v], axis=1)
+
+
+def _mean_edge(points, faces) -> float:
+    if faces is not None and len(faces):
+        f = np.asarray(faces, dtype=np.int64)
+        e = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+        e = np.unique(np.sort(e, axis=1), axis=0)
+        return float(np.linalg.norm(points[e[:, 0]] - points[e[:, 1]], axis=1).mean())
+    if len(points) < 2:
+        return 0.0
+    d, _ = cKDTree(points).query(points, k=2, workers=-1)
+    return float(d[:, 1].mean())
+
+
+class Warp:
+    """A dense, invertible map of 3D space along the rotational flow between two shapes (see the module).
+
+    Build it with :meth:`between`; ``grid(t)`` samples ``phi_t``, ``inverse_grids(times)`` the backward
+    maps that :func:`rotflow.warp.resample` takes.
+
+    Parameters
+    ----------
+    flow : RotationalFlow
+        The vertices' flow (no prealignment).
+    twists : ndarray, shape (n, 6)
+        Each vertex's screw ``xi_i``.
+    centres, centre_twists : ndarray, shapes (c, 3) and (c, 6)
+        The sampled helices and their vertices' twists.
+    far : {"still", "rigid"}
+        The far field.
+    far_twist : ndarray, shape (6,)
+        Its twist (0 for "still").
+    margin : float
+        The blend's length scale (world units).
+    origin, spacing : ndarray, shape (3,)
+        The field grid.
+    node_twists : ndarray, shape (nx, ny, nz, 6)
+        The field's twists at the grid's nodes.
+    k : int
+        Neighbours in the blend.
+
+    Attributes
+    ----------
+    flow : RotationalFlow
+        The flow used (``flow.positions(t)`` is S[t]).
+    far : str
+        "still" or "rigid".
+    margin : float
+        The far blend's length scale.
+    spacing, origin : ndarray, shape (3,)
+        The field grid's spacing and first node.
+    twists : ndarray, shape (n, 6)
+        The vertices' screws.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rotflow import shapes
+    >>> p0, faces = shapes.icosphere(1)
+    >>> w = Warp.between(p0, p0 + [0.5, 0.0, 0.0], faces=faces, far="rigid", max_nodes=20**3)
+    >>> bool(np.abs(w.map_points(p0, 1.0) - (p0 + [0.5, 0.0, 0.0])).max() < 1e-9)
+    True
+    """
+
+    def __init__(self, flow, twists, centres, centre_twists, far, far_twist, margin, origin, spacing, node_twists, k):
+        self.flow = flow
+        self.twists = twists
+        self.far = far
+        self.margin = float(margin)
+        self.origin = np.asarray(origin, dtype=np.float64)
+        self.spacing = np.asarray(spacing, dtype=np.float64)
+        self._centres = centres
+        self._ctwists = np.ascontiguousarray(centre_twists)
+        self._tree = cKDTree(centres)
+        self._far_twist = np.asarray(far_twist, dtype=np.float64)
+        self._nodes = np.ascontiguousarray(node_twists)
+        self._k = int(k)
+        self._cache: tuple[float, FieldGrid] | None = None
+
+    # -- construction -----------------------------------------------------------------------------
+    @classmethod
+    def between(cls, points0, points1, *, faces=None, frames0=None, frames1=None, far="still",
+                margin=None, spacing=None, samples=9, k=16, max_nodes=128**3) -> "Warp":
+        """The warp along the rotational flow from ``points0`` to ``points1``.
+
+        Parameters
+        ----------
+        points0, points1 : array_like, shape (n, 3)
+            Corresponding vertices of S0 and S1 (world coordinates).
+        faces : array_like of int, shape (m, 3), optional
+            Shared triangles (used for the frames, the turning rule and the mean edge length).
+        frames0, frames1 : array_like, shape (n, 3, 3), optional
+            Frames (columns, right-handed); by default derived as ``rotflow.flow_between`` does
+            (neighbourhood rotations S0 -> S1, frames0 = I).
+        far : {"still", "rigid"}
+            The map far from the shape: the identity, or the least-squares rigid motion S0 -> S1.
+        margin : float, optional
+            Length scale of the blend into the far field; default the RMS radius of S0 about its
+            centroid.
+        spacing : float or array_like of 3 floats, optional
+            The field grid's spacing; default half the mean edge length (for point sets without
+            faces, half the mean nearest-neighbour distance), raised if needed to keep the grid
+            within ``max_nodes``.
+        samples : int
+            Times (from 0 to 1) at which each vertex's helix is sampled as centres (at least 1).
+        k : int
+            Nearest centres fused at every point (at least 1).
+        max_nodes : int
+            The most nodes of the field grid (a given ``spacing`` is raised too if it would exceed it).
+
+        Returns
+        -------
+        Warp
+
+        Raises
+        ------
+        ValueError
+            On points that are not 3D, bad options, or what ``rotflow.flow_between`` refuses.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from rotflow import shapes
+        >>> p0, faces = shapes.icosphere(1)
+        >>> w = Warp.between(p0, p0, faces=faces, max_nodes=16**3)  # identical shapes: the identity
+        >>> float(np.abs(w.grid(1.0).values).max())
+        0.0
+        """
+        from ..fit import fit_similarity
+        from ..interpolate import flow_between
+
+        if far not in FAR_MODES:
+            raise ValueError(f"far: expected one of {FAR_MODES}, got {far!r}")
+        samples, k, max_nodes = int(samples), int(k), int(max_nodes)
+        if samples < 1 or k < 1 or max_nodes < 8:
+            raise ValueError("samples and k must be at least 1, max_nodes at least 8")
+        p0 = np.asarray(points0, dtype=np.float64)
+        p1 = np.asarray(points1, dtype=np.float64)
+        if p0.ndim != 2 or p0.shape[1] != 3 or p1.shape != p0.shape:
+            raise ValueError(f"points0, points1: expected two (n, 3) arrays, got {p0.shape} and {p1.shape}")
+        flow = flow_between(p0, p1, faces=faces, align="none", frames0=frames0, frames1=frames1)
+        twists = _flow_twists(flow, p0, p1)
+        if far == "rigid":
+            fit = fit_similarity(p0, p1, scale=False)
+            far_twist = se.log(fit.rotation, fit.translation)
+        else:
+            far_twist = np.zeros(6)
+        if margin is None:
+            margin = float(np.sqrt(np.mean(np.sum((p0 - p0.mean(axis=0)) ** 2, axis=1))))
+        margin = float(margin)
+        if not (np.isfinite(margin) and margin > 0):
+            raise ValueError(f"margin: expected a positive length, got {margin!r}")
+        edge = _mean_edge(p0, faces)
+        if not edge > 0:
+            edge = margin / 8.0
+
+        # centres: the helices sampled, fewer samples on short paths
+        times = np.linspace(0.0, 1.0, samples) if samples > 1 else np.zeros(1)
+        path = flow.positions(times)  # (samples, n, 3)
+        length = np.linalg.norm(np.diff(path, axis=0), axis=2).sum(axis=0) if samples > 1 else np.zeros(len(p0))
+        count = np.clip(1 + np.ceil(length / (0.5 * edge)), 1, samples).astype(int)
+        count[(length > 0) & (count < 2) & (samples > 1)] = 2
+        centres, ctw = [], []
+        for m in np.unique(count):
+            sel = np.flatnonzero(count == m)
+            idx = np.unique(np.round(np.linspace(0, samples - 1, m)).astype(int))
+            centres.append(path[idx][:, sel].reshape(-1, 3))
+            ctw.append(np.broadcast_to(twists[sel], (len(idx),) + twists[sel].shape).reshape(-1, 6))
+        centres, ctw = np.concatenate(centres), np.concatenate(ctw)
+
+        # the field grid
+        h = np.broadcast_to(np.asarray(0.5 * edge if spacing is None else spacing, dtype=np.float64), (3,)).copy()
+        if not np.all(np.isfinite(h) & (h > 0)):
+            raise ValueError(f"spacing: expected positive lengths, got {spacing!r}")
+        lo_box = centres.min(axis=0) - 2.0 * margin
+        hi_box = centres.max(axis=0) + 2.0 * margin
+        while True:
+            lo = lo_box - 2.0 * h
+            shape = np.ceil((hi_box + 2.0 * h - lo) / h).astype(np.int64) + 1
+            if np.prod(shape) <= max_nodes:
+                break
+            h = h * max(1.01, (np.prod(shape) / max_nodes) ** (1.0 / 3.0))
+        self = cls(flow, twists, centres, ctw, far, far_twist, margin, lo, h, np.zeros((0, 0, 0, 6)), k)
+        self._nodes = self._node_twists(tuple(int(s) for s in shape))
+        return self
+
+    def _twists_at(self, points: np.ndarray, *, radius: bool = False):
+        """The fused twists at world points ``(m, 3)`` (and the neighbourhood radius ``d_{k+1}``)."""
+        kk = min(self._k + 1, len(self._centres))
+        out = np.empty((len(points), 6))
+        rad = np.empty(len(points))
+        for s in range(0, len(points), _CHUNK):
+            p = points[s : s + _CHUNK]
+            d, i = self._tree.query(p, k=kk, workers=-1)
+            if kk == 1:
+                d, i = d[:, None], i[:, None]
+                tw = self._ctwists[i[:, 0]]
+            else:
+                tw = _k.blend(np.ascontiguousarray(d), np.ascontiguousarray(i, dtype=np.int64), self._ctwists, np.empty((len(p), 6)))
+            x = np.clip((d[:, 0] - self.margin) / self.margin, 0.0, 1.0)
+            beta = (x * x * (3.0 - 2.0 * x))[:, None]
+            out[s : s + _CHUNK] = (1.0 - beta) * tw + beta * self._far_twist
+            rad[s : s + _CHUNK] = d[:, -1]
+        return (out, rad) if radius else out
+
+    def _node_twists(self, shape) -> np.ndarray:
+        """The field's twists at every node: exact near the centres, from a coarser grid elsewhere."""
+        def nodes(idx):
+            return self.origin + idx * self.spacing
+
+        s = _STRIDE
+        if min(shape) < 2 * s + 1:
+            idx = np.stack(np.meshgrid(*(np.arange(n) for n in shape), indexing="ij"), axis=-1).reshape(-1, 3)
+            return self._twists_at(nodes(idx)).reshape(tuple(shape) + (6,))
+        cshape = tuple((n - 1) // s + 1 + (1 if (n - 1) % s else 0) for n in shape)
+        cidx = np.stack(np.meshgrid(*(np.minimum(np.arange(c) * s, n - 1) for c, n in zip(cshape, shape)), indexing="ij"), axis=-1)
+        ctw, crad = self._twists_at(nodes(cidx.reshape(-1, 3)), radius=True)
+        ctw, crad = ctw.reshape(cshape + (6,)), crad.reshape(cshape)
+        # the coarse nodes are at multiples of s, the last clamped to n - 1: upsample on the fine index
+        full = np.empty(tuple(shape) + (6,))
+        fine = _upsample_clamped(ctw, s, shape)
+        full[...] = fine
+        near_c = crad < _EXACT_WITHIN * s * float(self.spacing.min())
+        cell = near_c[:-1, :-1, :-1] | near_c[1:, :-1, :-1] | near_c[:-1, 1:, :-1] | near_c[:-1, :-1, 1:] \
+            | near_c[1:, 1:, :-1] | near_c[1:, :-1, 1:] | near_c[:-1, 1:, 1:] | near_c[1:, 1:, 1:]
+        ci = [np.minimum(np.arange(n) // s, c - 2) for n, c in zip(shape, cshape)]
+        flag = cell[np.ix_(*ci)]
+        exact = np.argwhere(flag)
+        if len(exact):
+            full[flag] = self._twists_at(nodes(exact))
+        return full
+
+    # -- the field --------------------------------------------------------------------------------
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        """The number of nodes of the field grid along each axis."""
+        return tuple(int(n) for n in self._nodes.shape[:3])
+
+    @property
+    def centres(self) -> np.ndarray:
+        """The centres (sampled helices), shape (c, 3)."""
+        return self._centres.copy()
+
+    def velocity(self, y) -> np.ndarray:
+        """The stationary velocity field at world points, evaluated exactly (not through the grid).
+
+        Parameters
+        ----------
+        y : array_like, shape (m, 3)
+            World points.
+
+        Returns
+        -------
+        ndarray, shape (m, 3)
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from rotflow import shapes
+        >>> p0, faces = shapes.icosphere(1)
+        >>> w = Warp.between(p0, p0 + [0.0, 0.0, 2.0], faces=faces, max_nodes=16**3)
+        >>> (w.velocity([[0.0, 0.0, 0.0], [100.0, 0.0, 0.0]]).round(12) + 0.0).tolist()  # the shift inside, still far away
+        [[0.0, 0.0, 2.0], [0.0, 0.0, 0.0]]
+        """
+        p = np.asarray(y, dtype=np.float64).reshape(-1, 3)
+        tw = self._twists_at(p)
+        return np.cross(tw[:, :3], p) + tw[:, 3:]
+
+    def grid(self, t: float) -> FieldGrid:
+        """``phi_t`` sampled on the field grid (negative ``t``: the inverse ``phi_{|t|}^-1``).
+
+        Parameters
+        ----------
+        t : float
+            The time.
+
+        Returns
+        -------
+        FieldGrid
+            Displacements at the nodes; ``far`` the far field's closed form ``exp(t xi_far)``.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from rotflow import shapes
+        >>> p0, faces = shapes.icosphere(1)
+        >>> w = Warp.between(p0, p0 + [1.0, 0.0, 0.0], faces=faces, far="rigid", max_nodes=16**3)
+        >>> g = w.grid(-0.5)
+        >>> bool(np.allclose(g.values, [-0.5, 0.0, 0.0])), (g.far[:3, 3].round(12) + 0.0).tolist()
+        (True, [-0.5, 0.0, 0.0])
+        """
+        t = float(t)
+        if self._cache is not None and self._cache[0] == t:
+            return self._cache[1]
+        g = exponential(self.origin, self.spacing, self._nodes, self._far_twist, t)
+        self._cache = (t, g)
+        return g
+
+    def inverse_grids(self, times) -> Iterator[tuple[float, FieldGrid]]:
+        """The backward maps ``phi_t^-1 = phi_{-t}`` at each time, in order, one grid in memory at a time.
+
+        For evenly spaced times the first is computed by scaling and squaring and each next one by
+        one composition with the step, ``psi_{t + dt} = psi_dt o psi_t`` (the small step's grid is
+        the one interpolated); otherwise each by scaling and squaring.
+
+        Parameters
+        ----------
+        times : sequence of float
+            The times.
+
+        Yields
+        ------
+        t : float
+        grid : FieldGrid
+            ``phi_t^-1``.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from rotflow import shapes
+        >>> p0, faces = shapes.icosphere(1)
+        >>> w = Warp.between(p0, p0 + [1.0, 0.0, 0.0], faces=faces, far="rigid", max_nodes=16**3)
+        >>> [(t, round(float(g.values[..., 0].mean()), 9)) for t, g in w.inverse_grids([0.0, 0.5, 1.0])]
+        [(0.0, 0.0), (0.5, -0.5), (1.0, -1.0)]
+        """
+        ts = [float(t) for t in np.asarray(times, dtype=np.float64).reshape(-1)]
+        if not ts:
+            return
+        steps = np.diff(ts)
+        scale = max(1.0, max(abs(t) for t in ts))
+        uniform = len(ts) > 2 and np.all(np.abs(steps - steps[0]) <= 1e-9 * scale)
+        if not uniform:
+            for t in ts:
+                yield t, exponential(self.origin, self.spacing, self._nodes, self._far_twist, -t)
+            return
+        dt = float(steps[0])
+        step = exponential(self.origin, self.spacing, self._nodes, self._far_twist, -dt)
+        psi = exponential(self.origin, self.spacing, self._nodes, self._far_twist, -ts[0])
+        yield ts[0], psi
+        for t in ts[1:]:
+            psi = compose(step, psi)._replace(far=far_matrix(self._far_twist, -t))
+            yield t, psi
+
+    def map_points(self, points, t: float) -> np.ndarray:
+        """``phi_t`` at world points, through the grid (trilinear inside, closed form outside).
+
+        Parameters
+        ----------
+        points : array_like, shape (m, 3)
+            World points.
+        t : float
+            The time.
+
+        Returns
+        -------
+        ndarray, shape (m, 3)
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from rotflow import shapes
+        >>> p0, faces = shapes.icosphere(1)
+        >>> w = Warp.between(p0, p0, faces=faces, max_nodes=16**3)
+        >>> bool(np.array_equal(w.map_points(p0, 0.7), p0))
+        True
+        """
+        return evaluate(self.grid(t), np.asarray(points, dtype=np.float64))
+
+    def residual(self, t: float) -> np.ndarray:
+        """``|phi_t(S0_i) - S[t]_i|`` per vertex, S[t] the rotational flow (no prealignment).
+
+        Parameters
+        ----------
+        t : float
+            The time.
+
+        Returns
+        -------
+        ndarray, shape (n,)
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from rotflow import shapes
+        >>> p0, faces = shapes.icosphere(1)
+        >>> w = Warp.between(p0, p0 + [0.3, 0.0, 0.0], faces=faces, max_nodes=20**3)
+        >>> bool(w.residual(1.0).max() < 1e-6)  # a translation blended into a still far field
+        True
+        """
+        p0 = self.flow.positions(0.0)
+        return np.linalg.norm(self.map_points(p0, t) - self.flow.positions(float(t)), axis=1)
+
+    def __repr__(self) -> str:
+        return (f"Warp({self.flow.n_vertices} vertices, {len(self._centres)} centres, grid {self.shape} "
+                f"spacing {np.round(self.spacing, 6).tolist()}, far={self.far!r}, margin={self.margin:.6g})")
+
+
+def _upsample_clamped(coarse: np.ndarray, s: int, shape) -> np.ndarray:
+    """Trilinear upsampling of coarse nodes at fine indices ``min(I s, n - 1)`` to the fine grid."""
+    a = coarse
+    for axis in range(3):
+        n = shape[axis]
+        pos = np.minimum(np.arange(a.shape[axis]) * s, n - 1).astype(np.float64)
+        i = np.arange(n, dtype=np.float64)
+        lo = np.clip(np.searchsorted(pos, i, side="right") - 1, 0, len(pos) - 2)
+        w = ((i - pos[lo]) / (pos[lo + 1] - pos[lo])).reshape((-1,) + (1,) * (a.ndim - axis - 1))
+        a = np.take(a, lo, axis=axis) * (1 - w) + np.take(a, lo + 1, axis=axis) * w
+    return a
