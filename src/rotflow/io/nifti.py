@@ -74,6 +74,13 @@ class ImageFileError(ShapeFileError):
     A :class:`rotflow.io.ShapeFileError` (so a :class:`ValueError`), which the command line reports
     as bad input in one line.
 
+    Parameters
+    ----------
+    path : str or Path
+        The file, as the user named it.
+    problem : str
+        What is wrong with it, in words (one line).
+
     Examples
     --------
     >>> str(ImageFileError("scan.nii.gz", "is not a NIfTI image"))
