@@ -237,3 +237,48 @@ def test_labels_stay_labels_in_a_folder_of_volumes(scene):
     first = np.asarray(nib.load(d / "frames" / "frames_000.nii.gz").dataobj)
     assert np.array_equal(first, scene["labels"])
     assert (d / "frames.html").exists() and (d / "frames-slices.png").exists()
+
+
+def test_slice_viewer_draws_the_warped_slices_offline(scene, tmp_path):
+    """The page opens in headless Chromium without errors or fetches; the slice it draws at the last
+    time is the written volume's slice (as display codes), and the contour is drawn on it."""
+    playwright = pytest.importorskip("playwright.sync_api")
+    from browser import FLAGS, chromium
+
+    from rotflow.slices import to_bytes
+
+    d = scene["dir"]
+    write_shape(d / "b.vtk", Shape(scene["points"] + [2.0, 0.0, 1.0], scene["faces"]))
+    assert run(d / "scan.nii.gz", d / "a.vtk", d / "b.vtk", "-o", d / "out.nii.gz", "--steps", "3") == 0
+    volumes = nib.load(d / "out.nii.gz").get_fdata(dtype=np.float32)
+    window = to_bytes(scene["volume"], labels=False)[1]
+    with playwright.sync_playwright() as p:
+        b = p.chromium.launch(executable_path=chromium(), args=FLAGS[1:], headless=True)
+        page = b.new_page(viewport={"width": 900, "height": 900})
+        problems, remote = [], []
+        page.on("console", lambda m: problems.append(m.text) if m.type == "error" else None)
+        page.on("pageerror", lambda e: problems.append(str(e)))
+        page.route("**/*", lambda r: r.continue_() if r.request.url.startswith("file:") else (remote.append(r.request.url), r.abort()))
+        page.goto((d / "out.html").as_uri())
+        page.wait_for_function("() => document.getElementById('view').dataset.ready === '1'")
+        k = 17
+        pixels = page.evaluate("""(k) => {
+            document.getElementById('time').value = 2; document.getElementById('slice').value = k;
+            const c = document.getElementById('contour'); c.checked = false; rotflowSlices.draw();
+            const cv = rotflowSlices.canvas, g = cv.getContext('2d');
+            const plain = Array.from(g.getImageData(0, 0, cv.width, cv.height).data);
+            c.checked = true; rotflowSlices.draw();
+            const lined = Array.from(g.getImageData(0, 0, cv.width, cv.height).data);
+            return {w: cv.width, h: cv.height, plain: plain, lined: lined};
+        }""", k)
+        b.close()
+    assert not problems and not remote
+    nx, ny = SHAPE[0], SHAPE[1]
+    scale = pixels["w"] // nx
+    assert pixels["w"] == nx * scale and pixels["h"] == ny * scale
+    grey = np.array(pixels["plain"], dtype=np.int64).reshape(pixels["h"], pixels["w"], 4)[::scale, ::scale, 0]
+    codes, _ = to_bytes(volumes[:, :, k, 2], labels=False, window=window)
+    assert np.array_equal(grey, codes.T[::-1])  # rows from the top: the second axis runs upwards
+    lined = np.array(pixels["lined"], dtype=np.int64).reshape(pixels["h"], pixels["w"], 4)
+    red = (lined[..., 0] > 200) & (lined[..., 1] < 120) & (lined[..., 2] < 120)
+    assert red.sum() > 20

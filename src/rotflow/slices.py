@@ -278,6 +278,8 @@ function draw() {
 }
 tS.oninput = draw; sS.oninput = draw; cB.onchange = draw; aS.onchange = () => { setAxis(); draw(); };
 setAxis(); draw();
+window.rotflowSlices = { draw: draw, data: D, canvas: cv };
+cv.dataset.ready = "1";
 </script></body></html>
 """
 
