@@ -260,6 +260,14 @@ def _resample_labels(volume, m, minv, origin, spacing, values, far, out):  # pra
                             lab[n] = volume[ia, jb, kc]
                             wt[n] = fa * fb * fc
                             n += 1
+                same = True
+                for p in range(1, 8):
+                    if lab[p] != lab[0]:
+                        same = False
+                        break
+                if same:  # the common case: one label around the point
+                    out[i, j, k] = lab[0]
+                    continue
                 best_l = lab[0]
                 best_w = -1.0
                 for p in range(8):

@@ -21,9 +21,11 @@ The method (docs/images.md; issue 14):
   ``xi_far`` 0 ("still") or the twist of the least-squares rigid fit S0 -> S1 ("rigid"). Fusing the
   twists is fusing the velocities (both are linear in the twist at a fixed ``y``);
 * the FIELD GRID covers the centres plus 2 margins and 2 spacings on every side; outside it the
-  field is ``xi_far`` and ``phi_t`` its closed form. The nodes' twists are exact within about three
-  coarse spacings of the centres and trilinear from a grid 4 times coarser elsewhere (where the
-  neighbourhood radius ``d_{k+1}`` is larger than that, the field is smooth on that scale);
+  field is ``xi_far`` and ``phi_t`` its closed form. The nodes' twists are exact where a coarse
+  node's neighbourhood radius ``d_{k+1}`` is below 1.5 coarse spacings (a coarse node every 4 fine
+  ones) and trilinear from the coarse nodes elsewhere, where the field is smooth on that scale (on a
+  bent ellipsoid the residuals do not change, to 1e-8 of an edge, from exact twists at every node,
+  which cost ten times as much);
 * ``phi_t = exp(t u)`` by scaling and squaring (:mod:`rotflow.warp.svf`).
 """
 
@@ -44,7 +46,7 @@ __all__ = ["Warp", "FAR_MODES"]
 #: the far-field choices of :meth:`Warp.between`
 FAR_MODES = ("still", "rigid")
 _STRIDE = 4  # the coarse grid's stride in fine nodes
-_EXACT_WITHIN = 3.0  # coarse spacings: nodes whose neighbourhood radius is below this are computed exactly
+_EXACT_WITHIN = 1.5  # coarse spacings: nodes whose neighbourhood radius is below this are computed exactly
 _CHUNK = 1 << 16
 
 
@@ -250,13 +252,21 @@ class Warp:
         rad = np.empty(len(points))
         for s in range(0, len(points), _CHUNK):
             p = points[s : s + _CHUNK]
-            d, i = self._tree.query(p, k=kk, workers=-1)
+            # beyond 2 margins of every centre the field is the far field: the search stops there
+            d, i = self._tree.query(p, k=kk, workers=-1, distance_upper_bound=2.0 * self.margin)
+            d, i = d.reshape(len(p), kk), i.reshape(len(p), kk)
+            near = np.isfinite(d[:, 0])
+            redo = near & ~np.isfinite(d[:, -1])  # near, but the (k+1)-th centre is further
+            if redo.any():
+                d2, i2 = self._tree.query(p[redo], k=kk, workers=-1)
+                d[redo], i[redo] = d2.reshape(-1, kk), i2.reshape(-1, kk)
+            tw = np.broadcast_to(self._far_twist, (len(p), 6)).copy()
             if kk == 1:
-                d, i = d[:, None], i[:, None]
-                tw = self._ctwists[i[:, 0]]
-            else:
-                tw = _k.blend(np.ascontiguousarray(d), np.ascontiguousarray(i, dtype=np.int64), self._ctwists, np.empty((len(p), 6)))
-            x = np.clip((d[:, 0] - self.margin) / self.margin, 0.0, 1.0)
+                tw[near] = self._ctwists[i[near, 0]]
+            elif near.any():
+                tw[near] = _k.blend(np.ascontiguousarray(d[near]), np.ascontiguousarray(i[near], dtype=np.int64),
+                                    self._ctwists, np.empty((int(near.sum()), 6)))
+            x = np.clip((d[:, 0] - self.margin) / self.margin, 0.0, 1.0)  # 1 where d is inf
             beta = (x * x * (3.0 - 2.0 * x))[:, None]
             out[s : s + _CHUNK] = (1.0 - beta) * tw + beta * self._far_twist
             rad[s : s + _CHUNK] = d[:, -1]
