@@ -351,9 +351,11 @@ def _labels_ref(volume, c):
                 labs.append(volume[ia, jb, kc])
                 wts.append(fa * fb * fc)
     lab, wt = np.stack(labs, axis=1), np.stack(wts, axis=1)
-    total = np.einsum("mpq,mq->mp", lab[:, :, None] == lab[:, None, :], wt)  # each corner's label weight
+    same = (lab[:, :, None] == lab[:, None, :]).astype(np.float64)
+    total = np.einsum("mpq,mq->mp", same, wt)  # each corner's label weight
     best = total.max(axis=1, keepdims=True)
-    cand = np.where(total == best, lab, np.iinfo(np.int64).max if lab.dtype.kind in "iub" else np.inf)
+    wide = lab.astype(np.int64)
+    cand = np.where(total == best, wide, np.iinfo(np.int64).max)
     return cand.min(axis=1).astype(volume.dtype)
 
 
