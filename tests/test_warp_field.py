@@ -167,3 +167,22 @@ def test_the_grid_respects_max_nodes_and_covers_the_paths(bent):
     assert np.all(c.min(axis=0) - 2 * w.margin >= w.origin - 1e-9)
     assert np.all(c.max(axis=0) + 2 * w.margin <= hi + 1e-9)
     assert np.allclose(w.spacing, w.spacing[0])
+
+
+def test_the_node_twists_are_the_exact_field_near_the_shape_and_close_to_it_elsewhere(bent):
+    """The levels (strides 8, 4, 2, 1) compute the twists exactly near the centres and where the field
+    bends; elsewhere they are trilinear from a coarser level: within 5% of the largest speed (stated
+    in rotflow.warp.field; measured 2%)."""
+    p0, p1, faces, w, edge = bent
+    idx = np.stack(np.meshgrid(*[np.arange(n) for n in w.shape], indexing="ij"), axis=-1).reshape(-1, 3)
+    y = w.origin + idx * w.spacing
+    exact = w.velocity(y)
+    nodes = w._nodes.reshape(-1, 6)
+    grid_u = np.cross(nodes[:, :3], y) + nodes[:, 3:]
+    err = np.linalg.norm(grid_u - exact, axis=1)
+    speed = np.linalg.norm(exact, axis=1).max()
+    assert err.max() < 0.05 * speed
+    from scipy.spatial import cKDTree
+
+    d, _ = cKDTree(w.centres).query(y)
+    assert err[d < 1.5 * w.spacing[0]].max() < 1e-12  # exact next to the paths

@@ -21,11 +21,15 @@ The method (docs/images.md; issue 14):
   ``xi_far`` 0 ("still") or the twist of the least-squares rigid fit S0 -> S1 ("rigid"). Fusing the
   twists is fusing the velocities (both are linear in the twist at a fixed ``y``);
 * the FIELD GRID covers the centres plus 2 margins and 2 spacings on every side; outside it the
-  field is ``xi_far`` and ``phi_t`` its closed form. The nodes' twists are exact where a coarse
-  node's neighbourhood radius ``d_{k+1}`` is below 1.5 coarse spacings (a coarse node every 4 fine
-  ones) and trilinear from the coarse nodes elsewhere, where the field is smooth on that scale (on a
-  bent ellipsoid the residuals do not change, to 1e-8 of an edge, from exact twists at every node,
-  which cost ten times as much);
+  field is ``xi_far`` and ``phi_t`` its closed form. The nodes' twists are computed on levels of
+  strides 8, 4, 2 and 1 nodes: exactly on the coarsest, and on each finer one exactly in the cells
+  of the level above with a corner whose neighbourhood radius ``d_{k+1}`` is below 1.5 of that
+  level's spacings or where the twists' second difference along an axis, as a velocity at the
+  node, exceeds 5% of the field's largest speed (where the neighbour sets of opposite sides of the
+  shape meet); trilinear from the level above elsewhere. The k-nearest search is the build's cost:
+  on a bent ellipsoid (2562 vertices, 96^3 nodes) this queries 17% of the nodes, the vertices'
+  residuals are those of exact twists at every node to 1e-8 of an edge, and the velocity differs
+  from the exact one by at most 2% of the largest speed (0.07% on average);
 * ``phi_t = exp(t u)`` by scaling and squaring (:mod:`rotflow.warp.svf`).
 """
 
@@ -45,8 +49,8 @@ __all__ = ["Warp", "FAR_MODES"]
 
 #: the far-field choices of :meth:`Warp.between`
 FAR_MODES = ("still", "rigid")
-_STRIDE = 4  # the coarse grid's stride in fine nodes
 _EXACT_WITHIN = 1.5  # coarse spacings: nodes whose neighbourhood radius is below this are computed exactly
+_VARIATION = 0.05  # of the largest speed: nodes whose twists' second difference (as a velocity) is larger are refined
 _CHUNK = 1 << 16
 
 
@@ -273,31 +277,63 @@ class Warp:
         return (out, rad) if radius else out
 
     def _node_twists(self, shape) -> np.ndarray:
-        """The field's twists at every node: exact near the centres, from a coarser grid elsewhere."""
-        def nodes(idx):
-            return self.origin + idx * self.spacing
+        """The field's twists at every node: exact near the centres, from coarser levels elsewhere.
 
-        s = _STRIDE
-        if min(shape) < 2 * s + 1:
-            idx = np.stack(np.meshgrid(*(np.arange(n) for n in shape), indexing="ij"), axis=-1).reshape(-1, 3)
-            return self._twists_at(nodes(idx)).reshape(tuple(shape) + (6,))
-        cshape = tuple((n - 1) // s + 1 + (1 if (n - 1) % s else 0) for n in shape)
-        cidx = np.stack(np.meshgrid(*(np.minimum(np.arange(c) * s, n - 1) for c, n in zip(cshape, shape)), indexing="ij"), axis=-1)
-        ctw, crad = self._twists_at(nodes(cidx.reshape(-1, 3)), radius=True)
-        ctw, crad = ctw.reshape(cshape + (6,)), crad.reshape(cshape)
-        # the coarse nodes are at multiples of s, the last clamped to n - 1: upsample on the fine index
-        full = np.empty(tuple(shape) + (6,))
-        fine = _upsample_clamped(ctw, s, shape)
-        full[...] = fine
-        near_c = crad < _EXACT_WITHIN * s * float(self.spacing.min())
-        cell = near_c[:-1, :-1, :-1] | near_c[1:, :-1, :-1] | near_c[:-1, 1:, :-1] | near_c[:-1, :-1, 1:] \
-            | near_c[1:, 1:, :-1] | near_c[1:, :-1, 1:] | near_c[:-1, 1:, 1:] | near_c[1:, 1:, 1:]
-        ci = [np.minimum(np.arange(n) // s, c - 2) for n, c in zip(shape, cshape)]
-        flag = cell[np.ix_(*ci)]
-        exact = np.argwhere(flag)
-        if len(exact):
-            full[flag] = self._twists_at(nodes(exact))
-        return full
+        Levels of strides ``8, 4, 2, 1`` nodes (fewer on small grids): the coarsest is computed at
+        every node; each finer level is interpolated from the one above, except in the cells of the
+        level above that have a corner whose neighbourhood radius ``d_{k+1}`` is below
+        ``_EXACT_WITHIN`` of that level's spacings, where it is computed exactly.
+        """
+        shape = tuple(int(n) for n in shape)
+        strides = [s for s in (8, 4, 2) if min(shape) >= 2 * s + 1] + [1]
+
+        def level_index(s):  # fine indices of a level's nodes along each axis (the last clamped to n - 1)
+            return [np.minimum(np.arange((n - 1 + s - 1) // s + 1) * s, n - 1) for n in shape]
+
+        s = strides[0]
+        pos = level_index(s)
+        idx = np.stack(np.meshgrid(*pos, indexing="ij"), axis=-1).reshape(-1, 3)
+        tw, rad = self._twists_at(self.origin + idx * self.spacing, radius=True)
+        tw, rad = tw.reshape(tuple(len(p) for p in pos) + (6,)), rad.reshape(tuple(len(p) for p in pos))
+        h = float(self.spacing.min())
+        speed = None
+        for child in strides[1:]:
+            cpos = level_index(child)
+            near = rad < _EXACT_WITHIN * s * h
+            cshape = tuple(max(1, len(p) - 1) for p in pos)
+            y = self.origin + np.stack(np.meshgrid(*pos, indexing="ij"), axis=-1) * self.spacing
+            if speed is None:
+                speed = float(np.linalg.norm(np.cross(tw[..., :3], y) + tw[..., 3:], axis=-1).max())
+            # and nodes where the field bends on this level's scale (where the neighbour sets of
+            # opposite sides meet): a second difference of the twists, as a velocity at the node,
+            # above _VARIATION of the largest speed
+            bumpy = np.zeros(rad.shape, dtype=bool)
+            for axis in range(3):
+                if tw.shape[axis] < 3:
+                    continue
+                mid = [slice(None)] * 3
+                mid[axis] = slice(1, -1)
+                mid = tuple(mid)
+                d2 = np.diff(tw, n=2, axis=axis)
+                u2 = np.cross(d2[..., :3], y[mid]) + d2[..., 3:]
+                bumpy[mid] |= np.linalg.norm(u2, axis=-1) > _VARIATION * speed
+            near |= bumpy
+            cell = np.zeros(cshape, dtype=bool)
+            for corner in np.ndindex(2, 2, 2):
+                cell |= near[tuple(slice(c, c + cshape[a]) for a, c in enumerate(corner))]
+            stacked = np.concatenate([tw, np.where(np.isfinite(rad), rad, 1e300)[..., None]], axis=-1)
+            up = _interpolate_levels(stacked, pos, cpos)
+            tw, rad = up[..., :6], up[..., 6]
+            # the parent cell of each child node
+            owner = [np.clip(np.searchsorted(p, c, side="right") - 1, 0, max(0, len(p) - 2)) for p, c in zip(pos, cpos)]
+            flag = cell[np.ix_(*owner)]
+            sel = np.argwhere(flag)
+            if len(sel):
+                fine = np.stack([cpos[a][sel[:, a]] for a in range(3)], axis=1)
+                t_exact, r_exact = self._twists_at(self.origin + fine * self.spacing, radius=True)
+                tw[flag], rad[flag] = t_exact, r_exact
+            pos, s = cpos, child
+        return np.ascontiguousarray(tw)
 
     # -- the field --------------------------------------------------------------------------------
     @property
@@ -464,14 +500,15 @@ class Warp:
                 f"spacing {np.round(self.spacing, 6).tolist()}, far={self.far!r}, margin={self.margin:.6g})")
 
 
-def _upsample_clamped(coarse: np.ndarray, s: int, shape) -> np.ndarray:
-    """Trilinear upsampling of coarse nodes at fine indices ``min(I s, n - 1)`` to the fine grid."""
-    a = coarse
+def _interpolate_levels(a: np.ndarray, pos, cpos) -> np.ndarray:
+    """Trilinear interpolation of ``a`` from nodes at fine indices ``pos`` (per axis) to ``cpos``."""
     for axis in range(3):
-        n = shape[axis]
-        pos = np.minimum(np.arange(a.shape[axis]) * s, n - 1).astype(np.float64)
-        i = np.arange(n, dtype=np.float64)
-        lo = np.clip(np.searchsorted(pos, i, side="right") - 1, 0, len(pos) - 2)
-        w = ((i - pos[lo]) / (pos[lo + 1] - pos[lo])).reshape((-1,) + (1,) * (a.ndim - axis - 1))
+        p = pos[axis].astype(np.float64)
+        c = cpos[axis].astype(np.float64)
+        if len(p) == 1:
+            a = np.take(a, np.zeros(len(c), dtype=np.intp), axis=axis)
+            continue
+        lo = np.clip(np.searchsorted(p, c, side="right") - 1, 0, len(p) - 2)
+        w = ((c - p[lo]) / (p[lo + 1] - p[lo])).reshape((-1,) + (1,) * (a.ndim - axis - 1))
         a = np.take(a, lo, axis=axis) * (1 - w) + np.take(a, lo + 1, axis=axis) * w
     return a
