@@ -31,6 +31,15 @@ The method (docs/images.md; issue 14):
   residuals are those of exact twists at every node to 1e-8 of an edge, and the velocity differs
   from the exact one by at most 2% of the largest speed (0.07% on average);
 * ``phi_t = exp(t u)`` by scaling and squaring (:mod:`rotflow.warp.svf`).
+
+Limits measured (Jacobian determinant on 80^3 voxels over the field grid, t = 1): an icosphere
+stretched to (2, 0.6, 0.6) and bent by curvature 0.3 folds no voxel (min det 0.44); bent by 0.6 it
+folds 388 voxels (min det -0.002) 9 to 12 edges above the bend, where the two arms' screws, evaluated
+far from their vertices, converge (the exactly integrated field compresses those points to a volume
+of 1e-14 there too); with ``margin`` half the RMS radius none fold (min det 0.17) at the same residual.
+Bent by 0.8 (a half circle) the field folds with either margin, from its steep gradients near the
+bend's centre (the exact field's determinant there is 2.4, the grid's -6 with exact twists at every
+node too).
 """
 
 from __future__ import annotations
