@@ -230,6 +230,7 @@ def jacobian_determinant(field: FieldGrid, affine, shape) -> np.ndarray:
         pp = p[s0 - lo : s0 - lo + (s1 - s0)]
         dj = np.gradient(pp, axis=1)
         dk = np.gradient(pp, axis=2)
-        jac = np.stack([di, dj, dk], axis=-1)  # (.., 3 world comps, 3 voxel axes)
-        out[s0:s1] = np.linalg.det(jac) / det_m
+        # det of the columns (d phi/di, d phi/dj, d phi/dk): the triple product (several times
+        # faster than numpy.linalg.det on stacked 3x3 matrices, the same value to rounding)
+        out[s0:s1] = np.einsum("...i,...i->...", di, np.cross(dj, dk)) / det_m
     return out
