@@ -19,8 +19,10 @@ tests/data/SOURCES.md) are paired as ``--pairs`` says; each pair (S0, S1) is tak
    t = 1 through the backward map phi_1^-1 = ``warp.grid(-1)`` (``resample(..., labels=True)``) and
    compared with S1's label image (Dice). Folded voxels (``jacobian_determinant <= 0``) and the
    minimum Jacobian are counted for the backward map (the one the resampling uses) and for phi_1.
-   Inverse consistency ``|phi_1(phi_1^-1(x)) - x|`` (mean, max) over the BAND: the voxel centres within
-   one warp margin of a vertex of S0 or S1. Vertex residuals: ``warp.residual(1)`` (forward,
+   Inverse consistency ``|phi_1(phi_1^-1(x)) - x|`` and ``|phi_1^-1(phi_1(x)) - x|`` (mean, max; the
+   table gives the worse order) over the BAND (voxel centres within one warp margin of a vertex of S0
+   or S1) and over its NEAR part (within two mean edge lengths of a vertex). Vertex residuals:
+   ``warp.residual(1)`` (forward,
    ``|phi_1(S0_i) - S1_i|``) and ``|phi_1^-1(S1_i) - S0_i|`` (backward).
 3. **Thin-plate spline** of the same control points (the vertices):
    ``scipy.interpolate.RBFInterpolator(S1, S0 - S1, kernel="thin_plate_spline")`` (the backward map,
@@ -28,7 +30,7 @@ tests/data/SOURCES.md) are paired as ``--pairs`` says; each pair (S0, S1) is tak
    same label-preserving resampler (the TPS displacement put on a FieldGrid whose nodes are the voxel
    centres, so only the map differs); its Jacobian by central differences (``numpy.gradient`` of the
    displacement, world units; one-sided at the grid's faces). Its inverse consistency is measured
-   against the forward TPS fitted S0 -> S1: ``|tps_fwd(tps_bwd(x)) - x|`` over the band.
+   against the forward TPS fitted S0 -> S1: ``|tps_fwd(tps_bwd(x)) - x|`` and the other order.
 
 The table puts both side by side per pair (Dice before warping as a reference); the JSON holds every
 figure and the settings; pictures (``docs/images/warp-*.png``; matplotlib): a slice of S0's labels
@@ -128,7 +130,8 @@ def one_pair(p0, p1, faces, args, keep=False):
     flat = world.reshape(-1, 3)
     near = cKDTree(np.concatenate([p0, p1])).query(flat, distance_upper_bound=float(warp.margin))[0]
     band = np.isfinite(near)
-    out.update(voxel_size=h, shape=list(shape), voxels=int(np.prod(shape)), band_voxels=int(band.sum()),
+    close = near[band] <= 2 * args.voxels_per_edge * h  # within two mean edge lengths of a vertex
+    out.update(voxel_size=h, shape=list(shape), voxels=int(np.prod(shape)), band_voxels=int(band.sum()), near_voxels=int(close.sum()),
                margin=float(warp.margin), dice_unwarped=dice(lab0, lab1))
 
     # rotflow
@@ -137,14 +140,17 @@ def one_pair(p0, p1, faces, args, keep=False):
     jb = jacobian_determinant(back, affine, shape)
     jf = jacobian_determinant(fwd, affine, shape)
     xb = flat[band]
-    ic = np.linalg.norm(apply_grid(fwd, apply_grid(back, xb)) - xb, axis=1)
+    ic = np.linalg.norm(apply_grid(fwd, apply_grid(back, xb)) - xb, axis=1)  # phi_1(phi_1^-1(x))
+    ic2 = np.linalg.norm(apply_grid(back, apply_grid(fwd, xb)) - xb, axis=1)  # phi_1^-1(phi_1(x))
     res_f = np.asarray(warp.residual(1.0))
     res_b = np.linalg.norm(warp.map_points(p1, -1.0) - p0, axis=1)
     out["rotflow"] = {
         "dice": dice(warped, lab1), "labels": sorted(int(v) for v in np.unique(warped)),
         "folded_backward": int(np.count_nonzero(jb <= 0)), "min_jacobian_backward": float(jb.min()),
         "folded_forward": int(np.count_nonzero(jf <= 0)), "min_jacobian_forward": float(jf.min()),
-        "inverse_consistency": _stats(ic), "residual_forward": _stats(res_f), "residual_backward": _stats(res_b),
+        "inverse_consistency": _stats(ic), "inverse_consistency_near": _stats(ic[close]),
+        "inverse_consistency_other_order": _stats(ic2), "inverse_consistency_other_order_near": _stats(ic2[close]),
+        "residual_forward": _stats(res_f), "residual_backward": _stats(res_b),
         "seconds": out.pop("warp_seconds") + time.perf_counter() - t0,
     }
 
@@ -159,11 +165,15 @@ def one_pair(p0, p1, faces, args, keep=False):
     tps_f = RBFInterpolator(p0, p1 - p0, kernel="thin_plate_spline")
     yb = xb + disp.reshape(-1, 3)[band]
     ic_t = np.linalg.norm(yb + tps_f(yb) - xb, axis=1)
+    zb = xb + tps_f(xb)
+    ic_t2 = np.linalg.norm(zb + tps_b(zb) - xb, axis=1)
     res_t = np.linalg.norm(p1 + tps_b(p1) - p0, axis=1)
     out["tps"] = {
         "dice": dice(warped_tps, lab1), "labels": sorted(int(v) for v in np.unique(warped_tps)),
         "folded_backward": int(np.count_nonzero(jt <= 0)), "min_jacobian_backward": float(jt.min()),
-        "inverse_consistency": _stats(ic_t), "residual_backward": _stats(res_t),
+        "inverse_consistency": _stats(ic_t), "inverse_consistency_near": _stats(ic_t[close]),
+        "inverse_consistency_other_order": _stats(ic_t2), "inverse_consistency_other_order_near": _stats(ic_t2[close]),
+        "residual_backward": _stats(res_t),
         "seconds": time.perf_counter() - t0,
     }
     if keep:
@@ -172,18 +182,27 @@ def one_pair(p0, p1, faces, args, keep=False):
 
 
 ROW = ("| {pair} | {grid} | {dice_unwarped:.3f} | {rd:.3f} | {td:.3f} | {rfold} ({rj:.2f}) | {tfold} ({tj:.2f}) | "
-       "{ric:.2g} / {ricx:.2g} | {tic:.2g} / {ticx:.2g} | {rres:.2g} / {rresx:.2g} | {rs:.1f} | {ts:.1f} |")
+       "{rin:.2g} / {rinx:.2g} | {tin:.2g} / {tinx:.2g} | {ric:.2g} / {ricx:.2g} | {tic:.2g} / {ticx:.2g} | {rres:.2g} / {rresx:.2g} | {rs:.1f} | {ts:.1f} |")
 HEADER = ("| pair | image grid | Dice before | Dice rotflow | Dice TPS | folded rotflow (min J) | folded TPS (min J) | "
-          "inverse consistency rotflow mean / max | TPS mean / max | vertex residual rotflow mean / max | rotflow s | TPS s |\n"
-          "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+          "inverse consistency near, rotflow mean / max | TPS | inverse consistency band, rotflow mean / max | TPS | "
+          "vertex residual rotflow mean / max | rotflow s | TPS s |\n"
+          "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+
+
+def worst(m, near=False):
+    """The worse of the two orders (phi(phi^-1(x)), phi^-1(phi(x))) of the inverse-consistency error."""
+    tail = "_near" if near else ""
+    one, two = m["inverse_consistency" + tail], m["inverse_consistency_other_order" + tail]
+    return max(one["mean"], two["mean"]), max(one["max"], two["max"])
 
 
 def row(name, r):
     a, b = r["rotflow"], r["tps"]
+    (rin, rinx), (tin, tinx) = worst(a, True), worst(b, True)
+    (ric, ricx), (tic, ticx) = worst(a), worst(b)
     return ROW.format(pair=name, grid="x".join(map(str, r["shape"])), dice_unwarped=r["dice_unwarped"], rd=a["dice"], td=b["dice"],
                       rfold=a["folded_backward"], rj=a["min_jacobian_backward"], tfold=b["folded_backward"], tj=b["min_jacobian_backward"],
-                      ric=a["inverse_consistency"]["mean"], ricx=a["inverse_consistency"]["max"],
-                      tic=b["inverse_consistency"]["mean"], ticx=b["inverse_consistency"]["max"],
+                      rin=rin, rinx=rinx, tin=tin, tinx=tinx, ric=ric, ricx=ricx, tic=tic, ticx=ticx,
                       rres=a["residual_forward"]["mean"], rresx=a["residual_forward"]["max"], rs=a["seconds"], ts=b["seconds"])
 
 
@@ -288,8 +307,8 @@ def main(argv=None) -> int:
         r.update(pair=[names[i], names[j]])
         if keep is not None and (want is None or want == (i, j)):
             if want is None:  # keep only the worst so far
-                worst = min(results, key=lambda q: q["rotflow"]["dice"], default=None)
-                if worst is None or r["rotflow"]["dice"] < worst["rotflow"]["dice"]:
+                lowest = min(results, key=lambda q: q["rotflow"]["dice"], default=None)
+                if lowest is None or r["rotflow"]["dice"] < lowest["rotflow"]["dice"]:
                     kept = {"keep": keep, "name": name}
             else:
                 kept = {"keep": keep, "name": name}
@@ -305,19 +324,22 @@ def main(argv=None) -> int:
                     "folded_backward_total": int(sum(r["rotflow"]["folded_backward"] for r in results)),
                     "folded_forward_total": int(sum(r["rotflow"]["folded_forward"] for r in results)),
                     "min_jacobian": float(min(r["rotflow"]["min_jacobian_backward"] for r in results)),
-                    "inverse_consistency_max": float(max(r["rotflow"]["inverse_consistency"]["max"] for r in results)),
+                    "inverse_consistency_max": float(max(worst(r["rotflow"])[1] for r in results)),
+                    "inverse_consistency_near_max": float(max(worst(r["rotflow"], True)[1] for r in results)),
                     "residual_forward_max": float(max(r["rotflow"]["residual_forward"]["max"] for r in results))},
         "tps": {"dice_min": float(td.min()), "dice_mean": float(td.mean()), "pairs_below_0.9": int(np.sum(td < 0.9)),
                 "folded_backward_total": int(sum(r["tps"]["folded_backward"] for r in results)),
                 "min_jacobian": float(min(r["tps"]["min_jacobian_backward"] for r in results)),
-                "inverse_consistency_max": float(max(r["tps"]["inverse_consistency"]["max"] for r in results))},
+                "inverse_consistency_max": float(max(worst(r["tps"])[1] for r in results)),
+                "inverse_consistency_near_max": float(max(worst(r["tps"], True)[1] for r in results))},
     }
     s, t = summary["rotflow"], summary["tps"]
     print(f"\nDice min / mean: rotflow {s['dice_min']:.3f} / {s['dice_mean']:.3f} ({s['pairs_below_0.9']} pairs below 0.9), "
           f"TPS {t['dice_min']:.3f} / {t['dice_mean']:.3f} ({t['pairs_below_0.9']} below 0.9)")
     print(f"folded voxels (backward map): rotflow {s['folded_backward_total']} (forward {s['folded_forward_total']}), "
           f"TPS {t['folded_backward_total']}; min Jacobian rotflow {s['min_jacobian']:.3f}, TPS {t['min_jacobian']:.3f}")
-    print(f"inverse consistency max: rotflow {s['inverse_consistency_max']:.3g}, TPS (forward fit after backward) {t['inverse_consistency_max']:.3g}; "
+    print(f"inverse consistency max (worse order) near / band: rotflow {s['inverse_consistency_near_max']:.3g} / {s['inverse_consistency_max']:.3g}, "
+          f"TPS (forward and backward fits) {t['inverse_consistency_near_max']:.3g} / {t['inverse_consistency_max']:.3g}; "
           f"rotflow vertex residual max {s['residual_forward_max']:.3g} (mesh units)")
 
     doc = {"what": "rotflow.warp vs thin-plate spline on the bent meshes (benchmarks/warp_quality.py)",
