@@ -65,7 +65,7 @@ def test_sphere_voxels_inside_and_outside_by_distance():
 
 
 @pytest.mark.parametrize("reflect", [False, True])
-def test_oblique_affine_agrees_with_vtk_enclosed_points(reflect):
+def test_oblique_affine_agrees_with_vtk_signed_distance(reflect):
     # a bent ellipsoid on an oblique, anisotropic (and reflected) grid, checked voxel by voxel
     # against VTK's other inside test (pyvista's select_interior_points: VTK's implicit signed distance) at the voxel centres in world space
     p, f = shapes.ellipsoid((2.0, 1.0, 0.7), 4)
