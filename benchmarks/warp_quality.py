@@ -11,6 +11,9 @@ ellipsoid-like surfaces of DCBIA-OrthoLab/ShapeVariationAnalyzer, 492 vertices i
 tests/data/SOURCES.md) are paired as ``--pairs`` says; each pair (S0, S1) is taken in that order
 (S0 the lower number). For each pair:
 
+0. **Collisions.** Whether the shape's own rotational flow (``warp.flow``) is collision-free
+   (:func:`rotflow.collisions.find_collisions`): the fold target is for those pairs.
+
 1. **Images.** One axis-aligned grid (:func:`rotflow.warp.voxelise.grid_for`) around both shapes plus
    ``--margin-factor`` times the warp's margin on every side (so that the blend to the far field is on
    the grid), voxel size the pair's mean edge length / ``--voxels-per-edge`` (default 2). S0 and S1
@@ -18,7 +21,8 @@ tests/data/SOURCES.md) are paired as ``--pairs`` says; each pair (S0, S1) is tak
 2. **rotflow.** ``Warp.between(S0, S1, faces=F, far="still")``; S0's label image is resampled to
    t = 1 through the backward map phi_1^-1 = ``warp.grid(-1)`` (``resample(..., labels=True)``) and
    compared with S1's label image (Dice). Folded voxels (``jacobian_determinant <= 0``) and the
-   minimum Jacobian are counted for the backward map (the one the resampling uses) and for phi_1.
+   minimum Jacobian are counted for the backward map (the one the resampling uses) and for phi_1;
+   the JSON says how far the folded voxels are from the nearest vertex and how many are inside S0 or S1.
    Inverse consistency ``|phi_1(phi_1^-1(x)) - x|`` and ``|phi_1^-1(phi_1(x)) - x|`` (mean, max; the
    table gives the worse order) over the BAND (voxel centres within one warp margin of a vertex of S0
    or S1) and over its NEAR part (within two mean edge lengths of a vertex). Vertex residuals:
@@ -112,6 +116,7 @@ def one_pair(p0, p1, faces, args, keep=False):
     from scipy.interpolate import RBFInterpolator
     from scipy.spatial import cKDTree
 
+    from rotflow.collisions import find_collisions
     from rotflow.warp import FieldGrid, Warp, apply_grid, jacobian_determinant, resample, voxel_world
     from rotflow.warp.voxelise import dice, grid_for, voxelise
 
@@ -128,9 +133,11 @@ def one_pair(p0, p1, faces, args, keep=False):
     lab1 = voxelise(p1, faces, affine, shape)
     world = voxel_world(affine, shape)
     flat = world.reshape(-1, 3)
-    near = cKDTree(np.concatenate([p0, p1])).query(flat, distance_upper_bound=float(warp.margin))[0]
+    tree = cKDTree(np.concatenate([p0, p1]))
+    near = tree.query(flat, distance_upper_bound=float(warp.margin))[0]
     band = np.isfinite(near)
     close = near[band] <= 2 * args.voxels_per_edge * h  # within two mean edge lengths of a vertex
+    out["collision_free"] = bool(find_collisions(warp.flow, faces=faces).collision_free)
     out.update(voxel_size=h, shape=list(shape), voxels=int(np.prod(shape)), band_voxels=int(band.sum()), near_voxels=int(close.sum()),
                margin=float(warp.margin), dice_unwarped=dice(lab0, lab1))
 
@@ -144,9 +151,14 @@ def one_pair(p0, p1, faces, args, keep=False):
     ic2 = np.linalg.norm(apply_grid(back, apply_grid(fwd, xb)) - xb, axis=1)  # phi_1^-1(phi_1(x))
     res_f = np.asarray(warp.residual(1.0))
     res_b = np.linalg.norm(warp.map_points(p1, -1.0) - p0, axis=1)
+    folded = flat[(jb <= 0).reshape(-1)]
+    fold_d = tree.query(folded)[0] if len(folded) else np.zeros(0)
+    fold_in = int(np.count_nonzero(lab0.reshape(-1)[(jb <= 0).reshape(-1)] | lab1.reshape(-1)[(jb <= 0).reshape(-1)]))
     out["rotflow"] = {
         "dice": dice(warped, lab1), "labels": sorted(int(v) for v in np.unique(warped)),
         "folded_backward": int(np.count_nonzero(jb <= 0)), "min_jacobian_backward": float(jb.min()),
+        "folded_backward_distance_to_vertices": _stats(fold_d) if len(fold_d) else None,
+        "folded_backward_inside_s0_or_s1": fold_in,
         "folded_forward": int(np.count_nonzero(jf <= 0)), "min_jacobian_forward": float(jf.min()),
         "inverse_consistency": _stats(ic), "inverse_consistency_near": _stats(ic[close]),
         "inverse_consistency_other_order": _stats(ic2), "inverse_consistency_other_order_near": _stats(ic2[close]),
@@ -181,12 +193,12 @@ def one_pair(p0, p1, faces, args, keep=False):
     return out
 
 
-ROW = ("| {pair} | {grid} | {dice_unwarped:.3f} | {rd:.3f} | {td:.3f} | {rfold} ({rj:.2f}) | {tfold} ({tj:.2f}) | "
+ROW = ("| {pair} | {free} | {grid} | {dice_unwarped:.3f} | {rd:.3f} | {td:.3f} | {rfold} ({rj:.2f}) | {tfold} ({tj:.2f}) | "
        "{rin:.2g} / {rinx:.2g} | {tin:.2g} / {tinx:.2g} | {ric:.2g} / {ricx:.2g} | {tic:.2g} / {ticx:.2g} | {rres:.2g} / {rresx:.2g} | {rs:.1f} | {ts:.1f} |")
-HEADER = ("| pair | image grid | Dice before | Dice rotflow | Dice TPS | folded rotflow (min J) | folded TPS (min J) | "
+HEADER = ("| pair | flow collision-free | image grid | Dice before | Dice rotflow | Dice TPS | folded rotflow (min J) | folded TPS (min J) | "
           "inverse consistency near, rotflow mean / max | TPS | inverse consistency band, rotflow mean / max | TPS | "
           "vertex residual rotflow mean / max | rotflow s | TPS s |\n"
-          "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+          "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
 
 
 def worst(m, near=False):
@@ -200,7 +212,7 @@ def row(name, r):
     a, b = r["rotflow"], r["tps"]
     (rin, rinx), (tin, tinx) = worst(a, True), worst(b, True)
     (ric, ricx), (tic, ticx) = worst(a), worst(b)
-    return ROW.format(pair=name, grid="x".join(map(str, r["shape"])), dice_unwarped=r["dice_unwarped"], rd=a["dice"], td=b["dice"],
+    return ROW.format(pair=name, free="yes" if r["collision_free"] else "no", grid="x".join(map(str, r["shape"])), dice_unwarped=r["dice_unwarped"], rd=a["dice"], td=b["dice"],
                       rfold=a["folded_backward"], rj=a["min_jacobian_backward"], tfold=b["folded_backward"], tj=b["min_jacobian_backward"],
                       rin=rin, rinx=rinx, tin=tin, tinx=tinx, ric=ric, ricx=ricx, tic=tic, ticx=ticx,
                       rres=a["residual_forward"]["mean"], rresx=a["residual_forward"]["max"], rs=a["seconds"], ts=b["seconds"])
@@ -261,7 +273,7 @@ def picture_dice(names, results, path: Path):
     ax.set_xticks(x, names, rotation=90, fontsize=7)
     ax.set_ylim(min(0.5, min(r["dice_unwarped"] for r in results) - 0.05), 1.0)
     ax.set_ylabel("Dice vs S1's label image")
-    ax.legend(loc="lower right", fontsize=8)
+    ax.legend(loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=3, fontsize=8, frameon=False)
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -319,10 +331,11 @@ def main(argv=None) -> int:
     rd = np.array([r["rotflow"]["dice"] for r in results])
     td = np.array([r["tps"]["dice"] for r in results])
     summary = {
-        "pairs": len(results),
+        "pairs": len(results), "pairs_collision_free": int(sum(r["collision_free"] for r in results)),
         "rotflow": {"dice_min": float(rd.min()), "dice_mean": float(rd.mean()), "pairs_below_0.9": int(np.sum(rd < 0.9)),
                     "folded_backward_total": int(sum(r["rotflow"]["folded_backward"] for r in results)),
                     "folded_forward_total": int(sum(r["rotflow"]["folded_forward"] for r in results)),
+                    "pairs_folded_collision_free": int(sum(r["rotflow"]["folded_backward"] > 0 and r["collision_free"] for r in results)),
                     "min_jacobian": float(min(r["rotflow"]["min_jacobian_backward"] for r in results)),
                     "inverse_consistency_max": float(max(worst(r["rotflow"])[1] for r in results)),
                     "inverse_consistency_near_max": float(max(worst(r["rotflow"], True)[1] for r in results)),
@@ -337,7 +350,8 @@ def main(argv=None) -> int:
     print(f"\nDice min / mean: rotflow {s['dice_min']:.3f} / {s['dice_mean']:.3f} ({s['pairs_below_0.9']} pairs below 0.9), "
           f"TPS {t['dice_min']:.3f} / {t['dice_mean']:.3f} ({t['pairs_below_0.9']} below 0.9)")
     print(f"folded voxels (backward map): rotflow {s['folded_backward_total']} (forward {s['folded_forward_total']}), "
-          f"TPS {t['folded_backward_total']}; min Jacobian rotflow {s['min_jacobian']:.3f}, TPS {t['min_jacobian']:.3f}")
+          f"TPS {t['folded_backward_total']}; rotflow pairs with folds among the {summary['pairs_collision_free']} collision-free flows: "
+          f"{s['pairs_folded_collision_free']}; min Jacobian rotflow {s['min_jacobian']:.3f}, TPS {t['min_jacobian']:.3f}")
     print(f"inverse consistency max (worse order) near / band: rotflow {s['inverse_consistency_near_max']:.3g} / {s['inverse_consistency_max']:.3g}, "
           f"TPS (forward and backward fits) {t['inverse_consistency_near_max']:.3g} / {t['inverse_consistency_max']:.3g}; "
           f"rotflow vertex residual max {s['residual_forward_max']:.3g} (mesh units)")
