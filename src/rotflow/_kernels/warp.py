@@ -260,6 +260,14 @@ def _resample_labels(volume, m, minv, origin, spacing, values, far, out):  # pra
                             lab[n] = volume[ia, jb, kc]
                             wt[n] = fa * fb * fc
                             n += 1
+                same = True
+                for p in range(1, 8):
+                    if lab[p] != lab[0]:
+                        same = False
+                        break
+                if same:  # the common case: one label around the point
+                    out[i, j, k] = lab[0]
+                    continue
                 best_l = lab[0]
                 best_w = -1.0
                 for p in range(8):
@@ -343,9 +351,11 @@ def _labels_ref(volume, c):
                 labs.append(volume[ia, jb, kc])
                 wts.append(fa * fb * fc)
     lab, wt = np.stack(labs, axis=1), np.stack(wts, axis=1)
-    total = np.einsum("mpq,mq->mp", lab[:, :, None] == lab[:, None, :], wt)  # each corner's label weight
+    same = (lab[:, :, None] == lab[:, None, :]).astype(np.float64)
+    total = np.einsum("mpq,mq->mp", same, wt)  # each corner's label weight
     best = total.max(axis=1, keepdims=True)
-    cand = np.where(total == best, lab, np.iinfo(np.int64).max if lab.dtype.kind in "iub" else np.inf)
+    wide = lab.astype(np.int64)
+    cand = np.where(total == best, wide, np.iinfo(np.int64).max)
     return cand.min(axis=1).astype(volume.dtype)
 
 

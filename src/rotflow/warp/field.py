@@ -21,10 +21,25 @@ The method (docs/images.md; issue 14):
   ``xi_far`` 0 ("still") or the twist of the least-squares rigid fit S0 -> S1 ("rigid"). Fusing the
   twists is fusing the velocities (both are linear in the twist at a fixed ``y``);
 * the FIELD GRID covers the centres plus 2 margins and 2 spacings on every side; outside it the
-  field is ``xi_far`` and ``phi_t`` its closed form. The nodes' twists are exact within about three
-  coarse spacings of the centres and trilinear from a grid 4 times coarser elsewhere (where the
-  neighbourhood radius ``d_{k+1}`` is larger than that, the field is smooth on that scale);
+  field is ``xi_far`` and ``phi_t`` its closed form. The nodes' twists are computed on levels of
+  strides 8, 4, 2 and 1 nodes: exactly on the coarsest, and on each finer one exactly in the cells
+  of the level above with a corner whose neighbourhood radius ``d_{k+1}`` is below 1.5 of that
+  level's spacings or where the twists' second difference along an axis, as a velocity at the
+  node, exceeds 5% of the field's largest speed (where the neighbour sets of opposite sides of the
+  shape meet); trilinear from the level above elsewhere. The k-nearest search is the build's cost:
+  on a bent ellipsoid (2562 vertices, 96^3 nodes) this queries 17% of the nodes, the vertices'
+  residuals are those of exact twists at every node to 1e-8 of an edge, and the velocity differs
+  from the exact one by at most 2% of the largest speed (0.07% on average);
 * ``phi_t = exp(t u)`` by scaling and squaring (:mod:`rotflow.warp.svf`).
+
+Limits measured (Jacobian determinant on 80^3 voxels over the field grid, t = 1): an icosphere
+stretched to (2, 0.6, 0.6) and bent by curvature 0.3 folds no voxel (min det 0.44); bent by 0.6 it
+folds 388 voxels (min det -0.002) 9 to 12 edges above the bend, where the two arms' screws, evaluated
+far from their vertices, converge (the exactly integrated field compresses those points to a volume
+of 1e-14 there too); with ``margin`` half the RMS radius none fold (min det 0.17) at the same residual.
+Bent by 0.8 (a half circle) the field folds with either margin, from its steep gradients near the
+bend's centre (the exact field's determinant there is 2.4, the grid's -6 with exact twists at every
+node too).
 """
 
 from __future__ import annotations
@@ -43,8 +58,8 @@ __all__ = ["Warp", "FAR_MODES"]
 
 #: the far-field choices of :meth:`Warp.between`
 FAR_MODES = ("still", "rigid")
-_STRIDE = 4  # the coarse grid's stride in fine nodes
-_EXACT_WITHIN = 3.0  # coarse spacings: nodes whose neighbourhood radius is below this are computed exactly
+_EXACT_WITHIN = 1.5  # coarse spacings: nodes whose neighbourhood radius is below this are computed exactly
+_VARIATION = 0.05  # of the largest speed: nodes whose twists' second difference (as a velocity) is larger are refined
 _CHUNK = 1 << 16
 
 
@@ -250,44 +265,84 @@ class Warp:
         rad = np.empty(len(points))
         for s in range(0, len(points), _CHUNK):
             p = points[s : s + _CHUNK]
-            d, i = self._tree.query(p, k=kk, workers=-1)
+            # beyond 2 margins of every centre the field is the far field: the search stops there
+            d, i = self._tree.query(p, k=kk, workers=-1, distance_upper_bound=2.0 * self.margin)
+            d, i = d.reshape(len(p), kk), i.reshape(len(p), kk)
+            near = np.isfinite(d[:, 0])
+            redo = near & ~np.isfinite(d[:, -1])  # near, but the (k+1)-th centre is further
+            if redo.any():
+                d2, i2 = self._tree.query(p[redo], k=kk, workers=-1)
+                d[redo], i[redo] = d2.reshape(-1, kk), i2.reshape(-1, kk)
+            tw = np.broadcast_to(self._far_twist, (len(p), 6)).copy()
             if kk == 1:
-                d, i = d[:, None], i[:, None]
-                tw = self._ctwists[i[:, 0]]
-            else:
-                tw = _k.blend(np.ascontiguousarray(d), np.ascontiguousarray(i, dtype=np.int64), self._ctwists, np.empty((len(p), 6)))
-            x = np.clip((d[:, 0] - self.margin) / self.margin, 0.0, 1.0)
+                tw[near] = self._ctwists[i[near, 0]]
+            elif near.any():
+                tw[near] = _k.blend(np.ascontiguousarray(d[near]), np.ascontiguousarray(i[near], dtype=np.int64),
+                                    self._ctwists, np.empty((int(near.sum()), 6)))
+            x = np.clip((d[:, 0] - self.margin) / self.margin, 0.0, 1.0)  # 1 where d is inf
             beta = (x * x * (3.0 - 2.0 * x))[:, None]
             out[s : s + _CHUNK] = (1.0 - beta) * tw + beta * self._far_twist
             rad[s : s + _CHUNK] = d[:, -1]
         return (out, rad) if radius else out
 
     def _node_twists(self, shape) -> np.ndarray:
-        """The field's twists at every node: exact near the centres, from a coarser grid elsewhere."""
-        def nodes(idx):
-            return self.origin + idx * self.spacing
+        """The field's twists at every node: exact near the centres, from coarser levels elsewhere.
 
-        s = _STRIDE
-        if min(shape) < 2 * s + 1:
-            idx = np.stack(np.meshgrid(*(np.arange(n) for n in shape), indexing="ij"), axis=-1).reshape(-1, 3)
-            return self._twists_at(nodes(idx)).reshape(tuple(shape) + (6,))
-        cshape = tuple((n - 1) // s + 1 + (1 if (n - 1) % s else 0) for n in shape)
-        cidx = np.stack(np.meshgrid(*(np.minimum(np.arange(c) * s, n - 1) for c, n in zip(cshape, shape)), indexing="ij"), axis=-1)
-        ctw, crad = self._twists_at(nodes(cidx.reshape(-1, 3)), radius=True)
-        ctw, crad = ctw.reshape(cshape + (6,)), crad.reshape(cshape)
-        # the coarse nodes are at multiples of s, the last clamped to n - 1: upsample on the fine index
-        full = np.empty(tuple(shape) + (6,))
-        fine = _upsample_clamped(ctw, s, shape)
-        full[...] = fine
-        near_c = crad < _EXACT_WITHIN * s * float(self.spacing.min())
-        cell = near_c[:-1, :-1, :-1] | near_c[1:, :-1, :-1] | near_c[:-1, 1:, :-1] | near_c[:-1, :-1, 1:] \
-            | near_c[1:, 1:, :-1] | near_c[1:, :-1, 1:] | near_c[:-1, 1:, 1:] | near_c[1:, 1:, 1:]
-        ci = [np.minimum(np.arange(n) // s, c - 2) for n, c in zip(shape, cshape)]
-        flag = cell[np.ix_(*ci)]
-        exact = np.argwhere(flag)
-        if len(exact):
-            full[flag] = self._twists_at(nodes(exact))
-        return full
+        Levels of strides ``8, 4, 2, 1`` nodes (fewer on small grids): the coarsest is computed at
+        every node; each finer level is interpolated from the one above, except in the cells of the
+        level above that have a corner whose neighbourhood radius ``d_{k+1}`` is below
+        ``_EXACT_WITHIN`` of that level's spacings, where it is computed exactly.
+        """
+        shape = tuple(int(n) for n in shape)
+        strides = [s for s in (8, 4, 2) if min(shape) >= 2 * s + 1] + [1]
+
+        def level_index(s):  # fine indices of a level's nodes along each axis (the last clamped to n - 1)
+            return [np.minimum(np.arange((n - 1 + s - 1) // s + 1) * s, n - 1) for n in shape]
+
+        s = strides[0]
+        pos = level_index(s)
+        idx = np.stack(np.meshgrid(*pos, indexing="ij"), axis=-1).reshape(-1, 3)
+        tw, rad = self._twists_at(self.origin + idx * self.spacing, radius=True)
+        tw, rad = tw.reshape(tuple(len(p) for p in pos) + (6,)), rad.reshape(tuple(len(p) for p in pos))
+        h = float(self.spacing.min())
+        speed = None
+        for child in strides[1:]:
+            cpos = level_index(child)
+            near = rad < _EXACT_WITHIN * s * h
+            cshape = tuple(max(1, len(p) - 1) for p in pos)
+            y = self.origin + np.stack(np.meshgrid(*pos, indexing="ij"), axis=-1) * self.spacing
+            if speed is None:
+                speed = float(np.linalg.norm(np.cross(tw[..., :3], y) + tw[..., 3:], axis=-1).max())
+            # and nodes where the field bends on this level's scale (where the neighbour sets of
+            # opposite sides meet): a second difference of the twists, as a velocity at the node,
+            # above _VARIATION of the largest speed
+            bumpy = np.zeros(rad.shape, dtype=bool)
+            for axis in range(3):
+                if tw.shape[axis] < 3:
+                    continue
+                mid = [slice(None)] * 3
+                mid[axis] = slice(1, -1)
+                mid = tuple(mid)
+                d2 = np.diff(tw, n=2, axis=axis)
+                u2 = np.cross(d2[..., :3], y[mid]) + d2[..., 3:]
+                bumpy[mid] |= np.linalg.norm(u2, axis=-1) > _VARIATION * speed
+            near |= bumpy
+            cell = np.zeros(cshape, dtype=bool)
+            for corner in np.ndindex(2, 2, 2):
+                cell |= near[tuple(slice(c, c + cshape[a]) for a, c in enumerate(corner))]
+            stacked = np.concatenate([tw, np.where(np.isfinite(rad), rad, 1e300)[..., None]], axis=-1)
+            up = _interpolate_levels(stacked, pos, cpos)
+            tw, rad = up[..., :6], up[..., 6]
+            # the parent cell of each child node
+            owner = [np.clip(np.searchsorted(p, c, side="right") - 1, 0, max(0, len(p) - 2)) for p, c in zip(pos, cpos)]
+            flag = cell[np.ix_(*owner)]
+            sel = np.argwhere(flag)
+            if len(sel):
+                fine = np.stack([cpos[a][sel[:, a]] for a in range(3)], axis=1)
+                t_exact, r_exact = self._twists_at(self.origin + fine * self.spacing, radius=True)
+                tw[flag], rad[flag] = t_exact, r_exact
+            pos, s = cpos, child
+        return np.ascontiguousarray(tw)
 
     # -- the field --------------------------------------------------------------------------------
     @property
@@ -454,14 +509,15 @@ class Warp:
                 f"spacing {np.round(self.spacing, 6).tolist()}, far={self.far!r}, margin={self.margin:.6g})")
 
 
-def _upsample_clamped(coarse: np.ndarray, s: int, shape) -> np.ndarray:
-    """Trilinear upsampling of coarse nodes at fine indices ``min(I s, n - 1)`` to the fine grid."""
-    a = coarse
+def _interpolate_levels(a: np.ndarray, pos, cpos) -> np.ndarray:
+    """Trilinear interpolation of ``a`` from nodes at fine indices ``pos`` (per axis) to ``cpos``."""
     for axis in range(3):
-        n = shape[axis]
-        pos = np.minimum(np.arange(a.shape[axis]) * s, n - 1).astype(np.float64)
-        i = np.arange(n, dtype=np.float64)
-        lo = np.clip(np.searchsorted(pos, i, side="right") - 1, 0, len(pos) - 2)
-        w = ((i - pos[lo]) / (pos[lo + 1] - pos[lo])).reshape((-1,) + (1,) * (a.ndim - axis - 1))
+        p = pos[axis].astype(np.float64)
+        c = cpos[axis].astype(np.float64)
+        if len(p) == 1:
+            a = np.take(a, np.zeros(len(c), dtype=np.intp), axis=axis)
+            continue
+        lo = np.clip(np.searchsorted(p, c, side="right") - 1, 0, len(p) - 2)
+        w = ((c - p[lo]) / (p[lo + 1] - p[lo])).reshape((-1,) + (1,) * (a.ndim - axis - 1))
         a = np.take(a, lo, axis=axis) * (1 - w) + np.take(a, lo + 1, axis=axis) * w
     return a
