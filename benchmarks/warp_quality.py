@@ -122,7 +122,10 @@ def one_pair(p0, p1, faces, args, keep=False):
 
     out = {}
     t0 = time.perf_counter()
-    warp = Warp.between(p0, p1, faces=faces, far="still")
+    margin = None
+    if args.margin_scale != 1.0:  # a multiple of the default margin (S0's RMS radius about its centroid)
+        margin = args.margin_scale * float(np.sqrt(((p0 - p0.mean(axis=0)) ** 2).sum(axis=1).mean()))
+    warp = Warp.between(p0, p1, faces=faces, far="still", margin=margin)
     back = warp.grid(-1.0)
     fwd = warp.grid(1.0)
     out["warp_seconds"] = time.perf_counter() - t0
@@ -283,6 +286,7 @@ def main(argv=None) -> int:
     ap.add_argument("--meshes", type=Path, default=DEFAULT_MESHES, help="folder of meshes in correspondence (default tests/data/bent)")
     ap.add_argument("--pairs", choices=("all", "first", "consecutive"), default="all", help="which pairs (default all 45)")
     ap.add_argument("--voxels-per-edge", type=float, default=2.0, help="voxels per mean edge length (default 2)")
+    ap.add_argument("--margin-scale", type=float, default=1.0, help="the warp's margin in multiples of its default, S0's RMS radius (default 1)")
     ap.add_argument("--margin-factor", type=float, default=2.0, help="image grid margin in warp margins (default 2)")
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "warp_quality.json", help="the JSON written")
     ap.add_argument("--images", type=Path, default=None, help="folder of the warp-*.png pictures (default docs/images; none in --smoke)")
@@ -359,7 +363,7 @@ def main(argv=None) -> int:
     doc = {"what": "rotflow.warp vs thin-plate spline on the bent meshes (benchmarks/warp_quality.py)",
            "command": "python benchmarks/warp_quality.py " + " ".join(argv if argv is not None else sys.argv[1:]),
            "settings": {"meshes": args.meshes.name, "pairs": args.pairs, "voxels_per_edge": args.voxels_per_edge,
-                        "margin_factor": args.margin_factor, "far": "still", "smoke": args.smoke},
+                        "margin_factor": args.margin_factor, "margin_scale": args.margin_scale, "far": "still", "smoke": args.smoke},
            "machine": {"python": platform.python_version(), "cpus": os.cpu_count(), "load_average_at_start": list(load)},
            "summary": summary, "results": results}
     args.out.parent.mkdir(parents=True, exist_ok=True)
