@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import gzip
 import json
+import os
 from pathlib import Path
 from typing import NamedTuple
 
@@ -62,10 +63,50 @@ SPACES = ("ras", "lps")
 #: The gzip level of ``.nii.gz`` outputs (nibabel's own default).
 COMPRESSLEVEL = 1
 _INTENT_VECTOR = 1007
+#: Deflate expands at most about 1032:1, so a ``.gz`` file of n bytes holds at most this many times n.
+_GZIP_RATIO = 1100
 
 
 def _nib():
     return require("nibabel", "reading and writing NIfTI images")
+
+
+def _hushed():
+    """nibabel's own logger (which prints header fixes on stderr) silenced for the duration."""
+    from nibabel.imageglobals import LoggingOutputSuppressor
+
+    return LoggingOutputSuppressor()
+
+
+def _memory_bytes() -> int | None:
+    try:
+        return int(os.sysconf("SC_PHYS_PAGES")) * int(os.sysconf("SC_PAGE_SIZE"))
+    except (AttributeError, ValueError, OSError):
+        return None
+
+
+def _check_declared(name: str, p: Path, img, shape) -> None:
+    """Refuse a header whose voxels cannot be in the file, or cannot be held, before reading them."""
+    from .limits import human_bytes
+
+    count = int(np.prod(shape, dtype=object))
+    dtype = img.get_data_dtype()
+    need = count * dtype.itemsize
+    size = p.stat().st_size
+    offset = int(getattr(img.dataobj, "offset", 0) or 0)
+    gz = p.name.lower().endswith(".gz")
+    most = size * _GZIP_RATIO if gz else size - offset
+    declared = f"{'x'.join(map(str, shape))} voxels of {dtype.name} ({human_bytes(need)})"
+    if need > most:
+        held = (f"{human_bytes(size)} compressed, which expands to at most {human_bytes(most)}" if gz
+                else human_bytes(size))
+        raise ImageFileError(name, f"declares {declared} but the file holds {held}; truncated or corrupt")
+    memory = _memory_bytes()
+    as_float = count * 4
+    if memory is not None and 2 * as_float > memory:
+        raise ImageFileError(name, f"declares {declared}; warping it needs at least {human_bytes(2 * as_float)} (the "
+                                   f"image and one frame as float32), more than this machine's memory "
+                                   f"({human_bytes(memory)})")
 
 
 class ImageFileError(ShapeFileError):
@@ -166,8 +207,10 @@ def read_image(path, *, labels: bool = False) -> Image:
     ------
     ImageFileError
         The file is missing, not a regular file, not NIfTI (another format nibabel knows, or none),
-        corrupt or truncated, not one 3D volume, holds NaN or infinite values, has a singular
-        affine, or (``labels``) holds non-integer values.
+        corrupt or truncated (a header that declares more voxels than the file can hold is
+        refused before anything is allocated), not one 3D volume, too large for this machine's
+        memory, holds NaN or infinite values, has a singular affine, or (``labels``) holds
+        non-integer values.
     ImportError
         Without nibabel (``pip install 'rotflow[io]'``).
 
@@ -192,7 +235,8 @@ def read_image(path, *, labels: bool = False) -> Image:
     if not p.is_file():
         raise ImageFileError(name, "is not a regular file")
     try:
-        img = nib.load(name)
+        with _hushed():
+            img = nib.load(name)
     except Exception as exc:  # nibabel's ImageFileError, gzip/EOF errors, header errors
         raise ImageFileError(name, f"cannot be read as a NIfTI image ({type(exc).__name__}: {exc})") from exc
     if not isinstance(img, (nib.Nifti1Image, nib.Nifti2Image)):
@@ -205,6 +249,7 @@ def read_image(path, *, labels: bool = False) -> Image:
         what = f"{len(shape)}D image of shape {tuple(img.shape)}"
         hint = "; warp one volume at a time (e.g. nibabel's image.slicer[..., k])" if len(shape) == 4 else ""
         raise ImageFileError(name, f"is a {what}, not one 3D volume{hint}")
+    _check_declared(name, p, img, shape)
     try:
         if labels:
             data = np.asanyarray(img.dataobj.get_unscaled() if hasattr(img.dataobj, "get_unscaled") else img.dataobj)
@@ -270,7 +315,8 @@ def _output_header(header, shape, dtype, affine, *, times=None, slope_inter=(1.0
     if header is None:
         hdr = nib.Nifti1Header()
     else:
-        hdr = nib.Nifti1Header.from_header(header)  # a copy, NIfTI-2 converted
+        with _hushed():  # a NIfTI-2 header's sizeof_hdr (540) is fixed with a log line
+            hdr = nib.Nifti1Header.from_header(header)  # a copy, NIfTI-2 converted
         hdr.extensions.clear()
     hdr.set_data_shape(shape)
     hdr.set_data_dtype(dtype)
