@@ -621,7 +621,8 @@ def _warp_parser(sub) -> None:
     w.add_argument("-o", "--output", required=True, metavar="OUT", help="OUT.nii.gz or OUT.nii (one file), or a folder OUT")
     when = w.add_mutually_exclusive_group()
     when.add_argument("--steps", type=int, default=11, metavar="N", help="N evenly spaced times in [0, 1] (default 11)")
-    when.add_argument("--times", nargs="+", metavar="T", help="explicit times, e.g. --times 0 0.5 1 (or 0,0.5,1)")
+    when.add_argument("--times", nargs="+", action="extend", metavar="T", help="explicit times, e.g. --times 0 0.5 1 (or "
+                      "0,0.5,1)")
     w.add_argument("--labels", action="store_true", help="IMAGE is a label map: label-preserving resampling (no new "
                    "values), its stored type kept")
     w.add_argument("--fields", action="store_true", help="also write the displacement fields, Jacobian maps and summary")

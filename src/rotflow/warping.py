@@ -66,7 +66,7 @@ def output_paths(output, fields: bool = False) -> dict:
     Raises
     ------
     InputError
-        Another suffix.
+        Another suffix, or no name (``""``, ``"."``, ``"/"``).
 
     Examples
     --------
@@ -79,8 +79,8 @@ def output_paths(output, fields: bool = False) -> dict:
     suffix = image_suffix(out)
     if not suffix and out.suffix:
         raise InputError(f"{out}: rotflow warp writes OUT.nii.gz, OUT.nii or a folder OUT (no suffix), not '{out.suffix}'")
-    if str(out) in ("", "-"):
-        raise InputError("-o: give the output's name (OUT.nii.gz, OUT.nii or a folder)")
+    if str(output) in ("", "-") or out.name in ("", ".", ".."):  # Path("") is ".", and "/" has no name
+        raise InputError(f"-o {str(output)!r}: give the output's name (OUT.nii.gz, OUT.nii or a folder)")
     stem = out.name[: len(out.name) - len(suffix)] if suffix else out.name
     paths = {"volumes": out, "picture": out.with_name(f"{stem}-slices.png"), "viewer": out.with_name(f"{stem}.html")}
     if fields:
@@ -263,6 +263,12 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
     stage = begin(f"reading {image}", f"read {image}")
     im = read_image(image, labels=labels)
     stage.end(f"{im.shape[0]}x{im.shape[1]}x{im.shape[2]} voxels, {im.data.dtype}")
+    vol = im.data
+    if labels and vol.dtype.kind == "f":  # a label map stored as floats of integer values (read_image checks them)
+        top = float(np.abs(vol).max()) if vol.size else 0.0
+        if top >= 2.0 ** 53:
+            raise InputError(f"{image}: --labels: label values up to {top:.6g} are too large to be told apart as integers")
+        vol = vol.astype(np.int32 if top < 2 ** 31 else np.int64)  # resampled as integers, written back as stored
     a, b = load_pair(source, target, max_vertices=max_vertices)
     if a.points.shape[1] != 3:
         raise InputError(f"{source}: is a {a.points.shape[1]}D shape; an image is warped by 3D shapes (meshes or point sets)")
@@ -291,9 +297,9 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
     step = 1
     while np.prod([-(-n // step) for n in shape]) * len(viewer_k) > VIEWER_BUDGET:
         step += 1
-    window = to_bytes(im.data[::step, ::step, ::step], labels=labels)[1]
+    window = to_bytes(vol[::step, ::step, ::step], labels=labels)[1]
     if labels:
-        window = np.unique(im.data)
+        window = np.unique(vol)
     shown, shown_vol, viewer_vols, viewer_pts = [], [], [], []
     rows = []
     roles = list(paths)
@@ -312,7 +318,7 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
             width = max(3, len(str(len(ts) - 1)))
             stem = paths["volumes"].name
             for k, (t, grid) in enumerate(warp.inverse_grids(ts)):
-                frame = resample(im.data, affine_s, grid, order=int(order), labels=labels)
+                frame = resample(vol, affine_s, grid, order=int(order), labels=labels)
                 if folder:
                     with VolumeStream(tmp["volumes"] / f"{stem}_{k:0{width}d}.nii.gz", shape, 1, out_dtype, im.affine,
                                       im.header, times=[t], slope_inter=slope_inter) as one:

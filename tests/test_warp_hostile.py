@@ -1,0 +1,140 @@
+"""``rotflow warp`` used as a hostile user would: each test is a case that once broke.
+
+Inputs that are not what they claim, headers that lie about their size, output names that are no
+names, options given twice, label maps stored as floats. Outputs are read back with nibabel.
+"""
+
+from __future__ import annotations
+
+import gzip
+
+import numpy as np
+import pytest
+
+from rotflow import shapes
+from rotflow.cli import main
+from rotflow.io import Shape, write_shape
+from safety import Tree, assert_ok, assert_refused, run_cli
+
+nib = pytest.importorskip("nibabel")
+
+SHAPE = (24, 24, 24)
+
+
+def affine():
+    a = np.diag([2.0, 2.0, 2.0, 1.0])
+    a[:3, 3] = -23.0
+    return a
+
+
+def radius():
+    idx = np.stack(np.meshgrid(*[np.arange(n) for n in SHAPE], indexing="ij"), axis=-1)
+    x = idx @ affine()[:3, :3].T + affine()[:3, 3]
+    return np.linalg.norm(x, axis=-1)
+
+
+@pytest.fixture
+def scene(tmp_path):
+    """scan.nii.gz (a blob) and two spheres a.vtk -> b.vtk (a translation by 4 mm) inside it."""
+    nib.save(nib.Nifti1Image(np.exp(-radius() ** 2 / 100).astype(np.float32), affine()), tmp_path / "scan.nii.gz")
+    p, f = shapes.icosphere(2)
+    write_shape(tmp_path / "a.vtk", Shape(9.0 * p, f))
+    write_shape(tmp_path / "b.vtk", Shape(9.0 * p + [4.0, 0.0, 0.0], f))
+    return tmp_path
+
+
+def warp(d, image, *args):
+    return main(["warp", str(d / image), str(d / "a.vtk"), str(d / "b.vtk"), *map(str, args), "-q"])
+
+
+def lying_header(path, dims, gz):
+    """A NIfTI header that declares ``dims`` float32 voxels, followed by 64 bytes of data."""
+    h = nib.Nifti1Header()
+    h.set_data_shape((2, 2, 2))
+    h.set_data_dtype(np.float32)
+    h.set_sform(affine(), 1)
+    h["dim"][1:4] = dims
+    data = h.binaryblock + b"\0" * 4 + b"\0" * 64
+    if gz:
+        with gzip.open(path, "wb") as f:
+            f.write(data)
+    else:
+        path.write_bytes(data)
+
+
+def test_a_nifti2_image_warps_without_nibabel_s_log_line(scene):
+    """nibabel logged "sizeof_hdr should be 348; set sizeof_hdr to 348" on stderr when the
+    NIfTI-2 input's header was copied into the NIfTI-1 output's (in a real process: nibabel's
+    handler holds the stderr of the moment it was imported)."""
+    vol = np.exp(-radius() ** 2 / 100).astype(np.float32)
+    nib.save(nib.Nifti2Image(vol, affine()), scene / "scan2.nii")
+    r = run_cli(["warp", "scan2.nii", "a.vtk", "b.vtk", "-o", "out.nii.gz", "--steps", "2", "-q"], scene,
+                mem=8 << 30, timeout=300)
+    assert_ok(r, tree=scene, max_seconds=300, max_rss=2 << 30)
+    back = nib.load(scene / "out.nii.gz")
+    assert back.shape == SHAPE + (2,) and int(back.header["sizeof_hdr"]) == 348
+    np.testing.assert_allclose(back.get_fdata()[..., 0], vol, atol=1e-6)  # t = 0: the image
+
+
+@pytest.mark.parametrize("gz", [False, True])
+def test_a_header_declaring_terabytes_is_refused_at_once_naming_the_sizes(scene, gz):
+    """A 416-byte file declaring 30000^3 float32 voxels (108 TB) was reported as "corrupt or
+    truncated: MemoryError: " (after numpy was asked for the 108 TB); 2000^3 (32 GB) in a .nii.gz
+    was allocated by nibabel before it found the data missing (here: under a 2 GB address-space
+    limit, a MemoryError)."""
+    name = "huge.nii.gz" if gz else "huge.nii"
+    for dims in ([30000, 30000, 30000], [2000, 2000, 2000], [900, 900, 900]):
+        lying_header(scene / name, dims, gz)
+        tree = Tree(scene)
+        r = run_cli(["warp", name, "a.vtk", "b.vtk", "-o", "out.nii.gz", "-q"], scene)
+        assert_refused(r, tree=scene, absent=["MemoryError", "out of memory"],
+                       mentions=[f"{name}: declares {'x'.join(map(str, dims))} voxels of float32", "truncated or corrupt"]
+                       + (["expands to at most"] if gz else []))
+        tree.assert_unchanged()
+
+
+def test_a_real_image_too_large_for_the_memory_is_refused_before_it_is_read(scene, capsys, monkeypatch):
+    """The data are all there (a gzip of zeros compresses 1000:1), but the warp cannot hold them."""
+    import rotflow.io.nifti as nifti
+
+    nib.save(nib.Nifti1Image(np.zeros((64, 64, 64), np.uint8), affine()), scene / "zeros.nii.gz")
+    monkeypatch.setattr(nifti, "_memory_bytes", lambda: 1_000_000)  # a machine with 1 MB
+    assert warp(scene, "zeros.nii.gz", "-o", scene / "out.nii.gz") == 2
+    err = capsys.readouterr().err
+    assert "64x64x64 voxels of uint8 (262.1 kB)" in err and "more than this machine's memory (1.0 MB)" in err
+    monkeypatch.setattr(nifti, "_memory_bytes", lambda: None)  # unknown: not refused
+    assert nifti.read_image(scene / "zeros.nii.gz").shape == (64, 64, 64)
+
+
+@pytest.mark.parametrize("name", ["", ".", "/", ".."])
+def test_an_output_without_a_name_is_bad_input_not_an_internal_error(scene, capsys, name):
+    """``-o .`` or ``-o ""`` ended in "internal error (ValueError: PosixPath('.') has an empty name)", exit 1."""
+    assert warp(scene, "scan.nii.gz", "-o", name) == 2
+    err = capsys.readouterr().err
+    assert "give the output's name" in err and "internal error" not in err
+
+
+def test_times_given_twice_are_all_kept(scene):
+    """``--times 0 --times 1`` kept only the last (argparse's store), silently dropping t = 0."""
+    assert warp(scene, "scan.nii.gz", "-o", scene / "out.nii.gz", "--times", "0", "--times", "0.5", "1") == 0
+    back = nib.load(scene / "out.nii.gz")
+    assert back.shape == SHAPE + (3,)
+    ext = [e for e in back.header.extensions if e.get_code() == 6]
+    assert b'"times": [0.0, 0.5, 1.0]' in ext[0].get_content()
+
+
+def test_a_label_map_stored_as_floats_warps_as_labels(scene, capsys):
+    """read_image accepts a float32 label map of integer values; the resampler refused it ("labels
+    must be integers"), reported against the output's name."""
+    r = radius()
+    lab = np.where(r < 8, 70000.0, np.where(r < 14, -5.0, 0.0)).astype(np.float32)
+    nib.save(nib.Nifti1Image(lab, affine()), scene / "labels.nii.gz")
+    assert warp(scene, "labels.nii.gz", "-o", scene / "out.nii.gz", "--steps", "3", "--labels") == 0, capsys.readouterr().err
+    back = nib.load(scene / "out.nii.gz")
+    assert back.get_data_dtype() == np.float32  # the stored type kept
+    data = back.get_fdata()
+    assert set(np.unique(data).tolist()) <= {-5.0, 0.0, 70000.0}  # no new values
+    np.testing.assert_array_equal(data[..., 0], lab)
+    # the inner ball moved 4 mm (2 voxels) towards +x: its centre of mass follows
+    idx = np.argwhere(data[..., 2] == 70000.0).mean(axis=0) - np.argwhere(lab == 70000.0).mean(axis=0)
+    np.testing.assert_allclose(idx, [2.0, 0.0, 0.0], atol=0.25)
