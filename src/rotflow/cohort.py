@@ -83,17 +83,19 @@ def member_names(paths) -> list[str]:
     ['bent/top.vtk', 'control/top.vtk', 'bot.vtk']
     >>> member_names(["a.vtk", "a.vtk"])
     ['a.vtk', 'a.vtk#2']
+    >>> member_names(["/data/a.vtk", "/data/a.vtk", "/data/b/a.vtk"])
+    ['data/a.vtk', 'data/a.vtk#2', 'b/a.vtk']
     """
     parts = [Path(p).parts or (str(p),) for p in paths]
     depth = [1] * len(parts)
     while True:
-        names = ["/".join(p[-d:]) for p, d in zip(parts, depth)]
+        names = [Path(*p[-d:]).as_posix() for p, d in zip(parts, depth)]  # ("/", "a") is "/a", not "//a"
         groups = {}
         for i, name in enumerate(names):
             groups.setdefault(name, []).append(i)
         grew = False
         for same in groups.values():
-            if len(same) > 1:
+            if len(same) > 1 and len({parts[i] for i in same}) > 1:  # the same path twice: "#2", not its folders
                 for i in same:
                     if depth[i] < len(parts[i]):
                         depth[i] += 1
@@ -844,7 +846,8 @@ def modes(paths, output, *, n_modes: int | None = None, align: str = "rigid", fo
     Raises
     ------
     InputError
-        As :func:`load_cohort` (fewer than two members included); ``n_modes`` out of range.
+        As :func:`load_cohort` (fewer than two members included); ``n_modes`` out of range;
+        members that are all the same shape (no variance, so no modes).
     rotflow.io.OutputError
         If the folder exists (without ``force``), holds an input, or cannot be written.
 
@@ -883,6 +886,11 @@ def modes(paths, output, *, n_modes: int | None = None, align: str = "rigid", fo
         all_modes = principal_modes(result)
     except ValueError as exc:
         raise _named(cohort, exc) from exc
+    if not all_modes.sd[0] > 1e-9 * all_modes.rho:  # identical members: the "modes" are rounding noise
+        how = "" if align == "none" else f" (after {align} alignment)"
+        raise InputError(f"the {len(cohort.paths)} members are the same shape{how}: their largest standard deviation "
+                         f"is {float(all_modes.sd[0]):.3g} for a cohort of size {float(all_modes.rho):.3g}, so there are "
+                         "no modes; give members that differ")
     available = len(all_modes.sd)
     if n_modes is None:
         n_modes = min(3, available)
