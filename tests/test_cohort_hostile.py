@@ -62,3 +62,38 @@ def test_modes_of_identical_members_are_refused_not_rounding_noise_at_100_percen
     rows = read_csv(out / "modes.csv")
     assert rows[0] == ["mode", "sd", "explained", "cumulative"] and float(rows[1][1]) > 1.0
     assert float(rows[1][2]) == pytest.approx(1.0)  # three members on one line through the mean: one mode
+
+
+SREPS = sorted(str(p) for p in (Path(__file__).parent / "data" / "cohorts" / "srep-twist" / "bent").glob("*.vtk"))
+
+
+@pytest.mark.parametrize("where", [0, 1])
+def test_a_truncated_s_rep_among_good_ones_is_named_as_truncated_not_as_another_kind(tmp_path, capsys, where):
+    """A shanapy s-rep cut short is no longer recognised as an s-rep; the cohort said "bad.vtk:
+    is a shape (mesh, curve or point set) but good.vtk is a medial model" (or, first in the list,
+    blamed the good member) instead of what is wrong with the file."""
+    bad = tmp_path / "bad.vtk"
+    bad.write_bytes(Path(SREPS[3]).read_bytes()[:2000])
+    members = [SREPS[0], SREPS[1]]
+    members.insert(where, str(bad))
+    code, _, err = run(["mean", *members, "-o", tmp_path / "m.vtk"], capsys)
+    assert code == 2 and err.startswith(f"rotflow: error: {bad}: ") and "truncated or corrupt" in err
+    assert "a cohort is of one kind" not in err and not (tmp_path / "m.vtk").exists()
+    # a readable mesh among s-reps is still told apart by its kind
+    code, _, err = run(["mean", SREPS[0], BENT[0], "-o", tmp_path / "m.vtk"], capsys)
+    assert code == 2 and f"{BENT[0]}: is a shape" in err
+
+
+def test_huge_weights_weigh_as_their_ratios(tmp_path, capsys):
+    """``--weights 1e308,1e308``: their sum overflowed to inf, every weight became 0, and the mean
+    failed with "neighbourhood at index 0 is degenerate"."""
+    out = {}
+    for name, w in (("huge", "1e308,1e308,5e307"), ("small", "2,2,1")):
+        code, _, err = run(["mean", *BENT[:3], "-o", tmp_path / f"{name}.vtk", "--weights", w], capsys)
+        assert code == 0, err
+        out[name] = (tmp_path / f"{name}.vtk").read_bytes()
+    assert out["huge"] == out["small"]
+    from rotflow.io import read_shape
+
+    m = read_shape(tmp_path / "huge.vtk").points
+    assert m.shape == read_shape(BENT[0]).points.shape and np.isfinite(m).all()

@@ -203,6 +203,9 @@ def load_cohort(paths, *, open_curves: bool = False, max_vertices: int | None = 
     names = member_names(paths)
     if any(medial):
         if not all(medial):
+            for p, m in zip(paths, medial):
+                if not m:  # a damaged s-rep is not recognised as one: what is wrong with it comes first
+                    _read(p, closed=False if open_curves else None, max_vertices=max_vertices)
             odd = medial.index(not medial[0])
             what = lambda m: "a medial model" if m else "a shape (mesh, curve or point set)"  # noqa: E731
             raise InputError(f"{paths[odd]}: is {what(medial[odd])} but {paths[0]} is {what(medial[0])}; a cohort is of one kind")
