@@ -52,10 +52,11 @@ def cohort_weights(weights, k: int, n: int) -> np.ndarray:
         raise ValueError(f"weights: expected shape ({k},) or ({k}, {n}), got {w.shape}")
     if not np.isfinite(w).all() or (w < 0).any():
         raise ValueError("weights: must be finite and non-negative")
-    total = w.sum(axis=0)
-    if (total <= 0).any():
-        raise ValueError(f"weights: all zero at point {int(np.argmax(total <= 0))}")
-    return w / total
+    top = w.max(axis=0)
+    if (top <= 0).any():
+        raise ValueError(f"weights: all zero at point {int(np.argmax(top <= 0))}")
+    w = w / top  # relative weights first: the sum of 1e308 and 1e308 is inf, and w / inf is 0
+    return w / w.sum(axis=0)
 
 
 def _members(points, frames, weights):
