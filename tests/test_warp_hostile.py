@@ -138,3 +138,26 @@ def test_a_label_map_stored_as_floats_warps_as_labels(scene, capsys):
     # the inner ball moved 4 mm (2 voxels) towards +x: its centre of mass follows
     idx = np.argwhere(data[..., 2] == 70000.0).mean(axis=0) - np.argwhere(lab == 70000.0).mean(axis=0)
     np.testing.assert_allclose(idx, [2.0, 0.0, 0.0], atol=0.25)
+
+
+def test_fields_of_a_sheared_image_are_refused_naming_the_image_before_any_work(scene, capsys):
+    """ITK cannot hold a sheared grid; the refusal came from inside the writing, after the warp was
+    built and the first volume resampled, and named the output ("out.nii.gz: the image's affine
+    has shear")."""
+    a = affine()
+    a[0, 1] = 0.8
+    nib.save(nib.Nifti1Image(np.exp(-radius() ** 2 / 100).astype(np.float32), a), scene / "shear.nii.gz")
+    import rotflow.warp as warp_module
+
+    def built(*args, **kw):
+        raise AssertionError("the warp was built before the refusal")
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(warp_module.Warp, "between", built)
+        assert warp(scene, "shear.nii.gz", "-o", scene / "out.nii.gz", "--steps", "2", "--fields") == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"rotflow: error: {scene / 'shear.nii.gz'}: --fields: the image's affine has shear")
+    assert not any(p.name.startswith("out") for p in scene.iterdir())
+    # without --fields the sheared image warps (only the ITK field needs a grid without shear)
+    assert warp(scene, "shear.nii.gz", "-o", scene / "out.nii.gz", "--steps", "2") == 0
+    assert nib.load(scene / "out.nii.gz").shape == SHAPE + (2,)

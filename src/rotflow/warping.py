@@ -263,6 +263,11 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
     stage = begin(f"reading {image}", f"read {image}")
     im = read_image(image, labels=labels)
     stage.end(f"{im.shape[0]}x{im.shape[1]}x{im.shape[2]} voxels, {im.data.dtype}")
+    if fields:  # the field's own check (an affine with shear), on the image, before any work
+        try:
+            displacement_image(np.zeros((1, 1, 1, 3)), im.affine, space=space)
+        except ValueError as exc:
+            raise InputError(f"{image}: --fields: {exc}") from None
     vol = im.data
     if labels and vol.dtype.kind == "f":  # a label map stored as floats of integer values (read_image checks them)
         top = float(np.abs(vol).max()) if vol.size else 0.0
