@@ -161,3 +161,45 @@ def test_fields_of_a_sheared_image_are_refused_naming_the_image_before_any_work(
     # without --fields the sheared image warps (only the ITK field needs a grid without shear)
     assert warp(scene, "shear.nii.gz", "-o", scene / "out.nii.gz", "--steps", "2") == 0
     assert nib.load(scene / "out.nii.gz").shape == SHAPE + (2,)
+
+
+_CTRL_C_WHILE_VTK_LOADS = r"""
+import os, signal, sys
+
+class CtrlC:  # a Ctrl-C that arrives while the named module loads
+    def find_spec(self, name, path=None, target=None):
+        if name == sys.argv[1]:
+            sys.meta_path.remove(self)
+            os.kill(os.getpid(), signal.SIGINT)
+        return None
+
+sys.meta_path.insert(0, CtrlC())
+try:
+    if sys.argv[2] == "start":
+        from rotflow._process import quiet_process
+        quiet_process()
+    else:
+        from rotflow.io import read_shape
+        read_shape(sys.argv[2])
+    print("no interrupt")
+except KeyboardInterrupt:
+    print("interrupted", sys.argv[1] in sys.modules)
+"""
+
+
+@pytest.mark.parametrize("module, what", [("vtkmodules", "start"), ("pyvista", "a.vtk")])  # (VTK's own finder
+# takes its submodules before any other, so the Ctrl-C is sent as the package loads, inside the same import)
+def test_ctrl_c_while_vtk_loads_is_raised_after_it_has_loaded(scene, module, what):
+    """VTK's modules call back into Python from C++ while they load; a Ctrl-C landing there crashed
+    ``rotflow warp`` (SIGSEGV, seen with faulthandler inside vtkCommonCore's import in
+    quiet_process), was lost (the run went on to the end) or became "error: Failed to load
+    vtkIOLegacy" (exit 2). The interrupt is now held until the module has loaded."""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    arg = what if what == "start" else str(scene / what)
+    r = subprocess.run([sys.executable, "-c", _CTRL_C_WHILE_VTK_LOADS, module, arg], capture_output=True, text=True,
+                       timeout=120, env=env, cwd=scene)
+    assert r.returncode == 0 and r.stdout.strip() == "interrupted True", (r.stdout, r.stderr)

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import signal
 
-__all__ = ["Terminated", "terminate_on_signals", "quiet_process"]
+__all__ = ["Terminated", "terminate_on_signals", "quiet_process", "sigint_held"]
 
 
 class Terminated(BaseException):
@@ -27,13 +28,40 @@ def terminate_on_signals():
         return None
 
 
+@contextlib.contextmanager
+def sigint_held():
+    """SIGINT held back for the duration, then raised as KeyboardInterrupt if it came.
+
+    VTK's modules run Python callbacks from C++ while they load; a KeyboardInterrupt raised inside
+    one crashed the process (SIGSEGV) or was cleared, so the Ctrl-C was lost and the run went on.
+    Only the main thread can set handlers; elsewhere (or under a non-Python handler) this does nothing.
+    """
+    got = []
+    try:
+        previous = signal.getsignal(signal.SIGINT)
+        if not callable(previous):
+            previous = None
+        else:
+            signal.signal(signal.SIGINT, lambda signum, frame: got.append(frame))
+    except ValueError:  # not the main thread
+        previous = None
+    try:
+        yield
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)
+            if got:
+                previous(signal.SIGINT, got[0])
+
+
 def quiet_process() -> None:
     """Keep third-party log lines (VTK, dask, Python's last-resort logger) off the terminal."""
     root = logging.getLogger()
     if not any(isinstance(h, logging.NullHandler) for h in root.handlers):
         root.addHandler(logging.NullHandler())  # Python's last-resort handler would print to stderr
     try:
-        from vtkmodules.vtkCommonCore import vtkLogger
+        with sigint_held():  # a Ctrl-C while VTK loads: raised after it has loaded
+            from vtkmodules.vtkCommonCore import vtkLogger
 
         vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_OFF)
     except ImportError:

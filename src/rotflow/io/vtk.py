@@ -97,6 +97,15 @@ def _file_space(path, mesh) -> str | None:
     return None
 
 
+def _pyvista(purpose: str):
+    """pyvista, imported with Ctrl-C held back: VTK's modules call Python from C++ while they load,
+    and a KeyboardInterrupt raised there crashed the process or became an ImportError."""
+    from .._process import sigint_held
+
+    with sigint_held():
+        return require("pyvista", purpose)
+
+
 @contextmanager
 def _vtk_quiet():
     """Keep VTK's own logger off stderr: errors reach the user once, as one line of ours."""
@@ -134,10 +143,13 @@ def load_polydata(path):
     the bytes and VTK parses them from memory (so no fallback reader runs, any file name works, and a
     FIFO or device was refused before); VTK's messages are silenced and its errors become one line.
     """
-    pv = require("pyvista", f"reading {path}")
-    from pyvista.core.utilities.observers import VtkErrorCatcher
-    from vtkmodules.vtkIOLegacy import vtkGenericDataObjectReader
-    from vtkmodules.vtkIOXML import vtkXMLPolyDataReader
+    from .._process import sigint_held
+
+    with sigint_held():  # see _pyvista
+        pv = _pyvista(f"reading {path}")
+        from pyvista.core.utilities.observers import VtkErrorCatcher
+        from vtkmodules.vtkIOLegacy import vtkGenericDataObjectReader
+        from vtkmodules.vtkIOXML import vtkXMLPolyDataReader
 
     from ._quiet import silenced
 
@@ -215,7 +227,7 @@ def read_vtk(path) -> Shape:
     >>> curve.kind, curve.closed, curve.points.shape
     ('curve', False, (6, 2))
     """
-    pv = require("pyvista", f"reading {path}")
+    pv = _pyvista(f"reading {path}")
     mesh = load_polydata(path)
     if isinstance(mesh, pv.MultiBlock):
         raise ShapeFileError(path, "holds several blocks; expected one polygon mesh")
@@ -309,7 +321,7 @@ def polydata(shape: Shape):
     >>> loop.points[0].tolist(), loop.lines.tolist()
     ([2.0, 0.0, 0.0], [7, 0, 1, 2, 3, 4, 5, 0])
     """
-    pv = require("pyvista", "writing VTK files")
+    pv = _pyvista("writing VTK files")
     pts = np.array(shape.points, dtype=np.float64)  # a copy: VTK may share, and writers reuse it
     if pts.shape[1] == 2:
         pts = np.c_[pts, np.zeros(len(pts))]
