@@ -123,6 +123,16 @@ def test_times_given_twice_are_all_kept(scene):
     assert b'"times": [0.0, 0.5, 1.0]' in ext[0].get_content()
 
 
+@pytest.mark.parametrize("t", ["1000000", "-0.5", "1.01"])
+def test_times_outside_the_two_shapes_are_refused_before_any_work(scene, capsys, t):
+    """``--times 1000000`` ran to the end, exit 0, with a residual of 4e6 and thousands of folded
+    voxels: the warp is the flow between A and B, and far beyond it the field's grid is meaningless."""
+    out = scene / "far.nii.gz"
+    assert warp(scene, "scan.nii.gz", "-o", out, "--times", "0", t) == 2
+    err = capsys.readouterr().err
+    assert "outside [0, 1]" in err and not out.exists()
+
+
 def test_a_label_map_stored_as_floats_warps_as_labels(scene, capsys):
     """read_image accepts a float32 label map of integer values; the resampler refused it ("labels
     must be integers"), reported against the output's name."""

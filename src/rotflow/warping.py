@@ -181,7 +181,8 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
     steps : int
         Evenly spaced times in [0, 1] (default 11), unless ``times``.
     times : str or sequence of float, optional
-        Explicit times (``"0,0.5,1"``).
+        Explicit times in [0, 1] (``"0,0.5,1"``); times outside are refused (extrapolation past the
+        shapes is not supported by the data, and the field's grid folds far outside).
     labels : bool
         The image is a label map: label-preserving resampling, the stored type kept.
     fields : bool
@@ -253,6 +254,11 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
     if isinstance(times, (list, tuple)) and times and all(isinstance(t, str) for t in times):
         times = ",".join(times)
     ts = time_grid(steps, times)
+    outside = [float(t) for t in ts if not 0.0 <= float(t) <= 1.0]
+    if outside:
+        # the field is the flow between A and B: beyond them it is an extrapolation that no data
+        # supports, and far beyond (t = 1e6) the exponential's grid is meaningless and folds
+        raise InputError(f"--times: the warp runs from A (t = 0) to B (t = 1); {outside[0]:g} lies outside [0, 1]")
     paths = output_paths(output, fields)
     inputs = [str(image), str(source), str(target)]
     for p in paths.values():
