@@ -277,3 +277,21 @@ def test_no_convergence_names_the_point():
     e = np.stack([Rotation.from_rotvec(0.6 * rng.uniform(-1, 1, (4, 3))).as_matrix() for _ in range(5)])
     with pytest.raises(ValueError, match=r"the mean did not converge in 1 iterations at point 0"):
         frechet_mean(x, e, max_iter=1)
+
+
+@pytest.mark.parametrize("magnitude", [1e-200, 1.0, 1e150])
+@pytest.mark.parametrize("d", [2, 3])
+def test_the_alignment_loop_s_member_fits_are_fit_similarity(magnitude, d):
+    """procrustes fits the fixed members onto each new mean with their centred points computed once
+    (stats.procrustes._MemberFits): the same similarities as fit_similarity, at any scale."""
+    from rotflow.fit import fit_similarity
+    from rotflow.stats.procrustes import _MemberFits
+
+    rng = np.random.default_rng(d)
+    x = rng.normal(size=(4, 30, d)) * magnitude
+    m = (x[0] @ Rotation.random(rng=rng).as_matrix()[:d, :d].T) * 1.3 + magnitude
+    for scale, rotation in ((True, True), (False, True), (False, False)):
+        got, want = _MemberFits(x, scale, rotation).onto(m), fit_similarity(x, m[None], scale=scale, rotation=rotation)
+        np.testing.assert_allclose(got.rotation, want.rotation, atol=1e-12)
+        np.testing.assert_allclose(got.scale, want.scale, rtol=1e-12)
+        np.testing.assert_allclose(got.apply(x), want.apply(x), atol=1e-11 * magnitude)

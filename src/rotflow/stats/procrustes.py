@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..fit import Similarity, fit_similarity
+from ..fit import Similarity, fit_similarity, rotation_from_covariance
 from .distance import size
 
 __all__ = ["ALIGN_MODES", "identity", "procrustes", "change_of"]
@@ -86,6 +86,36 @@ def change_of(new: Similarity, old: Similarity) -> Similarity:
     return Similarity(np.float64(s), rot, shift)
 
 
+class _MemberFits:
+    """:func:`rotflow.fit.fit_similarity` of the fixed members onto a changing target, with what does
+    not change computed once: the members' centroids and centred points, scaled by one power of two
+    (exactly, as fit_similarity scales them), and their squared norms. Each fit is then one pass over
+    the members (their cross-covariances with the target) and k small SVDs."""
+
+    def __init__(self, points, scale: bool, rotation: bool):
+        self.centroids = points.mean(axis=-2)
+        a0 = points - self.centroids[:, None, :]
+        big = float(np.abs(a0).max(initial=0.0))
+        self.shift = -int(np.frexp(big)[1]) if big > 0 else 0
+        self.a0t = np.ascontiguousarray(np.swapaxes(np.ldexp(a0, self.shift), -1, -2))  # (k, d, n)
+        self.norms = np.einsum("kdn,kdn->k", self.a0t, self.a0t) if scale else None
+        self.scale, self.rotation = scale, rotation
+
+    def onto(self, target) -> Similarity:
+        k, d = self.centroids.shape
+        cb = target.mean(axis=0)
+        b0 = target - cb
+        big = float(np.abs(b0).max(initial=0.0))
+        shift = -int(np.frexp(big)[1]) if big > 0 else 0
+        cov = self.a0t @ np.ldexp(b0, shift)  # (k, d, d): sum_n a_n b_n^T, both scaled
+        rot = rotation_from_covariance(cov, check_rank=False) if self.rotation else np.broadcast_to(np.eye(d), (k, d, d)).copy()
+        if self.scale:  # sum_n b_n . (R a_n) = trace(R cov), back from the two scalings
+            s = np.ldexp(np.einsum("kij,kji->k", rot, cov) / self.norms, self.shift - shift)
+        else:
+            s = np.ones(k)
+        return Similarity(s, rot, cb - s[:, None] * np.einsum("kij,kj->ki", rot, self.centroids))
+
+
 def procrustes(points, mean_points, align: str, weights, *, tol: float, max_iter: int):
     """Alignments of the members' ``points`` for which ``mean_points`` of the aligned members is stable.
 
@@ -141,11 +171,12 @@ def procrustes(points, mean_points, align: str, weights, *, tol: float, max_iter
         raise ValueError(f"points: member {int(np.argmax(sizes <= 0))} has all its points at one place")
     rotation, scale = align in ("rigid", "similarity"), align == "similarity"
     target = float(np.exp(np.average(np.log(sizes), weights=weights))) if scale else None
+    fits = _MemberFits(points, scale, rotation)
     m = points[0]  # the first alignment is to the first member (a straight-line Procrustes start was measured: no round fewer)
     change = np.inf
     accuracy = max(tol, 1e-6)  # inexact means while the alignments move (each a fraction of the last change)
     for iterations in range(1, max_iter + 1):
-        used, exact = fit_similarity(points, m[None], scale=scale, rotation=rotation), accuracy <= tol
+        used, exact = fits.onto(m), accuracy <= tol
         new = mean_points(used, accuracy)
         hold = fit_similarity(new, m, scale=False, rotation=rotation)
         sims, new = _then(hold, used), hold.apply(new)
