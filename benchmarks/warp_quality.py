@@ -123,8 +123,10 @@ def one_pair(p0, p1, faces, args, keep=False):
     out = {}
     t0 = time.perf_counter()
     margin = None
-    if args.margin_scale != 1.0:  # a multiple of the default margin (S0's RMS radius about its centroid)
-        margin = args.margin_scale * float(np.sqrt(((p0 - p0.mean(axis=0)) ** 2).sum(axis=1).mean()))
+    if args.margin_scale != 1.0:  # a multiple of the default margin (MARGIN_RMS of S0's RMS radius about its centroid)
+        from rotflow.warp.field import MARGIN_RMS
+
+        margin = args.margin_scale * MARGIN_RMS * float(np.sqrt(((p0 - p0.mean(axis=0)) ** 2).sum(axis=1).mean()))
     warp = Warp.between(p0, p1, faces=faces, far="still", margin=margin)
     back = warp.grid(-1.0)
     fwd = warp.grid(1.0)
@@ -286,7 +288,7 @@ def main(argv=None) -> int:
     ap.add_argument("--meshes", type=Path, default=DEFAULT_MESHES, help="folder of meshes in correspondence (default tests/data/bent)")
     ap.add_argument("--pairs", choices=("all", "first", "consecutive"), default="all", help="which pairs (default all 45)")
     ap.add_argument("--voxels-per-edge", type=float, default=2.0, help="voxels per mean edge length (default 2)")
-    ap.add_argument("--margin-scale", type=float, default=1.0, help="the warp's margin in multiples of its default, S0's RMS radius (default 1)")
+    ap.add_argument("--margin-scale", type=float, default=1.0, help="the warp's margin in multiples of its default, 0.4 of S0's RMS radius (default 1)")
     ap.add_argument("--margin-factor", type=float, default=2.0, help="image grid margin in warp margins (default 2)")
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "warp_quality.json", help="the JSON written")
     ap.add_argument("--images", type=Path, default=None, help="folder of the warp-*.png pictures (default docs/images; none in --smoke)")

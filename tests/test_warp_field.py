@@ -66,8 +66,10 @@ def test_a_translation_translates(sphere):
     w = Warp.between(p0, p0 + [0.4, -0.1, 0.2], faces=faces, far="rigid", **SMALL)
     g = w.grid(0.5)
     assert np.abs(g.values - [0.2, -0.05, 0.1]).max() < 1e-12
-    # with a still far field the shape and its surroundings translate, the far field stays
-    w = Warp.between(p0, p0 + [0.4, -0.1, 0.2], faces=faces, far="still", **SMALL)
+    # with a still far field the shape and its surroundings translate, the far field stays; the
+    # margin of one RMS radius (the unit sphere's) keeps the sphere's whole interior in the moving part
+    # (the default, 0.4 of it, blends the sphere's centre into the far field)
+    w = Warp.between(p0, p0 + [0.4, -0.1, 0.2], faces=faces, far="still", margin=1.0, **SMALL)
     assert np.abs(w.map_points(p0, 1.0) - (p0 + [0.4, -0.1, 0.2])).max() < 1e-3  # measured 2.5e-4 on this coarse grid
     far = np.array([[40.0, 0.0, 0.0], [0.0, -30.0, 5.0]])
     assert np.array_equal(w.map_points(far, 1.0), far)
@@ -186,3 +188,89 @@ def test_the_node_twists_are_the_exact_field_near_the_shape_and_close_to_it_else
 
     d, _ = cKDTree(w.centres).query(y)
     assert err[d < 1.5 * w.spacing[0]].max() < 1e-12  # exact next to the paths
+
+
+def test_the_lever_damping_leaves_the_near_field_polyrigid_and_drops_the_lever_arms_far_away(bent):
+    """lambda = 1 within LEVER_NEAR edges: where all k centres are that close, the field is the plain
+    polyrigid fusion; far from the centres the damped field is an average of the centres' velocities
+    (no faster than the fastest of them), where the undamped one's lever arms are faster."""
+    from scipy.spatial import cKDTree
+
+    p0, p1, faces, w, edge = bent
+    r0, r1 = w.lever
+    assert np.isclose(r0, 2.0 * edge) and np.isclose(r1, 0.5 * w.margin)
+    plain = Warp.between(p0, p1, faces=faces, max_nodes=40**3, lever=np.inf)
+    assert plain.lever == (np.inf, 0.0)
+    rng = np.random.default_rng(1)
+    c = p0.mean(axis=0)
+    y = np.concatenate([p0, w.flow.positions(0.5), c + rng.uniform(-1, 1, (4000, 3)) * (np.ptp(p0, axis=0) / 2 + 2 * w.margin)])
+    d, _ = cKDTree(w.centres).query(y, k=17)
+    near = d[:, 15] <= r0  # the k = 16 nearest centres within r0
+    assert near.sum() > len(p0)
+    assert np.abs(w.velocity(y[near]) - plain.velocity(y[near])).max() < 1e-12
+    # a wide margin (no blend into the far field within it): beyond r0 + r1 of every centre the
+    # damped field is a weighted average of the centres' velocities, the plain one has lever arms
+    wide = dict(faces=faces, margin=6.0, max_nodes=12**3)
+    w, plain = Warp.between(p0, p1, **wide), Warp.between(p0, p1, lever=np.inf, **wide)
+    r0, r1 = w.lever
+    ctw = w._ctwists
+    centre_speed = np.linalg.norm(np.cross(ctw[:, :3], w.centres) + ctw[:, 3:], axis=1).max()
+    y = c + rng.uniform(-6, 6, (4000, 3))
+    d = cKDTree(w.centres).query(y)[0]
+    far = (d > r0 + r1) & (d < w.margin)
+    assert far.sum() > 100
+    assert np.linalg.norm(w.velocity(y[far]), axis=1).max() <= centre_speed * (1 + 1e-12)
+    assert np.linalg.norm(plain.velocity(y[far]), axis=1).max() > 1.5 * centre_speed
+
+
+@pytest.mark.parametrize("lever", [None, (0.0, 0.0), 0.1])
+def test_damped_or_not_a_rigid_motion_with_a_rigid_far_field_stays_exact(sphere, lever):
+    p0, faces = sphere
+    r = so3.matrix_from_axis_angle(np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8]), 1.1)
+    shift = np.array([0.4, 1.0, -0.3])
+    w = Warp.between(p0 * [1.6, 1.0, 0.7], p0 * [1.6, 1.0, 0.7] @ r.T + shift, faces=faces, far="rigid", lever=lever, **SMALL)
+    xi = se.log(r, shift)
+    y = np.random.default_rng(2).uniform(-6, 6, (500, 3))
+    assert np.abs(w.velocity(y) - (np.cross(xi[:3], y) + xi[3:])).max() < 1e-9
+    m = svf.far_matrix(xi, 0.8)
+    assert np.abs(w.map_points(y, 0.8) - (y @ m[:3, :3].T + m[:3, 3])).max() < 1e-9
+    with pytest.raises(ValueError, match="lever"):
+        Warp.between(p0, p0, faces=faces, lever=(-1.0, 0.0), **SMALL)
+
+
+def _bent_pair(a, b):
+    from pathlib import Path
+
+    from rotflow.io import read_shape
+
+    folder = Path(__file__).parent / "data" / "bent"
+    s0, s1 = read_shape(folder / f"g01_bent{a}.vtk"), read_shape(folder / f"g01_bent{b}.vtk")
+    return np.asarray(s0.points, np.float64), np.asarray(s1.points, np.float64), np.asarray(s0.faces, np.int64)
+
+
+def _folds(w, p0, p1, faces):
+    """Folded voxels of phi_1^-1 and phi_1 on an image grid of 1 voxel per mean edge, 2 margins around."""
+    from rotflow.warp import jacobian_determinant
+
+    h = _mean_edge(p0, faces)
+    lo = np.minimum(p0.min(axis=0), p1.min(axis=0)) - 2 * w.margin
+    hi = np.maximum(p0.max(axis=0), p1.max(axis=0)) + 2 * w.margin
+    shape = tuple(int(n) for n in np.ceil((hi - lo) / h) + 1)
+    affine = np.diag([h, h, h, 1.0])
+    affine[:3, 3] = lo
+    jb = jacobian_determinant(w.grid(-1.0), affine, shape)
+    jf = jacobian_determinant(w.grid(1.0), affine, shape)
+    return int((jb <= 0).sum()), int((jf <= 0).sum())
+
+
+@pytest.mark.parametrize("pair", [("05", "06"), ("06", "07")])
+def test_the_default_field_folds_no_voxel_on_bent_pairs(pair):
+    """bent05-bent06 folded the forward map, bent06-bent07 the backward one (3950 and 1127 voxels in
+    benchmarks/warp_quality.py) before the lever arms were damped and the margin halved; the
+    undamped field with the old margin still folds on this coarse grid (so the grid can see folds)."""
+    p0, p1, faces = _bent_pair(*pair)
+    assert _folds(Warp.between(p0, p1, faces=faces), p0, p1, faces) == (0, 0)
+    if pair == ("06", "07"):
+        rms = float(np.sqrt(((p0 - p0.mean(axis=0)) ** 2).sum(axis=1).mean()))
+        back, _ = _folds(Warp.between(p0, p1, faces=faces, margin=rms, lever=np.inf), p0, p1, faces)
+        assert back > 0

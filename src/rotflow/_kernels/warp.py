@@ -20,7 +20,7 @@ from scipy import ndimage
 
 from .backend import HAVE_NUMBA, inline, pjit, prange
 
-__all__ = ["INSIDE_TOL", "VOLUME_TOL", "max_speed", "screw_step", "compose", "evaluate", "blend",
+__all__ = ["INSIDE_TOL", "VOLUME_TOL", "max_speed", "screw_step", "compose", "evaluate", "blend", "blend_damped", "damping",
            "resample_linear", "resample_coords", "resample_labels"]
 
 #: Grid units by which a point may lie outside a field grid's first or last node and still be inside.
@@ -195,6 +195,37 @@ def _blend(dist, idx, twists, out):  # pragma: no cover - compiled
                 acc[c] = 0.0
                 for q in range(kk - 1):
                     acc[c] += twists[idx[n, q], c]
+        for c in range(6):
+            out[n, c] = acc[c] / total
+
+
+@pjit
+def _blend_damped(dist, idx, dev, shift, r0, r1, out):  # pragma: no cover - compiled
+    m, kk = dist.shape
+    for n in prange(m):
+        r = dist[n, kk - 1]
+        total = 0.0
+        acc = np.zeros(6)
+        flat = True
+        for q in range(kk - 1):
+            s = dist[n, q] / r if r > 0.0 else 1.0
+            if s < 1.0:
+                flat = False
+        for q in range(kk - 1):
+            if flat:
+                w = 1.0
+            else:
+                s = dist[n, q] / r if r > 0.0 else 1.0
+                w = 1.0 - s * s
+                w = w * w if s < 1.0 else 0.0
+            total += w
+            x = (dist[n, q] - r0) / r1 if r1 > 0.0 else (1.0 if dist[n, q] > r0 else 0.0)
+            x = min(max(x, 0.0), 1.0)
+            lam = 1.0 - x * x * (3.0 - 2.0 * x)
+            j = idx[n, q]
+            for c in range(3):
+                acc[c] += w * lam * dev[j, c]
+                acc[3 + c] += w * (lam * dev[j, 3 + c] + (1.0 - lam) * shift[j, c])
         for c in range(6):
             out[n, c] = acc[c] / total
 
@@ -423,6 +454,42 @@ def blend(dist, idx, twists, out, reference: bool = False):
     w[flat] = 1.0
     total[flat] = w.shape[1]
     out[:] = np.einsum("mk,mkc->mc", w, twists[idx[:, :-1]]) / total[:, None]
+    return out
+
+
+def damping(dist, r0, r1):
+    """The lever arms' factor ``lambda(d)``: 1 within ``r0``, a smoothstep down to 0 at ``r0 + r1``."""
+    if r1 > 0:
+        x = np.clip((dist - r0) / r1, 0.0, 1.0)
+    else:
+        x = (dist > r0).astype(np.float64)
+    return 1.0 - x * x * (3.0 - 2.0 * x)
+
+
+def blend_damped(dist, idx, dev, shift, r0, r1, out, reference: bool = False):
+    """Weighted twist deviations with damped lever arms over the first k of the ``k + 1`` nearest centres.
+
+    Per centre j at distance ``d_j``: ``lambda_j (domega_j, dv_j) + (1 - lambda_j) (0, shift_j)``, with
+    ``dev = (domega, dv)`` its twist minus the far twist, ``shift_j`` that deviation's velocity at the
+    centre, ``lambda_j = damping(d_j, r0, r1)``; weighted by ``W = (1 - (d / d_{k+1})^2)^2`` as
+    :func:`blend` (equal weights when every one is 0).
+    """
+    if HAVE_NUMBA and not reference:
+        _blend_damped(dist, idx, dev, shift, float(r0), float(r1), out)
+        return out
+    r = dist[:, -1:]
+    dk = dist[:, :-1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.where(r > 0, dk / np.where(r > 0, r, 1.0), 1.0)
+    w = np.where(s < 1.0, (1.0 - s * s) ** 2, 0.0)
+    flat = ~(w.sum(axis=1) > 0)
+    w[flat] = 1.0
+    total = w.sum(axis=1)
+    lam = damping(dk, float(r0), float(r1))
+    ii = idx[:, :-1]
+    out[:, :3] = np.einsum("mk,mkc->mc", w * lam, dev[ii, :3])
+    out[:, 3:] = np.einsum("mk,mkc->mc", w * lam, dev[ii, 3:]) + np.einsum("mk,mkc->mc", w * (1.0 - lam), shift[ii])
+    out /= total[:, None]
     return out
 
 

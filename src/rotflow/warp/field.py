@@ -14,12 +14,24 @@ The method (docs/images.md; issue 14):
 * CENTRES: vertex i's helix sampled at up to ``samples`` times in [0, 1], each sample carrying
   ``xi_i``; a vertex whose path is shorter than half a mean edge length per interval keeps fewer
   samples (at least its start, and its end when it moves at all);
-* the fused field at ``y`` is the twist ``(1 - beta) sum_j W_j xi_j / sum_j W_j + beta xi_far`` over
-  the k nearest centres, ``W_j = (1 - (d_j / d_{k+1})^2)^2`` with ``d_{k+1}`` the distance of the
-  (k+1)-th nearest centre (every one of the k weighs, and the weights are C1 where the neighbour set
-  changes); ``beta`` the smoothstep of ``(d_1 - margin) / margin`` (``d_1`` the nearest centre);
-  ``xi_far`` 0 ("still") or the twist of the least-squares rigid fit S0 -> S1 ("rigid"). Fusing the
-  twists is fusing the velocities (both are linear in the twist at a fixed ``y``);
+* the fused field at ``y`` is the far field plus the fused DEVIATION from it, with the lever arms
+  damped away from the centres:
+  ``u(y) = u_far(y) + (1 - beta) sum_j W_j [(u_j - u_far)(c_j) + lambda(d_j) (omega_j - omega_far) x (y - c_j)] / sum_j W_j``
+  over the k nearest centres ``c_j`` (at distances ``d_j``), ``W_j = (1 - (d_j / d_{k+1})^2)^2`` with
+  ``d_{k+1}`` the distance of the (k+1)-th nearest centre (every one of the k weighs, and the
+  weights are C1 where the neighbour set changes); ``lambda`` 1 within ``LEVER_NEAR`` mean edge
+  lengths, a smoothstep down to 0 over ``LEVER_DECAY`` margins more (the ``lever`` option);
+  ``beta`` the smoothstep of ``(d_1 - margin) / margin`` (``d_1`` the nearest centre), the margin
+  by default ``MARGIN_RMS`` (0.4) of S0's RMS radius; ``xi_far`` 0 ("still") or the twist of the
+  least-squares rigid fit S0 -> S1 ("rigid"). With ``lambda = 1`` this is the polyrigid fusion of the
+  twists ``(1 - beta) sum_j W_j xi_j / sum_j W_j + beta xi_far``: near the shape (every one of the k
+  centres within ``LEVER_NEAR`` edges) the field is exactly that; every screw equal to the far one
+  gives exactly the far field at every point (a rigid motion with ``far="rigid"`` stays exact); far
+  from the centres the field is a smooth average of the centres' velocities without lever arms
+  (``omega x y`` evaluated far from a screw's axis grows with the distance: undamped, the largest
+  speed on the grid was twice the largest vertex displacement, and the two arms' fields above a
+  bend converged into folded voxels). The field at a point is still a twist (``omega`` the damped
+  average, ``v`` matching the velocity), so the grid and the screw steps are unchanged;
 * the FIELD GRID covers the centres plus 2 margins and 2 spacings on every side; outside it the
   field is ``xi_far`` and ``phi_t`` its closed form. The nodes' twists are computed on levels of
   strides 8, 4, 2 and 1 nodes: exactly on the coarsest, and on each finer one exactly in the cells
@@ -32,7 +44,14 @@ The method (docs/images.md; issue 14):
   from the exact one by at most 2% of the largest speed (0.07% on average);
 * ``phi_t = exp(t u)`` by scaling and squaring (:mod:`rotflow.warp.svf`).
 
-Limits measured (Jacobian determinant on 80^3 voxels over the field grid, t = 1): an icosphere
+Folds measured (docs/images.md, ``benchmarks/warp_quality.py --pairs all``: the 45 pairs of the ten
+bent meshes, Jacobian determinant at 2 voxels per mean edge of the backward and the forward map):
+undamped with a margin of one RMS radius, 6 backward and 11 forward maps folded (8-47 mm outside
+the shape); damped with a margin of half the RMS radius none (min det 0.059 backward, 0.0069
+forward), with 0.4 (the default) none (min det 0.12 and 0.072), with 0.3 and 0.25 none (min det
+0.067 and 0.042, 0.045 and 0.013); undamped with half the RMS radius, 18 forward voxels in one pair.
+
+Limits measured before the damping (Jacobian determinant on 80^3 voxels over the field grid, t = 1): an icosphere
 stretched to (2, 0.6, 0.6) and bent by curvature 0.3 folds no voxel (min det 0.44); bent by 0.6 it
 folds 388 voxels (min det -0.002) 9 to 12 edges above the bend, where the two arms' screws, evaluated
 far from their vertices, converge (the exactly integrated field compresses those points to a volume
@@ -61,6 +80,12 @@ FAR_MODES = ("still", "rigid")
 _EXACT_WITHIN = 1.5  # coarse spacings: nodes whose neighbourhood radius is below this are computed exactly
 _VARIATION = 0.05  # of the largest speed: nodes whose twists' second difference (as a velocity) is larger are refined
 _CHUNK = 1 << 16
+#: the lever arms' damping: full within LEVER_NEAR mean edge lengths of a centre, none beyond
+#: LEVER_DECAY margins more
+LEVER_NEAR = 2.0
+#: the default margin in RMS radii of S0 about its centroid
+MARGIN_RMS = 0.4
+LEVER_DECAY = 0.5
 
 
 def _flow_twists(flow, p0, p1) -> np.ndarray:
@@ -112,6 +137,8 @@ class Warp:
         The field's twists at the grid's nodes.
     k : int
         Neighbours in the blend.
+    lever : (float, float), optional
+        The lever arms' damping ``(r0, r1)`` (world units; default none, ``(inf, 0)``).
 
     Attributes
     ----------
@@ -125,6 +152,9 @@ class Warp:
         The field grid's spacing and first node.
     twists : ndarray, shape (n, 6)
         The vertices' screws.
+    lever : (float, float)
+        The lever arms' damping ``(r0, r1)``: full rotation within ``r0`` of a centre, none beyond
+        ``r0 + r1``.
 
     Examples
     --------
@@ -136,7 +166,8 @@ class Warp:
     True
     """
 
-    def __init__(self, flow, twists, centres, centre_twists, far, far_twist, margin, origin, spacing, node_twists, k):
+    def __init__(self, flow, twists, centres, centre_twists, far, far_twist, margin, origin, spacing, node_twists, k,
+                 lever=None):
         self.flow = flow
         self.twists = twists
         self.far = far
@@ -149,12 +180,16 @@ class Warp:
         self._far_twist = np.asarray(far_twist, dtype=np.float64)
         self._nodes = np.ascontiguousarray(node_twists)
         self._k = int(k)
+        self.lever = (np.inf, 0.0) if lever is None else (float(lever[0]), float(lever[1]))
+        dev = self._ctwists - self._far_twist
+        self._dev = np.ascontiguousarray(dev)
+        self._shift = np.ascontiguousarray(np.cross(dev[:, :3], centres) + dev[:, 3:])
         self._cache: tuple[float, FieldGrid] | None = None
 
     # -- construction -----------------------------------------------------------------------------
     @classmethod
     def between(cls, points0, points1, *, faces=None, frames0=None, frames1=None, far="still",
-                margin=None, spacing=None, samples=9, k=16, max_nodes=128**3) -> "Warp":
+                margin=None, spacing=None, samples=9, k=16, max_nodes=128**3, lever=None) -> "Warp":
         """The warp along the rotational flow from ``points0`` to ``points1``.
 
         Parameters
@@ -169,8 +204,8 @@ class Warp:
         far : {"still", "rigid"}
             The map far from the shape: the identity, or the least-squares rigid motion S0 -> S1.
         margin : float, optional
-            Length scale of the blend into the far field; default the RMS radius of S0 about its
-            centroid.
+            Length scale of the blend into the far field; default ``MARGIN_RMS`` (0.4) times the RMS
+            radius of S0 about its centroid.
         spacing : float or array_like of 3 floats, optional
             The field grid's spacing; default half the mean edge length (for point sets without
             faces, half the mean nearest-neighbour distance), raised if needed to keep the grid
@@ -181,6 +216,12 @@ class Warp:
             Nearest centres fused at every point (at least 1).
         max_nodes : int
             The most nodes of the field grid (a given ``spacing`` is raised too if it would exceed it).
+        lever : float or (float, float), optional
+            The lever arms' damping ``(r0, r1)`` in world units: a centre's rotation acts fully on
+            points within ``r0`` of it, not at all beyond ``r0 + r1`` (a smoothstep between); default
+            ``(LEVER_NEAR`` mean edge lengths, ``LEVER_DECAY`` margins) = (2 edges, half a margin);
+            one number ``r0`` is a step at ``r0``; ``numpy.inf`` turns the damping off (the plain
+            polyrigid fusion).
 
         Returns
         -------
@@ -220,7 +261,7 @@ class Warp:
         else:
             far_twist = np.zeros(6)
         if margin is None:
-            margin = float(np.sqrt(np.mean(np.sum((p0 - p0.mean(axis=0)) ** 2, axis=1))))
+            margin = MARGIN_RMS * float(np.sqrt(np.mean(np.sum((p0 - p0.mean(axis=0)) ** 2, axis=1))))
         margin = float(margin)
         if not (np.isfinite(margin) and margin > 0):
             raise ValueError(f"margin: expected a positive length, got {margin!r}")
@@ -254,7 +295,14 @@ class Warp:
             if np.prod(shape) <= max_nodes:
                 break
             h = h * max(1.01, (np.prod(shape) / max_nodes) ** (1.0 / 3.0))
-        self = cls(flow, twists, centres, ctw, far, far_twist, margin, lo, h, np.zeros((0, 0, 0, 6)), k)
+        if lever is None:
+            lever = (LEVER_NEAR * edge, LEVER_DECAY * margin)
+        elif np.isscalar(lever):
+            lever = (float(lever), 0.0)
+        lever = (float(lever[0]), float(lever[1]))
+        if not (lever[0] >= 0 and np.isfinite(lever[1]) and lever[1] >= 0):
+            raise ValueError(f"lever: expected (r0 >= 0, r1 >= 0), got {lever!r}")
+        self = cls(flow, twists, centres, ctw, far, far_twist, margin, lo, h, np.zeros((0, 0, 0, 6)), k, lever)
         self._nodes = self._node_twists(tuple(int(s) for s in shape))
         return self
 
@@ -273,15 +321,19 @@ class Warp:
             if redo.any():
                 d2, i2 = self._tree.query(p[redo], k=kk, workers=-1)
                 d[redo], i[redo] = d2.reshape(-1, kk), i2.reshape(-1, kk)
-            tw = np.broadcast_to(self._far_twist, (len(p), 6)).copy()
-            if kk == 1:
-                tw[near] = self._ctwists[i[near, 0]]
+            dev = np.zeros((len(p), 6))  # the fused deviation from the far twist
+            r0, r1 = self.lever
+            if kk == 1 and near.any():
+                lam = _k.damping(d[near, :1], r0, r1)
+                dev[near] = lam * self._dev[i[near, 0]]
+                dev[near, 3:] += (1.0 - lam) * self._shift[i[near, 0]]
             elif near.any():
-                tw[near] = _k.blend(np.ascontiguousarray(d[near]), np.ascontiguousarray(i[near], dtype=np.int64),
-                                    self._ctwists, np.empty((int(near.sum()), 6)))
+                _k.blend_damped(np.ascontiguousarray(d[near]), np.ascontiguousarray(i[near], dtype=np.int64),
+                                self._dev, self._shift, r0, r1, dev_near := np.empty((int(near.sum()), 6)))
+                dev[near] = dev_near
             x = np.clip((d[:, 0] - self.margin) / self.margin, 0.0, 1.0)  # 1 where d is inf
             beta = (x * x * (3.0 - 2.0 * x))[:, None]
-            out[s : s + _CHUNK] = (1.0 - beta) * tw + beta * self._far_twist
+            out[s : s + _CHUNK] = self._far_twist + (1.0 - beta) * dev
             rad[s : s + _CHUNK] = d[:, -1]
         return (out, rad) if radius else out
 
