@@ -549,8 +549,8 @@ class Warp:
         >>> import numpy as np
         >>> from rotflow import shapes
         >>> p0, faces = shapes.icosphere(1)
-        >>> w = Warp.between(p0, p0 + [0.3, 0.0, 0.0], faces=faces, max_nodes=20**3)
-        >>> bool(w.residual(1.0).max() < 1e-6)  # a translation blended into a still far field
+        >>> w = Warp.between(p0, p0 + [0.3, 0.0, 0.0], faces=faces, margin=1.0, max_nodes=20**3)
+        >>> bool(w.residual(1.0).max() < 1e-6)  # a translation blended into a still far field one radius away
         True
         """
         p0 = self.flow.positions(0.0)
