@@ -37,7 +37,7 @@ import numpy as np
 
 from .backend import HAVE_NUMBA, inline, jit, prange, sized
 
-__all__ = ["one_rings", "upper_edges", "neighbourhood_rotations", "member_rotations", "cross_covariances"]
+__all__ = ["one_rings", "upper_edges", "neighbourhood_rotations", "cross_covariances"]
 
 #: Newton steps on the characteristic polynomial at most (from the upper bound a handful suffice;
 #: near a double root, a degenerate vertex the gap figure sends to the SVD, the count runs out).
@@ -179,15 +179,6 @@ def _horn3(p0, p1, indptr, cols, rot, gap):  # pragma: no cover - compiled; seri
     n = indptr.shape[0] - 1
     for i in prange(n):
         _horn3_one(p0, p1, indptr, cols, rot, gap, i)
-
-
-@sized(1)
-def _horn3_members(ref, x, indptr, cols, rot, gap):  # pragma: no cover - compiled; serial below backend.PARALLEL_FROM
-    # every (member, vertex): the reference's ring against the member's, without tiling the reference
-    k, n = x.shape[0], indptr.shape[0] - 1
-    for q in prange(k * n):
-        j, i = q // n, q % n
-        _horn3_one(ref, x[j], indptr, cols, rot[j], gap[j], i)
 
 
 @inline
@@ -412,20 +403,3 @@ def neighbourhood_rotations(p0: np.ndarray, p1: np.ndarray, indptr: np.ndarray, 
         c, s = np.cos(a), np.sin(a)
         return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2), np.full(n, np.inf)
     return _horn_numpy(cov)
-
-
-def member_rotations(ref: np.ndarray, x: np.ndarray, indptr: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`neighbourhood_rotations` from one reference ``ref`` ``(n, d)`` to each of the members
-    ``x`` ``(k, n, d)``: rotations ``(k, n, d, d)`` and gap figures ``(k, n)``, the same fits as member
-    by member. The fused 3D kernel reads the reference in place (no copy per member); otherwise the
-    members are fitted one by one."""
-    ref = np.ascontiguousarray(ref, dtype=np.float64)
-    x = np.ascontiguousarray(x, dtype=np.float64)
-    k, n, d = x.shape
-    if HAVE_NUMBA and d == 3:
-        indptr, cols = np.ascontiguousarray(indptr), np.ascontiguousarray(cols)
-        rot, gap = np.empty((k, n, 3, 3)), np.empty((k, n))
-        _horn3_members(ref, x, indptr, cols, rot, gap)
-        return rot, gap
-    fits = [neighbourhood_rotations(ref, x[j], indptr, cols) for j in range(k)]
-    return np.stack([f[0] for f in fits]), np.stack([f[1] for f in fits])

@@ -67,11 +67,9 @@ class ShapeMean(NamedTuple):
 def member_rotations(ref, x, rings) -> np.ndarray:
     """Best-fit rotations ``(k, n, d, d)`` of every vertex's neighbourhood from ``ref`` to each member.
 
-    One parallel pass over every (member, vertex) (:func:`rotflow._kernels.fit.member_rotations`,
-    reading the reference in place), after the same exact scaling by a power of two as
-    :func:`rotflow.frames.rotations_on_rings`: the same fits as member by member. The rare fits
-    Horn's eigenvector cannot settle are redone by the member-by-member path (the SVD, or its
-    refusal naming the vertex).
+    One call of :func:`rotflow.frames.rotations_on_rings` on all members at once (the one-rings
+    repeated for each member, the reference beside each): the same fits as member by member (the
+    common scaling by a power of two is exact), in one parallel pass.
 
     Parameters
     ----------
@@ -103,21 +101,21 @@ def member_rotations(ref, x, rings) -> np.ndarray:
     >>> rot.shape, round(float(so2.angle_from_matrix(rot[1, 5])), 12)
     ((2, 16, 2, 2), 0.3)
     """
-    from .._kernels import fit as fit_kernels
     from ..frames import rotations_on_rings
-    from ..tolerances import TOL as _TOL
 
     k, n, d = x.shape
     indptr, cols = (np.asarray(a) for a in rings)
-    # as rotations_on_rings: one power of two (exact) brings the largest coordinate near 1
-    big = max(float(np.abs(ref).max()), float(np.abs(x).max()))
-    shift = -int(np.frexp(big)[1]) if big > 0 else 0
-    rot, gap = fit_kernels.member_rotations(np.ldexp(ref, shift), np.ldexp(x, shift), indptr, cols)
-    # the few fits Horn's eigenvector cannot settle (rotations_on_rings redoes them by the SVD, or
-    # refuses naming the vertex): those members again through rotations_on_rings
-    for j in np.flatnonzero((~(gap >= _TOL.horn_gap)).any(axis=1)):
-        rot[j] = rotations_on_rings(ref, x[j], rings)
-    return rot
+    nnz = int(indptr[-1])
+    offsets = np.arange(k, dtype=indptr.dtype)
+    big_ptr = np.append((indptr[:-1][None, :] + nnz * offsets[:, None]).ravel(), k * nnz)
+    big_cols = (cols[None, :] + n * offsets.astype(cols.dtype)[:, None]).ravel()
+    try:
+        rot = rotations_on_rings(np.tile(ref, (k, 1)), x.reshape(k * n, d), (big_ptr, big_cols))
+    except ValueError:
+        for j in range(k):  # the same refusal, naming the vertex of the member
+            rotations_on_rings(ref, x[j], rings)
+        raise
+    return rot.reshape(k, n, d, d)
 
 
 def _neighbourhood_mean(x, w, rings, start, tol, max_iter, poses=None, steps=None):
