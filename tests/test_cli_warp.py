@@ -212,6 +212,26 @@ def test_translation_translates_and_lps_shapes_give_the_same_image(scene):
     assert np.abs(nib.load(d / "lps.nii.gz").get_fdata() - out.get_fdata()).max() < 1e-4 * scene["volume"].max()
 
 
+def test_a_margin_as_deep_as_the_shape_carries_its_interior_with_a_still_far_field(scene):
+    """--margin: B = A shifted, far field still. With a margin wider than the shape, every voxel within
+    the shape moves with it (the default margin, 0.4 RMS radii, lets the deep interior lag); the
+    margin is in the summary; a margin that is not a positive length is bad input."""
+    d = scene["dir"]
+    shift = np.array([1.5, -1.0, 0.5])
+    write_shape(d / "b.vtk", Shape(scene["points"] + shift, scene["faces"]))
+    radius = float(np.sqrt(((scene["points"] - scene["points"].mean(axis=0)) ** 2).sum(axis=1).mean()))
+    assert run(d / "scan.nii.gz", d / "a.vtk", d / "b.vtk", "-o", d / "deep.nii.gz", "--times", "1",
+               "--margin", str(3 * radius), "--fields") == 0
+    assert json.loads((d / "deep-fields" / "summary.json").read_text())["warp"]["margin"] == pytest.approx(3 * radius)
+    expect, idx = backward_resample(scene["volume"], scene["affine"], lambda x: x - shift)
+    x = world(scene["affine"], SHAPE).reshape(-1, 3)
+    within = (np.linalg.norm(x - scene["points"].mean(axis=0) - shift, axis=1) < 0.8 * radius).reshape(SHAPE)
+    got = nib.load(d / "deep.nii.gz").get_fdata()
+    assert np.abs(got[within] - expect[within]).max() < 0.02 * scene["volume"].max()
+    assert run(d / "scan.nii.gz", d / "a.vtk", d / "b.vtk", "-o", d / "bad.nii.gz", "--margin", "-1") == 2
+    assert not (d / "bad.nii.gz").exists()
+
+
 def test_identity_shapes_give_the_image(scene):
     d = scene["dir"]
     assert run(d / "scan.nii.gz", d / "a.vtk", d / "a.vtk", "-o", d / "same.nii.gz", "--steps", "2", "--order", "3") == 0

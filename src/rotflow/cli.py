@@ -591,7 +591,7 @@ def cmd_warp(args) -> int:
     bar = args.display.counter(count, "times", unit="time")
     info = warping.warp_image(args.image, args.source, args.target, args.output, steps=args.steps, times=times,
                               labels=args.labels, fields=args.fields, far=args.far, space=args.space, order=args.order,
-                              force=args.force, max_vertices=args.max_vertices, progress=bar)
+                              force=args.force, max_vertices=args.max_vertices, margin=args.margin, progress=bar)
     if not args.quiet:
         out = info["outputs"]
         x, y, z = info["shape"]
@@ -631,6 +631,9 @@ def _warp_parser(sub) -> None:
     w.add_argument("--space", choices=("ras", "lps"), default="ras", help="the shapes' coordinates: ras (NIfTI, "
                    "FreeSurfer; default) or lps (3D Slicer models since 4.11, ITK, ANTs)")
     w.add_argument("--order", type=int, choices=(1, 3), default=1, help="intensity interpolation: 1 linear (default), 3 cubic")
+    w.add_argument("--margin", type=float, default=None, metavar="L", help="the width over which the field blends into "
+                   "the far field, in the shapes' units (default 0.4 x the shape's RMS radius); deeper points of a thick "
+                   "shape follow it only with a margin as large as their depth")
     w.add_argument("--max-vertices", type=int, default=None, metavar="N", help="refuse shapes with more vertices")
     w.add_argument("--force", action="store_true", help="replace the outputs if rotflow wrote them (inputs are never replaced)")
     _talk_options(w, "progress bar")

@@ -165,7 +165,7 @@ def _picture_times(n: int, most: int) -> list[int]:
 
 def warp_image(image, source, target, output, *, steps: int = 11, times=None, labels: bool = False,
                fields: bool = False, far: str = "still", space: str = "ras", order: int = 1, force: bool = False,
-               max_vertices: int | None = None, progress=None) -> dict:
+               max_vertices: int | None = None, margin: float | None = None, progress=None) -> dict:
     """``rotflow warp``: the image carried along the flow from shape ``source`` to ``target``.
 
     Parameters
@@ -197,6 +197,12 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
         Replace outputs that rotflow wrote.
     max_vertices : int, optional
         Refuse larger shapes.
+    margin : float, optional
+        The width (in the shapes' units) over which the field blends into the far field
+        (:meth:`rotflow.warp.Warp.between`; default 0.4 times the shape's RMS radius, measured
+        fold-free on the bent pairs). Points deeper inside the shape than the margin move partly
+        with the far field: for a thick shape whose interior must follow it, give a larger margin
+        and check the summary's folded voxels.
     progress : callable, optional
         Called with 1 after each time written.
 
@@ -288,7 +294,9 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
     from .warp import Warp, jacobian_determinant, resample
 
     stage = begin("building the warp", "built the warp")
-    warp = Warp.between(a.points, b.points, faces=a.faces, far=far)
+    if margin is not None and not (np.isfinite(margin) and margin > 0):
+        raise InputError(f"--margin: expected a positive length, got {margin!r}")
+    warp = Warp.between(a.points, b.points, faces=a.faces, far=far, margin=margin)
     stage.end(f"margin {warp.margin:.3g}, field spacing {np.round(np.asarray(warp.spacing), 3).tolist()}")
     affine_s = world_affine(im.affine, space)
     to_index = np.linalg.inv(affine_s)
