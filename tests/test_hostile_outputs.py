@@ -225,3 +225,32 @@ def test_a_large_viewer_page_is_written_without_the_minutes_long_collision_searc
     err = capsys.readouterr().err
     assert "collisions are not marked on a shape of more than 50000 vertices" in err and "rotflow check" in err
     assert (tmp_path / "v.html").stat().st_size < 30e6
+
+
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")  # the swallowed interrupt, on purpose
+def test_a_ctrl_c_that_a_destructor_swallowed_still_interrupts_the_write(tmp_path):
+    """A SIGINT whose KeyboardInterrupt is raised inside a destructor is dropped by Python ("Exception
+    ignored in ... __del__"): CI caught `rotflow interpolate` finishing, exit 0, after a Ctrl-C that
+    landed while pyvista freed an object. The handler remembers it and the atomic writer raises it
+    again before it renames: the output is not written, no temporary is left."""
+    import signal
+
+    from rotflow import _process
+    from rotflow.io.atomic import atomic_paths
+
+    class Freed:
+        def __del__(self):
+            signal.raise_signal(signal.SIGINT)  # its KeyboardInterrupt is raised here, and ignored
+
+    previous = _process.terminate_on_signals()
+    try:
+        out = tmp_path / "out.txt"
+        with pytest.raises(KeyboardInterrupt):
+            with atomic_paths(out) as (tmp,):
+                tmp.write_text("written before the Ctrl-C")
+                Freed()  # freed at once: the interrupt is swallowed inside __del__
+                tmp.write_text("and the run went on")
+        assert not out.exists() and [p.name for p in tmp_path.iterdir()] == []
+    finally:
+        signal.signal(signal.SIGTERM, previous[0])
+        signal.signal(signal.SIGINT, previous[1] if previous[1] is not None else signal.default_int_handler)

@@ -6,26 +6,61 @@ import contextlib
 import logging
 import signal
 
-__all__ = ["Terminated", "terminate_on_signals", "quiet_process", "sigint_held"]
+__all__ = ["Terminated", "terminate_on_signals", "quiet_process", "sigint_held", "raise_pending_signal"]
 
 
 class Terminated(BaseException):
     """SIGTERM, raised so that every temporary output is removed on the way out."""
 
 
-def terminate_on_signals():
-    """Make SIGTERM raise :class:`Terminated` (once; a second one during clean-up is ignored).
+#: signals whose exception was raised but may not have propagated (see :func:`raise_pending_signal`)
+_pending: list[int] = []
 
-    Returns the previous handler, or None outside the main thread (where signals cannot be set).
+
+def terminate_on_signals():
+    """Make SIGTERM raise :class:`Terminated` (once; a second one during clean-up is ignored), and
+    SIGINT raise KeyboardInterrupt as Python's own handler does; both are remembered.
+
+    Python cannot propagate an exception raised inside a destructor (it prints "Exception ignored
+    in ... __del__" and goes on): a Ctrl-C that lands while VTK's objects are freed is lost that way,
+    and the run would finish as if never interrupted. Remembered, it is raised again by
+    :func:`raise_pending_signal`, which the atomic writer calls before it renames its outputs.
+
+    Returns the previous handlers ``(sigterm, sigint)``, or None outside the main thread (where
+    signals cannot be set).
     """
     def handler(signum, frame):
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        _pending.append(signum)
         raise Terminated()
 
+    def interrupt(signum, frame):
+        _pending.append(signum)
+        raise KeyboardInterrupt
+
+    _pending.clear()
     try:
-        return signal.signal(signal.SIGTERM, handler)
+        term = signal.signal(signal.SIGTERM, handler)
+        if signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+            return term, None  # someone else's Ctrl-C handling: left as it is
+        return term, signal.signal(signal.SIGINT, interrupt)
     except ValueError:
         return None
+
+
+def raise_pending_signal() -> None:
+    """Raise again the KeyboardInterrupt or :class:`Terminated` of a signal that came since
+    :func:`terminate_on_signals` and may have been swallowed (in a destructor); a no-op otherwise.
+
+    Raises
+    ------
+    KeyboardInterrupt, Terminated
+        For a pending SIGINT, SIGTERM.
+    """
+    if _pending:
+        signum = _pending[-1]
+        _pending.clear()
+        raise Terminated() if signum == signal.SIGTERM else KeyboardInterrupt
 
 
 @contextlib.contextmanager

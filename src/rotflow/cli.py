@@ -926,7 +926,9 @@ def main(argv=None) -> int:
         return 1
     finally:
         if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+            signal.signal(signal.SIGTERM, previous[0])
+            if previous[1] is not None:
+                signal.signal(signal.SIGINT, previous[1])
     return EXIT_BAD_INPUT
 
 

@@ -33,6 +33,8 @@ import threading
 from contextlib import ExitStack, contextmanager
 from pathlib import Path
 
+from .._process import raise_pending_signal
+
 __all__ = ["OutputError", "check_output", "atomic_paths", "clean_stale", "MARKER", "owned_folder", "index_of"]
 
 MARKER = ".rotflow-output.json"
@@ -552,6 +554,8 @@ def atomic_paths(*paths, force: bool = False, inputs=(), folders=None):
                     t.mkdir()
                     _mark(t, "partial")
             yield temps
+            # a Ctrl-C or SIGTERM whose exception a destructor swallowed: not complete after all
+            raise_pending_signal()
             for t, k, f in zip(temps, kinds, finals):
                 if not _lexists(t) or (k and not any(n != MARKER for n in os.listdir(t))):
                     raise OutputError(f"{f}: nothing was written")
