@@ -5,8 +5,9 @@ from __future__ import annotations
 import contextlib
 import logging
 import signal
+import threading
 
-__all__ = ["Terminated", "terminate_on_signals", "quiet_process", "sigint_held", "raise_pending_signal"]
+__all__ = ["Terminated", "terminate_on_signals", "quiet_process", "signals_held", "raise_pending_signal"]
 
 
 class Terminated(BaseException):
@@ -64,29 +65,37 @@ def raise_pending_signal() -> None:
 
 
 @contextlib.contextmanager
-def sigint_held():
-    """SIGINT held back for the duration, then raised as KeyboardInterrupt if it came.
+def signals_held():
+    """SIGINT and SIGTERM held back for the duration; a signal that came runs its Python handler on exit.
 
-    VTK's modules run Python callbacks from C++ while they load; a KeyboardInterrupt raised inside
-    one crashed the process (SIGSEGV) or was cleared, so the Ctrl-C was lost and the run went on.
-    Only the main thread can set handlers; elsewhere (or under a non-Python handler) this does nothing.
+    For what must not be cut half-way: renaming a run's outputs into place
+    (:func:`rotflow.io.atomic_paths`), and loading VTK's modules, which run Python callbacks from C++
+    while they load (a KeyboardInterrupt raised inside one crashed the process with SIGSEGV, or was
+    cleared so that the Ctrl-C was lost). Ctrl-C still raises KeyboardInterrupt, afterwards. Only the
+    main thread can set handlers; elsewhere (and for signals without a Python handler) this does
+    nothing. Nested holds hand the signal outwards and it runs once, at the outermost exit.
     """
-    got = []
-    try:
-        previous = signal.getsignal(signal.SIGINT)
-        if not callable(previous):
-            previous = None
-        else:
-            signal.signal(signal.SIGINT, lambda signum, frame: got.append(frame))
-    except ValueError:  # not the main thread
-        previous = None
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    got, old = [], {}
+
+    def defer(signum, frame):
+        got.append((signum, frame))
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        handler = signal.getsignal(sig)
+        if callable(handler):  # Python's KeyboardInterrupt, rotflow's SIGTERM; not SIG_IGN / SIG_DFL
+            old[sig] = handler
+            signal.signal(sig, defer)
     try:
         yield
     finally:
-        if previous is not None:
-            signal.signal(signal.SIGINT, previous)
-            if got:
-                previous(signal.SIGINT, got[0])
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
+        if got:
+            signum, frame = got[0]
+            old[signum](signum, frame)
 
 
 def quiet_process() -> None:
@@ -95,7 +104,7 @@ def quiet_process() -> None:
     if not any(isinstance(h, logging.NullHandler) for h in root.handlers):
         root.addHandler(logging.NullHandler())  # Python's last-resort handler would print to stderr
     try:
-        with sigint_held():  # a Ctrl-C while VTK loads: raised after it has loaded
+        with signals_held():  # a Ctrl-C while VTK loads: raised after it has loaded
             from vtkmodules.vtkCommonCore import vtkLogger
 
         vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_OFF)

@@ -28,12 +28,10 @@ import hashlib
 import json
 import os
 import shutil
-import signal
-import threading
 from contextlib import ExitStack, contextmanager
 from pathlib import Path
 
-from .._process import raise_pending_signal
+from .._process import raise_pending_signal, signals_held
 
 __all__ = ["OutputError", "check_output", "atomic_paths", "clean_stale", "MARKER", "owned_folder", "index_of"]
 
@@ -445,39 +443,6 @@ def _user_error(exc: BaseException, temps, finals) -> ValueError:
 
 
 @contextmanager
-def _signals_deferred():
-    """SIGINT and SIGTERM held back (their Python handlers run on exit) while the outputs are renamed.
-
-    Renaming the outputs into place and removing a replaced folder (thousands of frames: a good
-    fraction of a second) must not stop half-way: an interrupt there left the .pvd's temporary
-    and the old .pvd beside the new folder. A signal that arrives meanwhile runs its handler once
-    the renames are done (Ctrl-C still raises KeyboardInterrupt, exit 130). Only the main thread
-    can set handlers; elsewhere this does nothing.
-    """
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    got, old = [], {}
-
-    def defer(signum, frame):
-        got.append((signum, frame))
-
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        handler = signal.getsignal(sig)
-        if callable(handler):  # Python's KeyboardInterrupt, rotflow's SIGTERM; not SIG_IGN / SIG_DFL
-            old[sig] = handler
-            signal.signal(sig, defer)
-    try:
-        yield
-    finally:
-        for sig, handler in old.items():
-            signal.signal(sig, handler)
-        if got:
-            signum, frame = got[0]
-            old[signum](signum, frame)
-
-
-@contextmanager
 def atomic_paths(*paths, force: bool = False, inputs=(), folders=None):
     """Yield temporary siblings of ``paths``; on success rename them into place, in order.
 
@@ -571,7 +536,7 @@ def atomic_paths(*paths, force: bool = False, inputs=(), folders=None):
             for t in temps:
                 _remove(t)
             raise
-        with _signals_deferred():  # a signal held back during the renames is handled after them
+        with signals_held():  # a signal held back during the renames is handled after them
             try:
                 for t, k, f in zip(temps, kinds, finals):
                     old = None

@@ -8,6 +8,7 @@ import bisect
 import math
 import re
 import struct
+import sys
 from contextlib import contextmanager
 
 import numpy as np
@@ -98,11 +99,14 @@ def _file_space(path, mesh) -> str | None:
 
 
 def _pyvista(purpose: str):
-    """pyvista, imported with Ctrl-C held back: VTK's modules call Python from C++ while they load,
-    and a KeyboardInterrupt raised there crashed the process or became an ImportError."""
-    from .._process import sigint_held
+    """pyvista, imported with Ctrl-C held back (:func:`rotflow._process.signals_held`): VTK's modules
+    call Python from C++ while they load, and a KeyboardInterrupt raised there crashed the process or
+    became an ImportError. Once loaded it is returned at once (the writers ask for it per frame)."""
+    if "pyvista" in sys.modules:
+        return sys.modules["pyvista"]
+    from .._process import signals_held
 
-    with sigint_held():
+    with signals_held():
         return require("pyvista", purpose)
 
 
@@ -143,9 +147,9 @@ def load_polydata(path):
     the bytes and VTK parses them from memory (so no fallback reader runs, any file name works, and a
     FIFO or device was refused before); VTK's messages are silenced and its errors become one line.
     """
-    from .._process import sigint_held
+    from .._process import signals_held
 
-    with sigint_held():  # see _pyvista
+    with signals_held():  # see _pyvista
         pv = _pyvista(f"reading {path}")
         from pyvista.core.utilities.observers import VtkErrorCatcher
         from vtkmodules.vtkIOLegacy import vtkGenericDataObjectReader
