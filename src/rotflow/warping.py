@@ -257,6 +257,8 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
         raise InputError(f"--far: expected still or rigid, got {far!r}")
     if int(order) not in ORDERS:
         raise InputError(f"--order: expected 1 (linear) or 3 (cubic), got {order!r}")
+    if margin is not None and not (np.isfinite(margin) and margin > 0):
+        raise InputError(f"--margin: expected a positive length, got {margin!r}")
     if isinstance(times, (list, tuple)) and times and all(isinstance(t, str) for t in times):
         times = ",".join(times)
     ts = time_grid(steps, times)
@@ -294,8 +296,6 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
     from .warp import Warp, jacobian_determinant, resample
 
     stage = begin("building the warp", "built the warp")
-    if margin is not None and not (np.isfinite(margin) and margin > 0):
-        raise InputError(f"--margin: expected a positive length, got {margin!r}")
     warp = Warp.between(a.points, b.points, faces=a.faces, far=far, margin=margin)
     stage.end(f"margin {warp.margin:.3g}, field spacing {np.round(np.asarray(warp.spacing), 3).tolist()}")
     affine_s = world_affine(im.affine, space)
