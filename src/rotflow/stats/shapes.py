@@ -233,14 +233,17 @@ def mean_shape(points, *, faces=None, closed: bool | None = None, frames=None, f
     given = as_frames("frames", frames, (kk, n), d) if frames is not None else None
     rings = _structure(x[0], faces, closed, k)[0] if method == "neighbourhood" else None
 
-    last = {}  # the previous mean: the next one's warm start (the alignments change less and less)
+    # the previous mean (aligned, points, frames, member frames), the alignments it was computed for
+    # and whether it was solved to the full tolerance: the next one's warm start (the alignments
+    # change less and less), and the answer when it was the alignment loop's last round
+    last = {}
 
     def inner(sims, accuracy=tol, steps=None):
         aligned = sims.apply(x)
-        if "points" in last:  # the previous mean, moved as the alignments moved
+        if "out" in last:  # the previous mean, moved as the alignments moved
             step = change_of(sims, last["sims"])
-            start = step.apply(last["points"])
-            poses = (start, np.einsum("ij,njk->nik", step.rotation, last["poses"][1]))
+            start = step.apply(last["out"][1])
+            poses = (start, np.einsum("ij,njk->nik", step.rotation, last["out"][2]))
         else:
             start, poses = np.tensordot(w, aligned, axes=1), None
         if method == "neighbourhood":
@@ -248,10 +251,9 @@ def mean_shape(points, *, faces=None, closed: bool | None = None, frames=None, f
         else:
             e = np.einsum("kij,knjl->knil", sims.rotation, given) if method == "given" else _own_frames(aligned, faces, closed)
             out = barycentre(aligned, e, w[:, None], tol=accuracy, max_iter=max_iter, start=poses) + (e,)
-        last["points"], last["poses"], last["sims"] = out[0], out[:2], sims
         # a mean to the full tolerance is final when it is the last round's (with neighbourhood frames
         # the alignment loop's convergence bound covers the reference step too: both are in its change)
-        last["out"], last["final"] = (aligned,) + out, accuracy <= tol
+        last.update(out=(aligned,) + out, sims=sims, final=accuracy <= tol)
         return (aligned,) + out
 
     def mean_points(sims, accuracy):
