@@ -102,8 +102,9 @@ def _pyvista(purpose: str):
     """pyvista, imported with Ctrl-C held back (:func:`rotflow._process.signals_held`): VTK's modules
     call Python from C++ while they load, and a KeyboardInterrupt raised there crashed the process or
     became an ImportError. Once loaded it is returned at once (the writers ask for it per frame)."""
-    if "pyvista" in sys.modules:
-        return sys.modules["pyvista"]
+    loaded = sys.modules.get("pyvista")  # None there means "import pyvista fails": require says which extra
+    if loaded is not None:
+        return loaded
     from .._process import signals_held
 
     with signals_held():
