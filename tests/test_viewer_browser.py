@@ -34,7 +34,7 @@ def browser():
 class Page:
     """One viewer page open in Chromium, with what it logged and tried to fetch."""
 
-    def __init__(self, browser, path, timeout=30_000):
+    def __init__(self, browser, path, timeout=120_000):
         self.page = page = browser.new_page(viewport={"width": 1200, "height": 700})
         self.problems, self.remote = [], []
         page.on("console", lambda m: self.problems.append(m.text) if m.type == "error" else None)
@@ -48,10 +48,14 @@ class Page:
                 r.abort()
 
         page.route("**/*", route)
-        page.goto(path.as_uri())
+        # every wait of the page, navigation included, gets the same allowance: playwright's default 30 s
+        # for page.goto is what timed out the 100,000-vertex page on a busy machine
+        page.set_default_timeout(timeout)
+        page.set_default_navigation_timeout(timeout)
+        page.goto(path.as_uri(), timeout=timeout)
         page.wait_for_function("() => document.getElementById('rotflow-plot').dataset.ready === '1'", timeout=timeout)
 
-    def settled(self, timeout=30_000) -> float:
+    def settled(self, timeout=120_000) -> float:
         """Wait until the page has drawn the time it was last asked for; that time."""
         self.page.wait_for_function("() => { const s = rotflowViewer.state; return !s.busy && s.drawn === s.t; }",
                                     timeout=timeout)
@@ -280,11 +284,11 @@ def test_a_100000_vertex_mesh_opens_and_plays(browser, tmp_path):
     out = tmp_path / "big.html"
     write_viewer(out, flows, np.linspace(0, 1, 50), faces=faces, title="torus")
     assert out.stat().st_size <= page_bytes_bound(n, len(faces), methods=2)
-    page = Page(browser, out, timeout=60_000)
+    page = Page(browser, out, timeout=300_000)  # a busy 2-core machine: minutes, not a failure
     # software WebGL (headless, no GPU) draws six 2 * 10^5-triangle meshes in a few seconds a frame
     frames = page.page.evaluate("() => rotflowViewer.state.frames")
     page.page.get_by_text("Play", exact=True).click()
-    page.page.wait_for_function(f"() => rotflowViewer.state.frames >= {frames + 3}", timeout=45_000)
+    page.page.wait_for_function(f"() => rotflowViewer.state.frames >= {frames + 3}", timeout=300_000)
     page.page.evaluate("() => rotflowViewer.pause()")  # between frames (a click waits for a busy page)
     t = page.settled()
     assert 0 < t < 1
