@@ -22,3 +22,10 @@ def test_readme_python_example_runs(capsys):
     assert float(out[0]) < 1e-12
     assert float(out[1]) < 1
     assert "0.7071" in out[2]
+
+
+def test_readme_lists_every_page_of_docs():
+    text = README.read_text(encoding="utf-8")
+    docs = text.split("## Documentation", 1)[1].split("\n## ", 1)[0]
+    missing = [p.name for p in sorted((README.parent / "docs").glob("*.md")) if f"(docs/{p.name})" not in docs]
+    assert not missing, f"README's documentation list leaves out {missing}"
