@@ -120,7 +120,8 @@ def test_claim_rows_and_verdicts(numbers):
 
 def test_reproduce_writes_every_figure_and_report(tmp_path, capsys):
     out = tmp_path / "paper"
-    assert main(["reproduce", "-o", str(out), "-q"]) == 0
+    assert main(["reproduce", "-o", str(out)]) == 0
+    printed = capsys.readouterr().out.splitlines()
     names = {p.name for p in out.iterdir()} - {".rotflow-output.json"}
     for f in ("fig1.png", "fig2.png", "fig4.png", "fig4-sweeps.png", "fig5-similar.png", "fig5-non-similar.png", "fig6.png",
               "fig7.png", "report.md", "claims.csv", "fig6-angle.csv", "fig6-scale.csv", "fig6-turn.csv", "fig4.csv",
@@ -129,5 +130,13 @@ def test_reproduce_writes_every_figure_and_report(tmp_path, capsys):
     report = (out / "report.md").read_text()
     rows = report.count("\n| ") - 2  # table rows, less the header and its rule
     assert f"{rows} claims" in report
+    # one headline, counted once: the terminal prints the report's own line, "holds" apart from
+    # "holds for a parameter range" (the paper's behaviour in part of a swept range only)
+    line = next(x for x in report.splitlines() if x.startswith(f"{rows} claims: "))
+    assert line in printed
+    verdicts = [x.split(":  ", 1)[0] for x in printed if ":  " in x]
+    assert len(verdicts) == rows
+    plain, ranged = verdicts.count("holds"), sum(v.startswith("holds for") for v in verdicts)
+    assert ranged > 0 and f"{plain} holds;" in line and f"{ranged} holds for a parameter range" in line
     bend = np.genfromtxt(out / "fig4-sweep-bend.csv", delimiter=",", names=True)
     assert bend["tips_canonical"][bend["bend"] == 0.5][0] == 1  # the pane itself: one tip

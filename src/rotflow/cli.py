@@ -501,7 +501,7 @@ def cmd_batch(args) -> int:
 
 
 def cmd_reproduce(args) -> int:
-    from .experiments.report import reproduce
+    from .experiments.report import headline, reproduce
     from .io import atomic_paths
 
     out = Path(args.output)
@@ -513,6 +513,7 @@ def cmd_reproduce(args) -> int:
     if not args.quiet:
         for c in claims:
             print(f"{c['verdict']}:  {c['claim']}  [{c['measured']}]")
+        print(headline(claims))
         print(f"figures, numbers (CSV) and report.md in {out}/")
     return 0
 

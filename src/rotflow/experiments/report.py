@@ -46,6 +46,38 @@ def _write_csv(path: Path, columns: dict) -> None:
             w.writerow([repr(float(columns[k][i])) if not isinstance(columns[k][i], str) else columns[k][i] for k in keys])
 
 
+def verdict_counts(claims) -> dict:
+    """Count the claims by verdict, "holds for a parameter range" apart from "holds".
+
+    Every verdict that starts with "holds for" (the experiment was swept and the paper's behaviour
+    appears in part of the range) counts as "holds for a parameter range"; every other verdict counts
+    as itself. Keys come in the order first met.
+
+    Examples
+    --------
+    >>> verdict_counts([{"verdict": "holds"}, {"verdict": "holds for sigma < 2"}, {"verdict": "holds"}])
+    {'holds': 2, 'holds for a parameter range': 1}
+    """
+    counts: dict = {}
+    for c in claims:
+        key = "holds for a parameter range" if c["verdict"].startswith("holds for") else c["verdict"]
+        counts[key] = counts.get(key, 0) + 1
+    return counts
+
+
+def headline(claims) -> str:
+    """One line: how many claims, and how many of each verdict (:func:`verdict_counts`).
+
+    Examples
+    --------
+    >>> headline([{"verdict": "holds"}, {"verdict": "holds for sigma < 2"}])
+    '2 claims: 1 holds; 1 holds for a parameter range.'
+    """
+    counts = verdict_counts(claims)
+    noun = "claim" if len(claims) == 1 else "claims"
+    return f"{len(claims)} {noun}: " + "; ".join(f"{v} {k}" for k, v in counts.items()) + "."
+
+
 def markdown_report(claims: list[dict]) -> str:
     """report.md: the table of claims, a summary of the verdicts, and every figure with its caption.
 
@@ -65,10 +97,6 @@ def markdown_report(claims: list[dict]) -> str:
     >>> "| 2.1 | c | m | holds |  | Fig. 1 |" in markdown_report([row])
     True
     """
-    counts = {}
-    for c in claims:
-        key = "holds for a parameter range" if c["verdict"].startswith("holds for") else c["verdict"]
-        counts[key] = counts.get(key, 0) + 1
     lines = [
         "# Reproducing Levy, Foskey & Pizer, *Rotational-Flows for Interpolation Between Sampled Surfaces*",
         "",
@@ -76,7 +104,7 @@ def markdown_report(claims: list[dict]) -> str:
         "of the paper beside what was measured on our shapes. Where the outcome may depend on the shapes, the",
         "experiment is swept over its parameter and the range where the paper's behaviour appears is given.",
         "",
-        f"{len(claims)} claims: " + "; ".join(f"{v} {k}" for k, v in counts.items()) + ".",
+        headline(claims),
         "",
         "| section | claim | measured | verdict | reason | where |",
         "| --- | --- | --- | --- | --- | --- |",
