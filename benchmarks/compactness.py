@@ -83,12 +83,11 @@ def mesh_cohort(folder: Path):
 
 def srep_cohort(folder: Path, groups):
     models = []
-    ref = None
+    ref = read_medial(folder / "control" / "top_srep_twist0.vtk")  # the reference of docs/statistics.md, section 2
     for group, prefix in groups:
         for p in sorted((folder / group).glob(f"{prefix}_*.vtk"), key=lambda p: int("".join(filter(str.isdigit, p.stem)))):
             m = read_medial(p)
-            if prefix == "top":  # the layouts stored turned half a turn, re-indexed (docs/medial.md)
-                ref = m if ref is None else ref
+            if prefix == "top":  # the layouts stored turned half a turn, re-indexed (docs/statistics.md)
                 m = best_half_turn(m, ref)[0]
             models.append(m)
     mean = mean_medial(models, align="rigid")
