@@ -1,0 +1,260 @@
+"""Coordinate spaces of the inputs: the one rule for which space a set of models is in.
+
+Two conventions name the same patient-based world: **RAS** (+x Right, +y Anterior, +z Superior:
+NIfTI, FreeSurfer, GIfTI) and **LPS** (+x Left, +y Posterior, +z Superior: 3D Slicer's models since
+4.11, ITK, ANTs, DICOM). A point's LPS coordinates are its RAS coordinates with x and y negated.
+That flip, ``diag(-1, -1, 1)``, is a rotation (by 180 degrees about z, determinant +1): distances,
+angles and the handedness of frames are kept, so a model converted from one space to the other is
+the same model, exactly.
+
+Where the space of a model comes from (its *tag*, :func:`space_tag`):
+
+* legacy ``.vtk``: 3D Slicer's header line ``... SPACE=LPS`` (or ``SPACE=RAS``); ``.vtp``: the
+  field-data string array ``SPACE`` (both read by :func:`rotflow.io.vtk.read_vtk` into
+  ``Shape.meta["space"]``);
+* ``.srep.json``: every vector names its ``CoordinateSystem``; the reader converts each to RAS, so a
+  model read from one is held in RAS (tag ``"RAS"``), whatever system the file was written in;
+* any model whose ``meta["space"]`` was set by this module (a converted model).
+
+Nothing else carries a tag: GIfTI and FreeSurfer surfaces (RAS by their formats' conventions, but
+not stated in the file), PLY, OBJ, OFF, STL, point files, legacy s-reps (``header.xml``), shanapy
+s-rep ``.vtk`` and ``.m3d`` are *untagged*.
+
+The rule (:func:`common_space`), the same for every command that mixes models (``warp``'s shapes
+and image, ``interpolate``/``compare``/``check``/``view`` pairs and their key shapes, ``mean``,
+``distances``, ``modes`` cohorts, ``batch`` rows):
+
+1. A tagged model is read in its own space.
+2. With an explicit space (``rotflow warp --space``), every tag must agree with it: a model tagged
+   otherwise is refused (one line naming the file and both spaces, exit 2). Untagged models are
+   taken in the explicit space.
+3. Without one, the first tagged member (the source of a pair, the first file of a cohort) sets the
+   space of the run. A member tagged otherwise is converted to it (x and y negated, with its frames
+   and normals), and an untagged member is taken to be in it (it is not moved: most untagged files
+   beside a tagged one lost their tag on the way, e.g. through a tool that does not keep VTK's header);
+   each is said in one note on stderr naming the file(s).
+4. No tag and no explicit space: today's default, RAS (``warp``); the pair and cohort commands do not
+   need a space then and write untagged outputs, as before.
+
+The resolved space is written into every model's ``meta["space"]`` (``"RAS"``/``"LPS"``, what the
+writers tag outputs with), except in case 4.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+__all__ = ["SPACES", "DEFAULT_SPACE", "FLIP", "space_tag", "parse_space", "converted", "common_space"]
+
+#: The spaces a tag names (3D Slicer's words).
+SPACES = ("RAS", "LPS")
+#: The space of models without a tag when nothing else says (NIfTI's world).
+DEFAULT_SPACE = "RAS"
+#: RAS <-> LPS: x and y negated, a rotation by 180 degrees about z (its own inverse).
+FLIP = np.diag([-1.0, -1.0, 1.0])
+
+_VECTOR_DATA = ("normals", "Normals")  # point data that are vectors (turn with the model); frames too
+
+
+def parse_space(space) -> str | None:
+    """An explicit space as ``"RAS"``/``"LPS"``; None for none given (``None``, ``""``, ``"auto"``).
+
+    Parameters
+    ----------
+    space : str or None
+        ``"ras"``, ``"lps"`` (any case), ``"auto"`` or None.
+
+    Returns
+    -------
+    str or None
+
+    Raises
+    ------
+    rotflow.pipeline.InputError
+        Any other value.
+
+    Examples
+    --------
+    >>> parse_space("lps"), parse_space(None), parse_space("auto")
+    ('LPS', None, None)
+    """
+    if space is None or str(space).strip().lower() in ("", "auto"):
+        return None
+    up = str(space).strip().upper()
+    if up not in SPACES:
+        from ..pipeline import InputError
+
+        raise InputError(f"--space: expected ras or lps, got {space!r}")
+    return up
+
+
+def space_tag(model) -> str | None:
+    """The space ``model`` is held in, as its file stated it: ``"RAS"``, ``"LPS"`` or None (untagged).
+
+    Parameters
+    ----------
+    model : Shape or MedialModel
+        A model rotflow read (or converted).
+
+    Returns
+    -------
+    str or None
+        ``meta["space"]`` when it is one of :data:`SPACES`; ``"RAS"`` for a model read from a
+        ``.srep.json`` (its reader converts every vector to RAS); else None.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rotflow.io import Shape
+    >>> print(space_tag(Shape(np.zeros((3, 3)))))
+    None
+    >>> space_tag(Shape(np.zeros((3, 3)), meta={"space": "LPS"}))
+    'LPS'
+    """
+    meta = getattr(model, "meta", None) or {}
+    tag = meta.get("space")
+    if tag in SPACES:
+        return tag
+    if meta.get("format") == "srep.json":
+        return "RAS"
+    return None
+
+
+def _flip(v: np.ndarray) -> np.ndarray:
+    """Vectors (..., d) with their first two components negated (d = 2: the same rotation in the plane)."""
+    out = np.array(v, dtype=np.float64, copy=True)
+    out[..., :2] *= -1.0
+    return out
+
+
+def converted(model, to: str):
+    """``model`` in the space ``to``: a copy with x and y negated if its tag is the other space.
+
+    Positions, spoke directions and frames (``"frames"`` point data, columns) turn by :data:`FLIP`,
+    a rotation, so frames stay right-handed and lengths are kept exactly; ``"normals"`` point data
+    turn too; other point data (scalars, colours) are kept. The copy's ``meta["space"]`` is ``to``.
+    A model already in ``to`` (or untagged) is returned as it is, with ``meta["space"]`` set.
+
+    Parameters
+    ----------
+    model : Shape or MedialModel
+        The model (not changed, except that an untagged model's ``meta["space"]`` is set).
+    to : {"RAS", "LPS"}
+        The space wanted.
+
+    Returns
+    -------
+    Shape or MedialModel
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rotflow.io import Shape
+    >>> s = Shape(np.array([[1.0, 2.0, 3.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]]), meta={"space": "LPS"})
+    >>> r = converted(s, "RAS")
+    >>> r.points[0].tolist(), r.meta["space"], s.points[0].tolist()
+    ([-1.0, -2.0, 3.0], 'RAS', [1.0, 2.0, 3.0])
+    """
+    tag = space_tag(model)
+    if tag is None or tag == to:
+        model.meta["space"] = to
+        return model
+    meta = dict(model.meta)
+    meta["space"] = to
+    if hasattr(model, "hubs"):  # a medial model: positions and unit directions (lengths are kept)
+        return dataclasses.replace(model, hubs=_flip(model.hubs), up_dirs=_flip(model.up_dirs), down_dirs=_flip(model.down_dirs),
+                                   crest_dirs=_flip(model.crest_dirs), crest_bases=_flip(model.crest_bases), meta=meta)
+    data = dict(model.point_data)
+    d = model.dim
+    if "frames" in data:
+        frames = model.frames()  # (n, d, d), columns: P F
+        flipped = _flip(np.swapaxes(frames, -1, -2)).swapaxes(-1, -2)
+        data["frames"] = flipped.reshape(np.shape(data["frames"]))
+    for name in _VECTOR_DATA:
+        arr = data.get(name)
+        if arr is not None and np.ndim(arr) == 2 and np.shape(arr)[1] == d:
+            data[name] = _flip(arr)
+    return dataclasses.replace(model, points=_flip(model.points), point_data=data, meta=meta)
+
+
+def _listed(names: list) -> str:
+    return str(names[0]) if len(names) == 1 else f"{len(names)} members ({names[0]}, ...)"
+
+
+def common_space(members, *, explicit=None, default: str | None = None):
+    """The one rule for the space of models used together (see the module notes).
+
+    Parameters
+    ----------
+    members : sequence of (name, model)
+        The models in command order (the source first), with the file each was read from.
+    explicit : str, optional
+        A space the user gave (``--space``; ``"ras"``/``"lps"``, any case; None or ``"auto"``: none).
+    default : str, optional
+        The space when no member is tagged and none is given (``warp``: ``"RAS"``); None leaves
+        untagged members untagged.
+
+    Returns
+    -------
+    space : str or None
+        ``"RAS"``, ``"LPS"``, or None (no tag, nothing given, no default).
+    models : list
+        The models in ``space``, in the order given: converted copies where a tag differed, the
+        models themselves otherwise (their ``meta["space"]`` set to ``space``, unless it is None).
+
+    Raises
+    ------
+    rotflow.pipeline.InputError
+        A member tagged in another space than ``explicit`` (one line naming the file).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rotflow.io import Shape
+    >>> p = np.array([[1.0, 2.0, 3.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    >>> a, b = Shape(p, meta={"space": "LPS"}), Shape(p, meta={"space": "RAS"})
+    >>> import warnings
+    >>> with warnings.catch_warnings(record=True) as caught:
+    ...     warnings.simplefilter("always")
+    ...     space, (a2, b2) = common_space([("a.vtk", a), ("b.vtk", b)])
+    >>> space, b2.points[0].tolist(), b2.meta["space"]
+    ('LPS', [-1.0, -2.0, 3.0], 'LPS')
+    >>> str(caught[0].message)
+    'b.vtk: tagged SPACE=RAS, a.vtk SPACE=LPS: converted to LPS (x and y negated)'
+    >>> try:
+    ...     common_space([("a.vtk", a)], explicit="ras")
+    ... except ValueError as exc:
+    ...     print(exc)
+    a.vtk: is tagged SPACE=LPS (its file's coordinate tag) but --space ras was given; give --space lps, or leave --space out
+    """
+    from ..notes import note
+
+    members = [(str(n), m) for n, m in members]
+    tags = [space_tag(m) for _, m in members]
+    given = parse_space(explicit)
+    if given is not None:
+        for (name, _), tag in zip(members, tags):
+            if tag is not None and tag != given:
+                from ..pipeline import InputError
+
+                raise InputError(f"{name}: is tagged SPACE={tag} (its file's coordinate tag) but --space {given.lower()} was "
+                                 f"given; give --space {tag.lower()}, or leave --space out")
+        space = given
+    else:
+        first = next((i for i, t in enumerate(tags) if t is not None), None)
+        if first is None:
+            space = None if default is None else default.upper()
+        else:
+            space, leader = tags[first], members[first][0]
+            other = [n for (n, _), t in zip(members, tags) if t is not None and t != space]
+            bare = [n for (n, _), t in zip(members, tags) if t is None]
+            if other:
+                tag = next(t for t in tags if t is not None and t != space)
+                note(f"{_listed(other)}: tagged SPACE={tag}, {leader} SPACE={space}: converted to {space} (x and y negated)")
+            if bare:
+                note(f"{_listed(bare)}: no coordinate tag; taken to be in {space} like {leader} (SPACE={space})")
+    if space is None:
+        return None, [m for _, m in members]
+    return space, [converted(m, space) for _, m in members]
