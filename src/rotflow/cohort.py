@@ -151,6 +151,9 @@ def parse_weights(text, k: int) -> np.ndarray:
 def load_cohort(paths, *, open_curves: bool = False, max_vertices: int | None = None, at_least: int = 1) -> Cohort:
     """Read the members and check that they correspond; a member that does not is named by its file.
 
+    The members are then in one coordinate space (:func:`rotflow.io.space.common_space`: a member
+    tagged otherwise than the first tagged one is converted to its space).
+
     Parameters
     ----------
     paths : sequence of str or path-like
@@ -191,6 +194,7 @@ def load_cohort(paths, *, open_curves: bool = False, max_vertices: int | None = 
     >>> tmp.cleanup()
     """
     from .io.medial import is_medial_path, medial_files, medial_format, read_medial
+    from .io.space import common_space
     from .pipeline import _read, check_pair
 
     paths = list(paths)
@@ -222,6 +226,7 @@ def load_cohort(paths, *, open_curves: bool = False, max_vertices: int | None = 
                 m = m.in_crest_order_of(models[0])
             models.append(m)
             inputs += [str(f) for f in medial_files(p, medial_format(p))]
+        models = common_space(zip(paths, models))[1]
         return Cohort(paths, names, "medial", None, models, inputs)
     closed = False if open_curves else None
     shapes = []
@@ -233,6 +238,7 @@ def load_cohort(paths, *, open_curves: bool = False, max_vertices: int | None = 
                 raise InputError(f"{p}: is an {'open' if not s.closed else 'closed'} curve but {paths[0]} is "
                                  f"{'open' if not shapes[0].closed else 'closed'}")
         shapes.append(s)
+    shapes = common_space(zip(paths, shapes))[1]
     return Cohort(paths, names, shapes[0].kind, shapes, None, [str(p) for p in paths])
 
 

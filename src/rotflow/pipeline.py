@@ -278,8 +278,11 @@ def _read(path, *, closed, max_vertices):
     return shape
 
 
-def load_pair(source, target, *, open_curves: bool = False, max_vertices: int | None = None):
+def load_pair(source, target, *, open_curves: bool = False, max_vertices: int | None = None, space: str | None = None):
     """Read two shape files and check that they correspond (same dimension, count and faces).
+
+    Both are then in one coordinate space (:func:`rotflow.io.space.common_space`: a target tagged
+    otherwise than the source is converted to the source's space; a tag against ``space`` refused).
 
     Parameters
     ----------
@@ -290,11 +293,13 @@ def load_pair(source, target, *, open_curves: bool = False, max_vertices: int | 
     max_vertices : int, optional
         Refuse files with more vertices (default the library's cap,
         :func:`rotflow.io.limits.max_vertices`).
+    space : {"ras", "lps"}, optional
+        The space the user gave (``rotflow warp --space``); default: from the files' tags.
 
     Returns
     -------
     a, b : rotflow.io.Shape
-        The two shapes, vertices in the files' order.
+        The two shapes, vertices in the files' order, in one space (``meta["space"]``, when known).
 
     Raises
     ------
@@ -324,7 +329,9 @@ def load_pair(source, target, *, open_curves: bool = False, max_vertices: int | 
     a = _read(source, closed=closed, max_vertices=max_vertices)
     b = _read(target, closed=closed, max_vertices=max_vertices)
     check_pair(source, a, target, b)
-    return a, b
+    from .io.space import common_space
+
+    return tuple(common_space([(source, a), (target, b)], explicit=space)[1])
 
 
 def check_pair(name_a, a, name_b, b) -> None:
@@ -385,6 +392,7 @@ def load_keys(keys, a, source, *, max_vertices=None):
         path, t = parse_key(spec)
         k = _read(path, closed=a.closed if a.kind == "curve" else None, max_vertices=max_vertices)
         check_pair(source, a, path, k)
+        k = _in_space_of(a, source, k, path)
         out.append((k.points, t))
     return sorted(out, key=lambda kt: kt[1])
 
@@ -762,15 +770,23 @@ def _collision_picture(path, shots, faces, closed, title, force, inputs) -> None
         plots.save_figure(fig, tmp)
 
 
-def medial_pair(source, target):
+def medial_pair(source, target, *, space: str | None = None):
     from .io.medial import read_medial
+    from .io.space import common_space
 
     begin(f"reading {source} and {target}", f"read {source} and {target}")
     a, b = read_medial(source), read_medial(target)
     diff = a.same_structure(b)
     if diff is not None:
         raise InputError(f"{target}: does not correspond to {source}: {diff}")
-    return a, b
+    return tuple(common_space([(source, a), (target, b)], explicit=space)[1])
+
+
+def _in_space_of(a, source, k, path):
+    """A key shape ``k`` in the space of the pair's source ``a`` (:func:`rotflow.io.space.common_space`)."""
+    from .io.space import common_space
+
+    return common_space([(source, a), (path, k)])[1][1]
 
 
 # -- writing ---------------------------------------------------------------------------------------

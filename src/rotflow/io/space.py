@@ -13,7 +13,9 @@ Where the space of a model comes from (its *tag*, :func:`space_tag`):
   field-data string array ``SPACE`` (both read by :func:`rotflow.io.vtk.read_vtk` into
   ``Shape.meta["space"]``);
 * ``.srep.json``: every vector names its ``CoordinateSystem``; the reader converts each to RAS, so a
-  model read from one is held in RAS (tag ``"RAS"``), whatever system the file was written in;
+  model read from one is held in RAS (tag ``"RAS"``), whatever system the file was written in. The
+  system the file was written in (:func:`declared_space`, the one most of its vectors name) is what
+  an explicit space is checked against, and the one its outputs are written in;
 * any model whose ``meta["space"]`` was set by this module (a converted model).
 
 Nothing else carries a tag: GIfTI and FreeSurfer surfaces (RAS by their formats' conventions, but
@@ -26,15 +28,20 @@ and image, ``interpolate``/``compare``/``check``/``view`` pairs and their key sh
 
 1. A tagged model is read in its own space.
 2. With an explicit space (``rotflow warp --space``), every tag must agree with it: a model tagged
-   otherwise is refused (one line naming the file and both spaces, exit 2). Untagged models are
-   taken in the explicit space.
+   otherwise (for a ``.srep.json``: written in another system) is refused (one line naming the file
+   and both spaces, exit 2): one of the two is wrong, and rotflow cannot tell which. Untagged models
+   are taken in the explicit space.
 3. Without one, the first tagged member (the source of a pair, the first file of a cohort) sets the
    space of the run. A member tagged otherwise is converted to it (x and y negated, with its frames
    and normals), and an untagged member is taken to be in it (it is not moved: most untagged files
    beside a tagged one lost their tag on the way, e.g. through a tool that does not keep VTK's header);
    each is said in one note on stderr naming the file(s).
-4. No tag and no explicit space: today's default, RAS (``warp``); the pair and cohort commands do not
-   need a space then and write untagged outputs, as before.
+4. No tag and no explicit space: the default, RAS (``warp``: the image's NIfTI world); the pair and
+   cohort commands do not need a space then and write untagged outputs, as before.
+
+Nothing is refused without an explicit space: RAS and LPS differ by a rotation, so converting a model
+from one to the other is exact and always meaningful. Outputs are written in the space of the run
+(an LPS input gives LPS outputs, tagged so), a ``.srep.json`` in the system its input was written in.
 
 The resolved space is written into every model's ``meta["space"]`` (``"RAS"``/``"LPS"``, what the
 writers tag outputs with), except in case 4.
@@ -46,7 +53,7 @@ import dataclasses
 
 import numpy as np
 
-__all__ = ["SPACES", "DEFAULT_SPACE", "FLIP", "space_tag", "parse_space", "converted", "common_space"]
+__all__ = ["SPACES", "DEFAULT_SPACE", "FLIP", "space_tag", "declared_space", "parse_space", "converted", "common_space"]
 
 #: The spaces a tag names (3D Slicer's words).
 SPACES = ("RAS", "LPS")
@@ -120,6 +127,36 @@ def space_tag(model) -> str | None:
     if meta.get("format") == "srep.json":
         return "RAS"
     return None
+
+
+def declared_space(model) -> str | None:
+    """The space ``model``'s file says it was written in: :func:`space_tag`, except for a ``.srep.json``.
+
+    A ``.srep.json`` is held in RAS (its reader converts every vector), but was written in the
+    system its vectors name (``meta["coordinate_system"]``, the one most of them name): that is the
+    system an explicit ``--space`` must agree with.
+
+    Parameters
+    ----------
+    model : Shape or MedialModel
+
+    Returns
+    -------
+    str or None
+
+    Examples
+    --------
+    >>> from rotflow.medial import ellipsoid_model
+    >>> m = ellipsoid_model(3, 5)
+    >>> m.meta.update(format="srep.json", coordinate_system="LPS")
+    >>> space_tag(m), declared_space(m)
+    ('RAS', 'LPS')
+    """
+    meta = getattr(model, "meta", None) or {}
+    if meta.get("format") == "srep.json" and meta.get("space") not in SPACES:
+        system = meta.get("coordinate_system")
+        return system if system in SPACES else "RAS"
+    return space_tag(model)
 
 
 def _flip(v: np.ndarray) -> np.ndarray:
@@ -235,12 +272,15 @@ def common_space(members, *, explicit=None, default: str | None = None):
     tags = [space_tag(m) for _, m in members]
     given = parse_space(explicit)
     if given is not None:
-        for (name, _), tag in zip(members, tags):
+        for name, m in members:
+            tag = declared_space(m)
             if tag is not None and tag != given:
                 from ..pipeline import InputError
 
-                raise InputError(f"{name}: is tagged SPACE={tag} (its file's coordinate tag) but --space {given.lower()} was "
-                                 f"given; give --space {tag.lower()}, or leave --space out")
+                what = (f"is written in {tag} (its CoordinateSystem)" if getattr(m, "meta", {}).get("format") == "srep.json"
+                        else f"is tagged SPACE={tag} (its file's coordinate tag)")
+                raise InputError(f"{name}: {what} but --space {given.lower()} was given; give --space {tag.lower()}, "
+                                 "or leave --space out")
         space = given
     else:
         first = next((i for i, t in enumerate(tags) if t is not None), None)
@@ -248,13 +288,15 @@ def common_space(members, *, explicit=None, default: str | None = None):
             space = None if default is None else default.upper()
         else:
             space, leader = tags[first], members[first][0]
+            said = ("read into RAS from its CoordinateSystem" if declared_space(members[first][1]) != space
+                    else f"SPACE={space}")
             other = [n for (n, _), t in zip(members, tags) if t is not None and t != space]
             bare = [n for (n, _), t in zip(members, tags) if t is None]
             if other:
                 tag = next(t for t in tags if t is not None and t != space)
-                note(f"{_listed(other)}: tagged SPACE={tag}, {leader} SPACE={space}: converted to {space} (x and y negated)")
+                note(f"{_listed(other)}: tagged SPACE={tag}, {leader} {said}: converted to {space} (x and y negated)")
             if bare:
-                note(f"{_listed(bare)}: no coordinate tag; taken to be in {space} like {leader} (SPACE={space})")
+                note(f"{_listed(bare)}: no coordinate tag; taken to be in {space} like {leader} ({said})")
     if space is None:
         return None, [m for _, m in members]
     return space, [converted(m, space) for _, m in members]

@@ -169,7 +169,8 @@ def write_srep_json(path, model: MedialModel, *, system: str | None = None, step
     path : str or Path
         The file, written directly (not atomic by itself).
     model : MedialModel
-        The model, radial or lattice.
+        The model, radial or lattice, held in RAS (or in LPS when its ``meta["space"]`` says so:
+        :mod:`rotflow.io.space`).
     system : {"LPS", "RAS"}, optional
         The coordinate system of every vector written. Default: the one the model was read in,
         else LPS (Slicer's default).
@@ -221,6 +222,10 @@ def write_srep_json(path, model: MedialModel, *, system: str | None = None, step
         except ValueError as exc:
             raise ShapeFileError(path, f"a .srep.json holds the radial layout, and this {model.grid[0]} x {model.grid[1]} "
                                        f"lattice cannot be resampled onto it ({exc}); write header.xml or .m3d") from exc
+    if model.meta.get("space") == "LPS":  # held in LPS (converted to match an LPS-tagged model): back to RAS
+        from .space import converted
+
+        model = converted(model, "RAS")
     system = system or model.meta.get("coordinate_system", "LPS")
     if system not in _SIGN:
         raise ShapeFileError(path, f"unknown coordinate system {system!r} (expected 'LPS' or 'RAS')")
