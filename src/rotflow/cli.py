@@ -616,8 +616,10 @@ def _warp_parser(sub) -> None:
                        "--fields also OUT-fields/ (ITK displacement fields for antsApplyTransforms, SimpleITK, 3D Slicer; "
                        "Jacobian-determinant maps; summary.json and summary.csv).")
     w.add_argument("image", metavar="IMAGE", help="a 3D NIfTI image (.nii, .nii.gz) in which A lies")
-    w.add_argument("source", metavar="A", help="the shape in IMAGE: a 3D mesh or point set in the image's world coordinates")
-    w.add_argument("target", metavar="B", help="the corresponding shape (same vertex count and faces)")
+    w.add_argument("source", metavar="A", help="the shape in IMAGE: a 3D mesh or point set in the image's world coordinates, "
+                   "or a medial model (its implied boundary)")
+    w.add_argument("target", metavar="B", help="the corresponding shape (same vertex count and faces; a medial model of the "
+                   "same structure)")
     w.add_argument("-o", "--output", required=True, metavar="OUT", help="OUT.nii.gz or OUT.nii (one file), or a folder OUT")
     when = w.add_mutually_exclusive_group()
     when.add_argument("--steps", type=int, default=11, metavar="N", help="N evenly spaced times in [0, 1] (default 11)")
@@ -628,8 +630,10 @@ def _warp_parser(sub) -> None:
     w.add_argument("--fields", action="store_true", help="also write the displacement fields, Jacobian maps and summary")
     w.add_argument("--far", choices=("still", "rigid"), default="still", help="far from the shape the image stays still "
                    "(default) or follows the shapes' least-squares rigid motion")
-    w.add_argument("--space", choices=("ras", "lps"), default="ras", help="the shapes' coordinates: ras (NIfTI, "
-                   "FreeSurfer; default) or lps (3D Slicer models since 4.11, ITK, ANTs)")
+    w.add_argument("--space", choices=("ras", "lps", "auto"), default="auto", help="the shapes' coordinates: ras (NIfTI, "
+                   "FreeSurfer) or lps (3D Slicer models since 4.11, ITK, ANTs); default auto: the shapes' own tags "
+                   "(3D Slicer's SPACE, a .srep.json's CoordinateSystem; B tagged otherwise than A is converted), else ras; "
+                   "a tag against --space is refused")
     w.add_argument("--order", type=int, choices=(1, 3), default=1, help="intensity interpolation: 1 linear (default), 3 cubic")
     w.add_argument("--margin", type=float, default=None, metavar="L", help="the width over which the field blends into "
                    "the far field, in the shapes' units (default 0.4 x the shape's RMS radius); deeper points of a thick "

@@ -1,9 +1,10 @@
 """What ``rotflow warp`` does: an image carried along the flow between two corresponding shapes.
 
 ``rotflow warp IMAGE A B -o OUT`` (:mod:`rotflow.cli`) calls :func:`warp_image`: it reads the image
-(:func:`rotflow.io.nifti.read_image`) and the shapes (corresponding meshes or point sets in 3D, in
-the image's world: RAS, or LPS with ``space="lps"``), builds the dense warp of the flow from A to B
-(:meth:`rotflow.warp.Warp.between`), and writes, one time at a time in bounded memory:
+(:func:`rotflow.io.nifti.read_image`) and the shapes (corresponding meshes or point sets in 3D, or
+two medial models by their implied boundaries, in the image's world), builds the dense warp of the
+flow from A to B (:meth:`rotflow.warp.Warp.between`), and writes, one time at a time in bounded
+memory:
 
 * ``OUT.nii.gz``: the image at each time on the input's grid with its affine, time on the 4th axis
   (3D for one time); or, for ``OUT`` without a suffix, a folder of 3D volumes and ``times.csv``.
@@ -20,6 +21,11 @@ the image's world: RAS, or LPS with ``space="lps"``), builds the dense warp of t
   ``CreateJacobianDeterminantImage`` measures on the same file), ``summary.json`` and
   ``summary.csv`` (per time: the minimum Jacobian, the folded voxels, det <= 0, and the residual
   ``|phi_t(A_i) - S[t]_i|`` at the shape's vertices).
+
+The shapes' coordinates follow :mod:`rotflow.io.space`: a shape tagged by its file (3D Slicer's
+``SPACE=LPS``/``RAS``, a ``.srep.json``'s ``CoordinateSystem``) is read in its own space, a target
+tagged otherwise than the source is converted to the source's space, untagged shapes are taken in
+the tagged one's space, or in ``space`` when given (a tag against it is refused), else in RAS.
 
 Outputs are checked before any work (refused if they exist without ``force``, never an input) and
 written atomically, all or none.
@@ -157,6 +163,26 @@ def _displacement(field, affine, shape):
     return out
 
 
+def _warp_pair(source, target, *, space, max_vertices):
+    """The shapes the warp is built from, in one coordinate space (:func:`rotflow.io.space.common_space`).
+
+    Meshes or point sets as read; for two medial models, their implied boundaries (the spoke ends,
+    :func:`rotflow.medial.boundary.boundary_mesh`, with the source's triangles for both), held in the
+    space their files resolve to (a ``.srep.json`` in RAS, whatever system it was written in).
+    """
+    from .pipeline import is_medial, load_pair, medial_pair
+
+    if not is_medial(source, target):
+        return load_pair(source, target, max_vertices=max_vertices, space=space)
+    from .io import Shape
+    from .medial.boundary import boundary_mesh, boundary_points
+
+    m_a, m_b = medial_pair(source, target, space=space)
+    points, faces = boundary_mesh(m_a)
+    meta = {"space": m_a.meta["space"]} if m_a.meta.get("space") else {}
+    return Shape(points, faces, meta=dict(meta)), Shape(boundary_points(m_b), faces, meta=dict(meta))
+
+
 def _picture_times(n: int, most: int) -> list[int]:
     if n <= most:
         return list(range(n))
@@ -164,7 +190,7 @@ def _picture_times(n: int, most: int) -> list[int]:
 
 
 def warp_image(image, source, target, output, *, steps: int = 11, times=None, labels: bool = False,
-               fields: bool = False, far: str = "still", space: str = "ras", order: int = 1, force: bool = False,
+               fields: bool = False, far: str = "still", space: str | None = None, order: int = 1, force: bool = False,
                max_vertices: int | None = None, margin: float | None = None, progress=None) -> dict:
     """``rotflow warp``: the image carried along the flow from shape ``source`` to ``target``.
 
@@ -173,8 +199,9 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
     image : str or Path
         A 3D NIfTI image (``.nii``, ``.nii.gz``) in which ``source`` lies.
     source, target : str or Path
-        Corresponding 3D shapes (meshes or point sets: the same vertex count and faces), in the
-        image's world coordinates (``space``).
+        Corresponding 3D shapes (meshes or point sets: the same vertex count and faces), or two
+        medial models of the same structure (warped by their implied boundaries), in the image's
+        world coordinates (their own tags, else ``space``).
     output : str or Path
         ``OUT.nii.gz`` / ``OUT.nii`` (one file: 4D, or 3D for one time) or a folder ``OUT``; the
         companions are named after it (:func:`output_paths`).
@@ -189,8 +216,10 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
         Also write the displacement fields, Jacobian maps and summary (``OUT-fields``).
     far : {"still", "rigid"}
         Far from the shape the warp is the identity, or the shapes' least-squares rigid motion.
-    space : {"ras", "lps"}
-        The shapes' coordinates: RAS (NIfTI's) or LPS (3D Slicer models, ITK, ANTs).
+    space : {"ras", "lps"}, optional
+        The shapes' coordinates: RAS (NIfTI's) or LPS (3D Slicer models, ITK, ANTs). Default (None
+        or ``"auto"``): the shapes' own tags, else RAS (:func:`rotflow.io.space.common_space`: a
+        target tagged otherwise than the source is converted; a tag against ``space`` is refused).
     order : {1, 3}
         Intensity interpolation: linear or cubic (labels ignore it).
     force : bool
@@ -248,11 +277,11 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
     from .io import atomic_paths, check_output
     from .io._optional import require
     from .io.nifti import (VolumeStream, displacement_image, read_image, save_image, world_affine)
-    from .pipeline import load_pair, time_grid
+    from .pipeline import time_grid
 
-    space = str(space).lower()
-    if space not in ("ras", "lps"):
-        raise InputError(f"--space: expected ras or lps, got {space!r}")
+    from .io.space import DEFAULT_SPACE, parse_space, space_tag
+
+    given = parse_space(space)  # None: from the shapes' tags, once they are read
     if far not in FAR_MODES:
         raise InputError(f"--far: expected still or rigid, got {far!r}")
     if int(order) not in ORDERS:
@@ -279,7 +308,7 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
     stage.end(f"{im.shape[0]}x{im.shape[1]}x{im.shape[2]} voxels, {im.data.dtype}")
     if fields:  # the field's own check (an affine with shear), on the image, before any work
         try:
-            displacement_image(np.zeros((1, 1, 1, 3)), im.affine, space=space)
+            displacement_image(np.zeros((1, 1, 1, 3)), im.affine, space=(given or DEFAULT_SPACE).lower())
         except ValueError as exc:
             raise InputError(f"{image}: --fields: {exc}") from None
     vol = im.data
@@ -288,7 +317,8 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
         if top >= 2.0 ** 53:
             raise InputError(f"{image}: --labels: label values up to {top:.6g} are too large to be told apart as integers")
         vol = vol.astype(np.int32 if top < 2 ** 31 else np.int64)  # resampled as integers, written back as stored
-    a, b = load_pair(source, target, max_vertices=max_vertices)
+    a, b = _warp_pair(source, target, space=given, max_vertices=max_vertices)
+    space = (space_tag(a) or DEFAULT_SPACE).lower()  # one space for both (io.space's rule)
     if a.points.shape[1] != 3:
         raise InputError(f"{source}: is a {a.points.shape[1]}D shape; an image is warped by 3D shapes (meshes or point sets)")
     check_in_view(im, {str(source): a.points, str(target): b.points}, space)
