@@ -187,3 +187,19 @@ def test_pair_and_cohort_outputs_are_in_the_users_space(tmp_path, capsys):
     assert main(["mean", str(tmp_path / "a.vtk"), str(tmp_path / "a_ras.vtp"), "-o", str(tmp_path / "mean.vtk"), "-q"]) == 0
     mean = read_shape(tmp_path / "mean.vtk")
     assert mean.meta["space"] == "LPS" and np.abs(mean.points - a.points * FLIP).max() < 1e-6
+
+
+def test_a_wrong_tag_is_named_when_the_shapes_fall_outside_the_image(caudates, capsys):
+    """RAS coordinates tagged SPACE=LPS, in an image that holds them but not their mirror: refused, and
+    the message blames the tag (--space lps would itself be refused), not a missing option."""
+    c, d = caudates, caudates["dir"]
+    affine = np.diag([VOXEL, VOXEL, VOXEL, 1.0])
+    affine[:3, 3] = c["a"].min(axis=0) - 6.0
+    nib.save(nib.Nifti1Image(np.zeros((24, 40, 30), np.uint8), affine), d / "corner.nii.gz")
+    slicer_vtk(d / "a_wrong.vtk", c["a"], c["faces"], "LPS")
+    slicer_vtk(d / "b_wrong.vtk", c["b"], c["faces"], "LPS")
+    assert main(["warp", str(d / "corner.nii.gz"), str(d / "a_wrong.vtk"), str(d / "b_wrong.vtk"), "-o", str(d / "w.nii.gz"),
+                 "--labels", "-q"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "a_wrong.vtk: 0% of its vertices lie inside" in err
+    assert "tagged SPACE=LPS; if they hold RAS coordinates, their tag is wrong" in err and not (d / "w.nii.gz").exists()

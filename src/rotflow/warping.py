@@ -101,7 +101,7 @@ def _share_inside(points, affine, shape) -> float:
     return float(inside.mean())
 
 
-def check_in_view(image, shapes: dict, space: str) -> None:
+def check_in_view(image, shapes: dict, space: str, tagged: bool = False) -> None:
     """InputError unless most vertices of each shape lie inside the image's field of view.
 
     Parameters
@@ -111,6 +111,10 @@ def check_in_view(image, shapes: dict, space: str) -> None:
         Per file name, its points.
     space : {"ras", "lps"}
         The shapes' coordinates.
+    tagged : bool
+        Whether ``space`` is what the shapes' files say (their coordinate tags): then the other
+        space cannot be chosen by ``--space`` (a tag against it is refused), and the message says
+        that the tag may be wrong.
 
     Raises
     ------
@@ -141,6 +145,10 @@ def check_in_view(image, shapes: dict, space: str) -> None:
         there = _share_inside(pts, a_other, image.shape)
         msg = (f"{name}: {100 * here:.0f}% of its vertices lie inside the field of view of {image.path} (the shapes "
                f"read as {space.upper()} coordinates)")
+        if there >= IN_VIEW and tagged:
+            raise InputError(f"{msg}; read as {other.upper()}, {100 * there:.0f}% do: the shapes' files are tagged "
+                             f"SPACE={space.upper()}; if they hold {other.upper()} coordinates, their tag is wrong: "
+                             f"correct it, or remove it and pass --space {other}")
         if there >= IN_VIEW:
             raise InputError(f"{msg}; read as {other.upper()}, {100 * there:.0f}% do: pass --space {other} if the "
                              f"shapes are in {other.upper()} ({'3D Slicer models, ITK, ANTs' if other == 'lps' else 'NIfTI, FreeSurfer, nibabel'})")
@@ -321,7 +329,8 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
     space = (space_tag(a) or DEFAULT_SPACE).lower()  # one space for both (io.space's rule)
     if a.points.shape[1] != 3:
         raise InputError(f"{source}: is a {a.points.shape[1]}D shape; an image is warped by 3D shapes (meshes or point sets)")
-    check_in_view(im, {str(source): a.points, str(target): b.points}, space)
+    check_in_view(im, {str(source): a.points, str(target): b.points}, space,
+                  tagged=given is None and space_tag(a) is not None)
 
     from .warp import Warp, jacobian_determinant, resample
 
