@@ -203,3 +203,28 @@ def test_a_wrong_tag_is_named_when_the_shapes_fall_outside_the_image(caudates, c
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "a_wrong.vtk: 0% of its vertices lie inside" in err
     assert "tagged SPACE=LPS; if they hold RAS coordinates, their tag is wrong" in err and not (d / "w.nii.gz").exists()
+
+
+def test_conversion_turns_positions_frames_normals_and_spokes_and_keeps_lengths():
+    """RAS <-> LPS is a rotation: frames stay right-handed, normals and spokes turn, lengths are kept,
+    scalars stay; the input is not changed."""
+    from scipy.spatial.transform import Rotation
+
+    from rotflow.io.space import converted
+    from rotflow.medial import ellipsoid_model
+
+    rng = np.random.default_rng(3)
+    p, r = rng.normal(size=(6, 3)), Rotation.random(6, random_state=4).as_matrix()
+    s = Shape(p, point_data={"frames": r.reshape(6, 9), "Normals": r[:, :, 0].copy(), "thickness": np.arange(6.0)},
+              meta={"space": "LPS"})
+    c = converted(s, "RAS")
+    assert c.meta["space"] == "RAS" and s.meta["space"] == "LPS" and np.array_equal(s.points, p)
+    assert np.array_equal(c.points, p * FLIP) and np.array_equal(c.frames(), FLIP[:, None] * r)
+    assert np.allclose(np.linalg.det(c.frames()), 1.0) and np.array_equal(c.point_data["Normals"], r[:, :, 0] * FLIP)
+    assert np.array_equal(c.point_data["thickness"], np.arange(6.0))
+    m = ellipsoid_model(3, 5)
+    m.meta.update(format="srep.json", coordinate_system="LPS")
+    lps = converted(m, "LPS")  # held in RAS (a .srep.json's reader converts), wanted in LPS
+    assert lps.same_structure(m) is None and lps.meta["space"] == "LPS"
+    assert np.array_equal(lps.hubs, m.hubs * FLIP) and np.array_equal(lps.up_ends(), m.up_ends() * FLIP)
+    assert np.array_equal(lps.crest_ends(), m.crest_ends() * FLIP) and np.array_equal(lps.up_lengths, m.up_lengths)
