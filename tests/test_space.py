@@ -228,3 +228,19 @@ def test_conversion_turns_positions_frames_normals_and_spokes_and_keeps_lengths(
     assert lps.same_structure(m) is None and lps.meta["space"] == "LPS"
     assert np.array_equal(lps.hubs, m.hubs * FLIP) and np.array_equal(lps.up_ends(), m.up_ends() * FLIP)
     assert np.array_equal(lps.crest_ends(), m.crest_ends() * FLIP) and np.array_equal(lps.up_lengths, m.up_lengths)
+
+
+def test_a_batch_row_follows_the_rule(tmp_path, capsys):
+    """A manifest row with an LPS source and a RAS target is interpolated in LPS, as interpolate does."""
+    import csv
+
+    a, b = read_shape(DATA / "bent" / "g01_bent00.vtk"), read_shape(DATA / "bent" / "g01_bent05.vtk")
+    slicer_vtk(tmp_path / "a.vtk", a.points * FLIP, a.faces, "LPS")
+    slicer_vtk(tmp_path / "b.vtk", b.points, b.faces, "RAS")
+    with open(tmp_path / "pairs.csv", "w", newline="") as fh:
+        csv.writer(fh).writerows([("source", "target", "output", "options"),
+                                  (str(tmp_path / "a.vtk"), str(tmp_path / "b.vtk"), "out/ab.npz", "--steps 3 --align none")])
+    assert main(["batch", str(tmp_path / "pairs.csv"), "--workers", "1"]) == 0
+    with np.load(tmp_path / "out" / "ab.npz") as z:
+        positions = z["positions"]
+    assert np.abs(positions[0] - a.points * FLIP).max() < 1e-9 and np.abs(positions[-1] - b.points * FLIP).max() < 1e-6
