@@ -39,7 +39,7 @@ and image, ``interpolate``/``compare``/``check``/``view`` pairs and their key sh
 4. No tag and no explicit space: the default, RAS (``warp``: the image's NIfTI world); the pair and
    cohort commands do not need a space then and write untagged outputs, as before.
 
-Nothing is refused without an explicit space: RAS and LPS differ by a rotation, so converting a model
+No tag is refused without an explicit space: RAS and LPS differ by a rotation, so converting a model
 from one to the other is exact and always meaningful. Outputs are written in the space of the run
 (an LPS input gives LPS outputs, tagged so), a ``.srep.json`` in the system its input was written in.
 
