@@ -165,7 +165,9 @@ def test_slicer_space_round_trip_legacy_and_xml(tmp_path, capsys, space):
         assert pv.read(vtp).field_data["SPACE"].tolist() == [space]
         assert read_shape(vtp).meta["space"] == space
     legacy = tmp_path / "f" / "a_001.vtk"
-    assert legacy.read_bytes().split(b"\n")[1] == f"rotflow output. SPACE={space}".encode()
+    import rotflow
+
+    assert legacy.read_bytes().split(b"\n")[1] == f"rotflow {rotflow.__version__} output. SPACE={space}".encode()
     assert "SPACE" not in pv.read(legacy).field_data  # Slicer would carry a stale tag into a .vtp
     assert read_shape(legacy).meta["space"] == space
 

@@ -891,10 +891,12 @@ def main(argv=None) -> int:
         return EXIT_BAD_INPUT
     from .io import OutputError, ShapeFileError  # after parsing: --help and --version do not import the readers
 
+    from .io.provenance import recorded  # the command line every output records
+
     quiet_process()
     previous = terminate_on_signals()
     try:
-        with _quiet_warnings() as notes, _displayed(args):
+        with _quiet_warnings() as notes, _displayed(args), recorded(sys.argv[1:] if argv is None else argv):
             code = args.func(args)
         for text in notes:
             _error(text, prefix="rotflow: note: ")

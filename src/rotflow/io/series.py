@@ -25,7 +25,8 @@ from xml.etree import ElementTree as ET
 import numpy as np
 
 from . import format_of, write_raw
-from .vtk import space_of, tag_space, write_bytes
+from . import provenance
+from .vtk import space_of, tag_provenance, tag_space, write_bytes
 from .atomic import OutputError, atomic_paths, index_of
 from ..notes import Note
 from .shape import Shape
@@ -338,7 +339,7 @@ def write_folder(out, template: Shape, flow, times, *, fmt: str, force=False, in
             files.append({"name": f"{out.name}/{name}", "time": float(t)})  # json writes repr: shortest
         (tmp / "times.csv").write_text("index,t,file\n" + "\n".join(rows) + "\n")
         if vtk:
-            series = {"file-series-version": "1.0", "files": files}
+            series = {"file-series-version": "1.0", "files": files, "rotflow": provenance.info()}
             Path(tmp_series[0]).write_text(json.dumps(series, indent=1) + "\n")
     return out
 
@@ -423,6 +424,7 @@ def write_pvd(out, template: Shape, flow, times, *, force=False, inputs=(), prog
     folder = out.with_suffix("")
     mesh = polydata(Shape(template.points, template.faces, template.closed))  # point data per step
     tag_space(mesh, space_of(template))
+    tag_provenance(mesh)
     step = _StepData(template, flow, target)
     # One writer, raw appended binary: no base64, no compression (zlib would cost ~40x the writing
     # itself on large meshes); ParaView and VTK read it as any .vtp.
@@ -436,6 +438,7 @@ def write_pvd(out, template: Shape, flow, times, *, force=False, inputs=(), prog
     writer.WriteToOutputStringOn()
     pad = template.dim == 2
     root = ET.Element("VTKFile", type="Collection", version="0.1", byte_order="LittleEndian")
+    root.append(ET.Comment(provenance.xml_comment()))  # ParaView's reader skips comments
     coll = ET.SubElement(root, "Collection")
     width = max(3, len(str(len(times) - 1)))
     with atomic_paths(folder, out, force=force, inputs=inputs, folders=[True, False]) as (tmp_dir, tmp_pvd):
@@ -470,8 +473,9 @@ def write_npz_series(out, template: Shape, flow, times, *, force=False, inputs=(
     memory does not grow with the number of times and nothing but the archive touches the disk.
 
     The archive (uncompressed, zip64) holds ``positions`` ``(T, n, d)``, ``frames``
-    ``(T, n, d, d)``, ``times`` ``(T,)`` as float64, and ``faces`` for a mesh or ``closed`` for a
-    curve or point set; ``np.load`` reads it.
+    ``(T, n, d, d)``, ``times`` ``(T,)`` as float64, ``faces`` for a mesh or ``closed`` for a
+    curve or point set, and the provenance strings ``rotflow_version`` and ``rotflow_command``
+    (:func:`rotflow.io.provenance.arrays`); ``np.load`` reads it.
 
     Parameters
     ----------
@@ -522,8 +526,10 @@ def write_npz_series(out, template: Shape, flow, times, *, force=False, inputs=(
     ...     with np.load(out) as series:
     ...         print({key: series[key].shape for key in series.files})
     ...         print(bool(np.allclose(series["positions"][-1], start @ quarter.T, atol=1e-6)))
-    {'positions': (3, 8, 2), 'frames': (3, 8, 2, 2), 'times': (3,), 'closed': ()}
+    ...         print(str(series["rotflow_command"]))
+    {'positions': (3, 8, 2), 'frames': (3, 8, 2, 2), 'times': (3,), 'closed': (), 'rotflow_version': (), 'rotflow_command': ()}
     True
+    python API
     """
     out = Path(out)
     times = np.asarray(times, dtype=np.float64)
@@ -533,6 +539,7 @@ def write_npz_series(out, template: Shape, flow, times, *, force=False, inputs=(
         extra["faces"] = np.asarray(template.faces)
     else:
         extra["closed"] = np.bool_(template.closed)
+    extra.update(provenance.arrays())
     with atomic_paths(out, force=force, inputs=inputs) as (tmp,):
         with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_STORED, allowZip64=True) as zf:
             with zf.open("positions.npy", "w", force_zip64=True) as fh:

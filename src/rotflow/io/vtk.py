@@ -17,7 +17,8 @@ from . import limits
 from ._optional import require
 from .shape import Shape, ShapeFileError, binary_default
 
-__all__ = ["read_vtk", "write_vtk", "polydata", "save_polydata", "write_bytes", "space_of", "tag_space", "legacy_ascii_digits"]
+__all__ = ["read_vtk", "write_vtk", "polydata", "save_polydata", "write_bytes", "space_of", "tag_space", "tag_provenance",
+           "legacy_ascii_digits"]
 
 # 3D Slicer's coordinate tag (vtkMRMLModelStorageNode): "SPACE=RAS" or "SPACE=LPS" in a legacy
 # file's header line, a string array "SPACE" in the field data of a .vtp. Without it Slicer takes
@@ -415,12 +416,18 @@ def save_polydata(mesh, path, *, binary: bool = True, space: str | None = None, 
         zlib-compressed, VTK's default) rather than ASCII (17 digits too).
     space : {"RAS", "LPS"}, optional
         3D Slicer's coordinate tag, written as Slicer writes it: in a legacy file the header line
-        ``rotflow output. SPACE=RAS`` (Slicer looks for ``SPACE=RAS`` in it), in a ``.vtp`` the
-        field-data string array ``SPACE``. A legacy file gets no ``SPACE`` field data: Slicer would
+        ``rotflow VERSION output. SPACE=RAS`` (Slicer looks for ``SPACE=RAS`` in it), in a ``.vtp``
+        the field-data string array ``SPACE``. A legacy file gets no ``SPACE`` field data: Slicer would
         keep such an array with the mesh and write it, unchanged, into a ``.vtp`` saved in another
         coordinate system.
     version_42 : bool
         Legacy: write file version 4.2 (cells as one list per cell) instead of VTK's 5.1.
+
+    Notes
+    -----
+    Every file records its provenance (:mod:`rotflow.io.provenance`): the field-data strings
+    ``rotflow_version`` and ``rotflow_command`` (one value each), and in a legacy file the version
+    in the header line too.
 
     Raises
     ------
@@ -437,8 +444,8 @@ def save_polydata(mesh, path, *, binary: bool = True, space: str | None = None, 
     >>> with tempfile.TemporaryDirectory() as tmp:
     ...     path = Path(tmp, "sphere.vtk")
     ...     save_polydata(polydata(Shape(*shapes.icosphere(0))), path, binary=False)
-    ...     print(path.read_text().splitlines()[2:5])
-    ['ASCII', 'DATASET POLYDATA', 'POINTS 12 double']
+    ...     print(path.read_text().splitlines()[1:5])
+    ['rotflow 0.1.0 output', 'ASCII', 'DATASET POLYDATA', 'FIELD FieldData 2']
     """
     from vtkmodules.vtkIOLegacy import vtkPolyDataWriter
     from vtkmodules.vtkIOXML import vtkXMLPolyDataWriter
@@ -452,14 +459,13 @@ def save_polydata(mesh, path, *, binary: bool = True, space: str | None = None, 
             w.SetPrecision(17)  # doubles read back exactly (VTK's default, 11 digits, does not)
         if version_42:
             w.SetFileVersion(42)  # vtkDataWriter.VTK_LEGACY_READER_VERSION_4_2
-        if space is not None:
-            w.SetHeader(f"rotflow output. SPACE={space}")
-        if mesh.GetFieldData() is not None and mesh.GetFieldData().GetAbstractArray("SPACE") is not None:
-            mesh = _shallow(mesh)
+        w.SetHeader(_legacy_header(space))
+        mesh = _with_provenance(mesh)
+        if mesh.GetFieldData().GetAbstractArray("SPACE") is not None:
             mesh.GetFieldData().RemoveArray("SPACE")
     else:
+        mesh = _with_provenance(mesh)
         if space is not None:
-            mesh = _shallow(mesh)
             tag_space(mesh, space)
         w = vtkXMLPolyDataWriter()
         if binary:
@@ -475,6 +481,57 @@ def save_polydata(mesh, path, *, binary: bool = True, space: str | None = None, 
         raise ShapeFileError(path, "VTK could not render the file")
     data = w.GetOutputStdString() if isinstance(w, vtkPolyDataWriter) else w.GetOutputString()
     write_bytes(path, data.encode() if isinstance(data, str) else data)  # ASCII mode gives text
+
+
+def _legacy_header(space) -> str:
+    """A legacy file's header line: ``rotflow VERSION output``, then Slicer's tag ``. SPACE=RAS``.
+
+    The command line is not written here (it is the field data ``rotflow_command``): the header is
+    at most 255 bytes, and Slicer takes ``SPACE=RAS`` anywhere in it as the tag (RAS before LPS), so
+    a file name in it could change how Slicer reads the mesh."""
+    from .provenance import version
+
+    return f"rotflow {version()} output" + ("" if space is None else f". SPACE={space}")
+
+
+def tag_provenance(mesh) -> None:
+    """Set the field-data strings ``rotflow_version`` and ``rotflow_command`` of a PolyData.
+
+    What :mod:`rotflow.io.provenance` records for the run; pyvista and ParaView show them, rotflow's
+    readers ignore them.
+
+    Parameters
+    ----------
+    mesh : pyvista.PolyData or vtkPolyData
+        The mesh to tag (changed in place).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> mesh = polydata(Shape(np.zeros((3, 3))))
+    >>> tag_provenance(mesh)
+    >>> mesh.field_data["rotflow_command"].tolist()
+    ['python API']
+    """
+    from vtkmodules.vtkCommonCore import vtkStringArray
+
+    from . import provenance
+
+    fd = mesh.GetFieldData()
+    for name, value in ((provenance.VERSION_KEY, provenance.version()), (provenance.COMMAND_KEY, provenance.command())):
+        arr = vtkStringArray()
+        arr.SetName(name)
+        arr.InsertNextValue(value)
+        if fd.GetAbstractArray(name) is not None:
+            fd.RemoveArray(name)
+        fd.AddArray(arr)
+
+
+def _with_provenance(mesh):
+    """A shallow copy of ``mesh`` with its provenance (:func:`tag_provenance`), the caller's left alone."""
+    out = _shallow(mesh)
+    tag_provenance(out)
+    return out
 
 
 def _shallow(mesh):

@@ -1,0 +1,193 @@
+"""What rotflow's outputs say about themselves: the rotflow version and the command line.
+
+One place for it: the command-line front end records its arguments once (:func:`recorded`, which
+:func:`rotflow.cli.main` enters), and every writer asks :func:`info` or :func:`line` for what to
+write, each where its format has room (``docs/cli.md``, "Provenance"). A library call outside the
+command line records the version and ``python API``.
+
+The command is kept as one line of text: the arguments joined as a POSIX shell would quote them
+(:func:`shlex.join`), with control characters (a newline in a file name) written ``\\xNN`` and bytes
+that are not UTF-8 written ``\\xNN`` too, so that it fits a header line, a comment or a JSON string.
+"""
+
+from __future__ import annotations
+
+import re
+import shlex
+from contextlib import contextmanager
+
+__all__ = ["version", "command", "info", "line", "recorded", "set_command", "arrays", "xml_comment", "API", "VERSION_KEY",
+           "COMMAND_KEY"]
+
+#: What :func:`command` says for a library call (no command line recorded).
+API = "python API"
+#: The names of the two values in formats that store named entries (``.npz``, VTK field data, GIfTI).
+VERSION_KEY = "rotflow_version"
+COMMAND_KEY = "rotflow_command"
+
+_command: str | None = None
+_CONTROL = re.compile(r"[\x00-\x1f\x7f]")
+
+
+def version() -> str:
+    """The version of the rotflow that is running (``rotflow.__version__``).
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> import rotflow
+    >>> version() == rotflow.__version__
+    True
+    """
+    from .. import __version__
+
+    return str(__version__)
+
+
+def _one_line(text: str) -> str:
+    text = text.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
+    return _CONTROL.sub(lambda m: f"\\x{ord(m.group()):02x}", text)
+
+
+def command() -> str:
+    """The command line of the run (``rotflow warp ...``), or :data:`API` outside the command line.
+
+    Returns
+    -------
+    str
+        One line (see the module notes).
+
+    Examples
+    --------
+    >>> command()
+    'python API'
+    >>> with recorded(["interpolate", "a b.vtk", "c.vtk", "-o", "out.pvd"]):
+    ...     print(command())
+    rotflow interpolate 'a b.vtk' c.vtk -o out.pvd
+    """
+    return API if _command is None else _command
+
+
+def info() -> dict:
+    """``{"version": ..., "command": ...}``: what a JSON output records under its key ``"rotflow"``.
+
+    Returns
+    -------
+    dict
+
+    Examples
+    --------
+    >>> sorted(info())
+    ['command', 'version']
+    """
+    return {"version": version(), "command": command()}
+
+
+def line(limit: int | None = None, *, ascii: bool = False) -> str:
+    """``rotflow VERSION: COMMAND`` as one line, cut to ``limit`` bytes (UTF-8, or ASCII) if given.
+
+    Parameters
+    ----------
+    limit : int, optional
+        The most bytes the line may take (a NIfTI ``descrip`` holds 79, an STL header 80); a line
+        cut short ends with ``...``.
+    ascii : bool
+        Write characters outside ASCII as ``\\xNN``, ``\\uNNNN`` (for headers that are ASCII only).
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> with recorded(["mean", "a.vtk", "b.vtk", "-o", "mean.vtk"]):
+    ...     print(line().replace(version(), "V"))
+    ...     print(len(line(24).encode()), line(24).endswith("..."))
+    rotflow V: rotflow mean a.vtk b.vtk -o mean.vtk
+    24 True
+    """
+    text = f"rotflow {version()}: {command()}"
+    if ascii:
+        text = text.encode("ascii", "backslashreplace").decode("ascii")
+    if limit is None or len(text.encode()) <= limit:
+        return text
+    cut = text.encode()[: max(0, limit - 3)].decode("utf-8", "ignore")
+    return cut + "..."
+
+
+@contextmanager
+def recorded(argv, program: str = "rotflow"):
+    """Record ``program argv...`` as the command line of the outputs written inside the block.
+
+    The previous value is restored on leaving, so library calls after a command-line run record
+    :data:`API` again.
+
+    Parameters
+    ----------
+    argv : sequence of str
+        The arguments after the program name.
+    program : str
+        The program's name, first in the recorded line.
+
+    Examples
+    --------
+    >>> with recorded(["check", "a.csv", "b.csv"]):
+    ...     print(command())
+    rotflow check a.csv b.csv
+    >>> command()
+    'python API'
+    """
+    global _command
+    previous = _command
+    _command = _one_line(shlex.join([program, *(str(a) for a in argv)]))
+    try:
+        yield
+    finally:
+        _command = previous
+
+
+def set_command(text: str | None) -> None:
+    """Set the recorded command line as it is (a child process running one pair of ``rotflow
+    batch`` takes its parent's); None forgets it."""
+    global _command
+    _command = None if text is None else _one_line(str(text))
+
+
+def arrays() -> dict:
+    """The ``.npz`` entries ``rotflow_version`` and ``rotflow_command``: 0-d unicode arrays, which
+    ``np.load`` reads without pickles (``str(z["rotflow_command"])``).
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+
+    Examples
+    --------
+    >>> {k: str(v) for k, v in arrays().items()}["rotflow_command"]
+    'python API'
+    """
+    import numpy as np
+
+    return {VERSION_KEY: np.asarray(version()), COMMAND_KEY: np.asarray(command())}
+
+
+def xml_comment() -> str:
+    """:func:`line` as the text of an XML comment (`` rotflow VERSION: COMMAND ``).
+
+    XML forbids ``--`` inside a comment and a ``-`` at its end: such a ``-`` is written ``\\x2d``
+    (``--force`` reads ``\\x2d-force``), as the module writes other characters a line cannot hold.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> with recorded(["warp", "--force", "a-"]):
+    ...     print(xml_comment().replace(version(), "V"))
+     rotflow V: rotflow warp \\x2d-force a\\x2d 
+    """
+    return " " + re.sub(r"-(?=-|$)", r"\\x2d", line()) + " "
