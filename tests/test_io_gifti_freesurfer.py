@@ -13,6 +13,7 @@ nib = pytest.importorskip("nibabel")
 from nibabel.freesurfer import read_geometry, write_geometry  # noqa: E402
 from nibabel.gifti import GiftiCoordSystem, GiftiDataArray, GiftiImage, GiftiMetaData  # noqa: E402
 
+import rotflow  # noqa: E402
 from rotflow import shapes  # noqa: E402
 from rotflow.cli import main  # noqa: E402
 from rotflow.io import FREESURFER_FORMATS, MESH_FORMATS, Shape, ShapeFileError, format_of, read_shape, write_shape  # noqa: E402
@@ -52,7 +53,9 @@ def gifti(path, points, faces):
 
 def assert_gifti_meta(path, expected_points=None):
     img = nib.load(str(path))
-    assert dict(img.meta) == IMAGE_META
+    meta = dict(img.meta)
+    assert meta.pop("rotflow_version") == rotflow.__version__ and meta.pop("rotflow_command")  # provenance
+    assert meta == IMAGE_META
     (pointset,) = img.get_arrays_from_intent("NIFTI_INTENT_POINTSET")
     (triangle,) = img.get_arrays_from_intent("NIFTI_INTENT_TRIANGLE")
     assert dict(pointset.meta) == POINTSET_META
@@ -83,7 +86,8 @@ def test_gifti_without_meta_is_written_as_before(tmp_path, surfaces):
     points, _, faces = surfaces
     out = write_shape(tmp_path / "plain.gii", Shape(points, faces))
     img = nib.load(str(out))
-    assert dict(img.meta) == {} and all(dict(d.meta) == {} for d in img.darrays)
+    assert dict(img.meta) == {"rotflow_version": rotflow.__version__, "rotflow_command": "python API"}
+    assert all(dict(d.meta) == {} for d in img.darrays)
     assert img.darrays[0].coordsys.dataspace == 0 and np.array_equal(img.darrays[0].coordsys.xform, np.eye(4))
 
 
@@ -131,7 +135,7 @@ def test_freesurfer_geometry_round_trip(tmp_path, surfaces, name):
     coords, tris, volume_info, stamp = read_geometry(str(out), read_metadata=True, read_stamp=True)
     np.testing.assert_array_equal(coords, points.astype(np.float32))  # float32 precision
     np.testing.assert_array_equal(tris, faces)
-    assert stamp == "created by rotflow"
+    assert stamp == f"created by rotflow {rotflow.__version__}: python API"
     assert set(volume_info) == set(VOLUME_INFO)
     for key, value in VOLUME_INFO.items():
         if isinstance(value, str):

@@ -161,7 +161,8 @@ def write_freesurfer(path, shape: Shape) -> None:
     shape : Shape
         A 3D triangle mesh. When it was read from a FreeSurfer surface, its volume geometry
         (``shape.meta["freesurfer"]["volume_info"]``) is written again; the creation stamp is
-        ``created by rotflow`` (no user name, no date). Point data and GIfTI metadata are not
+        ``created by rotflow VERSION: COMMAND`` (:func:`rotflow.io.provenance.line`; no user name,
+        no date). Point data and GIfTI metadata are not
         written: FreeSurfer geometry cannot hold them.
 
     Raises
@@ -183,10 +184,12 @@ def write_freesurfer(path, shape: Shape) -> None:
     ...     write_freesurfer(Path(tmp, "lh.pial"), Shape(points, faces))
     ...     coords, tris, stamp = nibabel.freesurfer.read_geometry(Path(tmp, "lh.pial"), read_stamp=True)
     >>> coords.shape, tris.shape, stamp
-    ((12, 3), (20, 3), 'created by rotflow')
+    ((12, 3), (20, 3), 'created by rotflow 0.1.0: python API')
     """
     require("nibabel", f"writing {path}")
     from nibabel.freesurfer import write_geometry
+
+    from . import provenance
 
     if shape.faces is None or shape.dim != 3:
         raise ShapeFileError(path, "FreeSurfer geometry holds 3D triangle surfaces")
@@ -195,4 +198,4 @@ def write_freesurfer(path, shape: Shape) -> None:
     kept = (shape.meta or {}).get("freesurfer") or {}
     volume_info = kept.get("volume_info") or None
     write_geometry(str(path), np.asarray(shape.points, dtype=np.float64), np.asarray(shape.faces, dtype=np.int64),
-                   create_stamp=STAMP, volume_info=volume_info)
+                   create_stamp=f"{STAMP} {provenance.line()[len('rotflow '):]}", volume_info=volume_info)

@@ -293,7 +293,8 @@ def write_gifti(path, shape: Shape) -> None:
     shape was read from GIfTI (its :attr:`~rotflow.io.Shape.meta` has ``"gifti"``, see
     :func:`gifti_meta`), the image's metadata (``AnatomicalStructurePrimary``, ...), each array's
     metadata (``GeometricType``, ``TopologicalType``, ...) and coordinate system (``dataspace``,
-    ``xformspace``, ``xform``) are written as they were read.
+    ``xformspace``, ``xform``) are written as they were read. The image's metadata records rotflow's
+    provenance (:mod:`rotflow.io.provenance`): ``rotflow_version`` and ``rotflow_command``.
 
     Parameters
     ----------
@@ -341,7 +342,11 @@ def write_gifti(path, shape: Shape) -> None:
         if coordsys is not None:
             extra["coordsys"] = coordsys
         arrays.append(nib.gifti.GiftiDataArray(data, intent=intent, meta=_nib_meta(nib, info.get("meta")), **extra))
-    img = nib.gifti.GiftiImage(meta=_nib_meta(nib, kept.get("meta")), darrays=arrays)
+    from . import provenance
+
+    meta = dict(kept.get("meta") or {})
+    meta.update({provenance.VERSION_KEY: provenance.version(), provenance.COMMAND_KEY: provenance.command()})
+    img = nib.gifti.GiftiImage(meta=_nib_meta(nib, meta), darrays=arrays)
     if str(path).lower().endswith(".gz"):
         with gzip.open(path, "wb") as fh:
             fh.write(img.to_bytes())

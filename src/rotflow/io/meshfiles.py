@@ -164,6 +164,8 @@ def write_meshio(path, shape: Shape, *, binary: bool | None = None) -> None:
     """Write PLY, OBJ, OFF or STL through meshio (3D meshes only).
 
     Indices as 32-bit integers, which every one of these formats stores. Point data is not written.
+    The file records rotflow's version and command line, and 3D Slicer's coordinate tag of a tagged
+    shape (``meta["space"]``), where meshio writes its own comment (:func:`_sign`).
 
     Parameters
     ----------
@@ -197,7 +199,7 @@ def write_meshio(path, shape: Shape, *, binary: bool | None = None) -> None:
     ...     path = Path(tmp, "sphere.off")
     ...     write_meshio(path, Shape(points, faces))
     ...     print([line for line in path.read_text().splitlines() if line][:3])
-    ['OFF', '# Created by meshio', '12 20 0']
+    ['OFF', '# rotflow 0.1.0: python API', '12 20 0']
     """
     meshio = require("meshio", f"writing {path}")
     if shape.faces is None or shape.dim != 3:
@@ -211,6 +213,47 @@ def write_meshio(path, shape: Shape, *, binary: bool | None = None) -> None:
         kwargs = {}
     faces = np.asarray(shape.faces, dtype=np.int32)  # every one of these formats stores 32-bit indices
     meshio.write(str(path), meshio.Mesh(shape.points, [("triangle", faces)]), **kwargs)
+    _sign(path, fmt, getattr(shape, "meta", None) or {})
+
+
+#: meshio's own line in each format it writes (the first of its kind in the file), replaced by ours
+_MESHIO_LINES = {".ply": b"comment Created by meshio", ".obj": b"# Created by meshio", ".off": b"# Created by meshio"}
+_STL_HEADER = 80
+
+
+def _sign(path, fmt: str, meta: dict) -> None:
+    """Put rotflow's provenance (and Slicer's coordinate tag) where meshio wrote its own line.
+
+    PLY: ``comment SPACE=RAS`` (when the shape is tagged) and ``comment rotflow VERSION: COMMAND``
+    in place of meshio's ``comment Created by meshio ...``; OBJ and OFF: the same as ``#`` lines; a
+    binary STL: its 80-byte header (``SPACE=RAS rotflow VERSION: COMMAND``, cut to fit and padded
+    with spaces). 3D Slicer reads ``SPACE=`` in these places (PLY comments, the OBJ comment, the STL
+    header); the command writes ``SPACE=`` as ``SPACE\x3d`` so that a file name is never taken for a
+    tag. An ASCII STL has no room (its only text is the solid's name) and is left as meshio wrote it.
+    """
+    from . import provenance
+    from .vtk import space_of
+
+    space = space_of(Shape(np.zeros((1, 3)), meta=dict(meta)))
+    tag = [] if space is None else [f"SPACE={space}"]
+    if fmt == ".stl":
+        if _stl_is_binary(path):
+            text = " ".join(tag + [""])
+            text += provenance.line(_STL_HEADER - len(text), ascii=True)
+            with open(path, "r+b") as fh:
+                fh.write(text.encode("ascii").ljust(_STL_HEADER, b" "))
+        return
+    ours = [*tag, provenance.line(ascii=True)]
+    lead = b"comment " if fmt == ".ply" else b"# "
+    data = Path(path).read_bytes()
+    at = data.find(_MESHIO_LINES[fmt])
+    if at < 0:  # another meshio: leave its file alone rather than guess
+        return
+    end = data.find(b"\n", at)
+    lines = b"".join(lead + text.encode("ascii") + b"\n" for text in ours)
+    from .vtk import write_bytes
+
+    write_bytes(path, data[:at] + lines + data[end + 1:])
 
 
 # --- header checks, run by rotflow.io.limits.precheck before meshio or trimesh allocates ----------
@@ -253,7 +296,7 @@ def check_ply(path, size: int) -> None:
     ...         check_ply(path, 300)
     ...     except ShapeFileError as exc:
     ...         print(exc.problem)
-    declares 42 'vertex' records (126 values, at least 251 bytes as text) but the file holds 300 bytes (78 bytes after its header); truncated or corrupt
+    declares 42 'vertex' records (126 values, at least 251 bytes as text) but the file holds 300 bytes (105 bytes after its header); truncated or corrupt
     """
     with open(path, "rb") as fh:
         head = fh.read(_HEAD)

@@ -89,6 +89,9 @@ def info() -> dict:
 def line(limit: int | None = None, *, ascii: bool = False) -> str:
     """``rotflow VERSION: COMMAND`` as one line, cut to ``limit`` bytes (UTF-8, or ASCII) if given.
 
+    3D Slicer takes ``SPACE=RAS`` anywhere in a header line or comment for the file's coordinate
+    tag: the line writes ``SPACE=`` as ``SPACE\\x3d``, so that no file name is taken for one.
+
     Parameters
     ----------
     limit : int, optional
@@ -108,8 +111,11 @@ def line(limit: int | None = None, *, ascii: bool = False) -> str:
     ...     print(len(line(24).encode()), line(24).endswith("..."))
     rotflow V: rotflow mean a.vtk b.vtk -o mean.vtk
     24 True
+    >>> with recorded(["mean", "SPACE=LPS.vtk"]):
+    ...     print(line().split(": ")[1])
+    rotflow mean SPACE\\x3dLPS.vtk
     """
-    text = f"rotflow {version()}: {command()}"
+    text = f"rotflow {version()}: {command()}".replace("SPACE=", "SPACE\\x3d")
     if ascii:
         text = text.encode("ascii", "backslashreplace").decode("ascii")
     if limit is None or len(text.encode()) <= limit:
