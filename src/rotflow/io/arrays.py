@@ -282,7 +282,9 @@ def write_npz(path, shape: Shape) -> None:
     """Write a shape as a ``.npz`` archive that :func:`read_npz` reads back whole.
 
     The archive holds ``points``, ``closed`` (a numpy bool), ``faces`` for a mesh and ``frames``
-    ``(n, d, d)`` when the shape has them; other point data are not written. Uncompressed.
+    ``(n, d, d)`` when the shape has them, and rotflow's provenance, ``rotflow_version`` and
+    ``rotflow_command`` (0-d strings, :func:`rotflow.io.provenance.arrays`); other point data are
+    not written. Uncompressed.
 
     Parameters
     ----------
@@ -308,7 +310,7 @@ def write_npz(path, shape: Shape) -> None:
     ...     write_npz(path, curve)
     ...     print(sorted(np.load(path).files))
     ...     back = read_npz(path)
-    ['closed', 'points']
+    ['closed', 'points', 'rotflow_command', 'rotflow_version']
     >>> back.closed, np.array_equal(back.points, curve.points)
     (False, True)
     """
@@ -318,6 +320,9 @@ def write_npz(path, shape: Shape) -> None:
     fr = shape.frames()
     if fr is not None:
         arrays["frames"] = fr
+    from . import provenance
+
+    arrays.update(provenance.arrays())
     with open(path, "wb") as fh:
         np.savez(fh, **arrays)
 

@@ -310,7 +310,8 @@ def world_affine(affine, space: str = "ras") -> np.ndarray:
 
 
 def _output_header(header, shape, dtype, affine, *, times=None, slope_inter=(1.0, 0.0), intent=None):
-    """A NIfTI-1 header for an output: the input's (units, descrip...) with the output's geometry."""
+    """A NIfTI-1 header for an output: the input's (units, form codes...) with the output's geometry,
+    and rotflow's provenance in ``descrip`` and a JSON comment extension ``{"rotflow": {...}}``."""
     nib = _nib()
     if header is None:
         hdr = nib.Nifti1Header()
@@ -340,9 +341,15 @@ def _output_header(header, shape, dtype, affine, *, times=None, slope_inter=(1.0
         hdr.set_intent(intent, ())
     else:
         hdr.set_intent("none", ())
+    # provenance (rotflow.io.provenance): the version and as much of the command as descrip's 80
+    # bytes hold (never the input's description), and all of it in the JSON comment extension
+    from . import provenance
+
+    hdr["descrip"] = provenance.line(79, ascii=True).encode("ascii")
+    doc = provenance.info()
     if times is not None:
-        text = json.dumps({"rotflow": {"times": [float(t) for t in times]}})
-        hdr.extensions.append(nib.nifti1.Nifti1Extension("comment", text.encode()))
+        doc["times"] = [float(t) for t in times]
+    hdr.extensions.append(nib.nifti1.Nifti1Extension("comment", json.dumps({"rotflow": doc}).encode()))
     return hdr
 
 
@@ -370,7 +377,8 @@ class VolumeStream:
     affine : array_like, shape (4, 4)
         Voxel to RAS+ (NIfTI's convention), written as both the qform and the sform.
     header : nibabel header, optional
-        The input's header: its units, description and form codes are kept.
+        The input's header: its units and form codes are kept (``descrip`` says rotflow's version
+        and command instead, :mod:`rotflow.io.provenance`).
     times : sequence of float, optional
         The frames' times, kept in a NIfTI comment extension (JSON) and as the time step.
     slope_inter : (float, float)
@@ -532,7 +540,7 @@ def write_volumes(path, frames, affine, header=None, *, count: int | None = None
     affine : array_like, shape (4, 4)
         Voxel to RAS+.
     header : nibabel header, optional
-        The input's, for units, description and form codes.
+        The input's, for units and form codes (``descrip`` records rotflow's provenance).
     count : int, optional
         The number of frames; default ``len(frames)`` (give it for a generator).
     dtype : dtype-like, optional
