@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import rotflow
 from rotflow.io.m3d import read_m3d, write_m3d
 from rotflow.io.medial import read_medial
 from rotflow.medial import ellipsoid_model
@@ -170,7 +171,21 @@ def _round_trip(src, tmp):
 @pytest.mark.parametrize("src", SHANAPY, ids=lambda p: f"{p.parent.name}/{p.stem}")
 def test_shanapy_sample_round_trip(tmp_path, src):
     out = _round_trip(src, tmp_path)
-    assert out.read_bytes() == src.read_bytes()  # shanapy's float32 ascii, written back to the same file
+    _same_but_provenance(out, src)
+
+
+def _same_but_provenance(out, src, command="python API"):
+    """shanapy's float32 ascii, written back to the same file but for rotflow's header line and its
+    provenance (the field data rotflow_version and rotflow_command, which VTK's reader reads)."""
+    import pyvista as pv
+
+    lines = out.read_bytes().split(b"\n")
+    assert lines[1] == b"rotflow %s output" % rotflow.__version__.encode() and lines[4] == b"FIELD FieldData 2"
+    assert lines[5] == b"rotflow_version 1 1 string" and lines[8] == b"rotflow_command 1 1 string"
+    fd = pv.read(out).field_data
+    assert fd["rotflow_version"].tolist() == [rotflow.__version__] and fd["rotflow_command"].tolist() == [command]
+    orig = src.read_bytes().split(b"\n")
+    assert lines[:1] + lines[2:4] + lines[11:] == orig[:1] + orig[2:]
 
 
 def test_shanapy_layout_of_the_model():
@@ -219,7 +234,7 @@ def test_shanapy_through_read_medial_and_write_medial(tmp_path):
 
     a = read_medial(SHANAPY[0])
     write_medial(tmp_path / "a.vtk", a)
-    assert (tmp_path / "a.vtk").read_bytes() == SHANAPY[0].read_bytes()
+    _same_but_provenance(tmp_path / "a.vtk", SHANAPY[0])
     # a radial .srep.json model as a shanapy file (new models: binary float64, exact)
     j = read_medial(SREP / "reordered_srep.srep.json")
     write_medial(tmp_path / "j.vtk", j)
@@ -244,7 +259,8 @@ def test_shanapy_pair_on_the_command_line(tmp_path, capsys):
     assert mid.meta["points_dtype"] == "float64" and mid.meta["binary"]
     np.testing.assert_allclose(mid.hubs, flow.model(0.5).hubs, rtol=0, atol=1e-12)
     first = tmp_path / "series" / "top_srep_twist0_000.vtk"  # t = 0 is the source itself: its own form
-    assert first.read_bytes() == src.read_bytes()
+    _same_but_provenance(first, src, "rotflow interpolate " + " ".join([str(src), str(dst), "-o", str(tmp_path / "series"),
+                                                                        "--steps", "3", "-q"]))
 
 
 def test_shanapy_cohort_round_trip(tmp_path):

@@ -162,7 +162,10 @@ def write_srep_json(path, model: MedialModel, *, system: str | None = None, step
 
     Every coordinate is a JSON double (``0.0``, never ``0``), CrestPoints and Steps are integers
     (:func:`slicer_type_errors` finds nothing); a spoke's Direction is its whole vector, unit
-    direction times length. A model read from a ``.srep.json`` keeps its ``Display`` settings.
+    direction times length. A model read from a ``.srep.json`` keeps its ``Display`` settings. The
+    top-level key ``"rotflow"`` records the provenance (``{"version": ..., "command": ...}``,
+    :func:`rotflow.io.provenance.info`); Slicer's SkeletalRepresentation reader looks up
+    ``EllipticalSRep`` and ``Display`` only, and rotflow's reader ignores it too.
 
     Parameters
     ----------
@@ -245,6 +248,9 @@ def write_srep_json(path, model: MedialModel, *, system: str | None = None, step
     doc = {"EllipticalSRep": {"CrestPoints": int(lines), "Steps": int(steps), "Skeleton": skel}}
     if "Display" in model.meta:
         doc["Display"] = model.meta["Display"]
+    from . import provenance
+
+    doc["rotflow"] = provenance.info()  # Slicer's reader looks up EllipticalSRep and Display only
     Path(path).write_text(json.dumps(doc, indent=2, allow_nan=True))
 
 

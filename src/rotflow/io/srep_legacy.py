@@ -166,7 +166,9 @@ def write_legacy(path, model: MedialModel, *, binary: bool = True) -> None:
     point data (and, for a lattice, its quads); the crest file the crest spokes' tails, as a closed
     line. As in Slicer's files, ``spokeLength`` is the active scalars and ``spokeDirection`` the
     active vectors (``<PointData Scalars="spokeLength" Vectors="spokeDirection">``). A model read from a legacy header keeps its fields (colour, meshType, isMean,
-    crestShift, ...).
+    crestShift, ...). The header ends with an XML comment ``rotflow VERSION: COMMAND``
+    (:func:`rotflow.io.provenance.xml_comment`), the spoke files carry the provenance field data
+    (:func:`rotflow.io.vtk.save_polydata`).
 
     Parameters
     ----------
@@ -244,5 +246,8 @@ def write_legacy(path, model: MedialModel, *, binary: bool = True) -> None:
                 ET.SubElement(col, ck).text = cv
         elif key in values:
             ET.SubElement(root, key).text = values[key]
+    from . import provenance
+
+    root.append(ET.Comment(provenance.xml_comment()))  # last: XML readers skip comments, the fields keep their lines
     ET.indent(root)
     ET.ElementTree(root).write(header, xml_declaration=True, encoding="utf-8")

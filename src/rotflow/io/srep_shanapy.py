@@ -219,7 +219,7 @@ def write_shanapy(path, model: MedialModel, *, binary: bool | None = None, point
         The point type (VTK writes float32 ASCII to 6 significant digits, float64 ASCII to 11).
 
         With neither given, the file is written as the one the model was read from (shanapy's
-        float32 ASCII: a model read and written back gives the same file) when that loses nothing
+        float32 ASCII: a model read and written back gives the same points) when that loses nothing
         (to ``TOL.stored_twice`` of the points' size); otherwise, and for models from other
         formats, as exact BINARY float64 (shanapy's ``vtkPolyDataReader`` reads both).
 
@@ -245,7 +245,7 @@ def write_shanapy(path, model: MedialModel, *, binary: bool | None = None, point
     ...     write_shanapy(Path(tmp, "a.vtk"), m)
     ...     back = read_shanapy(Path(tmp, "a.vtk"))
     ...     print(Path(tmp, "a.vtk").read_bytes().splitlines()[2:5])
-    [b'BINARY', b'DATASET POLYDATA', b'POINTS 40 double']
+    [b'BINARY', b'DATASET POLYDATA', b'FIELD FieldData 2']
     >>> np.array_equal(back.up_ends(), m.up_ends()), np.array_equal(back.hubs, m.hubs)
     (True, True)
     """
