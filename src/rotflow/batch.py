@@ -29,6 +29,7 @@ import time
 from contextlib import contextmanager
 from pathlib import Path
 
+from .io import provenance
 from ._stages import begin
 from .pipeline import ENCODING_OPTIONS, OUTPUT_OPTIONS, PAIR_OPTIONS, InputError
 
@@ -245,8 +246,11 @@ def pair_job(row: dict, force: bool = False) -> dict:
         opts.pop("format", None), opts.pop("fps", None), opts.pop("method", None), opts.pop("binary", None)
         rows = pipeline.compare(row["source"], row["target"], **opts)
         flat = {f"{m}_{k}": rows[m][k] for m in rows for k in METRICS}
+        from .io.provenance import info
+
+        doc = {**{k: (v if v == v else None) for k, v in flat.items()}, "rotflow": info()}
         with atomic_paths(_metrics_path(row["output"]), force=True) as (tmp,):
-            tmp.write_text(json.dumps({k: (v if v == v else None) for k, v in flat.items()}, allow_nan=False))
+            tmp.write_text(json.dumps(doc, allow_nan=False))
         out.update(flat)
     except Exception as exc:  # a failing pair is reported, not raised: the batch goes on
         out["status"] = "failed"
@@ -272,6 +276,7 @@ def serve() -> None:
     proto.flush()
     for line in sys.stdin:
         task = json.loads(line)
+        provenance.set_command(task.get("command"))  # the parent's command line, which the pair's files record
         result = pair_job(task["row"], task["force"])
         proto.write(json.dumps(result) + "\n")
         proto.flush()
@@ -308,12 +313,13 @@ class _Child:
             self.proc.wait()
         self.proc = None
 
-    def run(self, row: dict, force: bool, timeout: float) -> dict:
+    def run(self, row: dict, force: bool, timeout: float, command: str | None = None) -> dict:
         with self.lock:
             if self.proc is None or self.proc.poll() is not None:
                 self._start()
             try:
-                self.proc.stdin.write(json.dumps({"row": row, "force": force}) + "\n")
+                task = {"row": row, "force": force, "command": command or provenance.command()}
+                self.proc.stdin.write(json.dumps(task) + "\n")
                 self.proc.stdin.flush()
             except OSError:
                 self._end()
@@ -344,7 +350,7 @@ def _clean_after_kill(output: str) -> None:
 _CHILD = _Child()
 
 
-def run_pair(row: dict, force: bool = False, timeout: float = DEFAULT_TIMEOUT) -> dict:
+def run_pair(row: dict, force: bool = False, timeout: float = DEFAULT_TIMEOUT, command: str | None = None) -> dict:
     """One pair as a dask task: skipped if complete, else run in the worker's child process.
 
     A pair is complete when its output and its ``OUTPUT.metrics.json`` both exist; then the
@@ -360,6 +366,9 @@ def run_pair(row: dict, force: bool = False, timeout: float = DEFAULT_TIMEOUT) -
         Run the pair even if complete, replacing its output.
     timeout : float
         Seconds the pair may take; then its process is ended and partial outputs removed.
+    command : str, optional
+        The command line the pair's files record (:mod:`rotflow.io.provenance`): the batch's,
+        which the worker's process does not know. Default: this process's.
 
     Returns
     -------
@@ -389,10 +398,10 @@ def run_pair(row: dict, force: bool = False, timeout: float = DEFAULT_TIMEOUT) -
     mpath = _metrics_path(row["output"])
     try:
         if Path(row["output"]).exists() and mpath.exists() and not force:
-            out.update({k: ("nan" if v is None else v) for k, v in json.loads(mpath.read_text()).items()})
+            out.update({k: ("nan" if v is None else v) for k, v in json.loads(mpath.read_text()).items() if k != "rotflow"})
             out.update(status="skipped (complete)", seconds=0.0)
             return out
-        out = _CHILD.run(row, force, timeout)
+        out = _CHILD.run(row, force, timeout, command)
     except Exception as exc:
         out.update(status="timed out" if isinstance(exc, TimeoutError) else "failed", error=_one_line(exc))
     out["seconds"] = round(time.perf_counter() - start, 3)
@@ -519,7 +528,9 @@ def dask_client(workers: int = 2, scheduler=None, what: str = "rotflow batch"):
 def _run_rows(client, distributed, rows, force, timeout, progress) -> list[dict]:
     """Submit each row as one :func:`run_pair` task and gather the results in manifest order."""
     begin(f"running {len(rows)} pairs", f"ran {len(rows)} pairs", status=not progress)  # the pairs' bar
-    futures = [client.submit(run_pair, row, force, timeout, pure=False, key=f"rotflow-pair-{i}") for i, row in enumerate(rows)]
+    command = provenance.command()  # the workers' processes record the batch's command line, not their own
+    futures = [client.submit(run_pair, row, force, timeout, command, pure=False, key=f"rotflow-pair-{i}")
+               for i, row in enumerate(rows)]
     index = {f.key: i for i, f in enumerate(futures)}
     results = [None] * len(rows)
     bar = None

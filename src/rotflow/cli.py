@@ -448,7 +448,9 @@ def cmd_demo(args) -> int:
             if bar is not None:
                 bar.update(1)
         _demo_mrep(tmp, times, results)
-        (tmp / "summary.json").write_text(json.dumps(results, indent=2))
+        from .io.provenance import info
+
+        (tmp / "summary.json").write_text(json.dumps({**results, "rotflow": info()}, indent=2))
     if bar is not None:
         bar.close()
     if not args.quiet:

@@ -803,10 +803,13 @@ def _fringe(cohort: Cohort, result, modes_, n_modes: int):
     for k, name in enumerate(cohort.names):
         member = result.members[k].hubs if medial else result.members[k]
         data[f"path_length_from_mean {name}"] = path_lengths(base, result.frames, member, result.member_frames[k])[0]
-    if medial:
-        return Shape(base, point_data=data)
+    if medial:  # on the hubs, tagged with the mean's coordinate system when it is known
+        from .medial.outputs import held_space
+
+        space = held_space(result.model)
+        return Shape(base, point_data=data, meta={} if space is None else {"space": space})
     first = cohort.shapes[0]
-    return Shape(base, first.faces, first.closed, data)
+    return Shape(base, first.faces, first.closed, data, meta={"space": first.meta["space"]} if "space" in first.meta else {})
 
 
 def modes(paths, output, *, n_modes: int | None = None, align: str = "rigid", force: bool = False,

@@ -411,6 +411,9 @@ def _summary(folder: Path, rows, *, image, source, target, space, far, order, la
         "residual": "|phi_t(A_i) - S[t]_i| at the shape's vertices, S[t] the rotational flow (shape units)",
         "times": rows,
     }
+    from .io.provenance import info
+
+    doc["rotflow"] = info()  # the version and command line that wrote the folder
     (folder / "summary.json").write_text(json.dumps(doc, indent=1))
     with open(folder / "summary.csv", "w", newline="", encoding="utf-8") as f:
         w = csv.writer(f)

@@ -167,7 +167,9 @@ def reproduce(out: Path, progress=None) -> list[dict]:
     _write_csv(out / "fig7.csv", {k: n7[k] for k in ("t", "volume_rotational", "volume_straight")})
     step(1)
     rows = paper_claims({"fig1": n1, "fig2": n2, "fig4": n4, "sweeps": sw, "fig6": n6, "fig7": n7, "theory": th})
-    (out / "report.md").write_text(markdown_report(rows))
+    from ..io.provenance import xml_comment
+
+    (out / "report.md").write_text(markdown_report(rows) + f"\n<!--{xml_comment()}-->\n")  # the version and command line
     keys = ("section", "claim", "measured", "verdict", "holds", "reason", "where")
     _write_csv(out / "claims.csv", {k: [str(c[k]) for c in rows] for k in keys})
     return rows

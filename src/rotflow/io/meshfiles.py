@@ -227,9 +227,10 @@ def _sign(path, fmt: str, meta: dict) -> None:
     PLY: ``comment SPACE=RAS`` (when the shape is tagged) and ``comment rotflow VERSION: COMMAND``
     in place of meshio's ``comment Created by meshio ...``; OBJ and OFF: the same as ``#`` lines; a
     binary STL: its 80-byte header (``SPACE=RAS rotflow VERSION: COMMAND``, cut to fit and padded
-    with spaces). 3D Slicer reads ``SPACE=`` in these places (PLY comments, the OBJ comment, the STL
-    header); the command writes ``SPACE=`` as ``SPACE\x3d`` so that a file name is never taken for a
-    tag. An ASCII STL has no room (its only text is the solid's name) and is left as meshio wrote it.
+    with spaces); an ASCII STL: the same line, whole, as the solid's name (``solid SPACE=RAS ...``,
+    where VTK's and Slicer's writers put their header). 3D Slicer reads ``SPACE=`` in these places
+    (PLY comments, the OBJ comment, the STL header); the command writes ``SPACE=`` as
+    ``SPACE\x3d`` so that a file name is never taken for a tag.
     """
     from . import provenance
     from .vtk import space_of
@@ -242,6 +243,12 @@ def _sign(path, fmt: str, meta: dict) -> None:
             text += provenance.line(_STL_HEADER - len(text), ascii=True)
             with open(path, "r+b") as fh:
                 fh.write(text.encode("ascii").ljust(_STL_HEADER, b" "))
+            return
+        data = Path(path).read_bytes()
+        if data.startswith(b"solid\n"):  # ASCII: the solid's name, where VTK's writer puts its header
+            from .vtk import write_bytes
+
+            write_bytes(path, b"solid " + " ".join([*tag, provenance.line(ascii=True)]).encode("ascii") + data[5:])
         return
     ours = [*tag, provenance.line(ascii=True)]
     lead = b"comment " if fmt == ".ply" else b"# "

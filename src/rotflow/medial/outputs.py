@@ -10,10 +10,43 @@ from .boundary import boundary_mesh, smooth_boundary
 from .flow import BoundaryFlow, MedialFlow, MedialStraightFlow
 
 __all__ = ["medial_flows", "smooth_paths", "figure_medial", "write_medial_series", "spoke_polydata", "write_medial_pvd",
-           "SPOKE_KINDS"]
+           "held_space", "SPOKE_KINDS"]
 
 #: Values of the ``spokeKind`` cell array of :func:`spoke_polydata`.
 SPOKE_KINDS = {"up": 0, "down": 1, "crest": 2}
+
+
+def held_space(model) -> str | None:
+    """The coordinate system a medial model's coordinates are held in, when one is known.
+
+    ``meta["space"]`` (``"RAS"``/``"LPS"``, set where models of different tags meet), else RAS for
+    a model read from a ``.srep.json`` (its reader converts every vector to RAS), else None: legacy
+    s-reps, ``.m3d`` and shanapy files name no system. The VTK files written beside a model carry
+    this as 3D Slicer's ``SPACE`` tag (:func:`rotflow.io.vtk.tag_space`), so that Slicer draws them
+    where the model is.
+
+    Parameters
+    ----------
+    model : MedialModel
+
+    Returns
+    -------
+    str or None
+
+    Examples
+    --------
+    >>> from rotflow.medial import ellipsoid_model
+    >>> m = ellipsoid_model(3, 5)
+    >>> held_space(m) is None, held_space(m.copy(meta={"format": "srep.json"}))
+    (True, 'RAS')
+    """
+    space = model.meta.get("space")
+    if space in ("RAS", "LPS"):
+        return space
+    return "RAS" if model.meta.get("format") == "srep.json" else None
+
+
+_RAS_LPS = np.array([-1.0, -1.0, 1.0])  # RAS <-> LPS: x and y negated
 
 
 def medial_flows(m0, m1, methods=("rotational", "straight")) -> dict:
@@ -142,6 +175,11 @@ def write_medial_series(out: Path, flow, times, *, fmt: str, stem: str, progress
     """Into the (temporary) folder ``out``: one model file per time in ``fmt``, its implied boundary
     (``_boundary.vtp``, coarse, in lattice order) and ``times.csv``.
 
+    Beside a ``.srep.json`` the boundary is written in the file's ``CoordinateSystem`` (LPS for new
+    models, as Slicer writes them) and carries 3D Slicer's ``SPACE`` tag of it, so that Slicer
+    draws the boundary on its s-rep; beside other formats it holds the model's coordinates, tagged
+    when their system is known (:func:`held_space`).
+
     Parameters
     ----------
     out : pathlib.Path
@@ -173,13 +211,19 @@ def write_medial_series(out: Path, flow, times, *, fmt: str, stem: str, progress
 
     out.mkdir(exist_ok=True)  # atomic_paths made it, marked as rotflow's
     _, faces = boundary_mesh(flow.model0)
+    held = written = held_space(flow.model0)
+    if fmt == ".srep.json":  # the system write_srep_json writes, from RAS unless held in LPS
+        held, written = held or "RAS", flow.model0.meta.get("coordinate_system", "LPS")
+    sign = _RAS_LPS if held != written else 1.0
+    meta = {} if written is None else {"space": written}
+    boundary = BoundaryFlow(flow)
     width = max(3, len(str(len(times) - 1)))
     rows = []
     for k, t in enumerate(times):
         m = flow.model(float(t))
         name = f"{stem}_{k:0{width}d}"
         write_medial(out / f"{name}{fmt}", m, fmt)
-        write_raw(out / f"{name}_boundary.vtp", Shape(BoundaryFlow(flow).positions(float(t)), faces))
+        write_raw(out / f"{name}_boundary.vtp", Shape(boundary.positions(float(t)) * sign, faces, meta=meta))
         rows.append(f"{k},{float(t)!r},{name}{fmt}")
         if progress is not None:
             progress(1)
@@ -291,6 +335,9 @@ def write_medial_pvd(out, flow, times, *, force=False, inputs=(), progress=None)
     ``name="boundary"``, the implied boundary mesh (``OUT/OUT_<k>.vtp``, with the point data of
     :func:`rotflow.io.series.step_point_data`, as a mesh series has), and ``part="1"``
     ``name="spokes"``, :func:`spoke_polydata` of ``flow.model(t)`` (``OUT/OUT_spokes_<k>.vtp``).
+    Both carry the provenance field data (:func:`rotflow.io.vtk.tag_provenance`) and, when the
+    model's system is known (:func:`held_space`), 3D Slicer's ``SPACE`` tag; the ``.pvd`` the
+    provenance comment.
     ParaView's PVD reader gives a multiblock of the two named blocks per time; pyvista's
     ``PVDReader`` a ``MultiBlock`` of the two (boundary first, as its datasets are sorted by part).
     Written atomically: the folder first, the ``.pvd`` last.
@@ -341,14 +388,17 @@ def write_medial_pvd(out, flow, times, *, force=False, inputs=(), progress=None)
     from ..io import Shape
     from ..io.atomic import atomic_paths
     from ..io.series import step_point_data
-    from ..io.vtk import polydata, write_bytes
+    from ..io import provenance
+    from ..io.vtk import polydata, tag_provenance, tag_space, write_bytes
 
     out = Path(out)
     folder = out.with_suffix("")
     boundary = BoundaryFlow(flow)
     _, faces = boundary_mesh(flow.model0)
     template = Shape(boundary.positions(0.0), faces)
+    space = held_space(flow.model0)
     root = ET.Element("VTKFile", type="Collection", version="0.1", byte_order="LittleEndian")
+    root.append(ET.Comment(provenance.xml_comment()))  # ParaView's reader skips comments
     coll = ET.SubElement(root, "Collection")
     width = max(3, len(str(len(times) - 1)))
     with atomic_paths(folder, out, force=force, inputs=inputs, folders=[True, False]) as (tmp_dir, tmp_pvd):
@@ -361,6 +411,8 @@ def write_medial_pvd(out, flow, times, *, force=False, inputs=(), progress=None)
                 mesh.point_data[key] = arr
             names = (f"{folder.name}_{k:0{width}d}.vtp", f"{folder.name}_spokes_{k:0{width}d}.vtp")
             for part, (name, data, label) in enumerate(zip(names, (mesh, spoke_polydata(model)), ("boundary", "spokes"))):
+                tag_space(data, space)
+                tag_provenance(data)
                 write_bytes(tmp_dir / name, _vtp_bytes(data))
                 ET.SubElement(coll, "DataSet", timestep=repr(t), group="", part=str(part), name=label,
                               file=f"{folder.name}/{name}")
