@@ -119,18 +119,27 @@ def _gifti_pair(tmp_path):
     return nib, paths, faces
 
 
+def _own(meta):
+    """The image's metadata but rotflow's provenance (rotflow_version, rotflow_command), which every output adds."""
+    import rotflow
+
+    meta = dict(meta)
+    assert meta.pop("rotflow_version") == rotflow.__version__ and meta.pop("rotflow_command").startswith("rotflow ")
+    return meta
+
+
 def test_workbench_single_time_keeps_its_surf_gii_name_and_meta(tmp_path):
     nib, (a, b), faces = _gifti_pair(tmp_path)
     _run(a, b, "-o", tmp_path / "lh.mid.surf.gii", "--times", 0.5)
     img = nib.load(str(tmp_path / "lh.mid.surf.gii"))
-    assert dict(img.meta) == {"AnatomicalStructurePrimary": "CortexLeft"}
+    assert _own(img.meta) == {"AnatomicalStructurePrimary": "CortexLeft"}
     assert dict(img.get_arrays_from_intent("NIFTI_INTENT_POINTSET")[0].meta) == {"GeometricType": "Anatomical"}
     np.testing.assert_array_equal(img.agg_data("NIFTI_INTENT_TRIANGLE"), faces)
     # folder frames are named as surfaces, which Workbench takes as such, metadata intact
     _run(a, b, "-o", tmp_path / "frames", "--steps", 3)
     frames = sorted((tmp_path / "frames").glob("*.gii"))
     assert [f.name for f in frames] == ["lh_000.surf.gii", "lh_001.surf.gii", "lh_002.surf.gii"]
-    assert all(dict(nib.load(str(f)).meta) == {"AnatomicalStructurePrimary": "CortexLeft"} for f in frames)
+    assert all(_own(nib.load(str(f)).meta) == {"AnatomicalStructurePrimary": "CortexLeft"} for f in frames)
     assert (tmp_path / "frames" / "times.csv").read_text().splitlines()[1] == "0,0.0,lh_000.surf.gii"
 
 
