@@ -262,3 +262,19 @@ def test_batch_records_its_command_in_every_pair(tmp_path, capsys):
     with open(tmp_path / "pairs-summary.csv", newline="") as fh:
         [row] = list(csv.DictReader(fh))
     assert row["status"] == "skipped (complete)" and float(row["rotational_max_fa"]) == doc["rotational_max_fa"]
+
+
+def test_pictures_and_the_viewer_page(tmp_path, capsys):
+    from PIL import Image
+
+    a, b = pair(tmp_path, ".vtk")
+    for ext in (".png", ".gif", ".html"):
+        out = tmp_path / f"flow{ext}"
+        command = run(["interpolate", a, b, "-o", out, "--steps", "3", "-q"], capsys)
+        line = f"rotflow {VERSION}: {command}"
+        if ext == ".png":  # the PNG text chunk every image viewer's "properties" shows
+            assert Image.open(out).text["Software"] == line
+        elif ext == ".gif":
+            assert Image.open(out).info["comment"] == line.encode("ascii")
+        else:
+            assert f"<!-- rotflow {VERSION}: {xml_safe(command)} -->" in out.read_text(encoding="utf-8")

@@ -198,7 +198,8 @@ def save_figure(fig, path, dpi: float = 110) -> None:
     ----------
     fig : matplotlib.figure.Figure
     path : str or os.PathLike
-        Output file; its suffix (``.png``, ``.svg``, ``.pdf``) picks the format.
+        Output file; its suffix (``.png``, ``.svg``, ``.pdf``) picks the format. A PNG's
+        ``Software`` text records rotflow's version and command line (:mod:`rotflow.io.provenance`).
     dpi : float
         Resolution of raster formats.
 
@@ -211,6 +212,9 @@ def save_figure(fig, path, dpi: float = 110) -> None:
     ...     print(sorted(p.name for p in pathlib.Path(d).iterdir()))
     ['x.png']
     """
+    from .io.provenance import line
+
     plt = pyplot()
-    fig.savefig(path, dpi=dpi)
+    png = str(path).lower().endswith(".png")  # a PNG's Software text: the version and command line
+    fig.savefig(path, dpi=dpi, **({"metadata": {"Software": line(ascii=True)}} if png else {}))
     plt.close(fig)

@@ -387,11 +387,14 @@ def write_animation(path, frames, *, fps: float = 12.0) -> None:
     ...     print(sorted(p.name for p in pathlib.Path(d).iterdir()))
     ['a.gif']
     """
+    from .io.provenance import line
+
     iio = require("imageio.v3", f"writing {path}")
     path = Path(path)
     frames = list(frames)
-    if path.suffix.lower() == ".gif":
-        data = iio.imwrite("<bytes>", np.stack(frames), extension=".gif", duration=1000.0 / fps, loop=0)
+    if path.suffix.lower() == ".gif":  # its comment extension records the version and command line
+        data = iio.imwrite("<bytes>", np.stack(frames), extension=".gif", duration=1000.0 / fps, loop=0,
+                           comment=line(ascii=True).encode("ascii"))
         with open(path, "wb") as fh:
             fh.write(data)
     elif path.suffix.lower() == ".mp4":
@@ -400,7 +403,7 @@ def write_animation(path, frames, *, fps: float = 12.0) -> None:
         h, w = frames[0].shape[:2]
         frames = [np.ascontiguousarray(f[: h - h % 2, : w - w % 2, :3]) for f in frames]
         writer = ffmpeg.write_frames(str(path), (w - w % 2, h - h % 2), fps=fps, codec="libx264", macro_block_size=2,
-                                     ffmpeg_log_level="error")
+                                     ffmpeg_log_level="error", output_params=["-metadata", f"comment={line()}"])
         writer.send(None)
         try:
             for f in frames:

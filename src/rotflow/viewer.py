@@ -367,8 +367,10 @@ def viewer_page(flows: dict, times, *, faces=None, closed: bool = True, title: s
     data["blobs"] = blobs.to_json()
     script = resources.files("rotflow").joinpath("viewer.js").read_text(encoding="utf-8")
     step = (t1 - t0) / 1000 if t1 > t0 else "any"
+    from .io.provenance import xml_comment  # the version and command line, as an HTML comment
+
     return (
-        "<!DOCTYPE html>\n<html>\n<head>\n<meta charset=\"utf-8\">\n"
+        f"<!DOCTYPE html>\n<html>\n<!--{xml_comment()}-->\n<head>\n<meta charset=\"utf-8\">\n"
         f"<title>{html.escape(str(title))}</title>\n"
         "<style>body{font-family:sans-serif;margin:8px}#rotflow-controls{display:flex;align-items:center;gap:12px;"
         "margin:4px 16px}#rotflow-t{flex:1}#rotflow-label{font-variant-numeric:tabular-nums;min-width:6em}</style>\n"
