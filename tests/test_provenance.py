@@ -165,6 +165,11 @@ def test_nifti_descrip_and_summary_json(tmp_path, capsys):
     assert field.header["descrip"].tobytes().rstrip(b"\0").decode("ascii") == descrip
     summary = json.loads((fields / "summary.json").read_text())
     assert summary["rotflow"] == {"version": VERSION, "command": command}
+    # the slice picture and the slice viewer beside the output
+    from PIL import Image
+
+    assert Image.open(tmp_path / "warped-slices.png").text["Software"] == line
+    assert f"<!-- rotflow {VERSION}: {xml_safe(command)} -->" in (tmp_path / "warped.html").read_text(encoding="utf-8")
 
 
 def test_srep_json_and_its_boundary_in_slicer_space(tmp_path, capsys):

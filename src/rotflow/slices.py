@@ -329,7 +329,10 @@ def slice_viewer_page(volumes, times, vertices, faces=None, *, labels: bool = Fa
         "faces": None if faces is None else _b64(np.asarray(faces, dtype="<i4").reshape(-1)),
     }
     text = json.dumps(data).replace("</", "<\\/")
-    return _PAGE.replace("__TITLE__", html.escape(title)).replace("__DATA__", text)
+    from .io.provenance import xml_comment  # the version and command line, as an HTML comment
+
+    page = _PAGE.replace("__TITLE__", html.escape(title)).replace("__DATA__", text)
+    return page.replace("<!DOCTYPE html>\n", f"<!DOCTYPE html>\n<!--{xml_comment()}-->\n", 1)
 
 
 def write_slice_viewer(path, volumes, times, vertices, faces=None, **kw) -> None:
