@@ -283,3 +283,19 @@ def test_pictures_and_the_viewer_page(tmp_path, capsys):
             assert Image.open(out).info["comment"] == line.encode("ascii")
         else:
             assert f"<!-- rotflow {VERSION}: {xml_safe(command)} -->" in out.read_text(encoding="utf-8")
+
+
+def test_legacy_spoke_files_of_a_model_in_a_known_space_are_tagged(tmp_path):
+    import pyvista as pv
+
+    from rotflow.io.medial import read_medial, write_medial
+    from rotflow.medial import ellipsoid_model
+
+    model = ellipsoid_model(3, 5).copy(meta={"space": "LPS"})  # as where models of different tags meet
+    write_medial(tmp_path / "header.xml", model)
+    spokes = [p for p in tmp_path.iterdir() if p.suffix in (".vtp", ".vtk")]
+    assert len(spokes) == 3
+    for p in spokes:
+        assert pv.read(p).field_data["SPACE"].tolist() == ["LPS"], p.name
+    back = read_medial(tmp_path / "header.xml")  # the tag does not change what rotflow reads
+    np.testing.assert_array_equal(back.hubs, model.hubs)
