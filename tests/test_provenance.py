@@ -263,10 +263,12 @@ def test_batch_records_its_command_in_every_pair(tmp_path, capsys):
     assert doc["rotflow"] == {"version": VERSION, "command": command}
     with np.load(tmp_path / "ab.npz") as z:
         assert str(z["rotflow_command"]) == command
-    run(["batch", manifest, "--workers", "1", "-q"], capsys)  # a rerun skips the pair: its recorded metrics, not the provenance, fill the row
-    with open(tmp_path / "pairs-summary.csv", newline="") as fh:
-        [row] = list(csv.DictReader(fh))
-    assert row["status"] == "skipped (complete)" and float(row["rotational_max_fa"]) == doc["rotational_max_fa"]
+    from rotflow.batch import run_pair
+
+    # a rerun skips the pair: its recorded metrics, not the provenance, fill the row
+    again = run_pair({"source": str(a), "target": str(b), "output": str(tmp_path / "ab.npz"), "options": {}})
+    assert again["status"] == "skipped (complete)" and "rotflow" not in again
+    assert again["rotational_max_fa"] == doc["rotational_max_fa"]
 
 
 def test_pictures_and_the_viewer_page(tmp_path, capsys):
