@@ -275,7 +275,7 @@ def test_pictures_and_the_viewer_page(tmp_path, capsys):
     from PIL import Image
 
     a, b = pair(tmp_path, ".vtk")
-    for ext in (".png", ".gif", ".html"):
+    for ext in (".png", ".gif", ".mp4", ".html"):
         out = tmp_path / f"flow{ext}"
         command = run(["interpolate", a, b, "-o", out, "--steps", "3", "-q"], capsys)
         line = f"rotflow {VERSION}: {command}"
@@ -283,6 +283,14 @@ def test_pictures_and_the_viewer_page(tmp_path, capsys):
             assert Image.open(out).text["Software"] == line
         elif ext == ".gif":
             assert Image.open(out).info["comment"] == line.encode("ascii")
+        elif ext == ".mp4":  # the container's metadata, as ffmpeg itself exports it (no "=", ";", "#" to escape here)
+            import subprocess
+
+            import imageio_ffmpeg
+
+            probe = subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-v", "error", "-i", str(out), "-f", "ffmetadata", "-"],
+                                   capture_output=True, text=True, check=True)
+            assert f"comment={line}" in probe.stdout.splitlines()
         else:
             assert f"<!-- rotflow {VERSION}: {xml_safe(command)} -->" in out.read_text(encoding="utf-8")
 
