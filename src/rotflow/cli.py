@@ -448,7 +448,9 @@ def cmd_demo(args) -> int:
             if bar is not None:
                 bar.update(1)
         _demo_mrep(tmp, times, results)
-        (tmp / "summary.json").write_text(json.dumps(results, indent=2))
+        from .io.provenance import info
+
+        (tmp / "summary.json").write_text(json.dumps({**results, "rotflow": info()}, indent=2))
     if bar is not None:
         bar.close()
     if not args.quiet:
@@ -896,10 +898,12 @@ def main(argv=None) -> int:
         return EXIT_BAD_INPUT
     from .io import OutputError, ShapeFileError  # after parsing: --help and --version do not import the readers
 
+    from .io.provenance import recorded  # the command line every output records
+
     quiet_process()
     previous = terminate_on_signals()
     try:
-        with _quiet_warnings() as notes, _displayed(args):
+        with _quiet_warnings() as notes, _displayed(args), recorded(sys.argv[1:] if argv is None else argv):
             code = args.func(args)
         for text in notes:
             _error(text, prefix="rotflow: note: ")
