@@ -725,7 +725,7 @@ def distances(paths, output, *, align: str = "rigid", workers: int | None = None
 
 
 def _heatmap(path, d, names, rho, align) -> None:
-    from .drawing import pyplot, save_figure
+    from .drawing import literal, pyplot, save_figure
 
     plt = pyplot()
     k = len(names)
@@ -734,22 +734,22 @@ def _heatmap(path, d, names, rho, align) -> None:
     im = ax.imshow(d, cmap="viridis", interpolation="nearest")
     fig.colorbar(im, ax=ax, label="flow distance")
     if k <= 40:
-        ax.set_xticks(range(k), names, rotation=90, fontsize=7)
-        ax.set_yticks(range(k), names, fontsize=7)
-    ax.set_title(f"flow distances of {k} members (rho = {rho:.4g}, align {align})", fontsize=10, parse_math=False)
+        ax.set_xticks(range(k), [literal(n) for n in names], rotation=90, fontsize=7)
+        ax.set_yticks(range(k), [literal(n) for n in names], fontsize=7)
+    ax.set_title(f"flow distances of {k} members (rho = {rho:.4g}, align {align})", fontsize=10)
     fig.tight_layout()
     save_figure(fig, path)
 
 
 def _embedding(path, coords, values, names) -> None:
-    from .drawing import pyplot, save_figure
+    from .drawing import literal, pyplot, save_figure
 
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.5, 5.5))
     ax.scatter(coords[:, 0], coords[:, 1], color="#1f6fb2")
     if len(names) <= 60:
         for (x, y), name in zip(coords, names):
-            ax.annotate(name, (x, y), fontsize=7, xytext=(3, 3), textcoords="offset points")
+            ax.annotate(literal(name), (x, y), fontsize=7, xytext=(3, 3), textcoords="offset points")
     pos = values[values > 0].sum()
     share = values[:2].clip(0).sum() / pos if pos > 0 else 0.0
     ax.set_aspect("equal", adjustable="datalim")

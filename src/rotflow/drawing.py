@@ -2,6 +2,12 @@
 
 matplotlib is an optional extra (``pip install 'rotflow[plot]'``): :func:`pyplot` imports it on first
 use, selects the headless Agg backend, and raises an ImportError naming the extra when it is missing.
+
+Every text rotflow draws is literal: titles, labels, tick labels and legends carry names of files and
+texts read from files, and a ``$`` in them is a character, not the start of matplotlib's mathtext (a
+name such as ``x$_$y.vtk`` made matplotlib raise while laying the figure out). Each such text passes
+through :func:`literal` where it is handed to matplotlib; rotflow's figures use no mathtext, and
+matplotlib's settings (``text.parse_math``) are left as the user has them.
 The other helpers are plain numpy, except :func:`setup_3d` and :func:`save_figure`, which act on
 matplotlib objects handed to them.
 """
@@ -14,6 +20,7 @@ from .io._optional import require
 
 __all__ = [
     "pyplot",
+    "literal",
     "closed_loop",
     "limits",
     "setup_3d",
@@ -54,6 +61,36 @@ def pyplot():
     import matplotlib.pyplot as plt
 
     return plt
+
+
+def literal(text) -> str:
+    r"""``text`` as matplotlib draws it literally: every ``$`` escaped, so that no mathtext is parsed.
+
+    matplotlib reads a text with two or more unescaped ``$`` as mathtext (and raises on a name such
+    as ``x$_$y.vtk``); an escaped ``\$`` is drawn as ``$`` and nothing else changes. Every title,
+    label, tick label, legend entry and annotation of rotflow that holds a file name or a text read
+    from a file goes through this helper.
+
+    Parameters
+    ----------
+    text : object
+        Converted with ``str``.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> literal("x$_$y.vtk")
+    'x\\$_\\$y.vtk'
+    >>> plt = pyplot()
+    >>> fig, ax = plt.subplots()
+    >>> t = ax.set_title(literal("x$_$y.vtk"))
+    >>> fig.canvas.draw()  # without literal() matplotlib raises here: "$_$" is mathtext
+    >>> plt.close(fig)
+    """
+    return str(text).replace("$", "\\$")
 
 
 def closed_loop(points, closed: bool = True) -> np.ndarray:

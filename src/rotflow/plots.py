@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .drawing import METHOD_COLOURS, check_times, closed_loop, limits, pyplot, save_figure, setup_3d, shade
+from .drawing import METHOD_COLOURS, check_times, closed_loop, limits, literal, pyplot, save_figure, setup_3d, shade
 from .io._optional import require
 
 __all__ = [
@@ -118,11 +118,11 @@ def figure_curves(paths: dict, times, *, closed: bool = True, title: str | None 
         ax.set_xlim(lo[0], hi[0])
         ax.set_ylim(lo[1], hi[1])
         ax.set_aspect("equal")
-        ax.set_title(f"{label} flow" if label != "straight" else "straight line", fontsize=10)
+        ax.set_title(literal(f"{label} flow" if label != "straight" else "straight line"), fontsize=10)
         ax.set_xticks([])
         ax.set_yticks([])
     if title:
-        fig.suptitle(title, fontsize=11, parse_math=False)
+        fig.suptitle(literal(title), fontsize=11)
     fig.tight_layout()
     return fig
 
@@ -169,7 +169,7 @@ def figure_centers(p0, p1, centers, mid, *, closed: bool = True, title: str | No
     ax.set_xticks([])
     ax.set_yticks([])
     if title:
-        ax.set_title(title, fontsize=10, parse_math=False)
+        ax.set_title(literal(title), fontsize=10)
     fig.tight_layout()
     return fig
 
@@ -220,9 +220,9 @@ def figure_snapshots(paths: dict, faces, times, *, title: str | None = None, ele
             verts = pos[c][faces]
             ax.add_collection3d(Poly3DCollection(verts, facecolors=shade(verts, cmap(0.3 + 0.5 * c / max(cols - 1, 1))), edgecolor="none"))
             setup_3d(ax, lo, hi, elev, azim)
-            ax.set_title(f"{'straight' if label == 'straight' else label}  t = {t:.2f}", fontsize=8)
+            ax.set_title(literal(f"{'straight' if label == 'straight' else label}  t = {t:.2f}"), fontsize=8)
     if title:
-        fig.suptitle(title, fontsize=11, parse_math=False)
+        fig.suptitle(literal(title), fontsize=11)
     fig.subplots_adjust(left=0, right=1, bottom=0, top=0.9 if title else 0.95, wspace=0, hspace=0.1)
     return fig
 
@@ -272,9 +272,9 @@ def figure_collisions(shots: dict, *, faces=None, closed: bool = True, title: st
                 ax.scatter(*pts.T, s=60, c="red", marker="x", zorder=5)
             ax.set_aspect("equal")
             ax.axis("off")
-        ax.set_title(f"{label}: {state}", fontsize=9)
+        ax.set_title(literal(f"{label}: {state}"), fontsize=9)
     if title:
-        fig.suptitle(title, fontsize=11, parse_math=False)
+        fig.suptitle(literal(title), fontsize=11)
     return fig
 
 
@@ -344,10 +344,10 @@ def animation_frames(paths: dict, times, *, faces=None, closed: bool = True, tit
             ax.set_xticks([])
             ax.set_yticks([])
             artists.append(("2d", line, pos, None))
-        ax.set_title(name, fontsize=10)
+        ax.set_title(literal(name), fontsize=10)
     label_text = fig.text(0.5, 0.02, "", ha="center", fontsize=10)
     if title:
-        fig.suptitle(title, fontsize=11, parse_math=False)
+        fig.suptitle(literal(title), fontsize=11)
     for k, t in enumerate(times):
         for kind, art, pos, cmap in artists:
             if kind == "3d":

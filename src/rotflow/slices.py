@@ -8,7 +8,18 @@ the page itself from the shape's triangles (:func:`write_slice_viewer`).
 
 Coordinates are voxel indices of the image: a shape is passed as its points mapped by the inverse
 of the image's affine (in the shapes' coordinates). Slices are drawn with the first in-plane axis
-to the right and the second upwards.
+to the right and the second upwards, as the voxels are stored (the image is not turned).
+
+Given the image's affine (NIfTI's RAS+ world, as nibabel reads it), both the picture and the page
+say where the patient is (:func:`slice_orientation`): each slice's edges carry the anatomical letter
+of the direction its axis runs (R/L, A/P, S/I; the nearest one, by
+``nibabel.orientations.aff2axcodes``, and the picture says so when the affine is oblique by more
+than :data:`OBLIQUE_DEGREES`), each slicing axis is named (sagittal, coronal, axial), a slice whose
+horizontal axis runs left-right says whether it is drawn radiological (the patient's right on the
+viewer's left) or neurological (on the viewer's right), voxels are drawn at their true aspect (their
+sizes the affine's column norms) with a millimetre scale bar, and intensities get a colour bar.
+An image stored the other way in x (its affine flipped) is drawn as stored, with the letters
+swapped: nothing is mirrored to hide the storage order.
 """
 
 from __future__ import annotations
@@ -20,13 +31,109 @@ import json
 import numpy as np
 
 __all__ = ["plane_segments", "to_bytes", "figure_slices", "slice_viewer_page", "write_slice_viewer",
-           "VIEWER_BUDGET"]
+           "slice_orientation", "scale_bar_length", "VIEWER_BUDGET", "OBLIQUE_DEGREES"]
 
 #: The most voxels (over all times) the viewer page holds; larger volumes are subsampled.
 VIEWER_BUDGET = 24_000_000
 #: The most times the viewer page holds (evenly chosen among the run's).
 VIEWER_TIMES = 41
 _AXES = ("i", "j", "k")
+#: An affine whose voxel axes lie further than this from the nearest anatomical axes (nibabel's
+#: obliquity) is called oblique in the pictures: the letters then name the nearest direction.
+OBLIQUE_DEGREES = 1.0
+_OPPOSITE = {"L": "R", "R": "L", "A": "P", "P": "A", "S": "I", "I": "S"}
+_VIEW = {"L": "sagittal", "R": "sagittal", "A": "coronal", "P": "coronal", "S": "axial", "I": "axial"}
+_WORD = {"L": "left", "R": "right", "A": "anterior", "P": "posterior", "S": "superior", "I": "inferior"}
+
+
+def slice_orientation(affine, axis: int, step: int = 1) -> dict:
+    """Where the patient is on a slice drawn as :func:`figure_slices` draws it (``axis`` held fixed).
+
+    Parameters
+    ----------
+    affine : array_like, shape (4, 4)
+        The image's voxel-to-world affine in RAS+ millimetres (NIfTI's world, as nibabel reads it).
+    axis : int
+        The voxel axis across the slice (0, 1 or 2); the other two are drawn to the right and up.
+    step : int
+        The slice shows every ``step``-th voxel (the page's subsampling): the voxel sizes scale.
+
+    Returns
+    -------
+    dict
+        ``left``, ``right``, ``bottom``, ``top``: the anatomical letter at each edge; ``view``:
+        sagittal, coronal or axial; ``convention``: "radiological" (the patient's right on the
+        viewer's left), "neurological" (on the viewer's right) or "" (left-right is not the
+        horizontal axis: sagittal slices); ``spacing``: the millimetres of one drawn pixel to the
+        right and up; ``oblique``: the largest angle (degrees) of a voxel axis from its anatomical
+        axis.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> o = slice_orientation(np.diag([1.0, 1.0, 2.0, 1.0]), 2)
+    >>> o["left"], o["right"], o["bottom"], o["top"], o["view"], o["convention"], o["spacing"]
+    ('L', 'R', 'P', 'A', 'axial', 'neurological', (1.0, 1.0))
+    >>> o = slice_orientation(np.diag([-1.0, 1.0, 2.0, 1.0]), 1)
+    >>> o["left"], o["right"], o["bottom"], o["top"], o["view"], o["convention"], o["spacing"]
+    ('R', 'L', 'I', 'S', 'coronal', 'radiological', (1.0, 2.0))
+    """
+    from .io._optional import require
+
+    require("nibabel", "naming a slice's anatomical directions")
+    import nibabel as nib
+
+    a = np.asarray(affine, dtype=np.float64)
+    codes = nib.orientations.aff2axcodes(a)
+    u, v = [k for k in range(3) if k != axis]
+    sizes = np.linalg.norm(a[:3, :3], axis=0) * int(step)
+    right, top = codes[u], codes[v]
+    convention = {"R": "neurological", "L": "radiological"}.get(right, "")
+    return {"left": _OPPOSITE[right], "right": right, "bottom": _OPPOSITE[top], "top": top, "view": _VIEW[codes[axis]],
+            "convention": convention, "spacing": (float(sizes[u]), float(sizes[v])),
+            "oblique": float(np.degrees(np.max(nib.affines.obliquity(a))))}
+
+
+def scale_bar_length(extent: float) -> float:
+    """A round length (1, 2 or 5 times a power of ten) of at most a quarter of ``extent``, for a scale bar.
+
+    Parameters
+    ----------
+    extent : float
+        The width drawn (millimetres), positive.
+
+    Returns
+    -------
+    float
+
+    Examples
+    --------
+    >>> scale_bar_length(36.0), scale_bar_length(250.0), scale_bar_length(3.0)
+    (5.0, 50.0, 0.5)
+    """
+    quarter = float(extent) / 4.0
+    k = np.floor(np.log10(quarter))
+    best = 10.0 ** k
+    for m in (2.0, 5.0):
+        if m * 10.0 ** k <= quarter:
+            best = m * 10.0 ** k
+    return float(best)
+
+
+def _conventions_said(orients) -> str:
+    """One sentence on how the slices are drawn: the letters, and radiological or neurological."""
+    said = []
+    for conv, who in (("radiological", "the patient's right on the viewer's left"),
+                      ("neurological", "the patient's right on the viewer's right")):
+        views = sorted({o["view"] for o in orients if o["convention"] == conv}, key=["sagittal", "coronal", "axial"].index)
+        if views:
+            said.append(f"{' and '.join(views)} slices {conv} ({who})")
+    text = "Letters: the patient's directions from the image's affine (R/L right/left, A/P anterior/posterior, " \
+           "S/I superior/inferior)"
+    if orients and orients[0]["oblique"] > OBLIQUE_DEGREES:
+        text += f"; the affine is oblique by {orients[0]['oblique']:.0f} degrees: each letter names the nearest direction"
+    text += ". Drawn as stored, not reoriented" + (": " + "; ".join(said) if said else "") + "."
+    return text
 
 
 def plane_segments(points, faces, axis: int, value: float) -> np.ndarray:
@@ -120,14 +227,19 @@ def to_bytes(volume, *, labels: bool, window=None):
     return (scaled * 255.0).astype(np.uint8), window
 
 
-def _show(ax, plane, *, labels: bool, window):
+def _show(ax, plane, *, labels: bool, window, aspect=1.0):
     if labels:
-        ax.imshow(plane.T, origin="lower", cmap="tab20", interpolation="nearest", vmin=0, vmax=20)
-    else:
-        ax.imshow(plane.T, origin="lower", cmap="gray", interpolation="nearest", vmin=window[0], vmax=window[1])
+        return ax.imshow(plane.T, origin="lower", cmap="tab20", interpolation="nearest", vmin=0, vmax=20, aspect=aspect)
+    return ax.imshow(plane.T, origin="lower", cmap="gray", interpolation="nearest", vmin=window[0], vmax=window[1],
+                     aspect=aspect)
 
 
-def figure_slices(volumes, times, contours, *, labels: bool = False, centre=None, title: str = ""):
+def _letter(ax, text, x, y, ha, va):
+    ax.text(x, y, text, transform=ax.transAxes, ha=ha, va=va, color="#ffd60a", fontsize=9, fontweight="bold",
+            gid="orientation", bbox=dict(boxstyle="square,pad=0.1", facecolor="black", alpha=0.55, linewidth=0))
+
+
+def figure_slices(volumes, times, contours, *, labels: bool = False, centre=None, title: str = "", affine=None):
     """The three orthogonal slices through ``centre`` at each time, with the shape's contour.
 
     Parameters
@@ -142,15 +254,21 @@ def figure_slices(volumes, times, contours, *, labels: bool = False, centre=None
     centre : array_like, shape (3,), optional
         The voxel the slices pass through; default the first shape's centroid.
     title : str
+    affine : array_like, shape (4, 4), optional
+        The image's voxel-to-world affine (RAS+ millimetres). With it each slice carries the
+        anatomical letters at its edges, its view's name and whether it is radiological or
+        neurological (:func:`slice_orientation`), voxels are drawn at their true aspect and a
+        millimetre scale bar is drawn; without it, voxel indices only.
 
     Returns
     -------
     matplotlib.figure.Figure
+        The slices, and for intensities a colour bar of the grey levels.
 
     Raises
     ------
     ImportError
-        Without matplotlib (``pip install 'rotflow[plot]'``).
+        Without matplotlib (``pip install 'rotflow[plot]'``), or nibabel when ``affine`` is given.
 
     Examples
     --------
@@ -159,11 +277,13 @@ def figure_slices(volumes, times, contours, *, labels: bool = False, centre=None
     >>> p, f = shapes.icosphere(1)
     >>> vol = np.zeros((12, 12, 12))
     >>> vol[3:9, 3:9, 3:9] = 1.0
-    >>> fig = figure_slices([vol, vol], [0.0, 1.0], [(3 * p + 6, f)] * 2)
-    >>> len(fig.axes)
-    6
+    >>> fig = figure_slices([vol, vol], [0.0, 1.0], [(3 * p + 6, f)] * 2, affine=np.diag([-2.0, 2.0, 2.0, 1.0]))
+    >>> len(fig.axes)  # six slices and the colour bar
+    7
+    >>> [t.get_text() for t in fig.axes[4].texts if t.get_gid() == "orientation"]  # axial: i right, j up
+    ['R', 'L', 'P', 'A']
     """
-    from .drawing import pyplot
+    from .drawing import literal, pyplot
 
     plt = pyplot()
     volumes = list(volumes)
@@ -173,13 +293,16 @@ def figure_slices(volumes, times, contours, *, labels: bool = False, centre=None
         centre = np.asarray(contours[0][0], dtype=np.float64).mean(axis=0)
     c = np.clip(np.round(np.asarray(centre, dtype=np.float64)), 0, shape - 1).astype(int)
     window = None if labels else to_bytes(volumes[0], labels=False)[1]
-    fig, axes = plt.subplots(3, n, figsize=(2.6 * n + 0.4, 7.8), squeeze=False)
+    orients = [slice_orientation(affine, axis) for axis in range(3)] if affine is not None else None
+    fig, axes = plt.subplots(3, n, figsize=(2.6 * n + 1.4, 8.4), squeeze=False, layout="constrained")
+    shown = None
     for col, (vol, t, (pts, faces)) in enumerate(zip(volumes, times, contours)):
         pts = np.asarray(pts, dtype=np.float64)
         for axis in range(3):
             ax = axes[axis, col]
             plane = np.take(vol, c[axis], axis=axis)
-            _show(ax, plane, labels=labels, window=window)
+            o = orients[axis] if orients else None
+            shown = _show(ax, plane, labels=labels, window=window, aspect=o["spacing"][1] / o["spacing"][0] if o else 1.0)
             others = [a for a in range(3) if a != axis]
             if faces is not None:
                 from matplotlib.collections import LineCollection
@@ -193,14 +316,41 @@ def figure_slices(volumes, times, contours, *, labels: bool = False, centre=None
             ax.set_ylim(-0.5, plane.shape[1] - 0.5)
             ax.set_xticks([])
             ax.set_yticks([])
+            if o:
+                _letter(ax, o["left"], 0.02, 0.5, "left", "center")
+                _letter(ax, o["right"], 0.98, 0.5, "right", "center")
+                _letter(ax, o["bottom"], 0.5, 0.02, "center", "bottom")
+                _letter(ax, o["top"], 0.5, 0.98, "center", "top")
+                if col == n - 1:
+                    from matplotlib.font_manager import FontProperties
+                    from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
+
+                    mm = scale_bar_length(plane.shape[0] * o["spacing"][0])
+                    ax.add_artist(AnchoredSizeBar(ax.transData, mm / o["spacing"][0], f"{mm:g} mm", "lower right",
+                                                  color="white", frameon=False, pad=0.3, borderpad=1.2, sep=2,
+                                                  size_vertical=0.012 * plane.shape[1], gid="scale bar",
+                                                  fontproperties=FontProperties(size=7)))
             if col == 0:
-                ax.set_ylabel(f"{_AXES[axis]} = {c[axis]}  ({_AXES[others[0]]} right, {_AXES[others[1]]} up)", fontsize=8)
+                what = f"{o['view']}, " if o else ""
+                conv = f"\n{o['convention']}" if o and o["convention"] else ""
+                ax.set_ylabel(f"{what}{_AXES[axis]} = {c[axis]}  ({_AXES[others[0]]} right, {_AXES[others[1]]} up){conv}",
+                              fontsize=8)
             if axis == 0:
                 ax.set_title(f"t = {t:.3g}", fontsize=10)
+    if not labels and shown is not None:
+        fig.colorbar(shown, ax=axes, shrink=0.5, label="intensity (grey window: 1st to 99.5th percentile "
+                     "at the first time)")
     if title:
-        fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
+        fig.suptitle(literal(title), fontsize=10)
+    if orients:
+        fig.supxlabel(_wrap(_conventions_said(orients) + " Red: the shape at that time.", 40 * n + 30), fontsize=7)
     return fig
+
+
+def _wrap(text: str, width: int) -> str:
+    import textwrap
+
+    return "\n".join(textwrap.wrap(text, max(40, width)))
 
 
 _PAGE = """<!DOCTYPE html>
@@ -210,6 +360,12 @@ body { font-family: sans-serif; margin: 16px; background: #111; color: #eee; }
 canvas { image-rendering: pixelated; border: 1px solid #444; background: #000; }
 .row { margin: 6px 0; } label { display: inline-block; min-width: 7em; }
 input[type=range] { width: 360px; vertical-align: middle; }
+#frame { position: relative; display: inline-block; padding: 20px 24px; }
+.ori { position: absolute; color: #ffd60a; font-weight: bold; font-size: 15px; }
+#oT { top: 0; left: 50%; transform: translateX(-50%); } #oB { bottom: 0; left: 50%; transform: translateX(-50%); }
+#oL { left: 4px; top: 50%; transform: translateY(-50%); } #oR { right: 4px; top: 50%; transform: translateY(-50%); }
+#bar { display: inline-block; height: 5px; background: #fff; vertical-align: middle; }
+#ramp { vertical-align: middle; border: 1px solid #444; }
 </style></head><body>
 <h3 id="title"></h3>
 <div class="row"><label for="time">time</label><input id="time" type="range" min="0" value="0" step="1">
@@ -219,7 +375,11 @@ input[type=range] { width: 360px; vertical-align: middle; }
 <div class="row"><label for="axis">axis</label><select id="axis"><option value="0">i</option>
 <option value="1">j</option><option value="2" selected>k</option></select>
  <label for="contour" style="min-width:0">contour</label><input id="contour" type="checkbox" checked></div>
-<canvas id="view"></canvas>
+<div id="frame"><span class="ori" id="oT"></span><span class="ori" id="oB"></span><span class="ori" id="oL"></span>
+<span class="ori" id="oR"></span><canvas id="view"></canvas></div>
+<div class="row" id="scale"><span id="bar"></span> <span id="barlabel"></span> <span id="convention"></span></div>
+<div class="row" id="colours"><span id="lo"></span> <canvas id="ramp" width="256" height="12"></canvas> <span id="hi"></span>
+ <span>intensity (the image's values; grey window)</span></div>
 <p id="note" style="font-size: 80%; color: #aaa"></p>
 <script id="data" type="application/json">__DATA__</script>
 <script>
@@ -235,6 +395,14 @@ const cB = document.getElementById("contour"), cv = document.getElementById("vie
 document.getElementById("title").textContent = D.title;
 document.getElementById("note").textContent = D.note;
 tS.max = D.times.length - 1;
+function barLength(extent) { const q = extent / 4, k = Math.pow(10, Math.floor(Math.log10(q))); let b = k;
+  for (const m of [2, 5]) if (m * k <= q) b = m * k; return Number(b.toPrecision(6)); }
+if (!D.orient) document.getElementById("scale").style.display = "none";
+if (D.window && !D.labels) {
+  const r = document.getElementById("ramp").getContext("2d");
+  for (let i = 0; i < 256; i++) { r.fillStyle = "rgb(" + i + "," + i + "," + i + ")"; r.fillRect(i, 0, 1, 12); }
+  document.getElementById("lo").textContent = D.window[0].toPrecision(4); document.getElementById("hi").textContent = D.window[1].toPrecision(4);
+} else document.getElementById("colours").style.display = "none";
 const palette = [[0,0,0]];
 for (let i = 1; i < 256; i++) { const h = (i * 0.618034) % 1; palette.push(hsv(h, 0.75, 1)); }
 function hsv(h, s, v) { const i = Math.floor(h * 6), f = h * 6 - i, p = v * (1 - s), q = v * (1 - f * s), t = v * (1 - (1 - f) * s);
@@ -246,6 +414,17 @@ function draw() {
   const t = +tS.value, axis = +aS.value, s = +sS.value; const [n, w, h, o] = dims(axis);
   const scale = Math.max(1, Math.floor(560 / Math.max(w, h)));
   cv.width = w * scale; cv.height = h * scale;
+  const O = D.orient ? D.orient[axis] : null;
+  if (O) {  // true aspect: CSS pixels per millimetre the same both ways; the canvas keeps one pixel per voxel and scale
+    const mmW = w * O.spacing[0], mmH = h * O.spacing[1], c = 560 / Math.max(mmW, mmH);
+    cv.style.width = (mmW * c) + "px"; cv.style.height = (mmH * c) + "px";
+    const L = barLength(mmW);
+    document.getElementById("bar").style.width = (L * c) + "px";
+    document.getElementById("barlabel").textContent = L + " mm";
+    for (const [id, key] of [["oL", "left"], ["oR", "right"], ["oB", "bottom"], ["oT", "top"]]) document.getElementById(id).textContent = O[key];
+    document.getElementById("convention").textContent = O.view + (O.convention ? ", " + O.convention + " (the patient's right on the viewer's "
+      + (O.convention === "radiological" ? "left" : "right") + ")" : "");
+  }
   const img = g.createImageData(w, h), v = vols[t];
   for (let y = 0; y < h; y++) for (let x = 0; x < w; x++) {
     const idx = [0, 0, 0]; idx[axis] = s; idx[o[0]] = x; idx[o[1]] = y;
@@ -289,7 +468,7 @@ def _b64(a) -> str:
 
 
 def slice_viewer_page(volumes, times, vertices, faces=None, *, labels: bool = False, step: int = 1,
-                      title: str = "rotflow warp", note: str = "") -> str:
+                      title: str = "rotflow warp", note: str = "", affine=None, window=None) -> str:
     """The slice-viewer page as text (self-contained HTML: no network, no library).
 
     Parameters
@@ -307,6 +486,13 @@ def slice_viewer_page(volumes, times, vertices, faces=None, *, labels: bool = Fa
         The subsampling of the image the volumes hold (said on the page).
     title, note : str
         Shown on the page.
+    affine : array_like, shape (4, 4), optional
+        The full image's voxel-to-world affine (RAS+ millimetres): the page then letters each
+        slice's edges (:func:`slice_orientation`, with ``step``), names its view and convention,
+        draws voxels at their true aspect and a millimetre scale bar, and adds the letters'
+        sentence to the note.
+    window : (float, float), optional
+        Intensities: the values the grey levels 0 and 255 stand for (a colour bar on the page).
 
     Returns
     -------
@@ -321,8 +507,13 @@ def slice_viewer_page(volumes, times, vertices, faces=None, *, labels: bool = Fa
     """
     vols = [np.asarray(v, dtype=np.uint8) for v in volumes]
     shape = vols[0].shape
+    orient = None
+    if affine is not None:
+        orient = [slice_orientation(affine, axis, step) for axis in range(3)]
+        note = (note + " " if note else "") + _conventions_said(orient)
     data = {
         "title": title, "note": note, "labels": bool(labels), "step": int(step), "shape": [int(s) for s in shape],
+        "orient": orient, "window": None if window is None else [float(window[0]), float(window[1])],
         "times": [float(t) for t in times],
         "volumes": [_b64(np.asfortranarray(v).ravel(order="F")) for v in vols],  # i fastest, as the page indexes
         "vertices": [_b64(np.asarray(p, dtype="<f4").reshape(-1)) for p in vertices],
@@ -341,7 +532,7 @@ def write_slice_viewer(path, volumes, times, vertices, faces=None, **kw) -> None
     volumes, times, vertices, faces
         As :func:`slice_viewer_page`.
     **kw
-        ``labels``, ``step``, ``title``, ``note``.
+        ``labels``, ``step``, ``title``, ``note``, ``affine``, ``window``.
 
     Examples
     --------

@@ -380,14 +380,14 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
         begin(f"drawing {paths['picture']}", f"drew {paths['picture']}")
         from .drawing import save_figure
 
-        fig = figure_slices(shown_vol, [ts[k] for k in picture_k], shown, labels=labels, title=title)
+        fig = figure_slices(shown_vol, [ts[k] for k in picture_k], shown, labels=labels, title=title, affine=im.affine)
         save_figure(fig, tmp["picture"])
         shown_vol.clear()
         begin(f"writing {paths['viewer']}", f"wrote {paths['viewer']}")
         note = ("Slices of the warped image in voxel indices (first in-plane axis to the right, second up); red: where "
                 "the shape at that time (the rotational flow) cuts the slice.")
         write_slice_viewer(tmp["viewer"], viewer_vols, [ts[k] for k in viewer_k], viewer_pts, a.faces, labels=labels,
-                           step=step, title=title, note=note)
+                           step=step, title=title, note=note, affine=im.affine, window=None if labels else window)
         if fields:
             _summary(tmp["fields"], rows, image=image, source=source, target=target, space=space, far=far,
                      order=order, labels=labels, warp=warp, width=width)

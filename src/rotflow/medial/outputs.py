@@ -110,7 +110,7 @@ def figure_medial(flow, times, *, title=None, iterations: int = 2):
     4
     >>> pyplot().close(fig)
     """
-    from ..drawing import limits, pyplot, setup_3d, shade
+    from ..drawing import limits, literal, pyplot, setup_3d, shade
     from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
 
     plt = pyplot()
@@ -133,7 +133,7 @@ def figure_medial(flow, times, *, title=None, iterations: int = 2):
         ax.add_collection3d(Poly3DCollection(verts, facecolors=shade(verts, (0.85, 0.55, 0.45)), edgecolor="none"))
         setup_3d(ax, lo, hi, 25.0, -60.0)
     if title:
-        fig.suptitle(title, fontsize=11, parse_math=False)
+        fig.suptitle(literal(title), fontsize=11)
     fig.subplots_adjust(left=0, right=1, bottom=0, top=0.9, wspace=0, hspace=0.05)
     return fig
 
@@ -188,7 +188,7 @@ def write_medial_series(out: Path, flow, times, *, fmt: str, stem: str, progress
 
 def figure_frames(model, *, title=None, scale: float = 0.35):
     """The section 2.3 frames of a model: e1 (red, along U+1 - U-1), e2 (green, along dx/du), e3 (blue)."""
-    from ..drawing import limits, pyplot, setup_3d
+    from ..drawing import limits, literal, pyplot, setup_3d
     from mpl_toolkits.mplot3d.art3d import Line3DCollection
     from .frames import medial_frames
 
@@ -210,7 +210,7 @@ def figure_frames(model, *, title=None, scale: float = 0.35):
     ax.set_box_aspect(hi - lo, zoom=1.45)
     ax.legend(loc="upper left", fontsize=8, frameon=False)
     if title:
-        ax.set_title(title, fontsize=10, parse_math=False)
+        ax.set_title(literal(title), fontsize=10)
     return fig
 
 
