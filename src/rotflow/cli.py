@@ -243,16 +243,43 @@ def _pair_kwargs(args) -> dict:
 # -- commands --------------------------------------------------------------------------------------
 
 def format_table(results: dict) -> str:
-    """A plain-text table: one line per (example or pair, method)."""
-    head = f"{'shapes':18s} {'method':11s} {'max FA':>8s} {'FA excess':>9s} {'size dev':>8s} {'folds':>6s} {'closest':>8s}"
+    """A plain-text table: one line per (example or pair, method); the first column as wide as the longest name."""
+    width = max([18] + [len(name) for name in results])
+    head = f"{'shapes':{width}s} {'method':11s} {'max FA':>8s} {'FA excess':>9s} {'size dev':>8s} {'folds':>6s} {'closest':>8s}"
     lines = [head, "-" * len(head)]
     for name, rows in results.items():
         for method, r in rows.items():
             lines.append(
-                f"{name[:18]:18s} {method:11s} {r['max_fa']:8.4f} {r['fa_excess']:9.4f} {r['size_dev']:8.4f} "
+                f"{name:{width}s} {method:11s} {r['max_fa']:8.4f} {r['fa_excess']:9.4f} {r['size_dev']:8.4f} "
                 f"{r['folds']:6d} {r['closest']:8.3f}"
             )
     return "\n".join(lines)
+
+
+def shape_name(path) -> str:
+    """The name ``rotflow compare`` gives a shape or medial model: a legacy s-rep (``header.xml``) is
+    named by its folder, a ``.srep.json`` without that suffix, any other file by its stem."""
+    p = Path(path)
+    if p.name.lower() == "header.xml":
+        return p.resolve().parent.name or p.name
+    if p.name.lower().endswith(".srep.json"):
+        return p.name[: -len(".srep.json")]
+    return p.stem
+
+
+def _closest_note(source, target, rows: dict) -> str | None:
+    """Why ``closest`` is NaN, when it is: vertices that coincide at an end leave the approach no scale."""
+    if not any(np.isnan(r["closest"]) for r in rows.values()):
+        return None
+    text = ("closest is nan: two vertices of the source or the target coincide (their nearest pair is 0 apart), so "
+            "the approach along the way has no distance at the ends to be measured against")
+    if pipeline.is_medial(source, target):
+        from .io.medial import read_medial
+
+        if any(read_medial(p).layout == "radial" for p in (source, target)):
+            text += ("; a radial s-rep (the elliptical s-rep of a .srep.json) holds each spine point twice, once per side "
+                     "of the spine, so the tips of those spokes coincide on its implied boundary")
+    return text
 
 
 LEGEND = (
@@ -340,7 +367,7 @@ def cmd_check(args) -> int:
 
 def cmd_compare(args) -> int:
     rows = pipeline.compare(args.source, args.target, **_pair_kwargs(args))
-    name = Path(args.source).stem + (" (boundary)" if pipeline.is_medial(args.source, args.target) else "")
+    name = shape_name(args.source) + (" (boundary)" if pipeline.is_medial(args.source, args.target) else "")
     if args.json:
         times = len(pipeline.time_grid(args.steps, args.times))
         doc = {"source": str(args.source), "target": str(args.target), "times": times, "metrics": json_safe(rows)}
@@ -348,6 +375,11 @@ def cmd_compare(args) -> int:
     elif not args.quiet:
         print(format_table({name: rows}))
         print(LEGEND)
+        note = _closest_note(args.source, args.target, rows)
+        if note:
+            import textwrap
+
+            print(textwrap.fill(note, 105))
         line = repair_line(rows["rotational"].get("repair"))
         if line:
             print(line)
@@ -545,13 +577,18 @@ def cmd_distances(args) -> int:
     k = len(args.files)
     bar = args.display.counter(k * (k - 1) // 2, "pairs", unit="pair") if k >= 2 else None
     info = cohort.distances(args.files, args.output, workers=args.workers, scheduler=args.scheduler, progress=bar,
-                            **_cohort_kwargs(args))
+                            groups=args.groups, **_cohort_kwargs(args))
     if not args.quiet:
         d = info["matrix"]
         off = d[np.triu_indices(len(d), 1)]
         csv_path, png, emb = info["outputs"]
         print(f"wrote {csv_path} ({info['members']} x {info['members']} flow distances of {_kind_plural(info['kind'])}, "
               f"aligned {args.align}), {png} (heatmap) and {emb} (2D classical MDS)")
+        if info["groups"] is not None:
+            counts = {g: info["groups"].count(g) for g in dict.fromkeys(info["groups"])}
+            source = args.groups if args.groups else "the members' folders"
+            print(f"groups (from {source}, coloured in the pictures): "
+                  + ", ".join(f"{g} ({n} member{'s' if n != 1 else ''})" for g, n in counts.items()))
         points = "hubs and spoke ends" if info["kind"] == "medial" else "points"
         print(f"rho = {info['rho']:.6g} (the cohort's size: root mean square distance of the members' {points} from their "
               f"centroids); distances {off.min():.6g} to {off.max():.6g}, median {np.median(off):.6g}")
@@ -575,9 +612,13 @@ def cmd_modes(args) -> int:
               "modes.csv, scores.csv, fringe.vtp, explained.png, " + ("mode1.gif, " if "mode1.gif" in info["files"] else "")
               + "modes.html")
         cumulative = np.cumsum(info["explained"])
+        shown, every = info["shown"], len(info["explained"])
         print(f"{'mode':>4s} {'sd':>12s} {'explained':>10s} {'cumulative':>10s}")
-        for j, (sd, ex) in enumerate(zip(info["sd"], info["explained"])):
+        for j, (sd, ex) in enumerate(zip(info["sd"][:shown], info["explained"][:shown])):
             print(f"{j + 1:4d} {sd:12.6g} {100 * ex:9.2f}% {100 * cumulative[j]:9.2f}%")
+        if shown < every:
+            print(f"modes 1 to {shown} of {every} shown (the first reaching {100 * cohort.SHOWN_SHARE:g}% of the variance, "
+                  f"or the {info['modes']} written); all {every} in {info['output']}/modes.csv")
     return 0
 
 
@@ -820,6 +861,8 @@ def _cohort_parsers(sub) -> None:
     where = dist.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, default=None, metavar="N", help="run the pairs on a local dask cluster of N worker processes")
     where.add_argument("--scheduler", metavar="ADDRESS", help="run the pairs on an existing dask scheduler, e.g. tcp://host:8786")
+    dist.add_argument("--groups", metavar="CSV", default=None, help="each member's group, rows 'file,group', for the "
+                      "pictures' colours (default: the members' folders, when they lie in 2 to 20 of them)")
     dist.set_defaults(func=cmd_distances)
 
     modes = sub.add_parser("modes", help="principal modes of a cohort: shapes at -3..+3 SD, scores, fringe maps, animation, viewer",

@@ -33,11 +33,16 @@ from ._stages import begin
 from .pipeline import InputError
 from .stats.procrustes import ALIGN_MODES  # the alignments of the cohort commands (``--align``)
 
-__all__ = ["Cohort", "load_cohort", "member_names", "parse_weights", "mean", "distances", "modes",
-           "distance_row", "classical_mds", "triangle_failures", "ALIGN_MODES", "MODE_SDS"]
+__all__ = ["Cohort", "load_cohort", "member_names", "member_groups", "parse_weights", "mean", "distances", "modes",
+           "distance_row", "classical_mds", "triangle_failures", "shown_modes", "ALIGN_MODES", "MODE_SDS", "SHOWN_SHARE"]
 
 #: The standard deviations at which ``rotflow modes`` writes each mode's shapes.
 MODE_SDS = (-3, -2, -1, 1, 2, 3)
+#: ``rotflow modes`` prints and draws the modes up to the first whose cumulative share of the variance
+#: reaches this (at least the modes written); every mode is in modes.csv.
+SHOWN_SHARE = 0.95
+#: Groups taken from the members' folders are used when there are 2 to this many (and fewer than members).
+FOLDER_GROUPS = 20
 #: The animation of mode 1: from the mean to -2 SD, to +2 SD and back (steps of 0.25 SD).
 _ANIMATION_SDS = np.concatenate([np.linspace(0, -2, 9), np.linspace(-2, 2, 17)[1:], np.linspace(2, 0, 9)[1:]])
 #: The viewer page's samples along mode 1 (the slider runs over standard deviations).
@@ -107,6 +112,84 @@ def member_names(paths) -> list[str]:
     for name in names:
         seen[name] = seen.get(name, 0) + 1
         out.append(name if seen[name] == 1 else f"{name}#{seen[name]}")
+    return out
+
+
+def member_groups(paths, groups_file=None, names=None) -> list[str] | None:
+    """Each member's group for the cohort pictures: from a CSV file, or else from the members' folders.
+
+    Parameters
+    ----------
+    paths : sequence of str or path-like
+        The members' files.
+    groups_file : str or path-like, optional
+        A CSV of two columns, a member's file and its group (a first row ``file,group`` or
+        ``member,group`` is a header). Files are matched to the members' files as paths (relative
+        ones from the CSV's folder, or as given), else by member name (:func:`member_names`) or file
+        name when that is unique. Rows of other files are ignored; every member needs a row.
+    names : sequence of str, optional
+        The members' names (default :func:`member_names` of ``paths``).
+
+    Returns
+    -------
+    list of str or None
+        Without a file: the name of the folder holding each member (for a legacy s-rep's
+        ``header.xml``, the folder holding the s-rep's folder), when the members lie in 2 to
+        :data:`FOLDER_GROUPS` folders and fewer folders than members; None otherwise.
+
+    Raises
+    ------
+    InputError
+        The file cannot be read, or names no group for a member.
+
+    Examples
+    --------
+    >>> member_groups(["data/bent/a.vtk", "data/control/b.vtk", "data/control/c.vtk"])
+    ['bent', 'control', 'control']
+    >>> member_groups(["a.vtk", "b.vtk"]) is None  # one folder: no groups
+    True
+    """
+    paths = [Path(p) for p in paths]
+    names = list(names) if names is not None else member_names(paths)
+    if groups_file is None:
+        folders = [(p.parent.parent if p.name.lower() == "header.xml" else p.parent).resolve() for p in paths]
+        unique = list(dict.fromkeys(folders))
+        if not 2 <= len(unique) <= min(FOLDER_GROUPS, len(paths) - 1):
+            return None
+        label = dict(zip(unique, member_names(unique)))
+        return [label[f] for f in folders]
+    gf = Path(groups_file)
+    try:
+        with open(gf, newline="", encoding="utf-8-sig") as f:
+            rows = [r for r in csv.reader(f) if r and any(c.strip() for c in r)]
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{gf}: cannot read the groups: {exc}") from exc
+    if rows and [c.strip().lower() for c in rows[0][:2]] in (["file", "group"], ["member", "group"]):
+        rows = rows[1:]
+    by_path, by_name = {}, {}
+    for line, r in enumerate(rows, start=1):
+        if len(r) < 2 or not r[1].strip():
+            raise InputError(f"{gf}: row {line}: expected a file and its group, got {','.join(r)!r}")
+        file, group = r[0].strip(), r[1].strip()
+        for cand in ({gf.parent / file, Path(file)} if not Path(file).is_absolute() else {Path(file)}):
+            by_path[cand.resolve()] = group
+        by_name.setdefault(file, []).append(group)
+    base = {}
+    for p in paths:
+        base.setdefault(p.name, []).append(p)
+    out, missing = [], []
+    for p, name in zip(paths, names):
+        group = by_path.get(p.resolve())
+        if group is None and len(by_name.get(name, [])) == 1:
+            group = by_name[name][0]
+        if group is None and len(base[p.name]) == 1 and len(by_name.get(p.name, [])) == 1:
+            group = by_name[p.name][0]
+        if group is None:
+            missing.append(str(p))
+        out.append(group)
+    if missing:
+        more = f" and {len(missing) - 3} more" if len(missing) > 3 else ""
+        raise InputError(f"{gf}: names no group for {', '.join(missing[:3])}{more} (a row 'file,group' per member)")
     return out
 
 
@@ -624,7 +707,7 @@ def _distance_outputs(out: Path) -> tuple[Path, Path, Path]:
 
 
 def distances(paths, output, *, align: str = "rigid", workers: int | None = None, scheduler=None, force: bool = False,
-              open_curves: bool = False, max_vertices: int | None = None, progress=None) -> dict:
+              open_curves: bool = False, max_vertices: int | None = None, progress=None, groups=None) -> dict:
     """``rotflow distances``: the matrix of flow distances of the members, a heatmap and an embedding.
 
     Writes ``output`` (``D.csv``: a header row and a first column of member names, see
@@ -653,12 +736,15 @@ def distances(paths, output, *, align: str = "rigid", workers: int | None = None
         Refuse larger members.
     progress : callable, optional
         Called with the number of pairs done as they complete.
+    groups : str or path-like, optional
+        A CSV of each member's group (:func:`member_groups`); without it the members' folders are
+        their groups when they lie in a few. The pictures colour the members by group.
 
     Returns
     -------
     dict
         ``outputs`` (the three files), ``members``, ``names``, ``rho``, ``matrix`` (ndarray),
-        ``triangle`` (:func:`triangle_failures`) and ``kind``.
+        ``triangle`` (:func:`triangle_failures`), ``kind`` and ``groups`` (one per member, or None).
 
     Raises
     ------
@@ -698,11 +784,12 @@ def distances(paths, output, *, align: str = "rigid", workers: int | None = None
     if out.suffix.lower() != ".csv":
         raise InputError(f"{out}: the distance matrix is written as a .csv file (its pictures beside it)")
     outs = _distance_outputs(out)
-    inputs = [str(p) for p in paths]
+    inputs = [str(p) for p in paths] + ([str(groups)] if groups is not None else [])
     for o in outs:
         check_output(o, force=force, inputs=inputs, folder=False)
     require_for_output(outs[1], ".png")
     cohort = load_cohort(paths, open_curves=open_curves, max_vertices=max_vertices, at_least=2)
+    member_group = member_groups(cohort.paths, groups, cohort.names)
     rho = _cohort_size(cohort)
     try:
         d = _matrix(cohort, align, rho, workers=workers, scheduler=scheduler, progress=progress)
@@ -712,52 +799,31 @@ def distances(paths, output, *, align: str = "rigid", workers: int | None = None
         raise _named(cohort, exc) from exc
     begin(f"writing {out} and its pictures", f"wrote {out} and its pictures")
     coords, values = classical_mds(d)
-    with atomic_paths(*outs, force=force, inputs=cohort.inputs, folders=[False] * 3) as (t_csv, t_png, t_emb):
+    with atomic_paths(*outs, force=force, inputs=cohort.inputs + inputs[len(cohort.paths):],
+                      folders=[False] * 3) as (t_csv, t_png, t_emb):
         with open(t_csv, "w", newline="", encoding="utf-8") as f:
             w = csv.writer(f)
             w.writerow(["member"] + cohort.names)
             for name, row in zip(cohort.names, d):
                 w.writerow([name] + [repr(float(v)) for v in row])
-        _heatmap(t_png, d, cohort.names, rho, align)
-        _embedding(t_emb, coords, values, cohort.names)
+        _heatmap(t_png, d, cohort.names, rho, align, member_group)
+        _embedding(t_emb, coords, values, cohort.names, member_group)
     return {"outputs": [str(o) for o in outs], "members": len(cohort.paths), "names": cohort.names, "rho": rho,
-            "matrix": d, "triangle": triangle_failures(d), "kind": cohort.kind}
+            "matrix": d, "triangle": triangle_failures(d), "kind": cohort.kind, "groups": member_group}
 
 
-def _heatmap(path, d, names, rho, align) -> None:
-    from .drawing import literal, pyplot, save_figure
+def _heatmap(path, d, names, rho, align, groups=None) -> None:
+    from .drawing import save_figure
+    from .plots import figure_distances
 
-    plt = pyplot()
-    k = len(names)
-    side = min(12.0, 3.0 + 0.35 * k)
-    fig, ax = plt.subplots(figsize=(side + 1.5, side))
-    im = ax.imshow(d, cmap="viridis", interpolation="nearest")
-    fig.colorbar(im, ax=ax, label="flow distance")
-    if k <= 40:
-        ax.set_xticks(range(k), [literal(n) for n in names], rotation=90, fontsize=7)
-        ax.set_yticks(range(k), [literal(n) for n in names], fontsize=7)
-    ax.set_title(f"flow distances of {k} members (rho = {rho:.4g}, align {align})", fontsize=10)
-    fig.tight_layout()
-    save_figure(fig, path)
+    save_figure(figure_distances(d, names, rho=rho, align=align, groups=groups), path)
 
 
-def _embedding(path, coords, values, names) -> None:
-    from .drawing import literal, pyplot, save_figure
+def _embedding(path, coords, values, names, groups=None) -> None:
+    from .drawing import save_figure
+    from .plots import figure_embedding
 
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(6.5, 5.5))
-    ax.scatter(coords[:, 0], coords[:, 1], color="#1f6fb2")
-    if len(names) <= 60:
-        for (x, y), name in zip(coords, names):
-            ax.annotate(literal(name), (x, y), fontsize=7, xytext=(3, 3), textcoords="offset points")
-    pos = values[values > 0].sum()
-    share = values[:2].clip(0).sum() / pos if pos > 0 else 0.0
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("MDS 1")
-    ax.set_ylabel("MDS 2")
-    ax.set_title(f"classical MDS of the flow distances ({100 * share:.0f}% of the positive eigenvalues)", fontsize=10)
-    fig.tight_layout()
-    save_figure(fig, path)
+    save_figure(figure_embedding(coords, values, names, groups=groups), path)
 
 
 # -- modes -----------------------------------------------------------------------------------------
@@ -844,7 +910,8 @@ def modes(paths, output, *, n_modes: int | None = None, align: str = "rigid", fo
     -------
     dict
         ``output``, ``members``, ``kind``, ``modes`` (written), ``sd``, ``explained`` (every mode),
-        ``files`` (names in the folder) and ``notes``.
+        ``shown`` (the modes printed and drawn in explained.png, :func:`shown_modes`), ``files``
+        (names in the folder) and ``notes``.
 
     Raises
     ------
@@ -930,7 +997,7 @@ def modes(paths, output, *, n_modes: int | None = None, align: str = "rigid", fo
         files += ["modes.csv", "scores.csv"]
         write_shape(tmp / "fringe.vtp", _fringe(cohort, result, all_modes, n_modes))
         files.append("fringe.vtp")
-        _explained_figure(tmp / "explained.png", all_modes, len(cohort.paths))
+        _explained_figure(tmp / "explained.png", all_modes, len(cohort.paths), shown_modes(all_modes.explained, n_modes))
         files.append("explained.png")
         drawable = cohort.kind in ("mesh", "curve", "medial")
         faces = _drawn_faces(cohort, result) if drawable or cohort.kind == "points" else None
@@ -941,34 +1008,49 @@ def modes(paths, output, *, n_modes: int | None = None, align: str = "rigid", fo
             from . import plots
 
             frames = plots.animation_frames({"mode 1": along(_ANIMATION_SDS)}, _ANIMATION_SDS, faces=faces, closed=closed,
-                                            title="mode 1: mean, -2 SD, +2 SD, mean (t in standard deviations)")
+                                            title="mode 1: mean, -2 SD, +2 SD, mean", caption="mode 1 at {:+.2f} SD")
             plots.write_animation(tmp / "mode1.gif", frames)
             files.append("mode1.gif")
         else:
             notes.append("mode1.gif: pictures of 3D point sets are not drawn; see modes.html")
         from . import viewer
 
-        viewer.write_viewer(tmp / "modes.html", {"mode 1": along(_VIEWER_SDS)}, _VIEWER_SDS, faces=faces, closed=closed,
+        viewer.write_viewer(tmp / "modes.html", {"mode 1": along(_VIEWER_SDS)}, _VIEWER_SDS, faces=faces, closed=closed, slider="sd",
                             title=f"mode 1 of {len(cohort.paths)} members ({100 * all_modes.explained[0]:.1f}% of the "
                                   f"variance): the slider runs from -3 to +3 standard deviations")
         files.append("modes.html")
     return {"output": str(out), "members": len(cohort.paths), "kind": cohort.kind, "modes": n_modes,
-            "sd": all_modes.sd, "explained": all_modes.explained, "files": files, "notes": notes, "format": fmt}
+            "sd": all_modes.sd, "explained": all_modes.explained, "shown": shown_modes(all_modes.explained, n_modes),
+            "files": files, "notes": notes, "format": fmt}
 
 
-def _explained_figure(path, modes_, k: int) -> None:
-    from .drawing import pyplot, save_figure
+def shown_modes(explained, at_least: int = 1, share: float = SHOWN_SHARE) -> int:
+    """How many modes ``rotflow modes`` prints and draws: up to the first whose cumulative share of the
+    variance reaches ``share``, and at least ``at_least`` (the modes written).
 
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(6.0, 4.0))
-    idx = np.arange(1, len(modes_.sd) + 1)
-    ax.bar(idx, 100 * modes_.explained, color="#1f6fb2", label="explained")
-    ax.plot(idx, 100 * np.cumsum(modes_.explained), "o-", color="#d62728", label="cumulative")
-    ax.set_xticks(idx)
-    ax.set_xlabel("mode")
-    ax.set_ylabel("% of the variance")
-    ax.set_ylim(0, 105)
-    ax.legend(loc="center right")
-    ax.set_title(f"principal modes of {k} members' flows from their mean", fontsize=10)
-    fig.tight_layout()
-    save_figure(fig, path)
+    Parameters
+    ----------
+    explained : array_like, shape (m,)
+        Each mode's share of the variance.
+    at_least : int
+    share : float
+
+    Returns
+    -------
+    int
+
+    Examples
+    --------
+    >>> shown_modes([0.6, 0.3, 0.06, 0.04]), shown_modes([0.6, 0.3, 0.06, 0.04], at_least=4)
+    (3, 4)
+    """
+    cumulative = np.cumsum(np.asarray(explained, dtype=np.float64))
+    first = int(np.searchsorted(cumulative, share - 1e-12)) + 1  # the 1e-12: a share summed to 0.9499999...
+    return int(min(len(cumulative), max(first, int(at_least))))
+
+
+def _explained_figure(path, modes_, k: int, shown: int) -> None:
+    from .drawing import save_figure
+    from .plots import figure_explained
+
+    save_figure(figure_explained(modes_.explained, k, shown=shown, share=SHOWN_SHARE), path)

@@ -2,6 +2,9 @@
 
 * 2D: the paper's Fig. 4 style, one axes per method with S[t] drawn thicker as t grows, and Fig. 2
   style, the centres of rotation beside the shapes.
+* Cohorts: the distance heatmap (names on the axes, the distance's unit on its colour bar), the
+  classical MDS embedding (names where they overlap nothing, coloured by group), the variance the
+  principal modes explain.
 * 3D: shaded snapshots of S[t] at a few times, the same camera and scale for every panel; the
   animation uses the same renderer.
 
@@ -18,11 +21,22 @@ import numpy as np
 from .drawing import METHOD_COLOURS, check_times, closed_loop, limits, literal, pyplot, save_figure, setup_3d, shade
 from .io._optional import require
 
+#: Centres of rotation farther than this many shape widths outside the shapes' bounding box are left
+#: out of the pictures (a vertex that barely turns has its centre ~1e17 away: the axes would scale to it).
+CENTRE_REACH = 1.0
+#: The most member names along each axis of the distance heatmap; more members: every m-th is named.
+HEATMAP_NAMES = 40
+
 __all__ = [
     "draw_curves",
     "figure_curves",
     "figure_centers",
+    "near_centres",
     "figure_snapshots",
+    "figure_distances",
+    "figure_embedding",
+    "figure_explained",
+    "group_colours",
     "animation_frames",
     "write_animation",
     "save_figure",
@@ -106,14 +120,17 @@ def figure_curves(paths: dict, times, *, closed: bool = True, title: str | None 
     plt = pyplot()
     times = np.asarray(times)
     check_times(paths, times)
-    lo, hi = limits(list(paths.values()) + ([centers[np.isfinite(centers).all(1)]] if centers is not None else []))
+    if centers is not None:  # the far centres of nearly straight vertices are left out (and the legend says so)
+        kept = near_centres(centers, list(paths.values()))
+        centers = np.where(kept[:, None], np.asarray(centers, dtype=float), np.nan)  # NaN: the line breaks there
+    lo, hi = limits(list(paths.values()) + ([centers[kept]] if centers is not None and kept.any() else []))
     aspect = float(np.clip((hi[1] - lo[1]) / (hi[0] - lo[0]), 0.3, 2.0))
     fig, axes = plt.subplots(1, len(paths), figsize=(4.2 * len(paths), 4.2 * aspect + 0.6), squeeze=False)
     for ax, (label, pos) in zip(axes[0], paths.items()):
         draw_curves(ax, pos, times, closed=closed, cmap=METHOD_COLOURS.get(label, "viridis"))
         if centers is not None and ax is axes[0][0]:
-            c = centers[np.isfinite(centers).all(1)]
-            ax.plot(*closed_loop(c, closed).T, color="#8e44ad", lw=1.0, ls=":", marker=".", ms=3, label="centres of rotation")
+            ax.plot(*closed_loop(centers, closed).T, color="#8e44ad", lw=1.0, ls=":", marker=".", ms=3,
+                    label=_centres_label(kept))
             ax.legend(loc="best", fontsize=8, frameon=False)
         ax.set_xlim(lo[0], hi[0])
         ax.set_ylim(lo[1], hi[1])
@@ -127,6 +144,50 @@ def figure_curves(paths: dict, times, *, closed: bool = True, title: str | None 
     return fig
 
 
+def near_centres(centers, shapes, reach: float = CENTRE_REACH) -> np.ndarray:
+    """Which centres of rotation a picture of ``shapes`` can show: finite and near the shapes.
+
+    A vertex that (nearly) does not turn has its centre of rotation on the perpendicular bisector
+    far away (about 1e17 for a straight stretch): drawn, it would shrink the shapes to a dot.
+
+    Parameters
+    ----------
+    centers : array_like, shape (n, d)
+        Centres of rotation (NaN or inf for a vertex that does not turn).
+    shapes : sequence of array_like, each shape (..., d)
+        What the picture shows.
+    reach : float
+        Kept: centres inside the shapes' bounding box grown by ``reach`` times its largest side on
+        every side.
+
+    Returns
+    -------
+    ndarray of bool, shape (n,)
+
+    Examples
+    --------
+    >>> c = np.array([[0.5, 0.5], [3.0, 0.0], [1e17, 0.0], [np.nan, 0.0]])
+    >>> near_centres(c, [np.array([[0.0, 0.0], [1.0, 1.0]])]).tolist()
+    [True, False, False, False]
+    >>> near_centres(c, [np.array([[0.0, 0.0], [1.0, 1.0]])], reach=2.0).tolist()
+    [True, True, False, False]
+    """
+    c = np.asarray(centers, dtype=float)
+    lo, hi = limits(shapes, pad=0.0)
+    grow = reach * float(np.max(hi - lo))
+    with np.errstate(invalid="ignore"):
+        return np.isfinite(c).all(axis=1) & (c >= lo - grow).all(axis=1) & (c <= hi + grow).all(axis=1)
+
+
+def _centres_label(kept) -> str:
+    """The legend entry of the centres drawn: how many, and that the far ones are left out."""
+    kept = np.asarray(kept, dtype=bool)
+    if kept.all():
+        return "centres of rotation"
+    return (f"centres of rotation ({int(kept.sum())} of {len(kept)}; {int((~kept).sum())}, of nearly straight\n"
+            f"vertices, lie beyond {CENTRE_REACH:g} shape width and are left out)")
+
+
 def figure_centers(p0, p1, centers, mid, *, closed: bool = True, title: str | None = None):
     """Fig. 2 style: S[0] and S[1] (black), their centres of rotation (purple), S[0.5] dashed.
 
@@ -135,7 +196,8 @@ def figure_centers(p0, p1, centers, mid, *, closed: bool = True, title: str | No
     p0, p1 : array_like, shape (n, 2)
         S[0] and S[1].
     centers : ndarray, shape (n, 2)
-        Centres of rotation (rows that are not finite, from vertices that do not turn, are left out).
+        Centres of rotation; rows that are not finite or lie far from the shapes (vertices that
+        (nearly) do not turn, :func:`near_centres`) are left out, and the legend says how many.
     mid : array_like, shape (n, 2)
         S[0.5].
     closed : bool
@@ -155,17 +217,24 @@ def figure_centers(p0, p1, centers, mid, *, closed: bool = True, title: str | No
     >>> e1 = shapes.similarity_2d(e, angle=1.0, scale=1.5, translation=(3.0, 0.0))
     >>> f = flow_between(e, e1, align="none")
     >>> fig = figure_centers(e, e1, f.centers, f.positions(0.5))
+    >>> fig.axes[0].get_legend().get_texts()[2].get_text()
+    'centres C'
     >>> pyplot().close(fig)
     """
     plt = pyplot()
-    fig, ax = plt.subplots(figsize=(4.5, 4.5))
+    fig, ax = plt.subplots(figsize=(4.5, 5.0))
     ax.plot(*closed_loop(p0, closed).T, color="k", lw=1.0, label="S[0]")
     ax.plot(*closed_loop(p1, closed).T, color="k", lw=2.0, label="S[1]")
-    ok = np.isfinite(centers).all(1)
-    ax.plot(*closed_loop(centers[ok], closed).T, color="#8e44ad", lw=1.2, label="centres C")
+    ok = near_centres(centers, [p0, p1, mid])
+    shown = np.where(ok[:, None], np.asarray(centers, dtype=float), np.nan)  # NaN: the line breaks at a far centre
+    ax.plot(*closed_loop(shown, closed).T, color="#8e44ad", lw=1.2, marker=".", ms=2,
+            label=_centres_label(ok).replace("centres of rotation", "centres C", 1))
     ax.plot(*closed_loop(mid, closed).T, color="#2a7ab9", lw=1.5, ls="--", label="S[0.5]")
     ax.set_aspect("equal")
-    ax.legend(fontsize=8, frameon=False)
+    lo, hi = limits([p0, p1, mid] + ([shown[ok]] if ok.any() else []))
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.legend(fontsize=7, frameon=False, loc="upper left", bbox_to_anchor=(0.0, -0.01))
     ax.set_xticks([])
     ax.set_yticks([])
     if title:
@@ -278,7 +347,253 @@ def figure_collisions(shots: dict, *, faces=None, closed: bool = True, title: st
     return fig
 
 
-def animation_frames(paths: dict, times, *, faces=None, closed: bool = True, title: str | None = None, size=(8.0, 4.0), dpi=80):
+# -- cohorts -----------------------------------------------------------------------------------------
+
+def group_colours(groups) -> dict:
+    """A colour per group, in the order the groups first appear (matplotlib's tab10, then tab20).
+
+    Parameters
+    ----------
+    groups : sequence of str
+        Each member's group.
+
+    Returns
+    -------
+    dict of str -> str
+        Hex colours.
+
+    Examples
+    --------
+    >>> group_colours(["control", "bent", "control"])
+    {'control': '#1f77b4', 'bent': '#ff7f0e'}
+    """
+    plt = pyplot()
+    from matplotlib.colors import to_hex
+
+    names = list(dict.fromkeys(str(g) for g in groups))
+    cmap = plt.get_cmap("tab10" if len(names) <= 10 else "tab20")
+    return {g: to_hex(cmap(k % cmap.N)) for k, g in enumerate(names)}
+
+
+def _group_legend(where, colours: dict, **kw) -> None:
+    from matplotlib.patches import Patch
+
+    where.legend(handles=[Patch(color=c, label=literal(g)) for g, c in colours.items()], title="group", fontsize=7,
+              title_fontsize=8, frameon=False, **kw)
+
+
+def figure_distances(distance, names, *, rho: float, align: str, groups=None, unit: str = ""):
+    """The distance heatmap of a cohort: names on both axes (every m-th when there are many), the
+    distance's unit on the colour bar, members coloured by group when groups are given.
+
+    Parameters
+    ----------
+    distance : array_like, shape (k, k)
+        Flow distances, in the members' length unit.
+    names : sequence of str
+        The members' names (drawn literally).
+    rho : float
+        The cohort's size (the length of a radian in the distance), said in the title.
+    align : str
+        The prealignment, said in the title.
+    groups : sequence of str, optional
+        Each member's group: a coloured strip above the matrix, coloured names and a legend.
+    unit : str
+        The members' length unit when known (e.g. "mm"); default "the members' length unit".
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> fig = figure_distances(np.array([[0.0, 1.0], [1.0, 0.0]]), ["a", "b"], rho=1.0, align="rigid")
+    >>> [t.get_text() for t in fig.axes[0].get_xticklabels()], fig.axes[1].get_ylabel()
+    (['a', 'b'], "flow distance (the members' length unit)")
+    >>> pyplot().close(fig)
+    """
+    plt = pyplot()
+    d = np.asarray(distance, dtype=float)
+    k = len(names)
+    step = int(np.ceil(k / HEATMAP_NAMES))
+    shown = list(range(0, k, step))
+    side = min(12.0, 3.0 + 0.3 * len(shown))
+    fig, ax = plt.subplots(figsize=(side + 2.2, side + 1.0), layout="constrained")
+    im = ax.imshow(d, cmap="viridis", interpolation="nearest")
+    unit = unit or "the members' length unit"
+    fig.colorbar(im, ax=ax, shrink=0.8, label=f"flow distance ({unit})")
+    labels = [literal(names[i]) for i in shown]
+    ax.set_xticks(shown, labels, rotation=90, fontsize=7)
+    ax.set_yticks(shown, labels, fontsize=7)
+    if groups is not None:
+        from matplotlib.colors import ListedColormap
+        from mpl_toolkits.axes_grid1 import make_axes_locatable
+
+        colours = group_colours(groups)
+        index = {g: i for i, g in enumerate(colours)}
+        for ticks in (ax.get_xticklabels(), ax.get_yticklabels()):
+            for i, tick in zip(shown, ticks):
+                tick.set_color(colours[str(groups[i])])
+        strip = make_axes_locatable(ax).append_axes("top", size="3%", pad=0.04)
+        strip.imshow([[index[str(g)] for g in groups]], cmap=ListedColormap(list(colours.values())), aspect="auto",
+                     vmin=-0.5, vmax=len(colours) - 0.5, interpolation="nearest")
+        strip.set_axis_off()
+        strip.set_gid("groups")
+        _group_legend(fig, colours, loc="outside lower center", ncols=min(len(colours), 6))
+    named = "" if step == 1 else f"\none name in {step} on the axes (all in the CSV)"
+    fig.suptitle(f"flow distances of {k} members (rho = {rho:.4g}, align {align}){named}", fontsize=10)
+    return fig
+
+
+def _place_labels(fig, ax, xy, names, *, fontsize: float = 7.0, marker_points: float = 6.0) -> int:
+    """Name the points where a name overlaps no other name and no other point and stays inside the
+    axes: greedily, the points farthest from the middle first, each trying eight places around it.
+    Returns how many are named (the texts' gid is "member")."""
+    fig.canvas.draw()  # the layout and the limits are fixed from here on: positions in pixels hold
+    renderer = fig.canvas.get_renderer()
+    xy = np.asarray(xy, dtype=float)
+    pix = ax.transData.transform(xy)
+    frame = ax.get_window_extent(renderer)
+    r = 0.5 * marker_points * fig.dpi / 72.0
+    dots = np.c_[pix - r, pix + r]
+    taken = np.empty((0, 4))
+    order = np.argsort(-np.linalg.norm(pix - np.median(pix, axis=0), axis=1), kind="stable")
+    places = ((3, 3, "left", "bottom"), (-3, 3, "right", "bottom"), (3, -3, "left", "top"), (-3, -3, "right", "top"),
+              (5, 0, "left", "center"), (-5, 0, "right", "center"), (0, 5, "center", "bottom"), (0, -5, "center", "top"))
+
+    def hits(boxes, e):
+        return bool(np.any((boxes[:, 0] < e[2]) & (boxes[:, 2] > e[0]) & (boxes[:, 1] < e[3]) & (boxes[:, 3] > e[1])))
+
+    placed = 0
+    for i in order:
+        others = np.delete(dots, i, axis=0)
+        for dx, dy, ha, va in places:
+            t = ax.annotate(literal(names[i]), xy[i], xytext=(dx, dy), textcoords="offset points", ha=ha, va=va,
+                            fontsize=fontsize, gid="member")
+            b = t.get_window_extent(renderer)
+            e = (b.x0, b.y0, b.x1, b.y1)
+            inside = e[0] >= frame.x0 and e[1] >= frame.y0 and e[2] <= frame.x1 and e[3] <= frame.y1
+            if inside and not hits(taken, e) and not hits(others, e):
+                taken = np.vstack([taken, e])
+                placed += 1
+                break
+            t.remove()
+    return placed
+
+
+def figure_embedding(coords, values, names, *, groups=None):
+    """The classical MDS embedding of a cohort: a point per member, named where the name overlaps no
+    other name or point (the title says how many are named), coloured by group when groups are given.
+
+    Parameters
+    ----------
+    coords : array_like, shape (k, 2)
+        The members' first two MDS coordinates (:func:`rotflow.cohort.classical_mds`).
+    values : array_like, shape (k,)
+        The eigenvalues (the title says the share the two axes hold).
+    names : sequence of str
+        The members' names (drawn literally).
+    groups : sequence of str, optional
+        Each member's group: one colour per group and a legend.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> xy = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    >>> fig = figure_embedding(xy, np.array([2.0, 1.0, 0.0]), ["a", "b", "c"], groups=["x", "y", "x"])
+    >>> sorted(t.get_text() for t in fig.axes[0].texts if t.get_gid() == "member")
+    ['a', 'b', 'c']
+    >>> [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    ['x', 'y']
+    >>> pyplot().close(fig)
+    """
+    plt = pyplot()
+    coords = np.asarray(coords, dtype=float)
+    values = np.asarray(values, dtype=float)
+    k = len(names)
+    fig, ax = plt.subplots(figsize=(7.5 if groups is not None else 6.5, 5.8))
+    if groups is None:
+        ax.scatter(coords[:, 0], coords[:, 1], s=20, color="#1f6fb2", zorder=2)
+    else:
+        colours = group_colours(groups)
+        g = np.array([str(x) for x in groups])
+        for name, colour in colours.items():
+            ax.scatter(coords[g == name, 0], coords[g == name, 1], s=20, color=colour, zorder=2, label=literal(name))
+        ax.legend(title="group", fontsize=7, title_fontsize=8, frameon=False, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    pos = values[values > 0].sum()
+    share = values[:2].clip(0).sum() / pos if pos > 0 else 0.0
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.margins(0.12)  # room for the names of the outermost members
+    ax.set_xlabel("MDS 1 (the members' length unit)")
+    ax.set_ylabel("MDS 2 (the members' length unit)")
+    title = ax.set_title(f"classical MDS of the flow distances ({100 * share:.0f}% of the positive eigenvalues)",
+                         fontsize=10)
+    fig.tight_layout()
+    placed = _place_labels(fig, ax, coords, names)
+    if placed < k:
+        title.set_text(title.get_text() + f"\n{placed} of {k} named (names that would overlap are left out; all in the CSV)")
+    return fig
+
+
+def figure_explained(explained, members: int, *, shown: int, share: float):
+    """The variance the principal modes explain: bars per mode and the cumulative share, for the first
+    ``shown`` modes (the title says how many there are and where the rest are).
+
+    Parameters
+    ----------
+    explained : array_like, shape (m,)
+        Each mode's share of the variance (summing to 1).
+    members : int
+        The cohort's size, said in the title.
+    shown : int
+        How many modes to draw (1 to m).
+    share : float
+        The cumulative share that chose ``shown`` (said in the title).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> fig = figure_explained(np.array([0.6, 0.3, 0.06, 0.04]), 5, shown=3, share=0.95)
+    >>> len(fig.axes[0].patches)
+    3
+    >>> pyplot().close(fig)
+    """
+    plt = pyplot()
+    from matplotlib.ticker import MaxNLocator
+
+    explained = np.asarray(explained, dtype=float)
+    m = len(explained)
+    shown = int(np.clip(shown, 1, m))
+    idx = np.arange(1, shown + 1)
+    cumulative = 100 * np.cumsum(explained)[:shown]
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    ax.bar(idx, 100 * explained[:shown], color="#1f6fb2", label="explained")
+    ax.plot(idx, cumulative, "o-" if shown <= 30 else "-", color="#d62728", ms=4, label="cumulative")
+    ax.axhline(100 * share, color="0.6", lw=0.8, ls=":")
+    if shown <= 12:
+        ax.set_xticks(idx)
+    else:  # a tick per mode would overlap: about a dozen integer ticks
+        ax.xaxis.set_major_locator(MaxNLocator(nbins=12, integer=True, min_n_ticks=2))
+    ax.set_xlim(0.4, shown + 0.6)
+    ax.set_xlabel("mode")
+    ax.set_ylabel("% of the variance")
+    ax.set_ylim(0, 105)
+    ax.legend(loc="center right")
+    rest = "" if shown == m else f"\nthe other {m - shown} (together {100 - cumulative[-1]:.1f}%) are in modes.csv"
+    ax.set_title(f"principal modes of {members} members' flows from their mean\nmodes 1 to {shown} of {m}: "
+                 f"{cumulative[-1]:.1f}% of the variance (up to {100 * share:g}%, or the modes written){rest}", fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def animation_frames(paths: dict, times, *, faces=None, closed: bool = True, title: str | None = None, size=(8.0, 4.0), dpi=80,
+                     caption: str = "t = {:.2f}"):
     """Yield RGB images ``(h, w, 3)``, one per time, the methods side by side (2D or 3D).
 
     One figure is drawn once and only the geometry is updated per frame.
@@ -299,6 +614,9 @@ def animation_frames(paths: dict, times, *, faces=None, closed: bool = True, tit
         Figure size in inches.
     dpi : float
         Pixels per inch.
+    caption : str
+        The text under each frame, formatted with its time (``"mode 1 at {:+.2f} SD"`` when the
+        "times" are standard deviations along a mode).
 
     Yields
     ------
@@ -322,7 +640,7 @@ def animation_frames(paths: dict, times, *, faces=None, closed: bool = True, tit
     artists = []
     for i, label in enumerate(labels):
         pos = paths[label]
-        name = "straight line" if label == "straight" else f"{label} flow"
+        name = "straight line" if label == "straight" else f"{label} flow" if label == "rotational" else label
         if three_d:
             from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
@@ -356,7 +674,7 @@ def animation_frames(paths: dict, times, *, faces=None, closed: bool = True, tit
                 art.set_facecolor(shade(verts, cmap(0.35)))
             else:
                 art.set_data(*closed_loop(pos[k], closed).T)
-        label_text.set_text(f"t = {t:.2f}")
+        label_text.set_text(literal(caption.format(t)))
         fig.canvas.draw()
         yield np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
     plt.close(fig)

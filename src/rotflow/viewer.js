@@ -254,7 +254,7 @@
       }
     }
     if (dim === 2) delete upd.z;
-    label.textContent = "t = " + t.toFixed(3);
+    label.textContent = D.sd ? (t < 0 ? "-" : "+") + Math.abs(t).toFixed(2) + " SD" : "t = " + t.toFixed(3);
     Promise.resolve(idx.length ? Plotly.restyle(gd, upd, idx) : null).then(() => {
       state.busy = false; state.drawn = t; state.frames++;
       if (state.t !== t) draw();

@@ -216,7 +216,7 @@ def _json_script(obj) -> str:
 
 
 def viewer_page(flows: dict, times, *, faces=None, closed: bool = True, title: str = "rotflow", marks=None,
-                spokes=None, seconds: float = 4.0) -> str:
+                spokes=None, seconds: float = 4.0, slider: str = "time") -> str:
     """The viewer page's HTML: plotly.js, the flows' coefficients and the script that evaluates them.
 
     Parameters
@@ -245,6 +245,10 @@ def viewer_page(flows: dict, times, *, faces=None, closed: bool = True, title: s
         base to tip) are drawn as line segments in that panel, moving with t.
     seconds : float
         How long Play takes from the first time to the last.
+    slider : {"time", "sd"}
+        What the slider runs over: time t (the ends labelled "source (t = ...)" and "target (t =
+        ...)"), or standard deviations along a mode (``rotflow modes``: the ends "-3 SD" and
+        "+3 SD", the slider's value in SD).
 
     Returns
     -------
@@ -279,6 +283,8 @@ def viewer_page(flows: dict, times, *, faces=None, closed: bool = True, title: s
 
     from .tolerances import TOL
 
+    if slider not in ("time", "sd"):
+        raise ValueError(f"slider: expected 'time' or 'sd', got {slider!r}")
     if not flows:
         raise ValueError("flows: give at least one flow to draw")
     times = np.asarray(times, dtype=np.float64).reshape(-1)
@@ -312,7 +318,9 @@ def viewer_page(flows: dict, times, *, faces=None, closed: bool = True, title: s
     for c, label in enumerate(labels, start=1):
         show = c == 1
         ghosts = []
-        for t, colour, name in ((t0, "#7f8c8d", f"source (t = {t0:g})"), (t1, "#2c3e50", f"target (t = {t1:g})")):
+        ends = ((f"source (t = {t0:g})", f"target (t = {t1:g})") if slider == "time" else
+                (f"{t0:+g} SD", f"{t1:+g} SD"))
+        for t, colour, name in ((t0, "#7f8c8d", ends[0]), (t1, "#2c3e50", ends[1])):
             fig.add_trace(_trace(go, faces, d, colour, 0.18, name, show), row=1, col=c)
             ghosts.append({"trace": len(fig.data) - 1, "t": t})
         fig.add_trace(_trace(go, faces, d, _COLOURS.get(label, "#1f6fb2"), 1.0, names[c - 1]), row=1, col=c)
@@ -359,7 +367,7 @@ def viewer_page(flows: dict, times, *, faces=None, closed: bool = True, title: s
             fig.update_yaxes(range=[lo[1] - pad, hi[1] + pad], visible=False, scaleanchor=f"x{'' if c == 1 else c}", row=1, col=c)
     figure = fig.to_plotly_json()
     data = {"dim": d, "n": n, "closed": closed, "centre": centre.tolist(), "tiny": TOL.tiny_half_angle,
-            "t0": t0, "t1": t1, "seconds": float(seconds), "fast_vertices": FAST_VERTICES, "faces": None, "mesh_traces": mesh_traces,
+            "t0": t0, "t1": t1, "seconds": float(seconds), "sd": slider == "sd", "fast_vertices": FAST_VERTICES, "faces": None, "mesh_traces": mesh_traces,
             "panels": panels, "traces": figure["data"], "layout": figure["layout"],
             "config": {"displaylogo": False, "responsive": True}}
     if faces is not None and d == 3:
@@ -377,10 +385,16 @@ def viewer_page(flows: dict, times, *, faces=None, closed: bool = True, title: s
         "<div id=\"rotflow-plot\" style=\"height:620px\"></div>\n"
         "<div id=\"rotflow-controls\"><button id=\"rotflow-play\" type=\"button\">Play</button>"
         f"<input id=\"rotflow-t\" type=\"range\" min=\"{t0!r}\" max=\"{t1!r}\" step=\"{step}\" value=\"{t0!r}\" "
-        f"aria-label=\"time\"><span id=\"rotflow-label\">t = {t0:.3f}</span></div>\n"
+        f"aria-label=\"{'time' if slider == 'time' else 'standard deviations'}\"><span id=\"rotflow-label\">"
+        f"{_slider_text(t0, slider)}</span></div>\n"
         f"<script type=\"application/json\" id=\"rotflow-data\">{_json_script(data)}</script>\n"
         f"<script type=\"text/javascript\">{script}</script>\n</body>\n</html>\n"
     )
+
+
+def _slider_text(value: float, slider: str) -> str:
+    """The slider's label, as viewer.js writes it: "t = 0.500" or "+1.50 SD"."""
+    return f"t = {value:.3f}" if slider == "time" else f"{value:+.2f} SD"
 
 
 def page_bytes_bound(n: int, n_faces: int = 0, *, methods: int = 2, samples: int = 0) -> int:
@@ -421,7 +435,7 @@ def page_bytes_bound(n: int, n_faces: int = 0, *, methods: int = 2, samples: int
 
 
 def write_viewer(path, flows: dict, times, *, faces=None, closed: bool = True, title: str = "rotflow", marks=None,
-                 spokes=None, seconds: float = 4.0) -> None:
+                 spokes=None, seconds: float = 4.0, slider: str = "time") -> None:
     """Write the viewer page (:func:`viewer_page`): one HTML file with plotly.js inside (no network needed).
 
     The page does not start playing on its own.
@@ -446,6 +460,8 @@ def write_viewer(path, flows: dict, times, *, faces=None, closed: bool = True, t
         Per method, the medial flow whose spokes are drawn, as in :func:`viewer_page`.
     seconds : float
         How long Play takes from the first time to the last.
+    slider : {"time", "sd"}
+        Time or standard deviations along a mode, as in :func:`viewer_page`.
 
     Raises
     ------
@@ -471,6 +487,6 @@ def write_viewer(path, flows: dict, times, *, faces=None, closed: bool = True, t
     (True, True)
     """
     page = viewer_page(flows, times, faces=faces, closed=closed, title=title, marks=marks, spokes=spokes,
-                       seconds=seconds)
+                       seconds=seconds, slider=slider)
     with open(path, "w", encoding="utf-8") as f:
         f.write(page)
