@@ -488,3 +488,27 @@ def test_compare_names_legacy_sreps_by_folder_and_explains_nan(tmp_path, capsys)
     assert "reordered_srep (boundary)" in out
     assert " nan" in out and "closest is nan: two vertices of the source or the target coincide" in out
     assert "radial s-rep" in out
+
+
+def test_the_viewer_labels_its_slider_in_sd_in_chromium(tmp_path):
+    """The page's script writes the slider's label in SD as it moves (headless Chromium)."""
+    playwright = pytest.importorskip("playwright.sync_api")
+    from browser import FLAGS, chromium
+
+    from rotflow.viewer import write_viewer
+
+    a = shapes.ellipse(12)
+    sds = [-3.0, 0.0, 3.0]
+    write_viewer(tmp_path / "m.html", {"mode 1": np.stack([a * (1 + 0.1 * c) for c in sds])}, sds, slider="sd")
+    with playwright.sync_playwright() as p:
+        b = p.chromium.launch(executable_path=chromium(), args=FLAGS[1:], headless=True)
+        page = b.new_page()
+        page.goto((tmp_path / "m.html").as_uri(), timeout=120_000)
+        page.wait_for_function("() => window.rotflowViewer !== undefined", timeout=120_000)
+        labels = []
+        for value in (-1.25, 2.0):
+            page.evaluate(f"() => window.rotflowViewer.setT({value})")
+            page.wait_for_function(f"() => window.rotflowViewer.state.drawn === {value}", timeout=120_000)
+            labels.append(page.evaluate("() => document.getElementById('rotflow-label').textContent"))
+        b.close()
+    assert labels == ["-1.25 SD", "+2.00 SD"]
