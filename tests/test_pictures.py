@@ -5,7 +5,6 @@ who is who, modes in standard deviations, demo pictures framed on the shapes, co
 from __future__ import annotations
 
 import csv
-import json
 
 import numpy as np
 import pytest

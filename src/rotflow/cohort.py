@@ -1015,7 +1015,8 @@ def modes(paths, output, *, n_modes: int | None = None, align: str = "rigid", fo
             notes.append("mode1.gif: pictures of 3D point sets are not drawn; see modes.html")
         from . import viewer
 
-        viewer.write_viewer(tmp / "modes.html", {"mode 1": along(_VIEWER_SDS)}, _VIEWER_SDS, faces=faces, closed=closed, slider="sd",
+        viewer.write_viewer(tmp / "modes.html", {"mode 1": along(_VIEWER_SDS)}, _VIEWER_SDS, faces=faces, closed=closed,
+                            slider="sd",
                             title=f"mode 1 of {len(cohort.paths)} members ({100 * all_modes.explained[0]:.1f}% of the "
                                   f"variance): the slider runs from -3 to +3 standard deviations")
         files.append("modes.html")
