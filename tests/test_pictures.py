@@ -378,6 +378,17 @@ def test_distances_colours_the_real_cohort_by_its_folders(tmp_path, capsys):
     info = cohort.distances(files, tmp_path / "E.csv", groups=g)
     assert info["groups"] == ["even", "odd"] * 3
     assert (tmp_path / "E-embedding.png").stat().st_size > 10_000
+    # the groups file is an input: never an output; a member without a row is refused in one line, before any work
+    before = g.read_bytes()
+    assert main(["distances", *map(str, files), "-o", str(g), "--groups", str(g), "--force", "-q"]) == 2
+    assert g.read_bytes() == before
+    capsys.readouterr()
+    g2 = tmp_path / "g2.csv"
+    g2.write_text("".join(f"{f},x\n" for f in files[1:]))
+    assert main(["distances", *map(str, files), "-o", str(tmp_path / "H.csv"), "--groups", str(g2), "-q"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and f"names no group for {files[0]}" in err
+    assert not list(tmp_path.glob("H*"))
 
 
 # -- modes -----------------------------------------------------------------------------------------------
