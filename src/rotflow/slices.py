@@ -84,14 +84,16 @@ def slice_orientation(affine, axis: int, step: int = 1) -> dict:
     import nibabel as nib
 
     a = np.asarray(affine, dtype=np.float64)
-    codes = nib.orientations.aff2axcodes(a)
+    codes = [c or "?" for c in nib.orientations.aff2axcodes(a)]  # None: an axis with no direction (a degenerate affine)
     u, v = [k for k in range(3) if k != axis]
     sizes = np.linalg.norm(a[:3, :3], axis=0) * int(step)
     right, top = codes[u], codes[v]
     convention = {"R": "neurological", "L": "radiological"}.get(right, "")
-    return {"left": _OPPOSITE[right], "right": right, "bottom": _OPPOSITE[top], "top": top, "view": _VIEW[codes[axis]],
-            "convention": convention, "spacing": (float(sizes[u]), float(sizes[v])),
-            "oblique": float(np.degrees(np.max(nib.affines.obliquity(a))))}
+    with np.errstate(divide="ignore", invalid="ignore"):
+        oblique = float(np.degrees(np.nanmax(nib.affines.obliquity(a)))) if "?" not in codes else 0.0
+    return {"left": _OPPOSITE.get(right, "?"), "right": right, "bottom": _OPPOSITE.get(top, "?"), "top": top,
+            "view": _VIEW.get(codes[axis], "slice"), "convention": convention,
+            "spacing": (float(sizes[u]), float(sizes[v])), "oblique": oblique}
 
 
 def scale_bar_length(extent: float) -> float:
