@@ -258,7 +258,21 @@ def format_table(results: dict) -> str:
 
 def shape_name(path) -> str:
     """The name ``rotflow compare`` gives a shape or medial model: a legacy s-rep (``header.xml``) is
-    named by its folder, a ``.srep.json`` without that suffix, any other file by its stem."""
+    named by its folder, a ``.srep.json`` without that suffix, any other file by its stem.
+
+    Parameters
+    ----------
+    path : str or path-like
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> shape_name("subjects/case-0042/header.xml"), shape_name("a.srep.json"), shape_name("b.vtk")
+    ('case-0042', 'a', 'b')
+    """
     p = Path(path)
     if p.name.lower() == "header.xml":
         return p.resolve().parent.name or p.name
