@@ -94,7 +94,10 @@ def test_refusals_are_one_line_and_leave_nothing(scene, tmp_path, capsys):
     (d / "out.html").write_text("mine")
     assert run(d / "scan.nii.gz", d / "a.vtk", d / "b.vtk", "-o", d / "out.nii.gz") == 2
     err = capsys.readouterr().err
-    assert "out.html: exists already; pass --force" in err and err.count("\n") == 1
+    assert "out.html: is not a file that rotflow wrote" in err and err.count("\n") == 1
+    assert run(d / "scan.nii.gz", d / "a.vtk", d / "b.vtk", "-o", d / "out.nii.gz", "--force") == 2  # not even so
+    assert (d / "out.html").read_text() == "mine" and not (d / "out.nii.gz").exists()
+    capsys.readouterr()
     (d / "out.html").unlink()
     # not an image
     (d / "junk.nii.gz").write_bytes(b"\x1f\x8b not really gzip")

@@ -101,7 +101,8 @@ def test_a_real_image_too_large_for_the_memory_is_refused_before_it_is_read(scen
     monkeypatch.setattr(nifti, "_memory_bytes", lambda: 1_000_000)  # a machine with 1 MB
     assert warp(scene, "zeros.nii.gz", "-o", scene / "out.nii.gz") == 2
     err = capsys.readouterr().err
-    assert "64x64x64 voxels of uint8 (262.1 kB)" in err and "more than this machine's memory (1.0 MB)" in err
+    assert "64x64x64 voxels of uint8 (262.1 kB); warping it needs" in err and "this process may use 1.0 MB" in err
+    assert "corrupt" not in err and "MemoryError" not in err
     monkeypatch.setattr(nifti, "_memory_bytes", lambda: None)  # unknown: not refused
     assert nifti.read_image(scene / "zeros.nii.gz").shape == (64, 64, 64)
 

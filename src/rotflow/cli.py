@@ -591,19 +591,23 @@ def cmd_warp(args) -> int:
     bar = args.display.counter(count, "times", unit="time")
     info = warping.warp_image(args.image, args.source, args.target, args.output, steps=args.steps, times=times,
                               labels=args.labels, fields=args.fields, far=args.far, space=args.space, order=args.order,
-                              force=args.force, max_vertices=args.max_vertices, margin=args.margin, progress=bar)
+                              force=args.force, max_vertices=args.max_vertices, margin=args.margin,
+                              carry=args.carry or (), progress=bar)
     if not args.quiet:
         out = info["outputs"]
         x, y, z = info["shape"]
         what = "label map" if args.labels else "image"
         print(f"wrote {out['volumes']} ({x}x{y}x{z} {what} at {len(info['times'])} times), {out['picture']} (slices) and "
               f"{out['viewer']} (slice viewer)" + (f"; fields, Jacobians and summary in {out['fields']}/" if args.fields else ""))
+        for src, dest in zip(args.carry or (), info["carried"]):
+            print(f"carried {src} by the map: {dest}" + ("/ (one file per time, times.csv)" if len(info["times"]) > 1 else ""))
         cols = ["t", "residual_max", "residual_mean"] + (["min_jacobian", "folded_voxels"] if args.fields else [])
         print(" ".join(f"{c:>13s}" for c in cols))
         for r in info["rows"]:
             print(" ".join(f"{r[c]:13d}" if isinstance(r[c], int) else f"{r[c]:13.6g}" for c in cols))
         print("residual: |phi_t(A_i) - S[t]_i| at the vertices (shape units)"
-              + ("; min_jacobian, folded_voxels (det <= 0) of the backward map written as the field" if args.fields else ""))
+              + ("; min_jacobian, folded_voxels (det <= 0) of the backward map written as the field" if args.fields else "")
+              + f"; the vertices move by up to {info['motion']:.6g}")
     return 0
 
 
@@ -613,8 +617,10 @@ def _warp_parser(sub) -> None:
                        "invertible warp: the vertices' screw motions fused into a stationary velocity field). Writes OUT.nii.gz "
                        "(the image at each time on its own grid, time on the 4th axis; 3D for one time) or a folder OUT of 3D "
                        "volumes, OUT-slices.png (slices over t with the shape's contour) and OUT.html (a slice viewer); with "
-                       "--fields also OUT-fields/ (ITK displacement fields for antsApplyTransforms, SimpleITK, 3D Slicer; "
-                       "Jacobian-determinant maps; summary.json and summary.csv).")
+                       "--fields also OUT-fields/ (ITK displacement fields: displacement_K.nii.gz moves images, for "
+                       "antsApplyTransforms, SimpleITK, 3D Slicer; points_displacement_K.nii.gz moves points, for "
+                       "antsApplyTransformsToPoints; Jacobian-determinant maps as ANTs computes them; summary.json and "
+                       "summary.csv); with --carry F, F moved by the same map beside OUT.")
     w.add_argument("image", metavar="IMAGE", help="a 3D NIfTI image (.nii, .nii.gz) in which A lies")
     w.add_argument("source", metavar="A", help="the shape in IMAGE: a 3D mesh or point set in the image's world coordinates")
     w.add_argument("target", metavar="B", help="the corresponding shape (same vertex count and faces)")
@@ -633,9 +639,13 @@ def _warp_parser(sub) -> None:
     w.add_argument("--order", type=int, choices=(1, 3), default=1, help="intensity interpolation: 1 linear (default), 3 cubic")
     w.add_argument("--margin", type=float, default=None, metavar="L", help="the width over which the field blends into "
                    "the far field, in the shapes' units (default 0.4 x the shape's RMS radius); deeper points of a thick "
-                   "shape follow it only with a margin as large as their depth")
+                   "shape follow it only with a margin as large as their depth; at most 10 x the RMS radius")
+    w.add_argument("--carry", action="append", metavar="F", help="also move the mesh or point set F (any shape format, in "
+                   "A's coordinates: landmarks, another structure) by the same map to each time, written in F's format as "
+                   "OUT-<F's stem><suffix> (one time) or a folder OUT-<F's stem> (a series); repeatable")
     w.add_argument("--max-vertices", type=int, default=None, metavar="N", help="refuse shapes with more vertices")
-    w.add_argument("--force", action="store_true", help="replace the outputs if rotflow wrote them (inputs are never replaced)")
+    w.add_argument("--force", action="store_true", help="replace the outputs if rotflow wrote them (inputs are never "
+                   "replaced; OUT-slices.png and OUT.html only if they carry rotflow's mark)")
     _talk_options(w, "progress bar")
     w.set_defaults(func=cmd_warp)
 

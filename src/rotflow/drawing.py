@@ -202,6 +202,11 @@ def save_figure(fig, path, dpi: float = 110) -> None:
     dpi : float
         Resolution of raster formats.
 
+    Notes
+    -----
+    A PNG's ``Software`` text is ``rotflow <version>``: the mark by which a rerun with ``--force``
+    knows the picture is rotflow's to replace (:func:`rotflow.io.atomic.owned_file`).
+
     Examples
     --------
     >>> import tempfile, pathlib
@@ -211,6 +216,12 @@ def save_figure(fig, path, dpi: float = 110) -> None:
     ...     print(sorted(p.name for p in pathlib.Path(d).iterdir()))
     ['x.png']
     """
+    from pathlib import Path
+
+    from . import __version__
+
     plt = pyplot()
-    fig.savefig(path, dpi=dpi)
+    # a PNG names rotflow as its Software: the mark by which rotflow knows it wrote it (rotflow.io.atomic.owned_file)
+    mark = {"metadata": {"Software": f"rotflow {__version__}"}} if Path(path).suffix.lower() == ".png" else {}
+    fig.savefig(path, dpi=dpi, **mark)
     plt.close(fig)

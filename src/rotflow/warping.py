@@ -12,17 +12,28 @@ the image's world: RAS, or LPS with ``space="lps"``), builds the dense warp of t
 * ``OUT-slices.png``: the three orthogonal slices through the shape's centre at up to six times,
   with the contour where the shape at that time (the rotational flow, S[t]) cuts them;
 * ``OUT.html``: the slice viewer (sliders over time and slice, a choice of axis, the contour);
-* with ``fields``, the folder ``OUT-fields``: ``displacement_K.nii.gz`` per time (the ITK
-  displacement field of the image at that time, ``d(x) = phi_t^-1(x) - x`` in LPS, see
+* with ``carry``, each carried file ``F`` (a mesh or point set in A's coordinates) moved by the
+  map, ``phi_t(F)``: ``OUT-<F's stem><F's suffix>`` for one time, else a folder ``OUT-<F's stem>``
+  of ``<stem>_K<suffix>`` and ``times.csv`` (:func:`carried_paths`);
+* with ``fields``, the folder ``OUT-fields``, per time K: ``displacement_K.nii.gz`` (the ITK
+  displacement field of the IMAGE at that time, ``d(x) = phi_t^-1(x) - x`` in LPS, see
   :mod:`rotflow.io.nifti`: ``antsApplyTransforms -t``, SimpleITK's ``DisplacementFieldTransform``,
-  a 3D Slicer grid transform), ``jacobian.nii.gz`` (float32, the determinant of the Jacobian of
-  that backward map ``x -> x + d(x)`` on the image grid, one volume per time: the map ANTs'
-  ``CreateJacobianDeterminantImage`` measures on the same file), ``summary.json`` and
-  ``summary.csv`` (per time: the minimum Jacobian, the folded voxels, det <= 0, and the residual
-  ``|phi_t(A_i) - S[t]_i|`` at the shape's vertices).
+  a 3D Slicer grid transform; ANTs would call it the ``Warp`` from the image at t to the input) and
+  ``points_displacement_K.nii.gz`` (the field of POINTS, ``u(x) = phi_t(x) - x`` in LPS:
+  ``antsApplyTransformsToPoints -t`` moves points of the input to time t with it, ANTs' ``InverseWarp``
+  of the same pair: ANTs applies a transform to points in the sense opposite to images);
+  ``jacobian.nii.gz`` (float32, the determinant of the Jacobian of the image's backward map
+  ``x -> x + d(x)``, one volume per time, computed from ``d`` as ANTs'
+  ``CreateJacobianDeterminantImage`` computes it on ``displacement_K.nii.gz``:
+  :func:`rotflow.warp.displacement_jacobian`), ``summary.json`` and ``summary.csv`` (per time: the
+  minimum Jacobian, the folded voxels, det <= 0, and the residual ``|phi_t(A_i) - S[t]_i|`` at the
+  shape's vertices).
 
 Outputs are checked before any work (refused if they exist without ``force``, never an input) and
-written atomically, all or none.
+written atomically, all or none. The companions the user did not name (``OUT-slices.png``,
+``OUT.html``) are replaced, with ``force``, only when they carry rotflow's mark
+(:func:`rotflow.io.atomic.owned_file`); the memory the run needs is checked against the machine's
+from the image's header, before any voxel is read (:func:`memory_need`).
 """
 
 from __future__ import annotations
@@ -36,7 +47,8 @@ import numpy as np
 from ._stages import begin
 from .pipeline import InputError
 
-__all__ = ["warp_image", "output_paths", "check_in_view", "FAR_MODES", "ORDERS", "PICTURE_TIMES"]
+__all__ = ["warp_image", "output_paths", "carried_paths", "check_in_view", "memory_need", "FAR_MODES", "ORDERS",
+           "PICTURE_TIMES", "MARGIN_MAX_RMS", "RESIDUAL_NOTE"]
 
 FAR_MODES = ("still", "rigid")
 ORDERS = (1, 3)
@@ -45,6 +57,17 @@ PICTURE_TIMES = 6
 #: Below this share of a shape's vertices inside the image's field of view, the run is refused.
 IN_VIEW = 0.5
 _SLAB = 1 << 21  # voxels per block when computing a displacement field (bounded memory)
+#: The widest ``margin`` accepted, in RMS radii of A about its centroid (the default is 0.4): wider,
+#: the field grid's nodes spread too thin to follow the shape (a margin of 1e6 mm on shapes of 20 mm
+#: left vertex residuals of 4896 mm).
+MARGIN_MAX_RMS = 10.0
+#: A note is printed when the largest vertex residual exceeds this share of the largest vertex motion.
+RESIDUAL_NOTE = 0.05
+#: Measured bytes of the warp's working memory per node of the field grid (its twists, the
+#: exponential's squarings, the composed grids of the times) and per voxel of the image (see
+#: :func:`memory_need`).
+FIELD_BYTES_PER_NODE = 260
+_MAX_NODES = 128 ** 3  # Warp.between's default
 
 
 def output_paths(output, fields: bool = False) -> dict:
@@ -86,6 +109,110 @@ def output_paths(output, fields: bool = False) -> dict:
     if fields:
         paths["fields"] = out.with_name(f"{stem}-fields")
     return paths
+
+
+def carried_paths(output, carry, times: int) -> list:
+    """Where ``rotflow warp -o OUT --carry F`` writes each carried file (see the module).
+
+    Parameters
+    ----------
+    output : str or Path
+        ``OUT.nii.gz``, ``OUT.nii`` or a folder ``OUT``.
+    carry : sequence of str or Path
+        The carried files.
+    times : int
+        The number of output times: one gives a file, more a folder (a series).
+
+    Returns
+    -------
+    list of Path
+        Per carried file, its output: ``OUT-<stem><suffix>`` or the folder ``OUT-<stem>``.
+
+    Raises
+    ------
+    InputError
+        Two carried files that would be written to one name.
+
+    Examples
+    --------
+    >>> [str(p) for p in carried_paths("runs/w.nii.gz", ["lm/landmarks.csv", "hippo.vtk"], 1)]
+    ['runs/w-landmarks.csv', 'runs/w-hippo.vtk']
+    >>> [str(p) for p in carried_paths("runs/w.nii.gz", ["hippo.vtk"], 3)]
+    ['runs/w-hippo']
+    """
+    from .io import format_of
+
+    base = output_paths(output)["viewer"]  # OUT.html: its stem is OUT's
+    stem = base.name[: -len(".html")]
+    out, seen = [], {}
+    for f in carry:
+        fmt = format_of(f)
+        name = Path(str(f)).name
+        own = name[: len(name) - len(fmt)] if fmt and name.lower().endswith(fmt) else Path(name).stem
+        path = base.with_name(f"{stem}-{own}{fmt}" if times == 1 else f"{stem}-{own}")
+        if str(path) in seen:
+            raise InputError(f"--carry {f}: would be written to {path}, as --carry {seen[str(path)]} is; rename one")
+        seen[str(path)] = str(f)
+        out.append(path)
+    return out
+
+
+def memory_need(shape, dtype, *, labels: bool = False, fields: bool = False, order: int = 1, times: int = 1,
+                max_nodes: int = _MAX_NODES) -> tuple[int, str]:
+    """The peak working memory of ``rotflow warp`` on an image, bounded from its header before any work.
+
+    Measured: the warp holds the image (as float32, or its labels as integers), one time's output
+    volume, the volumes drawn in ``OUT-slices.png`` (up to :data:`PICTURE_TIMES`), the gzip stream's
+    copy of a frame, with ``order`` 3 the B-spline coefficients (float64, twice while they are
+    computed), with ``fields`` a time's two displacement fields (float32 vectors, each with its
+    written copy) and the Jacobian (float64 and float32); and the field grid, at most ``max_nodes``
+    nodes of :data:`FIELD_BYTES_PER_NODE` bytes.
+
+    Parameters
+    ----------
+    shape : tuple of int
+        The image's voxels.
+    dtype : numpy dtype
+        Its stored type.
+    labels, fields, order, times
+        As :func:`warp_image` takes them (``times``: how many).
+    max_nodes : int
+        The field grid's most nodes.
+
+    Returns
+    -------
+    (int, str)
+        Bytes, and what they are in words.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> n, what = memory_need((450, 450, 450), np.uint8, times=11)
+    >>> round(n / 1e9, 1), what.split(":")[0]
+    (3.8, '36 bytes per voxel')
+    """
+    count = int(np.prod([int(s) for s in shape], dtype=object))
+    stored = np.dtype(dtype).itemsize
+    if labels:
+        kept = 8 if np.dtype(dtype).kind == "f" else stored  # float labels are resampled as integers
+        frame = stored
+        reading = stored + kept
+    else:
+        kept, frame = 4, 4
+        reading = stored + 4
+    work = kept + frame * (2 + min(PICTURE_TIMES, max(1, int(times))))  # the frame, its written copy, the pictures
+    if int(order) == 3 and not labels:
+        work += 16
+    if fields:
+        work += 12 * 2 + 12  # a displacement field, its LPS float32 copy, the other field being computed
+    per_voxel = max(reading, work)
+    grid = FIELD_BYTES_PER_NODE * int(max_nodes)
+    total = per_voxel * count + grid
+    from .io.limits import human_bytes
+
+    return total, (f"{per_voxel} bytes per voxel: the image, a time's volume, the pictures' volumes"
+                   + (", the displacement fields and Jacobian" if fields else "")
+                   + f"; and up to {human_bytes(grid)} for the field grid")
 
 
 def _share_inside(points, affine, shape) -> float:
@@ -165,7 +292,7 @@ def _picture_times(n: int, most: int) -> list[int]:
 
 def warp_image(image, source, target, output, *, steps: int = 11, times=None, labels: bool = False,
                fields: bool = False, far: str = "still", space: str = "ras", order: int = 1, force: bool = False,
-               max_vertices: int | None = None, margin: float | None = None, progress=None) -> dict:
+               max_vertices: int | None = None, margin: float | None = None, carry=(), progress=None) -> dict:
     """``rotflow warp``: the image carried along the flow from shape ``source`` to ``target``.
 
     Parameters
@@ -202,24 +329,39 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
         (:meth:`rotflow.warp.Warp.between`; default 0.4 times the shape's RMS radius, measured
         fold-free on the bent pairs). Points deeper inside the shape than the margin move partly
         with the far field: for a thick shape whose interior must follow it, give a larger margin
-        and check the summary's folded voxels.
+        and check the summary's folded voxels. At most :data:`MARGIN_MAX_RMS` RMS radii.
+    carry : sequence of str or Path
+        Meshes or point sets (any format :func:`rotflow.io.read_shape` reads; in A's coordinates,
+        ``space``) moved by the same map to each time, ``phi_t(F)``, and written in their own
+        format beside ``output`` (:func:`carried_paths`): landmarks, another structure's mesh.
+        Their vertices are not reordered; faces and the file's metadata are kept.
     progress : callable, optional
         Called with 1 after each time written.
 
     Returns
     -------
     dict
-        ``outputs`` (the paths written, by role), ``times``, ``shape`` (the image's), ``rows``
-        (per time: ``t``, ``residual_max``, ``residual_mean``, and with ``fields``
-        ``min_jacobian`` and ``folded_voxels``), ``warp`` (margin, spacing, far) and ``space``.
+        ``outputs`` (the paths written, by role), ``carried`` (per carried file, its output),
+        ``times``, ``shape`` (the image's), ``rows`` (per time: ``t``, ``residual_max``,
+        ``residual_mean``, and with ``fields`` ``min_jacobian`` and ``folded_voxels``), ``motion``
+        (the largest vertex motion ``|B_i - A_i|``), ``warp`` (margin, spacing, far) and ``space``.
+
+    Warns
+    -----
+    rotflow.notes.Note
+        When the largest vertex residual exceeds :data:`RESIDUAL_NOTE` of the largest vertex
+        motion: the map does not follow the shapes well (a margin too wide or too narrow, a
+        shape too fine for the field grid).
 
     Raises
     ------
     InputError
         Bad options, shapes that are not 3D or do not correspond, shapes outside the image's
-        field of view (naming ``--space`` when the other convention fits).
+        field of view (naming ``--space`` when the other convention fits), a margin wider than
+        :data:`MARGIN_MAX_RMS` RMS radii, carried files that are not 3D.
     rotflow.io.ShapeFileError
-        An input that cannot be read (:class:`rotflow.io.nifti.ImageFileError` for the image).
+        An input that cannot be read (:class:`rotflow.io.nifti.ImageFileError` for the image, also
+        when the run needs more memory than the machine has: :func:`memory_need`).
     rotflow.io.OutputError
         An output that may not be written.
     ImportError
@@ -245,9 +387,9 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
     ((32, 32, 32, 3), ['warped-slices.png', 'warped.html', 'warped.nii.gz'])
     >>> tmp.cleanup()
     """
-    from .io import atomic_paths, check_output
+    from .io import atomic_paths, check_output, format_of, read_shape, write_raw
     from .io._optional import require
-    from .io.nifti import (VolumeStream, displacement_image, read_image, save_image, world_affine)
+    from .io.nifti import VolumeStream, displacement_image, read_image, save_image, world_affine
     from .pipeline import load_pair, time_grid
 
     space = str(space).lower()
@@ -268,14 +410,24 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
         # supports, and far beyond (t = 1e6) the exponential's grid is meaningless and folds
         raise InputError(f"--times: the warp runs from A (t = 0) to B (t = 1); {outside[0]:g} lies outside [0, 1]")
     paths = output_paths(output, fields)
-    inputs = [str(image), str(source), str(target)]
-    for p in paths.values():
-        check_output(p, force=force, inputs=inputs, folder=p.suffix == "")
+    carry = [str(c) for c in (carry or ())]
+    inputs = [str(image), str(source), str(target)] + carry
+    carried = carried_paths(output, carry, len(ts))
+    taken = {str(p): role for role, p in paths.items()}
+    for c, p in zip(carry, carried):
+        if str(p) in taken:
+            raise InputError(f"--carry {c}: would be written to {p}, which is the {taken[str(p)]} output; rename it")
+    companion = {"picture", "viewer"}  # written beside OUT without being asked for: replaced only if rotflow's
+    for role, p in paths.items():
+        check_output(p, force=force, inputs=inputs, folder=p.suffix == "", companion=role in companion)
+    for p in carried:
+        check_output(p, force=force, inputs=inputs, folder=len(ts) > 1)
     require("nibabel", f"writing {paths['volumes']}")
     require("matplotlib", f"writing {paths['picture']}")
 
     stage = begin(f"reading {image}", f"read {image}")
-    im = read_image(image, labels=labels)
+    im = read_image(image, labels=labels, need=lambda shape, dtype: memory_need(
+        shape, dtype, labels=labels, fields=fields, order=int(order), times=len(ts)))
     stage.end(f"{im.shape[0]}x{im.shape[1]}x{im.shape[2]} voxels, {im.data.dtype}")
     if fields:  # the field's own check (an affine with shear), on the image, before any work
         try:
@@ -292,8 +444,22 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
     if a.points.shape[1] != 3:
         raise InputError(f"{source}: is a {a.points.shape[1]}D shape; an image is warped by 3D shapes (meshes or point sets)")
     check_in_view(im, {str(source): a.points, str(target): b.points}, space)
+    rms = float(np.sqrt(np.mean(np.sum((a.points - a.points.mean(axis=0)) ** 2, axis=1))))
+    if margin is not None and float(margin) > MARGIN_MAX_RMS * rms:
+        raise InputError(f"--margin {float(margin):g}: at most {MARGIN_MAX_RMS:g} times the RMS radius of {source} "
+                         f"({MARGIN_MAX_RMS * rms:.4g}); wider, the field grid cannot follow the shape (the default is "
+                         "0.4 times the RMS radius)")
+    shapes_carried = []
+    for c in carry:
+        sh = read_shape(c)
+        if sh.points.shape[1] != 3:
+            raise InputError(f"--carry {c}: is a {sh.points.shape[1]}D shape; the map carries 3D meshes or point sets")
+        fmt = format_of(c)
+        name = Path(c).name
+        shapes_carried.append((sh, name[: len(name) - len(fmt)] if fmt and name.lower().endswith(fmt) else Path(name).stem,
+                               fmt))
 
-    from .warp import Warp, jacobian_determinant, resample
+    from .warp import Warp, displacement_jacobian, resample
 
     stage = begin("building the warp", "built the warp")
     warp = Warp.between(a.points, b.points, faces=a.faces, far=far, margin=margin)
@@ -322,9 +488,13 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
     shown, shown_vol, viewer_vols, viewer_pts = [], [], [], []
     rows = []
     roles = list(paths)
+    every = list(paths.values()) + carried
+    kinds = [p.suffix == "" for p in paths.values()] + [len(ts) > 1] * len(carried)
     begin(f"writing {paths['volumes']}", f"wrote {paths['volumes']} ({len(ts)} times)", status=progress is None)
-    with atomic_paths(*paths.values(), force=force, inputs=inputs, folders=[p.suffix == "" for p in paths.values()]) as tmps:
+    with atomic_paths(*every, force=force, inputs=inputs, folders=kinds,
+                      companions=[r in companion for r in roles] + [False] * len(carried)) as tmps:
         tmp = dict(zip(roles, tmps))
+        tmp_carried = list(tmps[len(roles):])
         folder = paths["volumes"].suffix == ""
         streams = []
         try:
@@ -344,14 +514,21 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
                         one.write(frame)
                 else:
                     streams[0].write(frame)
-                res = np.asarray(warp.residual(float(t)))
+                res = np.asarray(warp.residual(float(t)))  # computes phi_t (kept: warp.grid(t))
                 row = {"t": float(t), "residual_max": float(res.max()), "residual_mean": float(res.mean())}
+                for (sh, own, fmt), dest in zip(shapes_carried, tmp_carried):
+                    moved = sh.with_points(warp.map_points(sh.points, float(t)))
+                    write_raw(dest / f"{own}_{k:0{width}d}{fmt}" if len(ts) > 1 else dest, moved)
                 if fields:
                     d = _displacement(grid, affine_s, shape)
                     save_image(displacement_image(d, im.affine, space=space, header=im.header),
                                tmp["fields"] / f"displacement_{k:0{width}d}.nii.gz")
+                    jac = np.asarray(displacement_jacobian(d, affine_s), dtype=np.float32)
                     del d
-                    jac = np.asarray(jacobian_determinant(grid, affine_s, shape), dtype=np.float32)
+                    u = _displacement(warp.grid(float(t)), affine_s, shape)
+                    save_image(displacement_image(u, im.affine, space=space, header=im.header, name="rotflow phi-x"),
+                               tmp["fields"] / f"points_displacement_{k:0{width}d}.nii.gz")
+                    del u
                     streams[-1].write(jac)
                     row["min_jacobian"] = float(jac.min())
                     row["folded_voxels"] = int(np.count_nonzero(jac <= 0))
@@ -373,6 +550,10 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
             for s in streams:
                 s.__exit__(ValueError, None, None)
             raise
+        for (sh, own, fmt), dest in zip(shapes_carried, tmp_carried):
+            if len(ts) > 1:
+                (dest / "times.csv").write_text("frame,file,t\n" + "".join(
+                    f"{k},{own}_{k:0{width}d}{fmt},{float(t)!r}\n" for k, t in enumerate(ts)))
         if folder:
             (tmp["volumes"] / "times.csv").write_text("frame,file,t\n" + "".join(
                 f"{k},{stem}_{k:0{width}d}.nii.gz,{float(t)!r}\n" for k, t in enumerate(ts)))
@@ -391,7 +572,14 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
         if fields:
             _summary(tmp["fields"], rows, image=image, source=source, target=target, space=space, far=far,
                      order=order, labels=labels, warp=warp, width=width)
-    return {"outputs": paths, "times": ts, "shape": shape, "rows": rows, "space": space,
+    motion = float(np.linalg.norm(b.points - a.points, axis=1).max())
+    worst = max(r["residual_max"] for r in rows)
+    if worst > RESIDUAL_NOTE * motion:
+        from .notes import note
+
+        note(f"{paths['volumes']}: the map misses the shapes' vertices by up to {worst:.3g} (shape units), more than "
+             f"{100 * RESIDUAL_NOTE:g}% of their largest motion ({motion:.3g}); check --margin (now {warp.margin:.3g})")
+    return {"outputs": paths, "carried": carried, "times": ts, "shape": shape, "rows": rows, "space": space, "motion": motion,
             "warp": {"margin": float(warp.margin), "spacing": np.asarray(warp.spacing, dtype=float).tolist(), "far": far}}
 
 
@@ -405,8 +593,13 @@ def _summary(folder: Path, rows, *, image, source, target, space, far, order, la
             "convention": "ITK displacement field of the image at t: d(x) = phi_t^-1(x) - x in LPS millimetres on the "
                           "image's grid; 5D (X, Y, Z, 1, 3) float32, intent vector (antsApplyTransforms -t, SimpleITK "
                           "DisplacementFieldTransform, 3D Slicer grid transform)",
-            "jacobian": "jacobian.nii.gz: det of the Jacobian of x -> x + d(x) (the backward map) per time; "
-                        "folded voxels: det <= 0",
+            "points": [f"points_displacement_{k:0{width}d}.nii.gz" for k in range(len(rows))],
+            "points_convention": "ITK displacement field of points at t: u(x) = phi_t(x) - x in LPS millimetres on the "
+                                 "image's grid (antsApplyTransformsToPoints -t moves points of the input image to t; "
+                                 "ANTs' InverseWarp of the pair whose Warp is the displacement above)",
+            "jacobian": "jacobian.nii.gz: det of the Jacobian of x -> x + d(x) (the backward map) per time, computed "
+                        "from d as ANTs' CreateJacobianDeterminantImage does (fourth-order central differences, "
+                        "indices clamped at the faces); folded voxels: det <= 0",
         },
         "residual": "|phi_t(A_i) - S[t]_i| at the shape's vertices, S[t] the rotational flow (shape units)",
         "times": rows,

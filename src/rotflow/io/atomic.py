@@ -11,6 +11,14 @@ tested in ``tests/test_safety.py`` and stated in ``docs/safety.md``:
 * An existing output is replaced only with ``force``, and then only if it is a regular file of the
   output's kind (a file output) or a folder that rotflow marked as its own when it made it (a file
   ``.rotflow-output.json`` listing every file it wrote, with its size) and that holds nothing else.
+* A COMPANION (a file the user did not name, written beside the output they named: ``OUT.html``,
+  ``OUT-slices.png``, a carried mesh) is replaced, even with ``force``, only when it is rotflow's
+  own by the same rule: a folder with rotflow's marker, or a file that carries rotflow's mark
+  (:func:`owned_file`). A user's ``notes.html`` survives ``-o notes.nii.gz --force``.
+* Only the writer's own refusals and failures (an :class:`OutputError`, a file-system error, a
+  format that cannot hold the data) are reported as errors of the output; any other exception
+  raised inside the body is not the output's fault and propagates as it is (bad input in its own
+  words, or an internal error that the command line asks to report).
 * A folder replaced with ``force`` takes rotflow's own ParaView index of its old files with it
   (:func:`index_of`); an index beside it that rotflow did not write is never replaced nor removed.
 * Two runs writing one output: the second fails at once, naming the output.
@@ -33,7 +41,8 @@ from pathlib import Path
 
 from .._process import raise_pending_signal, signals_held
 
-__all__ = ["OutputError", "check_output", "atomic_paths", "clean_stale", "MARKER", "owned_folder", "index_of"]
+__all__ = ["OutputError", "check_output", "atomic_paths", "clean_stale", "MARKER", "owned_folder", "owned_file",
+           "index_of"]
 
 MARKER = ".rotflow-output.json"
 _LOCK = ".{}.rotflow-lock"
@@ -42,6 +51,9 @@ _SPACE = (errno.ENOSPC, errno.EFBIG, errno.EDQUOT)
 #: ParaView's index files beside a folder ``OUT`` (suffix of ``OUTsuffix``, suffix of the files it lists).
 _INDEXES = ((".pvd", ".vtp"), (".vtk.series", ".vtk"), (".vtp.series", ".vtp"))
 _INDEX_MAX = 16 << 20  # rotflow's indexes are ~70 bytes per time; larger files are never read
+_MARK_BYTES = 1 << 16  # where owned_file looks for rotflow's mark: the head (and, for a page, the tail) of a file
+#: The text rotflow's slice viewer page ends its script with (:mod:`rotflow.slices`): its mark.
+PAGE_MARK = b"window.rotflowSlices"
 
 
 class OutputError(ValueError):
@@ -147,7 +159,70 @@ def owned_folder(folder: Path) -> str | None:
     return None
 
 
-def check_output(path, *, force: bool = False, inputs=(), folder: bool | None = None) -> Path:
+def owned_file(path) -> str | None:
+    """None if the regular file ``path`` carries rotflow's mark (rotflow wrote it), else why not.
+
+    The mark depends on the format: a PNG whose ``Software`` text is rotflow's (the pictures rotflow
+    draws, :func:`rotflow.drawing.save_figure`); an HTML page that is rotflow's slice viewer (its
+    script ends with :data:`PAGE_MARK`); any other file whose first 64 kB name rotflow as the
+    writer (``rotflow`` in a VTK header, a PLY or OBJ comment, GIfTI or NIfTI metadata). A file
+    without it may be the user's, so a companion output (:func:`check_output`'s ``companion``) of
+    that name is refused even with ``force``.
+
+    Parameters
+    ----------
+    path : str or Path
+        An existing file.
+
+    Returns
+    -------
+    str or None
+        None if rotflow may replace the file; otherwise the reason, a phrase to follow its name.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     notes = Path(tmp, "notes.html")
+    ...     _ = notes.write_text("<html><body>my notes</body></html>")
+    ...     print(owned_file(notes))
+    ...     _ = notes.write_text("<!DOCTYPE html><html><script>window.rotflowSlices = {};</script></html>")
+    ...     print(owned_file(notes))
+    is not a file that rotflow wrote (no mark of rotflow's in it)
+    None
+    """
+    p = Path(path)
+    why = "is not a file that rotflow wrote (no mark of rotflow's in it)"
+    try:
+        if p.is_symlink() or not p.is_file():
+            return "is not a regular file"
+        size = p.stat().st_size
+        with open(p, "rb") as f:
+            head = f.read(_MARK_BYTES)
+            if size > _MARK_BYTES:
+                f.seek(max(_MARK_BYTES, size - _MARK_BYTES))
+                tail = f.read(_MARK_BYTES)
+            else:
+                tail = head
+    except OSError as exc:
+        return f"cannot be read ({exc.strerror})"
+    if head.startswith(b"\x89PNG\r\n\x1a\n"):
+        try:
+            from PIL import Image  # Pillow, matplotlib's own dependency: it reads the PNG's text chunks
+
+            with Image.open(p) as im:
+                software = str(getattr(im, "text", {}).get("Software", ""))
+        except Exception:  # not readable as a PNG: not ours
+            return why
+        return None if software.startswith("rotflow") else why
+    if p.suffix.lower() in (".html", ".htm"):
+        return None if PAGE_MARK in tail else why
+    return None if b"rotflow" in head else why
+
+
+def check_output(path, *, force: bool = False, inputs=(), folder: bool | None = None,
+                 companion: bool = False) -> Path:
     """Raise OutputError unless ``path`` may be written (see the module notes); return it as a Path.
 
     Checks only; nothing is written or locked (:func:`atomic_paths` checks again under its lock).
@@ -164,6 +239,9 @@ def check_output(path, *, force: bool = False, inputs=(), folder: bool | None = 
         The run's input files: the output may be none of them, nor a folder that holds one.
     folder : bool, optional
         Whether the output is a folder. Default: a path without a suffix is one.
+    companion : bool
+        The output is a companion the user did not name (``OUT.html`` beside ``-o OUT.nii.gz``):
+        an existing file is replaced, with ``force``, only if rotflow wrote it (:func:`owned_file`).
 
     Returns
     -------
@@ -226,6 +304,10 @@ def check_output(path, *, force: bool = False, inputs=(), folder: bool | None = 
     elif p.is_file():
         if folder:
             raise OutputError(f"{p}: is a file; this output is a folder")
+        why = owned_file(p) if companion else None
+        if why is not None:
+            raise OutputError(f"{p}: {why}; rotflow replaces only its own outputs, even with --force (move it, "
+                              "or name another output)")
     else:
         raise OutputError(f"{p}: is a device or other special file; rotflow writes only regular files and folders")
     if not force:
@@ -420,6 +502,13 @@ def _mark(folder: Path, state: str) -> None:
     (folder / MARKER).write_text(json.dumps(info, indent=1, sort_keys=True))
 
 
+def _output_fault(exc: BaseException) -> bool:
+    """Whether an exception from a writer's body is the output's failure (else it propagates as it is)."""
+    from .shape import ShapeFileError
+
+    return isinstance(exc, (OSError, OutputError, ShapeFileError))
+
+
 def _user_error(exc: BaseException, temps, finals) -> ValueError:
     """The failure as one line naming the user's output (never the temporary)."""
     final = finals[0]
@@ -443,7 +532,7 @@ def _user_error(exc: BaseException, temps, finals) -> ValueError:
 
 
 @contextmanager
-def atomic_paths(*paths, force: bool = False, inputs=(), folders=None):
+def atomic_paths(*paths, force: bool = False, inputs=(), folders=None, companions=None):
     """Yield temporary siblings of ``paths``; on success rename them into place, in order.
 
     The positional arguments ``*paths`` (str or Path) are the final outputs, one or more. A folder
@@ -459,13 +548,19 @@ def atomic_paths(*paths, force: bool = False, inputs=(), folders=None):
         Replace existing outputs that rotflow may replace (see the module notes).
     inputs : sequence of paths
         Files that must never be written or be inside an output folder.
+    companions : sequence of bool, optional
+        For each of ``paths``, whether it is a companion the user did not name (replaced only if
+        rotflow wrote it, see :func:`check_output`). Default: none is.
 
     Raises
     ------
     OutputError
         Before anything is written, if an output may not be written or another run holds it; after,
-        for a failure while writing (the temporaries are removed first). KeyboardInterrupt and other
-        BaseExceptions remove the temporaries and propagate.
+        for a failure of the writing itself: an OutputError, a file-system error (a full disk), a
+        format that cannot hold the data (:class:`rotflow.io.ShapeFileError`, naming the output).
+        The temporaries are removed first. Any other exception from the body (an ``InputError``,
+        a bug's ``ValueError``), KeyboardInterrupt and other BaseExceptions remove the temporaries
+        and propagate as they are: they are not the output's fault.
 
     Notes
     -----
@@ -500,7 +595,8 @@ def atomic_paths(*paths, force: bool = False, inputs=(), folders=None):
     """
     paths = [Path(p) for p in paths]
     kinds = [(p.suffix == "") for p in paths] if folders is None else list(folders)
-    finals = [check_output(p, force=force, inputs=inputs, folder=k) for p, k in zip(paths, kinds)]
+    extra = [False] * len(paths) if companions is None else [bool(c) for c in companions]
+    finals = [check_output(p, force=force, inputs=inputs, folder=k, companion=c) for p, k, c in zip(paths, kinds, extra)]
     with ExitStack() as stack:
         for f in finals:
             try:
@@ -509,7 +605,7 @@ def atomic_paths(*paths, force: bool = False, inputs=(), folders=None):
                 raise OutputError(f"{f}: its folder cannot be made ({exc.strerror})") from exc
             stack.enter_context(_claim(f))
         # checked again under the locks: another run may have finished meanwhile
-        finals = [check_output(p, force=force, inputs=inputs, folder=k) for p, k in zip(paths, kinds)]
+        finals = [check_output(p, force=force, inputs=inputs, folder=k, companion=c) for p, k, c in zip(paths, kinds, extra)]
         # a replaced folder takes its files away: rotflow's own .pvd / .series listing them must go too
         stale = _stale_indexes(finals, kinds) if force else []
         temps = [_temp_name(f, k) for f, k in zip(finals, kinds)]
@@ -531,6 +627,8 @@ def atomic_paths(*paths, force: bool = False, inputs=(), folders=None):
                 _remove(t)
             if isinstance(exc, OutputError) and not any(str(t) in str(exc) for t in temps):
                 raise
+            if not _output_fault(exc):
+                raise  # not the writer's: bad input in its own words, or a bug (the internal-error path)
             raise _user_error(exc, temps, finals) from exc
         except BaseException:
             for t in temps:

@@ -78,14 +78,55 @@ def _hushed():
     return LoggingOutputSuppressor()
 
 
-def _memory_bytes() -> int | None:
+def _physical_bytes() -> int | None:
     try:
         return int(os.sysconf("SC_PHYS_PAGES")) * int(os.sysconf("SC_PAGE_SIZE"))
     except (AttributeError, ValueError, OSError):
         return None
 
 
-def _check_declared(name: str, p: Path, img, shape) -> None:
+def _limit_bytes() -> int | None:
+    """The least of this process's memory limits (address space, data segment, its cgroup's), if any."""
+    limits = []
+    try:
+        import resource
+
+        for which in ("RLIMIT_AS", "RLIMIT_DATA"):
+            soft = resource.getrlimit(getattr(resource, which))[0]
+            if soft not in (resource.RLIM_INFINITY, -1) and soft > 0:
+                limits.append(int(soft))
+    except (ImportError, AttributeError, ValueError, OSError):
+        pass
+    try:
+        text = Path("/sys/fs/cgroup/memory.max").read_text().strip()  # cgroup v2, the process's own cgroup
+        if text.isdigit():
+            limits.append(int(text))
+    except OSError:
+        pass
+    return min(limits) if limits else None
+
+
+def _memory_bytes() -> int | None:
+    """The memory this process may use: the machine's, or less under a limit (None: unknown)."""
+    known = [m for m in (_physical_bytes(), _limit_bytes()) if m is not None]
+    return min(known) if known else None
+
+
+def _memory_phrase(memory: int) -> str:
+    from .limits import human_bytes
+
+    physical = _physical_bytes()
+    if physical is not None and memory < physical:
+        return f"this process may use {human_bytes(memory)} (its memory limit; the machine has {human_bytes(physical)})"
+    return f"this machine has {human_bytes(memory)}"
+
+
+def _default_need(shape, dtype) -> tuple[int, str]:
+    count = int(np.prod(shape, dtype=object))
+    return 2 * 4 * count, "the image and one frame as float32"
+
+
+def _check_declared(name: str, p: Path, img, shape, need_of=None) -> None:
     """Refuse a header whose voxels cannot be in the file, or cannot be held, before reading them."""
     from .limits import human_bytes
 
@@ -102,11 +143,10 @@ def _check_declared(name: str, p: Path, img, shape) -> None:
                 else human_bytes(size))
         raise ImageFileError(name, f"declares {declared} but the file holds {held}; truncated or corrupt")
     memory = _memory_bytes()
-    as_float = count * 4
-    if memory is not None and 2 * as_float > memory:
-        raise ImageFileError(name, f"declares {declared}; warping it needs at least {human_bytes(2 * as_float)} (the "
-                                   f"image and one frame as float32), more than this machine's memory "
-                                   f"({human_bytes(memory)})")
+    working, what = (need_of or _default_need)(shape, dtype)
+    if memory is not None and working > memory:
+        raise ImageFileError(name, f"holds {declared}; warping it needs {human_bytes(working)} ({what}), "
+                                   f"{_memory_phrase(memory)} (the file is valid; warp a cropped or downsampled image)")
 
 
 class ImageFileError(ShapeFileError):
@@ -185,7 +225,7 @@ def image_suffix(path) -> str:
     return ""
 
 
-def read_image(path, *, labels: bool = False) -> Image:
+def read_image(path, *, labels: bool = False, need=None) -> Image:
     """Read a 3D NIfTI image (``.nii`` or ``.nii.gz``, NIfTI-1 or NIfTI-2) with nibabel.
 
     Parameters
@@ -196,6 +236,11 @@ def read_image(path, *, labels: bool = False) -> Image:
         A label map: the voxels are returned as stored (the file's integer type, unscaled; the
         header's scaling is written back with them). Otherwise float32 intensities with the
         header's scaling applied.
+    need : callable, optional
+        ``need(shape, dtype) -> (bytes, what)``: the memory the caller's work on an image of that
+        shape and stored type needs, and what it is in words; checked against this machine's
+        memory from the header, before any voxel is read. Default: the image and one frame as
+        float32.
 
     Returns
     -------
@@ -213,6 +258,11 @@ def read_image(path, *, labels: bool = False) -> Image:
         non-integer values.
     ImportError
         Without nibabel (``pip install 'rotflow[io]'``).
+
+    Notes
+    -----
+    The memory check compares the work's need with the memory this process may use: the
+    machine's, or less under an address-space, data or cgroup limit.
 
     Examples
     --------
@@ -249,7 +299,7 @@ def read_image(path, *, labels: bool = False) -> Image:
         what = f"{len(shape)}D image of shape {tuple(img.shape)}"
         hint = "; warp one volume at a time (e.g. nibabel's image.slicer[..., k])" if len(shape) == 4 else ""
         raise ImageFileError(name, f"is a {what}, not one 3D volume{hint}")
-    _check_declared(name, p, img, shape)
+    _check_declared(name, p, img, shape, need)
     try:
         if labels:
             data = np.asanyarray(img.dataobj.get_unscaled() if hasattr(img.dataobj, "get_unscaled") else img.dataobj)
@@ -611,16 +661,18 @@ def write_volumes(path, frames, affine, header=None, *, count: int | None = None
                     progress(1)
             if int(count) < 1:
                 raise OutputError(f"{out}: no frames to write")
-        except BaseException:
+        except BaseException as exc:
             if stream is not None:
                 stream.__exit__(ValueError, None, None)
+            if isinstance(exc, ValueError) and not isinstance(exc, OutputError):  # the stream's refusal of a frame
+                raise OutputError(f"{out}: {exc}") from exc
             raise
         if stream is not None:
             stream.close()
     return out
 
 
-def displacement_image(displacement, affine, *, space: str = "ras", header=None):
+def displacement_image(displacement, affine, *, space: str = "ras", header=None, name: str = "rotflow phi^-1-x"):
     """The ITK displacement field of a backward map, as a nibabel image (see the module notes).
 
     Parameters
@@ -635,6 +687,10 @@ def displacement_image(displacement, affine, *, space: str = "ras", header=None)
         The coordinates of ``displacement``; converted to LPS (ITK's physical space) if RAS.
     header : nibabel header, optional
         The image's (spatial units kept).
+    name : str
+        The intent name (at most 16 characters): what the field is. The same writer serves the
+        forward field of points, ``phi(x) - x``, which ``antsApplyTransformsToPoints`` applies as
+        it is (see docs/images.md).
 
     Returns
     -------
@@ -657,7 +713,9 @@ def displacement_image(displacement, affine, *, space: str = "ras", header=None)
     ((2, 2, 2, 1, 3), 'vector', -1.0)
     """
     nib = _nib()
-    d = np.asarray(displacement, dtype=np.float64)
+    d = np.asarray(displacement)
+    if d.dtype.kind != "f":
+        d = d.astype(np.float64)
     if d.ndim != 4 or d.shape[3] != 3:
         raise ValueError(f"a displacement field is (X, Y, Z, 3), got shape {d.shape}")
     if not np.isfinite(d).all():
@@ -672,14 +730,14 @@ def displacement_image(displacement, affine, *, space: str = "ras", header=None)
     if not np.allclose(cos.T @ cos, np.eye(3), atol=1e-5):
         raise ValueError("the image's affine has shear; ITK keeps only rotation and spacing, so the field would be "
                          "misplaced (resample the image to a grid without shear first)")
-    if s == "ras":
-        d = d * np.array([-1.0, -1.0, 1.0])
-    data = d.astype(np.float32)[:, :, :, None, :]
+    data = np.empty(d.shape[:3] + (1, 3), dtype=np.float32)  # one float32 copy, the LPS signs applied in place
+    np.multiply(d, np.array([-1.0, -1.0, 1.0] if s == "ras" else [1.0, 1.0, 1.0], dtype=d.dtype),
+                out=data[:, :, :, 0, :], casting="same_kind")
     hdr = _output_header(header, data.shape, np.float32, a, intent="vector")
     hdr.set_xyzt_units(hdr.get_xyzt_units()[0] if header is not None else "mm", "unknown")
     hdr.set_zooms(tuple(zooms) + (1.0, 1.0))
     img = nib.Nifti1Image(data, a, header=hdr)
-    img.header.set_intent("vector", (), name="rotflow phi^-1-x")
+    img.header.set_intent("vector", (), name=name)
     return img
 
 

@@ -8,6 +8,6 @@ World coordinates are the shapes' coordinates throughout.
 
 from .field import Warp
 from .grid import FieldGrid
-from .resample import apply_grid, jacobian_determinant, resample, voxel_world
+from .resample import apply_grid, displacement_jacobian, jacobian_determinant, resample, voxel_world
 
-__all__ = ["Warp", "FieldGrid", "apply_grid", "resample", "voxel_world", "jacobian_determinant"]
+__all__ = ["Warp", "FieldGrid", "apply_grid", "resample", "voxel_world", "jacobian_determinant", "displacement_jacobian"]

@@ -18,7 +18,7 @@ from .._kernels import warp as _k
 from .grid import FieldGrid
 from .svf import evaluate
 
-__all__ = ["apply_grid", "resample", "voxel_world", "jacobian_determinant"]
+__all__ = ["apply_grid", "resample", "voxel_world", "jacobian_determinant", "displacement_jacobian"]
 
 _SLAB_VOXELS = 1 << 20  # voxels per slab of cubic resampling and of the Jacobian (bounded memory)
 
@@ -233,4 +233,83 @@ def jacobian_determinant(field: FieldGrid, affine, shape) -> np.ndarray:
         # det of the columns (d phi/di, d phi/dj, d phi/dk): the triple product (several times
         # faster than numpy.linalg.det on stacked 3x3 matrices, the same value to rounding)
         out[s0:s1] = np.einsum("...i,...i->...", di, np.cross(dj, dk)) / det_m
+    return out
+
+
+def _derivative(a: np.ndarray, axis: int) -> np.ndarray:
+    """``d a / d(index)`` along ``axis``: ITK's fourth-order central differences inside, exact for
+    affine fields up to the faces (second-order central one voxel in, one-sided on the faces)."""
+    n = a.shape[axis]
+    if n == 1:
+        return np.zeros_like(a, dtype=np.float64)
+    g = np.gradient(a, axis=axis, edge_order=2 if n >= 3 else 1)
+    if n >= 5:
+        a0 = np.moveaxis(a, axis, 0)
+        g0 = np.moveaxis(g, axis, 0)
+        g0[2:-2] = (8.0 * (a0[3:-1] - a0[1:-3]) - (a0[4:] - a0[:-4])) / 12.0
+    return g
+
+
+def displacement_jacobian(displacement, affine) -> np.ndarray:
+    """``det(I + d u / d y)`` of a displacement field ``u`` sampled at the voxel centres, as ANTs computes it.
+
+    The scheme of ITK's ``DisplacementFieldTransform`` (what ANTs' ``CreateJacobianDeterminantImage``
+    and antspyx's ``create_jacobian_determinant_image`` use on a displacement-field file): fourth-
+    order central differences along the voxel axes, ``(8 (u[i+1] - u[i-1]) - (u[i+2] - u[i-2])) / 12``,
+    turned into the world derivative by the affine (``d u / d y = d u / d(i, j, k) @ M^-1``, oblique
+    grids included). The determinant does not depend on the world's convention (RAS or LPS).
+    Values <= 0 are folded voxels.
+
+    On the two outermost voxel layers ITK clamps the indices to the grid, which halves the
+    derivative on the faces (a rigid rotation by 0.3 rad reads 0.978 there in ANTs); here they take
+    second-order differences instead (central one voxel in, one-sided on the faces), exact for
+    affine fields: the two agree inside to rounding and differ only on those layers (see
+    docs/images.md).
+
+    Parameters
+    ----------
+    displacement : array_like, shape (X, Y, Z, 3)
+        ``u(x)`` at the voxel centres, in the world coordinates of ``affine``.
+    affine : array_like, shape (4, 4)
+        Voxel indices to world.
+
+    Returns
+    -------
+    ndarray, shape (X, Y, Z), float64
+
+    Raises
+    ------
+    ValueError
+        On a displacement that is not (X, Y, Z, 3) or a bad affine.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> idx = np.stack(np.meshgrid(*[np.arange(5.0)] * 3, indexing="ij"), axis=-1)
+    >>> u = 0.1 * (2.0 * idx)  # a grid of 2 mm voxels stretched by 10% along every axis
+    >>> jac = displacement_jacobian(u, np.diag([2.0, 2.0, 2.0, 1.0]))
+    >>> float(jac.min().round(12)), float(jac.max().round(12))
+    (1.331, 1.331)
+    """
+    m, _ = _affine(affine)
+    u = np.asarray(displacement)
+    if u.ndim != 4 or u.shape[3] != 3:
+        raise ValueError(f"displacement: expected (X, Y, Z, 3), got shape {u.shape}")
+    X, Y, Z = u.shape[:3]
+    minv = np.linalg.inv(m[:3, :3])
+    out = np.empty((X, Y, Z))
+    step = max(1, _SLAB_VOXELS // max(1, Y * Z))
+    for s0 in range(0, X, step):
+        s1 = min(X, s0 + step)
+        lo, hi = max(0, s0 - 2), min(X, s1 + 2)
+        # the block's own faces are the grid's wherever its derivatives are kept
+        block = np.asarray(u[lo:hi], dtype=np.float64)
+        di = _derivative(block, 0)[s0 - lo : s1 - lo]
+        mid = block[s0 - lo : s1 - lo]
+        g = np.stack([di, _derivative(mid, 1), _derivative(mid, 2)], axis=-1)  # (.., component, index axis)
+        jac = g @ minv
+        jac[..., 0, 0] += 1.0
+        jac[..., 1, 1] += 1.0
+        jac[..., 2, 2] += 1.0
+        out[s0:s1] = np.linalg.det(jac)
     return out
