@@ -274,3 +274,11 @@ def test_the_default_field_folds_no_voxel_on_bent_pairs(pair):
         rms = float(np.sqrt(((p0 - p0.mean(axis=0)) ** 2).sum(axis=1).mean()))
         back, _ = _folds(Warp.between(p0, p1, faces=faces, margin=rms, lever=np.inf), p0, p1, faces)
         assert back > 0
+
+
+def test_a_huge_margin_gives_a_finite_grid_not_an_error_from_inside_numpy():
+    """margin=1e300 wrapped the grid's node counts to negative integers: "zero-size array" later."""
+    p0, faces = shapes.icosphere(1)
+    w = Warp.between(p0, p0 + [0.5, 0.0, 0.0], faces=faces, margin=1e300, max_nodes=16 ** 3)
+    assert all(1 < n <= 16 for n in w.shape) and np.all(np.isfinite(w.spacing))
+    assert np.isfinite(w.residual(1.0)).all()

@@ -214,3 +214,85 @@ def test_ctrl_c_while_vtk_loads_is_raised_after_it_has_loaded(scene, module, wha
     r = subprocess.run([sys.executable, "-c", _CTRL_C_WHILE_VTK_LOADS, module, arg], capture_output=True, text=True,
                        timeout=120, env=env, cwd=scene)
     assert r.returncode == 0 and r.stdout.strip() == "interrupted True", (r.stdout, r.stderr)
+
+
+def test_a_valid_image_too_large_for_the_warp_is_refused_from_its_header_in_words(scene):
+    """An 88 kB .nii.gz of 450^3 voxels (valid: gzip of zeros) ran for 51 s and 2.9 GB (the check allowed
+    8 bytes per voxel, the warp uses about 32), or ended "corrupt or truncated: MemoryError". Under a
+    2 GB limit it is refused at once, saying what the warp needs and what the process may use."""
+    h = nib.Nifti1Header()
+    h.set_data_shape((450, 450, 450))
+    h.set_data_dtype(np.uint8)
+    h.set_sform(affine(), 1)
+    with gzip.open(scene / "big.nii.gz", "wb", compresslevel=9) as f:
+        f.write(h.binaryblock + b"\0" * 4)
+        zeros = b"\0" * (450 * 450)
+        for _ in range(450):
+            f.write(zeros)
+    assert (scene / "big.nii.gz").stat().st_size < 400_000
+    tree = Tree(scene)
+    r = run_cli(["warp", "big.nii.gz", "a.vtk", "b.vtk", "-o", "out.nii.gz", "-q"], scene)
+    assert_refused(r, tree=scene, absent=["MemoryError", "corrupt", "truncated"],
+                   mentions=["big.nii.gz: holds 450x450x450 voxels of uint8", "warping it needs", "GB", "may use"])
+    tree.assert_unchanged()
+
+
+@pytest.mark.parametrize("margin", ["1e6", "1e300", "inf", "0"])
+def test_a_margin_out_of_range_is_refused_in_words(scene, capsys, margin):
+    """``--margin 1e6`` gave a garbage map (vertex residual 4896 mm for shapes moving 20 mm), exit 0;
+    ``--margin 1e300`` ended "x.nii.gz: zero-size array ..." (an internal error named as the output's)."""
+    assert warp(scene, "scan.nii.gz", "-o", scene / "x.nii.gz", "--margin", margin) == 2
+    err = capsys.readouterr().err
+    assert "--margin" in err and "zero-size" not in err and "x.nii.gz" not in err and err.count("\n") == 1
+    assert not (scene / "x.nii.gz").exists()
+
+
+def test_a_map_that_misses_the_vertices_says_so(scene, capsys):
+    """A margin far too narrow for the motion leaves the vertices behind: written, with a note."""
+    assert warp(scene, "scan.nii.gz", "-o", scene / "x.nii.gz", "--times", "1", "--margin", "0.05") == 0
+    err = capsys.readouterr().err
+    assert "rotflow: note:" in err and "misses the shapes' vertices" in err and "--margin" in err
+    assert warp(scene, "scan.nii.gz", "-o", scene / "y.nii.gz", "--times", "1") == 0  # the default: no note
+    assert capsys.readouterr().err == ""
+
+
+def test_companions_of_another_owner_survive_force_and_rotflow_s_own_are_replaced(scene, capsys):
+    """``-o notes.nii.gz --force`` replaced the user's notes.html and notes-slices.png."""
+    (scene / "notes.html").write_text("<html><body>my notes</body></html>")
+    import matplotlib.pyplot as plt
+
+    fig = plt.figure(figsize=(1, 1))
+    fig.savefig(scene / "notes-slices.png")  # a user's picture (matplotlib's own Software text)
+    plt.close(fig)
+    mine = (scene / "notes-slices.png").read_bytes()
+    for keep in ("notes.html", "notes-slices.png"):
+        assert warp(scene, "scan.nii.gz", "-o", scene / "notes.nii.gz", "--times", "1", "--force") == 2
+        err = capsys.readouterr().err
+        assert "is not a file that rotflow wrote" in err and err.count("\n") == 1
+        assert not (scene / "notes.nii.gz").exists()
+        if keep == "notes.html":
+            assert (scene / "notes.html").read_text() == "<html><body>my notes</body></html>"
+            (scene / "notes.html").rename(scene / "kept.html")
+    assert (scene / "notes-slices.png").read_bytes() == mine
+    (scene / "notes-slices.png").rename(scene / "kept.png")
+    # rotflow's own companions are replaced with --force, and only with it
+    assert warp(scene, "scan.nii.gz", "-o", scene / "notes.nii.gz", "--times", "1") == 0
+    assert warp(scene, "scan.nii.gz", "-o", scene / "notes.nii.gz", "--times", "1") == 2
+    assert "exists already" in capsys.readouterr().err
+    assert warp(scene, "scan.nii.gz", "-o", scene / "notes.nii.gz", "--times", "0", "1", "--force") == 0
+    assert nib.load(scene / "notes.nii.gz").shape == SHAPE + (2,)
+
+
+def test_an_internal_error_inside_the_writer_is_not_reported_as_the_output_s(scene, capsys, monkeypatch):
+    """A ValueError raised by the work inside the atomic writer's body was reported as bad input
+    naming the output ("x.nii.gz: zero-size array ..."), exit 2: it is a bug's, exit 1, "please report"."""
+    import rotflow.warp as warp_pkg
+
+    def broken(*args, **kwargs):
+        raise ValueError("zero-size array to reduction operation maximum which has no identity")
+
+    monkeypatch.setattr(warp_pkg, "resample", broken)
+    assert warp(scene, "scan.nii.gz", "-o", scene / "x.nii.gz", "--times", "1") == 1
+    err = capsys.readouterr().err
+    assert "internal error" in err and "please report" in err and "x.nii.gz" not in err
+    assert sorted(p.name for p in scene.iterdir()) == ["a.vtk", "b.vtk", "scan.nii.gz"]

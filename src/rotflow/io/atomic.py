@@ -12,7 +12,7 @@ tested in ``tests/test_safety.py`` and stated in ``docs/safety.md``:
   output's kind (a file output) or a folder that rotflow marked as its own when it made it (a file
   ``.rotflow-output.json`` listing every file it wrote, with its size) and that holds nothing else.
 * A COMPANION (a file the user did not name, written beside the output they named: ``OUT.html``,
-  ``OUT-slices.png``, a carried mesh) is replaced, even with ``force``, only when it is rotflow's
+  ``OUT-slices.png``) is replaced, even with ``force``, only when it is rotflow's
   own by the same rule: a folder with rotflow's marker, or a file that carries rotflow's mark
   (:func:`owned_file`). A user's ``notes.html`` survives ``-o notes.nii.gz --force``.
 * Only the writer's own refusals and failures (an :class:`OutputError`, a file-system error, a

@@ -291,10 +291,15 @@ class Warp:
         hi_box = centres.max(axis=0) + 2.0 * margin
         while True:
             lo = lo_box - 2.0 * h
-            shape = np.ceil((hi_box + 2.0 * h - lo) / h).astype(np.int64) + 1
-            if np.prod(shape) <= max_nodes:
+            n = np.ceil((hi_box + 2.0 * h - lo) / h) + 1  # in floats: a huge margin must not wrap the integers
+            if not (np.all(np.isfinite(n)) and np.all(np.isfinite(lo))):
+                raise ValueError(f"margin {margin!r}: the field grid's extent is not finite")
+            with np.errstate(over="ignore"):
+                count = float(np.prod(n))
+            if count <= max_nodes:
+                shape = n.astype(np.int64)
                 break
-            h = h * max(1.01, (np.prod(shape) / max_nodes) ** (1.0 / 3.0))
+            h = h * max(1.01, min(1e100, count / max_nodes) ** (1.0 / 3.0))
         if lever is None:
             lever = (LEVER_NEAR * edge, LEVER_DECAY * margin)
         elif np.isscalar(lever):
