@@ -63,10 +63,10 @@ _SLAB = 1 << 21  # voxels per block when computing a displacement field (bounded
 MARGIN_MAX_RMS = 10.0
 #: A note is printed when the largest vertex residual exceeds this share of the largest vertex motion.
 RESIDUAL_NOTE = 0.05
-#: Measured bytes of the warp's working memory per node of the field grid (its twists, the
-#: exponential's squarings, the composed grids of the times) and per voxel of the image (see
-#: :func:`memory_need`).
-FIELD_BYTES_PER_NODE = 260
+#: Bytes of the warp's working memory per node of the field grid: the peak of building it (the
+#: levels' twists and radii, measured with tracemalloc: 422 bytes per node on 48^3 nodes; running the
+#: times, the exponential's squarings and the composed grids, 175), see :func:`memory_need`.
+FIELD_BYTES_PER_NODE = 430
 _MAX_NODES = 128 ** 3  # Warp.between's default
 
 
@@ -189,7 +189,7 @@ def memory_need(shape, dtype, *, labels: bool = False, fields: bool = False, ord
     >>> import numpy as np
     >>> n, what = memory_need((450, 450, 450), np.uint8, times=11)
     >>> round(n / 1e9, 1), what.split(":")[0]
-    (3.8, '36 bytes per voxel')
+    (4.2, '36 bytes per voxel')
     """
     count = int(np.prod([int(s) for s in shape], dtype=object))
     stored = np.dtype(dtype).itemsize
@@ -574,7 +574,7 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
                      order=order, labels=labels, warp=warp, width=width)
     motion = float(np.linalg.norm(b.points - a.points, axis=1).max())
     worst = max(r["residual_max"] for r in rows)
-    if worst > RESIDUAL_NOTE * motion:
+    if motion > 0 and worst > RESIDUAL_NOTE * motion:
         from .notes import note
 
         note(f"{paths['volumes']}: the map misses the shapes' vertices by up to {worst:.3g} (shape units), more than "
@@ -598,8 +598,9 @@ def _summary(folder: Path, rows, *, image, source, target, space, far, order, la
                                  "image's grid (antsApplyTransformsToPoints -t moves points of the input image to t; "
                                  "ANTs' InverseWarp of the pair whose Warp is the displacement above)",
             "jacobian": "jacobian.nii.gz: det of the Jacobian of x -> x + d(x) (the backward map) per time, computed "
-                        "from d as ANTs' CreateJacobianDeterminantImage does (fourth-order central differences, "
-                        "indices clamped at the faces); folded voxels: det <= 0",
+                        "from d as ANTs' CreateJacobianDeterminantImage does (fourth-order central differences), "
+                        "except on the two outermost voxel layers (second-order there, exact for affine fields, where "
+                        "ITK clamps its indices); folded voxels: det <= 0",
         },
         "residual": "|phi_t(A_i) - S[t]_i| at the shape's vertices, S[t] the rotational flow (shape units)",
         "times": rows,

@@ -1,6 +1,6 @@
 """Dense maps of 3D space from the shapes' rotational flows, and image volumes deformed by them.
 
-The room for issue 14: a stationary velocity field fused from the vertices' screw motions
+The dense map: a stationary velocity field fused from the vertices' screw motions
 (:class:`Warp`, :mod:`.field`), its exponential, a one-parameter group of diffeomorphisms sampled on
 a grid (:class:`FieldGrid`, :mod:`.svf`), and the resampling of images through it (:mod:`.resample`).
 World coordinates are the shapes' coordinates throughout.

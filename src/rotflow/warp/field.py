@@ -4,7 +4,7 @@ Conventions: world coordinates are the shapes' coordinates; frames are columns, 
 are ``(omega, v)``, rotation vector first (scipy's exp-coordinate layout), acting on points as the
 velocity ``u(y) = omega x y + v``.
 
-The method (docs/images.md; issue 14):
+The method (docs/images.md):
 
 * per vertex i, the rotational flow from S0 to S1 with no prealignment
   (``rotflow.flow_between(..., align="none")``) is the screw ``g_t = exp(t xi_i) g_0``; its twist is
