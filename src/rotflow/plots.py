@@ -412,6 +412,9 @@ def write_animation(path, frames, *, fps: float = 12.0) -> None:
         except (RuntimeError, OSError):
             count = 0
         if count != len(frames):
-            raise ValueError(f"{path}: ffmpeg wrote {count} of {len(frames)} frames (no space left on device, or a file-size limit?)")
+            from .io.atomic import OutputError  # the writer's own failure: reported as the output's
+
+            raise OutputError(f"{path}: ffmpeg wrote {count} of {len(frames)} frames (no space left on device, or a "
+                              "file-size limit?)")
     else:
         raise ValueError(f"{path}: animations are written as .gif or .mp4")
