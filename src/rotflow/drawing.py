@@ -240,6 +240,11 @@ def save_figure(fig, path, dpi: float = 110) -> None:
     dpi : float
         Resolution of raster formats.
 
+    Notes
+    -----
+    A PNG's ``Software`` text is ``rotflow <version>``: the mark by which a rerun with ``--force``
+    knows the picture is rotflow's to replace (:func:`rotflow.io.atomic.owned_file`).
+
     Examples
     --------
     >>> import tempfile, pathlib
