@@ -1,5 +1,8 @@
 """``rotflow warp``: both directions of the map, read by ANTs (antspyx), and files carried by it.
 
+ANTs runs in an environment of its own (tests/consumers.py: antspyx caps scipy below 1.16), on the
+files rotflow wrote, as its users run it.
+
 The image grid is oblique (turned about an oblique axis, anisotropic voxels), so that a field
 written in the wrong convention, or used in the wrong direction, shows. B is A stretched, turned
 and shifted (not rigid), far field still.
@@ -8,6 +11,7 @@ and shifted (not rigid), far field still.
 from __future__ import annotations
 
 import csv
+import textwrap
 
 import numpy as np
 import pytest
@@ -19,9 +23,9 @@ from rotflow.cli import main
 from rotflow.io import Shape, read_shape, write_shape
 from rotflow.warp.voxelise import dice, voxelise
 
+from consumers import run_ants
+
 nib = pytest.importorskip("nibabel")
-ants = pytest.importorskip("ants")
-pd = pytest.importorskip("pandas")
 
 SHAPE = (34, 30, 28)
 LPS = np.array([-1.0, -1.0, 1.0])
@@ -65,11 +69,29 @@ def run(tmp_path_factory):
     return {"dir": d, "affine": affine, "a": a, "b": b, "faces": f, "landmarks": landmarks, "rows": rows}
 
 
-def ants_points(points_ras, field):
-    """ANTs' antsApplyTransformsToPoints (antspyx) of RAS points with one transform file; RAS back."""
-    df = pd.DataFrame(points_ras * LPS, columns=["x", "y", "z"])  # ANTs' points are LPS
-    out = ants.apply_transforms_to_points(3, df, [str(field)])
-    return out[["x", "y", "z"]].to_numpy() * LPS
+def ants_points(points_ras, fields, tmp, extra=""):
+    """ANTs' antsApplyTransformsToPoints (antspyx) of RAS points with each transform file; RAS back.
+
+    One ANTs process for all of them (importing antspyx takes seconds); ``extra`` is more code for it.
+    """
+    np.save(tmp / "points.npy", points_ras * LPS)  # ANTs' points are LPS
+    run_ants(textwrap.dedent(f"""
+        import pandas as pd
+        df = pd.DataFrame(np.load({str(tmp / "points.npy")!r}), columns=["x", "y", "z"])
+        for k, field in enumerate({[str(f) for f in fields]!r}):
+            out = ants.apply_transforms_to_points(3, df, [field])
+            np.save({str(tmp)!r} + f"/moved{{k}}.npy", out[["x", "y", "z"]].to_numpy())
+    """) + extra)
+    return [np.load(tmp / f"moved{k}.npy") * LPS for k in range(len(fields))]
+
+
+def ants_jacobian(domain, field, tmp):
+    """ants.create_jacobian_determinant_image of a displacement field file on the grid of ``domain``."""
+    run_ants(f"""
+        jac = ants.create_jacobian_determinant_image(ants.image_read({str(domain)!r}), {str(field)!r})
+        np.save({str(tmp / "jacobian.npy")!r}, jac.numpy())
+    """)
+    return np.load(tmp / "jacobian.npy")
 
 
 def test_carried_series_are_written_beside_the_output_in_their_own_format(run):
@@ -102,12 +124,18 @@ def test_the_voxelised_carried_mesh_agrees_with_the_warped_label(run):
     assert dice(mine, warped) >= 0.95
 
 
-def test_ants_moves_points_with_the_points_field_as_carry_does_and_images_with_the_other(run):
+def test_ants_moves_points_with_the_points_field_as_carry_does_and_images_with_the_other(run, tmp_path):
     """antsApplyTransformsToPoints with points_displacement_K gives --carry's points; with the image's
     field (displacement_K) it moves them the other way: points and images use opposite fields."""
     d = run["dir"]
     carried = read_shape(d / "out-landmarks" / "landmarks_001.csv").points
-    theirs = ants_points(run["landmarks"], d / "out-fields" / "points_displacement_001.nii.gz")
+    pull = f"""
+lab = ants.image_read({str(d / "labels.nii.gz")!r})
+pulled = ants.apply_transforms(lab, lab, [{str(d / "out-fields" / "displacement_001.nii.gz")!r}], interpolator="genericLabel")
+np.save({str(tmp_path / "pulled.npy")!r}, pulled.numpy())
+"""  # and ANTs pulls the image with displacement_K (below)
+    theirs, wrong = ants_points(run["landmarks"], [d / "out-fields" / "points_displacement_001.nii.gz",
+                                                   d / "out-fields" / "displacement_001.nii.gz"], tmp_path, pull)
     moved = np.linalg.norm(carried - run["landmarks"], axis=1)
     assert moved.max() > 1.0
     # ANTs applies the written field exactly: x + u(x), u trilinear between the voxel centres
@@ -119,23 +147,19 @@ def test_ants_moves_points_with_the_points_field_as_carry_does_and_images_with_t
     # and that is --carry's map up to the field's sampling at the voxel centres
     miss = np.linalg.norm(theirs - carried, axis=1)
     assert np.median(miss) < 0.01 * moved.max() and miss.max() < 0.1 * moved.max()
-    wrong = ants_points(run["landmarks"], d / "out-fields" / "displacement_001.nii.gz")
     assert np.abs(wrong - carried).max() > 0.5 * moved.max()
     # and ANTs pulls the image with displacement_K: its label is rotflow's warped label
-    lab = ants.image_read(str(d / "labels.nii.gz"))
-    pulled = ants.apply_transforms(lab, lab, [str(d / "out-fields" / "displacement_001.nii.gz")],
-                                   interpolator="genericLabel").numpy()
+    pulled = np.load(tmp_path / "pulled.npy")
     ours = np.asarray(nib.load(d / "out.nii.gz").dataobj)[..., 1]
     assert dice(pulled == 5, ours == 5) > 0.97
 
 
-def test_the_jacobian_is_the_one_ants_computes_from_the_written_field(run):
+def test_the_jacobian_is_the_one_ants_computes_from_the_written_field(run, tmp_path):
     """ants.create_jacobian_determinant_image on displacement_K equals jacobian.nii.gz inside; on the two
     outermost voxel layers ITK clamps its indices (documented), rotflow does not."""
     d = run["dir"]
     ours = nib.load(d / "out-fields" / "jacobian.nii.gz").get_fdata()[..., 1]
-    theirs = ants.create_jacobian_determinant_image(ants.image_read(str(d / "labels.nii.gz")),
-                                                    str(d / "out-fields" / "displacement_001.nii.gz")).numpy()
+    theirs = ants_jacobian(d / "labels.nii.gz", d / "out-fields" / "displacement_001.nii.gz", tmp_path)
     inner = (slice(2, -2),) * 3
     assert np.abs(ours - 1).max() > 0.05  # a deformation that changes volumes
     assert np.abs(ours[inner] - theirs[inner]).max() < 1e-4
@@ -157,8 +181,7 @@ def test_a_rigid_motion_has_jacobian_one_up_to_the_faces(tmp_path):
                  str(tmp_path / "r.nii.gz"), "--times", "1", "--far", "rigid", "--fields", "-q"]) == 0
     jac = nib.load(tmp_path / "r-fields" / "jacobian.nii.gz").get_fdata()
     assert np.abs(jac - 1).max() < 1e-3
-    theirs = ants.create_jacobian_determinant_image(ants.image_read(str(tmp_path / "scan.nii.gz")),
-                                                    str(tmp_path / "r-fields" / "displacement_000.nii.gz")).numpy()
+    theirs = ants_jacobian(tmp_path / "scan.nii.gz", tmp_path / "r-fields" / "displacement_000.nii.gz", tmp_path)
     assert np.abs(theirs[(slice(2, -2),) * 3] - 1).max() < 1e-3 and np.abs(theirs - 1).max() > 5e-3
 
 
@@ -173,3 +196,23 @@ def test_one_time_carries_to_a_file_and_two_carried_files_of_one_name_are_refuse
     assert main(args + ["-o", str(tmp_path / "two.nii.gz"), "--carry", str(d / "landmarks.csv"), "--carry",
                         str(tmp_path / "sub" / "landmarks.csv")]) == 2
     assert "two-landmarks.csv" in capsys.readouterr().err and not (tmp_path / "two.nii.gz").exists()
+
+
+def test_nitransforms_reads_both_fields_in_their_directions(run):
+    """nitransforms (NiPy's reader of ITK displacement fields, RAS inside): the image pulled through
+    displacement_K is rotflow's warped label, and A mapped by points_displacement_K lands on B."""
+    from nitransforms.io.itk import ITKDisplacementsField
+    from nitransforms.nonlinear import DenseFieldTransform
+    from nitransforms.resampling import apply
+
+    d = run["dir"]
+    fields, labels = d / "out-fields", str(d / "labels.nii.gz")
+    images = DenseFieldTransform(ITKDisplacementsField.from_filename(fields / "displacement_001.nii.gz"), reference=labels)
+    pulled = np.asarray(apply(images, labels, reference=labels, order=0).dataobj)
+    ours = np.asarray(nib.load(d / "out.nii.gz").dataobj)[..., 1]
+    assert dice(pulled == 5, ours == 5) > 0.97
+    points = DenseFieldTransform(ITKDisplacementsField.from_filename(fields / "points_displacement_001.nii.gz"),
+                                 reference=labels)
+    motion = np.linalg.norm(run["b"] - run["a"], axis=1).max()
+    assert np.abs(points.map(run["a"]) - run["b"]).max() < 0.03 * motion
+    assert np.abs(images.map(run["a"]) - run["b"]).max() > 0.3 * motion  # the image field moves points the other way
