@@ -64,8 +64,10 @@ def test_refusals():
         mean_medial([a, ellipsoid_model(3, 7)])
     with pytest.raises(ValueError, match="the cohort is empty"):
         mean_medial([])
-    flipped = a.copy(up_dirs=-a.up_dirs, down_dirs=-a.down_dirs)  # frames half a turn from a's
-    with pytest.raises(ValueError, match="degrees from the mean at point .*align them first"):
+    # spokes reversed (frames half a turn from a's): the hubs' pose mean is only warned about beyond 90
+    # degrees, but antipodal spoke directions have no mean at all, and that is refused
+    flipped = a.copy(up_dirs=-a.up_dirs, down_dirs=-a.down_dirs)
+    with pytest.raises(ValueError, match="spoke .* 90 degrees or more from the mean direction: no unique mean"):
         mean_medial([a, flipped, flipped.copy(), a.copy()], align="none")
 
 

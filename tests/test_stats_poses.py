@@ -7,7 +7,7 @@ from hypothesis.extra import numpy as hnp
 from scipy.spatial.transform import RigidTransform, Rotation
 
 from rotflow import RotationalFlow, so2
-from rotflow.stats import barycentre_residual, frechet_mean, se
+from rotflow.stats import UniquenessWarning, barycentre_residual, frechet_mean, se
 from conftest import coord
 
 
@@ -135,12 +135,17 @@ def test_refusals_name_the_problem():
     refl[1, 3] = -refl[1, 3]
     with pytest.raises(ValueError, match="frames"):
         frechet_mean(x, refl)
-    # three members a third of a turn apart about one axis: no unique mean
+    # three members a third of a turn apart about one axis: the symmetric barycentre, with a warning
     far = e.copy()
     for j, a in enumerate((0.0, 2.1, -2.1)):
         far[j, 2] = Rotation.from_rotvec([0.0, 0.0, a]).as_matrix() @ e[0, 2]
-    with pytest.raises(ValueError, match=r"degrees from the mean at point 2: a unique mean needs every member within 90"):
-        frechet_mean(x, far)
+    with pytest.warns(UniquenessWarning, match=r"member [12] is 120\.3 degrees from the mean at point 2, beyond the 90 "
+                      r"degrees .*; 1 more member-point pair lies beyond it"):
+        m, r = frechet_mean(x, far)
+    np.testing.assert_allclose(r[2], e[0, 2], atol=1e-12)
+    # an iteration that does not converge is refused, naming the point
+    with pytest.raises(ValueError, match=r"the mean did not converge in 1 iteration at point \d"):
+        frechet_mean(x, far, max_iter=1)
 
 
 @given(hnp.arrays(np.float64, (6,), elements=st.floats(-3, 3)), st.sampled_from([0.0, 1e-9, 1e-5, 1e-4, 0.1, 3.14159]))

@@ -275,7 +275,7 @@ def test_no_convergence_names_the_point():
     rng = np.random.default_rng(0)
     x = rng.normal(size=(5, 4, 3))
     e = np.stack([Rotation.from_rotvec(0.6 * rng.uniform(-1, 1, (4, 3))).as_matrix() for _ in range(5)])
-    with pytest.raises(ValueError, match=r"the mean did not converge in 1 iterations at point 0"):
+    with pytest.raises(ValueError, match=r"the mean did not converge in 1 iteration at point 0"):
         frechet_mean(x, e, max_iter=1)
 
 

@@ -15,6 +15,7 @@ from .frames import curve_frames, mesh_frames, neighbourhood_rotations, smooth_r
 from .interpolate import flow_between, frames_for
 from .keyframes import KeyframeFlow
 from .protocol import Flow
+from .stats import frechet_mean
 from .tolerances import TOL, Tolerances
 
 __version__ = "0.1.0"
@@ -32,6 +33,7 @@ __all__ = [
     "neighbourhood_rotations",
     "smooth_rotations",
     "validate_frames",
+    "frechet_mean",
     "TOL",
     "Tolerances",
     "correspondence",

@@ -359,7 +359,8 @@ def mean(paths, output, *, align: str = "rigid", weights=None, force: bool = Fal
     ------
     InputError
         As :func:`load_cohort`; a bad ``align``, ``weights`` or output name; members too spread
-        for a unique mean (naming the member).
+        for the mean's iteration to converge. Members beyond the radius of guaranteed uniqueness
+        (90 degrees) only raise a :class:`rotflow.stats.UniquenessWarning` (a note).
     rotflow.io.OutputError
         If the output exists (without ``force``), is an input, or cannot be written.
 

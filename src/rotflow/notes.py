@@ -3,13 +3,16 @@
 A note is a warning of the category :class:`Note`: the library raises it with :func:`warnings.warn`
 (so Python code can filter, record or escalate it), and the command line prints each one on stderr
 as ``rotflow: note: ...`` while keeping every third-party warning off the terminal.
+
+Every message that counts things says the count in plain grammar through one helper,
+:func:`plural` ("1 time", "3 times", "1 vertex", "2 vertices").
 """
 
 from __future__ import annotations
 
 import warnings
 
-__all__ = ["Note", "note"]
+__all__ = ["Note", "note", "plural"]
 
 
 class Note(UserWarning):
@@ -44,3 +47,46 @@ def note(message: str) -> None:
     1
     """
     warnings.warn(Note(message), stacklevel=2)
+
+
+_IRREGULAR = {"vertex": "vertices", "index": "indices", "matrix": "matrices", "axis": "axes"}
+
+
+def plural(n, noun: str, many: str | None = None) -> str:
+    """``n`` and ``noun`` in plain grammar: ``"1 time"``, ``"3 times"`` (the one pluralising helper).
+
+    Parameters
+    ----------
+    n : int
+        The count (an integer, or a number printed as given).
+    noun : str
+        The singular; for a noun of several words the last one is made plural ("point set").
+    many : str, optional
+        The plural, when the rule (``-s``; ``-es`` after s, x, ch, sh; ``-ies`` after a consonant
+        and y; vertex, index, matrix, axis) does not give it.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> plural(1, "time"), plural(3, "time"), plural(0, "mesh"), plural(2, "vertex"), plural(2, "point set")
+    ('1 time', '3 times', '0 meshes', '2 vertices', '2 point sets')
+    >>> plural(1, "iteration"), plural(5, "iteration"), plural(2, "datum", "data")
+    ('1 iteration', '5 iterations', '2 data')
+    """
+    if n == 1:
+        return f"{n} {noun}"
+    if many is None:
+        head, _, last = noun.rpartition(" ")
+        if last in _IRREGULAR:
+            last = _IRREGULAR[last]
+        elif last.endswith(("s", "x", "ch", "sh")):
+            last += "es"
+        elif last.endswith("y") and last[-2:-1] not in ("a", "e", "i", "o", "u", ""):
+            last = last[:-1] + "ies"
+        else:
+            last += "s"
+        many = f"{head} {last}" if head else last
+    return f"{n} {many}"

@@ -1,7 +1,8 @@
 """Statistics of shapes along rotational flows: means, a distance and principal modes.
 
 * :mod:`rotflow.stats.se` -- the logarithm and exponential of SE(2) and SE(3) on batches of poses;
-* :mod:`rotflow.stats.poses` -- :func:`frechet_mean`, the exponential barycentre of each point's poses;
+* :mod:`rotflow.stats.poses` -- :func:`frechet_mean` (also ``rotflow.frechet_mean``), the exponential
+  barycentre of each point's poses, and :class:`UniquenessWarning`;
 * :mod:`rotflow.stats.shapes` -- :func:`mean_shape`, the mean of a cohort of curves, meshes or point
   sets, with generalized Procrustes alignment;
 * :mod:`rotflow.stats.medial` -- :func:`mean_medial`, the mean of m-reps and s-reps consistent with
@@ -19,8 +20,8 @@ from .distance import flow_distance, path_lengths
 from .medial_twists import medial_distance, medial_from_twists, medial_twists
 from .modes import Modes, mode_shape, principal_modes, reconstruct
 from .medial import MedialMean, mean_medial
-from .poses import barycentre_residual, frechet_mean
+from .poses import UniquenessWarning, barycentre_residual, frechet_mean
 from .shapes import ShapeMean, mean_shape
 
-__all__ = ["frechet_mean", "barycentre_residual", "mean_shape", "ShapeMean", "flow_distance", "path_lengths",
+__all__ = ["frechet_mean", "barycentre_residual", "UniquenessWarning", "mean_shape", "ShapeMean", "flow_distance", "path_lengths",
            "principal_modes", "mode_shape", "reconstruct", "Modes", "mean_medial", "MedialMean", "medial_distance", "medial_twists", "medial_from_twists"]

@@ -19,7 +19,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .poses import barycentre, cohort_weights
+from .poses import barycentre, one_uniqueness_warning, cohort_weights
 from .procrustes import procrustes
 
 __all__ = ["MedialMean", "mean_medial", "sphere_mean", "model_points", "FIELDS", "stack", "moved", "stack_points",
@@ -258,6 +258,7 @@ def _mean_of(first, cohort, w, tol, max_iter, start=None):
     return fields, mean_frames, frames
 
 
+@one_uniqueness_warning
 def mean_medial(models, weights=None, *, align: str = "none", tol: float = 1e-12, max_iter: int = 100) -> MedialMean:
     """The mean of corresponding medial models (see the module).
 

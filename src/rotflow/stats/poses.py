@@ -10,22 +10,77 @@ members ``g_k`` with weights ``w_k`` is where those velocities cancel:
 motions, so the mean moves with the cohort). It is found by the fixed-point iteration
 ``M <- exp(sum_k w_k log(g_k M^-1)) M`` from the chordal mean, run per point to convergence by
 the fused kernel :func:`rotflow._kernels.barycentre` (numba, all cores; its numpy reference,
-vectorised over the points, under ``ROTFLOW_KERNELS=numpy``). The mean is
-unique when every member is less than 90 degrees (in rotation) from it; beyond that it can be
-ambiguous, and :func:`frechet_mean` refuses, naming the point and the member.
+vectorised over the points, under ``ROTFLOW_KERNELS=numpy``).
+
+The mean is guaranteed unique when every member is less than 90 degrees (in rotation) from it. That
+condition is sufficient, not necessary: cohorts with a few members beyond it (frames scattered by
+rotation vectors of 0.5 rad per axis, say) still have one barycentre, which the iteration finds. So
+:func:`frechet_mean` returns the barycentre whenever the iteration converges, and warns
+(:class:`UniquenessWarning`) naming the point and the member beyond the guaranteed radius; it refuses
+only when the iteration does not converge.
 """
 
 from __future__ import annotations
+
+import functools
+import threading
+import warnings
 
 import numpy as np
 
 from .. import _kernels as kernels
 from .._checks import as_frames
 from ..so3 import geodesic_angle, nearest_rotation
+from ..notes import Note, plural
 from ..tolerances import TOL
 from . import se
 
-__all__ = ["frechet_mean", "barycentre_residual"]
+__all__ = ["frechet_mean", "barycentre_residual", "UniquenessWarning"]
+
+
+class UniquenessWarning(Note):
+    """The mean converged, but a member lies beyond the radius within which it is guaranteed unique.
+
+    A :class:`UserWarning` (through :class:`rotflow.notes.Note`, so the command line prints it as
+    one ``rotflow: note:`` line). The result is the exponential barycentre the iteration converged
+    to; with members 90 degrees or more from it, another barycentre may exist.
+
+    Examples
+    --------
+    >>> issubclass(UniquenessWarning, UserWarning)
+    True
+    """
+
+
+_held = threading.local()  # inside one_uniqueness_warning: the last barycentre's warning, or None
+
+
+def one_uniqueness_warning(f):
+    """Decorate a function that solves many barycentres (a mean inside an alignment loop) so that
+    it raises at most one :class:`UniquenessWarning`: the last barycentre's, i.e. its result's."""
+
+    @functools.wraps(f)
+    def wrapper(*args, **kwargs):
+        if getattr(_held, "stack", None) is None:
+            _held.stack = []
+        _held.stack.append(None)
+        try:
+            out = f(*args, **kwargs)
+        finally:
+            message = _held.stack.pop()
+        if message is not None:
+            _warn(message)
+        return out
+
+    return wrapper
+
+
+def _warn(message: str) -> None:
+    stack = getattr(_held, "stack", None)
+    if stack:
+        stack[-1] = message
+    else:
+        warnings.warn(UniquenessWarning(message), stacklevel=4)
 
 
 def cohort_points(points) -> np.ndarray:
@@ -125,8 +180,9 @@ def frechet_mean(points, frames, weights=None, *, tol: float = 1e-12, max_iter: 
         Iterations before giving up (the iteration converges linearly, in about 5 to 20 steps for
         members within 90 degrees of each other).
     max_angle : float
-        The largest rotation (radians) of a member from the mean that is accepted; above 90 degrees
-        the mean may not be unique.
+        The radius (radians of rotation from the mean) within which the mean is guaranteed unique:
+        default 90 degrees. A member beyond it is not refused: the converged barycentre is returned
+        with a :class:`UniquenessWarning` naming the point and the member.
     start : tuple of ndarray, optional
         ``(points (n, d), frames (n, d, d))`` to start the iteration from (a previous mean); by default
         the chordal mean.
@@ -141,9 +197,14 @@ def frechet_mean(points, frames, weights=None, *, tol: float = 1e-12, max_iter: 
     Raises
     ------
     ValueError
-        On bad shapes, non-finite values, invalid frames or weights; when a member is more than
-        ``max_angle`` from the mean at some point, or the iteration does not converge (both name
-        the point).
+        On bad shapes, non-finite values, invalid frames or weights, or when the iteration does not
+        converge (naming the point).
+
+    Warns
+    -----
+    UniquenessWarning
+        When the iteration converged but a member is ``max_angle`` or more from the mean (naming the
+        point, the member and its angle): the barycentre is returned, but it may not be unique.
 
     Examples
     --------
@@ -156,6 +217,16 @@ def frechet_mean(points, frames, weights=None, *, tol: float = 1e-12, max_iter: 
     >>> mean, frames = frechet_mean(x, e)
     >>> mean.round(12).tolist(), RotationalFlow(x[0], e[0], x[1], e[1]).positions(0.5).round(12).tolist()
     ([[0.707106781187, 0.707106781187]], [[0.707106781187, 0.707106781187]])
+
+    Members beyond the guaranteed radius: the barycentre is still returned, with a warning.
+
+    >>> import warnings
+    >>> e3 = np.stack([so2.matrix_from_angle(a) for a in (0.0, 1.2, -2.0)])[:, None]
+    >>> with warnings.catch_warnings(record=True) as caught:
+    ...     warnings.simplefilter("always")
+    ...     mean, frames = frechet_mean(np.zeros((3, 1, 2)), e3)
+    >>> print(caught[0].message)
+    member 2 is 99.3 degrees from the mean at point 0, beyond the 90 degrees within which every member must lie for the mean to be guaranteed unique (the iteration converged; the barycentre is returned, but another may exist)
     """
     x, e, w = _members(points, frames, weights)
     return barycentre(x, e, w, tol=tol, max_iter=max_iter, max_angle=max_angle, start=start)
@@ -187,7 +258,12 @@ def barycentre(x, e, w, *, tol: float = 1e-12, max_iter: int = 100, max_angle: f
     Raises
     ------
     ValueError
-        As :func:`frechet_mean` for spread members and no convergence.
+        As :func:`frechet_mean` when the iteration does not converge.
+
+    Warns
+    -----
+    UniquenessWarning
+        As :func:`frechet_mean`.
 
     Examples
     --------
@@ -212,15 +288,26 @@ def barycentre(x, e, w, *, tol: float = 1e-12, max_iter: int = 100, max_angle: f
     out = kernels.barycentre(x, e, w, m, r, tol, length_tol, max_iter, TOL)
     if not out.converged.all():
         worst = int(np.argmin(out.converged))
-        raise ValueError(f"the mean did not converge in {max_iter} iterations at point {worst} (members too spread?)")
+        spread = float(np.degrees(geodesic_angle(e[:1, worst], e[:, worst]).max()))
+        raise ValueError(f"the mean did not converge in {plural(max_iter, 'iteration')} at point {worst} (its members' frames "
+                         f"are up to {spread:.1f} degrees from the first member's: too spread for a mean; if they "
+                         "are placed or turned differently, align them first, e.g. align='rigid')")
     m, r = out.points, out.frames
-    # uniqueness: every member within max_angle of the mean
-    if (out.max_angle > max_angle).any():
+    # uniqueness is guaranteed with every member within max_angle of the mean: beyond, say so
+    message = None
+    if (out.max_angle >= max_angle).any():
         angle = geodesic_angle(r[None], e)  # (k, n): each member's turn from the mean
-        member, point = np.unravel_index(int(np.argmax(angle > max_angle)), angle.shape)
-        raise ValueError(
-            f"member {member} is {np.degrees(angle[member, point]):.1f} degrees from the mean at point {point}: "
-            f"a unique mean needs every member within {np.degrees(max_angle):.0f} degrees (members too spread; "
-            f"if they are placed or turned differently, align them first, e.g. align='rigid')"
-        )
+        far = angle >= max_angle
+        if far.any():
+            member, point = np.unravel_index(int(np.argmax(np.where(far, angle, -1.0))), angle.shape)
+            others = int(far.sum()) - 1
+            more = (f"; {others} more member-point pair{'s lie' if others > 1 else ' lies'} beyond it" if others else "")
+            message = (f"member {member} is {np.degrees(angle[member, point]):.1f} degrees from the mean at point "
+                       f"{point}, beyond the {np.degrees(max_angle):.0f} degrees within which every member must lie "
+                       f"for the mean to be guaranteed unique (the iteration converged; the barycentre is returned, "
+                       f"but another may exist{more})")
+    if message is not None:
+        _warn(message)
+    elif getattr(_held, "stack", None):
+        _held.stack[-1] = None  # this result is within the radius: an earlier solve's warning is void
     return m, r

@@ -37,7 +37,7 @@ from .._checks import as_frames
 from ..fit import Similarity
 from .. import _kernels as kernels
 from ..tolerances import TOL
-from .poses import barycentre, cohort_points, cohort_weights
+from .poses import barycentre, one_uniqueness_warning, cohort_points, cohort_weights
 from .procrustes import ALIGN_MODES, change_of, procrustes
 
 __all__ = ["ShapeMean", "mean_shape", "member_rotations", "ALIGN_MODES"]
@@ -172,6 +172,7 @@ def _own_frames(x, faces, closed):
     raise ValueError("frame_method='normals' needs faces for 3D points (a point set has no normals); use 'neighbourhood'")
 
 
+@one_uniqueness_warning
 def mean_shape(points, *, faces=None, closed: bool | None = None, frames=None, frame_method: str = "auto",
                align: str = "none", weights=None, k: int = 8, tol: float = 1e-10, max_iter: int = 100) -> ShapeMean:
     """The rotational-flow mean of corresponding shapes (see the module).
@@ -207,8 +208,13 @@ def mean_shape(points, *, faces=None, closed: bool | None = None, frames=None, f
     Raises
     ------
     ValueError
-        On bad shapes, options or weights, degenerate neighbourhoods, members too spread for a
-        unique mean, or no convergence.
+        On bad shapes, options or weights, degenerate neighbourhoods, or no convergence.
+
+    Warns
+    -----
+    UniquenessWarning
+        Once, when a member is 90 degrees or more from the mean at some point (the mean is the
+        converged barycentre, not guaranteed unique; :func:`rotflow.stats.frechet_mean`).
 
     Examples
     --------
