@@ -35,9 +35,10 @@ def turned(tmp_path_factory):
     return out
 
 
-def test_check_json_is_keyed_by_method_and_exit_code_says_collision(turned, capsys):
+def test_check_json_is_keyed_by_method_and_exit_code_follows_the_rotational_flow(turned, capsys):
     code, out, err = run(["check", A, turned[150], "--json"], capsys)
-    assert code == 1, err  # the straight line collides
+    # only the straight line collides: the path rotflow interpolate writes (the rotational flow) is free
+    assert code == 0, err
     doc = json.loads(out)
     assert set(doc) == {"rotational", "straight"}
     assert doc["rotational"]["collision_free"] is True and doc["rotational"]["first_collision"] is None
@@ -47,6 +48,24 @@ def test_check_json_is_keyed_by_method_and_exit_code_says_collision(turned, caps
     assert c["kind"] in ("vertex-face", "edge-edge", "degenerate") and len(c["point"]) == 3
     assert all(0 <= v < 1002 for e in c["elements"] for v in e)
     assert "folds" in s and "in_source" in s
+    # the straight line alone: its own collision decides; the text says which path the exit code follows
+    code, out, err = run(["check", A, turned[150], "--method", "straight", "-q"], capsys)
+    assert code == 1 and out == "", err
+    code, out, err = run(["check", A, turned[150]], capsys)
+    assert code == 0, err
+    assert out.startswith("rotational: collision-free") and "straight: passes through itself" in out
+    assert out.rstrip().splitlines()[-1].startswith("exit code 0: the rotational flow, the path rotflow interpolate writes")
+
+
+def test_check_exit_code_is_one_when_the_rotational_flow_collides_even_beside_a_free_straight_line(turned, capsys):
+    code, out, err = run(["check", A, turned[90], "--align", "none", "--json"], capsys)
+    doc = json.loads(out)
+    assert doc["rotational"]["collision_free"] is False
+    assert code == 1, err
+    # and --help says which path decides
+    assert main(["check", "--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert "The exit code follows the path rotflow interpolate writes, the rotational flow" in text
 
 
 def test_check_exit_zero_when_every_checked_method_is_free_and_text_names_the_contact(turned, capsys):
@@ -68,11 +87,11 @@ def test_check_bad_input_is_exit_two_with_one_line(tmp_path, capsys):
 def test_check_picture_marks_the_collision_and_respects_outputs(turned, tmp_path, capsys):
     png = tmp_path / "t-star.png"
     code, _, err = run(["check", A, turned[150], "--picture", png, "-q"], capsys)
-    assert code == 1, err
+    assert code == 0, err  # the straight line collides (marked in the picture), the rotational flow does not
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
     code, _, err = run(["check", A, turned[150], "--picture", png, "-q"], capsys)
     assert code == 2 and "exists" in err
-    assert run(["check", A, turned[150], "--picture", png, "-q", "--force"], capsys)[0] == 1
+    assert run(["check", A, turned[150], "--picture", png, "-q", "--force"], capsys)[0] == 0
     code, _, err = run(["check", A, turned[150], "--picture", tmp_path / "t.gif"], capsys)
     assert code == 2 and ".png" in err
     code, _, err = run(["check", A, turned[150], "--picture", A], capsys)

@@ -24,6 +24,7 @@ import numpy as np
 
 from . import pipeline
 from ._process import Terminated, quiet_process, terminate_on_signals
+from .notes import plural
 from .pipeline import InputError
 
 __all__ = ["main", "InputError", "quiet_process", "terminate_on_signals", "Terminated"]
@@ -56,8 +57,16 @@ def _quiet_warnings():
 class _Parser(argparse.ArgumentParser):
     """Usage errors as one line on stderr, exit 2 (argparse prints the whole usage otherwise)."""
 
+    def parse_known_args(self, args=None, namespace=None):
+        self._argv = list(sys.argv[1:] if args is None else args)
+        return super().parse_known_args(args, namespace)
+
     def error(self, message):
-        self.exit(EXIT_BAD_INPUT, f"rotflow: error: {message} (see {self.prog} --help)\n")
+        hint = ""
+        if "required" in message and "--times" in getattr(self, "_argv", ()):
+            hint = ("; --times takes all the words after it: put it after the files, or write the times with "
+                    "commas (--times 0,0.5,1)")
+        self.exit(EXIT_BAD_INPUT, f"rotflow: error: {message}{hint} (see {self.prog} --help)\n")
 
 
 # -- shared helpers --------------------------------------------------------------------------------
@@ -263,12 +272,26 @@ LEGEND = (
 
 
 def json_safe(value):
-    """NaN and infinities (a metric that does not apply, e.g. the size of a point set) as JSON null."""
+    """NaN and infinities (a metric that does not apply, e.g. the size of a point set) as JSON null;
+    numpy arrays and scalars, tuples and paths as plain JSON values."""
     if isinstance(value, dict):
-        return {k: json_safe(v) for k, v in value.items()}
+        return {str(k): json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return json_safe(value.tolist())
+    if isinstance(value, np.generic):
+        return json_safe(value.item())
+    if isinstance(value, Path):
+        return str(value)
     if isinstance(value, float) and not np.isfinite(value):
         return None
     return value
+
+
+def print_json(doc) -> None:
+    """``doc`` on stdout as one JSON document (``--json``: stdout holds nothing else)."""
+    print(json.dumps(json_safe(doc), indent=2, allow_nan=False))
 
 
 def repair_line(note: dict | None) -> str | None:
@@ -316,8 +339,9 @@ def cmd_check(args) -> int:
 
     rows = pipeline.check(args.source, args.target, methods=methods, picture=args.picture, force=args.force,
                           progress=advance if all(bars.values()) else None, **kw)
+    decides = check_decides(args.method)
     if args.json:
-        print(json.dumps(json_safe(rows), indent=2, allow_nan=False))
+        print_json(rows)
     elif not args.quiet:
         for m, r in rows.items():
             if r["collision_free"]:
@@ -335,7 +359,17 @@ def cmd_check(args) -> int:
             line = repair_line(r.get("repair"))
             if line:
                 print("  " + line)
-    return 0 if all(r["collision_free"] for r in rows.values()) else 1
+        if decides != "straight" and len(rows) > 1 and not rows["straight"]["collision_free"] and rows[decides]["collision_free"]:
+            print("exit code 0: the rotational flow, the path rotflow interpolate writes, is collision-free "
+                  "(the straight line is the baseline)")
+    return 0 if rows[decides]["collision_free"] else 1
+
+
+def check_decides(method: str) -> str:
+    """The method whose path decides ``rotflow check``'s exit code: the one ``rotflow interpolate``
+    writes with the same ``--method``-free options, the rotational flow, unless only the straight line
+    is checked (``--method straight``)."""
+    return "straight" if method == "straight" else "rotational"
 
 
 def cmd_compare(args) -> int:
@@ -343,8 +377,7 @@ def cmd_compare(args) -> int:
     name = Path(args.source).stem + (" (boundary)" if pipeline.is_medial(args.source, args.target) else "")
     if args.json:
         times = len(pipeline.time_grid(args.steps, args.times))
-        doc = {"source": str(args.source), "target": str(args.target), "times": times, "metrics": json_safe(rows)}
-        print(json.dumps(doc, indent=2, allow_nan=False))
+        print_json({"source": str(args.source), "target": str(args.target), "times": times, "metrics": rows})
     elif not args.quiet:
         print(format_table({name: rows}))
         print(LEGEND)
@@ -376,9 +409,11 @@ def cmd_interpolate(args) -> int:
         print(STRAIGHT_NOT_REPAIRED, file=sys.stderr)
     bar = args.display.counter(len(pipeline.time_grid(args.steps, args.times)), Path(args.output).name)
     info = pipeline.interpolate(args.source, args.target, args.output, force=args.force, progress=bar, **kw)
-    if not args.quiet:
-        what = "medial models" if info["kind"] == "medial" else f"{info['vertices']} vertices"
-        print(f"wrote {info['output']} ({info['times']} times, {what})")
+    if args.json:
+        print_json(info)
+    elif not args.quiet:
+        what = "medial models" if info["kind"] == "medial" else plural(info["vertices"], "vertex")
+        print(f"wrote {info['output']} ({plural(info['times'], 'time')}, {what})")
         line = repair_line(info.get("repair"))
         if line:
             print(line)
@@ -451,8 +486,10 @@ def cmd_demo(args) -> int:
         (tmp / "summary.json").write_text(json.dumps(results, indent=2))
     if bar is not None:
         bar.close()
-    if not args.quiet:
-        print(f"rotational flow vs straight line on built-in shapes ({len(times)} times in [0, 1])")
+    if args.json:
+        print_json({"output": str(out), "times": len(times), "metrics": results})
+    elif not args.quiet:
+        print(f"rotational flow vs straight line on built-in shapes ({plural(len(times), 'time')} in [0, 1])")
         print(format_table(results))
         print(LEGEND)
         print(f"pictures, animations and viewer pages in {out}/")
@@ -460,7 +497,7 @@ def cmd_demo(args) -> int:
 
 
 def cmd_batch(args) -> int:
-    from .batch import read_manifest, run_batch, summary_is_ours, write_summary
+    from .batch import _metrics_path, read_manifest, run_batch, summary_is_ours, write_summary
 
     if not (np.isfinite(args.timeout) and args.timeout > 0):
         raise InputError(f"--timeout: expected a positive number of seconds, got {args.timeout}")
@@ -473,9 +510,11 @@ def cmd_batch(args) -> int:
     read.end(f"{len(rows)} pairs")
     summary = Path(args.summary) if args.summary else Path(args.manifest).with_name(Path(args.manifest).stem + "-summary.csv")
     keys = [k.rpartition("@")[0] for r in rows for k in r["options"].get("keys", ())]
-    taken = [Path(args.manifest)] + [Path(p) for r in rows for p in (r["source"], r["target"], r["output"])] + [Path(k) for k in keys]
+    taken = ([Path(args.manifest)] + [Path(p) for r in rows for p in (r["source"], r["target"], r["output"])]
+             + [_metrics_path(r["output"]) for r in rows] + [Path(k) for k in keys])
     if any(os.path.realpath(summary) == os.path.realpath(p) for p in taken):
-        raise InputError(f"{summary}: the summary would replace the manifest, an input or an output; choose another --summary")
+        raise InputError(f"{summary}: the summary would replace the manifest, an input, an output or an output's record "
+                         "(OUTPUT.metrics.json); choose another --summary")
     if summary.suffix.lower() != ".csv":
         raise InputError(f"{summary}: the summary is a .csv file")
     from .io import check_output
@@ -491,9 +530,11 @@ def cmd_batch(args) -> int:
         for r in results:
             print(f"rotflow:   {r['status']} in {r.get('seconds') or 0.0:.2f} s: {r['source']} -> {r['target']}", file=sys.stderr)
     failed = [r for r in results if r["status"] in ("failed", "timed out")]
-    if not args.quiet:
-        done = sum(r["status"] == "ok" for r in results)
-        skipped = sum(r["status"].startswith("skipped") for r in results)
+    done = sum(r["status"] == "ok" for r in results)
+    skipped = sum(r["status"].startswith("skipped") for r in results)
+    if args.json:
+        print_json({"summary": str(summary), "done": done, "skipped": skipped, "failed": len(failed), "pairs": results})
+    elif not args.quiet:
         print(f"{done} done, {skipped} skipped (complete), {len(failed)} failed; summary in {summary}")
         for r in failed:
             print(f"  {r['status']}: {r['source']} -> {r['target']}: {r['error']}")
@@ -510,7 +551,9 @@ def cmd_reproduce(args) -> int:
         claims = reproduce(tmp, progress=bar.update if bar is not None else None)
     if bar is not None:
         bar.close()
-    if not args.quiet:
+    if args.json:
+        print_json({"output": str(out), "claims": claims})
+    elif not args.quiet:
         for c in claims:
             print(f"{c['verdict']}:  {c['claim']}  [{c['measured']}]")
         print(f"figures, numbers (CSV) and report.md in {out}/")
@@ -527,16 +570,18 @@ def cmd_mean(args) -> int:
     from . import cohort
 
     info = cohort.mean(args.files, args.output, weights=args.weights, **_cohort_kwargs(args))
-    if not args.quiet:
-        what = f"{info['vertices']} atoms" if info["kind"] == "medial" else f"{info['vertices']} vertices"
-        how = "not aligned" if info["align"] == "none" else f"aligned {info['align']}, {info['iterations']} iterations"
-        print(f"wrote {info['output']}: the rotational-flow mean of {info['members']} {_kind_plural(info['kind'])} "
-              f"({what}; {how})")
+    if args.json:
+        print_json(info)
+    elif not args.quiet:
+        what = plural(info["vertices"], "atom" if info["kind"] == "medial" else "vertex")
+        how = "not aligned" if info["align"] == "none" else f"aligned {info['align']}, {plural(info['iterations'], 'iteration')}"
+        print(f"wrote {info['output']}: the rotational-flow mean of {_members(info['members'], info['kind'])} ({what}; {how})")
     return 0
 
 
-def _kind_plural(kind: str) -> str:
-    return {"mesh": "meshes", "curve": "curves", "points": "point sets", "medial": "medial models"}[kind]
+def _members(n: int, kind: str) -> str:
+    """``n`` members of a cohort's kind, in plain grammar ("1 mesh", "3 point sets")."""
+    return plural(n, {"mesh": "mesh", "curve": "curve", "points": "point set", "medial": "medial model"}[kind])
 
 
 def cmd_distances(args) -> int:
@@ -546,11 +591,14 @@ def cmd_distances(args) -> int:
     bar = args.display.counter(k * (k - 1) // 2, "pairs", unit="pair") if k >= 2 else None
     info = cohort.distances(args.files, args.output, workers=args.workers, scheduler=args.scheduler, progress=bar,
                             **_cohort_kwargs(args))
-    if not args.quiet:
+    if args.json:
+        fails, triples, worst = info["triangle"]
+        print_json({**info, "triangle": {"fails": fails, "triples": triples, "worst": worst}})
+    elif not args.quiet:
         d = info["matrix"]
         off = d[np.triu_indices(len(d), 1)]
         csv_path, png, emb = info["outputs"]
-        print(f"wrote {csv_path} ({info['members']} x {info['members']} flow distances of {_kind_plural(info['kind'])}, "
+        print(f"wrote {csv_path} ({info['members']} x {info['members']} flow distances of {_members(info['members'], info['kind'])}, "
               f"aligned {args.align}), {png} (heatmap) and {emb} (2D classical MDS)")
         points = "hubs and spoke ends" if info["kind"] == "medial" else "points"
         print(f"rho = {info['rho']:.6g} (the cohort's size: root mean square distance of the members' {points} from their "
@@ -570,8 +618,10 @@ def cmd_modes(args) -> int:
     info = cohort.modes(args.files, args.output, n_modes=args.modes, progress=bar, **_cohort_kwargs(args))
     for text in info["notes"]:
         _error(text, prefix="rotflow: note: ")
-    if not args.quiet:
-        print(f"wrote {info['output']}/: the mean and {info['modes']} modes at -3..+3 SD ({info['format']} files), "
+    if args.json:
+        print_json({k: v for k, v in info.items() if k != "notes"})
+    elif not args.quiet:
+        print(f"wrote {info['output']}/: the mean and {plural(info['modes'], 'mode')} at -3..+3 SD ({info['format']} files), "
               "modes.csv, scores.csv, fringe.vtp, explained.png, " + ("mode1.gif, " if "mode1.gif" in info["files"] else "")
               + "modes.html")
         cumulative = np.cumsum(info["explained"])
@@ -592,11 +642,13 @@ def cmd_warp(args) -> int:
     info = warping.warp_image(args.image, args.source, args.target, args.output, steps=args.steps, times=times,
                               labels=args.labels, fields=args.fields, far=args.far, space=args.space, order=args.order,
                               force=args.force, max_vertices=args.max_vertices, margin=args.margin, progress=bar)
-    if not args.quiet:
+    if args.json:
+        print_json(info)
+    elif not args.quiet:
         out = info["outputs"]
         x, y, z = info["shape"]
         what = "label map" if args.labels else "image"
-        print(f"wrote {out['volumes']} ({x}x{y}x{z} {what} at {len(info['times'])} times), {out['picture']} (slices) and "
+        print(f"wrote {out['volumes']} ({x}x{y}x{z} {what} at {plural(len(info['times']), 'time')}), {out['picture']} (slices) and "
               f"{out['viewer']} (slice viewer)" + (f"; fields, Jacobians and summary in {out['fields']}/" if args.fields else ""))
         cols = ["t", "residual_max", "residual_mean"] + (["min_jacobian", "folded_voxels"] if args.fields else [])
         print(" ".join(f"{c:>13s}" for c in cols))
@@ -621,8 +673,7 @@ def _warp_parser(sub) -> None:
     w.add_argument("-o", "--output", required=True, metavar="OUT", help="OUT.nii.gz or OUT.nii (one file), or a folder OUT")
     when = w.add_mutually_exclusive_group()
     when.add_argument("--steps", type=int, default=11, metavar="N", help="N evenly spaced times in [0, 1] (default 11)")
-    when.add_argument("--times", nargs="+", action="extend", metavar="T", help="explicit times, e.g. --times 0 0.5 1 (or "
-                      "0,0.5,1)")
+    pipeline.TIMES_OPTION.add_to(when)
     w.add_argument("--labels", action="store_true", help="IMAGE is a label map: label-preserving resampling (no new "
                    "values), its stored type kept")
     w.add_argument("--fields", action="store_true", help="also write the displacement fields, Jacobian maps and summary")
@@ -662,7 +713,7 @@ class _VersionAction(argparse._VersionAction):
         super().__call__(parser, namespace, values, option_string)
 
 
-def _pair_options(p: argparse.ArgumentParser, *, outputs: bool) -> None:
+def _pair_options(p: argparse.ArgumentParser, *, outputs: bool, json_help: str | None = None) -> None:
     p.add_argument("source", metavar="SOURCE", help="S[0]: a mesh (.vtk .vtp .ply .obj .off .stl .gii .gii.gz), a curve/point set "
                    "(.csv .txt .npy .npz), or a medial model (s-rep header.xml, .srep.json, Pablo .m3d, shanapy spoke .vtk)")
     p.add_argument("target", metavar="TARGET", help="S[1], in vertex correspondence with SOURCE (same count, same faces)")
@@ -681,11 +732,12 @@ def _pair_options(p: argparse.ArgumentParser, *, outputs: bool) -> None:
             encoding.add_argument(*o.flags, **o.kwargs)
         g.add_argument("--force", action="store_true", help="replace OUT if it exists and rotflow wrote it (inputs, and "
                        "folders holding files rotflow did not write, are never replaced)")
-    _talk_options(p)
+    _talk_options(p, json_help=json_help or ("print what was written as JSON" if outputs else "print JSON instead of a table"))
 
 
-def _talk_options(p: argparse.ArgumentParser, bar: str = "progress bars") -> None:
-    """-q or -v (not both)."""
+def _talk_options(p: argparse.ArgumentParser, bar: str = "progress bars", json_help: str = "print the numbers as JSON") -> None:
+    """-q or -v (not both); --json and --threads."""
+    _report_options(p, json_help)
     talk = p.add_mutually_exclusive_group()
     talk.add_argument("-q", "--quiet", action="store_true", help=f"print nothing but errors; no {bar} or status line")
     talk.add_argument("-v", "--verbose", action="store_true",
@@ -694,11 +746,71 @@ def _talk_options(p: argparse.ArgumentParser, bar: str = "progress bars") -> Non
 
 
 def _folder_options(p: argparse.ArgumentParser, default: str, func) -> None:
-    """-o DIR, --force, --quiet: the options of the commands that write one output folder."""
+    """-o DIR, --force, --quiet, --json, --threads: the options of the commands that write one output folder."""
     p.add_argument("-o", "--output", default=default, metavar="DIR", help=f"output folder (default {default})")
     p.add_argument("--force", action="store_true", help="replace DIR if it exists")
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors; no progress bars")
+    _report_options(p, "print the numbers as JSON")
     p.set_defaults(func=func)
+
+
+#: Most kernel threads --threads accepts.
+MAX_THREADS = 1024
+
+
+def _report_options(p: argparse.ArgumentParser, json_help: str) -> None:
+    """--json and --threads, on every command."""
+    p.add_argument("--json", action="store_true", help=json_help + " (stdout holds only the JSON document)")
+    p.add_argument("--threads", type=int, default=None, metavar="N",
+                   help="threads of the compiled kernels (numba) and of numpy's linear algebra, in this process and in "
+                        "the worker processes it starts (default: all cores; NUMBA_NUM_THREADS also works)")
+
+
+@contextmanager
+def kernel_threads(n: int | None):
+    """Run the body with ``n`` kernel threads (``--threads``): numba's (:func:`numba.set_num_threads`,
+    numba imported with ``NUMBA_NUM_THREADS=n`` if it is not yet loaded, so that n threads exist even
+    above the core count) and the BLAS pools' (threadpoolctl, when installed); ``NUMBA_NUM_THREADS``
+    and ``OMP_NUM_THREADS`` are set for the processes the body starts (batch and dask workers).
+    Everything is restored afterwards."""
+    if n is None:
+        yield
+        return
+    if isinstance(n, bool) or not 1 <= n <= MAX_THREADS:
+        raise InputError(f"--threads: expected 1 to {MAX_THREADS}, got {n}")
+    names = ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+    saved = {k: os.environ.get(k) for k in names}
+    previous = None
+    from contextlib import ExitStack
+
+    with ExitStack() as stack:
+        try:
+            for k in names:
+                os.environ[k] = str(n)
+            from ._kernels.backend import HAVE_NUMBA
+
+            if HAVE_NUMBA:
+                import numba
+
+                previous = numba.get_num_threads()
+                numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
+            try:
+                from threadpoolctl import threadpool_limits
+            except ImportError:
+                pass
+            else:
+                stack.enter_context(threadpool_limits(limits=n))
+            yield
+        finally:
+            if previous is not None:
+                import numba
+
+                numba.set_num_threads(previous)
+            for k, v in saved.items():
+                if v is None:
+                    os.environ.pop(k, None)
+                else:
+                    os.environ[k] = v
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -706,7 +818,9 @@ def build_parser() -> argparse.ArgumentParser:
         prog="rotflow",
         description="Interpolate between corresponding shapes along rotational flows (arcs in 2D, helices in 3D), "
         "with the straight line as the baseline.",
-        epilog="Exit codes: 0 success (check: collision-free), 1 a collision found (check) or a batch pair failed, 2 bad input. Conventions: frames are columns, right-handed; angles in radians.",
+        epilog="Exit codes: 0 success (check: the rotational flow's path collision-free), 1 a collision found (check: on the "
+        "rotational flow's path, the one interpolate writes) or a batch pair failed, 2 bad input. Conventions: frames are "
+        "columns, right-handed; angles in radians.",
     )
     parser.add_argument("--version", action=_VersionAction)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
@@ -750,18 +864,18 @@ def build_parser() -> argparse.ArgumentParser:
                           description="Print max FA, FA excess, area/volume deviation, folds and closest vertex approach for "
                           "both methods.")
     _pair_options(comp, outputs=False)
-    comp.add_argument("--json", action="store_true", help="print JSON instead of a table")
     comp.set_defaults(func=cmd_compare)
 
     check = sub.add_parser("check", help="find exactly where and when the path passes the shape through itself",
                            description="Check each method's whole path t in (0, 1] for collisions: non-adjacent triangles "
                            "or segments meeting, a triangle folding onto its neighbour or collapsing. Exact, not sampled: "
-                           "no collision between times is missed. Prints t*, the elements and the point; exit code 0 when "
-                           "every checked method is collision-free, 1 when one collides, 2 for bad input.")
-    _pair_options(check, outputs=False)
+                           "no collision between times is missed. Prints t*, the elements and the point. The exit code "
+                           "follows the path rotflow interpolate writes, the rotational flow (with --repair, the repaired "
+                           "one): 0 when it is collision-free, even if the straight line collides; 1 when it collides; with "
+                           "--method straight, the straight line's; 2 for bad input.")
+    _pair_options(check, outputs=False, json_help="print one JSON object keyed by method")
     check.add_argument("--method", choices=("rotational", "straight", "both"), default="both",
-                       help="which paths to check (default both)")
-    check.add_argument("--json", action="store_true", help="print one JSON object keyed by method")
+                       help="which paths to check (default both; the exit code follows the rotational flow's)")
     check.add_argument("--picture", metavar="OUT.png", help="also draw the shape at t* with the colliding elements marked")
     check.add_argument("--force", action="store_true", help="replace OUT.png if rotflow wrote it")
     check.set_defaults(func=cmd_check)
@@ -894,7 +1008,7 @@ def main(argv=None) -> int:
     quiet_process()
     previous = terminate_on_signals()
     try:
-        with _quiet_warnings() as notes, _displayed(args):
+        with _quiet_warnings() as notes, kernel_threads(getattr(args, "threads", None)), _displayed(args):
             code = args.func(args)
         for text in notes:
             _error(text, prefix="rotflow: note: ")

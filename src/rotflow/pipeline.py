@@ -20,7 +20,7 @@ import numpy as np
 from ._stages import begin, stage
 
 __all__ = [
-    "InputError", "PAIR_OPTIONS", "OUTPUT_OPTIONS", "MAX_STEPS", "time_grid", "parse_times", "parse_key",
+    "InputError", "PAIR_OPTIONS", "TIMES_OPTION", "OUTPUT_OPTIONS", "MAX_STEPS", "time_grid", "parse_times", "parse_key",
     "load_pair", "check_pair", "build_flow", "compare", "summaries", "interpolate", "is_medial", "check",
     "require_for_output",
 ]
@@ -65,14 +65,24 @@ class Option:
     kwargs: dict
     in_batch: bool = True
 
+    def add_to(self, parser, **changes):
+        """Add this option to an argparse parser or group (``changes`` override its keywords)."""
+        return parser.add_argument(*self.flags, **{**self.kwargs, **changes})
+
 
 _FRAMES_HELP = ("per-vertex rotations: best-fit rotation of each neighbourhood (neighbourhood), the shapes' own "
                 "normal/tangent frames (normals), or the files' point-data array 'frames' (data). auto: data if "
                 "both files carry frames, else neighbourhood (default)")
 
+#: ``--times``, one definition for every command that takes times (the pair commands, warp, a batch row).
+TIMES_OPTION = Option(("--times",), dict(
+    nargs="+", action="extend", metavar="T",
+    help="explicit times, as 0,0.25,0.5,1 or as 0 0.25 0.5 1 (values outside [0, 1] extrapolate; a list of separate numbers takes every number after "
+         "--times, so put it after SOURCE and TARGET; a first negative time: --times=-0.5,0,1)"))
+
 PAIR_OPTIONS = (
     Option(("--steps",), dict(type=int, default=11, metavar="N", help=f"N evenly spaced times in [0, 1] (default 11, at most {MAX_STEPS})")),
-    Option(("--times",), dict(metavar="T,T,...", help="explicit times, e.g. 0,0.25,0.5,1 (values outside [0, 1] extrapolate)")),
+    TIMES_OPTION,
     Option(("--frames",), dict(choices=("auto", "neighbourhood", "normals", "data"), default="auto", help=_FRAMES_HELP)),
     Option(("--align",), dict(choices=("auto", "none", "translate", "rigid", "similarity"), default="auto",
                               help="prealign TARGET onto SOURCE, run the flow, put the global motion back "
@@ -115,12 +125,18 @@ DEFAULTS["binary"] = None  # VTK, PLY and STL outputs: binary (True), ASCII (Fal
 # -- times and keys --------------------------------------------------------------------------------
 
 def parse_times(text) -> list[float]:
-    """``"0,0.5,1"`` (or a sequence of numbers) as a list of floats; InputError if it is not.
+    """Times as a list of floats: ``"0,0.5,1"``, ``"0 0.5 1"``, or a sequence of such items.
+
+    The one parser of times for every command (``--times`` of the pair commands and of ``warp``,
+    the ``--times`` of a batch manifest row): commas and white space both separate numbers, so
+    ``--times 0,0.5,1``, ``--times 0 0.5 1`` (argparse gives the tokens as a list) and a quoted
+    ``--times "0 0.5 1"`` are the same times.
 
     Parameters
     ----------
-    text : str or sequence of float
-        Comma-separated numbers (empty items are skipped), or numbers.
+    text : str or sequence of (str or float)
+        Numbers separated by commas and/or white space (empty items are skipped), or a sequence
+        of numbers or of such texts.
 
     Returns
     -------
@@ -130,23 +146,33 @@ def parse_times(text) -> list[float]:
     Raises
     ------
     InputError
-        If an item of the text is not a number.
-    ValueError, TypeError
-        If an item of a sequence is not a number.
+        If an item is not a number (naming it).
 
     Examples
     --------
     >>> parse_times("0, 0.25,1,")
     [0.0, 0.25, 1.0]
+    >>> parse_times(["0", "0.5,0.75", "1"]), parse_times("0 0.5\t1")
+    ([0.0, 0.5, 0.75, 1.0], [0.0, 0.5, 1.0])
     >>> parse_times([0, 1])
     [0.0, 1.0]
     """
-    if isinstance(text, str):
-        try:
-            return [float(x) for x in text.split(",") if x.strip()]
-        except ValueError as exc:
-            raise InputError(f"--times: expected comma-separated numbers, got {text!r}") from exc
-    return [float(x) for x in text]
+    import re
+
+    items = [text] if isinstance(text, str) else list(text)
+    out = []
+    for item in items:
+        words = [w for w in re.split(r"[,\s]+", item) if w] if isinstance(item, str) else [item]
+        for w in words:
+            try:
+                out.append(float(w))
+            except (TypeError, ValueError) as exc:
+                raise InputError(f"--times: expected numbers separated by commas or spaces, got {w!r}") from exc
+    return out
+
+
+def _times_text(times) -> str:
+    return times if isinstance(times, str) else " ".join(str(t) for t in times)
 
 
 def time_grid(steps: int = 11, times=None) -> np.ndarray:
@@ -181,7 +207,7 @@ def time_grid(steps: int = 11, times=None) -> np.ndarray:
     if times is not None:
         t = np.asarray(parse_times(times), dtype=np.float64)
         if t.size == 0 or not np.all(np.isfinite(t)) or np.any(np.abs(t) > 1e6):
-            raise InputError(f"--times: expected finite numbers of magnitude up to 1e6, got {times!r}")
+            raise InputError(f"--times: expected finite numbers of magnitude up to 1e6, got {_times_text(times)!r}")
         if t.size > MAX_STEPS:
             raise InputError(f"--times: {t.size} times, more than the limit of {MAX_STEPS}")
         return t
