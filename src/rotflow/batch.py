@@ -6,16 +6,24 @@ rigid``; see :data:`BATCH_OPTIONS`). Relative source and target paths are taken 
 folder; outputs must be relative paths without ``..`` and stay under the output root (the
 manifest's folder unless given). Every row is checked before any work starts: unknown or forbidden
 options (``--force``, ``-o``), outputs outside the root, two rows with one output, an output that is
-an input. Each pair runs in a child process of its dask worker under a time limit, so a pair that
-hangs, crashes or exhausts memory is recorded as failed and the batch goes on; no worker dies for
-a bad pair. Outputs are atomic, so an output that exists is complete: a rerun skips it (and reuses
-its recorded metrics, ``OUTPUT.metrics.json``).
+an input (the record beside each output, ``OUTPUT.metrics.json``, counts as an output). Each pair
+runs in a child process of its dask worker under a time limit, so a pair that hangs, crashes or
+exhausts memory is recorded as failed and the batch goes on; no worker dies for a bad pair.
+
+Outputs are atomic, so an output that exists is complete. Beside it the record
+``OUTPUT.metrics.json`` keeps the pair's metrics and what they were computed from: the content
+hash (SHA-256) of the source, the target and the key shapes, the row's options and the output's own
+hash. A rerun skips a row only when all of these match (reusing the recorded metrics); a row whose
+inputs or options changed is computed again and replaces its output and record, which rotflow
+wrote. An output or a record that is not rotflow's (a file the user put there, or changed since) is
+replaced only with ``--force``.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import hashlib
 import io
 import json
 import os
@@ -32,7 +40,7 @@ from pathlib import Path
 from ._stages import begin
 from .pipeline import ENCODING_OPTIONS, OUTPUT_OPTIONS, PAIR_OPTIONS, InputError
 
-__all__ = ["read_manifest", "run_pair", "run_batch", "dask_client", "write_summary", "SUMMARY_FIELDS", "BATCH_OPTIONS", "DEFAULT_TIMEOUT"]
+__all__ = ["read_manifest", "record_state", "run_pair", "run_batch", "dask_client", "write_summary", "SUMMARY_FIELDS", "BATCH_OPTIONS", "DEFAULT_TIMEOUT"]
 
 METRICS = ("max_fa", "fa_excess", "size_dev", "folds", "closest")
 SUMMARY_FIELDS = ["source", "target", "output", "status", "seconds", "error"] + [
@@ -191,7 +199,7 @@ def read_manifest(path, *, output_root=None) -> list[dict]:
         source, target = resolve(r["source"].strip()), resolve(r["target"].strip())
         output = _confined(r["output"].strip(), root, where)
         opts = parse_options((r.get("options") or "").strip(), where, path.parent)
-        claims = [output] + ([output.with_suffix("")] if output.suffix.lower() == ".pvd" else [])
+        claims = [output, _metrics_path(output)] + ([output.with_suffix("")] if output.suffix.lower() == ".pvd" else [])
         for c in claims:
             key = os.path.normcase(os.path.realpath(c))
             if key in seen:
@@ -213,6 +221,7 @@ def _refuse_overlaps(rows: list[dict], manifest: Path) -> None:
     outs = []
     for r in rows:
         outs.append((real(r["output"]), r))
+        outs.append((real(_metrics_path(r["output"])), r))  # the record beside it is written too
         if r["output"].lower().endswith(".pvd"):  # a .pvd writes the folder beside it too
             outs.append((real(Path(r["output"]).with_suffix("")), r))
     for out, r in outs:
@@ -224,29 +233,130 @@ def _refuse_overlaps(rows: list[dict], manifest: Path) -> None:
                 raise InputError(f"{manifest}: line {r['line']}: output {out} holds the output of line {r2['line']}")
 
 
-def _metrics_path(output: str) -> Path:
+def _metrics_path(output) -> Path:
+    """The record beside a row's output: ``OUTPUT.metrics.json``."""
     p = Path(output)
     return p.with_name(p.name + ".metrics.json")
+
+
+#: The first key of a record rotflow wrote (``OUTPUT.metrics.json``): how a rerun knows it is its own.
+RECORD_KIND = "rotflow batch record"
+_HASH_CHUNK = 1 << 20
+
+
+def _file_hash(path) -> str | None:
+    """SHA-256 of a regular file's content (``header.xml``: with the files of its folder it names),
+    or None when it cannot be read."""
+    import stat
+
+    p = Path(path)
+    try:
+        if not stat.S_ISREG(os.stat(p).st_mode):  # a folder output is checked by its marker instead
+            return None
+        h = hashlib.sha256()
+        parts = [p]
+        if p.name.lower().endswith(".xml"):  # a legacy s-rep: the header and its up/down/crest meshes
+            parts += sorted(q for q in p.parent.iterdir() if q.suffix.lower() in (".vtp", ".vtk") and q.is_file())
+        for q in parts:
+            h.update(q.name.encode() + b"\0")
+            with open(q, "rb") as fh:
+                while chunk := fh.read(_HASH_CHUNK):
+                    h.update(chunk)
+        return h.hexdigest()
+    except OSError:
+        return None
+
+
+def _inputs_of(row: dict) -> dict:
+    """What a row's result depends on: its inputs' content hashes and its options (JSON values)."""
+    keys = [k.rpartition("@")[0] for k in (row.get("options") or {}).get("keys", ())]
+    return {"source": _file_hash(row["source"]), "target": _file_hash(row["target"]),
+            "keys": [_file_hash(k) for k in keys],
+            "options": json.loads(json.dumps(row.get("options") or {}))}
+
+
+def _read_record(path: Path) -> dict | None:
+    """The record rotflow wrote at ``path`` (its first key says so), or None (absent, or not ours)."""
+    import stat
+
+    try:
+        if not stat.S_ISREG(os.stat(path).st_mode) or os.path.getsize(path) > (16 << 20):
+            return None
+        doc = json.loads(Path(path).read_text())
+    except (OSError, ValueError):
+        return None
+    if isinstance(doc, dict) and doc.get("kind") == RECORD_KIND and isinstance(doc.get("metrics"), dict):
+        return doc
+    return None
+
+
+def _output_is_ours(output: str, record: dict | None) -> bool:
+    """Whether the existing output is the one the record says rotflow wrote (a folder: its marker)."""
+    from .io.atomic import owned_folder
+
+    if record is None:
+        return False
+    p = Path(output)
+    parts = [p] + ([p.with_suffix("")] if p.suffix.lower() == ".pvd" else [])
+    for q in parts:
+        if not os.path.lexists(q):
+            continue
+        if q.is_dir() and not q.is_symlink():
+            if owned_folder(q) is not None:
+                return False
+        elif q == p and _file_hash(q) != record.get("output"):
+            return False
+    return True
+
+
+def record_state(row: dict) -> tuple[str, dict | None]:
+    """Whether a row is complete: ``("complete", record)`` when its output exists and its record
+    matches its inputs, options and output; ``("changed", record)`` when rotflow's record and output
+    are there but the inputs or options differ (computed again, replacing them); ``("absent", None)``
+    or ``("foreign", record)`` (the output or the record is not rotflow's: replaced only with --force)."""
+    out, mpath = Path(row["output"]), _metrics_path(row["output"])
+    record = _read_record(mpath)
+    if record is None:
+        return ("foreign", None) if os.path.lexists(mpath) else ("absent", None)
+    if not os.path.lexists(out):
+        return "changed", record  # the output was removed: computed again
+    if not _output_is_ours(row["output"], record):
+        return "foreign", record
+    now = _inputs_of(row)
+    same = record.get("inputs") == {k: now[k] for k in ("source", "target", "keys")} and record.get("options") == now["options"]
+    return ("complete" if same and now["source"] is not None and now["target"] is not None else "changed"), record
 
 
 def _one_line(exc: BaseException) -> str:
     return " ".join(str(exc).split()) or type(exc).__name__
 
 
-def pair_job(row: dict, force: bool = False) -> dict:
-    """Interpolate one pair in this process: write its output and metrics; never raises an Exception."""
-    from . import pipeline
-    from .io import atomic_paths
+def pair_job(row: dict, force: bool = False, replace: bool | None = None) -> dict:
+    """Interpolate one pair in this process: write its output and record; never raises an Exception.
 
+    ``force`` replaces any existing output and record (``--force``); ``replace`` (default: as
+    ``force``) replaces only rotflow's own, as :func:`record_state` found them.
+    """
+    from . import __version__, pipeline
+    from .io import atomic_paths, check_output
+
+    replace = force if replace is None else (force or replace)
     out = {"source": row["source"], "target": row["target"], "output": row["output"], "status": "ok", "error": ""}
     try:
         opts = dict(row.get("options") or {})
-        pipeline.interpolate(row["source"], row["target"], row["output"], force=force, **opts)
+        mpath = _metrics_path(row["output"])
+        ours = force or _read_record(mpath) is not None  # a file the user put there is replaced only with --force
+        check_output(mpath, force=ours, inputs=[row["source"], row["target"]], folder=False)  # before any work
+        state = _inputs_of(row)  # the inputs as read now, before the pair reads them
+        pipeline.interpolate(row["source"], row["target"], row["output"], force=replace, **opts)
         opts.pop("format", None), opts.pop("fps", None), opts.pop("method", None), opts.pop("binary", None)
         rows = pipeline.compare(row["source"], row["target"], **opts)
         flat = {f"{m}_{k}": rows[m][k] for m in rows for k in METRICS}
-        with atomic_paths(_metrics_path(row["output"]), force=True) as (tmp,):
-            tmp.write_text(json.dumps({k: (v if v == v else None) for k, v in flat.items()}, allow_nan=False))
+        record = {"kind": RECORD_KIND, "rotflow": __version__,
+                  "inputs": {k: state[k] for k in ("source", "target", "keys")}, "options": state["options"],
+                  "output": _file_hash(row["output"]), "metrics": {k: (v if v == v else None) for k, v in flat.items()}}
+        with atomic_paths(mpath, force=ours, inputs=[row["source"], row["target"]]) as (tmp,):
+            tmp.write_text(json.dumps(record, allow_nan=False, indent=1))
         out.update(flat)
     except Exception as exc:  # a failing pair is reported, not raised: the batch goes on
         out["status"] = "failed"
@@ -272,7 +382,7 @@ def serve() -> None:
     proto.flush()
     for line in sys.stdin:
         task = json.loads(line)
-        result = pair_job(task["row"], task["force"])
+        result = pair_job(task["row"], task["force"], task.get("replace"))
         proto.write(json.dumps(result) + "\n")
         proto.flush()
 
@@ -308,12 +418,12 @@ class _Child:
             self.proc.wait()
         self.proc = None
 
-    def run(self, row: dict, force: bool, timeout: float) -> dict:
+    def run(self, row: dict, force: bool, timeout: float, replace: bool = False) -> dict:
         with self.lock:
             if self.proc is None or self.proc.poll() is not None:
                 self._start()
             try:
-                self.proc.stdin.write(json.dumps({"row": row, "force": force}) + "\n")
+                self.proc.stdin.write(json.dumps({"row": row, "force": force, "replace": replace}) + "\n")
                 self.proc.stdin.flush()
             except OSError:
                 self._end()
@@ -347,8 +457,11 @@ _CHILD = _Child()
 def run_pair(row: dict, force: bool = False, timeout: float = DEFAULT_TIMEOUT) -> dict:
     """One pair as a dask task: skipped if complete, else run in the worker's child process.
 
-    A pair is complete when its output and its ``OUTPUT.metrics.json`` both exist; then the
-    recorded metrics are returned and nothing runs. Otherwise the pair is interpolated and
+    A pair is complete when its output exists and its record ``OUTPUT.metrics.json`` matches it:
+    the same content hashes of the source, target and key shapes, the same options and the output
+    rotflow wrote (:func:`record_state`); then the recorded metrics are returned and nothing runs.
+    A pair whose inputs or options changed is run again, replacing rotflow's output and record.
+    Otherwise the pair is interpolated and
     compared (:func:`rotflow.pipeline.interpolate`, :func:`rotflow.pipeline.compare`) in a child
     process of this one, started once and reused, and replaced after a timeout or a crash.
 
@@ -372,27 +485,31 @@ def run_pair(row: dict, force: bool = False, timeout: float = DEFAULT_TIMEOUT) -
     --------
     A pair already done by an earlier run is skipped, its metrics read back:
 
-    >>> import json, os, tempfile
+    >>> import os, tempfile
+    >>> from rotflow import shapes
+    >>> from rotflow.io import Shape, write_shape
     >>> tmp = tempfile.TemporaryDirectory()
-    >>> out = os.path.join(tmp.name, "pair.npz")
-    >>> open(out, "wb").close()  # a complete output and its recorded metrics, as a former run left them
-    >>> with open(out + ".metrics.json", "w") as f:
-    ...     json.dump({"rotational_max_fa": 0.0}, f)
-    >>> row = {"source": "a.csv", "target": "b.csv", "output": out, "options": {}}
-    >>> result = run_pair(row)
-    >>> result["status"], result["rotational_max_fa"], result["seconds"]
-    ('skipped (complete)', 0.0, 0.0)
+    >>> a, b, c = (os.path.join(tmp.name, f"{n}.csv") for n in "abc")
+    >>> e = shapes.ellipse(16)
+    >>> _ = write_shape(a, Shape(e)), write_shape(b, Shape(shapes.bend(e, 0.3))), write_shape(c, Shape(shapes.bend(e, 0.5)))
+    >>> row = {"source": a, "target": b, "output": os.path.join(tmp.name, "pair.npz"), "options": {"steps": 3}}
+    >>> pair_job(row)["status"]  # what a first run does in the worker's child process
+    'ok'
+    >>> run_pair(row)["status"], run_pair(row)["seconds"]
+    ('skipped (complete)', 0.0)
+    >>> record_state({**row, "target": c})[0]  # another target: not complete, computed again
+    'changed'
     >>> tmp.cleanup()
     """
     start = time.perf_counter()
     out = {"source": row["source"], "target": row["target"], "output": row["output"], "status": "ok", "error": ""}
-    mpath = _metrics_path(row["output"])
     try:
-        if Path(row["output"]).exists() and mpath.exists() and not force:
-            out.update({k: ("nan" if v is None else v) for k, v in json.loads(mpath.read_text()).items()})
+        state, record = ("absent", None) if force else record_state(row)
+        if state == "complete":
+            out.update({k: ("nan" if v is None else v) for k, v in record["metrics"].items()})
             out.update(status="skipped (complete)", seconds=0.0)
             return out
-        out = _CHILD.run(row, force, timeout)
+        out = _CHILD.run(row, force, timeout, replace=state == "changed")
     except Exception as exc:
         out.update(status="timed out" if isinstance(exc, TimeoutError) else "failed", error=_one_line(exc))
     out["seconds"] = round(time.perf_counter() - start, 3)
@@ -438,13 +555,15 @@ def run_batch(rows: list[dict], *, workers: int = 2, scheduler: str | None = Non
     On a small in-process cluster (a complete pair is skipped, so nothing is computed):
 
     >>> import distributed
-    >>> import json, os, tempfile
+    >>> import os, tempfile
+    >>> from rotflow import shapes
+    >>> from rotflow.io import Shape, write_shape
     >>> tmp = tempfile.TemporaryDirectory()
-    >>> out = os.path.join(tmp.name, "pair.npz")
-    >>> open(out, "wb").close()  # a complete output and its recorded metrics, as a former run left them
-    >>> with open(out + ".metrics.json", "w") as f:
-    ...     json.dump({"rotational_max_fa": 0.0}, f)
-    >>> row = {"source": "a.csv", "target": "b.csv", "output": out, "options": {}}
+    >>> a, b = os.path.join(tmp.name, "a.csv"), os.path.join(tmp.name, "b.csv")
+    >>> _ = write_shape(a, Shape(shapes.ellipse(16))), write_shape(b, Shape(shapes.bend(shapes.ellipse(16), 0.3)))
+    >>> row = {"source": a, "target": b, "output": os.path.join(tmp.name, "pair.npz"), "options": {"steps": 3}}
+    >>> pair_job(row)["status"]  # a former run
+    'ok'
     >>> with distributed.LocalCluster(n_workers=1, processes=False, dashboard_address=None) as cluster:
     ...     results = run_batch([row], scheduler=cluster)
     >>> [r["status"] for r in results]
