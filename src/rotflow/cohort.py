@@ -667,7 +667,9 @@ def distances(paths, output, *, align: str = "rigid", workers: int | None = None
         As :func:`load_cohort` (fewer than two members included); an output that is not ``.csv``;
         ``workers`` and ``scheduler`` both given.
     rotflow.io.OutputError
-        If an output exists (without ``force``), is an input, or cannot be written.
+        If an output exists (without ``force``), is an input, or cannot be written; if a picture
+        beside it exists and rotflow did not write it (even with ``force``: the user named only the
+        ``.csv``; see :mod:`rotflow.io.companions`).
     ImportError
         If dask.distributed is wanted but not installed, or matplotlib is missing.
 
@@ -698,10 +700,13 @@ def distances(paths, output, *, align: str = "rigid", workers: int | None = None
     out = Path(output)
     if out.suffix.lower() != ".csv":
         raise InputError(f"{out}: the distance matrix is written as a .csv file (its pictures beside it)")
+    from .io.companions import check_companion, mark_png
+
     outs = _distance_outputs(out)
     inputs = [str(p) for p in paths]
-    for o in outs:
-        check_output(o, force=force, inputs=inputs, folder=False)
+    check_output(outs[0], force=force, inputs=inputs, folder=False)
+    for o in outs[1:]:  # the pictures beside it: replaced only if rotflow wrote them (rotflow.io.companions)
+        check_companion(o, of=out, force=force, inputs=inputs)
     require_for_output(outs[1], ".png")
     cohort = load_cohort(paths, open_curves=open_curves, max_vertices=max_vertices, at_least=2)
     rho = _cohort_size(cohort)
@@ -721,6 +726,7 @@ def distances(paths, output, *, align: str = "rigid", workers: int | None = None
                 w.writerow([name] + [repr(float(v)) for v in row])
         _heatmap(t_png, d, cohort.names, rho, align)
         _embedding(t_emb, coords, values, cohort.names)
+        mark_png(t_png), mark_png(t_emb)
     return {"outputs": [str(o) for o in outs], "members": len(cohort.paths), "names": cohort.names, "rho": rho,
             "matrix": d, "triangle": triangle_failures(d), "kind": cohort.kind}
 
