@@ -310,10 +310,36 @@ def _output_is_ours(output: str, record: dict | None) -> bool:
 
 
 def record_state(row: dict) -> tuple[str, dict | None]:
-    """Whether a row is complete: ``("complete", record)`` when its output exists and its record
-    matches its inputs, options and output; ``("changed", record)`` when rotflow's record and output
-    are there but the inputs or options differ (computed again, replacing them); ``("absent", None)``
-    or ``("foreign", record)`` (the output or the record is not rotflow's: replaced only with --force)."""
+    """Whether a row is complete, from its record ``OUTPUT.metrics.json`` (see the module notes).
+
+    Parameters
+    ----------
+    row : dict
+        A row of :func:`read_manifest`: ``source``, ``target``, ``output`` and ``options``.
+
+    Returns
+    -------
+    state : {"complete", "changed", "absent", "foreign"}
+        "complete": the output exists and the record matches its inputs' hashes, its options and
+        the output (skipped on a rerun); "changed": rotflow's record is there but the inputs or
+        options differ or the output is gone (computed again, replacing rotflow's output and
+        record); "absent": no record; "foreign": a record file rotflow did not write, or an output
+        that is not the one recorded (replaced only with ``--force``).
+    record : dict or None
+        The record rotflow wrote, if any.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     row = {"source": "a.csv", "target": "b.csv", "output": os.path.join(d, "ab.npz"), "options": {}}
+    ...     print(record_state(row))
+    ...     with open(row["output"] + ".metrics.json", "w") as f:
+    ...         _ = f.write("{}")  # not rotflow's
+    ...     print(record_state(row))
+    ('absent', None)
+    ('foreign', None)
+    """
     out, mpath = Path(row["output"]), _metrics_path(row["output"])
     record = _read_record(mpath)
     if record is None:

@@ -33,6 +33,16 @@ def _chunk(kind: bytes, data: bytes) -> bytes:
 def mark_png(path) -> None:
     """Mark the PNG at ``path`` (a temporary being written) as rotflow's: a tEXt chunk after IHDR.
 
+    Parameters
+    ----------
+    path : str or path-like
+        A PNG file; rewritten in place with the mark.
+
+    Raises
+    ------
+    ValueError
+        If the file is not a PNG.
+
     Examples
     --------
     >>> import tempfile
@@ -57,7 +67,26 @@ def mark_png(path) -> None:
 
 
 def png_is_ours(path) -> bool:
-    """Whether ``path`` is a regular PNG file carrying rotflow's mark (see :func:`mark_png`)."""
+    """Whether ``path`` is a regular PNG file carrying rotflow's mark (see :func:`mark_png`).
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file (a missing file, a folder or a special file is not ours).
+
+    Returns
+    -------
+    bool
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     p = Path(d) / "x.png"
+    ...     _ = p.write_bytes(b"not a picture")
+    ...     print(png_is_ours(p), png_is_ours(Path(d) / "missing.png"))
+    False False
+    """
     try:
         if not stat.S_ISREG(os.stat(path).st_mode):
             return False
@@ -86,6 +115,27 @@ def check_companion(path, *, of, force: bool, inputs=()) -> Path:
 
     As :func:`rotflow.io.check_output`, and a companion that exists must also be rotflow's own
     (a marked PNG): a file of the user's is refused even with ``force``, naming it.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The companion (a picture beside the output).
+    of : str or path-like
+        The output the user named, for the message.
+    force : bool
+        Whether the run may replace existing outputs (``--force``).
+    inputs : iterable of str or path-like
+        The run's inputs, never written.
+
+    Returns
+    -------
+    Path
+        ``path``, as a Path.
+
+    Raises
+    ------
+    rotflow.io.OutputError
+        As :func:`rotflow.io.check_output`, or when the companion exists and rotflow did not write it.
 
     Examples
     --------
