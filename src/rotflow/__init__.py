@@ -15,7 +15,6 @@ from .frames import curve_frames, mesh_frames, neighbourhood_rotations, smooth_r
 from .interpolate import flow_between, frames_for
 from .keyframes import KeyframeFlow
 from .protocol import Flow
-from .stats import frechet_mean
 from .tolerances import TOL, Tolerances
 
 __version__ = "0.1.0"
@@ -47,3 +46,13 @@ __all__ = [
     "so3",
     "__version__",
 ]
+
+
+def __getattr__(name):
+    # rotflow.frechet_mean is rotflow.stats.frechet_mean, imported on first use: the statistics
+    # package costs about a tenth of `import rotflow`, which the other entry points do not pay for
+    if name == "frechet_mean":
+        from .stats import frechet_mean
+
+        return frechet_mean
+    raise AttributeError(f"module 'rotflow' has no attribute {name!r}")
