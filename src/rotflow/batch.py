@@ -38,6 +38,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from ._stages import begin
+from .notes import plural
 from .pipeline import ENCODING_OPTIONS, OUTPUT_OPTIONS, PAIR_OPTIONS, InputError
 
 __all__ = ["read_manifest", "record_state", "run_pair", "run_batch", "dask_client", "write_summary", "SUMMARY_FIELDS", "BATCH_OPTIONS", "DEFAULT_TIMEOUT"]
@@ -644,7 +645,7 @@ def dask_client(workers: int = 2, scheduler=None, what: str = "rotflow batch"):
         client = distributed.Client(scheduler)
         cluster = None
     else:
-        begin(f"starting a local dask cluster of {workers} workers", f"started {workers} dask workers")
+        begin(f"starting a local dask cluster of {plural(workers, 'worker')}", f"started {plural(workers, 'dask worker')}")
         previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if threading.current_thread() is threading.main_thread() else None
         try:
             cluster = distributed.LocalCluster(n_workers=int(workers), threads_per_worker=1, processes=True,
@@ -663,7 +664,7 @@ def dask_client(workers: int = 2, scheduler=None, what: str = "rotflow batch"):
 
 def _run_rows(client, distributed, rows, force, timeout, progress) -> list[dict]:
     """Submit each row as one :func:`run_pair` task and gather the results in manifest order."""
-    begin(f"running {len(rows)} pairs", f"ran {len(rows)} pairs", status=not progress)  # the pairs' bar
+    begin(f"running {plural(len(rows), 'pair')}", f"ran {plural(len(rows), 'pair')}", status=not progress)  # the pairs' bar
     futures = [client.submit(run_pair, row, force, timeout, pure=False, key=f"rotflow-pair-{i}") for i, row in enumerate(rows)]
     index = {f.key: i for i, f in enumerate(futures)}
     results = [None] * len(rows)

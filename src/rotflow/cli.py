@@ -303,7 +303,7 @@ def repair_line(note: dict | None) -> str | None:
     was = note["first_collision_before"]
     if note["method"] in ("local blend", "global blend"):
         where = (f"within {note['rings']} rings of the contact" if note["method"] == "local blend" else "everywhere")
-        how = (f"rotations of {note['vertices_changed']} vertices {where} blended {note['blend']:.3g} of the way to the "
+        how = (f"rotations of {plural(note['vertices_changed'], 'vertex')} {where} blended {note['blend']:.3g} of the way to the "
                f"shape's global rotation (at most {note['max_rotation_change_deg']:.1f} degrees)")
     else:
         how = f"replaced by the {note['method']} flow (blending rotations was not enough)"
@@ -507,7 +507,7 @@ def cmd_batch(args) -> int:
 
     read = begin(f"reading {args.manifest}", f"read {args.manifest}")
     rows = read_manifest(args.manifest, output_root=args.output_root)
-    read.end(f"{len(rows)} pairs")
+    read.end(plural(len(rows), "pair"))
     summary = Path(args.summary) if args.summary else Path(args.manifest).with_name(Path(args.manifest).stem + "-summary.csv")
     keys = [k.rpartition("@")[0] for r in rows for k in r["options"].get("keys", ())]
     taken = ([Path(args.manifest)] + [Path(p) for r in rows for p in (r["source"], r["target"], r["output"])]

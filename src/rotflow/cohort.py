@@ -30,6 +30,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ._stages import begin
+from .notes import plural
 from .pipeline import InputError
 from .stats.procrustes import ALIGN_MODES  # the alignments of the cohort commands (``--align``)
 
@@ -240,7 +241,7 @@ def _named(cohort: Cohort, exc: Exception) -> InputError:
     """A library error about "member j" as an InputError naming the member's file."""
     text = re.sub(r"\bmember (\d+)\b", lambda m: f"{cohort.paths[int(m.group(1))]}" if int(m.group(1)) < len(cohort.paths)
                   else m.group(0), str(exc))
-    return InputError(f"the cohort of {len(cohort.paths)} members: {text}")
+    return InputError(f"the cohort of {plural(len(cohort.paths), 'member')}: {text}")
 
 
 def _check_align(align: str) -> None:
@@ -252,7 +253,7 @@ def _cohort_mean(cohort: Cohort, align: str, weights=None):
     """The rotational-flow mean (ShapeMean or MedialMean) of the cohort."""
     from .stats import mean_medial, mean_shape
 
-    stage = begin(f"computing the mean of {len(cohort.paths)} members", f"computed the mean of {len(cohort.paths)} members")
+    stage = begin(f"computing the mean of {plural(len(cohort.paths), 'member')}", f"computed the mean of {plural(len(cohort.paths), 'member')}")
     try:
         if cohort.kind == "medial":
             result = mean_medial(cohort.models, weights, align=align)

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ._stages import begin, stage
+from .notes import plural
 
 __all__ = [
     "InputError", "PAIR_OPTIONS", "TIMES_OPTION", "OUTPUT_OPTIONS", "MAX_STEPS", "time_grid", "parse_times", "parse_key",
@@ -808,8 +809,8 @@ PICTURE_FORMS = (".gif", ".mp4", ".html", ".png")
 def _picture_budget(out, times, n, d, methods) -> None:
     values = len(times) * n * d * len(methods)
     if values > MAX_PICTURE_VALUES:
-        raise InputError(f"{out}: {len(times)} times of {n} vertices is too much for one {Path(out).suffix} "
-                         f"(at most {MAX_PICTURE_VALUES // (n * d * len(methods))} times); write a .pvd or .npz series")
+        raise InputError(f"{out}: {plural(len(times), 'time')} of {plural(n, 'vertex')} is too much for one {Path(out).suffix} "
+                         f"(at most {plural(MAX_PICTURE_VALUES // (n * d * len(methods)), 'time')}); write a .pvd or .npz series")
     if Path(out).suffix.lower() in (".gif", ".mp4") and len(times) > MAX_ANIMATION_FRAMES:
         raise InputError(f"{out}: {len(times)} frames; an animation holds at most {MAX_ANIMATION_FRAMES}")
 

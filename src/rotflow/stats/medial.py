@@ -20,6 +20,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .poses import barycentre, one_uniqueness_warning, cohort_weights
+from ..notes import plural
 from .procrustes import procrustes
 
 __all__ = ["MedialMean", "mean_medial", "sphere_mean", "model_points", "FIELDS", "stack", "moved", "stack_points",
@@ -98,7 +99,7 @@ def sphere_mean(vectors, weights, *, tol: float = 1e-13, max_iter: int = 100) ->
         if size.max() <= tol:
             break
     else:
-        raise ValueError(f"the spoke directions' mean did not converge in {max_iter} iterations")
+        raise ValueError(f"the spoke directions' mean did not converge in {plural(max_iter, 'iteration')}")
     far = np.einsum("kmi,mi->km", u, mu) <= 0
     if far.any():
         member, place = np.unravel_index(int(np.argmax(far)), far.shape)

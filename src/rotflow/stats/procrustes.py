@@ -21,6 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..fit import Similarity, fit_similarity, rotation_from_covariance
+from ..notes import plural
 from .distance import size
 
 __all__ = ["ALIGN_MODES", "identity", "procrustes", "change_of"]
@@ -200,4 +201,4 @@ def procrustes(points, mean_points, align: str, weights, *, tol: float, max_iter
             accuracy = max(tol, min(accuracy, 1e-2 * change / scale_m))
             if ratio < 0.5 and change * ratio * ratio / (1.0 - ratio) <= tol * scale_m:
                 accuracy = tol  # the next round is expected to be the last: its mean to the full tolerance
-    raise ValueError(f"the alignment did not converge in {max_iter} iterations (last change {change:.3g})")
+    raise ValueError(f"the alignment did not converge in {plural(max_iter, 'iteration')} (last change {change:.3g})")

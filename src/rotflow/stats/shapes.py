@@ -35,6 +35,7 @@ import numpy as np
 
 from .._checks import as_frames
 from ..fit import Similarity
+from ..notes import plural
 from .. import _kernels as kernels
 from ..tolerances import TOL
 from .poses import barycentre, one_uniqueness_warning, cohort_points, cohort_weights
@@ -159,7 +160,7 @@ def _neighbourhood_mean(x, w, rings, start, tol, max_iter, poses=None, steps=Non
             return m, r, rot
         # the inner solve to a small fraction of the reference's expected error at the next step
         inner_tol = max(tol, min(inner_tol, 1e-3 * ratio * change / length_scale if ratio < 0.5 else inner_tol))
-    raise ValueError(f"the mean shape did not converge in {max_iter} iterations (last change {change:.3g})")
+    raise ValueError(f"the mean shape did not converge in {plural(max_iter, 'iteration')} (last change {change:.3g})")
 
 
 def _own_frames(x, faces, closed):
