@@ -123,3 +123,20 @@ def test_mean_shape_warns_once_about_its_result():
 
 def test_frechet_mean_is_exported_at_the_top():
     assert rotflow.frechet_mean is frechet_mean and "frechet_mean" in rotflow.__all__
+
+
+def test_rotflow_mean_answers_with_a_note_naming_the_member_file(tmp_path, capsys):
+    from rotflow import shapes, so2
+    from rotflow.cli import main
+    from rotflow.io import Shape, read_shape, write_shape
+
+    e = shapes.bend(shapes.ellipse(24), 0.3)
+    files = [str(write_shape(tmp_path / f"turned{k}.csv", Shape(e @ so2.matrix_from_angle(a).T)))
+             for k, a in enumerate((0.0, 1.2, -2.0))]  # the whole curve turned: every frame with it
+    code = main(["mean", *files, "-o", str(tmp_path / "mean.csv"), "--align", "none"])
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    assert err.startswith("rotflow: note: member 2 (turned2.csv) is 99.3 degrees from the mean at point ")
+    # the mean of curves turned by 0, 1.2 and -2 rad about the origin: the curve turned by their mean angle
+    want = e @ so2.matrix_from_angle((1.2 - 2.0) / 3).T
+    np.testing.assert_allclose(read_shape(tmp_path / "mean.csv").points, want, atol=1e-9)

@@ -253,19 +253,32 @@ def _cohort_mean(cohort: Cohort, align: str, weights=None):
     """The rotational-flow mean (ShapeMean or MedialMean) of the cohort."""
     from .stats import mean_medial, mean_shape
 
+    import re
+    import warnings
+
+    from .stats import UniquenessWarning
+
     stage = begin(f"computing the mean of {plural(len(cohort.paths), 'member')}", f"computed the mean of {plural(len(cohort.paths), 'member')}")
     try:
-        if cohort.kind == "medial":
-            result = mean_medial(cohort.models, weights, align=align)
-        else:
-            first = cohort.shapes[0]
-            x = np.stack([s.points for s in cohort.shapes])
-            result = mean_shape(x, faces=first.faces, closed=first.closed if first.kind == "curve" else None,
-                                align=align, weights=weights)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", UniquenessWarning)
+            if cohort.kind == "medial":
+                result = mean_medial(cohort.models, weights, align=align)
+            else:
+                first = cohort.shapes[0]
+                x = np.stack([s.points for s in cohort.shapes])
+                result = mean_shape(x, faces=first.faces, closed=first.closed if first.kind == "curve" else None,
+                                    align=align, weights=weights)
     except InputError:
         raise
     except ValueError as exc:
         raise _named(cohort, exc) from exc
+    for w in caught:  # the mean's note, with the member's file named
+        if issubclass(w.category, UniquenessWarning):
+            text = re.sub(r"^member (\d+) ", lambda m: f"member {m[1]} ({cohort.names[int(m[1])]}) ", str(w.message))
+            warnings.warn(UniquenessWarning(text), stacklevel=2)
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     stage.end(f"{result.iterations} alignment iterations")
     return result
 
