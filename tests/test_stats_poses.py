@@ -135,14 +135,17 @@ def test_refusals_name_the_problem():
     refl[1, 3] = -refl[1, 3]
     with pytest.raises(ValueError, match="frames"):
         frechet_mean(x, refl)
-    # three members a third of a turn apart about one axis: the symmetric barycentre, with a warning
+    # three members about a third of a turn apart about one axis: three barycentres (near each member's
+    # turn, none preferred), which is what the warning says; the one returned solves the equation
     far = e.copy()
     for j, a in enumerate((0.0, 2.1, -2.1)):
         far[j, 2] = Rotation.from_rotvec([0.0, 0.0, a]).as_matrix() @ e[0, 2]
-    with pytest.warns(UniquenessWarning, match=r"member [12] is 120\.3 degrees from the mean at point 2, beyond the 90 "
+    with pytest.warns(UniquenessWarning, match=r"member \d is 1[12]\d\.\d degrees from the mean at point 2, beyond the 90 "
                       r"degrees .*; 1 more member-point pair lies beyond it"):
         m, r = frechet_mean(x, far)
-    np.testing.assert_allclose(r[2], e[0, 2], atol=1e-12)
+    assert np.abs(barycentre_residual(x, far, m, r)[2]).max() < 1e-9
+    turn = Rotation.from_matrix(r[2] @ e[0, 2].T).as_rotvec()  # the turn from member 0 (left: about the fixed z axis)
+    assert abs(turn[:2]).max() < 1e-9 and min(abs(turn[2] - c) for c in (0.0, 2 * np.pi / 3, -2 * np.pi / 3)) < 0.01
     # an iteration that does not converge is refused, naming the point
     with pytest.raises(ValueError, match=r"the mean did not converge in 1 iteration at point \d"):
         frechet_mean(x, far, max_iter=1)
