@@ -483,7 +483,9 @@ def cmd_demo(args) -> int:
             if bar is not None:
                 bar.update(1)
         _demo_mrep(tmp, times, results)
-        (tmp / "summary.json").write_text(json.dumps(results, indent=2))
+        from .io.provenance import info
+
+        (tmp / "summary.json").write_text(json.dumps({**results, "rotflow": info()}, indent=2))
     if bar is not None:
         bar.close()
     if args.json:
@@ -542,7 +544,7 @@ def cmd_batch(args) -> int:
 
 
 def cmd_reproduce(args) -> int:
-    from .experiments.report import reproduce
+    from .experiments.report import headline, reproduce
     from .io import atomic_paths
 
     out = Path(args.output)
@@ -556,6 +558,7 @@ def cmd_reproduce(args) -> int:
     elif not args.quiet:
         for c in claims:
             print(f"{c['verdict']}:  {c['claim']}  [{c['measured']}]")
+        print(headline(claims))
         print(f"figures, numbers (CSV) and report.md in {out}/")
     return 0
 
@@ -668,8 +671,10 @@ def _warp_parser(sub) -> None:
                        "--fields also OUT-fields/ (ITK displacement fields for antsApplyTransforms, SimpleITK, 3D Slicer; "
                        "Jacobian-determinant maps; summary.json and summary.csv).")
     w.add_argument("image", metavar="IMAGE", help="a 3D NIfTI image (.nii, .nii.gz) in which A lies")
-    w.add_argument("source", metavar="A", help="the shape in IMAGE: a 3D mesh or point set in the image's world coordinates")
-    w.add_argument("target", metavar="B", help="the corresponding shape (same vertex count and faces)")
+    w.add_argument("source", metavar="A", help="the shape in IMAGE: a 3D mesh or point set in the image's world coordinates, "
+                   "or a medial model (its implied boundary)")
+    w.add_argument("target", metavar="B", help="the corresponding shape (same vertex count and faces; a medial model of the "
+                   "same structure)")
     w.add_argument("-o", "--output", required=True, metavar="OUT", help="OUT.nii.gz or OUT.nii (one file), or a folder OUT")
     when = w.add_mutually_exclusive_group()
     when.add_argument("--steps", type=int, default=11, metavar="N", help="N evenly spaced times in [0, 1] (default 11)")
@@ -679,8 +684,10 @@ def _warp_parser(sub) -> None:
     w.add_argument("--fields", action="store_true", help="also write the displacement fields, Jacobian maps and summary")
     w.add_argument("--far", choices=("still", "rigid"), default="still", help="far from the shape the image stays still "
                    "(default) or follows the shapes' least-squares rigid motion")
-    w.add_argument("--space", choices=("ras", "lps"), default="ras", help="the shapes' coordinates: ras (NIfTI, "
-                   "FreeSurfer; default) or lps (3D Slicer models since 4.11, ITK, ANTs)")
+    w.add_argument("--space", choices=("ras", "lps", "auto"), default="auto", help="the shapes' coordinates: ras (NIfTI, "
+                   "FreeSurfer) or lps (3D Slicer models since 4.11, ITK, ANTs); default auto: the shapes' own tags "
+                   "(3D Slicer's SPACE, a .srep.json's CoordinateSystem; B tagged otherwise than A is converted), else ras; "
+                   "a tag against --space is refused")
     w.add_argument("--order", type=int, choices=(1, 3), default=1, help="intensity interpolation: 1 linear (default), 3 cubic")
     w.add_argument("--margin", type=float, default=None, metavar="L", help="the width over which the field blends into "
                    "the far field, in the shapes' units (default 0.4 x the shape's RMS radius); deeper points of a thick "
@@ -1005,10 +1012,13 @@ def main(argv=None) -> int:
         return EXIT_BAD_INPUT
     from .io import OutputError, ShapeFileError  # after parsing: --help and --version do not import the readers
 
+    from .io.provenance import recorded  # the command line every output records
+
     quiet_process()
     previous = terminate_on_signals()
     try:
-        with _quiet_warnings() as notes, kernel_threads(getattr(args, "threads", None)), _displayed(args):
+        with _quiet_warnings() as notes, kernel_threads(getattr(args, "threads", None)), _displayed(args), \
+                recorded(sys.argv[1:] if argv is None else argv):
             code = args.func(args)
         for text in notes:
             _error(text, prefix="rotflow: note: ")

@@ -162,14 +162,18 @@ def write_srep_json(path, model: MedialModel, *, system: str | None = None, step
 
     Every coordinate is a JSON double (``0.0``, never ``0``), CrestPoints and Steps are integers
     (:func:`slicer_type_errors` finds nothing); a spoke's Direction is its whole vector, unit
-    direction times length. A model read from a ``.srep.json`` keeps its ``Display`` settings.
+    direction times length. A model read from a ``.srep.json`` keeps its ``Display`` settings. The
+    top-level key ``"rotflow"`` records the provenance (``{"version": ..., "command": ...}``,
+    :func:`rotflow.io.provenance.info`); Slicer's SkeletalRepresentation reader looks up
+    ``EllipticalSRep`` and ``Display`` only, and rotflow's reader ignores it too.
 
     Parameters
     ----------
     path : str or Path
         The file, written directly (not atomic by itself).
     model : MedialModel
-        The model, radial or lattice.
+        The model, radial or lattice, held in RAS (or in LPS when its ``meta["space"]`` says so:
+        :mod:`rotflow.io.space`).
     system : {"LPS", "RAS"}, optional
         The coordinate system of every vector written. Default: the one the model was read in,
         else LPS (Slicer's default).
@@ -221,6 +225,10 @@ def write_srep_json(path, model: MedialModel, *, system: str | None = None, step
         except ValueError as exc:
             raise ShapeFileError(path, f"a .srep.json holds the radial layout, and this {model.grid[0]} x {model.grid[1]} "
                                        f"lattice cannot be resampled onto it ({exc}); write header.xml or .m3d") from exc
+    if model.meta.get("space") == "LPS":  # held in LPS (converted to match an LPS-tagged model): back to RAS
+        from .space import converted
+
+        model = converted(model, "RAS")
     system = system or model.meta.get("coordinate_system", "LPS")
     if system not in _SIGN:
         raise ShapeFileError(path, f"unknown coordinate system {system!r} (expected 'LPS' or 'RAS')")
@@ -245,6 +253,9 @@ def write_srep_json(path, model: MedialModel, *, system: str | None = None, step
     doc = {"EllipticalSRep": {"CrestPoints": int(lines), "Steps": int(steps), "Skeleton": skel}}
     if "Display" in model.meta:
         doc["Display"] = model.meta["Display"]
+    from . import provenance
+
+    doc["rotflow"] = provenance.info()  # Slicer's reader looks up EllipticalSRep and Display only
     Path(path).write_text(json.dumps(doc, indent=2, allow_nan=True))
 
 
