@@ -263,12 +263,12 @@ def test_batch_records_its_command_in_every_pair(tmp_path, capsys):
     assert doc["rotflow"] == {"version": VERSION, "command": command}
     with np.load(tmp_path / "ab.npz") as z:
         assert str(z["rotflow_command"]) == command
-    from rotflow.batch import run_pair
+    from rotflow.batch import read_manifest, run_pair
 
-    # a rerun skips the pair: its recorded metrics, not the provenance, fill the row
-    again = run_pair({"source": str(a), "target": str(b), "output": str(tmp_path / "ab.npz"), "options": {}})
+    # a rerun skips the pair (same inputs, same options): its recorded metrics, not the provenance, fill the row
+    again = run_pair(read_manifest(manifest)[0])
     assert again["status"] == "skipped (complete)" and "rotflow" not in again
-    assert again["rotational_max_fa"] == doc["rotational_max_fa"]
+    assert again["rotational_max_fa"] == doc["metrics"]["rotational_max_fa"]
 
 
 def test_pictures_and_the_viewer_page(tmp_path, capsys):

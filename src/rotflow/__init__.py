@@ -32,6 +32,7 @@ __all__ = [
     "neighbourhood_rotations",
     "smooth_rotations",
     "validate_frames",
+    "frechet_mean",
     "TOL",
     "Tolerances",
     "correspondence",
@@ -45,3 +46,13 @@ __all__ = [
     "so3",
     "__version__",
 ]
+
+
+def __getattr__(name):
+    # rotflow.frechet_mean is rotflow.stats.frechet_mean, imported on first use: the statistics
+    # package costs about a tenth of `import rotflow`, which the other entry points do not pay for
+    if name == "frechet_mean":
+        from .stats import frechet_mean
+
+        return frechet_mean
+    raise AttributeError(f"module 'rotflow' has no attribute {name!r}")

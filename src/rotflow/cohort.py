@@ -30,6 +30,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ._stages import begin
+from .notes import plural
 from .pipeline import InputError
 from .stats.procrustes import ALIGN_MODES  # the alignments of the cohort commands (``--align``)
 
@@ -329,7 +330,7 @@ def _named(cohort: Cohort, exc: Exception) -> InputError:
     """A library error about "member j" as an InputError naming the member's file."""
     text = re.sub(r"\bmember (\d+)\b", lambda m: f"{cohort.paths[int(m.group(1))]}" if int(m.group(1)) < len(cohort.paths)
                   else m.group(0), str(exc))
-    return InputError(f"the cohort of {len(cohort.paths)} members: {text}")
+    return InputError(f"the cohort of {plural(len(cohort.paths), 'member')}: {text}")
 
 
 def _check_align(align: str) -> None:
@@ -341,19 +342,32 @@ def _cohort_mean(cohort: Cohort, align: str, weights=None):
     """The rotational-flow mean (ShapeMean or MedialMean) of the cohort."""
     from .stats import mean_medial, mean_shape
 
-    stage = begin(f"computing the mean of {len(cohort.paths)} members", f"computed the mean of {len(cohort.paths)} members")
+    import re
+    import warnings
+
+    from .stats import UniquenessWarning
+
+    stage = begin(f"computing the mean of {plural(len(cohort.paths), 'member')}", f"computed the mean of {plural(len(cohort.paths), 'member')}")
     try:
-        if cohort.kind == "medial":
-            result = mean_medial(cohort.models, weights, align=align)
-        else:
-            first = cohort.shapes[0]
-            x = np.stack([s.points for s in cohort.shapes])
-            result = mean_shape(x, faces=first.faces, closed=first.closed if first.kind == "curve" else None,
-                                align=align, weights=weights)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", UniquenessWarning)
+            if cohort.kind == "medial":
+                result = mean_medial(cohort.models, weights, align=align)
+            else:
+                first = cohort.shapes[0]
+                x = np.stack([s.points for s in cohort.shapes])
+                result = mean_shape(x, faces=first.faces, closed=first.closed if first.kind == "curve" else None,
+                                    align=align, weights=weights)
     except InputError:
         raise
     except ValueError as exc:
         raise _named(cohort, exc) from exc
+    for w in caught:  # the mean's note, with the member's file named
+        if issubclass(w.category, UniquenessWarning):
+            text = re.sub(r"^member (\d+) ", lambda m: f"member {m[1]} ({cohort.names[int(m[1])]}) ", str(w.message))
+            warnings.warn(UniquenessWarning(text), stacklevel=2)
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     stage.end(f"{result.iterations} alignment iterations")
     return result
 
@@ -448,7 +462,8 @@ def mean(paths, output, *, align: str = "rigid", weights=None, force: bool = Fal
     ------
     InputError
         As :func:`load_cohort`; a bad ``align``, ``weights`` or output name; members too spread
-        for a unique mean (naming the member).
+        for the mean's iteration to converge. Members beyond the radius of guaranteed uniqueness
+        (90 degrees) only raise a :class:`rotflow.stats.UniquenessWarning` (a note).
     rotflow.io.OutputError
         If the output exists (without ``force``), is an input, or cannot be written.
 
@@ -758,7 +773,9 @@ def distances(paths, output, *, align: str = "rigid", workers: int | None = None
         As :func:`load_cohort` (fewer than two members included); an output that is not ``.csv``;
         ``workers`` and ``scheduler`` both given.
     rotflow.io.OutputError
-        If an output exists (without ``force``), is an input, or cannot be written.
+        If an output exists (without ``force``), is an input, or cannot be written; if a picture
+        beside it exists and rotflow did not write it (even with ``force``: the user named only the
+        ``.csv``; see :func:`rotflow.io.atomic.owned_file`).
     ImportError
         If dask.distributed is wanted but not installed, or matplotlib is missing.
 
@@ -791,8 +808,9 @@ def distances(paths, output, *, align: str = "rigid", workers: int | None = None
         raise InputError(f"{out}: the distance matrix is written as a .csv file (its pictures beside it)")
     outs = _distance_outputs(out)
     inputs = [str(p) for p in paths] + ([str(groups)] if groups is not None else [])
-    for o in outs:
-        check_output(o, force=force, inputs=inputs, folder=False)
+    check_output(outs[0], force=force, inputs=inputs, folder=False)
+    for o in outs[1:]:  # the pictures beside it: replaced only if rotflow wrote them (io.atomic.owned_file)
+        check_output(o, force=force, inputs=inputs, folder=False, companion=True)
     require_for_output(outs[1], ".png")
     cohort = load_cohort(paths, open_curves=open_curves, max_vertices=max_vertices, at_least=2)
     member_group = member_groups(cohort.paths, groups, cohort.names)
@@ -806,7 +824,7 @@ def distances(paths, output, *, align: str = "rigid", workers: int | None = None
     begin(f"writing {out} and its pictures", f"wrote {out} and its pictures")
     coords, values = classical_mds(d)
     with atomic_paths(*outs, force=force, inputs=cohort.inputs + inputs[len(cohort.paths):],
-                      folders=[False] * 3) as (t_csv, t_png, t_emb):
+                      folders=[False] * 3, companions=[False, True, True]) as (t_csv, t_png, t_emb):
         with open(t_csv, "w", newline="", encoding="utf-8") as f:
             w = csv.writer(f)
             w.writerow(["member"] + cohort.names)
