@@ -157,7 +157,24 @@ def recorded(argv, program: str = "rotflow"):
 
 def set_command(text: str | None) -> None:
     """Set the recorded command line as it is (a child process running one pair of ``rotflow
-    batch`` takes its parent's); None forgets it."""
+    batch`` takes its parent's); None forgets it.
+
+    Parameters
+    ----------
+    text : str or None
+        The command line to record (made one line), or None for none (a library call).
+
+    Examples
+    --------
+    >>> before = command()
+    >>> set_command("rotflow interpolate a.vtk b.vtk -o out")
+    >>> command()
+    'rotflow interpolate a.vtk b.vtk -o out'
+    >>> set_command(None)
+    >>> command()
+    'python API'
+    >>> set_command(None if before == "python API" else before)
+    """
     global _command
     _command = None if text is None else _one_line(str(text))
 
