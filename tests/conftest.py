@@ -92,3 +92,15 @@ def run_under_backend(tmp_path, backend: str, code: str, **constants) -> dict:
     assert done.returncode == 0, done.stderr
     with np.load(out) as z:
         return dict(z)
+
+
+@pytest.fixture(autouse=True)
+def _close_figures():
+    """Close the figures a test left open (the pictures' tests read them back from matplotlib's
+    objects): past 20 open figures matplotlib warns, and the suite turns RuntimeWarnings into errors."""
+    yield
+    import sys
+
+    plt = sys.modules.get("matplotlib.pyplot")
+    if plt is not None:
+        plt.close("all")

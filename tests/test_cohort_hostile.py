@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from rotflow.cli import main
+from rotflow.io import read_shape
 
 BENT = sorted(str(p) for p in (Path(__file__).parent / "data" / "bent").glob("*.vtk"))
 
@@ -91,9 +92,10 @@ def test_huge_weights_weigh_as_their_ratios(tmp_path, capsys):
     for name, w in (("huge", "1e308,1e308,5e307"), ("small", "2,2,1")):
         code, _, err = run(["mean", *BENT[:3], "-o", tmp_path / f"{name}.vtk", "--weights", w], capsys)
         assert code == 0, err
-        out[name] = (tmp_path / f"{name}.vtk").read_bytes()
-    assert out["huge"] == out["small"]
-    from rotflow.io import read_shape
+        out[name] = read_shape(tmp_path / f"{name}.vtk")
+    # the same mean, bit for bit (the files differ only in the command line they record)
+    assert out["huge"].points.tobytes() == out["small"].points.tobytes()
+    assert np.array_equal(out["huge"].faces, out["small"].faces)
 
     m = read_shape(tmp_path / "huge.vtk").points
     assert m.shape == read_shape(BENT[0]).points.shape and np.isfinite(m).all()

@@ -67,8 +67,10 @@ _SLAB = 1 << 21  # voxels per block when computing a displacement field (bounded
 #: the field grid's nodes spread too thin to follow the shape (a margin of 1e6 mm on shapes of 20 mm
 #: left vertex residuals of 4896 mm).
 MARGIN_MAX_RMS = 10.0
-#: A note is printed when the largest vertex residual exceeds this share of the largest vertex motion.
-RESIDUAL_NOTE = 0.05
+#: A note is printed when the largest vertex residual exceeds this share of the largest vertex motion
+#: (good maps of real pairs miss by up to about 10%: 0.75 of 6.7 mm on the caudate pair of the tests,
+#: Dice 0.93; a margin far too narrow misses by the whole motion).
+RESIDUAL_NOTE = 0.25
 #: Bytes of the warp's working memory per node of the field grid: the peak of building it (the
 #: levels' twists and radii, measured with tracemalloc: 422 bytes per node on 48^3 nodes; running the
 #: times, the exponential's squarings and the composed grids, 175), see :func:`memory_need`.

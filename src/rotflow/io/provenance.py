@@ -202,6 +202,8 @@ def xml_comment() -> str:
 
     XML forbids ``--`` inside a comment and a ``-`` at its end: such a ``-`` is written ``\\x2d``
     (``--force`` reads ``\\x2d-force``), as the module writes other characters a line cannot hold.
+    ``<``, ``>`` and ``&`` are written ``\\x3c``, ``\\x3e``, ``\\x26``: a file name in the command is
+    never markup, not even inert markup in a page's comment.
 
     Returns
     -------
@@ -213,4 +215,5 @@ def xml_comment() -> str:
     ...     print(xml_comment().replace(version(), "V"))
      rotflow V: rotflow warp \\x2d-force a\\x2d 
     """
-    return " " + re.sub(r"-(?=-|$)", r"\\x2d", line()) + " "
+    text = line().replace("&", "\\x26").replace("<", "\\x3c").replace(">", "\\x3e")
+    return " " + re.sub(r"-(?=-|$)", r"\\x2d", text) + " "
