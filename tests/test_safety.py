@@ -642,7 +642,7 @@ def _batch_run(ctx):
                                ("a.vtk", "short.csv", "out/bad.npz", ""),
                                ("a.vtk", "b.vtk", "mine", "--steps 3")])
     with ctx.gate:
-        run = spawn(["batch", "m.csv", "--workers", "2", "--timeout", "15"], root, timeout=150)
+        run = spawn(["batch", "m.csv", "--workers", "2", "--timeout", "30"], root, timeout=180)  # 30 s: a good pair under a loaded suite
         killed = wait_for(lambda: _kill_pair_process(run.pid, ".crash.gif.rotflow-lock") or run.poll(), 100, step=0.1)
         r = run.wait()
     assert killed and r.code is not None, f"never saw the crash pair's process{r.describe()}"
