@@ -894,9 +894,9 @@ def _fringe(cohort: Cohort, result, modes_, n_modes: int):
         member = result.members[k].hubs if medial else result.members[k]
         data[f"path_length_from_mean {name}"] = path_lengths(base, result.frames, member, result.member_frames[k])[0]
     if medial:  # on the hubs, tagged with the mean's coordinate system when it is known
-        from .medial.outputs import held_space
+        from .io.space import space_tag
 
-        space = held_space(result.model)
+        space = space_tag(result.model)
         return Shape(base, point_data=data, meta={} if space is None else {"space": space})
     first = cohort.shapes[0]
     return Shape(base, first.faces, first.closed, data, meta={"space": first.meta["space"]} if "space" in first.meta else {})

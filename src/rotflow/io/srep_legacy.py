@@ -169,7 +169,7 @@ def write_legacy(path, model: MedialModel, *, binary: bool = True) -> None:
     crestShift, ...). The header ends with an XML comment ``rotflow VERSION: COMMAND``
     (:func:`rotflow.io.provenance.xml_comment`), the spoke files carry the provenance field data
     (:func:`rotflow.io.vtk.save_polydata`) and, when the model's coordinate system is known
-    (:func:`rotflow.medial.outputs.held_space`: a model from a ``.srep.json``, or one whose
+    (:func:`rotflow.io.space.space_tag`: a model from a ``.srep.json``, or one whose
     ``meta["space"]`` is set), 3D Slicer's ``SPACE`` tag of it.
 
     Parameters
@@ -228,10 +228,10 @@ def write_legacy(path, model: MedialModel, *, binary: bool = True) -> None:
         cells = np.c_[np.full(len(q), 4), q].ravel()
     m = len(model.crest_atoms)
     ring = np.r_[m, np.arange(m)] if m else None
-    from ..medial.outputs import held_space
+    from .space import space_tag
     from .vtk import save_polydata
 
-    space = held_space(model)  # Slicer's tag, when the model's coordinate system is known
+    space = space_tag(model)  # Slicer's tag, when the model's coordinate system is known
     save_polydata(_polydata(pv, model.hubs, model.up_dirs, model.up_lengths, cells), header.parent / names["up"], binary=binary,
                   space=space)
     save_polydata(_polydata(pv, model.hubs, model.down_dirs, model.down_lengths, cells), header.parent / names["down"],

@@ -7,46 +7,14 @@ from pathlib import Path
 import numpy as np
 
 from .boundary import boundary_mesh, smooth_boundary
+from ..io.space import FLIP, space_tag
 from .flow import BoundaryFlow, MedialFlow, MedialStraightFlow
 
 __all__ = ["medial_flows", "smooth_paths", "figure_medial", "write_medial_series", "spoke_polydata", "write_medial_pvd",
-           "held_space", "SPOKE_KINDS"]
+           "SPOKE_KINDS"]
 
 #: Values of the ``spokeKind`` cell array of :func:`spoke_polydata`.
 SPOKE_KINDS = {"up": 0, "down": 1, "crest": 2}
-
-
-def held_space(model) -> str | None:
-    """The coordinate system a medial model's coordinates are held in, when one is known.
-
-    ``meta["space"]`` (``"RAS"``/``"LPS"``, set where models of different tags meet), else RAS for
-    a model read from a ``.srep.json`` (its reader converts every vector to RAS), else None: legacy
-    s-reps, ``.m3d`` and shanapy files name no system. The VTK files written beside a model carry
-    this as 3D Slicer's ``SPACE`` tag (:func:`rotflow.io.vtk.tag_space`), so that Slicer draws them
-    where the model is.
-
-    Parameters
-    ----------
-    model : MedialModel
-
-    Returns
-    -------
-    str or None
-
-    Examples
-    --------
-    >>> from rotflow.medial import ellipsoid_model
-    >>> m = ellipsoid_model(3, 5)
-    >>> held_space(m) is None, held_space(m.copy(meta={"format": "srep.json"}))
-    (True, 'RAS')
-    """
-    space = model.meta.get("space")
-    if space in ("RAS", "LPS"):
-        return space
-    return "RAS" if model.meta.get("format") == "srep.json" else None
-
-
-_RAS_LPS = np.array([-1.0, -1.0, 1.0])  # RAS <-> LPS: x and y negated
 
 
 def medial_flows(m0, m1, methods=("rotational", "straight")) -> dict:
@@ -178,7 +146,7 @@ def write_medial_series(out: Path, flow, times, *, fmt: str, stem: str, progress
     Beside a ``.srep.json`` the boundary is written in the file's ``CoordinateSystem`` (LPS for new
     models, as Slicer writes them) and carries 3D Slicer's ``SPACE`` tag of it, so that Slicer
     draws the boundary on its s-rep; beside other formats it holds the model's coordinates, tagged
-    when their system is known (:func:`held_space`).
+    when their system is known (:func:`rotflow.io.space.space_tag`).
 
     Parameters
     ----------
@@ -211,10 +179,10 @@ def write_medial_series(out: Path, flow, times, *, fmt: str, stem: str, progress
 
     out.mkdir(exist_ok=True)  # atomic_paths made it, marked as rotflow's
     _, faces = boundary_mesh(flow.model0)
-    held = written = held_space(flow.model0)
+    held = written = space_tag(flow.model0)
     if fmt == ".srep.json":  # the system write_srep_json writes, from RAS unless held in LPS
         held, written = held or "RAS", flow.model0.meta.get("coordinate_system", "LPS")
-    sign = _RAS_LPS if held != written else 1.0
+    sign = np.diag(FLIP) if held != written else 1.0
     meta = {} if written is None else {"space": written}
     boundary = BoundaryFlow(flow)
     width = max(3, len(str(len(times) - 1)))
@@ -336,7 +304,7 @@ def write_medial_pvd(out, flow, times, *, force=False, inputs=(), progress=None)
     :func:`rotflow.io.series.step_point_data`, as a mesh series has), and ``part="1"``
     ``name="spokes"``, :func:`spoke_polydata` of ``flow.model(t)`` (``OUT/OUT_spokes_<k>.vtp``).
     Both carry the provenance field data (:func:`rotflow.io.vtk.tag_provenance`) and, when the
-    model's system is known (:func:`held_space`), 3D Slicer's ``SPACE`` tag; the ``.pvd`` the
+    model's system is known (:func:`rotflow.io.space.space_tag`), 3D Slicer's ``SPACE`` tag; the ``.pvd`` the
     provenance comment.
     ParaView's PVD reader gives a multiblock of the two named blocks per time; pyvista's
     ``PVDReader`` a ``MultiBlock`` of the two (boundary first, as its datasets are sorted by part).
@@ -396,7 +364,7 @@ def write_medial_pvd(out, flow, times, *, force=False, inputs=(), progress=None)
     boundary = BoundaryFlow(flow)
     _, faces = boundary_mesh(flow.model0)
     template = Shape(boundary.positions(0.0), faces)
-    space = held_space(flow.model0)
+    space = space_tag(flow.model0)
     root = ET.Element("VTKFile", type="Collection", version="0.1", byte_order="LittleEndian")
     root.append(ET.Comment(provenance.xml_comment()))  # ParaView's reader skips comments
     coll = ET.SubElement(root, "Collection")
