@@ -30,15 +30,10 @@ from rotflow.io import read_shape
 from rotflow.io.medial import read_medial
 from rotflow.medial.symmetry import best_half_turn
 from rotflow.stats import mean_medial, mean_shape, principal_modes, reconstruct
+from rotflow.stats.distance import size  # the RMS radius (root mean square distance from each member's centroid)
 from rotflow.stats.medial import model_points
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def rms_radius(points: np.ndarray) -> float:
-    """Root mean square distance of (k, n, 3) points from each member's centroid."""
-    c = points - points.mean(axis=1, keepdims=True)
-    return float(np.sqrt(np.mean(np.sum(c**2, axis=-1))))
 
 
 def euclidean_errors(x: np.ndarray, ks) -> list[float]:
@@ -65,7 +60,7 @@ def rotflow_errors(mean, members_points, as_points, ks) -> tuple[list[float], li
 
 
 def compare(name, mean, pts, as_points, ks):
-    radius = rms_radius(pts)
+    radius = size(pts)
     flow, explained = rotflow_errors(mean, pts, as_points, ks)
     euclid = euclidean_errors(pts, ks)
     return {"cohort": name, "members": int(len(pts)), "rms_radius": radius, "k": list(ks),
@@ -105,7 +100,7 @@ def mean_of_two(folders):
             a, b = read_shape(p), read_shape(q)
             m = mean_shape(np.stack([a.points, b.points]), faces=a.faces)
             mid = rotflow.flow_between(a.points, b.points, faces=a.faces).positions(0.5)
-            r = rms_radius(mid[None])
+            r = size(mid[None])
             d = np.linalg.norm(m.points - mid, axis=1)
             rows.append({"pair": [f"{folder.name}/{p.name}", f"{folder.name}/{q.name}"],
                          "rms": float(np.sqrt(np.mean(d**2)) / r), "max": float(d.max() / r)})

@@ -119,6 +119,15 @@ def output_paths(output, fields: bool = False) -> dict:
     return paths
 
 
+def _carried_name(path) -> tuple[str, str]:
+    """A carried file's stem and format suffix (``"hippo"``, ``".vtk"``; ``".vtk.series"`` whole)."""
+    from .io import format_of
+
+    fmt = format_of(path)
+    name = Path(str(path)).name
+    return (name[: len(name) - len(fmt)] if fmt and name.lower().endswith(fmt) else Path(name).stem), fmt
+
+
 def carried_paths(output, carry, times: int) -> list:
     """Where ``rotflow warp -o OUT --carry F`` writes each carried file (see the module).
 
@@ -148,15 +157,11 @@ def carried_paths(output, carry, times: int) -> list:
     >>> [str(p) for p in carried_paths("runs/w.nii.gz", ["hippo.vtk"], 3)]
     ['runs/w-hippo']
     """
-    from .io import format_of
-
     base = output_paths(output)["viewer"]  # OUT.html: its stem is OUT's
     stem = base.name[: -len(".html")]
     out, seen = [], {}
     for f in carry:
-        fmt = format_of(f)
-        name = Path(str(f)).name
-        own = name[: len(name) - len(fmt)] if fmt and name.lower().endswith(fmt) else Path(name).stem
+        own, fmt = _carried_name(f)
         path = base.with_name(f"{stem}-{own}{fmt}" if times == 1 else f"{stem}-{own}")
         if str(path) in seen:
             raise InputError(f"--carry {f}: would be written to {path}, as --carry {seen[str(path)]} is; rename one")
@@ -426,7 +431,7 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
     ((32, 32, 32, 3), ['warped-slices.png', 'warped.html', 'warped.nii.gz'])
     >>> tmp.cleanup()
     """
-    from .io import atomic_paths, check_output, format_of, read_shape, write_raw
+    from .io import atomic_paths, check_output, read_shape, write_raw
     from .io._optional import require
     from .io.nifti import VolumeStream, displacement_image, read_image, save_image, world_affine
     from .pipeline import time_grid
@@ -485,11 +490,14 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
         raise InputError(f"{source}: is a {a.points.shape[1]}D shape; an image is warped by 3D shapes (meshes or point sets)")
     check_in_view(im, {str(source): a.points, str(target): b.points}, space,
                   tagged=given is None and space_tag(a) is not None)
-    rms = float(np.sqrt(np.mean(np.sum((a.points - a.points.mean(axis=0)) ** 2, axis=1))))
+    from .stats.distance import size
+    from .warp.field import MARGIN_RMS
+
+    rms = size(a.points)  # the RMS radius
     if margin is not None and float(margin) > MARGIN_MAX_RMS * rms:
         raise InputError(f"--margin {float(margin):g}: at most {MARGIN_MAX_RMS:g} times the RMS radius of {source} "
                          f"({MARGIN_MAX_RMS * rms:.4g}); wider, the field grid cannot follow the shape (the default is "
-                         "0.4 times the RMS radius)")
+                         f"{MARGIN_RMS:g} times the RMS radius)")
     shapes_carried = []
     for c in carry:
         sh = read_shape(c)
@@ -499,10 +507,7 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
         if own_space is not None and given is not None and own_space != given:
             raise InputError(f"--carry {c}: is tagged SPACE={own_space} (its file's coordinate tag) but --space "
                              f"{given.lower()} was given")
-        fmt = format_of(c)
-        name = Path(c).name
-        shapes_carried.append((sh, name[: len(name) - len(fmt)] if fmt and name.lower().endswith(fmt) else Path(name).stem,
-                               fmt))
+        shapes_carried.append((sh, *_carried_name(c)))
 
     from .warp import Warp, displacement_jacobian, resample
 
