@@ -69,7 +69,7 @@ def load_mesh_pair(data: Path, a: str, b: str):
 
 
 def fig4_bottom():
-    """The paper's Fig. 4 bottom panes 1 and 4, as rotflow.experiments.paper builds them."""
+    """The paper's Fig. 4 bottom panes 1 and 4, as rotflow.cli.reproduce.paper builds them."""
     from rotflow import shapes
     from rotflow.correspondence import best_cyclic_shift
 

@@ -57,7 +57,7 @@ from rotflow.medial.boundary import boundary_mesh  # noqa: E402
 from rotflow.medial.symmetry import best_half_turn  # noqa: E402
 from rotflow.metrics import mesh_volume  # noqa: E402
 from rotflow.stats import barycentre_residual, frechet_mean, mean_medial, mean_shape, principal_modes  # noqa: E402
-from rotflow.stats import se  # noqa: E402
+from rotflow import se  # noqa: E402
 from rotflow.stats.distance import path_lengths, size  # noqa: E402
 from rotflow.stats.medial import model_points  # noqa: E402
 from rotflow.stats.medial_twists import medial_scale, medial_twists  # noqa: E402

@@ -1,5 +1,5 @@
 """Viewer page size and write time: one animation frame per step (the old page) against the page
-that evaluates the flows itself (rotflow.viewer), side by side in one run.
+that evaluates the flows itself (rotflow.plot.viewer), side by side in one run.
 
     python benchmarks/viewer.py                  # 10,242 v at 11 steps, 40,962 v at 21, 10^5 v at 21
     python benchmarks/viewer.py --quick          # the 10,242-vertex case only
@@ -81,7 +81,7 @@ def main(argv=None) -> int:
     from plotly.offline import get_plotlyjs
 
     from rotflow import flow_between
-    from rotflow.viewer import write_viewer
+    from rotflow.plot.viewer import write_viewer
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="the 10,242-vertex case only")

@@ -9,7 +9,7 @@ What it gives:
   that child and its waited-for descendants, so runs in parallel threads do not mix up).
 * :class:`Zygote` / :class:`ZygotePool`: a warm Python that has imported rotflow and its readers
   once and forks one child per case; the child applies the same limits and calls
-  ``rotflow.cli.main(argv)`` as ``python -m rotflow`` would. A fresh interpreter costs ~2-3 s on
+  ``rotflow.cli.main.main(argv)`` as ``python -m rotflow`` would. A fresh interpreter costs ~2-3 s on
   this machine, a forked child ~0.05 s, so the hundreds of cheap cases use this and the cases
   that need a real process (signals, locks held by two processes, the batch's children) use
   :func:`spawn`. What the zygote cannot see: warnings printed while rotflow is imported, and
@@ -281,7 +281,7 @@ def _zygote_child(case: dict, out_fd: int, err_fd: int) -> None:  # pragma: no c
                 os._exit(99)
 
             setattr(module, name, forbidden)
-        from rotflow.cli import main
+        from rotflow.cli.main import main
 
         try:
             code = main(case["argv"])
@@ -309,8 +309,12 @@ def _zygote_serve() -> None:  # pragma: no cover - runs in the zygote process
     os.dup2(os.open(os.devnull, os.O_WRONLY), 1)  # library prints must not reach the protocol
     # Warm up: everything a case may need, imported once (a fork shares it).
     import numpy  # noqa: F401
-    import rotflow.cli  # noqa: F401
-    from rotflow import batch, metrics, pipeline, plots, viewer  # noqa: F401
+    import rotflow.cli.main  # noqa: F401
+    from rotflow import metrics  # noqa: F401
+    from rotflow.cli import batch  # noqa: F401
+    from rotflow.cli import pair as pipeline  # noqa: F401
+    from rotflow.plot import figures as plots  # noqa: F401
+    from rotflow.plot import viewer  # noqa: F401
     from rotflow.io import arrays, gifti, m3d, medial, meshfiles, series, srep_json, srep_legacy, vtk  # noqa: F401
     for mod in ("pyvista", "meshio", "nibabel", "trimesh", "scipy.optimize", "matplotlib.pyplot", "plotly.graph_objects",
                 "rotflow.medial.outputs", "rotflow.medial.boundary", "rotflow.interpolate"):
@@ -361,7 +365,7 @@ def _warm_up() -> None:  # pragma: no cover - runs in the zygote process
     """Run each kind of work once so that lazy imports and JIT compilation are done before forking."""
     from contextlib import redirect_stderr, redirect_stdout
 
-    from rotflow.cli import main
+    from rotflow.cli.main import main
 
     a, b = BENT / "g01_bent00.vtk", BENT / "g01_bent05.vtk"
     with tempfile.TemporaryDirectory() as tmp, redirect_stdout(io.StringIO()), redirect_stderr(io.StringIO()):

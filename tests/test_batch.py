@@ -6,7 +6,7 @@ from itertools import combinations
 import numpy as np
 import pytest
 
-from rotflow.cli import main
+from rotflow.cli.main import main
 from conftest import DATA
 
 
@@ -34,7 +34,7 @@ def test_batch_bent_cohort_on_local_cluster(tmp_path, capsys):
     bad = summary[7]
     assert bad["status"] == "failed" and "broken.vtk" in bad["error"]
     ok = [r for r in summary if r["status"] == "ok"]
-    from rotflow import pipeline
+    from rotflow.cli import pair as pipeline
 
     for r in (ok[0], ok[-1]):  # the summary holds the pair's own numbers, as compare computes them
         want = pipeline.compare(r["source"], r["target"], steps=5)
@@ -87,7 +87,7 @@ def test_slow_pairs_time_out_and_leave_nothing(tmp_path, capsys):
 def test_a_crashed_pair_process_is_recorded_and_replaced(tmp_path):
     import threading
 
-    from rotflow.batch import _Child, read_manifest
+    from rotflow.cli.batch import _Child, read_manifest
 
     files = sorted((DATA / "bent").glob("*.vtk"))
     m = _manifest(tmp_path, [(str(files[0]), str(files[1]), "a.pvd", "--steps 3000"),

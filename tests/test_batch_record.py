@@ -8,11 +8,12 @@ import os
 import numpy as np
 import pytest
 
-from rotflow import pipeline, shapes
-from rotflow.batch import RECORD_KIND, read_manifest
-from rotflow.cli import main
+from rotflow import shapes
+from rotflow.cli import pair as pipeline
+from rotflow.cli.batch import RECORD_KIND, read_manifest
+from rotflow.cli.main import main
 from rotflow.io import Shape, write_shape
-from rotflow.pipeline import InputError
+from rotflow.cli.pair import InputError
 
 
 def _manifest(folder, rows, name="m.csv"):

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from rotflow import flow_between
-from rotflow.cli import main
+from rotflow.cli.main import main
 from rotflow.collisions import find_collisions
 from rotflow.collisions.trajectory import Trajectory
 from rotflow.io import Shape, read_shape, write_shape

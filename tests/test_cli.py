@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from rotflow import flow_between
-from rotflow.cli import build_parser, main
+from rotflow.cli.main import build_parser, main
 from rotflow.io import read_shape, write_shape
 from conftest import DATA
 
@@ -281,7 +281,7 @@ def test_the_cli_interpolates_the_source_arrays_towards_the_target_and_times_are
     import pyvista as pv
 
     from rotflow.io import Shape
-    from rotflow.pipeline import time_grid
+    from rotflow.cli.pair import time_grid
 
     a, b = read_shape(A), read_shape(B)
     n = len(a.points)
@@ -312,7 +312,7 @@ def test_irrelevant_output_options_are_refused_and_notes_reach_stderr(tmp_path, 
 @pytest.mark.parametrize("suffix", [".gif", ".mp4"])
 def test_animations_report_progress_frame_by_frame(tmp_path, suffix):
     """GIF and MP4, the slowest outputs, move the progress bar once per frame (they did not at all)."""
-    from rotflow import pipeline
+    from rotflow.cli import pair as pipeline
 
     calls = []
     info = pipeline.interpolate(A, B, tmp_path / f"a{suffix}", steps=5, progress=calls.append)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from rotflow import so3
-from rotflow.cli import main
+from rotflow.cli.main import main
 from rotflow.io import Shape, read_shape, write_shape
 
 DATA = Path(__file__).parent / "data"

@@ -9,7 +9,7 @@ import shutil
 import numpy as np
 import pytest
 
-from rotflow.cli import main
+from rotflow.cli.main import main
 from rotflow.fit import fit_similarity
 from rotflow.interpolate import frames_for
 from rotflow.io import Shape, read_shape, write_shape

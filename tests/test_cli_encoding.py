@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from rotflow import flow_between, shapes
-from rotflow.cli import main
+from rotflow.cli.main import main
 from rotflow.io import Shape, read_shape, write_shape
 from rotflow.so3 import matrix_from_axis_angle
 
@@ -212,8 +212,8 @@ def test_the_library_keyword_and_the_recorded_encoding(tmp_path):
 
 
 def test_a_batch_row_may_choose_the_encoding(tmp_path):
-    from rotflow.batch import read_manifest
-    from rotflow.pipeline import InputError
+    from rotflow.cli.batch import read_manifest
+    from rotflow.cli.pair import InputError
 
     manifest = tmp_path / "pairs.csv"
     manifest.write_text("source,target,output,options\na.vtk,b.vtk,o1,--ascii\na.vtk,b.vtk,o2,--binary\na.vtk,b.vtk,o3,\n")

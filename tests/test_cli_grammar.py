@@ -9,9 +9,10 @@ import json
 import numpy as np
 import pytest
 
-from rotflow import pipeline, shapes
-from rotflow.batch import read_manifest
-from rotflow.cli import build_parser, main
+from rotflow import shapes
+from rotflow.cli import pair as pipeline
+from rotflow.cli.batch import read_manifest
+from rotflow.cli.main import build_parser, main
 from rotflow.io import Shape, write_shape
 from rotflow.notes import plural
 

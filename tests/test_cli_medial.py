@@ -4,7 +4,7 @@ import json
 
 import numpy as np
 
-from rotflow.cli import main
+from rotflow.cli.main import main
 from rotflow.io import read_shape
 from rotflow.io.medial import read_medial
 from rotflow.medial import MedialFlow

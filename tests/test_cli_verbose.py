@@ -9,8 +9,10 @@ import time
 import pytest
 
 from conftest import DATA
-from rotflow import _stages, cli, pipeline
-from rotflow.cli import main
+from rotflow.cli import stages as _stages
+from rotflow.cli import main as cli
+from rotflow.cli import pair as pipeline
+from rotflow.cli.main import main
 
 A = str(DATA / "bent" / "g01_bent00.vtk")
 B = str(DATA / "bent" / "g01_bent05.vtk")

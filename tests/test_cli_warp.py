@@ -15,7 +15,7 @@ from scipy.ndimage import map_coordinates
 from scipy.spatial.transform import Rotation
 
 from rotflow import shapes
-from rotflow.cli import main
+from rotflow.cli.main import main
 from rotflow.io import Shape, write_shape
 from rotflow.io.nifti import LPS_FROM_RAS
 
@@ -268,7 +268,7 @@ def test_slice_viewer_draws_the_warped_slices_offline(scene, tmp_path):
     playwright = pytest.importorskip("playwright.sync_api")
     from browser import FLAGS, chromium
 
-    from rotflow.slices import to_bytes
+    from rotflow.plot.slices import to_bytes
 
     d = scene["dir"]
     write_shape(d / "b.vtk", Shape(scene["points"] + [2.0, 0.0, 1.0], scene["faces"]))

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from rotflow import shapes
-from rotflow.cli import main
+from rotflow.cli.main import main
 from rotflow.io import Shape, write_shape
 from rotflow.io.atomic import owned_file
 

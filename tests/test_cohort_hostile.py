@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rotflow.cli import main
+from rotflow.cli.main import main
 from rotflow.io import read_shape
 
 BENT = sorted(str(p) for p in (Path(__file__).parent / "data" / "bent").glob("*.vtk"))

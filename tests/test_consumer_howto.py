@@ -19,7 +19,7 @@ pv = pytest.importorskip("pyvista")
 
 from conftest import DATA  # noqa: E402
 from rotflow import flow_between  # noqa: E402
-from rotflow.cli import main  # noqa: E402
+from rotflow.cli.main import main  # noqa: E402
 from rotflow.io import read_shape  # noqa: E402
 
 A = DATA / "bent" / "g01_bent00.vtk"

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from conftest import DATA
-from rotflow.cli import main
+from rotflow.cli.main import main
 from rotflow.io import read_shape
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from rotflow.experiments.frame_choice import compare_on_pairs, rigid_copy, score
+from rotflow.cli.reproduce.frame_choice import compare_on_pairs, rigid_copy, score
 from rotflow.interpolate import DEFAULT_FRAMES
 
 

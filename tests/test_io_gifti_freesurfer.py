@@ -15,7 +15,7 @@ from nibabel.gifti import GiftiCoordSystem, GiftiDataArray, GiftiImage, GiftiMet
 
 import rotflow  # noqa: E402
 from rotflow import shapes  # noqa: E402
-from rotflow.cli import main  # noqa: E402
+from rotflow.cli.main import main  # noqa: E402
 from rotflow.io import FREESURFER_FORMATS, MESH_FORMATS, Shape, ShapeFileError, format_of, read_shape, write_shape  # noqa: E402
 
 IMAGE_META = {"AnatomicalStructurePrimary": "CortexLeft", "UserName": "someone", "Date": "2026-01-01"}

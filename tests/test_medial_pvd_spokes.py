@@ -6,7 +6,7 @@ from xml.etree import ElementTree as ET
 import numpy as np
 import pytest
 
-from rotflow.cli import main
+from rotflow.cli.main import main
 from rotflow.io.medial import read_medial
 from rotflow.medial import MedialFlow
 from rotflow.medial.boundary import boundary_mesh

@@ -12,7 +12,7 @@ import sys
 import pytest
 
 from rotflow import shapes
-from rotflow.cli import main
+from rotflow.cli.main import main
 from rotflow.io import Shape, write_shape
 from rotflow.medial import bend_model, ellipsoid_model
 
@@ -62,7 +62,7 @@ def test_the_missing_extra_is_named_before_any_work(inputs, args, hidden, extra,
     before = sorted(p.name for p in tmp_path.iterdir())
     _hide(monkeypatch, *hidden)
     # a broken flow constructor shows that no work is done before the refusal
-    import rotflow.pipeline as pipeline
+    import rotflow.cli.pair as pipeline
 
     monkeypatch.setattr(pipeline, "pair_flow", lambda *a, **k: pytest.fail("the flow was built before the refusal"))
     monkeypatch.setattr("rotflow.medial.outputs.medial_flows", lambda *a, **k: pytest.fail("the flows were built before the refusal"))

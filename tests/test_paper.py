@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from rotflow import RotationalFlow, flow_between, shapes, so2
-from rotflow.cli import main
-from rotflow.experiments import measures, paper
-from rotflow.experiments.claims import claims
+from rotflow.cli.main import main
+from rotflow.cli.reproduce import measures, paper
+from rotflow.cli.reproduce.claims import claims
 
 
 @pytest.fixture(scope="module")

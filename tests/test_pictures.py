@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from rotflow import shapes
-from rotflow.cli import main
+from rotflow.cli.main import main
 from rotflow.io import Shape, write_shape
 
 from conftest import DATA
@@ -57,7 +57,7 @@ def _letters(fig):
 def test_letters_follow_the_affine_and_flip_with_x():
     """The letters come from the affine (nibabel's axis codes): an affine flipped in x swaps R and L on
     every slice that shows x, keeps A/P and S/I, and turns neurological into radiological."""
-    from rotflow.slices import figure_slices, slice_orientation
+    from rotflow.plot.slices import figure_slices, slice_orientation
 
     vol = np.zeros(SHAPE)
     p, f = shapes.icosphere(1)
@@ -78,7 +78,7 @@ def test_letters_follow_the_affine_and_flip_with_x():
 def test_an_oblique_affine_says_the_letters_are_the_nearest():
     from scipy.spatial.transform import Rotation
 
-    from rotflow.slices import OBLIQUE_DEGREES, _conventions_said, slice_orientation
+    from rotflow.plot.slices import OBLIQUE_DEGREES, _conventions_said, slice_orientation
 
     a = np.eye(4)
     a[:3, :3] = Rotation.from_rotvec([0.0, 0.0, np.radians(20.0)]).as_matrix()
@@ -89,7 +89,7 @@ def test_an_oblique_affine_says_the_letters_are_the_nearest():
 
 
 def test_the_picture_has_a_scale_bar_in_mm_and_a_colour_bar_of_the_window():
-    from rotflow.slices import figure_slices, scale_bar_length, to_bytes
+    from rotflow.plot.slices import figure_slices, scale_bar_length, to_bytes
 
     rng = np.random.default_rng(1)
     vol = rng.normal(size=SHAPE)
@@ -113,7 +113,7 @@ def test_the_picture_has_a_scale_bar_in_mm_and_a_colour_bar_of_the_window():
 def test_scale_bar_lengths_are_round_and_fit():
     from hypothesis import given, strategies as st
 
-    from rotflow.slices import scale_bar_length
+    from rotflow.plot.slices import scale_bar_length
 
     @given(st.floats(1e-3, 1e6))
     def prop(extent):
@@ -206,7 +206,7 @@ def test_literal_draws_dollars_as_characters():
     settings are left alone."""
     import matplotlib
 
-    from rotflow.drawing import literal, pyplot
+    from rotflow.plot.drawing import literal, pyplot
 
     plt = pyplot()
     before = matplotlib.rcParams["text.parse_math"]
@@ -245,7 +245,7 @@ def test_letters_follow_real_like_affines(name, matrix):
     the affine's columns (not by nibabel): LPS storage, a sagittal acquisition and an oblique affine."""
     from scipy.spatial.transform import Rotation
 
-    from rotflow.slices import figure_slices
+    from rotflow.plot.slices import figure_slices
 
     a = np.eye(4)
     if matrix is None:
@@ -278,7 +278,7 @@ def _boxes(fig, texts):
 
 
 def test_heatmap_has_units_names_and_groups():
-    from rotflow.plots import HEATMAP_NAMES, figure_distances
+    from rotflow.plot.figures import HEATMAP_NAMES, figure_distances
 
     rng = np.random.default_rng(3)
     for k in (7, 110):
@@ -310,7 +310,7 @@ def test_heatmap_has_units_names_and_groups():
 def test_embedding_names_do_not_overlap_and_groups_are_coloured():
     from matplotlib.colors import to_hex
 
-    from rotflow.plots import figure_embedding, group_colours
+    from rotflow.plot.figures import figure_embedding, group_colours
 
     rng = np.random.default_rng(5)
     k = 110  # the real cohort's size: two tight clusters, far apart
@@ -345,8 +345,8 @@ def test_embedding_names_do_not_overlap_and_groups_are_coloured():
 
 
 def test_member_groups_from_folders_and_a_csv(tmp_path):
-    from rotflow.cohort import member_groups
-    from rotflow.pipeline import InputError
+    from rotflow.cli.cohort import member_groups
+    from rotflow.cli.pair import InputError
 
     root = DATA / "cohorts" / "srep-twist"
     files = sorted((root / "bent").glob("*.vtk"))[:2] + sorted((root / "control").glob("*.vtk"))[:3]
@@ -366,7 +366,7 @@ def test_member_groups_from_folders_and_a_csv(tmp_path):
 def test_distances_colours_the_real_cohort_by_its_folders(tmp_path, capsys):
     """rotflow distances on members of the real two-group cohort (bent/, control/): the groups are found
     from the folders and said; with --groups the CSV's groups are used."""
-    from rotflow import cohort
+    from rotflow.cli import cohort
 
     root = DATA / "cohorts" / "srep-twist"
     files = sorted((root / "bent").glob("*.vtk"))[:3] + sorted((root / "control").glob("*.vtk"))[:3]
@@ -396,8 +396,8 @@ def test_distances_colours_the_real_cohort_by_its_folders(tmp_path, capsys):
 def test_explained_shows_the_modes_up_to_the_stated_share():
     from matplotlib.ticker import MaxNLocator
 
-    from rotflow.cohort import SHOWN_SHARE, shown_modes
-    from rotflow.plots import figure_explained
+    from rotflow.cli.cohort import SHOWN_SHARE, shown_modes
+    from rotflow.plot.figures import figure_explained
 
     explained = 0.8 ** np.arange(109)
     explained /= explained.sum()
@@ -440,7 +440,7 @@ def test_modes_prints_the_shown_modes_and_labels_its_viewer_in_sd(tmp_path, caps
 
 
 def test_the_viewer_slider_in_sd():
-    from rotflow.viewer import viewer_page
+    from rotflow.plot.viewer import viewer_page
 
     a = shapes.ellipse(12)
     sampled = {"mode 1": np.stack([a * (1 + 0.1 * c) for c in (-3.0, 0.0, 3.0)])}
@@ -458,7 +458,7 @@ def test_demo_centres_are_framed_on_the_shapes():
     keeps to the shapes and its legend says how many centres are left out."""
     from rotflow.examples import example_pairs
     from rotflow.interpolate import flow_between
-    from rotflow.plots import CENTRE_REACH, figure_centers, figure_curves, near_centres
+    from rotflow.plot.figures import CENTRE_REACH, figure_centers, figure_curves, near_centres
 
     pair = next(p for p in example_pairs() if p.name == "bent-ellipse-2d")
     rf = flow_between(pair.points0, pair.points1, align="none")
@@ -505,7 +505,7 @@ def test_the_viewer_labels_its_slider_in_sd_in_chromium(tmp_path):
     playwright = pytest.importorskip("playwright.sync_api")
     from browser import FLAGS, chromium
 
-    from rotflow.viewer import write_viewer
+    from rotflow.plot.viewer import write_viewer
 
     a = shapes.ellipse(12)
     sds = [-3.0, 0.0, 3.0]

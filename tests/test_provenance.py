@@ -12,7 +12,7 @@ import pytest
 
 import rotflow
 from rotflow import shapes
-from rotflow.cli import main
+from rotflow.cli.main import main
 from rotflow.io import Shape, write_shape
 from conftest import DATA
 
@@ -263,7 +263,7 @@ def test_batch_records_its_command_in_every_pair(tmp_path, capsys):
     assert doc["rotflow"] == {"version": VERSION, "command": command}
     with np.load(tmp_path / "ab.npz") as z:
         assert str(z["rotflow_command"]) == command
-    from rotflow.batch import read_manifest, run_pair
+    from rotflow.cli.batch import read_manifest, run_pair
 
     # a rerun skips the pair (same inputs, same options): its recorded metrics, not the provenance, fill the row
     again = run_pair(read_manifest(manifest)[0])

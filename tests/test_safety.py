@@ -74,7 +74,7 @@ class Ctx:
         self.tmp, self.pool, self.gate, self.samples = tmp, pool, gate, samples
 
     def run(self, *argv, cwd=None, **kw):
-        """A warm forked child (limits applied) running ``rotflow.cli.main(argv)``."""
+        """A warm forked child (limits applied) running ``rotflow.cli.main.main(argv)``."""
         return self.pool.run([str(a) for a in argv], cwd or self.tmp, **kw)
 
     def fresh(self, *argv, cwd=None, **kw):
@@ -557,7 +557,7 @@ def _batch_refused(ctx, rows, args=(), setup=None, mentions=(), raw=None):
     else:
         _manifest(m, rows)
     tree = Tree(ctx.tmp)
-    r = ctx.run("batch", m, *args, cwd=root, forbid=["rotflow.batch.run_batch"])
+    r = ctx.run("batch", m, *args, cwd=root, forbid=["rotflow.cli.batch.run_batch"])
     assert_refused(r, tree=ctx.tmp, trees=[tree], mentions=mentions)
 
 
@@ -621,7 +621,7 @@ family("batch-refused", BATCH_REFUSED, _batch_case)
 def _kill_pair_process(batch_pid: int, lock_name: str) -> bool:
     """SIGKILL the batch child process that is writing the output whose lock is ``lock_name``."""
     for pid, cmd in session_processes(batch_pid):
-        if "rotflow.batch" in cmd and "serve" in cmd and any(p.endswith(lock_name) for p in open_paths(pid)):
+        if "rotflow.cli.batch" in cmd and "serve" in cmd and any(p.endswith(lock_name) for p in open_paths(pid)):
             os.kill(pid, signal.SIGKILL)
             return True
     return False
@@ -1700,7 +1700,7 @@ def _harness_reached(r) -> bool:
 def _later_manifest_fifo(ctx):
     os.mkfifo(ctx.tmp / "m.csv")
     tree = Tree(ctx.tmp)
-    r = ctx.run("batch", "m.csv", cwd=ctx.tmp, forbid=["rotflow.batch.run_batch"], timeout=6)
+    r = ctx.run("batch", "m.csv", cwd=ctx.tmp, forbid=["rotflow.cli.batch.run_batch"], timeout=6)
     assert_refused(r, tree=ctx.tmp, trees=[tree], mentions=("m.csv",), max_seconds=5)
 
 
@@ -1710,7 +1710,7 @@ def _later_summary_fifo(ctx, summary):
     os.mkfifo(ctx.tmp / summary)
     tree = Tree(ctx.tmp)
     r = ctx.run("batch", "m.csv", *(["--summary", summary] if summary != "m-summary.csv" else []), cwd=ctx.tmp,
-                forbid=["rotflow.batch.run_batch"], timeout=6)
+                forbid=["rotflow.cli.batch.run_batch"], timeout=6)
     assert_refused(r, tree=ctx.tmp, trees=[tree], mentions=(summary,), max_seconds=5)
 
 
@@ -1749,7 +1749,7 @@ def _later_long_manifest(ctx):
     shutil.copy(A, root / "a.vtk"), shutil.copy(B, root / "b.vtk")
     _later_truncated_manifest(root)
     tree = Tree(ctx.tmp)
-    r = ctx.run("batch", "m.csv", cwd=root, forbid=["rotflow.batch.run_batch"], timeout=30)
+    r = ctx.run("batch", "m.csv", cwd=root, forbid=["rotflow.cli.batch.run_batch"], timeout=30)
     assert_refused(r, tree=ctx.tmp, trees=[tree], mentions=("m.csv",))
 
 
@@ -1763,7 +1763,7 @@ def _later_quoted_newline(ctx):
     shutil.copy(A, root / "a.vtk"), shutil.copy(B, root / "b.vtk")
     _manifest(root / "m.csv", [("a.vtk", "b.vtk", "out/x\ny.npz", ""), ("a.vtk", "b.vtk", "out/xy.npz", "")])
     tree = Tree(root)
-    r = ctx.run("batch", "m.csv", cwd=root, forbid=["rotflow.batch.run_batch"])
+    r = ctx.run("batch", "m.csv", cwd=root, forbid=["rotflow.cli.batch.run_batch"])
     if not _harness_reached(r):
         assert_refused(r, tree=root, trees=[tree], absent=("also written by",))
 
@@ -1776,7 +1776,7 @@ def _later_bom(ctx):
     root = ctx.tmp
     shutil.copy(A, root / "a.vtk"), shutil.copy(B, root / "b.vtk")
     (root / "m.csv").write_bytes(b"\xef\xbb\xbfsource,target,output\r\na.vtk,b.vtk,out/x.npz\r\n")
-    r = ctx.run("batch", "m.csv", cwd=root, forbid=["rotflow.batch.run_batch"])
+    r = ctx.run("batch", "m.csv", cwd=root, forbid=["rotflow.cli.batch.run_batch"])
     if not _harness_reached(r):
         assert_refused(r, tree=root, absent=("missing: source",))
 

@@ -14,7 +14,7 @@ pv = pytest.importorskip("pyvista")
 
 from conftest import DATA  # noqa: E402
 from rotflow import flow_between, so3  # noqa: E402
-from rotflow.cli import main  # noqa: E402
+from rotflow.cli.main import main  # noqa: E402
 from rotflow.frames import mesh_normals  # noqa: E402
 from rotflow.io import Shape, read_shape  # noqa: E402
 from rotflow.io.series import VELOCITY_STEP, write_folder, write_pvd  # noqa: E402

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rotflow.cli import main
+from rotflow.cli.main import main
 from rotflow.io import Shape, read_shape, write_shape
 
 nib = pytest.importorskip("nibabel")

@@ -247,7 +247,7 @@ def test_shanapy_through_read_medial_and_write_medial(tmp_path):
 
 
 def test_shanapy_pair_on_the_command_line(tmp_path, capsys):
-    from rotflow.cli import main
+    from rotflow.cli.main import main
     from rotflow.medial import MedialFlow
 
     src, dst = SREP / "shanapy" / "control" / "top_srep_twist0.vtk", SREP / "shanapy" / "bent" / "top_srep_twist0.vtk"

@@ -168,7 +168,7 @@ def test_ras_output_and_steps(tmp_path):
 
 
 def test_series_of_a_lattice_pair_as_srep_json(tmp_path, capsys):
-    from rotflow.cli import main
+    from rotflow.cli.main import main
 
     ell, hip = SREP / "ellipsoid-5x5" / "header.xml", SREP / "hippocampus-5x5" / "header.xml"
     code = main(["interpolate", str(ell), str(hip), "-o", str(tmp_path / "series"), "--format", ".srep.json", "--steps", "3", "-q"])

@@ -29,7 +29,7 @@ def test_import_rotflow_imports_neither_numba_nor_scipy_sparse():
 
 
 def test_help_imports_neither_numba_nor_scipy_sparse():
-    code = "import contextlib, io\nfrom rotflow.cli import main\nwith contextlib.redirect_stdout(io.StringIO()):\n    assert main(['--help']) == 0"
+    code = "import contextlib, io\nfrom rotflow.cli.main import main\nwith contextlib.redirect_stdout(io.StringIO()):\n    assert main(['--help']) == 0"
     assert not any(_imported(code).values())
 
 

@@ -7,7 +7,8 @@ from hypothesis.extra import numpy as hnp
 from scipy.spatial.transform import RigidTransform, Rotation
 
 from rotflow import RotationalFlow, so2
-from rotflow.stats import UniquenessWarning, barycentre_residual, frechet_mean, se
+from rotflow.stats import UniquenessWarning, barycentre_residual, frechet_mean
+from rotflow import se
 from conftest import coord
 
 

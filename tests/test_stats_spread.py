@@ -127,7 +127,7 @@ def test_frechet_mean_is_exported_at_the_top():
 
 def test_rotflow_mean_answers_with_a_note_naming_the_member_file(tmp_path, capsys):
     from rotflow import shapes, so2
-    from rotflow.cli import main
+    from rotflow.cli.main import main
     from rotflow.io import Shape, read_shape, write_shape
 
     e = shapes.bend(shapes.ellipse(24), 0.3)

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from rotflow import flow_between
-from rotflow.cli import main
+from rotflow.cli.main import main
 from rotflow.io import read_shape
-from rotflow.pipeline import DEFAULTS, pair_flow
+from rotflow.cli.pair import DEFAULTS, pair_flow
 from browser import FLAGS, chromium
 from conftest import DATA
 
@@ -175,7 +175,7 @@ def test_2d_curve_played_and_keys(browser, tmp_path):
     # through a key shape (piecewise closed form) with translation-only prealignment
     out = tmp_path / "keys.html"
     assert main(["view", src, dst, "-o", str(out), "--key", f"{tmp_path / 'k.csv'}@0.4", "--align", "translate", "-q"]) == 0
-    from rotflow.pipeline import parse_key
+    from rotflow.cli.pair import parse_key
 
     flows = _flows(a, b, src, dst, keys=[parse_key(f"{tmp_path / 'k.csv'}@0.4")], align="translate")
     assert type(flows["rotational"]).__name__ == "KeyframeFlow"
@@ -203,7 +203,7 @@ class _Wobble:
 
 def test_sampled_flow_is_exact_at_its_times_and_linear_between(browser, tmp_path):
     from rotflow import shapes
-    from rotflow.viewer import write_viewer
+    from rotflow.plot.viewer import write_viewer
 
     flow = _Wobble(shapes.ellipse(30))
     times = np.linspace(0, 1, 6)
@@ -274,7 +274,7 @@ def _torus(nu, nv, bend):
 
 
 def test_a_100000_vertex_mesh_opens_and_plays(browser, tmp_path):
-    from rotflow.viewer import page_bytes_bound, write_viewer
+    from rotflow.plot.viewer import page_bytes_bound, write_viewer
 
     p0, faces = _torus(400, 250, 0.0)
     p1, _ = _torus(400, 250, 1.0)

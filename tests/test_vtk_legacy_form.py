@@ -9,7 +9,7 @@ import pytest
 
 from conftest import DATA
 from rotflow import flow_between
-from rotflow.cli import main
+from rotflow.cli.main import main
 from rotflow.io import read_shape, write_shape
 
 A = DATA / "bent" / "g01_bent00.vtk"  # version 4.2, ASCII

@@ -19,7 +19,7 @@ from scipy.ndimage import map_coordinates
 from scipy.spatial.transform import Rotation
 
 from rotflow import shapes
-from rotflow.cli import main
+from rotflow.cli.main import main
 from rotflow.io import Shape, read_shape, write_shape
 from rotflow.warp.voxelise import dice, voxelise
 

@@ -16,7 +16,7 @@ from hypothesis import assume, given, settings, strategies as st
 
 from conftest import rotations3
 from rotflow import shapes, so3
-from rotflow.stats import se
+from rotflow import se
 from rotflow.warp import FieldGrid, Warp, apply_grid
 from rotflow.warp import svf
 from rotflow.warp.field import _mean_edge

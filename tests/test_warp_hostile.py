@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from rotflow import shapes
-from rotflow.cli import main
+from rotflow.cli.main import main
 from rotflow.io import Shape, write_shape
 from safety import Tree, assert_ok, assert_refused, run_cli
 

@@ -21,7 +21,7 @@ from scipy import ndimage
 from conftest import rotations3
 from rotflow import shapes, so3
 from rotflow._kernels import warp as K
-from rotflow.stats import se
+from rotflow import se
 from rotflow.warp import FieldGrid, Warp, apply_grid, jacobian_determinant, resample, voxel_world
 from rotflow.warp import svf
 

@@ -40,8 +40,8 @@ TOLERANCE = 1e-9  # relative to the shape's bounding-box diagonal
 
 
 def run_rotflow(source: Path, target: Path, pvd: Path, steps: int) -> None:
-    """``rotflow interpolate SOURCE TARGET -o PVD --steps N --force -q`` through ``rotflow.cli.main``."""
-    from rotflow.cli import main
+    """``rotflow interpolate SOURCE TARGET -o PVD --steps N --force -q`` through ``rotflow.cli.main.main``."""
+    from rotflow.cli.main import main
 
     code = main(["interpolate", str(source), str(target), "-o", str(pvd), "--steps", str(steps), "--force", "-q"])
     if code != 0:

@@ -12,7 +12,7 @@ all members and points at once.
 
 With numba, each point runs its whole iteration on one thread, with its members' data in cache
 (``prange`` over points). The numpy reference, used under ``ROTFLOW_KERNELS=numpy`` or without
-numba, iterates on the whole batch of points not yet converged with :mod:`rotflow.stats.se`. The
+numba, iterates on the whole batch of points not yet converged with :mod:`rotflow.se`. The
 two compute the same formulas (the coefficients' series below ``t = 1e-4`` included) and agree to
 rounding (tests/test_kernels.py).
 """
@@ -28,7 +28,7 @@ from .logarithm import _log3_one
 
 __all__ = ["Barycentre", "barycentre", "relative_twists", "SMALL"]
 
-#: Below this rotation angle the SE(d) coefficients are their Taylor series (as rotflow.stats.se).
+#: Below this rotation angle the SE(d) coefficients are their Taylor series (as rotflow.se).
 SMALL = 1e-4
 
 
@@ -45,7 +45,7 @@ class Barycentre(NamedTuple):
 # -- numba kernels ------------------------------------------------------------------------------------
 @inline
 def _d_coefficient(t):  # pragma: no cover - compiled
-    """``D = (1 - A / (2 B)) / t^2`` of V^-1 (rotflow.stats.se), series below SMALL."""
+    """``D = (1 - A / (2 B)) / t^2`` of V^-1 (rotflow.se), series below SMALL."""
     if t < 1e-4:
         return 1.0 / 12.0 + t * t / 720.0
     a = np.sin(t) / t
@@ -257,7 +257,7 @@ def _barycentre2(x, e, w, m, r, tol, length_tol, max_iter, converged, max_angle,
 
 # -- numpy reference ----------------------------------------------------------------------------------
 def _barycentre_numpy(x, e, w, m, r, tol, length_tol, max_iter):
-    from ..stats import se  # the batch SE(d) log and exp (imported here: rotflow.stats imports this module)
+    from .. import se  # the batch SE(d) log and exp (imported here: rotflow.stats imports this module)
 
     k, n, d = x.shape
     rot_part = slice(0, 1 if d == 2 else 3)
@@ -284,9 +284,9 @@ def _barycentre_numpy(x, e, w, m, r, tol, length_tol, max_iter):
 # -- the entry points -------------------------------------------------------------------------------------
 def relative_twists(x, e, m, r, tolerances) -> np.ndarray:
     """``log(g_k M^-1)`` ``(k, n, 6)`` (3D) or ``(k, n, 3)`` (2D) of poses ``(e, x)`` ``(k, n, ...)``
-    relative to ``M = (r, m)`` ``(n, ...)``, as :func:`rotflow.stats.se.relative_twists`."""
+    relative to ``M = (r, m)`` ``(n, ...)``, as :func:`rotflow.se.relative_twists`."""
     if not HAVE_NUMBA:
-        from ..stats import se
+        from .. import se
 
         return se.relative_twists(e, x, r[None], m[None])
     x, e = np.ascontiguousarray(x, dtype=np.float64), np.ascontiguousarray(e, dtype=np.float64)

@@ -353,7 +353,7 @@ def _nodes_ref(origin, spacing, shape, i):
 
 
 def _screw_ref(y, tw, h):
-    from ..stats.se import _coefficients_3d
+    from ..se import _coefficients_3d
 
     w, v = h * tw[:, :3], h * tw[:, 3:]
     a, b, c, _ = _coefficients_3d(np.linalg.norm(w, axis=1))

@@ -52,7 +52,7 @@ _SPACE = (errno.ENOSPC, errno.EFBIG, errno.EDQUOT)
 _INDEXES = ((".pvd", ".vtp"), (".vtk.series", ".vtk"), (".vtp.series", ".vtp"))
 _INDEX_MAX = 16 << 20  # rotflow's indexes are ~70 bytes per time; larger files are never read
 _MARK_BYTES = 1 << 16  # where owned_file looks for rotflow's mark: the head (and, for a page, the tail) of a file
-#: The text rotflow's slice viewer page ends its script with (:mod:`rotflow.slices`): its mark.
+#: The text rotflow's slice viewer page ends its script with (:mod:`rotflow.plot.slices`): its mark.
 PAGE_MARK = b"window.rotflowSlices"
 
 
@@ -163,7 +163,7 @@ def owned_file(path) -> str | None:
     """None if the regular file ``path`` carries rotflow's mark (rotflow wrote it), else why not.
 
     The mark depends on the format: a PNG whose ``Software`` text is rotflow's (the pictures rotflow
-    draws, :func:`rotflow.drawing.save_figure`); an HTML page that is rotflow's slice viewer (its
+    draws, :func:`rotflow.plot.drawing.save_figure`); an HTML page that is rotflow's slice viewer (its
     script ends with :data:`PAGE_MARK`); any other file whose first 64 kB name rotflow as the
     writer (``rotflow`` in a VTK header, a PLY or OBJ comment, GIfTI or NIfTI metadata). A file
     without it may be the user's, so a companion output (:func:`check_output`'s ``companion``) of

@@ -1,7 +1,7 @@
 """What rotflow's outputs say about themselves: the rotflow version and the command line.
 
 One place for it: the command-line front end records its arguments once (:func:`recorded`, which
-:func:`rotflow.cli.main` enters), and every writer asks :func:`info` or :func:`line` for what to
+:func:`rotflow.cli.main.main` enters), and every writer asks :func:`info` or :func:`line` for what to
 write, each where its format has room (``docs/cli.md``, "Provenance"). A library call outside the
 command line records the version and ``python API``.
 

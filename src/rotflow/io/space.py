@@ -79,7 +79,7 @@ def parse_space(space) -> str | None:
 
     Raises
     ------
-    rotflow.pipeline.InputError
+    rotflow.cli.pair.InputError
         Any other value.
 
     Examples
@@ -91,7 +91,7 @@ def parse_space(space) -> str | None:
         return None
     up = str(space).strip().upper()
     if up not in SPACES:
-        from ..pipeline import InputError
+        from ..cli.pair import InputError
 
         raise InputError(f"--space: expected ras or lps, got {space!r}")
     return up
@@ -243,7 +243,7 @@ def common_space(members, *, explicit=None, default: str | None = None):
 
     Raises
     ------
-    rotflow.pipeline.InputError
+    rotflow.cli.pair.InputError
         A member tagged in another space than ``explicit`` (one line naming the file).
 
     Examples
@@ -275,7 +275,7 @@ def common_space(members, *, explicit=None, default: str | None = None):
         for name, m in members:
             tag = declared_space(m)
             if tag is not None and tag != given:
-                from ..pipeline import InputError
+                from ..cli.pair import InputError
 
                 what = (f"is written in {tag} (its CoordinateSystem)" if getattr(m, "meta", {}).get("format") == "srep.json"
                         else f"is tagged SPACE={tag} (its file's coordinate tag)")

@@ -103,7 +103,7 @@ def figure_medial(flow, times, *, title=None, iterations: int = 2):
 
     Examples
     --------
-    >>> from rotflow.drawing import pyplot
+    >>> from rotflow.plot.drawing import pyplot
     >>> from rotflow.medial import bend_model, ellipsoid_model
     >>> a = ellipsoid_model(3, 5)
     >>> fig = figure_medial(medial_flows(a, bend_model(a, 0.3))["rotational"], [0.0, 1.0], iterations=1)
@@ -111,7 +111,7 @@ def figure_medial(flow, times, *, title=None, iterations: int = 2):
     4
     >>> pyplot().close(fig)
     """
-    from ..drawing import limits, literal, pyplot, setup_3d, shade
+    from ..plot.drawing import limits, literal, pyplot, setup_3d, shade
     from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
 
     plt = pyplot()
@@ -200,7 +200,7 @@ def write_medial_series(out: Path, flow, times, *, fmt: str, stem: str, progress
 
 def figure_frames(model, *, title=None, scale: float = 0.35):
     """The section 2.3 frames of a model: e1 (red, along U+1 - U-1), e2 (green, along dx/du), e3 (blue)."""
-    from ..drawing import limits, literal, pyplot, setup_3d
+    from ..plot.drawing import limits, literal, pyplot, setup_3d
     from mpl_toolkits.mplot3d.art3d import Line3DCollection
     from .frames import medial_frames
 

@@ -1,6 +1,6 @@
 """Statistics of shapes along rotational flows: means, a distance and principal modes.
 
-* :mod:`rotflow.stats.se` -- the logarithm and exponential of SE(2) and SE(3) on batches of poses;
+* :mod:`rotflow.se` -- the logarithm and exponential of SE(2) and SE(3) on batches of poses;
 * :mod:`rotflow.stats.poses` -- :func:`frechet_mean` (also ``rotflow.frechet_mean``), the exponential
   barycentre of each point's poses, and :class:`UniquenessWarning`;
 * :mod:`rotflow.stats.shapes` -- :func:`mean_shape`, the mean of a cohort of curves, meshes or point

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import se
+from .. import se
 
 __all__ = ["path_lengths", "flow_distance", "size", "distance_from_lengths"]
 

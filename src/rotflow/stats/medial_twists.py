@@ -40,7 +40,7 @@ import numpy as np
 
 from .. import _kernels as kernels
 from ..tolerances import TOL
-from . import se
+from .. import se
 from .distance import size
 
 __all__ = ["medial_twists", "medial_from_twists", "medial_scale", "medial_distance", "medial_parts"]

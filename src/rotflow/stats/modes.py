@@ -25,7 +25,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from . import se
+from .. import se
 from .distance import size
 
 __all__ = ["Modes", "principal_modes", "mode_shape", "reconstruct", "pca_rows"]

@@ -1,7 +1,7 @@
 """The mean of oriented points: the exponential (bi-invariant) barycentre of poses in SE(d).
 
 Per oriented point, the rotational flow from ``M`` to ``g`` is ``exp(t log(g M^-1)) M``
-(:mod:`rotflow.stats.se`), so ``log(g M^-1)`` is the flow's initial velocity. The mean ``M`` of
+(:mod:`rotflow.se`), so ``log(g M^-1)`` is the flow's initial velocity. The mean ``M`` of
 members ``g_k`` with weights ``w_k`` is where those velocities cancel:
 
     sum_k w_k log(g_k M^-1) = 0
@@ -33,7 +33,7 @@ from .._checks import as_frames
 from ..so3 import geodesic_angle, nearest_rotation
 from ..notes import Note, plural
 from ..tolerances import TOL
-from . import se
+from .. import se
 
 __all__ = ["frechet_mean", "barycentre_residual", "UniquenessWarning"]
 

@@ -69,7 +69,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .._kernels import warp as _k
-from ..stats import se
+from .. import se
 from .grid import FieldGrid
 from .svf import compose, evaluate, exponential, far_matrix
 

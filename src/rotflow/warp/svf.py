@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._kernels import warp as _k
-from ..stats import se
+from .. import se
 from .grid import FieldGrid
 
 __all__ = ["far_matrix", "halvings", "screw_step", "compose", "evaluate", "exponential"]

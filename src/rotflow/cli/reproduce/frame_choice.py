@@ -18,9 +18,9 @@ from itertools import combinations
 
 import numpy as np
 
-from .. import metrics
-from ..interpolate import flow_between
-from ..so3 import matrix_from_axis_angle
+from ... import metrics
+from ...interpolate import flow_between
+from ...so3 import matrix_from_axis_angle
 
 __all__ = ["score", "compare_on_pairs", "rigid_copy", "VARIANTS"]
 
@@ -176,7 +176,7 @@ def markdown_table(rows) -> str:
 
 
 def main(argv=None) -> int:
-    """``python -m rotflow.experiments.frame_choice FILE.vtk ...``: print the comparison table.
+    """``python -m rotflow.cli.reproduce.frame_choice FILE.vtk ...``: print the comparison table.
 
     Parameters
     ----------

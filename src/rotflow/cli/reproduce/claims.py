@@ -1,6 +1,6 @@
 """Every claim of the paper, statement by statement, beside the number that checks it.
 
-:func:`claims` takes the numbers of :mod:`rotflow.experiments.paper` and returns one row per claim:
+:func:`claims` takes the numbers of :mod:`rotflow.cli.reproduce.paper` and returns one row per claim:
 the paper's words (``claim``, with ``section``), what was measured (``measured``), the ``verdict``,
 the ``reason`` when the paper's behaviour does not appear, and the figure (``where``). Verdicts are
 one of:
@@ -48,7 +48,7 @@ def claims(numbers: dict) -> list[dict]:
     ----------
     numbers : dict
         ``{"fig1": ..., "fig2": ..., "fig4": ..., "sweeps": ..., "fig6": ..., "fig7": ...,
-        "theory": ...}``, the numbers of the functions of :mod:`rotflow.experiments.paper` of
+        "theory": ...}``, the numbers of the functions of :mod:`rotflow.cli.reproduce.paper` of
         those names.
 
     Returns
@@ -58,7 +58,7 @@ def claims(numbers: dict) -> list[dict]:
 
     Examples
     --------
-    >>> from rotflow.experiments import paper
+    >>> from rotflow.cli.reproduce import paper
     >>> nums = {"fig1": paper.fig1()[0], "fig2": paper.fig2()[0], "fig4": paper.fig4()[0],
     ...         "sweeps": paper.sweeps(strengths=[1.0, 3.0], bends=[0.5, 0.85])[0],
     ...         "fig6": paper.fig6(angles_deg=[0, 90, 170, 180], scales=[1.5], turns_deg=[50, 80])[0],

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .io._optional import require
+from ..io._optional import require
 
 __all__ = [
     "pyplot",
@@ -254,7 +254,7 @@ def save_figure(fig, path, dpi: float = 110) -> None:
     ...     print(sorted(p.name for p in pathlib.Path(d).iterdir()))
     ['x.png']
     """
-    from .io.provenance import line
+    from ..io.provenance import line
 
     plt = pyplot()
     png = str(path).lower().endswith(".png")  # a PNG's Software text: the version and command line

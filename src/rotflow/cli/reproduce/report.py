@@ -84,7 +84,7 @@ def markdown_report(claims: list[dict]) -> str:
     Parameters
     ----------
     claims : list of dict
-        Rows of :func:`rotflow.experiments.claims.claims`.
+        Rows of :func:`rotflow.cli.reproduce.claims.claims`.
 
     Returns
     -------
@@ -140,7 +140,7 @@ def reproduce(out: Path, progress=None) -> list[dict]:
     Returns
     -------
     list of dict
-        The claims (:func:`rotflow.experiments.claims.claims`).
+        The claims (:func:`rotflow.cli.reproduce.claims.claims`).
 
     Examples
     --------
@@ -150,7 +150,7 @@ def reproduce(out: Path, progress=None) -> list[dict]:
     >>> with tempfile.TemporaryDirectory() as d:  # doctest: +SKIP
     ...     rows = reproduce(pathlib.Path(d))
     """
-    from ..drawing import save_figure
+    from ...plot.drawing import save_figure
 
     out = Path(out)
     step = progress or (lambda k: None)
@@ -195,7 +195,7 @@ def reproduce(out: Path, progress=None) -> list[dict]:
     _write_csv(out / "fig7.csv", {k: n7[k] for k in ("t", "volume_rotational", "volume_straight")})
     step(1)
     rows = paper_claims({"fig1": n1, "fig2": n2, "fig4": n4, "sweeps": sw, "fig6": n6, "fig7": n7, "theory": th})
-    from ..io.provenance import xml_comment
+    from ...io.provenance import xml_comment
 
     (out / "report.md").write_text(markdown_report(rows) + f"\n<!--{xml_comment()}-->\n")  # the version and command line
     keys = ("section", "claim", "measured", "verdict", "holds", "reason", "where")

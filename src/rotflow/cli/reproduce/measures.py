@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import ConvexHull
 
-from .. import shapes
+from ... import shapes
 
 __all__ = [
     "scale2_eq8",

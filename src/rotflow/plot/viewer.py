@@ -43,7 +43,7 @@ from importlib import resources
 
 import numpy as np
 
-from .io._optional import require
+from ..io._optional import require
 
 __all__ = ["viewer_page", "write_viewer", "page_bytes_bound"]
 
@@ -92,9 +92,9 @@ def _rotvec(axis, angle, d):
 
 def _encode(flow, times, blobs: _Blobs, n: int, d: int) -> dict:
     """The page's description of ``flow`` (closed form where the class is known, else sampled)."""
-    from .align import AlignedFlow
-    from .flow import RotationalFlow, StraightFlow
-    from .keyframes import KeyframeFlow
+    from ..align import AlignedFlow
+    from ..flow import RotationalFlow, StraightFlow
+    from ..keyframes import KeyframeFlow
 
     kind = type(flow)
     if isinstance(flow, np.ndarray):
@@ -125,8 +125,8 @@ def _sampled(positions: np.ndarray, times, blobs: _Blobs) -> dict:
 
 def _spoke_specs(flow, times, blobs: _Blobs) -> list[tuple[str, int, dict]]:
     """``(name, count, spec)`` per spoke kind (up, down, crest) of a medial flow; spec gives bases then tips."""
-    from .flow import RotationalFlow, StraightFlow
-    from .medial.flow import MedialFlow, MedialStraightFlow
+    from ..flow import RotationalFlow, StraightFlow
+    from ..medial.flow import MedialFlow, MedialStraightFlow
 
     m0, m1 = flow.model0, flow.model1
     lengths = {"up": (m0.up_lengths, m1.up_lengths), "down": (m0.down_lengths, m1.down_lengths),
@@ -281,7 +281,7 @@ def viewer_page(flows: dict, times, *, faces=None, closed: bool = True, title: s
     from plotly.offline import get_plotlyjs
     from plotly.subplots import make_subplots
 
-    from .tolerances import TOL
+    from ..tolerances import TOL
 
     if slider not in ("time", "sd"):
         raise ValueError(f"slider: expected 'time' or 'sd', got {slider!r}")
@@ -373,9 +373,9 @@ def viewer_page(flows: dict, times, *, faces=None, closed: bool = True, title: s
     if faces is not None and d == 3:
         data["faces"] = blobs.add(np.asarray(faces).reshape(-1, 3), dtype="i4")
     data["blobs"] = blobs.to_json()
-    script = resources.files("rotflow").joinpath("viewer.js").read_text(encoding="utf-8")
+    script = resources.files("rotflow.plot").joinpath("viewer.js").read_text(encoding="utf-8")
     step = (t1 - t0) / 1000 if t1 > t0 else "any"
-    from .io.provenance import xml_comment  # the version and command line, as an HTML comment
+    from ..io.provenance import xml_comment  # the version and command line, as an HTML comment
 
     return (
         f"<!DOCTYPE html>\n<html>\n<!--{xml_comment()}-->\n<head>\n<meta charset=\"utf-8\">\n"

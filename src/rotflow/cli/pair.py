@@ -1,7 +1,7 @@
 """What a front end does with a pair of shapes: load, check, build the flow, compare, write.
 
-``rotflow.cli`` parses the command line into these functions' keyword arguments and prints;
-``rotflow.batch`` reads a manifest into them and schedules. Neither knows the other. The options a
+``rotflow.cli.main`` parses the command line into these functions' keyword arguments and prints;
+``rotflow.cli.batch`` reads a manifest into them and schedules. Neither knows the other. The options a
 pair takes are declared once here (:data:`PAIR_OPTIONS`): the command line adds all of them, a
 batch manifest row may use those marked ``in_batch``.
 
@@ -17,8 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ._stages import begin, stage
-from .notes import plural
+from .stages import begin, stage
+from ..notes import plural
 
 __all__ = [
     "InputError", "PAIR_OPTIONS", "TIMES_OPTION", "OUTPUT_OPTIONS", "MAX_STEPS", "time_grid", "parse_times", "parse_key",
@@ -282,8 +282,8 @@ def check_values(name, shape) -> None:
 
 
 def _read(path, *, closed, max_vertices):
-    from .io import ShapeFileError, read_shape
-    from .io.limits import vertex_cap
+    from ..io import ShapeFileError, read_shape
+    from ..io.limits import vertex_cap
 
     if str(path) == "":
         raise InputError("an input file name is empty")
@@ -356,7 +356,7 @@ def load_pair(source, target, *, open_curves: bool = False, max_vertices: int | 
     a = _read(source, closed=closed, max_vertices=max_vertices)
     b = _read(target, closed=closed, max_vertices=max_vertices)
     check_pair(source, a, target, b)
-    from .io.space import common_space
+    from ..io.space import common_space
 
     return tuple(common_space([(source, a), (target, b)], explicit=space)[1])
 
@@ -393,7 +393,7 @@ def check_pair(name_a, a, name_b, b) -> None:
     >>> check_pair("a.csv", Shape(c), "c.csv", Shape(c[:-1]))
     Traceback (most recent call last):
         ...
-    rotflow.pipeline.InputError: c.csv: has 7 vertices but a.csv has 8; the shapes must correspond vertex by vertex
+    rotflow.cli.pair.InputError: c.csv: has 7 vertices but a.csv has 8; the shapes must correspond vertex by vertex
     """
     if a.dim != b.dim:
         raise InputError(f"{name_b}: has {b.dim}D points but {name_a} has {a.dim}D points")
@@ -480,7 +480,7 @@ def build_flow(a, b, *, source, target, method="rotational", frame_method="auto"
     >>> bool(abs(flow.positions(1.0) - b.points).max() < 1e-9)
     True
     """
-    from .interpolate import flow_between
+    from ..interpolate import flow_between
 
     frames0 = frames1 = None
     if frame_method in ("auto", "data"):
@@ -504,7 +504,7 @@ def build_flow(a, b, *, source, target, method="rotational", frame_method="auto"
 
 def repaired(flow, a, *, source, target):
     """``flow`` checked along its whole path and repaired if it collides (:func:`rotflow.collisions.repair`)."""
-    from .collisions import RepairError, repair
+    from ..collisions import RepairError, repair
 
     try:
         return repair(flow, faces=a.faces, closed=a.closed)
@@ -559,7 +559,7 @@ def is_medial(*paths) -> bool:
     >>> is_medial("a.vtk", "b.vtk"), is_medial("a.vtk", "caudate.srep.json")
     (False, True)
     """
-    from .io.medial import is_medial_path
+    from ..io.medial import is_medial_path
 
     return any(is_medial_path(p) for p in paths)
 
@@ -597,7 +597,7 @@ def summaries(flow_of, times, faces, closed) -> dict:
     >>> round(rows["rotational"]["closest"], 6), round(rows["straight"]["closest"], 2)  # the straight line shrinks it
     (1.0, 0.32)
     """
-    from .metrics import summarize
+    from ..metrics import summarize
 
     return {m: summarize(flow_of(m), times, faces=faces, closed=closed) for m in ("rotational", "straight")}
 
@@ -658,9 +658,9 @@ def compare(source, target, **options) -> dict:
     o = _options(options)
     times = time_grid(o["steps"], o["times"])
     if is_medial(source, target):
-        from .medial.boundary import boundary_mesh
-        from .medial.flow import BoundaryFlow
-        from .medial.outputs import medial_flows
+        from ..medial.boundary import boundary_mesh
+        from ..medial.flow import BoundaryFlow
+        from ..medial.outputs import medial_flows
 
         _no_medial_repair(o)
         a, b = medial_pair(source, target)
@@ -735,21 +735,21 @@ def check(source, target, *, methods=("rotational", "straight"), max_contacts: i
     >>> tmp.cleanup()
     """
     if picture is not None:
-        from .io import check_output
+        from ..io import check_output
 
         if Path(picture).suffix.lower() != ".png":
             raise InputError(f"{picture}: the collision picture is written as a .png")
         check_output(Path(picture), force=force, inputs=[source, target], folder=False)
-    from .collisions import find_collisions
-    from .metrics import folds, shape_elements
+    from ..collisions import find_collisions
+    from ..metrics import folds, shape_elements
 
     o = _options(options)
     times = time_grid(o["steps"], o["times"])
     out = {}
     if is_medial(source, target):
-        from .medial.boundary import boundary_mesh
-        from .medial.flow import BoundaryFlow
-        from .medial.outputs import medial_flows
+        from ..medial.boundary import boundary_mesh
+        from ..medial.flow import BoundaryFlow
+        from ..medial.outputs import medial_flows
 
         _no_medial_repair(o)
         a, b = medial_pair(source, target)
@@ -789,8 +789,8 @@ def check(source, target, *, methods=("rotational", "straight"), max_contacts: i
 
 
 def _collision_picture(path, shots, faces, closed, title, force, inputs) -> None:
-    from . import plots
-    from .io import atomic_paths
+    from ..plot import figures as plots
+    from ..io import atomic_paths
 
     fig = plots.figure_collisions(shots, faces=faces, closed=closed, title=title)
     with atomic_paths(Path(path), force=force, inputs=inputs) as (tmp,):
@@ -798,8 +798,8 @@ def _collision_picture(path, shots, faces, closed, title, force, inputs) -> None
 
 
 def medial_pair(source, target, *, space: str | None = None):
-    from .io.medial import read_medial
-    from .io.space import common_space
+    from ..io.medial import read_medial
+    from ..io.space import common_space
 
     begin(f"reading {source} and {target}", f"read {source} and {target}")
     a, b = read_medial(source), read_medial(target)
@@ -811,7 +811,7 @@ def medial_pair(source, target, *, space: str | None = None):
 
 def _in_space_of(a, source, k, path):
     """A key shape ``k`` in the space of the pair's source ``a`` (:func:`rotflow.io.space.common_space`)."""
-    from .io.space import common_space
+    from ..io.space import common_space
 
     return common_space([(source, a), (path, k)])[1][1]
 
@@ -861,7 +861,8 @@ def _counted(frames, progress):
 
 def _write_pictures(tmp: Path, suffix: str, paths: dict, times, shape, *, title: str, fps: float, out, marks=None,
                     progress=None) -> None:
-    from . import plots, viewer
+    from ..plot import figures as plots
+    from ..plot import viewer
 
     if suffix in (".gif", ".mp4"):
         frames = plots.animation_frames(paths, times, faces=shape.faces, closed=shape.closed, title=title)
@@ -929,7 +930,7 @@ def require_for_output(out, suffix: str, fmt: str | None = None, medial: bool = 
     --------
     >>> require_for_output("series.npz", ".npz")  # numpy only: nothing to ask for
     """
-    from .io._optional import require
+    from ..io._optional import require
 
     needs = _FORM_NEEDS.get(suffix, ()) + (_FORM_NEEDS.get(fmt, ()) if fmt else ())
     if medial:
@@ -939,8 +940,8 @@ def require_for_output(out, suffix: str, fmt: str | None = None, medial: bool = 
 
 
 def _series_form(out: Path, method: str, n_times: int = 2) -> tuple[str, tuple]:
-    from .io import CURVE_FORMATS, MESH_FORMATS, format_of
-    from .io.medial import medial_format
+    from ..io import CURVE_FORMATS, MESH_FORMATS, format_of
+    from ..io.medial import medial_format
 
     if str(out) == "-":
         raise InputError("-o -: rotflow does not stream a series to standard output; give a file or a folder to write")
@@ -1031,7 +1032,7 @@ def interpolate(source, target, output, *, force: bool = False, progress=None, *
     ['a_000.csv', 'a_001.csv', 'a_002.csv']
     >>> tmp.cleanup()
     """
-    from .io import atomic_paths, check_output
+    from ..io import atomic_paths, check_output
 
     o = _options(options)
     out = Path(output)
@@ -1048,7 +1049,7 @@ def interpolate(source, target, output, *, force: bool = False, progress=None, *
         require_for_output(out, suffix, medial=medial)
     if medial:
         return _medial_interpolate(source, target, out, suffix, methods, times, o, fps=fps, force=force, inputs=inputs, progress=progress)
-    from .io.series import default_format, write_folder, write_npz_series, write_pvd
+    from ..io.series import default_format, write_folder, write_npz_series, write_pvd
 
     a, b = load_pair(source, target, open_curves=o["open_curves"], max_vertices=o.get("max_vertices"))
     n, d = a.points.shape
@@ -1064,12 +1065,12 @@ def interpolate(source, target, output, *, force: bool = False, progress=None, *
             info["repair"] = repair_note(flows["rotational"])
         marks = None
         if suffix == ".html" and n > MAX_MARKED_VERTICES:
-            from .notes import note
+            from ..notes import note
 
             note(f"{out}: collisions are not marked on a shape of more than {MAX_MARKED_VERTICES} vertices "
                  f"(the exact search takes minutes there); rotflow check {source} {target} finds them")
         elif suffix == ".html":  # the viewer marks where each path first passes the shape through itself
-            from .collisions import find_collisions
+            from ..collisions import find_collisions
 
             begin("checking the paths for collisions (the viewer marks them)", "checked the paths for collisions")
             marks = {}
@@ -1084,7 +1085,7 @@ def interpolate(source, target, output, *, force: bool = False, progress=None, *
         return info
     fmt = None
     if suffix not in SERIES_FORMS and suffix:  # one time into one shape file
-        from .io import write_shape
+        from ..io import write_shape
 
         require_for_output(out, "", suffix)
         _note_correspondence(out, suffix)
@@ -1095,7 +1096,7 @@ def interpolate(source, target, output, *, force: bool = False, progress=None, *
         write_shape(out, _shape_at(a, flow, float(times[0])), force=force, inputs=inputs, binary=o["binary"])
         return info
     if not suffix:
-        from .io import CURVE_FORMATS, MESH_FORMATS
+        from ..io import CURVE_FORMATS, MESH_FORMATS
 
         fmt = o["format"] or default_format(a)
         fmt = fmt if fmt.startswith(".") else "." + fmt
@@ -1122,7 +1123,7 @@ def interpolate(source, target, output, *, force: bool = False, progress=None, *
 def _note_correspondence(out, fmt: str) -> None:
     """A note when the output format cannot keep the vertex correspondence (STL: corners per triangle)."""
     if fmt == ".stl":
-        from .notes import note
+        from ..notes import note
 
         note(f"{out}: STL stores every triangle's corners separately, so the vertex correspondence is not "
              "kept in the files (rotflow reads them back without merging; other programs merge or reorder)")
@@ -1136,12 +1137,12 @@ def _shape_at(a, flow, t: float):
 
 
 def _medial_interpolate(source, target, out, suffix, methods, times, o, *, fps, force, inputs, progress) -> dict:
-    from .io import Shape, atomic_paths
-    from .io.medial import MEDIAL_FORMATS, medial_format
-    from .io.series import write_npz_series
-    from .medial.boundary import boundary_mesh
-    from .medial.flow import BoundaryFlow
-    from .medial.outputs import figure_medial, medial_flows, smooth_paths, write_medial_pvd, write_medial_series
+    from ..io import Shape, atomic_paths
+    from ..io.medial import MEDIAL_FORMATS, medial_format
+    from ..io.series import write_npz_series
+    from ..medial.boundary import boundary_mesh
+    from ..medial.flow import BoundaryFlow
+    from ..medial.outputs import figure_medial, medial_flows, smooth_paths, write_medial_pvd, write_medial_series
 
     _no_medial_repair(o)
     a, b = medial_pair(source, target)
@@ -1154,12 +1155,12 @@ def _medial_interpolate(source, target, out, suffix, methods, times, o, *, fps, 
             if suffix not in MEDIAL_FORMATS:
                 raise InputError(f"{out}: medial models are written as {', '.join(MEDIAL_FORMATS)} files, not {suffix} "
                                  f"(their implied boundary: a .pvd series)")
-            from .io.medial import save_medial
+            from ..io.medial import save_medial
 
             save_medial(out, main_flow.model(float(times[0])), suffix, force=force, inputs=inputs)
             return info
         if suffix == ".html":  # the viewer: the smooth boundary sampled at the times, the spokes in closed form
-            from . import viewer
+            from ..plot import viewer
 
             _picture_budget(out, times, 16 * len(a.hubs), 3, methods)
             paths, faces = smooth_paths(flows, times)
@@ -1174,7 +1175,7 @@ def _medial_interpolate(source, target, out, suffix, methods, times, o, *, fps, 
                                 progress=progress)
             return info
         if suffix == ".png":
-            from . import plots
+            from ..plot import figures as plots
 
             pick = np.unique(np.linspace(0, len(times) - 1, min(len(times), 5)).round().astype(int))
             with atomic_paths(out, force=force, inputs=inputs) as (tmp,):
@@ -1198,7 +1199,7 @@ def _medial_interpolate(source, target, out, suffix, methods, times, o, *, fps, 
                 write_medial_series(tmp, main_flow, times, fmt=fmt, stem=stem, progress=progress)
         return info
     except ValueError as exc:
-        from .io import OutputError, ShapeFileError
+        from ..io import OutputError, ShapeFileError
 
         if isinstance(exc, (InputError, ShapeFileError, OutputError)):
             raise
@@ -1236,12 +1237,12 @@ def check_encoding_option(out, binary, source, target, fmt=None) -> None:
     >>> check_encoding_option("series.npz", False, "a.vtk", "b.vtk")
     Traceback (most recent call last):
         ...
-    rotflow.pipeline.InputError: --ascii: chooses the encoding of .vtk, .vtp, .ply, .stl files (and a .pvd's); series.npz is a .npz output
+    rotflow.cli.pair.InputError: --ascii: chooses the encoding of .vtk, .vtp, .ply, .stl files (and a .pvd's); series.npz is a .npz output
     """
     if binary is None:
         return
-    from .io import format_of
-    from .io.shape import ENCODED_FORMATS
+    from ..io import format_of
+    from ..io.shape import ENCODED_FORMATS
 
     option = "--binary" if binary else "--ascii"
     form = format_of(out)
@@ -1255,9 +1256,9 @@ def check_encoding_option(out, binary, source, target, fmt=None) -> None:
         what = ("a folder of medial models" if not form else f"a {form} output of medial models") if medial else (
             f"a folder of {written} files" if not form else f"a {form} output")
         raise InputError(f"{option}: chooses the encoding of {', '.join(ENCODED_FORMATS)} files (and a .pvd's); {out} is {what}")
-    from .notes import note
+    from ..notes import note
 
-    from .io.vtk import legacy_ascii_digits
+    from ..io.vtk import legacy_ascii_digits
 
     if written == ".vtk" and not binary and legacy_ascii_digits() < 17:
         note(f"{out}: this VTK's legacy ASCII writer keeps 11 significant digits of a double (about 1e-11 relative); "

@@ -1,10 +1,10 @@
 """The paper's experiments, remade from shapes built in code (Figs. 1, 2, 4, 5, 6, 7).
 
 Each ``fig*`` function returns ``(numbers, figure)``: ``numbers`` is a dict of arrays and scalars
-(written as CSV by :func:`rotflow.experiments.report.reproduce`), the figure a matplotlib figure
+(written as CSV by :func:`rotflow.cli.reproduce.report.reproduce`), the figure a matplotlib figure
 (a dict of them for Fig. 5). :func:`theory` checks the equations of section 2 on grids of
 parameters, :func:`sweeps` runs the Fig. 4 cases whose outcome depends on the shapes over a range of
-their parameter, and :mod:`rotflow.experiments.claims` turns all the numbers into the paper's claims
+their parameter, and :mod:`rotflow.cli.reproduce.claims` turns all the numbers into the paper's claims
 with a verdict each.
 """
 
@@ -12,13 +12,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import metrics, shapes, so2
-from ..correspondence import best_cyclic_shift
-from ..drawing import closed_loop, pyplot
-from ..fit import fit_similarity
-from ..flow import RotationalFlow, StraightFlow
-from ..interpolate import flow_between
-from ..so3 import matrix_from_axis_angle
+from ... import metrics, shapes, so2
+from ...correspondence import best_cyclic_shift
+from ...plot.drawing import closed_loop, pyplot
+from ...fit import fit_similarity
+from ...flow import RotationalFlow, StraightFlow
+from ...interpolate import flow_between
+from ...so3 import matrix_from_axis_angle
 from . import measures
 from .measures import scale2_eq8 as _scale_eq8
 
@@ -325,7 +325,7 @@ def fig4():
     """
     rows = []
     plt = _plt()
-    from ..plots import draw_curves
+    from ...plot.figures import draw_curves
 
     fig, axes = plt.subplots(3, 4, figsize=(13, 8.2))
     extra = {}
@@ -397,7 +397,7 @@ def sweeps(strengths=np.arange(0.0, 3.01, 0.25), bends=np.round(np.arange(0.2, 0
         out[f"folds_{rule}"] = np.array(folds)
     out["max_turn_deg"] = np.array(turn)
     plt = _plt()
-    from ..plots import draw_curves
+    from ...plot.figures import draw_curves
 
     fig = plt.figure(figsize=(13, 6.4))
     ax = fig.add_subplot(2, 4, (1, 2))
@@ -471,7 +471,7 @@ def fig5():
     >>> for f in figs.values():
     ...     pyplot().close(f)
     """
-    from ..plots import figure_snapshots
+    from ...plot.figures import figure_snapshots
 
     p, f = _surface()
     figs = {}
@@ -489,7 +489,7 @@ def fig6(angles_deg=NEAR_180, scales=np.geomspace(0.25, 4.0, 13), turns_deg=NON_
     """FA of S[0] -> S[t]: over t (similar pair); max over t vs scale; vs angle; over t (non-similar).
 
     Beyond the paper's four panes: the rotational flow's FA against its closed form
-    (:func:`rotflow.experiments.measures.fa_similar_3d`); the angle sweep again with frames carrying
+    (:func:`rotflow.cli.reproduce.measures.fa_similar_3d`); the angle sweep again with frames carrying
     ``frame_noise`` radians of noise, once with each vertex turning the short way (the paper's
     definition) and once with rotflow's consistent turning; and the non-similar pair with its turn
     about z swept over ``turns_deg``.
@@ -641,9 +641,9 @@ def fig7():
     True
     >>> pyplot().close(fig)
     """
-    from ..medial import bend_model, ellipsoid_model, twist_model
-    from ..medial.boundary import boundary_mesh, smooth_boundary
-    from ..medial.outputs import figure_medial, medial_flows
+    from ...medial import bend_model, ellipsoid_model, twist_model
+    from ...medial.boundary import boundary_mesh, smooth_boundary
+    from ...medial.outputs import figure_medial, medial_flows
 
     a = ellipsoid_model(5, 9)
     b = twist_model(bend_model(a, 0.35), 0.25).transformed(matrix_from_axis_angle([0, 0, 1], 0.6), [0.5, 0.8, 0.3], 0.85)

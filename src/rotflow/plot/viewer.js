@@ -1,4 +1,4 @@
-// rotflow's viewer page: evaluates the flows in the page (see rotflow.viewer for the data format).
+// rotflow's viewer page: evaluates the flows in the page (see rotflow.plot.viewer for the data format).
 // Every position is computed in float64 from float32 coefficients, relative to D.centre.
 (function () {
   "use strict";

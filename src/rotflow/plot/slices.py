@@ -1,6 +1,6 @@
 """Slices of warped volumes with the shape's contour: a picture (matplotlib) and a slice-viewer page.
 
-``rotflow warp`` (:mod:`rotflow.warping`) draws, for a few times, the three orthogonal slices
+``rotflow warp`` (:mod:`rotflow.cli.warp`) draws, for a few times, the three orthogonal slices
 through the shape's centre with the contour where the shape at that time cuts each slice
 (:func:`figure_slices`), and writes one self-contained HTML page (no network, no library) with a
 slider over the times, one over the slices and a choice of the slicing axis, the contour drawn by
@@ -78,7 +78,7 @@ def slice_orientation(affine, axis: int, step: int = 1) -> dict:
     >>> o["left"], o["right"], o["bottom"], o["top"], o["view"], o["convention"], o["spacing"]
     ('R', 'L', 'I', 'S', 'coronal', 'radiological', (1.0, 2.0))
     """
-    from .io._optional import require
+    from ..io._optional import require
 
     require("nibabel", "naming a slice's anatomical directions")
     import nibabel as nib
@@ -522,7 +522,7 @@ def slice_viewer_page(volumes, times, vertices, faces=None, *, labels: bool = Fa
         "faces": None if faces is None else _b64(np.asarray(faces, dtype="<i4").reshape(-1)),
     }
     text = json.dumps(data).replace("</", "<\\/")
-    from .io.provenance import xml_comment  # the version and command line, as an HTML comment
+    from ..io.provenance import xml_comment  # the version and command line, as an HTML comment
 
     page = _PAGE.replace("__TITLE__", html.escape(title)).replace("__DATA__", text)
     return page.replace("<!DOCTYPE html>\n", f"<!DOCTYPE html>\n<!--{xml_comment()}-->\n", 1)

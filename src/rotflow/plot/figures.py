@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from .drawing import METHOD_COLOURS, check_times, closed_loop, limits, literal, pyplot, save_figure, setup_3d, shade
-from .io._optional import require
+from ..io._optional import require
 
 #: Centres of rotation farther than this many shape widths outside the shapes' bounding box are left
 #: out of the pictures (a vertex that barely turns has its centre ~1e17 away: the axes would scale to it).
@@ -64,7 +64,7 @@ def draw_curves(ax, pos, times, *, closed: bool = True, cmap="viridis", lo=None,
     Examples
     --------
     >>> from rotflow import shapes
-    >>> from rotflow.drawing import pyplot
+    >>> from rotflow.plot.drawing import pyplot
     >>> e = shapes.ellipse(16)
     >>> fig, ax = pyplot().subplots()
     >>> draw_curves(ax, np.stack([e, 1.5 * e]), [0.0, 1.0])
@@ -110,7 +110,7 @@ def figure_curves(paths: dict, times, *, closed: bool = True, title: str | None 
     Examples
     --------
     >>> from rotflow import shapes
-    >>> from rotflow.drawing import pyplot
+    >>> from rotflow.plot.drawing import pyplot
     >>> e = shapes.ellipse(16)
     >>> fig = figure_curves({"rotational": np.stack([e, e + 1.0])}, [0.0, 1.0], title="a shift")
     >>> len(fig.axes)
@@ -212,7 +212,7 @@ def figure_centers(p0, p1, centers, mid, *, closed: bool = True, title: str | No
     Examples
     --------
     >>> from rotflow import flow_between, shapes
-    >>> from rotflow.drawing import pyplot
+    >>> from rotflow.plot.drawing import pyplot
     >>> e = shapes.ellipse(16)
     >>> e1 = shapes.similarity_2d(e, angle=1.0, scale=1.5, translation=(3.0, 0.0))
     >>> f = flow_between(e, e1, align="none")
@@ -266,7 +266,7 @@ def figure_snapshots(paths: dict, faces, times, *, title: str | None = None, ele
     Examples
     --------
     >>> from rotflow import shapes
-    >>> from rotflow.drawing import pyplot
+    >>> from rotflow.plot.drawing import pyplot
     >>> p, f = shapes.icosphere(1)
     >>> fig = figure_snapshots({"rotational": np.stack([p, 2 * p])}, f, [0.0, 1.0])
     >>> len(fig.axes)
@@ -488,7 +488,7 @@ def figure_embedding(coords, values, names, *, groups=None):
     Parameters
     ----------
     coords : array_like, shape (k, 2)
-        The members' first two MDS coordinates (:func:`rotflow.cohort.classical_mds`).
+        The members' first two MDS coordinates (:func:`rotflow.cli.cohort.classical_mds`).
     values : array_like, shape (k,)
         The eigenvalues (the title says the share the two axes hold).
     names : sequence of str
@@ -705,7 +705,7 @@ def write_animation(path, frames, *, fps: float = 12.0) -> None:
     ...     print(sorted(p.name for p in pathlib.Path(d).iterdir()))
     ['a.gif']
     """
-    from .io.provenance import line
+    from ..io.provenance import line
 
     iio = require("imageio.v3", f"writing {path}")
     path = Path(path)
@@ -733,7 +733,7 @@ def write_animation(path, frames, *, fps: float = 12.0) -> None:
         except (RuntimeError, OSError):
             count = 0
         if count != len(frames):
-            from .io.atomic import OutputError  # the writer's own failure: reported as the output's
+            from ..io.atomic import OutputError  # the writer's own failure: reported as the output's
 
             raise OutputError(f"{path}: ffmpeg wrote {count} of {len(frames)} frames (no space left on device, or a "
                               "file-size limit?)")

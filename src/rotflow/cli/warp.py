@@ -1,6 +1,6 @@
 """What ``rotflow warp`` does: an image carried along the flow between two corresponding shapes.
 
-``rotflow warp IMAGE A B -o OUT`` (:mod:`rotflow.cli`) calls :func:`warp_image`: it reads the image
+``rotflow warp IMAGE A B -o OUT`` (:mod:`rotflow.cli.main`) calls :func:`warp_image`: it reads the image
 (:func:`rotflow.io.nifti.read_image`) and the shapes (corresponding meshes or point sets in 3D, or
 two medial models by their implied boundaries, in the image's world), builds the dense warp of the
 flow from A to B (:meth:`rotflow.warp.Warp.between`), and writes, one time at a time in bounded
@@ -50,8 +50,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ._stages import begin
-from .pipeline import InputError
+from .stages import begin
+from .pair import InputError
 
 __all__ = ["warp_image", "output_paths", "carried_paths", "check_in_view", "memory_need", "FAR_MODES", "ORDERS",
            "PICTURE_TIMES", "MARGIN_MAX_RMS", "RESIDUAL_NOTE"]
@@ -104,7 +104,7 @@ def output_paths(output, fields: bool = False) -> dict:
     >>> {k: str(v) for k, v in output_paths("runs/warped.nii.gz", fields=True).items()}
     {'volumes': 'runs/warped.nii.gz', 'picture': 'runs/warped-slices.png', 'viewer': 'runs/warped.html', 'fields': 'runs/warped-fields'}
     """
-    from .io.nifti import image_suffix
+    from ..io.nifti import image_suffix
 
     out = Path(output)
     suffix = image_suffix(out)
@@ -121,7 +121,7 @@ def output_paths(output, fields: bool = False) -> dict:
 
 def _carried_name(path) -> tuple[str, str]:
     """A carried file's stem and format suffix (``"hippo"``, ``".vtk"``; ``".vtk.series"`` whole)."""
-    from .io import format_of
+    from ..io import format_of
 
     fmt = format_of(path)
     name = Path(str(path)).name
@@ -221,7 +221,7 @@ def memory_need(shape, dtype, *, labels: bool = False, fields: bool = False, ord
     per_voxel = max(reading, work)
     grid = FIELD_BYTES_PER_NODE * int(max_nodes)
     total = per_voxel * count + grid
-    from .io.limits import human_bytes
+    from ..io.limits import human_bytes
 
     return total, (f"{per_voxel} bytes per voxel: the image, a time's volume, the pictures' volumes"
                    + (", the displacement fields and Jacobian" if fields else "")
@@ -268,7 +268,7 @@ def check_in_view(image, shapes: dict, space: str, tagged: bool = False) -> None
     ...     print(str(exc).split("; ")[1])
     read as LPS, 100% do: pass --space lps if the shapes are in LPS (3D Slicer models, ITK, ANTs)
     """
-    from .io.nifti import world_affine
+    from ..io.nifti import world_affine
 
     other = "lps" if space == "ras" else "ras"
     a_here, a_other = world_affine(image.affine, space), world_affine(image.affine, other)
@@ -292,7 +292,7 @@ def check_in_view(image, shapes: dict, space: str, tagged: bool = False) -> None
 
 def _displacement(field, affine, shape):
     """``phi(x) - x`` at the voxel centres, (X, Y, Z, 3) float32, computed in slabs of x-planes."""
-    from .warp import apply_grid, voxel_world
+    from ..warp import apply_grid, voxel_world
 
     out = np.empty(tuple(shape) + (3,), dtype=np.float32)
     per = max(1, _SLAB // max(1, shape[1] * shape[2]))
@@ -312,12 +312,12 @@ def _warp_pair(source, target, *, space, max_vertices):
     :func:`rotflow.medial.boundary.boundary_mesh`, with the source's triangles for both), held in the
     space their files resolve to (a ``.srep.json`` in RAS, whatever system it was written in).
     """
-    from .pipeline import is_medial, load_pair, medial_pair
+    from .pair import is_medial, load_pair, medial_pair
 
     if not is_medial(source, target):
         return load_pair(source, target, max_vertices=max_vertices, space=space)
-    from .io import Shape
-    from .medial.boundary import boundary_mesh, boundary_points
+    from ..io import Shape
+    from ..medial.boundary import boundary_mesh, boundary_points
 
     m_a, m_b = medial_pair(source, target, space=space)
     points, faces = boundary_mesh(m_a)
@@ -431,12 +431,12 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
     ((32, 32, 32, 3), ['warped-slices.png', 'warped.html', 'warped.nii.gz'])
     >>> tmp.cleanup()
     """
-    from .io import atomic_paths, check_output, read_shape, write_raw
-    from .io._optional import require
-    from .io.nifti import VolumeStream, displacement_image, read_image, save_image, world_affine
-    from .pipeline import time_grid
+    from ..io import atomic_paths, check_output, read_shape, write_raw
+    from ..io._optional import require
+    from ..io.nifti import VolumeStream, displacement_image, read_image, save_image, world_affine
+    from .pair import time_grid
 
-    from .io.space import DEFAULT_SPACE, converted, parse_space, space_tag
+    from ..io.space import DEFAULT_SPACE, converted, parse_space, space_tag
 
     given = parse_space(space)  # None: from the shapes' tags, once they are read
     if far not in FAR_MODES:
@@ -490,8 +490,8 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
         raise InputError(f"{source}: is a {a.points.shape[1]}D shape; an image is warped by 3D shapes (meshes or point sets)")
     check_in_view(im, {str(source): a.points, str(target): b.points}, space,
                   tagged=given is None and space_tag(a) is not None)
-    from .stats.distance import size
-    from .warp.field import MARGIN_RMS
+    from ..stats.distance import size
+    from ..warp.field import MARGIN_RMS
 
     rms = size(a.points)  # the RMS radius
     if margin is not None and float(margin) > MARGIN_MAX_RMS * rms:
@@ -509,7 +509,7 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
                              f"{given.lower()} was given")
         shapes_carried.append((sh, *_carried_name(c)))
 
-    from .warp import Warp, displacement_jacobian, resample
+    from ..warp import Warp, displacement_jacobian, resample
 
     stage = begin("building the warp", "built the warp")
     warp = Warp.between(a.points, b.points, faces=a.faces, far=far, margin=margin)
@@ -526,7 +526,7 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
     else:
         out_dtype, slope_inter = np.dtype(np.float32), (1.0, 0.0)
     picture_k = _picture_times(len(ts), PICTURE_TIMES)
-    from .slices import VIEWER_BUDGET, VIEWER_TIMES, figure_slices, to_bytes, write_slice_viewer
+    from ..plot.slices import VIEWER_BUDGET, VIEWER_TIMES, figure_slices, to_bytes, write_slice_viewer
 
     viewer_k = _picture_times(len(ts), VIEWER_TIMES)
     step = 1
@@ -611,7 +611,7 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
                 f"{k},{stem}_{k:0{width}d}.nii.gz,{float(t)!r}\n" for k, t in enumerate(ts)))
         title = f"{Path(str(image)).name} warped along the flow {Path(str(source)).name} -> {Path(str(target)).name}"
         begin(f"drawing {paths['picture']}", f"drew {paths['picture']}")
-        from .drawing import save_figure
+        from ..plot.drawing import save_figure
 
         fig = figure_slices(shown_vol, [ts[k] for k in picture_k], shown, labels=labels, title=title, affine=im.affine)
         save_figure(fig, tmp["picture"])
@@ -627,7 +627,7 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
     motion = float(np.linalg.norm(b.points - a.points, axis=1).max())
     worst = max(r["residual_max"] for r in rows)
     if motion > 0 and worst > RESIDUAL_NOTE * motion:
-        from .notes import note
+        from ..notes import note
 
         note(f"{paths['volumes']}: the map misses the shapes' vertices by up to {worst:.3g} (shape units), more than "
              f"{100 * RESIDUAL_NOTE:g}% of their largest motion ({motion:.3g}); check --margin (now {warp.margin:.3g})")
@@ -657,7 +657,7 @@ def _summary(folder: Path, rows, *, image, source, target, space, far, order, la
         "residual": "|phi_t(A_i) - S[t]_i| at the shape's vertices, S[t] the rotational flow (shape units)",
         "times": rows,
     }
-    from .io.provenance import info
+    from ..io.provenance import info
 
     doc["rotflow"] = info()  # the version and command line that wrote the folder
     (folder / "summary.json").write_text(json.dumps(doc, indent=1))

@@ -1,6 +1,6 @@
 """What the cohort commands do with many corresponding shapes: load, mean, distances, modes, write.
 
-``rotflow mean``, ``rotflow distances`` and ``rotflow modes`` (:mod:`rotflow.cli`) parse their
+``rotflow mean``, ``rotflow distances`` and ``rotflow modes`` (:mod:`rotflow.cli.main`) parse their
 options into :func:`mean`, :func:`distances` and :func:`modes`; the statistics are
 :mod:`rotflow.stats`. Members are meshes, curves, point sets or medial models (s-reps, m-reps), all
 of one kind and corresponding: the same vertex count and faces, or the same medial structure; a
@@ -29,10 +29,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ._stages import begin
-from .notes import plural
-from .pipeline import InputError
-from .stats.procrustes import ALIGN_MODES  # the alignments of the cohort commands (``--align``)
+from .stages import begin
+from ..notes import plural
+from .pair import InputError
+from ..stats.procrustes import ALIGN_MODES  # the alignments of the cohort commands (``--align``)
 
 __all__ = ["Cohort", "load_cohort", "member_names", "member_groups", "parse_weights", "mean", "distances", "modes",
            "distance_row", "classical_mds", "triangle_failures", "shown_modes", "ALIGN_MODES", "MODE_SDS", "SHOWN_SHARE"]
@@ -258,8 +258,8 @@ def load_cohort(paths, *, open_curves: bool = False, max_vertices: int | None = 
     ------
     InputError
         Too few members; a medial model among shapes (or the reverse); a member that does not
-        correspond to the first (:func:`rotflow.pipeline.check_pair`, or a different medial
-        structure); the input checks of :func:`rotflow.pipeline.load_pair`.
+        correspond to the first (:func:`rotflow.cli.pair.check_pair`, or a different medial
+        structure); the input checks of :func:`rotflow.cli.pair.load_pair`.
     rotflow.io.ShapeFileError
         If a file cannot be read.
 
@@ -277,9 +277,9 @@ def load_cohort(paths, *, open_curves: bool = False, max_vertices: int | None = 
     ('curve', ['0.csv', '1.csv', '2.csv'], (16, 2))
     >>> tmp.cleanup()
     """
-    from .io.medial import is_medial_path, medial_files, medial_format, read_medial
-    from .io.space import common_space
-    from .pipeline import _read, check_pair
+    from ..io.medial import is_medial_path, medial_files, medial_format, read_medial
+    from ..io.space import common_space
+    from .pair import _read, check_pair
 
     paths = list(paths)
     if len(paths) < at_least:
@@ -340,12 +340,12 @@ def _check_align(align: str) -> None:
 
 def _cohort_mean(cohort: Cohort, align: str, weights=None):
     """The rotational-flow mean (ShapeMean or MedialMean) of the cohort."""
-    from .stats import mean_medial, mean_shape
+    from ..stats import mean_medial, mean_shape
 
     import re
     import warnings
 
-    from .stats import UniquenessWarning
+    from ..stats import UniquenessWarning
 
     stage = begin(f"computing the mean of {plural(len(cohort.paths), 'member')}", f"computed the mean of {plural(len(cohort.paths), 'member')}")
     try:
@@ -384,8 +384,8 @@ def _medial_out_format(path) -> str | None:
 
 def _member_format(cohort: Cohort) -> str:
     """The members' own file format (the first member's), for the files ``rotflow modes`` writes."""
-    from .io import format_of
-    from .io.medial import medial_format
+    from ..io import format_of
+    from ..io.medial import medial_format
 
     if cohort.kind == "medial":
         return medial_format(cohort.paths[0])
@@ -395,10 +395,10 @@ def _member_format(cohort: Cohort) -> str:
 def _write_member(path: Path, cohort: Cohort, result, *, force=False, inputs=(), atomic: bool = True) -> None:
     """Write one result shape like the members: a mesh keeping the first member's faces and metadata,
     or a medial model. ``result`` is ``points`` (n, d) or a MedialModel."""
-    from .io import write_shape
+    from ..io import write_shape
 
     if cohort.kind == "medial":
-        from .io.medial import save_medial, write_medial
+        from ..io.medial import save_medial, write_medial
 
         fmt = _medial_out_format(path)
         if atomic:
@@ -410,7 +410,7 @@ def _write_member(path: Path, cohort: Cohort, result, *, force=False, inputs=(),
 
 
 def _check_mean_output(cohort: Cohort, out: Path) -> None:
-    from .io import CURVE_FORMATS, MESH_FORMATS, format_of
+    from ..io import CURVE_FORMATS, MESH_FORMATS, format_of
 
     if str(out) == "-":
         raise InputError("-o -: rotflow writes the mean to a file; give its name")
@@ -481,7 +481,7 @@ def mean(paths, output, *, align: str = "rigid", weights=None, force: bool = Fal
     (3, 16, (16, 2))
     >>> tmp.cleanup()
     """
-    from .io import check_output
+    from ..io import check_output
 
     _check_align(align)
     out = Path(output)
@@ -505,8 +505,8 @@ def mean(paths, output, *, align: str = "rigid", weights=None, force: bool = Fal
 
 
 def _require_writer(out: Path, cohort: Cohort) -> None:
-    from .io import format_of
-    from .pipeline import require_for_output
+    from ..io import format_of
+    from .pair import require_for_output
 
     if cohort.kind == "medial":
         require_for_output(out, "", ".vtp" if _medial_out_format(out) in (".xml", ".vtk") else None)
@@ -520,11 +520,11 @@ def _aligned_onto(a, b, align: str, medial: bool):
     """``b`` moved onto ``a`` by the prealignment (as flow_between moves TARGET onto SOURCE)."""
     if align == "none":
         return b
-    from .fit import fit_similarity
+    from ..fit import fit_similarity
 
     kw = dict(scale=align == "similarity", rotation=align in ("rigid", "similarity"))
     if medial:
-        from .stats.medial import model_points
+        from ..stats.medial import model_points
 
         sim = fit_similarity(model_points(b), model_points(a), **kw)
         return b.transformed(sim.rotation, sim.translation, float(sim.scale))
@@ -572,8 +572,8 @@ def distance_row(members, i: int, *, kind: str, faces=None, closed=None, align: 
     >>> distance_row(x, 0, kind="curve", align="none", rho=1.0).round(12).tolist()  # translations by 5 and 10
     [5.0, 10.0]
     """
-    from .interpolate import frames_for, shape_edges
-    from .stats import flow_distance, medial_distance
+    from ..interpolate import frames_for, shape_edges
+    from ..stats import flow_distance, medial_distance
 
     k = len(members)
     out = np.empty(k - i - 1)
@@ -636,10 +636,10 @@ def classical_mds(distance, dims: int = 2) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _cohort_size(cohort: Cohort) -> float:
-    from .stats.distance import size
+    from ..stats.distance import size
 
     if cohort.kind == "medial":
-        from .stats.medial import model_points
+        from ..stats.medial import model_points
 
         return size(np.stack([model_points(m) for m in cohort.models]))
     return size(np.stack([s.points for s in cohort.shapes]))
@@ -795,8 +795,8 @@ def distances(paths, output, *, align: str = "rigid", workers: int | None = None
     (['member', '0.csv', '1.csv', '2.csv'], ['D-embedding.png', 'D.csv', 'D.png'])
     >>> tmp.cleanup()
     """
-    from .io import atomic_paths, check_output
-    from .pipeline import require_for_output
+    from ..io import atomic_paths, check_output
+    from .pair import require_for_output
 
     _check_align(align)
     if workers is not None and scheduler:
@@ -837,15 +837,15 @@ def distances(paths, output, *, align: str = "rigid", workers: int | None = None
 
 
 def _heatmap(path, d, names, rho, align, groups=None) -> None:
-    from .drawing import save_figure
-    from .plots import figure_distances
+    from ..plot.drawing import save_figure
+    from ..plot.figures import figure_distances
 
     save_figure(figure_distances(d, names, rho=rho, align=align, groups=groups), path)
 
 
 def _embedding(path, coords, values, names, groups=None) -> None:
-    from .drawing import save_figure
-    from .plots import figure_embedding
+    from ..plot.drawing import save_figure
+    from ..plot.figures import figure_embedding
 
     save_figure(figure_embedding(coords, values, names, groups=groups), path)
 
@@ -865,7 +865,7 @@ def _shape_points(cohort: Cohort, result):
     """Points drawn for a result shape: the points, or a medial model's smooth implied boundary."""
     if cohort.kind != "medial":
         return result
-    from .medial.boundary import boundary_mesh, smooth_boundary
+    from ..medial.boundary import boundary_mesh, smooth_boundary
 
     return smooth_boundary(result, _MEDIAL_SMOOTHING, faces=boundary_mesh(result)[1])[0]
 
@@ -873,7 +873,7 @@ def _shape_points(cohort: Cohort, result):
 def _drawn_faces(cohort: Cohort, mean_result):
     if cohort.kind != "medial":
         return cohort.shapes[0].faces
-    from .medial.boundary import boundary_mesh, smooth_boundary
+    from ..medial.boundary import boundary_mesh, smooth_boundary
 
     return smooth_boundary(mean_result.model, _MEDIAL_SMOOTHING, faces=boundary_mesh(mean_result.model)[1])[1]
 
@@ -881,8 +881,8 @@ def _drawn_faces(cohort: Cohort, mean_result):
 def _fringe(cohort: Cohort, result, modes_, n_modes: int):
     """The fringe maps as point data: per mode the path length of each point to +1 SD, per member
     the path length of each point from the mean (the helix lengths of the flows from the mean)."""
-    from .io import Shape
-    from .stats import mode_shape, path_lengths
+    from ..io import Shape
+    from ..stats import mode_shape, path_lengths
 
     medial = cohort.kind == "medial"
     base = result.model.hubs if medial else result.points
@@ -894,7 +894,7 @@ def _fringe(cohort: Cohort, result, modes_, n_modes: int):
         member = result.members[k].hubs if medial else result.members[k]
         data[f"path_length_from_mean {name}"] = path_lengths(base, result.frames, member, result.member_frames[k])[0]
     if medial:  # on the hubs, tagged with the mean's coordinate system when it is known
-        from .io.space import space_tag
+        from ..io.space import space_tag
 
         space = space_tag(result.model)
         return Shape(base, point_data=data, meta={} if space is None else {"space": space})
@@ -962,16 +962,16 @@ def modes(paths, output, *, n_modes: int | None = None, align: str = "rigid", fo
     (1, ['mode1_+1sd.csv', 'mode1_+2sd.csv'])
     >>> tmp.cleanup()
     """
-    from .io import Shape, atomic_paths, check_output, write_shape
-    from .pipeline import require_for_output
-    from .stats import mode_shape, principal_modes
+    from ..io import Shape, atomic_paths, check_output, write_shape
+    from .pair import require_for_output
+    from ..stats import mode_shape, principal_modes
 
     _check_align(align)
     out = Path(output)
     if str(out) == "-" or out.suffix:
         raise InputError(f"{out}: rotflow modes writes a folder; give a name without a suffix")
     check_output(out, force=force, inputs=[str(p) for p in paths], folder=True)
-    from .pipeline import is_medial
+    from .pair import is_medial
 
     for form in (".png", ".gif", ".html", ".vtp"):
         require_for_output(out, form, medial=bool(paths) and is_medial(paths[0]))
@@ -1032,7 +1032,7 @@ def modes(paths, output, *, n_modes: int | None = None, align: str = "rigid", fo
         along = lambda sds: np.stack([_shape_points(cohort, mode_shape(result, all_modes, 0, float(c))[0])  # noqa: E731
                                       for c in sds])
         if drawable:
-            from . import plots
+            from ..plot import figures as plots
 
             frames = plots.animation_frames({"mode 1": along(_ANIMATION_SDS)}, _ANIMATION_SDS, faces=faces, closed=closed,
                                             title="mode 1: mean, -2 SD, +2 SD, mean", caption="mode 1 at {:+.2f} SD")
@@ -1040,7 +1040,7 @@ def modes(paths, output, *, n_modes: int | None = None, align: str = "rigid", fo
             files.append("mode1.gif")
         else:
             notes.append("mode1.gif: pictures of 3D point sets are not drawn; see modes.html")
-        from . import viewer
+        from ..plot import viewer
 
         viewer.write_viewer(tmp / "modes.html", {"mode 1": along(_VIEWER_SDS)}, _VIEWER_SDS, faces=faces, closed=closed,
                             slider="sd",
@@ -1078,7 +1078,7 @@ def shown_modes(explained, at_least: int = 1, share: float = SHOWN_SHARE) -> int
 
 
 def _explained_figure(path, modes_, k: int, shown: int) -> None:
-    from .drawing import save_figure
-    from .plots import figure_explained
+    from ..plot.drawing import save_figure
+    from ..plot.figures import figure_explained
 
     save_figure(figure_explained(modes_.explained, k, shown=shown, share=SHOWN_SHARE), path)

@@ -1,4 +1,4 @@
-"""The ``rotflow`` command line: it parses arguments, calls :mod:`rotflow.pipeline`, and prints.
+"""The ``rotflow`` command line: it parses arguments, calls :mod:`rotflow.cli.pair`, and prints.
 
 ``main(argv=None) -> int`` is the console script's entry point and is called directly by the tests.
 Exit codes: 0 success, 1 a collision found by ``check``, a batch pair failed (or an internal
@@ -22,10 +22,10 @@ from pathlib import Path
 
 import numpy as np
 
-from . import pipeline
-from ._process import Terminated, quiet_process, terminate_on_signals
-from .notes import plural
-from .pipeline import InputError
+from . import pair as pipeline
+from .._process import Terminated, quiet_process, terminate_on_signals
+from ..notes import plural
+from .pair import InputError
 
 __all__ = ["main", "InputError", "quiet_process", "terminate_on_signals", "Terminated"]
 
@@ -39,7 +39,7 @@ def _quiet_warnings():
     """Third-party warnings off the terminal; rotflow's own notes (:mod:`rotflow.notes`) collected
     into the yielded list, for :func:`main` to print once the command has succeeded (a failed run
     says one line: its error)."""
-    from .notes import Note
+    from ..notes import Note
 
     notes: list[str] = []
 
@@ -92,7 +92,7 @@ _SPINNER = "|/-\\"
 
 
 class _Display:
-    """What a command shows on stderr as it works; a listener of :mod:`rotflow._stages`.
+    """What a command shows on stderr as it works; a listener of :mod:`rotflow.cli.stages`.
 
     With ``-v``: one line per stage as it ends (``rotflow: read a.vtk (40962 vertices) in 0.21 s``)
     and the total. On a terminal without ``--quiet``: a status line naming the running stage and
@@ -223,7 +223,7 @@ def _terminal_columns() -> int:
 @contextmanager
 def _displayed(args):
     """The :class:`_Display` of a command (``args.display``), listening to the pipeline's stages."""
-    from ._stages import listening
+    from .stages import listening
 
     verbose = bool(getattr(args, "verbose", False))
     status = not getattr(args, "quiet", False) and _on_terminal() and not getattr(args, "json", False)
@@ -297,7 +297,7 @@ def _closest_note(source, target, rows: dict) -> str | None:
     text = ("closest is nan: two vertices of the source or the target coincide (their nearest pair is 0 apart), so "
             "the approach along the way has no distance at the ends to be measured against")
     if pipeline.is_medial(source, target):
-        from .io.medial import read_medial
+        from ..io.medial import read_medial
 
         if any(read_medial(p).layout == "radial" for p in (source, target)):
             text += ("; a radial s-rep (the elliptical s-rep of a .srep.json) holds each spine point twice, once per side "
@@ -435,7 +435,7 @@ def cmd_compare(args) -> int:
 
 def _irrelevant_options(args) -> None:
     """Refuse output options the output does not use (they were ignored silently)."""
-    from .io import format_of
+    from ..io import format_of
 
     form = format_of(args.output)
     if getattr(args, "fps", None) is not None and form not in (".gif", ".mp4"):
@@ -475,12 +475,13 @@ def cmd_view(args) -> int:
 
 def _demo_mrep(tmp: Path, times, results: dict) -> None:
     """The m-rep example (Fig. 7-like): an ellipsoid m-rep and a bent, twisted, shrunken copy."""
-    from . import plots, viewer
-    from .medial import bend_model, ellipsoid_model, twist_model
-    from .medial.boundary import boundary_mesh
-    from .medial.flow import BoundaryFlow
-    from .medial.outputs import figure_medial, medial_flows, smooth_paths
-    from .so3 import matrix_from_axis_angle
+    from ..plot import figures as plots
+    from ..plot import viewer
+    from ..medial import bend_model, ellipsoid_model, twist_model
+    from ..medial.boundary import boundary_mesh
+    from ..medial.flow import BoundaryFlow
+    from ..medial.outputs import figure_medial, medial_flows, smooth_paths
+    from ..so3 import matrix_from_axis_angle
 
     a = ellipsoid_model(5, 9)
     b = twist_model(bend_model(a, 0.35), 0.25).transformed(matrix_from_axis_angle([0, 0, 1], 0.6), [0.5, 0.8, 0.3], 0.85)
@@ -496,10 +497,11 @@ def _demo_mrep(tmp: Path, times, results: dict) -> None:
 
 
 def cmd_demo(args) -> int:
-    from . import plots, viewer
-    from .examples import example_pairs
-    from .interpolate import flow_between
-    from .io import atomic_paths
+    from ..plot import figures as plots
+    from ..plot import viewer
+    from ..examples import example_pairs
+    from ..interpolate import flow_between
+    from ..io import atomic_paths
 
     out = Path(args.output)
     pairs = example_pairs()
@@ -529,7 +531,7 @@ def cmd_demo(args) -> int:
             if bar is not None:
                 bar.update(1)
         _demo_mrep(tmp, times, results)
-        from .io.provenance import info
+        from ..io.provenance import info
 
         (tmp / "summary.json").write_text(json.dumps({**results, "rotflow": info()}, indent=2))
     if bar is not None:
@@ -551,7 +553,7 @@ def cmd_batch(args) -> int:
         raise InputError(f"--timeout: expected a positive number of seconds, got {args.timeout}")
     if not 1 <= args.workers <= 256:
         raise InputError(f"--workers: expected 1 to 256, got {args.workers}")
-    from ._stages import begin
+    from .stages import begin
 
     read = begin(f"reading {args.manifest}", f"read {args.manifest}")
     rows = read_manifest(args.manifest, output_root=args.output_root)
@@ -565,12 +567,12 @@ def cmd_batch(args) -> int:
                          "(OUTPUT.metrics.json); choose another --summary")
     if summary.suffix.lower() != ".csv":
         raise InputError(f"{summary}: the summary is a .csv file")
-    from .io import check_output
+    from ..io import check_output
 
     check_output(summary, force=args.force or summary_is_ours(summary), inputs=[args.manifest], folder=False)
     results = run_batch(rows, workers=args.workers, scheduler=args.scheduler, force=args.force, timeout=args.timeout,
                         progress=not args.quiet and _on_terminal())
-    from ._stages import begin
+    from .stages import begin
 
     begin(f"writing {summary}", f"wrote {summary}")
     write_summary(summary, results, force=args.force or summary_is_ours(summary))  # checked again: it may have appeared
@@ -590,8 +592,8 @@ def cmd_batch(args) -> int:
 
 
 def cmd_reproduce(args) -> int:
-    from .experiments.report import headline, reproduce
-    from .io import atomic_paths
+    from .reproduce.report import headline, reproduce
+    from ..io import atomic_paths
 
     out = Path(args.output)
     bar = _progress(6, "reproduce", args.quiet)
@@ -692,7 +694,7 @@ def cmd_modes(args) -> int:
 # -- images --------------------------------------------------------------------------------------
 
 def cmd_warp(args) -> int:
-    from . import warping
+    from . import warp as warping
 
     times = ",".join(args.times) if args.times else None
     count = len(pipeline.time_grid(args.steps, times))
@@ -772,7 +774,7 @@ def _version() -> str:
 
         return version("rotflow")
     except Exception:  # PackageNotFoundError, or broken metadata
-        from . import __version__
+        from .. import __version__
 
         return __version__
 
@@ -859,7 +861,7 @@ def kernel_threads(n: int | None):
         try:
             for k in names:
                 os.environ[k] = str(n)
-            from ._kernels.backend import HAVE_NUMBA
+            from .._kernels.backend import HAVE_NUMBA
 
             if HAVE_NUMBA:
                 import numba
@@ -1077,9 +1079,9 @@ def main(argv=None) -> int:
             parser.print_usage(sys.stderr)
         _error(f"a command is needed (see {parser.prog} --help)")
         return EXIT_BAD_INPUT
-    from .io import OutputError, ShapeFileError  # after parsing: --help and --version do not import the readers
+    from ..io import OutputError, ShapeFileError  # after parsing: --help and --version do not import the readers
 
-    from .io.provenance import recorded  # the command line every output records
+    from ..io.provenance import recorded  # the command line every output records
 
     quiet_process()
     previous = terminate_on_signals()

@@ -37,10 +37,10 @@ import time
 from contextlib import contextmanager
 from pathlib import Path
 
-from .io import provenance
-from ._stages import begin
-from .notes import plural
-from .pipeline import ENCODING_OPTIONS, OUTPUT_OPTIONS, PAIR_OPTIONS, InputError
+from ..io import provenance
+from .stages import begin
+from ..notes import plural
+from .pair import ENCODING_OPTIONS, OUTPUT_OPTIONS, PAIR_OPTIONS, InputError
 
 __all__ = ["read_manifest", "record_state", "run_pair", "run_batch", "dask_client", "write_summary", "SUMMARY_FIELDS", "BATCH_OPTIONS", "DEFAULT_TIMEOUT"]
 
@@ -159,8 +159,8 @@ def read_manifest(path, *, output_root=None) -> list[dict]:
     line 2: options '--force': unrecognized arguments: --force
     >>> tmp.cleanup()
     """
-    from .io import ShapeFileError
-    from .io.limits import regular_file
+    from ..io import ShapeFileError
+    from ..io.limits import regular_file
 
     path = Path(path)
     root = Path(output_root) if output_root else path.parent
@@ -294,7 +294,7 @@ def _read_record(path: Path) -> dict | None:
 
 def _output_is_ours(output: str, record: dict | None) -> bool:
     """Whether the existing output is the one the record says rotflow wrote (a folder: its marker)."""
-    from .io.atomic import owned_folder
+    from ..io.atomic import owned_folder
 
     if record is None:
         return False
@@ -365,8 +365,9 @@ def pair_job(row: dict, force: bool = False, replace: bool | None = None) -> dic
     ``force`` replaces any existing output and record (``--force``); ``replace`` (default: as
     ``force``) replaces only rotflow's own, as :func:`record_state` found them.
     """
-    from . import __version__, pipeline
-    from .io import atomic_paths, check_output
+    from .. import __version__
+    from . import pair as pipeline
+    from ..io import atomic_paths, check_output
 
     replace = force if replace is None else (force or replace)
     out = {"source": row["source"], "target": row["target"], "output": row["output"], "status": "ok", "error": ""}
@@ -380,7 +381,7 @@ def pair_job(row: dict, force: bool = False, replace: bool | None = None) -> dic
         opts.pop("format", None), opts.pop("fps", None), opts.pop("method", None), opts.pop("binary", None)
         rows = pipeline.compare(row["source"], row["target"], **opts)
         flat = {f"{m}_{k}": rows[m][k] for m in rows for k in METRICS}
-        from .io.provenance import info
+        from ..io.provenance import info
 
         record = {"kind": RECORD_KIND, "rotflow": info(),
                   "inputs": {k: state[k] for k in ("source", "target", "keys")}, "options": state["options"],
@@ -398,15 +399,15 @@ def pair_job(row: dict, force: bool = False, replace: bool | None = None) -> dic
 
 def serve() -> None:
     """The child's loop: one JSON task per line on stdin, one JSON result per line on the protocol fd."""
-    from ._process import quiet_process, terminate_on_signals
+    from .._process import quiet_process, terminate_on_signals
 
     proto = os.fdopen(os.dup(1), "w")
     devnull = os.open(os.devnull, os.O_WRONLY)
     os.dup2(devnull, 1)  # third-party prints must not corrupt the protocol
     quiet_process()
     terminate_on_signals()
-    from . import pipeline  # noqa: F401  (imported before "ready", so a pair's time limit excludes it)
-    from .io import series, vtk  # noqa: F401
+    from . import pair as pipeline  # noqa: F401  (imported before "ready", so a pair's time limit excludes it)
+    from ..io import series, vtk  # noqa: F401
 
     proto.write('{"ready": true}\n')
     proto.flush()
@@ -435,7 +436,7 @@ class _Child:
         self.lock = threading.Lock()
 
     def _start(self):
-        self.proc = subprocess.Popen([sys.executable, "-c", "from rotflow.batch import serve; serve()"],
+        self.proc = subprocess.Popen([sys.executable, "-c", "from rotflow.cli.batch import serve; serve()"],
                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
                                      text=True, bufsize=1, preexec_fn=_die_with_parent if sys.platform == "linux" else None)
         ready, _, _ = select.select([self.proc.stdout], [], [], STARTUP_TIMEOUT)
@@ -476,7 +477,7 @@ class _Child:
 
 
 def _clean_after_kill(output: str) -> None:
-    from .io.atomic import clean_stale
+    from ..io.atomic import clean_stale
 
     out = Path(output)
     for p in [out] + ([out.with_suffix("")] if out.suffix.lower() == ".pvd" else []) + [_metrics_path(output)]:
@@ -494,7 +495,7 @@ def run_pair(row: dict, force: bool = False, timeout: float = DEFAULT_TIMEOUT, c
     rotflow wrote (:func:`record_state`); then the recorded metrics are returned and nothing runs.
     A pair whose inputs or options changed is run again, replacing rotflow's output and record.
     Otherwise the pair is interpolated and
-    compared (:func:`rotflow.pipeline.interpolate`, :func:`rotflow.pipeline.compare`) in a child
+    compared (:func:`rotflow.cli.pair.interpolate`, :func:`rotflow.cli.pair.compare`) in a child
     process of this one, started once and reused, and replaced after a timeout or a crash.
 
     Parameters
@@ -646,7 +647,7 @@ def dask_client(workers: int = 2, scheduler=None, what: str = "rotflow batch"):
     ...         print(client.submit(sum, [1, 2]).result())
     3
     """
-    from .io._optional import require
+    from ..io._optional import require
 
     distributed = require("distributed", what)
     if scheduler:
@@ -728,7 +729,7 @@ def write_summary(path, results: list[dict], *, force: bool = True) -> None:
     >>> header.split(",")[:6], first.split(",")[:4]
     (['source', 'target', 'output', 'status', 'seconds', 'error'], ['a.vtk', 'b.vtk', 'ab.npz', 'ok'])
     """
-    from .io import atomic_paths
+    from ..io import atomic_paths
 
     with atomic_paths(path, force=force) as (tmp,):
         with open(tmp, "w", newline="") as fh:

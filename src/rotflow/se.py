@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import so2, so3
+from . import so2, so3
 
 __all__ = ["log", "exp", "relative_twists", "compose_left"]
 
