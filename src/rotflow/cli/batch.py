@@ -647,7 +647,7 @@ def dask_client(workers: int = 2, scheduler=None, what: str = "rotflow batch"):
     ...         print(client.submit(sum, [1, 2]).result())
     3
     """
-    from ..io._optional import require
+    from .._optional import require
 
     distributed = require("distributed", what)
     if scheduler:

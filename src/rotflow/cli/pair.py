@@ -930,7 +930,7 @@ def require_for_output(out, suffix: str, fmt: str | None = None, medial: bool = 
     --------
     >>> require_for_output("series.npz", ".npz")  # numpy only: nothing to ask for
     """
-    from ..io._optional import require
+    from .._optional import require
 
     needs = _FORM_NEEDS.get(suffix, ()) + (_FORM_NEEDS.get(fmt, ()) if fmt else ())
     if medial:

@@ -432,7 +432,7 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
     >>> tmp.cleanup()
     """
     from ..io import atomic_paths, check_output, read_shape, write_raw
-    from ..io._optional import require
+    from .._optional import require
     from ..io.nifti import VolumeStream, displacement_image, read_image, save_image, world_affine
     from .pair import time_grid
 

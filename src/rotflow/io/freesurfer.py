@@ -18,7 +18,7 @@ import warnings
 import numpy as np
 
 from . import FREESURFER_FORMATS, limits
-from ._optional import require
+from .._optional import require
 from .shape import Shape, ShapeFileError, integer_faces
 
 __all__ = ["FREESURFER_FORMATS", "read_freesurfer", "write_freesurfer", "is_freesurfer_file"]

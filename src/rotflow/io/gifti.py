@@ -20,7 +20,7 @@ from xml.etree import ElementTree
 import numpy as np
 
 from . import limits
-from ._optional import require
+from .._optional import require
 from .shape import Shape, ShapeFileError, integer_faces
 
 __all__ = ["read_gifti", "write_gifti", "gifti_meta"]

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from . import limits
-from ._optional import require
+from .._optional import require
 from .shape import Shape, ShapeFileError, binary_default, integer_faces
 
 __all__ = ["read_meshio", "write_meshio", "read_stl", "check_ply", "check_off", "check_obj", "check_stl"]

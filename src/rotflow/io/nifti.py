@@ -50,7 +50,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ._optional import require
+from .._optional import require
 from .shape import ShapeFileError
 
 __all__ = ["Image", "ImageFileError", "read_image", "world_affine", "VolumeStream", "write_volumes",

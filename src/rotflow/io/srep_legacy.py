@@ -20,7 +20,7 @@ import numpy as np
 
 from ..medial.model import MedialModel
 from ..tolerances import TOL
-from ._optional import require
+from .._optional import require
 from .shape import ShapeFileError
 from .srep_common import refuse_merge_markers, resolve_path
 

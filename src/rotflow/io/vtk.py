@@ -14,7 +14,7 @@ from contextlib import contextmanager
 import numpy as np
 
 from . import limits
-from ._optional import require
+from .._optional import require
 from .shape import Shape, ShapeFileError, binary_default
 
 __all__ = ["read_vtk", "write_vtk", "polydata", "save_polydata", "write_bytes", "space_of", "tag_space", "tag_provenance",

@@ -183,7 +183,7 @@ def smooth_boundary(model: MedialModel, iterations: int = 2, faces=None) -> tupl
     >>> v.shape, f.shape
     ((162, 3), (320, 3))
     """
-    from ..io._optional import require
+    from .._optional import require
 
     remesh = require("trimesh.remesh", "the smooth implied boundary")
     pts = boundary_points(model)

@@ -259,7 +259,7 @@ def spoke_polydata(model):
     >>> spokes.n_cells, spokes.n_points, spokes.cell_data.active_scalars_name, spokes.cell_data.active_vectors_name
     (42, 84, 'spokeLength', 'spokeDirection')
     """
-    from ..io._optional import require
+    from .._optional import require
 
     pv = require("pyvista", "the spokes of a medial model")
     n, m = model.n_atoms, len(model.crest_atoms)

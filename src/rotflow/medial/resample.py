@@ -232,7 +232,7 @@ def _surface_samples(points, faces, level: int):
 
 def _to_surface(samples, points, faces):
     """Distance from each sample to the nearest point of the triangle mesh (VTK's cell locator)."""
-    from ..io._optional import require
+    from .._optional import require
 
     pv = require("pyvista", "measuring boundary distances")
     f = np.asarray(faces)

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from .drawing import METHOD_COLOURS, check_times, closed_loop, limits, literal, pyplot, save_figure, setup_3d, shade
-from ..io._optional import require
+from .._optional import require
 
 #: Centres of rotation farther than this many shape widths outside the shapes' bounding box are left
 #: out of the pictures (a vertex that barely turns has its centre ~1e17 away: the axes would scale to it).

@@ -78,7 +78,7 @@ def slice_orientation(affine, axis: int, step: int = 1) -> dict:
     >>> o["left"], o["right"], o["bottom"], o["top"], o["view"], o["convention"], o["spacing"]
     ('R', 'L', 'I', 'S', 'coronal', 'radiological', (1.0, 2.0))
     """
-    from ..io._optional import require
+    from .._optional import require
 
     require("nibabel", "naming a slice's anatomical directions")
     import nibabel as nib

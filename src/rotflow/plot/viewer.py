@@ -43,7 +43,7 @@ from importlib import resources
 
 import numpy as np
 
-from ..io._optional import require
+from .._optional import require
 
 __all__ = ["viewer_page", "write_viewer", "page_bytes_bound"]
 

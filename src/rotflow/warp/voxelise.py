@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..io._optional import require
+from .._optional import require
 
 __all__ = ["voxelise", "grid_for", "dice"]
 
