@@ -1,25 +1,9 @@
 """Rotational flows (Levy, Foskey & Pizer) and the straight-line baseline.
 
-Each oriented point ``(x0, E0)`` moves to ``(x1, E1)``. Its frame turns along the geodesic of SO(d),
-``E_t = R_{t angle} E0`` with ``R = E1 E0^T``. In the rotational flow its position turns with it:
-
-* 2D (paper section 2.1): along the circular arc about the centre ``c`` of eq. (1) that subtends the
-  signed angle theta of ``R``, ``x_t = c + R_{t theta} (x0 - c)`` (eq. 2);
-* 3D (section 2.2): along the helix about the axis ``z`` of ``R``: the 2D flow of the projections of
-  ``x0`` and ``x1`` onto the plane normal to ``z`` plus linear travel along ``z`` (eq. 10).
-
-Both are evaluated in the equivalent form, with ``q = angle / 2``, ``dx = x1 - x0``,
-``h = z . dx`` (0 in 2D), ``w = dx - h z`` and ``v = z x w`` (2D: ``w`` turned by 90 degrees)::
-
-    x_t = x0 + t h z + (sin(t q) / sin(q)) * (cos(b) w + sin(b) v),   b = (t - 1) q
-
-which follows from eq. (1)-(2) by the half-angle identities; it never forms the centre, so it is
-continuous through angle 0 (where it is the straight line of eq. 3), exact for coincident points
-(``w = 0``: the point stays, the frame turns), and free of division blow-up. Times outside [0, 1]
-continue along the same circle or helix (extrapolation).
-
-Conventions: frames hold basis vectors as COLUMNS and are right-handed; angles in radians; 2D angles
-signed, counter-clockwise positive, in (-pi, pi]; 3D angles in [0, pi] about a unit axis.
+Each oriented point ``(x0, E0)`` moves to ``(x1, E1)``; its frame turns along the SO(d) geodesic
+``E_t = R_{t angle} E0`` with ``R = E1 E0^T``, and its position along a circular arc (2D) or a helix
+(3D), evaluated in the half-angle form of docs/method.md that never forms the centre. Frames are
+columns, right-handed; 2D angles in (-pi, pi], 3D angles in [0, pi] about a unit axis.
 """
 
 from __future__ import annotations
@@ -39,7 +23,7 @@ AXIS_SIGNS = ("auto", "canonical", "consistent")
 
 
 def turning_rule(axis_sign: str, edges) -> str:
-    """Resolve ``axis_sign`` ("auto" -> "consistent" with edges, "canonical" without) and check it."""
+    """Resolve ``axis_sign`` ("auto" is "consistent" with edges, "canonical" without) and check it."""
     if axis_sign not in AXIS_SIGNS:
         raise ValueError(f"axis_sign: expected one of {AXIS_SIGNS}, got {axis_sign!r}")
     if axis_sign == "auto":
@@ -50,8 +34,7 @@ def turning_rule(axis_sign: str, edges) -> str:
 
 
 class _GeodesicFrames:
-    """What both flows share: the inputs read in one order (validate, logarithm, turning), the
-    geodesic frames, and evaluation at times with exact ends."""
+    """What both flows share: inputs checked in one order (points, frames, logarithm, turning), geodesic frames, exact ends."""
 
     def __init__(self, points0, frames0, points1, frames1, *, project: bool = False, axis_sign: str = "auto", edges=None) -> None:
         # 1. validate: points, the turning rule, the frames' shapes (their values in step 2)
@@ -93,19 +76,12 @@ class _GeodesicFrames:
 
     @property
     def angles(self) -> np.ndarray:
-        """Rotation angle of each vertex's frame, shape ``batch``.
-
-        2D: signed theta in (-pi, pi], counter-clockwise positive. 3D: phi in [0, pi]. With
-        ``axis_sign="consistent"`` some vertices may carry the equivalent angle past pi.
-        """
+        """Rotation angle per vertex, shape ``batch``: 2D in (-pi, pi], 3D in [0, pi] (past pi where ``axis_sign="consistent"`` flipped it)."""
         return self._angle.reshape(self._batch).copy()
 
     @property
     def axes(self) -> np.ndarray:
-        """Unit rotation axes, shape ``batch + (3,)``; in 2D the out-of-plane axis ``(0, 0, 1)``.
-
-        Where the angle is 0 the axis is arbitrary and ``(0, 0, 1)`` is reported.
-        """
+        """Unit rotation axes, shape ``batch + (3,)``; ``(0, 0, 1)`` in 2D and where the angle is 0."""
         if self._axis is None:
             return np.broadcast_to(np.array([0.0, 0.0, 1.0]), self._batch + (3,)).copy()
         return self._axis.reshape(self._batch + (3,)).copy()
@@ -122,15 +98,16 @@ class _GeodesicFrames:
 
     # -- evaluation -------------------------------------------------------------------------------
     def _shaped(self, times: Times, out: np.ndarray, tail: tuple[int, ...]) -> np.ndarray:
+        """Reshape a flat ``(T, n, ...)`` result to the times' and the batch's shape."""
         return times.shaped(out.reshape((len(times.flat),) + self._batch + tail))
 
     def frames(self, t) -> np.ndarray:
-        """Interpolated frames ``E_t = R_{t angle} E0`` (the geodesic of SO(d)).
+        """Frames on the SO(d) geodesic, ``E_t = R_{t angle} E0``; exact at 0 and 1.
 
         Parameters
         ----------
         t : float or array_like, shape (T,)
-            Times; 0 gives frames0, 1 gives frames1 (exactly), others extrapolate the rotation.
+            Times.
 
         Returns
         -------
@@ -151,25 +128,20 @@ class _GeodesicFrames:
         return self._shaped(times, out, (self._dim, self._dim))
 
     def positions(self, t, dtype=None, out=None) -> np.ndarray:
-        """Positions at times ``t``: on the arcs or helices (:class:`RotationalFlow`) or the segments
-        (:class:`StraightFlow`).
+        """Positions at times ``t``; points0 and points1 exactly at 0 and 1, extrapolation outside [0, 1].
 
         Parameters
         ----------
         t : float or array_like, shape (T,)
-            Times; t = 0 and t = 1 return points0 and points1 exactly, others interpolate (in [0, 1])
-            or extrapolate. Evenly spaced times are evaluated incrementally (see
-            :mod:`rotflow._kernels.helix`).
+            Times; evenly spaced ones are evaluated incrementally.
         dtype : numpy dtype, optional
-            ``np.float32`` returns float32 positions, computed in float64 and rounded once (relative
-            error below 6e-8 of the coordinates' magnitude).
+            ``np.float32`` rounds the float64 result once.
         out : ndarray, optional
-            A C-contiguous float64 array of the result's shape to write into (saves allocating a
-            large result).
+            C-contiguous float64 array of the result's shape to write into.
 
         Returns
         -------
-        ndarray, shape ``batch + (d,)`` for a float, ``(T,) + batch + (d,)`` for an array
+        ndarray, shape ``batch + (d,)`` or ``(T,) + batch + (d,)``
 
         Examples
         --------
@@ -192,22 +164,19 @@ class _GeodesicFrames:
         return res if dtype is None or np.dtype(dtype) == np.float64 else res.astype(dtype)
 
     def iter_positions(self, times, chunk: int = _kernels.RESEED):
-        """Yield ``positions(t)`` for each time, evaluating ``chunk`` times at once.
+        """Yield ``positions(t)`` per time, bit-identical, with at most ``chunk`` frames in memory.
 
         Parameters
         ----------
         times : array_like, shape (T,)
-            The times.
+            Times.
         chunk : int
-            Times evaluated together (rounded down to a multiple of
-            :data:`~rotflow._kernels.helix.RESEED`, at least one multiple). At most ``chunk`` frames
-            are held in memory: one buffer, reused, so each yielded array is valid until the next is
-            requested.
+            Times evaluated together (rounded down to a multiple of ``RESEED``); one buffer is reused, so a
+            yielded array is valid until the next.
 
         Yields
         ------
         ndarray, shape ``batch + (d,)``
-            Bit-identical to ``positions(times)[k]`` (blocks start at multiples of RESEED).
 
         Examples
         --------
@@ -228,18 +197,16 @@ class _GeodesicFrames:
                 yield x.reshape(self._batch + (self._dim,))
 
     def velocities(self, t) -> np.ndarray:
-        """The time derivative of :meth:`positions`, in closed form (no finite differences).
+        """Time derivative of :meth:`positions` in closed form; constant length along each arc or helix.
 
         Parameters
         ----------
         t : float or array_like, shape (T,)
-            Times (any real values; the paths continue outside [0, 1]).
+            Times.
 
         Returns
         -------
-        ndarray, shape ``batch + (d,)`` for a float, ``(T,) + batch + (d,)`` for an array
-            Rotational flow: ``u + A'(t) w + B'(t) v`` (see :mod:`rotflow._kernels.helix`), whose
-            length is constant along each arc or helix; straight line: ``x1 - x0``.
+        ndarray, shape ``batch + (d,)`` or ``(T,) + batch + (d,)``
 
         Examples
         --------
@@ -258,7 +225,7 @@ class _GeodesicFrames:
         raise NotImplementedError  # pragma: no cover - abstract
 
     def _rates(self, flat: np.ndarray, out: np.ndarray) -> np.ndarray:
-        """Velocities ``(T, n, d)`` at ``flat`` written into ``out``."""
+        """Velocities ``(T, n, d)`` at ``flat``, written into ``out``."""
         raise NotImplementedError  # pragma: no cover - abstract
 
     def __call__(self, t) -> tuple[np.ndarray, np.ndarray]:
@@ -270,41 +237,25 @@ class _GeodesicFrames:
 
 
 class RotationalFlow(_GeodesicFrames):
-    """The rotational flow between oriented point sets (circular arcs in 2D, helices in 3D).
+    """The rotational flow between oriented point sets: circular arcs in 2D, helices in 3D.
 
     Parameters
     ----------
     points0, points1 : array_like, shape (..., d)
-        Corresponding points of the reference shape S[0] and the target S[1], d = 2 or 3.
+        Corresponding points of S[0] and S[1], d = 2 or 3.
     frames0, frames1 : array_like, shape (..., d, d)
-        Their frames, basis vectors as COLUMNS, right-handed (det = +1), orthonormal to
-        :attr:`Tolerances.frame_orthonormal`. A single ``(d, d)`` frame is broadcast to all points.
+        Their frames (columns, right-handed, orthonormal to ``TOL.frame_orthonormal``); one ``(d, d)``
+        frame broadcasts.
     project : bool
         Project frames onto SO(d) by SVD instead of refusing non-orthonormal ones.
     axis_sign : {"auto", "canonical", "consistent"}
-        At a half turn the direction of turning is ambiguous. "canonical" keeps the deterministic
-        logarithm (2D: theta = +pi; 3D: the axis whose first non-negligible component is positive).
-        "consistent" makes near-half-turn vertices connected by ``edges`` turn the same way (see
-        :mod:`rotflow.turning`). "auto" (the default, as everywhere in rotflow) is "consistent" when
-        ``edges`` are given and "canonical" otherwise.
+        Turning direction at a half turn: the canonical logarithm, or the same way over ``edges``
+        (:mod:`rotflow.turning`); "auto" is "consistent" when edges are given.
     edges : array_like of int, shape (m, 2), optional
-        Neighbour pairs, required by ``axis_sign="consistent"``.
-
-    Attributes
-    ----------
-    angles, axes, centers, relative_rotations
-        Per-vertex quantities computed once by the constructor.
-
-    Raises
-    ------
-    ValueError
-        On mismatched counts or shapes, d not in {2, 3}, NaN/inf, empty input, reflected or
-        non-orthonormal frames; the message names the argument and the first offending index.
+        Neighbour pairs for ``axis_sign="consistent"``.
 
     Examples
     --------
-    A quarter turn of an oriented point about the origin (2D):
-
     >>> import numpy as np
     >>> from rotflow import RotationalFlow, so2
     >>> flow = RotationalFlow([[1.0, 0.0]], np.eye(2), [[0.0, 1.0]], so2.matrix_from_angle(np.pi / 2))
@@ -323,12 +274,7 @@ class RotationalFlow(_GeodesicFrames):
 
     @property
     def centers(self) -> np.ndarray:
-        """Centres of rotation, shape ``batch + (d,)``.
-
-        2D: the centre ``c`` of eq. (1). 3D: the point of the helix axis nearest ``x0`` (the 2D
-        centre of the projected points, lifted to ``x0``'s height along the axis). Where the angle is
-        0 the centre is at infinity and NaN is returned.
-        """
+        """Centres of rotation, shape ``batch + (d,)`` (3D: the axis point nearest ``x0``); NaN where the angle is 0."""
         h = self._helix
         with np.errstate(divide="ignore", invalid="ignore"):
             c = self._p0 + 0.5 * (h.w + (h.cos_q / h.sin_q)[:, None] * h.v)
@@ -346,15 +292,12 @@ class RotationalFlow(_GeodesicFrames):
 
 
 class StraightFlow(_GeodesicFrames):
-    """The straight-line baseline: ``x_t = x0 + t (x1 - x0)``, frames on the SO(d) geodesic.
-
-    Same signature, attributes and methods as :class:`RotationalFlow` (except ``centers``); the frames
-    are identical to the rotational flow's, so comparisons isolate the effect of the paths.
+    """The straight-line baseline ``x_t = x0 + t (x1 - x0)`` with the rotational flow's frames.
 
     Parameters
     ----------
     points0, frames0, points1, frames1, project, axis_sign, edges
-        As for :class:`RotationalFlow`; ``axis_sign`` and ``edges`` decide only the frames' turning.
+        As for :class:`RotationalFlow`.
 
     Examples
     --------

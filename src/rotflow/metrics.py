@@ -1,8 +1,7 @@
 """Shape metrics: how well an interpolation keeps shape, size and orientation.
 
-Functions of point sets take leading batch dimensions ``(..., n, d)``. Functions of a flow take the
-flow (anything with ``positions(t)`` and ``frames(t)``) and an array of times, and return one value
-per time, so that the experiments, the CLI and the tests use the same code.
+Functions of point sets take batches ``(..., n, d)``; functions of a flow take the flow and times and
+return one value per time. The formulas are in docs/method.md.
 """
 
 from __future__ import annotations
@@ -31,31 +30,20 @@ __all__ = [
 
 
 def fractional_anisotropy(matrix) -> np.ndarray:
-    """Fractional anisotropy of linear maps (paper eq. 15), and its d-dimensional analogue.
+    """Fractional anisotropy of linear maps (paper eq. 15, any d >= 2).
 
-    With ``lambda_i`` the singular values of ``M`` (square roots of the eigenvalues of ``M M^T``)::
-
-        fa = sqrt( d / (d - 1) * sum (lambda_i - mean)^2 / sum lambda_i^2 )
-
-    which for d = 3 is exactly eq. (15) and for d = 2 is ``|l1 - l2| / sqrt(l1^2 + l2^2)``. It is 0
-    for a similarity (shape kept) and 1 for a map onto a single axis.
+    ``fa = sqrt(d / (d - 1) * sum (l_i - mean l)^2 / sum l_i^2)`` over the singular values ``l_i``, so
+    ``fa(R M) = fa(M)``; 0 for a similarity, 1 for a map onto one axis and for the zero matrix.
 
     Parameters
     ----------
     matrix : array_like, shape (..., d, d)
-        Linear maps, d >= 2 (one FA per trailing ``(d, d)`` matrix).
+        Linear maps.
 
     Returns
     -------
     ndarray, shape (...)
-        Values in [0, 1]. The zero matrix (``sum lambda_i^2 = 0``: the shape collapsed onto one
-        point, as a straight line through a half turn of a point-symmetric shape does) gets 1, the
-        worst value: nothing of the shape is left.
-
-    Notes
-    -----
-    ``mean`` is the arithmetic mean of the d singular values. Singular values rather than
-    eigenvalues make the value independent of any rotation part: ``fa(R M) = fa(M)``.
+        Values in [0, 1].
 
     Examples
     --------
@@ -76,27 +64,17 @@ def fractional_anisotropy(matrix) -> np.ndarray:
 
 
 def affine_fa(source, target) -> np.ndarray:
-    """FA of the linear part of the least-squares affine map from ``source`` to ``target``.
-
-    ``fractional_anisotropy(A)`` with ``A`` from :func:`rotflow.fit.fit_affine`, i.e. the ``A``
-    minimising ``sum_i |A x_i + b - y_i|^2``. It is 0 when ``target`` is a similar copy of
-    ``source`` and grows as the target is stretched unevenly.
+    """FA of the linear part of the least-squares affine map (:func:`rotflow.fit.fit_affine`) from source to target.
 
     Parameters
     ----------
     source, target : array_like, shape (..., n, d)
-        Corresponding points; leading dimensions broadcast. The source should span d dimensions;
-        if it does not, the least-norm ``A`` (pseudo-inverse) is used.
+        Corresponding points; leading dimensions broadcast.
 
     Returns
     -------
     ndarray, shape (...)
-        One FA per pair of point sets.
-
-    Raises
-    ------
-    ValueError
-        If the covariances of the points overflow float64.
+        0 when the target is a similar copy of the source.
 
     Examples
     --------
@@ -112,15 +90,10 @@ def affine_fa(source, target) -> np.ndarray:
 
 
 def procrustes_residual(source, target) -> np.ndarray:
-    """How far ``target`` is from a similar copy of ``source``: 0 when similar.
+    """How far target is from a similar copy of source, scale free.
 
-    The RMS residual of the best similarity from source onto target, divided by the RMS distance of
-    the target's points from their centroid (so the value is scale free, in [0, 1])::
-
-        residual = sqrt( sum_i |s R a_i + t - b_i|^2 / sum_i |b_i - mean(b)|^2 )
-
-    with ``s, R, t`` from :func:`rotflow.fit.fit_similarity` (least squares, a proper rotation,
-    no reflection).
+    ``sqrt(sum |s R a_i + t - b_i|^2 / sum |b_i - mean b|^2)`` with the best similarity from
+    :func:`rotflow.fit.fit_similarity` (proper rotation).
 
     Parameters
     ----------
@@ -130,7 +103,7 @@ def procrustes_residual(source, target) -> np.ndarray:
     Returns
     -------
     ndarray, shape (...)
-        One residual per pair of point sets; NaN when all target points coincide (0/0).
+        In [0, 1]; NaN when all target points coincide.
 
     Examples
     --------
@@ -148,22 +121,16 @@ def procrustes_residual(source, target) -> np.ndarray:
 
 
 def polygon_area(points) -> np.ndarray:
-    """Signed area of closed polygons ``(..., n, 2)`` (shoelace; positive when counter-clockwise).
-
-    With ``p_i`` the vertices minus their mean (centring keeps the cross products small) and
-    ``q_i = p_{(i+1) mod n}``::
-
-        area = 0.5 * sum_i (p_i[0] q_i[1] - p_i[1] q_i[0])
+    """Signed area of closed polygons (shoelace), positive when counter-clockwise.
 
     Parameters
     ----------
     points : array_like, shape (..., n, 2)
-        Polygon vertices in order; the last joins the first.
+        Vertices in order; the last joins the first.
 
     Returns
     -------
     ndarray, shape (...)
-        Signed areas: positive for counter-clockwise vertices, negative for clockwise ones.
 
     Examples
     --------
@@ -177,30 +144,19 @@ def polygon_area(points) -> np.ndarray:
 
 
 def mesh_volume(points, faces) -> np.ndarray:
-    """Signed volume enclosed by a closed triangle mesh ``(..., n, 3)`` (divergence theorem).
-
-    Positive when the faces are oriented counter-clockwise seen from outside. With ``a, b, c`` the
-    corners of face ``f`` after subtracting the mean of all vertices::
-
-        volume = sum_f a . (b x c) / 6
+    """Signed volume of a closed triangle mesh, positive for faces counter-clockwise seen from outside.
 
     Parameters
     ----------
     points : array_like, shape (..., n, 3)
-        Vertex positions; leading dimensions (e.g. time) broadcast.
+        Vertex positions; leading dimensions broadcast.
     faces : array_like of int, shape (m, 3)
-        Triangles, as indices into the ``n`` vertices.
+        Triangles as vertex indices.
 
     Returns
     -------
     ndarray, shape (...)
-        Signed volumes. For a mesh that is not closed the value depends on the vertex mean and is
-        not a volume.
-
-    Raises
-    ------
-    ValueError
-        If ``faces`` is not an integer ``(m, k)`` array of indices in ``[0, n)``.
+        ``sum_f a . (b x c) / 6`` about the vertex mean; not a volume for an open mesh.
 
     Examples
     --------
@@ -218,28 +174,18 @@ def mesh_volume(points, faces) -> np.ndarray:
 
 
 def element_orientations(points, elements) -> np.ndarray:
-    """Orientation of each element: segment direction, triangle normal or signed double area.
-
-    For an element ``(i, j)`` (k = 2) the direction ``p_j - p_i``; for a triangle ``(i, j, l)``
-    (k = 3) with ``u = p_j - p_i`` and ``v = p_l - p_i``, in 3D ``u x v`` (normal times twice the
-    area), in 2D ``u[0] v[1] - u[1] v[0]`` (twice the signed area).
+    """Orientation of each element: a segment's direction, a 3D triangle's ``u x v``, a 2D triangle's twice signed area.
 
     Parameters
     ----------
     points : array_like, shape (..., n, d)
-        Vertex positions, d = 2 or 3; leading dimensions broadcast.
+        Vertex positions, d = 2 or 3.
     elements : array_like of int, shape (m, 2) or (m, 3)
-        Segments or triangles, as indices into the ``n`` vertices.
+        Segments or triangles.
 
     Returns
     -------
-    ndarray, shape (..., m, d) or (..., m)
-        ``(..., m)`` for 2D triangles, ``(..., m, d)`` otherwise.
-
-    Raises
-    ------
-    ValueError
-        If ``elements`` is not an integer ``(m, k)`` array of indices in ``[0, n)``.
+    ndarray, shape (..., m, d), or (..., m) for 2D triangles
 
     Examples
     --------
@@ -261,32 +207,24 @@ def element_orientations(points, elements) -> np.ndarray:
 
 
 def _times(times) -> np.ndarray:
+    """Times as a 1D float array, checked by :func:`rotflow._checks.as_times`."""
     t, _ = as_times(times)
     return np.atleast_1d(t)
 
 
 def fa_over_time(flow, times) -> np.ndarray:
-    """FA (eq. 15) of the least-squares affine map from S[0] to S[t], for each time ``(T,)``.
-
-    ``fa[k] = affine_fa(flow.positions(0.0), flow.positions(times[k]))``: 0 while S[t] is a similar
-    copy of S[0].
+    """:func:`affine_fa` from S[0] to S[t] for each time.
 
     Parameters
     ----------
-    flow : RotationalFlow, StraightFlow or any flow
-        Anything with ``positions(t)`` returning ``(n, d)`` for a float and ``(T, n, d)`` for
-        an array of times.
+    flow : Flow
+        Any flow (:class:`rotflow.protocol.Flow`).
     times : float or array_like, shape (T,)
-        Sampled times (a float counts as one time).
+        Sampled times.
 
     Returns
     -------
     ndarray, shape (T,)
-
-    Raises
-    ------
-    ValueError
-        If ``times`` is not one-dimensional or holds NaN/inf.
 
     Examples
     --------
@@ -294,8 +232,7 @@ def fa_over_time(flow, times) -> np.ndarray:
     >>> from rotflow import RotationalFlow, shapes
     >>> a = shapes.ellipse(16)
     >>> b = shapes.similarity_2d(a, angle=1.0, scale=2.0)
-    >>> flow = RotationalFlow(a, np.eye(2), b, np.eye(2))
-    >>> fa = fa_over_time(flow, [0.0, 0.5, 1.0])
+    >>> fa = fa_over_time(RotationalFlow(a, np.eye(2), b, np.eye(2)), [0.0, 0.5, 1.0])
     >>> fa.shape, bool(fa[0] < 1e-12)
     ((3,), True)
     """
@@ -305,26 +242,18 @@ def fa_over_time(flow, times) -> np.ndarray:
 
 
 def procrustes_over_time(flow, times) -> np.ndarray:
-    """:func:`procrustes_residual` of S[t] against S[0] for each time ``(T,)``: 0 while S[t] is similar.
-
-    ``res[k] = procrustes_residual(flow.positions(0.0), flow.positions(times[k]))``.
+    """:func:`procrustes_residual` of S[t] against S[0] for each time.
 
     Parameters
     ----------
-    flow : RotationalFlow, StraightFlow or any flow
-        Anything with ``positions(t)`` returning ``(n, d)`` for a float and ``(T, n, d)`` for
-        an array of times.
+    flow : Flow
+        Any flow.
     times : float or array_like, shape (T,)
-        Sampled times (a float counts as one time).
+        Sampled times.
 
     Returns
     -------
     ndarray, shape (T,)
-
-    Raises
-    ------
-    ValueError
-        If ``times`` is not one-dimensional or holds NaN/inf.
 
     Examples
     --------
@@ -343,32 +272,22 @@ def procrustes_over_time(flow, times) -> np.ndarray:
 
 
 def size_over_time(flow, times, *, faces=None, closed: bool = True) -> np.ndarray:
-    """Enclosed area (2D closed curve) or volume (3D closed mesh, ``faces``) of S[t], ``(T,)``.
-
-    :func:`polygon_area` of ``flow.positions(times)`` in 2D, :func:`mesh_volume` with ``faces``
-    in 3D.
+    """Signed enclosed area (2D closed curve) or volume (3D mesh with faces) of S[t] for each time.
 
     Parameters
     ----------
-    flow : RotationalFlow, StraightFlow or any flow
-        Anything with ``positions(t)`` returning ``(n, d)`` for a float and ``(T, n, d)`` for
-        an array of times.
+    flow : Flow
+        Any flow.
     times : float or array_like, shape (T,)
-        Sampled times (a float counts as one time).
+        Sampled times.
     faces : array_like of int, shape (m, 3), optional
-        Triangles of a closed 3D mesh; required in 3D, ignored in 2D.
+        Triangles; required in 3D.
     closed : bool
-        Whether a 2D shape is a closed curve; an open one has no area.
+        Whether a 2D curve is closed; an open one raises ValueError.
 
     Returns
     -------
     ndarray, shape (T,)
-        Signed areas or volumes (positive for counter-clockwise curves and outward-facing meshes).
-
-    Raises
-    ------
-    ValueError
-        For a 2D shape with ``closed=False``, a 3D shape without ``faces``, or bad ``times``.
 
     Examples
     --------
@@ -390,55 +309,36 @@ def size_over_time(flow, times, *, faces=None, closed: bool = True) -> np.ndarra
 
 
 def folds(flow, times, elements) -> np.ndarray:
-    """Which elements fold (flip or collapse) at each sampled time.
+    """Which elements fold (flip or collapse) at each time.
 
-    An element's orientation at t (segment direction, triangle normal) is compared with its
-    orientation at 0 carried along by the flow's own rotations (the mean over its vertices of
-    ``E_t E_0^T``): the element folds at t when the two point into opposite half-spaces or the
-    element has collapsed (its length or area, along the carried direction, below
-    :attr:`Tolerances.collapse` of its initial one). Comparing against the transported orientation, not
-    the raw one, keeps a shape that simply turns by 180 degrees from counting as folded. For 2D
-    triangles the sign of the area is compared.
-
-    Precisely, with ``o_0`` and ``o_t`` the :func:`element_orientations` at 0 and t, ``k`` the
-    number of vertices of an element and ``c = sum_v E_t[v] E_0[v]^T o_0`` over its vertices
-    ``v`` (``k`` times the mean carried orientation), an element folds at t when::
-
-        c . o_t <= TOL.collapse * k * |o_0|^2            (segments; triangles in 3D)
-        o_t * o_0 <= TOL.collapse * o_0^2                 (triangles in 2D)
+    An element folds at t when its orientation there, compared with its orientation at 0 carried by the
+    flow's own rotations ``E_t E_0^T`` (mean over its vertices), is opposite or below
+    ``TOL.collapse`` of its initial size; a shape that merely turns a half turn does not fold.
 
     Parameters
     ----------
-    flow : RotationalFlow, StraightFlow or any flow
-        Anything with ``positions(t)`` and ``frames(t)`` (per-vertex frames ``(T, n, d, d)`` for
-        an array of times).
+    flow : Flow
+        Any flow (``positions`` and per-vertex ``frames``).
     times : float or array_like, shape (T,)
-        Sampled times (a float counts as one time).
+        Sampled times.
     elements : array_like of int, shape (m, 2) or (m, 3)
         Segments or triangles.
 
     Returns
     -------
     ndarray of bool, shape (T, m)
-        ``True`` where element ``j`` is folded at ``times[i]``.
-
-    Raises
-    ------
-    ValueError
-        If ``elements`` holds indices outside ``[0, n)`` or ``times`` is bad.
 
     Examples
     --------
-    The straight line between a curve and its half-turned copy passes every point through the
-    center, so every segment collapses at t = 1/2; the rotational flow keeps them all:
+    The straight line to a half-turned copy passes every point through the center at t = 1/2; the
+    rotational flow keeps every segment:
 
     >>> import numpy as np
     >>> from rotflow import RotationalFlow, StraightFlow, shapes, so2
     >>> a = shapes.ellipse(8)
     >>> half = so2.matrix_from_angle(np.pi)
     >>> segments = np.c_[np.arange(8), (np.arange(8) + 1) % 8]
-    >>> straight = StraightFlow(a, np.eye(2), -a, half)
-    >>> folds(straight, [0.0, 0.5, 1.0], segments).sum(axis=1).tolist()
+    >>> folds(StraightFlow(a, np.eye(2), -a, half), [0.0, 0.5, 1.0], segments).sum(axis=1).tolist()
     [0, 8, 0]
     >>> bool(folds(RotationalFlow(a, np.eye(2), -a, half), [0.0, 0.5, 1.0], segments).any())
     False
@@ -460,30 +360,18 @@ def folds(flow, times, elements) -> np.ndarray:
 
 
 def closest_approach(flow, times) -> np.ndarray:
-    """Smallest distance between two distinct vertices of S[t], for each time ``(T,)``.
-
-    A value near 0 at an interior time, where the end shapes keep their vertices apart, means that
-    two vertices collide on their way (the interpolation is not a diffeomorphism there).
-
-    ``closest[k] = min_{i != j} |p_i(t_k) - p_j(t_k)|`` over the vertices of
-    ``flow.positions(times[k])`` (a k-d tree nearest-neighbour query). Vertices that coincide give
-    0.
+    """Smallest distance between two distinct vertices of S[t] for each time (near 0 inside: a collision).
 
     Parameters
     ----------
-    flow : RotationalFlow, StraightFlow or any flow
-        Anything with ``positions(t)`` returning ``(n, d)`` for a float, n >= 2.
+    flow : Flow
+        Any flow with n >= 2 vertices.
     times : float or array_like, shape (T,)
-        Sampled times (a float counts as one time).
+        Sampled times.
 
     Returns
     -------
     ndarray, shape (T,)
-
-    Raises
-    ------
-    ValueError
-        If ``times`` is not one-dimensional or holds NaN/inf.
 
     Examples
     --------
@@ -505,7 +393,7 @@ def closest_approach(flow, times) -> np.ndarray:
 
 
 def shape_elements(n: int, dim: int, *, faces=None, closed: bool = True):
-    """The elements whose folds :func:`summarize` counts (and the collision detector checks).
+    """The elements :func:`summarize` checks for folds: 2D segments, 3D faces, None for a 3D point set.
 
     Parameters
     ----------
@@ -514,14 +402,13 @@ def shape_elements(n: int, dim: int, *, faces=None, closed: bool = True):
     dim : int
         2 or 3.
     faces : array_like of int, shape (m, 3), optional
-        3D: the triangles.
+        3D triangles.
     closed : bool
-        2D: whether the polyline closes with the segment ``(n-1, 0)``.
+        2D: whether the segment ``(n-1, 0)`` closes the polyline.
 
     Returns
     -------
     ndarray of int, shape (m, 2) or (m, 3), or None
-        2D: the segments ``(i, i+1)``; 3D: the faces (checked against ``n``), None for a point set.
 
     Examples
     --------
@@ -540,47 +427,26 @@ def shape_elements(n: int, dim: int, *, faces=None, closed: bool = True):
 
 
 def summarize(flow, times=None, *, faces=None, closed: bool = True) -> dict:
-    """The comparison numbers of one flow, as used by ``rotflow compare`` and the demo.
+    """The comparison numbers of one flow (``rotflow compare``, the demo).
 
     Parameters
     ----------
-    flow : RotationalFlow, StraightFlow or any flow
-        A flow between two shapes: anything with ``positions(t)`` and ``frames(t)``.
+    flow : Flow
+        Any flow.
     times : array_like, shape (T,), optional
-        Sampled times; default 41 evenly spaced in [0, 1]. The formulas below use the first and
-        last sampled times as the ends, so the times should run from 0 to 1.
+        Sampled times from 0 to 1; default 41 evenly spaced.
     faces : array_like of int, shape (m, 3), optional
-        Triangles of a 3D mesh (for volume and folds). Without faces a 2D shape is a polyline,
-        closed unless ``closed=False``, and a 3D shape a point set (no volume, no folds).
+        3D triangles; without them a 3D shape is a point set (no volume, no folds).
     closed : bool
-        Whether a 2D polyline is closed (its last vertex joins the first): only a closed one has
-        an area, and an open one has no closing segment to fold.
+        Whether a 2D polyline is closed (only then it has an area).
 
     Returns
     -------
     dict
-        With ``t_0..t_{T-1}`` the sampled times, ``FA(t)`` from :func:`fa_over_time` and ``A(t)``
-        the enclosed area (2D, closed) or volume (3D, faces) from :func:`size_over_time`:
-
-        ``max_fa``
-            ``max_k FA(t_k)``.
-        ``fa_excess``
-            ``max_k FA(t_k) - FA(t_{T-1})``.
-        ``size_dev``
-            ``max_k |A(t_k) - ((1 - t_k) A(t_0) + t_k A(t_{T-1}))| / (0.5 (|A(t_0)| + |A(t_{T-1})|))``
-            (signed sizes: a mirror image has the opposite sign), NaN when there is no area or
-            volume.
-        ``folds``
-            The number of elements (:func:`shape_elements`: segments in 2D, faces in 3D) that
-            :func:`folds` flags at one sampled time or more; 0 for a 3D point set.
-        ``closest``
-            ``min_k C(t_k) / min(C(t_0), C(t_{T-1}))`` with ``C`` from :func:`closest_approach`
-            (below 1: vertices approach on the way); NaN when an end has coinciding vertices.
-
-    Raises
-    ------
-    ValueError
-        If ``times`` is bad or ``faces`` holds indices outside the shape.
+        ``max_fa`` (max FA), ``fa_excess`` (max FA minus FA at the end), ``size_dev`` (largest
+        deviation of the signed size from linear, over the mean end size; NaN without a size),
+        ``folds`` (elements folded at some time), ``closest`` (min closest approach over the smaller
+        end's; NaN for coinciding end vertices).
 
     Examples
     --------

@@ -1,8 +1,7 @@
-"""Example shapes built in code: ellipses, a bladder-like contour, ellipsoid meshes, bending.
+"""Example shapes built in code, so that no files are needed: ellipses, a bladder-like contour, spheres, bending.
 
-They serve the demo, the paper's experiments and the tests, so no files are needed to try rotflow.
-Curves are ``(n, 2)`` arrays in counter-clockwise order; meshes are ``(points (n, 3), faces (m, 3))``
-with faces oriented counter-clockwise seen from outside.
+Curves are ``(n, 2)`` counter-clockwise; meshes are ``(points (n, 3), faces (m, 3))`` with faces
+counter-clockwise seen from outside.
 """
 
 from __future__ import annotations
@@ -20,31 +19,24 @@ __all__ = [
 
 
 def ellipse(n: int = 64, a: float = 2.0, b: float = 1.0, *, center=(0.0, 0.0), angle: float = 0.0, phase: float = 0.0) -> np.ndarray:
-    """``n`` points of an ellipse with semi-axes ``a`` (along x before turning) and ``b``.
+    """``n`` points ``(a cos s, b sin s)``, ``s = phase + 2 pi k / n``, turned by ``angle`` and moved to ``center``.
 
     Parameters
     ----------
     n : int
-        Number of points, evenly spaced in the ellipse's parameter ``s`` (not in arclength).
+        Number of points (evenly spaced in ``s``, not in arclength).
     a, b : float
-        Semi-axes along x and y, before the turn by ``angle``.
+        Semi-axes along x and y before the turn.
     center : array_like, shape (2,)
-        Where the center goes (applied after the turn).
+        Where the center goes.
     angle : float
-        Turn about the center, in radians, counter-clockwise.
+        Counter-clockwise turn, radians.
     phase : float
-        Parameter of the first point, in radians: point ``k`` is at
-        ``s = phase + 2 pi k / n``.
+        Parameter of the first point.
 
     Returns
     -------
     ndarray, shape (n, 2)
-        ``(a cos s, b sin s)`` turned by ``angle`` and moved to ``center``, counter-clockwise
-        for positive ``a`` and ``b``.
-
-    See Also
-    --------
-    similarity_2d : the turn and translation applied.
 
     Examples
     --------
@@ -57,20 +49,18 @@ def ellipse(n: int = 64, a: float = 2.0, b: float = 1.0, *, center=(0.0, 0.0), a
 
 
 def bladder(n: int = 80) -> np.ndarray:
-    """A smooth, asymmetric, bladder-like closed contour (a stand-in for the paper's manual contour).
+    """An asymmetric bladder-like contour, radius ``1 + 0.18 cos 2s - 0.08 cos 3s + 0.06 sin s``, x stretched by 1.3.
 
-    Its radius varies as ``1 + 0.18 cos 2s - 0.08 cos 3s + 0.06 sin s``: one flattened side, one
-    rounder dome, no symmetry that would hide a wrong correspondence.
+    It has no symmetry that would hide a wrong correspondence.
 
     Parameters
     ----------
     n : int
-        Number of points, evenly spaced in the angle ``s``.
+        Number of points, counter-clockwise from the positive x axis.
 
     Returns
     -------
     ndarray, shape (n, 2)
-        The points ``(1.3 r cos s, r sin s)``, counter-clockwise, starting on the positive x axis.
 
     Examples
     --------
@@ -86,23 +76,22 @@ def bladder(n: int = 80) -> np.ndarray:
 
 
 def similarity_2d(points, *, angle: float = 0.0, scale: float = 1.0, translation=(0.0, 0.0)) -> np.ndarray:
-    """Rotate by ``angle`` about the origin, scale, then translate: the transform of Theorem 1.
+    """``scale * R(angle) p + translation``: the transform of Theorem 1.
 
     Parameters
     ----------
     points : array_like, shape (..., 2)
-        The points to transform.
+        Points.
     angle : float
-        Counter-clockwise turn about the origin, in radians.
+        Counter-clockwise turn about the origin, radians.
     scale : float
-        Uniform scale factor, applied about the origin.
+        Uniform scale about the origin.
     translation : array_like, shape (2,)
         Added last.
 
     Returns
     -------
     ndarray, shape (..., 2)
-        ``scale * R(angle) p + translation`` for every point ``p``.
 
     Examples
     --------
@@ -116,34 +105,25 @@ def similarity_2d(points, *, angle: float = 0.0, scale: float = 1.0, translation
 
 
 def bend(points, curvature: float, *, axis: int = 0, up: int = 1) -> np.ndarray:
-    """Bend a shape along coordinate ``axis`` into an arc of the given curvature, toward ``up``.
+    """Wrap the line ``up = 0`` onto a circle of radius ``1/curvature`` without stretching it (2D or 3D).
 
-    The line ``up = 0`` is wrapped onto a circle of radius ``1/curvature`` without stretching it;
-    other points keep their distance from that line along the circle's normals. Curvature 0 is the
-    identity; a negative curvature bends the other way. Works for 2D and 3D points.
+    Other points keep their distance from that line along the circle's normals; curvature 0 is exact
+    identity (through ``sinc``), a negative one bends the other way.
 
     Parameters
     ----------
     points : array_like, shape (..., d)
-        The points to bend (d = 2 or 3); not modified.
+        Points; not modified.
     curvature : float
-        Curvature ``k`` of the arc the line ``up = 0`` is wrapped onto; the circle's center is at
-        ``up = 1/k`` (above the line for ``k > 0``).
+        Curvature of the arc; its center is at ``up = 1/curvature``.
     axis : int
-        Coordinate along which the shape is bent (arclength along the arc).
+        Coordinate along the arc.
     up : int
-        Coordinate that points toward the circle's center for positive curvature.
+        Coordinate toward the center for positive curvature.
 
     Returns
     -------
     ndarray, shape (..., d)
-        A bent copy; coordinates other than ``axis`` and ``up`` are unchanged.
-
-    Notes
-    -----
-    With ``a = k x`` and ``x``, ``y`` the ``axis`` and ``up`` coordinates, a point goes to
-    ``x' = (1/k - y) sin a`` and ``y' = 1/k - (1/k - y) cos a``, evaluated through ``sinc`` so
-    that the limit ``k -> 0`` is exact.
 
     Examples
     --------
@@ -164,22 +144,17 @@ def bend(points, curvature: float, *, axis: int = 0, up: int = 1) -> np.ndarray:
 
 
 def icosphere(subdivisions: int = 3) -> tuple[np.ndarray, np.ndarray]:
-    """Unit sphere triangulated by subdividing an icosahedron; faces counter-clockwise from outside.
-
-    ``10 * 4**k + 2`` vertices and ``20 * 4**k`` triangles for ``k`` subdivisions.
+    """Unit sphere from a subdivided icosahedron: ``10 * 4**k + 2`` vertices, ``20 * 4**k`` triangles.
 
     Parameters
     ----------
     subdivisions : int
-        Number ``k`` of times each triangle is split into four (new vertices pushed onto the
-        sphere); 0 gives the icosahedron.
+        Times ``k`` each triangle splits into four; 0 is the icosahedron.
 
     Returns
     -------
     points : ndarray, shape (10 * 4**k + 2, 3)
-        Unit vectors; the 12 icosahedron vertices come first.
     faces : ndarray of int64, shape (20 * 4**k, 3)
-        Vertex indices of each triangle.
 
     Examples
     --------
@@ -216,22 +191,18 @@ def icosphere(subdivisions: int = 3) -> tuple[np.ndarray, np.ndarray]:
 
 
 def ellipsoid(radii=(2.0, 1.0, 0.7), subdivisions: int = 3) -> tuple[np.ndarray, np.ndarray]:
-    """An ellipsoid mesh: the :func:`icosphere` scaled by ``radii`` along x, y, z.
+    """The :func:`icosphere` scaled by ``radii`` along x, y, z.
 
     Parameters
     ----------
     radii : array_like, shape (3,)
-        Semi-axes along x, y and z.
+        Semi-axes.
     subdivisions : int
-        Passed to :func:`icosphere`.
+        As in :func:`icosphere`.
 
     Returns
     -------
-    points : ndarray, shape (10 * 4**k + 2, 3)
-        The icosphere's vertices scaled by ``radii``.
-    faces : ndarray of int64, shape (20 * 4**k, 3)
-        The icosphere's triangles (scaling by positive radii keeps them counter-clockwise from
-        outside).
+    points, faces : ndarray
 
     Examples
     --------
