@@ -34,13 +34,7 @@ def _fmt_index(idx: tuple[int, ...]) -> str:
 
 
 def as_points(name: str, value, dim: int | None = None, *, allow_empty: bool = False) -> np.ndarray:
-    """Return ``value`` as a float64 array of shape ``(..., d)`` with d in {2, 3}, finite.
-
-    Raises
-    ------
-    ValueError
-        If the array is not numeric, has the wrong trailing dimension, is empty or holds NaN/inf.
-    """
+    """Return ``value`` as a float64 array of shape ``(..., d)`` with d in {2, 3}, finite."""
     try:
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as exc:

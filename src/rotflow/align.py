@@ -126,10 +126,6 @@ class AlignedFlow:
         t : float or array_like, shape (T,)
             Times; 0 and 1 give the user's shapes exactly.
 
-        Returns
-        -------
-        ndarray, shape (n, d) for a float, (T, n, d) for an array
-
         Examples
         --------
         >>> import numpy as np
@@ -153,15 +149,6 @@ class AlignedFlow:
         ----------
         t : float or array_like, shape (T,)
             Times.
-
-        Returns
-        -------
-        ndarray, shape (n, d) for a float, (T, n, d) for an array
-
-        Raises
-        ------
-        AttributeError
-            If the inner flow has no ``velocities``.
 
         Examples
         --------
@@ -196,10 +183,6 @@ class AlignedFlow:
         chunk : int
             Times evaluated (and held in memory) together.
 
-        Yields
-        ------
-        ndarray, shape (n, d)
-
         Examples
         --------
         >>> import numpy as np
@@ -227,10 +210,6 @@ class AlignedFlow:
         ----------
         t : float or array_like, shape (T,)
             Times; 0 and 1 give the user's frames exactly.
-
-        Returns
-        -------
-        ndarray, shape (n, d, d) for a float, (T, n, d, d) for an array
 
         Examples
         --------

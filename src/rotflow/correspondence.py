@@ -31,12 +31,6 @@ def resample_closed(points, n: int) -> np.ndarray:
         Points at arclengths ``k L / n`` (``L`` the perimeter, closing segment included) along the
         polyline, by linear interpolation; point 0 is ``points[0]``.
 
-    Raises
-    ------
-    ValueError
-        If ``points`` is not a finite ``(m, d)`` array with d = 2 or 3 and m >= 3, if ``n < 3``, or if the curve
-        has zero length.
-
     Examples
     --------
     >>> resample_closed([[0, 0], [2, 0], [2, 2], [0, 2]], 8).tolist()[:3]
@@ -78,11 +72,6 @@ def best_cyclic_shift(points0, points1, *, allow_reverse: bool = True) -> tuple[
     residual : float
         RMS distance after the best rigid alignment, with that order:
         ``sqrt(sum_i |R (a_i - mean a) - (b_order[i] - mean b)|**2 / n)``.
-
-    Raises
-    ------
-    ValueError
-        If the curves are not finite ``(n, d)`` arrays (d = 2 or 3) of the same shape.
 
     Examples
     --------

@@ -109,10 +109,6 @@ class _GeodesicFrames:
         t : float or array_like, shape (T,)
             Times.
 
-        Returns
-        -------
-        ndarray, shape ``batch + (d, d)`` or ``(T,) + batch + (d, d)``
-
         Examples
         --------
         >>> import numpy as np
@@ -138,10 +134,6 @@ class _GeodesicFrames:
             ``np.float32`` rounds the float64 result once.
         out : ndarray, optional
             C-contiguous float64 array of the result's shape to write into.
-
-        Returns
-        -------
-        ndarray, shape ``batch + (d,)`` or ``(T,) + batch + (d,)``
 
         Examples
         --------
@@ -174,10 +166,6 @@ class _GeodesicFrames:
             Times evaluated together (rounded down to a multiple of ``RESEED``); one buffer is reused, so a
             yielded array is valid until the next.
 
-        Yields
-        ------
-        ndarray, shape ``batch + (d,)``
-
         Examples
         --------
         >>> import numpy as np
@@ -203,10 +191,6 @@ class _GeodesicFrames:
         ----------
         t : float or array_like, shape (T,)
             Times.
-
-        Returns
-        -------
-        ndarray, shape ``batch + (d,)`` or ``(T,) + batch + (d,)``
 
         Examples
         --------

@@ -46,10 +46,6 @@ def shape_edges(points, *, faces=None, closed: bool | None = None, k: int = 8) -
     k : int
         Neighbours per point for 3D point sets.
 
-    Returns
-    -------
-    ndarray of int, shape (m, 2)
-
     Examples
     --------
     >>> from rotflow import shapes

@@ -92,10 +92,6 @@ class KeyframeFlow:
         t : float or array_like, shape (T,)
             Times (before the first or after the last key: the first or last piece extrapolated).
 
-        Returns
-        -------
-        ndarray, shape (n, d) for a float, (T, n, d) for an array
-
         Examples
         --------
         >>> import numpy as np
@@ -117,10 +113,6 @@ class KeyframeFlow:
         t : float or array_like, shape (T,)
             Times.
 
-        Returns
-        -------
-        ndarray, shape (n, d) for a float, (T, n, d) for an array
-
         Examples
         --------
         >>> import numpy as np
@@ -139,10 +131,6 @@ class KeyframeFlow:
         ----------
         t : float or array_like, shape (T,)
             Times.
-
-        Returns
-        -------
-        ndarray, shape (n, d, d) for a float, (T, n, d, d) for an array
 
         Examples
         --------

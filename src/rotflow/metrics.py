@@ -128,10 +128,6 @@ def polygon_area(points) -> np.ndarray:
     points : array_like, shape (..., n, 2)
         Vertices in order; the last joins the first.
 
-    Returns
-    -------
-    ndarray, shape (...)
-
     Examples
     --------
     >>> float(polygon_area([[0, 0], [2, 0], [2, 1], [0, 1]]))
@@ -183,10 +179,6 @@ def element_orientations(points, elements) -> np.ndarray:
     elements : array_like of int, shape (m, 2) or (m, 3)
         Segments or triangles.
 
-    Returns
-    -------
-    ndarray, shape (..., m, d), or (..., m) for 2D triangles
-
     Examples
     --------
     >>> p = [[0.0, 0.0], [2.0, 0.0], [0.0, 1.0]]
@@ -222,10 +214,6 @@ def fa_over_time(flow, times) -> np.ndarray:
     times : float or array_like, shape (T,)
         Sampled times.
 
-    Returns
-    -------
-    ndarray, shape (T,)
-
     Examples
     --------
     >>> import numpy as np
@@ -250,10 +238,6 @@ def procrustes_over_time(flow, times) -> np.ndarray:
         Any flow.
     times : float or array_like, shape (T,)
         Sampled times.
-
-    Returns
-    -------
-    ndarray, shape (T,)
 
     Examples
     --------
@@ -284,10 +268,6 @@ def size_over_time(flow, times, *, faces=None, closed: bool = True) -> np.ndarra
         Triangles; required in 3D.
     closed : bool
         Whether a 2D curve is closed; an open one raises ValueError.
-
-    Returns
-    -------
-    ndarray, shape (T,)
 
     Examples
     --------
@@ -323,10 +303,6 @@ def folds(flow, times, elements) -> np.ndarray:
         Sampled times.
     elements : array_like of int, shape (m, 2) or (m, 3)
         Segments or triangles.
-
-    Returns
-    -------
-    ndarray of bool, shape (T, m)
 
     Examples
     --------
@@ -369,10 +345,6 @@ def closest_approach(flow, times) -> np.ndarray:
     times : float or array_like, shape (T,)
         Sampled times.
 
-    Returns
-    -------
-    ndarray, shape (T,)
-
     Examples
     --------
     >>> import numpy as np
@@ -405,10 +377,6 @@ def shape_elements(n: int, dim: int, *, faces=None, closed: bool = True):
         3D triangles.
     closed : bool
         2D: whether the segment ``(n-1, 0)`` closes the polyline.
-
-    Returns
-    -------
-    ndarray of int, shape (m, 2) or (m, 3), or None
 
     Examples
     --------

@@ -65,10 +65,6 @@ def plural(n, noun: str, many: str | None = None) -> str:
         The plural, when the rule (``-s``; ``-es`` after s, x, ch, sh; ``-ies`` after a consonant
         and y; vertex, index, matrix, axis) does not give it.
 
-    Returns
-    -------
-    str
-
     Examples
     --------
     >>> plural(1, "time"), plural(3, "time"), plural(0, "mesh"), plural(2, "vertex"), plural(2, "point set")

@@ -52,10 +52,6 @@ class Flow(Protocol):
         t : float or array_like, shape (T,)
             Times; 0 and 1 give the shapes exactly.
 
-        Returns
-        -------
-        ndarray, shape (n, d) or (T, n, d)
-
         Examples
         --------
         >>> import numpy as np
@@ -71,10 +67,6 @@ class Flow(Protocol):
         ----------
         t : float or array_like, shape (T,)
             Times; 0 and 1 give the frames exactly.
-
-        Returns
-        -------
-        ndarray, shape (n, d, d) or (T, n, d, d)
 
         Examples
         --------
@@ -99,10 +91,6 @@ def iter_positions(flow: Flow, times, chunk: int = 64) -> Iterator[np.ndarray]:
         The times.
     chunk : int
         Times evaluated together (and held in memory).
-
-    Yields
-    ------
-    ndarray, shape (n, d)
 
     Examples
     --------

@@ -34,10 +34,6 @@ def ellipse(n: int = 64, a: float = 2.0, b: float = 1.0, *, center=(0.0, 0.0), a
     phase : float
         Parameter of the first point.
 
-    Returns
-    -------
-    ndarray, shape (n, 2)
-
     Examples
     --------
     >>> ellipse(4).round(12).tolist()
@@ -57,10 +53,6 @@ def bladder(n: int = 80) -> np.ndarray:
     ----------
     n : int
         Number of points, counter-clockwise from the positive x axis.
-
-    Returns
-    -------
-    ndarray, shape (n, 2)
 
     Examples
     --------
@@ -89,10 +81,6 @@ def similarity_2d(points, *, angle: float = 0.0, scale: float = 1.0, translation
     translation : array_like, shape (2,)
         Added last.
 
-    Returns
-    -------
-    ndarray, shape (..., 2)
-
     Examples
     --------
     >>> import numpy as np
@@ -120,10 +108,6 @@ def bend(points, curvature: float, *, axis: int = 0, up: int = 1) -> np.ndarray:
         Coordinate along the arc.
     up : int
         Coordinate toward the center for positive curvature.
-
-    Returns
-    -------
-    ndarray, shape (..., d)
 
     Examples
     --------
@@ -199,10 +183,6 @@ def ellipsoid(radii=(2.0, 1.0, 0.7), subdivisions: int = 3) -> tuple[np.ndarray,
         Semi-axes.
     subdivisions : int
         As in :func:`icosphere`.
-
-    Returns
-    -------
-    points, faces : ndarray
 
     Examples
     --------

@@ -45,11 +45,6 @@ def pyplot():
     module
         ``matplotlib.pyplot``.
 
-    Raises
-    ------
-    ImportError
-        When matplotlib is not installed; the message names the ``plot`` extra.
-
     Examples
     --------
     >>> plt = pyplot()
@@ -76,10 +71,6 @@ def literal(text) -> str:
     text : object
         Converted with ``str``.
 
-    Returns
-    -------
-    str
-
     Examples
     --------
     >>> literal("x$_$y.vtk")
@@ -102,10 +93,6 @@ def closed_loop(points, closed: bool = True) -> np.ndarray:
         Vertices of a polyline.
     closed : bool
         Whether the curve is closed (its last vertex joins its first).
-
-    Returns
-    -------
-    ndarray, shape (n + 1, d) or (n, d)
 
     Examples
     --------
@@ -187,10 +174,6 @@ def shade(verts, base) -> np.ndarray:
     base : sequence of float
         Base colour (RGB or RGBA, 0 to 1); a triangle facing the light keeps it, one seen
         edge-on is darkened to 35 percent.
-
-    Returns
-    -------
-    ndarray, shape (m, 4)
 
     Examples
     --------

@@ -103,10 +103,6 @@ def figure_curves(paths: dict, times, *, closed: bool = True, title: str | None 
     centers : ndarray (n, 2), optional
         Centres of rotation to draw (purple) in the first panel (Fig. 2 style).
 
-    Returns
-    -------
-    matplotlib.figure.Figure
-
     Examples
     --------
     >>> from rotflow import shapes
@@ -160,10 +156,6 @@ def near_centres(centers, shapes, reach: float = CENTRE_REACH) -> np.ndarray:
         Kept: centres inside the shapes' bounding box grown by ``reach`` times its largest side on
         every side.
 
-    Returns
-    -------
-    ndarray of bool, shape (n,)
-
     Examples
     --------
     >>> c = np.array([[0.5, 0.5], [3.0, 0.0], [1e17, 0.0], [np.nan, 0.0]])
@@ -204,10 +196,6 @@ def figure_centers(p0, p1, centers, mid, *, closed: bool = True, title: str | No
         Closed curves.
     title : str, optional
         Axes title.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
 
     Examples
     --------
@@ -258,10 +246,6 @@ def figure_snapshots(paths: dict, faces, times, *, title: str | None = None, ele
         Figure title.
     elev, azim : float
         Camera elevation and azimuth in degrees.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
 
     Examples
     --------
@@ -401,10 +385,6 @@ def figure_distances(distance, names, *, rho: float, align: str, groups=None, un
     unit : str
         The members' length unit when known (e.g. "mm"); default "the members' length unit".
 
-    Returns
-    -------
-    matplotlib.figure.Figure
-
     Examples
     --------
     >>> fig = figure_distances(np.array([[0.0, 1.0], [1.0, 0.0]]), ["a", "b"], rho=1.0, align="rigid")
@@ -496,10 +476,6 @@ def figure_embedding(coords, values, names, *, groups=None):
     groups : sequence of str, optional
         Each member's group: one colour per group and a legend.
 
-    Returns
-    -------
-    matplotlib.figure.Figure
-
     Examples
     --------
     >>> xy = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
@@ -552,10 +528,6 @@ def figure_explained(explained, members: int, *, shown: int, share: float):
         How many modes to draw (1 to m).
     share : float
         The cumulative share that chose ``shown`` (said in the title).
-
-    Returns
-    -------
-    matplotlib.figure.Figure
 
     Examples
     --------
@@ -617,10 +589,6 @@ def animation_frames(paths: dict, times, *, faces=None, closed: bool = True, tit
     caption : str
         The text under each frame, formatted with its time (``"mode 1 at {:+.2f} SD"`` when the
         "times" are standard deviations along a mode).
-
-    Yields
-    ------
-    ndarray, shape (h, w, 3), uint8
 
     Examples
     --------

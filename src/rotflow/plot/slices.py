@@ -104,10 +104,6 @@ def scale_bar_length(extent: float) -> float:
     extent : float
         The width drawn (millimetres), positive.
 
-    Returns
-    -------
-    float
-
     Examples
     --------
     >>> scale_bar_length(36.0), scale_bar_length(250.0), scale_bar_length(3.0)
@@ -266,11 +262,6 @@ def figure_slices(volumes, times, contours, *, labels: bool = False, centre=None
     -------
     matplotlib.figure.Figure
         The slices, and for intensities a colour bar of the grey levels.
-
-    Raises
-    ------
-    ImportError
-        Without matplotlib (``pip install 'rotflow[plot]'``), or nibabel when ``affine`` is given.
 
     Examples
     --------
@@ -495,10 +486,6 @@ def slice_viewer_page(volumes, times, vertices, faces=None, *, labels: bool = Fa
         sentence to the note.
     window : (float, float), optional
         Intensities: the values the grey levels 0 and 255 stand for (a colour bar on the page).
-
-    Returns
-    -------
-    str
 
     Examples
     --------

@@ -255,17 +255,6 @@ def viewer_page(flows: dict, times, *, faces=None, closed: bool = True, title: s
     str
         A complete HTML document.
 
-    Raises
-    ------
-    ImportError
-        If plotly is not installed (``pip install 'rotflow[view]'``).
-    ValueError
-        If ``flows`` is empty or its entries differ in size.
-
-    See Also
-    --------
-    write_viewer : the page written to a file.
-
     Examples
     --------
     >>> import numpy as np
@@ -420,11 +409,6 @@ def page_bytes_bound(n: int, n_faces: int = 0, *, methods: int = 2, samples: int
         ``x0``, ``x1`` and its rotation, 9 float32, the source's points counted once per method)
         ``4 (9 + 3 samples) n`` bytes, plus ``12`` bytes per triangle, all times 4/3 for base64.
 
-    Raises
-    ------
-    ImportError
-        If plotly is not installed.
-
     Examples
     --------
     >>> page_bytes_bound(1000, 2000) - page_bytes_bound(0)  # 128 bytes per vertex of a closed mesh
@@ -464,15 +448,6 @@ def write_viewer(path, flows: dict, times, *, faces=None, closed: bool = True, t
         How long Play takes from the first time to the last.
     slider : {"time", "sd"}
         Time or standard deviations along a mode, as in :func:`viewer_page`.
-
-    Raises
-    ------
-    ImportError
-        If plotly is not installed (``pip install 'rotflow[view]'``).
-    ValueError
-        As :func:`viewer_page`.
-    OSError
-        If the file cannot be written.
 
     Examples
     --------
