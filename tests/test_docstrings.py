@@ -5,7 +5,7 @@ Public means: in a module whose dotted path has no part starting with "_", liste
 and properties. Each needs a docstring; callables with parameters need a ``Parameters`` section that
 names exactly the parameters of the signature (``self``/``cls``, ``*args`` and ``**kwargs`` aside), and
 every function and class an ``Examples`` section (run by ``--doctest-modules``). Properties need a
-summary line only.
+summary line only. The application (``rotflow.cli``) is not API: its docstrings are one paragraph.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ import rotflow
 def _modules():
     names = [rotflow.__name__]
     for info in pkgutil.walk_packages(rotflow.__path__, prefix="rotflow."):
-        if any(part.startswith("_") for part in info.name.split(".")[1:]):
+        if any(part.startswith("_") for part in info.name.split(".")[1:]) or info.name.startswith("rotflow.cli"):
             continue
         names.append(info.name)
     return sorted(names)

@@ -1,18 +1,7 @@
-"""Every claim of the paper, statement by statement, beside the number that checks it.
-
-:func:`claims` takes the numbers of :mod:`rotflow.cli.reproduce.paper` and returns one row per claim:
-the paper's words (``claim``, with ``section``), what was measured (``measured``), the ``verdict``,
-the ``reason`` when the paper's behaviour does not appear, and the figure (``where``). Verdicts are
-one of:
-
-* ``holds``;
-* ``holds for ...``: the behaviour appears on a stated range of a swept parameter;
-* ``partly holds``: part of the statement holds, the rest as the reason says;
-* ``does not hold on our shapes``;
-* ``not checkable here``: the statement needs data that is not available (the reason says which).
-
-``holds`` is True for the first verdict, False for ``does not hold`` and ``partly holds``, and
-None otherwise.
+"""Every claim of the paper beside the number that checks it: one row per claim (``section``, ``claim``,
+``measured``, ``verdict``, ``reason``, ``where``), the verdict one of :data:`VERDICTS` ("holds",
+"holds for ..." a stated parameter range, "partly holds", "does not hold on our shapes", "not
+checkable here").
 """
 
 from __future__ import annotations
@@ -42,32 +31,7 @@ def _range(x, ok, unit=""):
 
 
 def claims(numbers: dict) -> list[dict]:
-    """The paper's claims beside the measured numbers, each with a verdict.
-
-    Parameters
-    ----------
-    numbers : dict
-        ``{"fig1": ..., "fig2": ..., "fig4": ..., "sweeps": ..., "fig6": ..., "fig7": ...,
-        "theory": ...}``, the numbers of the functions of :mod:`rotflow.cli.reproduce.paper` of
-        those names.
-
-    Returns
-    -------
-    list of dict
-        Keys ``section``, ``claim``, ``measured``, ``verdict``, ``holds``, ``reason``, ``where``.
-
-    Examples
-    --------
-    >>> from rotflow.cli.reproduce import paper
-    >>> nums = {"fig1": paper.fig1()[0], "fig2": paper.fig2()[0], "fig4": paper.fig4()[0],
-    ...         "sweeps": paper.sweeps(strengths=[1.0, 3.0], bends=[0.5, 0.85])[0],
-    ...         "fig6": paper.fig6(angles_deg=[0, 90, 170, 180], scales=[1.5], turns_deg=[50, 80])[0],
-    ...         "fig7": paper.fig7()[0], "theory": paper.theory(phis=[1.0], sigmas=[2.0], psis=[1.0])}
-    >>> rows = claims(nums)
-    >>> rows[0]["verdict"], all(r["verdict"].startswith(VERDICTS) for r in rows)
-    ('holds', True)
-    >>> import matplotlib.pyplot as plt; plt.close("all")
-    """
+    """The paper's claims beside the measured numbers, each with a verdict."""
     n1, n2, n4, sw, n6, n7, th = (numbers[k] for k in ("fig1", "fig2", "fig4", "sweeps", "fig6", "fig7", "theory"))
     panes = {r["pane"].split(":")[0]: r for r in n4["panes"]}
     out = []

@@ -1,15 +1,6 @@
-"""Which frames should meshes get? Mesh normal frames against neighbourhood rotations.
-
-For pairs of corresponding meshes (and rigidly moved copies) the rotational flow is run with each way
-of getting per-vertex rotations, and with the straight line, and scored by:
-
-* ``max_fa``: max over t of the FA of the least-squares affine map S[0] -> S[t] (eq. 15);
-* ``fa_excess``: how far an interior S[t] is more anisotropic than the target,
-  ``max_t FA(t) - FA(1)`` (0 when, as the paper reports for rotational flows, FA peaks at t = 1);
-* ``vol_dev``: max over t of ``|V(t) - ((1 - t) V0 + t V1)|`` relative to ``(V0 + V1) / 2``;
-* ``folds``: triangles that flip or collapse at some sampled t (:func:`rotflow.metrics.folds`);
-* ``rigid_res``: for a shape and its own rigidly moved copy, max over t of the Procrustes residual
-  (0 when every S[t] is congruent to S[0]).
+"""Which frames should meshes get: mesh normal frames against neighbourhood rotations (and the straight
+line), scored on corresponding meshes and rigid copies by ``max_fa``, ``fa_excess``, ``vol_dev``,
+``folds`` and ``rigid_res`` (the Procrustes residual of a rigid copy; 0 when every S[t] is congruent).
 """
 
 from __future__ import annotations
@@ -33,30 +24,7 @@ VARIANTS = {
 
 
 def rigid_copy(points, angle: float, axis=(1.0, 2.0, 0.5), shift=(30.0, -10.0, 5.0)) -> np.ndarray:
-    """``points`` turned by ``angle`` about ``axis`` through their centroid and shifted.
-
-    Parameters
-    ----------
-    points : array_like, shape (n, 3)
-        The shape.
-    angle : float
-        Turn in radians.
-    axis : sequence of float
-        Axis direction (normalised here).
-    shift : sequence of float
-        Translation applied after the turn.
-
-    Returns
-    -------
-    ndarray, shape (n, 3)
-
-    Examples
-    --------
-    >>> p = np.eye(3)
-    >>> q = rigid_copy(p, np.pi / 2, shift=(0.0, 0.0, 0.0))
-    >>> bool(np.allclose(np.linalg.norm(q - q.mean(0), axis=1), np.linalg.norm(p - p.mean(0), axis=1)))
-    True
-    """
+    """``points`` turned by ``angle`` about ``axis`` through their centroid and shifted."""
     p = np.asarray(points, dtype=np.float64)
     ax = np.asarray(axis, dtype=np.float64)
     rot = matrix_from_axis_angle(ax / np.linalg.norm(ax), angle)
@@ -65,32 +33,7 @@ def rigid_copy(points, angle: float, axis=(1.0, 2.0, 0.5), shift=(30.0, -10.0, 5
 
 
 def score(p0, p1, faces, times=None, **kwargs) -> dict:
-    """The scores of one flow between meshes ``p0`` and ``p1`` with shared ``faces``.
-
-    Parameters
-    ----------
-    p0, p1 : array_like, shape (n, 3)
-        Corresponding meshes.
-    faces : array_like of int, shape (m, 3)
-        Shared triangles.
-    times : array_like, optional
-        Sample times (21 evenly spaced by default).
-    **kwargs
-        Passed to :func:`rotflow.flow_between` (``align`` defaults to ``"none"``).
-
-    Returns
-    -------
-    dict
-        ``max_fa``, ``fa_excess``, ``vol_dev``, ``folds``, ``rigid_res`` (see the module).
-
-    Examples
-    --------
-    >>> from rotflow import shapes
-    >>> p, f = shapes.icosphere(1)
-    >>> s = score(p, rigid_copy(p, 1.0), f, times=np.linspace(0, 1, 5))
-    >>> bool(s["rigid_res"] < 1e-9), s["folds"]
-    (True, 0)
-    """
+    """The scores of one flow between meshes ``p0`` and ``p1`` with shared ``faces``."""
     times = np.linspace(0.0, 1.0, 21) if times is None else np.asarray(times)
     flow = flow_between(p0, p1, faces=faces, **{"align": "none", **kwargs})  # as measured in docs/frames.md
     summary = metrics.summarize(flow, times, faces=faces)  # the numbers rotflow compare reports
@@ -104,32 +47,7 @@ def score(p0, p1, faces, times=None, **kwargs) -> dict:
 
 
 def compare_on_pairs(meshes, faces, *, angles=(0.0, np.pi / 2, 5 * np.pi / 6), pairs=None) -> list[dict]:
-    """Score every variant on every pair of ``meshes``, each target also rigidly moved by ``angles``.
-
-    Parameters
-    ----------
-    meshes : sequence of array_like, shape (n, 3)
-        Corresponding meshes.
-    faces : array_like of int, shape (m, 3)
-        Their shared triangles.
-    angles : sequence of float
-        Rigid turns applied to each target (0: the target as it is).
-    pairs : sequence of (int, int), optional
-        Index pairs to compare (all by default).
-
-    Returns
-    -------
-    list of dict
-        One row per (pair, angle, variant) with the scores of :func:`score`.
-
-    Examples
-    --------
-    >>> from rotflow import shapes
-    >>> p, f = shapes.icosphere(1)
-    >>> rows = compare_on_pairs([p, 1.2 * p], f, angles=(0.0,))
-    >>> len(rows) == len(VARIANTS)
-    True
-    """
+    """Score every variant on every pair of ``meshes``, each target also rigidly moved by ``angles``."""
     pairs = list(combinations(range(len(meshes)), 2)) if pairs is None else pairs
     rows = []
     for i, j in pairs:
@@ -141,24 +59,7 @@ def compare_on_pairs(meshes, faces, *, angles=(0.0, np.pi / 2, 5 * np.pi / 6), p
 
 
 def markdown_table(rows) -> str:
-    """Mean (and max) of each score per rigid angle and variant, as a Markdown table.
-
-    Parameters
-    ----------
-    rows : list of dict
-        Rows of :func:`compare_on_pairs`.
-
-    Returns
-    -------
-    str
-
-    Examples
-    --------
-    >>> from rotflow import shapes
-    >>> p, f = shapes.icosphere(1)
-    >>> print(markdown_table(compare_on_pairs([p, 1.2 * p], f, angles=(0.0,))).splitlines()[0][:20])
-    | target turned by |
-    """
+    """Mean (and max) of each score per rigid angle and variant, as a Markdown table."""
     lines = [
         "| target turned by | variant | mean max FA | FA excess mean / max | volume deviation mean / max | folded triangles mean / max | pairs with folds |",
         "| --- | --- | --- | --- | --- | --- | --- |",
@@ -176,31 +77,7 @@ def markdown_table(rows) -> str:
 
 
 def main(argv=None) -> int:
-    """``python -m rotflow.cli.reproduce.frame_choice FILE.vtk ...``: print the comparison table.
-
-    Parameters
-    ----------
-    argv : list of str, optional
-        Mesh files (by default the command line's).
-
-    Returns
-    -------
-    int
-        0.
-
-    Examples
-    --------
-    >>> import os, tempfile
-    >>> from rotflow import shapes
-    >>> from rotflow.io import Shape, write_shape
-    >>> p, f = shapes.icosphere(1)
-    >>> with tempfile.TemporaryDirectory() as d:
-    ...     files = [os.path.join(d, f"s{k}.vtk") for k in range(2)]
-    ...     _ = write_shape(files[0], Shape(p, f)), write_shape(files[1], Shape(shapes.bend(p, 0.3), f))
-    ...     main(files)  # doctest: +ELLIPSIS
-    | target turned by | variant | ...
-    0
-    """
+    """``python -m rotflow.cli.reproduce.frame_choice FILE.vtk ...``: print the comparison table."""
     import sys
 
     files = sys.argv[1:] if argv is None else argv

@@ -1,11 +1,6 @@
-"""The paper's experiments, remade from shapes built in code (Figs. 1, 2, 4, 5, 6, 7).
-
-Each ``fig*`` function returns ``(numbers, figure)``: ``numbers`` is a dict of arrays and scalars
-(written as CSV by :func:`rotflow.cli.reproduce.report.reproduce`), the figure a matplotlib figure
-(a dict of them for Fig. 5). :func:`theory` checks the equations of section 2 on grids of
-parameters, :func:`sweeps` runs the Fig. 4 cases whose outcome depends on the shapes over a range of
-their parameter, and :mod:`rotflow.cli.reproduce.claims` turns all the numbers into the paper's claims
-with a verdict each.
+"""The paper's experiments remade from shapes built in code: each ``fig*`` returns ``(numbers, figure)``
+(a dict of figures for Fig. 5), :func:`theory` checks section 2's equations on parameter grids and
+:func:`sweeps` runs the shape-dependent Fig. 4 cases over their parameter.
 """
 
 from __future__ import annotations
@@ -47,24 +42,7 @@ def _angle_at(c, p, q) -> float:
 
 
 def fig1():
-    """Fig. 1's three panes: an oriented point's arc, the geometry of eq. 1, and resumption.
-
-    Returns
-    -------
-    numbers : dict
-        ``resumption_max_error`` (section 2.1.2), ``radius_spread`` (the path is a circle),
-        ``subtended_error`` (the angle x0-c-x1 equals theta, eq. 1), ``concurrency_error`` (the
-        frame turns with the point, eq. 2), ``resumed_angle_error`` (angle x_t-c-x1 equals
-        (1 - t) theta), ``theta``.
-    figure : matplotlib.figure.Figure
-
-    Examples
-    --------
-    >>> numbers, fig = fig1()
-    >>> bool(numbers["resumption_max_error"] < 1e-12), round(numbers["theta"], 6)
-    (True, 2.0)
-    >>> pyplot().close(fig)
-    """
+    """Fig. 1's three panes: an oriented point's arc, the geometry of eq. 1, and resumption."""
     x0, x1 = np.array([[0.0, 0.0]]), np.array([[3.0, 1.0]])
     e0, e1 = so2.matrix_from_angle([0.3]), so2.matrix_from_angle([0.3 + 2.0])
     f = RotationalFlow(x0, e0, x1, e1)
@@ -157,30 +135,7 @@ def fig1():
 # -- Fig. 2 ----------------------------------------------------------------------------------------
 
 def fig2(phi=2.2, sigma=1.6, tau=(3.0, 1.5)):
-    """A curve, a similar copy, their centres of rotation (a similar curve), rotations about them.
-
-    Parameters
-    ----------
-    phi, sigma : float
-        Rotation angle and scale of the similarity S[0] -> S[1].
-    tau : tuple of float
-        Its translation.
-
-    Returns
-    -------
-    numbers : dict
-        Theorem 1 (``centres_*``), Theorem 2 (``rotations_about_centres_max_residual``), Theorem 3
-        (``similar_max_residual``, ``eq8_max_error``), eq. 7's constant (``eq7_*``), ``scale2`` over
-        ``t``.
-    figure : matplotlib.figure.Figure
-
-    Examples
-    --------
-    >>> numbers, fig = fig2()
-    >>> bool(numbers["centres_procrustes_residual"] < 1e-9)
-    True
-    >>> pyplot().close(fig)
-    """
+    """A curve, a similar copy, their centres of rotation (a similar curve), rotations about them."""
     s0 = shapes.bladder(80)
     s1 = shapes.similarity_2d(s0, angle=phi, scale=sigma, translation=tau)
     flow = flow_between(s0, s1, align="none")  # the paper's own flow
@@ -304,25 +259,7 @@ def _pane_numbers(name, a, b, flow):
 
 
 def fig4():
-    """All twelve panes: similar, non-similar and concave-to-convex interpolations of ellipses.
-
-    Top 3 also shows the centres of rotation (purple) with S[0.5] and its own centres' curve.
-
-    Returns
-    -------
-    numbers : dict
-        ``panes``: one dict of measures per pane (similarity residual, fitted rotation and
-        translation, indentation excess, conic and bent-ellipse residuals, tips at each end, ...);
-        ``top3_centres_residual``: Procrustes residual of top 3's centres against S[0].
-    figure : matplotlib.figure.Figure
-
-    Examples
-    --------
-    >>> numbers, fig = fig4()
-    >>> [r["pane"] for r in numbers["panes"]][:2]
-    ['top 1: congruent (rigid)', 'top 2: scaling only']
-    >>> pyplot().close(fig)
-    """
+    """All twelve panes: similar, non-similar and concave-to-convex interpolations of ellipses."""
     rows = []
     plt = _plt()
     from ...plot.figures import draw_curves
@@ -345,37 +282,7 @@ def fig4():
 
 
 def sweeps(strengths=np.arange(0.0, 3.01, 0.25), bends=np.round(np.arange(0.2, 0.951, 0.05), 2)):
-    """Fig. 4's shape-dependent statements over a range of their parameter.
-
-    * center 4 (an indentation forms between ellipses): the full affine map scaled,
-      ``I + s (A - I)`` for each strength ``s`` (``s = 1`` is the pane);
-    * bottom 1 (a pair of protrusions at each end of S[0.5]): the bend ``k`` of the concave and
-      convex curves (``k = 0.5`` is the pane), once with each vertex turning the short way, as the
-      paper defines theta in (-pi, pi] (``axis_sign="canonical"``), and once with rotflow's default
-      consistent turning.
-
-    Parameters
-    ----------
-    strengths : array_like
-        Strengths of the affine map.
-    bends : array_like
-        Curvatures ``k``, below 1 (the bent ellipse's inner side folds at k = 1).
-
-    Returns
-    -------
-    numbers : dict
-        ``strength`` and ``indentation`` (max over interior t, over the curve's width);
-        ``bend``, ``max_turn_deg`` (largest frame turn of a vertex), and per turning rule
-        ``tips_<rule>`` (fewest tips over the two ends of S[0.5]) and ``folds_<rule>``.
-    figure : matplotlib.figure.Figure
-
-    Examples
-    --------
-    >>> numbers, fig = sweeps(strengths=[1.0, 3.0], bends=[0.5, 0.85])
-    >>> numbers["tips_canonical"].tolist()
-    [1, 2]
-    >>> pyplot().close(fig)
-    """
+    """Fig. 4's shape-dependent statements over a range of their parameter."""
     e = shapes.ellipse(64, 2.0, 1.0)
     strengths, bends = np.asarray(strengths, dtype=float), np.asarray(bends, dtype=float)
     dent = []
@@ -454,23 +361,7 @@ def _fa_pair(p0, p1, faces, times=TIMES, **kw):
 
 
 def fig5():
-    """3D flows between similar and between non-similar surfaces (snapshots, both methods).
-
-    Returns
-    -------
-    numbers : dict
-        Empty (Fig. 6 measures these pairs).
-    figures : dict of str -> matplotlib.figure.Figure
-        ``"similar"`` and ``"non-similar"``.
-
-    Examples
-    --------
-    >>> _, figs = fig5()
-    >>> sorted(figs)
-    ['non-similar', 'similar']
-    >>> for f in figs.values():
-    ...     pyplot().close(f)
-    """
+    """3D flows between similar and between non-similar surfaces (snapshots, both methods)."""
     from ...plot.figures import figure_snapshots
 
     p, f = _surface()
@@ -486,37 +377,7 @@ NON_SIMILAR_TURNS = np.arange(0, 181, 10)
 
 
 def fig6(angles_deg=NEAR_180, scales=np.geomspace(0.25, 4.0, 13), turns_deg=NON_SIMILAR_TURNS, frame_noise=0.02):
-    """FA of S[0] -> S[t]: over t (similar pair); max over t vs scale; vs angle; over t (non-similar).
-
-    Beyond the paper's four panes: the rotational flow's FA against its closed form
-    (:func:`rotflow.cli.reproduce.measures.fa_similar_3d`); the angle sweep again with frames carrying
-    ``frame_noise`` radians of noise, once with each vertex turning the short way (the paper's
-    definition) and once with rotflow's consistent turning; and the non-similar pair with its turn
-    about z swept over ``turns_deg``.
-
-    Parameters
-    ----------
-    angles_deg : array_like
-        Rotation angles of the similar target, in degrees (0 to 180).
-    scales : array_like
-        Scales of the similar target.
-    turns_deg : array_like
-        Turns of the non-similar target about z, in degrees (the pair of Fig. 5 turns by 0.9 rad).
-    frame_noise : float
-        Angle of the random rotation applied to each target frame in the noisy sweep.
-
-    Returns
-    -------
-    numbers : dict of arrays
-    figure : matplotlib.figure.Figure
-
-    Examples
-    --------
-    >>> n, fig = fig6(angles_deg=[0, 90, 180], scales=[1.5], turns_deg=[50])
-    >>> bool(abs(n["maxfa_angle_rotational"][-1] - n["maxfa_angle_closed_form"][-1]) < 1e-9)
-    True
-    >>> pyplot().close(fig)
-    """
+    """FA of S[0] -> S[t]: over t (similar pair); max over t vs scale; vs angle; over t (non-similar)."""
     p, f = _surface()
     angles_deg, scales, turns_deg = (np.asarray(v, dtype=float) for v in (angles_deg, scales, turns_deg))
     over_t = _fa_pair(p, _similar(p, **SIM), f)
@@ -623,24 +484,7 @@ def _edges(faces):
 
 
 def fig7():
-    """An m-rep interpolation and its implied boundary (bent, twisted, shrinking: an exhalation-like change).
-
-    Returns
-    -------
-    numbers : dict
-        Boundary volumes at ``t`` per method; ``spoke_normal_error``: the largest angle (radians)
-        between ``U+1 - U-1`` and the interpolated frame's e1 over atoms and times (section 2.3);
-        ``radius_geometric_error``: the largest relative deviation of the spoke lengths from
-        ``r0 (r1 / r0)^t``.
-    figure : matplotlib.figure.Figure
-
-    Examples
-    --------
-    >>> n, fig = fig7()
-    >>> bool(n["spoke_normal_error"] < 1e-9)
-    True
-    >>> pyplot().close(fig)
-    """
+    """An m-rep interpolation and its implied boundary (bent, twisted, shrinking: an exhalation-like change)."""
     from ...medial import bend_model, ellipsoid_model, twist_model
     from ...medial.boundary import boundary_mesh, smooth_boundary
     from ...medial.outputs import figure_medial, medial_flows
@@ -670,32 +514,7 @@ def fig7():
 # -- section 2, on grids of parameters -------------------------------------------------------------
 
 def theory(phis=np.linspace(-np.pi, np.pi, 17), sigmas=(0.25, 0.5, 0.8, 1.25, 2.0, 4.0), psis=np.linspace(-3.0, 3.0, 13)):
-    """The equations of section 2 checked on grids of the similarity's angle and scale.
-
-    Parameters
-    ----------
-    phis : array_like
-        Rotation angles of the similarity (0 is left out: it is eq. 3's case, checked apart).
-    sigmas : sequence of float
-        Its scales (not 1: the rigid case is checked apart).
-    psis : array_like
-        Rotation angles about the similar set (Theorem 2).
-
-    Returns
-    -------
-    dict
-        Largest errors over the grids (``eq3_*``, ``eq4_error``, ``eq9_error``, ``theorem2_residual``,
-        ``reverse_centres_error``, ``eq7_grid_error`` (eq. 7 with its sign and constant corrected),
-        ``rigid_centres_spread``, ``eq10_error``, ``affine_3d_residual``)
-        and the monotonicity of eq. 8 (``monotone_cases``, ``cases``, ``min_scale2``,
-        ``endpoint_slope_at_pi``).
-
-    Examples
-    --------
-    >>> n = theory(phis=[-2.0, 1.0, np.pi], sigmas=[0.5, 2.0], psis=[1.0])
-    >>> n["monotone_cases"] == n["cases"], bool(n["eq9_error"] < 1e-9)
-    (True, True)
-    """
+    """The equations of section 2 checked on grids of the similarity's angle and scale."""
     rng = np.random.default_rng(11)
     s0 = shapes.bladder(40)
     out = {}

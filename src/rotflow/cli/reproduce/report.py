@@ -47,17 +47,7 @@ def _write_csv(path: Path, columns: dict) -> None:
 
 
 def verdict_counts(claims) -> dict:
-    """Count the claims by verdict, "holds for a parameter range" apart from "holds".
-
-    Every verdict that starts with "holds for" (the experiment was swept and the paper's behaviour
-    appears in part of the range) counts as "holds for a parameter range"; every other verdict counts
-    as itself. Keys come in the order first met.
-
-    Examples
-    --------
-    >>> verdict_counts([{"verdict": "holds"}, {"verdict": "holds for sigma < 2"}, {"verdict": "holds"}])
-    {'holds': 2, 'holds for a parameter range': 1}
-    """
+    """Count the claims by verdict, "holds for a parameter range" apart from "holds"."""
     counts: dict = {}
     for c in claims:
         key = "holds for a parameter range" if c["verdict"].startswith("holds for") else c["verdict"]
@@ -66,37 +56,14 @@ def verdict_counts(claims) -> dict:
 
 
 def headline(claims) -> str:
-    """One line: how many claims, and how many of each verdict (:func:`verdict_counts`).
-
-    Examples
-    --------
-    >>> headline([{"verdict": "holds"}, {"verdict": "holds for sigma < 2"}])
-    '2 claims: 1 holds; 1 holds for a parameter range.'
-    """
+    """One line: how many claims, and how many of each verdict (:func:`verdict_counts`)."""
     counts = verdict_counts(claims)
     noun = "claim" if len(claims) == 1 else "claims"
     return f"{len(claims)} {noun}: " + "; ".join(f"{v} {k}" for k, v in counts.items()) + "."
 
 
 def markdown_report(claims: list[dict]) -> str:
-    """report.md: the table of claims, a summary of the verdicts, and every figure with its caption.
-
-    Parameters
-    ----------
-    claims : list of dict
-        Rows of :func:`rotflow.cli.reproduce.claims.claims`.
-
-    Returns
-    -------
-    str
-        Markdown.
-
-    Examples
-    --------
-    >>> row = {"section": "2.1", "claim": "c", "measured": "m", "verdict": "holds", "reason": "", "where": "Fig. 1"}
-    >>> "| 2.1 | c | m | holds |  | Fig. 1 |" in markdown_report([row])
-    True
-    """
+    """report.md: the table of claims, a summary of the verdicts, and every figure with its caption."""
     lines = [
         "# Reproducing Levy, Foskey & Pizer, *Rotational-Flows for Interpolation Between Sampled Surfaces*",
         "",
@@ -128,28 +95,7 @@ def markdown_report(claims: list[dict]) -> str:
 
 
 def reproduce(out: Path, progress=None) -> list[dict]:
-    """Write every figure, its numbers and report.md into the folder ``out`` (which must exist).
-
-    Parameters
-    ----------
-    out : pathlib.Path
-        An existing folder.
-    progress : callable, optional
-        Called with 1 after each of the 6 steps.
-
-    Returns
-    -------
-    list of dict
-        The claims (:func:`rotflow.cli.reproduce.claims.claims`).
-
-    Examples
-    --------
-    Not run here (it takes a minute; tests/test_paper.py runs it in full):
-
-    >>> import tempfile, pathlib
-    >>> with tempfile.TemporaryDirectory() as d:  # doctest: +SKIP
-    ...     rows = reproduce(pathlib.Path(d))
-    """
+    """Write every figure, its numbers and report.md into the folder ``out`` (which must exist)."""
     from ...plot.drawing import save_figure
 
     out = Path(out)
