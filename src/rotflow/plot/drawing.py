@@ -1,15 +1,7 @@
-"""Drawing helpers shared by every matplotlib figure of rotflow (plots, medial figures, the paper).
+"""Drawing helpers shared by rotflow's matplotlib figures (plots, medial figures, the paper).
 
-matplotlib is an optional extra (``pip install 'rotflow[plot]'``): :func:`pyplot` imports it on first
-use, selects the headless Agg backend, and raises an ImportError naming the extra when it is missing.
-
-Every text rotflow draws is literal: titles, labels, tick labels and legends carry names of files and
-texts read from files, and a ``$`` in them is a character, not the start of matplotlib's mathtext (a
-name such as ``x$_$y.vtk`` made matplotlib raise while laying the figure out). Each such text passes
-through :func:`literal` where it is handed to matplotlib; rotflow's figures use no mathtext, and
-matplotlib's settings (``text.parse_math``) are left as the user has them.
-The other helpers are plain numpy, except :func:`setup_3d` and :func:`save_figure`, which act on
-matplotlib objects handed to them.
+matplotlib is the optional ``plot`` extra: :func:`pyplot` imports it on first use on the headless Agg
+backend. Every text drawn from a file name or file content passes through :func:`literal`.
 """
 
 from __future__ import annotations
@@ -38,12 +30,7 @@ LIGHT = np.array([0.4, -0.5, 0.75]) / np.linalg.norm([0.4, -0.5, 0.75])
 
 
 def pyplot():
-    """``matplotlib.pyplot`` on the headless Agg backend, imported on first use.
-
-    Returns
-    -------
-    module
-        ``matplotlib.pyplot``.
+    """``matplotlib.pyplot`` on the headless Agg backend, imported on first use (an ImportError names the extra).
 
     Examples
     --------
@@ -59,12 +46,7 @@ def pyplot():
 
 
 def literal(text) -> str:
-    r"""``text`` as matplotlib draws it literally: every ``$`` escaped, so that no mathtext is parsed.
-
-    matplotlib reads a text with two or more unescaped ``$`` as mathtext (and raises on a name such
-    as ``x$_$y.vtk``); an escaped ``\$`` is drawn as ``$`` and nothing else changes. Every title,
-    label, tick label, legend entry and annotation of rotflow that holds a file name or a text read
-    from a file goes through this helper.
+    r"""``text`` with every ``$`` escaped, so matplotlib draws it literally (``x$_$y.vtk`` would be mathtext and raise).
 
     Parameters
     ----------
@@ -85,14 +67,14 @@ def literal(text) -> str:
 
 
 def closed_loop(points, closed: bool = True) -> np.ndarray:
-    """The points of a curve ready to draw: the first point repeated at the end when ``closed``.
+    """A curve's points ready to draw: the first repeated at the end when ``closed``.
 
     Parameters
     ----------
     points : array_like, shape (n, d)
-        Vertices of a polyline.
+        Polyline vertices.
     closed : bool
-        Whether the curve is closed (its last vertex joins its first).
+        Whether the curve is closed.
 
     Examples
     --------
@@ -106,19 +88,14 @@ def closed_loop(points, closed: bool = True) -> np.ndarray:
 
 
 def limits(arrays, pad: float = 0.05):
-    """Common axis limits of several point arrays, padded by ``pad`` times their span.
+    """Common axis limits ``(lo, hi)`` of several point arrays, padded by ``pad`` times their span.
 
     Parameters
     ----------
     arrays : sequence of array_like, each shape (..., d)
-        Point sets that are to fit in the same axes.
+        Point sets to fit in the same axes.
     pad : float
-        Margin on each side, as a fraction of the span along each coordinate.
-
-    Returns
-    -------
-    lo, hi : ndarray, shape (d,)
-        Lower and upper limits per coordinate.
+        Margin per side, as a fraction of the span.
 
     Examples
     --------
@@ -134,16 +111,16 @@ def limits(arrays, pad: float = 0.05):
 
 
 def setup_3d(ax, lo, hi, elev: float, azim: float) -> None:
-    """Give a 3D axes the limits ``lo``-``hi`` at true scale, a camera, and no axis decorations.
+    """Give a 3D axes the limits ``lo``-``hi`` at true scale, a camera, and no decorations.
 
     Parameters
     ----------
     ax : mpl_toolkits.mplot3d.Axes3D
-        The axes to set up.
+        The axes.
     lo, hi : array_like, shape (3,)
-        Lower and upper limits per coordinate (see :func:`limits`).
+        Limits (:func:`limits`).
     elev, azim : float
-        Camera elevation and azimuth in degrees.
+        Camera elevation and azimuth, degrees.
 
     Examples
     --------
@@ -165,15 +142,14 @@ def setup_3d(ax, lo, hi, elev: float, azim: float) -> None:
 
 
 def shade(verts, base) -> np.ndarray:
-    """RGBA colours of triangles lit by :data:`LIGHT`, two-sided (a fold stays visible).
+    """RGBA colours of triangles lit by :data:`LIGHT`, two-sided so that a fold stays visible (edge-on: 35%).
 
     Parameters
     ----------
     verts : array_like, shape (m, 3, 3)
-        The triangles' corners.
+        Triangle corners.
     base : sequence of float
-        Base colour (RGB or RGBA, 0 to 1); a triangle facing the light keeps it, one seen
-        edge-on is darkened to 35 percent.
+        Base colour, RGB(A) in [0, 1].
 
     Examples
     --------
@@ -197,6 +173,7 @@ def check_times(paths: dict, times) -> None:
     paths : dict of str -> array_like, shape (T, n, d)
         Positions over time per method.
     times : array_like, shape (T,)
+        The times.
 
     Examples
     --------
@@ -212,30 +189,23 @@ def check_times(paths: dict, times) -> None:
 
 
 def save_figure(fig, path, dpi: float = 110) -> None:
-    """Save a matplotlib figure and close it.
+    """Save a figure (format by suffix) and close it; a PNG's ``Software`` text is rotflow's provenance line.
+
+    That mark is how a rerun with ``--force`` knows the picture is rotflow's to replace
+    (:func:`rotflow.io.atomic.owned_file`).
 
     Parameters
     ----------
     fig : matplotlib.figure.Figure
+        The figure.
     path : str or os.PathLike
-        Output file; its suffix (``.png``, ``.svg``, ``.pdf``) picks the format. A PNG's
-        ``Software`` text records rotflow's version and command line (:mod:`rotflow.io.provenance`).
+        ``.png``, ``.svg`` or ``.pdf``.
     dpi : float
         Resolution of raster formats.
 
-    Notes
-    -----
-    A PNG's ``Software`` text is ``rotflow <version>``: the mark by which a rerun with ``--force``
-    knows the picture is rotflow's to replace (:func:`rotflow.io.atomic.owned_file`).
-
     Examples
     --------
-    >>> import tempfile, pathlib
-    >>> fig, ax = pyplot().subplots(figsize=(1, 1))
-    >>> with tempfile.TemporaryDirectory() as d:
-    ...     save_figure(fig, pathlib.Path(d) / "x.png", dpi=20)
-    ...     print(sorted(p.name for p in pathlib.Path(d).iterdir()))
-    ['x.png']
+    ``save_figure(fig, "x.png", dpi=20)`` writes the file (tests/test_plot_files.py).
     """
     from ..io.provenance import line
 

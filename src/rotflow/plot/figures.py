@@ -1,15 +1,8 @@
-"""Pictures and animations with matplotlib (headless, Agg), written with imageio.
+"""Pictures and animations with matplotlib (headless Agg), written with imageio.
 
-* 2D: the paper's Fig. 4 style, one axes per method with S[t] drawn thicker as t grows, and Fig. 2
-  style, the centres of rotation beside the shapes.
-* Cohorts: the distance heatmap (names on the axes, the distance's unit on its colour bar), the
-  classical MDS embedding (names where they overlap nothing, coloured by group), the variance the
-  principal modes explain.
-* 3D: shaded snapshots of S[t] at a few times, the same camera and scale for every panel; the
-  animation uses the same renderer.
-
-matplotlib's 3D axes draw with the painter's algorithm, which is enough for the closed, convex-ish
-surfaces of this field at the sizes a picture can show (it needs no GPU and no display).
+2D: Fig. 4 style curves per method and Fig. 2 style centres of rotation; cohorts: the distance
+heatmap, the MDS embedding, the explained variance; 3D: shaded snapshots (one camera for all panels;
+the painter's algorithm suffices for the closed surfaces drawn) and animations.
 """
 
 from __future__ import annotations
@@ -44,22 +37,22 @@ __all__ = [
 
 
 def draw_curves(ax, pos, times, *, closed: bool = True, cmap="viridis", lo=None, hi=None) -> None:
-    """Draw S[t] for each time on ``ax``, the line thickening and its colour advancing with t.
+    """Draw S[t] per time on ``ax``, the line thickening and its colour advancing with t.
 
     Parameters
     ----------
     ax : matplotlib.axes.Axes
-        2D axes to draw on.
+        2D axes.
     pos : array_like, shape (T, n, 2)
-        S[t] for each of ``times``.
+        S[t] per time.
     times : array_like, shape (T,)
-        The times; the earliest is drawn thinnest, the latest thickest.
+        The times.
     closed : bool
-        Join each curve's last vertex to its first.
+        Closed curves.
     cmap : str
-        matplotlib colour map along t.
+        Colour map along t.
     lo, hi : array_like, shape (2,), optional
-        Axis limits (both or neither); by default matplotlib's.
+        Axis limits (both or neither).
 
     Examples
     --------
@@ -88,20 +81,20 @@ def draw_curves(ax, pos, times, *, closed: bool = True, cmap="viridis", lo=None,
 
 
 def figure_curves(paths: dict, times, *, closed: bool = True, title: str | None = None, centers=None):
-    """Fig. 4 style: per method, S[t] for each time, the line thickening with t.
+    """Fig. 4 style: one panel per method, S[t] per time, the line thickening with t.
 
     Parameters
     ----------
     paths : dict of str -> ndarray (T, n, 2)
-        Positions over ``times`` for each method label.
+        Positions over ``times`` per method label.
     times : array_like, shape (T,)
-        The times of the shapes in ``paths``.
+        Their times.
     closed : bool
-        Closed curves (the last vertex joins the first).
+        Closed curves.
     title : str, optional
         Figure title.
     centers : ndarray (n, 2), optional
-        Centres of rotation to draw (purple) in the first panel (Fig. 2 style).
+        Centres of rotation drawn in the first panel (far ones left out, :func:`near_centres`).
 
     Examples
     --------
@@ -141,20 +134,18 @@ def figure_curves(paths: dict, times, *, closed: bool = True, title: str | None 
 
 
 def near_centres(centers, shapes, reach: float = CENTRE_REACH) -> np.ndarray:
-    """Which centres of rotation a picture of ``shapes`` can show: finite and near the shapes.
+    """Which centres of rotation a picture can show: finite and within ``reach`` shape widths of the shapes' box.
 
-    A vertex that (nearly) does not turn has its centre of rotation on the perpendicular bisector
-    far away (about 1e17 for a straight stretch): drawn, it would shrink the shapes to a dot.
+    A vertex that barely turns has its centre about 1e17 away; drawn, it would shrink the shapes to a dot.
 
     Parameters
     ----------
     centers : array_like, shape (n, d)
-        Centres of rotation (NaN or inf for a vertex that does not turn).
+        Centres (NaN or inf where a vertex does not turn).
     shapes : sequence of array_like, each shape (..., d)
         What the picture shows.
     reach : float
-        Kept: centres inside the shapes' bounding box grown by ``reach`` times its largest side on
-        every side.
+        Growth of the bounding box per side, in its largest side.
 
     Examples
     --------
@@ -181,15 +172,14 @@ def _centres_label(kept) -> str:
 
 
 def figure_centers(p0, p1, centers, mid, *, closed: bool = True, title: str | None = None):
-    """Fig. 2 style: S[0] and S[1] (black), their centres of rotation (purple), S[0.5] dashed.
+    """Fig. 2 style: S[0] and S[1] (black), their centres of rotation (purple, far ones left out), S[0.5] dashed.
 
     Parameters
     ----------
     p0, p1 : array_like, shape (n, 2)
         S[0] and S[1].
     centers : ndarray, shape (n, 2)
-        Centres of rotation; rows that are not finite or lie far from the shapes (vertices that
-        (nearly) do not turn, :func:`near_centres`) are left out, and the legend says how many.
+        Centres of rotation.
     mid : array_like, shape (n, 2)
         S[0.5].
     closed : bool
@@ -241,11 +231,11 @@ def figure_snapshots(paths: dict, faces, times, *, title: str | None = None, ele
     faces : array_like of int, shape (m, 3)
         Shared triangles.
     times : array_like, shape (T,)
-        The times of the shapes.
+        Their times.
     title : str, optional
         Figure title.
     elev, azim : float
-        Camera elevation and azimuth in degrees.
+        Camera elevation and azimuth, degrees.
 
     Examples
     --------
@@ -334,17 +324,12 @@ def figure_collisions(shots: dict, *, faces=None, closed: bool = True, title: st
 # -- cohorts -----------------------------------------------------------------------------------------
 
 def group_colours(groups) -> dict:
-    """A colour per group, in the order the groups first appear (matplotlib's tab10, then tab20).
+    """A hex colour per group, in order of first appearance (tab10, then tab20).
 
     Parameters
     ----------
     groups : sequence of str
         Each member's group.
-
-    Returns
-    -------
-    dict of str -> str
-        Hex colours.
 
     Examples
     --------
@@ -360,6 +345,7 @@ def group_colours(groups) -> dict:
 
 
 def _group_legend(where, colours: dict, **kw) -> None:
+    """A legend of the groups' colours on ``where`` (an axes or a figure)."""
     from matplotlib.patches import Patch
 
     where.legend(handles=[Patch(color=c, label=literal(g)) for g, c in colours.items()], title="group", fontsize=7,
@@ -367,23 +353,22 @@ def _group_legend(where, colours: dict, **kw) -> None:
 
 
 def figure_distances(distance, names, *, rho: float, align: str, groups=None, unit: str = ""):
-    """The distance heatmap of a cohort: names on both axes (every m-th when there are many), the
-    distance's unit on the colour bar, members coloured by group when groups are given.
+    """A cohort's distance heatmap: names on both axes (every m-th beyond ``HEATMAP_NAMES``), the unit on the colour bar.
 
     Parameters
     ----------
     distance : array_like, shape (k, k)
-        Flow distances, in the members' length unit.
+        Flow distances.
     names : sequence of str
-        The members' names (drawn literally).
+        Members' names.
     rho : float
-        The cohort's size (the length of a radian in the distance), said in the title.
+        The cohort's size (the length of a radian in the distance), in the title.
     align : str
-        The prealignment, said in the title.
+        The prealignment, in the title.
     groups : sequence of str, optional
-        Each member's group: a coloured strip above the matrix, coloured names and a legend.
+        Each member's group: a coloured strip, coloured names and a legend.
     unit : str
-        The members' length unit when known (e.g. "mm"); default "the members' length unit".
+        The length unit when known; default "the members' length unit".
 
     Examples
     --------
@@ -426,9 +411,7 @@ def figure_distances(distance, names, *, rho: float, align: str, groups=None, un
 
 
 def _place_labels(fig, ax, xy, names, *, fontsize: float = 7.0, marker_points: float = 6.0) -> int:
-    """Name the points where a name overlaps no other name and no other point and stays inside the
-    axes: greedily, the points farthest from the middle first, each trying eight places around it.
-    Returns how many are named (the texts' gid is "member")."""
+    """Name each point where the name overlaps no other name or point and stays inside the axes (greedy, farthest from the middle first, eight places each); returns how many are named."""
     fig.canvas.draw()  # the layout and the limits are fixed from here on: positions in pixels hold
     renderer = fig.canvas.get_renderer()
     xy = np.asarray(xy, dtype=float)
@@ -462,19 +445,18 @@ def _place_labels(fig, ax, xy, names, *, fontsize: float = 7.0, marker_points: f
 
 
 def figure_embedding(coords, values, names, *, groups=None):
-    """The classical MDS embedding of a cohort: a point per member, named where the name overlaps no
-    other name or point (the title says how many are named), coloured by group when groups are given.
+    """A cohort's classical MDS embedding: a point per member, named where the name overlaps nothing, coloured by group.
 
     Parameters
     ----------
     coords : array_like, shape (k, 2)
-        The members' first two MDS coordinates (:func:`rotflow.cli.cohort.classical_mds`).
+        The members' first two MDS coordinates.
     values : array_like, shape (k,)
-        The eigenvalues (the title says the share the two axes hold).
+        The eigenvalues (the title gives the two axes' share).
     names : sequence of str
-        The members' names (drawn literally).
+        Members' names.
     groups : sequence of str, optional
-        Each member's group: one colour per group and a legend.
+        Each member's group.
 
     Examples
     --------
@@ -515,19 +497,18 @@ def figure_embedding(coords, values, names, *, groups=None):
 
 
 def figure_explained(explained, members: int, *, shown: int, share: float):
-    """The variance the principal modes explain: bars per mode and the cumulative share, for the first
-    ``shown`` modes (the title says how many there are and where the rest are).
+    """The variance the first ``shown`` principal modes explain: bars per mode and the cumulative share.
 
     Parameters
     ----------
     explained : array_like, shape (m,)
-        Each mode's share of the variance (summing to 1).
+        Each mode's share (summing to 1).
     members : int
-        The cohort's size, said in the title.
+        The cohort's size.
     shown : int
-        How many modes to draw (1 to m).
+        Modes drawn (1 to m).
     share : float
-        The cumulative share that chose ``shown`` (said in the title).
+        The cumulative share that chose ``shown``.
 
     Examples
     --------
@@ -566,29 +547,26 @@ def figure_explained(explained, members: int, *, shown: int, share: float):
 
 def animation_frames(paths: dict, times, *, faces=None, closed: bool = True, title: str | None = None, size=(8.0, 4.0), dpi=80,
                      caption: str = "t = {:.2f}"):
-    """Yield RGB images ``(h, w, 3)``, one per time, the methods side by side (2D or 3D).
-
-    One figure is drawn once and only the geometry is updated per frame.
+    """Yield one RGB image ``(h, w, 3)`` per time, the methods side by side; the figure is drawn once and only the geometry updated.
 
     Parameters
     ----------
     paths : dict of str -> ndarray, shape (T, n, d)
-        Positions over ``times`` per method (d = 2 or 3).
+        Positions over ``times`` per method.
     times : array_like, shape (T,)
-        The times, printed under each frame.
+        The times.
     faces : array_like of int, shape (m, 3), optional
-        Shared triangles (3D).
+        Triangles (3D).
     closed : bool
         Closed curves (2D).
     title : str, optional
         Figure title.
     size : tuple of float
-        Figure size in inches.
+        Figure size, inches.
     dpi : float
         Pixels per inch.
     caption : str
-        The text under each frame, formatted with its time (``"mode 1 at {:+.2f} SD"`` when the
-        "times" are standard deviations along a mode).
+        Text under each frame, formatted with its time.
 
     Examples
     --------
@@ -649,29 +627,23 @@ def animation_frames(paths: dict, times, *, faces=None, closed: bool = True, tit
 
 
 def write_animation(path, frames, *, fps: float = 12.0) -> None:
-    """Write images to ``.gif`` (looping) or ``.mp4`` (H.264 through imageio-ffmpeg).
+    """Write images as a looping ``.gif`` or an H.264 ``.mp4`` (imageio-ffmpeg).
 
-    A GIF is encoded in memory and written through Python, so a full disk is an OSError; ffmpeg
-    writes the MP4 itself and reports nothing when its disk fills up, so the written video is probed
-    and a short one is an error.
+    ffmpeg reports nothing when its disk fills up, so the written video is probed and a short one is an
+    OutputError.
 
     Parameters
     ----------
     path : str or os.PathLike
-        Output file, ``.gif`` or ``.mp4``.
+        ``.gif`` or ``.mp4``.
     frames : iterable of ndarray, shape (h, w, 3)
-        RGB images (see :func:`animation_frames`).
+        RGB images (:func:`animation_frames`).
     fps : float
         Frames per second.
 
     Examples
     --------
-    >>> import tempfile, pathlib
-    >>> images = [np.full((8, 8, 3), v, dtype=np.uint8) for v in (0, 255)]
-    >>> with tempfile.TemporaryDirectory() as d:
-    ...     write_animation(pathlib.Path(d) / "a.gif", images, fps=2)
-    ...     print(sorted(p.name for p in pathlib.Path(d).iterdir()))
-    ['a.gif']
+    ``write_animation("a.gif", animation_frames(paths, times), fps=12)`` writes the file (tests/test_plot_files.py).
     """
     from ..io.provenance import line
 

@@ -1,25 +1,8 @@
-"""Slices of warped volumes with the shape's contour: a picture (matplotlib) and a slice-viewer page.
+"""Slices of warped volumes with the shape's contour: a picture (matplotlib) and a self-contained slice-viewer page.
 
-``rotflow warp`` (:mod:`rotflow.cli.warp`) draws, for a few times, the three orthogonal slices
-through the shape's centre with the contour where the shape at that time cuts each slice
-(:func:`figure_slices`), and writes one self-contained HTML page (no network, no library) with a
-slider over the times, one over the slices and a choice of the slicing axis, the contour drawn by
-the page itself from the shape's triangles (:func:`write_slice_viewer`).
-
-Coordinates are voxel indices of the image: a shape is passed as its points mapped by the inverse
-of the image's affine (in the shapes' coordinates). Slices are drawn with the first in-plane axis
-to the right and the second upwards, as the voxels are stored (the image is not turned).
-
-Given the image's affine (NIfTI's RAS+ world, as nibabel reads it), both the picture and the page
-say where the patient is (:func:`slice_orientation`): each slice's edges carry the anatomical letter
-of the direction its axis runs (R/L, A/P, S/I; the nearest one, by
-``nibabel.orientations.aff2axcodes``, and the picture says so when the affine is oblique by more
-than :data:`OBLIQUE_DEGREES`), each slicing axis is named (sagittal, coronal, axial), a slice whose
-horizontal axis runs left-right says whether it is drawn radiological (the patient's right on the
-viewer's left) or neurological (on the viewer's right), voxels are drawn at their true aspect (their
-sizes the affine's column norms) with a millimetre scale bar, and intensities get a colour bar.
-An image stored the other way in x (its affine flipped) is drawn as stored, with the letters
-swapped: nothing is mirrored to hide the storage order.
+Coordinates are voxel indices; slices are drawn as stored (first in-plane axis right, second up),
+never turned or mirrored. Given the image's RAS+ affine, both say where the patient is (letters,
+view, radiological or neurological, true aspect, scale bar): docs/images.md.
 """
 
 from __future__ import annotations
@@ -47,26 +30,23 @@ _WORD = {"L": "left", "R": "right", "A": "anterior", "P": "posterior", "S": "sup
 
 
 def slice_orientation(affine, axis: int, step: int = 1) -> dict:
-    """Where the patient is on a slice drawn as :func:`figure_slices` draws it (``axis`` held fixed).
+    """Where the patient is on a slice across voxel ``axis`` (letters by ``nibabel.orientations.aff2axcodes``).
 
     Parameters
     ----------
     affine : array_like, shape (4, 4)
-        The image's voxel-to-world affine in RAS+ millimetres (NIfTI's world, as nibabel reads it).
+        Voxel-to-world affine, RAS+ millimetres.
     axis : int
-        The voxel axis across the slice (0, 1 or 2); the other two are drawn to the right and up.
+        The voxel axis across the slice; the other two are drawn right and up.
     step : int
-        The slice shows every ``step``-th voxel (the page's subsampling): the voxel sizes scale.
+        Subsampling of the drawn voxels (scales the spacing).
 
     Returns
     -------
     dict
-        ``left``, ``right``, ``bottom``, ``top``: the anatomical letter at each edge; ``view``:
-        sagittal, coronal or axial; ``convention``: "radiological" (the patient's right on the
-        viewer's left), "neurological" (on the viewer's right) or "" (left-right is not the
-        horizontal axis: sagittal slices); ``spacing``: the millimetres of one drawn pixel to the
-        right and up; ``oblique``: the largest angle (degrees) of a voxel axis from its anatomical
-        axis.
+        ``left``, ``right``, ``bottom``, ``top`` (letters), ``view`` (sagittal, coronal, axial),
+        ``convention`` ("radiological", "neurological" or "" for sagittal), ``spacing`` (mm per drawn
+        pixel, right and up), ``oblique`` (largest angle of a voxel axis from its anatomical axis, degrees).
 
     Examples
     --------
@@ -97,12 +77,12 @@ def slice_orientation(affine, axis: int, step: int = 1) -> dict:
 
 
 def scale_bar_length(extent: float) -> float:
-    """A round length (1, 2 or 5 times a power of ten) of at most a quarter of ``extent``, for a scale bar.
+    """A scale bar's length: 1, 2 or 5 times a power of ten, at most a quarter of ``extent``.
 
     Parameters
     ----------
     extent : float
-        The width drawn (millimetres), positive.
+        The width drawn (mm), positive.
 
     Examples
     --------
@@ -135,7 +115,7 @@ def _conventions_said(orients) -> str:
 
 
 def plane_segments(points, faces, axis: int, value: float) -> np.ndarray:
-    """Where a triangle mesh cuts the plane ``points[:, axis] = value``: one segment per cut triangle.
+    """Where a triangle mesh cuts the plane ``points[:, axis] = value``: one segment ``(2, 2)`` per cut triangle, in the other two axes.
 
     Parameters
     ----------
@@ -147,11 +127,6 @@ def plane_segments(points, faces, axis: int, value: float) -> np.ndarray:
         0, 1 or 2.
     value : float
         The plane.
-
-    Returns
-    -------
-    ndarray, shape (s, 2, 2)
-        Each segment's two end points in the plane's coordinates (the two other axes, in order).
 
     Examples
     --------
@@ -184,23 +159,16 @@ def plane_segments(points, faces, axis: int, value: float) -> np.ndarray:
 
 
 def to_bytes(volume, *, labels: bool, window=None):
-    """A volume as uint8 for display, and the window used.
+    """A volume as uint8 display codes, and the window (intensities) or the sorted labels (label maps).
 
     Parameters
     ----------
     volume : array_like
         The voxels.
     labels : bool
-        Label maps: each distinct label gets its own code (0 stays 0; 1.. in sorted order of the
-        labels, modulo 255).
+        Label maps: 0 stays 0, the others 1.. in sorted order (modulo 255).
     window : (float, float), optional
-        Intensities: the values shown as black and white; default the 1st and 99.5th percentiles.
-
-    Returns
-    -------
-    codes : ndarray of uint8, the volume's shape
-    window : (float, float) or ndarray
-        The window (intensities), or the sorted labels (labels).
+        Intensities shown black and white; default the 1st and 99.5th percentiles.
 
     Examples
     --------
@@ -238,30 +206,24 @@ def _letter(ax, text, x, y, ha, va):
 
 
 def figure_slices(volumes, times, contours, *, labels: bool = False, centre=None, title: str = "", affine=None):
-    """The three orthogonal slices through ``centre`` at each time, with the shape's contour.
+    """The three orthogonal slices through ``centre`` at each time with the shape's contour (a matplotlib figure).
 
     Parameters
     ----------
     volumes : sequence of ndarray (X, Y, Z)
-        The warped volumes, one per time (a few: one column each).
+        The warped volumes, one column per time.
     times : sequence of float
+        Their times.
     contours : sequence of (points (n, 3), faces (m, 3) or None)
-        The shape at each time, in voxel indices; without faces its points near the slice are drawn.
+        The shape per time in voxel indices; without faces, the points near the slice.
     labels : bool
-        Draw label colours instead of grey levels.
+        Label colours instead of grey levels.
     centre : array_like, shape (3,), optional
         The voxel the slices pass through; default the first shape's centroid.
     title : str
+        Figure title.
     affine : array_like, shape (4, 4), optional
-        The image's voxel-to-world affine (RAS+ millimetres). With it each slice carries the
-        anatomical letters at its edges, its view's name and whether it is radiological or
-        neurological (:func:`slice_orientation`), voxels are drawn at their true aspect and a
-        millimetre scale bar is drawn; without it, voxel indices only.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        The slices, and for intensities a colour bar of the grey levels.
+        RAS+ affine: letters, views, true aspect and a scale bar (:func:`slice_orientation`).
 
     Examples
     --------
@@ -462,30 +424,28 @@ def _b64(a) -> str:
 
 def slice_viewer_page(volumes, times, vertices, faces=None, *, labels: bool = False, step: int = 1,
                       title: str = "rotflow warp", note: str = "", affine=None, window=None) -> str:
-    """The slice-viewer page as text (self-contained HTML: no network, no library).
+    """The slice-viewer page as text: self-contained HTML (no network, no library) that cuts the contour itself.
 
     Parameters
     ----------
     volumes : sequence of ndarray of uint8, (X, Y, Z)
-        Display codes per time (:func:`to_bytes`), all of one shape.
+        Display codes per time (:func:`to_bytes`), one shape.
     times : sequence of float
+        Their times.
     vertices : sequence of ndarray (n, 3)
-        The shape at each time, in the volumes' voxel indices.
+        The shape per time, in voxel indices.
     faces : array_like of int, shape (m, 3), optional
-        Triangles: the page draws the cut of each slice; without them, the points near the slice.
+        Triangles; without them, the points near the slice.
     labels : bool
-        Codes are labels (coloured), not grey levels.
+        Codes are labels (coloured).
     step : int
-        The subsampling of the image the volumes hold (said on the page).
+        The image's subsampling (said on the page).
     title, note : str
         Shown on the page.
     affine : array_like, shape (4, 4), optional
-        The full image's voxel-to-world affine (RAS+ millimetres): the page then letters each
-        slice's edges (:func:`slice_orientation`, with ``step``), names its view and convention,
-        draws voxels at their true aspect and a millimetre scale bar, and adds the letters'
-        sentence to the note.
+        RAS+ affine of the full image, as in :func:`figure_slices`.
     window : (float, float), optional
-        Intensities: the values the grey levels 0 and 255 stand for (a colour bar on the page).
+        The intensities of grey levels 0 and 255 (a colour bar).
 
     Examples
     --------
@@ -516,24 +476,20 @@ def slice_viewer_page(volumes, times, vertices, faces=None, *, labels: bool = Fa
 
 
 def write_slice_viewer(path, volumes, times, vertices, faces=None, **kw) -> None:
-    """Write :func:`slice_viewer_page` to ``path`` (not atomic: a temporary of :func:`rotflow.io.atomic_paths`).
+    """Write :func:`slice_viewer_page` to ``path`` (not atomic: the caller passes a temporary of :func:`rotflow.io.atomic_paths`).
 
     Parameters
     ----------
     path : str or Path
+        The HTML file.
     volumes, times, vertices, faces
-        As :func:`slice_viewer_page`.
+        As for :func:`slice_viewer_page`.
     **kw
-        ``labels``, ``step``, ``title``, ``note``, ``affine``, ``window``.
+        Its keywords.
 
     Examples
     --------
-    >>> import os, tempfile
-    >>> import numpy as np
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     write_slice_viewer(os.path.join(tmp, "v.html"), [np.zeros((2, 2, 2), np.uint8)], [0.0], [np.zeros((1, 3))])
-    ...     print(os.path.getsize(os.path.join(tmp, "v.html")) > 1000)
-    True
+    ``write_slice_viewer("v.html", volumes, times, vertices, faces)`` writes the file (tests/test_plot_files.py).
     """
     with open(path, "w", encoding="utf-8") as f:
         f.write(slice_viewer_page(volumes, times, vertices, faces, **kw))

@@ -1,36 +1,8 @@
-"""The browser viewer: one self-contained HTML page that evaluates the flows itself.
+"""The browser viewer: one self-contained HTML page (plotly.js embedded, offline) that evaluates the flows itself.
 
-The page holds plotly.js (embedded: it works offline and fetches nothing), a small script
-(``viewer.js`` next to this module) and, per flow, the few numbers per vertex its closed form needs,
-as float32 / int32 arrays encoded in base64. The script decodes them into typed arrays and computes
-the positions in float64 at whatever time the slider (an ``<input type=range>``, continuous) or the
-Play loop (``requestAnimationFrame``) asks for, and redraws every panel in one ``Plotly.restyle``:
-the rotational flow and the straight line move together, the source and target are drawn ghosted,
-collision marks and panel titles are drawn as before. A page costs plotly.js (about 4.8 MB) plus
-a few tens of bytes per vertex, whatever the number of times.
-
-What is exact and what is sampled (decided per flow class by :func:`viewer_page`):
-
-* :class:`~rotflow.RotationalFlow`: exact. Each vertex's ``x0``, ``x1`` and rotation (3D: axis
-  times angle; 2D: the angle) are sent; the page forms the helix coefficients ``u, w, v, q`` of
-  :mod:`rotflow._kernels.helix` and evaluates ``x_t = x0 + t u + A(t) w + B(t) v``.
-* :class:`~rotflow.StraightFlow`: exact, ``x0 + t (x1 - x0)`` (``x0`` and ``x1`` shared with the
-  rotational flow's when equal, so the straight panel costs nothing more).
-* :class:`~rotflow.AlignedFlow` (``--align``, the default prealignment): exact: the inner flow as
-  above, then the global rotation by ``t`` times its angle, the scale ``s^t`` and the centre on
-  its line, a few numbers for the whole shape.
-* :class:`~rotflow.KeyframeFlow` (``--key``): exact, one closed form per piece.
-* Repaired flows (``--repair``) are one of the above and exact.
-* Medial spokes (:class:`~rotflow.medial.MedialFlow`, :class:`~rotflow.medial.MedialStraightFlow`):
-  exact: hubs by the hub flow, directions turned in the interpolated frames, lengths geometric.
-* Everything else, notably the smooth boundary of a medial model (a subdivision surface of the
-  spoke ends) and any other object with ``positions``: sampled at the given times (float32) and
-  interpolated linearly between neighbouring samples; exact at the sampled times only.
-
-"Exact" means: the same formula as Python evaluated in float64 from float32 coefficients, so the
-drawn coordinates agree with ``flow.positions(t)`` to about 1e-7 of the shape's extent (the test
-suite checks 1e-5 in headless Chromium). Positions are sent relative to the shapes' centre, so
-float32 keeps that accuracy for shapes far from the origin.
+Per flow the page gets the few float32 numbers per vertex its closed form needs (rotational,
+straight, aligned, key-frame flows and medial spokes: exact to about 1e-7 of the extent); anything
+else is sampled at the given times and interpolated linearly. docs/viewer.md has the table.
 """
 
 from __future__ import annotations
@@ -217,38 +189,28 @@ def _json_script(obj) -> str:
 
 def viewer_page(flows: dict, times, *, faces=None, closed: bool = True, title: str = "rotflow", marks=None,
                 spokes=None, seconds: float = 4.0, slider: str = "time") -> str:
-    """The viewer page's HTML: plotly.js, the flows' coefficients and the script that evaluates them.
+    """The viewer page's HTML: plotly.js, the flows' coefficients and the script ``viewer.js`` that evaluates them.
 
     Parameters
     ----------
     flows : dict of str -> flow or ndarray (T, n, d)
-        Per method label ("rotational", "straight"), the flow drawn in its panel: any object with
-        ``positions(t)`` (closed form in the page for the classes listed in the module docstring,
-        else sampled at ``times``), or positions already sampled at ``times``. All have the same
-        n and d; d = 2 draws curves, d = 3 meshes or points.
+        Per method label, the flow drawn in its panel, or its positions sampled at ``times``.
     times : array_like, shape (T,)
-        The slider runs continuously from their minimum to their maximum; sampled flows are
-        sampled (or given) at these times.
+        The slider's range; sampled flows are sampled at these times.
     faces : array_like of int, shape (m, 3), optional
-        Triangles (3D meshes); without them 3D points are drawn as markers.
+        Triangles; without them 3D points are drawn as markers.
     closed : bool
-        Whether 2D curves are drawn closed (the last vertex joined to the first).
+        Whether 2D curves are closed.
     title : str
-        Page title, shown as text (HTML-escaped, never interpreted as markup).
+        Page title, HTML-escaped.
     marks : dict of str -> (float or None, ndarray (k, d)), optional
-        Per method, the first collision's time t* and the points where elements meet
-        (:func:`rotflow.collisions.find_collisions`); drawn as red crosses, the time in the panel
-        title. A time of None labels the panel "collision-free".
+        Per method, the first collision's time (None: collision-free) and contact points (red crosses).
     spokes : dict of str -> medial flow, optional
-        Per method label, a :class:`~rotflow.medial.MedialFlow` or
-        :class:`~rotflow.medial.MedialStraightFlow` whose up, down and crest spokes (hub or crest
-        base to tip) are drawn as line segments in that panel, moving with t.
+        Per method, a medial flow whose spokes are drawn as moving segments.
     seconds : float
         How long Play takes from the first time to the last.
     slider : {"time", "sd"}
-        What the slider runs over: time t (the ends labelled "source (t = ...)" and "target (t =
-        ...)"), or standard deviations along a mode (``rotflow modes``: the ends "-3 SD" and
-        "+3 SD", the slider's value in SD).
+        Time t, or standard deviations along a mode (``rotflow modes``).
 
     Returns
     -------
@@ -389,7 +351,7 @@ def _slider_text(value: float, slider: str) -> str:
 
 
 def page_bytes_bound(n: int, n_faces: int = 0, *, methods: int = 2, samples: int = 0) -> int:
-    """An upper bound of a page's size for ``n`` vertices: plotly.js plus base64 of the float32 arrays.
+    """Upper bound of a page's bytes: plotly.js, 64 kB, ``4 (9 + 3 samples) n`` per method, 12 per triangle, times 4/3.
 
     Parameters
     ----------
@@ -398,16 +360,9 @@ def page_bytes_bound(n: int, n_faces: int = 0, *, methods: int = 2, samples: int
     n_faces : int
         Triangles.
     methods : int
-        Flows drawn (panels).
+        Panels.
     samples : int
         Times sampled (0 when every flow is in closed form).
-
-    Returns
-    -------
-    int
-        Bytes: plotly.js, 64 kB for the script and layout, and per method (an aligned helix needs
-        ``x0``, ``x1`` and its rotation, 9 float32, the source's points counted once per method)
-        ``4 (9 + 3 samples) n`` bytes, plus ``12`` bytes per triangle, all times 4/3 for base64.
 
     Examples
     --------
@@ -422,46 +377,18 @@ def page_bytes_bound(n: int, n_faces: int = 0, *, methods: int = 2, samples: int
 
 def write_viewer(path, flows: dict, times, *, faces=None, closed: bool = True, title: str = "rotflow", marks=None,
                  spokes=None, seconds: float = 4.0, slider: str = "time") -> None:
-    """Write the viewer page (:func:`viewer_page`): one HTML file with plotly.js inside (no network needed).
-
-    The page does not start playing on its own.
+    """Write :func:`viewer_page` to ``path`` (overwritten); the page does not start playing on its own.
 
     Parameters
     ----------
     path : str or path-like
-        The HTML file to write; an existing file is overwritten.
-    flows : dict of str -> flow or ndarray (T, n, d)
-        Per method label, the flow (or its positions sampled at ``times``).
-    times : array_like, shape (T,)
-        The slider's range (their minimum to maximum) and the times sampled flows are sampled at.
-    faces : array_like of int, shape (m, 3), optional
-        Triangles (3D meshes); without them 3D points are drawn as markers.
-    closed : bool
-        Whether 2D curves are drawn closed.
-    title : str
-        Page title, shown as text.
-    marks : dict of str -> (float or None, ndarray (k, d)), optional
-        Per method, the first collision's time and the contact points, as in :func:`viewer_page`.
-    spokes : dict of str -> medial flow, optional
-        Per method, the medial flow whose spokes are drawn, as in :func:`viewer_page`.
-    seconds : float
-        How long Play takes from the first time to the last.
-    slider : {"time", "sd"}
-        Time or standard deviations along a mode, as in :func:`viewer_page`.
+        The HTML file.
+    flows, times, faces, closed, title, marks, spokes, seconds, slider
+        As for :func:`viewer_page`.
 
     Examples
     --------
-    >>> import os, tempfile
-    >>> import numpy as np
-    >>> from rotflow import RotationalFlow, shapes
-    >>> a = shapes.ellipse(12)
-    >>> flows = {"rotational": RotationalFlow(a, np.eye(2), a + 1.0, np.eye(2))}
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     write_viewer(os.path.join(tmp, "view.html"), flows, [0.0, 1.0])
-    ...     with open(os.path.join(tmp, "view.html"), encoding="utf-8") as f:
-    ...         page = f.read()
-    >>> "<html>" in page, "Plotly.newPlot" in page
-    (True, True)
+    ``write_viewer("view.html", {"rotational": flow}, [0.0, 1.0])`` writes the file (tests/test_plot_files.py).
     """
     page = viewer_page(flows, times, faces=faces, closed=closed, title=title, marks=marks, spokes=spokes,
                        seconds=seconds, slider=slider)
