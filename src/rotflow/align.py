@@ -1,11 +1,6 @@
-"""Prealignment before the flow (paper section 3.1), mapped back so the ends are the user's shapes.
-
-The target is first brought onto the reference by the best translation, rigid motion or similarity
-(Procrustes). The flow then runs between the reference and the aligned target, and the removed
-global motion is put back progressively: at time t the flow's shape is scaled by ``s^t``
-(geometrically), turned by ``t`` times the global rotation (the SO(d) geodesic) about the reference's
-centroid, and that centroid travels on a straight line to the target's. At t = 0 and t = 1 the
-result is exactly the user's shapes and frames.
+"""Prealignment (paper section 3.1): the flow runs between S[0] and the aligned S[1], and the removed
+global motion comes back progressively (scale ``s^t``, rotation on the SO(d) geodesic about S[0]'s
+centroid, centroid on a straight line), so the ends are exactly the user's shapes.
 """
 
 from __future__ import annotations
@@ -25,16 +20,16 @@ ALIGN_MODES = ("none", "translate", "rigid", "similarity")
 
 
 class AlignedFlow:
-    """A flow run between prealigned shapes, with the global motion interpolated separately.
+    """A flow between prealigned shapes, the global motion interpolated separately.
 
     Parameters
     ----------
     points0, frames0, points1, frames1
-        As for :class:`~rotflow.RotationalFlow` (points ``(n, d)``, frames ``(n, d, d)``, columns).
+        As for :class:`~rotflow.RotationalFlow`.
     align : {"none", "translate", "rigid", "similarity"}
-        What global motion to remove before the flow.
+        The global motion removed first (Procrustes).
     flow : type
-        The flow class run between the aligned shapes (default :class:`~rotflow.RotationalFlow`).
+        The flow class between the aligned shapes.
     **kwargs
         Passed on to ``flow``.
 
@@ -48,8 +43,7 @@ class AlignedFlow:
     >>> import numpy as np
     >>> from rotflow import shapes
     >>> p0 = shapes.ellipse(16)
-    >>> p1 = p0 + [10.0, 0.0]
-    >>> flow = AlignedFlow(p0, np.eye(2), p1, np.eye(2), align="translate")
+    >>> flow = AlignedFlow(p0, np.eye(2), p0 + [10.0, 0.0], np.eye(2), align="translate")
     >>> bool(np.allclose(flow.positions(0.5), p0 + [5.0, 0.0]))
     True
     """
@@ -107,7 +101,7 @@ class AlignedFlow:
         return rot, np.exp(t * self._log_scale), centre
 
     def _place(self, flat: np.ndarray, inner: np.ndarray) -> np.ndarray:
-        """The global motion at times ``flat`` applied to the inner flow's positions ``(T, n, d)``."""
+        """The global motion applied to the inner positions ``(T, n, d)``, summed column by column so that any block of times gives the same bits."""
         rot, scale, centre = self._global(flat)
         x = inner - self._c0
         # R x summed column by column in a fixed order (elementwise, not matmul), so that a block of
@@ -119,12 +113,12 @@ class AlignedFlow:
         return pin_ends(flat, out, self._p0, self._p1)
 
     def positions(self, t) -> np.ndarray:
-        """Positions: the inner flow's, moved by the interpolated global motion.
+        """The inner flow's positions moved by the interpolated global motion; the user's shapes at 0 and 1.
 
         Parameters
         ----------
         t : float or array_like, shape (T,)
-            Times; 0 and 1 give the user's shapes exactly.
+            Times.
 
         Examples
         --------
@@ -139,11 +133,9 @@ class AlignedFlow:
         return times.shaped(self._place(times.flat, self.inner.positions(times.flat)))
 
     def velocities(self, t) -> np.ndarray:
-        """The time derivative of :meth:`positions`, in closed form, where the inner flow has one.
+        """Time derivative of :meth:`positions` in closed form (the inner flow needs ``velocities``).
 
-        With ``y = s R (x - c0) + c`` (the global scale ``s = exp(t log s1)``, rotation
-        ``R = exp(t angle K)`` and centre ``c`` moving linearly), ``dy/dt = s (log s1 + angle K) R (x - c0)
-        + s R dx/dt + (c1 - c0)``.
+        ``d/dt [s R (x - c0) + c] = s (log s1 + angle K) R (x - c0) + s R dx/dt + (c1 - c0)``.
 
         Parameters
         ----------
@@ -174,14 +166,14 @@ class AlignedFlow:
         return times.shaped(out)
 
     def iter_positions(self, times, chunk: int = 64):
-        """Yield ``positions(t)`` ``(n, d)`` for each time, ``chunk`` at once, bit-identical to ``positions(times)``.
+        """Yield ``positions(t)`` per time, ``chunk`` at once, bit-identical to ``positions(times)``.
 
         Parameters
         ----------
         times : array_like, shape (T,)
-            The times.
+            Times.
         chunk : int
-            Times evaluated (and held in memory) together.
+            Times evaluated (and held) together.
 
         Examples
         --------
@@ -204,12 +196,12 @@ class AlignedFlow:
             yield from self._place(block, buf[: len(block)])
 
     def frames(self, t) -> np.ndarray:
-        """Frames: the inner flow's, turned by the interpolated global rotation.
+        """The inner flow's frames turned by the interpolated global rotation; the user's frames at 0 and 1.
 
         Parameters
         ----------
         t : float or array_like, shape (T,)
-            Times; 0 and 1 give the user's frames exactly.
+            Times.
 
         Examples
         --------

@@ -1,8 +1,5 @@
-"""Correspondence helpers for closed curves: arclength resampling and the best cyclic shift.
-
-rotflow never reorders a user's vertices on its own; these functions *return* a resampled curve or a
-re-indexing that the user applies on purpose (the paper's Fig. 4, last pane: the same curves with a
-repaired correspondence).
+"""Correspondence of closed curves: arclength resampling and the best cyclic shift. rotflow never
+reorders vertices itself; these return a curve or a re-indexing for the user to apply.
 """
 
 from __future__ import annotations
@@ -16,20 +13,14 @@ __all__ = ["resample_closed", "best_cyclic_shift"]
 
 
 def resample_closed(points, n: int) -> np.ndarray:
-    """Resample a closed polyline to ``n`` points evenly spaced in arclength, starting at point 0.
+    """A closed polyline resampled to ``n`` points evenly spaced in arclength (closing segment included), starting at point 0.
 
     Parameters
     ----------
     points : array_like, shape (m, d)
-        A closed polyline (the last point joins the first), m >= 3.
+        A closed polyline, m >= 3.
     n : int
-        Number of output points, at least 3.
-
-    Returns
-    -------
-    ndarray, shape (n, d)
-        Points at arclengths ``k L / n`` (``L`` the perimeter, closing segment included) along the
-        polyline, by linear interpolation; point 0 is ``points[0]``.
+        Output points, at least 3.
 
     Examples
     --------
@@ -51,27 +42,24 @@ def resample_closed(points, n: int) -> np.ndarray:
 
 
 def best_cyclic_shift(points0, points1, *, allow_reverse: bool = True) -> tuple[np.ndarray, float]:
-    """Re-indexing of closed curve ``points1`` that best matches ``points0`` after rigid alignment.
+    """The cyclic shift (or reversed shift) of closed curve ``points1`` that best matches ``points0`` after rigid alignment.
 
-    Every cyclic shift (and, with ``allow_reverse``, every shift of the reversed order) is scored
-    by the residual of the best rigid motion, all at once through FFT cross-correlation
-    (O(n log n)). The same order is also best under similarity alignment, since the optimal scale
-    does not change which order wins.
+    All shifts are scored at once by FFT cross-correlation; the same order wins under similarity
+    alignment.
 
     Parameters
     ----------
     points0, points1 : array_like, shape (n, d)
-        Two closed curves with the same number of points.
+        Closed curves with the same number of points.
     allow_reverse : bool
-        Also consider traversing ``points1`` the other way.
+        Also try ``points1`` traversed the other way.
 
     Returns
     -------
     order : ndarray of int, shape (n,)
         ``points1[order]`` corresponds to ``points0``.
     residual : float
-        RMS distance after the best rigid alignment, with that order:
-        ``sqrt(sum_i |R (a_i - mean a) - (b_order[i] - mean b)|**2 / n)``.
+        RMS distance after the best rigid alignment.
 
     Examples
     --------

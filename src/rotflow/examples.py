@@ -14,19 +14,18 @@ __all__ = ["ExamplePair", "example_pairs"]
 
 @dataclass(frozen=True)
 class ExamplePair:
-    """Two corresponding shapes; ``faces`` is None for a closed 2D curve.
+    """Two corresponding shapes for ``rotflow demo``.
 
     Attributes
     ----------
     name : str
-        Short identifier, used by ``rotflow demo`` for its output folder.
+        Identifier (the demo's output folder).
     description : str
-        One sentence on what the pair shows.
+        What the pair shows.
     points0, points1 : ndarray, shape (n, d)
-        The source and target shape, vertex ``i`` of one corresponding to vertex ``i`` of the
-        other; d = 2 (a closed curve) or 3 (a triangle mesh).
+        Source and target, d = 2 (closed curve) or 3 (mesh).
     faces : ndarray of int, shape (m, 3), optional
-        Triangles shared by both meshes; None for a 2D curve.
+        Shared triangles; None for a 2D curve.
 
     Examples
     --------
@@ -44,13 +43,7 @@ class ExamplePair:
 
 
 def example_pairs() -> list[ExamplePair]:
-    """The demo's pairs: 2D similarity, bent ellipses, a congruent 3D pair turned far, bent surfaces.
-
-    Returns
-    -------
-    list of ExamplePair
-        Four pairs, built anew on each call: two 80-point closed curves, then two ellipsoid
-        meshes of 642 vertices and 1280 triangles.
+    """The demo's four pairs, built anew: a 2D similarity, bent ellipses, a congruent 3D pair turned 160 degrees, bent surfaces.
 
     Examples
     --------

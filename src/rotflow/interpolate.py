@@ -1,8 +1,4 @@
-"""One call from two shapes to a flow: frames from the data, prealignment, key frames.
-
-:func:`flow_between` is what the command line and most users call: it takes the shapes as the user
-has them (points, and faces for meshes), derives the frames the method needs, and builds the flow.
-"""
+"""One call from two shapes as the user has them (points, and faces for meshes) to a flow: frames from the data, prealignment, key frames."""
 
 from __future__ import annotations
 
@@ -30,21 +26,18 @@ DEFAULT_ALIGN = "rigid"
 
 
 def shape_edges(points, *, faces=None, closed: bool | None = None, k: int = 8) -> np.ndarray:
-    """Neighbour pairs of a shape: mesh edges with ``faces``, polyline edges for a 2D curve, else k-NN.
-
-    A 2D point array without faces is taken as an ordered curve, closed unless ``closed=False``.
-    A 3D point array without faces is a point set, joined to its ``k`` nearest neighbours.
+    """Neighbour pairs of a shape: mesh edges with faces, polyline edges for a 2D curve, else the k nearest neighbours.
 
     Parameters
     ----------
     points : array_like, shape (n, d)
-        The shape's vertices.
+        Vertices.
     faces : array_like of int, shape (m, k), optional
         Mesh faces.
     closed : bool, optional
         2D curves: closed (default) or open.
     k : int
-        Neighbours per point for 3D point sets.
+        Neighbours per point of a 3D point set.
 
     Examples
     --------
@@ -56,7 +49,7 @@ def shape_edges(points, *, faces=None, closed: bool | None = None, k: int = 8) -
 
 
 def _structure(p: np.ndarray, faces, closed, k: int):
-    """The one-rings ``(indptr, cols)`` and the edges of a shape (see :func:`shape_edges`), built once."""
+    """The one-rings ``(indptr, cols)`` and the edges of a shape (:func:`shape_edges`), built once."""
     n = len(p)
     if faces is not None:
         f = as_faces("faces", faces, n)
@@ -76,29 +69,20 @@ def frames_for(
     Parameters
     ----------
     points0, points1 : array_like, shape (n, d)
-        Corresponding vertices of S[0] and S[1].
+        Corresponding vertices.
     faces : array_like of int, shape (m, 3), optional
-        Shared faces of two meshes.
+        Shared mesh faces.
     closed : bool, optional
-        For 2D curves: closed (default) or open.
+        2D curves: closed (default) or open.
     frame_method : {"auto", "neighbourhood", "normals"}
-        "neighbourhood": ``E0 = I`` and ``E1`` the best-fit rotation of each vertex's neighbourhood
-        (one-ring, polyline neighbours, or k nearest neighbours). "normals": each shape's own
-        geometric frames (curve tangent-normal, mesh tangent-bitangent-normal). "auto" is
-        ``DEFAULT_FRAMES``.
+        "neighbourhood": ``E0 = I``, ``E1`` each vertex's best-fit neighbourhood rotation;
+        "normals": each shape's geometric frames; "auto": ``DEFAULT_FRAMES`` (docs/frames.md).
     k : int
-        Neighbours per point for 3D point sets.
+        Neighbours per point of a 3D point set.
     edges : array_like of int, shape (m, 2), optional
-        The shape's edges if already known (:func:`shape_edges`).
+        The shape's edges, if known.
     smooth : int
-        For "neighbourhood": iterations of sign-aligned quaternion averaging of each vertex's
-        rotation with its neighbours' (:func:`~rotflow.frames.smooth_rotations`); 0 (default) none.
-        Must be 0 for "normals".
-
-    Returns
-    -------
-    frames0, frames1 : ndarray, shape (n, d, d)
-        Basis vectors as columns, right-handed (det +1).
+        "neighbourhood" only: iterations of neighbour averaging (:func:`~rotflow.frames.smooth_rotations`).
 
     Examples
     --------
@@ -152,47 +136,39 @@ def flow_between(
     Parameters
     ----------
     points0, points1 : array_like, shape (n, d)
-        S[0] and S[1], vertex i of one corresponding to vertex i of the other.
+        S[0] and S[1], vertex i corresponding to vertex i.
     frames0, frames1 : array_like, shape (n, d, d), optional
-        Frames if the user has them (columns, right-handed); otherwise derived by ``frames``.
+        Given frames (both or neither); otherwise derived (:func:`frames_for`).
     faces : array_like of int, shape (m, 3), optional
-        Shared triangles of two meshes.
+        Shared mesh triangles.
     closed : bool, optional
         2D curves: closed (default) or open.
     frame_method : {"auto", "neighbourhood", "normals"}
-        How to derive frames when none are given (see :func:`frames_for`).
+        How frames are derived.
     method : {"rotational", "straight"}
         The rotational flow or the straight-line baseline.
     align : {"auto", "none", "translate", "rigid", "similarity"}
-        Prealignment (:class:`~rotflow.AlignedFlow`). "auto" (the default) is :data:`DEFAULT_ALIGN`
-        for the rotational flow and "none" for the straight line, which stays the plain baseline.
-        Rigid prealignment is the default because, measured on two subjects' caudates turned by 0 to
-        170 degrees (docs/collisions.md), the unaligned rotational flow passes the surface through
-        itself from 60 degrees on while the rigidly prealigned one never does, with lower FA excess
-        and volume deviation; between similar or congruent shapes it keeps the paper's guarantees.
+        Prealignment (:class:`~rotflow.AlignedFlow`); "auto" is rigid for the rotational flow and
+        none for the straight line (the measurement is in docs/collisions.md).
     keys : sequence of (points, time)
-        Key shapes the flow must pass through, e.g. ``[(ellipse, 0.5)]``; their frames are derived
-        against S[0] the same way.
+        Key shapes the flow passes through; their frames are derived against S[0].
     axis_sign : {"auto", "consistent", "canonical"}
-        Turning direction near a half turn (see :mod:`rotflow.turning`); "auto" (the default) is
-        "consistent" over the shape's edges, which :func:`flow_between` always knows.
+        Turning near a half turn; "auto" is "consistent" over the shape's edges.
     k : int
-        Neighbours per point for 3D point sets.
+        Neighbours per point of a 3D point set.
     project : bool
-        Project given frames onto SO(d) instead of refusing non-orthonormal ones.
+        Project given frames onto SO(d).
     smooth : int
-        Iterations of neighbour averaging of derived neighbourhood rotations (see
-        :func:`frames_for`); 0 (default) none. Not applied to given frames or normal frames.
+        Neighbour averaging of derived neighbourhood rotations.
 
     Examples
     --------
     >>> import numpy as np
     >>> from rotflow import shapes
+    >>> from rotflow.metrics import procrustes_over_time
     >>> p0 = shapes.ellipse(32)
     >>> p1 = shapes.similarity_2d(p0, angle=1.0, scale=1.5, translation=(3.0, 1.0))
-    >>> flow = flow_between(p0, p1)
-    >>> from rotflow.metrics import procrustes_over_time
-    >>> bool(procrustes_over_time(flow, np.linspace(0, 1, 5)).max() < 1e-9)  # similar at every t
+    >>> bool(procrustes_over_time(flow_between(p0, p1), np.linspace(0, 1, 5)).max() < 1e-9)  # similar at every t
     True
     """
     if method not in FLOW_METHODS:

@@ -1,9 +1,5 @@
-"""Flows through key frames (paper section 3.1): S0 -> K1 -> ... -> S1, piecewise.
-
-A well-known technique from animation: force the interpolation through an intermediate shape (for
-example the unbent ellipse at t = 0.5). Each piece is an ordinary flow between consecutive keys,
-run on its own time interval; times before the first key or after the last extrapolate the first or
-last piece.
+"""Flows through key frames (paper section 3.1): S0 -> K1 -> ... -> S1, one flow per interval; times
+outside the keys extrapolate the first or last piece.
 """
 
 from __future__ import annotations
@@ -17,19 +13,18 @@ __all__ = ["KeyframeFlow"]
 
 
 class KeyframeFlow:
-    """A piecewise flow through shapes at given times.
+    """A piecewise flow through key shapes at given times.
 
     Parameters
     ----------
     points : sequence of array_like, each (n, d)
-        The key shapes, in time order (at least two).
+        Key shapes in time order (at least two).
     frames : sequence of array_like, each (n, d, d)
-        Their frames (columns, right-handed).
+        Their frames.
     times : sequence of float
-        Strictly increasing key times, e.g. ``[0, 0.5, 1]``.
+        Strictly increasing key times.
     flow : type
-        Flow class for each piece (:class:`~rotflow.RotationalFlow`, :class:`~rotflow.StraightFlow`,
-        :class:`~rotflow.AlignedFlow`, ...).
+        Flow class of each piece.
     **kwargs
         Passed to every piece.
 
@@ -66,6 +61,7 @@ class KeyframeFlow:
         return self._dim
 
     def _evaluate(self, t, method: str) -> np.ndarray:
+        """``method`` of each time's piece at its local time (velocities scaled by the span), all times of a piece at once."""
         times = times_of(t)
         flat = times.flat
         piece = np.clip(np.searchsorted(self.times, flat, side="right") - 1, 0, len(self.pieces) - 1)
@@ -85,12 +81,12 @@ class KeyframeFlow:
         return times.shaped(out)
 
     def positions(self, t) -> np.ndarray:
-        """Positions, each time evaluated on its piece; exactly the keys at key times.
+        """Positions, each time on its piece; exactly the keys at key times.
 
         Parameters
         ----------
         t : float or array_like, shape (T,)
-            Times (before the first or after the last key: the first or last piece extrapolated).
+            Times.
 
         Examples
         --------
@@ -104,9 +100,7 @@ class KeyframeFlow:
         return self._evaluate(t, "positions")
 
     def velocities(self, t) -> np.ndarray:
-        """The time derivative of :meth:`positions`, in closed form (each piece's, scaled to its span).
-
-        At a key time the velocity is the following piece's (the path has a corner there).
+        """Time derivative of :meth:`positions` in closed form; at a key time, the following piece's.
 
         Parameters
         ----------
@@ -125,7 +119,7 @@ class KeyframeFlow:
         return self._evaluate(t, "velocities")
 
     def frames(self, t) -> np.ndarray:
-        """Frames, each time evaluated on its piece; exactly the keys' frames at key times.
+        """Frames, each time on its piece; exactly the keys' frames at key times.
 
         Parameters
         ----------

@@ -1,11 +1,7 @@
-"""Notes to the user: what rotflow wants said about a result that is written but not all it could be.
+"""Notes to the user about a result that is written but not all it could be.
 
-A note is a warning of the category :class:`Note`: the library raises it with :func:`warnings.warn`
-(so Python code can filter, record or escalate it), and the command line prints each one on stderr
-as ``rotflow: note: ...`` while keeping every third-party warning off the terminal.
-
-Every message that counts things says the count in plain grammar through one helper,
-:func:`plural` ("1 time", "3 times", "1 vertex", "2 vertices").
+A note is a :class:`Note` warning (Python code can filter or escalate it); the command line prints
+it on stderr as ``rotflow: note: ...``. Counts are said through :func:`plural`.
 """
 
 from __future__ import annotations
@@ -30,7 +26,7 @@ class Note(UserWarning):
 
 
 def note(message: str) -> None:
-    """Raise a :class:`Note` with ``message`` (one line, naming the file it is about).
+    """Warn with a :class:`Note` carrying ``message`` (one line, naming the file it is about).
 
     Parameters
     ----------
@@ -53,17 +49,16 @@ _IRREGULAR = {"vertex": "vertices", "index": "indices", "matrix": "matrices", "a
 
 
 def plural(n, noun: str, many: str | None = None) -> str:
-    """``n`` and ``noun`` in plain grammar: ``"1 time"``, ``"3 times"`` (the one pluralising helper).
+    """``n`` and ``noun`` in plain grammar: "1 time", "3 times", "2 vertices".
 
     Parameters
     ----------
     n : int
-        The count (an integer, or a number printed as given).
+        The count.
     noun : str
-        The singular; for a noun of several words the last one is made plural ("point set").
+        The singular; of several words the last is made plural.
     many : str, optional
-        The plural, when the rule (``-s``; ``-es`` after s, x, ch, sh; ``-ies`` after a consonant
-        and y; vertex, index, matrix, axis) does not give it.
+        The plural, where the rule (-s, -es, -ies, vertex, index, matrix, axis) does not give it.
 
     Examples
     --------

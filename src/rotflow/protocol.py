@@ -1,20 +1,9 @@
-"""The :class:`Flow` protocol: what every flow in rotflow offers, and what every consumer may use.
+"""The :class:`Flow` protocol: what every flow offers and every consumer (writers, metrics, pictures, viewer, collision detector) may use.
 
-A flow maps times to oriented point sets. Every flow class (:class:`~rotflow.RotationalFlow`,
-:class:`~rotflow.StraightFlow`, :class:`~rotflow.AlignedFlow`, :class:`~rotflow.KeyframeFlow`, the
-medial flows and :class:`~rotflow.medial.flow.BoundaryFlow`) satisfies it, and the writers, metrics,
-pictures, the viewer and the collision detector accept any object that does:
-
-* ``dim``: the spatial dimension, 2 or 3;
-* ``positions(t)``: ``(n, d)`` for a float t, ``(T, n, d)`` for times ``(T,)``;
-* ``frames(t)``: ``(n, d, d)`` or ``(T, n, d, d)``, basis vectors as columns, right-handed;
-* optionally ``iter_positions(times, chunk)``: the same positions one time at a time, holding at most
-  ``chunk`` of them in memory (:func:`iter_positions` falls back on ``positions`` in blocks).
-
-The contract every flow keeps (``tests/test_flow_contract.py``): t = 0 and t = 1 give the user's
-shapes and frames exactly; the flow is continuous at the ends (at 1e-9 from either end it is within
-1e-9 of the end); evaluating times together equals evaluating them one by one; the fused kernels
-equal the numpy reference.
+``dim``; ``positions(t)``, ``(n, d)`` for a float and ``(T, n, d)`` for times; ``frames(t)`` likewise
+(columns, right-handed); optionally ``iter_positions(times, chunk)``. Every flow keeps the contract
+of tests/test_flow_contract.py: exact ends, continuity at the ends, times together equal times one
+by one, the kernels equal the numpy reference.
 """
 
 from __future__ import annotations
@@ -30,7 +19,7 @@ __all__ = ["Flow", "iter_positions"]
 
 @runtime_checkable
 class Flow(Protocol):
-    """A flow of oriented points (see the module). Check with ``isinstance(obj, Flow)``.
+    """A flow of oriented points; check with ``isinstance(obj, Flow)``.
 
     Examples
     --------
@@ -45,12 +34,12 @@ class Flow(Protocol):
         """Spatial dimension, 2 or 3."""
 
     def positions(self, t) -> np.ndarray:
-        """Positions at a float t or at times.
+        """Positions at a float t or at times; the shapes exactly at 0 and 1.
 
         Parameters
         ----------
         t : float or array_like, shape (T,)
-            Times; 0 and 1 give the shapes exactly.
+            Times.
 
         Examples
         --------
@@ -61,12 +50,12 @@ class Flow(Protocol):
         """
 
     def frames(self, t) -> np.ndarray:
-        """Frames at a float t or at times: basis vectors as columns, right-handed.
+        """Frames at a float t or at times (columns, right-handed); exact at 0 and 1.
 
         Parameters
         ----------
         t : float or array_like, shape (T,)
-            Times; 0 and 1 give the frames exactly.
+            Times.
 
         Examples
         --------
@@ -78,19 +67,16 @@ class Flow(Protocol):
 
 
 def iter_positions(flow: Flow, times, chunk: int = 64) -> Iterator[np.ndarray]:
-    """Yield ``flow.positions(t)`` for each of ``times``, at most ``chunk`` times in memory at once.
-
-    Uses the flow's own ``iter_positions`` when it has one (bit-identical to ``positions(times)``),
-    else evaluates ``positions`` on blocks of ``chunk`` times.
+    """Yield ``flow.positions(t)`` per time, at most ``chunk`` in memory: the flow's own ``iter_positions`` if it has one, else ``positions`` in blocks.
 
     Parameters
     ----------
     flow : Flow
         Any flow.
     times : array_like, shape (T,)
-        The times.
+        Times.
     chunk : int
-        Times evaluated together (and held in memory).
+        Times evaluated together.
 
     Examples
     --------
