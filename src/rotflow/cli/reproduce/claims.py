@@ -1,5 +1,5 @@
 """Every claim of the paper beside the number that checks it: one row per claim (``section``, ``claim``,
-``measured``, ``verdict``, ``reason``, ``where``), the verdict one of :data:`VERDICTS` ("holds",
+``measured``, ``verdict``, ``holds`` True/False/None, ``reason``, ``where``), the verdict one of :data:`VERDICTS` ("holds",
 "holds for ..." a stated parameter range, "partly holds", "does not hold on our shapes", "not
 checkable here").
 """
