@@ -20,31 +20,10 @@ from .tolerances import TOL, Tolerances
 __version__ = "0.1.0"
 
 __all__ = [
-    "RotationalFlow",
-    "StraightFlow",
-    "AlignedFlow",
-    "KeyframeFlow",
-    "Flow",
-    "flow_between",
-    "frames_for",
-    "curve_frames",
-    "mesh_frames",
-    "neighbourhood_rotations",
-    "smooth_rotations",
-    "validate_frames",
-    "frechet_mean",
-    "TOL",
-    "Tolerances",
-    "correspondence",
-    "fit",
-    "frames",
-    "metrics",
-    "neighbours",
-    "protocol",
-    "shapes",
-    "so2",
-    "so3",
-    "__version__",
+    "RotationalFlow", "StraightFlow", "AlignedFlow", "KeyframeFlow", "Flow", "flow_between", "frames_for",
+    "curve_frames", "mesh_frames", "neighbourhood_rotations", "smooth_rotations", "validate_frames",
+    "frechet_mean", "TOL", "Tolerances", "correspondence", "fit", "frames", "metrics", "neighbours", "protocol",
+    "shapes", "so2", "so3", "__version__",
 ]
 
 

@@ -12,15 +12,8 @@ from ._kernels.logarithm import frame_errors
 from .tolerances import TOL
 
 __all__ = [
-    "as_points",
-    "as_frames",
-    "frame_array",
-    "check_frames",
-    "as_times",
-    "as_faces",
-    "same_shape",
-    "as_point_pair",
-    "first_index",
+    "as_points", "as_frames", "frame_array", "check_frames", "as_times", "as_faces", "same_shape",
+    "as_point_pair", "first_index",
 ]
 
 

@@ -13,19 +13,9 @@ from .fit import fit_affine, fit_similarity
 from .tolerances import TOL
 
 __all__ = [
-    "fractional_anisotropy",
-    "affine_fa",
-    "procrustes_residual",
-    "polygon_area",
-    "mesh_volume",
-    "element_orientations",
-    "fa_over_time",
-    "procrustes_over_time",
-    "size_over_time",
-    "folds",
-    "closest_approach",
-    "summarize",
-    "shape_elements",
+    "fractional_anisotropy", "affine_fa", "procrustes_residual", "polygon_area", "mesh_volume",
+    "element_orientations", "fa_over_time", "procrustes_over_time", "size_over_time", "folds", "closest_approach",
+    "summarize", "shape_elements",
 ]
 
 
@@ -39,11 +29,6 @@ def fractional_anisotropy(matrix) -> np.ndarray:
     ----------
     matrix : array_like, shape (..., d, d)
         Linear maps.
-
-    Returns
-    -------
-    ndarray, shape (...)
-        Values in [0, 1].
 
     Examples
     --------
@@ -64,17 +49,12 @@ def fractional_anisotropy(matrix) -> np.ndarray:
 
 
 def affine_fa(source, target) -> np.ndarray:
-    """FA of the linear part of the least-squares affine map (:func:`rotflow.fit.fit_affine`) from source to target.
+    """FA of the least-squares affine map (:func:`rotflow.fit.fit_affine`) from source to target: 0 when similar.
 
     Parameters
     ----------
     source, target : array_like, shape (..., n, d)
         Corresponding points; leading dimensions broadcast.
-
-    Returns
-    -------
-    ndarray, shape (...)
-        0 when the target is a similar copy of the source.
 
     Examples
     --------
@@ -90,7 +70,7 @@ def affine_fa(source, target) -> np.ndarray:
 
 
 def procrustes_residual(source, target) -> np.ndarray:
-    """How far target is from a similar copy of source, scale free.
+    """How far target is from a similar copy of source, scale free, in [0, 1] (NaN when the target's points coincide).
 
     ``sqrt(sum |s R a_i + t - b_i|^2 / sum |b_i - mean b|^2)`` with the best similarity from
     :func:`rotflow.fit.fit_similarity` (proper rotation).
@@ -99,11 +79,6 @@ def procrustes_residual(source, target) -> np.ndarray:
     ----------
     source, target : array_like, shape (..., n, d)
         Corresponding points; leading dimensions broadcast.
-
-    Returns
-    -------
-    ndarray, shape (...)
-        In [0, 1]; NaN when all target points coincide.
 
     Examples
     --------
@@ -140,7 +115,7 @@ def polygon_area(points) -> np.ndarray:
 
 
 def mesh_volume(points, faces) -> np.ndarray:
-    """Signed volume of a closed triangle mesh, positive for faces counter-clockwise seen from outside.
+    """Signed volume ``sum_f a . (b x c) / 6`` of a closed triangle mesh, positive for faces counter-clockwise from outside.
 
     Parameters
     ----------
@@ -148,11 +123,6 @@ def mesh_volume(points, faces) -> np.ndarray:
         Vertex positions; leading dimensions broadcast.
     faces : array_like of int, shape (m, 3)
         Triangles as vertex indices.
-
-    Returns
-    -------
-    ndarray, shape (...)
-        ``sum_f a . (b x c) / 6`` about the vertex mean; not a volume for an open mesh.
 
     Examples
     --------
@@ -234,10 +204,8 @@ def procrustes_over_time(flow, times) -> np.ndarray:
 
     Parameters
     ----------
-    flow : Flow
-        Any flow.
-    times : float or array_like, shape (T,)
-        Sampled times.
+    flow, times : Flow, float or array_like (T,)
+        Any flow and the sampled times.
 
     Examples
     --------
@@ -260,10 +228,8 @@ def size_over_time(flow, times, *, faces=None, closed: bool = True) -> np.ndarra
 
     Parameters
     ----------
-    flow : Flow
-        Any flow.
-    times : float or array_like, shape (T,)
-        Sampled times.
+    flow, times : Flow, float or array_like (T,)
+        Any flow and the sampled times.
     faces : array_like of int, shape (m, 3), optional
         Triangles; required in 3D.
     closed : bool

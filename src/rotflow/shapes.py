@@ -8,14 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = [
-    "ellipse",
-    "bladder",
-    "similarity_2d",
-    "bend",
-    "icosphere",
-    "ellipsoid",
-]
+__all__ = ["ellipse", "bladder", "similarity_2d", "bend", "icosphere", "ellipsoid"]
 
 
 def ellipse(n: int = 64, a: float = 2.0, b: float = 1.0, *, center=(0.0, 0.0), angle: float = 0.0, phase: float = 0.0) -> np.ndarray:

@@ -11,16 +11,8 @@ import numpy as np
 from .._optional import require
 
 __all__ = [
-    "pyplot",
-    "literal",
-    "closed_loop",
-    "limits",
-    "setup_3d",
-    "shade",
-    "check_times",
-    "save_figure",
-    "METHOD_COLOURS",
-    "LIGHT",
+    "pyplot", "literal", "closed_loop", "limits", "setup_3d", "shade", "check_times", "save_figure",
+    "METHOD_COLOURS", "LIGHT",
 ]
 
 #: colour map of each method's drawings

@@ -21,18 +21,8 @@ CENTRE_REACH = 1.0
 HEATMAP_NAMES = 40
 
 __all__ = [
-    "draw_curves",
-    "figure_curves",
-    "figure_centers",
-    "near_centres",
-    "figure_snapshots",
-    "figure_distances",
-    "figure_embedding",
-    "figure_explained",
-    "group_colours",
-    "animation_frames",
-    "write_animation",
-    "save_figure",
+    "draw_curves", "figure_curves", "figure_centers", "near_centres", "figure_snapshots", "figure_distances",
+    "figure_embedding", "figure_explained", "group_colours", "animation_frames", "write_animation", "save_figure",
 ]
 
 

@@ -12,15 +12,8 @@ from scipy.spatial import ConvexHull
 from ... import shapes
 
 __all__ = [
-    "scale2_eq8",
-    "scale2_eq9",
-    "centres_eq7",
-    "fa_similar_3d",
-    "fractional_anisotropy",
-    "indentation",
-    "end_protrusions",
-    "conic_residual",
-    "bent_ellipse_residual",
+    "scale2_eq8", "scale2_eq9", "centres_eq7", "fa_similar_3d", "fractional_anisotropy", "indentation",
+    "end_protrusions", "conic_residual", "bent_ellipse_residual",
 ]
 
 
