@@ -15,7 +15,6 @@ from ...flow import RotationalFlow, StraightFlow
 from ...interpolate import flow_between
 from ...so3 import matrix_from_axis_angle
 from . import measures
-from .measures import scale2_eq8 as _scale_eq8
 
 __all__ = ["fig1", "fig2", "fig4", "sweeps", "fig5", "fig6", "fig7", "theory", "TIMES", "BEND_K", "AFFINE"]
 
@@ -24,13 +23,6 @@ DRAW = np.linspace(0.0, 1.0, 6)
 #: Fig. 4: the bend of the bottom row's curves, and the full affine map of center 4
 BEND_K = 0.5
 AFFINE = np.array([[1.4, 0.6], [-0.3, 0.9]])
-
-
-def _plt():
-    return pyplot()
-
-
-_closed = closed_loop
 
 
 # -- Fig. 1 ----------------------------------------------------------------------------------------
@@ -66,7 +58,7 @@ def fig1():
         "resumed_centre_error": float(np.abs(g.centers[0] - c).max()),
         "theta": theta,
     }
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(1, 3, figsize=(12.5, 4.3))
     blue, light, purple = "#1f3f8f", "#8fb3e0", "#8e44ad"
 
@@ -157,30 +149,30 @@ def fig2(phi=2.2, sigma=1.6, tau=(3.0, 1.5)):
         "centres_angle_eq6": float(expected_angle),
         "rotations_about_centres_max_residual": float(max(metrics.procrustes_residual(s0, r) for r in rotated.values())),
         "similar_max_residual": float(metrics.procrustes_over_time(flow, TIMES).max()),
-        "eq8_max_error": float(np.abs(scale2 - _scale_eq8(TIMES, phi, sigma)).max()),
+        "eq8_max_error": float(np.abs(scale2 - measures.scale2_eq8(TIMES, phi, sigma)).max()),
         "eq7_corrected_error": float(np.abs(c - measures.centres_eq7(s0, phi, sigma, tau)).max()),
         "eq7_printed_error": float(np.abs(c - measures.centres_eq7(s0, phi, sigma, tau, printed=True)).max()),
         "t": TIMES,
         "scale2": scale2,
-        "scale2_eq8": _scale_eq8(TIMES, phi, sigma),
+        "scale2_eq8": measures.scale2_eq8(TIMES, phi, sigma),
     }
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(1, 3, figsize=(11, 3.8))
     ax = axes[0]
-    ax.plot(*_closed(s0, True).T, "k", lw=1)
-    ax.plot(*_closed(s1, True).T, "k", lw=2)
-    ax.plot(*_closed(c, True).T, color="#8e44ad", lw=1.5)
+    ax.plot(*closed_loop(s0, True).T, "k", lw=1)
+    ax.plot(*closed_loop(s1, True).T, "k", lw=2)
+    ax.plot(*closed_loop(c, True).T, color="#8e44ad", lw=1.5)
     ax.set_title("S[0], S[1] and their centres C", fontsize=9)
     ax = axes[1]
-    ax.plot(*_closed(s0, True).T, "k", lw=1)
-    ax.plot(*_closed(c, True).T, color="#8e44ad", lw=1.5)
+    ax.plot(*closed_loop(s0, True).T, "k", lw=1)
+    ax.plot(*closed_loop(c, True).T, color="#8e44ad", lw=1.5)
     for r in rotated.values():
-        ax.plot(*_closed(r, True).T, color="0.4", lw=0.8)
+        ax.plot(*closed_loop(r, True).T, color="0.4", lw=0.8)
     ax.set_title("S[0] rotated about C (Theorem 2)", fontsize=9)
     ax = axes[2]
-    ax.plot(*_closed(s0, True).T, "k", lw=1)
-    ax.plot(*_closed(s1, True).T, "k", lw=2)
-    ax.plot(*_closed(flow.positions(0.5), True).T, color="#1f6fb2", lw=1.5, ls="--")
+    ax.plot(*closed_loop(s0, True).T, "k", lw=1)
+    ax.plot(*closed_loop(s1, True).T, "k", lw=2)
+    ax.plot(*closed_loop(flow.positions(0.5), True).T, color="#1f6fb2", lw=1.5, ls="--")
     ax.set_title("S[0.5] (dashed)", fontsize=9)
     for ax in axes:
         ax.set_aspect("equal")
@@ -261,7 +253,7 @@ def _pane_numbers(name, a, b, flow):
 def fig4():
     """All twelve panes: similar, non-similar and concave-to-convex interpolations of ellipses."""
     rows = []
-    plt = _plt()
+    plt = pyplot()
     from ...plot.figures import draw_curves
 
     fig, axes = plt.subplots(3, 4, figsize=(13, 8.2))
@@ -273,7 +265,7 @@ def fig4():
         if name.startswith("top 3"):
             c = flow.centers
             extra["top3_centres_residual"] = float(metrics.procrustes_residual(a, c))
-            ax.plot(*_closed(c, True).T, color="#8e44ad", lw=1.2, ls=":", marker=".", ms=2, label="centres of rotation")
+            ax.plot(*closed_loop(c, True).T, color="#8e44ad", lw=1.2, ls=":", marker=".", ms=2, label="centres of rotation")
             ax.legend(fontsize=6, frameon=False, loc="lower right")
         ax.set_title(name, fontsize=8)
     fig.suptitle("Fig. 4: rotational flows between curves (line thickness grows with t)", fontsize=10)
@@ -303,7 +295,7 @@ def sweeps(strengths=np.arange(0.0, 3.01, 0.25), bends=np.round(np.arange(0.2, 0
         out[f"tips_{rule}"] = np.array(tips)
         out[f"folds_{rule}"] = np.array(folds)
     out["max_turn_deg"] = np.array(turn)
-    plt = _plt()
+    plt = pyplot()
     from ...plot.figures import draw_curves
 
     fig = plt.figure(figsize=(13, 6.4))
@@ -431,7 +423,7 @@ def fig6(angles_deg=NEAR_180, scales=np.geomspace(0.25, 4.0, 13), turns_deg=NON_
         "fa_nonsimilar_rotational": non["rotational"], "fa_nonsimilar_straight": non["straight"],
         "turns_deg": turns_deg, **{f"turn_{k}": np.array(v_) for k, v_ in sweep.items()},
     }
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(2, 4, figsize=(14, 6.6))
     style = {"rotational": dict(color="#1f6fb2", label="rotational flow"), "straight": dict(color="#c0392b", ls="--", label="straight line")}
     top = axes[0]

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
+from ...notes import plural
 from . import paper
 from .claims import claims as paper_claims
 
@@ -58,8 +59,7 @@ def verdict_counts(claims) -> dict:
 def headline(claims) -> str:
     """One line: how many claims, and how many of each verdict (:func:`verdict_counts`)."""
     counts = verdict_counts(claims)
-    noun = "claim" if len(claims) == 1 else "claims"
-    return f"{len(claims)} {noun}: " + "; ".join(f"{v} {k}" for k, v in counts.items()) + "."
+    return f"{plural(len(claims), 'claim')}: " + "; ".join(f"{v} {k}" for k, v in counts.items()) + "."
 
 
 def markdown_report(claims: list[dict]) -> str:
