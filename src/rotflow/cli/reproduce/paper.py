@@ -1,11 +1,6 @@
-"""The paper's experiments, remade from shapes built in code (Figs. 1, 2, 4, 5, 6, 7).
-
-Each ``fig*`` function returns ``(numbers, figure)``: ``numbers`` is a dict of arrays and scalars
-(written as CSV by :func:`rotflow.cli.reproduce.report.reproduce`), the figure a matplotlib figure
-(a dict of them for Fig. 5). :func:`theory` checks the equations of section 2 on grids of
-parameters, :func:`sweeps` runs the Fig. 4 cases whose outcome depends on the shapes over a range of
-their parameter, and :mod:`rotflow.cli.reproduce.claims` turns all the numbers into the paper's claims
-with a verdict each.
+"""The paper's experiments remade from shapes built in code: each ``fig*`` returns ``(numbers, figure)``
+(a dict of figures for Fig. 5), :func:`theory` checks section 2's equations on parameter grids and
+:func:`sweeps` runs the shape-dependent Fig. 4 cases over their parameter.
 """
 
 from __future__ import annotations
@@ -20,7 +15,6 @@ from ...flow import RotationalFlow, StraightFlow
 from ...interpolate import flow_between
 from ...so3 import matrix_from_axis_angle
 from . import measures
-from .measures import scale2_eq8 as _scale_eq8
 
 __all__ = ["fig1", "fig2", "fig4", "sweeps", "fig5", "fig6", "fig7", "theory", "TIMES", "BEND_K", "AFFINE"]
 
@@ -29,13 +23,6 @@ DRAW = np.linspace(0.0, 1.0, 6)
 #: Fig. 4: the bend of the bottom row's curves, and the full affine map of center 4
 BEND_K = 0.5
 AFFINE = np.array([[1.4, 0.6], [-0.3, 0.9]])
-
-
-def _plt():
-    return pyplot()
-
-
-_closed = closed_loop
 
 
 # -- Fig. 1 ----------------------------------------------------------------------------------------
@@ -47,24 +34,7 @@ def _angle_at(c, p, q) -> float:
 
 
 def fig1():
-    """Fig. 1's three panes: an oriented point's arc, the geometry of eq. 1, and resumption.
-
-    Returns
-    -------
-    numbers : dict
-        ``resumption_max_error`` (section 2.1.2), ``radius_spread`` (the path is a circle),
-        ``subtended_error`` (the angle x0-c-x1 equals theta, eq. 1), ``concurrency_error`` (the
-        frame turns with the point, eq. 2), ``resumed_angle_error`` (angle x_t-c-x1 equals
-        (1 - t) theta), ``theta``.
-    figure : matplotlib.figure.Figure
-
-    Examples
-    --------
-    >>> numbers, fig = fig1()
-    >>> bool(numbers["resumption_max_error"] < 1e-12), round(numbers["theta"], 6)
-    (True, 2.0)
-    >>> pyplot().close(fig)
-    """
+    """Fig. 1's three panes: an oriented point's arc, the geometry of eq. 1, and resumption."""
     x0, x1 = np.array([[0.0, 0.0]]), np.array([[3.0, 1.0]])
     e0, e1 = so2.matrix_from_angle([0.3]), so2.matrix_from_angle([0.3 + 2.0])
     f = RotationalFlow(x0, e0, x1, e1)
@@ -88,7 +58,7 @@ def fig1():
         "resumed_centre_error": float(np.abs(g.centers[0] - c).max()),
         "theta": theta,
     }
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(1, 3, figsize=(12.5, 4.3))
     blue, light, purple = "#1f3f8f", "#8fb3e0", "#8e44ad"
 
@@ -157,30 +127,7 @@ def fig1():
 # -- Fig. 2 ----------------------------------------------------------------------------------------
 
 def fig2(phi=2.2, sigma=1.6, tau=(3.0, 1.5)):
-    """A curve, a similar copy, their centres of rotation (a similar curve), rotations about them.
-
-    Parameters
-    ----------
-    phi, sigma : float
-        Rotation angle and scale of the similarity S[0] -> S[1].
-    tau : tuple of float
-        Its translation.
-
-    Returns
-    -------
-    numbers : dict
-        Theorem 1 (``centres_*``), Theorem 2 (``rotations_about_centres_max_residual``), Theorem 3
-        (``similar_max_residual``, ``eq8_max_error``), eq. 7's constant (``eq7_*``), ``scale2`` over
-        ``t``.
-    figure : matplotlib.figure.Figure
-
-    Examples
-    --------
-    >>> numbers, fig = fig2()
-    >>> bool(numbers["centres_procrustes_residual"] < 1e-9)
-    True
-    >>> pyplot().close(fig)
-    """
+    """A curve, a similar copy, their centres of rotation (a similar curve), rotations about them."""
     s0 = shapes.bladder(80)
     s1 = shapes.similarity_2d(s0, angle=phi, scale=sigma, translation=tau)
     flow = flow_between(s0, s1, align="none")  # the paper's own flow
@@ -202,30 +149,30 @@ def fig2(phi=2.2, sigma=1.6, tau=(3.0, 1.5)):
         "centres_angle_eq6": float(expected_angle),
         "rotations_about_centres_max_residual": float(max(metrics.procrustes_residual(s0, r) for r in rotated.values())),
         "similar_max_residual": float(metrics.procrustes_over_time(flow, TIMES).max()),
-        "eq8_max_error": float(np.abs(scale2 - _scale_eq8(TIMES, phi, sigma)).max()),
+        "eq8_max_error": float(np.abs(scale2 - measures.scale2_eq8(TIMES, phi, sigma)).max()),
         "eq7_corrected_error": float(np.abs(c - measures.centres_eq7(s0, phi, sigma, tau)).max()),
         "eq7_printed_error": float(np.abs(c - measures.centres_eq7(s0, phi, sigma, tau, printed=True)).max()),
         "t": TIMES,
         "scale2": scale2,
-        "scale2_eq8": _scale_eq8(TIMES, phi, sigma),
+        "scale2_eq8": measures.scale2_eq8(TIMES, phi, sigma),
     }
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(1, 3, figsize=(11, 3.8))
     ax = axes[0]
-    ax.plot(*_closed(s0, True).T, "k", lw=1)
-    ax.plot(*_closed(s1, True).T, "k", lw=2)
-    ax.plot(*_closed(c, True).T, color="#8e44ad", lw=1.5)
+    ax.plot(*closed_loop(s0, True).T, "k", lw=1)
+    ax.plot(*closed_loop(s1, True).T, "k", lw=2)
+    ax.plot(*closed_loop(c, True).T, color="#8e44ad", lw=1.5)
     ax.set_title("S[0], S[1] and their centres C", fontsize=9)
     ax = axes[1]
-    ax.plot(*_closed(s0, True).T, "k", lw=1)
-    ax.plot(*_closed(c, True).T, color="#8e44ad", lw=1.5)
+    ax.plot(*closed_loop(s0, True).T, "k", lw=1)
+    ax.plot(*closed_loop(c, True).T, color="#8e44ad", lw=1.5)
     for r in rotated.values():
-        ax.plot(*_closed(r, True).T, color="0.4", lw=0.8)
+        ax.plot(*closed_loop(r, True).T, color="0.4", lw=0.8)
     ax.set_title("S[0] rotated about C (Theorem 2)", fontsize=9)
     ax = axes[2]
-    ax.plot(*_closed(s0, True).T, "k", lw=1)
-    ax.plot(*_closed(s1, True).T, "k", lw=2)
-    ax.plot(*_closed(flow.positions(0.5), True).T, color="#1f6fb2", lw=1.5, ls="--")
+    ax.plot(*closed_loop(s0, True).T, "k", lw=1)
+    ax.plot(*closed_loop(s1, True).T, "k", lw=2)
+    ax.plot(*closed_loop(flow.positions(0.5), True).T, color="#1f6fb2", lw=1.5, ls="--")
     ax.set_title("S[0.5] (dashed)", fontsize=9)
     for ax in axes:
         ax.set_aspect("equal")
@@ -304,27 +251,9 @@ def _pane_numbers(name, a, b, flow):
 
 
 def fig4():
-    """All twelve panes: similar, non-similar and concave-to-convex interpolations of ellipses.
-
-    Top 3 also shows the centres of rotation (purple) with S[0.5] and its own centres' curve.
-
-    Returns
-    -------
-    numbers : dict
-        ``panes``: one dict of measures per pane (similarity residual, fitted rotation and
-        translation, indentation excess, conic and bent-ellipse residuals, tips at each end, ...);
-        ``top3_centres_residual``: Procrustes residual of top 3's centres against S[0].
-    figure : matplotlib.figure.Figure
-
-    Examples
-    --------
-    >>> numbers, fig = fig4()
-    >>> [r["pane"] for r in numbers["panes"]][:2]
-    ['top 1: congruent (rigid)', 'top 2: scaling only']
-    >>> pyplot().close(fig)
-    """
+    """All twelve panes: similar, non-similar and concave-to-convex interpolations of ellipses."""
     rows = []
-    plt = _plt()
+    plt = pyplot()
     from ...plot.figures import draw_curves
 
     fig, axes = plt.subplots(3, 4, figsize=(13, 8.2))
@@ -336,7 +265,7 @@ def fig4():
         if name.startswith("top 3"):
             c = flow.centers
             extra["top3_centres_residual"] = float(metrics.procrustes_residual(a, c))
-            ax.plot(*_closed(c, True).T, color="#8e44ad", lw=1.2, ls=":", marker=".", ms=2, label="centres of rotation")
+            ax.plot(*closed_loop(c, True).T, color="#8e44ad", lw=1.2, ls=":", marker=".", ms=2, label="centres of rotation")
             ax.legend(fontsize=6, frameon=False, loc="lower right")
         ax.set_title(name, fontsize=8)
     fig.suptitle("Fig. 4: rotational flows between curves (line thickness grows with t)", fontsize=10)
@@ -345,37 +274,7 @@ def fig4():
 
 
 def sweeps(strengths=np.arange(0.0, 3.01, 0.25), bends=np.round(np.arange(0.2, 0.951, 0.05), 2)):
-    """Fig. 4's shape-dependent statements over a range of their parameter.
-
-    * center 4 (an indentation forms between ellipses): the full affine map scaled,
-      ``I + s (A - I)`` for each strength ``s`` (``s = 1`` is the pane);
-    * bottom 1 (a pair of protrusions at each end of S[0.5]): the bend ``k`` of the concave and
-      convex curves (``k = 0.5`` is the pane), once with each vertex turning the short way, as the
-      paper defines theta in (-pi, pi] (``axis_sign="canonical"``), and once with rotflow's default
-      consistent turning.
-
-    Parameters
-    ----------
-    strengths : array_like
-        Strengths of the affine map.
-    bends : array_like
-        Curvatures ``k``, below 1 (the bent ellipse's inner side folds at k = 1).
-
-    Returns
-    -------
-    numbers : dict
-        ``strength`` and ``indentation`` (max over interior t, over the curve's width);
-        ``bend``, ``max_turn_deg`` (largest frame turn of a vertex), and per turning rule
-        ``tips_<rule>`` (fewest tips over the two ends of S[0.5]) and ``folds_<rule>``.
-    figure : matplotlib.figure.Figure
-
-    Examples
-    --------
-    >>> numbers, fig = sweeps(strengths=[1.0, 3.0], bends=[0.5, 0.85])
-    >>> numbers["tips_canonical"].tolist()
-    [1, 2]
-    >>> pyplot().close(fig)
-    """
+    """Fig. 4's shape-dependent statements over a range of their parameter."""
     e = shapes.ellipse(64, 2.0, 1.0)
     strengths, bends = np.asarray(strengths, dtype=float), np.asarray(bends, dtype=float)
     dent = []
@@ -396,7 +295,7 @@ def sweeps(strengths=np.arange(0.0, 3.01, 0.25), bends=np.round(np.arange(0.2, 0
         out[f"tips_{rule}"] = np.array(tips)
         out[f"folds_{rule}"] = np.array(folds)
     out["max_turn_deg"] = np.array(turn)
-    plt = _plt()
+    plt = pyplot()
     from ...plot.figures import draw_curves
 
     fig = plt.figure(figsize=(13, 6.4))
@@ -454,23 +353,7 @@ def _fa_pair(p0, p1, faces, times=TIMES, **kw):
 
 
 def fig5():
-    """3D flows between similar and between non-similar surfaces (snapshots, both methods).
-
-    Returns
-    -------
-    numbers : dict
-        Empty (Fig. 6 measures these pairs).
-    figures : dict of str -> matplotlib.figure.Figure
-        ``"similar"`` and ``"non-similar"``.
-
-    Examples
-    --------
-    >>> _, figs = fig5()
-    >>> sorted(figs)
-    ['non-similar', 'similar']
-    >>> for f in figs.values():
-    ...     pyplot().close(f)
-    """
+    """3D flows between similar and between non-similar surfaces (snapshots, both methods)."""
     from ...plot.figures import figure_snapshots
 
     p, f = _surface()
@@ -486,37 +369,7 @@ NON_SIMILAR_TURNS = np.arange(0, 181, 10)
 
 
 def fig6(angles_deg=NEAR_180, scales=np.geomspace(0.25, 4.0, 13), turns_deg=NON_SIMILAR_TURNS, frame_noise=0.02):
-    """FA of S[0] -> S[t]: over t (similar pair); max over t vs scale; vs angle; over t (non-similar).
-
-    Beyond the paper's four panes: the rotational flow's FA against its closed form
-    (:func:`rotflow.cli.reproduce.measures.fa_similar_3d`); the angle sweep again with frames carrying
-    ``frame_noise`` radians of noise, once with each vertex turning the short way (the paper's
-    definition) and once with rotflow's consistent turning; and the non-similar pair with its turn
-    about z swept over ``turns_deg``.
-
-    Parameters
-    ----------
-    angles_deg : array_like
-        Rotation angles of the similar target, in degrees (0 to 180).
-    scales : array_like
-        Scales of the similar target.
-    turns_deg : array_like
-        Turns of the non-similar target about z, in degrees (the pair of Fig. 5 turns by 0.9 rad).
-    frame_noise : float
-        Angle of the random rotation applied to each target frame in the noisy sweep.
-
-    Returns
-    -------
-    numbers : dict of arrays
-    figure : matplotlib.figure.Figure
-
-    Examples
-    --------
-    >>> n, fig = fig6(angles_deg=[0, 90, 180], scales=[1.5], turns_deg=[50])
-    >>> bool(abs(n["maxfa_angle_rotational"][-1] - n["maxfa_angle_closed_form"][-1]) < 1e-9)
-    True
-    >>> pyplot().close(fig)
-    """
+    """FA of S[0] -> S[t]: over t (similar pair); max over t vs scale; vs angle; over t (non-similar)."""
     p, f = _surface()
     angles_deg, scales, turns_deg = (np.asarray(v, dtype=float) for v in (angles_deg, scales, turns_deg))
     over_t = _fa_pair(p, _similar(p, **SIM), f)
@@ -570,7 +423,7 @@ def fig6(angles_deg=NEAR_180, scales=np.geomspace(0.25, 4.0, 13), turns_deg=NON_
         "fa_nonsimilar_rotational": non["rotational"], "fa_nonsimilar_straight": non["straight"],
         "turns_deg": turns_deg, **{f"turn_{k}": np.array(v_) for k, v_ in sweep.items()},
     }
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(2, 4, figsize=(14, 6.6))
     style = {"rotational": dict(color="#1f6fb2", label="rotational flow"), "straight": dict(color="#c0392b", ls="--", label="straight line")}
     top = axes[0]
@@ -623,24 +476,7 @@ def _edges(faces):
 
 
 def fig7():
-    """An m-rep interpolation and its implied boundary (bent, twisted, shrinking: an exhalation-like change).
-
-    Returns
-    -------
-    numbers : dict
-        Boundary volumes at ``t`` per method; ``spoke_normal_error``: the largest angle (radians)
-        between ``U+1 - U-1`` and the interpolated frame's e1 over atoms and times (section 2.3);
-        ``radius_geometric_error``: the largest relative deviation of the spoke lengths from
-        ``r0 (r1 / r0)^t``.
-    figure : matplotlib.figure.Figure
-
-    Examples
-    --------
-    >>> n, fig = fig7()
-    >>> bool(n["spoke_normal_error"] < 1e-9)
-    True
-    >>> pyplot().close(fig)
-    """
+    """An m-rep interpolation and its implied boundary (bent, twisted, shrinking: an exhalation-like change)."""
     from ...medial import bend_model, ellipsoid_model, twist_model
     from ...medial.boundary import boundary_mesh, smooth_boundary
     from ...medial.outputs import figure_medial, medial_flows
@@ -670,32 +506,7 @@ def fig7():
 # -- section 2, on grids of parameters -------------------------------------------------------------
 
 def theory(phis=np.linspace(-np.pi, np.pi, 17), sigmas=(0.25, 0.5, 0.8, 1.25, 2.0, 4.0), psis=np.linspace(-3.0, 3.0, 13)):
-    """The equations of section 2 checked on grids of the similarity's angle and scale.
-
-    Parameters
-    ----------
-    phis : array_like
-        Rotation angles of the similarity (0 is left out: it is eq. 3's case, checked apart).
-    sigmas : sequence of float
-        Its scales (not 1: the rigid case is checked apart).
-    psis : array_like
-        Rotation angles about the similar set (Theorem 2).
-
-    Returns
-    -------
-    dict
-        Largest errors over the grids (``eq3_*``, ``eq4_error``, ``eq9_error``, ``theorem2_residual``,
-        ``reverse_centres_error``, ``eq7_grid_error`` (eq. 7 with its sign and constant corrected),
-        ``rigid_centres_spread``, ``eq10_error``, ``affine_3d_residual``)
-        and the monotonicity of eq. 8 (``monotone_cases``, ``cases``, ``min_scale2``,
-        ``endpoint_slope_at_pi``).
-
-    Examples
-    --------
-    >>> n = theory(phis=[-2.0, 1.0, np.pi], sigmas=[0.5, 2.0], psis=[1.0])
-    >>> n["monotone_cases"] == n["cases"], bool(n["eq9_error"] < 1e-9)
-    (True, True)
-    """
+    """The equations of section 2 checked on grids of the similarity's angle and scale."""
     rng = np.random.default_rng(11)
     s0 = shapes.bladder(40)
     out = {}
