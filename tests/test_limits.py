@@ -1,5 +1,5 @@
 """Hostile shape files: declared counts are checked against the file's size and the vertex cap
-before a library allocates for them (rotflow.io.limits).
+before a library allocates for them, or refused by the library within the bounds (docs/safety.md).
 
 Every file here is crafted in tmp_path. The bombs are built from repeated deflate segments (a full
 flush makes each one independent), so a 2 MB file that expands to gigabytes takes a second to make.
@@ -25,8 +25,9 @@ import numpy as np
 import pytest
 
 from rotflow import shapes
-from rotflow.io import CURVE_FORMATS, MESH_FORMATS, Shape, ShapeFileError, format_of, read_shape, write_shape
-from rotflow.io.limits import DEFAULT_MAX_VERTICES, max_faces, max_vertices, precheck, vertex_cap
+from rotflow.io import CURVE_FORMATS, MESH_FORMATS, Shape, ShapeFileError, read_shape, write_shape
+from rotflow.io.limits import max_faces, max_vertices, vertex_cap
+from rotflow.limits import MAX_VERTICES
 from conftest import DATA
 
 BENT = sorted((DATA / "bent").glob("*.vtk"))
@@ -124,8 +125,8 @@ def gii_b64gz_bomb(path, n_blocks: int) -> Path:
 
 def test_cap_default_environment_and_context(monkeypatch):
     monkeypatch.delenv("ROTFLOW_MAX_VERTICES", raising=False)
-    assert max_vertices() == DEFAULT_MAX_VERTICES == 10_000_000
-    assert max_faces() == 4 * DEFAULT_MAX_VERTICES + 1024
+    assert max_vertices() == MAX_VERTICES == 10_000_000
+    assert max_faces() == 4 * MAX_VERTICES + 1024
     monkeypatch.setenv("ROTFLOW_MAX_VERTICES", "500")
     assert max_vertices() == 500
     with vertex_cap(7):
@@ -234,13 +235,13 @@ HOSTILE = {
     ),
     "ascii.ply": (ply("ascii", 2_000_000_000, data=b"0 0 0\n"), r"declares 2000000000 'vertex' records \(6000000000 values, at least 12\.0 GB as text\)"),
     "faces.ply": (ply("binary_big_endian", 1, 3_000_000, bytes(12 + 13)), r"declares 3000000 'face' records \(3\.0 MB at 1 bytes each\)"),
-    # OFF
+    # OFF: meshio allocates the declared values without touching them and fails (no check of rotflow's)
     "counts.off": (
         b"OFF\n# a comment\n2000000000 1 0\n0 0 0\n",
-        r"declares 2000000000 vertices and 1 faces \(6000000004 values, at least 12\.0 GB as text\) but the file holds 37 bytes \(6 bytes after its header\)",
+        r"not a readable mesh file \((MemoryError: Unable to allocate 44\.7 GiB|ValueError: cannot reshape)",
     ),
-    # STL: neither a consistent binary file nor ASCII
-    "count.stl": (bytes(80) + struct.pack("<I", 2_000_000_000), r"declares 2000000000 triangles \(100\.0 GB as binary STL\) but the file holds 84 bytes"),
+    # STL: neither a consistent binary file nor ASCII; trimesh finds no triangles (no check of rotflow's)
+    "count.stl": (bytes(80) + struct.pack("<I", 2_000_000_000), r"has no triangles \(empty or truncated file\)$"),
     # numpy
     "shape.npy": (npy_header((2_000_000_000, 3)) + bytes(48), r"declares an array of shape \(2000000000, 3\) \(48\.0 GB of float64\) but the file holds 176 bytes \(48 bytes after its header\)"),
 }
@@ -531,14 +532,13 @@ def test_real_samples_still_read_as_the_library_reads_them(path):
 
 
 @pytest.mark.parametrize("fmt", MESH_FORMATS + CURVE_FORMATS)
-def test_round_trips_pass_the_precheck_and_read_identically(tmp_path, bent, fmt):
+def test_round_trips_pass_the_header_checks_and_read_identically(tmp_path, bent, fmt):
     fr = np.broadcast_to(np.eye(3), (492, 3, 3)).reshape(492, 9).copy()
     shape = Shape(bent.points, bent.faces, True, {"frames": fr})
     if fmt in CURVE_FORMATS:
         shape = Shape(shapes.bladder(40) * np.pi, None, False)
     path = tmp_path / f"s{fmt}"
     write_shape(path, shape)
-    precheck(path, format_of(path))
     back = read_shape(path, closed=False if shape.faces is None else None)
     expected = shape.points[shape.faces].reshape(-1, 3) if fmt == ".stl" else shape.points
     np.testing.assert_array_equal(back.points, expected)

@@ -39,6 +39,7 @@ from pathlib import Path
 
 from ..io import provenance
 from .stages import begin
+from ..limits import MAX_MANIFEST_BYTES
 from ..notes import plural
 from .pair import ENCODING_OPTIONS, OUTPUT_OPTIONS, PAIR_OPTIONS, InputError
 
@@ -50,8 +51,6 @@ SUMMARY_FIELDS = ["source", "target", "output", "status", "seconds", "error"] + 
 ]
 #: Seconds one pair may take before its process is ended and the pair recorded as timed out.
 DEFAULT_TIMEOUT = 600.0
-#: Larger manifests are refused (about 300,000 rows of typical paths): split them.
-MAX_MANIFEST_BYTES = 64 << 20
 #: Seconds a worker's child process may take to import rotflow (not counted in a pair's time).
 STARTUP_TIMEOUT = 120.0
 

@@ -24,6 +24,7 @@ import numpy as np
 
 from . import pair as pipeline
 from .._process import Terminated, quiet_process, terminate_on_signals
+from ..limits import MAX_THREADS, MAX_VERTICES, VERTICES_ENV
 from ..notes import plural
 from .pair import InputError
 
@@ -828,8 +829,6 @@ def _folder_options(p: argparse.ArgumentParser, default: str, func) -> None:
     p.set_defaults(func=func)
 
 
-#: Most kernel threads --threads accepts.
-MAX_THREADS = 1024
 
 
 def _report_options(p: argparse.ArgumentParser, json_help: str) -> None:
@@ -976,7 +975,7 @@ def _cohort_options(p: argparse.ArgumentParser, *, output: str, out_help: str, h
                    help=_ALIGN_HELP.format(how=how))
     p.add_argument("--open", action="store_true", help="curves are open (default closed)")
     p.add_argument("--max-vertices", type=int, default=None, metavar="N",
-                   help="refuse members with more vertices (default 10000000, or ROTFLOW_MAX_VERTICES)")
+                   help=f"refuse members with more vertices (default {MAX_VERTICES}, or {VERTICES_ENV})")
     p.add_argument("--force", action="store_true", help=f"replace {output} if it exists and rotflow wrote it (inputs are never replaced)")
     _talk_options(p, "progress bar")
 

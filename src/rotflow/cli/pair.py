@@ -18,28 +18,15 @@ from pathlib import Path
 import numpy as np
 
 from .stages import begin, stage
+from ..limits import COORD_MAX, MAX_ANIMATION_FRAMES, MAX_MARKED_VERTICES, MAX_PICTURE_VALUES, MAX_STEPS, MAX_VERTICES, VERTICES_ENV
 from ..notes import plural
 
 __all__ = [
-    "InputError", "PAIR_OPTIONS", "TIMES_OPTION", "OUTPUT_OPTIONS", "MAX_STEPS", "time_grid", "parse_times", "parse_key",
+    "InputError", "PAIR_OPTIONS", "TIMES_OPTION", "OUTPUT_OPTIONS", "time_grid", "parse_times", "parse_key",
     "load_pair", "check_pair", "build_flow", "compare", "summaries", "interpolate", "is_medial", "check",
     "require_for_output",
 ]
 
-#: Most times one run may ask for: 10^5 files or frames is already far past any animation.
-MAX_STEPS = 100_000
-#: Pictures, animations and viewer pages hold every frame in memory (and the page on disk):
-#: at most this many coordinates over all times and methods (~1 GB of page text, 0.8 GB in memory).
-MAX_PICTURE_VALUES = 100_000_000
-#: Animations draw one frame at a time (about 0.1 s each on a 2-core machine).
-MAX_ANIMATION_FRAMES = 5_000
-#: The viewer marks each path's first collision (``rotflow check``'s exact search) up to this many
-#: vertices; the search took over 3 minutes at 163,842 vertices, so larger pages are written without
-#: marks and a note says to run ``rotflow check`` (with its own progress) for them.
-MAX_MARKED_VERTICES = 50_000
-#: Coordinates beyond this size are refused: float64 keeps fewer than 4 decimals there, and squared
-#: distances of a large mesh would overflow the covariances and SVDs every frame derives from.
-COORD_MAX = 1e12
 #: Shapes smaller than this are refused: their squared distances are subnormal or underflow to 0.
 COORD_MIN_EXTENT = 1e-100
 
@@ -98,7 +85,7 @@ PAIR_OPTIONS = (
                                "not by sampling) and, if it passes through itself, repair it with both ends kept exact; "
                                "what changed is reported")),
     Option(("--max-vertices",), dict(type=int, default=None, metavar="N",
-                                     help="refuse shapes with more vertices (default 10000000, or ROTFLOW_MAX_VERTICES)"), in_batch=False),
+                                     help=f"refuse shapes with more vertices (default {MAX_VERTICES}, or {VERTICES_ENV})"), in_batch=False),
 )
 
 OUTPUT_OPTIONS = (

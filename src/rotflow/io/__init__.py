@@ -138,9 +138,9 @@ def _writer(fmt: str):
 def read_shape(path, *, closed: bool | None = None) -> Shape:
     """Read a shape file, choosing the reader by suffix.
 
-    Before the reader runs, :func:`rotflow.io.limits.precheck` checks the counts the file declares
-    against its size and the vertex cap (:func:`rotflow.io.limits.max_vertices`), so that a small
-    hostile file cannot make a library allocate gigabytes.
+    Each reader checks the counts the file declares against its size and the vertex cap
+    (:func:`rotflow.io.limits.max_vertices`), so that a small hostile file cannot make a library
+    allocate gigabytes (docs/safety.md).
 
     Parameters
     ----------
@@ -194,7 +194,7 @@ def read_shape(path, *, closed: bool | None = None) -> Shape:
     "unknown file type '.docx' (kno"
     """
     from ._quiet import silenced
-    from .limits import max_vertices, precheck, regular_file
+    from .limits import max_vertices, regular_file
 
     p = Path(path)
     fmt = format_of(p)
@@ -206,7 +206,6 @@ def read_shape(path, *, closed: bool | None = None) -> Shape:
     max_vertices()  # a bad ROTFLOW_MAX_VERTICES is the user's setting, not this file's fault
     said = None
     try:
-        precheck(p, fmt)
         with silenced() as said:  # libraries print, log, warn and sys.exit; we say one line
             shape = reader(p)
     except (ShapeFileError, ImportError):

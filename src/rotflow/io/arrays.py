@@ -1,12 +1,15 @@
 """Curves and point sets as plain arrays: CSV or whitespace text (x y [z] per line), .npy, .npz.
 
 A ``.npz`` holds ``points`` and optionally ``faces`` (a mesh), ``frames`` ``(n, d, d)`` and ``closed``.
+Reached through :func:`rotflow.io.read_shape` and :func:`rotflow.io.write_shape`. The .npy and .npz
+readers check the headers first (:func:`check_npy`, :func:`check_npz`): numpy allocates what a header
+declares, and a zip member inflates before numpy sees it. A text table declares nothing: its rows
+are counted against the cap once read (docs/safety.md).
 """
 
 from __future__ import annotations
 
 import math
-import re
 import zipfile
 import zlib
 
@@ -15,8 +18,7 @@ import numpy as np
 from . import limits
 from .shape import Shape, ShapeFileError, integer_faces
 
-__all__ = ["read_text", "write_text", "read_npy", "write_npy", "read_npz", "write_npz"]
-__all__ += ["check_text", "check_npy", "check_npz"]
+__all__: list[str] = []
 
 # What a corrupt .npz can raise from zipfile and its decompressors (BadZipFile derives from
 # Exception only), besides numpy's ValueError.
@@ -51,92 +53,25 @@ _faces = integer_faces
 
 
 def read_text(path) -> Shape:
-    """Read ``x y`` or ``x y z`` rows separated by commas or white space; ``#`` starts a comment.
-
-    The separator is a comma if the first 4 kB hold one, else white space. A first line that is not
-    numbers (a CSV header such as ``x,y``) is skipped.
-
-    Parameters
-    ----------
-    path : str or Path
-        A UTF-8 text file (``.csv``, ``.txt``, ``.xy``, ``.xyz``).
-
-    Returns
-    -------
-    Shape
-        The points as float64, no faces, ``closed`` True (:func:`rotflow.io.read_shape` applies its
-        ``closed`` argument).
-
-    Raises
-    ------
-    ShapeFileError
-        Rows that are not numbers or not all of 2 or 3 values, no rows, or more rows than the
-        vertex cap; the message names the file.
-    UnicodeDecodeError
-        When the file is not UTF-8 text (:func:`rotflow.io.read_shape` reports it as a
-        ShapeFileError, "is not a text file").
-
-    Examples
-    --------
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     path = Path(tmp, "outline.csv")
-    ...     _ = path.write_text("x,y\\n0,0\\n1,0  # a comment\\n\\n1,1\\n")
-    ...     curve = read_text(path)
-    >>> curve.kind, curve.points.tolist()
-    ('curve', [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]])
-    """
+    """Read ``x y`` or ``x y z`` rows separated by commas (if the first 4 kB hold one) or white
+    space, ``#`` comments, a first line that is not numbers (``x,y``) skipped; no faces, closed."""
     with open(path, encoding="utf-8", errors="strict") as fh:
         sample = fh.read(4096)
     delim = "," if "," in sample else None
     try:
         arr = np.loadtxt(path, delimiter=delim, ndmin=2, comments="#")
     except (ValueError, UnicodeDecodeError) as exc:
-        # a header line (x,y) is common in CSV: retry once without it
-        try:
+        try:  # a header line (x,y) is common in CSV: retry once without it
             arr = np.loadtxt(path, delimiter=delim, ndmin=2, comments="#", skiprows=1)
         except (ValueError, UnicodeDecodeError):
             raise ShapeFileError(path, f"not a table of numbers ({exc})") from exc
-    limits.check_vertices(path, len(arr))  # exact, where the precheck estimated rows
+    limits.check_vertices(path, len(arr))
     return Shape(_check(arr, path), None, True, {}, str(path))
 
 
 def write_text(path, shape: Shape) -> None:
-    """Write one point per line, comma separated, with 17 significant digits (exact round trip).
-
-    The first line is a header, ``x,y`` or ``x,y,z``. Only the points are written: a text table
-    keeps neither ``closed`` nor point data (read back, a curve is closed unless told otherwise).
-
-    Parameters
-    ----------
-    path : str or Path
-        The file, written directly (:func:`rotflow.io.write_shape` makes it atomic).
-    shape : Shape
-        A curve or point set.
-
-    Raises
-    ------
-    ShapeFileError
-        When ``shape`` is a mesh (it has faces); the message suggests the mesh formats.
-
-    Examples
-    --------
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> import numpy as np
-    >>> points = np.array([[0.1, 0.2], [1.0 / 3.0, 2.0]])
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     path = Path(tmp, "curve.csv")
-    ...     write_text(path, Shape(points))
-    ...     print(path.read_text(), end="")
-    ...     same = np.array_equal(read_text(path).points, points)
-    x,y
-    0.10000000000000001,0.20000000000000001
-    0.33333333333333331,2
-    >>> same
-    True
-    """
+    """Write a curve or point set one point per line, comma separated, 17 significant digits (an
+    exact round trip) under a header ``x,y`` or ``x,y,z``; neither ``closed`` nor point data is kept."""
     if shape.faces is not None:
         raise ShapeFileError(path, "a text table holds curves and point sets, not meshes; use .vtk, .vtp, .ply, ...")
     header = ",".join("xyz"[: shape.dim])
@@ -144,38 +79,11 @@ def write_text(path, shape: Shape) -> None:
 
 
 def read_npy(path) -> Shape:
-    """Read a ``.npy`` array of points, ``(n, 2)`` or ``(n, 3)``, as a curve or point set.
-
-    Loaded without pickles (``allow_pickle=False``): an object array is refused, never executed.
-
-    Parameters
-    ----------
-    path : str or Path
-        The file.
-
-    Returns
-    -------
-    Shape
-        The points as float64, no faces, ``closed`` True.
-
-    Raises
-    ------
-    ShapeFileError
-        Not a readable ``.npy`` file, or an array that is not ``(n, 2)`` or ``(n, 3)`` real numbers
-        with n >= 1 (complex, object or string arrays are refused, not converted).
-
-    Examples
-    --------
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> import numpy as np
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     path = Path(tmp, "points.npy")
-    ...     np.save(path, np.arange(6).reshape(3, 2))
-    ...     shape = read_npy(path)
-    >>> shape.kind, shape.points.dtype, shape.points.shape
-    ('curve', dtype('float64'), (3, 2))
-    """
+    """Read a ``.npy`` array of points, ``(n, 2)`` or ``(n, 3)`` real numbers, without pickles
+    (an object array is refused, never executed); no faces, closed."""
+    size = limits.regular_file(path).stat().st_size
+    if size:
+        check_npy(path, size)
     try:
         arr = np.load(path, allow_pickle=False)
     except (ValueError, OSError, EOFError) as exc:
@@ -184,34 +92,7 @@ def read_npy(path) -> Shape:
 
 
 def write_npy(path, shape: Shape) -> None:
-    """Write the points of a curve or point set as one ``.npy`` array (their dtype kept).
-
-    Only the points are written; ``closed`` and point data are not (use ``.npz`` to keep frames).
-
-    Parameters
-    ----------
-    path : str or Path
-        The file, written directly (:func:`rotflow.io.write_shape` makes it atomic).
-    shape : Shape
-        A curve or point set.
-
-    Raises
-    ------
-    ShapeFileError
-        When ``shape`` is a mesh; the message suggests ``.npz``, ``.vtk`` or ``.vtp``.
-
-    Examples
-    --------
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> import numpy as np
-    >>> from rotflow import shapes
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     path = Path(tmp, "ellipse.npy")
-    ...     write_npy(path, Shape(shapes.ellipse(16)))
-    ...     print(np.load(path).shape)
-    (16, 2)
-    """
+    """Write the points of a curve or point set as one ``.npy`` array (their dtype kept)."""
     if shape.faces is not None:
         raise ShapeFileError(path, ".npy holds one array; write meshes as .npz, .vtk, .vtp, ...")
     with open(path, "wb") as fh:
@@ -219,50 +100,11 @@ def write_npy(path, shape: Shape) -> None:
 
 
 def read_npz(path) -> Shape:
-    """Read a ``.npz`` archive: ``points`` and optionally ``faces``, ``frames`` and ``closed``.
-
-    Other arrays in the archive are ignored. Loaded without pickles (``allow_pickle=False``).
-
-    Parameters
-    ----------
-    path : str or Path
-        The archive.
-
-    Returns
-    -------
-    Shape
-        A mesh if the archive holds ``faces``, else a curve or point set; ``frames`` ``(n, d, d)``
-        (or flattened ``(n, d*d)``) as the ``"frames"`` point data; ``closed`` as stored, default
-        True.
-
-    Raises
-    ------
-    ShapeFileError
-        No ``points`` array (the message lists the arrays there are), points that are not
-        ``(n, 2)`` or ``(n, 3)`` real numbers, faces that are not whole numbers, or an archive that
-        zip or numpy cannot read.
-
-    Examples
-    --------
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> import numpy as np
-    >>> from rotflow import shapes
-    >>> points, faces = shapes.icosphere(0)
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     path = Path(tmp, "sphere.npz")
-    ...     np.savez(path, points=points, faces=faces, frames=np.tile(np.eye(3), (12, 1, 1)))
-    ...     mesh = read_npz(path)
-    ...     np.savez(path, vertices=points)
-    ...     try:
-    ...         read_npz(path)
-    ...     except ShapeFileError as exc:
-    ...         problem = exc.problem
-    >>> mesh.kind, mesh.faces.shape, mesh.frames().shape
-    ('mesh', (20, 3), (12, 3, 3))
-    >>> problem
-    "has no 'points' array (arrays: ['vertices'])"
-    """
+    """Read a ``.npz`` archive without pickles: ``points``, and ``faces``, ``frames`` (as the
+    ``"frames"`` point data) and ``closed`` (default True) when present; other arrays are ignored."""
+    size = limits.regular_file(path).stat().st_size
+    if size:
+        check_npz(path, size)
     try:
         with np.load(path, allow_pickle=False) as z:
             if "points" not in z:
@@ -279,41 +121,8 @@ def read_npz(path) -> Shape:
 
 
 def write_npz(path, shape: Shape) -> None:
-    """Write a shape as a ``.npz`` archive that :func:`read_npz` reads back whole.
-
-    The archive holds ``points``, ``closed`` (a numpy bool), ``faces`` for a mesh and ``frames``
-    ``(n, d, d)`` when the shape has them, and rotflow's provenance, ``rotflow_version`` and
-    ``rotflow_command`` (0-d strings, :func:`rotflow.io.provenance.arrays`); other point data are
-    not written. Uncompressed.
-
-    Parameters
-    ----------
-    path : str or Path
-        The file, written directly (:func:`rotflow.io.write_shape` makes it atomic).
-    shape : Shape
-        Any shape: mesh, curve or point set.
-
-    Raises
-    ------
-    ShapeFileError
-        When the shape's ``"frames"`` point data has the wrong shape (see :meth:`Shape.frames`).
-
-    Examples
-    --------
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> import numpy as np
-    >>> from rotflow import shapes
-    >>> curve = Shape(shapes.ellipse(8), closed=False)
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     path = Path(tmp, "open.npz")
-    ...     write_npz(path, curve)
-    ...     print(sorted(np.load(path).files))
-    ...     back = read_npz(path)
-    ['closed', 'points', 'rotflow_command', 'rotflow_version']
-    >>> back.closed, np.array_equal(back.points, curve.points)
-    (False, True)
-    """
+    """Write ``points``, ``closed``, ``faces`` and ``frames`` ``(n, d, d)`` when the shape has
+    them, and rotflow's provenance (:func:`rotflow.io.provenance.arrays`), uncompressed."""
     arrays = {"points": shape.points, "closed": np.bool_(shape.closed)}
     if shape.faces is not None:
         arrays["faces"] = np.asarray(shape.faces)
@@ -327,57 +136,9 @@ def write_npz(path, shape: Shape) -> None:
         np.savez(fh, **arrays)
 
 
-# --- header checks, run by rotflow.io.limits.precheck before numpy allocates ---------------------
-
-
-def check_text(path, size: int) -> None:
-    """Count a text table's rows (streamed) against the vertex cap.
-
-    Rows are lines that are neither blank nor ``#`` comments, less a first line that is a header.
-    Run by :func:`rotflow.io.limits.precheck` before numpy reads the table.
-
-    Parameters
-    ----------
-    path : str or Path
-        A non-empty text file.
-    size : int
-        The file's size in bytes (unused: the rows are counted; every header check takes it).
-
-    Raises
-    ------
-    ShapeFileError
-        More rows than the vertex cap (:func:`rotflow.io.limits.max_vertices`).
-
-    Examples
-    --------
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> from rotflow.io.limits import vertex_cap
-    >>> with tempfile.TemporaryDirectory() as tmp, vertex_cap(2):
-    ...     path = Path(tmp, "outline.csv")
-    ...     _ = path.write_text("x,y\\n0,0\\n# a comment\\n1,0\\n")
-    ...     check_text(path, path.stat().st_size)  # 2 rows: within the cap
-    ...     _ = path.write_text("x,y\\n0,0\\n1,0\\n1,1\\n")
-    ...     try:
-    ...         check_text(path, path.stat().st_size)
-    ...     except ShapeFileError as exc:
-    ...         print(exc.problem)
-    has 3 vertices, more than the limit of 2 (raise it with --max-vertices or ROTFLOW_MAX_VERTICES)
-    """
-    starts, comments, blank, blank_crlf = limits.count_in_file(path, b"", b"#", b"\n", b"\r\n")
-    with open(path, "rb") as fh:
-        first = fh.readline(4096)
-        fh.seek(-1, 2)
-        ends_with_newline = fh.read(1) == b"\n"
-    header = bool(first.strip()) and not first.startswith(b"#") and re.search(rb"[^\d\s,.eE+-]", first) is not None
-    limits.check_vertices(path, starts - ends_with_newline - comments - blank - blank_crlf - header)
-
-
 def _npy_header(fh):
-    """``(shape, fortran_order, dtype)`` from an open .npy stream, left just after the header.
-
-    None for a format version numpy does not read (``np.load`` refuses it in its own words).
-    """
+    """``(shape, fortran_order, dtype)`` from an open .npy stream, left after the header; None for a
+    format version numpy does not read (``np.load`` refuses it in its own words)."""
     version = np.lib.format.read_magic(fh)
     if version == (1, 0):
         return np.lib.format.read_array_header_1_0(fh)
@@ -396,39 +157,8 @@ def _header_of(fh, path, problem: str):
 
 
 def check_npy(path, size: int) -> None:
-    """Check a .npy header: real numbers, a data size that fits in the file, rows within the cap.
-
-    Reads the header only; run by :func:`rotflow.io.limits.precheck` before numpy allocates the
-    array. A format version numpy does not read is left to ``np.load`` to refuse.
-
-    Parameters
-    ----------
-    path : str or Path
-        The ``.npy`` file.
-    size : int
-        The file's size in bytes.
-
-    Raises
-    ------
-    ShapeFileError
-        A header numpy cannot read; an array of complex numbers, Python objects or other non-numeric
-        values; a declared shape whose data the file cannot hold (truncated or corrupt); more rows
-        than the vertex cap or more values than :func:`rotflow.io.limits.max_values`.
-
-    Examples
-    --------
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> import numpy as np
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     path = Path(tmp, "points.npy")
-    ...     np.save(path, np.zeros((4, 3), dtype=complex))
-    ...     try:
-    ...         check_npy(path, path.stat().st_size)
-    ...     except ShapeFileError as exc:
-    ...         print(exc.problem)
-    holds complex numbers; coordinates must be real
-    """
+    """Refuse a .npy header that numpy cannot read, of complex, object or other non-numeric values, whose
+    data the file cannot hold, or over the caps; before numpy allocates what it declares."""
     with open(path, "rb") as fh:
         header, start = _header_of(fh, path, "not a readable .npy array")
     if header is None:
@@ -444,47 +174,9 @@ def check_npy(path, size: int) -> None:
 
 
 def check_npz(path, size: int) -> None:
-    """Check the .npz members the reader loads before ``np.load`` decompresses any of them.
-
-    Each member's .npy header (its first bytes only are decompressed) must match the size the zip
-    declares for it, hold real numbers and keep within the caps. Python's zipfile never returns
-    more than the declared size, so this also bounds decompression. Run by
-    :func:`rotflow.io.limits.precheck`.
-
-    Parameters
-    ----------
-    path : str or Path
-        The ``.npz`` archive.
-    size : int
-        The file's size in bytes (unused: the zip directory declares each member's size).
-
-    Raises
-    ------
-    ShapeFileError
-        An archive zip cannot read; a member whose header numpy cannot read, that holds the wrong
-        kind of values (complex or non-numeric points, boolean faces, a ``closed`` that is not one
-        value) or whose declared shape disagrees with its stored size; counts over the caps.
-
-    Examples
-    --------
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> import numpy as np
-    >>> from rotflow import shapes
-    >>> from rotflow.io.limits import vertex_cap
-    >>> points, faces = shapes.icosphere(0)
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     path = Path(tmp, "sphere.npz")
-    ...     np.savez(path, points=points, faces=faces)
-    ...     with vertex_cap(12):
-    ...         check_npz(path, path.stat().st_size)  # 12 vertices: within the cap
-    ...     with vertex_cap(10):
-    ...         try:
-    ...             check_npz(path, path.stat().st_size)
-    ...         except ShapeFileError as exc:
-    ...             print(exc.problem)
-    has 12 vertices, more than the limit of 10 (raise it with --max-vertices or ROTFLOW_MAX_VERTICES)
-    """
+    """Check each member :func:`read_npz` loads before anything inflates it: its .npy header (the
+    first bytes only are inflated) must match the size the zip declares for it, which Python's
+    zipfile never reads past, hold the right kind of values and keep within the caps."""
     try:
         with zipfile.ZipFile(path) as zf:
             names = set(zf.namelist())

@@ -40,6 +40,7 @@ from contextlib import ExitStack, contextmanager
 from pathlib import Path
 
 from .._process import raise_pending_signal, signals_held
+from ..limits import INDEX_MAX_BYTES as _INDEX_MAX
 
 __all__ = ["OutputError", "check_output", "atomic_paths", "clean_stale", "MARKER", "owned_folder", "owned_file",
            "index_of"]
@@ -50,7 +51,6 @@ _PARTIAL = ".{}.partial-"
 _SPACE = (errno.ENOSPC, errno.EFBIG, errno.EDQUOT)
 #: ParaView's index files beside a folder ``OUT`` (suffix of ``OUTsuffix``, suffix of the files it lists).
 _INDEXES = ((".pvd", ".vtp"), (".vtk.series", ".vtk"), (".vtp.series", ".vtp"))
-_INDEX_MAX = 16 << 20  # rotflow's indexes are ~70 bytes per time; larger files are never read
 _MARK_BYTES = 1 << 16  # where owned_file looks for rotflow's mark: the head (and, for a page, the tail) of a file
 #: The text rotflow's slice viewer page ends its script with (:mod:`rotflow.plot.slices`): its mark.
 PAGE_MARK = b"window.rotflowSlices"

@@ -18,13 +18,13 @@ import warnings
 import numpy as np
 
 from . import FREESURFER_FORMATS, limits
+from ..limits import HEADER_BYTES as _HEADER, VERTICES_ENV
 from .._optional import require
 from .shape import Shape, ShapeFileError, integer_faces
 
 __all__ = ["FREESURFER_FORMATS", "read_freesurfer", "write_freesurfer", "is_freesurfer_file"]
 
 STAMP = "created by rotflow"
-_HEADER = 1 << 16  # magic, stamp, counts and the volume-geometry footer fit well within this
 
 
 # FreeSurfer's surface magic numbers (3 bytes, big-endian), as nibabel's read_geometry tests them:
@@ -125,7 +125,7 @@ def read_freesurfer(path) -> Shape:
     most = 12 * cap + 24 * limits.max_faces() + _HEADER  # float32 xyz per vertex, int32 (or 3-byte) corners per face
     if size > most:
         raise ShapeFileError(path, f"holds {limits.human_bytes(size)}, more than a surface within the limit of {cap} vertices needs "
-                                   f"(raise it with --max-vertices or {limits.ENV_VAR})")
+                                   f"(raise it with --max-vertices or {VERTICES_ENV})")
     magic = _magic(path)
     if magic not in _magics():
         raise ShapeFileError(path, "is not a FreeSurfer surface (it does not start with a FreeSurfer triangle or quad magic "

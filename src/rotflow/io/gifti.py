@@ -20,13 +20,13 @@ from xml.etree import ElementTree
 import numpy as np
 
 from . import limits
+from ..limits import GIFTI_GZIP_RATIO as _MAX_RATIO, VERTICES_ENV
 from .._optional import require
 from .shape import Shape, ShapeFileError, integer_faces
 
 __all__ = ["read_gifti", "write_gifti", "gifti_meta"]
 
 _CHUNK = 1 << 20
-_MAX_RATIO = 64  # gzip of GIfTI XML: base64 data barely compresses, ASCII numbers 3 to 6 times
 _EXTERNAL = "rotflow reads only the files it is given"
 
 
@@ -34,7 +34,7 @@ def _read_bytes(path) -> bytes:
     """The file's XML, refusing more than :func:`~rotflow.io.limits.max_gifti_bytes` of it."""
     limit = limits.max_gifti_bytes()
     why = f"more than a surface within the limit of {limits.max_vertices()} vertices needs"
-    why += f" (raise it with --max-vertices or {limits.ENV_VAR})"
+    why += f" (raise it with --max-vertices or {VERTICES_ENV})"
     if not str(path).lower().endswith(".gz"):
         size = os.path.getsize(path)
         if size > limit:

@@ -30,14 +30,12 @@ import numpy as np
 from ..medial.model import MedialModel
 from ..tolerances import TOL
 from .._optional import require
+from ..limits import SNIFF_MAX_BYTES
 from .shape import ShapeFileError
 from .srep_common import refuse_merge_markers
 
-__all__ = ["is_shanapy_srep", "read_shanapy", "write_shanapy", "SNIFF_MAX_BYTES"]
+__all__ = ["is_shanapy_srep", "read_shanapy", "write_shanapy"]
 
-#: A .vtk larger than this is never sniffed as an s-rep (shanapy's are about 10 kB): a big mesh is
-#: not read twice just to be told apart.
-SNIFF_MAX_BYTES = 64 << 20
 
 
 def _bases_agree(a, b) -> bool:

@@ -1,4 +1,11 @@
-"""Legacy VTK (.vtk, SPHARM-PDM's and Slicer's meshes) and VTK XML PolyData (.vtp), through pyvista."""
+"""Legacy VTK (.vtk, SPHARM-PDM's and Slicer's meshes) and VTK XML PolyData (.vtp), through pyvista.
+
+Reached through :func:`rotflow.io.read_shape` and :func:`rotflow.io.write_shape`; the s-rep readers
+load their spoke files with :func:`load_polydata`. VTK's readers are C++ that trust the file: every
+file is checked first (:func:`check_legacy`, :func:`check_xml`), because without these checks small
+files crash VTK, make it allocate gigabytes, or are read with memory VTK never wrote (docs/safety.md
+measures each class).
+"""
 
 from __future__ import annotations
 
@@ -15,10 +22,10 @@ import numpy as np
 
 from . import limits
 from .._optional import require
+from ..limits import DEFLATE_RATIO, LZ4_RATIO, LZMA_RATIO
 from .shape import Shape, ShapeFileError, binary_default
 
-__all__ = ["read_vtk", "write_vtk", "polydata", "save_polydata", "write_bytes", "space_of", "tag_space", "tag_provenance",
-           "legacy_ascii_digits"]
+__all__: list[str] = []
 
 # 3D Slicer's coordinate tag (vtkMRMLModelStorageNode): "SPACE=RAS" or "SPACE=LPS" in a legacy
 # file's header line, a string array "SPACE" in the field data of a .vtp. Without it Slicer takes
@@ -28,48 +35,14 @@ _HEADER_SPACE = re.compile(rb"SPACE=(RAS|LPS)")
 
 
 def space_of(shape) -> str | None:
-    """The coordinate system ``shape`` is tagged with (``"RAS"``, ``"LPS"``), or None.
-
-    Kept in ``shape.meta["space"]`` by :func:`read_vtk`; shapes without ``meta`` have none.
-
-    Parameters
-    ----------
-    shape : Shape
-        A shape read by rotflow.
-
-    Returns
-    -------
-    str or None
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> print(space_of(Shape(np.zeros((3, 3)))))
-    None
-    """
+    """The coordinate system ``shape`` is tagged with (``meta["space"]``: ``"RAS"``, ``"LPS"``), or None."""
     meta = getattr(shape, "meta", None) or {}
     space = meta.get("space")
     return space if space in SPACES else None
 
 
 def tag_space(mesh, space) -> None:
-    """Set (or, with None, remove) the field-data array ``SPACE`` of a PolyData, as Slicer reads it.
-
-    Parameters
-    ----------
-    mesh : pyvista.PolyData
-        The mesh to tag (changed in place).
-    space : {"RAS", "LPS"} or None
-        The coordinate system, or None to remove the tag.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> mesh = polydata(Shape(np.zeros((3, 3))))
-    >>> tag_space(mesh, "RAS")
-    >>> mesh.field_data["SPACE"].tolist()
-    ['RAS']
-    """
+    """Set (or, with None, remove) the field-data string array ``SPACE`` of a PolyData, as Slicer reads it."""
     fd = mesh.GetFieldData()
     if fd.GetAbstractArray("SPACE") is not None:
         fd.RemoveArray("SPACE")
@@ -101,8 +74,7 @@ def _file_space(path, mesh) -> str | None:
 
 def _pyvista(purpose: str):
     """pyvista, imported with Ctrl-C held back (:func:`rotflow._process.signals_held`): VTK's modules
-    call Python from C++ while they load, and a KeyboardInterrupt raised there crashed the process or
-    became an ImportError. Once loaded it is returned at once (the writers ask for it per frame)."""
+    call Python from C++ while they load, and a KeyboardInterrupt raised there crashes the process."""
     loaded = sys.modules.get("pyvista")  # None there means "import pyvista fails": require says which extra
     if loaded is not None:
         return loaded
@@ -143,12 +115,9 @@ def _triangles(mesh, path) -> np.ndarray | None:
 
 
 def load_polydata(path):
-    """A ``.vtk`` (legacy) or ``.vtp`` (XML) file as a pyvista dataset, read safely.
-
-    The declared counts are checked first (:func:`check_legacy`, :func:`check_xml`); Python reads
-    the bytes and VTK parses them from memory (so no fallback reader runs, any file name works, and a
-    FIFO or device was refused before); VTK's messages are silenced and its errors become one line.
-    """
+    """A ``.vtk`` or ``.vtp`` file as a pyvista dataset, read safely: its counts checked first, the
+    bytes read by Python and parsed by VTK from memory (no fallback reader, any file name), VTK's
+    messages silenced and its errors one line."""
     from .._process import signals_held
 
     with signals_held():  # see _pyvista
@@ -187,52 +156,11 @@ def load_polydata(path):
 
 
 def read_vtk(path) -> Shape:
-    """Read a legacy ``.vtk`` or XML ``.vtp`` file: points, triangles (polygons fan-triangulated).
-
-    The file's declared counts are checked against its size and the caps before VTK parses it
-    (:func:`check_legacy`, :func:`check_xml`); VTK's own messages are silenced and its errors
-    become one line.
-
-    Parameters
-    ----------
-    path : str or Path
-        A legacy VTK file (``.vtk``, versions 1.0 to 5.1, as SPHARM-PDM and 3D Slicer write) or a
-        VTK XML PolyData file (``.vtp``).
-
-    Returns
-    -------
-    Shape
-        The points as float64 in the file's order and, for a surface, its triangles (a polygon of
-        k vertices becomes k - 2 triangles around its first vertex, adding no vertex); every
-        point-data array of the file as point data. A polyline without faces in the plane z = 0 is
-        read as a 2D curve (as :func:`write_vtk` writes them), closed if it returns to its start.
-        A dataset that is not PolyData (an unstructured grid) gives its triangle cells. 3D Slicer's
-        coordinate tag (a legacy header ``3D Slicer output. SPACE=RAS``, or the field data
-        ``SPACE``) is kept as ``meta["space"]`` (``"RAS"`` or ``"LPS"``), which :func:`write_vtk`
-        writes back.
-
-    Raises
-    ------
-    ShapeFileError
-        Counts the file cannot hold or over the caps, a file VTK cannot parse, several blocks, a
-        dataset without triangles that is not PolyData, polygons with fewer than 3 vertices, or no
-        points.
-    ImportError
-        When pyvista is not installed (the message names the extra, ``rotflow[io]``).
-
-    Examples
-    --------
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> import numpy as np
-    >>> from rotflow import shapes
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     path = Path(tmp, "open.vtp")
-    ...     write_vtk(path, Shape(shapes.ellipse(6), closed=False))
-    ...     curve = read_vtk(path)
-    >>> curve.kind, curve.closed, curve.points.shape
-    ('curve', False, (6, 2))
-    """
+    """Read a legacy ``.vtk`` (versions 1.0 to 5.1) or XML ``.vtp``: float64 points in file order,
+    triangles (a polygon of k vertices fanned into k - 2 around its first, adding no vertex), every
+    point-data array. A polyline without faces in z = 0 is a 2D curve (closed if it returns); an
+    unstructured grid gives its triangle cells. Slicer's coordinate tag (header ``SPACE=RAS`` or field
+    data ``SPACE``), the legacy version and the encoding are kept in ``meta`` for the writers."""
     pv = _pyvista(f"reading {path}")
     mesh = load_polydata(path)
     if isinstance(mesh, pv.MultiBlock):
@@ -271,8 +199,8 @@ def read_vtk(path) -> Shape:
 
 
 def _xml_binary(path) -> bool | None:
-    """Whether a ``.vtp`` stores its points as binary data (inline base64 or appended), from the
-    ``format`` of the ``<Points>`` array; None when the file says neither."""
+    """Whether a ``.vtp`` stores its points as binary data (the ``format`` of its ``<Points>``
+    array); None when the file says neither."""
     if not str(path).lower().endswith(".vtp"):
         return None
     with limits.mapped(path) as mm:
@@ -284,9 +212,7 @@ def _xml_binary(path) -> bool | None:
 
 
 def _legacy_form(path) -> dict | None:
-    """``{"version": "4.2", "binary": False}`` of a legacy file (its first and third lines), else None.
-
-    The version and the encoding are written back (:func:`write_vtk`)."""
+    """``{"version": "4.2", "binary": False}`` of a legacy file (its first and third lines), else None."""
     if not str(path).lower().endswith(".vtk"):
         return None
     with open(path, "rb") as fh:
@@ -298,35 +224,9 @@ def _legacy_form(path) -> dict | None:
 
 
 def polydata(shape: Shape):
-    """The shape as a ``pyvista.PolyData`` (2D points padded with z = 0; curves as a polyline).
-
-    Parameters
-    ----------
-    shape : Shape
-        A mesh (its faces become polygons), a 2D curve (one polyline, which repeats its first
-        point when ``closed``) or a 3D point set (points only). Its point data become point-data
-        arrays of the same names.
-
-    Returns
-    -------
-    pyvista.PolyData
-        A new dataset whose points (float64) are a copy of the shape's.
-
-    Raises
-    ------
-    ImportError
-        When pyvista is not installed.
-
-    Examples
-    --------
-    >>> from rotflow import shapes
-    >>> mesh = polydata(Shape(*shapes.icosphere(0)))
-    >>> mesh.n_points, mesh.n_cells, mesh.points.dtype
-    (12, 20, dtype('float64'))
-    >>> loop = polydata(Shape(shapes.ellipse(6)))  # closed: 7 indices, back to 0
-    >>> loop.points[0].tolist(), loop.lines.tolist()
-    ([2.0, 0.0, 0.0], [7, 0, 1, 2, 3, 4, 5, 0])
-    """
+    """The shape as a new ``pyvista.PolyData`` (float64 points, 2D padded with z = 0): a mesh's
+    faces as polygons, a 2D curve as one polyline (repeating its first point when closed), a 3D point
+    set as points; point data as arrays of the same names."""
     pv = _pyvista("writing VTK files")
     pts = np.array(shape.points, dtype=np.float64)  # a copy: VTK may share, and writers reuse it
     if pts.shape[1] == 2:
@@ -346,107 +246,27 @@ def polydata(shape: Shape):
 
 
 def legacy_ascii_digits() -> int:
-    """Significant digits of a double in a legacy ASCII ``.vtk`` that rotflow writes.
-
-    17, which reads back as the same double, where VTK's writer lets the precision be set (VTK
-    9.3 and later); else VTK's fixed 11 (about 1e-11 relative). float32 arrays are written with 6
-    digits either way (VTK prints them ``%g``).
-
-    Returns
-    -------
-    int
-        17 or 11.
-
-    Examples
-    --------
-    >>> legacy_ascii_digits() in (11, 17)
-    True
-    """
+    """Significant digits of a double in a legacy ASCII ``.vtk`` rotflow writes: 17 (exact) where
+    VTK lets the precision be set (9.3 and later), else VTK's fixed 11; float32 arrays get 6."""
     from vtkmodules.vtkIOLegacy import vtkPolyDataWriter
 
     return 17 if hasattr(vtkPolyDataWriter(), "SetPrecision") else 11
 
 
 def write_bytes(path, data) -> None:
-    """Write ``data`` to ``path`` through Python, so a full disk or a file-size limit is an OSError.
-
-    Parameters
-    ----------
-    path : str or Path
-        The file, created or truncated.
-    data : bytes-like
-        The whole content (for example the output string of a VTK writer).
-
-    Raises
-    ------
-    OSError
-        When the file cannot be written: ENOSPC on a full disk, EFBIG over the file-size limit
-        (:func:`rotflow.io.atomic.atomic_paths` turns these into one-line OutputErrors).
-
-    Examples
-    --------
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     write_bytes(Path(tmp, "a.bin"), b"\\x00\\x01")
-    ...     print(Path(tmp, "a.bin").read_bytes())
-    b'\\x00\\x01'
-    """
+    """Write ``data`` to ``path`` through Python, so that a full disk or a file-size limit is an
+    OSError (ENOSPC, EFBIG) rather than VTK's crash."""
     with open(path, "wb") as fh:
         fh.write(data)
 
 
 def save_polydata(mesh, path, *, binary: bool = True, space: str | None = None, version_42: bool = False) -> None:
-    """Write a PolyData as legacy ``.vtk`` or XML ``.vtp`` by suffix.
-
-    VTK renders the file into memory and Python writes it: VTK's own file output crashes the
-    process (SIGSEGV) when the disk fills up, where Python raises ENOSPC and the output is removed.
-
-    Parameters
-    ----------
-    mesh : pyvista.PolyData or vtkPolyData
-        The dataset, with any point data (s-rep spoke files carry ``spokeDirection`` and
-        ``spokeLength``, as Slicer's SkeletalRepresentation reads them).
-    path : str or Path
-        The file; a name ending in ``.vtk`` (any case) is written as legacy VTK, anything else as
-        XML PolyData (``.vtp``). Its folder must exist.
-    binary : bool
-        Legacy: BINARY rather than ASCII (doubles with 17 significant digits, which read back
-        exactly; :func:`legacy_ascii_digits`). XML: appended binary data (raw, not base64, and
-        zlib-compressed, VTK's default) rather than ASCII (17 digits too).
-    space : {"RAS", "LPS"}, optional
-        3D Slicer's coordinate tag, written as Slicer writes it: in a legacy file the header line
-        ``rotflow VERSION output. SPACE=RAS`` (Slicer looks for ``SPACE=RAS`` in it), in a ``.vtp``
-        the field-data string array ``SPACE``. A legacy file gets no ``SPACE`` field data: Slicer would
-        keep such an array with the mesh and write it, unchanged, into a ``.vtp`` saved in another
-        coordinate system.
-    version_42 : bool
-        Legacy: write file version 4.2 (cells as one list per cell) instead of VTK's 5.1.
-
-    Notes
-    -----
-    Every file records its provenance (:mod:`rotflow.io.provenance`): the field-data strings
-    ``rotflow_version`` and ``rotflow_command`` (one value each), and in a legacy file the version
-    in the header line too.
-
-    Raises
-    ------
-    ShapeFileError
-        When VTK cannot render the dataset.
-    OSError
-        When the file cannot be written (a missing folder, a full disk).
-
-    Examples
-    --------
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> from rotflow import shapes
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     path = Path(tmp, "sphere.vtk")
-    ...     save_polydata(polydata(Shape(*shapes.icosphere(0))), path, binary=False)
-    ...     print(path.read_text().splitlines()[1:5])
-    ['rotflow 0.1.0 output', 'ASCII', 'DATASET POLYDATA', 'FIELD FieldData 2']
-    """
+    """Write a PolyData as legacy ``.vtk`` (by suffix, any case) or XML ``.vtp``, rendered by VTK
+    into memory and written by Python (:func:`write_bytes`). ``binary``: legacy BINARY, XML appended
+    raw zlib-compressed data (else ASCII with 17 digits); ``space``: Slicer's tag (legacy: in the
+    header line, which Slicer searches; ``.vtp``: field data ``SPACE``, never in a legacy file, where
+    Slicer would carry it into another space); ``version_42``: legacy 4.2 cells instead of 5.1.
+    Every file records its provenance (field data ``rotflow_version``, ``rotflow_command``)."""
     from vtkmodules.vtkIOLegacy import vtkPolyDataWriter
     from vtkmodules.vtkIOXML import vtkXMLPolyDataWriter
 
@@ -484,35 +304,16 @@ def save_polydata(mesh, path, *, binary: bool = True, space: str | None = None, 
 
 
 def _legacy_header(space) -> str:
-    """A legacy file's header line: ``rotflow VERSION output``, then Slicer's tag ``. SPACE=RAS``.
-
-    The command line is not written here (it is the field data ``rotflow_command``): the header is
-    at most 255 bytes, and Slicer takes ``SPACE=RAS`` anywhere in it as the tag (RAS before LPS), so
-    a file name in it could change how Slicer reads the mesh."""
+    """A legacy file's header line ``rotflow VERSION output`` and Slicer's ``. SPACE=RAS``: no command
+    line there, since Slicer takes ``SPACE=`` anywhere in the line as the tag (a file name could set it)."""
     from .provenance import version
 
     return f"rotflow {version()} output" + ("" if space is None else f". SPACE={space}")
 
 
 def tag_provenance(mesh) -> None:
-    """Set the field-data strings ``rotflow_version`` and ``rotflow_command`` of a PolyData.
-
-    What :mod:`rotflow.io.provenance` records for the run; pyvista and ParaView show them, rotflow's
-    readers ignore them.
-
-    Parameters
-    ----------
-    mesh : pyvista.PolyData or vtkPolyData
-        The mesh to tag (changed in place).
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> mesh = polydata(Shape(np.zeros((3, 3))))
-    >>> tag_provenance(mesh)
-    >>> mesh.field_data["rotflow_command"].tolist()
-    ['python API']
-    """
+    """Set the field-data strings ``rotflow_version`` and ``rotflow_command`` of a PolyData (what
+    :mod:`rotflow.io.provenance` records; rotflow's readers ignore them)."""
     from vtkmodules.vtkCommonCore import vtkStringArray
 
     from . import provenance
@@ -548,57 +349,10 @@ def _shallow(mesh):
 
 
 def write_vtk(path, shape: Shape, *, binary: bool | None = None) -> None:
-    """Write ``.vtk`` (legacy) or ``.vtp`` (XML); float64 points are kept as float64.
-
-    Point data (``"frames"`` and any other array) is written with the points, so
-    :func:`read_vtk` gives it back; so is 3D Slicer's coordinate tag ``meta["space"]``
-    (see :func:`save_polydata`).
-
-    Parameters
-    ----------
-    path : str or Path
-        The file, written directly (:func:`rotflow.io.write_shape` makes it atomic); a name ending
-        in ``.vtk`` is legacy VTK, any other XML PolyData.
-    shape : Shape
-        A mesh, a curve (2D points get z = 0 and are written as a polyline) or a point set.
-    binary : bool, optional
-        Binary data or ASCII text. Default: the encoding of the VTK file (``.vtk`` or ``.vtp``)
-        the shape was read from (``meta["encoding"]``, :func:`rotflow.io.shape.binary_default`),
-        else binary. Every encoding keeps every bit of the float64 points and arrays (ASCII
-        writes 17 significant digits: :func:`legacy_ascii_digits`); legacy ASCII writes float32
-        arrays (a source's float normals) with 6 digits, as VTK prints them.
-
-    Raises
-    ------
-    ShapeFileError
-        When VTK cannot render the dataset.
-    ImportError
-        When pyvista is not installed.
-
-    Notes
-    -----
-    A legacy file is written in the version of the file the shape was read from when that is
-    older than 5 (as 4.2: what 3D Slicer writes, and the last version older readers such as
-    SPHARM-PDM's read), else as VTK's 5.1 (OFFSETS / CONNECTIVITY cells); :func:`read_vtk` reads
-    versions 1.0 to 5.1.
-
-    Examples
-    --------
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> import numpy as np
-    >>> from rotflow import shapes
-    >>> points, faces = shapes.icosphere(0)
-    >>> frames = np.tile(np.eye(3).ravel(), (12, 1))
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     path = Path(tmp, "sphere.vtk")
-    ...     write_vtk(path, Shape(points, faces, point_data={"frames": frames}))
-    ...     print(path.read_bytes()[:26])
-    ...     back = read_vtk(path)
-    b'# vtk DataFile Version 5.1'
-    >>> np.array_equal(back.points, points), back.frames().shape
-    (True, (12, 3, 3))
-    """
+    """Write ``.vtk`` (legacy) or ``.vtp`` (XML) with the point data and Slicer's tag
+    ``meta["space"]``, every float64 bit kept. ``binary`` defaults to the encoding of the VTK file the
+    shape was read from (:func:`rotflow.io.shape.binary_default`), else binary; a legacy file is
+    written as 4.2 when read from one older than 5 (what Slicer and SPHARM-PDM read), else 5.1."""
     legacy = (getattr(shape, "meta", None) or {}).get("vtk_legacy") or {}
     if binary is None:
         binary = binary_default(shape, ".vtk", True)
@@ -606,9 +360,7 @@ def write_vtk(path, shape: Shape, *, binary: bool | None = None) -> None:
     save_polydata(polydata(shape), path, binary=binary, space=space_of(shape), version_42=old)
 
 
-# --- header checks, run by rotflow.io.limits.precheck before VTK allocates -------------------------
-
-__all__ += ["check_legacy", "check_xml"]
+# --- header checks, run by load_polydata before VTK allocates ---------------------------------------
 
 # Bytes per value of each legacy VTK data type as VTK reads binary files on this machine, and the
 # name users know it by. A type VTK does not know counts as 1 byte: VTK refuses it anyway.
@@ -708,11 +460,9 @@ def _check_cell_lists(path, mm, binary: bool, v5: bool, bounds: list) -> None:
 
 
 def _legacy_blocks(path, mm, v5: bool):
-    """The data blocks a legacy VTK file declares, in file order.
-
-    Yields ``(declared, values, vtk_type, cap)``: what the header says (for messages), how many
-    values follow, their type, and the cap check to apply, ``(check, count, noun)`` or None.
-    """
+    """The data blocks a legacy file declares, in order: ``(declared, values, vtk_type, cap, at)``,
+    what the header says, how many values follow, their type, the cap check ``(check, count, noun)``
+    or None, and where the declaration line ends."""
     section, tuples = "point-data", 0  # the POINT_DATA or CELL_DATA section in force
     pending = None  # a 5.x cell block (noun, offsets, connectivity) awaiting OFFSETS / CONNECTIVITY
     for m in _LEGACY_LINE.finditer(mm):
@@ -763,43 +513,10 @@ def _legacy_blocks(path, mm, v5: bool):
 
 
 def check_legacy(path, size: int) -> None:
-    """Check a legacy ``.vtk`` file's declared counts against its size and the caps.
-
-    Binary blocks need ``count x sizeof(type)`` bytes, ASCII ones 2 bytes a value at least; the
-    blocks together must fit in the file too. Works for versions up to 4.x and for 5.x (OFFSETS /
-    CONNECTIVITY cells). Maps the file, never copies it.
-
-    Parameters
-    ----------
-    path : str or Path
-        The legacy VTK file (non-empty).
-    size : int
-        Its size in bytes.
-
-    Raises
-    ------
-    ShapeFileError
-        A first line that is not ``# vtk DataFile Version N.N`` (or a version above 5), a block that
-        cannot fit in the file, an ASCII block with fewer values than declared, inconsistent cell
-        lists, or a count over the caps of :mod:`rotflow.io.limits`.
-
-    Examples
-    --------
-    A binary file cut short after 400 bytes:
-
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> from rotflow import shapes
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     path = Path(tmp, "sphere.vtk")
-    ...     write_vtk(path, Shape(*shapes.icosphere(1)))
-    ...     _ = path.write_bytes(path.read_bytes()[:400])
-    ...     try:
-    ...         check_legacy(path, 400)
-    ...     except ShapeFileError as exc:
-    ...         print(exc.problem)
-    declares 42 points (1.0 kB of float64) but the file holds 400 bytes; truncated or corrupt
-    """
+    """Refuse a legacy ``.vtk`` whose first line is not ``# vtk DataFile Version N.N`` (N <= 5),
+    whose blocks cannot fit in the file (binary: count x type size; ASCII: 2 bytes a value, and the
+    values must be there, since VTK fills a short block with whatever memory held), whose cell lists
+    are inconsistent, or whose counts are over the caps. Maps the file, never copies it."""
     with limits.mapped(path) as mm:
         head = mm[:1024].split(b"\n", 3)
         version = re.match(rb"\s*#\s*vtk\s+DataFile\s+Version\s+(\d+)", head[0], re.IGNORECASE)
@@ -841,8 +558,7 @@ def check_legacy(path, size: int) -> None:
         _check_cell_lists(path, mm, binary, int(version.group(1)) >= 5, bounds)  # once every block fits
 
 
-# Deflate expands at most 1032 times; LZ4 about 255 times; LZMA several thousand times (zeros).
-_RATIOS = {"vtkzlibdatacompressor": 1032, "vtklz4datacompressor": 256, "vtklzmadatacompressor": 10_000}
+_RATIOS = {"vtkzlibdatacompressor": DEFLATE_RATIO, "vtklz4datacompressor": LZ4_RATIO, "vtklzmadatacompressor": LZMA_RATIO}
 _XML_TYPES = {"Int8": 1, "UInt8": 1, "Int16": 2, "UInt16": 2, "Int32": 4, "UInt32": 4, "Int64": 8, "UInt64": 8, "Float32": 4, "Float64": 8}
 _XML_TAG = re.compile(rb"<(VTKFile|Piece|Points|PointData|CellData|Verts|Lines|Strips|Polys|FieldData|DataArray)\b([^>]*)>")
 _XML_ATTR = re.compile(rb"""([A-Za-z_][\w.-]*)\s*=\s*(?:"([^"]*)"|'([^']*)')""")
@@ -850,41 +566,10 @@ _XML_CELLS = ("Verts", "Lines", "Strips", "Polys")
 
 
 def check_xml(path, size: int) -> None:
-    """Check a ``.vtp`` file's ``<Piece>`` counts and arrays against its size and the caps.
-
-    Reads the XML head only: up to ``<AppendedData`` if there is one (raw appended data is not
-    XML). Inline base64 data is larger than the raw values, so each array's raw size must fit in
-    the file; with a ``compressor`` the file may be smaller by the compressor's largest ratio.
-
-    Parameters
-    ----------
-    path : str or Path
-        The ``.vtp`` file (non-empty).
-    size : int
-        Its size in bytes.
-
-    Raises
-    ------
-    ShapeFileError
-        A ``NumberOf...`` attribute that is not a count, an array that cannot fit in the file, a
-        corrupt block header of compressed data, or counts over the caps of :mod:`rotflow.io.limits`.
-
-    Examples
-    --------
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> from rotflow import shapes
-    >>> from rotflow.io.limits import vertex_cap
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     path = Path(tmp, "sphere.vtp")
-    ...     write_vtk(path, Shape(*shapes.icosphere(1)))
-    ...     with vertex_cap(10):
-    ...         try:
-    ...             check_xml(path, path.stat().st_size)
-    ...         except ShapeFileError as exc:
-    ...             print(exc.problem)
-    has 42 vertices, more than the limit of 10 (raise it with --max-vertices or ROTFLOW_MAX_VERTICES)
-    """
+    """Refuse a ``.vtp`` whose ``<Piece>`` counts are not counts, whose arrays cannot fit in the file
+    (raw size, or with a ``compressor`` that size over its largest ratio), whose compressed block
+    headers are corrupt, or whose counts are over the caps. Reads the XML head only (up to
+    ``<AppendedData``)."""
     with limits.mapped(path) as mm:
         end = mm.find(b"<AppendedData")
         ratio, piece, section, total, pieces, largest = 1, {}, "", 0, [], 0
@@ -898,7 +583,7 @@ def check_xml(path, size: int) -> None:
                     if counts[k] is None:
                         raise ShapeFileError(path, f"<{tag}> declares {k}=\"{v[:40]}\", not a count (a whole number >= 0)")
             if tag == "VTKFile" and attrs.get("compressor"):
-                ratio = _RATIOS.get(attrs["compressor"].lower(), 10_000)  # unknown: the most generous
+                ratio = _RATIOS.get(attrs["compressor"].lower(), LZMA_RATIO)  # unknown: the most generous
             if tag == "VTKFile":
                 word = 8 if attrs.get("header_type", "UInt32") == "UInt64" else 4
             elif tag == "Piece":

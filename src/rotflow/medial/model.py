@@ -22,10 +22,9 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from ..limits import COORD_MAX as _COORD_MAX
 from ..tolerances import TOL
 
-#: As pipeline.COORD_MAX: beyond it float64 keeps too few decimals and covariances overflow.
-_COORD_MAX = 1e12
 
 __all__ = ["MedialModel", "LAYOUTS"]
 
