@@ -1,43 +1,16 @@
-"""NIfTI images in and out: volumes, series of volumes streamed one at a time, displacement fields.
+"""NIfTI images in and out through nibabel: volumes, series streamed one frame at a time, displacement fields.
 
-Everything goes through nibabel (the ``io`` extra); nothing here parses a header by hand.
+:func:`read_image` reads one 3D volume (its header's declared size checked against the file and
+this process's memory before a voxel is read); :func:`world_affine` is its affine in the shapes'
+coordinates (RAS, or LPS as ``diag(-1, -1, 1, 1) @ affine``); :class:`VolumeStream` and
+:func:`write_volumes` write 3D or 4D files holding one frame in memory (a 4D frame is one contiguous
+Fortran-order block); :func:`displacement_image` and :func:`write_displacement` write the field ITK
+applies, ``d(x) = phi_t^-1(x) - x`` in LPS millimetres (docs/images.md).
 
-* :func:`read_image` reads a 3D NIfTI-1/NIfTI-2 image: its voxels, its affine (voxel indices to
-  RAS+ millimetres, as nibabel gives it) and its header, with one-line errors for files that are
-  not NIfTI, are corrupt or are not one 3D volume.
-* :func:`world_affine` is the affine in the shapes' coordinates: the NIfTI affine for shapes in
-  RAS, ``diag(-1, -1, 1, 1) @ affine`` for shapes in LPS (3D Slicer's models since 4.11, ITK, ANTs).
-* :class:`VolumeStream` writes a 3D file, or a 4D file with time on the 4th axis, one 3D frame at a
-  time: the data of a NIfTI file are in Fortran order, so each frame of a 4D image is one
-  contiguous block at the end of the file. The header (nibabel's) is written first, then each
-  frame's bytes, through gzip for ``.nii.gz``; memory holds one frame. :func:`write_volumes`
-  does this atomically (:func:`rotflow.io.atomic_paths`), or writes a folder of 3D files.
-* :func:`displacement_image` and :func:`write_displacement`: a displacement field in the form
-  ITK reads as a ``DisplacementFieldTransform`` (see "Displacement fields" below).
-
-Displacement fields
--------------------
-ITK resamples backwards: a transform maps each point ``x`` of the OUTPUT grid to the point of the
-INPUT image whose value it takes, ``out(x) = in(T(x))``. A displacement-field transform is
-``T(x) = x + d(x)``. So the field rotflow writes for the image at time ``t`` is
-
-    d(x) = phi_t^-1(x) - x,
-
-``phi_t`` the warp from time 0 to ``t`` (:class:`rotflow.warp.Warp`), in LPS millimetres, the
-physical space of ITK. It is stored on the image's own grid (its affine) as ITK writes vector
-images: a 5D float32 NIfTI of shape ``(X, Y, Z, 1, 3)`` (time axis of length 1, the vector on the
-5th axis), intent ``vector`` (1007), the three components ``(d_L, d_P, d_S)``. ITK's NiftiImageIO
-reads the components of a ``vector`` image as they are (LPS); only the ``displacement vector``
-intent (1006) makes ITK 5.4 negate the first two components (its ``ConvertRASDisplacementVectors``),
-and older ITK never does, so ``vector`` with LPS components means one thing to every version. That
-is the form of ANTs' own ``*Warp.nii.gz`` (``antsApplyTransforms -t``), of SimpleITK's
-``DisplacementFieldTransform``, and of a 3D Slicer grid transform read from an image file (Slicer
-reads the file through ITK and converts the LPS vectors to RAS itself).
-``tests/test_io_nifti.py`` applies a written field with SimpleITK's ``Resample`` and compares it
-with the same backward resampling done with scipy.
-
-ITK keeps only a rotation and a spacing of a NIfTI affine; an image whose affine has shear is
-refused by :func:`displacement_image` (ITK would place the field elsewhere).
+The field is a 5D float32 ``(X, Y, Z, 1, 3)`` with intent ``vector`` (1007) and LPS components:
+ITK's NiftiImageIO reads such components as they are in every version, where intent ``displacement
+vector`` (1006) makes ITK 5.4, and no older ITK, negate the first two. ITK keeps only rotation and
+spacing of an affine, so an affine with shear is refused.
 """
 
 from __future__ import annotations
@@ -264,6 +237,8 @@ def read_image(path, *, labels: bool = False, need=None) -> Image:
 
     Examples
     --------
+    >>> image_suffix("scan.nii.gz")  # a name read_image reads
+    '.nii.gz'
     >>> im = read_image("scan.nii.gz")  # doctest: +SKIP
     >>> im.shape, im.data.dtype  # doctest: +SKIP
     ((2, 3, 4), dtype('float32'))

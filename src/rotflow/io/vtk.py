@@ -423,11 +423,9 @@ def _ints(mm, at: int, stop: int, count: int, binary: bool, vtype: str) -> np.nd
 
 
 def _check_cell_lists(path, mm, binary: bool, v5: bool, bounds: list) -> None:
-    """Cell lists must be consistent: VTK walks them unchecked and reads far past a wrong count.
-
-    4.x: ``POLYGONS n size`` holds n runs ``k id_1 .. id_k`` filling exactly ``size`` values.
-    5.x: the ``OFFSETS`` of ``POLYGONS n+1 m`` rise from 0 to m.
-    """
+    """Refuse inconsistent cell lists, which VTK walks unchecked (reading far past a wrong count):
+    4.x ``POLYGONS n size`` holds n runs ``k id_1 .. id_k`` filling ``size`` values exactly; 5.x
+    ``OFFSETS`` rise from 0 to the connectivity's length."""
     pending = None
     for m in _LEGACY_LINE.finditer(mm):
         key = m.group(1).decode("latin-1").upper()
@@ -621,12 +619,9 @@ def check_xml(path, size: int) -> None:
 
 
 def _check_blocks(path, mm, after: int, attrs: dict, raw: int, word: int, declared: str, appended_at: int, *, exact: bool) -> None:
-    """The block header of a compressed array must describe the array and fit in the file.
-
-    VTK trusts these headers (block count, block sizes, compressed sizes): a corrupt one makes it
-    read memory it never wrote, which ends in a crash or a huge allocation, so they are checked here.
-    Inline data are base64 (header and blocks encoded separately); appended data raw or base64.
-    """
+    """Refuse a compressed array's block header (block count, sizes, compressed sizes) that does not
+    describe the array or fit in the file: VTK trusts it and reads memory it never wrote (a crash or a
+    huge allocation). Inline data are base64, header and blocks encoded apart; appended data raw."""
     fmt = "<I" if word == 4 else "<Q"
 
     def words(blob: bytes, k: int):
