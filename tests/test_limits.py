@@ -235,11 +235,9 @@ HOSTILE = {
     ),
     "ascii.ply": (ply("ascii", 2_000_000_000, data=b"0 0 0\n"), r"declares 2000000000 'vertex' records \(6000000000 values, at least 12\.0 GB as text\)"),
     "faces.ply": (ply("binary_big_endian", 1, 3_000_000, bytes(12 + 13)), r"declares 3000000 'face' records \(3\.0 MB at 1 bytes each\)"),
-    # OFF: meshio allocates the declared values without touching them and fails (no check of rotflow's)
-    "counts.off": (
-        b"OFF\n# a comment\n2000000000 1 0\n0 0 0\n",
-        r"not a readable mesh file \((MemoryError: Unable to allocate 44\.7 GiB|ValueError: cannot reshape)",
-    ),
+    # OFF: the counts line over the cap; counts under it that the file cannot hold are meshio's to refuse
+    "counts.off": (b"OFF\n# a comment\n2000000000 1 0\n0 0 0\n", rf"has 2000000000 vertices, more than the limit of \d+ {RAISE}"),
+    "short.off": (b"OFF\n1000 2000 0\n0 0 0\n", r"not a readable mesh file \(ValueError: cannot reshape array of size 3 into shape \(1000,3\)\)"),
     # STL: neither a consistent binary file nor ASCII; trimesh finds no triangles (no check of rotflow's)
     "count.stl": (bytes(80) + struct.pack("<I", 2_000_000_000), r"has no triangles \(empty or truncated file\)$"),
     # numpy
@@ -499,7 +497,7 @@ print(json.dumps({"results": out, "peak_kb": peak}))
 
 def test_hostile_files_are_refused_in_bounded_memory(tmp_path):
     files = {}
-    for name in ("points-binary.vtk", "points-ascii.vtk", "offsets-5.1.vtk", "field.vtk", "points-base64.vtp", "binary.ply", "counts.off", "shape.npy"):
+    for name in ("points-binary.vtk", "points-ascii.vtk", "offsets-5.1.vtk", "field.vtk", "points-base64.vtp", "binary.ply", "counts.off", "short.off", "shape.npy"):
         (tmp_path / name).write_bytes(HOSTILE[name][0])
         files[tmp_path / name] = HOSTILE[name][1]
     files[npz_bomb(tmp_path / "bomb.npz", rows=100 << 20)] = r"has 104857600 vertices"  # 1.7 GB inside

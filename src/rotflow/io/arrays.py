@@ -3,13 +3,14 @@
 A ``.npz`` holds ``points`` and optionally ``faces`` (a mesh), ``frames`` ``(n, d, d)`` and ``closed``.
 Reached through :func:`rotflow.io.read_shape` and :func:`rotflow.io.write_shape`. The .npy and .npz
 readers check the headers first (:func:`check_npy`, :func:`check_npz`): numpy allocates what a header
-declares, and a zip member inflates before numpy sees it. A text table declares nothing: its rows
-are counted against the cap once read (docs/safety.md).
+declares, and a zip member inflates before numpy sees it. A text table's rows are counted by
+streaming first (:func:`check_text`): numpy's parser takes several times the file's size.
 """
 
 from __future__ import annotations
 
 import math
+import re
 import zipfile
 import zlib
 
@@ -55,6 +56,9 @@ _faces = integer_faces
 def read_text(path) -> Shape:
     """Read ``x y`` or ``x y z`` rows separated by commas (if the first 4 kB hold one) or white
     space, ``#`` comments, a first line that is not numbers (``x,y``) skipped; no faces, closed."""
+    size = limits.regular_file(path).stat().st_size
+    if size:
+        check_text(path, size)
     with open(path, encoding="utf-8", errors="strict") as fh:
         sample = fh.read(4096)
     delim = "," if "," in sample else None
@@ -134,6 +138,18 @@ def write_npz(path, shape: Shape) -> None:
     arrays.update(provenance.arrays())
     with open(path, "wb") as fh:
         np.savez(fh, **arrays)
+
+
+def check_text(path, size: int) -> None:
+    """Refuse a text table of more rows than the vertex cap, counted by streaming: lines neither
+    blank nor ``#`` comments, less a first line that is a header (``size`` unused)."""
+    starts, comments, blank, blank_crlf = limits.count_in_file(path, b"", b"#", b"\n", b"\r\n")
+    with open(path, "rb") as fh:
+        first = fh.readline(4096)
+        fh.seek(-1, 2)
+        ends_with_newline = fh.read(1) == b"\n"
+    header = bool(first.strip()) and not first.startswith(b"#") and re.search(rb"[^\d\s,.eE+-]", first) is not None
+    limits.check_vertices(path, starts - ends_with_newline - comments - blank - blank_crlf - header)
 
 
 def _npy_header(fh):

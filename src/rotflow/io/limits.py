@@ -166,6 +166,23 @@ def check_fits(path, declared: str, detail: str, need: int, available: int, size
         raise ShapeFileError(path, f"declares {declared} ({detail}) but the file holds {held}; truncated or corrupt")
 
 
+def count_in_file(path, *needles: bytes, line_start: bool = True, chunk: int = 1 << 22) -> list[int]:
+    """How often each byte string occurs in the file, by default only at a line's start (after
+    ``b"\\n"`` or at the file's start), streamed ``chunk`` bytes at a time; matches do not overlap."""
+    patterns = [b"\n" + n if line_start else n for n in needles]
+    counts = [0] * len(needles)
+    tails = [b"\n"] * len(needles)  # as if a newline preceded the file
+    with open(path, "rb") as fh:
+        while block := fh.read(chunk):
+            for i, pattern in enumerate(patterns):
+                # keep len(pattern) - 1 bytes of the previous chunk: a match can straddle two
+                # chunks, and none fits in so short a tail, so nothing is counted twice
+                buf = tails[i] + block
+                counts[i] += buf.count(pattern)
+                tails[i] = buf[len(buf) - len(pattern) + 1 :]
+    return counts
+
+
 @contextmanager
 def mapped(path):
     """The (non-empty, regular) file's bytes as a read-only ``mmap``, closed on leaving the block:

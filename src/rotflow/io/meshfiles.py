@@ -3,10 +3,11 @@
 STL stores every triangle with its own three corners and no shared vertices. meshio's STL reader
 merges equal corners and sorts them by coordinates, which would destroy the correspondence, so STL
 is read with trimesh without processing: vertex ``3k + j`` is corner j of triangle k, in file order.
-Reached through :func:`rotflow.io.read_shape` and :func:`rotflow.io.write_shape`. A PLY header is
-checked before meshio reads (:func:`check_ply`: meshio trusts its counts); OBJ, OFF and STL files
-are refused by their libraries within the bounds, and every mesh's counts are checked against the
-caps once read (measured in docs/safety.md).
+Reached through :func:`rotflow.io.read_shape` and :func:`rotflow.io.write_shape`. Each file's counts
+are checked against the caps before its library reads it (:func:`check_ply`, :func:`check_off`,
+:func:`check_obj`, :func:`check_stl`: a mesh over the cap took minutes and gigabytes to be refused
+once read), and PLY counts against the file's size (meshio trusts them); OFF and STL counts that
+the file cannot hold are refused by meshio and trimesh (measured in docs/safety.md).
 """
 
 from __future__ import annotations
@@ -44,6 +45,10 @@ def read_meshio(path) -> Shape:
             raise ShapeFileError(path, "not a readable mesh file (no complete PLY header)")
         fmt = re.search(rb"^format[ \t]+(ascii|binary_little_endian|binary_big_endian)\b", head, re.MULTILINE)
         check_ply(path, Path(path).stat().st_size)
+    elif str(path).lower().endswith(".off"):
+        check_off(path, Path(path).stat().st_size)
+    elif str(path).lower().endswith(".obj"):
+        check_obj(path, Path(path).stat().st_size)
     try:
         m = meshio.read(str(path))
     except Exception as exc:  # meshio raises many types for bad files
@@ -73,6 +78,8 @@ def read_stl(path) -> Shape:
     """Read STL (ASCII or binary) as its triangles' corners in file order, none merged (see the
     module notes): ``3 m`` points for ``m`` triangles and faces ``[[0, 1, 2], [3, 4, 5], ...]``."""
     trimesh = require("trimesh", f"reading {path}")
+    if Path(path).stat().st_size:
+        check_stl(path, Path(path).stat().st_size)
     try:
         m = trimesh.load(str(path), file_type="stl", process=False, force="mesh")
     except Exception as exc:
@@ -193,3 +200,41 @@ def check_ply(path, size: int) -> None:
             limits.check_vertices(path, count)
         else:
             limits.check_faces(path, count, "faces" if name == "face" else f"'{name}' records")
+
+
+def check_off(path, size: int) -> None:
+    """Refuse an OFF counts line (``nv nf ne``, in the first 64 kB) over the caps; a line that is
+    not counts is left to meshio (``size`` unused)."""
+    with open(path, "rb") as fh:
+        lines = fh.read(_HEAD).split(b"\n")
+    if lines[0].strip() != b"OFF":
+        return
+    for line in lines[1:-1]:  # the last one may be cut short by the read
+        t = line.split()
+        if not t or t[0].startswith(b"#"):
+            continue
+        if len(t) >= 2 and t[0].isdigit() and t[1].isdigit():
+            limits.check_vertices(path, int(t[0]))
+            limits.check_faces(path, int(t[1]))
+        return
+
+
+def check_obj(path, size: int) -> None:
+    """Refuse more ``v`` lines than the vertex cap or ``f`` lines than the face cap, counted by
+    streaming (OBJ declares no counts; ``size`` unused)."""
+    v, v_tab, f, f_tab = limits.count_in_file(path, b"v ", b"v\t", b"f ", b"f\t")
+    limits.check_vertices(path, v + v_tab)
+    limits.check_faces(path, f + f_tab)
+
+
+def check_stl(path, size: int) -> None:
+    """Refuse an STL of more triangle corners than the vertex cap (read as 3 n vertices): a binary
+    file's count when it is exactly ``84 + 50 n`` bytes, else the ASCII ``vertex`` words, streamed."""
+    with open(path, "rb") as fh:
+        head = fh.read(84)
+    n = int.from_bytes(head[80:84], "little") if len(head) == 84 else -1
+    if n >= 0 and size == 84 + 50 * n:
+        limits.check_vertices(path, 3 * n, f"vertices ({n} triangles of 3 corners)")
+    elif head.lstrip()[:5].lower() == b"solid":
+        corners = sum(limits.count_in_file(path, b"vertex", b"VERTEX", line_start=False))
+        limits.check_vertices(path, corners, "vertices (triangle corners)")
