@@ -27,8 +27,8 @@ from .._optional import require
 from ..limits import DEFLATE_RATIO
 from .shape import ShapeFileError
 
-__all__ = ["Image", "ImageFileError", "read_image", "world_affine", "VolumeStream", "write_volumes",
-           "displacement_image", "write_displacement", "save_image", "image_suffix", "LPS_FROM_RAS", "SPACES"]
+__all__ = ["Image", "ImageFileError", "read_image", "world_affine", "displacement_image", "write_displacement",
+           "LPS_FROM_RAS", "SPACES"]
 
 #: RAS <-> LPS: the same point's coordinates in the other convention (its own inverse).
 LPS_FROM_RAS = np.diag([-1.0, -1.0, 1.0, 1.0])
@@ -174,21 +174,7 @@ class Image(NamedTuple):
 
 
 def image_suffix(path) -> str:
-    """``".nii.gz"``, ``".nii"`` or ``""`` (not a NIfTI name), in lower case.
-
-    Parameters
-    ----------
-    path : str or Path
-
-    Returns
-    -------
-    str
-
-    Examples
-    --------
-    >>> image_suffix("out/Scan.NII.GZ"), image_suffix("a.nii"), image_suffix("a.mgz")
-    ('.nii.gz', '.nii', '')
-    """
+    """``".nii.gz"``, ``".nii"`` or ``""`` (not a NIfTI name) of a path, in lower case."""
     name = Path(path).name.lower()
     for s in (".nii.gz", ".nii"):
         if name.endswith(s) and len(name) > len(s):
@@ -370,45 +356,12 @@ def _output_header(header, shape, dtype, affine, *, times=None, slope_inter=(1.0
 
 
 class VolumeStream:
-    """Write a 3D NIfTI file, or a 4D one (time on the 4th axis), one 3D frame at a time.
-
-    The header is written when the stream opens (its shape says how many frames will follow);
-    each :meth:`write` appends one frame's bytes in Fortran order (x fastest), through gzip when
-    the file is ``.nii.gz`` (or ``compress`` says so). :meth:`close` raises if fewer frames were
-    written than announced. The file is the same as nibabel's ``save`` of the whole 4D array
-    (tests/test_io_nifti.py compares them), in the memory of one frame. Not atomic: write to a
-    temporary (:func:`rotflow.io.atomic_paths`), as :func:`write_volumes` does.
-
-    Parameters
-    ----------
-    path : str or Path
-        The file to write (created or truncated).
-    shape : tuple of 3 int
-        The frame's shape (X, Y, Z).
-    count : int
-        The number of frames: 1 writes a 3D image, more a 4D image.
-    dtype : dtype-like
-        The on-disk type; each frame is cast to it (float to integer types only after a check
-        that the values are integers that fit).
-    affine : array_like, shape (4, 4)
-        Voxel to RAS+ (NIfTI's convention), written as both the qform and the sform.
-    header : nibabel header, optional
-        The input's header: its units and form codes are kept (``descrip`` says rotflow's version
-        and command instead, :mod:`rotflow.io.provenance`).
-    times : sequence of float, optional
-        The frames' times, kept in a NIfTI comment extension (JSON) and as the time step.
-    slope_inter : (float, float)
-        The scaling of the stored values (``scl_slope``, ``scl_inter``); (1, 0) stores values as they are.
-    compress : bool, optional
-        Gzip the file; default: if its name ends with ``.gz``.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> with VolumeStream("series.nii.gz", (2, 3, 4), 5, np.float32, np.eye(4)) as s:  # doctest: +SKIP
-    ...     for k in range(5):
-    ...         s.write(np.full((2, 3, 4), k, np.float32))
-    """
+    """Write a 3D NIfTI file, or a 4D one (time on the 4th axis), one 3D frame at a time: the header
+    (shape, ``dtype``, ``affine`` as qform and sform, the input ``header``'s units and form codes,
+    rotflow's provenance, the ``times`` in a JSON comment extension and as the time step,
+    ``slope_inter``) when it opens, then each frame's bytes in Fortran order, gzipped when
+    ``compress`` (default: a name ending ``.gz``). The file equals nibabel's save of the whole array,
+    in the memory of one frame; not atomic (:func:`write_volumes` writes to a temporary)."""
 
     def __init__(self, path, shape, count: int, dtype, affine, header=None, *, times=None, slope_inter=(1.0, 0.0),
                  compress: bool | None = None):
@@ -441,24 +394,8 @@ class VolumeStream:
             self._file.write(b"\x00" * pad)
 
     def write(self, frame) -> None:
-        """Append one frame.
-
-        Parameters
-        ----------
-        frame : array_like, shape (X, Y, Z)
-
-        Raises
-        ------
-        ValueError
-            A frame of another shape, one more frame than announced, non-finite values, or (integer
-            types) values that are not integers in the type's range.
-
-        Examples
-        --------
-        >>> import numpy as np
-        >>> with VolumeStream("a.nii", (1, 1, 2), 1, np.uint8, np.eye(4)) as s:  # doctest: +SKIP
-        ...     s.write([[[3, 4]]])
-        """
+        """Append one frame; refuse another shape, one frame more than announced, non-finite values or
+        (integer types) values that are not integers in the type's range."""
         a = np.asarray(frame)
         if a.shape != self.shape:
             raise ValueError(f"a frame of shape {a.shape}; the stream's frames are {self.shape}")
@@ -477,20 +414,7 @@ class VolumeStream:
         self.written += 1
 
     def close(self) -> None:
-        """Finish the file (flush the gzip stream).
-
-        Raises
-        ------
-        ValueError
-            If fewer frames were written than announced (the file is then incomplete).
-
-        Examples
-        --------
-        >>> import numpy as np
-        >>> s = VolumeStream("a.nii", (1, 1, 1), 1, np.float32, np.eye(4))  # doctest: +SKIP
-        >>> s.write(np.zeros((1, 1, 1)))  # doctest: +SKIP
-        >>> s.close()  # doctest: +SKIP
-        """
+        """Finish the file (flush the gzip stream); a ValueError if fewer frames were written than announced."""
         if self._file is None:
             return
         try:
@@ -523,56 +447,11 @@ def _frame_names(folder: Path, count: int, suffix: str = ".nii.gz") -> list[str]
 
 def write_volumes(path, frames, affine, header=None, *, count: int | None = None, dtype=None, times=None,
                   slope_inter=(1.0, 0.0), force: bool = False, inputs=(), progress=None) -> Path:
-    """Write volumes: a 3D file for one, a 4D file (time on the 4th axis) for more, or a folder.
-
-    Streamed (:class:`VolumeStream`): the frames may be a generator, computed one at a time; memory
-    holds one. Written atomically (:func:`rotflow.io.atomic_paths`): refused if ``path`` exists
-    without ``force``, never onto an input, and nothing is left if a frame fails.
-
-    Parameters
-    ----------
-    path : str or Path
-        ``OUT.nii.gz`` or ``OUT.nii``: one file; a name without a suffix: a folder of 3D files
-        ``OUT_000.nii.gz``, ``OUT_001.nii.gz`` ... and ``times.csv`` (when ``times`` are given).
-    frames : iterable of array_like, shape (X, Y, Z)
-        The volumes, in order.
-    affine : array_like, shape (4, 4)
-        Voxel to RAS+.
-    header : nibabel header, optional
-        The input's, for units and form codes (``descrip`` records rotflow's provenance).
-    count : int, optional
-        The number of frames; default ``len(frames)`` (give it for a generator).
-    dtype : dtype-like, optional
-        The on-disk type; default the first frame's.
-    times : sequence of float, optional
-        The frames' times (kept in the file, see :class:`VolumeStream`).
-    slope_inter : (float, float)
-        Stored-value scaling, (1, 0) for none.
-    force : bool
-        Replace an existing output that rotflow may replace.
-    inputs : sequence of paths
-        Files that must not be written.
-    progress : callable, optional
-        Called with 1 after each frame.
-
-    Returns
-    -------
-    Path
-        ``path``.
-
-    Raises
-    ------
-    rotflow.io.OutputError
-        The output may not be written (exists, is an input, ...), another suffix than ``.nii``,
-        ``.nii.gz`` or none, a frame of the wrong shape or number, or a failure while writing.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> frames = (np.full((4, 4, 2), k, np.float32) for k in range(3))
-    >>> write_volumes("warped.nii.gz", frames, np.eye(4), count=3)  # doctest: +SKIP
-    PosixPath('warped.nii.gz')
-    """
+    """Write ``frames`` (an iterable, a generator with ``count``) streamed and atomically
+    (:func:`rotflow.io.atomic_paths`: refused over an existing output without ``force`` or onto one of
+    ``inputs``, nothing left if a frame fails): ``OUT.nii.gz``/``OUT.nii`` one 3D or 4D file, a name
+    without a suffix a folder of 3D files ``OUT_000.nii.gz`` ... and ``times.csv``; ``progress`` is
+    called with 1 after each frame. Errors are :class:`rotflow.io.OutputError`."""
     from .atomic import OutputError, atomic_paths
 
     out = Path(path)
@@ -752,21 +631,8 @@ def _save(img, path: Path, suffix: str) -> None:
 
 
 def save_image(img, path) -> None:
-    """Save a nibabel image to ``path`` (``.nii`` or ``.nii.gz``, or a temporary name ending ``.gz``).
-
-    Not atomic: for files inside an output folder that :func:`rotflow.io.atomic_paths` made.
-
-    Parameters
-    ----------
-    img : nibabel.Nifti1Image
-    path : str or Path
-
-    Examples
-    --------
-    >>> import nibabel as nib
-    >>> import numpy as np
-    >>> save_image(nib.Nifti1Image(np.zeros((2, 2, 2), np.float32), np.eye(4)), "a.nii.gz")  # doctest: +SKIP
-    """
+    """Save a nibabel image to ``path`` (``.nii``, or gzipped for a name ending ``.gz``); not atomic,
+    for files inside an output folder that :func:`rotflow.io.atomic_paths` made."""
     p = Path(path)
     _save(img, p, ".nii.gz" if p.name.lower().endswith(".gz") else ".nii")
 
