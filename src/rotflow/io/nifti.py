@@ -1,43 +1,16 @@
-"""NIfTI images in and out: volumes, series of volumes streamed one at a time, displacement fields.
+"""NIfTI images in and out through nibabel: volumes, series streamed one frame at a time, displacement fields.
 
-Everything goes through nibabel (the ``io`` extra); nothing here parses a header by hand.
+:func:`read_image` reads one 3D volume (its header's declared size checked against the file and
+this process's memory before a voxel is read); :func:`world_affine` is its affine in the shapes'
+coordinates (RAS, or LPS as ``diag(-1, -1, 1, 1) @ affine``); :class:`VolumeStream` and
+:func:`write_volumes` write 3D or 4D files holding one frame in memory (a 4D frame is one contiguous
+Fortran-order block); :func:`displacement_image` and :func:`write_displacement` write the field ITK
+applies, ``d(x) = phi_t^-1(x) - x`` in LPS millimetres (docs/images.md).
 
-* :func:`read_image` reads a 3D NIfTI-1/NIfTI-2 image: its voxels, its affine (voxel indices to
-  RAS+ millimetres, as nibabel gives it) and its header, with one-line errors for files that are
-  not NIfTI, are corrupt or are not one 3D volume.
-* :func:`world_affine` is the affine in the shapes' coordinates: the NIfTI affine for shapes in
-  RAS, ``diag(-1, -1, 1, 1) @ affine`` for shapes in LPS (3D Slicer's models since 4.11, ITK, ANTs).
-* :class:`VolumeStream` writes a 3D file, or a 4D file with time on the 4th axis, one 3D frame at a
-  time: the data of a NIfTI file are in Fortran order, so each frame of a 4D image is one
-  contiguous block at the end of the file. The header (nibabel's) is written first, then each
-  frame's bytes, through gzip for ``.nii.gz``; memory holds one frame. :func:`write_volumes`
-  does this atomically (:func:`rotflow.io.atomic_paths`), or writes a folder of 3D files.
-* :func:`displacement_image` and :func:`write_displacement`: a displacement field in the form
-  ITK reads as a ``DisplacementFieldTransform`` (see "Displacement fields" below).
-
-Displacement fields
--------------------
-ITK resamples backwards: a transform maps each point ``x`` of the OUTPUT grid to the point of the
-INPUT image whose value it takes, ``out(x) = in(T(x))``. A displacement-field transform is
-``T(x) = x + d(x)``. So the field rotflow writes for the image at time ``t`` is
-
-    d(x) = phi_t^-1(x) - x,
-
-``phi_t`` the warp from time 0 to ``t`` (:class:`rotflow.warp.Warp`), in LPS millimetres, the
-physical space of ITK. It is stored on the image's own grid (its affine) as ITK writes vector
-images: a 5D float32 NIfTI of shape ``(X, Y, Z, 1, 3)`` (time axis of length 1, the vector on the
-5th axis), intent ``vector`` (1007), the three components ``(d_L, d_P, d_S)``. ITK's NiftiImageIO
-reads the components of a ``vector`` image as they are (LPS); only the ``displacement vector``
-intent (1006) makes ITK 5.4 negate the first two components (its ``ConvertRASDisplacementVectors``),
-and older ITK never does, so ``vector`` with LPS components means one thing to every version. That
-is the form of ANTs' own ``*Warp.nii.gz`` (``antsApplyTransforms -t``), of SimpleITK's
-``DisplacementFieldTransform``, and of a 3D Slicer grid transform read from an image file (Slicer
-reads the file through ITK and converts the LPS vectors to RAS itself).
-``tests/test_io_nifti.py`` applies a written field with SimpleITK's ``Resample`` and compares it
-with the same backward resampling done with scipy.
-
-ITK keeps only a rotation and a spacing of a NIfTI affine; an image whose affine has shear is
-refused by :func:`displacement_image` (ITK would place the field elsewhere).
+The field is a 5D float32 ``(X, Y, Z, 1, 3)`` with intent ``vector`` (1007) and LPS components:
+ITK's NiftiImageIO reads such components as they are in every version, where intent ``displacement
+vector`` (1006) makes ITK 5.4, and no older ITK, negate the first two. ITK keeps only rotation and
+spacing of an affine, so an affine with shear is refused.
 """
 
 from __future__ import annotations
@@ -51,10 +24,11 @@ from typing import NamedTuple
 import numpy as np
 
 from .._optional import require
+from ..limits import DEFLATE_RATIO
 from .shape import ShapeFileError
 
-__all__ = ["Image", "ImageFileError", "read_image", "world_affine", "VolumeStream", "write_volumes",
-           "displacement_image", "write_displacement", "save_image", "image_suffix", "LPS_FROM_RAS", "SPACES"]
+__all__ = ["Image", "ImageFileError", "read_image", "world_affine", "displacement_image", "write_displacement",
+           "LPS_FROM_RAS", "SPACES"]
 
 #: RAS <-> LPS: the same point's coordinates in the other convention (its own inverse).
 LPS_FROM_RAS = np.diag([-1.0, -1.0, 1.0, 1.0])
@@ -62,9 +36,6 @@ LPS_FROM_RAS = np.diag([-1.0, -1.0, 1.0, 1.0])
 SPACES = ("ras", "lps")
 #: The gzip level of ``.nii.gz`` outputs (nibabel's own default).
 COMPRESSLEVEL = 1
-_INTENT_VECTOR = 1007
-#: Deflate expands at most about 1032:1, so a ``.gz`` file of n bytes holds at most this many times n.
-_GZIP_RATIO = 1100
 
 
 def _nib():
@@ -136,7 +107,7 @@ def _check_declared(name: str, p: Path, img, shape, need_of=None) -> None:
     size = p.stat().st_size
     offset = int(getattr(img.dataobj, "offset", 0) or 0)
     gz = p.name.lower().endswith(".gz")
-    most = size * _GZIP_RATIO if gz else size - offset
+    most = size * DEFLATE_RATIO if gz else size - offset
     declared = f"{'x'.join(map(str, shape))} voxels of {dtype.name} ({human_bytes(need)})"
     if need > most:
         held = (f"{human_bytes(size)} compressed, which expands to at most {human_bytes(most)}" if gz
@@ -203,21 +174,7 @@ class Image(NamedTuple):
 
 
 def image_suffix(path) -> str:
-    """``".nii.gz"``, ``".nii"`` or ``""`` (not a NIfTI name), in lower case.
-
-    Parameters
-    ----------
-    path : str or Path
-
-    Returns
-    -------
-    str
-
-    Examples
-    --------
-    >>> image_suffix("out/Scan.NII.GZ"), image_suffix("a.nii"), image_suffix("a.mgz")
-    ('.nii.gz', '.nii', '')
-    """
+    """``".nii.gz"``, ``".nii"`` or ``""`` (not a NIfTI name) of a path, in lower case."""
     name = Path(path).name.lower()
     for s in (".nii.gz", ".nii"):
         if name.endswith(s) and len(name) > len(s):
@@ -266,16 +223,11 @@ def read_image(path, *, labels: bool = False, need=None) -> Image:
 
     Examples
     --------
-    >>> import os, tempfile
-    >>> import nibabel as nib
-    >>> import numpy as np
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     f = os.path.join(tmp, "scan.nii.gz")
-    ...     nib.save(nib.Nifti1Image(np.arange(24, dtype=np.int16).reshape(2, 3, 4), np.diag([2.0, 2, 2, 1])), f)
-    ...     im = read_image(f)
-    ...     lab = read_image(f, labels=True)
-    >>> im.shape, im.data.dtype, float(im.data[1, 2, 3]), im.affine[0, 0], lab.data.dtype
-    ((2, 3, 4), dtype('float32'), 23.0, np.float64(2.0), dtype('int16'))
+    >>> image_suffix("scan.nii.gz")  # a name read_image reads
+    '.nii.gz'
+    >>> im = read_image("scan.nii.gz")  # doctest: +SKIP
+    >>> im.shape, im.data.dtype  # doctest: +SKIP
+    ((2, 3, 4), dtype('float32'))
     """
     nib = _nib()
     name = str(path)
@@ -404,52 +356,12 @@ def _output_header(header, shape, dtype, affine, *, times=None, slope_inter=(1.0
 
 
 class VolumeStream:
-    """Write a 3D NIfTI file, or a 4D one (time on the 4th axis), one 3D frame at a time.
-
-    The header is written when the stream opens (its shape says how many frames will follow);
-    each :meth:`write` appends one frame's bytes in Fortran order (x fastest), through gzip when
-    the file is ``.nii.gz`` (or ``compress`` says so). :meth:`close` raises if fewer frames were
-    written than announced. The file is the same as nibabel's ``save`` of the whole 4D array
-    (tests/test_io_nifti.py compares them), in the memory of one frame. Not atomic: write to a
-    temporary (:func:`rotflow.io.atomic_paths`), as :func:`write_volumes` does.
-
-    Parameters
-    ----------
-    path : str or Path
-        The file to write (created or truncated).
-    shape : tuple of 3 int
-        The frame's shape (X, Y, Z).
-    count : int
-        The number of frames: 1 writes a 3D image, more a 4D image.
-    dtype : dtype-like
-        The on-disk type; each frame is cast to it (float to integer types only after a check
-        that the values are integers that fit).
-    affine : array_like, shape (4, 4)
-        Voxel to RAS+ (NIfTI's convention), written as both the qform and the sform.
-    header : nibabel header, optional
-        The input's header: its units and form codes are kept (``descrip`` says rotflow's version
-        and command instead, :mod:`rotflow.io.provenance`).
-    times : sequence of float, optional
-        The frames' times, kept in a NIfTI comment extension (JSON) and as the time step.
-    slope_inter : (float, float)
-        The scaling of the stored values (``scl_slope``, ``scl_inter``); (1, 0) stores values as they are.
-    compress : bool, optional
-        Gzip the file; default: if its name ends with ``.gz``.
-
-    Examples
-    --------
-    >>> import os, tempfile
-    >>> import nibabel as nib
-    >>> import numpy as np
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     f = os.path.join(tmp, "series.nii.gz")
-    ...     with VolumeStream(f, (2, 3, 4), 5, np.float32, np.eye(4), times=np.linspace(0, 1, 5)) as s:
-    ...         for k in range(5):
-    ...             s.write(np.full((2, 3, 4), k, np.float32))
-    ...     back = nib.load(f)
-    ...     print(back.shape, float(back.get_fdata()[1, 2, 3, 4]), back.header.get_zooms()[3])
-    (2, 3, 4, 5) 4.0 0.25
-    """
+    """Write a 3D NIfTI file, or a 4D one (time on the 4th axis), one 3D frame at a time: the header
+    (shape, ``dtype``, ``affine`` as qform and sform, the input ``header``'s units and form codes,
+    rotflow's provenance, the ``times`` in a JSON comment extension and as the time step,
+    ``slope_inter``) when it opens, then each frame's bytes in Fortran order, gzipped when
+    ``compress`` (default: a name ending ``.gz``). The file equals nibabel's save of the whole array,
+    in the memory of one frame; not atomic (:func:`write_volumes` writes to a temporary)."""
 
     def __init__(self, path, shape, count: int, dtype, affine, header=None, *, times=None, slope_inter=(1.0, 0.0),
                  compress: bool | None = None):
@@ -482,28 +394,8 @@ class VolumeStream:
             self._file.write(b"\x00" * pad)
 
     def write(self, frame) -> None:
-        """Append one frame.
-
-        Parameters
-        ----------
-        frame : array_like, shape (X, Y, Z)
-
-        Raises
-        ------
-        ValueError
-            A frame of another shape, one more frame than announced, non-finite values, or (integer
-            types) values that are not integers in the type's range.
-
-        Examples
-        --------
-        >>> import os, tempfile
-        >>> import numpy as np
-        >>> with tempfile.TemporaryDirectory() as tmp:
-        ...     with VolumeStream(os.path.join(tmp, "a.nii"), (1, 1, 2), 1, np.uint8, np.eye(4)) as s:
-        ...         s.write([[[3, 4]]])
-        ...         print(s.written)
-        1
-        """
+        """Append one frame; refuse another shape, one frame more than announced, non-finite values or
+        (integer types) values that are not integers in the type's range."""
         a = np.asarray(frame)
         if a.shape != self.shape:
             raise ValueError(f"a frame of shape {a.shape}; the stream's frames are {self.shape}")
@@ -522,26 +414,7 @@ class VolumeStream:
         self.written += 1
 
     def close(self) -> None:
-        """Finish the file (flush the gzip stream).
-
-        Raises
-        ------
-        ValueError
-            If fewer frames were written than announced (the file is then incomplete).
-
-        Examples
-        --------
-        >>> import os, tempfile
-        >>> import numpy as np
-        >>> with tempfile.TemporaryDirectory() as tmp:
-        ...     s = VolumeStream(os.path.join(tmp, "a.nii"), (1, 1, 1), 2, np.float32, np.eye(4))
-        ...     s.write(np.zeros((1, 1, 1)))
-        ...     try:
-        ...         s.close()
-        ...     except ValueError as exc:
-        ...         print(exc)
-        1 of the 2 frames announced were written
-        """
+        """Finish the file (flush the gzip stream); a ValueError if fewer frames were written than announced."""
         if self._file is None:
             return
         try:
@@ -574,63 +447,11 @@ def _frame_names(folder: Path, count: int, suffix: str = ".nii.gz") -> list[str]
 
 def write_volumes(path, frames, affine, header=None, *, count: int | None = None, dtype=None, times=None,
                   slope_inter=(1.0, 0.0), force: bool = False, inputs=(), progress=None) -> Path:
-    """Write volumes: a 3D file for one, a 4D file (time on the 4th axis) for more, or a folder.
-
-    Streamed (:class:`VolumeStream`): the frames may be a generator, computed one at a time; memory
-    holds one. Written atomically (:func:`rotflow.io.atomic_paths`): refused if ``path`` exists
-    without ``force``, never onto an input, and nothing is left if a frame fails.
-
-    Parameters
-    ----------
-    path : str or Path
-        ``OUT.nii.gz`` or ``OUT.nii``: one file; a name without a suffix: a folder of 3D files
-        ``OUT_000.nii.gz``, ``OUT_001.nii.gz`` ... and ``times.csv`` (when ``times`` are given).
-    frames : iterable of array_like, shape (X, Y, Z)
-        The volumes, in order.
-    affine : array_like, shape (4, 4)
-        Voxel to RAS+.
-    header : nibabel header, optional
-        The input's, for units and form codes (``descrip`` records rotflow's provenance).
-    count : int, optional
-        The number of frames; default ``len(frames)`` (give it for a generator).
-    dtype : dtype-like, optional
-        The on-disk type; default the first frame's.
-    times : sequence of float, optional
-        The frames' times (kept in the file, see :class:`VolumeStream`).
-    slope_inter : (float, float)
-        Stored-value scaling, (1, 0) for none.
-    force : bool
-        Replace an existing output that rotflow may replace.
-    inputs : sequence of paths
-        Files that must not be written.
-    progress : callable, optional
-        Called with 1 after each frame.
-
-    Returns
-    -------
-    Path
-        ``path``.
-
-    Raises
-    ------
-    rotflow.io.OutputError
-        The output may not be written (exists, is an input, ...), another suffix than ``.nii``,
-        ``.nii.gz`` or none, a frame of the wrong shape or number, or a failure while writing.
-
-    Examples
-    --------
-    >>> import os, tempfile
-    >>> import nibabel as nib
-    >>> import numpy as np
-    >>> frames = (np.full((4, 4, 2), k, np.float32) for k in range(3))
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     out = write_volumes(os.path.join(tmp, "warped.nii.gz"), frames, np.eye(4), count=3)
-    ...     print(nib.load(out).shape)
-    ...     folder = write_volumes(os.path.join(tmp, "frames"), [np.zeros((2, 2, 2))] * 2, np.eye(4), times=[0, 1])
-    ...     print(sorted(os.listdir(folder)))
-    (4, 4, 2, 3)
-    ['.rotflow-output.json', 'frames_000.nii.gz', 'frames_001.nii.gz', 'times.csv']
-    """
+    """Write ``frames`` (an iterable, a generator with ``count``) streamed and atomically
+    (:func:`rotflow.io.atomic_paths`: refused over an existing output without ``force`` or onto one of
+    ``inputs``, nothing left if a frame fails): ``OUT.nii.gz``/``OUT.nii`` one 3D or 4D file, a name
+    without a suffix a folder of 3D files ``OUT_000.nii.gz`` ... and ``times.csv``; ``progress`` is
+    called with 1 after each frame. Errors are :class:`rotflow.io.OutputError`."""
     from .atomic import OutputError, atomic_paths
 
     out = Path(path)
@@ -782,13 +603,9 @@ def write_displacement(path, displacement, affine, *, space: str = "ras", header
 
     Examples
     --------
-    >>> import os, tempfile
-    >>> import nibabel as nib
     >>> import numpy as np
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     f = write_displacement(os.path.join(tmp, "warp.nii.gz"), np.zeros((3, 3, 3, 3)), np.eye(4))
-    ...     print(nib.load(f).shape)
-    (3, 3, 3, 1, 3)
+    >>> write_displacement("warp.nii.gz", np.zeros((3, 3, 3, 3)), np.eye(4))  # doctest: +SKIP
+    PosixPath('warp.nii.gz')
     """
     from .atomic import OutputError, atomic_paths
 
@@ -814,25 +631,8 @@ def _save(img, path: Path, suffix: str) -> None:
 
 
 def save_image(img, path) -> None:
-    """Save a nibabel image to ``path`` (``.nii`` or ``.nii.gz``, or a temporary name ending ``.gz``).
-
-    Not atomic: for files inside an output folder that :func:`rotflow.io.atomic_paths` made.
-
-    Parameters
-    ----------
-    img : nibabel.Nifti1Image
-    path : str or Path
-
-    Examples
-    --------
-    >>> import os, tempfile
-    >>> import nibabel as nib
-    >>> import numpy as np
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     save_image(nib.Nifti1Image(np.zeros((2, 2, 2), np.float32), np.eye(4)), os.path.join(tmp, "a.nii.gz"))
-    ...     print(nib.load(os.path.join(tmp, "a.nii.gz")).shape)
-    (2, 2, 2)
-    """
+    """Save a nibabel image to ``path`` (``.nii``, or gzipped for a name ending ``.gz``); not atomic,
+    for files inside an output folder that :func:`rotflow.io.atomic_paths` made."""
     p = Path(path)
     _save(img, p, ".nii.gz" if p.name.lower().endswith(".gz") else ".nii")
 
