@@ -1,4 +1,4 @@
-"""-v names each stage with its wall time; a status line names a stage that runs long, on a terminal only."""
+"""-v names each stage with its wall time; on a terminal the running stage is named while it runs."""
 
 from __future__ import annotations
 
@@ -10,7 +10,6 @@ import pytest
 
 from conftest import DATA
 from rotflow.cli import stages as _stages
-from rotflow.cli import main as cli
 from rotflow.cli import pair as pipeline
 from rotflow.cli.main import main
 
@@ -78,7 +77,9 @@ def test_quiet_and_verbose_are_exclusive_and_a_failed_run_says_one_line(tmp_path
     assert not any("missing.vtk" in line for line in err.splitlines()[:-1])  # the failed stage is not said as done
 
 
-def test_a_status_line_names_a_long_stage_on_a_terminal_only(tmp_path, capsys, monkeypatch):
+def test_the_running_stage_is_named_on_a_terminal_only(tmp_path, capsys, monkeypatch):
+    """No wait is silent on a terminal: the running stage is named on a line of its own (a slow one
+    too), erased when it ends, and the results on stdout never share its row."""
     real = pipeline.build_flow
 
     def slow(*args, **kw):
@@ -86,16 +87,34 @@ def test_a_status_line_names_a_long_stage_on_a_terminal_only(tmp_path, capsys, m
         return real(*args, **kw)
 
     monkeypatch.setattr(pipeline, "build_flow", slow)
-    monkeypatch.setattr(cli, "STATUS_AFTER", 0.1)
     code, _, err = run(["interpolate", A, B, "-o", tmp_path / "a.npz", "--steps", "3"], capsys)
     assert code == 0 and err == ""  # not a terminal: nothing
     monkeypatch.setattr(sys.stderr, "isatty", lambda: True, raising=False)
-    code, _, err = run(["interpolate", A, B, "-o", tmp_path / "b.npz", "--steps", "3"], capsys)
-    assert code == 0
-    assert re.search(r"\r. rotflow: building the rotational flow \(\d+ s\)", err), repr(err)
+    code, out, err = run(["interpolate", A, B, "-o", tmp_path / "b.npz", "--steps", "3"], capsys)
+    assert code == 0 and out.startswith("wrote ")
+    shown = re.findall(r"\r(rotflow: [^\r]*?) *\r", err)
+    assert "rotflow: building the rotational flow ..." in shown and f"rotflow: reading {A} ..." in shown, repr(err)
     assert err.endswith("\r")  # erased: the terminal is left clean
     code, _, err = run(["interpolate", A, B, "-o", tmp_path / "c.npz", "--steps", "3", "-q"], capsys)
     assert code == 0 and err == ""
+
+
+def test_results_printed_while_a_stage_is_named_erase_it_first(monkeypatch):
+    import io
+
+    from rotflow.cli.progress import displayed
+
+    class Args:
+        quiet = verbose = json = False
+
+    term = io.StringIO()
+    term.isatty = lambda: True
+    monkeypatch.setattr(sys, "stderr", term)
+    with displayed(Args()):
+        _stages.begin("computing the shape metrics")
+        print("the table")  # stdout: the status line is erased before it
+        said = term.getvalue()
+    assert said == "\rrotflow: computing the shape metrics ..." + "\r" + " " * 40 + "\r", repr(said)
 
 
 def test_stages_nest_and_a_leaf_ends_where_the_next_begins():
@@ -125,3 +144,6 @@ def test_stages_nest_and_a_leaf_ends_where_the_next_begins():
                 raise KeyError("x")
     assert said == [("begin", "building", 0), ("end", "built", None, True)]
     assert _stages.begin("unheard").end().seconds is None  # no listener: nothing kept
+    s = _stages.Stage("reading a.vtk", "read a.vtk")
+    assert s.end("12 vertices") is s and s.detail == "12 vertices" and s.seconds >= 0 and not s.failed
+    assert s.end("again").detail == "12 vertices"  # ended once

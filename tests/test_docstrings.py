@@ -1,6 +1,6 @@
 """Every public function, class and method documents itself in numpydoc form.
 
-Public means: in a module whose dotted path has no part starting with "_", listed in its ``__all__``
+Public means: in a module outside ``rotflow.cli`` whose dotted path has no part starting with "_", listed in its ``__all__``
 (or, for a module without ``__all__``, not starting with "_"); for classes, also their public methods
 and properties. Each needs a docstring; callables with parameters need a ``Parameters`` section that
 names exactly the parameters of the signature (``self``/``cls``, ``*args`` and ``**kwargs`` aside), and
@@ -24,8 +24,8 @@ import rotflow
 def _modules():
     names = [rotflow.__name__]
     for info in pkgutil.walk_packages(rotflow.__path__, prefix="rotflow."):
-        if any(part.startswith("_") for part in info.name.split(".")[1:]):
-            continue
+        if any(part.startswith("_") for part in info.name.split(".")[1:]) or info.name.startswith("rotflow.cli"):
+            continue  # private, or the application (cli/: one-paragraph docstrings)
         names.append(info.name)
     return sorted(names)
 

@@ -14,8 +14,6 @@ import json
 import os
 import signal
 import sys
-import threading
-import time
 import warnings
 from contextlib import contextmanager
 from pathlib import Path
@@ -24,6 +22,7 @@ import numpy as np
 
 from . import pair as pipeline
 from .._process import Terminated, quiet_process, terminate_on_signals
+from .progress import displayed
 from ..notes import plural
 from .pair import InputError
 
@@ -84,158 +83,6 @@ def _progress(total: int, desc: str, quiet: bool, unit: str = "frame"):
     except ImportError:
         return None
     return tqdm(total=total, desc=desc, unit=unit, leave=False)
-
-
-#: A stage is named on the status line once it has run this long (seconds).
-STATUS_AFTER = 0.5
-_SPINNER = "|/-\\"
-
-
-class _Display:
-    """What a command shows on stderr as it works; a listener of :mod:`rotflow.cli.stages`.
-
-    With ``-v``: one line per stage as it ends (``rotflow: read a.vtk (40962 vertices) in 0.21 s``)
-    and the total. On a terminal without ``--quiet``: a status line naming the running stage and
-    its time, drawn once it has run :data:`STATUS_AFTER` seconds, and the counted bars
-    (:meth:`counter`: files, frames, the collision check), each closed when its stage ends.
-    """
-
-    def __init__(self, *, verbose: bool = False, status: bool = False):
-        self.verbose, self.status = verbose, status
-        self.lock = threading.RLock()
-        self.running: list = []  # the open stages, innermost last
-        self.drawn = 0  # characters of the status line on the screen
-        self.bar = None  # the open counted bar: [tqdm, its stage]
-        self.started = time.perf_counter()
-        self.stop = threading.Event()
-        self.thread = self.tty = None
-        if status:
-            # the status line has its own copy of the terminal's descriptor: readers silence fd 2
-            # while they run (rotflow.io._quiet), and what they print is kept for their error line
-            try:
-                self.tty = os.fdopen(os.dup(sys.stderr.fileno()), "w")
-            except (OSError, ValueError):  # a stream without a descriptor (a test's capture)
-                self.tty = sys.stderr
-            self.thread = threading.Thread(target=self._redraw, name="rotflow-status", daemon=True)
-            self.thread.start()
-
-    # the listener
-    def begin(self, stage) -> None:
-        with self.lock:
-            self._close_bar()
-            self._erase()
-            self.running.append(stage)
-
-    def end(self, stage) -> None:
-        with self.lock:
-            if self.bar is not None and self.bar[1] is stage:
-                self._close_bar()
-            self._erase()
-            if stage in self.running:
-                self.running.remove(stage)
-            if self.verbose and not stage.failed:
-                detail = f" ({stage.detail})" if stage.detail else ""
-                self._say(f"rotflow: {'  ' * stage.depth}{stage.done}{detail} in {stage.seconds:.2f} s")
-
-    # counted bars
-    def counter(self, total: int, desc: str, unit: str = "frame"):
-        """``update(n)`` for a tqdm bar of ``total`` opened at its first call (None off a terminal)."""
-        if not self.status:
-            return None
-        try:
-            from tqdm import tqdm
-        except ImportError:
-            return None
-        owner = self.running[-1] if self.running else None
-        state = {"bar": None, "closed": False}
-
-        def update(n=1):
-            with self.lock:
-                if state["closed"]:
-                    return
-                if state["bar"] is None:
-                    self._close_bar()
-                    self._erase()
-                    state["bar"] = tqdm(total=total, desc=desc, unit=unit, leave=False)
-                    self.bar = [state["bar"], owner, state]
-                state["bar"].update(n)
-
-        return update
-
-    def close(self, failed: bool = False) -> None:
-        """Stop the status line, close the bar and, with ``-v``, say the total time."""
-        self.stop.set()
-        if self.thread is not None:
-            self.thread.join()
-        with self.lock:
-            self._close_bar()
-            self._erase()
-            if self.tty is not None and self.tty is not sys.stderr:
-                self.tty.close()
-            self.tty = None
-        if self.verbose and not failed:
-            self._say(f"rotflow: done in {time.perf_counter() - self.started:.2f} s")
-
-    # drawing
-    def _say(self, line: str) -> None:
-        if sys.stderr is not None:
-            print(line, file=sys.stderr, flush=True)
-
-    def _close_bar(self) -> None:
-        if self.bar is not None:
-            bar, _, state = self.bar
-            state["closed"] = True
-            bar.close()
-            self.bar = None
-
-    def _erase(self) -> None:
-        if self.drawn:
-            self.tty.write("\r" + " " * self.drawn + "\r")
-            self.tty.flush()
-            self.drawn = 0
-
-    def _redraw(self) -> None:
-        k = 0
-        while not self.stop.wait(0.1):
-            with self.lock:
-                shown = [st for st in self.running if st.status]
-                if self.bar is not None or not shown or self.running[-1] is not shown[-1]:
-                    self._erase()  # a bar is shown, or the innermost stage draws its own
-                    continue
-                st = shown[-1]
-                elapsed = time.perf_counter() - st.started
-                if elapsed < STATUS_AFTER:
-                    continue
-                k += 1
-                width = max(20, _terminal_columns() - 1)
-                text = f"{_SPINNER[k % 4]} rotflow: {st.doing} ({elapsed:.0f} s)"[:width]
-                self.tty.write("\r" + text + " " * max(0, self.drawn - len(text)))
-                self.tty.flush()
-                self.drawn = max(self.drawn, len(text))
-
-
-def _terminal_columns() -> int:
-    import shutil
-
-    return shutil.get_terminal_size((80, 24)).columns
-
-
-@contextmanager
-def _displayed(args):
-    """The :class:`_Display` of a command (``args.display``), listening to the pipeline's stages."""
-    from .stages import listening
-
-    verbose = bool(getattr(args, "verbose", False))
-    status = not getattr(args, "quiet", False) and _on_terminal() and not getattr(args, "json", False)
-    display = _Display(verbose=verbose, status=status)
-    args.display = display
-    failed = True
-    try:
-        with listening(display):
-            yield display
-        failed = False
-    finally:
-        display.close(failed=failed)
 
 
 def _pair_kwargs(args) -> dict:
@@ -1086,7 +933,7 @@ def main(argv=None) -> int:
     quiet_process()
     previous = terminate_on_signals()
     try:
-        with _quiet_warnings() as notes, kernel_threads(getattr(args, "threads", None)), _displayed(args), \
+        with _quiet_warnings() as notes, kernel_threads(getattr(args, "threads", None)), displayed(args), \
                 recorded(sys.argv[1:] if argv is None else argv):
             code = args.func(args)
         for text in notes:

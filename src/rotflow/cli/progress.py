@@ -1,0 +1,129 @@
+"""What a command shows on stderr while it works: ``-v`` lines, the running stage, tqdm bars.
+
+:class:`Display` listens to :mod:`rotflow.cli.stages`. With ``-v``: one line per stage as it ends
+(``rotflow: read a.vtk (40962 vertices) in 0.21 s``) and the total. On a terminal without
+``--quiet`` or ``--json``: the running stage named on a line of its own while it runs (so no wait
+is silent), erased when it ends, and the counted tqdm bars of :meth:`Display.counter`, each closed
+when its stage ends. No thread: the line is drawn when a stage begins and redrawn for the stage
+around it when one ends.
+"""
+
+from __future__ import annotations
+
+import shutil
+import sys
+from contextlib import contextmanager, redirect_stdout
+from time import perf_counter
+
+
+class Display:
+    """The listener of a command's stages and the owner of its bars (see the module notes)."""
+
+    def __init__(self, *, verbose: bool = False, status: bool = False):
+        self.verbose, self.status = verbose, status
+        self.running: list = []  # the open stages, innermost last
+        self.bar = None  # the open counted bar: (tqdm, its stage, its state)
+        self.drawn = 0  # characters of the status line on the screen
+        self.started = perf_counter()
+
+    def begin(self, stage) -> None:
+        self._close_bar()
+        self.running.append(stage)
+        self._draw()
+
+    def end(self, stage) -> None:
+        if self.bar is not None and self.bar[1] is stage:
+            self._close_bar()
+        if stage in self.running:
+            self.running.remove(stage)
+        self._erase()
+        if self.verbose and not stage.failed:
+            detail = f" ({stage.detail})" if stage.detail else ""
+            self._say(f"rotflow: {'  ' * stage.depth}{stage.done}{detail} in {stage.seconds:.2f} s")
+        self._draw()
+
+    def counter(self, total: int, desc: str, unit: str = "frame"):
+        """``update(n)`` of a tqdm bar of ``total``, opened at its first call (None off a terminal)."""
+        if not self.status:
+            return None
+        try:
+            from tqdm import tqdm
+        except ImportError:
+            return None
+        owner = self.running[-1] if self.running else None
+        state = {"bar": None, "closed": False}
+
+        def update(n=1):
+            if state["closed"]:
+                return
+            if state["bar"] is None:
+                self._close_bar()
+                self._erase()
+                state["bar"] = tqdm(total=total, desc=desc, unit=unit, leave=False)
+                self.bar = (state["bar"], owner, state)
+            state["bar"].update(n)
+
+        return update
+
+    def close(self, failed: bool = False) -> None:
+        """Close the bar, erase the line and, with ``-v``, say the total time."""
+        self._close_bar()
+        self._erase()
+        if self.verbose and not failed:
+            self._say(f"rotflow: done in {perf_counter() - self.started:.2f} s")
+
+    def _say(self, line: str) -> None:
+        if sys.stderr is not None:
+            print(line, file=sys.stderr, flush=True)
+
+    def _close_bar(self) -> None:
+        if self.bar is not None:
+            bar, _, state = self.bar
+            state["closed"] = True
+            bar.close()
+            self.bar = None
+
+    def _erase(self) -> None:
+        if self.drawn and sys.stderr is not None:
+            sys.stderr.write("\r" + " " * self.drawn + "\r")
+            sys.stderr.flush()
+        self.drawn = 0
+
+    def _draw(self) -> None:
+        self._erase()
+        if not (self.status and self.running and self.running[-1].status and self.bar is None and sys.stderr is not None):
+            return  # off a terminal, a bar is shown, or the innermost stage draws its own
+        text = f"rotflow: {self.running[-1].doing} ..."[:max(20, shutil.get_terminal_size((80, 24)).columns - 1)]
+        sys.stderr.write("\r" + text)
+        sys.stderr.flush()
+        self.drawn = len(text)
+
+
+class _Erasing:
+    """stdout that erases the status line before the command prints its results on the same terminal."""
+
+    def __init__(self, out, display):
+        self._out, self._display = out, display
+
+    def write(self, text):
+        self._display._erase()
+        return self._out.write(text)
+
+    def __getattr__(self, name):
+        return getattr(self._out, name)
+
+
+@contextmanager
+def displayed(args):
+    """The :class:`Display` of a command (``args.display``), listening to its stages."""
+    from .stages import listening
+
+    status = not getattr(args, "quiet", False) and sys.stderr is not None and sys.stderr.isatty() and not getattr(args, "json", False)
+    display = args.display = Display(verbose=bool(getattr(args, "verbose", False)), status=status)
+    failed = True
+    try:
+        with listening(display), redirect_stdout(_Erasing(sys.stdout, display) if status else sys.stdout):
+            yield display
+        failed = False
+    finally:
+        display.close(failed=failed)
