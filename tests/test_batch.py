@@ -1,6 +1,7 @@
 """rotflow batch on a two-worker local dask cluster: the 45 pairs of the bent meshes, one broken."""
 
 import csv
+import os
 from itertools import combinations
 
 import numpy as np
@@ -84,29 +85,105 @@ def test_slow_pairs_time_out_and_leave_nothing(tmp_path, capsys):
     assert left == []  # the ended pairs' temporaries and locks were removed
 
 
-def test_a_crashed_pair_process_is_recorded_and_replaced(tmp_path):
+def _kill_pair_process_writing(folder):
+    """SIGKILL the pair's process this process started once it writes in ``folder`` (as the OOM killer would)."""
+    import os
+    import signal
+    import time
+
+    end = time.monotonic() + 100
+    while not any(".partial-" in n for n in os.listdir(folder)) and time.monotonic() < end:
+        time.sleep(0.02)
+    time.sleep(0.2)
+    for d in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            with open(f"/proc/{d}/stat") as fh:
+                ppid = int(fh.read().rsplit(")", 1)[1].split()[1])
+            with open(f"/proc/{d}/cmdline", "rb") as fh:
+                cmd = fh.read()
+        except OSError:
+            continue
+        if ppid == os.getpid() and b"rotflow.cli.batch" in cmd:
+            os.kill(int(d), signal.SIGKILL)
+            return
+
+
+def test_a_crashed_pair_process_is_recorded_and_the_next_pair_runs(tmp_path):
     import threading
 
-    from rotflow.cli.batch import _Child, read_manifest
+    from rotflow.cli import batch
 
     files = sorted((DATA / "bent").glob("*.vtk"))
     m = _manifest(tmp_path, [(str(files[0]), str(files[1]), "a.pvd", "--steps 3000"),
                              (str(files[0]), str(files[1]), "b.npz", "--steps 3")])
-    slow, quick = read_manifest(m)
-    child = _Child()
-    child._start()
-    pid = child.proc.pid
-    killer = threading.Timer(1.0, lambda: child.proc.kill())
+    slow, quick = batch.read_manifest(m)
+    killer = threading.Thread(target=_kill_pair_process_writing, args=(tmp_path,))
     killer.start()
     try:
-        child.run(slow, False, 120.0)
-        raise AssertionError("the killed process was not noticed")
-    except RuntimeError as exc:
-        assert "ended (signal 9)" in str(exc)
-    killer.join()
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.csv"]  # its temporaries removed
-    result = child.run(quick, False, 120.0)  # a new process takes the next pair
-    assert result["status"] == "ok" and child.proc.pid != pid
-    with np.load(tmp_path / "b.npz") as z:
-        assert z["positions"].shape == (3, 492, 3)
-    child._end()
+        result = batch.run_pair(slow, timeout=120.0)
+        killer.join()
+        assert result["status"] == "failed" and "ended (signal 9)" in result["error"], result
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["m.csv"]  # its temporaries removed
+        assert batch.run_pair(quick, timeout=120.0)["status"] == "ok"  # a new process takes the next pair
+        with np.load(tmp_path / "b.npz") as z:
+            assert z["positions"].shape == (3, 492, 3)
+    finally:
+        if batch._child["proc"] is not None:
+            batch._child["proc"].kill()
+            batch._child["proc"].wait()
+
+
+def test_a_complete_pair_is_skipped_its_metrics_read_back(tmp_path):
+    import distributed
+
+    from rotflow import shapes
+    from rotflow.cli.batch import pair_job, record_state, run_batch, run_pair
+    from rotflow.io import Shape, write_shape
+
+    e = shapes.ellipse(16)
+    a, b, c = (write_shape(tmp_path / f"{n}.csv", Shape(shapes.bend(e, k) if k else e)) for n, k in (("a", 0), ("b", 0.3), ("c", 0.5)))
+    row = {"source": str(a), "target": str(b), "output": str(tmp_path / "pair.npz"), "options": {"steps": 3}}
+    assert record_state(row) == ("absent", None)
+    assert pair_job(row)["status"] == "ok"  # what a first run does in the pair's process
+    assert record_state(row)[0] == "complete"
+    assert run_pair(row)["status"] == "skipped (complete)" and run_pair(row)["seconds"] == 0.0
+    assert record_state({**row, "target": str(c)})[0] == "changed"  # another target: computed again
+    with distributed.LocalCluster(n_workers=1, processes=False, dashboard_address=None) as cluster:
+        assert [r["status"] for r in run_batch([row], scheduler=cluster)] == ["skipped (complete)"]
+    (tmp_path / "pair.npz.metrics.json").write_text("{}")  # not rotflow's
+    assert record_state(row) == ("foreign", None)
+
+
+def test_dask_client_of_a_running_cluster(tmp_path):
+    import distributed
+
+    from rotflow.cli.batch import dask_client
+
+    with distributed.LocalCluster(n_workers=1, processes=False, dashboard_address=None) as cluster:
+        with dask_client(scheduler=cluster) as (client, dist):
+            assert client.submit(sum, [1, 2]).result() == 3 and dist is distributed
+
+
+def test_read_manifest_resolves_rows_and_refuses_forbidden_options(tmp_path):
+    from rotflow.cli.batch import read_manifest
+    from rotflow.cli.pair import InputError
+
+    m = tmp_path / "pairs.csv"
+    m.write_text("source,target,output,options\na.vtk,b.vtk,out/ab.npz,--steps 21 --align rigid\na.vtk,c.vtk,out/ac,\n")
+    rows = read_manifest(m)
+    assert [os.path.relpath(r["output"], tmp_path) for r in rows] == ["out/ab.npz", "out/ac"]
+    assert (rows[0]["options"]["steps"], rows[0]["options"]["align"], rows[1]["line"]) == (21, "rigid", 3)
+    assert rows[0]["source"] == str(tmp_path / "a.vtk")
+    m.write_text("source,target,output,options\na.vtk,b.vtk,ab.npz,--force\n")
+    with pytest.raises(InputError, match="line 2: options '--force': unrecognized arguments: --force"):
+        read_manifest(m)
+
+
+def test_write_summary(tmp_path):
+    from rotflow.cli.batch import summary_is_ours, write_summary
+
+    summary = tmp_path / "summary.csv"
+    write_summary(summary, [{"source": "a.vtk", "target": "b.vtk", "output": "ab.npz", "status": "ok"}])
+    header, first = summary.read_text().splitlines()[:2]
+    assert header.split(",")[:6] == ["source", "target", "output", "status", "seconds", "error"]
+    assert first.split(",")[:4] == ["a.vtk", "b.vtk", "ab.npz", "ok"] and summary_is_ours(summary)

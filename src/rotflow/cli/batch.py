@@ -1,22 +1,11 @@
-"""``rotflow batch``: many shape pairs on dask.distributed, one task per pair.
+"""``rotflow batch``: many shape pairs on dask.distributed, one task per manifest row.
 
-The manifest is a CSV with one row per pair and the columns ``source``, ``target``, ``output`` and,
-optionally, ``options`` (flow and output options from an allow-list, e.g. ``--steps 21 --align
-rigid``; see :data:`BATCH_OPTIONS`). Relative source and target paths are taken from the manifest's
-folder; outputs must be relative paths without ``..`` and stay under the output root (the
-manifest's folder unless given). Every row is checked before any work starts: unknown or forbidden
-options (``--force``, ``-o``), outputs outside the root, two rows with one output, an output that is
-an input (the record beside each output, ``OUTPUT.metrics.json``, counts as an output). Each pair
-runs in a child process of its dask worker under a time limit, so a pair that hangs, crashes or
-exhausts memory is recorded as failed and the batch goes on; no worker dies for a bad pair.
-
-Outputs are atomic, so an output that exists is complete. Beside it the record
-``OUTPUT.metrics.json`` keeps the pair's metrics and what they were computed from: the content
-hash (SHA-256) of the source, the target and the key shapes, the row's options and the output's own
-hash. A rerun skips a row only when all of these match (reusing the recorded metrics); a row whose
-inputs or options changed is computed again and replaces its output and record, which rotflow
-wrote. An output or a record that is not rotflow's (a file the user put there, or changed since) is
-replaced only with ``--force``.
+Every row is checked before any work starts (:func:`read_manifest`; docs/cli.md says the rules).
+Each pair runs in a child process of its worker under the row's time limit, so a pair that
+hangs, crashes or exhausts memory is recorded as failed, its temporaries removed, and the batch
+goes on. Beside each output the record ``OUTPUT.metrics.json``
+keeps the pair's metrics and what they were computed from (the content hashes of the inputs, the
+options, the output's own hash): a rerun skips a row only when all of these match.
 """
 
 from __future__ import annotations
@@ -42,8 +31,6 @@ from .stages import begin
 from ..notes import plural
 from .pair import ENCODING_OPTIONS, OUTPUT_OPTIONS, PAIR_OPTIONS, InputError
 
-__all__ = ["read_manifest", "record_state", "run_pair", "run_batch", "dask_client", "write_summary", "SUMMARY_FIELDS", "BATCH_OPTIONS", "DEFAULT_TIMEOUT"]
-
 METRICS = ("max_fa", "fa_excess", "size_dev", "folds", "closest")
 SUMMARY_FIELDS = ["source", "target", "output", "status", "seconds", "error"] + [
     f"{m}_{k}" for m in ("rotational", "straight") for k in METRICS
@@ -52,8 +39,6 @@ SUMMARY_FIELDS = ["source", "target", "output", "status", "seconds", "error"] + 
 DEFAULT_TIMEOUT = 600.0
 #: Larger manifests are refused (about 300,000 rows of typical paths): split them.
 MAX_MANIFEST_BYTES = 64 << 20
-#: Seconds a worker's child process may take to import rotflow (not counted in a pair's time).
-STARTUP_TIMEOUT = 120.0
 
 #: The options a manifest row may give (the pipeline's flow and output options, and --method).
 BATCH_OPTIONS = tuple(o for o in PAIR_OPTIONS + OUTPUT_OPTIONS + ENCODING_OPTIONS if o.in_batch)
@@ -108,56 +93,16 @@ def _confined(output: str, root: Path, where: str) -> Path:
 
 
 def read_manifest(path, *, output_root=None) -> list[dict]:
-    """Rows of the manifest, every one checked (see the module notes); InputError names the line.
+    """The manifest's rows, every one checked; an InputError names the file and line.
 
-    Blank rows are skipped. Nothing is read but the manifest: whether the shape files exist is
-    found out when each pair runs.
-
-    Parameters
-    ----------
-    path : str or path-like
-        The manifest: a UTF-8 CSV file (a byte-order mark is allowed) with the columns
-        ``source``, ``target``, ``output`` and optionally ``options``, at most 64 MB.
-    output_root : str or path-like, optional
-        Folder the outputs are relative to, and must stay under; default the manifest's folder.
-
-    Returns
-    -------
-    list of dict
-        One per row, in order: ``source`` and ``target`` (str, relative paths resolved against the
-        manifest's folder), ``output`` (str, under the root), ``options`` (the pipeline's keyword
-        arguments, defaults filled in) and ``line`` (the row's line number in the file).
-
-    Raises
-    ------
-    InputError
-        If the manifest cannot be read or is not a CSV with the required columns; or, naming the
-        line, on an empty cell, extra cells, an option not allowed in a row (:data:`BATCH_OPTIONS`),
-        an output that is absolute, holds ``..``, leaves the root or is also written by another
-        row, or an output that would replace an input or the manifest.
-
-    Examples
-    --------
-    >>> import os, tempfile
-    >>> tmp = tempfile.TemporaryDirectory()
-    >>> manifest = os.path.join(tmp.name, "pairs.csv")
-    >>> with open(manifest, "w") as f:
-    ...     _ = f.write("source,target,output,options\\n"
-    ...                 "a.vtk,b.vtk,out/ab.npz,--steps 21 --align rigid\\n"
-    ...                 "a.vtk,c.vtk,out/ac,\\n")
-    >>> rows = read_manifest(manifest)
-    >>> [os.path.relpath(r["output"], tmp.name) for r in rows]
-    ['out/ab.npz', 'out/ac']
-    >>> rows[0]["options"]["steps"], rows[0]["options"]["align"], rows[1]["line"]
-    (21, 'rigid', 3)
-    >>> with open(manifest, "w") as f:
-    ...     _ = f.write("source,target,output,options\\na.vtk,b.vtk,ab.npz,--force\\n")
-    >>> try:
-    ...     read_manifest(manifest)
-    ... except InputError as err:
-    ...     print(str(err).split(": ", 1)[1].split(" (")[0])
-    line 2: options '--force': unrecognized arguments: --force
-    >>> tmp.cleanup()
+    A UTF-8 CSV (a byte-order mark allowed, at most 64 MB) with the columns ``source``, ``target``,
+    ``output`` and optionally ``options``; blank rows are skipped and only the manifest is read.
+    Each row: ``source`` and ``target`` (relative paths taken from the manifest's folder),
+    ``output`` (under ``output_root``, default the manifest's folder), ``options`` (the pipeline's
+    keyword arguments from :data:`BATCH_OPTIONS`, defaults filled in) and ``line``. Refused: an
+    empty cell, extra cells, an option not allowed, an output that is absolute, holds ``..``,
+    leaves the root or is written by another row, an output that would replace an input or the
+    manifest, or hold another row's output.
     """
     from ..io import ShapeFileError
     from ..io.limits import regular_file
@@ -247,8 +192,7 @@ _HASH_CHUNK = 1 << 20
 
 
 def _file_hash(path) -> str | None:
-    """SHA-256 of a regular file's content (``header.xml``: with the files of its folder it names),
-    or None when it cannot be read."""
+    """SHA-256 of a regular file (``header.xml``: with the meshes of its folder), or None."""
     import stat
 
     p = Path(path)
@@ -312,36 +256,11 @@ def _output_is_ours(output: str, record: dict | None) -> bool:
 
 
 def record_state(row: dict) -> tuple[str, dict | None]:
-    """Whether a row is complete, from its record ``OUTPUT.metrics.json`` (see the module notes).
-
-    Parameters
-    ----------
-    row : dict
-        A row of :func:`read_manifest`: ``source``, ``target``, ``output`` and ``options``.
-
-    Returns
-    -------
-    state : {"complete", "changed", "absent", "foreign"}
-        "complete": the output exists and the record matches its inputs' hashes, its options and
-        the output (skipped on a rerun); "changed": rotflow's record is there but the inputs or
-        options differ or the output is gone (computed again, replacing rotflow's output and
-        record); "absent": no record; "foreign": a record file rotflow did not write, or an output
-        that is not the one recorded (replaced only with ``--force``).
-    record : dict or None
-        The record rotflow wrote, if any.
-
-    Examples
-    --------
-    >>> import os, tempfile
-    >>> with tempfile.TemporaryDirectory() as d:
-    ...     row = {"source": "a.csv", "target": "b.csv", "output": os.path.join(d, "ab.npz"), "options": {}}
-    ...     print(record_state(row))
-    ...     with open(row["output"] + ".metrics.json", "w") as f:
-    ...         _ = f.write("{}")  # not rotflow's
-    ...     print(record_state(row))
-    ('absent', None)
-    ('foreign', None)
-    """
+    """``(state, record)`` of a row from its record ``OUTPUT.metrics.json``: "complete" (the output
+    exists and the record matches its inputs' hashes, its options and the output: skipped on a
+    rerun), "changed" (rotflow's record, but the inputs or options differ or the output is gone:
+    computed again, replacing rotflow's own), "absent" (no record), "foreign" (a record rotflow did
+    not write, or an output that is not the one recorded: replaced only with ``--force``)."""
     out, mpath = Path(row["output"]), _metrics_path(row["output"])
     record = _read_record(mpath)
     if record is None:
@@ -360,12 +279,9 @@ def _one_line(exc: BaseException) -> str:
 
 
 def pair_job(row: dict, force: bool = False, replace: bool | None = None) -> dict:
-    """Interpolate one pair in this process: write its output and record; never raises an Exception.
-
-    ``force`` replaces any existing output and record (``--force``); ``replace`` (default: as
-    ``force``) replaces only rotflow's own, as :func:`record_state` found them.
-    """
-    from .. import __version__
+    """Interpolate and compare one pair in this process, writing its output and record; never raises
+    an Exception (a failure is the result's status). ``force`` replaces any existing output and
+    record; ``replace`` (default ``force``) only rotflow's own, as :func:`record_state` found them."""
     from . import pair as pipeline
     from ..io import atomic_paths, check_output
 
@@ -395,85 +311,63 @@ def pair_job(row: dict, force: bool = False, replace: bool | None = None) -> dic
     return out
 
 
-# -- one child process per worker: pairs run there, under a time limit --------------------------
-
 def serve() -> None:
-    """The child's loop: one JSON task per line on stdin, one JSON result per line on the protocol fd."""
+    """The worker's pair process: one JSON task per line on stdin, its result as one JSON line on
+    stdout (fd 1 itself goes to /dev/null, so a third-party print cannot corrupt the results)."""
     from .._process import quiet_process, terminate_on_signals
 
-    proto = os.fdopen(os.dup(1), "w")
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    os.dup2(devnull, 1)  # third-party prints must not corrupt the protocol
+    results = os.fdopen(os.dup(1), "w")
+    os.dup2(os.open(os.devnull, os.O_WRONLY), 1)
     quiet_process()
     terminate_on_signals()
-    from . import pair as pipeline  # noqa: F401  (imported before "ready", so a pair's time limit excludes it)
-    from ..io import series, vtk  # noqa: F401
-
-    proto.write('{"ready": true}\n')
-    proto.flush()
     for line in sys.stdin:
         task = json.loads(line)
-        provenance.set_command(task.get("command"))  # the parent's command line, which the pair's files record
-        result = pair_job(task["row"], task["force"], task.get("replace"))
-        proto.write(json.dumps(result) + "\n")
-        proto.flush()
+        provenance.set_command(task["command"])  # the batch's command line, which the pair's files record
+        results.write(json.dumps(pair_job(task["row"], task["force"], task["replace"])) + "\n")
+        results.flush()
 
 
 def _die_with_parent() -> None:  # pragma: no cover - runs in the child between fork and exec
     try:
         import ctypes
 
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG: a dead worker ends it
     except (OSError, AttributeError):
         pass
 
 
-class _Child:
-    """A worker's child process that runs pairs; replaced after a timeout or a crash."""
+_child = {"proc": None, "lock": threading.Lock()}  # this worker's pair process, started at its first pair
 
-    def __init__(self):
-        self.proc = None
-        self.lock = threading.Lock()
 
-    def _start(self):
-        self.proc = subprocess.Popen([sys.executable, "-c", "from rotflow.cli.batch import serve; serve()"],
-                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
-                                     text=True, bufsize=1, preexec_fn=_die_with_parent if sys.platform == "linux" else None)
-        ready, _, _ = select.select([self.proc.stdout], [], [], STARTUP_TIMEOUT)
-        if not ready or '"ready"' not in self.proc.stdout.readline():
-            self._end()
-            raise RuntimeError(f"the pair's process did not start within {STARTUP_TIMEOUT:g} s")
-
-    def _end(self):
-        if self.proc is not None:
-            self.proc.kill()
-            self.proc.wait()
-        self.proc = None
-
-    def run(self, row: dict, force: bool, timeout: float, command: str | None = None, replace: bool = False) -> dict:
-        with self.lock:
-            if self.proc is None or self.proc.poll() is not None:
-                self._start()
-            try:
-                task = {"row": row, "force": force, "command": command or provenance.command(), "replace": replace}
-                self.proc.stdin.write(json.dumps(task) + "\n")
-                self.proc.stdin.flush()
-            except OSError:
-                self._end()
-                raise RuntimeError("the pair's process could not be started") from None
-            ready, _, _ = select.select([self.proc.stdout], [], [], timeout)
-            if not ready:
-                self._end()
-                _clean_after_kill(row["output"])
-                raise TimeoutError(f"timed out after {timeout:g} s (the pair's process was ended)")
-            line = self.proc.stdout.readline()
-            if not line:
-                code = self.proc.wait()
-                self.proc = None
-                _clean_after_kill(row["output"])
-                how = f"signal {-code}" if code < 0 else f"exit code {code}"
-                raise RuntimeError(f"the pair's process ended ({how}) before finishing")
+def _run_child(row: dict, force: bool, timeout: float, command: str | None = None, replace: bool = False) -> dict:
+    """Run one pair in this worker's pair process (:func:`serve`), ended after ``timeout`` seconds
+    (the first pair's include its start) or when it crashes: the temporaries it left are removed, a
+    TimeoutError or RuntimeError says why, and the next pair starts a new process. The process is
+    reused because a fresh one spends seconds loading numba's kernels and VTK, longer than a pair
+    of small meshes takes (docs/cli.md, batch)."""
+    task = json.dumps({"row": row, "force": force, "command": command or provenance.command(), "replace": replace})
+    with _child["lock"]:
+        proc = _child["proc"]
+        if proc is None or proc.poll() is not None:
+            proc = _child["proc"] = subprocess.Popen(
+                [sys.executable, "-c", "from rotflow.cli.batch import serve; serve()"], stdin=subprocess.PIPE,
+                stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, bufsize=1,
+                preexec_fn=_die_with_parent if sys.platform == "linux" else None)
+        try:
+            proc.stdin.write(task + "\n")
+            proc.stdin.flush()
+            line = proc.stdout.readline() if select.select([proc.stdout], [], [], timeout)[0] else None
+        except OSError:
+            line = ""
+        if line:
             return json.loads(line)
+        proc.kill()
+        code = proc.wait()
+        _child["proc"] = None
+        _clean_after_kill(row["output"])
+        if line is None:
+            raise TimeoutError(f"timed out after {timeout:g} s (the pair's process was ended)")
+        raise RuntimeError(f"the pair's process ended ({f'signal {-code}' if code < 0 else f'exit code {code}'}) before finishing")
 
 
 def _clean_after_kill(output: str) -> None:
@@ -484,59 +378,12 @@ def _clean_after_kill(output: str) -> None:
         clean_stale(p)
 
 
-_CHILD = _Child()
-
-
 def run_pair(row: dict, force: bool = False, timeout: float = DEFAULT_TIMEOUT, command: str | None = None) -> dict:
-    """One pair as a dask task: skipped if complete, else run in the worker's child process.
-
-    A pair is complete when its output exists and its record ``OUTPUT.metrics.json`` matches it:
-    the same content hashes of the source, target and key shapes, the same options and the output
-    rotflow wrote (:func:`record_state`); then the recorded metrics are returned and nothing runs.
-    A pair whose inputs or options changed is run again, replacing rotflow's output and record.
-    Otherwise the pair is interpolated and
-    compared (:func:`rotflow.cli.pair.interpolate`, :func:`rotflow.cli.pair.compare`) in a child
-    process of this one, started once and reused, and replaced after a timeout or a crash.
-
-    Parameters
-    ----------
-    row : dict
-        A row of :func:`read_manifest`: ``source``, ``target``, ``output`` and ``options``.
-    force : bool
-        Run the pair even if complete, replacing its output.
-    timeout : float
-        Seconds the pair may take; then its process is ended and partial outputs removed.
-    command : str, optional
-        The command line the pair's files record (:mod:`rotflow.io.provenance`): the batch's,
-        which the worker's process does not know. Default: this process's.
-
-    Returns
-    -------
-    dict
-        ``source``, ``target``, ``output``, ``status`` ("ok", "failed", "timed out" or
-        "skipped (complete)"), ``error`` (one line, empty when ok), ``seconds``, and the metrics
-        ``{method}_{metric}`` (see :data:`SUMMARY_FIELDS`). A failing pair never raises.
-
-    Examples
-    --------
-    A pair already done by an earlier run is skipped, its metrics read back:
-
-    >>> import os, tempfile
-    >>> from rotflow import shapes
-    >>> from rotflow.io import Shape, write_shape
-    >>> tmp = tempfile.TemporaryDirectory()
-    >>> a, b, c = (os.path.join(tmp.name, f"{n}.csv") for n in "abc")
-    >>> e = shapes.ellipse(16)
-    >>> _ = write_shape(a, Shape(e)), write_shape(b, Shape(shapes.bend(e, 0.3))), write_shape(c, Shape(shapes.bend(e, 0.5)))
-    >>> row = {"source": a, "target": b, "output": os.path.join(tmp.name, "pair.npz"), "options": {"steps": 3}}
-    >>> pair_job(row)["status"]  # what a first run does in the worker's child process
-    'ok'
-    >>> run_pair(row)["status"], run_pair(row)["seconds"]
-    ('skipped (complete)', 0.0)
-    >>> record_state({**row, "target": c})[0]  # another target: not complete, computed again
-    'changed'
-    >>> tmp.cleanup()
-    """
+    """One row as a dask task: its recorded metrics if it is complete (:func:`record_state`), else
+    the result of running it in the worker's pair process (:func:`_run_child`); ``command`` is the
+    batch's command line, which the pair's files record. The result holds ``source``, ``target``,
+    ``output``, ``status`` ("ok", "failed", "timed out", "skipped (complete)"), ``error`` (one
+    line), ``seconds`` and the metrics of :data:`SUMMARY_FIELDS`; a failing pair never raises."""
     start = time.perf_counter()
     out = {"source": row["source"], "target": row["target"], "output": row["output"], "status": "ok", "error": ""}
     try:
@@ -545,7 +392,7 @@ def run_pair(row: dict, force: bool = False, timeout: float = DEFAULT_TIMEOUT, c
             out.update({k: ("nan" if v is None else v) for k, v in record["metrics"].items()})
             out.update(status="skipped (complete)", seconds=0.0)
             return out
-        out = _CHILD.run(row, force, timeout, command, replace=state == "changed")
+        out = _run_child(row, force, timeout, command, replace=state == "changed")
     except Exception as exc:
         out.update(status="timed out" if isinstance(exc, TimeoutError) else "failed", error=_one_line(exc))
     out["seconds"] = round(time.perf_counter() - start, 3)
@@ -554,99 +401,19 @@ def run_pair(row: dict, force: bool = False, timeout: float = DEFAULT_TIMEOUT, c
 
 def run_batch(rows: list[dict], *, workers: int = 2, scheduler: str | None = None, force: bool = False,
               timeout: float = DEFAULT_TIMEOUT, progress: bool = False) -> list[dict]:
-    """Run every row on dask.distributed and return one result per row, in manifest order.
-
-    Each row is one :func:`run_pair` task. A worker that dies is recorded as a failed pair and the
-    batch goes on.
-
-    Parameters
-    ----------
-    rows : list of dict
-        Rows of :func:`read_manifest`.
-    workers : int
-        Worker processes of the local cluster started when no ``scheduler`` is given (one thread
-        each); the cluster is closed at the end.
-    scheduler : str or distributed cluster, optional
-        A running scheduler to use instead: its address (``"tcp://host:8786"``) or anything
-        :class:`distributed.Client` accepts, such as a cluster object (left running).
-    force : bool
-        Run complete pairs again, replacing their outputs.
-    timeout : float
-        Seconds each pair may take.
-    progress : bool
-        Show a progress bar (when tqdm is installed).
-
-    Returns
-    -------
-    list of dict
-        :func:`run_pair`'s result for each row, in the order of ``rows``.
-
-    Raises
-    ------
-    ImportError
-        If dask.distributed is not installed (``pip install 'rotflow[batch]'``).
-
-    Examples
-    --------
-    On a small in-process cluster (a complete pair is skipped, so nothing is computed):
-
-    >>> import distributed
-    >>> import os, tempfile
-    >>> from rotflow import shapes
-    >>> from rotflow.io import Shape, write_shape
-    >>> tmp = tempfile.TemporaryDirectory()
-    >>> a, b = os.path.join(tmp.name, "a.csv"), os.path.join(tmp.name, "b.csv")
-    >>> _ = write_shape(a, Shape(shapes.ellipse(16))), write_shape(b, Shape(shapes.bend(shapes.ellipse(16), 0.3)))
-    >>> row = {"source": a, "target": b, "output": os.path.join(tmp.name, "pair.npz"), "options": {"steps": 3}}
-    >>> pair_job(row)["status"]  # a former run
-    'ok'
-    >>> with distributed.LocalCluster(n_workers=1, processes=False, dashboard_address=None) as cluster:
-    ...     results = run_batch([row], scheduler=cluster)
-    >>> [r["status"] for r in results]
-    ['skipped (complete)']
-    >>> tmp.cleanup()
-    """
+    """Run every row as one :func:`run_pair` task on dask.distributed (a local cluster of ``workers``
+    one-thread processes, or the running ``scheduler``) and return the results in manifest order;
+    a worker that dies is a failed pair. ``progress`` shows a tqdm bar of the pairs."""
     with dask_client(workers, scheduler, "rotflow batch") as (client, distributed):
         return _run_rows(client, distributed, rows, force, timeout, progress)
 
 
 @contextmanager
 def dask_client(workers: int = 2, scheduler=None, what: str = "rotflow batch"):
-    """A dask.distributed client: of a running scheduler, or of a local cluster started (and closed) here.
-
-    The local cluster has ``workers`` processes of one thread each; while it starts, SIGINT is
-    ignored (the workers inherit that), so that Ctrl-C is the caller's to handle and the workers end
-    when the cluster is closed instead of printing tracebacks.
-
-    Parameters
-    ----------
-    workers : int
-        Worker processes of the local cluster (when no ``scheduler`` is given).
-    scheduler : str or distributed cluster, optional
-        A running scheduler's address (``"tcp://host:8786"``) or anything :class:`distributed.Client`
-        accepts; it is left running.
-    what : str
-        The command, for the ImportError's message.
-
-    Yields
-    ------
-    client : distributed.Client
-    distributed : module
-        The ``distributed`` package (for ``as_completed``).
-
-    Raises
-    ------
-    ImportError
-        If dask.distributed is not installed (``pip install 'rotflow[batch]'``).
-
-    Examples
-    --------
-    >>> import distributed
-    >>> with distributed.LocalCluster(n_workers=1, processes=False, dashboard_address=None) as cluster:
-    ...     with dask_client(scheduler=cluster) as (client, dist):
-    ...         print(client.submit(sum, [1, 2]).result())
-    3
-    """
+    """``(client, distributed)`` of a running scheduler, or of a local cluster of ``workers`` processes
+    started and closed here; SIGINT is ignored while it starts (the workers inherit that), so that
+    Ctrl-C is the caller's and the workers end with the cluster instead of printing tracebacks.
+    ImportError names the extra when dask.distributed is missing."""
     from .._optional import require
 
     distributed = require("distributed", what)
@@ -702,33 +469,7 @@ def _run_rows(client, distributed, rows, force, timeout, progress) -> list[dict]
 
 
 def write_summary(path, results: list[dict], *, force: bool = True) -> None:
-    """Write the batch's results as a CSV with the columns :data:`SUMMARY_FIELDS`, atomically.
-
-    Parameters
-    ----------
-    path : str or path-like
-        The CSV file to write.
-    results : list of dict
-        :func:`run_pair` results; missing fields are left empty, extra ones are dropped.
-    force : bool
-        Replace an existing file.
-
-    Raises
-    ------
-    rotflow.io.OutputError
-        If the file exists and ``force`` is False, or cannot be written.
-
-    Examples
-    --------
-    >>> import os, tempfile
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     summary = os.path.join(tmp, "summary.csv")
-    ...     write_summary(summary, [{"source": "a.vtk", "target": "b.vtk", "output": "ab.npz", "status": "ok"}])
-    ...     with open(summary) as f:
-    ...         header, first = f.read().splitlines()[:2]
-    >>> header.split(",")[:6], first.split(",")[:4]
-    (['source', 'target', 'output', 'status', 'seconds', 'error'], ['a.vtk', 'b.vtk', 'ab.npz', 'ok'])
-    """
+    """Write the results as a CSV of :data:`SUMMARY_FIELDS` (missing fields empty), atomically."""
     from ..io import atomic_paths
 
     with atomic_paths(path, force=force) as (tmp,):
