@@ -39,6 +39,8 @@ SUMMARY_FIELDS = ["source", "target", "output", "status", "seconds", "error"] + 
 DEFAULT_TIMEOUT = 600.0
 #: Larger manifests are refused (about 300,000 rows of typical paths): split them.
 MAX_MANIFEST_BYTES = 64 << 20
+#: Seconds a worker's pair process may take to start (not counted in a pair's time).
+STARTUP_TIMEOUT = 120.0
 
 #: The options a manifest row may give (the pipeline's flow and output options, and --method).
 BATCH_OPTIONS = tuple(o for o in PAIR_OPTIONS + OUTPUT_OPTIONS + ENCODING_OPTIONS if o.in_batch)
@@ -320,6 +322,11 @@ def serve() -> None:
     os.dup2(os.open(os.devnull, os.O_WRONLY), 1)
     quiet_process()
     terminate_on_signals()
+    from . import pair  # noqa: F401  (before "ready": a pair's time limit excludes the start)
+    from ..io import series, vtk  # noqa: F401
+
+    results.write("ready\n")
+    results.flush()
     for line in sys.stdin:
         task = json.loads(line)
         provenance.set_command(task["command"])  # the batch's command line, which the pair's files record
@@ -340,8 +347,8 @@ _child = {"proc": None, "lock": threading.Lock()}  # this worker's pair process,
 
 
 def _run_child(row: dict, force: bool, timeout: float, command: str | None = None, replace: bool = False) -> dict:
-    """Run one pair in this worker's pair process (:func:`serve`), ended after ``timeout`` seconds
-    (the first pair's include its start) or when it crashes: the temporaries it left are removed, a
+    """Run one pair in this worker's pair process (:func:`serve`, started first if need be), ended
+    after ``timeout`` seconds or when it crashes: the temporaries it left are removed, a
     TimeoutError or RuntimeError says why, and the next pair starts a new process. The process is
     reused because a fresh one spends seconds loading numba's kernels and VTK, longer than a pair
     of small meshes takes (docs/cli.md, batch)."""
@@ -353,6 +360,11 @@ def _run_child(row: dict, force: bool, timeout: float, command: str | None = Non
                 [sys.executable, "-c", "from rotflow.cli.batch import serve; serve()"], stdin=subprocess.PIPE,
                 stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, bufsize=1,
                 preexec_fn=_die_with_parent if sys.platform == "linux" else None)
+            if not select.select([proc.stdout], [], [], STARTUP_TIMEOUT)[0] or proc.stdout.readline() != "ready\n":
+                proc.kill()
+                proc.wait()
+                _child["proc"] = None
+                raise RuntimeError(f"the pair's process did not start within {STARTUP_TIMEOUT:g} s")
         try:
             proc.stdin.write(task + "\n")
             proc.stdin.flush()
@@ -446,14 +458,11 @@ def _run_rows(client, distributed, rows, force, timeout, progress) -> list[dict]
                for i, row in enumerate(rows)]
     index = {f.key: i for i, f in enumerate(futures)}
     results = [None] * len(rows)
-    bar = None
-    if progress:
-        try:
-            from tqdm import tqdm
-
-            bar = tqdm(total=len(rows), desc="pairs", unit="pair")
-        except ImportError:
-            bar = None
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        progress = False
+    bar = tqdm(total=len(rows), desc="pairs", unit="pair") if progress else None
     for fut in distributed.as_completed(futures):
         i = index[fut.key]
         try:

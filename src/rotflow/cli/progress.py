@@ -1,11 +1,9 @@
-"""What a command shows on stderr while it works: ``-v`` lines, the running stage, tqdm bars.
+"""What a command shows on stderr while it works (docs/cli.md, "Progress, and -v").
 
 :class:`Display` listens to :mod:`rotflow.cli.stages`. With ``-v``: one line per stage as it ends
 (``rotflow: read a.vtk (40962 vertices) in 0.21 s``) and the total. On a terminal without
-``--quiet`` or ``--json``: the running stage named on a line of its own while it runs (so no wait
-is silent), erased when it ends, and the counted tqdm bars of :meth:`Display.counter`, each closed
-when its stage ends. No thread: the line is drawn when a stage begins and redrawn for the stage
-around it when one ends.
+``--quiet`` or ``--json``: the running stage named on a status line, drawn when it begins (so no
+wait is silent) and erased when it ends, and the counted tqdm bars of :meth:`Display.counter`.
 """
 
 from __future__ import annotations
@@ -22,7 +20,7 @@ class Display:
     def __init__(self, *, verbose: bool = False, status: bool = False):
         self.verbose, self.status = verbose, status
         self.running: list = []  # the open stages, innermost last
-        self.bar = None  # the open counted bar: (tqdm, its stage, its state)
+        self.bar = None  # the open counted bar: (tqdm, its stage)
         self.drawn = 0  # characters of the status line on the screen
         self.started = perf_counter()
 
@@ -43,25 +41,24 @@ class Display:
         self._draw()
 
     def counter(self, total: int, desc: str, unit: str = "frame"):
-        """``update(n)`` of a tqdm bar of ``total``, opened at its first call (None off a terminal)."""
+        """``update(n)`` of a tqdm bar of ``total``, opened at its first call (None off a terminal); it
+        closes when the stage running now ends or another begins."""
         if not self.status:
             return None
         try:
             from tqdm import tqdm
         except ImportError:
             return None
-        owner = self.running[-1] if self.running else None
-        state = {"bar": None, "closed": False}
+        owner, mine = (self.running[-1] if self.running else None), []
 
         def update(n=1):
-            if state["closed"]:
-                return
-            if state["bar"] is None:
+            if not mine:
                 self._close_bar()
                 self._erase()
-                state["bar"] = tqdm(total=total, desc=desc, unit=unit, leave=False)
-                self.bar = (state["bar"], owner, state)
-            state["bar"].update(n)
+                mine.append(tqdm(total=total, desc=desc, unit=unit, leave=False))
+                self.bar = (mine[0], owner)
+            if self.bar is not None and self.bar[0] is mine[0]:
+                mine[0].update(n)
 
         return update
 
@@ -78,9 +75,7 @@ class Display:
 
     def _close_bar(self) -> None:
         if self.bar is not None:
-            bar, _, state = self.bar
-            state["closed"] = True
-            bar.close()
+            self.bar[0].close()
             self.bar = None
 
     def _erase(self) -> None:
