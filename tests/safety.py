@@ -317,7 +317,7 @@ def _zygote_serve() -> None:  # pragma: no cover - runs in the zygote process
     from rotflow.plot import viewer  # noqa: F401
     from rotflow.io import arrays, gifti, m3d, medial, meshfiles, series, srep_json, srep_legacy, vtk  # noqa: F401
     for mod in ("pyvista", "meshio", "nibabel", "trimesh", "scipy.optimize", "matplotlib.pyplot", "plotly.graph_objects",
-                "rotflow.medial.outputs", "rotflow.medial.boundary", "rotflow.interpolate"):
+                "rotflow.plot.medial", "rotflow.medial.boundary", "rotflow.interpolate"):
         try:
             __import__(mod)
         except ImportError:

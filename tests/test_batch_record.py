@@ -13,7 +13,7 @@ from rotflow.cli import pair as pipeline
 from rotflow.cli.batch import RECORD_KIND, read_manifest
 from rotflow.cli.main import main
 from rotflow.io import Shape, write_shape
-from rotflow.cli.pair import InputError
+from rotflow.errors import InputError
 
 
 def _manifest(folder, rows, name="m.csv"):

@@ -312,8 +312,8 @@ def test_irrelevant_output_options_are_refused_and_notes_reach_stderr(tmp_path, 
 @pytest.mark.parametrize("suffix", [".gif", ".mp4"])
 def test_animations_report_progress_frame_by_frame(tmp_path, suffix):
     """GIF and MP4, the slowest outputs, move the progress bar once per frame (they did not at all)."""
-    from rotflow.cli import pair as pipeline
+    from rotflow.cli.outputs import interpolate
 
     calls = []
-    info = pipeline.interpolate(A, B, tmp_path / f"a{suffix}", steps=5, progress=calls.append)
+    info = interpolate(A, B, tmp_path / f"a{suffix}", steps=5, progress=calls.append)
     assert info["times"] == 5 and calls == [1] * 5

@@ -213,7 +213,7 @@ def test_the_library_keyword_and_the_recorded_encoding(tmp_path):
 
 def test_a_batch_row_may_choose_the_encoding(tmp_path):
     from rotflow.cli.batch import read_manifest
-    from rotflow.cli.pair import InputError
+    from rotflow.errors import InputError
 
     manifest = tmp_path / "pairs.csv"
     manifest.write_text("source,target,output,options\na.vtk,b.vtk,o1,--ascii\na.vtk,b.vtk,o2,--binary\na.vtk,b.vtk,o3,\n")

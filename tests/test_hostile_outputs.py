@@ -206,7 +206,7 @@ def test_a_large_viewer_page_is_written_without_the_minutes_long_collision_searc
     """A mesh above MAX_MARKED_VERTICES: the page is written at once, a note says how to find collisions."""
     from rotflow.cli.main import main
     from rotflow.io import Shape, write_shape
-    from rotflow.cli.pair import MAX_MARKED_VERTICES
+    from rotflow.cli.outputs import MAX_MARKED_VERTICES
 
     nu, nv = 300, 200  # 60,000 vertices on a torus, bent
     u, v = np.meshgrid(np.linspace(0, 2 * np.pi, nu, endpoint=False), np.linspace(0, 2 * np.pi, nv, endpoint=False), indexing="ij")

@@ -126,7 +126,8 @@ def test_truncated_mesh_files_are_refused(tmp_path, bent, fmt, fraction):
     if fmt == ".obj":
         # OBJ declares no counts: a file cut at a line end is a valid, smaller mesh. The pair check
         # of the command line refuses it against its partner.
-        from rotflow.cli.pair import InputError, check_pair as _check_pair
+        from rotflow.cli.pair import check_pair as _check_pair
+        from rotflow.errors import InputError
 
         try:
             cut = read_shape(path)

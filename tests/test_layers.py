@@ -6,7 +6,7 @@ rotflow, at any depth of the file, is an edge. A layer may import its own layer 
 ====  ===========================================================================================
 rank  modules
 ====  ===========================================================================================
-0     the foundation: ``tolerances``, ``limits``, ``notes``, ``_optional``, ``_process``
+0     the foundation: ``tolerances``, ``limits``, ``notes``, ``errors``, ``_optional``, ``_process``
 1     ``_kernels``: the compiled code and its numpy references
 2     the method at the root: ``so2``, ``so3``, ``se``, frames, fit, flows, metrics, shapes ...
 3     the libraries: ``medial``, ``collisions``, ``stats``, ``warp``; and ``rotflow/__init__``
@@ -31,7 +31,7 @@ IN_PROGRESS = pytest.mark.xfail(reason="the layers are being untangled", strict=
 
 SRC = Path(__file__).resolve().parents[1] / "src"
 
-FOUNDATION = {"rotflow.tolerances", "rotflow.limits", "rotflow.notes", "rotflow._optional", "rotflow._process"}
+FOUNDATION = {"rotflow.tolerances", "rotflow.limits", "rotflow.notes", "rotflow.errors", "rotflow._optional", "rotflow._process"}
 LIBRARIES = ("medial", "collisions", "stats", "warp")
 
 

@@ -65,7 +65,7 @@ def test_the_missing_extra_is_named_before_any_work(inputs, args, hidden, extra,
     import rotflow.cli.pair as pipeline
 
     monkeypatch.setattr(pipeline, "pair_flow", lambda *a, **k: pytest.fail("the flow was built before the refusal"))
-    monkeypatch.setattr("rotflow.medial.outputs.medial_flows", lambda *a, **k: pytest.fail("the flows were built before the refusal"))
+    monkeypatch.setattr("rotflow.cli.outputs.medial_flows", lambda *a, **k: pytest.fail("the flows were built before the refusal"))
     code = main(["interpolate", str(a), str(b)] + [x.format(tmp=tmp_path) for x in args] + ["-q"])
     err = capsys.readouterr().err
     assert code == 2, err

@@ -346,7 +346,7 @@ def test_embedding_names_do_not_overlap_and_groups_are_coloured():
 
 def test_member_groups_from_folders_and_a_csv(tmp_path):
     from rotflow.cli.cohort import member_groups
-    from rotflow.cli.pair import InputError
+    from rotflow.errors import InputError
 
     root = DATA / "cohorts" / "srep-twist"
     files = sorted((root / "bent").glob("*.vtk"))[:2] + sorted((root / "control").glob("*.vtk"))[:3]

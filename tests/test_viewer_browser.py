@@ -228,7 +228,7 @@ def test_sampled_flow_is_exact_at_its_times_and_linear_between(browser, tmp_path
 
 def test_srep_page_draws_the_spokes(browser, tmp_path):
     from rotflow.io.medial import read_medial
-    from rotflow.medial.outputs import medial_flows, smooth_paths
+    from rotflow.medial.flow import medial_flows, smooth_paths
 
     out = tmp_path / "m.html"
     assert main(["interpolate", ELL, HIP, "-o", str(out), "--steps", "5", "--method", "both", "-q"]) == 0

@@ -40,7 +40,8 @@ from pathlib import Path
 from ..io import provenance
 from .stages import begin
 from ..notes import plural
-from .pair import ENCODING_OPTIONS, OUTPUT_OPTIONS, PAIR_OPTIONS, InputError
+from ..errors import InputError
+from .pair import ENCODING_OPTIONS, OUTPUT_OPTIONS, PAIR_OPTIONS
 
 __all__ = ["read_manifest", "record_state", "run_pair", "run_batch", "dask_client", "write_summary", "SUMMARY_FIELDS", "BATCH_OPTIONS", "DEFAULT_TIMEOUT"]
 
@@ -367,6 +368,7 @@ def pair_job(row: dict, force: bool = False, replace: bool | None = None) -> dic
     """
     from .. import __version__
     from . import pair as pipeline
+    from .outputs import interpolate
     from ..io import atomic_paths, check_output
 
     replace = force if replace is None else (force or replace)
@@ -377,7 +379,7 @@ def pair_job(row: dict, force: bool = False, replace: bool | None = None) -> dic
         ours = force or _read_record(mpath) is not None  # a file the user put there is replaced only with --force
         check_output(mpath, force=ours, inputs=[row["source"], row["target"]], folder=False)  # before any work
         state = _inputs_of(row)  # the inputs as read now, before the pair reads them
-        pipeline.interpolate(row["source"], row["target"], row["output"], force=replace, **opts)
+        interpolate(row["source"], row["target"], row["output"], force=replace, **opts)
         opts.pop("format", None), opts.pop("fps", None), opts.pop("method", None), opts.pop("binary", None)
         rows = pipeline.compare(row["source"], row["target"], **opts)
         flat = {f"{m}_{k}": rows[m][k] for m in rows for k in METRICS}
@@ -406,7 +408,7 @@ def serve() -> None:
     os.dup2(devnull, 1)  # third-party prints must not corrupt the protocol
     quiet_process()
     terminate_on_signals()
-    from . import pair as pipeline  # noqa: F401  (imported before "ready", so a pair's time limit excludes it)
+    from . import outputs  # noqa: F401  (with the pair pipeline, before "ready", so a pair's time limit excludes it)
     from ..io import series, vtk  # noqa: F401
 
     proto.write('{"ready": true}\n')
@@ -495,7 +497,7 @@ def run_pair(row: dict, force: bool = False, timeout: float = DEFAULT_TIMEOUT, c
     rotflow wrote (:func:`record_state`); then the recorded metrics are returned and nothing runs.
     A pair whose inputs or options changed is run again, replacing rotflow's output and record.
     Otherwise the pair is interpolated and
-    compared (:func:`rotflow.cli.pair.interpolate`, :func:`rotflow.cli.pair.compare`) in a child
+    compared (:func:`rotflow.cli.outputs.interpolate`, :func:`rotflow.cli.pair.compare`) in a child
     process of this one, started once and reused, and replaced after a timeout or a crash.
 
     Parameters

@@ -24,14 +24,16 @@ from __future__ import annotations
 
 import csv
 import re
+import sys
 from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 
+from .pair import print_json
 from .stages import begin
 from ..notes import plural
-from .pair import InputError
+from ..errors import InputError
 from ..stats.procrustes import ALIGN_MODES  # the alignments of the cohort commands (``--align``)
 
 __all__ = ["Cohort", "load_cohort", "member_names", "member_groups", "parse_weights", "mean", "distances", "modes",
@@ -1082,3 +1084,80 @@ def _explained_figure(path, modes_, k: int, shown: int) -> None:
     from ..plot.figures import figure_explained
 
     save_figure(figure_explained(modes_.explained, k, shown=shown, share=SHOWN_SHARE), path)
+
+
+# -- the commands ----------------------------------------------------------------------------------
+
+def _cohort_kwargs(args) -> dict:
+    return dict(align=args.align, force=args.force, open_curves=args.open, max_vertices=args.max_vertices)
+
+
+def cmd_mean(args) -> int:
+    """``rotflow mean``: write the mean and say what it is the mean of."""
+    info = mean(args.files, args.output, weights=args.weights, **_cohort_kwargs(args))
+    if args.json:
+        print_json(info)
+    elif not args.quiet:
+        what = plural(info["vertices"], "atom" if info["kind"] == "medial" else "vertex")
+        how = "not aligned" if info["align"] == "none" else f"aligned {info['align']}, {plural(info['iterations'], 'iteration')}"
+        print(f"wrote {info['output']}: the rotational-flow mean of {_members(info['members'], info['kind'])} ({what}; {how})")
+    return 0
+
+
+def _members(n: int, kind: str) -> str:
+    """``n`` members of a cohort's kind, in plain grammar ("1 mesh", "3 point sets")."""
+    return plural(n, {"mesh": "mesh", "curve": "curve", "points": "point set", "medial": "medial model"}[kind])
+
+
+def cmd_distances(args) -> int:
+    """``rotflow distances``: write the matrix and its pictures; print rho, the range and the triangle check."""
+    k = len(args.files)
+    bar = args.display.counter(k * (k - 1) // 2, "pairs", unit="pair") if k >= 2 else None
+    info = distances(args.files, args.output, workers=args.workers, scheduler=args.scheduler, progress=bar,
+                            groups=args.groups, **_cohort_kwargs(args))
+    if args.json:
+        fails, triples, worst = info["triangle"]
+        print_json({**info, "triangle": {"fails": fails, "triples": triples, "worst": worst}})
+    elif not args.quiet:
+        d = info["matrix"]
+        off = d[np.triu_indices(len(d), 1)]
+        csv_path, png, emb = info["outputs"]
+        print(f"wrote {csv_path} ({info['members']} x {info['members']} flow distances of {_members(info['members'], info['kind'])}, "
+              f"aligned {args.align}), {png} (heatmap) and {emb} (2D classical MDS)")
+        if info["groups"] is not None:
+            counts = {g: info["groups"].count(g) for g in dict.fromkeys(info["groups"])}
+            source = args.groups if args.groups else "the members' folders"
+            print(f"groups (from {source}, coloured in the pictures): "
+                  + ", ".join(f"{g} ({n} member{'s' if n != 1 else ''})" for g, n in counts.items()))
+        points = "hubs and spoke ends" if info["kind"] == "medial" else "points"
+        print(f"rho = {info['rho']:.6g} (the cohort's size: root mean square distance of the members' {points} from their "
+              f"centroids); distances {off.min():.6g} to {off.max():.6g}, median {np.median(off):.6g}")
+        fails, triples, worst = info["triangle"]
+        if triples:
+            tail = f", by at most {100 * worst:.3g}%" if fails else ""
+            print(f"triangle inequality: fails in {fails} of {triples} cases{tail} (the flow distance is not a metric)")
+    return 0
+
+
+def cmd_modes(args) -> int:
+    """``rotflow modes``: write the modes' folder and print the explained variance."""
+    k = args.modes or min(3, max(1, len(args.files) - 1))
+    bar = args.display.counter(1 + 6 * k, Path(args.output).name, unit="file")
+    info = modes(args.files, args.output, n_modes=args.modes, progress=bar, **_cohort_kwargs(args))
+    for text in info["notes"]:
+        print(f"rotflow: note: {' '.join(text.split())}", file=sys.stderr)
+    if args.json:
+        print_json({k: v for k, v in info.items() if k != "notes"})
+    elif not args.quiet:
+        print(f"wrote {info['output']}/: the mean and {plural(info['modes'], 'mode')} at -3..+3 SD ({info['format']} files), "
+              "modes.csv, scores.csv, fringe.vtp, explained.png, " + ("mode1.gif, " if "mode1.gif" in info["files"] else "")
+              + "modes.html")
+        cumulative = np.cumsum(info["explained"])
+        shown, every = info["shown"], len(info["explained"])
+        print(f"{'mode':>4s} {'sd':>12s} {'explained':>10s} {'cumulative':>10s}")
+        for j, (sd, ex) in enumerate(zip(info["sd"][:shown], info["explained"][:shown])):
+            print(f"{j + 1:4d} {sd:12.6g} {100 * ex:9.2f}% {100 * cumulative[j]:9.2f}%")
+        if shown < every:
+            print(f"modes 1 to {shown} of {every} shown (the first reaching {100 * SHOWN_SHARE:g}% of the variance, "
+                  f"or the {info['modes']} written); all {every} in {info['output']}/modes.csv")
+    return 0

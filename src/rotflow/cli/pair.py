@@ -11,53 +11,30 @@ Every user error is an :class:`InputError`, :class:`~rotflow.io.ShapeFileError` 
 
 from __future__ import annotations
 
-import shutil
+import json
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .stages import begin, stage
+from ..errors import InputError
 from ..notes import plural
 
 __all__ = [
-    "InputError", "PAIR_OPTIONS", "TIMES_OPTION", "OUTPUT_OPTIONS", "MAX_STEPS", "time_grid", "parse_times", "parse_key",
-    "load_pair", "check_pair", "build_flow", "compare", "summaries", "interpolate", "is_medial", "check",
+    "PAIR_OPTIONS", "TIMES_OPTION", "OUTPUT_OPTIONS", "MAX_STEPS", "time_grid", "parse_times", "parse_key",
+    "load_pair", "check_pair", "build_flow", "compare", "summaries", "is_medial", "check",
     "require_for_output",
 ]
 
 #: Most times one run may ask for: 10^5 files or frames is already far past any animation.
 MAX_STEPS = 100_000
-#: Pictures, animations and viewer pages hold every frame in memory (and the page on disk):
-#: at most this many coordinates over all times and methods (~1 GB of page text, 0.8 GB in memory).
-MAX_PICTURE_VALUES = 100_000_000
-#: Animations draw one frame at a time (about 0.1 s each on a 2-core machine).
-MAX_ANIMATION_FRAMES = 5_000
-#: The viewer marks each path's first collision (``rotflow check``'s exact search) up to this many
-#: vertices; the search took over 3 minutes at 163,842 vertices, so larger pages are written without
-#: marks and a note says to run ``rotflow check`` (with its own progress) for them.
-MAX_MARKED_VERTICES = 50_000
 #: Coordinates beyond this size are refused: float64 keeps fewer than 4 decimals there, and squared
 #: distances of a large mesh would overflow the covariances and SVDs every frame derives from.
 COORD_MAX = 1e12
 #: Shapes smaller than this are refused: their squared distances are subnormal or underflow to 0.
 COORD_MIN_EXTENT = 1e-100
-
-
-class InputError(ValueError):
-    """A problem with the user's input, reported as one line and exit code 2.
-
-    A :class:`ValueError`, so that callers catching bad input in general catch it too. The message
-    names the option or file at fault.
-
-    Examples
-    --------
-    >>> try:
-    ...     time_grid(steps=1)
-    ... except InputError as err:
-    ...     print(err)
-    --steps: expected 2 to 100000, got 1
-    """
 
 
 @dataclass(frozen=True)
@@ -393,7 +370,7 @@ def check_pair(name_a, a, name_b, b) -> None:
     >>> check_pair("a.csv", Shape(c), "c.csv", Shape(c[:-1]))
     Traceback (most recent call last):
         ...
-    rotflow.cli.pair.InputError: c.csv: has 7 vertices but a.csv has 8; the shapes must correspond vertex by vertex
+    rotflow.errors.InputError: c.csv: has 7 vertices but a.csv has 8; the shapes must correspond vertex by vertex
     """
     if a.dim != b.dim:
         raise InputError(f"{name_b}: has {b.dim}D points but {name_a} has {a.dim}D points")
@@ -660,7 +637,7 @@ def compare(source, target, **options) -> dict:
     if is_medial(source, target):
         from ..medial.boundary import boundary_mesh
         from ..medial.flow import BoundaryFlow
-        from ..medial.outputs import medial_flows
+        from ..medial.flow import medial_flows
 
         _no_medial_repair(o)
         a, b = medial_pair(source, target)
@@ -749,7 +726,7 @@ def check(source, target, *, methods=("rotational", "straight"), max_contacts: i
     if is_medial(source, target):
         from ..medial.boundary import boundary_mesh
         from ..medial.flow import BoundaryFlow
-        from ..medial.outputs import medial_flows
+        from ..medial.flow import medial_flows
 
         _no_medial_repair(o)
         a, b = medial_pair(source, target)
@@ -818,79 +795,8 @@ def _in_space_of(a, source, k, path):
 
 # -- writing ---------------------------------------------------------------------------------------
 
-SERIES_FORMS = (".pvd", ".npz", ".gif", ".mp4", ".html", ".png")
-PICTURE_FORMS = (".gif", ".mp4", ".html", ".png")
-
-
-def _picture_budget(out, times, n, d, methods) -> None:
-    values = len(times) * n * d * len(methods)
-    if values > MAX_PICTURE_VALUES:
-        raise InputError(f"{out}: {plural(len(times), 'time')} of {plural(n, 'vertex')} is too much for one {Path(out).suffix} "
-                         f"(at most {plural(MAX_PICTURE_VALUES // (n * d * len(methods)), 'time')}); write a .pvd or .npz series")
-    if Path(out).suffix.lower() in (".gif", ".mp4") and len(times) > MAX_ANIMATION_FRAMES:
-        raise InputError(f"{out}: {len(times)} frames; an animation holds at most {MAX_ANIMATION_FRAMES}")
-
-
-def _disk_budget(out, times, n, d, faces) -> None:
-    """Refuse a series that cannot fit on its disk before writing any of it."""
-    per = n * d * 8 + (0 if faces is None else faces.size * 8) + 4096
-    if Path(out).suffix.lower() == ".npz":
-        per = n * (d + d * d) * 8
-    need = len(times) * per
-    parent = Path(out).absolute().parent
-    while not parent.exists() and parent != parent.parent:
-        parent = parent.parent
-    try:
-        free = shutil.disk_usage(parent).free
-    except OSError:
-        return
-    if need > free:
-        raise InputError(f"{out}: needs about {need / 1e9:.2f} GB but {free / 1e9:.2f} GB are free on its disk")
-
-
 def _title(source, target) -> str:
     return f"{Path(source).name} -> {Path(target).name}"
-
-
-def _counted(frames, progress):
-    """The frames, calling ``progress(1)`` as each is handed on (the animation's progress bar)."""
-    for frame in frames:
-        yield frame
-        progress(1)
-
-
-def _write_pictures(tmp: Path, suffix: str, paths: dict, times, shape, *, title: str, fps: float, out, marks=None,
-                    progress=None) -> None:
-    from ..plot import figures as plots
-    from ..plot import viewer
-
-    if suffix in (".gif", ".mp4"):
-        frames = plots.animation_frames(paths, times, faces=shape.faces, closed=shape.closed, title=title)
-        plots.write_animation(tmp, frames if progress is None else _counted(frames, progress), fps=fps)
-    elif suffix == ".html":
-        viewer.write_viewer(tmp, paths, times, faces=shape.faces, closed=shape.closed, title=title, marks=marks)
-    else:
-        if shape.faces is not None:
-            fig = plots.figure_snapshots(paths, shape.faces, times, title=title)
-        elif shape.dim == 2:
-            fig = plots.figure_curves(paths, times, closed=shape.closed, title=title)
-        else:
-            raise InputError(f"{out}: pictures of 3D point sets are not drawn; write .html for the viewer")
-        plots.save_figure(fig, tmp)
-
-
-def _png_times(times, shape) -> np.ndarray:
-    """The times a picture draws: five snapshots of a mesh, about fifty curves."""
-    if shape.faces is not None:
-        return times[np.unique(np.linspace(0, len(times) - 1, min(len(times), 5)).round().astype(int))]
-    return times[:: max(1, len(times) // 50)]
-
-
-def _check_fps(fps) -> float:
-    fps = DEFAULTS["fps"] if fps is None else float(fps)  # None: not given (the default)
-    if not (np.isfinite(fps) and 0.1 <= fps <= 240):
-        raise InputError(f"--fps: expected 0.1 to 240 frames per second, got {fps}")
-    return fps
 
 
 #: The optional packages each output form needs (a picture form, or a folder's file format), checked
@@ -939,329 +845,198 @@ def require_for_output(out, suffix: str, fmt: str | None = None, medial: bool = 
         require(module, f"writing {out}")
 
 
-def _series_form(out: Path, method: str, n_times: int = 2) -> tuple[str, tuple]:
-    from ..io import CURVE_FORMATS, MESH_FORMATS, format_of
-    from ..io.medial import medial_format
+# -- the commands: arguments in, results printed ---------------------------------------------------
 
-    if str(out) == "-":
-        raise InputError("-o -: rotflow does not stream a series to standard output; give a file or a folder to write")
-    suffix = format_of(out)
-    if medial_format(out) in (".srep.json", ".m3d", ".xml"):  # one medial model file (by its name)
-        suffix = medial_format(out)
-        if n_times != 1:
-            raise InputError(f"{out}: one {suffix} file holds one model; give one time (--times 0.5), a folder "
-                             f"(OUT without a suffix, --format {suffix}) or a .pvd series")
-    elif suffix in SERIES_FORMS:
-        pass
-    elif suffix in MESH_FORMATS + CURVE_FORMATS:
-        if n_times != 1:
-            raise InputError(f"{out}: one {suffix} file cannot hold a time series; give one time (--times 0.5), a "
-                             f"folder (OUT without a suffix, --format {suffix}), a .pvd series or an .npz")
-    elif suffix:
-        raise InputError(f"{out}: unknown output form '{suffix}' (a folder, or one of {', '.join(SERIES_FORMS)})")
-    methods = ("rotational", "straight") if method == "both" else (method,)
-    return suffix, methods
+def pair_kwargs(args) -> dict:
+    """The pipeline's keyword arguments from parsed options."""
+    kw = dict(steps=args.steps, times=args.times, frame_method=args.frames, align=args.align, keys=tuple(args.key or ()),
+              axis_sign=args.axis_sign, neighbours=args.neighbours, project_frames=args.project_frames,
+              open_curves=args.open, max_vertices=args.max_vertices, repair=args.repair)
+    for name in ("method", "format", "fps", "binary"):
+        if getattr(args, name, None) is not None:
+            kw[name] = getattr(args, name)
+    return kw
 
 
-def interpolate(source, target, output, *, force: bool = False, progress=None, **options) -> dict:
-    """Interpolate SOURCE to TARGET and write what OUTPUT's form asks for; returns what was written.
+def format_table(results: dict) -> str:
+    """A plain-text table: one line per (example or pair, method); the first column as wide as the longest name."""
+    width = max([18] + [len(name) for name in results])
+    head = f"{'shapes':{width}s} {'method':11s} {'max FA':>8s} {'FA excess':>9s} {'size dev':>8s} {'folds':>6s} {'closest':>8s}"
+    lines = [head, "-" * len(head)]
+    for name, rows in results.items():
+        for method, r in rows.items():
+            lines.append(
+                f"{name:{width}s} {method:11s} {r['max_fa']:8.4f} {r['fa_excess']:9.4f} {r['size_dev']:8.4f} "
+                f"{r['folds']:6d} {r['closest']:8.3f}"
+            )
+    return "\n".join(lines)
 
-    Forms: a folder (one file per time, ``format`` or SOURCE's), ``.pvd``, ``.npz``, ``.gif``/``.mp4``,
-    ``.html`` (viewer), ``.png``. Options are :data:`DEFAULTS`' keys. Nothing is read or computed
-    for an output that may not be written (it exists without ``force``, is an input, ...).
+
+def shape_name(path) -> str:
+    """The name ``rotflow compare`` gives a shape or medial model: a legacy s-rep (``header.xml``) is
+    named by its folder, a ``.srep.json`` without that suffix, any other file by its stem.
 
     Parameters
     ----------
-    source, target : str or path-like
-        The two shape files (or medial model files).
-    output : str or path-like
-        What to write; its suffix chooses the form (none: a folder). Files are written
-        atomically: a failed run leaves no half-written output.
-    force : bool
-        Replace an existing output.
-    progress : callable, optional
-        Called with 1 as each file of a series or each frame of an animation is written.
-
-    Other Parameters
-    ----------------
-    **options
-        The run's options, keys of ``DEFAULTS`` (the command line's option names with ``_``):
-        ``steps`` (int, default 11) or ``times`` (comma-separated text or numbers), ``frames``,
-        ``align``, ``keys``, ``axis_sign``, ``neighbours``, ``project_frames`` (as for
-        :func:`build_flow`), ``open_curves`` (bool: curves are open), ``repair`` (bool: repair the
-        rotational flow if its path collides), ``max_vertices``; and, for writing, ``method``,
-        ``format``, ``fps`` and ``binary`` (True or False: binary or ASCII VTK, PLY and STL
-        files; None: as SOURCE's, see :func:`check_encoding_option`).
-        ``method`` is "rotational", "straight" or, for pictures and the viewer, "both"; a
-        folder, ``.pvd`` or ``.npz`` holds one method's series (the first of "both").
+    path : str or path-like
 
     Returns
     -------
-    dict
-        ``output`` (str), ``times`` (count), ``vertices``, ``kind`` ("curve", "mesh", "points" or
-        "medial"), and ``repair`` when a repair changed the flow.
-
-    Raises
-    ------
-    InputError
-        On bad options, an unknown output form, a single shape file asked to hold a series, a
-        series too large for the pictures' budget or the disk, or the errors of
-        :func:`compare`.
-    rotflow.io.OutputError
-        If the output exists (without ``force``), is an input, or cannot be written.
-    rotflow.io.ShapeFileError
-        If an input file cannot be read.
-    TypeError
-        On an unknown option.
+    str
 
     Examples
     --------
-    >>> import os, tempfile
-    >>> from rotflow import shapes
-    >>> from rotflow.io import Shape, write_shape
-    >>> tmp = tempfile.TemporaryDirectory()
-    >>> source, target = os.path.join(tmp.name, "a.csv"), os.path.join(tmp.name, "b.csv")
-    >>> curve = shapes.bladder(40)
-    >>> _ = write_shape(source, Shape(curve))
-    >>> _ = write_shape(target, Shape(shapes.similarity_2d(curve, angle=2.0, scale=1.5)))
-    >>> info = interpolate(source, target, os.path.join(tmp.name, "series.npz"), steps=3)
-    >>> info["times"], info["vertices"], info["kind"]
-    (3, 40, 'curve')
-    >>> _ = interpolate(source, target, os.path.join(tmp.name, "frames"), steps=3)  # one file per time
-    >>> sorted(f for f in os.listdir(os.path.join(tmp.name, "frames")) if f.startswith("a_"))
-    ['a_000.csv', 'a_001.csv', 'a_002.csv']
-    >>> tmp.cleanup()
+    >>> shape_name("subjects/case-0042/header.xml"), shape_name("a.srep.json"), shape_name("b.vtk")
+    ('case-0042', 'a', 'b')
     """
-    from ..io import atomic_paths, check_output
+    p = Path(path)
+    if p.name.lower() == "header.xml":
+        return p.resolve().parent.name or p.name
+    if p.name.lower().endswith(".srep.json"):
+        return p.name[: -len(".srep.json")]
+    return p.stem
 
-    o = _options(options)
-    out = Path(output)
-    times = time_grid(o["steps"], o["times"])
-    fps = _check_fps(o["fps"])
-    suffix, methods = _series_form(out, o["method"], len(times))
-    check_encoding_option(out, o["binary"], source, target, o["format"])
-    inputs = [source, target] + [parse_key(k)[0] for k in o["keys"] or ()]
-    check_output(out, force=force, inputs=inputs, folder=not suffix)  # before any work; checked again when claimed
-    if suffix == ".pvd":
-        check_output(out.with_suffix(""), force=force, inputs=inputs, folder=True)
-    medial = is_medial(source, target)
-    if suffix or medial:  # a folder's own format is known once the inputs are (checked below)
-        require_for_output(out, suffix, medial=medial)
-    if medial:
-        return _medial_interpolate(source, target, out, suffix, methods, times, o, fps=fps, force=force, inputs=inputs, progress=progress)
-    from ..io.series import default_format, write_folder, write_npz_series, write_pvd
 
-    a, b = load_pair(source, target, open_curves=o["open_curves"], max_vertices=o.get("max_vertices"))
-    n, d = a.points.shape
-    info = {"output": str(out), "times": len(times), "vertices": n, "kind": a.kind}
-    if suffix in PICTURE_FORMS:
-        if suffix != ".png":
-            _picture_budget(out, times, n, d, methods)
-        drawn = times if suffix != ".png" else _png_times(times, a)  # a picture draws a few times only
-        flows = {m: pair_flow(a, b, source=source, target=target, method=m, opts=o) for m in methods}
-        # the viewer evaluates the flows in the page (closed form): it is handed the flows themselves
-        paths = flows if suffix == ".html" else {m: f.positions(drawn) for m, f in flows.items()}
-        if "rotational" in flows and repair_note(flows["rotational"]) is not None:
-            info["repair"] = repair_note(flows["rotational"])
-        marks = None
-        if suffix == ".html" and n > MAX_MARKED_VERTICES:
-            from ..notes import note
+def _closest_note(source, target, rows: dict) -> str | None:
+    """Why ``closest`` is NaN, when it is: vertices that coincide at an end leave the approach no scale."""
+    if not any(np.isnan(r["closest"]) for r in rows.values()):
+        return None
+    text = ("closest is nan: two vertices of the source or the target coincide (their nearest pair is 0 apart), so "
+            "the approach along the way has no distance at the ends to be measured against")
+    if is_medial(source, target):
+        from ..io.medial import read_medial
 
-            note(f"{out}: collisions are not marked on a shape of more than {MAX_MARKED_VERTICES} vertices "
-                 f"(the exact search takes minutes there); rotflow check {source} {target} finds them")
-        elif suffix == ".html":  # the viewer marks where each path first passes the shape through itself
-            from ..collisions import find_collisions
+        if any(read_medial(p).layout == "radial" for p in (source, target)):
+            text += ("; a radial s-rep (the elliptical s-rep of a .srep.json) holds each spine point twice, once per side "
+                     "of the spine, so the tips of those spokes coincide on its implied boundary")
+    return text
 
-            begin("checking the paths for collisions (the viewer marks them)", "checked the paths for collisions")
-            marks = {}
-            for m, f in flows.items():
-                info_m = getattr(f, "repair_info", None)
-                rep = info_m.after if info_m is not None else find_collisions(f, faces=a.faces, closed=a.closed)
-                marks[m] = (rep.first_collision, np.array([c.point[:d] for c in rep.contacts]).reshape(-1, d))
-        begin(f"writing {out}", f"wrote {out}")
-        with atomic_paths(out, force=force, inputs=inputs) as (tmp,):
-            _write_pictures(tmp, suffix, paths, drawn, a, title=_title(source, target), fps=fps, out=out, marks=marks,
-                            progress=progress)
-        return info
-    fmt = None
-    if suffix not in SERIES_FORMS and suffix:  # one time into one shape file
-        from ..io import write_shape
 
-        require_for_output(out, "", suffix)
-        _note_correspondence(out, suffix)
-        flow = pair_flow(a, b, source=source, target=target, method=methods[0], opts=o)
-        if repair_note(flow) is not None:
-            info["repair"] = repair_note(flow)
-        begin(f"writing {out}", f"wrote {out}")
-        write_shape(out, _shape_at(a, flow, float(times[0])), force=force, inputs=inputs, binary=o["binary"])
-        return info
-    if not suffix:
-        from ..io import CURVE_FORMATS, MESH_FORMATS
+LEGEND = (
+    "max FA: max over t of the fractional anisotropy of S[0] -> S[t] (0 = shape kept); FA excess: how far an\n"
+    "interior shape exceeds the target's FA; size dev: area/volume off its linear trend; folds: elements\n"
+    "that flip or collapse; closest: nearest vertex pair along the way relative to the ends (< 1: they approach)"
+)
 
-        fmt = o["format"] or default_format(a)
-        fmt = fmt if fmt.startswith(".") else "." + fmt
-        if fmt.lower() in (".surf.gii", ".surf.gii.gz"):  # the name GIfTI frames get anyway
-            fmt = fmt.lower()[len(".surf"):]
-        if fmt not in MESH_FORMATS + CURVE_FORMATS:
-            raise InputError(f"--format: unknown format '{fmt}' (known: {', '.join(MESH_FORMATS + CURVE_FORMATS)})")
-        require_for_output(out, suffix, fmt)
-        _note_correspondence(out, fmt)
-    _disk_budget(out, times, n, d, a.faces)
-    flow = pair_flow(a, b, source=source, target=target, method=methods[0], opts=o)
-    if repair_note(flow) is not None:
-        info["repair"] = repair_note(flow)
-    begin(f"writing {out}", f"wrote {out}")
-    if suffix == ".pvd":
-        write_pvd(out, a, flow, times, force=force, inputs=inputs, progress=progress, target=b, binary=o["binary"])
-    elif suffix == ".npz":
-        write_npz_series(out, a, flow, times, force=force, inputs=inputs, progress=progress)
+
+def json_safe(value):
+    """NaN and infinities (a metric that does not apply, e.g. the size of a point set) as JSON null;
+    numpy arrays and scalars, tuples and paths as plain JSON values."""
+    if isinstance(value, dict):
+        return {str(k): json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return json_safe(value.tolist())
+    if isinstance(value, np.generic):
+        return json_safe(value.item())
+    if isinstance(value, Path):
+        return str(value)
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    return value
+
+
+def print_json(doc) -> None:
+    """``doc`` on stdout as one JSON document (``--json``: stdout holds nothing else)."""
+    print(json.dumps(json_safe(doc), indent=2, allow_nan=False))
+
+
+def repair_line(note: dict | None) -> str | None:
+    """One line saying what --repair changed, or None."""
+    if note is None:
+        return None
+    if note["method"] == "none":
+        return "repair: the rotational flow's path is collision-free; nothing changed"
+    was = note["first_collision_before"]
+    if note["method"] in ("local blend", "global blend"):
+        where = (f"within {note['rings']} rings of the contact" if note["method"] == "local blend" else "everywhere")
+        how = (f"rotations of {plural(note['vertices_changed'], 'vertex')} {where} blended {note['blend']:.3g} of the way to the "
+               f"shape's global rotation (at most {note['max_rotation_change_deg']:.1f} degrees)")
     else:
-        write_folder(out, a, flow, times, fmt=fmt, force=force, inputs=inputs, progress=progress, target=b, binary=o["binary"])
-    return info
+        how = f"replaced by the {note['method']} flow (blending rotations was not enough)"
+    return f"repair: the path first collided at t = {was:.6g}; {how}; now collision-free (checked exactly), ends unchanged"
 
 
-def _note_correspondence(out, fmt: str) -> None:
-    """A note when the output format cannot keep the vertex correspondence (STL: corners per triangle)."""
-    if fmt == ".stl":
-        from ..notes import note
-
-        note(f"{out}: STL stores every triangle's corners separately, so the vertex correspondence is not "
-             "kept in the files (rotflow reads them back without merging; other programs merge or reorder)")
-
-
-def _shape_at(a, flow, t: float):
-    """The shape ``a`` moved to the flow's positions and frames at ``t`` (what a series writes for
-    one of its times: faces, closedness and file metadata kept, the source's other point data not,
-    since it belongs to the source's points)."""
-    return a.with_points(flow.positions(t), flow.frames(t))
+def _contact_text(c: dict) -> str:
+    names = {"vertex-face": ("vertex", "triangle"), "edge-edge": ("edge", "edge"), "vertex-edge": ("vertex", "edge"),
+             "vertex-vertex": ("vertex", "vertex"), "degenerate": ("vertex", "opposite edge")}
+    a, b = names.get(c["kind"], ("element", "element"))
+    first, second = ("-".join(map(str, e)) for e in c["elements"])
+    point = ", ".join(f"{v:.6g}" for v in c["point"])
+    return f"{a} {first} meets {b} {second} at ({point})"
 
 
-def _medial_interpolate(source, target, out, suffix, methods, times, o, *, fps, force, inputs, progress) -> dict:
-    from ..io import Shape, atomic_paths
-    from ..io.medial import MEDIAL_FORMATS, medial_format
-    from ..io.series import write_npz_series
-    from ..medial.boundary import boundary_mesh
-    from ..medial.flow import BoundaryFlow
-    from ..medial.outputs import figure_medial, medial_flows, smooth_paths, write_medial_pvd, write_medial_series
-
-    _no_medial_repair(o)
-    a, b = medial_pair(source, target)
-    title = f"{Path(source).parent.name}/{Path(source).name} -> {Path(target).parent.name}/{Path(target).name}"
-    flows = medial_flows(a, b, methods)
-    main_flow = flows[methods[0]]
-    info = {"output": str(out), "times": len(times), "vertices": len(a.hubs), "kind": "medial"}
-    try:
-        if suffix and suffix not in SERIES_FORMS:  # one time into one model file
-            if suffix not in MEDIAL_FORMATS:
-                raise InputError(f"{out}: medial models are written as {', '.join(MEDIAL_FORMATS)} files, not {suffix} "
-                                 f"(their implied boundary: a .pvd series)")
-            from ..io.medial import save_medial
-
-            save_medial(out, main_flow.model(float(times[0])), suffix, force=force, inputs=inputs)
-            return info
-        if suffix == ".html":  # the viewer: the smooth boundary sampled at the times, the spokes in closed form
-            from ..plot import viewer
-
-            _picture_budget(out, times, 16 * len(a.hubs), 3, methods)
-            paths, faces = smooth_paths(flows, times)
-            with atomic_paths(out, force=force, inputs=inputs) as (tmp,):
-                viewer.write_viewer(tmp, paths, times, faces=faces, title=title, spokes=flows)
-            return info
-        if suffix in (".gif", ".mp4"):
-            _picture_budget(out, times, 16 * len(a.hubs), 3, methods)
-            paths, faces = smooth_paths(flows, times)
-            with atomic_paths(out, force=force, inputs=inputs) as (tmp,):
-                _write_pictures(tmp, suffix, paths, times, Shape(paths[methods[0]][0], faces), title=title, fps=fps, out=out,
-                                progress=progress)
-            return info
-        if suffix == ".png":
-            from ..plot import figures as plots
-
-            pick = np.unique(np.linspace(0, len(times) - 1, min(len(times), 5)).round().astype(int))
-            with atomic_paths(out, force=force, inputs=inputs) as (tmp,):
-                plots.save_figure(figure_medial(main_flow, times[pick], title=title), tmp)
-            return info
-        boundary = BoundaryFlow(main_flow)
-        shape = Shape(boundary.positions(0.0), boundary_mesh(a)[1])
-        _disk_budget(out, times, len(shape.points) * 4, 3, shape.faces)
-        if suffix == ".pvd":  # per time the boundary (part 0) and the spokes (part 1)
-            write_medial_pvd(out, main_flow, times, force=force, inputs=inputs, progress=progress)
-        elif suffix == ".npz":
-            write_npz_series(out, shape, boundary, times, force=force, inputs=inputs, progress=progress)
-        else:
-            fmt = o["format"] or medial_format(source)
-            fmt = fmt if fmt.startswith(".") else "." + fmt
-            if fmt not in MEDIAL_FORMATS:
-                raise InputError(f"--format: medial models are written as {', '.join(MEDIAL_FORMATS)}, not '{fmt}'")
-            require_for_output(out, "", fmt, medial=True)
-            stem = Path(source).name.split(".")[0]
-            with atomic_paths(out, force=force, inputs=inputs) as (tmp,):
-                write_medial_series(tmp, main_flow, times, fmt=fmt, stem=stem, progress=progress)
-        return info
-    except ValueError as exc:
-        from ..io import OutputError, ShapeFileError
-
-        if isinstance(exc, (InputError, ShapeFileError, OutputError)):
-            raise
-        raise InputError(f"{source} -> {target}: {exc}") from exc
+STRAIGHT_NOT_REPAIRED = "repair: only the rotational flow is repaired; the straight line is the baseline and is left as it is"
 
 
-def check_encoding_option(out, binary, source, target, fmt=None) -> None:
-    """Refuse ``binary`` (``--ascii``/``--binary``) where the output has one encoding; note a lossy choice.
+def cmd_check(args) -> int:
+    """``rotflow check``: each method's collision report; the exit code follows :func:`check_decides`."""
+    methods = ("rotational", "straight") if args.method == "both" else (args.method,)
+    if args.repair and "rotational" not in methods and not args.quiet:
+        print(STRAIGHT_NOT_REPAIRED, file=sys.stderr)
+    kw = pair_kwargs(args)
+    kw.pop("method", None)
+    bars = {m: args.display.counter(1000, f"check {m}", unit="/1000 of a path") for m in methods}
+    done = {m: 0 for m in methods}
 
-    The option applies to a ``.pvd`` (its ``.vtp`` files), a ``.vtk``, ``.vtp``, ``.ply`` or
-    ``.stl`` file, and a folder of those (``fmt``, else SOURCE's format) of shapes that are not
-    medial models. Chosen explicitly, binary ``.stl`` (float32, about 7 significant digits) is
-    noted (:class:`rotflow.notes.Note`), and so is ASCII legacy ``.vtk`` where VTK's writer keeps
-    11 digits (:func:`rotflow.io.vtk.legacy_ascii_digits`): the other choices keep every bit.
+    def advance(method, t):  # each method's bar opens as its check starts, closes as it ends
+        step = int(1000 * min(max(t, 0.0), 1.0)) - done[method]
+        if step > 0:
+            done[method] += step
+            bars[method](step)
 
-    Parameters
-    ----------
-    out : str or pathlib.Path
-        The output.
-    binary : bool or None
-        True for binary, False for ASCII, None for the default (SOURCE's encoding).
-    source, target : str or pathlib.Path
-        The inputs (their format is a folder's default, and medial models take no encoding).
-    fmt : str, optional
-        A folder's ``--format``.
+    rows = check(args.source, args.target, methods=methods, picture=args.picture, force=args.force,
+                          progress=advance if all(bars.values()) else None, **kw)
+    decides = check_decides(args.method)
+    if args.json:
+        print_json(rows)
+    elif not args.quiet:
+        for m, r in rows.items():
+            if r["collision_free"]:
+                head = f"{m}: collision-free along the whole path (checked exactly, {r['chords']} chords)"
+            else:
+                more = f"; {r['n_contacts'] - 1} more contacts at t*" if r["n_contacts"] > 1 else ""
+                head = f"{m}: passes through itself at t* = {r['first_collision']:.6g}: {_contact_text(r['contacts'][0])}{more}"
+            extra = []
+            if r["in_source"] or r["in_target"]:
+                extra.append(f"already meeting in S[0]: {r['in_source']} element pairs, in S[1]: {r['in_target']}")
+            extra.append(f"folds at the sampled times: {r['folds']} (elements flipped against the flow's own rotations, "
+                         "as rotflow compare counts them)")
+            print(head)
+            print("  " + "; ".join(extra))
+            line = repair_line(r.get("repair"))
+            if line:
+                print("  " + line)
+        if decides != "straight" and len(rows) > 1 and not rows["straight"]["collision_free"] and rows[decides]["collision_free"]:
+            print("exit code 0: the rotational flow, the path rotflow interpolate writes, is collision-free "
+                  "(the straight line is the baseline)")
+    return 0 if rows[decides]["collision_free"] else 1
 
-    Raises
-    ------
-    InputError
-        When ``binary`` is given for an output that does not use it.
 
-    Examples
-    --------
-    >>> check_encoding_option("frames", True, "a.vtk", "b.vtk")  # a folder of .vtk files: binary
-    >>> check_encoding_option("series.npz", False, "a.vtk", "b.vtk")
-    Traceback (most recent call last):
-        ...
-    rotflow.cli.pair.InputError: --ascii: chooses the encoding of .vtk, .vtp, .ply, .stl files (and a .pvd's); series.npz is a .npz output
-    """
-    if binary is None:
-        return
-    from ..io import format_of
-    from ..io.shape import ENCODED_FORMATS
+def check_decides(method: str) -> str:
+    """The method whose path decides ``rotflow check``'s exit code: the one ``rotflow interpolate``
+    writes with the same ``--method``-free options, the rotational flow, unless only the straight line
+    is checked (``--method straight``)."""
+    return "straight" if method == "straight" else "rotational"
 
-    option = "--binary" if binary else "--ascii"
-    form = format_of(out)
-    written = form
-    if not form and not is_medial(source, target):
-        written = (fmt if fmt is None or str(fmt).startswith(".") else "." + str(fmt)) or format_of(source) or ".vtp"
-    elif form == ".pvd":
-        written = ".vtp"
-    medial = is_medial(source, target)  # medial outputs have one encoding each (a .pvd's .vtp binary)
-    if written not in ENCODED_FORMATS or medial:
-        what = ("a folder of medial models" if not form else f"a {form} output of medial models") if medial else (
-            f"a folder of {written} files" if not form else f"a {form} output")
-        raise InputError(f"{option}: chooses the encoding of {', '.join(ENCODED_FORMATS)} files (and a .pvd's); {out} is {what}")
-    from ..notes import note
 
-    from ..io.vtk import legacy_ascii_digits
+def cmd_compare(args) -> int:
+    """``rotflow compare``: the metrics table (or JSON) of both methods."""
+    rows = compare(args.source, args.target, **pair_kwargs(args))
+    name = shape_name(args.source) + (" (boundary)" if is_medial(args.source, args.target) else "")
+    if args.json:
+        times = len(time_grid(args.steps, args.times))
+        print_json({"source": str(args.source), "target": str(args.target), "times": times, "metrics": rows})
+    elif not args.quiet:
+        print(format_table({name: rows}))
+        print(LEGEND)
+        note = _closest_note(args.source, args.target, rows)
+        if note:
+            import textwrap
 
-    if written == ".vtk" and not binary and legacy_ascii_digits() < 17:
-        note(f"{out}: this VTK's legacy ASCII writer keeps 11 significant digits of a double (about 1e-11 relative); "
-             "--binary (or .vtp) keeps every bit")
-    elif written == ".stl" and binary:
-        note(f"{out}: binary STL stores float32 coordinates (about 7 significant digits); ASCII STL keeps every digit")
+            print(textwrap.fill(note, 105))
+        line = repair_line(rows["rotational"].get("repair"))
+        if line:
+            print(line)
+    return 0

@@ -50,8 +50,10 @@ from pathlib import Path
 
 import numpy as np
 
+from .pair import print_json, time_grid
+from ..notes import plural
 from .stages import begin
-from .pair import InputError
+from ..errors import InputError
 
 __all__ = ["warp_image", "output_paths", "carried_paths", "check_in_view", "memory_need", "FAR_MODES", "ORDERS",
            "PICTURE_TIMES", "MARGIN_MAX_RMS", "RESIDUAL_NOTE"]
@@ -667,3 +669,32 @@ def _summary(folder: Path, rows, *, image, source, target, space, far, order, la
         w.writerow(keys)
         for r in rows:
             w.writerow([repr(r[k]) if isinstance(r[k], float) else r[k] for k in keys])
+
+
+def cmd_warp(args) -> int:
+    """``rotflow warp``: write the volumes, slices and viewer; print the residuals per time."""
+    times = ",".join(args.times) if args.times else None
+    count = len(time_grid(args.steps, times))
+    bar = args.display.counter(count, "times", unit="time")
+    info = warp_image(args.image, args.source, args.target, args.output, steps=args.steps, times=times,
+                              labels=args.labels, fields=args.fields, far=args.far, space=args.space, order=args.order,
+                              force=args.force, max_vertices=args.max_vertices, margin=args.margin,
+                              carry=args.carry or (), progress=bar)
+    if args.json:
+        print_json(info)
+    elif not args.quiet:
+        out = info["outputs"]
+        x, y, z = info["shape"]
+        what = "label map" if args.labels else "image"
+        print(f"wrote {out['volumes']} ({x}x{y}x{z} {what} at {plural(len(info['times']), 'time')}), {out['picture']} (slices) and "
+              f"{out['viewer']} (slice viewer)" + (f"; fields, Jacobians and summary in {out['fields']}/" if args.fields else ""))
+        for src, dest in zip(args.carry or (), info["carried"]):
+            print(f"carried {src} by the map: {dest}" + ("/ (one file per time, times.csv)" if len(info["times"]) > 1 else ""))
+        cols = ["t", "residual_max", "residual_mean"] + (["min_jacobian", "folded_voxels"] if args.fields else [])
+        print(" ".join(f"{c:>13s}" for c in cols))
+        for r in info["rows"]:
+            print(" ".join(f"{r[c]:13d}" if isinstance(r[c], int) else f"{r[c]:13.6g}" for c in cols))
+        print("residual: |phi_t(A_i) - S[t]_i| at the vertices (shape units)"
+              + ("; min_jacobian, folded_voxels (det <= 0) of the backward map written as the field" if args.fields else "")
+              + f"; the vertices move by up to {info['motion']:.6g}")
+    return 0

@@ -31,10 +31,13 @@ from .atomic import OutputError, atomic_paths, index_of
 from ..notes import Note
 from .shape import Shape
 
-__all__ = ["write_folder", "write_pvd", "write_npz_series", "step_point_data", "VELOCITY_STEP"]
+__all__ = ["write_folder", "write_pvd", "write_npz_series", "step_point_data", "VELOCITY_STEP", "write_medial_series",
+           "spoke_polydata", "write_medial_pvd", "SPOKE_KINDS"]
 
 VTK_FORMATS = (".vtk", ".vtp")
 VELOCITY_STEP = 1e-6  # h of the finite differences of ``velocity``
+#: Values of the ``spokeKind`` cell array of :func:`spoke_polydata`.
+SPOKE_KINDS = {"up": 0, "down": 1, "crest": 2}
 _OURS = ("displacement", "velocity", "angle", "frame_e1", "frame_e2", "frame_e3")
 
 
@@ -567,3 +570,228 @@ def default_format(shape: Shape) -> str:
         if fmt:
             return fmt
     return ".vtp" if shape.faces is not None else ".csv"
+
+
+def write_medial_series(out: Path, flow, times, *, fmt: str, stem: str, progress=None) -> None:
+    """Into the (temporary) folder ``out``: one model file per time in ``fmt``, its implied boundary
+    (``_boundary.vtp``, coarse, in lattice order) and ``times.csv``.
+
+    Beside a ``.srep.json`` the boundary is written in the file's ``CoordinateSystem`` (LPS for new
+    models, as Slicer writes them) and carries 3D Slicer's ``SPACE`` tag of it, so that Slicer
+    draws the boundary on its s-rep; beside other formats it holds the model's coordinates, tagged
+    when their system is known (:func:`rotflow.io.space.space_tag`).
+
+    Parameters
+    ----------
+    out : pathlib.Path
+        Folder to write into (made if missing).
+    flow : MedialFlow or MedialStraightFlow
+        The interpolation.
+    times : sequence of float
+        Times in [0, 1], one model file each.
+    fmt : {".srep.json", ".xml", ".m3d"}
+        Model file format.
+    stem : str
+        File name stem; files are ``{stem}_{index}{fmt}``.
+    progress : callable, optional
+        Called with 1 after each time.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> from rotflow.medial import bend_model, ellipsoid_model
+    >>> from rotflow.medial.flow import medial_flows
+    >>> a = ellipsoid_model(3, 5)
+    >>> flow = medial_flows(a, bend_model(a, 0.3), methods=("rotational",))["rotational"]
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     write_medial_series(pathlib.Path(d) / "s", flow, [0.0, 1.0], fmt=".m3d", stem="m")
+    ...     print(sorted(p.name for p in (pathlib.Path(d) / "s").iterdir()))
+    ['m_000.m3d', 'm_000_boundary.vtp', 'm_001.m3d', 'm_001_boundary.vtp', 'times.csv']
+    """
+    from ..medial.boundary import boundary_mesh
+    from ..medial.flow import BoundaryFlow
+    from .medial import write_medial
+    from .space import FLIP, space_tag
+
+    out.mkdir(exist_ok=True)  # atomic_paths made it, marked as rotflow's
+    _, faces = boundary_mesh(flow.model0)
+    held = written = space_tag(flow.model0)
+    if fmt == ".srep.json":  # the system write_srep_json writes, from RAS unless held in LPS
+        held, written = held or "RAS", flow.model0.meta.get("coordinate_system", "LPS")
+    sign = np.diag(FLIP) if held != written else 1.0
+    meta = {} if written is None else {"space": written}
+    boundary = BoundaryFlow(flow)
+    width = max(3, len(str(len(times) - 1)))
+    rows = []
+    for k, t in enumerate(times):
+        m = flow.model(float(t))
+        name = f"{stem}_{k:0{width}d}"
+        write_medial(out / f"{name}{fmt}", m, fmt)
+        write_raw(out / f"{name}_boundary.vtp", Shape(boundary.positions(float(t)) * sign, faces, meta=meta))
+        rows.append(f"{k},{float(t)!r},{name}{fmt}")
+        if progress is not None:
+            progress(1)
+    (out / "times.csv").write_text("index,t,file\n" + "\n".join(rows) + "\n")
+
+
+def spoke_polydata(model):
+    """The model's spokes as a ``pyvista.PolyData`` of line cells, one per spoke.
+
+    Spoke ``k`` is the line cell ``(2k, 2k + 1)`` from its base (the skeletal point; a crest
+    spoke's own tail) to its tip, ``base + length * direction``; the spokes are listed as the
+    implied boundary's points are (:func:`~rotflow.medial.boundary.boundary_points`): up spokes in
+    atom order, down spokes, then crest spokes in crest order, so tip ``k`` is boundary point ``k``.
+    Cell data: ``spokeLength`` (active scalars) and ``spokeDirection`` (unit, active vectors), the
+    arrays and active attributes of Slicer's legacy spoke files; ``spokeKind``
+    (:data:`SPOKE_KINDS`: 0 up, 1 down, 2 crest) and ``atom`` (the spoke's atom).
+
+    Parameters
+    ----------
+    model : MedialModel
+        The model.
+
+    Returns
+    -------
+    pyvista.PolyData
+        ``2 (2 n + m)`` points and ``2 n + m`` lines (n atoms, m crest spokes).
+
+    Raises
+    ------
+    ImportError
+        Without pyvista (``pip install 'rotflow[io]'``).
+
+    Examples
+    --------
+    >>> from rotflow.medial import ellipsoid_model
+    >>> spokes = spoke_polydata(ellipsoid_model(3, 5))
+    >>> spokes.n_cells, spokes.n_points, spokes.cell_data.active_scalars_name, spokes.cell_data.active_vectors_name
+    (42, 84, 'spokeLength', 'spokeDirection')
+    """
+    from .._optional import require
+
+    pv = require("pyvista", "the spokes of a medial model")
+    n, m = model.n_atoms, len(model.crest_atoms)
+    bases = np.concatenate([model.hubs, model.hubs, model.crest_bases])
+    dirs = np.concatenate([model.up_dirs, model.down_dirs, model.crest_dirs])
+    lengths = np.concatenate([model.up_lengths, model.down_lengths, model.crest_lengths])
+    tips = bases + lengths[:, None] * dirs
+    k = len(bases)
+    points = np.stack([bases, tips], axis=1).reshape(-1, 3)
+    lines = np.c_[np.full(k, 2), np.arange(0, 2 * k, 2), np.arange(1, 2 * k, 2)].ravel()
+    mesh = pv.PolyData(points, lines=lines)
+    mesh.cell_data["spokeKind"] = np.repeat(np.array([SPOKE_KINDS["up"], SPOKE_KINDS["down"], SPOKE_KINDS["crest"]], dtype=np.int32),
+                                            [n, n, m])
+    mesh.cell_data["atom"] = np.concatenate([np.arange(n), np.arange(n), model.crest_atoms]).astype(np.int64)
+    mesh.cell_data["spokeDirection"] = dirs
+    mesh.cell_data["spokeLength"] = lengths
+    mesh.cell_data.active_scalars_name = "spokeLength"
+    mesh.cell_data.active_vectors_name = "spokeDirection"
+    return mesh
+
+
+def _vtp_bytes(mesh) -> bytes:
+    """A PolyData as VTK XML, raw appended binary (as :func:`rotflow.io.series.write_pvd` writes)."""
+    from vtkmodules.vtkIOXML import vtkXMLPolyDataWriter
+
+    writer = vtkXMLPolyDataWriter()
+    writer.SetInputData(mesh)
+    writer.SetDataModeToAppended()
+    writer.EncodeAppendedDataOff()
+    writer.SetCompressorTypeToNone()
+    writer.WriteToOutputStringOn()
+    if not writer.Write():
+        raise OSError("VTK could not write the file")
+    return writer.GetOutputString()
+
+
+def write_medial_pvd(out, flow, times, *, force=False, inputs=(), progress=None) -> Path:
+    """A ParaView collection of a medial interpolation: per time the implied boundary and the spokes.
+
+    ``out`` (``.pvd``) lists two datasets per time, both with the time's ``timestep``: ``part="0"``
+    ``name="boundary"``, the implied boundary mesh (``OUT/OUT_<k>.vtp``, with the point data of
+    :func:`rotflow.io.series.step_point_data`, as a mesh series has), and ``part="1"``
+    ``name="spokes"``, :func:`spoke_polydata` of ``flow.model(t)`` (``OUT/OUT_spokes_<k>.vtp``).
+    Both carry the provenance field data (:func:`rotflow.io.vtk.tag_provenance`) and, when the
+    model's system is known (:func:`rotflow.io.space.space_tag`), 3D Slicer's ``SPACE`` tag; the ``.pvd`` the
+    provenance comment.
+    ParaView's PVD reader gives a multiblock of the two named blocks per time; pyvista's
+    ``PVDReader`` a ``MultiBlock`` of the two (boundary first, as its datasets are sorted by part).
+    Written atomically: the folder first, the ``.pvd`` last.
+
+    Parameters
+    ----------
+    out : str or Path
+        The ``.pvd`` file; its folder is ``out`` without the suffix.
+    flow : MedialFlow or MedialStraightFlow
+        The interpolation.
+    times : sequence of float
+        The times, in order.
+    force : bool
+        Replace an existing output that rotflow wrote (see :mod:`rotflow.io.atomic`).
+    inputs : iterable of str or Path
+        The run's input files, which the output must not be nor hold.
+    progress : callable, optional
+        Called with 1 after each time.
+
+    Returns
+    -------
+    Path
+        ``out``.
+
+    Raises
+    ------
+    OutputError
+        When the output may not be written or writing fails; nothing is left behind.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import pyvista as pv
+    >>> from rotflow.medial import MedialFlow, bend_model, ellipsoid_model
+    >>> a = ellipsoid_model(3, 5)
+    >>> flow = MedialFlow(a, bend_model(a, 0.3))
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     out = write_medial_pvd(Path(tmp, "m.pvd"), flow, [0.0, 0.5, 1.0])
+    ...     reader = pv.get_reader(out)
+    ...     reader.set_active_time_value(0.5)
+    ...     boundary, spokes = reader.read()
+    >>> reader.time_values, boundary.n_points, spokes.n_cells
+    ([0.0, 0.5, 1.0], 42, 42)
+    """
+    from xml.etree import ElementTree as ET
+
+    from ..medial.boundary import boundary_mesh
+    from ..medial.flow import BoundaryFlow
+    from .space import space_tag
+    from .vtk import polydata
+
+    out = Path(out)
+    folder = out.with_suffix("")
+    boundary = BoundaryFlow(flow)
+    _, faces = boundary_mesh(flow.model0)
+    template = Shape(boundary.positions(0.0), faces)
+    space = space_tag(flow.model0)
+    root = ET.Element("VTKFile", type="Collection", version="0.1", byte_order="LittleEndian")
+    root.append(ET.Comment(provenance.xml_comment()))  # ParaView's reader skips comments
+    coll = ET.SubElement(root, "Collection")
+    width = max(3, len(str(len(times) - 1)))
+    with atomic_paths(folder, out, force=force, inputs=inputs, folders=[True, False]) as (tmp_dir, tmp_pvd):
+        for k, t in enumerate(times):
+            t = float(t)
+            model = flow.model(t)
+            pts = boundary.positions(t)
+            mesh = polydata(Shape(pts, faces))
+            for key, arr in step_point_data(template, boundary, t, pts).items():
+                mesh.point_data[key] = arr
+            names = (f"{folder.name}_{k:0{width}d}.vtp", f"{folder.name}_spokes_{k:0{width}d}.vtp")
+            for part, (name, data, label) in enumerate(zip(names, (mesh, spoke_polydata(model)), ("boundary", "spokes"))):
+                tag_space(data, space)
+                tag_provenance(data)
+                write_bytes(tmp_dir / name, _vtp_bytes(data))
+                ET.SubElement(coll, "DataSet", timestep=repr(t), group="", part=str(part), name=label,
+                              file=f"{folder.name}/{name}")
+            if progress is not None:
+                progress(1)
+        ET.ElementTree(root).write(tmp_pvd, xml_declaration=True, encoding="utf-8")
+    return out

@@ -53,6 +53,8 @@ import dataclasses
 
 import numpy as np
 
+from ..errors import InputError
+
 __all__ = ["SPACES", "DEFAULT_SPACE", "FLIP", "space_tag", "declared_space", "parse_space", "converted", "common_space"]
 
 #: The spaces a tag names (3D Slicer's words).
@@ -79,7 +81,7 @@ def parse_space(space) -> str | None:
 
     Raises
     ------
-    rotflow.cli.pair.InputError
+    rotflow.errors.InputError
         Any other value.
 
     Examples
@@ -91,8 +93,6 @@ def parse_space(space) -> str | None:
         return None
     up = str(space).strip().upper()
     if up not in SPACES:
-        from ..cli.pair import InputError
-
         raise InputError(f"--space: expected ras or lps, got {space!r}")
     return up
 
@@ -243,7 +243,7 @@ def common_space(members, *, explicit=None, default: str | None = None):
 
     Raises
     ------
-    rotflow.cli.pair.InputError
+    rotflow.errors.InputError
         A member tagged in another space than ``explicit`` (one line naming the file).
 
     Examples
@@ -275,8 +275,6 @@ def common_space(members, *, explicit=None, default: str | None = None):
         for name, m in members:
             tag = declared_space(m)
             if tag is not None and tag != given:
-                from ..cli.pair import InputError
-
                 what = (f"is written in {tag} (its CoordinateSystem)" if getattr(m, "meta", {}).get("format") == "srep.json"
                         else f"is tagged SPACE={tag} (its file's coordinate tag)")
                 raise InputError(f"{name}: {what} but --space {given.lower()} was given; give --space {tag.lower()}, "

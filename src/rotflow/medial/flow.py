@@ -20,11 +20,11 @@ from .._times import times_of, which_end
 from ..flow import turning_rule
 from ..so3 import rotate_about_axis
 from ..tolerances import TOL
-from .boundary import boundary_points
+from .boundary import boundary_mesh, boundary_points, smooth_boundary
 from .frames import medial_frames
 from .model import MedialModel
 
-__all__ = ["MedialFlow", "MedialStraightFlow", "BoundaryFlow", "lattice_edges", "vector_geodesic"]
+__all__ = ["MedialFlow", "MedialStraightFlow", "BoundaryFlow", "lattice_edges", "vector_geodesic", "medial_flows", "smooth_paths"]
 
 
 def lattice_edges(model: MedialModel) -> np.ndarray:
@@ -402,3 +402,69 @@ class BoundaryFlow:
         """
         f = self.medial.frames(t)
         return f[..., self.atom_of_vertex, :, :]
+
+
+def medial_flows(m0, m1, methods=("rotational", "straight")) -> dict:
+    """The flows between two medial models, one per method.
+
+    Parameters
+    ----------
+    m0, m1 : MedialModel
+        S[0] and S[1], same layout.
+    methods : sequence of {"rotational", "straight"}
+        ``"rotational"`` is :class:`~rotflow.medial.flow.MedialFlow` (section 2.3), ``"straight"``
+        :class:`~rotflow.medial.flow.MedialStraightFlow` (hubs on straight lines).
+
+    Returns
+    -------
+    dict of str -> flow
+
+    Examples
+    --------
+    >>> from rotflow.medial import bend_model, ellipsoid_model
+    >>> a = ellipsoid_model(3, 5)
+    >>> flows = medial_flows(a, bend_model(a, 0.3))
+    >>> sorted(flows)
+    ['rotational', 'straight']
+    """
+    cls = {"rotational": MedialFlow, "straight": MedialStraightFlow}
+    return {m: cls[m](m0, m1) for m in methods}
+
+
+def smooth_paths(flows: dict, times, iterations: int = 2):
+    """Smooth boundary points over ``times`` per method, and the shared faces.
+
+    Parameters
+    ----------
+    flows : dict of str -> flow
+        Medial flows (see :func:`medial_flows`).
+    times : array_like
+        Times in [0, 1].
+    iterations : int
+        Subdivision steps of the implied boundary.
+
+    Returns
+    -------
+    paths : dict of str -> ndarray, shape (T, n, 3)
+    faces : ndarray of int, shape (m, 3)
+
+    Examples
+    --------
+    >>> from rotflow.medial import bend_model, ellipsoid_model
+    >>> a = ellipsoid_model(3, 5)
+    >>> paths, faces = smooth_paths(medial_flows(a, bend_model(a, 0.3)), [0.0, 1.0], iterations=1)
+    >>> paths["rotational"].shape[:1], faces.shape[1]
+    ((2,), 3)
+    """
+    first = next(iter(flows.values()))
+    _, coarse = boundary_mesh(first.model0)
+    faces = None
+    paths = {}
+    for name, flow in flows.items():
+        seq = []
+        for t in np.atleast_1d(times):
+            v, f = smooth_boundary(flow.model(float(t)), iterations, faces=coarse)
+            seq.append(v)
+            faces = f
+        paths[name] = np.stack(seq)
+    return paths, faces

@@ -643,7 +643,8 @@ def fig7():
     """
     from ...medial import bend_model, ellipsoid_model, twist_model
     from ...medial.boundary import boundary_mesh, smooth_boundary
-    from ...medial.outputs import figure_medial, medial_flows
+    from ...medial.flow import medial_flows
+    from ...plot.medial import figure_medial
 
     a = ellipsoid_model(5, 9)
     b = twist_model(bend_model(a, 0.35), 0.25).transformed(matrix_from_axis_angle([0, 0, 1], 0.6), [0.5, 0.8, 0.3], 0.85)
