@@ -1,24 +1,4 @@
-"""What the cohort commands do with many corresponding shapes: load, mean, distances, modes, write.
-
-``rotflow mean``, ``rotflow distances`` and ``rotflow modes`` (:mod:`rotflow.cli.main`) parse their
-options into :func:`mean`, :func:`distances` and :func:`modes`; the statistics are
-:mod:`rotflow.stats`. Members are meshes, curves, point sets or medial models (s-reps, m-reps), all
-of one kind and corresponding: the same vertex count and faces, or the same medial structure; a
-member that differs is named by its file. Outputs are checked before any work (refused if they exist
-without ``force``, never an input) and written atomically; messages name the user's files.
-
-Choices (docs/cli.md, "Cohorts: mean, distances, modes"):
-
-* frames are derived as :func:`rotflow.flow_between` derives them by default (neighbourhood
-  rotations; for medial models the section 2.3 frames); a file's own ``frames`` array is not used;
-* ``align`` (default ``"rigid"``, as :func:`rotflow.flow_between`'s prealignment): the mean and the
-  modes align the members to the mean (generalized Procrustes); a distance aligns the later member
-  of each pair onto the earlier one, as ``flow_between`` prealigns TARGET onto SOURCE (for
-  ``"similarity"`` the pair's order then matters: the earlier member keeps its size);
-* one length scale ``rho`` for a whole distance matrix, the cohort's size (the root mean square
-  distance of all members' points from their centroids; of hubs and spoke ends for medial models);
-  the modes use the mean's size.
-"""
+"""What the cohort commands do with many corresponding shapes: load, mean, distances, modes, write."""
 
 from __future__ import annotations
 
@@ -53,16 +33,7 @@ _VIEWER_SDS = np.linspace(-3.0, 3.0, 25)
 
 
 class Cohort(NamedTuple):
-    """Corresponding members read from files (:func:`load_cohort`).
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from rotflow.io import Shape
-    >>> c = Cohort(["a.csv", "b.csv"], ["a.csv", "b.csv"], "curve", [Shape(np.eye(3)[:, :2])] * 2, None, ["a.csv", "b.csv"])
-    >>> c.kind, len(c.paths)
-    ('curve', 2)
-    """
+    """Corresponding members read from files (:func:`load_cohort`)."""
 
     paths: list  #: the files as the user named them
     names: list  #: unique member names for tables (:func:`member_names`)
@@ -73,27 +44,7 @@ class Cohort(NamedTuple):
 
 
 def member_names(paths) -> list[str]:
-    """Unique names of members for tables: file names, with folders prefixed where two share one.
-
-    Parameters
-    ----------
-    paths : sequence of str or path-like
-
-    Returns
-    -------
-    list of str
-        The file name of each path; where names repeat, as many of the folders above as make them
-        differ (``bent/top.vtk``, ``control/top.vtk``); the same file given twice gets ``#2``, ``#3``.
-
-    Examples
-    --------
-    >>> member_names(["data/bent/top.vtk", "data/control/top.vtk", "data/control/bot.vtk"])
-    ['bent/top.vtk', 'control/top.vtk', 'bot.vtk']
-    >>> member_names(["a.vtk", "a.vtk"])
-    ['a.vtk', 'a.vtk#2']
-    >>> member_names(["/data/a.vtk", "/data/a.vtk", "/data/b/a.vtk"])
-    ['data/a.vtk', 'data/a.vtk#2', 'b/a.vtk']
-    """
+    """Unique names of members for tables: file names, with folders prefixed where two share one."""
     parts = [Path(p).parts or (str(p),) for p in paths]
     depth = [1] * len(parts)
     while True:
@@ -119,39 +70,7 @@ def member_names(paths) -> list[str]:
 
 
 def member_groups(paths, groups_file=None, names=None) -> list[str] | None:
-    """Each member's group for the cohort pictures: from a CSV file, or else from the members' folders.
-
-    Parameters
-    ----------
-    paths : sequence of str or path-like
-        The members' files.
-    groups_file : str or path-like, optional
-        A CSV of two columns, a member's file and its group (a first row ``file,group`` or
-        ``member,group`` is a header). Files are matched to the members' files as paths (relative
-        ones from the CSV's folder, or as given), else by member name (:func:`member_names`) or file
-        name when that is unique. Rows of other files are ignored; every member needs a row.
-    names : sequence of str, optional
-        The members' names (default :func:`member_names` of ``paths``).
-
-    Returns
-    -------
-    list of str or None
-        Without a file: the name of the folder holding each member (for a legacy s-rep's
-        ``header.xml``, the folder holding the s-rep's folder), when the members lie in 2 to
-        :data:`FOLDER_GROUPS` folders and fewer folders than members; None otherwise.
-
-    Raises
-    ------
-    InputError
-        The file cannot be read, or names no group for a member.
-
-    Examples
-    --------
-    >>> member_groups(["data/bent/a.vtk", "data/control/b.vtk", "data/control/c.vtk"])
-    ['bent', 'control', 'control']
-    >>> member_groups(["a.vtk", "b.vtk"]) is None  # one folder: no groups
-    True
-    """
+    """Each member's group for the cohort pictures: from a CSV file, or else from the members' folders."""
     paths = [Path(p) for p in paths]
     names = list(names) if names is not None else member_names(paths)
     if groups_file is None:
@@ -197,30 +116,7 @@ def member_groups(paths, groups_file=None, names=None) -> list[str] | None:
 
 
 def parse_weights(text, k: int) -> np.ndarray:
-    """``--weights W,W,...``: one non-negative number per member, not all zero.
-
-    Parameters
-    ----------
-    text : str
-        Comma-separated numbers.
-    k : int
-        The number of members.
-
-    Returns
-    -------
-    ndarray, shape (k,)
-
-    Raises
-    ------
-    InputError
-        If an item is not a number, the count is not ``k``, or a weight is negative, not finite, or
-        all are zero.
-
-    Examples
-    --------
-    >>> parse_weights("1, 2,1", 3).tolist()
-    [1.0, 2.0, 1.0]
-    """
+    """``--weights W,W,...``: one non-negative number per member, not all zero."""
     try:
         w = np.array([float(v) for v in str(text).split(",") if v.strip()], dtype=np.float64)
     except ValueError as exc:
@@ -235,50 +131,9 @@ def parse_weights(text, k: int) -> np.ndarray:
 # -- loading ---------------------------------------------------------------------------------------
 
 def load_cohort(paths, *, open_curves: bool = False, max_vertices: int | None = None, at_least: int = 1) -> Cohort:
-    """Read the members and check that they correspond; a member that does not is named by its file.
-
-    The members are then in one coordinate space (:func:`rotflow.io.space.common_space`: a member
-    tagged otherwise than the first tagged one is converted to its space).
-
-    Parameters
-    ----------
-    paths : sequence of str or path-like
-        Shape files (:func:`rotflow.io.read_shape`) or medial-model files
-        (:func:`rotflow.io.medial.read_medial`), all of one kind.
-    open_curves : bool
-        Read 2D curves as open polylines.
-    max_vertices : int, optional
-        Refuse members with more vertices.
-    at_least : int
-        The fewest members the command needs.
-
-    Returns
-    -------
-    Cohort
-
-    Raises
-    ------
-    InputError
-        Too few members; a medial model among shapes (or the reverse); a member that does not
-        correspond to the first (:func:`rotflow.cli.pair.check_pair`, or a different medial
-        structure); the input checks of :func:`rotflow.cli.pair.load_pair`.
-    rotflow.io.ShapeFileError
-        If a file cannot be read.
-
-    Examples
-    --------
-    >>> import os, tempfile
-    >>> from rotflow import shapes
-    >>> from rotflow.io import Shape, write_shape
-    >>> tmp = tempfile.TemporaryDirectory()
-    >>> files = [os.path.join(tmp.name, f"{k}.csv") for k in range(3)]
-    >>> for k, f in enumerate(files):
-    ...     _ = write_shape(f, Shape(shapes.bend(shapes.ellipse(16), 0.1 * k)))
-    >>> c = load_cohort(files)
-    >>> c.kind, c.names, c.shapes[2].points.shape
-    ('curve', ['0.csv', '1.csv', '2.csv'], (16, 2))
-    >>> tmp.cleanup()
-    """
+    """Read the members and check that they correspond; a member that does not is named by its file. The
+    members are then in one coordinate space (:func:`rotflow.io.space.common_space`: a member tagged
+    otherwise than the first tagged one is converted to its space)."""
     from ..io.medial import is_medial_path, medial_files, medial_format, read_medial
     from ..io.space import common_space
     from .pair import _read, check_pair
@@ -434,55 +289,7 @@ def _check_mean_output(cohort: Cohort, out: Path) -> None:
 
 def mean(paths, output, *, align: str = "rigid", weights=None, force: bool = False, open_curves: bool = False,
          max_vertices: int | None = None) -> dict:
-    """``rotflow mean``: the rotational-flow mean of the members, written in their format.
-
-    Parameters
-    ----------
-    paths : sequence of str or path-like
-        The members (see :func:`load_cohort`).
-    output : str or path-like
-        The mean's file: for shapes any shape format (a mesh keeps the first member's faces and
-        metadata), for medial models a medial-model file (:func:`rotflow.io.medial.save_medial`).
-    align : {"none", "translate", "rigid", "similarity"}
-        Generalized Procrustes alignment of the members to the mean (default rigid).
-    weights : str or array_like, optional
-        One weight per member (``"1,2,1"`` or numbers); equal by default.
-    force : bool
-        Replace an existing output.
-    open_curves : bool
-        2D curves are open.
-    max_vertices : int, optional
-        Refuse larger members.
-
-    Returns
-    -------
-    dict
-        ``output``, ``members``, ``kind``, ``vertices`` (atoms for medial models), ``align`` and
-        ``iterations``.
-
-    Raises
-    ------
-    InputError
-        As :func:`load_cohort`; a bad ``align``, ``weights`` or output name; members too spread
-        for the mean's iteration to converge. Members beyond the radius of guaranteed uniqueness
-        (90 degrees) only raise a :class:`rotflow.stats.UniquenessWarning` (a note).
-    rotflow.io.OutputError
-        If the output exists (without ``force``), is an input, or cannot be written.
-
-    Examples
-    --------
-    >>> import os, tempfile
-    >>> from rotflow import shapes
-    >>> from rotflow.io import Shape, read_shape, write_shape
-    >>> tmp = tempfile.TemporaryDirectory()
-    >>> files = [os.path.join(tmp.name, f"{k}.csv") for k in range(3)]
-    >>> for k, f in enumerate(files):
-    ...     _ = write_shape(f, Shape(shapes.bend(shapes.ellipse(16), 0.1 * k)))
-    >>> info = mean(files, os.path.join(tmp.name, "mean.csv"))
-    >>> info["members"], info["vertices"], read_shape(info["output"]).points.shape
-    (3, 16, (16, 2))
-    >>> tmp.cleanup()
-    """
+    """``rotflow mean``: the rotational-flow mean of the members, written in their format."""
     from ..io import check_output
 
     _check_align(align)
@@ -535,45 +342,7 @@ def _aligned_onto(a, b, align: str, medial: bool):
 
 def distance_row(members, i: int, *, kind: str, faces=None, closed=None, align: str = "rigid", rho: float,
                  progress=None) -> np.ndarray:
-    """The flow distances from member ``i`` to each later member (one row of the upper triangle).
-
-    For shapes: member ``j`` is aligned onto member ``i`` (``align``), frames are derived as
-    :func:`rotflow.flow_between` derives them (neighbourhood rotations from ``i`` to ``j``), and the
-    distance is :func:`rotflow.stats.flow_distance` with the given ``rho``; for medial models,
-    :func:`rotflow.stats.medial_distance`. This is the task ``rotflow distances`` runs per row on
-    dask.distributed.
-
-    Parameters
-    ----------
-    members : ndarray (k, n, d) or list of MedialModel
-        The cohort.
-    i : int
-        The row.
-    kind : {"mesh", "curve", "points", "medial"}
-    faces : array_like of int, shape (m, 3), optional
-        The members' faces (meshes).
-    closed : bool, optional
-        Curves: closed or open.
-    align : {"none", "translate", "rigid", "similarity"}
-    rho : float
-        The length scale of a radian (one for the whole matrix).
-    progress : callable, optional
-        Called with 1 after each pair.
-
-    Returns
-    -------
-    ndarray, shape (k - i - 1,)
-        ``d(i, j)`` for ``j = i + 1, ..., k - 1``.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from rotflow import shapes
-    >>> a = shapes.ellipse(16)
-    >>> x = np.stack([a, a + [3.0, 4.0], a + [6.0, 8.0]])
-    >>> distance_row(x, 0, kind="curve", align="none", rho=1.0).round(12).tolist()  # translations by 5 and 10
-    [5.0, 10.0]
-    """
+    """The flow distances from member ``i`` to each later member (one row of the upper triangle)."""
     from ..interpolate import frames_for, shape_edges
     from ..stats import flow_distance, medial_distance
 
@@ -596,34 +365,9 @@ def distance_row(members, i: int, *, kind: str, faces=None, closed=None, align: 
 
 
 def classical_mds(distance, dims: int = 2) -> tuple[np.ndarray, np.ndarray]:
-    """Classical (Torgerson) multidimensional scaling of a distance matrix.
-
-    ``B = -J D^2 J / 2`` (``J`` the centring matrix); the coordinates are the top eigenvectors
-    scaled by the square roots of their eigenvalues (negative ones, where the distances are not
-    Euclidean, count as zero).
-
-    Parameters
-    ----------
-    distance : array_like, shape (k, k)
-        Symmetric, zero diagonal.
-    dims : int
-        Coordinates per member.
-
-    Returns
-    -------
-    coordinates : ndarray, shape (k, dims)
-    eigenvalues : ndarray, shape (k,)
-        All of ``B``'s, in decreasing order (their positive sum is the embedded variance).
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> x = np.array([[0.0, 0.0], [3.0, 0.0], [0.0, 4.0]])
-    >>> d = np.linalg.norm(x[:, None] - x[None], axis=-1)
-    >>> y, _ = classical_mds(d)
-    >>> bool(np.allclose(np.linalg.norm(y[:, None] - y[None], axis=-1), d))  # Euclidean distances come back
-    True
-    """
+    """Classical (Torgerson) multidimensional scaling of a distance matrix. ``B = -J D^2 J / 2`` (``J`` the
+    centring matrix); the coordinates are the top eigenvectors scaled by the square roots of their
+    eigenvalues (negative ones, where the distances are not Euclidean, count as zero)."""
     d = np.asarray(distance, dtype=np.float64)
     k = len(d)
     j = np.eye(k) - 1.0 / k
@@ -684,28 +428,7 @@ def _matrix(cohort: Cohort, align: str, rho: float, *, workers=None, scheduler=N
 
 
 def triangle_failures(distance) -> tuple[int, int, float]:
-    """How often the triangle inequality fails in a distance matrix.
-
-    Parameters
-    ----------
-    distance : array_like, shape (k, k)
-
-    Returns
-    -------
-    failures : int
-        Triples ``(i, j, m)`` of distinct members (each unordered triple counted once per side
-        that is longer than the other two together) with ``d(i, m) > d(i, j) + d(j, m)``, beyond
-        rounding.
-    triples : int
-        The number of unordered triples times 3 (the inequalities checked).
-    worst : float
-        The largest excess ``d(i, m) / (d(i, j) + d(j, m)) - 1`` (0 when none fails).
-
-    Examples
-    --------
-    >>> triangle_failures([[0, 1, 3], [1, 0, 1], [3, 1, 0]])
-    (1, 3, 0.5)
-    """
+    """How often the triangle inequality fails in a distance matrix."""
     d = np.asarray(distance, dtype=np.float64)
     k = len(d)
     if k < 3:
@@ -731,72 +454,7 @@ def _distance_outputs(out: Path) -> tuple[Path, Path, Path]:
 
 def distances(paths, output, *, align: str = "rigid", workers: int | None = None, scheduler=None, force: bool = False,
               open_curves: bool = False, max_vertices: int | None = None, progress=None, groups=None) -> dict:
-    """``rotflow distances``: the matrix of flow distances of the members, a heatmap and an embedding.
-
-    Writes ``output`` (``D.csv``: a header row and a first column of member names, see
-    :func:`member_names`), ``D.png`` (the heatmap) and ``D-embedding.png`` (the classical MDS
-    embedding, :func:`classical_mds`) beside it, atomically. One length scale ``rho`` for the whole
-    matrix: the cohort's size. Pairs (rows of the upper triangle, :func:`distance_row`) run on
-    dask.distributed when ``workers`` or ``scheduler`` is given, else in this process.
-
-    Parameters
-    ----------
-    paths : sequence of str or path-like
-        At least two members (see :func:`load_cohort`).
-    output : str or path-like
-        The ``.csv`` file.
-    align : {"none", "translate", "rigid", "similarity"}
-        Prealignment of each pair (default rigid).
-    workers : int, optional
-        Processes of a local dask cluster.
-    scheduler : str, optional
-        A running dask scheduler's address.
-    force : bool
-        Replace existing outputs.
-    open_curves : bool
-        2D curves are open.
-    max_vertices : int, optional
-        Refuse larger members.
-    progress : callable, optional
-        Called with the number of pairs done as they complete.
-    groups : str or path-like, optional
-        A CSV of each member's group (:func:`member_groups`); without it the members' folders are
-        their groups when they lie in a few. The pictures colour the members by group.
-
-    Returns
-    -------
-    dict
-        ``outputs`` (the three files), ``members``, ``names``, ``rho``, ``matrix`` (ndarray),
-        ``triangle`` (:func:`triangle_failures`), ``kind`` and ``groups`` (one per member, or None).
-
-    Raises
-    ------
-    InputError
-        As :func:`load_cohort` (fewer than two members included); an output that is not ``.csv``;
-        ``workers`` and ``scheduler`` both given.
-    rotflow.io.OutputError
-        If an output exists (without ``force``), is an input, or cannot be written; if a picture
-        beside it exists and rotflow did not write it (even with ``force``: the user named only the
-        ``.csv``; see :func:`rotflow.io.atomic.owned_file`).
-    ImportError
-        If dask.distributed is wanted but not installed, or matplotlib is missing.
-
-    Examples
-    --------
-    >>> import csv, os, tempfile
-    >>> from rotflow import shapes
-    >>> from rotflow.io import Shape, write_shape
-    >>> tmp = tempfile.TemporaryDirectory()
-    >>> files = [os.path.join(tmp.name, f"{k}.csv") for k in range(3)]
-    >>> for k, f in enumerate(files):
-    ...     _ = write_shape(f, Shape(shapes.bend(shapes.ellipse(16), 0.2 * k)))
-    >>> info = distances(files, os.path.join(tmp.name, "D.csv"))
-    >>> with open(info["outputs"][0]) as f:
-    ...     rows = list(csv.reader(f))
-    >>> rows[0], sorted(os.path.basename(p) for p in info["outputs"])
-    (['member', '0.csv', '1.csv', '2.csv'], ['D-embedding.png', 'D.csv', 'D.png'])
-    >>> tmp.cleanup()
-    """
+    """``rotflow distances``: the matrix of flow distances of the members, a heatmap and an embedding."""
     from ..io import atomic_paths, check_output
     from .pair import require_for_output
 
@@ -906,64 +564,7 @@ def _fringe(cohort: Cohort, result, modes_, n_modes: int):
 
 def modes(paths, output, *, n_modes: int | None = None, align: str = "rigid", force: bool = False,
           open_curves: bool = False, max_vertices: int | None = None, progress=None) -> dict:
-    """``rotflow modes``: the principal modes of the members' flows from their mean, written into a folder.
-
-    The folder holds ``mean<ext>`` and ``mode<j>_<c>sd<ext>`` for c = -3, -2, -1, +1, +2, +3 and each
-    of the first ``n_modes`` modes (``<ext>`` the first member's format; :func:`rotflow.stats.mode_shape`),
-    ``modes.csv`` (mode, sd, explained, cumulative: every mode with variance), ``scores.csv`` (member
-    by mode, in standard deviations), ``explained.png``, ``fringe.vtp`` (the mean with point-data
-    arrays: ``mode<j>_path_length_at_1sd`` and ``path_length_from_mean <member>``; for medial models
-    on the hubs), ``mode1.gif`` (mean -> -2 SD -> +2 SD -> mean) and ``modes.html`` (the viewer,
-    mode 1 from -3 to +3 SD, the slider in SD).
-
-    Parameters
-    ----------
-    paths : sequence of str or path-like
-        At least two members (see :func:`load_cohort`).
-    output : str or path-like
-        The folder.
-    n_modes : int, optional
-        Modes whose shapes are written (default 3, or fewer if the cohort has fewer).
-    align : {"none", "translate", "rigid", "similarity"}
-        Generalized Procrustes alignment to the mean (default rigid).
-    force : bool
-        Replace the folder if rotflow wrote it.
-    open_curves : bool
-        2D curves are open.
-    max_vertices : int, optional
-        Refuse larger members.
-    progress : callable, optional
-        Called with 1 as each file is written.
-
-    Returns
-    -------
-    dict
-        ``output``, ``members``, ``kind``, ``modes`` (written), ``sd``, ``explained`` (every mode),
-        ``shown`` (the modes printed and drawn in explained.png, :func:`shown_modes`), ``files``
-        (names in the folder) and ``notes``.
-
-    Raises
-    ------
-    InputError
-        As :func:`load_cohort` (fewer than two members included); ``n_modes`` out of range;
-        members that are all the same shape (no variance, so no modes).
-    rotflow.io.OutputError
-        If the folder exists (without ``force``), holds an input, or cannot be written.
-
-    Examples
-    --------
-    >>> import os, tempfile
-    >>> from rotflow import shapes
-    >>> from rotflow.io import Shape, write_shape
-    >>> tmp = tempfile.TemporaryDirectory()
-    >>> files = [os.path.join(tmp.name, f"{k}.csv") for k in range(3)]
-    >>> for k, f in enumerate(files):
-    ...     _ = write_shape(f, Shape(shapes.bend(shapes.ellipse(16), 0.2 * k)))
-    >>> info = modes(files, os.path.join(tmp.name, "modes"), n_modes=1)
-    >>> info["modes"], sorted(f for f in info["files"] if f.startswith("mode1_"))[:2]
-    (1, ['mode1_+1sd.csv', 'mode1_+2sd.csv'])
-    >>> tmp.cleanup()
-    """
+    """``rotflow modes``: the principal modes of the members' flows from their mean, written into a folder."""
     from ..io import Shape, atomic_paths, check_output, write_shape
     from .pair import require_for_output
     from ..stats import mode_shape, principal_modes
@@ -1056,24 +657,7 @@ def modes(paths, output, *, n_modes: int | None = None, align: str = "rigid", fo
 
 def shown_modes(explained, at_least: int = 1, share: float = SHOWN_SHARE) -> int:
     """How many modes ``rotflow modes`` prints and draws: up to the first whose cumulative share of the
-    variance reaches ``share``, and at least ``at_least`` (the modes written).
-
-    Parameters
-    ----------
-    explained : array_like, shape (m,)
-        Each mode's share of the variance.
-    at_least : int
-    share : float
-
-    Returns
-    -------
-    int
-
-    Examples
-    --------
-    >>> shown_modes([0.6, 0.3, 0.06, 0.04]), shown_modes([0.6, 0.3, 0.06, 0.04], at_least=4)
-    (3, 4)
-    """
+    variance reaches ``share``, and at least ``at_least`` (the modes written)."""
     cumulative = np.cumsum(np.asarray(explained, dtype=np.float64))
     first = int(np.searchsorted(cumulative, share - 1e-12)) + 1  # the 1e-12: a share summed to 0.9499999...
     return int(min(len(cumulative), max(first, int(at_least))))

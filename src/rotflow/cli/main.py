@@ -1,11 +1,6 @@
-"""The ``rotflow`` command line: it parses arguments, calls :mod:`rotflow.cli.pair`, and prints.
-
-``main(argv=None) -> int`` is the console script's entry point and is called directly by the tests.
-Exit codes: 0 success, 1 a collision found by ``check``, a batch pair failed (or an internal
-error), 2 bad input (one line on
-stderr naming the file and the problem; nothing written), 130 interrupted (Ctrl-C), 143 terminated
-(SIGTERM). Third-party warnings and log lines never reach the terminal; stdout holds only results.
-"""
+"""The ``rotflow`` command line: the parser, the one error boundary and the exit codes (0 success, 1 a collision
+found by ``check``, a failed batch pair or an internal error, 2 bad input, 130 interrupted, 143 terminated);
+each command's code is in its module, imported when it runs."""
 
 from __future__ import annotations
 
@@ -603,47 +598,11 @@ def _cohort_parsers(sub) -> None:
 
 
 def main(argv=None) -> int:
-    """Run the command line; returns the exit code (0 success, 2 bad input, 130/143 interrupted).
-
-    Results go to stdout; an error is one line on stderr (``rotflow: error: FILE: problem``) and
-    nothing is written. Third-party warnings and log lines are kept off the terminal, and SIGTERM
-    removes temporary outputs on the way out (the previous handler is restored afterwards).
-
-    Parameters
-    ----------
-    argv : list of str, optional
-        The arguments after the program name; default ``sys.argv[1:]``.
-
-    Returns
-    -------
-    int
-        0 success (``check``: every checked path collision-free); 1 a collision found by
-        ``check``, a failed batch pair, or an internal error; 2 bad input (or a usage error);
-        130 interrupted; 143 terminated. ``--help`` and ``--version`` print and return 0.
-
-    Notes
-    -----
-    Set the environment variable ``ROTFLOW_DEBUG`` to see the traceback of an internal error
-    instead of its one-line summary.
-
-    Examples
-    --------
-    >>> import json, os, tempfile
-    >>> from contextlib import redirect_stdout
-    >>> from io import StringIO
-    >>> from rotflow import shapes
-    >>> from rotflow.io import Shape, write_shape
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     a, b = os.path.join(tmp, "a.csv"), os.path.join(tmp, "b.csv")
-    ...     _ = write_shape(a, Shape(shapes.ellipse(32)))
-    ...     _ = write_shape(b, Shape(shapes.bend(shapes.ellipse(32), 0.4)))
-    ...     out = StringIO()
-    ...     with redirect_stdout(out):
-    ...         code = main(["compare", a, b, "--steps", "5", "--json"])
-    ...     missing = main(["compare", a, os.path.join(tmp, "none.csv")])  # one line on stderr
-    >>> code, sorted(json.loads(out.getvalue())["metrics"]), missing
-    (0, ['rotational', 'straight'], 2)
-    """
+    """Run the command line; returns the exit code (0 success, 2 bad input, 130/143 interrupted). Results go
+    to stdout; an error is one line on stderr (``rotflow: error: FILE: problem``) and nothing is written.
+    Third-party warnings and log lines are kept off the terminal, and SIGTERM removes temporary outputs on
+    the way out (the previous handler is restored afterwards); ``ROTFLOW_DEBUG`` shows an internal error's
+    traceback."""
     parser = build_parser()
     try:
         args = parser.parse_args(argv)

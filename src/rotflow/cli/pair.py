@@ -1,13 +1,8 @@
 """What a front end does with a pair of shapes: load, check, build the flow, compare, write.
-
 ``rotflow.cli.main`` parses the command line into these functions' keyword arguments and prints;
-``rotflow.cli.batch`` reads a manifest into them and schedules. Neither knows the other. The options a
-pair takes are declared once here (:data:`PAIR_OPTIONS`): the command line adds all of them, a
-batch manifest row may use those marked ``in_batch``.
-
-Every user error is an :class:`InputError`, :class:`~rotflow.io.ShapeFileError` or
-:class:`~rotflow.io.OutputError`: one line naming the user's file and the problem.
-"""
+``rotflow.cli.batch`` reads a manifest into them and schedules. Neither knows the other. The options a pair
+takes are declared once here (:data:`PAIR_OPTIONS`): the command line adds all of them, a batch manifest
+row may use those marked ``in_batch``."""
 
 from __future__ import annotations
 
@@ -103,38 +98,10 @@ DEFAULTS["binary"] = None  # VTK, PLY and STL outputs: binary (True), ASCII (Fal
 # -- times and keys --------------------------------------------------------------------------------
 
 def parse_times(text) -> list[float]:
-    """Times as a list of floats: ``"0,0.5,1"``, ``"0 0.5 1"``, or a sequence of such items.
-
-    The one parser of times for every command (``--times`` of the pair commands and of ``warp``,
-    the ``--times`` of a batch manifest row): commas and white space both separate numbers, so
-    ``--times 0,0.5,1``, ``--times 0 0.5 1`` (argparse gives the tokens as a list) and a quoted
-    ``--times "0 0.5 1"`` are the same times.
-
-    Parameters
-    ----------
-    text : str or sequence of (str or float)
-        Numbers separated by commas and/or white space (empty items are skipped), or a sequence
-        of numbers or of such texts.
-
-    Returns
-    -------
-    list of float
-        In the given order; not checked for range or finiteness (see :func:`time_grid`).
-
-    Raises
-    ------
-    InputError
-        If an item is not a number (naming it).
-
-    Examples
-    --------
-    >>> parse_times("0, 0.25,1,")
-    [0.0, 0.25, 1.0]
-    >>> parse_times(["0", "0.5,0.75", "1"]), parse_times("0 0.5\t1")
-    ([0.0, 0.5, 0.75, 1.0], [0.0, 0.5, 1.0])
-    >>> parse_times([0, 1])
-    [0.0, 1.0]
-    """
+    """Times as a list of floats: ``"0,0.5,1"``, ``"0 0.5 1"``, or a sequence of such items. The one parser of
+    times for every command (``--times`` of the pair commands and of ``warp``, the ``--times`` of a batch
+    manifest row): commas and white space both separate numbers, so ``--times 0,0.5,1``, ``--times 0 0.5
+    1`` (argparse gives the tokens as a list) and a quoted ``--times "0 0.5 1"`` are the same times."""
     import re
 
     items = [text] if isinstance(text, str) else list(text)
@@ -154,34 +121,7 @@ def _times_text(times) -> str:
 
 
 def time_grid(steps: int = 11, times=None) -> np.ndarray:
-    """The times of a run: ``times`` if given, else ``steps`` evenly spaced in [0, 1].
-
-    Parameters
-    ----------
-    steps : int
-        Number of evenly spaced times in [0, 1], from 2 to :data:`MAX_STEPS`; ignored when
-        ``times`` is given.
-    times : str or sequence of float, optional
-        Explicit times (see :func:`parse_times`), at most :data:`MAX_STEPS` of them, finite and of
-        magnitude up to 1e6 (outside [0, 1] the flow extrapolates).
-
-    Returns
-    -------
-    ndarray of float64, shape (T,)
-
-    Raises
-    ------
-    InputError
-        If ``steps`` is not an integer in range, or ``times`` is empty, not numbers, not finite,
-        too large or too many.
-
-    Examples
-    --------
-    >>> time_grid(5).tolist()
-    [0.0, 0.25, 0.5, 0.75, 1.0]
-    >>> time_grid(times="0,0.1,1").tolist()
-    [0.0, 0.1, 1.0]
-    """
+    """The times of a run: ``times`` if given, else ``steps`` evenly spaced in [0, 1]."""
     if times is not None:
         t = np.asarray(parse_times(times), dtype=np.float64)
         if t.size == 0 or not np.all(np.isfinite(t)) or np.any(np.abs(t) > 1e6):
@@ -199,32 +139,7 @@ def time_grid(steps: int = 11, times=None) -> np.ndarray:
 
 
 def parse_key(spec) -> tuple[str, float]:
-    """``"shape.csv@0.5"`` (or a ``(path, t)`` pair) as ``(path, t)`` with 0 < t < 1.
-
-    Parameters
-    ----------
-    spec : str or (path, float)
-        ``"SHAPE@T"`` (split at the last ``@``, so the path may contain one) or a pair.
-
-    Returns
-    -------
-    path : str
-        The key shape's file (not checked here).
-    t : float
-        Its time, strictly between 0 and 1.
-
-    Raises
-    ------
-    InputError
-        If the text has no ``@`` or no path, the time is not a number or not in (0, 1).
-
-    Examples
-    --------
-    >>> parse_key("mid.csv@0.5")
-    ('mid.csv', 0.5)
-    >>> parse_key(("mid.csv", "0.25"))
-    ('mid.csv', 0.25)
-    """
+    """``"shape.csv@0.5"`` (or a ``(path, t)`` pair) as ``(path, t)`` with 0 < t < 1."""
     if isinstance(spec, str):
         path, sep, t = spec.rpartition("@")
         if not sep or not path:
@@ -283,52 +198,9 @@ def _read(path, *, closed, max_vertices):
 
 
 def load_pair(source, target, *, open_curves: bool = False, max_vertices: int | None = None, space: str | None = None):
-    """Read two shape files and check that they correspond (same dimension, count and faces).
-
-    Both are then in one coordinate space (:func:`rotflow.io.space.common_space`: a target tagged
-    otherwise than the source is converted to the source's space; a tag against ``space`` refused).
-
-    Parameters
-    ----------
-    source, target : str or path-like
-        The shape files; the suffix chooses the reader (:func:`rotflow.io.read_shape`).
-    open_curves : bool
-        Read curves as open polylines (default: closed, or as the file says).
-    max_vertices : int, optional
-        Refuse files with more vertices (default the library's cap,
-        :func:`rotflow.io.limits.max_vertices`).
-    space : {"ras", "lps"}, optional
-        The space the user gave (``rotflow warp --space``); default: from the files' tags.
-
-    Returns
-    -------
-    a, b : rotflow.io.Shape
-        The two shapes, vertices in the files' order, in one space (``meta["space"]``, when known).
-
-    Raises
-    ------
-    rotflow.io.ShapeFileError
-        If a file cannot be read as a shape.
-    InputError
-        If a name is empty, ``max_vertices`` is not positive, a shape has fewer than 3 points, zero
-        or subnormal extent or coordinates beyond +-1e12, or the shapes do not correspond
-        (:func:`check_pair`).
-
-    Examples
-    --------
-    >>> import os, tempfile
-    >>> from rotflow import shapes
-    >>> from rotflow.io import Shape, write_shape
-    >>> tmp = tempfile.TemporaryDirectory()
-    >>> source, target = os.path.join(tmp.name, "a.csv"), os.path.join(tmp.name, "b.csv")
-    >>> curve = shapes.bladder(40)
-    >>> _ = write_shape(source, Shape(curve))
-    >>> _ = write_shape(target, Shape(shapes.similarity_2d(curve, angle=2.0, scale=1.5)))
-    >>> a, b = load_pair(source, target)
-    >>> a.kind, a.closed, b.points.shape
-    ('curve', True, (40, 2))
-    >>> tmp.cleanup()
-    """
+    """Read two shape files and check that they correspond (same dimension, count and faces). Both are then in
+    one coordinate space (:func:`rotflow.io.space.common_space`: a target tagged otherwise than the source
+    is converted to the source's space; a tag against ``space`` refused)."""
     closed = False if open_curves else None
     a = _read(source, closed=closed, max_vertices=max_vertices)
     b = _read(target, closed=closed, max_vertices=max_vertices)
@@ -339,39 +211,9 @@ def load_pair(source, target, *, open_curves: bool = False, max_vertices: int | 
 
 
 def check_pair(name_a, a, name_b, b) -> None:
-    """InputError naming the file that differs, and where, unless ``a`` and ``b`` correspond.
-
-    Shapes correspond when they have the same dimension, the same number of vertices and, for
-    meshes, the very same faces (vertex ``i`` of one is vertex ``i`` of the other).
-
-    Parameters
-    ----------
-    name_a : str or path-like
-        How to name ``a`` in a message (its file).
-    a : rotflow.io.Shape
-        The first shape.
-    name_b : str or path-like
-        How to name ``b`` in a message.
-    b : rotflow.io.Shape
-        The shape checked against ``a``.
-
-    Raises
-    ------
-    InputError
-        On a difference in dimension, vertex count, presence of faces, face count, or the first
-        differing triangle.
-
-    Examples
-    --------
-    >>> from rotflow import shapes
-    >>> from rotflow.io import Shape
-    >>> c = shapes.ellipse(8)
-    >>> check_pair("a.csv", Shape(c), "b.csv", Shape(2 * c))  # corresponds: no error
-    >>> check_pair("a.csv", Shape(c), "c.csv", Shape(c[:-1]))
-    Traceback (most recent call last):
-        ...
-    rotflow.errors.InputError: c.csv: has 7 vertices but a.csv has 8; the shapes must correspond vertex by vertex
-    """
+    """InputError naming the file that differs, and where, unless ``a`` and ``b`` correspond. Shapes
+    correspond when they have the same dimension, the same number of vertices and, for meshes, the very
+    same faces (vertex ``i`` of one is vertex ``i`` of the other)."""
     if a.dim != b.dim:
         raise InputError(f"{name_b}: has {b.dim}D points but {name_a} has {a.dim}D points")
     if len(a.points) != len(b.points):
@@ -403,60 +245,7 @@ def load_keys(keys, a, source, *, max_vertices=None):
 
 def build_flow(a, b, *, source, target, method="rotational", frame_method="auto", align="auto", keys=(), axis_sign="auto",
                neighbours=8, project_frames=False, max_vertices=None):
-    """The flow between two loaded shapes, frames from the files (``frame_method="data"``) or the data.
-
-    Parameters
-    ----------
-    a, b : rotflow.io.Shape
-        Corresponding shapes (see :func:`check_pair`), S[0] and S[1].
-    source, target : str or path-like
-        Their files, to name in messages (and to check key shapes against).
-    method : {"rotational", "straight"}
-        The rotational flow or the straight-line baseline.
-    frame_method : {"auto", "neighbourhood", "normals", "data"}
-        Where the per-vertex rotations come from: "data" the files' point-data array
-        ``frames``, "auto" that when both files carry one and else the neighbourhood fits;
-        otherwise as :func:`rotflow.flow_between`.
-    align : {"auto", "none", "translate", "rigid", "similarity"}
-        Prealignment (:func:`rotflow.flow_between`).
-    keys : sequence of str or (path, float)
-        Key shapes the flow passes through, ``"SHAPE@T"`` (:func:`parse_key`); read and checked
-        against ``a``.
-    axis_sign : {"auto", "consistent", "canonical"}
-        Turning direction near a half turn ("auto": consistent over the shape's edges).
-    neighbours : int
-        Neighbours per point for 3D point sets, 1 to 1000.
-    project_frames : bool
-        Project given frames onto rotations instead of refusing non-orthonormal ones.
-    max_vertices : int, optional
-        Vertex cap for the key shapes' files.
-
-    Returns
-    -------
-    flow
-        A :class:`~rotflow.RotationalFlow`, :class:`~rotflow.StraightFlow`,
-        :class:`~rotflow.AlignedFlow` or key-frame flow, as :func:`rotflow.flow_between` builds it.
-
-    Raises
-    ------
-    InputError
-        If ``frame_method="data"`` and a file has no frames, ``neighbours`` is out of range, a key is
-        bad, or the flow cannot be built (the message starts ``"SOURCE -> TARGET:"``).
-    rotflow.io.ShapeFileError
-        If a key shape's file cannot be read.
-
-    Examples
-    --------
-    >>> from rotflow import shapes
-    >>> from rotflow.io import Shape
-    >>> c = shapes.bladder(40)
-    >>> a, b = Shape(c), Shape(shapes.similarity_2d(c, angle=2.0, translation=(3.0, 0.0)))
-    >>> flow = build_flow(a, b, source="a.csv", target="b.csv")
-    >>> type(flow).__name__, flow.positions(0.5).shape  # rigidly prealigned by default
-    ('AlignedFlow', (40, 2))
-    >>> bool(abs(flow.positions(1.0) - b.points).max() < 1e-9)
-    True
-    """
+    """The flow between two loaded shapes, frames from the files (``frame_method="data"``) or the data."""
     from ..interpolate import flow_between
 
     frames0 = frames1 = None
@@ -518,24 +307,7 @@ def _options(given: dict) -> dict:
 
 
 def is_medial(*paths) -> bool:
-    """Whether any of the files is a medial model (s-rep / m-rep).
-
-    Other Parameters
-    ----------------
-    *paths : str or path-like
-        Files, judged by :func:`rotflow.io.medial.is_medial_path`: by the suffix, and for a legacy
-        ``.vtk`` by its content (shanapy's s-reps are POLYDATA of spoke lines only; see
-        :mod:`rotflow.io.srep_shanapy`).
-
-    Returns
-    -------
-    bool
-
-    Examples
-    --------
-    >>> is_medial("a.vtk", "b.vtk"), is_medial("a.vtk", "caudate.srep.json")
-    (False, True)
-    """
+    """Whether any of the files is a medial model (s-rep / m-rep)."""
     from ..io.medial import is_medial_path
 
     return any(is_medial_path(p) for p in paths)
@@ -544,36 +316,7 @@ def is_medial(*paths) -> bool:
 # -- comparing -------------------------------------------------------------------------------------
 
 def summaries(flow_of, times, faces, closed) -> dict:
-    """``{method: metrics.summarize(...)}`` for both methods, ``flow_of(method)`` giving each flow.
-
-    Parameters
-    ----------
-    flow_of : callable
-        ``flow_of("rotational")`` and ``flow_of("straight")`` return the two flows.
-    times : array_like, shape (T,), optional
-        Sampled times, from 0 to 1 (None: :func:`rotflow.metrics.summarize`'s default).
-    faces : array_like of int, shape (m, 3), optional
-        Triangles of a mesh.
-    closed : bool
-        Whether a curve is closed.
-
-    Returns
-    -------
-    dict
-        ``{"rotational": {...}, "straight": {...}}``, each :func:`rotflow.metrics.summarize`.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from rotflow import RotationalFlow, StraightFlow, shapes, so2
-    >>> a = shapes.bladder(40)
-    >>> turn = so2.matrix_from_angle(2.5)
-    >>> args = (a, np.eye(2), a @ turn.T, turn)
-    >>> flows = {"rotational": RotationalFlow(*args), "straight": StraightFlow(*args)}
-    >>> rows = summaries(flows.__getitem__, np.linspace(0, 1, 5), None, True)
-    >>> round(rows["rotational"]["closest"], 6), round(rows["straight"]["closest"], 2)  # the straight line shrinks it
-    (1.0, 0.32)
-    """
+    """``{method: metrics.summarize(...)}`` for both methods, ``flow_of(method)`` giving each flow."""
     from ..metrics import summarize
 
     return {m: summarize(flow_of(m), times, faces=faces, closed=closed) for m in ("rotational", "straight")}
@@ -581,57 +324,8 @@ def summaries(flow_of, times, faces, closed) -> dict:
 
 def compare(source, target, **options) -> dict:
     """Shape metrics of both methods: ``{"rotational": {...}, "straight": {...}}`` (see metrics.summarize).
-
-    What ``rotflow compare`` prints. Medial models (:func:`is_medial`) are compared by their
-    implied boundaries.
-
-    Parameters
-    ----------
-    source, target : str or path-like
-        The two shape files (or medial model files).
-
-    Other Parameters
-    ----------------
-    **options
-        The run's options, keys of ``DEFAULTS`` (the command line's option names with ``_``):
-        ``steps`` (int, default 11) or ``times`` (comma-separated text or numbers), ``frames``,
-        ``align``, ``keys``, ``axis_sign``, ``neighbours``, ``project_frames`` (as for
-        :func:`build_flow`), ``open_curves`` (bool: curves are open), ``repair`` (bool: repair the
-        rotational flow if its path collides), ``max_vertices``; and, for writing, ``method``,
-        ``format`` and ``fps``.
-
-    Returns
-    -------
-    dict
-        ``{"rotational": {...}, "straight": {...}}``, each :func:`rotflow.metrics.summarize` at
-        the run's times; with ``repair=True`` the rotational entry also has ``"repair"``
-        (:meth:`rotflow.collisions.RepairInfo.to_dict`).
-
-    Raises
-    ------
-    InputError
-        On bad options, shapes that do not correspond, a flow that cannot be built or repaired,
-        or ``repair`` asked for medial models.
-    rotflow.io.ShapeFileError
-        If a file cannot be read.
-    TypeError
-        On an unknown option.
-
-    Examples
-    --------
-    >>> import os, tempfile
-    >>> from rotflow import shapes
-    >>> from rotflow.io import Shape, write_shape
-    >>> tmp = tempfile.TemporaryDirectory()
-    >>> source, target = os.path.join(tmp.name, "a.csv"), os.path.join(tmp.name, "b.csv")
-    >>> curve = shapes.bladder(40)
-    >>> _ = write_shape(source, Shape(curve))
-    >>> _ = write_shape(target, Shape(shapes.similarity_2d(curve, angle=2.0, scale=1.5)))
-    >>> rows = compare(source, target, steps=5)
-    >>> sorted(rows), rows["rotational"]["max_fa"] < 1e-9, rows["straight"]["closest"] < 1
-    (['rotational', 'straight'], True, True)
-    >>> tmp.cleanup()
-    """
+    What ``rotflow compare`` prints. Medial models (:func:`is_medial`) are compared by their implied
+    boundaries."""
     o = _options(options)
     times = time_grid(o["steps"], o["times"])
     if is_medial(source, target):
@@ -660,57 +354,7 @@ def _no_medial_repair(o: dict) -> None:
 
 def check(source, target, *, methods=("rotational", "straight"), max_contacts: int = 20, picture=None, force: bool = False,
           progress=None, **options) -> dict:
-    """Exact collision check of each method's whole path: ``{method: {...}}``.
-
-    Each entry holds ``collision_free``, ``first_collision`` (t* or None), the contacts at t* (kind,
-    elements as vertex indices, point), ``in_source``/``in_target`` (element pairs already meeting in
-    S[0]/S[1]), ``folds`` (elements that flip at the sampled times, :func:`rotflow.metrics.folds`) and
-    the detector's figures. With ``repair=True`` the rotational flow is the repaired one, and its
-    entry says what changed. ``picture`` (a .png path) draws each method's shape at t* with the
-    colliding elements marked. ``progress(method, t)`` is called as each path is checked up to t.
-
-    Parameters
-    ----------
-    source, target : str or pathlib.Path
-        The two shape files (or medial model files) in correspondence.
-    methods : sequence of {"rotational", "straight"}
-        The paths to check.
-    max_contacts : int
-        At most this many contacts listed per method.
-    picture : str or pathlib.Path, optional
-        A .png to draw the shapes at their first contact into (refused if it exists, without
-        ``force``, or if it is an input).
-    force : bool
-        Overwrite ``picture``.
-    progress : callable, optional
-        ``progress(method, t)``.
-    **options
-        The pair options of :data:`PAIR_OPTIONS` (``frame_method``, ``align``, ``repair``, ...).
-
-    Returns
-    -------
-    dict
-        ``{method: {...}}`` as above (JSON-ready).
-
-    Raises
-    ------
-    InputError
-        Bad files or options (one line, naming the file or option).
-
-    Examples
-    --------
-    >>> import os, tempfile
-    >>> from rotflow import shapes
-    >>> from rotflow.io import Shape, write_shape
-    >>> tmp = tempfile.TemporaryDirectory()
-    >>> a, b = os.path.join(tmp.name, "a.csv"), os.path.join(tmp.name, "b.csv")
-    >>> e = shapes.ellipse(24)
-    >>> _ = write_shape(a, Shape(e)), write_shape(b, Shape(shapes.bend(e, 0.4) + [3.0, 0.0]))
-    >>> out = check(a, b)
-    >>> sorted(out), out["rotational"]["collision_free"]
-    (['rotational', 'straight'], True)
-    >>> tmp.cleanup()
-    """
+    """Exact collision check of each method's whole path: ``{method: {...}}``."""
     if picture is not None:
         from ..io import check_output
 
@@ -814,28 +458,7 @@ _MEDIAL_NEEDS = {"": ("pyvista",), ".pvd": ("pyvista",), ".gif": ("trimesh",), "
 
 
 def require_for_output(out, suffix: str, fmt: str | None = None, medial: bool = False) -> None:
-    """Raise ImportError naming the extra to install if writing ``out`` needs a missing package.
-
-    Parameters
-    ----------
-    out : str or pathlib.Path
-        The output, for the message.
-    suffix : str
-        Its form (``""`` for a folder, ``".pvd"``, ``".gif"``, ...).
-    fmt : str, optional
-        A folder's file format (``".vtk"``, ...).
-    medial : bool
-        Whether the series is of medial models.
-
-    Raises
-    ------
-    ImportError
-        ``writing OUT needs the Python package 'pyvista', which is not installed: pip install 'rotflow[io]'``.
-
-    Examples
-    --------
-    >>> require_for_output("series.npz", ".npz")  # numpy only: nothing to ask for
-    """
+    """Raise ImportError naming the extra to install if writing ``out`` needs a missing package."""
     from .._optional import require
 
     needs = _FORM_NEEDS.get(suffix, ()) + (_FORM_NEEDS.get(fmt, ()) if fmt else ())
@@ -873,22 +496,8 @@ def format_table(results: dict) -> str:
 
 
 def shape_name(path) -> str:
-    """The name ``rotflow compare`` gives a shape or medial model: a legacy s-rep (``header.xml``) is
-    named by its folder, a ``.srep.json`` without that suffix, any other file by its stem.
-
-    Parameters
-    ----------
-    path : str or path-like
-
-    Returns
-    -------
-    str
-
-    Examples
-    --------
-    >>> shape_name("subjects/case-0042/header.xml"), shape_name("a.srep.json"), shape_name("b.vtk")
-    ('case-0042', 'a', 'b')
-    """
+    """The name ``rotflow compare`` gives a shape or medial model: a legacy s-rep (``header.xml``) is named by
+    its folder, a ``.srep.json`` without that suffix, any other file by its stem."""
     p = Path(path)
     if p.name.lower() == "header.xml":
         return p.resolve().parent.name or p.name

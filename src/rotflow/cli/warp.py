@@ -1,46 +1,7 @@
-"""What ``rotflow warp`` does: an image carried along the flow between two corresponding shapes.
-
-``rotflow warp IMAGE A B -o OUT`` (:mod:`rotflow.cli.main`) calls :func:`warp_image`: it reads the image
-(:func:`rotflow.io.nifti.read_image`) and the shapes (corresponding meshes or point sets in 3D, or
-two medial models by their implied boundaries, in the image's world), builds the dense warp of the
-flow from A to B (:meth:`rotflow.warp.Warp.between`), and writes, one time at a time in bounded
-memory:
-
-* ``OUT.nii.gz``: the image at each time on the input's grid with its affine, time on the 4th axis
-  (3D for one time); or, for ``OUT`` without a suffix, a folder of 3D volumes and ``times.csv``.
-  Intensities are float32 (linear or cubic interpolation, 0 outside the image); label maps keep
-  their stored type and scaling, and only their own values (label-preserving resampling);
-* ``OUT-slices.png``: the three orthogonal slices through the shape's centre at up to six times,
-  with the contour where the shape at that time (the rotational flow, S[t]) cuts them;
-* ``OUT.html``: the slice viewer (sliders over time and slice, a choice of axis, the contour);
-* with ``carry``, each carried file ``F`` (a mesh or point set in A's coordinates) moved by the
-  map, ``phi_t(F)``: ``OUT-<F's stem><F's suffix>`` for one time, else a folder ``OUT-<F's stem>``
-  of ``<stem>_K<suffix>`` and ``times.csv`` (:func:`carried_paths`);
-* with ``fields``, the folder ``OUT-fields``, per time K: ``displacement_K.nii.gz`` (the ITK
-  displacement field of the IMAGE at that time, ``d(x) = phi_t^-1(x) - x`` in LPS, see
-  :mod:`rotflow.io.nifti`: ``antsApplyTransforms -t``, SimpleITK's ``DisplacementFieldTransform``,
-  a 3D Slicer grid transform; ANTs would call it the ``Warp`` from the image at t to the input) and
-  ``points_displacement_K.nii.gz`` (the field of POINTS, ``u(x) = phi_t(x) - x`` in LPS:
-  ``antsApplyTransformsToPoints -t`` moves points of the input to time t with it, ANTs' ``InverseWarp``
-  of the same pair: ANTs applies a transform to points in the sense opposite to images);
-  ``jacobian.nii.gz`` (float32, the determinant of the Jacobian of the image's backward map
-  ``x -> x + d(x)``, one volume per time, computed from ``d`` as ANTs'
-  ``CreateJacobianDeterminantImage`` computes it on ``displacement_K.nii.gz``:
-  :func:`rotflow.warp.displacement_jacobian`), ``summary.json`` and ``summary.csv`` (per time: the
-  minimum Jacobian, the folded voxels, det <= 0, and the residual ``|phi_t(A_i) - S[t]_i|`` at the
-  shape's vertices).
-
-The shapes' coordinates follow :mod:`rotflow.io.space`: a shape tagged by its file (3D Slicer's
-``SPACE=LPS``/``RAS``, a ``.srep.json``'s ``CoordinateSystem``) is read in its own space, a target
-tagged otherwise than the source is converted to the source's space, untagged shapes are taken in
-the tagged one's space, or in ``space`` when given (a tag against it is refused), else in RAS.
-
-Outputs are checked before any work (refused if they exist without ``force``, never an input) and
-written atomically, all or none. The companions the user did not name (``OUT-slices.png``,
-``OUT.html``) are replaced, with ``force``, only when they carry rotflow's mark
-(:func:`rotflow.io.atomic.owned_file`); the memory the run needs is checked against the machine's
-from the image's header, before any voxel is read (:func:`memory_need`).
-"""
+"""``rotflow warp``: an image carried along the flow between two corresponding shapes (meshes, point sets or
+medial models' implied boundaries, in the image's world), one time at a time in bounded memory: the volumes,
+the slices picture, the slice viewer and, on request, carried files and ITK fields (docs/images.md lists
+each file and its conventions); outputs are checked before any work and the memory need from the header."""
 
 from __future__ import annotations
 
@@ -81,31 +42,7 @@ _MAX_NODES = 128 ** 3  # Warp.between's default
 
 
 def output_paths(output, fields: bool = False) -> dict:
-    """The files ``rotflow warp -o OUT`` writes, by role.
-
-    Parameters
-    ----------
-    output : str or Path
-        ``OUT.nii.gz``, ``OUT.nii`` or a folder name ``OUT`` (no suffix).
-    fields : bool
-        Whether the fields folder is written.
-
-    Returns
-    -------
-    dict
-        ``volumes`` (the output itself), ``picture`` (``OUT-slices.png``), ``viewer``
-        (``OUT.html``) and, with ``fields``, ``fields`` (the folder ``OUT-fields``), as Paths.
-
-    Raises
-    ------
-    InputError
-        Another suffix, or no name (``""``, ``"."``, ``"/"``).
-
-    Examples
-    --------
-    >>> {k: str(v) for k, v in output_paths("runs/warped.nii.gz", fields=True).items()}
-    {'volumes': 'runs/warped.nii.gz', 'picture': 'runs/warped-slices.png', 'viewer': 'runs/warped.html', 'fields': 'runs/warped-fields'}
-    """
+    """The files ``rotflow warp -o OUT`` writes, by role."""
     from ..io.nifti import image_suffix
 
     out = Path(output)
@@ -131,34 +68,7 @@ def _carried_name(path) -> tuple[str, str]:
 
 
 def carried_paths(output, carry, times: int) -> list:
-    """Where ``rotflow warp -o OUT --carry F`` writes each carried file (see the module).
-
-    Parameters
-    ----------
-    output : str or Path
-        ``OUT.nii.gz``, ``OUT.nii`` or a folder ``OUT``.
-    carry : sequence of str or Path
-        The carried files.
-    times : int
-        The number of output times: one gives a file, more a folder (a series).
-
-    Returns
-    -------
-    list of Path
-        Per carried file, its output: ``OUT-<stem><suffix>`` or the folder ``OUT-<stem>``.
-
-    Raises
-    ------
-    InputError
-        Two carried files that would be written to one name.
-
-    Examples
-    --------
-    >>> [str(p) for p in carried_paths("runs/w.nii.gz", ["lm/landmarks.csv", "hippo.vtk"], 1)]
-    ['runs/w-landmarks.csv', 'runs/w-hippo.vtk']
-    >>> [str(p) for p in carried_paths("runs/w.nii.gz", ["hippo.vtk"], 3)]
-    ['runs/w-hippo']
-    """
+    """Where ``rotflow warp -o OUT --carry F`` writes each carried file (see the module)."""
     base = output_paths(output)["viewer"]  # OUT.html: its stem is OUT's
     stem = base.name[: -len(".html")]
     out, seen = [], {}
@@ -174,38 +84,7 @@ def carried_paths(output, carry, times: int) -> list:
 
 def memory_need(shape, dtype, *, labels: bool = False, fields: bool = False, order: int = 1, times: int = 1,
                 max_nodes: int = _MAX_NODES) -> tuple[int, str]:
-    """The peak working memory of ``rotflow warp`` on an image, bounded from its header before any work.
-
-    Measured: the warp holds the image (as float32, or its labels as integers), one time's output
-    volume, the volumes drawn in ``OUT-slices.png`` (up to :data:`PICTURE_TIMES`), the gzip stream's
-    copy of a frame, with ``order`` 3 the B-spline coefficients (float64, twice while they are
-    computed), with ``fields`` a time's two displacement fields (float32 vectors, each with its
-    written copy) and the Jacobian (float64 and float32); and the field grid, at most ``max_nodes``
-    nodes of :data:`FIELD_BYTES_PER_NODE` bytes.
-
-    Parameters
-    ----------
-    shape : tuple of int
-        The image's voxels.
-    dtype : numpy dtype
-        Its stored type.
-    labels, fields, order, times
-        As :func:`warp_image` takes them (``times``: how many).
-    max_nodes : int
-        The field grid's most nodes.
-
-    Returns
-    -------
-    (int, str)
-        Bytes, and what they are in words.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> n, what = memory_need((450, 450, 450), np.uint8, times=11)
-    >>> round(n / 1e9, 1), what.split(":")[0]
-    (4.2, '36 bytes per voxel')
-    """
+    """The peak working memory of ``rotflow warp`` on an image, bounded from its header before any work."""
     count = int(np.prod([int(s) for s in shape], dtype=object))
     stored = np.dtype(dtype).itemsize
     if labels:
@@ -238,38 +117,7 @@ def _share_inside(points, affine, shape) -> float:
 
 
 def check_in_view(image, shapes: dict, space: str, tagged: bool = False) -> None:
-    """InputError unless most vertices of each shape lie inside the image's field of view.
-
-    Parameters
-    ----------
-    image : rotflow.io.nifti.Image
-    shapes : dict of str -> ndarray (n, 3)
-        Per file name, its points.
-    space : {"ras", "lps"}
-        The shapes' coordinates.
-    tagged : bool
-        Whether ``space`` is what the shapes' files say (their coordinate tags): then the other
-        space cannot be chosen by ``--space`` (a tag against it is refused), and the message says
-        that the tag may be wrong.
-
-    Raises
-    ------
-    InputError
-        Naming the shape, the share of its vertices inside, and, when the other convention
-        would put them inside, the option that says so (the usual RAS/LPS mistake).
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from rotflow.io.nifti import Image
-    >>> im = Image(np.zeros((10, 10, 10)), np.eye(4), None, "scan.nii")
-    >>> check_in_view(im, {"a.vtk": np.full((4, 3), 5.0)}, "ras")  # inside: no error
-    >>> try:
-    ...     check_in_view(im, {"a.vtk": np.array([[-5.0, -5.0, 5.0]] * 4)}, "ras")  # LPS points read as RAS
-    ... except InputError as exc:
-    ...     print(str(exc).split("; ")[1])
-    read as LPS, 100% do: pass --space lps if the shapes are in LPS (3D Slicer models, ITK, ANTs)
-    """
+    """InputError unless most vertices of each shape lie inside the image's field of view."""
     from ..io.nifti import world_affine
 
     other = "lps" if space == "ras" else "ras"
@@ -309,11 +157,9 @@ def _displacement(field, affine, shape):
 
 def _warp_pair(source, target, *, space, max_vertices):
     """The shapes the warp is built from, in one coordinate space (:func:`rotflow.io.space.common_space`).
-
     Meshes or point sets as read; for two medial models, their implied boundaries (the spoke ends,
-    :func:`rotflow.medial.boundary.boundary_mesh`, with the source's triangles for both), held in the
-    space their files resolve to (a ``.srep.json`` in RAS, whatever system it was written in).
-    """
+    :func:`rotflow.medial.boundary.boundary_mesh`, with the source's triangles for both), held in the space
+    their files resolve to (a ``.srep.json`` in RAS, whatever system it was written in)."""
     from .pair import is_medial, load_pair, medial_pair
 
     if not is_medial(source, target):
@@ -336,103 +182,7 @@ def _picture_times(n: int, most: int) -> list[int]:
 def warp_image(image, source, target, output, *, steps: int = 11, times=None, labels: bool = False,
                fields: bool = False, far: str = "still", space: str | None = None, order: int = 1, force: bool = False,
                max_vertices: int | None = None, margin: float | None = None, carry=(), progress=None) -> dict:
-    """``rotflow warp``: the image carried along the flow from shape ``source`` to ``target``.
-
-    Parameters
-    ----------
-    image : str or Path
-        A 3D NIfTI image (``.nii``, ``.nii.gz``) in which ``source`` lies.
-    source, target : str or Path
-        Corresponding 3D shapes (meshes or point sets: the same vertex count and faces), or two
-        medial models of the same structure (warped by their implied boundaries), in the image's
-        world coordinates (their own tags, else ``space``).
-    output : str or Path
-        ``OUT.nii.gz`` / ``OUT.nii`` (one file: 4D, or 3D for one time) or a folder ``OUT``; the
-        companions are named after it (:func:`output_paths`).
-    steps : int
-        Evenly spaced times in [0, 1] (default 11), unless ``times``.
-    times : str or sequence of float, optional
-        Explicit times in [0, 1] (``"0,0.5,1"``); times outside are refused (extrapolation past the
-        shapes is not supported by the data, and the field's grid folds far outside).
-    labels : bool
-        The image is a label map: label-preserving resampling, the stored type kept.
-    fields : bool
-        Also write the displacement fields, Jacobian maps and summary (``OUT-fields``).
-    far : {"still", "rigid"}
-        Far from the shape the warp is the identity, or the shapes' least-squares rigid motion.
-    space : {"ras", "lps"}, optional
-        The shapes' coordinates: RAS (NIfTI's) or LPS (3D Slicer models, ITK, ANTs). Default (None
-        or ``"auto"``): the shapes' own tags, else RAS (:func:`rotflow.io.space.common_space`: a
-        target tagged otherwise than the source is converted; a tag against ``space`` is refused).
-    order : {1, 3}
-        Intensity interpolation: linear or cubic (labels ignore it).
-    force : bool
-        Replace outputs that rotflow wrote.
-    max_vertices : int, optional
-        Refuse larger shapes.
-    margin : float, optional
-        The width (in the shapes' units) over which the field blends into the far field
-        (:meth:`rotflow.warp.Warp.between`; default 0.4 times the shape's RMS radius, measured
-        fold-free on the bent pairs). Points deeper inside the shape than the margin move partly
-        with the far field: for a thick shape whose interior must follow it, give a larger margin
-        and check the summary's folded voxels. At most :data:`MARGIN_MAX_RMS` RMS radii.
-    carry : sequence of str or Path
-        Meshes or point sets (any format :func:`rotflow.io.read_shape` reads; in A's coordinates,
-        ``space``) moved by the same map to each time, ``phi_t(F)``, and written in their own
-        format beside ``output`` (:func:`carried_paths`): landmarks, another structure's mesh.
-        Their vertices are not reordered; faces and the file's metadata are kept.
-    progress : callable, optional
-        Called with 1 after each time written.
-
-    Returns
-    -------
-    dict
-        ``outputs`` (the paths written, by role), ``carried`` (per carried file, its output),
-        ``times``, ``shape`` (the image's), ``rows`` (per time: ``t``, ``residual_max``,
-        ``residual_mean``, and with ``fields`` ``min_jacobian`` and ``folded_voxels``), ``motion``
-        (the largest vertex motion ``|B_i - A_i|``), ``warp`` (margin, spacing, far) and ``space``.
-
-    Warns
-    -----
-    rotflow.notes.Note
-        When the largest vertex residual exceeds :data:`RESIDUAL_NOTE` of the largest vertex
-        motion: the map does not follow the shapes well (a margin too wide or too narrow, a
-        shape too fine for the field grid).
-
-    Raises
-    ------
-    InputError
-        Bad options, shapes that are not 3D or do not correspond, shapes outside the image's
-        field of view (naming ``--space`` when the other convention fits), a margin wider than
-        :data:`MARGIN_MAX_RMS` RMS radii, carried files that are not 3D.
-    rotflow.io.ShapeFileError
-        An input that cannot be read (:class:`rotflow.io.nifti.ImageFileError` for the image, also
-        when the run needs more memory than the machine has: :func:`memory_need`).
-    rotflow.io.OutputError
-        An output that may not be written.
-    ImportError
-        Without nibabel (``io`` extra) or matplotlib (``plot`` extra).
-
-    Examples
-    --------
-    >>> import os, tempfile
-    >>> import nibabel as nib
-    >>> import numpy as np
-    >>> from rotflow import shapes
-    >>> from rotflow.io import Shape, write_shape
-    >>> p, f = shapes.icosphere(2)
-    >>> tmp = tempfile.TemporaryDirectory()
-    >>> a, b, img = (os.path.join(tmp.name, n) for n in ("a.vtk", "b.vtk", "scan.nii.gz"))
-    >>> _ = write_shape(a, Shape(8 * p + 16, f))
-    >>> _ = write_shape(b, Shape(8 * p + [18.0, 16.0, 16.0], f))
-    >>> vol = np.zeros((32, 32, 32), np.float32)
-    >>> vol[10:22, 10:22, 10:22] = 1.0
-    >>> nib.save(nib.Nifti1Image(vol, np.eye(4)), img)
-    >>> info = warp_image(img, a, b, os.path.join(tmp.name, "warped.nii.gz"), steps=3)
-    >>> nib.load(info["outputs"]["volumes"]).shape, sorted(os.path.basename(v) for v in map(str, info["outputs"].values()))
-    ((32, 32, 32, 3), ['warped-slices.png', 'warped.html', 'warped.nii.gz'])
-    >>> tmp.cleanup()
-    """
+    """``rotflow warp``: the image carried along the flow from shape ``source`` to ``target``."""
     from ..io import atomic_paths, check_output, read_shape, write_raw
     from .._optional import require
     from ..io.nifti import VolumeStream, displacement_image, read_image, save_image, world_affine

@@ -298,24 +298,6 @@ def write_folder(out, template: Shape, flow, times, *, fmt: str, force=False, in
         rotflow's, another run writes it) or writing fails (a full disk); nothing is left behind.
     ShapeFileError
         When ``fmt`` is unknown or cannot hold the template (a mesh as ``.csv``).
-
-    Examples
-    --------
-    >>> import os
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> import numpy as np
-    >>> from rotflow import RotationalFlow, shapes, so2
-    >>> from rotflow.io import Shape
-    >>> start = shapes.ellipse(8)
-    >>> quarter = so2.matrix_from_angle(np.pi / 2)
-    >>> flow = RotationalFlow(start, np.eye(2), start @ quarter.T, quarter)
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     out = write_folder(Path(tmp, "turn"), Shape(start, path="ellipse.csv"), flow, [0.0, 0.5, 1.0], fmt=".csv")
-    ...     print(sorted(os.listdir(out)))
-    ...     print((out / "times.csv").read_text().splitlines()[1])
-    ['.rotflow-output.json', 'ellipse_000.csv', 'ellipse_001.csv', 'ellipse_002.csv', 'times.csv']
-    0,0.0,ellipse_000.csv
     """
     out = Path(out)
     stem = Path(template.path).name.split(".")[0] if template.path else "shape"
@@ -400,24 +382,6 @@ def write_pvd(out, template: Shape, flow, times, *, force=False, inputs=(), prog
     ParaView opens the ``.pvd`` as one dataset whose time slider plays the series: each ``DataSet``
     entry carries its ``timestep`` (the shortest decimal of the time that reads back as it) and a
     path relative to the ``.pvd``.
-
-    Examples
-    --------
-    >>> import os
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> import numpy as np
-    >>> from rotflow import RotationalFlow, shapes, so2
-    >>> from rotflow.io import Shape
-    >>> start = shapes.ellipse(8)
-    >>> quarter = so2.matrix_from_angle(np.pi / 2)
-    >>> flow = RotationalFlow(start, np.eye(2), start @ quarter.T, quarter)
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     out = write_pvd(Path(tmp, "turn.pvd"), Shape(start), flow, [0.0, 0.5, 1.0])
-    ...     print(sorted(os.listdir(tmp)), sorted(os.listdir(Path(tmp, "turn")))[1:])
-    ...     print(out.read_text().count('<DataSet timestep="0.5"'))
-    ['turn', 'turn.pvd'] ['turn_000.vtp', 'turn_001.vtp', 'turn_002.vtp']
-    1
     """
     from vtkmodules.vtkIOXML import vtkXMLPolyDataWriter
 
@@ -512,27 +476,6 @@ def write_npz_series(out, template: Shape, flow, times, *, force=False, inputs=(
     OutputError
         When the output may not be written (it exists without ``force``, is an input, is not
         rotflow's, another run writes it) or writing fails (a full disk); nothing is left behind.
-
-    Examples
-    --------
-    >>> import os
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> import numpy as np
-    >>> from rotflow import RotationalFlow, shapes, so2
-    >>> from rotflow.io import Shape
-    >>> start = shapes.ellipse(8)
-    >>> quarter = so2.matrix_from_angle(np.pi / 2)
-    >>> flow = RotationalFlow(start, np.eye(2), start @ quarter.T, quarter)
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     out = write_npz_series(Path(tmp, "turn.npz"), Shape(start), flow, [0.0, 0.5, 1.0], dtype=np.float32)
-    ...     with np.load(out) as series:
-    ...         print({key: series[key].shape for key in series.files})
-    ...         print(bool(np.allclose(series["positions"][-1], start @ quarter.T, atol=1e-6)))
-    ...         print(str(series["rotflow_command"]))
-    {'positions': (3, 8, 2), 'frames': (3, 8, 2, 2), 'times': (3,), 'closed': (), 'rotflow_version': (), 'rotflow_command': ()}
-    True
-    python API
     """
     out = Path(out)
     times = np.asarray(times, dtype=np.float64)
@@ -595,18 +538,6 @@ def write_medial_series(out: Path, flow, times, *, fmt: str, stem: str, progress
         File name stem; files are ``{stem}_{index}{fmt}``.
     progress : callable, optional
         Called with 1 after each time.
-
-    Examples
-    --------
-    >>> import tempfile, pathlib
-    >>> from rotflow.medial import bend_model, ellipsoid_model
-    >>> from rotflow.medial.flow import medial_flows
-    >>> a = ellipsoid_model(3, 5)
-    >>> flow = medial_flows(a, bend_model(a, 0.3), methods=("rotational",))["rotational"]
-    >>> with tempfile.TemporaryDirectory() as d:
-    ...     write_medial_series(pathlib.Path(d) / "s", flow, [0.0, 1.0], fmt=".m3d", stem="m")
-    ...     print(sorted(p.name for p in (pathlib.Path(d) / "s").iterdir()))
-    ['m_000.m3d', 'm_000_boundary.vtp', 'm_001.m3d', 'm_001_boundary.vtp', 'times.csv']
     """
     from ..medial.boundary import boundary_mesh
     from ..medial.flow import BoundaryFlow
@@ -742,22 +673,6 @@ def write_medial_pvd(out, flow, times, *, force=False, inputs=(), progress=None)
     ------
     OutputError
         When the output may not be written or writing fails; nothing is left behind.
-
-    Examples
-    --------
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> import pyvista as pv
-    >>> from rotflow.medial import MedialFlow, bend_model, ellipsoid_model
-    >>> a = ellipsoid_model(3, 5)
-    >>> flow = MedialFlow(a, bend_model(a, 0.3))
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     out = write_medial_pvd(Path(tmp, "m.pvd"), flow, [0.0, 0.5, 1.0])
-    ...     reader = pv.get_reader(out)
-    ...     reader.set_active_time_value(0.5)
-    ...     boundary, spokes = reader.read()
-    >>> reader.time_values, boundary.n_points, spokes.n_cells
-    ([0.0, 0.5, 1.0], 42, 42)
     """
     from xml.etree import ElementTree as ET
 
