@@ -62,3 +62,32 @@ def test_write_medial_pvd(tmp_path):
     reader.set_active_time_value(0.5)
     boundary, spokes = reader.read()
     assert (reader.time_values, boundary.n_points, spokes.n_cells) == ([0.0, 0.5, 1.0], 42, 42)
+
+
+def test_velocity_is_the_closed_form():
+    from rotflow import StraightFlow
+    from rotflow.io.series import velocity
+
+    flow = StraightFlow([[0.0, 0.0]], np.eye(2), [[2.0, 0.0]], np.eye(2))
+    assert (velocity(flow, 0.0).round(9).tolist(), velocity(flow, 0.5).round(9).tolist()) == ([[2.0, 0.0]], [[2.0, 0.0]])
+
+
+def test_step_point_data_interpolates_the_source_arrays_towards_the_target():
+    from rotflow import StraightFlow
+    from rotflow.io.series import step_point_data
+
+    eye = np.tile(np.eye(2), (2, 1, 1))
+    flow = StraightFlow([[0.0, 0.0], [1.0, 0.0]], eye, [[0.0, 2.0], [1.0, 2.0]], eye)
+    a = Shape(flow.positions(0.0), point_data={"heat": np.array([0.0, 1.0])})
+    b = Shape(flow.positions(1.0), point_data={"heat": np.array([2.0, 3.0])})
+    data = step_point_data(a, flow, 0.25, target=b)
+    assert sorted(data) == ['angle', 'displacement', 'frame_e1', 'frame_e2', 'heat', 'velocity']
+    assert (data["heat"].tolist(), data["displacement"][0].tolist()) == ([0.5, 1.5], [0.0, 0.5, 0.0])
+
+
+def test_spoke_polydata():
+    from rotflow.io.series import spoke_polydata
+
+    spokes = spoke_polydata(ellipsoid_model(3, 5))
+    assert (spokes.n_cells, spokes.n_points, spokes.cell_data.active_scalars_name, spokes.cell_data.active_vectors_name) == (
+        42, 84, 'spokeLength', 'spokeDirection')

@@ -1,18 +1,4 @@
-"""Time series of shapes, written frame by frame (never all frames in memory at once).
-
-* a folder of meshes in one format, ``<stem>_<k>.<ext>`` plus ``times.csv`` (and, for ``.vtk`` and
-  ``.vtp``, ParaView's ``OUT.vtk.series`` / ``OUT.vtp.series`` beside the folder ``OUT``, so its
-  time slider gets the times rather than the file index);
-* a ParaView collection: ``OUT.pvd`` with one ``.vtp`` per time in the folder ``OUT/``, time values
-  set, so ParaView's time slider plays it;
-
-VTK files of a series carry point data true at their own time (see :func:`step_point_data`):
-``displacement``, ``velocity``, ``angle``, ``frame_e1`` ... ``frame_e3``, the source's normals
-recomputed on the step's mesh, and the source's other arrays interpolated towards the target's.
-Times are written as the shortest decimal that reads back as the same float (``repr``).
-* ``.npz``: ``positions (T, n, d)``, ``frames (T, n, d, d)``, ``times (T,)``, and ``faces`` or
-  ``closed``; the arrays are streamed into the archive.
-"""
+"""Time series of shapes, written frame by frame (never all frames in memory at once)."""
 
 from __future__ import annotations
 
@@ -74,23 +60,7 @@ def _normals(points, faces) -> np.ndarray:
 
 
 def velocity(flow, t: float, h: float = VELOCITY_STEP) -> np.ndarray:
-    """``d x / d t`` of ``flow.positions`` at ``t``: the flow's closed form where it has one.
-
-    Rotational and straight flows, their aligned and key-frame compositions have ``velocities``
-    (exact). Other flows (the implied boundary of a medial flow) are differentiated numerically
-    (~1e-9 relative): central, ``(x(t + h) - x(t - h)) / 2h``, inside [0, 1]; within ``h`` of an
-    end of [0, 1] (and t in it) one-sided of second order, ``(-3 x(t) + 4 x(t + h) - x(t + 2h)) / 2h``
-    (mirrored at t = 1), so no time outside [0, 1] is evaluated there. Outside [0, 1] (extrapolation)
-    central.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from rotflow import StraightFlow
-    >>> flow = StraightFlow([[0.0, 0.0]], np.eye(2), [[2.0, 0.0]], np.eye(2))
-    >>> velocity(flow, 0.0).round(9).tolist(), velocity(flow, 0.5).round(9).tolist()
-    ([[2.0, 0.0]], [[2.0, 0.0]])
-    """
+    """``d x / d t`` of ``flow.positions`` at ``t``: the flow's closed form where it has one."""
     t = float(t)
     if hasattr(flow, "velocities") and hasattr(getattr(flow, "inner", flow), "velocities"):
         return np.asarray(flow.velocities(t), dtype=np.float64)
@@ -176,51 +146,7 @@ class _StepData:
 
 
 def step_point_data(template: Shape, flow, t: float, points=None, *, target: Shape | None = None) -> dict:
-    """The point data a VTK file of the series holds at time ``t``.
-
-    Parameters
-    ----------
-    template : Shape
-        The source shape: its faces, and its point data to carry on.
-    flow : flow object
-        ``positions(t)`` and, for the frame arrays, ``frames(t)``.
-    t : float
-        The time.
-    points : array_like, shape (n, d), optional
-        ``flow.positions(t)`` if already computed.
-    target : Shape, optional
-        The target shape, whose point data the source's is interpolated towards.
-
-    Returns
-    -------
-    dict of str -> ndarray (n, ...)
-        * ``displacement``: ``x_t - x_0``; ``velocity``: ``d x_t / d t``, the flow's closed form
-          (:func:`velocity`); both with 3 components (z = 0 in 2D);
-        * with ``flow.frames``: ``angle``, the rotation angle from the frames at 0 to those at t
-          (:func:`rotflow.so3.geodesic_angle`), and ``frame_e1``, ``frame_e2`` (, ``frame_e3``),
-          the columns of ``flow.frames(t)``; a ``frames`` array of the template is replaced by
-          ``flow.frames(t)`` flattened row-major;
-        * each normals array of the template (a name containing ``normal``, any case, with 3
-          components) recomputed on the step's mesh: area-weighted unit vertex normals
-          (:func:`rotflow.frames.mesh_normals`), in the template's float type;
-        * each other array of the template the target has with the same name and shape:
-          unchanged when the two are equal; else, for floating-point arrays, ``(1 - t) a0 + t a1``;
-          for integer and boolean arrays (labels, counts, colours), never a value in between, the
-          nearer end's (``a0`` for t < 0.5, ``a1`` from 0.5), in the source's dtype; the rest is
-          dropped, with one warning (:class:`UserWarning`) naming the arrays.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from rotflow import StraightFlow
-    >>> flow = StraightFlow([[0.0, 0.0], [1.0, 0.0]], np.tile(np.eye(2), (2, 1, 1)), [[0.0, 2.0], [1.0, 2.0]], np.tile(np.eye(2), (2, 1, 1)))
-    >>> a, b = Shape(flow.positions(0.0), point_data={"heat": np.array([0.0, 1.0])}), Shape(flow.positions(1.0), point_data={"heat": np.array([2.0, 3.0])})
-    >>> data = step_point_data(a, flow, 0.25, target=b)
-    >>> sorted(data)
-    ['angle', 'displacement', 'frame_e1', 'frame_e2', 'heat', 'velocity']
-    >>> data["heat"].tolist(), data["displacement"][0].tolist()
-    ([0.5, 1.5], [0.0, 0.5, 0.0])
-    """
+    """The point data a VTK file of the series holds at time ``t``."""
     pts = flow.positions(float(t)) if points is None else points
     return _StepData(template, flow, target)(float(t), pts)
 
@@ -243,62 +169,11 @@ def _iterate(flow, times, progress):
 
 def write_folder(out, template: Shape, flow, times, *, fmt: str, force=False, inputs=(), progress=None, target=None,
                  binary=None) -> Path:
-    """Write one mesh (or curve) file per time into the folder ``out``.
-
-    The files are ``<stem>_<k>.<ext>`` (k zero-padded to at least 3 digits; GIfTI frames are
-    ``<stem>_<k>.surf.gii``, the name Workbench needs for a surface) and ``times.csv``, whose
-    rows ``index,t,file`` give each file's time. The folder is written atomically and marked as
-    rotflow's (:func:`rotflow.io.atomic.atomic_paths`), so a later run may replace it with ``force``.
-
-    In ``.vtk`` and ``.vtp`` each file carries the point data of its time (:func:`step_point_data`)
-    and the template's coordinate tag (``meta["space"]``, 3D Slicer's ``SPACE``), and ParaView's
-    ``<out><ext>.series`` is written beside the folder (``frames.vtk.series`` for ``frames/``; JSON,
-    ``{"file-series-version": "1.0", "files": [{"name": "frames/<stem>_000.vtk", "time": 0.0},
-    ...]}``, names relative to it), which ParaView opens as one dataset with these times; it is
-    renamed into place with the folder. Other formats hold the points and faces only.
-
-    Parameters
-    ----------
-    out : str or Path
-        The folder to write.
-    template : Shape
-        The shape whose faces (or ``closed``) every frame keeps; its file name's stem names the
-        files (``shape`` when it has no path).
-    flow : flow object
-        Anything with ``positions(t)`` (an ``(n, d)`` array per time), such as
-        :class:`rotflow.RotationalFlow`; with ``iter_positions(times)`` the positions are computed
-        a few frames at a time.
-    times : sequence of float
-        The times to write, in order; usually in [0, 1].
-    fmt : str
-        The files' suffix, with its dot (``".vtk"``, ``".ply"``, ``".csv"``, ...); any format
-        :func:`rotflow.io.write_shape` writes that holds the template.
-    force : bool
-        Replace an existing output that rotflow wrote (see :mod:`rotflow.io.atomic`).
-    inputs : iterable of str or Path
-        The run's input files, which the output must not be nor hold.
-    progress : callable, optional
-        Called with 1 after each file as the work advances (one per time),
-        e.g. a progress bar's ``update``.
-    target : Shape, optional
-        The target shape, whose point data the template's is interpolated towards (VTK formats).
-    binary : bool, optional
-        Binary or ASCII files, for ``.vtk``, ``.vtp``, ``.ply`` and ``.stl`` (default: the
-        template's file's encoding, see :func:`rotflow.io.write_shape`).
-
-    Returns
-    -------
-    Path
-        ``out``, as a Path.
-
-    Raises
-    ------
-    OutputError
-        When the output may not be written (it exists without ``force``, is an input, is not
-        rotflow's, another run writes it) or writing fails (a full disk); nothing is left behind.
-    ShapeFileError
-        When ``fmt`` is unknown or cannot hold the template (a mesh as ``.csv``).
-    """
+    """Write one mesh (or curve) file per time into the folder ``out``. The files are ``<stem>_<k>.<ext>`` (k
+    zero-padded to at least 3 digits; GIfTI frames are ``<stem>_<k>.surf.gii``, the name Workbench needs
+    for a surface) and ``times.csv``, whose rows ``index,t,file`` give each file's time. The folder is
+    written atomically and marked as rotflow's (:func:`rotflow.io.atomic.atomic_paths`), so a later run may
+    replace it with ``force``."""
     out = Path(out)
     stem = Path(template.path).name.split(".")[0] if template.path else "shape"
     width = max(3, len(str(len(times) - 1)))
@@ -330,59 +205,9 @@ def write_folder(out, template: Shape, flow, times, *, fmt: str, force=False, in
 
 
 def write_pvd(out, template: Shape, flow, times, *, force=False, inputs=(), progress=None, target=None, binary=None) -> Path:
-    """Write ``out`` (``.pvd``) and its folder of ``.vtp`` files, one per time.
-
-    The folder is ``out`` without its suffix; it holds ``<name>_<k>.vtp`` (raw appended binary,
-    uncompressed). The ``.pvd`` collection lists them with their times and is renamed into place
-    last, so a complete ``.pvd`` means complete data.
-
-    Parameters
-    ----------
-    out : str or Path
-        The ``.pvd`` file to write.
-    template : Shape
-        The shape whose faces (or ``closed``) every frame keeps (2D points get z = 0, a curve is a
-        polyline). Each file carries the point data of its time (:func:`step_point_data`:
-        ``displacement``, ``velocity``, ``angle``, ``frame_e1`` ..., the template's normals
-        recomputed, its other arrays interpolated towards ``target``'s) and the template's
-        coordinate tag as the field data ``SPACE`` (``meta["space"]``, as 3D Slicer writes it).
-    flow : flow object
-        Anything with ``positions(t)`` (an ``(n, d)`` array per time), such as
-        :class:`rotflow.RotationalFlow`; with ``iter_positions(times)`` the positions are computed
-        a few frames at a time.
-    times : sequence of float
-        The times to write, in order; usually in [0, 1].
-    force : bool
-        Replace an existing output that rotflow wrote (see :mod:`rotflow.io.atomic`).
-    inputs : iterable of str or Path
-        The run's input files, which the output must not be nor hold.
-    progress : callable, optional
-        Called with 1 after each file as the work advances (one per time),
-        e.g. a progress bar's ``update``.
-    target : Shape, optional
-        The target shape, whose point data the template's is interpolated towards.
-    binary : bool, optional
-        Raw appended binary ``.vtp`` files (True, the default whatever the template was read
-        from: a collection is for ParaView, which reads either, and ASCII takes twice the time
-        and space) or ASCII ones (False).
-
-    Returns
-    -------
-    Path
-        ``out``, as a Path.
-
-    Raises
-    ------
-    OutputError
-        When the output may not be written (it exists without ``force``, is an input, is not
-        rotflow's, another run writes it) or writing fails (a full disk); nothing is left behind.
-
-    Notes
-    -----
-    ParaView opens the ``.pvd`` as one dataset whose time slider plays the series: each ``DataSet``
-    entry carries its ``timestep`` (the shortest decimal of the time that reads back as it) and a
-    path relative to the ``.pvd``.
-    """
+    """Write ``out`` (``.pvd``) and its folder of ``.vtp`` files, one per time. The folder is ``out`` without
+    its suffix; it holds ``<name>_<k>.vtp`` (raw appended binary, uncompressed). The ``.pvd`` collection
+    lists them with their times and is renamed into place last, so a complete ``.pvd`` means complete data."""
     from vtkmodules.vtkIOXML import vtkXMLPolyDataWriter
 
     from .vtk import polydata
@@ -434,49 +259,9 @@ def _npy_header(fh, shape, dtype) -> None:
 
 
 def write_npz_series(out, template: Shape, flow, times, *, force=False, inputs=(), progress=None, dtype=np.float64) -> Path:
-    """Write positions, frames and times to ``out`` (``.npz``), streamed into the archive.
-
-    Two passes over the times (positions, then frames), each member written as it is computed, so
-    memory does not grow with the number of times and nothing but the archive touches the disk.
-
-    The archive (uncompressed, zip64) holds ``positions`` ``(T, n, d)``, ``frames``
-    ``(T, n, d, d)``, ``times`` ``(T,)`` as float64, ``faces`` for a mesh or ``closed`` for a
-    curve or point set, and the provenance strings ``rotflow_version`` and ``rotflow_command``
-    (:func:`rotflow.io.provenance.arrays`); ``np.load`` reads it.
-
-    Parameters
-    ----------
-    out : str or Path
-        The ``.npz`` file to write.
-    template : Shape
-        The shape whose faces (or ``closed``) every frame keeps.
-    flow : flow object
-        Anything with ``positions(t)`` (an ``(n, d)`` array per time) and ``frames(t)``
-        (``(n, d, d)``), such as :class:`rotflow.RotationalFlow`; with ``iter_positions(times)``
-        the positions are computed a few frames at a time.
-    times : sequence of float
-        The times to write, in order; usually in [0, 1].
-    force : bool
-        Replace an existing output that rotflow wrote (see :mod:`rotflow.io.atomic`).
-    inputs : iterable of str or Path
-        The run's input files, which the output must not be nor hold.
-    progress : callable, optional
-        Called with 0.5 after each time of each pass as the work advances (one per time in all),
-        e.g. a progress bar's ``update``.
-    dtype : numpy dtype
-        The type of ``positions`` and ``frames`` (``np.float32`` halves the file).
-
-    Returns
-    -------
-    Path
-        ``out``, as a Path.
-
-    Raises
-    ------
-    OutputError
-        When the output may not be written (it exists without ``force``, is an input, is not
-        rotflow's, another run writes it) or writing fails (a full disk); nothing is left behind.
-    """
+    """Write positions, frames and times to ``out`` (``.npz``), streamed into the archive. Two passes over the
+    times (positions, then frames), each member written as it is computed, so memory does not grow with the
+    number of times and nothing but the archive touches the disk."""
     out = Path(out)
     times = np.asarray(times, dtype=np.float64)
     n, d = template.points.shape
@@ -517,28 +302,7 @@ def default_format(shape: Shape) -> str:
 
 def write_medial_series(out: Path, flow, times, *, fmt: str, stem: str, progress=None) -> None:
     """Into the (temporary) folder ``out``: one model file per time in ``fmt``, its implied boundary
-    (``_boundary.vtp``, coarse, in lattice order) and ``times.csv``.
-
-    Beside a ``.srep.json`` the boundary is written in the file's ``CoordinateSystem`` (LPS for new
-    models, as Slicer writes them) and carries 3D Slicer's ``SPACE`` tag of it, so that Slicer
-    draws the boundary on its s-rep; beside other formats it holds the model's coordinates, tagged
-    when their system is known (:func:`rotflow.io.space.space_tag`).
-
-    Parameters
-    ----------
-    out : pathlib.Path
-        Folder to write into (made if missing).
-    flow : MedialFlow or MedialStraightFlow
-        The interpolation.
-    times : sequence of float
-        Times in [0, 1], one model file each.
-    fmt : {".srep.json", ".xml", ".m3d"}
-        Model file format.
-    stem : str
-        File name stem; files are ``{stem}_{index}{fmt}``.
-    progress : callable, optional
-        Called with 1 after each time.
-    """
+    (``_boundary.vtp``, coarse, in lattice order) and ``times.csv``."""
     from ..medial.boundary import boundary_mesh
     from ..medial.flow import BoundaryFlow
     from .medial import write_medial
@@ -566,38 +330,7 @@ def write_medial_series(out: Path, flow, times, *, fmt: str, stem: str, progress
 
 
 def spoke_polydata(model):
-    """The model's spokes as a ``pyvista.PolyData`` of line cells, one per spoke.
-
-    Spoke ``k`` is the line cell ``(2k, 2k + 1)`` from its base (the skeletal point; a crest
-    spoke's own tail) to its tip, ``base + length * direction``; the spokes are listed as the
-    implied boundary's points are (:func:`~rotflow.medial.boundary.boundary_points`): up spokes in
-    atom order, down spokes, then crest spokes in crest order, so tip ``k`` is boundary point ``k``.
-    Cell data: ``spokeLength`` (active scalars) and ``spokeDirection`` (unit, active vectors), the
-    arrays and active attributes of Slicer's legacy spoke files; ``spokeKind``
-    (:data:`SPOKE_KINDS`: 0 up, 1 down, 2 crest) and ``atom`` (the spoke's atom).
-
-    Parameters
-    ----------
-    model : MedialModel
-        The model.
-
-    Returns
-    -------
-    pyvista.PolyData
-        ``2 (2 n + m)`` points and ``2 n + m`` lines (n atoms, m crest spokes).
-
-    Raises
-    ------
-    ImportError
-        Without pyvista (``pip install 'rotflow[io]'``).
-
-    Examples
-    --------
-    >>> from rotflow.medial import ellipsoid_model
-    >>> spokes = spoke_polydata(ellipsoid_model(3, 5))
-    >>> spokes.n_cells, spokes.n_points, spokes.cell_data.active_scalars_name, spokes.cell_data.active_vectors_name
-    (42, 84, 'spokeLength', 'spokeDirection')
-    """
+    """The model's spokes as a ``pyvista.PolyData`` of line cells, one per spoke."""
     from .._optional import require
 
     pv = require("pyvista", "the spokes of a medial model")
@@ -636,44 +369,7 @@ def _vtp_bytes(mesh) -> bytes:
 
 
 def write_medial_pvd(out, flow, times, *, force=False, inputs=(), progress=None) -> Path:
-    """A ParaView collection of a medial interpolation: per time the implied boundary and the spokes.
-
-    ``out`` (``.pvd``) lists two datasets per time, both with the time's ``timestep``: ``part="0"``
-    ``name="boundary"``, the implied boundary mesh (``OUT/OUT_<k>.vtp``, with the point data of
-    :func:`rotflow.io.series.step_point_data`, as a mesh series has), and ``part="1"``
-    ``name="spokes"``, :func:`spoke_polydata` of ``flow.model(t)`` (``OUT/OUT_spokes_<k>.vtp``).
-    Both carry the provenance field data (:func:`rotflow.io.vtk.tag_provenance`) and, when the
-    model's system is known (:func:`rotflow.io.space.space_tag`), 3D Slicer's ``SPACE`` tag; the ``.pvd`` the
-    provenance comment.
-    ParaView's PVD reader gives a multiblock of the two named blocks per time; pyvista's
-    ``PVDReader`` a ``MultiBlock`` of the two (boundary first, as its datasets are sorted by part).
-    Written atomically: the folder first, the ``.pvd`` last.
-
-    Parameters
-    ----------
-    out : str or Path
-        The ``.pvd`` file; its folder is ``out`` without the suffix.
-    flow : MedialFlow or MedialStraightFlow
-        The interpolation.
-    times : sequence of float
-        The times, in order.
-    force : bool
-        Replace an existing output that rotflow wrote (see :mod:`rotflow.io.atomic`).
-    inputs : iterable of str or Path
-        The run's input files, which the output must not be nor hold.
-    progress : callable, optional
-        Called with 1 after each time.
-
-    Returns
-    -------
-    Path
-        ``out``.
-
-    Raises
-    ------
-    OutputError
-        When the output may not be written or writing fails; nothing is left behind.
-    """
+    """A ParaView collection of a medial interpolation: per time the implied boundary and the spokes."""
     from xml.etree import ElementTree as ET
 
     from ..medial.boundary import boundary_mesh
