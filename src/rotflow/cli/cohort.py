@@ -698,7 +698,7 @@ def cmd_distances(args) -> int:
     k = len(args.files)
     bar = args.display.counter(k * (k - 1) // 2, "pairs", unit="pair") if k >= 2 else None
     info = distances(args.files, args.output, workers=args.workers, scheduler=args.scheduler, progress=bar,
-                            groups=args.groups, **_cohort_kwargs(args))
+                     groups=args.groups, **_cohort_kwargs(args))
     if args.json:
         fails, triples, worst = info["triangle"]
         print_json({**info, "triangle": {"fails": fails, "triples": triples, "worst": worst}})

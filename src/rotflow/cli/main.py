@@ -5,7 +5,6 @@ each command's code is in its module, imported when it runs."""
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import signal
 import sys

@@ -188,9 +188,8 @@ def write_animation(job: Job) -> None:
     _picture_budget(job)
     paths, faces = job.paths(job.times)
     begin(f"writing {job.out}", f"wrote {job.out}")
-    closed = True if job.medial else job.shape.closed
     with atomic_paths(job.out, force=job.force, inputs=job.inputs) as (tmp,):
-        frames = plots.animation_frames(paths, job.times, faces=faces, closed=closed, title=job.title)
+        frames = plots.animation_frames(paths, job.times, faces=faces, closed=job.shape.closed, title=job.title)
         plots.write_animation(tmp, frames if job.progress is None else _counted(frames, job.progress), fps=job.fps)
 
 

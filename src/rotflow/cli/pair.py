@@ -1,8 +1,6 @@
-"""What a front end does with a pair of shapes: load, check, build the flow, compare, write.
-``rotflow.cli.main`` parses the command line into these functions' keyword arguments and prints;
-``rotflow.cli.batch`` reads a manifest into them and schedules. Neither knows the other. The options a pair
-takes are declared once here (:data:`PAIR_OPTIONS`): the command line adds all of them, a batch manifest
-row may use those marked ``in_batch``."""
+"""The pair pipeline: read and check two shapes, build their flows, and ``rotflow compare`` and ``rotflow check``
+(:mod:`rotflow.cli.outputs` writes them). The options a pair takes are declared once here
+(:data:`PAIR_OPTIONS`): the command line adds all of them, a batch manifest row those marked ``in_batch``."""
 
 from __future__ import annotations
 
@@ -437,7 +435,7 @@ def _in_space_of(a, source, k, path):
     return common_space([(source, a), (path, k)])[1][1]
 
 
-# -- writing ---------------------------------------------------------------------------------------
+# -- what outputs need ----------------------------------------------------------------------------
 
 def _title(source, target) -> str:
     return f"{Path(source).name} -> {Path(target).name}"

@@ -427,9 +427,9 @@ def cmd_warp(args) -> int:
     count = len(time_grid(args.steps, times))
     bar = args.display.counter(count, "times", unit="time")
     info = warp_image(args.image, args.source, args.target, args.output, steps=args.steps, times=times,
-                              labels=args.labels, fields=args.fields, far=args.far, space=args.space, order=args.order,
-                              force=args.force, max_vertices=args.max_vertices, margin=args.margin,
-                              carry=args.carry or (), progress=bar)
+                      labels=args.labels, fields=args.fields, far=args.far, space=args.space, order=args.order,
+                      force=args.force, max_vertices=args.max_vertices, margin=args.margin,
+                      carry=args.carry or (), progress=bar)
     if args.json:
         print_json(info)
     elif not args.quiet:
