@@ -30,7 +30,8 @@ from ..io import provenance
 from .stages import begin
 from ..limits import MAX_MANIFEST_BYTES
 from ..notes import plural
-from .pair import ENCODING_OPTIONS, OUTPUT_OPTIONS, PAIR_OPTIONS, InputError
+from ..errors import InputError
+from .pair import ENCODING_OPTIONS, OUTPUT_OPTIONS, PAIR_OPTIONS
 
 METRICS = ("max_fa", "fa_excess", "size_dev", "folds", "closest")
 SUMMARY_FIELDS = ["source", "target", "output", "status", "seconds", "error"] + [
@@ -284,6 +285,7 @@ def pair_job(row: dict, force: bool = False, replace: bool | None = None) -> dic
     an Exception (a failure is the result's status). ``force`` replaces any existing output and
     record; ``replace`` (default ``force``) only rotflow's own, as :func:`record_state` found them."""
     from . import pair as pipeline
+    from .outputs import interpolate
     from ..io import atomic_paths, check_output
 
     replace = force if replace is None else (force or replace)
@@ -294,7 +296,7 @@ def pair_job(row: dict, force: bool = False, replace: bool | None = None) -> dic
         ours = force or _read_record(mpath) is not None  # a file the user put there is replaced only with --force
         check_output(mpath, force=ours, inputs=[row["source"], row["target"]], folder=False)  # before any work
         state = _inputs_of(row)  # the inputs as read now, before the pair reads them
-        pipeline.interpolate(row["source"], row["target"], row["output"], force=replace, **opts)
+        interpolate(row["source"], row["target"], row["output"], force=replace, **opts)
         opts.pop("format", None), opts.pop("fps", None), opts.pop("method", None), opts.pop("binary", None)
         rows = pipeline.compare(row["source"], row["target"], **opts)
         flat = {f"{m}_{k}": rows[m][k] for m in rows for k in METRICS}
@@ -321,7 +323,7 @@ def serve() -> None:
     os.dup2(os.open(os.devnull, os.O_WRONLY), 1)
     quiet_process()
     terminate_on_signals()
-    from . import pair  # noqa: F401  (before "ready": a pair's time limit excludes the start)
+    from . import outputs  # noqa: F401  (with the pair pipeline, before "ready", so a pair's time limit excludes it)
     from ..io import series, vtk  # noqa: F401
 
     results.write("ready\n")
@@ -391,7 +393,7 @@ def _clean_after_kill(output: str) -> None:
 
 def run_pair(row: dict, force: bool = False, timeout: float = DEFAULT_TIMEOUT, command: str | None = None) -> dict:
     """One row as a dask task: its recorded metrics if it is complete (:func:`record_state`), else
-    the result of running it in the worker's pair process (:func:`_run_child`); ``command`` is the
+    the result of running it (:func:`rotflow.cli.outputs.interpolate`, :func:`rotflow.cli.pair.compare`) in the worker's pair process (:func:`_run_child`); ``command`` is the
     batch's command line, which the pair's files record. The result holds ``source``, ``target``,
     ``output``, ``status`` ("ok", "failed", "timed out", "skipped (complete)"), ``error`` (one
     line), ``seconds`` and the metrics of :data:`SUMMARY_FIELDS`; a failing pair never raises."""

@@ -1,50 +1,29 @@
-"""What a front end does with a pair of shapes: load, check, build the flow, compare, write.
-
-``rotflow.cli.main`` parses the command line into these functions' keyword arguments and prints;
-``rotflow.cli.batch`` reads a manifest into them and schedules. Neither knows the other. The options a
-pair takes are declared once here (:data:`PAIR_OPTIONS`): the command line adds all of them, a
-batch manifest row may use those marked ``in_batch``.
-
-Every user error is an :class:`InputError`, :class:`~rotflow.io.ShapeFileError` or
-:class:`~rotflow.io.OutputError`: one line naming the user's file and the problem.
-"""
+"""The pair pipeline: read and check two shapes, build their flows, and ``rotflow compare`` and ``rotflow check``
+(:mod:`rotflow.cli.outputs` writes them). The options a pair takes are declared once here
+(:data:`PAIR_OPTIONS`): the command line adds all of them, a batch manifest row those marked ``in_batch``."""
 
 from __future__ import annotations
 
-import shutil
+import json
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .stages import begin, stage
-from ..limits import COORD_MAX, MAX_ANIMATION_FRAMES, MAX_MARKED_VERTICES, MAX_PICTURE_VALUES, MAX_STEPS, MAX_VERTICES, VERTICES_ENV
+from ..errors import InputError
+from ..limits import COORD_MAX, MAX_STEPS, MAX_VERTICES, VERTICES_ENV
 from ..notes import plural
 
 __all__ = [
-    "InputError", "PAIR_OPTIONS", "TIMES_OPTION", "OUTPUT_OPTIONS", "time_grid", "parse_times", "parse_key",
-    "load_pair", "check_pair", "build_flow", "compare", "summaries", "interpolate", "is_medial", "check",
+    "PAIR_OPTIONS", "TIMES_OPTION", "OUTPUT_OPTIONS", "time_grid", "parse_times", "parse_key",
+    "load_pair", "check_pair", "build_flow", "compare", "summaries", "is_medial", "check",
     "require_for_output",
 ]
 
 #: Shapes smaller than this are refused: their squared distances are subnormal or underflow to 0.
 COORD_MIN_EXTENT = 1e-100
-
-
-class InputError(ValueError):
-    """A problem with the user's input, reported as one line and exit code 2.
-
-    A :class:`ValueError`, so that callers catching bad input in general catch it too. The message
-    names the option or file at fault.
-
-    Examples
-    --------
-    >>> try:
-    ...     time_grid(steps=1)
-    ... except InputError as err:
-    ...     print(err)
-    --steps: expected 2 to 100000, got 1
-    """
 
 
 @dataclass(frozen=True)
@@ -113,38 +92,10 @@ DEFAULTS["binary"] = None  # VTK, PLY and STL outputs: binary (True), ASCII (Fal
 # -- times and keys --------------------------------------------------------------------------------
 
 def parse_times(text) -> list[float]:
-    """Times as a list of floats: ``"0,0.5,1"``, ``"0 0.5 1"``, or a sequence of such items.
-
-    The one parser of times for every command (``--times`` of the pair commands and of ``warp``,
-    the ``--times`` of a batch manifest row): commas and white space both separate numbers, so
-    ``--times 0,0.5,1``, ``--times 0 0.5 1`` (argparse gives the tokens as a list) and a quoted
-    ``--times "0 0.5 1"`` are the same times.
-
-    Parameters
-    ----------
-    text : str or sequence of (str or float)
-        Numbers separated by commas and/or white space (empty items are skipped), or a sequence
-        of numbers or of such texts.
-
-    Returns
-    -------
-    list of float
-        In the given order; not checked for range or finiteness (see :func:`time_grid`).
-
-    Raises
-    ------
-    InputError
-        If an item is not a number (naming it).
-
-    Examples
-    --------
-    >>> parse_times("0, 0.25,1,")
-    [0.0, 0.25, 1.0]
-    >>> parse_times(["0", "0.5,0.75", "1"]), parse_times("0 0.5\t1")
-    ([0.0, 0.5, 0.75, 1.0], [0.0, 0.5, 1.0])
-    >>> parse_times([0, 1])
-    [0.0, 1.0]
-    """
+    """Times as a list of floats: ``"0,0.5,1"``, ``"0 0.5 1"``, or a sequence of such items. The one parser of
+    times for every command (``--times`` of the pair commands and of ``warp``, the ``--times`` of a batch
+    manifest row): commas and white space both separate numbers, so ``--times 0,0.5,1``, ``--times 0 0.5
+    1`` (argparse gives the tokens as a list) and a quoted ``--times "0 0.5 1"`` are the same times."""
     import re
 
     items = [text] if isinstance(text, str) else list(text)
@@ -164,34 +115,7 @@ def _times_text(times) -> str:
 
 
 def time_grid(steps: int = 11, times=None) -> np.ndarray:
-    """The times of a run: ``times`` if given, else ``steps`` evenly spaced in [0, 1].
-
-    Parameters
-    ----------
-    steps : int
-        Number of evenly spaced times in [0, 1], from 2 to :data:`MAX_STEPS`; ignored when
-        ``times`` is given.
-    times : str or sequence of float, optional
-        Explicit times (see :func:`parse_times`), at most :data:`MAX_STEPS` of them, finite and of
-        magnitude up to 1e6 (outside [0, 1] the flow extrapolates).
-
-    Returns
-    -------
-    ndarray of float64, shape (T,)
-
-    Raises
-    ------
-    InputError
-        If ``steps`` is not an integer in range, or ``times`` is empty, not numbers, not finite,
-        too large or too many.
-
-    Examples
-    --------
-    >>> time_grid(5).tolist()
-    [0.0, 0.25, 0.5, 0.75, 1.0]
-    >>> time_grid(times="0,0.1,1").tolist()
-    [0.0, 0.1, 1.0]
-    """
+    """The times of a run: ``times`` if given, else ``steps`` evenly spaced in [0, 1]."""
     if times is not None:
         t = np.asarray(parse_times(times), dtype=np.float64)
         if t.size == 0 or not np.all(np.isfinite(t)) or np.any(np.abs(t) > 1e6):
@@ -209,32 +133,7 @@ def time_grid(steps: int = 11, times=None) -> np.ndarray:
 
 
 def parse_key(spec) -> tuple[str, float]:
-    """``"shape.csv@0.5"`` (or a ``(path, t)`` pair) as ``(path, t)`` with 0 < t < 1.
-
-    Parameters
-    ----------
-    spec : str or (path, float)
-        ``"SHAPE@T"`` (split at the last ``@``, so the path may contain one) or a pair.
-
-    Returns
-    -------
-    path : str
-        The key shape's file (not checked here).
-    t : float
-        Its time, strictly between 0 and 1.
-
-    Raises
-    ------
-    InputError
-        If the text has no ``@`` or no path, the time is not a number or not in (0, 1).
-
-    Examples
-    --------
-    >>> parse_key("mid.csv@0.5")
-    ('mid.csv', 0.5)
-    >>> parse_key(("mid.csv", "0.25"))
-    ('mid.csv', 0.25)
-    """
+    """``"shape.csv@0.5"`` (or a ``(path, t)`` pair) as ``(path, t)`` with 0 < t < 1."""
     if isinstance(spec, str):
         path, sep, t = spec.rpartition("@")
         if not sep or not path:
@@ -293,52 +192,9 @@ def _read(path, *, closed, max_vertices):
 
 
 def load_pair(source, target, *, open_curves: bool = False, max_vertices: int | None = None, space: str | None = None):
-    """Read two shape files and check that they correspond (same dimension, count and faces).
-
-    Both are then in one coordinate space (:func:`rotflow.io.space.common_space`: a target tagged
-    otherwise than the source is converted to the source's space; a tag against ``space`` refused).
-
-    Parameters
-    ----------
-    source, target : str or path-like
-        The shape files; the suffix chooses the reader (:func:`rotflow.io.read_shape`).
-    open_curves : bool
-        Read curves as open polylines (default: closed, or as the file says).
-    max_vertices : int, optional
-        Refuse files with more vertices (default the library's cap,
-        :func:`rotflow.io.limits.max_vertices`).
-    space : {"ras", "lps"}, optional
-        The space the user gave (``rotflow warp --space``); default: from the files' tags.
-
-    Returns
-    -------
-    a, b : rotflow.io.Shape
-        The two shapes, vertices in the files' order, in one space (``meta["space"]``, when known).
-
-    Raises
-    ------
-    rotflow.io.ShapeFileError
-        If a file cannot be read as a shape.
-    InputError
-        If a name is empty, ``max_vertices`` is not positive, a shape has fewer than 3 points, zero
-        or subnormal extent or coordinates beyond +-1e12, or the shapes do not correspond
-        (:func:`check_pair`).
-
-    Examples
-    --------
-    >>> import os, tempfile
-    >>> from rotflow import shapes
-    >>> from rotflow.io import Shape, write_shape
-    >>> tmp = tempfile.TemporaryDirectory()
-    >>> source, target = os.path.join(tmp.name, "a.csv"), os.path.join(tmp.name, "b.csv")
-    >>> curve = shapes.bladder(40)
-    >>> _ = write_shape(source, Shape(curve))
-    >>> _ = write_shape(target, Shape(shapes.similarity_2d(curve, angle=2.0, scale=1.5)))
-    >>> a, b = load_pair(source, target)
-    >>> a.kind, a.closed, b.points.shape
-    ('curve', True, (40, 2))
-    >>> tmp.cleanup()
-    """
+    """Read two shape files and check that they correspond (same dimension, count and faces). Both are then in
+    one coordinate space (:func:`rotflow.io.space.common_space`: a target tagged otherwise than the source
+    is converted to the source's space; a tag against ``space`` refused)."""
     closed = False if open_curves else None
     a = _read(source, closed=closed, max_vertices=max_vertices)
     b = _read(target, closed=closed, max_vertices=max_vertices)
@@ -349,39 +205,9 @@ def load_pair(source, target, *, open_curves: bool = False, max_vertices: int | 
 
 
 def check_pair(name_a, a, name_b, b) -> None:
-    """InputError naming the file that differs, and where, unless ``a`` and ``b`` correspond.
-
-    Shapes correspond when they have the same dimension, the same number of vertices and, for
-    meshes, the very same faces (vertex ``i`` of one is vertex ``i`` of the other).
-
-    Parameters
-    ----------
-    name_a : str or path-like
-        How to name ``a`` in a message (its file).
-    a : rotflow.io.Shape
-        The first shape.
-    name_b : str or path-like
-        How to name ``b`` in a message.
-    b : rotflow.io.Shape
-        The shape checked against ``a``.
-
-    Raises
-    ------
-    InputError
-        On a difference in dimension, vertex count, presence of faces, face count, or the first
-        differing triangle.
-
-    Examples
-    --------
-    >>> from rotflow import shapes
-    >>> from rotflow.io import Shape
-    >>> c = shapes.ellipse(8)
-    >>> check_pair("a.csv", Shape(c), "b.csv", Shape(2 * c))  # corresponds: no error
-    >>> check_pair("a.csv", Shape(c), "c.csv", Shape(c[:-1]))
-    Traceback (most recent call last):
-        ...
-    rotflow.cli.pair.InputError: c.csv: has 7 vertices but a.csv has 8; the shapes must correspond vertex by vertex
-    """
+    """InputError naming the file that differs, and where, unless ``a`` and ``b`` correspond. Shapes
+    correspond when they have the same dimension, the same number of vertices and, for meshes, the very
+    same faces (vertex ``i`` of one is vertex ``i`` of the other)."""
     if a.dim != b.dim:
         raise InputError(f"{name_b}: has {b.dim}D points but {name_a} has {a.dim}D points")
     if len(a.points) != len(b.points):
@@ -413,60 +239,7 @@ def load_keys(keys, a, source, *, max_vertices=None):
 
 def build_flow(a, b, *, source, target, method="rotational", frame_method="auto", align="auto", keys=(), axis_sign="auto",
                neighbours=8, project_frames=False, max_vertices=None):
-    """The flow between two loaded shapes, frames from the files (``frame_method="data"``) or the data.
-
-    Parameters
-    ----------
-    a, b : rotflow.io.Shape
-        Corresponding shapes (see :func:`check_pair`), S[0] and S[1].
-    source, target : str or path-like
-        Their files, to name in messages (and to check key shapes against).
-    method : {"rotational", "straight"}
-        The rotational flow or the straight-line baseline.
-    frame_method : {"auto", "neighbourhood", "normals", "data"}
-        Where the per-vertex rotations come from: "data" the files' point-data array
-        ``frames``, "auto" that when both files carry one and else the neighbourhood fits;
-        otherwise as :func:`rotflow.flow_between`.
-    align : {"auto", "none", "translate", "rigid", "similarity"}
-        Prealignment (:func:`rotflow.flow_between`).
-    keys : sequence of str or (path, float)
-        Key shapes the flow passes through, ``"SHAPE@T"`` (:func:`parse_key`); read and checked
-        against ``a``.
-    axis_sign : {"auto", "consistent", "canonical"}
-        Turning direction near a half turn ("auto": consistent over the shape's edges).
-    neighbours : int
-        Neighbours per point for 3D point sets, 1 to 1000.
-    project_frames : bool
-        Project given frames onto rotations instead of refusing non-orthonormal ones.
-    max_vertices : int, optional
-        Vertex cap for the key shapes' files.
-
-    Returns
-    -------
-    flow
-        A :class:`~rotflow.RotationalFlow`, :class:`~rotflow.StraightFlow`,
-        :class:`~rotflow.AlignedFlow` or key-frame flow, as :func:`rotflow.flow_between` builds it.
-
-    Raises
-    ------
-    InputError
-        If ``frame_method="data"`` and a file has no frames, ``neighbours`` is out of range, a key is
-        bad, or the flow cannot be built (the message starts ``"SOURCE -> TARGET:"``).
-    rotflow.io.ShapeFileError
-        If a key shape's file cannot be read.
-
-    Examples
-    --------
-    >>> from rotflow import shapes
-    >>> from rotflow.io import Shape
-    >>> c = shapes.bladder(40)
-    >>> a, b = Shape(c), Shape(shapes.similarity_2d(c, angle=2.0, translation=(3.0, 0.0)))
-    >>> flow = build_flow(a, b, source="a.csv", target="b.csv")
-    >>> type(flow).__name__, flow.positions(0.5).shape  # rigidly prealigned by default
-    ('AlignedFlow', (40, 2))
-    >>> bool(abs(flow.positions(1.0) - b.points).max() < 1e-9)
-    True
-    """
+    """The flow between two loaded shapes, frames from the files (``frame_method="data"``) or the data."""
     from ..interpolate import flow_between
 
     frames0 = frames1 = None
@@ -528,24 +301,7 @@ def _options(given: dict) -> dict:
 
 
 def is_medial(*paths) -> bool:
-    """Whether any of the files is a medial model (s-rep / m-rep).
-
-    Other Parameters
-    ----------------
-    *paths : str or path-like
-        Files, judged by :func:`rotflow.io.medial.is_medial_path`: by the suffix, and for a legacy
-        ``.vtk`` by its content (shanapy's s-reps are POLYDATA of spoke lines only; see
-        :mod:`rotflow.io.srep_shanapy`).
-
-    Returns
-    -------
-    bool
-
-    Examples
-    --------
-    >>> is_medial("a.vtk", "b.vtk"), is_medial("a.vtk", "caudate.srep.json")
-    (False, True)
-    """
+    """Whether any of the files is a medial model (s-rep / m-rep)."""
     from ..io.medial import is_medial_path
 
     return any(is_medial_path(p) for p in paths)
@@ -554,36 +310,7 @@ def is_medial(*paths) -> bool:
 # -- comparing -------------------------------------------------------------------------------------
 
 def summaries(flow_of, times, faces, closed) -> dict:
-    """``{method: metrics.summarize(...)}`` for both methods, ``flow_of(method)`` giving each flow.
-
-    Parameters
-    ----------
-    flow_of : callable
-        ``flow_of("rotational")`` and ``flow_of("straight")`` return the two flows.
-    times : array_like, shape (T,), optional
-        Sampled times, from 0 to 1 (None: :func:`rotflow.metrics.summarize`'s default).
-    faces : array_like of int, shape (m, 3), optional
-        Triangles of a mesh.
-    closed : bool
-        Whether a curve is closed.
-
-    Returns
-    -------
-    dict
-        ``{"rotational": {...}, "straight": {...}}``, each :func:`rotflow.metrics.summarize`.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from rotflow import RotationalFlow, StraightFlow, shapes, so2
-    >>> a = shapes.bladder(40)
-    >>> turn = so2.matrix_from_angle(2.5)
-    >>> args = (a, np.eye(2), a @ turn.T, turn)
-    >>> flows = {"rotational": RotationalFlow(*args), "straight": StraightFlow(*args)}
-    >>> rows = summaries(flows.__getitem__, np.linspace(0, 1, 5), None, True)
-    >>> round(rows["rotational"]["closest"], 6), round(rows["straight"]["closest"], 2)  # the straight line shrinks it
-    (1.0, 0.32)
-    """
+    """``{method: metrics.summarize(...)}`` for both methods, ``flow_of(method)`` giving each flow."""
     from ..metrics import summarize
 
     return {m: summarize(flow_of(m), times, faces=faces, closed=closed) for m in ("rotational", "straight")}
@@ -591,63 +318,14 @@ def summaries(flow_of, times, faces, closed) -> dict:
 
 def compare(source, target, **options) -> dict:
     """Shape metrics of both methods: ``{"rotational": {...}, "straight": {...}}`` (see metrics.summarize).
-
-    What ``rotflow compare`` prints. Medial models (:func:`is_medial`) are compared by their
-    implied boundaries.
-
-    Parameters
-    ----------
-    source, target : str or path-like
-        The two shape files (or medial model files).
-
-    Other Parameters
-    ----------------
-    **options
-        The run's options, keys of ``DEFAULTS`` (the command line's option names with ``_``):
-        ``steps`` (int, default 11) or ``times`` (comma-separated text or numbers), ``frames``,
-        ``align``, ``keys``, ``axis_sign``, ``neighbours``, ``project_frames`` (as for
-        :func:`build_flow`), ``open_curves`` (bool: curves are open), ``repair`` (bool: repair the
-        rotational flow if its path collides), ``max_vertices``; and, for writing, ``method``,
-        ``format`` and ``fps``.
-
-    Returns
-    -------
-    dict
-        ``{"rotational": {...}, "straight": {...}}``, each :func:`rotflow.metrics.summarize` at
-        the run's times; with ``repair=True`` the rotational entry also has ``"repair"``
-        (:meth:`rotflow.collisions.RepairInfo.to_dict`).
-
-    Raises
-    ------
-    InputError
-        On bad options, shapes that do not correspond, a flow that cannot be built or repaired,
-        or ``repair`` asked for medial models.
-    rotflow.io.ShapeFileError
-        If a file cannot be read.
-    TypeError
-        On an unknown option.
-
-    Examples
-    --------
-    >>> import os, tempfile
-    >>> from rotflow import shapes
-    >>> from rotflow.io import Shape, write_shape
-    >>> tmp = tempfile.TemporaryDirectory()
-    >>> source, target = os.path.join(tmp.name, "a.csv"), os.path.join(tmp.name, "b.csv")
-    >>> curve = shapes.bladder(40)
-    >>> _ = write_shape(source, Shape(curve))
-    >>> _ = write_shape(target, Shape(shapes.similarity_2d(curve, angle=2.0, scale=1.5)))
-    >>> rows = compare(source, target, steps=5)
-    >>> sorted(rows), rows["rotational"]["max_fa"] < 1e-9, rows["straight"]["closest"] < 1
-    (['rotational', 'straight'], True, True)
-    >>> tmp.cleanup()
-    """
+    What ``rotflow compare`` prints. Medial models (:func:`is_medial`) are compared by their implied
+    boundaries."""
     o = _options(options)
     times = time_grid(o["steps"], o["times"])
     if is_medial(source, target):
         from ..medial.boundary import boundary_mesh
         from ..medial.flow import BoundaryFlow
-        from ..medial.outputs import medial_flows
+        from ..medial.flow import medial_flows
 
         _no_medial_repair(o)
         a, b = medial_pair(source, target)
@@ -670,57 +348,7 @@ def _no_medial_repair(o: dict) -> None:
 
 def check(source, target, *, methods=("rotational", "straight"), max_contacts: int = 20, picture=None, force: bool = False,
           progress=None, **options) -> dict:
-    """Exact collision check of each method's whole path: ``{method: {...}}``.
-
-    Each entry holds ``collision_free``, ``first_collision`` (t* or None), the contacts at t* (kind,
-    elements as vertex indices, point), ``in_source``/``in_target`` (element pairs already meeting in
-    S[0]/S[1]), ``folds`` (elements that flip at the sampled times, :func:`rotflow.metrics.folds`) and
-    the detector's figures. With ``repair=True`` the rotational flow is the repaired one, and its
-    entry says what changed. ``picture`` (a .png path) draws each method's shape at t* with the
-    colliding elements marked. ``progress(method, t)`` is called as each path is checked up to t.
-
-    Parameters
-    ----------
-    source, target : str or pathlib.Path
-        The two shape files (or medial model files) in correspondence.
-    methods : sequence of {"rotational", "straight"}
-        The paths to check.
-    max_contacts : int
-        At most this many contacts listed per method.
-    picture : str or pathlib.Path, optional
-        A .png to draw the shapes at their first contact into (refused if it exists, without
-        ``force``, or if it is an input).
-    force : bool
-        Overwrite ``picture``.
-    progress : callable, optional
-        ``progress(method, t)``.
-    **options
-        The pair options of :data:`PAIR_OPTIONS` (``frame_method``, ``align``, ``repair``, ...).
-
-    Returns
-    -------
-    dict
-        ``{method: {...}}`` as above (JSON-ready).
-
-    Raises
-    ------
-    InputError
-        Bad files or options (one line, naming the file or option).
-
-    Examples
-    --------
-    >>> import os, tempfile
-    >>> from rotflow import shapes
-    >>> from rotflow.io import Shape, write_shape
-    >>> tmp = tempfile.TemporaryDirectory()
-    >>> a, b = os.path.join(tmp.name, "a.csv"), os.path.join(tmp.name, "b.csv")
-    >>> e = shapes.ellipse(24)
-    >>> _ = write_shape(a, Shape(e)), write_shape(b, Shape(shapes.bend(e, 0.4) + [3.0, 0.0]))
-    >>> out = check(a, b)
-    >>> sorted(out), out["rotational"]["collision_free"]
-    (['rotational', 'straight'], True)
-    >>> tmp.cleanup()
-    """
+    """Exact collision check of each method's whole path: ``{method: {...}}``."""
     if picture is not None:
         from ..io import check_output
 
@@ -736,7 +364,7 @@ def check(source, target, *, methods=("rotational", "straight"), max_contacts: i
     if is_medial(source, target):
         from ..medial.boundary import boundary_mesh
         from ..medial.flow import BoundaryFlow
-        from ..medial.outputs import medial_flows
+        from ..medial.flow import medial_flows
 
         _no_medial_repair(o)
         a, b = medial_pair(source, target)
@@ -803,81 +431,10 @@ def _in_space_of(a, source, k, path):
     return common_space([(source, a), (path, k)])[1][1]
 
 
-# -- writing ---------------------------------------------------------------------------------------
-
-SERIES_FORMS = (".pvd", ".npz", ".gif", ".mp4", ".html", ".png")
-PICTURE_FORMS = (".gif", ".mp4", ".html", ".png")
-
-
-def _picture_budget(out, times, n, d, methods) -> None:
-    values = len(times) * n * d * len(methods)
-    if values > MAX_PICTURE_VALUES:
-        raise InputError(f"{out}: {plural(len(times), 'time')} of {plural(n, 'vertex')} is too much for one {Path(out).suffix} "
-                         f"(at most {plural(MAX_PICTURE_VALUES // (n * d * len(methods)), 'time')}); write a .pvd or .npz series")
-    if Path(out).suffix.lower() in (".gif", ".mp4") and len(times) > MAX_ANIMATION_FRAMES:
-        raise InputError(f"{out}: {len(times)} frames; an animation holds at most {MAX_ANIMATION_FRAMES}")
-
-
-def _disk_budget(out, times, n, d, faces) -> None:
-    """Refuse a series that cannot fit on its disk before writing any of it."""
-    per = n * d * 8 + (0 if faces is None else faces.size * 8) + 4096
-    if Path(out).suffix.lower() == ".npz":
-        per = n * (d + d * d) * 8
-    need = len(times) * per
-    parent = Path(out).absolute().parent
-    while not parent.exists() and parent != parent.parent:
-        parent = parent.parent
-    try:
-        free = shutil.disk_usage(parent).free
-    except OSError:
-        return
-    if need > free:
-        raise InputError(f"{out}: needs about {need / 1e9:.2f} GB but {free / 1e9:.2f} GB are free on its disk")
-
+# -- what outputs need ----------------------------------------------------------------------------
 
 def _title(source, target) -> str:
     return f"{Path(source).name} -> {Path(target).name}"
-
-
-def _counted(frames, progress):
-    """The frames, calling ``progress(1)`` as each is handed on (the animation's progress bar)."""
-    for frame in frames:
-        yield frame
-        progress(1)
-
-
-def _write_pictures(tmp: Path, suffix: str, paths: dict, times, shape, *, title: str, fps: float, out, marks=None,
-                    progress=None) -> None:
-    from ..plot import figures as plots
-    from ..plot import viewer
-
-    if suffix in (".gif", ".mp4"):
-        frames = plots.animation_frames(paths, times, faces=shape.faces, closed=shape.closed, title=title)
-        plots.write_animation(tmp, frames if progress is None else _counted(frames, progress), fps=fps)
-    elif suffix == ".html":
-        viewer.write_viewer(tmp, paths, times, faces=shape.faces, closed=shape.closed, title=title, marks=marks)
-    else:
-        if shape.faces is not None:
-            fig = plots.figure_snapshots(paths, shape.faces, times, title=title)
-        elif shape.dim == 2:
-            fig = plots.figure_curves(paths, times, closed=shape.closed, title=title)
-        else:
-            raise InputError(f"{out}: pictures of 3D point sets are not drawn; write .html for the viewer")
-        plots.save_figure(fig, tmp)
-
-
-def _png_times(times, shape) -> np.ndarray:
-    """The times a picture draws: five snapshots of a mesh, about fifty curves."""
-    if shape.faces is not None:
-        return times[np.unique(np.linspace(0, len(times) - 1, min(len(times), 5)).round().astype(int))]
-    return times[:: max(1, len(times) // 50)]
-
-
-def _check_fps(fps) -> float:
-    fps = DEFAULTS["fps"] if fps is None else float(fps)  # None: not given (the default)
-    if not (np.isfinite(fps) and 0.1 <= fps <= 240):
-        raise InputError(f"--fps: expected 0.1 to 240 frames per second, got {fps}")
-    return fps
 
 
 #: The optional packages each output form needs (a picture form, or a folder's file format), checked
@@ -895,28 +452,7 @@ _MEDIAL_NEEDS = {"": ("pyvista",), ".pvd": ("pyvista",), ".gif": ("trimesh",), "
 
 
 def require_for_output(out, suffix: str, fmt: str | None = None, medial: bool = False) -> None:
-    """Raise ImportError naming the extra to install if writing ``out`` needs a missing package.
-
-    Parameters
-    ----------
-    out : str or pathlib.Path
-        The output, for the message.
-    suffix : str
-        Its form (``""`` for a folder, ``".pvd"``, ``".gif"``, ...).
-    fmt : str, optional
-        A folder's file format (``".vtk"``, ...).
-    medial : bool
-        Whether the series is of medial models.
-
-    Raises
-    ------
-    ImportError
-        ``writing OUT needs the Python package 'pyvista', which is not installed: pip install 'rotflow[io]'``.
-
-    Examples
-    --------
-    >>> require_for_output("series.npz", ".npz")  # numpy only: nothing to ask for
-    """
+    """Raise ImportError naming the extra to install if writing ``out`` needs a missing package."""
     from .._optional import require
 
     needs = _FORM_NEEDS.get(suffix, ()) + (_FORM_NEEDS.get(fmt, ()) if fmt else ())
@@ -926,329 +462,184 @@ def require_for_output(out, suffix: str, fmt: str | None = None, medial: bool = 
         require(module, f"writing {out}")
 
 
-def _series_form(out: Path, method: str, n_times: int = 2) -> tuple[str, tuple]:
-    from ..io import CURVE_FORMATS, MESH_FORMATS, format_of
-    from ..io.medial import medial_format
+# -- the commands: arguments in, results printed ---------------------------------------------------
 
-    if str(out) == "-":
-        raise InputError("-o -: rotflow does not stream a series to standard output; give a file or a folder to write")
-    suffix = format_of(out)
-    if medial_format(out) in (".srep.json", ".m3d", ".xml"):  # one medial model file (by its name)
-        suffix = medial_format(out)
-        if n_times != 1:
-            raise InputError(f"{out}: one {suffix} file holds one model; give one time (--times 0.5), a folder "
-                             f"(OUT without a suffix, --format {suffix}) or a .pvd series")
-    elif suffix in SERIES_FORMS:
-        pass
-    elif suffix in MESH_FORMATS + CURVE_FORMATS:
-        if n_times != 1:
-            raise InputError(f"{out}: one {suffix} file cannot hold a time series; give one time (--times 0.5), a "
-                             f"folder (OUT without a suffix, --format {suffix}), a .pvd series or an .npz")
-    elif suffix:
-        raise InputError(f"{out}: unknown output form '{suffix}' (a folder, or one of {', '.join(SERIES_FORMS)})")
-    methods = ("rotational", "straight") if method == "both" else (method,)
-    return suffix, methods
+def pair_kwargs(args) -> dict:
+    """The pipeline's keyword arguments from parsed options."""
+    kw = dict(steps=args.steps, times=args.times, frame_method=args.frames, align=args.align, keys=tuple(args.key or ()),
+              axis_sign=args.axis_sign, neighbours=args.neighbours, project_frames=args.project_frames,
+              open_curves=args.open, max_vertices=args.max_vertices, repair=args.repair)
+    for name in ("method", "format", "fps", "binary"):
+        if getattr(args, name, None) is not None:
+            kw[name] = getattr(args, name)
+    return kw
 
 
-def interpolate(source, target, output, *, force: bool = False, progress=None, **options) -> dict:
-    """Interpolate SOURCE to TARGET and write what OUTPUT's form asks for; returns what was written.
+def format_table(results: dict) -> str:
+    """A plain-text table: one line per (example or pair, method); the first column as wide as the longest name."""
+    width = max([18] + [len(name) for name in results])
+    head = f"{'shapes':{width}s} {'method':11s} {'max FA':>8s} {'FA excess':>9s} {'size dev':>8s} {'folds':>6s} {'closest':>8s}"
+    lines = [head, "-" * len(head)]
+    for name, rows in results.items():
+        for method, r in rows.items():
+            lines.append(
+                f"{name:{width}s} {method:11s} {r['max_fa']:8.4f} {r['fa_excess']:9.4f} {r['size_dev']:8.4f} "
+                f"{r['folds']:6d} {r['closest']:8.3f}"
+            )
+    return "\n".join(lines)
 
-    Forms: a folder (one file per time, ``format`` or SOURCE's), ``.pvd``, ``.npz``, ``.gif``/``.mp4``,
-    ``.html`` (viewer), ``.png``. Options are :data:`DEFAULTS`' keys. Nothing is read or computed
-    for an output that may not be written (it exists without ``force``, is an input, ...).
 
-    Parameters
-    ----------
-    source, target : str or path-like
-        The two shape files (or medial model files).
-    output : str or path-like
-        What to write; its suffix chooses the form (none: a folder). Files are written
-        atomically: a failed run leaves no half-written output.
-    force : bool
-        Replace an existing output.
-    progress : callable, optional
-        Called with 1 as each file of a series or each frame of an animation is written.
+def shape_name(path) -> str:
+    """The name ``rotflow compare`` gives a shape or medial model: a legacy s-rep (``header.xml``) is named by
+    its folder, a ``.srep.json`` without that suffix, any other file by its stem."""
+    p = Path(path)
+    if p.name.lower() == "header.xml":
+        return p.resolve().parent.name or p.name
+    if p.name.lower().endswith(".srep.json"):
+        return p.name[: -len(".srep.json")]
+    return p.stem
 
-    Other Parameters
-    ----------------
-    **options
-        The run's options, keys of ``DEFAULTS`` (the command line's option names with ``_``):
-        ``steps`` (int, default 11) or ``times`` (comma-separated text or numbers), ``frames``,
-        ``align``, ``keys``, ``axis_sign``, ``neighbours``, ``project_frames`` (as for
-        :func:`build_flow`), ``open_curves`` (bool: curves are open), ``repair`` (bool: repair the
-        rotational flow if its path collides), ``max_vertices``; and, for writing, ``method``,
-        ``format``, ``fps`` and ``binary`` (True or False: binary or ASCII VTK, PLY and STL
-        files; None: as SOURCE's, see :func:`check_encoding_option`).
-        ``method`` is "rotational", "straight" or, for pictures and the viewer, "both"; a
-        folder, ``.pvd`` or ``.npz`` holds one method's series (the first of "both").
 
-    Returns
-    -------
-    dict
-        ``output`` (str), ``times`` (count), ``vertices``, ``kind`` ("curve", "mesh", "points" or
-        "medial"), and ``repair`` when a repair changed the flow.
+def _closest_note(source, target, rows: dict) -> str | None:
+    """Why ``closest`` is NaN, when it is: vertices that coincide at an end leave the approach no scale."""
+    if not any(np.isnan(r["closest"]) for r in rows.values()):
+        return None
+    text = ("closest is nan: two vertices of the source or the target coincide (their nearest pair is 0 apart), so "
+            "the approach along the way has no distance at the ends to be measured against")
+    if is_medial(source, target):
+        from ..io.medial import read_medial
 
-    Raises
-    ------
-    InputError
-        On bad options, an unknown output form, a single shape file asked to hold a series, a
-        series too large for the pictures' budget or the disk, or the errors of
-        :func:`compare`.
-    rotflow.io.OutputError
-        If the output exists (without ``force``), is an input, or cannot be written.
-    rotflow.io.ShapeFileError
-        If an input file cannot be read.
-    TypeError
-        On an unknown option.
+        if any(read_medial(p).layout == "radial" for p in (source, target)):
+            text += ("; a radial s-rep (the elliptical s-rep of a .srep.json) holds each spine point twice, once per side "
+                     "of the spine, so the tips of those spokes coincide on its implied boundary")
+    return text
 
-    Examples
-    --------
-    >>> import os, tempfile
-    >>> from rotflow import shapes
-    >>> from rotflow.io import Shape, write_shape
-    >>> tmp = tempfile.TemporaryDirectory()
-    >>> source, target = os.path.join(tmp.name, "a.csv"), os.path.join(tmp.name, "b.csv")
-    >>> curve = shapes.bladder(40)
-    >>> _ = write_shape(source, Shape(curve))
-    >>> _ = write_shape(target, Shape(shapes.similarity_2d(curve, angle=2.0, scale=1.5)))
-    >>> info = interpolate(source, target, os.path.join(tmp.name, "series.npz"), steps=3)
-    >>> info["times"], info["vertices"], info["kind"]
-    (3, 40, 'curve')
-    >>> _ = interpolate(source, target, os.path.join(tmp.name, "frames"), steps=3)  # one file per time
-    >>> sorted(f for f in os.listdir(os.path.join(tmp.name, "frames")) if f.startswith("a_"))
-    ['a_000.csv', 'a_001.csv', 'a_002.csv']
-    >>> tmp.cleanup()
-    """
-    from ..io import atomic_paths, check_output
 
-    o = _options(options)
-    out = Path(output)
-    times = time_grid(o["steps"], o["times"])
-    fps = _check_fps(o["fps"])
-    suffix, methods = _series_form(out, o["method"], len(times))
-    check_encoding_option(out, o["binary"], source, target, o["format"])
-    inputs = [source, target] + [parse_key(k)[0] for k in o["keys"] or ()]
-    check_output(out, force=force, inputs=inputs, folder=not suffix)  # before any work; checked again when claimed
-    if suffix == ".pvd":
-        check_output(out.with_suffix(""), force=force, inputs=inputs, folder=True)
-    medial = is_medial(source, target)
-    if suffix or medial:  # a folder's own format is known once the inputs are (checked below)
-        require_for_output(out, suffix, medial=medial)
-    if medial:
-        return _medial_interpolate(source, target, out, suffix, methods, times, o, fps=fps, force=force, inputs=inputs, progress=progress)
-    from ..io.series import default_format, write_folder, write_npz_series, write_pvd
+LEGEND = (
+    "max FA: max over t of the fractional anisotropy of S[0] -> S[t] (0 = shape kept); FA excess: how far an\n"
+    "interior shape exceeds the target's FA; size dev: area/volume off its linear trend; folds: elements\n"
+    "that flip or collapse; closest: nearest vertex pair along the way relative to the ends (< 1: they approach)"
+)
 
-    a, b = load_pair(source, target, open_curves=o["open_curves"], max_vertices=o.get("max_vertices"))
-    n, d = a.points.shape
-    info = {"output": str(out), "times": len(times), "vertices": n, "kind": a.kind}
-    if suffix in PICTURE_FORMS:
-        if suffix != ".png":
-            _picture_budget(out, times, n, d, methods)
-        drawn = times if suffix != ".png" else _png_times(times, a)  # a picture draws a few times only
-        flows = {m: pair_flow(a, b, source=source, target=target, method=m, opts=o) for m in methods}
-        # the viewer evaluates the flows in the page (closed form): it is handed the flows themselves
-        paths = flows if suffix == ".html" else {m: f.positions(drawn) for m, f in flows.items()}
-        if "rotational" in flows and repair_note(flows["rotational"]) is not None:
-            info["repair"] = repair_note(flows["rotational"])
-        marks = None
-        if suffix == ".html" and n > MAX_MARKED_VERTICES:
-            from ..notes import note
 
-            note(f"{out}: collisions are not marked on a shape of more than {MAX_MARKED_VERTICES} vertices "
-                 f"(the exact search takes minutes there); rotflow check {source} {target} finds them")
-        elif suffix == ".html":  # the viewer marks where each path first passes the shape through itself
-            from ..collisions import find_collisions
+def json_safe(value):
+    """NaN and infinities (a metric that does not apply, e.g. the size of a point set) as JSON null;
+    numpy arrays and scalars, tuples and paths as plain JSON values."""
+    if isinstance(value, dict):
+        return {str(k): json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return json_safe(value.tolist())
+    if isinstance(value, np.generic):
+        return json_safe(value.item())
+    if isinstance(value, Path):
+        return str(value)
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    return value
 
-            begin("checking the paths for collisions (the viewer marks them)", "checked the paths for collisions")
-            marks = {}
-            for m, f in flows.items():
-                info_m = getattr(f, "repair_info", None)
-                rep = info_m.after if info_m is not None else find_collisions(f, faces=a.faces, closed=a.closed)
-                marks[m] = (rep.first_collision, np.array([c.point[:d] for c in rep.contacts]).reshape(-1, d))
-        begin(f"writing {out}", f"wrote {out}")
-        with atomic_paths(out, force=force, inputs=inputs) as (tmp,):
-            _write_pictures(tmp, suffix, paths, drawn, a, title=_title(source, target), fps=fps, out=out, marks=marks,
-                            progress=progress)
-        return info
-    fmt = None
-    if suffix not in SERIES_FORMS and suffix:  # one time into one shape file
-        from ..io import write_shape
 
-        require_for_output(out, "", suffix)
-        _note_correspondence(out, suffix)
-        flow = pair_flow(a, b, source=source, target=target, method=methods[0], opts=o)
-        if repair_note(flow) is not None:
-            info["repair"] = repair_note(flow)
-        begin(f"writing {out}", f"wrote {out}")
-        write_shape(out, _shape_at(a, flow, float(times[0])), force=force, inputs=inputs, binary=o["binary"])
-        return info
-    if not suffix:
-        from ..io import CURVE_FORMATS, MESH_FORMATS
+def print_json(doc) -> None:
+    """``doc`` on stdout as one JSON document (``--json``: stdout holds nothing else)."""
+    print(json.dumps(json_safe(doc), indent=2, allow_nan=False))
 
-        fmt = o["format"] or default_format(a)
-        fmt = fmt if fmt.startswith(".") else "." + fmt
-        if fmt.lower() in (".surf.gii", ".surf.gii.gz"):  # the name GIfTI frames get anyway
-            fmt = fmt.lower()[len(".surf"):]
-        if fmt not in MESH_FORMATS + CURVE_FORMATS:
-            raise InputError(f"--format: unknown format '{fmt}' (known: {', '.join(MESH_FORMATS + CURVE_FORMATS)})")
-        require_for_output(out, suffix, fmt)
-        _note_correspondence(out, fmt)
-    _disk_budget(out, times, n, d, a.faces)
-    flow = pair_flow(a, b, source=source, target=target, method=methods[0], opts=o)
-    if repair_note(flow) is not None:
-        info["repair"] = repair_note(flow)
-    begin(f"writing {out}", f"wrote {out}")
-    if suffix == ".pvd":
-        write_pvd(out, a, flow, times, force=force, inputs=inputs, progress=progress, target=b, binary=o["binary"])
-    elif suffix == ".npz":
-        write_npz_series(out, a, flow, times, force=force, inputs=inputs, progress=progress)
+
+def repair_line(note: dict | None) -> str | None:
+    """One line saying what --repair changed, or None."""
+    if note is None:
+        return None
+    if note["method"] == "none":
+        return "repair: the rotational flow's path is collision-free; nothing changed"
+    was = note["first_collision_before"]
+    if note["method"] in ("local blend", "global blend"):
+        where = (f"within {note['rings']} rings of the contact" if note["method"] == "local blend" else "everywhere")
+        how = (f"rotations of {plural(note['vertices_changed'], 'vertex')} {where} blended {note['blend']:.3g} of the way to the "
+               f"shape's global rotation (at most {note['max_rotation_change_deg']:.1f} degrees)")
     else:
-        write_folder(out, a, flow, times, fmt=fmt, force=force, inputs=inputs, progress=progress, target=b, binary=o["binary"])
-    return info
+        how = f"replaced by the {note['method']} flow (blending rotations was not enough)"
+    return f"repair: the path first collided at t = {was:.6g}; {how}; now collision-free (checked exactly), ends unchanged"
 
 
-def _note_correspondence(out, fmt: str) -> None:
-    """A note when the output format cannot keep the vertex correspondence (STL: corners per triangle)."""
-    if fmt == ".stl":
-        from ..notes import note
-
-        note(f"{out}: STL stores every triangle's corners separately, so the vertex correspondence is not "
-             "kept in the files (rotflow reads them back without merging; other programs merge or reorder)")
-
-
-def _shape_at(a, flow, t: float):
-    """The shape ``a`` moved to the flow's positions and frames at ``t`` (what a series writes for
-    one of its times: faces, closedness and file metadata kept, the source's other point data not,
-    since it belongs to the source's points)."""
-    return a.with_points(flow.positions(t), flow.frames(t))
+def _contact_text(c: dict) -> str:
+    names = {"vertex-face": ("vertex", "triangle"), "edge-edge": ("edge", "edge"), "vertex-edge": ("vertex", "edge"),
+             "vertex-vertex": ("vertex", "vertex"), "degenerate": ("vertex", "opposite edge")}
+    a, b = names.get(c["kind"], ("element", "element"))
+    first, second = ("-".join(map(str, e)) for e in c["elements"])
+    point = ", ".join(f"{v:.6g}" for v in c["point"])
+    return f"{a} {first} meets {b} {second} at ({point})"
 
 
-def _medial_interpolate(source, target, out, suffix, methods, times, o, *, fps, force, inputs, progress) -> dict:
-    from ..io import Shape, atomic_paths
-    from ..io.medial import MEDIAL_FORMATS, medial_format
-    from ..io.series import write_npz_series
-    from ..medial.boundary import boundary_mesh
-    from ..medial.flow import BoundaryFlow
-    from ..medial.outputs import figure_medial, medial_flows, smooth_paths, write_medial_pvd, write_medial_series
-
-    _no_medial_repair(o)
-    a, b = medial_pair(source, target)
-    title = f"{Path(source).parent.name}/{Path(source).name} -> {Path(target).parent.name}/{Path(target).name}"
-    flows = medial_flows(a, b, methods)
-    main_flow = flows[methods[0]]
-    info = {"output": str(out), "times": len(times), "vertices": len(a.hubs), "kind": "medial"}
-    try:
-        if suffix and suffix not in SERIES_FORMS:  # one time into one model file
-            if suffix not in MEDIAL_FORMATS:
-                raise InputError(f"{out}: medial models are written as {', '.join(MEDIAL_FORMATS)} files, not {suffix} "
-                                 f"(their implied boundary: a .pvd series)")
-            from ..io.medial import save_medial
-
-            save_medial(out, main_flow.model(float(times[0])), suffix, force=force, inputs=inputs)
-            return info
-        if suffix == ".html":  # the viewer: the smooth boundary sampled at the times, the spokes in closed form
-            from ..plot import viewer
-
-            _picture_budget(out, times, 16 * len(a.hubs), 3, methods)
-            paths, faces = smooth_paths(flows, times)
-            with atomic_paths(out, force=force, inputs=inputs) as (tmp,):
-                viewer.write_viewer(tmp, paths, times, faces=faces, title=title, spokes=flows)
-            return info
-        if suffix in (".gif", ".mp4"):
-            _picture_budget(out, times, 16 * len(a.hubs), 3, methods)
-            paths, faces = smooth_paths(flows, times)
-            with atomic_paths(out, force=force, inputs=inputs) as (tmp,):
-                _write_pictures(tmp, suffix, paths, times, Shape(paths[methods[0]][0], faces), title=title, fps=fps, out=out,
-                                progress=progress)
-            return info
-        if suffix == ".png":
-            from ..plot import figures as plots
-
-            pick = np.unique(np.linspace(0, len(times) - 1, min(len(times), 5)).round().astype(int))
-            with atomic_paths(out, force=force, inputs=inputs) as (tmp,):
-                plots.save_figure(figure_medial(main_flow, times[pick], title=title), tmp)
-            return info
-        boundary = BoundaryFlow(main_flow)
-        shape = Shape(boundary.positions(0.0), boundary_mesh(a)[1])
-        _disk_budget(out, times, len(shape.points) * 4, 3, shape.faces)
-        if suffix == ".pvd":  # per time the boundary (part 0) and the spokes (part 1)
-            write_medial_pvd(out, main_flow, times, force=force, inputs=inputs, progress=progress)
-        elif suffix == ".npz":
-            write_npz_series(out, shape, boundary, times, force=force, inputs=inputs, progress=progress)
-        else:
-            fmt = o["format"] or medial_format(source)
-            fmt = fmt if fmt.startswith(".") else "." + fmt
-            if fmt not in MEDIAL_FORMATS:
-                raise InputError(f"--format: medial models are written as {', '.join(MEDIAL_FORMATS)}, not '{fmt}'")
-            require_for_output(out, "", fmt, medial=True)
-            stem = Path(source).name.split(".")[0]
-            with atomic_paths(out, force=force, inputs=inputs) as (tmp,):
-                write_medial_series(tmp, main_flow, times, fmt=fmt, stem=stem, progress=progress)
-        return info
-    except ValueError as exc:
-        from ..io import OutputError, ShapeFileError
-
-        if isinstance(exc, (InputError, ShapeFileError, OutputError)):
-            raise
-        raise InputError(f"{source} -> {target}: {exc}") from exc
+STRAIGHT_NOT_REPAIRED = "repair: only the rotational flow is repaired; the straight line is the baseline and is left as it is"
 
 
-def check_encoding_option(out, binary, source, target, fmt=None) -> None:
-    """Refuse ``binary`` (``--ascii``/``--binary``) where the output has one encoding; note a lossy choice.
+def cmd_check(args) -> int:
+    """``rotflow check``: each method's collision report; the exit code follows :func:`check_decides`."""
+    methods = ("rotational", "straight") if args.method == "both" else (args.method,)
+    if args.repair and "rotational" not in methods and not args.quiet:
+        print(STRAIGHT_NOT_REPAIRED, file=sys.stderr)
+    kw = pair_kwargs(args)
+    kw.pop("method", None)
+    bars = {m: args.display.counter(1000, f"check {m}", unit="/1000 of a path") for m in methods}
+    done = {m: 0 for m in methods}
 
-    The option applies to a ``.pvd`` (its ``.vtp`` files), a ``.vtk``, ``.vtp``, ``.ply`` or
-    ``.stl`` file, and a folder of those (``fmt``, else SOURCE's format) of shapes that are not
-    medial models. Chosen explicitly, binary ``.stl`` (float32, about 7 significant digits) is
-    noted (:class:`rotflow.notes.Note`), and so is ASCII legacy ``.vtk`` where VTK's writer keeps
-    11 digits (:func:`rotflow.io.vtk.legacy_ascii_digits`): the other choices keep every bit.
+    def advance(method, t):  # each method's bar opens as its check starts, closes as it ends
+        step = int(1000 * min(max(t, 0.0), 1.0)) - done[method]
+        if step > 0:
+            done[method] += step
+            bars[method](step)
 
-    Parameters
-    ----------
-    out : str or pathlib.Path
-        The output.
-    binary : bool or None
-        True for binary, False for ASCII, None for the default (SOURCE's encoding).
-    source, target : str or pathlib.Path
-        The inputs (their format is a folder's default, and medial models take no encoding).
-    fmt : str, optional
-        A folder's ``--format``.
+    rows = check(args.source, args.target, methods=methods, picture=args.picture, force=args.force,
+                          progress=advance if all(bars.values()) else None, **kw)
+    decides = check_decides(args.method)
+    if args.json:
+        print_json(rows)
+    elif not args.quiet:
+        for m, r in rows.items():
+            if r["collision_free"]:
+                head = f"{m}: collision-free along the whole path (checked exactly, {r['chords']} chords)"
+            else:
+                more = f"; {r['n_contacts'] - 1} more contacts at t*" if r["n_contacts"] > 1 else ""
+                head = f"{m}: passes through itself at t* = {r['first_collision']:.6g}: {_contact_text(r['contacts'][0])}{more}"
+            extra = []
+            if r["in_source"] or r["in_target"]:
+                extra.append(f"already meeting in S[0]: {r['in_source']} element pairs, in S[1]: {r['in_target']}")
+            extra.append(f"folds at the sampled times: {r['folds']} (elements flipped against the flow's own rotations, "
+                         "as rotflow compare counts them)")
+            print(head)
+            print("  " + "; ".join(extra))
+            line = repair_line(r.get("repair"))
+            if line:
+                print("  " + line)
+        if decides != "straight" and len(rows) > 1 and not rows["straight"]["collision_free"] and rows[decides]["collision_free"]:
+            print("exit code 0: the rotational flow, the path rotflow interpolate writes, is collision-free "
+                  "(the straight line is the baseline)")
+    return 0 if rows[decides]["collision_free"] else 1
 
-    Raises
-    ------
-    InputError
-        When ``binary`` is given for an output that does not use it.
 
-    Examples
-    --------
-    >>> check_encoding_option("frames", True, "a.vtk", "b.vtk")  # a folder of .vtk files: binary
-    >>> check_encoding_option("series.npz", False, "a.vtk", "b.vtk")
-    Traceback (most recent call last):
-        ...
-    rotflow.cli.pair.InputError: --ascii: chooses the encoding of .vtk, .vtp, .ply, .stl files (and a .pvd's); series.npz is a .npz output
-    """
-    if binary is None:
-        return
-    from ..io import format_of
-    from ..io.shape import ENCODED_FORMATS
+def check_decides(method: str) -> str:
+    """The method whose path decides ``rotflow check``'s exit code: the one ``rotflow interpolate``
+    writes with the same ``--method``-free options, the rotational flow, unless only the straight line
+    is checked (``--method straight``)."""
+    return "straight" if method == "straight" else "rotational"
 
-    option = "--binary" if binary else "--ascii"
-    form = format_of(out)
-    written = form
-    if not form and not is_medial(source, target):
-        written = (fmt if fmt is None or str(fmt).startswith(".") else "." + str(fmt)) or format_of(source) or ".vtp"
-    elif form == ".pvd":
-        written = ".vtp"
-    medial = is_medial(source, target)  # medial outputs have one encoding each (a .pvd's .vtp binary)
-    if written not in ENCODED_FORMATS or medial:
-        what = ("a folder of medial models" if not form else f"a {form} output of medial models") if medial else (
-            f"a folder of {written} files" if not form else f"a {form} output")
-        raise InputError(f"{option}: chooses the encoding of {', '.join(ENCODED_FORMATS)} files (and a .pvd's); {out} is {what}")
-    from ..notes import note
 
-    from ..io.vtk import legacy_ascii_digits
+def cmd_compare(args) -> int:
+    """``rotflow compare``: the metrics table (or JSON) of both methods."""
+    rows = compare(args.source, args.target, **pair_kwargs(args))
+    name = shape_name(args.source) + (" (boundary)" if is_medial(args.source, args.target) else "")
+    if args.json:
+        times = len(time_grid(args.steps, args.times))
+        print_json({"source": str(args.source), "target": str(args.target), "times": times, "metrics": rows})
+    elif not args.quiet:
+        print(format_table({name: rows}))
+        print(LEGEND)
+        note = _closest_note(args.source, args.target, rows)
+        if note:
+            import textwrap
 
-    if written == ".vtk" and not binary and legacy_ascii_digits() < 17:
-        note(f"{out}: this VTK's legacy ASCII writer keeps 11 significant digits of a double (about 1e-11 relative); "
-             "--binary (or .vtp) keeps every bit")
-    elif written == ".stl" and binary:
-        note(f"{out}: binary STL stores float32 coordinates (about 7 significant digits); ASCII STL keeps every digit")
+            print(textwrap.fill(note, 105))
+        line = repair_line(rows["rotational"].get("repair"))
+        if line:
+            print(line)
+    return 0
