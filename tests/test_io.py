@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from rotflow import shapes
-from rotflow.io import CURVE_FORMATS, MESH_FORMATS, OutputError, Shape, ShapeFileError, read_shape, write_shape
+from rotflow.io import OutputError, Shape, ShapeFileError, read_shape, suffixes, write_shape
 from conftest import DATA
 
 BENT = DATA / "bent" / "g01_bent00.vtk"
@@ -25,7 +25,7 @@ def test_reads_real_legacy_vtk_in_file_order(bent):
     assert bent.faces[0].tolist() == [12, 0, 18]
 
 
-@pytest.mark.parametrize("fmt", [f for f in MESH_FORMATS if f != ".stl"])
+@pytest.mark.parametrize("fmt", [f for f in suffixes(holds="mesh") if f != ".stl"])
 def test_mesh_round_trip(tmp_path, bent, fmt):
     path = tmp_path / f"m{fmt}"
     write_shape(path, bent)
@@ -46,13 +46,13 @@ def test_stl_is_read_as_triangle_corners_without_merging(tmp_path, bent):
     np.testing.assert_array_equal(read_shape(again).points, back.points)
 
 
-@pytest.mark.parametrize("fmt", CURVE_FORMATS + (".vtp",))
+@pytest.mark.parametrize("fmt", suffixes(holds="curve"))
 @pytest.mark.parametrize("closed", [True, False])
 def test_curve_round_trip(tmp_path, fmt, closed):
     c = Shape(shapes.bladder(33) * np.pi, None, closed)
     path = tmp_path / f"c{fmt}"
     write_shape(path, c)
-    back = read_shape(path, closed=None if fmt in (".vtp", ".npz") else closed)
+    back = read_shape(path, closed=None if fmt in (".vtk", ".vtp", ".npz") else closed)
     np.testing.assert_array_equal(back.points, c.points)
     assert back.kind == "curve" and back.closed == closed
 

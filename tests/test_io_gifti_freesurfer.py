@@ -16,7 +16,8 @@ from nibabel.gifti import GiftiCoordSystem, GiftiDataArray, GiftiImage, GiftiMet
 import rotflow  # noqa: E402
 from rotflow import shapes  # noqa: E402
 from rotflow.cli.main import main  # noqa: E402
-from rotflow.io import FREESURFER_FORMATS, MESH_FORMATS, Shape, ShapeFileError, format_of, read_shape, write_shape  # noqa: E402
+from rotflow.io import Shape, ShapeFileError, format_of, read_shape, suffixes, write_shape  # noqa: E402
+from rotflow.io.formats import find  # noqa: E402
 
 IMAGE_META = {"AnatomicalStructurePrimary": "CortexLeft", "UserName": "someone", "Date": "2026-01-01"}
 POINTSET_META = {"AnatomicalStructurePrimary": "CortexLeft", "AnatomicalStructureSecondary": "GrayWhite",
@@ -117,7 +118,7 @@ def test_interpolate_folder_frames_keep_gifti_meta(tmp_path, surfaces):
 
 def test_freesurfer_names_are_recognised():
     for name in ("lh.white", "rh.pial", "lh.inflated", "lh.sphere", "lh.orig", "rh.smoothwm", "surf/LH.WHITE"):
-        assert format_of(name) in FREESURFER_FORMATS and format_of(name) in MESH_FORMATS
+        assert find(name, "shape").name == "freesurfer" and format_of(name) in suffixes(holds="mesh")
 
 
 @pytest.mark.parametrize("name", ["lh.white", "rh.pial", "lh.inflated", "lh.sphere", "lh.orig", "lh.smoothwm", "white"])

@@ -25,8 +25,11 @@ import numpy as np
 import pytest
 
 from rotflow import shapes
-from rotflow.io import CURVE_FORMATS, MESH_FORMATS, Shape, ShapeFileError, format_of, read_shape, write_shape
-from rotflow.io.limits import DEFAULT_MAX_VERTICES, max_faces, max_vertices, precheck, vertex_cap
+from rotflow.io import Shape, ShapeFileError, read_shape, suffixes, write_shape
+from rotflow.io.formats import find
+from rotflow.io.limits import DEFAULT_MAX_VERTICES, max_faces, max_vertices, vertex_cap
+
+CURVE_FORMATS = (".csv", ".txt", ".xy", ".xyz", ".npy", ".npz")  # the table and array formats
 from conftest import DATA
 
 BENT = sorted((DATA / "bent").glob("*.vtk"))
@@ -262,7 +265,7 @@ def test_npz_member_size_must_match_its_header(tmp_path):
 # --- over the cap ------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("fmt", MESH_FORMATS + (".npz",))
+@pytest.mark.parametrize("fmt", suffixes(holds="mesh"))
 def test_meshes_over_the_cap_are_refused_in_every_format(tmp_path, bent, fmt):
     path = tmp_path / f"m{fmt}"
     write_shape(path, bent)
@@ -457,8 +460,11 @@ def test_corrupt_npz_is_a_shape_file_error(tmp_path, bent, content, pattern):
 
 
 def test_unexpected_reader_errors_become_shape_file_errors(tmp_path, monkeypatch):
-    from rotflow.io import arrays
+    import dataclasses
+    import sys
 
+    registry = sys.modules["rotflow.io.formats"]._REGISTRY
+    npy = find("p.npy", "shape")
     path = tmp_path / "p.npy"
     np.save(path, np.ones((3, 3)))
     for exc in (RuntimeError("library bug"), SystemExit(3), RecursionError()):
@@ -466,13 +472,13 @@ def test_unexpected_reader_errors_become_shape_file_errors(tmp_path, monkeypatch
         def boom(p, exc=exc):
             raise exc
 
-        monkeypatch.setattr(arrays, "read_npy", boom)
+        monkeypatch.setitem(registry, "npy", dataclasses.replace(npy, reader=boom))
         refused(path, rf"not a readable \.npy file \({type(exc).__name__}")
 
     def interrupt(p):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(arrays, "read_npy", interrupt)
+    monkeypatch.setitem(registry, "npy", dataclasses.replace(npy, reader=interrupt))
     with pytest.raises(KeyboardInterrupt):
         read_shape(path)
 
@@ -530,15 +536,17 @@ def test_real_samples_still_read_as_the_library_reads_them(path):
     assert shape.points.shape == (492, 3) and shape.faces.shape == (980, 3)
 
 
-@pytest.mark.parametrize("fmt", MESH_FORMATS + CURVE_FORMATS)
-def test_round_trips_pass_the_precheck_and_read_identically(tmp_path, bent, fmt):
+@pytest.mark.parametrize("fmt", suffixes("shape"))
+def test_round_trips_pass_the_guard_and_read_identically(tmp_path, bent, fmt):
     fr = np.broadcast_to(np.eye(3), (492, 3, 3)).reshape(492, 9).copy()
     shape = Shape(bent.points, bent.faces, True, {"frames": fr})
     if fmt in CURVE_FORMATS:
         shape = Shape(shapes.bladder(40) * np.pi, None, False)
     path = tmp_path / f"s{fmt}"
     write_shape(path, shape)
-    precheck(path, format_of(path))
+    guard = find(path, "shape").guard
+    if guard is not None:  # VTK and GIfTI are bounded by their readers
+        guard(path, path.stat().st_size)
     back = read_shape(path, closed=False if shape.faces is None else None)
     expected = shape.points[shape.faces].reshape(-1, 3) if fmt == ".stl" else shape.points
     np.testing.assert_array_equal(back.points, expected)

@@ -410,7 +410,7 @@ def _write_member(path: Path, cohort: Cohort, result, *, force=False, inputs=(),
 
 
 def _check_mean_output(cohort: Cohort, out: Path) -> None:
-    from ..io import CURVE_FORMATS, MESH_FORMATS, format_of
+    from ..io import format_of, suffixes
 
     if str(out) == "-":
         raise InputError("-o -: rotflow writes the mean to a file; give its name")
@@ -422,8 +422,8 @@ def _check_mean_output(cohort: Cohort, out: Path) -> None:
     fmt = format_of(out)
     if not fmt:
         raise InputError(f"{out}: the mean is one file; give it a suffix (e.g. {Path(cohort.paths[0]).suffix or '.vtp'})")
-    if fmt not in MESH_FORMATS + CURVE_FORMATS:
-        raise InputError(f"{out}: unknown format '{fmt}' (known: {', '.join(MESH_FORMATS + CURVE_FORMATS)})")
+    if fmt not in suffixes("shape"):
+        raise InputError(f"{out}: unknown format '{fmt}' (known: {', '.join(suffixes('shape'))})")
     if cohort.kind == "mesh" and fmt in (".csv", ".txt", ".xy", ".xyz", ".npy"):
         raise InputError(f"{out}: a {fmt} file holds points only; the mean of meshes keeps their faces (use a mesh format)")
 

@@ -893,14 +893,10 @@ def _check_fps(fps) -> float:
     return fps
 
 
-#: The optional packages each output form needs (a picture form, or a folder's file format), checked
+#: The optional packages each output form needs (a file's format says its own: rotflow.io.formats), checked
 #: before any work so that a minimal install (numpy and scipy) is told at once which extra to add.
-_FORM_NEEDS = {
-    ".png": ("matplotlib",), ".gif": ("matplotlib", "imageio"), ".mp4": ("matplotlib", "imageio", "imageio_ffmpeg"),
-    ".html": ("plotly",), ".pvd": ("pyvista",),
-    ".vtk": ("pyvista",), ".vtp": ("pyvista",), ".ply": ("meshio",), ".obj": ("meshio",), ".off": ("meshio",),
-    ".stl": ("meshio",), ".gii": ("nibabel",), ".gii.gz": ("nibabel",),
-}
+_FORM_NEEDS = {".png": ("matplotlib",), ".gif": ("matplotlib", "imageio"), ".mp4": ("matplotlib", "imageio", "imageio_ffmpeg"),
+               ".html": ("plotly",), ".pvd": ("pyvista",)}
 #: What medial outputs need besides: the coarse boundary of a folder or .pvd is a .vtp, the smooth
 #: boundary of pictures and the viewer is subdivided by trimesh.
 _MEDIAL_NEEDS = {"": ("pyvista",), ".pvd": ("pyvista",), ".gif": ("trimesh",), ".mp4": ("trimesh",),
@@ -915,7 +911,7 @@ def require_for_output(out, suffix: str, fmt: str | None = None, medial: bool = 
     out : str or pathlib.Path
         The output, for the message.
     suffix : str
-        Its form (``""`` for a folder, ``".pvd"``, ``".gif"``, ...).
+        Its form (``""`` for a folder, ``".pvd"``, ``".gif"``, ...) or its file format.
     fmt : str, optional
         A folder's file format (``".vtk"``, ...).
     medial : bool
@@ -931,16 +927,16 @@ def require_for_output(out, suffix: str, fmt: str | None = None, medial: bool = 
     >>> require_for_output("series.npz", ".npz")  # numpy only: nothing to ask for
     """
     from .._optional import require
+    from ..io.formats import require_writer
 
-    needs = _FORM_NEEDS.get(suffix, ()) + (_FORM_NEEDS.get(fmt, ()) if fmt else ())
-    if medial:
-        needs += _MEDIAL_NEEDS.get(suffix, ())
+    needs = _FORM_NEEDS.get(suffix, ()) + (_MEDIAL_NEEDS.get(suffix, ()) if medial else ())
     for module in dict.fromkeys(needs):
         require(module, f"writing {out}")
+    require_writer(out, suffix, fmt or "")
 
 
 def _series_form(out: Path, method: str, n_times: int = 2) -> tuple[str, tuple]:
-    from ..io import CURVE_FORMATS, MESH_FORMATS, format_of
+    from ..io import format_of, suffixes
     from ..io.medial import medial_format
 
     if str(out) == "-":
@@ -953,7 +949,7 @@ def _series_form(out: Path, method: str, n_times: int = 2) -> tuple[str, tuple]:
                              f"(OUT without a suffix, --format {suffix}) or a .pvd series")
     elif suffix in SERIES_FORMS:
         pass
-    elif suffix in MESH_FORMATS + CURVE_FORMATS:
+    elif suffix in suffixes("shape"):
         if n_times != 1:
             raise InputError(f"{out}: one {suffix} file cannot hold a time series; give one time (--times 0.5), a "
                              f"folder (OUT without a suffix, --format {suffix}), a .pvd series or an .npz")
@@ -1096,14 +1092,14 @@ def interpolate(source, target, output, *, force: bool = False, progress=None, *
         write_shape(out, _shape_at(a, flow, float(times[0])), force=force, inputs=inputs, binary=o["binary"])
         return info
     if not suffix:
-        from ..io import CURVE_FORMATS, MESH_FORMATS
+        from ..io import suffixes
 
         fmt = o["format"] or default_format(a)
         fmt = fmt if fmt.startswith(".") else "." + fmt
         if fmt.lower() in (".surf.gii", ".surf.gii.gz"):  # the name GIfTI frames get anyway
             fmt = fmt.lower()[len(".surf"):]
-        if fmt not in MESH_FORMATS + CURVE_FORMATS:
-            raise InputError(f"--format: unknown format '{fmt}' (known: {', '.join(MESH_FORMATS + CURVE_FORMATS)})")
+        if fmt not in suffixes("shape"):
+            raise InputError(f"--format: unknown format '{fmt}' (known: {', '.join(suffixes('shape'))})")
         require_for_output(out, suffix, fmt)
         _note_correspondence(out, fmt)
     _disk_budget(out, times, n, d, a.faces)
@@ -1138,7 +1134,8 @@ def _shape_at(a, flow, t: float):
 
 def _medial_interpolate(source, target, out, suffix, methods, times, o, *, fps, force, inputs, progress) -> dict:
     from ..io import Shape, atomic_paths
-    from ..io.medial import MEDIAL_FORMATS, medial_format
+    from ..io import suffixes
+    from ..io.medial import medial_format
     from ..io.series import write_npz_series
     from ..medial.boundary import boundary_mesh
     from ..medial.flow import BoundaryFlow
@@ -1152,8 +1149,8 @@ def _medial_interpolate(source, target, out, suffix, methods, times, o, *, fps, 
     info = {"output": str(out), "times": len(times), "vertices": len(a.hubs), "kind": "medial"}
     try:
         if suffix and suffix not in SERIES_FORMS:  # one time into one model file
-            if suffix not in MEDIAL_FORMATS:
-                raise InputError(f"{out}: medial models are written as {', '.join(MEDIAL_FORMATS)} files, not {suffix} "
+            if suffix not in suffixes("medial"):
+                raise InputError(f"{out}: medial models are written as {', '.join(suffixes('medial'))} files, not {suffix} "
                                  f"(their implied boundary: a .pvd series)")
             from ..io.medial import save_medial
 
@@ -1191,8 +1188,8 @@ def _medial_interpolate(source, target, out, suffix, methods, times, o, *, fps, 
         else:
             fmt = o["format"] or medial_format(source)
             fmt = fmt if fmt.startswith(".") else "." + fmt
-            if fmt not in MEDIAL_FORMATS:
-                raise InputError(f"--format: medial models are written as {', '.join(MEDIAL_FORMATS)}, not '{fmt}'")
+            if fmt not in suffixes("medial"):
+                raise InputError(f"--format: medial models are written as {', '.join(suffixes('medial'))}, not '{fmt}'")
             require_for_output(out, "", fmt, medial=True)
             stem = Path(source).name.split(".")[0]
             with atomic_paths(out, force=force, inputs=inputs) as (tmp,):
@@ -1237,12 +1234,11 @@ def check_encoding_option(out, binary, source, target, fmt=None) -> None:
     >>> check_encoding_option("series.npz", False, "a.vtk", "b.vtk")
     Traceback (most recent call last):
         ...
-    rotflow.cli.pair.InputError: --ascii: chooses the encoding of .vtk, .vtp, .ply, .stl files (and a .pvd's); series.npz is a .npz output
+    rotflow.cli.pair.InputError: --ascii: chooses the encoding of .ply, .stl, .vtk, .vtp files (and a .pvd's); series.npz is a .npz output
     """
     if binary is None:
         return
-    from ..io import format_of
-    from ..io.shape import ENCODED_FORMATS
+    from ..io import format_of, suffixes
 
     option = "--binary" if binary else "--ascii"
     form = format_of(out)
@@ -1252,10 +1248,10 @@ def check_encoding_option(out, binary, source, target, fmt=None) -> None:
     elif form == ".pvd":
         written = ".vtp"
     medial = is_medial(source, target)  # medial outputs have one encoding each (a .pvd's .vtp binary)
-    if written not in ENCODED_FORMATS or medial:
+    if written not in suffixes("shape", encoded=True) or medial:
         what = ("a folder of medial models" if not form else f"a {form} output of medial models") if medial else (
             f"a folder of {written} files" if not form else f"a {form} output")
-        raise InputError(f"{option}: chooses the encoding of {', '.join(ENCODED_FORMATS)} files (and a .pvd's); {out} is {what}")
+        raise InputError(f"{option}: chooses the encoding of {', '.join(suffixes('shape', encoded=True))} files (and a .pvd's); {out} is {what}")
     from ..notes import note
 
     from ..io.vtk import legacy_ascii_digits

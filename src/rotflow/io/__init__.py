@@ -1,55 +1,29 @@
-"""Reading and writing shapes, by file format.
+"""Reading and writing shapes, medial models and images, by file format.
 
-| suffix | what | through |
-| --- | --- | --- |
-| ``.vtk`` | legacy VTK POLYDATA (SPHARM-PDM, 3D Slicer) | pyvista |
-| ``.vtp`` | VTK XML PolyData | pyvista |
-| ``.ply``, ``.obj``, ``.off`` | triangle meshes | meshio |
-| ``.stl`` | triangle soup (no shared vertices; read without merging) | trimesh / meshio |
-| ``.gii``, ``.gii.gz`` | GIfTI surfaces (metadata and coordinate systems kept) | nibabel |
-| ``.white``, ``.pial``, ``.inflated``, ``.sphere``, ``.orig``, ``.smoothwm``, or no suffix | FreeSurfer surfaces (``lh.white``; volume geometry kept) | nibabel |
-| ``.csv``, ``.txt``, ``.xy``, ``.xyz`` | curves and point sets, one point per line | numpy |
-| ``.npy``, ``.npz`` | arrays (``.npz``: points, faces, frames, closed) | numpy |
-
-A file without a suffix is read as a FreeSurfer surface when it starts with FreeSurfer's magic
-number; written files need a suffix (an output without one is a folder). What a reader keeps about
-the shape as a whole (GIfTI metadata, FreeSurfer volume geometry) is in :attr:`Shape.meta`; the
-writer of the same family writes it again.
-
-Readers never reorder or merge vertices. Writers are atomic (:mod:`rotflow.io.atomic`).
+Each format is one record of :func:`formats` (:mod:`rotflow.io.formats`), registered by the module
+that implements it; docs/cli.md lists them for users. Readers never reorder or merge vertices;
+writers are atomic (:mod:`rotflow.io.atomic`). What a reader keeps about the shape as a whole (GIfTI
+metadata, FreeSurfer volume geometry) is in :attr:`Shape.meta`, and the writer of the same format
+writes it again.
 """
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from .atomic import OutputError, atomic_paths, check_output
+from .formats import Format, find, formats, suffixes
 from .shape import Shape, ShapeFileError
 
-__all__ = [
-    "Shape",
-    "ShapeFileError",
-    "OutputError",
-    "read_shape",
-    "write_shape",
-    "format_of",
-    "MESH_FORMATS",
-    "CURVE_FORMATS",
-    "FREESURFER_FORMATS",
-    "atomic_paths",
-    "check_output",
-]
-
-FREESURFER_FORMATS = (".white", ".pial", ".inflated", ".sphere", ".orig", ".smoothwm")
-MESH_FORMATS = (".vtk", ".vtp", ".ply", ".obj", ".off", ".stl", ".gii", ".gii.gz") + FREESURFER_FORMATS
-CURVE_FORMATS = (".csv", ".txt", ".xy", ".xyz", ".npy", ".npz")
+__all__ = ["Shape", "ShapeFileError", "OutputError", "Format", "formats", "suffixes", "read_shape", "write_shape", "format_of",
+           "atomic_paths", "check_output"]
 
 
 def format_of(path) -> str:
-    """The format key of a path: its suffix in lower case (``.gii.gz`` counts as one).
+    """The format key of a path: its longest shape-format suffix (``.gii.gz``), else its suffix, in lower case.
 
-    The key :func:`read_shape` and :func:`write_shape` choose the reader and writer by; compare it
-    with :data:`MESH_FORMATS` and :data:`CURVE_FORMATS`. The file need not exist.
+    The key :func:`read_shape` and :func:`write_shape` look the format up by. The file need not exist.
 
     Parameters
     ----------
@@ -65,89 +39,34 @@ def format_of(path) -> str:
     --------
     >>> format_of("lh.pial.GII.GZ"), format_of("subjects/bladder.VTK"), format_of("README")
     ('.gii.gz', '.vtk', '')
-    >>> format_of("surf/lh.white") in FREESURFER_FORMATS
-    True
-    >>> format_of("mesh.ply") in MESH_FORMATS
+    >>> format_of("surf/lh.white") in suffixes("shape")
     True
     """
     name = Path(path).name.lower()
-    if name.endswith(".gii.gz"):
-        return ".gii.gz"
-    return Path(name).suffix
+    known = [s for s in suffixes("shape") if name.endswith(s) and len(name) > len(s)]
+    return max(known, key=len) if known else Path(name).suffix
 
 
-def _no_suffix(path) -> Shape:
-    """A file without a suffix: a FreeSurfer surface if it starts with FreeSurfer's magic number."""
-    from . import freesurfer
-
-    if not freesurfer.is_freesurfer_file(path):
-        known = ", ".join(MESH_FORMATS + CURVE_FORMATS)
-        raise ShapeFileError(path, f"unknown file type: no suffix, and not a FreeSurfer surface (it does not start with "
-                                   f"FreeSurfer's magic number); known: {known}")
-    return freesurfer.read_freesurfer(path)
-
-
-def _reader(fmt: str):
-    from . import arrays, freesurfer, gifti, meshfiles, vtk
-
-    if fmt in FREESURFER_FORMATS:
-        return freesurfer.read_freesurfer
-    if fmt == "":
-        return _no_suffix
-    return {
-        ".vtk": vtk.read_vtk,
-        ".vtp": vtk.read_vtk,
-        ".ply": meshfiles.read_meshio,
-        ".obj": meshfiles.read_meshio,
-        ".off": meshfiles.read_meshio,
-        ".stl": meshfiles.read_stl,
-        ".gii": gifti.read_gifti,
-        ".gii.gz": gifti.read_gifti,
-        ".csv": arrays.read_text,
-        ".txt": arrays.read_text,
-        ".xy": arrays.read_text,
-        ".xyz": arrays.read_text,
-        ".npy": arrays.read_npy,
-        ".npz": arrays.read_npz,
-    }.get(fmt)
-
-
-def _writer(fmt: str):
-    from . import arrays, freesurfer, gifti, meshfiles, vtk
-
-    if fmt in FREESURFER_FORMATS:
-        return freesurfer.write_freesurfer
-    return {
-        ".vtk": vtk.write_vtk,
-        ".vtp": vtk.write_vtk,
-        ".ply": meshfiles.write_meshio,
-        ".obj": meshfiles.write_meshio,
-        ".off": meshfiles.write_meshio,
-        ".stl": meshfiles.write_meshio,
-        ".gii": gifti.write_gifti,
-        ".gii.gz": gifti.write_gifti,
-        ".csv": arrays.write_text,
-        ".txt": arrays.write_text,
-        ".xy": arrays.write_text,
-        ".xyz": arrays.write_text,
-        ".npy": arrays.write_npy,
-        ".npz": arrays.write_npz,
-    }.get(fmt)
+def _unknown(p: Path, writing: bool = False) -> ShapeFileError:
+    what = format_of(p) or p.name
+    if writing:
+        return ShapeFileError(p, f"unknown file type '{what}' for writing")
+    return ShapeFileError(p, f"unknown file type '{what}' (known: {', '.join(suffixes('shape'))})")
 
 
 def read_shape(path, *, closed: bool | None = None) -> Shape:
-    """Read a shape file, choosing the reader by suffix.
+    """Read a shape file; its format (:func:`formats`) is chosen by its suffix.
 
-    Before the reader runs, :func:`rotflow.io.limits.precheck` checks the counts the file declares
-    against its size and the vertex cap (:func:`rotflow.io.limits.max_vertices`), so that a small
-    hostile file cannot make a library allocate gigabytes.
+    Before the reader runs, the format's guard checks the counts the file declares against its size
+    and the vertex cap (:func:`rotflow.io.limits.max_vertices`), so that a small hostile file cannot
+    make a library allocate gigabytes.
 
     Parameters
     ----------
     path : str or Path
-        The file; its suffix (see :func:`format_of`) chooses the reader, whatever its content. A
-        file without a suffix is read as a FreeSurfer surface if it starts with FreeSurfer's magic
-        number (FreeSurfer names such as ``lh.white`` have a suffix, ``.white``).
+        The file; its suffix chooses the reader, whatever its content. A file without a suffix is
+        read as a FreeSurfer surface if it starts with FreeSurfer's magic number (FreeSurfer names
+        such as ``lh.white`` have a suffix, ``.white``).
     closed : bool, optional
         For curves (2D points without faces): whether the curve is closed. Default: as the file
         says (a VTK polyline that returns to its start), else closed.
@@ -172,43 +91,36 @@ def read_shape(path, *, closed: bool | None = None) -> Shape:
 
     Examples
     --------
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> import numpy as np
-    >>> from rotflow import shapes
-    >>> points, faces = shapes.icosphere(1)
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     path = write_shape(Path(tmp, "sphere.vtp"), Shape(points, faces))
-    ...     mesh = read_shape(path)
-    ...     _ = Path(tmp, "outline.csv").write_text("x,y\\n0,0\\n1,0\\n1,1\\n")
-    ...     curve = read_shape(Path(tmp, "outline.csv"), closed=False)
-    ...     try:
-    ...         read_shape(Path(tmp, "notes.docx"))
-    ...     except ShapeFileError as exc:
-    ...         problem = exc.problem
-    >>> mesh.kind, mesh.faces.shape, np.array_equal(mesh.points, points)
-    ('mesh', (80, 3), True)
-    >>> curve.kind, curve.closed, curve.points.tolist()
-    ('curve', False, [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]])
-    >>> problem[:30]
-    "unknown file type '.docx' (kno"
+    A round trip is ``read_shape(write_shape("sphere.vtp", Shape(points, faces)))``; a suffix no
+    format has is refused before the file is opened:
+
+    >>> try:
+    ...     read_shape("notes.docx")
+    ... except ShapeFileError as exc:
+    ...     print(exc.problem[:30])
+    unknown file type '.docx' (kno
     """
     from ._quiet import silenced
-    from .limits import max_vertices, precheck, regular_file
+    from .limits import max_vertices, regular_file
 
     p = Path(path)
-    fmt = format_of(p)
-    reader = _reader(fmt)
-    if reader is None:
-        known = ", ".join(MESH_FORMATS + CURVE_FORMATS)
-        raise ShapeFileError(p, f"unknown file type '{fmt or p.name}' (known: {known})")
+    fmt = find(p, "shape", sniff=False)
+    if fmt is None:
+        raise _unknown(p)
     regular_file(p)  # a FIFO or a device could block or never end
     max_vertices()  # a bad ROTFLOW_MAX_VERTICES is the user's setting, not this file's fault
     said = None
     try:
-        precheck(p, fmt)
+        if format_of(p) == "":  # no suffix: the content decides
+            fmt = find(p, "shape")
+            if fmt is None:
+                raise ShapeFileError(p, "unknown file type: no suffix, and not a FreeSurfer surface (it does not start with "
+                                        f"FreeSurfer's magic number); known: {', '.join(suffixes('shape'))}")
+        size = os.stat(p).st_size
+        if fmt.guard is not None and size > 0:  # an empty file: the reader says so in its own words
+            fmt.guard(p, size)
         with silenced() as said:  # libraries print, log, warn and sys.exit; we say one line
-            shape = reader(p)
+            shape = fmt.reader(p)
     except (ShapeFileError, ImportError):
         raise
     except UnicodeDecodeError as exc:
@@ -222,7 +134,7 @@ def read_shape(path, *, closed: bool | None = None) -> Shape:
         text = " ".join(str(exc).split())[:160]
         if isinstance(exc, SystemExit) and said is not None and said.last_line:
             text = said.last_line  # meshio says why before it exits
-        raise ShapeFileError(p, f"not a readable {fmt} file ({type(exc).__name__}{': ' + text if text else ''})") from exc
+        raise ShapeFileError(p, f"not a readable {format_of(p)} file ({type(exc).__name__}{': ' + text if text else ''})") from exc
     import numpy as np
 
     bad = ~np.isfinite(shape.points).all(axis=1)
@@ -243,7 +155,7 @@ def read_shape(path, *, closed: bool | None = None) -> Shape:
 
 
 def write_shape(path, shape: Shape, *, force: bool = False, inputs=(), binary: bool | None = None) -> Path:
-    """Write ``shape`` to ``path`` atomically, choosing the writer by suffix.
+    """Write ``shape`` to ``path`` atomically; its format (:func:`formats`) is chosen by the suffix.
 
     The file is written under a temporary name beside ``path`` and renamed into place when complete
     (:func:`rotflow.io.atomic.atomic_paths`): ``path`` is never left half-written.
@@ -251,22 +163,20 @@ def write_shape(path, shape: Shape, *, force: bool = False, inputs=(), binary: b
     Parameters
     ----------
     path : str or Path
-        The output; its suffix (see :func:`format_of`) chooses the format.
+        The output; its suffix chooses the format.
     shape : Shape
-        What to write. Meshes go to any of :data:`MESH_FORMATS` and to ``.npz``; curves and point
-        sets to ``.vtk``/``.vtp`` (2D padded with z = 0, a curve as a polyline) and to
-        :data:`CURVE_FORMATS`. Point data (``"frames"``, ...) is kept by ``.vtk``, ``.vtp`` and
-        (frames only) ``.npz``. ``shape.meta`` is written by the format it was read from: GIfTI
-        metadata and coordinate systems to GIfTI, FreeSurfer volume geometry to FreeSurfer names
-        (:data:`FREESURFER_FORMATS`).
+        What to write, to a format that holds its kind (``Format.holds``: ``suffixes(holds="curve")``
+        ...; 2D curves go to VTK padded with z = 0, as a polyline). Point data (``"frames"``, ...) is
+        kept by ``.vtk``, ``.vtp`` and (frames only) ``.npz``; ``shape.meta`` by the format it was
+        read from (GIfTI metadata, FreeSurfer volume geometry).
     force : bool
         Replace an existing regular file at ``path``.
     inputs : iterable of str or Path
         The run's input files, which ``path`` must not be.
     binary : bool, optional
-        For ``.vtk``, ``.vtp``, ``.ply`` and ``.stl`` (:data:`rotflow.io.shape.ENCODED_FORMATS`):
-        binary data (True) or ASCII text (False). Default: the encoding of the file of the same
-        family the shape was read from, else binary for VTK and ASCII for PLY and STL.
+        For the formats with two encodings (``suffixes(encoded=True)``): binary data (True) or ASCII
+        text (False). Default: the encoding of the file of the same format the shape was read from,
+        else binary for VTK and ASCII for PLY and STL.
 
     Returns
     -------
@@ -287,43 +197,34 @@ def write_shape(path, shape: Shape, *, force: bool = False, inputs=(), binary: b
 
     Examples
     --------
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> from rotflow import shapes
-    >>> curve = Shape(shapes.ellipse(6))
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     path = write_shape(Path(tmp, "ellipse.csv"), curve)
-    ...     print(path.read_text().splitlines()[:2])
-    ...     _ = write_shape(path, curve, force=True)  # replaced only with force
-    ...     try:
-    ...         write_shape(path, curve)
-    ...     except OutputError as exc:
-    ...         print(str(exc).replace(str(path), "ellipse.csv"))
-    ['x,y', '2,0']
-    ellipse.csv: exists already; pass --force to replace it
+    ``write_shape("ellipse.csv", Shape(shapes.ellipse(6)))`` writes a table ``x,y`` / ``2,0`` / ...;
+    a choice the format does not have is refused before anything is written:
+
+    >>> import numpy as np
+    >>> try:
+    ...     write_shape("ellipse.csv", Shape(np.zeros((3, 2))), binary=True)
+    ... except ShapeFileError as exc:
+    ...     print(exc.problem)
+    .csv files have one encoding; ASCII or binary is chosen for .ply, .stl, .vtk, .vtp
     """
     p = Path(path)
-    writer = _writer(format_of(p))
-    if writer is None:
-        raise ShapeFileError(p, f"unknown file type '{format_of(p) or p.name}' for writing")
-    _encoding_applies(p, binary)
+    writer = _writer(p, binary)
     with atomic_paths(p, force=force, inputs=inputs) as (tmp,):
-        writer(tmp, shape, **({} if binary is None else {"binary": bool(binary)}))
+        writer(tmp, shape)
     return p
 
 
-def _encoding_applies(path, binary) -> None:
-    from .shape import ENCODED_FORMATS
-
-    if binary is not None and format_of(path) not in ENCODED_FORMATS:
-        raise ShapeFileError(path, f"{format_of(path) or 'this'} files have one encoding; ASCII or binary is chosen "
-                                   f"for {', '.join(ENCODED_FORMATS)}")
+def _writer(p: Path, binary):
+    """The writer of ``p``'s format with ``binary`` bound; refuses an unknown suffix or an encoding the format lacks."""
+    fmt = find(p, "shape", sniff=False)
+    if fmt is None or fmt.writer is None:
+        raise _unknown(p, writing=True)
+    if binary is not None and not fmt.encodings:
+        raise ShapeFileError(p, f"{format_of(p) or 'this'} files have one encoding; ASCII or binary is chosen "
+                                f"for {', '.join(suffixes('shape', encoded=True))}")
+    return lambda target, shape: fmt.writer(target, shape, **({} if binary is None else {"binary": bool(binary)}))
 
 
 def write_raw(path, shape: Shape, binary: bool | None = None) -> None:
-    """Write without the atomic wrapper (for files inside a temporary folder)."""
-    writer = _writer(format_of(path))
-    if writer is None:
-        raise ShapeFileError(path, f"unknown file type '{format_of(path)}' for writing")
-    _encoding_applies(path, binary)
-    writer(path, shape, **({} if binary is None else {"binary": bool(binary)}))
+    """Write without the atomic wrapper, for files inside a temporary folder that is itself atomic."""
+    _writer(Path(path), binary)(path, shape)

@@ -13,6 +13,7 @@ import zlib
 import numpy as np
 
 from . import limits
+from .formats import Format, register
 from .shape import Shape, ShapeFileError, integer_faces
 
 __all__ = ["read_text", "write_text", "read_npy", "write_npy", "read_npz", "write_npz"]
@@ -528,3 +529,9 @@ def _check_member(path, zf: zipfile.ZipFile, key: str, info: zipfile.ZipInfo) ->
     elif key != "closed":
         limits.check_vertices(path, rows)
     limits.check_values(path, values, f"values in array '{key}'")
+
+
+register(Format("text", "shape", (".csv", ".txt", ".xy", ".xyz"), read_text, write_text, guard=check_text,
+                holds=("curve", "points")))
+register(Format("npy", "shape", (".npy",), read_npy, write_npy, guard=check_npy, holds=("curve", "points")))
+register(Format("npz", "shape", (".npz",), read_npz, write_npz, guard=check_npz, holds=("mesh", "curve", "points")))

@@ -1,8 +1,8 @@
 """FreeSurfer surfaces (``lh.white``, ``rh.pial``, ``lh.inflated``, ``lh.sphere``, ...) through nibabel.
 
 FreeSurfer names its surfaces ``<hemisphere>.<surface>`` with no file-type suffix: rotflow reads a
-file as FreeSurfer geometry when its suffix is one of :data:`FREESURFER_FORMATS`, or when it has no
-suffix and starts with one of FreeSurfer's magic numbers. nibabel parses it
+file as FreeSurfer geometry when its suffix is one of :data:`SUFFIXES`, or when it has no suffix
+and starts with one of FreeSurfer's magic numbers. nibabel parses it
 (:func:`nibabel.freesurfer.io.read_geometry`); quad files (old ``.orig``) are split into triangles
 by nibabel, the vertices untouched. The volume geometry at the end of the file (``volume_info``:
 ``valid``, ``filename``, ``volume``, ``voxelsize``, ``xras``, ``yras``, ``zras``, ``cras``) and the
@@ -17,11 +17,15 @@ import warnings
 
 import numpy as np
 
-from . import FREESURFER_FORMATS, limits
+from . import limits, provenance
 from .._optional import require
+from .formats import Format, register
 from .shape import Shape, ShapeFileError, integer_faces
 
-__all__ = ["FREESURFER_FORMATS", "read_freesurfer", "write_freesurfer", "is_freesurfer_file"]
+__all__ = ["read_freesurfer", "write_freesurfer"]
+
+#: The suffixes FreeSurfer gives its surfaces (``lh.white``); a name without one is sniffed.
+SUFFIXES = (".white", ".pial", ".inflated", ".sphere", ".orig", ".smoothwm")
 
 STAMP = "created by rotflow"
 _HEADER = 1 << 16  # magic, stamp, counts and the volume-geometry footer fit well within this
@@ -37,30 +41,7 @@ def _magics() -> tuple[int, ...]:
 
 
 def is_freesurfer_file(path) -> bool:
-    """Whether the file starts with one of FreeSurfer's surface magic numbers (triangle or quad).
-
-    Parameters
-    ----------
-    path : str or Path
-        An existing file.
-
-    Returns
-    -------
-    bool
-
-    Examples
-    --------
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> import nibabel.freesurfer
-    >>> from rotflow import shapes
-    >>> points, faces = shapes.icosphere(0)
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     nibabel.freesurfer.write_geometry(Path(tmp, "lh.white"), points, faces)
-    ...     _ = Path(tmp, "notes").write_text("not a surface")
-    ...     print(is_freesurfer_file(Path(tmp, "lh.white")), is_freesurfer_file(Path(tmp, "notes")))
-    True False
-    """
+    """Whether the file starts with one of FreeSurfer's surface magic numbers (triangle or quad)."""
     require("nibabel", f"reading {path}")
     return _magic(path) in _magics()
 
@@ -103,19 +84,14 @@ def read_freesurfer(path) -> Shape:
 
     Examples
     --------
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> import numpy as np
-    >>> import nibabel.freesurfer
-    >>> from rotflow import shapes
-    >>> points, faces = shapes.icosphere(1)
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     nibabel.freesurfer.write_geometry(Path(tmp, "lh.sphere"), points, faces)
-    ...     surface = read_freesurfer(Path(tmp, "lh.sphere"))
-    >>> surface.kind, surface.points.shape, bool((surface.faces == faces).all())
-    ('mesh', (42, 3), True)
-    >>> bool(np.abs(surface.points - points).max() < 1e-6)  # stored as float32
-    True
+    Through :func:`rotflow.io.read_shape`, which refuses a file that is not a regular one first:
+
+    >>> from rotflow.io import ShapeFileError, read_shape
+    >>> try:
+    ...     read_shape("missing/lh.white")
+    ... except ShapeFileError as exc:
+    ...     print(exc.problem)
+    no such file
     """
     require("nibabel", f"reading {path}")
     from nibabel.freesurfer import read_geometry
@@ -175,21 +151,17 @@ def write_freesurfer(path, shape: Shape) -> None:
 
     Examples
     --------
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> import nibabel.freesurfer
-    >>> from rotflow import shapes
-    >>> points, faces = shapes.icosphere(0)
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     write_freesurfer(Path(tmp, "lh.pial"), Shape(points, faces))
-    ...     coords, tris, stamp = nibabel.freesurfer.read_geometry(Path(tmp, "lh.pial"), read_stamp=True)
-    >>> coords.shape, tris.shape, stamp
-    ((12, 3), (20, 3), 'created by rotflow 0.1.0: python API')
+    A curve is refused (``write_freesurfer("lh.pial", Shape(points, faces))`` writes a mesh):
+
+    >>> import numpy as np
+    >>> try:
+    ...     write_freesurfer("lh.pial", Shape(np.zeros((4, 2))))
+    ... except ShapeFileError as exc:
+    ...     print(exc.problem)
+    FreeSurfer geometry holds 3D triangle surfaces
     """
     require("nibabel", f"writing {path}")
     from nibabel.freesurfer import write_geometry
-
-    from . import provenance
 
     if shape.faces is None or shape.dim != 3:
         raise ShapeFileError(path, "FreeSurfer geometry holds 3D triangle surfaces")
@@ -199,3 +171,7 @@ def write_freesurfer(path, shape: Shape) -> None:
     volume_info = kept.get("volume_info") or None
     write_geometry(str(path), np.asarray(shape.points, dtype=np.float64), np.asarray(shape.faces, dtype=np.int64),
                    create_stamp=f"{STAMP} {provenance.line()[len('rotflow '):]}", volume_info=volume_info)
+
+
+register(Format("freesurfer", "shape", SUFFIXES + ("",), read_freesurfer, write_freesurfer, ("nibabel",), ("nibabel",),
+                sniff=is_freesurfer_file, holds=("mesh",)))

@@ -19,11 +19,12 @@ from xml.etree import ElementTree
 
 import numpy as np
 
-from . import limits
+from . import limits, provenance
 from .._optional import require
+from .formats import Format, register
 from .shape import Shape, ShapeFileError, integer_faces
 
-__all__ = ["read_gifti", "write_gifti", "gifti_meta"]
+__all__ = ["read_gifti", "write_gifti"]
 
 _CHUNK = 1 << 20
 _MAX_RATIO = 64  # gzip of GIfTI XML: base64 data barely compresses, ASCII numbers 3 to 6 times
@@ -186,25 +187,17 @@ def read_gifti(path) -> Shape:
 
     Notes
     -----
-    GIfTI lets a ``<DataArray>`` keep its values in another file (``ExternalFileName``); such files
-    are refused, since rotflow reads only the files it is given. Surfaces from FreeSurfer,
-    Workbench and fMRIPrep store their data inline.
+    A ``<DataArray>`` that keeps its values in another file (``ExternalFileName``) is refused:
+    rotflow reads only the files it is given. FreeSurfer, Workbench and fMRIPrep store data inline.
 
     Examples
     --------
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> import numpy as np
-    >>> from rotflow import shapes
-    >>> points, faces = shapes.icosphere(1)
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     path = Path(tmp, "lh.sphere.gii.gz")
-    ...     write_gifti(path, Shape(points, faces))
-    ...     surface = read_gifti(path)
-    >>> surface.kind, surface.points.shape, surface.faces.shape
-    ('mesh', (42, 3), (80, 3))
-    >>> bool(np.abs(surface.points - points).max() < 1e-6)  # stored as float32
-    True
+    >>> from rotflow.io import ShapeFileError, read_shape
+    >>> try:
+    ...     read_shape("missing/lh.sphere.gii.gz")
+    ... except ShapeFileError as exc:
+    ...     print(exc.problem)
+    no such file
     """
     nib = require("nibabel", f"reading {path}")
     data = _read_bytes(path)
@@ -240,34 +233,11 @@ def _array_meta(img, intent: str) -> dict | None:
 
 
 def gifti_meta(img) -> dict:
-    """What a GIfTI image says about its surface, as plain Python: kept in :attr:`Shape.meta`.
+    """What a GIfTI image says about its surface, as plain Python (kept in ``Shape.meta["gifti"]``).
 
-    Parameters
-    ----------
-    img : nibabel.gifti.GiftiImage
-        The image as nibabel read it.
-
-    Returns
-    -------
-    dict
-        ``"meta"``: the image's metadata (``{name: value}``, for example
-        ``AnatomicalStructurePrimary``); ``"pointset"`` and ``"triangle"``: for the first array
-        of that intent, its metadata (``GeometricType``, ``TopologicalType``, ...) as ``"meta"``
-        and its coordinate system as ``"coordsys"`` (``dataspace`` and ``xformspace``, NIfTI
-        xform codes, and ``xform``, a 4 x 4 float64 array), or None without such an array.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> import nibabel
-    >>> from nibabel.gifti import GiftiCoordSystem, GiftiDataArray, GiftiImage, GiftiMetaData
-    >>> pointset = GiftiDataArray(np.zeros((3, 3), np.float32), intent="NIFTI_INTENT_POINTSET",
-    ...                           meta=GiftiMetaData(GeometricType="Anatomical"),
-    ...                           coordsys=GiftiCoordSystem(3, 3, np.diag([1.0, 1, 1, 1])))
-    >>> img = GiftiImage(meta=GiftiMetaData(AnatomicalStructurePrimary="CortexLeft"), darrays=[pointset])
-    >>> info = gifti_meta(img)
-    >>> info["meta"], info["pointset"]["meta"], info["pointset"]["coordsys"]["dataspace"], info["triangle"]
-    ({'AnatomicalStructurePrimary': 'CortexLeft'}, {'GeometricType': 'Anatomical'}, 3, None)
+    ``"meta"``: the image's metadata; ``"pointset"`` and ``"triangle"``: for the first array of that
+    intent, its metadata (``"meta"``) and coordinate system (``"coordsys"``: ``dataspace``,
+    ``xformspace``, a 4 x 4 ``xform``), or None without such an array.
     """
     return {"meta": dict(img.meta),
             "pointset": _array_meta(img, "NIFTI_INTENT_POINTSET"),
@@ -317,17 +287,12 @@ def write_gifti(path, shape: Shape) -> None:
 
     Examples
     --------
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> import nibabel
-    >>> from rotflow import shapes
-    >>> points, faces = shapes.icosphere(0)
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     path = Path(tmp, "sphere.gii")
-    ...     write_gifti(path, Shape(points, faces))
-    ...     image = nibabel.load(path)
-    ...     print([(a.intent, a.data.dtype.name, a.data.shape) for a in image.darrays])
-    [(1008, 'float32', (12, 3)), (1009, 'int32', (20, 3))]
+    >>> import numpy as np
+    >>> try:
+    ...     write_gifti("curve.gii", Shape(np.zeros((4, 2))))
+    ... except ShapeFileError as exc:
+    ...     print(exc.problem)
+    GIfTI holds 3D triangle surfaces
     """
     nib = require("nibabel", f"writing {path}")
     if shape.faces is None or shape.dim != 3:
@@ -342,7 +307,6 @@ def write_gifti(path, shape: Shape) -> None:
         if coordsys is not None:
             extra["coordsys"] = coordsys
         arrays.append(nib.gifti.GiftiDataArray(data, intent=intent, meta=_nib_meta(nib, info.get("meta")), **extra))
-    from . import provenance
 
     meta = dict(kept.get("meta") or {})
     meta.update({provenance.VERSION_KEY: provenance.version(), provenance.COMMAND_KEY: provenance.command()})
@@ -352,3 +316,6 @@ def write_gifti(path, shape: Shape) -> None:
             fh.write(img.to_bytes())
     else:
         nib.save(img, str(path))
+
+
+register(Format("gifti", "shape", (".gii", ".gii.gz"), read_gifti, write_gifti, ("nibabel",), ("nibabel",), holds=("mesh",)))

@@ -2,7 +2,7 @@
 
 The libraries behind the readers trust the counts a header declares and allocate for them before
 they read any data: a 114-byte legacy VTK file that declares 2e9 points makes VTK ask for 24 GB. So
-:func:`precheck` reads only headers (or streams the file) and refuses, with a
+:func:`rotflow.io.read_shape` runs the format's guard (``Format.guard``), which reads only headers (or streams the file) and refuses, with a
 :class:`~rotflow.io.shape.ShapeFileError` naming the count and the file size,
 
 * a count whose data cannot fit in the file (the file is truncated or corrupt), and
@@ -10,8 +10,8 @@ they read any data: a 114-byte legacy VTK file that declares 2e9 points makes VT
   the cap implies (:func:`max_faces`, :func:`max_values`).
 
 The per-format header scanners live beside their readers (``check_*`` functions in
-:mod:`~rotflow.io.vtk`, :mod:`~rotflow.io.meshfiles`, :mod:`~rotflow.io.arrays`); GIfTI is checked
-inside :func:`~rotflow.io.gifti.read_gifti`, which reads the bytes itself. None of them reads a
+:mod:`~rotflow.io.vtk`, :mod:`~rotflow.io.meshfiles`, :mod:`~rotflow.io.arrays`), each registered as its
+format's guard; GIfTI is checked inside :func:`~rotflow.io.gifti.read_gifti`, which reads the bytes itself. None of them reads a
 file other than the one named.
 """
 
@@ -43,7 +43,6 @@ __all__ = [
     "regular_file",
     "count_in_file",
     "mapped",
-    "precheck",
 ]
 
 DEFAULT_MAX_VERTICES = 10_000_000
@@ -428,23 +427,6 @@ def mapped(path):
         yield mm
 
 
-def _checks() -> dict:
-    from . import arrays, meshfiles
-
-    return {
-        ".ply": meshfiles.check_ply,
-        ".off": meshfiles.check_off,
-        ".obj": meshfiles.check_obj,
-        ".stl": meshfiles.check_stl,
-        ".csv": arrays.check_text,
-        ".txt": arrays.check_text,
-        ".xy": arrays.check_text,
-        ".xyz": arrays.check_text,
-        ".npy": arrays.check_npy,
-        ".npz": arrays.check_npz,
-    }
-
-
 def regular_file(path) -> Path:
     """``path`` as a Path if it is a regular file (links followed); else a ShapeFileError.
 
@@ -496,48 +478,3 @@ def regular_file(path) -> Path:
     if not stat.S_ISREG(st.st_mode):
         raise ShapeFileError(p, "is not a regular file (a FIFO, device or socket); rotflow reads files")
     return p
-
-
-def precheck(path, fmt: str) -> None:
-    """Check the counts a shape file declares against its size and the caps, before reading it.
-
-    Cheap: reads headers only, or streams or maps the file; never loads it into Python objects.
-    GIfTI (``.gii``, ``.gii.gz``) is checked by its reader, which reads the bytes itself; VTK
-    (``.vtk``, ``.vtp``) by :func:`rotflow.io.vtk.load_polydata`, which s-rep spoke files also go
-    through, so each file is checked once.
-
-    Parameters
-    ----------
-    path : str or Path
-        The file (it exists and is not a folder).
-    fmt : str
-        Its format key in lower case, as :func:`rotflow.io.format_of` gives (``".vtk"``,
-        ``".gii.gz"``, ...).
-
-    Raises
-    ------
-    ShapeFileError
-        A declared count that the file's size cannot hold, or one over the caps.
-
-    Examples
-    --------
-    A ``.npy`` file cut short after its header:
-
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> import numpy as np
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     path = Path(tmp, "points.npy")
-    ...     np.save(path, np.zeros((1000, 3)))
-    ...     precheck(path, ".npy")  # complete: no error
-    ...     _ = path.write_bytes(path.read_bytes()[:200])
-    ...     try:
-    ...         precheck(path, ".npy")
-    ...     except ShapeFileError as exc:
-    ...         print(exc.problem)
-    declares an array of shape (1000, 3) (24.0 kB of float64) but the file holds 200 bytes (72 bytes after its header); truncated or corrupt
-    """
-    size = os.stat(path).st_size
-    check = _checks().get(fmt)
-    if check is not None and size > 0:  # an empty file: the reader says so in its own words
-        check(path, size)

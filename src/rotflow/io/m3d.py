@@ -27,6 +27,7 @@ import numpy as np
 
 from ..medial.model import MedialModel
 from ..tolerances import TOL
+from .formats import Format, register
 from .shape import ShapeFileError
 from .srep_common import refuse_merge_markers
 
@@ -379,3 +380,6 @@ def write_m3d(path, model: MedialModel, *, kind: str | None = None, radial: bool
     mdl["figure[0]"] = fig
     tree["model"] = mdl
     Path(path).write_text(format_m3d(tree))
+
+
+register(Format("m3d", "medial", (".m3d",), read_m3d, write_m3d))

@@ -1,24 +1,27 @@
-"""Medial-model files by format: legacy ``header.xml`` (+ .vtp), ``.srep.json``, Pablo ``.m3d``, shanapy ``.vtk``.
+"""Medial-model files, by format: the medial records of :func:`rotflow.io.formats`.
 
-A ``.vtk`` name is a mesh unless the file exists and holds a shanapy s-rep (spokes as 2-point line
-cells; the rule is :func:`rotflow.io.srep_shanapy.is_shanapy_srep`): the suffix alone cannot tell
-them apart, so for ``.vtk`` the content decides. Writing a medial model to a ``.vtk`` always writes
-the shanapy form.
+Legacy ``header.xml`` (+ three ``.vtp`` spoke files), ``.srep.json``, Pablo ``.m3d`` and shanapy
+``.vtk``. A ``.vtk`` name is a mesh unless the file exists and holds a shanapy s-rep (the rule is
+:func:`rotflow.io.srep_shanapy.is_shanapy_srep`): for ``.vtk`` the content decides. Writing a
+medial model to a ``.vtk`` always writes the shanapy form.
 """
 
 from __future__ import annotations
 
+import shutil
+import tempfile
 from pathlib import Path
 
+from .atomic import atomic_paths
+from .formats import Format, find, formats, suffixes
+from .limits import regular_file
 from .shape import ShapeFileError
 
-__all__ = ["is_medial_path", "medial_format", "read_medial", "write_medial", "save_medial", "medial_files", "MEDIAL_FORMATS"]
-
-MEDIAL_FORMATS = (".xml", ".srep.json", ".m3d", ".vtk")
+__all__ = ["is_medial_path", "medial_format", "read_medial", "write_medial", "save_medial", "medial_files"]
 
 
 def medial_format(path) -> str | None:
-    """The medial-model format of a path by its suffix, in lower case, or None.
+    """The medial-model format of a path, as its suffix in lower case, or None.
 
     Parameters
     ----------
@@ -28,10 +31,9 @@ def medial_format(path) -> str | None:
     Returns
     -------
     str or None
-        One of :data:`MEDIAL_FORMATS`: ``".xml"`` (a legacy s-rep header), ``".srep.json"``
-        (Slicer's EllipticalSRep), ``".m3d"`` (Pablo), or ``".vtk"`` for an existing file that
-        holds a shanapy s-rep (:func:`rotflow.io.srep_shanapy.is_shanapy_srep`; a mesh ``.vtk`` or
-        a missing one gives None); None for any other name.
+        One of ``suffixes("medial")``: ``".xml"`` (a legacy s-rep header), ``".srep.json"``,
+        ``".m3d"``, or ``".vtk"`` for an existing file that holds a shanapy s-rep; None for any
+        other name (a mesh ``.vtk`` or a missing one included).
 
     Examples
     --------
@@ -40,22 +42,12 @@ def medial_format(path) -> str | None:
     >>> print(medial_format("mesh.vtk"))
     None
     """
-    name = Path(path).name.lower()
-    if name.endswith(".srep.json"):
-        return ".srep.json"
-    if name.endswith(".m3d"):
-        return ".m3d"
-    if name.endswith(".xml"):
-        return ".xml"
-    if name.endswith(".vtk"):
-        from .srep_shanapy import is_shanapy_srep
-
-        return ".vtk" if is_shanapy_srep(path) else None
-    return None
+    fmt = find(path, "medial")
+    return None if fmt is None else fmt.suffixes[0]
 
 
 def is_medial_path(path) -> bool:
-    """Whether the path names a medial-model file (see :func:`medial_format`: by its suffix, for ``.vtk`` by content).
+    """Whether the path names a medial-model file (:func:`medial_format` is not None).
 
     Parameters
     ----------
@@ -74,8 +66,22 @@ def is_medial_path(path) -> bool:
     return medial_format(path) is not None
 
 
+def _format(path, fmt: str | None) -> Format:
+    """The medial format ``fmt`` (a suffix) names, else the one of ``path``'s name (``.vtk``: shanapy, unsniffed)."""
+    if fmt is not None:
+        found = next((f for f in formats("medial") if fmt in f.suffixes), None)
+        if found is None:
+            raise ShapeFileError(path, f"unknown medial format {fmt!r} (expected one of {', '.join(suffixes('medial'))})")
+        return found
+    found = find(path, "medial", sniff=False)
+    if found is None:
+        raise ShapeFileError(path, f"the name does not say a medial-model format (expected one of {', '.join(suffixes('medial'))}; "
+                                   "or pass fmt)")
+    return found
+
+
 def read_medial(path):
-    """Read a medial model; the reader is chosen by suffix. Raises ShapeFileError naming the file.
+    """Read a medial model; the format is chosen by the suffix (:func:`rotflow.io.formats.find`).
 
     Parameters
     ----------
@@ -92,51 +98,26 @@ def read_medial(path):
     Raises
     ------
     ShapeFileError
-        An unknown suffix, a ``.vtk`` that is not a shanapy s-rep (the message says why: a mesh has
-        cells other than lines), a missing file or one that is not a regular file, unresolved
-        merge-conflict markers, anything the format's reader refuses, or a model whose own checks
-        fail (lengths, unit directions, finite values); the message names the file.
+        An unknown suffix, a ``.vtk`` that is not a shanapy s-rep (the message says why), a missing
+        file or one that is not a regular file, unresolved merge-conflict markers, anything the
+        format's reader refuses, or a model whose own checks fail (lengths, unit directions, finite
+        values); the message names the file.
 
     Examples
     --------
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> from rotflow.medial.synthetic import ellipsoid_model
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     write_medial(Path(tmp, "ellipsoid.m3d"), ellipsoid_model(3, 5))
-    ...     model = read_medial(Path(tmp, "ellipsoid.m3d"))
-    ...     try:
-    ...         read_medial(Path(tmp, "ellipsoid.ply"))
-    ...     except ShapeFileError as exc:
-    ...         problem = exc.problem
-    >>> model.layout, model.grid, len(model.crest_atoms)
-    ('lattice', (3, 5), 12)
-    >>> problem
-    'not a medial-model file (expected one of .xml, .srep.json, .m3d, .vtk)'
+    >>> try:
+    ...     read_medial("ellipsoid.ply")
+    ... except ShapeFileError as exc:
+    ...     print(exc.problem)
+    not a medial-model file (expected one of .m3d, .srep.json, .xml, .vtk)
     """
     p = Path(path)
-    fmt = ".vtk" if p.name.lower().endswith(".vtk") else medial_format(p)
+    fmt = find(p, "medial", sniff=False)
     if fmt is None:
-        raise ShapeFileError(p, f"not a medial-model file (expected one of {', '.join(MEDIAL_FORMATS)})")
-    from .limits import regular_file
-
+        raise ShapeFileError(p, f"not a medial-model file (expected one of {', '.join(suffixes('medial'))})")
     regular_file(p)  # a FIFO or device could block or never end
     try:
-        if fmt == ".xml":
-            from .srep_legacy import read_legacy
-
-            return read_legacy(p)
-        if fmt == ".srep.json":
-            from .srep_json import read_srep_json
-
-            return read_srep_json(p)
-        if fmt == ".vtk":
-            from .srep_shanapy import read_shanapy
-
-            return read_shanapy(p)
-        from .m3d import read_m3d
-
-        return read_m3d(p)
+        return fmt.reader(p)
     except ShapeFileError:
         raise
     except (ValueError, IndexError, KeyError, TypeError, RecursionError, OverflowError) as exc:
@@ -145,22 +126,17 @@ def read_medial(path):
 
 
 def write_medial(path, model, fmt: str | None = None) -> None:
-    """Write ``model`` in the format of ``path``'s suffix (or ``fmt``); not atomic by itself.
-
-    For an atomic output use :func:`save_medial`, which also keeps the names right: a legacy
-    header names its three spoke files after its own name, so it must be written under its final
-    name (not an :func:`~rotflow.io.atomic.atomic_paths` temporary).
+    """Write ``model`` in the format of ``path``'s suffix (or ``fmt``); not atomic (:func:`save_medial` is).
 
     Parameters
     ----------
     path : str or Path
-        The file to write.
+        The file to write (for ``.xml``, the header; its spoke files go beside it).
     model : MedialModel
-        The model. ``.srep.json`` holds the radial layout (a lattice is resampled onto it, see
-        :func:`rotflow.medial.resample.lattice_to_radial`), ``.m3d`` only the lattice; ``.xml``
-        is the legacy s-rep of a lattice; ``.vtk`` is shanapy's s-rep of a radial model.
-    fmt : {".xml", ".srep.json", ".m3d", ".vtk"}, optional
-        The format, when ``path``'s suffix does not say it.
+        The model. ``.srep.json`` holds the radial layout (a lattice is resampled onto it),
+        ``.m3d`` and ``.xml`` the lattice, shanapy's ``.vtk`` the radial layout.
+    fmt : str, optional
+        The format's suffix, when ``path``'s does not say it.
 
     Raises
     ------
@@ -170,40 +146,14 @@ def write_medial(path, model, fmt: str | None = None) -> None:
 
     Examples
     --------
-    >>> import os
-    >>> import tempfile
-    >>> from pathlib import Path
     >>> from rotflow.medial.synthetic import ellipsoid_model
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     write_medial(Path(tmp, "ellipsoid.xml"), ellipsoid_model(3, 5))
-    ...     print(sorted(os.listdir(tmp)))
-    ['ellipsoid-crest.vtp', 'ellipsoid-down.vtp', 'ellipsoid-up.vtp', 'ellipsoid.xml']
+    >>> try:
+    ...     write_medial("model.obj", ellipsoid_model(3, 5))
+    ... except ShapeFileError as exc:
+    ...     print(exc.problem[:48])
+    the name does not say a medial-model format (exp
     """
-    fmt = fmt or _format_of_name(path)
-    if fmt == ".xml":
-        from .srep_legacy import write_legacy
-
-        return write_legacy(path, model)
-    if fmt == ".srep.json":
-        from .srep_json import write_srep_json
-
-        return write_srep_json(path, model)
-    if fmt == ".m3d":
-        from .m3d import write_m3d
-
-        return write_m3d(path, model)
-    if fmt == ".vtk":
-        from .srep_shanapy import write_shanapy
-
-        return write_shanapy(path, model)
-    if fmt is None:
-        raise ShapeFileError(path, f"the name does not say a medial-model format (expected one of {', '.join(MEDIAL_FORMATS)}; or pass fmt)")
-    raise ShapeFileError(path, f"unknown medial format {fmt!r} (expected one of {', '.join(MEDIAL_FORMATS)})")
-
-
-def _format_of_name(path) -> str | None:
-    name = Path(path).name.lower()
-    return ".vtk" if name.endswith(".vtk") else medial_format(path)
+    _format(path, fmt).writer(path, model)
 
 
 def medial_files(path, fmt: str | None = None) -> list:
@@ -213,14 +163,13 @@ def medial_files(path, fmt: str | None = None) -> list:
     ----------
     path : str or Path
         The model file (for ``.xml``, the header).
-    fmt : {".xml", ".srep.json", ".m3d", ".vtk"}, optional
-        The format, when ``path``'s suffix does not say it.
+    fmt : str, optional
+        The format's suffix, when ``path``'s does not say it.
 
     Returns
     -------
     list of Path
-        ``[path]``, or for ``.xml`` ``[STEM-up.vtp, STEM-down.vtp, STEM-crest.vtp, path]`` (the
-        names :func:`rotflow.io.srep_legacy.write_legacy` gives them; the header last).
+        ``[path]``, or the format's files (``Format.files``), the model file last.
 
     Examples
     --------
@@ -229,28 +178,29 @@ def medial_files(path, fmt: str | None = None) -> list:
     >>> [p.name for p in medial_files("subject.srep.json")]
     ['subject.srep.json']
     """
-    p = Path(path)
-    if (fmt or _format_of_name(p)) == ".xml":
-        return [p.with_name(f"{p.stem}-{k}.vtp") for k in ("up", "down", "crest")] + [p]
-    return [p]
+    try:
+        found = _format(path, fmt)
+    except ShapeFileError:
+        return [Path(path)]
+    return found.files(path) if found.files else [Path(path)]
 
 
 def save_medial(path, model, fmt: str | None = None, *, force: bool = False, inputs=()) -> list:
     """Write ``model`` to ``path`` atomically, with every file under its final name.
 
-    :func:`write_medial` writes into a private temporary folder under the final names (so a legacy
-    header names its spoke files as they will be called, and the format is read from the final
-    name, ``.srep.json`` included), then :func:`rotflow.io.atomic.atomic_paths` moves the files
-    into place together; nothing is left behind on failure, and messages name the user's paths.
+    :func:`write_medial` writes into a private temporary folder under the final names (a legacy
+    header names its spoke files as they will be called), then
+    :func:`rotflow.io.atomic.atomic_paths` moves the files into place together; nothing is left
+    behind on failure, and messages name the user's paths.
 
     Parameters
     ----------
     path : str or Path
         The model file (for ``.xml``, the header; its spoke files go beside it).
     model : MedialModel
-        The model (see :func:`write_medial` for what each format holds).
-    fmt : {".xml", ".srep.json", ".m3d", ".vtk"}, optional
-        The format, when ``path``'s suffix does not say it.
+        The model (see :func:`write_medial`).
+    fmt : str, optional
+        The format's suffix, when ``path``'s does not say it.
     force : bool
         Replace existing outputs that rotflow wrote (see :mod:`rotflow.io.atomic`).
     inputs : iterable of str or Path
@@ -271,25 +221,15 @@ def save_medial(path, model, fmt: str | None = None, *, force: bool = False, inp
 
     Examples
     --------
-    >>> import os
-    >>> import tempfile
-    >>> from pathlib import Path
     >>> from rotflow.medial import ellipsoid_model
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     _ = save_medial(Path(tmp, "e.xml"), ellipsoid_model(3, 5))
-    ...     _ = save_medial(Path(tmp, "e.srep.json"), ellipsoid_model(3, 5))
-    ...     print(sorted(os.listdir(tmp)))
-    ...     print(Path(tmp, "e.xml").read_text().count("./e-up.vtp"))
-    ['e-crest.vtp', 'e-down.vtp', 'e-up.vtp', 'e.srep.json', 'e.xml']
-    1
+    >>> try:
+    ...     save_medial("model.obj", ellipsoid_model(3, 5))
+    ... except ShapeFileError as exc:
+    ...     print(exc.path)
+    model.obj
     """
-    import shutil
-    import tempfile
-
-    from .atomic import atomic_paths
-
     final = Path(path)
-    fmt = fmt or _format_of_name(final)
+    fmt = _format(final, fmt).suffixes[0]
     finals = medial_files(final, fmt)
     with atomic_paths(*finals, force=force, inputs=inputs, folders=[False] * len(finals)) as temps:
         with tempfile.TemporaryDirectory(prefix="rotflow-medial-") as work:

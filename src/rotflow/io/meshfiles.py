@@ -14,7 +14,8 @@ import numpy as np
 
 from . import limits
 from .._optional import require
-from .shape import Shape, ShapeFileError, binary_default, integer_faces
+from .formats import Format, binary_default, register
+from .shape import Shape, ShapeFileError, integer_faces
 
 __all__ = ["read_meshio", "write_meshio", "read_stl", "check_ply", "check_off", "check_obj", "check_stl"]
 
@@ -476,3 +477,11 @@ def check_stl(path, size: int) -> None:
     elif n >= 0:
         need = 84 + 50 * n
         limits.check_fits(path, f"{n} triangles", f"{limits.human_bytes(need)} as binary STL", need, size, size)
+
+
+register(Format("ply", "shape", (".ply",), read_meshio, write_meshio, ("meshio",), ("meshio",), ("binary", "ascii"),
+                guard=check_ply, holds=("mesh",)))
+register(Format("obj", "shape", (".obj",), read_meshio, write_meshio, ("meshio",), ("meshio",), guard=check_obj, holds=("mesh",)))
+register(Format("off", "shape", (".off",), read_meshio, write_meshio, ("meshio",), ("meshio",), guard=check_off, holds=("mesh",)))
+register(Format("stl", "shape", (".stl",), read_stl, write_meshio, ("trimesh",), ("meshio",), ("binary", "ascii"),
+                guard=check_stl, holds=("mesh",)))

@@ -51,6 +51,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .._optional import require
+from .formats import Format, register
 from .shape import ShapeFileError
 
 __all__ = ["Image", "ImageFileError", "read_image", "world_affine", "VolumeStream", "write_volumes",
@@ -836,3 +837,6 @@ def save_image(img, path) -> None:
     p = Path(path)
     _save(img, p, ".nii.gz" if p.name.lower().endswith(".gz") else ".nii")
 
+
+# read_image checks the declared size against the file and memory itself.
+register(Format("nifti", "image", (".nii", ".nii.gz"), read_image, save_image, ("nibabel",), ("nibabel",)))

@@ -6,11 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Shape", "ShapeFileError", "integer_faces", "ENCODED_FORMATS", "binary_default"]
-
-#: The formats written either as text or as binary data, and the family each belongs to: a shape
-#: read from one format of a family is written to the others of the family in its encoding.
-ENCODED_FORMATS = {".vtk": "vtk", ".vtp": "vtk", ".ply": "ply", ".stl": "stl"}
+__all__ = ["Shape", "ShapeFileError", "integer_faces"]
 
 
 class ShapeFileError(ValueError):
@@ -23,18 +19,14 @@ class ShapeFileError(ValueError):
     path : str or Path
         The file, as the user named it (kept as :attr:`path`, a str).
     problem : str
-        What is wrong with it, in words; white space (a library's multi-line message) is collapsed
-        to single spaces, so the message is one line. Kept as :attr:`problem`.
+        What is wrong with it; white space (a library's multi-line message) is collapsed to single
+        spaces, so the message is one line. Kept as :attr:`problem`.
 
     Examples
     --------
     >>> err = ShapeFileError("heart.vtk", "has no points\\n  (empty or truncated file)")
-    >>> str(err)
-    'heart.vtk: has no points (empty or truncated file)'
-    >>> err.path, err.problem
-    ('heart.vtk', 'has no points (empty or truncated file)')
-    >>> isinstance(err, ValueError)
-    True
+    >>> str(err), err.path, isinstance(err, ValueError)
+    ('heart.vtk: has no points (empty or truncated file)', 'heart.vtk', True)
     """
 
     def __init__(self, path, problem: str):
@@ -56,32 +48,26 @@ class Shape:
     closed : bool
         For a 2D curve (no faces): whether the last point joins the first.
     point_data : dict of str -> ndarray (n, ...)
-        Per-vertex arrays read with the shape (for example ``"frames"``, ``(n, d*d)`` row-major).
+        Per-vertex arrays read with the shape (``"frames"``: ``(n, d*d)`` row-major, columns the
+        basis vectors).
     path : str or None
         Where it was read from.
     meta : dict
-        What the file said about the shape as a whole, for writers of the same family to carry on
-        (empty for most formats): ``"gifti"`` (the image's and the arrays' metadata and coordinate
-        systems, see :mod:`rotflow.io.gifti`) or ``"freesurfer"`` (the volume geometry and creation
-        stamp, see :mod:`rotflow.io.freesurfer`), ``"space"`` and ``"vtk_legacy"`` (3D Slicer's
-        coordinate tag and a legacy file's version, see :mod:`rotflow.io.vtk`), ``"encoding"``
-        (``{family: "ascii" or "binary"}``, the encoding of a VTK, PLY or STL file, which writers of
-        the family use by default: :func:`binary_default`). Kept by :meth:`with_points`.
+        What the file said about the shape as a whole, for writers of the same format to carry on:
+        ``"gifti"`` (metadata and coordinate systems), ``"freesurfer"`` (volume geometry and
+        stamp), ``"space"`` and ``"vtk_legacy"`` (3D Slicer's coordinate tag, a legacy file's
+        version), ``"encoding"`` (``{format name: "ascii" or "binary"}``, the default of writers of
+        that format: :func:`rotflow.io.formats.binary_default`). Kept by :meth:`with_points`.
 
     Examples
     --------
-    A closed 2D curve and a 3D triangle mesh:
-
     >>> from rotflow import shapes
     >>> curve = Shape(shapes.ellipse(8))
     >>> curve.kind, curve.dim, curve.closed
     ('curve', 2, True)
     >>> points, faces = shapes.icosphere(0)
-    >>> mesh = Shape(points, faces)
-    >>> mesh.kind, mesh.points.shape, mesh.faces.shape
-    ('mesh', (12, 3), (20, 3))
-    >>> Shape(points).kind  # 3D without faces
-    'points'
+    >>> Shape(points, faces).kind, Shape(points).kind
+    ('mesh', 'points')
     """
 
     points: np.ndarray
@@ -104,28 +90,23 @@ class Shape:
         return "curve" if self.dim == 2 else "points"
 
     def frames(self) -> np.ndarray | None:
-        """The ``"frames"`` point-data array as ``(n, d, d)`` (columns are basis vectors), if any.
+        """The ``"frames"`` point-data array as ``(n, d, d)`` float64 (columns are basis vectors), or None.
 
         Returns
         -------
         ndarray, shape (n, d, d), or None
-            The frames as float64; None when the shape carries no ``"frames"`` array. Files store
-            them flattened, ``(n, d*d)`` row-major (VTK point data has one row per vertex).
 
         Raises
         ------
         ShapeFileError
-            When the ``"frames"`` array is neither ``(n, d, d)`` nor ``(n, d*d)``; the message names
-            the file and the shape expected.
+            When the array is neither ``(n, d, d)`` nor ``(n, d*d)``; the message names the file.
 
         Examples
         --------
         >>> import numpy as np
         >>> s = Shape(np.zeros((2, 2)), point_data={"frames": np.tile(np.eye(2).ravel(), (2, 1))})
-        >>> s.frames().shape
-        (2, 2, 2)
-        >>> print(Shape(np.zeros((2, 2))).frames())
-        None
+        >>> s.frames().shape, Shape(np.zeros((2, 2))).frames()
+        ((2, 2, 2), None)
         """
         arr = self.point_data.get("frames")
         if arr is None:
@@ -139,22 +120,19 @@ class Shape:
         raise ShapeFileError(self.path, f"point-data array 'frames' has shape {arr.shape}; expected ({len(self.points)}, {d * d})")
 
     def with_points(self, points, frames=None) -> "Shape":
-        """A copy with new points (same faces) and optionally new frames as point data.
+        """A copy with new points, the same faces, ``closed`` and ``meta``, no path, and ``frames`` as its only point data.
 
         Parameters
         ----------
         points : array_like, shape (n, d)
             The new vertices, in the order of the old ones.
         frames : array_like, shape (n, d, d), optional
-            New frames, stored flattened as the ``"frames"`` point data. Without them the copy has
-            no point data at all (the old arrays belong to the old points).
+            New frames, stored flattened as ``"frames"``; without them the copy has no point data
+            (the old arrays belong to the old points).
 
         Returns
         -------
         Shape
-            A new shape sharing :attr:`faces`, :attr:`closed` and :attr:`meta` (the same vertices,
-            moved: a surface's anatomical labels and coordinate system still hold), with no
-            :attr:`path`.
 
         Examples
         --------
@@ -169,46 +147,10 @@ class Shape:
         return Shape(np.asarray(points), self.faces, self.closed, pd, None, self.meta)
 
 
-def binary_default(shape, fmt: str, default: bool) -> bool:
-    """Whether a ``fmt`` file of ``shape`` is written as binary data when the caller does not say.
-
-    The encoding of the file ``shape`` was read from, when that file is of ``fmt``'s family
-    (:data:`ENCODED_FORMATS`: ``.vtk`` and ``.vtp`` are one family), else ``default``.
-
-    Parameters
-    ----------
-    shape : Shape
-        The shape to write; its ``meta["encoding"]`` is ``{family: "ascii" or "binary"}``.
-    fmt : str
-        The output's suffix, with its dot (``".vtp"``).
-    default : bool
-        The writer's own default (binary for VTK, ASCII for PLY and STL).
-
-    Returns
-    -------
-    bool
-        True for binary, False for ASCII.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> read = Shape(np.zeros((3, 3)), meta={"encoding": {"vtk": "ascii"}})  # as from an ASCII .vtk
-    >>> binary_default(read, ".vtp", True), binary_default(read, ".ply", False)
-    (False, False)
-    >>> binary_default(Shape(np.zeros((3, 3))), ".vtk", True)
-    True
-    """
-    family = ENCODED_FORMATS.get(str(fmt).lower())
-    stored = ((getattr(shape, "meta", None) or {}).get("encoding") or {}).get(family)
-    return default if stored not in ("ascii", "binary") else stored == "binary"
-
-
 def integer_faces(arr, path) -> np.ndarray:
-    """Faces as int64; floats are accepted when every value is a whole number.
+    """Faces as int64; floats are accepted when every value is a whole number (some writers store floats).
 
-    Some writers (and ``.npz`` files made by hand) store triangle indices as floats; they are
-    accepted when exact. Range is not checked here: :func:`rotflow.io.read_shape` refuses indices
-    outside the vertices.
+    Range is not checked here: :func:`rotflow.io.read_shape` refuses indices outside the vertices.
 
     Parameters
     ----------
@@ -220,13 +162,11 @@ def integer_faces(arr, path) -> np.ndarray:
     Returns
     -------
     ndarray of int64
-        The faces, same shape.
 
     Raises
     ------
     ShapeFileError
-        When the values are not numbers, or a float is not a whole number (or is NaN or inf); the
-        message names the first such face.
+        When the values are not numbers, or one is not a whole number (or NaN or inf).
 
     Examples
     --------

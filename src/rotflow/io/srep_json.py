@@ -19,6 +19,7 @@ import numpy as np
 
 from ..medial.model import MedialModel
 from ..tolerances import TOL
+from .formats import Format, register
 from .shape import ShapeFileError
 from .srep_common import refuse_merge_markers
 
@@ -321,3 +322,6 @@ def slicer_type_errors(text: str) -> list[str]:
     if "Visibility" in display and not isinstance(display["Visibility"], bool):
         errors.append("Display.Visibility must be a boolean")
     return errors
+
+
+register(Format("srep.json", "medial", (".srep.json",), read_srep_json, write_srep_json))

@@ -21,12 +21,38 @@ import numpy as np
 from ..medial.model import MedialModel
 from ..tolerances import TOL
 from .._optional import require
+from .formats import Format, register
 from .shape import ShapeFileError
 from .srep_common import refuse_merge_markers, resolve_path
 
-__all__ = ["read_legacy", "write_legacy"]
+__all__ = ["read_legacy", "write_legacy", "legacy_files"]
 
 _FIELDS = ("nRows", "nCols", "meshType", "color", "isMean", "meanStatPath", "upSpoke", "downSpoke", "crestSpoke", "crestShift")
+
+
+_SPOKES = ("up", "down", "crest")
+
+
+def legacy_files(path) -> list[Path]:
+    """The files :func:`write_legacy` writes for the header ``path``: its three spoke files, then itself.
+
+    Parameters
+    ----------
+    path : str or Path
+        The header (``STEM.xml``).
+
+    Returns
+    -------
+    list of Path
+        ``[STEM-up.vtp, STEM-down.vtp, STEM-crest.vtp, path]``, beside ``path``.
+
+    Examples
+    --------
+    >>> [p.name for p in legacy_files("subject.xml")]
+    ['subject-up.vtp', 'subject-down.vtp', 'subject-crest.vtp', 'subject.xml']
+    """
+    p = Path(path)
+    return [p.with_name(f"{p.stem}-{k}.vtp") for k in _SPOKES] + [p]
 
 
 def _read_vtp(path: Path):
@@ -219,8 +245,7 @@ def write_legacy(path, model: MedialModel, *, binary: bool = True) -> None:
             raise ShapeFileError(header, "a legacy header describes a lattice; this model has the radial layout "
                                          "(write .srep.json, as current 3D Slicer reads, or shanapy's .vtk)")
     pv = require("pyvista", f"writing {path}")
-    stem = header.stem
-    names = {k: f"{stem}-{k}.vtp" for k in ("up", "down", "crest")}
+    names = dict(zip(_SPOKES, (f.name for f in legacy_files(header))))
     cells = None
     if model.layout == "lattice" and a > 1 and b > 1:
         r, c = np.meshgrid(np.arange(a - 1), np.arange(b - 1), indexing="ij")
@@ -258,3 +283,6 @@ def write_legacy(path, model: MedialModel, *, binary: bool = True) -> None:
     root.append(ET.Comment(provenance.xml_comment()))  # last: XML readers skip comments, the fields keep their lines
     ET.indent(root)
     ET.ElementTree(root).write(header, xml_declaration=True, encoding="utf-8")
+
+
+register(Format("legacy", "medial", (".xml",), read_legacy, write_legacy, ("pyvista",), ("pyvista",), files=legacy_files))

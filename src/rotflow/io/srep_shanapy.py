@@ -30,6 +30,7 @@ import numpy as np
 from ..medial.model import MedialModel
 from ..tolerances import TOL
 from .._optional import require
+from .formats import Format, register
 from .shape import ShapeFileError
 from .srep_common import refuse_merge_markers
 
@@ -278,3 +279,7 @@ def write_shanapy(path, model: MedialModel, *, binary: bool | None = None, point
         got = np.asarray(load_polydata(Path(path)).points, dtype=np.float64)
         if not np.allclose(got, pts, rtol=0, atol=TOL.stored_twice * (1 + np.abs(pts).max())):
             save_polydata(pv.PolyData(pts, lines=cells), Path(path), binary=True)
+
+
+# A .vtk is a mesh unless its content is an s-rep: is_shanapy_srep decides (see rotflow.io.formats.find).
+register(Format("shanapy", "medial", (".vtk",), read_shanapy, write_shanapy, ("pyvista",), ("pyvista",), sniff=is_shanapy_srep))

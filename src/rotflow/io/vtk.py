@@ -15,7 +15,8 @@ import numpy as np
 
 from . import limits
 from .._optional import require
-from .shape import Shape, ShapeFileError, binary_default
+from .formats import Format, binary_default, register
+from .shape import Shape, ShapeFileError
 
 __all__ = ["read_vtk", "write_vtk", "polydata", "save_polydata", "write_bytes", "space_of", "tag_space", "tag_provenance",
            "legacy_ascii_digits"]
@@ -997,3 +998,8 @@ def _xml_declared(section: str, tuples: int, comps: int, name: str) -> str:
         return f"{tuples} {section.lower()} ({name or 'array'})"
     kind = {"PointData": "point-data", "CellData": "cell-data", "FieldData": "field"}.get(section, "data")
     return f"{kind} array '{name}' of {tuples} x {comps} values"
+
+
+# load_polydata runs check_legacy or check_xml itself (s-rep spoke files go through it too).
+register(Format("vtk", "shape", (".vtk", ".vtp"), read_vtk, write_vtk, ("pyvista",), ("pyvista",), ("binary", "ascii"),
+                holds=("mesh", "curve", "points")))

@@ -1,0 +1,306 @@
+"""The file formats rotflow reads and writes: one :class:`Format` record each.
+
+Each format is registered by the module that implements it, at the end of that module
+(``register(Format(...))``, as meshio's ``register_format``). The first lookup imports every public
+module of ``rotflow.io``, so **adding a format is one file in** ``rotflow/io/``: its reader, its
+writer, its pre-read guard and the ``register`` call. docs/cli.md's table of inputs is checked
+against :func:`formats` by the tests.
+
+A name's format is its longest registered suffix (``.gii.gz``, ``.srep.json``). Where the suffix
+alone cannot decide (no suffix, or a suffix that formats of two kinds share: ``.vtk`` is a mesh or
+a shanapy s-rep), the file's content decides through the format's ``sniff``.
+"""
+
+from __future__ import annotations
+
+import importlib
+import pkgutil
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+from .._optional import EXTRA_OF, require
+
+__all__ = ["Format", "register", "formats", "find", "suffixes", "require_writer", "binary_default"]
+
+KINDS = ("shape", "medial", "image")
+_REGISTRY: dict[str, Format] = {}
+_loaded = False
+
+
+@dataclass(frozen=True)
+class Format:
+    """One file format: what it is called, what it holds, and the functions that read and write it.
+
+    Attributes
+    ----------
+    name : str
+        A short unique name (``"vtk"``, ``"ply"``, ``"srep.json"``); for a format with two
+        encodings also its family in ``Shape.meta["encoding"]``.
+    kind : {"shape", "medial", "image"}
+        What the files hold: a :class:`~rotflow.io.Shape`, a medial model, or an image volume.
+    suffixes : tuple of str
+        Lower-case suffixes with their dot; ``""`` for names without one.
+    reader, writer : callable or None
+        ``reader(path)`` and ``writer(path, obj)`` (plus ``binary=`` where there are two encodings).
+    read_needs, write_needs : tuple of str
+        The optional packages the reader and the writer import (see :attr:`extra`).
+    encodings : tuple of str
+        ``("binary", "ascii")`` when the writer can write either; empty for one encoding.
+    guard : callable or None
+        ``guard(path, size)``: the pre-read check of the counts a file declares (from the format's
+        module, see :mod:`rotflow.io.limits`); None where the reader bounds what it reads itself.
+    sniff : callable or None
+        ``sniff(path) -> bool``: whether an existing file is of this format, for names whose suffix
+        does not decide.
+    holds : tuple of str
+        For shapes: the :attr:`~rotflow.io.Shape.kind` values it can hold (``"mesh"``, ``"curve"``,
+        ``"points"``).
+    files : callable or None
+        ``files(path) -> list of Path``: every file a written model consists of, when not just
+        ``[path]`` (a legacy s-rep header and its spoke files, the header last).
+
+    Examples
+    --------
+    >>> from rotflow.io import formats
+    >>> ply = next(f for f in formats("shape") if f.name == "ply")
+    >>> ply.suffixes, ply.encodings, ply.write_needs, ply.extra
+    (('.ply',), ('binary', 'ascii'), ('meshio',), 'io')
+    """
+
+    name: str
+    kind: str
+    suffixes: tuple
+    reader: Callable | None = None
+    writer: Callable | None = None
+    read_needs: tuple = ()
+    write_needs: tuple = ()
+    encodings: tuple = ()
+    guard: Callable | None = None
+    sniff: Callable | None = None
+    holds: tuple = ()
+    files: Callable | None = None
+
+    @property
+    def extra(self) -> str | None:
+        """The pip extra (``rotflow[io]``) that provides its packages; None when it needs none."""
+        extras = sorted({EXTRA_OF.get(p.split(".")[0], "all") for p in self.read_needs + self.write_needs})
+        return ",".join(extras) or None
+
+
+def register(fmt: Format) -> Format:
+    """Add ``fmt`` to the registry (the last line of the module that implements it).
+
+    Parameters
+    ----------
+    fmt : Format
+        The record; its name must be new, its kind one of ``"shape"``, ``"medial"``, ``"image"``.
+
+    Returns
+    -------
+    Format
+        ``fmt``.
+
+    Raises
+    ------
+    ValueError
+        A name registered already by another module, an unknown kind, or a suffix that is not lower
+        case or lacks its dot.
+
+    Examples
+    --------
+    >>> from rotflow.io.formats import Format, register
+    >>> register(Format("vtk", "shape", (".vtk",)))
+    Traceback (most recent call last):
+        ...
+    ValueError: format 'vtk' is registered already
+    """
+    if fmt.kind not in KINDS:
+        raise ValueError(f"format {fmt.name!r}: kind must be one of {', '.join(KINDS)}, got {fmt.kind!r}")
+    if any(s != s.lower() or (s and not s.startswith(".")) for s in fmt.suffixes):
+        raise ValueError(f"format {fmt.name!r}: suffixes are lower case and start with a dot, got {fmt.suffixes}")
+    old = _REGISTRY.get(fmt.name)
+    if old is not None and getattr(old.reader, "__module__", None) != getattr(fmt.reader, "__module__", None):
+        raise ValueError(f"format {fmt.name!r} is registered already")
+    _REGISTRY[fmt.name] = fmt
+    return fmt
+
+
+def _load() -> None:
+    """Import every public module of this package once: each registers its formats on import."""
+    global _loaded
+    if _loaded:
+        return
+    _loaded = True
+    for info in pkgutil.iter_modules([str(Path(__file__).parent)]):
+        if not info.name.startswith("_") and info.name != "formats":
+            importlib.import_module(f"{__package__}.{info.name}")
+
+
+def formats(kind: str | None = None) -> list[Format]:
+    """The registered formats, in the order their modules register them (by module name).
+
+    Parameters
+    ----------
+    kind : {"shape", "medial", "image"}, optional
+        Only the formats of this kind.
+
+    Returns
+    -------
+    list of Format
+
+    Examples
+    --------
+    >>> from rotflow.io import formats
+    >>> [f.name for f in formats("medial")]
+    ['m3d', 'srep.json', 'legacy', 'shanapy']
+    >>> sorted({f.kind for f in formats()})
+    ['image', 'medial', 'shape']
+    """
+    _load()
+    return [f for f in _REGISTRY.values() if kind is None or f.kind == kind]
+
+
+def suffixes(kind: str | None = None, *, holds: str | None = None, encoded: bool = False) -> tuple[str, ...]:
+    """The suffixes of the registered formats (``""`` left out), in registry order.
+
+    Parameters
+    ----------
+    kind : {"shape", "medial", "image"}, optional
+        Only the formats of this kind.
+    holds : {"mesh", "curve", "points"}, optional
+        Only the shape formats that can hold shapes of this kind.
+    encoded : bool
+        Only the formats written either as binary data or as text.
+
+    Returns
+    -------
+    tuple of str
+
+    Examples
+    --------
+    >>> suffixes("shape", encoded=True)
+    ('.ply', '.stl', '.vtk', '.vtp')
+    >>> ".npz" in suffixes(holds="mesh"), ".csv" in suffixes(holds="mesh")
+    (True, False)
+    """
+    picked = [f for f in formats(kind) if (holds is None or holds in f.holds) and (f.encodings or not encoded)]
+    return tuple(dict.fromkeys(s for f in picked for s in f.suffixes if s))
+
+
+def _key(name: str, kind: str | None) -> str:
+    """The longest registered suffix of ``kind`` that ``name`` (lower case) ends with; else its last suffix."""
+    known = [s for f in formats(kind) for s in f.suffixes if s and name.endswith(s) and len(name) > len(s)]
+    return max(known, key=len) if known else Path(name).suffix
+
+
+def find(path, kind: str | None = None, *, sniff: bool = True) -> Format | None:
+    """The format of ``path``: by its suffix, and by its content where the suffix does not decide.
+
+    Parameters
+    ----------
+    path : str or Path
+        A file name (it need not exist unless its content decides).
+    kind : {"shape", "medial", "image"}, optional
+        Look among the formats of this kind only.
+    sniff : bool
+        Let the content decide a name without a suffix, or with a suffix that formats of two kinds
+        share (a file that does not exist, or cannot be read, is of no such format). False gives
+        the first format of the suffix without looking at the file.
+
+    Returns
+    -------
+    Format or None
+
+    Examples
+    --------
+    >>> find("lh.pial.GII.GZ").name, find("caudate/header.xml").name, find("mesh.vtk", "shape").name
+    ('gifti', 'legacy', 'vtk')
+    >>> print(find("missing.vtk", "medial"), find("notes.docx"))
+    None None
+    >>> find("missing.vtk", "medial", sniff=False).name
+    'shanapy'
+    """
+    name = Path(path).name.lower()
+    key = _key(name, kind)
+    found = [f for f in formats(kind) if key in f.suffixes]
+    shared = key == "" or len({f.kind for f in formats() if key in f.suffixes}) > 1
+    if not sniff or not shared:
+        return found[0] if found else None
+    return next((f for f in found if f.sniff is None or _sniffed(f, path)), None)
+
+
+def _sniffed(fmt: Format, path) -> bool:
+    """``fmt.sniff(path)``, False for a file that cannot be read."""
+    try:
+        return bool(fmt.sniff(path))
+    except OSError:
+        return False
+
+
+def require_writer(out, *suffixes_or_names: str) -> None:
+    """Import what writing ``out`` in these formats needs, or raise ImportError naming the extra.
+
+    The check before any work: a minimal install (numpy and scipy) is told at once which extra to
+    add. Suffixes no format has (an output form such as ``.png``, or ``""``) need nothing here.
+
+    Parameters
+    ----------
+    out : str or Path
+        The output, for the message.
+    *suffixes_or_names : str
+        Suffixes (``".vtp"``) or file names (``"mid.gii.gz"``); every format of each is asked.
+
+    Raises
+    ------
+    ImportError
+        ``writing OUT needs the Python package 'pyvista', which is not installed: pip install 'rotflow[io]'``.
+
+    Examples
+    --------
+    >>> require_writer("series.npz", ".npz", "")  # numpy only: nothing to ask for
+    """
+    needs: list[str] = []
+    for given in suffixes_or_names:
+        if not given:
+            continue
+        key = given.lower() if given.startswith(".") else _key(Path(given).name.lower(), None)
+        needs += [p for f in formats() if key in f.suffixes for p in f.write_needs]
+    for module in dict.fromkeys(needs):
+        require(module, f"writing {out}")
+
+
+def binary_default(shape, fmt: str, default: bool) -> bool:
+    """Whether a ``fmt`` file of ``shape`` is written as binary data when the caller does not say.
+
+    The encoding of the file ``shape`` was read from when that file is of ``fmt``'s format
+    (``Shape.meta["encoding"]``, ``{format name: "ascii" or "binary"}``; ``.vtk`` and ``.vtp`` are
+    one format), else ``default``.
+
+    Parameters
+    ----------
+    shape : Shape
+        The shape to write.
+    fmt : str
+        The output's suffix, with its dot (``".vtp"``).
+    default : bool
+        The writer's own default (binary for VTK, ASCII for PLY and STL).
+
+    Returns
+    -------
+    bool
+        True for binary, False for ASCII.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rotflow.io import Shape
+    >>> read = Shape(np.zeros((3, 3)), meta={"encoding": {"vtk": "ascii"}})  # as from an ASCII .vtk
+    >>> binary_default(read, ".vtp", True), binary_default(read, ".ply", False)
+    (False, False)
+    >>> binary_default(Shape(np.zeros((3, 3))), ".vtk", True)
+    True
+    """
+    family = next((f.name for f in formats("shape") if f.encodings and str(fmt).lower() in f.suffixes), None)
+    stored = ((getattr(shape, "meta", None) or {}).get("encoding") or {}).get(family)
+    return default if stored not in ("ascii", "binary") else stored == "binary"
