@@ -22,7 +22,7 @@ from .._optional import require
 from .formats import Format, register
 from .shape import Shape, ShapeFileError, integer_faces
 
-__all__ = ["read_freesurfer", "write_freesurfer"]
+__all__: list[str] = []  # read and written through rotflow.io.read_shape, write_shape
 
 #: The suffixes FreeSurfer gives its surfaces (``lh.white``); a name without one is sniffed.
 SUFFIXES = (".white", ".pial", ".inflated", ".sphere", ".orig", ".smoothwm")
@@ -53,46 +53,11 @@ def _magic(path) -> int | None:
 
 
 def read_freesurfer(path) -> Shape:
-    """Read a FreeSurfer surface (triangle or quad geometry) through nibabel.
-
-    Parameters
-    ----------
-    path : str or Path
-        The surface file, such as ``lh.white`` or ``rh.sphere``.
-
-    Returns
-    -------
-    Shape
-        A mesh: points as float64 in the file's order, triangles (a quad file's quads split in two
-        by nibabel), no point data; :attr:`~rotflow.io.Shape.meta` ``"freesurfer"`` holds
-        ``volume_info`` (the volume geometry, a dict, empty when the file has none) and
-        ``create_stamp`` (the file's creation line; None for a quad file).
-
-    Raises
-    ------
-    ShapeFileError
-        When the file is larger than a surface within the vertex cap needs, holds more vertices or
-        faces than the caps, does not start with a FreeSurfer magic number, or nibabel cannot
-        parse it (truncated, corrupt).
-    ImportError
-        When nibabel is not installed (the message names the extra, ``rotflow[io]``).
-
-    Notes
-    -----
-    A volume-geometry footer that nibabel cannot parse is dropped (the geometry is still read), as
-    FreeSurfer itself does with a warning.
-
-    Examples
-    --------
-    Through :func:`rotflow.io.read_shape`, which refuses a file that is not a regular one first:
-
-    >>> from rotflow.io import ShapeFileError, read_shape
-    >>> try:
-    ...     read_shape("missing/lh.white")
-    ... except ShapeFileError as exc:
-    ...     print(exc.problem)
-    no such file
-    """
+    """Read a FreeSurfer surface (triangle or quad geometry; quads split by nibabel) as a mesh, points float64
+    in file order; ``meta["freesurfer"]`` holds ``volume_info`` (a dict, empty without one) and
+    ``create_stamp`` (None for a quad file). A file larger than a surface within the vertex cap needs,
+    over the caps, without a FreeSurfer magic number, or that nibabel cannot parse is a ShapeFileError;
+    an unparsable volume-geometry footer is dropped (the geometry is still read), as FreeSurfer does."""
     require("nibabel", f"reading {path}")
     from nibabel.freesurfer import read_geometry
 
@@ -128,38 +93,10 @@ def read_freesurfer(path) -> Shape:
 
 
 def write_freesurfer(path, shape: Shape) -> None:
-    """Write a FreeSurfer triangle surface through nibabel (coordinates as float32, big-endian).
-
-    Parameters
-    ----------
-    path : str or Path
-        The file, written directly (:func:`rotflow.io.write_shape` makes it atomic).
-    shape : Shape
-        A 3D triangle mesh. When it was read from a FreeSurfer surface, its volume geometry
-        (``shape.meta["freesurfer"]["volume_info"]``) is written again; the creation stamp is
-        ``created by rotflow VERSION: COMMAND`` (:func:`rotflow.io.provenance.line`; no user name,
-        no date). Point data and GIfTI metadata are not
-        written: FreeSurfer geometry cannot hold them.
-
-    Raises
-    ------
-    ShapeFileError
-        When ``shape`` is not a 3D triangle mesh, or has more vertices or faces than FreeSurfer's
-        32-bit counts hold.
-    ImportError
-        When nibabel is not installed.
-
-    Examples
-    --------
-    A curve is refused (``write_freesurfer("lh.pial", Shape(points, faces))`` writes a mesh):
-
-    >>> import numpy as np
-    >>> try:
-    ...     write_freesurfer("lh.pial", Shape(np.zeros((4, 2))))
-    ... except ShapeFileError as exc:
-    ...     print(exc.problem)
-    FreeSurfer geometry holds 3D triangle surfaces
-    """
+    """Write a 3D triangle mesh as FreeSurfer geometry (float32, big-endian), with the volume geometry of a
+    shape read from FreeSurfer and the stamp ``created by rotflow VERSION: COMMAND``
+    (:func:`rotflow.io.provenance.line`: no user name, no date). Point data and GIfTI metadata are not
+    written: the format cannot hold them."""
     require("nibabel", f"writing {path}")
     from nibabel.freesurfer import write_geometry
 

@@ -24,7 +24,7 @@ from .._optional import require
 from .formats import Format, register
 from .shape import Shape, ShapeFileError, integer_faces
 
-__all__ = ["read_gifti", "write_gifti"]
+__all__: list[str] = []  # read and written through rotflow.io.read_shape, write_shape
 
 _CHUNK = 1 << 20
 _MAX_RATIO = 64  # gzip of GIfTI XML: base64 data barely compresses, ASCII numbers 3 to 6 times
@@ -157,48 +157,13 @@ def _check_arrays(path, data: bytes) -> None:
 
 
 def read_gifti(path) -> Shape:
-    """Read the POINTSET and TRIANGLE arrays of a GIfTI surface (``.gii`` or ``.gii.gz``).
-
-    The bytes are read by rotflow, bounded by :func:`rotflow.io.limits.max_gifti_bytes` (for a
-    ``.gii.gz``, what it decompresses to), and every ``<DataArray>``'s declared dimensions are
-    checked against its data and the caps before nibabel parses them from memory.
-
-    Parameters
-    ----------
-    path : str or Path
-        The surface file; a name ending in ``.gz`` is read as gzip.
-
-    Returns
-    -------
-    Shape
-        A mesh (points as float64, in the file's order) when the file has a
-        ``NIFTI_INTENT_TRIANGLE`` array, else its points alone; no point data. Its
-        :attr:`~rotflow.io.Shape.meta` ``"gifti"`` holds the image's and the arrays' metadata and
-        coordinate systems (:func:`gifti_meta`), which :func:`write_gifti` writes again.
-
-    Raises
-    ------
-    ShapeFileError
-        Too large for the vertex cap, declared dimensions its data cannot hold or inflate beyond,
-        an external data file, no ``NIFTI_INTENT_POINTSET`` array, or anything nibabel cannot
-        parse.
-    ImportError
-        When nibabel is not installed (the message names the extra, ``rotflow[io]``).
-
-    Notes
-    -----
-    A ``<DataArray>`` that keeps its values in another file (``ExternalFileName``) is refused:
-    rotflow reads only the files it is given. FreeSurfer, Workbench and fMRIPrep store data inline.
-
-    Examples
-    --------
-    >>> from rotflow.io import ShapeFileError, read_shape
-    >>> try:
-    ...     read_shape("missing/lh.sphere.gii.gz")
-    ... except ShapeFileError as exc:
-    ...     print(exc.problem)
-    no such file
-    """
+    """Read the POINTSET and TRIANGLE arrays of a GIfTI surface (``.gii``, or gzip ``.gii.gz``): a mesh (points
+    float64, in file order), or its points alone without a TRIANGLE array; ``meta["gifti"]`` keeps what
+    :func:`gifti_meta` gives, which :func:`write_gifti` writes again. The bytes are read by rotflow,
+    bounded by :func:`rotflow.io.limits.max_gifti_bytes` (for ``.gii.gz``, what it decompresses to), and
+    every ``<DataArray>``'s declared dimensions are checked against its data and the caps before nibabel
+    parses them from memory; an external data file (``ExternalFileName``) is refused, since rotflow
+    reads only the files it is given."""
     nib = require("nibabel", f"reading {path}")
     data = _read_bytes(path)
     _check_arrays(path, data)
@@ -256,44 +221,11 @@ def _nib_meta(nib, meta):
 
 
 def write_gifti(path, shape: Shape) -> None:
-    """Write a GIfTI surface; coordinates as float32, the type every GIfTI reader accepts.
-
-    Two data arrays, ``NIFTI_INTENT_POINTSET`` (float32) and ``NIFTI_INTENT_TRIANGLE`` (int32), in
-    nibabel's default encoding; a name ending in ``.gz`` is gzip-compressed as a whole. When the
-    shape was read from GIfTI (its :attr:`~rotflow.io.Shape.meta` has ``"gifti"``, see
-    :func:`gifti_meta`), the image's metadata (``AnatomicalStructurePrimary``, ...), each array's
-    metadata (``GeometricType``, ``TopologicalType``, ...) and coordinate system (``dataspace``,
-    ``xformspace``, ``xform``) are written as they were read. The image's metadata records rotflow's
-    provenance (:mod:`rotflow.io.provenance`): ``rotflow_version`` and ``rotflow_command``.
-
-    Parameters
-    ----------
-    path : str or Path
-        The file, written directly (:func:`rotflow.io.write_shape` makes it atomic).
-    shape : Shape
-        A 3D triangle mesh. Point data is not written; ``shape.meta["gifti"]``, if any, is.
-
-    Raises
-    ------
-    ShapeFileError
-        When ``shape`` is not a 3D mesh.
-    ImportError
-        When nibabel is not installed.
-
-    Notes
-    -----
-    Coordinates are rounded to float32 (about 7 significant digits), so a round trip through
-    GIfTI is not exact; write ``.vtk``, ``.vtp`` or ``.npz`` to keep float64.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> try:
-    ...     write_gifti("curve.gii", Shape(np.zeros((4, 2))))
-    ... except ShapeFileError as exc:
-    ...     print(exc.problem)
-    GIfTI holds 3D triangle surfaces
-    """
+    """Write a 3D triangle mesh as GIfTI: ``NIFTI_INTENT_POINTSET`` (float32, so a round trip is not exact:
+    write ``.vtk``, ``.vtp`` or ``.npz`` to keep float64) and ``NIFTI_INTENT_TRIANGLE`` (int32) in
+    nibabel's default encoding, gzip as a whole for a name ending in ``.gz``. A shape read from GIfTI
+    gets its image and array metadata and coordinate systems back; the image metadata records rotflow's
+    provenance (``rotflow_version``, ``rotflow_command``)."""
     nib = require("nibabel", f"writing {path}")
     if shape.faces is None or shape.dim != 3:
         raise ShapeFileError(path, "GIfTI holds 3D triangle surfaces")

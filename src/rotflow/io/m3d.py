@@ -31,41 +31,14 @@ from .formats import Format, register
 from .shape import ShapeFileError
 from .srep_common import refuse_merge_markers
 
-__all__ = ["parse_m3d", "format_m3d", "read_m3d", "write_m3d"]
+__all__ = ["write_m3d"]  # read through rotflow.io.medial.read_medial
 
 
 def parse_m3d(text: str, path="<m3d>") -> dict:
-    """Parse m3d text into nested dicts (values as stripped strings), order kept.
-
-    Parameters
-    ----------
-    text : str
-        The file's text.
-    path : str or Path
-        The file, for messages.
-
-    Returns
-    -------
-    dict
-        ``name { ... }`` blocks as dicts, ``key = value;`` lines as str values, in file order; a
-        repeated key keeps its last value.
-
-    Raises
-    ------
-    ShapeFileError
-        A block without a name, a line without ``=``, a missing ``;`` before ``}``, an unmatched
-        ``}``, a file that ends inside a block or has text after the last one; the message gives
-        the line.
-
-    Examples
-    --------
-    >>> parse_m3d("model {\\n  name = demo;\\n  figure[0] { numRows = 1; }\\n}\\n")
-    {'model': {'name': 'demo', 'figure[0]': {'numRows': '1'}}}
-    >>> parse_m3d("model {\\n  name = demo\\n}\\n", "demo.m3d")
-    Traceback (most recent call last):
-        ...
-    rotflow.io.shape.ShapeFileError: demo.m3d: line 3: 'name = demo' before '}' (missing ';')
-    """
+    """Parse m3d text into nested dicts, in file order: ``name { ... }`` blocks as dicts, ``key = value;``
+    lines as stripped str values (a repeated key keeps its last value). A syntax error (a block without
+    a name, a line without ``=``, a missing ``;`` before ``}``, an unmatched ``}``, a file that ends
+    inside a block or has text after the last one) is a ShapeFileError naming ``path`` and the line."""
     root: dict = {}
     stack = [root]
     buf = []
@@ -103,26 +76,8 @@ def parse_m3d(text: str, path="<m3d>") -> dict:
 
 
 def format_m3d(tree: dict, indent: int = 0) -> str:
-    """The m3d text of a tree as :func:`parse_m3d` returns it, one tab per level.
-
-    Parameters
-    ----------
-    tree : dict
-        Blocks as dicts, values as anything ``str()`` writes (Pablo reads numbers as text).
-    indent : int
-        The nesting level of ``tree`` (tabs before its lines).
-
-    Returns
-    -------
-    str
-        ``key = value;`` lines and ``name {`` ... ``}`` blocks, in the dicts' order; parsing it gives
-        ``tree`` back (with str values).
-
-    Examples
-    --------
-    >>> format_m3d({"model": {"name": "demo", "figure[0]": {"numRows": "1"}}}).splitlines()
-    ['model {', '\\tname = demo;', '\\tfigure[0] {', '\\t\\tnumRows = 1;', '\\t}', '}']
-    """
+    """The m3d text of a tree as :func:`parse_m3d` returns it, one tab per level of ``indent``, in the dicts'
+    order; parsing it gives the tree back (with str values)."""
     out = []
     pad = "\t" * indent
     for key, val in tree.items():
@@ -149,41 +104,12 @@ def _quat_matrix(w, x, y, z):
 
 
 def read_m3d(path) -> MedialModel:
-    """Read the lattice of ``figure[0]`` of a Pablo ``.m3d`` file (s-rep or classic primitives).
-
-    Parameters
-    ----------
-    path : str or Path
-        The file.
-
-    Returns
-    -------
-    MedialModel
-        A lattice of ``numRows x numColumns`` atoms, row-major (the radial layout when the figure
-        has ``rotflowLayout = radial``, as ``write_m3d(..., radial=True)`` writes); ``EndPrimitive``
-        atoms carry the crest spokes. ``meta`` keeps the kind (``"m3d_kind"``: ``"srep"`` or ``"classic"``) and the
-        rest of the file's tree, which :func:`write_m3d` writes back.
-
-    Raises
-    ------
-    ShapeFileError
-        Merge-conflict markers, a syntax error, no ``model { figure[0] { ... } }``, a lattice size
-        that the primitives do not fill, a missing or non-numeric value (the message names the
-        primitive and key), s-rep and classic primitives mixed, or a model that fails its own checks.
-
-    Examples
-    --------
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> import numpy as np
-    >>> from rotflow.medial.synthetic import ellipsoid_model
-    >>> model = ellipsoid_model(3, 5)
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     write_m3d(Path(tmp, "ellipsoid.m3d"), model)
-    ...     back = read_m3d(Path(tmp, "ellipsoid.m3d"))
-    >>> back.grid, back.meta["m3d_kind"], np.array_equal(back.hubs, model.hubs)
-    ((3, 5), 'srep', True)
-    """
+    """Read the lattice of ``figure[0]`` of a Pablo ``.m3d`` (s-rep or classic primitives) as a MedialModel:
+    ``numRows x numColumns`` atoms, row-major (the radial layout when the figure says ``rotflowLayout =
+    radial``), ``EndPrimitive`` atoms carrying the crest spokes. ``meta`` keeps the kind
+    (``"m3d_kind"``) and the rest of the file's tree, which :func:`write_m3d` writes back. Merge-
+    conflict markers, syntax errors, a lattice the primitives do not fill, a missing or non-numeric
+    value (named by primitive and key) or mixed primitive kinds are a ShapeFileError."""
     p = Path(path)
     text = refuse_merge_markers(p).decode("utf-8", errors="replace")
     tree = parse_m3d(text, p)
@@ -336,17 +262,13 @@ def write_m3d(path, model: MedialModel, *, kind: str | None = None, radial: bool
 
     Examples
     --------
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> from rotflow.medial.synthetic import ellipsoid_model
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     path = Path(tmp, "ellipsoid.m3d")
-    ...     write_m3d(path, ellipsoid_model(3, 5))
-    ...     lines = [line.strip() for line in path.read_text().splitlines()]
-    >>> lines[:6]
-    ['pabloVersion = 9974 2009/07/24 19:36:23;', 'coordSystem {', 'yDirection = 1;', '}', 'model {', 'figureCount = 1;']
-    >>> lines[lines.index('figure[0] {') + 1:lines.index('color {') + 5]
-    ['name = rotflow;', 'numColumns = 5;', 'numLandmarks = 0;', 'numRows = 3;', 'positivePolarity = 1;', 'positiveSpace = 1;', 'smoothness = 50;', 'type = QuadFigure;', 'color {', 'blue = 0;', 'green = 1;', 'red = 0;', '}']
+    >>> from rotflow.medial import ellipsoid_model
+    >>> from rotflow.medial.resample import lattice_to_radial
+    >>> try:
+    ...     write_m3d("model.m3d", lattice_to_radial(ellipsoid_model(3, 5), 2))
+    ... except ShapeFileError as exc:
+    ...     print(exc.problem)
+    an .m3d holds a lattice; this model has the radial layout (write .srep.json)
     """
     radial = radial or (model.meta.get("m3d_figure") or {}).get("rotflowLayout") == "radial"
     if model.layout != "lattice" and not radial:

@@ -16,8 +16,7 @@ import re
 import shlex
 from contextlib import contextmanager
 
-__all__ = ["version", "command", "info", "line", "recorded", "set_command", "arrays", "xml_comment", "API", "VERSION_KEY",
-           "COMMAND_KEY"]
+__all__ = ["command", "line", "recorded", "API"]
 
 #: What :func:`command` says for a library call (no command line recorded).
 API = "python API"
@@ -30,18 +29,7 @@ _CONTROL = re.compile(r"[\x00-\x1f\x7f]")
 
 
 def version() -> str:
-    """The version of the rotflow that is running (``rotflow.__version__``).
-
-    Returns
-    -------
-    str
-
-    Examples
-    --------
-    >>> import rotflow
-    >>> version() == rotflow.__version__
-    True
-    """
+    """The version of the rotflow that is running (``rotflow.__version__``)."""
     from .. import __version__
 
     return str(__version__)
@@ -72,17 +60,7 @@ def command() -> str:
 
 
 def info() -> dict:
-    """``{"version": ..., "command": ...}``: what a JSON output records under its key ``"rotflow"``.
-
-    Returns
-    -------
-    dict
-
-    Examples
-    --------
-    >>> sorted(info())
-    ['command', 'version']
-    """
+    """``{"version": ..., "command": ...}``: what a JSON output records under its key ``"rotflow"``."""
     return {"version": version(), "command": command()}
 
 
@@ -156,64 +134,24 @@ def recorded(argv, program: str = "rotflow"):
 
 
 def set_command(text: str | None) -> None:
-    """Set the recorded command line as it is (a child process running one pair of ``rotflow
-    batch`` takes its parent's); None forgets it.
-
-    Parameters
-    ----------
-    text : str or None
-        The command line to record (made one line), or None for none (a library call).
-
-    Examples
-    --------
-    >>> before = command()
-    >>> set_command("rotflow interpolate a.vtk b.vtk -o out")
-    >>> command()
-    'rotflow interpolate a.vtk b.vtk -o out'
-    >>> set_command(None)
-    >>> command()
-    'python API'
-    >>> set_command(None if before == "python API" else before)
-    """
+    """Set the recorded command line as it is (a child process running one pair of ``rotflow batch`` takes its
+    parent's), made one line; None forgets it."""
     global _command
     _command = None if text is None else _one_line(str(text))
 
 
 def arrays() -> dict:
-    """The ``.npz`` entries ``rotflow_version`` and ``rotflow_command``: 0-d unicode arrays, which
-    ``np.load`` reads without pickles (``str(z["rotflow_command"])``).
-
-    Returns
-    -------
-    dict of str to numpy.ndarray
-
-    Examples
-    --------
-    >>> {k: str(v) for k, v in arrays().items()}["rotflow_command"]
-    'python API'
-    """
+    """The ``.npz`` entries ``rotflow_version`` and ``rotflow_command``: 0-d unicode arrays, which ``np.load``
+    reads without pickles (``str(z["rotflow_command"])``)."""
     import numpy as np
 
     return {VERSION_KEY: np.asarray(version()), COMMAND_KEY: np.asarray(command())}
 
 
 def xml_comment() -> str:
-    """:func:`line` as the text of an XML comment (`` rotflow VERSION: COMMAND ``).
-
-    XML forbids ``--`` inside a comment and a ``-`` at its end: such a ``-`` is written ``\\x2d``
-    (``--force`` reads ``\\x2d-force``), as the module writes other characters a line cannot hold.
-    ``<``, ``>`` and ``&`` are written ``\\x3c``, ``\\x3e``, ``\\x26``: a file name in the command is
-    never markup, not even inert markup in a page's comment.
-
-    Returns
-    -------
-    str
-
-    Examples
-    --------
-    >>> with recorded(["warp", "--force", "a-"]):
-    ...     print(xml_comment().replace(version(), "V"))
-     rotflow V: rotflow warp \\x2d-force a\\x2d 
-    """
+    """:func:`line` as the text of an XML comment (`` rotflow VERSION: COMMAND ``). XML forbids ``--`` inside a
+    comment and a ``-`` at its end: such a ``-`` is written ``\\x2d`` (``--force`` reads ``\\x2d-force``);
+    ``<``, ``>`` and ``&`` are written ``\\x3c``, ``\\x3e``, ``\\x26``, so that a file name in the command
+    is never markup, not even inert markup in a page's comment."""
     text = line().replace("&", "\\x26").replace("<", "\\x3c").replace(">", "\\x3e")
     return " " + re.sub(r"-(?=-|$)", r"\\x2d", text) + " "

@@ -1,50 +1,13 @@
 """Coordinate spaces of the inputs: the one rule for which space a set of models is in.
 
-Two conventions name the same patient-based world: **RAS** (+x Right, +y Anterior, +z Superior:
-NIfTI, FreeSurfer, GIfTI) and **LPS** (+x Left, +y Posterior, +z Superior: 3D Slicer's models since
-4.11, ITK, ANTs, DICOM). A point's LPS coordinates are its RAS coordinates with x and y negated.
-That flip, ``diag(-1, -1, 1)``, is a rotation (by 180 degrees about z, determinant +1): distances,
-angles and the handedness of frames are kept, so a model converted from one space to the other is
-the same model, exactly.
-
-Where the space of a model comes from (its *tag*, :func:`space_tag`):
-
-* legacy ``.vtk``: 3D Slicer's header line ``... SPACE=LPS`` (or ``SPACE=RAS``); ``.vtp``: the
-  field-data string array ``SPACE`` (both read by :func:`rotflow.io.vtk.read_vtk` into
-  ``Shape.meta["space"]``);
-* ``.srep.json``: every vector names its ``CoordinateSystem``; the reader converts each to RAS, so a
-  model read from one is held in RAS (tag ``"RAS"``), whatever system the file was written in. The
-  system the file was written in (:func:`declared_space`, the one most of its vectors name) is what
-  an explicit space is checked against, and the one its outputs are written in;
-* any model whose ``meta["space"]`` was set by this module (a converted model).
-
-Nothing else carries a tag: GIfTI and FreeSurfer surfaces (RAS by their formats' conventions, but
-not stated in the file), PLY, OBJ, OFF, STL, point files, legacy s-reps (``header.xml``), shanapy
-s-rep ``.vtk`` and ``.m3d`` are *untagged*.
-
-The rule (:func:`common_space`), the same for every command that mixes models (``warp``'s shapes
-and image, ``interpolate``/``compare``/``check``/``view`` pairs and their key shapes, ``mean``,
-``distances``, ``modes`` cohorts, ``batch`` rows):
-
-1. A tagged model is read in its own space.
-2. With an explicit space (``rotflow warp --space``), every tag must agree with it: a model tagged
-   otherwise (for a ``.srep.json``: written in another system) is refused (one line naming the file
-   and both spaces, exit 2): one of the two is wrong, and rotflow cannot tell which. Untagged models
-   are taken in the explicit space.
-3. Without one, the first tagged member (the source of a pair, the first file of a cohort) sets the
-   space of the run. A member tagged otherwise is converted to it (x and y negated, with its frames
-   and normals), and an untagged member is taken to be in it (it is not moved: most untagged files
-   beside a tagged one lost their tag on the way, e.g. through a tool that does not keep VTK's header);
-   each is said in one note on stderr naming the file(s).
-4. No tag and no explicit space: the default, RAS (``warp``: the image's NIfTI world); the pair and
-   cohort commands do not need a space then and write untagged outputs, as before.
-
-No tag is refused without an explicit space: RAS and LPS differ by a rotation, so converting a model
-from one to the other is exact and always meaningful. Outputs are written in the space of the run
-(an LPS input gives LPS outputs, tagged so), a ``.srep.json`` in the system its input was written in.
-
-The resolved space is written into every model's ``meta["space"]`` (``"RAS"``/``"LPS"``, what the
-writers tag outputs with), except in case 4.
+**RAS** (+x Right, +y Anterior, +z Superior: NIfTI, FreeSurfer, GIfTI) and **LPS** (+x Left,
++y Posterior, +z Superior: 3D Slicer since 4.11, ITK, ANTs, DICOM) differ by ``diag(-1, -1, 1)``, a
+rotation by 180 degrees about z: a model converted from one to the other is the same model, exactly,
+its frames still right-handed. A model's *tag* (:func:`space_tag`) is what its file states: a legacy
+``.vtk``'s ``SPACE=``, a ``.vtp``'s ``SPACE`` field data, a ``.srep.json``'s ``CoordinateSystem``
+(held in RAS once read); every other format is untagged. :func:`common_space` applies the rule that
+docs/cli.md ("Coordinate spaces") states, the same for every command that uses models together, and
+writes the resolved space into each model's ``meta["space"]``, which the writers tag outputs with.
 """
 
 from __future__ import annotations
@@ -53,7 +16,7 @@ import dataclasses
 
 import numpy as np
 
-__all__ = ["SPACES", "DEFAULT_SPACE", "FLIP", "space_tag", "declared_space", "parse_space", "converted", "common_space"]
+__all__ = ["SPACES", "DEFAULT_SPACE", "FLIP", "space_tag", "converted", "common_space"]
 
 #: The spaces a tag names (3D Slicer's words).
 SPACES = ("RAS", "LPS")
@@ -66,27 +29,8 @@ _VECTOR_DATA = ("normals", "Normals")  # point data that are vectors (turn with 
 
 
 def parse_space(space) -> str | None:
-    """An explicit space as ``"RAS"``/``"LPS"``; None for none given (``None``, ``""``, ``"auto"``).
-
-    Parameters
-    ----------
-    space : str or None
-        ``"ras"``, ``"lps"`` (any case), ``"auto"`` or None.
-
-    Returns
-    -------
-    str or None
-
-    Raises
-    ------
-    rotflow.cli.pair.InputError
-        Any other value.
-
-    Examples
-    --------
-    >>> parse_space("lps"), parse_space(None), parse_space("auto")
-    ('LPS', None, None)
-    """
+    """An explicit space (``--space``) as ``"RAS"``/``"LPS"``, any case; None for none given (``None``, ``""``,
+    ``"auto"``); any other value is an InputError."""
     if space is None or str(space).strip().lower() in ("", "auto"):
         return None
     up = str(space).strip().upper()
@@ -130,28 +74,9 @@ def space_tag(model) -> str | None:
 
 
 def declared_space(model) -> str | None:
-    """The space ``model``'s file says it was written in: :func:`space_tag`, except for a ``.srep.json``.
-
-    A ``.srep.json`` is held in RAS (its reader converts every vector), but was written in the
-    system its vectors name (``meta["coordinate_system"]``, the one most of them name): that is the
-    system an explicit ``--space`` must agree with.
-
-    Parameters
-    ----------
-    model : Shape or MedialModel
-
-    Returns
-    -------
-    str or None
-
-    Examples
-    --------
-    >>> from rotflow.medial import ellipsoid_model
-    >>> m = ellipsoid_model(3, 5)
-    >>> m.meta.update(format="srep.json", coordinate_system="LPS")
-    >>> space_tag(m), declared_space(m)
-    ('RAS', 'LPS')
-    """
+    """The space ``model``'s file says it was written in: :func:`space_tag`, except that a ``.srep.json`` (held
+    in RAS) was written in the system most of its vectors name (``meta["coordinate_system"]``), which an
+    explicit ``--space`` must agree with."""
     meta = getattr(model, "meta", None) or {}
     if meta.get("format") == "srep.json" and meta.get("space") not in SPACES:
         system = meta.get("coordinate_system")

@@ -23,7 +23,7 @@ from .formats import Format, register
 from .shape import ShapeFileError
 from .srep_common import refuse_merge_markers
 
-__all__ = ["read_srep_json", "write_srep_json", "slicer_type_errors"]
+__all__ = ["write_srep_json", "slicer_type_errors"]  # read through rotflow.io.medial.read_medial
 
 _SIGN = {"RAS": np.array([1.0, 1.0, 1.0]), "LPS": np.array([-1.0, -1.0, 1.0])}
 
@@ -56,53 +56,12 @@ def _spoke(s, where, path, systems):
 
 
 def read_srep_json(path) -> MedialModel:
-    """Read a Slicer / SlicerSALT ``.srep.json`` (EllipticalSRep) as a radial model.
-
-    Each vector is converted from its own ``CoordinateSystem`` (LPS or RAS) to RAS.
-
-    Parameters
-    ----------
-    path : str or Path
-        The file.
-
-    Returns
-    -------
-    MedialModel
-        The radial layout, ``grid = (CrestPoints, Steps + 1)``, spokes split into unit directions
-        and lengths. ``meta`` holds the system most vectors were in (``"coordinate_system"``, which
-        :func:`write_srep_json` writes back) and the file's ``Display`` settings.
-
-    Raises
-    ------
-    ShapeFileError
-        Merge-conflict markers; invalid or too deeply nested JSON; no ``EllipticalSRep``; counts
-        that are not integers (CrestPoints >= 3, Steps >= 1) or a Skeleton of another size; a point
-        without UpSpoke and DownSpoke, or whose two spokes start at different points; a CrestSpoke
-        missing at the last step or present elsewhere; a vector that is not 3 finite numbers in
-        LPS or RAS; a zero-length spoke. The message names the file and the place in it
-        (``Skeleton[l][s].UpSpoke...``).
-
-    Examples
-    --------
-    A tiny radial model of 4 lines of 2 points, written and read back:
-
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> import numpy as np
-    >>> from rotflow.medial import MedialModel
-    >>> rim = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
-    >>> hubs = np.stack([np.zeros((4, 3)), rim], axis=1).reshape(-1, 3)  # 4 lines: spine, then crest
-    >>> up = np.tile([0.0, 0.0, 1.0], (8, 1))
-    >>> model = MedialModel("radial", (4, 2), hubs, up, np.ones(8), -up, np.ones(8),
-    ...                     [1, 3, 5, 7], rim, np.full(4, 0.5), rim)
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     write_srep_json(Path(tmp, "disc.srep.json"), model)
-    ...     back = read_srep_json(Path(tmp, "disc.srep.json"))
-    >>> back.layout, back.grid, back.crest_atoms.tolist(), back.meta["coordinate_system"]
-    ('radial', (4, 2), [1, 3, 5, 7], 'LPS')
-    >>> np.allclose(back.hubs, model.hubs), np.allclose(back.crest_lengths, 0.5)
-    (True, True)
-    """
+    """Read a Slicer / SlicerSALT ``.srep.json`` (EllipticalSRep) as a radial MedialModel, ``grid =
+    (CrestPoints, Steps + 1)``, each vector converted from its own ``CoordinateSystem`` to RAS. ``meta``
+    keeps the system most vectors were in (``"coordinate_system"``, written back) and the ``Display``.
+    Merge-conflict markers, invalid JSON or anything that breaks the EllipticalSRep's form (counts,
+    sizes, spokes, CrestSpokes at the last step only, vectors of 3 finite numbers in LPS or RAS, zero-
+    length spokes) are a ShapeFileError naming the place (``Skeleton[l][s].UpSpoke``)."""
     p = Path(path)
     text = refuse_merge_markers(p)
     try:
@@ -161,12 +120,10 @@ def _v(x, system):
 def write_srep_json(path, model: MedialModel, *, system: str | None = None, steps: int | None = None) -> None:
     """Write a ``.srep.json`` that Slicer's strict reader accepts; a lattice is resampled first.
 
-    Every coordinate is a JSON double (``0.0``, never ``0``), CrestPoints and Steps are integers
-    (:func:`slicer_type_errors` finds nothing); a spoke's Direction is its whole vector, unit
-    direction times length. A model read from a ``.srep.json`` keeps its ``Display`` settings. The
-    top-level key ``"rotflow"`` records the provenance (``{"version": ..., "command": ...}``,
-    :func:`rotflow.io.provenance.info`); Slicer's SkeletalRepresentation reader looks up
-    ``EllipticalSRep`` and ``Display`` only, and rotflow's reader ignores it too.
+    Every coordinate is a JSON double, CrestPoints and Steps integers (:func:`slicer_type_errors`
+    finds nothing); a spoke's Direction is its whole vector. A model read from a ``.srep.json``
+    keeps its ``Display``. The key ``"rotflow"`` records the provenance
+    (:func:`rotflow.io.provenance.info`), which Slicer's reader and rotflow's ignore.
 
     Parameters
     ----------
@@ -190,33 +147,12 @@ def write_srep_json(path, model: MedialModel, *, system: str | None = None, step
 
     Examples
     --------
-    >>> import json
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> import numpy as np
-    >>> from rotflow.medial import MedialModel
-    >>> rim = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
-    >>> hubs = np.stack([np.zeros((4, 3)), rim], axis=1).reshape(-1, 3)  # 4 lines: spine, then crest
-    >>> up = np.tile([0.0, 0.0, 1.0], (8, 1))
-    >>> model = MedialModel("radial", (4, 2), hubs, up, np.ones(8), -up, np.ones(8),
-    ...                     [1, 3, 5, 7], rim, np.full(4, 0.5), rim)
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     path = Path(tmp, "disc.srep.json")
-    ...     write_srep_json(path, model, system="LPS")
-    ...     text = path.read_text()
-    >>> json.loads(text)["EllipticalSRep"]["Skeleton"][0][1]["CrestSpoke"]["Direction"]  # LPS: x and y negated
-    {'CoordinateSystem': 'LPS', 'Value': [-0.5, -0.0, 0.0]}
-    >>> slicer_type_errors(text)
-    []
-
-    A lattice is resampled (here a 3 x 5 one: 12 crest points, 2 steps):
-
     >>> from rotflow.medial import ellipsoid_model
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     write_srep_json(Path(tmp, "lattice.srep.json"), ellipsoid_model(3, 5))
-    ...     back = read_srep_json(Path(tmp, "lattice.srep.json"))
-    >>> back.layout, back.grid
-    ('radial', (12, 3))
+    >>> try:
+    ...     write_srep_json("model.srep.json", ellipsoid_model(3, 5), system="XYZ")
+    ... except ShapeFileError as exc:
+    ...     print(exc.problem)
+    unknown coordinate system 'XYZ' (expected 'LPS' or 'RAS')
     """
     if model.layout != "radial":
         from ..medial.resample import DEFAULT_STEPS, lattice_to_radial

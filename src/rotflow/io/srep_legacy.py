@@ -25,7 +25,7 @@ from .formats import Format, register
 from .shape import ShapeFileError
 from .srep_common import refuse_merge_markers, resolve_path
 
-__all__ = ["read_legacy", "write_legacy", "legacy_files"]
+__all__: list[str] = []  # read and written through rotflow.io.medial
 
 _FIELDS = ("nRows", "nCols", "meshType", "color", "isMean", "meanStatPath", "upSpoke", "downSpoke", "crestSpoke", "crestShift")
 
@@ -34,23 +34,8 @@ _SPOKES = ("up", "down", "crest")
 
 
 def legacy_files(path) -> list[Path]:
-    """The files :func:`write_legacy` writes for the header ``path``: its three spoke files, then itself.
-
-    Parameters
-    ----------
-    path : str or Path
-        The header (``STEM.xml``).
-
-    Returns
-    -------
-    list of Path
-        ``[STEM-up.vtp, STEM-down.vtp, STEM-crest.vtp, path]``, beside ``path``.
-
-    Examples
-    --------
-    >>> [p.name for p in legacy_files("subject.xml")]
-    ['subject-up.vtp', 'subject-down.vtp', 'subject-crest.vtp', 'subject.xml']
-    """
+    """The files :func:`write_legacy` writes for the header ``path``: ``STEM-up.vtp``, ``STEM-down.vtp``,
+    ``STEM-crest.vtp`` beside it, then the header itself."""
     p = Path(path)
     return [p.with_name(f"{p.stem}-{k}.vtp") for k in _SPOKES] + [p]
 
@@ -71,50 +56,11 @@ def _read_vtp(path: Path):
 
 
 def read_legacy(path) -> MedialModel:
-    """Read a legacy s-rep from its ``header.xml``.
-
-    The header's ``upSpoke``, ``downSpoke`` and ``crestSpoke`` files are looked up in the header's
-    folder only (:func:`rotflow.io.srep_common.resolve_path`). Each crest spoke is matched one to
-    one to the nearest edge atom, after undoing the header's ``crestShift``.
-
-    Parameters
-    ----------
-    path : str or Path
-        The ``header.xml`` (its root element ``<s-rep>``), as Slicer's SkeletalRepresentation
-        extension writes it.
-
-    Returns
-    -------
-    MedialModel
-        A lattice of ``nRows x nCols`` atoms, or the radial layout when the point counts say so
-        (see the module notes). ``meta`` keeps the header's fields (colour, meshType, ...) and the
-        spoke files' names.
-
-    Raises
-    ------
-    ShapeFileError
-        Merge-conflict markers, XML that does not parse or whose root is not ``<s-rep>``, missing or
-        bad header values, a spoke file that is missing or is not a VTK file with ``spokeDirection``
-        and ``spokeLength`` point data, up and down files that disagree, or counts that fit neither
-        layout. Messages about a spoke file name that file, the others the header.
-    ImportError
-        When pyvista is not installed.
-
-    Examples
-    --------
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> import numpy as np
-    >>> from rotflow.medial.synthetic import ellipsoid_model
-    >>> model = ellipsoid_model(3, 5)
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     write_legacy(Path(tmp, "header.xml"), model)
-    ...     back = read_legacy(Path(tmp, "header.xml"))
-    >>> back.layout, back.grid, back.meta["files"]["up"]
-    ('lattice', (3, 5), 'header-up.vtp')
-    >>> np.array_equal(back.hubs, model.hubs), np.allclose(back.crest_dirs, model.crest_dirs)
-    (True, True)
-    """
+    """Read a legacy s-rep from its ``header.xml``: a lattice of ``nRows x nCols`` atoms, or the radial layout
+    when the point counts say so. The spoke files are looked up in the header's folder only
+    (:func:`rotflow.io.srep_common.resolve_path`); each crest spoke is matched one to one to the nearest
+    edge atom after undoing ``crestShift``. ``meta`` keeps the header's fields and the spoke files'
+    names. Messages about a spoke file name that file, the others the header."""
     header = Path(path)
     data = refuse_merge_markers(header)
     try:
@@ -185,52 +131,14 @@ def _polydata(pv, points, dirs, lengths, cells=None, lines=None):
 
 
 def write_legacy(path, model: MedialModel, *, binary: bool = True) -> None:
-    """Write ``path`` (the header) and ``STEM-up.vtp``, ``STEM-down.vtp``, ``STEM-crest.vtp`` beside it.
-
-    The header names the spoke files relative to itself (``./STEM-up.vtp``), so the four files
-    move together. Up and down files hold the hubs with ``spokeDirection`` and ``spokeLength``
-    point data (and, for a lattice, its quads); the crest file the crest spokes' tails, as a closed
-    line. As in Slicer's files, ``spokeLength`` is the active scalars and ``spokeDirection`` the
-    active vectors (``<PointData Scalars="spokeLength" Vectors="spokeDirection">``). A model read from a legacy header keeps its fields (colour, meshType, isMean,
-    crestShift, ...). The header ends with an XML comment ``rotflow VERSION: COMMAND``
-    (:func:`rotflow.io.provenance.xml_comment`), the spoke files carry the provenance field data
-    (:func:`rotflow.io.vtk.save_polydata`) and, when the model's coordinate system is known
-    (:func:`rotflow.io.space.space_tag`: a model from a ``.srep.json``, or one whose
-    ``meta["space"]`` is set), 3D Slicer's ``SPACE`` tag of it.
-
-    Parameters
-    ----------
-    path : str or Path
-        The header file (``header.xml`` or ``STEM.xml``); its folder must exist. Not atomic by
-        itself.
-    model : MedialModel
-        The model, a lattice for the legacy readers.
-    binary : bool
-        Spoke files in appended binary (the default) or ASCII ``.vtp``.
-
-    Raises
-    ------
-    ImportError
-        When pyvista is not installed.
-    OSError
-        When a file cannot be written.
-    ShapeFileError
-        For a radial model that did not come from a legacy radial file (a legacy header describes a
-        lattice; its numbers would read the model back as one).
-
-    Examples
-    --------
-    >>> import os
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> from rotflow.medial.synthetic import ellipsoid_model
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     write_legacy(Path(tmp, "caudate.xml"), ellipsoid_model(3, 5))
-    ...     print(sorted(os.listdir(tmp)))
-    ...     print([line.strip() for line in Path(tmp, "caudate.xml").read_text().splitlines()[2:4]])
-    ['caudate-crest.vtp', 'caudate-down.vtp', 'caudate-up.vtp', 'caudate.xml']
-    ['<nRows>3</nRows>', '<nCols>5</nCols>']
-    """
+    """Write ``path`` (the header) and its three spoke files beside it (:func:`legacy_files`), spoke files in
+    appended binary (``binary``) or ASCII ``.vtp``. The header names them relative to itself (``./STEM-
+    up.vtp``), so the four move together; up and down files hold the hubs with ``spokeDirection``
+    (active vectors) and ``spokeLength`` (active scalars) and a lattice's quads, the crest file the
+    crest tails as a closed line. A model read from a legacy header keeps its fields; the header ends
+    with the provenance comment (:func:`rotflow.io.provenance.xml_comment`) and the spoke files carry 3D
+    Slicer's ``SPACE`` tag when the model's space is known. A radial model that did not come from a
+    legacy radial file is refused: its header's numbers would read it back as a lattice."""
     header = Path(path)
     a, b = model.grid
     meta = model.meta if model.meta.get("format") == "legacy" else {}

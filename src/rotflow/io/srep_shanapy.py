@@ -1,24 +1,17 @@
 """shanapy's s-rep files: one legacy ``.vtk`` POLYDATA of spokes as 2-point line cells (via pyvista/VTK).
 
-Facts (from shanapy's ``Initializer`` and ``srep_io.read_from_simulation_vtk``, and the
-twisted-ellipsoid cohort of the geomstats ICLR 2021 challenge): the s-rep of ``L`` lines from the
-spine to the crest, ``S`` points per line (``S = steps + 1``, ``s = 0`` on the spine), is written as
-up spokes, then down spokes, then crest spokes, appended into one polydata. Spoke ``k`` is the line
-cell ``(2k, 2k + 1)``: its base (skeletal point) then its tip (boundary point). Up and down spokes are
-numbered line-major (line ``l``, step ``s`` is spoke ``l * S + s``) and share their bases; there is
-one crest spoke per line, based at the line's last point (or shifted outward from it). No point data: a spoke's direction and
-length are its tip minus its base. shanapy writes ``L = 24``, ``S = 3`` (168 spokes, 336 points) and
-ASCII float32 points.
+As shanapy's ``Initializer`` and ``srep_io.read_from_simulation_vtk`` write them: the s-rep of ``L``
+lines of ``S`` points from the spine (``s = 0``) to the crest is up spokes, then down spokes, then
+crest spokes, one polydata; spoke ``k`` is the line cell ``(2k, 2k + 1)``, base then tip. Up and
+down spokes are line-major (``l * S + s``) and share their bases; one crest spoke per line, based
+at (or shifted outward from) the line's last point. No point data: direction and length are tip
+minus base. shanapy writes ``L = 24``, ``S = 3`` as ASCII float32.
 
-Recognition (:func:`is_shanapy_srep`): a ``.vtk`` is read as such an s-rep, not a mesh, when it is a
-legacy POLYDATA with line cells and no polygons or triangle strips, every cell is the 2-point line
-``(2k, 2k + 1)`` over all the points in order, and the spoke count ``N`` is ``L (2 S + 1)`` for some
-``S >= 2`` for which the up and down bases agree (to 1e-5 relative: float32 files); of several such
-``S``, the one for which each crest base is its line's last up base, then the smallest. Anything
-else is a mesh. (Crest bases may be shifted outward from the hub, as in legacy files: kept as read.)
-
-The model is the radial layout ``grid = (L, S)`` of :class:`rotflow.medial.MedialModel`, crest atom
-``l * S + S - 1``.
+A ``.vtk`` is such an s-rep, not a mesh (:func:`is_shanapy_srep`), when it is a legacy POLYDATA of
+line cells only, every cell the 2-point line ``(2k, 2k + 1)`` over all points in order, and the
+spoke count is ``L (2 S + 1)`` for some ``S >= 2`` whose up and down bases agree (to 1e-5 relative:
+float32 files); of several such ``S``, the one whose crest bases are the lines' last up bases, then
+the smallest. The model is the radial layout ``grid = (L, S)``, crest atom ``l * S + S - 1``.
 """
 
 from __future__ import annotations
@@ -34,7 +27,7 @@ from .formats import Format, register
 from .shape import ShapeFileError
 from .srep_common import refuse_merge_markers
 
-__all__ = ["is_shanapy_srep", "read_shanapy", "write_shanapy", "SNIFF_MAX_BYTES"]
+__all__: list[str] = []  # read and written through rotflow.io.medial
 
 #: A .vtk larger than this is never sniffed as an s-rep (shanapy's are about 10 kB): a big mesh is
 #: not read twice just to be told apart.
@@ -84,36 +77,10 @@ def _spokes(path: Path):
 
 
 def is_shanapy_srep(path) -> bool:
-    """Whether ``path`` is an existing legacy ``.vtk`` holding a shanapy s-rep (the module's rule).
-
-    Cheap for meshes: a file larger than :data:`SNIFF_MAX_BYTES`, not a legacy POLYDATA, or naming
-    ``POLYGONS`` or ``TRIANGLE_STRIPS`` is refused before VTK parses anything.
-
-    Parameters
-    ----------
-    path : str or Path
-        Any file name; a missing file, or one that cannot be read, is not an s-rep.
-
-    Returns
-    -------
-    bool
-
-    Examples
-    --------
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> import numpy as np
-    >>> from rotflow.medial import MedialModel
-    >>> a = np.arange(4) * np.pi / 2  # 4 lines, 2 points each: spine (x = cos / 2) and crest
-    >>> ring = np.c_[np.cos(a), np.sin(a), 0 * a]
-    >>> hubs = np.stack([ring * [0.5, 0, 0], ring * [2, 1, 0]], axis=1).reshape(-1, 3)
-    >>> up, down = np.tile([0.0, 0, 1], (8, 1)), np.tile([0.0, 0, -1], (8, 1))
-    >>> m = MedialModel("radial", (4, 2), hubs, up, np.ones(8), down, np.ones(8), [1, 3, 5, 7], ring, np.ones(4), hubs[1::2])
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     write_shanapy(Path(tmp, "srep.vtk"), m)
-    ...     print(is_shanapy_srep(Path(tmp, "srep.vtk")), is_shanapy_srep(Path(tmp, "missing.vtk")))
-    True False
-    """
+    """Whether ``path`` is an existing legacy ``.vtk`` holding a shanapy s-rep (the module's rule); a missing
+    or unreadable file is not. Cheap for meshes: a file larger than :data:`SNIFF_MAX_BYTES`, not a
+    legacy POLYDATA, or naming ``POLYGONS`` or ``TRIANGLE_STRIPS`` is refused before VTK parses
+    anything."""
     p = Path(path)
     try:
         if not p.is_file() or p.stat().st_size > SNIFF_MAX_BYTES:
@@ -134,46 +101,10 @@ def is_shanapy_srep(path) -> bool:
 
 
 def read_shanapy(path) -> MedialModel:
-    """Read a shanapy s-rep ``.vtk`` (spokes as 2-point line cells) as a radial model.
-
-    Parameters
-    ----------
-    path : str or Path
-        The legacy VTK file.
-
-    Returns
-    -------
-    MedialModel
-        The radial layout ``(L, S)`` (see the module notes), directions and lengths from tip minus
-        base. ``meta`` records the format and how the points were stored (``"points_dtype"``,
-        ``"binary"``), which :func:`write_shanapy` repeats by default.
-
-    Raises
-    ------
-    ShapeFileError
-        Merge-conflict markers, a file VTK cannot read, cells other than the 2-point spokes in
-        point order, a spoke count or bases that fit no layout, non-finite coordinates, or a
-        zero-length spoke.
-    ImportError
-        When pyvista is not installed.
-
-    Examples
-    --------
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> import numpy as np
-    >>> from rotflow.medial import MedialModel
-    >>> a = np.arange(4) * np.pi / 2  # 4 lines, 2 points each: spine (x = cos / 2) and crest
-    >>> ring = np.c_[np.cos(a), np.sin(a), 0 * a]
-    >>> hubs = np.stack([ring * [0.5, 0, 0], ring * [2, 1, 0]], axis=1).reshape(-1, 3)
-    >>> up, down = np.tile([0.0, 0, 1], (8, 1)), np.tile([0.0, 0, -1], (8, 1))
-    >>> m = MedialModel("radial", (4, 2), hubs, up, np.ones(8), down, np.ones(8), [1, 3, 5, 7], ring, np.ones(4), hubs[1::2])
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     write_shanapy(Path(tmp, "srep.vtk"), m, binary=False, points_dtype="float32")
-    ...     back = read_shanapy(Path(tmp, "srep.vtk"))
-    >>> back.layout, back.grid, back.crest_atoms.tolist(), back.meta["points_dtype"], back.meta["binary"]
-    ('radial', (4, 2), [1, 3, 5, 7], 'float32', False)
-    """
+    """Read a shanapy s-rep ``.vtk`` as the radial MedialModel ``(L, S)`` of the module notes, directions and
+    lengths from tip minus base; ``meta`` records how the points were stored (``"points_dtype"``,
+    ``"binary"``), which :func:`write_shanapy` repeats. A file that is not such an s-rep (the message
+    says why), non-finite coordinates or a zero-length spoke are a ShapeFileError."""
     p = Path(path)
     data = refuse_merge_markers(p)
     got, why = _spokes(p)
@@ -205,51 +136,11 @@ def read_shanapy(path) -> MedialModel:
 
 
 def write_shanapy(path, model: MedialModel, *, binary: bool | None = None, points_dtype: str | None = None) -> None:
-    """Write a radial model as a shanapy s-rep ``.vtk``: up, down, crest spokes as 2-point lines.
-
-    Parameters
-    ----------
-    path : str or Path
-        The file, written directly (not atomic by itself).
-    model : MedialModel
-        A radial model whose crest atoms are the lines' last points (as every radial model rotflow
-        reads has); the crest spokes are written in line order.
-    binary : bool, optional
-        BINARY rather than ASCII legacy VTK.
-    points_dtype : {"float32", "float64"}, optional
-        The point type (VTK writes float32 ASCII to 6 significant digits, float64 ASCII to 11).
-
-        With neither given, the file is written as the one the model was read from (shanapy's
-        float32 ASCII: a model read and written back gives the same points) when that loses nothing
-        (to ``TOL.stored_twice`` of the points' size); otherwise, and for models from other
-        formats, as exact BINARY float64 (shanapy's ``vtkPolyDataReader`` reads both).
-
-    Raises
-    ------
-    ShapeFileError
-        A lattice model, or crest atoms that are not one per line at its end.
-    ImportError
-        When pyvista is not installed.
-
-    Examples
-    --------
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> import numpy as np
-    >>> from rotflow.medial import MedialModel
-    >>> a = np.arange(4) * np.pi / 2  # 4 lines, 2 points each: spine (x = cos / 2) and crest
-    >>> ring = np.c_[np.cos(a), np.sin(a), 0 * a]
-    >>> hubs = np.stack([ring * [0.5, 0, 0], ring * [2, 1, 0]], axis=1).reshape(-1, 3)
-    >>> up, down = np.tile([0.0, 0, 1], (8, 1)), np.tile([0.0, 0, -1], (8, 1))
-    >>> m = MedialModel("radial", (4, 2), hubs, up, np.ones(8), down, np.ones(8), [1, 3, 5, 7], ring, np.ones(4), hubs[1::2])
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     write_shanapy(Path(tmp, "a.vtk"), m)
-    ...     back = read_shanapy(Path(tmp, "a.vtk"))
-    ...     print(Path(tmp, "a.vtk").read_bytes().splitlines()[2:5])
-    [b'BINARY', b'DATASET POLYDATA', b'FIELD FieldData 2']
-    >>> np.array_equal(back.up_ends(), m.up_ends()), np.array_equal(back.hubs, m.hubs)
-    (True, True)
-    """
+    """Write a radial model as a shanapy s-rep ``.vtk``: up, down and crest spokes as 2-point lines (the crest
+    spokes in line order). With neither ``binary`` nor ``points_dtype`` given, the file is written as
+    the one the model was read from (shanapy's float32 ASCII) when that loses nothing (to
+    ``TOL.stored_twice``), else as exact BINARY float64, which shanapy's ``vtkPolyDataReader`` reads
+    too. A lattice, or crest atoms that are not one per line at its end, is a ShapeFileError."""
     if model.layout != "radial":
         raise ShapeFileError(path, "a shanapy s-rep .vtk holds the radial layout; this model is a lattice (write .xml or .m3d)")
     lines, s = model.grid
