@@ -258,3 +258,19 @@ def test_provenance_and_space_helpers():
     m = ellipsoid_model(3, 5)
     m.meta.update(format="srep.json", coordinate_system="LPS")
     assert (space_tag(m), declared_space(m)) == ("RAS", "LPS")
+
+
+def test_medial_format_by_name():
+    from rotflow.io.medial import is_medial_path, medial_format
+
+    assert (medial_format("caudate/Header.XML"), medial_format("model.SRep.json"), medial_format("old.m3d")) == (".xml", ".srep.json", ".m3d")
+    assert medial_format("mesh.vtk") is None
+    assert is_medial_path("subject.srep.json") and not is_medial_path("subject.vtk")
+
+
+def test_integer_faces_refuses_fractions():
+    from rotflow.io.shape import integer_faces
+
+    with pytest.raises(ShapeFileError, match=r"^tri\.npz: faces must be integers; got 1\.5 at face 0$"):
+        integer_faces(np.array([[0.0, 1.5, 2.0]]), "tri.npz")
+    assert isinstance(ShapeFileError("a", "b"), ValueError)

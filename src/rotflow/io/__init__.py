@@ -21,26 +21,21 @@ __all__ = ["Shape", "ShapeFileError", "OutputError", "Format", "formats", "suffi
 
 
 def format_of(path) -> str:
-    """The format key of a path: its longest shape-format suffix (``.gii.gz``), else its suffix, in lower case.
-
-    The key :func:`read_shape` and :func:`write_shape` look the format up by. The file need not exist.
+    """The format key of a path, in lower case: its longest shape-format suffix (``.gii.gz``), else its suffix, ``""`` for none.
 
     Parameters
     ----------
     path : str or Path
-        A file name, with or without folders.
+        A file name; the file need not exist.
 
     Returns
     -------
     str
-        The suffix with its dot, in lower case; ``""`` for a name without one.
 
     Examples
     --------
-    >>> format_of("lh.pial.GII.GZ"), format_of("subjects/bladder.VTK"), format_of("README")
-    ('.gii.gz', '.vtk', '')
-    >>> format_of("surf/lh.white") in suffixes("shape")
-    True
+    >>> format_of("lh.pial.GII.GZ"), format_of("subjects/bladder.VTK"), format_of("README"), format_of("surf/lh.white")
+    ('.gii.gz', '.vtk', '', '.white')
     """
     name = Path(path).name.lower()
     known = [s for s in suffixes("shape") if name.endswith(s) and len(name) > len(s)]
@@ -55,35 +50,28 @@ def _unknown(p: Path, writing: bool = False) -> ShapeFileError:
 
 
 def read_shape(path, *, closed: bool | None = None) -> Shape:
-    """Read a shape file; its format (:func:`formats`) is chosen by its suffix.
-
-    Before the reader runs, the format's guard checks the counts the file declares against its size
-    and the vertex cap (:func:`rotflow.io.limits.max_vertices`), so that a small hostile file cannot
-    make a library allocate gigabytes.
+    """Read a shape file; the suffix chooses the format, and the format's guard checks the counts the file declares against its size and the vertex cap (:func:`rotflow.io.limits.max_vertices`) before the reader allocates.
 
     Parameters
     ----------
     path : str or Path
-        The file; its suffix chooses the reader, whatever its content. A file without a suffix is
-        read as a FreeSurfer surface if it starts with FreeSurfer's magic number (FreeSurfer names
-        such as ``lh.white`` have a suffix, ``.white``).
+        The file. One without a suffix is read as a FreeSurfer surface if it starts with
+        FreeSurfer's magic number.
     closed : bool, optional
-        For curves (2D points without faces): whether the curve is closed. Default: as the file
-        says (a VTK polyline that returns to its start), else closed.
+        For 2D curves: whether the curve is closed. Default: as the file says, else closed.
 
     Returns
     -------
     Shape
         Points as float64 in the file's order (never reordered or merged), triangles for a mesh
-        (polygons fan-triangulated, quads split in two), the file's point data, ``path`` set, and
-        in ``meta`` what a GIfTI or FreeSurfer file says about the surface as a whole.
+        (polygons fan-triangulated), the file's point data, ``path``, and ``meta``.
 
     Raises
     ------
     ShapeFileError
-        Unknown suffix, missing or unreadable file, counts the file cannot hold or over the vertex
-        cap, no points, bad faces, NaN or inf coordinates, or anything else a reader's library
-        raised; the message names the file.
+        Unknown suffix, missing or unreadable file, counts the file cannot hold or over the cap, no
+        points, bad faces, NaN or inf coordinates, or anything a reader's library raised; the
+        message names the file.
     ImportError
         When the format's library is missing (the message names the extra to install).
     ValueError
@@ -91,9 +79,6 @@ def read_shape(path, *, closed: bool | None = None) -> Shape:
 
     Examples
     --------
-    A round trip is ``read_shape(write_shape("sphere.vtp", Shape(points, faces)))``; a suffix no
-    format has is refused before the file is opened:
-
     >>> try:
     ...     read_shape("notes.docx")
     ... except ShapeFileError as exc:
@@ -155,51 +140,42 @@ def read_shape(path, *, closed: bool | None = None) -> Shape:
 
 
 def write_shape(path, shape: Shape, *, force: bool = False, inputs=(), binary: bool | None = None) -> Path:
-    """Write ``shape`` to ``path`` atomically; its format (:func:`formats`) is chosen by the suffix.
-
-    The file is written under a temporary name beside ``path`` and renamed into place when complete
-    (:func:`rotflow.io.atomic.atomic_paths`): ``path`` is never left half-written.
+    """Write ``shape`` to ``path`` atomically (a temporary name beside it, renamed when complete); the suffix chooses the format.
 
     Parameters
     ----------
     path : str or Path
-        The output; its suffix chooses the format.
+        The output.
     shape : Shape
-        What to write, to a format that holds its kind (``Format.holds``: ``suffixes(holds="curve")``
-        ...; 2D curves go to VTK padded with z = 0, as a polyline). Point data (``"frames"``, ...) is
-        kept by ``.vtk``, ``.vtp`` and (frames only) ``.npz``; ``shape.meta`` by the format it was
-        read from (GIfTI metadata, FreeSurfer volume geometry).
+        What to write, to a format that holds its kind (``suffixes(holds="curve")``, ...; 2D curves
+        go to VTK in z = 0). Point data is kept by VTK and (frames only) ``.npz``; ``shape.meta`` by
+        the format it was read from.
     force : bool
         Replace an existing regular file at ``path``.
     inputs : iterable of str or Path
         The run's input files, which ``path`` must not be.
     binary : bool, optional
-        For the formats with two encodings (``suffixes(encoded=True)``): binary data (True) or ASCII
-        text (False). Default: the encoding of the file of the same format the shape was read from,
-        else binary for VTK and ASCII for PLY and STL.
+        Binary data or ASCII text, for the formats with two encodings (``suffixes(encoded=True)``).
+        Default: the encoding of the file of the same format the shape was read from, else binary
+        for VTK and ASCII for PLY and STL.
 
     Returns
     -------
     Path
-        ``path``, as a Path.
 
     Raises
     ------
     ShapeFileError
-        An unknown suffix, a format that cannot hold the shape (a mesh as a text table or
-        ``.npy``, a curve as a triangle-mesh format or GIfTI), or ``binary`` given for a format
-        with one encoding; the message names ``path``.
+        An unknown suffix, a format that cannot hold the shape, or ``binary`` for a format with one
+        encoding; the message names ``path``.
     OutputError
-        When ``path`` exists and ``force`` is not given, is an input, a folder, a link or a special
-        file, another run is writing it, or the disk is full; nothing is written then.
+        ``path`` exists without ``force``, is an input, a folder, a link or a special file, another
+        run is writing it, or the disk is full; nothing is written then.
     ImportError
         When the format's library is missing (the message names the extra to install).
 
     Examples
     --------
-    ``write_shape("ellipse.csv", Shape(shapes.ellipse(6)))`` writes a table ``x,y`` / ``2,0`` / ...;
-    a choice the format does not have is refused before anything is written:
-
     >>> import numpy as np
     >>> try:
     ...     write_shape("ellipse.csv", Shape(np.zeros((3, 2))), binary=True)

@@ -21,7 +21,7 @@ from typing import Callable
 
 from .._optional import EXTRA_OF, require
 
-__all__ = ["Format", "register", "formats", "find", "suffixes", "require_writer", "binary_default"]
+__all__ = ["Format", "register", "formats", "find", "suffixes"]
 
 KINDS = ("shape", "medial", "image")
 _REGISTRY: dict[str, Format] = {}
@@ -94,18 +94,12 @@ def register(fmt: Format) -> Format:
     Parameters
     ----------
     fmt : Format
-        The record; its name must be new, its kind one of ``"shape"``, ``"medial"``, ``"image"``.
+        The record: a name no other module registered, a kind of ``KINDS``, lower-case suffixes
+        with their dot (else ValueError).
 
     Returns
     -------
     Format
-        ``fmt``.
-
-    Raises
-    ------
-    ValueError
-        A name registered already by another module, an unknown kind, or a suffix that is not lower
-        case or lacks its dot.
 
     Examples
     --------
@@ -169,7 +163,7 @@ def suffixes(kind: str | None = None, *, holds: str | None = None, encoded: bool
     kind : {"shape", "medial", "image"}, optional
         Only the formats of this kind.
     holds : {"mesh", "curve", "points"}, optional
-        Only the shape formats that can hold shapes of this kind.
+        Only the formats that can hold shapes of this kind.
     encoded : bool
         Only the formats written either as binary data or as text.
 
@@ -204,9 +198,8 @@ def find(path, kind: str | None = None, *, sniff: bool = True) -> Format | None:
     kind : {"shape", "medial", "image"}, optional
         Look among the formats of this kind only.
     sniff : bool
-        Let the content decide a name without a suffix, or with a suffix that formats of two kinds
-        share (a file that does not exist, or cannot be read, is of no such format). False gives
-        the first format of the suffix without looking at the file.
+        Let the content decide where the suffix does not (a file that cannot be read is of no such
+        format); False gives the suffix's first format without opening the file.
 
     Returns
     -------
@@ -239,27 +232,10 @@ def _sniffed(fmt: Format, path) -> bool:
 
 
 def require_writer(out, *suffixes_or_names: str) -> None:
-    """Import what writing ``out`` in these formats needs, or raise ImportError naming the extra.
-
-    The check before any work: a minimal install (numpy and scipy) is told at once which extra to
-    add. Suffixes no format has (an output form such as ``.png``, or ``""``) need nothing here.
-
-    Parameters
-    ----------
-    out : str or Path
-        The output, for the message.
-    *suffixes_or_names : str
-        Suffixes (``".vtp"``) or file names (``"mid.gii.gz"``); every format of each is asked.
-
-    Raises
-    ------
-    ImportError
-        ``writing OUT needs the Python package 'pyvista', which is not installed: pip install 'rotflow[io]'``.
-
-    Examples
-    --------
-    >>> require_writer("series.npz", ".npz", "")  # numpy only: nothing to ask for
-    """
+    """Import what writing ``out`` in the formats of these suffixes (``".vtp"``) or file names
+    (``"mid.gii.gz"``) needs, or raise ImportError naming the extra: the check before any work, so that
+    a minimal install is told at once. A suffix no format has (an output form such as ``.png``, or
+    ``""``) needs nothing here."""
     needs: list[str] = []
     for given in suffixes_or_names:
         if not given:
@@ -271,36 +247,10 @@ def require_writer(out, *suffixes_or_names: str) -> None:
 
 
 def binary_default(shape, fmt: str, default: bool) -> bool:
-    """Whether a ``fmt`` file of ``shape`` is written as binary data when the caller does not say.
-
-    The encoding of the file ``shape`` was read from when that file is of ``fmt``'s format
-    (``Shape.meta["encoding"]``, ``{format name: "ascii" or "binary"}``; ``.vtk`` and ``.vtp`` are
-    one format), else ``default``.
-
-    Parameters
-    ----------
-    shape : Shape
-        The shape to write.
-    fmt : str
-        The output's suffix, with its dot (``".vtp"``).
-    default : bool
-        The writer's own default (binary for VTK, ASCII for PLY and STL).
-
-    Returns
-    -------
-    bool
-        True for binary, False for ASCII.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from rotflow.io import Shape
-    >>> read = Shape(np.zeros((3, 3)), meta={"encoding": {"vtk": "ascii"}})  # as from an ASCII .vtk
-    >>> binary_default(read, ".vtp", True), binary_default(read, ".ply", False)
-    (False, False)
-    >>> binary_default(Shape(np.zeros((3, 3))), ".vtk", True)
-    True
-    """
+    """Whether a ``fmt`` file (a suffix) of ``shape`` is binary when the caller does not say: the encoding of
+    the file ``shape`` was read from when that file is of ``fmt``'s format (``meta["encoding"]``,
+    ``{format name: "ascii" or "binary"}``; ``.vtk`` and ``.vtp`` are one format), else the writer's own
+    ``default``."""
     family = next((f.name for f in formats("shape") if f.encodings and str(fmt).lower() in f.suffixes), None)
     stored = ((getattr(shape, "meta", None) or {}).get("encoding") or {}).get(family)
     return default if stored not in ("ascii", "binary") else stored == "binary"

@@ -227,38 +227,22 @@ def _figure(model: MedialModel, primitives: dict, radial: bool) -> dict:
 
 
 def write_m3d(path, model: MedialModel, *, kind: str | None = None, radial: bool = False) -> None:
-    """Write a lattice model as ``.m3d`` (s-rep primitives, or classic with ``kind="classic"``).
-
-    Numbers are written with ``repr`` (exact round trip). The file always has Pablo's full header
-    (``pabloVersion``, ``coordSystem``, ``figureCount``, ``figureTrees``, the figure's fields and its
-    ``color`` block, in the order shanapy's reader needs, see the module notes). A model read from
-    an ``.m3d`` keeps the rest of its file (other figure fields and blocks, the model's name, its
-    colour); a model read from a legacy header keeps its colour; any other gets Pablo's defaults.
+    """Write a lattice model as ``.m3d``, numbers with ``repr`` (exact), with Pablo's full header in the order shanapy's reader needs (module notes). A model read from an ``.m3d`` keeps the rest of its file, one read from a legacy header its colour; others get Pablo's defaults.
 
     Parameters
     ----------
     path : str or Path
         The file, written directly (not atomic by itself).
     model : MedialModel
-        A lattice model (or a radial one, with ``radial=True``).
+        A lattice model (or a radial one, with ``radial``).
     kind : {"srep", "classic"}, optional
-        The primitives: s-rep atoms (``x, y, z, r[k], ux[k], uy[k], uz[k]``) or classic m-rep atoms
-        (``x, y, z, r, qw, qx, qy, qz, theta``, ``elongation`` at the ends). Default: the kind the
-        model was read as, else ``"srep"``. shanapy reads only s-rep primitives.
+        s-rep atoms (``x, y, z, r[k], ux[k], uy[k], uz[k]``; the only kind shanapy reads) or classic
+        m-rep atoms (``x, y, z, r, qw, qx, qy, qz, theta``, ``elongation`` at the ends, one radius:
+        ValueError for an atom whose up and down lengths differ). Default: as read, else ``"srep"``.
     radial : bool
-        Allow a radial model: written as a ``lines x (steps + 1)`` figure with its crest atoms as
-        ``EndPrimitive`` and the field ``rotflowLayout = radial``, from which :func:`read_m3d` gives
-        the radial model back. Pablo and shanapy read it as a lattice, whose perimeter is not the
-        crest and whose shared spine points are repeated: an opt-in, never the default.
-
-    Raises
-    ------
-    ShapeFileError
-        When the model has the radial layout and ``radial`` is false (the message suggests
-        ``.srep.json``).
-    ValueError
-        With ``kind="classic"``, for an atom whose up and down spokes differ in length (a classic
-        atom has one radius).
+        Allow a radial model, as a ``lines x (steps + 1)`` figure with ``rotflowLayout = radial``,
+        which :func:`read_m3d` reads back as radial; Pablo and shanapy read it as a lattice whose
+        perimeter is not the crest, so it is an opt-in. Without it a radial model is a ShapeFileError.
 
     Examples
     --------

@@ -17,52 +17,19 @@ from .formats import Format, find, formats, suffixes
 from .limits import regular_file
 from .shape import ShapeFileError
 
-__all__ = ["is_medial_path", "medial_format", "read_medial", "write_medial", "save_medial", "medial_files"]
+__all__ = ["read_medial", "write_medial", "save_medial", "medial_files"]
 
 
 def medial_format(path) -> str | None:
-    """The medial-model format of a path, as its suffix in lower case, or None.
-
-    Parameters
-    ----------
-    path : str or Path
-        A file name; the file need not exist, except for ``.vtk``.
-
-    Returns
-    -------
-    str or None
-        One of ``suffixes("medial")``: ``".xml"`` (a legacy s-rep header), ``".srep.json"``,
-        ``".m3d"``, or ``".vtk"`` for an existing file that holds a shanapy s-rep; None for any
-        other name (a mesh ``.vtk`` or a missing one included).
-
-    Examples
-    --------
-    >>> medial_format("caudate/Header.XML"), medial_format("model.SRep.json"), medial_format("old.m3d")
-    ('.xml', '.srep.json', '.m3d')
-    >>> print(medial_format("mesh.vtk"))
-    None
-    """
+    """The medial-model format of a path as its suffix in lower case (``".xml"``, ``".srep.json"``, ``".m3d"``,
+    or ``".vtk"`` for an existing file that holds a shanapy s-rep), or None for any other name, a mesh
+    ``.vtk`` or a missing one included."""
     fmt = find(path, "medial")
     return None if fmt is None else fmt.suffixes[0]
 
 
 def is_medial_path(path) -> bool:
-    """Whether the path names a medial-model file (:func:`medial_format` is not None).
-
-    Parameters
-    ----------
-    path : str or Path
-        A file name; the file need not exist.
-
-    Returns
-    -------
-    bool
-
-    Examples
-    --------
-    >>> is_medial_path("subject.srep.json"), is_medial_path("subject.vtk")
-    (True, False)
-    """
+    """Whether the path names a medial-model file (:func:`medial_format` is not None)."""
     return medial_format(path) is not None
 
 
@@ -81,27 +48,25 @@ def _format(path, fmt: str | None) -> Format:
 
 
 def read_medial(path):
-    """Read a medial model; the format is chosen by the suffix (:func:`rotflow.io.formats.find`).
+    """Read a medial model; the suffix chooses the format (for ``.vtk``, shanapy's s-rep).
 
     Parameters
     ----------
     path : str or Path
-        A legacy s-rep ``header.xml`` (its spoke ``.vtp`` files beside it), a ``.srep.json``, a
-        ``.m3d`` or a shanapy s-rep ``.vtk`` file.
+        A legacy s-rep ``header.xml`` (its spoke files beside it), ``.srep.json``, ``.m3d`` or
+        shanapy ``.vtk``.
 
     Returns
     -------
     MedialModel
-        The model; its ``meta`` keeps what the file held besides the geometry, so that writing it
-        back in the same format keeps it.
+        Its ``meta`` keeps what the file held besides the geometry, for writing it back.
 
     Raises
     ------
     ShapeFileError
-        An unknown suffix, a ``.vtk`` that is not a shanapy s-rep (the message says why), a missing
-        file or one that is not a regular file, unresolved merge-conflict markers, anything the
-        format's reader refuses, or a model whose own checks fail (lengths, unit directions, finite
-        values); the message names the file.
+        An unknown suffix, a missing or special file, anything the format's reader refuses (a
+        ``.vtk`` that is not an s-rep: it says why), or a model whose own checks fail; the message
+        names the file.
 
     Examples
     --------
@@ -131,18 +96,17 @@ def write_medial(path, model, fmt: str | None = None) -> None:
     Parameters
     ----------
     path : str or Path
-        The file to write (for ``.xml``, the header; its spoke files go beside it).
+        The file (for ``.xml``, the header; its spoke files go beside it).
     model : MedialModel
-        The model. ``.srep.json`` holds the radial layout (a lattice is resampled onto it),
-        ``.m3d`` and ``.xml`` the lattice, shanapy's ``.vtk`` the radial layout.
+        ``.srep.json`` and shanapy's ``.vtk`` hold the radial layout (a lattice is resampled for
+        ``.srep.json``), ``.m3d`` and ``.xml`` the lattice.
     fmt : str, optional
         The format's suffix, when ``path``'s does not say it.
 
     Raises
     ------
     ShapeFileError
-        An unknown format, or a layout the format cannot hold (the message names the format to
-        use instead).
+        An unknown format, or a layout it cannot hold (the message names the format to use).
 
     Examples
     --------
@@ -157,26 +121,22 @@ def write_medial(path, model, fmt: str | None = None) -> None:
 
 
 def medial_files(path, fmt: str | None = None) -> list:
-    """The files a medial model written to ``path`` consists of (a legacy header has three beside it).
+    """The files a medial model written to ``path`` consists of: ``[path]``, or the format's ``files`` (a legacy header's three spoke files, then the header).
 
     Parameters
     ----------
     path : str or Path
-        The model file (for ``.xml``, the header).
     fmt : str, optional
         The format's suffix, when ``path``'s does not say it.
 
     Returns
     -------
     list of Path
-        ``[path]``, or the format's files (``Format.files``), the model file last.
 
     Examples
     --------
-    >>> [p.name for p in medial_files("subject.xml")]
-    ['subject-up.vtp', 'subject-down.vtp', 'subject-crest.vtp', 'subject.xml']
-    >>> [p.name for p in medial_files("subject.srep.json")]
-    ['subject.srep.json']
+    >>> [p.name for p in medial_files("subject.xml")], [p.name for p in medial_files("subject.srep.json")]
+    (['subject-up.vtp', 'subject-down.vtp', 'subject-crest.vtp', 'subject.xml'], ['subject.srep.json'])
     """
     try:
         found = _format(path, fmt)
@@ -186,23 +146,17 @@ def medial_files(path, fmt: str | None = None) -> list:
 
 
 def save_medial(path, model, fmt: str | None = None, *, force: bool = False, inputs=()) -> list:
-    """Write ``model`` to ``path`` atomically, with every file under its final name.
-
-    :func:`write_medial` writes into a private temporary folder under the final names (a legacy
-    header names its spoke files as they will be called), then
-    :func:`rotflow.io.atomic.atomic_paths` moves the files into place together; nothing is left
-    behind on failure, and messages name the user's paths.
+    """Write ``model`` to ``path`` atomically: every file in a private temporary folder under its final name (a legacy header names its spoke files as they will be called), then all moved into place together (:func:`rotflow.io.atomic.atomic_paths`).
 
     Parameters
     ----------
     path : str or Path
         The model file (for ``.xml``, the header; its spoke files go beside it).
     model : MedialModel
-        The model (see :func:`write_medial`).
     fmt : str, optional
         The format's suffix, when ``path``'s does not say it.
     force : bool
-        Replace existing outputs that rotflow wrote (see :mod:`rotflow.io.atomic`).
+        Replace existing outputs that rotflow wrote.
     inputs : iterable of str or Path
         Files that must not be overwritten.
 
@@ -216,8 +170,8 @@ def save_medial(path, model, fmt: str | None = None, *, force: bool = False, inp
     ShapeFileError
         As :func:`write_medial`, naming ``path``.
     OutputError
-        When an output may not be written (it exists without ``force``, it is an input) or
-        writing fails.
+        An output that may not be written (it exists without ``force``, it is an input), or a
+        failed write; nothing is left behind.
 
     Examples
     --------

@@ -10,23 +10,20 @@ __all__ = ["Shape", "ShapeFileError", "integer_faces"]
 
 
 class ShapeFileError(ValueError):
-    """A file that cannot be read or written as a shape; the message names the file.
-
-    A :class:`ValueError`, so that callers that catch bad input in general catch it too.
+    """A file that cannot be read or written as a shape (a ValueError); the message ``PATH: PROBLEM`` is one line.
 
     Parameters
     ----------
     path : str or Path
         The file, as the user named it (kept as :attr:`path`, a str).
     problem : str
-        What is wrong with it; white space (a library's multi-line message) is collapsed to single
-        spaces, so the message is one line. Kept as :attr:`problem`.
+        What is wrong with it; a library's multi-line message is collapsed to one line (:attr:`problem`).
 
     Examples
     --------
     >>> err = ShapeFileError("heart.vtk", "has no points\\n  (empty or truncated file)")
-    >>> str(err), err.path, isinstance(err, ValueError)
-    ('heart.vtk: has no points (empty or truncated file)', 'heart.vtk', True)
+    >>> str(err), err.path
+    ('heart.vtk: has no points (empty or truncated file)', 'heart.vtk')
     """
 
     def __init__(self, path, problem: str):
@@ -90,16 +87,11 @@ class Shape:
         return "curve" if self.dim == 2 else "points"
 
     def frames(self) -> np.ndarray | None:
-        """The ``"frames"`` point-data array as ``(n, d, d)`` float64 (columns are basis vectors), or None.
+        """The ``"frames"`` point data as ``(n, d, d)`` float64 (columns are basis vectors), or None; a ShapeFileError naming the file when it is neither ``(n, d, d)`` nor ``(n, d*d)``.
 
         Returns
         -------
         ndarray, shape (n, d, d), or None
-
-        Raises
-        ------
-        ShapeFileError
-            When the array is neither ``(n, d, d)`` nor ``(n, d*d)``; the message names the file.
 
         Examples
         --------
@@ -120,15 +112,12 @@ class Shape:
         raise ShapeFileError(self.path, f"point-data array 'frames' has shape {arr.shape}; expected ({len(self.points)}, {d * d})")
 
     def with_points(self, points, frames=None) -> "Shape":
-        """A copy with new points, the same faces, ``closed`` and ``meta``, no path, and ``frames`` as its only point data.
+        """A copy with new ``points`` (in the old order), the same faces, ``closed`` and ``meta``, no path, and ``frames`` ``(n, d, d)`` as its only point data (the old arrays belong to the old points).
 
         Parameters
         ----------
         points : array_like, shape (n, d)
-            The new vertices, in the order of the old ones.
         frames : array_like, shape (n, d, d), optional
-            New frames, stored flattened as ``"frames"``; without them the copy has no point data
-            (the old arrays belong to the old points).
 
         Returns
         -------
@@ -148,14 +137,11 @@ class Shape:
 
 
 def integer_faces(arr, path) -> np.ndarray:
-    """Faces as int64; floats are accepted when every value is a whole number (some writers store floats).
-
-    Range is not checked here: :func:`rotflow.io.read_shape` refuses indices outside the vertices.
+    """Faces as int64; floats are accepted when every value is whole (some writers store floats), else a ShapeFileError naming ``path``; the range is checked by :func:`rotflow.io.read_shape`.
 
     Parameters
     ----------
     arr : array_like of int or float
-        The face array as the file held it.
     path : str or Path
         The file, for the message.
 
@@ -163,20 +149,11 @@ def integer_faces(arr, path) -> np.ndarray:
     -------
     ndarray of int64
 
-    Raises
-    ------
-    ShapeFileError
-        When the values are not numbers, or one is not a whole number (or NaN or inf).
-
     Examples
     --------
     >>> import numpy as np
     >>> integer_faces(np.array([[0.0, 1.0, 2.0]]), "tri.npz")
     array([[0, 1, 2]])
-    >>> integer_faces(np.array([[0.0, 1.5, 2.0]]), "tri.npz")
-    Traceback (most recent call last):
-        ...
-    rotflow.io.shape.ShapeFileError: tri.npz: faces must be integers; got 1.5 at face 0
     """
     f = np.asarray(arr)
     if f.dtype.kind in "iu":

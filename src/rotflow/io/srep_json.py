@@ -118,32 +118,24 @@ def _v(x, system):
 
 
 def write_srep_json(path, model: MedialModel, *, system: str | None = None, steps: int | None = None) -> None:
-    """Write a ``.srep.json`` that Slicer's strict reader accepts; a lattice is resampled first.
-
-    Every coordinate is a JSON double, CrestPoints and Steps integers (:func:`slicer_type_errors`
-    finds nothing); a spoke's Direction is its whole vector. A model read from a ``.srep.json``
-    keeps its ``Display``. The key ``"rotflow"`` records the provenance
-    (:func:`rotflow.io.provenance.info`), which Slicer's reader and rotflow's ignore.
+    """Write a ``.srep.json`` that Slicer's strict reader accepts (:func:`slicer_type_errors` finds nothing); a lattice is resampled onto the radial layout first. A model read from one keeps its ``Display``; the key ``"rotflow"`` records the provenance, which Slicer's reader and rotflow's ignore.
 
     Parameters
     ----------
     path : str or Path
         The file, written directly (not atomic by itself).
     model : MedialModel
-        The model, radial or lattice, held in RAS (or in LPS when its ``meta["space"]`` says so:
-        :mod:`rotflow.io.space`).
+        Radial or lattice, held in RAS (or LPS when its ``meta["space"]`` says so).
     system : {"LPS", "RAS"}, optional
-        The coordinate system of every vector written. Default: the one the model was read in,
-        else LPS (Slicer's default).
+        The coordinate system of every vector. Default: the one the model was read in, else LPS
+        (Slicer's default).
     steps : int, optional
-        For a lattice: the steps per line of the resampling (default
-        :data:`rotflow.medial.resample.DEFAULT_STEPS`, 2).
+        A lattice's steps per line (default :data:`rotflow.medial.resample.DEFAULT_STEPS`).
 
     Raises
     ------
     ShapeFileError
-        A lattice that cannot be resampled (a single row or column, an edge atom without a crest
-        spoke), or a ``system`` other than LPS and RAS; the message names ``path``.
+        A lattice that cannot be resampled, or an unknown ``system``; the message names ``path``.
 
     Examples
     --------
