@@ -172,7 +172,7 @@ def test_the_options_are_refused_where_the_output_has_one_encoding(tmp_path, cap
     src, tgt = _pair(tmp_path, ".vtk", True)
     pair = ["interpolate", str(src), str(tgt)]
     for out in ("s.npz", "s.gif", "s.html", "s.png"):
-        _refused(capsys, pair + ["-o", str(tmp_path / out), "--ascii"], f"--ascii: chooses the encoding of .vtk, .vtp, .ply, .stl")
+        _refused(capsys, pair + ["-o", str(tmp_path / out), "--ascii"], f"--ascii: chooses the encoding of .ply, .stl, .vtk, .vtp")
     _refused(capsys, ["view", str(src), str(tgt), "-o", str(tmp_path / "v.html"), "--binary"], "--binary: chooses")
     _refused(capsys, pair + ["-o", str(tmp_path / "f"), "--format", ".obj", "--binary"], "is a folder of .obj files")
     _refused(capsys, pair + ["-o", str(tmp_path / "one.off"), "--times", "0.5", "--ascii"], "is a .off output")
