@@ -274,3 +274,15 @@ def test_integer_faces_refuses_fractions():
     with pytest.raises(ShapeFileError, match=r"^tri\.npz: faces must be integers; got 1\.5 at face 0$"):
         integer_faces(np.array([[0.0, 1.5, 2.0]]), "tri.npz")
     assert isinstance(ShapeFileError("a", "b"), ValueError)
+
+
+def test_shape_frames_and_faces_are_checked_and_converted():
+    from rotflow.io.shape import integer_faces
+
+    s = Shape(np.zeros((2, 2)), point_data={"frames": np.tile(np.eye(2, dtype=np.int64).ravel(), (2, 1))})
+    assert s.frames().dtype == np.float64 and s.frames().shape == (2, 2, 2)
+    with pytest.raises(ShapeFileError, match=r"point-data array 'frames' has shape \(2, 3\); expected \(2, 4\)"):
+        Shape(np.zeros((2, 2)), point_data={"frames": np.zeros((2, 3))}).frames()
+    moved = Shape(np.zeros((2, 2))).with_points(np.ones((2, 2)), np.tile(np.eye(2), (2, 1, 1)))
+    assert moved.point_data["frames"].shape == (2, 4) and moved.frames().tolist() == np.tile(np.eye(2), (2, 1, 1)).tolist()
+    assert integer_faces(np.array([[1e30, -1e30, 0.0]]), "f.npz")[0].tolist() == [2**62, -(2**62), 0]

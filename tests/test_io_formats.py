@@ -122,3 +122,27 @@ def test_the_writer_needs_are_asked_by_suffix_or_name(monkeypatch):
     stl = next(f for f in formats() if f.name == "stl")
     assert stl.read_needs == ("trimesh",) and stl.write_needs == ("meshio",) and stl.extra == "io"
     assert next(f for f in formats() if f.name == "npz").extra is None
+
+
+def test_the_pieces_of_a_lookup(monkeypatch):
+    import numpy as np
+
+    from rotflow.io.formats import binary_default
+
+    module = sys.modules["rotflow.io.formats"]
+    # a suffix the kinds do not share decides without the file (a missing lh.white is FreeSurfer's)
+    assert find("missing/lh.white", "shape").name == "freesurfer"
+    assert find(".npz", "shape", sniff=False).name == "freesurfer"  # a hidden file: no suffix
+    assert format_of(".vtk") == ""
+    # the longest suffix wins, whatever the order of the registry
+    monkeypatch.setattr(module, "_REGISTRY", dict(module._REGISTRY))
+    gz = Format("gz", "shape", (".gz",), lambda p: None)
+    assert register(gz) is gz
+    assert find("a.gii.gz").name == "gifti" and find("a.gz").name == "gz"
+    # the extra of a dotted package is its top-level package's
+    assert Format("p", "shape", (".p",), read_needs=("matplotlib.pyplot",)).extra == "plot"
+    # the encoding a shape was read in is the default of its format's writer, and only of its format
+    ply = Shape(np.zeros((3, 3)), meta={"encoding": {"ply": "binary"}})
+    assert binary_default(ply, ".ply", False) is True and binary_default(ply, ".stl", False) is False
+    assert binary_default(Shape(np.zeros((3, 3)), meta={"encoding": {"vtk": "ascii"}}), ".VTP", True) is False
+    assert binary_default(object(), ".vtk", True) is True

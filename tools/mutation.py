@@ -82,10 +82,10 @@ DEFAULT_TESTS = {
     "rotflow/keyframes.py": "tests/test_align_keys_correspondence.py tests/test_flow_contract.py tests/test_mutation_kills.py",
     "rotflow/metrics.py": "tests/test_metrics.py tests/test_flow_contract.py tests/test_mutation_kills.py",
     "rotflow/medial/flow.py": "tests/test_flow_contract.py tests/test_mutation_kills.py tests/test_medial.py",
-    "rotflow/io/formats.py": "tests/test_io_formats.py tests/test_io.py tests/test_io_examples.py",
-    "rotflow/io/__init__.py": "tests/test_io.py tests/test_io_formats.py tests/test_io_examples.py",
-    "rotflow/io/shape.py": "tests/test_io.py tests/test_io_formats.py tests/test_io_examples.py",
-    "rotflow/io/medial.py": "tests/test_io_examples.py tests/test_medial_io.py tests/test_io_formats.py",
+    "rotflow/io/formats.py": "tests/test_io_formats.py tests/test_io.py tests/test_io_examples.py -k 'not docs_list'",  # docs/ is not in the copy
+    "rotflow/io/__init__.py": "tests/test_io.py tests/test_io_formats.py tests/test_io_examples.py -k 'not docs_list'",
+    "rotflow/io/shape.py": "tests/test_io.py tests/test_io_formats.py tests/test_io_examples.py -k 'not docs_list'",
+    "rotflow/io/medial.py": "tests/test_io_examples.py tests/test_medial_io.py tests/test_io_formats.py -k 'not docs_list'",
 }
 #: The core as it is now (kernels.py, the module before the refactor into _kernels/, stays in the
 #: table for runs at older revisions).

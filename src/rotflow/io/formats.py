@@ -103,7 +103,9 @@ def register(fmt: Format) -> Format:
 
     Examples
     --------
-    >>> from rotflow.io.formats import Format, register
+    >>> from rotflow.io.formats import Format, formats, register
+    >>> "vtk" in [f.name for f in formats()]  # the first lookup loads the format modules
+    True
     >>> register(Format("vtk", "shape", (".vtk",)))
     Traceback (most recent call last):
         ...

@@ -41,17 +41,14 @@ def _one_line(text: str) -> str:
 
 
 def command() -> str:
-    """The command line of the run (``rotflow warp ...``), or :data:`API` outside the command line.
+    """The command line of the run, one line (``rotflow warp ...``), or :data:`API` outside the command line.
 
     Returns
     -------
     str
-        One line (see the module notes).
 
     Examples
     --------
-    >>> command()
-    'python API'
     >>> with recorded(["interpolate", "a b.vtk", "c.vtk", "-o", "out.pvd"]):
     ...     print(command())
     rotflow interpolate 'a b.vtk' c.vtk -o out.pvd
@@ -104,10 +101,7 @@ def line(limit: int | None = None, *, ascii: bool = False) -> str:
 
 @contextmanager
 def recorded(argv, program: str = "rotflow"):
-    """Record ``program argv...`` as the command line of the outputs written inside the block.
-
-    The previous value is restored on leaving, so library calls after a command-line run record
-    :data:`API` again.
+    """Record ``program argv...`` as the command line of the outputs written inside the block; the previous value comes back on leaving.
 
     Parameters
     ----------

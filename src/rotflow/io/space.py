@@ -42,27 +42,22 @@ def parse_space(space) -> str | None:
 
 
 def space_tag(model) -> str | None:
-    """The space ``model`` is held in, as its file stated it: ``"RAS"``, ``"LPS"`` or None (untagged).
+    """The space ``model`` is held in, as its file stated it: ``meta["space"]`` when it is one of :data:`SPACES`, ``"RAS"`` for a model read from a ``.srep.json`` (read into RAS), else None (untagged).
 
     Parameters
     ----------
     model : Shape or MedialModel
-        A model rotflow read (or converted).
 
     Returns
     -------
     str or None
-        ``meta["space"]`` when it is one of :data:`SPACES`; ``"RAS"`` for a model read from a
-        ``.srep.json`` (its reader converts every vector to RAS); else None.
 
     Examples
     --------
     >>> import numpy as np
     >>> from rotflow.io import Shape
-    >>> print(space_tag(Shape(np.zeros((3, 3)))))
-    None
-    >>> space_tag(Shape(np.zeros((3, 3)), meta={"space": "LPS"}))
-    'LPS'
+    >>> space_tag(Shape(np.zeros((3, 3)))), space_tag(Shape(np.zeros((3, 3)), meta={"space": "LPS"}))
+    (None, 'LPS')
     """
     meta = getattr(model, "meta", None) or {}
     tag = meta.get("space")
@@ -92,19 +87,15 @@ def _flip(v: np.ndarray) -> np.ndarray:
 
 
 def converted(model, to: str):
-    """``model`` in the space ``to``: a copy with x and y negated if its tag is the other space.
+    """``model`` in the space ``to``: a copy with x and y negated if its tag is the other space, else the model itself with ``meta["space"]`` set to ``to``.
 
-    Positions, spoke directions and frames (``"frames"`` point data, columns) turn by :data:`FLIP`,
-    a rotation, so frames stay right-handed and lengths are kept exactly; ``"normals"`` point data
-    turn too; other point data (scalars, colours) are kept. The copy's ``meta["space"]`` is ``to``.
-    A model already in ``to`` (or untagged) is returned as it is, with ``meta["space"]`` set.
+    Positions, spoke directions, ``"frames"`` (columns) and ``"normals"`` point data turn by
+    :data:`FLIP`, a rotation: frames stay right-handed, lengths are exact; other point data is kept.
 
     Parameters
     ----------
     model : Shape or MedialModel
-        The model (not changed, except that an untagged model's ``meta["space"]`` is set).
     to : {"RAS", "LPS"}
-        The space wanted.
 
     Returns
     -------
