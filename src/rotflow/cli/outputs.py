@@ -98,10 +98,11 @@ def write_one_file(job: Job) -> None:
     """One time into one shape file (any shape format) or one medial-model file."""
     t = float(job.times[0])
     if job.medial:
-        from ..io.medial import MEDIAL_FORMATS, save_medial
+        from ..io import suffixes
+        from ..io.medial import save_medial
 
-        if job.suffix not in MEDIAL_FORMATS:
-            raise InputError(f"{job.out}: medial models are written as {', '.join(MEDIAL_FORMATS)} files, not {job.suffix} "
+        if job.suffix not in suffixes("medial"):
+            raise InputError(f"{job.out}: medial models are written as {', '.join(suffixes('medial'))} files, not {job.suffix} "
                              f"(their implied boundary: a .pvd series)")
         save_medial(job.out, job.flow(job.methods[0]).model(t), job.suffix, force=job.force, inputs=job.inputs)
         return
@@ -122,24 +123,25 @@ def write_folder(job: Job) -> None:
 
     o = job.options
     if job.medial:
-        from ..io.medial import MEDIAL_FORMATS, medial_format
+        from ..io import suffixes
+        from ..io.medial import medial_format
 
         _disk_budget(job)
         fmt = _dotted(o["format"] or medial_format(job.source))
-        if fmt not in MEDIAL_FORMATS:
-            raise InputError(f"--format: medial models are written as {', '.join(MEDIAL_FORMATS)}, not '{fmt}'")
+        if fmt not in suffixes("medial"):
+            raise InputError(f"--format: medial models are written as {', '.join(suffixes('medial'))}, not '{fmt}'")
         pair.require_for_output(job.out, "", fmt, medial=True)
         with atomic_paths(job.out, force=job.force, inputs=job.inputs) as (tmp,):
             series.write_medial_series(tmp, job.flow(job.methods[0]), job.times, fmt=fmt,
                                        stem=Path(job.source).name.split(".")[0], progress=job.progress)
         return
-    from ..io import CURVE_FORMATS, MESH_FORMATS
+    from ..io import suffixes
 
     fmt = _dotted(o["format"] or series.default_format(job.shape))
     if fmt.lower() in (".surf.gii", ".surf.gii.gz"):  # the name GIfTI frames get anyway
         fmt = fmt.lower()[len(".surf"):]
-    if fmt not in MESH_FORMATS + CURVE_FORMATS:
-        raise InputError(f"--format: unknown format '{fmt}' (known: {', '.join(MESH_FORMATS + CURVE_FORMATS)})")
+    if fmt not in suffixes("shape"):
+        raise InputError(f"--format: unknown format '{fmt}' (known: {', '.join(suffixes('shape'))})")
     pair.require_for_output(job.out, "", fmt)
     _note_correspondence(job.out, fmt)
     _disk_budget(job)
@@ -307,7 +309,7 @@ def _dotted(fmt: str) -> str:
 def _series_form(out: Path, method: str, n_times: int = 2) -> tuple[str, tuple]:
     """The output's form (its suffix; "" a folder) and the methods it draws, refusing a single file
     asked to hold more than one time and an unknown suffix."""
-    from ..io import CURVE_FORMATS, MESH_FORMATS, format_of
+    from ..io import format_of, suffixes
     from ..io.medial import medial_format
 
     if str(out) == "-":
@@ -318,7 +320,7 @@ def _series_form(out: Path, method: str, n_times: int = 2) -> tuple[str, tuple]:
         if n_times != 1:
             raise InputError(f"{out}: one {suffix} file holds one model; give one time (--times 0.5), a folder "
                              f"(OUT without a suffix, --format {suffix}) or a .pvd series")
-    elif suffix in MESH_FORMATS + CURVE_FORMATS and suffix not in FORMS:
+    elif suffix in suffixes("shape") and suffix not in FORMS:
         if n_times != 1:
             raise InputError(f"{out}: one {suffix} file cannot hold a time series; give one time (--times 0.5), a "
                              f"folder (OUT without a suffix, --format {suffix}), a .pvd series or an .npz")
@@ -384,7 +386,7 @@ def check_encoding_option(out, binary, source, target, fmt=None) -> None:
     if binary is None:
         return
     from ..io import format_of
-    from ..io.shape import ENCODED_FORMATS
+    from ..io import suffixes
     from ..io.vtk import legacy_ascii_digits
 
     option = "--binary" if binary else "--ascii"
@@ -395,10 +397,10 @@ def check_encoding_option(out, binary, source, target, fmt=None) -> None:
         written = (fmt if fmt is None or str(fmt).startswith(".") else "." + str(fmt)) or format_of(source) or ".vtp"
     elif form == ".pvd":
         written = ".vtp"
-    if written not in ENCODED_FORMATS or medial:
+    if written not in suffixes("shape", encoded=True) or medial:
         what = ("a folder of medial models" if not form else f"a {form} output of medial models") if medial else (
             f"a folder of {written} files" if not form else f"a {form} output")
-        raise InputError(f"{option}: chooses the encoding of {', '.join(ENCODED_FORMATS)} files (and a .pvd's); {out} is {what}")
+        raise InputError(f"{option}: chooses the encoding of {', '.join(suffixes('shape', encoded=True))} files (and a .pvd's); {out} is {what}")
     if written == ".vtk" and not binary and legacy_ascii_digits() < 17:
         note(f"{out}: this VTK's legacy ASCII writer keeps 11 significant digits of a double (about 1e-11 relative); "
              "--binary (or .vtp) keeps every bit")

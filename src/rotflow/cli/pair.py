@@ -437,14 +437,10 @@ def _title(source, target) -> str:
     return f"{Path(source).name} -> {Path(target).name}"
 
 
-#: The optional packages each output form needs (a picture form, or a folder's file format), checked
+#: The optional packages each output form needs (a file's format says its own: rotflow.io.formats), checked
 #: before any work so that a minimal install (numpy and scipy) is told at once which extra to add.
-_FORM_NEEDS = {
-    ".png": ("matplotlib",), ".gif": ("matplotlib", "imageio"), ".mp4": ("matplotlib", "imageio", "imageio_ffmpeg"),
-    ".html": ("plotly",), ".pvd": ("pyvista",),
-    ".vtk": ("pyvista",), ".vtp": ("pyvista",), ".ply": ("meshio",), ".obj": ("meshio",), ".off": ("meshio",),
-    ".stl": ("meshio",), ".gii": ("nibabel",), ".gii.gz": ("nibabel",),
-}
+_FORM_NEEDS = {".png": ("matplotlib",), ".gif": ("matplotlib", "imageio"), ".mp4": ("matplotlib", "imageio", "imageio_ffmpeg"),
+               ".html": ("plotly",), ".pvd": ("pyvista",)}
 #: What medial outputs need besides: the coarse boundary of a folder or .pvd is a .vtp, the smooth
 #: boundary of pictures and the viewer is subdivided by trimesh.
 _MEDIAL_NEEDS = {"": ("pyvista",), ".pvd": ("pyvista",), ".gif": ("trimesh",), ".mp4": ("trimesh",),
@@ -454,12 +450,12 @@ _MEDIAL_NEEDS = {"": ("pyvista",), ".pvd": ("pyvista",), ".gif": ("trimesh",), "
 def require_for_output(out, suffix: str, fmt: str | None = None, medial: bool = False) -> None:
     """Raise ImportError naming the extra to install if writing ``out`` needs a missing package."""
     from .._optional import require
+    from ..io.formats import require_writer
 
-    needs = _FORM_NEEDS.get(suffix, ()) + (_FORM_NEEDS.get(fmt, ()) if fmt else ())
-    if medial:
-        needs += _MEDIAL_NEEDS.get(suffix, ())
+    needs = _FORM_NEEDS.get(suffix, ()) + (_MEDIAL_NEEDS.get(suffix, ()) if medial else ())
     for module in dict.fromkeys(needs):
         require(module, f"writing {out}")
+    require_writer(out, suffix, fmt or "")
 
 
 # -- the commands: arguments in, results printed ---------------------------------------------------

@@ -1,10 +1,11 @@
 """Curves and point sets as plain arrays: CSV or whitespace text (x y [z] per line), .npy, .npz.
 
 A ``.npz`` holds ``points`` and optionally ``faces`` (a mesh), ``frames`` ``(n, d, d)`` and ``closed``.
-Reached through :func:`rotflow.io.read_shape` and :func:`rotflow.io.write_shape`. The .npy and .npz
-readers check the headers first (:func:`check_npy`, :func:`check_npz`): numpy allocates what a header
-declares, and a zip member inflates before numpy sees it. A text table's rows are counted by
-streaming first (:func:`check_text`): numpy's parser takes several times the file's size.
+Reached through :func:`rotflow.io.read_shape` and :func:`rotflow.io.write_shape`. Each format's guard
+(``Format.guard``, run by ``read_shape`` before the reader) checks the .npy and .npz headers
+(:func:`check_npy`, :func:`check_npz`: numpy allocates what a header declares, and a zip member
+inflates before numpy sees it) and counts a text table's rows by streaming (:func:`check_text`:
+numpy's parser takes several times the file's size).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import zlib
 import numpy as np
 
 from . import limits
+from .formats import Format, register
 from .shape import Shape, ShapeFileError, integer_faces
 
 __all__: list[str] = []
@@ -56,9 +58,6 @@ _faces = integer_faces
 def read_text(path) -> Shape:
     """Read ``x y`` or ``x y z`` rows separated by commas (if the first 4 kB hold one) or white
     space, ``#`` comments, a first line that is not numbers (``x,y``) skipped; no faces, closed."""
-    size = limits.regular_file(path).stat().st_size
-    if size:
-        check_text(path, size)
     with open(path, encoding="utf-8", errors="strict") as fh:
         sample = fh.read(4096)
     delim = "," if "," in sample else None
@@ -85,9 +84,6 @@ def write_text(path, shape: Shape) -> None:
 def read_npy(path) -> Shape:
     """Read a ``.npy`` array of points, ``(n, 2)`` or ``(n, 3)`` real numbers, without pickles
     (an object array is refused, never executed); no faces, closed."""
-    size = limits.regular_file(path).stat().st_size
-    if size:
-        check_npy(path, size)
     try:
         arr = np.load(path, allow_pickle=False)
     except (ValueError, OSError, EOFError) as exc:
@@ -106,9 +102,6 @@ def write_npy(path, shape: Shape) -> None:
 def read_npz(path) -> Shape:
     """Read a ``.npz`` archive without pickles: ``points``, and ``faces``, ``frames`` (as the
     ``"frames"`` point data) and ``closed`` (default True) when present; other arrays are ignored."""
-    size = limits.regular_file(path).stat().st_size
-    if size:
-        check_npz(path, size)
     try:
         with np.load(path, allow_pickle=False) as z:
             if "points" not in z:
@@ -236,3 +229,9 @@ def _check_member(path, zf: zipfile.ZipFile, key: str, info: zipfile.ZipInfo) ->
     elif key != "closed":
         limits.check_vertices(path, rows)
     limits.check_values(path, values, f"values in array '{key}'")
+
+
+register(Format("text", "shape", (".csv", ".txt", ".xy", ".xyz"), read_text, write_text, guard=check_text,
+                holds=("curve", "points")))
+register(Format("npy", "shape", (".npy",), read_npy, write_npy, guard=check_npy, holds=("curve", "points")))
+register(Format("npz", "shape", (".npz",), read_npz, write_npz, guard=check_npz, holds=("mesh", "curve", "points")))

@@ -1,8 +1,8 @@
 """FreeSurfer surfaces (``lh.white``, ``rh.pial``, ``lh.inflated``, ``lh.sphere``, ...) through nibabel.
 
 FreeSurfer names its surfaces ``<hemisphere>.<surface>`` with no file-type suffix: rotflow reads a
-file as FreeSurfer geometry when its suffix is one of :data:`FREESURFER_FORMATS`, or when it has no
-suffix and starts with one of FreeSurfer's magic numbers. nibabel parses it
+file as FreeSurfer geometry when its suffix is one of :data:`SUFFIXES`, or when it has no suffix
+and starts with one of FreeSurfer's magic numbers. nibabel parses it
 (:func:`nibabel.freesurfer.io.read_geometry`); quad files (old ``.orig``) are split into triangles
 by nibabel, the vertices untouched. The volume geometry at the end of the file (``volume_info``:
 ``valid``, ``filename``, ``volume``, ``voxelsize``, ``xras``, ``yras``, ``zras``, ``cras``) and the
@@ -17,12 +17,16 @@ import warnings
 
 import numpy as np
 
-from . import FREESURFER_FORMATS, limits
+from . import limits, provenance
 from ..limits import HEADER_BYTES as _HEADER, VERTICES_ENV
 from .._optional import require
+from .formats import Format, register
 from .shape import Shape, ShapeFileError, integer_faces
 
-__all__ = ["FREESURFER_FORMATS", "read_freesurfer", "write_freesurfer", "is_freesurfer_file"]
+__all__: list[str] = []  # read and written through rotflow.io.read_shape, write_shape
+
+#: The suffixes FreeSurfer gives its surfaces (``lh.white``); a name without one is sniffed.
+SUFFIXES = (".white", ".pial", ".inflated", ".sphere", ".orig", ".smoothwm")
 
 STAMP = "created by rotflow"
 
@@ -37,30 +41,7 @@ def _magics() -> tuple[int, ...]:
 
 
 def is_freesurfer_file(path) -> bool:
-    """Whether the file starts with one of FreeSurfer's surface magic numbers (triangle or quad).
-
-    Parameters
-    ----------
-    path : str or Path
-        An existing file.
-
-    Returns
-    -------
-    bool
-
-    Examples
-    --------
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> import nibabel.freesurfer
-    >>> from rotflow import shapes
-    >>> points, faces = shapes.icosphere(0)
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     nibabel.freesurfer.write_geometry(Path(tmp, "lh.white"), points, faces)
-    ...     _ = Path(tmp, "notes").write_text("not a surface")
-    ...     print(is_freesurfer_file(Path(tmp, "lh.white")), is_freesurfer_file(Path(tmp, "notes")))
-    True False
-    """
+    """Whether the file starts with one of FreeSurfer's surface magic numbers (triangle or quad)."""
     require("nibabel", f"reading {path}")
     return _magic(path) in _magics()
 
@@ -72,51 +53,11 @@ def _magic(path) -> int | None:
 
 
 def read_freesurfer(path) -> Shape:
-    """Read a FreeSurfer surface (triangle or quad geometry) through nibabel.
-
-    Parameters
-    ----------
-    path : str or Path
-        The surface file, such as ``lh.white`` or ``rh.sphere``.
-
-    Returns
-    -------
-    Shape
-        A mesh: points as float64 in the file's order, triangles (a quad file's quads split in two
-        by nibabel), no point data; :attr:`~rotflow.io.Shape.meta` ``"freesurfer"`` holds
-        ``volume_info`` (the volume geometry, a dict, empty when the file has none) and
-        ``create_stamp`` (the file's creation line; None for a quad file).
-
-    Raises
-    ------
-    ShapeFileError
-        When the file is larger than a surface within the vertex cap needs, holds more vertices or
-        faces than the caps, does not start with a FreeSurfer magic number, or nibabel cannot
-        parse it (truncated, corrupt).
-    ImportError
-        When nibabel is not installed (the message names the extra, ``rotflow[io]``).
-
-    Notes
-    -----
-    A volume-geometry footer that nibabel cannot parse is dropped (the geometry is still read), as
-    FreeSurfer itself does with a warning.
-
-    Examples
-    --------
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> import numpy as np
-    >>> import nibabel.freesurfer
-    >>> from rotflow import shapes
-    >>> points, faces = shapes.icosphere(1)
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     nibabel.freesurfer.write_geometry(Path(tmp, "lh.sphere"), points, faces)
-    ...     surface = read_freesurfer(Path(tmp, "lh.sphere"))
-    >>> surface.kind, surface.points.shape, bool((surface.faces == faces).all())
-    ('mesh', (42, 3), True)
-    >>> bool(np.abs(surface.points - points).max() < 1e-6)  # stored as float32
-    True
-    """
+    """Read a FreeSurfer surface (triangle or quad geometry; quads split by nibabel) as a mesh, points float64
+    in file order; ``meta["freesurfer"]`` holds ``volume_info`` (a dict, empty without one) and
+    ``create_stamp`` (None for a quad file). A file larger than a surface within the vertex cap needs,
+    over the caps, without a FreeSurfer magic number, or that nibabel cannot parse is a ShapeFileError;
+    an unparsable volume-geometry footer is dropped (the geometry is still read), as FreeSurfer does."""
     require("nibabel", f"reading {path}")
     from nibabel.freesurfer import read_geometry
 
@@ -152,44 +93,12 @@ def read_freesurfer(path) -> Shape:
 
 
 def write_freesurfer(path, shape: Shape) -> None:
-    """Write a FreeSurfer triangle surface through nibabel (coordinates as float32, big-endian).
-
-    Parameters
-    ----------
-    path : str or Path
-        The file, written directly (:func:`rotflow.io.write_shape` makes it atomic).
-    shape : Shape
-        A 3D triangle mesh. When it was read from a FreeSurfer surface, its volume geometry
-        (``shape.meta["freesurfer"]["volume_info"]``) is written again; the creation stamp is
-        ``created by rotflow VERSION: COMMAND`` (:func:`rotflow.io.provenance.line`; no user name,
-        no date). Point data and GIfTI metadata are not
-        written: FreeSurfer geometry cannot hold them.
-
-    Raises
-    ------
-    ShapeFileError
-        When ``shape`` is not a 3D triangle mesh, or has more vertices or faces than FreeSurfer's
-        32-bit counts hold.
-    ImportError
-        When nibabel is not installed.
-
-    Examples
-    --------
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> import nibabel.freesurfer
-    >>> from rotflow import shapes
-    >>> points, faces = shapes.icosphere(0)
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     write_freesurfer(Path(tmp, "lh.pial"), Shape(points, faces))
-    ...     coords, tris, stamp = nibabel.freesurfer.read_geometry(Path(tmp, "lh.pial"), read_stamp=True)
-    >>> coords.shape, tris.shape, stamp
-    ((12, 3), (20, 3), 'created by rotflow 0.1.0: python API')
-    """
+    """Write a 3D triangle mesh as FreeSurfer geometry (float32, big-endian), with the volume geometry of a
+    shape read from FreeSurfer and the stamp ``created by rotflow VERSION: COMMAND``
+    (:func:`rotflow.io.provenance.line`: no user name, no date). Point data and GIfTI metadata are not
+    written: the format cannot hold them."""
     require("nibabel", f"writing {path}")
     from nibabel.freesurfer import write_geometry
-
-    from . import provenance
 
     if shape.faces is None or shape.dim != 3:
         raise ShapeFileError(path, "FreeSurfer geometry holds 3D triangle surfaces")
@@ -199,3 +108,7 @@ def write_freesurfer(path, shape: Shape) -> None:
     volume_info = kept.get("volume_info") or None
     write_geometry(str(path), np.asarray(shape.points, dtype=np.float64), np.asarray(shape.faces, dtype=np.int64),
                    create_stamp=f"{STAMP} {provenance.line()[len('rotflow '):]}", volume_info=volume_info)
+
+
+register(Format("freesurfer", "shape", SUFFIXES + ("",), read_freesurfer, write_freesurfer, ("nibabel",), ("nibabel",),
+                sniff=is_freesurfer_file, holds=("mesh",)))

@@ -19,12 +19,13 @@ from xml.etree import ElementTree
 
 import numpy as np
 
-from . import limits
+from . import limits, provenance
 from ..limits import GIFTI_GZIP_RATIO as _MAX_RATIO, VERTICES_ENV
 from .._optional import require
+from .formats import Format, register
 from .shape import Shape, ShapeFileError, integer_faces
 
-__all__ = ["read_gifti", "write_gifti", "gifti_meta"]
+__all__: list[str] = []  # read and written through rotflow.io.read_shape, write_shape
 
 _CHUNK = 1 << 20
 _EXTERNAL = "rotflow reads only the files it is given"
@@ -156,56 +157,13 @@ def _check_arrays(path, data: bytes) -> None:
 
 
 def read_gifti(path) -> Shape:
-    """Read the POINTSET and TRIANGLE arrays of a GIfTI surface (``.gii`` or ``.gii.gz``).
-
-    The bytes are read by rotflow, bounded by :func:`rotflow.io.limits.max_gifti_bytes` (for a
-    ``.gii.gz``, what it decompresses to), and every ``<DataArray>``'s declared dimensions are
-    checked against its data and the caps before nibabel parses them from memory.
-
-    Parameters
-    ----------
-    path : str or Path
-        The surface file; a name ending in ``.gz`` is read as gzip.
-
-    Returns
-    -------
-    Shape
-        A mesh (points as float64, in the file's order) when the file has a
-        ``NIFTI_INTENT_TRIANGLE`` array, else its points alone; no point data. Its
-        :attr:`~rotflow.io.Shape.meta` ``"gifti"`` holds the image's and the arrays' metadata and
-        coordinate systems (:func:`gifti_meta`), which :func:`write_gifti` writes again.
-
-    Raises
-    ------
-    ShapeFileError
-        Too large for the vertex cap, declared dimensions its data cannot hold or inflate beyond,
-        an external data file, no ``NIFTI_INTENT_POINTSET`` array, or anything nibabel cannot
-        parse.
-    ImportError
-        When nibabel is not installed (the message names the extra, ``rotflow[io]``).
-
-    Notes
-    -----
-    GIfTI lets a ``<DataArray>`` keep its values in another file (``ExternalFileName``); such files
-    are refused, since rotflow reads only the files it is given. Surfaces from FreeSurfer,
-    Workbench and fMRIPrep store their data inline.
-
-    Examples
-    --------
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> import numpy as np
-    >>> from rotflow import shapes
-    >>> points, faces = shapes.icosphere(1)
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     path = Path(tmp, "lh.sphere.gii.gz")
-    ...     write_gifti(path, Shape(points, faces))
-    ...     surface = read_gifti(path)
-    >>> surface.kind, surface.points.shape, surface.faces.shape
-    ('mesh', (42, 3), (80, 3))
-    >>> bool(np.abs(surface.points - points).max() < 1e-6)  # stored as float32
-    True
-    """
+    """Read the POINTSET and TRIANGLE arrays of a GIfTI surface (``.gii``, or gzip ``.gii.gz``): a mesh (points
+    float64, in file order), or its points alone without a TRIANGLE array; ``meta["gifti"]`` keeps what
+    :func:`gifti_meta` gives, which :func:`write_gifti` writes again. The bytes are read by rotflow,
+    bounded by :func:`rotflow.io.limits.max_gifti_bytes` (for ``.gii.gz``, what it decompresses to), and
+    every ``<DataArray>``'s declared dimensions are checked against its data and the caps before nibabel
+    parses them from memory; an external data file (``ExternalFileName``) is refused, since rotflow
+    reads only the files it is given."""
     nib = require("nibabel", f"reading {path}")
     data = _read_bytes(path)
     _check_arrays(path, data)
@@ -240,34 +198,11 @@ def _array_meta(img, intent: str) -> dict | None:
 
 
 def gifti_meta(img) -> dict:
-    """What a GIfTI image says about its surface, as plain Python: kept in :attr:`Shape.meta`.
+    """What a GIfTI image says about its surface, as plain Python (kept in ``Shape.meta["gifti"]``).
 
-    Parameters
-    ----------
-    img : nibabel.gifti.GiftiImage
-        The image as nibabel read it.
-
-    Returns
-    -------
-    dict
-        ``"meta"``: the image's metadata (``{name: value}``, for example
-        ``AnatomicalStructurePrimary``); ``"pointset"`` and ``"triangle"``: for the first array
-        of that intent, its metadata (``GeometricType``, ``TopologicalType``, ...) as ``"meta"``
-        and its coordinate system as ``"coordsys"`` (``dataspace`` and ``xformspace``, NIfTI
-        xform codes, and ``xform``, a 4 x 4 float64 array), or None without such an array.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> import nibabel
-    >>> from nibabel.gifti import GiftiCoordSystem, GiftiDataArray, GiftiImage, GiftiMetaData
-    >>> pointset = GiftiDataArray(np.zeros((3, 3), np.float32), intent="NIFTI_INTENT_POINTSET",
-    ...                           meta=GiftiMetaData(GeometricType="Anatomical"),
-    ...                           coordsys=GiftiCoordSystem(3, 3, np.diag([1.0, 1, 1, 1])))
-    >>> img = GiftiImage(meta=GiftiMetaData(AnatomicalStructurePrimary="CortexLeft"), darrays=[pointset])
-    >>> info = gifti_meta(img)
-    >>> info["meta"], info["pointset"]["meta"], info["pointset"]["coordsys"]["dataspace"], info["triangle"]
-    ({'AnatomicalStructurePrimary': 'CortexLeft'}, {'GeometricType': 'Anatomical'}, 3, None)
+    ``"meta"``: the image's metadata; ``"pointset"`` and ``"triangle"``: for the first array of that
+    intent, its metadata (``"meta"``) and coordinate system (``"coordsys"``: ``dataspace``,
+    ``xformspace``, a 4 x 4 ``xform``), or None without such an array.
     """
     return {"meta": dict(img.meta),
             "pointset": _array_meta(img, "NIFTI_INTENT_POINTSET"),
@@ -286,49 +221,11 @@ def _nib_meta(nib, meta):
 
 
 def write_gifti(path, shape: Shape) -> None:
-    """Write a GIfTI surface; coordinates as float32, the type every GIfTI reader accepts.
-
-    Two data arrays, ``NIFTI_INTENT_POINTSET`` (float32) and ``NIFTI_INTENT_TRIANGLE`` (int32), in
-    nibabel's default encoding; a name ending in ``.gz`` is gzip-compressed as a whole. When the
-    shape was read from GIfTI (its :attr:`~rotflow.io.Shape.meta` has ``"gifti"``, see
-    :func:`gifti_meta`), the image's metadata (``AnatomicalStructurePrimary``, ...), each array's
-    metadata (``GeometricType``, ``TopologicalType``, ...) and coordinate system (``dataspace``,
-    ``xformspace``, ``xform``) are written as they were read. The image's metadata records rotflow's
-    provenance (:mod:`rotflow.io.provenance`): ``rotflow_version`` and ``rotflow_command``.
-
-    Parameters
-    ----------
-    path : str or Path
-        The file, written directly (:func:`rotflow.io.write_shape` makes it atomic).
-    shape : Shape
-        A 3D triangle mesh. Point data is not written; ``shape.meta["gifti"]``, if any, is.
-
-    Raises
-    ------
-    ShapeFileError
-        When ``shape`` is not a 3D mesh.
-    ImportError
-        When nibabel is not installed.
-
-    Notes
-    -----
-    Coordinates are rounded to float32 (about 7 significant digits), so a round trip through
-    GIfTI is not exact; write ``.vtk``, ``.vtp`` or ``.npz`` to keep float64.
-
-    Examples
-    --------
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> import nibabel
-    >>> from rotflow import shapes
-    >>> points, faces = shapes.icosphere(0)
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     path = Path(tmp, "sphere.gii")
-    ...     write_gifti(path, Shape(points, faces))
-    ...     image = nibabel.load(path)
-    ...     print([(a.intent, a.data.dtype.name, a.data.shape) for a in image.darrays])
-    [(1008, 'float32', (12, 3)), (1009, 'int32', (20, 3))]
-    """
+    """Write a 3D triangle mesh as GIfTI: ``NIFTI_INTENT_POINTSET`` (float32, so a round trip is not exact:
+    write ``.vtk``, ``.vtp`` or ``.npz`` to keep float64) and ``NIFTI_INTENT_TRIANGLE`` (int32) in
+    nibabel's default encoding, gzip as a whole for a name ending in ``.gz``. A shape read from GIfTI
+    gets its image and array metadata and coordinate systems back; the image metadata records rotflow's
+    provenance (``rotflow_version``, ``rotflow_command``)."""
     nib = require("nibabel", f"writing {path}")
     if shape.faces is None or shape.dim != 3:
         raise ShapeFileError(path, "GIfTI holds 3D triangle surfaces")
@@ -342,7 +239,6 @@ def write_gifti(path, shape: Shape) -> None:
         if coordsys is not None:
             extra["coordsys"] = coordsys
         arrays.append(nib.gifti.GiftiDataArray(data, intent=intent, meta=_nib_meta(nib, info.get("meta")), **extra))
-    from . import provenance
 
     meta = dict(kept.get("meta") or {})
     meta.update({provenance.VERSION_KEY: provenance.version(), provenance.COMMAND_KEY: provenance.command()})
@@ -352,3 +248,6 @@ def write_gifti(path, shape: Shape) -> None:
             fh.write(img.to_bytes())
     else:
         nib.save(img, str(path))
+
+
+register(Format("gifti", "shape", (".gii", ".gii.gz"), read_gifti, write_gifti, ("nibabel",), ("nibabel",), holds=("mesh",)))

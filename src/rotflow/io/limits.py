@@ -2,8 +2,8 @@
 
 A reader refuses, with a one-line :class:`~rotflow.io.shape.ShapeFileError` naming the file, a count
 over the cap (:func:`max_vertices` and the face and value caps derived from it) and a declared size
-its file cannot hold (:func:`check_fits`). Which readers check a header before their library
-allocates, and why exactly those, is measured in docs/safety.md. Nothing here imports a format module.
+its file cannot hold (:func:`check_fits`). Which formats check a header before their library
+allocates (their ``Format.guard``, run by ``read_shape``), and why exactly those, is measured in docs/safety.md. Nothing here imports a format module.
 """
 
 from __future__ import annotations

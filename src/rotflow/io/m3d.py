@@ -27,44 +27,18 @@ import numpy as np
 
 from ..medial.model import MedialModel
 from ..tolerances import TOL
+from .formats import Format, register
 from .shape import ShapeFileError
 from .srep_common import refuse_merge_markers
 
-__all__ = ["parse_m3d", "format_m3d", "read_m3d", "write_m3d"]
+__all__ = ["write_m3d"]  # read through rotflow.io.medial.read_medial
 
 
 def parse_m3d(text: str, path="<m3d>") -> dict:
-    """Parse m3d text into nested dicts (values as stripped strings), order kept.
-
-    Parameters
-    ----------
-    text : str
-        The file's text.
-    path : str or Path
-        The file, for messages.
-
-    Returns
-    -------
-    dict
-        ``name { ... }`` blocks as dicts, ``key = value;`` lines as str values, in file order; a
-        repeated key keeps its last value.
-
-    Raises
-    ------
-    ShapeFileError
-        A block without a name, a line without ``=``, a missing ``;`` before ``}``, an unmatched
-        ``}``, a file that ends inside a block or has text after the last one; the message gives
-        the line.
-
-    Examples
-    --------
-    >>> parse_m3d("model {\\n  name = demo;\\n  figure[0] { numRows = 1; }\\n}\\n")
-    {'model': {'name': 'demo', 'figure[0]': {'numRows': '1'}}}
-    >>> parse_m3d("model {\\n  name = demo\\n}\\n", "demo.m3d")
-    Traceback (most recent call last):
-        ...
-    rotflow.io.shape.ShapeFileError: demo.m3d: line 3: 'name = demo' before '}' (missing ';')
-    """
+    """Parse m3d text into nested dicts, in file order: ``name { ... }`` blocks as dicts, ``key = value;``
+    lines as stripped str values (a repeated key keeps its last value). A syntax error (a block without
+    a name, a line without ``=``, a missing ``;`` before ``}``, an unmatched ``}``, a file that ends
+    inside a block or has text after the last one) is a ShapeFileError naming ``path`` and the line."""
     root: dict = {}
     stack = [root]
     buf = []
@@ -102,26 +76,8 @@ def parse_m3d(text: str, path="<m3d>") -> dict:
 
 
 def format_m3d(tree: dict, indent: int = 0) -> str:
-    """The m3d text of a tree as :func:`parse_m3d` returns it, one tab per level.
-
-    Parameters
-    ----------
-    tree : dict
-        Blocks as dicts, values as anything ``str()`` writes (Pablo reads numbers as text).
-    indent : int
-        The nesting level of ``tree`` (tabs before its lines).
-
-    Returns
-    -------
-    str
-        ``key = value;`` lines and ``name {`` ... ``}`` blocks, in the dicts' order; parsing it gives
-        ``tree`` back (with str values).
-
-    Examples
-    --------
-    >>> format_m3d({"model": {"name": "demo", "figure[0]": {"numRows": "1"}}}).splitlines()
-    ['model {', '\\tname = demo;', '\\tfigure[0] {', '\\t\\tnumRows = 1;', '\\t}', '}']
-    """
+    """The m3d text of a tree as :func:`parse_m3d` returns it, one tab per level of ``indent``, in the dicts'
+    order; parsing it gives the tree back (with str values)."""
     out = []
     pad = "\t" * indent
     for key, val in tree.items():
@@ -148,41 +104,12 @@ def _quat_matrix(w, x, y, z):
 
 
 def read_m3d(path) -> MedialModel:
-    """Read the lattice of ``figure[0]`` of a Pablo ``.m3d`` file (s-rep or classic primitives).
-
-    Parameters
-    ----------
-    path : str or Path
-        The file.
-
-    Returns
-    -------
-    MedialModel
-        A lattice of ``numRows x numColumns`` atoms, row-major (the radial layout when the figure
-        has ``rotflowLayout = radial``, as ``write_m3d(..., radial=True)`` writes); ``EndPrimitive``
-        atoms carry the crest spokes. ``meta`` keeps the kind (``"m3d_kind"``: ``"srep"`` or ``"classic"``) and the
-        rest of the file's tree, which :func:`write_m3d` writes back.
-
-    Raises
-    ------
-    ShapeFileError
-        Merge-conflict markers, a syntax error, no ``model { figure[0] { ... } }``, a lattice size
-        that the primitives do not fill, a missing or non-numeric value (the message names the
-        primitive and key), s-rep and classic primitives mixed, or a model that fails its own checks.
-
-    Examples
-    --------
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> import numpy as np
-    >>> from rotflow.medial.synthetic import ellipsoid_model
-    >>> model = ellipsoid_model(3, 5)
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     write_m3d(Path(tmp, "ellipsoid.m3d"), model)
-    ...     back = read_m3d(Path(tmp, "ellipsoid.m3d"))
-    >>> back.grid, back.meta["m3d_kind"], np.array_equal(back.hubs, model.hubs)
-    ((3, 5), 'srep', True)
-    """
+    """Read the lattice of ``figure[0]`` of a Pablo ``.m3d`` (s-rep or classic primitives) as a MedialModel:
+    ``numRows x numColumns`` atoms, row-major (the radial layout when the figure says ``rotflowLayout =
+    radial``), ``EndPrimitive`` atoms carrying the crest spokes. ``meta`` keeps the kind
+    (``"m3d_kind"``) and the rest of the file's tree, which :func:`write_m3d` writes back. Merge-
+    conflict markers, syntax errors, a lattice the primitives do not fill, a missing or non-numeric
+    value (named by primitive and key) or mixed primitive kinds are a ShapeFileError."""
     p = Path(path)
     text = refuse_merge_markers(p).decode("utf-8", errors="replace")
     tree = parse_m3d(text, p)
@@ -300,52 +227,32 @@ def _figure(model: MedialModel, primitives: dict, radial: bool) -> dict:
 
 
 def write_m3d(path, model: MedialModel, *, kind: str | None = None, radial: bool = False) -> None:
-    """Write a lattice model as ``.m3d`` (s-rep primitives, or classic with ``kind="classic"``).
-
-    Numbers are written with ``repr`` (exact round trip). The file always has Pablo's full header
-    (``pabloVersion``, ``coordSystem``, ``figureCount``, ``figureTrees``, the figure's fields and its
-    ``color`` block, in the order shanapy's reader needs, see the module notes). A model read from
-    an ``.m3d`` keeps the rest of its file (other figure fields and blocks, the model's name, its
-    colour); a model read from a legacy header keeps its colour; any other gets Pablo's defaults.
+    """Write a lattice model as ``.m3d``, numbers with ``repr`` (exact), with Pablo's full header in the order shanapy's reader needs (module notes). A model read from an ``.m3d`` keeps the rest of its file, one read from a legacy header its colour; others get Pablo's defaults.
 
     Parameters
     ----------
     path : str or Path
         The file, written directly (not atomic by itself).
     model : MedialModel
-        A lattice model (or a radial one, with ``radial=True``).
+        A lattice model (or a radial one, with ``radial``).
     kind : {"srep", "classic"}, optional
-        The primitives: s-rep atoms (``x, y, z, r[k], ux[k], uy[k], uz[k]``) or classic m-rep atoms
-        (``x, y, z, r, qw, qx, qy, qz, theta``, ``elongation`` at the ends). Default: the kind the
-        model was read as, else ``"srep"``. shanapy reads only s-rep primitives.
+        s-rep atoms (``x, y, z, r[k], ux[k], uy[k], uz[k]``; the only kind shanapy reads) or classic
+        m-rep atoms (``x, y, z, r, qw, qx, qy, qz, theta``, ``elongation`` at the ends, one radius:
+        ValueError for an atom whose up and down lengths differ). Default: as read, else ``"srep"``.
     radial : bool
-        Allow a radial model: written as a ``lines x (steps + 1)`` figure with its crest atoms as
-        ``EndPrimitive`` and the field ``rotflowLayout = radial``, from which :func:`read_m3d` gives
-        the radial model back. Pablo and shanapy read it as a lattice, whose perimeter is not the
-        crest and whose shared spine points are repeated: an opt-in, never the default.
-
-    Raises
-    ------
-    ShapeFileError
-        When the model has the radial layout and ``radial`` is false (the message suggests
-        ``.srep.json``).
-    ValueError
-        With ``kind="classic"``, for an atom whose up and down spokes differ in length (a classic
-        atom has one radius).
+        Allow a radial model, as a ``lines x (steps + 1)`` figure with ``rotflowLayout = radial``,
+        which :func:`read_m3d` reads back as radial; Pablo and shanapy read it as a lattice whose
+        perimeter is not the crest, so it is an opt-in. Without it a radial model is a ShapeFileError.
 
     Examples
     --------
-    >>> import tempfile
-    >>> from pathlib import Path
-    >>> from rotflow.medial.synthetic import ellipsoid_model
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     path = Path(tmp, "ellipsoid.m3d")
-    ...     write_m3d(path, ellipsoid_model(3, 5))
-    ...     lines = [line.strip() for line in path.read_text().splitlines()]
-    >>> lines[:6]
-    ['pabloVersion = 9974 2009/07/24 19:36:23;', 'coordSystem {', 'yDirection = 1;', '}', 'model {', 'figureCount = 1;']
-    >>> lines[lines.index('figure[0] {') + 1:lines.index('color {') + 5]
-    ['name = rotflow;', 'numColumns = 5;', 'numLandmarks = 0;', 'numRows = 3;', 'positivePolarity = 1;', 'positiveSpace = 1;', 'smoothness = 50;', 'type = QuadFigure;', 'color {', 'blue = 0;', 'green = 1;', 'red = 0;', '}']
+    >>> from rotflow.medial import ellipsoid_model
+    >>> from rotflow.medial.resample import lattice_to_radial
+    >>> try:
+    ...     write_m3d("model.m3d", lattice_to_radial(ellipsoid_model(3, 5), 2))
+    ... except ShapeFileError as exc:
+    ...     print(exc.problem)
+    an .m3d holds a lattice; this model has the radial layout (write .srep.json)
     """
     radial = radial or (model.meta.get("m3d_figure") or {}).get("rotflowLayout") == "radial"
     if model.layout != "lattice" and not radial:
@@ -379,3 +286,6 @@ def write_m3d(path, model: MedialModel, *, kind: str | None = None, radial: bool
     mdl["figure[0]"] = fig
     tree["model"] = mdl
     Path(path).write_text(format_m3d(tree))
+
+
+register(Format("m3d", "medial", (".m3d",), read_m3d, write_m3d))

@@ -4,7 +4,7 @@ STL stores every triangle with its own three corners and no shared vertices. mes
 merges equal corners and sorts them by coordinates, which would destroy the correspondence, so STL
 is read with trimesh without processing: vertex ``3k + j`` is corner j of triangle k, in file order.
 Reached through :func:`rotflow.io.read_shape` and :func:`rotflow.io.write_shape`. Each file's counts
-are checked against the caps before its library reads it (:func:`check_ply`, :func:`check_off`,
+are checked against the caps before its library reads it, by its format's guard (:func:`check_ply`, :func:`check_off`,
 :func:`check_obj`, :func:`check_stl`: a mesh over the cap took minutes and gigabytes to be refused
 once read), and PLY counts against the file's size (meshio trusts them); OFF and STL counts that
 the file cannot hold are refused by meshio and trimesh (measured in docs/safety.md).
@@ -20,7 +20,8 @@ import numpy as np
 from . import limits
 from .._optional import require
 from ..limits import HEADER_BYTES as _HEAD
-from .shape import Shape, ShapeFileError, binary_default, integer_faces
+from .formats import Format, binary_default, register
+from .shape import Shape, ShapeFileError, integer_faces
 
 __all__: list[str] = []
 
@@ -44,11 +45,6 @@ def read_meshio(path) -> Shape:
         if not head.startswith(b"ply") or b"end_header" not in head:
             raise ShapeFileError(path, "not a readable mesh file (no complete PLY header)")
         fmt = re.search(rb"^format[ \t]+(ascii|binary_little_endian|binary_big_endian)\b", head, re.MULTILINE)
-        check_ply(path, Path(path).stat().st_size)
-    elif str(path).lower().endswith(".off"):
-        check_off(path, Path(path).stat().st_size)
-    elif str(path).lower().endswith(".obj"):
-        check_obj(path, Path(path).stat().st_size)
     try:
         m = meshio.read(str(path))
     except Exception as exc:  # meshio raises many types for bad files
@@ -78,8 +74,6 @@ def read_stl(path) -> Shape:
     """Read STL (ASCII or binary) as its triangles' corners in file order, none merged (see the
     module notes): ``3 m`` points for ``m`` triangles and faces ``[[0, 1, 2], [3, 4, 5], ...]``."""
     trimesh = require("trimesh", f"reading {path}")
-    if Path(path).stat().st_size:
-        check_stl(path, Path(path).stat().st_size)
     try:
         m = trimesh.load(str(path), file_type="stl", process=False, force="mesh")
     except Exception as exc:
@@ -238,3 +232,11 @@ def check_stl(path, size: int) -> None:
     elif head.lstrip()[:5].lower() == b"solid":
         corners = sum(limits.count_in_file(path, b"vertex", b"VERTEX", line_start=False))
         limits.check_vertices(path, corners, "vertices (triangle corners)")
+
+
+register(Format("ply", "shape", (".ply",), read_meshio, write_meshio, ("meshio",), ("meshio",), ("binary", "ascii"),
+                guard=check_ply, holds=("mesh",)))
+register(Format("obj", "shape", (".obj",), read_meshio, write_meshio, ("meshio",), ("meshio",), guard=check_obj, holds=("mesh",)))
+register(Format("off", "shape", (".off",), read_meshio, write_meshio, ("meshio",), ("meshio",), guard=check_off, holds=("mesh",)))
+register(Format("stl", "shape", (".stl",), read_stl, write_meshio, ("trimesh",), ("meshio",), ("binary", "ascii"),
+                guard=check_stl, holds=("mesh",)))

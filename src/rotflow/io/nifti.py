@@ -25,6 +25,7 @@ import numpy as np
 
 from .._optional import require
 from ..limits import DEFLATE_RATIO
+from .formats import Format, register
 from .shape import ShapeFileError
 
 __all__ = ["Image", "ImageFileError", "read_image", "world_affine", "displacement_image", "write_displacement",
@@ -636,3 +637,6 @@ def save_image(img, path) -> None:
     p = Path(path)
     _save(img, p, ".nii.gz" if p.name.lower().endswith(".gz") else ".nii")
 
+
+# read_image checks the declared size against the file and memory itself.
+register(Format("nifti", "image", (".nii", ".nii.gz"), read_image, save_image, ("nibabel",), ("nibabel",)))
