@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 
 from rotflow import RotationalFlow, StraightFlow, flow_between, so2, so3
 from rotflow.collisions import find_collisions, motion_bounds, repair, trajectory_of
-from rotflow.collisions.geometry import pair_distances
+from rotflow._kernels.collide import pair_distances
 
 DATA = Path(__file__).parent / "data"
 SETTINGS = dict(deadline=None, max_examples=25, suppress_health_check=[HealthCheck.too_slow])
@@ -264,7 +264,7 @@ def _caudates(turn_deg):
 
 
 def _ipctk_sampled(flow, faces, times):
-    ipctk = pytest.importorskip("ipctk", reason="ipctk is in the bench extra that the test extra installs")
+    import ipctk  # in the test extra
     x0 = flow.positions(0.0)
     mesh = ipctk.CollisionMesh(x0, ipctk.edges(faces), faces)
     return [float(t) for t, x in zip(times, flow.positions(times)) if ipctk.has_intersections(mesh, x)]
@@ -344,13 +344,10 @@ def _sphere(level):
     return v, f
 
 
-@pytest.mark.fuzz
-@settings(deadline=None, max_examples=300, suppress_health_check=[HealthCheck.too_slow])
-@given(seed=st.integers(0, 2**31), turn=st.floats(0.0, 3.1), noise=st.floats(0.0, 0.08),
-       method=st.sampled_from(["rotational", "straight"]), align=st.sampled_from(["none", "rigid"]))
-def test_fuzz_meshes_the_detector_finds_every_collision_ipctk_sampling_finds(seed, turn, noise, method, align):
+def _mesh_against_ipctk(seed, turn, noise, method, align):
     """Ellipsoids, bumped along a random direction, noisy, turned: about a quarter collide on the way."""
-    ipctk = pytest.importorskip("ipctk")
+    import ipctk  # in the test extra
+
     rng = np.random.default_rng(seed)
     p0, faces = _sphere(2)
     p0 = p0 * rng.uniform(0.5, 1.5, 3)
@@ -368,3 +365,21 @@ def test_fuzz_meshes_the_detector_finds_every_collision_ipctk_sampling_finds(see
     event("detector: collides" if not rep.collision_free else "detector: free")
     if hit:
         assert not rep.collision_free and rep.first_collision <= hit[0] + 1e-9
+
+
+_MESH_CASES = dict(seed=st.integers(0, 2**31), turn=st.floats(0.0, 3.1), noise=st.floats(0.0, 0.08),
+                   method=st.sampled_from(["rotational", "straight"]), align=st.sampled_from(["none", "rigid"]))
+
+
+@settings(deadline=None, max_examples=20, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@given(**_MESH_CASES)
+def test_the_detector_finds_every_collision_ipctk_sampling_finds_in_20_meshes(seed, turn, noise, method, align):
+    """The fuzz run below, 20 fixed cases, inside every run of the suite."""
+    _mesh_against_ipctk(seed, turn, noise, method, align)
+
+
+@pytest.mark.fuzz
+@settings(deadline=None, max_examples=300, suppress_health_check=[HealthCheck.too_slow])
+@given(**_MESH_CASES)
+def test_fuzz_meshes_the_detector_finds_every_collision_ipctk_sampling_finds(seed, turn, noise, method, align):
+    _mesh_against_ipctk(seed, turn, noise, method, align)

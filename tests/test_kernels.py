@@ -4,6 +4,8 @@ The reference runs in a child process with ``ROTFLOW_KERNELS=numpy`` (the backen
 import), the fused path in another child with the same script, and every array is compared.
 """
 
+import importlib.util
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -27,7 +29,10 @@ def _pair(rng, n, d):
 
 
 def test_kernels_in_use():
-    assert kernels.available(), "numba is in the test extra; the fused path must be what the tests measure"
+    """numba is in the test extra: the fused path is what the tests measure, unless ROTFLOW_KERNELS=numpy."""
+    import os
+
+    assert kernels.available() is (os.environ.get("ROTFLOW_KERNELS", "").lower() != "numpy")
 
 
 @pytest.mark.parametrize("d", [2, 3])
@@ -157,7 +162,7 @@ def test_fused_kernels_equal_the_numpy_reference_for_every_option(tmp_path):
     """Every flow class and option (axis_sign auto/canonical/consistent, project, single or batched
     frames, 2D and 3D, float32, a float t, extrapolation, 1e-9 from the ends), the two logarithms on
     their branch cases and the mesh frames: numba's fused kernels against ROTFLOW_KERNELS=numpy."""
-    assert kernels.available(), "numba is in the test extra; there must be a fused path to compare"
+    assert importlib.util.find_spec("numba") is not None, "numba is in the test extra; there must be a fused path to compare"
     fused, ref = run_under_backend(tmp_path, "numba", _CONFIGS), run_under_backend(tmp_path, "numpy", _CONFIGS)
     assert fused.keys() == ref.keys()
     for key, want in ref.items():

@@ -82,6 +82,11 @@ DEFAULT_TESTS = {
     "rotflow/keyframes.py": "tests/test_align_keys_correspondence.py tests/test_flow_contract.py tests/test_mutation_kills.py",
     "rotflow/metrics.py": "tests/test_metrics.py tests/test_flow_contract.py tests/test_mutation_kills.py",
     "rotflow/medial/flow.py": "tests/test_flow_contract.py tests/test_mutation_kills.py tests/test_medial.py",
+    "rotflow/_kernels/collide.py": "tests/test_collisions_guarantee.py tests/test_collisions.py",
+    "rotflow/collisions/detect.py": "tests/test_collisions_guarantee.py tests/test_collisions.py",
+    "rotflow/collisions/bounds.py": "tests/test_collisions_guarantee.py tests/test_collisions.py",
+    "rotflow/collisions/trajectory.py": "tests/test_collisions_guarantee.py tests/test_collisions.py",
+    "rotflow/collisions/repair.py": "tests/test_collisions.py tests/test_collisions_guarantee.py",
 }
 #: The core as it is now (kernels.py, the module before the refactor into _kernels/, stays in the
 #: table for runs at older revisions).

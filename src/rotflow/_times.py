@@ -1,11 +1,9 @@
 """Times and endpoints, one helper for every flow.
 
-Every flow evaluates at a float t (result without a time axis) or at an array of times ``(T,)``; at
-t = 0 and t = 1 exactly it returns the user's data bit for bit (``Times.pin``), and only there: the
-contract test checks that the flow at ``1e-9`` from each end is within ``1e-9`` of it, so pinning
-cannot hide a jump. Evenly spaced times (at least 3, equal steps to
-:attr:`~rotflow.tolerances.Tolerances.even_step`) carry their step, which lets the kernels advance
-sin and cos incrementally.
+A flow evaluates at a float t or at times ``(T,)``; at t = 0 and t = 1 exactly it returns the user's
+data bit for bit (``Times.pin``), and only there (the contract test checks the flow at ``1e-9`` from
+each end is within ``1e-9`` of it). Evenly spaced times (at least 3, equal steps to
+:attr:`~rotflow.tolerances.Tolerances.even_step`) carry their step for the incremental kernels.
 """
 
 from __future__ import annotations

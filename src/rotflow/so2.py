@@ -55,9 +55,7 @@ def matrix_from_angle(angle) -> np.ndarray:
     >>> matrix_from_angle(np.pi / 2).round(12).tolist()
     [[0.0, -1.0], [1.0, 0.0]]
     """
-    a = np.asarray(angle, dtype=np.float64)
-    c, s = np.cos(a), np.sin(a)
-    return np.stack([np.stack([c, -s], axis=-1), np.stack([s, c], axis=-1)], axis=-2)
+    return _kernels.exp2(np.asarray(angle, dtype=np.float64))
 
 
 def angle_from_matrix(matrix) -> np.ndarray:

@@ -39,12 +39,7 @@ def hat(v) -> np.ndarray:
     >>> bool(np.allclose(hat([1.0, 2.0, 3.0]) @ [0.5, -1.0, 2.0], np.cross([1.0, 2.0, 3.0], [0.5, -1.0, 2.0])))
     True
     """
-    v = np.asarray(v, dtype=np.float64)
-    x, y, z = v[..., 0], v[..., 1], v[..., 2]
-    o = np.zeros_like(x)
-    return np.stack(
-        [np.stack([o, -z, y], axis=-1), np.stack([z, o, -x], axis=-1), np.stack([-y, x, o], axis=-1)], axis=-2
-    )
+    return _kernels.logarithm.hat(np.asarray(v, dtype=np.float64))
 
 
 def matrix_from_axis_angle(axis, angle) -> np.ndarray:
@@ -67,11 +62,7 @@ def matrix_from_axis_angle(axis, angle) -> np.ndarray:
     >>> matrix_from_axis_angle([0, 0, 1], np.pi / 2).round(12).tolist()
     [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]
     """
-    axis = np.asarray(axis, dtype=np.float64)
-    a = np.asarray(angle, dtype=np.float64)[..., None, None]
-    k = hat(axis)
-    # 1 - cos(a) written as 2 sin^2(a/2): no cancellation at small angles.
-    return np.eye(3) + np.sin(a) * k + 2.0 * np.sin(0.5 * a) ** 2 * (k @ k)
+    return _kernels.exp3(np.asarray(axis, dtype=np.float64), np.asarray(angle, dtype=np.float64))
 
 
 def rotate_about_axis(axis, angle, v) -> np.ndarray:

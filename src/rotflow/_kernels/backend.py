@@ -1,20 +1,12 @@
-"""The one place where rotflow chooses its compute backend: numba if installed, else plain numpy.
+"""The kernels' one backend choice, made once at import: numba (default when installed) or numpy.
 
-numba is optional (``pip install 'rotflow[fast]'``). Without it, or with the environment variable
-``ROTFLOW_KERNELS=numpy`` set before rotflow is imported, every kernel runs its numpy reference
-(or, for the few kernels with no vectorised form, the same function as plain Python).
-
-numba is found at import (:data:`HAVE_NUMBA`, from ``importlib.util.find_spec``) but imported only
-when the first kernel is called: ``import rotflow`` does not pay for it. The decorators return a
-stand-in that, on the first call of any kernel, imports numba, makes the dispatcher of every kernel
-declared so far (with the same options as before: ``cache=True``, ``nogil``, ``error_model``,
-``parallel``, ``inline="always"``) and puts the dispatchers, and ``numba.prange``, in place of the
-stand-ins in the kernels' modules, so that numba sees the helpers a kernel calls as dispatchers
-(and inlines the ``inline`` ones) when it compiles it. A numba that is found but fails to import
-raises an ImportError at that first call (``ROTFLOW_KERNELS=numpy`` runs without it).
-
-``error_model="numpy"`` everywhere: a division by zero gives inf or NaN, which the callers check,
-instead of an exception raised from compiled code.
+``ROTFLOW_KERNELS=numba|numpy`` (read at import; default numba when it is installed) sets
+:data:`HAVE_NUMBA`, and :func:`pick` binds every computation's public name to its numba or its numpy
+implementation (one signature) once, when its module is imported. numba itself is imported by the
+first compiled call, not by ``import rotflow`` (it would triple the import time): the decorators
+return stand-ins that, on that call, compile every kernel declared so far and rebind the stand-ins
+(and ``prange``) in their modules, so that numba sees the helpers a kernel calls as dispatchers.
+``error_model="numpy"`` everywhere: a division by zero gives inf or NaN, which the callers check.
 """
 
 from __future__ import annotations
@@ -25,34 +17,39 @@ import os
 import threading
 import types
 
-__all__ = ["HAVE_NUMBA", "jit", "pjit", "inline", "prange", "sized", "PARALLEL_FROM"]
+__all__ = ["HAVE_NUMBA", "pick", "jit", "pjit", "inline", "prange", "sized", "PARALLEL_FROM"]
 
 #: Below this much work (elements, times elements for a sequence) a kernel runs on one core: waking
-#: the thread pool costs more than it saves (tens of microseconds idle, milliseconds on a loaded
-#: machine), and the collision detector calls the flow kernels thousands of times on small shapes.
-#: On an idle 2-core machine two threads win from about 10^4 vertices (benchmarks/run.py).
+#: the thread pool costs more than it saves (benchmarks/run.py: two threads win from about 10^4).
 PARALLEL_FROM = 8192
 
+_CHOICE = os.environ.get("ROTFLOW_KERNELS", "").strip().lower()
+if _CHOICE not in ("", "numba", "numpy"):
+    raise ImportError(f"ROTFLOW_KERNELS={_CHOICE!r}: expected 'numba' or 'numpy'")
 #: whether the kernels are compiled by numba (installed, and not ``ROTFLOW_KERNELS=numpy``)
-HAVE_NUMBA = os.environ.get("ROTFLOW_KERNELS", "").lower() != "numpy" and importlib.util.find_spec("numba") is not None
+HAVE_NUMBA = _CHOICE != "numpy" and importlib.util.find_spec("numba") is not None
+
+
+def pick(numba_impl, numpy_impl):
+    """The implementation of one computation for the backend in use (both take the same arguments)."""
+    return numba_impl if HAVE_NUMBA else numpy_impl
+
 
 _OPTIONS = {
     "jit": dict(cache=True, nogil=True, error_model="numpy"),
     "pjit": dict(cache=True, nogil=True, parallel=True, error_model="numpy"),
     "inline": dict(cache=True, nogil=True, error_model="numpy", inline="always"),
 }
-
 _lock = threading.RLock()
-_pending: list = []  # stand-ins declared since the last resolution
+_pending: list = []
 
 
 def _prange(*args):
-    """``range`` until numba is imported; then ``numba.prange`` replaces it in the kernels' modules."""
     return range(*args)
 
 
 class _Lazy:
-    """A kernel whose numba dispatcher is made on the first call of any kernel (see the module notes)."""
+    """A kernel whose numba dispatcher is made on the first call of any kernel."""
 
     def __init__(self, f, kind: str):
         self._f, self._kind, self._dispatcher = f, kind, None
@@ -60,22 +57,16 @@ class _Lazy:
         _pending.append(self)
 
     def __call__(self, *args, **kwargs):
-        d = self._dispatcher
-        if d is None:
-            d = _resolve(self)
-        return d(*args, **kwargs)
+        return (self._dispatcher or _resolve(self))(*args, **kwargs)
 
     def __getattr__(self, name):  # dispatcher attributes (py_func, signatures, ...) on request
         if name.startswith("__") or name in ("_f", "_kind", "_dispatcher"):
             raise AttributeError(name)
         return getattr(self._dispatcher or _resolve(self), name)
 
-    def __repr__(self):
-        return f"<rotflow kernel {self.__qualname__} ({self._kind}, {'compiled lazily' if self._dispatcher is None else 'resolved'})>"
-
 
 def _resolve(kernel: _Lazy):
-    """Import numba, make the dispatchers of every stand-in pending, and patch the kernels' modules."""
+    """Import numba, make the dispatchers of every pending stand-in, and rebind them in their modules."""
     with _lock:
         if kernel._dispatcher is None:
             try:
@@ -97,43 +88,32 @@ def _resolve(kernel: _Lazy):
     return kernel._dispatcher
 
 
+def _plain(f):
+    return f
+
+
 if HAVE_NUMBA:  # pragma: no cover - depends on the environment
-    def jit(f):
-        """Serial compiled function."""
-        return _Lazy(f, "jit")
-
-    def pjit(f):
-        """Compiled function whose ``prange`` loops run on all cores."""
-        return _Lazy(f, "pjit")
-
-    def inline(f):
-        """Small scalar helper, inlined into its callers."""
-        return _Lazy(f, "inline")
-
+    jit = functools.partial(_Lazy, kind="jit")
+    pjit = functools.partial(_Lazy, kind="pjit")
+    inline = functools.partial(_Lazy, kind="inline")
     prange = _prange
 else:  # pragma: no cover
-    def jit(f):
-        return f
-
-    pjit = inline = jit
+    jit = pjit = inline = _plain
     prange = range
 
 
 class sized:
-    """A kernel compiled twice, serial and parallel, run in parallel from :data:`PARALLEL_FROM` elements.
+    """``sized(arg, times=None)(f)``: ``f`` compiled serial and parallel, run in parallel from
+    :data:`PARALLEL_FROM` elements of work (``len`` of positional ``arg``, times ``len`` of ``times``).
 
-    ``sized(arg)(f)``: the work of a call is ``len`` of its positional argument ``arg``, times
-    ``len`` of argument ``times`` when given (a kernel looping over times inside). Without numba
-    both are the plain function.
+    The parallel twin is compiled from a copy of ``f`` under its own name: numba's cache keys an
+    entry by qualified name and line, not by options, so the two would otherwise share one entry.
     """
 
     def __init__(self, arg: int = 0, times: int | None = None):
         self.arg, self.times = arg, times
 
     def __call__(self, f):
-        # numba's cache keys an entry by the function's qualified name and line, not by its options:
-        # the parallel twin is compiled from a copy of f under its own name, or the two would share
-        # one cache entry and whichever was compiled first would be loaded for both
         twin = types.FunctionType(f.__code__, f.__globals__, f.__name__ + "_parallel", f.__defaults__, f.__closure__)
         twin.__qualname__ = f.__qualname__ + "_parallel"
         serial, parallel, arg, times = jit(f), pjit(twin), self.arg, self.times

@@ -1,41 +1,19 @@
-"""Best-fit rotations of CSR neighbourhoods, fused: Horn's quaternion per vertex; numpy reference beside it.
+"""Best-fit rotations of CSR neighbourhoods (vertex i's is ``cols[indptr[i]:indptr[i + 1]]``), fused.
 
-Vertex i's neighbourhood is ``cols[indptr[i]:indptr[i + 1]]`` (the vertex itself included by the
-caller). Both copies of it are centred on their own centroid, ``a_j = p0_j - c0`` and
-``b_j = p1_j - c1``, and the rotation R maximising ``trace(R M)`` for ``M = sum_j a_j b_j^T`` is
-sought (Kabsch: R minimises ``sum_j |R a_j - b_j|^2``).
-
-* 2D: the closed form ``R = rot(atan2(sum a x b, sum a . b))``.
-* 3D: Horn (1987). The unit quaternion q of R maximises ``q^T N q`` for the symmetric traceless 4 x 4
-  matrix N built from M, so q is the eigenvector of N's largest eigenvalue ``l1``. The eigenvalues
-  of N are ``l1 = s1 + s2 + s3'``, ``l2 = s1 - s2 - s3'``, ... for the singular values s of M and
-  ``s3' = sign(det M) s3``, so Horn and the det-corrected SVD are the same rotation, always proper.
-
-The fused kernel does, per vertex and in one pass over its neighbourhood (all cores): the two
-centroids, M (centred, two passes over the few neighbours in cache), M scaled by its largest
-entry (so nothing below can overflow or underflow), N, ``l1`` by Newton's method on N's
-characteristic polynomial ``l^4 - 2|M|^2 l^2 - 8 det(M) l + det(N)`` from above (it is convex
-and increasing right of its largest root, so the iteration falls monotonically onto ``l1``), the
-adjugate of ``N - l1 I`` (rank one, ``prod_{j>1} (l_j - l1) q q^T``): its column of largest
-diagonal entry, then that column multiplied twice more by the adjugate (inverse iteration with
-the shift ``l1``, which removes the error that ``l1``'s rounding left in the column), and R
-from q.
-
-**Well posed.** The eigenvector is as accurate as ``eps |N| / (l1 - l2)`` allows, and
-``l1 - l2 = 2 (s2 + s3')`` vanishes when the neighbourhood lies on a line (s2 = s3 = 0, the
-rotation is not unique) and when M's two smaller singular values tie under a reflection
-(det M < 0, s2 = s3: the det-corrected SVD itself is then not unique). Each vertex gets the figure
-``gap = -trace(adj(N - l1 I)) / (12 |N|_M^3)``, with ``|N|_M = |M|_F`` after the scaling; it equals
-``(l1 - l2)(l1 - l3)(l1 - l4) / (12 |M|^3)`` and, since ``l1 - l_j <= 2 sqrt(3) |M|``, is a lower bound
-of ``(l1 - l2) / |M|_F``. The caller refits vertices whose gap is below its tolerance (or NaN: a
-zero or non-finite M) by the SVD, which decides and words the degenerate cases.
+Each copy is centred on its centroid and the rotation maximising ``trace(R M)``, ``M = sum_j a_j b_j^T``,
+is sought (Kabsch). 2D: ``rot(atan2(sum a x b, sum a . b))``. 3D: Horn's unit quaternion, the eigenvector
+of the largest eigenvalue ``l1`` of the traceless 4 x 4 ``N(M)`` (always proper: the det-corrected SVD):
+numba finds ``l1`` by Newton's method on N's characteristic polynomial from an upper bound and the
+eigenvector from the adjugate of ``N - l1 I`` (two steps of inverse iteration); the numpy reference
+uses LAPACK. ``gap = -trace(adj(N - l1 I)) / (12 |M|_F^3)`` bounds ``(l1 - l2) / |M|_F`` from below;
+the caller refits vertices whose gap is small or NaN by the SVD (docs/frames.md).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .backend import HAVE_NUMBA, inline, jit, prange, sized
+from .backend import inline, jit, pick, prange, sized
 
 __all__ = ["one_rings", "upper_edges", "neighbourhood_rotations", "cross_covariances"]
 
@@ -276,15 +254,16 @@ def _compact(start, cols, indptr, out):  # pragma: no cover - compiled; serial b
         _compact_one(start, cols, indptr, out, i)
 
 
-def one_rings(edges: np.ndarray, n: int):
-    """The CSR neighbourhoods ``(indptr, cols)`` of ``n`` vertices: each vertex and its neighbours
-    along ``edges`` (int64 ``(m, 2)``, every index in ``[0, n)``), sorted, each listed once, as
-    :func:`rotflow.neighbours.adjacency` with ``self_loops=True`` gives them (its numpy reference)."""
-    if not HAVE_NUMBA:
-        from ..neighbours import adjacency
+def _one_rings_numpy(edges: np.ndarray, n: int):
+    e = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    own = np.arange(n, dtype=np.int64)
+    codes = np.unique(np.concatenate([e[:, 0] * n + e[:, 1], e[:, 1] * n + e[:, 0], own * n + own]))
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.bincount(codes // n, minlength=n), out=indptr[1:])
+    return indptr, codes % n
 
-        adj = adjacency(edges, n, self_loops=True)
-        return adj.indptr, adj.indices
+
+def _one_rings_numba(edges: np.ndarray, n: int):
     e = np.ascontiguousarray(edges, dtype=np.int64)
     start = np.empty(n + 1, dtype=np.int64)
     cols = np.empty(n + 2 * len(e), dtype=np.int64)
@@ -312,13 +291,14 @@ def _upper(indptr, cols, out):  # pragma: no cover - compiled; measured through 
     return m
 
 
-def upper_edges(indptr: np.ndarray, cols: np.ndarray) -> np.ndarray:
-    """The edges ``(i, j)``, ``i < j``, of CSR one-rings (sorted rows): sorted by i, then j."""
+def _upper_edges_numpy(indptr: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    rows = np.repeat(np.arange(len(indptr) - 1, dtype=np.int64), np.diff(indptr))
+    keep = cols > rows
+    return np.stack([rows[keep], cols[keep]], axis=1)
+
+
+def _upper_edges_numba(indptr: np.ndarray, cols: np.ndarray) -> np.ndarray:
     n = len(indptr) - 1
-    if not HAVE_NUMBA:
-        rows = np.repeat(np.arange(n, dtype=np.int64), np.diff(indptr))
-        keep = cols > rows
-        return np.stack([rows[keep], cols[keep]], axis=1)
     out = np.empty(((len(cols) - n) // 2 + 1, 2), dtype=np.int64)  # each edge is in two rows
     m = _upper(indptr, cols, out)
     return out[:m]
@@ -376,30 +356,38 @@ def _horn_numpy(cov: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return rot, gap
 
 
-def neighbourhood_rotations(p0: np.ndarray, p1: np.ndarray, indptr: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Best-fit rotations ``(n, d, d)`` of the CSR neighbourhoods and their gap figures ``(n,)``.
-
-    ``p0``, ``p1`` float64 ``(n, d)``, d = 2 or 3; ``indptr`` ``(n + 1,)`` and ``cols`` integer, every
-    neighbourhood non-empty. 3D: the gap figure is the lower bound of ``(l1 - l2) / |M|_F`` of the
-    module docstring, NaN (and the rotation NaN) where M is zero or not finite; the rotation is
-    trustworthy only where the gap is well above rounding. 2D: the closed form is exact, gap inf.
-    """
+def _rotations_numba(p0: np.ndarray, p1: np.ndarray, indptr: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     p0 = np.ascontiguousarray(p0, dtype=np.float64)
     p1 = np.ascontiguousarray(p1, dtype=np.float64)
     n, d = len(indptr) - 1, p0.shape[1]
-    if HAVE_NUMBA:
-        indptr, cols = np.ascontiguousarray(indptr), np.ascontiguousarray(cols)
-        rot = np.empty((n, d, d))
-        if d == 2:
-            _turn2(p0, p1, indptr, cols, rot)
-            return rot, np.full(n, np.inf)
-        gap = np.empty(n)
-        _horn3(p0, p1, indptr, cols, rot, gap)
-        return rot, gap
-    cov = cross_covariances(p0, p1, indptr, cols)
+    indptr, cols = np.ascontiguousarray(indptr), np.ascontiguousarray(cols)
+    rot = np.empty((n, d, d))
     if d == 2:
+        _turn2(p0, p1, indptr, cols, rot)
+        return rot, np.full(n, np.inf)
+    gap = np.empty(n)
+    _horn3(p0, p1, indptr, cols, rot, gap)
+    return rot, gap
+
+
+def _rotations_numpy(p0: np.ndarray, p1: np.ndarray, indptr: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    p0 = np.ascontiguousarray(p0, dtype=np.float64)
+    p1 = np.ascontiguousarray(p1, dtype=np.float64)
+    cov = cross_covariances(p0, p1, indptr, cols)
+    if p0.shape[1] == 2:
         with np.errstate(invalid="ignore"):
             a = np.arctan2(cov[:, 0, 1] - cov[:, 1, 0], cov[:, 0, 0] + cov[:, 1, 1])
         c, s = np.cos(a), np.sin(a)
-        return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2), np.full(n, np.inf)
+        return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2), np.full(len(cov), np.inf)
     return _horn_numpy(cov)
+
+
+#: ``one_rings(edges, n)``: the CSR neighbourhoods ``(indptr, cols)`` of ``n`` vertices, each vertex
+#: and its neighbours along ``edges`` (int64 ``(m, 2)`` in ``[0, n)``), sorted, each listed once.
+one_rings = pick(_one_rings_numba, _one_rings_numpy)
+#: ``upper_edges(indptr, cols)``: the edges ``(i, j)``, ``i < j``, of sorted CSR one-rings, sorted.
+upper_edges = pick(_upper_edges_numba, _upper_edges_numpy)
+#: ``neighbourhood_rotations(p0, p1, indptr, cols)``: best-fit rotations ``(n, d, d)`` of the CSR
+#: neighbourhoods (every one non-empty) and their gap figures ``(n,)``. 3D: the lower bound of
+#: ``(l1 - l2) / |M|_F`` of the module, NaN (rotation NaN) where M is zero or not finite; 2D: inf.
+neighbourhood_rotations = pick(_rotations_numba, _rotations_numpy)

@@ -1,18 +1,11 @@
 """Positions on the arcs and helices: the per-vertex coefficients and their evaluation at times.
 
-Every flow position is ``x_t = x0 + t u + A(t) w + B(t) v`` with, for ``q = angle / 2``,
-``A(t) = s (cos(tq) cos q + sin(tq) sin q)`` and ``B(t) = s (sin(tq) cos q - cos(tq) sin q)``,
-``s = sin(tq) / sin q`` (see :mod:`rotflow.flow`). :func:`helix_coefficients` computes ``u, w, v`` and
-``q, cos q, sin q, 1/sin q`` once per flow; :func:`positions_at` evaluates them at times, one fused
-pass per vertex with numba (on all cores), whole-array passes with numpy. The time derivative is
-closed form too: ``dx/dt = u + A'(t) w + B'(t) v`` with ``A'(t) = q cos((2t - 1) q) / sin q`` and
-``B'(t) = q sin((2t - 1) q) / sin q`` (:func:`velocities_at`).
-
-For evenly spaced times (``step`` given) each vertex's ``(sin, cos)`` of ``t q`` is advanced by the
-rotation of ``step q`` instead of calling sin and cos again, re-seeded from a direct evaluation at
-every time index that is a multiple of :data:`RESEED`, so that the accumulated error stays below
-``RESEED * 2 eps`` relative, and evaluating a sequence in blocks that start at multiples of RESEED
-gives bit-identical results.
+``x_t = x0 + t u + A(t) w + B(t) v`` with, for ``q = angle / 2``, ``A(t) = s (cos(tq) cos q + sin(tq) sin q)``,
+``B(t) = s (sin(tq) cos q - cos(tq) sin q)``, ``s = sin(tq) / sin q``; ``dx/dt = u + A'(t) w + B'(t) v``
+with ``A'(t) = q cos((2t - 1) q) / sin q``, ``B'(t) = q sin((2t - 1) q) / sin q``. For evenly spaced times
+numba advances each vertex's ``(sin, cos)`` of ``t q`` by the rotation of ``step q``, re-seeded from a
+direct evaluation at every multiple of :data:`RESEED` time indices: the error stays below
+``RESEED * 2 eps`` relative, and blocks starting at multiples of RESEED are bit-identical.
 """
 
 from __future__ import annotations
@@ -21,7 +14,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .backend import HAVE_NUMBA, inline, prange, sized
+from .backend import inline, pick, prange, sized
 
 __all__ = ["RESEED", "Helix", "helix_coefficients", "positions_at", "velocities_at"]
 
@@ -43,7 +36,6 @@ class Helix(NamedTuple):
     inv_sin_q: np.ndarray
 
 
-# -- numba kernels -----------------------------------------------------------------------------
 @inline
 def _half_angle(qq, tiny, i, q, cq, sq, iq):  # pragma: no cover - compiled
     if abs(qq) < tiny:
@@ -142,7 +134,6 @@ def _sequence(times, dt, x0, u, w, v, q, cq, sq, iq, out, chunk, reseed):  # pra
                 sa[j] = s1
 
 
-# -- numpy references -------------------------------------------------------------------------------
 def _coefficients_numpy(p0, p1, angle, axis, tiny) -> Helix:
     dx = p1 - p0
     if axis is None:
@@ -174,15 +165,7 @@ def _direct_numpy(t, x0, h: Helix, out):
     return out
 
 
-# -- the entry points ----------------------------------------------------------------------------------
-def helix_coefficients(p0: np.ndarray, p1: np.ndarray, angle: np.ndarray, axis: np.ndarray | None, tiny: float) -> Helix:
-    """Coefficients of every vertex's arc (2D, ``axis`` None) or helix (3D, unit ``axis`` ``(n, 3)``).
-
-    ``p0, p1`` float64 ``(n, d)``; ``angle`` ``(n,)`` (2D signed, 3D about ``axis``; any real value);
-    ``tiny``: the clamp of the half angle (:attr:`~rotflow.tolerances.Tolerances.tiny_half_angle`).
-    """
-    if not HAVE_NUMBA:
-        return _coefficients_numpy(p0, p1, angle, axis, tiny)
+def _coefficients_numba(p0, p1, angle, axis, tiny) -> Helix:
     n, d = p0.shape
     u = np.empty((n, 3)) if d == 3 else np.empty((0, 2))
     w, v = np.empty((n, d)), np.empty((n, d))
@@ -192,31 +175,35 @@ def helix_coefficients(p0: np.ndarray, p1: np.ndarray, angle: np.ndarray, axis: 
     return Helix(u, w, v, q, cq, sq, iq)
 
 
-def positions_at(times: np.ndarray, x0: np.ndarray, h: Helix, out: np.ndarray, step: float | None = None) -> np.ndarray:
-    """Write the positions at ``times`` ``(T,)`` into ``out`` ``(T, n, d)`` and return it.
-
-    With ``step`` (the spacing of evenly spaced ``times``, whose first element is a multiple of
-    :data:`RESEED` steps from the sequence's start) sin and cos are advanced incrementally (see the
-    module); otherwise each time is evaluated directly. Both backends take the same decisions.
-    """
+def _positions_numba(times, x0, h: Helix, out, step=None):
     times = np.ascontiguousarray(times, dtype=np.float64)
-    if step is not None and HAVE_NUMBA:
+    if step is not None:
         _sequence(times, float(step), x0, h.u, h.w, h.v, h.q, h.cos_q, h.sin_q, h.inv_sin_q, out, _CHUNK, RESEED)
         return out
     for k, tk in enumerate(times):
-        if HAVE_NUMBA:
-            _direct(float(tk), x0, h.u, h.w, h.v, h.q, h.cos_q, h.sin_q, h.inv_sin_q, out[k])
-        else:
-            _direct_numpy(float(tk), x0, h, out[k])
+        _direct(float(tk), x0, h.u, h.w, h.v, h.q, h.cos_q, h.sin_q, h.inv_sin_q, out[k])
     return out
 
 
-def velocities_at(times: np.ndarray, h: Helix, out: np.ndarray) -> np.ndarray:
-    """Write the velocities ``dx/dt`` at ``times`` ``(T,)`` into ``out`` ``(T, n, d)`` and return it.
+def _positions_numpy(times, x0, h: Helix, out, step=None):
+    for k, tk in enumerate(np.asarray(times, dtype=np.float64)):
+        _direct_numpy(float(tk), x0, h, out[k])
+    return out
 
-    ``dx/dt = u + A'(t) w + B'(t) v`` (see the module), exact at every t, including the clamped
-    half angles of straight-moving vertices, where it is ``u + w = x1 - x0`` to rounding.
-    """
+
+#: ``helix_coefficients(p0, p1, angle, axis, tiny)``: the :class:`Helix` of every vertex's arc (2D,
+#: ``axis`` None) or helix (3D, unit ``axis`` ``(n, 3)``); ``p0, p1`` float64 ``(n, d)``, ``angle``
+#: ``(n,)``, ``tiny`` the clamp of the half angle (:attr:`~rotflow.tolerances.Tolerances.tiny_half_angle`).
+helix_coefficients = pick(_coefficients_numba, _coefficients_numpy)
+#: ``positions_at(times, x0, h, out, step=None)``: the positions at ``times`` ``(T,)`` written into
+#: ``out`` ``(T, n, d)``. With ``step`` (evenly spaced times starting a multiple of :data:`RESEED`
+#: steps from the sequence's start) numba advances sin and cos incrementally (see the module).
+positions_at = pick(_positions_numba, _positions_numpy)
+
+
+def velocities_at(times: np.ndarray, h: Helix, out: np.ndarray) -> np.ndarray:
+    """Write the velocities ``dx/dt`` at ``times`` ``(T,)`` into ``out`` ``(T, n, d)`` and return it
+    (closed form, exact at every t, ``u + w = x1 - x0`` to rounding for straight-moving vertices)."""
     ratio = h.q * h.inv_sin_q
     for k, tk in enumerate(np.asarray(times, dtype=np.float64)):
         a = (2.0 * float(tk) - 1.0) * h.q

@@ -1,17 +1,11 @@
-"""Logarithms of SO(2) and SO(3) and the frames' validation figures: numba kernels, numpy references.
+"""Exponentials and logarithms of SO(2) and SO(3), and the frames' validation figures.
 
-Each computation is written once per backend, side by side: the numba kernel works on one matrix at a
-time (scalars, no allocation), the numpy reference on whole batches. :func:`log3` and
-:func:`relative_log` run the kernel when numba is in use and the reference otherwise; the tests
-compare the two on every input form.
-
-Conventions: rotation matrices hold the rotated basis vectors as columns. SO(2): the signed angle in
-(-pi, pi], by ``atan2(R10 - R01, R00 + R11)``. SO(3): the angle in [0, pi] by ``atan2(|k|, (tr R - 1)/2)``
-with ``k`` the skew part's vector; the unit axis from the skew part while ``cos(phi) >=``
-:attr:`~rotflow.tolerances.Tolerances.symmetric_log_cos`, else from the column of largest diagonal of the
-symmetric part ``(R + R^T)/2 - cos(phi) I = (1 - cos phi) z z^T`` with the sign of the skew part, or
-the canonical sign (first component above ``canonical_component`` positive) where the skew part is
-rounding noise (``|k| <= half_turn_skew``); ``(0, 0, 1)`` at angle 0.
+:func:`log3` and :func:`relative_log` have a numba kernel (one matrix at a time) and a numpy reference.
+SO(2): the angle ``atan2(R10 - R01, R00 + R11)`` in (-pi, pi]. SO(3): ``atan2(|k|, (tr R - 1) / 2)`` in
+[0, pi], ``k`` the skew part's vector; the axis ``k / |k|`` while ``cos(phi) >=`` ``symmetric_log_cos``,
+else the column of largest diagonal of ``(R + R^T)/2 - cos(phi) I`` with the sign of ``k``, or the
+canonical sign (first component above ``canonical_component`` positive) where ``|k| <=
+half_turn_skew``; ``(0, 0, 1)`` at angle 0 (thresholds: :class:`~rotflow.tolerances.Tolerances`).
 """
 
 from __future__ import annotations
@@ -20,12 +14,31 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .backend import HAVE_NUMBA, inline, prange, sized
+from .backend import inline, pick, prange, sized
 
-__all__ = ["log2", "log3", "frame_errors", "relative_log", "RelativeLog", "canonical_sign"]
+__all__ = ["exp2", "exp3", "log2", "log3", "frame_errors", "relative_log", "RelativeLog", "canonical_sign"]
 
 
-# -- numpy references ----------------------------------------------------------------------------
+def exp2(angle: np.ndarray) -> np.ndarray:
+    """Rotations ``[[cos a, -sin a], [sin a, cos a]]`` ``(..., 2, 2)`` of float64 angles."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.stack([np.stack([c, -s], axis=-1), np.stack([s, c], axis=-1)], axis=-2)
+
+
+def hat(v: np.ndarray) -> np.ndarray:
+    """Skew matrices ``(..., 3, 3)`` with ``hat(v) u = v x u``."""
+    x, y, z = v[..., 0], v[..., 1], v[..., 2]
+    o = np.zeros_like(x)
+    return np.stack([np.stack([o, -z, y], axis=-1), np.stack([z, o, -x], axis=-1), np.stack([-y, x, o], axis=-1)], axis=-2)
+
+
+def exp3(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Rodrigues ``I + sin(a) K + 2 sin^2(a/2) K^2`` (no cancellation at small angles) of float64 unit axes."""
+    a = angle[..., None, None]
+    k = hat(axis)
+    return np.eye(3) + np.sin(a) * k + 2.0 * np.sin(0.5 * a) ** 2 * (k @ k)
+
+
 def log2(r: np.ndarray) -> np.ndarray:
     """Signed angles in (-pi, pi] of rotations ``(..., 2, 2)`` (numpy; both columns are used, which
     averages small non-orthogonality symmetrically)."""
@@ -42,6 +55,12 @@ def canonical_sign(axis: np.ndarray, component: float) -> np.ndarray:
 
 
 def _log3_numpy(r: np.ndarray, tol) -> tuple[np.ndarray, np.ndarray]:
+    r = np.asarray(r, dtype=np.float64)
+    with np.errstate(invalid="ignore", over="ignore"):  # non-finite input gives NaN, refused by callers
+        return _log3_batch(r, tol)
+
+
+def _log3_batch(r: np.ndarray, tol) -> tuple[np.ndarray, np.ndarray]:
     skew = 0.5 * np.stack([r[..., 2, 1] - r[..., 1, 2], r[..., 0, 2] - r[..., 2, 0], r[..., 1, 0] - r[..., 0, 1]], axis=-1)
     sin_phi = np.linalg.norm(skew, axis=-1)
     cos_phi = 0.5 * (np.trace(r, axis1=-2, axis2=-1) - 1.0)
@@ -76,7 +95,6 @@ def frame_errors(e: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.where(finite, err, np.nan), np.where(finite, det, np.nan)
 
 
-# -- numba kernels (one matrix at a time) -----------------------------------------------------------
 @inline
 def _log3_one(r00, r01, r02, r10, r11, r12, r20, r21, r22, sym_cos, skew_tol, comp_tol):  # pragma: no cover
     kx = 0.5 * (r21 - r12)
@@ -192,18 +210,17 @@ def _relative_log_kernel(e0, e1, sym_cos, skew_tol, comp_tol, angle, axis, err, 
             axis[i, 0], axis[i, 1], axis[i, 2] = x, y, z
 
 
-# -- the entry points ------------------------------------------------------------------------------
-def log3(r: np.ndarray, tol) -> tuple[np.ndarray, np.ndarray]:
-    """Axis ``(..., 3)`` and angle ``(...)`` in [0, pi] of rotations ``(..., 3, 3)`` (see the module)."""
+def _log3_numba(r: np.ndarray, tol) -> tuple[np.ndarray, np.ndarray]:
     r = np.asarray(r, dtype=np.float64)
-    if not HAVE_NUMBA:
-        with np.errstate(invalid="ignore", over="ignore"):  # non-finite input gives NaN, refused by callers
-            return _log3_numpy(r, tol)
     batch = r.shape[:-2]
     flat = np.ascontiguousarray(r.reshape(-1, 3, 3))
     axis, angle = np.empty((len(flat), 3)), np.empty(len(flat))
     _log3_kernel(flat, tol.symmetric_log_cos, tol.half_turn_skew, tol.canonical_component, axis, angle)
     return axis.reshape(batch + (3,)), angle.reshape(batch)
+
+
+#: ``log3(r, tol)``: axis ``(..., 3)`` and angle ``(...)`` in [0, pi] of rotations ``(..., 3, 3)`` (see the module).
+log3 = pick(_log3_numba, _log3_numpy)
 
 
 class RelativeLog(NamedTuple):
@@ -217,28 +234,30 @@ class RelativeLog(NamedTuple):
     frames1: np.ndarray  #: (n, d, d) a copy of frames1
 
 
-def relative_log(e0: np.ndarray, e1: np.ndarray, tol) -> RelativeLog:
-    """Validation figures of two frame arrays ``(n, d, d)`` and the logarithm of ``E1 E0^T``, one pass.
-
-    The figures are computed for any input; the logarithm is meaningful only where they pass (the
-    caller refuses the input otherwise).
-    """
+def _relative_log_numba(e0: np.ndarray, e1: np.ndarray, tol) -> RelativeLog:
     n, d = e0.shape[0], e0.shape[-1]
-    if HAVE_NUMBA:
-        e0 = np.ascontiguousarray(e0, dtype=np.float64)
-        e1 = np.ascontiguousarray(e1, dtype=np.float64)
-        angle, axis = np.empty(n), np.empty((n, 3)) if d == 3 else np.empty((0, 3))
-        err, det = np.empty((2, n)), np.empty((2, n))
-        c0, c1 = np.empty((n, d, d)), np.empty((n, d, d))
-        _relative_log_kernel(e0, e1, tol.symmetric_log_cos, tol.half_turn_skew, tol.canonical_component,
-                             angle, axis, err, det, c0, c1)
-        return RelativeLog(angle, axis if d == 3 else None, err, det, c0, c1)
+    e0 = np.ascontiguousarray(e0, dtype=np.float64)
+    e1 = np.ascontiguousarray(e1, dtype=np.float64)
+    angle, axis = np.empty(n), np.empty((n, 3)) if d == 3 else np.empty((0, 3))
+    err, det = np.empty((2, n)), np.empty((2, n))
+    c0, c1 = np.empty((n, d, d)), np.empty((n, d, d))
+    _relative_log_kernel(e0, e1, tol.symmetric_log_cos, tol.half_turn_skew, tol.canonical_component,
+                         angle, axis, err, det, c0, c1)
+    return RelativeLog(angle, axis if d == 3 else None, err, det, c0, c1)
+
+
+def _relative_log_numpy(e0: np.ndarray, e1: np.ndarray, tol) -> RelativeLog:
     c0, c1 = np.array(e0, dtype=np.float64), np.array(e1, dtype=np.float64)
     (err0, det0), (err1, det1) = frame_errors(c0), frame_errors(c1)
     with np.errstate(invalid="ignore", over="ignore"):
         rel = c1 @ np.swapaxes(c0, -1, -2)
-        if d == 2:
+        if c0.shape[-1] == 2:
             angle, axis = log2(rel), None
         else:
-            axis, angle = _log3_numpy(rel, tol)
+            axis, angle = _log3_batch(rel, tol)
     return RelativeLog(angle, axis, np.stack([err0, err1]), np.stack([det0, det1]), c0, c1)
+
+
+#: ``relative_log(e0, e1, tol)``: the validation figures of two frame arrays ``(n, d, d)`` and the
+#: logarithm of ``E1 E0^T``, one pass; the logarithm means something only where the figures pass.
+relative_log = pick(_relative_log_numba, _relative_log_numpy)

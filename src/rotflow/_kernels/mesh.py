@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .backend import HAVE_NUMBA, jit, prange, sized
+from .backend import jit, pick, prange, sized
 
 __all__ = ["mesh_accumulate", "mesh_frames"]
 
@@ -54,20 +54,18 @@ def _frames(p, normal, first, tiny, out):  # pragma: no cover - compiled; measur
         out[i, 0, 2], out[i, 1, 2], out[i, 2, 2] = nx, ny, nz
 
 
-def mesh_accumulate(p: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Vector-area sums at the vertices ``(n, 3)`` and each vertex's first neighbour ``(n,)``.
+def _accumulate_numba(p: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    p = np.ascontiguousarray(p, dtype=np.float64)
+    normal = np.zeros_like(p)
+    first = np.full(len(p), -1, dtype=np.int64)
+    _accumulate(p, np.ascontiguousarray(f, dtype=np.int64), normal, first)
+    return normal, first
 
-    The first neighbour of vertex i is the corner after i in the first face (in face order) that
-    contains it, -1 for a vertex in no face. ``p`` float64 ``(n, 3)``, ``f`` int64 ``(m, k)``.
-    """
+
+def _accumulate_numpy(p: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     p = np.ascontiguousarray(p, dtype=np.float64)
     f = np.ascontiguousarray(f, dtype=np.int64)
     n = len(p)
-    if HAVE_NUMBA:
-        normal = np.zeros_like(p)
-        first = np.full(n, -1, dtype=np.int64)
-        _accumulate(p, f, normal, first)
-        return normal, first
     corners = p[f]  # (m, k, 3)
     area = 0.5 * np.cross(corners, np.roll(corners, -1, axis=1)).sum(axis=1)  # (m, 3) per face
     idx = f.reshape(-1)
@@ -80,17 +78,15 @@ def mesh_accumulate(p: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarra
     return normal, first
 
 
-def mesh_frames(p: np.ndarray, normal: np.ndarray, first: np.ndarray, tiny: float) -> np.ndarray:
-    """Frames ``(n, 3, 3)``, columns (tangent, normal x tangent, normal), from :func:`mesh_accumulate`.
-
-    NaN rows where a normal is zero or the tangent (the first edge projected on the tangent plane)
-    is not longer than ``tiny``.
-    """
+def _frames_numba(p: np.ndarray, normal: np.ndarray, first: np.ndarray, tiny: float) -> np.ndarray:
     p = np.ascontiguousarray(p, dtype=np.float64)
-    if HAVE_NUMBA:
-        out = np.empty((len(p), 3, 3))
-        _frames(p, np.ascontiguousarray(normal), np.ascontiguousarray(first), float(tiny), out)
-        return out
+    out = np.empty((len(p), 3, 3))
+    _frames(p, np.ascontiguousarray(normal), np.ascontiguousarray(first), float(tiny), out)
+    return out
+
+
+def _frames_numpy(p: np.ndarray, normal: np.ndarray, first: np.ndarray, tiny: float) -> np.ndarray:
+    p = np.ascontiguousarray(p, dtype=np.float64)
     with np.errstate(invalid="ignore", divide="ignore"):
         nrm = normal / np.linalg.norm(normal, axis=1, keepdims=True)
         edge = p[first] - p
@@ -98,3 +94,11 @@ def mesh_frames(p: np.ndarray, normal: np.ndarray, first: np.ndarray, tiny: floa
         length = np.linalg.norm(tangent, axis=1, keepdims=True)
         tangent = tangent / np.where(length <= tiny, np.nan, length)
     return np.stack([tangent, np.cross(nrm, tangent), nrm], axis=-1)
+
+
+#: ``mesh_accumulate(p, f)``: vector-area sums at the vertices ``(n, 3)`` and each vertex's first
+#: neighbour ``(n,)`` (the corner after it in the first face holding it; -1 for a vertex in no face).
+mesh_accumulate = pick(_accumulate_numba, _accumulate_numpy)
+#: ``mesh_frames(p, normal, first, tiny)``: frames ``(n, 3, 3)``, columns (tangent, normal x tangent,
+#: normal); NaN where a normal is zero or the projected first edge is not longer than ``tiny``.
+mesh_frames = pick(_frames_numba, _frames_numpy)

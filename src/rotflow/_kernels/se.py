@@ -1,20 +1,13 @@
-"""The exponential barycentre of each point's poses, fused: numba kernel and numpy reference.
+"""SE(2) and SE(3) in closed form (numpy) and the exponential barycentre of each point's poses (fused).
 
-:func:`barycentre` runs, for every point, the fixed-point iteration of :mod:`rotflow.stats.poses`
-over the k members to convergence: ``M <- exp(s) M`` with ``s = sum_k w_k log(g_k M^-1)``, the
-relative pose ``g_k M^-1 = (E_k R^T, x_k - E_k R^T m)``, its SE(d) logarithm (the robust SO(3)
-logarithm of :mod:`.logarithm`, then ``v = V^-1 x``), the weighted sum, the exponential and the update,
-and stops at the point where ``|s|`` is below ``tol`` (radians) and ``length_tol`` (lengths). The
-update of the last step is applied, as the reference does. It returns the mean poses, which points
-converged, and each point's largest rotation angle of a member from its mean (for the uniqueness
-check of :func:`rotflow.stats.frechet_mean`). :func:`relative_twists` is the logarithm alone, for
-all members and points at once.
-
-With numba, each point runs its whole iteration on one thread, with its members' data in cache
-(``prange`` over points). The numpy reference, used under ``ROTFLOW_KERNELS=numpy`` or without
-numba, iterates on the whole batch of points not yet converged with :mod:`rotflow.se`. The
-two compute the same formulas (the coefficients' series below ``t = 1e-4`` included) and agree to
-rounding (tests/test_kernels.py).
+A pose ``(E, x)`` is the motion ``[[E, x], [0, 1]]``; its logarithm the twist ``(omega, v)`` (3D
+``(omega_x, omega_y, omega_z, v_x, v_y, v_z)``, 2D ``(theta, v_x, v_y)``, as scipy's
+``RigidTransform.as_exp_coords``) with ``x = V v``: 3D ``V = I + B K + C K^2``, ``V^-1 = I - K / 2 + D K^2``;
+2D ``V = a I + b J`` (formulas in :func:`coefficients_3d`, :func:`coefficients_2d`; Taylor series below
+:data:`SMALL`). :func:`barycentre` runs, per point, the fixed-point iteration ``M <- exp(s) M``,
+``s = sum_k w_k log(g_k M^-1)``, until ``|s|`` is below ``tol`` (radians) and ``length_tol``; the
+update of the last step is applied. Numba runs each point's whole iteration on one thread
+(``prange`` over points); the numpy reference iterates on the batch of points not yet converged.
 """
 
 from __future__ import annotations
@@ -23,12 +16,13 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .backend import HAVE_NUMBA, inline, prange, sized
-from .logarithm import _log3_one
+from .backend import inline, pick, prange, sized
+from .logarithm import _log3_one, exp2, exp3, log2, log3
 
-__all__ = ["Barycentre", "barycentre", "relative_twists", "SMALL"]
+__all__ = ["Barycentre", "barycentre", "relative_twists", "SMALL", "coefficients_2d", "coefficients_3d",
+           "log", "exp", "relative", "compose_left"]
 
-#: Below this rotation angle the SE(d) coefficients are their Taylor series (as rotflow.se).
+#: Below this rotation angle the SE(d) coefficients are their Taylor series (truncation below 1e-17).
 SMALL = 1e-4
 
 
@@ -42,7 +36,6 @@ class Barycentre(NamedTuple):
     iterations: int  #: the most iterations any point took
 
 
-# -- numba kernels ------------------------------------------------------------------------------------
 @inline
 def _d_coefficient(t):  # pragma: no cover - compiled
     """``D = (1 - A / (2 B)) / t^2`` of V^-1 (rotflow.se), series below SMALL."""
@@ -255,10 +248,84 @@ def _barycentre2(x, e, w, m, r, tol, length_tol, max_iter, converged, max_angle,
         max_angle[i] = worst
 
 
-# -- numpy reference ----------------------------------------------------------------------------------
-def _barycentre_numpy(x, e, w, m, r, tol, length_tol, max_iter):
-    from .. import se  # the batch SE(d) log and exp (imported here: rotflow.stats imports this module)
+def coefficients_3d(t: np.ndarray):
+    """``A = sin t / t``, ``B = (1 - cos t) / t^2``, ``C = (t - sin t) / t^3`` and ``D = (1 - A / (2 B)) / t^2``.
 
+    ``1 - cos t`` is computed as ``2 sin^2(t / 2)`` (no cancellation); C and D lose digits as t falls
+    but multiply ``K^2`` (of size t^2), so their contribution stays accurate to rounding of ``|x|``.
+    """
+    small = t < SMALL
+    ts = np.where(small, 1.0, t)  # no 0/0 where the series is used
+    t2 = t * t
+    a = np.where(small, 1.0 - t2 / 6.0, np.sin(ts) / ts)
+    b = np.where(small, 0.5 - t2 / 24.0, 0.5 * (np.sin(0.5 * ts) / (0.5 * ts)) ** 2)
+    c = np.where(small, 1.0 / 6.0 - t2 / 120.0, (ts - np.sin(ts)) / ts**3)
+    d = np.where(small, 1.0 / 12.0 + t2 / 720.0, (1.0 - a / (2.0 * np.where(small, 1.0, b))) / ts**2)
+    return a, b, c, d
+
+
+def coefficients_2d(t: np.ndarray):
+    """``a = sin t / t`` and ``b = (1 - cos t) / t`` of ``V = a I + b J`` (``V^-1 = (a I - b J) / (a^2 + b^2)``)."""
+    small = np.abs(t) < SMALL
+    ts = np.where(small, 1.0, t)
+    t2 = t * t
+    a = np.where(small, 1.0 - t2 / 6.0, np.sin(ts) / ts)
+    b = np.where(small, t / 2.0 - t * t2 / 24.0, 2.0 * np.sin(0.5 * ts) ** 2 / ts)
+    return a, b
+
+
+def _perp(v):
+    return np.stack([-v[..., 1], v[..., 0]], axis=-1)
+
+
+def log(r: np.ndarray, x: np.ndarray, tol) -> np.ndarray:
+    """Twists ``(..., 6)`` or ``(..., 3)`` of float64 poses ``(r, x)`` (the SO(3) logarithm :func:`~.logarithm.log3`)."""
+    if r.shape[-1] == 2:
+        theta = log2(r)
+        a, b = coefficients_2d(theta)
+        v = (a[..., None] * x - b[..., None] * _perp(x)) / (a * a + b * b)[..., None]
+        return np.concatenate([theta[..., None], v], axis=-1)
+    axis, angle = log3(r, tol)
+    omega = axis * angle[..., None]
+    d = coefficients_3d(angle)[3]
+    kx = np.cross(omega, x)
+    return np.concatenate([omega, x - 0.5 * kx + d[..., None] * np.cross(omega, kx)], axis=-1)
+
+
+def exp(xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Poses ``(frames, points)`` of float64 twists ``(..., 6)`` or ``(..., 3)``."""
+    if xi.shape[-1] == 3:
+        theta, v = xi[..., 0], xi[..., 1:]
+        a, b = coefficients_2d(theta)
+        return exp2(theta), a[..., None] * v + b[..., None] * _perp(v)
+    omega, v = xi[..., :3], xi[..., 3:]
+    t = np.linalg.norm(omega, axis=-1)
+    _, b, c, _ = coefficients_3d(t)
+    axis = np.where((t > 0)[..., None], omega / np.where(t > 0, t, 1.0)[..., None], [0.0, 0.0, 1.0])
+    kv = np.cross(omega, v)
+    return exp3(axis, t), v + b[..., None] * kv + c[..., None] * np.cross(omega, kv)
+
+
+def relative(e, x, r, m, tol) -> np.ndarray:
+    """``log(g M^-1)`` of float64 poses ``g = (e, x)`` relative to ``M = (r, m)``, broadcast: the
+    rotation ``E R^T`` and translation ``x - E R^T m``."""
+    batch = np.broadcast_shapes(e.shape[:-2], r.shape[:-2], x.shape[:-1], m.shape[:-1])
+    d = x.shape[-1]
+    rel = np.broadcast_to(e @ np.swapaxes(r, -1, -2), batch + (d, d))
+    shift = np.broadcast_to(x - np.einsum("...ij,...j->...i", rel, m), batch + (d,))
+    return log(rel, shift, tol)
+
+
+def compose_left(xi, e, x) -> tuple[np.ndarray, np.ndarray]:
+    """``exp(xi) M`` of float64 twists and poses ``M = (e, x)``."""
+    dr, dx = exp(xi)
+    return dr @ e, np.einsum("...ij,...j->...i", dr, x) + dx
+
+
+def _barycentre_numpy(x, e, w, m, r, tol, length_tol, max_iter, tolerances) -> Barycentre:
+    m = np.array(m, dtype=np.float64, order="C")
+    r = np.array(r, dtype=np.float64, order="C")
+    w = np.ascontiguousarray(w, dtype=np.float64)
     k, n, d = x.shape
     rot_part = slice(0, 1 if d == 2 else 3)
     active = np.arange(n)  # points not yet converged
@@ -266,10 +333,10 @@ def _barycentre_numpy(x, e, w, m, r, tol, length_tol, max_iter):
     iterations = 0
     for iterations in range(1, max_iter + 1):
         step = np.einsum("kn,kni->ni", w[:, active] if w.shape[1] > 1 else w,
-                         se.relative_twists(e[:, active], x[:, active], r[active], m[active]))
+                         relative(e[:, active], x[:, active], r[active], m[active], tolerances))
         rot_err = np.abs(step[:, rot_part]).max(axis=1)
         len_err = np.abs(step[:, rot_part.stop:]).max(axis=1)
-        r[active], m[active] = se.compose_left(step, r[active], m[active])
+        r[active], m[active] = compose_left(step, r[active], m[active])
         done = (rot_err <= tol) & (len_err <= length_tol)
         converged[active[done]] = True
         active = active[~done]
@@ -281,14 +348,12 @@ def _barycentre_numpy(x, e, w, m, r, tol, length_tol, max_iter):
     return Barycentre(m, r, converged, angle.max(axis=0), iterations)
 
 
-# -- the entry points -------------------------------------------------------------------------------------
-def relative_twists(x, e, m, r, tolerances) -> np.ndarray:
-    """``log(g_k M^-1)`` ``(k, n, 6)`` (3D) or ``(k, n, 3)`` (2D) of poses ``(e, x)`` ``(k, n, ...)``
-    relative to ``M = (r, m)`` ``(n, ...)``, as :func:`rotflow.se.relative_twists`."""
-    if not HAVE_NUMBA:
-        from .. import se
+def _twists_numpy(x, e, m, r, tolerances) -> np.ndarray:
+    return relative(np.asarray(e, dtype=np.float64), np.asarray(x, dtype=np.float64), np.asarray(r, dtype=np.float64)[None],
+                    np.asarray(m, dtype=np.float64)[None], tolerances)
 
-        return se.relative_twists(e, x, r[None], m[None])
+
+def _twists_numba(x, e, m, r, tolerances) -> np.ndarray:
     x, e = np.ascontiguousarray(x, dtype=np.float64), np.ascontiguousarray(e, dtype=np.float64)
     m, r = np.ascontiguousarray(m, dtype=np.float64), np.ascontiguousarray(r, dtype=np.float64)
     k, n, d = x.shape
@@ -300,18 +365,10 @@ def relative_twists(x, e, m, r, tolerances) -> np.ndarray:
     return out
 
 
-def barycentre(x, e, w, m, r, tol: float, length_tol: float, max_iter: int, tolerances) -> Barycentre:
-    """The exponential barycentre per point (see the module), from the start ``(m, r)``.
-
-    ``x`` ``(k, n, d)``, ``e`` ``(k, n, d, d)`` float64 checked frames; ``w`` ``(k, 1)`` or ``(k, n)``
-    normalised weights; ``m`` ``(n, d)`` and ``r`` ``(n, d, d)`` the start (not modified);
-    ``tolerances``: :data:`rotflow.tolerances.TOL` (the SO(3) logarithm's branch thresholds).
-    """
+def _barycentre_numba(x, e, w, m, r, tol, length_tol, max_iter, tolerances) -> Barycentre:
     m = np.array(m, dtype=np.float64, order="C")
     r = np.array(r, dtype=np.float64, order="C")
     w = np.ascontiguousarray(w, dtype=np.float64)
-    if not HAVE_NUMBA:
-        return _barycentre_numpy(x, e, w, m, r, tol, length_tol, max_iter)
     x = np.ascontiguousarray(x, dtype=np.float64)
     e = np.ascontiguousarray(e, dtype=np.float64)
     n, d = m.shape
@@ -322,3 +379,12 @@ def barycentre(x, e, w, m, r, tol: float, length_tol: float, max_iter: int, tole
     else:
         _barycentre2(x, e, w, m, r, float(tol), float(length_tol), int(max_iter), converged, max_angle, its)
     return Barycentre(m, r, converged, max_angle, int(its.max()) if n else 0)
+
+
+#: ``relative_twists(x, e, m, r, tolerances)``: ``log(g_k M^-1)`` ``(k, n, 6)`` (3D) or ``(k, n, 3)``
+#: of poses ``(e, x)`` ``(k, n, ...)`` relative to ``M = (r, m)`` ``(n, ...)``.
+relative_twists = pick(_twists_numba, _twists_numpy)
+#: ``barycentre(x, e, w, m, r, tol, length_tol, max_iter, tolerances)``: the exponential barycentre
+#: per point from the start ``(m, r)`` (not modified); ``x`` ``(k, n, d)``, ``e`` ``(k, n, d, d)``
+#: checked frames, ``w`` ``(k, 1)`` or ``(k, n)`` normalised weights; ``tolerances`` the SO(3) log's.
+barycentre = pick(_barycentre_numba, _barycentre_numpy)

@@ -1,16 +1,11 @@
-"""The warp's grid kernels: screw steps, compositions, evaluations and resampling; numba and numpy side by side.
+"""The warp's grid kernels: screw steps, compositions, evaluations and resampling.
 
-Each entry point runs its numba kernel (``prange`` over the first grid axis, one pass per node or
-voxel, no temporaries) when numba is in use and its numpy/scipy reference otherwise
-(``ROTFLOW_KERNELS=numpy``, or ``reference=True`` for the tests); the two take the same decisions:
-
-* a point is inside a grid of ``n`` nodes along an axis when its grid coordinate lies in
-  ``[-tol, n - 1 + tol]`` (:data:`INSIDE_TOL` for field grids, :data:`VOLUME_TOL` voxels for images);
-  inside, the cell is the one below the coordinate, clamped to the last cell, and the weights are
-  trilinear (so a coordinate of exactly ``n - 1`` is the last node); an axis of one node is constant;
-* field grids map points outside through their far affine, volumes give 0 there;
-* labels: among the 8 voxels around the point, each label's weight is the sum of its voxels'
-  trilinear weights; the label of largest weight wins, the smaller label on a tie.
+Numba kernels (``prange`` over the first grid axis, no temporaries) and numpy/scipy references take
+the same decisions: a point is inside a grid of ``n`` nodes on an axis when its grid coordinate is in
+``[-tol, n - 1 + tol]`` (:data:`INSIDE_TOL` for fields, :data:`VOLUME_TOL` voxels for images); the
+cell is the one below, clamped to the last, weights trilinear; an axis of one node is constant;
+fields map points outside through their far affine, volumes give 0; labels: each label's weight is
+the sum of its corners' trilinear weights, the largest wins, the smaller label on a tie.
 """
 
 from __future__ import annotations
@@ -18,19 +13,19 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage
 
-from .backend import HAVE_NUMBA, inline, pjit, prange
+from .backend import inline, pick, pjit, prange
+from .se import coefficients_3d
 
 __all__ = ["INSIDE_TOL", "VOLUME_TOL", "max_speed", "screw_step", "compose", "evaluate", "blend", "blend_damped", "damping",
            "resample_linear", "resample_coords", "resample_labels"]
 
 #: Grid units by which a point may lie outside a field grid's first or last node and still be inside.
 INSIDE_TOL = 1e-9
-#: Voxels by which a point may lie outside a volume's first or last voxel centre and still be sampled.
+#: voxels by which a point may lie outside a volume's first or last voxel centre and still be sampled.
 VOLUME_TOL = 1e-6
 _CHUNK = 1 << 16  # points per pass of the numpy references
 
 
-# -- numba kernels ------------------------------------------------------------------------------------
 @inline
 def _cell(f, n):  # pragma: no cover - compiled
     """Lower node, upper node and weight of the upper one for grid coordinate ``f`` (inside)."""
@@ -311,7 +306,6 @@ def _resample_labels(volume, m, minv, origin, spacing, values, far, out):  # pra
                 out[i, j, k] = best_l
 
 
-# -- numpy references ---------------------------------------------------------------------------------
 def _cells(f, n):
     """Vectorised :func:`_cell`: lower index, upper index, upper weight (f inside)."""
     if n == 1:
@@ -353,10 +347,8 @@ def _nodes_ref(origin, spacing, shape, i):
 
 
 def _screw_ref(y, tw, h):
-    from ..se import _coefficients_3d
-
     w, v = h * tw[:, :3], h * tw[:, 3:]
-    a, b, c, _ = _coefficients_3d(np.linalg.norm(w, axis=1))
+    a, b, c, _ = coefficients_3d(np.linalg.norm(w, axis=1))
     k = np.cross(w, y)
     ell = np.cross(w, v)
     return a[:, None] * k + b[:, None] * np.cross(w, k) + v + b[:, None] * ell + c[:, None] * np.cross(w, ell)
@@ -390,11 +382,11 @@ def _labels_ref(volume, c):
     return cand.min(axis=1).astype(volume.dtype)
 
 
-# -- entry points -------------------------------------------------------------------------------------
-def max_speed(origin, spacing, twists, reference: bool = False) -> float:
-    """The largest ``|omega x y + v|`` over the nodes of a twist grid."""
-    if HAVE_NUMBA and not reference:
-        return float(_max_speed(origin, spacing, twists))
+def _max_speed_numba(origin, spacing, twists):
+    return float(_max_speed(origin, spacing, twists))
+
+
+def _max_speed_numpy(origin, spacing, twists):
     best = 0.0
     for i in range(twists.shape[0]):
         y = _nodes_ref(origin, spacing, twists.shape, i)
@@ -406,22 +398,24 @@ def max_speed(origin, spacing, twists, reference: bool = False) -> float:
     return best
 
 
-def screw_step(origin, spacing, twists, h, out, reference: bool = False):
-    """``out[i, j, k] = exp(h xi) y - y`` for each node ``y`` and its twist ``xi``."""
-    if HAVE_NUMBA and not reference:
-        _screw_step(origin, spacing, twists, float(h), out)
-        return out
+def _screw_step_numba(origin, spacing, twists, h, out):
+    _screw_step(origin, spacing, twists, float(h), out)
+    return out
+
+
+def _screw_step_numpy(origin, spacing, twists, h, out):
     for i in range(twists.shape[0]):
         y = _nodes_ref(origin, spacing, twists.shape, i)
         out[i] = _screw_ref(y, twists[i].reshape(-1, 6), float(h)).reshape(out.shape[1:])
     return out
 
 
-def compose(oo, os_, ov, of, io, is_, iv, out, reference: bool = False):
-    """``out = d_inner + d_outer(y + d_inner)`` on the inner grid's nodes ``y``."""
-    if HAVE_NUMBA and not reference:
-        _compose(oo, os_, ov, of, io, is_, iv, out)
-        return out
+def _compose_numba(oo, os_, ov, of, io, is_, iv, out):
+    _compose(oo, os_, ov, of, io, is_, iv, out)
+    return out
+
+
+def _compose_numpy(oo, os_, ov, of, io, is_, iv, out):
     for i in range(iv.shape[0]):
         y = _nodes_ref(io, is_, iv.shape, i)
         d = iv[i].reshape(-1, 3)
@@ -429,22 +423,24 @@ def compose(oo, os_, ov, of, io, is_, iv, out, reference: bool = False):
     return out
 
 
-def evaluate(origin, spacing, values, far, points, out, reference: bool = False):
-    """``out = phi(points)`` of a field grid (points (m, 3))."""
-    if HAVE_NUMBA and not reference:
-        _evaluate(origin, spacing, values, far, points, out)
-        return out
+def _evaluate_numba(origin, spacing, values, far, points, out):
+    _evaluate(origin, spacing, values, far, points, out)
+    return out
+
+
+def _evaluate_numpy(origin, spacing, values, far, points, out):
     for s in range(0, len(points), _CHUNK):
         p = points[s : s + _CHUNK]
         out[s : s + _CHUNK] = p + _disp_ref(p, origin, spacing, values, far)
     return out
 
 
-def blend(dist, idx, twists, out, reference: bool = False):
-    """Weighted twists from the ``k + 1`` nearest centres: ``W = (1 - (d / d_{k+1})^2)^2`` over the first k."""
-    if HAVE_NUMBA and not reference:
-        _blend(dist, idx, twists, out)
-        return out
+def _blend_numba(dist, idx, twists, out):
+    _blend(dist, idx, twists, out)
+    return out
+
+
+def _blend_numpy(dist, idx, twists, out):
     r = dist[:, -1:]
     with np.errstate(divide="ignore", invalid="ignore"):
         s = np.where(r > 0, dist[:, :-1] / np.where(r > 0, r, 1.0), 1.0)
@@ -466,17 +462,12 @@ def damping(dist, r0, r1):
     return 1.0 - x * x * (3.0 - 2.0 * x)
 
 
-def blend_damped(dist, idx, dev, shift, r0, r1, out, reference: bool = False):
-    """Weighted twist deviations with damped lever arms over the first k of the ``k + 1`` nearest centres.
+def _blend_damped_numba(dist, idx, dev, shift, r0, r1, out):
+    _blend_damped(dist, idx, dev, shift, float(r0), float(r1), out)
+    return out
 
-    Per centre j at distance ``d_j``: ``lambda_j (domega_j, dv_j) + (1 - lambda_j) (0, shift_j)``, with
-    ``dev = (domega, dv)`` its twist minus the far twist, ``shift_j`` that deviation's velocity at the
-    centre, ``lambda_j = damping(d_j, r0, r1)``; weighted by ``W = (1 - (d / d_{k+1})^2)^2`` as
-    :func:`blend` (equal weights when every one is 0).
-    """
-    if HAVE_NUMBA and not reference:
-        _blend_damped(dist, idx, dev, shift, float(r0), float(r1), out)
-        return out
+
+def _blend_damped_numpy(dist, idx, dev, shift, r0, r1, out):
     r = dist[:, -1:]
     dk = dist[:, :-1]
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -493,11 +484,12 @@ def blend_damped(dist, idx, dev, shift, r0, r1, out, reference: bool = False):
     return out
 
 
-def resample_linear(volume, m, minv, origin, spacing, values, far, out, reference: bool = False):
-    """Fused backward mapping and trilinear sampling of ``volume`` into ``out`` (0 outside)."""
-    if HAVE_NUMBA and not reference:
-        _resample_linear(volume, m, minv, origin, spacing, values, far, out)
-        return out
+def _resample_linear_numba(volume, m, minv, origin, spacing, values, far, out):
+    _resample_linear(volume, m, minv, origin, spacing, values, far, out)
+    return out
+
+
+def _resample_linear_numpy(volume, m, minv, origin, spacing, values, far, out):
     for i in range(out.shape[0]):
         c = _backward_ref(_voxels_ref(out.shape, i), m, minv, origin, spacing, values, far)
         inside = _inside_ref(c, volume.shape, VOLUME_TOL)
@@ -507,22 +499,24 @@ def resample_linear(volume, m, minv, origin, spacing, values, far, out, referenc
     return out
 
 
-def resample_coords(m, minv, origin, spacing, values, far, i0, out, reference: bool = False):
-    """Voxel coordinates ``out (3, x, Y, Z)`` where output slab ``i0 ..`` reads the volume."""
-    if HAVE_NUMBA and not reference:
-        _resample_coords(m, minv, origin, spacing, values, far, int(i0), out)
-        return out
+def _resample_coords_numba(m, minv, origin, spacing, values, far, i0, out):
+    _resample_coords(m, minv, origin, spacing, values, far, int(i0), out)
+    return out
+
+
+def _resample_coords_numpy(m, minv, origin, spacing, values, far, i0, out):
     for i in range(out.shape[1]):
         c = _backward_ref(_voxels_ref(out.shape[1:], i0 + i), m, minv, origin, spacing, values, far)
         out[:, i] = c.T.reshape((3,) + out.shape[2:])
     return out
 
 
-def resample_labels(volume, m, minv, origin, spacing, values, far, out, reference: bool = False):
-    """Label-preserving backward resampling (see the module) of ``volume`` into ``out`` (0 outside)."""
-    if HAVE_NUMBA and not reference:
-        _resample_labels(volume, m, minv, origin, spacing, values, far, out)
-        return out
+def _resample_labels_numba(volume, m, minv, origin, spacing, values, far, out):
+    _resample_labels(volume, m, minv, origin, spacing, values, far, out)
+    return out
+
+
+def _resample_labels_numpy(volume, m, minv, origin, spacing, values, far, out):
     for i in range(out.shape[0]):
         c = _backward_ref(_voxels_ref(out.shape, i), m, minv, origin, spacing, values, far)
         inside = _inside_ref(c, volume.shape, VOLUME_TOL)
@@ -531,3 +525,30 @@ def resample_labels(volume, m, minv, origin, spacing, values, far, out, referenc
             res[inside] = _labels_ref(volume, c[inside])
         out[i] = res.reshape(out.shape[1:])
     return out
+
+
+#: ``max_speed(origin, spacing, twists)``: the largest ``|omega x y + v|`` over the nodes of a twist grid.
+max_speed = pick(_max_speed_numba, _max_speed_numpy)
+#: ``screw_step(origin, spacing, twists, h, out)``: ``out[i, j, k] = exp(h xi) y - y`` per node ``y``, twist ``xi``.
+screw_step = pick(_screw_step_numba, _screw_step_numpy)
+#: ``compose(oo, os_, ov, of, io, is_, iv, out)``: ``out = d_inner + d_outer(y + d_inner)`` on the inner nodes ``y``.
+compose = pick(_compose_numba, _compose_numpy)
+#: ``evaluate(origin, spacing, values, far, points, out)``: ``out = phi(points)`` of a field grid (points (m, 3)).
+evaluate = pick(_evaluate_numba, _evaluate_numpy)
+#: ``blend(dist, idx, twists, out)``: weighted twists from the ``k + 1`` nearest centres,
+#: ``W = (1 - (d / d_{k+1})^2)^2`` over the first k (equal weights when every W is 0).
+blend = pick(_blend_numba, _blend_numpy)
+#: ``blend_damped(dist, idx, dev, shift, r0, r1, out)``: weighted twist deviations with damped lever arms
+#: over the first k of the ``k + 1`` nearest centres: per centre j, ``lambda_j (domega_j, dv_j) + (1 -
+#: lambda_j) (0, shift_j)`` (``dev`` its twist minus the far twist, ``shift_j`` that deviation's velocity at
+#: the centre, ``lambda_j = damping(d_j, r0, r1)``), weighted as :func:`blend`.
+blend_damped = pick(_blend_damped_numba, _blend_damped_numpy)
+#: ``resample_linear(volume, m, minv, origin, spacing, values, far, out)``: backward mapping and trilinear
+#: sampling of ``volume`` into ``out`` (0 outside).
+resample_linear = pick(_resample_linear_numba, _resample_linear_numpy)
+#: ``resample_coords(m, minv, origin, spacing, values, far, i0, out)``: voxel coordinates ``out (3, x, Y, Z)``
+#: where output slab ``i0 ..`` reads the volume.
+resample_coords = pick(_resample_coords_numba, _resample_coords_numpy)
+#: ``resample_labels(volume, m, minv, origin, spacing, values, far, out)``: label-preserving backward
+#: resampling (see the module) of ``volume`` into ``out`` (0 outside).
+resample_labels = pick(_resample_labels_numba, _resample_labels_numpy)

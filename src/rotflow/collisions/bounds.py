@@ -1,30 +1,9 @@
-"""Closed-form bounds on how far each vertex's path bends, for every flow class.
+"""Closed-form bounds ``(V, M)`` on each vertex's speed and acceleration, for every flow class.
 
-The exact detector (:mod:`rotflow.collisions.detect`) replaces each vertex's path over a short time
-interval ``[a, b]`` by its chord, the straight segment from ``x(a)`` to ``x(b)`` run at constant
-speed, and inflates the contact test by how far the path can stray from that chord. For a path with
-``|x''(t)| <= M`` the interpolation error bound gives, at every ``t`` in ``[a, b]``::
-
-    |x(t) - ((b - t) x(a) + (t - a) x(b)) / (b - a)| <= M (b - a)^2 / 8
-
-so no contact between the sampled times can be missed, and halving an interval quarters the slack.
-This module gives ``M`` (and a speed bound ``V``, ``|x'(t)| <= V``) per vertex, over t in [0, 1]:
-
-* straight line: ``M = 0``, ``V = |x1 - x0|``;
-* rotational flow (arc or helix of radius ``r`` turned by ``theta``, axial travel ``h``): the
-  acceleration is centripetal, ``M = r theta^2``, and ``V = sqrt((r theta)^2 + h^2)``, both constant;
-  with ``r = |w| / (2 |sin(theta / 2)|)`` (``w`` the chord's part normal to the axis), so
-  ``M = |w| theta^2 / (2 |sin(theta/2)|)`` tends to 0 with theta and needs no centre;
-* aligned flow ``s(t) R(t) (y(t) - c0) + c(t)``, ``s = e^{t lambda}``, ``R`` turning at rate
-  ``alpha``, ``c`` linear: by the product rule, with ``k = |lambda| + alpha`` and
-  ``|y - c0| <= Q = |x0 - c0| + V_y``: ``M <= s_max (k^2 Q + 2 k V_y + M_y)``;
-* key-frame flow: each piece's bounds divided by its duration (squared for ``M``); the pieces' key
-  times are break points the detector never bridges with one chord;
-* medial flows (:mod:`rotflow.medial`): a spoke end ``x + l(t) E(t) u(t)`` with the hub ``x`` on its
-  helix, ``l`` geometric (``l' = lambda l``), the frame turning at ``theta`` and ``u`` on its great
-  circle at ``phi``: ``M <= M_hub + l_max (|lambda| + theta + phi)^2``.
-
-A flow class of the user's own can provide ``motion_bounds()`` returning ``(V, M)``, each ``(n,)``.
+The detector replaces a path on ``[a, b]`` by its chord, which it strays from by at most
+``M (b - a)^2 / 8``. Straight line: ``M = 0``; rotational flow: ``M = r theta^2`` (centripetal, with
+``r = |w| / (2 |sin(theta / 2)|)``); aligned, key-frame and medial flows: product-rule bounds
+(docs/collisions.md). A flow class of one's own can provide ``motion_bounds()`` returning ``(V, M)``.
 """
 
 from __future__ import annotations

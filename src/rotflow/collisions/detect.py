@@ -1,31 +1,12 @@
-"""Exact collision detection along a flow's whole path, t in (0, 1).
+"""Exact collision detection along a flow's whole path, t in (0, 1) (the method: docs/collisions.md).
 
-Method
-------
-1. The time line is cut into chords (break times of key-frame flows are always cut). On each chord
-   ``[a, b]`` every point runs on the straight segment from ``x(a)`` to ``x(b)`` and may stray at most
-   ``e = M (b - a)^2 / 8`` from it (:mod:`rotflow.collisions.bounds`).
-2. Broad phase: every point's swept box (its segment's box grown by ``e`` and the tolerance), every
-   element's box the union of its points', overlapping boxes found on a hash grid
-   (:mod:`~rotflow.collisions.broadphase`); pairs sharing a vertex are never candidates.
-3. Narrow phase: conservative advancement along the chords (:func:`~rotflow.collisions.geometry.chord_ccd`)
-   clears a pair or flags the earliest time it may come within ``tol``.
-4. A flagged pair is refined on ever shorter chords between its true positions (the slack ``e``
-   shrinks fourfold per halving) until it is cleared or its contact time is pinned to ``time_tol``.
-
-Nothing is sampled: a contact between chord ends cannot be missed, and a reported contact is a pair
-of elements that came within ``tol`` (default 1e-9 of the shapes' size) at the reported time, give
-or take ``time_tol``. Element pairs already touching or crossing in S[0] are reported apart
-(``in_source``) and left out of the path's verdict; those of S[1] are listed too (``in_target``),
-but every path to S[1] must create them, so they count against it (no repair can remove them).
-
-A prealigned flow (:class:`~rotflow.AlignedFlow`) is its inner flow moved by one similarity per
-time, which changes no contact: its inner flow is checked, and the contact points mapped back.
-
-Contacts sought: for triangle meshes vertex-face and edge-edge (any two non-adjacent triangles that
-meet; a triangle folding onto its neighbour is a vertex meeting that neighbour) and, within each
-triangle, a vertex meeting its opposite edge (the triangle degenerates); for curves and segments,
-vertex-edge (2D) or edge-edge (3D segments); for point sets, two points meeting.
+The time line is cut into chords (never across a key time); on each, every point may stray
+``M (b - a)^2 / 8`` from its chord; swept boxes on a hash grid give candidate pairs, conservative
+advancement clears them or flags the earliest time they may come within ``tol``, and flagged pairs are
+refined on ever shorter chords. Nothing is sampled. Pairs already meeting in S[0] are reported apart
+(``in_source``) and left out of the verdict; those of S[1] count (every path to S[1] makes them).
+Contacts sought: vertex-face and edge-edge between non-adjacent triangles, a triangle's vertex on its
+opposite edge; vertex-edge (2D curves), edge-edge (3D segments); two points of a point set meeting.
 """
 
 from __future__ import annotations
@@ -36,9 +17,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import geometry as geo
-from .broadphase import box_pairs, primitive_boxes
-from .sweep import chord_pass
+from .._kernels import collide as geo
+from .._kernels.collide import box_pairs, chord_pass, primitive_boxes
 from ..tolerances import TOL
 from .trajectory import Trajectory, trajectory_of
 
@@ -232,8 +212,7 @@ def _flagged(g: _Group, lo_v, hi_v, xa, xb, dev, tol):
         extra = g.extra
         if g.excluded is not None and len(g.excluded):
             extra = extra[~np.isin(extra[:, 0] * len(g.eb) + extra[:, 1], g.excluded)]
-        ccd = geo.chord_ccd if len(extra) >= 20_000 else geo.chord_ccd_serial
-        t2 = ccd(extra, g.ea, g.eb, xa, xb, dev, tol, 10_000)
+        t2 = geo.chord_ccd(extra, g.ea, g.eb, xa, xb, dev, tol, 10_000)
         hit = t2 < geo.NONE
         pairs, toi = np.concatenate([pairs, extra[hit]]), np.concatenate([toi, t2[hit]])
     return pairs, toi
@@ -443,7 +422,7 @@ def _refine(g: _Group, pair, lo: float, hi: float, pos: _Positions, accel, tol, 
         if a >= limit:
             continue
         dev = accel * ((b - a) ** 2 / 8.0)
-        toi = geo.chord_ccd_serial(one, g.ea, g.eb, pos(a), pos(b), dev, tol, 10_000)[0]
+        toi = geo.chord_ccd(one, g.ea, g.eb, pos(a), pos(b), dev, tol, 10_000)[0]
         if toi >= geo.NONE:
             continue
         tc = a + toi * (b - a)

@@ -1,24 +1,10 @@
-"""Repair a flow whose path passes the shape through itself, keeping both ends exact.
+"""Repair a flow whose path passes the shape through itself, keeping both ends exact (docs/collisions.md).
 
-The cause, measured on real anatomy (docs/collisions.md): neighbourhood rotations between two
-subjects are noisy, and where neighbouring vertices turn by quite different rotations their helices
-cross. The repair therefore makes the rotations agree where it matters, by the least amount found:
-
-1. **Local blend.** Around the vertices of the first contact (a region grown ring by ring over the
-   shape's edges), each vertex's relative rotation ``R_i = E1_i E0_i^T`` is moved along the SO(d)
-   geodesic toward the shape's global rotation ``R_g`` (the best rigid fit of S[0] onto S[1]):
-   ``R_i(lam) = exp((1 - lam w_i) log(R_i R_g^T)) R_g``, with ``w_i = 1`` in the region, falling to 0
-   over as many rings again. With ``lam w_i = 1`` a vertex turns exactly as the shape does, and where
-   all do, the flow is the global screw motion plus the remaining deformation carried along
-   linearly. The smallest ``lam`` (bisection) and region that the exact detector finds collision-free
-   is kept; the region grows (doubling its rings) while blending it fully is not enough.
-2. **Fallbacks**, when even the whole shape blended fully collides: the rigidly prealigned
-   rotational flow (:class:`~rotflow.AlignedFlow`), then the straight line, each accepted only if the
-   detector finds it collision-free.
-
-Every returned flow is checked by :func:`~rotflow.collisions.find_collisions`; positions at t = 0
-and t = 1 are the inputs' exactly (frames at t = 1 change where rotations were blended; they are
-derived data). When nothing works, :class:`RepairError` says so.
+Around the first contact (a region grown ring by ring), each vertex's rotation ``R_i`` is moved along
+the SO(d) geodesic toward the shape's global rotation ``R_g``: ``exp((1 - lam w_i) log(R_i R_g^T)) R_g``,
+``w_i = 1`` in the region and falling to 0 over as many rings again; the smallest ``lam`` (bisection)
+and region the detector finds collision-free is kept. Fallbacks: the rigidly prealigned flow, then the
+straight line. Positions at t = 0 and t = 1 stay the inputs' exactly.
 """
 
 from __future__ import annotations

@@ -1,10 +1,6 @@
-"""What the detector checks: moving points, their curvature bounds, and the elements between them.
+"""What the detector checks: moving points in 3D (2D lifted to z = 0), their bounds and their elements.
 
-:func:`trajectory_of` turns any flow (with the shape's faces, or a 2D curve's closure) into a
-:class:`Trajectory`: ``points(t)`` in 3D (2D lifted to z = 0), the acceleration bound of every
-point (:mod:`rotflow.collisions.bounds`), break times, and the elements: triangles, segments, or
-none (a point set, whose points must not coincide). A medial flow becomes its implied boundary
-(triangles over the spoke ends) plus its spokes (segments from the hubs and crest bases to the ends).
+A medial flow becomes its implied boundary (triangles over the spoke ends) plus its spokes.
 """
 
 from __future__ import annotations

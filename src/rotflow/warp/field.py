@@ -68,6 +68,7 @@ from typing import Iterator
 import numpy as np
 from scipy.spatial import cKDTree
 
+from .._kernels import se as _kse
 from .._kernels import warp as _k
 from .. import se
 from .grid import FieldGrid
@@ -93,7 +94,7 @@ def _flow_twists(flow, p0, p1) -> np.ndarray:
     omega = flow.angles[:, None] * flow.axes
     rot = flow.relative_rotations
     shift = p1 - np.einsum("nij,nj->ni", rot, p0)
-    _, _, _, d = se._coefficients_3d(np.linalg.norm(omega, axis=1))
+    _, _, _, d = _kse.coefficients_3d(np.linalg.norm(omega, axis=1))
     kx = np.cross(omega, shift)
     v = shift - 0.5 * kx + d[:, None] * np.cross(omega, kx)
     return np.concatenate([omega, v], axis=1)

@@ -1,0 +1,197 @@
+"""The collision detector's guarantee, pinned directly, for the numba kernels and their numpy references.
+
+The kernels (``rotflow._kernels.collide``) are called through both implementations in this process;
+the detector runs on the backend in use (``.ci/run`` runs this file again under
+``ROTFLOW_KERNELS=numpy``). The clearance: a pair whose chords (each vertex straying ``dev``) come
+within ``dev_A + dev_B + tol`` is always flagged, and one that stays farther than ``dev_A + dev_B +
+2 tol`` is always cleared (advancement stops at a gap of ``tol`` above the inflated distance); the
+detector refines flagged pairs until the slack ``M h^2 / 8`` vanishes, so along the true paths a
+clearance below ``tol`` is always a contact and one above ``2 tol`` never is.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rotflow import RotationalFlow, StraightFlow, so2
+from rotflow._kernels import collide as C
+from rotflow.collisions import find_collisions, static_contacts, trajectory_of
+
+IMPLS = {"numba": ("_numba",), "numpy": ("_numpy",)}
+POINTS = np.arange(4, dtype=np.int64)[:, None]
+SEGMENT = np.array([[2, 3]], dtype=np.int64)
+
+
+def _kernel(name, impl):
+    return getattr(C, f"_{name}_{impl}")
+
+
+def _passing_point(gap):
+    """Point 0 runs along x from (-1, gap) to (1, gap) past point 1 at the origin (closest at t = 1/2)."""
+    xa = np.array([[-1.0, gap, 0.0], [0.0, 0.0, 0.0], [5.0, 5.0, 0.0], [6.0, 5.0, 0.0]])
+    xb = xa.copy()
+    xb[0, 0] = 1.0
+    return xa, xb
+
+
+@pytest.mark.parametrize("impl", ["numba", "numpy"])
+@pytest.mark.parametrize("dev", [0.0, 0.02])
+def test_chord_ccd_flags_inside_the_slack_and_clears_outside_it(impl, dev):
+    ccd, tol = _kernel("chord_ccd", impl), 1e-3
+    devs = np.array([dev, 0.0, 0.0, 0.0])
+    pair = np.array([[0, 1]], dtype=np.int64)
+    for gap, flagged in ((dev + 0.95 * tol, True), (dev + 1.95 * tol, True), (dev + 2.05 * tol, False), (dev + 0.1, False)):
+        xa, xb = _passing_point(gap)
+        toi = ccd(pair, POINTS, POINTS, xa, xb, devs, tol, 10_000)[0]
+        if not flagged:
+            assert toi == C.NONE, (gap, toi)
+            continue
+        # within the band dev + 2 tol (the speed is 2), and never later than the first time the
+        # chord comes within dev + tol
+        half = np.sqrt((dev + 2 * tol) ** 2 - gap**2) / 2
+        latest = 0.5 - np.sqrt((dev + tol) ** 2 - gap**2) / 2 if gap <= dev + tol else 0.5 + half
+        assert 0.5 - half - 1e-12 <= toi <= latest + 1e-12, (gap, toi)
+
+
+@pytest.mark.parametrize("impl", ["numba", "numpy"])
+def test_chord_ccd_at_time_zero_and_without_motion(impl):
+    ccd = _kernel("chord_ccd", impl)
+    xa = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0]])
+    xb = xa + [[0.0, 1.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]
+    pairs = np.array([[0, 1], [1, 2], [2, 3]], dtype=np.int64)
+    toi = ccd(pairs, POINTS, POINTS, xa, xb, np.zeros(4), 1e-9, 10_000)
+    assert toi[0] == 0.0  # touching at t = 0
+    assert toi[1] == C.NONE and toi[2] == C.NONE  # apart and not moving relative to each other
+    # a pair that only gives up after max_iter steps is flagged at the time reached, never cleared
+    xa, xb = _passing_point(0.5)
+    one = np.array([[0, 1]], dtype=np.int64)
+    assert ccd(one, POINTS, POINTS, xa, xb, np.zeros(4), 1e-6, 1)[0] == pytest.approx((np.sqrt(1.25) - 1e-6) / 2, rel=1e-14)
+    assert ccd(one, POINTS, POINTS, xa, xb, np.zeros(4), 1e-6, 10_000)[0] == C.NONE
+
+
+@pytest.mark.parametrize("impl", ["numba", "numpy"])
+def test_chord_ccd_of_a_point_crossing_a_segment(impl):
+    """A point crossing a static segment half-way, and one passing at distance 1."""
+    xa = np.array([[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, -1.0, 1.0]])
+    xb = xa + [0.0, 2.0, 0.0]
+    xb[1:3] = xa[1:3]
+    toi = _kernel("chord_ccd", impl)(np.array([[0, 0], [3, 0]]), POINTS, np.array([[1, 2]]), xa, xb, np.zeros(4), 1e-9, 1000)
+    assert round(float(toi[0]), 6) == 0.5 and toi[1] == C.NONE
+
+
+@pytest.mark.parametrize("impl", ["numba", "numpy"])
+def test_distances_closest_points_and_hits(impl):
+    x = np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [1.0, 3.0, 0.0]])
+    points, segments = np.arange(3)[:, None], np.array([[0, 1]])
+    assert _kernel("pair_distances", impl)(np.array([[2, 0]]), points, segments, x).tolist() == [3.0]
+    assert _kernel("closest_points", impl)(np.array([[2, 0]]), points, segments, x).tolist() == [[[1.0, 3.0, 0.0], [1.0, 0.0, 0.0]]]
+    x = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0],
+                  [0.2, 0.2, -1.0], [0.2, 0.2, 1.0], [2.0, 2.0, -1.0], [2.0, 2.0, 1.0], [0.5, -0.5, 0.0], [0.5, -1e-10, 0.0]])
+    edges, faces = np.array([[3, 4], [5, 6], [7, 8]]), np.array([[0, 1, 2]])
+    hits = _kernel("segment_triangle_hits", impl)(np.array([[0, 0], [1, 0], [2, 0]]), edges, faces, x, 1e-9)
+    assert hits.tolist() == [True, False, True]  # through it, beside it, an end on its edge
+    # a point on a triangle's face, on its edge, at a vertex, and a degenerate (collinear) triangle
+    tri = np.array([[0, 1, 2]])
+    q = np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.5, 0.5, 1.0], [1.5, 1.5, 0.0], [-1.0, -1.0, 0.0],
+                  [3.0, -1.0, 0.0], [-1.0, 0.5, 0.0], [1.0, -2.0, 0.0]])
+    d = _kernel("pair_distances", impl)(np.array([[k, 0] for k in range(3, 9)]), np.arange(9)[:, None], tri, q)
+    np.testing.assert_allclose(d, [1.0, np.sqrt(0.5), np.sqrt(2.0), np.sqrt(2.0), 1.0, 2.0], rtol=1e-15)
+    flat = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0], [1.0, 1.0, 0.0]])
+    assert _kernel("pair_distances", impl)(np.array([[3, 0]]), np.arange(4)[:, None], np.array([[0, 1, 2]]), flat).tolist() == [1.0]
+
+
+@pytest.mark.parametrize("impl", ["numba", "numpy"])
+def test_segment_pairs_parallel_crossed_and_degenerate(impl):
+    x = np.array([[0.0, 0, 0], [2.0, 0, 0], [0.0, 1, 0], [2.0, 1, 0], [1.0, -1, 0.5], [1.0, 1, 0.5], [3.0, 0, 0], [3.0, 0, 0],
+                  [1.0, 0, 2], [1.0, 0, 2]])
+    seg = np.array([[0, 1], [2, 3], [4, 5], [6, 7], [8, 9]])
+    pairs = np.array([[0, 1], [0, 2], [0, 3], [3, 0], [4, 3], [0, 4]])
+    d = _kernel("pair_distances", impl)(pairs, seg, seg, x)
+    np.testing.assert_allclose(d, [1.0, 0.5, 1.0, 1.0, np.sqrt(4 + 4), 2.0], rtol=1e-15)
+
+
+@pytest.mark.parametrize("impl", ["numba", "numpy"])
+def test_boxes_and_pairs(impl):
+    boxes, pairs = _kernel("primitive_boxes", impl), _kernel("box_pairs", impl)
+    lo_v = np.array([[0.0, 0.0, 0.0], [2.0, -1.0, 0.0], [1.0, 1.0, 1.0]])
+    lo, hi = boxes(lo_v, lo_v + 0.5, np.array([[0, 1], [1, 2]]))
+    assert lo.tolist() == [[0.0, -1.0, 0.0], [1.0, -1.0, 0.0]] and hi.tolist() == [[2.5, 0.5, 0.5], [2.5, 1.5, 1.5]]
+    lo = np.array([[0.0, 0.0, 0.0], [0.5, 0.5, 0.0], [3.0, 0.0, 0.0], [1.0, 1.0, 1.0]])
+    pts = np.arange(4)[:, None]
+    assert sorted(map(tuple, pairs(lo, lo + 1.0, pts).tolist())) == [(0, 1), (0, 3), (1, 3)]  # touching counts
+    assert pairs(lo, lo + 1.0, np.array([[0, 1], [1, 2], [2, 0], [0, 1]])).shape == (0, 2)  # all share a vertex
+    assert sorted(map(tuple, pairs(lo[:2], lo[:2] + 1.0, pts[:2], lo[2:], lo[2:] + 1.0, pts[2:]).tolist())) == [(0, 1), (1, 1)]
+    assert pairs(lo[:0], lo[:0], pts[:0]).shape == (0, 2)
+
+
+@pytest.mark.parametrize("impl", ["numba", "numpy"])
+def test_chord_pass_flags_what_meets_and_leaves_out_exclusions(impl):
+    chord_pass = _kernel("chord_pass", impl)
+    xa = np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [0.0, 5.0, 0.0]])
+    xb = np.array([[2.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 6.0, 0.0]])
+    pts = np.arange(3)[:, None]
+    lo, hi = np.minimum(xa, xb) - 1e-9, np.maximum(xa, xb) + 1e-9
+    pairs, toi = chord_pass(lo, hi, pts, lo, hi, pts, True, None, xa, xb, np.zeros(3), 1e-9)
+    assert pairs.tolist() == [[0, 1]] and round(float(toi[0]), 6) == 0.5
+    pairs, toi = chord_pass(lo, hi, pts, lo, hi, pts, True, np.array([0 * 3 + 1]), xa, xb, np.zeros(3), 1e-9)
+    assert pairs.shape == (0, 2) and toi.shape == (0,)
+    pairs, _ = chord_pass(lo, hi, pts, lo, hi, pts, False, None, xa, xb, np.zeros(3), 1e-9)
+    assert sorted(map(tuple, pairs.tolist())) == [(0, 1), (1, 0)]
+    assert chord_pass(lo[:0], hi[:0], pts[:0], lo, hi, pts, False, None, xa, xb, np.zeros(3), 1e-9)[0].shape == (0, 2)
+
+
+# -- the detector on true paths: the curvature bound ------------------------------------------------------------
+
+
+def _arc_past_a_point(side, clearance, theta=1.0, r=1.0):
+    """Point 0 turns by ``theta`` on the unit circle; point 1 sits at radius ``r +- clearance`` on the
+    bisector, outside the circle (the chords pass farther from it than the arc) or inside (nearer)."""
+    rad = r + clearance if side == "outside" else r - clearance
+    p0 = np.array([[r, 0.0], rad * np.array([np.cos(theta / 2), np.sin(theta / 2)])])
+    e1 = so2.matrix_from_angle(np.array([theta, 0.0]))
+    p1 = p0.copy()
+    p1[0] = e1[0] @ p0[0]
+    return RotationalFlow(p0, np.stack([np.eye(2)] * 2), p1, e1)
+
+
+@pytest.mark.parametrize("side", ["outside", "inside"])
+@pytest.mark.parametrize("factor, collides", [(0.95, True), (1.95, True), (2.05, False), (3.0, False)])
+def test_a_near_miss_at_the_curvature_bound(side, factor, collides):
+    tol = 1e-3
+    flow = _arc_past_a_point(side, factor * tol)
+    rep = find_collisions(flow, segments=np.zeros((0, 2), int), tol=tol)
+    assert rep.collision_free is not collides
+    assert rep.in_source == [] and rep.in_target == []
+    if collides:
+        t = rep.first_collision
+        x = flow.positions(t)
+        assert np.linalg.norm(x[0] - x[1]) <= 2 * tol  # a reported contact is real
+        assert rep.contacts[0].distance <= 2 * tol and rep.contacts[0].kind == "vertex-vertex"
+        assert abs(t - 0.5) < 0.06  # within the band around the closest approach at t = 1/2
+
+
+def test_a_contact_at_time_zero_is_reported_apart_and_a_later_one_still_counts():
+    """Points 0 and 1 touch at t = 0 and separate; points 2 and 3 meet at t = 1/2."""
+    a = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [5.0, 0.0, 0.0], [7.0, 0.0, 0.0]])
+    b = np.array([[0.0, 1.0, 0.0], [0.0, -1.0, 0.0], [7.0, 0.0, 0.0], [5.0, 0.0, 0.0]])
+    none = np.zeros((0, 2), int)
+    rep = find_collisions(StraightFlow(a, np.eye(3), b, np.eye(3)), segments=none)
+    assert rep.in_source == [((0,), (1,))] and rep.in_target == []
+    assert not rep.collision_free and rep.first_collision == pytest.approx(0.5, abs=1e-8)
+    assert {(c.first, c.second) for c in rep.contacts} == {((2,), (3,))}
+    alone = find_collisions(StraightFlow(a[:2], np.eye(3), b[:2], np.eye(3)), segments=none)
+    assert alone.collision_free and alone.in_source == [((0,), (1,))]
+    traj = trajectory_of(StraightFlow(a, np.eye(3), b, np.eye(3)), segments=none)
+    assert static_contacts(traj, traj.evaluate(0.5), 1e-9) == [((2,), (3,))]
+
+
+def test_a_curve_touching_itself_at_time_zero_is_not_blamed_on_the_path():
+    """A square whose vertex 2 lies on the segment (4, 5) at t = 0 and moves off it."""
+    p0 = np.array([[0.0, 0.0], [2.0, 0.0], [1.0, 1.0], [2.0, 2.0], [0.0, 2.0], [0.0, 1.0]])
+    p0[2] = [0.0, 1.5]  # on the segment from (0, 2) to (0, 1)
+    p1 = p0.copy()
+    p1[2] = [1.0, 1.0]
+    rep = find_collisions(StraightFlow(p0, np.eye(2), p1, np.eye(2)), closed=True)
+    assert rep.in_source == [((1, 2), (4, 5)), ((2,), (4, 5)), ((2, 3), (4, 5))]  # the vertex and its two edges
+    assert rep.collision_free and rep.in_target == []
