@@ -386,15 +386,10 @@ class _Positions:
 
 
 def _compensation(xa: np.ndarray, xb: np.ndarray, dim: int):
-    """The best affine map from the chord's start to its end, ``(yb, |L^-1 - I|, max |(1-s) I + s L^-1|)``.
-
-    Contacts are unchanged by any invertible affine map applied to every point at one time, so the
-    chord is checked in coordinates ``y(t) = ((1 - s) I + s A^-1) x(t)``, ``s = (t - a) / (b - a)``,
-    that follow the shape's overall motion: its points barely move there, its swept boxes stay small,
-    and chords can be long. The price is in the bound on how far ``y`` strays from its chord (see
-    :func:`find_collisions`). Returns the identity when the map is far from it (not invertible
-    along the blend, or a fit of too few points).
-    """
+    """The best affine map from the chord's start to its end, ``(yb, |L^-1 - I|, max |(1-s) I + s L^-1|)``:
+    contacts are unchanged by one invertible affine map of every point at one time, so the chord is
+    checked in coordinates that follow the shape's overall motion (small swept boxes, long chords), at
+    the price of a larger slack; the identity when the map is far from it or fitted to too few points."""
     n = len(xa)
     if n < dim + 2:
         return xb, 0.0, 1.0
