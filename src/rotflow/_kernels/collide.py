@@ -163,7 +163,7 @@ def _gather(P, ia, ib, ea, eb, ka, kb, x):
 
 
 @pjit
-def _pair_distances_kernel(pairs, ea, eb, x):
+def _pair_distances_numba(pairs, ea, eb, x):
     """Distance ``(m,)`` between primitive ``ea[pairs[:, 0]]`` and ``eb[pairs[:, 1]]`` at positions x."""
     m = pairs.shape[0]
     ka, kb = ea.shape[1], eb.shape[1]
@@ -176,7 +176,7 @@ def _pair_distances_kernel(pairs, ea, eb, x):
 
 
 @pjit
-def _closest_points_kernel(pairs, ea, eb, x):
+def _closest_points_numba(pairs, ea, eb, x):
     """Closest points ``(m, 2, 3)`` of each primitive pair at positions x (where they touch)."""
     m = pairs.shape[0]
     ka, kb = ea.shape[1], eb.shape[1]
@@ -269,7 +269,7 @@ def _ccd_py(pairs, ea, eb, xa, xb, dev, tol, max_iter):
 
 
 @pjit
-def _segment_triangle_hits_kernel(pairs, edges, faces, x, tol):
+def _segment_triangle_hits_numba(pairs, edges, faces, x, tol):
     """Whether segment ``edges[p0]`` meets triangle ``faces[p1]`` (within ``tol``), ``(m,)`` bool."""
     m = pairs.shape[0]
     out = np.zeros(m, dtype=np.bool_)
@@ -325,7 +325,7 @@ def _share(ea, eb, i, j):
 
 
 @jit
-def _primitive_boxes_kernel(lo_v, hi_v, elems):
+def _primitive_boxes_numba(lo_v, hi_v, elems):
     """Boxes of primitives (rows of vertex indices) from per-vertex boxes: ``(lo, hi)``, each (m, 3)."""
     m, k = elems.shape
     lo = np.empty((m, 3))
@@ -503,24 +503,8 @@ _ccd_par = pjit(_ccd_py)
 _ccd_ser = jit(_ccd_py)
 
 
-def _pair_distances_numba(pairs, ea, eb, x):
-    return _pair_distances_kernel(pairs, ea, eb, x)
-
-
-def _closest_points_numba(pairs, ea, eb, x):
-    return _closest_points_kernel(pairs, ea, eb, x)
-
-
 def _chord_ccd_numba(pairs, ea, eb, xa, xb, dev, tol, max_iter):
     return (_ccd_par if len(pairs) >= _PARALLEL_FROM else _ccd_ser)(pairs, ea, eb, xa, xb, dev, tol, max_iter)
-
-
-def _segment_triangle_hits_numba(pairs, edges, faces, x, tol):
-    return _segment_triangle_hits_kernel(pairs, edges, faces, x, tol)
-
-
-def _primitive_boxes_numba(lo_v, hi_v, elems):
-    return _primitive_boxes_kernel(lo_v, hi_v, elems)
 
 
 # -- numpy references: the same decisions on whole batches of pairs -----------------------------------------
