@@ -195,3 +195,24 @@ def test_a_curve_touching_itself_at_time_zero_is_not_blamed_on_the_path():
     rep = find_collisions(StraightFlow(p0, np.eye(2), p1, np.eye(2)), closed=True)
     assert rep.in_source == [((1, 2), (4, 5)), ((2,), (4, 5)), ((2, 3), (4, 5))]  # the vertex and its two edges
     assert rep.collision_free and rep.in_target == []
+
+
+@pytest.mark.parametrize("factor, collides", [(0.95, True), (2.05, False)])
+def test_the_curvature_bound_holds_when_the_chord_cannot_follow_the_shape(factor, collides):
+    """The 2D case above lifted into the plane z = 0 of 3D, with static points far off: the affine fit
+    of a planar 3D shape is singular, so the chords are checked in plain coordinates and the slack is
+    the curvature bound alone."""
+    tol = 1e-3
+    inner = _arc_past_a_point("outside", factor * tol)
+    p0 = np.zeros((6, 3))
+    p0[:2, :2] = inner.positions(0.0)
+    p0[2:, :2] = [[9.0, 9.0], [-9.0, 9.0], [9.0, -9.0], [-9.0, -9.0]]
+    p1 = p0.copy()
+    p1[:2, :2] = inner.positions(1.0)
+    e1 = np.stack([np.eye(3)] * 6)
+    e1[0, :2, :2] = so2.matrix_from_angle(1.0)
+    flow = RotationalFlow(p0, np.stack([np.eye(3)] * 6), p1, e1)
+    rep = find_collisions(flow, segments=np.zeros((0, 2), int), tol=tol)
+    assert rep.collision_free is not collides
+    if collides:
+        assert {(c.first, c.second) for c in rep.contacts} == {((0,), (1,))}
