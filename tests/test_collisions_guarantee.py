@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rotflow import RotationalFlow, StraightFlow, so2
+from rotflow import TOL, RotationalFlow, StraightFlow, so2
 from rotflow._kernels import collide as C
 from rotflow.collisions import find_collisions, static_contacts, trajectory_of
 
@@ -163,7 +163,11 @@ def test_a_near_miss_at_the_curvature_bound(side, factor, collides):
     rep = find_collisions(flow, segments=np.zeros((0, 2), int), tol=tol)
     assert rep.collision_free is not collides
     assert rep.in_source == [] and rep.in_target == []
+    stats = rep.stats
+    assert stats["chords"] >= 1 and stats["evaluations"] >= 2 and stats["retries"] >= 0
+    assert stats["tol"] == pytest.approx(tol, rel=1e-12) and stats["time_tol"] == TOL.contact_time
     if collides:
+        assert stats["flagged"] >= 1
         t = rep.first_collision
         x = flow.positions(t)
         assert np.linalg.norm(x[0] - x[1]) <= 2 * tol  # a reported contact is real
