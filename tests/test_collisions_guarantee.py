@@ -104,11 +104,13 @@ def test_distances_closest_points_and_hits(impl):
 @pytest.mark.parametrize("impl", ["numba", "numpy"])
 def test_segment_pairs_parallel_crossed_and_degenerate(impl):
     x = np.array([[0.0, 0, 0], [2.0, 0, 0], [0.0, 1, 0], [2.0, 1, 0], [1.0, -1, 0.5], [1.0, 1, 0.5], [3.0, 0, 0], [3.0, 0, 0],
-                  [1.0, 0, 2], [1.0, 0, 2]])
-    seg = np.array([[0, 1], [2, 3], [4, 5], [6, 7], [8, 9]])
-    pairs = np.array([[0, 1], [0, 2], [0, 3], [3, 0], [4, 3], [0, 4]])
+                  [1.0, 0, 2], [1.0, 0, 2], [1.0, 1, -1], [1.0, 1, 1], [0.0, 0, 5], [0.0, 0, 5], [-0.25, 1, 5], [0.25, 1, 5]])
+    seg = np.array([[0, 1], [2, 3], [4, 5], [6, 7], [8, 9], [10, 11], [12, 13], [14, 15]])
+    pairs = np.array([[0, 1], [0, 2], [0, 3], [3, 0], [4, 3], [0, 4], [0, 5], [6, 7]])
     d = _kernel("pair_distances", impl)(pairs, seg, seg, x)
-    np.testing.assert_allclose(d, [1.0, 0.5, 1.0, 1.0, np.sqrt(4 + 4), 2.0], rtol=1e-15)
+    np.testing.assert_allclose(d, [1.0, 0.5, 1.0, 1.0, np.sqrt(4 + 4), 2.0, 1.0, 1.0], rtol=1e-15)
+    c = _kernel("closest_points", impl)(pairs[6:], seg, seg, x)  # across in 3D; a point against a short segment
+    np.testing.assert_allclose(c, [[[1.0, 0, 0], [1.0, 1, 0]], [[0.0, 0, 5], [0.0, 1, 5]]], atol=1e-15)
 
 
 @pytest.mark.parametrize("impl", ["numba", "numpy"])
