@@ -24,10 +24,6 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
-import pytest
-
-# Removed once the layering work is merged: strict, so a test that starts passing fails until then.
-IN_PROGRESS = pytest.mark.xfail(reason="the layers are being untangled", strict=True)
 
 SRC = Path(__file__).resolve().parents[1] / "src"
 
@@ -130,12 +126,10 @@ def cycles(graph) -> list[list[str]]:
     return out
 
 
-@IN_PROGRESS
 def test_no_import_cycle():
     assert cycles(edges()) == []
 
 
-@IN_PROGRESS
 def test_no_upward_import():
     upward = sorted(f"{m} -> {t}" for m, ts in edges().items() for t in ts if rank(t) > rank(m))
     assert upward == []
