@@ -101,7 +101,7 @@ def test_check(tmp_path):
 
 
 def test_an_npz_needs_no_optional_package():
-    pair.require_for_output("series.npz", ".npz")  # numpy only: nothing to ask for
+    outputs.require_for_output("series.npz", ".npz")  # numpy only: nothing to ask for
 
 
 def test_main_prints_json_and_refuses_a_missing_file(tmp_path):

@@ -315,7 +315,7 @@ def mean(paths, output, *, align: str = "rigid", weights=None, force: bool = Fal
 
 def _require_writer(out: Path, cohort: Cohort) -> None:
     from ..io import format_of
-    from .pair import require_for_output
+    from .outputs import require_for_output
 
     if cohort.kind == "medial":
         require_for_output(out, "", ".vtp" if _medial_out_format(out) in (".xml", ".vtk") else None)
@@ -456,7 +456,7 @@ def distances(paths, output, *, align: str = "rigid", workers: int | None = None
               open_curves: bool = False, max_vertices: int | None = None, progress=None, groups=None) -> dict:
     """``rotflow distances``: the matrix of flow distances of the members, a heatmap and an embedding."""
     from ..io import atomic_paths, check_output
-    from .pair import require_for_output
+    from .outputs import require_for_output
 
     _check_align(align)
     if workers is not None and scheduler:
@@ -565,8 +565,8 @@ def _fringe(cohort: Cohort, result, modes_, n_modes: int):
 def modes(paths, output, *, n_modes: int | None = None, align: str = "rigid", force: bool = False,
           open_curves: bool = False, max_vertices: int | None = None, progress=None) -> dict:
     """``rotflow modes``: the principal modes of the members' flows from their mean, written into a folder."""
-    from ..io import Shape, atomic_paths, check_output, write_shape
-    from .pair import require_for_output
+    from ..io import atomic_paths, check_output, write_shape
+    from .outputs import require_for_output
     from ..stats import mode_shape, principal_modes
 
     _check_align(align)

@@ -23,7 +23,7 @@ from ..limits import MAX_ANIMATION_FRAMES, MAX_MARKED_VERTICES, MAX_PICTURE_VALU
 from ..medial.flow import medial_flows, smooth_paths
 from ..notes import note, plural
 
-__all__ = ["FORMS", "Job", "interpolate", "check_encoding_option", "cmd_interpolate", "cmd_view"]
+__all__ = ["FORMS", "Job", "interpolate", "require_for_output", "check_encoding_option", "cmd_interpolate", "cmd_view"]
 
 #: Smooth boundary points per atom of a medial model's pictures (two subdivisions of the coarse one).
 _SMOOTH_PER_ATOM = 16
@@ -108,7 +108,7 @@ def write_one_file(job: Job) -> None:
         return
     from ..io import write_shape
 
-    pair.require_for_output(job.out, "", job.suffix)
+    require_for_output(job.out, "", job.suffix)
     _note_correspondence(job.out, job.suffix)
     flow = job.flow(job.methods[0])
     begin(f"writing {job.out}", f"wrote {job.out}")
@@ -130,7 +130,7 @@ def write_folder(job: Job) -> None:
         fmt = _dotted(o["format"] or medial_format(job.source))
         if fmt not in suffixes("medial"):
             raise InputError(f"--format: medial models are written as {', '.join(suffixes('medial'))}, not '{fmt}'")
-        pair.require_for_output(job.out, "", fmt, medial=True)
+        require_for_output(job.out, "", fmt, medial=True)
         with atomic_paths(job.out, force=job.force, inputs=job.inputs) as (tmp,):
             series.write_medial_series(tmp, job.flow(job.methods[0]), job.times, fmt=fmt,
                                        stem=Path(job.source).name.split(".")[0], progress=job.progress)
@@ -142,7 +142,7 @@ def write_folder(job: Job) -> None:
         fmt = fmt.lower()[len(".surf"):]
     if fmt not in suffixes("shape"):
         raise InputError(f"--format: unknown format '{fmt}' (known: {', '.join(suffixes('shape'))})")
-    pair.require_for_output(job.out, "", fmt)
+    require_for_output(job.out, "", fmt)
     _note_correspondence(job.out, fmt)
     _disk_budget(job)
     flow = job.flow(job.methods[0])
@@ -246,6 +246,27 @@ def write_page(job: Job) -> None:
 
 
 #: The output forms by suffix ("" a folder); a suffix not here is one shape or model file.
+#: The optional packages each output form of FORMS needs (a file's format says its own: rotflow.io.formats), checked
+#: before any work so that a minimal install (numpy and scipy) is told at once which extra to add.
+_FORM_NEEDS = {".png": ("matplotlib",), ".gif": ("matplotlib", "imageio"), ".mp4": ("matplotlib", "imageio", "imageio_ffmpeg"),
+               ".html": ("plotly",), ".pvd": ("pyvista",)}
+#: What medial outputs need besides: the coarse boundary of a folder or .pvd is a .vtp, the smooth
+#: boundary of pictures and the viewer is subdivided by trimesh.
+_MEDIAL_NEEDS = {"": ("pyvista",), ".pvd": ("pyvista",), ".gif": ("trimesh",), ".mp4": ("trimesh",),
+                 ".html": ("trimesh",), ".png": ("trimesh",)}
+
+
+def require_for_output(out, suffix: str, fmt: str | None = None, medial: bool = False) -> None:
+    """Raise ImportError naming the extra to install if writing ``out`` needs a missing package."""
+    from .._optional import require
+    from ..io.formats import require_writer
+
+    needs = _FORM_NEEDS.get(suffix, ()) + (_MEDIAL_NEEDS.get(suffix, ()) if medial else ())
+    for module in dict.fromkeys(needs):
+        require(module, f"writing {out}")
+    require_writer(out, suffix, fmt or "")
+
+
 FORMS = {"": write_folder, ".pvd": write_pvd, ".npz": write_npz, ".gif": write_animation, ".mp4": write_animation,
          ".html": write_page, ".png": write_picture}
 
@@ -275,7 +296,7 @@ def interpolate(source, target, output, *, force: bool = False, progress=None, *
         check_output(out.with_suffix(""), force=force, inputs=inputs, folder=True)
     medial = pair.is_medial(source, target)
     if suffix or medial:  # a folder's own format is known once the inputs are (checked by its form)
-        pair.require_for_output(out, suffix, medial=medial)
+        require_for_output(out, suffix, medial=medial)
     job = dict(source=source, target=target, out=out, suffix=suffix, times=times, methods=methods, options=o, fps=fps,
                force=force, inputs=inputs, progress=progress)
     form = FORMS.get(suffix, write_one_file)

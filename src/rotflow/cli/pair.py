@@ -19,7 +19,6 @@ from ..notes import plural
 __all__ = [
     "PAIR_OPTIONS", "TIMES_OPTION", "OUTPUT_OPTIONS", "time_grid", "parse_times", "parse_key",
     "load_pair", "check_pair", "build_flow", "compare", "summaries", "is_medial", "check",
-    "require_for_output",
 ]
 
 #: Shapes smaller than this are refused: their squared distances are subnormal or underflow to 0.
@@ -435,27 +434,6 @@ def _in_space_of(a, source, k, path):
 
 def _title(source, target) -> str:
     return f"{Path(source).name} -> {Path(target).name}"
-
-
-#: The optional packages each output form needs (a file's format says its own: rotflow.io.formats), checked
-#: before any work so that a minimal install (numpy and scipy) is told at once which extra to add.
-_FORM_NEEDS = {".png": ("matplotlib",), ".gif": ("matplotlib", "imageio"), ".mp4": ("matplotlib", "imageio", "imageio_ffmpeg"),
-               ".html": ("plotly",), ".pvd": ("pyvista",)}
-#: What medial outputs need besides: the coarse boundary of a folder or .pvd is a .vtp, the smooth
-#: boundary of pictures and the viewer is subdivided by trimesh.
-_MEDIAL_NEEDS = {"": ("pyvista",), ".pvd": ("pyvista",), ".gif": ("trimesh",), ".mp4": ("trimesh",),
-                 ".html": ("trimesh",), ".png": ("trimesh",)}
-
-
-def require_for_output(out, suffix: str, fmt: str | None = None, medial: bool = False) -> None:
-    """Raise ImportError naming the extra to install if writing ``out`` needs a missing package."""
-    from .._optional import require
-    from ..io.formats import require_writer
-
-    needs = _FORM_NEEDS.get(suffix, ()) + (_MEDIAL_NEEDS.get(suffix, ()) if medial else ())
-    for module in dict.fromkeys(needs):
-        require(module, f"writing {out}")
-    require_writer(out, suffix, fmt or "")
 
 
 # -- the commands: arguments in, results printed ---------------------------------------------------

@@ -11,7 +11,7 @@ from ... import metrics, shapes, so2
 from ...correspondence import best_cyclic_shift
 from ...plot.drawing import closed_loop, pyplot
 from ...fit import fit_similarity
-from ...flow import RotationalFlow, StraightFlow
+from ...flow import RotationalFlow
 from ...interpolate import flow_between
 from ...so3 import matrix_from_axis_angle
 from . import measures
