@@ -23,7 +23,7 @@ How it runs, and why it never touches the working tree: the sources (``src/``, `
 instead) are extracted into a temporary directory; each mutant is written into that copy, tested
 with ``PYTHONPATH=<copy>/src`` and restored. With ``--kernels numpy`` (the default, setting
 ``ROTFLOW_KERNELS=numpy``) the runner imports the test run's third-party modules once and forks one
-child per mutant, which imports rotflow afresh and runs ``pytest -x -q -p no:cacheprovider
+child per mutant, which imports rotflow afresh and runs ``pytest -x -q -p no:cacheprovider -n 0
 --hypothesis-seed=0`` on the selection; this saves the 1-4 s of imports per mutant. With
 ``--kernels numba`` every mutant runs in a fresh interpreter with its own empty numba cache (a
 forked numba is not safe, and a cache keyed on the file's mtime could serve a stale compile), so
@@ -101,7 +101,7 @@ NUMBA_ONLY = [
     "tests/test_kernels.py::test_fused_kernels_equal_the_numpy_reference_for_every_option",
     "tests/test_frames.py::test_fused_horn_equals_the_numpy_reference",
 ]
-PYTEST_FLAGS = ["-x", "-q", "-p", "no:cacheprovider", "--hypothesis-seed=0", "--no-header"]
+PYTEST_FLAGS = ["-x", "-q", "-p", "no:cacheprovider", "-n", "0", "--hypothesis-seed=0", "--no-header"]  # -n 0: one process per mutant, not the suite's workers
 
 
 # -- mutants ------------------------------------------------------------------------------------
