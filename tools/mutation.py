@@ -13,10 +13,14 @@ Usage (from the repository root)::
     python tools/mutation.py --json out.json ...               # every mutant and its outcome
     python tools/mutation.py --rerun out.json --json after.json   # only the survivors of out.json
     python tools/mutation.py --kernels numba --sample 20 src/rotflow/kernels.py
+    python tools/mutation.py --package stats warp --package-sample 120 --json out.json   # score per package
 
 A module argument is ``PATH`` (its tests are looked up in :data:`DEFAULT_TESTS` by the end of the
 path) or ``PATH::PYTEST ARGUMENTS`` (shell-split; the module's own file is added for its doctests).
-``--sample N`` keeps N mutants per module, drawn uniformly with ``--seed`` (default 0).
+``--sample N`` keeps N mutants per module, drawn uniformly with ``--seed`` (default 0);
+``--package-sample N`` keeps N per package, shared among its modules in proportion to their mutants.
+``--package NAME`` runs every module of a package from :data:`DEFAULT_TESTS`; the run ends with the
+score per package (also under ``"packages"`` in the ``--json`` file).
 
 How it runs, and why it never touches the working tree: the sources (``src/``, ``tests/``,
 ``pyproject.toml``) of ``--rev`` (default HEAD; ``--working-tree`` copies the files as they are
@@ -68,10 +72,13 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 #: Test selection per module (matched on the end of the module's path), fastest first: with ``-x``
-#: a killed mutant stops at its first failure, a survivor runs everything.
+#: a killed mutant stops at its first failure, a survivor runs everything. Every module of
+#: src/rotflow has one; ``--package`` picks a package's modules from this table.
 DEFAULT_TESTS = {
+    # the method, at the root
     "rotflow/so2.py": "tests/test_so2_so3.py tests/test_mutation_kills.py tests/test_flow_contract.py",
     "rotflow/so3.py": "tests/test_so2_so3.py tests/test_mutation_kills.py tests/test_flow_contract.py",
+    "rotflow/se.py": "tests/test_stats_poses.py tests/test_stats_values.py tests/test_warp_values.py tests/test_warp_field.py",
     "rotflow/flow.py": "tests/test_flow_contract.py tests/test_mutation_kills.py tests/test_flow_2d.py",
     "rotflow/kernels.py": "tests/test_flow_contract.py tests/test_mutation_kills.py tests/test_kernels.py",
     "rotflow/_kernels/logarithm.py": "tests/test_so2_so3.py tests/test_flow_contract.py tests/test_mutation_kills.py tests/test_kernels.py",
@@ -81,16 +88,111 @@ DEFAULT_TESTS = {
     "rotflow/align.py": "tests/test_align_keys_correspondence.py tests/test_flow_contract.py tests/test_mutation_kills.py",
     "rotflow/keyframes.py": "tests/test_align_keys_correspondence.py tests/test_flow_contract.py tests/test_mutation_kills.py",
     "rotflow/metrics.py": "tests/test_metrics.py tests/test_flow_contract.py tests/test_mutation_kills.py",
+    "rotflow/correspondence.py": "tests/test_align_keys_correspondence.py tests/test_mutation_kills.py",
+    "rotflow/fit.py": "tests/test_frames.py tests/test_metrics.py tests/test_flow_2d.py",
+    "rotflow/frames.py": "tests/test_frames.py tests/test_smoothing.py tests/test_flow_contract.py",
+    "rotflow/neighbours.py": "tests/test_smoothing.py tests/test_kernels.py tests/test_flow_2d.py",
+    "rotflow/interpolate.py": "tests/test_flow_contract.py tests/test_frames.py tests/test_flow_3d.py",
+    "rotflow/protocol.py": "tests/test_flow_contract.py tests/test_core_hostile.py",
+    "rotflow/shapes.py": "tests/test_bad_input.py tests/test_flow_3d.py tests/test_flow_2d.py",
+    "rotflow/examples.py": "tests/test_cli.py -k demo",
+    "rotflow/_checks.py": "tests/test_mutation_kills.py tests/test_bad_input.py tests/test_core_hostile.py",
+    "rotflow/tolerances.py": "tests/test_flow_contract.py tests/test_frames.py tests/test_stats_values.py",
+    "rotflow/notes.py": "tests/test_layers.py tests/test_cli_grammar.py",
+    "rotflow/_optional.py": "tests/test_layers.py tests/test_minimal_install.py",
+    "rotflow/_process.py": "tests/test_hostile_outputs.py tests/test_check_hostile.py",
+    "rotflow/__init__.py": "tests/test_startup.py tests/test_layers.py",
+    "rotflow/__main__.py": "tests/test_startup.py",
+    # the libraries
+    "rotflow/medial/__init__.py": "tests/test_medial.py",
     "rotflow/medial/flow.py": "tests/test_flow_contract.py tests/test_mutation_kills.py tests/test_medial.py",
+    "rotflow/medial/boundary.py": "tests/test_medial.py tests/test_medial_pvd_spokes.py",
+    "rotflow/medial/frames.py": "tests/test_medial.py tests/test_medial_symmetry.py tests/test_stats_medial.py",
+    "rotflow/medial/model.py": "tests/test_medial.py tests/test_medial_io.py",
+    "rotflow/medial/outputs.py": "tests/test_cli_medial.py tests/test_viewer_browser.py",
+    "rotflow/medial/resample.py": "tests/test_medial_symmetry.py tests/test_srep_lattice_json.py",
+    "rotflow/medial/symmetry.py": "tests/test_medial_symmetry.py",
+    "rotflow/medial/synthetic.py": "tests/test_medial.py tests/test_stats_medial.py",
+    "rotflow/stats/__init__.py": "tests/test_stats_values.py",
+    "rotflow/stats/distance.py": "tests/test_stats_values.py tests/test_stats_shapes.py",
+    "rotflow/stats/medial.py": "tests/test_stats_values.py tests/test_stats_medial.py",
+    "rotflow/stats/medial_twists.py": "tests/test_stats_values.py tests/test_stats_medial.py",
+    "rotflow/stats/modes.py": "tests/test_stats_values.py tests/test_stats_shapes.py tests/test_stats_spread.py",
+    "rotflow/stats/poses.py": "tests/test_stats_values.py tests/test_stats_poses.py tests/test_stats_kernels.py",
+    "rotflow/stats/procrustes.py": "tests/test_stats_values.py tests/test_stats_shapes.py",
+    "rotflow/stats/shapes.py": "tests/test_stats_values.py tests/test_stats_shapes.py tests/test_stats_spread.py",
+    "rotflow/warp/__init__.py": "tests/test_warp_values.py",
+    "rotflow/warp/field.py": "tests/test_warp_values.py tests/test_warp_field.py",
+    "rotflow/warp/grid.py": "tests/test_warp_values.py tests/test_warp_resample.py",
+    "rotflow/warp/resample.py": "tests/test_warp_values.py tests/test_warp_resample.py",
+    "rotflow/warp/svf.py": "tests/test_warp_values.py tests/test_warp_field.py",
+    "rotflow/warp/voxelise.py": "tests/test_warp_values.py tests/test_warp_voxelise.py",
+    # files
+    "rotflow/io/__init__.py": "tests/test_io.py",
+    "rotflow/io/_quiet.py": "tests/test_io.py",
+    "rotflow/io/arrays.py": "tests/test_limits.py tests/test_io.py",
+    "rotflow/io/atomic.py": "tests/test_hostile_outputs.py tests/test_cohort_companions.py",
+    "rotflow/io/freesurfer.py": "tests/test_io_gifti_freesurfer.py",
+    "rotflow/io/gifti.py": "tests/test_io_gifti_freesurfer.py",
+    "rotflow/io/limits.py": "tests/test_limits.py tests/test_safety.py",
+    "rotflow/io/m3d.py": "tests/test_medial_io.py tests/test_srep_consumers.py",
+    "rotflow/io/medial.py": "tests/test_medial_io.py tests/test_medial.py",
+    "rotflow/io/meshfiles.py": "tests/test_io.py tests/test_limits.py",
+    "rotflow/io/nifti.py": "tests/test_io_nifti.py",
+    "rotflow/io/provenance.py": "tests/test_provenance.py",
+    "rotflow/io/series.py": "tests/test_series_point_data.py tests/test_velocities.py tests/test_cli_encoding.py",
+    "rotflow/io/shape.py": "tests/test_srep_lattice_json.py tests/test_io.py",
+    "rotflow/io/space.py": "tests/test_space.py",
+    "rotflow/io/srep_common.py": "tests/test_srep_lattice_json.py tests/test_srep_consumers.py",
+    "rotflow/io/srep_json.py": "tests/test_srep_lattice_json.py tests/test_medial_io.py",
+    "rotflow/io/srep_legacy.py": "tests/test_srep_consumers.py tests/test_medial_io.py",
+    "rotflow/io/srep_shanapy.py": "tests/test_srep_consumers.py",
+    "rotflow/io/vtk.py": "tests/test_vtk_legacy_form.py tests/test_series_point_data.py tests/test_io.py",
+    # pictures
+    "rotflow/plot/__init__.py": "tests/test_pictures.py",
+    "rotflow/plot/drawing.py": "tests/test_pictures.py",
+    "rotflow/plot/figures.py": "tests/test_pictures.py",
+    "rotflow/plot/slices.py": "tests/test_pictures.py",
+    "rotflow/plot/viewer.py": "tests/test_viewer_browser.py tests/test_pictures.py",
+    # the application
+    "rotflow/cli/__init__.py": "tests/test_startup.py tests/test_cli_grammar.py",
+    "rotflow/cli/main.py": "tests/test_cli_grammar.py tests/test_cli.py",
+    "rotflow/cli/pair.py": "tests/test_cli.py tests/test_io.py",
+    "rotflow/cli/stages.py": "tests/test_cli_verbose.py",
+    "rotflow/cli/batch.py": "tests/test_batch_record.py tests/test_batch.py",
+    "rotflow/cli/cohort.py": "tests/test_cli_cohort.py tests/test_cohort_companions.py",
+    "rotflow/cli/warp.py": "tests/test_cli_warp.py",
+    "rotflow/cli/reproduce/__init__.py": "tests/test_paper.py",
+    "rotflow/cli/reproduce/claims.py": "tests/test_paper.py",
+    "rotflow/cli/reproduce/frame_choice.py": "tests/test_frame_choice.py",
+    "rotflow/cli/reproduce/measures.py": "tests/test_paper.py",
+    "rotflow/cli/reproduce/paper.py": "tests/test_paper.py",
+    "rotflow/cli/reproduce/report.py": "tests/test_paper.py",
 }
-#: The core as it is now (kernels.py, the module before the refactor into _kernels/, stays in the
-#: table for runs at older revisions).
-DEFAULT_MODULES = ["src/" + k for k in DEFAULT_TESTS if k != "rotflow/kernels.py"]
+#: The core (kernels.py, the module before the refactor into _kernels/, stays in the table for runs
+#: at older revisions).
+CORE = ["so2", "so3", "flow", "_kernels/logarithm", "_kernels/helix", "_times", "turning", "align", "keyframes", "metrics",
+        "medial/flow"]
+DEFAULT_MODULES = ["src/rotflow/" + m + ".py" for m in CORE]
+
+
+def package_of(module: str) -> str:
+    """The package a module path belongs to: its folder under rotflow/ (``root`` for the top level)."""
+    parts = module.split("rotflow/", 1)[-1].split("/")
+    return parts[0] if len(parts) > 1 else "root"
+
+
+def package_modules(name: str) -> list[str]:
+    """The modules of package ``name`` (``root`` for the top level) that the table has."""
+    return ["src/" + k for k in DEFAULT_TESTS if k != "rotflow/kernels.py" and package_of(k) == name]
+
+
 #: Tests that only make sense with numba in use, deselected under ``--kernels numpy``.
 NUMBA_ONLY = [
     "tests/test_kernels.py::test_kernels_in_use",
     "tests/test_kernels.py::test_fused_kernels_equal_the_numpy_reference_for_every_option",
     "tests/test_frames.py::test_fused_horn_equals_the_numpy_reference",
+    "tests/test_stats_kernels.py::test_the_fused_barycentre_equals_the_numpy_reference",
 ]
 PYTEST_FLAGS = ["-x", "-q", "-p", "no:cacheprovider", "--hypothesis-seed=0", "--no-header"]
 
@@ -516,6 +618,35 @@ def _outcome(code: int | None) -> str:
     return "error"
 
 
+def _quotas(root: Path, specs: list, n: int) -> dict[str, int]:
+    """Mutants per module for ``--package-sample n``: each package's n shared in proportion to its modules' mutants."""
+    counts = {path: len(collect(root, path)) for path, _ in specs if (root / path).exists()}
+    out = {}
+    for pkg in {package_of(p) for p in counts}:
+        mods = [p for p in counts if package_of(p) == pkg]
+        total = sum(counts[p] for p in mods)
+        for p in mods:
+            out[p] = max(1, round(n * counts[p] / total)) if total > n else counts[p]
+    return out
+
+
+def by_package(modules: dict) -> dict:
+    """The modules' results summed per package (killed counts timeouts and errors too)."""
+    out: dict[str, dict] = {}
+    for path, v in modules.items():
+        p = out.setdefault(package_of(path), {"total": 0, "of": 0, "killed": 0, "survived": 0, "uncovered": 0, "modules": 0, "seconds": 0.0})
+        p["total"] += v["total"]
+        p["of"] += v["of"]
+        p["killed"] += v.get("killed", 0) + v.get("timeout", 0) + v.get("error", 0)
+        p["survived"] += v.get("survived", 0)
+        p["uncovered"] += v.get("uncovered", 0)
+        p["modules"] += 1
+        p["seconds"] += v["seconds"]
+    for p in out.values():
+        p["score"] = round(p["killed"] / p["total"], 4) if p["total"] else 1.0
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("modules", nargs="*", help="PATH or 'PATH::PYTEST ARGS' (default: the core modules)")
@@ -528,6 +659,10 @@ def main(argv=None) -> int:
     ap.add_argument("--kernels", choices=("numpy", "numba"), default="numpy")
     ap.add_argument("--fresh", action="store_true", help="a fresh interpreter per mutant (default under numba)")
     ap.add_argument("--sample", type=int, default=0, help="at most N mutants per module, uniformly drawn")
+    ap.add_argument("--package", nargs="*", default=[], metavar="NAME",
+                    help="every module of these packages (root, medial, collisions, stats, warp, _kernels, io, plot, cli)")
+    ap.add_argument("--package-sample", type=int, default=0, metavar="N",
+                    help="at most N mutants per package, shared among its modules in proportion to their mutants")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--only", nargs="*", default=None, help="only mutants whose id starts with one of these")
     ap.add_argument("--rerun", type=Path, help="only the survivors (and uncovered) of this earlier --json")
@@ -541,7 +676,10 @@ def main(argv=None) -> int:
 
     repo = Path(subprocess.run(["git", "rev-parse", "--show-toplevel"], capture_output=True, text=True, check=True).stdout.strip())
     specs = []
-    for arg in ns.modules or DEFAULT_MODULES:
+    chosen = list(ns.modules) + [m for p in ns.package for m in package_modules(p)]
+    if ns.package and not chosen:
+        ap.error(f"no modules in package(s) {ns.package}")
+    for arg in chosen or DEFAULT_MODULES:
         path, _, tests = arg.partition("::")
         if not tests:
             match = [v for k, v in DEFAULT_TESTS.items() if path.endswith(k)]
@@ -580,6 +718,7 @@ def main(argv=None) -> int:
         sys.path.insert(0, str(root / "src"))
         os.chdir(root)
         runner = Runner(root, ns.kernels, ns.fresh)
+        quota = _quotas(root, specs, ns.package_sample) if ns.package_sample else {}
         for path, tests in specs:
             if not (root / path).exists():
                 print(f"{path}: not in this revision, skipped", flush=True)
@@ -613,8 +752,9 @@ def main(argv=None) -> int:
             if ns.exclude_uncovered:
                 n_excluded = sum(not covered(m) for m in mutants)
                 mutants = [m for m in mutants if covered(m)]
-            if ns.sample and len(mutants) > ns.sample:
-                mutants = sorted(random.Random(f"{ns.seed}:{path}").sample(mutants, ns.sample), key=lambda m: (m.line, m.col))
+            keep = min(k for k in (ns.sample, quota.get(path, 0)) if k) if (ns.sample or quota.get(path)) else 0
+            if keep and len(mutants) > keep:
+                mutants = sorted(random.Random(f"{ns.seed}:{path}").sample(mutants, keep), key=lambda m: (m.line, m.col))
             timeout = 3 * base_secs + 10
             print(f"{path}: {len(mutants)} mutants (of {n_all}, {n_excluded} uncovered left out); baseline {base_secs:.1f}s; tests: {' '.join(tests)}", flush=True)
             counts: dict[str, int] = {}
@@ -644,6 +784,10 @@ def main(argv=None) -> int:
             if ns.json:  # after each module, so that a long run keeps what it has
                 ns.json.write_text(json.dumps(results, indent=1))
         if not ns.list:
+            results["packages"] = by_package(results["modules"])
+            for name, v in results["packages"].items():
+                print(f"package {name}: {v['killed']}/{v['total']} = {v['score']:.1%} (sampled {v['total']} of {v['of']} mutants, "
+                      f"{v['modules']} modules, {v['seconds']:.0f}s)")
             tot = sum(v["total"] for v in results["modules"].values())
             kil = sum(v.get("killed", 0) + v.get("timeout", 0) + v.get("error", 0) for v in results["modules"].values())
             print(f"TOTAL: {kil}/{tot} = {kil / max(tot, 1):.1%}")
