@@ -153,3 +153,105 @@ def test_medial_means_default_rho_is_the_size_of_hubs_and_spoke_ends():
     mean = mean_medial([a, bend_model(a, 0.2), bend_model(a, -0.1)])
     modes = principal_modes(mean)
     assert np.isclose(modes.rho, size(model_points(mean.model)), rtol=1e-15)
+
+
+# -- the examples of the private helpers, as tests ------------------------------------------------
+def test_barycentre_of_two_translations_is_their_midpoint():
+    from rotflow.stats.poses import barycentre
+
+    x = np.array([[[0.0, 0.0]], [[2.0, 0.0]]])
+    m, r = barycentre(x, np.broadcast_to(np.eye(2), (2, 1, 2, 2)), np.full((2, 1), 0.5))
+    assert m.tolist() == [[1.0, 0.0]]
+    assert np.array_equal(r, np.eye(2)[None])
+
+
+def test_member_rotations_fit_each_member_at_once():
+    from rotflow.neighbours import polyline_edges, rings_and_edges
+    from rotflow.stats.shapes import member_rotations
+
+    a = shapes.ellipse(16)
+    e = polyline_edges(16, closed=True)
+    rings = rings_and_edges(e[:, 0], e[:, 1], 16)[0]
+    rot = member_rotations(a, np.stack([a, so2.rotate(0.3, a)]), rings)
+    assert rot.shape == (2, 16, 2, 2)
+    np.testing.assert_allclose(so2.angle_from_matrix(rot[1]), 0.3, atol=1e-12)
+    np.testing.assert_allclose(rot[0], np.broadcast_to(np.eye(2), (16, 2, 2)), atol=1e-12)
+
+
+def test_sphere_mean_is_the_arc_midpoint_and_refuses_opposite_spokes():
+    from rotflow.stats.medial import sphere_mean
+
+    u = np.array([[[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]]])
+    np.testing.assert_allclose(sphere_mean(u, np.array([0.5, 0.5])), [[np.sqrt(0.5), np.sqrt(0.5), 0.0]], atol=1e-12)
+    # weights 3:1: a quarter of the arc from the first
+    np.testing.assert_allclose(sphere_mean(u, np.array([0.75, 0.25])), [[np.cos(np.pi / 8), np.sin(np.pi / 8), 0.0]], atol=1e-12)
+    with pytest.raises(ValueError, match="90 degrees or more from the mean direction"):
+        sphere_mean(np.array([[[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]], [[-1.0, 0.0, 0.0]], [[0.0, -0.9, 0.436]]]), np.full(4, 0.25))
+
+
+def test_medial_stacks_points_and_frames():
+    from rotflow.stats.medial import model_points, moved, stack, stack_frames, stack_points
+
+    m = ellipsoid_model(3, 5)
+    assert model_points(m).shape == (3 * m.n_atoms + len(m.crest_atoms), 3)
+    c = stack([m, bend_model(m, 0.3)])
+    assert c["crest_dirs"].shape == (2, 12, 3) and c["hubs"].shape == (2, 15, 3)
+    assert np.array_equal(moved(c, identity(2, 3))["hubs"], c["hubs"])
+    assert np.array_equal(stack_points(stack([m]))[0], model_points(m))
+    assert stack_frames(m, stack([m, m])).shape == (2, 15, 3, 3)
+    # a similarity moves points, turns directions and scales lengths as MedialModel.transformed does
+    r = so3.matrix_from_axis_angle(np.array([0.0, 0.6, 0.8]), 0.9)
+    sims = Similarity(np.array([2.0]), r[None], np.array([[1.0, -2.0, 0.5]]))
+    out = moved(stack([m]), sims)
+    want = m.transformed(r, (1.0, -2.0, 0.5), scale=2.0)
+    np.testing.assert_allclose(stack_points(out)[0], model_points(want), atol=1e-12)
+    np.testing.assert_allclose(out["up_dirs"][0], want.up_dirs, atol=1e-12)
+    np.testing.assert_allclose(out["crest_lengths"][0], want.crest_lengths, atol=1e-12)
+
+
+def test_medial_parts_and_scale():
+    from rotflow.stats.medial_twists import medial_parts, medial_scale
+
+    parts = medial_parts(15, 12)
+    assert parts["omega"][0] == slice(0, 45) and parts["offsets"][1] == (12, 3)
+    assert parts["velocity"][0] == slice(45, 90) and parts["velocity"][2] is False
+    assert parts["crest_log"] == (slice(45 * 4 + 36 + 30, 45 * 4 + 36 + 42), (12,), True)
+    assert parts["offsets"][0].stop == 15 * 3 * 4 + 12 * 3 + 15 * 2 + 12 + 12 * 3
+    scale = medial_scale(ellipsoid_model(2, 2), 2.0)
+    p = medial_parts(4, len(ellipsoid_model(2, 2).crest_atoms))
+    np.testing.assert_allclose(scale[p["omega"][0]], 1.0)  # rho / sqrt(4)
+    np.testing.assert_allclose(scale[p["velocity"][0]], 0.5)  # 1 / sqrt(4)
+    np.testing.assert_allclose(scale[p["up_log"][0]], 1.0)
+    with pytest.raises(ValueError, match="rho: expected a positive length"):
+        medial_scale(ellipsoid_model(2, 2), 0.0)
+
+
+def test_medial_distance_default_rho_is_the_rms_of_both_sizes():
+    from rotflow.stats import medial_distance
+    from rotflow.stats.medial import model_points
+
+    a = ellipsoid_model(3, 5)
+    b = bend_model(a, 0.4).transformed(np.eye(3), scale=1.5)
+    rho = np.sqrt(0.5 * (size(model_points(a)) ** 2 + size(model_points(b)) ** 2))
+    assert np.isclose(medial_distance(a, b), medial_distance(a, b, rho=rho), rtol=1e-14)
+    assert not np.isclose(medial_distance(a, b), medial_distance(a, b, rho=size(model_points(a))), rtol=1e-6)
+    assert np.isclose(medial_distance(a, a.transformed(np.eye(3), (3.0, 4.0, 0.0))), 5.0, rtol=1e-12)
+
+
+def test_pca_rows_of_two_and_three_members():
+    from rotflow.stats.modes import pca_rows
+
+    axes, sd, explained, scores, offset = pca_rows([[1.0, 0.0], [-1.0, 0.0]], np.array([0.5, 0.5]))
+    assert axes.tolist() == [[1.0, 0.0]] and np.allclose(sd, [1.0]) and np.allclose(scores, [[1.0], [-1.0]])
+    assert explained.tolist() == [1.0] and offset.tolist() == [0.0, 0.0]
+    # the sign: the largest coordinate positive, whatever the SVD returns
+    axes, sd, explained, scores, offset = pca_rows([[0.0, -3.0], [0.0, 3.0], [1.0, 0.0]], np.full(3, 1 / 3))
+    assert axes.shape == (2, 2) and axes[0, 1] > 0 and axes[1, 0] > 0
+    np.testing.assert_allclose(offset, [1 / 3, 0.0], atol=1e-15)
+    np.testing.assert_allclose(sd, [np.sqrt(6.0), np.sqrt(2 / 9)], rtol=1e-12)
+    np.testing.assert_allclose(explained, [6.0 / (6.0 + 2 / 9), (2 / 9) / (6.0 + 2 / 9)], rtol=1e-12)
+    np.testing.assert_allclose(scores[:, 0], [-3.0 / np.sqrt(6.0), 3.0 / np.sqrt(6.0), 0.0], atol=1e-12)
+    assert len(pca_rows([[0.0, -3.0], [0.0, 3.0], [1.0, 0.0]], np.full(3, 1 / 3), n_modes=1)[1]) == 1
+    for bad in (0, 3, 1.5):
+        with pytest.raises(ValueError, match="n_modes: expected 1 to 2"):
+            pca_rows([[0.0, -3.0], [0.0, 3.0], [1.0, 0.0]], np.full(3, 1 / 3), n_modes=bad)

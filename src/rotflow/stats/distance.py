@@ -1,19 +1,11 @@
 """A distance between shapes from their rotational flows.
 
-Each oriented point's flow is a helix (an arc in 2D) of length ``L_i``, turning its frame by ``phi_i``.
-The flow distance combines them with a length scale ``rho``:
-
-    d^2 = mean_i (L_i^2 + rho^2 phi_i^2)
-
-``rho phi`` is the arc a point at distance ``rho`` from the axis travels while the frame turns, so both
-terms are lengths. The default ``rho`` is the shapes' size: the root mean square distance of the
-points from their centroid, averaged (in squares) over the two shapes, or over a whole cohort for a
-distance matrix, so that one matrix uses one scale.
-
-Properties (tested): symmetric (the flow from S[1] to S[0] is the same helix backwards), zero only for
-equal poses, unchanged by a rigid motion applied to both shapes, and scaled by ``s`` when both are
-scaled by ``s``. It is not a metric: no bi-invariant metric exists on SE(3), and the triangle
-inequality can fail; docs/statistics.md reports how often on the cohorts.
+Each oriented point's flow is a helix (an arc in 2D) of length ``L_i`` turning its frame by ``phi_i``;
+with a length scale ``rho``, ``d^2 = mean_i (L_i^2 + rho^2 phi_i^2)`` (``rho phi`` is the arc a point at
+distance ``rho`` from the axis travels, so both terms are lengths). The default ``rho`` is the shapes'
+size, the RMS distance of the points from their centroid averaged in squares over the two shapes (or a
+whole cohort, so that one matrix uses one scale). Symmetric, zero only for equal poses, rigid-invariant
+and scaled with the shapes; not a metric (no bi-invariant metric exists on SE(3)).
 """
 
 from __future__ import annotations
@@ -22,36 +14,19 @@ import numpy as np
 
 from .. import se
 
-__all__ = ["path_lengths", "flow_distance", "size", "distance_from_lengths"]
+__all__ = ["path_lengths", "flow_distance"]
 
 
 def size(points) -> float:
-    """Root mean square distance of the points from their centroid.
-
-    Parameters
-    ----------
-    points : array_like, shape (..., n, d)
-        One shape, or a stack of shapes (the result is then the root mean square over all of them).
-
-    Returns
-    -------
-    float
-
-    Examples
-    --------
-    >>> size([[1.0, 0.0], [-1.0, 0.0]])
-    1.0
-    """
+    """Root mean square distance of the points ``(..., n, d)`` from their centroid (over a whole stack)."""
     p = np.asarray(points, dtype=np.float64)
     c = p - p.mean(axis=-2, keepdims=True)
     return float(np.sqrt(np.mean(np.sum(c * c, axis=-1))))
 
 
 def path_lengths(points0, frames0, points1, frames1) -> tuple[np.ndarray, np.ndarray]:
-    """Per oriented point, the length of its rotational-flow path and the angle its frame turns.
-
-    With the twist ``(omega, v) = log(g1 g0^-1)`` the point moves at the constant speed
-    ``|omega x x0 + v|`` for unit time, so that is the helix's (arc's) length; the angle is ``|omega|``.
+    """Per oriented point, the length ``|omega x x0 + v|`` of its rotational-flow path and the angle ``|omega|``
+    its frame turns, ``(omega, v) = log(g1 g0^-1)``.
 
     Parameters
     ----------
@@ -86,30 +61,8 @@ def path_lengths(points0, frames0, points1, frames1) -> tuple[np.ndarray, np.nda
 
 
 def distance_from_lengths(lengths, angles, rho: float, weights=None) -> float:
-    """``sqrt(mean_i (L_i^2 + rho^2 phi_i^2))``, optionally weighted per point.
-
-    Parameters
-    ----------
-    lengths, angles : array_like, shape (n,)
-        From :func:`path_lengths`.
-    rho : float
-        The length scale of a radian (non-negative).
-    weights : array_like, shape (n,), optional
-        Non-negative point weights (for example vertex areas); equal by default.
-
-    Returns
-    -------
-    float
-
-    Raises
-    ------
-    ValueError
-        If ``rho`` is negative or not finite.
-
-    Examples
-    --------
-    >>> distance_from_lengths([3.0, 3.0], [0.0, 0.0], rho=1.0)
-    3.0
+    """``sqrt(mean_i (L_i^2 + rho^2 phi_i^2))``, optionally weighted per point; ``rho`` must be a
+    non-negative finite length.
     """
     if not (np.isfinite(rho) and rho >= 0):
         raise ValueError(f"rho: expected a non-negative length, got {rho}")

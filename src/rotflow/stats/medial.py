@@ -1,16 +1,10 @@
 """The mean of a cohort of medial models (m-reps, s-reps), consistent with their interpolation.
 
-:class:`~rotflow.medial.flow.MedialFlow` moves the hubs with their section 2.3 frames along rotational
-flows, turns each spoke's direction in its hub's frame along the great circle, interpolates lengths
-geometrically and crest offsets (in the frame) linearly. The mean does the same in the mean's sense:
-
-* hubs and frames: the exponential barycentre of the hub poses (:func:`rotflow.stats.frechet_mean`);
-* spoke directions: in each member's hub frame, the Fréchet (Karcher) mean on the unit sphere,
-  mapped out by the mean frame;
-* spoke lengths: the geometric mean; crest offsets: the mean in the frame.
-
-So the mean of two models is ``MedialFlow(a, b).model(0.5)``. Models are aligned, if asked, by their
-hubs and spoke ends (:mod:`rotflow.stats.procrustes`).
+As :class:`~rotflow.medial.flow.MedialFlow` interpolates, the mean takes the exponential barycentre of
+the hub poses with their frames (:func:`rotflow.stats.frechet_mean`), the spherical Fréchet mean of
+each spoke direction in its hub frame, the geometric mean of lengths and the mean crest offset in the
+frame; so the mean of two models is ``MedialFlow(a, b).model(0.5)``. Models are aligned, if asked, by
+their hubs and spoke ends (:mod:`rotflow.stats.procrustes`).
 """
 
 from __future__ import annotations
@@ -23,12 +17,11 @@ from .poses import barycentre, one_uniqueness_warning, cohort_weights
 from ..notes import plural
 from .procrustes import procrustes
 
-__all__ = ["MedialMean", "mean_medial", "sphere_mean", "model_points", "FIELDS", "stack", "moved", "stack_points",
-           "stack_frames"]
+__all__ = ["MedialMean", "mean_medial"]
 
 
 class MedialMean(NamedTuple):
-    """The mean model of a cohort and what it was computed from.
+    """The mean model of a cohort and what it was computed from (:func:`mean_medial`).
 
     Examples
     --------
@@ -49,35 +42,8 @@ class MedialMean(NamedTuple):
 
 
 def sphere_mean(vectors, weights, *, tol: float = 1e-13, max_iter: int = 100) -> np.ndarray:
-    """The weighted Fréchet mean on the unit sphere of each column of unit vectors.
-
-    Parameters
-    ----------
-    vectors : array_like, shape (k, m, 3)
-        Unit vectors of k members at m places.
-    weights : array_like, shape (k,)
-        Non-negative weights summing to 1.
-    tol : float
-        Convergence of the mean's equation ``sum_k w_k log_mu(u_k) = 0`` (radians).
-    max_iter : int
-
-    Returns
-    -------
-    ndarray, shape (m, 3)
-        Unit vectors; for two members the midpoint of their great-circle arc.
-
-    Raises
-    ------
-    ValueError
-        If some place's vectors are not within 90 degrees of their mean (no unique mean), or no
-        convergence.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> u = np.array([[[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]]])
-    >>> sphere_mean(u, np.array([0.5, 0.5])).round(12).tolist()
-    [[0.707106781187, 0.707106781187, 0.0]]
+    """The weighted Fréchet mean on the unit sphere of each column of ``vectors (k, m, 3)``, to ``tol``
+    radians; refused when a member is 90 degrees or more from the mean (no unique mean).
     """
     u = np.asarray(vectors, dtype=np.float64)
     w = np.asarray(weights, dtype=np.float64)
@@ -108,23 +74,7 @@ def sphere_mean(vectors, weights, *, tol: float = 1e-13, max_iter: int = 100) ->
 
 
 def model_points(model) -> np.ndarray:
-    """The points by which a medial model is aligned: hubs, then up, down and crest spoke ends.
-
-    Parameters
-    ----------
-    model : MedialModel
-
-    Returns
-    -------
-    ndarray, shape (3 n + m, 3)
-
-    Examples
-    --------
-    >>> from rotflow.medial import ellipsoid_model
-    >>> m = ellipsoid_model(3, 5)
-    >>> model_points(m).shape == (3 * m.n_atoms + len(m.crest_atoms), 3)
-    True
-    """
+    """The points ``(3 n + m, 3)`` by which a medial model is aligned: hubs, then up, down and crest spoke ends."""
     return np.concatenate([model.hubs, model.up_ends(), model.down_ends(), model.crest_ends()])
 
 
@@ -133,50 +83,13 @@ FIELDS = ("hubs", "up_dirs", "down_dirs", "crest_dirs", "up_lengths", "down_leng
 
 
 def stack(models) -> dict:
-    """The members' :data:`FIELDS` stacked: ``{"hubs": (k, n, 3), ..., "crest_lengths": (k, m)}``.
-
-    Parameters
-    ----------
-    models : sequence of MedialModel
-        Of one structure, in one crest order.
-
-    Returns
-    -------
-    dict of ndarray
-
-    Examples
-    --------
-    >>> from rotflow.medial import bend_model, ellipsoid_model
-    >>> a = ellipsoid_model(3, 5)
-    >>> stack([a, bend_model(a, 0.3)])["crest_dirs"].shape
-    (2, 12, 3)
-    """
+    """The members' :data:`FIELDS` stacked with a leading member axis (one structure, one crest order)."""
     return {f: np.stack([getattr(m, f) for m in models]) for f in FIELDS}
 
 
 def moved(cohort: dict, sims) -> dict:
-    """The stacked members moved by a batch of similarities ``x -> s R x + t`` (as
-    :meth:`MedialModel.transformed` moves one model: points move, directions turn, lengths scale).
-
-    Parameters
-    ----------
-    cohort : dict of ndarray
-        From :func:`stack`.
-    sims : Similarity
-        Batch ``(k,)``.
-
-    Returns
-    -------
-    dict of ndarray
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from rotflow.medial import ellipsoid_model
-    >>> from rotflow.stats.procrustes import identity
-    >>> c = stack([ellipsoid_model(3, 5)])
-    >>> bool(np.array_equal(moved(c, identity(1, 3))["hubs"], c["hubs"]))
-    True
+    """The stacked members moved by a batch of similarities, as :meth:`MedialModel.transformed` moves one
+    model (points move, directions turn, lengths scale).
     """
     r, t, sc = sims.rotation, sims.translation, np.asarray(sims.scale, dtype=np.float64).reshape(-1)
     turn = lambda v: np.einsum("kij,kmj->kmi", r, v)  # noqa: E731
@@ -189,24 +102,7 @@ def moved(cohort: dict, sims) -> dict:
 
 
 def stack_points(cohort: dict) -> np.ndarray:
-    """:func:`model_points` of every stacked member: ``(k, 3 n + m, 3)``.
-
-    Parameters
-    ----------
-    cohort : dict of ndarray
-        From :func:`stack` (or one model's fields with a leading axis).
-
-    Returns
-    -------
-    ndarray
-
-    Examples
-    --------
-    >>> from rotflow.medial import ellipsoid_model
-    >>> m = ellipsoid_model(3, 5)
-    >>> bool((stack_points(stack([m]))[0] == model_points(m)).all())
-    True
-    """
+    """:func:`model_points` of every stacked member: ``(k, 3 n + m, 3)``."""
     h = cohort["hubs"]
     return np.concatenate([h, h + cohort["up_lengths"][..., None] * cohort["up_dirs"],
                            h + cohort["down_lengths"][..., None] * cohort["down_dirs"],
@@ -214,25 +110,7 @@ def stack_points(cohort: dict) -> np.ndarray:
 
 
 def stack_frames(first, cohort: dict) -> np.ndarray:
-    """The members' medial frames ``(k, n, 3, 3)`` (:func:`rotflow.medial.frames.medial_frames_stack`).
-
-    Parameters
-    ----------
-    first : MedialModel
-        A model of the cohort's structure.
-    cohort : dict of ndarray
-
-    Returns
-    -------
-    ndarray
-
-    Examples
-    --------
-    >>> from rotflow.medial import ellipsoid_model
-    >>> m = ellipsoid_model(3, 5)
-    >>> stack_frames(m, stack([m, m])).shape
-    (2, 15, 3, 3)
-    """
+    """The stacked members' medial frames ``(k, n, 3, 3)`` (:func:`rotflow.medial.frames.medial_frames_stack`)."""
     from ..medial.frames import medial_frames_stack
 
     return medial_frames_stack(first, cohort["hubs"], cohort["up_dirs"], cohort["down_dirs"],

@@ -1,37 +1,18 @@
 """Medial models as vectors at a base model: the coordinates in which MedialFlow moves on straight lines.
 
-:class:`~rotflow.medial.MedialFlow` from a base model ``B`` (hub poses ``M_i = (R_i, m_i)``) to a
-model ``A`` (hub poses ``g_i``) moves each hub pose along ``exp(t xi_i) M_i``, ``xi_i = log(g_i M_i^-1)``;
-each spoke's direction, in its hub's frame, along the great circle from ``mu = R^T u_B`` to
-``R_A^T u_A``; each length geometrically; each crest offset (the crest base less the hub, in the frame)
-linearly. The *medial twist* of ``A`` at ``B`` collects the initial velocities of those paths:
-
-* per atom, ``omega_i`` (radians) and ``u_i = omega_i x m_i + v_i``, the hub's initial velocity
-  (a length: the length of its helix);
-* per spoke (up, down, crest), ``log_mu(R_A^T u_A)``: the tangent vector at ``mu`` on the unit sphere,
-  in the frame's coordinates (3 numbers orthogonal to ``mu``, of norm the spoke's turning angle),
-  and ``log(l_A / l_B)``;
-* per crest spoke, the offset's change ``o_A - o_B`` (a length, in the frame).
-
-Along the flow, with the flow's own (interpolated) hub frames, every one of these grows linearly in
-``t``: the flow is the straight line ``t y`` from 0 to ``y``. Multiplying angles and log ratios by a
-length scale ``rho`` makes every coordinate a length; dividing by ``sqrt(n)`` (atoms) makes the
-squared norm a mean per atom:
+The *medial twist* of a model ``A`` at a base ``B`` collects the initial velocities of
+:class:`~rotflow.medial.MedialFlow`'s paths from ``B`` to ``A``: per atom the hub's ``omega_i`` (radians)
+and ``u_i = omega_i x m_i + v_i`` (a length), per spoke ``log_mu(R_A^T u_A)`` on the unit sphere in the
+hub frame and ``log(l_A / l_B)``, per crest spoke the offset's change in the frame. Along the flow each
+grows linearly in ``t``. Scaled (``rho`` on angles and log ratios, all over ``sqrt(n)``) the squared
+norm is
 
     |y|^2 = (1/n) [ sum_atoms (L_i^2 + rho^2 phi_i^2)
                     + rho^2 sum_spokes (theta_s^2 + log^2(l_A / l_B)) + sum_crest |o_A - o_B|^2 ]
 
-with ``L_i`` the hub's helix length, ``phi_i`` its frame's turn, ``theta_s`` a spoke's turn in its
-frame. :func:`medial_distance` is that norm with ``B = a`` and ``A = b``. Its properties: symmetric
-(the hub helices are the same paths backwards, the spokes' arcs the same arcs, the log ratios and
-offsets change sign), zero only for equal models (``rho > 0``), unchanged by a rigid motion of both
-(everything is a length of a path or is measured in the frames), scaled by ``s`` with both models
-and ``rho``. Like the flow distance of meshes it is not a metric (no bi-invariant metric on SE(3)).
-
-The mean of :func:`rotflow.stats.mean_medial` is where the members' medial twists sum to zero (hub
-barycentre, spokes' Karcher means, geometric lengths, mean offsets), so the principal modes of a
-medial cohort are the PCA of these vectors at the mean (:func:`rotflow.stats.principal_modes`), and a
-vector maps back to a model exactly (:func:`medial_from_twists`).
+:func:`medial_distance` is that norm (symmetric, zero only for equal models, rigid-invariant, scaled
+with the models; not a metric). The PCA of these vectors at the mean gives a medial cohort's modes, and
+:func:`medial_from_twists` maps a vector back to a model exactly.
 """
 
 from __future__ import annotations
@@ -43,28 +24,13 @@ from ..tolerances import TOL
 from .. import se
 from .distance import size
 
-__all__ = ["medial_twists", "medial_from_twists", "medial_scale", "medial_distance", "medial_parts"]
+__all__ = ["medial_twists", "medial_from_twists", "medial_distance"]
 
 
 def medial_parts(n: int, m: int) -> dict:
-    """Slices of the parts of a medial twist vector of ``n`` atoms and ``m`` crest spokes.
-
-    Parameters
-    ----------
-    n, m : int
-
-    Returns
-    -------
-    dict of (slice, shape, is_angle)
-        ``"omega"`` (n, 3), ``"velocity"`` (n, 3), ``"up"``, ``"down"`` (n, 3), ``"crest"`` (m, 3)
-        tangent vectors, ``"up_log"``, ``"down_log"`` (n,), ``"crest_log"`` (m,), ``"offsets"``
-        (m, 3); ``is_angle``: radians or log ratios (scaled by rho), else lengths.
-
-    Examples
-    --------
-    >>> parts = medial_parts(15, 12)
-    >>> parts["omega"][0], parts["offsets"][1]
-    (slice(0, 45, None), (12, 3))
+    """Slices ``{name: (slice, shape, is_angle)}`` of the parts of a medial twist vector of ``n`` atoms and
+    ``m`` crest spokes, in order omega, velocity, up, down, crest, up_log, down_log, crest_log, offsets
+    (``is_angle``: radians or log ratios, scaled by rho).
     """
     shapes = [("omega", (n, 3), True), ("velocity", (n, 3), False), ("up", (n, 3), True), ("down", (n, 3), True),
               ("crest", (m, 3), True), ("up_log", (n,), True), ("down_log", (n,), True), ("crest_log", (m,), True),
@@ -78,30 +44,8 @@ def medial_parts(n: int, m: int) -> dict:
 
 
 def medial_scale(base, rho: float) -> np.ndarray:
-    """The factors ``(p,)`` that turn a medial twist vector into lengths per atom: ``rho`` on angles
-    and log ratios, 1 on lengths, all over ``sqrt(n)``.
-
-    Parameters
-    ----------
-    base : MedialModel
-        A model of the structure.
-    rho : float
-        The length scale of a radian (positive).
-
-    Returns
-    -------
-    ndarray, shape (p,)
-
-    Raises
-    ------
-    ValueError
-        If ``rho`` is not a positive finite length.
-
-    Examples
-    --------
-    >>> from rotflow.medial import ellipsoid_model
-    >>> medial_scale(ellipsoid_model(2, 2), 2.0)[:2].tolist()  # omega's coordinates: rho / sqrt(4)
-    [1.0, 1.0]
+    """The factors ``(p,)`` that turn a medial twist vector into lengths per atom: ``rho`` on angles and
+    log ratios, 1 on lengths, all over ``sqrt(n)``; ``rho`` must be a positive finite length.
     """
     if not (np.isfinite(rho) and rho > 0):
         raise ValueError(f"rho: expected a positive length, got {rho}")
@@ -207,10 +151,6 @@ def medial_twists(base, models, *, base_frames=None, frames=None) -> np.ndarray:
 def medial_from_twists(base, twists, *, base_frames=None):
     """The model a medial twist vector stands for at ``base``: the inverse of :func:`medial_twists`.
 
-    Each hub pose is ``exp(xi_i) M_i`` (with ``v_i = u_i - omega_i x m_i``), each spoke direction
-    ``exp_mu`` of its tangent vector mapped out by the new hub frame, each length ``l_B exp(log)``,
-    each crest base the new hub plus the frame times ``o_B + d o``.
-
     Parameters
     ----------
     base : MedialModel
@@ -259,13 +199,7 @@ def medial_from_twists(base, twists, *, base_frames=None):
 
 
 def medial_distance(a, b, rho: float | None = None) -> float:
-    """The distance of two medial models along the MedialFlow from ``a`` to ``b`` (see the module).
-
-    ``d(a, b) = |y|`` with ``y`` the medial twist of ``b`` at ``a`` scaled into lengths per atom:
-    ``d^2 = (1/n) [sum_atoms (L_i^2 + rho^2 phi_i^2) + rho^2 sum_spokes (theta_s^2 + log^2(l_b / l_a))
-    + sum_crest |o_b - o_a|^2]``. It is the length of the MedialFlow's path in these coordinates
-    (a straight line), and symmetric, zero only for equal models, invariant under a common rigid
-    motion, scaled with the models.
+    """The distance of two medial models: the scaled norm of ``b``'s medial twist at ``a`` (see the module).
 
     Parameters
     ----------

@@ -1,22 +1,12 @@
 """Principal modes of a cohort: PCA of the members' twists at the mean, for meshes and medial models.
 
-Each member is a vector at the mean, in length units, on which one PCA runs (:func:`pca_rows`):
-
-* shapes (:func:`rotflow.stats.mean_shape`): per point the twist ``xi_ki = (omega, v) = log(g_ki M_i^-1)``
-  (the initial velocity of the rotational flow from the mean) as ``(rho omega, omega x m_i + v)``
-  (``theta J m_i + v`` in 2D): the frame's turn times the length scale ``rho`` and the velocity of
-  the mean's point, whose length is that of the point's helix. Divided by ``sqrt(n)``, the squared
-  norm of a member's row is the mean over points of ``L_i^2 + rho^2 phi_i^2``: the squared flow
-  distance from the mean (:func:`rotflow.stats.flow_distance`), and the rows do not change under a
-  rigid motion of the cohort;
-* medial models (:func:`rotflow.stats.mean_medial`): the medial twist vectors of
-  :mod:`rotflow.stats.medial_twists` (hub twists, spoke directions' logarithms on the sphere in the
-  hub frames, log length ratios, crest offsets), scaled the same way (:func:`medial_scale`).
-
-The modes are the principal axes, ``sd`` their standard deviations (over the k members, with the
-weights of the mean; squared lengths per point or atom); a shape ``c`` standard deviations along
-mode ``j`` is the flow from the mean along ``c sd_j`` times the mode: per point ``exp(c sd_j xi_j) M``
-for shapes, :func:`medial_from_twists` for medial models (a :class:`~rotflow.medial.MedialModel`).
+Each member is a row of lengths at the mean, on which one PCA runs (:func:`pca_rows`): for shapes per
+point ``(rho omega, omega x m_i + v) / sqrt(n)`` from the twist ``log(g_ki M_i^-1)`` (``theta J m_i + v``
+in 2D), whose squared norm is the squared flow distance from the mean
+(:func:`rotflow.stats.flow_distance`); for medial models the scaled medial twist vectors of
+:mod:`rotflow.stats.medial_twists`. ``sd`` are the standard deviations over the members with the mean's
+weights; a shape ``c`` standard deviations along mode ``j`` is the flow from the mean along
+``c sd_j`` times the mode.
 """
 
 from __future__ import annotations
@@ -28,7 +18,7 @@ import numpy as np
 from .. import se
 from .distance import size
 
-__all__ = ["Modes", "principal_modes", "mode_shape", "reconstruct", "pca_rows"]
+__all__ = ["Modes", "principal_modes", "mode_shape", "reconstruct"]
 
 
 class Modes(NamedTuple):
@@ -112,39 +102,9 @@ def _default_rho(mean) -> float:
 
 
 def pca_rows(rows, weights, n_modes: int | None = None):
-    """The weighted PCA of members' rows (lengths): the one path of meshes' and medial models' modes.
-
-    Parameters
-    ----------
-    rows : array_like, shape (k, p)
-        One row per member, in length units.
-    weights : array_like, shape (k,)
-        Normalised member weights.
-    n_modes : int, optional
-        Modes to keep; default all with non-zero variance (at most k - 1).
-
-    Returns
-    -------
-    axes : ndarray, shape (K, p)
-        Orthonormal principal axes, each with its largest coordinate positive.
-    sd : ndarray, shape (K,)
-    explained : ndarray, shape (K,)
-    scores : ndarray, shape (k, K)
-        In standard deviations.
-    offset : ndarray, shape (p,)
-        The weighted mean row.
-
-    Raises
-    ------
-    ValueError
-        If ``n_modes`` is not a positive integer or exceeds the members less one.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> axes, sd, explained, scores, offset = pca_rows([[1.0, 0.0], [-1.0, 0.0]], np.array([0.5, 0.5]))
-    >>> axes.tolist(), sd.round(12).tolist(), scores.round(12).tolist()
-    ([[1.0, 0.0]], [1.0], [[1.0], [-1.0]])
+    """The weighted PCA ``(axes (K, p), sd, explained, scores (k, K), offset (p,))`` of members' rows
+    (lengths): orthonormal axes, each with its largest coordinate positive, scores in standard deviations,
+    the offset the weighted mean row; ``n_modes`` defaults to every mode with variance (at most k - 1).
     """
     y = np.asarray(rows, dtype=np.float64)
     w = np.asarray(weights, dtype=np.float64)

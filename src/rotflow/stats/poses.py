@@ -1,23 +1,10 @@
 """The mean of oriented points: the exponential (bi-invariant) barycentre of poses in SE(d).
 
-Per oriented point, the rotational flow from ``M`` to ``g`` is ``exp(t log(g M^-1)) M``
-(:mod:`rotflow.se`), so ``log(g M^-1)`` is the flow's initial velocity. The mean ``M`` of
-members ``g_k`` with weights ``w_k`` is where those velocities cancel:
-
-    sum_k w_k log(g_k M^-1) = 0
-
-(equivalently ``sum_k w_k log(M^-1 g_k) = 0``: the equation is invariant under left and right rigid
-motions, so the mean moves with the cohort). It is found by the fixed-point iteration
-``M <- exp(sum_k w_k log(g_k M^-1)) M`` from the chordal mean, run per point to convergence by
-the fused kernel :func:`rotflow._kernels.barycentre` (numba, all cores; its numpy reference,
-vectorised over the points, under ``ROTFLOW_KERNELS=numpy``).
-
-The mean is guaranteed unique when every member is less than 90 degrees (in rotation) from it. That
-condition is sufficient, not necessary: cohorts with a few members beyond it (frames scattered by
-rotation vectors of 0.5 rad per axis, say) still have one barycentre, which the iteration finds. So
-:func:`frechet_mean` returns the barycentre whenever the iteration converges, and warns
-(:class:`UniquenessWarning`) naming the point and the member beyond the guaranteed radius; it refuses
-only when the iteration does not converge.
+The mean ``M`` of poses ``g_k`` with weights ``w_k`` solves ``sum_k w_k log(g_k M^-1) = 0`` (the
+flows' initial velocities cancel; invariant under left and right rigid motions). It is found per point
+by the fixed-point iteration ``M <- exp(sum_k w_k log(g_k M^-1)) M`` from the chordal mean
+(:func:`rotflow._kernels.barycentre`). The mean is guaranteed unique only with every member within
+90 degrees of it; beyond, the converged barycentre is returned with a :class:`UniquenessWarning`.
 """
 
 from __future__ import annotations
@@ -39,11 +26,9 @@ __all__ = ["frechet_mean", "barycentre_residual", "UniquenessWarning"]
 
 
 class UniquenessWarning(Note):
-    """The mean converged, but a member lies beyond the radius within which it is guaranteed unique.
+    """The mean converged, but a member lies 90 degrees or more from it: another barycentre may exist.
 
-    A :class:`UserWarning` (through :class:`rotflow.notes.Note`, so the command line prints it as
-    one ``rotflow: note:`` line). The result is the exponential barycentre the iteration converged
-    to; with members 90 degrees or more from it, another barycentre may exist.
+    A :class:`rotflow.notes.Note` (a :class:`UserWarning` the command line prints as one note line).
 
     Examples
     --------
@@ -56,8 +41,9 @@ _held = threading.local()  # inside one_uniqueness_warning: the last barycentre'
 
 
 def one_uniqueness_warning(f):
-    """Decorate a function that solves many barycentres (a mean inside an alignment loop) so that
-    it raises at most one :class:`UniquenessWarning`: the last barycentre's, i.e. its result's."""
+    """Decorate a function that solves many barycentres (a mean inside an alignment loop) so that it
+    raises at most one :class:`UniquenessWarning`: the last barycentre's, i.e. its result's.
+    """
 
     @functools.wraps(f)
     def wrapper(*args, **kwargs):
@@ -234,44 +220,9 @@ def frechet_mean(points, frames, weights=None, *, tol: float = 1e-12, max_iter: 
 
 def barycentre(x, e, w, *, tol: float = 1e-12, max_iter: int = 100, max_angle: float = np.pi / 2,
                start=None, length_scale: float | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`frechet_mean` of checked arrays (no validation: for callers that built them).
-
-    Parameters
-    ----------
-    x : ndarray, shape (k, n, d)
-        Finite float64 points.
-    e : ndarray, shape (k, n, d, d)
-        Rotations (not checked).
-    w : ndarray, shape (k, 1) or (k, n)
-        Weights normalised per point (:func:`cohort_weights`).
-    tol, max_iter, max_angle, start
-        As for :func:`frechet_mean`.
-    length_scale : float, optional
-        The length the length tolerance is relative to (``tol`` times it); by default the largest
-        coordinate or the cohort's largest deviation from its mean point, if larger.
-
-    Returns
-    -------
-    points : ndarray, shape (n, d)
-    frames : ndarray, shape (n, d, d)
-
-    Raises
-    ------
-    ValueError
-        As :func:`frechet_mean` when the iteration does not converge.
-
-    Warns
-    -----
-    UniquenessWarning
-        As :func:`frechet_mean`.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> x = np.array([[[0.0, 0.0]], [[2.0, 0.0]]])
-    >>> m, r = barycentre(x, np.broadcast_to(np.eye(2), (2, 1, 2, 2)), np.full((2, 1), 0.5))
-    >>> m.tolist()
-    [[1.0, 0.0]]
+    """:func:`frechet_mean` of checked arrays ``x (k, n, d)``, rotations ``e (k, n, d, d)`` and weights
+    ``w (k, 1) or (k, n)`` normalised per point; lengths converge to ``tol`` times ``length_scale`` (by
+    default the largest coordinate or the cohort's largest deviation from its mean point, if larger).
     """
     k, n, d = x.shape
     # lengths converge relative to the coordinates (their rounding) or the cohort's spread, if larger

@@ -1,19 +1,12 @@
 """Generalized Procrustes alignment around any mean: the loop :func:`mean_shape` and :func:`mean_medial` share.
 
 Each member is aligned to the current mean by the least-squares translation, rigid motion or
-similarity of its points (the first-order minimiser of the flow distance for small turns), and the
-mean of the aligned members is recomputed, until the mean's shape stops changing. The mean's own
-placement is free (it moves with the members), so after each step it is held where the last one was
-by the same kind of motion applied to the mean and to every member's alignment together, which
-leaves the mean equation as it is (the means are equivariant under common similarities). With
-similarity alignment the mean's size is held at the geometric mean of the members' sizes. The members
-end aligned to each other through the mean, up to one common motion: the flow mean of members aligned
-to a shape is that shape moved a little, not the shape itself.
-
-The loop starts by aligning to the first member. Its means are solved loosely while the
-alignments move and, in the last round (predicted from the ratio of successive changes), to the full tolerance; that round's
-mean is final, returned with the alignments it was computed for (the drift the hold would take
-back is below the tolerance).
+similarity of its points, and the mean of the aligned members is recomputed until it stops changing.
+The mean's placement is free, so after each step it is held where the last one was by one common
+motion (the means are equivariant under common similarities); with similarity alignment its size is
+held at the weighted geometric mean of the members' sizes. The loop starts by aligning to the first
+member, solves the means loosely while the alignments move, and keeps the last round's mean, solved to
+the full tolerance.
 """
 
 from __future__ import annotations
@@ -24,28 +17,13 @@ from ..fit import Similarity, fit_similarity, rotation_from_covariance
 from ..notes import plural
 from .distance import size
 
-__all__ = ["ALIGN_MODES", "identity", "procrustes", "change_of"]
+__all__: list[str] = []  # the loop of the means, not public API
 
 ALIGN_MODES = ("none", "translate", "rigid", "similarity")
 
 
 def identity(k: int, d: int) -> Similarity:
-    """``k`` identity similarities in d dimensions.
-
-    Parameters
-    ----------
-    k, d : int
-
-    Returns
-    -------
-    Similarity
-        Batch ``(k,)``.
-
-    Examples
-    --------
-    >>> identity(2, 3).apply([[[1.0, 2.0, 3.0]]] * 2)[1].tolist()
-    [[1.0, 2.0, 3.0]]
-    """
+    """``k`` identity similarities in ``d`` dimensions (a batch ``(k,)``)."""
     return Similarity(np.ones(k), np.broadcast_to(np.eye(d), (k, d, d)).copy(), np.zeros((k, d)))
 
 
@@ -57,28 +35,8 @@ def _then(outer: Similarity, inner: Similarity) -> Similarity:
 
 
 def change_of(new: Similarity, old: Similarity) -> Similarity:
-    """``new[0] o old[0]^-1``: the common motion between two batches of alignments (as member 0 sees it).
-
-    The alignments of one Procrustes step differ from the previous step's by about one common motion
-    (the mean's drift, held back); applied to the previous mean it gives the next mean's start.
-
-    Parameters
-    ----------
-    new, old : Similarity
-        Batches ``(k,)``.
-
-    Returns
-    -------
-    Similarity
-        A single similarity (batch ``()``).
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> a = identity(2, 2)
-    >>> b = Similarity(np.full(2, 2.0), a.rotation, np.ones((2, 2)))
-    >>> change_of(b, a).apply([[1.0, 0.0]]).tolist()
-    [[3.0, 1.0]]
+    """``new[0] o old[0]^-1``: the common motion between two batches of alignments, as member 0 sees it
+    (applied to the previous mean it gives the next mean's start).
     """
     rt = old.rotation[0].T
     s = float(new.scale[0] / old.scale[0])
@@ -88,10 +46,9 @@ def change_of(new: Similarity, old: Similarity) -> Similarity:
 
 
 class _MemberFits:
-    """:func:`rotflow.fit.fit_similarity` of the fixed members onto a changing target, with what does
-    not change computed once: the members' centroids and centred points, scaled by one power of two
-    (exactly, as fit_similarity scales them), and their squared norms. Each fit is then one pass over
-    the members (their cross-covariances with the target) and k small SVDs."""
+    """:func:`rotflow.fit.fit_similarity` of the fixed members onto a changing target, with the members'
+    centroids, centred points (scaled exactly by a power of two) and squared norms computed once.
+    """
 
     def __init__(self, points, scale: bool, rotation: bool):
         self.centroids = points.mean(axis=-2)
@@ -118,48 +75,15 @@ class _MemberFits:
 
 
 def procrustes(points, mean_points, align: str, weights, *, tol: float, max_iter: int):
-    """Alignments of the members' ``points`` for which ``mean_points`` of the aligned members is stable.
+    """Alignments ``(similarities (k,), iterations)`` of the members' ``points (k, n, d)`` for which
+    ``mean_points(similarities, accuracy) -> (n, d)`` of the aligned members is stable.
 
-    Parameters
-    ----------
-    points : ndarray, shape (k, n, d)
-        The points by which each member is aligned (a mesh's vertices; a medial model's hubs and
-        spoke ends).
-    mean_points : callable
-        ``mean_points(similarities, accuracy) -> (n, d)``: the points of the mean of the members
-        moved by the batch of similarities, computed to the relative ``accuracy`` (a tolerance:
-        loose while the alignments still move, down to ``tol`` as they settle; the caller computes
-        its final mean at its own tolerance).
-    align : {"none", "translate", "rigid", "similarity"}
-    weights : ndarray, shape (k,)
-        Normalised member weights (for the size held under similarity alignment).
-    tol : float
-        Convergence: the mean's points change by less than ``tol`` times its size, or (the loop
-        converging linearly, at a ratio ``c`` of successive changes below 1/2) are estimated within
-        that of their limit, ``c / (1 - c)`` times the last change.
-    max_iter : int
-
-    Returns
-    -------
-    similarities : Similarity
-        Batch ``(k,)``, member -> aligned member (identities for ``"none"``). When the last round's
-        mean was computed to ``tol`` (the loop predicts its last round from the ratio of changes),
-        this is the very object that round passed to ``mean_points``, so that the caller may keep
-        that mean rather than compute it again.
-    iterations : int
-
-    Raises
-    ------
-    ValueError
-        On an unknown ``align``, a member whose points all coincide, or no convergence.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> x = np.array([[[0.0, 0.0], [1.0, 0.0]], [[5.0, 5.0], [6.0, 5.0]]])
-    >>> sims, _ = procrustes(x, lambda s, acc: s.apply(x).mean(axis=0), "translate", np.array([0.5, 0.5]), tol=1e-12, max_iter=10)
-    >>> sims.apply(x)[1].tolist()  # the second member moved onto the first
-    [[0.0, 0.0], [1.0, 0.0]]
+    ``weights`` are the normalised member weights (for the size held under similarity alignment). The
+    loop stops when the mean changes by less than ``tol`` times its size, or, converging linearly at a
+    ratio ``c < 1/2``, is estimated within that of its limit (``c / (1 - c)`` times the last change). When
+    the last round's mean was computed to ``tol`` the very similarities passed for it are returned, so the
+    caller may keep that mean. Raises ValueError on an unknown ``align``, a member whose points all
+    coincide, or no convergence.
     """
     if align not in ALIGN_MODES:
         raise ValueError(f"align: expected one of {ALIGN_MODES}, got {align!r}")

@@ -1,30 +1,12 @@
 """The mean of a cohort of corresponding shapes (curves, meshes, point sets) along rotational flows.
 
-The mean ``M`` is the shape whose rotational flows to the members have zero total initial velocity:
-per point, ``sum_k w_k log(g_k M^-1) = 0`` (:mod:`rotflow.stats.poses`). The members' poses are
-their points with frames derived as :func:`rotflow.flow_between` derives them:
-
-* ``"neighbourhood"`` (the default): member ``k``'s frames are the best-fit rotations of each vertex's
-  neighbourhood from a reference shape (frames I) to the member, as :func:`rotflow.flow_between`
-  fits them from S[0]; the reference is then moved to the mean and the frames re-fitted, until the
-  mean no longer moves, so that no member is privileged. The mean's frames are those of the pose
-  mean (near, not exactly, the identity: fitted rotations do not compose exactly). For two members
-  the mean is therefore close to, not exactly, ``flow_between(a, b, align="none").positions(0.5)``
-  (which fits from ``a``); with the flow's frames given it is exactly that;
-* ``"normals"``: each member's own geometric frames, averaged with the points;
-* given frames ``(k, n, d, d)``: used as they are.
-
-With ``align`` the mean is found inside a generalized Procrustes loop
-(:mod:`rotflow.stats.procrustes`). The mean keeps the members' vertex order and faces.
-
-Speed (benchmarks/stats_speed.py): all members' neighbourhood rotations are fitted in one parallel
-pass (:func:`member_rotations`); the barycentre runs per point to convergence in one fused kernel
-(:func:`rotflow._kernels.barycentre`), on arrays validated once; every mean starts from the previous
-one, moved as the alignments moved. Without alignment the reference loop stops on its
-linear-convergence bound, with inexact inner solves while the reference is far (see
-``_neighbourhood_mean``). With alignment the alignment loop takes one reference step per round, so that the alignments and the reference converge
-together (about four rounds on smooth cohorts, each a rotation fit and a barycentre); its last round
-is solved to the full tolerance and kept as the mean. The final twists come from one fused kernel.
+Per point, the mean solves ``sum_k w_k log(g_k M^-1) = 0`` (:mod:`rotflow.stats.poses`), the members'
+poses being their points with frames derived as :func:`rotflow.flow_between` derives them:
+``"neighbourhood"`` (default; best-fit rotations of each vertex's neighbourhood from a reference shape,
+which is moved to the mean and re-fitted until the mean stops moving, so no member is privileged),
+``"normals"`` (each member's own geometric frames) or given frames. With ``align`` the mean is found
+inside a generalized Procrustes loop (:mod:`rotflow.stats.procrustes`), one reference step per round.
+The mean keeps the members' vertex order and faces.
 """
 
 from __future__ import annotations
@@ -41,10 +23,10 @@ from ..tolerances import TOL
 from .poses import barycentre, one_uniqueness_warning, cohort_points, cohort_weights
 from .procrustes import ALIGN_MODES, change_of, procrustes
 
-__all__ = ["ShapeMean", "mean_shape", "member_rotations", "ALIGN_MODES"]
+__all__ = ["ShapeMean", "mean_shape"]
 
 class ShapeMean(NamedTuple):
-    """The mean of a cohort and what it was computed from.
+    """The mean of a cohort and what it was computed from (:func:`mean_shape`).
 
     Examples
     --------
@@ -66,41 +48,9 @@ class ShapeMean(NamedTuple):
 
 
 def member_rotations(ref, x, rings) -> np.ndarray:
-    """Best-fit rotations ``(k, n, d, d)`` of every vertex's neighbourhood from ``ref`` to each member.
-
-    One call of :func:`rotflow.frames.rotations_on_rings` on all members at once (the one-rings
-    repeated for each member, the reference beside each): the same fits as member by member (the
-    common scaling by a power of two is exact), in one parallel pass.
-
-    Parameters
-    ----------
-    ref : ndarray, shape (n, d)
-        The reference shape (frames I).
-    x : ndarray, shape (k, n, d)
-        The members.
-    rings : tuple of ndarray
-        CSR one-rings ``(indptr, cols)`` of the shapes' structure.
-
-    Returns
-    -------
-    ndarray, shape (k, n, d, d)
-
-    Raises
-    ------
-    ValueError
-        On a degenerate neighbourhood (naming the vertex, as the member-by-member fit does).
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from rotflow import shapes, so2
-    >>> from rotflow.neighbours import polyline_edges, rings_and_edges
-    >>> a = shapes.ellipse(16)
-    >>> e = polyline_edges(16, closed=True)
-    >>> rings = rings_and_edges(e[:, 0], e[:, 1], 16)[0]
-    >>> rot = member_rotations(a, np.stack([a, so2.rotate(0.3, a)]), rings)
-    >>> rot.shape, round(float(so2.angle_from_matrix(rot[1, 5])), 12)
-    ((2, 16, 2, 2), 0.3)
+    """Best-fit rotations ``(k, n, d, d)`` of every vertex's neighbourhood (CSR ``rings``) from ``ref`` to
+    each member of ``x``, in one :func:`rotflow.frames.rotations_on_rings` pass over all members; a
+    degenerate neighbourhood is refused naming the member's vertex.
     """
     from ..frames import rotations_on_rings
 
@@ -120,20 +70,13 @@ def member_rotations(ref, x, rings) -> np.ndarray:
 
 
 def _neighbourhood_mean(x, w, rings, start, tol, max_iter, poses=None, steps=None):
-    """Mean poses with neighbourhood frames: each member's frames are the best-fit rotations of the
-    neighbourhoods from a reference shape (frames I) to the member; the reference is moved to the mean
-    until the two agree, so that no member is privileged. ``start``: the first reference; ``poses``:
-    a previous mean ``(points, frames)`` to start the barycentre iteration from.
+    """Mean poses with neighbourhood frames, the reference moved to the mean until the two agree.
 
-    The reference converges linearly (by a factor of about 1e-2 per step on smooth cohorts): with
-    ``c`` the last ratio of successive changes, the distance of the mean to the fixed point is at most
-    ``c / (1 - c)`` times the last change, and the loop stops when that bound (or the change itself)
-    is below the tolerance. While the reference is still far, the barycentre is solved only to a
-    fraction of its distance (an inexact inner solve), then to ``tol`` at the last step.
-
-    ``steps``: at most this many reference steps (a caller that iterates to convergence itself, as
-    the alignment loop does, takes one step per round: the alignments and the reference then
-    converge together, to the same fixed point, in about as many rounds as either alone)."""
+    The reference converges linearly: with ``c`` the last ratio of changes the loop stops once
+    ``c / (1 - c)`` times the last change is below the tolerance, solving the barycentre loosely while
+    the reference is far. ``steps`` caps the reference steps (the alignment loop takes one per round, so
+    both converge together).
+    """
     k, n, d = x.shape
     ref = start
     length_scale = max(float(np.abs(x).max()), np.finfo(float).tiny)
