@@ -133,10 +133,15 @@ def test_labels_stay_labels_and_match_the_reference():
     m, minv = np.asarray(aff), np.linalg.inv(aff)
     ref = K.resample_labels(lab, m, minv, g.origin, g.spacing, np.ascontiguousarray(g.values), g.far, np.empty_like(lab), reference=True)
     assert np.array_equal(out, ref)
-    # booleans too
+    # booleans too: resampled as the labels 0 and 1, returned as booleans
     mask = lab == 3
-    assert np.array_equal(resample(mask, aff, g, labels=True), out == 3) or resample(mask, aff, g, labels=True).dtype == bool
-    assert resample(mask, aff, g, labels=True).dtype == bool
+    got = resample(mask, aff, g, labels=True)
+    assert got.dtype == bool
+    ref = K.resample_labels(mask.astype(np.uint8), m, minv, g.origin, g.spacing, np.ascontiguousarray(g.values), g.far,
+                            np.empty(shape, np.uint8), reference=True)
+    assert np.array_equal(got, ref == 1)
+    assert np.array_equal(got, resample(mask.astype(np.uint8), aff, g, labels=True) == 1)
+    assert got.any() and (got != mask).mean() > 0.005  # it moved, and some of the mask is left
 
 
 def test_labels_choose_the_largest_trilinear_weight():
@@ -246,8 +251,11 @@ def test_numba_and_numpy_paths_agree(seed):
     dist = np.sort(rng.uniform(0, 2, (50, 5)), axis=1)
     dist[0] = 1.0  # ties: equal weights
     idx = rng.integers(0, 20, (50, 5))
-    ctw = rng.normal(size=(20, 6))
-    assert np.allclose(K.blend(dist, idx, ctw, np.empty((50, 6))), K.blend(dist, idx, ctw, np.empty((50, 6)), reference=True), atol=1e-12)
+    dev, shift = rng.normal(size=(20, 6)), rng.normal(size=(20, 3))  # the damped blend Warp evaluates its field with
+    for r0, r1 in ((0.5, 1.0), (0.0, 0.0), (3.0, 0.5)):
+        a = K.blend_damped(dist, idx, dev, shift, r0, r1, np.empty((50, 6)))
+        b = K.blend_damped(dist, idx, dev, shift, r0, r1, np.empty((50, 6)), reference=True)
+        assert np.allclose(a, b, atol=1e-12)
     shape = (7, 6, 5)
     aff = _oblique(shape, (1.0, 0.9, 1.1))
     m, minv = aff, np.linalg.inv(aff)

@@ -1,12 +1,9 @@
 """Image volumes through a map: backward resampling, voxel centres in world coordinates, Jacobian determinants.
 
-Conventions: a volume is an array ``(X, Y, Z)`` with a 4x4 ``affine`` mapping voxel indices
-``(i, j, k, 1)`` (columns) to WORLD points, the shapes' coordinates (for a NIfTI image in RAS+ and
-shapes in RAS, the image's own affine; see ``rotflow.io.nifti`` for LPS shapes). Resampling is
-backward: output voxel ``v`` takes the input's value at ``affine^-1 field(affine v)``, with ``field``
-the inverse of the motion (``Warp.grid(-t)`` or ``Warp.inverse_grids``). Points outside the input
-volume (beyond its first or last voxel centre by more than
-:data:`rotflow._kernels.warp.VOLUME_TOL` voxels) read 0.
+A volume is an array ``(X, Y, Z)`` with a 4x4 ``affine`` from voxel indices (columns) to world points,
+the shapes' coordinates. Resampling is backward: output voxel ``v`` takes the input's value at
+``affine^-1 field(affine v)``, ``field`` the inverse of the motion (``Warp.grid(-t)``); points beyond
+the input's first or last voxel centre (by more than :data:`rotflow._kernels.warp.VOLUME_TOL`) read 0.
 """
 
 from __future__ import annotations
@@ -177,10 +174,8 @@ def resample(volume, affine, field: FieldGrid, *, order: int = 1, labels: bool =
 def jacobian_determinant(field: FieldGrid, affine, shape) -> np.ndarray:
     """``det(d phi / d y)`` at the voxel centres of an image grid, by central differences in world units.
 
-    The map is evaluated at the voxel centres; its differences along the voxel axes (central inside,
-    one-sided on the first and last voxel) give ``d phi / d(i, j, k)``, and the world derivative is
-    ``d phi / d y = d phi / d(i, j, k) @ M^-1`` with ``M`` the affine's 3x3 part, so
-    ``det = det(d phi / d(i, j, k)) / det(M)`` on oblique grids too. Values <= 0 are folded voxels.
+    Differences along the voxel axes (one-sided on the first and last voxel) over ``det`` of the
+    affine's 3x3 part, so oblique grids are exact too. Values <= 0 are folded voxels.
 
     Parameters
     ----------
@@ -230,15 +225,14 @@ def jacobian_determinant(field: FieldGrid, affine, shape) -> np.ndarray:
         pp = p[s0 - lo : s0 - lo + (s1 - s0)]
         dj = np.gradient(pp, axis=1)
         dk = np.gradient(pp, axis=2)
-        # det of the columns (d phi/di, d phi/dj, d phi/dk): the triple product (several times
-        # faster than numpy.linalg.det on stacked 3x3 matrices, the same value to rounding)
+        # det of the columns (d phi/di, d phi/dj, d phi/dk) as a triple product (faster than det)
         out[s0:s1] = np.einsum("...i,...i->...", di, np.cross(dj, dk)) / det_m
     return out
 
 
 def _derivative(a: np.ndarray, axis: int) -> np.ndarray:
-    """``d a / d(index)`` along ``axis``: ITK's fourth-order central differences inside, exact for
-    affine fields up to the faces (second-order central one voxel in, one-sided on the faces)."""
+    """``d a / d(index)`` along ``axis``: ITK's fourth-order central differences inside, second-order
+    ones (central, one-sided on the faces) on the two outermost layers, exact for affine fields."""
     n = a.shape[axis]
     if n == 1:
         return np.zeros_like(a, dtype=np.float64)
@@ -253,18 +247,10 @@ def _derivative(a: np.ndarray, axis: int) -> np.ndarray:
 def displacement_jacobian(displacement, affine) -> np.ndarray:
     """``det(I + d u / d y)`` of a displacement field ``u`` sampled at the voxel centres, as ANTs computes it.
 
-    The scheme of ITK's ``DisplacementFieldTransform`` (what ANTs' ``CreateJacobianDeterminantImage``
-    and antspyx's ``create_jacobian_determinant_image`` use on a displacement-field file): fourth-
-    order central differences along the voxel axes, ``(8 (u[i+1] - u[i-1]) - (u[i+2] - u[i-2])) / 12``,
-    turned into the world derivative by the affine (``d u / d y = d u / d(i, j, k) @ M^-1``, oblique
-    grids included). The determinant does not depend on the world's convention (RAS or LPS).
-    Values <= 0 are folded voxels.
-
-    On the two outermost voxel layers ITK clamps the indices to the grid, which halves the
-    derivative on the faces (a rigid rotation by 0.3 rad reads 0.978 there in ANTs); here they take
-    second-order differences instead (central one voxel in, one-sided on the faces), exact for
-    affine fields: the two agree inside to rounding and differ only on those layers (see
-    docs/images.md).
+    ITK's scheme (``DisplacementFieldTransform``, used by ANTs' ``CreateJacobianDeterminantImage``):
+    fourth-order central differences along the voxel axes, turned into world derivatives by the affine.
+    On the two outermost layers, where ITK clamps indices and halves the derivative, second-order
+    differences instead, exact for affine fields (docs/images.md). Values <= 0 are folded voxels.
 
     Parameters
     ----------
