@@ -5,13 +5,11 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
+import pyvista  # noqa: F401 - the scripts need it (the io extra, in the test extra)
 
 from conftest import DATA
 
 ROOT = Path(__file__).resolve().parents[1]
-
-pytest.importorskip("pyvista")
 
 
 def test_warp_quality_script_runs(tmp_path):

@@ -16,7 +16,7 @@ from rotflow.cli.main import main
 from rotflow.io import Shape, write_shape
 from safety import Tree, assert_ok, assert_refused, run_cli
 
-nib = pytest.importorskip("nibabel")
+import nibabel as nib
 
 SHAPE = (24, 24, 24)
 

@@ -7,7 +7,7 @@ from scipy.spatial.transform import Rotation
 from rotflow import shapes
 from rotflow.warp.voxelise import dice, grid_for, voxelise
 
-pv = pytest.importorskip("pyvista")
+import pyvista as pv
 
 
 def _sphere(r=3.0, k=5):

@@ -1,9 +1,8 @@
 """Dense maps of 3D space from the shapes' rotational flows, and image volumes deformed by them.
 
-The dense map: a stationary velocity field fused from the vertices' screw motions
-(:class:`Warp`, :mod:`.field`), its exponential, a one-parameter group of diffeomorphisms sampled on
-a grid (:class:`FieldGrid`, :mod:`.svf`), and the resampling of images through it (:mod:`.resample`).
-World coordinates are the shapes' coordinates throughout.
+A stationary velocity field fused from the vertices' screws (:class:`Warp`, :mod:`.field`), its
+exponential sampled on a grid (:class:`FieldGrid`, :mod:`.svf`) and images resampled through it
+(:mod:`.resample`); world coordinates are the shapes' throughout.
 """
 
 from .field import Warp

@@ -1,64 +1,25 @@
 """The dense stationary velocity field fused from the vertices' screw motions, and its exponential.
 
-Conventions: world coordinates are the shapes' coordinates; frames are columns, right-handed. Twists
-are ``(omega, v)``, rotation vector first (scipy's exp-coordinate layout), acting on points as the
-velocity ``u(y) = omega x y + v``.
+World coordinates are the shapes'; frames are columns, right-handed; twists are ``(omega, v)``,
+rotation vector first, acting as the velocity ``u(y) = omega x y + v``. The method (docs/images.md):
 
-The method (docs/images.md):
-
-* per vertex i, the rotational flow from S0 to S1 with no prealignment
-  (``rotflow.flow_between(..., align="none")``) is the screw ``g_t = exp(t xi_i) g_0``; its twist is
-  ``xi_i = log(g_1 g_0^-1)`` taken with the flow's own turning angle and axis (so that vertices the
-  flow turns past a half turn keep that turn); its velocity field ``u_i(y) = omega_i x y + v_i`` is
-  affine;
-* CENTRES: vertex i's helix sampled at up to ``samples`` times in [0, 1], each sample carrying
-  ``xi_i``; a vertex whose path is shorter than half a mean edge length per interval keeps fewer
-  samples (at least its start, and its end when it moves at all);
-* the fused field at ``y`` is the far field plus the fused DEVIATION from it, with the lever arms
-  damped away from the centres:
-  ``u(y) = u_far(y) + (1 - beta) sum_j W_j [(u_j - u_far)(c_j) + lambda(d_j) (omega_j - omega_far) x (y - c_j)] / sum_j W_j``
-  over the k nearest centres ``c_j`` (at distances ``d_j``), ``W_j = (1 - (d_j / d_{k+1})^2)^2`` with
-  ``d_{k+1}`` the distance of the (k+1)-th nearest centre (every one of the k weighs, and the
-  weights are C1 where the neighbour set changes); ``lambda`` 1 within ``LEVER_NEAR`` mean edge
-  lengths, a smoothstep down to 0 over ``LEVER_DECAY`` margins more (the ``lever`` option);
-  ``beta`` the smoothstep of ``(d_1 - margin) / margin`` (``d_1`` the nearest centre), the margin
-  by default ``MARGIN_RMS`` (0.4) of S0's RMS radius; ``xi_far`` 0 ("still") or the twist of the
-  least-squares rigid fit S0 -> S1 ("rigid"). With ``lambda = 1`` this is the polyrigid fusion of the
-  twists ``(1 - beta) sum_j W_j xi_j / sum_j W_j + beta xi_far``: near the shape (every one of the k
-  centres within ``LEVER_NEAR`` edges) the field is exactly that; every screw equal to the far one
-  gives exactly the far field at every point (a rigid motion with ``far="rigid"`` stays exact); far
-  from the centres the field is a smooth average of the centres' velocities without lever arms
-  (``omega x y`` evaluated far from a screw's axis grows with the distance: undamped, the largest
-  speed on the grid was twice the largest vertex displacement, and the two arms' fields above a
-  bend converged into folded voxels). The field at a point is still a twist (``omega`` the damped
-  average, ``v`` matching the velocity), so the grid and the screw steps are unchanged;
-* the FIELD GRID covers the centres plus 2 margins and 2 spacings on every side; outside it the
-  field is ``xi_far`` and ``phi_t`` its closed form. The nodes' twists are computed on levels of
-  strides 8, 4, 2 and 1 nodes: exactly on the coarsest, and on each finer one exactly in the cells
-  of the level above with a corner whose neighbourhood radius ``d_{k+1}`` is below 1.5 of that
-  level's spacings or where the twists' second difference along an axis, as a velocity at the
-  node, exceeds 5% of the field's largest speed (where the neighbour sets of opposite sides of the
-  shape meet); trilinear from the level above elsewhere. The k-nearest search is the build's cost:
-  on a bent ellipsoid (2562 vertices, 96^3 nodes) this queries 17% of the nodes, the vertices'
-  residuals are those of exact twists at every node to 1e-8 of an edge, and the velocity differs
-  from the exact one by at most 2% of the largest speed (0.07% on average);
+* per vertex i the rotational flow's screw ``xi_i = log(g_1 g_0^-1)``, with the flow's own angle and
+  axis (a turn past pi is kept); CENTRES are its helix sampled at up to ``samples`` times (fewer on
+  short paths), each carrying ``xi_i``;
+* the field at ``y`` is the far twist plus the fused deviation from it over the k nearest centres,
+  ``u(y) = u_far(y) + (1 - beta) sum_j W_j [(u_j - u_far)(c_j) + lambda(d_j) (omega_j - omega_far) x (y - c_j)] / sum_j W_j``,
+  ``W_j = (1 - (d_j / d_{k+1})^2)^2`` (C1 where the neighbour set changes), ``lambda`` the lever arms'
+  damping (1 within ``LEVER_NEAR`` mean edges, a smoothstep to 0 over ``LEVER_DECAY`` margins; undamped,
+  arms evaluated far from their axes folded voxels above bends), ``beta`` the smoothstep of
+  ``(d_1 - margin) / margin`` (margin ``MARGIN_RMS`` of S0's RMS radius), ``xi_far`` 0 ("still") or the
+  least-squares rigid fit ("rigid"); equal screws give exactly the far field;
+* the FIELD GRID covers the centres plus 2 margins and 2 spacings; outside it is the far field. Node
+  twists are computed on levels of strides 8, 4, 2, 1: exactly on the coarsest and, on finer ones,
+  in the cells near the centres (radius ``d_{k+1}`` below ``_EXACT_WITHIN`` spacings) or where the
+  twists' second difference exceeds ``_VARIATION`` of the largest speed; trilinear elsewhere;
 * ``phi_t = exp(t u)`` by scaling and squaring (:mod:`rotflow.warp.svf`).
 
-Folds measured (docs/images.md, ``benchmarks/warp_quality.py --pairs all``: the 45 pairs of the ten
-bent meshes, Jacobian determinant at 2 voxels per mean edge of the backward and the forward map):
-undamped with a margin of one RMS radius, 6 backward and 11 forward maps folded (8-47 mm outside
-the shape); damped with a margin of half the RMS radius none (min det 0.059 backward, 0.0069
-forward), with 0.4 (the default) none (min det 0.12 and 0.072), with 0.3 and 0.25 none (min det
-0.067 and 0.042, 0.045 and 0.013); undamped with half the RMS radius, 18 forward voxels in one pair.
-
-Limits measured before the damping (Jacobian determinant on 80^3 voxels over the field grid, t = 1): an icosphere
-stretched to (2, 0.6, 0.6) and bent by curvature 0.3 folds no voxel (min det 0.44); bent by 0.6 it
-folds 388 voxels (min det -0.002) 9 to 12 edges above the bend, where the two arms' screws, evaluated
-far from their vertices, converge (the exactly integrated field compresses those points to a volume
-of 1e-14 there too); with ``margin`` half the RMS radius none fold (min det 0.17) at the same residual.
-Bent by 0.8 (a half circle) the field folds with either margin, from its steep gradients near the
-bend's centre (the exact field's determinant there is 2.4, the grid's -6 with exact twists at every
-node too).
+The folds measured for the margin and damping choices are in docs/images.md.
 """
 
 from __future__ import annotations
@@ -125,10 +86,8 @@ class Warp:
         Each vertex's screw ``xi_i``.
     centres, centre_twists : ndarray, shapes (c, 3) and (c, 6)
         The sampled helices and their vertices' twists.
-    far : {"still", "rigid"}
-        The far field.
-    far_twist : ndarray, shape (6,)
-        Its twist (0 for "still").
+    far, far_twist : str, ndarray of shape (6,)
+        The far field ("still" or "rigid") and its twist.
     margin : float
         The blend's length scale (world units).
     origin, spacing : ndarray, shape (3,)
@@ -138,23 +97,12 @@ class Warp:
     k : int
         Neighbours in the blend.
     lever : (float, float), optional
-        The lever arms' damping ``(r0, r1)`` (world units; default none, ``(inf, 0)``).
+        The lever arms' damping ``(r0, r1)`` (default none, ``(inf, 0)``).
 
     Attributes
     ----------
-    flow : RotationalFlow
-        The flow used (``flow.positions(t)`` is S[t]).
-    far : str
-        "still" or "rigid".
-    margin : float
-        The far blend's length scale.
-    spacing, origin : ndarray, shape (3,)
-        The field grid's spacing and first node.
-    twists : ndarray, shape (n, 6)
-        The vertices' screws.
-    lever : (float, float)
-        The lever arms' damping ``(r0, r1)``: full rotation within ``r0`` of a centre, none beyond
-        ``r0 + r1``.
+    flow, far, margin, spacing, origin, twists, lever
+        As given (``flow.positions(t)`` is S[t]).
 
     Examples
     --------
@@ -207,9 +155,8 @@ class Warp:
             Length scale of the blend into the far field; default ``MARGIN_RMS`` (0.4) times the RMS
             radius of S0 about its centroid.
         spacing : float or array_like of 3 floats, optional
-            The field grid's spacing; default half the mean edge length (for point sets without
-            faces, half the mean nearest-neighbour distance), raised if needed to keep the grid
-            within ``max_nodes``.
+            The field grid's spacing; default half the mean edge length (or nearest-neighbour
+            distance), raised if needed to keep within ``max_nodes``.
         samples : int
             Times (from 0 to 1) at which each vertex's helix is sampled as centres (at least 1).
         k : int
@@ -217,11 +164,9 @@ class Warp:
         max_nodes : int
             The most nodes of the field grid (a given ``spacing`` is raised too if it would exceed it).
         lever : float or (float, float), optional
-            The lever arms' damping ``(r0, r1)`` in world units: a centre's rotation acts fully on
-            points within ``r0`` of it, not at all beyond ``r0 + r1`` (a smoothstep between); default
-            ``(LEVER_NEAR`` mean edge lengths, ``LEVER_DECAY`` margins) = (2 edges, half a margin);
-            one number ``r0`` is a step at ``r0``; ``numpy.inf`` turns the damping off (the plain
-            polyrigid fusion).
+            The lever arms' damping ``(r0, r1)`` in world units: full within ``r0`` of a centre, none
+            beyond ``r0 + r1``; default (``LEVER_NEAR`` mean edges, ``LEVER_DECAY`` margins); one number
+            is a step at ``r0``; ``numpy.inf`` turns it off.
 
         Returns
         -------
@@ -343,12 +288,8 @@ class Warp:
         return (out, rad) if radius else out
 
     def _node_twists(self, shape) -> np.ndarray:
-        """The field's twists at every node: exact near the centres, from coarser levels elsewhere.
-
-        Levels of strides ``8, 4, 2, 1`` nodes (fewer on small grids): the coarsest is computed at
-        every node; each finer level is interpolated from the one above, except in the cells of the
-        level above that have a corner whose neighbourhood radius ``d_{k+1}`` is below
-        ``_EXACT_WITHIN`` of that level's spacings, where it is computed exactly.
+        """The field's twists at every node: exact on the coarsest level of strides ``8, 4, 2, 1`` and, on
+        each finer one, in the cells near the centres or where the field bends; interpolated elsewhere.
         """
         shape = tuple(int(n) for n in shape)
         strides = [s for s in (8, 4, 2) if min(shape) >= 2 * s + 1] + [1]
@@ -370,9 +311,7 @@ class Warp:
             y = self.origin + np.stack(np.meshgrid(*pos, indexing="ij"), axis=-1) * self.spacing
             if speed is None:
                 speed = float(np.linalg.norm(np.cross(tw[..., :3], y) + tw[..., 3:], axis=-1).max())
-            # and nodes where the field bends on this level's scale (where the neighbour sets of
-            # opposite sides meet): a second difference of the twists, as a velocity at the node,
-            # above _VARIATION of the largest speed
+            # and nodes where the field bends on this level's scale (neighbour sets of opposite sides meet)
             bumpy = np.zeros(rad.shape, dtype=bool)
             for axis in range(3):
                 if tw.shape[axis] < 3:
@@ -470,9 +409,8 @@ class Warp:
     def inverse_grids(self, times) -> Iterator[tuple[float, FieldGrid]]:
         """The backward maps ``phi_t^-1 = phi_{-t}`` at each time, in order, one grid in memory at a time.
 
-        For evenly spaced times the first is computed by scaling and squaring and each next one by
-        one composition with the step, ``psi_{t + dt} = psi_dt o psi_t`` (the small step's grid is
-        the one interpolated); otherwise each by scaling and squaring.
+        For evenly spaced times each next one is one composition with the step, ``psi_{t + dt} = psi_dt o psi_t``;
+        otherwise each by scaling and squaring.
 
         Parameters
         ----------

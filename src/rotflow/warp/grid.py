@@ -1,11 +1,4 @@
-"""The sampled form of a dense map: a displacement on a regular, axis-aligned grid in world coordinates.
-
-A :class:`FieldGrid` holds a map ``phi`` of 3D space (world coordinates, the shapes' units) as its
-displacement ``phi(y) - y`` at the nodes of a regular grid, node ``(i, j, k)`` at
-``origin + (i, j, k) * spacing``. Between the nodes the displacement is trilinear; outside the grid
-``phi`` is the affine map ``far`` (the identity for a still far field, the global rigid motion for a
-rigid one). The warp (:mod:`rotflow.warp`) builds them; resampling and the field writers read them.
-"""
+"""The sampled form of a dense map: a displacement on a regular, axis-aligned grid in world coordinates."""
 
 from __future__ import annotations
 
@@ -17,7 +10,10 @@ __all__ = ["FieldGrid"]
 
 
 class FieldGrid(NamedTuple):
-    """A map of 3D space sampled as displacements on a regular grid (see the module).
+    """A map ``phi`` of 3D space sampled as displacements ``phi(y) - y`` on a regular grid.
+
+    Node ``(i, j, k)`` is at ``origin + (i, j, k) * spacing``; between nodes the displacement is
+    trilinear, outside the grid ``phi`` is the affine map ``far`` (the identity for a still far field).
 
     Examples
     --------
@@ -34,18 +30,7 @@ class FieldGrid(NamedTuple):
 
     @property
     def shape(self) -> tuple[int, int, int]:
-        """The number of nodes along each axis.
-
-        Returns
-        -------
-        tuple of int
-
-        Examples
-        --------
-        >>> import numpy as np
-        >>> FieldGrid(np.zeros(3), np.ones(3), np.zeros((3, 1, 2, 3)), np.eye(4)).shape
-        (3, 1, 2)
-        """
+        """The number of nodes along each axis."""
         return tuple(int(s) for s in self.values.shape[:3])
 
     def node(self, i, j, k) -> np.ndarray:

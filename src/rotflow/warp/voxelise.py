@@ -1,12 +1,9 @@
 """Label images of closed triangle meshes on image grids, and the Dice overlap of two label images.
 
-:func:`voxelise` marks the voxels whose centres lie inside a closed mesh, on the grid of an image
-given by its voxel -> world affine (any affine: oblique, anisotropic, reflected). The mesh is taken
-into voxel-index space by the inverse affine and rasterised there by VTK
-(``vtkPolyDataToImageStencil``, slice by slice, on a unit grid), so that an oblique grid costs the
-same as an axis-aligned one and gives the same voxel set as transforming the mesh. The points and
-triangles are used as given (never reordered, merged or cleaned). :func:`grid_for` makes an
-axis-aligned grid around a shape; :func:`dice` compares two label images.
+:func:`voxelise` takes the mesh into voxel-index space by the inverse affine and rasterises it there
+by VTK (``vtkPolyDataToImageStencil`` on a unit grid), so an oblique grid costs the same as an
+axis-aligned one and gives the voxel set of the transformed mesh; points and triangles are used as
+given (never reordered, merged or cleaned).
 """
 
 from __future__ import annotations
@@ -15,7 +12,7 @@ import numpy as np
 
 from .._optional import require
 
-__all__ = ["voxelise", "grid_for", "dice"]
+__all__ = ["voxelise"]
 
 
 def _check_closed(faces: np.ndarray) -> None:
@@ -27,35 +24,31 @@ def _check_closed(faces: np.ndarray) -> None:
 
 
 def voxelise(points, faces, affine, shape, *, value: int = 1) -> np.ndarray:
-    """The label image of a closed triangle mesh on an image grid.
-
-    A voxel is inside when its centre is inside the mesh (VTK's ``vtkPolyDataToImageStencil``
-    applied in voxel-index space, where voxel ``(i, j, k)``'s centre is the point ``(i, j, k)``).
+    """The label image of a closed triangle mesh on an image grid: ``value`` where a voxel's centre is inside.
 
     Parameters
     ----------
     points : array_like, shape (n, 3)
-        Vertices in world coordinates (the coordinates ``affine`` maps voxel indices to).
+        Vertices in world coordinates (those ``affine`` maps voxel indices to).
     faces : array_like of int, shape (m, 3)
-        Triangles (vertex indices) of a closed surface; their orientation does not matter.
+        Triangles of a closed surface (any orientation).
     affine : array_like, shape (4, 4)
-        The image's voxel -> world affine (invertible; oblique and reflected affines are fine).
+        The image's voxel -> world affine (invertible; oblique and reflected are fine).
     shape : tuple of int
-        The image's three dimensions ``(X, Y, Z)``.
+        The image's dimensions ``(X, Y, Z)``.
     value : int
         The label of the inside voxels (1 to 255); outside voxels are 0.
 
     Returns
     -------
     ndarray of uint8, shape ``shape``
-        ``value`` where the voxel centre is inside the mesh, else 0; indexed ``[i, j, k]`` like
-        the image (nibabel's order).
+        Indexed ``[i, j, k]`` like the image (nibabel's order).
 
     Raises
     ------
     ValueError
-        Points not (n, 3) or not finite, faces not (m, 3) valid indices, an open mesh, a singular
-        affine, a shape not of three positive sizes, or ``value`` outside 1..255.
+        Points not finite (n, 3), faces not valid (m, 3) indices, an open mesh, a singular affine, a
+        shape not of three positive sizes, or ``value`` outside 1..255.
     ImportError
         pyvista (VTK) is not installed.
 
@@ -113,35 +106,9 @@ def voxelise(points, faces, affine, shape, *, value: int = 1) -> np.ndarray:
 
 
 def grid_for(points, spacing, margin) -> tuple[np.ndarray, tuple[int, int, int]]:
-    """An axis-aligned image grid around a shape.
-
-    Parameters
-    ----------
-    points : array_like, shape (n, 3)
-        The shape's vertices (world coordinates).
-    spacing : float or array_like, shape (3,)
-        Voxel size along x, y and z (positive).
-    margin : float
-        Space left around the shape's bounding box on every side (>= 0).
-
-    Returns
-    -------
-    affine : ndarray, shape (4, 4)
-        Voxel -> world: ``diag(spacing)`` and voxel (0, 0, 0)'s centre at the box's low corner
-        less the margin.
-    shape : tuple of int
-        The number of voxels along each axis, enough for the box plus the margin on both sides.
-
-    Raises
-    ------
-    ValueError
-        Points not a finite (n, 3) array, a spacing not positive or a negative margin.
-
-    Examples
-    --------
-    >>> affine, shape = grid_for([[0, 0, 0], [1, 2, 3]], 0.5, 1.0)
-    >>> shape, affine[:3, 3].tolist(), affine[0, 0]
-    ((7, 9, 11), [-1.0, -1.0, -1.0], np.float64(0.5))
+    """An axis-aligned image grid ``(affine, shape)`` around a shape: voxels of ``spacing``, voxel (0, 0, 0)'s
+    centre at the bounding box's low corner less ``margin``, enough voxels for the box plus the margin on
+    both sides.
     """
     p = np.asarray(points, dtype=np.float64)
     if p.ndim != 2 or p.shape[1] != 3 or len(p) == 0 or not np.all(np.isfinite(p)):
@@ -161,30 +128,8 @@ def grid_for(points, spacing, margin) -> tuple[np.ndarray, tuple[int, int, int]]
 
 
 def dice(a, b) -> float:
-    """The Dice overlap ``2 |A & B| / (|A| + |B|)`` of the nonzero voxels of two label images.
-
-    Parameters
-    ----------
-    a, b : array_like
-        Label images of one shape (any dtype; nonzero is inside).
-
-    Returns
-    -------
-    float
-        In [0, 1]; 1.0 when both are empty.
-
-    Raises
-    ------
-    ValueError
-        The images differ in shape.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> a = np.zeros((4, 4, 4), np.uint8); a[:2] = 1
-    >>> b = np.zeros((4, 4, 4), np.uint8); b[1:3] = 1
-    >>> dice(a, b)
-    0.5
+    """The Dice overlap ``2 |A & B| / (|A| + |B|)`` of the nonzero voxels of two label images of one shape
+    (1.0 when both are empty).
     """
     x, y = np.asarray(a) != 0, np.asarray(b) != 0
     if x.shape != y.shape:
