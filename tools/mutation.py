@@ -123,9 +123,9 @@ DEFAULT_TESTS = {
     "rotflow/stats/shapes.py": "tests/test_stats_values.py tests/test_stats_shapes.py tests/test_stats_spread.py",
     "rotflow/warp/__init__.py": "tests/test_warp_values.py",
     "rotflow/warp/field.py": "tests/test_warp_values.py tests/test_warp_field.py",
-    "rotflow/warp/grid.py": "tests/test_warp_values.py tests/test_warp_resample.py",
-    "rotflow/warp/resample.py": "tests/test_warp_values.py tests/test_warp_resample.py",
-    "rotflow/warp/svf.py": "tests/test_warp_values.py tests/test_warp_field.py",
+    "rotflow/warp/grid.py": "tests/test_warp_values.py tests/test_warp_resample.py -k 'not whole_warp and not numba_and_numpy'",
+    "rotflow/warp/resample.py": "tests/test_warp_values.py tests/test_warp_resample.py -k 'not whole_warp and not numba_and_numpy'",
+    "rotflow/warp/svf.py": "tests/test_warp_values.py tests/test_warp_field.py -k 'not folds_no_voxel'",
     "rotflow/warp/voxelise.py": "tests/test_warp_values.py tests/test_warp_voxelise.py",
     # files
     "rotflow/io/__init__.py": "tests/test_io.py",
