@@ -16,7 +16,7 @@ import numpy as np
 
 from .model import MedialModel
 
-__all__ = ["boundary_faces", "boundary_points", "boundary_mesh", "smooth_boundary"]
+__all__ = ["boundary_mesh", "smooth_boundary"]
 
 
 def _sheet(model: MedialModel) -> np.ndarray:
@@ -42,31 +42,9 @@ def _sheet(model: MedialModel) -> np.ndarray:
 
 
 def boundary_faces(model: MedialModel) -> np.ndarray:
-    """Triangles ``(m, 3)`` over :func:`boundary_points` (the same for every model of one structure).
-
-    Two triangles per lattice cell on the up sheet, the same reversed on the down sheet, and four
-    per crest edge in the band up end -> crest end -> down end. The orientation is consistent but
-    not necessarily outward; :func:`boundary_mesh` fixes the sign.
-
-    Parameters
-    ----------
-    model : MedialModel
-        The model; only its layout, grid and crest atoms are used.
-
-    Returns
-    -------
-    ndarray of int64, shape (m, 3)
-
-    Raises
-    ------
-    ValueError
-        If a lattice has a single row or column (no cells), or an edge atom has no crest spoke.
-
-    Examples
-    --------
-    >>> from rotflow.medial import ellipsoid_model
-    >>> boundary_faces(ellipsoid_model(3, 5)).shape  # 2 x 8 cells x 2 sheets + 4 x 12 in the band
-    (80, 3)
+    """Triangles ``(m, 3)`` over :func:`boundary_points`, the same for every model of one structure: two per
+    cell on the up sheet, reversed on the down sheet, four per crest edge in the band up end -> crest end ->
+    down end; consistently oriented, not necessarily outward (:func:`boundary_mesh` fixes the sign).
     """
     n = model.n_atoms
     up = _sheet(model)
@@ -87,25 +65,7 @@ def boundary_faces(model: MedialModel) -> np.ndarray:
 
 
 def boundary_points(model: MedialModel) -> np.ndarray:
-    """Up ends, down ends, crest ends: ``(2 n + m, 3)``.
-
-    Parameters
-    ----------
-    model : MedialModel
-        The model whose spoke ends are listed.
-
-    Returns
-    -------
-    ndarray, shape (2 n + m, 3)
-        :meth:`MedialModel.up_ends` (atom order), :meth:`MedialModel.down_ends`, then
-        :meth:`MedialModel.crest_ends` (crest order).
-
-    Examples
-    --------
-    >>> from rotflow.medial import ellipsoid_model
-    >>> boundary_points(ellipsoid_model(3, 5)).shape  # 15 + 15 + 12
-    (42, 3)
-    """
+    """The implied boundary's points ``(2 n + m, 3)``: up ends, down ends, crest ends."""
     return np.concatenate([model.up_ends(), model.down_ends(), model.crest_ends()])
 
 

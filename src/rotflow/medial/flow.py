@@ -24,28 +24,11 @@ from .boundary import boundary_points
 from .frames import medial_frames
 from .model import MedialModel
 
-__all__ = ["MedialFlow", "MedialStraightFlow", "BoundaryFlow", "lattice_edges", "vector_geodesic"]
+__all__ = ["MedialFlow", "MedialStraightFlow"]
 
 
 def lattice_edges(model: MedialModel) -> np.ndarray:
-    """Neighbouring atoms along u and v (cyclic across lines in the radial layout).
-
-    Parameters
-    ----------
-    model : MedialModel
-        Any model; only its grid and layout are read.
-
-    Returns
-    -------
-    ndarray of int, shape (m, 2)
-        Atom index pairs, for :mod:`rotflow.turning` and smoothing.
-
-    Examples
-    --------
-    >>> from rotflow.medial import ellipsoid_model
-    >>> lattice_edges(ellipsoid_model(3, 5)).shape  # 3 x 4 along v, 2 x 5 along u
-    (22, 2)
-    """
+    """Neighbouring atoms ``(e, 2)`` along u and v (cyclic across lines in the radial layout)."""
     a, b = model.grid
     i, j = np.meshgrid(np.arange(a), np.arange(b), indexing="ij")
     edges = [np.stack([model.index(i[:, :-1], j[:, :-1]), model.index(i[:, 1:], j[:, 1:])], -1).reshape(-1, 2)]
@@ -57,30 +40,9 @@ def lattice_edges(model: MedialModel) -> np.ndarray:
 
 
 def vector_geodesic(u0: np.ndarray, u1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Axis ``b`` (eq. 12, normalised) and angle ``phi`` (eq. 11, by atan2) from unit u0 to unit u1.
-
-    Where the two are parallel (cross product shorter than :attr:`Tolerances.near_parallel`) the axis
-    is a unit vector perpendicular to u0 (the angle is 0, or pi for opposite vectors, where every
-    perpendicular axis is a geodesic).
-
-    Parameters
-    ----------
-    u0, u1 : ndarray, shape (n, 3)
-        Unit vectors.
-
-    Returns
-    -------
-    axis : ndarray, shape (n, 3)
-        Unit axes ``u0 x u1 / |u0 x u1|``.
-    angle : ndarray, shape (n,)
-        Angles in [0, pi] by ``atan2(|u0 x u1|, u0 . u1)``.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> axis, angle = vector_geodesic(np.array([[1.0, 0, 0]]), np.array([[0.0, 1, 0]]))
-    >>> axis.tolist(), round(float(angle[0]), 12)
-    ([[0.0, 0.0, 1.0]], 1.570796326795)
+    """Axis ``b`` (eq. 12, normalised) and angle ``phi`` (eq. 11, by atan2) from unit u0 to unit u1; where
+    the two are parallel (:attr:`Tolerances.near_parallel`) the axis is any unit vector perpendicular to u0,
+    every one a geodesic for an angle of 0 or pi.
     """
     cross = np.cross(u0, u1)
     s = np.linalg.norm(cross, axis=-1)
@@ -326,28 +288,9 @@ class MedialStraightFlow(_MedialBase):
 
 
 class BoundaryFlow:
-    """The implied boundary of a medial flow as a flow of points (for metrics, pictures, viewer).
-
-    ``positions(t)`` are the spoke ends (:func:`~rotflow.medial.boundary.boundary_points`) and
-    ``frames(t)`` each end's atom frame, so :mod:`rotflow.metrics` (FA, volume, folds) applies.
-
-    Parameters
-    ----------
-    medial_flow : MedialFlow or MedialStraightFlow
-        The medial flow whose boundary is followed.
-
-    Attributes
-    ----------
-    atom_of_vertex : ndarray of int, shape (p,)
-        The atom each boundary point belongs to (up ends, down ends, then crest ends).
-
-    Examples
-    --------
-    >>> from rotflow.medial import MedialFlow, bend_model, ellipsoid_model
-    >>> a = ellipsoid_model(3, 5)
-    >>> boundary = BoundaryFlow(MedialFlow(a, bend_model(a, 0.4)))
-    >>> boundary.positions(0.5).shape, boundary.frames(0.5).shape
-    ((42, 3), (42, 3, 3))
+    """The implied boundary of a medial flow as a flow of points: ``positions(t)`` the spoke ends
+    (:func:`~rotflow.medial.boundary.boundary_points`), ``frames(t)`` each end's atom frame, so that
+    :mod:`rotflow.metrics` (FA, volume, folds), pictures and the viewer apply.
     """
 
     def __init__(self, medial_flow):
@@ -361,44 +304,10 @@ class BoundaryFlow:
         return 3
 
     def positions(self, t):
-        """The implied boundary points (see :meth:`MedialFlow.boundary`).
-
-        Parameters
-        ----------
-        t : float or array_like, shape (T,)
-            Times.
-
-        Returns
-        -------
-        ndarray, shape (p, 3) or (T, p, 3)
-
-        Examples
-        --------
-        >>> from rotflow.medial import MedialFlow, bend_model, ellipsoid_model
-        >>> a = ellipsoid_model(3, 5)
-        >>> BoundaryFlow(MedialFlow(a, bend_model(a, 0.4))).positions([0.0, 1.0]).shape
-        (2, 42, 3)
-        """
+        """The implied boundary points at ``t`` (:meth:`MedialFlow.boundary`)."""
         return self.medial.boundary(t)
 
     def frames(self, t):
-        """The frame of each boundary point's atom.
-
-        Parameters
-        ----------
-        t : float or array_like, shape (T,)
-            Times.
-
-        Returns
-        -------
-        ndarray, shape (p, 3, 3) or (T, p, 3, 3)
-
-        Examples
-        --------
-        >>> from rotflow.medial import MedialFlow, bend_model, ellipsoid_model
-        >>> a = ellipsoid_model(3, 5)
-        >>> BoundaryFlow(MedialFlow(a, bend_model(a, 0.4))).frames([0.0, 1.0]).shape
-        (2, 42, 3, 3)
-        """
+        """The frame of each boundary point's atom at ``t``."""
         f = self.medial.frames(t)
         return f[..., self.atom_of_vertex, :, :]

@@ -20,35 +20,13 @@ import numpy as np
 from ..tolerances import TOL
 from .model import MedialModel
 
-__all__ = ["medial_frames", "medial_frames_stack", "lattice_derivatives"]
+__all__ = ["medial_frames"]
 
 
 def lattice_derivatives(model: MedialModel) -> tuple[np.ndarray, np.ndarray]:
-    """``dx/du`` and ``dx/dv`` at every hub, shape ``(n, 3)`` each (see the layouts in :mod:`.model`).
-
-    Finite differences per grid step (unit spacing): ``u`` along the second grid axis, central
-    inside and one-sided at the ends (``numpy.gradient``, ``edge_order=1``); ``v`` along the first
-    axis likewise for a lattice, and cyclic central differences across the lines of a radial
-    model. A grid axis of size 1 gives zero derivatives along it.
-
-    Parameters
-    ----------
-    model : MedialModel
-        The model whose hubs are differentiated.
-
-    Returns
-    -------
-    dxdu, dxdv : ndarray, shape (n, 3)
-        In atom order.
-
-    Examples
-    --------
-    >>> from rotflow.medial import ellipsoid_model
-    >>> dxdu, dxdv = lattice_derivatives(ellipsoid_model(3, 5))
-    >>> dxdu.shape
-    (15, 3)
-    >>> (dxdu[7].round(4) + 0.0).tolist(), (dxdv[7].round(4) + 0.0).tolist()  # center: u along x, v along y
-    ([1.3919, 0.0, 0.0], [0.0, 1.1988, 0.0])
+    """``dx/du`` and ``dx/dv`` ``(n, 3)`` at every hub by finite differences per grid step: ``u`` along the
+    second grid axis and, for a lattice, ``v`` along the first (central inside, one-sided at the ends);
+    cyclic central differences across the lines of a radial model; zero along an axis of size 1.
     """
     a, b = model.grid
     x = model.hubs.reshape(a, b, 3)
@@ -130,42 +108,8 @@ def medial_frames(model: MedialModel) -> np.ndarray:
 
 
 def medial_frames_stack(model: MedialModel, hubs, up_dirs, down_dirs, up_lengths, down_lengths) -> np.ndarray:
-    """:func:`medial_frames` of k models of ``model``'s structure at once, from their stacked arrays.
-
-    The same computation as :func:`medial_frames` member by member (each member's degeneracy
-    threshold from its own size), for callers that hold a cohort as arrays (the means of
-    :mod:`rotflow.stats`) and would otherwise build a model per member.
-
-    Parameters
-    ----------
-    model : MedialModel
-        Any model of the cohort's structure (its layout, grid and spine twins are read).
-    hubs, up_dirs, down_dirs : array_like, shape (k, n, 3)
-        The members' hubs and unit up and down directions.
-    up_lengths, down_lengths : array_like, shape (k, n)
-        Their spoke lengths (for each member's size).
-
-    Returns
-    -------
-    ndarray, shape (k, n, 3, 3)
-        Each member's frames, as :func:`medial_frames` gives them.
-
-    Raises
-    ------
-    ValueError
-        If at some member's atom the up and down spokes coincide and the lattice gives no sheet
-        normal there (naming the member and the atom).
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from rotflow.medial import bend_model, ellipsoid_model
-    >>> a = ellipsoid_model(3, 5)
-    >>> b = bend_model(a, 0.4)
-    >>> f = medial_frames_stack(a, *(np.stack([getattr(m, k) for m in (a, b)])
-    ...                              for k in ("hubs", "up_dirs", "down_dirs", "up_lengths", "down_lengths")))
-    >>> bool(np.array_equal(f[1], medial_frames(b)))
-    True
+    """:func:`medial_frames` of k models of ``model``'s structure at once from their stacked arrays (each
+    member's degeneracy threshold from its own size), for the cohort means of :mod:`rotflow.stats`.
     """
     hubs = np.asarray(hubs, dtype=np.float64)
     up, down = np.asarray(up_dirs, dtype=np.float64), np.asarray(down_dirs, dtype=np.float64)

@@ -1,33 +1,13 @@
-"""A lattice medial model resampled onto the radial layout of Slicer's EllipticalSRep.
+"""A lattice medial model resampled onto the radial layout of Slicer's EllipticalSRep (``.srep.json``).
 
-Current 3D Slicer stores an s-rep only as ``.srep.json``, whose EllipticalSRep is the radial layout
-(a spine, lines from it to the crest, steps along each line); legacy s-reps, m-reps and Pablo's
-``.m3d`` are lattices. :func:`lattice_to_radial` converts one into the other, and
-:func:`boundary_distances` measures what the conversion changes in the implied boundary.
-
-The method, in the lattice's parameter plane (``x`` along the spine axis, ``y`` across it; atom
-``(i, j)`` at ``(x, y) = (j, i)``, the lattice's perimeter is the rectangle's border):
-
-* the spine axis is the lattice axis along which the hubs reach further (the mean arc length of
-  the lattice's rows of hubs against that of its columns; of equal lengths, the axis with more
-  atoms), as Slicer's spine follows the long axis; the spine is the segment ``y = (A - 1) / 2`` (A atoms across), from
-  ``x = a`` to ``x = B - 1 - a`` with ``a = min((A - 1) / 2, (B - 1) / 4)`` (B atoms along);
-* the crest points are the lattice's perimeter atoms, their crest spokes taken as they are, with the
-  two ends of the spine's line on the border as the poles (lines 0 and ``L / 2``); when A is even the
-  poles fall between two atoms and are interpolated there, so ``L`` is the perimeter count, plus 2
-  when A is even. Lines run around the crest counter-clockwise seen from the up side (as in the
-  SlicerSALT template);
-* spine point ``j`` (``j = 0 .. L / 2``, shared by lines ``j`` and ``L - j``) is at the fraction of
-  the border's arc length from the first pole that crest point ``j`` has, mapped onto the spine;
-* each line is the straight segment from its spine point to its crest point, ``steps`` equal
-  steps (default 2, the SlicerSALT template's);
-* at a point inside a lattice cell the hub is bilinear in the four corner hubs, a spoke direction is
-  spherical (slerp along x on both edges of the cell, then along y: a tensor-product slerp) and a
-  length geometric (``prod l_k ** w_k`` with the bilinear weights, as :class:`MedialFlow`
-  interpolates lengths in time); at an atom every value is the atom's own, bit for bit.
-
-So the crest, all its spokes and every lattice atom the resampling hits are kept exactly; the rest
-of the radial model lies on the lattice's bilinear sheet.
+In the lattice's parameter plane (atom ``(i, j)`` at ``(x, y) = (j, i)``): the spine runs along the
+axis on which the hubs reach further, ``y = (A - 1) / 2`` from ``x = a`` to ``B - 1 - a`` with
+``a = min((A - 1) / 2, (B - 1) / 4)``; the crest points are the perimeter atoms with their own crest
+spokes, the poles (lines 0 and ``L / 2``) where the spine's line meets the border (interpolated when
+A is even); lines run counter-clockwise seen from the up side, spine point ``j`` at crest point ``j``'s
+fraction of the border's arc length, each line ``steps`` equal steps. Inside a cell hubs are bilinear,
+directions a tensor-product slerp and lengths geometric; at an atom every value is the atom's own,
+bit for bit. :func:`boundary_distances` measures what the conversion changes in the implied boundary.
 """
 
 from __future__ import annotations
@@ -37,7 +17,7 @@ import numpy as np
 from .boundary import boundary_mesh
 from .model import MedialModel
 
-__all__ = ["lattice_to_radial", "boundary_distances", "triangulation_ambiguity", "DEFAULT_STEPS"]
+__all__: list[str] = []  # the radial resampling behind the command line and the io readers, not public API
 
 #: Steps per line of :func:`lattice_to_radial` (the SlicerSALT 24 x 3 template has 2).
 DEFAULT_STEPS = 2
@@ -109,45 +89,8 @@ def _border(A: int, B: int):
 
 
 def lattice_to_radial(model: MedialModel, steps: int = DEFAULT_STEPS) -> MedialModel:
-    """The lattice ``model`` resampled onto the radial layout (Slicer's EllipticalSRep).
-
-    The method is the module's (spine along the lattice's longer axis, crest = the lattice's
-    perimeter atoms with their crest spokes, lines straight from spine to crest in the lattice's
-    parameter plane, values bilinear / spherical / geometric inside cells). A radial model is
-    returned as it is.
-
-    Parameters
-    ----------
-    model : MedialModel
-        A lattice with at least 2 rows and 2 columns whose perimeter atoms all carry a crest spoke.
-    steps : int
-        Steps from the spine to the crest along each line (``Steps`` of the ``.srep.json``), >= 1.
-
-    Returns
-    -------
-    MedialModel
-        Radial, ``grid = (L, steps + 1)`` with ``L = 2 rows + 2 cols - 4`` crest points (2 more
-        when the number of atoms across the spine axis is even). ``meta`` keeps the coordinate
-        system and ``Display`` of ``model``'s meta, if any, and records ``resampled_from``.
-
-    Raises
-    ------
-    ValueError
-        A lattice of one row or column, an edge atom without a crest spoke, or ``steps < 1``.
-
-    Examples
-    --------
-    >>> from rotflow.medial import ellipsoid_model
-    >>> lattice = ellipsoid_model(3, 5)
-    >>> radial = lattice_to_radial(lattice)
-    >>> radial.layout, radial.grid, radial.meta["resampled_from"]
-    ('radial', (12, 3), '3 x 5 lattice')
-
-    The crest spokes are the lattice's own:
-
-    >>> import numpy as np
-    >>> bool(np.isin(radial.crest_ends(), lattice.crest_ends()).all(axis=1).all())
-    True
+    """The lattice ``model`` resampled onto the radial layout with ``steps`` steps per line (see the module;
+    a radial model is returned as it is).
     """
     if model.layout == "radial":
         return model
@@ -242,39 +185,9 @@ def _to_surface(samples, points, faces):
 
 
 def boundary_distances(a: MedialModel, b: MedialModel, *, level: int = 3) -> dict:
-    """How far apart the implied boundaries (:func:`~rotflow.medial.boundary.boundary_mesh`) of two
-    models are, in the models' units and relative to ``a``'s size.
-
-    Each boundary's triangles are sampled (every triangle split ``level`` times into 4, linearly,
-    so the samples lie on it) and each sample's distance to the nearest point of the other boundary
-    is taken (VTK's cell locator, through pyvista); both ways.
-
-    Parameters
-    ----------
-    a, b : MedialModel
-        Two models of any layouts (for instance a lattice and :func:`lattice_to_radial` of it).
-    level : int
-        Subdivision level of the sampling (``4 ** level`` samples per triangle, about).
-
-    Returns
-    -------
-    dict
-        ``mean_ab``, ``max_ab`` (from a's boundary to b's), ``mean_ba``, ``max_ba``, ``hausdorff``
-        (the larger maximum), ``size`` (the diagonal of the bounding box of a's boundary points)
-        and ``hausdorff_rel`` (``hausdorff / size``).
-
-    Raises
-    ------
-    ImportError
-        Without pyvista (``pip install 'rotflow[io]'``).
-
-    Examples
-    --------
-    >>> from rotflow.medial import ellipsoid_model
-    >>> m = ellipsoid_model(3, 5)
-    >>> d = boundary_distances(m, lattice_to_radial(m))
-    >>> d["hausdorff_rel"] < 0.05
-    True
+    """How far apart the implied boundaries (:func:`~rotflow.medial.boundary.boundary_mesh`) of two models
+    are, both ways, in the models' units and relative to ``a``'s size: each boundary's triangles sampled
+    (split ``level`` times into 4) and each sample's distance to the other boundary (VTK's cell locator).
     """
     pa, fa = boundary_mesh(a)
     pb, fb = boundary_mesh(b)
@@ -287,28 +200,9 @@ def boundary_distances(a: MedialModel, b: MedialModel, *, level: int = 3) -> dic
 
 
 def triangulation_ambiguity(model: MedialModel) -> float:
-    """How much a lattice's coarse boundary depends on the choice of its triangles.
-
-    The largest distance, over the quads of up ends and of down ends, between the quad's two
-    triangulations at its centre, ``|p00 + p11 - p01 - p10| / 4``: a resampling that triangulates
-    the sheet differently (as the radial layout must) can differ from the lattice's boundary by
-    this much even where both interpolate the same surface.
-
-    Parameters
-    ----------
-    model : MedialModel
-        A lattice (for a radial model, 0.0: its cells are not quads of the lattice).
-
-    Returns
-    -------
-    float
-        In the model's units.
-
-    Examples
-    --------
-    >>> from rotflow.medial import ellipsoid_model
-    >>> triangulation_ambiguity(ellipsoid_model(3, 5)) > 0
-    True
+    """How much a lattice's coarse boundary depends on the choice of its triangles: the largest
+    ``|p00 + p11 - p01 - p10| / 4`` over the quads of up and down ends, by which a resampling that
+    triangulates the sheet differently (as the radial layout must) can differ from it.
     """
     if model.layout != "lattice" or min(model.grid) < 2:
         return 0.0
