@@ -255,3 +255,34 @@ def test_pca_rows_of_two_and_three_members():
     for bad in (0, 3, 1.5):
         with pytest.raises(ValueError, match="n_modes: expected 1 to 2"):
             pca_rows([[0.0, -3.0], [0.0, 3.0], [1.0, 0.0]], np.full(3, 1 / 3), n_modes=bad)
+
+
+def test_path_lengths_of_stacks_of_shapes():
+    """Leading dimensions broadcast: two pairs of two points, in 3D and in 2D."""
+    r = so3.matrix_from_axis_angle(np.array([0.0, 0.0, 1.0]), np.pi / 2)
+    x0 = np.array([[[1.0, 0.0, 0.0], [0.0, 0.0, 0.0]], [[2.0, 0.0, 0.0], [0.0, 3.0, 0.0]]])
+    x1 = x0 @ r.T + [0.0, 0.0, 1.0]
+    lengths, angles = path_lengths(x0, np.eye(3), x1, r)
+    assert lengths.shape == angles.shape == (2, 2)
+    np.testing.assert_allclose(lengths, np.hypot(np.pi / 2 * np.array([[1.0, 0.0], [2.0, 3.0]]), 1.0), rtol=1e-12)
+    np.testing.assert_allclose(angles, np.pi / 2, rtol=1e-12)
+    q = so2.matrix_from_angle(np.pi / 2)
+    y0 = np.array([[[1.0, 0.0], [0.0, 0.0]], [[0.0, 2.0], [3.0, 0.0]]])
+    lengths, angles = path_lengths(y0, np.eye(2), y0 @ q.T, q)
+    np.testing.assert_allclose(lengths, np.pi / 2 * np.array([[1.0, 0.0], [2.0, 3.0]]), rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(angles, np.pi / 2, rtol=1e-12)
+
+
+def test_an_antipodal_spoke_is_refused_without_a_numpy_warning():
+    import warnings
+
+    from rotflow.stats.medial import sphere_mean
+
+    u = np.array([[[1.0, 0.0, 0.0]], [[-1.0, 0.0, 0.0]]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(ValueError, match="spoke 0 of member 1 is 90 degrees or more"):
+            sphere_mean(u, np.array([0.5, 0.5]))
+        # a mean of norm below 1 (120 degrees apart) is normalised before the iteration
+        v = np.array([[[1.0, 0.0, 0.0]], [[-0.5, np.sqrt(0.75), 0.0]]])
+        np.testing.assert_allclose(sphere_mean(v, np.array([0.5, 0.5]), max_iter=1), [[0.5, np.sqrt(0.75), 0.0]] / np.linalg.norm([0.5, np.sqrt(0.75)]), atol=1e-12)
