@@ -274,3 +274,38 @@ def test_grid_for_and_dice():
     assert dice(a, b) == 0.5 and dice(a, a) == 1.0 and dice(np.zeros(3), np.zeros(3)) == 1.0
     with pytest.raises(ValueError, match="label images differ in shape"):
         dice(a, b[:3])
+
+
+def test_slabs_give_the_whole_volume_result(monkeypatch):
+    """Cubic resampling and both Jacobians work in slabs of voxels: slabs of 1, 2 and 3 x-planes give
+    what one slab gives (the slabs' halos and their ends)."""
+    import importlib
+
+    R = importlib.import_module("rotflow.warp.resample")  # the module (the package exports the function)
+    rng = np.random.default_rng(5)
+    g = FieldGrid(np.full(3, -0.5), np.full(3, 2.0), 0.3 * rng.normal(size=(6, 5, 5, 3)), np.eye(4))
+    shape = (9, 7, 6)
+    affine = np.diag([1.1, 1.2, 0.9, 1.0])
+    affine[:3, 3] = [0.2, -0.1, 0.3]
+    vol = rng.random(shape)
+    u = 0.2 * rng.normal(size=shape + (3,))
+    whole = (resample(vol, affine, g, order=3), jacobian_determinant(g, affine, shape), displacement_jacobian(u, affine))
+    for planes in (1, 2, 3):
+        monkeypatch.setattr(R, "_SLAB_VOXELS", planes * 7 * 6)
+        np.testing.assert_allclose(resample(vol, affine, g, order=3), whole[0], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(jacobian_determinant(g, affine, shape), whole[1], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(displacement_jacobian(u, affine), whole[2], rtol=0, atol=1e-12)
+    # the whole-volume results themselves: central differences of phi, ITK's fourth-order stencil inside
+    y = voxel_world(affine, shape)
+    phi = apply_grid(g, y.reshape(-1, 3)).reshape(y.shape)
+    d = [np.gradient(phi, axis=a) for a in range(3)]
+    want = np.einsum("...i,...i->...", d[0], np.cross(d[1], d[2])) / np.linalg.det(affine[:3, :3])
+    np.testing.assert_allclose(whole[1], want, rtol=1e-10, atol=1e-12)
+    i = 4
+    du = (8.0 * (u[i + 1] - u[i - 1]) - (u[i + 2] - u[i - 2])) / 12.0  # d u / d i at x-plane 4
+    assert whole[2].shape == shape
+    dj = (8.0 * (u[i, 3:-1] - u[i, 1:-3]) - (u[i, 4:] - u[i, :-4])) / 12.0
+    dk = (8.0 * (u[i, :, 3:-1] - u[i, :, 1:-3]) - (u[i, :, 4:] - u[i, :, :-4])) / 12.0
+    inner = np.stack([du[2:-2, 2:-2], dj[:, 2:-2], dk[2:-2]], axis=-1)  # (component, index axis), fourth-order
+    jac = inner @ np.linalg.inv(affine[:3, :3]) + np.eye(3)
+    np.testing.assert_allclose(whole[2][i, 2:-2, 2:-2], np.linalg.det(jac), rtol=1e-10)
