@@ -309,3 +309,15 @@ def test_slabs_give_the_whole_volume_result(monkeypatch):
     inner = np.stack([du[2:-2, 2:-2], dj[:, 2:-2], dk[2:-2]], axis=-1)  # (component, index axis), fourth-order
     jac = inner @ np.linalg.inv(affine[:3, :3]) + np.eye(3)
     np.testing.assert_allclose(whole[2][i, 2:-2, 2:-2], np.linalg.det(jac), rtol=1e-10)
+
+
+def test_the_blend_into_the_far_field_is_a_smoothstep_of_the_nearest_distance(sphere):
+    p0, faces = sphere
+    w = Warp.between(p0, p0 + [0.0, 0.0, 2.0], faces=faces, max_nodes=16**3)
+    c = w.centres
+    y = np.array([[1.0 + s * w.margin, 0.1, 0.2] for s in (1.1, 1.3, 1.5, 1.7, 1.9)])
+    d1 = np.min(np.linalg.norm(y[:, None] - c[None], axis=2), axis=1)
+    x = np.clip((d1 - w.margin) / w.margin, 0.0, 1.0)
+    assert np.all((x > 0) & (x < 1))
+    beta = x * x * (3.0 - 2.0 * x)
+    np.testing.assert_allclose(w.velocity(y), np.outer(1.0 - beta, [0.0, 0.0, 2.0]), atol=1e-12)
