@@ -12,7 +12,7 @@ from rotflow.stats.distance import distance_from_lengths, size
 from rotflow.stats.medial import model_points
 from rotflow.stats.procrustes import change_of, identity, procrustes
 from rotflow.fit import Similarity
-from rotflow.medial import bend_model, ellipsoid_model
+from rotflow.medial import bend_model, ellipsoid_model, medial_frames
 
 CROSS = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
 
@@ -286,3 +286,28 @@ def test_an_antipodal_spoke_is_refused_without_a_numpy_warning():
         # a mean of norm below 1 (120 degrees apart) is normalised before the iteration
         v = np.array([[[1.0, 0.0, 0.0]], [[-0.5, np.sqrt(0.75), 0.0]]])
         np.testing.assert_allclose(sphere_mean(v, np.array([0.5, 0.5]), max_iter=1), [[0.5, np.sqrt(0.75), 0.0]] / np.linalg.norm([0.5, np.sqrt(0.75)]), atol=1e-12)
+
+
+def test_medial_twists_of_a_translation_and_a_scaling():
+    from rotflow.stats import medial_from_twists, medial_twists
+    from rotflow.stats.medial_twists import medial_parts
+
+    a = ellipsoid_model(3, 5)
+    n, m = a.n_atoms, len(a.crest_atoms)
+    parts = medial_parts(n, m)
+    get = lambda y, name: y[parts[name][0]].reshape(parts[name][1])  # noqa: E731
+    y = medial_twists(a, [a.transformed(np.eye(3), (1.0, -2.0, 0.5))])[0]
+    np.testing.assert_allclose(get(y, "velocity"), np.tile([1.0, -2.0, 0.5], (n, 1)), atol=1e-12)
+    for name in ("omega", "up", "down", "crest", "up_log", "down_log", "crest_log", "offsets"):
+        np.testing.assert_allclose(get(y, name), 0.0, atol=1e-12)
+    y = medial_twists(a, [a.transformed(np.eye(3), scale=2.0)])[0]
+    np.testing.assert_allclose(get(y, "velocity"), a.hubs, atol=1e-12)  # (2 - 1) m_i
+    for name in ("up_log", "down_log", "crest_log"):
+        np.testing.assert_allclose(get(y, name), np.log(2.0), atol=1e-12)
+    np.testing.assert_allclose(get(y, "offsets"), 0.0, atol=1e-12)  # the ellipsoid's crest bases are its hubs
+    back, frames = medial_from_twists(a, y)
+    np.testing.assert_allclose(back.hubs, 2.0 * a.hubs, atol=1e-12)
+    np.testing.assert_allclose(back.crest_ends(), 2.0 * a.crest_ends(), atol=1e-12)
+    np.testing.assert_allclose(frames, medial_frames(a), atol=1e-12)
+    with pytest.raises(ValueError, match="model 0 does not correspond to the base"):
+        medial_twists(a, [ellipsoid_model(3, 7)])
