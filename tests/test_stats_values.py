@@ -311,3 +311,16 @@ def test_medial_twists_of_a_translation_and_a_scaling():
     np.testing.assert_allclose(frames, medial_frames(a), atol=1e-12)
     with pytest.raises(ValueError, match="model 0 does not correspond to the base"):
         medial_twists(a, [ellipsoid_model(3, 7)])
+
+
+def test_per_point_weights_start_at_the_weighted_chordal_mean():
+    """Translations only: the chordal start with per-point weights is already the mean, so one
+    iteration converges (a start from other weights would not)."""
+    from rotflow.stats import frechet_mean
+
+    x = np.array([[[0.0, 0.0], [0.0, 0.0]], [[4.0, 0.0], [0.0, 8.0]]])
+    e = np.broadcast_to(np.eye(2), (2, 2, 2, 2))
+    w = np.array([[3.0, 1.0], [1.0, 3.0]])
+    m, r = frechet_mean(x, e, w, max_iter=1)
+    np.testing.assert_allclose(m, [[1.0, 0.0], [0.0, 6.0]], atol=1e-12)
+    np.testing.assert_allclose(r, np.broadcast_to(np.eye(2), (2, 2, 2)), atol=1e-15)
