@@ -160,7 +160,7 @@ def test_barycentre_of_two_translations_is_their_midpoint():
     from rotflow.stats.poses import barycentre
 
     x = np.array([[[0.0, 0.0]], [[2.0, 0.0]]])
-    m, r = barycentre(x, np.broadcast_to(np.eye(2), (2, 1, 2, 2)), np.full((2, 1), 0.5))
+    m, r = barycentre(x, np.broadcast_to(np.eye(2), (2, 1, 2, 2)), np.full((2, 1), 0.5), tol=1e-12, max_iter=100)
     assert m.tolist() == [[1.0, 0.0]]
     assert np.array_equal(r, np.eye(2)[None])
 

@@ -218,7 +218,7 @@ def frechet_mean(points, frames, weights=None, *, tol: float = 1e-12, max_iter: 
     return barycentre(x, e, w, tol=tol, max_iter=max_iter, max_angle=max_angle, start=start)
 
 
-def barycentre(x, e, w, *, tol: float = 1e-12, max_iter: int = 100, max_angle: float = np.pi / 2,
+def barycentre(x, e, w, *, tol: float, max_iter: int, max_angle: float = np.pi / 2,
                start=None, length_scale: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """:func:`frechet_mean` of checked arrays ``x (k, n, d)``, rotations ``e (k, n, d, d)`` and weights
     ``w (k, 1) or (k, n)`` normalised per point; lengths converge to ``tol`` times ``length_scale`` (by
