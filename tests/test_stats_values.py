@@ -1,0 +1,326 @@
+"""rotflow.stats's defaults and small results pinned to values computed by hand (fast: the first
+selection of tools/mutation.py for stats/)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rotflow import metrics, shapes, so2, so3
+from rotflow.stats import flow_distance, mean_medial, mean_shape, path_lengths, principal_modes
+from rotflow.stats.distance import distance_from_lengths, size
+from rotflow.stats.medial import model_points
+from rotflow.stats.procrustes import change_of, identity, procrustes
+from rotflow.fit import Similarity
+from rotflow.medial import bend_model, ellipsoid_model, medial_frames
+
+CROSS = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
+
+
+def test_size_is_the_rms_distance_from_the_centroid():
+    assert size([[1.0, 0.0], [-1.0, 0.0]]) == 1.0
+    assert size(CROSS + 7.0) == 1.0
+    assert size([[0.0, 0.0, 0.0], [3.0, 0.0, 0.0]]) == 1.5
+    # a stack: the root mean square over all its shapes
+    assert np.isclose(size(np.stack([CROSS, 3 * CROSS])), np.sqrt(5.0), rtol=1e-15)
+
+
+def test_flow_distance_default_rho_is_the_rms_of_both_sizes():
+    """a = (+-1, 0), b = a turned a quarter and doubled: each point's arc has chord sqrt(5) over a quarter
+    turn, radius sqrt(5) / (2 sin(pi/4)) = sqrt(2.5), length sqrt(2.5) pi/2; the default rho is
+    sqrt((1 + 4) / 2) = sqrt(2.5), so d^2 = 2.5 (pi/2)^2 + 2.5 (pi/2)^2 and d = sqrt(5) pi / 2."""
+    a = np.array([[1.0, 0.0], [-1.0, 0.0]])
+    q = so2.matrix_from_angle(np.pi / 2)
+    b = 2.0 * a @ q.T
+    lengths, angles = path_lengths(a, np.eye(2), b, q)
+    np.testing.assert_allclose(lengths, np.sqrt(2.5) * np.pi / 2, rtol=1e-12)
+    np.testing.assert_allclose(angles, np.pi / 2, rtol=1e-12)
+    assert np.isclose(flow_distance(a, np.eye(2), b, q), np.sqrt(5.0) * np.pi / 2, rtol=1e-12)
+    assert np.isclose(flow_distance(b, q, a, np.eye(2)), np.sqrt(5.0) * np.pi / 2, rtol=1e-12)
+    # an explicit rho replaces it: rho = 0 leaves the lengths alone, rho = 1 adds (pi/2)^2
+    assert np.isclose(flow_distance(a, np.eye(2), b, q, rho=0.0), np.sqrt(2.5) * np.pi / 2, rtol=1e-12)
+    assert np.isclose(flow_distance(a, np.eye(2), b, q, rho=1.0), np.sqrt(3.5) * np.pi / 2, rtol=1e-12)
+
+
+def test_path_lengths_in_3d_are_the_helix_lengths():
+    """A screw of a half turn about the z axis with a rise of 2: a point at radius 1 travels
+    sqrt(pi^2 + 4), the axis' point travels 2."""
+    r = so3.matrix_from_axis_angle(np.array([0.0, 0.0, 1.0]), np.pi / 2)
+    x0 = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    x1 = x0 @ r.T + [0.0, 0.0, 1.0]
+    lengths, angles = path_lengths(x0, np.eye(3), x1, r)
+    np.testing.assert_allclose(lengths, [np.hypot(np.pi / 2, 1.0), 1.0], rtol=1e-12)
+    np.testing.assert_allclose(angles, np.pi / 2, rtol=1e-12)
+
+
+def test_distance_from_lengths_weights_and_rho():
+    assert distance_from_lengths([3.0, 4.0], [0.0, 0.0], rho=1.0) == pytest.approx(np.sqrt(12.5), rel=1e-15)
+    assert distance_from_lengths([3.0, 4.0], [0.0, 0.0], rho=1.0, weights=[1.0, 0.0]) == pytest.approx(3.0, rel=1e-15)
+    assert distance_from_lengths([0.0, 0.0], [1.0, 2.0], rho=2.0, weights=[3.0, 1.0]) == pytest.approx(np.sqrt((3 * 4 + 16) / 4), rel=1e-15)
+    assert distance_from_lengths([0.0], [1.0], rho=0.0) == 0.0
+    for bad in (-1.0, np.inf, np.nan):
+        with pytest.raises(ValueError, match="rho: expected a non-negative length"):
+            distance_from_lengths([1.0], [1.0], rho=bad)
+
+
+def test_procrustes_residual_of_a_stretched_cross():
+    """Source the cross (+-1, 0), (0, +-1), target the cross stretched to (+-2, 0): the best rotation
+    is the identity, the best scale (2 + 2 + 1 + 1) / 4 = 1.5, residual sum 4 * 0.25 = 1 over the
+    target's spread 10: sqrt(0.1), the same for any similar copy of the source."""
+    target = CROSS * [2.0, 1.0]
+    assert np.isclose(metrics.procrustes_residual(CROSS, target), np.sqrt(0.1), rtol=1e-12)
+    moved = 3.0 * CROSS @ so2.matrix_from_angle(0.4).T + [5.0, -2.0]
+    assert np.isclose(metrics.procrustes_residual(moved, target), np.sqrt(0.1), rtol=1e-12)
+    assert metrics.procrustes_residual(moved, CROSS) < 1e-12
+    np.testing.assert_allclose(metrics.procrustes_residual(np.stack([CROSS, moved]), np.stack([target, CROSS])), [np.sqrt(0.1), 0.0], atol=1e-12)
+
+
+def test_similarity_procrustes_holds_the_geometric_mean_size():
+    a = shapes.ellipse(32)
+    turns = (-0.3, 0.1, 0.5)
+    scales = (1.0, 2.0, 4.0)
+    cohort = np.stack([s * so2.rotate(t, a) + [3.0 * s, -s] for s, t in zip(scales, turns)])
+    mean = mean_shape(cohort, align="similarity")
+    assert np.isclose(size(mean.points), 2.0 * size(a), rtol=1e-8)  # (1 * 2 * 4)^(1/3) = 2
+    weighted = mean_shape(cohort, align="similarity", weights=[1.0, 1.0, 2.0])
+    assert np.isclose(size(weighted.points), 2.0 ** 1.25 * size(a), rtol=1e-8)  # exp((0 + ln 2 + 2 ln 4) / 4)
+    # the aligned members are the same shape at that size
+    for m in mean.members:
+        assert metrics.procrustes_residual(a, m) < 1e-8
+        assert np.isclose(size(m), 2.0 * size(a), rtol=1e-8)
+    rigid = mean_shape(cohort, align="rigid")  # each member keeps its size
+    for m, s in zip(rigid.members, scales):
+        assert np.isclose(size(m), s * size(a), rtol=1e-12)
+
+
+def test_procrustes_translate_moves_the_members_onto_the_first():
+    x = np.stack([CROSS, CROSS + [5.0, 5.0], CROSS - [1.0, 2.0]])
+    sims, iterations = procrustes(x, lambda s, acc: s.apply(x).mean(axis=0), "translate", np.full(3, 1 / 3), tol=1e-12, max_iter=10)
+    np.testing.assert_allclose(sims.apply(x), np.stack([CROSS] * 3), atol=1e-12)
+    np.testing.assert_allclose(sims.scale, 1.0)
+    np.testing.assert_allclose(sims.rotation, np.broadcast_to(np.eye(2), (3, 2, 2)))
+    assert iterations == 2
+    none, n = procrustes(x, None, "none", np.full(3, 1 / 3), tol=1e-12, max_iter=10)
+    assert n == 1 and np.array_equal(none.apply(x), x)
+    with pytest.raises(ValueError, match="align: expected one of"):
+        procrustes(x, None, "affine", np.full(3, 1 / 3), tol=1e-12, max_iter=10)
+    with pytest.raises(ValueError, match="member 1 has all its points at one place"):
+        procrustes(np.stack([CROSS, np.zeros((4, 2))]), None, "rigid", np.full(2, 0.5), tol=1e-12, max_iter=10)
+
+
+def test_procrustes_that_does_not_converge_says_so():
+    x = np.stack([CROSS, 2.0 * CROSS @ so2.matrix_from_angle(1.0).T])
+
+    def drifting(s, acc):  # a mean that never settles
+        drifting.k += 1
+        return s.apply(x).mean(axis=0) * (1.0 + 0.1 * (-1) ** drifting.k)
+
+    drifting.k = 0
+    with pytest.raises(ValueError, match="did not converge in 3 iterations"):
+        procrustes(x, drifting, "rigid", np.full(2, 0.5), tol=1e-12, max_iter=3)
+
+
+def test_identity_and_change_of():
+    ident = identity(2, 3)
+    assert ident.scale.tolist() == [1.0, 1.0]
+    assert np.array_equal(ident.rotation, np.broadcast_to(np.eye(3), (2, 3, 3)))
+    assert np.array_equal(ident.translation, np.zeros((2, 3)))
+    r = so2.matrix_from_angle(0.7)
+    old = Similarity(np.array([2.0, 1.0]), np.stack([r, np.eye(2)]), np.array([[1.0, -1.0], [0.0, 0.0]]))
+    step = Similarity(np.float64(3.0), so2.matrix_from_angle(-0.2), np.array([0.5, 2.0]))
+    new = Similarity(old.scale * 3.0, np.einsum("ij,kjl->kil", step.rotation, old.rotation),
+                     3.0 * old.translation @ step.rotation.T + step.translation)
+    c = change_of(new, old)
+    assert np.isclose(float(c.scale), 3.0, rtol=1e-14)
+    np.testing.assert_allclose(c.rotation, step.rotation, atol=1e-14)
+    np.testing.assert_allclose(c.translation, step.translation, atol=1e-13)
+
+
+def test_principal_modes_default_rho_is_the_mean_size():
+    a = shapes.ellipse(24)
+    mean = mean_shape(np.stack([so2.rotate(t, 2.5 * a) for t in (-0.2, 0.0, 0.3)]))
+    modes = principal_modes(mean)
+    assert np.isclose(modes.rho, size(mean.points), rtol=1e-15)
+    assert np.isclose(modes.rho, 2.5 * size(a), rtol=1e-9)
+    assert principal_modes(mean, rho=7.0).rho == 7.0
+    for bad in (0.0, -1.0, np.inf):
+        with pytest.raises(ValueError, match="rho: expected a positive length"):
+            principal_modes(mean, rho=bad)
+
+
+def test_medial_means_default_rho_is_the_size_of_hubs_and_spoke_ends():
+    a = ellipsoid_model(3, 5)
+    mean = mean_medial([a, bend_model(a, 0.2), bend_model(a, -0.1)])
+    modes = principal_modes(mean)
+    assert np.isclose(modes.rho, size(model_points(mean.model)), rtol=1e-15)
+
+
+# -- the examples of the private helpers, as tests ------------------------------------------------
+def test_barycentre_of_two_translations_is_their_midpoint():
+    from rotflow.stats.poses import barycentre
+
+    x = np.array([[[0.0, 0.0]], [[2.0, 0.0]]])
+    m, r = barycentre(x, np.broadcast_to(np.eye(2), (2, 1, 2, 2)), np.full((2, 1), 0.5), tol=1e-12, max_iter=100)
+    assert m.tolist() == [[1.0, 0.0]]
+    assert np.array_equal(r, np.eye(2)[None])
+
+
+def test_member_rotations_fit_each_member_at_once():
+    from rotflow.neighbours import polyline_edges, rings_and_edges
+    from rotflow.stats.shapes import member_rotations
+
+    a = shapes.ellipse(16)
+    e = polyline_edges(16, closed=True)
+    rings = rings_and_edges(e[:, 0], e[:, 1], 16)[0]
+    rot = member_rotations(a, np.stack([a, so2.rotate(0.3, a)]), rings)
+    assert rot.shape == (2, 16, 2, 2)
+    np.testing.assert_allclose(so2.angle_from_matrix(rot[1]), 0.3, atol=1e-12)
+    np.testing.assert_allclose(rot[0], np.broadcast_to(np.eye(2), (16, 2, 2)), atol=1e-12)
+
+
+def test_sphere_mean_is_the_arc_midpoint_and_refuses_opposite_spokes():
+    from rotflow.stats.medial import sphere_mean
+
+    u = np.array([[[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]]])
+    np.testing.assert_allclose(sphere_mean(u, np.array([0.5, 0.5])), [[np.sqrt(0.5), np.sqrt(0.5), 0.0]], atol=1e-12)
+    # weights 3:1: a quarter of the arc from the first
+    np.testing.assert_allclose(sphere_mean(u, np.array([0.75, 0.25])), [[np.cos(np.pi / 8), np.sin(np.pi / 8), 0.0]], atol=1e-12)
+    with pytest.raises(ValueError, match="90 degrees or more from the mean direction"):
+        sphere_mean(np.array([[[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]], [[-1.0, 0.0, 0.0]], [[0.0, -0.9, 0.436]]]), np.full(4, 0.25))
+
+
+def test_medial_stacks_points_and_frames():
+    from rotflow.stats.medial import model_points, moved, stack, stack_frames, stack_points
+
+    m = ellipsoid_model(3, 5)
+    assert model_points(m).shape == (3 * m.n_atoms + len(m.crest_atoms), 3)
+    c = stack([m, bend_model(m, 0.3)])
+    assert c["crest_dirs"].shape == (2, 12, 3) and c["hubs"].shape == (2, 15, 3)
+    assert np.array_equal(moved(c, identity(2, 3))["hubs"], c["hubs"])
+    assert np.array_equal(stack_points(stack([m]))[0], model_points(m))
+    assert stack_frames(m, stack([m, m])).shape == (2, 15, 3, 3)
+    # a similarity moves points, turns directions and scales lengths as MedialModel.transformed does
+    r = so3.matrix_from_axis_angle(np.array([0.0, 0.6, 0.8]), 0.9)
+    sims = Similarity(np.array([2.0]), r[None], np.array([[1.0, -2.0, 0.5]]))
+    out = moved(stack([m]), sims)
+    want = m.transformed(r, (1.0, -2.0, 0.5), scale=2.0)
+    np.testing.assert_allclose(stack_points(out)[0], model_points(want), atol=1e-12)
+    np.testing.assert_allclose(out["up_dirs"][0], want.up_dirs, atol=1e-12)
+    np.testing.assert_allclose(out["crest_lengths"][0], want.crest_lengths, atol=1e-12)
+
+
+def test_medial_parts_and_scale():
+    from rotflow.stats.medial_twists import medial_parts, medial_scale
+
+    parts = medial_parts(15, 12)
+    assert parts["omega"][0] == slice(0, 45) and parts["offsets"][1] == (12, 3)
+    assert parts["velocity"][0] == slice(45, 90) and parts["velocity"][2] is False
+    assert parts["crest_log"] == (slice(45 * 4 + 36 + 30, 45 * 4 + 36 + 42), (12,), True)
+    assert parts["offsets"][0].stop == 15 * 3 * 4 + 12 * 3 + 15 * 2 + 12 + 12 * 3
+    scale = medial_scale(ellipsoid_model(2, 2), 2.0)
+    p = medial_parts(4, len(ellipsoid_model(2, 2).crest_atoms))
+    np.testing.assert_allclose(scale[p["omega"][0]], 1.0)  # rho / sqrt(4)
+    np.testing.assert_allclose(scale[p["velocity"][0]], 0.5)  # 1 / sqrt(4)
+    np.testing.assert_allclose(scale[p["up_log"][0]], 1.0)
+    with pytest.raises(ValueError, match="rho: expected a positive length"):
+        medial_scale(ellipsoid_model(2, 2), 0.0)
+
+
+def test_medial_distance_default_rho_is_the_rms_of_both_sizes():
+    from rotflow.stats import medial_distance
+    from rotflow.stats.medial import model_points
+
+    a = ellipsoid_model(3, 5)
+    b = bend_model(a, 0.4).transformed(np.eye(3), scale=1.5)
+    rho = np.sqrt(0.5 * (size(model_points(a)) ** 2 + size(model_points(b)) ** 2))
+    assert np.isclose(medial_distance(a, b), medial_distance(a, b, rho=rho), rtol=1e-14)
+    assert not np.isclose(medial_distance(a, b), medial_distance(a, b, rho=size(model_points(a))), rtol=1e-6)
+    assert np.isclose(medial_distance(a, a.transformed(np.eye(3), (3.0, 4.0, 0.0))), 5.0, rtol=1e-12)
+
+
+def test_pca_rows_of_two_and_three_members():
+    from rotflow.stats.modes import pca_rows
+
+    axes, sd, explained, scores, offset = pca_rows([[1.0, 0.0], [-1.0, 0.0]], np.array([0.5, 0.5]))
+    assert axes.tolist() == [[1.0, 0.0]] and np.allclose(sd, [1.0]) and np.allclose(scores, [[1.0], [-1.0]])
+    assert explained.tolist() == [1.0] and offset.tolist() == [0.0, 0.0]
+    # the sign: the largest coordinate positive, whatever the SVD returns
+    axes, sd, explained, scores, offset = pca_rows([[0.0, -3.0], [0.0, 3.0], [1.0, 0.0]], np.full(3, 1 / 3))
+    assert axes.shape == (2, 2) and axes[0, 1] > 0 and axes[1, 0] > 0
+    np.testing.assert_allclose(offset, [1 / 3, 0.0], atol=1e-15)
+    np.testing.assert_allclose(sd, [np.sqrt(6.0), np.sqrt(2 / 9)], rtol=1e-12)
+    np.testing.assert_allclose(explained, [6.0 / (6.0 + 2 / 9), (2 / 9) / (6.0 + 2 / 9)], rtol=1e-12)
+    np.testing.assert_allclose(scores[:, 0], [-3.0 / np.sqrt(6.0), 3.0 / np.sqrt(6.0), 0.0], atol=1e-12)
+    assert len(pca_rows([[0.0, -3.0], [0.0, 3.0], [1.0, 0.0]], np.full(3, 1 / 3), n_modes=1)[1]) == 1
+    for bad in (0, 3, 1.5):
+        with pytest.raises(ValueError, match="n_modes: expected 1 to 2"):
+            pca_rows([[0.0, -3.0], [0.0, 3.0], [1.0, 0.0]], np.full(3, 1 / 3), n_modes=bad)
+
+
+def test_path_lengths_of_stacks_of_shapes():
+    """Leading dimensions broadcast: two pairs of two points, in 3D and in 2D."""
+    r = so3.matrix_from_axis_angle(np.array([0.0, 0.0, 1.0]), np.pi / 2)
+    x0 = np.array([[[1.0, 0.0, 0.0], [0.0, 0.0, 0.0]], [[2.0, 0.0, 0.0], [0.0, 3.0, 0.0]]])
+    x1 = x0 @ r.T + [0.0, 0.0, 1.0]
+    lengths, angles = path_lengths(x0, np.eye(3), x1, r)
+    assert lengths.shape == angles.shape == (2, 2)
+    np.testing.assert_allclose(lengths, np.hypot(np.pi / 2 * np.array([[1.0, 0.0], [2.0, 3.0]]), 1.0), rtol=1e-12)
+    np.testing.assert_allclose(angles, np.pi / 2, rtol=1e-12)
+    q = so2.matrix_from_angle(np.pi / 2)
+    y0 = np.array([[[1.0, 0.0], [0.0, 0.0]], [[0.0, 2.0], [3.0, 0.0]]])
+    lengths, angles = path_lengths(y0, np.eye(2), y0 @ q.T, q)
+    np.testing.assert_allclose(lengths, np.pi / 2 * np.array([[1.0, 0.0], [2.0, 3.0]]), rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(angles, np.pi / 2, rtol=1e-12)
+
+
+def test_an_antipodal_spoke_is_refused_without_a_numpy_warning():
+    import warnings
+
+    from rotflow.stats.medial import sphere_mean
+
+    u = np.array([[[1.0, 0.0, 0.0]], [[-1.0, 0.0, 0.0]]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(ValueError, match="spoke 0 of member 1 is 90 degrees or more"):
+            sphere_mean(u, np.array([0.5, 0.5]))
+        # a mean of norm below 1 (120 degrees apart) is normalised before the iteration
+        v = np.array([[[1.0, 0.0, 0.0]], [[-0.5, np.sqrt(0.75), 0.0]]])
+        np.testing.assert_allclose(sphere_mean(v, np.array([0.5, 0.5]), max_iter=1), [[0.5, np.sqrt(0.75), 0.0]] / np.linalg.norm([0.5, np.sqrt(0.75)]), atol=1e-12)
+
+
+def test_medial_twists_of_a_translation_and_a_scaling():
+    from rotflow.stats import medial_from_twists, medial_twists
+    from rotflow.stats.medial_twists import medial_parts
+
+    a = ellipsoid_model(3, 5)
+    n, m = a.n_atoms, len(a.crest_atoms)
+    parts = medial_parts(n, m)
+    get = lambda y, name: y[parts[name][0]].reshape(parts[name][1])  # noqa: E731
+    y = medial_twists(a, [a.transformed(np.eye(3), (1.0, -2.0, 0.5))])[0]
+    np.testing.assert_allclose(get(y, "velocity"), np.tile([1.0, -2.0, 0.5], (n, 1)), atol=1e-12)
+    for name in ("omega", "up", "down", "crest", "up_log", "down_log", "crest_log", "offsets"):
+        np.testing.assert_allclose(get(y, name), 0.0, atol=1e-12)
+    y = medial_twists(a, [a.transformed(np.eye(3), scale=2.0)])[0]
+    np.testing.assert_allclose(get(y, "velocity"), a.hubs, atol=1e-12)  # (2 - 1) m_i
+    for name in ("up_log", "down_log", "crest_log"):
+        np.testing.assert_allclose(get(y, name), np.log(2.0), atol=1e-12)
+    np.testing.assert_allclose(get(y, "offsets"), 0.0, atol=1e-12)  # the ellipsoid's crest bases are its hubs
+    back, frames = medial_from_twists(a, y)
+    np.testing.assert_allclose(back.hubs, 2.0 * a.hubs, atol=1e-12)
+    np.testing.assert_allclose(back.crest_ends(), 2.0 * a.crest_ends(), atol=1e-12)
+    np.testing.assert_allclose(frames, medial_frames(a), atol=1e-12)
+    with pytest.raises(ValueError, match="model 0 does not correspond to the base"):
+        medial_twists(a, [ellipsoid_model(3, 7)])
+
+
+def test_per_point_weights_start_at_the_weighted_chordal_mean():
+    """Translations only: the chordal start with per-point weights is already the mean, so one
+    iteration converges (a start from other weights would not)."""
+    from rotflow.stats import frechet_mean
+
+    x = np.array([[[0.0, 0.0], [0.0, 0.0]], [[4.0, 0.0], [0.0, 8.0]]])
+    e = np.broadcast_to(np.eye(2), (2, 2, 2, 2))
+    w = np.array([[3.0, 1.0], [1.0, 3.0]])
+    m, r = frechet_mean(x, e, w, max_iter=1)
+    np.testing.assert_allclose(m, [[1.0, 0.0], [0.0, 6.0]], atol=1e-12)
+    np.testing.assert_allclose(r, np.broadcast_to(np.eye(2), (2, 2, 2)), atol=1e-15)
