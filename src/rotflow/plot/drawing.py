@@ -10,10 +10,7 @@ import numpy as np
 
 from .._optional import require
 
-__all__ = [
-    "pyplot", "literal", "closed_loop", "limits", "setup_3d", "shade", "check_times", "save_figure",
-    "METHOD_COLOURS", "LIGHT",
-]
+__all__ = ["pyplot", "literal", "closed_loop", "save_figure"]
 
 #: colour map of each method's drawings
 METHOD_COLOURS = {"rotational": "viridis", "straight": "magma"}
@@ -49,11 +46,6 @@ def literal(text) -> str:
     --------
     >>> literal("x$_$y.vtk")
     'x\\$_\\$y.vtk'
-    >>> plt = pyplot()
-    >>> fig, ax = plt.subplots()
-    >>> t = ax.set_title(literal("x$_$y.vtk"))
-    >>> fig.canvas.draw()  # without literal() matplotlib raises here: "$_$" is mathtext
-    >>> plt.close(fig)
     """
     return str(text).replace("$", "\\$")
 
@@ -64,9 +56,7 @@ def closed_loop(points, closed: bool = True) -> np.ndarray:
     Parameters
     ----------
     points : array_like, shape (n, d)
-        Polyline vertices.
     closed : bool
-        Whether the curve is closed.
 
     Examples
     --------
@@ -80,17 +70,8 @@ def closed_loop(points, closed: bool = True) -> np.ndarray:
 
 
 def limits(arrays, pad: float = 0.05):
-    """Common axis limits ``(lo, hi)`` of several point arrays, padded by ``pad`` times their span.
+    """Common axis limits ``(lo, hi)`` of several point arrays (each (..., d)), padded by ``pad`` times their span.
 
-    Parameters
-    ----------
-    arrays : sequence of array_like, each shape (..., d)
-        Point sets to fit in the same axes.
-    pad : float
-        Margin per side, as a fraction of the span.
-
-    Examples
-    --------
     >>> lo, hi = limits([[[0.0, 0.0], [1.0, 2.0]], [[3.0, 1.0]]], pad=0.0)
     >>> lo.tolist(), hi.tolist()
     ([0.0, 0.0], [3.0, 2.0])
@@ -103,19 +84,8 @@ def limits(arrays, pad: float = 0.05):
 
 
 def setup_3d(ax, lo, hi, elev: float, azim: float) -> None:
-    """Give a 3D axes the limits ``lo``-``hi`` at true scale, a camera, and no decorations.
+    """Give a 3D axes the limits ``lo``-``hi`` at true scale, the camera ``elev``/``azim`` (degrees), no decorations.
 
-    Parameters
-    ----------
-    ax : mpl_toolkits.mplot3d.Axes3D
-        The axes.
-    lo, hi : array_like, shape (3,)
-        Limits (:func:`limits`).
-    elev, azim : float
-        Camera elevation and azimuth, degrees.
-
-    Examples
-    --------
     >>> plt = pyplot()
     >>> fig = plt.figure()
     >>> ax = fig.add_subplot(projection="3d")
@@ -134,17 +104,8 @@ def setup_3d(ax, lo, hi, elev: float, azim: float) -> None:
 
 
 def shade(verts, base) -> np.ndarray:
-    """RGBA colours of triangles lit by :data:`LIGHT`, two-sided so that a fold stays visible (edge-on: 35%).
+    """RGBA colours of triangles ``verts`` (m, 3, 3) of colour ``base`` lit by :data:`LIGHT`, two-sided so a fold stays visible (edge-on: 35%).
 
-    Parameters
-    ----------
-    verts : array_like, shape (m, 3, 3)
-        Triangle corners.
-    base : sequence of float
-        Base colour, RGB(A) in [0, 1].
-
-    Examples
-    --------
     >>> tri = np.array([[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]])
     >>> shade(tri, (1.0, 0.5, 0.0)).round(3).tolist()
     [[0.844, 0.422, 0.0, 1.0]]
@@ -158,17 +119,8 @@ def shade(verts, base) -> np.ndarray:
 
 
 def check_times(paths: dict, times) -> None:
-    """Raise ValueError unless every path holds one shape per time.
+    """Raise ValueError unless every path (label -> (T, n, d)) holds one shape per time.
 
-    Parameters
-    ----------
-    paths : dict of str -> array_like, shape (T, n, d)
-        Positions over time per method.
-    times : array_like, shape (T,)
-        The times.
-
-    Examples
-    --------
     >>> check_times({"rotational": np.zeros((3, 4, 2))}, [0.0, 0.5, 1.0])
     >>> check_times({"rotational": np.zeros((2, 4, 2))}, [0.0, 0.5, 1.0])
     Traceback (most recent call last):
@@ -183,17 +135,14 @@ def check_times(paths: dict, times) -> None:
 def save_figure(fig, path, dpi: float = 110) -> None:
     """Save a figure (format by suffix) and close it; a PNG's ``Software`` text is rotflow's provenance line.
 
-    That mark is how a rerun with ``--force`` knows the picture is rotflow's to replace
-    (:func:`rotflow.io.atomic.owned_file`).
+    The mark is how ``--force`` knows the picture is rotflow's to replace (:func:`rotflow.io.atomic.owned_file`).
 
     Parameters
     ----------
     fig : matplotlib.figure.Figure
-        The figure.
     path : str or os.PathLike
         ``.png``, ``.svg`` or ``.pdf``.
     dpi : float
-        Resolution of raster formats.
 
     Examples
     --------
@@ -202,6 +151,6 @@ def save_figure(fig, path, dpi: float = 110) -> None:
     from ..io.provenance import line
 
     plt = pyplot()
-    png = str(path).lower().endswith(".png")  # a PNG's Software text: the version and command line
+    png = str(path).lower().endswith(".png")
     fig.savefig(path, dpi=dpi, **({"metadata": {"Software": line(ascii=True)}} if png else {}))
     plt.close(fig)

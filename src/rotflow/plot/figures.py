@@ -32,13 +32,9 @@ def draw_curves(ax, pos, times, *, closed: bool = True, cmap="viridis", lo=None,
     Parameters
     ----------
     ax : matplotlib.axes.Axes
-        2D axes.
     pos : array_like, shape (T, n, 2)
-        S[t] per time.
     times : array_like, shape (T,)
-        The times.
     closed : bool
-        Closed curves.
     cmap : str
         Colour map along t.
     lo, hi : array_like, shape (2,), optional
@@ -62,6 +58,11 @@ def draw_curves(ax, pos, times, *, closed: bool = True, cmap="viridis", lo=None,
     for k, t in enumerate(times):
         u = (t - times.min()) / span
         ax.plot(*closed_loop(pos[k], closed).T, color=cm(0.1 + 0.75 * u), lw=0.6 + 2.6 * u, solid_capstyle="round")
+    _plain(ax, lo, hi)
+
+
+def _plain(ax, lo=None, hi=None) -> None:
+    """Give 2D axes equal aspect, no ticks, and the limits ``lo``-``hi`` when given."""
     if lo is not None:
         ax.set_xlim(lo[0], hi[0])
         ax.set_ylim(lo[1], hi[1])
@@ -78,11 +79,8 @@ def figure_curves(paths: dict, times, *, closed: bool = True, title: str | None 
     paths : dict of str -> ndarray (T, n, 2)
         Positions over ``times`` per method label.
     times : array_like, shape (T,)
-        Their times.
     closed : bool
-        Closed curves.
     title : str, optional
-        Figure title.
     centers : ndarray (n, 2), optional
         Centres of rotation drawn in the first panel (far ones left out, :func:`near_centres`).
 
@@ -99,24 +97,19 @@ def figure_curves(paths: dict, times, *, closed: bool = True, title: str | None 
     plt = pyplot()
     times = np.asarray(times)
     check_times(paths, times)
-    if centers is not None:  # the far centres of nearly straight vertices are left out (and the legend says so)
+    if centers is not None:
         kept = near_centres(centers, list(paths.values()))
         centers = np.where(kept[:, None], np.asarray(centers, dtype=float), np.nan)  # NaN: the line breaks there
     lo, hi = limits(list(paths.values()) + ([centers[kept]] if centers is not None and kept.any() else []))
     aspect = float(np.clip((hi[1] - lo[1]) / (hi[0] - lo[0]), 0.3, 2.0))
     fig, axes = plt.subplots(1, len(paths), figsize=(4.2 * len(paths), 4.2 * aspect + 0.6), squeeze=False)
     for ax, (label, pos) in zip(axes[0], paths.items()):
-        draw_curves(ax, pos, times, closed=closed, cmap=METHOD_COLOURS.get(label, "viridis"))
+        draw_curves(ax, pos, times, closed=closed, cmap=METHOD_COLOURS.get(label, "viridis"), lo=lo, hi=hi)
         if centers is not None and ax is axes[0][0]:
             ax.plot(*closed_loop(centers, closed).T, color="#8e44ad", lw=1.0, ls=":", marker=".", ms=3,
                     label=_centres_label(kept))
             ax.legend(loc="best", fontsize=8, frameon=False)
-        ax.set_xlim(lo[0], hi[0])
-        ax.set_ylim(lo[1], hi[1])
-        ax.set_aspect("equal")
         ax.set_title(literal(f"{label} flow" if label != "straight" else "straight line"), fontsize=10)
-        ax.set_xticks([])
-        ax.set_yticks([])
     if title:
         fig.suptitle(literal(title), fontsize=11)
     fig.tight_layout()
@@ -126,12 +119,10 @@ def figure_curves(paths: dict, times, *, closed: bool = True, title: str | None 
 def near_centres(centers, shapes, reach: float = CENTRE_REACH) -> np.ndarray:
     """Which centres of rotation a picture can show: finite and within ``reach`` shape widths of the shapes' box.
 
-    A vertex that barely turns has its centre about 1e17 away; drawn, it would shrink the shapes to a dot.
-
     Parameters
     ----------
     centers : array_like, shape (n, d)
-        Centres (NaN or inf where a vertex does not turn).
+        NaN or inf where a vertex does not turn.
     shapes : sequence of array_like, each shape (..., d)
         What the picture shows.
     reach : float
@@ -167,15 +158,11 @@ def figure_centers(p0, p1, centers, mid, *, closed: bool = True, title: str | No
     Parameters
     ----------
     p0, p1 : array_like, shape (n, 2)
-        S[0] and S[1].
     centers : ndarray, shape (n, 2)
-        Centres of rotation.
     mid : array_like, shape (n, 2)
         S[0.5].
     closed : bool
-        Closed curves.
     title : str, optional
-        Axes title.
 
     Examples
     --------
@@ -194,17 +181,12 @@ def figure_centers(p0, p1, centers, mid, *, closed: bool = True, title: str | No
     ax.plot(*closed_loop(p0, closed).T, color="k", lw=1.0, label="S[0]")
     ax.plot(*closed_loop(p1, closed).T, color="k", lw=2.0, label="S[1]")
     ok = near_centres(centers, [p0, p1, mid])
-    shown = np.where(ok[:, None], np.asarray(centers, dtype=float), np.nan)  # NaN: the line breaks at a far centre
+    shown = np.where(ok[:, None], np.asarray(centers, dtype=float), np.nan)
     ax.plot(*closed_loop(shown, closed).T, color="#8e44ad", lw=1.2, marker=".", ms=2,
             label=_centres_label(ok).replace("centres of rotation", "centres C", 1))
     ax.plot(*closed_loop(mid, closed).T, color="#2a7ab9", lw=1.5, ls="--", label="S[0.5]")
-    ax.set_aspect("equal")
-    lo, hi = limits([p0, p1, mid] + ([shown[ok]] if ok.any() else []))
-    ax.set_xlim(lo[0], hi[0])
-    ax.set_ylim(lo[1], hi[1])
+    _plain(ax, *limits([p0, p1, mid] + ([shown[ok]] if ok.any() else [])))
     ax.legend(fontsize=7, frameon=False, loc="upper left", bbox_to_anchor=(0.0, -0.01))
-    ax.set_xticks([])
-    ax.set_yticks([])
     if title:
         ax.set_title(literal(title), fontsize=10)
     fig.tight_layout()
@@ -219,13 +201,10 @@ def figure_snapshots(paths: dict, faces, times, *, title: str | None = None, ele
     paths : dict of str -> ndarray, shape (T, n, 3)
         Positions over ``times`` per method.
     faces : array_like of int, shape (m, 3)
-        Shared triangles.
     times : array_like, shape (T,)
-        Their times.
     title : str, optional
-        Figure title.
     elev, azim : float
-        Camera elevation and azimuth, degrees.
+        Camera, degrees.
 
     Examples
     --------
@@ -261,12 +240,7 @@ def figure_snapshots(paths: dict, faces, times, *, title: str | None = None, ele
 
 
 def figure_collisions(shots: dict, *, faces=None, closed: bool = True, title: str | None = None, elev=20.0, azim=-60.0):
-    """The shape at each method's first collision, the colliding elements in red and the points marked.
-
-    ``shots`` maps a method to ``(t, positions (n, d), contacts)``, contacts as
-    :meth:`rotflow.collisions.Contact.to_dict` gives them (``None`` for a collision-free path: the
-    shape is drawn at t = 0.5 and the panel says so).
-    """
+    """The shape at each method's first collision, colliding elements in red; ``shots`` maps a method to ``(t, positions (n, d), contacts)``, contacts as :meth:`rotflow.collisions.Contact.to_dict` gives them (``None``: collision-free, drawn at t = 0.5)."""
     plt = pyplot()
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
@@ -311,15 +285,12 @@ def figure_collisions(shots: dict, *, faces=None, closed: bool = True, title: st
     return fig
 
 
-# -- cohorts -----------------------------------------------------------------------------------------
-
 def group_colours(groups) -> dict:
     """A hex colour per group, in order of first appearance (tab10, then tab20).
 
     Parameters
     ----------
     groups : sequence of str
-        Each member's group.
 
     Examples
     --------
@@ -348,9 +319,7 @@ def figure_distances(distance, names, *, rho: float, align: str, groups=None, un
     Parameters
     ----------
     distance : array_like, shape (k, k)
-        Flow distances.
     names : sequence of str
-        Members' names.
     rho : float
         The cohort's size (the length of a radian in the distance), in the title.
     align : str
@@ -358,7 +327,7 @@ def figure_distances(distance, names, *, rho: float, align: str, groups=None, un
     groups : sequence of str, optional
         Each member's group: a coloured strip, coloured names and a legend.
     unit : str
-        The length unit when known; default "the members' length unit".
+        The length unit when known.
 
     Examples
     --------
@@ -402,7 +371,7 @@ def figure_distances(distance, names, *, rho: float, align: str, groups=None, un
 
 def _place_labels(fig, ax, xy, names, *, fontsize: float = 7.0, marker_points: float = 6.0) -> int:
     """Name each point where the name overlaps no other name or point and stays inside the axes (greedy, farthest from the middle first, eight places each); returns how many are named."""
-    fig.canvas.draw()  # the layout and the limits are fixed from here on: positions in pixels hold
+    fig.canvas.draw()  # fixes layout and limits, so pixel positions hold
     renderer = fig.canvas.get_renderer()
     xy = np.asarray(xy, dtype=float)
     pix = ax.transData.transform(xy)
@@ -440,13 +409,10 @@ def figure_embedding(coords, values, names, *, groups=None):
     Parameters
     ----------
     coords : array_like, shape (k, 2)
-        The members' first two MDS coordinates.
     values : array_like, shape (k,)
         The eigenvalues (the title gives the two axes' share).
     names : sequence of str
-        Members' names.
     groups : sequence of str, optional
-        Each member's group.
 
     Examples
     --------
@@ -474,7 +440,7 @@ def figure_embedding(coords, values, names, *, groups=None):
     pos = values[values > 0].sum()
     share = values[:2].clip(0).sum() / pos if pos > 0 else 0.0
     ax.set_aspect("equal", adjustable="datalim")
-    ax.margins(0.12)  # room for the names of the outermost members
+    ax.margins(0.12)
     ax.set_xlabel("MDS 1 (the members' length unit)")
     ax.set_ylabel("MDS 2 (the members' length unit)")
     title = ax.set_title(f"classical MDS of the flow distances ({100 * share:.0f}% of the positive eigenvalues)",
@@ -494,7 +460,6 @@ def figure_explained(explained, members: int, *, shown: int, share: float):
     explained : array_like, shape (m,)
         Each mode's share (summing to 1).
     members : int
-        The cohort's size.
     shown : int
         Modes drawn (1 to m).
     share : float
@@ -521,7 +486,7 @@ def figure_explained(explained, members: int, *, shown: int, share: float):
     ax.axhline(100 * share, color="0.6", lw=0.8, ls=":")
     if shown <= 12:
         ax.set_xticks(idx)
-    else:  # a tick per mode would overlap: about a dozen integer ticks
+    else:
         ax.xaxis.set_major_locator(MaxNLocator(nbins=12, integer=True, min_n_ticks=2))
     ax.set_xlim(0.4, shown + 0.6)
     ax.set_xlabel("mode")
@@ -537,24 +502,19 @@ def figure_explained(explained, members: int, *, shown: int, share: float):
 
 def animation_frames(paths: dict, times, *, faces=None, closed: bool = True, title: str | None = None, size=(8.0, 4.0), dpi=80,
                      caption: str = "t = {:.2f}"):
-    """Yield one RGB image ``(h, w, 3)`` per time, the methods side by side; the figure is drawn once and only the geometry updated.
+    """Yield one RGB image ``(h, w, 3)`` per time, the methods side by side (the figure drawn once, the geometry updated).
 
     Parameters
     ----------
     paths : dict of str -> ndarray, shape (T, n, d)
-        Positions over ``times`` per method.
     times : array_like, shape (T,)
-        The times.
     faces : array_like of int, shape (m, 3), optional
         Triangles (3D).
     closed : bool
-        Closed curves (2D).
     title : str, optional
-        Figure title.
     size : tuple of float
-        Figure size, inches.
+        Inches.
     dpi : float
-        Pixels per inch.
     caption : str
         Text under each frame, formatted with its time.
 
@@ -592,11 +552,7 @@ def animation_frames(paths: dict, times, *, faces=None, closed: bool = True, tit
             ax.plot(*closed_loop(pos[0], closed).T, color="0.75", lw=1.0)
             ax.plot(*closed_loop(pos[-1], closed).T, color="0.55", lw=1.0)
             (line,) = ax.plot(*closed_loop(pos[0], closed).T, color="#1f6fb2", lw=2.2)
-            ax.set_xlim(lo[0], hi[0])
-            ax.set_ylim(lo[1], hi[1])
-            ax.set_aspect("equal")
-            ax.set_xticks([])
-            ax.set_yticks([])
+            _plain(ax, lo, hi)
             artists.append(("2d", line, pos, None))
         ax.set_title(literal(name), fontsize=10)
     label_text = fig.text(0.5, 0.02, "", ha="center", fontsize=10)
@@ -619,8 +575,7 @@ def animation_frames(paths: dict, times, *, faces=None, closed: bool = True, tit
 def write_animation(path, frames, *, fps: float = 12.0) -> None:
     """Write images as a looping ``.gif`` or an H.264 ``.mp4`` (imageio-ffmpeg).
 
-    ffmpeg reports nothing when its disk fills up, so the written video is probed and a short one is an
-    OutputError.
+    ffmpeg says nothing when the disk fills up, so the video is probed and a short one is an OutputError.
 
     Parameters
     ----------
@@ -629,7 +584,6 @@ def write_animation(path, frames, *, fps: float = 12.0) -> None:
     frames : iterable of ndarray, shape (h, w, 3)
         RGB images (:func:`animation_frames`).
     fps : float
-        Frames per second.
 
     Examples
     --------
@@ -640,16 +594,15 @@ def write_animation(path, frames, *, fps: float = 12.0) -> None:
     iio = require("imageio.v3", f"writing {path}")
     path = Path(path)
     frames = list(frames)
-    if path.suffix.lower() == ".gif":  # its comment extension records the version and command line
+    if path.suffix.lower() == ".gif":
         data = iio.imwrite("<bytes>", np.stack(frames), extension=".gif", duration=1000.0 / fps, loop=0,
                            comment=line(ascii=True).encode("ascii"))
         with open(path, "wb") as fh:
             fh.write(data)
     elif path.suffix.lower() == ".mp4":
         ffmpeg = require("imageio_ffmpeg", f"writing {path}")
-        # H.264 wants even sizes
         h, w = frames[0].shape[:2]
-        frames = [np.ascontiguousarray(f[: h - h % 2, : w - w % 2, :3]) for f in frames]
+        frames = [np.ascontiguousarray(f[: h - h % 2, : w - w % 2, :3]) for f in frames]  # H.264: even sizes
         writer = ffmpeg.write_frames(str(path), (w - w % 2, h - h % 2), fps=fps, codec="libx264", macro_block_size=2,
                                      ffmpeg_log_level="error", output_params=["-metadata", f"comment={line()}"])
         writer.send(None)
@@ -663,7 +616,7 @@ def write_animation(path, frames, *, fps: float = 12.0) -> None:
         except (RuntimeError, OSError):
             count = 0
         if count != len(frames):
-            from ..io.atomic import OutputError  # the writer's own failure: reported as the output's
+            from ..io.atomic import OutputError
 
             raise OutputError(f"{path}: ffmpeg wrote {count} of {len(frames)} frames (no space left on device, or a "
                               "file-size limit?)")

@@ -6,7 +6,7 @@ import numpy as np
 
 from ..medial.boundary import boundary_mesh, smooth_boundary
 
-__all__ = ["figure_medial", "figure_frames"]
+__all__ = ["figure_medial"]
 
 
 def figure_medial(flow, times, *, title=None, iterations: int = 2):
@@ -15,17 +15,11 @@ def figure_medial(flow, times, *, title=None, iterations: int = 2):
     Parameters
     ----------
     flow : MedialFlow or MedialStraightFlow
-        The interpolation to draw.
     times : array_like
         One column per time.
     title : str, optional
-        Figure title.
     iterations : int
         Subdivision steps of the drawn boundary.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
 
     Examples
     --------

@@ -13,8 +13,8 @@ import json
 
 import numpy as np
 
-__all__ = ["plane_segments", "to_bytes", "figure_slices", "slice_viewer_page", "write_slice_viewer",
-           "slice_orientation", "scale_bar_length", "VIEWER_BUDGET", "OBLIQUE_DEGREES"]
+__all__ = ["to_bytes", "figure_slices", "write_slice_viewer", "slice_orientation", "scale_bar_length", "VIEWER_BUDGET",
+           "OBLIQUE_DEGREES"]
 
 #: The most voxels (over all times) the viewer page holds; larger volumes are subsampled.
 VIEWER_BUDGET = 24_000_000
@@ -44,9 +44,8 @@ def slice_orientation(affine, axis: int, step: int = 1) -> dict:
     Returns
     -------
     dict
-        ``left``, ``right``, ``bottom``, ``top`` (letters), ``view`` (sagittal, coronal, axial),
-        ``convention`` ("radiological", "neurological" or "" for sagittal), ``spacing`` (mm per drawn
-        pixel, right and up), ``oblique`` (largest angle of a voxel axis from its anatomical axis, degrees).
+        ``left``, ``right``, ``bottom``, ``top`` (letters), ``view``, ``convention`` ("radiological",
+        "neurological" or "" for sagittal), ``spacing`` (mm per drawn pixel, right and up), ``oblique`` (degrees).
 
     Examples
     --------
@@ -82,7 +81,7 @@ def scale_bar_length(extent: float) -> float:
     Parameters
     ----------
     extent : float
-        The width drawn (mm), positive.
+        The width drawn (mm).
 
     Examples
     --------
@@ -117,20 +116,6 @@ def _conventions_said(orients) -> str:
 def plane_segments(points, faces, axis: int, value: float) -> np.ndarray:
     """Where a triangle mesh cuts the plane ``points[:, axis] = value``: one segment ``(2, 2)`` per cut triangle, in the other two axes.
 
-    Parameters
-    ----------
-    points : array_like, shape (n, 3)
-        Vertices (voxel indices).
-    faces : array_like of int, shape (m, 3)
-        Triangles.
-    axis : int
-        0, 1 or 2.
-    value : float
-        The plane.
-
-    Examples
-    --------
-    >>> import numpy as np
     >>> p = np.array([[0.0, 0, -1], [1, 0, 1], [0, 1, 1]])
     >>> plane_segments(p, [[0, 1, 2]], 2, 0.0).round(3).tolist()
     [[[0.5, 0.0], [0.0, 0.5]]]
@@ -139,9 +124,9 @@ def plane_segments(points, faces, axis: int, value: float) -> np.ndarray:
     f = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
     others = [a for a in range(3) if a != axis]
     h = p[:, axis] - value
-    hf = h[f]  # (m, 3)
+    hf = h[f]
     above = hf > 0
-    cut = above.any(axis=1) & ~above.all(axis=1)  # such a triangle has exactly two edges that cross
+    cut = above.any(axis=1) & ~above.all(axis=1)  # exactly two edges cross
     f, hf, above = f[cut], hf[cut], above[cut]
     if len(f) == 0:
         return np.zeros((0, 2, 2))
@@ -164,7 +149,6 @@ def to_bytes(volume, *, labels: bool, window=None):
     Parameters
     ----------
     volume : array_like
-        The voxels.
     labels : bool
         Label maps: 0 stays 0, the others 1.. in sorted order (modulo 255).
     window : (float, float), optional
@@ -172,7 +156,6 @@ def to_bytes(volume, *, labels: bool, window=None):
 
     Examples
     --------
-    >>> import numpy as np
     >>> codes, w = to_bytes(np.array([0.0, 5.0, 10.0]), labels=False, window=(0, 10))
     >>> codes.tolist(), w
     ([0, 127, 255], (0, 10))
@@ -213,7 +196,6 @@ def figure_slices(volumes, times, contours, *, labels: bool = False, centre=None
     volumes : sequence of ndarray (X, Y, Z)
         The warped volumes, one column per time.
     times : sequence of float
-        Their times.
     contours : sequence of (points (n, 3), faces (m, 3) or None)
         The shape per time in voxel indices; without faces, the points near the slice.
     labels : bool
@@ -221,13 +203,11 @@ def figure_slices(volumes, times, contours, *, labels: bool = False, centre=None
     centre : array_like, shape (3,), optional
         The voxel the slices pass through; default the first shape's centroid.
     title : str
-        Figure title.
     affine : array_like, shape (4, 4), optional
         RAS+ affine: letters, views, true aspect and a scale bar (:func:`slice_orientation`).
 
     Examples
     --------
-    >>> import numpy as np
     >>> from rotflow import shapes
     >>> p, f = shapes.icosphere(1)
     >>> vol = np.zeros((12, 12, 12))
@@ -424,32 +404,8 @@ def _b64(a) -> str:
 
 def slice_viewer_page(volumes, times, vertices, faces=None, *, labels: bool = False, step: int = 1,
                       title: str = "rotflow warp", note: str = "", affine=None, window=None) -> str:
-    """The slice-viewer page as text: self-contained HTML (no network, no library) that cuts the contour itself.
+    """The slice-viewer page as text: self-contained HTML (no network, no library) that cuts the contour itself; arguments as :func:`write_slice_viewer`.
 
-    Parameters
-    ----------
-    volumes : sequence of ndarray of uint8, (X, Y, Z)
-        Display codes per time (:func:`to_bytes`), one shape.
-    times : sequence of float
-        Their times.
-    vertices : sequence of ndarray (n, 3)
-        The shape per time, in voxel indices.
-    faces : array_like of int, shape (m, 3), optional
-        Triangles; without them, the points near the slice.
-    labels : bool
-        Codes are labels (coloured).
-    step : int
-        The image's subsampling (said on the page).
-    title, note : str
-        Shown on the page.
-    affine : array_like, shape (4, 4), optional
-        RAS+ affine of the full image, as in :func:`figure_slices`.
-    window : (float, float), optional
-        The intensities of grey levels 0 and 255 (a colour bar).
-
-    Examples
-    --------
-    >>> import numpy as np
     >>> page = slice_viewer_page([np.zeros((2, 3, 4), np.uint8)], [0.0], [np.zeros((1, 3))])
     >>> page.startswith("<!DOCTYPE html>"), "http" in page
     (True, False)
@@ -469,23 +425,28 @@ def slice_viewer_page(volumes, times, vertices, faces=None, *, labels: bool = Fa
         "faces": None if faces is None else _b64(np.asarray(faces, dtype="<i4").reshape(-1)),
     }
     text = json.dumps(data).replace("</", "<\\/")
-    from ..io.provenance import xml_comment  # the version and command line, as an HTML comment
+    from ..io.provenance import xml_comment
 
     page = _PAGE.replace("__TITLE__", html.escape(title)).replace("__DATA__", text)
     return page.replace("<!DOCTYPE html>\n", f"<!DOCTYPE html>\n<!--{xml_comment()}-->\n", 1)
 
 
 def write_slice_viewer(path, volumes, times, vertices, faces=None, **kw) -> None:
-    """Write :func:`slice_viewer_page` to ``path`` (not atomic: the caller passes a temporary of :func:`rotflow.io.atomic_paths`).
+    """Write the self-contained slice-viewer page (no network, no library) to ``path``; not atomic (the caller passes a temporary of :func:`rotflow.io.atomic_paths`).
 
     Parameters
     ----------
     path : str or Path
-        The HTML file.
-    volumes, times, vertices, faces
-        As for :func:`slice_viewer_page`.
+    volumes : sequence of ndarray of uint8, (X, Y, Z)
+        Display codes per time (:func:`to_bytes`).
+    times : sequence of float
+    vertices : sequence of ndarray (n, 3)
+        The shape per time, in voxel indices.
+    faces : array_like of int, shape (m, 3), optional
+        Triangles; without them, the points near the slice.
     **kw
-        Its keywords.
+        ``labels`` (codes are labels), ``step`` (the image's subsampling), ``title``, ``note``, ``affine`` (RAS+, as
+        in :func:`figure_slices`), ``window`` (the intensities of grey levels 0 and 255).
 
     Examples
     --------

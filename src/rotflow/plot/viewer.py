@@ -121,20 +121,19 @@ def _spoke_specs(flow, times, blobs: _Blobs) -> list[tuple[str, int, dict]]:
                 "l0": blobs.add(lengths[name][0]), "l1": blobs.add(lengths[name][1]),
                 "frame_r": None, "e0": None, "off0": None, "off1": None}
         crest = name == "crest"
-        if type(flow) is MedialFlow:
-            spec.update(hub=_encode(hub, times, blobs, m0.n_atoms, 3), n_hubs=m0.n_atoms,
-                        atom=blobs.add(flow._ca if crest else np.arange(m0.n_atoms), dtype="i4"),
-                        frame_r=blobs.add(_rotvec(hub._axis, hub._angle, 3)),
-                        e0=blobs.add(np.broadcast_to(hub._e0, (m0.n_atoms, 3, 3))))
-            if crest:
-                spec.update(off0=blobs.add(flow._offset0), off1=blobs.add(flow._offset1))
-        elif crest:  # straight: crest bases on their own straight lines
+        rotational = type(flow) is MedialFlow
+        if crest and not rotational:  # straight: crest bases on their own straight lines
             spec.update(hub={"kind": "line", "x0": blobs.add(m0.crest_bases, centred=True),
                              "x1": blobs.add(m1.crest_bases, centred=True)},
                         n_hubs=count, atom=blobs.add(np.arange(count), dtype="i4"))
         else:
             spec.update(hub=_encode(hub, times, blobs, m0.n_atoms, 3), n_hubs=m0.n_atoms,
-                        atom=blobs.add(np.arange(m0.n_atoms), dtype="i4"))
+                        atom=blobs.add(flow._ca if crest else np.arange(m0.n_atoms), dtype="i4"))
+        if rotational:
+            spec.update(frame_r=blobs.add(_rotvec(hub._axis, hub._angle, 3)),
+                        e0=blobs.add(np.broadcast_to(hub._e0, (m0.n_atoms, 3, 3))))
+            if crest:
+                spec.update(off0=blobs.add(flow._offset0), off1=blobs.add(flow._offset1))
         out.append((name, count, spec))
     return out
 
@@ -200,9 +199,8 @@ def viewer_page(flows: dict, times, *, faces=None, closed: bool = True, title: s
     faces : array_like of int, shape (m, 3), optional
         Triangles; without them 3D points are drawn as markers.
     closed : bool
-        Whether 2D curves are closed.
     title : str
-        Page title, HTML-escaped.
+        HTML-escaped.
     marks : dict of str -> (float or None, ndarray (k, d)), optional
         Per method, the first collision's time (None: collision-free) and contact points (red crosses).
     spokes : dict of str -> medial flow, optional
@@ -212,14 +210,8 @@ def viewer_page(flows: dict, times, *, faces=None, closed: bool = True, title: s
     slider : {"time", "sd"}
         Time t, or standard deviations along a mode (``rotflow modes``).
 
-    Returns
-    -------
-    str
-        A complete HTML document.
-
     Examples
     --------
-    >>> import numpy as np
     >>> from rotflow import RotationalFlow, StraightFlow, shapes, so2
     >>> a = shapes.ellipse(16)
     >>> args = (a, np.eye(2), -a, so2.matrix_from_angle(np.pi))
@@ -326,7 +318,7 @@ def viewer_page(flows: dict, times, *, faces=None, closed: bool = True, title: s
     data["blobs"] = blobs.to_json()
     script = resources.files("rotflow.plot").joinpath("viewer.js").read_text(encoding="utf-8")
     step = (t1 - t0) / 1000 if t1 > t0 else "any"
-    from ..io.provenance import xml_comment  # the version and command line, as an HTML comment
+    from ..io.provenance import xml_comment
 
     return (
         f"<!DOCTYPE html>\n<html>\n<!--{xml_comment()}-->\n<head>\n<meta charset=\"utf-8\">\n"
@@ -355,10 +347,8 @@ def page_bytes_bound(n: int, n_faces: int = 0, *, methods: int = 2, samples: int
 
     Parameters
     ----------
-    n : int
-        Vertices.
-    n_faces : int
-        Triangles.
+    n, n_faces : int
+        Vertices and triangles.
     methods : int
         Panels.
     samples : int
@@ -382,7 +372,6 @@ def write_viewer(path, flows: dict, times, *, faces=None, closed: bool = True, t
     Parameters
     ----------
     path : str or path-like
-        The HTML file.
     flows, times, faces, closed, title, marks, spokes, seconds, slider
         As for :func:`viewer_page`.
 
