@@ -45,7 +45,6 @@ def claims(numbers: dict) -> list[dict]:
         add(section, claim, f"{what} = {value:.2e}", "holds" if value < tol else "does not hold on our shapes", where,
             "" if value < tol else f"above the tolerance {tol:g}")
 
-    # -- 2.1: the planar flow ------------------------------------------------------------------
     exact("2.1", "The path is a circular arc between x0 and x1", n1["radius_spread"], "spread of |x_t - c|", "Fig. 1 center")
     exact("2.1", "The arc covers the angle theta between E0 and E1: angle x0-c-x1 = theta (eq. 1)", n1["subtended_error"],
           "|angle - theta| (rad)", "Fig. 1 center")
@@ -61,7 +60,6 @@ def claims(numbers: dict) -> list[dict]:
           "max deviation", "Fig. 1 right")
     exact("2.1.2", "Angle x_t-c-x1 = (1 - t) theta, the turn left from E_t to E1", n1["resumed_angle_error"], "|angle - (1 - t) theta| (rad)",
           "Fig. 1 right")
-    # -- 2.1.3: similar curves -----------------------------------------------------------------
     r2 = panes["top 2"]
     add("2.1.3", "No rotational component: every S[t] is S[0] scaled and translated, not rotated (Fig. 4 top 2: none rotated or translated)",
         f"fitted rotation {r2['max_rotation_of_fit']:.1e} rad, translation {r2['max_translation_of_fit']:.1e}, similarity residual "
@@ -106,7 +104,6 @@ def claims(numbers: dict) -> list[dict]:
     add("Thm 3", "The interpolation between similar non-trivial shapes never passes through the degenerate (point) configuration",
         f"min scale^2 over the grid = {th['min_scale2']:.4f} (the smallest sigma^2 sampled is {0.25 ** 2:.4f})",
         "holds" if th["min_scale2"] > 0 else "does not hold on our shapes", "section 2.1.3")
-    # -- 2.2: three dimensions ----------------------------------------------------------------
     exact("2.2", "3D: x_t lies on a helix about the rotation axis z: the planar flow normal to z, linear along z (eq. 10)", th["eq10_error"],
           "max |x_t - eq. 10| over 30 random oriented pairs", "Fig. 3")
     exact("2.2", "Similar surfaces: S[0] -> S[t] is linear in homogeneous coordinates", th["affine_3d_residual"],
@@ -185,7 +182,6 @@ def claims(numbers: dict) -> list[dict]:
         "holds" if fav == 1.0 else (f"holds for turns {_range(turns, both, ' degrees')}" if both.any() else "does not hold on our shapes"),
         "Fig. 6 right", "" if fav == 1.0 else "at small turns the straight line's FA is lower at every interior t: its chords "
         "barely shorten, while the helices' in-plane and axial scales part")
-    # -- 2.3 and 3.3: m-reps -------------------------------------------------------------------
     exact("2.3", "The interpolation preserves the normality of U+1 - U-1 to the medial sheet (collinear with e1)", n7["spoke_normal_error"],
           "max angle between U+1 - U-1 and e1 over atoms and t (rad)", "Fig. 7")
     exact("2.3", "Radius interpolated geometrically, r_t = r0 (r1/r0)^t", n7["radius_geometric_error"], "max relative deviation", "Fig. 7")
@@ -196,7 +192,6 @@ def claims(numbers: dict) -> list[dict]:
     add("3.3", "Lung m-reps: the most visible motion is the inferior portion rising away from the diaphragm",
         "no lung models or segmentations are available", "not checkable here", "Fig. 7",
         "needs the paper's lung m-rep time series (Han et al. fits)")
-    # -- 3.1: Fig. 4 ---------------------------------------------------------------------------
     t4 = panes["top 4"]
     add("3.1", "Fig. 4 top 3: the centres of rotation are similar to the original and interpolated shapes",
         f"Procrustes residual of C against S[0] = {n4['top3_centres_residual']:.1e}; S[t] against S[0] = {panes['top 3']['max_similarity_residual']:.1e}",
@@ -259,7 +254,6 @@ def claims(numbers: dict) -> list[dict]:
         f"{t4['max_similarity_residual']:.3f} vs {panes['top 1']['max_similarity_residual']:.0e} (top 4 vs top 1); "
         f"bottom 1 vs bottom 4: {b1['max_similarity_residual']:.3f} vs {panes['bottom 4']['max_similarity_residual']:.0e}",
         "holds" if t4["max_similarity_residual"] > 1e-2 else "does not hold on our shapes", "Fig. 4 top 4, bottom 4")
-    # -- 4: discussion -------------------------------------------------------------------------
     folds = np.asarray(sw["folds_canonical"])
     add("4", "The method cannot guarantee a diffeomorphism (two points can meet at an intermediate time)",
         f"bottom 1 swept: the curve folds (elements flip) at k = {_range(ks, folds > 0)} with each vertex turning the short way",

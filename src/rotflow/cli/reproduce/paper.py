@@ -25,7 +25,15 @@ BEND_K = 0.5
 AFFINE = np.array([[1.4, 0.6], [-0.3, 0.9]])
 
 
-# -- Fig. 1 ----------------------------------------------------------------------------------------
+def _plain(ax, lo=None, hi=None) -> None:
+    """Give 2D axes equal aspect, no ticks, and the limits ``lo``-``hi`` when given."""
+    if lo is not None:
+        ax.set_xlim(lo[0], hi[0])
+        ax.set_ylim(lo[1], hi[1])
+    ax.set_aspect("equal")
+    ax.set_xticks([])
+    ax.set_yticks([])
+
 
 def _angle_at(c, p, q) -> float:
     """Signed angle from p - c to q - c."""
@@ -66,7 +74,7 @@ def fig1():
         ax.arrow(*p, *(size * e[:, 0]), head_width=0.07, color=colour, length_includes_head=True)
         ax.plot(*np.c_[p, p + size * e[:, 1]], color=colour, ls=":", lw=1.4)
 
-    ax = axes[0]  # left: the interpolated oriented points, the frame turning with the point
+    ax = axes[0]
     ax.plot(*path.T, color=light, lw=1.0)
     for t in np.linspace(0.2, 0.8, 4):
         frame(ax, f.positions(t)[0], f.frames(t)[0], light)
@@ -75,7 +83,7 @@ def fig1():
         ax.plot(*p, "o", color=blue, ms=4)
         ax.annotate(name, p, textcoords="offset points", xytext=(6, -12), fontsize=8)
     ax.set_title("left: the point and its frame turn together", fontsize=9)
-    ax = axes[1]  # centre: the geometry of eq. 1
+    ax = axes[1]
     xbar, dx = 0.5 * (x0[0] + x1[0]), x1[0] - x0[0]
     perp = so2.perp(dx / np.linalg.norm(dx))
     r = np.linalg.norm(x0[0] - c)
@@ -96,14 +104,10 @@ def fig1():
     inset = ax.inset_axes([0.68, 0.02, 0.3, 0.3])
     frame(inset, np.zeros(2), e0[0], blue, 1.0)
     frame(inset, np.zeros(2), e1[0], light, 1.0)
-    inset.set_xlim(-1.1, 1.1)
-    inset.set_ylim(-1.1, 1.1)
-    inset.set_aspect("equal")
-    inset.set_xticks([])
-    inset.set_yticks([])
+    _plain(inset, (-1.1, -1.1), (1.1, 1.1))
     inset.set_title("E0 to E1: theta", fontsize=7)
     ax.set_title("centre: c on the bisector, angle x0-c-x1 = theta (eq. 1)", fontsize=9)
-    ax = axes[2]  # right: resumption from x_t
+    ax = axes[2]
     ax.plot(*path.T, color=light, lw=1.0, label="f: x0 to x1")
     ax.plot(*resumed.T, color="#c0392b", lw=2.5, ls=(0, (3, 3)), label=f"g: from x_{t_res} to x1")
     frame(ax, xt, f.frames(t_res)[0], blue)
@@ -114,23 +118,17 @@ def fig1():
     ax.set_title("right: resumed from x_t, the path stays on the arc", fontsize=9)
     lo, hi = np.minimum(path.min(0), c) - 0.6, np.maximum(path.max(0), c) + 0.6
     for ax in axes:
-        ax.set_xlim(lo[0], hi[0])
-        ax.set_ylim(lo[1], hi[1])
-        ax.set_aspect("equal")
-        ax.set_xticks([])
-        ax.set_yticks([])
+        _plain(ax, lo, hi)
     fig.suptitle("Fig. 1: rotational flow of one oriented point in the plane", fontsize=10)
     fig.tight_layout()
     return numbers, fig
 
 
-# -- Fig. 2 ----------------------------------------------------------------------------------------
-
 def fig2(phi=2.2, sigma=1.6, tau=(3.0, 1.5)):
     """A curve, a similar copy, their centres of rotation (a similar curve), rotations about them."""
     s0 = shapes.bladder(80)
     s1 = shapes.similarity_2d(s0, angle=phi, scale=sigma, translation=tau)
-    flow = flow_between(s0, s1, align="none")  # the paper's own flow
+    flow = flow_between(s0, s1, align="none")
     c = flow.centers
     sim = fit_similarity(s0, c)
     # eq. (7)'s linear part: C = sigma' R_{phi'} S0 + const, sigma' = (sigma - 1) / (2 sin(phi/2))
@@ -175,15 +173,11 @@ def fig2(phi=2.2, sigma=1.6, tau=(3.0, 1.5)):
     ax.plot(*closed_loop(flow.positions(0.5), True).T, color="#1f6fb2", lw=1.5, ls="--")
     ax.set_title("S[0.5] (dashed)", fontsize=9)
     for ax in axes:
-        ax.set_aspect("equal")
-        ax.set_xticks([])
-        ax.set_yticks([])
+        _plain(ax)
     fig.suptitle("Fig. 2: the centres of rotation of similar curves form a similar curve", fontsize=10)
     fig.tight_layout()
     return numbers, fig
 
-
-# -- Fig. 4 ----------------------------------------------------------------------------------------
 
 def _bent_pair(k):
     e = shapes.ellipse(64, 2.0, 1.0)
@@ -329,8 +323,6 @@ def sweeps(strengths=np.arange(0.0, 3.01, 0.25), bends=np.round(np.arange(0.2, 0
     fig.tight_layout()
     return out, fig
 
-
-# -- Figs. 5 and 6 ---------------------------------------------------------------------------------
 
 SIM_AXIS = np.array([1.0, 1.0, 1.0]) / np.sqrt(3.0)
 SIM = dict(angle=np.radians(100.0), scale=1.5, translation=np.array([3.0, 1.0, 2.0]))
@@ -503,8 +495,6 @@ def fig7():
     return {"t": DRAW, "volume_rotational": vols["rotational"], "volume_straight": vols["straight"],
             "spoke_normal_error": normal_err, "radius_geometric_error": radius_err}, fig
 
-
-# -- section 2, on grids of parameters -------------------------------------------------------------
 
 def theory(phis=np.linspace(-np.pi, np.pi, 17), sigmas=(0.25, 0.5, 0.8, 1.25, 2.0, 4.0), psis=np.linspace(-3.0, 3.0, 13)):
     """The equations of section 2 checked on grids of the similarity's angle and scale."""
