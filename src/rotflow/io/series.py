@@ -17,8 +17,8 @@ from .atomic import OutputError, atomic_paths, index_of
 from ..notes import Note
 from .shape import Shape
 
-__all__ = ["write_folder", "write_pvd", "write_npz_series", "step_point_data", "VELOCITY_STEP", "write_medial_series",
-           "spoke_polydata", "write_medial_pvd", "SPOKE_KINDS"]
+# the two writers docs/cli.md names for the Python API; the others serve cli/outputs.py
+__all__ = ["write_folder", "write_pvd"]
 
 VTK_FORMATS = (".vtk", ".vtp")
 VELOCITY_STEP = 1e-6  # h of the finite differences of ``velocity``
@@ -169,11 +169,35 @@ def _iterate(flow, times, progress):
 
 def write_folder(out, template: Shape, flow, times, *, fmt: str, force=False, inputs=(), progress=None, target=None,
                  binary=None) -> Path:
-    """Write one mesh (or curve) file per time into the folder ``out``. The files are ``<stem>_<k>.<ext>`` (k
-    zero-padded to at least 3 digits; GIfTI frames are ``<stem>_<k>.surf.gii``, the name Workbench needs
-    for a surface) and ``times.csv``, whose rows ``index,t,file`` give each file's time. The folder is
-    written atomically and marked as rotflow's (:func:`rotflow.io.atomic.atomic_paths`), so a later run may
-    replace it with ``force``."""
+    """Write one mesh (or curve) file per time into the folder ``out``.
+
+    The files are ``<stem>_<k>.<ext>`` (k zero-padded to at least 3 digits; GIfTI frames are
+    ``<stem>_<k>.surf.gii``, the name Workbench needs) and ``times.csv`` (rows ``index,t,file``). The
+    folder is written atomically and marked as rotflow's, so a later run may replace it with ``force``.
+
+    Parameters
+    ----------
+    out : str or Path
+        The folder.
+    template : Shape
+        The source shape: its faces, point data and name.
+    flow : Flow
+        Any flow (:class:`rotflow.protocol.Flow`).
+    times : array_like
+        The times, in [0, 1].
+    fmt : str
+        The files' format (``".vtk"``, ``".ply"``, ...).
+    force, inputs, progress, binary
+        Replace rotflow's own earlier output; the inputs it must never replace; ``progress(1)`` per
+        file; the encoding (None: the template's).
+    target : Shape, optional
+        The target shape: its point data is interpolated into VTK files (docs/cli.md).
+
+    Examples
+    --------
+    ``write_folder("out", a, flow, times, fmt=".csv")`` writes ``out/shape_000.csv`` ... and
+    ``out/times.csv`` (run in ``tests/test_series_writers.py``).
+    """
     out = Path(out)
     stem = Path(template.path).name.split(".")[0] if template.path else "shape"
     width = max(3, len(str(len(times) - 1)))
@@ -205,9 +229,24 @@ def write_folder(out, template: Shape, flow, times, *, fmt: str, force=False, in
 
 
 def write_pvd(out, template: Shape, flow, times, *, force=False, inputs=(), progress=None, target=None, binary=None) -> Path:
-    """Write ``out`` (``.pvd``) and its folder of ``.vtp`` files, one per time. The folder is ``out`` without
-    its suffix; it holds ``<name>_<k>.vtp`` (raw appended binary, uncompressed). The ``.pvd`` collection
-    lists them with their times and is renamed into place last, so a complete ``.pvd`` means complete data."""
+    """Write ``out`` (``.pvd``) and its folder of ``.vtp`` files, one per time.
+
+    The folder is ``out`` without its suffix and holds ``<name>_<k>.vtp`` (raw appended binary); the
+    ``.pvd`` collection lists them with their times and is renamed into place last, so a complete
+    ``.pvd`` means complete data.
+
+    Parameters
+    ----------
+    out : str or Path
+        The ``.pvd`` file.
+    template, flow, times, force, inputs, progress, target, binary
+        As for :func:`write_folder`.
+
+    Examples
+    --------
+    ``write_pvd("s.pvd", a, flow, [0, 0.5, 1], target=b)`` writes ``s/s_000.vtp`` ... ``s/s_002.vtp``
+    with the interpolated point data, then ``s.pvd`` (run in ``tests/test_series_writers.py``).
+    """
     from vtkmodules.vtkIOXML import vtkXMLPolyDataWriter
 
     from .vtk import polydata
