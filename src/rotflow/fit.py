@@ -163,10 +163,6 @@ def fit_similarity(source, target, *, scale: bool = True, rotation: bool = True)
     scale, rotation : bool
         Fit a uniform scale / a rotation; with both False only the translation is fitted.
 
-    Returns
-    -------
-    Similarity
-
     Examples
     --------
     >>> import numpy as np

@@ -1,15 +1,6 @@
-"""Frames from real data: curves, triangle meshes and point sets.
+"""Frames from real data: geometric frames of one curve or mesh, or best-fit neighbourhood rotations of a pair.
 
-The paper assumes a frame at every sample; users bring curves and meshes. Two ways to get the
-relative rotation each vertex needs:
-
-* *geometric frames* from each shape on its own: the tangent-normal frame of a curve
-  (:func:`curve_frames`), the tangent-bitangent-normal frame of a mesh (:func:`mesh_frames`);
-* *neighbourhood rotations* from the pair (:func:`neighbourhood_rotations`): the best-fit rotation
-  of each vertex's neighbourhood from shape 0 to shape 1, used as ``E0 = I``, ``E1 = R``,
-  optionally smoothed over the neighbours (:func:`smooth_rotations`).
-
-All frames hold their basis vectors as COLUMNS and are right-handed (det = +1).
+Frames hold their basis vectors as columns and are right-handed (det = +1).
 """
 
 from __future__ import annotations
@@ -39,22 +30,10 @@ def validate_frames(frames, *, project: bool = False, name: str = "frames") -> n
     Parameters
     ----------
     frames : array_like, shape (..., d, d)
-        Basis vectors as columns.
     project : bool
-        Replace each frame by its nearest rotation instead of refusing non-orthonormal ones
-        (reflections, det <= 0, are refused either way).
+        Replace non-orthonormal frames by their nearest rotation (reflections are refused either way).
     name : str
         What the error messages call the array.
-
-    Returns
-    -------
-    ndarray, shape (..., d, d)
-        The frames as float64 (projected if ``project``).
-
-    Raises
-    ------
-    ValueError
-        Naming the first offending index.
 
     Examples
     --------
@@ -81,29 +60,16 @@ def _size(p: np.ndarray) -> float:
 
 
 def curve_frames(points, closed: bool = False) -> np.ndarray:
-    """Tangent-normal frames of an ordered planar polyline.
+    """Tangent-normal frames ``(n, 2, 2)``, columns ``(tangent, normal)``, of an ordered planar polyline.
 
-    The tangent at a vertex is that of the circle through it and its two neighbours,
-    ``|e-| e+/|e+| + |e+| e-/|e-|`` for the edges ``e-`` (in) and ``e+`` (out), which is exact for
-    points sampled on a circle however unevenly and second-order accurate elsewhere; at the ends of an
-    open curve it is the end edge. The normal is the tangent turned counter-clockwise by 90 degrees.
+    The tangent is that of the circle through a vertex and its neighbours (the end edge at open ends);
+    the normal is the tangent turned counter-clockwise. Raises ValueError for repeated points or a cusp.
 
     Parameters
     ----------
     points : array_like, shape (n, 2)
-        Vertices in order, n >= 2 (n >= 3 if closed).
     closed : bool
         Whether the last vertex joins the first.
-
-    Returns
-    -------
-    ndarray, shape (n, 2, 2)
-        Columns ``(tangent, normal)``.
-
-    Raises
-    ------
-    ValueError
-        For repeated consecutive points or a cusp (the curve doubles back on itself).
 
     Examples
     --------
@@ -150,17 +116,7 @@ def mesh_normals(points, faces) -> np.ndarray:
     ----------
     points : array_like, shape (n, 3)
     faces : array_like of int, shape (m, k)
-        Polygons, consistently oriented (counter-clockwise seen from outside for outward normals).
-
-    Returns
-    -------
-    ndarray, shape (n, 3)
-        Unit normals.
-
-    Raises
-    ------
-    ValueError
-        For a vertex in no face, or whose incident faces have zero total vector area.
+        Consistently oriented polygons (counter-clockwise from outside for outward normals).
 
     Examples
     --------
@@ -177,22 +133,15 @@ def mesh_normals(points, faces) -> np.ndarray:
 
 
 def mesh_frames(points, faces) -> np.ndarray:
-    """Tangent-bitangent-normal frames of a polygon mesh, chosen the same way on every shape.
+    """Frames ``(n, 3, 3)``, columns ``(tangent, normal x tangent, normal)``, of a polygon mesh.
 
-    The normal is the area-weighted vertex normal; the tangent is the edge from the vertex to the
-    next corner of the first face (in face order) that contains it, projected onto the tangent plane.
-    Two shapes with the same faces therefore pick the tangent along the *same* edge, so their frames
-    are comparable, and moving a mesh rigidly moves its frames with it.
+    The tangent follows the vertex's edge in its first face, so two shapes with the same faces get
+    comparable frames.
 
     Parameters
     ----------
     points : array_like, shape (n, 3)
     faces : array_like of int, shape (m, k)
-
-    Returns
-    -------
-    ndarray, shape (n, 3, 3)
-        Columns ``(tangent, normal x tangent, normal)``.
 
     Examples
     --------
@@ -220,43 +169,18 @@ def mesh_frames(points, faces) -> np.ndarray:
 
 
 def neighbourhood_rotations(points0, points1, edges, *, smooth: int = 0) -> np.ndarray:
-    """Best-fit rotation of each vertex's neighbourhood from shape 0 to shape 1 (Kabsch).
+    """Best-fit rotations ``R_i`` (``b = R a``) of each vertex's centred neighbourhood from shape 0 to shape 1.
 
-    The neighbourhood of vertex i is i itself and its neighbours along ``edges``; both copies are
-    centred on their own centroid, and R_i minimises ``sum_j |R_i a_j - b_j|^2``. Use the result as
-    ``frames0 = I``, ``frames1 = R`` of a flow.
-
-    How: one fused pass per vertex (:mod:`rotflow._kernels.fit`) forms the centroids and the
-    cross-covariance ``M = sum_j a_j b_j^T``; in 2D the rotation is the closed form
-    ``atan2(sum a x b, sum a . b)``, in 3D Horn's unit quaternion, the eigenvector of the largest
-    eigenvalue of a symmetric 4 x 4 matrix built from M (always a proper rotation: the SVD solution
-    with its reflection corrected). Where that eigenvalue is not well separated (the gap figure
-    below :attr:`Tolerances.horn_gap`: points on or near a line, coincident points, a tie under a reflection,
-    a covariance that overflows) the vertex is fitted by the SVD of
-    :func:`~rotflow.fit.rotation_from_covariance` instead, which also words the errors. The two
-    agree to 1e-10 wherever the fit is well posed (about 1e-12 measured; ``tests/test_frames.py``).
+    Use them as ``frames0 = I``, ``frames1 = R``; the method (Horn, SVD fallback) is in docs/method.md.
+    Raises ValueError in 3D for a neighbourhood on a line.
 
     Parameters
     ----------
     points0, points1 : array_like, shape (n, d)
-        Corresponding vertices.
     edges : array_like of int, shape (m, 2)
-        Neighbour pairs: :func:`~rotflow.neighbours.mesh_edges` (one-ring),
-        :func:`~rotflow.neighbours.polyline_edges` or :func:`~rotflow.neighbours.knn_edges`.
+        Neighbour pairs (:mod:`rotflow.neighbours`).
     smooth : int
-        Iterations of neighbour averaging of the rotations (:func:`smooth_rotations`) over the
-        same ``edges``; 0 (the default) leaves the best-fit rotations as they are.
-
-    Returns
-    -------
-    ndarray, shape (n, d, d)
-        Rotations (orthonormal, det +1), each the map of column vectors ``b = R a``.
-
-    Raises
-    ------
-    ValueError
-        In 3D, for a neighbourhood whose points lie on a line (its rotation is not unique); for
-        ``smooth`` not a non-negative integer.
+        Iterations of :func:`smooth_rotations` over the same ``edges``.
 
     Examples
     --------
@@ -278,12 +202,8 @@ def neighbourhood_rotations(points0, points1, edges, *, smooth: int = 0) -> np.n
 
 
 def rotations_on_rings(p0: np.ndarray, p1: np.ndarray, rings, smooth: int = 0) -> np.ndarray:
-    """:func:`neighbourhood_rotations` of checked point arrays on CSR one-rings ``(indptr, cols)``
-    (each vertex's own index and its neighbours', sorted), as :func:`rotflow.neighbours.rings_and_edges`
-    builds them: for callers that have the rings already."""
-    # Rotations do not depend on the scale: both shapes are scaled by one power of two (exactly) so
-    # that their largest coordinate is about 1, and the products the fit sums can neither underflow
-    # (coordinates of 1e-300) nor overflow (1e160).
+    """:func:`neighbourhood_rotations` on CSR one-rings ``(indptr, cols)`` from :func:`rotflow.neighbours.rings_and_edges`;
+    both shapes are first scaled by one power of two so the fit's products neither underflow nor overflow."""
     big = max(float(np.abs(p0).max()), float(np.abs(p1).max()))
     if big > 0:
         shift = -int(np.frexp(big)[1])
@@ -293,8 +213,7 @@ def rotations_on_rings(p0: np.ndarray, p1: np.ndarray, rings, smooth: int = 0) -
     rot, gap = fit_kernels.neighbourhood_rotations(p0, p1, indptr, cols)
     redo = ~(gap >= TOL.horn_gap)  # also NaN: a zero or non-finite covariance
     if redo.any():
-        # The few fits Horn's eigenvector cannot settle to 1e-10 (lines, coincident points, tied
-        # reflections, overflow) by the SVD, which refuses them by name or fits them as before.
+        # fits Horn cannot settle to 1e-10 go to the SVD, which also words the errors
         idx = np.flatnonzero(redo)
         deg = np.diff(indptr)[idx]
         sub_ptr = np.r_[0, np.cumsum(deg)]
@@ -310,8 +229,6 @@ def rotations_on_rings(p0: np.ndarray, p1: np.ndarray, rings, smooth: int = 0) -
     return _smooth(rot, sparse.csr_array((np.ones(len(cols)), cols, indptr), shape=(n, n)), smooth)
 
 
-
-
 def _iterations(value, name: str) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
         raise ValueError(f"{name}: expected a non-negative integer (iterations), got {value!r}")
@@ -319,34 +236,16 @@ def _iterations(value, name: str) -> int:
 
 
 def smooth_rotations(rotations, edges, iterations: int = 1) -> np.ndarray:
-    """Smooth a field of rotations by repeated averaging over each vertex's neighbours.
+    """Smooth rotations ``(n, d, d)`` by Jacobi averaging of sign-aligned unit quaternions over each vertex's neighbours.
 
-    One iteration replaces the rotation of vertex i by the normalised sum of the unit quaternions
-    of i and of its neighbours along ``edges``, each neighbour's quaternion first given the sign
-    that puts it in the same hemisphere as i's own (``q_j`` and ``-q_j`` are the same rotation).
-    Vertex i's own quaternion is in the sum with weight 1 and every other term has a non-negative
-    dot product with it, so the sum is never zero. (A neighbour exactly a half turn away, quaternion
-    dot product 0, is a tie and is taken with the sign it has.) All vertices are updated together (Jacobi), in
-    one sparse product per iteration. A field of one rotation is unchanged; the operation commutes
-    with turning every rotation by the same rotation on either side.
-
-    In 2D a turn by ``a`` is the quaternion of the same turn about z, ``(cos a/2, sin a/2)``, and
-    is averaged the same way, so a 2D field and its embedding in 3D smooth alike.
+    A constant field is unchanged; a 2D turn is averaged as the same turn about z (docs/method.md).
 
     Parameters
     ----------
-    rotations : array_like, shape (n, d, d), d = 2 or 3
-        Rotations (orthonormal, det +1; columns are the images of the basis vectors, so the frame
-        convention of the library: basis vectors as columns, right-handed).
+    rotations : array_like, shape (n, d, d)
     edges : array_like of int, shape (m, 2)
-        Neighbour pairs (:mod:`rotflow.neighbours`).
     iterations : int
-        Number of averaging passes; 0 returns a copy.
-
-    Returns
-    -------
-    ndarray, shape (n, d, d)
-        Rotations.
+        Averaging passes; 0 returns a copy.
 
     Examples
     --------

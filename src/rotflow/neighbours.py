@@ -47,10 +47,6 @@ def mesh_edges(faces, n_points: int) -> np.ndarray:
     n_points : int
         Number of vertices (for index checks).
 
-    Returns
-    -------
-    ndarray of int64, shape (e, 2)
-
     Examples
     --------
     >>> mesh_edges([[0, 1, 2], [0, 2, 3]], 4).tolist()

@@ -81,10 +81,6 @@ def relative_twists(frames, points, ref_frames, ref_points) -> np.ndarray:
     ref_frames, ref_points : array_like, shapes (..., d, d) and (..., d)
         The references ``M`` (``R`` and ``m``), broadcast against ``g``.
 
-    Returns
-    -------
-    ndarray, shape (..., 6) or (..., 3)
-
     Examples
     --------
     >>> import numpy as np

@@ -19,12 +19,6 @@ def wrap_angle(angle) -> np.ndarray:
     Parameters
     ----------
     angle : array_like, shape (...)
-        Angles in radians.
-
-    Returns
-    -------
-    ndarray, shape (...)
-        The same angles modulo 2 pi, in (-pi, pi]. Exactly -pi maps to +pi.
 
     Examples
     --------
@@ -43,11 +37,6 @@ def matrix_from_angle(angle) -> np.ndarray:
     Parameters
     ----------
     angle : array_like, shape (...)
-        Angles in radians, counter-clockwise positive.
-
-    Returns
-    -------
-    ndarray, shape (..., 2, 2)
 
     Examples
     --------
@@ -64,13 +53,7 @@ def angle_from_matrix(matrix) -> np.ndarray:
     Parameters
     ----------
     matrix : array_like, shape (..., 2, 2)
-        Rotations; both columns are used (``atan2(R10 - R01, R00 + R11)``), which averages small
-        non-orthogonality symmetrically.
-
-    Returns
-    -------
-    ndarray, shape (...)
-        Angles in (-pi, pi]; a half turn is +pi.
+        Rotations; ``atan2(R10 - R01, R00 + R11)`` averages small non-orthogonality.
 
     Examples
     --------
@@ -80,7 +63,6 @@ def angle_from_matrix(matrix) -> np.ndarray:
     >>> float(angle_from_matrix(-np.eye(2)))  # a half turn is +pi, never -pi
     3.141592653589793
     """
-    # both columns are used, which averages out small non-orthogonality symmetrically
     return _kernels.log2(np.asarray(matrix, dtype=np.float64))
 
 
@@ -90,7 +72,6 @@ def relative_angle(frames0, frames1) -> np.ndarray:
     Parameters
     ----------
     frames0, frames1 : array_like, shape (..., 2, 2)
-        Frames with basis vectors as columns, right-handed.
 
     Examples
     --------
@@ -108,11 +89,6 @@ def perp(v) -> np.ndarray:
     Parameters
     ----------
     v : array_like, shape (..., 2)
-        Vectors.
-
-    Returns
-    -------
-    ndarray, shape (..., 2)
 
     Examples
     --------
@@ -129,13 +105,7 @@ def rotate(angle, v) -> np.ndarray:
     Parameters
     ----------
     angle : array_like, shape (...)
-        Angles in radians.
     v : array_like, shape (..., 2)
-        Vectors.
-
-    Returns
-    -------
-    ndarray, shape (..., 2)
 
     Examples
     --------

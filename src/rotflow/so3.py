@@ -27,11 +27,6 @@ def hat(v) -> np.ndarray:
     Parameters
     ----------
     v : array_like, shape (..., 3)
-        Vectors.
-
-    Returns
-    -------
-    ndarray, shape (..., 3, 3)
 
     Examples
     --------
@@ -50,11 +45,6 @@ def matrix_from_axis_angle(axis, angle) -> np.ndarray:
     axis : array_like, shape (..., 3)
         Unit rotation axes.
     angle : array_like, shape (...)
-        Angles in radians (any real value; the right-hand rule about ``axis``).
-
-    Returns
-    -------
-    ndarray, shape (..., 3, 3)
 
     Examples
     --------
@@ -73,13 +63,7 @@ def rotate_about_axis(axis, angle, v) -> np.ndarray:
     axis : array_like, shape (..., 3)
         Unit rotation axes.
     angle : array_like, shape (...)
-        Angles in radians.
     v : array_like, shape (..., 3)
-        Vectors to rotate.
-
-    Returns
-    -------
-    ndarray, shape (..., 3)
 
     Examples
     --------
@@ -95,30 +79,14 @@ def rotate_about_axis(axis, angle, v) -> np.ndarray:
 
 
 def axis_angle_from_matrix(matrix) -> tuple[np.ndarray, np.ndarray]:
-    """Axis and angle of rotation matrices (the logarithm of SO(3)), robust at 0 and at pi.
+    """Unit axes ``(..., 3)`` and angles in [0, pi] of rotation matrices (the logarithm of SO(3)), robust at 0 and pi.
+
+    At angle 0 the axis is ``(0, 0, 1)``; at pi it has :func:`canonical_sign`. Past 90 degrees the axis
+    is read from the symmetric part (docs/method.md, "The logarithm").
 
     Parameters
     ----------
     matrix : array_like, shape (..., 3, 3)
-        Rotation matrices.
-
-    Returns
-    -------
-    axis : ndarray, shape (..., 3)
-        Unit axes. Where the angle is exactly 0 the axis is arbitrary and ``(0, 0, 1)`` is returned.
-        Where the angle is pi (to rounding, :attr:`Tolerances.half_turn_skew`) the sign is
-        ambiguous; the returned axis is the one whose first non-negligible component is positive
-        (:func:`canonical_sign`), so that it is deterministic.
-    angle : ndarray, shape (...)
-        Angles in [0, pi], by atan2 of ``|skew part|`` and ``(trace - 1)/2``.
-
-    Notes
-    -----
-    The skew part of ``R`` is ``sin(phi) [z]_x``; it determines the axis well while ``sin(phi)`` is
-    large, and not at all at pi. Past 90 degrees (``cos(phi) <`` :attr:`Tolerances.symmetric_log_cos`)
-    the axis is read instead from the symmetric part ``(R + R^T)/2 - cos(phi) I = (1 - cos phi) z z^T``,
-    whose column of largest diagonal entry is parallel to ``z`` with relative accuracy of order
-    machine epsilon; the skew part then only chooses the sign.
 
     Examples
     --------
@@ -134,19 +102,11 @@ def axis_angle_from_matrix(matrix) -> tuple[np.ndarray, np.ndarray]:
 
 
 def canonical_sign(axis) -> np.ndarray:
-    """+1 or -1 per axis ``(..., 3)``: the sign making its first non-negligible component positive.
-
-    "Non-negligible" means larger in magnitude than :attr:`Tolerances.canonical_component`, so
-    that axes like ``(0, 1, -1)/sqrt(2)`` get the same sign whatever the rounding of their zeros.
+    """+1 or -1 per axis: the sign making its first component above :attr:`Tolerances.canonical_component` positive.
 
     Parameters
     ----------
     axis : array_like, shape (..., 3)
-        Axes (any length).
-
-    Returns
-    -------
-    ndarray, shape (...)
 
     Examples
     --------
@@ -162,12 +122,6 @@ def nearest_rotation(matrix) -> np.ndarray:
     Parameters
     ----------
     matrix : array_like, shape (..., d, d)
-        Square matrices.
-
-    Returns
-    -------
-    ndarray, shape (..., d, d)
-        The nearest rotations in the Frobenius norm (for matrices with positive determinant).
 
     Examples
     --------
@@ -190,11 +144,6 @@ def geodesic_angle(rot0, rot1) -> np.ndarray:
     Parameters
     ----------
     rot0, rot1 : array_like, shape (..., d, d)
-        Rotations (broadcast against each other).
-
-    Returns
-    -------
-    ndarray, shape (...)
 
     Examples
     --------
