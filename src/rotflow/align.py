@@ -53,13 +53,12 @@ class AlignedFlow:
             raise ValueError(f"align: expected one of {ALIGN_MODES}, got {align!r}")
         p0, p1 = as_point_pair(points0, points1)
         d = p0.shape[-1]
-        # own copies: the flow must not change when the caller later reuses its arrays
+        # own copies: the flow must not change when the caller reuses its arrays
         if kwargs.get("project", False):  # projected copies
             e0 = as_frames("frames0", frames0, p0.shape[:-1], d, project=True)
             e1 = as_frames("frames1", frames1, p1.shape[:-1], d, project=True)
-        else:  # only the shapes here: the inner flow validates the frames (E1 turned by the alignment)
+        else:  # shapes only: the inner flow validates the values; one (d, d) frame0 is kept as given
             frame_array("frames0", frames0, p0.shape[:-1], d)
-            # a single (d, d) frame0 is kept as given (the pinning at t = 0 broadcasts it)
             e0 = np.array(frames0, dtype=np.float64)
             e1 = np.array(frame_array("frames1", frames1, p1.shape[:-1], d))
         if align == "none":
@@ -70,13 +69,11 @@ class AlignedFlow:
         self.alignment = sim
         self._p0, self._p1, self._e0, self._e1 = np.array(p0), np.array(p1), e0, e1
         n = len(p1)
-        # R E1 for every vertex as one (d, d) x (d, n d) product: numpy's matmul of a stack of small
-        # matrices by one matrix loops over the stack and is several times slower
+        # R E1 as one (d, d) x (d, n d) product: several times faster than a stacked matmul
         e1a = (sim.rotation @ np.swapaxes(self._e1, 0, 1).reshape(d, n * d)).reshape(d, n, d).swapaxes(0, 1)
         self.inner = flow(self._p0, self._e0, sim.apply(p1), np.ascontiguousarray(e1a), **kwargs)
         self._dim = d
-        # The global motion turns and scales about S[0]'s centroid c0 while c0 travels to where the
-        # inverse alignment sends it (S[1]'s centroid, for a Procrustes fit).
+        # the global motion turns and scales about S[0]'s centroid c0 while c0 travels to its inverse-aligned image
         self._c0 = p0.mean(axis=0)
         self._c1 = sim.inverse().apply(self._c0[None])[0]
         back = np.swapaxes(sim.rotation, -1, -2)  # global rotation from aligned S[1] back to S[1]
@@ -104,8 +101,6 @@ class AlignedFlow:
         """The global motion applied to the inner positions ``(T, n, d)``, summed column by column so that any block of times gives the same bits."""
         rot, scale, centre = self._global(flat)
         x = inner - self._c0
-        # R x summed column by column in a fixed order (elementwise, not matmul), so that a block of
-        # times gives the same bits whatever its length: iter_positions equals positions exactly
         turned = x[..., 0, None] * rot[:, None, :, 0]
         for j in range(1, self._dim):
             turned += x[..., j, None] * rot[:, None, :, j]
@@ -118,7 +113,6 @@ class AlignedFlow:
         Parameters
         ----------
         t : float or array_like, shape (T,)
-            Times.
 
         Examples
         --------
@@ -140,7 +134,6 @@ class AlignedFlow:
         Parameters
         ----------
         t : float or array_like, shape (T,)
-            Times.
 
         Examples
         --------
@@ -171,7 +164,6 @@ class AlignedFlow:
         Parameters
         ----------
         times : array_like, shape (T,)
-            Times.
         chunk : int
             Times evaluated (and held) together.
 
@@ -201,7 +193,6 @@ class AlignedFlow:
         Parameters
         ----------
         t : float or array_like, shape (T,)
-            Times.
 
         Examples
         --------

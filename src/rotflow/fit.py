@@ -14,38 +14,23 @@ from .tolerances import TOL
 __all__ = ["rotation_from_covariance", "Similarity", "fit_similarity", "fit_affine"]
 
 
-
 def _finite(m: np.ndarray, what: str) -> None:
     """LAPACK may never return on Inf or NaN input: refuse it before any decomposition sees it."""
     if not np.isfinite(m).all():
         raise ValueError(f"the {what} of the points overflows (coordinates too large for float64 products); rescale the shapes")
 
-def rotation_from_covariance(cov, *, check_rank: bool = True) -> np.ndarray:
-    """The rotation R maximising ``trace(R @ cov)``: the Kabsch solution for ``cov = sum a b^T``.
 
-    With ``cov = sum_j a_j b_j^T`` of centred source points ``a`` and target points ``b``, R minimises
-    ``sum_j |R a_j - b_j|^2``.
+def rotation_from_covariance(cov, *, check_rank: bool = True) -> np.ndarray:
+    """The rotation R maximising ``trace(R @ cov)``: for ``cov = sum a b^T`` of centred points, the Kabsch fit ``b = R a``.
+
+    2D by the closed form ``atan2(H01 - H10, H00 + H11)``, 3D by SVD with the reflection corrected.
+    Raises ValueError for Inf/NaN entries and, with ``check_rank``, for a 3D covariance of rank < 2.
 
     Parameters
     ----------
     cov : array_like, shape (..., d, d)
-        Cross-covariances, d = 2 or 3.
     check_rank : bool
-        In 3D, refuse covariances of rank < 2 (neighbourhoods on a line), for which the rotation is
-        not unique. (In 2D a rank-1 covariance still fixes the rotation.)
-
-    Returns
-    -------
-    ndarray, shape (..., d, d)
-        Rotations (det +1): in 2D the closed form ``atan2(H01 - H10, H00 + H11)``; in 3D by SVD,
-        ``V diag(1, 1, det(V U^T)) U^T`` for ``cov = U S V^T`` (the reflection corrected).
-
-    Raises
-    ------
-    ValueError
-        In 3D with ``check_rank``, for a covariance whose second singular value is at most
-        ``TOL.degenerate_singular`` times the first, naming its index; for a covariance with Inf or
-        NaN entries (an overflow of the products).
+        In 3D, refuse covariances of rank < 2 (``TOL.degenerate_singular``): the rotation is not unique.
 
     Examples
     --------
@@ -74,7 +59,6 @@ def _kabsch(h: np.ndarray, check_rank: bool) -> tuple[np.ndarray, np.ndarray]:
     """Kabsch rotations of float64 covariances ``(..., d, d)`` and where the rank check fails (SVD)."""
     d = h.shape[-1]
     if d == 2:
-        # trace(R H) = cos(a) (H00 + H11) + sin(a) (H01 - H10): maximal at atan2 of the two.
         a = np.arctan2(h[..., 0, 1] - h[..., 1, 0], h[..., 0, 0] + h[..., 1, 1])
         c, s = np.cos(a), np.sin(a)
         return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2), np.zeros(h.shape[:-2], dtype=bool)
@@ -121,10 +105,6 @@ class Similarity:
         ----------
         points : array_like, shape batch + (n, d)
 
-        Returns
-        -------
-        ndarray, shape batch + (n, d)
-
         Examples
         --------
         >>> import numpy as np
@@ -132,8 +112,6 @@ class Similarity:
         [[3.0, 4.0]]
         """
         p = np.asarray(points, dtype=np.float64)
-        # p @ (s R)^T by matmul: measured 3 to 10x faster than the equivalent einsum for (n, d) and
-        # batches (k, n, d) (one pass over the points, the scale folded into the small matrix)
         m = np.swapaxes(self.rotation, -1, -2) * np.asarray(self.scale)[..., None, None]
         return np.matmul(p, m) + self.translation[..., None, :]
 
@@ -159,7 +137,6 @@ def fit_similarity(source, target, *, scale: bool = True, rotation: bool = True)
     Parameters
     ----------
     source, target : array_like, shape (..., n, d)
-        Corresponding points.
     scale, rotation : bool
         Fit a uniform scale / a rotation; with both False only the translation is fitted.
 
@@ -176,8 +153,7 @@ def fit_similarity(source, target, *, scale: bool = True, rotation: bool = True)
     d = a.shape[-1]
     ca, cb = a.mean(axis=-2), b.mean(axis=-2)
     a0, b0 = a - ca[..., None, :], b - cb[..., None, :]
-    # neither the rotation nor the scale depends on a common scale of both: one power of two brings
-    # the largest centred coordinate to about 1 (exactly), so the products cannot under- or overflow
+    # one exact power of two keeps the products from under- or overflowing
     big = max(float(np.abs(a0).max(initial=0.0)), float(np.abs(b0).max(initial=0.0)))
     if big > 0:
         shift = -int(np.frexp(big)[1])
@@ -198,17 +174,11 @@ def fit_similarity(source, target, *, scale: bool = True, rotation: bool = True)
 
 
 def fit_affine(source, target) -> tuple[np.ndarray, np.ndarray]:
-    """Least-squares affine map ``x -> A x + b`` from ``source`` onto ``target``.
+    """Least-squares affine map ``x -> A x + b`` from ``source`` onto ``target``: ``(A, b)``, least-norm if not unique.
 
     Parameters
     ----------
     source, target : array_like, shape (..., n, d)
-        Corresponding points; the source must span d dimensions.
-
-    Returns
-    -------
-    A : ndarray, shape (..., d, d)
-    b : ndarray, shape (..., d)
 
     Examples
     --------
@@ -226,11 +196,9 @@ def fit_affine(source, target) -> tuple[np.ndarray, np.ndarray]:
     sba = np.swapaxes(b0, -1, -2) @ a0
     _finite(saa, "covariance")
     _finite(sba, "cross-covariance")
-    # A saa = sba  <=>  saa A^T = sba^T (saa symmetric)
     try:
         at = np.linalg.solve(saa, np.swapaxes(sba, -1, -2))
     except np.linalg.LinAlgError:
-        # points on a line (2D) or a plane (3D): the map is not unique; take the least-norm one
         at = np.linalg.pinv(saa) @ np.swapaxes(sba, -1, -2)
     mat = np.swapaxes(at, -1, -2)
     off = cb - np.einsum("...ij,...j->...i", mat, ca)

@@ -107,7 +107,6 @@ class _GeodesicFrames:
         Parameters
         ----------
         t : float or array_like, shape (T,)
-            Times.
 
         Examples
         --------
@@ -161,7 +160,6 @@ class _GeodesicFrames:
         Parameters
         ----------
         times : array_like, shape (T,)
-            Times.
         chunk : int
             Times evaluated together (rounded down to a multiple of ``RESEED``); one buffer is reused, so a
             yielded array is valid until the next.
@@ -190,7 +188,6 @@ class _GeodesicFrames:
         Parameters
         ----------
         t : float or array_like, shape (T,)
-            Times.
 
         Examples
         --------

@@ -31,7 +31,6 @@ def shape_edges(points, *, faces=None, closed: bool | None = None, k: int = 8) -
     Parameters
     ----------
     points : array_like, shape (n, d)
-        Vertices.
     faces : array_like of int, shape (m, k), optional
         Mesh faces.
     closed : bool, optional
@@ -69,7 +68,6 @@ def frames_for(
     Parameters
     ----------
     points0, points1 : array_like, shape (n, d)
-        Corresponding vertices.
     faces : array_like of int, shape (m, 3), optional
         Shared mesh faces.
     closed : bool, optional

@@ -86,7 +86,6 @@ class KeyframeFlow:
         Parameters
         ----------
         t : float or array_like, shape (T,)
-            Times.
 
         Examples
         --------
@@ -105,7 +104,6 @@ class KeyframeFlow:
         Parameters
         ----------
         t : float or array_like, shape (T,)
-            Times.
 
         Examples
         --------
@@ -124,7 +122,6 @@ class KeyframeFlow:
         Parameters
         ----------
         t : float or array_like, shape (T,)
-            Times.
 
         Examples
         --------

@@ -20,15 +20,11 @@ __all__ = [
 
 
 def fractional_anisotropy(matrix) -> np.ndarray:
-    """Fractional anisotropy of linear maps (paper eq. 15, any d >= 2).
-
-    ``fa = sqrt(d / (d - 1) * sum (l_i - mean l)^2 / sum l_i^2)`` over the singular values ``l_i``, so
-    ``fa(R M) = fa(M)``; 0 for a similarity, 1 for a map onto one axis and for the zero matrix.
+    """Fractional anisotropy of linear maps over their singular values (paper eq. 15): 0 similar, 1 onto one axis or zero.
 
     Parameters
     ----------
     matrix : array_like, shape (..., d, d)
-        Linear maps.
 
     Examples
     --------
@@ -54,7 +50,6 @@ def affine_fa(source, target) -> np.ndarray:
     Parameters
     ----------
     source, target : array_like, shape (..., n, d)
-        Corresponding points; leading dimensions broadcast.
 
     Examples
     --------
@@ -70,15 +65,11 @@ def affine_fa(source, target) -> np.ndarray:
 
 
 def procrustes_residual(source, target) -> np.ndarray:
-    """How far target is from a similar copy of source, scale free, in [0, 1] (NaN when the target's points coincide).
-
-    ``sqrt(sum |s R a_i + t - b_i|^2 / sum |b_i - mean b|^2)`` with the best similarity from
-    :func:`rotflow.fit.fit_similarity` (proper rotation).
+    """Residual of the best similarity (:func:`rotflow.fit.fit_similarity`) over the target's spread, in [0, 1] (NaN if it has none).
 
     Parameters
     ----------
     source, target : array_like, shape (..., n, d)
-        Corresponding points; leading dimensions broadcast.
 
     Examples
     --------
@@ -101,7 +92,6 @@ def polygon_area(points) -> np.ndarray:
     Parameters
     ----------
     points : array_like, shape (..., n, 2)
-        Vertices in order; the last joins the first.
 
     Examples
     --------
@@ -120,9 +110,7 @@ def mesh_volume(points, faces) -> np.ndarray:
     Parameters
     ----------
     points : array_like, shape (..., n, 3)
-        Vertex positions; leading dimensions broadcast.
     faces : array_like of int, shape (m, 3)
-        Triangles as vertex indices.
 
     Examples
     --------
@@ -145,9 +133,7 @@ def element_orientations(points, elements) -> np.ndarray:
     Parameters
     ----------
     points : array_like, shape (..., n, d)
-        Vertex positions, d = 2 or 3.
     elements : array_like of int, shape (m, 2) or (m, 3)
-        Segments or triangles.
 
     Examples
     --------
@@ -179,10 +165,7 @@ def fa_over_time(flow, times) -> np.ndarray:
 
     Parameters
     ----------
-    flow : Flow
-        Any flow (:class:`rotflow.protocol.Flow`).
-    times : float or array_like, shape (T,)
-        Sampled times.
+    flow, times : Flow, float or array_like (T,)
 
     Examples
     --------
@@ -209,8 +192,6 @@ def procrustes_over_time(flow, times) -> np.ndarray:
 
     Examples
     --------
-    A congruent pair with frames that carry the turn keeps its shape all the way:
-
     >>> import numpy as np
     >>> from rotflow import RotationalFlow, shapes, so2
     >>> a = shapes.bladder(20)
@@ -255,26 +236,15 @@ def size_over_time(flow, times, *, faces=None, closed: bool = True) -> np.ndarra
 
 
 def folds(flow, times, elements) -> np.ndarray:
-    """Which elements fold (flip or collapse) at each time.
-
-    An element folds at t when its orientation there, compared with its orientation at 0 carried by the
-    flow's own rotations ``E_t E_0^T`` (mean over its vertices), is opposite or below
-    ``TOL.collapse`` of its initial size; a shape that merely turns a half turn does not fold.
+    """Which elements fold at each time: orientation opposite, or below ``TOL.collapse``, of the one at 0 carried by ``E_t E_0^T``.
 
     Parameters
     ----------
-    flow : Flow
-        Any flow (``positions`` and per-vertex ``frames``).
-    times : float or array_like, shape (T,)
-        Sampled times.
+    flow, times : Flow, float or array_like (T,)
     elements : array_like of int, shape (m, 2) or (m, 3)
-        Segments or triangles.
 
     Examples
     --------
-    The straight line to a half-turned copy passes every point through the center at t = 1/2; the
-    rotational flow keeps every segment:
-
     >>> import numpy as np
     >>> from rotflow import RotationalFlow, StraightFlow, shapes, so2
     >>> a = shapes.ellipse(8)
@@ -294,8 +264,6 @@ def folds(flow, times, elements) -> np.ndarray:
         return (ot * o0) <= TOL.collapse * o0 * o0
     q = flow.frames(t) @ np.swapaxes(flow.frames(0.0), -1, -2)  # (T, n, d, d)
     carried = np.einsum("tmkij,mj->tmi", q[:, e], o0)
-    # carried has |o0| per vertex of the element (k of them): cos(angle) * |o_t| / |o0| below the
-    # collapse tolerance means flipped (negative) or shrunk to nothing.
     k = e.shape[1]
     size0 = np.einsum("mi,mi->m", o0, o0)
     return np.einsum("tmi,tmi->tm", carried, ot) <= TOL.collapse * k * size0
@@ -306,10 +274,7 @@ def closest_approach(flow, times) -> np.ndarray:
 
     Parameters
     ----------
-    flow : Flow
-        Any flow with n >= 2 vertices.
-    times : float or array_like, shape (T,)
-        Sampled times.
+    flow, times : Flow, float or array_like (T,)
 
     Examples
     --------
@@ -335,14 +300,9 @@ def shape_elements(n: int, dim: int, *, faces=None, closed: bool = True):
 
     Parameters
     ----------
-    n : int
-        Number of vertices.
-    dim : int
-        2 or 3.
+    n, dim : int
     faces : array_like of int, shape (m, 3), optional
-        3D triangles.
     closed : bool
-        2D: whether the segment ``(n-1, 0)`` closes the polyline.
 
     Examples
     --------
@@ -361,26 +321,16 @@ def shape_elements(n: int, dim: int, *, faces=None, closed: bool = True):
 
 
 def summarize(flow, times=None, *, faces=None, closed: bool = True) -> dict:
-    """The comparison numbers of one flow (``rotflow compare``, the demo).
+    """The comparison numbers of one flow: ``max_fa``, ``fa_excess``, ``size_dev``, ``folds``, ``closest`` (docs/method.md).
 
     Parameters
     ----------
     flow : Flow
-        Any flow.
     times : array_like, shape (T,), optional
-        Sampled times from 0 to 1; default 41 evenly spaced.
+        Default 41 evenly spaced in [0, 1].
     faces : array_like of int, shape (m, 3), optional
-        3D triangles; without them a 3D shape is a point set (no volume, no folds).
+        Without them a 3D shape is a point set (no volume, no folds).
     closed : bool
-        Whether a 2D polyline is closed (only then it has an area).
-
-    Returns
-    -------
-    dict
-        ``max_fa`` (max FA), ``fa_excess`` (max FA minus FA at the end), ``size_dev`` (largest
-        deviation of the signed size from linear, over the mean end size; NaN without a size),
-        ``folds`` (elements folded at some time), ``closest`` (min closest approach over the smaller
-        end's; NaN for coinciding end vertices).
 
     Examples
     --------

@@ -1,8 +1,6 @@
 """Who neighbours whom: edges of meshes, polylines and point sets, as ``(m, 2)`` index arrays.
 
-Edges are undirected, listed once with ``i < j``, sorted. They feed the neighbourhood rotations
-(:func:`rotflow.frames.neighbourhood_rotations`) and the consistent choice of turning direction at
-angle pi (``axis_sign="consistent"`` of :class:`rotflow.RotationalFlow`).
+Edges are undirected, listed once with ``i < j``, sorted.
 """
 
 from __future__ import annotations
@@ -20,21 +18,13 @@ __all__ = ["mesh_edges", "polyline_edges", "knn_edges", "adjacency"]
 
 
 def rings_and_edges(a, b, n: int):
-    """The CSR one-rings ``(indptr, cols)`` of the pairs ``(a_k, b_k)`` of vertices in ``[0, n)``
-    (each vertex and its neighbours, sorted, once) and their sorted unique edges ``i < j``.
-
-    One numba scatter and a short sort per row: far faster than sorting one key per edge, and the
-    neighbourhood rotations reuse the rings (:func:`rotflow.interpolate.flow_between`).
-    """
+    """The CSR one-rings ``(indptr, cols)`` (each vertex and its sorted neighbours) of the pairs ``(a_k, b_k)``
+    in ``[0, n)``, and their sorted unique edges ``i < j``; the neighbourhood rotations reuse the rings."""
     from ._kernels.fit import one_rings, upper_edges
 
     e = np.stack([np.asarray(a, dtype=np.int64).reshape(-1), np.asarray(b, dtype=np.int64).reshape(-1)], axis=1)
     indptr, cols = one_rings(e, n)
     return (indptr, cols), upper_edges(indptr, cols)
-
-
-def _unique_edges(a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
-    return rings_and_edges(a, b, n)[1]
 
 
 def mesh_edges(faces, n_points: int) -> np.ndarray:
@@ -43,9 +33,7 @@ def mesh_edges(faces, n_points: int) -> np.ndarray:
     Parameters
     ----------
     faces : array_like of int, shape (m, k)
-        Polygons (k = 3 for triangles) as vertex indices.
     n_points : int
-        Number of vertices (for index checks).
 
     Examples
     --------
@@ -53,9 +41,7 @@ def mesh_edges(faces, n_points: int) -> np.ndarray:
     [[0, 1], [0, 2], [0, 3], [1, 2], [2, 3]]
     """
     f = as_faces("faces", faces, n_points)
-    a = f.reshape(-1)
-    b = np.roll(f, -1, axis=1).reshape(-1)
-    return _unique_edges(a, b, n_points)
+    return rings_and_edges(f.reshape(-1), np.roll(f, -1, axis=1).reshape(-1), n_points)[1]
 
 
 def polyline_edges(n_points: int, closed: bool = False) -> np.ndarray:
@@ -64,14 +50,8 @@ def polyline_edges(n_points: int, closed: bool = False) -> np.ndarray:
     Parameters
     ----------
     n_points : int
-        Number of vertices, in order along the line.
     closed : bool
         Join the last vertex to the first (for more than two vertices).
-
-    Returns
-    -------
-    ndarray of int, shape (m, 2)
-        Sorted pairs ``(i, j)``, ``i < j``.
 
     Examples
     --------
@@ -82,7 +62,7 @@ def polyline_edges(n_points: int, closed: bool = False) -> np.ndarray:
     a, b = i, i + 1
     if closed and n_points > 2:
         a, b = np.append(a, n_points - 1), np.append(b, 0)
-    return _unique_edges(a, b, n_points)
+    return rings_and_edges(a, b, n_points)[1]
 
 
 def knn_edges(points, k: int = 8) -> np.ndarray:
@@ -91,14 +71,8 @@ def knn_edges(points, k: int = 8) -> np.ndarray:
     Parameters
     ----------
     points : array_like, shape (n, d)
-        The point set.
     k : int
         Neighbours per point (fewer if the set is smaller).
-
-    Returns
-    -------
-    ndarray of int, shape (m, 2)
-        Sorted unique pairs ``(i, j)``, ``i < j``.
 
     Examples
     --------
@@ -113,9 +87,7 @@ def knn_edges(points, k: int = 8) -> np.ndarray:
     if k < 1:
         return np.zeros((0, 2), dtype=np.int64)
     _, idx = cKDTree(p).query(p, k=k + 1)
-    a = np.repeat(np.arange(n), k)
-    b = idx[:, 1:].reshape(-1)
-    return _unique_edges(a, b.astype(np.int64), n)
+    return rings_and_edges(np.repeat(np.arange(n), k), idx[:, 1:].reshape(-1).astype(np.int64), n)[1]
 
 
 def adjacency(edges, n_points: int, *, self_loops: bool = False) -> sparse.csr_array:
@@ -126,14 +98,7 @@ def adjacency(edges, n_points: int, *, self_loops: bool = False) -> sparse.csr_a
     edges : array_like of int, shape (m, 2)
         Neighbour pairs (duplicates and both orders allowed).
     n_points : int
-        Number of vertices.
     self_loops : bool
-        Put each vertex in its own neighbourhood (the diagonal).
-
-    Returns
-    -------
-    scipy.sparse.csr_array, shape (n_points, n_points)
-        Entries 1.0, sorted indices.
 
     Examples
     --------

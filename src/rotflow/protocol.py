@@ -39,7 +39,6 @@ class Flow(Protocol):
         Parameters
         ----------
         t : float or array_like, shape (T,)
-            Times.
 
         Examples
         --------
@@ -55,7 +54,6 @@ class Flow(Protocol):
         Parameters
         ----------
         t : float or array_like, shape (T,)
-            Times.
 
         Examples
         --------
@@ -72,7 +70,6 @@ def iter_positions(flow: Flow, times, chunk: int = 64) -> Iterator[np.ndarray]:
     Parameters
     ----------
     flow : Flow
-        Any flow.
     times : array_like, shape (T,)
         Times.
     chunk : int

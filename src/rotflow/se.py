@@ -2,10 +2,8 @@
 
 A pose is a point ``x`` with a frame ``E`` (basis vectors as columns, right-handed): the rigid motion
 ``g = [[E, x], [0, 1]]``. Its logarithm is the twist ``xi = (omega, v)`` with ``g = exp([[K, v], [0, 0]])``,
-laid out as scipy's ``RigidTransform.as_exp_coords``: 3D ``(omega_x, omega_y, omega_z, v_x, v_y, v_z)``,
-2D ``(theta, v_x, v_y)``; ``x = V(omega) v`` (the coefficients of V and of its inverse, with their
-series below ``t = 1e-4``, are in :mod:`rotflow._kernels.se`). The rotational flow of
-:mod:`rotflow.flow` is ``g_t = exp(t log(g1 g0^-1)) g0`` in these terms.
+laid out as scipy's ``RigidTransform.as_exp_coords`` (3D ``(omega, v)``, 2D ``(theta, v_x, v_y)``).
+The rotational flow is ``g_t = exp(t log(g1 g0^-1)) g0``.
 """
 
 from __future__ import annotations
@@ -19,20 +17,12 @@ __all__ = ["log", "exp", "relative_twists", "compose_left"]
 
 
 def log(frames, points) -> np.ndarray:
-    """Twists ``(omega, v)`` of poses: the logarithm of SE(d).
+    """Twists ``(omega, v)``, shape (..., 6) or (..., 3), of poses: the logarithm of SE(d).
 
     Parameters
     ----------
     frames : array_like, shape (..., d, d)
-        Rotations (columns are the frame's axes), d = 2 or 3.
     points : array_like, shape (..., d)
-        Translations.
-
-    Returns
-    -------
-    ndarray, shape (..., 6) in 3D, (..., 3) in 2D
-        The twists, rotation part first; the rotation angle is in [0, pi] (3D, with the axis of
-        :func:`rotflow.so3.axis_angle_from_matrix` at pi) or (-pi, pi] (2D).
 
     Examples
     --------
@@ -51,12 +41,6 @@ def exp(twists) -> tuple[np.ndarray, np.ndarray]:
     Parameters
     ----------
     twists : array_like, shape (..., 6) or (..., 3)
-        ``(omega, v)`` as :func:`log` returns them (any rotation angle).
-
-    Returns
-    -------
-    frames : ndarray, shape (..., d, d)
-    points : ndarray, shape (..., d)
 
     Examples
     --------
@@ -69,17 +53,12 @@ def exp(twists) -> tuple[np.ndarray, np.ndarray]:
 
 
 def relative_twists(frames, points, ref_frames, ref_points) -> np.ndarray:
-    """``log(g M^-1)`` of poses ``g`` relative to reference poses ``M``, broadcast.
-
-    ``g M^-1`` has the rotation ``E R^T`` and translation ``x - E R^T m``; its twist is the
-    initial velocity (in space coordinates) of the rotational flow from ``M`` to ``g``.
+    """``log(g M^-1)`` of poses ``g`` relative to reference poses ``M`` (broadcast): the flow's initial velocity.
 
     Parameters
     ----------
     frames, points : array_like, shapes (..., d, d) and (..., d)
-        The poses ``g``.
     ref_frames, ref_points : array_like, shapes (..., d, d) and (..., d)
-        The references ``M`` (``R`` and ``m``), broadcast against ``g``.
 
     Examples
     --------
@@ -99,12 +78,6 @@ def compose_left(twists, frames, points) -> tuple[np.ndarray, np.ndarray]:
     ----------
     twists : array_like, shape (..., 6) or (..., 3)
     frames, points : array_like, shapes (..., d, d) and (..., d)
-        The poses ``M``.
-
-    Returns
-    -------
-    frames : ndarray, shape (..., d, d)
-    points : ndarray, shape (..., d)
 
     Examples
     --------

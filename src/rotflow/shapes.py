@@ -17,15 +17,11 @@ def ellipse(n: int = 64, a: float = 2.0, b: float = 1.0, *, center=(0.0, 0.0), a
     Parameters
     ----------
     n : int
-        Number of points (evenly spaced in ``s``, not in arclength).
     a, b : float
         Semi-axes along x and y before the turn.
     center : array_like, shape (2,)
-        Where the center goes.
     angle : float
-        Counter-clockwise turn, radians.
     phase : float
-        Parameter of the first point.
 
     Examples
     --------
@@ -38,14 +34,11 @@ def ellipse(n: int = 64, a: float = 2.0, b: float = 1.0, *, center=(0.0, 0.0), a
 
 
 def bladder(n: int = 80) -> np.ndarray:
-    """An asymmetric bladder-like contour, radius ``1 + 0.18 cos 2s - 0.08 cos 3s + 0.06 sin s``, x stretched by 1.3.
-
-    It has no symmetry that would hide a wrong correspondence.
+    """An asymmetric (no symmetry hides a wrong correspondence) contour, ``r = 1 + 0.18 cos 2s - 0.08 cos 3s + 0.06 sin s``, x * 1.3.
 
     Parameters
     ----------
     n : int
-        Number of points, counter-clockwise from the positive x axis.
 
     Examples
     --------
@@ -66,13 +59,8 @@ def similarity_2d(points, *, angle: float = 0.0, scale: float = 1.0, translation
     Parameters
     ----------
     points : array_like, shape (..., 2)
-        Points.
-    angle : float
-        Counter-clockwise turn about the origin, radians.
-    scale : float
-        Uniform scale about the origin.
+    angle, scale : float
     translation : array_like, shape (2,)
-        Added last.
 
     Examples
     --------
@@ -86,21 +74,16 @@ def similarity_2d(points, *, angle: float = 0.0, scale: float = 1.0, translation
 
 
 def bend(points, curvature: float, *, axis: int = 0, up: int = 1) -> np.ndarray:
-    """Wrap the line ``up = 0`` onto a circle of radius ``1/curvature`` without stretching it (2D or 3D).
+    """Wrap the line ``up = 0`` onto a circle of radius ``1/curvature`` (centre at ``up = 1/curvature``) without stretching.
 
-    Other points keep their distance from that line along the circle's normals; curvature 0 is exact
-    identity (through ``sinc``), a negative one bends the other way.
+    Other points keep their distance along the normals; curvature 0 is the exact identity.
 
     Parameters
     ----------
     points : array_like, shape (..., d)
-        Points; not modified.
     curvature : float
-        Curvature of the arc; its center is at ``up = 1/curvature``.
-    axis : int
-        Coordinate along the arc.
-    up : int
-        Coordinate toward the center for positive curvature.
+    axis, up : int
+        Coordinates along the arc and toward the centre.
 
     Examples
     --------
@@ -113,7 +96,6 @@ def bend(points, curvature: float, *, axis: int = 0, up: int = 1) -> np.ndarray:
     x, y = p[..., axis], p[..., up]
     a = curvature * x
     h = 0.5 * a
-    # (1/k - y) sin(a) and (1/k - y) 2 sin^2(a/2) with the 1/k folded into sinc: exact at k -> 0.
     out = p.copy()
     out[..., axis] = x * np.sinc(a / np.pi) - y * np.sin(a)
     out[..., up] = y + x * np.sin(h) * np.sinc(h / np.pi) - y * 2.0 * np.sin(h) ** 2
@@ -126,12 +108,7 @@ def icosphere(subdivisions: int = 3) -> tuple[np.ndarray, np.ndarray]:
     Parameters
     ----------
     subdivisions : int
-        Times ``k`` each triangle splits into four; 0 is the icosahedron.
-
-    Returns
-    -------
-    points : ndarray, shape (10 * 4**k + 2, 3)
-    faces : ndarray of int64, shape (20 * 4**k, 3)
+        Times ``k`` each triangle splits into four.
 
     Examples
     --------
@@ -173,9 +150,7 @@ def ellipsoid(radii=(2.0, 1.0, 0.7), subdivisions: int = 3) -> tuple[np.ndarray,
     Parameters
     ----------
     radii : array_like, shape (3,)
-        Semi-axes.
     subdivisions : int
-        As in :func:`icosphere`.
 
     Examples
     --------
