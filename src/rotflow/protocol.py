@@ -1,9 +1,6 @@
-"""The :class:`Flow` protocol: what every flow offers and every consumer (writers, metrics, pictures, viewer, collision detector) may use.
+"""The :class:`Flow` protocol every consumer may use: ``dim``, ``positions(t)`` (``(n, d)`` or ``(T, n, d)``), ``frames(t)``.
 
-``dim``; ``positions(t)``, ``(n, d)`` for a float and ``(T, n, d)`` for times; ``frames(t)`` likewise
-(columns, right-handed); optionally ``iter_positions(times, chunk)``. Every flow keeps the contract
-of tests/test_flow_contract.py: exact ends, continuity at the ends, times together equal times one
-by one, the kernels equal the numpy reference.
+Optionally ``iter_positions(times, chunk)``; every flow keeps the contract of tests/test_flow_contract.py.
 """
 
 from __future__ import annotations

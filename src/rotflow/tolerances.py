@@ -16,28 +16,21 @@ class Tolerances:
     Attributes
     ----------
     frame_orthonormal : float
-        Largest ``|E^T E - I|`` accepted for a given frame: float32 files are orthonormal to ~1e-7, so
-        1e-6 accepts rounded frames and refuses wrong ones.
+        Largest ``|E^T E - I|`` of a given frame: accepts float32 rounding (~1e-7), refuses wrong frames.
     symmetric_log_cos : float
-        Below this ``cos(phi)`` the axis is read from the symmetric part ``(1 - cos phi) z z^T``, since
-        the skew part ``sin(phi)`` vanishes at pi.
+        Below this ``cos(phi)`` the axis is read from the symmetric part (the skew part vanishes at pi).
     near_pi : float
-        ``axis_sign="consistent"``: angles within this of pi are ambiguous and follow their neighbours;
-        pi/4 covers the scatter of meshes turned ~180 degrees.
+        ``axis_sign="consistent"``: angles this near pi follow their neighbours (the scatter of ~180 degree turns).
     half_turn_skew : float
-        A skew part below this is a half turn up to rounding (far above float64 rounding of unit
-        frames, far below any turn meant short of pi); the axis gets the canonical sign.
+        A skew part below this is a half turn up to rounding; the axis gets the canonical sign.
     canonical_component : float
         Axis components below this are ignored when choosing the canonical sign at a half turn.
     tiny_half_angle : float
-        Lower clamp of ``q`` in ``sin(t q) / sin(q)``: turns the 0/0 at angle 0 into ``t`` with
-        ~1e-150 relative error, so no branch is needed.
+        Lower clamp of ``q`` in ``sin(t q) / sin(q)``: the 0/0 at angle 0 becomes ``t`` without a branch.
     collapse : float
-        An element whose length or area falls below this fraction of its initial size is folded: far
-        below visible shrinking, above the rounding of a straight line through one spot.
+        Below this fraction of its initial size an element is folded (above the rounding of a line through one spot).
     degenerate_singular : float
-        A neighbourhood whose second singular value is below this fraction of the first spans a line
-        (its 3D rotation is not unique).
+        Second over first singular value below this: the neighbourhood spans a line (3D rotation not unique).
     degenerate_length : float
         Vectors shorter than this fraction of the shape's size are zero.
     contact : float
@@ -47,11 +40,9 @@ class Tolerances:
     chord_slack : float
         The detector's chords keep a point within this fraction of the median edge of its path.
     even_step : float
-        Times within this fraction of their magnitude from ``t_0 + k step`` are evenly spaced and
-        evaluated incrementally (above ``np.linspace`` rounding).
+        Times this near (relative) ``t_0 + k step`` are evenly spaced and evaluated incrementally.
     near_parallel : float
-        Unit vectors with a cross product shorter than this are parallel for the spoke geodesics
-        (the axis is then chosen perpendicular).
+        Unit vectors with a shorter cross product are parallel for the spoke geodesics (axis chosen perpendicular).
     parallel_segments : float
         Relative ``|d1|^2 |d2|^2 - (d1 . d2)^2`` below this makes two segments parallel for their distance.
     time_snap : float
@@ -59,11 +50,9 @@ class Tolerances:
     unit_length : float
         Spoke directions this close to unit length are kept bit for bit (files read back unchanged).
     stored_twice : float
-        Relative agreement required of a value a medial file stores twice: accepts float32 and text
-        rounding, refuses two copies that differ.
+        Relative agreement of a value a medial file stores twice: accepts float32 and text rounding.
     horn_gap : float
-        Horn's quaternion fit is used where its eigen-gap figure is at least this (there it equals
-        the det-corrected SVD to ~1e-16 / gap, measured at most 1.1e-12); below it the SVD decides.
+        Horn's quaternion fit is used from this eigen-gap figure (error ~1e-16 / gap, at most 1.1e-12); below it the SVD.
 
     Examples
     --------

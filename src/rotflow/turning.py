@@ -1,14 +1,4 @@
-"""Which way to turn near a half turn: making neighbouring vertices agree.
-
-A rotation by pi about ``z`` equals a rotation by pi about ``-z``, and a rotation by ``pi - e``
-about ``z`` equals one by ``pi + e`` about ``-z``. The logarithm picks angles in [0, pi] (3D) or
-(-pi, pi] (2D), so when a shape turns by about 180 degrees, noise in the per-vertex rotations makes
-some vertices turn one way and their neighbours the other, and the interpolated shape tears apart.
-:func:`consistent_turning` re-chooses the turning direction of the ambiguous vertices (angle within
-:attr:`~rotflow.tolerances.Tolerances.near_pi` of pi) so that every connected group of them turns
-the same way; the direction of a group is voted by its members, each weighted by how far its angle is
-from pi (a vertex at exactly pi carries no information about the direction).
-"""
+"""Which way to turn near a half turn: each connected group of near-pi vertices turns the same way (docs/method.md, "Half turns")."""
 
 from __future__ import annotations
 
@@ -22,12 +12,8 @@ __all__ = ["consistent_turning"]
 
 
 def _groups(ambiguous: np.ndarray, edges) -> tuple[np.ndarray, int, np.ndarray]:
-    """The ambiguous vertices, the number of connected groups among them and each one's group.
-
-    Only the ambiguous vertices enter the graph (on a mesh turned by less than 135 degrees there are
-    none, and the work is one comparison per vertex).
-    """
-    from scipy.sparse.csgraph import connected_components  # here: ``import rotflow`` does not import scipy.sparse
+    """The ambiguous vertices, the number of connected groups among them (only they enter the graph) and each one's group."""
+    from scipy.sparse.csgraph import connected_components
 
     idx = np.flatnonzero(ambiguous)
     e = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
@@ -39,26 +25,18 @@ def _groups(ambiguous: np.ndarray, edges) -> tuple[np.ndarray, int, np.ndarray]:
 
 
 def consistent_turning(angles, edges, axes=None, near_pi: float | None = None):
-    """Make the turning direction of near-half-turn vertices agree across ``edges``.
+    """``(angles, axes)`` with the turning of near-half-turn vertices made to agree across ``edges``, each the same rotation.
+
+    Flipped vertices get ``theta - 2 pi sign(theta)`` (2D) or ``2 pi - phi`` about ``-z`` (3D; axes None in 2D).
 
     Parameters
     ----------
     angles : array_like, shape (n,)
-        2D: signed angles in (-pi, pi]. 3D: angles in [0, pi].
     edges : array_like of int, shape (m, 2)
-        Neighbouring vertex pairs (mesh edges, polyline edges, k-nearest-neighbour edges).
     axes : array_like, shape (n, 3), optional
         3D unit rotation axes; omit in 2D.
     near_pi : float, optional
         Half-width of the ambiguous band below pi; default :attr:`Tolerances.near_pi`.
-
-    Returns
-    -------
-    angles : ndarray, shape (n,)
-        2D: flipped vertices get ``theta - 2 pi sign(theta)`` (so they may leave (-pi, pi]).
-        3D: flipped vertices get ``2 pi - phi`` (in (pi, 2 pi)).
-    axes : ndarray, shape (n, 3) or None
-        3D: flipped vertices get ``-z``. Each pair describes the same rotation as before.
 
     Examples
     --------
@@ -88,16 +66,14 @@ def consistent_turning(angles, edges, axes=None, near_pi: float | None = None):
     if len(idx) == 0:
         return ang, ax
     a, z = ang[idx], ax[idx]
-    # The group's axis line: principal direction of sum z z^T over its members.
+    # the group's axis line (principal direction of sum z z^T), signed by the members' vote; a tie: canonical
     tensor = np.zeros((ncomp, 3, 3))
     np.add.at(tensor, lab, np.einsum("ni,nj->nij", z, z))
     _, vecs = np.linalg.eigh(tensor)
     line = vecs[..., -1]
-    # Its sign: the members' axes, weighted by their distance from pi.
     vote = np.zeros((ncomp, 3))
     np.add.at(vote, lab, z * (np.pi - a)[:, None])
     s = np.sum(line * vote, axis=-1)
-    # A tie (all at exactly pi) falls back on the canonical sign of so3.
     s = np.where(s == 0, canonical_sign(line), s)
     line = line * np.where(s < 0, -1.0, 1.0)[:, None]
     flip = idx[np.sum(z * line[lab], axis=-1) < 0]
