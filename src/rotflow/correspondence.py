@@ -18,7 +18,6 @@ def resample_closed(points, n: int) -> np.ndarray:
     Parameters
     ----------
     points : array_like, shape (m, d)
-        A closed polyline, m >= 3.
     n : int
         Output points, at least 3.
 
@@ -42,24 +41,15 @@ def resample_closed(points, n: int) -> np.ndarray:
 
 
 def best_cyclic_shift(points0, points1, *, allow_reverse: bool = True) -> tuple[np.ndarray, float]:
-    """The cyclic shift (or reversed shift) of closed curve ``points1`` that best matches ``points0`` after rigid alignment.
+    """``(order, residual)``: ``points1[order]`` is the cyclic (or reversed) shift best matching ``points0`` after rigid alignment.
 
-    All shifts are scored at once by FFT cross-correlation; the same order wins under similarity
-    alignment.
+    All shifts are scored at once by FFT cross-correlation; ``residual`` is the RMS distance.
 
     Parameters
     ----------
     points0, points1 : array_like, shape (n, d)
-        Closed curves with the same number of points.
     allow_reverse : bool
         Also try ``points1`` traversed the other way.
-
-    Returns
-    -------
-    order : ndarray of int, shape (n,)
-        ``points1[order]`` corresponds to ``points0``.
-    residual : float
-        RMS distance after the best rigid alignment.
 
     Examples
     --------
@@ -88,7 +78,7 @@ def best_cyclic_shift(points0, points1, *, allow_reverse: bool = True) -> tuple[
         s = int(np.argmax(score))
         idx = (np.arange(n) + s) % n
         order = (n - 1 - idx) if reverse else idx
-        # base - 2 score cancels to ~eps * base for a perfect match; score the winner directly.
+        # the winner is scored directly: base - 2 score cancels to ~eps * base
         moved = a @ np.swapaxes(rot[s], -1, -2)
         res = float(np.sum((moved - b[order]) ** 2))
         if best is None or res < best[0]:

@@ -161,8 +161,7 @@ class _GeodesicFrames:
         ----------
         times : array_like, shape (T,)
         chunk : int
-            Times evaluated together (rounded down to a multiple of ``RESEED``); one buffer is reused, so a
-            yielded array is valid until the next.
+            Times evaluated together (a multiple of ``RESEED``); a yielded array is valid until the next.
 
         Examples
         --------
@@ -225,13 +224,11 @@ class RotationalFlow(_GeodesicFrames):
     points0, points1 : array_like, shape (..., d)
         Corresponding points of S[0] and S[1], d = 2 or 3.
     frames0, frames1 : array_like, shape (..., d, d)
-        Their frames (columns, right-handed, orthonormal to ``TOL.frame_orthonormal``); one ``(d, d)``
-        frame broadcasts.
+        Orthonormal to ``TOL.frame_orthonormal``; one ``(d, d)`` frame broadcasts.
     project : bool
         Project frames onto SO(d) by SVD instead of refusing non-orthonormal ones.
     axis_sign : {"auto", "canonical", "consistent"}
-        Turning direction at a half turn: the canonical logarithm, or the same way over ``edges``
-        (:mod:`rotflow.turning`); "auto" is "consistent" when edges are given.
+        Turning at a half turn (:mod:`rotflow.turning`); "auto" is "consistent" when edges are given.
     edges : array_like of int, shape (m, 2), optional
         Neighbour pairs for ``axis_sign="consistent"``.
 

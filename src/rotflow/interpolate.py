@@ -18,8 +18,7 @@ __all__ = ["flow_between", "shape_edges", "frames_for", "FRAME_METHODS", "FLOW_M
 FRAME_METHODS = ("auto", "neighbourhood", "normals")
 FLOW_METHODS = {"rotational": RotationalFlow, "straight": StraightFlow}
 
-#: Default frames for every kind of shape. Neighbourhood rotations won the comparison on the bent
-#: ellipsoids (docs/frames.md): lower FA, steadier volume, no more folds than normal frames.
+#: Default frames for every kind of shape: neighbourhood rotations won on the bent ellipsoids (docs/frames.md).
 DEFAULT_FRAMES = "neighbourhood"
 #: Default prealignment of the rotational flow (``align="auto"``): see :func:`flow_between`.
 DEFAULT_ALIGN = "rigid"
@@ -69,18 +68,15 @@ def frames_for(
     ----------
     points0, points1 : array_like, shape (n, d)
     faces : array_like of int, shape (m, 3), optional
-        Shared mesh faces.
     closed : bool, optional
         2D curves: closed (default) or open.
     frame_method : {"auto", "neighbourhood", "normals"}
-        "neighbourhood": ``E0 = I``, ``E1`` each vertex's best-fit neighbourhood rotation;
-        "normals": each shape's geometric frames; "auto": ``DEFAULT_FRAMES`` (docs/frames.md).
+        ``E0 = I`` and the best-fit neighbourhood rotations, or each shape's geometric frames.
     k : int
         Neighbours per point of a 3D point set.
     edges : array_like of int, shape (m, 2), optional
-        The shape's edges, if known.
     smooth : int
-        "neighbourhood" only: iterations of neighbour averaging (:func:`~rotflow.frames.smooth_rotations`).
+        "neighbourhood" only: iterations of :func:`~rotflow.frames.smooth_rotations`.
 
     Examples
     --------
@@ -134,24 +130,17 @@ def flow_between(
     Parameters
     ----------
     points0, points1 : array_like, shape (n, d)
-        S[0] and S[1], vertex i corresponding to vertex i.
     frames0, frames1 : array_like, shape (n, d, d), optional
-        Given frames (both or neither); otherwise derived (:func:`frames_for`).
+        Given frames (both or neither); otherwise :func:`frames_for`.
     faces : array_like of int, shape (m, 3), optional
-        Shared mesh triangles.
     closed : bool, optional
-        2D curves: closed (default) or open.
     frame_method : {"auto", "neighbourhood", "normals"}
-        How frames are derived.
     method : {"rotational", "straight"}
-        The rotational flow or the straight-line baseline.
     align : {"auto", "none", "translate", "rigid", "similarity"}
-        Prealignment (:class:`~rotflow.AlignedFlow`); "auto" is rigid for the rotational flow and
-        none for the straight line (the measurement is in docs/collisions.md).
+        Prealignment (:class:`~rotflow.AlignedFlow`); "auto": rigid for the rotational flow, else none.
     keys : sequence of (points, time)
-        Key shapes the flow passes through; their frames are derived against S[0].
+        Key shapes passed through; their frames are derived against S[0].
     axis_sign : {"auto", "consistent", "canonical"}
-        Turning near a half turn; "auto" is "consistent" over the shape's edges.
     k : int
         Neighbours per point of a 3D point set.
     project : bool

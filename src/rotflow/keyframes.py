@@ -20,13 +20,10 @@ class KeyframeFlow:
     points : sequence of array_like, each (n, d)
         Key shapes in time order (at least two).
     frames : sequence of array_like, each (n, d, d)
-        Their frames.
     times : sequence of float
-        Strictly increasing key times.
+        Strictly increasing.
     flow : type
-        Flow class of each piece.
-    **kwargs
-        Passed to every piece.
+        Flow class of each piece, given ``**kwargs``.
 
     Examples
     --------
