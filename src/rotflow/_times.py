@@ -1,10 +1,5 @@
-"""Times and endpoints, one helper for every flow.
-
-A flow evaluates at a float t or at times ``(T,)``; at t = 0 and t = 1 exactly it returns the user's
-data bit for bit (``Times.pin``), and only there (the contract test checks the flow at ``1e-9`` from
-each end is within ``1e-9`` of it). Evenly spaced times (at least 3, equal steps to
-:attr:`~rotflow.tolerances.Tolerances.even_step`) carry their step for the incremental kernels.
-"""
+"""Times and endpoints for every flow: the user's data bit for bit at exactly t = 0 and 1 (``Times.pin``), and
+evenly spaced times carrying their step for the incremental kernels."""
 
 from __future__ import annotations
 
@@ -19,13 +14,8 @@ __all__ = ["Times", "times_of", "step_of", "pin_ends", "which_end", "check_chunk
 
 
 def step_of(flat: np.ndarray) -> float | None:
-    """The common step of evenly spaced times ``(T,)``, T >= 3; None if they are not evenly spaced.
-
-    Evenly spaced: every ``t_k`` within :attr:`~rotflow.tolerances.Tolerances.even_step` of
-    ``max(|t_0|, |t_{T-1}|)`` from ``t_0 + k step``, ``step = (t_{T-1} - t_0) / (T - 1)`` (the
-    incremental evaluation advances the angle by exactly that step, so this is the error it makes in
-    the time). ``np.linspace`` of any length rounds each time to a few eps of that magnitude.
-    """
+    """The common step of times ``(T,)``, T >= 3, each within ``TOL.even_step * max(|t_0|, |t_-1|)`` of ``t_0 + k step``
+    (the time error of the incremental evaluation); None if they are not evenly spaced."""
     if flat.ndim != 1 or len(flat) < 3:
         return None
     step = (flat[-1] - flat[0]) / (len(flat) - 1)

@@ -17,8 +17,7 @@ from .backend import inline, jit, pick, prange, sized
 
 __all__ = ["one_rings", "upper_edges", "neighbourhood_rotations", "cross_covariances"]
 
-#: Newton steps on the characteristic polynomial at most (from the upper bound a handful suffice;
-#: near a double root, a degenerate vertex the gap figure sends to the SVD, the count runs out).
+#: Newton steps on the characteristic polynomial at most (a handful suffice; near a double root the SVD decides).
 _NEWTON = 60
 
 

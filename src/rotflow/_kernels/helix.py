@@ -86,8 +86,7 @@ def _direct(t, x0, u, w, v, q, cq, sq, iq, out):  # pragma: no cover - compiled
 
 @sized(2, times=0)
 def _sequence(times, dt, x0, u, w, v, q, cq, sq, iq, out, chunk, reseed):  # pragma: no cover - compiled
-    # vertices in chunks (one per task), times inside: the chunk's state stays in cache, and the
-    # coordinates are written out explicitly (2D or 3D) so the inner loop has no branch
+    # vertices in chunks (one per task), times inside: the chunk's state stays in cache
     nt = times.shape[0]
     n, d = x0.shape
     nchunks = (n + chunk - 1) // chunk
@@ -145,8 +144,7 @@ def _coefficients_numpy(p0, p1, angle, axis, tiny) -> Helix:
         u = h[:, None] * axis
         w = dx - u
         v = np.cross(axis, w)
-    # q = 0 exactly would make sin(tq)/sin(q) = 0/0; see Tolerances.tiny_half_angle for why a clamp
-    # (not a branch) is exact here.
+    # the clamp turns the 0/0 of sin(tq)/sin(q) at q = 0 into t (Tolerances.tiny_half_angle)
     q = 0.5 * angle
     q = np.where(np.abs(q) < tiny, tiny, q)
     sin_q = np.sin(q)
