@@ -1,8 +1,4 @@
-"""Input validation shared by the public functions.
-
-Every check raises :class:`ValueError` naming the argument, the expected shape and the first
-offending index, so that a user with a 10^5-vertex mesh learns *where* the input is wrong.
-"""
+"""Input validation: every check raises ValueError naming the argument, the expected shape and the first offending index."""
 
 from __future__ import annotations
 
@@ -63,13 +59,8 @@ def frame_array(name: str, value, batch_shape: tuple[int, ...], dim: int) -> np.
 
 
 def as_frames(name: str, value, batch_shape: tuple[int, ...], dim: int, *, project: bool = False) -> np.ndarray:
-    """Return ``value`` as float64 frames of shape ``batch_shape + (dim, dim)`` in SO(dim).
-
-    Frames hold their basis vectors as columns and must be right-handed (det = +1) and orthonormal to
-    :attr:`Tolerances.frame_orthonormal`. With ``project=True`` any frame with positive determinant
-    is replaced by its nearest rotation (SVD) instead; reflections are refused in both modes, since
-    the nearest rotation to a reflection is not a sensible reading of the user's intent.
-    """
+    """``value`` as float64 frames ``batch_shape + (dim, dim)`` in SO(dim), orthonormal to ``TOL.frame_orthonormal``
+    or (``project``) replaced by their nearest rotation; reflections are refused either way."""
     arr = frame_array(name, value, batch_shape, dim)
     err, det = frame_errors(arr.reshape((-1, dim, dim)))
     if project:  # only non-finite entries and reflections are refused; the rest is projected
@@ -83,12 +74,8 @@ def as_frames(name: str, value, batch_shape: tuple[int, ...], dim: int, *, proje
 
 
 def check_frames(name: str, err: np.ndarray, det: np.ndarray, batch_shape: tuple[int, ...], dim: int) -> None:
-    """Refuse frames by their validation figures (flat ``(n,)``: max ``|E^T E - I|``, NaN for a
-    non-finite entry, and the determinant), naming the first offending index in ``batch_shape``.
-
-    The order of the checks is the order of the messages: non-finite, reflected (det <= 0), not
-    orthonormal to :attr:`Tolerances.frame_orthonormal`.
-    """
+    """Refuse frames by their flat figures (max ``|E^T E - I|``, NaN if non-finite; det), naming the first bad index:
+    non-finite, then reflected, then not orthonormal."""
     if err.size == 0 or (bool((err <= TOL.frame_orthonormal).all()) and bool((det > 0).all())):
         return  # the usual case in two passes (NaN fails both comparisons); the messages below
     for bad, message in (

@@ -19,13 +19,11 @@ class ExamplePair:
     Attributes
     ----------
     name : str
-        Identifier (the demo's output folder).
+        The demo's output folder.
     description : str
-        What the pair shows.
     points0, points1 : ndarray, shape (n, d)
-        Source and target, d = 2 (closed curve) or 3 (mesh).
+        A closed curve (d = 2) or a mesh (d = 3).
     faces : ndarray of int, shape (m, 3), optional
-        Shared triangles; None for a 2D curve.
 
     Examples
     --------
