@@ -37,7 +37,7 @@ class _GeodesicFrames:
     """What both flows share: inputs checked in one order (points, frames, logarithm, turning), geodesic frames, exact ends."""
 
     def __init__(self, points0, frames0, points1, frames1, *, project: bool = False, axis_sign: str = "auto", edges=None) -> None:
-        # 1. validate: points, the turning rule, the frames' shapes (their values in step 2)
+        # checked in order: points, turning rule, frame shapes, then (with the logarithm) frame values
         p0 = as_points("points0", points0)
         d = p0.shape[-1]
         p1 = as_points("points1", points1, dim=d)
@@ -50,13 +50,11 @@ class _GeodesicFrames:
             e1 = as_frames("frames1", frames1, batch, d, project=True)
         else:
             e0, e1 = frame_array("frames0", frames0, batch, d), frame_array("frames1", frames1, batch, d)
-        # 2. logarithm of E1 E0^T, with both frames' validation figures, in one pass; the flow keeps
-        # its own copies of the frames (it must not change when the caller reuses its arrays)
+        # the logarithm and both frames' figures in one pass; the flow keeps its own copies of the frames
         log = _kernels.relative_log(e0.reshape(n, d, d), e1.reshape(n, d, d), TOL)
         check_frames("frames0", log.err[0], log.det[0], batch, d)
         check_frames("frames1", log.err[1], log.det[1], batch, d)
         angle, axis = log.angle, log.axis
-        # 3. turning: which way the near-half-turn vertices go
         if rule == "consistent":
             edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
             if edges.size and (edges.min() < 0 or edges.max() >= n):
@@ -128,7 +126,7 @@ class _GeodesicFrames:
         Parameters
         ----------
         t : float or array_like, shape (T,)
-            Times; evenly spaced ones are evaluated incrementally.
+            Evenly spaced times are evaluated incrementally.
         dtype : numpy dtype, optional
             ``np.float32`` rounds the float64 result once.
         out : ndarray, optional
@@ -247,7 +245,6 @@ class RotationalFlow(_GeodesicFrames):
 
     def __init__(self, points0, frames0, points1, frames1, *, project=False, axis_sign="auto", edges=None):
         super().__init__(points0, frames0, points1, frames1, project=project, axis_sign=axis_sign, edges=edges)
-        # 4. the coefficients of each vertex's arc or helix
         self._helix = _kernels.helix_coefficients(self._p0, self._p1, self._angle, self._axis, TOL.tiny_half_angle)
 
     @property

@@ -31,7 +31,6 @@ def note(message: str) -> None:
     Parameters
     ----------
     message : str
-        The note.
 
     Examples
     --------
@@ -54,11 +53,10 @@ def plural(n, noun: str, many: str | None = None) -> str:
     Parameters
     ----------
     n : int
-        The count.
     noun : str
         The singular; of several words the last is made plural.
     many : str, optional
-        The plural, where the rule (-s, -es, -ies, vertex, index, matrix, axis) does not give it.
+        The plural where the rule (-s, -es, -ies, vertex, index, matrix, axis) does not give it.
 
     Examples
     --------
