@@ -37,7 +37,7 @@ class _GeodesicFrames:
     """What both flows share: inputs checked in one order (points, frames, logarithm, turning), geodesic frames, exact ends."""
 
     def __init__(self, points0, frames0, points1, frames1, *, project: bool = False, axis_sign: str = "auto", edges=None) -> None:
-        # 1. validate: points, the turning rule, the frames' shapes (their values in step 2)
+        # checked in order: points, turning rule, frame shapes, then (with the logarithm) frame values
         p0 = as_points("points0", points0)
         d = p0.shape[-1]
         p1 = as_points("points1", points1, dim=d)
@@ -50,13 +50,11 @@ class _GeodesicFrames:
             e1 = as_frames("frames1", frames1, batch, d, project=True)
         else:
             e0, e1 = frame_array("frames0", frames0, batch, d), frame_array("frames1", frames1, batch, d)
-        # 2. logarithm of E1 E0^T, with both frames' validation figures, in one pass; the flow keeps
-        # its own copies of the frames (it must not change when the caller reuses its arrays)
+        # the logarithm and both frames' figures in one pass; the flow keeps its own copies of the frames
         log = _kernels.relative_log(e0.reshape(n, d, d), e1.reshape(n, d, d), TOL)
         check_frames("frames0", log.err[0], log.det[0], batch, d)
         check_frames("frames1", log.err[1], log.det[1], batch, d)
         angle, axis = log.angle, log.axis
-        # 3. turning: which way the near-half-turn vertices go
         if rule == "consistent":
             edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
             if edges.size and (edges.min() < 0 or edges.max() >= n):
@@ -107,7 +105,6 @@ class _GeodesicFrames:
         Parameters
         ----------
         t : float or array_like, shape (T,)
-            Times.
 
         Examples
         --------
@@ -129,7 +126,7 @@ class _GeodesicFrames:
         Parameters
         ----------
         t : float or array_like, shape (T,)
-            Times; evenly spaced ones are evaluated incrementally.
+            Evenly spaced times are evaluated incrementally.
         dtype : numpy dtype, optional
             ``np.float32`` rounds the float64 result once.
         out : ndarray, optional
@@ -161,10 +158,8 @@ class _GeodesicFrames:
         Parameters
         ----------
         times : array_like, shape (T,)
-            Times.
         chunk : int
-            Times evaluated together (rounded down to a multiple of ``RESEED``); one buffer is reused, so a
-            yielded array is valid until the next.
+            Times evaluated together (a multiple of ``RESEED``); a yielded array is valid until the next.
 
         Examples
         --------
@@ -190,7 +185,6 @@ class _GeodesicFrames:
         Parameters
         ----------
         t : float or array_like, shape (T,)
-            Times.
 
         Examples
         --------
@@ -228,13 +222,11 @@ class RotationalFlow(_GeodesicFrames):
     points0, points1 : array_like, shape (..., d)
         Corresponding points of S[0] and S[1], d = 2 or 3.
     frames0, frames1 : array_like, shape (..., d, d)
-        Their frames (columns, right-handed, orthonormal to ``TOL.frame_orthonormal``); one ``(d, d)``
-        frame broadcasts.
+        Orthonormal to ``TOL.frame_orthonormal``; one ``(d, d)`` frame broadcasts.
     project : bool
         Project frames onto SO(d) by SVD instead of refusing non-orthonormal ones.
     axis_sign : {"auto", "canonical", "consistent"}
-        Turning direction at a half turn: the canonical logarithm, or the same way over ``edges``
-        (:mod:`rotflow.turning`); "auto" is "consistent" when edges are given.
+        Turning at a half turn (:mod:`rotflow.turning`); "auto" is "consistent" when edges are given.
     edges : array_like of int, shape (m, 2), optional
         Neighbour pairs for ``axis_sign="consistent"``.
 
@@ -253,7 +245,6 @@ class RotationalFlow(_GeodesicFrames):
 
     def __init__(self, points0, frames0, points1, frames1, *, project=False, axis_sign="auto", edges=None):
         super().__init__(points0, frames0, points1, frames1, project=project, axis_sign=axis_sign, edges=edges)
-        # 4. the coefficients of each vertex's arc or helix
         self._helix = _kernels.helix_coefficients(self._p0, self._p1, self._angle, self._axis, TOL.tiny_half_angle)
 
     @property
