@@ -1,16 +1,7 @@
 """NIfTI images in and out through nibabel: volumes, series streamed one frame at a time, displacement fields.
 
-:func:`read_image` reads one 3D volume (its header's declared size checked against the file and
-this process's memory before a voxel is read); :func:`world_affine` is its affine in the shapes'
-coordinates (RAS, or LPS as ``diag(-1, -1, 1, 1) @ affine``); :class:`VolumeStream` and
-:func:`write_volumes` write 3D or 4D files holding one frame in memory (a 4D frame is one contiguous
-Fortran-order block); :func:`displacement_image` and :func:`write_displacement` write the field ITK
-applies, ``d(x) = phi_t^-1(x) - x`` in LPS millimetres (docs/images.md).
-
-The field is a 5D float32 ``(X, Y, Z, 1, 3)`` with intent ``vector`` (1007) and LPS components:
-ITK's NiftiImageIO reads such components as they are in every version, where intent ``displacement
-vector`` (1006) makes ITK 5.4, and no older ITK, negate the first two. ITK keeps only rotation and
-spacing of an affine, so an affine with shear is refused.
+The field written is ITK's ``d(x) = phi_t^-1(x) - x`` in LPS millimetres, a 5D float32 with intent
+``vector`` (not 1006, which ITK 5.4 alone reads with the first two components negated); see docs/images.md.
 """
 
 from __future__ import annotations
@@ -122,17 +113,14 @@ def _check_declared(name: str, p: Path, img, shape, need_of=None) -> None:
 
 
 class ImageFileError(ShapeFileError):
-    """An image file that cannot be read or written; the message names the file.
-
-    A :class:`rotflow.io.ShapeFileError` (so a :class:`ValueError`), which the command line reports
-    as bad input in one line.
+    """An image file that cannot be read or written (a :class:`ShapeFileError`); the message names the file.
 
     Parameters
     ----------
     path : str or Path
         The file, as the user named it.
     problem : str
-        What is wrong with it, in words (one line).
+        What is wrong with it (one line).
 
     Examples
     --------
@@ -159,18 +147,7 @@ class Image(NamedTuple):
 
     @property
     def shape(self) -> tuple[int, int, int]:
-        """The number of voxels along each axis.
-
-        Returns
-        -------
-        tuple of int
-
-        Examples
-        --------
-        >>> import numpy as np
-        >>> Image(np.zeros((5, 1, 2)), np.eye(4), None, "a.nii").shape
-        (5, 1, 2)
-        """
+        """The number of voxels along each axis."""
         return tuple(int(s) for s in self.data.shape[:3])
 
 
@@ -186,49 +163,30 @@ def image_suffix(path) -> str:
 def read_image(path, *, labels: bool = False, need=None) -> Image:
     """Read a 3D NIfTI image (``.nii`` or ``.nii.gz``, NIfTI-1 or NIfTI-2) with nibabel.
 
+    A 4D image with one volume counts as 3D; the affine is nibabel's (sform, else qform).
+
     Parameters
     ----------
     path : str or Path
         The image.
     labels : bool
-        A label map: the voxels are returned as stored (the file's integer type, unscaled; the
-        header's scaling is written back with them). Otherwise float32 intensities with the
-        header's scaling applied.
+        A label map: voxels as stored (integers, unscaled); otherwise scaled float32 intensities.
     need : callable, optional
-        ``need(shape, dtype) -> (bytes, what)``: the memory the caller's work on an image of that
-        shape and stored type needs, and what it is in words; checked against this machine's
-        memory from the header, before any voxel is read. Default: the image and one frame as
-        float32.
-
-    Returns
-    -------
-    Image
-        ``data`` (X, Y, Z), ``affine`` (nibabel's: the sform if set, else the qform), ``header``.
-        A 4D image with one volume (X, Y, Z, 1) counts as 3D.
+        ``need(shape, dtype) -> (bytes, what)``, the memory the caller's work needs, checked from the
+        header against the memory this process may use before a voxel is read (default: the image
+        and one frame as float32).
 
     Raises
     ------
     ImageFileError
-        The file is missing, not a regular file, not NIfTI (another format nibabel knows, or none),
-        corrupt or truncated (a header that declares more voxels than the file can hold is
-        refused before anything is allocated), not one 3D volume, too large for this machine's
-        memory, holds NaN or infinite values, has a singular affine, or (``labels``) holds
-        non-integer values.
-    ImportError
-        Without nibabel (``pip install 'rotflow[io]'``).
-
-    Notes
-    -----
-    The memory check compares the work's need with the memory this process may use: the
-    machine's, or less under an address-space, data or cgroup limit.
+        Missing, not NIfTI, corrupt or truncated, not one 3D volume, too large for memory,
+        non-finite values, a singular affine, or (``labels``) non-integer values.
 
     Examples
     --------
     >>> image_suffix("scan.nii.gz")  # a name read_image reads
     '.nii.gz'
     >>> im = read_image("scan.nii.gz")  # doctest: +SKIP
-    >>> im.shape, im.data.dtype  # doctest: +SKIP
-    ((2, 3, 4), dtype('float32'))
     """
     nib = _nib()
     name = str(path)
@@ -279,25 +237,14 @@ def read_image(path, *, labels: bool = False, need=None) -> Image:
 
 
 def world_affine(affine, space: str = "ras") -> np.ndarray:
-    """The voxel -> world affine in the shapes' coordinates.
+    """The voxel -> world affine in the shapes' coordinates (``diag(-1, -1, 1, 1) @ affine`` for LPS).
 
     Parameters
     ----------
     affine : array_like, shape (4, 4)
         The NIfTI affine (voxel indices to RAS+).
     space : {"ras", "lps"}
-        The shapes' convention: RAS (NIfTI, FreeSurfer, nibabel) or LPS (ITK, ANTs, 3D Slicer's
-        model files since 4.11).
-
-    Returns
-    -------
-    ndarray, shape (4, 4)
-        ``affine`` for RAS, ``diag(-1, -1, 1, 1) @ affine`` for LPS.
-
-    Raises
-    ------
-    ValueError
-        For another ``space``.
+        RAS (NIfTI, FreeSurfer) or LPS (ITK, ANTs, 3D Slicer).
 
     Examples
     --------
@@ -313,8 +260,7 @@ def world_affine(affine, space: str = "ras") -> np.ndarray:
 
 
 def _output_header(header, shape, dtype, affine, *, times=None, slope_inter=(1.0, 0.0), intent=None):
-    """A NIfTI-1 header for an output: the input's (units, form codes...) with the output's geometry,
-    and rotflow's provenance in ``descrip`` and a JSON comment extension ``{"rotflow": {...}}``."""
+    """A NIfTI-1 header for an output: the input's units and form codes, the output's geometry, provenance."""
     nib = _nib()
     if header is None:
         hdr = nib.Nifti1Header()
@@ -344,8 +290,6 @@ def _output_header(header, shape, dtype, affine, *, times=None, slope_inter=(1.0
         hdr.set_intent(intent, ())
     else:
         hdr.set_intent("none", ())
-    # provenance (rotflow.io.provenance): the version and as much of the command as descrip's 80
-    # bytes hold (never the input's description), and all of it in the JSON comment extension
     from . import provenance
 
     hdr["descrip"] = provenance.line(79, ascii=True).encode("ascii")
@@ -357,12 +301,8 @@ def _output_header(header, shape, dtype, affine, *, times=None, slope_inter=(1.0
 
 
 class VolumeStream:
-    """Write a 3D NIfTI file, or a 4D one (time on the 4th axis), one 3D frame at a time: the header
-    (shape, ``dtype``, ``affine`` as qform and sform, the input ``header``'s units and form codes,
-    rotflow's provenance, the ``times`` in a JSON comment extension and as the time step,
-    ``slope_inter``) when it opens, then each frame's bytes in Fortran order, gzipped when
-    ``compress`` (default: a name ending ``.gz``). The file equals nibabel's save of the whole array,
-    in the memory of one frame; not atomic (:func:`write_volumes` writes to a temporary)."""
+    """Write a 3D or 4D NIfTI file one 3D frame at a time (the header first, then each frame in Fortran
+    order, gzipped for ``.gz``): nibabel's save of the whole array in the memory of one frame; not atomic."""
 
     def __init__(self, path, shape, count: int, dtype, affine, header=None, *, times=None, slope_inter=(1.0, 0.0),
                  compress: bool | None = None):
@@ -395,8 +335,7 @@ class VolumeStream:
             self._file.write(b"\x00" * pad)
 
     def write(self, frame) -> None:
-        """Append one frame; refuse another shape, one frame more than announced, non-finite values or
-        (integer types) values that are not integers in the type's range."""
+        """Append one frame; a ValueError for a wrong shape, an extra frame, or values the type cannot hold."""
         a = np.asarray(frame)
         if a.shape != self.shape:
             raise ValueError(f"a frame of shape {a.shape}; the stream's frames are {self.shape}")
@@ -448,11 +387,8 @@ def _frame_names(folder: Path, count: int, suffix: str = ".nii.gz") -> list[str]
 
 def write_volumes(path, frames, affine, header=None, *, count: int | None = None, dtype=None, times=None,
                   slope_inter=(1.0, 0.0), force: bool = False, inputs=(), progress=None) -> Path:
-    """Write ``frames`` (an iterable, a generator with ``count``) streamed and atomically
-    (:func:`rotflow.io.atomic_paths`: refused over an existing output without ``force`` or onto one of
-    ``inputs``, nothing left if a frame fails): ``OUT.nii.gz``/``OUT.nii`` one 3D or 4D file, a name
-    without a suffix a folder of 3D files ``OUT_000.nii.gz`` ... and ``times.csv``; ``progress`` is
-    called with 1 after each frame. Errors are :class:`rotflow.io.OutputError`."""
+    """Write ``frames`` streamed and atomically: ``OUT.nii.gz``/``OUT.nii`` one 3D or 4D file, a name without
+    a suffix a folder of ``OUT_000.nii.gz`` ... and ``times.csv``; errors are :class:`OutputError`."""
     from .atomic import OutputError, atomic_paths
 
     out = Path(path)
@@ -503,35 +439,25 @@ def write_volumes(path, frames, affine, header=None, *, count: int | None = None
 
 
 def displacement_image(displacement, affine, *, space: str = "ras", header=None, name: str = "rotflow phi^-1-x"):
-    """The ITK displacement field of a backward map, as a nibabel image (see the module notes).
+    """The ITK displacement field of a backward map, as a nibabel image (float32, (X, Y, Z, 1, 3), LPS mm).
 
     Parameters
     ----------
     displacement : array_like, shape (X, Y, Z, 3)
-        ``d(x) = phi^-1(x) - x`` at the voxel centres of the image's grid, in the shapes'
-        coordinates (``space``): the map that ITK's resampling applies to each output point to
-        find the input point it samples.
+        ``d(x) = phi^-1(x) - x`` at the voxel centres, in ``space`` coordinates.
     affine : array_like, shape (4, 4)
-        The image's NIfTI affine (voxel to RAS+); the field is written on that grid.
+        The image's NIfTI affine (voxel to RAS+).
     space : {"ras", "lps"}
-        The coordinates of ``displacement``; converted to LPS (ITK's physical space) if RAS.
+        The coordinates of ``displacement``.
     header : nibabel header, optional
         The image's (spatial units kept).
     name : str
-        The intent name (at most 16 characters): what the field is. The same writer serves the
-        forward field of points, ``phi(x) - x``, which ``antsApplyTransformsToPoints`` applies as
-        it is (see docs/images.md).
-
-    Returns
-    -------
-    nibabel.Nifti1Image
-        float32, shape (X, Y, Z, 1, 3), intent ``vector``, components in LPS millimetres.
+        The intent name (at most 16 characters); the forward field ``phi(x) - x`` uses the same writer.
 
     Raises
     ------
     ValueError
-        A displacement that is not (X, Y, Z, 3) or not finite, an unknown ``space``, or an affine
-        with shear (ITK keeps only rotation and spacing, and would put the field elsewhere).
+        Not (X, Y, Z, 3) or not finite, an unknown ``space``, or an affine with shear (ITK drops it).
 
     Examples
     --------
@@ -573,14 +499,14 @@ def displacement_image(displacement, affine, *, space: str = "ras", header=None,
 
 def write_displacement(path, displacement, affine, *, space: str = "ras", header=None, force: bool = False,
                        inputs=()) -> Path:
-    """Write the ITK displacement field of a backward map (:func:`displacement_image`), atomically.
+    """Write the ITK displacement field of a backward map (:func:`displacement_image`) atomically.
 
     Parameters
     ----------
     path : str or Path
         ``.nii.gz`` or ``.nii``.
     displacement : array_like, shape (X, Y, Z, 3)
-        ``phi^-1(x) - x`` at the voxel centres, in the shapes' coordinates.
+        ``phi^-1(x) - x`` at the voxel centres, in ``space`` coordinates.
     affine : array_like, shape (4, 4)
         The image's NIfTI affine.
     space : {"ras", "lps"}
@@ -592,21 +518,10 @@ def write_displacement(path, displacement, affine, *, space: str = "ras", header
     inputs : sequence of paths
         Files that must not be written.
 
-    Returns
-    -------
-    Path
-
-    Raises
-    ------
-    rotflow.io.OutputError
-        Not a NIfTI name, the output may not be written, or the field is refused
-        (:func:`displacement_image`).
-
     Examples
     --------
     >>> import numpy as np
     >>> write_displacement("warp.nii.gz", np.zeros((3, 3, 3, 3)), np.eye(4))  # doctest: +SKIP
-    PosixPath('warp.nii.gz')
     """
     from .atomic import OutputError, atomic_paths
 
@@ -632,11 +547,9 @@ def _save(img, path: Path, suffix: str) -> None:
 
 
 def save_image(img, path) -> None:
-    """Save a nibabel image to ``path`` (``.nii``, or gzipped for a name ending ``.gz``); not atomic,
-    for files inside an output folder that :func:`rotflow.io.atomic_paths` made."""
+    """Save a nibabel image to ``path`` (gzipped for ``.gz``); not atomic (inside a folder atomic_paths made)."""
     p = Path(path)
     _save(img, p, ".nii.gz" if p.name.lower().endswith(".gz") else ".nii")
 
 
-# read_image checks the declared size against the file and memory itself.
 register(Format("nifti", "image", (".nii", ".nii.gz"), read_image, save_image, ("nibabel",), ("nibabel",)))
