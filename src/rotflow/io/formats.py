@@ -1,14 +1,7 @@
-"""The file formats rotflow reads and writes: one :class:`Format` record each.
-
-Each format is registered by the module that implements it, at the end of that module
-(``register(Format(...))``, as meshio's ``register_format``). The first lookup imports every public
-module of ``rotflow.io``, so **adding a format is one file in** ``rotflow/io/``: its reader, its
-writer, its pre-read guard and the ``register`` call. docs/cli.md's table of inputs is checked
-against :func:`formats` by the tests.
-
-A name's format is its longest registered suffix (``.gii.gz``, ``.srep.json``). Where the suffix
-alone cannot decide (no suffix, or a suffix that formats of two kinds share: ``.vtk`` is a mesh or
-a shanapy s-rep), the file's content decides through the format's ``sniff``.
+"""The file formats rotflow reads and writes: one :class:`Format` record each, registered by the module
+that implements it (the first lookup imports every public module of ``rotflow.io``), so adding a format
+is one file. A name's format is its longest registered suffix; where the suffix does not decide (none, or
+``.vtk`` shared by meshes and shanapy s-reps) the format's ``sniff`` reads the file.
 """
 
 from __future__ import annotations
@@ -35,30 +28,25 @@ class Format:
     Attributes
     ----------
     name : str
-        A short unique name (``"vtk"``, ``"ply"``, ``"srep.json"``); for a format with two
-        encodings also its family in ``Shape.meta["encoding"]``.
+        A unique name (``"vtk"``, ``"srep.json"``); also its key in ``Shape.meta["encoding"]``.
     kind : {"shape", "medial", "image"}
-        What the files hold: a :class:`~rotflow.io.Shape`, a medial model, or an image volume.
+        What the files hold.
     suffixes : tuple of str
         Lower-case suffixes with their dot; ``""`` for names without one.
     reader, writer : callable or None
         ``reader(path)`` and ``writer(path, obj)`` (plus ``binary=`` where there are two encodings).
     read_needs, write_needs : tuple of str
-        The optional packages the reader and the writer import (see :attr:`extra`).
+        The optional packages the reader and the writer import.
     encodings : tuple of str
-        ``("binary", "ascii")`` when the writer can write either; empty for one encoding.
+        ``("binary", "ascii")`` when the writer can write either.
     guard : callable or None
-        ``guard(path, size)``: the pre-read check of the counts a file declares (from the format's
-        module, see :mod:`rotflow.io.limits`); None where the reader bounds what it reads itself.
+        ``guard(path, size)``: the pre-read check of declared counts (:mod:`rotflow.io.limits`).
     sniff : callable or None
-        ``sniff(path) -> bool``: whether an existing file is of this format, for names whose suffix
-        does not decide.
+        ``sniff(path) -> bool``: whether a file is of this format, where the suffix does not decide.
     holds : tuple of str
-        For shapes: the :attr:`~rotflow.io.Shape.kind` values it can hold (``"mesh"``, ``"curve"``,
-        ``"points"``).
+        For shapes: the ``Shape.kind`` values it can hold.
     files : callable or None
-        ``files(path) -> list of Path``: every file a written model consists of, when not just
-        ``[path]`` (a legacy s-rep header and its spoke files, the header last).
+        ``files(path) -> list of Path``: every file a written model consists of, if not ``[path]``.
 
     Examples
     --------
@@ -94,12 +82,7 @@ def register(fmt: Format) -> Format:
     Parameters
     ----------
     fmt : Format
-        The record: a name no other module registered, a kind of ``KINDS``, lower-case suffixes
-        with their dot (else ValueError).
-
-    Returns
-    -------
-    Format
+        A name no other module registered, a kind of ``KINDS``, lower-case dotted suffixes.
 
     Examples
     --------
@@ -141,10 +124,6 @@ def formats(kind: str | None = None) -> list[Format]:
     kind : {"shape", "medial", "image"}, optional
         Only the formats of this kind.
 
-    Returns
-    -------
-    list of Format
-
     Examples
     --------
     >>> from rotflow.io import formats
@@ -169,10 +148,6 @@ def suffixes(kind: str | None = None, *, holds: str | None = None, encoded: bool
     encoded : bool
         Only the formats written either as binary data or as text.
 
-    Returns
-    -------
-    tuple of str
-
     Examples
     --------
     >>> suffixes("shape", encoded=True)
@@ -191,7 +166,7 @@ def _key(name: str, kind: str | None) -> str:
 
 
 def find(path, kind: str | None = None, *, sniff: bool = True) -> Format | None:
-    """The format of ``path``: by its suffix, and by its content where the suffix does not decide.
+    """The format of ``path`` (None if unknown): by its suffix, and by its content where that does not decide.
 
     Parameters
     ----------
@@ -200,12 +175,7 @@ def find(path, kind: str | None = None, *, sniff: bool = True) -> Format | None:
     kind : {"shape", "medial", "image"}, optional
         Look among the formats of this kind only.
     sniff : bool
-        Let the content decide where the suffix does not (a file that cannot be read is of no such
-        format); False gives the suffix's first format without opening the file.
-
-    Returns
-    -------
-    Format or None
+        Let the content decide where the suffix does not; False gives the suffix's first format.
 
     Examples
     --------
@@ -213,8 +183,6 @@ def find(path, kind: str | None = None, *, sniff: bool = True) -> Format | None:
     ('gifti', 'legacy', 'vtk')
     >>> print(find("missing.vtk", "medial"), find("notes.docx"))
     None None
-    >>> find("missing.vtk", "medial", sniff=False).name
-    'shanapy'
     """
     name = Path(path).name.lower()
     key = _key(name, kind)
@@ -234,10 +202,8 @@ def _sniffed(fmt: Format, path) -> bool:
 
 
 def require_writer(out, *suffixes_or_names: str) -> None:
-    """Import what writing ``out`` in the formats of these suffixes (``".vtp"``) or file names
-    (``"mid.gii.gz"``) needs, or raise ImportError naming the extra: the check before any work, so that
-    a minimal install is told at once. A suffix no format has (an output form such as ``.png``, or
-    ``""``) needs nothing here."""
+    """Import what writing ``out`` in these suffixes or file names needs, or raise ImportError naming the
+    extra, before any work; a suffix no format has (``.png``, ``""``) needs nothing."""
     needs: list[str] = []
     for given in suffixes_or_names:
         if not given:
@@ -249,10 +215,8 @@ def require_writer(out, *suffixes_or_names: str) -> None:
 
 
 def binary_default(shape, fmt: str, default: bool) -> bool:
-    """Whether a ``fmt`` file (a suffix) of ``shape`` is binary when the caller does not say: the encoding of
-    the file ``shape`` was read from when that file is of ``fmt``'s format (``meta["encoding"]``,
-    ``{format name: "ascii" or "binary"}``; ``.vtk`` and ``.vtp`` are one format), else the writer's own
-    ``default``."""
+    """Whether a ``fmt`` file of ``shape`` is binary unless told: the encoding ``shape`` was read in
+    (``meta["encoding"]`` by format name) when of ``fmt``'s format, else ``default``."""
     family = next((f.name for f in formats("shape") if f.encodings and str(fmt).lower() in f.suffixes), None)
     stored = ((getattr(shape, "meta", None) or {}).get("encoding") or {}).get(family)
     return default if stored not in ("ascii", "binary") else stored == "binary"
