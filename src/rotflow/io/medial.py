@@ -1,9 +1,5 @@
-"""Medial-model files, by format: the medial records of :func:`rotflow.io.formats`.
-
-Legacy ``header.xml`` (+ three ``.vtp`` spoke files), ``.srep.json``, Pablo ``.m3d`` and shanapy
-``.vtk``. A ``.vtk`` name is a mesh unless the file exists and holds a shanapy s-rep (the rule is
-:func:`rotflow.io.srep_shanapy.is_shanapy_srep`): for ``.vtk`` the content decides. Writing a
-medial model to a ``.vtk`` always writes the shanapy form.
+"""Medial-model files (legacy ``header.xml``, ``.srep.json``, ``.m3d``, shanapy ``.vtk``) through the
+medial records of :func:`rotflow.io.formats`; a ``.vtk`` is read as an s-rep only if it holds one (docs/medial.md).
 """
 
 from __future__ import annotations
@@ -21,9 +17,7 @@ __all__ = ["read_medial", "write_medial", "save_medial", "medial_files"]
 
 
 def medial_format(path) -> str | None:
-    """The medial-model format of a path as its suffix in lower case (``".xml"``, ``".srep.json"``, ``".m3d"``,
-    or ``".vtk"`` for an existing file that holds a shanapy s-rep), or None for any other name, a mesh
-    ``.vtk`` or a missing one included."""
+    """The medial-model suffix of a path (``".vtk"`` only for an existing shanapy s-rep), or None."""
     fmt = find(path, "medial")
     return None if fmt is None else fmt.suffixes[0]
 
@@ -53,20 +47,12 @@ def read_medial(path):
     Parameters
     ----------
     path : str or Path
-        A legacy s-rep ``header.xml`` (its spoke files beside it), ``.srep.json``, ``.m3d`` or
-        shanapy ``.vtk``.
-
-    Returns
-    -------
-    MedialModel
-        Its ``meta`` keeps what the file held besides the geometry, for writing it back.
+        A legacy ``header.xml`` (its spoke files beside it), ``.srep.json``, ``.m3d`` or shanapy ``.vtk``.
 
     Raises
     ------
     ShapeFileError
-        An unknown suffix, a missing or special file, anything the format's reader refuses (a
-        ``.vtk`` that is not an s-rep: it says why), or a model whose own checks fail; the message
-        names the file.
+        An unknown suffix, a special file, anything the reader or the model's checks refuse.
 
     Examples
     --------
@@ -80,13 +66,12 @@ def read_medial(path):
     fmt = find(p, "medial", sniff=False)
     if fmt is None:
         raise ShapeFileError(p, f"not a medial-model file (expected one of {', '.join(suffixes('medial'))})")
-    regular_file(p)  # a FIFO or device could block or never end
+    regular_file(p)
     try:
         return fmt.reader(p)
     except ShapeFileError:
         raise
     except (ValueError, IndexError, KeyError, TypeError, RecursionError, OverflowError) as exc:
-        # the model's own checks (lengths, unit directions, finite values) name the array, not the file
         raise ShapeFileError(p, f"not a valid medial model ({exc})") from exc
 
 
@@ -98,15 +83,9 @@ def write_medial(path, model, fmt: str | None = None) -> None:
     path : str or Path
         The file (for ``.xml``, the header; its spoke files go beside it).
     model : MedialModel
-        ``.srep.json`` and shanapy's ``.vtk`` hold the radial layout (a lattice is resampled for
-        ``.srep.json``), ``.m3d`` and ``.xml`` the lattice.
+        Radial for ``.srep.json`` (a lattice is resampled) and ``.vtk``, a lattice for ``.m3d`` and ``.xml``.
     fmt : str, optional
         The format's suffix, when ``path``'s does not say it.
-
-    Raises
-    ------
-    ShapeFileError
-        An unknown format, or a layout it cannot hold (the message names the format to use).
 
     Examples
     --------
@@ -121,17 +100,14 @@ def write_medial(path, model, fmt: str | None = None) -> None:
 
 
 def medial_files(path, fmt: str | None = None) -> list:
-    """The files a medial model written to ``path`` consists of: ``[path]``, or the format's ``files`` (a legacy header's three spoke files, then the header).
+    """The files a medial model written to ``path`` consists of (a legacy header's spoke files, then it).
 
     Parameters
     ----------
     path : str or Path
+        The model file.
     fmt : str, optional
         The format's suffix, when ``path``'s does not say it.
-
-    Returns
-    -------
-    list of Path
 
     Examples
     --------
@@ -146,13 +122,14 @@ def medial_files(path, fmt: str | None = None) -> list:
 
 
 def save_medial(path, model, fmt: str | None = None, *, force: bool = False, inputs=()) -> list:
-    """Write ``model`` to ``path`` atomically: every file in a private temporary folder under its final name (a legacy header names its spoke files as they will be called), then all moved into place together (:func:`rotflow.io.atomic.atomic_paths`).
+    """Write ``model`` to ``path`` atomically (every file in a temporary folder, then all moved); returns the files.
 
     Parameters
     ----------
     path : str or Path
-        The model file (for ``.xml``, the header; its spoke files go beside it).
+        The model file (for ``.xml``, the header).
     model : MedialModel
+        The model.
     fmt : str, optional
         The format's suffix, when ``path``'s does not say it.
     force : bool
@@ -160,18 +137,10 @@ def save_medial(path, model, fmt: str | None = None, *, force: bool = False, inp
     inputs : iterable of str or Path
         Files that must not be overwritten.
 
-    Returns
-    -------
-    list of Path
-        The files written (:func:`medial_files`).
-
     Raises
     ------
-    ShapeFileError
-        As :func:`write_medial`, naming ``path``.
     OutputError
-        An output that may not be written (it exists without ``force``, it is an input), or a
-        failed write; nothing is left behind.
+        An output that may not be written, or a failed write; nothing is left behind.
 
     Examples
     --------
