@@ -1,11 +1,8 @@
 """Outputs that are complete or absent, and replaced only when rotflow wrote them.
 
-Every output is written under a temporary name beside it (``.NAME.partial-PID...``) while the run
-holds an exclusive ``flock`` on ``.NAME.rotflow-lock`` (the kernel releases it when the process dies,
-so a killed run never blocks the next; the next run removes the temporaries it left), then renamed
-into place. The promises (inputs never written, ``force`` only over rotflow's own outputs, one
-writer per output, nothing left by a failure or a signal, errors naming the user's output) are
-stated in docs/safety.md, section 1, and tested in ``tests/test_safety.py``.
+Each output is written to ``.NAME.partial-PID...`` beside it under an exclusive ``flock`` on
+``.NAME.rotflow-lock`` (released by the kernel when the process dies), then renamed into place;
+the promises are in docs/safety.md, section 1.
 """
 
 from __future__ import annotations
@@ -71,8 +68,7 @@ def _listing(folder: Path) -> dict:
 
 
 def owned_folder(folder: Path) -> str | None:
-    """None if ``folder`` holds a complete :data:`MARKER` listing exactly its files and sizes (rotflow
-    wrote it and nobody changed it since), else the reason, a phrase to follow the folder's name."""
+    """None if ``folder``'s complete :data:`MARKER` lists exactly its files and sizes, else the reason."""
     try:
         info = json.loads((folder / MARKER).read_text())
         files = info["files"] if info.get("state") == "complete" else None
@@ -94,10 +90,8 @@ def owned_folder(folder: Path) -> str | None:
 
 
 def owned_file(path) -> str | None:
-    """None if the regular file ``path`` carries rotflow's mark, else the reason: a PNG whose
-    ``Software`` text starts with rotflow, a slice viewer page (:data:`PAGE_MARK` in its tail), any
-    other file naming rotflow in its first 64 kB (a VTK header, a PLY or OBJ comment, GIfTI or
-    NIfTI metadata). A companion output without it may be the user's, so it is refused even with force."""
+    """None if the file ``path`` carries rotflow's mark (a PNG's ``Software`` text, :data:`PAGE_MARK` in a
+    page's tail, "rotflow" in the first 64 kB of anything else), else the reason."""
     p = Path(path)
     why = "is not a file that rotflow wrote (no mark of rotflow's in it)"
     try:
@@ -134,25 +128,14 @@ def check_output(path, *, force: bool = False, inputs=(), folder: bool | None = 
     path : str or Path
         The output, a file or a folder.
     force : bool
-        Allow replacing an existing output: a regular file, or a folder whose
-        ``.rotflow-output.json`` lists exactly its files. Never an input, the working folder or a
-        folder holding it, a link or a special file.
+        Allow replacing a regular file, or a folder whose ``.rotflow-output.json`` lists exactly its
+        files; never an input, the working folder or a folder holding it, a link or a special file.
     inputs : iterable of str or Path
         The run's inputs: the output may be none of them, nor a folder that holds one.
     folder : bool, optional
-        Whether the output is a folder. Default: a path without a suffix is one.
+        Whether the output is a folder (default: a path without a suffix is one).
     companion : bool
-        A file the user did not name (``OUT.html`` beside ``-o OUT.nii.gz``): replaced, with
-        ``force``, only if it carries rotflow's mark.
-
-    Returns
-    -------
-    Path
-
-    Raises
-    ------
-    OutputError
-        Naming the output and, where there is one, the way out (``--force``, another name).
+        A file the user did not name: replaced, with ``force``, only if it carries rotflow's mark.
 
     Examples
     --------
@@ -225,10 +208,8 @@ def _indexed_names(index: Path):
 
 
 def index_of(index, folder) -> bool:
-    """Whether ``index`` (``.pvd``, ``.vtk.series``, ``.vtp.series``) is rotflow's ParaView index of the
-    rotflow folder ``folder``: it lists, as ``FOLDER/NAME``, exactly the folder's files of its kind,
-    each once. Such an index goes with its folder when the folder is replaced under ``force``, so no
-    index is left listing files that are gone; any other file is the user's and is kept."""
+    """Whether ``index`` is rotflow's ParaView index of the rotflow folder ``folder`` (it lists exactly the
+    folder's files of its kind, once each): such an index is removed with its folder under ``force``."""
     index, folder = Path(index), Path(folder)
     kind = next((data for suffix, data in _INDEXES if index.name.endswith(suffix)), None)
     if kind is None or folder.is_symlink() or not folder.is_dir() or owned_folder(folder) is not None:
@@ -264,9 +245,9 @@ def _tag(final: Path) -> str:
 
 @contextmanager
 def _claim(final: Path):
-    """Hold the exclusive lock of ``final``, or raise OutputError at once if another process holds it;
-    then remove the temporaries a killed run left (none is live while we hold the lock). The lock file
-    is removed on release, so a lock taken on a file its holder just unlinked is taken again."""
+    """Hold the exclusive lock of ``final`` (OutputError at once if another process holds it), then remove
+    the temporaries a killed run left; the lock file is removed on release, so the loop retakes a lock on
+    a file its holder just unlinked."""
     lock = final.parent / _LOCK.format(_tag(final))
     while True:
         try:
@@ -351,10 +332,8 @@ def _user_error(exc: BaseException, temps, finals) -> ValueError:
 def atomic_paths(*paths, force: bool = False, inputs=(), folders=None, companions=None):
     """Yield temporary siblings of ``paths``; on success rename them into place, in order.
 
-    Each output (str or Path) is checked (:func:`check_output`), locked, and checked again under the
-    lock. A folder output is yielded as an empty temporary folder marked as rotflow's, a file output
-    as a free name with the final's suffix. The last is renamed last, so a complete ``.pvd`` implies
-    its folder; a folder replaced with ``force`` takes rotflow's own ParaView index of it along.
+    Each output is checked (:func:`check_output`), locked and checked again; a folder is yielded
+    empty and marked as rotflow's. The last is renamed last (a complete ``.pvd`` implies its folder).
 
     Parameters
     ----------
@@ -363,23 +342,18 @@ def atomic_paths(*paths, force: bool = False, inputs=(), folders=None, companion
     inputs : sequence of paths
         Files that must never be written or be inside an output folder.
     folders : sequence of bool, optional
-        For each of ``paths``, whether it is a folder. Default: a path without a suffix is one.
+        For each of ``paths``, whether it is a folder (default: a path without a suffix is one).
     companions : sequence of bool, optional
-        For each of ``paths``, whether it is a companion the user did not name. Default: none is.
+        For each of ``paths``, whether it is a companion the user did not name.
 
     Raises
     ------
     OutputError
-        Before anything is written, if an output may not be written or another run holds it; after,
-        naming the output, for a failure of the writing itself (a full disk, an output left
-        unwritten; a format that cannot hold the data is a :class:`rotflow.io.ShapeFileError`).
-        Any other exception, KeyboardInterrupt and SIGTERM's remove the temporaries and propagate.
+        An output that may not be written or is busy, or a failed write (naming the output);
+        any other exception removes the temporaries and propagates.
 
     Examples
     --------
-    Used as ``with atomic_paths(out) as (tmp,): tmp.write_text(...)``; a refused output stops it
-    before anything is written:
-
     >>> try:
     ...     with atomic_paths("..") as (tmp,):
     ...         pass
