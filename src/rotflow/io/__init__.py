@@ -1,10 +1,6 @@
-"""Reading and writing shapes, medial models and images, by file format.
-
-Each format is one record of :func:`formats` (:mod:`rotflow.io.formats`), registered by the module
-that implements it; docs/cli.md lists them for users. Readers never reorder or merge vertices;
-writers are atomic (:mod:`rotflow.io.atomic`). What a reader keeps about the shape as a whole (GIfTI
-metadata, FreeSurfer volume geometry) is in :attr:`Shape.meta`, and the writer of the same format
-writes it again.
+"""Reading and writing shapes, medial models and images, by file format (one record of :func:`formats` each;
+docs/cli.md lists them). Readers never reorder or merge vertices; writers are atomic; what a reader keeps
+about the shape as a whole is in :attr:`Shape.meta`, which the writer of the same format writes again.
 """
 
 from __future__ import annotations
@@ -20,16 +16,12 @@ __all__ = ["Shape", "ShapeFileError", "OutputError", "Format", "formats", "suffi
 
 
 def format_of(path) -> str:
-    """The format key of a path, in lower case: its longest shape-format suffix (``.gii.gz``), else its suffix, ``""`` for none.
+    """The format key of a path, in lower case: its longest shape-format suffix (``.gii.gz``), else its suffix.
 
     Parameters
     ----------
     path : str or Path
         A file name; the file need not exist.
-
-    Returns
-    -------
-    str
 
     Examples
     --------
@@ -49,36 +41,25 @@ def _unknown(p: Path, writing: bool = False) -> ShapeFileError:
 
 
 def read_shape(path, *, closed: bool | None = None) -> Shape:
-    """Read a shape file; the suffix chooses the format (:func:`rotflow.io.formats`).
+    """Read a shape file; the suffix chooses the format (no suffix: a FreeSurfer surface by its magic number).
 
-    Each reader checks the counts the file declares against its size and the vertex cap
-    (:func:`rotflow.io.limits.max_vertices`), so that a small hostile file cannot make a library
-    allocate gigabytes (docs/safety.md).
+    Points come as float64 in the file's order, a mesh's polygons fan-triangulated; declared counts are
+    checked against the file's size and :func:`rotflow.io.limits.max_vertices` before reading (docs/safety.md).
 
     Parameters
     ----------
     path : str or Path
-        The file. One without a suffix is read as a FreeSurfer surface if it starts with
-        FreeSurfer's magic number.
+        The file.
     closed : bool, optional
-        For 2D curves: whether the curve is closed. Default: as the file says, else closed.
-
-    Returns
-    -------
-    Shape
-        Points as float64 in the file's order (never reordered or merged), triangles for a mesh
-        (polygons fan-triangulated), the file's point data, ``path``, and ``meta``.
+        For 2D curves: whether the curve is closed (default: as the file says, else closed).
 
     Raises
     ------
     ShapeFileError
-        Unknown suffix, missing or unreadable file, counts the file cannot hold or over the cap, no
-        points, bad faces, NaN or inf coordinates, or anything a reader's library raised; the
-        message names the file.
+        Unknown suffix, unreadable file, counts over the cap, bad faces, non-finite coordinates,
+        or anything a reader's library raised; the message names the file.
     ImportError
-        When the format's library is missing (the message names the extra to install).
-    ValueError
-        When ``ROTFLOW_MAX_VERTICES`` is set but is not a positive integer.
+        When the format's library is missing (the message names the extra).
 
     Examples
     --------
@@ -95,8 +76,8 @@ def read_shape(path, *, closed: bool | None = None) -> Shape:
     fmt = find(p, "shape", sniff=False)
     if fmt is None:
         raise _unknown(p)
-    regular_file(p)  # a FIFO or a device could block or never end
-    max_vertices()  # a bad ROTFLOW_MAX_VERTICES is the user's setting, not this file's fault
+    regular_file(p)
+    max_vertices()  # a bad ROTFLOW_MAX_VERTICES fails as a setting, before the file
     said = None
     try:
         if format_of(p) == "":  # no suffix: the content decides
@@ -118,7 +99,6 @@ def read_shape(path, *, closed: bool | None = None) -> Shape:
     except OSError as exc:
         raise ShapeFileError(p, f"cannot be read ({exc.strerror or type(exc).__name__})") from exc
     except (Exception, SystemExit) as exc:
-        # A library's unexpected error (or its sys.exit) on a bad file; KeyboardInterrupt passes.
         text = " ".join(str(exc).split())[:160]
         if isinstance(exc, SystemExit) and said is not None and said.last_line:
             text = said.last_line  # meshio says why before it exits
@@ -143,39 +123,28 @@ def read_shape(path, *, closed: bool | None = None) -> Shape:
 
 
 def write_shape(path, shape: Shape, *, force: bool = False, inputs=(), binary: bool | None = None) -> Path:
-    """Write ``shape`` to ``path`` atomically (a temporary name beside it, renamed when complete); the suffix chooses the format.
+    """Write ``shape`` to ``path`` atomically; the suffix chooses the format.
 
     Parameters
     ----------
     path : str or Path
         The output.
     shape : Shape
-        What to write, to a format that holds its kind (``suffixes(holds="curve")``, ...; 2D curves
-        go to VTK in z = 0). Point data is kept by VTK and (frames only) ``.npz``; ``shape.meta`` by
-        the format it was read from.
+        What to write, to a format that holds its kind (2D curves go to VTK in z = 0).
     force : bool
         Replace an existing regular file at ``path``.
     inputs : iterable of str or Path
         The run's input files, which ``path`` must not be.
     binary : bool, optional
-        Binary data or ASCII text, for the formats with two encodings (``suffixes(encoded=True)``).
-        Default: the encoding of the file of the same format the shape was read from, else binary
-        for VTK and ASCII for PLY and STL.
-
-    Returns
-    -------
-    Path
+        The encoding, for formats with two (default: the one the shape was read in, else binary
+        for VTK and ASCII for PLY and STL).
 
     Raises
     ------
     ShapeFileError
-        An unknown suffix, a format that cannot hold the shape, or ``binary`` for a format with one
-        encoding; the message names ``path``.
+        An unknown suffix, a format that cannot hold the shape, or ``binary`` for one encoding.
     OutputError
-        ``path`` exists without ``force``, is an input, a folder, a link or a special file, another
-        run is writing it, or the disk is full; nothing is written then.
-    ImportError
-        When the format's library is missing (the message names the extra to install).
+        ``path`` may not be written (:func:`check_output`) or the disk is full; nothing is written.
 
     Examples
     --------
