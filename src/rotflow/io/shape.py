@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Shape", "ShapeFileError", "integer_faces"]
+__all__ = ["Shape", "ShapeFileError"]
 
 
 class ShapeFileError(ValueError):
@@ -17,7 +17,7 @@ class ShapeFileError(ValueError):
     path : str or Path
         The file, as the user named it (kept as :attr:`path`, a str).
     problem : str
-        What is wrong with it; a library's multi-line message is collapsed to one line (:attr:`problem`).
+        What is wrong with it, collapsed to one line (:attr:`problem`).
 
     Examples
     --------
@@ -45,16 +45,12 @@ class Shape:
     closed : bool
         For a 2D curve (no faces): whether the last point joins the first.
     point_data : dict of str -> ndarray (n, ...)
-        Per-vertex arrays read with the shape (``"frames"``: ``(n, d*d)`` row-major, columns the
-        basis vectors).
+        Per-vertex arrays (``"frames"``: ``(n, d*d)`` row-major, columns the basis vectors).
     path : str or None
         Where it was read from.
     meta : dict
-        What the file said about the shape as a whole, for writers of the same format to carry on:
-        ``"gifti"`` (metadata and coordinate systems), ``"freesurfer"`` (volume geometry and
-        stamp), ``"space"`` and ``"vtk_legacy"`` (3D Slicer's coordinate tag, a legacy file's
-        version), ``"encoding"`` (``{format name: "ascii" or "binary"}``, the default of writers of
-        that format: :func:`rotflow.io.formats.binary_default`). Kept by :meth:`with_points`.
+        What the file said about the whole shape (``"gifti"``, ``"freesurfer"``, ``"space"``,
+        ``"vtk_legacy"``, ``"encoding"``), for writers of the same format; kept by :meth:`with_points`.
 
     Examples
     --------
@@ -87,11 +83,7 @@ class Shape:
         return "curve" if self.dim == 2 else "points"
 
     def frames(self) -> np.ndarray | None:
-        """The ``"frames"`` point data as ``(n, d, d)`` float64 (columns are basis vectors), or None; a ShapeFileError naming the file when it is neither ``(n, d, d)`` nor ``(n, d*d)``.
-
-        Returns
-        -------
-        ndarray, shape (n, d, d), or None
+        """The ``"frames"`` point data as ``(n, d, d)`` float64 (columns are basis vectors), or None.
 
         Examples
         --------
@@ -112,16 +104,14 @@ class Shape:
         raise ShapeFileError(self.path, f"point-data array 'frames' has shape {arr.shape}; expected ({len(self.points)}, {d * d})")
 
     def with_points(self, points, frames=None) -> "Shape":
-        """A copy with new ``points`` (in the old order), the same faces, ``closed`` and ``meta``, no path, and ``frames`` ``(n, d, d)`` as its only point data (the old arrays belong to the old points).
+        """A copy with new ``points``, the same faces, ``closed`` and ``meta``, no path, and ``frames`` as its only point data.
 
         Parameters
         ----------
         points : array_like, shape (n, d)
+            The new points, in the old order.
         frames : array_like, shape (n, d, d), optional
-
-        Returns
-        -------
-        Shape
+            Their frames.
 
         Examples
         --------
@@ -137,21 +127,8 @@ class Shape:
 
 
 def integer_faces(arr, path) -> np.ndarray:
-    """Faces as int64; floats are accepted when every value is whole (some writers store floats), else a ShapeFileError naming ``path``; the range is checked by :func:`rotflow.io.read_shape`.
+    """Faces as int64, floats accepted when whole (some writers store floats), else a ShapeFileError naming ``path``.
 
-    Parameters
-    ----------
-    arr : array_like of int or float
-    path : str or Path
-        The file, for the message.
-
-    Returns
-    -------
-    ndarray of int64
-
-    Examples
-    --------
-    >>> import numpy as np
     >>> integer_faces(np.array([[0.0, 1.0, 2.0]]), "tri.npz")
     array([[0, 1, 2]])
     """

@@ -1,13 +1,7 @@
-"""Coordinate spaces of the inputs: the one rule for which space a set of models is in.
-
-**RAS** (+x Right, +y Anterior, +z Superior: NIfTI, FreeSurfer, GIfTI) and **LPS** (+x Left,
-+y Posterior, +z Superior: 3D Slicer since 4.11, ITK, ANTs, DICOM) differ by ``diag(-1, -1, 1)``, a
-rotation by 180 degrees about z: a model converted from one to the other is the same model, exactly,
-its frames still right-handed. A model's *tag* (:func:`space_tag`) is what its file states: a legacy
-``.vtk``'s ``SPACE=``, a ``.vtp``'s ``SPACE`` field data, a ``.srep.json``'s ``CoordinateSystem``
-(held in RAS once read); every other format is untagged. :func:`common_space` applies the rule that
-docs/cli.md ("Coordinate spaces") states, the same for every command that uses models together, and
-writes the resolved space into each model's ``meta["space"]``, which the writers tag outputs with.
+"""Coordinate spaces of the inputs: the one rule (docs/cli.md, "Coordinate spaces") for which space a set
+of models is in. RAS and LPS differ by ``diag(-1, -1, 1)``, a rotation by 180 degrees about z, so a
+converted model is the same model, its frames still right-handed. A model's tag is what its file states
+(``SPACE=`` in VTK, a ``.srep.json``'s ``CoordinateSystem``); other formats are untagged.
 """
 
 from __future__ import annotations
@@ -31,8 +25,7 @@ _VECTOR_DATA = ("normals", "Normals")  # point data that are vectors (turn with 
 
 
 def parse_space(space) -> str | None:
-    """An explicit space (``--space``) as ``"RAS"``/``"LPS"``, any case; None for none given (``None``, ``""``,
-    ``"auto"``); any other value is an :class:`~rotflow.errors.InputError`."""
+    """``--space`` as ``"RAS"``/``"LPS"`` (any case), None for none or ``"auto"``, else an InputError."""
     if space is None or str(space).strip().lower() in ("", "auto"):
         return None
     up = str(space).strip().upper()
@@ -42,15 +35,12 @@ def parse_space(space) -> str | None:
 
 
 def space_tag(model) -> str | None:
-    """The space ``model`` is held in, as its file stated it: ``meta["space"]`` when it is one of :data:`SPACES`, ``"RAS"`` for a model read from a ``.srep.json`` (read into RAS), else None (untagged).
+    """The space ``model`` is held in, as its file stated it (a ``.srep.json``: ``"RAS"``), or None (untagged).
 
     Parameters
     ----------
     model : Shape or MedialModel
-
-    Returns
-    -------
-    str or None
+        The model.
 
     Examples
     --------
@@ -69,9 +59,7 @@ def space_tag(model) -> str | None:
 
 
 def declared_space(model) -> str | None:
-    """The space ``model``'s file says it was written in: :func:`space_tag`, except that a ``.srep.json`` (held
-    in RAS) was written in the system most of its vectors name (``meta["coordinate_system"]``), which an
-    explicit ``--space`` must agree with."""
+    """The space ``model``'s file was written in: :func:`space_tag`, but a ``.srep.json``'s own ``CoordinateSystem``."""
     meta = getattr(model, "meta", None) or {}
     if meta.get("format") == "srep.json" and meta.get("space") not in SPACES:
         system = meta.get("coordinate_system")
@@ -87,19 +75,17 @@ def _flip(v: np.ndarray) -> np.ndarray:
 
 
 def converted(model, to: str):
-    """``model`` in the space ``to``: a copy with x and y negated if its tag is the other space, else the model itself with ``meta["space"]`` set to ``to``.
+    """``model`` in the space ``to``: a copy turned by :data:`FLIP` if tagged in the other space, else itself.
 
-    Positions, spoke directions, ``"frames"`` (columns) and ``"normals"`` point data turn by
-    :data:`FLIP`, a rotation: frames stay right-handed, lengths are exact; other point data is kept.
+    Positions, spoke directions, ``"frames"`` and ``"normals"`` turn (frames stay right-handed);
+    other point data is kept; ``meta["space"]`` becomes ``to``.
 
     Parameters
     ----------
     model : Shape or MedialModel
+        The model.
     to : {"RAS", "LPS"}
-
-    Returns
-    -------
-    Shape or MedialModel
+        The space wanted.
 
     Examples
     --------
@@ -137,30 +123,21 @@ def _listed(names: list) -> str:
 
 
 def common_space(members, *, explicit=None, default: str | None = None):
-    """The one rule for the space of models used together (see the module notes).
+    """The one rule for the space of models used together: returns ``(space, models)``, the models in it.
 
     Parameters
     ----------
     members : sequence of (name, model)
         The models in command order (the source first), with the file each was read from.
     explicit : str, optional
-        A space the user gave (``--space``; ``"ras"``/``"lps"``, any case; None or ``"auto"``: none).
+        The user's ``--space`` (any case; None or ``"auto"``: none).
     default : str, optional
-        The space when no member is tagged and none is given (``warp``: ``"RAS"``); None leaves
-        untagged members untagged.
-
-    Returns
-    -------
-    space : str or None
-        ``"RAS"``, ``"LPS"``, or None (no tag, nothing given, no default).
-    models : list
-        The models in ``space``, in the order given: converted copies where a tag differed, the
-        models themselves otherwise (their ``meta["space"]`` set to ``space``, unless it is None).
+        The space when no member is tagged and none is given; None leaves them untagged.
 
     Raises
     ------
     rotflow.errors.InputError
-        A member tagged in another space than ``explicit`` (one line naming the file).
+        A member tagged in another space than ``explicit``.
 
     Examples
     --------
