@@ -1,22 +1,11 @@
 """Pablo ``.m3d`` files (UNC's m-rep tool), both primitive kinds.
 
-Syntax: nested ``key = value;`` lines and ``name { ... }`` blocks; key order, tabs and spacing vary,
-so the tokenizer splits on ``{``, ``}`` and ``;`` only. Atoms are ``primitive[r][c] { ... }`` inside
-``figure[0] { numRows; numColumns; ... }``, row-major.
-
-* s-rep primitives: ``x, y, z, r[k], ux[k], uy[k], uz[k]`` with k = 0 up, 1 down, 2 crest (the crest
-  only on ``EndPrimitive`` atoms; standard atoms may carry a dummy third spoke, which is ignored).
-* classic ("Lie") primitives: ``x, y, z, r, qw, qx, qy, qz, theta`` (degrees) and ``elongation`` on
-  end atoms. With ``q`` the rotation of the quaternion: ``U-1 = q (cos theta, -sin theta, 0)``,
-  ``U+1 = q (cos theta, +sin theta, 0)``, the end spoke ``q (1, 0, 0)`` of length ``r * elongation``.
-
-Every file written has Pablo's full header, in the order Pablo and shanapy write it:
-``pabloVersion``, ``coordSystem { yDirection }``, ``model { figureCount; name; figureTrees { ... };
-figure[0] { ...fields...; color { blue; green; red } primitive[0][0] { ... } ... } }``. Inside the
-figure the ``key = value;`` fields come first, then ``color``, then the primitives row-major, then
-any other block a read file held: shanapy's ``readSrepFromM3D`` reads the lines between
-``figure[0] {`` and the first ``color {`` as fields and takes the blocks right after the colour's
-``}`` as the primitives, so any other order breaks it.
+Nested ``key = value;`` lines and ``name { ... }`` blocks, split on ``{``, ``}`` and ``;`` only; atoms
+``primitive[r][c]`` row-major in ``figure[0]``. s-rep atoms: ``x, y, z, r[k], ux[k], uy[k], uz[k]``
+(k = 0 up, 1 down, 2 crest on ``EndPrimitive`` atoms). Classic atoms: ``x, y, z, r, qw, qx, qy, qz,
+theta`` (degrees), ``elongation`` at the ends: ``U-+1 = q (cos theta, -+sin theta, 0)``, the end spoke
+``q (1, 0, 0)`` of length ``r * elongation``. Inside the figure the fields come first, then ``color``,
+then the primitives: shanapy's ``readSrepFromM3D`` breaks on any other order.
 """
 
 from __future__ import annotations
@@ -227,22 +216,22 @@ def _figure(model: MedialModel, primitives: dict, radial: bool) -> dict:
 
 
 def write_m3d(path, model: MedialModel, *, kind: str | None = None, radial: bool = False) -> None:
-    """Write a lattice model as ``.m3d``, numbers with ``repr`` (exact), with Pablo's full header in the order shanapy's reader needs (module notes). A model read from an ``.m3d`` keeps the rest of its file, one read from a legacy header its colour; others get Pablo's defaults.
+    """Write a lattice model as ``.m3d`` (exact numbers, Pablo's full header; not atomic by itself).
+
+    A model read from an ``.m3d`` keeps the rest of its file, one read from a legacy header its colour.
 
     Parameters
     ----------
     path : str or Path
-        The file, written directly (not atomic by itself).
+        The file.
     model : MedialModel
         A lattice model (or a radial one, with ``radial``).
     kind : {"srep", "classic"}, optional
-        s-rep atoms (``x, y, z, r[k], ux[k], uy[k], uz[k]``; the only kind shanapy reads) or classic
-        m-rep atoms (``x, y, z, r, qw, qx, qy, qz, theta``, ``elongation`` at the ends, one radius:
-        ValueError for an atom whose up and down lengths differ). Default: as read, else ``"srep"``.
+        s-rep atoms (the only kind shanapy reads) or classic m-rep atoms (one radius: ValueError
+        where up and down lengths differ); default as read, else ``"srep"``.
     radial : bool
-        Allow a radial model, as a ``lines x (steps + 1)`` figure with ``rotflowLayout = radial``,
-        which :func:`read_m3d` reads back as radial; Pablo and shanapy read it as a lattice whose
-        perimeter is not the crest, so it is an opt-in. Without it a radial model is a ShapeFileError.
+        Allow a radial model, written with ``rotflowLayout = radial`` (Pablo and shanapy read it as a
+        lattice whose perimeter is not the crest, hence opt-in); otherwise a ShapeFileError.
 
     Examples
     --------
