@@ -1,13 +1,8 @@
-"""``.srep.json``: the EllipticalSRep of current 3D Slicer / SlicerSALT (radial layout).
+"""``.srep.json``: the EllipticalSRep of current 3D Slicer / SlicerSALT (radial layout; docs/medial.md).
 
-``{"EllipticalSRep": {"CrestPoints": L, "Steps": S, "Skeleton": [...]}, "Display": {...}}``: lines
-l = 0..L-1, each of S + 1 points from the spine (s = 0) to the crest (s = S); every point has an
-UpSpoke and a DownSpoke, the last also a CrestSpoke. A spoke is ``{"SkeletalPoint": V, "Direction": V}``
-with ``V = {"CoordinateSystem": "LPS" | "RAS", "Value": [x, y, z]}``; Direction is the whole spoke
-vector (unit direction times length). rotflow holds RAS internally and honours each vector's system
-on reading; it writes the system the file was read in (LPS, Slicer's default, for new models). Slicer's
-reader is strict: coordinates are written as JSON doubles (``0.0``, never ``0``), counts as integers.
-A lattice model is written resampled onto the radial layout (:mod:`rotflow.medial.resample`).
+Lines of ``Steps + 1`` points from the spine to the crest, each with an Up- and DownSpoke, the last
+also a CrestSpoke; a spoke's Direction is the whole vector, each vector in its own CoordinateSystem.
+rotflow holds RAS, writes the system read (LPS for new models), doubles as ``0.0`` (Slicer is strict).
 """
 
 from __future__ import annotations
@@ -118,24 +113,20 @@ def _v(x, system):
 
 
 def write_srep_json(path, model: MedialModel, *, system: str | None = None, steps: int | None = None) -> None:
-    """Write a ``.srep.json`` that Slicer's strict reader accepts (:func:`slicer_type_errors` finds nothing); a lattice is resampled onto the radial layout first. A model read from one keeps its ``Display``; the key ``"rotflow"`` records the provenance, which Slicer's reader and rotflow's ignore.
+    """Write a ``.srep.json`` Slicer's strict reader accepts (a lattice resampled to radial; not atomic by itself).
+
+    A model read from one keeps its ``Display``; the key ``"rotflow"`` records the provenance.
 
     Parameters
     ----------
     path : str or Path
-        The file, written directly (not atomic by itself).
+        The file.
     model : MedialModel
         Radial or lattice, held in RAS (or LPS when its ``meta["space"]`` says so).
     system : {"LPS", "RAS"}, optional
-        The coordinate system of every vector. Default: the one the model was read in, else LPS
-        (Slicer's default).
+        The system of every vector (default: the one read, else LPS).
     steps : int, optional
         A lattice's steps per line (default :data:`rotflow.medial.resample.DEFAULT_STEPS`).
-
-    Raises
-    ------
-    ShapeFileError
-        A lattice that cannot be resampled, or an unknown ``system``; the message names ``path``.
 
     Examples
     --------
@@ -193,26 +184,15 @@ class _Int(int):
 
 
 def slicer_type_errors(text: str) -> list[str]:
-    """Where a .srep.json breaks Slicer's typing rules (empty when it follows them).
+    """Where a .srep.json breaks Slicer's typing rules, one line per breach naming its place (empty: none).
 
-    Numbers in every ``Value`` must be JSON doubles (not integer literals); CrestPoints and Steps
-    integers; Display colours integers 0-255 and visibilities booleans.
+    ``Value`` numbers are doubles, CrestPoints and Steps integers, Display colours integers 0-255,
+    visibilities booleans.
 
     Parameters
     ----------
     text : str
-        The JSON text (JSON literals are told apart as written: ``1`` is an integer, ``1.0`` a
-        double).
-
-    Returns
-    -------
-    list of str
-        One line per breach, naming its place (``EllipticalSRep.Skeleton[0]...Value[1]``).
-
-    Raises
-    ------
-    json.JSONDecodeError
-        When ``text`` is not JSON.
+        The JSON text (``1`` is an integer, ``1.0`` a double, as written).
 
     Examples
     --------
