@@ -1,13 +1,7 @@
-"""What rotflow's outputs say about themselves: the rotflow version and the command line.
-
-One place for it: the command-line front end records its arguments once (:func:`recorded`, which
-:func:`rotflow.cli.main.main` enters), and every writer asks :func:`info` or :func:`line` for what to
-write, each where its format has room (``docs/cli.md``, "Provenance"). A library call outside the
-command line records the version and ``python API``.
-
-The command is kept as one line of text: the arguments joined as a POSIX shell would quote them
-(:func:`shlex.join`), with control characters (a newline in a file name) written ``\\xNN`` and bytes
-that are not UTF-8 written ``\\xNN`` too, so that it fits a header line, a comment or a JSON string.
+"""What rotflow's outputs say about themselves: the rotflow version and the command line (docs/cli.md,
+"Provenance"). The command line records its arguments once (:func:`recorded`); every writer asks
+:func:`info` or :func:`line`. The command is one line: :func:`shlex.join`, control characters and
+non-UTF-8 bytes written ``\\xNN``.
 """
 
 from __future__ import annotations
@@ -43,10 +37,6 @@ def _one_line(text: str) -> str:
 def command() -> str:
     """The command line of the run, one line (``rotflow warp ...``), or :data:`API` outside the command line.
 
-    Returns
-    -------
-    str
-
     Examples
     --------
     >>> with recorded(["interpolate", "a b.vtk", "c.vtk", "-o", "out.pvd"]):
@@ -62,22 +52,16 @@ def info() -> dict:
 
 
 def line(limit: int | None = None, *, ascii: bool = False) -> str:
-    """``rotflow VERSION: COMMAND`` as one line, cut to ``limit`` bytes (UTF-8, or ASCII) if given.
+    """``rotflow VERSION: COMMAND`` as one line, cut to ``limit`` bytes if given, ``SPACE=`` as ``SPACE\\x3d``.
 
-    3D Slicer takes ``SPACE=RAS`` anywhere in a header line or comment for the file's coordinate
-    tag: the line writes ``SPACE=`` as ``SPACE\\x3d``, so that no file name is taken for one.
+    3D Slicer takes ``SPACE=`` anywhere in a header line as the file's coordinate tag, hence the escape.
 
     Parameters
     ----------
     limit : int, optional
-        The most bytes the line may take (a NIfTI ``descrip`` holds 79, an STL header 80); a line
-        cut short ends with ``...``.
+        The most bytes (UTF-8) the line may take; a line cut short ends with ``...``.
     ascii : bool
-        Write characters outside ASCII as ``\\xNN``, ``\\uNNNN`` (for headers that are ASCII only).
-
-    Returns
-    -------
-    str
+        Write characters outside ASCII as ``\\xNN``, ``\\uNNNN``.
 
     Examples
     --------
