@@ -1,9 +1,6 @@
-"""The vertex cap and the checks the readers run with it (the numbers are in :mod:`rotflow.limits`).
-
-A reader refuses, with a one-line :class:`~rotflow.io.shape.ShapeFileError` naming the file, a count
-over the cap (:func:`max_vertices` and the face and value caps derived from it) and a declared size
-its file cannot hold (:func:`check_fits`). Which formats check a header before their library
-allocates (their ``Format.guard``, run by ``read_shape``), and why exactly those, is measured in docs/safety.md. Nothing here imports a format module.
+"""The vertex cap and the checks the readers run with it (the numbers are in :mod:`rotflow.limits`): a count
+over the cap or a declared size the file cannot hold is a one-line ShapeFileError. Which formats need a
+pre-read guard, and why, is measured in docs/safety.md. Nothing here imports a format module.
 """
 
 from __future__ import annotations
@@ -21,7 +18,6 @@ from .shape import ShapeFileError
 __all__ = ["max_vertices", "vertex_cap"]
 
 _RAISE = f"raise it with --max-vertices or {L.VERTICES_ENV}"
-# None: no context has set a cap (fall back to the environment, then the default).
 _CAP: contextvars.ContextVar[int | None] = contextvars.ContextVar("rotflow_max_vertices", default=None)
 
 
@@ -36,18 +32,9 @@ def _positive(value, what: str) -> int:
 
 
 def max_vertices() -> int:
-    """The vertex cap in force.
+    """The vertex cap in force: the innermost :func:`vertex_cap`, else ``ROTFLOW_MAX_VERTICES``, else 10,000,000.
 
-    Returns
-    -------
-    int
-        The value set by the innermost :func:`vertex_cap`, else the environment variable
-        ``ROTFLOW_MAX_VERTICES``, else :data:`rotflow.limits.MAX_VERTICES` (10,000,000).
-
-    Raises
-    ------
-    ValueError
-        When ``ROTFLOW_MAX_VERTICES`` is set but is not a positive integer (the message names it).
+    A ValueError names ``ROTFLOW_MAX_VERTICES`` when it is set but not a positive integer.
 
     Examples
     --------
@@ -66,18 +53,12 @@ def max_vertices() -> int:
 
 @contextmanager
 def vertex_cap(n: int):
-    """Set the vertex cap for the code inside a ``with`` block (this thread or task only).
+    """Set the vertex cap for the code inside a ``with`` block (this thread or task; the innermost wins).
 
     Parameters
     ----------
     n : int
-        The largest number of vertices a file may hold; a positive integer. It takes precedence over
-        ``ROTFLOW_MAX_VERTICES``; blocks nest, the innermost wins.
-
-    Raises
-    ------
-    ValueError
-        On entering the block, when ``n`` is not a positive integer.
+        The largest number of vertices a file may hold (a positive integer, else ValueError on entering).
 
     Examples
     --------
