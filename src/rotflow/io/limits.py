@@ -98,8 +98,7 @@ def max_gifti_bytes() -> int:
 
 
 def human_bytes(n: int | float) -> str:
-    """A byte count in user terms: whole bytes below 1000 (``"114 bytes"``), else one decimal in
-    kB, MB, GB, TB or PB (powers of 1000: ``"24.0 GB"``)."""
+    """A byte count in user terms: ``"114 bytes"``, else one decimal in kB ... PB (powers of 1000: ``"24.0 GB"``)."""
     if n < 1000:
         return f"{int(n)} bytes"
     for unit in ("kB", "MB", "GB", "TB", "PB"):
@@ -110,8 +109,7 @@ def human_bytes(n: int | float) -> str:
 
 
 def ascii_bytes(values: int) -> int:
-    """The fewest bytes ``values`` numbers take as text: a digit and a separator each, less the
-    separator the last may lack."""
+    """The fewest bytes ``values`` numbers take as text: a digit and a separator each, but the last."""
     return max(0, 2 * values - 1)
 
 
@@ -121,8 +119,7 @@ def _over(path, n: int, noun: str, limit: int, why: str = "") -> ShapeFileError:
 
 
 def check_vertices(path, n: int, noun: str = "vertices") -> None:
-    """Refuse ``n`` over :func:`max_vertices`; the message names the file, the count, the limit and
-    how to raise it (``noun`` says what was counted, e.g. ``"vertices (triangle corners)"``)."""
+    """Refuse ``n`` ``noun`` over :func:`max_vertices`, naming the file, the count, the limit and how to raise it."""
     if n > max_vertices():
         raise _over(path, n, noun, max_vertices())
 
@@ -140,24 +137,21 @@ def check_values(path, n: int, noun: str = "values in one array") -> None:
 
 
 def check_fits(path, declared: str, detail: str, need: int, available: int, size: int) -> None:
-    """Refuse a declaration (``"2000000000 points"``, ``detail`` its bytes in words) whose data need
-    ``need`` bytes where ``available`` are left of the file's ``size``: truncated or corrupt."""
+    """Refuse a declaration whose data need ``need`` bytes where ``available`` are left of the file's ``size``."""
     if need > available:
         held = human_bytes(size) + (f" ({human_bytes(available)} after its header)" if available < size else "")
         raise ShapeFileError(path, f"declares {declared} ({detail}) but the file holds {held}; truncated or corrupt")
 
 
 def count_in_file(path, *needles: bytes, line_start: bool = True, chunk: int = 1 << 22) -> list[int]:
-    """How often each byte string occurs in the file, by default only at a line's start (after
-    ``b"\\n"`` or at the file's start), streamed ``chunk`` bytes at a time; matches do not overlap."""
+    """How often each byte string occurs in the file (by default at a line's start), streamed; no overlaps."""
     patterns = [b"\n" + n if line_start else n for n in needles]
     counts = [0] * len(needles)
     tails = [b"\n"] * len(needles)  # as if a newline preceded the file
     with open(path, "rb") as fh:
         while block := fh.read(chunk):
             for i, pattern in enumerate(patterns):
-                # keep len(pattern) - 1 bytes of the previous chunk: a match can straddle two
-                # chunks, and none fits in so short a tail, so nothing is counted twice
+                # a tail of len(pattern) - 1 bytes: a match may straddle chunks, none fits in the tail
                 buf = tails[i] + block
                 counts[i] += buf.count(pattern)
                 tails[i] = buf[len(buf) - len(pattern) + 1 :]
@@ -166,16 +160,14 @@ def count_in_file(path, *needles: bytes, line_start: bool = True, chunk: int = 1
 
 @contextmanager
 def mapped(path):
-    """The (non-empty, regular) file's bytes as a read-only ``mmap``, closed on leaving the block:
-    pages are read on demand, never copied."""
+    """The (non-empty, regular) file's bytes as a read-only ``mmap``, closed on leaving the block."""
     with open(path, "rb") as fh, mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as mm:
         yield mm
 
 
 def regular_file(path) -> Path:
-    """``path`` as a Path if it is a regular file (links followed), else a ShapeFileError ("no such
-    file", "is a folder, not a shape file", "is not a regular file ...", "cannot be read (...)").
-    A FIFO, device or socket is refused before anything opens it: a FIFO blocks, ``/dev/zero`` never ends."""
+    """``path`` as a Path if it is a regular file (links followed), else a ShapeFileError; a FIFO, device or
+    socket is refused before anything opens it (a FIFO blocks, ``/dev/zero`` never ends)."""
     p = Path(path)
     try:
         st = os.stat(p)
