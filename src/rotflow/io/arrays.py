@@ -1,11 +1,7 @@
 """Curves and point sets as plain arrays: CSV or whitespace text (x y [z] per line), .npy, .npz.
 
-A ``.npz`` holds ``points`` and optionally ``faces`` (a mesh), ``frames`` ``(n, d, d)`` and ``closed``.
-Reached through :func:`rotflow.io.read_shape` and :func:`rotflow.io.write_shape`. Each format's guard
-(``Format.guard``, run by ``read_shape`` before the reader) checks the .npy and .npz headers
-(:func:`check_npy`, :func:`check_npz`: numpy allocates what a header declares, and a zip member
-inflates before numpy sees it) and counts a text table's rows by streaming (:func:`check_text`:
-numpy's parser takes several times the file's size).
+A ``.npz`` holds ``points`` and optionally ``faces``, ``frames`` ``(n, d, d)`` and ``closed``. The guards
+check .npy/.npz headers (numpy allocates what they declare) and count a text table's rows by streaming.
 """
 
 from __future__ import annotations
@@ -56,8 +52,7 @@ _faces = integer_faces
 
 
 def read_text(path) -> Shape:
-    """Read ``x y`` or ``x y z`` rows separated by commas (if the first 4 kB hold one) or white
-    space, ``#`` comments, a first line that is not numbers (``x,y``) skipped; no faces, closed."""
+    """Read ``x y [z]`` rows (comma or white space separated, ``#`` comments, a header line skipped); closed."""
     with open(path, encoding="utf-8", errors="strict") as fh:
         sample = fh.read(4096)
     delim = "," if "," in sample else None
@@ -73,8 +68,7 @@ def read_text(path) -> Shape:
 
 
 def write_text(path, shape: Shape) -> None:
-    """Write a curve or point set one point per line, comma separated, 17 significant digits (an
-    exact round trip) under a header ``x,y`` or ``x,y,z``; neither ``closed`` nor point data is kept."""
+    """Write a curve or point set as ``x,y[,z]`` rows, 17 significant digits; no ``closed``, no point data."""
     if shape.faces is not None:
         raise ShapeFileError(path, "a text table holds curves and point sets, not meshes; use .vtk, .vtp, .ply, ...")
     header = ",".join("xyz"[: shape.dim])
@@ -82,8 +76,7 @@ def write_text(path, shape: Shape) -> None:
 
 
 def read_npy(path) -> Shape:
-    """Read a ``.npy`` array of points, ``(n, 2)`` or ``(n, 3)`` real numbers, without pickles
-    (an object array is refused, never executed); no faces, closed."""
+    """Read a ``.npy`` array of points, ``(n, 2)`` or ``(n, 3)`` real numbers, without pickles; closed."""
     try:
         arr = np.load(path, allow_pickle=False)
     except (ValueError, OSError, EOFError) as exc:
@@ -100,8 +93,7 @@ def write_npy(path, shape: Shape) -> None:
 
 
 def read_npz(path) -> Shape:
-    """Read a ``.npz`` archive without pickles: ``points``, and ``faces``, ``frames`` (as the
-    ``"frames"`` point data) and ``closed`` (default True) when present; other arrays are ignored."""
+    """Read a ``.npz`` without pickles: ``points``, and ``faces``, ``frames``, ``closed`` when present."""
     try:
         with np.load(path, allow_pickle=False) as z:
             if "points" not in z:
@@ -118,8 +110,7 @@ def read_npz(path) -> Shape:
 
 
 def write_npz(path, shape: Shape) -> None:
-    """Write ``points``, ``closed``, ``faces`` and ``frames`` ``(n, d, d)`` when the shape has
-    them, and rotflow's provenance (:func:`rotflow.io.provenance.arrays`), uncompressed."""
+    """Write ``points``, ``closed``, ``faces`` and ``frames`` when present, and the provenance, uncompressed."""
     arrays = {"points": shape.points, "closed": np.bool_(shape.closed)}
     if shape.faces is not None:
         arrays["faces"] = np.asarray(shape.faces)
@@ -134,8 +125,7 @@ def write_npz(path, shape: Shape) -> None:
 
 
 def check_text(path, size: int) -> None:
-    """Refuse a text table of more rows than the vertex cap, counted by streaming: lines neither
-    blank nor ``#`` comments, less a first line that is a header (``size`` unused)."""
+    """Refuse a text table of more rows than the vertex cap, counted by streaming (``size`` unused)."""
     starts, comments, blank, blank_crlf = limits.count_in_file(path, b"", b"#", b"\n", b"\r\n")
     with open(path, "rb") as fh:
         first = fh.readline(4096)
@@ -146,8 +136,7 @@ def check_text(path, size: int) -> None:
 
 
 def _npy_header(fh):
-    """``(shape, fortran_order, dtype)`` from an open .npy stream, left after the header; None for a
-    format version numpy does not read (``np.load`` refuses it in its own words)."""
+    """``(shape, fortran_order, dtype)`` from an open .npy stream; None for a version numpy does not read."""
     version = np.lib.format.read_magic(fh)
     if version == (1, 0):
         return np.lib.format.read_array_header_1_0(fh)
@@ -166,8 +155,7 @@ def _header_of(fh, path, problem: str):
 
 
 def check_npy(path, size: int) -> None:
-    """Refuse a .npy header that numpy cannot read, of complex, object or other non-numeric values, whose
-    data the file cannot hold, or over the caps; before numpy allocates what it declares."""
+    """Refuse a .npy header numpy cannot read, of non-real values, not in the file, or over the caps."""
     with open(path, "rb") as fh:
         header, start = _header_of(fh, path, "not a readable .npy array")
     if header is None:
@@ -183,9 +171,9 @@ def check_npy(path, size: int) -> None:
 
 
 def check_npz(path, size: int) -> None:
-    """Check each member :func:`read_npz` loads before anything inflates it: its .npy header (the
-    first bytes only are inflated) must match the size the zip declares for it, which Python's
-    zipfile never reads past, hold the right kind of values and keep within the caps."""
+    """Check each member :func:`read_npz` loads before it inflates: its .npy header must match the member's
+    declared size, hold real values and keep within the caps.
+    """
     try:
         with zipfile.ZipFile(path) as zf:
             names = set(zf.namelist())

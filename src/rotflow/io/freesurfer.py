@@ -1,13 +1,6 @@
-"""FreeSurfer surfaces (``lh.white``, ``rh.pial``, ``lh.inflated``, ``lh.sphere``, ...) through nibabel.
-
-FreeSurfer names its surfaces ``<hemisphere>.<surface>`` with no file-type suffix: rotflow reads a
-file as FreeSurfer geometry when its suffix is one of :data:`SUFFIXES`, or when it has no suffix
-and starts with one of FreeSurfer's magic numbers. nibabel parses it
-(:func:`nibabel.freesurfer.io.read_geometry`); quad files (old ``.orig``) are split into triangles
-by nibabel, the vertices untouched. The volume geometry at the end of the file (``volume_info``:
-``valid``, ``filename``, ``volume``, ``voxelsize``, ``xras``, ``yras``, ``zras``, ``cras``) and the
-creation stamp are kept in :attr:`Shape.meta` ``"freesurfer"`` and written again by
-:func:`write_freesurfer`, so that FreeSurfer and Freeview place an output as they place its input.
+"""FreeSurfer surfaces (``lh.white``, ``rh.pial``, ...) through nibabel: a file of one of :data:`SUFFIXES`,
+or without a suffix starting with FreeSurfer's magic number. The volume geometry and creation stamp are
+kept in ``Shape.meta["freesurfer"]`` and written again, so Freeview places an output as its input.
 """
 
 from __future__ import annotations
@@ -53,11 +46,10 @@ def _magic(path) -> int | None:
 
 
 def read_freesurfer(path) -> Shape:
-    """Read a FreeSurfer surface (triangle or quad geometry; quads split by nibabel) as a mesh, points float64
-    in file order; ``meta["freesurfer"]`` holds ``volume_info`` (a dict, empty without one) and
-    ``create_stamp`` (None for a quad file). A file larger than a surface within the vertex cap needs,
-    over the caps, without a FreeSurfer magic number, or that nibabel cannot parse is a ShapeFileError;
-    an unparsable volume-geometry footer is dropped (the geometry is still read), as FreeSurfer does."""
+    """Read a FreeSurfer surface (quads split by nibabel) as a mesh in file order, ``meta["freesurfer"]``
+    holding ``volume_info`` and ``create_stamp``; an unparsable volume-geometry footer is dropped, as
+    FreeSurfer does.
+    """
     require("nibabel", f"reading {path}")
     from nibabel.freesurfer import read_geometry
 
@@ -93,10 +85,9 @@ def read_freesurfer(path) -> Shape:
 
 
 def write_freesurfer(path, shape: Shape) -> None:
-    """Write a 3D triangle mesh as FreeSurfer geometry (float32, big-endian), with the volume geometry of a
-    shape read from FreeSurfer and the stamp ``created by rotflow VERSION: COMMAND``
-    (:func:`rotflow.io.provenance.line`: no user name, no date). Point data and GIfTI metadata are not
-    written: the format cannot hold them."""
+    """Write a 3D triangle mesh as FreeSurfer geometry (float32, big-endian) with the volume geometry read and
+    the stamp ``created by rotflow VERSION: COMMAND``; point data is not written.
+    """
     require("nibabel", f"writing {path}")
     from nibabel.freesurfer import write_geometry
 

@@ -1,9 +1,6 @@
-"""GIfTI surfaces (.gii, .gii.gz) through nibabel: brain surfaces from FreeSurfer, Workbench, fMRIPrep.
-
-rotflow reads the bytes itself, bounded (:func:`rotflow.io.limits.max_gifti_bytes`, also for what
-a ``.gii.gz`` decompresses to), checks each ``<DataArray>``'s declared dimensions, and only then lets
-nibabel parse the bytes from memory. From memory, nibabel cannot follow an ``ExternalFileName`` to
-another file: rotflow reads only the files it is given.
+"""GIfTI surfaces (.gii, .gii.gz) through nibabel. rotflow reads the bytes itself, bounded, checks each
+``<DataArray>``'s declared dimensions, then lets nibabel parse them from memory, which also means no
+``ExternalFileName`` is followed.
 """
 
 from __future__ import annotations
@@ -65,10 +62,8 @@ def _read_bytes(path) -> bytes:
 
 
 def _declared(path, index: int, attrs: dict):
-    """``(shape, dtype, encoding, intent)`` a DataArray declares, read as nibabel reads them.
-
-    Missing attributes take nibabel's defaults (so a DataArray without ``Encoding`` is
-    GZipBase64Binary). None when nibabel would refuse the attributes before decoding any data.
+    """``(shape, dtype, encoding, intent)`` a DataArray declares, with nibabel's defaults; None where nibabel
+    would refuse the attributes before decoding.
     """
     from nibabel.gifti.gifti import gifti_encoding_codes
     from nibabel.nifti1 import data_type_codes, intent_codes
@@ -157,13 +152,9 @@ def _check_arrays(path, data: bytes) -> None:
 
 
 def read_gifti(path) -> Shape:
-    """Read the POINTSET and TRIANGLE arrays of a GIfTI surface (``.gii``, or gzip ``.gii.gz``): a mesh (points
-    float64, in file order), or its points alone without a TRIANGLE array; ``meta["gifti"]`` keeps what
-    :func:`gifti_meta` gives, which :func:`write_gifti` writes again. The bytes are read by rotflow,
-    bounded by :func:`rotflow.io.limits.max_gifti_bytes` (for ``.gii.gz``, what it decompresses to), and
-    every ``<DataArray>``'s declared dimensions are checked against its data and the caps before nibabel
-    parses them from memory; an external data file (``ExternalFileName``) is refused, since rotflow
-    reads only the files it is given."""
+    """Read the POINTSET (and TRIANGLE) arrays of a ``.gii`` or ``.gii.gz`` as a mesh or points, in file
+    order, ``meta["gifti"]`` from :func:`gifti_meta`; bytes bounded and arrays checked before nibabel parses.
+    """
     nib = require("nibabel", f"reading {path}")
     data = _read_bytes(path)
     _check_arrays(path, data)
@@ -198,11 +189,8 @@ def _array_meta(img, intent: str) -> dict | None:
 
 
 def gifti_meta(img) -> dict:
-    """What a GIfTI image says about its surface, as plain Python (kept in ``Shape.meta["gifti"]``).
-
-    ``"meta"``: the image's metadata; ``"pointset"`` and ``"triangle"``: for the first array of that
-    intent, its metadata (``"meta"``) and coordinate system (``"coordsys"``: ``dataspace``,
-    ``xformspace``, a 4 x 4 ``xform``), or None without such an array.
+    """What a GIfTI image says about its surface as plain Python: ``"meta"``, and for the first POINTSET and
+    TRIANGLE arrays their ``"meta"`` and ``"coordsys"`` (None without such an array).
     """
     return {"meta": dict(img.meta),
             "pointset": _array_meta(img, "NIFTI_INTENT_POINTSET"),
@@ -221,11 +209,9 @@ def _nib_meta(nib, meta):
 
 
 def write_gifti(path, shape: Shape) -> None:
-    """Write a 3D triangle mesh as GIfTI: ``NIFTI_INTENT_POINTSET`` (float32, so a round trip is not exact:
-    write ``.vtk``, ``.vtp`` or ``.npz`` to keep float64) and ``NIFTI_INTENT_TRIANGLE`` (int32) in
-    nibabel's default encoding, gzip as a whole for a name ending in ``.gz``. A shape read from GIfTI
-    gets its image and array metadata and coordinate systems back; the image metadata records rotflow's
-    provenance (``rotflow_version``, ``rotflow_command``)."""
+    """Write a 3D triangle mesh as GIfTI (POINTSET float32, TRIANGLE int32, gzipped for ``.gz``), with the
+    metadata and coordinate systems read and the provenance in the image metadata.
+    """
     nib = require("nibabel", f"writing {path}")
     if shape.faces is None or shape.dim != 3:
         raise ShapeFileError(path, "GIfTI holds 3D triangle surfaces")

@@ -1,13 +1,8 @@
 """PLY, OBJ, OFF (meshio) and STL (read with trimesh, written with meshio).
 
-STL stores every triangle with its own three corners and no shared vertices. meshio's STL reader
-merges equal corners and sorts them by coordinates, which would destroy the correspondence, so STL
-is read with trimesh without processing: vertex ``3k + j`` is corner j of triangle k, in file order.
-Reached through :func:`rotflow.io.read_shape` and :func:`rotflow.io.write_shape`. Each file's counts
-are checked against the caps before its library reads it, by its format's guard (:func:`check_ply`, :func:`check_off`,
-:func:`check_obj`, :func:`check_stl`: a mesh over the cap took minutes and gigabytes to be refused
-once read), and PLY counts against the file's size (meshio trusts them); OFF and STL counts that
-the file cannot hold are refused by meshio and trimesh (measured in docs/safety.md).
+STL is read with trimesh unprocessed (vertex ``3k + j`` is corner j of triangle k): meshio merges and
+sorts equal corners, which destroys the correspondence. Each format's guard checks the counts against
+the caps before its library reads the file (docs/safety.md measures why).
 """
 
 from __future__ import annotations
@@ -35,8 +30,7 @@ def _one_line(exc: BaseException, limit: int = 160) -> str:
 
 
 def read_meshio(path) -> Shape:
-    """Read PLY, OBJ or OFF through meshio, the vertex order kept: float64 points, triangles
-    (quads split along a diagonal), the per-vertex arrays as point data; other cells are refused."""
+    """Read PLY, OBJ or OFF through meshio in vertex order (quads split, point data kept; other cells refused)."""
     meshio = require("meshio", f"reading {path}")
     if str(path).lower().endswith(".ply"):
         # meshio loops forever on a PLY whose header is cut short: check the header ends first.
@@ -71,8 +65,7 @@ def read_meshio(path) -> Shape:
 
 
 def read_stl(path) -> Shape:
-    """Read STL (ASCII or binary) as its triangles' corners in file order, none merged (see the
-    module notes): ``3 m`` points for ``m`` triangles and faces ``[[0, 1, 2], [3, 4, 5], ...]``."""
+    """Read STL (ASCII or binary) as its triangles' corners in file order, none merged: ``3 m`` points, ``m`` faces."""
     trimesh = require("trimesh", f"reading {path}")
     try:
         m = trimesh.load(str(path), file_type="stl", process=False, force="mesh")
@@ -87,8 +80,7 @@ def read_stl(path) -> Shape:
 
 
 def _stl_is_binary(path) -> bool:
-    """A binary STL is exactly ``84 + 50 n`` bytes for the count n in its header (which may start
-    with ``solid`` too); any other file is ASCII."""
+    """Whether an STL is binary: exactly ``84 + 50 n`` bytes for the count n in its header (it may start ``solid``)."""
     size = Path(path).stat().st_size
     with open(path, "rb") as fh:
         head = fh.read(84)
@@ -96,10 +88,9 @@ def _stl_is_binary(path) -> bool:
 
 
 def write_meshio(path, shape: Shape, *, binary: bool | None = None) -> None:
-    """Write a 3D triangle mesh as PLY, OBJ, OFF or STL (by suffix) through meshio, 32-bit indices,
-    no point data, with rotflow's provenance and Slicer's coordinate tag (:func:`_sign`). ``binary``
-    (PLY and STL only): default the encoding of the file of the same format the shape was read from
-    (``meta["encoding"]``), else ASCII; binary STL stores float32, the others every digit."""
+    """Write a 3D triangle mesh as PLY, OBJ, OFF or STL through meshio (32-bit indices, no point data), signed
+    by :func:`_sign`; ``binary`` (PLY and STL only) defaults to the encoding read, else ASCII.
+    """
     meshio = require("meshio", f"writing {path}")
     if shape.faces is None or shape.dim != 3:
         raise ShapeFileError(path, "this format holds 3D triangle meshes; write curves and point sets as .csv, .npy or .vtp")
@@ -121,10 +112,9 @@ _STL_HEADER = 80
 
 
 def _sign(path, fmt: str, meta: dict) -> None:
-    """Put rotflow's provenance (and Slicer's coordinate tag) where meshio wrote its own line: PLY
-    ``comment`` lines, OBJ and OFF ``#`` lines, a binary STL's 80-byte header, an ASCII STL's solid
-    name (where Slicer reads ``SPACE=``; the command writes ``SPACE=`` as ``SPACE\\x3d`` so that a
-    file name is never taken for a tag)."""
+    """Put rotflow's provenance and Slicer's coordinate tag where meshio wrote its own line (PLY and OBJ/OFF
+    comments, a binary STL's header, an ASCII STL's solid name).
+    """
     from . import provenance
     from .vtk import space_of
 
@@ -157,9 +147,7 @@ def _sign(path, fmt: str, meta: dict) -> None:
 
 
 def check_ply(path, size: int) -> None:
-    """Refuse PLY ``element`` counts whose records cannot fit in the file after its header (binary:
-    the scalar properties' bytes and each list's count; ASCII: 2 bytes a value), or over the caps.
-    Reads the header only; an incomplete one is left to :func:`read_meshio` to refuse."""
+    """Refuse PLY ``element`` counts whose records cannot fit in the file after its header, or over the caps."""
     with open(path, "rb") as fh:
         head = fh.read(_HEAD)
     end = head.find(b"end_header")
@@ -197,8 +185,7 @@ def check_ply(path, size: int) -> None:
 
 
 def check_off(path, size: int) -> None:
-    """Refuse an OFF counts line (``nv nf ne``, in the first 64 kB) over the caps; a line that is
-    not counts is left to meshio (``size`` unused)."""
+    """Refuse an OFF counts line (``nv nf ne``, in the first 64 kB) over the caps (``size`` unused)."""
     with open(path, "rb") as fh:
         lines = fh.read(_HEAD).split(b"\n")
     if lines[0].strip() != b"OFF":
@@ -214,16 +201,14 @@ def check_off(path, size: int) -> None:
 
 
 def check_obj(path, size: int) -> None:
-    """Refuse more ``v`` lines than the vertex cap or ``f`` lines than the face cap, counted by
-    streaming (OBJ declares no counts; ``size`` unused)."""
+    """Refuse more ``v`` or ``f`` lines than the caps, counted by streaming (``size`` unused)."""
     v, v_tab, f, f_tab = limits.count_in_file(path, b"v ", b"v\t", b"f ", b"f\t")
     limits.check_vertices(path, v + v_tab)
     limits.check_faces(path, f + f_tab)
 
 
 def check_stl(path, size: int) -> None:
-    """Refuse an STL of more triangle corners than the vertex cap (read as 3 n vertices): a binary
-    file's count when it is exactly ``84 + 50 n`` bytes, else the ASCII ``vertex`` words, streamed."""
+    """Refuse an STL of more triangle corners than the vertex cap (binary: its count; ASCII: ``vertex`` words)."""
     with open(path, "rb") as fh:
         head = fh.read(84)
     n = int.from_bytes(head[80:84], "little") if len(head) == 84 else -1
