@@ -172,8 +172,7 @@ def check_npy(path, size: int) -> None:
 
 def check_npz(path, size: int) -> None:
     """Check each member :func:`read_npz` loads before it inflates: its .npy header must match the member's
-    declared size, hold real values and keep within the caps.
-    """
+    declared size, hold real values and keep within the caps."""
     try:
         with zipfile.ZipFile(path) as zf:
             names = set(zf.namelist())

@@ -48,8 +48,7 @@ def _magic(path) -> int | None:
 def read_freesurfer(path) -> Shape:
     """Read a FreeSurfer surface (quads split by nibabel) as a mesh in file order, ``meta["freesurfer"]``
     holding ``volume_info`` and ``create_stamp``; an unparsable volume-geometry footer is dropped, as
-    FreeSurfer does.
-    """
+    FreeSurfer does."""
     require("nibabel", f"reading {path}")
     from nibabel.freesurfer import read_geometry
 
@@ -86,8 +85,7 @@ def read_freesurfer(path) -> Shape:
 
 def write_freesurfer(path, shape: Shape) -> None:
     """Write a 3D triangle mesh as FreeSurfer geometry (float32, big-endian) with the volume geometry read and
-    the stamp ``created by rotflow VERSION: COMMAND``; point data is not written.
-    """
+    the stamp ``created by rotflow VERSION: COMMAND``; point data is not written."""
     require("nibabel", f"writing {path}")
     from nibabel.freesurfer import write_geometry
 

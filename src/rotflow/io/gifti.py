@@ -63,8 +63,7 @@ def _read_bytes(path) -> bytes:
 
 def _declared(path, index: int, attrs: dict):
     """``(shape, dtype, encoding, intent)`` a DataArray declares, with nibabel's defaults; None where nibabel
-    would refuse the attributes before decoding.
-    """
+    would refuse the attributes before decoding."""
     from nibabel.gifti.gifti import gifti_encoding_codes
     from nibabel.nifti1 import data_type_codes, intent_codes
 
@@ -153,8 +152,7 @@ def _check_arrays(path, data: bytes) -> None:
 
 def read_gifti(path) -> Shape:
     """Read the POINTSET (and TRIANGLE) arrays of a ``.gii`` or ``.gii.gz`` as a mesh or points, in file
-    order, ``meta["gifti"]`` from :func:`gifti_meta`; bytes bounded and arrays checked before nibabel parses.
-    """
+    order, ``meta["gifti"]`` from :func:`gifti_meta`; bytes bounded and arrays checked before nibabel parses."""
     nib = require("nibabel", f"reading {path}")
     data = _read_bytes(path)
     _check_arrays(path, data)
@@ -190,8 +188,7 @@ def _array_meta(img, intent: str) -> dict | None:
 
 def gifti_meta(img) -> dict:
     """What a GIfTI image says about its surface as plain Python: ``"meta"``, and for the first POINTSET and
-    TRIANGLE arrays their ``"meta"`` and ``"coordsys"`` (None without such an array).
-    """
+    TRIANGLE arrays their ``"meta"`` and ``"coordsys"`` (None without such an array)."""
     return {"meta": dict(img.meta),
             "pointset": _array_meta(img, "NIFTI_INTENT_POINTSET"),
             "triangle": _array_meta(img, "NIFTI_INTENT_TRIANGLE")}
@@ -210,8 +207,7 @@ def _nib_meta(nib, meta):
 
 def write_gifti(path, shape: Shape) -> None:
     """Write a 3D triangle mesh as GIfTI (POINTSET float32, TRIANGLE int32, gzipped for ``.gz``), with the
-    metadata and coordinate systems read and the provenance in the image metadata.
-    """
+    metadata and coordinate systems read and the provenance in the image metadata."""
     nib = require("nibabel", f"writing {path}")
     if shape.faces is None or shape.dim != 3:
         raise ShapeFileError(path, "GIfTI holds 3D triangle surfaces")

@@ -24,10 +24,8 @@ __all__ = ["write_m3d"]  # read through rotflow.io.medial.read_medial
 
 
 def parse_m3d(text: str, path="<m3d>") -> dict:
-    """Parse m3d text into nested dicts, in file order: ``name { ... }`` blocks as dicts, ``key = value;``
-    lines as stripped str values (a repeated key keeps its last value). A syntax error (a block without
-    a name, a line without ``=``, a missing ``;`` before ``}``, an unmatched ``}``, a file that ends
-    inside a block or has text after the last one) is a ShapeFileError naming ``path`` and the line."""
+    """Parse m3d text into nested dicts in file order (values stripped str, a repeated key's last kept); a
+    syntax error is a ShapeFileError naming ``path`` and the line."""
     root: dict = {}
     stack = [root]
     buf = []
@@ -65,8 +63,7 @@ def parse_m3d(text: str, path="<m3d>") -> dict:
 
 
 def format_m3d(tree: dict, indent: int = 0) -> str:
-    """The m3d text of a tree as :func:`parse_m3d` returns it, one tab per level of ``indent``, in the dicts'
-    order; parsing it gives the tree back (with str values)."""
+    """The m3d text of a tree as :func:`parse_m3d` returns it (one tab per level), which parses back to it."""
     out = []
     pad = "\t" * indent
     for key, val in tree.items():
@@ -93,12 +90,8 @@ def _quat_matrix(w, x, y, z):
 
 
 def read_m3d(path) -> MedialModel:
-    """Read the lattice of ``figure[0]`` of a Pablo ``.m3d`` (s-rep or classic primitives) as a MedialModel:
-    ``numRows x numColumns`` atoms, row-major (the radial layout when the figure says ``rotflowLayout =
-    radial``), ``EndPrimitive`` atoms carrying the crest spokes. ``meta`` keeps the kind
-    (``"m3d_kind"``) and the rest of the file's tree, which :func:`write_m3d` writes back. Merge-
-    conflict markers, syntax errors, a lattice the primitives do not fill, a missing or non-numeric
-    value (named by primitive and key) or mixed primitive kinds are a ShapeFileError."""
+    """Read the lattice of ``figure[0]`` of a Pablo ``.m3d`` (s-rep or classic atoms; radial when
+    ``rotflowLayout = radial``); ``meta`` keeps the kind and the rest of the tree for :func:`write_m3d`."""
     p = Path(path)
     text = refuse_merge_markers(p).decode("utf-8", errors="replace")
     tree = parse_m3d(text, p)

@@ -89,8 +89,7 @@ def _stl_is_binary(path) -> bool:
 
 def write_meshio(path, shape: Shape, *, binary: bool | None = None) -> None:
     """Write a 3D triangle mesh as PLY, OBJ, OFF or STL through meshio (32-bit indices, no point data), signed
-    by :func:`_sign`; ``binary`` (PLY and STL only) defaults to the encoding read, else ASCII.
-    """
+    by :func:`_sign`; ``binary`` (PLY and STL only) defaults to the encoding read, else ASCII."""
     meshio = require("meshio", f"writing {path}")
     if shape.faces is None or shape.dim != 3:
         raise ShapeFileError(path, "this format holds 3D triangle meshes; write curves and point sets as .csv, .npy or .vtp")
@@ -113,8 +112,7 @@ _STL_HEADER = 80
 
 def _sign(path, fmt: str, meta: dict) -> None:
     """Put rotflow's provenance and Slicer's coordinate tag where meshio wrote its own line (PLY and OBJ/OFF
-    comments, a binary STL's header, an ASCII STL's solid name).
-    """
+    comments, a binary STL's header, an ASCII STL's solid name)."""
     from . import provenance
     from .vtk import space_of
 

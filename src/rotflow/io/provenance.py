@@ -112,24 +112,20 @@ def recorded(argv, program: str = "rotflow"):
 
 
 def set_command(text: str | None) -> None:
-    """Set the recorded command line as it is (a child process running one pair of ``rotflow batch`` takes its
-    parent's), made one line; None forgets it."""
+    """Set the recorded command line as given (a batch child takes its parent's), made one line; None forgets it."""
     global _command
     _command = None if text is None else _one_line(str(text))
 
 
 def arrays() -> dict:
-    """The ``.npz`` entries ``rotflow_version`` and ``rotflow_command``: 0-d unicode arrays, which ``np.load``
-    reads without pickles (``str(z["rotflow_command"])``)."""
+    """The ``.npz`` entries ``rotflow_version`` and ``rotflow_command``, 0-d unicode arrays (no pickles)."""
     import numpy as np
 
     return {VERSION_KEY: np.asarray(version()), COMMAND_KEY: np.asarray(command())}
 
 
 def xml_comment() -> str:
-    """:func:`line` as the text of an XML comment (`` rotflow VERSION: COMMAND ``). XML forbids ``--`` inside a
-    comment and a ``-`` at its end: such a ``-`` is written ``\\x2d`` (``--force`` reads ``\\x2d-force``);
-    ``<``, ``>`` and ``&`` are written ``\\x3c``, ``\\x3e``, ``\\x26``, so that a file name in the command
-    is never markup, not even inert markup in a page's comment."""
+    """:func:`line` as an XML comment's text: a ``-`` that would make ``--`` or end it, and ``<``, ``>``, ``&``,
+    written ``\\x2d``, ``\\x3c``, ``\\x3e``, ``\\x26``, so a file name is never markup."""
     text = line().replace("&", "\\x26").replace("<", "\\x3c").replace(">", "\\x3e")
     return " " + re.sub(r"-(?=-|$)", r"\\x2d", text) + " "

@@ -13,11 +13,8 @@ _MARKERS = (b"<<<<<<<", b"=======", b">>>>>>>")
 
 
 def refuse_merge_markers(path) -> bytes:
-    """The file's bytes, refused if a line starts with a git merge-conflict marker.
-
-    Medial-model files are often kept in git, and one committed mid-merge may still parse (XML,
-    ``.m3d``) while holding two versions of the model.
-    """
+    """The file's bytes, refused if a line starts with a git merge-conflict marker (such a file may still
+    parse while holding two versions of the model)."""
     p = Path(path)
     try:
         data = p.read_bytes()
@@ -32,13 +29,8 @@ def refuse_merge_markers(path) -> bytes:
 
 
 def resolve_path(given: str, header: Path) -> Path:
-    """A spoke file named in a header, looked up in the header's own folder only.
-
-    A relative path must stay inside the header's folder; a path that leaves it (absolute, or with
-    ``..``, as in a header moved from another machine) falls back to its base name there: rotflow
-    reads only the files the user named and the files beside them that they name. The check is on
-    the path as written, so a spoke file the user linked into the folder is read.
-    """
+    """A spoke file named in a header, looked up in the header's folder only: a path that leaves it (absolute,
+    ``..``) falls back to its base name there; checked as written, so a link in the folder is followed."""
     text = given.strip()
     if not text:
         raise ShapeFileError(header, "names an empty spoke file path")

@@ -1,14 +1,9 @@
-"""Legacy s-rep files: ``header.xml`` with ``up.vtp``, ``down.vtp``, ``crest.vtp`` (VTK XML, via pyvista).
+"""Legacy s-rep files: ``header.xml`` with ``up.vtp``, ``down.vtp``, ``crest.vtp`` (3D Slicer's SkeletalRepresentation).
 
-Facts (from 3D Slicer's SkeletalRepresentation extension): the header's root ``<s-rep>`` holds nRows,
-nCols, meshType, color, isMean, meanStatPath, the three spoke file paths and optionally crestShift.
-Each .vtp holds the spokes' tail points with point data ``spokeDirection`` (unit) and ``spokeLength``.
-Up and down share the skeletal points, row-major ``r * nCols + c``; the crest has
-``2 nRows + 2 (nCols - 2)`` spokes in a writer-dependent order, each matched to the nearest edge hub
-(one to one), its tail shifted outward by crestShift along its direction.
-
-A radial layout written with the same header fields is recognised from the point counts: up and
-down then hold ``lines * (steps + 1)`` points line by line (line-major), the crest one per line.
+Up and down share the hubs, row-major ``r * nCols + c``, with point data ``spokeDirection`` and
+``spokeLength``; the ``2 nRows + 2 (nCols - 2)`` crest spokes come in a writer-dependent order, each
+matched to the nearest edge hub, its tail shifted by crestShift. Point counts of ``lines * (steps + 1)``
+mark the radial layout (line-major, one crest spoke per line).
 """
 
 from __future__ import annotations
@@ -34,8 +29,7 @@ _SPOKES = ("up", "down", "crest")
 
 
 def legacy_files(path) -> list[Path]:
-    """The files :func:`write_legacy` writes for the header ``path``: ``STEM-up.vtp``, ``STEM-down.vtp``,
-    ``STEM-crest.vtp`` beside it, then the header itself."""
+    """The files :func:`write_legacy` writes for the header ``path``: the three ``STEM-*.vtp``, then the header."""
     p = Path(path)
     return [p.with_name(f"{p.stem}-{k}.vtp") for k in _SPOKES] + [p]
 
@@ -56,11 +50,8 @@ def _read_vtp(path: Path):
 
 
 def read_legacy(path) -> MedialModel:
-    """Read a legacy s-rep from its ``header.xml``: a lattice of ``nRows x nCols`` atoms, or the radial layout
-    when the point counts say so. The spoke files are looked up in the header's folder only
-    (:func:`rotflow.io.srep_common.resolve_path`); each crest spoke is matched one to one to the nearest
-    edge atom after undoing ``crestShift``. ``meta`` keeps the header's fields and the spoke files'
-    names. Messages about a spoke file name that file, the others the header."""
+    """Read a legacy s-rep from its ``header.xml`` (a lattice, or radial when the counts say so), spoke files
+    from the header's folder only; ``meta`` keeps the header's fields; messages name the file at fault."""
     header = Path(path)
     data = refuse_merge_markers(header)
     try:
@@ -131,14 +122,9 @@ def _polydata(pv, points, dirs, lengths, cells=None, lines=None):
 
 
 def write_legacy(path, model: MedialModel, *, binary: bool = True) -> None:
-    """Write ``path`` (the header) and its three spoke files beside it (:func:`legacy_files`), spoke files in
-    appended binary (``binary``) or ASCII ``.vtp``. The header names them relative to itself (``./STEM-
-    up.vtp``), so the four move together; up and down files hold the hubs with ``spokeDirection``
-    (active vectors) and ``spokeLength`` (active scalars) and a lattice's quads, the crest file the
-    crest tails as a closed line. A model read from a legacy header keeps its fields; the header ends
-    with the provenance comment (:func:`rotflow.io.provenance.xml_comment`) and the spoke files carry 3D
-    Slicer's ``SPACE`` tag when the model's space is known. A radial model that did not come from a
-    legacy radial file is refused: its header's numbers would read it back as a lattice."""
+    """Write the header ``path`` and its three spoke files beside it (named relative to it, so the four move
+    together), with the fields read and the provenance comment; a radial model not read from a legacy
+    radial file is refused, since its header's numbers would read back as a lattice."""
     header = Path(path)
     a, b = model.grid
     meta = model.meta if model.meta.get("format") == "legacy" else {}

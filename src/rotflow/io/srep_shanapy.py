@@ -1,17 +1,9 @@
-"""shanapy's s-rep files: one legacy ``.vtk`` POLYDATA of spokes as 2-point line cells (via pyvista/VTK).
+"""shanapy's s-rep files: one legacy ``.vtk`` POLYDATA of spokes as 2-point line cells ``(2k, 2k + 1)``.
 
-As shanapy's ``Initializer`` and ``srep_io.read_from_simulation_vtk`` write them: the s-rep of ``L``
-lines of ``S`` points from the spine (``s = 0``) to the crest is up spokes, then down spokes, then
-crest spokes, one polydata; spoke ``k`` is the line cell ``(2k, 2k + 1)``, base then tip. Up and
-down spokes are line-major (``l * S + s``) and share their bases; one crest spoke per line, based
-at (or shifted outward from) the line's last point. No point data: direction and length are tip
-minus base. shanapy writes ``L = 24``, ``S = 3`` as ASCII float32.
-
-A ``.vtk`` is such an s-rep, not a mesh (:func:`is_shanapy_srep`), when it is a legacy POLYDATA of
-line cells only, every cell the 2-point line ``(2k, 2k + 1)`` over all points in order, and the
-spoke count is ``L (2 S + 1)`` for some ``S >= 2`` whose up and down bases agree (to 1e-5 relative:
-float32 files); of several such ``S``, the one whose crest bases are the lines' last up bases, then
-the smallest. The model is the radial layout ``grid = (L, S)``, crest atom ``l * S + S - 1``.
+Up spokes, then down, then crest, for ``L`` lines of ``S`` points (line-major ``l * S + s``, up and down
+sharing bases, one crest spoke per line); direction and length are tip minus base. A ``.vtk`` is such an
+s-rep (:func:`is_shanapy_srep`) when it holds only those line cells and ``L (2 S + 1)`` spokes for an
+``S >= 2`` whose up and down bases agree (see :func:`_layout`); the model is radial ``grid = (L, S)``.
 """
 
 from __future__ import annotations
@@ -37,10 +29,8 @@ def _bases_agree(a, b) -> bool:
 
 
 def _layout(base) -> tuple[int, int] | None:
-    """``(L, S)`` of ``N = L (2 S + 1)`` spokes whose up and down bases agree.
-
-    Of several, the one whose crest bases are the lines' last points; then the smallest S.
-    """
+    """``(L, S)`` of ``N = L (2 S + 1)`` spokes whose up and down bases agree (1e-5 relative, for float32 files);
+    of several, the one whose crest bases are the lines' last points, then the smallest S."""
     n = len(base)
     fits = []
     for s in range(2, n):
@@ -75,10 +65,8 @@ def _spokes(path: Path):
 
 
 def is_shanapy_srep(path) -> bool:
-    """Whether ``path`` is an existing legacy ``.vtk`` holding a shanapy s-rep (the module's rule); a missing
-    or unreadable file is not. Cheap for meshes: a file larger than :data:`SNIFF_MAX_BYTES`, not a
-    legacy POLYDATA, or naming ``POLYGONS`` or ``TRIANGLE_STRIPS`` is refused before VTK parses
-    anything."""
+    """Whether ``path`` is an existing legacy ``.vtk`` holding a shanapy s-rep; cheap for meshes (size, header
+    and ``POLYGONS``/``TRIANGLE_STRIPS`` checked before VTK parses anything)."""
     p = Path(path)
     try:
         if not p.is_file() or p.stat().st_size > SNIFF_MAX_BYTES:
@@ -99,10 +87,8 @@ def is_shanapy_srep(path) -> bool:
 
 
 def read_shanapy(path) -> MedialModel:
-    """Read a shanapy s-rep ``.vtk`` as the radial MedialModel ``(L, S)`` of the module notes, directions and
-    lengths from tip minus base; ``meta`` records how the points were stored (``"points_dtype"``,
-    ``"binary"``), which :func:`write_shanapy` repeats. A file that is not such an s-rep (the message
-    says why), non-finite coordinates or a zero-length spoke are a ShapeFileError."""
+    """Read a shanapy s-rep ``.vtk`` as the radial MedialModel ``(L, S)``; ``meta`` records the points' storage
+    (``"points_dtype"``, ``"binary"``) for :func:`write_shanapy`."""
     p = Path(path)
     data = refuse_merge_markers(p)
     got, why = _spokes(p)
@@ -134,11 +120,8 @@ def read_shanapy(path) -> MedialModel:
 
 
 def write_shanapy(path, model: MedialModel, *, binary: bool | None = None, points_dtype: str | None = None) -> None:
-    """Write a radial model as a shanapy s-rep ``.vtk``: up, down and crest spokes as 2-point lines (the crest
-    spokes in line order). With neither ``binary`` nor ``points_dtype`` given, the file is written as
-    the one the model was read from (shanapy's float32 ASCII) when that loses nothing (to
-    ``TOL.stored_twice``), else as exact BINARY float64, which shanapy's ``vtkPolyDataReader`` reads
-    too. A lattice, or crest atoms that are not one per line at its end, is a ShapeFileError."""
+    """Write a radial model as a shanapy s-rep ``.vtk``: as read (float32 ASCII) when that loses nothing
+    (``TOL.stored_twice``), else exact BINARY float64, which shanapy reads too."""
     if model.layout != "radial":
         raise ShapeFileError(path, "a shanapy s-rep .vtk holds the radial layout; this model is a lattice (write .xml or .m3d)")
     lines, s = model.grid
