@@ -42,8 +42,7 @@ def _pad3(v: np.ndarray) -> np.ndarray:
 
 
 def _normals(points, faces) -> np.ndarray:
-    """Area-weighted unit vertex normals (:func:`rotflow.frames.mesh_normals`); NaN at a vertex
-    whose neighbourhood has no area, rather than no file."""
+    """Area-weighted unit vertex normals; NaN where a vertex's neighbourhood has no area, rather than no file."""
     from ..frames import mesh_normals
 
     try:
@@ -169,11 +168,8 @@ def _iterate(flow, times, progress):
 
 def write_folder(out, template: Shape, flow, times, *, fmt: str, force=False, inputs=(), progress=None, target=None,
                  binary=None) -> Path:
-    """Write one mesh (or curve) file per time into the folder ``out``. The files are ``<stem>_<k>.<ext>`` (k
-    zero-padded to at least 3 digits; GIfTI frames are ``<stem>_<k>.surf.gii``, the name Workbench needs
-    for a surface) and ``times.csv``, whose rows ``index,t,file`` give each file's time. The folder is
-    written atomically and marked as rotflow's (:func:`rotflow.io.atomic.atomic_paths`), so a later run may
-    replace it with ``force``."""
+    """Write one file per time into the folder ``out`` (``<stem>_<k>.<ext>``, GIfTI ``.surf.gii`` as Workbench
+    needs, and ``times.csv``), atomically and marked as rotflow's."""
     out = Path(out)
     stem = Path(template.path).name.split(".")[0] if template.path else "shape"
     width = max(3, len(str(len(times) - 1)))
@@ -205,9 +201,8 @@ def write_folder(out, template: Shape, flow, times, *, fmt: str, force=False, in
 
 
 def write_pvd(out, template: Shape, flow, times, *, force=False, inputs=(), progress=None, target=None, binary=None) -> Path:
-    """Write ``out`` (``.pvd``) and its folder of ``.vtp`` files, one per time. The folder is ``out`` without
-    its suffix; it holds ``<name>_<k>.vtp`` (raw appended binary, uncompressed). The ``.pvd`` collection
-    lists them with their times and is renamed into place last, so a complete ``.pvd`` means complete data."""
+    """Write ``out`` (``.pvd``) and its folder of raw appended ``.vtp`` files, one per time; the ``.pvd`` is
+    renamed into place last, so a complete ``.pvd`` means complete data."""
     from vtkmodules.vtkIOXML import vtkXMLPolyDataWriter
 
     from .vtk import polydata
@@ -259,9 +254,8 @@ def _npy_header(fh, shape, dtype) -> None:
 
 
 def write_npz_series(out, template: Shape, flow, times, *, force=False, inputs=(), progress=None, dtype=np.float64) -> Path:
-    """Write positions, frames and times to ``out`` (``.npz``), streamed into the archive. Two passes over the
-    times (positions, then frames), each member written as it is computed, so memory does not grow with the
-    number of times and nothing but the archive touches the disk."""
+    """Write positions, frames and times to ``out`` (``.npz``), streamed into the archive member by member,
+    so memory does not grow with the number of times."""
     out = Path(out)
     times = np.asarray(times, dtype=np.float64)
     n, d = template.points.shape

@@ -1,10 +1,7 @@
-"""Legacy VTK (.vtk, SPHARM-PDM's and Slicer's meshes) and VTK XML PolyData (.vtp), through pyvista.
-
-Reached through :func:`rotflow.io.read_shape` and :func:`rotflow.io.write_shape`; the s-rep readers
-load their spoke files with :func:`load_polydata`. VTK's readers are C++ that trust the file: every
-file is checked first (:func:`check_legacy`, :func:`check_xml`), because without these checks small
-files crash VTK, make it allocate gigabytes, or are read with memory VTK never wrote (docs/safety.md
-measures each class).
+"""Legacy VTK (.vtk) and VTK XML PolyData (.vtp) through pyvista; the s-rep readers load spoke files with
+:func:`load_polydata`. VTK's C++ readers trust the file, so every file is checked first
+(:func:`check_legacy`, :func:`check_xml`): small hostile files crash VTK or make it allocate gigabytes
+(docs/safety.md measures each class).
 """
 
 from __future__ import annotations
@@ -74,8 +71,7 @@ def _file_space(path, mesh) -> str | None:
 
 
 def _pyvista(purpose: str):
-    """pyvista, imported with Ctrl-C held back (:func:`rotflow._process.signals_held`): VTK's modules
-    call Python from C++ while they load, and a KeyboardInterrupt raised there crashes the process."""
+    """pyvista, imported with Ctrl-C held back: a KeyboardInterrupt raised while VTK's modules load crashes the process."""
     loaded = sys.modules.get("pyvista")  # None there means "import pyvista fails": require says which extra
     if loaded is not None:
         return loaded
@@ -116,9 +112,8 @@ def _triangles(mesh, path) -> np.ndarray | None:
 
 
 def load_polydata(path):
-    """A ``.vtk`` or ``.vtp`` file as a pyvista dataset, read safely: its counts checked first, the
-    bytes read by Python and parsed by VTK from memory (no fallback reader, any file name), VTK's
-    messages silenced and its errors one line."""
+    """A ``.vtk`` or ``.vtp`` as a pyvista dataset: counts checked first, bytes read by Python and parsed by VTK
+    from memory, VTK's messages silenced, its errors one line."""
     from .._process import signals_held
 
     with signals_held():  # see _pyvista
@@ -157,11 +152,9 @@ def load_polydata(path):
 
 
 def read_vtk(path) -> Shape:
-    """Read a legacy ``.vtk`` (versions 1.0 to 5.1) or XML ``.vtp``: float64 points in file order,
-    triangles (a polygon of k vertices fanned into k - 2 around its first, adding no vertex), every
-    point-data array. A polyline without faces in z = 0 is a 2D curve (closed if it returns); an
-    unstructured grid gives its triangle cells. Slicer's coordinate tag (header ``SPACE=RAS`` or field
-    data ``SPACE``), the legacy version and the encoding are kept in ``meta`` for the writers."""
+    """Read a legacy ``.vtk`` (1.0 to 5.1) or ``.vtp`` in file order: polygons fanned around their first vertex,
+    every point-data array, a polyline in z = 0 as a 2D curve; the space tag, legacy version and encoding go
+    to ``meta`` for the writers."""
     pv = _pyvista(f"reading {path}")
     mesh = load_polydata(path)
     if isinstance(mesh, pv.MultiBlock):
@@ -200,8 +193,7 @@ def read_vtk(path) -> Shape:
 
 
 def _xml_binary(path) -> bool | None:
-    """Whether a ``.vtp`` stores its points as binary data (the ``format`` of its ``<Points>``
-    array); None when the file says neither."""
+    """Whether a ``.vtp`` stores its points as binary data (its ``<Points>`` ``format``); None if it says neither."""
     if not str(path).lower().endswith(".vtp"):
         return None
     with limits.mapped(path) as mm:
@@ -225,9 +217,8 @@ def _legacy_form(path) -> dict | None:
 
 
 def polydata(shape: Shape):
-    """The shape as a new ``pyvista.PolyData`` (float64 points, 2D padded with z = 0): a mesh's
-    faces as polygons, a 2D curve as one polyline (repeating its first point when closed), a 3D point
-    set as points; point data as arrays of the same names."""
+    """The shape as a new ``pyvista.PolyData`` (float64, 2D padded with z = 0): faces as polygons, a 2D curve as
+    one polyline (closed: its first point repeated), point data under the same names."""
     pv = _pyvista("writing VTK files")
     pts = np.array(shape.points, dtype=np.float64)  # a copy: VTK may share, and writers reuse it
     if pts.shape[1] == 2:
@@ -247,27 +238,22 @@ def polydata(shape: Shape):
 
 
 def legacy_ascii_digits() -> int:
-    """Significant digits of a double in a legacy ASCII ``.vtk`` rotflow writes: 17 (exact) where
-    VTK lets the precision be set (9.3 and later), else VTK's fixed 11; float32 arrays get 6."""
+    """Digits of a double in a legacy ASCII ``.vtk``: 17 where VTK (9.3+) lets them be set, else 11; float32 6."""
     from vtkmodules.vtkIOLegacy import vtkPolyDataWriter
 
     return 17 if hasattr(vtkPolyDataWriter(), "SetPrecision") else 11
 
 
 def write_bytes(path, data) -> None:
-    """Write ``data`` to ``path`` through Python, so that a full disk or a file-size limit is an
-    OSError (ENOSPC, EFBIG) rather than VTK's crash."""
+    """Write ``data`` through Python, so a full disk or file-size limit is an OSError rather than VTK's crash."""
     with open(path, "wb") as fh:
         fh.write(data)
 
 
 def save_polydata(mesh, path, *, binary: bool = True, space: str | None = None, version_42: bool = False) -> None:
-    """Write a PolyData as legacy ``.vtk`` (by suffix, any case) or XML ``.vtp``, rendered by VTK
-    into memory and written by Python (:func:`write_bytes`). ``binary``: legacy BINARY, XML appended
-    raw zlib-compressed data (else ASCII with 17 digits); ``space``: Slicer's tag (legacy: in the
-    header line, which Slicer searches; ``.vtp``: field data ``SPACE``, never in a legacy file, where
-    Slicer would carry it into another space); ``version_42``: legacy 4.2 cells instead of 5.1.
-    Every file records its provenance (field data ``rotflow_version``, ``rotflow_command``)."""
+    """Write a PolyData as legacy ``.vtk`` or ``.vtp``, rendered by VTK into memory and written by Python, with
+    the provenance; ``binary`` (else ASCII, 17 digits), ``space`` Slicer's tag (legacy: the header line;
+    ``.vtp``: field data), ``version_42`` legacy 4.2 cells instead of 5.1."""
     from vtkmodules.vtkIOLegacy import vtkPolyDataWriter
     from vtkmodules.vtkIOXML import vtkXMLPolyDataWriter
 
@@ -305,16 +291,14 @@ def save_polydata(mesh, path, *, binary: bool = True, space: str | None = None, 
 
 
 def _legacy_header(space) -> str:
-    """A legacy file's header line ``rotflow VERSION output`` and Slicer's ``. SPACE=RAS``: no command
-    line there, since Slicer takes ``SPACE=`` anywhere in the line as the tag (a file name could set it)."""
+    """A legacy header line ``rotflow VERSION output`` plus ``SPACE=...``: no command line, which could hold a ``SPACE=``."""
     from .provenance import version
 
     return f"rotflow {version()} output" + ("" if space is None else f". SPACE={space}")
 
 
 def tag_provenance(mesh) -> None:
-    """Set the field-data strings ``rotflow_version`` and ``rotflow_command`` of a PolyData (what
-    :mod:`rotflow.io.provenance` records; rotflow's readers ignore them)."""
+    """Set the field-data strings ``rotflow_version`` and ``rotflow_command`` of a PolyData."""
     from vtkmodules.vtkCommonCore import vtkStringArray
 
     from . import provenance
@@ -350,10 +334,8 @@ def _shallow(mesh):
 
 
 def write_vtk(path, shape: Shape, *, binary: bool | None = None) -> None:
-    """Write ``.vtk`` (legacy) or ``.vtp`` (XML) with the point data and Slicer's tag
-    ``meta["space"]``, every float64 bit kept. ``binary`` defaults to the encoding of the VTK file the
-    shape was read from (:func:`rotflow.io.shape.binary_default`), else binary; a legacy file is
-    written as 4.2 when read from one older than 5 (what Slicer and SPHARM-PDM read), else 5.1."""
+    """Write ``.vtk`` or ``.vtp`` with the point data and the space tag, every float64 bit kept; ``binary`` defaults
+    to the encoding read, else binary; legacy 4.2 when read from a file older than 5 (Slicer, SPHARM-PDM), else 5.1."""
     legacy = (getattr(shape, "meta", None) or {}).get("vtk_legacy") or {}
     if binary is None:
         binary = binary_default(shape, ".vtk", True)
@@ -424,9 +406,8 @@ def _ints(mm, at: int, stop: int, count: int, binary: bool, vtype: str) -> np.nd
 
 
 def _check_cell_lists(path, mm, binary: bool, v5: bool, bounds: list) -> None:
-    """Refuse inconsistent cell lists, which VTK walks unchecked (reading far past a wrong count):
-    4.x ``POLYGONS n size`` holds n runs ``k id_1 .. id_k`` filling ``size`` values exactly; 5.x
-    ``OFFSETS`` rise from 0 to the connectivity's length."""
+    """Refuse inconsistent cell lists, which VTK walks unchecked: 4.x runs ``k id_1 .. id_k`` filling ``size``
+    exactly, 5.x ``OFFSETS`` rising from 0 to the connectivity's length."""
     pending = None
     for m in _LEGACY_LINE.finditer(mm):
         key = m.group(1).decode("latin-1").upper()
@@ -459,9 +440,7 @@ def _check_cell_lists(path, mm, binary: bool, v5: bool, bounds: list) -> None:
 
 
 def _legacy_blocks(path, mm, v5: bool):
-    """The data blocks a legacy file declares, in order: ``(declared, values, vtk_type, cap, at)``,
-    what the header says, how many values follow, their type, the cap check ``(check, count, noun)``
-    or None, and where the declaration line ends."""
+    """The data blocks a legacy file declares, in order: ``(declared, values, vtk_type, cap, at)``."""
     section, tuples = "point-data", 0  # the POINT_DATA or CELL_DATA section in force
     pending = None  # a 5.x cell block (noun, offsets, connectivity) awaiting OFFSETS / CONNECTIVITY
     for m in _LEGACY_LINE.finditer(mm):
@@ -512,10 +491,8 @@ def _legacy_blocks(path, mm, v5: bool):
 
 
 def check_legacy(path, size: int) -> None:
-    """Refuse a legacy ``.vtk`` whose first line is not ``# vtk DataFile Version N.N`` (N <= 5),
-    whose blocks cannot fit in the file (binary: count x type size; ASCII: 2 bytes a value, and the
-    values must be there, since VTK fills a short block with whatever memory held), whose cell lists
-    are inconsistent, or whose counts are over the caps. Maps the file, never copies it."""
+    """Refuse a legacy ``.vtk`` with a bad version line, blocks that cannot fit in the file (ASCII values must be
+    there: VTK fills a short block with stale memory), inconsistent cell lists or counts over the caps."""
     with limits.mapped(path) as mm:
         head = mm[:1024].split(b"\n", 3)
         version = re.match(rb"\s*#\s*vtk\s+DataFile\s+Version\s+(\d+)", head[0], re.IGNORECASE)
@@ -565,10 +542,8 @@ _XML_CELLS = ("Verts", "Lines", "Strips", "Polys")
 
 
 def check_xml(path, size: int) -> None:
-    """Refuse a ``.vtp`` whose ``<Piece>`` counts are not counts, whose arrays cannot fit in the file
-    (raw size, or with a ``compressor`` that size over its largest ratio), whose compressed block
-    headers are corrupt, or whose counts are over the caps. Reads the XML head only (up to
-    ``<AppendedData``)."""
+    """Refuse a ``.vtp`` whose ``<Piece>`` counts are not counts, whose arrays cannot fit in the file, whose
+    compressed block headers are corrupt, or whose counts are over the caps (the XML head only is read)."""
     with limits.mapped(path) as mm:
         end = mm.find(b"<AppendedData")
         ratio, piece, section, total, pieces, largest = 1, {}, "", 0, [], 0
@@ -620,9 +595,7 @@ def check_xml(path, size: int) -> None:
 
 
 def _check_blocks(path, mm, after: int, attrs: dict, raw: int, word: int, declared: str, appended_at: int, *, exact: bool) -> None:
-    """Refuse a compressed array's block header (block count, sizes, compressed sizes) that does not
-    describe the array or fit in the file: VTK trusts it and reads memory it never wrote (a crash or a
-    huge allocation). Inline data are base64, header and blocks encoded apart; appended data raw."""
+    """Refuse a compressed array's block header that does not describe the array or fit in the file: VTK trusts it."""
     fmt = "<I" if word == 4 else "<Q"
 
     def words(blob: bytes, k: int):
