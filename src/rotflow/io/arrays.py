@@ -19,8 +19,7 @@ from .shape import Shape, ShapeFileError, integer_faces
 
 __all__: list[str] = []
 
-# What a corrupt .npz can raise from zipfile and its decompressors (BadZipFile derives from
-# Exception only), besides numpy's ValueError.
+# What a corrupt .npz raises from zipfile and its decompressors, besides numpy's ValueError.
 _ZIP_ERRORS = (zipfile.BadZipFile, zipfile.LargeZipFile, zlib.error, NotImplementedError, EOFError, OSError)
 _NPZ_KEYS = ("points", "faces", "frames", "closed")
 

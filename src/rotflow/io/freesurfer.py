@@ -24,8 +24,7 @@ SUFFIXES = (".white", ".pial", ".inflated", ".sphere", ".orig", ".smoothwm")
 STAMP = "created by rotflow"
 
 
-# FreeSurfer's surface magic numbers (3 bytes, big-endian), as nibabel's read_geometry tests them:
-# triangles, quads with int16 coordinates, quads with float32 coordinates.
+# FreeSurfer's surface magic numbers as nibabel tests them: triangles, int16 quads, float32 quads.
 _TRIANGLE_MAGIC, _QUAD_MAGIC, _NEW_QUAD_MAGIC = 16777214, 16777215, 16777213
 
 

@@ -40,11 +40,9 @@ def _read_bytes(path) -> bytes:
         with open(path, "rb") as fh:
             return fh.read()
     try:
-        # First pass: count what it decompresses to, 1 MB a read (gzip never inflates more than
-        # asked), so a gzip bomb is refused without ever being held in memory.
+        # first pass: count what it inflates to, 1 MB a read, so a bomb is never held in memory
         total = 0
-        # Surface XML (base64 or ASCII numbers) compresses a few times at most; far past that the
-        # file is a bomb, refused after a few hundred MB rather than after gigabytes.
+        # surface XML compresses a few times at most: far past that ratio it is a bomb
         packed = os.path.getsize(path)
         ratio_limit = max(128 << 20, _MAX_RATIO * packed)
         with gzip.open(path, "rb") as fh:

@@ -176,8 +176,6 @@ def write_folder(out, template: Shape, flow, times, *, fmt: str, force=False, in
     vtk = fmt.lower() in VTK_FORMATS
     step = _StepData(template, flow, target) if vtk else None
     paths = [out] + ([out.with_name(out.name + fmt + ".series")] if vtk else [])
-    # GIfTI frames are named as surfaces (<stem>_000.surf.gii): Connectome Workbench takes a .gii for a
-    # surface by that name only, and what rotflow writes is a surface (points and triangles)
     ext = ".surf" + fmt if fmt.lower() in (".gii", ".gii.gz") else fmt
     if vtk and force and paths[1].is_file() and not paths[1].is_symlink() and not index_of(paths[1], out):
         # the user named the folder, not its index: a file of that name rotflow did not write is theirs
@@ -213,8 +211,7 @@ def write_pvd(out, template: Shape, flow, times, *, force=False, inputs=(), prog
     tag_space(mesh, space_of(template))
     tag_provenance(mesh)
     step = _StepData(template, flow, target)
-    # One writer, raw appended binary: no base64, no compression (zlib would cost ~40x the writing
-    # itself on large meshes); ParaView and VTK read it as any .vtp.
+    # raw appended binary, uncompressed: zlib would cost ~40x the writing on large meshes
     writer = vtkXMLPolyDataWriter()
     writer.SetInputData(mesh)
     writer.SetDataModeToAppended()
@@ -238,8 +235,7 @@ def write_pvd(out, template: Shape, flow, times, *, force=False, inputs=(), prog
             for key, arr in step(t, pts).items():
                 mesh.point_data[key] = arr
             mesh.Modified()
-            # VTK's own file output crashes on a full disk: write its bytes through Python instead,
-            # which reports ENOSPC / EFBIG as an error.
+            # through Python: VTK's own file output crashes on a full disk
             if not writer.Write():
                 raise OSError(f"{tmp_dir / name}: VTK could not write the file")
             data = writer.GetOutputString()  # bytes, or text in ASCII mode

@@ -114,8 +114,7 @@ def _polydata(pv, points, dirs, lengths, cells=None, lines=None):
     mesh = pv.PolyData(np.array(points, dtype=np.float64), faces=cells, lines=lines)
     mesh.point_data["spokeDirection"] = np.array(dirs, dtype=np.float64)
     mesh.point_data["spokeLength"] = np.array(lengths, dtype=np.float64)
-    # the active attributes of Slicer's files (<PointData Scalars="spokeLength" Vectors="spokeDirection">):
-    # pyvista would otherwise make the first array the active scalars and set no vectors
+    # the active attributes of Slicer's files (pyvista would make the first array the scalars, no vectors)
     mesh.point_data.active_scalars_name = "spokeLength"
     mesh.point_data.active_vectors_name = "spokeDirection"
     return mesh
@@ -129,8 +128,6 @@ def write_legacy(path, model: MedialModel, *, binary: bool = True) -> None:
     a, b = model.grid
     meta = model.meta if model.meta.get("format") == "legacy" else {}
     if model.layout == "radial":
-        # a radial model is read back from the point counts, which its header's numbers must not
-        # give: only the numbers a legacy radial file came with are known to be what its writer wrote
         try:
             a, b = int(meta.get("nRows")), int(meta.get("nCols"))
         except (TypeError, ValueError):

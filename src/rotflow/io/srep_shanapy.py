@@ -144,8 +144,7 @@ def write_shanapy(path, model: MedialModel, *, binary: bool | None = None, point
     cells = np.c_[np.full(n, 2), np.arange(2 * n).reshape(-1, 2)].ravel()
     save_polydata(pv.PolyData(pts.astype(dtype), lines=cells), Path(path), binary=binary)
     if as_read and not (binary and dtype == np.float64):
-        # VTK writes float32 ascii to 6 digits, float64 ascii to 11: keep the file's form only when
-        # that loses nothing (a model read and written back), else write exact binary float64
+        # VTK writes float32 ascii to 6 digits, float64 to 11: the file's form only when it loses nothing
         from .vtk import load_polydata
 
         got = np.asarray(load_polydata(Path(path)).points, dtype=np.float64)
@@ -153,5 +152,4 @@ def write_shanapy(path, model: MedialModel, *, binary: bool | None = None, point
             save_polydata(pv.PolyData(pts, lines=cells), Path(path), binary=True)
 
 
-# A .vtk is a mesh unless its content is an s-rep: is_shanapy_srep decides (see rotflow.io.formats.find).
 register(Format("shanapy", "medial", (".vtk",), read_shanapy, write_shanapy, ("pyvista",), ("pyvista",), sniff=is_shanapy_srep))

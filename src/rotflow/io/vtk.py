@@ -25,9 +25,7 @@ from .shape import Shape, ShapeFileError
 
 __all__: list[str] = []
 
-# 3D Slicer's coordinate tag (vtkMRMLModelStorageNode): "SPACE=RAS" or "SPACE=LPS" in a legacy
-# file's header line, a string array "SPACE" in the field data of a .vtp. Without it Slicer takes
-# the file as LPS (its default since 4.11) and shows an RAS mesh mirrored.
+# 3D Slicer's coordinate tag: "SPACE=..." in a legacy header line, field data "SPACE" in a .vtp (else LPS).
 SPACES = ("RAS", "LPS")
 _HEADER_SPACE = re.compile(rb"SPACE=(RAS|LPS)")
 
@@ -106,7 +104,6 @@ def _triangles(mesh, path) -> np.ndarray | None:
         return np.asarray(faces, dtype=np.int64).reshape(-1, 3)
     if np.any(sizes < 3):
         raise ShapeFileError(path, "has polygons with fewer than 3 vertices")
-    # Fan triangulation of each polygon: adds no vertex and keeps the vertex order.
     tris = [np.c_[np.full(len(f) - 2, f[0]), f[1:-1], f[2:]] for f in faces]
     return np.concatenate(tris).astype(np.int64)
 
@@ -345,8 +342,7 @@ def write_vtk(path, shape: Shape, *, binary: bool | None = None) -> None:
 
 # --- header checks, run by load_polydata before VTK allocates ---------------------------------------
 
-# Bytes per value of each legacy VTK data type as VTK reads binary files on this machine, and the
-# name users know it by. A type VTK does not know counts as 1 byte: VTK refuses it anyway.
+# Bytes per value of each legacy VTK type as VTK reads it here, and its name (an unknown type: 1; VTK refuses it).
 _LEGACY_TYPES = {
     "bit": (0.125, "bits"),
     "char": (1, "int8"),
@@ -373,9 +369,8 @@ _CELL_NOUNS = {
     "TRIANGLE_STRIPS": "triangle strips",
     "CELLS": "cells",
 }
-# A line that starts with a word: every declaration does, and no ASCII number does. The words are
-# told apart in Python; binary blobs rarely hold such a line, and a false match only refuses a file
-# when the size it implies exceeds the file.
+# A line that starts with a word, as every declaration does and no number; a false match in binary data
+# only refuses a file whose implied size exceeds it.
 _LEGACY_LINE = re.compile(rb"\n[ \t]*([^\s\d.+-][^ \t\r\n]{0,255})[ \t]+([^\r\n]{1,512})")
 _FIELD_ARRAY = re.compile(r"(\d+)\s+(\d+)\s+([A-Za-z_]\w*)\s*$", re.ASCII)  # "name ncomp ntuples type"
 
@@ -506,8 +501,7 @@ def check_legacy(path, size: int) -> None:
             raise ShapeFileError(path, f"declares '{shown}'; rotflow reads legacy VTK files of versions 1.0 to 5.1")
         binary = head[2].strip().upper().startswith(b"BINARY")
         total = 0
-        # every declaration line bounds the data before it: ASCII blocks are counted token by token
-        # (VTK fills a truncated ASCII block with whatever memory held, and says nothing)
+        # ASCII blocks are counted token by token: VTK fills a short one with whatever memory held
         bounds = [m.start() for m in _LEGACY_LINE.finditer(mm)] + [size]
         for declared, values, vtype, cap, at in _legacy_blocks(path, mm, int(version.group(1)) >= 5):
             if values:
@@ -653,6 +647,5 @@ def _xml_declared(section: str, tuples: int, comps: int, name: str) -> str:
     return f"{kind} array '{name}' of {tuples} x {comps} values"
 
 
-# load_polydata runs check_legacy or check_xml itself (s-rep spoke files go through it too).
 register(Format("vtk", "shape", (".vtk", ".vtp"), read_vtk, write_vtk, ("pyvista",), ("pyvista",), ("binary", "ascii"),
                 holds=("mesh", "curve", "points")))
