@@ -236,6 +236,13 @@ def read_image(path, *, labels: bool = False, need=None) -> Image:
     return Image(data, affine, img.header, name)
 
 
+def _space(space) -> str:
+    s = str(space).lower()
+    if s not in SPACES:
+        raise ValueError(f"space: expected 'ras' or 'lps', got {space!r}")
+    return s
+
+
 def world_affine(affine, space: str = "ras") -> np.ndarray:
     """The voxel -> world affine in the shapes' coordinates (``diag(-1, -1, 1, 1) @ affine`` for LPS).
 
@@ -252,9 +259,7 @@ def world_affine(affine, space: str = "ras") -> np.ndarray:
     >>> world_affine(np.eye(4), "lps")[:3, :3].diagonal().tolist()
     [-1.0, -1.0, 1.0]
     """
-    s = str(space).lower()
-    if s not in SPACES:
-        raise ValueError(f"space: expected 'ras' or 'lps', got {space!r}")
+    s = _space(space)
     a = np.asarray(affine, dtype=np.float64)
     return a.copy() if s == "ras" else LPS_FROM_RAS @ a
 
@@ -476,9 +481,7 @@ def displacement_image(displacement, affine, *, space: str = "ras", header=None,
         raise ValueError(f"a displacement field is (X, Y, Z, 3), got shape {d.shape}")
     if not np.isfinite(d).all():
         raise ValueError("the displacement field holds NaN or infinite values")
-    s = str(space).lower()
-    if s not in SPACES:
-        raise ValueError(f"space: expected 'ras' or 'lps', got {space!r}")
+    s = _space(space)
     a = np.asarray(affine, dtype=np.float64)
     m = a[:3, :3]
     zooms = np.linalg.norm(m, axis=0)
@@ -538,11 +541,8 @@ def write_displacement(path, displacement, affine, *, space: str = "ras", header
 def _save(img, path: Path, suffix: str) -> None:
     """nibabel's save to a name whose suffix may not be nibabel's (a temporary ``...partial-PID.gz``)."""
     nib = _nib()
-    if suffix == ".nii.gz":
-        with open(path, "wb") as raw, gzip.GzipFile(fileobj=raw, mode="wb", compresslevel=COMPRESSLEVEL, mtime=0) as f:
-            img.to_file_map({"image": nib.FileHolder(fileobj=f), "header": nib.FileHolder(fileobj=f)})
-    else:
-        with open(path, "wb") as f:
+    with open(path, "wb") as raw:
+        with gzip.GzipFile(fileobj=raw, mode="wb", compresslevel=COMPRESSLEVEL, mtime=0) if suffix == ".nii.gz" else raw as f:
             img.to_file_map({"image": nib.FileHolder(fileobj=f), "header": nib.FileHolder(fileobj=f)})
 
 

@@ -51,12 +51,10 @@ def _spoke(s, where, path, systems):
 
 
 def read_srep_json(path) -> MedialModel:
-    """Read a Slicer / SlicerSALT ``.srep.json`` (EllipticalSRep) as a radial MedialModel, ``grid =
-    (CrestPoints, Steps + 1)``, each vector converted from its own ``CoordinateSystem`` to RAS. ``meta``
-    keeps the system most vectors were in (``"coordinate_system"``, written back) and the ``Display``.
-    Merge-conflict markers, invalid JSON or anything that breaks the EllipticalSRep's form (counts,
-    sizes, spokes, CrestSpokes at the last step only, vectors of 3 finite numbers in LPS or RAS, zero-
-    length spokes) are a ShapeFileError naming the place (``Skeleton[l][s].UpSpoke``)."""
+    """Read a ``.srep.json`` as a radial MedialModel ``(CrestPoints, Steps + 1)``, every vector converted to RAS;
+    ``meta`` keeps the system most vectors were in and the ``Display``; a breach of the form is a
+    ShapeFileError naming its place (``Skeleton[l][s].UpSpoke``).
+    """
     p = Path(path)
     text = refuse_merge_markers(p)
     try:
