@@ -284,10 +284,7 @@ def _remove_stale(final: Path) -> None:
         return
     for name in names:
         t = final.parent / name
-        if t.is_dir() and not t.is_symlink():
-            if (t / MARKER).is_file():  # ours: atomic_paths marks a temporary folder first; else the user's
-                shutil.rmtree(t, ignore_errors=True)
-        else:
+        if not t.is_dir() or t.is_symlink() or (t / MARKER).is_file():  # an unmarked folder is the user's
             _remove(t)
 
 
