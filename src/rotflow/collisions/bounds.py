@@ -1,9 +1,7 @@
 """Closed-form bounds ``(V, M)`` on each vertex's speed and acceleration, for every flow class.
 
-The detector replaces a path on ``[a, b]`` by its chord, which it strays from by at most
-``M (b - a)^2 / 8``. Straight line: ``M = 0``; rotational flow: ``M = r theta^2`` (centripetal, with
-``r = |w| / (2 |sin(theta / 2)|)``); aligned, key-frame and medial flows: product-rule bounds
-(docs/collisions.md). A flow class of one's own can provide ``motion_bounds()`` returning ``(V, M)``.
+A chord on ``[a, b]`` strays from the path by at most ``M (b - a)^2 / 8``; straight line ``M = 0``, rotational
+flow ``M = r theta^2``, aligned, key-frame and medial flows product-rule bounds (docs/collisions.md).
 """
 
 from __future__ import annotations
@@ -48,14 +46,12 @@ def motion_bounds(flow) -> tuple[np.ndarray, np.ndarray]:
     Parameters
     ----------
     flow : RotationalFlow, StraightFlow, AlignedFlow, KeyframeFlow, or any object with a ``motion_bounds()`` method
-        The flow whose vertex paths are bounded. An object's own ``motion_bounds()`` is used
-        first, whatever its class (the medial flows have one).
+        The flow whose vertex paths are bounded (an object's own ``motion_bounds()`` comes first).
 
     Returns
     -------
     V, M : ndarray, shape (n,)
-        Per vertex, bounds valid at every t in [0, 1] (formulas in the module docstring); for a
-        rotational or straight flow they are the exact, constant speed and acceleration.
+        Per vertex bounds valid at every t (exact and constant for rotational and straight flows).
 
     Raises
     ------
@@ -64,8 +60,6 @@ def motion_bounds(flow) -> tuple[np.ndarray, np.ndarray]:
 
     Examples
     --------
-    A quarter turn on the unit circle: speed pi/2, centripetal acceleration (pi/2)^2.
-
     >>> import numpy as np
     >>> from rotflow import RotationalFlow, so2
     >>> flow = RotationalFlow([[1.0, 0.0]], np.eye(2), [[0.0, 1.0]], so2.matrix_from_angle(np.pi / 2))
@@ -101,13 +95,7 @@ def breakpoints(flow) -> np.ndarray:
     Parameters
     ----------
     flow : flow
-        A flow with a ``times`` attribute (key-frame flows: their key times), or with a
-        ``breakpoints()`` method; any other flow has none.
-
-    Returns
-    -------
-    ndarray, shape (k,)
-        The key times strictly inside (0, 1), in the flow's order; empty for a smooth flow.
+        A flow with ``times`` (key-frame flows) or a ``breakpoints()`` method; any other flow has none.
 
     Examples
     --------

@@ -1,12 +1,9 @@
 """Exact collision detection along a flow's whole path, t in (0, 1) (the method: docs/collisions.md).
 
-The time line is cut into chords (never across a key time); on each, every point may stray
-``M (b - a)^2 / 8`` from its chord; swept boxes on a hash grid give candidate pairs, conservative
-advancement clears them or flags the earliest time they may come within ``tol``, and flagged pairs are
-refined on ever shorter chords. Nothing is sampled. Pairs already meeting in S[0] are reported apart
-(``in_source``) and left out of the verdict; those of S[1] count (every path to S[1] makes them).
-Contacts sought: vertex-face and edge-edge between non-adjacent triangles, a triangle's vertex on its
-opposite edge; vertex-edge (2D curves), edge-edge (3D segments); two points of a point set meeting.
+The time line is cut into chords (never across a key time), each point within ``M (b - a)^2 / 8`` of its chord;
+swept boxes on a hash grid give candidate pairs, conservative advancement clears them or flags the earliest time
+they may come within ``tol``, flagged pairs are refined on shorter chords. Pairs meeting in S[0] are reported apart
+(``in_source``) and left out of the verdict; those of S[1] count.
 """
 
 from __future__ import annotations
@@ -36,15 +33,13 @@ class Contact:
     time : float
         When they meet, in (0, 1], to the detector's ``time_tol``.
     kind : str
-        "vertex-face", "edge-edge", "vertex-edge", "vertex-vertex", or "degenerate" (a triangle's
-        vertex on its opposite edge).
+        "vertex-face", "edge-edge", "vertex-edge", "vertex-vertex", or "degenerate" (a vertex on its triangle's opposite edge).
     first, second : tuple of int
-        The two elements as vertex indices (a vertex, a segment or a triangle).
+        The two elements as vertex indices.
     point : ndarray, shape (3,)
-        Midpoint of their closest points at ``time``, in the flow's own coordinates (2D shapes
-        lifted to z = 0).
+        Midpoint of their closest points at ``time``, in the flow's coordinates (2D lifted to z = 0).
     distance : float
-        Distance between the closest points at ``time`` (at most the detector's ``tol``, about).
+        Distance between the closest points at ``time``.
 
     Examples
     --------
@@ -69,10 +64,6 @@ class Contact:
         dim : int
             How many coordinates of ``point`` to keep (2 for a planar shape).
 
-        Returns
-        -------
-        dict
-
         Examples
         --------
         >>> import numpy as np
@@ -94,16 +85,13 @@ class CollisionReport:
     first_collision : float or None
         t* of the first contact.
     contacts : list of Contact
-        The contacts at t* (or, with ``all_contacts=True``, each colliding pair's first contact).
+        The contacts at t* (with ``all_contacts=True``, each colliding pair's first contact).
     in_source, in_target : list of (tuple, tuple)
-        Element pairs (triangles, segments or points, as vertex indices) already touching or crossing
-        in S[0] and S[1].
+        Element pairs already touching or crossing in S[0] and S[1].
     stats : dict
-        Chords, candidate pairs, refinements, tolerances: ``chords`` (chords checked), ``retries``
-        (chords halved before checking), ``flagged`` (pairs the chords could not clear),
-        ``evaluations`` (position evaluations), ``tol`` and ``time_tol`` (as used).
+        ``chords``, ``retries``, ``flagged``, ``evaluations``, ``tol`` and ``time_tol``.
     dim : int
-        The shape's own dimension (2 or 3), for :meth:`to_dict`'s contact points.
+        The shape's own dimension, for :meth:`to_dict`'s contact points.
 
     Examples
     --------
@@ -124,19 +112,12 @@ class CollisionReport:
     dim: int = 3
 
     def to_dict(self, max_contacts: int = 100) -> dict:
-        """A JSON-ready summary (at most ``max_contacts`` contacts listed; counts are exact).
+        """A JSON-ready summary (at most ``max_contacts`` contacts listed; ``n_contacts`` counts them all).
 
         Parameters
         ----------
         max_contacts : int
-            How many contacts to list under ``contacts``; ``n_contacts`` counts them all.
-
-        Returns
-        -------
-        dict
-            ``collision_free``, ``first_collision``, ``contacts`` (:meth:`Contact.to_dict` each),
-            ``n_contacts``, ``in_source`` and ``in_target`` (counts of pairs), then the
-            :attr:`stats` entries.
+            How many contacts to list under ``contacts``.
 
         Examples
         --------
@@ -251,28 +232,16 @@ def _typical_length(traj: Trajectory, x: np.ndarray) -> float:
 
 
 def static_contacts(traj: Trajectory, x: np.ndarray, tol: float) -> list:
-    """Element pairs touching (within ``tol``) or crossing at positions x: list of (tuple, tuple).
-
-    Touching: every kind of pair the path is checked for (so a vertex lying on its curve's opposite
-    segment, or on a triangle, counts); crossing: an edge through a triangle, two segments across.
-
-    Elements sharing a vertex are never reported (they always touch there).
+    """Element pairs touching (within ``tol``) or crossing at positions x, sorted; pairs sharing a vertex never count.
 
     Parameters
     ----------
     traj : Trajectory
-        Gives the elements (faces, segments, or a point set) and the dimension; its positions
-        are not used.
+        Gives the elements and the dimension (not the positions).
     x : ndarray of float64, shape (n, 3)
         The positions of all points of ``traj``.
     tol : float
         Distance at which two elements count as touching, in the units of ``x``.
-
-    Returns
-    -------
-    list of (tuple, tuple)
-        Sorted pairs of elements as vertex indices; a triangle crossed by an edge appears as
-        ``(edge, triangle)`` with both sorted.
 
     Examples
     --------
@@ -386,10 +355,7 @@ class _Positions:
 
 
 def _compensation(xa: np.ndarray, xb: np.ndarray, dim: int):
-    """The best affine map from the chord's start to its end, ``(yb, |L^-1 - I|, max |(1-s) I + s L^-1|)``:
-    contacts are unchanged by one invertible affine map of every point at one time, so the chord is
-    checked in coordinates that follow the shape's overall motion (small swept boxes, long chords), at
-    the price of a larger slack; the identity when the map is far from it or fitted to too few points."""
+    """The best affine map from the chord's start to its end, ``(yb, |L^-1 - I|, max |(1-s) I + s L^-1|)``; contacts are unchanged by one affine map of all points, so the chord is checked in coordinates following the shape's motion (the identity when the map is far from it or under-determined)."""
     n = len(xa)
     if n < dim + 2:
         return xb, 0.0, 1.0
@@ -434,14 +400,14 @@ def _refine(g: _Group, pair, lo: float, hi: float, pos: _Positions, accel, tol, 
 def find_collisions(flow, *, faces=None, closed: bool | None = None, segments=None, tol: float | None = None,
                     time_tol: float = TOL.contact_time, all_contacts: bool = False, max_chords: int = 100_000,
                     progress=None) -> CollisionReport:
-    """Find the first time t* in (0, 1) at which the shape touches or passes through itself.
+    """Find the first time t* in (0, 1) at which the shape touches or passes through itself (exact, not sampled).
 
     Parameters
     ----------
-    flow : a flow (rotational, straight, aligned, key-frame, medial, or with ``motion_bounds()``)
-        or a :class:`~rotflow.collisions.trajectory.Trajectory`.
+    flow : a flow (rotational, straight, aligned, key-frame, medial, or with ``motion_bounds()``) or a Trajectory
+        The path to check.
     faces : array_like of int (m, 3), optional
-        Triangles of a 3D mesh (its contacts: non-adjacent triangles meeting, folds, degeneracy).
+        Triangles of a 3D mesh.
     closed : bool, optional
         2D curves: closed unless ``closed=False``.
     segments : array_like of int (s, 2), optional
@@ -451,39 +417,26 @@ def find_collisions(flow, *, faces=None, closed: bool | None = None, segments=No
     time_tol : float
         Accuracy of t*.
     all_contacts : bool
-        Go on past t* and report every colliding pair's first contact (slower after a collision).
+        Go on past t* and report every colliding pair's first contact.
     max_chords : int
         Upper bound on chords per smooth piece of the path.
     progress : callable, optional
-        ``progress(t)`` after each chord (t the time reached).
+        ``progress(t)`` after each chord.
 
     Returns
     -------
     CollisionReport
-        ``collision_free`` and ``first_collision`` (t*), the contacts at t*, the pairs already
-        meeting in S[0] and S[1], and counters.
 
     Raises
     ------
     ValueError
-        If the flow's positions are not finite at t = 0, t = 1 or a time the detector visits, or
-        ``faces`` are given for a 2D shape.
+        Positions not finite, or ``faces`` for a 2D shape.
     TypeError
-        For a flow with no known bound on its paths' curvature (see
-        :func:`~rotflow.collisions.motion_bounds`).
-
-    Notes
-    -----
-    The result is exact up to ``tol`` and ``time_tol``: contacts are found on chords of the path
-    whose deviation from the true path is bounded (module docstring), never by sampling. Contacts
-    between elements already touching in S[0] are left out; those of S[1] are reached at t = 1
-    and count.
+        For a flow with no known bound on its paths' curvature.
 
     Examples
     --------
-    Two points turning on circles about the origin, one by 0.9 pi counter-clockwise, the other by
-    0.9 pi clockwise from the opposite side, meet at t = 1 / 1.8 (an empty segment list makes the
-    two a point set):
+    Two points turning by 0.9 pi in opposite directions meet at t = 1 / 1.8:
 
     >>> import numpy as np
     >>> from rotflow import RotationalFlow, so2

@@ -1,10 +1,8 @@
 """Repair a flow whose path passes the shape through itself, keeping both ends exact (docs/collisions.md).
 
-Around the first contact (a region grown ring by ring), each vertex's rotation ``R_i`` is moved along
-the SO(d) geodesic toward the shape's global rotation ``R_g``: ``exp((1 - lam w_i) log(R_i R_g^T)) R_g``,
-``w_i = 1`` in the region and falling to 0 over as many rings again; the smallest ``lam`` (bisection)
-and region the detector finds collision-free is kept. Fallbacks: the rigidly prealigned flow, then the
-straight line. Positions at t = 0 and t = 1 stay the inputs' exactly.
+Around the first contact (a region grown ring by ring) each vertex's rotation moves along the SO(d) geodesic
+toward the global rotation, ``exp((1 - lam w_i) log(R_i R_g^T)) R_g``; the smallest ``lam`` and region found
+collision-free is kept. Fallbacks: the rigidly prealigned flow, then the straight line.
 """
 
 from __future__ import annotations
@@ -28,7 +26,7 @@ class RepairError(RuntimeError):
     message : str
         What was tried and why it failed.
     report : CollisionReport, optional
-        The detector's verdict on the flow that was to be repaired, kept as ``report``.
+        The detector's verdict on the flow that was to be repaired.
 
     Examples
     --------
@@ -49,8 +47,7 @@ class RepairInfo:
     Attributes
     ----------
     method : str
-        "none" (already collision-free), "local blend", "global blend", "rigid prealignment" or
-        "straight line".
+        "none", "local blend", "global blend", "rigid prealignment" or "straight line".
     blend : float
         The blend ``lam`` toward the global rotation (0 = unchanged, 1 = fully).
     rings : int or None
@@ -62,8 +59,7 @@ class RepairInfo:
     before, after : CollisionReport
         The detector's verdicts on the original and the repaired flow.
     attempts : list of dict
-        Every candidate tried, in order, with its verdict: ``method``, ``rings``, ``blend``,
-        ``collision_free`` and ``first_collision``.
+        Every candidate tried with its verdict (``method``, ``rings``, ``blend``, ``collision_free``, ``first_collision``).
 
     Examples
     --------
@@ -82,14 +78,7 @@ class RepairInfo:
     attempts: list = field(default_factory=list)
 
     def to_dict(self) -> dict:
-        """A JSON-ready summary: the scalar fields, the original's first collision, the number of attempts.
-
-        Returns
-        -------
-        dict
-            ``method``, ``blend``, ``rings``, ``vertices_changed``, ``max_rotation_change_deg``,
-            ``first_collision_before`` (None without a ``before`` report) and ``attempts`` (a
-            count).
+        """A JSON-ready summary: the scalar fields, ``first_collision_before`` and the number of ``attempts``.
 
         Examples
         --------
@@ -138,56 +127,43 @@ def _rings(edges: np.ndarray, n: int, seeds: np.ndarray, k: int) -> np.ndarray:
 
 def repair(flow, *, faces=None, closed: bool | None = None, segments=None, edges=None, report=None,
            max_rings: int | None = None, bisect_steps: int = 4, fallback: bool = True, **detect_options):
-    """A collision-free flow with the same end shapes, as close to ``flow`` as the search finds.
+    """A collision-free flow with the same end shapes (an already free flow returned itself, method "none").
 
     Parameters
     ----------
-    flow : RotationalFlow (as built by :func:`~rotflow.flow_between` or directly), or an AlignedFlow
-        whose inner flow is one
+    flow : RotationalFlow, or an AlignedFlow whose inner flow is one
+        The flow to repair.
     faces : array_like of int (m, 3), optional
-        Triangles of a 3D mesh, as for :func:`~rotflow.collisions.find_collisions`.
+        Triangles of a 3D mesh.
     closed : bool, optional
         2D curves: closed unless ``closed=False``.
     segments : array_like of int (s, 2), optional
-        Segments to check (3D curves; an empty array makes the shape a point set).
+        Segments to check (an empty array makes the shape a point set).
     edges : array_like of int (m, 2), optional
         Neighbour pairs for growing the region; default the mesh's or curve's edges.
     report : CollisionReport, optional
         The detector's verdict on ``flow`` if already computed.
     max_rings : int, optional
-        Largest region tried before blending everywhere (default: until it covers the shape).
+        Largest region tried before blending everywhere.
     bisect_steps : int
         Bisection steps on the blend once a collision-free one is found.
     fallback : bool
         Try the rigidly prealigned flow and the straight line when blending fails.
-
-    Other Parameters
-    ----------------
     **detect_options
         Passed to :func:`~rotflow.collisions.find_collisions` (``tol``, ``time_tol``).
 
     Returns
     -------
     flow
-        Collision-free by the detector; its ``repair_info`` attribute is a :class:`RepairInfo`.
+        Collision-free by the detector, with a ``repair_info`` (:class:`RepairInfo`).
 
     Raises
     ------
     RepairError
-        When no candidate is collision-free (for example when S[0] or S[1] already collides in a
-        way no path avoids), or for a flow class it cannot change.
-
-    Notes
-    -----
-    A flow that is already collision-free is returned itself, with ``repair_info.method ==
-    "none"``. The repaired flow has the same positions at t = 0 and t = 1; its frames at t = 1
-    differ where rotations were blended.
+        When no candidate is collision-free, or for a flow class it cannot change.
 
     Examples
     --------
-    The two points of :func:`~rotflow.collisions.find_collisions`' example, which meet on the way,
-    turned instead as the pair does as a whole:
-
     >>> import numpy as np
     >>> from rotflow import RotationalFlow, so2
     >>> p0 = np.array([[1.0, 0.0], [-1.0, 0.0]])

@@ -16,7 +16,7 @@ __all__ = ["Trajectory", "trajectory_of"]
 
 @dataclass
 class Trajectory:
-    """Points moving over t in [0, 1], with the elements whose contacts are sought.
+    """Points moving over t in [0, 1] (lifted to 3D), with the elements whose contacts are sought.
 
     Attributes
     ----------
@@ -27,24 +27,16 @@ class Trajectory:
     breaks : ndarray
         Times in (0, 1) no chord may span.
     dim : int
-        The shape's own dimension (2 or 3); points are always returned in 3D.
+        The shape's own dimension (2 or 3).
     faces, segments : ndarray of int or None
         Triangles ``(m, 3)`` and segments ``(s, 2)`` over the points.
     labels : dict
-        Names of the point ranges (for reports), e.g. ``{"boundary": (0, 120), "hubs": (120, 170)}``.
+        Names of point ranges for reports, e.g. ``{"boundary": (0, 120), "hubs": (120, 170)}``.
     to_world : callable, optional
-        ``to_world(t, points)``: where points of ``evaluate``'s frame lie in the flow's own space (a
-        prealigned flow is checked in its inner flow's frame; see :func:`trajectory_of`).
-
-    See Also
-    --------
-    trajectory_of : the trajectory of a flow; :func:`~rotflow.collisions.find_collisions` also
-        accepts a trajectory built by hand.
+        ``to_world(t, points)``: points of ``evaluate``'s frame in the flow's own space.
 
     Examples
     --------
-    Two points moving at constant speed on straight lines (no bend, so ``accel`` is 0):
-
     >>> import numpy as np
     >>> from rotflow.collisions import find_collisions
     >>> start, end = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]), np.array([[1.0, 1.0, 0.0], [0.0, 1.0, 0.0]])
@@ -127,34 +119,18 @@ def _medial(flow) -> Trajectory:
 
 
 def trajectory_of(flow, *, faces=None, closed: bool | None = None, segments=None) -> Trajectory:
-    """The :class:`Trajectory` of a flow.
+    """The :class:`Trajectory` of a flow (a medial flow: its implied boundary and spokes; a prealigned flow: its inner flow's).
 
     Parameters
     ----------
-    flow : any rotflow flow (rotational, straight, aligned, key-frame, medial) or one with ``positions(t)`` and ``motion_bounds()``
-        The flow to check. A medial flow becomes its implied boundary (triangles) and spokes
-        (segments), and ignores the other arguments; a prealigned flow becomes its inner flow's
-        trajectory, with ``to_world`` mapping points back.
+    flow : any rotflow flow, or one with ``positions(t)`` and ``motion_bounds()``
+        The flow to check.
     faces : array_like of int (m, 3), optional
-        Triangles of a 3D mesh.
+        Triangles of a 3D mesh (a 2D shape with faces raises ValueError).
     closed : bool, optional
         A 2D shape without faces is a polyline, closed unless ``closed=False``.
     segments : array_like of int (s, 2), optional
-        Segments to check instead (3D curves). With neither ``faces`` nor ``segments``, a 3D
-        shape is a point set.
-
-    Returns
-    -------
-    Trajectory
-        Positions lifted to 3D, the flow's :func:`~rotflow.collisions.motion_bounds`, its
-        break times and the elements.
-
-    Raises
-    ------
-    ValueError
-        If ``faces`` are given for a 2D shape.
-    TypeError
-        For a flow with no known bound on its paths' curvature.
+        Segments to check instead; a 3D shape with neither faces nor segments is a point set.
 
     Examples
     --------
