@@ -1,12 +1,8 @@
-"""``rotflow batch``: many shape pairs on dask.distributed, one task per manifest row.
+"""``rotflow batch``: many shape pairs on dask.distributed, one task per manifest row, every row checked first.
 
-Every row is checked before any work starts (:func:`read_manifest`; docs/cli.md says the rules).
-Each pair runs in a child process of its worker under the row's time limit, so a pair that
-hangs, crashes or exhausts memory is recorded as failed, its temporaries removed, and the batch
-goes on. Beside each output the record ``OUTPUT.metrics.json``
-keeps the pair's metrics and what they were computed from (the content hashes of the inputs, the
-options, the output's own hash): a rerun skips a row only when all of these match.
-"""
+Each pair runs in a child process of its worker under the row's time limit (a hang, crash or exhausted memory is
+a failed row, its temporaries removed); the record ``OUTPUT.metrics.json`` beside each output holds the metrics and
+the hashes of inputs, options and output, and a rerun skips a row only when all match."""
 
 from __future__ import annotations
 
@@ -95,17 +91,8 @@ def _confined(output: str, root: Path, where: str) -> Path:
 
 
 def read_manifest(path, *, output_root=None) -> list[dict]:
-    """The manifest's rows, every one checked; an InputError names the file and line.
-
-    A UTF-8 CSV (a byte-order mark allowed, at most 64 MB) with the columns ``source``, ``target``,
-    ``output`` and optionally ``options``; blank rows are skipped and only the manifest is read.
-    Each row: ``source`` and ``target`` (relative paths taken from the manifest's folder),
-    ``output`` (under ``output_root``, default the manifest's folder), ``options`` (the pipeline's
-    keyword arguments from :data:`BATCH_OPTIONS`, defaults filled in) and ``line``. Refused: an
-    empty cell, extra cells, an option not allowed, an output that is absolute, holds ``..``,
-    leaves the root or is written by another row, an output that would replace an input or the
-    manifest, or hold another row's output.
-    """
+    """The manifest's rows (``source``, ``target``, ``output``, ``options``, ``line``), every one checked by the rules of
+    docs/cli.md; an InputError names the file and line."""
     from ..io import ShapeFileError
     from ..io.limits import regular_file
 
@@ -258,11 +245,8 @@ def _output_is_ours(output: str, record: dict | None) -> bool:
 
 
 def record_state(row: dict) -> tuple[str, dict | None]:
-    """``(state, record)`` of a row from its record ``OUTPUT.metrics.json``: "complete" (the output
-    exists and the record matches its inputs' hashes, its options and the output: skipped on a
-    rerun), "changed" (rotflow's record, but the inputs or options differ or the output is gone:
-    computed again, replacing rotflow's own), "absent" (no record), "foreign" (a record rotflow did
-    not write, or an output that is not the one recorded: replaced only with ``--force``)."""
+    """``(state, record)`` of a row: "complete" (skipped), "changed" (rotflow's record, but inputs, options or output
+    differ: recomputed), "absent" (no record) or "foreign" (not rotflow's: replaced only with ``--force``)."""
     out, mpath = Path(row["output"]), _metrics_path(row["output"])
     record = _read_record(mpath)
     if record is None:
@@ -276,20 +260,23 @@ def record_state(row: dict) -> tuple[str, dict | None]:
     return ("complete" if same and now["source"] is not None and now["target"] is not None else "changed"), record
 
 
+def _result(row: dict, **fields) -> dict:
+    return {"source": row["source"], "target": row["target"], "output": row["output"], "status": "ok", "error": "", **fields}
+
+
 def _one_line(exc: BaseException) -> str:
     return " ".join(str(exc).split()) or type(exc).__name__
 
 
 def pair_job(row: dict, force: bool = False, replace: bool | None = None) -> dict:
-    """Interpolate and compare one pair in this process, writing its output and record; never raises
-    an Exception (a failure is the result's status). ``force`` replaces any existing output and
-    record; ``replace`` (default ``force``) only rotflow's own, as :func:`record_state` found them."""
+    """Interpolate and compare one pair here, writing its output and record; a failure is the result's status, never
+    raised. ``force`` replaces any existing output and record, ``replace`` (default ``force``) only rotflow's own."""
     from . import pair as pipeline
     from .outputs import interpolate
     from ..io import atomic_paths, check_output
 
     replace = force if replace is None else (force or replace)
-    out = {"source": row["source"], "target": row["target"], "output": row["output"], "status": "ok", "error": ""}
+    out = _result(row)
     try:
         opts = dict(row.get("options") or {})
         mpath = _metrics_path(row["output"])
@@ -315,8 +302,7 @@ def pair_job(row: dict, force: bool = False, replace: bool | None = None) -> dic
 
 
 def serve() -> None:
-    """The worker's pair process: one JSON task per line on stdin, its result as one JSON line on
-    stdout (fd 1 itself goes to /dev/null, so a third-party print cannot corrupt the results)."""
+    """The worker's pair process: JSON tasks on stdin, results on a copy of stdout (fd 1 itself to /dev/null)."""
     from .._process import quiet_process, terminate_on_signals
 
     results = os.fdopen(os.dup(1), "w")
@@ -348,11 +334,8 @@ _child = {"proc": None, "lock": threading.Lock()}  # this worker's pair process,
 
 
 def _run_child(row: dict, force: bool, timeout: float, command: str | None = None, replace: bool = False) -> dict:
-    """Run one pair in this worker's pair process (:func:`serve`, started first if need be), ended
-    after ``timeout`` seconds or when it crashes: the temporaries it left are removed, a
-    TimeoutError or RuntimeError says why, and the next pair starts a new process. The process is
-    reused because a fresh one spends seconds loading numba's kernels and VTK, longer than a pair
-    of small meshes takes (docs/cli.md, batch)."""
+    """Run one pair in this worker's reused pair process (:func:`serve`: a fresh one spends seconds importing), ended
+    after ``timeout`` or a crash with its temporaries removed and a TimeoutError or RuntimeError raised."""
     task = json.dumps({"row": row, "force": force, "command": command or provenance.command(), "replace": replace})
     with _child["lock"]:
         proc = _child["proc"]
@@ -392,13 +375,10 @@ def _clean_after_kill(output: str) -> None:
 
 
 def run_pair(row: dict, force: bool = False, timeout: float = DEFAULT_TIMEOUT, command: str | None = None) -> dict:
-    """One row as a dask task: its recorded metrics if it is complete (:func:`record_state`), else
-    the result of running it (:func:`rotflow.cli.outputs.interpolate`, :func:`rotflow.cli.pair.compare`) in the worker's pair process (:func:`_run_child`); ``command`` is the
-    batch's command line, which the pair's files record. The result holds ``source``, ``target``,
-    ``output``, ``status`` ("ok", "failed", "timed out", "skipped (complete)"), ``error`` (one
-    line), ``seconds`` and the metrics of :data:`SUMMARY_FIELDS`; a failing pair never raises."""
+    """One row as a dask task: its recorded metrics if complete, else run in the worker's pair process; the result
+    (``status`` "ok", "failed", "timed out" or "skipped (complete)") holds :data:`SUMMARY_FIELDS`; it never raises."""
     start = time.perf_counter()
-    out = {"source": row["source"], "target": row["target"], "output": row["output"], "status": "ok", "error": ""}
+    out = _result(row)
     try:
         state, record = ("absent", None) if force else record_state(row)
         if state == "complete":
@@ -414,19 +394,15 @@ def run_pair(row: dict, force: bool = False, timeout: float = DEFAULT_TIMEOUT, c
 
 def run_batch(rows: list[dict], *, workers: int = 2, scheduler: str | None = None, force: bool = False,
               timeout: float = DEFAULT_TIMEOUT, progress: bool = False) -> list[dict]:
-    """Run every row as one :func:`run_pair` task on dask.distributed (a local cluster of ``workers``
-    one-thread processes, or the running ``scheduler``) and return the results in manifest order;
-    a worker that dies is a failed pair. ``progress`` shows a tqdm bar of the pairs."""
+    """Run every row as a :func:`run_pair` task on dask (a local cluster or ``scheduler``); results in manifest order."""
     with dask_client(workers, scheduler, "rotflow batch") as (client, distributed):
         return _run_rows(client, distributed, rows, force, timeout, progress)
 
 
 @contextmanager
 def dask_client(workers: int = 2, scheduler=None, what: str = "rotflow batch"):
-    """``(client, distributed)`` of a running scheduler, or of a local cluster of ``workers`` processes
-    started and closed here; SIGINT is ignored while it starts (the workers inherit that), so that
-    Ctrl-C is the caller's and the workers end with the cluster instead of printing tracebacks.
-    ImportError names the extra when dask.distributed is missing."""
+    """``(client, distributed)`` of ``scheduler`` or of a local cluster started here, SIGINT ignored while it starts (the
+    workers inherit that, so Ctrl-C is the caller's); ImportError names the extra when dask.distributed is missing."""
     from .._optional import require
 
     distributed = require("distributed", what)
@@ -469,8 +445,7 @@ def _run_rows(client, distributed, rows, force, timeout, progress) -> list[dict]
         try:
             results[i] = fut.result()
         except Exception as exc:  # the worker itself died: record it, go on
-            results[i] = {"source": rows[i]["source"], "target": rows[i]["target"], "output": rows[i]["output"],
-                          "status": "failed", "error": f"worker failure: {_one_line(exc)}", "seconds": 0.0}
+            results[i] = _result(rows[i], status="failed", error=f"worker failure: {_one_line(exc)}", seconds=0.0)
         if bar is not None:
             bar.update(1)
     if bar is not None:

@@ -128,12 +128,8 @@ def parse_weights(text, k: int) -> np.ndarray:
     return w
 
 
-# -- loading ---------------------------------------------------------------------------------------
-
 def load_cohort(paths, *, open_curves: bool = False, max_vertices: int | None = None, at_least: int = 1) -> Cohort:
-    """Read the members and check that they correspond; a member that does not is named by its file. The
-    members are then in one coordinate space (:func:`rotflow.io.space.common_space`: a member tagged
-    otherwise than the first tagged one is converted to its space)."""
+    """Read the members, check that they correspond (naming the file that does not) and bring them into one space."""
     from ..io.medial import is_medial_path, medial_files, medial_format, read_medial
     from ..io.space import common_space
     from .pair import _read, check_pair
@@ -197,12 +193,9 @@ def _check_align(align: str) -> None:
 
 def _cohort_mean(cohort: Cohort, align: str, weights=None):
     """The rotational-flow mean (ShapeMean or MedialMean) of the cohort."""
-    from ..stats import mean_medial, mean_shape
-
-    import re
     import warnings
 
-    from ..stats import UniquenessWarning
+    from ..stats import UniquenessWarning, mean_medial, mean_shape
 
     stage = begin(f"computing the mean of {plural(len(cohort.paths), 'member')}", f"computed the mean of {plural(len(cohort.paths), 'member')}")
     try:
@@ -229,8 +222,6 @@ def _cohort_mean(cohort: Cohort, align: str, weights=None):
     return result
 
 
-# -- writing members' files ------------------------------------------------------------------------
-
 def _medial_out_format(path) -> str | None:
     name = Path(path).name.lower()
     for fmt in (".srep.json", ".m3d", ".xml", ".vtk"):
@@ -250,8 +241,7 @@ def _member_format(cohort: Cohort) -> str:
 
 
 def _write_member(path: Path, cohort: Cohort, result, *, force=False, inputs=(), atomic: bool = True) -> None:
-    """Write one result shape like the members: a mesh keeping the first member's faces and metadata,
-    or a medial model. ``result`` is ``points`` (n, d) or a MedialModel."""
+    """Write one result (points, or a MedialModel) like the members: a mesh keeps the first member's faces and metadata."""
     from ..io import write_shape
 
     if cohort.kind == "medial":
@@ -285,8 +275,6 @@ def _check_mean_output(cohort: Cohort, out: Path) -> None:
         raise InputError(f"{out}: a {fmt} file holds points only; the mean of meshes keeps their faces (use a mesh format)")
 
 
-# -- mean ------------------------------------------------------------------------------------------
-
 def mean(paths, output, *, align: str = "rigid", weights=None, force: bool = False, open_curves: bool = False,
          max_vertices: int | None = None) -> dict:
     """``rotflow mean``: the rotational-flow mean of the members, written in their format."""
@@ -303,12 +291,9 @@ def mean(paths, output, *, align: str = "rigid", weights=None, force: bool = Fal
     _require_writer(out, cohort)
     result = _cohort_mean(cohort, align, w)
     begin(f"writing {out}", f"wrote {out}")
-    if cohort.kind == "medial":
-        _write_member(out, cohort, result.model, force=force, inputs=cohort.inputs)
-        n = result.model.n_atoms
-    else:
-        _write_member(out, cohort, result.points, force=force, inputs=cohort.inputs)
-        n = len(result.points)
+    shape = result.model if cohort.kind == "medial" else result.points
+    _write_member(out, cohort, shape, force=force, inputs=cohort.inputs)
+    n = shape.n_atoms if cohort.kind == "medial" else len(shape)
     return {"output": str(out), "members": len(cohort.paths), "kind": cohort.kind, "vertices": n, "align": align,
             "iterations": int(result.iterations)}
 
@@ -322,8 +307,6 @@ def _require_writer(out: Path, cohort: Cohort) -> None:
     else:
         require_for_output(out, "", format_of(out))
 
-
-# -- distances -------------------------------------------------------------------------------------
 
 def _aligned_onto(a, b, align: str, medial: bool):
     """``b`` moved onto ``a`` by the prealignment (as flow_between moves TARGET onto SOURCE)."""
@@ -365,9 +348,7 @@ def distance_row(members, i: int, *, kind: str, faces=None, closed=None, align: 
 
 
 def classical_mds(distance, dims: int = 2) -> tuple[np.ndarray, np.ndarray]:
-    """Classical (Torgerson) multidimensional scaling of a distance matrix. ``B = -J D^2 J / 2`` (``J`` the
-    centring matrix); the coordinates are the top eigenvectors scaled by the square roots of their
-    eigenvalues (negative ones, where the distances are not Euclidean, count as zero)."""
+    """Classical (Torgerson) MDS: the top eigenvectors of ``-J D^2 J / 2`` scaled by their eigenvalues' roots (negative as 0)."""
     d = np.asarray(distance, dtype=np.float64)
     k = len(d)
     j = np.eye(k) - 1.0 / k
@@ -485,32 +466,24 @@ def distances(paths, output, *, align: str = "rigid", workers: int | None = None
     coords, values = classical_mds(d)
     with atomic_paths(*outs, force=force, inputs=cohort.inputs + inputs[len(cohort.paths):],
                       folders=[False] * 3, companions=[False, True, True]) as (t_csv, t_png, t_emb):
-        with open(t_csv, "w", newline="", encoding="utf-8") as f:
-            w = csv.writer(f)
-            w.writerow(["member"] + cohort.names)
-            for name, row in zip(cohort.names, d):
-                w.writerow([name] + [repr(float(v)) for v in row])
-        _heatmap(t_png, d, cohort.names, rho, align, member_group)
-        _embedding(t_emb, coords, values, cohort.names, member_group)
+        from ..plot.drawing import save_figure
+        from ..plot.figures import figure_distances, figure_embedding
+
+        _write_table(t_csv, ["member"] + cohort.names, cohort.names, d)
+        save_figure(figure_distances(d, cohort.names, rho=rho, align=align, groups=member_group), t_png)
+        save_figure(figure_embedding(coords, values, cohort.names, groups=member_group), t_emb)
     return {"outputs": [str(o) for o in outs], "members": len(cohort.paths), "names": cohort.names, "rho": rho,
             "matrix": d, "triangle": triangle_failures(d), "kind": cohort.kind, "groups": member_group}
 
 
-def _heatmap(path, d, names, rho, align, groups=None) -> None:
-    from ..plot.drawing import save_figure
-    from ..plot.figures import figure_distances
+def _write_table(path, header, names, rows) -> None:
+    """A CSV of a header and one row per name, numbers as ``repr`` (every digit kept)."""
+    with open(path, "w", newline="", encoding="utf-8") as f:
+        w = csv.writer(f)
+        w.writerow(header)
+        for name, row in zip(names, rows):
+            w.writerow([name] + [repr(float(v)) for v in row])
 
-    save_figure(figure_distances(d, names, rho=rho, align=align, groups=groups), path)
-
-
-def _embedding(path, coords, values, names, groups=None) -> None:
-    from ..plot.drawing import save_figure
-    from ..plot.figures import figure_embedding
-
-    save_figure(figure_embedding(coords, values, names, groups=groups), path)
-
-
-# -- modes -----------------------------------------------------------------------------------------
 
 def _mode_name(j: int, c: float) -> str:
     return f"mode{j + 1}_{int(c):+d}sd"
@@ -521,26 +494,17 @@ def _mode_name(j: int, c: float) -> str:
 _MEDIAL_SMOOTHING = 1
 
 
-def _shape_points(cohort: Cohort, result):
-    """Points drawn for a result shape: the points, or a medial model's smooth implied boundary."""
+def _drawn(cohort: Cohort, result, part: int):
+    """What is drawn of a result shape, ``part`` 0 its points and 1 its faces (a medial model's smooth boundary)."""
     if cohort.kind != "medial":
-        return result
+        return (result, cohort.shapes[0].faces)[part]
     from ..medial.boundary import boundary_mesh, smooth_boundary
 
-    return smooth_boundary(result, _MEDIAL_SMOOTHING, faces=boundary_mesh(result)[1])[0]
-
-
-def _drawn_faces(cohort: Cohort, mean_result):
-    if cohort.kind != "medial":
-        return cohort.shapes[0].faces
-    from ..medial.boundary import boundary_mesh, smooth_boundary
-
-    return smooth_boundary(mean_result.model, _MEDIAL_SMOOTHING, faces=boundary_mesh(mean_result.model)[1])[1]
+    return smooth_boundary(result, _MEDIAL_SMOOTHING, faces=boundary_mesh(result)[1])[part]
 
 
 def _fringe(cohort: Cohort, result, modes_, n_modes: int):
-    """The fringe maps as point data: per mode the path length of each point to +1 SD, per member
-    the path length of each point from the mean (the helix lengths of the flows from the mean)."""
+    """The fringe maps as point data: each point's path length to +1 SD of each mode, and from the mean to each member."""
     from ..io import Shape
     from ..stats import mode_shape, path_lengths
 
@@ -613,26 +577,22 @@ def modes(paths, output, *, n_modes: int | None = None, align: str = "rigid", fo
         for j in range(n_modes):
             for c in MODE_SDS:
                 member_file(_mode_name(j, c), mode_shape(result, all_modes, j, float(c))[0])
-        cumulative = np.cumsum(all_modes.explained)
-        with open(tmp / "modes.csv", "w", newline="", encoding="utf-8") as f:
-            w = csv.writer(f)
-            w.writerow(["mode", "sd", "explained", "cumulative"])
-            for j in range(available):
-                w.writerow([j + 1, repr(float(all_modes.sd[j])), repr(float(all_modes.explained[j])), repr(float(cumulative[j]))])
-        with open(tmp / "scores.csv", "w", newline="", encoding="utf-8") as f:
-            w = csv.writer(f)
-            w.writerow(["member"] + [f"mode{j + 1}" for j in range(available)])
-            for name, row in zip(cohort.names, all_modes.scores):
-                w.writerow([name] + [repr(float(v)) for v in row])
+        table = np.c_[all_modes.sd[:available], all_modes.explained[:available], np.cumsum(all_modes.explained)[:available]]
+        _write_table(tmp / "modes.csv", ["mode", "sd", "explained", "cumulative"], range(1, available + 1), table)
+        _write_table(tmp / "scores.csv", ["member"] + [f"mode{j + 1}" for j in range(available)], cohort.names, all_modes.scores)
         files += ["modes.csv", "scores.csv"]
         write_shape(tmp / "fringe.vtp", _fringe(cohort, result, all_modes, n_modes))
         files.append("fringe.vtp")
-        _explained_figure(tmp / "explained.png", all_modes, len(cohort.paths), shown_modes(all_modes.explained, n_modes))
+        from ..plot.drawing import save_figure
+        from ..plot.figures import figure_explained
+
+        save_figure(figure_explained(all_modes.explained, len(cohort.paths), shown=shown_modes(all_modes.explained, n_modes),
+                                     share=SHOWN_SHARE), tmp / "explained.png")
         files.append("explained.png")
         drawable = cohort.kind in ("mesh", "curve", "medial")
-        faces = _drawn_faces(cohort, result) if drawable or cohort.kind == "points" else None
+        faces = _drawn(cohort, result.model if cohort.kind == "medial" else None, 1)
         closed = cohort.shapes[0].closed if cohort.kind == "curve" else True
-        along = lambda sds: np.stack([_shape_points(cohort, mode_shape(result, all_modes, 0, float(c))[0])  # noqa: E731
+        along = lambda sds: np.stack([_drawn(cohort, mode_shape(result, all_modes, 0, float(c))[0], 0)  # noqa: E731
                                       for c in sds])
         if drawable:
             from ..plot import figures as plots
@@ -656,21 +616,11 @@ def modes(paths, output, *, n_modes: int | None = None, align: str = "rigid", fo
 
 
 def shown_modes(explained, at_least: int = 1, share: float = SHOWN_SHARE) -> int:
-    """How many modes ``rotflow modes`` prints and draws: up to the first whose cumulative share of the
-    variance reaches ``share``, and at least ``at_least`` (the modes written)."""
+    """How many modes ``rotflow modes`` shows: up to the first reaching ``share`` of the variance, at least ``at_least``."""
     cumulative = np.cumsum(np.asarray(explained, dtype=np.float64))
     first = int(np.searchsorted(cumulative, share - 1e-12)) + 1  # the 1e-12: a share summed to 0.9499999...
     return int(min(len(cumulative), max(first, int(at_least))))
 
-
-def _explained_figure(path, modes_, k: int, shown: int) -> None:
-    from ..plot.drawing import save_figure
-    from ..plot.figures import figure_explained
-
-    save_figure(figure_explained(modes_.explained, k, shown=shown, share=SHOWN_SHARE), path)
-
-
-# -- the commands ----------------------------------------------------------------------------------
 
 def _cohort_kwargs(args) -> dict:
     return dict(align=args.align, force=args.force, open_curves=args.open, max_vertices=args.max_vertices)

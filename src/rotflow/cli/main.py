@@ -31,9 +31,7 @@ EXIT_TERMINATED = 143
 
 @contextmanager
 def _quiet_warnings():
-    """Third-party warnings off the terminal; rotflow's own notes (:mod:`rotflow.notes`) collected
-    into the yielded list, for :func:`main` to print once the command has succeeded (a failed run
-    says one line: its error)."""
+    """Third-party warnings silenced; rotflow's notes collected into the yielded list, printed once the command succeeds."""
     from ..notes import Note
 
     notes: list[str] = []
@@ -64,8 +62,6 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"rotflow: error: {message}{hint} (see {self.prog} --help)\n")
 
 
-# -- shared helpers --------------------------------------------------------------------------------
-
 def _on_terminal() -> bool:
     return sys.stderr is not None and sys.stderr.isatty()
 
@@ -80,8 +76,6 @@ def _progress(total: int, desc: str, quiet: bool, unit: str = "frame"):
         return None
     return tqdm(total=total, desc=desc, unit=unit, leave=False)
 
-
-# -- commands --------------------------------------------------------------------------------------
 
 def cmd_batch(args) -> int:
     from .batch import _metrics_path, read_manifest, run_batch, summary_is_ours, write_summary
@@ -109,8 +103,6 @@ def cmd_batch(args) -> int:
     check_output(summary, force=args.force or summary_is_ours(summary), inputs=[args.manifest], folder=False)
     results = run_batch(rows, workers=args.workers, scheduler=args.scheduler, force=args.force, timeout=args.timeout,
                         progress=not args.quiet and _on_terminal())
-    from .stages import begin
-
     begin(f"writing {summary}", f"wrote {summary}")
     write_summary(summary, results, force=args.force or summary_is_ours(summary))  # checked again: it may have appeared
     if args.verbose:
@@ -147,8 +139,6 @@ def cmd_reproduce(args) -> int:
         print(f"figures, numbers (CSV) and report.md in {out}/")
     return 0
 
-
-# -- images --------------------------------------------------------------------------------------
 
 def _warp_parser(sub) -> None:
     w = sub.add_parser("warp", help="carry an image (or label map) along the flow between two shapes: volumes, fields, viewer",
@@ -191,10 +181,8 @@ def _warp_parser(sub) -> None:
     _talk_options(w, "progress bar")
 
 
-# -- parser ----------------------------------------------------------------------------------------
-
 def _version() -> str:
-    """The installed distribution's version (the package's ``__version__`` when run from a source tree)."""
+    """The installed distribution's version, else the package's ``__version__`` (a source tree)."""
     try:
         from importlib.metadata import version
 
@@ -253,8 +241,6 @@ def _folder_options(p: argparse.ArgumentParser, default: str) -> None:
     _report_options(p, "print the numbers as JSON")
 
 
-
-
 def _report_options(p: argparse.ArgumentParser, json_help: str) -> None:
     """--json and --threads, on every command."""
     p.add_argument("--json", action="store_true", help=json_help + " (stdout holds only the JSON document)")
@@ -265,11 +251,8 @@ def _report_options(p: argparse.ArgumentParser, json_help: str) -> None:
 
 @contextmanager
 def kernel_threads(n: int | None):
-    """Run the body with ``n`` kernel threads (``--threads``): numba's (:func:`numba.set_num_threads`,
-    numba imported with ``NUMBA_NUM_THREADS=n`` if it is not yet loaded, so that n threads exist even
-    above the core count) and the BLAS pools' (threadpoolctl, when installed); ``NUMBA_NUM_THREADS``
-    and ``OMP_NUM_THREADS`` are set for the processes the body starts (batch and dask workers).
-    Everything is restored afterwards."""
+    """Run the body with ``n`` numba and BLAS threads (``--threads``), the thread variables also set for the worker
+    processes it starts (so numba, imported later, has n threads even above the core count); all restored after."""
     if n is None:
         yield
         return
@@ -443,11 +426,8 @@ def _cohort_parsers(sub) -> None:
 
 
 def main(argv=None) -> int:
-    """Run the command line; returns the exit code (0 success, 2 bad input, 130/143 interrupted). Results go
-    to stdout; an error is one line on stderr (``rotflow: error: FILE: problem``) and nothing is written.
-    Third-party warnings and log lines are kept off the terminal, and SIGTERM removes temporary outputs on
-    the way out (the previous handler is restored afterwards); ``ROTFLOW_DEBUG`` shows an internal error's
-    traceback."""
+    """Run the command line and return the exit code: results on stdout, an error as one line on stderr with nothing
+    written, SIGTERM handled (temporary outputs removed) until return; ``ROTFLOW_DEBUG`` shows an internal traceback."""
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
@@ -471,31 +451,23 @@ def main(argv=None) -> int:
         for text in notes:
             _error(text, prefix="rotflow: note: ")
         return code
-    except (InputError, ShapeFileError, OutputError) as exc:
-        _error(exc)
-    except ImportError as exc:
+    except (InputError, ShapeFileError, OutputError, ImportError) as exc:
         _error(exc)
     except MemoryError:
         _error("out of memory; the input is too large for this machine (see --max-vertices)")
     except OSError as exc:
         _error(f"{exc.filename or ''}: {exc.strerror or exc}" if exc.filename else (exc.strerror or exc))
-    except KeyboardInterrupt:
-        _error("interrupted; nothing was left behind", prefix="rotflow: ")
-        return EXIT_INTERRUPTED
-    except Terminated:
-        return EXIT_TERMINATED
     except Exception as exc:  # a bug of ours: one line, not a traceback, unless asked for
         signalled = _signal_behind(exc)
-        if isinstance(signalled, KeyboardInterrupt):  # a Ctrl-C that landed inside compiled code
-            _error("interrupted; nothing was left behind", prefix="rotflow: ")
-            return EXIT_INTERRUPTED
         if signalled is not None:
-            return EXIT_TERMINATED
+            return _signalled(signalled)
         if os.environ.get("ROTFLOW_DEBUG"):
             raise
         _error(f"internal error ({type(exc).__name__}: {' '.join(str(exc).split())}); please report it "
                "(ROTFLOW_DEBUG=1 shows the traceback)", prefix="rotflow: ")
         return 1
+    except (KeyboardInterrupt, Terminated) as exc:
+        return _signalled(exc)
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous[0])
@@ -519,6 +491,13 @@ def _command(name: str):
     else:
         return {"batch": cmd_batch, "reproduce": cmd_reproduce}[name]
     return getattr(module, f"cmd_{name}")
+
+
+def _signalled(exc) -> int:
+    if isinstance(exc, KeyboardInterrupt):
+        _error("interrupted; nothing was left behind", prefix="rotflow: ")
+        return EXIT_INTERRUPTED
+    return EXIT_TERMINATED
 
 
 def _signal_behind(exc: BaseException):

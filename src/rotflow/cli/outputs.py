@@ -1,12 +1,6 @@
-"""The output forms of ``rotflow interpolate`` and ``rotflow view``, one registry for shapes and medial models.
-
-An output's suffix picks its form in :data:`FORMS` (a folder, ``.pvd``, ``.npz``, ``.gif``/``.mp4``,
-``.png``, ``.html``; any other known suffix is one shape or model file). Every form is one function
-of a :class:`Job`, which holds the run's times and options, the template shape and the flows (any
-:class:`~rotflow.protocol.Flow`; a medial model's flow is written through its implied boundary), so
-adding a form is one function and one entry. :func:`interpolate` checks the output and the options
-before anything is read or computed, then builds the job and calls its form.
-"""
+"""The output forms of ``rotflow interpolate`` and ``rotflow view``, one registry (:data:`FORMS`, by suffix; any other
+known suffix is one file) for shapes and medial models: each form is one function of a :class:`Job`, and
+:func:`interpolate` checks the output and options before anything is read or computed."""
 
 from __future__ import annotations
 
@@ -30,13 +24,8 @@ _SMOOTH_PER_ATOM = 16
 
 @dataclass
 class Job:
-    """One run of an output form: where to write, the times and options, the template and the flows.
-
-    ``shape`` is the template every written frame keeps (the source shape, or a medial source's
-    coarse implied boundary), ``target`` the target shape (its point data is interpolated towards),
-    ``models`` the two medial models (None for shapes). :meth:`flow` builds a method's flow once (a
-    repair it made goes into ``info``); :meth:`surface` is the flow of the written points.
-    """
+    """One run of an output form: ``shape`` the template every frame keeps (a medial source's coarse boundary), ``models``
+    the medial pair (None for shapes); :meth:`flow` builds a method's flow once, a repair noted in ``info``."""
 
     source: str
     target: str
@@ -92,8 +81,6 @@ class Job:
         return _SMOOTH_PER_ATOM * len(self.models[0].hubs) if self.medial else len(self.shape.points)
 
 
-# -- the forms ---------------------------------------------------------------------------------------
-
 def write_one_file(job: Job) -> None:
     """One time into one shape file (any shape format) or one medial-model file."""
     t = float(job.times[0])
@@ -117,8 +104,7 @@ def write_one_file(job: Job) -> None:
 
 
 def write_folder(job: Job) -> None:
-    """A folder of one file per time (``--format``, else SOURCE's) and ``times.csv``; medial models as
-    model files with their coarse boundaries."""
+    """A folder of one file per time (``--format``, else SOURCE's) and ``times.csv``; medial models as model files."""
     from ..io import atomic_paths, series
 
     o = job.options
@@ -214,8 +200,7 @@ def write_picture(job: Job) -> None:
 
 
 def write_page(job: Job) -> None:
-    """The ``.html`` viewer: the flows themselves (evaluated in the page), each path's first collision
-    marked; a medial model's smooth boundary sampled at the times, its spokes in closed form."""
+    """The ``.html`` viewer of the flows (evaluated in the page), each path's first collision marked."""
     from ..io import atomic_paths
     from ..plot import viewer
 
@@ -245,13 +230,10 @@ def write_page(job: Job) -> None:
         viewer.write_viewer(tmp, flows, job.times, faces=a.faces, closed=a.closed, title=job.title, marks=marks)
 
 
-#: The output forms by suffix ("" a folder); a suffix not here is one shape or model file.
-#: The optional packages each output form of FORMS needs (a file's format says its own: rotflow.io.formats), checked
-#: before any work so that a minimal install (numpy and scipy) is told at once which extra to add.
+#: The optional packages each form needs (a file's format says its own), checked before any work.
 _FORM_NEEDS = {".png": ("matplotlib",), ".gif": ("matplotlib", "imageio"), ".mp4": ("matplotlib", "imageio", "imageio_ffmpeg"),
                ".html": ("plotly",), ".pvd": ("pyvista",)}
-#: What medial outputs need besides: the coarse boundary of a folder or .pvd is a .vtp, the smooth
-#: boundary of pictures and the viewer is subdivided by trimesh.
+#: What medial outputs need besides: a .vtp boundary (pyvista), the smooth boundary (trimesh).
 _MEDIAL_NEEDS = {"": ("pyvista",), ".pvd": ("pyvista",), ".gif": ("trimesh",), ".mp4": ("trimesh",),
                  ".html": ("trimesh",), ".png": ("trimesh",)}
 
@@ -267,21 +249,14 @@ def require_for_output(out, suffix: str, fmt: str | None = None, medial: bool = 
     require_writer(out, suffix, fmt or "")
 
 
+#: The output forms by suffix ("" a folder); a suffix not here is one shape or model file.
 FORMS = {"": write_folder, ".pvd": write_pvd, ".npz": write_npz, ".gif": write_animation, ".mp4": write_animation,
          ".html": write_page, ".png": write_picture}
 
 
-# -- the run -----------------------------------------------------------------------------------------
-
 def interpolate(source, target, output, *, force: bool = False, progress=None, **options) -> dict:
-    """Interpolate SOURCE to TARGET and write the form OUTPUT's suffix asks for (:data:`FORMS`), returning
-    ``output``, ``times`` (count), ``vertices``, ``kind`` and ``repair`` (when a repair changed the flow).
-
-    Options are :data:`rotflow.cli.pair.DEFAULTS`' keys (``method`` "both" draws both flows in
-    pictures and the viewer; a series holds the first); ``progress(1)`` is called per file or frame.
-    Nothing is read or computed for an output that may not be written (it exists without ``force``,
-    is an input, needs a missing package, ...), and a failed run leaves no half-written output.
-    """
+    """Interpolate SOURCE to TARGET into the form OUTPUT's suffix asks for; returns ``output``, ``times``, ``vertices``,
+    ``kind`` and ``repair``. Options are ``pair.DEFAULTS``' keys; nothing is computed for an output that may not be written."""
     from ..io import check_output
 
     o = pair._options(options)
@@ -328,8 +303,7 @@ def _dotted(fmt: str) -> str:
 
 
 def _series_form(out: Path, method: str, n_times: int = 2) -> tuple[str, tuple]:
-    """The output's form (its suffix; "" a folder) and the methods it draws, refusing a single file
-    asked to hold more than one time and an unknown suffix."""
+    """The output's form (its suffix; "" a folder) and methods, refusing an unknown suffix or one file of many times."""
     from ..io import format_of, suffixes
     from ..io.medial import medial_format
 
@@ -361,8 +335,7 @@ def _picture_budget(job: Job) -> None:
 
 
 def _disk_budget(job: Job) -> None:
-    """Refuse a series that cannot fit on its disk before writing any of it (a medial model's folder or
-    collection: about four times its coarse boundary)."""
+    """Refuse a series that cannot fit on its disk (a medial model's: about four times its coarse boundary)."""
     n, d = job.shape.points.shape
     if job.medial:
         n, d = 4 * n, 3
@@ -400,14 +373,11 @@ def _note_correspondence(out, fmt: str) -> None:
 
 
 def check_encoding_option(out, binary, source, target, fmt=None) -> None:
-    """Refuse ``binary`` (``--ascii``/``--binary``, None: not given) where the output has one encoding, and
-    note a lossy choice (binary ``.stl`` is float32; ASCII legacy ``.vtk`` keeps 11 digits where VTK's
-    writer does). It applies to a ``.pvd`` (its ``.vtp`` files), one ``.vtk``/``.vtp``/``.ply``/``.stl``
-    file and a folder of those (``fmt``, else SOURCE's format), never to medial models."""
+    """Refuse ``--ascii``/``--binary`` (``binary``; None not given) where the output has one encoding (medial models
+    included), and note a lossy choice (binary STL is float32, this VTK's ASCII legacy writer may keep 11 digits)."""
     if binary is None:
         return
-    from ..io import format_of
-    from ..io import suffixes
+    from ..io import format_of, suffixes
     from ..io.vtk import legacy_ascii_digits
 
     option = "--binary" if binary else "--ascii"
@@ -428,8 +398,6 @@ def check_encoding_option(out, binary, source, target, fmt=None) -> None:
     elif written == ".stl" and binary:
         note(f"{out}: binary STL stores float32 coordinates (about 7 significant digits); ASCII STL keeps every digit")
 
-
-# -- the commands ------------------------------------------------------------------------------------
 
 def _irrelevant_options(args) -> None:
     """Refuse output options the output does not use (rather than ignore them silently)."""

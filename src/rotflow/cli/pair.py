@@ -1,6 +1,5 @@
-"""The pair pipeline: read and check two shapes, build their flows, and ``rotflow compare`` and ``rotflow check``
-(:mod:`rotflow.cli.outputs` writes them). The options a pair takes are declared once here
-(:data:`PAIR_OPTIONS`): the command line adds all of them, a batch manifest row those marked ``in_batch``."""
+"""The pair pipeline (read and check two shapes, build their flows), ``rotflow compare`` and ``rotflow check``; the
+pair options are declared once (:data:`PAIR_OPTIONS`), for the command line and (``in_batch``) a manifest row."""
 
 from __future__ import annotations
 
@@ -84,17 +83,12 @@ ENCODING_OPTIONS = (
 
 #: The option values a pipeline call takes, with the command line's defaults.
 DEFAULTS = dict(steps=11, times=None, frame_method="auto", align="auto", keys=(), axis_sign="auto", neighbours=8,
-                project_frames=False, open_curves=False, method="rotational", format=None, fps=12.0, repair=False)
-DEFAULTS["binary"] = None  # VTK, PLY and STL outputs: binary (True), ASCII (False), None: as SOURCE's file
+                project_frames=False, open_curves=False, method="rotational", format=None, fps=12.0, repair=False,
+                binary=None)
 
-
-# -- times and keys --------------------------------------------------------------------------------
 
 def parse_times(text) -> list[float]:
-    """Times as a list of floats: ``"0,0.5,1"``, ``"0 0.5 1"``, or a sequence of such items. The one parser of
-    times for every command (``--times`` of the pair commands and of ``warp``, the ``--times`` of a batch
-    manifest row): commas and white space both separate numbers, so ``--times 0,0.5,1``, ``--times 0 0.5
-    1`` (argparse gives the tokens as a list) and a quoted ``--times "0 0.5 1"`` are the same times."""
+    """Times as floats from ``"0,0.5,1"``, ``"0 0.5 1"`` or a sequence of such items (every command's ``--times``)."""
     import re
 
     items = [text] if isinstance(text, str) else list(text)
@@ -126,8 +120,7 @@ def time_grid(steps: int = 11, times=None) -> np.ndarray:
         raise InputError(f"--steps: expected an integer, got {steps!r}")
     if not 2 <= steps <= MAX_STEPS:
         raise InputError(f"--steps: expected 2 to {MAX_STEPS}, got {steps}")
-    # k / (steps - 1), not np.linspace: the times are then the nearest doubles to the decimals they
-    # stand for (0.15, not linspace's 0.15000000000000002), as written into .pvd, .series and times.csv
+    # not np.linspace: k / (steps - 1) is the nearest double to the decimal (0.15, not 0.15000000000000002)
     return np.arange(int(steps), dtype=np.float64) / (int(steps) - 1)
 
 
@@ -147,8 +140,6 @@ def parse_key(spec) -> tuple[str, float]:
         raise InputError(f"--key {spec}: key times must lie strictly between 0 and 1")
     return str(path), tk
 
-
-# -- loading and checking --------------------------------------------------------------------------
 
 def check_values(name, shape) -> None:
     """Refuse coordinates no computation can hold, and shapes of zero extent."""
@@ -191,9 +182,7 @@ def _read(path, *, closed, max_vertices):
 
 
 def load_pair(source, target, *, open_curves: bool = False, max_vertices: int | None = None, space: str | None = None):
-    """Read two shape files and check that they correspond (same dimension, count and faces). Both are then in
-    one coordinate space (:func:`rotflow.io.space.common_space`: a target tagged otherwise than the source
-    is converted to the source's space; a tag against ``space`` refused)."""
+    """Read two shape files, check that they correspond and bring them into one coordinate space (``common_space``)."""
     closed = False if open_curves else None
     a = _read(source, closed=closed, max_vertices=max_vertices)
     b = _read(target, closed=closed, max_vertices=max_vertices)
@@ -204,9 +193,7 @@ def load_pair(source, target, *, open_curves: bool = False, max_vertices: int | 
 
 
 def check_pair(name_a, a, name_b, b) -> None:
-    """InputError naming the file that differs, and where, unless ``a`` and ``b`` correspond. Shapes
-    correspond when they have the same dimension, the same number of vertices and, for meshes, the very
-    same faces (vertex ``i`` of one is vertex ``i`` of the other)."""
+    """InputError naming the file that differs, and where, unless ``a`` and ``b`` share dimension, count and faces."""
     if a.dim != b.dim:
         raise InputError(f"{name_b}: has {b.dim}D points but {name_a} has {a.dim}D points")
     if len(a.points) != len(b.points):
@@ -231,8 +218,9 @@ def load_keys(keys, a, source, *, max_vertices=None):
         path, t = parse_key(spec)
         k = _read(path, closed=a.closed if a.kind == "curve" else None, max_vertices=max_vertices)
         check_pair(source, a, path, k)
-        k = _in_space_of(a, source, k, path)
-        out.append((k.points, t))
+        from ..io.space import common_space
+
+        out.append((common_space([(source, a), (path, k)])[1][1].points, t))
     return sorted(out, key=lambda kt: kt[1])
 
 
@@ -306,8 +294,6 @@ def is_medial(*paths) -> bool:
     return any(is_medial_path(p) for p in paths)
 
 
-# -- comparing -------------------------------------------------------------------------------------
-
 def summaries(flow_of, times, faces, closed) -> dict:
     """``{method: metrics.summarize(...)}`` for both methods, ``flow_of(method)`` giving each flow."""
     from ..metrics import summarize
@@ -322,14 +308,10 @@ def compare(source, target, **options) -> dict:
     o = _options(options)
     times = time_grid(o["steps"], o["times"])
     if is_medial(source, target):
-        from ..medial.boundary import boundary_mesh
         from ..medial.flow import BoundaryFlow
-        from ..medial.flow import medial_flows
 
-        _no_medial_repair(o)
-        a, b = medial_pair(source, target)
-        flows = medial_flows(a, b)
-        return summaries(lambda m: BoundaryFlow(flows[m]), times, boundary_mesh(a)[1], True)
+        flows, faces = _medial_flows(source, target, o, ("rotational", "straight"))
+        return summaries(lambda m: BoundaryFlow(flows[m]), times, faces, True)
     a, b = load_pair(source, target, open_curves=o["open_curves"], max_vertices=o.get("max_vertices"))
     flows = {m: pair_flow(a, b, source=source, target=target, method=m, opts=o) for m in ("rotational", "straight")}
     begin("computing the shape metrics", "computed the shape metrics")
@@ -338,6 +320,16 @@ def compare(source, target, **options) -> dict:
     if note is not None:
         rows["rotational"]["repair"] = note
     return rows
+
+
+def _medial_flows(source, target, o: dict, methods):
+    """The medial pair's flows of ``methods`` and its implied boundary's faces."""
+    from ..medial.boundary import boundary_mesh
+    from ..medial.flow import medial_flows
+
+    _no_medial_repair(o)
+    a, b = medial_pair(source, target)
+    return medial_flows(a, b, tuple(methods)), boundary_mesh(a)[1]
 
 
 def _no_medial_repair(o: dict) -> None:
@@ -361,14 +353,9 @@ def check(source, target, *, methods=("rotational", "straight"), max_contacts: i
     times = time_grid(o["steps"], o["times"])
     out = {}
     if is_medial(source, target):
-        from ..medial.boundary import boundary_mesh
         from ..medial.flow import BoundaryFlow
-        from ..medial.flow import medial_flows
 
-        _no_medial_repair(o)
-        a, b = medial_pair(source, target)
-        flows = medial_flows(a, b, tuple(methods))
-        faces = boundary_mesh(a)[1]
+        flows, faces = _medial_flows(source, target, o, methods)
         shots = {}
         nb = BoundaryFlow(flows[methods[0]]).positions(0.0).shape[0]
         for m in methods:
@@ -423,20 +410,9 @@ def medial_pair(source, target, *, space: str | None = None):
     return tuple(common_space([(source, a), (target, b)], explicit=space)[1])
 
 
-def _in_space_of(a, source, k, path):
-    """A key shape ``k`` in the space of the pair's source ``a`` (:func:`rotflow.io.space.common_space`)."""
-    from ..io.space import common_space
-
-    return common_space([(source, a), (path, k)])[1][1]
-
-
-# -- what outputs need ----------------------------------------------------------------------------
-
 def _title(source, target) -> str:
     return f"{Path(source).name} -> {Path(target).name}"
 
-
-# -- the commands: arguments in, results printed ---------------------------------------------------
 
 def pair_kwargs(args) -> dict:
     """The pipeline's keyword arguments from parsed options."""
@@ -464,8 +440,7 @@ def format_table(results: dict) -> str:
 
 
 def shape_name(path) -> str:
-    """The name ``rotflow compare`` gives a shape or medial model: a legacy s-rep (``header.xml``) is named by
-    its folder, a ``.srep.json`` without that suffix, any other file by its stem."""
+    """A shape's name in ``rotflow compare``: a ``header.xml`` s-rep's folder, a ``.srep.json`` without it, else the stem."""
     p = Path(path)
     if p.name.lower() == "header.xml":
         return p.resolve().parent.name or p.name
@@ -497,8 +472,7 @@ LEGEND = (
 
 
 def json_safe(value):
-    """NaN and infinities (a metric that does not apply, e.g. the size of a point set) as JSON null;
-    numpy arrays and scalars, tuples and paths as plain JSON values."""
+    """``value`` as plain JSON values: NaN and infinities (a metric that does not apply) as null, numpy and paths converted."""
     if isinstance(value, dict):
         return {str(k): json_safe(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
@@ -592,9 +566,7 @@ def cmd_check(args) -> int:
 
 
 def check_decides(method: str) -> str:
-    """The method whose path decides ``rotflow check``'s exit code: the one ``rotflow interpolate``
-    writes with the same ``--method``-free options, the rotational flow, unless only the straight line
-    is checked (``--method straight``)."""
+    """The method deciding ``rotflow check``'s exit code: the rotational flow (what interpolate writes) unless ``straight``."""
     return "straight" if method == "straight" else "rotational"
 
 

@@ -1,7 +1,5 @@
-"""``rotflow warp``: an image carried along the flow between two corresponding shapes (meshes, point sets or
-medial models' implied boundaries, in the image's world), one time at a time in bounded memory: the volumes,
-the slices picture, the slice viewer and, on request, carried files and ITK fields (docs/images.md lists
-each file and its conventions); outputs are checked before any work and the memory need from the header."""
+"""``rotflow warp``: an image carried along the flow between two corresponding shapes, one time at a time in bounded
+memory (docs/images.md lists each file); outputs are checked before any work, the memory need from the header."""
 
 from __future__ import annotations
 
@@ -26,17 +24,11 @@ PICTURE_TIMES = 6
 #: Below this share of a shape's vertices inside the image's field of view, the run is refused.
 IN_VIEW = 0.5
 _SLAB = 1 << 21  # voxels per block when computing a displacement field (bounded memory)
-#: The widest ``margin`` accepted, in RMS radii of A about its centroid (the default is 0.4): wider,
-#: the field grid's nodes spread too thin to follow the shape (a margin of 1e6 mm on shapes of 20 mm
-#: left vertex residuals of 4896 mm).
+#: The widest ``margin`` accepted, in RMS radii of A (default 0.4): wider, the field grid cannot follow the shape.
 MARGIN_MAX_RMS = 10.0
-#: A note is printed when the largest vertex residual exceeds this share of the largest vertex motion
-#: (good maps of real pairs miss by up to about 10%: 0.75 of 6.7 mm on the caudate pair of the tests,
-#: Dice 0.93; a margin far too narrow misses by the whole motion).
+#: A note is printed when the largest vertex residual exceeds this share of the largest motion (good maps: about 10%).
 RESIDUAL_NOTE = 0.25
-#: Bytes of the warp's working memory per node of the field grid: the peak of building it (the
-#: levels' twists and radii, measured with tracemalloc: 422 bytes per node on 48^3 nodes; running the
-#: times, the exponential's squarings and the composed grids, 175), see :func:`memory_need`.
+#: Bytes of working memory per node of the field grid (the peak of building it, 422 measured by tracemalloc on 48^3).
 FIELD_BYTES_PER_NODE = 430
 _MAX_NODES = 128 ** 3  # Warp.between's default
 
@@ -156,10 +148,8 @@ def _displacement(field, affine, shape):
 
 
 def _warp_pair(source, target, *, space, max_vertices):
-    """The shapes the warp is built from, in one coordinate space (:func:`rotflow.io.space.common_space`).
-    Meshes or point sets as read; for two medial models, their implied boundaries (the spoke ends,
-    :func:`rotflow.medial.boundary.boundary_mesh`, with the source's triangles for both), held in the space
-    their files resolve to (a ``.srep.json`` in RAS, whatever system it was written in)."""
+    """The shapes the warp is built from, in one coordinate space: meshes or point sets as read, or two medial models'
+    implied boundaries (with the source's triangles for both)."""
     from .pair import is_medial, load_pair, medial_pair
 
     if not is_medial(source, target):
@@ -186,8 +176,6 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
     from ..io import atomic_paths, check_output, read_shape, write_raw
     from .._optional import require
     from ..io.nifti import VolumeStream, displacement_image, read_image, save_image, world_affine
-    from .pair import time_grid
-
     from ..io.space import DEFAULT_SPACE, converted, parse_space, space_tag
 
     given = parse_space(space)  # None: from the shapes' tags, once they are read
@@ -201,9 +189,7 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
         times = ",".join(times)
     ts = time_grid(steps, times)
     outside = [float(t) for t in ts if not 0.0 <= float(t) <= 1.0]
-    if outside:
-        # the field is the flow between A and B: beyond them it is an extrapolation that no data
-        # supports, and far beyond (t = 1e6) the exponential's grid is meaningless and folds
+    if outside:  # beyond A and B the field is an extrapolation no data supports (and folds far out)
         raise InputError(f"--times: the warp runs from A (t = 0) to B (t = 1); {outside[0]:g} lies outside [0, 1]")
     paths = output_paths(output, fields)
     carry = [str(c) for c in (carry or ())]
@@ -354,13 +340,10 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
             for s in streams:
                 s.__exit__(ValueError, None, None)
             raise
-        for (sh, own, fmt), dest in zip(shapes_carried, tmp_carried):
-            if len(ts) > 1:
-                (dest / "times.csv").write_text("frame,file,t\n" + "".join(
-                    f"{k},{own}_{k:0{width}d}{fmt},{float(t)!r}\n" for k, t in enumerate(ts)))
-        if folder:
-            (tmp["volumes"] / "times.csv").write_text("frame,file,t\n" + "".join(
-                f"{k},{stem}_{k:0{width}d}.nii.gz,{float(t)!r}\n" for k, t in enumerate(ts)))
+        series = [(dest, own, fmt) for (_, own, fmt), dest in zip(shapes_carried, tmp_carried) if len(ts) > 1]
+        for dest, own, fmt in series + ([(tmp["volumes"], stem, ".nii.gz")] if folder else []):
+            (dest / "times.csv").write_text("frame,file,t\n" + "".join(
+                f"{k},{own}_{k:0{width}d}{fmt},{float(t)!r}\n" for k, t in enumerate(ts)))
         title = f"{Path(str(image)).name} warped along the flow {Path(str(source)).name} -> {Path(str(target)).name}"
         begin(f"drawing {paths['picture']}", f"drew {paths['picture']}")
         from ..plot.drawing import save_figure
