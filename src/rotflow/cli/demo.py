@@ -19,8 +19,7 @@ def _demo_mrep(tmp: Path, times, results: dict) -> None:
     from ..plot import viewer
     from ..medial import bend_model, ellipsoid_model, twist_model
     from ..medial.boundary import boundary_mesh
-    from ..medial.flow import BoundaryFlow
-    from ..medial.flow import medial_flows, smooth_paths
+    from ..medial.flow import BoundaryFlow, medial_flows, smooth_paths
     from ..plot.medial import figure_medial
     from ..so3 import matrix_from_axis_angle
 

@@ -365,8 +365,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-_ALIGN_HELP = ("align the members: none, translate, rigid (default, as the pair commands' prealignment) or similarity; "
-               "{how}")
+_ALIGN_HELP = ("align the members: none, translate, rigid (default, as the pair commands' prealignment) or similarity; {how}")
 
 
 def _cohort_options(p: argparse.ArgumentParser, *, output: str, out_help: str, how: str) -> None:
@@ -385,24 +384,22 @@ def _cohort_options(p: argparse.ArgumentParser, *, output: str, out_help: str, h
 def _cohort_parsers(sub) -> None:
     gpa = "generalized Procrustes to the mean"
     mean = sub.add_parser("mean", help="the rotational-flow mean of a cohort, in the members' format",
-                          description="The mean of corresponding shapes along rotational flows: per vertex the pose whose "
-                          "flows to the members have zero total initial velocity (the exponential barycentre), frames "
-                          "derived as the pair commands derive them (neighbourhood rotations; the section 2.3 frames of "
-                          "medial models). A mesh mean keeps the first member's faces and metadata; a medial mean is a "
-                          "medial-model file.")
+                          description="The mean of corresponding shapes along rotational flows: per vertex the pose whose flows "
+                          "to the members have zero total initial velocity (the exponential barycentre), frames derived as the "
+                          "pair commands derive them (neighbourhood rotations; the section 2.3 frames of medial models). A mesh "
+                          "mean keeps the first member's faces and metadata; a medial mean is a medial-model file.")
     _cohort_options(mean, output="MEAN", out_help="the mean's file: a shape file (.vtk .vtp .ply .obj .off .stl .gii .csv "
                     "...) for shapes, a medial-model file (.srep.json .m3d header.xml shanapy .vtk) for medial models",
                     how=gpa)
     mean.add_argument("--weights", metavar="W,W,...", help="one non-negative weight per FILE, in order (default equal)")
 
     dist = sub.add_parser("distances", help="the matrix of flow distances of a cohort, a heatmap and a 2D embedding",
-                          description="The flow distance of every pair: d^2 = mean over vertices of (L^2 + rho^2 phi^2), "
-                          "L the length of the vertex's helix, phi its frame's turn, one rho for the whole matrix (the "
-                          "cohort's size: root mean square distance of all members' points from their centroids). Medial "
-                          "models: the medial distance of rotflow.stats (hubs, spokes' turns and length ratios, crest "
-                          "offsets). Writes D.csv (a header row and a first column of member names), D.png (heatmap) and "
-                          "D-embedding.png (classical MDS) beside it. Pairs run on dask.distributed with --workers or "
-                          "--scheduler, in this process otherwise.")
+                          description="The flow distance of every pair: d^2 = mean over vertices of (L^2 + rho^2 phi^2), L the "
+                          "length of the vertex's helix, phi its frame's turn, one rho for the whole matrix (the cohort's size: "
+                          "root mean square distance of all members' points from their centroids). Medial models: the medial "
+                          "distance of rotflow.stats (hubs, spokes' turns and length ratios, crest offsets). Writes D.csv (a "
+                          "header row and a first column of member names), D.png (heatmap) and D-embedding.png (classical MDS) "
+                          "beside it. Pairs run on dask.distributed with --workers or --scheduler, in this process otherwise.")
     _cohort_options(dist, output="D.csv", out_help="the matrix as CSV; D.png and D-embedding.png are written beside it",
                     how="each pair's later FILE is aligned onto the earlier one (for similarity, the earlier keeps its size)")
     where = dist.add_mutually_exclusive_group()
@@ -412,14 +409,13 @@ def _cohort_parsers(sub) -> None:
                       "pictures' colours (default: the members' folders, when they lie in 2 to 20 of them)")
 
     modes = sub.add_parser("modes", help="principal modes of a cohort: shapes at -3..+3 SD, scores, fringe maps, animation, viewer",
-                           description="PCA of the members' twists at their rotational-flow mean (the initial velocities of "
-                           "the flows from the mean, in lengths). DIR holds mean.EXT and modeJ_+CSD.EXT for C = 1, 2, 3 "
-                           "both ways along each of the first K modes (EXT: the first member's format; each shape is the "
-                           "flow from the mean along the mode), modes.csv (mode, sd, explained, cumulative), scores.csv "
-                           "(member by mode, in SD), explained.png, fringe.vtp (the mean with per-vertex arrays: how far "
-                           "each vertex travels at +1 SD of each mode, and each member's per-vertex path length from the "
-                           "mean; on the hubs for medial models), mode1.gif (mean, -2 SD, +2 SD, mean) and modes.html "
-                           "(the viewer, mode 1 from -3 to +3 SD).")
+                           description="PCA of the members' twists at their rotational-flow mean (the initial velocities of the "
+                           "flows from the mean, in lengths). DIR holds mean.EXT and modeJ_+CSD.EXT for C = 1, 2, 3 both ways "
+                           "along each of the first K modes (EXT: the first member's format; each shape is the flow from the "
+                           "mean along the mode), modes.csv (mode, sd, explained, cumulative), scores.csv (member by mode, in "
+                           "SD), explained.png, fringe.vtp (the mean with per-vertex arrays: how far each vertex travels at +1 "
+                           "SD of each mode, and each member's per-vertex path length from the mean; on the hubs for medial "
+                           "models), mode1.gif (mean, -2 SD, +2 SD, mean) and modes.html (the viewer, mode 1 from -3 to +3 SD).")
     _cohort_options(modes, output="DIR", out_help="the output folder", how=gpa)
     modes.add_argument("--modes", type=int, default=None, metavar="K", help="modes whose shapes are written (default 3, "
                        "or all the cohort has if fewer)")

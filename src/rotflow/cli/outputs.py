@@ -105,11 +105,10 @@ def write_one_file(job: Job) -> None:
 
 def write_folder(job: Job) -> None:
     """A folder of one file per time (``--format``, else SOURCE's) and ``times.csv``; medial models as model files."""
-    from ..io import atomic_paths, series
+    from ..io import atomic_paths, series, suffixes
 
     o = job.options
     if job.medial:
-        from ..io import suffixes
         from ..io.medial import medial_format
 
         _disk_budget(job)
@@ -121,8 +120,6 @@ def write_folder(job: Job) -> None:
             series.write_medial_series(tmp, job.flow(job.methods[0]), job.times, fmt=fmt,
                                        stem=Path(job.source).name.split(".")[0], progress=job.progress)
         return
-    from ..io import suffixes
-
     fmt = _dotted(o["format"] or series.default_format(job.shape))
     if fmt.lower() in (".surf.gii", ".surf.gii.gz"):  # the name GIfTI frames get anyway
         fmt = fmt.lower()[len(".surf"):]

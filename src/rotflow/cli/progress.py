@@ -1,10 +1,5 @@
-"""What a command shows on stderr while it works (docs/cli.md, "Progress, and -v").
-
-:class:`Display` listens to :mod:`rotflow.cli.stages`. With ``-v``: one line per stage as it ends
-(``rotflow: read a.vtk (40962 vertices) in 0.21 s``) and the total. On a terminal without
-``--quiet`` or ``--json``: the running stage named on a status line, drawn when it begins (so no
-wait is silent) and erased when it ends, and the counted tqdm bars of :meth:`Display.counter`.
-"""
+"""What a command shows on stderr while it works (docs/cli.md): with ``-v`` a line per ended stage and the total; on a
+terminal without ``--quiet`` or ``--json`` a status line naming the running stage, and tqdm bars."""
 
 from __future__ import annotations
 
@@ -41,8 +36,7 @@ class Display:
         self._draw()
 
     def counter(self, total: int, desc: str, unit: str = "frame"):
-        """``update(n)`` of a tqdm bar of ``total``, opened at its first call (None off a terminal); it
-        closes when the stage running now ends or another begins."""
+        """``update(n)`` of a tqdm bar opened at its first call (None off a terminal), closed when this stage ends."""
         if not self.status:
             return None
         try:

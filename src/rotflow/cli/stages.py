@@ -1,11 +1,5 @@
-"""The stages of a run (reading a file, building a flow, writing the output), timed for a listener.
-
-The pipeline marks where a stage begins, ``begin("reading a.vtk", done="read a.vtk")``, and may end
-it with what it found (``.end("40962 vertices")``); a stage begun so (a leaf) ends where the next
-one begins or with the stage around it, and ``with stage(...)`` holds the stages begun inside it.
-A listener (:func:`listening`, the command line's :class:`rotflow.cli.progress.Display`) is told
-``begin(stage)`` and ``end(stage)``; with none, a stage costs one call and records nothing.
-"""
+"""The stages of a run, timed for a listener: ``begin(doing, done)`` opens a leaf that ends where the next begins (or
+with ``.end(detail)``), ``with stage(...)`` holds those begun inside; with no listener a stage records nothing."""
 
 from __future__ import annotations
 

@@ -1,10 +1,5 @@
-"""Collisions along a flow's path: exact detection (:mod:`.detect`) and repair (:mod:`.repair`).
-
-The paper's own open problem (its conclusion): rotational flows are not guaranteed to be
-diffeomorphic, so two parts of the shape can meet on the way. :func:`find_collisions` finds the
-first time t* at which that happens, exactly (no sampling), with the elements involved and where;
-:func:`repair` returns a flow with the same ends that avoids it. See docs/collisions.md.
-"""
+"""Collisions along a flow's path (rotational flows need not be diffeomorphic): :func:`find_collisions` finds the first
+time t* two parts meet, exactly, and :func:`repair` returns a flow with the same ends that avoids it (docs/collisions.md)."""
 
 from .bounds import motion_bounds
 from .detect import CollisionReport, Contact, find_collisions, static_contacts

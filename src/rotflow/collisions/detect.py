@@ -163,8 +163,7 @@ def _groups(traj: Trajectory) -> list[_Group]:
         out.append(_Group("vertex-face", on_mesh, f, False, empty))
         out.append(_Group("edge-edge", edges, edges, True, empty))
         # a triangle degenerates when a vertex meets its opposite edge: (vertex, edge) rows
-        opp = np.concatenate([f[:, [1, 2]], f[:, [2, 0]], f[:, [0, 1]]])
-        opp_edges = np.ascontiguousarray(opp)
+        opp_edges = np.ascontiguousarray(np.concatenate([f[:, [1, 2]], f[:, [2, 0]], f[:, [0, 1]]]))
         extra = np.c_[np.concatenate([f[:, 0], f[:, 1], f[:, 2]]), np.arange(len(opp))]
         out.append(_Group("degenerate", verts, opp_edges, False, np.ascontiguousarray(extra, dtype=np.int64), broad=False))
     if traj.segments is not None:
@@ -182,10 +181,7 @@ def _flagged(g: _Group, lo_v, hi_v, xa, xb, dev, tol):
     """The pairs of one group the chord cannot clear, with their local times."""
     if g.broad:
         lo_a, hi_a = primitive_boxes(lo_v, hi_v, g.ea)
-        if g.self_join:
-            lo_b, hi_b = lo_a, hi_a
-        else:
-            lo_b, hi_b = primitive_boxes(lo_v, hi_v, g.eb)
+        lo_b, hi_b = (lo_a, hi_a) if g.self_join else primitive_boxes(lo_v, hi_v, g.eb)
         pairs, toi = chord_pass(lo_a, hi_a, g.ea, lo_b, hi_b, g.eb, g.self_join, g.excluded, xa, xb, dev, tol)
     else:
         pairs, toi = np.empty((0, 2), dtype=np.int64), np.empty(0)
@@ -270,7 +266,7 @@ def static_contacts(traj: Trajectory, x: np.ndarray, tol: float) -> list:
         if len(pairs):
             d = geo.pair_distances(pairs, g.ea, g.eb, x)
             for i, j in pairs[~(d > tol)]:  # NaN (a degenerate element) counts as touching
-                found.add((tuple(int(v) for v in g.ea[i]), tuple(int(v) for v in g.eb[j])))
+                found.add((_ints(g.ea[i]), _ints(g.eb[j])))
     if traj.faces is not None:
         from ..neighbours import mesh_edges
 
@@ -282,8 +278,7 @@ def static_contacts(traj: Trajectory, x: np.ndarray, tol: float) -> list:
         if len(pairs):
             hit = geo.segment_triangle_hits(pairs, edges, f, x, tol)
             for e, g in pairs[hit]:
-                a, b = edges[e]
-                found.add((tuple(sorted((int(a), int(b)))), tuple(sorted(int(v) for v in f[g]))))
+                found.add((tuple(sorted(_ints(edges[e]))), tuple(sorted(_ints(f[g])))))
     if traj.segments is not None and traj.dim == 2:  # 2D crossings (3D segments: the edge-edge group above)
         s = traj.segments
         lo_s, hi_s = primitive_boxes(lo, hi, s)
@@ -291,8 +286,12 @@ def static_contacts(traj: Trajectory, x: np.ndarray, tol: float) -> list:
         if len(pairs):
             d = geo.pair_distances(pairs, s, s, x)
             for i, j in pairs[d <= tol]:
-                found.add((tuple(int(v) for v in s[i]), tuple(int(v) for v in s[j])))
+                found.add((_ints(s[i]), _ints(s[j])))
     return sorted(found)
+
+
+def _ints(row) -> tuple:
+    return tuple(int(v) for v in row)
 
 
 def _rows_of(elems: np.ndarray, n: int):
@@ -456,9 +455,7 @@ def find_collisions(flow, *, faces=None, closed: bool | None = None, segments=No
     if not size > 0:
         size = 1.0
     tol = TOL.contact * size if tol is None else float(tol)
-    # Work in units of the shapes' size about their centre: contacts do not depend on units or
-    # position, and products of four coordinates (the point-triangle test) neither underflow for a
-    # shape of 1e-80 nor lose digits far from the origin.
+    # in units of the shapes' size about their centre: products of four coordinates neither underflow nor lose digits
     traj = _normalised(traj, 0.5 * (both.min(axis=0) + both.max(axis=0)), size)
     tol = tol / size
     pos = _Positions(traj)
@@ -508,9 +505,8 @@ def find_collisions(flow, *, faces=None, closed: bool | None = None, segments=No
                         continue
                     x = pos(t_hit)
                     cp = traj.to_world(t_hit, geo.closest_points(pairs[i:i + 1], g.ea, g.eb, x)[0])
-                    contacts.append(Contact(float(t_hit), g.kind, tuple(int(v) for v in g.ea[pairs[i, 0]]),
-                                            tuple(int(v) for v in g.eb[pairs[i, 1]]), 0.5 * (cp[0] + cp[1]),
-                                            float(np.linalg.norm(cp[0] - cp[1]))))
+                    contacts.append(Contact(float(t_hit), g.kind, _ints(g.ea[pairs[i, 0]]), _ints(g.eb[pairs[i, 1]]),
+                                            0.5 * (cp[0] + cp[1]), float(np.linalg.norm(cp[0] - cp[1]))))
                     best = min(best, t_hit)
             t = b
             if dev.max(initial=0.0) < TOL.chord_slack * length / 4 and resid < length / 2:

@@ -210,8 +210,7 @@ def repair(flow, *, faces=None, closed: bool | None = None, segments=None, edges
             edges = knn_edges(inner._p0, 8)
     edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
     rel = inner._e1 @ np.swapaxes(inner._e0, -1, -2)
-    rg = fit_similarity(inner._p0, inner._p1, scale=False).rotation
-    rg = np.asarray(rg, dtype=np.float64)
+    rg = np.asarray(fit_similarity(inner._p0, inner._p1, scale=False).rotation, dtype=np.float64)
     kwargs = {"axis_sign": "consistent", "edges": edges}
 
     def candidate(keep):
@@ -227,10 +226,13 @@ def repair(flow, *, faces=None, closed: bool | None = None, segments=None, edges
     def attempt(weights, lam, rings, method):
         keep = 1.0 - lam * weights
         cand = candidate(keep)
+        return cand, tried(cand, method, rings, lam), keep
+
+    def tried(cand, method, rings=None, lam=None):
         rep = check(cand)
         info.attempts.append({"method": method, "rings": rings, "blend": lam, "collision_free": rep.collision_free,
                               "first_collision": rep.first_collision})
-        return cand, rep, keep
+        return rep
 
     def vertices_of(rep):
         vs = set()
@@ -281,9 +283,7 @@ def repair(flow, *, faces=None, closed: bool | None = None, segments=None, edges
         for method, make in (("rigid prealignment", lambda: AlignedFlow(p0, e0, p1, e1, align="rigid", **kwargs)),
                              ("straight line", lambda: StraightFlow(p0, e0, p1, e1))):
             cand = make()
-            rep = check(cand)
-            info.attempts.append({"method": method, "rings": None, "blend": None, "collision_free": rep.collision_free,
-                                  "first_collision": rep.first_collision})
+            rep = tried(cand, method)
             if rep.collision_free:
                 info.method, info.after = method, rep
                 info.vertices_changed = n

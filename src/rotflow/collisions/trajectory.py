@@ -1,7 +1,4 @@
-"""What the detector checks: moving points in 3D (2D lifted to z = 0), their bounds and their elements.
-
-A medial flow becomes its implied boundary (triangles over the spoke ends) plus its spokes.
-"""
+"""What the detector checks: moving points in 3D (2D lifted to z = 0), their bounds and their elements."""
 
 from __future__ import annotations
 
@@ -150,9 +147,7 @@ def trajectory_of(flow, *, faces=None, closed: bool | None = None, segments=None
     from ..align import AlignedFlow
 
     if isinstance(flow, AlignedFlow):
-        # S[t] is one similarity transform of the inner flow's shape, the same for every point, and
-        # such a transform neither makes nor removes a contact: check the inner flow (whose paths
-        # bend far less than the global turn makes them) and map the contact points back.
+        # S[t] is one similarity of the inner flow's shape, which makes no contact: check the inner flow, map points back
         inner = trajectory_of(flow.inner, faces=faces, closed=closed, segments=segments)
         dim = inner.dim
 
