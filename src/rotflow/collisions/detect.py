@@ -164,7 +164,7 @@ def _groups(traj: Trajectory) -> list[_Group]:
         out.append(_Group("edge-edge", edges, edges, True, empty))
         # a triangle degenerates when a vertex meets its opposite edge: (vertex, edge) rows
         opp_edges = np.ascontiguousarray(np.concatenate([f[:, [1, 2]], f[:, [2, 0]], f[:, [0, 1]]]))
-        extra = np.c_[np.concatenate([f[:, 0], f[:, 1], f[:, 2]]), np.arange(len(opp))]
+        extra = np.c_[np.concatenate([f[:, 0], f[:, 1], f[:, 2]]), np.arange(len(opp_edges))]
         out.append(_Group("degenerate", verts, opp_edges, False, np.ascontiguousarray(extra, dtype=np.int64), broad=False))
     if traj.segments is not None:
         s = traj.segments
