@@ -31,9 +31,7 @@ EXIT_TERMINATED = 143
 
 @contextmanager
 def _quiet_warnings():
-    """Third-party warnings off the terminal; rotflow's own notes (:mod:`rotflow.notes`) collected
-    into the yielded list, for :func:`main` to print once the command has succeeded (a failed run
-    says one line: its error)."""
+    """Third-party warnings silenced; rotflow's notes collected into the yielded list, printed once the command succeeds."""
     from ..notes import Note
 
     notes: list[str] = []
@@ -64,8 +62,6 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"rotflow: error: {message}{hint} (see {self.prog} --help)\n")
 
 
-# -- shared helpers --------------------------------------------------------------------------------
-
 def _on_terminal() -> bool:
     return sys.stderr is not None and sys.stderr.isatty()
 
@@ -80,8 +76,6 @@ def _progress(total: int, desc: str, quiet: bool, unit: str = "frame"):
         return None
     return tqdm(total=total, desc=desc, unit=unit, leave=False)
 
-
-# -- commands --------------------------------------------------------------------------------------
 
 def cmd_batch(args) -> int:
     from .batch import _metrics_path, read_manifest, run_batch, summary_is_ours, write_summary
@@ -109,8 +103,6 @@ def cmd_batch(args) -> int:
     check_output(summary, force=args.force or summary_is_ours(summary), inputs=[args.manifest], folder=False)
     results = run_batch(rows, workers=args.workers, scheduler=args.scheduler, force=args.force, timeout=args.timeout,
                         progress=not args.quiet and _on_terminal())
-    from .stages import begin
-
     begin(f"writing {summary}", f"wrote {summary}")
     write_summary(summary, results, force=args.force or summary_is_ours(summary))  # checked again: it may have appeared
     if args.verbose:
@@ -147,8 +139,6 @@ def cmd_reproduce(args) -> int:
         print(f"figures, numbers (CSV) and report.md in {out}/")
     return 0
 
-
-# -- images --------------------------------------------------------------------------------------
 
 def _warp_parser(sub) -> None:
     w = sub.add_parser("warp", help="carry an image (or label map) along the flow between two shapes: volumes, fields, viewer",
@@ -191,10 +181,8 @@ def _warp_parser(sub) -> None:
     _talk_options(w, "progress bar")
 
 
-# -- parser ----------------------------------------------------------------------------------------
-
 def _version() -> str:
-    """The installed distribution's version (the package's ``__version__`` when run from a source tree)."""
+    """The installed distribution's version, else the package's ``__version__`` (a source tree)."""
     try:
         from importlib.metadata import version
 
@@ -253,8 +241,6 @@ def _folder_options(p: argparse.ArgumentParser, default: str) -> None:
     _report_options(p, "print the numbers as JSON")
 
 
-
-
 def _report_options(p: argparse.ArgumentParser, json_help: str) -> None:
     """--json and --threads, on every command."""
     p.add_argument("--json", action="store_true", help=json_help + " (stdout holds only the JSON document)")
@@ -265,11 +251,8 @@ def _report_options(p: argparse.ArgumentParser, json_help: str) -> None:
 
 @contextmanager
 def kernel_threads(n: int | None):
-    """Run the body with ``n`` kernel threads (``--threads``): numba's (:func:`numba.set_num_threads`,
-    numba imported with ``NUMBA_NUM_THREADS=n`` if it is not yet loaded, so that n threads exist even
-    above the core count) and the BLAS pools' (threadpoolctl, when installed); ``NUMBA_NUM_THREADS``
-    and ``OMP_NUM_THREADS`` are set for the processes the body starts (batch and dask workers).
-    Everything is restored afterwards."""
+    """Run the body with ``n`` numba and BLAS threads (``--threads``), the thread variables also set for the worker
+    processes it starts (so numba, imported later, has n threads even above the core count); all restored after."""
     if n is None:
         yield
         return
@@ -382,8 +365,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-_ALIGN_HELP = ("align the members: none, translate, rigid (default, as the pair commands' prealignment) or similarity; "
-               "{how}")
+_ALIGN_HELP = ("align the members: none, translate, rigid (default, as the pair commands' prealignment) or similarity; {how}")
 
 
 def _cohort_options(p: argparse.ArgumentParser, *, output: str, out_help: str, how: str) -> None:
@@ -402,24 +384,22 @@ def _cohort_options(p: argparse.ArgumentParser, *, output: str, out_help: str, h
 def _cohort_parsers(sub) -> None:
     gpa = "generalized Procrustes to the mean"
     mean = sub.add_parser("mean", help="the rotational-flow mean of a cohort, in the members' format",
-                          description="The mean of corresponding shapes along rotational flows: per vertex the pose whose "
-                          "flows to the members have zero total initial velocity (the exponential barycentre), frames "
-                          "derived as the pair commands derive them (neighbourhood rotations; the section 2.3 frames of "
-                          "medial models). A mesh mean keeps the first member's faces and metadata; a medial mean is a "
-                          "medial-model file.")
+                          description="The mean of corresponding shapes along rotational flows: per vertex the pose whose flows "
+                          "to the members have zero total initial velocity (the exponential barycentre), frames derived as the "
+                          "pair commands derive them (neighbourhood rotations; the section 2.3 frames of medial models). A mesh "
+                          "mean keeps the first member's faces and metadata; a medial mean is a medial-model file.")
     _cohort_options(mean, output="MEAN", out_help="the mean's file: a shape file (.vtk .vtp .ply .obj .off .stl .gii .csv "
                     "...) for shapes, a medial-model file (.srep.json .m3d header.xml shanapy .vtk) for medial models",
                     how=gpa)
     mean.add_argument("--weights", metavar="W,W,...", help="one non-negative weight per FILE, in order (default equal)")
 
     dist = sub.add_parser("distances", help="the matrix of flow distances of a cohort, a heatmap and a 2D embedding",
-                          description="The flow distance of every pair: d^2 = mean over vertices of (L^2 + rho^2 phi^2), "
-                          "L the length of the vertex's helix, phi its frame's turn, one rho for the whole matrix (the "
-                          "cohort's size: root mean square distance of all members' points from their centroids). Medial "
-                          "models: the medial distance of rotflow.stats (hubs, spokes' turns and length ratios, crest "
-                          "offsets). Writes D.csv (a header row and a first column of member names), D.png (heatmap) and "
-                          "D-embedding.png (classical MDS) beside it. Pairs run on dask.distributed with --workers or "
-                          "--scheduler, in this process otherwise.")
+                          description="The flow distance of every pair: d^2 = mean over vertices of (L^2 + rho^2 phi^2), L the "
+                          "length of the vertex's helix, phi its frame's turn, one rho for the whole matrix (the cohort's size: "
+                          "root mean square distance of all members' points from their centroids). Medial models: the medial "
+                          "distance of rotflow.stats (hubs, spokes' turns and length ratios, crest offsets). Writes D.csv (a "
+                          "header row and a first column of member names), D.png (heatmap) and D-embedding.png (classical MDS) "
+                          "beside it. Pairs run on dask.distributed with --workers or --scheduler, in this process otherwise.")
     _cohort_options(dist, output="D.csv", out_help="the matrix as CSV; D.png and D-embedding.png are written beside it",
                     how="each pair's later FILE is aligned onto the earlier one (for similarity, the earlier keeps its size)")
     where = dist.add_mutually_exclusive_group()
@@ -429,25 +409,21 @@ def _cohort_parsers(sub) -> None:
                       "pictures' colours (default: the members' folders, when they lie in 2 to 20 of them)")
 
     modes = sub.add_parser("modes", help="principal modes of a cohort: shapes at -3..+3 SD, scores, fringe maps, animation, viewer",
-                           description="PCA of the members' twists at their rotational-flow mean (the initial velocities of "
-                           "the flows from the mean, in lengths). DIR holds mean.EXT and modeJ_+CSD.EXT for C = 1, 2, 3 "
-                           "both ways along each of the first K modes (EXT: the first member's format; each shape is the "
-                           "flow from the mean along the mode), modes.csv (mode, sd, explained, cumulative), scores.csv "
-                           "(member by mode, in SD), explained.png, fringe.vtp (the mean with per-vertex arrays: how far "
-                           "each vertex travels at +1 SD of each mode, and each member's per-vertex path length from the "
-                           "mean; on the hubs for medial models), mode1.gif (mean, -2 SD, +2 SD, mean) and modes.html "
-                           "(the viewer, mode 1 from -3 to +3 SD).")
+                           description="PCA of the members' twists at their rotational-flow mean (the initial velocities of the "
+                           "flows from the mean, in lengths). DIR holds mean.EXT and modeJ_+CSD.EXT for C = 1, 2, 3 both ways "
+                           "along each of the first K modes (EXT: the first member's format; each shape is the flow from the "
+                           "mean along the mode), modes.csv (mode, sd, explained, cumulative), scores.csv (member by mode, in "
+                           "SD), explained.png, fringe.vtp (the mean with per-vertex arrays: how far each vertex travels at +1 "
+                           "SD of each mode, and each member's per-vertex path length from the mean; on the hubs for medial "
+                           "models), mode1.gif (mean, -2 SD, +2 SD, mean) and modes.html (the viewer, mode 1 from -3 to +3 SD).")
     _cohort_options(modes, output="DIR", out_help="the output folder", how=gpa)
     modes.add_argument("--modes", type=int, default=None, metavar="K", help="modes whose shapes are written (default 3, "
                        "or all the cohort has if fewer)")
 
 
 def main(argv=None) -> int:
-    """Run the command line; returns the exit code (0 success, 2 bad input, 130/143 interrupted). Results go
-    to stdout; an error is one line on stderr (``rotflow: error: FILE: problem``) and nothing is written.
-    Third-party warnings and log lines are kept off the terminal, and SIGTERM removes temporary outputs on
-    the way out (the previous handler is restored afterwards); ``ROTFLOW_DEBUG`` shows an internal error's
-    traceback."""
+    """Run the command line and return the exit code: results on stdout, an error as one line on stderr with nothing
+    written, SIGTERM handled (temporary outputs removed) until return; ``ROTFLOW_DEBUG`` shows an internal traceback."""
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
@@ -471,31 +447,23 @@ def main(argv=None) -> int:
         for text in notes:
             _error(text, prefix="rotflow: note: ")
         return code
-    except (InputError, ShapeFileError, OutputError) as exc:
-        _error(exc)
-    except ImportError as exc:
+    except (InputError, ShapeFileError, OutputError, ImportError) as exc:
         _error(exc)
     except MemoryError:
         _error("out of memory; the input is too large for this machine (see --max-vertices)")
     except OSError as exc:
         _error(f"{exc.filename or ''}: {exc.strerror or exc}" if exc.filename else (exc.strerror or exc))
-    except KeyboardInterrupt:
-        _error("interrupted; nothing was left behind", prefix="rotflow: ")
-        return EXIT_INTERRUPTED
-    except Terminated:
-        return EXIT_TERMINATED
     except Exception as exc:  # a bug of ours: one line, not a traceback, unless asked for
         signalled = _signal_behind(exc)
-        if isinstance(signalled, KeyboardInterrupt):  # a Ctrl-C that landed inside compiled code
-            _error("interrupted; nothing was left behind", prefix="rotflow: ")
-            return EXIT_INTERRUPTED
         if signalled is not None:
-            return EXIT_TERMINATED
+            return _signalled(signalled)
         if os.environ.get("ROTFLOW_DEBUG"):
             raise
         _error(f"internal error ({type(exc).__name__}: {' '.join(str(exc).split())}); please report it "
                "(ROTFLOW_DEBUG=1 shows the traceback)", prefix="rotflow: ")
         return 1
+    except (KeyboardInterrupt, Terminated) as exc:
+        return _signalled(exc)
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous[0])
@@ -519,6 +487,13 @@ def _command(name: str):
     else:
         return {"batch": cmd_batch, "reproduce": cmd_reproduce}[name]
     return getattr(module, f"cmd_{name}")
+
+
+def _signalled(exc) -> int:
+    if isinstance(exc, KeyboardInterrupt):
+        _error("interrupted; nothing was left behind", prefix="rotflow: ")
+        return EXIT_INTERRUPTED
+    return EXIT_TERMINATED
 
 
 def _signal_behind(exc: BaseException):
