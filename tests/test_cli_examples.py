@@ -128,7 +128,7 @@ def test_the_encoding_option_applies_where_there_is_an_encoding():
     outputs.check_encoding_option("frames", True, "a.vtk", "b.vtk")  # a folder of .vtk files: binary
     with pytest.raises(InputError) as err:
         outputs.check_encoding_option("series.npz", False, "a.vtk", "b.vtk")
-    assert str(err.value) == ("--ascii: chooses the encoding of .vtk, .vtp, .ply, .stl files (and a .pvd's); series.npz is "
+    assert str(err.value) == ("--ascii: chooses the encoding of .ply, .stl, .vtk, .vtp files (and a .pvd's); series.npz is "
                               "a .npz output")
 
 
