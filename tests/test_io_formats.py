@@ -146,3 +146,14 @@ def test_the_pieces_of_a_lookup(monkeypatch):
     assert binary_default(ply, ".ply", False) is True and binary_default(ply, ".stl", False) is False
     assert binary_default(Shape(np.zeros((3, 3)), meta={"encoding": {"vtk": "ascii"}}), ".VTP", True) is False
     assert binary_default(object(), ".vtk", True) is True
+
+
+def test_the_order_of_the_formats_does_not_depend_on_what_was_imported_first():
+    """Messages list suffixes in registry order: by module name, not by which module a run imported first."""
+    import subprocess
+    import sys
+
+    code = "import rotflow.io.{}; from rotflow.io import suffixes; print(suffixes())"
+    seen = {subprocess.run([sys.executable, "-c", code.format(m)], capture_output=True, text=True, check=True).stdout
+            for m in ("vtk", "meshfiles", "srep_shanapy")}
+    assert len(seen) == 1 and seen.pop().startswith("('.csv', '.txt'")

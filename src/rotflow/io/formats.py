@@ -133,7 +133,9 @@ def formats(kind: str | None = None) -> list[Format]:
     ['image', 'medial', 'shape']
     """
     _load()
-    return [f for f in _REGISTRY.values() if kind is None or f.kind == kind]
+    order = {name: k for k, name in enumerate(_REGISTRY)}  # within a module: its registration order
+    ranked = sorted(_REGISTRY.values(), key=lambda f: (getattr(f.reader, "__module__", ""), order[f.name]))
+    return [f for f in ranked if kind is None or f.kind == kind]  # by module name, whatever imported first
 
 
 def suffixes(kind: str | None = None, *, holds: str | None = None, encoded: bool = False) -> tuple[str, ...]:
