@@ -137,8 +137,8 @@ def test_labels_stay_labels_and_match_the_reference():
     mask = lab == 3
     got = resample(mask, aff, g, labels=True)
     assert got.dtype == bool
-    ref = K.resample_labels(mask.astype(np.uint8), m, minv, g.origin, g.spacing, np.ascontiguousarray(g.values), g.far,
-                            np.empty(shape, np.uint8), reference=True)
+    ref = K._resample_labels_numpy(mask.astype(np.uint8), m, minv, g.origin, g.spacing, np.ascontiguousarray(g.values), g.far,
+                                   np.empty(shape, np.uint8))
     assert np.array_equal(got, ref == 1)
     assert np.array_equal(got, resample(mask.astype(np.uint8), aff, g, labels=True) == 1)
     assert got.any() and (got != mask).mean() > 0.005  # it moved, and some of the mask is left

@@ -16,7 +16,7 @@ from scipy import ndimage
 from .backend import inline, pick, pjit, prange
 from .se import coefficients_3d
 
-__all__ = ["INSIDE_TOL", "VOLUME_TOL", "max_speed", "screw_step", "compose", "evaluate", "blend", "blend_damped", "damping",
+__all__ = ["INSIDE_TOL", "VOLUME_TOL", "max_speed", "screw_step", "compose", "evaluate", "blend_damped", "damping",
            "resample_linear", "resample_coords", "resample_labels"]
 
 #: Grid units by which a point may lie outside a field grid's first or last node and still be inside.
@@ -168,30 +168,6 @@ def _evaluate(origin, spacing, values, far, points, out):  # pragma: no cover - 
         px, py, pz = points[n, 0], points[n, 1], points[n, 2]
         dx, dy, dz = _disp(px, py, pz, origin, spacing, values, far)
         out[n, 0], out[n, 1], out[n, 2] = px + dx, py + dy, pz + dz
-
-
-@pjit
-def _blend(dist, idx, twists, out):  # pragma: no cover - compiled
-    m, kk = dist.shape
-    for n in prange(m):
-        r = dist[n, kk - 1]
-        total = 0.0
-        acc = np.zeros(6)
-        for q in range(kk - 1):
-            s = dist[n, q] / r if r > 0.0 else 1.0
-            w = 1.0 - s * s
-            w = w * w if s < 1.0 else 0.0
-            total += w
-            for c in range(6):
-                acc[c] += w * twists[idx[n, q], c]
-        if not total > 0.0:  # every neighbour at the same distance: equal weights
-            total = kk - 1.0
-            for c in range(6):
-                acc[c] = 0.0
-                for q in range(kk - 1):
-                    acc[c] += twists[idx[n, q], c]
-        for c in range(6):
-            out[n, c] = acc[c] / total
 
 
 @pjit
@@ -435,24 +411,6 @@ def _evaluate_numpy(origin, spacing, values, far, points, out):
     return out
 
 
-def _blend_numba(dist, idx, twists, out):
-    _blend(dist, idx, twists, out)
-    return out
-
-
-def _blend_numpy(dist, idx, twists, out):
-    r = dist[:, -1:]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s = np.where(r > 0, dist[:, :-1] / np.where(r > 0, r, 1.0), 1.0)
-    w = np.where(s < 1.0, (1.0 - s * s) ** 2, 0.0)
-    total = w.sum(axis=1)
-    flat = ~(total > 0)
-    w[flat] = 1.0
-    total[flat] = w.shape[1]
-    out[:] = np.einsum("mk,mkc->mc", w, twists[idx[:, :-1]]) / total[:, None]
-    return out
-
-
 def damping(dist, r0, r1):
     """The lever arms' factor ``lambda(d)``: 1 within ``r0``, a smoothstep down to 0 at ``r0 + r1``."""
     if r1 > 0:
@@ -535,13 +493,11 @@ screw_step = pick(_screw_step_numba, _screw_step_numpy)
 compose = pick(_compose_numba, _compose_numpy)
 #: ``evaluate(origin, spacing, values, far, points, out)``: ``out = phi(points)`` of a field grid (points (m, 3)).
 evaluate = pick(_evaluate_numba, _evaluate_numpy)
-#: ``blend(dist, idx, twists, out)``: weighted twists from the ``k + 1`` nearest centres,
-#: ``W = (1 - (d / d_{k+1})^2)^2`` over the first k (equal weights when every W is 0).
-blend = pick(_blend_numba, _blend_numpy)
 #: ``blend_damped(dist, idx, dev, shift, r0, r1, out)``: weighted twist deviations with damped lever arms
 #: over the first k of the ``k + 1`` nearest centres: per centre j, ``lambda_j (domega_j, dv_j) + (1 -
 #: lambda_j) (0, shift_j)`` (``dev`` its twist minus the far twist, ``shift_j`` that deviation's velocity at
-#: the centre, ``lambda_j = damping(d_j, r0, r1)``), weighted as :func:`blend`.
+#: the centre, ``lambda_j = damping(d_j, r0, r1)``), weighted ``W = (1 - (d / d_{k+1})^2)^2``
+#: (equal weights when every W is 0).
 blend_damped = pick(_blend_damped_numba, _blend_damped_numpy)
 #: ``resample_linear(volume, m, minv, origin, spacing, values, far, out)``: backward mapping and trilinear
 #: sampling of ``volume`` into ``out`` (0 outside).
