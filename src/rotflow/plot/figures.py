@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .drawing import METHOD_COLOURS, check_times, closed_loop, limits, literal, pyplot, save_figure, setup_3d, shade
+from .drawing import METHOD_COLOURS, check_times, closed_loop, limits, literal, pyplot, save_figure, setup_2d, setup_3d, shade
 from .._optional import require
 
 #: Centres of rotation farther than this many shape widths outside the shapes' bounding box are left
@@ -58,17 +58,7 @@ def draw_curves(ax, pos, times, *, closed: bool = True, cmap="viridis", lo=None,
     for k, t in enumerate(times):
         u = (t - times.min()) / span
         ax.plot(*closed_loop(pos[k], closed).T, color=cm(0.1 + 0.75 * u), lw=0.6 + 2.6 * u, solid_capstyle="round")
-    _plain(ax, lo, hi)
-
-
-def _plain(ax, lo=None, hi=None) -> None:
-    """Give 2D axes equal aspect, no ticks, and the limits ``lo``-``hi`` when given."""
-    if lo is not None:
-        ax.set_xlim(lo[0], hi[0])
-        ax.set_ylim(lo[1], hi[1])
-    ax.set_aspect("equal")
-    ax.set_xticks([])
-    ax.set_yticks([])
+    setup_2d(ax, lo, hi)
 
 
 def figure_curves(paths: dict, times, *, closed: bool = True, title: str | None = None, centers=None):
@@ -185,7 +175,7 @@ def figure_centers(p0, p1, centers, mid, *, closed: bool = True, title: str | No
     ax.plot(*closed_loop(shown, closed).T, color="#8e44ad", lw=1.2, marker=".", ms=2,
             label=_centres_label(ok).replace("centres of rotation", "centres C", 1))
     ax.plot(*closed_loop(mid, closed).T, color="#2a7ab9", lw=1.5, ls="--", label="S[0.5]")
-    _plain(ax, *limits([p0, p1, mid] + ([shown[ok]] if ok.any() else [])))
+    setup_2d(ax, *limits([p0, p1, mid] + ([shown[ok]] if ok.any() else [])))
     ax.legend(fontsize=7, frameon=False, loc="upper left", bbox_to_anchor=(0.0, -0.01))
     if title:
         ax.set_title(literal(title), fontsize=10)
@@ -552,7 +542,7 @@ def animation_frames(paths: dict, times, *, faces=None, closed: bool = True, tit
             ax.plot(*closed_loop(pos[0], closed).T, color="0.75", lw=1.0)
             ax.plot(*closed_loop(pos[-1], closed).T, color="0.55", lw=1.0)
             (line,) = ax.plot(*closed_loop(pos[0], closed).T, color="#1f6fb2", lw=2.2)
-            _plain(ax, lo, hi)
+            setup_2d(ax, lo, hi)
             artists.append(("2d", line, pos, None))
         ax.set_title(literal(name), fontsize=10)
     label_text = fig.text(0.5, 0.02, "", ha="center", fontsize=10)

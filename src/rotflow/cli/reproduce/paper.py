@@ -9,7 +9,7 @@ import numpy as np
 
 from ... import metrics, shapes, so2
 from ...correspondence import best_cyclic_shift
-from ...plot.drawing import closed_loop, pyplot
+from ...plot.drawing import closed_loop, pyplot, setup_2d
 from ...fit import fit_similarity
 from ...flow import RotationalFlow
 from ...interpolate import flow_between
@@ -23,16 +23,6 @@ DRAW = np.linspace(0.0, 1.0, 6)
 #: Fig. 4: the bend of the bottom row's curves, and the full affine map of center 4
 BEND_K = 0.5
 AFFINE = np.array([[1.4, 0.6], [-0.3, 0.9]])
-
-
-def _plain(ax, lo=None, hi=None) -> None:
-    """Give 2D axes equal aspect, no ticks, and the limits ``lo``-``hi`` when given."""
-    if lo is not None:
-        ax.set_xlim(lo[0], hi[0])
-        ax.set_ylim(lo[1], hi[1])
-    ax.set_aspect("equal")
-    ax.set_xticks([])
-    ax.set_yticks([])
 
 
 def _angle_at(c, p, q) -> float:
@@ -104,7 +94,7 @@ def fig1():
     inset = ax.inset_axes([0.68, 0.02, 0.3, 0.3])
     frame(inset, np.zeros(2), e0[0], blue, 1.0)
     frame(inset, np.zeros(2), e1[0], light, 1.0)
-    _plain(inset, (-1.1, -1.1), (1.1, 1.1))
+    setup_2d(inset, (-1.1, -1.1), (1.1, 1.1))
     inset.set_title("E0 to E1: theta", fontsize=7)
     ax.set_title("centre: c on the bisector, angle x0-c-x1 = theta (eq. 1)", fontsize=9)
     ax = axes[2]
@@ -118,7 +108,7 @@ def fig1():
     ax.set_title("right: resumed from x_t, the path stays on the arc", fontsize=9)
     lo, hi = np.minimum(path.min(0), c) - 0.6, np.maximum(path.max(0), c) + 0.6
     for ax in axes:
-        _plain(ax, lo, hi)
+        setup_2d(ax, lo, hi)
     fig.suptitle("Fig. 1: rotational flow of one oriented point in the plane", fontsize=10)
     fig.tight_layout()
     return numbers, fig
@@ -173,7 +163,7 @@ def fig2(phi=2.2, sigma=1.6, tau=(3.0, 1.5)):
     ax.plot(*closed_loop(flow.positions(0.5), True).T, color="#1f6fb2", lw=1.5, ls="--")
     ax.set_title("S[0.5] (dashed)", fontsize=9)
     for ax in axes:
-        _plain(ax)
+        setup_2d(ax)
     fig.suptitle("Fig. 2: the centres of rotation of similar curves form a similar curve", fontsize=10)
     fig.tight_layout()
     return numbers, fig
