@@ -61,6 +61,34 @@ def geodesic(a, b):
     return so3.geodesic_angle(a, b)
 
 
+def pytest_sessionstart(session):
+    """On a run with xdist workers, fill numba's kernel cache first, in the controlling process
+    (tests/warm.py, its two parts side by side): otherwise on a fresh clone every worker and every
+    child process a test starts compiles the same kernels at once."""
+    import os
+    import subprocess
+    import sys
+    import time
+
+    config = session.config
+    if hasattr(config, "workerinput") or not getattr(config.option, "numprocesses", None):
+        return
+    if os.environ.get("ROTFLOW_KERNELS", "").strip().lower() == "numpy":
+        return
+    from warm import cache_is_warm
+
+    if cache_is_warm():
+        return
+    report = config.pluginmanager.get_plugin("terminalreporter")
+    say = report.write_line if report else print
+    say("filling numba's kernel cache before the workers start (a fresh clone only) ...")
+    start = time.monotonic()
+    warm = str(Path(__file__).parent / "warm.py")
+    parts = [subprocess.Popen([sys.executable, warm, part]) for part in ("flows", "paths")]
+    codes = [p.wait() for p in parts]
+    say(f"kernel cache filled in {time.monotonic() - start:.0f} s (exit codes {codes}; a failure shows in its tests)")
+
+
 @pytest.fixture(scope="session")
 def bent_meshes():
     """The ten bent ellipsoid meshes of tests/data/bent (legacy VTK, read through pyvista)."""

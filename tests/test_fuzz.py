@@ -35,6 +35,10 @@ import pytest
 
 from safety import (ZygotePool, assert_clean, leftovers, make_samples, sha256, strict_json)
 
+# The module fixture runs every case of the session at once: keep them on one xdist worker
+# (``--dist loadgroup``), or each worker would run all of them.
+pytestmark = pytest.mark.xdist_group("fuzz")
+
 FUZZ_SEED = int(os.environ.get("FUZZ_SEED", "20240611"))
 FORMATS = ("vtk", "vtk-binary", "vtp", "vtp-ascii", "ply", "ply-binary", "obj", "off", "stl", "stl-ascii", "gii", "gii.gz",
            "csv", "txt", "npy", "npz", "srep-xml", "srep-json", "m3d")

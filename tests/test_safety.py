@@ -39,6 +39,10 @@ from safety import (BENT, DATA, REFUSE_SECONDS, SREP, WALL_LIMIT, Tree, ZygotePo
                     make_decoy, make_samples, named, open_paths, session_processes, spawn, srep_header, strict_json,
                     wait_for, write_gifti, write_vtk_ascii, run_cli)
 
+# The module fixture runs every case of the session at once: keep them on one xdist worker
+# (``--dist loadgroup``), or each worker would run all of them.
+pytestmark = pytest.mark.xdist_group("safety")
+
 A, B = BENT / "g01_bent00.vtk", BENT / "g01_bent05.vtk"
 ELL, HIP = SREP / "ellipsoid-5x5", SREP / "hippocampus-5x5"
 SPOKES = ("up.vtp", "down.vtp", "crest.vtp")
