@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import json
+from contextlib import ExitStack
 from pathlib import Path
 
 import numpy as np
@@ -284,16 +285,15 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
         tmp = dict(zip(roles, tmps))
         tmp_carried = list(tmps[len(roles):])
         folder = paths["volumes"].suffix == ""
-        streams = []
-        try:
+        width = max(3, len(str(len(ts) - 1)))
+        stem = paths["volumes"].name
+        with ExitStack() as streams:  # a failed run closes the streams without their count check
             if not folder:
-                streams.append(VolumeStream(tmp["volumes"], shape, len(ts), out_dtype, im.affine, im.header, times=ts,
-                                            slope_inter=slope_inter))
+                volumes = streams.enter_context(VolumeStream(tmp["volumes"], shape, len(ts), out_dtype, im.affine,
+                                                             im.header, times=ts, slope_inter=slope_inter))
             if fields:
-                streams.append(VolumeStream(tmp["fields"] / "jacobian.nii.gz", shape, len(ts), np.float32, im.affine,
-                                            im.header, times=ts))
-            width = max(3, len(str(len(ts) - 1)))
-            stem = paths["volumes"].name
+                jacobians = streams.enter_context(VolumeStream(tmp["fields"] / "jacobian.nii.gz", shape, len(ts),
+                                                               np.float32, im.affine, im.header, times=ts))
             for k, (t, grid) in enumerate(warp.inverse_grids(ts)):
                 frame = resample(vol, affine_s, grid, order=int(order), labels=labels)
                 if folder:
@@ -301,7 +301,7 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
                                       im.header, times=[t], slope_inter=slope_inter) as one:
                         one.write(frame)
                 else:
-                    streams[0].write(frame)
+                    volumes.write(frame)
                 res = np.asarray(warp.residual(float(t)))  # computes phi_t (kept: warp.grid(t))
                 row = {"t": float(t), "residual_max": float(res.max()), "residual_mean": float(res.mean())}
                 for (sh, own, fmt), dest in zip(shapes_carried, tmp_carried):
@@ -310,16 +310,15 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
                     moved = converted(moved, space_tag(sh)) if space_tag(sh) else moved
                     write_raw(dest / f"{own}_{k:0{width}d}{fmt}" if len(ts) > 1 else dest, moved)
                 if fields:
-                    d = _displacement(grid, affine_s, shape)
-                    save_image(displacement_image(d, im.affine, space=space, header=im.header),
-                               tmp["fields"] / f"displacement_{k:0{width}d}.nii.gz")
-                    jac = np.asarray(displacement_jacobian(d, affine_s), dtype=np.float32)
-                    del d
-                    u = _displacement(warp.grid(float(t)), affine_s, shape)
-                    save_image(displacement_image(u, im.affine, space=space, header=im.header, name="rotflow phi-x"),
-                               tmp["fields"] / f"points_displacement_{k:0{width}d}.nii.gz")
-                    del u
-                    streams[-1].write(jac)
+                    for name, of, intent in (("displacement", grid, "rotflow phi^-1-x"),
+                                             ("points_displacement", warp.grid(float(t)), "rotflow phi-x")):
+                        d = _displacement(of, affine_s, shape)
+                        save_image(displacement_image(d, im.affine, space=space, header=im.header, name=intent),
+                                   tmp["fields"] / f"{name}_{k:0{width}d}.nii.gz")
+                        if name == "displacement":
+                            jac = np.asarray(displacement_jacobian(d, affine_s), dtype=np.float32)
+                        del d
+                    jacobians.write(jac)
                     row["min_jacobian"] = float(jac.min())
                     row["folded_voxels"] = int(np.count_nonzero(jac <= 0))
                     del jac
@@ -334,12 +333,6 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
                 del frame
                 if progress is not None:
                     progress(1)
-            for s in streams:
-                s.close()
-        except BaseException:
-            for s in streams:
-                s.__exit__(ValueError, None, None)
-            raise
         series = [(dest, own, fmt) for (_, own, fmt), dest in zip(shapes_carried, tmp_carried) if len(ts) > 1]
         for dest, own, fmt in series + ([(tmp["volumes"], stem, ".nii.gz")] if folder else []):
             (dest / "times.csv").write_text("frame,file,t\n" + "".join(

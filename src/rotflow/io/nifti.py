@@ -9,6 +9,7 @@ from __future__ import annotations
 import gzip
 import json
 import os
+from contextlib import ExitStack
 from pathlib import Path
 from typing import NamedTuple
 
@@ -189,12 +190,9 @@ def read_image(path, *, labels: bool = False, need=None) -> Image:
     >>> im = read_image("scan.nii.gz")  # doctest: +SKIP
     """
     nib = _nib()
-    name = str(path)
-    p = Path(path)
-    if not p.exists():
-        raise ImageFileError(name, "no such file")
+    name, p = str(path), Path(path)
     if not p.is_file():
-        raise ImageFileError(name, "is not a regular file")
+        raise ImageFileError(name, "is not a regular file" if p.exists() else "no such file")
     try:
         with _hushed():
             img = nib.load(name)
@@ -222,12 +220,10 @@ def read_image(path, *, labels: bool = False, need=None) -> Image:
     if labels:
         native = np.dtype(data.dtype.type)  # the native byte order
         data = data.view(native) if data.dtype.isnative else data.astype(native)
-        if data.dtype.kind not in "iub":
-            if data.dtype.kind == "f" and np.isfinite(data).all() and np.array_equal(data, np.round(data)):
-                pass
-            else:
-                raise ImageFileError(name, f"--labels: a label map holds integers; its voxels are {data.dtype} with "
-                                           "non-integer values")
+        whole = data.dtype.kind == "f" and np.isfinite(data).all() and np.array_equal(data, np.round(data))
+        if data.dtype.kind not in "iub" and not whole:
+            raise ImageFileError(name, f"--labels: a label map holds integers; its voxels are {data.dtype} with "
+                                       "non-integer values")
     elif not np.isfinite(data).all():
         raise ImageFileError(name, "holds NaN or infinite values")
     affine = np.asarray(img.affine, dtype=np.float64)
@@ -291,10 +287,7 @@ def _output_header(header, shape, dtype, affine, *, times=None, slope_inter=(1.0
         zooms = list(hdr.get_zooms()[:3]) + [step] + [1.0] * (len(shape) - 4)
         hdr.set_zooms(zooms)
         hdr.set_xyzt_units(space_units, "unknown")
-    if intent is not None:
-        hdr.set_intent(intent, ())
-    else:
-        hdr.set_intent("none", ())
+    hdr.set_intent(intent or "none", ())
     from . import provenance
 
     hdr["descrip"] = provenance.line(79, ascii=True).encode("ascii")
@@ -375,13 +368,11 @@ class VolumeStream:
         return self
 
     def __exit__(self, kind, exc, tb):
-        if kind is None:
+        try:
             self.close()
-        else:  # the body failed: close the file, report the body's error (the caller removes it)
-            try:
-                self.close()
-            except ValueError:
-                pass
+        except ValueError:
+            if kind is None:
+                raise  # else the body's error is the one reported (the caller removes the file)
         return False
 
 
@@ -401,27 +392,25 @@ def write_volumes(path, frames, affine, header=None, *, count: int | None = None
     folder = out.suffix == "" and suffix == ""
     if not folder and not suffix:
         raise OutputError(f"{out}: an image output is OUT.nii.gz, OUT.nii or a folder (no suffix)")
-    if count is None:
-        count = len(frames)
+    count = len(frames) if count is None else int(count)
     it = iter(frames)
-    with atomic_paths(out, force=force, inputs=inputs, folders=[folder]) as (tmp,):
-        stream = None
+    with atomic_paths(out, force=force, inputs=inputs, folders=[folder]) as (tmp,), ExitStack() as streams:
         try:
-            for k in range(int(count)):
+            for k in range(count):
                 try:
                     frame = np.asarray(next(it))
                 except StopIteration:
                     raise OutputError(f"{out}: {k} frames for the {count} announced") from None
                 if k == 0:
                     dt = np.dtype(dtype) if dtype is not None else frame.dtype
-                    if folder:
-                        names = _frame_names(out, int(count))
-                        if times is not None:
-                            (tmp / "times.csv").write_text("frame,file,t\n" + "".join(
-                                f"{j},{n},{float(t)!r}\n" for j, (n, t) in enumerate(zip(names, times))))
-                    else:
-                        stream = VolumeStream(tmp, frame.shape, int(count), dt, affine, header, times=times,
-                                              slope_inter=slope_inter, compress=suffix == ".nii.gz")
+                    names = _frame_names(out, count)
+                    if folder and times is not None:
+                        (tmp / "times.csv").write_text("frame,file,t\n" + "".join(
+                            f"{j},{n},{float(t)!r}\n" for j, (n, t) in enumerate(zip(names, times))))
+                    if not folder:
+                        stream = streams.enter_context(VolumeStream(tmp, frame.shape, count, dt, affine, header,
+                                                                    times=times, slope_inter=slope_inter,
+                                                                    compress=suffix == ".nii.gz"))
                 if folder:
                     with VolumeStream(tmp / names[k], frame.shape, 1, dt, affine, header,
                                       times=None if times is None else [times[k]], slope_inter=slope_inter) as one:
@@ -430,16 +419,13 @@ def write_volumes(path, frames, affine, header=None, *, count: int | None = None
                     stream.write(frame)
                 if progress is not None:
                     progress(1)
-            if int(count) < 1:
+            if count < 1:
                 raise OutputError(f"{out}: no frames to write")
-        except BaseException as exc:
-            if stream is not None:
-                stream.__exit__(ValueError, None, None)
-            if isinstance(exc, ValueError) and not isinstance(exc, OutputError):  # the stream's refusal of a frame
-                raise OutputError(f"{out}: {exc}") from exc
-            raise
-        if stream is not None:
-            stream.close()
+            streams.close()
+        except ValueError as exc:
+            if isinstance(exc, OutputError):
+                raise
+            raise OutputError(f"{out}: {exc}") from exc  # the stream's refusal of a frame
     return out
 
 
