@@ -388,7 +388,7 @@ def atomic_paths(*paths, force: bool = False, inputs=(), folders=None, companion
                     raise OutputError(f"{f}: nothing was written")
                 if k:
                     _mark(t, "complete")
-        except (OSError, ValueError) as exc:
+        except BaseException as exc:
             for t in temps:
                 _remove(t)
             from .shape import ShapeFileError
@@ -396,12 +396,8 @@ def atomic_paths(*paths, force: bool = False, inputs=(), folders=None, companion
             if isinstance(exc, OutputError) and not any(str(t) in str(exc) for t in temps):
                 raise
             if not isinstance(exc, (OSError, OutputError, ShapeFileError)):
-                raise  # not the writer's: bad input in its own words, or a bug (the internal-error path)
+                raise  # not the writer's: bad input in its own words, a bug (the internal-error path), a signal
             raise _user_error(exc, temps, finals) from exc
-        except BaseException:
-            for t in temps:
-                _remove(t)
-            raise
         with signals_held():  # a signal during the renames is handled after them
             try:
                 for t, k, f in zip(temps, kinds, finals):

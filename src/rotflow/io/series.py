@@ -43,16 +43,13 @@ def _pad3(v: np.ndarray) -> np.ndarray:
 
 def _normals(points, faces) -> np.ndarray:
     """Area-weighted unit vertex normals; NaN where a vertex's neighbourhood has no area, rather than no file."""
+    from .._kernels import mesh_accumulate
     from ..frames import mesh_normals
 
     try:
         return mesh_normals(points, faces)
     except ValueError:
-        p, f = np.asarray(points, dtype=np.float64), np.asarray(faces)
-        area = np.cross(p[f[:, 1]] - p[f[:, 0]], p[f[:, 2]] - p[f[:, 0]])
-        acc = np.zeros_like(p)
-        for k in range(3):
-            np.add.at(acc, f[:, k], area)
+        acc = mesh_accumulate(np.asarray(points, dtype=np.float64), np.asarray(faces, dtype=np.int64))[0]
         norm = np.linalg.norm(acc, axis=1, keepdims=True)
         with np.errstate(invalid="ignore", divide="ignore"):
             return np.where(norm > 0, acc / norm, np.nan)
@@ -244,8 +241,6 @@ def write_pvd(out, template: Shape, flow, times, *, force=False, inputs=(), prog
     ``write_pvd("s.pvd", a, flow, [0, 0.5, 1], target=b)`` writes ``s/s_000.vtp`` ... ``s/s_002.vtp``
     with the interpolated point data, then ``s.pvd`` (run in ``tests/test_series_writers.py``).
     """
-    from vtkmodules.vtkIOXML import vtkXMLPolyDataWriter
-
     from .vtk import polydata
 
     out = Path(out)
@@ -254,19 +249,8 @@ def write_pvd(out, template: Shape, flow, times, *, force=False, inputs=(), prog
     tag_space(mesh, space_of(template))
     tag_provenance(mesh)
     step = _StepData(template, flow, target)
-    # raw appended binary, uncompressed: zlib would cost ~40x the writing on large meshes
-    writer = vtkXMLPolyDataWriter()
-    writer.SetInputData(mesh)
-    writer.SetDataModeToAppended()
-    writer.EncodeAppendedDataOff()
-    if binary is False:
-        writer.SetDataModeToAscii()  # 17 significant digits: every double reads back exactly
-    writer.SetCompressorTypeToNone()
-    writer.WriteToOutputStringOn()
     pad = template.dim == 2
-    root = ET.Element("VTKFile", type="Collection", version="0.1", byte_order="LittleEndian")
-    root.append(ET.Comment(provenance.xml_comment()))  # ParaView's reader skips comments
-    coll = ET.SubElement(root, "Collection")
+    root, coll = _collection()
     width = max(3, len(str(len(times) - 1)))
     with atomic_paths(folder, out, force=force, inputs=inputs, folders=[True, False]) as (tmp_dir, tmp_pvd):
         for k, t, pts in _iterate(flow, times, progress):
@@ -278,11 +262,7 @@ def write_pvd(out, template: Shape, flow, times, *, force=False, inputs=(), prog
             for key, arr in step(t, pts).items():
                 mesh.point_data[key] = arr
             mesh.Modified()
-            # through Python: VTK's own file output crashes on a full disk
-            if not writer.Write():
-                raise OSError(f"{tmp_dir / name}: VTK could not write the file")
-            data = writer.GetOutputString()  # bytes, or text in ASCII mode
-            write_bytes(tmp_dir / name, data.encode() if isinstance(data, str) else data)
+            write_bytes(tmp_dir / name, _vtp_bytes(mesh, ascii=binary is False))
             ET.SubElement(coll, "DataSet", timestep=_time(t), group="", part="0", file=f"{folder.name}/{name}")
         ET.ElementTree(root).write(tmp_pvd, xml_declaration=True, encoding="utf-8")
     return out
@@ -306,18 +286,14 @@ def write_npz_series(out, template: Shape, flow, times, *, force=False, inputs=(
     extra.update(provenance.arrays())
     with atomic_paths(out, force=force, inputs=inputs) as (tmp,):
         with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_STORED, allowZip64=True) as zf:
-            with zf.open("positions.npy", "w", force_zip64=True) as fh:
-                _npy_header(fh, (len(times), n, d), dtype)
-                for pts in positions_stream(flow, times):
-                    fh.write(np.ascontiguousarray(pts, dtype=dtype).tobytes())
-                    if progress is not None:
-                        progress(0.5)
-            with zf.open("frames.npy", "w", force_zip64=True) as fh:
-                _npy_header(fh, (len(times), n, d, d), dtype)
-                for t in times:
-                    fh.write(np.ascontiguousarray(flow.frames(float(t)), dtype=dtype).tobytes())
-                    if progress is not None:
-                        progress(0.5)
+            frames = (flow.frames(float(t)) for t in times)
+            for key, shape, stream in (("positions", (n, d), positions_stream(flow, times)), ("frames", (n, d, d), frames)):
+                with zf.open(f"{key}.npy", "w", force_zip64=True) as fh:
+                    _npy_header(fh, (len(times),) + shape, dtype)
+                    for a in stream:
+                        fh.write(np.ascontiguousarray(a, dtype=dtype).tobytes())
+                        if progress is not None:
+                            progress(0.5)
             for key, arr in extra.items():
                 with zf.open(f"{key}.npy", "w", force_zip64=True) as fh:
                     np.lib.format.write_array(fh, np.asarray(arr), allow_pickle=False)
@@ -386,25 +362,35 @@ def spoke_polydata(model):
     return mesh
 
 
-def _vtp_bytes(mesh) -> bytes:
-    """A PolyData as VTK XML, raw appended binary (as :func:`rotflow.io.series.write_pvd` writes)."""
+def _vtp_bytes(mesh, *, ascii: bool = False) -> bytes:
+    """A PolyData as VTK XML rendered into memory (written by Python: VTK's own file output crashes on a full
+    disk), raw appended binary uncompressed (zlib costs ~40x the writing on large meshes), or ASCII of 17 digits."""
     from vtkmodules.vtkIOXML import vtkXMLPolyDataWriter
 
     writer = vtkXMLPolyDataWriter()
     writer.SetInputData(mesh)
-    writer.SetDataModeToAppended()
-    writer.EncodeAppendedDataOff()
+    if ascii:
+        writer.SetDataModeToAscii()
+    else:
+        writer.SetDataModeToAppended()
+        writer.EncodeAppendedDataOff()
     writer.SetCompressorTypeToNone()
     writer.WriteToOutputStringOn()
     if not writer.Write():
         raise OSError("VTK could not write the file")
-    return writer.GetOutputString()
+    data = writer.GetOutputString()  # bytes, or text in ASCII mode
+    return data.encode() if isinstance(data, str) else data
+
+
+def _collection():
+    """A ParaView ``.pvd`` document with rotflow's comment (its reader skips comments) and its ``Collection``."""
+    root = ET.Element("VTKFile", type="Collection", version="0.1", byte_order="LittleEndian")
+    root.append(ET.Comment(provenance.xml_comment()))
+    return root, ET.SubElement(root, "Collection")
 
 
 def write_medial_pvd(out, flow, times, *, force=False, inputs=(), progress=None) -> Path:
     """A ParaView collection of a medial interpolation: per time the implied boundary and the spokes."""
-    from xml.etree import ElementTree as ET
-
     from ..medial.boundary import boundary_mesh
     from ..medial.flow import BoundaryFlow
     from .space import space_tag
@@ -416,9 +402,7 @@ def write_medial_pvd(out, flow, times, *, force=False, inputs=(), progress=None)
     _, faces = boundary_mesh(flow.model0)
     template = Shape(boundary.positions(0.0), faces)
     space = space_tag(flow.model0)
-    root = ET.Element("VTKFile", type="Collection", version="0.1", byte_order="LittleEndian")
-    root.append(ET.Comment(provenance.xml_comment()))  # ParaView's reader skips comments
-    coll = ET.SubElement(root, "Collection")
+    root, coll = _collection()
     width = max(3, len(str(len(times) - 1)))
     with atomic_paths(folder, out, force=force, inputs=inputs, folders=[True, False]) as (tmp_dir, tmp_pvd):
         for k, t in enumerate(times):
