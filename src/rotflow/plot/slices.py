@@ -1,4 +1,4 @@
-"""Slices of warped volumes with the shape's contour: a picture (matplotlib) and a self-contained slice-viewer page.
+"""Slices of warped volumes with the shape's contour: a picture (matplotlib) and a self-contained slice-viewer page (``slices.html``).
 
 Coordinates are voxel indices; slices are drawn as stored (first in-plane axis right, second up),
 never turned or mirrored. Given the image's RAS+ affine, both say where the patient is (letters,
@@ -10,6 +10,7 @@ from __future__ import annotations
 import base64
 import html
 import json
+from importlib import resources
 
 import numpy as np
 
@@ -288,116 +289,6 @@ def _wrap(text: str, width: int) -> str:
     return "\n".join(textwrap.wrap(text, max(40, width)))
 
 
-_PAGE = """<!DOCTYPE html>
-<html lang="en"><head><meta charset="utf-8"><title>__TITLE__</title>
-<style>
-body { font-family: sans-serif; margin: 16px; background: #111; color: #eee; }
-canvas { image-rendering: pixelated; border: 1px solid #444; background: #000; }
-.row { margin: 6px 0; } label { display: inline-block; min-width: 7em; }
-input[type=range] { width: 360px; vertical-align: middle; }
-#frame { position: relative; display: inline-block; padding: 20px 24px; }
-.ori { position: absolute; color: #ffd60a; font-weight: bold; font-size: 15px; }
-#oT { top: 0; left: 50%; transform: translateX(-50%); } #oB { bottom: 0; left: 50%; transform: translateX(-50%); }
-#oL { left: 4px; top: 50%; transform: translateY(-50%); } #oR { right: 4px; top: 50%; transform: translateY(-50%); }
-#bar { display: inline-block; height: 5px; background: #fff; vertical-align: middle; }
-#ramp { vertical-align: middle; border: 1px solid #444; }
-</style></head><body>
-<h3 id="title"></h3>
-<div class="row"><label for="time">time</label><input id="time" type="range" min="0" value="0" step="1">
- <span id="tval"></span></div>
-<div class="row"><label for="slice">slice</label><input id="slice" type="range" min="0" value="0" step="1">
- <span id="sval"></span></div>
-<div class="row"><label for="axis">axis</label><select id="axis"><option value="0">i</option>
-<option value="1">j</option><option value="2" selected>k</option></select>
- <label for="contour" style="min-width:0">contour</label><input id="contour" type="checkbox" checked></div>
-<div id="frame"><span class="ori" id="oT"></span><span class="ori" id="oB"></span><span class="ori" id="oL"></span>
-<span class="ori" id="oR"></span><canvas id="view"></canvas></div>
-<div class="row" id="scale"><span id="bar"></span> <span id="barlabel"></span> <span id="convention"></span></div>
-<div class="row" id="colours"><span id="lo"></span> <canvas id="ramp" width="256" height="12"></canvas> <span id="hi"></span>
- <span>intensity (the image's values; grey window)</span></div>
-<p id="note" style="font-size: 80%; color: #aaa"></p>
-<script id="data" type="application/json">__DATA__</script>
-<script>
-"use strict";
-const D = JSON.parse(document.getElementById("data").textContent);
-function bytes(b64) { const s = atob(b64); const a = new Uint8Array(s.length); for (let i = 0; i < s.length; i++) a[i] = s.charCodeAt(i); return a; }
-const vols = D.volumes.map(bytes);
-const verts = D.vertices.map(v => new Float32Array(bytes(v).buffer));
-const faces = D.faces ? new Int32Array(bytes(D.faces).buffer) : null;
-const [NX, NY, NZ] = D.shape;
-const tS = document.getElementById("time"), sS = document.getElementById("slice"), aS = document.getElementById("axis");
-const cB = document.getElementById("contour"), cv = document.getElementById("view"), g = cv.getContext("2d");
-document.getElementById("title").textContent = D.title;
-document.getElementById("note").textContent = D.note;
-tS.max = D.times.length - 1;
-function barLength(extent) { const q = extent / 4, k = Math.pow(10, Math.floor(Math.log10(q))); let b = k;
-  for (const m of [2, 5]) if (m * k <= q) b = m * k; return Number(b.toPrecision(6)); }
-if (!D.orient) document.getElementById("scale").style.display = "none";
-if (D.window && !D.labels) {
-  const r = document.getElementById("ramp").getContext("2d");
-  for (let i = 0; i < 256; i++) { r.fillStyle = "rgb(" + i + "," + i + "," + i + ")"; r.fillRect(i, 0, 1, 12); }
-  document.getElementById("lo").textContent = D.window[0].toPrecision(4); document.getElementById("hi").textContent = D.window[1].toPrecision(4);
-} else document.getElementById("colours").style.display = "none";
-const palette = [[0,0,0]];
-for (let i = 1; i < 256; i++) { const h = (i * 0.618034) % 1; palette.push(hsv(h, 0.75, 1)); }
-function hsv(h, s, v) { const i = Math.floor(h * 6), f = h * 6 - i, p = v * (1 - s), q = v * (1 - f * s), t = v * (1 - (1 - f) * s);
-  const c = [[v,t,p],[q,v,p],[p,v,t],[p,q,v],[t,p,v],[v,p,q]][i % 6]; return c.map(x => Math.round(255 * x)); }
-function dims(axis) { const n = [NX, NY, NZ]; const o = [0, 1, 2].filter(a => a != axis); return [n[axis], n[o[0]], n[o[1]], o]; }
-function at(v, i, j, k) { return v[i + NX * (j + NY * k)]; }
-function setAxis() { const [n] = dims(+aS.value); sS.max = n - 1; sS.value = Math.floor(n / 2); }
-function draw() {
-  const t = +tS.value, axis = +aS.value, s = +sS.value; const [n, w, h, o] = dims(axis);
-  const scale = Math.max(1, Math.floor(560 / Math.max(w, h)));
-  cv.width = w * scale; cv.height = h * scale;
-  const O = D.orient ? D.orient[axis] : null;
-  if (O) {  // true aspect: CSS pixels per millimetre the same both ways; the canvas keeps one pixel per voxel and scale
-    const mmW = w * O.spacing[0], mmH = h * O.spacing[1], c = 560 / Math.max(mmW, mmH);
-    cv.style.width = (mmW * c) + "px"; cv.style.height = (mmH * c) + "px";
-    const L = barLength(mmW);
-    document.getElementById("bar").style.width = (L * c) + "px";
-    document.getElementById("barlabel").textContent = L + " mm";
-    for (const [id, key] of [["oL", "left"], ["oR", "right"], ["oB", "bottom"], ["oT", "top"]]) document.getElementById(id).textContent = O[key];
-    document.getElementById("convention").textContent = O.view + (O.convention ? ", " + O.convention + " (the patient's right on the viewer's "
-      + (O.convention === "radiological" ? "left" : "right") + ")" : "");
-  }
-  const img = g.createImageData(w, h), v = vols[t];
-  for (let y = 0; y < h; y++) for (let x = 0; x < w; x++) {
-    const idx = [0, 0, 0]; idx[axis] = s; idx[o[0]] = x; idx[o[1]] = y;
-    const c = at(v, idx[0], idx[1], idx[2]); const p = 4 * ((h - 1 - y) * w + x);
-    const rgb = D.labels ? palette[c] : [c, c, c];
-    img.data[p] = rgb[0]; img.data[p + 1] = rgb[1]; img.data[p + 2] = rgb[2]; img.data[p + 3] = 255;
-  }
-  const off = document.createElement("canvas"); off.width = w; off.height = h; off.getContext("2d").putImageData(img, 0, 0);
-  g.imageSmoothingEnabled = false; g.drawImage(off, 0, 0, w * scale, h * scale);
-  document.getElementById("tval").textContent = "t = " + D.times[t].toPrecision(3);
-  document.getElementById("sval").textContent = "ijk"[axis] + " = " + s + " of " + n + (D.step > 1 ? " (every " + D.step + "th voxel of the image)" : "");
-  if (!cB.checked) return;
-  g.strokeStyle = "#ff3b30"; g.lineWidth = 1.5; g.beginPath();
-  const P = verts[t], X = q => (q + 0.5) * scale, Y = q => (h - 0.5 - q) * scale;
-  if (faces) {
-    for (let f = 0; f < faces.length; f += 3) {
-      const pts = [];
-      for (const [a, b] of [[0, 1], [1, 2], [2, 0]]) {
-        const A = 3 * faces[f + a], B = 3 * faces[f + b]; const ha = P[A + axis] - s, hb = P[B + axis] - s;
-        if ((ha > 0) != (hb > 0)) { const u = ha / (ha - hb);
-          pts.push([P[A + o[0]] + u * (P[B + o[0]] - P[A + o[0]]), P[A + o[1]] + u * (P[B + o[1]] - P[A + o[1]])]); }
-      }
-      if (pts.length >= 2) { g.moveTo(X(pts[0][0]), Y(pts[0][1])); g.lineTo(X(pts[1][0]), Y(pts[1][1])); }
-    }
-    g.stroke();
-  } else {
-    g.fillStyle = "#ff3b30";
-    for (let a = 0; a < P.length; a += 3) if (Math.abs(P[a + axis] - s) <= 0.5) g.fillRect(X(P[a + o[0]]) - 1, Y(P[a + o[1]]) - 1, 3, 3);
-  }
-}
-tS.oninput = draw; sS.oninput = draw; cB.onchange = draw; aS.onchange = () => { setAxis(); draw(); };
-setAxis(); draw();
-window.rotflowSlices = { draw: draw, data: D, canvas: cv };
-cv.dataset.ready = "1";
-</script></body></html>
-"""
-
-
 def _b64(a) -> str:
     return base64.b64encode(np.ascontiguousarray(a).tobytes()).decode("ascii")
 
@@ -427,7 +318,8 @@ def slice_viewer_page(volumes, times, vertices, faces=None, *, labels: bool = Fa
     text = json.dumps(data).replace("</", "<\\/")
     from ..io.provenance import xml_comment
 
-    page = _PAGE.replace("__TITLE__", html.escape(title)).replace("__DATA__", text)
+    template = resources.files("rotflow.plot").joinpath("slices.html").read_text(encoding="utf-8")
+    page = template.replace("__TITLE__", html.escape(title)).replace("__DATA__", text)
     return page.replace("<!DOCTYPE html>\n", f"<!DOCTYPE html>\n<!--{xml_comment()}-->\n", 1)
 
 
