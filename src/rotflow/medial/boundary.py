@@ -1,13 +1,6 @@
-"""The implied boundary of a medial model: the spoke ends, triangulated in lattice order.
-
-Vertices: the up spoke ends (atom order), then the down spoke ends, then the crest spoke ends (crest
-order), so the boundaries of two corresponding models correspond vertex by vertex. Faces: the up
-sheet and the down sheet of the lattice (two triangles per cell), and around the crest a band from
-the up ends through the crest ends to the down ends; oriented so the enclosed volume is positive.
-
-:func:`smooth_boundary` refines it by Loop subdivision (trimesh), a fixed linear operator on the
-spoke ends: smooth enough to look at (the paper's Fig. 7, bottom), and still in correspondence
-between models, since the same operator is applied to every one.
+"""The implied boundary of a medial model: the spoke ends, triangulated in lattice order (up ends, down
+ends, crest ends, so two corresponding models' boundaries correspond vertex by vertex; docs/medial.md),
+and :func:`smooth_boundary`, its Loop subdivision (one linear operator, so correspondence is kept).
 """
 
 from __future__ import annotations

@@ -1,14 +1,8 @@
-"""Interpolating medial models (paper section 2.3), and the straight-line baseline.
+"""Interpolating medial models (paper section 2.3), and the straight-line baseline (docs/medial.md).
 
-:class:`MedialFlow`: the hubs follow the 3D rotational flow with the frames of
-:func:`~rotflow.medial.frames.medial_frames`; spoke lengths (the radius, and the crest spoke's
-``r * eta``) are interpolated geometrically, ``r_t = r0 (r1 / r0)^t``; each spoke direction is
-interpolated geodesically in its atom's frame coordinates (eq. 11-13) and expressed in the
-interpolated frame (eq. 14). Since both ends have ``U+1 - U-1`` along e1, the interpolated spokes
-keep their difference along the interpolated e1, normal to the interpolated medial sheet.
-
-:class:`MedialStraightFlow`: hubs on straight lines, spokes slerped in world coordinates, lengths
-geometric: the Fletcher-style geodesic the paper contrasts with.
+:class:`MedialFlow`: hubs on the 3D rotational flow with the medial frames, lengths geometric, spoke
+directions geodesic in frame coordinates (eq. 11-14); :class:`MedialStraightFlow`: hubs on straight
+lines, spokes slerped in world coordinates, lengths geometric (the Fletcher-style baseline).
 """
 
 from __future__ import annotations

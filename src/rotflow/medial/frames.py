@@ -1,16 +1,7 @@
-"""The paper's frame at each medial atom (section 2.3).
-
-``e1`` along ``U+1 - U-1`` (the spoke difference is normal to the medial sheet); ``e2`` along
-``dx/du`` made orthogonal to e1 (dx/du by finite differences over the lattice: central inside,
-one-sided at its edge); ``e3 = e1 x e2``. Frames hold these as COLUMNS and are right-handed.
-
-Fallbacks, in order, each used only where the previous choice vanishes (below
-:attr:`~rotflow.tolerances.Tolerances.degenerate_length` relative to the model's size):
-
-* e1: the sheet normal ``dx/du x dx/dv``, signed toward the up spoke;
-* e2: ``dx/dv`` made orthogonal to e1, then the coordinate axis least aligned with e1.
-
-Atoms that are one point (the shared spine points of the radial layout) share one frame.
+"""The paper's frame at each medial atom (section 2.3): ``e1`` along ``U+1 - U-1``, ``e2`` along ``dx/du``
+made orthogonal to e1, ``e3 = e1 x e2``; frames hold these as COLUMNS and are right-handed. The
+fallbacks where a choice vanishes (below :attr:`~rotflow.tolerances.Tolerances.degenerate_length`) are
+in docs/medial.md; atoms that are one point (the radial layout's spine) share one frame.
 """
 
 from __future__ import annotations

@@ -1,19 +1,10 @@
 """The discrete medial model: hubs with up, down and crest spokes, on a lattice or radial layout.
 
-Layouts
--------
-``"lattice"`` (m-reps, legacy s-reps, Pablo): ``grid = (rows, cols)``; atom ``(r, c)`` is index
-``r * cols + c``; the edge atoms (the lattice's perimeter, ``2 rows + 2 (cols - 2)`` of them) carry
-a crest spoke. The paper's ``u`` runs along a row (increasing c), ``v`` along a column.
-
-``"radial"`` (``.srep.json``, current Slicer): ``grid = (lines, steps + 1)``; atom ``(l, s)`` is
-index ``l * (steps + 1) + s``; ``s = 0`` lies on the spine, ``s = steps`` on the crest, which carries
-the crest spoke. Lines ``l`` and ``lines - l`` share their spine point. Here ``u`` runs along a line
-(increasing s, from the spine to the crest) and ``v`` across lines (cyclic).
-
-Spokes are stored as unit directions and lengths (the paper's single radius r is the case of equal
-up and down lengths; its elongation eta is ``crest_length / r``). Crest spokes have their own tail
-point (legacy files shift it outward from the hub by ``crestShift``).
+Layouts (docs/medial.md has the table): ``"lattice"`` (m-reps, legacy s-reps, Pablo), ``grid = (rows,
+cols)``, atom ``(r, c)`` numbered ``r * cols + c``, crest spokes on the perimeter; ``"radial"``
+(``.srep.json``), ``grid = (lines, steps + 1)``, atom ``(l, s)`` numbered ``l * (steps + 1) + s``, s = 0
+on the spine and s = steps on the crest. Spokes are unit directions and lengths; crest spokes have
+their own tail point.
 """
 
 from __future__ import annotations

@@ -1,25 +1,9 @@
 """The dense stationary velocity field fused from the vertices' screw motions, and its exponential.
 
-World coordinates are the shapes'; frames are columns, right-handed; twists are ``(omega, v)``,
-rotation vector first, acting as the velocity ``u(y) = omega x y + v``. The method (docs/images.md):
-
-* per vertex i the rotational flow's screw ``xi_i = log(g_1 g_0^-1)``, with the flow's own angle and
-  axis (a turn past pi is kept); CENTRES are its helix sampled at up to ``samples`` times (fewer on
-  short paths), each carrying ``xi_i``;
-* the field at ``y`` is the far twist plus the fused deviation from it over the k nearest centres,
-  ``u(y) = u_far(y) + (1 - beta) sum_j W_j [(u_j - u_far)(c_j) + lambda(d_j) (omega_j - omega_far) x (y - c_j)] / sum_j W_j``,
-  ``W_j = (1 - (d_j / d_{k+1})^2)^2`` (C1 where the neighbour set changes), ``lambda`` the lever arms'
-  damping (1 within ``LEVER_NEAR`` mean edges, a smoothstep to 0 over ``LEVER_DECAY`` margins; undamped,
-  arms evaluated far from their axes folded voxels above bends), ``beta`` the smoothstep of
-  ``(d_1 - margin) / margin`` (margin ``MARGIN_RMS`` of S0's RMS radius), ``xi_far`` 0 ("still") or the
-  least-squares rigid fit ("rigid"); equal screws give exactly the far field;
-* the FIELD GRID covers the centres plus 2 margins and 2 spacings; outside it is the far field. Node
-  twists are computed on levels of strides 8, 4, 2, 1: exactly on the coarsest and, on finer ones,
-  in the cells near the centres (radius ``d_{k+1}`` below ``_EXACT_WITHIN`` spacings) or where the
-  twists' second difference exceeds ``_VARIATION`` of the largest speed; trilinear elsewhere;
-* ``phi_t = exp(t u)`` by scaling and squaring (:mod:`rotflow.warp.svf`).
-
-The folds measured for the margin and damping choices are in docs/images.md.
+World coordinates are the shapes'; frames are columns, right-handed; twists are ``(omega, v)``, rotation
+vector first, acting as the velocity ``u(y) = omega x y + v``. docs/images.md states the method (the
+centres on each vertex's helix, the weights, the lever-arm damping, the far field, the field grid and
+its levels) and the folds measured for the margin and damping choices.
 """
 
 from __future__ import annotations
@@ -32,6 +16,7 @@ from scipy.spatial import cKDTree
 from .._kernels import se as _kse
 from .._kernels import warp as _k
 from .. import se
+from ..neighbours import mesh_edges
 from .grid import FieldGrid
 from .svf import compose, evaluate, exponential, far_matrix
 
@@ -63,9 +48,7 @@ def _flow_twists(flow, p0, p1) -> np.ndarray:
 
 def _mean_edge(points, faces) -> float:
     if faces is not None and len(faces):
-        f = np.asarray(faces, dtype=np.int64)
-        e = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
-        e = np.unique(np.sort(e, axis=1), axis=0)
+        e = mesh_edges(faces, len(points))
         return float(np.linalg.norm(points[e[:, 0]] - points[e[:, 1]], axis=1).mean())
     if len(points) < 2:
         return 0.0

@@ -13,6 +13,7 @@ from ...plot.drawing import closed_loop, pyplot, setup_2d
 from ...fit import fit_similarity
 from ...flow import RotationalFlow
 from ...interpolate import flow_between
+from ...neighbours import mesh_edges
 from ...so3 import matrix_from_axis_angle
 from . import measures
 
@@ -372,7 +373,7 @@ def fig6(angles_deg=NEAR_180, scales=np.geomspace(0.25, 4.0, 13), turns_deg=NON_
         closed_form.append(measures.fa_similar_3d(TIMES, np.radians(a), SIM["scale"]).max() if a > 0 else 0.0)
         e1 = matrix_from_axis_angle(SIM_AXIS, np.radians(a)) @ noise
         for rule in noisy:
-            fl = RotationalFlow(p, e0, q, e1, axis_sign=rule, edges=_edges(f) if rule == "consistent" else None)
+            fl = RotationalFlow(p, e0, q, e1, axis_sign=rule, edges=mesh_edges(f, len(p)) if rule == "consistent" else None)
             noisy[rule].append(metrics.fa_over_time(fl, TIMES).max())
             proc_noisy[rule].append(metrics.procrustes_over_time(fl, TIMES).max())
             if rule == "canonical":
@@ -449,12 +450,6 @@ def fig6(angles_deg=NEAR_180, scales=np.geomspace(0.25, 4.0, 13), turns_deg=NON_
     fig.suptitle("Fig. 6: fractional anisotropy of S[0] -> S[t] (top: the paper's panes; bottom: what lies behind them)", fontsize=10)
     fig.tight_layout()
     return numbers, fig
-
-
-def _edges(faces):
-    f = np.asarray(faces)
-    e = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
-    return np.unique(e, axis=0)
 
 
 def fig7():
