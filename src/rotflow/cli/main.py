@@ -66,17 +66,6 @@ def _on_terminal() -> bool:
     return sys.stderr is not None and sys.stderr.isatty()
 
 
-def _progress(total: int, desc: str, quiet: bool, unit: str = "frame"):
-    """A tqdm bar on a terminal (off with --quiet or when stderr is not a terminal), else a no-op."""
-    if quiet or not _on_terminal():
-        return None
-    try:
-        from tqdm import tqdm
-    except ImportError:
-        return None
-    return tqdm(total=total, desc=desc, unit=unit, leave=False)
-
-
 def cmd_batch(args) -> int:
     from .batch import _metrics_path, read_manifest, run_batch, summary_is_ours, write_summary
 
@@ -125,11 +114,8 @@ def cmd_reproduce(args) -> int:
     from ..io import atomic_paths
 
     out = Path(args.output)
-    bar = _progress(6, "reproduce", args.quiet)
     with atomic_paths(out, force=args.force, folders=[True]) as (tmp,):
-        claims = reproduce(tmp, progress=bar.update if bar is not None else None)
-    if bar is not None:
-        bar.close()
+        claims = reproduce(tmp, progress=args.display.counter(6, "reproduce"))
     if args.json:
         print_json({"output": str(out), "claims": claims})
     elif not args.quiet:
