@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import sys
+from contextlib import nullcontext
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -167,10 +168,7 @@ def _read(path, *, closed, max_vertices):
         raise InputError(f"--max-vertices: expected a positive integer, got {max_vertices}")
     read = begin(f"reading {path}", f"read {path}")
     try:
-        if max_vertices is not None:
-            with vertex_cap(max_vertices):
-                shape = read_shape(path, closed=closed)
-        else:
+        with vertex_cap(max_vertices) if max_vertices is not None else nullcontext():
             shape = read_shape(path, closed=closed)
     except ShapeFileError:
         raise
@@ -352,6 +350,7 @@ def check(source, target, *, methods=("rotational", "straight"), max_contacts: i
     o = _options(options)
     times = time_grid(o["steps"], o["times"])
     out = {}
+    ticks = (lambda m: None) if progress is None else (lambda m: lambda t: progress(m, t))
     if is_medial(source, target):
         from ..medial.flow import BoundaryFlow
 
@@ -359,7 +358,7 @@ def check(source, target, *, methods=("rotational", "straight"), max_contacts: i
         shots = {}
         nb = BoundaryFlow(flows[methods[0]]).positions(0.0).shape[0]
         for m in methods:
-            rep = find_collisions(flows[m], progress=None if progress is None else (lambda t, m=m: progress(m, t)))
+            rep = find_collisions(flows[m], progress=ticks(m))
             out[m] = {**rep.to_dict(max_contacts), "folds": int(folds(BoundaryFlow(flows[m]), times, faces).any(axis=0).sum())}
             t = rep.first_collision if rep.first_collision is not None else 0.5
             on_boundary = [c for c in out[m]["contacts"] if max(max(e) for e in c["elements"]) < nb]
@@ -374,8 +373,7 @@ def check(source, target, *, methods=("rotational", "straight"), max_contacts: i
         flow = pair_flow(a, b, source=source, target=target, method=m, opts=o)
         info = getattr(flow, "repair_info", None)
         begin(f"checking the {m} path for collisions", f"checked the {m} path for collisions")
-        rep = info.after if info is not None else find_collisions(
-            flow, faces=a.faces, closed=a.closed, progress=None if progress is None else (lambda t, m=m: progress(m, t)))
+        rep = info.after if info is not None else find_collisions(flow, faces=a.faces, closed=a.closed, progress=ticks(m))
         row = rep.to_dict(max_contacts)
         row["folds"] = 0 if elements is None else int(folds(flow, times, elements).any(axis=0).sum())
         if info is not None:

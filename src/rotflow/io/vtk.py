@@ -37,18 +37,23 @@ def space_of(shape) -> str | None:
     return space if space in SPACES else None
 
 
-def tag_space(mesh, space) -> None:
-    """Set (or, with None, remove) the field-data string array ``SPACE`` of a PolyData, as Slicer reads it."""
+def _set_string(mesh, name: str, value) -> None:
+    """Set (or, with None, remove) the field-data string array ``name`` of a PolyData."""
     fd = mesh.GetFieldData()
-    if fd.GetAbstractArray("SPACE") is not None:
-        fd.RemoveArray("SPACE")
-    if space is not None:
+    if fd.GetAbstractArray(name) is not None:
+        fd.RemoveArray(name)
+    if value is not None:
         from vtkmodules.vtkCommonCore import vtkStringArray
 
         arr = vtkStringArray()
-        arr.SetName("SPACE")
-        arr.InsertNextValue(str(space))
+        arr.SetName(name)
+        arr.InsertNextValue(str(value))
         fd.AddArray(arr)
+
+
+def tag_space(mesh, space) -> None:
+    """Set (or, with None, remove) the field-data string array ``SPACE`` of a PolyData, as Slicer reads it."""
+    _set_string(mesh, "SPACE", space)
 
 
 def _file_space(path, mesh) -> str | None:
@@ -265,8 +270,7 @@ def save_polydata(mesh, path, *, binary: bool = True, space: str | None = None, 
             w.SetFileVersion(42)  # vtkDataWriter.VTK_LEGACY_READER_VERSION_4_2
         w.SetHeader(_legacy_header(space))
         mesh = _with_provenance(mesh)
-        if mesh.GetFieldData().GetAbstractArray("SPACE") is not None:
-            mesh.GetFieldData().RemoveArray("SPACE")
+        tag_space(mesh, None)
     else:
         mesh = _with_provenance(mesh)
         if space is not None:
@@ -296,29 +300,15 @@ def _legacy_header(space) -> str:
 
 def tag_provenance(mesh) -> None:
     """Set the field-data strings ``rotflow_version`` and ``rotflow_command`` of a PolyData."""
-    from vtkmodules.vtkCommonCore import vtkStringArray
-
     from . import provenance
 
-    fd = mesh.GetFieldData()
-    for name, value in ((provenance.VERSION_KEY, provenance.version()), (provenance.COMMAND_KEY, provenance.command())):
-        arr = vtkStringArray()
-        arr.SetName(name)
-        arr.InsertNextValue(value)
-        if fd.GetAbstractArray(name) is not None:
-            fd.RemoveArray(name)
-        fd.AddArray(arr)
+    _set_string(mesh, provenance.VERSION_KEY, provenance.version())
+    _set_string(mesh, provenance.COMMAND_KEY, provenance.command())
 
 
 def _with_provenance(mesh):
-    """A shallow copy of ``mesh`` with its provenance (:func:`tag_provenance`), the caller's left alone."""
-    out = _shallow(mesh)
-    tag_provenance(out)
-    return out
-
-
-def _shallow(mesh):
-    """A shallow copy with its own field data, so tagging it leaves the caller's mesh alone."""
+    """A shallow copy of ``mesh`` with its own field data and the provenance (:func:`tag_provenance`), so tagging
+    it leaves the caller's mesh alone."""
     from vtkmodules.vtkCommonDataModel import vtkFieldData, vtkPolyData
 
     out = vtkPolyData()
@@ -327,6 +317,7 @@ def _shallow(mesh):
     if mesh.GetFieldData() is not None:
         fd.ShallowCopy(mesh.GetFieldData())
     out.SetFieldData(fd)
+    tag_provenance(out)
     return out
 
 

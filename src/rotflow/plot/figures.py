@@ -238,17 +238,14 @@ def figure_collisions(shots: dict, *, faces=None, closed: bool = True, title: st
     for k, (label, (t, pos, contacts)) in enumerate(shots.items()):
         pos = np.asarray(pos)
         d = pos.shape[-1]
-        marked = set()
-        for c in contacts or ():
-            marked.update(c["elements"][0])
-            marked.update(c["elements"][1])
+        marked = {v for c in contacts or () for e in c["elements"] for v in e}
         pts = np.array([c["point"] for c in contacts or ()]).reshape(-1, d)
         state = "collision-free" if not contacts else f"first collision t* = {t:.4f}"
         if d == 3:
             ax = fig.add_subplot(1, len(shots), k + 1, projection="3d")
             if faces is not None:
                 f = np.asarray(faces)
-                hit = np.array([bool(set(row) & marked) and len(set(row) & marked) >= 2 for row in f.tolist()])
+                hit = np.array([len(set(row) & marked) >= 2 for row in f.tolist()])
                 base = plt.get_cmap(METHOD_COLOURS.get(label, "viridis"))(0.5)
                 colours = shade(pos[f], base)
                 colours[hit] = (0.85, 0.1, 0.1, 1.0)

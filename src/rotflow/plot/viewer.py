@@ -273,13 +273,9 @@ def viewer_page(flows: dict, times, *, faces=None, closed: bool = True, title: s
         if label in marks and marks[label][0] is not None and len(marks[label][1]):
             q = np.asarray(marks[label][1], dtype=float).reshape(-1, d)
             name = f"collision at t* = {marks[label][0]:.3f}"
-            if d == 3:
-                tr = go.Scatter3d(x=q[:, 0].tolist(), y=q[:, 1].tolist(), z=q[:, 2].tolist(), mode="markers", name=name,
-                                  marker=dict(size=6, color="#e31a1c", symbol="x"))
-            else:
-                tr = go.Scatter(x=q[:, 0].tolist(), y=q[:, 1].tolist(), mode="markers", name=name,
-                                marker=dict(size=12, color="#e31a1c", symbol="x"))
-            fig.add_trace(tr, row=1, col=c)
+            tr = go.Scatter3d if d == 3 else go.Scatter
+            fig.add_trace(tr(**dict(zip("xyz", q.T.tolist())), mode="markers", name=name,
+                             marker=dict(size=6 if d == 3 else 12, color="#e31a1c", symbol="x")), row=1, col=c)
         spoke_list = []
         if label in spokes:
             for name, count, spec in _spoke_specs(spokes[label], times, blobs):
@@ -299,9 +295,7 @@ def viewer_page(flows: dict, times, *, faces=None, closed: bool = True, title: s
         span = hi - lo + 2 * pad
         for c in range(1, len(labels) + 1):
             fig.layout["scene" if c == 1 else f"scene{c}"].update(
-                xaxis=dict(range=[lo[0] - pad, hi[0] + pad], visible=False),
-                yaxis=dict(range=[lo[1] - pad, hi[1] + pad], visible=False),
-                zaxis=dict(range=[lo[2] - pad, hi[2] + pad], visible=False),
+                **{f"{a}axis": dict(range=[lo[i] - pad, hi[i] + pad], visible=False) for i, a in enumerate("xyz")},
                 aspectmode="manual", aspectratio=dict(x=span[0] / span.max(), y=span[1] / span.max(), z=span[2] / span.max()),
             )
     else:
