@@ -364,12 +364,10 @@ def classical_mds(distance, dims: int = 2) -> tuple[np.ndarray, np.ndarray]:
 
 def _cohort_size(cohort: Cohort) -> float:
     from ..stats.distance import size
+    from ..stats.medial import model_points
 
-    if cohort.kind == "medial":
-        from ..stats.medial import model_points
-
-        return size(np.stack([model_points(m) for m in cohort.models]))
-    return size(np.stack([s.points for s in cohort.shapes]))
+    members = [model_points(m) for m in cohort.models] if cohort.kind == "medial" else [s.points for s in cohort.shapes]
+    return size(np.stack(members))
 
 
 def _matrix(cohort: Cohort, align: str, rho: float, *, workers=None, scheduler=None, progress=None) -> np.ndarray:
