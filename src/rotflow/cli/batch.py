@@ -393,8 +393,9 @@ def run_pair(row: dict, force: bool = False, timeout: float = DEFAULT_TIMEOUT, c
 
 
 def run_batch(rows: list[dict], *, workers: int = 2, scheduler: str | None = None, force: bool = False,
-              timeout: float = DEFAULT_TIMEOUT, progress: bool = False) -> list[dict]:
-    """Run every row as a :func:`run_pair` task on dask (a local cluster or ``scheduler``); results in manifest order."""
+              timeout: float = DEFAULT_TIMEOUT, progress=None) -> list[dict]:
+    """Run every row as a :func:`run_pair` task on dask (a local cluster or ``scheduler``), ``progress(1)`` per
+    finished pair; results in manifest order."""
     with dask_client(workers, scheduler, "rotflow batch") as (client, distributed):
         return _run_rows(client, distributed, rows, force, timeout, progress)
 
@@ -429,27 +430,20 @@ def dask_client(workers: int = 2, scheduler=None, what: str = "rotflow batch"):
 
 def _run_rows(client, distributed, rows, force, timeout, progress) -> list[dict]:
     """Submit each row as one :func:`run_pair` task and gather the results in manifest order."""
-    begin(f"running {plural(len(rows), 'pair')}", f"ran {plural(len(rows), 'pair')}", status=not progress)  # the pairs' bar
+    begin(f"running {plural(len(rows), 'pair')}", f"ran {plural(len(rows), 'pair')}", status=progress is None)
     command = provenance.command()  # the workers' processes record the batch's command line, not their own
     futures = [client.submit(run_pair, row, force, timeout, command, pure=False, key=f"rotflow-pair-{i}")
                for i, row in enumerate(rows)]
     index = {f.key: i for i, f in enumerate(futures)}
     results = [None] * len(rows)
-    try:
-        from tqdm import tqdm
-    except ImportError:
-        progress = False
-    bar = tqdm(total=len(rows), desc="pairs", unit="pair") if progress else None
     for fut in distributed.as_completed(futures):
         i = index[fut.key]
         try:
             results[i] = fut.result()
         except Exception as exc:  # the worker itself died: record it, go on
             results[i] = _result(rows[i], status="failed", error=f"worker failure: {_one_line(exc)}", seconds=0.0)
-        if bar is not None:
-            bar.update(1)
-    if bar is not None:
-        bar.close()
+        if progress is not None:
+            progress(1)
     return results
 
 

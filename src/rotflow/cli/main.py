@@ -62,10 +62,6 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"rotflow: error: {message}{hint} (see {self.prog} --help)\n")
 
 
-def _on_terminal() -> bool:
-    return sys.stderr is not None and sys.stderr.isatty()
-
-
 def cmd_batch(args) -> int:
     from .batch import _metrics_path, read_manifest, run_batch, summary_is_ours, write_summary
 
@@ -91,7 +87,7 @@ def cmd_batch(args) -> int:
 
     check_output(summary, force=args.force or summary_is_ours(summary), inputs=[args.manifest], folder=False)
     results = run_batch(rows, workers=args.workers, scheduler=args.scheduler, force=args.force, timeout=args.timeout,
-                        progress=not args.quiet and _on_terminal())
+                        progress=args.display.counter(len(rows), "pairs", unit="pair"))
     begin(f"writing {summary}", f"wrote {summary}")
     write_summary(summary, results, force=args.force or summary_is_ours(summary))  # checked again: it may have appeared
     if args.verbose:
