@@ -122,13 +122,12 @@ def check_in_view(image, shapes: dict, space: str, tagged: bool = False) -> None
         there = _share_inside(pts, a_other, image.shape)
         msg = (f"{name}: {100 * here:.0f}% of its vertices lie inside the field of view of {image.path} (the shapes "
                f"read as {space.upper()} coordinates)")
-        if there >= IN_VIEW and tagged:
-            raise InputError(f"{msg}; read as {other.upper()}, {100 * there:.0f}% do: the shapes' files are tagged "
-                             f"SPACE={space.upper()}; if they hold {other.upper()} coordinates, their tag is wrong: "
-                             f"correct it, or remove it and pass --space {other}")
         if there >= IN_VIEW:
-            raise InputError(f"{msg}; read as {other.upper()}, {100 * there:.0f}% do: pass --space {other} if the "
-                             f"shapes are in {other.upper()} ({'3D Slicer models, ITK, ANTs' if other == 'lps' else 'NIfTI, FreeSurfer, nibabel'})")
+            fix = (f"the shapes' files are tagged SPACE={space.upper()}; if they hold {other.upper()} coordinates, their "
+                   f"tag is wrong: correct it, or remove it and pass --space {other}") if tagged else (
+                f"pass --space {other} if the shapes are in {other.upper()} "
+                f"({'3D Slicer models, ITK, ANTs' if other == 'lps' else 'NIfTI, FreeSurfer, nibabel'})")
+            raise InputError(f"{msg}; read as {other.upper()}, {100 * there:.0f}% do: {fix}")
         raise InputError(f"{msg}, nor as {other.upper()} ({100 * there:.0f}%); the shapes must be in the image's world "
                          "coordinates (millimetres, as its affine places its voxels)")
 
