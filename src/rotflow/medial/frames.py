@@ -30,16 +30,11 @@ def lattice_derivatives(model: MedialModel) -> tuple[np.ndarray, np.ndarray]:
     return dxdu.reshape(-1, 3), dxdv.reshape(-1, 3)
 
 
-def _size(model: MedialModel) -> float:
-    span = np.ptp(np.vstack([model.hubs, model.up_ends(), model.down_ends()]), axis=0).max()
-    return float(span) or 1.0
-
-
 def medial_frames(model: MedialModel) -> np.ndarray:
     """Frames ``(n, 3, 3)`` (columns e1, e2, e3) of the model's atoms, by section 2.3.
 
     ``e1`` is ``U+1 - U-1`` normalized, ``e2`` is ``dx/du`` (:func:`lattice_derivatives`) minus its
-    component along e1, normalized, and ``e3 = e1 x e2``; the fallbacks of the module docstring
+    component along e1, normalized, and ``e3 = e1 x e2``; the fallbacks of docs/medial.md
     apply where these vanish, and atoms that are one point share the frame of their
     :meth:`~rotflow.medial.MedialModel.spine_twins` atom.
 
@@ -66,36 +61,11 @@ def medial_frames(model: MedialModel) -> np.ndarray:
     >>> f.shape, bool(abs(np.linalg.det(f) - 1).max() < 1e-12)
     ((15, 3, 3), True)
     """
-    eps = TOL.degenerate_length * _size(model)
-    dxdu, dxdv = lattice_derivatives(model)
-    diff = model.up_dirs - model.down_dirs
-    e1 = diff.copy()
-    weak = np.linalg.norm(diff, axis=1) <= TOL.degenerate_length * 2.0
-    if weak.any():
-        normal = np.cross(dxdu[weak], dxdv[weak])
-        side = np.sign(np.sum(normal * model.up_dirs[weak], axis=1))
-        normal *= np.where(side < 0, -1.0, 1.0)[:, None]
-        if np.any(np.linalg.norm(normal, axis=1) <= eps * eps):
-            i = int(np.flatnonzero(weak)[np.argmax(np.linalg.norm(normal, axis=1) <= eps * eps)])
-            raise ValueError(f"atom {i}: its up and down spokes coincide and the lattice gives no sheet normal there")
-        e1[weak] = normal
-    e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
-
-    def orth(v):
-        return v - np.sum(v * e1, axis=1, keepdims=True) * e1
-
-    e2 = orth(dxdu)
-    bad = np.linalg.norm(e2, axis=1) <= eps
-    if bad.any():
-        e2[bad] = orth(dxdv)[bad]
-        bad = np.linalg.norm(e2, axis=1) <= eps
-    if bad.any():
-        axis = np.eye(3)[np.argmin(np.abs(e1[bad]), axis=1)]
-        e2[bad] = axis - np.sum(axis * e1[bad], axis=1, keepdims=True) * e1[bad]
-    e2 /= np.linalg.norm(e2, axis=1, keepdims=True)
-    e3 = np.cross(e1, e2)
-    frames = np.stack([e1, e2, e3], axis=-1)
-    return frames[model.spine_twins()]
+    one = (a[None] for a in (model.hubs, model.up_dirs, model.down_dirs, model.up_lengths, model.down_lengths))
+    try:
+        return medial_frames_stack(model, *one)[0]
+    except ValueError as exc:  # one model: its atom, not "member 0"
+        raise ValueError(str(exc).removeprefix("member 0, ")) from None
 
 
 def medial_frames_stack(model: MedialModel, hubs, up_dirs, down_dirs, up_lengths, down_lengths) -> np.ndarray:
@@ -106,7 +76,7 @@ def medial_frames_stack(model: MedialModel, hubs, up_dirs, down_dirs, up_lengths
     up, down = np.asarray(up_dirs, dtype=np.float64), np.asarray(down_dirs, dtype=np.float64)
     ul, dl = np.asarray(up_lengths, dtype=np.float64), np.asarray(down_lengths, dtype=np.float64)
     k, n = hubs.shape[:2]
-    # each member's size, as _size: the largest extent of its hubs and up and down ends
+    # each member's size: the largest extent of its hubs and up and down ends
     every = np.concatenate([hubs, hubs + ul[..., None] * up, hubs + dl[..., None] * down], axis=1)
     span = np.ptp(every, axis=1).max(axis=1)
     eps = (TOL.degenerate_length * np.where(span > 0, span, 1.0))[:, None]  # (k, 1)
