@@ -47,9 +47,6 @@ def _check(points, path) -> np.ndarray:
     return p.astype(np.float64)
 
 
-_faces = integer_faces
-
-
 def read_text(path) -> Shape:
     """Read ``x y [z]`` rows (comma or white space separated, ``#`` comments, a header line skipped); closed."""
     with open(path, encoding="utf-8", errors="strict") as fh:
@@ -98,7 +95,7 @@ def read_npz(path) -> Shape:
             if "points" not in z:
                 raise ShapeFileError(path, f"has no 'points' array (arrays: {sorted(z.files)})")
             points = _check(z["points"], path)
-            faces = _faces(z["faces"], path) if "faces" in z else None
+            faces = integer_faces(z["faces"], path) if "faces" in z else None
             data = {"frames": np.asarray(z["frames"], dtype=np.float64)} if "frames" in z else {}
             closed = bool(z["closed"]) if "closed" in z else True
     except (ValueError, KeyError, *_ZIP_ERRORS) as exc:
