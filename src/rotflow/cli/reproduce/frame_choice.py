@@ -80,15 +80,10 @@ def main(argv=None) -> int:
     """``python -m rotflow.cli.reproduce.frame_choice FILE.vtk ...``: print the comparison table."""
     import sys
 
-    files = sys.argv[1:] if argv is None else argv
-    try:
-        import pyvista as pv
-    except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise SystemExit("reading .vtk meshes needs pyvista: pip install 'rotflow[io]'") from exc
-    meshes = [pv.read(f) for f in files]
-    faces = meshes[0].faces.reshape(-1, 4)[:, 1:]
-    pts = [np.asarray(m.points, dtype=np.float64) for m in meshes]
-    print(markdown_table(compare_on_pairs(pts, faces)))
+    from ...io import read_shape
+
+    meshes = [read_shape(f) for f in (sys.argv[1:] if argv is None else argv)]
+    print(markdown_table(compare_on_pairs([m.points for m in meshes], meshes[0].faces)))
     return 0
 
 
