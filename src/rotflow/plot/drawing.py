@@ -10,7 +10,7 @@ import numpy as np
 
 from .._optional import require
 
-__all__ = ["pyplot", "literal", "closed_loop", "save_figure"]
+__all__ = ["literal"]
 
 #: colour map of each method's drawings
 METHOD_COLOURS = {"rotational": "viridis", "straight": "magma"}
@@ -19,14 +19,7 @@ LIGHT = np.array([0.4, -0.5, 0.75]) / np.linalg.norm([0.4, -0.5, 0.75])
 
 
 def pyplot():
-    """``matplotlib.pyplot`` on the headless Agg backend, imported on first use (an ImportError names the extra).
-
-    Examples
-    --------
-    >>> plt = pyplot()
-    >>> fig, ax = plt.subplots()
-    >>> plt.close(fig)
-    """
+    """``matplotlib.pyplot`` on the headless Agg backend, imported on first use (an ImportError names the extra)."""
     mpl = require("matplotlib", "drawing pictures")
     mpl.use("Agg", force=False)
     import matplotlib.pyplot as plt
@@ -51,31 +44,13 @@ def literal(text) -> str:
 
 
 def closed_loop(points, closed: bool = True) -> np.ndarray:
-    """A curve's points ready to draw: the first repeated at the end when ``closed``.
-
-    Parameters
-    ----------
-    points : array_like, shape (n, d)
-    closed : bool
-
-    Examples
-    --------
-    >>> closed_loop([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]).tolist()
-    [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [0.0, 0.0]]
-    >>> closed_loop([[0.0, 0.0], [1.0, 0.0]], closed=False).shape
-    (2, 2)
-    """
+    """A curve's points ready to draw: the first repeated at the end when ``closed``."""
     p = np.asarray(points)
     return np.vstack([p, p[:1]]) if closed else p
 
 
 def limits(arrays, pad: float = 0.05):
-    """Common axis limits ``(lo, hi)`` of several point arrays (each (..., d)), padded by ``pad`` times their span.
-
-    >>> lo, hi = limits([[[0.0, 0.0], [1.0, 2.0]], [[3.0, 1.0]]], pad=0.0)
-    >>> lo.tolist(), hi.tolist()
-    ([0.0, 0.0], [3.0, 2.0])
-    """
+    """Common axis limits ``(lo, hi)`` of several point arrays (each (..., d)), padded by ``pad`` times their span."""
     arrays = [np.asarray(a, dtype=float) for a in arrays]
     allp = np.concatenate([a.reshape(-1, a.shape[-1]) for a in arrays])
     lo, hi = allp.min(axis=0), allp.max(axis=0)
@@ -94,16 +69,7 @@ def setup_2d(ax, lo=None, hi=None) -> None:
 
 
 def setup_3d(ax, lo, hi, elev: float, azim: float) -> None:
-    """Give a 3D axes the limits ``lo``-``hi`` at true scale, the camera ``elev``/``azim`` (degrees), no decorations.
-
-    >>> plt = pyplot()
-    >>> fig = plt.figure()
-    >>> ax = fig.add_subplot(projection="3d")
-    >>> setup_3d(ax, np.zeros(3), np.array([2.0, 1.0, 1.0]), 20.0, -60.0)
-    >>> tuple(float(v) for v in ax.get_xlim())
-    (0.0, 2.0)
-    >>> plt.close(fig)
-    """
+    """Give a 3D axes the limits ``lo``-``hi`` at true scale, the camera ``elev``/``azim`` (degrees), no decorations."""
     lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
@@ -114,12 +80,7 @@ def setup_3d(ax, lo, hi, elev: float, azim: float) -> None:
 
 
 def shade(verts, base) -> np.ndarray:
-    """RGBA colours of triangles ``verts`` (m, 3, 3) of colour ``base`` lit by :data:`LIGHT`, two-sided so a fold stays visible (edge-on: 35%).
-
-    >>> tri = np.array([[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]])
-    >>> shade(tri, (1.0, 0.5, 0.0)).round(3).tolist()
-    [[0.844, 0.422, 0.0, 1.0]]
-    """
+    """RGBA colours of triangles ``verts`` (m, 3, 3) of colour ``base`` lit by :data:`LIGHT`, two-sided so a fold stays visible (edge-on: 35%)."""
     verts = np.asarray(verts, dtype=float)
     n = np.cross(verts[:, 1] - verts[:, 0], verts[:, 2] - verts[:, 0])
     n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
@@ -129,35 +90,15 @@ def shade(verts, base) -> np.ndarray:
 
 
 def check_times(paths: dict, times) -> None:
-    """Raise ValueError unless every path (label -> (T, n, d)) holds one shape per time.
-
-    >>> check_times({"rotational": np.zeros((3, 4, 2))}, [0.0, 0.5, 1.0])
-    >>> check_times({"rotational": np.zeros((2, 4, 2))}, [0.0, 0.5, 1.0])
-    Traceback (most recent call last):
-    ...
-    ValueError: paths['rotational'] has 2 shapes for 3 times
-    """
+    """Raise ValueError unless every path (label -> (T, n, d)) holds one shape per time."""
     for label, pos in paths.items():
         if len(pos) != len(times):
             raise ValueError(f"paths[{label!r}] has {len(pos)} shapes for {len(times)} times")
 
 
 def save_figure(fig, path, dpi: float = 110) -> None:
-    """Save a figure (format by suffix) and close it; a PNG's ``Software`` text is rotflow's provenance line.
-
-    The mark is how ``--force`` knows the picture is rotflow's to replace (:func:`rotflow.io.atomic.owned_file`).
-
-    Parameters
-    ----------
-    fig : matplotlib.figure.Figure
-    path : str or os.PathLike
-        ``.png``, ``.svg`` or ``.pdf``.
-    dpi : float
-
-    Examples
-    --------
-    ``save_figure(fig, "x.png", dpi=20)`` writes the file (tests/test_plot_files.py).
-    """
+    """Save a figure (``.png``, ``.svg`` or ``.pdf``) and close it; a PNG's ``Software`` text is rotflow's provenance line,
+    how ``--force`` knows the picture is rotflow's to replace (:func:`rotflow.io.atomic.owned_file`)."""
     from ..io.provenance import line
 
     plt = pyplot()

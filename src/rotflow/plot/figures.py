@@ -20,37 +20,11 @@ CENTRE_REACH = 1.0
 #: The most member names along each axis of the distance heatmap; more members: every m-th is named.
 HEATMAP_NAMES = 40
 
-__all__ = [
-    "draw_curves", "figure_curves", "figure_centers", "near_centres", "figure_snapshots", "figure_distances",
-    "figure_embedding", "figure_explained", "group_colours", "animation_frames", "write_animation", "save_figure",
-]
+__all__ = ["figure_curves", "figure_centers", "figure_snapshots"]
 
 
 def draw_curves(ax, pos, times, *, closed: bool = True, cmap="viridis", lo=None, hi=None) -> None:
-    """Draw S[t] per time on ``ax``, the line thickening and its colour advancing with t.
-
-    Parameters
-    ----------
-    ax : matplotlib.axes.Axes
-    pos : array_like, shape (T, n, 2)
-    times : array_like, shape (T,)
-    closed : bool
-    cmap : str
-        Colour map along t.
-    lo, hi : array_like, shape (2,), optional
-        Axis limits (both or neither).
-
-    Examples
-    --------
-    >>> from rotflow import shapes
-    >>> from rotflow.plot.drawing import pyplot
-    >>> e = shapes.ellipse(16)
-    >>> fig, ax = pyplot().subplots()
-    >>> draw_curves(ax, np.stack([e, 1.5 * e]), [0.0, 1.0])
-    >>> len(ax.lines)
-    2
-    >>> pyplot().close(fig)
-    """
+    """Draw S[t] per time on ``ax``, the line thickening and its colour advancing with t."""
     plt = pyplot()
     cm = plt.get_cmap(cmap)
     times = np.asarray(times, dtype=float)
@@ -107,25 +81,8 @@ def figure_curves(paths: dict, times, *, closed: bool = True, title: str | None 
 
 
 def near_centres(centers, shapes, reach: float = CENTRE_REACH) -> np.ndarray:
-    """Which centres of rotation a picture can show: finite and within ``reach`` shape widths of the shapes' box.
-
-    Parameters
-    ----------
-    centers : array_like, shape (n, d)
-        NaN or inf where a vertex does not turn.
-    shapes : sequence of array_like, each shape (..., d)
-        What the picture shows.
-    reach : float
-        Growth of the bounding box per side, in its largest side.
-
-    Examples
-    --------
-    >>> c = np.array([[0.5, 0.5], [3.0, 0.0], [1e17, 0.0], [np.nan, 0.0]])
-    >>> near_centres(c, [np.array([[0.0, 0.0], [1.0, 1.0]])]).tolist()
-    [True, False, False, False]
-    >>> near_centres(c, [np.array([[0.0, 0.0], [1.0, 1.0]])], reach=2.0).tolist()
-    [True, True, False, False]
-    """
+    """Which centres of rotation (n, d; NaN or inf where a vertex does not turn) a picture can show: finite and within
+    ``reach`` times the largest side of the shapes' bounding box, per side."""
     c = np.asarray(centers, dtype=float)
     lo, hi = limits(shapes, pad=0.0)
     grow = reach * float(np.max(hi - lo))
@@ -273,17 +230,7 @@ def figure_collisions(shots: dict, *, faces=None, closed: bool = True, title: st
 
 
 def group_colours(groups) -> dict:
-    """A hex colour per group, in order of first appearance (tab10, then tab20).
-
-    Parameters
-    ----------
-    groups : sequence of str
-
-    Examples
-    --------
-    >>> group_colours(["control", "bent", "control"])
-    {'control': '#1f77b4', 'bent': '#ff7f0e'}
-    """
+    """A hex colour per group, in order of first appearance (tab10, then tab20)."""
     plt = pyplot()
     from matplotlib.colors import to_hex
 
@@ -301,28 +248,7 @@ def _group_legend(where, colours: dict, **kw) -> None:
 
 
 def figure_distances(distance, names, *, rho: float, align: str, groups=None, unit: str = ""):
-    """A cohort's distance heatmap: names on both axes (every m-th beyond ``HEATMAP_NAMES``), the unit on the colour bar.
-
-    Parameters
-    ----------
-    distance : array_like, shape (k, k)
-    names : sequence of str
-    rho : float
-        The cohort's size (the length of a radian in the distance), in the title.
-    align : str
-        The prealignment, in the title.
-    groups : sequence of str, optional
-        Each member's group: a coloured strip, coloured names and a legend.
-    unit : str
-        The length unit when known.
-
-    Examples
-    --------
-    >>> fig = figure_distances(np.array([[0.0, 1.0], [1.0, 0.0]]), ["a", "b"], rho=1.0, align="rigid")
-    >>> [t.get_text() for t in fig.axes[0].get_xticklabels()], fig.axes[1].get_ylabel()
-    (['a', 'b'], "flow distance (the members' length unit)")
-    >>> pyplot().close(fig)
-    """
+    """A cohort's distance heatmap (k, k): names on both axes (every m-th beyond ``HEATMAP_NAMES``), the cohort's size ``rho`` and the prealignment ``align`` in the title, the unit on the colour bar, ``groups`` as a coloured strip, coloured names and a legend."""
     plt = pyplot()
     d = np.asarray(distance, dtype=float)
     k = len(names)
@@ -391,26 +317,7 @@ def _place_labels(fig, ax, xy, names, *, fontsize: float = 7.0, marker_points: f
 
 
 def figure_embedding(coords, values, names, *, groups=None):
-    """A cohort's classical MDS embedding: a point per member, named where the name overlaps nothing, coloured by group.
-
-    Parameters
-    ----------
-    coords : array_like, shape (k, 2)
-    values : array_like, shape (k,)
-        The eigenvalues (the title gives the two axes' share).
-    names : sequence of str
-    groups : sequence of str, optional
-
-    Examples
-    --------
-    >>> xy = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
-    >>> fig = figure_embedding(xy, np.array([2.0, 1.0, 0.0]), ["a", "b", "c"], groups=["x", "y", "x"])
-    >>> sorted(t.get_text() for t in fig.axes[0].texts if t.get_gid() == "member")
-    ['a', 'b', 'c']
-    >>> [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
-    ['x', 'y']
-    >>> pyplot().close(fig)
-    """
+    """A cohort's classical MDS embedding (k, 2): a point per member, named where the name overlaps nothing, coloured by group; the title gives the two axes' share of the eigenvalues ``values``."""
     plt = pyplot()
     coords = np.asarray(coords, dtype=float)
     values = np.asarray(values, dtype=float)
@@ -440,25 +347,7 @@ def figure_embedding(coords, values, names, *, groups=None):
 
 
 def figure_explained(explained, members: int, *, shown: int, share: float):
-    """The variance the first ``shown`` principal modes explain: bars per mode and the cumulative share.
-
-    Parameters
-    ----------
-    explained : array_like, shape (m,)
-        Each mode's share (summing to 1).
-    members : int
-    shown : int
-        Modes drawn (1 to m).
-    share : float
-        The cumulative share that chose ``shown``.
-
-    Examples
-    --------
-    >>> fig = figure_explained(np.array([0.6, 0.3, 0.06, 0.04]), 5, shown=3, share=0.95)
-    >>> len(fig.axes[0].patches)
-    3
-    >>> pyplot().close(fig)
-    """
+    """The variance the first ``shown`` principal modes explain (``explained``: each mode's share, summing to 1): bars per mode and the cumulative share, ``share`` being the one that chose ``shown``."""
     plt = pyplot()
     from matplotlib.ticker import MaxNLocator
 
@@ -489,30 +378,8 @@ def figure_explained(explained, members: int, *, shown: int, share: float):
 
 def animation_frames(paths: dict, times, *, faces=None, closed: bool = True, title: str | None = None, size=(8.0, 4.0), dpi=80,
                      caption: str = "t = {:.2f}"):
-    """Yield one RGB image ``(h, w, 3)`` per time, the methods side by side (the figure drawn once, the geometry updated).
-
-    Parameters
-    ----------
-    paths : dict of str -> ndarray, shape (T, n, d)
-    times : array_like, shape (T,)
-    faces : array_like of int, shape (m, 3), optional
-        Triangles (3D).
-    closed : bool
-    title : str, optional
-    size : tuple of float
-        Inches.
-    dpi : float
-    caption : str
-        Text under each frame, formatted with its time.
-
-    Examples
-    --------
-    >>> from rotflow import shapes
-    >>> e = shapes.ellipse(16)
-    >>> frames = list(animation_frames({"rotational": np.stack([e, e + 1.0])}, [0.0, 1.0], size=(2, 1), dpi=20))
-    >>> len(frames), frames[0].shape
-    (2, (20, 40, 3))
-    """
+    """Yield one RGB image ``(h, w, 3)`` per time, the methods (label -> (T, n, d)) side by side (the figure drawn once, the
+    geometry updated); ``size`` in inches, ``caption`` formatted with each time."""
     plt = pyplot()
     times = np.asarray(times)
     check_times(paths, times)
@@ -560,22 +427,8 @@ def animation_frames(paths: dict, times, *, faces=None, closed: bool = True, tit
 
 
 def write_animation(path, frames, *, fps: float = 12.0) -> None:
-    """Write images as a looping ``.gif`` or an H.264 ``.mp4`` (imageio-ffmpeg).
-
-    ffmpeg says nothing when the disk fills up, so the video is probed and a short one is an OutputError.
-
-    Parameters
-    ----------
-    path : str or os.PathLike
-        ``.gif`` or ``.mp4``.
-    frames : iterable of ndarray, shape (h, w, 3)
-        RGB images (:func:`animation_frames`).
-    fps : float
-
-    Examples
-    --------
-    ``write_animation("a.gif", animation_frames(paths, times), fps=12)`` writes the file (tests/test_plot_files.py).
-    """
+    """Write RGB images (h, w, 3) as a looping ``.gif`` or an H.264 ``.mp4`` (imageio-ffmpeg); ffmpeg says nothing when the
+    disk fills up, so the video is probed and a short one is an OutputError."""
     from ..io.provenance import line
 
     iio = require("imageio.v3", f"writing {path}")

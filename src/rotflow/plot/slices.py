@@ -14,8 +14,7 @@ from importlib import resources
 
 import numpy as np
 
-__all__ = ["to_bytes", "figure_slices", "write_slice_viewer", "slice_orientation", "scale_bar_length", "VIEWER_BUDGET",
-           "OBLIQUE_DEGREES"]
+__all__ = ["figure_slices", "write_slice_viewer", "slice_orientation", "VIEWER_BUDGET", "OBLIQUE_DEGREES"]
 
 #: The most voxels (over all times) the viewer page holds; larger volumes are subsampled.
 VIEWER_BUDGET = 24_000_000
@@ -77,18 +76,7 @@ def slice_orientation(affine, axis: int, step: int = 1) -> dict:
 
 
 def scale_bar_length(extent: float) -> float:
-    """A scale bar's length: 1, 2 or 5 times a power of ten, at most a quarter of ``extent``.
-
-    Parameters
-    ----------
-    extent : float
-        The width drawn (mm).
-
-    Examples
-    --------
-    >>> scale_bar_length(36.0), scale_bar_length(250.0), scale_bar_length(3.0)
-    (5.0, 50.0, 0.5)
-    """
+    """A scale bar's length: 1, 2 or 5 times a power of ten, at most a quarter of ``extent``."""
     quarter = float(extent) / 4.0
     k = np.floor(np.log10(quarter))
     best = 10.0 ** k
@@ -115,12 +103,7 @@ def _conventions_said(orients) -> str:
 
 
 def plane_segments(points, faces, axis: int, value: float) -> np.ndarray:
-    """Where a triangle mesh cuts the plane ``points[:, axis] = value``: one segment ``(2, 2)`` per cut triangle, in the other two axes.
-
-    >>> p = np.array([[0.0, 0, -1], [1, 0, 1], [0, 1, 1]])
-    >>> plane_segments(p, [[0, 1, 2]], 2, 0.0).round(3).tolist()
-    [[[0.5, 0.0], [0.0, 0.5]]]
-    """
+    """Where a triangle mesh cuts the plane ``points[:, axis] = value``: one segment ``(2, 2)`` per cut triangle, in the other two axes."""
     p = np.asarray(points, dtype=np.float64)
     f = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
     others = [a for a in range(3) if a != axis]
@@ -145,24 +128,7 @@ def plane_segments(points, faces, axis: int, value: float) -> np.ndarray:
 
 
 def to_bytes(volume, *, labels: bool, window=None):
-    """A volume as uint8 display codes, and the window (intensities) or the sorted labels (label maps).
-
-    Parameters
-    ----------
-    volume : array_like
-    labels : bool
-        Label maps: 0 stays 0, the others 1.. in sorted order (modulo 255).
-    window : (float, float), optional
-        Intensities shown black and white; default the 1st and 99.5th percentiles.
-
-    Examples
-    --------
-    >>> codes, w = to_bytes(np.array([0.0, 5.0, 10.0]), labels=False, window=(0, 10))
-    >>> codes.tolist(), w
-    ([0, 127, 255], (0, 10))
-    >>> to_bytes(np.array([0, 7, 3, 7]), labels=True)[0].tolist()
-    [0, 2, 1, 2]
-    """
+    """A volume as uint8 display codes, and the window (intensities; default the 1st and 99.5th percentiles) or the sorted labels (label maps: 0 stays 0, the others 1.. in sorted order, modulo 255)."""
     v = np.asarray(volume)
     if labels:
         values = np.unique(v) if window is None else np.asarray(window)
@@ -295,12 +261,7 @@ def _b64(a) -> str:
 
 def slice_viewer_page(volumes, times, vertices, faces=None, *, labels: bool = False, step: int = 1,
                       title: str = "rotflow warp", note: str = "", affine=None, window=None) -> str:
-    """The slice-viewer page as text: self-contained HTML (no network, no library) that cuts the contour itself; arguments as :func:`write_slice_viewer`.
-
-    >>> page = slice_viewer_page([np.zeros((2, 3, 4), np.uint8)], [0.0], [np.zeros((1, 3))])
-    >>> page.startswith("<!DOCTYPE html>"), "http" in page
-    (True, False)
-    """
+    """The slice-viewer page as text: self-contained HTML (no network, no library) that cuts the contour itself; arguments as :func:`write_slice_viewer`."""
     vols = [np.asarray(v, dtype=np.uint8) for v in volumes]
     shape = vols[0].shape
     orient = None
