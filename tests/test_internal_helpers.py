@@ -3,10 +3,17 @@ the values their former doctests pinned, grouped by module."""
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
 from rotflow import shapes
+from rotflow.errors import InputError
+from rotflow.io import Shape, ShapeFileError
+from rotflow.io.nifti import displacement_image, world_affine
+from rotflow.io.shape import integer_faces
+from rotflow.io.space import common_space, space_tag
 from rotflow.plot.drawing import check_times, closed_loop, limits, pyplot, setup_3d, shade
 from rotflow.plot.figures import (animation_frames, draw_curves, figure_distances, figure_embedding, figure_explained,
                                   group_colours, near_centres)
@@ -86,4 +93,37 @@ def test_slices_helpers():
     assert plane_segments(p, [[0, 1, 2]], 2, 0.0).round(3).tolist() == [[[0.5, 0.0], [0.0, 0.5]]]
     page = slice_viewer_page([np.zeros((2, 3, 4), np.uint8)], [0.0], [np.zeros((1, 3))])
     assert (page.startswith("<!DOCTYPE html>"), "http" in page) == (True, False)
+
+
+# rotflow.io.nifti, rotflow.io.space, rotflow.io.shape
+
+def test_nifti_world_affine_and_displacement_image():
+    assert world_affine(np.eye(4), "lps")[:3, :3].diagonal().tolist() == [-1.0, -1.0, 1.0]
+    d = np.zeros((2, 2, 2, 3))
+    d[..., 0] = 1.0  # 1 mm towards R, in RAS
+    img = displacement_image(d, np.eye(4))
+    assert (img.shape, img.header.get_intent()[0], float(img.dataobj[0, 0, 0, 0, 0])) == ((2, 2, 2, 1, 3), "vector", -1.0)
+
+
+def test_space_tag_and_common_space():
+    assert (space_tag(Shape(np.zeros((3, 3)))), space_tag(Shape(np.zeros((3, 3)), meta={"space": "LPS"}))) == (None, "LPS")
+    p = np.array([[1.0, 2.0, 3.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    a, b = Shape(p, meta={"space": "LPS"}), Shape(p, meta={"space": "RAS"})
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        space, (a2, b2) = common_space([("a.vtk", a), ("b.vtk", b)])
+    assert (space, b2.points[0].tolist(), b2.meta["space"]) == ("LPS", [-1.0, -2.0, 3.0], "LPS")
+    assert str(caught[0].message) == "b.vtk: tagged SPACE=RAS, a.vtk SPACE=LPS: converted to LPS (x and y negated)"
+    with pytest.raises(InputError) as err:
+        common_space([("a.vtk", a)], explicit="ras")
+    assert isinstance(err.value, ValueError)
+    assert str(err.value) == ("a.vtk: is tagged SPACE=LPS (its file's coordinate tag) but --space ras was given; "
+                              "give --space lps, or leave --space out")
+
+
+def test_shape_integer_faces():
+    faces = integer_faces(np.array([[0.0, 1.0, 2.0]]), "tri.npz")
+    assert faces.dtype == np.int64 and faces.tolist() == [[0, 1, 2]]
+    with pytest.raises(ShapeFileError, match="tri.npz"):
+        integer_faces(np.array([[0.0, 1.5, 2.0]]), "tri.npz")
 

@@ -20,8 +20,7 @@ from ..limits import DEFLATE_RATIO
 from .formats import Format, register
 from .shape import ShapeFileError
 
-__all__ = ["Image", "ImageFileError", "read_image", "world_affine", "displacement_image", "write_displacement",
-           "LPS_FROM_RAS", "SPACES"]
+__all__ = ["Image", "ImageFileError", "read_image", "write_displacement", "LPS_FROM_RAS", "SPACES"]
 
 #: RAS <-> LPS: the same point's coordinates in the other convention (its own inverse).
 LPS_FROM_RAS = np.diag([-1.0, -1.0, 1.0, 1.0])
@@ -240,21 +239,7 @@ def _space(space) -> str:
 
 
 def world_affine(affine, space: str = "ras") -> np.ndarray:
-    """The voxel -> world affine in the shapes' coordinates (``diag(-1, -1, 1, 1) @ affine`` for LPS).
-
-    Parameters
-    ----------
-    affine : array_like, shape (4, 4)
-        The NIfTI affine (voxel indices to RAS+).
-    space : {"ras", "lps"}
-        RAS (NIfTI, FreeSurfer) or LPS (ITK, ANTs, 3D Slicer).
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> world_affine(np.eye(4), "lps")[:3, :3].diagonal().tolist()
-    [-1.0, -1.0, 1.0]
-    """
+    """The voxel -> world affine in the shapes' coordinates: the NIfTI affine (voxel indices to RAS+) for ``space="ras"`` (NIfTI, FreeSurfer), ``diag(-1, -1, 1, 1) @ affine`` for ``"lps"`` (ITK, ANTs, 3D Slicer)."""
     s = _space(space)
     a = np.asarray(affine, dtype=np.float64)
     return a.copy() if s == "ras" else LPS_FROM_RAS @ a
@@ -430,35 +415,10 @@ def write_volumes(path, frames, affine, header=None, *, count: int | None = None
 
 
 def displacement_image(displacement, affine, *, space: str = "ras", header=None, name: str = "rotflow phi^-1-x"):
-    """The ITK displacement field of a backward map, as a nibabel image (float32, (X, Y, Z, 1, 3), LPS mm).
-
-    Parameters
-    ----------
-    displacement : array_like, shape (X, Y, Z, 3)
-        ``d(x) = phi^-1(x) - x`` at the voxel centres, in ``space`` coordinates.
-    affine : array_like, shape (4, 4)
-        The image's NIfTI affine (voxel to RAS+).
-    space : {"ras", "lps"}
-        The coordinates of ``displacement``.
-    header : nibabel header, optional
-        The image's (spatial units kept).
-    name : str
-        The intent name (at most 16 characters); the forward field ``phi(x) - x`` uses the same writer.
-
-    Raises
-    ------
-    ValueError
-        Not (X, Y, Z, 3) or not finite, an unknown ``space``, or an affine with shear (ITK drops it).
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> d = np.zeros((2, 2, 2, 3))
-    >>> d[..., 0] = 1.0  # 1 mm towards R, in RAS
-    >>> img = displacement_image(d, np.eye(4))
-    >>> img.shape, img.header.get_intent()[0], float(img.dataobj[0, 0, 0, 0, 0])  # -1 mm along L
-    ((2, 2, 2, 1, 3), 'vector', -1.0)
-    """
+    """The ITK displacement field of a backward map, as a nibabel image (float32, (X, Y, Z, 1, 3), LPS mm):
+    ``displacement`` (X, Y, Z, 3) is ``d(x) = phi^-1(x) - x`` at the voxel centres in ``space`` coordinates (the forward
+    field ``phi(x) - x`` uses the same writer under another intent ``name``, at most 16 characters); a ValueError for a
+    wrong shape, a non-finite value, an unknown space or an affine with shear (ITK drops it)."""
     nib = _nib()
     d = np.asarray(displacement)
     if d.dtype.kind != "f":

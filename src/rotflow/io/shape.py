@@ -127,11 +127,7 @@ class Shape:
 
 
 def integer_faces(arr, path) -> np.ndarray:
-    """Faces as int64, floats accepted when whole (some writers store floats), else a ShapeFileError naming ``path``.
-
-    >>> integer_faces(np.array([[0.0, 1.0, 2.0]]), "tri.npz")
-    array([[0, 1, 2]])
-    """
+    """Faces as int64, floats accepted when whole (some writers store floats), else a ShapeFileError naming ``path``."""
     f = np.asarray(arr)
     if f.dtype.kind in "iu":
         return f.astype(np.int64)

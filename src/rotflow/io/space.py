@@ -12,7 +12,7 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["SPACES", "DEFAULT_SPACE", "FLIP", "space_tag", "converted", "common_space"]
+__all__ = ["SPACES", "DEFAULT_SPACE", "FLIP", "converted"]
 
 #: The spaces a tag names (3D Slicer's words).
 SPACES = ("RAS", "LPS")
@@ -35,20 +35,7 @@ def parse_space(space) -> str | None:
 
 
 def space_tag(model) -> str | None:
-    """The space ``model`` is held in, as its file stated it (a ``.srep.json``: ``"RAS"``), or None (untagged).
-
-    Parameters
-    ----------
-    model : Shape or MedialModel
-        The model.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from rotflow.io import Shape
-    >>> space_tag(Shape(np.zeros((3, 3)))), space_tag(Shape(np.zeros((3, 3)), meta={"space": "LPS"}))
-    (None, 'LPS')
-    """
+    """The space ``model`` is held in, as its file stated it (a ``.srep.json``: ``"RAS"``), or None (untagged)."""
     meta = getattr(model, "meta", None) or {}
     tag = meta.get("space")
     if tag in SPACES:
@@ -123,42 +110,10 @@ def _listed(names: list) -> str:
 
 
 def common_space(members, *, explicit=None, default: str | None = None):
-    """The one rule for the space of models used together: returns ``(space, models)``, the models in it.
-
-    Parameters
-    ----------
-    members : sequence of (name, model)
-        The models in command order (the source first), with the file each was read from.
-    explicit : str, optional
-        The user's ``--space`` (any case; None or ``"auto"``: none).
-    default : str, optional
-        The space when no member is tagged and none is given; None leaves them untagged.
-
-    Raises
-    ------
-    rotflow.errors.InputError
-        A member tagged in another space than ``explicit``.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from rotflow.io import Shape
-    >>> p = np.array([[1.0, 2.0, 3.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
-    >>> a, b = Shape(p, meta={"space": "LPS"}), Shape(p, meta={"space": "RAS"})
-    >>> import warnings
-    >>> with warnings.catch_warnings(record=True) as caught:
-    ...     warnings.simplefilter("always")
-    ...     space, (a2, b2) = common_space([("a.vtk", a), ("b.vtk", b)])
-    >>> space, b2.points[0].tolist(), b2.meta["space"]
-    ('LPS', [-1.0, -2.0, 3.0], 'LPS')
-    >>> str(caught[0].message)
-    'b.vtk: tagged SPACE=RAS, a.vtk SPACE=LPS: converted to LPS (x and y negated)'
-    >>> try:
-    ...     common_space([("a.vtk", a)], explicit="ras")
-    ... except ValueError as exc:
-    ...     print(exc)
-    a.vtk: is tagged SPACE=LPS (its file's coordinate tag) but --space ras was given; give --space lps, or leave --space out
-    """
+    """The one rule for the space of models used together (``members``: (name, model) in command order, the source first):
+    returns ``(space, models)``, the models in it. An ``explicit`` ``--space`` (any case; None or "auto": none) wins and a
+    member tagged otherwise is an InputError; else the first tagged member's space, the others converted with a warning;
+    else ``default`` (None: untagged)."""
     from ..notes import note
 
     members = [(str(n), m) for n, m in members]
