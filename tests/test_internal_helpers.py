@@ -10,14 +10,19 @@ import pytest
 
 from rotflow import shapes
 from rotflow.errors import InputError
+from rotflow.frames import mesh_normals
+from rotflow.interpolate import shape_edges
 from rotflow.io import Shape, ShapeFileError
 from rotflow.io.nifti import displacement_image, world_affine
 from rotflow.io.shape import integer_faces
 from rotflow.io.space import common_space, space_tag
+from rotflow.metrics import element_orientations, shape_elements
+from rotflow.neighbours import adjacency, knn_edges, polyline_edges
 from rotflow.plot.drawing import check_times, closed_loop, limits, pyplot, setup_3d, shade
 from rotflow.plot.figures import (animation_frames, draw_curves, figure_distances, figure_embedding, figure_explained,
                                   group_colours, near_centres)
 from rotflow.plot.slices import plane_segments, scale_bar_length, slice_viewer_page, to_bytes
+from rotflow.turning import consistent_turning
 
 
 # rotflow.plot.drawing
@@ -127,3 +132,33 @@ def test_shape_integer_faces():
     with pytest.raises(ShapeFileError, match="tri.npz"):
         integer_faces(np.array([[0.0, 1.5, 2.0]]), "tri.npz")
 
+
+# the method's helpers: metrics, interpolate, neighbours, turning, frames
+
+def test_metrics_elements():
+    p = [[0.0, 0.0], [2.0, 0.0], [0.0, 1.0]]
+    assert element_orientations(p, [[0, 1], [1, 2]]).tolist() == [[2.0, 0.0], [-2.0, 1.0]]
+    assert element_orientations(p, [[0, 1, 2]]).tolist() == [2.0]  # twice the area, counter-clockwise
+    assert shape_elements(4, 2).tolist() == [[0, 1], [1, 2], [2, 3], [3, 0]]
+    assert shape_elements(4, 2, closed=False).tolist() == [[0, 1], [1, 2], [2, 3]]
+    assert shape_elements(4, 3) is None
+
+
+def test_edges_and_adjacency():
+    assert shape_edges(shapes.ellipse(6)).tolist() == [[0, 1], [0, 5], [1, 2], [2, 3], [3, 4], [4, 5]]  # a closed curve
+    assert polyline_edges(4, closed=True).tolist() == [[0, 1], [0, 3], [1, 2], [2, 3]]
+    assert knn_edges([[0, 0], [1, 0], [5, 0]], k=1).tolist() == [[0, 1], [1, 2]]
+    assert adjacency([[0, 1], [1, 2]], 3, self_loops=True).toarray().tolist() == [
+        [1.0, 1.0, 0.0], [1.0, 1.0, 1.0], [0.0, 1.0, 1.0]]
+
+
+def test_consistent_turning():
+    a, _ = consistent_turning([3.1, -3.1, 3.0], [[0, 1], [1, 2]])
+    assert np.round(a, 4).tolist() == [3.1, 3.1832, 3.0]  # all three now turn counter-clockwise
+
+
+def test_mesh_normals():
+    p = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    n = mesh_normals(p, [[0, 1, 2], [0, 3, 1]])  # two faces folded at edge 0-1: normals +z and +y
+    assert n.round(6).tolist() == [  # the vertices of the shared edge get the mean direction
+        [0.0, 0.707107, 0.707107], [0.0, 0.707107, 0.707107], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]]

@@ -14,14 +14,7 @@ from .fit import _degenerate as degenerate_neighbourhood, _kabsch as kabsch
 from .neighbours import adjacency
 from .tolerances import TOL
 
-__all__ = [
-    "validate_frames",
-    "curve_frames",
-    "mesh_normals",
-    "mesh_frames",
-    "neighbourhood_rotations",
-    "smooth_rotations",
-]
+__all__ = ["validate_frames", "curve_frames", "mesh_frames", "neighbourhood_rotations", "smooth_rotations"]
 
 
 def validate_frames(frames, *, project: bool = False, name: str = "frames") -> np.ndarray:
@@ -110,22 +103,8 @@ def curve_frames(points, closed: bool = False) -> np.ndarray:
 
 
 def mesh_normals(points, faces) -> np.ndarray:
-    """Area-weighted vertex normals of a polygon mesh (sum of the incident faces' vector areas).
-
-    Parameters
-    ----------
-    points : array_like, shape (n, 3)
-    faces : array_like of int, shape (m, k)
-        Consistently oriented polygons (counter-clockwise from outside for outward normals).
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> p = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
-    >>> n = mesh_normals(p, [[0, 1, 2], [0, 3, 1]])  # two faces folded at edge 0-1: normals +z and +y
-    >>> n.round(6).tolist()  # the vertices of the shared edge get the mean direction
-    [[0.0, 0.707107, 0.707107], [0.0, 0.707107, 0.707107], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]]
-    """
+    """Area-weighted vertex normals (n, 3) of a polygon mesh (sum of the incident faces' vector areas; faces counter-clockwise
+    from outside give outward normals)."""
     p = as_points("points", points, dim=3)
     f = as_faces("faces", faces, len(p))
     normal, _ = _kernels.mesh_accumulate(p, f)

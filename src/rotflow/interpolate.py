@@ -13,7 +13,7 @@ from .frames import _iterations, curve_frames, mesh_frames, neighbourhood_rotati
 from .keyframes import KeyframeFlow
 from .neighbours import knn_edges, polyline_edges, rings_and_edges
 
-__all__ = ["flow_between", "shape_edges", "frames_for", "FRAME_METHODS", "FLOW_METHODS"]
+__all__ = ["flow_between", "frames_for", "FRAME_METHODS", "FLOW_METHODS"]
 
 FRAME_METHODS = ("auto", "neighbourhood", "normals")
 FLOW_METHODS = {"rotational": RotationalFlow, "straight": StraightFlow}
@@ -25,24 +25,7 @@ DEFAULT_ALIGN = "rigid"
 
 
 def shape_edges(points, *, faces=None, closed: bool | None = None, k: int = 8) -> np.ndarray:
-    """Neighbour pairs of a shape: mesh edges with faces, polyline edges for a 2D curve, else the k nearest neighbours.
-
-    Parameters
-    ----------
-    points : array_like, shape (n, d)
-    faces : array_like of int, shape (m, k), optional
-        Mesh faces.
-    closed : bool, optional
-        2D curves: closed (default) or open.
-    k : int
-        Neighbours per point of a 3D point set.
-
-    Examples
-    --------
-    >>> from rotflow import shapes
-    >>> shape_edges(shapes.ellipse(6)).tolist()  # a closed curve
-    [[0, 1], [0, 5], [1, 2], [2, 3], [3, 4], [4, 5]]
-    """
+    """Neighbour pairs of a shape: mesh edges with faces, polyline edges for a 2D curve, else the k nearest neighbours."""
     return _structure(as_points("points", points), faces, closed, k)[1]
 
 

@@ -12,11 +12,7 @@ from ._checks import as_faces, as_times
 from .fit import fit_affine, fit_similarity
 from .tolerances import TOL
 
-__all__ = [
-    "fractional_anisotropy", "affine_fa", "procrustes_residual", "polygon_area", "mesh_volume",
-    "element_orientations", "fa_over_time", "procrustes_over_time", "size_over_time", "folds", "closest_approach",
-    "summarize", "shape_elements",
-]
+__all__ = ["fractional_anisotropy", "affine_fa", "procrustes_residual", "polygon_area", "mesh_volume", "fa_over_time", "procrustes_over_time", "size_over_time", "folds", "closest_approach", "summarize"]
 
 
 def fractional_anisotropy(matrix) -> np.ndarray:
@@ -128,21 +124,7 @@ def mesh_volume(points, faces) -> np.ndarray:
 
 
 def element_orientations(points, elements) -> np.ndarray:
-    """Orientation of each element: a segment's direction, a 3D triangle's ``u x v``, a 2D triangle's twice signed area.
-
-    Parameters
-    ----------
-    points : array_like, shape (..., n, d)
-    elements : array_like of int, shape (m, 2) or (m, 3)
-
-    Examples
-    --------
-    >>> p = [[0.0, 0.0], [2.0, 0.0], [0.0, 1.0]]
-    >>> element_orientations(p, [[0, 1], [1, 2]]).tolist()
-    [[2.0, 0.0], [-2.0, 1.0]]
-    >>> element_orientations(p, [[0, 1, 2]]).tolist()  # twice the area, counter-clockwise
-    [2.0]
-    """
+    """Orientation of each element: a segment's direction, a 3D triangle's ``u x v``, a 2D triangle's twice signed area."""
     p = np.asarray(points, dtype=np.float64)
     e = as_faces("elements", elements, p.shape[-2])
     if e.shape[1] == 2:
@@ -296,23 +278,7 @@ def closest_approach(flow, times) -> np.ndarray:
 
 
 def shape_elements(n: int, dim: int, *, faces=None, closed: bool = True):
-    """The elements :func:`summarize` checks for folds: 2D segments, 3D faces, None for a 3D point set.
-
-    Parameters
-    ----------
-    n, dim : int
-    faces : array_like of int, shape (m, 3), optional
-    closed : bool
-
-    Examples
-    --------
-    >>> shape_elements(4, 2).tolist()
-    [[0, 1], [1, 2], [2, 3], [3, 0]]
-    >>> shape_elements(4, 2, closed=False).tolist()
-    [[0, 1], [1, 2], [2, 3]]
-    >>> shape_elements(4, 3) is None
-    True
-    """
+    """The elements :func:`summarize` checks for folds: 2D segments, 3D faces, None for a 3D point set."""
     if dim == 2:
         i = np.arange(n)
         segments = np.c_[i, (i + 1) % n]

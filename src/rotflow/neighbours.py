@@ -14,7 +14,7 @@ from ._checks import as_faces, as_points
 if TYPE_CHECKING:  # scipy is imported where it is used: ``import rotflow`` does not pay for scipy.sparse
     from scipy import sparse
 
-__all__ = ["mesh_edges", "polyline_edges", "knn_edges", "adjacency"]
+__all__ = ["mesh_edges"]
 
 
 def rings_and_edges(a, b, n: int):
@@ -45,19 +45,7 @@ def mesh_edges(faces, n_points: int) -> np.ndarray:
 
 
 def polyline_edges(n_points: int, closed: bool = False) -> np.ndarray:
-    """Edges ``(i, i+1)`` of an ordered polyline, with ``(0, n-1)`` when closed.
-
-    Parameters
-    ----------
-    n_points : int
-    closed : bool
-        Join the last vertex to the first (for more than two vertices).
-
-    Examples
-    --------
-    >>> polyline_edges(4, closed=True).tolist()
-    [[0, 1], [0, 3], [1, 2], [2, 3]]
-    """
+    """Edges ``(i, i+1)`` of an ordered polyline, with ``(0, n-1)`` when closed."""
     i = np.arange(n_points - 1)
     a, b = i, i + 1
     if closed and n_points > 2:
@@ -66,19 +54,7 @@ def polyline_edges(n_points: int, closed: bool = False) -> np.ndarray:
 
 
 def knn_edges(points, k: int = 8) -> np.ndarray:
-    """Edges joining each point to its ``k`` nearest neighbours (symmetrised), for point sets.
-
-    Parameters
-    ----------
-    points : array_like, shape (n, d)
-    k : int
-        Neighbours per point (fewer if the set is smaller).
-
-    Examples
-    --------
-    >>> knn_edges([[0, 0], [1, 0], [5, 0]], k=1).tolist()
-    [[0, 1], [1, 2]]
-    """
+    """Edges joining each point to its ``k`` nearest neighbours (symmetrised), for point sets."""
     from scipy.spatial import cKDTree
 
     p = as_points("points", points)
@@ -91,20 +67,7 @@ def knn_edges(points, k: int = 8) -> np.ndarray:
 
 
 def adjacency(edges, n_points: int, *, self_loops: bool = False) -> sparse.csr_array:
-    """Symmetric CSR adjacency matrix of ``edges`` (optionally with each vertex its own neighbour).
-
-    Parameters
-    ----------
-    edges : array_like of int, shape (m, 2)
-        Neighbour pairs (duplicates and both orders allowed).
-    n_points : int
-    self_loops : bool
-
-    Examples
-    --------
-    >>> adjacency([[0, 1], [1, 2]], 3, self_loops=True).toarray().tolist()
-    [[1.0, 1.0, 0.0], [1.0, 1.0, 1.0], [0.0, 1.0, 1.0]]
-    """
+    """Symmetric CSR adjacency matrix of ``edges`` (optionally with each vertex its own neighbour)."""
     from scipy import sparse
 
     e = np.asarray(edges, dtype=np.int64).reshape(-1, 2)

@@ -8,7 +8,7 @@ from .neighbours import adjacency
 from .so3 import canonical_sign
 from .tolerances import TOL
 
-__all__ = ["consistent_turning"]
+__all__: list[str] = []
 
 
 def _groups(ambiguous: np.ndarray, edges) -> tuple[np.ndarray, int, np.ndarray]:
@@ -25,26 +25,9 @@ def _groups(ambiguous: np.ndarray, edges) -> tuple[np.ndarray, int, np.ndarray]:
 
 
 def consistent_turning(angles, edges, axes=None, near_pi: float | None = None):
-    """``(angles, axes)`` with the turning of near-half-turn vertices made to agree across ``edges``, each the same rotation.
-
-    Flipped vertices get ``theta - 2 pi sign(theta)`` (2D) or ``2 pi - phi`` about ``-z`` (3D; axes None in 2D).
-
-    Parameters
-    ----------
-    angles : array_like, shape (n,)
-    edges : array_like of int, shape (m, 2)
-    axes : array_like, shape (n, 3), optional
-        3D unit rotation axes; omit in 2D.
-    near_pi : float, optional
-        Half-width of the ambiguous band below pi; default :attr:`Tolerances.near_pi`.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> a, _ = consistent_turning([3.1, -3.1, 3.0], [[0, 1], [1, 2]])
-    >>> np.round(a, 4).tolist()  # all three now turn counter-clockwise
-    [3.1, 3.1832, 3.0]
-    """
+    """``(angles, axes)`` with the turning of near-half-turn vertices made to agree across ``edges``, each the same rotation:
+    flipped vertices get ``theta - 2 pi sign(theta)`` (2D, ``axes`` omitted and returned None) or ``2 pi - phi`` about ``-z``
+    (3D unit axes); the band below pi is ``near_pi`` wide, default :attr:`Tolerances.near_pi`."""
     near_pi = TOL.near_pi if near_pi is None else float(near_pi)
     ang = np.array(angles, dtype=np.float64)
     n = len(ang)
