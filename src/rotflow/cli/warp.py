@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import json
+from contextlib import ExitStack
 from pathlib import Path
 
 import numpy as np
@@ -121,13 +122,12 @@ def check_in_view(image, shapes: dict, space: str, tagged: bool = False) -> None
         there = _share_inside(pts, a_other, image.shape)
         msg = (f"{name}: {100 * here:.0f}% of its vertices lie inside the field of view of {image.path} (the shapes "
                f"read as {space.upper()} coordinates)")
-        if there >= IN_VIEW and tagged:
-            raise InputError(f"{msg}; read as {other.upper()}, {100 * there:.0f}% do: the shapes' files are tagged "
-                             f"SPACE={space.upper()}; if they hold {other.upper()} coordinates, their tag is wrong: "
-                             f"correct it, or remove it and pass --space {other}")
         if there >= IN_VIEW:
-            raise InputError(f"{msg}; read as {other.upper()}, {100 * there:.0f}% do: pass --space {other} if the "
-                             f"shapes are in {other.upper()} ({'3D Slicer models, ITK, ANTs' if other == 'lps' else 'NIfTI, FreeSurfer, nibabel'})")
+            fix = (f"the shapes' files are tagged SPACE={space.upper()}; if they hold {other.upper()} coordinates, their "
+                   f"tag is wrong: correct it, or remove it and pass --space {other}") if tagged else (
+                f"pass --space {other} if the shapes are in {other.upper()} "
+                f"({'3D Slicer models, ITK, ANTs' if other == 'lps' else 'NIfTI, FreeSurfer, nibabel'})")
+            raise InputError(f"{msg}; read as {other.upper()}, {100 * there:.0f}% do: {fix}")
         raise InputError(f"{msg}, nor as {other.upper()} ({100 * there:.0f}%); the shapes must be in the image's world "
                          "coordinates (millimetres, as its affine places its voxels)")
 
@@ -284,16 +284,15 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
         tmp = dict(zip(roles, tmps))
         tmp_carried = list(tmps[len(roles):])
         folder = paths["volumes"].suffix == ""
-        streams = []
-        try:
+        width = max(3, len(str(len(ts) - 1)))
+        stem = paths["volumes"].name
+        with ExitStack() as streams:  # a failed run closes the streams without their count check
             if not folder:
-                streams.append(VolumeStream(tmp["volumes"], shape, len(ts), out_dtype, im.affine, im.header, times=ts,
-                                            slope_inter=slope_inter))
+                volumes = streams.enter_context(VolumeStream(tmp["volumes"], shape, len(ts), out_dtype, im.affine,
+                                                             im.header, times=ts, slope_inter=slope_inter))
             if fields:
-                streams.append(VolumeStream(tmp["fields"] / "jacobian.nii.gz", shape, len(ts), np.float32, im.affine,
-                                            im.header, times=ts))
-            width = max(3, len(str(len(ts) - 1)))
-            stem = paths["volumes"].name
+                jacobians = streams.enter_context(VolumeStream(tmp["fields"] / "jacobian.nii.gz", shape, len(ts),
+                                                               np.float32, im.affine, im.header, times=ts))
             for k, (t, grid) in enumerate(warp.inverse_grids(ts)):
                 frame = resample(vol, affine_s, grid, order=int(order), labels=labels)
                 if folder:
@@ -301,7 +300,7 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
                                       im.header, times=[t], slope_inter=slope_inter) as one:
                         one.write(frame)
                 else:
-                    streams[0].write(frame)
+                    volumes.write(frame)
                 res = np.asarray(warp.residual(float(t)))  # computes phi_t (kept: warp.grid(t))
                 row = {"t": float(t), "residual_max": float(res.max()), "residual_mean": float(res.mean())}
                 for (sh, own, fmt), dest in zip(shapes_carried, tmp_carried):
@@ -310,16 +309,15 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
                     moved = converted(moved, space_tag(sh)) if space_tag(sh) else moved
                     write_raw(dest / f"{own}_{k:0{width}d}{fmt}" if len(ts) > 1 else dest, moved)
                 if fields:
-                    d = _displacement(grid, affine_s, shape)
-                    save_image(displacement_image(d, im.affine, space=space, header=im.header),
-                               tmp["fields"] / f"displacement_{k:0{width}d}.nii.gz")
-                    jac = np.asarray(displacement_jacobian(d, affine_s), dtype=np.float32)
-                    del d
-                    u = _displacement(warp.grid(float(t)), affine_s, shape)
-                    save_image(displacement_image(u, im.affine, space=space, header=im.header, name="rotflow phi-x"),
-                               tmp["fields"] / f"points_displacement_{k:0{width}d}.nii.gz")
-                    del u
-                    streams[-1].write(jac)
+                    for name, of, intent in (("displacement", grid, "rotflow phi^-1-x"),
+                                             ("points_displacement", warp.grid(float(t)), "rotflow phi-x")):
+                        d = _displacement(of, affine_s, shape)
+                        save_image(displacement_image(d, im.affine, space=space, header=im.header, name=intent),
+                                   tmp["fields"] / f"{name}_{k:0{width}d}.nii.gz")
+                        if name == "displacement":
+                            jac = np.asarray(displacement_jacobian(d, affine_s), dtype=np.float32)
+                        del d
+                    jacobians.write(jac)
                     row["min_jacobian"] = float(jac.min())
                     row["folded_voxels"] = int(np.count_nonzero(jac <= 0))
                     del jac
@@ -334,12 +332,6 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
                 del frame
                 if progress is not None:
                     progress(1)
-            for s in streams:
-                s.close()
-        except BaseException:
-            for s in streams:
-                s.__exit__(ValueError, None, None)
-            raise
         series = [(dest, own, fmt) for (_, own, fmt), dest in zip(shapes_carried, tmp_carried) if len(ts) > 1]
         for dest, own, fmt in series + ([(tmp["volumes"], stem, ".nii.gz")] if folder else []):
             (dest / "times.csv").write_text("frame,file,t\n" + "".join(
