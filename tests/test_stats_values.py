@@ -120,6 +120,27 @@ def test_procrustes_that_does_not_converge_says_so():
         procrustes(x, drifting, "rigid", np.full(2, 0.5), tol=1e-12, max_iter=3)
 
 
+@pytest.mark.parametrize("c, tol", [(0.25, 3e-6), (0.4, 1e-5), (0.25, 1e-9)])
+def test_procrustes_stops_once_the_linear_bound_is_within_tol(c, tol):
+    """A mean converging linearly, m_j = (1 + c^j) CROSS at call j: the changes are c^(j-1) (1 - c), their
+    ratio c, and c / (1 - c) times the last change is c^j, the mean's exact distance from its limit. The
+    ratio is known from the third round, so the loop stops at the first j >= 3 with c^j <= tol size(m_j)
+    = tol (1 + c^j); the means are asked loosely (1e-6) at first, never more loosely later, and the last
+    one to the full tolerance."""
+    x = np.stack([CROSS, CROSS + [1.0, 2.0]])
+    asked = []
+
+    def converging(s, accuracy):
+        asked.append(accuracy)
+        return CROSS * (1.0 + c ** len(asked))
+
+    sims, iterations = procrustes(x, converging, "translate", np.full(2, 0.5), tol=tol, max_iter=50)
+    assert iterations == len(asked) == next(j for j in range(3, 50) if c**j <= tol * (1.0 + c**j))
+    np.testing.assert_allclose(sims.apply(x), np.stack([CROSS, CROSS]), atol=1e-15)
+    assert asked[0] == max(tol, 1e-6) and asked[-1] == tol
+    assert all(a >= b for a, b in zip(asked, asked[1:]))
+
+
 def test_identity_and_change_of():
     ident = identity(2, 3)
     assert ident.scale.tolist() == [1.0, 1.0]
