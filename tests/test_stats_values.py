@@ -137,8 +137,15 @@ def test_procrustes_stops_once_the_linear_bound_is_within_tol(c, tol):
     sims, iterations = procrustes(x, converging, "translate", np.full(2, 0.5), tol=tol, max_iter=50)
     assert iterations == len(asked) == next(j for j in range(3, 50) if c**j <= tol * (1.0 + c**j))
     np.testing.assert_allclose(sims.apply(x), np.stack([CROSS, CROSS]), atol=1e-15)
-    assert asked[0] == max(tol, 1e-6) and asked[-1] == tol
-    assert all(a >= b for a, b in zip(asked, asked[1:]))
+    # round r + 1 is asked to a hundredth of round r's change relative to the size, never more
+    # loosely than before, and to tol once c^2 / (1 - c) times the change (its own bound) is within it
+    want = [max(tol, 1e-6)] * 2
+    for r in range(2, iterations):
+        change, scale = c ** (r - 1) * (1.0 - c), 1.0 + c**r
+        nxt = max(tol, min(want[-1], 1e-2 * change / scale))
+        want.append(tol if r >= 3 and c ** (r + 1) <= tol * scale else nxt)
+    np.testing.assert_allclose(asked, want, rtol=1e-12)
+    assert asked[-1] == tol
 
 
 def test_identity_and_change_of():
