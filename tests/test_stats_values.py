@@ -352,3 +352,42 @@ def test_per_point_weights_start_at_the_weighted_chordal_mean():
     m, r = frechet_mean(x, e, w, max_iter=1)
     np.testing.assert_allclose(m, [[1.0, 0.0], [0.0, 6.0]], atol=1e-12)
     np.testing.assert_allclose(r, np.broadcast_to(np.eye(2), (2, 2, 2)), atol=1e-15)
+
+
+def test_modes_of_translations_in_closed_form():
+    """A cohort that differs by translations only, v = (3, 1), (-1, 1), (1, 2) of every point: the mean
+    twist (the offset) is (0, 1, 4/3), the deviations (2, -1/3), (-2, -1/3), (0, 2/3) have the variances
+    8/3 along x and 2/9 along y and no covariance, so the modes are the two axes; a shape along a mode
+    leaves the offset out, a member rebuilt from its scores puts it back (from the first mode only: the
+    member's x deviation)."""
+    from types import SimpleNamespace
+
+    from rotflow.stats import mode_shape, reconstruct
+
+    points = shapes.ellipse(6)
+    v = np.array([[3.0, 1.0], [-1.0, 1.0], [1.0, 2.0]])
+    twists = np.concatenate([np.zeros((3, 6, 1)), np.repeat(v[:, None], 6, axis=1)], axis=-1)
+    mean = SimpleNamespace(points=points, frames=np.broadcast_to(np.eye(2), (6, 2, 2)), twists=twists, weights=np.full(3, 1 / 3))
+    modes = principal_modes(mean)
+    np.testing.assert_allclose(modes.sd, [np.sqrt(8 / 3), np.sqrt(2 / 9)], rtol=1e-12)
+    np.testing.assert_allclose(modes.offset, np.tile([0.0, 1.0, 4 / 3], (6, 1)), atol=1e-14)
+    np.testing.assert_allclose(modes.components, [np.tile([0.0, 1.0, 0.0], (6, 1)), np.tile([0.0, 0.0, 1.0], (6, 1))], atol=1e-14)
+    np.testing.assert_allclose(modes.scores[:, 0], np.array([2.0, -2.0, 0.0]) / np.sqrt(8 / 3), atol=1e-12)
+    np.testing.assert_allclose(mode_shape(mean, modes, 0, 0.0)[0], points, atol=1e-14)
+    np.testing.assert_allclose(mode_shape(mean, modes, 1, 1.0)[0], points + [0.0, np.sqrt(2 / 9)], atol=1e-14)
+    for j in range(3):
+        np.testing.assert_allclose(reconstruct(mean, modes, j)[0], points + v[j], atol=1e-12)
+    np.testing.assert_allclose(reconstruct(mean, modes, 0, n_modes=1)[0], points + [3.0, 4 / 3], atol=1e-12)
+    np.testing.assert_allclose(reconstruct(mean, modes, 2, n_modes=1)[0], points + [1.0, 4 / 3], atol=1e-12)
+
+
+def test_pca_rows_of_identical_members_is_one_mode_without_variance():
+    from rotflow.stats.modes import pca_rows
+
+    axes, sd, explained, scores, offset = pca_rows([[1.0, 2.0], [1.0, 2.0]], np.array([0.5, 0.5]))
+    assert axes.shape == (1, 2) and sd.tolist() == [0.0] and explained.tolist() == [0.0]
+    assert scores.tolist() == [[0.0], [0.0]] and offset.tolist() == [1.0, 2.0]
+    # weights: the offset is their weighted mean, the variance theirs (1 at 0, 3 at 4: 3 / 4 * 1 / 4 * 16)
+    axes, sd, explained, scores, offset = pca_rows([[0.0], [4.0]], np.array([0.25, 0.75]))
+    np.testing.assert_allclose([offset[0], sd[0]], [3.0, np.sqrt(3.0)], rtol=1e-14)
+    np.testing.assert_allclose(scores[:, 0], [-np.sqrt(3.0), 1 / np.sqrt(3.0)], rtol=1e-14)
