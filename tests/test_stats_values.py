@@ -391,3 +391,25 @@ def test_pca_rows_of_identical_members_is_one_mode_without_variance():
     axes, sd, explained, scores, offset = pca_rows([[0.0], [4.0]], np.array([0.25, 0.75]))
     np.testing.assert_allclose([offset[0], sd[0]], [3.0, np.sqrt(3.0)], rtol=1e-14)
     np.testing.assert_allclose(scores[:, 0], [-np.sqrt(3.0), 1 / np.sqrt(3.0)], rtol=1e-14)
+
+
+def test_frechet_mean_s_start_max_angle_and_refusal_message():
+    """Frames turned 0, 0 and 1.5 rad about points at the origin: the mean is the turn 0.5 (the chordal
+    start, atan2(sin 1.5, 2 + cos 1.5) = 0.448, is not), so one iteration from the chordal start is
+    refused naming the spread (1.5 rad = 85.9 degrees) and one from the mean converges; the members are
+    0.5 and 1.0 rad from the mean, beyond a max_angle of 0.9 rad, not of 1.1."""
+    import warnings
+
+    from rotflow.stats import UniquenessWarning, frechet_mean
+
+    x = np.zeros((3, 1, 2))
+    e = np.stack([so2.matrix_from_angle(a) for a in (0.0, 0.0, 1.5)])[:, None]
+    with pytest.raises(ValueError, match=r"did not converge in 1 iteration at point 0 \(its members' frames are up to 85\.9 degrees"):
+        frechet_mean(x, e, max_iter=1)
+    m, r = frechet_mean(x, e, max_iter=1, start=(np.zeros((1, 2)), so2.matrix_from_angle(0.5)[None]))
+    np.testing.assert_allclose(so2.angle_from_matrix(r), [0.5], atol=1e-15)
+    with pytest.warns(UniquenessWarning, match=r"member 2 is 57\.3 degrees from the mean at point 0, beyond the 52 degrees"):
+        frechet_mean(x, e, max_angle=0.9)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        frechet_mean(x, e, max_angle=1.1)
