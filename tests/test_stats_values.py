@@ -413,3 +413,46 @@ def test_frechet_mean_s_start_max_angle_and_refusal_message():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         frechet_mean(x, e, max_angle=1.1)
+
+
+@pytest.mark.parametrize("tol, poses, steps", [(2e-4, None, None), (1e-9, None, None), (1e-9, "warm", None), (1e-9, None, 2)])
+def test_the_reference_loop_of_neighbourhood_frames_stops_on_its_linear_bound(monkeypatch, tol, poses, steps):
+    """The mean shape's loop with the reference's rotations and the barycentre replaced: the mean from a
+    reference ``ref`` is ``L + c (ref - L)``, so the changes are ``(1 - c) c^j D`` (``D`` the start's
+    distance from the limit ``L``), their ratio ``c``, and ``c / (1 - c)`` times the last change is
+    ``c^(j+1) D``, the exact error. Lengths are relative to the largest coordinate (4 here: members at
+    x = 4, 4, 4, -3); the barycentre is given the cohort's largest deviation from its mean point (-3
+    from 2.25) as its length scale, its last start and a tolerance 1e-6 (the full one from a warm
+    start) tightened after each step to a thousandth of c times the change relative to the scale; a
+    last solve to the full tolerance follows if the one that met the bound was looser."""
+    from rotflow.stats import shapes as shape_means
+
+    c, limit, start = 0.25, np.array([[1.0, 2.0]]), np.array([[2.0, 2.0]])
+    x = np.array([[[4.0, 0.0]], [[4.0, 0.0]], [[4.0, 0.0]], [[-3.0, 0.0]]])
+    solves = []
+
+    def barycentre(x_, rot, wk, *, tol, max_iter, start, length_scale):
+        solves.append((tol, None if start is None else start[0].copy(), length_scale, max_iter))
+        return limit + c * (rot - limit), np.eye(2)[None]
+
+    monkeypatch.setattr(shape_means, "member_rotations", lambda ref, x_, rings: ref.copy())
+    monkeypatch.setattr(shape_means, "barycentre", barycentre)
+    warm = (start, np.eye(2)[None]) if poses else None
+    m, r, rot = shape_means._neighbourhood_mean(x, np.full(4, 0.25), None, start, tol, 50, warm, steps)
+    if steps:
+        assert len(solves) == steps
+        np.testing.assert_allclose(m, limit + c**steps * (start - limit), rtol=1e-15)
+        return
+    j = next(j for j in range(1, 50) if c ** (j + 1) <= 4.0 * tol)  # the last step (from 0)
+    np.testing.assert_allclose(m, limit + c ** (j + 1) * (start - limit), rtol=1e-15)
+    np.testing.assert_allclose(rot, limit + c**j * (start - limit), rtol=1e-15)
+    want = [tol if poses else max(tol, 1e-6)] * 2
+    for i in range(1, j):
+        want.append(max(tol, min(want[-1], 1e-3 * c * (1.0 - c) * c**i / 4.0)))
+    if want[-1] > tol:
+        want.append(tol)
+    np.testing.assert_allclose([s[0] for s in solves], want, rtol=1e-12)
+    assert all(s[2] == 5.25 and s[3] == 50 for s in solves)
+    assert (solves[0][1] is None) != bool(poses)
+    for i, s in enumerate(solves[1: j + 1], start=1):  # each solve starts from the last mean
+        np.testing.assert_allclose(s[1], limit + c**i * (start - limit), rtol=1e-15)
