@@ -456,3 +456,15 @@ def test_the_reference_loop_of_neighbourhood_frames_stops_on_its_linear_bound(mo
     assert (solves[0][1] is None) != bool(poses)
     for i, s in enumerate(solves[1: j + 1], start=1):  # each solve starts from the last mean
         np.testing.assert_allclose(s[1], limit + c**i * (start - limit), rtol=1e-15)
+
+
+def test_pca_rows_of_many_coordinates_keeps_the_thin_factors():
+    """Three members of 200,000 coordinates (a mesh of 33,000 vertices): the PCA is of the 3 x p rows,
+    never a p x p matrix (320 GB here)."""
+    from rotflow.stats.modes import pca_rows
+
+    rows = np.zeros((3, 200_000))
+    rows[0, 0], rows[1, 0], rows[2, 1] = 1.0, -1.0, 3.0
+    axes, sd, explained, scores, offset = pca_rows(rows, np.full(3, 1 / 3))
+    assert axes.shape == (2, 200_000)
+    np.testing.assert_allclose(sd, [np.sqrt(2.0), np.sqrt(2 / 3)], rtol=1e-12)  # mean (0, 1): variance 2 along e1, 2 / 3 along e0
