@@ -191,6 +191,12 @@ def test_barycentre_of_two_translations_is_their_midpoint():
     m, r = barycentre(x, np.broadcast_to(np.eye(2), (2, 1, 2, 2)), np.full((2, 1), 0.5), tol=1e-12, max_iter=100)
     assert m.tolist() == [[1.0, 0.0]]
     assert np.array_equal(r, np.eye(2)[None])
+    # the means of shapes and medial models rely on its default radius: 90 degrees
+    from rotflow.stats import UniquenessWarning
+
+    e3 = np.stack([so2.matrix_from_angle(a) for a in (0.0, 1.2, -2.0)])[:, None]
+    with pytest.warns(UniquenessWarning, match="member 2 is 99.3 degrees from the mean at point 0, beyond the 90 degrees"):
+        barycentre(np.zeros((3, 1, 2)), e3, np.full((3, 1), 1 / 3), tol=1e-12, max_iter=100)
 
 
 def test_member_rotations_fit_each_member_at_once():
