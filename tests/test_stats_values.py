@@ -258,6 +258,16 @@ def test_medial_parts_and_scale():
     np.testing.assert_allclose(scale[p["up_log"][0]], 1.0)
     with pytest.raises(ValueError, match="rho: expected a positive length"):
         medial_scale(ellipsoid_model(2, 2), 0.0)
+    # the whole layout: consecutive parts, radians and log ratios scaled by rho, lengths not
+    layout = [("omega", (15, 3), True), ("velocity", (15, 3), False), ("up", (15, 3), True), ("down", (15, 3), True),
+              ("crest", (12, 3), True), ("up_log", (15,), True), ("down_log", (15,), True), ("crest_log", (12,), True),
+              ("offsets", (12, 3), False)]
+    starts = np.cumsum([0] + [int(np.prod(shape)) for _, shape, _ in layout])
+    assert parts == {name: (slice(a, b), shape, angle) for (name, shape, angle), a, b in zip(layout, starts, starts[1:])}
+    base = ellipsoid_model(3, 5)
+    scale = medial_scale(base, 3.0)
+    for name, (sl, _, angle) in medial_parts(base.n_atoms, len(base.crest_atoms)).items():
+        np.testing.assert_allclose(scale[sl], (3.0 if angle else 1.0) / np.sqrt(15), rtol=1e-15, err_msg=name)
 
 
 def test_medial_distance_default_rho_is_the_rms_of_both_sizes():
