@@ -173,3 +173,35 @@ def test_se2_is_se3_about_z(theta, v):
     np.testing.assert_allclose(r2, r3[:2, :2], atol=1e-15)
     np.testing.assert_allclose(x2, x3[:2], atol=1e-13 * (1 + np.abs(v).max()))
     np.testing.assert_allclose(se.log(r2, x2), [theta, v[0], v[1]], atol=1e-11 * (1 + np.abs(v).max()))
+
+
+def _series(t, offset: int, terms: int = 40):
+    """``sum_k (-1)^k t^(2k) / (2k + offset)!`` in exact rational arithmetic (sin t / t for 1, B for 2, C for 3)."""
+    from fractions import Fraction
+    from math import factorial
+
+    return sum(Fraction((-1) ** k, factorial(2 * k + offset)) * t ** (2 * k) for k in range(terms))
+
+
+@pytest.mark.parametrize("t", [0.0, 1e-6, 9e-5, 1.1e-4, 1e-2, 0.5, 2.0, 3.1])
+def test_the_se_coefficients_equal_their_power_series(t):
+    """A = sin t / t, B = (1 - cos t) / t^2, C = (t - sin t) / t^3 and D = (1 - A / (2 B)) / t^2 from their
+    power series, exactly: below SMALL (1e-4) to rounding, above it A and B to rounding and C and D to
+    rounding of their products with t^2 (the size of K^2, which they multiply); in 2D a = A t / t and
+    b = B t, odd in t."""
+    from fractions import Fraction
+
+    from rotflow._kernels.se import coefficients_2d, coefficients_3d
+
+    q = Fraction(t)
+    a, b, c = (float(_series(q, k)) for k in (1, 2, 3))
+    d = 1.0 / 12.0 if t == 0 else float((1 - _series(q, 1) / (2 * _series(q, 2))) / q**2)
+    got = [float(v) for v in coefficients_3d(np.array(t))]
+    np.testing.assert_allclose(got[:2], [a, b], rtol=2e-16)
+    if t < 1e-4:
+        np.testing.assert_allclose(got[2:], [c, d], rtol=2e-16)
+    else:
+        np.testing.assert_allclose(np.array(got[2:]) * t**2, [c * t**2, d * t**2], rtol=0, atol=4e-16)
+    for s in (t, -t):
+        got2 = [float(v) for v in coefficients_2d(np.array(s))]
+        np.testing.assert_allclose(got2, [a, float(_series(Fraction(s), 2) * Fraction(s))], rtol=2e-16, atol=1e-300)
