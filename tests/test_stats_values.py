@@ -484,3 +484,19 @@ def test_pca_rows_of_many_coordinates_keeps_the_thin_factors():
     axes, sd, explained, scores, offset = pca_rows(rows, np.full(3, 1 / 3))
     assert axes.shape == (2, 200_000)
     np.testing.assert_allclose(sd, [np.sqrt(2.0), np.sqrt(2 / 3)], rtol=1e-12)  # mean (0, 1): variance 2 along e1, 2 / 3 along e0
+
+
+@pytest.mark.parametrize("align", ["translate", "rigid", "similarity"])
+def test_mean_shape_takes_one_reference_step_per_alignment_round(monkeypatch, align):
+    """With alignment and neighbourhood frames, each round of the loop moves the reference once (one
+    pass of the neighbourhoods' rotations) and the last round's mean, solved to the full tolerance, is
+    the answer: as many passes as rounds."""
+    from rotflow.stats import shapes as shape_means
+
+    passes = []
+    fit = shape_means.member_rotations
+    monkeypatch.setattr(shape_means, "member_rotations", lambda *args: passes.append(1) or fit(*args))
+    a = shapes.ellipse(32)
+    cohort = np.stack([so2.rotate(t, a * [1 + s, 1 - s]) + [t, 2 * s] for t, s in ((-0.3, 0.0), (0.2, 0.1), (0.5, -0.15))])
+    mean = mean_shape(cohort, align=align)
+    assert mean.iterations > 1 and len(passes) == mean.iterations
