@@ -500,3 +500,30 @@ def test_mean_shape_takes_one_reference_step_per_alignment_round(monkeypatch, al
     cohort = np.stack([so2.rotate(t, a * [1 + s, 1 - s]) + [t, 2 * s] for t, s in ((-0.3, 0.0), (0.2, 0.1), (0.5, -0.15))])
     mean = mean_shape(cohort, align=align)
     assert mean.iterations > 1 and len(passes) == mean.iterations
+
+
+def test_cohort_points_and_weights_are_checked_and_normalised():
+    from rotflow.stats.poses import cohort_points, cohort_weights
+
+    x = cohort_points([[[1, 2]], [[3, 4]]])
+    assert x.dtype == np.float64 and x.tolist() == [[[1.0, 2.0]], [[3.0, 4.0]]]
+    for shape in ((0, 3, 2), (2, 0, 3)):
+        with pytest.raises(ValueError, match=r"points: the cohort is empty \(shape"):
+            cohort_points(np.zeros(shape))
+    for shape in ((2, 3, 4), (2, 3, 1), (3, 2)):
+        with pytest.raises(ValueError, match=r"points: expected an array \(k members, n points, d = 2 or 3\)"):
+            cohort_points(np.zeros(shape))
+    bad = np.zeros((3, 4, 3))
+    bad[1, 2, 2] = np.inf
+    with pytest.raises(ValueError, match="points: non-finite coordinate at member 1, point 2"):
+        cohort_points(bad)
+    assert cohort_weights(None, 4, 3).tolist() == [[0.25]] * 4
+    assert cohort_weights([1e308, 1e308], 2, 5).tolist() == [[0.5], [0.5]]  # no overflow to inf
+    np.testing.assert_allclose(cohort_weights([[1.0, 0.0], [3.0, 2.0]], 2, 2), [[0.25, 0.0], [0.75, 1.0]], rtol=1e-15)
+    with pytest.raises(ValueError, match=r"weights: all zero at point 1"):
+        cohort_weights([[1.0, 0.0], [1.0, 0.0]], 2, 2)
+    for bad in ([1.0, np.inf], [1.0, np.nan], [1.0, -0.5]):
+        with pytest.raises(ValueError, match="weights: must be finite and non-negative"):
+            cohort_weights(bad, 2, 3)
+    with pytest.raises(ValueError, match=r"weights: expected shape \(2,\) or \(2, 3\), got \(3,\)"):
+        cohort_weights(np.ones(3), 2, 3)
