@@ -527,3 +527,16 @@ def test_cohort_points_and_weights_are_checked_and_normalised():
             cohort_weights(bad, 2, 3)
     with pytest.raises(ValueError, match=r"weights: expected shape \(2,\) or \(2, 3\), got \(3,\)"):
         cohort_weights(np.ones(3), 2, 3)
+
+
+def test_medial_twists_and_means_match_crest_spokes_by_atom():
+    """A member listing its crest spokes in reverse order is the same model: the same twist, distance and mean."""
+    from rotflow.stats import medial_distance, medial_twists
+
+    a = ellipsoid_model(3, 5)
+    b = bend_model(a, 0.3)
+    rev = b.copy(crest_atoms=b.crest_atoms[::-1], crest_dirs=b.crest_dirs[::-1], crest_lengths=b.crest_lengths[::-1],
+                 crest_bases=b.crest_bases[::-1])
+    np.testing.assert_allclose(medial_twists(a, [rev]), medial_twists(a, [b]), atol=1e-14)
+    assert np.isclose(medial_distance(a, rev), medial_distance(a, b), rtol=1e-14)
+    np.testing.assert_allclose(model_points(mean_medial([a, rev]).model), model_points(mean_medial([a, b]).model), atol=1e-13)
