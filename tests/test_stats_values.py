@@ -540,3 +540,34 @@ def test_medial_twists_and_means_match_crest_spokes_by_atom():
     np.testing.assert_allclose(medial_twists(a, [rev]), medial_twists(a, [b]), atol=1e-14)
     assert np.isclose(medial_distance(a, rev), medial_distance(a, b), rtol=1e-14)
     np.testing.assert_allclose(model_points(mean_medial([a, rev]).model), model_points(mean_medial([a, b]).model), atol=1e-13)
+
+
+def test_medial_means_warm_start_each_hub_barycentre_from_the_last(monkeypatch):
+    """Inside the alignment loop each round's hub barycentre starts from the previous round's mean poses
+    (the alignments change less and less), the first from the chordal mean."""
+    from rotflow.stats import medial as medial_means
+
+    calls = []
+    solve = medial_means.barycentre
+
+    def recording(*args, start=None, **kwargs):
+        out = solve(*args, start=start, **kwargs)
+        calls.append((start, out))
+        return out
+
+    monkeypatch.setattr(medial_means, "barycentre", recording)
+    a = ellipsoid_model(3, 5)
+    mean_medial([a, bend_model(a, 0.3).transformed(so3.matrix_from_axis_angle(np.array([0.0, 0.0, 1.0]), 0.2))], align="rigid")
+    assert len(calls) > 2 and calls[0][0] is None
+    for (_, previous), (start, _) in zip(calls, calls[1:]):
+        np.testing.assert_array_equal(start[0], previous[0])
+        np.testing.assert_array_equal(start[1], previous[1])
+
+
+def test_medial_twists_take_any_iterable_of_models():
+    from rotflow.stats import medial_twists
+
+    a = ellipsoid_model(3, 5)
+    b = bend_model(a, 0.3)
+    np.testing.assert_array_equal(medial_twists(a, (m for m in [a, b])), medial_twists(a, [a, b]))
+    assert mean_medial(m for m in [a, b]).weights.tolist() == [0.5, 0.5]
