@@ -100,6 +100,8 @@ def test_procrustes_translate_moves_the_members_onto_the_first():
     np.testing.assert_allclose(sims.scale, 1.0)
     np.testing.assert_allclose(sims.rotation, np.broadcast_to(np.eye(2), (3, 2, 2)))
     assert iterations == 2
+    # a mean that stops moving is final at once, even to a tolerance of zero
+    assert procrustes(x, lambda s, acc: s.apply(x).mean(axis=0), "translate", np.full(3, 1 / 3), tol=0.0, max_iter=10)[1] == 2
     none, n = procrustes(x, None, "none", np.full(3, 1 / 3), tol=1e-12, max_iter=10)
     assert n == 1 and np.array_equal(none.apply(x), x)
     with pytest.raises(ValueError, match="align: expected one of"):
@@ -431,8 +433,9 @@ def test_frechet_mean_s_start_max_angle_and_refusal_message():
         frechet_mean(x, e, max_angle=1.1)
 
 
-@pytest.mark.parametrize("tol, poses, steps", [(2e-4, None, None), (1e-9, None, None), (1e-9, "warm", None), (1e-9, None, 2)])
-def test_the_reference_loop_of_neighbourhood_frames_stops_on_its_linear_bound(monkeypatch, tol, poses, steps):
+@pytest.mark.parametrize("tol, poses, steps, dist", [(2e-4, None, None, 1.0), (1e-9, None, None, 1.0), (1e-9, "warm", None, 1.0),
+                                                     (1e-9, None, 2, 1.0), (1e-8, None, None, 1e-7)])
+def test_the_reference_loop_of_neighbourhood_frames_stops_on_its_linear_bound(monkeypatch, tol, poses, steps, dist):
     """The mean shape's loop with the reference's rotations and the barycentre replaced: the mean from a
     reference ``ref`` is ``L + c (ref - L)``, so the changes are ``(1 - c) c^j D`` (``D`` the start's
     distance from the limit ``L``), their ratio ``c``, and ``c / (1 - c)`` times the last change is
@@ -440,10 +443,12 @@ def test_the_reference_loop_of_neighbourhood_frames_stops_on_its_linear_bound(mo
     x = 4, 4, 4, -3); the barycentre is given the cohort's largest deviation from its mean point (-3
     from 2.25) as its length scale, its last start and a tolerance 1e-6 (the full one from a warm
     start) tightened after each step to a thousandth of c times the change relative to the scale; a
-    last solve to the full tolerance follows if the one that met the bound was looser."""
+    last solve to the full tolerance follows if the one that met the bound was looser (a start close
+    to the limit: the second step meets it)."""
     from rotflow.stats import shapes as shape_means
 
-    c, limit, start = 0.25, np.array([[1.0, 2.0]]), np.array([[2.0, 2.0]])
+    c, limit = 0.25, np.array([[1.0, 2.0]])
+    start = limit + [dist, 0.0]
     x = np.array([[[4.0, 0.0]], [[4.0, 0.0]], [[4.0, 0.0]], [[-3.0, 0.0]]])
     solves = []
 
@@ -459,12 +464,12 @@ def test_the_reference_loop_of_neighbourhood_frames_stops_on_its_linear_bound(mo
         assert len(solves) == steps
         np.testing.assert_allclose(m, limit + c**steps * (start - limit), rtol=1e-15)
         return
-    j = next(j for j in range(1, 50) if c ** (j + 1) <= 4.0 * tol)  # the last step (from 0)
+    j = next(j for j in range(50) if (1 - c) * c**j * dist <= 4.0 * tol or (j and c ** (j + 1) * dist <= 4.0 * tol))
     np.testing.assert_allclose(m, limit + c ** (j + 1) * (start - limit), rtol=1e-15)
     np.testing.assert_allclose(rot, limit + c**j * (start - limit), rtol=1e-15)
     want = [tol if poses else max(tol, 1e-6)] * 2
     for i in range(1, j):
-        want.append(max(tol, min(want[-1], 1e-3 * c * (1.0 - c) * c**i / 4.0)))
+        want.append(max(tol, min(want[-1], 1e-3 * c * (1.0 - c) * c**i * dist / 4.0)))
     if want[-1] > tol:
         want.append(tol)
     np.testing.assert_allclose([s[0] for s in solves], want, rtol=1e-12)
@@ -571,3 +576,14 @@ def test_medial_twists_take_any_iterable_of_models():
     b = bend_model(a, 0.3)
     np.testing.assert_array_equal(medial_twists(a, (m for m in [a, b])), medial_twists(a, [a, b]))
     assert mean_medial(m for m in [a, b]).weights.tolist() == [0.5, 0.5]
+
+
+def test_members_exactly_90_degrees_from_the_mean_are_named():
+    """Frames a quarter turn either side of the identity: the mean is the identity (so is the half turn:
+    two barycentres), each member exactly 90 degrees from it, which is "max_angle or more"."""
+    from rotflow.stats import UniquenessWarning, frechet_mean
+
+    e = np.stack([so2.matrix_from_angle(a) for a in (np.pi / 2, -np.pi / 2)])[:, None]
+    with pytest.warns(UniquenessWarning, match=r"member 0 is 90.0 degrees from the mean at point 0, beyond the 90 degrees .*; 1 more member-point pair lies beyond it\)"):
+        m, r = frechet_mean(np.zeros((2, 1, 2)), e)
+    np.testing.assert_allclose(r, np.eye(2)[None], atol=1e-15)
