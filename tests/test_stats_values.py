@@ -587,3 +587,15 @@ def test_members_exactly_90_degrees_from_the_mean_are_named():
     with pytest.warns(UniquenessWarning, match=r"member 0 is 90.0 degrees from the mean at point 0, beyond the 90 degrees .*; 1 more member-point pair lies beyond it\)"):
         m, r = frechet_mean(np.zeros((2, 1, 2)), e)
     np.testing.assert_allclose(r, np.eye(2)[None], atol=1e-15)
+
+
+def test_normals_frames_of_curves_are_each_member_s_own_closed_or_open():
+    from rotflow.frames import curve_frames
+
+    a = shapes.ellipse(12)
+    cohort = np.stack([a, so2.rotate(0.3, a * [1.2, 0.9])])
+    for closed, want in ((None, True), (True, True), (False, False)):
+        mean = mean_shape(cohort, frame_method="normals", closed=closed)
+        for member, frames in zip(cohort, mean.member_frames):
+            np.testing.assert_allclose(frames, curve_frames(member, closed=want), atol=1e-15)
+    assert not np.allclose(curve_frames(a, closed=True)[0], curve_frames(a, closed=False)[0])  # the ends differ
