@@ -205,3 +205,23 @@ def test_the_se_coefficients_equal_their_power_series(t):
     for s in (t, -t):
         got2 = [float(v) for v in coefficients_2d(np.array(s))]
         np.testing.assert_allclose(got2, [a, float(_series(Fraction(s), 2) * Fraction(s))], rtol=2e-16, atol=1e-300)
+
+
+@pytest.mark.parametrize("th", [9.9e-5, -9.9e-5, 1.01e-4, 0.3])
+def test_the_kernel_s_2d_twists_near_the_series_threshold(th):
+    """``log(g M^-1)`` of a pose turned by ``th`` from ``M = (I, 0)``, by the kernel in use (fused or
+    numpy): ``(th, V^-1 x)`` with ``V^-1 x = (a x - b J x) / (a^2 + b^2)`` from the exact power series
+    of ``a = sin th / th`` and ``b = (1 - cos th) / th``."""
+    from fractions import Fraction
+
+    from rotflow import _kernels as kernels
+    from rotflow.tolerances import TOL
+
+    x = np.array([2.0, -3.0])
+    q = Fraction(th)
+    a, b = _series(q, 1), _series(q, 2) * q
+    fx, fy = Fraction(x[0]), Fraction(x[1])
+    den = a * a + b * b
+    want = [th, float((a * fx + b * fy) / den), float((a * fy - b * fx) / den)]
+    got = kernels.relative_twists(x[None, None], so2.matrix_from_angle(th)[None, None], np.zeros((1, 2)), np.eye(2)[None], TOL)
+    np.testing.assert_allclose(got[0, 0], want, rtol=1e-15)
