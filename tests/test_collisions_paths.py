@@ -256,3 +256,155 @@ def test_ring_distances_and_the_geodesic_blend():
     rel3 = so3.matrix_from_axis_angle([0.0, 0.0, 1.0], angles)
     out3 = _log_blend(rel3, so3.matrix_from_axis_angle([0.0, 0.0, 1.0], g), keep)
     np.testing.assert_allclose(out3, so3.matrix_from_axis_angle([0.0, 0.0, 1.0], np.array([0.3, 0.5, 1.5])), atol=1e-12)
+
+
+def test_the_blend_weights_fall_to_zero_over_as_many_rings_again():
+    """Repaired frames at t = 1: vertex i's rotation is the global one's angle g blended by lam w_i, with w = 1 within 2
+    rings of the contact and (5 - ring) / 3 beyond (2/3, 1/3, then 0); g from a Kabsch fit of S[0] onto S[1]."""
+    p0, p1, e1 = _slot()
+    n = len(p0)
+    fixed = repair(RotationalFlow(p0, np.stack([np.eye(2)] * n), p1, e1), bisect_steps=1)
+    a, b = p0 - p0.mean(axis=0), p1 - p1.mean(axis=0)
+    u, _, vt = np.linalg.svd(a.T @ b)
+    g = so2.angle_from_matrix((u @ vt).T)
+    assert 0 < abs(g) < 0.01
+    ring = np.min([np.minimum(np.abs(np.arange(n) - s), n - np.abs(np.arange(n) - s)) for s in (6, 16, 17)], axis=0)
+    w = np.clip((5 - ring) / 3, 0.0, 1.0)
+    rel = np.zeros(n)
+    rel[6] = -0.9 * np.pi
+    expect = rel + 0.5 * w * (g - rel)  # lam = 1/2
+    np.testing.assert_allclose(so2.angle_from_matrix(fixed.frames(1.0)), expect, rtol=1e-9, atol=1e-15)
+
+
+def test_bounds_are_tight_for_helices_and_per_piece_for_key_frames():
+    """On a helix |x'| and |x''| are constant: the bounds are reached (finite differences); a key-frame flow's bound is
+    its pieces' over their durations (squared for |x''|), reached on the piece that turns fastest."""
+    from rotflow.keyframes import KeyframeFlow
+
+    flow = _helices(0.8 * np.pi, 0.5, 2.0)
+    key_p = flow.positions(0.5)
+    kf = KeyframeFlow([flow.positions(0.0), key_p, flow.positions(1.0)], [flow.frames(0.0), flow.frames(0.5), flow.frames(1.0)],
+                      [0.0, 0.25, 1.0])
+    t = np.linspace(0, 1, 4001)
+    h = t[1] - t[0]
+    for f, ends in ((flow, (0.0, 1.0)), (kf, (0.0, 0.25))):
+        v, m = motion_bounds(f)
+        x = f.positions(t)
+        inside = (t[1:-1] > ends[0] + 2 * h) & (t[1:-1] < ends[1] - 2 * h)
+        acc = np.linalg.norm(x[2:] - 2 * x[1:-1] + x[:-2], axis=-1)[inside] / h**2
+        speed = np.linalg.norm(x[2:] - x[:-2], axis=-1)[inside] / (2 * h)
+        np.testing.assert_allclose(acc.max(axis=0), m, rtol=1e-4)
+        np.testing.assert_allclose(speed.max(axis=0), v, rtol=1e-4)
+    v, m = motion_bounds(kf)  # the first piece turns 0.4 pi in a quarter of the time: 2 alpha r / 1, r (2 alpha)^2
+    np.testing.assert_allclose(m, 2.0 * (0.8 * np.pi * 2) ** 2, rtol=1e-9)
+
+
+def test_a_prealigned_flow_has_bounds_its_paths_respect_and_maps_contacts_back():
+    """The slot prealigned: its global motion is nearly nothing, so the sliding vertex's own arc dominates the bound; the
+    contact found on the inner flow is reported where the vertex is at t*."""
+    from rotflow import AlignedFlow
+
+    p0, p1, e1 = _slot()
+    flow = AlignedFlow(p0, np.stack([np.eye(2)] * len(p0)), p1, e1, align="rigid")
+    v, m = motion_bounds(flow)
+    t = np.linspace(0, 1, 2001)
+    h = t[1] - t[0]
+    x = flow.positions(t)
+    acc = np.linalg.norm(x[2:] - 2 * x[1:-1] + x[:-2], axis=-1) / h**2
+    assert np.all(acc <= m * (1 + 1e-6)) and acc[:, 6].max() > 0.9 * m[6]
+    assert np.all(np.linalg.norm(np.diff(x, axis=0), axis=-1) / h <= v * (1 + 1e-6))
+    rep = find_collisions(flow)
+    c = rep.contacts[0]
+    assert (c.first, c.second) == ((6,), (16, 17))
+    np.testing.assert_allclose(c.point[:2], flow.positions(rep.first_collision)[6], atol=1e-6)
+    assert c.point[2] == 0.0 and rep.to_dict()["contacts"][0]["point"] == pytest.approx(list(c.point[:2]))
+    # a prealigned mesh keeps its triangles
+    from rotflow import shapes
+
+    pts, faces = shapes.icosphere(1)
+    traj = trajectory_of(AlignedFlow(pts, np.eye(3), pts * 1.1, np.eye(3), align="rigid"), faces=faces)
+    assert np.array_equal(traj.faces, faces) and traj.segments is None and traj.dim == 3
+
+
+def test_medial_bounds_are_reached_by_a_growing_spoke_and_segments_join_hubs_to_ends():
+    """One up spoke grows e^3 times, nothing else moves: its end accelerates by 9 l(t) and runs at 3 l(t), at most
+    9 l_max and 3 l_max, both reached at t = 1. The segments join every spoke's tail to its end."""
+    from rotflow.medial import MedialFlow, MedialStraightFlow, ellipsoid_model
+
+    a = ellipsoid_model(3, 5)
+    lengths = a.up_lengths.copy()
+    lengths[7] *= np.exp(3.0)
+    b = a.copy(up_lengths=lengths)
+    t = np.linspace(0, 1, 401)
+    h = t[1] - t[0]
+    for cls in (MedialFlow, MedialStraightFlow):
+        traj = trajectory_of(cls(a, b))
+        assert traj.accel[7] == pytest.approx(9 * lengths[7], rel=1e-12)
+        assert traj.speed[7] == pytest.approx(3 * lengths[7], rel=1e-12)
+        x = np.stack([traj.evaluate(s) for s in t])
+        acc = np.linalg.norm(x[2:] - 2 * x[1:-1] + x[:-2], axis=-1) / h**2
+        speed = np.linalg.norm(np.diff(x, axis=0), axis=-1) / h
+        assert np.all(acc <= traj.accel * (1 + 1e-6) + 1e-6) and acc[:, 7].max() > 0.98 * traj.accel[7]
+        assert np.all(speed <= traj.speed * (1 + 1e-6) + 1e-6) and speed[:, 7].max() > 0.98 * traj.speed[7]
+    n, m = a.n_atoms, len(a.crest_atoms)
+    assert traj.labels == {"boundary": (0, 2 * n + m), "hubs": (2 * n + m, 3 * n + m), "crest bases": (3 * n + m, 3 * n + 2 * m)}
+    x0 = traj.evaluate(0.0)
+    tails, ends = x0[traj.segments[:, 0]], x0[traj.segments[:, 1]]
+    np.testing.assert_allclose(tails, np.r_[a.hubs, a.hubs, a.crest_bases], atol=1e-12)
+    np.testing.assert_allclose(ends, np.r_[a.up_ends(), a.down_ends(), a.crest_ends()], atol=1e-12)
+
+
+# -- kernels: both implementations ------------------------------------------------------------------------------
+
+from rotflow._kernels import collide as C  # noqa: E402
+
+
+@pytest.mark.parametrize("impl", ["numba", "numpy"])
+def test_parallel_segments_meet_at_the_first_segments_start_and_near_misses_of_a_plane_do_not_hit(impl):
+    """Parallel segments: Ericson's choice, the closest pair at the start of their overlap (both kernels alike).
+    A segment crossing a triangle's plane 0.7 beside it does not hit it; one crossing inside does."""
+    x = np.array([[0.0, 0, 0], [2.0, 0, 0], [0.5, 1, 0], [2.5, 1, 0]])
+    seg = np.array([[0, 1], [2, 3]])
+    c = getattr(C, f"_closest_points_{impl}")(np.array([[0, 1]]), seg, seg, x)
+    np.testing.assert_allclose(c, [[[0.5, 0, 0], [0.5, 1, 0]]], atol=1e-15)
+    x = np.array([[0.0, 0, 0], [1.0, 0, 0], [0.0, 1, 0], [1.0, 1, -1], [1.0, 1, 1], [0.25, 0.25, -1], [0.25, 0.25, 1]])
+    hits = getattr(C, f"_segment_triangle_hits_{impl}")(np.array([[0, 0], [1, 0]]), np.array([[3, 4], [5, 6]]),
+                                                          np.array([[0, 1, 2]]), x, 1e-9)
+    assert hits.tolist() == [False, True]
+
+
+@pytest.mark.parametrize("impl", ["numba", "numpy"])
+def test_chord_pass_reports_a_pair_once_when_its_boxes_share_many_cells(impl):
+    """Ten static points and two that sweep 11 units along x toward each other (meeting at t = 1/2): the two long
+    boxes overlap in several grid cells, and the pair is reported once."""
+    xa = np.r_[np.c_[np.arange(10.0), np.ones(10), np.zeros(10)], [[-1.0, 0, 0], [10.0, 0, 0]]]
+    xb = xa.copy()
+    xb[10, 0], xb[11, 0] = 10.0, -1.0
+    pts = np.arange(12)[:, None]
+    lo, hi = np.minimum(xa, xb) - 1e-9, np.maximum(xa, xb) + 1e-9
+    pairs, toi = getattr(C, f"_chord_pass_{impl}")(lo, hi, pts, lo, hi, pts, True, None, xa, xb, np.zeros(12), 1e-9)
+    assert pairs.tolist() == [[10, 11]] and toi[0] == pytest.approx(0.5, abs=1e-9)
+    pairs, _ = getattr(C, f"_chord_pass_{impl}")(lo, hi, pts, lo, hi, pts, False, None, xa, xb, np.zeros(12), 1e-9)
+    assert sorted(map(tuple, pairs.tolist())) == [(10, 11), (11, 10)]
+
+
+def test_chords_follow_an_affine_fit_only_when_it_is_determined_and_near_the_identity():
+    """The chord's coordinates: the best affine map A from its start to its end is taken out when at least d + 2 points
+    fix it and |A^-1 - I| < 1/2; otherwise the identity (and a stretch of 1)."""
+    from rotflow.collisions.detect import _compensation
+
+    square = np.array([[0.0, 0, 0], [1.0, 0, 0], [1.0, 1, 0], [0.0, 1, 0]])
+    for angle, fitted in ((np.radians(20), True), (np.radians(40), False)):  # |R^T - I| = 2 sin(angle / 2)
+        xb = square @ np.r_[np.c_[so2.matrix_from_angle(angle).T, np.zeros(2)], [[0, 0, 1]]] + [3.0, -1.0, 0.0]
+        yb, off, stretch = _compensation(square, xb, 2)
+        if fitted:
+            np.testing.assert_allclose(yb, square, atol=1e-12)
+            assert off == pytest.approx(2 * np.sin(angle / 2), rel=1e-12) and stretch == pytest.approx(1.0, rel=1e-12)
+        else:
+            assert yb is xb and (off, stretch) == (0.0, 1.0)
+    yb, off, stretch = _compensation(square, 0.8 * square, 2)  # a shrink: A^-1 = 1.25 I
+    np.testing.assert_allclose(yb, square, atol=1e-12)
+    assert off == pytest.approx(0.25, rel=1e-12) and stretch == pytest.approx(1.25, rel=1e-12)
+    three = square[:3]  # d + 1 points: any affine map fits exactly, so none is taken out
+    yb, off, stretch = _compensation(three, 0.8 * three, 2)
+    assert (off, stretch) == (0.0, 1.0) and np.array_equal(yb, 0.8 * three)
