@@ -408,3 +408,47 @@ def test_chords_follow_an_affine_fit_only_when_it_is_determined_and_near_the_ide
     three = square[:3]  # d + 1 points: any affine map fits exactly, so none is taken out
     yb, off, stretch = _compensation(three, 0.8 * three, 2)
     assert (off, stretch) == (0.0, 1.0) and np.array_equal(yb, 0.8 * three)
+
+
+def test_a_repair_by_a_fraction_of_a_degree_reports_it():
+    """A slot 0.002 wide and a turn of 2 degrees: an eighth of the blend (a quarter of a degree) is enough."""
+    p0, p1, e1 = _slot(turn=-np.radians(2.0), gap=0.002)
+    fixed = repair(RotationalFlow(p0, np.stack([np.eye(2)] * len(p0)), p1, e1))
+    info = fixed.repair_info
+    assert (info.method, info.blend) == ("local blend", 0.125)
+    assert [a["collision_free"] for a in info.attempts] == [True, True, True, True, False]
+    assert info.max_rotation_change_deg == pytest.approx(0.25, rel=1e-3)
+
+
+def test_when_no_blend_can_help_the_region_grows_over_the_shape_then_the_fallbacks_are_tried():
+    """Two points swap places on straight lines (identity frames), four static points around them make the global
+    rotation exactly the identity: every blend is the same flow. Over a path of edges the region reaches every point at 4
+    rings, the last region tried; then the prealigned flow and the straight line, which collide the same way."""
+    from rotflow.collisions import RepairError
+
+    q0 = np.array([[0.0, 0.0], [2.0, 0.0], [1.0, 10.0], [1.0, -10.0], [11.0, 0.0], [-9.0, 0.0]])
+    q1 = q0.copy()
+    q1[[0, 1]] = q0[[1, 0]]
+    flow = RotationalFlow(q0, np.eye(2), q1, np.eye(2))
+    none = np.zeros((0, 2), int)
+    with pytest.raises(RepairError, match=r"\(4 candidates tried; the original first collides at t = 0\.5\)") as err:
+        repair(flow, segments=none, edges=np.array([[0, 1], [1, 2], [2, 3], [3, 4], [4, 5]]), max_rings=100)
+    assert err.value.report.contacts[0].first == (0,) and err.value.report.contacts[0].second == (1,)
+    assert err.value.report.first_collision == pytest.approx(0.5, abs=1e-7)
+
+
+def test_a_contact_made_at_the_end_counts_and_all_contacts_lists_every_pair():
+    """Points 0 and 1 meet exactly at t = 1 (S[1] has them touching); points 2 and 3 meet at t = 1/2, 4 and 5 at 3/4."""
+    a = np.array([[0.0, 0, 0], [2.0, 0, 0], [5.0, 0, 0], [7.0, 0, 0], [5.0, 5, 0], [8.0, 5, 0]])
+    b = np.array([[1.0, 0, 0], [1.0, 0, 0], [7.0, 0, 0], [5.0, 0, 0], [8.0, 5, 0], [7.0, 5, 0]])
+    none = np.zeros((0, 2), int)
+    end = find_collisions(StraightFlow(a[:2], np.eye(3), b[:2], np.eye(3)), segments=none)
+    assert end.in_target == [((0,), (1,))] and not end.collision_free
+    assert 1.0 - 1e-8 <= end.first_collision <= 1.0
+    flow = StraightFlow(a, np.eye(3), b, np.eye(3))
+    first = find_collisions(flow, segments=none)
+    assert first.first_collision == pytest.approx(0.5, abs=1e-8) and [c.first for c in first.contacts] == [(2,)]
+    every = find_collisions(flow, segments=none, all_contacts=True)
+    assert every.first_collision == pytest.approx(0.5, abs=1e-8)
+    assert [(c.first, c.second) for c in every.contacts] == [((2,), (3,)), ((4,), (5,)), ((0,), (1,))]
+    np.testing.assert_allclose([c.time for c in every.contacts], [0.5, 0.75, 1.0], atol=1e-8)
