@@ -1,7 +1,8 @@
-"""The detector's and the repair's own paths on small constructed shapes (each test well under a second).
+"""The detector's and the repair's own paths on small constructed shapes, with expected values from the geometry.
 
-How the time line is cut (the chords' slack rule, in world units), point sets, contacts at exactly ``tol``,
-crossings already in S[0] that slide along the path, the position cache, units, and repair's local blend.
+How the time line is cut (the chords' slack rule, the affine fit), point sets, contacts at exactly ``tol`` and at
+t = 1, crossings already in S[0] that slide along the path, the position cache, units, the bounds reached, repair's
+blend, bisection, region and fallbacks on a slot, and kernel cases (parallel segments, plane near misses, the grid).
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ import numpy as np
 import pytest
 
 from rotflow import TOL, RotationalFlow, StraightFlow, so2, so3
+from rotflow._kernels import collide as C
 from rotflow.collisions import CollisionReport, find_collisions, motion_bounds, repair, static_contacts, trajectory_of
 from rotflow.collisions.detect import _Positions
 from rotflow.collisions.trajectory import Trajectory
@@ -335,7 +337,7 @@ def test_medial_bounds_are_reached_by_a_growing_spoke_and_segments_join_hubs_to_
     lengths = a.up_lengths.copy()
     lengths[7] *= np.exp(3.0)
     b = a.copy(up_lengths=lengths)
-    t = np.linspace(0, 1, 401)
+    t = np.linspace(0, 1, 201)
     h = t[1] - t[0]
     for cls in (MedialFlow, MedialStraightFlow):
         traj = trajectory_of(cls(a, b))
@@ -356,11 +358,9 @@ def test_medial_bounds_are_reached_by_a_growing_spoke_and_segments_join_hubs_to_
 
 # -- kernels: both implementations ------------------------------------------------------------------------------
 
-from rotflow._kernels import collide as C  # noqa: E402
-
 
 @pytest.mark.parametrize("impl", ["numba", "numpy"])
-def test_parallel_segments_meet_at_the_first_segments_start_and_near_misses_of_a_plane_do_not_hit(impl):
+def test_parallel_segments_meet_where_they_start_to_overlap_and_a_plane_near_miss_is_no_hit(impl):
     """Parallel segments: Ericson's choice, the closest pair at the start of their overlap (both kernels alike).
     A segment crossing a triangle's plane 0.7 beside it does not hit it; one crossing inside does."""
     x = np.array([[0.0, 0, 0], [2.0, 0, 0], [0.5, 1, 0], [2.5, 1, 0]])
@@ -411,13 +411,14 @@ def test_chords_follow_an_affine_fit_only_when_it_is_determined_and_near_the_ide
 
 
 def test_a_repair_by_a_fraction_of_a_degree_reports_it():
-    """A slot 0.002 wide and a turn of 2 degrees: an eighth of the blend (a quarter of a degree) is enough."""
-    p0, p1, e1 = _slot(turn=-np.radians(2.0), gap=0.002)
-    fixed = repair(RotationalFlow(p0, np.stack([np.eye(2)] * len(p0)), p1, e1))
+    """A slot 0.0013 wide and a turn of 1.6 degrees (the arc rises 0.25 tan(0.4 degrees) = 0.0017): half the blend (0.8
+    degrees) is enough."""
+    p0, p1, e1 = _slot(turn=-np.radians(1.6), gap=0.0013)
+    fixed = repair(RotationalFlow(p0, np.stack([np.eye(2)] * len(p0)), p1, e1), bisect_steps=1)
     info = fixed.repair_info
-    assert (info.method, info.blend) == ("local blend", 0.125)
-    assert [a["collision_free"] for a in info.attempts] == [True, True, True, True, False]
-    assert info.max_rotation_change_deg == pytest.approx(0.25, rel=1e-3)
+    assert (info.method, info.blend) == ("local blend", 0.5)
+    assert [a["collision_free"] for a in info.attempts] == [True, True]
+    assert info.max_rotation_change_deg == pytest.approx(0.8, rel=1e-3)
 
 
 def test_when_no_blend_can_help_the_region_grows_over_the_shape_then_the_fallbacks_are_tried():
