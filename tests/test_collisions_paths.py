@@ -98,7 +98,7 @@ def test_static_contacts_count_a_distance_of_exactly_tol():
 
 def test_a_crossing_already_in_the_source_that_slides_off_is_not_blamed_on_the_path():
     """A bow tie whose vertex 1 slides from (1, 1) to (1/4, 1/4): the crossing of (0, 1) and (2, 3) it starts with
-    ends when vertex 1 passes over segment (2, 3) at t = 1/3, a contact of two elements already meeting in S[0]."""
+    ends when vertex 1 passes over segment (2, 3) at t = 2/3, a contact of two elements already meeting in S[0]."""
     p0 = np.array([[0.0, 0.0], [1.0, 1.0], [1.0, 0.0], [0.0, 1.0]])
     p1 = p0.copy()
     p1[1] = [0.25, 0.25]
@@ -123,6 +123,19 @@ def test_a_contact_at_time_zero_of_the_last_points_is_left_out():
     assert rep.in_source == [((2,), (3,))] and rep.in_target == []
     assert rep.first_collision == pytest.approx(0.5, abs=1e-8)
     assert [(c.first, c.second) for c in rep.contacts] == [((0,), (1,))]
+
+
+def test_points_that_touch_all_along_are_not_blamed_on_the_path():
+    """Points 1 and 2 coincide and turn together (over several chords): touching in S[0], all along and in S[1], which
+    is never a new contact."""
+    turn = so3.matrix_from_axis_angle([0, 0, 1], 0.8 * np.pi)
+    p0 = np.array([[5.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    p1 = np.r_[p0[:1], [turn @ p0[1]] * 2]
+    flow = RotationalFlow(p0, np.stack([np.eye(3)] * 3), p1, np.stack([np.eye(3), turn, turn]))
+    rep = find_collisions(flow)
+    assert rep.stats["chords"] > 1
+    assert rep.in_source == [((1,), (2,))] and rep.in_target == [((1,), (2,))]
+    assert rep.collision_free and rep.contacts == []
 
 
 def test_the_position_cache_keeps_the_most_recently_used_times():
