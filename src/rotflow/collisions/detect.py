@@ -21,8 +21,6 @@ from .trajectory import Trajectory, trajectory_of
 
 __all__ = ["Contact", "CollisionReport", "find_collisions", "static_contacts"]
 
-KINDS = {(1, 3): "vertex-face", (2, 2): "edge-edge", (1, 2): "vertex-edge", (1, 1): "vertex-vertex"}
-
 
 @dataclass
 class Contact:
