@@ -466,3 +466,15 @@ def test_a_contact_made_at_the_end_counts_and_all_contacts_lists_every_pair():
     assert every.first_collision == pytest.approx(0.5, abs=1e-8)
     assert [(c.first, c.second) for c in every.contacts] == [((2,), (3,)), ((4,), (5,)), ((0,), (1,))]
     np.testing.assert_allclose([c.time for c in every.contacts], [0.5, 0.75, 1.0], atol=1e-8)
+
+
+@pytest.mark.parametrize("order", [[0, 1, 2], [1, 2, 0], [2, 0, 1]])
+def test_a_vertex_pushed_through_its_own_triangle_collapses_it_at_the_closed_form_time(order):
+    """Vertex 1 goes straight from (1, 1) to (1, -1), through the opposite edge (2, 0) at t = 1/2: only the degenerate
+    group sees it (the face's own vertex and its adjacent edges are never pairs), whichever column it stands in."""
+    p0 = np.array([[0.0, 0.0, 0.0], [1.0, 1.0, 0.0], [2.0, 0.0, 0.0]])
+    p1 = np.array([[0.0, 0.0, 0.0], [1.0, -1.0, 0.0], [2.0, 0.0, 0.0]])
+    rep = find_collisions(StraightFlow(p0, np.eye(3), p1, np.eye(3)), faces=np.array([order]))
+    assert rep.in_source == [] and rep.in_target == []
+    assert [(c.kind, c.first, c.second) for c in rep.contacts] == [("degenerate", (1,), (2, 0))]
+    assert rep.first_collision == pytest.approx(0.5, abs=1e-6)
