@@ -136,6 +136,7 @@ def test_points_that_touch_all_along_are_not_blamed_on_the_path():
     assert rep.stats["chords"] > 1
     assert rep.in_source == [((1,), (2,))] and rep.in_target == [((1,), (2,))]
     assert rep.collision_free and rep.contacts == []
+    assert rep.stats["flagged"] == 0  # left out of the search, not refined to time_tol and dropped afterwards
 
 
 def test_the_position_cache_keeps_the_most_recently_used_times():
