@@ -479,3 +479,14 @@ def test_a_vertex_pushed_through_its_own_triangle_collapses_it_at_the_closed_for
     assert rep.in_source == [] and rep.in_target == []
     assert [(c.kind, c.first, c.second) for c in rep.contacts] == [("degenerate", (1,), (2, 0))]
     assert rep.first_collision == pytest.approx(0.5, abs=1e-6)
+
+
+def test_a_triangle_collapsed_in_the_source_that_stays_collapsed_is_left_out_of_the_search():
+    """Vertex 1 lies on the opposite edge (2, 0) of face (0, 1, 2) in S[0] and the mesh translates: a degenerate pair
+    already meeting, reported in S[0] and S[1], never flagged on the path (the degenerate group's exclusion)."""
+    p0 = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0], [0.0, 3.0, 0.0]])
+    faces = np.array([[0, 1, 2], [0, 2, 3]])
+    rep = find_collisions(StraightFlow(p0, np.eye(3), p0 + [0.0, 0.0, 1.0], np.eye(3)), faces=faces)
+    assert rep.in_source == rep.in_target == [((1,), (0, 2, 3)), ((1,), (2, 0))]
+    assert rep.collision_free and rep.contacts == []
+    assert rep.stats["flagged"] == 0
