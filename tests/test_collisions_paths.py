@@ -7,6 +7,8 @@ blend, bisection, region and fallbacks on a slot, and kernel cases (parallel seg
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -490,3 +492,30 @@ def test_a_triangle_collapsed_in_the_source_that_stays_collapsed_is_left_out_of_
     assert rep.in_source == rep.in_target == [((1,), (0, 2, 3)), ((1,), (2, 0))]
     assert rep.collision_free and rep.contacts == []
     assert rep.stats["flagged"] == 0
+
+
+def test_the_crest_bases_of_a_turning_medial_model_stay_within_their_bounds():
+    """A model turned as a whole by 1.2 rad about an axis off its centre: every hub and crest base swings on a circle
+    about that axis, a base at hub + E(t) o with o fixed in its hub's frame, so its acceleration adds theta^2 |o| to
+    the hub's. On the ellipsoid (bases on their hubs) the bases reach exactly their circles' theta^2 r; on the real
+    hippocampus s-rep (bases up to 0.5 off their hubs) the bounds hold everywhere and are nearly reached."""
+    from rotflow.io.medial import read_medial
+    from rotflow.medial import MedialFlow, ellipsoid_model
+
+    turn = so3.matrix_from_axis_angle([0.0, 0.0, 1.0], 1.2)
+    t = np.linspace(0, 1, 401)
+    h = t[1] - t[0]
+    for a in (ellipsoid_model(3, 5), read_medial(Path(__file__).parent / "data" / "srep" / "hippocampus-5x5" / "header.xml")):
+        pivot = a.hubs.mean(axis=0) + [3.0, 0.0, 0.0]
+        b = a.transformed(turn, pivot - turn @ pivot)
+        traj = trajectory_of(MedialFlow(a, b))
+        x = np.stack([traj.evaluate(s) for s in t])
+        acc = np.linalg.norm(x[2:] - 2 * x[1:-1] + x[:-2], axis=-1) / h**2
+        speed = np.linalg.norm(np.diff(x, axis=0), axis=-1) / h
+        assert np.all(acc <= traj.accel * (1 + 1e-6) + 1e-6)
+        assert np.all(speed <= traj.speed * (1 + 1e-6) + 1e-6)
+        lo, hi = traj.labels["crest bases"]
+        assert acc[:, lo:hi].max() > 0.95 * traj.accel[lo:hi].max()
+        if not np.abs(a.crest_bases - a.hubs[a.crest_atoms]).max():  # the ellipsoid: the circles' own
+            radius = np.linalg.norm((a.crest_bases - pivot)[:, :2], axis=1)
+            np.testing.assert_allclose(acc[:, lo:hi].max(axis=0), 1.2**2 * radius, rtol=1e-3)
