@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rotflow import TOL, RotationalFlow, StraightFlow, so2, so3
+from rotflow import TOL, RotationalFlow, StraightFlow, shapes, so2, so3
 from rotflow._kernels import collide as C
 from rotflow.collisions import CollisionReport, find_collisions, motion_bounds, repair, static_contacts, trajectory_of
 from rotflow.collisions.detect import _Positions
@@ -519,3 +519,17 @@ def test_the_crest_bases_of_a_turning_medial_model_stay_within_their_bounds():
         if not np.abs(a.crest_bases - a.hubs[a.crest_atoms]).max():  # the ellipsoid: the circles' own
             radius = np.linalg.norm((a.crest_bases - pivot)[:, :2], axis=1)
             np.testing.assert_allclose(acc[:, lo:hi].max(axis=0), 1.2**2 * radius, rtol=1e-3)
+
+
+@pytest.mark.parametrize("align", ["translate", "rigid", "similarity"])
+def test_a_translated_shape_s_aligned_flow_is_bounded_by_the_drift_of_its_centre(align):
+    """A curve centred at (5, 2) moved by (3, 4): the aligned flow's inner flow stands still and the global motion is
+    the centre's drift c1 - c0, so every point runs at exactly 5, without acceleration, and the bounds are exactly that."""
+    from rotflow.align import AlignedFlow
+
+    p0 = shapes.ellipse(16, center=(5.0, 2.0))
+    flow = AlignedFlow(p0, np.eye(2), p0 + [3.0, 4.0], np.eye(2), align=align)
+    v, m = motion_bounds(flow)
+    np.testing.assert_allclose(v, 5.0, rtol=1e-12)
+    np.testing.assert_allclose(m, 0.0, atol=1e-12)
+    np.testing.assert_allclose(flow.velocities(0.5), np.tile([3.0, 4.0], (16, 1)), atol=1e-12)
