@@ -298,6 +298,9 @@ def test_repair_leaves_a_collision_free_flow_alone_and_refuses_what_it_cannot_ch
     p0 = np.c_[np.cos(np.linspace(0, 2 * np.pi, 12, endpoint=False)), np.sin(np.linspace(0, 2 * np.pi, 12, endpoint=False))]
     flow = flow_between(p0, p0 * 2)
     assert repair(flow, closed=True) is flow and flow.repair_info.method == "none"
+    info = flow.repair_info.to_dict()  # nothing changed, and it says so
+    assert (info["blend"], info["rings"], info["vertices_changed"], info["max_rotation_change_deg"], info["attempts"]) == (
+        0.0, None, 0, 0.0, 0)
     a, b = np.array([[1.0, 0, 0], [-1.0, 0, 0]]), np.array([[-1.0, 1, 0], [1.0, 1, 0]])  # they cross at t = 1/2
     none = np.zeros((0, 2), int)
     assert find_collisions(StraightFlow(a, np.eye(3), b, np.eye(3)), segments=none).first_collision == pytest.approx(0.5)
