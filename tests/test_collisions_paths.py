@@ -533,3 +533,17 @@ def test_a_translated_shape_s_aligned_flow_is_bounded_by_the_drift_of_its_centre
     np.testing.assert_allclose(v, 5.0, rtol=1e-12)
     np.testing.assert_allclose(m, 0.0, atol=1e-12)
     np.testing.assert_allclose(flow.velocities(0.5), np.tile([3.0, 4.0], (16, 1)), atol=1e-12)
+
+
+def test_a_contact_s_point_and_distance_are_those_of_the_two_points_at_its_time():
+    """Two points on a line approach at relative speed 2 and meet at t = 1/2: the contact's point is the midpoint of
+    the two positions at the contact's time and its distance their gap there (at most the clearance band, not 0)."""
+    a = np.array([[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 5.0, 0.0]])
+    b = np.array([[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 5.0, 0.0]])
+    flow = StraightFlow(a, np.eye(3), b, np.eye(3))
+    rep = find_collisions(flow, segments=np.zeros((0, 2), int))
+    [c] = rep.contacts
+    assert (c.first, c.second) == ((0,), (1,)) and c.time == pytest.approx(0.5, abs=1e-8)
+    x = flow.positions(c.time)
+    np.testing.assert_allclose(c.point, 0.5 * (x[0] + x[1]), atol=1e-15)
+    assert c.distance == pytest.approx(np.linalg.norm(x[0] - x[1]), rel=1e-9) and 0 < c.distance <= 2 * rep.stats["tol"]
