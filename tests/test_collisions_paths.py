@@ -344,6 +344,13 @@ def test_a_prealigned_flow_has_bounds_its_paths_respect_and_maps_contacts_back()
     assert np.array_equal(traj.faces, faces) and traj.segments is None and traj.dim == 3
 
 
+def _sampled_motion(traj, t):
+    """Each point's acceleration (second differences) and speed (first differences) on the even times ``t``."""
+    h = t[1] - t[0]
+    x = np.stack([traj.evaluate(s) for s in t])
+    return np.linalg.norm(x[2:] - 2 * x[1:-1] + x[:-2], axis=-1) / h**2, np.linalg.norm(np.diff(x, axis=0), axis=-1) / h
+
+
 def test_medial_bounds_are_reached_by_a_growing_spoke_and_segments_join_hubs_to_ends():
     """One up spoke grows e^3 times, nothing else moves: its end accelerates by 9 l(t) and runs at 3 l(t), at most
     9 l_max and 3 l_max, both reached at t = 1. The segments join every spoke's tail to its end."""
@@ -354,14 +361,11 @@ def test_medial_bounds_are_reached_by_a_growing_spoke_and_segments_join_hubs_to_
     lengths[7] *= np.exp(3.0)
     b = a.copy(up_lengths=lengths)
     t = np.linspace(0, 1, 201)
-    h = t[1] - t[0]
     for cls in (MedialFlow, MedialStraightFlow):
         traj = trajectory_of(cls(a, b))
         assert traj.accel[7] == pytest.approx(9 * lengths[7], rel=1e-12)
         assert traj.speed[7] == pytest.approx(3 * lengths[7], rel=1e-12)
-        x = np.stack([traj.evaluate(s) for s in t])
-        acc = np.linalg.norm(x[2:] - 2 * x[1:-1] + x[:-2], axis=-1) / h**2
-        speed = np.linalg.norm(np.diff(x, axis=0), axis=-1) / h
+        acc, speed = _sampled_motion(traj, t)
         assert np.all(acc <= traj.accel * (1 + 1e-6) + 1e-6) and acc[:, 7].max() > 0.98 * traj.accel[7]
         assert np.all(speed <= traj.speed * (1 + 1e-6) + 1e-6) and speed[:, 7].max() > 0.98 * traj.speed[7]
     n, m = a.n_atoms, len(a.crest_atoms)
@@ -504,14 +508,11 @@ def test_the_crest_bases_of_a_turning_medial_model_stay_within_their_bounds():
 
     turn = so3.matrix_from_axis_angle([0.0, 0.0, 1.0], 1.2)
     t = np.linspace(0, 1, 401)
-    h = t[1] - t[0]
     for a in (ellipsoid_model(3, 5), read_medial(Path(__file__).parent / "data" / "srep" / "hippocampus-5x5" / "header.xml")):
         pivot = a.hubs.mean(axis=0) + [3.0, 0.0, 0.0]
         b = a.transformed(turn, pivot - turn @ pivot)
         traj = trajectory_of(MedialFlow(a, b))
-        x = np.stack([traj.evaluate(s) for s in t])
-        acc = np.linalg.norm(x[2:] - 2 * x[1:-1] + x[:-2], axis=-1) / h**2
-        speed = np.linalg.norm(np.diff(x, axis=0), axis=-1) / h
+        acc, speed = _sampled_motion(traj, t)
         assert np.all(acc <= traj.accel * (1 + 1e-6) + 1e-6)
         assert np.all(speed <= traj.speed * (1 + 1e-6) + 1e-6)
         lo, hi = traj.labels["crest bases"]
