@@ -65,15 +65,14 @@ def pytest_sessionstart(session):
     """On a run with xdist workers, fill numba's kernel cache first, in the controlling process
     (tests/warm.py, its two parts side by side): otherwise on a fresh clone every worker and every
     child process a test starts compiles the same kernels at once."""
-    import os
     import subprocess
     import sys
     import time
 
+    from rotflow._kernels.backend import HAVE_NUMBA
+
     config = session.config
-    if hasattr(config, "workerinput") or not getattr(config.option, "numprocesses", None):
-        return
-    if os.environ.get("ROTFLOW_KERNELS", "").strip().lower() == "numpy":
+    if hasattr(config, "workerinput") or not getattr(config.option, "numprocesses", None) or not HAVE_NUMBA:
         return
     from warm import cache_is_warm
 

@@ -2,9 +2,10 @@
 
 A fresh clone has an empty cache: without this, every test worker and every child process a test
 starts would compile the same kernels at once (minutes of the suite's time on two cores). conftest's
-``pytest_configure`` runs ``python tests/warm.py`` in the controlling process before the xdist
-workers start; the safety zygote (tests/safety.py) calls :func:`warm` before it forks. A kernel a
-test calls with other argument types still compiles in that test: this tour covers the commands.
+``pytest_sessionstart`` runs ``python tests/warm.py PART`` for both parts in the controlling process
+before the xdist workers start. (The safety zygote's own warm-up in tests/safety.py is another
+thing: imports and compiled kernels loaded into the process it forks from.) A kernel a test calls
+with other argument types still compiles in that test: this tour covers the commands.
 """
 
 from __future__ import annotations
@@ -57,6 +58,7 @@ def warm(part: str = "all") -> None:
             main(["warp", str(t / "scan.nii.gz"), str(t / "a.vtk"), str(t / "b.vtk"), "-o", str(t / "out.nii.gz"),
                   "--steps", "2", "-q"])
 
+
 def cache_is_warm() -> bool:
     """Whether every kernel module has a cache index newer than its source (numba's own check is
     finer, by signature; this one only decides whether the tour is worth its ~10 s when warm)."""
@@ -73,5 +75,7 @@ def cache_is_warm() -> bool:
 
 
 if __name__ == "__main__":
-    if os.environ.get("ROTFLOW_KERNELS", "").strip().lower() != "numpy":
+    from rotflow._kernels.backend import HAVE_NUMBA
+
+    if HAVE_NUMBA:
         warm(sys.argv[1] if len(sys.argv) > 1 else "all")
