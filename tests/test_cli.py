@@ -22,7 +22,7 @@ def run(argv, capsys):
     return code, out, err
 
 
-def test_demo_writes_pictures_and_prints_table(tmp_path, capsys):
+def test_demo_writes_pictures_and_prints_table(tmp_path, capsys, monkeypatch):
     code, out, err = run(["demo", "-o", tmp_path / "demo"], capsys)
     assert code == 0, err
     rows = {tuple(line.split()[:2]): line.split()[2:] for line in out.splitlines() if line.startswith(("similar", "bent", "congruent", "mrep"))}
@@ -36,10 +36,20 @@ def test_demo_writes_pictures_and_prints_table(tmp_path, capsys):
             assert f"{ex}{ext}" in names
     summary = json.loads((tmp_path / "demo" / "summary.json").read_text())
     assert summary["congruent-3d"]["rotational"]["folds"] == 0
-    # run again: refused without --force, replaced with it
+    # run again: refused without --force, replaced with it (by a demo cut to its first example, so that
+    # the folder then holds exactly that example's outputs)
     code, _, err = run(["demo", "-o", tmp_path / "demo", "-q"], capsys)
     assert code == 2 and "--force" in err
+    import rotflow.cli.demo
+    import rotflow.examples
+
+    first = rotflow.examples.example_pairs()[:1]
+    monkeypatch.setattr(rotflow.examples, "example_pairs", lambda: first)
+    monkeypatch.setattr(rotflow.cli.demo, "_demo_mrep", lambda tmp, times, results: None)
     assert run(["demo", "-o", tmp_path / "demo", "-q", "--force"], capsys)[0] == 0
+    names = sorted(p.name for p in (tmp_path / "demo").iterdir() if p.name != ".rotflow-output.json")
+    assert names == sorted([f"{first[0].name}{ext}" for ext in (".png", "-centres.png", ".gif", ".html")] + ["summary.json"])
+    assert list(json.loads((tmp_path / "demo" / "summary.json").read_text())) == [first[0].name, "rotflow"]
 
 
 def test_help_of_every_command(capsys):

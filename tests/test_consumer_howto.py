@@ -185,7 +185,7 @@ def test_shanapy_reads_the_interpolated_spokes(tmp_path):
 
 
 def test_consumer_pictures_smoke(tmp_path, capsys):
-    imageio = pytest.importorskip("imageio.v3")
+    import imageio.v3 as imageio
     spec = importlib.util.spec_from_file_location("consumer_pictures", ROOT / "tools" / "consumer_pictures.py")
     tool = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(tool)

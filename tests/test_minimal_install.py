@@ -45,7 +45,7 @@ def models(tmp_path):
 
 
 CASES = [
-    ("curves", ["-o", "{tmp}/out.gif"], ("imageio",), "rotflow[plot]", "imageio"),
+    ("curves", ["-o", "{tmp}/out.gif"], ("matplotlib",), "rotflow[plot]", "matplotlib"),
     ("curves", ["-o", "{tmp}/out.mp4"], ("imageio_ffmpeg",), "rotflow[plot]", "imageio_ffmpeg"),
     ("curves", ["-o", "{tmp}/out.png"], ("matplotlib",), "rotflow[plot]", "matplotlib"),
     ("curves", ["-o", "{tmp}/out.html"], ("plotly",), "rotflow[view]", "plotly"),
@@ -76,7 +76,7 @@ def test_the_missing_extra_is_named_before_any_work(inputs, args, hidden, extra,
 
 def test_outputs_needing_nothing_more_are_written_without_the_extras(curves, tmp_path, capsys, monkeypatch):
     a, b = curves
-    _hide(monkeypatch, "pyvista", "meshio", "nibabel", "trimesh", "matplotlib", "imageio", "plotly")
+    _hide(monkeypatch, "pyvista", "meshio", "nibabel", "trimesh", "matplotlib", "imageio_ffmpeg", "plotly")
     assert main(["interpolate", str(a), str(b), "-o", str(tmp_path / "s.npz"), "-q"]) == 0, capsys.readouterr().err
     assert main(["interpolate", str(a), str(b), "-o", str(tmp_path / "frames"), "-q"]) == 0, capsys.readouterr().err
     assert sorted(p.name for p in (tmp_path / "frames").iterdir())[-1] == "times.csv"

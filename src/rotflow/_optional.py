@@ -12,7 +12,6 @@ EXTRA_OF = {
     "nibabel": "io",
     "trimesh": "io",
     "matplotlib": "plot",
-    "imageio": "plot",
     "imageio_ffmpeg": "plot",
     "plotly": "view",
     "tqdm": "cli",

@@ -228,7 +228,7 @@ def write_page(job: Job) -> None:
 
 
 #: The optional packages each form needs (a file's format says its own), checked before any work.
-_FORM_NEEDS = {".png": ("matplotlib",), ".gif": ("matplotlib", "imageio"), ".mp4": ("matplotlib", "imageio", "imageio_ffmpeg"),
+_FORM_NEEDS = {".png": ("matplotlib",), ".gif": ("matplotlib",), ".mp4": ("matplotlib", "imageio_ffmpeg"),
                ".html": ("plotly",), ".pvd": ("pyvista",)}
 #: What medial outputs need besides: a .vtp boundary (pyvista), the smooth boundary (trimesh).
 _MEDIAL_NEEDS = {"": ("pyvista",), ".pvd": ("pyvista",), ".gif": ("trimesh",), ".mp4": ("trimesh",),

@@ -1,4 +1,4 @@
-"""Pictures and animations with matplotlib (headless Agg), written with imageio.
+"""Pictures and animations with matplotlib (headless Agg), GIFs written with Pillow, videos with imageio-ffmpeg.
 
 2D: Fig. 4 style curves per method and Fig. 2 style centres of rotation; cohorts: the distance
 heatmap, the MDS embedding, the explained variance; 3D: shaded snapshots (one camera for all panels;
@@ -431,14 +431,17 @@ def write_animation(path, frames, *, fps: float = 12.0) -> None:
     disk fills up, so the video is probed and a short one is an OutputError."""
     from ..io.provenance import line
 
-    iio = require("imageio.v3", f"writing {path}")
     path = Path(path)
     frames = list(frames)
     if path.suffix.lower() == ".gif":
-        data = iio.imwrite("<bytes>", np.stack(frames), extension=".gif", duration=1000.0 / fps, loop=0,
-                           comment=line(ascii=True).encode("ascii"))
+        from PIL import Image  # matplotlib's own dependency
+
+        # each frame's palette by Pillow's fast octree: Pillow's default for RGB frames (median cut) takes 6x as long
+        images = [Image.fromarray(np.ascontiguousarray(f[..., :3])).quantize(256, Image.Quantize.FASTOCTREE,
+                                                                               dither=Image.Dither.NONE) for f in frames]
         with open(path, "wb") as fh:
-            fh.write(data)
+            images[0].save(fh, format="GIF", save_all=True, append_images=images[1:], duration=1000.0 / fps, loop=0,
+                           comment=line(ascii=True).encode("ascii"))
     elif path.suffix.lower() == ".mp4":
         ffmpeg = require("imageio_ffmpeg", f"writing {path}")
         h, w = frames[0].shape[:2]
