@@ -322,7 +322,7 @@ def _exclusions(groups, contacts, n) -> None:
                 ia = rows_a[start_a[u]:start_a[u + 1]]
                 ib = rows_b[start_b[v]:start_b[v + 1]]
                 codes.append((ia[:, None] * len(g.eb) + ib[None, :]).ravel())
-        g.excluded = np.unique(np.concatenate(codes)) if codes else np.empty(0, dtype=np.int64)
+        g.excluded = np.unique(np.concatenate(codes)) if codes else None
 
 
 class _Positions:
