@@ -127,6 +127,46 @@ def test_a_contact_at_time_zero_of_the_last_points_is_left_out():
     assert [(c.first, c.second) for c in rep.contacts] == [((0,), (1,))]
 
 
+def test_only_the_pairs_of_elements_meeting_in_the_source_are_left_out():
+    """Points 2 and 3 touch at t = 0 and separate; point 2 runs on past the static point 0 (t = 1/2), a pair that shares
+    point 2 with the excluded one but not point 3: it is still searched, and found."""
+    a = np.array([[5.0, 0.0, 0.0], [0.0, 10.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    b = np.array([[5.0, 0.0, 0.0], [0.0, 10.0, 0.0], [10.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+    rep = find_collisions(StraightFlow(a, np.eye(3), b, np.eye(3)), segments=np.zeros((0, 2), int))
+    assert rep.in_source == [((2,), (3,))] and rep.in_target == []
+    assert rep.first_collision == pytest.approx(0.5, abs=1e-8)
+    assert [(c.first, c.second) for c in rep.contacts] == [((0,), (2,))]
+
+
+@pytest.mark.parametrize("o, a, c, s, f", [(0, 1, 2, 3, 4), (0, 3, 2, 1, 4)])
+def test_a_vertex_sliding_along_the_segment_it_touches_in_the_source_onto_the_next_is_not_blamed(o, a, c, s, f):
+    """Vertex s lies on segment (a, c) in S[0] and slides along the line past c onto (c, f): every pair of a primitive
+    holding s and one holding a or c is left out of the search (here s against (c, f)), whatever the labels."""
+    p0 = np.zeros((5, 2))
+    p0[[o, a, c, s, f]] = [[0.0, 5.0], [0.0, 0.0], [2.0, 0.0], [1.0, 0.0], [4.0, 0.0]]
+    p1 = p0.copy()
+    p1[s] = [3.0, 0.0]
+    rep = find_collisions(StraightFlow(p0, np.eye(2), p1, np.eye(2)), segments=np.array([[o, a], [a, c], [c, f]]))
+    assert rep.in_source == [((s,), (a, c))] and rep.in_target == [((s,), (c, f))]
+    assert rep.collision_free and rep.stats["flagged"] == 0
+
+
+def test_a_chord_is_halved_while_a_point_moves_more_than_twice_the_typical_length():
+    """Straight paths (no curvature slack), two points (no affine fit): point 1 runs 10 along y, 1 (the typical length)
+    from the static point 0. A chord moving it more than 2 is halved, 1 -> 1/2 -> 1/4 -> 1/8 (3 retries), then 8 chords
+    of 1/8, the positions evaluated once per time; with max_chords = 4 no chord is halved below 2 / 4."""
+    a = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    b = np.array([[0.0, 0.0, 0.0], [1.0, 10.0, 0.0]])
+    flow = StraightFlow(a, np.eye(3), b, np.eye(3))
+    for max_chords, span, retries in ((100_000, 1 / 8, 3), (4, 1 / 2, 1)):
+        ends = []
+        rep = find_collisions(flow, max_chords=max_chords, progress=ends.append)
+        assert rep.collision_free and rep.stats["flagged"] == 0
+        np.testing.assert_array_equal(ends, np.arange(1, round(1 / span) + 1) * span)
+        assert (rep.stats["chords"], rep.stats["retries"]) == (len(ends), retries)
+        assert rep.stats["evaluations"] == len(ends) + 1  # t = 0 and every chord's end (the halved chords' among them)
+
+
 def test_points_that_touch_all_along_are_not_blamed_on_the_path():
     """Points 1 and 2 coincide and turn together (over several chords): touching in S[0], all along and in S[1], which
     is never a new contact."""
