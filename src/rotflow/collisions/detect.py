@@ -471,7 +471,7 @@ def find_collisions(flow, *, faces=None, closed: bool | None = None, segments=No
     m_max = float(accel.max()) if len(accel) else 0.0
     for p, q in zip(pieces[:-1], pieces[1:]):
         min_step = (q - p) / max_chords
-        step = min(q - p, math.sqrt(length / (3.0 * m_max))) if m_max > 0 else q - p
+        step = math.sqrt(length / (3.0 * m_max)) if m_max > 0 else math.inf  # b = min(q, t + step) below
         t = float(p)
         while t < q and (all_contacts or t < best):
             b = float(min(q, t + step))
@@ -502,7 +502,7 @@ def find_collisions(flow, *, faces=None, closed: bool | None = None, segments=No
                     if t_hit is None or t_hit <= 0.0:
                         continue
                     x = pos(t_hit)
-                    cp = traj.to_world(t_hit, geo.closest_points(pairs[i:i + 1], g.ea, g.eb, x)[0])
+                    cp = traj.to_world(t_hit, geo.closest_points(pairs[[i]], g.ea, g.eb, x)[0])
                     contacts.append(Contact(float(t_hit), g.kind, _ints(g.ea[pairs[i, 0]]), _ints(g.eb[pairs[i, 1]]),
                                             0.5 * (cp[0] + cp[1]), float(np.linalg.norm(cp[0] - cp[1]))))
                     best = min(best, t_hit)
