@@ -94,9 +94,8 @@ class RepairInfo:
 
 def _log_blend(rel: np.ndarray, rg: np.ndarray, keep: np.ndarray) -> np.ndarray:
     """``exp(keep * log(rel rg^T)) rg`` per vertex: keep = 1 leaves rel, 0 gives rg."""
-    d = rel.shape[-1]
     dev = rel @ rg.T
-    if d == 2:
+    if len(rg) == 2:
         from .. import so2
 
         a = so2.angle_from_matrix(dev)
