@@ -167,6 +167,24 @@ def test_a_chord_is_halved_while_a_point_moves_more_than_twice_the_typical_lengt
         assert rep.stats["evaluations"] == len(ends) + 1  # t = 0 and every chord's end (the halved chords' among them)
 
 
+def test_chords_lengthen_by_half_once_their_slack_falls_below_a_quarter_of_the_allowed():
+    """A closed curve growing at a constant rate, x(t) = (1 + k t) x0: each chord's affine fit takes the growth out
+    exactly and leaves the slack 2 |A^-1 - I| V s / 8, |A^-1 - I| = k s / (1 + k b) on the chord [b - s, b], which falls
+    along the path. Every chord's slack is within a sixteenth of the typical length (the edge), and the next chord is
+    1.5 times as long when it was below a quarter of that, as long otherwise (the last one: what is left)."""
+    k, p0 = 3.0, shapes.ellipse(16)
+    ends = []
+    assert find_collisions(StraightFlow(p0, np.eye(2), (1 + k) * p0, np.eye(2)), progress=ends.append).collision_free
+    t = np.r_[0.0, ends]
+    s = np.diff(t)
+    allowed = TOL.chord_slack * np.median(np.linalg.norm(p0 - np.roll(p0, -1, axis=0), axis=1))
+    slack = 2 * (k * s / (1 + k * t[1:])) * (k * np.linalg.norm(p0, axis=1).max()) * s / 8
+    assert np.all(slack <= allowed * (1 + 1e-9))
+    grown = slack[:-2] < allowed / 4
+    assert grown.any() and not grown.all()
+    np.testing.assert_allclose(s[1:-1] / s[:-2], np.where(grown, 1.5, 1.0), rtol=1e-9)
+
+
 def test_points_that_touch_all_along_are_not_blamed_on_the_path():
     """Points 1 and 2 coincide and turn together (over several chords): touching in S[0], all along and in S[1], which
     is never a new contact."""
@@ -382,6 +400,15 @@ def test_a_prealigned_flow_has_bounds_its_paths_respect_and_maps_contacts_back()
     pts, faces = shapes.icosphere(1)
     traj = trajectory_of(AlignedFlow(pts, np.eye(3), pts * 1.1, np.eye(3), align="rigid"), faces=faces)
     assert np.array_equal(traj.faces, faces) and traj.segments is None and traj.dim == 3
+
+
+def test_elements_are_kept_as_int64_whatever_integers_they_are_given_in():
+    """The kernels are compiled for int64 elements: int32 faces and segments are converted, with the same values."""
+    pts, faces = shapes.icosphere(1)
+    flow = StraightFlow(pts, np.eye(3), pts * 1.1, np.eye(3))
+    for key, elems in (("faces", faces), ("segments", faces[:, :2])):
+        traj = trajectory_of(flow, **{key: elems.astype(np.int32)})
+        assert getattr(traj, key).dtype == np.int64 and np.array_equal(getattr(traj, key), elems)
 
 
 def _sampled_motion(traj, t):
