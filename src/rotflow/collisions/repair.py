@@ -200,7 +200,7 @@ def repair(flow, *, faces=None, closed: bool | None = None, segments=None, edges
         if faces is not None:
             edges = mesh_edges(faces, n)
         elif segments is not None:
-            edges = np.asarray(segments, dtype=np.int64).reshape(-1, 2)
+            edges = segments
         elif inner.dim == 2:
             edges = polyline_edges(n, closed=closed is not False)
         else:
