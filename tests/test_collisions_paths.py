@@ -151,16 +151,26 @@ def test_a_vertex_sliding_along_the_segment_it_touches_in_the_source_onto_the_ne
     assert rep.collision_free and rep.stats["flagged"] == 0
 
 
-def test_a_chord_is_halved_while_a_point_moves_more_than_twice_the_typical_length():
-    """Straight paths (no curvature slack), two points (no affine fit): point 1 runs 10 along y, 1 (the typical length)
-    from the static point 0. A chord moving it more than 2 is halved, 1 -> 1/2 -> 1/4 -> 1/8 (3 retries), then 8 chords
-    of 1/8, the positions evaluated once per time; with max_chords = 4 no chord is halved below 2 / 4."""
-    a = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
-    b = np.array([[0.0, 0.0, 0.0], [1.0, 10.0, 0.0]])
-    flow = StraightFlow(a, np.eye(3), b, np.eye(3))
+_TRIANGLE = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.5, np.sqrt(0.75), 0.0]])
+
+
+@pytest.mark.parametrize("elements", ["points", "mesh", "curve"])
+def test_a_chord_is_halved_while_a_point_moves_more_than_twice_the_typical_length(elements):
+    """Straight paths (no curvature slack), too few points for an affine fit, a typical length of 1 (the nearest
+    neighbour's distance, the median edge of a mesh or of a curve): point 1 runs 10 past the static point 0, or a unit
+    triangle moves 10 across its plane or along it. A chord moving a point more than 2 is halved, 1 -> 1/2 -> 1/4 -> 1/8
+    (3 retries), then 8 chords of 1/8, the positions evaluated once per time; with max_chords = 4 no chord is halved
+    below 2 / 4."""
+    if elements == "points":
+        a, move, kwargs = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]), np.array([[0.0, 0.0, 0.0], [0.0, 10.0, 0.0]]), {}
+    elif elements == "mesh":
+        a, move, kwargs = _TRIANGLE, np.array([0.0, 0.0, 10.0]), dict(faces=np.array([[0, 1, 2]]))
+    else:
+        a, move, kwargs = _TRIANGLE[:, :2], np.array([10.0, 0.0]), dict(closed=True)
+    flow = StraightFlow(a, np.eye(a.shape[1]), a + move, np.eye(a.shape[1]))
     for max_chords, span, retries in ((100_000, 1 / 8, 3), (4, 1 / 2, 1)):
         ends = []
-        rep = find_collisions(flow, max_chords=max_chords, progress=ends.append)
+        rep = find_collisions(flow, max_chords=max_chords, progress=ends.append, **kwargs)
         assert rep.collision_free and rep.stats["flagged"] == 0
         np.testing.assert_array_equal(ends, np.arange(1, round(1 / span) + 1) * span)
         assert (rep.stats["chords"], rep.stats["retries"]) == (len(ends), retries)
