@@ -21,6 +21,8 @@ from .trajectory import Trajectory, trajectory_of
 
 __all__ = ["Contact", "CollisionReport", "find_collisions", "static_contacts"]
 
+_CCD_STEPS = 10_000  # advancement steps on one pair before it is flagged at the time reached
+
 
 @dataclass
 class Contact:
@@ -142,15 +144,13 @@ class _Group:
     ea: np.ndarray
     eb: np.ndarray
     self_join: bool
-    extra: np.ndarray  # pairs not found by the broad phase (within-triangle degeneracy)
+    extra: np.ndarray | None = None  # only these pairs, no broad search (within-triangle degeneracy)
     excluded: np.ndarray | None = None  # sorted codes i * len(eb) + j of pre-existing pairs
-    broad: bool = True  # search all pairs (False: only the explicit ``extra`` ones)
 
 
 def _groups(traj: Trajectory) -> list[_Group]:
     n = traj.n_points
     verts = np.arange(n, dtype=np.int64)[:, None]
-    empty = np.empty((0, 2), dtype=np.int64)
     out = []
     if traj.faces is not None:
         from ..neighbours import mesh_edges
@@ -158,39 +158,35 @@ def _groups(traj: Trajectory) -> list[_Group]:
         f = traj.faces
         edges = np.ascontiguousarray(mesh_edges(f, n), dtype=np.int64)
         on_mesh = np.ascontiguousarray(np.unique(f)[:, None], dtype=np.int64)  # not the hubs of a medial model
-        out.append(_Group("vertex-face", on_mesh, f, False, empty))
-        out.append(_Group("edge-edge", edges, edges, True, empty))
+        out.append(_Group("vertex-face", on_mesh, f, False))
+        out.append(_Group("edge-edge", edges, edges, True))
         # a triangle degenerates when a vertex meets its opposite edge: (vertex, edge) rows
         opp_edges = np.ascontiguousarray(np.concatenate([f[:, [1, 2]], f[:, [2, 0]], f[:, [0, 1]]]))
         extra = np.c_[np.concatenate([f[:, 0], f[:, 1], f[:, 2]]), np.arange(len(opp_edges))]
-        out.append(_Group("degenerate", verts, opp_edges, False, np.ascontiguousarray(extra, dtype=np.int64), broad=False))
+        out.append(_Group("degenerate", verts, opp_edges, False, np.ascontiguousarray(extra, dtype=np.int64)))
     if traj.segments is not None:
         s = traj.segments
         if traj.dim == 2:
-            out.append(_Group("vertex-edge", verts, s, False, empty))
+            out.append(_Group("vertex-edge", verts, s, False))
         else:
-            out.append(_Group("edge-edge", s, s, True, empty))
+            out.append(_Group("edge-edge", s, s, True))
     if traj.faces is None and (traj.segments is None or not len(traj.segments)):
-        out.append(_Group("vertex-vertex", verts, verts, True, empty))
+        out.append(_Group("vertex-vertex", verts, verts, True))
     return out
 
 
 def _flagged(g: _Group, lo_v, hi_v, xa, xb, dev, tol):
     """The pairs of one group the chord cannot clear, with their local times."""
-    if g.broad:
+    if g.extra is None:
         lo_a, hi_a = primitive_boxes(lo_v, hi_v, g.ea)
         lo_b, hi_b = (lo_a, hi_a) if g.self_join else primitive_boxes(lo_v, hi_v, g.eb)
-        pairs, toi = chord_pass(lo_a, hi_a, g.ea, lo_b, hi_b, g.eb, g.self_join, g.excluded, xa, xb, dev, tol)
-    else:
-        pairs, toi = np.empty((0, 2), dtype=np.int64), np.empty(0)
-    if len(g.extra):
-        extra = g.extra
-        if g.excluded is not None and len(g.excluded):
-            extra = extra[~np.isin(extra[:, 0] * len(g.eb) + extra[:, 1], g.excluded)]
-        t2 = geo.chord_ccd(extra, g.ea, g.eb, xa, xb, dev, tol, 10_000)
-        hit = t2 < geo.NONE
-        pairs, toi = np.concatenate([pairs, extra[hit]]), np.concatenate([toi, t2[hit]])
-    return pairs, toi
+        return chord_pass(lo_a, hi_a, g.ea, lo_b, hi_b, g.eb, g.self_join, g.excluded, xa, xb, dev, tol)
+    extra = g.extra
+    if g.excluded is not None:
+        extra = extra[~np.isin(extra[:, 0] * len(g.eb) + extra[:, 1], g.excluded)]
+    toi = geo.chord_ccd(extra, g.ea, g.eb, xa, xb, dev, tol, _CCD_STEPS)
+    hit = toi < geo.NONE
+    return extra[hit], toi[hit]
 
 
 def _normalised(traj: Trajectory, centre: np.ndarray, size: float) -> Trajectory:
@@ -252,7 +248,7 @@ def static_contacts(traj: Trajectory, x: np.ndarray, tol: float) -> list:
     lo, hi = x - tol, x + tol
     found = set()
     for g in _groups(traj):
-        if g.broad:
+        if g.extra is None:
             la, ha = primitive_boxes(lo, hi, g.ea)
             if g.self_join:
                 pairs = box_pairs(la, ha, g.ea)
@@ -380,7 +376,7 @@ def _refine(g: _Group, pair, lo: float, hi: float, pos: _Positions, accel, tol, 
         if a >= limit:
             continue
         dev = accel * ((b - a) ** 2 / 8.0)
-        toi = geo.chord_ccd(one, g.ea, g.eb, pos(a), pos(b), dev, tol, 10_000)[0]
+        toi = geo.chord_ccd(one, g.ea, g.eb, pos(a), pos(b), dev, tol, _CCD_STEPS)[0]
         if toi >= geo.NONE:
             continue
         tc = a + toi * (b - a)
