@@ -330,6 +330,20 @@ def test_repair_falls_back_to_the_prealigned_flow_and_then_the_straight_line():
     assert blended.max_rotation_change_deg == pytest.approx(18.0, abs=1e-9)  # 162 degrees each, the global turn 180
 
 
+def test_the_fallbacks_of_a_prealigned_flow_end_at_its_own_target():
+    """The slot prealigned, no region tried: the fallbacks start from the flow's own ends, not its inner flow's (whose
+    target is S[1] rigidly moved back onto S[0], 0.02 off here)."""
+    from rotflow import AlignedFlow
+
+    p0, p1, e1 = _slot()
+    flow = AlignedFlow(p0, np.stack([np.eye(2)] * len(p0)), p1, e1, align="rigid")
+    assert np.abs(flow.inner.positions(1.0) - p1).max() > 0.01
+    fixed = repair(flow, max_rings=1)
+    assert isinstance(fixed, StraightFlow) and fixed.repair_info.method == "straight line"
+    assert np.array_equal(fixed.positions(0.0), p0) and np.array_equal(fixed.positions(1.0), p1)
+    assert np.array_equal(fixed.frames(1.0), e1)
+
+
 def test_ring_distances_and_the_geodesic_blend():
     from rotflow.collisions.repair import _log_blend, _rings
 
