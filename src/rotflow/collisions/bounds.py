@@ -33,7 +33,7 @@ def _aligned(flow) -> tuple[np.ndarray, np.ndarray]:
 
 def _keyframe(flow) -> tuple[np.ndarray, np.ndarray]:
     vs, ms = [], []
-    for piece, a, b in zip(flow.pieces, flow.times[:-1], flow.times[1:]):
+    for piece, a, b in zip(flow.pieces, flow.times, flow.times[1:]):  # one piece fewer than times
         v, m = motion_bounds(piece)
         vs.append(v / (b - a))
         ms.append(m / (b - a) ** 2)

@@ -464,7 +464,7 @@ def find_collisions(flow, *, faces=None, closed: bool | None = None, segments=No
     best = math.inf
     contacts: list[Contact] = []
     n_flag = n_chords = n_retries = 0
-    m_max = float(accel.max()) if len(accel) else 0.0
+    m_max = float(accel.max())  # n > 0 here: _size above fails on an empty shape
     for p, q in zip(pieces[:-1], pieces[1:]):
         min_step = (q - p) / max_chords
         step = math.sqrt(length / (3.0 * m_max)) if m_max > 0 else math.inf  # b = min(q, t + step) below
@@ -477,8 +477,8 @@ def find_collisions(flow, *, faces=None, closed: bool | None = None, segments=No
             yb, off, stretch = _compensation(xa, xb, traj.dim)
             span = b - t
             dev = (2.0 * off * speed * span + stretch * accel * span * span) / 8.0
-            resid = float(np.max(np.abs(yb - xa))) if len(xa) else 0.0
-            if (dev.max(initial=0.0) > TOL.chord_slack * length or resid > 2 * length) and span > 2 * min_step:
+            resid = float(np.max(np.abs(yb - xa)))
+            if (dev.max() > TOL.chord_slack * length or resid > 2 * length) and span > 2 * min_step:
                 step = span / 2
                 n_retries += 1
                 continue
@@ -503,7 +503,7 @@ def find_collisions(flow, *, faces=None, closed: bool | None = None, segments=No
                                             0.5 * (cp[0] + cp[1]), float(np.linalg.norm(cp[0] - cp[1]))))
                     best = min(best, t_hit)
             t = b
-            if dev.max(initial=0.0) < TOL.chord_slack * length / 4 and resid < length / 2:
+            if dev.max() < TOL.chord_slack * length / 4 and resid < length / 2:
                 step = span * 1.5
             if progress is not None:
                 progress(t)

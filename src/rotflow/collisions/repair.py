@@ -270,7 +270,7 @@ def repair(flow, *, faces=None, closed: bool | None = None, segments=None, edges
         change = np.degrees(np.abs(1.0 - keep) * so3.geodesic_angle(rg, rel))  # angle of rel rg^T
         info.method, info.blend, info.rings = method, lam, rings
         info.vertices_changed = int((keep < 1.0).sum())
-        info.max_rotation_change_deg = float(change.max(initial=0.0))
+        info.max_rotation_change_deg = float(change.max())
         info.after = rep
         cand.repair_info = info
         return cand
