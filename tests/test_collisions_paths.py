@@ -177,6 +177,34 @@ def test_a_chord_is_halved_while_a_point_moves_more_than_twice_the_typical_lengt
         assert rep.stats["evaluations"] == len(ends) + 1  # t = 0 and every chord's end (the halved chords' among them)
 
 
+def test_a_planar_3d_shape_s_chords_carry_the_curvature_slack_alone():
+    """Six points in the plane z = 0 of 3D (the affine fit is singular: no fit, a stretch of 1), each 0.51 (L) from its
+    nearest neighbour; point 0 turns 1 rad on the unit circle (M = 1). The first chord is sqrt(L / (3 M)) long, its
+    slack M s^2 / 8 = L / 24 within L / 16, so none is halved; the second runs to t = 1."""
+    p0 = np.zeros((6, 3))
+    p0[0, :2], p0[1, :2] = [1.0, 0.0], 1.5 * np.array([np.cos(0.5), np.sin(0.5)])
+    near = np.linalg.norm(p0[0] - p0[1])
+    p0[2:, :2] = [[9.0, 9.0], [9.0, 9.0 + near], [-9.0, -9.0], [-9.0, -9.0 - near]]
+    e1 = np.stack([np.eye(3)] * 6)
+    e1[0, :2, :2] = so2.matrix_from_angle(1.0)
+    p1 = p0.copy()
+    p1[0] = e1[0] @ p0[0]
+    ends = []
+    rep = find_collisions(RotationalFlow(p0, np.stack([np.eye(3)] * 6), p1, e1), progress=ends.append)
+    assert rep.collision_free and rep.stats["retries"] == 0
+    np.testing.assert_allclose(ends, [np.sqrt(near / 3), 1.0], rtol=1e-12)
+
+
+def test_the_default_tol_is_a_billionth_of_the_diagonal_of_both_shapes():
+    """Two points swapping places on the x axis beside a third 5 above, all moved by 7: the box around both ends is
+    2 by 5, its diagonal sqrt(29)."""
+    a = np.array([[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 5.0, 0.0]]) + 7.0
+    b = a[[1, 0, 2]]
+    rep = find_collisions(StraightFlow(a, np.eye(3), b, np.eye(3)), segments=np.zeros((0, 2), int))
+    assert TOL.contact == 1e-9 and rep.stats["tol"] == pytest.approx(1e-9 * np.sqrt(29.0), rel=1e-12)
+    assert rep.first_collision == pytest.approx(0.5, abs=1e-8)
+
+
 def test_chords_lengthen_by_half_once_their_slack_falls_below_a_quarter_of_the_allowed():
     """A closed curve growing at a constant rate, x(t) = (1 + k t) x0: each chord's affine fit takes the growth out
     exactly and leaves the slack 2 |A^-1 - I| V s / 8, |A^-1 - I| = k s / (1 + k b) on the chord [b - s, b], which falls
@@ -344,6 +372,17 @@ def test_the_fallbacks_of_a_prealigned_flow_end_at_its_own_target():
     assert np.array_equal(fixed.frames(1.0), e1)
 
 
+def test_repair_checks_an_open_curve_as_open():
+    """Vertex 1 of the open curve (0,0)-(0,2)-(2,2)-(2,0) drops to (1, -1): it crosses the closing segment (3, 0) at
+    t = 2/3, which only a closed curve has; open, the flow is free and repair leaves it alone."""
+    p0 = np.array([[0.0, 0.0], [0.0, 2.0], [2.0, 2.0], [2.0, 0.0]])
+    p1 = p0.copy()
+    p1[1] = [1.0, -1.0]
+    flow = StraightFlow(p0, np.eye(2), p1, np.eye(2))
+    assert find_collisions(flow).first_collision == pytest.approx(2 / 3, abs=1e-8)
+    assert repair(flow, closed=False) is flow and flow.repair_info.method == "none"
+
+
 def test_ring_distances_and_the_geodesic_blend():
     from rotflow.collisions.repair import _log_blend, _rings
 
@@ -460,7 +499,7 @@ def test_medial_bounds_are_reached_by_a_growing_spoke_and_segments_join_hubs_to_
         assert np.all(acc <= traj.accel * (1 + 1e-6) + 1e-6) and acc[:, 7].max() > 0.98 * traj.accel[7]
         assert np.all(speed <= traj.speed * (1 + 1e-6) + 1e-6) and speed[:, 7].max() > 0.98 * traj.speed[7]
     n, m = a.n_atoms, len(a.crest_atoms)
-    assert traj.labels == {"boundary": (0, 2 * n + m), "hubs": (2 * n + m, 3 * n + m), "crest bases": (3 * n + m, 3 * n + 2 * m)}
+    assert traj.dim == 3 and traj.labels == {"boundary": (0, 2 * n + m), "hubs": (2 * n + m, 3 * n + m), "crest bases": (3 * n + m, 3 * n + 2 * m)}
     x0 = traj.evaluate(0.0)
     tails, ends = x0[traj.segments[:, 0]], x0[traj.segments[:, 1]]
     np.testing.assert_allclose(tails, np.r_[a.hubs, a.hubs, a.crest_bases], atol=1e-12)
