@@ -358,6 +358,20 @@ def test_repair_falls_back_to_the_prealigned_flow_and_then_the_straight_line():
     assert blended.max_rotation_change_deg == pytest.approx(18.0, abs=1e-9)  # 162 degrees each, the global turn 180
 
 
+@pytest.mark.parametrize("far", [4, 5])
+def test_the_blend_is_global_when_its_weights_reach_every_vertex(far):
+    """The slot with a graph of its own: a chain from the contact vertex 6 to a vertex ``far`` rings away, every other
+    vertex beside 6. Two rings are blended fully and two more partly, so at 4 rings every vertex changes (a global blend)
+    and at 5 the last one does not (a local blend)."""
+    p0, p1, e1 = _slot()
+    n = len(p0)
+    path = [6] + list(range(far))
+    edges = list(zip(path[:-1], path[1:])) + [(6, v) for v in range(n) if v not in path]
+    info = repair(RotationalFlow(p0, np.stack([np.eye(2)] * n), p1, e1), edges=np.array(edges), bisect_steps=1).repair_info
+    assert (info.rings, info.blend) == (2, 0.5)
+    assert (info.method, info.vertices_changed) == (("global blend", n) if far == 4 else ("local blend", n - 1))
+
+
 def test_the_fallbacks_of_a_prealigned_flow_end_at_its_own_target():
     """The slot prealigned, no region tried: the fallbacks start from the flow's own ends, not its inner flow's (whose
     target is S[1] rigidly moved back onto S[0], 0.02 off here)."""
