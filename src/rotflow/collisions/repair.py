@@ -209,7 +209,7 @@ def repair(flow, *, faces=None, closed: bool | None = None, segments=None, edges
             edges = knn_edges(inner._p0, 8)
     edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
     rel = inner._e1 @ np.swapaxes(inner._e0, -1, -2)
-    rg = np.asarray(fit_similarity(inner._p0, inner._p1, scale=False).rotation, dtype=np.float64)
+    rg = np.asarray(fit_similarity(inner._p0, inner._p1).rotation, dtype=np.float64)  # = the rigid fit's rotation
     kwargs = {"axis_sign": "consistent", "edges": edges}
 
     def candidate(keep):
