@@ -15,6 +15,7 @@ import pytest
 from rotflow import TOL, RotationalFlow, StraightFlow, shapes, so2, so3
 from rotflow._kernels import collide as C
 from rotflow.collisions import CollisionReport, find_collisions, motion_bounds, repair, static_contacts, trajectory_of
+from rotflow.collisions.bounds import breakpoints
 from rotflow.collisions.detect import _Positions
 from rotflow.collisions.trajectory import Trajectory
 
@@ -127,15 +128,17 @@ def test_a_contact_at_time_zero_of_the_last_points_is_left_out():
     assert [(c.first, c.second) for c in rep.contacts] == [((0,), (1,))]
 
 
-def test_only_the_pairs_of_elements_meeting_in_the_source_are_left_out():
-    """Points 2 and 3 touch at t = 0 and separate; point 2 runs on past the static point 0 (t = 1/2), a pair that shares
-    point 2 with the excluded one but not point 3: it is still searched, and found."""
-    a = np.array([[5.0, 0.0, 0.0], [0.0, 10.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
-    b = np.array([[5.0, 0.0, 0.0], [0.0, 10.0, 0.0], [10.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+@pytest.mark.parametrize("static, far, runner, other", [(0, 1, 2, 3), (2, 3, 1, 0)])
+def test_only_the_pairs_of_elements_meeting_in_the_source_are_left_out(static, far, runner, other):
+    """Points ``runner`` and ``other`` touch at t = 0 and separate; the runner goes on past a static point (t = 1/2), a
+    pair that shares the runner with the excluded one but not the other point: it is still searched, and found."""
+    a, b = np.zeros((4, 3)), np.zeros((4, 3))
+    a[[static, far, runner, other]] = [[5.0, 0.0, 0.0], [0.0, 10.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]
+    b[[static, far, runner, other]] = [[5.0, 0.0, 0.0], [0.0, 10.0, 0.0], [10.0, 0.0, 0.0], [0.0, -1.0, 0.0]]
     rep = find_collisions(StraightFlow(a, np.eye(3), b, np.eye(3)), segments=np.zeros((0, 2), int))
-    assert rep.in_source == [((2,), (3,))] and rep.in_target == []
+    assert rep.in_source == [tuple(sorted([(runner,), (other,)]))] and rep.in_target == []
     assert rep.first_collision == pytest.approx(0.5, abs=1e-8)
-    assert [(c.first, c.second) for c in rep.contacts] == [((0,), (2,))]
+    assert [(c.first, c.second) for c in rep.contacts] == [tuple(sorted([(static,), (runner,)]))]
 
 
 @pytest.mark.parametrize("o, a, c, s, f", [(0, 1, 2, 3, 4), (0, 3, 2, 1, 4)])
@@ -195,13 +198,14 @@ def test_a_planar_3d_shape_s_chords_carry_the_curvature_slack_alone():
     np.testing.assert_allclose(ends, [np.sqrt(near / 3), 1.0], rtol=1e-12)
 
 
-def test_the_default_tol_is_a_billionth_of_the_diagonal_of_both_shapes():
-    """Two points swapping places on the x axis beside a third 5 above, all moved by 7: the box around both ends is
-    2 by 5, its diagonal sqrt(29)."""
-    a = np.array([[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 5.0, 0.0]]) + 7.0
+@pytest.mark.parametrize("scale", [1.0, 1e-3])
+def test_the_default_tol_is_a_billionth_of_the_diagonal_of_both_shapes(scale):
+    """Two points swapping places on the x axis beside a third 5 above, all moved by 7 (and scaled): the box around both
+    ends is 2 by 5, its diagonal sqrt(29)."""
+    a = (np.array([[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 5.0, 0.0]]) + 7.0) * scale
     b = a[[1, 0, 2]]
     rep = find_collisions(StraightFlow(a, np.eye(3), b, np.eye(3)), segments=np.zeros((0, 2), int))
-    assert TOL.contact == 1e-9 and rep.stats["tol"] == pytest.approx(1e-9 * np.sqrt(29.0), rel=1e-12)
+    assert TOL.contact == 1e-9 and rep.stats["tol"] == pytest.approx(1e-9 * np.sqrt(29.0) * scale, rel=1e-12)
     assert rep.first_collision == pytest.approx(0.5, abs=1e-8)
 
 
@@ -372,6 +376,25 @@ def test_the_blend_is_global_when_its_weights_reach_every_vertex(far):
     assert (info.method, info.vertices_changed) == (("global blend", n) if far == 4 else ("local blend", n - 1))
 
 
+def test_repair_depends_on_the_frames_relative_rotations_only():
+    """The slot with every frame turned by 0.7 rad at both ends (e0 = R0, e1 = E1 R0): the same relative rotations, the
+    same repair."""
+    p0, p1, e1 = _slot()
+    n, r0 = len(p0), so2.matrix_from_angle(0.7)
+    plain = repair(RotationalFlow(p0, np.stack([np.eye(2)] * n), p1, e1), bisect_steps=1).repair_info
+    turned = repair(RotationalFlow(p0, np.stack([r0] * n), p1, e1 @ r0), bisect_steps=1).repair_info
+    assert (turned.method, turned.blend, turned.rings, turned.vertices_changed) == ("local blend", 0.5, 2, 19)
+    assert turned.max_rotation_change_deg == pytest.approx(plain.max_rotation_change_deg, abs=1e-9)
+
+
+def test_repair_of_a_point_set_grows_its_region_over_nearest_neighbours():
+    """The two points on helices meeting at t* (a 3D point set, no elements): each is the other's nearest neighbour, so
+    the region of two rings holds both, and half their turn blended toward the global one clears the path."""
+    info = repair(_helices(0.7 * np.pi, 0.0), bisect_steps=1).repair_info
+    assert (info.method, info.blend, info.rings, info.vertices_changed) == ("global blend", 0.5, 2, 2)
+    assert info.after.collision_free
+
+
 def test_the_fallbacks_of_a_prealigned_flow_end_at_its_own_target():
     """The slot prealigned, no region tried: the fallbacks start from the flow's own ends, not its inner flow's (whose
     target is S[1] rigidly moved back onto S[0], 0.02 off here)."""
@@ -450,6 +473,20 @@ def test_bounds_are_tight_for_helices_and_per_piece_for_key_frames():
         np.testing.assert_allclose(speed.max(axis=0), v, rtol=1e-4)
     v, m = motion_bounds(kf)  # the first piece turns 0.4 pi in a quarter of the time: 2 alpha r / 1, r (2 alpha)^2
     np.testing.assert_allclose(m, 2.0 * (0.8 * np.pi * 2) ** 2, rtol=1e-9)
+    assert breakpoints(kf).tolist() == [0.25] and breakpoints(flow).tolist() == []
+
+
+def test_a_key_frame_flow_s_later_piece_is_checked_too():
+    """A circle that stands still until t = 1/4, then two opposite vertices are pushed 1.5 toward each other (they meet
+    at 2/3 of the piece): the contact at t = 1/4 + 3/4 * 2/3 = 3/4."""
+    from rotflow.keyframes import KeyframeFlow
+
+    a = np.linspace(0, 2 * np.pi, 16, endpoint=False)
+    p0 = np.c_[np.cos(a), np.sin(a)]
+    key = p0.copy()
+    key[0], key[8] = p0[0] - [1.5, 0], p0[8] + [1.5, 0]
+    rep = find_collisions(KeyframeFlow([p0, p0, key], [np.eye(2)] * 3, [0.0, 0.25, 1.0], flow=StraightFlow), closed=True)
+    assert rep.first_collision == pytest.approx(0.75, abs=1e-8)
 
 
 def test_a_prealigned_flow_has_bounds_its_paths_respect_and_maps_contacts_back():
@@ -631,6 +668,18 @@ def test_a_vertex_pushed_through_its_own_triangle_collapses_it_at_the_closed_for
     assert rep.first_collision == pytest.approx(0.5, abs=1e-6)
 
 
+def test_two_crossing_edges_of_a_mesh_meet_once():
+    """Two triangles standing in the planes y = 0 and x = 1, the second moved down by 2: its bottom edge (3, 4) crosses
+    the first's top edge (0, 1) at (1, 0, 0) at t = 1/2, one edge-edge contact (the pair counted once)."""
+    pts = np.array([[0.0, 0, 0], [2.0, 0, 0], [1.0, 0, -2.0], [1.0, -1, 1], [1.0, 1, 1], [1.0, 0, 3.0]])
+    p1 = pts.copy()
+    p1[3:, 2] -= 2.0
+    rep = find_collisions(StraightFlow(pts, np.eye(3), p1, np.eye(3)), faces=np.array([[0, 1, 2], [3, 4, 5]]))
+    assert rep.in_source == [] and rep.first_collision == pytest.approx(0.5, abs=1e-8)
+    assert [(c.kind, c.first, c.second) for c in rep.contacts] == [("edge-edge", (0, 1), (3, 4))]
+    np.testing.assert_allclose(rep.contacts[0].point, [1.0, 0.0, 0.0], atol=1e-7)
+
+
 def test_a_triangle_collapsed_in_the_source_that_stays_collapsed_is_left_out_of_the_search():
     """Vertex 1 lies on the opposite edge (2, 0) of face (0, 1, 2) in S[0] and the mesh translates: a degenerate pair
     already meeting, reported in S[0] and S[1], never flagged on the path (the degenerate group's exclusion)."""
@@ -678,6 +727,18 @@ def test_a_translated_shape_s_aligned_flow_is_bounded_by_the_drift_of_its_centre
     np.testing.assert_allclose(v, 5.0, rtol=1e-12)
     np.testing.assert_allclose(m, 0.0, atol=1e-12)
     np.testing.assert_allclose(flow.velocities(0.5), np.tile([3.0, 4.0], (16, 1)), atol=1e-12)
+
+
+def test_a_turned_shape_s_aligned_flow_is_bounded_by_its_circles():
+    """A curve turned rigidly by 1 rad about its centroid, prealigned: the inner flow stands still and every point runs
+    on a circle of radius r about the centroid, at speed r and acceleration r exactly, which the bounds are."""
+    from rotflow.align import AlignedFlow
+
+    p0 = shapes.ellipse(16, center=(5.0, 2.0))
+    c, turn = p0.mean(axis=0), so2.matrix_from_angle(1.0)
+    v, m = motion_bounds(AlignedFlow(p0, np.eye(2), (p0 - c) @ turn.T + c, np.stack([turn] * 16), align="rigid"))
+    np.testing.assert_allclose(v, np.linalg.norm(p0 - c, axis=1), rtol=1e-12)
+    np.testing.assert_allclose(m, np.linalg.norm(p0 - c, axis=1), rtol=1e-12)
 
 
 def test_a_contact_s_point_and_distance_are_those_of_the_two_points_at_its_time():
