@@ -141,6 +141,18 @@ def test_only_the_pairs_of_elements_meeting_in_the_source_are_left_out(static, f
     assert [(c.first, c.second) for c in rep.contacts] == [tuple(sorted([(static,), (runner,)]))]
 
 
+def test_a_vertex_leaving_the_segment_it_touches_in_the_source_is_still_checked_against_the_others():
+    """Vertex 4 lies on segment (2, 3) in S[0] and drops from (1, 0) to (1, -3), through segment (0, 1) at y = -2 at
+    t = 2/3: only its pairs with (2, 3)'s primitives are left out, not those with lower-numbered ones."""
+    p0 = np.array([[0.0, -2.0], [4.0, -2.0], [0.0, 0.0], [2.0, 0.0], [1.0, 0.0]])
+    p1 = p0.copy()
+    p1[4] = [1.0, -3.0]
+    rep = find_collisions(StraightFlow(p0, np.eye(2), p1, np.eye(2)), segments=np.array([[0, 1], [2, 3]]))
+    assert rep.in_source == [((4,), (2, 3))] and rep.in_target == []
+    assert rep.first_collision == pytest.approx(2 / 3, abs=1e-8)
+    assert [(c.first, c.second) for c in rep.contacts] == [((4,), (0, 1))]
+
+
 @pytest.mark.parametrize("o, a, c, s, f", [(0, 1, 2, 3, 4), (0, 3, 2, 1, 4)])
 def test_a_vertex_sliding_along_the_segment_it_touches_in_the_source_onto_the_next_is_not_blamed(o, a, c, s, f):
     """Vertex s lies on segment (a, c) in S[0] and slides along the line past c onto (c, f): every pair of a primitive
