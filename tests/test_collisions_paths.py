@@ -15,6 +15,7 @@ import pytest
 from rotflow import TOL, RotationalFlow, StraightFlow, shapes, so2, so3
 from rotflow._kernels import collide as C
 from rotflow.collisions import CollisionReport, find_collisions, motion_bounds, repair, static_contacts, trajectory_of
+from rotflow.collisions.bounds import breakpoints
 from rotflow.collisions.detect import _Positions
 from rotflow.collisions.trajectory import Trajectory
 
@@ -125,6 +126,117 @@ def test_a_contact_at_time_zero_of_the_last_points_is_left_out():
     assert rep.in_source == [((2,), (3,))] and rep.in_target == []
     assert rep.first_collision == pytest.approx(0.5, abs=1e-8)
     assert [(c.first, c.second) for c in rep.contacts] == [((0,), (1,))]
+
+
+@pytest.mark.parametrize("static, far, runner, other", [(0, 1, 2, 3), (2, 3, 1, 0)])
+def test_only_the_pairs_of_elements_meeting_in_the_source_are_left_out(static, far, runner, other):
+    """Points ``runner`` and ``other`` touch at t = 0 and separate; the runner goes on past a static point (t = 1/2), a
+    pair that shares the runner with the excluded one but not the other point: it is still searched, and found."""
+    a, b = np.zeros((4, 3)), np.zeros((4, 3))
+    a[[static, far, runner, other]] = [[5.0, 0.0, 0.0], [0.0, 10.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]
+    b[[static, far, runner, other]] = [[5.0, 0.0, 0.0], [0.0, 10.0, 0.0], [10.0, 0.0, 0.0], [0.0, -1.0, 0.0]]
+    rep = find_collisions(StraightFlow(a, np.eye(3), b, np.eye(3)), segments=np.zeros((0, 2), int))
+    assert rep.in_source == [tuple(sorted([(runner,), (other,)]))] and rep.in_target == []
+    assert rep.first_collision == pytest.approx(0.5, abs=1e-8)
+    assert [(c.first, c.second) for c in rep.contacts] == [tuple(sorted([(static,), (runner,)]))]
+
+
+def test_a_vertex_leaving_the_segment_it_touches_in_the_source_is_still_checked_against_the_others():
+    """Vertex 4 lies on segment (2, 3) in S[0] and drops from (1, 0) to (1, -3), through segment (0, 1) at y = -2 at
+    t = 2/3: only its pairs with (2, 3)'s primitives are left out, not those with lower-numbered ones."""
+    p0 = np.array([[0.0, -2.0], [4.0, -2.0], [0.0, 0.0], [2.0, 0.0], [1.0, 0.0]])
+    p1 = p0.copy()
+    p1[4] = [1.0, -3.0]
+    rep = find_collisions(StraightFlow(p0, np.eye(2), p1, np.eye(2)), segments=np.array([[0, 1], [2, 3]]))
+    assert rep.in_source == [((4,), (2, 3))] and rep.in_target == []
+    assert rep.first_collision == pytest.approx(2 / 3, abs=1e-8)
+    assert [(c.first, c.second) for c in rep.contacts] == [((4,), (0, 1))]
+
+
+@pytest.mark.parametrize("o, a, c, s, f", [(0, 1, 2, 3, 4), (0, 3, 2, 1, 4)])
+def test_a_vertex_sliding_along_the_segment_it_touches_in_the_source_onto_the_next_is_not_blamed(o, a, c, s, f):
+    """Vertex s lies on segment (a, c) in S[0] and slides along the line past c onto (c, f): every pair of a primitive
+    holding s and one holding a or c is left out of the search (here s against (c, f)), whatever the labels."""
+    p0 = np.zeros((5, 2))
+    p0[[o, a, c, s, f]] = [[0.0, 5.0], [0.0, 0.0], [2.0, 0.0], [1.0, 0.0], [4.0, 0.0]]
+    p1 = p0.copy()
+    p1[s] = [3.0, 0.0]
+    rep = find_collisions(StraightFlow(p0, np.eye(2), p1, np.eye(2)), segments=np.array([[o, a], [a, c], [c, f]]))
+    assert rep.in_source == [((s,), (a, c))] and rep.in_target == [((s,), (c, f))]
+    assert rep.collision_free and rep.stats["flagged"] == 0
+
+
+_TRIANGLE = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.5, np.sqrt(0.75), 0.0]])
+
+
+@pytest.mark.parametrize("elements", ["points", "mesh", "curve"])
+def test_a_chord_is_halved_while_a_point_moves_more_than_twice_the_typical_length(elements):
+    """Straight paths (no curvature slack), too few points for an affine fit, a typical length of 1 (the nearest
+    neighbour's distance, the median edge of a mesh or of a curve): point 1 runs 10 past the static point 0, or a unit
+    triangle moves 10 across its plane or along it. A chord moving a point more than 2 is halved, 1 -> 1/2 -> 1/4 -> 1/8
+    (3 retries), then 8 chords of 1/8, the positions evaluated once per time; with max_chords = 4 no chord is halved
+    below 2 / 4."""
+    if elements == "points":
+        a, move, kwargs = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]), np.array([[0.0, 0.0, 0.0], [0.0, 10.0, 0.0]]), {}
+    elif elements == "mesh":
+        a, move, kwargs = _TRIANGLE, np.array([0.0, 0.0, 10.0]), dict(faces=np.array([[0, 1, 2]]))
+    else:
+        a, move, kwargs = _TRIANGLE[:, :2], np.array([10.0, 0.0]), dict(closed=True)
+    flow = StraightFlow(a, np.eye(a.shape[1]), a + move, np.eye(a.shape[1]))
+    for max_chords, span, retries in ((100_000, 1 / 8, 3), (4, 1 / 2, 1)):
+        ends = []
+        rep = find_collisions(flow, max_chords=max_chords, progress=ends.append, **kwargs)
+        assert rep.collision_free and rep.stats["flagged"] == 0
+        np.testing.assert_array_equal(ends, np.arange(1, round(1 / span) + 1) * span)
+        assert (rep.stats["chords"], rep.stats["retries"]) == (len(ends), retries)
+        assert rep.stats["evaluations"] == len(ends) + 1  # t = 0 and every chord's end (the halved chords' among them)
+
+
+def test_a_planar_3d_shape_s_chords_carry_the_curvature_slack_alone():
+    """Six points in the plane z = 0 of 3D (the affine fit is singular: no fit, a stretch of 1), each 0.51 (L) from its
+    nearest neighbour; point 0 turns 1 rad on the unit circle (M = 1). The first chord is sqrt(L / (3 M)) long, its
+    slack M s^2 / 8 = L / 24 within L / 16, so none is halved; the second runs to t = 1."""
+    p0 = np.zeros((6, 3))
+    p0[0, :2], p0[1, :2] = [1.0, 0.0], 1.5 * np.array([np.cos(0.5), np.sin(0.5)])
+    near = np.linalg.norm(p0[0] - p0[1])
+    p0[2:, :2] = [[9.0, 9.0], [9.0, 9.0 + near], [-9.0, -9.0], [-9.0, -9.0 - near]]
+    e1 = np.stack([np.eye(3)] * 6)
+    e1[0, :2, :2] = so2.matrix_from_angle(1.0)
+    p1 = p0.copy()
+    p1[0] = e1[0] @ p0[0]
+    ends = []
+    rep = find_collisions(RotationalFlow(p0, np.stack([np.eye(3)] * 6), p1, e1), progress=ends.append)
+    assert rep.collision_free and rep.stats["retries"] == 0
+    np.testing.assert_allclose(ends, [np.sqrt(near / 3), 1.0], rtol=1e-12)
+
+
+@pytest.mark.parametrize("scale", [1.0, 1e-3])
+def test_the_default_tol_is_a_billionth_of_the_diagonal_of_both_shapes(scale):
+    """Two points swapping places on the x axis beside a third 5 above, all moved by 7 (and scaled): the box around both
+    ends is 2 by 5, its diagonal sqrt(29)."""
+    a = (np.array([[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 5.0, 0.0]]) + 7.0) * scale
+    b = a[[1, 0, 2]]
+    rep = find_collisions(StraightFlow(a, np.eye(3), b, np.eye(3)), segments=np.zeros((0, 2), int))
+    assert TOL.contact == 1e-9 and rep.stats["tol"] == pytest.approx(1e-9 * np.sqrt(29.0) * scale, rel=1e-12)
+    assert rep.first_collision == pytest.approx(0.5, abs=1e-8)
+
+
+def test_chords_lengthen_by_half_once_their_slack_falls_below_a_quarter_of_the_allowed():
+    """A closed curve growing at a constant rate, x(t) = (1 + k t) x0: each chord's affine fit takes the growth out
+    exactly and leaves the slack 2 |A^-1 - I| V s / 8, |A^-1 - I| = k s / (1 + k b) on the chord [b - s, b], which falls
+    along the path. Every chord's slack is within a sixteenth of the typical length (the edge), and the next chord is
+    1.5 times as long when it was below a quarter of that, as long otherwise (the last one: what is left)."""
+    k, p0 = 3.0, shapes.ellipse(16)
+    ends = []
+    assert find_collisions(StraightFlow(p0, np.eye(2), (1 + k) * p0, np.eye(2)), progress=ends.append).collision_free
+    t = np.r_[0.0, ends]
+    s = np.diff(t)
+    allowed = TOL.chord_slack * np.median(np.linalg.norm(p0 - np.roll(p0, -1, axis=0), axis=1))
+    slack = 2 * (k * s / (1 + k * t[1:])) * (k * np.linalg.norm(p0, axis=1).max()) * s / 8
+    assert np.all(slack <= allowed * (1 + 1e-9))
+    grown = slack[:-2] < allowed / 4
+    assert grown.any() and not grown.all()
+    np.testing.assert_allclose(s[1:-1] / s[:-2], np.where(grown, 1.5, 1.0), rtol=1e-9)
 
 
 def test_points_that_touch_all_along_are_not_blamed_on_the_path():
@@ -262,6 +374,64 @@ def test_repair_falls_back_to_the_prealigned_flow_and_then_the_straight_line():
     assert blended.max_rotation_change_deg == pytest.approx(18.0, abs=1e-9)  # 162 degrees each, the global turn 180
 
 
+@pytest.mark.parametrize("far", [4, 5])
+def test_the_blend_is_global_when_its_weights_reach_every_vertex(far):
+    """The slot with a graph of its own: a chain from the contact vertex 6 to a vertex ``far`` rings away, every other
+    vertex beside 6. Two rings are blended fully and two more partly, so at 4 rings every vertex changes (a global blend)
+    and at 5 the last one does not (a local blend)."""
+    p0, p1, e1 = _slot()
+    n = len(p0)
+    path = [6] + list(range(far))
+    edges = list(zip(path[:-1], path[1:])) + [(6, v) for v in range(n) if v not in path]
+    info = repair(RotationalFlow(p0, np.stack([np.eye(2)] * n), p1, e1), edges=np.array(edges), bisect_steps=1).repair_info
+    assert (info.rings, info.blend) == (2, 0.5)
+    assert (info.method, info.vertices_changed) == (("global blend", n) if far == 4 else ("local blend", n - 1))
+
+
+def test_repair_depends_on_the_frames_relative_rotations_only():
+    """The slot with every frame turned by 0.7 rad at both ends (e0 = R0, e1 = E1 R0): the same relative rotations, the
+    same repair."""
+    p0, p1, e1 = _slot()
+    n, r0 = len(p0), so2.matrix_from_angle(0.7)
+    plain = repair(RotationalFlow(p0, np.stack([np.eye(2)] * n), p1, e1), bisect_steps=1).repair_info
+    turned = repair(RotationalFlow(p0, np.stack([r0] * n), p1, e1 @ r0), bisect_steps=1).repair_info
+    assert (turned.method, turned.blend, turned.rings, turned.vertices_changed) == ("local blend", 0.5, 2, 19)
+    assert turned.max_rotation_change_deg == pytest.approx(plain.max_rotation_change_deg, abs=1e-9)
+
+
+def test_repair_of_a_point_set_grows_its_region_over_nearest_neighbours():
+    """The two points on helices meeting at t* (a 3D point set, no elements): each is the other's nearest neighbour, so
+    the region of two rings holds both, and half their turn blended toward the global one clears the path."""
+    info = repair(_helices(0.7 * np.pi, 0.0), bisect_steps=1).repair_info
+    assert (info.method, info.blend, info.rings, info.vertices_changed) == ("global blend", 0.5, 2, 2)
+    assert info.after.collision_free
+
+
+def test_the_fallbacks_of_a_prealigned_flow_end_at_its_own_target():
+    """The slot prealigned, no region tried: the fallbacks start from the flow's own ends, not its inner flow's (whose
+    target is S[1] rigidly moved back onto S[0], 0.02 off here)."""
+    from rotflow import AlignedFlow
+
+    p0, p1, e1 = _slot()
+    flow = AlignedFlow(p0, np.stack([np.eye(2)] * len(p0)), p1, e1, align="rigid")
+    assert np.abs(flow.inner.positions(1.0) - p1).max() > 0.01
+    fixed = repair(flow, max_rings=1)
+    assert isinstance(fixed, StraightFlow) and fixed.repair_info.method == "straight line"
+    assert np.array_equal(fixed.positions(0.0), p0) and np.array_equal(fixed.positions(1.0), p1)
+    assert np.array_equal(fixed.frames(1.0), e1)
+
+
+def test_repair_checks_an_open_curve_as_open():
+    """Vertex 1 of the open curve (0,0)-(0,2)-(2,2)-(2,0) drops to (1, -1): it crosses the closing segment (3, 0) at
+    t = 2/3, which only a closed curve has; open, the flow is free and repair leaves it alone."""
+    p0 = np.array([[0.0, 0.0], [0.0, 2.0], [2.0, 2.0], [2.0, 0.0]])
+    p1 = p0.copy()
+    p1[1] = [1.0, -1.0]
+    flow = StraightFlow(p0, np.eye(2), p1, np.eye(2))
+    assert find_collisions(flow).first_collision == pytest.approx(2 / 3, abs=1e-8)
+    assert repair(flow, closed=False) is flow and flow.repair_info.method == "none"
+
+
 def test_ring_distances_and_the_geodesic_blend():
     from rotflow.collisions.repair import _log_blend, _rings
 
@@ -315,6 +485,20 @@ def test_bounds_are_tight_for_helices_and_per_piece_for_key_frames():
         np.testing.assert_allclose(speed.max(axis=0), v, rtol=1e-4)
     v, m = motion_bounds(kf)  # the first piece turns 0.4 pi in a quarter of the time: 2 alpha r / 1, r (2 alpha)^2
     np.testing.assert_allclose(m, 2.0 * (0.8 * np.pi * 2) ** 2, rtol=1e-9)
+    assert breakpoints(kf).tolist() == [0.25] and breakpoints(flow).tolist() == []
+
+
+def test_a_key_frame_flow_s_later_piece_is_checked_too():
+    """A circle that stands still until t = 1/4, then two opposite vertices are pushed 1.5 toward each other (they meet
+    at 2/3 of the piece): the contact at t = 1/4 + 3/4 * 2/3 = 3/4."""
+    from rotflow.keyframes import KeyframeFlow
+
+    a = np.linspace(0, 2 * np.pi, 16, endpoint=False)
+    p0 = np.c_[np.cos(a), np.sin(a)]
+    key = p0.copy()
+    key[0], key[8] = p0[0] - [1.5, 0], p0[8] + [1.5, 0]
+    rep = find_collisions(KeyframeFlow([p0, p0, key], [np.eye(2)] * 3, [0.0, 0.25, 1.0], flow=StraightFlow), closed=True)
+    assert rep.first_collision == pytest.approx(0.75, abs=1e-8)
 
 
 def test_a_prealigned_flow_has_bounds_its_paths_respect_and_maps_contacts_back():
@@ -344,6 +528,15 @@ def test_a_prealigned_flow_has_bounds_its_paths_respect_and_maps_contacts_back()
     assert np.array_equal(traj.faces, faces) and traj.segments is None and traj.dim == 3
 
 
+def test_elements_are_kept_as_int64_whatever_integers_they_are_given_in():
+    """The kernels are compiled for int64 elements: int32 faces and segments are converted, with the same values."""
+    pts, faces = shapes.icosphere(1)
+    flow = StraightFlow(pts, np.eye(3), pts * 1.1, np.eye(3))
+    for key, elems in (("faces", faces), ("segments", faces[:, :2])):
+        traj = trajectory_of(flow, **{key: elems.astype(np.int32)})
+        assert getattr(traj, key).dtype == np.int64 and np.array_equal(getattr(traj, key), elems)
+
+
 def _sampled_motion(traj, t):
     """Each point's acceleration (second differences) and speed (first differences) on the even times ``t``."""
     h = t[1] - t[0]
@@ -369,7 +562,7 @@ def test_medial_bounds_are_reached_by_a_growing_spoke_and_segments_join_hubs_to_
         assert np.all(acc <= traj.accel * (1 + 1e-6) + 1e-6) and acc[:, 7].max() > 0.98 * traj.accel[7]
         assert np.all(speed <= traj.speed * (1 + 1e-6) + 1e-6) and speed[:, 7].max() > 0.98 * traj.speed[7]
     n, m = a.n_atoms, len(a.crest_atoms)
-    assert traj.labels == {"boundary": (0, 2 * n + m), "hubs": (2 * n + m, 3 * n + m), "crest bases": (3 * n + m, 3 * n + 2 * m)}
+    assert traj.dim == 3 and traj.labels == {"boundary": (0, 2 * n + m), "hubs": (2 * n + m, 3 * n + m), "crest bases": (3 * n + m, 3 * n + 2 * m)}
     x0 = traj.evaluate(0.0)
     tails, ends = x0[traj.segments[:, 0]], x0[traj.segments[:, 1]]
     np.testing.assert_allclose(tails, np.r_[a.hubs, a.hubs, a.crest_bases], atol=1e-12)
@@ -487,6 +680,18 @@ def test_a_vertex_pushed_through_its_own_triangle_collapses_it_at_the_closed_for
     assert rep.first_collision == pytest.approx(0.5, abs=1e-6)
 
 
+def test_two_crossing_edges_of_a_mesh_meet_once():
+    """Two triangles standing in the planes y = 0 and x = 1, the second moved down by 2: its bottom edge (3, 4) crosses
+    the first's top edge (0, 1) at (1, 0, 0) at t = 1/2, one edge-edge contact (the pair counted once)."""
+    pts = np.array([[0.0, 0, 0], [2.0, 0, 0], [1.0, 0, -2.0], [1.0, -1, 1], [1.0, 1, 1], [1.0, 0, 3.0]])
+    p1 = pts.copy()
+    p1[3:, 2] -= 2.0
+    rep = find_collisions(StraightFlow(pts, np.eye(3), p1, np.eye(3)), faces=np.array([[0, 1, 2], [3, 4, 5]]))
+    assert rep.in_source == [] and rep.first_collision == pytest.approx(0.5, abs=1e-8)
+    assert [(c.kind, c.first, c.second) for c in rep.contacts] == [("edge-edge", (0, 1), (3, 4))]
+    np.testing.assert_allclose(rep.contacts[0].point, [1.0, 0.0, 0.0], atol=1e-7)
+
+
 def test_a_triangle_collapsed_in_the_source_that_stays_collapsed_is_left_out_of_the_search():
     """Vertex 1 lies on the opposite edge (2, 0) of face (0, 1, 2) in S[0] and the mesh translates: a degenerate pair
     already meeting, reported in S[0] and S[1], never flagged on the path (the degenerate group's exclusion)."""
@@ -534,6 +739,18 @@ def test_a_translated_shape_s_aligned_flow_is_bounded_by_the_drift_of_its_centre
     np.testing.assert_allclose(v, 5.0, rtol=1e-12)
     np.testing.assert_allclose(m, 0.0, atol=1e-12)
     np.testing.assert_allclose(flow.velocities(0.5), np.tile([3.0, 4.0], (16, 1)), atol=1e-12)
+
+
+def test_a_turned_shape_s_aligned_flow_is_bounded_by_its_circles():
+    """A curve turned rigidly by 1 rad about its centroid, prealigned: the inner flow stands still and every point runs
+    on a circle of radius r about the centroid, at speed r and acceleration r exactly, which the bounds are."""
+    from rotflow.align import AlignedFlow
+
+    p0 = shapes.ellipse(16, center=(5.0, 2.0))
+    c, turn = p0.mean(axis=0), so2.matrix_from_angle(1.0)
+    v, m = motion_bounds(AlignedFlow(p0, np.eye(2), (p0 - c) @ turn.T + c, np.stack([turn] * 16), align="rigid"))
+    np.testing.assert_allclose(v, np.linalg.norm(p0 - c, axis=1), rtol=1e-12)
+    np.testing.assert_allclose(m, np.linalg.norm(p0 - c, axis=1), rtol=1e-12)
 
 
 def test_a_contact_s_point_and_distance_are_those_of_the_two_points_at_its_time():

@@ -94,9 +94,8 @@ class RepairInfo:
 
 def _log_blend(rel: np.ndarray, rg: np.ndarray, keep: np.ndarray) -> np.ndarray:
     """``exp(keep * log(rel rg^T)) rg`` per vertex: keep = 1 leaves rel, 0 gives rg."""
-    d = rel.shape[-1]
     dev = rel @ rg.T
-    if d == 2:
+    if len(rg) == 2:
         from .. import so2
 
         a = so2.angle_from_matrix(dev)
@@ -201,7 +200,7 @@ def repair(flow, *, faces=None, closed: bool | None = None, segments=None, edges
         if faces is not None:
             edges = mesh_edges(faces, n)
         elif segments is not None:
-            edges = np.asarray(segments, dtype=np.int64).reshape(-1, 2)
+            edges = segments
         elif inner.dim == 2:
             edges = polyline_edges(n, closed=closed is not False)
         else:
@@ -210,7 +209,7 @@ def repair(flow, *, faces=None, closed: bool | None = None, segments=None, edges
             edges = knn_edges(inner._p0, 8)
     edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
     rel = inner._e1 @ np.swapaxes(inner._e0, -1, -2)
-    rg = np.asarray(fit_similarity(inner._p0, inner._p1, scale=False).rotation, dtype=np.float64)
+    rg = np.asarray(fit_similarity(inner._p0, inner._p1).rotation, dtype=np.float64)  # = the rigid fit's rotation
     kwargs = {"axis_sign": "consistent", "edges": edges}
 
     def candidate(keep):
@@ -271,7 +270,7 @@ def repair(flow, *, faces=None, closed: bool | None = None, segments=None, edges
         change = np.degrees(np.abs(1.0 - keep) * so3.geodesic_angle(rg, rel))  # angle of rel rg^T
         info.method, info.blend, info.rings = method, lam, rings
         info.vertices_changed = int((keep < 1.0).sum())
-        info.max_rotation_change_deg = float(change.max(initial=0.0))
+        info.max_rotation_change_deg = float(change.max())
         info.after = rep
         cand.repair_info = info
         return cand
