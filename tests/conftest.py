@@ -65,6 +65,7 @@ def pytest_sessionstart(session):
     """On a run with xdist workers, fill numba's kernel cache first, in the controlling process
     (tests/warm.py, its two parts side by side): otherwise on a fresh clone every worker and every
     child process a test starts compiles the same kernels at once."""
+    import os
     import subprocess
     import sys
     import time
@@ -83,9 +84,19 @@ def pytest_sessionstart(session):
     say("filling numba's kernel cache before the workers start (a fresh clone only) ...")
     start = time.monotonic()
     warm = str(Path(__file__).parent / "warm.py")
-    parts = [subprocess.Popen([sys.executable, warm, part]) for part in ("flows", "paths")]
+    env = dict(os.environ, ROTFLOW_KERNELS="numba")  # every kernel the tests may force, not only the large inputs
+    parts = [subprocess.Popen([sys.executable, warm, part], env=env) for part in ("flows", "paths")]
     codes = [p.wait() for p in parts]
     say(f"kernel cache filled in {time.monotonic() - start:.0f} s (exit codes {codes}; a failure shows in its tests)")
+
+
+@pytest.fixture()
+def numba_kernels(monkeypatch):
+    """The flows' kernels on numba at every size (ROTFLOW_KERNELS=numba), where numba is in use: the
+    tests of the fused kernels use small inputs, which the default choice gives to numpy."""
+    from rotflow._kernels import backend
+
+    monkeypatch.setattr(backend, "NUMBA_FROM", 0)
 
 
 @pytest.fixture(scope="session")
@@ -111,9 +122,7 @@ def run_under_backend(tmp_path, backend: str, code: str, **constants) -> dict:
     import sys
 
     out = tmp_path / f"{backend}.npz"
-    env = {k: v for k, v in os.environ.items() if k != "ROTFLOW_KERNELS"}
-    if backend == "numpy":
-        env["ROTFLOW_KERNELS"] = "numpy"
+    env = dict(os.environ, ROTFLOW_KERNELS=backend)
     head = "".join(f"{k} = {v!r}\n" for k, v in {"OUT": str(out), **constants}.items())
     done = subprocess.run([sys.executable, "-c", head + code], capture_output=True, text=True, env=env, timeout=300)
     assert done.returncode == 0, done.stderr

@@ -35,6 +35,9 @@ from rotflow import (
 from rotflow.neighbours import knn_edges, mesh_edges, polyline_edges
 from rotflow.protocol import iter_positions
 
+# the in-process side of each comparison runs numba's kernels, at every size
+pytestmark = pytest.mark.usefixtures("numba_kernels")
+
 HERE = Path(__file__).parent
 NUMBA = rotflow._kernels.available()
 
@@ -113,10 +116,7 @@ def _ref_helix(p0, e0, p1, e1, t):
 
 
 def _child(code: str, numpy_backend: bool = True, extra_env=None, strict: bool = True) -> subprocess.CompletedProcess:
-    env = dict(os.environ)
-    env.pop("ROTFLOW_KERNELS", None)
-    if numpy_backend:
-        env["ROTFLOW_KERNELS"] = "numpy"
+    env = dict(os.environ, ROTFLOW_KERNELS="numpy" if numpy_backend else "numba")
     env.update(extra_env or {})
     flags = ["-W", "error::RuntimeWarning"] if strict else ["-W", "ignore::RuntimeWarning"]
     return subprocess.run([sys.executable, *flags, "-c", code], env=env,

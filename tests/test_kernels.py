@@ -14,6 +14,9 @@ from rotflow import RotationalFlow, so2
 from rotflow import _kernels as kernels
 from conftest import run_under_backend
 
+# the in-process side of each comparison runs numba's kernels, at every size
+pytestmark = pytest.mark.usefixtures("numba_kernels")
+
 
 def _pair(rng, n, d):
     x0, x1 = rng.normal(size=(n, d)) * 10, rng.normal(size=(n, d)) * 10

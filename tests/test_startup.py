@@ -41,10 +41,14 @@ def test_the_backend_is_chosen_without_importing_numba():
     assert not any(_imported(code, ROTFLOW_KERNELS="numpy").values())
     if find_spec("numba") is None:
         pytest.skip("numba is not installed")
-    # numba is imported by the first kernel call, and only with the numba backend
-    call = "import numpy as np\nfrom rotflow import TOL\nfrom rotflow._kernels import log3\nlog3(np.eye(3)[None], TOL)"
-    assert _imported(call)["numba"]
-    assert not _imported(call, ROTFLOW_KERNELS="numpy")["numba"]
+    # numba is imported by the first kernel call that runs on it: by default one of NUMBA_FROM frames
+    # and not one of a single frame; with ROTFLOW_KERNELS=numba any; with numpy none
+    call = ("import numpy as np\nfrom rotflow import TOL\nfrom rotflow._kernels import log3\nfrom rotflow._kernels.backend import NUMBA_FROM\n"
+            "log3(np.repeat(np.eye(3)[None], {}, axis=0), TOL)")
+    small, large = call.format(1), call.format("NUMBA_FROM")
+    assert not _imported(small)["numba"] and _imported(large)["numba"]
+    assert _imported(small, ROTFLOW_KERNELS="numba")["numba"]
+    assert not _imported(large, ROTFLOW_KERNELS="numpy")["numba"]
 
 
 def test_version_is_the_installed_distribution():

@@ -1,12 +1,15 @@
-"""The kernels' one backend choice, made once at import: numba (default when installed) or numpy.
+"""The kernels' backend choice: numba or numpy, made once at import and, by default, per call by size.
 
-``ROTFLOW_KERNELS=numba|numpy`` (read at import; default numba when it is installed) sets
-:data:`HAVE_NUMBA`, and :func:`pick` binds every computation's public name to its numba or its numpy
-implementation (one signature) once, when its module is imported. numba itself is imported by the
-first compiled call, not by ``import rotflow`` (it would triple the import time): the decorators
-return stand-ins that, on that call, compile every kernel declared so far and rebind the stand-ins
-(and ``prange``) in their modules, so that numba sees the helpers a kernel calls as dispatchers.
-``error_model="numpy"`` everywhere: a division by zero gives inf or NaN, which the callers check.
+``ROTFLOW_KERNELS=numba|numpy|auto`` (read at import; default ``auto`` when numba is installed, else
+numpy) sets :data:`HAVE_NUMBA` (numba kernels available), and :func:`pick` binds each computation's
+public name once, when its module is imported: to its numba or its numpy implementation (one
+signature), or, under ``auto``, for the flows' kernels that name a size, to a chooser that runs numba
+from :data:`NUMBA_FROM` vertices and numpy below (loading numba and its cached kernels costs more
+than it saves on small shapes). numba itself is imported by the first compiled call, not by ``import
+rotflow`` (it would triple the import time): the decorators return stand-ins that, on that call,
+compile every kernel declared so far and rebind the stand-ins (and ``prange``) in their modules, so
+that numba sees the helpers a kernel calls as dispatchers. ``error_model="numpy"`` everywhere: a
+division by zero gives inf or NaN, which the callers check.
 """
 
 from __future__ import annotations
@@ -17,22 +20,42 @@ import os
 import threading
 import types
 
-__all__ = ["HAVE_NUMBA", "pick", "jit", "pjit", "inline", "prange", "sized", "PARALLEL_FROM"]
+__all__ = ["HAVE_NUMBA", "pick", "jit", "pjit", "inline", "prange", "sized", "PARALLEL_FROM", "NUMBA_FROM"]
 
 #: Below this much work (elements, times elements for a sequence) a kernel runs on one core: waking
 #: the thread pool costs more than it saves (benchmarks/run.py: two threads win from about 10^4).
 PARALLEL_FROM = 8192
 
-_CHOICE = os.environ.get("ROTFLOW_KERNELS", "").strip().lower()
-if _CHOICE not in ("", "numba", "numpy"):
-    raise ImportError(f"ROTFLOW_KERNELS={_CHOICE!r}: expected 'numba' or 'numpy'")
-#: whether the kernels are compiled by numba (installed, and not ``ROTFLOW_KERNELS=numpy``)
+#: Under ``ROTFLOW_KERNELS=auto`` (the default) a flow's kernels run on numba from this many vertices
+#: (points; points times members for the statistics) and on numpy below: numba's import and cached
+#: kernels cost about 0.6 s once per process, which numpy's slower per-vertex work only exceeds from
+#: about 2x10^4 vertices (benchmarks/backends.py; docs/performance.md). 0 under ``numba``.
+NUMBA_FROM = 20_000
+
+_CHOICE = os.environ.get("ROTFLOW_KERNELS", "").strip().lower() or "auto"
+if _CHOICE not in ("auto", "numba", "numpy"):
+    raise ImportError(f"ROTFLOW_KERNELS={_CHOICE!r}: expected 'auto', 'numba' or 'numpy'")
+#: whether numba kernels are available (installed, and not ``ROTFLOW_KERNELS=numpy``)
 HAVE_NUMBA = _CHOICE != "numpy" and importlib.util.find_spec("numba") is not None
+if _CHOICE == "numba":
+    NUMBA_FROM = 0
 
 
-def pick(numba_impl, numpy_impl):
-    """The implementation of one computation for the backend in use (both take the same arguments)."""
-    return numba_impl if HAVE_NUMBA else numpy_impl
+def pick(numba_impl, numpy_impl, size=None):
+    """The implementation of one computation (both take the same arguments): numpy's without numba;
+    numba's when ``size`` is None (the collision and image kernels, whose numpy paths are references)
+    or under ``ROTFLOW_KERNELS=numba``; else a chooser by ``size(*args)`` against :data:`NUMBA_FROM`,
+    read at each call."""
+    if not HAVE_NUMBA:
+        return numpy_impl
+    if size is None or _CHOICE == "numba":
+        return numba_impl
+
+    def chosen(*args, **kwargs):
+        return (numba_impl if size(*args, **kwargs) >= NUMBA_FROM else numpy_impl)(*args, **kwargs)
+
+    chosen.__name__, chosen.__doc__, chosen.__wrapped__ = numba_impl.__name__, numba_impl.__doc__, numba_impl
+    return chosen
 
 
 _OPTIONS = {

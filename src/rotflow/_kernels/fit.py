@@ -383,10 +383,10 @@ def _rotations_numpy(p0: np.ndarray, p1: np.ndarray, indptr: np.ndarray, cols: n
 
 #: ``one_rings(edges, n)``: the CSR neighbourhoods ``(indptr, cols)`` of ``n`` vertices, each vertex
 #: and its neighbours along ``edges`` (int64 ``(m, 2)`` in ``[0, n)``), sorted, each listed once.
-one_rings = pick(_one_rings_numba, _one_rings_numpy)
+one_rings = pick(_one_rings_numba, _one_rings_numpy, size=lambda edges, n: n)
 #: ``upper_edges(indptr, cols)``: the edges ``(i, j)``, ``i < j``, of sorted CSR one-rings, sorted.
-upper_edges = pick(_upper_edges_numba, _upper_edges_numpy)
+upper_edges = pick(_upper_edges_numba, _upper_edges_numpy, size=lambda indptr, cols: len(indptr) - 1)
 #: ``neighbourhood_rotations(p0, p1, indptr, cols)``: best-fit rotations ``(n, d, d)`` of the CSR
 #: neighbourhoods (every one non-empty) and their gap figures ``(n,)``. 3D: the lower bound of
 #: ``(l1 - l2) / |M|_F`` of the module, NaN (rotation NaN) where M is zero or not finite; 2D: inf.
-neighbourhood_rotations = pick(_rotations_numba, _rotations_numpy)
+neighbourhood_rotations = pick(_rotations_numba, _rotations_numpy, size=lambda p0, *rest: len(p0))

@@ -192,11 +192,16 @@ def _positions_numpy(times, x0, h: Helix, out, step=None):
 #: ``helix_coefficients(p0, p1, angle, axis, tiny)``: the :class:`Helix` of every vertex's arc (2D,
 #: ``axis`` None) or helix (3D, unit ``axis`` ``(n, 3)``); ``p0, p1`` float64 ``(n, d)``, ``angle``
 #: ``(n,)``, ``tiny`` the clamp of the half angle (:attr:`~rotflow.tolerances.Tolerances.tiny_half_angle`).
-helix_coefficients = pick(_coefficients_numba, _coefficients_numpy)
+helix_coefficients = pick(_coefficients_numba, _coefficients_numpy, size=lambda p0, *rest: len(p0))
 #: ``positions_at(times, x0, h, out, step=None)``: the positions at ``times`` ``(T,)`` written into
 #: ``out`` ``(T, n, d)``. With ``step`` (evenly spaced times starting a multiple of :data:`RESEED`
 #: steps from the sequence's start) numba advances sin and cos incrementally (see the module).
-positions_at = pick(_positions_numba, _positions_numpy)
+def _positions_size(times, x0, *rest, **kw) -> int:
+    """The work of ``positions_at`` in vertices: numpy's loop costs about 2,000 vertices' worth per time."""
+    return max(len(x0), len(times) * (len(x0) + 2000) // 1000)
+
+
+positions_at = pick(_positions_numba, _positions_numpy, size=_positions_size)
 
 
 def velocities_at(times: np.ndarray, h: Helix, out: np.ndarray) -> np.ndarray:

@@ -220,7 +220,7 @@ def _log3_numba(r: np.ndarray, tol) -> tuple[np.ndarray, np.ndarray]:
 
 
 #: ``log3(r, tol)``: axis ``(..., 3)`` and angle ``(...)`` in [0, pi] of rotations ``(..., 3, 3)`` (see the module).
-log3 = pick(_log3_numba, _log3_numpy)
+log3 = pick(_log3_numba, _log3_numpy, size=lambda r, tol: len(r))
 
 
 class RelativeLog(NamedTuple):
@@ -260,4 +260,4 @@ def _relative_log_numpy(e0: np.ndarray, e1: np.ndarray, tol) -> RelativeLog:
 
 #: ``relative_log(e0, e1, tol)``: the validation figures of two frame arrays ``(n, d, d)`` and the
 #: logarithm of ``E1 E0^T``, one pass; the logarithm means something only where the figures pass.
-relative_log = pick(_relative_log_numba, _relative_log_numpy)
+relative_log = pick(_relative_log_numba, _relative_log_numpy, size=lambda e0, *rest: len(e0))

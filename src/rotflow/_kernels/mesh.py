@@ -98,7 +98,7 @@ def _frames_numpy(p: np.ndarray, normal: np.ndarray, first: np.ndarray, tiny: fl
 
 #: ``mesh_accumulate(p, f)``: vector-area sums at the vertices ``(n, 3)`` and each vertex's first
 #: neighbour ``(n,)`` (the corner after it in the first face holding it; -1 for a vertex in no face).
-mesh_accumulate = pick(_accumulate_numba, _accumulate_numpy)
+mesh_accumulate = pick(_accumulate_numba, _accumulate_numpy, size=lambda p, f: len(p))
 #: ``mesh_frames(p, normal, first, tiny)``: frames ``(n, 3, 3)``, columns (tangent, normal x tangent,
 #: normal); NaN where a normal is zero or the projected first edge is not longer than ``tiny``.
-mesh_frames = pick(_frames_numba, _frames_numpy)
+mesh_frames = pick(_frames_numba, _frames_numpy, size=lambda p, *rest: len(p))

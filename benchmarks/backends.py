@@ -1,0 +1,66 @@
+"""Where numba pays: a flow's kernels on numba against numpy, by size, side by side in one run.
+
+    python benchmarks/backends.py            # icospheres of 42 to 40,962 vertices, 21 positions each
+    python benchmarks/backends.py --smoke    # two sizes, one repeat: only check that it runs
+
+Each backend runs in a fresh interpreter (``ROTFLOW_KERNELS`` is read at import), in turn. The
+first call is timed from the interpreter's start (imports, numba's import and its cached kernels
+loaded); then ``flow_between`` plus 21 evenly spaced positions on each size, the best of three.
+The one-time cost of numba is earned back where numpy's extra time per call exceeds it:
+``backend.NUMBA_FROM`` (docs/performance.md) is set from this table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+
+CHILD = r"""
+import json, sys, time
+start = time.perf_counter()
+import numpy as np
+from rotflow import flow_between, shapes
+levels, repeats = json.loads(sys.argv[1]), int(sys.argv[2])
+p, f = shapes.icosphere(1)
+flow_between(p, 1.1 * p, faces=f).positions(np.linspace(0, 1, 3))
+out = {"first": time.perf_counter() - start}
+for level in levels:
+    p, f = shapes.icosphere(level)
+    q = p * [1.2, 0.9, 1.0] + [0.0, 0.3, 0.0]
+    best = float("inf")
+    for _ in range(repeats):
+        s = time.perf_counter()
+        flow_between(p, q, faces=f).positions(np.linspace(0, 1, 21))
+        best = min(best, time.perf_counter() - s)
+    out[len(p)] = best
+print(json.dumps(out))
+"""
+
+
+def run(backend: str, levels, repeats: int) -> dict:
+    env = dict(os.environ, ROTFLOW_KERNELS=backend)
+    done = subprocess.run([sys.executable, "-c", CHILD, json.dumps(levels), str(repeats)], env=env, capture_output=True,
+                          text=True, check=True)
+    return json.loads(done.stdout.splitlines()[-1])
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--smoke", action="store_true", help="two sizes, one repeat")
+    args = ap.parse_args(argv)
+    levels, repeats = ([1, 2], 1) if args.smoke else ([1, 2, 3, 4, 5, 6], 3)
+    res = {b: run(b, levels, repeats) for b in ("numba", "numpy")}
+    print(f"fresh interpreter to the first flow: numba {res['numba']['first']:.2f} s, numpy {res['numpy']['first']:.2f} s")
+    print("| vertices | numba (s) | numpy (s) | numpy - numba (s) |")
+    print("|---:|---:|---:|---:|")
+    for n in (k for k in res["numba"] if k != "first"):
+        a, b = res["numba"][n], res["numpy"][n]
+        print(f"| {int(n):,} | {a:.4f} | {b:.4f} | {b - a:+.4f} |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
