@@ -410,6 +410,7 @@ class Zygote:
             except subprocess.TimeoutExpired:
                 os.killpg(self.proc.pid, signal.SIGKILL)
                 self.proc.wait()
+        self.proc.stdout.close()
 
 
 class ZygotePool:

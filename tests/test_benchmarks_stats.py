@@ -103,11 +103,12 @@ def test_sections_merge_into_the_existing_json(quick, tmp_path):
     out = tmp_path / "statistics.json"
     old = dict(result, pose_mean=dict(result["pose_mean"], kept=True))
     out.write_text(json.dumps(old))
-    proc = subprocess.run([sys.executable, str(SCRIPT), "--quick", "--out", str(out), "--no-images", "--sections", "triangle"],
+    # bending: the cheapest section whose values hold no timing
+    proc = subprocess.run([sys.executable, str(SCRIPT), "--quick", "--out", str(out), "--no-images", "--sections", "bending"],
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
     new = json.loads(out.read_text())
-    assert new["pose_mean"]["kept"] and new["separation"] == result["separation"]
-    assert new["triangle"] == result["triangle"]  # the same computation again
-    assert new["runs"]["triangle"]["command"].endswith("--quick --sections triangle")
+    assert new["pose_mean"]["kept"] and new["separation"] == result["separation"] and new["triangle"] == result["triangle"]
+    assert new["bending"] == result["bending"]  # the same computation again
+    assert new["runs"]["bending"]["command"].endswith("--quick --sections bending")
     assert new["runs"]["separation"] == result["runs"]["separation"]

@@ -6,6 +6,7 @@ that confusing voxel axes, world axes, RAS and LPS shows.
 
 from __future__ import annotations
 
+import base64
 import csv
 import json
 
@@ -285,13 +286,15 @@ def test_slice_viewer_draws_the_warped_slices_offline(scene, tmp_path):
         page.goto((d / "out.html").as_uri())
         page.wait_for_function("() => document.getElementById('view').dataset.ready === '1'")
         k = 17
+        # the canvas's RGBA bytes come back base64-encoded (as a JSON list of numbers they took seconds)
         pixels = page.evaluate("""(k) => {
+            const b64 = (d) => { let s = ''; for (let i = 0; i < d.length; i += 32768) s += String.fromCharCode.apply(null, d.subarray(i, i + 32768)); return btoa(s); };
             document.getElementById('time').value = 2; document.getElementById('slice').value = k;
             const c = document.getElementById('contour'); c.checked = false; rotflowSlices.draw();
             const cv = rotflowSlices.canvas, g = cv.getContext('2d');
-            const plain = Array.from(g.getImageData(0, 0, cv.width, cv.height).data);
+            const plain = b64(g.getImageData(0, 0, cv.width, cv.height).data);
             c.checked = true; rotflowSlices.draw();
-            const lined = Array.from(g.getImageData(0, 0, cv.width, cv.height).data);
+            const lined = b64(g.getImageData(0, 0, cv.width, cv.height).data);
             return {w: cv.width, h: cv.height, plain: plain, lined: lined};
         }""", k)
         b.close()
@@ -299,9 +302,12 @@ def test_slice_viewer_draws_the_warped_slices_offline(scene, tmp_path):
     nx, ny = SHAPE[0], SHAPE[1]
     scale = pixels["w"] // nx
     assert pixels["w"] == nx * scale and pixels["h"] == ny * scale
-    grey = np.array(pixels["plain"], dtype=np.int64).reshape(pixels["h"], pixels["w"], 4)[::scale, ::scale, 0]
+    def rgba(key):
+        return np.frombuffer(base64.b64decode(pixels[key]), dtype=np.uint8).astype(np.int64).reshape(pixels["h"], pixels["w"], 4)
+
+    grey = rgba("plain")[::scale, ::scale, 0]
     codes, _ = to_bytes(volumes[:, :, k, 2], labels=False, window=window)
     assert np.array_equal(grey, codes.T[::-1])  # rows from the top: the second axis runs upwards
-    lined = np.array(pixels["lined"], dtype=np.int64).reshape(pixels["h"], pixels["w"], 4)
+    lined = rgba("lined")
     red = (lined[..., 0] > 200) & (lined[..., 1] < 120) & (lined[..., 2] < 120)
     assert red.sum() > 20
