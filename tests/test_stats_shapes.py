@@ -279,11 +279,12 @@ def test_no_convergence_names_the_point():
         frechet_mean(x, e, max_iter=1)
 
 
-@pytest.mark.parametrize("magnitude", [1e-200, 1.0, 1e150])
+@pytest.mark.parametrize("magnitude", [1e-315, 1e-200, 1.0, 1e150])
 @pytest.mark.parametrize("d", [2, 3])
 def test_the_alignment_loop_s_member_fits_are_fit_similarity(magnitude, d):
     """procrustes fits the fixed members onto each new mean with their centred points computed once
-    (stats.procrustes._MemberFits): the same similarities as fit_similarity, at any scale."""
+    (stats.procrustes._MemberFits): the same similarities as fit_similarity, at any scale (down to
+    subnormal coordinates, where the target's own power-of-two scaling keeps the products' precision)."""
     from rotflow.fit import fit_similarity
     from rotflow.stats.procrustes import _MemberFits
 

@@ -100,6 +100,8 @@ def test_procrustes_translate_moves_the_members_onto_the_first():
     np.testing.assert_allclose(sims.scale, 1.0)
     np.testing.assert_allclose(sims.rotation, np.broadcast_to(np.eye(2), (3, 2, 2)))
     assert iterations == 2
+    # the converging round may be the last one allowed
+    assert procrustes(x, lambda s, acc: s.apply(x).mean(axis=0), "translate", np.full(3, 1 / 3), tol=1e-12, max_iter=2)[1] == 2
     # a mean that stops moving is final at once, even to a tolerance of zero
     assert procrustes(x, lambda s, acc: s.apply(x).mean(axis=0), "translate", np.full(3, 1 / 3), tol=0.0, max_iter=10)[1] == 2
     none, n = procrustes(x, None, "none", np.full(3, 1 / 3), tol=1e-12, max_iter=10)
@@ -199,6 +201,28 @@ def test_barycentre_of_two_translations_is_their_midpoint():
     e3 = np.stack([so2.matrix_from_angle(a) for a in (0.0, 1.2, -2.0)])[:, None]
     with pytest.warns(UniquenessWarning, match="member 2 is 99.3 degrees from the mean at point 0, beyond the 90 degrees"):
         barycentre(np.zeros((3, 1, 2)), e3, np.full((3, 1), 1 / 3), tol=1e-12, max_iter=100)
+
+
+def test_the_barycentre_s_lengths_converge_relative_to_the_coordinates_or_the_spread(monkeypatch):
+    """The length tolerance is tol times the larger of the largest coordinate and the cohort's largest
+    deviation from its mean point: x = -1, 1, 1, 1 (mean 0.5) deviates by 1.5, more than its largest
+    coordinate 1; x = -1, 0, 0, 0 (mean -0.25) deviates by at most 0.75, so its coordinate 1 sets it."""
+    from rotflow.stats import frechet_mean, poses
+
+    seen = []
+    solve = poses.kernels.barycentre
+
+    def spy(x, e, w, m, r, tol, length_tol, *rest):
+        seen.append(length_tol / tol)
+        return solve(x, e, w, m, r, tol, length_tol, *rest)
+
+    monkeypatch.setattr(poses.kernels, "barycentre", spy)
+    e = np.broadcast_to(np.eye(2), (4, 1, 2, 2))
+    for xs, scale in (([-1.0, 1.0, 1.0, 1.0], 1.5), ([-1.0, 0.0, 0.0, 0.0], 1.0)):
+        x = np.array([[[v, 0.0]] for v in xs])
+        m, _ = frechet_mean(x, e, tol=1e-10)
+        np.testing.assert_allclose(m, [[np.mean(xs), 0.0]], atol=1e-12)
+        assert seen[-1] == pytest.approx(scale, rel=1e-12)
 
 
 def test_member_rotations_fit_each_member_at_once():
@@ -489,6 +513,19 @@ def test_pca_rows_of_many_coordinates_keeps_the_thin_factors():
     axes, sd, explained, scores, offset = pca_rows(rows, np.full(3, 1 / 3))
     assert axes.shape == (2, 200_000)
     np.testing.assert_allclose(sd, [np.sqrt(2.0), np.sqrt(2 / 3)], rtol=1e-12)  # mean (0, 1): variance 2 along e1, 2 / 3 along e0
+
+
+def test_the_reference_loop_never_stops_on_the_bound_of_growing_changes(monkeypatch):
+    """Changes that grow (ratio c = 1.2 > 1) have no linear bound (c / (1 - c) < 0 would claim the
+    limit is reached): the loop runs out of steps and says so."""
+    from rotflow.stats import shapes as shape_means
+
+    c, limit = 1.2, np.array([[1.0, 2.0]])
+    x = np.array([[[4.0, 0.0]], [[4.0, 0.0]], [[4.0, 0.0]], [[-3.0, 0.0]]])
+    monkeypatch.setattr(shape_means, "member_rotations", lambda ref, x_, rings: ref.copy())
+    monkeypatch.setattr(shape_means, "barycentre", lambda x_, rot, wk, **kw: (limit + c * (rot - limit), np.eye(2)[None]))
+    with pytest.raises(ValueError, match="the mean shape did not converge in 8 iterations"):
+        shape_means._neighbourhood_mean(x, np.full(4, 0.25), None, limit + [1.0, 0.0], 1e-9, 8)
 
 
 @pytest.mark.parametrize("align", ["translate", "rigid", "similarity"])

@@ -63,8 +63,7 @@ def _sphere_log(mu, u):
     perp = u - c[..., None] * mu
     s = np.linalg.norm(perp, axis=-1)
     theta = np.arctan2(s, c)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        factor = np.where(s > 0, theta / np.where(s > 0, s, 1.0), 1.0)
+    factor = np.where(s > 0, theta / np.where(s > 0, s, 1.0), 1.0)
     return factor[..., None] * perp
 
 

@@ -54,7 +54,7 @@ class _MemberFits:
         self.centroids = points.mean(axis=-2)
         a0 = points - self.centroids[:, None, :]
         big = float(np.abs(a0).max(initial=0.0))
-        self.shift = -int(np.frexp(big)[1]) if big > 0 else 0
+        self.shift = -int(np.frexp(big)[1])
         self.a0t = np.ascontiguousarray(np.swapaxes(np.ldexp(a0, self.shift), -1, -2))  # (k, d, n)
         self.norms = np.einsum("kdn,kdn->k", self.a0t, self.a0t) if scale else None
         self.scale, self.rotation = scale, rotation
@@ -64,7 +64,7 @@ class _MemberFits:
         cb = target.mean(axis=0)
         b0 = target - cb
         big = float(np.abs(b0).max(initial=0.0))
-        shift = -int(np.frexp(big)[1]) if big > 0 else 0
+        shift = -int(np.frexp(big)[1])
         cov = self.a0t @ np.ldexp(b0, shift)  # (k, d, d): sum_n a_n b_n^T, both scaled
         rot = rotation_from_covariance(cov, check_rank=False) if self.rotation else np.broadcast_to(np.eye(d), (k, d, d)).copy()
         if self.scale:  # sum_n b_n . (R a_n) = trace(R cov), back from the two scalings
