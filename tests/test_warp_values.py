@@ -121,6 +121,49 @@ def test_grids_and_inverse_grids(sphere):
     np.testing.assert_allclose(steps[-1][1].values[..., 0], -1.0, atol=1e-9)
 
 
+def test_grid_caches_by_the_time_s_value(sphere):
+    """The cached grid is keyed on t's value when asked: a 0-d array reused for another time gets
+    that time's grid (a translation by (1, 0, 0): phi_t displaces by (t, 0, 0))."""
+    p0, faces = sphere
+    w = Warp.between(p0, p0 + [1.0, 0.0, 0.0], faces=faces, far="rigid", max_nodes=16**3)
+    t = np.array(0.25)
+    np.testing.assert_allclose(w.grid(t).values[..., 0], 0.25, atol=1e-12)
+    t[()] = 0.75
+    np.testing.assert_allclose(w.grid(t).values[..., 0], 0.75, atol=1e-12)
+
+
+def test_evenly_spaced_inverse_grids_take_one_exponential_for_the_step(sphere, monkeypatch):
+    """Three or more evenly spaced times: the step's exponential and the first time's, then compositions;
+    two times or uneven ones: one exponential per time (of -t, the backward map)."""
+    p0, faces = sphere
+    w = Warp.between(p0, p0 + [1.0, 0.0, 0.0], faces=faces, far="rigid", max_nodes=16**3)
+    calls = []
+    exp = F.exponential
+    monkeypatch.setattr(F, "exponential", lambda *a: calls.append(a[-1]) or exp(*a))
+    for times, want in (([0.0, 0.25, 0.5, 0.75], [-0.25, 0.0]), ([1.0, 0.5, 0.0], [0.5, -1.0]),
+                        (np.linspace(0.2, 1.0, 4), [-0.8 / 3, -0.2]), ([0.0, 0.25, 1.0], [0.0, -0.25, -1.0]),
+                        ([0.0, 1.0], [0.0, -1.0])):
+        calls.clear()
+        got = list(w.inverse_grids(times))
+        np.testing.assert_allclose(calls, want, rtol=1e-12, atol=0)
+        np.testing.assert_allclose([g.far[0, 3] for _, g in got], -np.asarray(times), atol=1e-12)
+
+
+def test_the_neighbourhood_radius_is_the_distance_of_the_k_plus_first_centre(sphere):
+    """_twists_at's radius is d_{k+1}, the distance of the (k+1)-th nearest centre, wherever the nearest
+    is within 2 margins (even when that one is further), and inf beyond (the far field)."""
+    p0, faces = sphere
+    w = Warp.between(p0, p0 + [1.0, 0.0, 0.0], faces=faces, samples=3, k=4, max_nodes=16**3)
+    ray = np.array([1.0, 0.3, -0.2]) / np.linalg.norm([1.0, 0.3, -0.2])
+    points = np.array([[0.0, 0.0, 0.0]] + [ray * (2.0 + f * w.margin) for f in (0.1, 0.9, 1.6, 1.95, 2.1, 4.0)])
+    d = np.sort(np.linalg.norm(points[:, None] - w.centres[None], axis=2), axis=1)
+    near = d[:, 0] < 2.0 * w.margin
+    assert near.sum() >= 3 and (~near).sum() >= 2 and (d[near, 4] > 2.0 * w.margin).any()
+    _, rad = w._twists_at(points, radius=True)
+    np.testing.assert_allclose(rad[near], d[near, 4], rtol=1e-12)
+    assert np.isinf(rad[~near]).all()
+
+
 def test_identical_shapes_give_the_identity(sphere):
     p0, faces = sphere
     w = Warp.between(p0, p0, faces=faces, max_nodes=16**3)

@@ -118,6 +118,9 @@ def test_value_and_bad_input():
         voxelise(p, f, affine, shape, value=0)
     with pytest.raises(ValueError, match="outside"):
         voxelise(p, f + len(p), affine, shape)
+    # a negative index (numpy's "from the end") is outside too, even -1
+    with pytest.raises(ValueError, match=rf"faces index vertices outside 0\.\.{len(p) - 1}"):
+        voxelise(p, np.where(f == 0, -1, f), affine, shape)
     with pytest.raises(ValueError, match="shape"):
         voxelise(p, f, affine, (3, 4))
 

@@ -199,11 +199,9 @@ class Warp:
             edge = margin / 8.0
 
         # centres: the helices sampled, fewer samples on short paths
-        times = np.linspace(0.0, 1.0, samples) if samples > 1 else np.zeros(1)
-        path = flow.positions(times)  # (samples, n, 3)
-        length = np.linalg.norm(np.diff(path, axis=0), axis=2).sum(axis=0) if samples > 1 else np.zeros(len(p0))
-        count = np.clip(1 + np.ceil(length / (0.5 * edge)), 1, samples).astype(int)
-        count[(length > 0) & (count < 2) & (samples > 1)] = 2
+        path = flow.positions(np.linspace(0.0, 1.0, samples))  # (samples, n, 3)
+        length = np.linalg.norm(np.diff(path, axis=0), axis=2).sum(axis=0)
+        count = np.clip(1 + np.ceil(length / (0.5 * edge)), 1 + (length > 0), samples).astype(int)  # a moving point: 2 at least (samples allowing)
         centres, ctw = [], []
         for m in np.unique(count):
             sel = np.flatnonzero(count == m)

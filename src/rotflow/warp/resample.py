@@ -235,7 +235,7 @@ def _derivative(a: np.ndarray, axis: int) -> np.ndarray:
     ones (central, one-sided on the faces) on the two outermost layers, exact for affine fields."""
     n = a.shape[axis]
     if n == 1:
-        return np.zeros_like(a, dtype=np.float64)
+        return np.zeros_like(a)
     g = np.gradient(a, axis=axis, edge_order=2 if n >= 3 else 1)
     if n >= 5:
         a0 = np.moveaxis(a, axis, 0)
