@@ -109,6 +109,31 @@ def test_bad_files_are_refused_naming_the_file(tmp_path, name, content, message)
     assert str(path) in str(info.value)
 
 
+def test_silenced_catches_both_descriptors_python_s_streams_and_warnings(capfd):
+    """What a reader prints on fds 1 and 2 or on sys.stdout/sys.stderr is kept in the captured text
+    (Python's first), not shown; its warnings are dropped; the descriptors are restored afterwards."""
+    import os
+    import sys
+    import warnings
+
+    from rotflow.io._quiet import silenced
+
+    with warnings.catch_warnings(record=True) as warned:
+        warnings.simplefilter("always")
+        with silenced() as captured:
+            os.write(1, b"fd one\n")
+            os.write(2, b"fd two\n")
+            print("python out")
+            print("python err", file=sys.stderr)
+            warnings.warn("a reader's warning")
+    assert warned == []
+    assert capfd.readouterr() == ("", "")
+    assert captured.text.splitlines() == ["python out", "python err", "fd one", "fd two"]
+    assert captured.last_line == "fd two"
+    os.write(2, b"back\n")
+    assert capfd.readouterr().err == "back\n"
+
+
 def test_truncated_real_vtk_is_refused(tmp_path, capfd):
     for keep in (100, 12000):
         path = _truncate(BENT, tmp_path / f"t{keep}.vtk", keep)
