@@ -209,6 +209,12 @@ def test_refusals(tmp_path, surfaces):
 
     with vertex_cap(100):
         refused(tmp_path / "lh.pial", r"has 162 vertices, more than the limit of 100")
+    # the size bound leaves room for the faces: a surface of 10242 vertices and 20480 faces (360 KiB,
+    # most of it faces) is read with the limit at exactly its vertices
+    big, big_faces = shapes.icosphere(5)
+    write_geometry(str(tmp_path / "rh.white"), big, big_faces)
+    with vertex_cap(len(big)):
+        assert read_shape(tmp_path / "rh.white").points.shape == (10242, 3)
     with pytest.raises(ShapeFileError, match=r"FreeSurfer geometry holds 3D triangle surfaces"):
         write_shape(tmp_path / "curve.white", Shape(shapes.ellipse(12)))
     with pytest.raises(ShapeFileError, match=r"GIfTI holds 3D triangle surfaces"):

@@ -402,6 +402,18 @@ def test_gifti_external_entity_is_never_read(tmp_path, secret):
 # --- arrays: real numbers, integer faces, corrupt archives -------------------------------------
 
 
+def test_a_scalar_npy_counts_as_one_vertex_for_the_cap(tmp_path):
+    """A 0-d array's header passes a vertex cap of 1 (one value) and is refused for its shape; a (1, 3)
+    array is read under that cap, a (2, 3) one is over it."""
+    np.save(tmp_path / "scalar.npy", np.array(1.5))
+    np.save(tmp_path / "one.npy", np.zeros((1, 3)))
+    np.save(tmp_path / "two.npy", np.zeros((2, 3)))
+    with vertex_cap(1):
+        refused(tmp_path / "scalar.npy", r"expected rows of 2 or 3 coordinates, got an array of shape \(\)")
+        assert read_shape(tmp_path / "one.npy").points.shape == (1, 3)
+        refused(tmp_path / "two.npy", r"has 2 vertices, more than the limit of 1")
+
+
 def test_npy_and_npz_refuse_complex_and_non_numeric(tmp_path):
     np.save(tmp_path / "c.npy", np.ones((4, 3), dtype=complex))
     refused(tmp_path / "c.npy", r"holds complex numbers; coordinates must be real")
