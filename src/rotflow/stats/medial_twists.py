@@ -70,7 +70,7 @@ def _sphere_log(mu, u):
 def _sphere_exp(mu, t):
     """``exp_mu(t)`` on the unit sphere (``t`` tangent at mu)."""
     a = np.linalg.norm(t, axis=-1)
-    with np.errstate(invalid="ignore", divide="ignore"):
+    with np.errstate(invalid="ignore"):  # sin(inf); the division is guarded
         sinc = np.where(a > 0, np.sin(a) / np.where(a > 0, a, 1.0), 1.0)
     u = np.cos(a)[..., None] * mu + sinc[..., None] * t
     return u / np.linalg.norm(u, axis=-1, keepdims=True)
