@@ -109,6 +109,14 @@ def test_bad_files_are_refused_naming_the_file(tmp_path, name, content, message)
     assert str(path) in str(info.value)
 
 
+def test_a_reader_s_error_is_one_line_of_at_most_160_characters():
+    from rotflow.io.meshfiles import _one_line
+
+    assert _one_line(ValueError("bad\n  header")) == "ValueError: bad header"
+    long = _one_line(ValueError("x" * 300))
+    assert len(long) == 160 and long == "ValueError: " + "x" * 145 + "..."
+
+
 def test_silenced_catches_both_descriptors_python_s_streams_and_warnings(capfd):
     """What a reader prints on fds 1 and 2 or on sys.stdout/sys.stderr is kept in the captured text
     (Python's first), not shown; its warnings are dropped; the descriptors are restored afterwards."""

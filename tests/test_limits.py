@@ -402,6 +402,16 @@ def test_gifti_external_entity_is_never_read(tmp_path, secret):
 # --- arrays: real numbers, integer faces, corrupt archives -------------------------------------
 
 
+def test_quads_split_into_triangles_count_twice_for_the_face_cap(tmp_path):
+    """An OBJ of 600 quads passes the header's count (600 face lines, under 4 x 4 + 1024 = 1040 with the
+    cap at its 4 vertices) but is 1200 triangles once read: refused."""
+    path = tmp_path / "quads.obj"
+    path.write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n" + "f 1 2 3 4\n" * 600)
+    assert read_shape(path).faces.shape == (1200, 3)
+    with vertex_cap(4):
+        refused(path, r"has 1200 faces, more than the limit of 1040")
+
+
 def test_a_scalar_npy_counts_as_one_vertex_for_the_cap(tmp_path):
     """A 0-d array's header passes a vertex cap of 1 (one value) and is refused for its shape; a (1, 3)
     array is read under that cap, a (2, 3) one is over it."""
