@@ -273,3 +273,14 @@ def test_write_refusals_leave_nothing(tmp_path):
         nifti.write_volumes(tmp_path / "odd.nii.gz", [frame, np.zeros((3, 2, 2))], np.eye(4))
     left = sorted(p.name for p in tmp_path.iterdir())
     assert left == ["out.nii.gz", "scan.nii.gz"]
+
+
+def test_the_time_step_is_the_even_positive_spacing_else_one(tmp_path):
+    """The 4th zoom is the times' spacing when they are evenly spaced and increasing; descending or
+    uneven times (kept in the extension) get 1; a frame must be a 3D volume of positive size."""
+    for times, step in (([0.0, 0.25, 0.5], 0.25), ([1.0, 0.5, 0.0], 1.0), ([0.0, 0.1, 0.5], 1.0)):
+        hdr = nifti._output_header(None, (4, 3, 2, 3), np.float32, np.eye(4), times=times)
+        assert np.isclose(hdr.get_zooms()[3], step)
+    for shape in ((4, 3), (4, 3, 2, 2), (4, 0, 2)):
+        with pytest.raises(ValueError, match="a frame is a 3D volume of positive size"):
+            nifti.VolumeStream(tmp_path / "v.nii", shape, 2, np.float32, np.eye(4))
