@@ -284,3 +284,11 @@ def test_the_time_step_is_the_even_positive_spacing_else_one(tmp_path):
     for shape in ((4, 3), (4, 3, 2, 2), (4, 0, 2)):
         with pytest.raises(ValueError, match="a frame is a 3D volume of positive size"):
             nifti.VolumeStream(tmp_path / "v.nii", shape, 2, np.float32, np.eye(4))
+
+
+def test_nifti_is_the_image_format_of_nii_and_nii_gz():
+    from rotflow.io.formats import find
+
+    for name in ("scan.nii", "scan.nii.gz", "SCAN.NII.GZ"):
+        fmt = find(name, "image")
+        assert fmt.name == "nifti" and fmt.reader is nifti.read_image
