@@ -206,3 +206,9 @@ def test_layout_mismatch_writes_refused(tmp_path):
         write_medial(tmp_path / "x.srep.json", single_row)
     with pytest.raises(ShapeFileError, match="holds a lattice"):
         write_medial(tmp_path / "x.m3d", read_medial(SREP / "reordered_srep.srep.json"))
+
+
+def test_m3d_parse_refuses_text_after_the_last_block():
+    assert parse_m3d("model { a = 1; }\n  \n") == {"model": {"a": "1"}}
+    with pytest.raises(ShapeFileError, match=r"s\.m3d: text after the last block: 'stray words'"):
+        parse_m3d("model { a = 1; }\nstray words\n", "s.m3d")
