@@ -63,15 +63,14 @@ def _sphere_log(mu, u):
     perp = u - c[..., None] * mu
     s = np.linalg.norm(perp, axis=-1)
     theta = np.arctan2(s, c)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        factor = np.where(s > 0, theta / np.where(s > 0, s, 1.0), 1.0)
+    factor = np.where(s > 0, theta / np.where(s > 0, s, 1.0), 1.0)
     return factor[..., None] * perp
 
 
 def _sphere_exp(mu, t):
     """``exp_mu(t)`` on the unit sphere (``t`` tangent at mu)."""
     a = np.linalg.norm(t, axis=-1)
-    with np.errstate(invalid="ignore", divide="ignore"):
+    with np.errstate(invalid="ignore"):  # sin(inf); the division is guarded
         sinc = np.where(a > 0, np.sin(a) / np.where(a > 0, a, 1.0), 1.0)
     u = np.cos(a)[..., None] * mu + sinc[..., None] * t
     return u / np.linalg.norm(u, axis=-1, keepdims=True)
