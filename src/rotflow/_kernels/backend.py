@@ -29,7 +29,7 @@ PARALLEL_FROM = 8192
 #: Under ``ROTFLOW_KERNELS=auto`` (the default) a flow's kernels run on numba from this many vertices
 #: (points; points times members for the statistics) and on numpy below: numba's import and cached
 #: kernels cost about 0.6 s once per process, which numpy's slower per-vertex work only exceeds from
-#: about 2x10^4 vertices (benchmarks/backends.py; docs/performance.md). 0 under ``numba``.
+#: about 2x10^4 vertices (benchmarks/backends.py; docs/performance.md). Not read under ``numba``.
 NUMBA_FROM = 20_000
 
 _CHOICE = os.environ.get("ROTFLOW_KERNELS", "").strip().lower() or "auto"
@@ -37,8 +37,6 @@ if _CHOICE not in ("auto", "numba", "numpy"):
     raise ImportError(f"ROTFLOW_KERNELS={_CHOICE!r}: expected 'auto', 'numba' or 'numpy'")
 #: whether numba kernels are available (installed, and not ``ROTFLOW_KERNELS=numpy``)
 HAVE_NUMBA = _CHOICE != "numpy" and importlib.util.find_spec("numba") is not None
-if _CHOICE == "numba":
-    NUMBA_FROM = 0
 
 
 def pick(numba_impl, numpy_impl, size=None):

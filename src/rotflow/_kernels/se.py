@@ -381,10 +381,15 @@ def _barycentre_numba(x, e, w, m, r, tol, length_tol, max_iter, tolerances) -> B
     return Barycentre(m, r, converged, max_angle, int(its.max()) if n else 0)
 
 
+def _poses(x, *rest) -> int:
+    """The work of a kernel over poses ``x`` ``(k, n, ...)``: members times points."""
+    return len(x) * len(x[0]) if len(x) else 0
+
+
 #: ``relative_twists(x, e, m, r, tolerances)``: ``log(g_k M^-1)`` ``(k, n, 6)`` (3D) or ``(k, n, 3)``
 #: of poses ``(e, x)`` ``(k, n, ...)`` relative to ``M = (r, m)`` ``(n, ...)``.
-relative_twists = pick(_twists_numba, _twists_numpy, size=lambda x, *rest: len(x) * len(x[0]) if len(x) else 0)
+relative_twists = pick(_twists_numba, _twists_numpy, size=_poses)
 #: ``barycentre(x, e, w, m, r, tol, length_tol, max_iter, tolerances)``: the exponential barycentre
 #: per point from the start ``(m, r)`` (not modified); ``x`` ``(k, n, d)``, ``e`` ``(k, n, d, d)``
 #: checked frames, ``w`` ``(k, 1)`` or ``(k, n)`` normalised weights; ``tolerances`` the SO(3) log's.
-barycentre = pick(_barycentre_numba, _barycentre_numpy, size=lambda x, *rest: len(x) * len(x[0]) if len(x) else 0)
+barycentre = pick(_barycentre_numba, _barycentre_numpy, size=_poses)
