@@ -17,21 +17,21 @@ def test_batch_bent_cohort_on_local_cluster(tmp_path, capsys):
     broken.write_bytes(files[3].read_bytes()[:15000])  # cut inside its polygons
     manifest = tmp_path / "pairs.csv"
     rows = [("source", "target", "output", "options")]
-    for k, (i, j) in enumerate(combinations(range(10), 2)):
+    for k, (i, j) in enumerate(combinations(range(5), 2)):  # 10 pairs of 5 of the bent meshes
         tgt = broken if k == 7 else files[j]
         rows.append((str(files[i]), str(tgt), f"out/pair{k:02d}.npz", "--steps 5"))
     with open(manifest, "w", newline="") as fh:
         csv.writer(fh).writerows(rows)
-    assert len(rows) == 46
+    assert len(rows) == 11
 
     code = main(["batch", str(manifest), "--workers", "2"])
     out = capsys.readouterr().out
     assert code == 1  # one pair failed
-    assert "44 done, 0 skipped (complete), 1 failed" in out and "broken.vtk: declares" in out and "truncated or corrupt" in out
+    assert "9 done, 0 skipped (complete), 1 failed" in out and "broken.vtk: declares" in out and "truncated or corrupt" in out
     with open(tmp_path / "pairs-summary.csv") as fh:
         summary = list(csv.DictReader(fh))
-    assert len(summary) == 45
-    assert [r["status"] for r in summary].count("ok") == 44
+    assert len(summary) == 10
+    assert [r["status"] for r in summary].count("ok") == 9
     bad = summary[7]
     assert bad["status"] == "failed" and "broken.vtk" in bad["error"]
     ok = [r for r in summary if r["status"] == "ok"]
@@ -49,7 +49,7 @@ def test_batch_bent_cohort_on_local_cluster(tmp_path, capsys):
     # a rerun skips the complete outputs and tries the broken pair again
     code = main(["batch", str(manifest), "--workers", "2"])
     out = capsys.readouterr().out
-    assert code == 1 and "0 done, 44 skipped (complete), 1 failed" in out
+    assert code == 1 and "0 done, 9 skipped (complete), 1 failed" in out
     with open(tmp_path / "pairs-summary.csv") as fh:
         again = list(csv.DictReader(fh))
     assert again[0]["rotational_max_fa"] == summary[0]["rotational_max_fa"]

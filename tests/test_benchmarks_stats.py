@@ -9,6 +9,9 @@ from pathlib import Path
 import imageio.v3 as iio
 import pytest
 
+# the module's fixture is costly: its tests stay on one xdist worker (--dist loadgroup), which runs it once
+pytestmark = pytest.mark.xdist_group(__name__)
+
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "benchmarks" / "shape_statistics.py"
 

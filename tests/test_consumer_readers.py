@@ -22,6 +22,9 @@ from conftest import DATA
 from rotflow.cli.main import main
 from rotflow.io import read_shape
 
+# the module's fixture is costly: its tests stay on one xdist worker (--dist loadgroup), which runs it once
+pytestmark = pytest.mark.xdist_group(__name__)
+
 ROOT = Path(__file__).resolve().parents[1]
 FORMATS = (".ply", ".obj", ".off", ".stl", ".vtk", ".vtp")
 READERS = ("trimesh", "meshio", "pyvista", "open3d", "pymeshlab")

@@ -18,6 +18,9 @@ import pytest
 
 from safety import BENT, SREP, Tree, Zygote, assert_ok, assert_refused, bent, leftovers, write_gifti
 
+# the module's fixture is costly: its tests stay on one xdist worker (--dist loadgroup), which runs it once
+pytestmark = pytest.mark.xdist_group(__name__)
+
 A, B = BENT / "g01_bent00.vtk", BENT / "g01_bent05.vtk"
 
 

@@ -8,6 +8,9 @@ from rotflow.cli.main import main
 from rotflow.cli.reproduce import measures, paper
 from rotflow.cli.reproduce.claims import claims
 
+# the module's fixture is costly: its tests stay on one xdist worker (--dist loadgroup), which runs it once
+pytestmark = pytest.mark.xdist_group(__name__)
+
 
 @pytest.fixture(scope="module")
 def numbers():

@@ -18,6 +18,9 @@ import pytest
 from rotflow.cli.main import main
 from rotflow.io import Shape, read_shape, write_shape
 
+# the module's fixture is costly: its tests stay on one xdist worker (--dist loadgroup), which runs it once
+pytestmark = pytest.mark.xdist_group(__name__)
+
 nib = pytest.importorskip("nibabel")
 pytest.importorskip("pyvista")
 

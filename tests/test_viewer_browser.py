@@ -13,6 +13,9 @@ from rotflow.cli.pair import DEFAULTS, pair_flow
 from browser import FLAGS, chromium
 from conftest import DATA
 
+# the module's fixture is costly: its tests stay on one xdist worker (--dist loadgroup), which runs it once
+pytestmark = pytest.mark.xdist_group(__name__)
+
 A = str(DATA / "bent" / "g01_bent00.vtk")
 B = str(DATA / "bent" / "g01_bent05.vtk")
 ELL = str(DATA / "srep" / "ellipsoid-5x5" / "header.xml")

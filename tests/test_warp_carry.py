@@ -25,6 +25,9 @@ from rotflow.warp.voxelise import dice, voxelise
 
 from consumers import run_ants
 
+# the module's fixture is costly: its tests stay on one xdist worker (--dist loadgroup), which runs it once
+pytestmark = pytest.mark.xdist_group(__name__)
+
 nib = pytest.importorskip("nibabel")
 
 SHAPE = (34, 30, 28)

@@ -25,8 +25,8 @@ TOURED = ("collide", "fit", "helix", "logarithm", "se", "warp")
 
 def warm(part: str = "all") -> None:
     """Run the commands once on small real and built-in shapes: part ``"flows"`` (compare, interpolate,
-    mean, modes: the fit, helix, logarithm and SE(3) kernels), ``"paths"`` (check and warp: the
-    collision and warp kernels) or ``"all"``; the two parts compile mostly disjoint kernels."""
+    mean, modes, warp: the fit, helix, logarithm, SE(3) and warp kernels), ``"paths"`` (check: the
+    collision kernels) or ``"all"``; the two parts compile mostly disjoint kernels, in about equal times."""
     import nibabel as nib
     import numpy as np
 
@@ -50,6 +50,7 @@ def warm(part: str = "all") -> None:
             main(["modes", *map(str, bent[:4]), "-o", str(t / "modes"), "-q"])
         if part in ("paths", "all"):
             main(["check", str(DATA / "caudate" / "caudate_a.vtk"), str(DATA / "caudate" / "caudate_b.vtk"), "--json"])
+        if part in ("flows", "all"):  # the warp's kernels here: the two parts then take about as long
             p, f = shapes.icosphere(2)
             write_shape(t / "a.vtk", Shape(7.0 * p + 12.0, f))
             write_shape(t / "b.vtk", Shape(6.0 * p + 12.5, f))

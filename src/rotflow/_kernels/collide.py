@@ -296,11 +296,11 @@ def _segment_triangle_hits_numba(pairs, edges, faces, x, tol):
                 P[1, j] = a[j]
                 P[2, j] = b[j]
                 P[3, j] = c[j]
-            if _dist(1, 3, P) <= tol:
+            if _dist(np.int64(1), np.int64(3), P) <= tol:
                 hit = True
             for j in range(3):
                 P[0, j] = q[j]
-            if _dist(1, 3, P) <= tol:
+            if _dist(np.int64(1), np.int64(3), P) <= tol:
                 hit = True
             for r in range(3):
                 u, v = f[r], f[(r + 1) % 3]
@@ -309,7 +309,7 @@ def _segment_triangle_hits_numba(pairs, edges, faces, x, tol):
                     P[1, j] = q[j]
                     P[2, j] = x[u, j]
                     P[3, j] = x[v, j]
-                if _dist(2, 2, P) <= tol:
+                if _dist(np.int64(2), np.int64(2), P) <= tol:
                     hit = True
         out[i] = hit
     return out

@@ -143,12 +143,15 @@ def resample(volume, affine, field: FieldGrid, *, order: int = 1, labels: bool =
         raise ValueError(f"out: expected shape {vol.shape} and dtype {np.dtype(dtype)}, got {out.shape} {out.dtype}")
     src = np.ascontiguousarray(vol)
     if labels:
-        if src.dtype == np.bool_:
-            res = np.empty(vol.shape, np.uint8)
-            _k.resample_labels(src.view(np.uint8), m, minv, origin, spacing, values, far, res)
-            out[...] = res.astype(bool)
+        # the kernel runs on one of three label types (int32 holds every label of up to 16 bits and the
+        # booleans, int64 the rest but uint64): one compilation each, not one per input dtype
+        work = np.dtype(np.int32 if src.dtype.itemsize <= 2 else np.uint64 if src.dtype == np.uint64 else np.int64)
+        if src.dtype == work:
+            _k.resample_labels(src, m, minv, origin, spacing, values, far, out)
             return out
-        _k.resample_labels(src, m, minv, origin, spacing, values, far, out)
+        res = np.empty(vol.shape, work)
+        _k.resample_labels(src.astype(work), m, minv, origin, spacing, values, far, res)
+        out[...] = res  # every value is one of the input's: the cast back is exact
         return out
     if order == 1:
         if src.dtype.kind not in "f":
