@@ -85,7 +85,7 @@ def pytest_sessionstart(session):
     start = time.monotonic()
     warm = str(Path(__file__).parent / "warm.py")
     env = dict(os.environ, ROTFLOW_KERNELS="numba")  # every kernel the tests may force, not only the large inputs
-    parts = [subprocess.Popen([sys.executable, warm, part], env=env) for part in ("flows", "paths")]
+    parts = [subprocess.Popen([sys.executable, warm, part], env=env) for part in ("flows", "warp")]
     codes = [p.wait() for p in parts]
     say(f"kernel cache filled in {time.monotonic() - start:.0f} s (exit codes {codes}; a failure shows in its tests)")
 

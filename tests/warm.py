@@ -25,8 +25,9 @@ TOURED = ("collide", "fit", "helix", "logarithm", "se", "warp")
 
 def warm(part: str = "all") -> None:
     """Run the commands once on small real and built-in shapes: part ``"flows"`` (compare, interpolate,
-    mean, modes, warp: the fit, helix, logarithm, SE(3) and warp kernels), ``"paths"`` (check: the
-    collision kernels) or ``"all"``; the two parts compile mostly disjoint kernels, in about equal times."""
+    mean, modes, check, a flow of 10,242 vertices: the fit, helix, logarithm, SE(3) and collision
+    kernels, the flows' serial and parallel), ``"warp"`` (warp and resampling: the warp kernels) or
+    ``"all"``; the two parts take about equal times."""
     import nibabel as nib
     import numpy as np
 
@@ -48,9 +49,12 @@ def warm(part: str = "all") -> None:
                   "--json"])
             main(["mean", *map(str, bent[:3]), "-o", str(t / "mean.vtk"), "-q"])
             main(["modes", *map(str, bent[:4]), "-o", str(t / "modes"), "-q"])
-        if part in ("paths", "all"):
             main(["check", str(DATA / "caudate" / "caudate_a.vtk"), str(DATA / "caudate" / "caudate_b.vtk"), "--json"])
-        if part in ("flows", "all"):  # the warp's kernels here: the two parts then take about as long
+            p, f = shapes.icosphere(5)  # 10,242 vertices: the flow's parallel kernels (PARALLEL_FROM)
+            flow_between(p, shapes.bend(p, 0.5), faces=f).positions([0.0, 0.5])
+        # numba's index of a kernel's compiled signatures is one file that the last writer replaces: a kernel
+        # compiled in both parts loses the signatures of one, so the parts share only kernels of one signature
+        if part in ("warp", "all"):
             p, f = shapes.icosphere(2)
             write_shape(t / "a.vtk", Shape(7.0 * p + 12.0, f))
             write_shape(t / "b.vtk", Shape(6.0 * p + 12.5, f))
@@ -58,6 +62,16 @@ def warm(part: str = "all") -> None:
             nib.save(nib.Nifti1Image(image, np.eye(4)), t / "scan.nii.gz")
             main(["warp", str(t / "scan.nii.gz"), str(t / "a.vtk"), str(t / "b.vtk"), "-o", str(t / "out.nii.gz"),
                   "--steps", "2", "-q"])
+            from rotflow.warp import FieldGrid, resample  # the resampling kernels the tests call besides the command's
+
+            far = np.eye(4)
+            far[:3, 3] = [0.3, -0.2, 0.1]
+            grid = FieldGrid(np.zeros(3), np.ones(3), np.zeros((2, 2, 2, 3)), far)
+            vol = np.random.default_rng(0).random((6, 5, 4))
+            resample(vol, np.eye(4), grid)
+            resample(vol, np.eye(4), grid, order=3)
+            for labels in (np.int32, np.int64):
+                resample((vol * 4).astype(labels), np.eye(4), grid, labels=True)
 
 
 def cache_is_warm() -> bool:

@@ -20,7 +20,9 @@ import os
 import threading
 import types
 
-__all__ = ["HAVE_NUMBA", "pick", "jit", "pjit", "inline", "prange", "sized", "PARALLEL_FROM", "NUMBA_FROM"]
+import numpy as np
+
+__all__ = ["HAVE_NUMBA", "pick", "writable", "jit", "pjit", "inline", "prange", "sized", "PARALLEL_FROM", "NUMBA_FROM"]
 
 #: Below this much work (elements, times elements for a sequence) a kernel runs on one core: waking
 #: the thread pool costs more than it saves (benchmarks/run.py: two threads win from about 10^4).
@@ -54,6 +56,14 @@ def pick(numba_impl, numpy_impl, size=None):
 
     chosen.__name__, chosen.__doc__, chosen.__wrapped__ = numba_impl.__name__, numba_impl.__doc__, numba_impl
     return chosen
+
+
+def writable(a, dtype=None):
+    """``a`` as a C-contiguous, writeable array (a copy only when needed): numba compiles a kernel once
+    per argument type, and Fortran order or a read-only flag (``np.broadcast_to``, ``np.load(mmap_mode="r")``)
+    would each be another type, another compilation."""
+    a = np.ascontiguousarray(a, dtype=dtype)
+    return a if a.flags.writeable else a.copy()
 
 
 _OPTIONS = {

@@ -14,7 +14,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .backend import inline, pick, prange, sized
+from .backend import inline, pick, prange, sized, writable
 
 __all__ = ["RESEED", "Helix", "helix_coefficients", "positions_at", "velocities_at"]
 
@@ -168,13 +168,13 @@ def _coefficients_numba(p0, p1, angle, axis, tiny) -> Helix:
     u = np.empty((n, 3)) if d == 3 else np.empty((0, 2))
     w, v = np.empty((n, d)), np.empty((n, d))
     q, cq, sq, iq = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-    ax = np.ascontiguousarray(axis) if axis is not None else np.empty((0, 3))
-    _coefficients(p0, p1, np.ascontiguousarray(angle), ax, tiny, u, w, v, q, cq, sq, iq)
+    ax = writable(axis) if axis is not None else np.empty((0, 3))
+    _coefficients(writable(p0), writable(p1), writable(angle), ax, tiny, u, w, v, q, cq, sq, iq)
     return Helix(u, w, v, q, cq, sq, iq)
 
 
 def _positions_numba(times, x0, h: Helix, out, step=None):
-    times = np.ascontiguousarray(times, dtype=np.float64)
+    times, x0 = writable(times, np.float64), writable(x0)
     if step is not None:
         _sequence(times, float(step), x0, h.u, h.w, h.v, h.q, h.cos_q, h.sin_q, h.inv_sin_q, out, _CHUNK, RESEED)
         return out

@@ -14,7 +14,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .backend import inline, pick, prange, sized
+from .backend import inline, pick, prange, sized, writable
 
 __all__ = ["exp2", "exp3", "log2", "log3", "frame_errors", "relative_log", "RelativeLog", "canonical_sign"]
 
@@ -213,7 +213,7 @@ def _relative_log_kernel(e0, e1, sym_cos, skew_tol, comp_tol, angle, axis, err, 
 def _log3_numba(r: np.ndarray, tol) -> tuple[np.ndarray, np.ndarray]:
     r = np.asarray(r, dtype=np.float64)
     batch = r.shape[:-2]
-    flat = np.ascontiguousarray(r.reshape(-1, 3, 3))
+    flat = writable(r.reshape(-1, 3, 3))
     axis, angle = np.empty((len(flat), 3)), np.empty(len(flat))
     _log3_kernel(flat, tol.symmetric_log_cos, tol.half_turn_skew, tol.canonical_component, axis, angle)
     return axis.reshape(batch + (3,)), angle.reshape(batch)
@@ -236,8 +236,7 @@ class RelativeLog(NamedTuple):
 
 def _relative_log_numba(e0: np.ndarray, e1: np.ndarray, tol) -> RelativeLog:
     n, d = e0.shape[0], e0.shape[-1]
-    e0 = np.ascontiguousarray(e0, dtype=np.float64)
-    e1 = np.ascontiguousarray(e1, dtype=np.float64)
+    e0, e1 = writable(e0, np.float64), writable(e1, np.float64)
     angle, axis = np.empty(n), np.empty((n, 3)) if d == 3 else np.empty((0, 3))
     err, det = np.empty((2, n)), np.empty((2, n))
     c0, c1 = np.empty((n, d, d)), np.empty((n, d, d))

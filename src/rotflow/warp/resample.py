@@ -143,9 +143,10 @@ def resample(volume, affine, field: FieldGrid, *, order: int = 1, labels: bool =
         raise ValueError(f"out: expected shape {vol.shape} and dtype {np.dtype(dtype)}, got {out.shape} {out.dtype}")
     src = np.ascontiguousarray(vol)
     if labels:
-        # the kernel runs on one of three label types (int32 holds every label of up to 16 bits and the
-        # booleans, int64 the rest but uint64): one compilation each, not one per input dtype
-        work = np.dtype(np.int32 if src.dtype.itemsize <= 2 else np.uint64 if src.dtype == np.uint64 else np.int64)
+        # the kernel runs on one of three label types (int32 holds the booleans and every integer of up to
+        # 16 bits, int64 uint32, uint64 itself): one compilation each, not one per input dtype
+        small = src.dtype.itemsize <= 2 or src.dtype == np.int32
+        work = np.dtype(np.int32 if small else np.uint64 if src.dtype == np.uint64 else np.int64)
         if src.dtype == work:
             _k.resample_labels(src, m, minv, origin, spacing, values, far, out)
             return out
