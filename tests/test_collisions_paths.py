@@ -765,3 +765,16 @@ def test_a_contact_s_point_and_distance_are_those_of_the_two_points_at_its_time(
     x = flow.positions(c.time)
     np.testing.assert_allclose(c.point, 0.5 * (x[0] + x[1]), atol=1e-15)
     assert c.distance == pytest.approx(np.linalg.norm(x[0] - x[1]), rel=1e-9) and 0 < c.distance <= 2 * rep.stats["tol"]
+
+
+def test_each_contact_of_two_edges_is_listed_once():
+    """Triangle (3, 4, 5) falls through triangle (0, 1, 2): its edge (3, 4) crosses edge (0, 1) at t = 1/2, and
+    with ``all_contacts`` that pair is listed once, not once in each order (edges meet edges in one self-join)."""
+    a = np.array([[0.0, 0.0, 0.0], [4.0, 0.0, 0.0], [0.0, 4.0, 0.0], [1.0, -1.0, 1.0], [1.0, 1.0, 1.0], [1.0, 0.0, 3.0]])
+    b = a.copy()
+    b[3:, 2] -= 2.0
+    faces = np.array([[0, 1, 2], [3, 4, 5]])
+    rep = find_collisions(StraightFlow(a, np.eye(3), b, np.eye(3)), faces=faces, all_contacts=True)
+    edges = [(c.first, c.second) for c in rep.contacts if c.kind == "edge-edge"]
+    assert len(edges) == 1 and {frozenset(edges[0])} == {frozenset([(0, 1), (3, 4)])}
+    assert rep.first_collision == pytest.approx(0.5, abs=1e-8)

@@ -168,6 +168,7 @@ from pathlib import Path
 from rotflow.io import atomic
 
 tmp, when = Path(sys.argv[1]), sys.argv[2]
+signal.signal(signal.SIGINT, signal.default_int_handler)  # as in a terminal, also under a parent that ignores it
 def write(name):
     with atomic.atomic_paths(tmp / name, tmp / (name + ".pvd"), folders=[True, False], force=True) as (folder, index):
         (folder / "s_000.vtp").write_text("frame")
