@@ -246,6 +246,7 @@ def test_a_ctrl_c_that_a_destructor_swallowed_still_interrupts_the_write(tmp_pat
         def __del__(self):
             signal.raise_signal(signal.SIGINT)  # its KeyboardInterrupt is raised here, and ignored
 
+    outer = signal.signal(signal.SIGINT, signal.default_int_handler)  # as in a terminal, also under a parent ignoring it
     previous = _process.terminate_on_signals()
     try:
         out = tmp_path / "out.txt"
@@ -257,4 +258,4 @@ def test_a_ctrl_c_that_a_destructor_swallowed_still_interrupts_the_write(tmp_pat
         assert not out.exists() and [p.name for p in tmp_path.iterdir()] == []
     finally:
         signal.signal(signal.SIGTERM, previous[0])
-        signal.signal(signal.SIGINT, previous[1] if previous[1] is not None else signal.default_int_handler)
+        signal.signal(signal.SIGINT, outer)
