@@ -282,3 +282,14 @@ def test_a_huge_margin_gives_a_finite_grid_not_an_error_from_inside_numpy():
     w = Warp.between(p0, p0 + [0.5, 0.0, 0.0], faces=faces, margin=1e300, max_nodes=16 ** 3)
     assert all(1 < n <= 16 for n in w.shape) and np.all(np.isfinite(w.spacing))
     assert np.isfinite(w.residual(1.0)).all()
+
+
+def test_max_nodes_is_an_inclusive_cap_on_the_grid():
+    """A grid of exactly ``max_nodes`` nodes keeps the asked spacing; one node fewer allowed coarsens it to fit."""
+    p0, faces = shapes.icosphere(1)
+    free = Warp.between(p0, 1.1 * p0, faces=faces, spacing=0.5, max_nodes=10**6)
+    count = int(np.prod(free.shape))
+    exact = Warp.between(p0, 1.1 * p0, faces=faces, spacing=0.5, max_nodes=count)
+    assert exact.shape == free.shape and np.array_equal(exact.spacing, free.spacing)
+    tight = Warp.between(p0, 1.1 * p0, faces=faces, spacing=0.5, max_nodes=count - 1)
+    assert np.prod(tight.shape) <= count - 1 and np.all(tight.spacing > 0.5)
