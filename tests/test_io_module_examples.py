@@ -124,6 +124,13 @@ def test_read_and_write_medial_examples(tmp_path):
     save_medial(saved / "e.srep.json", ellipsoid_model(3, 5))
     assert sorted(os.listdir(saved)) == ["e-crest.vtp", "e-down.vtp", "e-up.vtp", "e.srep.json", "e.xml"]
     assert (saved / "e.xml").read_text().count("./e-up.vtp") == 1
+    from rotflow.io.atomic import OutputError
+
+    with pytest.raises(OutputError):  # the outputs exist: replaced only with force
+        save_medial(saved / "e.xml", ellipsoid_model(3, 4))
+    assert read_medial(saved / "e.xml").grid == (3, 5)
+    save_medial(saved / "e.xml", ellipsoid_model(3, 4), force=True)
+    assert read_medial(saved / "e.xml").grid == (3, 4)
 
 
 def test_srep_common_examples(tmp_path):
