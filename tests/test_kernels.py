@@ -174,3 +174,21 @@ def test_fused_kernels_equal_the_numpy_reference_for_every_option(tmp_path):
         scale = 1.0 + np.abs(want).max()
         atol = (1e-6 if want.dtype == np.float32 else 1e-11) * scale
         np.testing.assert_allclose(got, want, rtol=0, atol=atol, err_msg=key)
+
+
+def test_a_cache_that_cannot_be_written_costs_a_compilation_not_the_call():
+    """numba raises the OSError of saving a compiled kernel (a full disk, a file-size limit) out of the call;
+    every dispatcher's save is wrapped so that the kernel runs and is simply not cached."""
+    from rotflow._kernels import backend, collide
+
+    class Full:
+        def save_overload(self, sig, data):
+            raise OSError(28, "No space left on device")
+
+    cache = Full()
+    backend._tolerant(cache)
+    assert cache.save_overload("sig", "data") is None
+    backend._tolerant(None)  # a dispatcher without a cache: nothing to wrap
+    if backend.HAVE_NUMBA:
+        assert collide._clamp01(1.5) == 1.0  # the first call makes every pending kernel's dispatcher
+        assert collide._clamp01._cache.save_overload.__qualname__.startswith("_tolerant")

@@ -109,6 +109,7 @@ def _resolve(kernel: _Lazy):
             for k in pending:
                 if k._dispatcher is None:
                     k._dispatcher = numba.njit(**_OPTIONS[k._kind])(k._f)
+                    _tolerant(getattr(k._dispatcher, "_cache", None))
             for namespace in {id(k._f.__globals__): k._f.__globals__ for k in pending}.values():
                 for name, value in list(namespace.items()):
                     if isinstance(value, _Lazy) and value._dispatcher is not None:
@@ -117,6 +118,19 @@ def _resolve(kernel: _Lazy):
                         namespace[name] = numba.prange
             del _pending[: len(pending)]
     return kernel._dispatcher
+
+
+def _tolerant(cache) -> None:
+    """A cache that cannot be written (a full disk, a file-size limit) costs a compilation next time,
+    not the command: numba would raise the OSError of saving out of the kernel's call."""
+    save = getattr(cache, "save_overload", None)
+    if save is not None:
+        def save_overload(sig, data):
+            try:
+                save(sig, data)
+            except OSError:
+                pass
+        cache.save_overload = save_overload
 
 
 def _plain(f):
