@@ -81,3 +81,18 @@ def test_clean_stale_removes_a_killed_runs_temporaries_only(tmp_path):
     (tmp_path / ".mesh.vtk.partial-4243").mkdir()  # named like a temporary, but not marked: the user's
     clean_stale(tmp_path / "mesh.vtk")
     assert sorted(os.listdir(tmp_path)) == [".mesh.vtk.partial-4243"]
+
+
+def test_clean_stale_removes_a_marked_temporary_folder_and_only_the_link_to_a_folder(tmp_path):
+    from rotflow.io.atomic import MARKER
+
+    stale = tmp_path / ".frames.partial-4244"  # a killed run's folder, marked as rotflow's
+    (stale / "sub").mkdir(parents=True)
+    (stale / MARKER).write_text("{}")
+    (stale / "sub" / "f_000.vtp").write_text("frame")
+    users = tmp_path / "users"
+    users.mkdir()
+    (users / "keep.txt").write_text("mine")
+    (tmp_path / ".frames.partial-4245").symlink_to(users, target_is_directory=True)  # a link: only it goes
+    clean_stale(tmp_path / "frames")
+    assert sorted(os.listdir(tmp_path)) == ["users"] and (users / "keep.txt").read_text() == "mine"

@@ -148,7 +148,7 @@ DEFAULT_TESTS = {
     # files
     "rotflow/io/_quiet.py": "tests/test_io.py",
     "rotflow/io/arrays.py": "tests/test_limits.py tests/test_io.py",
-    "rotflow/io/atomic.py": "tests/test_hostile_outputs.py tests/test_cohort_companions.py",
+    "rotflow/io/atomic.py": "tests/test_atomic.py tests/test_hostile_outputs.py tests/test_cohort_companions.py",
     "rotflow/io/freesurfer.py": "tests/test_io_gifti_freesurfer.py",
     "rotflow/io/gifti.py": "tests/test_io_gifti_freesurfer.py",
     "rotflow/io/limits.py": "tests/test_limits.py tests/test_safety.py",
