@@ -150,7 +150,7 @@ DEFAULT_TESTS = {
     "rotflow/io/arrays.py": "tests/test_limits.py tests/test_io.py",
     "rotflow/io/atomic.py": "tests/test_atomic.py tests/test_hostile_outputs.py tests/test_cohort_companions.py",
     "rotflow/io/freesurfer.py": "tests/test_io_gifti_freesurfer.py",
-    "rotflow/io/gifti.py": "tests/test_io_gifti_freesurfer.py",
+    "rotflow/io/gifti.py": "tests/test_io_gifti_freesurfer.py tests/test_limits.py",
     "rotflow/io/limits.py": "tests/test_limits.py tests/test_safety.py",
     "rotflow/io/m3d.py": "tests/test_medial_io.py tests/test_srep_consumers.py",
     "rotflow/io/meshfiles.py": "tests/test_io.py tests/test_limits.py",
