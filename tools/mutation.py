@@ -58,6 +58,7 @@ from __future__ import annotations
 import argparse
 import ast
 import copy
+import importlib.util
 import json
 import os
 import random
@@ -151,7 +152,7 @@ DEFAULT_TESTS = {
     "rotflow/io/atomic.py": "tests/test_atomic.py tests/test_hostile_outputs.py tests/test_cohort_companions.py",
     "rotflow/io/freesurfer.py": "tests/test_io_gifti_freesurfer.py",
     "rotflow/io/gifti.py": "tests/test_io_gifti_freesurfer.py tests/test_limits.py",
-    "rotflow/io/limits.py": "tests/test_limits.py tests/test_safety.py -k 'not disk and not batch'",  # the copy's kernel cache is empty: those cases compile past their wall-clock limits
+    "rotflow/io/limits.py": "tests/test_limits.py tests/test_safety.py",
     "rotflow/io/m3d.py": "tests/test_medial_io.py tests/test_srep_consumers.py",
     "rotflow/io/meshfiles.py": "tests/test_io.py tests/test_limits.py",
     "rotflow/io/nifti.py": "tests/test_io_nifti.py",
@@ -737,6 +738,13 @@ def main(argv=None) -> int:
         sys.path.insert(0, str(root / "src"))
         os.chdir(root)
         runner = Runner(root, ns.kernels, ns.fresh)
+        if (root / "tests" / "warm.py").exists() and importlib.util.find_spec("numba") and not ns.list:
+            # the CLI's child processes (tests/safety.py) run numba kernels whatever --kernels says: fill the
+            # copy's own kernel cache once, or their first compilations exceed the cases' wall-clock limits
+            env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+            for part in ("flows", "warp"):
+                subprocess.run([sys.executable, "tests/warm.py", part], cwd=root, env={**env, "ROTFLOW_KERNELS": "numba"},
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=900)
         quota = _quotas(root, specs, ns.package_sample) if ns.package_sample else {}
         for path, tests in specs:
             if not (root / path).exists():
