@@ -1,6 +1,7 @@
 """Medial-model files: every sample read and written back losslessly; the corrupt one refused."""
 
 import json
+import re
 import shutil
 
 import numpy as np
@@ -212,3 +213,15 @@ def test_m3d_parse_refuses_text_after_the_last_block():
     assert parse_m3d("model { a = 1; }\n  \n") == {"model": {"a": "1"}}
     with pytest.raises(ShapeFileError, match=r"s\.m3d: text after the last block: 'stray words'"):
         parse_m3d("model { a = 1; }\nstray words\n", "s.m3d")
+
+
+@pytest.mark.parametrize("drop", ["ux[0]", "r[0]"])
+def test_an_m3d_spoke_primitive_missing_one_spoke_entry_is_named(tmp_path, drop):
+    """A primitive with either a spoke's length ``r[0]`` or its direction ``ux[0]`` is an s-rep primitive: the
+    entry it lacks is named (not the classic primitive's quaternion)."""
+    lines = (SREP / "ellipsoid-refined" / "ellipsoid.m3d").read_text().splitlines(keepends=True)
+    first = next(k for k, line in enumerate(lines) if line.strip().startswith(drop + " ="))
+    path = tmp_path / "s.m3d"
+    path.write_text("".join(lines[:first] + lines[first + 1:]))
+    with pytest.raises(ShapeFileError, match=re.escape(drop)):
+        read_medial(path)
