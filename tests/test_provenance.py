@@ -309,3 +309,15 @@ def test_legacy_spoke_files_of_a_model_in_a_known_space_are_tagged(tmp_path):
         assert pv.read(p).field_data["SPACE"].tolist() == ["LPS"], p.name
     back = read_medial(tmp_path / "header.xml")  # the tag does not change what rotflow reads
     np.testing.assert_array_equal(back.hubs, model.hubs)
+
+
+def test_a_file_name_that_is_not_utf8_is_recorded_readably():
+    """A Latin-1 name on a UTF-8 system reaches Python as a lone surrogate: the record shows its byte, and the
+    line encodes (as every output's text must)."""
+    import os
+
+    from rotflow.io import provenance
+
+    with provenance.recorded(["compare", os.fsdecode(b"caf\xe9.vtk"), "b.vtk"]):
+        line = provenance.command()
+    assert line == "rotflow compare 'caf\\xe9.vtk' b.vtk" and line.encode("utf-8")
