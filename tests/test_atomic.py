@@ -96,3 +96,11 @@ def test_clean_stale_removes_a_marked_temporary_folder_and_only_the_link_to_a_fo
     (tmp_path / ".frames.partial-4245").symlink_to(users, target_is_directory=True)  # a link: only it goes
     clean_stale(tmp_path / "frames")
     assert sorted(os.listdir(tmp_path)) == ["users"] and (users / "keep.txt").read_text() == "mine"
+
+
+def test_an_output_under_a_file_is_refused_naming_its_folder(tmp_path):
+    (tmp_path / "afile").write_text("mine")
+    with pytest.raises(OutputError, match=r"m\.txt: its folder cannot be made \(Not a directory\)"):
+        with atomic_paths(tmp_path / "afile" / "sub" / "m.txt") as (tmp,):
+            tmp.write_text("never")
+    assert sorted(os.listdir(tmp_path)) == ["afile"] and (tmp_path / "afile").read_text() == "mine"

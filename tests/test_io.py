@@ -208,3 +208,19 @@ def test_failed_write_leaves_nothing(tmp_path):
     with pytest.raises(ShapeFileError, match="holds 3D triangle meshes"):
         write_shape(tmp_path / "c.ply", Shape(shapes.ellipse(5)))
     assert list(tmp_path.iterdir()) == []
+
+
+def test_an_npz_closed_flag_of_two_values_is_refused(tmp_path):
+    np.savez(tmp_path / "c.npz", points=np.random.default_rng(0).random((5, 2)), closed=np.array([True, False]))
+    with pytest.raises(ShapeFileError, match=r"array 'closed' must be one true or false value; got shape \(2,\)"):
+        read_shape(tmp_path / "c.npz")
+
+
+def test_an_ascii_stl_with_a_word_for_a_coordinate_is_refused_in_one_line(tmp_path):
+    path = tmp_path / "bad.stl"
+    path.write_text("solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex a b c\nendloop\nendfacet\n"
+                    "endsolid x\n")
+    with pytest.raises(ShapeFileError, match="not a readable STL file") as info:
+        read_shape(path)
+    assert "\n" not in str(info.value)
+
