@@ -206,3 +206,10 @@ def test_save_medial_names_final_paths(tmp_path):
             assert match is None  # a radial model as a legacy header is allowed
     leftovers = [p.name for p in tmp_path.iterdir() if p.name.startswith(".")]
     assert leftovers == []
+
+
+def test_a_merge_marker_is_refused_naming_its_line(tmp_path):
+    path = tmp_path / "model.srep.json"
+    path.write_text('{\n  "EllipticalSRep": {\n<<<<<<< HEAD\n  }\n}\n')
+    with pytest.raises(ShapeFileError, match=r"line 3: unresolved merge-conflict marker '<<<<<<<'"):
+        read_medial(path)
