@@ -224,3 +224,16 @@ def test_an_ascii_stl_with_a_word_for_a_coordinate_is_refused_in_one_line(tmp_pa
         read_shape(path)
     assert "\n" not in str(info.value)
 
+
+
+@pytest.mark.parametrize("version, readable", [("5.1", True), ("6.0", False)])
+def test_legacy_vtk_versions_up_to_5_1_are_read_and_later_ones_refused(tmp_path, version, readable):
+    path = tmp_path / "m.vtk"
+    write_shape(path, Shape(*shapes.icosphere(1)))
+    lines = path.read_bytes().split(b"\n")
+    path.write_bytes(b"\n".join([f"# vtk DataFile Version {version}".encode()] + lines[1:]))
+    if readable:
+        assert len(read_shape(path).points) == 42
+    else:
+        with pytest.raises(ShapeFileError, match="rotflow reads legacy VTK files of versions 1.0 to 5.1"):
+            read_shape(path)

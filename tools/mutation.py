@@ -163,7 +163,7 @@ DEFAULT_TESTS = {
     "rotflow/io/srep_json.py": "tests/test_srep_lattice_json.py tests/test_medial_io.py",
     "rotflow/io/srep_legacy.py": "tests/test_srep_consumers.py tests/test_medial_io.py",
     "rotflow/io/srep_shanapy.py": "tests/test_srep_consumers.py",
-    "rotflow/io/vtk.py": "tests/test_vtk_legacy_form.py tests/test_series_point_data.py tests/test_io.py",
+    "rotflow/io/vtk.py": "tests/test_vtk_legacy_form.py tests/test_series_point_data.py tests/test_io.py tests/test_limits.py",
     # pictures
     "rotflow/plot/__init__.py": "tests/test_pictures.py",
     "rotflow/plot/drawing.py": "tests/test_pictures.py",
