@@ -213,3 +213,15 @@ def test_a_merge_marker_is_refused_naming_its_line(tmp_path):
     path.write_text('{\n  "EllipticalSRep": {\n<<<<<<< HEAD\n  }\n}\n')
     with pytest.raises(ShapeFileError, match=r"line 3: unresolved merge-conflict marker '<<<<<<<'"):
         read_medial(path)
+
+
+def test_a_ras_srep_json_is_written_back_in_ras(tmp_path):
+    """The coordinate system a file's vectors are stored in is kept: a RAS file read and written stays RAS."""
+    write_medial(tmp_path / "e.srep.json", ellipsoid_model(3, 5))
+    text = (tmp_path / "e.srep.json").read_text()
+    (tmp_path / "r.srep.json").write_text(text.replace('"LPS"', '"RAS"'))
+    model = read_medial(tmp_path / "r.srep.json")
+    assert model.meta["coordinate_system"] == "RAS"
+    write_medial(tmp_path / "back.srep.json", model)
+    back = (tmp_path / "back.srep.json").read_text()
+    assert back.count('"RAS"') == text.count('"LPS"') > 0 and '"LPS"' not in back
