@@ -742,9 +742,8 @@ def main(argv=None) -> int:
             # the CLI's child processes (tests/safety.py) run numba kernels whatever --kernels says: fill the
             # copy's own kernel cache once, or their first compilations exceed the cases' wall-clock limits
             env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
-            for part in ("flows", "warp"):
-                subprocess.run([sys.executable, "tests/warm.py", part], cwd=root, env={**env, "ROTFLOW_KERNELS": "numba"},
-                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=900)
+            subprocess.run([sys.executable, "tests/warm.py", "all"], cwd=root, env={**env, "ROTFLOW_KERNELS": "numba"},
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=900)
         quota = _quotas(root, specs, ns.package_sample) if ns.package_sample else {}
         for path, tests in specs:
             if not (root / path).exists():
