@@ -143,8 +143,8 @@ def resample(volume, affine, field: FieldGrid, *, order: int = 1, labels: bool =
         raise ValueError(f"out: expected shape {vol.shape} and dtype {np.dtype(dtype)}, got {out.shape} {out.dtype}")
     src = np.ascontiguousarray(vol)
     if labels:
-        # the kernel runs on one of three label types (int32 holds the booleans and every integer of up to
-        # 16 bits, int64 uint32, uint64 itself): one compilation each, not one per input dtype
+        # the kernel runs on one of three label types (int32 for the booleans, int32 and every integer of up
+        # to 16 bits; uint64 for uint64; int64 for the rest): one compilation each, not one per input dtype
         small = src.dtype.itemsize <= 2 or src.dtype == np.int32
         work = np.dtype(np.int32 if small else np.uint64 if src.dtype == np.uint64 else np.int64)
         if src.dtype == work:
