@@ -649,3 +649,39 @@ def test_a_mangled_version_line_is_refused_before_vtk_parses_it(tmp_path, versio
     bad = tmp_path / "v.vtk"  # VTK crashed (SIGSEGV) on "-5.1" and on a huge version number
     bad.write_bytes(data.replace(b"Version 4.2", b"Version " + version, 1))
     refused(bad, r"not a legacy VTK file|rotflow reads legacy VTK files of versions 1\.0 to 5\.1")
+
+
+def test_triangle_leaders_do_not_excuse_a_list_of_the_wrong_length(tmp_path):
+    """Both cells begin with 3, but 7 values cannot hold two triangles: not the triangles' fast path."""
+    path = tmp_path / "cells.vtk"
+    path.write_bytes(VTK42 + b"ASCII\nDATASET POLYDATA\nPOINTS 1 float\n0 0 0\nPOLYGONS 2 7\n3 0 0 0\n3 0 0\n")
+    refused(path, r"polygons: a cell at value 4 claims 3 vertices, past the 7 values declared; corrupt$")
+
+
+@pytest.mark.parametrize("eol", [b"\n", b"\r\n", b"\t"])
+def test_ascii_values_one_a_line_are_counted_and_polygons_fanned(tmp_path, eol):
+    """Values separated by line ends (or tabs) only, no spaces: every one counts towards its block; a quad
+    beside a triangle is split into two triangles around its first vertex."""
+    values = [0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0]
+    path = tmp_path / "lines.vtk"
+    path.write_bytes(VTK42 + b"ASCII\nDATASET POLYDATA\nPOINTS 4 float\n" + eol.join(b"%d" % v for v in values)
+                     + b"\nPOLYGONS 2 9\n" + eol.join(b"4 0 1 2 3 3 0 1 2".split()) + b"\n")
+    shape = read_shape(path)
+    assert shape.points.tolist() == np.reshape(values, (4, 3)).tolist()
+    assert shape.faces.tolist() == [[0, 1, 2], [0, 2, 3], [0, 1, 2]]
+
+
+def test_structured_dimensions_over_the_cap_are_refused_before_vtk_allocates(tmp_path):
+    path = tmp_path / "grid.vtk"
+    path.write_bytes(VTK42 + b"BINARY\nDATASET STRUCTURED_POINTS\nDIMENSIONS 100000 100000 3\n")
+    refused(path, rf"has 30000000000 vertices, more than the limit of {MAX_VERTICES} {RAISE}$")
+
+
+def test_a_binary_stl_is_refused_by_its_header_count(tmp_path):
+    """The count after the 80-byte header, when the file's size agrees with it, is checked before trimesh reads."""
+    path = tmp_path / "b.stl"
+    triangle = struct.pack("<12fH", *np.arange(12.0), 0)
+    path.write_bytes(bytes(80) + struct.pack("<I", 10) + triangle * 10)
+    assert read_shape(path).points.shape == (30, 3)
+    with vertex_cap(20):
+        refused(path, rf"has 30 vertices \(10 triangles of 3 corners\), more than the limit of 20 {RAISE}$")

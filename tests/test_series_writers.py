@@ -48,7 +48,9 @@ def test_write_npz_series(tmp_path):
 def test_write_medial_series(tmp_path):
     a = ellipsoid_model(3, 5)
     flow = medial_flows(a, bend_model(a, 0.3), methods=("rotational",))["rotational"]
-    write_medial_series(tmp_path / "s", flow, [0.0, 1.0], fmt=".m3d", stem="m")
+    steps = []
+    write_medial_series(tmp_path / "s", flow, [0.0, 1.0], fmt=".m3d", stem="m", progress=steps.append)
+    assert steps == [1, 1]  # one step a model written
     assert sorted(p.name for p in (tmp_path / "s").iterdir()) == [
         'm_000.m3d', 'm_000_boundary.vtp', 'm_001.m3d', 'm_001_boundary.vtp', 'times.csv']
 

@@ -135,15 +135,15 @@ def test_series_velocity_uses_the_closed_form_and_falls_back_for_the_medial_boun
 
 
 class _Quadratic:
-    """A path ``x(t) = t^2 (1, 2, 3)`` defined on [0, 1] only, without a closed-form velocity."""
+    """A path ``x(t) = (t + t^2) (1, 2, 3)`` defined on [0, 1] only, without a closed-form velocity."""
 
     def positions(self, t):
         if not 0.0 <= t <= 1.0:
             raise ValueError(f"t = {t} outside [0, 1]")
-        return t * t * np.array([[1.0, 2.0, 3.0]])
+        return (t + t * t) * np.array([[1.0, 2.0, 3.0]])
 
 
-@pytest.mark.parametrize("t", [0.0, 0.5, 1.0])
+@pytest.mark.parametrize("t", [0.0, 1e-7, 0.5, 1.0 - 1e-7, 1.0])
 def test_the_finite_difference_velocity_stays_inside_the_path_and_is_exact_for_a_quadratic(t):
     """At the ends the one-sided second-order differences (never a time outside [0, 1]); inside, the central one."""
-    np.testing.assert_allclose(velocity(_Quadratic(), t), 2 * t * np.array([[1.0, 2.0, 3.0]]), rtol=1e-6, atol=1e-8)
+    np.testing.assert_allclose(velocity(_Quadratic(), t), (1 + 2 * t) * np.array([[1.0, 2.0, 3.0]]), rtol=1e-6)

@@ -157,7 +157,7 @@ DEFAULT_TESTS = {
     "rotflow/io/meshfiles.py": "tests/test_io.py tests/test_limits.py tests/test_provenance.py -k 'not batch'",
     "rotflow/io/nifti.py": "tests/test_io_nifti.py",
     "rotflow/io/provenance.py": "tests/test_provenance.py -k 'not batch'",  # a dask cluster does not start in the runner's forked child
-    "rotflow/io/series.py": "tests/test_series_point_data.py tests/test_velocities.py tests/test_cli_encoding.py",
+    "rotflow/io/series.py": "tests/test_series_point_data.py tests/test_series_writers.py tests/test_velocities.py tests/test_cli_encoding.py",
     "rotflow/io/space.py": "tests/test_space.py -k 'not batch'",  # a dask cluster does not start in the runner's forked child
     "rotflow/io/srep_common.py": "tests/test_srep_lattice_json.py tests/test_srep_consumers.py",
     "rotflow/io/srep_json.py": "tests/test_srep_lattice_json.py tests/test_medial_io.py",
