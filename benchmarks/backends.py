@@ -3,6 +3,11 @@
     python benchmarks/backends.py            # icospheres of 42 to 40,962 vertices, 21 positions each
     python benchmarks/backends.py --smoke    # two sizes, one repeat: only check that it runs
 
+A second table does the same for the collision detector (``find_collisions`` of a rotational flow
+between an icosphere and a stretched, turned copy of itself), forced onto each backend
+(``ROTFLOW_KERNELS=numba|numpy``); its first call is timed apart from the warm ones (the best of
+two). ``BOX_WEIGHT`` and ``PAIR_WEIGHT`` in ``rotflow/_kernels/collide.py`` are set from it.
+
 Each backend runs in a fresh interpreter (``ROTFLOW_KERNELS`` is read at import), in turn. The
 first call is timed from the interpreter's start (imports, numba's import and its cached kernels
 loaded); then ``flow_between`` plus 21 evenly spaced positions on each size, the best of three.
@@ -40,9 +45,33 @@ print(json.dumps(out))
 """
 
 
-def run(backend: str, levels, repeats: int) -> dict:
+DETECT = r"""
+import json, sys, time
+import numpy as np
+from scipy.spatial.transform import Rotation
+from rotflow import flow_between, shapes
+from rotflow.collisions import find_collisions
+out = {}
+for level in json.loads(sys.argv[1]):
+    p, f = shapes.icosphere(level)
+    turn = Rotation.from_rotvec(np.radians(90) * np.array([1.0, 2.0, 2.0]) / 3).as_matrix()
+    flow = flow_between(p * [0.8, 1.0, 1.2], (p * [1.3, 1.0, 0.8]) @ turn.T, faces=f, align="none")
+    s = time.perf_counter()
+    find_collisions(flow, faces=f)
+    first = time.perf_counter() - s
+    best = float("inf")
+    for _ in range(int(sys.argv[2])):
+        s = time.perf_counter()
+        find_collisions(flow, faces=f)
+        best = min(best, time.perf_counter() - s)
+    out[len(p)] = [first, best]
+print(json.dumps(out))
+"""
+
+
+def run(backend: str, levels, repeats: int, child: str = CHILD) -> dict:
     env = dict(os.environ, ROTFLOW_KERNELS=backend)
-    done = subprocess.run([sys.executable, "-c", CHILD, json.dumps(levels), str(repeats)], env=env, capture_output=True,
+    done = subprocess.run([sys.executable, "-c", child, json.dumps(levels), str(repeats)], env=env, capture_output=True,
                           text=True, check=True)
     return json.loads(done.stdout.splitlines()[-1])
 
@@ -59,6 +88,15 @@ def main(argv=None) -> int:
     for n in (k for k in res["numba"] if k != "first"):
         a, b = res["numba"][n], res["numpy"][n]
         print(f"| {int(n):,} | {a:.4f} | {b:.4f} | {b - a:+.4f} |")
+    levels = [1, 2] if args.smoke else [2, 3, 4, 5]
+    det = {b: run(b, levels, 1 if args.smoke else 2, DETECT) for b in ("numba", "numpy")}
+    print("\nfind_collisions, forced onto each backend (first call, then the best warm one):\n")
+    print("| vertices | edges | numba first (s) | numba warm (s) | numpy first (s) | numpy warm (s) | numpy / numba warm |")
+    print("|---:|---:|---:|---:|---:|---:|---:|")
+    for n in det["numba"]:
+        (a0, a), (b0, b) = det["numba"][n], det["numpy"][n]
+        edges = 3 * (int(n) - 2)  # a closed triangle mesh of genus 0
+        print(f"| {int(n):,} | {edges:,} | {a0:.3f} | {a:.3f} | {b0:.3f} | {b:.3f} | {b / a:.1f} |")
     return 0
 
 

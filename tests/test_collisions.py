@@ -19,6 +19,10 @@ from rotflow import RotationalFlow, StraightFlow, flow_between, so2, so3
 from rotflow.collisions import find_collisions, motion_bounds, repair, trajectory_of
 from rotflow._kernels.collide import pair_distances
 
+# the detector on numba at every size here (the default gives small shapes to numpy); .ci/run runs these
+# modules again under ROTFLOW_KERNELS=numpy
+pytestmark = pytest.mark.usefixtures("numba_kernels")
+
 DATA = Path(__file__).parent / "data"
 SETTINGS = dict(deadline=None, max_examples=25, suppress_health_check=[HealthCheck.too_slow])
 

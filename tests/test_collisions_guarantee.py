@@ -13,10 +13,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from rotflow import TOL, RotationalFlow, StraightFlow, so2
 from rotflow._kernels import collide as C
 from rotflow.collisions import find_collisions, static_contacts, trajectory_of
+
+# the detector on numba at every size here (the default gives small shapes to numpy); .ci/run runs these
+# modules again under ROTFLOW_KERNELS=numpy
+pytestmark = pytest.mark.usefixtures("numba_kernels")
 
 IMPLS = {"numba": ("_numba",), "numpy": ("_numpy",)}
 POINTS = np.arange(4, dtype=np.int64)[:, None]
@@ -111,6 +117,39 @@ def test_segment_pairs_parallel_crossed_and_degenerate(impl):
     np.testing.assert_allclose(d, [1.0, 0.5, 1.0, 1.0, np.sqrt(4 + 4), 2.0, 1.0, 1.0], rtol=1e-15)
     c = _kernel("closest_points", impl)(pairs[6:], seg, seg, x)  # across in 3D; a point against a short segment
     np.testing.assert_allclose(c, [[[1.0, 0, 0], [1.0, 1, 0]], [[0.0, 0, 5], [0.0, 1, 5]]], atol=1e-15)
+
+
+def _boxes(draw, n, k):
+    """``n`` boxes of integer corners (so that boxes touch), some long, and their ``k`` vertex ids each."""
+    lo = np.array(draw(st.lists(st.lists(st.integers(0, 9), min_size=3, max_size=3), min_size=n, max_size=n)),
+                  dtype=np.float64).reshape(n, 3)
+    size = np.array(draw(st.lists(st.lists(st.sampled_from([0, 1, 2, 3, 15]), min_size=3, max_size=3), min_size=n,
+                                  max_size=n)), dtype=np.float64).reshape(n, 3)
+    ids = np.array(draw(st.lists(st.lists(st.integers(0, 20), min_size=k, max_size=k), min_size=n, max_size=n)),
+                   dtype=np.int64).reshape(n, k)
+    return lo, lo + size, ids
+
+
+def _pairs_by_definition(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join):
+    return sorted((i, j) for i in range(len(lo_a)) for j in range(len(lo_b))
+                  if np.all(lo_a[i] <= hi_b[j]) and np.all(lo_b[j] <= hi_a[i]) and not set(ea[i]) & set(eb[j])
+                  and (j > i or not self_join))
+
+
+@pytest.mark.parametrize("impl", ["numba", "numpy"])
+@settings(max_examples=60, deadline=None)
+@given(data=st.data())
+def test_box_pairs_are_the_overlapping_pairs_sharing_no_vertex(impl, data):
+    """Every pair of boxes that overlap or touch and share no vertex, once, sorted; infinite and NaN corners too
+    (a NaN corner overlaps nothing, an infinite one reaches every box on its side)."""
+    lo_a, hi_a, ea = _boxes(data.draw, data.draw(st.integers(0, 25)), 2)
+    lo_b, hi_b, eb = _boxes(data.draw, data.draw(st.integers(0, 25)), 3)
+    if data.draw(st.booleans()) and len(lo_a):
+        corner = data.draw(st.sampled_from([np.nan, np.inf, -np.inf]))
+        (lo_a if corner < 0 or np.isnan(corner) else hi_a)[data.draw(st.integers(0, len(lo_a) - 1)), data.draw(st.integers(0, 2))] = corner
+    pairs = _kernel("box_pairs", impl)
+    assert pairs(lo_a, hi_a, ea, lo_b, hi_b, eb).tolist() == [list(p) for p in _pairs_by_definition(lo_a, hi_a, ea, lo_b, hi_b, eb, False)]
+    assert pairs(lo_a, hi_a, ea).tolist() == [list(p) for p in _pairs_by_definition(lo_a, hi_a, ea, lo_a, hi_a, ea, True)]
 
 
 @pytest.mark.parametrize("impl", ["numba", "numpy"])

@@ -19,6 +19,10 @@ from rotflow.collisions.bounds import breakpoints
 from rotflow.collisions.detect import _Positions
 from rotflow.collisions.trajectory import Trajectory
 
+# the detector on numba at every size here (the default gives small shapes to numpy); .ci/run runs these
+# modules again under ROTFLOW_KERNELS=numpy
+pytestmark = pytest.mark.usefixtures("numba_kernels")
+
 
 def _helices(alpha, h, r=1.0):
     """Point A at (r, 0, 0) turns by +alpha about z rising h, B at (-r, 0, 0) by -alpha rising -h (they pass 2 h t* apart

@@ -56,3 +56,15 @@ def test_version_is_the_installed_distribution():
 
     done = subprocess.run([sys.executable, "-m", "rotflow", "--version"], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0 and done.stdout.strip() == f"rotflow {version('rotflow')}"
+
+
+def test_a_small_pair_is_checked_without_numba_or_scipy_sparse(tmp_path):
+    """``rotflow check`` of the caudate pair (1,002 vertices) in a fresh interpreter: the detector's
+    kernels run on numpy below their size (as the flows' do), and no half turn asks for scipy.sparse."""
+    from conftest import DATA
+
+    code = ("import contextlib, io\nfrom rotflow.cli.main import main\nwith contextlib.redirect_stdout(io.StringIO()):\n"
+            f"    assert main(['check', {str(DATA / 'caudate' / 'caudate_a.vtk')!r}, {str(DATA / 'caudate' / 'caudate_b.vtk')!r}, '--json']) == 0")
+    imported = _imported(code)
+    assert not imported["numba"] and not imported["scipy.sparse"] and not imported["llvmlite"]
+    assert _imported(code, ROTFLOW_KERNELS="numba")["numba"]

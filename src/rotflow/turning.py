@@ -13,9 +13,11 @@ __all__: list[str] = []
 
 def _groups(ambiguous: np.ndarray, edges) -> tuple[np.ndarray, int, np.ndarray]:
     """The ambiguous vertices, the number of connected groups among them (only they enter the graph) and each one's group."""
+    idx = np.flatnonzero(ambiguous)
+    if len(idx) == 0:  # the common case: no half turn, and no scipy.sparse to import
+        return idx, 0, idx
     from scipy.sparse.csgraph import connected_components
 
-    idx = np.flatnonzero(ambiguous)
     e = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
     e = e[ambiguous[e[:, 0]] & ambiguous[e[:, 1]]]
     local = np.full(len(ambiguous), -1, dtype=np.int64)

@@ -3,9 +3,9 @@
 ``ROTFLOW_KERNELS=numba|numpy|auto`` (read at import; default ``auto`` when numba is installed, else
 numpy) sets :data:`HAVE_NUMBA` (numba kernels available), and :func:`pick` binds each computation's
 public name once, when its module is imported: to its numba or its numpy implementation (one
-signature), or, under ``auto``, for the flows' kernels that name a size, to a chooser that runs numba
-from :data:`NUMBA_FROM` vertices and numpy below (loading numba and its cached kernels costs more
-than it saves on small shapes). numba itself is imported by the first compiled call, not by ``import
+signature), or, under ``auto``, for the kernels that name a size (the flows', the statistics' and the
+collision detector's), to a chooser that runs numba from :data:`NUMBA_FROM` vertices' worth of work
+and numpy below (loading numba and its cached kernels costs more than it saves on small shapes). numba itself is imported by the first compiled call, not by ``import
 rotflow`` (it would triple the import time): the decorators return stand-ins that, on that call,
 compile every kernel declared so far and rebind the stand-ins (and ``prange``) in their modules, so
 that numba sees the helpers a kernel calls as dispatchers. ``error_model="numpy"`` everywhere: a
@@ -43,9 +43,9 @@ HAVE_NUMBA = _CHOICE != "numpy" and importlib.util.find_spec("numba") is not Non
 
 def pick(numba_impl, numpy_impl, size=None):
     """The implementation of one computation (both take the same arguments): numpy's without numba;
-    numba's when ``size`` is None (the collision and image kernels, whose numpy paths are references)
-    or under ``ROTFLOW_KERNELS=numba``; else a chooser by ``size(*args)`` against :data:`NUMBA_FROM`,
-    read at each call."""
+    numba's when ``size`` is None (the image kernels, whose numpy paths are references) or under
+    ``ROTFLOW_KERNELS=numba``; else a chooser by ``size(*args)`` (work in a flow's vertices) against
+    :data:`NUMBA_FROM`, read at each call."""
     if not HAVE_NUMBA:
         return numpy_impl
     if size is None or _CHOICE == "numba":

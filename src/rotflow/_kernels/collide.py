@@ -485,13 +485,23 @@ def _grid_pass(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join, excluded, xa, xb, dev,
     cols = np.concatenate([np.arange(k) for k in counts]) if len(rows) else np.empty(0, dtype=np.int64)
     return np.c_[rows, out_j[rows, cols]].astype(np.int64), out_t[rows, cols]
 
+def _finite(*boxes) -> bool:
+    """Whether every box is finite: the hash grid's cells of an infinite or NaN box are not integers (its loops
+    would run for ever), so such input takes the numpy path, whose box test is the same comparisons."""
+    return all(bool(np.isfinite(b).all()) for b in boxes)
+
+
 def _chord_pass_numba(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join, excluded, xa, xb, dev, tol):
+    if not _finite(lo_a, hi_a, lo_b, hi_b):
+        return _chord_pass_numpy(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join, excluded, xa, xb, dev, tol)
     return _grid_pass(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join, excluded, xa, xb, dev, tol, True)
 
 
 def _box_pairs_numba(lo_a, hi_a, ea, lo_b=None, hi_b=None, eb=None):
     # a box entered twice in one bucket (two of its cells hashing alike) meets its partner twice
     none = np.zeros((0, 3))
+    if not _finite(lo_a, hi_a, *(() if lo_b is None else (lo_b, hi_b))):
+        return _box_pairs_numpy(lo_a, hi_a, ea, lo_b, hi_b, eb)
     if lo_b is None:
         pairs = _grid_pass(lo_a, hi_a, ea, lo_a, hi_a, ea, True, None, none, none, np.zeros(0), 0.0, False)[0]
     else:
@@ -639,20 +649,80 @@ def _primitive_boxes_numpy(lo_v, hi_v, elems):
     return lo_v[elems].min(axis=1), hi_v[elems].max(axis=1)
 
 
+def _runs(starts, stops):
+    """The concatenated ``arange(starts[k], stops[k])`` and each one's ``k``."""
+    counts = np.maximum(stops - starts, 0)
+    owner = np.repeat(np.arange(len(starts)), counts)
+    return owner, np.arange(len(owner)) - np.repeat(np.cumsum(counts) - counts - starts, counts)
+
+
+_GRID_BIG = 64  # a box over more cells than this is compared with every box of the other side
+
+
+def _grid_cells(lo, hi, finite, origin, h):
+    """Each box's first and last cell, and the rows of the small boxes and of the others (big or not finite)."""
+    with np.errstate(invalid="ignore", over="ignore"):
+        c0 = np.floor((np.where(finite[:, None], lo, 0.0) - origin) / h).astype(np.int64)
+        c1 = np.floor((np.where(finite[:, None], hi, 0.0) - origin) / h).astype(np.int64)
+    small = finite & ((c1 - c0 + 1).prod(axis=1) <= _GRID_BIG)
+    return c0, c1, np.flatnonzero(small), np.flatnonzero(~small)
+
+
+def _grid_entries(c0, c1, rows, dims):
+    """One entry per (box, cell it covers) of the boxes ``rows``: the box and the cell's key in a grid of ``dims``."""
+    span = c1[rows] - c0[rows] + 1
+    owner, local = _runs(np.zeros(len(rows), dtype=np.int64), span[:, 0] * span[:, 1] * span[:, 2])
+    sy, sz = span[owner, 1], span[owner, 2]
+    x, y, z = (c0[rows, k][owner] for k in range(3))
+    return rows[owner], ((x + local // (sy * sz)) * dims[1] + y + (local // sz) % sy) * dims[2] + z + local % sz
+
+
 def _overlaps_numpy(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join):
-    """Pairs ``(i, j)`` (sorted) of boxes that overlap or touch, sharing no vertex (``i < j`` in a self join)."""
-    out = [np.empty((0, 2), dtype=np.int64)]
-    block = max(1, 2_000_000 // max(1, len(lo_b)))
-    for s in range(0, len(lo_a), block):
-        la, ha = lo_a[s:s + block, None], hi_a[s:s + block, None]
-        ok = np.all((la <= hi_b[None]) & (lo_b[None] <= ha), axis=-1)
-        i, j = np.nonzero(ok)
-        i = i + s
-        keep = ~np.any(ea[i][:, :, None] == eb[j][:, None, :], axis=(1, 2))
-        if self_join:
-            keep &= j > i
-        out.append(np.c_[i[keep], j[keep]].astype(np.int64))
-    return np.concatenate(out)
+    """Pairs ``(i, j)`` (sorted) of boxes that overlap or touch, sharing no vertex (``i < j`` in a self join):
+    the numba kernels' uniform grid in whole arrays, cells of the median box's longest side (at least 1/1024 of
+    the boxes' extent), the pairs of each cell tested exactly and the repeats of boxes that share several cells
+    dropped; boxes over more than :data:`_GRID_BIG` cells, or not finite, are compared with every box of the other side."""
+    if not len(lo_a) or not len(lo_b):
+        return np.empty((0, 2), dtype=np.int64)
+    fa = np.isfinite(lo_a).all(axis=1) & np.isfinite(hi_a).all(axis=1)
+    fb = np.isfinite(lo_b).all(axis=1) & np.isfinite(hi_b).all(axis=1)
+    lo, hi = np.concatenate([lo_a[fa], lo_b[fb]]), np.concatenate([hi_a[fa], hi_b[fb]])
+    origin, h = np.zeros(3), 1.0
+    if len(lo):
+        origin = lo.min(axis=0)
+        h = max(float(np.median((hi - lo).max(axis=1))), float((hi.max(axis=0) - origin).max()) / 1024.0, np.finfo(float).tiny)
+    a0, a1, small_a, big_a = _grid_cells(lo_a, hi_a, fa, origin, h)
+    b0, b1, small_b, big_b = _grid_cells(lo_b, hi_b, fb, origin, h)
+    dims = np.maximum(a1[small_a].max(axis=0, initial=0), b1[small_b].max(axis=0, initial=0)) + 1
+    jb, kb = _grid_entries(b0, b1, small_b, dims)
+    order = np.argsort(kb, kind="stable")
+    kb = kb[order]
+    if self_join:  # the same entries: each pair of a cell once, from the earlier of its two entries
+        e, r = _runs(np.arange(1, len(kb) + 1), np.searchsorted(kb, kb, "right"))
+        i, j = jb[order[e]], jb[order[r]]
+        i, j = np.minimum(i, j), np.maximum(i, j)
+    else:
+        ia, ka = _grid_entries(a0, a1, small_a, dims)
+        e, r = _runs(np.searchsorted(kb, ka, "left"), np.searchsorted(kb, ka, "right"))
+        i, j = ia[e], jb[order[r]]
+    for axis in range(3):  # the exact test, an axis at a time (contiguous columns): most candidates go
+        keep = (lo_a[:, axis][i] <= hi_b[:, axis][j]) & (lo_b[:, axis][j] <= hi_a[:, axis][i])
+        i, j = i[keep], j[keep]
+    parts = [i * len(lo_b) + j]
+    for rows_a, rows_b in ((big_a, np.arange(len(lo_b))), (small_a, big_b)):  # big A with all of B, small A with big B
+        block = max(1, 2_000_000 // max(1, len(rows_b)))
+        for s in range(0, len(rows_a) if len(rows_b) else 0, block):
+            ra = rows_a[s:s + block]
+            x, y = np.nonzero(np.all((lo_a[ra, None] <= hi_b[None, rows_b]) & (lo_b[None, rows_b] <= hi_a[ra, None]), axis=-1))
+            parts.append(ra[x] * len(lo_b) + rows_b[y])
+    code = np.sort(np.concatenate(parts))
+    code = code[np.r_[True, code[1:] != code[:-1]][:len(code)]]  # a pair of boxes sharing several cells came once from each
+    i, j = code // len(lo_b), code % len(lo_b)
+    keep = (j > i) if self_join else np.ones(len(i), dtype=bool)
+    for u in ea.T:  # sharing no vertex
+        for v in eb.T:
+            keep &= u[i] != v[j]
+    return np.c_[i[keep], j[keep]].astype(np.int64)
 
 
 def _box_pairs_numpy(lo_a, hi_a, ea, lo_b=None, hi_b=None, eb=None) -> np.ndarray:
@@ -670,25 +740,45 @@ def _chord_pass_numpy(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join, excluded, xa, x
     return pairs[hit], toi[hit]
 
 
+# Sizes for backend.pick, in a flow's vertices (numba from backend.NUMBA_FROM = 20,000), where numpy's extra time
+# a call reaches what numba's import and cached collision kernels cost once, about 0.6 s (benchmarks/backends.py):
+# the grid passes from 6,000 boxes a call (numpy about 3x slower), so a box weighs 20,000 / 6,000 vertices; the
+# per-pair kernels from 100,000 pairs (numpy 10-20x slower, but about 1.5 us a pair), so a pair weighs 0.2.
+BOX_WEIGHT = 10 / 3
+PAIR_WEIGHT = 0.2
+
+
+def _pairs_size(pairs, *rest):
+    return PAIR_WEIGHT * len(pairs)
+
+
+def _boxes_size(lo_a, hi_a, ea, lo_b=None, *rest):
+    return BOX_WEIGHT * (len(lo_a) + (0 if lo_b is None or lo_b is lo_a else len(lo_b)))
+
+
+def _pass_size(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join, *rest):
+    return BOX_WEIGHT * (len(lo_a) + (0 if self_join else len(lo_b)))
+
+
 #: ``pair_distances(pairs, ea, eb, x)``: the distance ``(m,)`` between primitives ``ea[pairs[:, 0]]`` and
 #: ``eb[pairs[:, 1]]`` at positions ``x`` (NaN possible for a degenerate element: callers count it as touching).
-pair_distances = pick(_pair_distances_numba, _pair_distances_numpy)
+pair_distances = pick(_pair_distances_numba, _pair_distances_numpy, size=_pairs_size)
 #: ``closest_points(pairs, ea, eb, x)``: the closest points ``(m, 2, 3)`` of each pair, A's then B's.
-closest_points = pick(_closest_points_numba, _closest_points_numpy)
+closest_points = pick(_closest_points_numba, _closest_points_numpy, size=_pairs_size)
 #: ``chord_ccd(pairs, ea, eb, xa, xb, dev, tol, max_iter)``: per pair, a lower bound in [0, 1] on the local
 #: time at which it may come within ``tol`` (its vertices on their chords, each straying ``dev``; the pair
 #: inflated by A's largest ``dev`` plus B's), or :data:`NONE` if cleared; after ``max_iter`` steps a pair
 #: is returned at the time reached (flagged, never cleared).
-chord_ccd = pick(_chord_ccd_numba, _chord_ccd_numpy)
+chord_ccd = pick(_chord_ccd_numba, _chord_ccd_numpy, size=_pairs_size)
 #: ``segment_triangle_hits(pairs, edges, faces, x, tol)``: whether segment ``edges[p0]`` meets triangle
 #: ``faces[p1]`` within ``tol`` (crossing its plane inside it, an end on it, or the segment on one of its edges).
-segment_triangle_hits = pick(_segment_triangle_hits_numba, _segment_triangle_hits_numpy)
+segment_triangle_hits = pick(_segment_triangle_hits_numba, _segment_triangle_hits_numpy, size=_pairs_size)
 #: ``primitive_boxes(lo_v, hi_v, elems)``: the boxes ``(lo, hi)`` of primitives from their vertices' boxes.
-primitive_boxes = pick(_primitive_boxes_numba, _primitive_boxes_numpy)
+primitive_boxes = pick(_primitive_boxes_numba, _primitive_boxes_numpy, size=lambda lo_v, hi_v, elems: BOX_WEIGHT * len(elems))
 #: ``box_pairs(lo_a, hi_a, ea, lo_b=None, hi_b=None, eb=None)``: index pairs ``(p, 2)`` of overlapping (or
 #: touching) boxes of A and B whose primitives share no vertex; A with itself (``i < j``) when B is omitted.
-box_pairs = pick(_box_pairs_numba, _box_pairs_numpy)
+box_pairs = pick(_box_pairs_numba, _box_pairs_numpy, size=_boxes_size)
 #: ``chord_pass(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join, excluded, xa, xb, dev, tol)``: the pairs ``(p, 2)``
 #: of overlapping swept boxes, sharing no vertex and not ``excluded`` (sorted codes ``i * mb + j``), that the
 #: chord's advancement cannot clear, grouped by ``i``, and their local times (no contact earlier).
-chord_pass = pick(_chord_pass_numba, _chord_pass_numpy)
+chord_pass = pick(_chord_pass_numba, _chord_pass_numpy, size=_pass_size)

@@ -10,7 +10,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import sparse
 
 from .. import so3
 from .detect import CollisionReport, find_collisions
@@ -108,6 +107,8 @@ def _log_blend(rel: np.ndarray, rg: np.ndarray, keep: np.ndarray) -> np.ndarray:
 
 def _rings(edges: np.ndarray, n: int, seeds: np.ndarray, k: int) -> np.ndarray:
     """Ring distance (0 at the seeds, up to k; k + 1 beyond) of every vertex over ``edges``."""
+    from scipy import sparse  # here, not at import: a check imports this module too
+
     adj = sparse.coo_matrix((np.ones(2 * len(edges)), (np.r_[edges[:, 0], edges[:, 1]], np.r_[edges[:, 1], edges[:, 0]])),
                             shape=(n, n)).tocsr()
     dist = np.full(n, k + 1, dtype=np.int64)
