@@ -24,3 +24,10 @@ def test_backends_script_runs():
     proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "backends.py"), "--smoke"], capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
     assert "| vertices | numba (s) | numpy (s) |" in proc.stdout and "| 162 |" in proc.stdout
+
+
+def test_first_run_script_runs():
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "first_run.py"), "--smoke"], capture_output=True, text=True,
+                          timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    assert "| command | auto cold | auto warm |" in proc.stdout and "| `view -o v.html` | - |" in proc.stdout

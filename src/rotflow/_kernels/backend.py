@@ -18,6 +18,7 @@ import functools
 import importlib.util
 import os
 import threading
+import time
 import types
 
 import numpy as np
@@ -73,6 +74,7 @@ _OPTIONS = {
 }
 _lock = threading.RLock()
 _pending: list = []
+_watching: list = []
 
 
 def _prange(*args):
@@ -96,6 +98,61 @@ class _Lazy:
         return getattr(self._dispatcher or _resolve(self), name)
 
 
+#: Called with one line of text once a process's compiling has taken :data:`NOTICE_AFTER` seconds (the
+#: command line prints it on stderr; the library itself stays silent); see :func:`compiled_seconds`.
+compile_notice = None
+NOTICE_AFTER = 1.0
+_compiles = {"depth": 0, "started": 0.0, "seconds": 0.0, "said": False, "timer": None}
+
+
+def compiled_seconds() -> float:
+    """Seconds this process has spent compiling kernels (0 when every kernel came from numba's cache)."""
+    with _lock:
+        c = _compiles
+        return c["seconds"] + (time.monotonic() - c["started"] if c["depth"] else 0.0)
+
+
+def _announce() -> None:
+    with _lock:
+        c = _compiles
+        if c["said"] or compile_notice is None:
+            return
+        c["said"] = True
+    compile_notice("compiling kernels, first run only (numba caches them for later runs) ...")
+
+
+def _watch_compiles(event) -> None:
+    """Time numba's compilations (not its cache loads, which raise no compile event), and announce them once
+    they pass :data:`NOTICE_AFTER` seconds: during a long one, or once short ones have added up to it."""
+    class Watch(event.Listener):
+        def on_start(self, ev):
+            with _lock:
+                c = _compiles
+                if c["depth"] == 0:
+                    c["started"] = time.monotonic()
+                    if not c["said"] and c["timer"] is None:
+                        c["timer"] = threading.Timer(max(0.0, NOTICE_AFTER - c["seconds"]), _announce)
+                        c["timer"].daemon = True
+                        c["timer"].start()
+                c["depth"] += 1
+
+        def on_end(self, ev):
+            late = False
+            with _lock:
+                c = _compiles
+                c["depth"] -= 1
+                if c["depth"] == 0:
+                    c["seconds"] += time.monotonic() - c["started"]
+                    if c["timer"] is not None:
+                        c["timer"].cancel()
+                        c["timer"] = None
+                    late = not c["said"] and c["seconds"] >= NOTICE_AFTER
+            if late:
+                _announce()
+
+    event.register("numba:compile", Watch())
+
+
 def _resolve(kernel: _Lazy):
     """Import numba, make the dispatchers of every pending stand-in, and rebind them in their modules."""
     with _lock:
@@ -105,6 +162,11 @@ def _resolve(kernel: _Lazy):
             except ImportError as exc:  # pragma: no cover - depends on the environment
                 raise ImportError(f"numba is installed but cannot be imported ({exc}); set ROTFLOW_KERNELS=numpy "
                                   "to run rotflow without it") from exc
+            if not _watching:
+                from numba.core import event
+
+                _watch_compiles(event)
+                _watching.append(True)
             pending = list(_pending)
             for k in pending:
                 if k._dispatcher is None:

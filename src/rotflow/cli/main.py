@@ -18,7 +18,7 @@ from . import pair as pipeline
 from .pair import print_json
 from .._process import Terminated, quiet_process, terminate_on_signals
 from ..limits import MAX_THREADS, MAX_VERTICES, VERTICES_ENV
-from .progress import displayed
+from .progress import compile_notices, displayed
 from ..notes import plural
 from ..errors import InputError
 
@@ -424,7 +424,7 @@ def main(argv=None) -> int:
     previous = terminate_on_signals()
     try:
         with _quiet_warnings() as notes, kernel_threads(getattr(args, "threads", None)), displayed(args), \
-                recorded(sys.argv[1:] if argv is None else argv):
+                compile_notices(args), recorded(sys.argv[1:] if argv is None else argv):
             code = _command(args.command)(args)
         for text in notes:
             _error(text, prefix="rotflow: note: ")

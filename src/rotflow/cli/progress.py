@@ -116,3 +116,28 @@ def displayed(args):
         failed = False
     finally:
         display.close(failed=failed)
+
+
+@contextmanager
+def compile_notices(args):
+    """Say on stderr when a first run compiles kernels for more than a second, and how long it took (not with ``--quiet``)."""
+    from .._kernels import backend
+
+    if getattr(args, "quiet", False) or sys.stderr is None:
+        yield
+        return
+    display = getattr(args, "display", None)
+
+    def notice(text: str) -> None:
+        if display is not None:
+            display._erase()
+        print(f"rotflow: {text}", file=sys.stderr, flush=True)
+
+    backend.compile_notice = notice
+    try:
+        yield
+    finally:
+        backend.compile_notice = None
+        seconds = backend.compiled_seconds()
+        if seconds >= backend.NOTICE_AFTER:
+            notice(f"kernels compiled in {seconds:.1f} s; later runs load them from numba's cache")
