@@ -31,3 +31,10 @@ def test_first_run_script_runs():
                           timeout=600)
     assert proc.returncode == 0, proc.stderr
     assert "| command | auto cold | auto warm |" in proc.stdout and "| `view -o v.html` | - |" in proc.stdout
+
+
+def test_collisions_scale_script_runs():
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "collisions_scale.py"), "--smoke"], capture_output=True,
+                          text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    assert "| 1,002 | 2,000 |" in proc.stdout and "collision-free |" in proc.stdout
