@@ -68,10 +68,9 @@ class AlignedFlow:
             sim = fit_similarity(p1, p0, scale=align == "similarity", rotation=align in ("rigid", "similarity"))
         self.alignment = sim
         self._p0, self._p1, self._e0, self._e1 = np.array(p0), np.array(p1), e0, e1
-        n = len(p1)
-        # R E1 as one (d, d) x (d, n d) product: several times faster than a stacked matmul
-        e1a = (sim.rotation @ np.swapaxes(self._e1, 0, 1).reshape(d, n * d)).reshape(d, n, d).swapaxes(0, 1)
-        self.inner = flow(self._p0, self._e0, sim.apply(p1), np.ascontiguousarray(e1a), **kwargs)
+        # R E1 as numpy's stacked product (contiguous; numpy 2 broadcasts one (d, d) fast: 24 ms at 655k frames
+        # against 45 ms for one (d, d) x (d, n d) product, which needed a transposed copy of E1 and another after it)
+        self.inner = flow(self._p0, self._e0, sim.apply(p1), np.matmul(sim.rotation, self._e1), **kwargs)
         self._dim = d
         # the global motion turns and scales about S[0]'s centroid c0 while c0 travels to its inverse-aligned image
         self._c0 = p0.mean(axis=0)
