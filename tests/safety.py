@@ -98,7 +98,8 @@ def _quote(a: str) -> str:
 # A stub process rather than preexec_fn: preexec_fn is unsafe when the test runs several spawns
 # from threads (the forked child may deadlock on a lock another thread held), the stub is not.
 _STUB = r"""
-import os, resource, sys
+import os, resource, signal, sys
+signal.signal(signal.SIGINT, signal.SIG_DFL)  # Python's Ctrl-C, as in a terminal, also under a parent that ignores it
 os.chdir(sys.argv.pop(1))
 mem, fsize = int(sys.argv[1]), int(sys.argv[2])
 if mem > 0:

@@ -16,7 +16,7 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from rotflow import RotationalFlow, StraightFlow, flow_between, so2, so3
-from rotflow.collisions import find_collisions, motion_bounds, repair, trajectory_of
+from rotflow.collisions import find_collisions, motion_bounds, repair, static_contacts, trajectory_of
 from rotflow._kernels.collide import pair_distances
 
 # the detector on numba at every size here (the default gives small shapes to numpy); .ci/run runs these
@@ -390,3 +390,31 @@ def test_the_detector_finds_every_collision_ipctk_sampling_finds_in_20_meshes(se
 @given(**_MESH_CASES)
 def test_fuzz_meshes_the_detector_finds_every_collision_ipctk_sampling_finds(seed, turn, noise, method, align):
     _mesh_against_ipctk(seed, turn, noise, method, align)
+
+
+def test_static_contacts_of_end_shapes_are_found_once_and_keyed_by_all_they_read(monkeypatch):
+    """Both methods' flows between two shapes share S[0] and S[1]: their static contacts are computed once (a
+    repair's attempts and a check of both methods reuse them); other positions, another tolerance or other
+    elements are another key."""
+    from rotflow.collisions import detect
+
+    calls = []
+    real = detect._static_contacts
+    monkeypatch.setattr(detect, "_static_contacts", lambda *a: calls.append(1) or real(*a))
+    monkeypatch.setattr(detect, "_STATIC", type(detect._STATIC)())
+    bow = np.array([[0.0, 0.0], [1.0, 1.0], [1.0, 0.0], [0.0, 1.0]])  # a closed curve that crosses itself
+    traj = trajectory_of(StraightFlow(bow, np.eye(2), bow, np.eye(2)))
+    x = traj.evaluate(0.0)
+    first = static_contacts(traj, x, 1e-9)
+    assert first == [((0, 1), (2, 3))] and static_contacts(traj, x.copy(), 1e-9) == first and len(calls) == 1
+    first.append("changed by the caller")
+    assert static_contacts(traj, x, 1e-9) == [((0, 1), (2, 3))] and len(calls) == 1  # a copy each time
+    assert len(static_contacts(traj, x, 1.0)) > 1 and len(calls) == 2  # wider: the sides 1 apart touch too
+    apart = x[[0, 2, 1, 3]]  # the same points in square order: no crossing
+    assert static_contacts(traj, apart, 1e-9) == [] and len(calls) == 3
+    open_curve = trajectory_of(StraightFlow(bow, np.eye(2), bow, np.eye(2)), closed=False)
+    assert static_contacts(open_curve, x, 1e-9) == [((0, 1), (2, 3))] and len(calls) == 4  # other segments
+    find_collisions(StraightFlow(bow, np.eye(2), bow + 1.0, np.eye(2)))
+    n = len(calls)
+    find_collisions(RotationalFlow(bow, np.eye(2), bow + 1.0, np.eye(2)))  # the same ends: nothing new
+    assert len(calls) == n

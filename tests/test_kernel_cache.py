@@ -84,3 +84,17 @@ def test_a_read_only_package_folder_keeps_its_cache_in_the_users_cache_folder(tm
     assert first["compiled"] > 0 and second["compiled"] == 0  # compiled once, then loaded
     assert _cache_files(xdg / "numba") and not _cache_files(pkg)
     assert np.all([p.is_file() for p in pkg.rglob("__pycache__")])  # nothing was written in the package
+
+
+def test_a_command_reports_its_own_compiling_not_the_process_s(tmp_path, capsys, monkeypatch):
+    """main() inside a longer process (a notebook, this suite) that compiled for 5 s before: nothing to say."""
+    from rotflow._kernels import backend
+    from rotflow.cli.main import main
+
+    e = shapes.ellipse(12)
+    write_shape(tmp_path / "a.csv", Shape(e))
+    write_shape(tmp_path / "b.csv", Shape(2.0 * e))
+    monkeypatch.setitem(backend._compiles, "seconds", backend._compiles["seconds"] + 5.0)
+    assert main(["compare", str(tmp_path / "a.csv"), str(tmp_path / "b.csv"), "--json"]) == 0
+    assert "compiled" not in capsys.readouterr().err
+    assert backend.compile_notice is None  # restored after the command

@@ -136,7 +136,8 @@ def test_rotflow_mean_answers_with_a_note_naming_the_member_file(tmp_path, capsy
     code = main(["mean", *files, "-o", str(tmp_path / "mean.csv"), "--align", "none"])
     out, err = capsys.readouterr()
     assert code == 0, err
-    assert err.startswith("rotflow: note: member 2 (turned2.csv) is 99.3 degrees from the mean at point ")
+    notes = [line for line in err.splitlines() if line.startswith("rotflow: note: ")]  # (a first run also says it compiled)
+    assert notes[0].startswith("rotflow: note: member 2 (turned2.csv) is 99.3 degrees from the mean at point ")
     # the mean of curves turned by 0, 1.2 and -2 rad about the origin: the curve turned by their mean angle
     want = e @ so2.matrix_from_angle((1.2 - 2.0) / 3).T
     np.testing.assert_allclose(read_shape(tmp_path / "mean.csv").points, want, atol=1e-9)

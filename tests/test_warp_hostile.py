@@ -176,6 +176,7 @@ def test_fields_of_a_sheared_image_are_refused_naming_the_image_before_any_work(
 
 _CTRL_C_WHILE_VTK_LOADS = r"""
 import os, signal, sys
+signal.signal(signal.SIGINT, signal.default_int_handler)  # as in a terminal, also under a parent that ignores it
 
 class CtrlC:  # a Ctrl-C that arrives while the named module loads
     def find_spec(self, name, path=None, target=None):

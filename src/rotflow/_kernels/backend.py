@@ -102,7 +102,7 @@ class _Lazy:
 #: command line prints it on stderr; the library itself stays silent); see :func:`compiled_seconds`.
 compile_notice = None
 NOTICE_AFTER = 1.0
-_compiles = {"depth": 0, "started": 0.0, "seconds": 0.0, "said": False, "timer": None}
+_compiles = {"depth": 0, "started": 0.0, "seconds": 0.0, "base": 0.0, "said": False, "timer": None}
 
 
 def compiled_seconds() -> float:
@@ -110,6 +110,14 @@ def compiled_seconds() -> float:
     with _lock:
         c = _compiles
         return c["seconds"] + (time.monotonic() - c["started"] if c["depth"] else 0.0)
+
+
+def notice_from_here() -> float:
+    """Count compiling for :data:`compile_notice` from now (one command of a longer process); the seconds so far."""
+    with _lock:
+        c = _compiles
+        c["base"], c["said"] = compiled_seconds(), False
+        return c["base"]
 
 
 def _announce() -> None:
@@ -131,7 +139,7 @@ def _watch_compiles(event) -> None:
                 if c["depth"] == 0:
                     c["started"] = time.monotonic()
                     if not c["said"] and c["timer"] is None:
-                        c["timer"] = threading.Timer(max(0.0, NOTICE_AFTER - c["seconds"]), _announce)
+                        c["timer"] = threading.Timer(max(0.0, NOTICE_AFTER - (c["seconds"] - c["base"])), _announce)
                         c["timer"].daemon = True
                         c["timer"].start()
                 c["depth"] += 1
@@ -146,7 +154,7 @@ def _watch_compiles(event) -> None:
                     if c["timer"] is not None:
                         c["timer"].cancel()
                         c["timer"] = None
-                    late = not c["said"] and c["seconds"] >= NOTICE_AFTER
+                    late = not c["said"] and c["seconds"] - c["base"] >= NOTICE_AFTER
             if late:
                 _announce()
 

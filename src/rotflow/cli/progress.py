@@ -133,11 +133,12 @@ def compile_notices(args):
             display._erase()
         print(f"rotflow: {text}", file=sys.stderr, flush=True)
 
+    before = backend.notice_from_here()  # this command's compiling only (main may run in a longer process)
     backend.compile_notice = notice
     try:
         yield
     finally:
         backend.compile_notice = None
-        seconds = backend.compiled_seconds()
+        seconds = backend.compiled_seconds() - before
         if seconds >= backend.NOTICE_AFTER:
             notice(f"kernels compiled in {seconds:.1f} s; later runs load them from numba's cache")

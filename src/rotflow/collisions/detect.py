@@ -8,7 +8,9 @@ they may come within ``tol``, flagged pairs are refined on shorter chords. Pairs
 
 from __future__ import annotations
 
+import hashlib
 import math
+import threading
 from collections import OrderedDict
 from dataclasses import dataclass, field
 
@@ -245,6 +247,41 @@ def static_contacts(traj: Trajectory, x: np.ndarray, tol: float) -> list:
     >>> static_contacts(traj, traj.evaluate(0.0), 1e-9)
     [((0, 1), (2, 3))]
     """
+    key = _static_key(traj, x, tol)
+    with _STATIC_LOCK:
+        if key in _STATIC:
+            _STATIC.move_to_end(key)
+            return list(_STATIC[key])
+    found = _static_contacts(traj, np.asarray(x, dtype=np.float64), float(tol))
+    with _STATIC_LOCK:
+        _STATIC[key] = found
+        while len(_STATIC) > 4:
+            _STATIC.popitem(last=False)
+    return list(found)
+
+
+# The last few end shapes' static contacts: every method's flow between two shapes has the same S[0] and S[1]
+# (the flows give the inputs there exactly), so a check or a view of both methods, and each attempt of a
+# repair, finds them once. The key is a digest of everything static_contacts reads.
+_STATIC: OrderedDict = OrderedDict()
+_STATIC_LOCK = threading.Lock()
+
+
+def _static_key(traj: Trajectory, x, tol: float) -> bytes:
+    h = hashlib.blake2b(digest_size=20)
+    h.update(np.array([traj.n_points, traj.dim], dtype=np.int64).tobytes())
+    h.update(np.float64(tol).tobytes())
+    for part in (x, traj.faces, traj.segments):
+        if part is None:
+            h.update(b"none")
+        else:
+            a = np.ascontiguousarray(part)
+            h.update(str((a.dtype.str, a.shape)).encode())
+            h.update(a.tobytes())
+    return h.digest()
+
+
+def _static_contacts(traj: Trajectory, x: np.ndarray, tol: float) -> list:
     lo, hi = x - tol, x + tol
     found = set()
     for g in _groups(traj):
