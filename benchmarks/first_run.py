@@ -95,15 +95,19 @@ def main(argv=None) -> int:
     text = "\n".join(lines) + "\n"
     print(text)
     if args.out != "-" and not args.smoke:
-        path = Path(args.out)
-        old = path.read_text() if path.exists() else ""
-        if BEGIN in old and END in old:
-            head, rest = old.split(BEGIN, 1)
-            old = head + BEGIN + text + rest.split(END, 1)[1]
-        else:
-            old += "\n" + BEGIN + text + END
-        path.write_text(old)
+        write_table(Path(args.out), text)
     return 0
+
+
+def write_table(path: Path, text: str) -> None:
+    """Put ``text`` between the markers of ``path`` (appended with them when it has none)."""
+    old = path.read_text() if path.exists() else ""
+    if BEGIN in old and END in old:
+        head, rest = old.split(BEGIN, 1)
+        old = head + BEGIN + text + END + rest.split(END, 1)[1]
+    else:
+        old += "\n" + BEGIN + text + END
+    path.write_text(old)
 
 
 if __name__ == "__main__":
