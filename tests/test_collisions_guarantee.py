@@ -136,10 +136,9 @@ def _pairs_by_definition(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join):
                   and (j > i or not self_join))
 
 
-@pytest.mark.parametrize("impl", ["numba", "numpy"])
 @settings(max_examples=60, deadline=None)
 @given(data=st.data())
-def test_box_pairs_are_the_overlapping_pairs_sharing_no_vertex(impl, data):
+def test_box_pairs_are_the_overlapping_pairs_sharing_no_vertex(data):
     """Every pair of boxes that overlap or touch and share no vertex, once, sorted; infinite and NaN corners too
     (a NaN corner overlaps nothing, an infinite one reaches every box on its side)."""
     lo_a, hi_a, ea = _boxes(data.draw, data.draw(st.integers(0, 25)), 2)
@@ -147,14 +146,14 @@ def test_box_pairs_are_the_overlapping_pairs_sharing_no_vertex(impl, data):
     if data.draw(st.booleans()) and len(lo_a):
         corner = data.draw(st.sampled_from([np.nan, np.inf, -np.inf]))
         (lo_a if corner < 0 or np.isnan(corner) else hi_a)[data.draw(st.integers(0, len(lo_a) - 1)), data.draw(st.integers(0, 2))] = corner
-    pairs = _kernel("box_pairs", impl)
+    pairs = C.box_pairs  # numpy's grid under both backends
     assert pairs(lo_a, hi_a, ea, lo_b, hi_b, eb).tolist() == [list(p) for p in _pairs_by_definition(lo_a, hi_a, ea, lo_b, hi_b, eb, False)]
     assert pairs(lo_a, hi_a, ea).tolist() == [list(p) for p in _pairs_by_definition(lo_a, hi_a, ea, lo_a, hi_a, ea, True)]
 
 
 @pytest.mark.parametrize("impl", ["numba", "numpy"])
 def test_boxes_and_pairs(impl):
-    boxes, pairs = _kernel("primitive_boxes", impl), _kernel("box_pairs", impl)
+    boxes, pairs = _kernel("primitive_boxes", impl), C.box_pairs
     lo_v = np.array([[0.0, 0.0, 0.0], [2.0, -1.0, 0.0], [1.0, 1.0, 1.0]])
     lo, hi = boxes(lo_v, lo_v + 0.5, np.array([[0, 1], [1, 2]]))
     assert lo.tolist() == [[0.0, -1.0, 0.0], [1.0, -1.0, 0.0]] and hi.tolist() == [[2.5, 0.5, 0.5], [2.5, 1.5, 1.5]]
@@ -180,6 +179,10 @@ def test_chord_pass_flags_what_meets_and_leaves_out_exclusions(impl):
     pairs, _ = chord_pass(lo, hi, pts, lo, hi, pts, False, None, xa, xb, np.zeros(3), 1e-9)
     assert sorted(map(tuple, pairs.tolist())) == [(0, 1), (1, 0)]
     assert chord_pass(lo[:0], hi[:0], pts[:0], lo, hi, pts, False, None, xa, xb, np.zeros(3), 1e-9)[0].shape == (0, 2)
+    far = hi.copy()
+    far[2, 1] = np.inf  # an infinite box (numba's grid loops ran for ever on it): it reaches point 0's and 1's
+    pairs, toi = chord_pass(lo, far, pts, lo, far, pts, True, None, xa, xb, np.zeros(3), 1e-9)
+    assert pairs.tolist() == [[0, 1]] and round(float(toi[0]), 6) == 0.5  # and advancement clears those
 
 
 # -- the detector on true paths: the curvature bound ------------------------------------------------------------

@@ -115,18 +115,15 @@ def compiled_seconds() -> float:
 def notice_from_here() -> float:
     """Count compiling for :data:`compile_notice` from now (one command of a longer process); the seconds so far."""
     with _lock:
-        c = _compiles
-        c["base"], c["said"] = compiled_seconds(), False
-        return c["base"]
+        _compiles["base"], _compiles["said"] = compiled_seconds(), False
+        return _compiles["base"]
 
 
 def _announce() -> None:
     with _lock:
-        c = _compiles
-        if c["said"] or compile_notice is None:
-            return
-        c["said"] = True
-    compile_notice("compiling kernels, first run only (numba caches them for later runs) ...")
+        said, _compiles["said"] = _compiles["said"], True
+    if not said and compile_notice is not None:
+        compile_notice("compiling kernels, first run only (numba caches them for later runs) ...")
 
 
 def _watch_compiles(event) -> None:

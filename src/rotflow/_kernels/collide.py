@@ -389,7 +389,7 @@ def _excluded(codes, code):
 
 
 @jit
-def _one(i, lo_a, hi_a, ea, eb, self_join, excluded, xa, xb, dev, tol, test, origin, h, size, start, entries, boxes, cells,
+def _one(i, lo_a, hi_a, ea, eb, self_join, excluded, xa, xb, dev, tol, origin, h, size, start, entries, boxes, cells,
          cap, out_j, out_t, counts, P0, D, P, hits):
     """The pairs of element i of A: box tests, then advancement of the few that overlap."""
     ka, kb = ea.shape[1], eb.shape[1]
@@ -426,10 +426,8 @@ def _one(i, lo_a, hi_a, ea, eb, self_join, excluded, xa, xb, dev, tol, test, ori
                             continue
                         if _excluded(excluded, i * nbb + j):
                             continue
-                        toi = 0.0
-                        if test:
-                            slack = _load_pair(P0, D, i, j, ea, eb, xa, xb, dev)
-                            toi = _advance(P0, D, P, ka, kb, slack + tol, tol, 10_000)
+                        slack = _load_pair(P0, D, i, j, ea, eb, xa, xb, dev)
+                        toi = _advance(P0, D, P, ka, kb, slack + tol, tol, 10_000)
                         if toi < NONE:
                             if n < cap:
                                 out_j[i, n] = j
@@ -438,7 +436,7 @@ def _one(i, lo_a, hi_a, ea, eb, self_join, excluded, xa, xb, dev, tol, test, ori
     counts[i] = n
 
 
-def _pass_py(lo_a, hi_a, ea, eb, self_join, excluded, xa, xb, dev, tol, test, origin, h, size, start,
+def _pass_py(lo_a, hi_a, ea, eb, self_join, excluded, xa, xb, dev, tol, origin, h, size, start,
              entries, boxes, cells, cap, out_j, out_t, counts):
     na = lo_a.shape[0]
     block = 256
@@ -449,7 +447,7 @@ def _pass_py(lo_a, hi_a, ea, eb, self_join, excluded, xa, xb, dev, tol, test, or
         P = np.empty((4, 3))
         hits = np.empty(512, dtype=np.int64)
         for i in range(blk * block, min(na, (blk + 1) * block)):
-            _one(i, lo_a, hi_a, ea, eb, self_join, excluded, xa, xb, dev, tol, test, origin, h, size, start, entries,
+            _one(i, lo_a, hi_a, ea, eb, self_join, excluded, xa, xb, dev, tol, origin, h, size, start, entries,
                  boxes, cells, cap, out_j, out_t, counts, P0, D, P, hits)
 
 
@@ -457,9 +455,12 @@ _pass_par = pjit(_pass_py)
 _pass_ser = jit(_pass_py)
 
 
-def _grid_pass(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join, excluded, xa, xb, dev, tol, test):
-    """The pairs of overlapping boxes sharing no vertex, not excluded, and (``test``) not cleared by
-    advancement along the chord, found on a hash grid filled by counting sort; their local times."""
+def _chord_pass_numba(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join, excluded, xa, xb, dev, tol):
+    """The pairs of overlapping boxes sharing no vertex, not excluded and not cleared by advancement along the
+    chord, found on a hash grid filled by counting sort; their local times. Infinite or NaN boxes take the numpy
+    path (the grid's cells of such a box are not integers: its loops would run for ever)."""
+    if not all(bool(np.isfinite(b).all()) for b in (lo_a, hi_a, lo_b, hi_b)):
+        return _chord_pass_numpy(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join, excluded, xa, xb, dev, tol)
     if len(lo_a) == 0 or len(lo_b) == 0:
         return np.empty((0, 2), dtype=np.int64), np.empty(0)
     origin = np.minimum(lo_a.min(axis=0), lo_b.min(axis=0))
@@ -477,36 +478,13 @@ def _grid_pass(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join, excluded, xa, xb, dev,
         out_t = np.empty((len(lo_a), c))
         counts = np.zeros(len(lo_a), dtype=np.int64)
         kernel = _pass_par if len(lo_a) >= _PARALLEL_FROM else _pass_ser
-        kernel(lo_a, hi_a, ea, eb, self_join, excluded, xa, xb, dev, tol, test, origin, h, size, start,
+        kernel(lo_a, hi_a, ea, eb, self_join, excluded, xa, xb, dev, tol, origin, h, size, start,
                entries, boxes, cells, c, out_j, out_t, counts)
         if counts.max(initial=0) <= c:
             break
     rows = np.repeat(np.arange(len(lo_a)), counts)
     cols = np.concatenate([np.arange(k) for k in counts]) if len(rows) else np.empty(0, dtype=np.int64)
     return np.c_[rows, out_j[rows, cols]].astype(np.int64), out_t[rows, cols]
-
-def _finite(*boxes) -> bool:
-    """Whether every box is finite: the hash grid's cells of an infinite or NaN box are not integers (its loops
-    would run for ever), so such input takes the numpy path, whose box test is the same comparisons."""
-    return all(bool(np.isfinite(b).all()) for b in boxes)
-
-
-def _chord_pass_numba(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join, excluded, xa, xb, dev, tol):
-    if not _finite(lo_a, hi_a, lo_b, hi_b):
-        return _chord_pass_numpy(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join, excluded, xa, xb, dev, tol)
-    return _grid_pass(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join, excluded, xa, xb, dev, tol, True)
-
-
-def _box_pairs_numba(lo_a, hi_a, ea, lo_b=None, hi_b=None, eb=None):
-    # a box entered twice in one bucket (two of its cells hashing alike) meets its partner twice
-    none = np.zeros((0, 3))
-    if not _finite(lo_a, hi_a, *(() if lo_b is None else (lo_b, hi_b))):
-        return _box_pairs_numpy(lo_a, hi_a, ea, lo_b, hi_b, eb)
-    if lo_b is None:
-        pairs = _grid_pass(lo_a, hi_a, ea, lo_a, hi_a, ea, True, None, none, none, np.zeros(0), 0.0, False)[0]
-    else:
-        pairs = _grid_pass(lo_a, hi_a, ea, lo_b, hi_b, eb, False, None, none, none, np.zeros(0), 0.0, False)[0]
-    return np.unique(pairs, axis=0) if len(pairs) else pairs
 
 
 _ccd_par = pjit(_ccd_py)
@@ -656,7 +634,7 @@ def _runs(starts, stops):
     return owner, np.arange(len(owner)) - np.repeat(np.cumsum(counts) - counts - starts, counts)
 
 
-_GRID_BIG = 64  # a box over more cells than this is compared with every box of the other side
+_GRID_BIG = 729  # a box over more cells than this (none that is finite) is compared with every box of the other side
 
 
 def _grid_cells(lo, hi, finite, origin, h):
@@ -678,19 +656,19 @@ def _grid_entries(c0, c1, rows, dims):
 
 
 def _overlaps_numpy(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join):
-    """Pairs ``(i, j)`` (sorted) of boxes that overlap or touch, sharing no vertex (``i < j`` in a self join):
-    the numba kernels' uniform grid in whole arrays, cells of the median box's longest side (at least 1/1024 of
-    the boxes' extent), the pairs of each cell tested exactly and the repeats of boxes that share several cells
-    dropped; boxes over more than :data:`_GRID_BIG` cells, or not finite, are compared with every box of the other side."""
+    """Pairs ``(i, j)`` (sorted) of boxes that overlap or touch, sharing no vertex (``i < j`` in a self join), on
+    a uniform grid in whole arrays: the pairs of each cell tested exactly, the repeats of boxes that share several
+    cells dropped; boxes over more than :data:`_GRID_BIG` cells, or not finite, against every box of the other side."""
     if not len(lo_a) or not len(lo_b):
         return np.empty((0, 2), dtype=np.int64)
     fa = np.isfinite(lo_a).all(axis=1) & np.isfinite(hi_a).all(axis=1)
     fb = np.isfinite(lo_b).all(axis=1) & np.isfinite(hi_b).all(axis=1)
     lo, hi = np.concatenate([lo_a[fa], lo_b[fb]]), np.concatenate([hi_a[fa], hi_b[fb]])
     origin, h = np.zeros(3), 1.0
-    if len(lo):
-        origin = lo.min(axis=0)
-        h = max(float(np.median((hi - lo).max(axis=1))), float((hi.max(axis=0) - origin).max()) / 1024.0, np.finfo(float).tiny)
+    if len(lo):  # as large as 9 in 10 boxes and an eighth of the largest: a few cells a box, 729 at most
+        origin, ext = lo.min(axis=0), (hi - lo).max(axis=1)
+        h = max(float(np.quantile(ext, 0.9)), float(ext.max()) / 8.0, float((hi.max(axis=0) - origin).max()) / 1024.0,
+                np.finfo(float).tiny)
     a0, a1, small_a, big_a = _grid_cells(lo_a, hi_a, fa, origin, h)
     b0, b1, small_b, big_b = _grid_cells(lo_b, hi_b, fb, origin, h)
     dims = np.maximum(a1[small_a].max(axis=0, initial=0), b1[small_b].max(axis=0, initial=0)) + 1
@@ -752,10 +730,6 @@ def _pairs_size(pairs, *rest):
     return PAIR_WEIGHT * len(pairs)
 
 
-def _boxes_size(lo_a, hi_a, ea, lo_b=None, *rest):
-    return BOX_WEIGHT * (len(lo_a) + (0 if lo_b is None or lo_b is lo_a else len(lo_b)))
-
-
 def _pass_size(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join, *rest):
     return BOX_WEIGHT * (len(lo_a) + (0 if self_join else len(lo_b)))
 
@@ -777,7 +751,8 @@ segment_triangle_hits = pick(_segment_triangle_hits_numba, _segment_triangle_hit
 primitive_boxes = pick(_primitive_boxes_numba, _primitive_boxes_numpy, size=lambda lo_v, hi_v, elems: BOX_WEIGHT * len(elems))
 #: ``box_pairs(lo_a, hi_a, ea, lo_b=None, hi_b=None, eb=None)``: index pairs ``(p, 2)`` of overlapping (or
 #: touching) boxes of A and B whose primitives share no vertex; A with itself (``i < j``) when B is omitted.
-box_pairs = pick(_box_pairs_numba, _box_pairs_numpy, size=_boxes_size)
+#: numpy's grid under both backends: only the static contacts of the end shapes use it, once per pair of shapes.
+box_pairs = _box_pairs_numpy
 #: ``chord_pass(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join, excluded, xa, xb, dev, tol)``: the pairs ``(p, 2)``
 #: of overlapping swept boxes, sharing no vertex and not ``excluded`` (sorted codes ``i * mb + j``), that the
 #: chord's advancement cannot clear, grouped by ``i``, and their local times (no contact earlier).

@@ -126,12 +126,10 @@ def compile_notices(args):
     if getattr(args, "quiet", False) or sys.stderr is None:
         yield
         return
-    display = getattr(args, "display", None)
 
-    def notice(text: str) -> None:
-        if display is not None:
-            display._erase()
-        print(f"rotflow: {text}", file=sys.stderr, flush=True)
+    def notice(text: str) -> None:  # on a line of its own: the status line erased first
+        args.display._erase()
+        args.display._say(f"rotflow: {text}")
 
     before = backend.notice_from_here()  # this command's compiling only (main may run in a longer process)
     backend.compile_notice = notice

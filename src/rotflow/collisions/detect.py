@@ -1,7 +1,7 @@
 """Exact collision detection along a flow's whole path, t in (0, 1) (the method: docs/collisions.md).
 
 The time line is cut into chords (never across a key time), each point within ``M (b - a)^2 / 8`` of its chord;
-swept boxes on a hash grid give candidate pairs, conservative advancement clears them or flags the earliest time
+swept boxes on a grid give candidate pairs, conservative advancement clears them or flags the earliest time
 they may come within ``tol``, flagged pairs are refined on shorter chords. Pairs meeting in S[0] are reported apart
 (``in_source``) and left out of the verdict; those of S[1] count.
 """
@@ -268,16 +268,10 @@ _STATIC_LOCK = threading.Lock()
 
 
 def _static_key(traj: Trajectory, x, tol: float) -> bytes:
-    h = hashlib.blake2b(digest_size=20)
-    h.update(np.array([traj.n_points, traj.dim], dtype=np.int64).tobytes())
-    h.update(np.float64(tol).tobytes())
-    for part in (x, traj.faces, traj.segments):
-        if part is None:
-            h.update(b"none")
-        else:
-            a = np.ascontiguousarray(part)
-            h.update(str((a.dtype.str, a.shape)).encode())
-            h.update(a.tobytes())
+    h = hashlib.blake2b(repr((traj.n_points, traj.dim, float(tol))).encode(), digest_size=20)
+    for part in (x, traj.faces, traj.segments):  # None: an empty float array, unlike any faces or segments
+        a = np.ascontiguousarray(() if part is None else part)
+        h.update(repr((a.dtype.str, a.shape)).encode() + a.tobytes())
     return h.digest()
 
 
