@@ -98,3 +98,25 @@ def test_a_command_reports_its_own_compiling_not_the_process_s(tmp_path, capsys,
     assert main(["compare", str(tmp_path / "a.csv"), str(tmp_path / "b.csv"), "--json"]) == 0
     assert "compiled" not in capsys.readouterr().err
     assert backend.compile_notice is None  # restored after the command
+
+
+def test_a_notice_to_an_unwritable_stderr_does_not_fail_the_command(monkeypatch):
+    """`2>&-` can leave sys.stderr on a descriptor that refuses writes (EBADF): the compile notice at a command's
+    end raised out of it (exit 1 after a complete JSON). What is said on stderr never fails a command."""
+    from types import SimpleNamespace
+
+    from rotflow._kernels import backend
+    from rotflow.cli.progress import Display, compile_notices
+
+    class Unwritable:
+        def write(self, text):
+            raise OSError(9, "Bad file descriptor")
+
+        def flush(self):
+            raise OSError(9, "Bad file descriptor")
+
+    args = SimpleNamespace(quiet=False, display=Display(verbose=True))
+    monkeypatch.setattr("sys.stderr", Unwritable())
+    with compile_notices(args):
+        monkeypatch.setitem(backend._compiles, "seconds", backend._compiles["seconds"] + 3.0)  # compiled 3 s
+    args.display.close()  # -v's last line, said the same way

@@ -64,8 +64,11 @@ class Display:
             self._say(f"rotflow: done in {perf_counter() - self.started:.2f} s")
 
     def _say(self, line: str) -> None:
-        if sys.stderr is not None:
-            print(line, file=sys.stderr, flush=True)
+        try:
+            if sys.stderr is not None:
+                print(line, file=sys.stderr, flush=True)
+        except (OSError, ValueError):  # stderr closed (2>&-) or gone: what is said is not worth the command
+            pass
 
     def _close_bar(self) -> None:
         if self.bar is not None:
