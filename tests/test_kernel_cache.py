@@ -120,3 +120,21 @@ def test_a_notice_to_an_unwritable_stderr_does_not_fail_the_command(monkeypatch)
     with compile_notices(args):
         monkeypatch.setitem(backend._compiles, "seconds", backend._compiles["seconds"] + 3.0)  # compiled 3 s
     args.display.close()  # -v's last line, said the same way
+
+
+def test_an_error_to_an_unwritable_stderr_keeps_its_exit_code(tmp_path, monkeypatch):
+    """Bad input with a stderr that refuses writes: exit 2 (the message cannot be said), not an OSError out of main."""
+    from rotflow.cli.main import main
+
+    class Unwritable:
+        def write(self, text):
+            raise OSError(9, "Bad file descriptor")
+
+        def flush(self):
+            raise OSError(9, "Bad file descriptor")
+
+        def isatty(self):
+            return False
+
+    monkeypatch.setattr("sys.stderr", Unwritable())
+    assert main(["compare", str(tmp_path / "missing.vtk"), str(tmp_path / "other.vtk"), "--json"]) == 2

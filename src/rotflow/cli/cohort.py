@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import csv
 import re
-import sys
 from pathlib import Path
 from typing import NamedTuple
 
@@ -677,7 +676,7 @@ def cmd_modes(args) -> int:
     bar = args.display.counter(1 + 6 * k, Path(args.output).name, unit="file")
     info = modes(args.files, args.output, n_modes=args.modes, progress=bar, **_cohort_kwargs(args))
     for text in info["notes"]:
-        print(f"rotflow: note: {' '.join(text.split())}", file=sys.stderr)
+        args.display.say(f"rotflow: note: {' '.join(text.split())}")
     if args.json:
         print_json({k: v for k, v in info.items() if k != "notes"})
     elif not args.quiet:

@@ -92,7 +92,7 @@ def cmd_batch(args) -> int:
     write_summary(summary, results, force=args.force or summary_is_ours(summary))  # checked again: it may have appeared
     if args.verbose:
         for r in results:
-            print(f"rotflow:   {r['status']} in {r.get('seconds') or 0.0:.2f} s: {r['source']} -> {r['target']}", file=sys.stderr)
+            args.display.say(f"rotflow:   {r['status']} in {r.get('seconds') or 0.0:.2f} s: {r['source']} -> {r['target']}")
     failed = [r for r in results if r["status"] in ("failed", "timed out")]
     done = sum(r["status"] == "ok" for r in results)
     skipped = sum(r["status"].startswith("skipped") for r in results)
@@ -492,8 +492,11 @@ def _signal_behind(exc: BaseException):
 
 def _error(message, prefix: str = "rotflow: error: ") -> None:
     text = " ".join(str(message).split())
-    if sys.stderr is not None:  # a closed stderr: say nothing rather than pollute stdout
-        print(f"{prefix}{text}", file=sys.stderr)
+    try:
+        if sys.stderr is not None:  # a closed stderr: say nothing rather than pollute stdout
+            print(f"{prefix}{text}", file=sys.stderr)
+    except (OSError, ValueError):  # one that refuses writes: the exit code still says it
+        pass
 
 
 if __name__ == "__main__":  # pragma: no cover

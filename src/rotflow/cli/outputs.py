@@ -412,12 +412,11 @@ def _irrelevant_options(args) -> None:
 
 def cmd_interpolate(args) -> int:
     """``rotflow interpolate``: write the output and say what was written (and what a repair changed)."""
-    import sys
 
     _irrelevant_options(args)
     kw = pair.pair_kwargs(args)
     if args.repair and args.method == "straight" and not args.quiet:
-        print(pair.STRAIGHT_NOT_REPAIRED, file=sys.stderr)
+        args.display.say(pair.STRAIGHT_NOT_REPAIRED)
     bar = args.display.counter(len(pair.time_grid(args.steps, args.times)), Path(args.output).name)
     info = interpolate(args.source, args.target, args.output, force=args.force, progress=bar, **kw)
     if args.json:

@@ -4,7 +4,6 @@ pair options are declared once (:data:`PAIR_OPTIONS`), for the command line and 
 from __future__ import annotations
 
 import json
-import sys
 from contextlib import nullcontext
 from dataclasses import dataclass
 from pathlib import Path
@@ -523,7 +522,7 @@ def cmd_check(args) -> int:
     """``rotflow check``: each method's collision report; the exit code follows :func:`check_decides`."""
     methods = ("rotational", "straight") if args.method == "both" else (args.method,)
     if args.repair and "rotational" not in methods and not args.quiet:
-        print(STRAIGHT_NOT_REPAIRED, file=sys.stderr)
+        args.display.say(STRAIGHT_NOT_REPAIRED)
     kw = pair_kwargs(args)
     kw.pop("method", None)
     bars = {m: args.display.counter(1000, f"check {m}", unit="/1000 of a path") for m in methods}

@@ -32,7 +32,7 @@ class Display:
         self._erase()
         if self.verbose and not stage.failed:
             detail = f" ({stage.detail})" if stage.detail else ""
-            self._say(f"rotflow: {'  ' * stage.depth}{stage.done}{detail} in {stage.seconds:.2f} s")
+            self.say(f"rotflow: {'  ' * stage.depth}{stage.done}{detail} in {stage.seconds:.2f} s")
         self._draw()
 
     def counter(self, total: int, desc: str, unit: str = "frame"):
@@ -61,9 +61,10 @@ class Display:
         self._close_bar()
         self._erase()
         if self.verbose and not failed:
-            self._say(f"rotflow: done in {perf_counter() - self.started:.2f} s")
+            self.say(f"rotflow: done in {perf_counter() - self.started:.2f} s")
 
-    def _say(self, line: str) -> None:
+    def say(self, line: str) -> None:
+        """``line`` on stderr, if it can be written there: what is only said never fails a command."""
         try:
             if sys.stderr is not None:
                 print(line, file=sys.stderr, flush=True)
@@ -132,7 +133,7 @@ def compile_notices(args):
 
     def notice(text: str) -> None:  # on a line of its own: the status line erased first
         args.display._erase()
-        args.display._say(f"rotflow: {text}")
+        args.display.say(f"rotflow: {text}")
 
     before = backend.notice_from_here()  # this command's compiling only (main may run in a longer process)
     backend.compile_notice = notice
