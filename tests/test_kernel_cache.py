@@ -100,6 +100,19 @@ def test_a_command_reports_its_own_compiling_not_the_process_s(tmp_path, capsys,
     assert backend.compile_notice is None  # restored after the command
 
 
+class Unwritable:
+    """A stderr that refuses writes, as `2>&-` can leave one (EBADF)."""
+
+    def write(self, text):
+        raise OSError(9, "Bad file descriptor")
+
+    def flush(self):
+        raise OSError(9, "Bad file descriptor")
+
+    def isatty(self):
+        return False
+
+
 def test_a_notice_to_an_unwritable_stderr_does_not_fail_the_command(monkeypatch):
     """`2>&-` can leave sys.stderr on a descriptor that refuses writes (EBADF): the compile notice at a command's
     end raised out of it (exit 1 after a complete JSON). What is said on stderr never fails a command."""
@@ -107,13 +120,6 @@ def test_a_notice_to_an_unwritable_stderr_does_not_fail_the_command(monkeypatch)
 
     from rotflow._kernels import backend
     from rotflow.cli.progress import Display, compile_notices
-
-    class Unwritable:
-        def write(self, text):
-            raise OSError(9, "Bad file descriptor")
-
-        def flush(self):
-            raise OSError(9, "Bad file descriptor")
 
     args = SimpleNamespace(quiet=False, display=Display(verbose=True))
     monkeypatch.setattr("sys.stderr", Unwritable())
@@ -125,16 +131,6 @@ def test_a_notice_to_an_unwritable_stderr_does_not_fail_the_command(monkeypatch)
 def test_an_error_to_an_unwritable_stderr_keeps_its_exit_code(tmp_path, monkeypatch):
     """Bad input with a stderr that refuses writes: exit 2 (the message cannot be said), not an OSError out of main."""
     from rotflow.cli.main import main
-
-    class Unwritable:
-        def write(self, text):
-            raise OSError(9, "Bad file descriptor")
-
-        def flush(self):
-            raise OSError(9, "Bad file descriptor")
-
-        def isatty(self):
-            return False
 
     monkeypatch.setattr("sys.stderr", Unwritable())
     assert main(["compare", str(tmp_path / "missing.vtk"), str(tmp_path / "other.vtk"), "--json"]) == 2

@@ -10,6 +10,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .pair import print_json
+from .progress import say
 from .stages import begin
 from ..notes import plural
 from ..errors import InputError
@@ -676,7 +677,7 @@ def cmd_modes(args) -> int:
     bar = args.display.counter(1 + 6 * k, Path(args.output).name, unit="file")
     info = modes(args.files, args.output, n_modes=args.modes, progress=bar, **_cohort_kwargs(args))
     for text in info["notes"]:
-        args.display.say(f"rotflow: note: {' '.join(text.split())}")
+        say(f"rotflow: note: {' '.join(text.split())}")
     if args.json:
         print_json({k: v for k, v in info.items() if k != "notes"})
     elif not args.quiet:

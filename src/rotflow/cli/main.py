@@ -18,7 +18,7 @@ from . import pair as pipeline
 from .pair import print_json
 from .._process import Terminated, quiet_process, terminate_on_signals
 from ..limits import MAX_THREADS, MAX_VERTICES, VERTICES_ENV
-from .progress import compile_notices, displayed
+from .progress import compile_notices, displayed, say
 from ..notes import plural
 from ..errors import InputError
 
@@ -92,7 +92,7 @@ def cmd_batch(args) -> int:
     write_summary(summary, results, force=args.force or summary_is_ours(summary))  # checked again: it may have appeared
     if args.verbose:
         for r in results:
-            args.display.say(f"rotflow:   {r['status']} in {r.get('seconds') or 0.0:.2f} s: {r['source']} -> {r['target']}")
+            say(f"rotflow:   {r['status']} in {r.get('seconds') or 0.0:.2f} s: {r['source']} -> {r['target']}")
     failed = [r for r in results if r["status"] in ("failed", "timed out")]
     done = sum(r["status"] == "ok" for r in results)
     skipped = sum(r["status"].startswith("skipped") for r in results)
@@ -491,12 +491,7 @@ def _signal_behind(exc: BaseException):
 
 
 def _error(message, prefix: str = "rotflow: error: ") -> None:
-    text = " ".join(str(message).split())
-    try:
-        if sys.stderr is not None:  # a closed stderr: say nothing rather than pollute stdout
-            print(f"{prefix}{text}", file=sys.stderr)
-    except (OSError, ValueError):  # one that refuses writes: the exit code still says it
-        pass
+    say(f"{prefix}{' '.join(str(message).split())}")  # a closed or unwritable stderr: nothing, the exit code says it
 
 
 if __name__ == "__main__":  # pragma: no cover

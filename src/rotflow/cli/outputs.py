@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from . import pair
+from .progress import say
 from .stages import begin
 from ..errors import InputError
 from ..limits import MAX_ANIMATION_FRAMES, MAX_MARKED_VERTICES, MAX_PICTURE_VALUES
@@ -416,7 +417,7 @@ def cmd_interpolate(args) -> int:
     _irrelevant_options(args)
     kw = pair.pair_kwargs(args)
     if args.repair and args.method == "straight" and not args.quiet:
-        args.display.say(pair.STRAIGHT_NOT_REPAIRED)
+        say(pair.STRAIGHT_NOT_REPAIRED)
     bar = args.display.counter(len(pair.time_grid(args.steps, args.times)), Path(args.output).name)
     info = interpolate(args.source, args.target, args.output, force=args.force, progress=bar, **kw)
     if args.json:

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .progress import say
 from .stages import begin, stage
 from ..errors import InputError
 from ..limits import COORD_MAX, MAX_STEPS, MAX_VERTICES, VERTICES_ENV
@@ -522,7 +523,7 @@ def cmd_check(args) -> int:
     """``rotflow check``: each method's collision report; the exit code follows :func:`check_decides`."""
     methods = ("rotational", "straight") if args.method == "both" else (args.method,)
     if args.repair and "rotational" not in methods and not args.quiet:
-        args.display.say(STRAIGHT_NOT_REPAIRED)
+        say(STRAIGHT_NOT_REPAIRED)
     kw = pair_kwargs(args)
     kw.pop("method", None)
     bars = {m: args.display.counter(1000, f"check {m}", unit="/1000 of a path") for m in methods}

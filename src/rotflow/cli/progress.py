@@ -9,6 +9,15 @@ from contextlib import contextmanager, redirect_stdout
 from time import perf_counter
 
 
+def say(line: str) -> None:
+    """``line`` on stderr, if it can be written there: what is only said never fails a command."""
+    try:
+        if sys.stderr is not None:
+            print(line, file=sys.stderr, flush=True)
+    except (OSError, ValueError):  # stderr closed (2>&-) or gone: what is said is not worth the command
+        pass
+
+
 class Display:
     """The listener of a command's stages and the owner of its bars (see the module notes)."""
 
@@ -32,7 +41,7 @@ class Display:
         self._erase()
         if self.verbose and not stage.failed:
             detail = f" ({stage.detail})" if stage.detail else ""
-            self.say(f"rotflow: {'  ' * stage.depth}{stage.done}{detail} in {stage.seconds:.2f} s")
+            say(f"rotflow: {'  ' * stage.depth}{stage.done}{detail} in {stage.seconds:.2f} s")
         self._draw()
 
     def counter(self, total: int, desc: str, unit: str = "frame"):
@@ -61,15 +70,7 @@ class Display:
         self._close_bar()
         self._erase()
         if self.verbose and not failed:
-            self.say(f"rotflow: done in {perf_counter() - self.started:.2f} s")
-
-    def say(self, line: str) -> None:
-        """``line`` on stderr, if it can be written there: what is only said never fails a command."""
-        try:
-            if sys.stderr is not None:
-                print(line, file=sys.stderr, flush=True)
-        except (OSError, ValueError):  # stderr closed (2>&-) or gone: what is said is not worth the command
-            pass
+            say(f"rotflow: done in {perf_counter() - self.started:.2f} s")
 
     def _close_bar(self) -> None:
         if self.bar is not None:
@@ -127,13 +128,13 @@ def compile_notices(args):
     """Say on stderr when a first run compiles kernels for more than a second, and how long it took (not with ``--quiet``)."""
     from .._kernels import backend
 
-    if getattr(args, "quiet", False) or sys.stderr is None:
+    if getattr(args, "quiet", False):
         yield
         return
 
     def notice(text: str) -> None:  # on a line of its own: the status line erased first
         args.display._erase()
-        args.display.say(f"rotflow: {text}")
+        say(f"rotflow: {text}")
 
     before = backend.notice_from_here()  # this command's compiling only (main may run in a longer process)
     backend.compile_notice = notice
