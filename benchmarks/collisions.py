@@ -68,6 +68,19 @@ def load_mesh_pair(data: Path, a: str, b: str):
     return np.asarray(s.points, np.float64), np.asarray(t.points, np.float64), np.asarray(s.faces, np.int64)
 
 
+def subdivided(p0, p1, faces, levels: int):
+    """Both meshes Loop-subdivided ``levels`` times (trimesh) on one face list: ``(v0, v1, faces)``."""
+    import trimesh
+
+    if not levels:
+        return np.asarray(p0, np.float64), np.asarray(p1, np.float64), np.asarray(faces, np.int64)
+    v0, f0 = trimesh.remesh.subdivide_loop(p0, faces, iterations=levels)
+    v1, f1 = trimesh.remesh.subdivide_loop(p1, faces, iterations=levels)
+    if not np.array_equal(f0, f1):
+        raise SystemExit("Loop subdivision gave different faces")
+    return np.asarray(v0, np.float64), np.asarray(v1, np.float64), np.asarray(f0, np.int64)
+
+
 def fig4_bottom():
     """The paper's Fig. 4 bottom panes 1 and 4, as rotflow.cli.reproduce.paper builds them."""
     from rotflow import shapes
@@ -306,20 +319,14 @@ def part1(args, data, times, tmp):
 def part2(args, data):
     import igl.copyleft.cgal as cgal
     import ipctk
-    import trimesh
 
     import rotflow
     from rotflow.collisions import find_collisions
 
     p0, p1, f = load_mesh_pair(data, "meshes/caudate/caudate_a.vtk", "meshes/caudate/caudate_b.vtk")
     levels = 2 if not args.quick else 1
-    v0, f2 = trimesh.remesh.subdivide_loop(p0, f, iterations=levels)
-    v1, f3 = trimesh.remesh.subdivide_loop(p1, f, iterations=levels)
-    if not np.array_equal(f2, f3):
-        raise SystemExit("Loop subdivision gave different faces")
-    f2 = np.asarray(f2, np.int64)
-    v1 = turn(np.asarray(v1), args.axis, 90)
-    v0 = np.asarray(v0, np.float64)
+    v0, v1, f2 = subdivided(p0, p1, f, levels)
+    v1 = turn(v1, args.axis, 90)
     f32 = f2.astype(np.int32)
     cmesh = ipctk.CollisionMesh(v0, ipctk.edges(f32), f32)
     times = np.linspace(0.0, 1.0, N_SPEED)

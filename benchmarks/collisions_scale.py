@@ -30,27 +30,14 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-PAIR = [ROOT / "tests" / "data" / "caudate" / f"caudate_{k}.vtk" for k in "ab"]
+AXIS = np.array([1.0, 2.0, 2.0]) / 3
 
 
 def pair(level: int):
-    import trimesh
-    from scipy.spatial.transform import Rotation
+    from collisions import load_mesh_pair, subdivided, turn  # this folder's benchmark of the detector
 
-    from rotflow.io import read_shape
-
-    a, b = (read_shape(p) for p in PAIR)
-    p, f, q = a.points, a.faces, b.points
-    if level:
-        p, f2 = trimesh.remesh.subdivide_loop(p, f, iterations=level)
-        q, f3 = trimesh.remesh.subdivide_loop(q, f, iterations=level)
-        if not np.array_equal(f2, f3):
-            raise SystemExit("Loop subdivision gave different faces")
-        f = f2
-    p, q, f = np.asarray(p, np.float64), np.asarray(q, np.float64), np.asarray(f, np.int64)
-    turn = Rotation.from_rotvec(np.radians(90) * np.array([1.0, 2.0, 2.0]) / 3).as_matrix()
-    c = q.mean(axis=0)
-    return p, (q - c) @ turn.T + c, f
+    v0, v1, f = subdivided(*load_mesh_pair(ROOT / "tests" / "data", "caudate/caudate_a.vtk", "caudate/caudate_b.vtk"), level)
+    return v0, turn(v1, AXIS, 90), f
 
 
 def main(argv=None) -> int:
