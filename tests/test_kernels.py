@@ -129,6 +129,7 @@ flows = {
     "3d-batched-shape": RotationalFlow(p3.reshape(4, 10, 3), a3.reshape(4, 10, 3, 3), q3.reshape(4, 10, 3), b3.reshape(4, 10, 3, 3)),
     "3d-straight": StraightFlow(p3, a3, q3, b3),
     "3d-aligned": AlignedFlow(p3, a3, q3, b3, align="similarity"),
+    "2d-aligned-one-frame0": AlignedFlow(e, np.eye(2), t2, half, align="rigid"),
     "3d-keyframes": KeyframeFlow([p3, 0.5 * (p3 + q3), q3], [a3, a3, b3], [0.0, 0.4, 1.0]),
     "mesh-default": flow_between(mesh, bent, faces=faces),
     "mesh-normals": flow_between(mesh, bent, faces=faces, frame_method="normals", align="none"),

@@ -231,7 +231,7 @@ def test_member_rotations_fit_each_member_at_once():
 
     a = shapes.ellipse(16)
     e = polyline_edges(16, closed=True)
-    rings = rings_and_edges(e[:, 0], e[:, 1], 16)[0]
+    rings = rings_and_edges(e, 16)[0]
     rot = member_rotations(a, np.stack([a, so2.rotate(0.3, a)]), rings)
     assert rot.shape == (2, 16, 2, 2)
     np.testing.assert_allclose(so2.angle_from_matrix(rot[1]), 0.3, atol=1e-12)

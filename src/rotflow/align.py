@@ -9,8 +9,9 @@ import numpy as np
 
 from . import so2, so3
 from ._checks import as_frames, as_point_pair, frame_array
+from ._kernels.logarithm import turned
 from ._times import check_chunk, pin_ends, times_of
-from .fit import fit_similarity
+from .fit import centroid, fit_similarity
 from .flow import RotationalFlow
 from .protocol import iter_positions
 
@@ -68,12 +69,11 @@ class AlignedFlow:
             sim = fit_similarity(p1, p0, scale=align == "similarity", rotation=align in ("rigid", "similarity"))
         self.alignment = sim
         self._p0, self._p1, self._e0, self._e1 = np.array(p0), np.array(p1), e0, e1
-        # R E1 as numpy's stacked product (contiguous; numpy 2 broadcasts one (d, d) fast: 24 ms at 655k frames
-        # against 45 ms for one (d, d) x (d, n d) product, which needed a transposed copy of E1 and another after it)
-        self.inner = flow(self._p0, self._e0, sim.apply(p1), np.matmul(sim.rotation, self._e1), **kwargs)
+        e1_turned = turned(sim.rotation, e1.reshape((-1, d, d))).reshape(e1.shape)  # R E1
+        self.inner = flow(self._p0, self._e0, sim.apply(p1), e1_turned, **kwargs)
         self._dim = d
         # the global motion turns and scales about S[0]'s centroid c0 while c0 travels to its inverse-aligned image
-        self._c0 = p0.mean(axis=0)
+        self._c0 = centroid(p0)
         self._c1 = sim.inverse().apply(self._c0[None])[0]
         back = np.swapaxes(sim.rotation, -1, -2)  # global rotation from aligned S[1] back to S[1]
         if d == 2:

@@ -131,6 +131,17 @@ class Similarity:
         return Similarity(inv_s, rt, t)
 
 
+def centroid(points: np.ndarray) -> np.ndarray:
+    """The mean ``(..., d)`` of float64 points ``(..., n, d)`` (numpy's einsum sums the rows several times faster than
+    ``mean(axis=-2)``, which loops over d innermost)."""
+    return np.einsum("...ni->...i", points) / points.shape[-2]
+
+
+def abs_max(x: np.ndarray) -> float:
+    """``max |x|`` (0 when empty) without the temporary of ``np.abs``."""
+    return max(float(x.max(initial=0.0)), -float(x.min(initial=0.0)))
+
+
 def fit_similarity(source, target, *, scale: bool = True, rotation: bool = True) -> Similarity:
     """Least-squares similarity (Procrustes / Umeyama) mapping ``source`` onto ``target``.
 
@@ -151,13 +162,14 @@ def fit_similarity(source, target, *, scale: bool = True, rotation: bool = True)
     a = np.asarray(source, dtype=np.float64)
     b = np.asarray(target, dtype=np.float64)
     d = a.shape[-1]
-    ca, cb = a.mean(axis=-2), b.mean(axis=-2)
+    ca, cb = centroid(a), centroid(b)
     a0, b0 = a - ca[..., None, :], b - cb[..., None, :]
     # one exact power of two keeps the products from under- or overflowing
-    big = max(float(np.abs(a0).max(initial=0.0)), float(np.abs(b0).max(initial=0.0)))
+    big = max(abs_max(a0), abs_max(b0))
     if big > 0:
         shift = -int(np.frexp(big)[1])
-        a0, b0 = np.ldexp(a0, shift), np.ldexp(b0, shift)
+        np.ldexp(a0, shift, out=a0)
+        np.ldexp(b0, shift, out=b0)
     batch = a.shape[:-2]
     if rotation:
         rot = rotation_from_covariance(np.swapaxes(a0, -1, -2) @ b0, check_rank=False)
@@ -190,7 +202,7 @@ def fit_affine(source, target) -> tuple[np.ndarray, np.ndarray]:
     """
     a = np.asarray(source, dtype=np.float64)
     b = np.asarray(target, dtype=np.float64)
-    ca, cb = a.mean(axis=-2), b.mean(axis=-2)
+    ca, cb = centroid(a), centroid(b)
     a0, b0 = a - ca[..., None, :], b - cb[..., None, :]
     saa = np.swapaxes(a0, -1, -2) @ a0
     sba = np.swapaxes(b0, -1, -2) @ a0

@@ -50,8 +50,10 @@ class _GeodesicFrames:
             e1 = as_frames("frames1", frames1, batch, d, project=True)
         else:
             e0, e1 = frame_array("frames0", frames0, batch, d), frame_array("frames1", frames1, batch, d)
-        # the logarithm and both frames' figures in one pass; the flow keeps its own copies of the frames
-        log = _kernels.relative_log(e0.reshape(n, d, d), e1.reshape(n, d, d), TOL)
+        # the logarithm and both frames' figures in one pass; the flow keeps its own copies of the frames,
+        # of one (d, d) frame0 where it is one broadcast to all (the derived frames' identity)
+        one = n > 1 and not any(e0.strides[:-2])
+        log = _kernels.relative_log(e0.reshape(n, d, d)[:1] if one else e0.reshape(n, d, d), e1.reshape(n, d, d), TOL)
         check_frames("frames0", log.err[0], log.det[0], batch, d)
         check_frames("frames1", log.err[1], log.det[1], batch, d)
         angle, axis = log.angle, log.axis
@@ -63,7 +65,7 @@ class _GeodesicFrames:
         self._batch, self._dim = batch, d
         self._p0 = np.array(p0.reshape(n, d))
         self._p1 = np.array(p1.reshape(n, d))
-        self._e0, self._e1 = log.frames0, log.frames1
+        self._e0, self._e1 = log.frames0[0] if one else log.frames0, log.frames1
         self._angle, self._axis = angle, axis
 
     # -- properties -------------------------------------------------------------------------------

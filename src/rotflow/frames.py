@@ -10,7 +10,7 @@ import numpy as np
 from . import _kernels, so2
 from ._checks import as_point_pair, as_faces, as_frames, as_points
 from ._kernels import fit as fit_kernels
-from .fit import _degenerate as degenerate_neighbourhood, _kabsch as kabsch
+from .fit import _degenerate as degenerate_neighbourhood, _kabsch as kabsch, abs_max
 from .neighbours import adjacency
 from .tolerances import TOL
 
@@ -183,7 +183,7 @@ def neighbourhood_rotations(points0, points1, edges, *, smooth: int = 0) -> np.n
 def rotations_on_rings(p0: np.ndarray, p1: np.ndarray, rings, smooth: int = 0) -> np.ndarray:
     """:func:`neighbourhood_rotations` on CSR one-rings ``(indptr, cols)`` from :func:`rotflow.neighbours.rings_and_edges`;
     both shapes are first scaled by one power of two so the fit's products neither underflow nor overflow."""
-    big = max(float(np.abs(p0).max()), float(np.abs(p1).max()))
+    big = max(abs_max(p0), abs_max(p1))
     if big > 0:
         shift = -int(np.frexp(big)[1])
         p0, p1 = np.ldexp(p0, shift), np.ldexp(p1, shift)

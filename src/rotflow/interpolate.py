@@ -29,17 +29,18 @@ def shape_edges(points, *, faces=None, closed: bool | None = None, k: int = 8) -
     return _structure(as_points("points", points), faces, closed, k)[1]
 
 
-def _structure(p: np.ndarray, faces, closed, k: int):
-    """The one-rings ``(indptr, cols)`` and the edges of a shape (:func:`shape_edges`), built once."""
+def _structure(p: np.ndarray, faces, closed, k: int, checked: bool = False):
+    """The one-rings ``(indptr, cols)`` and the edges of a shape (:func:`shape_edges`), built once; ``checked``:
+    the faces come from :func:`as_faces` already."""
     n = len(p)
     if faces is not None:
-        f = as_faces("faces", faces, n)
-        return rings_and_edges(f.reshape(-1), np.roll(f, -1, axis=1).reshape(-1), n)
+        f = faces if checked else as_faces("faces", faces, n)
+        return rings_and_edges(f, n, cyclic=True)
     if p.shape[-1] == 2:
         edges = polyline_edges(n, closed=closed is not False)
     else:
         edges = knn_edges(p, k)
-    return rings_and_edges(edges[:, 0], edges[:, 1], n)
+    return rings_and_edges(edges, n)
 
 
 def frames_for(
@@ -162,7 +163,7 @@ def flow_between(
         raise ValueError(f"axis_sign: expected one of {AXIS_SIGNS}, got {axis_sign!r}")
     rule = "canonical" if axis_sign == "canonical" else "consistent"  # the edges are known here
     needs_edges = rule == "consistent" or (frames0 is None and resolved == "neighbourhood")
-    rings, edges = _structure(p0, faces, closed, k) if needs_edges else (None, None)  # computed once
+    rings, edges = _structure(p0, faces, closed, k, checked=True) if needs_edges else (None, None)  # once
     kwargs = dict(axis_sign=rule, edges=edges if rule == "consistent" else None, project=project)
     if align != "none":
         cls = partial(AlignedFlow, align=align, flow=cls)

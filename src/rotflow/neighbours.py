@@ -17,13 +17,13 @@ if TYPE_CHECKING:  # scipy is imported where it is used: ``import rotflow`` does
 __all__ = ["mesh_edges"]
 
 
-def rings_and_edges(a, b, n: int):
-    """The CSR one-rings ``(indptr, cols)`` (each vertex and its sorted neighbours) of the pairs ``(a_k, b_k)``
-    in ``[0, n)``, and their sorted unique edges ``i < j``; the neighbourhood rotations reuse the rings."""
+def rings_and_edges(cells, n: int, cyclic: bool = False):
+    """The CSR one-rings ``(indptr, cols)`` (each vertex and its sorted neighbours) of edges ``(m, 2)``, or of
+    polygons ``(m, k)`` with ``cyclic``, in ``[0, n)``, and their sorted unique edges ``i < j``; the
+    neighbourhood rotations reuse the rings."""
     from ._kernels.fit import one_rings, upper_edges
 
-    e = np.stack([np.asarray(a, dtype=np.int64).reshape(-1), np.asarray(b, dtype=np.int64).reshape(-1)], axis=1)
-    indptr, cols = one_rings(e, n)
+    indptr, cols = one_rings(cells, n, cyclic)
     return (indptr, cols), upper_edges(indptr, cols)
 
 
@@ -41,7 +41,7 @@ def mesh_edges(faces, n_points: int) -> np.ndarray:
     [[0, 1], [0, 2], [0, 3], [1, 2], [2, 3]]
     """
     f = as_faces("faces", faces, n_points)
-    return rings_and_edges(f.reshape(-1), np.roll(f, -1, axis=1).reshape(-1), n_points)[1]
+    return rings_and_edges(f, n_points, cyclic=True)[1]
 
 
 def polyline_edges(n_points: int, closed: bool = False) -> np.ndarray:
@@ -50,7 +50,7 @@ def polyline_edges(n_points: int, closed: bool = False) -> np.ndarray:
     a, b = i, i + 1
     if closed and n_points > 2:
         a, b = np.append(a, n_points - 1), np.append(b, 0)
-    return rings_and_edges(a, b, n_points)[1]
+    return rings_and_edges(np.stack([a, b], axis=1), n_points)[1]
 
 
 def knn_edges(points, k: int = 8) -> np.ndarray:
@@ -63,7 +63,7 @@ def knn_edges(points, k: int = 8) -> np.ndarray:
     if k < 1:
         return np.zeros((0, 2), dtype=np.int64)
     _, idx = cKDTree(p).query(p, k=k + 1)
-    return rings_and_edges(np.repeat(np.arange(n), k), idx[:, 1:].reshape(-1).astype(np.int64), n)[1]
+    return rings_and_edges(np.stack([np.repeat(np.arange(n), k), idx[:, 1:].reshape(-1)], axis=1), n)[1]
 
 
 def adjacency(edges, n_points: int, *, self_loops: bool = False) -> sparse.csr_array:

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .backend import inline, jit, pick, prange, sized
+from .backend import PARALLEL_FROM, inline, jit, pick, prange, sized
 
 __all__ = ["one_rings", "upper_edges", "neighbourhood_rotations", "cross_covariances"]
 
@@ -189,28 +189,39 @@ def _turn2(p0, p1, indptr, cols, rot):  # pragma: no cover - compiled; serial be
         _turn2_one(p0, p1, indptr, cols, rot, i)
 
 
-@jit
-def _scatter(e, n, start, cols):  # pragma: no cover - compiled; measured through its results
-    # each vertex itself first, then both ends of every edge (self-loop edges add nothing)
-    count = np.ones(n, dtype=np.int64)
-    for t in range(e.shape[0]):
-        a, b = e[t, 0], e[t, 1]
-        if a != b:
-            count[a] += 1
-            count[b] += 1
-    start[0] = 0
+@sized(0)
+def _scatter(cells, cyclic, n, count, start, cols):  # pragma: no cover - compiled; measured through its results
+    # each vertex itself first, then both ends of every pair of consecutive corners (equal ends add nothing);
+    # chunk c of the cells counts into count[c] and writes after the chunks before it: rows are sorted later
+    m, k = cells.shape
+    chunks = count.shape[0]
+    pairs = k if cyclic else k - 1
+    for c in prange(chunks):
+        for t in range(c * m // chunks, (c + 1) * m // chunks):
+            for j in range(pairs):
+                a, b = cells[t, j], cells[t, (j + 1) % k]
+                if a != b:
+                    count[c, a] += 1
+                    count[c, b] += 1
+    s = 0
     for i in range(n):
-        start[i + 1] = start[i] + count[i]
-    for i in range(n):
-        cols[start[i]] = i
-        count[i] = start[i] + 1
-    for t in range(e.shape[0]):
-        a, b = e[t, 0], e[t, 1]
-        if a != b:
-            cols[count[a]] = b
-            count[a] += 1
-            cols[count[b]] = a
-            count[b] += 1
+        start[i] = s
+        cols[s] = i
+        s += 1
+        for c in range(chunks):
+            v = count[c, i]
+            count[c, i] = s
+            s += v
+    start[n] = s
+    for c in prange(chunks):
+        for t in range(c * m // chunks, (c + 1) * m // chunks):
+            for j in range(pairs):
+                a, b = cells[t, j], cells[t, (j + 1) % k]
+                if a != b:
+                    cols[count[c, a]] = b
+                    count[c, a] += 1
+                    cols[count[c, b]] = a
+                    count[c, b] += 1
 
 
 @inline
@@ -253,8 +264,10 @@ def _compact(start, cols, indptr, out):  # pragma: no cover - compiled; serial b
         _compact_one(start, cols, indptr, out, i)
 
 
-def _one_rings_numpy(edges: np.ndarray, n: int):
-    e = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+def _one_rings_numpy(cells: np.ndarray, n: int, cyclic: bool = False):
+    c = np.asarray(cells, dtype=np.int64)
+    a, b = (c, np.roll(c, -1, axis=1)) if cyclic else (c[:, :-1], c[:, 1:])
+    e = np.stack([a.reshape(-1), b.reshape(-1)], axis=1)
     own = np.arange(n, dtype=np.int64)
     codes = np.unique(np.concatenate([e[:, 0] * n + e[:, 1], e[:, 1] * n + e[:, 0], own * n + own]))
     indptr = np.zeros(n + 1, dtype=np.int64)
@@ -262,11 +275,15 @@ def _one_rings_numpy(edges: np.ndarray, n: int):
     return indptr, codes % n
 
 
-def _one_rings_numba(edges: np.ndarray, n: int):
-    e = np.ascontiguousarray(edges, dtype=np.int64)
+def _one_rings_numba(cells: np.ndarray, n: int, cyclic: bool = False):
+    from numba import get_num_threads
+
+    c = np.ascontiguousarray(cells, dtype=np.int64)
+    pairs = c.shape[1] if cyclic else c.shape[1] - 1
+    chunks = min(get_num_threads(), 8) if c.size >= PARALLEL_FROM else 1
     start = np.empty(n + 1, dtype=np.int64)
-    cols = np.empty(n + 2 * len(e), dtype=np.int64)
-    _scatter(e, n, start, cols)
+    cols = np.empty(n + 2 * pairs * len(c), dtype=np.int64)
+    _scatter(c, bool(cyclic), n, np.zeros((chunks, n), dtype=np.int64), start, cols)
     kept = np.empty(n, dtype=np.int64)
     _sort_rows(start, cols, kept)
     indptr = np.zeros(n + 1, dtype=np.int64)
@@ -381,9 +398,10 @@ def _rotations_numpy(p0: np.ndarray, p1: np.ndarray, indptr: np.ndarray, cols: n
     return _horn_numpy(cov)
 
 
-#: ``one_rings(edges, n)``: the CSR neighbourhoods ``(indptr, cols)`` of ``n`` vertices, each vertex
-#: and its neighbours along ``edges`` (int64 ``(m, 2)`` in ``[0, n)``), sorted, each listed once.
-one_rings = pick(_one_rings_numba, _one_rings_numpy, size=lambda edges, n: n)
+#: ``one_rings(cells, n, cyclic=False)``: the CSR neighbourhoods ``(indptr, cols)`` of ``n`` vertices, each
+#: vertex and its neighbours along the cells (int ``(m, k)`` in ``[0, n)``: edges, or faces with ``cyclic``),
+#: corners ``j`` and ``j + 1`` (and the last and the first, cyclic) joined; sorted, each listed once.
+one_rings = pick(_one_rings_numba, _one_rings_numpy, size=lambda cells, n, cyclic=False: n)
 #: ``upper_edges(indptr, cols)``: the edges ``(i, j)``, ``i < j``, of sorted CSR one-rings, sorted.
 upper_edges = pick(_upper_edges_numba, _upper_edges_numpy, size=lambda indptr, cols: len(indptr) - 1)
 #: ``neighbourhood_rotations(p0, p1, indptr, cols)``: best-fit rotations ``(n, d, d)`` of the CSR

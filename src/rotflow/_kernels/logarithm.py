@@ -16,7 +16,7 @@ import numpy as np
 
 from .backend import inline, pick, prange, sized, writable
 
-__all__ = ["exp2", "exp3", "log2", "log3", "frame_errors", "relative_log", "RelativeLog", "canonical_sign"]
+__all__ = ["exp2", "exp3", "log2", "log3", "frame_errors", "relative_log", "RelativeLog", "canonical_sign", "turned"]
 
 
 def exp2(angle: np.ndarray) -> np.ndarray:
@@ -172,39 +172,41 @@ def _errors2(e, i):  # pragma: no cover - compiled
 
 @sized(0)
 def _relative_log_kernel(e0, e1, sym_cos, skew_tol, comp_tol, angle, axis, err, det, c0, c1):  # pragma: no cover
-    n, d = e0.shape[0], e0.shape[1]
+    n, d = e1.shape[0], e1.shape[1]
     pi = np.pi
     for i in prange(n):
+        o = i if e0.shape[0] == n else i - i  # one frame0 for every vertex, or one each (i - i: 0 of the type of i)
         # validation figures of both frames, and the flow's own copies of them, in the same pass
         if d == 2:
-            err[0, i], det[0, i] = _errors2(e0, i)
+            err[0, i], det[0, i] = _errors2(e0, o)
             err[1, i], det[1, i] = _errors2(e1, i)
         else:
-            err[0, i], det[0, i] = _errors3(e0, i)
+            err[0, i], det[0, i] = _errors3(e0, o)
             err[1, i], det[1, i] = _errors3(e1, i)
-        for a in range(e0.shape[1]):
-            for b in range(e0.shape[2]):
-                c0[i, a, b] = e0[i, a, b]
+        for a in range(d):
+            for b in range(d):
+                if i < c0.shape[0]:
+                    c0[i, a, b] = e0[i, a, b]
                 c1[i, a, b] = e1[i, a, b]
         if d == 2:
             # R = E1 E0^T; theta = atan2(R10 - R01, R00 + R11) in (-pi, pi]
-            r00 = e1[i, 0, 0] * e0[i, 0, 0] + e1[i, 0, 1] * e0[i, 0, 1]
-            r01 = e1[i, 0, 0] * e0[i, 1, 0] + e1[i, 0, 1] * e0[i, 1, 1]
-            r10 = e1[i, 1, 0] * e0[i, 0, 0] + e1[i, 1, 1] * e0[i, 0, 1]
-            r11 = e1[i, 1, 0] * e0[i, 1, 0] + e1[i, 1, 1] * e0[i, 1, 1]
+            r00 = e1[i, 0, 0] * e0[o, 0, 0] + e1[i, 0, 1] * e0[o, 0, 1]
+            r01 = e1[i, 0, 0] * e0[o, 1, 0] + e1[i, 0, 1] * e0[o, 1, 1]
+            r10 = e1[i, 1, 0] * e0[o, 0, 0] + e1[i, 1, 1] * e0[o, 0, 1]
+            r11 = e1[i, 1, 0] * e0[o, 1, 0] + e1[i, 1, 1] * e0[o, 1, 1]
             th = np.arctan2(r10 - r01, r00 + r11)
             angle[i] = th + 2.0 * pi if th <= -pi else th
         else:
             # R = E1 E0^T entry by entry (scalars: no allocation in the loop)
-            r00 = e1[i, 0, 0] * e0[i, 0, 0] + e1[i, 0, 1] * e0[i, 0, 1] + e1[i, 0, 2] * e0[i, 0, 2]
-            r01 = e1[i, 0, 0] * e0[i, 1, 0] + e1[i, 0, 1] * e0[i, 1, 1] + e1[i, 0, 2] * e0[i, 1, 2]
-            r02 = e1[i, 0, 0] * e0[i, 2, 0] + e1[i, 0, 1] * e0[i, 2, 1] + e1[i, 0, 2] * e0[i, 2, 2]
-            r10 = e1[i, 1, 0] * e0[i, 0, 0] + e1[i, 1, 1] * e0[i, 0, 1] + e1[i, 1, 2] * e0[i, 0, 2]
-            r11 = e1[i, 1, 0] * e0[i, 1, 0] + e1[i, 1, 1] * e0[i, 1, 1] + e1[i, 1, 2] * e0[i, 1, 2]
-            r12 = e1[i, 1, 0] * e0[i, 2, 0] + e1[i, 1, 1] * e0[i, 2, 1] + e1[i, 1, 2] * e0[i, 2, 2]
-            r20 = e1[i, 2, 0] * e0[i, 0, 0] + e1[i, 2, 1] * e0[i, 0, 1] + e1[i, 2, 2] * e0[i, 0, 2]
-            r21 = e1[i, 2, 0] * e0[i, 1, 0] + e1[i, 2, 1] * e0[i, 1, 1] + e1[i, 2, 2] * e0[i, 1, 2]
-            r22 = e1[i, 2, 0] * e0[i, 2, 0] + e1[i, 2, 1] * e0[i, 2, 1] + e1[i, 2, 2] * e0[i, 2, 2]
+            r00 = e1[i, 0, 0] * e0[o, 0, 0] + e1[i, 0, 1] * e0[o, 0, 1] + e1[i, 0, 2] * e0[o, 0, 2]
+            r01 = e1[i, 0, 0] * e0[o, 1, 0] + e1[i, 0, 1] * e0[o, 1, 1] + e1[i, 0, 2] * e0[o, 1, 2]
+            r02 = e1[i, 0, 0] * e0[o, 2, 0] + e1[i, 0, 1] * e0[o, 2, 1] + e1[i, 0, 2] * e0[o, 2, 2]
+            r10 = e1[i, 1, 0] * e0[o, 0, 0] + e1[i, 1, 1] * e0[o, 0, 1] + e1[i, 1, 2] * e0[o, 0, 2]
+            r11 = e1[i, 1, 0] * e0[o, 1, 0] + e1[i, 1, 1] * e0[o, 1, 1] + e1[i, 1, 2] * e0[o, 1, 2]
+            r12 = e1[i, 1, 0] * e0[o, 2, 0] + e1[i, 1, 1] * e0[o, 2, 1] + e1[i, 1, 2] * e0[o, 2, 2]
+            r20 = e1[i, 2, 0] * e0[o, 0, 0] + e1[i, 2, 1] * e0[o, 0, 1] + e1[i, 2, 2] * e0[o, 0, 2]
+            r21 = e1[i, 2, 0] * e0[o, 1, 0] + e1[i, 2, 1] * e0[o, 1, 1] + e1[i, 2, 2] * e0[o, 1, 2]
+            r22 = e1[i, 2, 0] * e0[o, 2, 0] + e1[i, 2, 1] * e0[o, 2, 1] + e1[i, 2, 2] * e0[o, 2, 2]
             a, x, y, z = _log3_one(r00, r01, r02, r10, r11, r12, r20, r21, r22, sym_cos, skew_tol, comp_tol)
             angle[i] = a
             axis[i, 0], axis[i, 1], axis[i, 2] = x, y, z
@@ -230,16 +232,16 @@ class RelativeLog(NamedTuple):
     axis: np.ndarray | None  #: (n, 3) unit axes in 3D; None in 2D
     err: np.ndarray  #: (2, n) max |E^T E - I| of frames0 and frames1 (NaN: a non-finite entry)
     det: np.ndarray  #: (2, n) their determinants
-    frames0: np.ndarray  #: (n, d, d) a copy of frames0 (the flow's own)
+    frames0: np.ndarray  #: (n, d, d) a copy of frames0 (the flow's own); (1, d, d) for one frame0
     frames1: np.ndarray  #: (n, d, d) a copy of frames1
 
 
 def _relative_log_numba(e0: np.ndarray, e1: np.ndarray, tol) -> RelativeLog:
-    n, d = e0.shape[0], e0.shape[-1]
+    n, d = e1.shape[0], e1.shape[-1]
     e0, e1 = writable(e0, np.float64), writable(e1, np.float64)
     angle, axis = np.empty(n), np.empty((n, 3)) if d == 3 else np.empty((0, 3))
     err, det = np.empty((2, n)), np.empty((2, n))
-    c0, c1 = np.empty((n, d, d)), np.empty((n, d, d))
+    c0, c1 = np.empty(e0.shape), np.empty((n, d, d))
     _relative_log_kernel(e0, e1, tol.symmetric_log_cos, tol.half_turn_skew, tol.canonical_component,
                          angle, axis, err, det, c0, c1)
     return RelativeLog(angle, axis if d == 3 else None, err, det, c0, c1)
@@ -248,6 +250,7 @@ def _relative_log_numba(e0: np.ndarray, e1: np.ndarray, tol) -> RelativeLog:
 def _relative_log_numpy(e0: np.ndarray, e1: np.ndarray, tol) -> RelativeLog:
     c0, c1 = np.array(e0, dtype=np.float64), np.array(e1, dtype=np.float64)
     (err0, det0), (err1, det1) = frame_errors(c0), frame_errors(c1)
+    err0, det0 = np.broadcast_to(err0, err1.shape), np.broadcast_to(det0, det1.shape)  # one frame0 for all
     with np.errstate(invalid="ignore", over="ignore"):
         rel = c1 @ np.swapaxes(c0, -1, -2)
         if c0.shape[-1] == 2:
@@ -257,6 +260,30 @@ def _relative_log_numpy(e0: np.ndarray, e1: np.ndarray, tol) -> RelativeLog:
     return RelativeLog(angle, axis, np.stack([err0, err1]), np.stack([det0, det1]), c0, c1)
 
 
-#: ``relative_log(e0, e1, tol)``: the validation figures of two frame arrays ``(n, d, d)`` and the
-#: logarithm of ``E1 E0^T``, one pass; the logarithm means something only where the figures pass.
-relative_log = pick(_relative_log_numba, _relative_log_numpy, size=lambda e0, *rest: len(e0))
+#: ``relative_log(e0, e1, tol)``: the validation figures of two frame arrays ``(n, d, d)`` (e0 may be one
+#: ``(1, d, d)`` for all) and the logarithm of ``E1 E0^T``, one pass; it means something only where the figures pass.
+relative_log = pick(_relative_log_numba, _relative_log_numpy, size=lambda e0, e1, tol: len(e1))
+
+
+@sized(1)
+def _turn_kernel(r, e, out):  # pragma: no cover - compiled
+    d = r.shape[0]
+    for i in prange(e.shape[0]):
+        for a in range(d):
+            for b in range(d):
+                acc = 0.0
+                for k in range(d):
+                    acc += r[a, k] * e[i, k, b]
+                out[i, a, b] = acc
+
+
+def _turned_numba(r: np.ndarray, e: np.ndarray) -> np.ndarray:
+    e = writable(e, np.float64)
+    out = np.empty(e.shape)
+    _turn_kernel(writable(r, np.float64), e, out)
+    return out
+
+
+#: ``turned(r, e)``: ``r @ e[i]`` ``(n, d, d)`` for one rotation ``r`` ``(d, d)`` and frames ``e`` ``(n, d, d)``
+#: (numpy's stacked product runs about three times slower: it loops over the n small products).
+turned = pick(_turned_numba, np.matmul, size=lambda r, e: len(e))
