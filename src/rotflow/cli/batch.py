@@ -135,8 +135,7 @@ def read_manifest(path, *, output_root=None) -> list[dict]:
         source, target = resolve(r["source"].strip()), resolve(r["target"].strip())
         output = _confined(r["output"].strip(), root, where)
         opts = parse_options((r.get("options") or "").strip(), where, path.parent)
-        claims = [output, _metrics_path(output)] + ([output.with_suffix("")] if output.suffix.lower() == ".pvd" else [])
-        for c in claims:
+        for c in _row_outputs(output):
             key = os.path.normcase(os.path.realpath(c))
             if key in seen:
                 raise InputError(f"{where}: output {r['output'].strip()!r} is also written by line {seen[key]}")
@@ -154,12 +153,7 @@ def _refuse_overlaps(rows: list[dict], manifest: Path) -> None:
         keys = [k.rpartition("@")[0] for k in r["options"].get("keys", ())]
         for p in [r["source"], r["target"]] + keys:
             inputs[real(p)] = f"an input of line {r['line']}"
-    outs = []
-    for r in rows:
-        outs.append((real(r["output"]), r))
-        outs.append((real(_metrics_path(r["output"])), r))  # the record beside it is written too
-        if r["output"].lower().endswith(".pvd"):  # a .pvd writes the folder beside it too
-            outs.append((real(Path(r["output"]).with_suffix("")), r))
+    outs = [(real(p), r) for r in rows for p in _row_outputs(r["output"])]
     for out, r in outs:
         for src, what in inputs.items():
             if src == out or src.is_relative_to(out):
@@ -175,6 +169,12 @@ def _metrics_path(output) -> Path:
     return p.with_name(p.name + ".metrics.json")
 
 
+def _row_outputs(output) -> list[Path]:
+    """Every path a row writes: its output, the record beside it and, for a ``.pvd``, the folder beside it."""
+    out = Path(output)
+    return [out, _metrics_path(output)] + ([out.with_suffix("")] if out.suffix.lower() == ".pvd" else [])
+
+
 #: The first key of a record rotflow wrote (``OUTPUT.metrics.json``): how a rerun knows it is its own.
 RECORD_KIND = "rotflow batch record"
 _HASH_CHUNK = 1 << 20
@@ -182,11 +182,9 @@ _HASH_CHUNK = 1 << 20
 
 def _file_hash(path) -> str | None:
     """SHA-256 of a regular file (``header.xml``: with the meshes of its folder), or None."""
-    import stat
-
     p = Path(path)
     try:
-        if not stat.S_ISREG(os.stat(p).st_mode):  # a folder output is checked by its marker instead
+        if not os.path.isfile(p):  # a folder output is checked by its marker instead
             return None
         h = hashlib.sha256()
         parts = [p]
@@ -212,10 +210,8 @@ def _inputs_of(row: dict) -> dict:
 
 def _read_record(path: Path) -> dict | None:
     """The record rotflow wrote at ``path`` (its first key says so), or None (absent, or not ours)."""
-    import stat
-
     try:
-        if not stat.S_ISREG(os.stat(path).st_mode) or os.path.getsize(path) > (16 << 20):
+        if not os.path.isfile(path) or os.path.getsize(path) > (16 << 20):
             return None
         doc = json.loads(Path(path).read_text())
     except (OSError, ValueError):
@@ -369,8 +365,7 @@ def _run_child(row: dict, force: bool, timeout: float, command: str | None = Non
 def _clean_after_kill(output: str) -> None:
     from ..io.atomic import clean_stale
 
-    out = Path(output)
-    for p in [out] + ([out.with_suffix("")] if out.suffix.lower() == ".pvd" else []) + [_metrics_path(output)]:
+    for p in _row_outputs(output):
         clean_stale(p)
 
 
@@ -397,7 +392,21 @@ def run_batch(rows: list[dict], *, workers: int = 2, scheduler: str | None = Non
     """Run every row as a :func:`run_pair` task on dask (a local cluster or ``scheduler``), ``progress(1)`` per
     finished pair; results in manifest order."""
     with dask_client(workers, scheduler, "rotflow batch") as (client, distributed):
-        return _run_rows(client, distributed, rows, force, timeout, progress)
+        begin(f"running {plural(len(rows), 'pair')}", f"ran {plural(len(rows), 'pair')}", status=progress is None)
+        command = provenance.command()  # the workers' processes record the batch's command line, not their own
+        futures = [client.submit(run_pair, row, force, timeout, command, pure=False, key=f"rotflow-pair-{i}")
+                   for i, row in enumerate(rows)]
+        index = {f.key: i for i, f in enumerate(futures)}
+        results = [None] * len(rows)
+        for fut in distributed.as_completed(futures):
+            i = index[fut.key]
+            try:
+                results[i] = fut.result()
+            except Exception as exc:  # the worker itself died: record it, go on
+                results[i] = _result(rows[i], status="failed", error=f"worker failure: {_one_line(exc)}", seconds=0.0)
+            if progress is not None:
+                progress(1)
+    return results
 
 
 @contextmanager
@@ -428,25 +437,6 @@ def dask_client(workers: int = 2, scheduler=None, what: str = "rotflow batch"):
             cluster.close()
 
 
-def _run_rows(client, distributed, rows, force, timeout, progress) -> list[dict]:
-    """Submit each row as one :func:`run_pair` task and gather the results in manifest order."""
-    begin(f"running {plural(len(rows), 'pair')}", f"ran {plural(len(rows), 'pair')}", status=progress is None)
-    command = provenance.command()  # the workers' processes record the batch's command line, not their own
-    futures = [client.submit(run_pair, row, force, timeout, command, pure=False, key=f"rotflow-pair-{i}")
-               for i, row in enumerate(rows)]
-    index = {f.key: i for i, f in enumerate(futures)}
-    results = [None] * len(rows)
-    for fut in distributed.as_completed(futures):
-        i = index[fut.key]
-        try:
-            results[i] = fut.result()
-        except Exception as exc:  # the worker itself died: record it, go on
-            results[i] = _result(rows[i], status="failed", error=f"worker failure: {_one_line(exc)}", seconds=0.0)
-        if progress is not None:
-            progress(1)
-    return results
-
-
 def write_summary(path, results: list[dict], *, force: bool = True) -> None:
     """Write the results as a CSV of :data:`SUMMARY_FIELDS` (missing fields empty), atomically."""
     from ..io import atomic_paths
@@ -461,10 +451,8 @@ def write_summary(path, results: list[dict], *, force: bool = True) -> None:
 
 def summary_is_ours(path: Path) -> bool:
     """Whether ``path`` is a summary rotflow wrote (its header is ours): a rerun may replace it."""
-    import stat
-
     try:
-        if not stat.S_ISREG(os.stat(path).st_mode):  # never open a FIFO or a device
+        if not os.path.isfile(path):  # never open a FIFO or a device
             return False
         with open(path, newline="") as fh:
             return fh.readline().strip() == ",".join(SUMMARY_FIELDS)

@@ -76,9 +76,7 @@ def read_legacy(path) -> MedialModel:
         raise ShapeFileError(header, f"bad number in the header ({exc})") from exc
     if not (np.isfinite(shift) and abs(shift) < 1e12) or rows < 1 or cols < 1:
         raise ShapeFileError(header, f"bad header values (nRows {rows}, nCols {cols}, crestShift {meta.get('crestShift')})")
-    up = _read_vtp(resolve_path(meta["upSpoke"], header))
-    down = _read_vtp(resolve_path(meta["downSpoke"], header))
-    crest = _read_vtp(resolve_path(meta["crestSpoke"], header))
+    up, down, crest = (_read_vtp(resolve_path(meta[f"{k}Spoke"], header)) for k in _SPOKES)
     n, m = len(up[0]), len(crest[0])
     if len(down[0]) != n:
         raise ShapeFileError(header, f"up and down spoke files hold {n} and {len(down[0])} points")
@@ -102,7 +100,7 @@ def read_legacy(path) -> MedialModel:
     rows_i, cols_i = linear_sum_assignment(cost)
     atoms = np.empty(m, dtype=np.int64)
     atoms[rows_i] = edge[cols_i]
-    meta["files"] = {"up": Path(meta["upSpoke"]).name, "down": Path(meta["downSpoke"]).name, "crest": Path(meta["crestSpoke"]).name}
+    meta["files"] = {k: Path(meta[f"{k}Spoke"]).name for k in _SPOKES}
     meta["format"] = "legacy"
     try:
         return MedialModel(**base, crest_atoms=atoms, crest_dirs=crest[1], crest_lengths=crest[2], crest_bases=crest[0], meta=meta)

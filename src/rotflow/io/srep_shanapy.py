@@ -23,7 +23,6 @@ from .srep_common import refuse_merge_markers
 __all__: list[str] = []  # read and written through rotflow.io.medial
 
 
-
 def _bases_agree(a, b) -> bool:
     return bool(np.allclose(a, b, rtol=0, atol=TOL.stored_twice * (1 + np.abs(a).max()) + 1e-5 * (1 + np.abs(a).max())))
 
@@ -33,9 +32,7 @@ def _layout(base) -> tuple[int, int] | None:
     of several, the one whose crest bases are the lines' last points, then the smallest S."""
     n = len(base)
     fits = []
-    for s in range(2, n):
-        if 2 * s + 1 > n:
-            break
+    for s in range(2, (n - 1) // 2 + 1):  # 2 s + 1 <= n
         if n % (2 * s + 1):
             continue
         lines = n // (2 * s + 1)
