@@ -224,10 +224,7 @@ def _cohort_mean(cohort: Cohort, align: str, weights=None):
 
 def _medial_out_format(path) -> str | None:
     name = Path(path).name.lower()
-    for fmt in (".srep.json", ".m3d", ".xml", ".vtk"):
-        if name.endswith(fmt):
-            return fmt
-    return None
+    return next((fmt for fmt in (".srep.json", ".m3d", ".xml", ".vtk") if name.endswith(fmt)), None)
 
 
 def _member_format(cohort: Cohort) -> str:
@@ -400,10 +397,8 @@ def _matrix(cohort: Cohort, align: str, rho: float, *, workers=None, scheduler=N
                 if progress is not None:
                     progress(len(rows[i]))
     d = np.zeros((k, k))
-    for i, row in enumerate(rows):
-        d[i, i + 1:] = row
-        d[i + 1:, i] = row
-    return d
+    d[np.triu_indices(k, 1)] = np.concatenate(rows)  # row i holds the pairs (i, j > i) in order
+    return d + d.T
 
 
 def triangle_failures(distance) -> tuple[int, int, float]:

@@ -61,19 +61,14 @@ def limits(arrays, pad: float = 0.05):
 def setup_2d(ax, lo=None, hi=None) -> None:
     """The 2D twin of :func:`setup_3d`: give 2D axes equal aspect, no ticks, and the limits ``lo``-``hi`` when given."""
     if lo is not None:
-        ax.set_xlim(lo[0], hi[0])
-        ax.set_ylim(lo[1], hi[1])
-    ax.set_aspect("equal")
-    ax.set_xticks([])
-    ax.set_yticks([])
+        ax.set(xlim=(lo[0], hi[0]), ylim=(lo[1], hi[1]))
+    ax.set(aspect="equal", xticks=[], yticks=[])
 
 
 def setup_3d(ax, lo, hi, elev: float, azim: float) -> None:
     """Give a 3D axes the limits ``lo``-``hi`` at true scale, the camera ``elev``/``azim`` (degrees), no decorations."""
     lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
-    ax.set_xlim(lo[0], hi[0])
-    ax.set_ylim(lo[1], hi[1])
-    ax.set_zlim(lo[2], hi[2])
+    ax.set(xlim=(lo[0], hi[0]), ylim=(lo[1], hi[1]), zlim=(lo[2], hi[2]))
     ax.set_box_aspect(hi - lo, zoom=1.25)
     ax.view_init(elev=elev, azim=azim)
     ax.set_axis_off()

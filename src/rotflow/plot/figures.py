@@ -335,8 +335,7 @@ def figure_embedding(coords, values, names, *, groups=None):
     share = values[:2].clip(0).sum() / pos if pos > 0 else 0.0
     ax.set_aspect("equal", adjustable="datalim")
     ax.margins(0.12)
-    ax.set_xlabel("MDS 1 (the members' length unit)")
-    ax.set_ylabel("MDS 2 (the members' length unit)")
+    ax.set(xlabel="MDS 1 (the members' length unit)", ylabel="MDS 2 (the members' length unit)")
     title = ax.set_title(f"classical MDS of the flow distances ({100 * share:.0f}% of the positive eigenvalues)",
                          fontsize=10)
     fig.tight_layout()
@@ -364,10 +363,7 @@ def figure_explained(explained, members: int, *, shown: int, share: float):
         ax.set_xticks(idx)
     else:
         ax.xaxis.set_major_locator(MaxNLocator(nbins=12, integer=True, min_n_ticks=2))
-    ax.set_xlim(0.4, shown + 0.6)
-    ax.set_xlabel("mode")
-    ax.set_ylabel("% of the variance")
-    ax.set_ylim(0, 105)
+    ax.set(xlim=(0.4, shown + 0.6), ylim=(0, 105), xlabel="mode", ylabel="% of the variance")
     ax.legend(loc="center right")
     rest = "" if shown == m else f"\nthe other {m - shown} (together {100 - cumulative[-1]:.1f}%) are in modes.csv"
     ax.set_title(f"principal modes of {members} members' flows from their mean\nmodes 1 to {shown} of {m}: "
