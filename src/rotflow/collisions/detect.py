@@ -209,12 +209,9 @@ def _size(x: np.ndarray) -> float:
 
 
 def _typical_length(traj: Trajectory, x: np.ndarray) -> float:
-    if traj.faces is not None:
-        f = traj.faces
-        e = np.linalg.norm(x[f[:, 0]] - x[f[:, 1]], axis=1)
-    elif traj.segments is not None:
-        s = traj.segments
-        e = np.linalg.norm(x[s[:, 0]] - x[s[:, 1]], axis=1)
+    elements = traj.faces if traj.faces is not None else traj.segments
+    if elements is not None:  # a triangle's first edge, or each segment
+        e = np.linalg.norm(x[elements[:, 0]] - x[elements[:, 1]], axis=1)
     else:
         from scipy.spatial import cKDTree
 
@@ -331,12 +328,7 @@ def _exclusions(groups, contacts, n) -> None:
     """Leave out of the path every primitive pair with a vertex in each of two elements already meeting."""
     if not contacts:
         return
-    uv = set()
-    for a, b in contacts:
-        for u in a:
-            for v in b:
-                uv.add((u, v))
-                uv.add((v, u))
+    uv = {pair for a, b in contacts for u in a for v in b for pair in ((u, v), (v, u))}
     uv = np.array(sorted(uv), dtype=np.int64).reshape(-1, 2)
     for g in groups:
         rows_a, start_a = _rows_of(g.ea, n)
@@ -476,9 +468,7 @@ def find_collisions(flow, *, faces=None, closed: bool | None = None, segments=No
     both = np.concatenate([raw0, raw1])
     if not np.all(np.isfinite(both)):
         raise ValueError("the flow's end positions are not finite")
-    size = _size(both)
-    if not size > 0:
-        size = 1.0
+    size = _size(both) or 1.0  # finite here: 0 only for a shape that is one point
     tol = TOL.contact * size if tol is None else float(tol)
     # in units of the shapes' size about their centre: products of four coordinates neither underflow nor lose digits
     traj = _normalised(traj, 0.5 * (both.min(axis=0) + both.max(axis=0)), size)

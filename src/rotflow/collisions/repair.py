@@ -235,11 +235,7 @@ def repair(flow, *, faces=None, closed: bool | None = None, segments=None, edges
         return rep
 
     def vertices_of(rep):
-        vs = set()
-        for c in rep.contacts:
-            vs.update(c.first)
-            vs.update(c.second)
-        return np.fromiter((v for v in vs if v < n), dtype=np.int64)
+        return np.fromiter({v for c in rep.contacts for v in (*c.first, *c.second) if v < n}, dtype=np.int64)
 
     seeds = vertices_of(before)
     rings = 2
