@@ -19,7 +19,7 @@ import subprocess
 import sys
 import threading
 import time
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from pathlib import Path
 
 from ..io import provenance
@@ -318,12 +318,10 @@ def serve() -> None:
 
 
 def _die_with_parent() -> None:  # pragma: no cover - runs in the child between fork and exec
-    try:
-        import ctypes
+    import ctypes
 
+    with suppress(OSError, AttributeError):
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG: a dead worker ends it
-    except (OSError, AttributeError):
-        pass
 
 
 _child = {"proc": None, "lock": threading.Lock()}  # this worker's pair process, started at its first pair

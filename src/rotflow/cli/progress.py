@@ -5,17 +5,15 @@ from __future__ import annotations
 
 import shutil
 import sys
-from contextlib import contextmanager, redirect_stdout
+from contextlib import contextmanager, redirect_stdout, suppress
 from time import perf_counter
 
 
 def say(line: str) -> None:
     """``line`` on stderr, if it can be written there: what is only said never fails a command."""
-    try:
+    with suppress(OSError, ValueError):  # stderr closed (2>&-) or gone: what is said is not worth the command
         if sys.stderr is not None:
             print(line, file=sys.stderr, flush=True)
-    except (OSError, ValueError):  # stderr closed (2>&-) or gone: what is said is not worth the command
-        pass
 
 
 class Display:

@@ -48,10 +48,8 @@ def silenced():
                 yield captured
         finally:
             for stream in (sys.__stdout__, sys.__stderr__):
-                try:
+                with contextlib.suppress(AttributeError, ValueError, OSError):
                     stream.flush()
-                except (AttributeError, ValueError, OSError):
-                    pass
             for fd, copy in saved:
                 os.dup2(copy, fd)
                 os.close(copy)

@@ -13,7 +13,7 @@ import hashlib
 import json
 import os
 import shutil
-from contextlib import ExitStack, contextmanager
+from contextlib import ExitStack, contextmanager, suppress
 from pathlib import Path
 
 from .._process import raise_pending_signal, signals_held
@@ -259,20 +259,16 @@ def _claim(final: Path):
         except BlockingIOError:
             os.close(fd)
             raise OutputError(f"{final}: another rotflow run is writing it; wait for it or choose another output") from None
-        try:
+        with suppress(FileNotFoundError):
             if os.fstat(fd).st_ino == os.stat(lock, follow_symlinks=False).st_ino:
                 break
-        except FileNotFoundError:
-            pass
         os.close(fd)
     try:
         _remove_stale(final)
         yield
     finally:
-        try:
+        with suppress(OSError):
             os.unlink(lock)
-        except OSError:
-            pass
         os.close(fd)
 
 
@@ -292,10 +288,8 @@ def _remove(p: Path) -> None:
     if p.is_dir() and not p.is_symlink():
         shutil.rmtree(p, ignore_errors=True)
     elif os.path.lexists(p):
-        try:
+        with suppress(OSError):
             p.unlink()
-        except OSError:
-            pass
 
 
 def _mark(folder: Path, state: str) -> None:
@@ -422,8 +416,5 @@ def _file_suffix(final: Path) -> str:
 
 def clean_stale(final) -> None:
     """Remove the temporaries a killed run left for ``final`` (a no-op while another run holds it)."""
-    try:
-        with _claim(Path(final)):
-            pass
-    except OutputError:
+    with suppress(OutputError), _claim(Path(final)):
         pass

@@ -9,7 +9,7 @@ from __future__ import annotations
 import gzip
 import json
 import os
-from contextlib import ExitStack
+from contextlib import ExitStack, suppress
 from pathlib import Path
 from typing import NamedTuple
 
@@ -51,21 +51,17 @@ def _physical_bytes() -> int | None:
 def _limit_bytes() -> int | None:
     """The least of this process's memory limits (address space, data segment, its cgroup's), if any."""
     limits = []
-    try:
+    with suppress(ImportError, AttributeError, ValueError, OSError):
         import resource
 
         for which in ("RLIMIT_AS", "RLIMIT_DATA"):
             soft = resource.getrlimit(getattr(resource, which))[0]
             if soft not in (resource.RLIM_INFINITY, -1) and soft > 0:
                 limits.append(int(soft))
-    except (ImportError, AttributeError, ValueError, OSError):
-        pass
-    try:
+    with suppress(OSError):
         text = Path("/sys/fs/cgroup/memory.max").read_text().strip()  # cgroup v2, the process's own cgroup
         if text.isdigit():
             limits.append(int(text))
-    except OSError:
-        pass
     return min(limits) if limits else None
 
 

@@ -298,9 +298,7 @@ class Warp:
             for axis in range(3):
                 if tw.shape[axis] < 3:
                     continue
-                mid = [slice(None)] * 3
-                mid[axis] = slice(1, -1)
-                mid = tuple(mid)
+                mid = tuple(slice(1, -1) if a == axis else slice(None) for a in range(3))
                 d2 = np.diff(tw, n=2, axis=axis)
                 u2 = np.cross(d2[..., :3], y[mid]) + d2[..., 3:]
                 bumpy[mid] |= np.linalg.norm(u2, axis=-1) > _VARIATION * speed
