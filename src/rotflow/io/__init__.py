@@ -8,7 +8,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from .atomic import OutputError, atomic_paths, check_output
-from .formats import Format, find, formats, suffixes
+from .formats import Format, _key, find, formats, suffixes
 from .shape import Shape, ShapeFileError
 
 __all__ = ["Shape", "ShapeFileError", "OutputError", "Format", "formats", "suffixes", "read_shape", "write_shape", "format_of",
@@ -28,9 +28,7 @@ def format_of(path) -> str:
     >>> format_of("lh.pial.GII.GZ"), format_of("subjects/bladder.VTK"), format_of("README"), format_of("surf/lh.white")
     ('.gii.gz', '.vtk', '', '.white')
     """
-    name = Path(path).name.lower()
-    known = [s for s in suffixes("shape") if name.endswith(s) and len(name) > len(s)]
-    return max(known, key=len) if known else Path(name).suffix
+    return _key(Path(path).name.lower(), "shape")
 
 
 def _unknown(p: Path, writing: bool = False) -> ShapeFileError:

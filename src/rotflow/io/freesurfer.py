@@ -26,16 +26,13 @@ STAMP = "created by rotflow"
 
 # FreeSurfer's surface magic numbers as nibabel tests them: triangles, int16 quads, float32 quads.
 _TRIANGLE_MAGIC, _QUAD_MAGIC, _NEW_QUAD_MAGIC = 16777214, 16777215, 16777213
-
-
-def _magics() -> tuple[int, ...]:
-    return _TRIANGLE_MAGIC, _QUAD_MAGIC, _NEW_QUAD_MAGIC
+_MAGICS = (_TRIANGLE_MAGIC, _QUAD_MAGIC, _NEW_QUAD_MAGIC)
 
 
 def is_freesurfer_file(path) -> bool:
     """Whether the file starts with one of FreeSurfer's surface magic numbers (triangle or quad)."""
     require("nibabel", f"reading {path}")
-    return _magic(path) in _magics()
+    return _magic(path) in _MAGICS
 
 
 def _magic(path) -> int | None:
@@ -58,7 +55,7 @@ def read_freesurfer(path) -> Shape:
         raise ShapeFileError(path, f"holds {limits.human_bytes(size)}, more than a surface within the limit of {cap} vertices needs "
                                    f"(raise it with --max-vertices or {VERTICES_ENV})")
     magic = _magic(path)
-    if magic not in _magics():
+    if magic not in _MAGICS:
         raise ShapeFileError(path, "is not a FreeSurfer surface (it does not start with a FreeSurfer triangle or quad magic "
                                    "number); FreeSurfer curvature, label and annotation files are not surfaces")
     quad = magic != _TRIANGLE_MAGIC

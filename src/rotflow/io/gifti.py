@@ -214,10 +214,8 @@ def write_gifti(path, shape: Shape) -> None:
     for data, intent, key in ((shape.points.astype(np.float32), "NIFTI_INTENT_POINTSET", "pointset"),
                               (np.asarray(shape.faces, dtype=np.int32), "NIFTI_INTENT_TRIANGLE", "triangle")):
         info = kept.get(key) or {}
-        extra = {}
         coordsys = _nib_coordsys(nib, info.get("coordsys"))
-        if coordsys is not None:
-            extra["coordsys"] = coordsys
+        extra = {} if coordsys is None else {"coordsys": coordsys}
         arrays.append(nib.gifti.GiftiDataArray(data, intent=intent, meta=_nib_meta(nib, info.get("meta")), **extra))
 
     meta = dict(kept.get("meta") or {})

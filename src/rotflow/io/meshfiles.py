@@ -94,12 +94,10 @@ def write_meshio(path, shape: Shape, *, binary: bool | None = None) -> None:
     if shape.faces is None or shape.dim != 3:
         raise ShapeFileError(path, "this format holds 3D triangle meshes; write curves and point sets as .csv, .npy or .vtp")
     fmt = Path(path).suffix.lower()
-    if fmt in (".ply", ".stl"):
-        kwargs = {"binary": binary_default(shape, fmt, False) if binary is None else bool(binary)}
-    elif binary is not None:
+    encoded = fmt in (".ply", ".stl")
+    if binary is not None and not encoded:
         raise ShapeFileError(path, f"{fmt} files are text only; ASCII or binary is chosen for .vtk, .vtp, .ply and .stl")
-    else:
-        kwargs = {}
+    kwargs = {"binary": binary_default(shape, fmt, False) if binary is None else bool(binary)} if encoded else {}
     faces = np.asarray(shape.faces, dtype=np.int32)  # every one of these formats stores 32-bit indices
     meshio.write(str(path), meshio.Mesh(shape.points, [("triangle", faces)]), **kwargs)
     _sign(path, fmt, getattr(shape, "meta", None) or {})
@@ -114,7 +112,7 @@ def _sign(path, fmt: str, meta: dict) -> None:
     """Put rotflow's provenance and Slicer's coordinate tag where meshio wrote its own line (PLY and OBJ/OFF
     comments, a binary STL's header, an ASCII STL's solid name)."""
     from . import provenance
-    from .vtk import space_of
+    from .vtk import space_of, write_bytes
 
     space = space_of(Shape(np.zeros((1, 3)), meta=dict(meta)))
     tag = [] if space is None else [f"SPACE={space}"]
@@ -127,8 +125,6 @@ def _sign(path, fmt: str, meta: dict) -> None:
             return
         data = Path(path).read_bytes()
         if data.startswith(b"solid\n"):  # ASCII: the solid's name, where VTK's writer puts its header
-            from .vtk import write_bytes
-
             write_bytes(path, b"solid " + " ".join([*tag, provenance.line(ascii=True)]).encode("ascii") + data[5:])
         return
     ours = [*tag, provenance.line(ascii=True)]
@@ -139,8 +135,6 @@ def _sign(path, fmt: str, meta: dict) -> None:
         return
     end = data.find(b"\n", at)
     lines = b"".join(lead + text.encode("ascii") + b"\n" for text in ours)
-    from .vtk import write_bytes
-
     write_bytes(path, data[:at] + lines + data[end + 1:])
 
 
