@@ -482,13 +482,12 @@ def check_legacy(path, size: int) -> None:
     with limits.mapped(path) as mm:
         head = mm[:1024].split(b"\n", 3)
         version = re.match(rb"\s*#\s*vtk\s+DataFile\s+Version\s+(\d+)", head[0], re.IGNORECASE)
+        shown = head[0][:60].decode("latin-1", "replace").strip()
         if version is None or len(head) < 4:
             # VTK parses a mangled version line on its own and can crash on it (a fuzzed "-5.1")
-            shown = head[0][:60].decode("latin-1", "replace").strip()
             raise ShapeFileError(path, f"not a legacy VTK file (it starts '{shown}', not '# vtk DataFile Version N.N' and 3 more header lines)")
         exact = re.match(rb"\s*#\s*vtk\s+DataFile\s+Version\s+(\d{1,2})\.(\d{1,2})\s*$", head[0].rstrip(b"\r"), re.IGNORECASE)
         if exact is None or int(exact.group(1)) > 5:
-            shown = head[0][:60].decode("latin-1", "replace").strip()
             raise ShapeFileError(path, f"declares '{shown}'; rotflow reads legacy VTK files of versions 1.0 to 5.1")
         binary = head[2].strip().upper().startswith(b"BINARY")
         total = 0

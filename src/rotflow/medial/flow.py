@@ -361,13 +361,8 @@ def smooth_paths(flows: dict, times, iterations: int = 2):
     """
     first = next(iter(flows.values()))
     _, coarse = boundary_mesh(first.model0)
-    faces = None
     paths = {}
     for name, flow in flows.items():
-        seq = []
-        for t in np.atleast_1d(times):
-            v, f = smooth_boundary(flow.model(float(t)), iterations, faces=coarse)
-            seq.append(v)
-            faces = f
-        paths[name] = np.stack(seq)
-    return paths, faces
+        seq = [smooth_boundary(flow.model(float(t)), iterations, faces=coarse) for t in np.atleast_1d(times)]
+        paths[name] = np.stack([v for v, _ in seq])
+    return paths, seq[-1][1]

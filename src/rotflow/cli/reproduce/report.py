@@ -38,13 +38,10 @@ CAPTIONS = {
 
 
 def _write_csv(path: Path, columns: dict) -> None:
-    keys = list(columns)
-    n = len(columns[keys[0]])
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(keys)
-        for i in range(n):
-            w.writerow([repr(float(columns[k][i])) if not isinstance(columns[k][i], str) else columns[k][i] for k in keys])
+        w.writerow(columns)
+        w.writerows([v if isinstance(v, str) else repr(float(v)) for v in row] for row in zip(*columns.values()))
 
 
 def verdict_counts(claims) -> dict:
