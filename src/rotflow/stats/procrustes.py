@@ -76,15 +76,11 @@ class _MemberFits:
 
 def procrustes(points, mean_points, align: str, weights, *, tol: float, max_iter: int):
     """Alignments ``(similarities (k,), iterations)`` of the members' ``points (k, n, d)`` for which
-    ``mean_points(similarities, accuracy) -> (n, d)`` of the aligned members is stable.
-
-    ``weights`` are the normalised member weights (for the size held under similarity alignment). The
-    loop stops when the mean changes by less than ``tol`` times its size, or, converging linearly at a
-    ratio ``c < 1/2``, is estimated within that of its limit (``c / (1 - c)`` times the last change). When
-    the last round's mean was computed to ``tol`` the very similarities passed for it are returned, so the
-    caller may keep that mean. Raises ValueError on an unknown ``align``, a member whose points all
-    coincide, or no convergence.
-    """
+    ``mean_points(similarities, accuracy) -> (n, d)`` of the aligned members is stable (``weights``, normalised, set
+    the size held under similarity alignment): stopped when the mean changes by less than ``tol`` times its size or,
+    converging linearly at a ratio ``c < 1/2``, is within that of its limit (``c / (1 - c)`` times the last change);
+    when the last mean was computed to ``tol`` the similarities passed for it are returned, so the caller may keep
+    it. ValueError on an unknown ``align``, a member whose points all coincide, or no convergence."""
     if align not in ALIGN_MODES:
         raise ValueError(f"align: expected one of {ALIGN_MODES}, got {align!r}")
     k, n, d = points.shape

@@ -70,13 +70,9 @@ def member_rotations(ref, x, rings) -> np.ndarray:
 
 
 def _neighbourhood_mean(x, w, rings, start, tol, max_iter, poses=None, steps=None):
-    """Mean poses with neighbourhood frames, the reference moved to the mean until the two agree.
-
-    The reference converges linearly: with ``c`` the last ratio of changes the loop stops once
-    ``c / (1 - c)`` times the last change is below the tolerance, solving the barycentre loosely while
-    the reference is far. ``steps`` caps the reference steps (the alignment loop takes one per round, so
-    both converge together).
-    """
+    """Mean poses with neighbourhood frames, the reference moved to the mean until the two agree: stopped once
+    ``c / (1 - c)`` times the last change is below the tolerance (``c`` the last ratio of changes), the barycentre
+    solved loosely while the reference is far; ``steps`` caps the reference steps (one per alignment round)."""
     k, n, d = x.shape
     ref = start
     length_scale = max(float(np.abs(x).max()), np.finfo(float).tiny)
