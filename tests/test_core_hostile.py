@@ -776,3 +776,22 @@ def test_flows_from_four_threads_equal_serial():
     assert not errors
     for s, r in zip(serial, results):
         assert all(np.array_equal(a, b) for a, b in zip(s, r))
+
+
+@pytest.mark.parametrize("scale", [1e-310, 1e-300, 1e300])
+@pytest.mark.parametrize("kernels", ["numba", "numpy"])
+def test_neighbourhood_fit_scales_exactly_at_the_ends_of_float64(scale, kernels, monkeypatch):
+    """The fit scales both shapes by one power of two: a factor passed to the kernels where it is a normal
+    float, scaled copies where it is not (subnormal coordinates, 1e-310, need 2^1030); either way the same
+    rotations as the unscaled shapes, on numba (at every size) and on numpy."""
+    from rotflow._kernels import backend
+
+    monkeypatch.setattr(backend, "NUMBA_FROM", 0 if kernels == "numba" else 10**12)
+    p, faces = shapes.ellipsoid(subdivisions=1)
+    q = p @ _rot3(8, 1)[0].T
+    e = mesh_edges(faces, len(p))
+    np.testing.assert_allclose(neighbourhood_rotations(p * scale, q * scale, e), neighbourhood_rotations(p, q, e),
+                               atol=1e-6 if scale < 1e-308 else 1e-12)  # subnormals keep fewer digits
+    ell = shapes.ellipse(12)
+    r = neighbourhood_rotations(ell * scale, so2.rotate(0.5, ell) * scale, polyline_edges(12, closed=True))
+    np.testing.assert_allclose(so2.angle_from_matrix(r), 0.5, atol=1e-6 if scale < 1e-308 else 1e-12)

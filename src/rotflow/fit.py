@@ -112,8 +112,9 @@ class Similarity:
         [[3.0, 4.0]]
         """
         p = np.asarray(points, dtype=np.float64)
-        m = np.swapaxes(self.rotation, -1, -2) * np.asarray(self.scale)[..., None, None]
-        return np.matmul(p, m) + self.translation[..., None, :]
+        out = np.matmul(p, np.swapaxes(self.rotation, -1, -2) * np.asarray(self.scale)[..., None, None])
+        out += self.translation[..., None, :]  # in place: a third less memory traffic on large shapes
+        return out
 
     def inverse(self) -> "Similarity":
         """The similarity undoing this one: ``x -> (rotation^T @ (x - translation)) / scale``.

@@ -184,12 +184,12 @@ def rotations_on_rings(p0: np.ndarray, p1: np.ndarray, rings, smooth: int = 0) -
     """:func:`neighbourhood_rotations` on CSR one-rings ``(indptr, cols)`` from :func:`rotflow.neighbours.rings_and_edges`;
     both shapes are first scaled by one power of two so the fit's products neither underflow nor overflow."""
     big = max(abs_max(p0), abs_max(p1))
-    if big > 0:
-        shift = -int(np.frexp(big)[1])
-        p0, p1 = np.ldexp(p0, shift), np.ldexp(p1, shift)
+    shift = -int(np.frexp(big)[1]) if big > 0 else 0
+    if abs(shift) > 1000:  # the factor itself would not be a normal float: scaled copies
+        p0, p1, shift = np.ldexp(p0, shift), np.ldexp(p1, shift), 0
     n = len(p0)
     indptr, cols = rings
-    rot, gap = fit_kernels.neighbourhood_rotations(p0, p1, indptr, cols)
+    rot, gap = fit_kernels.neighbourhood_rotations(p0, p1, indptr, cols, np.ldexp(1.0, shift))
     redo = ~(gap >= TOL.horn_gap)  # also NaN: a zero or non-finite covariance
     if redo.any():
         # fits Horn cannot settle to 1e-10 go to the SVD, which also words the errors
@@ -197,7 +197,8 @@ def rotations_on_rings(p0: np.ndarray, p1: np.ndarray, rings, smooth: int = 0) -
         deg = np.diff(indptr)[idx]
         sub_ptr = np.r_[0, np.cumsum(deg)]
         sub_cols = cols[np.repeat(indptr[idx] - sub_ptr[:-1], deg) + np.arange(sub_ptr[-1])]
-        fixed, bad = kabsch(fit_kernels.cross_covariances(p0, p1, sub_ptr, sub_cols), check_rank=True)
+        fixed, bad = kabsch(fit_kernels.cross_covariances(np.ldexp(p0, shift), np.ldexp(p1, shift), sub_ptr, sub_cols),
+                            check_rank=True)
         if bad.any():
             raise degenerate_neighbourhood(int(idx[np.argmax(bad)]))
         rot[idx] = fixed

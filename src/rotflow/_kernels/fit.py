@@ -53,26 +53,26 @@ def _adjugate(a00, a01, a02, a03, a11, a12, a13, a22, a23, a33):  # pragma: no c
 
 
 @inline
-def _horn3_one(p0, p1, indptr, cols, rot, gap, i):  # pragma: no cover - compiled; measured through its results
+def _horn3_one(p0, p1, sc, indptr, cols, rot, gap, i):  # pragma: no cover - compiled; measured through its results
     lo, hi = indptr[i], indptr[i + 1]
     k = hi - lo
     u0 = u1 = u2 = v0 = v1 = v2 = 0.0
     for t in range(lo, hi):
         j = cols[t]
-        u0 += p0[j, 0]
-        u1 += p0[j, 1]
-        u2 += p0[j, 2]
-        v0 += p1[j, 0]
-        v1 += p1[j, 1]
-        v2 += p1[j, 2]
+        u0 += p0[j, 0] * sc
+        u1 += p0[j, 1] * sc
+        u2 += p0[j, 2] * sc
+        v0 += p1[j, 0] * sc
+        v1 += p1[j, 1] * sc
+        v2 += p1[j, 2] * sc
     ik = 1.0 / k
     u0, u1, u2, v0, v1, v2 = u0 * ik, u1 * ik, u2 * ik, v0 * ik, v1 * ik, v2 * ik
     sxx = sxy = sxz = syx = syy = syz = szx = szy = szz = 0.0
     ga = gb = 0.0
     for t in range(lo, hi):
         j = cols[t]
-        ax, ay, az = p0[j, 0] - u0, p0[j, 1] - u1, p0[j, 2] - u2
-        bx, by, bz = p1[j, 0] - v0, p1[j, 1] - v1, p1[j, 2] - v2
+        ax, ay, az = p0[j, 0] * sc - u0, p0[j, 1] * sc - u1, p0[j, 2] * sc - u2
+        bx, by, bz = p1[j, 0] * sc - v0, p1[j, 1] * sc - v1, p1[j, 2] * sc - v2
         sxx += ax * bx
         sxy += ax * by
         sxz += ax * bz
@@ -151,30 +151,30 @@ def _horn3_one(p0, p1, indptr, cols, rot, gap, i):  # pragma: no cover - compile
     rot[i, 2, 2] = 1.0 - 2.0 * (x * x + y * y)
 
 
-@sized(2)
-def _horn3(p0, p1, indptr, cols, rot, gap):  # pragma: no cover - compiled; serial below backend.PARALLEL_FROM
+@sized(3)
+def _horn3(p0, p1, sc, indptr, cols, rot, gap):  # pragma: no cover - compiled; serial below backend.PARALLEL_FROM
     n = indptr.shape[0] - 1
     for i in prange(n):
-        _horn3_one(p0, p1, indptr, cols, rot, gap, i)
+        _horn3_one(p0, p1, sc, indptr, cols, rot, gap, i)
 
 
 @inline
-def _turn2_one(p0, p1, indptr, cols, rot, i):  # pragma: no cover - compiled; measured through its results
+def _turn2_one(p0, p1, sc, indptr, cols, rot, i):  # pragma: no cover - compiled; measured through its results
     lo, hi = indptr[i], indptr[i + 1]
     k = hi - lo
     u0 = u1 = v0 = v1 = 0.0
     for t in range(lo, hi):
         j = cols[t]
-        u0 += p0[j, 0]
-        u1 += p0[j, 1]
-        v0 += p1[j, 0]
-        v1 += p1[j, 1]
+        u0 += p0[j, 0] * sc
+        u1 += p0[j, 1] * sc
+        v0 += p1[j, 0] * sc
+        v1 += p1[j, 1] * sc
     u0, u1, v0, v1 = u0 / k, u1 / k, v0 / k, v1 / k
     dot = cross = 0.0
     for t in range(lo, hi):
         j = cols[t]
-        ax, ay = p0[j, 0] - u0, p0[j, 1] - u1
-        bx, by = p1[j, 0] - v0, p1[j, 1] - v1
+        ax, ay = p0[j, 0] * sc - u0, p0[j, 1] * sc - u1
+        bx, by = p1[j, 0] * sc - v0, p1[j, 1] * sc - v1
         dot += ax * bx + ay * by
         cross += ax * by - ay * bx
     a = np.arctan2(cross, dot)
@@ -182,11 +182,11 @@ def _turn2_one(p0, p1, indptr, cols, rot, i):  # pragma: no cover - compiled; me
     rot[i, 0, 0], rot[i, 0, 1], rot[i, 1, 0], rot[i, 1, 1] = c, -s, s, c
 
 
-@sized(2)
-def _turn2(p0, p1, indptr, cols, rot):  # pragma: no cover - compiled; serial below backend.PARALLEL_FROM
+@sized(3)
+def _turn2(p0, p1, sc, indptr, cols, rot):  # pragma: no cover - compiled; serial below backend.PARALLEL_FROM
     n = indptr.shape[0] - 1
     for i in prange(n):
-        _turn2_one(p0, p1, indptr, cols, rot, i)
+        _turn2_one(p0, p1, sc, indptr, cols, rot, i)
 
 
 @sized(0)
@@ -372,23 +372,23 @@ def _horn_numpy(cov: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return rot, gap
 
 
-def _rotations_numba(p0: np.ndarray, p1: np.ndarray, indptr: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _rotations_numba(p0: np.ndarray, p1: np.ndarray, indptr: np.ndarray, cols: np.ndarray, scale: float = 1.0):
     p0 = np.ascontiguousarray(p0, dtype=np.float64)
     p1 = np.ascontiguousarray(p1, dtype=np.float64)
     n, d = len(indptr) - 1, p0.shape[1]
     indptr, cols = np.ascontiguousarray(indptr), np.ascontiguousarray(cols)
     rot = np.empty((n, d, d))
     if d == 2:
-        _turn2(p0, p1, indptr, cols, rot)
+        _turn2(p0, p1, float(scale), indptr, cols, rot)
         return rot, np.full(n, np.inf)
     gap = np.empty(n)
-    _horn3(p0, p1, indptr, cols, rot, gap)
+    _horn3(p0, p1, float(scale), indptr, cols, rot, gap)
     return rot, gap
 
 
-def _rotations_numpy(p0: np.ndarray, p1: np.ndarray, indptr: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    p0 = np.ascontiguousarray(p0, dtype=np.float64)
-    p1 = np.ascontiguousarray(p1, dtype=np.float64)
+def _rotations_numpy(p0: np.ndarray, p1: np.ndarray, indptr: np.ndarray, cols: np.ndarray, scale: float = 1.0):
+    p0 = np.asarray(p0, dtype=np.float64) * scale
+    p1 = np.asarray(p1, dtype=np.float64) * scale
     cov = cross_covariances(p0, p1, indptr, cols)
     if p0.shape[1] == 2:
         with np.errstate(invalid="ignore"):
@@ -404,7 +404,7 @@ def _rotations_numpy(p0: np.ndarray, p1: np.ndarray, indptr: np.ndarray, cols: n
 one_rings = pick(_one_rings_numba, _one_rings_numpy, size=lambda cells, n, cyclic=False: n)
 #: ``upper_edges(indptr, cols)``: the edges ``(i, j)``, ``i < j``, of sorted CSR one-rings, sorted.
 upper_edges = pick(_upper_edges_numba, _upper_edges_numpy, size=lambda indptr, cols: len(indptr) - 1)
-#: ``neighbourhood_rotations(p0, p1, indptr, cols)``: best-fit rotations ``(n, d, d)`` of the CSR
-#: neighbourhoods (every one non-empty) and their gap figures ``(n,)``. 3D: the lower bound of
+#: ``neighbourhood_rotations(p0, p1, indptr, cols, scale=1.0)``: best-fit rotations ``(n, d, d)`` of the CSR
+#: neighbourhoods (every one non-empty) of ``scale`` times the points (a power of two: exact) and their gap figures ``(n,)``. 3D: the lower bound of
 #: ``(l1 - l2) / |M|_F`` of the module, NaN (rotation NaN) where M is zero or not finite; 2D: inf.
 neighbourhood_rotations = pick(_rotations_numba, _rotations_numpy, size=lambda p0, *rest: len(p0))
