@@ -3,6 +3,10 @@
     python benchmarks/backends.py            # icospheres of 42 to 40,962 vertices, 21 positions each
     python benchmarks/backends.py --smoke    # two sizes, one repeat: only check that it runs
 
+A third table replays every kernel call of ``rotflow check`` and ``compare`` on the real caudate pair
+(1,002 vertices, where the default backend chooses numpy for every one) on both implementations in one
+process: the numpy / numba ratio of each kernel's total time, numba warm (its first call excluded).
+
 A second table does the same for the collision detector (``find_collisions`` of a rotational flow
 between an icosphere and a stretched, turned copy of itself), forced onto each backend
 (``ROTFLOW_KERNELS=numba|numpy``); its first call is timed apart from the warm ones (the best of
@@ -22,6 +26,9 @@ import json
 import os
 import subprocess
 import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
 
 CHILD = r"""
 import json, sys, time
@@ -69,6 +76,59 @@ print(json.dumps(out))
 """
 
 
+REPLAY = r"""
+import json, sys, time
+import numpy as np
+import rotflow
+from rotflow import flow_between
+from rotflow._kernels import backend
+from rotflow.collisions import find_collisions
+from rotflow.io import read_shape
+
+calls = {}
+choosers = {}
+for name, mod in list(sys.modules.items()):
+    if name.startswith("rotflow._kernels.") and mod is not None:
+        for attr, f in vars(mod).items():
+            if callable(f) and getattr(f, "__closure__", None) and "numpy_impl" in f.__code__.co_freevars:
+                cells = dict(zip(f.__code__.co_freevars, (c.cell_contents for c in f.__closure__)))
+                if cells["numba_impl"].__module__ == name:  # where it is defined, not where it is imported
+                    choosers[f] = (f"{name.rpartition('.')[2]}.{attr}", cells["numba_impl"], cells["numpy_impl"])
+
+
+def recorder(f, label):
+    def call(*args, **kwargs):
+        calls.setdefault(label, []).append((args, kwargs))
+        return f(*args, **kwargs)
+    return call
+
+
+for name, mod in list(sys.modules.items()):  # every module's binding of a chooser, also ``from ... import`` ones
+    if name.startswith("rotflow") and mod is not None:
+        for attr, f in list(vars(mod).items()):
+            if callable(f) and f in choosers:
+                setattr(mod, attr, recorder(f, choosers[f][0]))
+a, b = (read_shape(p) for p in sys.argv[1:3])
+for method in ("rotational", "straight"):
+    flow = flow_between(a.points, b.points, faces=a.faces, method=method)
+    find_collisions(flow, faces=a.faces)
+    flow.positions(np.linspace(0, 1, 21))
+impls = {label: (nb, npy) for label, nb, npy in choosers.values()}
+out = {}
+for label, seen in calls.items():
+    nb, npy = impls[label]
+    nb(*seen[0][0], **seen[0][1])  # compiled or loaded from the cache: not timed
+    times = []
+    for impl in (nb, npy):
+        s = time.perf_counter()
+        for args, kwargs in seen:
+            impl(*args, **kwargs)
+        times.append(time.perf_counter() - s)
+    out[label] = [len(seen)] + times
+print(json.dumps(out))
+"""
+
+
 def run(backend: str, levels, repeats: int, child: str = CHILD) -> dict:
     env = dict(os.environ, ROTFLOW_KERNELS=backend)
     done = subprocess.run([sys.executable, "-c", child, json.dumps(levels), str(repeats)], env=env, capture_output=True,
@@ -97,6 +157,16 @@ def main(argv=None) -> int:
         (a0, a), (b0, b) = det["numba"][n], det["numpy"][n]
         edges = 3 * (int(n) - 2)  # a closed triangle mesh of genus 0
         print(f"| {int(n):,} | {edges:,} | {a0:.3f} | {a:.3f} | {b0:.3f} | {b:.3f} | {b / a:.1f} |")
+    pair = [str(ROOT / "tests" / "data" / "caudate" / f"caudate_{k}.vtk") for k in "ab"]
+    done = subprocess.run([sys.executable, "-c", REPLAY, *pair], env=dict(os.environ, ROTFLOW_KERNELS="auto"),
+                          capture_output=True, text=True, check=True)
+    rep = json.loads(done.stdout.splitlines()[-1])
+    print("\nevery kernel call of a check and 21 positions of both methods on the caudate pair (1,002 vertices), "
+          "replayed on each implementation in one process (numba warm):\n")
+    print("| kernel | calls | numba (ms) | numpy (ms) | numpy / numba |")
+    print("|---|---:|---:|---:|---:|")
+    for label, (count, a, b) in sorted(rep.items(), key=lambda kv: -kv[1][2]):
+        print(f"| `{label}` | {count} | {1e3 * a:.2f} | {1e3 * b:.2f} | {b / a:.1f} |")
     return 0
 
 

@@ -24,6 +24,7 @@ def test_backends_script_runs():
     proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "backends.py"), "--smoke"], capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
     assert "| vertices | numba (s) | numpy (s) |" in proc.stdout and "| 162 |" in proc.stdout
+    assert "| `collide.chord_pass` |" in proc.stdout and "| `fit.neighbourhood_rotations` |" in proc.stdout  # the replay
 
 
 def test_first_run_script_runs():
