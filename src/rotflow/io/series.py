@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import warnings
 import zipfile
+from contextlib import contextmanager
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
@@ -243,18 +244,14 @@ def write_pvd(out, template: Shape, flow, times, *, force=False, inputs=(), prog
     """
     from .vtk import polydata
 
-    out = Path(out)
-    folder = out.with_suffix("")
     mesh = polydata(Shape(template.points, template.faces, template.closed))  # point data per step
     tag_space(mesh, space_of(template))
     tag_provenance(mesh)
     step = _StepData(template, flow, target)
     pad = template.dim == 2
-    root, coll = _collection()
     width = max(3, len(str(len(times) - 1)))
-    with atomic_paths(folder, out, force=force, inputs=inputs, folders=[True, False]) as (tmp_dir, tmp_pvd):
+    with _collection(out, force, inputs) as (stem, add):
         for k, t, pts in _iterate(flow, times, progress):
-            name = f"{folder.name}_{k:0{width}d}.vtp"
             if pad:
                 mesh.points[:, :2] = pts
             else:
@@ -262,10 +259,8 @@ def write_pvd(out, template: Shape, flow, times, *, force=False, inputs=(), prog
             for key, arr in step(t, pts).items():
                 mesh.point_data[key] = arr
             mesh.Modified()
-            write_bytes(tmp_dir / name, _vtp_bytes(mesh, ascii=binary is False))
-            ET.SubElement(coll, "DataSet", timestep=_time(t), group="", part="0", file=f"{folder.name}/{name}")
-        ET.ElementTree(root).write(tmp_pvd, xml_declaration=True, encoding="utf-8")
-    return out
+            add(f"{stem}_{k:0{width}d}.vtp", mesh, t, ascii=binary is False)
+    return Path(out)
 
 
 def _npy_header(fh, shape, dtype) -> None:
@@ -382,11 +377,23 @@ def _vtp_bytes(mesh, *, ascii: bool = False) -> bytes:
     return data.encode() if isinstance(data, str) else data
 
 
-def _collection():
-    """A ParaView ``.pvd`` document with rotflow's comment (its reader skips comments) and its ``Collection``."""
+@contextmanager
+def _collection(out, force, inputs):
+    """A ParaView ``.pvd`` (rotflow's comment in it: its reader skips comments) and its folder, written atomically; yields
+    the folder's name and ``add(file, mesh, t, part, ascii, **attributes)``, which writes a ``.vtp`` there and lists it."""
+    out = Path(out)
+    folder = out.with_suffix("")
     root = ET.Element("VTKFile", type="Collection", version="0.1", byte_order="LittleEndian")
     root.append(ET.Comment(provenance.xml_comment()))
-    return root, ET.SubElement(root, "Collection")
+    coll = ET.SubElement(root, "Collection")
+    with atomic_paths(folder, out, force=force, inputs=inputs, folders=[True, False]) as (tmp_dir, tmp_pvd):
+        def add(file, mesh, t, part=0, ascii=False, **attributes):
+            write_bytes(tmp_dir / file, _vtp_bytes(mesh, ascii=ascii))
+            ET.SubElement(coll, "DataSet", timestep=_time(t), group="", part=str(part), **attributes,
+                          file=f"{folder.name}/{file}")
+
+        yield folder.name, add
+        ET.ElementTree(root).write(tmp_pvd, xml_declaration=True, encoding="utf-8")
 
 
 def write_medial_pvd(out, flow, times, *, force=False, inputs=(), progress=None) -> Path:
@@ -396,15 +403,12 @@ def write_medial_pvd(out, flow, times, *, force=False, inputs=(), progress=None)
     from .space import space_tag
     from .vtk import polydata
 
-    out = Path(out)
-    folder = out.with_suffix("")
     boundary = BoundaryFlow(flow)
     _, faces = boundary_mesh(flow.model0)
     template = Shape(boundary.positions(0.0), faces)
     space = space_tag(flow.model0)
-    root, coll = _collection()
     width = max(3, len(str(len(times) - 1)))
-    with atomic_paths(folder, out, force=force, inputs=inputs, folders=[True, False]) as (tmp_dir, tmp_pvd):
+    with _collection(out, force, inputs) as (stem, add):
         for k, t in enumerate(times):
             t = float(t)
             model = flow.model(t)
@@ -412,14 +416,11 @@ def write_medial_pvd(out, flow, times, *, force=False, inputs=(), progress=None)
             mesh = polydata(Shape(pts, faces))
             for key, arr in step_point_data(template, boundary, t, pts).items():
                 mesh.point_data[key] = arr
-            names = (f"{folder.name}_{k:0{width}d}.vtp", f"{folder.name}_spokes_{k:0{width}d}.vtp")
+            names = (f"{stem}_{k:0{width}d}.vtp", f"{stem}_spokes_{k:0{width}d}.vtp")
             for part, (name, data, label) in enumerate(zip(names, (mesh, spoke_polydata(model)), ("boundary", "spokes"))):
                 tag_space(data, space)
                 tag_provenance(data)
-                write_bytes(tmp_dir / name, _vtp_bytes(data))
-                ET.SubElement(coll, "DataSet", timestep=repr(t), group="", part=str(part), name=label,
-                              file=f"{folder.name}/{name}")
+                add(name, data, t, part, name=label)
             if progress is not None:
                 progress(1)
-        ET.ElementTree(root).write(tmp_pvd, xml_declaration=True, encoding="utf-8")
-    return out
+    return Path(out)
