@@ -13,7 +13,7 @@ import numpy as np
 
 from . import format_of, write_raw
 from . import provenance
-from .vtk import space_of, tag_provenance, tag_space, write_bytes
+from .vtk import save_polydata, space_of
 from .atomic import OutputError, atomic_paths, index_of
 from ..notes import Note
 from .shape import Shape
@@ -245,8 +245,6 @@ def write_pvd(out, template: Shape, flow, times, *, force=False, inputs=(), prog
     from .vtk import polydata
 
     mesh = polydata(Shape(template.points, template.faces, template.closed))  # point data per step
-    tag_space(mesh, space_of(template))
-    tag_provenance(mesh)
     step = _StepData(template, flow, target)
     pad = template.dim == 2
     width = max(3, len(str(len(times) - 1)))
@@ -259,7 +257,7 @@ def write_pvd(out, template: Shape, flow, times, *, force=False, inputs=(), prog
             for key, arr in step(t, pts).items():
                 mesh.point_data[key] = arr
             mesh.Modified()
-            add(f"{stem}_{k:0{width}d}.vtp", mesh, t, ascii=binary is False)
+            add(f"{stem}_{k:0{width}d}.vtp", mesh, t, binary=binary is not False, space=space_of(template))
     return Path(out)
 
 
@@ -357,38 +355,19 @@ def spoke_polydata(model):
     return mesh
 
 
-def _vtp_bytes(mesh, *, ascii: bool = False) -> bytes:
-    """A PolyData as VTK XML rendered into memory (written by Python: VTK's own file output crashes on a full
-    disk), raw appended binary uncompressed (zlib costs ~40x the writing on large meshes), or ASCII of 17 digits."""
-    from vtkmodules.vtkIOXML import vtkXMLPolyDataWriter
-
-    writer = vtkXMLPolyDataWriter()
-    writer.SetInputData(mesh)
-    if ascii:
-        writer.SetDataModeToAscii()
-    else:
-        writer.SetDataModeToAppended()
-        writer.EncodeAppendedDataOff()
-    writer.SetCompressorTypeToNone()
-    writer.WriteToOutputStringOn()
-    if not writer.Write():
-        raise OSError("VTK could not write the file")
-    data = writer.GetOutputString()  # bytes, or text in ASCII mode
-    return data.encode() if isinstance(data, str) else data
-
-
 @contextmanager
 def _collection(out, force, inputs):
     """A ParaView ``.pvd`` (rotflow's comment in it: its reader skips comments) and its folder, written atomically; yields
-    the folder's name and ``add(file, mesh, t, part, ascii, **attributes)``, which writes a ``.vtp`` there and lists it."""
+    the folder's name and ``add(file, mesh, t, part, binary, space, **attributes)``, which lists a ``.vtp`` written there
+    uncompressed (zlib costs ~40x the writing on large meshes)."""
     out = Path(out)
     folder = out.with_suffix("")
     root = ET.Element("VTKFile", type="Collection", version="0.1", byte_order="LittleEndian")
     root.append(ET.Comment(provenance.xml_comment()))
     coll = ET.SubElement(root, "Collection")
     with atomic_paths(folder, out, force=force, inputs=inputs, folders=[True, False]) as (tmp_dir, tmp_pvd):
-        def add(file, mesh, t, part=0, ascii=False, **attributes):
-            write_bytes(tmp_dir / file, _vtp_bytes(mesh, ascii=ascii))
+        def add(file, mesh, t, part=0, binary=True, space=None, **attributes):
+            save_polydata(mesh, tmp_dir / file, binary=binary, space=space, compress=False)
             ET.SubElement(coll, "DataSet", timestep=_time(t), group="", part=str(part), **attributes,
                           file=f"{folder.name}/{file}")
 
@@ -418,9 +397,7 @@ def write_medial_pvd(out, flow, times, *, force=False, inputs=(), progress=None)
                 mesh.point_data[key] = arr
             names = (f"{stem}_{k:0{width}d}.vtp", f"{stem}_spokes_{k:0{width}d}.vtp")
             for part, (name, data, label) in enumerate(zip(names, (mesh, spoke_polydata(model)), ("boundary", "spokes"))):
-                tag_space(data, space)
-                tag_provenance(data)
-                add(name, data, t, part, name=label)
+                add(name, data, t, part, space=space, name=label)
             if progress is not None:
                 progress(1)
     return Path(out)

@@ -252,10 +252,11 @@ def write_bytes(path, data) -> None:
         fh.write(data)
 
 
-def save_polydata(mesh, path, *, binary: bool = True, space: str | None = None, version_42: bool = False) -> None:
+def save_polydata(mesh, path, *, binary: bool = True, space: str | None = None, version_42: bool = False,
+                  compress: bool = True) -> None:
     """Write a PolyData as legacy ``.vtk`` or ``.vtp``, rendered by VTK into memory and written by Python, with
     the provenance; ``binary`` (else ASCII, 17 digits), ``space`` Slicer's tag (legacy: the header line;
-    ``.vtp``: field data), ``version_42`` legacy 4.2 cells instead of 5.1."""
+    ``.vtp``: field data), ``version_42`` legacy 4.2 cells instead of 5.1, ``compress`` a binary ``.vtp``'s zlib."""
     from vtkmodules.vtkIOLegacy import vtkPolyDataWriter
     from vtkmodules.vtkIOXML import vtkXMLPolyDataWriter
 
@@ -281,6 +282,8 @@ def save_polydata(mesh, path, *, binary: bool = True, space: str | None = None, 
             w.EncodeAppendedDataOff()
         else:
             w.SetDataModeToAscii()
+        if not compress:
+            w.SetCompressorTypeToNone()
     w.SetInputData(mesh)
     w.WriteToOutputStringOn()
     with _vtk_quiet():
