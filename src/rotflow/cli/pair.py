@@ -417,9 +417,8 @@ def pair_kwargs(args) -> dict:
     kw = dict(steps=args.steps, times=args.times, frame_method=args.frames, align=args.align, keys=tuple(args.key or ()),
               axis_sign=args.axis_sign, neighbours=args.neighbours, project_frames=args.project_frames,
               open_curves=args.open, max_vertices=args.max_vertices, repair=args.repair)
-    for name in ("method", "format", "fps", "binary"):
-        if getattr(args, name, None) is not None:
-            kw[name] = getattr(args, name)
+    kw.update({name: getattr(args, name) for name in ("method", "format", "fps", "binary")
+               if getattr(args, name, None) is not None})
     return kw
 
 

@@ -126,19 +126,14 @@ class _StepData:
             from .. import so3
 
             out["angle"] = np.asarray(so3.geodesic_angle(self.f0, ft), dtype=np.float64)
-            for k in range(ft.shape[-1]):
-                out[f"frame_e{k + 1}"] = _pad3(ft[..., :, k])
-            for name in self.frames:
-                out[name] = ft.reshape(len(ft), -1)
+            out.update({f"frame_e{k + 1}": _pad3(ft[..., :, k]) for k in range(ft.shape[-1])})
+            out.update({name: ft.reshape(len(ft), -1) for name in self.frames})
         if self.normals:
             n = _normals(_pad3(pts), self.faces)
-            for name, dtype in self.normals:
-                out[name] = n.astype(dtype)
+            out.update({name: n.astype(dtype) for name, dtype in self.normals})
         out.update(self.kept)
-        for name, (a0, a1, dtype) in self.mixed.items():
-            out[name] = ((1.0 - t) * a0 + t * a1).astype(dtype)
-        for name, (a0, a1) in self.nearest.items():
-            out[name] = a0 if t < 0.5 else a1
+        out.update({name: ((1.0 - t) * a0 + t * a1).astype(dtype) for name, (a0, a1, dtype) in self.mixed.items()})
+        out.update({name: a0 if t < 0.5 else a1 for name, (a0, a1) in self.nearest.items()})
         return out
 
 

@@ -203,9 +203,8 @@ def slicer_type_errors(text: str) -> list[str]:
     def walk(node, where):
         if isinstance(node, dict):
             if "Value" in node and isinstance(node["Value"], list):
-                for k, x in enumerate(node["Value"]):
-                    if isinstance(x, _Int) or not isinstance(x, float):
-                        errors.append(f"{where}.Value[{k}] is {x!r}, not a double")
+                errors.extend(f"{where}.Value[{k}] is {x!r}, not a double" for k, x in enumerate(node["Value"])
+                              if isinstance(x, _Int) or not isinstance(x, float))
             for key, val in node.items():
                 walk(val, f"{where}.{key}")
         elif isinstance(node, list):
@@ -213,18 +212,16 @@ def slicer_type_errors(text: str) -> list[str]:
                 walk(val, f"{where}[{k}]")
 
     srep = doc.get("EllipticalSRep", {})
-    for key in ("CrestPoints", "Steps"):
-        if not isinstance(srep.get(key), _Int):
-            errors.append(f"EllipticalSRep.{key} is {srep.get(key)!r}, not an integer")
+    errors.extend(f"EllipticalSRep.{key} is {srep.get(key)!r}, not an integer" for key in ("CrestPoints", "Steps")
+                  if not isinstance(srep.get(key), _Int))
     walk(srep, "EllipticalSRep")
     display = doc.get("Display", {})
     for key, val in (display.get("Colors") or {}).items():
         vals = val if isinstance(val, list) else [val]
         if not all(isinstance(c, _Int) and 0 <= c <= 255 for c in vals):
             errors.append(f"Display.Colors.{key} must be integers 0-255")
-    for key, val in (display.get("PiecewiseVisibility") or {}).items():
-        if not isinstance(val, bool):
-            errors.append(f"Display.PiecewiseVisibility.{key} must be a boolean")
+    errors.extend(f"Display.PiecewiseVisibility.{key} must be a boolean"
+                  for key, val in (display.get("PiecewiseVisibility") or {}).items() if not isinstance(val, bool))
     if "Visibility" in display and not isinstance(display["Visibility"], bool):
         errors.append("Display.Visibility must be a boolean")
     return errors

@@ -141,9 +141,7 @@ def lattice_to_radial(model: MedialModel, steps: int = DEFAULT_STEPS) -> MedialM
     crest_atoms = np.arange(L) * n1 + steps
     hubs = fields["hubs"]
     meta = {"format": "srep.json", "resampled_from": f"{rows} x {cols} lattice"}
-    for key in ("coordinate_system", "Display"):
-        if key in model.meta:
-            meta[key] = model.meta[key]
+    meta.update({key: model.meta[key] for key in ("coordinate_system", "Display") if key in model.meta})
     radial = MedialModel(
         "radial", (L, n1), hubs, fields["up_dirs"], fields["up_lengths"], fields["down_dirs"], fields["down_lengths"],
         crest_atoms, np.array(cdirs), np.array(clens), hubs[crest_atoms] + np.array(coffs), meta,

@@ -94,10 +94,8 @@ def moved(cohort: dict, sims) -> dict:
     r, t, sc = sims.rotation, sims.translation, np.asarray(sims.scale, dtype=np.float64).reshape(-1)
     turn = lambda v: np.einsum("kij,kmj->kmi", r, v)  # noqa: E731
     out = {f: turn(cohort[f]) for f in ("up_dirs", "down_dirs", "crest_dirs")}
-    for f in ("hubs", "crest_bases"):
-        out[f] = sc[:, None, None] * turn(cohort[f]) + t[:, None, :]
-    for f in ("up_lengths", "down_lengths", "crest_lengths"):
-        out[f] = sc[:, None] * cohort[f]
+    out.update({f: sc[:, None, None] * turn(cohort[f]) + t[:, None, :] for f in ("hubs", "crest_bases")})
+    out.update({f: sc[:, None] * cohort[f] for f in ("up_lengths", "down_lengths", "crest_lengths")})
     return out
 
 
