@@ -329,9 +329,7 @@ def distance_row(members, i: int, *, kind: str, faces=None, closed=None, align: 
     k = len(members)
     out = np.empty(k - i - 1)
     a = members[i]
-    edges = None
-    if kind != "medial":
-        edges = shape_edges(a, faces=faces, closed=closed)
+    edges = None if kind == "medial" else shape_edges(a, faces=faces, closed=closed)
     for col, j in enumerate(range(i + 1, k)):
         b = _aligned_onto(a, members[j], align, kind == "medial")
         if kind == "medial":

@@ -270,9 +270,7 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
     step = 1
     while np.prod([-(-n // step) for n in shape]) * len(viewer_k) > VIEWER_BUDGET:
         step += 1
-    window = to_bytes(vol[::step, ::step, ::step], labels=labels)[1]
-    if labels:
-        window = np.unique(vol)
+    window = np.unique(vol) if labels else to_bytes(vol[::step, ::step, ::step], labels=False)[1]
     shown, shown_vol, viewer_vols, viewer_pts = [], [], [], []
     rows = []
     roles = list(paths)

@@ -4,8 +4,7 @@ Nested ``key = value;`` lines and ``name { ... }`` blocks, split on ``{``, ``}``
 ``primitive[r][c]`` row-major in ``figure[0]``. s-rep atoms: ``x, y, z, r[k], ux[k], uy[k], uz[k]``
 (k = 0 up, 1 down, 2 crest on ``EndPrimitive`` atoms). Classic atoms: ``x, y, z, r, qw, qx, qy, qz,
 theta`` (degrees), ``elongation`` at the ends: ``U-+1 = q (cos theta, -+sin theta, 0)``, the end spoke
-``q (1, 0, 0)`` of length ``r * elongation``. Inside the figure the fields come first, then ``color``,
-then the primitives: shanapy's ``readSrepFromM3D`` breaks on any other order.
+``q (1, 0, 0)`` of length ``r * elongation``. The order of a written figure: docs/medial.md.
 """
 
 from __future__ import annotations

@@ -1,9 +1,7 @@
 """Legacy s-rep files: ``header.xml`` with ``up.vtp``, ``down.vtp``, ``crest.vtp`` (3D Slicer's SkeletalRepresentation).
 
 Up and down share the hubs, row-major ``r * nCols + c``, with point data ``spokeDirection`` and
-``spokeLength``; the ``2 nRows + 2 (nCols - 2)`` crest spokes come in a writer-dependent order, each
-matched to the nearest edge hub, its tail shifted by crestShift. Point counts of ``lines * (steps + 1)``
-mark the radial layout (line-major, one crest spoke per line).
+``spokeLength``; how the crest spokes are matched and the layout told is in docs/medial.md.
 """
 
 from __future__ import annotations

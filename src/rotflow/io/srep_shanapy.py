@@ -1,10 +1,5 @@
-"""shanapy's s-rep files: one legacy ``.vtk`` POLYDATA of spokes as 2-point line cells ``(2k, 2k + 1)``.
-
-Up spokes, then down, then crest, for ``L`` lines of ``S`` points (line-major ``l * S + s``, up and down
-sharing bases, one crest spoke per line); direction and length are tip minus base. A ``.vtk`` is such an
-s-rep (:func:`is_shanapy_srep`) when it holds only those line cells and ``L (2 S + 1)`` spokes for an
-``S >= 2`` whose up and down bases agree (see :func:`_layout`); the model is radial ``grid = (L, S)``.
-"""
+"""shanapy's s-rep files: one legacy ``.vtk`` POLYDATA of spokes as 2-point line cells, read as the radial
+``grid = (L, S)``; the layout, and which ``.vtk`` is one (:func:`is_shanapy_srep`), are in docs/medial.md."""
 
 from __future__ import annotations
 
