@@ -420,10 +420,6 @@ def triangle_failures(distance) -> tuple[int, int, float]:
     return fails, k * (k - 1) * (k - 2) // 2, worst
 
 
-def _distance_outputs(out: Path) -> tuple[Path, Path, Path]:
-    return out, out.with_suffix(".png"), out.with_name(out.stem + "-embedding.png")
-
-
 def distances(paths, output, *, align: str = "rigid", workers: int | None = None, scheduler=None, force: bool = False,
               open_curves: bool = False, max_vertices: int | None = None, progress=None, groups=None) -> dict:
     """``rotflow distances``: the matrix of flow distances of the members, a heatmap and an embedding."""
@@ -438,7 +434,7 @@ def distances(paths, output, *, align: str = "rigid", workers: int | None = None
     out = Path(output)
     if out.suffix.lower() != ".csv":
         raise InputError(f"{out}: the distance matrix is written as a .csv file (its pictures beside it)")
-    outs = _distance_outputs(out)
+    outs = (out, out.with_suffix(".png"), out.with_name(out.stem + "-embedding.png"))
     inputs = [str(p) for p in paths] + ([str(groups)] if groups is not None else [])
     check_output(outs[0], force=force, inputs=inputs, folder=False)
     for o in outs[1:]:  # the pictures beside it: replaced only if rotflow wrote them (io.atomic.owned_file)
@@ -474,10 +470,6 @@ def _write_table(path, header, names, rows) -> None:
         w.writerow(header)
         for name, row in zip(names, rows):
             w.writerow([name] + [repr(float(v)) for v in row])
-
-
-def _mode_name(j: int, c: float) -> str:
-    return f"mode{j + 1}_{int(c):+d}sd"
 
 
 #: Loop subdivisions of a medial model's implied boundary where it is drawn (one: matplotlib's 3D
@@ -567,7 +559,7 @@ def modes(paths, output, *, n_modes: int | None = None, align: str = "rigid", fo
         member_file("mean", result.model if cohort.kind == "medial" else result.points)
         for j in range(n_modes):
             for c in MODE_SDS:
-                member_file(_mode_name(j, c), mode_shape(result, all_modes, j, float(c))[0])
+                member_file(f"mode{j + 1}_{int(c):+d}sd", mode_shape(result, all_modes, j, float(c))[0])
         table = np.c_[all_modes.sd[:available], all_modes.explained[:available], np.cumsum(all_modes.explained)[:available]]
         _write_table(tmp / "modes.csv", ["mode", "sd", "explained", "cumulative"], range(1, available + 1), table)
         _write_table(tmp / "scores.csv", ["member"] + [f"mode{j + 1}" for j in range(available)], cohort.names, all_modes.scores)

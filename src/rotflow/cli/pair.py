@@ -104,16 +104,13 @@ def parse_times(text) -> list[float]:
     return out
 
 
-def _times_text(times) -> str:
-    return times if isinstance(times, str) else " ".join(str(t) for t in times)
-
-
 def time_grid(steps: int = 11, times=None) -> np.ndarray:
     """The times of a run: ``times`` if given, else ``steps`` evenly spaced in [0, 1]."""
     if times is not None:
         t = np.asarray(parse_times(times), dtype=np.float64)
         if t.size == 0 or not np.all(np.isfinite(t)) or np.any(np.abs(t) > 1e6):
-            raise InputError(f"--times: expected finite numbers of magnitude up to 1e6, got {_times_text(times)!r}")
+            text = times if isinstance(times, str) else " ".join(str(t) for t in times)
+            raise InputError(f"--times: expected finite numbers of magnitude up to 1e6, got {text!r}")
         if t.size > MAX_STEPS:
             raise InputError(f"--times: {t.size} times, more than the limit of {MAX_STEPS}")
         return t
@@ -259,8 +256,9 @@ def repaired(flow, a, *, source, target):
 
 def pair_flow(a, b, *, source, target, method, opts: dict):
     """The flow of one method with the pipeline's options, repaired when ``opts['repair']`` asks."""
+    keys = ("frame_method", "align", "keys", "axis_sign", "neighbours", "project_frames", "max_vertices")
     with stage(f"building the {method} flow", f"built the {method} flow"):
-        flow = build_flow(a, b, source=source, target=target, method=method, **_flow_options(opts))
+        flow = build_flow(a, b, source=source, target=target, method=method, **{k: opts[k] for k in keys if k in opts})
     if opts.get("repair") and method == "rotational":
         with stage("checking the rotational path for collisions and repairing it (--repair)", "checked and repaired the path"):
             flow = repaired(flow, a, source=source, target=target)
@@ -271,11 +269,6 @@ def repair_note(flow) -> dict | None:
     """What a repair changed (``None`` when none was asked for)."""
     info = getattr(flow, "repair_info", None)
     return None if info is None else info.to_dict()
-
-
-def _flow_options(opts: dict) -> dict:
-    keys = ("frame_method", "align", "keys", "axis_sign", "neighbours", "project_frames", "max_vertices")
-    return {k: opts[k] for k in keys if k in opts}
 
 
 def _options(given: dict) -> dict:

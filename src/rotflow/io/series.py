@@ -33,10 +33,6 @@ def _time(t) -> str:
     return repr(float(t))
 
 
-def _is_normals(name: str, arr) -> bool:
-    return "normal" in name.lower() and np.ndim(arr) == 2 and np.shape(arr)[1] == 3
-
-
 def _pad3(v: np.ndarray) -> np.ndarray:
     """Vectors with 3 components (2D ones get z = 0), as ParaView's filters want them."""
     return v if v.shape[-1] == 3 else np.concatenate([v, np.zeros(v.shape[:-1] + (3 - v.shape[-1],))], axis=-1)
@@ -84,7 +80,7 @@ class _StepData:
             a0 = np.asarray(arr)
             if name in _OURS:
                 dropped.append(f"{name} (replaced by the step's own)")
-            elif _is_normals(name, a0):
+            elif "normal" in name.lower() and a0.ndim == 2 and a0.shape[1] == 3:
                 if self.faces is not None:
                     self.normals.append((name, a0.dtype if a0.dtype.kind == "f" else np.float64))
                 else:
