@@ -80,10 +80,8 @@ def quiet_process() -> None:
     root = logging.getLogger()
     if not any(isinstance(h, logging.NullHandler) for h in root.handlers):
         root.addHandler(logging.NullHandler())  # Python's last-resort handler would print to stderr
-    try:
+    with contextlib.suppress(ImportError):
         with signals_held():  # a Ctrl-C while VTK loads: raised after it has loaded
             from vtkmodules.vtkCommonCore import vtkLogger
 
         vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_OFF)
-    except ImportError:
-        pass

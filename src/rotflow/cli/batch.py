@@ -330,6 +330,8 @@ _child = {"proc": None, "lock": threading.Lock()}  # this worker's pair process,
 def _run_child(row: dict, force: bool, timeout: float, command: str | None = None, replace: bool = False) -> dict:
     """Run one pair in this worker's reused pair process (:func:`serve`: a fresh one spends seconds importing), ended
     after ``timeout`` or a crash with its temporaries removed and a TimeoutError or RuntimeError raised."""
+    from ..io.atomic import clean_stale
+
     task = json.dumps({"row": row, "force": force, "command": command or provenance.command(), "replace": replace})
     with _child["lock"]:
         proc = _child["proc"]
@@ -354,17 +356,11 @@ def _run_child(row: dict, force: bool, timeout: float, command: str | None = Non
         proc.kill()
         code = proc.wait()
         _child["proc"] = None
-        _clean_after_kill(row["output"])
+        for p in _row_outputs(row["output"]):  # the temporaries the ended process left
+            clean_stale(p)
         if line is None:
             raise TimeoutError(f"timed out after {timeout:g} s (the pair's process was ended)")
         raise RuntimeError(f"the pair's process ended ({f'signal {-code}' if code < 0 else f'exit code {code}'}) before finishing")
-
-
-def _clean_after_kill(output: str) -> None:
-    from ..io.atomic import clean_stale
-
-    for p in _row_outputs(output):
-        clean_stale(p)
 
 
 def run_pair(row: dict, force: bool = False, timeout: float = DEFAULT_TIMEOUT, command: str | None = None) -> dict:

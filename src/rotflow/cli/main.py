@@ -243,7 +243,7 @@ def kernel_threads(n: int | None):
     names = ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
     saved = {k: os.environ.get(k) for k in names}
     previous = None
-    from contextlib import ExitStack
+    from contextlib import ExitStack, suppress
 
     with ExitStack() as stack:
         try:
@@ -256,11 +256,9 @@ def kernel_threads(n: int | None):
 
                 previous = numba.get_num_threads()
                 numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
-            try:
+            with suppress(ImportError):
                 from threadpoolctl import threadpool_limits
-            except ImportError:
-                pass
-            else:
+
                 stack.enter_context(threadpool_limits(limits=n))
             yield
         finally:

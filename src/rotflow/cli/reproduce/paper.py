@@ -125,9 +125,7 @@ def fig2(phi=2.2, sigma=1.6, tau=(3.0, 1.5)):
     # eq. (7)'s linear part: C = sigma' R_{phi'} S0 + const, sigma' = (sigma - 1) / (2 sin(phi/2))
     sp = (sigma - 1) / (2 * np.sin(phi / 2))
     expected_angle = so2.wrap_angle((np.pi + phi) / 2 + (0.0 if sp > 0 else np.pi))
-    rotated = {}
-    for psi in (0.5, 1.0, 1.5, 2.0):  # Theorem 2: rotate S0 about the similar set C by psi
-        rotated[psi] = c + so2.rotate(psi, s0 - c)
+    rotated = {psi: c + so2.rotate(psi, s0 - c) for psi in (0.5, 1.0, 1.5, 2.0)}  # Theorem 2: S0 rotated about C by psi
     x = flow.positions(TIMES)
     scale2 = fit_similarity(s0[None], x).scale ** 2
     numbers = {
