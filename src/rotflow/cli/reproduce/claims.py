@@ -19,15 +19,9 @@ TOL = 1e-9
 def _range(x, ok, unit=""):
     """The sampled values where ``ok`` holds, as 'a to b' runs."""
     x, ok = np.asarray(x, dtype=float), np.asarray(ok, dtype=bool)
-    runs, start = [], None
-    for i, flag in enumerate(ok):
-        if flag and start is None:
-            start = i
-        if start is not None and (not flag or i == len(ok) - 1):
-            end = i if flag else i - 1
-            runs.append(f"{x[start]:g}{unit}" if start == end else f"{x[start]:g} to {x[end]:g}{unit}")
-            start = None
-    return ", ".join(runs) if runs else "none"
+    edges = np.flatnonzero(np.diff(np.r_[0, ok.astype(np.int8), 0]))  # where each run starts, and ends (exclusive)
+    runs = [f"{x[a]:g}{unit}" if a == b - 1 else f"{x[a]:g} to {x[b - 1]:g}{unit}" for a, b in zip(edges[::2], edges[1::2])]
+    return ", ".join(runs) or "none"
 
 
 def claims(numbers: dict) -> list[dict]:
