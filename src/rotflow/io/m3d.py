@@ -110,31 +110,29 @@ def read_m3d(path) -> MedialModel:
     lengths = np.zeros((3, n))
     end = np.zeros(n, dtype=bool)
     kinds = set()
-    for r in range(rows):
-        for c in range(cols):
-            where = f"primitive[{r}][{c}]"
-            if where not in fig:
-                raise ShapeFileError(p, f"figure[0] has no {where} for its {rows} x {cols} lattice")
-            a = fig[where]
-            i = r * cols + c
-            hubs[i] = [_num(a, k, p, where) for k in "xyz"]
-            end[i] = a.get("type", "StandardPrimitive") == "EndPrimitive"
-            if "r[0]" in a or "ux[0]" in a:
-                kinds.add("srep")
-                for k in range(2 + end[i]):
-                    dirs[k, i] = [_num(a, f"u{ax}[{k}]", p, where) for ax in "xyz"]
-                    lengths[k, i] = _num(a, f"r[{k}]", p, where)
-            else:
-                kinds.add("classic")
-                rot = _quat_matrix(*(_num(a, k, p, where) for k in ("qw", "qx", "qy", "qz")))
-                th = np.radians(_num(a, "theta", p, where))
-                radius = _num(a, "r", p, where)
-                dirs[0, i] = rot @ [np.cos(th), np.sin(th), 0.0]
-                dirs[1, i] = rot @ [np.cos(th), -np.sin(th), 0.0]
-                lengths[0, i] = lengths[1, i] = radius
-                if end[i]:
-                    dirs[2, i] = rot[:, 0]
-                    lengths[2, i] = radius * _num(a, "elongation", p, where)
+    for i, (r, c) in enumerate(np.ndindex(rows, cols)):  # row-major, as the atoms
+        where = f"primitive[{r}][{c}]"
+        if where not in fig:
+            raise ShapeFileError(p, f"figure[0] has no {where} for its {rows} x {cols} lattice")
+        a = fig[where]
+        hubs[i] = [_num(a, k, p, where) for k in "xyz"]
+        end[i] = a.get("type", "StandardPrimitive") == "EndPrimitive"
+        if "r[0]" in a or "ux[0]" in a:
+            kinds.add("srep")
+            for k in range(2 + end[i]):
+                dirs[k, i] = [_num(a, f"u{ax}[{k}]", p, where) for ax in "xyz"]
+                lengths[k, i] = _num(a, f"r[{k}]", p, where)
+        else:
+            kinds.add("classic")
+            rot = _quat_matrix(*(_num(a, k, p, where) for k in ("qw", "qx", "qy", "qz")))
+            th = np.radians(_num(a, "theta", p, where))
+            radius = _num(a, "r", p, where)
+            dirs[0, i] = rot @ [np.cos(th), np.sin(th), 0.0]
+            dirs[1, i] = rot @ [np.cos(th), -np.sin(th), 0.0]
+            lengths[0, i] = lengths[1, i] = radius
+            if end[i]:
+                dirs[2, i] = rot[:, 0]
+                lengths[2, i] = radius * _num(a, "elongation", p, where)
     if len(kinds) > 1:
         raise ShapeFileError(p, "mixes s-rep and classic primitives")
     rest = {k: v for k, v in fig.items() if not k.startswith("primitive[")}
@@ -242,22 +240,20 @@ def write_m3d(path, model: MedialModel, *, kind: str | None = None, radial: bool
     rows, cols = model.grid
     crest_of = {int(a): k for k, a in enumerate(model.crest_atoms)}
     prims = {}
-    for r in range(rows):
-        for c in range(cols):
-            i = r * cols + c
-            k = crest_of.get(i)
-            if kind == "classic":
-                prims[f"primitive[{r}][{c}]"] = _classic(model, i, k)
-                continue
-            a = {"selected": "1", "type": "EndPrimitive" if k is not None else "StandardPrimitive",
-                 "x": _f(model.hubs[i, 0]), "y": _f(model.hubs[i, 1]), "z": _f(model.hubs[i, 2])}
-            spokes = [(model.up_dirs[i], model.up_lengths[i]), (model.down_dirs[i], model.down_lengths[i])]
-            if k is not None:
-                spokes.append((model.crest_dirs[k], model.crest_lengths[k]))
-            for j, (d, l) in enumerate(spokes):
-                a[f"ux[{j}]"], a[f"uy[{j}]"], a[f"uz[{j}]"] = _f(d[0]), _f(d[1]), _f(d[2])
-                a[f"r[{j}]"] = _f(l)
-            prims[f"primitive[{r}][{c}]"] = a
+    for i, (r, c) in enumerate(np.ndindex(rows, cols)):  # row-major, as the atoms
+        k = crest_of.get(i)
+        if kind == "classic":
+            prims[f"primitive[{r}][{c}]"] = _classic(model, i, k)
+            continue
+        a = {"selected": "1", "type": "EndPrimitive" if k is not None else "StandardPrimitive",
+             "x": _f(model.hubs[i, 0]), "y": _f(model.hubs[i, 1]), "z": _f(model.hubs[i, 2])}
+        spokes = [(model.up_dirs[i], model.up_lengths[i]), (model.down_dirs[i], model.down_lengths[i])]
+        if k is not None:
+            spokes.append((model.crest_dirs[k], model.crest_lengths[k]))
+        for j, (d, l) in enumerate(spokes):
+            a[f"ux[{j}]"], a[f"uy[{j}]"], a[f"uz[{j}]"] = _f(d[0]), _f(d[1]), _f(d[2])
+            a[f"r[{j}]"] = _f(l)
+        prims[f"primitive[{r}][{c}]"] = a
     fig = _figure(model, prims, model.layout == "radial")
     kept = dict(model.meta.get("m3d_tree") or {})
     tree = {"pabloVersion": PABLO_VERSION, "coordSystem": {"yDirection": "1"}}
