@@ -241,36 +241,25 @@ def kernel_threads(n: int | None):
     if isinstance(n, bool) or not 1 <= n <= MAX_THREADS:
         raise InputError(f"--threads: expected 1 to {MAX_THREADS}, got {n}")
     names = ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
-    saved = {k: os.environ.get(k) for k in names}
-    previous = None
     from contextlib import ExitStack, suppress
 
-    with ExitStack() as stack:
-        try:
-            for k in names:
-                os.environ[k] = str(n)
-            from .._kernels.backend import HAVE_NUMBA
+    with ExitStack() as stack:  # every setting undone on leaving, the last first
+        stack.callback(os.environ.update, {k: os.environ[k] for k in names if k in os.environ})
+        for k in names:
+            stack.callback(os.environ.pop, k, None)
+        os.environ.update(dict.fromkeys(names, str(n)))
+        from .._kernels.backend import HAVE_NUMBA
 
-            if HAVE_NUMBA:
-                import numba
+        if HAVE_NUMBA:
+            import numba
 
-                previous = numba.get_num_threads()
-                numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
-            with suppress(ImportError):
-                from threadpoolctl import threadpool_limits
+            stack.callback(numba.set_num_threads, numba.get_num_threads())
+            numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
+        with suppress(ImportError):
+            from threadpoolctl import threadpool_limits
 
-                stack.enter_context(threadpool_limits(limits=n))
-            yield
-        finally:
-            if previous is not None:
-                import numba
-
-                numba.set_num_threads(previous)
-            for k, v in saved.items():
-                if v is None:
-                    os.environ.pop(k, None)
-                else:
-                    os.environ[k] = v
+            stack.enter_context(threadpool_limits(limits=n))
+        yield
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -26,7 +26,6 @@ _AXES = ("i", "j", "k")
 OBLIQUE_DEGREES = 1.0
 _OPPOSITE = {"L": "R", "R": "L", "A": "P", "P": "A", "S": "I", "I": "S"}
 _VIEW = {"L": "sagittal", "R": "sagittal", "A": "coronal", "P": "coronal", "S": "axial", "I": "axial"}
-_WORD = {"L": "left", "R": "right", "A": "anterior", "P": "posterior", "S": "superior", "I": "inferior"}
 
 
 def slice_orientation(affine, axis: int, step: int = 1) -> dict:
