@@ -57,13 +57,12 @@ def cmd_demo(args) -> int:
             paths = {m: f.positions(times) for m, f in flows.items()}
             if faces is None:
                 fig = plots.figure_curves({m: f.positions(times[::5]) for m, f in flows.items()}, times[::5], title=pair.description)
-                plots.save_figure(fig, tmp / f"{pair.name}.png")
                 rf = flow_between(pair.points0, pair.points1, align="none")  # the paper's arcs and their centres
-                fig = plots.figure_centers(pair.points0, pair.points1, rf.centers, rf.positions(0.5), title="centres of rotation")
-                plots.save_figure(fig, tmp / f"{pair.name}-centres.png")
+                centres = plots.figure_centers(pair.points0, pair.points1, rf.centers, rf.positions(0.5), title="centres of rotation")
+                plots.save_figure(centres, tmp / f"{pair.name}-centres.png")
             else:
                 fig = plots.figure_snapshots({m: f.positions(snap) for m, f in flows.items()}, faces, snap, title=pair.description)
-                plots.save_figure(fig, tmp / f"{pair.name}.png")
+            plots.save_figure(fig, tmp / f"{pair.name}.png")
             sub = slice(None, None, 2)
             plots.write_animation(tmp / f"{pair.name}.gif",
                                   plots.animation_frames({m: p[sub] for m, p in paths.items()}, times[sub], faces=faces, title=pair.description))

@@ -83,10 +83,9 @@ def memory_need(shape, dtype, *, labels: bool = False, fields: bool = False, ord
     if labels:
         kept = 8 if np.dtype(dtype).kind == "f" else stored  # float labels are resampled as integers
         frame = stored
-        reading = stored + kept
     else:
         kept, frame = 4, 4
-        reading = stored + 4
+    reading = stored + kept
     work = kept + frame * (2 + min(PICTURE_TIMES, max(1, int(times))))  # the frame, its written copy, the pictures
     if int(order) == 3 and not labels:
         work += 16

@@ -169,19 +169,14 @@ def read_gifti(path) -> Shape:
     return Shape(points, faces, True, {}, str(path), {"gifti": gifti_meta(img)})
 
 
-def _coordsys(coordsys) -> dict | None:
-    if coordsys is None:
-        return None
-    return {"dataspace": int(coordsys.dataspace), "xformspace": int(coordsys.xformspace),
-            "xform": np.array(coordsys.xform, dtype=np.float64)}
-
-
 def _array_meta(img, intent: str) -> dict | None:
     arrays = img.get_arrays_from_intent(intent)
     if not arrays:
         return None
-    first = arrays[0]
-    return {"meta": dict(first.meta), "coordsys": _coordsys(first.coordsys)}
+    c = arrays[0].coordsys
+    coordsys = None if c is None else {"dataspace": int(c.dataspace), "xformspace": int(c.xformspace),
+                                       "xform": np.array(c.xform, dtype=np.float64)}
+    return {"meta": dict(arrays[0].meta), "coordsys": coordsys}
 
 
 def gifti_meta(img) -> dict:
@@ -190,13 +185,6 @@ def gifti_meta(img) -> dict:
     return {"meta": dict(img.meta),
             "pointset": _array_meta(img, "NIFTI_INTENT_POINTSET"),
             "triangle": _array_meta(img, "NIFTI_INTENT_TRIANGLE")}
-
-
-def _nib_coordsys(nib, info):
-    if not info:
-        return None
-    return nib.gifti.GiftiCoordSystem(int(info["dataspace"]), int(info["xformspace"]),
-                                      np.asarray(info["xform"], dtype=np.float64).reshape(4, 4))
 
 
 def _nib_meta(nib, meta):
@@ -214,8 +202,9 @@ def write_gifti(path, shape: Shape) -> None:
     for data, intent, key in ((shape.points.astype(np.float32), "NIFTI_INTENT_POINTSET", "pointset"),
                               (np.asarray(shape.faces, dtype=np.int32), "NIFTI_INTENT_TRIANGLE", "triangle")):
         info = kept.get(key) or {}
-        coordsys = _nib_coordsys(nib, info.get("coordsys"))
-        extra = {} if coordsys is None else {"coordsys": coordsys}
+        c = info.get("coordsys")  # as gifti_meta read it, or None
+        xform = np.asarray(c["xform"], dtype=np.float64).reshape(4, 4) if c else None
+        extra = {"coordsys": nib.gifti.GiftiCoordSystem(int(c["dataspace"]), int(c["xformspace"]), xform)} if c else {}
         arrays.append(nib.gifti.GiftiDataArray(data, intent=intent, meta=_nib_meta(nib, info.get("meta")), **extra))
 
     meta = dict(kept.get("meta") or {})

@@ -417,8 +417,7 @@ def displacement_image(displacement, affine, *, space: str = "ras", header=None,
     wrong shape, a non-finite value, an unknown space or an affine with shear (ITK drops it)."""
     nib = _nib()
     d = np.asarray(displacement)
-    if d.dtype.kind != "f":
-        d = d.astype(np.float64)
+    d = d if d.dtype.kind == "f" else d.astype(np.float64)
     if d.ndim != 4 or d.shape[3] != 3:
         raise ValueError(f"a displacement field is (X, Y, Z, 3), got shape {d.shape}")
     if not np.isfinite(d).all():

@@ -144,12 +144,11 @@ def write_legacy(path, model: MedialModel, *, binary: bool = True) -> None:
     from .vtk import save_polydata
 
     space = space_tag(model)  # Slicer's tag, when the model's coordinate system is known
-    save_polydata(_polydata(pv, model.hubs, model.up_dirs, model.up_lengths, cells), header.parent / names["up"], binary=binary,
-                  space=space)
-    save_polydata(_polydata(pv, model.hubs, model.down_dirs, model.down_lengths, cells), header.parent / names["down"],
-                  binary=binary, space=space)
-    save_polydata(_polydata(pv, model.crest_bases, model.crest_dirs, model.crest_lengths, lines=ring), header.parent / names["crest"],
-                  binary=binary, space=space)
+    spokes = {"up": (model.hubs, model.up_dirs, model.up_lengths, cells, None),
+              "down": (model.hubs, model.down_dirs, model.down_lengths, cells, None),
+              "crest": (model.crest_bases, model.crest_dirs, model.crest_lengths, None, ring)}
+    for k, (points, dirs, lengths, polygons, lines) in spokes.items():
+        save_polydata(_polydata(pv, points, dirs, lengths, polygons, lines), header.parent / names[k], binary=binary, space=space)
     root = ET.Element("s-rep")
     values = {
         "nRows": str(a), "nCols": str(b), "meshType": meta.get("meshType", "Quad"), "isMean": meta.get("isMean", "False"),

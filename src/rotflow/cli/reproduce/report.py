@@ -86,8 +86,7 @@ def markdown_report(claims: list[dict]) -> str:
         "## Figures",
         "",
     ]
-    for name, cap in CAPTIONS.items():
-        lines += [f"![{name}]({name})", "", f"*{cap}*", ""]
+    lines += [line for name, cap in CAPTIONS.items() for line in (f"![{name}]({name})", "", f"*{cap}*", "")]
     return "\n".join(lines)
 
 
