@@ -23,9 +23,7 @@ def step_of(flat: np.ndarray) -> float | None:
         return None
     scale = max(abs(flat[0]), abs(flat[-1]))
     ideal = flat[0] + step * np.arange(len(flat))
-    if not np.all(np.abs(flat - ideal) <= TOL.even_step * scale):
-        return None
-    return float(step)
+    return float(step) if np.all(np.abs(flat - ideal) <= TOL.even_step * scale) else None
 
 
 def pin_ends(flat: np.ndarray, out: np.ndarray, at0, at1) -> np.ndarray:

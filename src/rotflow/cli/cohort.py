@@ -232,9 +232,7 @@ def _member_format(cohort: Cohort) -> str:
     from ..io import format_of
     from ..io.medial import medial_format
 
-    if cohort.kind == "medial":
-        return medial_format(cohort.paths[0])
-    return format_of(cohort.paths[0]) or ".vtp"
+    return medial_format(cohort.paths[0]) if cohort.kind == "medial" else format_of(cohort.paths[0]) or ".vtp"
 
 
 def _write_member(path: Path, cohort: Cohort, result, *, force=False, inputs=(), atomic: bool = True) -> None:

@@ -201,9 +201,7 @@ def _xml_binary(path) -> bool | None:
     with limits.mapped(path) as mm:
         at = mm.find(b"<Points")
         m = re.search(rb"""\bformat\s*=\s*["'](\w+)["']""", mm[at:at + 4096]) if at >= 0 else None
-    if m is None:
-        return None
-    return {b"ascii": False, b"binary": True, b"appended": True}.get(m.group(1).lower())
+    return None if m is None else {b"ascii": False, b"binary": True, b"appended": True}.get(m.group(1).lower())
 
 
 def _legacy_form(path) -> dict | None:

@@ -38,9 +38,7 @@ def halvings(twists, origin, spacing, t: float, max_step: float = 0.25) -> int:
     motion = abs(float(t)) * speed
     if not np.isfinite(motion):
         raise ValueError("the velocity field is not finite")
-    if motion <= step:
-        return 0
-    return int(np.ceil(np.log2(motion / step)))
+    return 0 if motion <= step else int(np.ceil(np.log2(motion / step)))
 
 
 def screw_step(origin, spacing, twists, far_twist, h: float) -> FieldGrid:

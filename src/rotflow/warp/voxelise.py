@@ -135,6 +135,4 @@ def dice(a, b) -> float:
     if x.shape != y.shape:
         raise ValueError(f"label images differ in shape: {x.shape} and {y.shape}")
     total = int(np.count_nonzero(x)) + int(np.count_nonzero(y))
-    if total == 0:
-        return 1.0
-    return 2.0 * int(np.count_nonzero(x & y)) / total
+    return 2.0 * int(np.count_nonzero(x & y)) / total if total else 1.0
