@@ -83,10 +83,9 @@ def memory_need(shape, dtype, *, labels: bool = False, fields: bool = False, ord
     if labels:
         kept = 8 if np.dtype(dtype).kind == "f" else stored  # float labels are resampled as integers
         frame = stored
-        reading = stored + kept
     else:
         kept, frame = 4, 4
-        reading = stored + 4
+    reading = stored + kept
     work = kept + frame * (2 + min(PICTURE_TIMES, max(1, int(times))))  # the frame, its written copy, the pictures
     if int(order) == 3 and not labels:
         work += 16
@@ -270,9 +269,7 @@ def warp_image(image, source, target, output, *, steps: int = 11, times=None, la
     step = 1
     while np.prod([-(-n // step) for n in shape]) * len(viewer_k) > VIEWER_BUDGET:
         step += 1
-    window = to_bytes(vol[::step, ::step, ::step], labels=labels)[1]
-    if labels:
-        window = np.unique(vol)
+    window = np.unique(vol) if labels else to_bytes(vol[::step, ::step, ::step], labels=False)[1]
     shown, shown_vol, viewer_vols, viewer_pts = [], [], [], []
     rows = []
     roles = list(paths)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import warnings
 import zipfile
+from contextlib import contextmanager
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
@@ -12,7 +13,7 @@ import numpy as np
 
 from . import format_of, write_raw
 from . import provenance
-from .vtk import space_of, tag_provenance, tag_space, write_bytes
+from .vtk import save_polydata, space_of
 from .atomic import OutputError, atomic_paths, index_of
 from ..notes import Note
 from .shape import Shape
@@ -30,10 +31,6 @@ _OURS = ("displacement", "velocity", "angle", "frame_e1", "frame_e2", "frame_e3"
 def _time(t) -> str:
     """The shortest decimal that reads back as ``t`` (``repr`` of the float, never ``np.float64(...)``)."""
     return repr(float(t))
-
-
-def _is_normals(name: str, arr) -> bool:
-    return "normal" in name.lower() and np.ndim(arr) == 2 and np.shape(arr)[1] == 3
 
 
 def _pad3(v: np.ndarray) -> np.ndarray:
@@ -83,7 +80,7 @@ class _StepData:
             a0 = np.asarray(arr)
             if name in _OURS:
                 dropped.append(f"{name} (replaced by the step's own)")
-            elif _is_normals(name, a0):
+            elif "normal" in name.lower() and a0.ndim == 2 and a0.shape[1] == 3:
                 if self.faces is not None:
                     self.normals.append((name, a0.dtype if a0.dtype.kind == "f" else np.float64))
                 else:
@@ -125,19 +122,14 @@ class _StepData:
             from .. import so3
 
             out["angle"] = np.asarray(so3.geodesic_angle(self.f0, ft), dtype=np.float64)
-            for k in range(ft.shape[-1]):
-                out[f"frame_e{k + 1}"] = _pad3(ft[..., :, k])
-            for name in self.frames:
-                out[name] = ft.reshape(len(ft), -1)
+            out.update({f"frame_e{k + 1}": _pad3(ft[..., :, k]) for k in range(ft.shape[-1])})
+            out.update({name: ft.reshape(len(ft), -1) for name in self.frames})
         if self.normals:
             n = _normals(_pad3(pts), self.faces)
-            for name, dtype in self.normals:
-                out[name] = n.astype(dtype)
+            out.update({name: n.astype(dtype) for name, dtype in self.normals})
         out.update(self.kept)
-        for name, (a0, a1, dtype) in self.mixed.items():
-            out[name] = ((1.0 - t) * a0 + t * a1).astype(dtype)
-        for name, (a0, a1) in self.nearest.items():
-            out[name] = a0 if t < 0.5 else a1
+        out.update({name: ((1.0 - t) * a0 + t * a1).astype(dtype) for name, (a0, a1, dtype) in self.mixed.items()})
+        out.update({name: a0 if t < 0.5 else a1 for name, (a0, a1) in self.nearest.items()})
         return out
 
 
@@ -243,18 +235,12 @@ def write_pvd(out, template: Shape, flow, times, *, force=False, inputs=(), prog
     """
     from .vtk import polydata
 
-    out = Path(out)
-    folder = out.with_suffix("")
     mesh = polydata(Shape(template.points, template.faces, template.closed))  # point data per step
-    tag_space(mesh, space_of(template))
-    tag_provenance(mesh)
     step = _StepData(template, flow, target)
     pad = template.dim == 2
-    root, coll = _collection()
     width = max(3, len(str(len(times) - 1)))
-    with atomic_paths(folder, out, force=force, inputs=inputs, folders=[True, False]) as (tmp_dir, tmp_pvd):
+    with _collection(out, force, inputs) as (stem, add):
         for k, t, pts in _iterate(flow, times, progress):
-            name = f"{folder.name}_{k:0{width}d}.vtp"
             if pad:
                 mesh.points[:, :2] = pts
             else:
@@ -262,10 +248,8 @@ def write_pvd(out, template: Shape, flow, times, *, force=False, inputs=(), prog
             for key, arr in step(t, pts).items():
                 mesh.point_data[key] = arr
             mesh.Modified()
-            write_bytes(tmp_dir / name, _vtp_bytes(mesh, ascii=binary is False))
-            ET.SubElement(coll, "DataSet", timestep=_time(t), group="", part="0", file=f"{folder.name}/{name}")
-        ET.ElementTree(root).write(tmp_pvd, xml_declaration=True, encoding="utf-8")
-    return out
+            add(f"{stem}_{k:0{width}d}.vtp", mesh, t, binary=binary is not False, space=space_of(template))
+    return Path(out)
 
 
 def _npy_header(fh, shape, dtype) -> None:
@@ -362,31 +346,24 @@ def spoke_polydata(model):
     return mesh
 
 
-def _vtp_bytes(mesh, *, ascii: bool = False) -> bytes:
-    """A PolyData as VTK XML rendered into memory (written by Python: VTK's own file output crashes on a full
-    disk), raw appended binary uncompressed (zlib costs ~40x the writing on large meshes), or ASCII of 17 digits."""
-    from vtkmodules.vtkIOXML import vtkXMLPolyDataWriter
-
-    writer = vtkXMLPolyDataWriter()
-    writer.SetInputData(mesh)
-    if ascii:
-        writer.SetDataModeToAscii()
-    else:
-        writer.SetDataModeToAppended()
-        writer.EncodeAppendedDataOff()
-    writer.SetCompressorTypeToNone()
-    writer.WriteToOutputStringOn()
-    if not writer.Write():
-        raise OSError("VTK could not write the file")
-    data = writer.GetOutputString()  # bytes, or text in ASCII mode
-    return data.encode() if isinstance(data, str) else data
-
-
-def _collection():
-    """A ParaView ``.pvd`` document with rotflow's comment (its reader skips comments) and its ``Collection``."""
+@contextmanager
+def _collection(out, force, inputs):
+    """A ParaView ``.pvd`` (rotflow's comment in it: its reader skips comments) and its folder, written atomically; yields
+    the folder's name and ``add(file, mesh, t, part, binary, space, **attributes)``, which lists a ``.vtp`` written there
+    uncompressed (zlib costs ~40x the writing on large meshes)."""
+    out = Path(out)
+    folder = out.with_suffix("")
     root = ET.Element("VTKFile", type="Collection", version="0.1", byte_order="LittleEndian")
     root.append(ET.Comment(provenance.xml_comment()))
-    return root, ET.SubElement(root, "Collection")
+    coll = ET.SubElement(root, "Collection")
+    with atomic_paths(folder, out, force=force, inputs=inputs, folders=[True, False]) as (tmp_dir, tmp_pvd):
+        def add(file, mesh, t, part=0, binary=True, space=None, **attributes):
+            save_polydata(mesh, tmp_dir / file, binary=binary, space=space, compress=False)
+            ET.SubElement(coll, "DataSet", timestep=_time(t), group="", part=str(part), **attributes,
+                          file=f"{folder.name}/{file}")
+
+        yield folder.name, add
+        ET.ElementTree(root).write(tmp_pvd, xml_declaration=True, encoding="utf-8")
 
 
 def write_medial_pvd(out, flow, times, *, force=False, inputs=(), progress=None) -> Path:
@@ -396,15 +373,12 @@ def write_medial_pvd(out, flow, times, *, force=False, inputs=(), progress=None)
     from .space import space_tag
     from .vtk import polydata
 
-    out = Path(out)
-    folder = out.with_suffix("")
     boundary = BoundaryFlow(flow)
     _, faces = boundary_mesh(flow.model0)
     template = Shape(boundary.positions(0.0), faces)
     space = space_tag(flow.model0)
-    root, coll = _collection()
     width = max(3, len(str(len(times) - 1)))
-    with atomic_paths(folder, out, force=force, inputs=inputs, folders=[True, False]) as (tmp_dir, tmp_pvd):
+    with _collection(out, force, inputs) as (stem, add):
         for k, t in enumerate(times):
             t = float(t)
             model = flow.model(t)
@@ -412,14 +386,9 @@ def write_medial_pvd(out, flow, times, *, force=False, inputs=(), progress=None)
             mesh = polydata(Shape(pts, faces))
             for key, arr in step_point_data(template, boundary, t, pts).items():
                 mesh.point_data[key] = arr
-            names = (f"{folder.name}_{k:0{width}d}.vtp", f"{folder.name}_spokes_{k:0{width}d}.vtp")
+            names = (f"{stem}_{k:0{width}d}.vtp", f"{stem}_spokes_{k:0{width}d}.vtp")
             for part, (name, data, label) in enumerate(zip(names, (mesh, spoke_polydata(model)), ("boundary", "spokes"))):
-                tag_space(data, space)
-                tag_provenance(data)
-                write_bytes(tmp_dir / name, _vtp_bytes(data))
-                ET.SubElement(coll, "DataSet", timestep=repr(t), group="", part=str(part), name=label,
-                              file=f"{folder.name}/{name}")
+                add(name, data, t, part, space=space, name=label)
             if progress is not None:
                 progress(1)
-        ET.ElementTree(root).write(tmp_pvd, xml_declaration=True, encoding="utf-8")
-    return out
+    return Path(out)

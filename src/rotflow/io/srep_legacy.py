@@ -1,9 +1,7 @@
 """Legacy s-rep files: ``header.xml`` with ``up.vtp``, ``down.vtp``, ``crest.vtp`` (3D Slicer's SkeletalRepresentation).
 
 Up and down share the hubs, row-major ``r * nCols + c``, with point data ``spokeDirection`` and
-``spokeLength``; the ``2 nRows + 2 (nCols - 2)`` crest spokes come in a writer-dependent order, each
-matched to the nearest edge hub, its tail shifted by crestShift. Point counts of ``lines * (steps + 1)``
-mark the radial layout (line-major, one crest spoke per line).
+``spokeLength``; how the crest spokes are matched and the layout told is in docs/medial.md.
 """
 
 from __future__ import annotations
@@ -146,12 +144,11 @@ def write_legacy(path, model: MedialModel, *, binary: bool = True) -> None:
     from .vtk import save_polydata
 
     space = space_tag(model)  # Slicer's tag, when the model's coordinate system is known
-    save_polydata(_polydata(pv, model.hubs, model.up_dirs, model.up_lengths, cells), header.parent / names["up"], binary=binary,
-                  space=space)
-    save_polydata(_polydata(pv, model.hubs, model.down_dirs, model.down_lengths, cells), header.parent / names["down"],
-                  binary=binary, space=space)
-    save_polydata(_polydata(pv, model.crest_bases, model.crest_dirs, model.crest_lengths, lines=ring), header.parent / names["crest"],
-                  binary=binary, space=space)
+    spokes = {"up": (model.hubs, model.up_dirs, model.up_lengths, cells, None),
+              "down": (model.hubs, model.down_dirs, model.down_lengths, cells, None),
+              "crest": (model.crest_bases, model.crest_dirs, model.crest_lengths, None, ring)}
+    for k, (points, dirs, lengths, polygons, lines) in spokes.items():
+        save_polydata(_polydata(pv, points, dirs, lengths, polygons, lines), header.parent / names[k], binary=binary, space=space)
     root = ET.Element("s-rep")
     values = {
         "nRows": str(a), "nCols": str(b), "meshType": meta.get("meshType", "Quad"), "isMean": meta.get("isMean", "False"),
