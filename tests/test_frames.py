@@ -355,5 +355,7 @@ def test_one_rings_are_the_sparse_adjacency_with_self_loops(seed, n, m):
 
 def test_edges_that_are_not_vertex_indices_are_refused():
     p = np.random.default_rng(0).normal(size=(3, 3))
-    with pytest.raises(ValueError, match="index 5 exceeds matrix dimension 3"):
+    with pytest.raises(ValueError, match=r"edges: vertex indices must lie in \[0, 3\)"):
         neighbourhood_rotations(p, p, [[0, 1], [1, 5]])
+    with pytest.raises(ValueError, match=r"edges: vertex indices must lie in \[0, 3\)"):
+        neighbourhood_rotations(p, p, [[0, -1]])

@@ -50,8 +50,7 @@ class _GeodesicFrames:
             e1 = as_frames("frames1", frames1, batch, d, project=True)
         else:
             e0, e1 = frame_array("frames0", frames0, batch, d), frame_array("frames1", frames1, batch, d)
-        # the logarithm and both frames' figures in one pass; the flow keeps its own copies of the frames,
-        # of one (d, d) frame0 where it is one broadcast to all (the derived frames' identity)
+        # one pass: the logarithm, both frames' figures, the flow's copies (of one frame0 where one is broadcast)
         one = n > 1 and not any(e0.strides[:-2])
         log = _kernels.relative_log(e0.reshape(n, d, d)[:1] if one else e0.reshape(n, d, d), e1.reshape(n, d, d), TOL)
         check_frames("frames0", log.err[0], log.det[0], batch, d)

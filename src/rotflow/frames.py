@@ -174,9 +174,8 @@ def neighbourhood_rotations(points0, points1, edges, *, smooth: int = 0) -> np.n
     p0, p1 = as_point_pair(points0, points1)
     n = len(p0)
     e = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
-    if len(e) and (e.min() < 0 or e.max() >= n):  # not vertex indices: the sparse adjacency says so
-        adj = adjacency(edges, n, self_loops=True)
-        return rotations_on_rings(p0, p1, (adj.indptr, adj.indices), smooth)
+    if len(e) and (e.min() < 0 or e.max() >= n):
+        raise ValueError(f"edges: vertex indices must lie in [0, {n})")
     return rotations_on_rings(p0, p1, fit_kernels.one_rings(e, n), smooth)
 
 

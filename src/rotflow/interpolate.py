@@ -30,8 +30,7 @@ def shape_edges(points, *, faces=None, closed: bool | None = None, k: int = 8) -
 
 
 def _structure(p: np.ndarray, faces, closed, k: int, checked: bool = False):
-    """The one-rings ``(indptr, cols)`` and the edges of a shape (:func:`shape_edges`), built once; ``checked``:
-    the faces come from :func:`as_faces` already."""
+    """The one-rings ``(indptr, cols)`` and the edges of a shape (:func:`shape_edges`), built once (``checked`` faces)."""
     n = len(p)
     if faces is not None:
         f = faces if checked else as_faces("faces", faces, n)

@@ -14,6 +14,7 @@ division by zero gives inf or NaN, which the callers check.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import importlib.util
 import os
@@ -193,10 +194,8 @@ def _tolerant(cache) -> None:
     save = getattr(cache, "save_overload", None)
     if save is not None:
         def save_overload(sig, data):
-            try:
+            with contextlib.suppress(OSError):
                 save(sig, data)
-            except OSError:
-                pass
         cache.save_overload = save_overload
 
 

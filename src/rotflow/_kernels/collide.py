@@ -627,11 +627,8 @@ def _segment_triangle_hits_numpy(pairs, edges, faces, x, tol):
 
 
 def _primitive_boxes_numpy(lo_v, hi_v, elems):
-    lo, hi = lo_v[elems[:, 0]], hi_v[elems[:, 0]]  # corner by corner: 7x faster than a min over axis 1 of (m, k, 3)
-    for k in range(1, elems.shape[1]):
-        np.minimum(lo, lo_v[elems[:, k]], out=lo)
-        np.maximum(hi, hi_v[elems[:, k]], out=hi)
-    return lo, hi
+    # corner by corner (an axis-0 reduce of (k, m, 3)): 6x faster than a min over axis 1 of (m, k, 3)
+    return np.minimum.reduce([lo_v[c] for c in elems.T]), np.maximum.reduce([hi_v[c] for c in elems.T])
 
 
 def _runs(starts, stops):

@@ -405,6 +405,6 @@ one_rings = pick(_one_rings_numba, _one_rings_numpy, size=lambda cells, n, cycli
 #: ``upper_edges(indptr, cols)``: the edges ``(i, j)``, ``i < j``, of sorted CSR one-rings, sorted.
 upper_edges = pick(_upper_edges_numba, _upper_edges_numpy, size=lambda indptr, cols: len(indptr) - 1)
 #: ``neighbourhood_rotations(p0, p1, indptr, cols, scale=1.0)``: best-fit rotations ``(n, d, d)`` of the CSR
-#: neighbourhoods (every one non-empty) of ``scale`` times the points (a power of two: exact) and their gap figures ``(n,)``. 3D: the lower bound of
-#: ``(l1 - l2) / |M|_F`` of the module, NaN (rotation NaN) where M is zero or not finite; 2D: inf.
+#: neighbourhoods (non-empty) of ``scale`` (a power of two) times the points, and gap figures ``(n,)``: 3D the
+#: lower bound of ``(l1 - l2) / |M|_F`` of the module, NaN (rotation NaN) where M is 0 or not finite; 2D inf.
 neighbourhood_rotations = pick(_rotations_numba, _rotations_numpy, size=lambda p0, *rest: len(p0))

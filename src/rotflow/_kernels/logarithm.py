@@ -267,20 +267,17 @@ relative_log = pick(_relative_log_numba, _relative_log_numpy, size=lambda e0, e1
 
 @sized(1)
 def _turn_kernel(r, e, out):  # pragma: no cover - compiled
-    d = r.shape[0]
     for i in prange(e.shape[0]):
-        for a in range(d):
-            for b in range(d):
-                acc = 0.0
-                for k in range(d):
-                    acc += r[a, k] * e[i, k, b]
-                out[i, a, b] = acc
+        for a in range(r.shape[0]):
+            for b in range(r.shape[0]):
+                out[i, a, b] = r[a, 0] * e[i, 0, b]
+                for k in range(1, r.shape[0]):
+                    out[i, a, b] += r[a, k] * e[i, k, b]
 
 
 def _turned_numba(r: np.ndarray, e: np.ndarray) -> np.ndarray:
-    e = writable(e, np.float64)
-    out = np.empty(e.shape)
-    _turn_kernel(writable(r, np.float64), e, out)
+    out = np.empty(np.shape(e))
+    _turn_kernel(writable(r, np.float64), writable(e, np.float64), out)
     return out
 
 

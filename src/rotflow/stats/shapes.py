@@ -21,7 +21,7 @@ from ..notes import plural
 from .. import _kernels as kernels
 from ..tolerances import TOL
 from .poses import barycentre, one_uniqueness_warning, cohort_points, cohort_weights
-from .procrustes import ALIGN_MODES, change_of, procrustes
+from .procrustes import change_of, procrustes
 
 __all__ = ["ShapeMean", "mean_shape"]
 
