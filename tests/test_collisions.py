@@ -15,7 +15,7 @@ import pytest
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
-from rotflow import RotationalFlow, StraightFlow, flow_between, so2, so3
+from rotflow import RotationalFlow, StraightFlow, flow_between, shapes, so2, so3
 from rotflow.collisions import find_collisions, motion_bounds, repair, static_contacts, trajectory_of
 from rotflow._kernels.collide import pair_distances
 
@@ -418,3 +418,34 @@ def test_static_contacts_of_end_shapes_are_found_once_and_keyed_by_all_they_read
     n = len(calls)
     find_collisions(RotationalFlow(bow, np.eye(2), bow + 1.0, np.eye(2)))  # the same ends: nothing new
     assert len(calls) == n
+
+
+def test_repeated_checks_of_both_methods_find_the_four_end_shapes_once(monkeypatch):
+    """A check of the prealigned rotational flow and of the straight line meets four end shapes (the rotational
+    flow is checked in its aligned frame, so its S[1] and its scale differ); the cache keeps all four, so a
+    second check of both (a view after a check, a repair's next attempt) computes none again."""
+    from rotflow.collisions import detect
+
+    calls = []
+    real = detect._static_contacts
+    monkeypatch.setattr(detect, "_static_contacts", lambda *a: calls.append(1) or real(*a))
+    monkeypatch.setattr(detect, "_STATIC", type(detect._STATIC)())
+    a = shapes.ellipse(24)
+    b = shapes.similarity_2d(shapes.bend(a, 0.4), angle=0.8, scale=1.3, translation=(2.0, 1.0))
+    flows = [flow_between(a, b, method=m) for m in ("rotational", "straight")]
+    for f in flows:
+        find_collisions(f)
+    assert len(calls) == 4
+    for f in flows:
+        find_collisions(f)
+    assert len(calls) == 4
+
+
+@pytest.mark.parametrize("n", [1, 2])
+def test_a_shape_that_is_one_point_is_checked(n):
+    """All vertices at one point at both ends: the shapes have size 0, so the detector works in units of 1 (not of
+    the size); coincident vertices touch in S[0] and S[1] and make no contact on the path."""
+    p = np.zeros((n, 3))
+    rep = find_collisions(StraightFlow(p, np.eye(3), p, np.eye(3)))
+    assert rep.collision_free and rep.contacts == []
+    assert rep.in_source == rep.in_target == ([((0,), (1,))] if n == 2 else [])
