@@ -311,6 +311,19 @@ def test_faces_and_cells_over_their_cap(tmp_path):
         refused(path, rf"has 3 vertices, more than the limit of 2 {RAISE}")
 
 
+def test_obj_faces_separated_by_tabs_are_counted_before_reading(tmp_path, monkeypatch):
+    """OBJ lines separated by a tab count as much as by a space (faces "f\\t" only, and a mix of both), and the
+    count refuses the file before meshio reads it."""
+    import meshio
+
+    monkeypatch.setattr(meshio, "read", lambda *a, **k: pytest.fail("meshio read a file over the face cap"))
+    path = tmp_path / "tabs.obj"
+    for body in (b"f\t1 1 1\n" * 1029, b"f\t1 1 1\n" * 600 + b"f 1 1 1\n" * 429):
+        path.write_bytes(b"v 0 0 0\n" + body)
+        with vertex_cap(1):
+            refused(path, r"has 1029 faces, more than the limit of 1028")
+
+
 # --- decompression bombs ----------------------------------------------------------------------
 
 

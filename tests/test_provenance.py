@@ -321,3 +321,23 @@ def test_a_file_name_that_is_not_utf8_is_recorded_readably():
     with provenance.recorded(["compare", os.fsdecode(b"caf\xe9.vtk"), "b.vtk"]):
         line = provenance.command()
     assert line == "rotflow compare 'caf\\xe9.vtk' b.vtk" and line.encode("utf-8")
+
+
+def test_a_mesh_file_of_an_lps_shape_carries_slicers_space_tag(tmp_path):
+    """PLY, OBJ and STL written from a shape tagged LPS carry SPACE=LPS beside the provenance (a PLY's
+    comments, where 3D Slicer's reader looks for it; an OBJ's comment; an STL's header)."""
+    from vtkmodules.vtkIOPLY import vtkPLYReader
+
+    from rotflow.io import Shape, write_shape
+
+    p, f = shapes.ellipsoid(subdivisions=1)
+    for ext in (".ply", ".obj", ".stl"):
+        out = tmp_path / f"lps{ext}"
+        write_shape(out, Shape(p, f, meta={"space": "LPS"}))
+        assert b"SPACE=LPS" in out.read_bytes()[:4096], ext
+        if ext == ".ply":
+            r = vtkPLYReader()
+            r.SetFileName(str(out))
+            r.Update()
+            comments = [r.GetComments().GetValue(i) for i in range(r.GetComments().GetNumberOfValues())]
+            assert "SPACE=LPS" in " ".join(comments)
