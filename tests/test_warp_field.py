@@ -125,6 +125,11 @@ def test_inverse_grids_step_by_composition_and_agree_with_the_direct_exponential
     # uneven times: each by scaling and squaring, the same as grid(-t)
     for t, g in w.inverse_grids([0.7, 0.1, 0.35]):
         assert np.array_equal(g.values, w.grid(-t).values)
+    # even to 1e-9 of the unit time counts as even, also for times all below 1: [0, 0.2, 0.4 + 5e-10] steps by
+    # composition, as [0, 0.2, 0.4] does (its last grid is not the direct exponential's)
+    near = [g.values for _, g in w.inverse_grids([0.0, 0.2, 0.4 + 5e-10])]
+    even = [g.values for _, g in w.inverse_grids([0.0, 0.2, 0.4])]
+    assert np.array_equal(near[2], even[2]) and not np.array_equal(even[2], w.grid(-0.4).values)
 
 
 def test_the_velocity_blends_into_the_far_field(bent):
