@@ -90,6 +90,13 @@ def test_step_point_data_interpolates_the_source_arrays_towards_the_target():
 def test_spoke_polydata():
     from rotflow.io.series import spoke_polydata
 
-    spokes = spoke_polydata(ellipsoid_model(3, 5))
+    model = ellipsoid_model(3, 5)
+    spokes = spoke_polydata(model)
     assert (spokes.n_cells, spokes.n_points, spokes.cell_data.active_scalars_name, spokes.cell_data.active_vectors_name) == (
         42, 84, 'spokeLength', 'spokeDirection')
+    # each line cell is one spoke: from its base to its tip, the tip its length along its direction
+    ends = np.array([spokes.points[spokes.get_cell(c).point_ids] for c in range(spokes.n_cells)])
+    bases = np.concatenate([model.hubs, model.hubs, model.crest_bases])
+    np.testing.assert_allclose(ends[:, 0], bases, atol=1e-12)
+    np.testing.assert_allclose(ends[:, 1] - ends[:, 0], spokes.cell_data["spokeDirection"] * spokes.cell_data["spokeLength"][:, None],
+                               atol=1e-12)
