@@ -113,3 +113,15 @@ def test_straight_flow_through_flow_between():
     f = flow_between(p0, p0 + 1.0, method="straight")
     assert isinstance(f, StraightFlow)
     np.testing.assert_allclose(f.positions(0.5), p0 + 0.5)
+
+
+def test_similarity_apply_broadcasts_a_batch_of_translations_over_one_rotation():
+    """Similarity.apply adds the translation in place where the product has the whole shape, and broadcasts
+    where the translation's batch is larger (one rotation, a translation per member)."""
+    from rotflow.fit import Similarity
+
+    pts = np.array([[0.0, 0.0], [1.0, 1.0]])
+    s = Similarity(np.array(1.0), np.eye(2), np.array([[1.0, 0.0], [0.0, 2.0]]))
+    np.testing.assert_array_equal(s.apply(pts), [pts + [1.0, 0.0], pts + [0.0, 2.0]])
+    one = Similarity(np.array(2.0), so2.matrix_from_angle(np.pi / 2), np.array([1.0, 0.0]))
+    np.testing.assert_allclose(one.apply(pts), [[1.0, 0.0], [-1.0, 2.0]], atol=1e-15)

@@ -113,8 +113,8 @@ class Similarity:
         """
         p = np.asarray(points, dtype=np.float64)
         out = np.matmul(p, np.swapaxes(self.rotation, -1, -2) * np.asarray(self.scale)[..., None, None])
-        out += self.translation[..., None, :]  # in place: a third less memory traffic on large shapes
-        return out
+        t = self.translation[..., None, :]  # added in place where it fits: a third less memory traffic
+        return np.add(out, t, out=out if np.broadcast_shapes(out.shape, t.shape) == out.shape else None)
 
     def inverse(self) -> "Similarity":
         """The similarity undoing this one: ``x -> (rotation^T @ (x - translation)) / scale``.
