@@ -257,9 +257,9 @@ def static_contacts(traj: Trajectory, x: np.ndarray, tol: float) -> list:
     return list(found)
 
 
-# The last few end shapes' static contacts: every method's flow between two shapes has the same S[0] and S[1]
-# (the flows give the inputs there exactly), so a check or a view of both methods, and each attempt of a
-# repair, finds them once. The key is a digest of everything static_contacts reads.
+# The last few end shapes' static contacts: each attempt of a repair, and a second check of the same flows, has
+# the same end shapes and finds them once; four, for the two methods' ends (the prealigned flow is checked in its
+# aligned frame: its ends differ from the straight line's). The key is a digest of everything static_contacts reads.
 _STATIC: OrderedDict = OrderedDict()
 _STATIC_LOCK = threading.Lock()
 
