@@ -341,3 +341,30 @@ def test_a_mesh_file_of_an_lps_shape_carries_slicers_space_tag(tmp_path):
             r.Update()
             comments = [r.GetComments().GetValue(i) for i in range(r.GetComments().GetNumberOfValues())]
             assert "SPACE=LPS" in " ".join(comments)
+
+
+def test_mesh_files_read_back_the_space_tag_where_slicer_reads_it(tmp_path):
+    """The tag written above is read back by rotflow (a PLY's comments, ASCII and binary; an OBJ's and OFF's comment
+    lines; a binary STL's header and an ASCII STL's solid name), where VTK's readers, Slicer's, find it too; a file
+    without it, or with the words only in its data, stays untagged."""
+    from vtkmodules.vtkIOGeometry import vtkOBJReader, vtkSTLReader
+
+    from rotflow.io import Shape, read_shape, write_shape
+
+    p, f = shapes.ellipsoid(subdivisions=1)
+    for space in ("LPS", "RAS"):
+        for ext, binary in ((".ply", False), (".ply", True), (".obj", None), (".off", None), (".stl", False), (".stl", True)):
+            out = tmp_path / f"{space}{binary}{ext}"
+            write_shape(out, Shape(p, f, meta={"space": space}), **({} if binary is None else {"binary": binary}))
+            back = read_shape(out)
+            assert back.meta.get("space") == space, (out.name, back.meta)
+            assert np.array_equal(back.points, p) or ext == ".stl"
+            if ext in (".obj", ".stl"):
+                r = vtkOBJReader() if ext == ".obj" else vtkSTLReader()
+                r.SetFileName(str(out))
+                r.Update()
+                assert f"SPACE={space}" in (r.GetComment() if ext == ".obj" else r.GetHeader()), out.name
+    write_shape(tmp_path / "bare.ply", Shape(p, f))
+    bare = tmp_path / "bare.obj"
+    bare.write_text("# a comment\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\no SPACE=LPS\n")
+    assert "space" not in read_shape(tmp_path / "bare.ply").meta and "space" not in read_shape(bare).meta

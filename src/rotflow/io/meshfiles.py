@@ -61,6 +61,24 @@ def read_meshio(path) -> Shape:
     shape = Shape(points, faces, True, data, str(path))
     if str(path).lower().endswith(".ply") and fmt is not None:  # PLY outputs are written in it again
         shape.meta["encoding"] = {"ply": "ascii" if fmt.group(1) == b"ascii" else "binary"}
+    return _tagged(shape, path)
+
+
+# Slicer's coordinate tag where Slicer reads it (and :func:`_sign` writes it): a PLY header's comments, an
+# OBJ's (or OFF's) comment lines, an STL's 80-byte header or ASCII solid name
+_TAG_LINE = {".ply": rb"^comment[ \t][^\n]*?SPACE=(RAS|LPS)", ".obj": rb"^#[^\n]*?SPACE=(RAS|LPS)",
+             ".off": rb"^#[^\n]*?SPACE=(RAS|LPS)", ".stl": rb"\A[^\n]*?SPACE=(RAS|LPS)"}
+
+
+def _tagged(shape: Shape, path) -> Shape:
+    fmt = Path(path).suffix.lower()
+    with open(path, "rb") as fh:
+        head = fh.read(_STL_HEADER if fmt == ".stl" and _stl_is_binary(path) else _HEAD)
+    if fmt == ".ply":
+        head = head.split(b"end_header", 1)[0]
+    found = re.search(_TAG_LINE[fmt], head, re.MULTILINE)
+    if found:
+        shape.meta["space"] = found.group(1).decode()
     return shape
 
 
@@ -76,7 +94,7 @@ def read_stl(path) -> Shape:
         raise ShapeFileError(path, "has no triangles (empty or truncated file)")
     limits.check_vertices(path, len(points), "vertices (triangle corners)")
     encoding = "binary" if _stl_is_binary(path) else "ascii"  # STL outputs are written in it again
-    return Shape(points, np.asarray(m.faces, dtype=np.int64), True, {}, str(path), {"encoding": {"stl": encoding}})
+    return _tagged(Shape(points, np.asarray(m.faces, dtype=np.int64), True, {}, str(path), {"encoding": {"stl": encoding}}), path)
 
 
 def _stl_is_binary(path) -> bool:
