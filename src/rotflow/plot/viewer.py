@@ -10,8 +10,10 @@ from __future__ import annotations
 import base64
 import hashlib
 import html
+import importlib.util
 import json
 from importlib import resources
+from pathlib import Path
 
 import numpy as np
 
@@ -167,22 +169,44 @@ def _bounds(flows: dict, spokes: dict, times) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
-def _trace(go, faces, dim, colour, opacity, name, showlegend=True):
+def _trace(faces, dim, colour, opacity, name, showlegend=True) -> dict:
+    """An empty trace of plotly.js's figure JSON (the page fills its coordinates)."""
+    if dim == 3 and faces is None:
+        return dict(type="scatter3d", x=[], y=[], z=[], mode="markers", marker=dict(size=2, color=colour),
+                    opacity=opacity, name=name, showlegend=showlegend)
     if dim == 3:
-        if faces is None:
-            return go.Scatter3d(x=[], y=[], z=[], mode="markers", marker=dict(size=2, color=colour), opacity=opacity,
-                                name=name, showlegend=showlegend)
-        return go.Mesh3d(x=[], y=[], z=[], color=colour, opacity=opacity, flatshading=False, name=name,
-                         showlegend=showlegend, lighting=dict(ambient=0.45, diffuse=0.7, specular=0.15))
-    return go.Scatter(x=[], y=[], mode="lines", line=dict(color=colour, width=3 if opacity == 1 else 1.5),
-                      opacity=opacity, name=name, showlegend=showlegend)
+        return dict(type="mesh3d", x=[], y=[], z=[], color=colour, opacity=opacity, flatshading=False, name=name,
+                    showlegend=showlegend, lighting=dict(ambient=0.45, diffuse=0.7, specular=0.15))
+    return dict(type="scatter", x=[], y=[], mode="lines", line=dict(color=colour, width=3 if opacity == 1 else 1.5),
+                opacity=opacity, name=name, showlegend=showlegend)
+
+
+def _plotly_js() -> str:
+    """plotly.js as the plotly package bundles it, read without importing plotly's Python side (0.1-0.3 s)."""
+    try:
+        spec = importlib.util.find_spec("plotly")
+    except ValueError:  # a module entry without a spec
+        spec = None
+    if spec is None or not spec.submodule_search_locations:
+        require("plotly", "the viewer")  # not installed: refused with the extra to install
+    return (Path(next(iter(spec.submodule_search_locations))) / "package_data" / "plotly.min.js").read_text(encoding="utf-8")
+
+
+def _panel(c: int, k: int, dim: int) -> tuple[dict, dict, float]:
+    """Panel ``c`` (1-based) of ``k`` side by side, laid out as plotly's make_subplots does (spacing 0.02): the
+    keys that place a trace in it, its layout entries (their domains) and the centre of its width."""
+    w = (1.0 - 0.02 * (k - 1)) / k
+    x = [(c - 1) * (w + 0.02), (c - 1) * (w + 0.02) + w]
+    tail = "" if c == 1 else str(c)
+    if dim == 3:
+        return {"scene": f"scene{tail}"}, {f"scene{tail}": {"domain": {"x": x, "y": [0.0, 1.0]}}}, 0.5 * (x[0] + x[1])
+    layout = {f"xaxis{tail}": {"anchor": f"y{tail}", "domain": x}, f"yaxis{tail}": {"anchor": f"x{tail}", "domain": [0.0, 1.0]}}
+    return {"xaxis": f"x{tail}", "yaxis": f"y{tail}"}, layout, 0.5 * (x[0] + x[1])
 
 
 def _json_script(obj) -> str:
     """JSON that is safe inside ``<script>``: no ``<``, ``>`` or ``&`` appear raw."""
-    from plotly.utils import PlotlyJSONEncoder
-
-    text = json.dumps(obj, cls=PlotlyJSONEncoder, separators=(",", ":"), allow_nan=False)
+    text = json.dumps(obj, separators=(",", ":"), allow_nan=False)
     return text.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
 
 
@@ -220,12 +244,9 @@ def viewer_page(flows: dict, times, *, faces=None, closed: bool = True, title: s
     >>> page.startswith("<!DOCTYPE html>"), "half &lt;turn&gt;" in page, "half <turn>" in page
     (True, True, False)
     """
-    go = require("plotly.graph_objects", "the viewer")
-    from plotly.offline import get_plotlyjs
-    from plotly.subplots import make_subplots
-
     from ..tolerances import TOL
 
+    js = _plotly_js()  # first: a missing plotly is refused before any work
     if slider not in ("time", "sd"):
         raise ValueError(f"slider: expected 'time' or 'sd', got {slider!r}")
     if not flows:
@@ -248,61 +269,57 @@ def viewer_page(flows: dict, times, *, faces=None, closed: bool = True, title: s
 
     names = ["rotational flow" if k == "rotational" else "straight line" if k == "straight" else k for k in labels]
     marks = marks or {}
-    titles = []
-    for k, name in zip(labels, names):
-        if k in marks:
-            t_star = marks[k][0]
-            name += " (collision-free)" if t_star is None else f" (passes through itself at t* = {t_star:.3f}, marked)"
-        titles.append(name)
-    kind = "scene" if d == 3 else "xy"
-    fig = make_subplots(rows=1, cols=len(labels), specs=[[{"type": kind}] * len(labels)], subplot_titles=titles,
-                        horizontal_spacing=0.02)
-    panels, mesh_traces = [], []
+    lo, hi = _bounds(flows, spokes, times)
+    pad = 0.05 * float((hi[:d] - lo[:d]).max())
+    ranges = [[float(lo[i] - pad), float(hi[i] + pad)] for i in range(d)]
+    span = hi - lo + 2 * pad
+    # plotly.js's figure JSON, written directly (plotly's Python figure objects took most of the page's time)
+    layout = dict(title=dict(text=html.escape(str(title)), x=0.5),  # file names are text, never markup
+                  legend=dict(orientation="h", x=0.5, xanchor="center", y=1.08),
+                  margin=dict(l=10, r=10, t=90, b=20), height=620, annotations=[])
+    traces, panels, mesh_traces = [], [], []
     for c, label in enumerate(labels, start=1):
+        place, axes, middle = _panel(c, len(labels), d)
+        for key, entry in axes.items():  # hidden axes over the page's bounds, equal scales
+            if d == 3:
+                entry.update({f"{a}axis": dict(range=ranges[i], visible=False) for i, a in enumerate("xyz")},
+                             aspectmode="manual", aspectratio={a: float(span[i] / span.max()) for i, a in enumerate("xyz")})
+            else:
+                entry.update(range=ranges[key[0] == "y"], visible=False)
+                if key[0] == "y":
+                    entry["scaleanchor"] = place["xaxis"]
+        layout.update(axes)
+        text = names[c - 1]
+        if label in marks:
+            t_star = marks[label][0]
+            text += " (collision-free)" if t_star is None else f" (passes through itself at t* = {t_star:.3f}, marked)"
+        layout["annotations"].append(dict(text=text, x=middle, y=1.0, xref="paper", yref="paper", xanchor="center",
+                                          yanchor="bottom", showarrow=False, font=dict(size=16)))
         show = c == 1
         ghosts = []
         ends = ((f"source (t = {t0:g})", f"target (t = {t1:g})") if slider == "time" else
                 (f"{t0:+g} SD", f"{t1:+g} SD"))
         for t, colour, name in ((t0, "#7f8c8d", ends[0]), (t1, "#2c3e50", ends[1])):
-            fig.add_trace(_trace(go, faces, d, colour, 0.18, name, show), row=1, col=c)
-            ghosts.append({"trace": len(fig.data) - 1, "t": t})
-        fig.add_trace(_trace(go, faces, d, _COLOURS.get(label, "#1f6fb2"), 1.0, names[c - 1]), row=1, col=c)
-        moving = len(fig.data) - 1
+            traces.append(_trace(faces, d, colour, 0.18, name, show) | place)
+            ghosts.append({"trace": len(traces) - 1, "t": t})
+        traces.append(_trace(faces, d, _COLOURS.get(label, "#1f6fb2"), 1.0, names[c - 1]) | place)
+        moving = len(traces) - 1
         if faces is not None and d == 3:
             mesh_traces += [g["trace"] for g in ghosts] + [moving]
         if label in marks and marks[label][0] is not None and len(marks[label][1]):
             q = np.asarray(marks[label][1], dtype=float).reshape(-1, d)
-            name = f"collision at t* = {marks[label][0]:.3f}"
-            tr = go.Scatter3d if d == 3 else go.Scatter
-            fig.add_trace(tr(**dict(zip("xyz", q.T.tolist())), mode="markers", name=name,
-                             marker=dict(size=6 if d == 3 else 12, color="#e31a1c", symbol="x")), row=1, col=c)
+            traces.append(dict(type="scatter3d" if d == 3 else "scatter", **dict(zip("xyz", q.T.tolist())), mode="markers",
+                               name=f"collision at t* = {marks[label][0]:.3f}",
+                               marker=dict(size=6 if d == 3 else 12, color="#e31a1c", symbol="x")) | place)
         spoke_list = []
         if label in spokes:
             for name, count, spec in _spoke_specs(spokes[label], times, blobs):
-                fig.add_trace(go.Scatter3d(x=[], y=[], z=[], mode="lines", name=f"{name} spokes", showlegend=show,
-                                           line=dict(color=_SPOKE_COLOURS[name], width=3), connectgaps=False),
-                              row=1, col=c)
-                spoke_list.append({"trace": len(fig.data) - 1, "m": count, "flow": spec, "name": name})
+                traces.append(dict(type="scatter3d", x=[], y=[], z=[], mode="lines", name=f"{name} spokes", showlegend=show,
+                                   line=dict(color=_SPOKE_COLOURS[name], width=3), connectgaps=False) | place)
+                spoke_list.append({"trace": len(traces) - 1, "m": count, "flow": spec, "name": name})
         panels.append({"label": label, "moving": moving, "ghosts": ghosts, "spokes": spoke_list,
                        "shape": _encode(flows[label], times, blobs, n, d)})
-
-    lo, hi = _bounds(flows, spokes, times)
-    pad = 0.05 * float((hi[:d] - lo[:d]).max())
-    fig.update_layout(title=dict(text=html.escape(str(title)), x=0.5),  # file names are text, never markup
-                      legend=dict(orientation="h", x=0.5, xanchor="center", y=1.08),
-                      margin=dict(l=10, r=10, t=90, b=20), height=620)
-    if d == 3:
-        span = hi - lo + 2 * pad
-        for c in range(1, len(labels) + 1):
-            fig.layout["scene" if c == 1 else f"scene{c}"].update(
-                **{f"{a}axis": dict(range=[lo[i] - pad, hi[i] + pad], visible=False) for i, a in enumerate("xyz")},
-                aspectmode="manual", aspectratio=dict(x=span[0] / span.max(), y=span[1] / span.max(), z=span[2] / span.max()),
-            )
-    else:
-        fig.update_xaxes(range=[lo[0] - pad, hi[0] + pad], visible=False)
-        for c in range(1, len(labels) + 1):
-            fig.update_yaxes(range=[lo[1] - pad, hi[1] + pad], visible=False, scaleanchor=f"x{'' if c == 1 else c}", row=1, col=c)
-    figure = fig.to_plotly_json()
+    figure = {"data": traces, "layout": layout}
     data = {"dim": d, "n": n, "closed": closed, "centre": centre.tolist(), "tiny": TOL.tiny_half_angle,
             "t0": t0, "t1": t1, "seconds": float(seconds), "sd": slider == "sd", "fast_vertices": FAST_VERTICES, "faces": None, "mesh_traces": mesh_traces,
             "panels": panels, "traces": figure["data"], "layout": figure["layout"],
@@ -320,7 +337,7 @@ def viewer_page(flows: dict, times, *, faces=None, closed: bool = True, title: s
         "<style>body{font-family:sans-serif;margin:8px}#rotflow-controls{display:flex;align-items:center;gap:12px;"
         "margin:4px 16px}#rotflow-t{flex:1}#rotflow-label{font-variant-numeric:tabular-nums;min-width:6em}</style>\n"
         "<script type=\"text/javascript\">window.PlotlyConfig = {MathJaxConfig: 'local'};</script>\n"
-        f"<script type=\"text/javascript\">{get_plotlyjs()}</script>\n</head>\n<body>\n"
+        f"<script type=\"text/javascript\">{js}</script>\n</head>\n<body>\n"
         "<div id=\"rotflow-plot\" style=\"height:620px\"></div>\n"
         "<div id=\"rotflow-controls\"><button id=\"rotflow-play\" type=\"button\">Play</button>"
         f"<input id=\"rotflow-t\" type=\"range\" min=\"{t0!r}\" max=\"{t1!r}\" step=\"{step}\" value=\"{t0!r}\" "
@@ -353,10 +370,8 @@ def page_bytes_bound(n: int, n_faces: int = 0, *, methods: int = 2, samples: int
     >>> page_bytes_bound(1000, 2000) - page_bytes_bound(0)  # 128 bytes per vertex of a closed mesh
     128000
     """
-    from plotly.offline import get_plotlyjs
-
     raw = methods * 4 * (9 + 3 * samples) * n + 12 * n_faces
-    return len(get_plotlyjs().encode("utf-8")) + 65536 + (4 * raw) // 3 + 4
+    return len(_plotly_js().encode("utf-8")) + 65536 + (4 * raw) // 3 + 4
 
 
 def write_viewer(path, flows: dict, times, *, faces=None, closed: bool = True, title: str = "rotflow", marks=None,
