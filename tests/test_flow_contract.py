@@ -190,3 +190,36 @@ def test_geodesic_angle_is_the_angle_between_two_rotations_by_hand():
     rel = r1 @ np.swapaxes(r0, -1, -2)
     want3 = np.arccos(np.clip((np.trace(rel, axis1=-2, axis2=-1) - 1) / 2, -1, 1))
     np.testing.assert_allclose(so3.geodesic_angle(r0, r1), want3, atol=1e-7)
+
+
+@pytest.mark.parametrize("align", ["none", "rigid"])
+@pytest.mark.parametrize("axis_sign", ["consistent", "canonical"])
+def test_flows_own_their_inputs_unless_told_not_to(align, axis_sign):
+    """A flow built by ``flow_between`` (which hands its own arrays on with ``copy=False``) does not change when the
+    caller overwrites the points afterwards; the turning rule returns new arrays only where it flips a vertex, never
+    the caller's changed. ``copy=False`` keeps the caller's points: the flow's end is then the caller's array."""
+    from rotflow import flow_between
+    from rotflow.turning import consistent_turning
+
+    p, f = shapes.icosphere(1)
+    q = (p * [1.3, 1.0, 0.8]) @ so3.matrix_from_axis_angle(np.array([0.0, 0.6, 0.8]), 2.0).T
+    a, b = p.copy(), q.copy()
+    flow = flow_between(a, b, faces=f, align=align, axis_sign=axis_sign)
+    before = flow.positions([0.0, 0.5, 1.0])
+    a[:], b[:] = 7.0, -7.0
+    assert np.array_equal(flow.positions([0.0, 0.5, 1.0]), before)
+    ang, ax = np.full(4, np.pi - 1e-12), np.tile([0.0, 0.0, 1.0], (4, 1))
+    ax[1] = -ax[1]
+    ang0, ax0 = ang.copy(), ax.copy()
+    out_ang, out_ax = consistent_turning(ang, np.array([[0, 1], [1, 2], [2, 3]]), ax)
+    assert np.array_equal(ang, ang0) and np.array_equal(ax, ax0)  # the caller's arrays untouched
+    assert len(np.unique(np.round(out_ax * out_ang[:, None], 9), axis=0)) == 1  # one turn for the group
+    turns = np.array([np.pi - 1e-12, -(np.pi - 1e-12), np.pi - 1e-12])  # 2D: the middle one flips
+    turns0 = turns.copy()
+    flipped, _ = consistent_turning(turns, np.array([[0, 1], [1, 2]]))
+    assert np.array_equal(turns, turns0) and np.all(flipped > 0)
+    c, d = p.copy(), q.copy()
+    kept = RotationalFlow(c, np.eye(3), d, np.eye(3), copy=False)
+    c[0] = 5.0
+    assert np.array_equal(kept.positions(0.0)[0], [5.0, 5.0, 5.0])
+    assert not np.array_equal(RotationalFlow(p, np.eye(3), q, np.eye(3)).positions(0.0)[0], [5.0, 5.0, 5.0])

@@ -31,6 +31,8 @@ class AlignedFlow:
         The global motion removed first (Procrustes).
     flow : type
         The flow class between the aligned shapes.
+    copy : bool
+        False keeps float64 points and frames as given, not copied: the caller must not change them afterwards.
     **kwargs
         Passed on to ``flow``.
 
@@ -49,28 +51,30 @@ class AlignedFlow:
     True
     """
 
-    def __init__(self, points0, frames0, points1, frames1, *, align: str = "translate", flow=RotationalFlow, **kwargs):
+    def __init__(self, points0, frames0, points1, frames1, *, align: str = "translate", flow=RotationalFlow,
+                 copy: bool = True, **kwargs):
         if align not in ALIGN_MODES:
             raise ValueError(f"align: expected one of {ALIGN_MODES}, got {align!r}")
         p0, p1 = as_point_pair(points0, points1)
         d = p0.shape[-1]
-        # own copies: the flow must not change when the caller reuses its arrays
+        # own copies (unless ``copy=False``): the flow must not change when the caller reuses its arrays
+        keep = np.array if copy else np.asarray
         if kwargs.get("project", False):  # projected copies
             e0 = as_frames("frames0", frames0, p0.shape[:-1], d, project=True)
             e1 = as_frames("frames1", frames1, p1.shape[:-1], d, project=True)
         else:  # shapes only: the inner flow validates the values; one (d, d) frame0 is kept as given
             frame_array("frames0", frames0, p0.shape[:-1], d)
-            e0 = np.array(frames0, dtype=np.float64)
-            e1 = np.array(frame_array("frames1", frames1, p1.shape[:-1], d))
+            e0 = keep(frames0, dtype=np.float64)
+            e1 = keep(frame_array("frames1", frames1, p1.shape[:-1], d))
         if align == "none":
             sim = fit_similarity(p1, p0, scale=False, rotation=False)
             sim = type(sim)(np.float64(1.0), np.eye(d), np.zeros(d))
         else:
             sim = fit_similarity(p1, p0, scale=align == "similarity", rotation=align in ("rigid", "similarity"))
         self.alignment = sim
-        self._p0, self._p1, self._e0, self._e1 = np.array(p0), np.array(p1), e0, e1
+        self._p0, self._p1, self._e0, self._e1 = keep(p0), keep(p1), e0, e1
         e1_turned = turned(sim.rotation, e1.reshape((-1, d, d))).reshape(e1.shape)  # R E1
-        self.inner = flow(self._p0, self._e0, sim.apply(p1), e1_turned, **kwargs)
+        self.inner = flow(self._p0, self._e0, sim.apply(p1), e1_turned, copy=False, **kwargs)  # arrays of its own
         self._dim = d
         # the global motion turns and scales about S[0]'s centroid c0 while c0 travels to its inverse-aligned image
         self._c0 = centroid(p0)

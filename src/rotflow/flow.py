@@ -36,7 +36,8 @@ def turning_rule(axis_sign: str, edges) -> str:
 class _GeodesicFrames:
     """What both flows share: inputs checked in one order (points, frames, logarithm, turning), geodesic frames, exact ends."""
 
-    def __init__(self, points0, frames0, points1, frames1, *, project: bool = False, axis_sign: str = "auto", edges=None) -> None:
+    def __init__(self, points0, frames0, points1, frames1, *, project: bool = False, axis_sign: str = "auto", edges=None,
+                 copy: bool = True) -> None:
         # checked in order: points, turning rule, frame shapes, then (with the logarithm) frame values
         p0 = as_points("points0", points0)
         d = p0.shape[-1]
@@ -62,8 +63,8 @@ class _GeodesicFrames:
                 raise ValueError(f"edges: vertex indices must lie in [0, {n})")
             angle, axis = consistent_turning(angle, edges, axis)
         self._batch, self._dim = batch, d
-        self._p0 = np.array(p0.reshape(n, d))
-        self._p1 = np.array(p1.reshape(n, d))
+        keep = np.array if copy else np.ascontiguousarray
+        self._p0, self._p1 = keep(p0.reshape(n, d)), keep(p1.reshape(n, d))
         self._e0, self._e1 = log.frames0[0] if one else log.frames0, log.frames1
         self._angle, self._axis = angle, axis
 
@@ -230,6 +231,9 @@ class RotationalFlow(_GeodesicFrames):
         Turning at a half turn (:mod:`rotflow.turning`); "auto" is "consistent" when edges are given.
     edges : array_like of int, shape (m, 2), optional
         Neighbour pairs for ``axis_sign="consistent"``.
+    copy : bool
+        False keeps float64 ``points0`` and ``points1`` as given, not copied: the caller must not change them
+        afterwards (the frames are copied in the logarithm's pass either way).
 
     Examples
     --------
@@ -244,8 +248,8 @@ class RotationalFlow(_GeodesicFrames):
     (2, 1, 2)
     """
 
-    def __init__(self, points0, frames0, points1, frames1, *, project=False, axis_sign="auto", edges=None):
-        super().__init__(points0, frames0, points1, frames1, project=project, axis_sign=axis_sign, edges=edges)
+    def __init__(self, points0, frames0, points1, frames1, *, project=False, axis_sign="auto", edges=None, copy=True):
+        super().__init__(points0, frames0, points1, frames1, project=project, axis_sign=axis_sign, edges=edges, copy=copy)
         self._helix = _kernels.helix_coefficients(self._p0, self._p1, self._angle, self._axis, TOL.tiny_half_angle)
 
     @property
@@ -272,7 +276,7 @@ class StraightFlow(_GeodesicFrames):
 
     Parameters
     ----------
-    points0, frames0, points1, frames1, project, axis_sign, edges
+    points0, frames0, points1, frames1, project, axis_sign, edges, copy
         As for :class:`RotationalFlow`.
 
     Examples

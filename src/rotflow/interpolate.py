@@ -182,5 +182,7 @@ def flow_between(
     else:
         fr = [frames_for(p0, s, faces=faces, closed=closed, frame_method=resolved, k=k, smooth=smooth)[1] for s in shapes_]
     if len(shapes_) == 2:
+        if frames0 is None:  # the derived frames are ours: only the points need copies (no second copy inside)
+            return cls(np.array(p0), fr[0], np.array(p1), fr[1], copy=False, **kwargs)
         return cls(p0, fr[0], p1, fr[1], **kwargs)
     return KeyframeFlow(shapes_, fr, times, flow=cls, **kwargs)

@@ -31,7 +31,7 @@ def consistent_turning(angles, edges, axes=None, near_pi: float | None = None):
     flipped vertices get ``theta - 2 pi sign(theta)`` (2D, ``axes`` omitted and returned None) or ``2 pi - phi`` about ``-z``
     (3D unit axes); the band below pi is ``near_pi`` wide, default :attr:`Tolerances.near_pi`."""
     near_pi = TOL.near_pi if near_pi is None else float(near_pi)
-    ang = np.array(angles, dtype=np.float64)
+    ang = np.asarray(angles, dtype=np.float64)  # copied below only where a vertex flips: the common case copies nothing
     n = len(ang)
     if axes is None:
         ambiguous = np.abs(ang) > np.pi - near_pi
@@ -40,10 +40,11 @@ def consistent_turning(angles, edges, axes=None, near_pi: float | None = None):
         vote = np.bincount(lab, weights=(np.pi - np.abs(a)) * np.sign(a), minlength=ncomp)
         direction = np.where(vote < 0, -1.0, 1.0)[lab]
         flip = np.sign(a) != direction  # a != 0: ambiguous angles are near pi
+        ang = ang.copy()
         ang[idx[flip]] -= 2 * np.pi * np.sign(a[flip])
         return ang, None
 
-    ax = np.array(axes, dtype=np.float64)
+    ax = np.asarray(axes, dtype=np.float64)
     if ax.shape != (n, 3):
         raise ValueError(f"axes: expected shape ({n}, 3), got {ax.shape}")
     ambiguous = ang > np.pi - near_pi
@@ -62,6 +63,7 @@ def consistent_turning(angles, edges, axes=None, near_pi: float | None = None):
     s = np.where(s == 0, canonical_sign(line), s)
     line = line * np.where(s < 0, -1.0, 1.0)[:, None]
     flip = idx[np.sum(z * line[lab], axis=-1) < 0]
+    ang, ax = ang.copy(), ax.copy()
     ax[flip] = -ax[flip]
     ang[flip] = 2 * np.pi - ang[flip]
     return ang, ax
