@@ -266,13 +266,25 @@ def _compact(start, cols, indptr, out):  # pragma: no cover - compiled; serial b
 
 def _one_rings_numpy(cells: np.ndarray, n: int, cyclic: bool = False):
     c = np.asarray(cells, dtype=np.int64)
-    a, b = (c, np.roll(c, -1, axis=1)) if cyclic else (c[:, :-1], c[:, 1:])
-    e = np.stack([a.reshape(-1), b.reshape(-1)], axis=1)
-    own = np.arange(n, dtype=np.int64)
-    codes = np.unique(np.concatenate([e[:, 0] * n + e[:, 1], e[:, 1] * n + e[:, 0], own * n + own]))
+    a, b = (c, c[:, np.r_[1 : c.shape[1], 0]]) if cyclic else (c[:, :-1], c[:, 1:])
+    # vertex numbers in the smallest unsigned type: stable argsorts of 8 and 16 bit keys are radix sorts
+    key = np.min_scalar_type(n)
+    lo, hi = np.minimum(a, b).astype(key).ravel(), np.maximum(a, b).astype(key).ravel()
+    o = np.argsort(hi, kind="stable")
+    o = o[np.argsort(lo[o], kind="stable")]  # sorted by (lo, hi): duplicates adjacent
+    lo, hi = lo[o], hi[o]
+    new = np.ones(len(lo), dtype=bool)
+    np.not_equal(lo[1:], lo[:-1], out=new[1:])
+    new[1:] |= hi[1:] != hi[:-1]
+    new &= lo != hi  # equal ends add nothing
+    lo, hi = lo[new], hi[new]
+    # row i: its lower neighbours (edges (lo, i), in lo order), itself, its upper ones (edges (i, hi), in hi order);
+    # a stable sort by row keeps that order
+    own = np.arange(n, dtype=key)
+    rows = np.concatenate([hi, own, lo])
     indptr = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum(np.bincount(codes // n, minlength=n), out=indptr[1:])
-    return indptr, codes % n
+    np.cumsum(np.bincount(rows, minlength=n), out=indptr[1:])
+    return indptr, np.concatenate([lo, own, hi])[np.argsort(rows, kind="stable")].astype(np.int64)
 
 
 def _one_rings_numba(cells: np.ndarray, n: int, cyclic: bool = False):
@@ -308,9 +320,12 @@ def _upper(indptr, cols, out):  # pragma: no cover - compiled; measured through 
 
 
 def _upper_edges_numpy(indptr: np.ndarray, cols: np.ndarray) -> np.ndarray:
-    rows = np.repeat(np.arange(len(indptr) - 1, dtype=np.int64), np.diff(indptr))
-    keep = cols > rows
-    return np.stack([rows[keep], cols[keep]], axis=1)
+    rows = np.arange(len(indptr) - 1, dtype=np.int64).repeat(indptr[1:] - indptr[:-1])
+    keep = (cols > rows).nonzero()[0]
+    out = np.empty((len(keep), 2), dtype=np.int64)
+    out[:, 0] = rows[keep]
+    out[:, 1] = cols[keep]
+    return out
 
 
 def _upper_edges_numba(indptr: np.ndarray, cols: np.ndarray) -> np.ndarray:
