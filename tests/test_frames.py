@@ -331,8 +331,8 @@ np.savez(OUT, **out)
 
 
 def test_fused_horn_equals_the_numpy_reference(tmp_path):
-    """The fused kernel and the numpy reference (ROTFLOW_KERNELS=numpy: covariances by reduceat,
-    the 4 x 4 eigenvector by LAPACK) give the same rotations, with and without smoothing."""
+    """The fused kernel and the numpy path (ROTFLOW_KERNELS=numpy: the same Newton steps and adjugate on
+    arrays) give the same rotations, with and without smoothing."""
     from conftest import DATA, run_under_backend
 
     assert kernel_backend.available(), "numba is in the test extra; there must be a fused path to compare"
@@ -343,14 +343,46 @@ def test_fused_horn_equals_the_numpy_reference(tmp_path):
         np.testing.assert_allclose(outs["fused"][key], ref, rtol=0, atol=1e-11, err_msg=key)
 
 
-@given(st.integers(0, 2**32 - 1), st.integers(1, 40), st.integers(0, 200))
-def test_one_rings_are_the_sparse_adjacency_with_self_loops(seed, n, m):
-    # random pairs: duplicates, both orders and self-loop edges among them
-    e = np.random.default_rng(seed).integers(0, n, size=(m, 2))
-    indptr, cols = fit_kernels.one_rings(e, n)
+@given(st.integers(0, 2**32 - 1), st.booleans(), st.sampled_from([np.nan, np.inf]))
+def test_horn_on_arrays_equals_the_kernel_on_uneven_and_degenerate_neighbourhoods(seed, hub, bad):
+    """The numpy path (every shape under 2x10^4 vertices by default) against the kernel's loop: rows of uneven
+    length (padded), with a hub (summed by segments instead), and groups all to all whose points coincide
+    (M = 0), are not finite, lie on a line, or are a mirrored tetrahedron (three equal top eigenvalues)."""
+    rng = np.random.default_rng(seed)
+    p0 = rng.normal(size=(36, 3))
+    p1 = p0 @ Rotation.random(rng=rng).as_matrix().T + rng.choice([0.0, 0.01, 0.5]) * rng.normal(size=p0.shape)
+    p0[20:24], p1[20:24] = p0[20], p1[20]
+    p1[25] = bad
+    p0[28:32] = np.outer(np.arange(4.0), rng.normal(size=3))
+    p0[32:36] = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]]) @ Rotation.random(rng=rng).as_matrix()
+    p1[28:36] = p0[28:36] * [1.0, 1.0, -1.0]
+    groups = [np.array([(i, j) for i in range(g, g + 4) for j in range(i + 1, g + 4)]) for g in (20, 24, 28, 32)]
+    e = np.vstack([rng.integers(0, 20, size=(30, 2)), np.c_[np.zeros(20 * hub, int), np.arange(20 * hub)], *groups])
+    indptr, cols = fit_kernels.one_rings(e, 36)
+    rot, gap = fit_kernels._rotations_numpy(p0, p1, indptr, cols, 0.5)
+    with np.errstate(all="ignore"):  # without numba the kernel runs as Python on numpy scalars
+        want, want_gap = fit_kernels._rotations_numba(p0, p1, indptr, cols, 0.5)
+    np.testing.assert_array_equal(np.isnan(gap), np.isnan(want_gap))
+    assert np.isnan(gap[20:28]).all() and np.isnan(rot[np.isnan(gap)]).all()
+    fitted = gap >= TOL.horn_gap  # the others (ties, where the two may differ) go to the SVD
+    np.testing.assert_array_equal(fitted, want_gap >= TOL.horn_gap)
+    assert not fitted[20:].any()
+    np.testing.assert_allclose(gap[fitted], want_gap[fitted], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(rot[fitted], want[fitted], rtol=0, atol=1e-11)
+
+
+@given(st.integers(0, 2**32 - 1), st.integers(1, 40), st.integers(0, 200), st.integers(1, 4), st.booleans())
+def test_one_rings_are_the_sparse_adjacency_with_self_loops(seed, n, m, k, cyclic):
+    # random cells of k corners: duplicate pairs, both orders and equal corners (self-loop edges) among them
+    cells = np.random.default_rng(seed).integers(0, n, size=(m, k))
+    ends = (cells, np.roll(cells, -1, axis=1)) if cyclic else (cells[:, :-1], cells[:, 1:])
+    e = np.c_[ends[0].ravel(), ends[1].ravel()]
+    indptr, cols = fit_kernels.one_rings(cells, n, cyclic)
     adj = adjacency(e, n, self_loops=True)
     np.testing.assert_array_equal(indptr, adj.indptr)
     np.testing.assert_array_equal(cols, adj.indices)
+    upper = np.unique(np.sort(e[e[:, 0] != e[:, 1]], axis=1), axis=0).reshape(-1, 2)
+    np.testing.assert_array_equal(fit_kernels.upper_edges(indptr, cols), upper)
 
 
 def test_edges_that_are_not_vertex_indices_are_refused():

@@ -4,9 +4,9 @@ Each copy is centred on its centroid and the rotation maximising ``trace(R M)``,
 is sought (Kabsch). 2D: ``rot(atan2(sum a x b, sum a . b))``. 3D: Horn's unit quaternion, the eigenvector
 of the largest eigenvalue ``l1`` of the traceless 4 x 4 ``N(M)`` (always proper: the det-corrected SVD):
 numba finds ``l1`` by Newton's method on N's characteristic polynomial from an upper bound and the
-eigenvector from the adjugate of ``N - l1 I`` (two steps of inverse iteration); the numpy reference
-uses LAPACK. ``gap = -trace(adj(N - l1 I)) / (12 |M|_F^3)`` bounds ``(l1 - l2) / |M|_F`` from below;
-the caller refits vertices whose gap is small or NaN by the SVD (docs/frames.md).
+eigenvector from the adjugate of ``N - l1 I`` (two steps of inverse iteration); the numpy path does the
+same on arrays, all neighbourhoods at once. ``gap = -trace(adj(N - l1 I)) / (12 |M|_F^3)`` bounds
+``(l1 - l2) / |M|_F`` from below; the caller refits vertices whose gap is small or NaN by the SVD (docs/frames.md).
 """
 
 from __future__ import annotations
@@ -50,6 +50,10 @@ def _adjugate(a00, a01, a02, a03, a11, a12, a13, a22, a23, a33):  # pragma: no c
         a02 * s3 - a12 * s1 + a22 * s0,
         s0 * c5 - s1 * c4 + s2 * c3 + s3 * c2 - s4 * c1 + s5 * c0,
     )
+
+
+#: the same formulas on arrays, for the numpy path (the plain function under the compiled stand-in)
+_adjugate_arrays = getattr(_adjugate, "__wrapped__", _adjugate)
 
 
 @inline
@@ -273,13 +277,9 @@ def _one_rings_numpy(cells: np.ndarray, n: int, cyclic: bool = False):
     o = np.argsort(hi, kind="stable")
     o = o[np.argsort(lo[o], kind="stable")]  # sorted by (lo, hi): duplicates adjacent
     lo, hi = lo[o], hi[o]
-    new = np.ones(len(lo), dtype=bool)
-    np.not_equal(lo[1:], lo[:-1], out=new[1:])
-    new[1:] |= hi[1:] != hi[:-1]
-    new &= lo != hi  # equal ends add nothing
+    new = np.r_[True, (lo[1:] != lo[:-1]) | (hi[1:] != hi[:-1])] & (lo != hi)  # equal ends add nothing
     lo, hi = lo[new], hi[new]
-    # row i: its lower neighbours (edges (lo, i), in lo order), itself, its upper ones (edges (i, hi), in hi order);
-    # a stable sort by row keeps that order
+    # row i: its lower neighbours (edges (lo, i)), itself, its upper ones (edges (i, hi)), in order if sorted stably
     own = np.arange(n, dtype=key)
     rows = np.concatenate([hi, own, lo])
     indptr = np.zeros(n + 1, dtype=np.int64)
@@ -354,36 +354,82 @@ def cross_covariances(p0: np.ndarray, p1: np.ndarray, indptr: np.ndarray, cols: 
     return cov
 
 
-def _horn_numpy(cov: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The reference of :func:`_horn3_one`: the same N and gap figure, its eigenvector by LAPACK."""
-    n = len(cov)
-    m = np.abs(cov).max(axis=(1, 2), initial=0.0)
-    ok = (m > 0.0) & (m < np.inf)
-    h = np.where(ok[:, None, None], cov / np.where(ok, m, 1.0)[:, None, None], 0.0)
-    (sxx, sxy, sxz), (syx, syy, syz), (szx, szy, szz) = np.moveaxis(h, 0, -1)
-    nm = np.empty((n, 4, 4))
-    entries = {
-        (0, 0): sxx + syy + szz, (0, 1): syz - szy, (0, 2): szx - sxz, (0, 3): sxy - syx,
-        (1, 1): sxx - syy - szz, (1, 2): sxy + syx, (1, 3): szx + sxz,
-        (2, 2): -sxx + syy - szz, (2, 3): syz + szy, (3, 3): -sxx - syy + szz,
-    }
-    for (r, c), v in entries.items():
-        nm[:, r, c] = nm[:, c, r] = v
-    w, vec = np.linalg.eigh(nm)
-    f2 = np.einsum("nij,nij->n", h, h)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        gap = np.prod(w[:, 3:] - w[:, :3], axis=1) / (12.0 * f2 * np.sqrt(f2))
-    gap[~ok] = np.nan
-    w_, x, y, z = np.moveaxis(vec[:, :, 3], -1, 0)
-    rot = np.stack(
+def _centred_products(p0: np.ndarray, p1: np.ndarray, indptr: np.ndarray, cols: np.ndarray):
+    """The 3D sums ``M`` ``(3, 3, n)`` of :func:`cross_covariances` and ``sum_j |a_j|^2 + |b_j|^2`` ``(n,)``: every
+    row padded to the longest, coordinates by (row entry, vertex), so each sum runs over a short first axis."""
+    n = len(indptr) - 1
+    deg = np.diff(indptr)
+    k = int(deg.max(initial=0))
+    if n * k > 4 * len(cols):  # a few rows much longer than the rest: segment sums, and no second bound of l1
+        return np.moveaxis(cross_covariances(p0, p1, indptr, cols), 0, -1), np.full(n, np.inf)
+    t = np.arange(k)[:, None]
+    ab = np.concatenate([p0.T, p1.T]).take(cols[np.minimum(indptr[:-1] + t, indptr[1:] - 1)], axis=1)  # (6, k, n)
+    pad = t >= deg  # the slots past a short row's end add nothing
+    with np.errstate(over="ignore", invalid="ignore"):  # an overflow is refused as not finite
+        ab[:, pad] = 0.0
+        ab -= (ab.sum(axis=1) * (1.0 / deg))[:, None]
+        ab[:, pad] = 0.0
+        return np.einsum("ikn,jkn->ijn", ab[:3], ab[3:]), np.einsum("ckn,ckn->n", ab, ab)
+
+
+def _horn_numpy(cov: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_horn3_one` on arrays: ``cov`` the sums ``M`` ``(3, 3, n)``, ``g`` their ``|a|^2 + |b|^2`` (inf: none)."""
+    n = cov.shape[-1]
+    rot, gap = np.full((n, 3, 3), np.nan), np.full(n, np.nan)
+    m = np.abs(cov).max(axis=(0, 1), initial=0.0)
+    ok = (m > 0.0) & (m < np.inf)  # else zero (coincident points) or not finite: the SVD decides
+    ok = slice(None) if ok.all() else np.flatnonzero(ok)
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):  # a subnormal M: NaN, the SVD decides
+        im = 1.0 / m[ok]
+        h = cov[:, :, ok] * im
+        (sxx, sxy, sxz), (syx, syy, syz), (szx, szy, szz) = h
+        # Horn's N (symmetric, traceless) and its characteristic polynomial l^4 + c2 l^2 + c1 l + det N, where
+        # det N = 2 |M^T M|_F^2 - |M|_F^4 (the product of N's eigenvalues, sums and differences of M's singular values)
+        n00, n01, n02, n03 = sxx + syy + szz, syz - szy, szx - sxz, sxy - syx
+        n11, n12, n13 = sxx - syy - szz, sxy + syx, szx + sxz
+        n22, n23, n33 = -sxx + syy - szz, syz + szy, -sxx - syy + szz
+        f2 = np.einsum("ijn,ijn->n", h, h)
+        mtm = np.einsum("kin,kjn->ijn", h, h)
+        c0 = 2.0 * np.einsum("ijn,ijn->n", mtm, mtm) - f2 * f2
+        c2 = -2.0 * f2
+        c1 = -8.0 * (sxx * (syy * szz - syz * szy) - sxy * (syx * szz - syz * szx) + sxz * (syx * szy - syy * szx))
+        lam = np.minimum(np.sqrt(3.0 * f2), 0.5 * g[ok] * im)  # upper bounds of l1, as in the kernel
+        todo, x, a2, b2, a1, a0 = np.arange(len(lam)), lam, c2, 2.0 * c2, c1, c0
+        for _ in range(_NEWTON):  # Newton's steps on the fits still moving, each stopping where the kernel's does
+            xx = x * x
+            dv = (4.0 * xx + b2) * x + a1
+            step = (((xx + a2) * x + a1) * x + a0) / dv
+            go = dv > 0.0
+            x = x - step if go.all() else np.where(go, x - step, x)
+            more = go & (np.abs(step) > 1e-9 * x)
+            if not more.all():
+                lam[todo] = x
+                todo, x, a2, b2, a1, a0 = todo[more], x[more], a2[more], b2[more], a1[more], a0[more]
+                if not len(todo):
+                    break
+        lam[todo] = x
+        b00, b01, b02, b03, b11, b12, b13, b22, b23, b33, _ = _adjugate_arrays(
+            n00 - lam, n01, n02, n03, n11 - lam, n12, n13, n22 - lam, n23, n33 - lam
+        )
+        gap[ok] = -(b00 + b11 + b22 + b33) / (12.0 * f2 * np.sqrt(f2))
+        # the column of the largest diagonal entry (the first of equal ones), then two steps of inverse iteration
+        b = np.array([[b00, b01, b02, b03], [b01, b11, b12, b13], [b02, b12, b22, b23], [b03, b13, b23, b33]])
+        q, big = b[0], np.abs(b00)
+        for c in (1, 2, 3):
+            d = np.abs(b[c, c])
+            pick = d > big
+            q, big = np.where(pick, b[c], q), np.where(pick, d, big)
+        for _ in range(2):
+            q = (b * q).sum(axis=1)
+        w, x, y, z = q * (1.0 / np.sqrt(np.einsum("rn,rn->n", q, q)))
+    rot[ok] = np.stack(
         [
-            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w_), 2 * (x * z + y * w_)], -1),
-            np.stack([2 * (x * y + z * w_), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w_)], -1),
-            np.stack([2 * (x * z - y * w_), 2 * (y * z + x * w_), 1 - 2 * (x * x + y * y)], -1),
+            1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w),
+            2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w),
+            2.0 * (x * z - y * w), 2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + y * y),
         ],
-        -2,
-    )
-    rot[~ok] = np.nan
+        axis=-1,
+    ).reshape(-1, 3, 3)
     return rot, gap
 
 
@@ -404,13 +450,13 @@ def _rotations_numba(p0: np.ndarray, p1: np.ndarray, indptr: np.ndarray, cols: n
 def _rotations_numpy(p0: np.ndarray, p1: np.ndarray, indptr: np.ndarray, cols: np.ndarray, scale: float = 1.0):
     p0 = np.asarray(p0, dtype=np.float64) * scale
     p1 = np.asarray(p1, dtype=np.float64) * scale
-    cov = cross_covariances(p0, p1, indptr, cols)
     if p0.shape[1] == 2:
+        cov = cross_covariances(p0, p1, indptr, cols)
         with np.errstate(invalid="ignore"):
             a = np.arctan2(cov[:, 0, 1] - cov[:, 1, 0], cov[:, 0, 0] + cov[:, 1, 1])
         c, s = np.cos(a), np.sin(a)
         return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2), np.full(len(cov), np.inf)
-    return _horn_numpy(cov)
+    return _horn_numpy(*_centred_products(p0, p1, indptr, cols))
 
 
 #: ``one_rings(cells, n, cyclic=False)``: the CSR neighbourhoods ``(indptr, cols)`` of ``n`` vertices, each
