@@ -420,7 +420,7 @@ def _horn_numpy(cov: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]
             pick = d > big
             q, big = np.where(pick, b[c], q), np.where(pick, d, big)
         for _ in range(2):
-            q = (b * q).sum(axis=1)
+            q = np.einsum("rcn,cn->rn", b, q)
         w, x, y, z = q * (1.0 / np.sqrt(np.einsum("rn,rn->n", q, q)))
     rot[ok] = np.stack(
         [
