@@ -383,8 +383,7 @@ def _horn_numpy(cov: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]
         im = 1.0 / m[ok]
         h = cov[:, :, ok] * im
         (sxx, sxy, sxz), (syx, syy, syz), (szx, szy, szz) = h
-        # Horn's N (symmetric, traceless) and its characteristic polynomial l^4 + c2 l^2 + c1 l + det N, where
-        # det N = 2 |M^T M|_F^2 - |M|_F^4 (the product of N's eigenvalues, sums and differences of M's singular values)
+        # Horn's N, l^4 + c2 l^2 + c1 l + c0 its characteristic polynomial: c0 = det N = 2 |M^T M|_F^2 - |M|_F^4
         n00, n01, n02, n03 = sxx + syy + szz, syz - szy, szx - sxz, sxy - syx
         n11, n12, n13 = sxx - syy - szz, sxy + syx, szx + sxz
         n22, n23, n33 = -sxx + syy - szz, syz + szy, -sxx - syy + szz
