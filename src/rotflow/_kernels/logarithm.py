@@ -48,55 +48,85 @@ def log2(r: np.ndarray) -> np.ndarray:
 
 def canonical_sign(axis: np.ndarray, component: float) -> np.ndarray:
     """+1 or -1 per axis ``(..., 3)``: the sign making its first component above ``component`` positive."""
-    big = np.abs(axis) > component
-    first = np.argmax(big, axis=-1)
-    comp = np.take_along_axis(axis, first[..., None], axis=-1)[..., 0]
-    return np.where(comp < 0, -1.0, 1.0)
+    return _first_sign(axis[..., 0], axis[..., 1], axis[..., 2], component)
+
+
+def _first_sign(x, y, z, component):
+    """:func:`canonical_sign` of the axes of components ``x, y, z`` (the first, x, when none is above)."""
+    first = np.where(np.abs(z) > component, z, x)
+    first = np.where(np.abs(y) > component, y, first)
+    first = np.where(np.abs(x) > component, x, first)
+    return np.where(first < 0, -1.0, 1.0)
 
 
 def _log3_numpy(r: np.ndarray, tol) -> tuple[np.ndarray, np.ndarray]:
     r = np.asarray(r, dtype=np.float64)
     with np.errstate(invalid="ignore", over="ignore"):  # non-finite input gives NaN, refused by callers
+        if r.shape == (3, 3):  # one rotation: numba's scalar code on Python floats costs less than numpy's calls
+            angle, *axis = _log3_scalar(*r.ravel().tolist(), tol.symmetric_log_cos, tol.half_turn_skew,
+                                        tol.canonical_component)
+            return np.array(axis), np.array(angle)
         return _log3_batch(r, tol)
 
 
 def _log3_batch(r: np.ndarray, tol) -> tuple[np.ndarray, np.ndarray]:
-    skew = 0.5 * np.stack([r[..., 2, 1] - r[..., 1, 2], r[..., 0, 2] - r[..., 2, 0], r[..., 1, 0] - r[..., 0, 1]], axis=-1)
-    sin_phi = np.linalg.norm(skew, axis=-1)
-    cos_phi = 0.5 * (np.trace(r, axis1=-2, axis2=-1) - 1.0)
-    angle = np.arctan2(sin_phi, cos_phi)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        axis_skew = skew / sin_phi[..., None]
-    sym = 0.5 * (r + np.swapaxes(r, -1, -2)) - cos_phi[..., None, None] * np.eye(3)
-    k = np.argmax(np.diagonal(sym, axis1=-2, axis2=-1), axis=-1)
-    col = np.take_along_axis(sym, k[..., None, None], axis=-1)[..., 0]
-    col_norm = np.linalg.norm(col, axis=-1)
-    with np.errstate(invalid="ignore", divide="ignore"):  # col_norm = 0 only at angle 0, not used there
-        axis_sym = col / col_norm[..., None]
-        sign = np.sign(np.sum(axis_sym * skew, axis=-1))
-    at_pi = sin_phi <= tol.half_turn_skew
-    sign = np.where(at_pi | (sign == 0), canonical_sign(axis_sym, tol.canonical_component), sign)
-    axis_sym = axis_sym * sign[..., None]
-    use_sym = (cos_phi < tol.symmetric_log_cos) & (col_norm > 0)
-    axis = np.where(use_sym[..., None], axis_sym, axis_skew)
-    zero = ~use_sym & (sin_phi == 0)
-    axis = np.where(zero[..., None], np.array([0.0, 0.0, 1.0]), axis)
-    return axis, angle
+    """:func:`_log3_one` on rotations ``(..., 3, 3)`` as whole-array steps on their entries (``t[a, b]``
+    the ``(n,)`` entries ``(a, b)``), each branch only where it applies."""
+    batch = r.shape[:-2]
+    t = r.reshape(-1, 3, 3).transpose(1, 2, 0)
+    k = 0.5 * (t[[2, 0, 1], [1, 2, 0]] - t[[1, 2, 0], [2, 0, 1]])  # the skew part's vector (3, n)
+    sn = np.sqrt((k * k).sum(axis=0))
+    c = 0.5 * (t[0, 0] + t[1, 1] + t[2, 2] - 1.0)
+    angle = np.arctan2(sn, c)
+    with np.errstate(invalid="ignore", divide="ignore"):  # 0 / 0 only at angle 0, replaced below
+        axis = np.ascontiguousarray((k / sn).T)
+    axis[sn == 0] = (0.0, 0.0, 1.0)
+    # past symmetric_log_cos: the column of largest diagonal of (R + R^T)/2 - c I (numba's tie order)
+    half = np.flatnonzero(c < tol.symmetric_log_cos)
+    if len(half):
+        h, k, sn = t[:, :, half], k[:, half], sn[half]
+        sym = 0.5 * (h + h.transpose(1, 0, 2))
+        sym[[0, 1, 2], [0, 1, 2]] -= c[half]
+        d0, d1, d2 = h[0, 0], h[1, 1], h[2, 2]
+        j = np.where((d0 >= d1) & (d0 >= d2), 0, np.where(d1 >= d2, 1, 2))
+        col = sym[:, j, np.arange(len(half))]
+        cn = np.sqrt((col * col).sum(axis=0))
+        with np.errstate(invalid="ignore", divide="ignore"):  # cn = 0 (not a rotation): the skew axis stays
+            col /= cn
+        sign = np.sign((col * k).sum(axis=0))
+        # no skew part to tell the sign (a half turn): the canonical one
+        sign = np.where((sn <= tol.half_turn_skew) | (sign == 0), _first_sign(*col, tol.canonical_component), sign)
+        use = cn > 0
+        axis[half[use]] = (sign * col).T[use]
+    return axis.reshape(batch + (3,)), angle.reshape(batch)
 
 
 def frame_errors(e: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``max |E^T E - I|`` (NaN for a frame with a non-finite entry) and ``det E`` of frames ``(n, d, d)``."""
-    d = e.shape[-1]
+    return _frame_errors(np.ascontiguousarray(np.transpose(e, (1, 2, 0))))
+
+
+def _frame_errors(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`frame_errors` of frames given entry by entry, ``t[i, a]`` the ``(n,)`` entries ``(i, a)``."""
+    d = len(t)
     with np.errstate(invalid="ignore", over="ignore"):
-        gram = np.swapaxes(e, -1, -2) @ e
-        err = np.abs(gram - np.eye(d)).max(axis=(-2, -1)) if len(e) else np.zeros(0)
-        det = np.linalg.det(e) if len(e) else np.zeros(0)
-    finite = np.isfinite(e).all(axis=(-2, -1))
-    return np.where(finite, err, np.nan), np.where(finite, det, np.nan)
+        # E^T E: its diagonal, and the products of each column with the next (every pair in 2D and 3D)
+        diag = (t * t).sum(axis=0) - 1.0
+        off = (t * t[:, [1, 2, 0] if d == 3 else [1, 0]]).sum(axis=0)
+        err = np.maximum(np.abs(diag).max(axis=0), np.abs(off).max(axis=0))
+        if d == 2:
+            det = t[0, 0] * t[1, 1] - t[0, 1] * t[1, 0]
+        else:
+            det = (t[0, 0] * (t[1, 1] * t[2, 2] - t[1, 2] * t[2, 1]) - t[0, 1] * (t[1, 0] * t[2, 2] - t[1, 2] * t[2, 0])
+                   + t[0, 2] * (t[1, 0] * t[2, 1] - t[1, 1] * t[2, 0]))
+    # a non-finite entry makes its column's diagonal of E^T E non-finite: only then look for them
+    if not np.isfinite(err).all():
+        bad = ~np.isfinite(t).all(axis=(0, 1))
+        err[bad], det[bad] = np.nan, np.nan
+    return err, det
 
 
-@inline
-def _log3_one(r00, r01, r02, r10, r11, r12, r20, r21, r22, sym_cos, skew_tol, comp_tol):  # pragma: no cover
+def _log3_scalar(r00, r01, r02, r10, r11, r12, r20, r21, r22, sym_cos, skew_tol, comp_tol):
     kx = 0.5 * (r21 - r12)
     ky = 0.5 * (r02 - r20)
     kz = 0.5 * (r10 - r01)
@@ -126,6 +156,9 @@ def _log3_one(r00, r01, r02, r10, r11, r12, r20, r21, r22, sym_cos, skew_tol, co
     if sn > 0.0:
         return angle, kx / sn, ky / sn, kz / sn
     return angle, 0.0, 0.0, 1.0
+
+
+_log3_one = inline(_log3_scalar)  # the kernels' copy; the plain function serves numpy's single rotation
 
 
 @sized(0)
@@ -249,14 +282,18 @@ def _relative_log_numba(e0: np.ndarray, e1: np.ndarray, tol) -> RelativeLog:
 
 def _relative_log_numpy(e0: np.ndarray, e1: np.ndarray, tol) -> RelativeLog:
     c0, c1 = np.array(e0, dtype=np.float64), np.array(e1, dtype=np.float64)
-    (err0, det0), (err1, det1) = frame_errors(c0), frame_errors(c1)
+    # entry by entry (t[a, b] the (n,) entries (a, b)): whole-array products instead of numpy's loop over n small ones
+    t0, t1 = (np.ascontiguousarray(c.transpose(1, 2, 0)) for c in (c0, c1))
+    (err0, det0), (err1, det1) = _frame_errors(t0), _frame_errors(t1)
     err0, det0 = np.broadcast_to(err0, err1.shape), np.broadcast_to(det0, det1.shape)  # one frame0 for all
     with np.errstate(invalid="ignore", over="ignore"):
-        rel = c1 @ np.swapaxes(c0, -1, -2)
-        if c0.shape[-1] == 2:
-            angle, axis = log2(rel), None
+        rel = t1[:, None, 0] * t0[:, 0]  # R = E1 E0^T: R[a, b] = sum_k E1[a, k] E0[b, k], numba's order
+        for k in range(1, len(t1)):
+            rel += t1[:, None, k] * t0[:, k]
+        if len(t1) == 2:
+            angle, axis = log2(rel.transpose(2, 0, 1)), None
         else:
-            axis, angle = _log3_batch(rel, tol)
+            axis, angle = _log3_batch(rel.transpose(2, 0, 1), tol)
     return RelativeLog(angle, axis, np.stack([err0, err1]), np.stack([det0, det1]), c0, c1)
 
 
