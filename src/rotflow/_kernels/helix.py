@@ -139,11 +139,12 @@ def _coefficients_numpy(p0, p1, angle, axis, tiny) -> Helix:
         u = np.empty((0, 2))
         w = dx
         v = np.stack([-dx[:, 1], dx[:, 0]], axis=-1)
-    else:
-        h = np.einsum("ni,ni->n", dx, axis)
-        u = h[:, None] * axis
+    else:  # on the components: np.einsum and np.cross cost more in their set-up than in their products
+        zx, zy, zz = axis.T
+        u = (dx[:, 0] * zx + dx[:, 1] * zy + dx[:, 2] * zz)[:, None] * axis
         w = dx - u
-        v = np.cross(axis, w)
+        wx, wy, wz = w.T
+        v = np.stack([zy * wz - zz * wy, zz * wx - zx * wz, zx * wy - zy * wx], axis=1)
     # the clamp turns the 0/0 of sin(tq)/sin(q) at q = 0 into t (Tolerances.tiny_half_angle)
     q = 0.5 * angle
     q = np.where(np.abs(q) < tiny, tiny, q)
