@@ -8,9 +8,10 @@ import importlib.util
 
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 from scipy.spatial.transform import Rotation
 
-from rotflow import RotationalFlow, so2
+from rotflow import TOL, RotationalFlow, so2
 from rotflow import _kernels as kernels
 from conftest import run_under_backend
 
@@ -68,6 +69,60 @@ def test_float32_on_request():
     p64, p32 = f.positions(t), f.positions(t, dtype=np.float32)
     assert p32.dtype == np.float32
     assert np.abs(p32 - p64).max() <= 6e-8 * np.abs(p64).max()
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.booleans(), st.sampled_from([2, 3]))
+def test_numpy_logarithms_and_helices_equal_numba_on_every_branch(seed, one, d):
+    """relative_log, log3, canonical_sign and helix_coefficients: the numpy paths against numba's (or, without
+    numba, the same kernels run as Python) on angle 0, tiny angles, generic ones, past 90 degrees, half turns
+    with diagonal ties and no skew part (the canonical sign), near half turns, and hostile frames."""
+    from rotflow._kernels import helix, logarithm as L
+
+    rng = np.random.default_rng(seed)
+    n = 40
+    e0 = (Rotation.random(1 if one else n, rng=rng).as_matrix() if d == 3
+          else so2.matrix_from_angle(rng.uniform(-4, 4, 1 if one else n)))
+    if d == 3:
+        z = rng.choice([[0, 0, 1.0], [1, 1, 0], [1, 1, 1], [0, -1, 1], [0.3, -0.9, 0.2]], n)
+        z /= np.linalg.norm(z, axis=1)[:, None]
+        half = 2 * z[:, :, None] * z[:, None, :] - np.eye(3)  # exactly symmetric half turns
+        turn = Rotation.from_rotvec(z * rng.choice([0.0, 1e-12, 0.3, 2.5, np.pi - 1e-9, np.pi], n)[:, None]).as_matrix()
+        rel = np.where(rng.random(n)[:, None, None] < 0.3, half, turn)
+    else:
+        rel = so2.matrix_from_angle(rng.choice([0.0, 1e-12, 0.3, 2.5, np.pi, -np.pi], n))
+    e1 = rel @ e0
+    hostile = rng.choice(n, 4, replace=False)
+    e1[hostile[0], 1, 1] = np.inf
+    e1[hostile[1], 0, d - 1] = np.nan
+    e1[hostile[2]] *= 1.1
+    e1[hostile[3], :, 0] *= -1  # a reflection
+    with np.errstate(invalid="ignore", over="ignore"):
+        a, b = L._relative_log_numba(e0, e1, TOL), L._relative_log_numpy(e0, e1, TOL)
+    good = np.isfinite(a.err) & np.isfinite(a.det)  # numba gives inf or NaN for a non-finite entry, numpy NaN
+    np.testing.assert_array_equal(np.isfinite(b.err) & np.isfinite(b.det), good)
+    np.testing.assert_allclose(b.err[good], a.err[good], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(b.det[good], a.det[good], rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(b.frames0, e0)
+    np.testing.assert_array_equal(b.frames1, e1)
+    good = good.all(axis=0)
+    np.testing.assert_allclose(b.angle[good], a.angle[good], rtol=0, atol=1e-14)
+    m = int(good.sum())
+    args = (rng.normal(size=(m, d)), rng.normal(size=(m, d)), a.angle[good], None if d == 2 else a.axis[good], TOL.tiny_half_angle)
+    for want, got in zip(helix._coefficients_numba(*args), helix._coefficients_numpy(*args)):
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-13)
+    if d == 2:
+        assert a.axis is None and b.axis is None
+        return
+    np.testing.assert_allclose(b.axis[good], a.axis[good], rtol=0, atol=1e-14)
+    for r in (rel, rel[int(rng.integers(n))]):  # a batch, and one rotation
+        (ax, ang), (bx, bng) = L._log3_numba(r, TOL), L._log3_numpy(r, TOL)
+        assert bx.shape == ax.shape and np.shape(bng) == np.shape(ang)
+        np.testing.assert_allclose(bx, ax, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(bng, ang, rtol=0, atol=1e-14)
+    v = rng.choice([0.0, 1e-10, -1e-10, 0.5, -0.5], (n, 3))  # the first component above 1e-9 (x when none is)
+    first = v[np.arange(n), np.argmax(np.abs(v) > 1e-9, axis=1)]
+    np.testing.assert_array_equal(L.canonical_sign(v, 1e-9), np.where(first < 0, -1.0, 1.0))
 
 
 def test_fused_validation_names_the_offending_frame():
