@@ -5,7 +5,8 @@
 
 A third table replays every kernel call of ``rotflow check`` and ``compare`` on the real caudate pair
 (1,002 vertices, where the default backend chooses numpy for every one) on both implementations in one
-process: the numpy / numba ratio of each kernel's total time, numba warm (its first call excluded).
+process: the numpy / numba ratio of each kernel's total time, numba warm (its first call excluded), the
+best of five passes over the recorded calls, the two implementations in turn.
 
 A second table does the same for the collision detector (``find_collisions`` of a rotational flow
 between an icosphere and a stretched, turned copy of itself), forced onto each backend
@@ -118,12 +119,13 @@ out = {}
 for label, seen in calls.items():
     nb, npy = impls[label]
     nb(*seen[0][0], **seen[0][1])  # compiled or loaded from the cache: not timed
-    times = []
-    for impl in (nb, npy):
-        s = time.perf_counter()
-        for args, kwargs in seen:
-            impl(*args, **kwargs)
-        times.append(time.perf_counter() - s)
+    times = [float("inf"), float("inf")]
+    for _ in range(5):  # the best of five passes of every call, the two implementations in turn
+        for k, impl in enumerate((nb, npy)):
+            s = time.perf_counter()
+            for args, kwargs in seen:
+                impl(*args, **kwargs)
+            times[k] = min(times[k], time.perf_counter() - s)
     out[label] = [len(seen)] + times
 print(json.dumps(out))
 """
@@ -162,7 +164,7 @@ def main(argv=None) -> int:
                           capture_output=True, text=True, check=True)
     rep = json.loads(done.stdout.splitlines()[-1])
     print("\nevery kernel call of a check and 21 positions of both methods on the caudate pair (1,002 vertices), "
-          "replayed on each implementation in one process (numba warm):\n")
+          "replayed on each implementation in one process, in turn (numba warm; the best of five passes):\n")
     print("| kernel | calls | numba (ms) | numpy (ms) | numpy / numba |")
     print("|---|---:|---:|---:|---:|")
     for label, (count, a, b) in sorted(rep.items(), key=lambda kv: -kv[1][2]):
