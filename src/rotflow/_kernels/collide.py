@@ -627,8 +627,8 @@ def _segment_triangle_hits_numpy(pairs, edges, faces, x, tol):
 
 
 def _primitive_boxes_numpy(lo_v, hi_v, elems):
-    # corner by corner (an axis-0 reduce of (k, m, 3)): 6x faster than a min over axis 1 of (m, k, 3)
-    return np.minimum.reduce([lo_v[c] for c in elems.T]), np.maximum.reduce([hi_v[c] for c in elems.T])
+    # one gather by corner into (k, m, 3) and a reduce over its leading axis (np.take: fancy indexing is slower)
+    return np.minimum.reduce(np.take(lo_v, elems.T, axis=0)), np.maximum.reduce(np.take(hi_v, elems.T, axis=0))
 
 
 def _runs(starts, stops):
@@ -641,70 +641,88 @@ def _runs(starts, stops):
 _GRID_BIG = 729  # a box over more cells than this (none that is finite) is compared with every box of the other side
 
 
-def _grid_cells(lo, hi, finite, origin, h):
-    """Each box's first and last cell, and the rows of the small boxes and of the others (big or not finite)."""
+def _grid_cells(lo, hi, finite, origin, h, sweep):
+    """Each box's first and last cell (rows x, y, z; the sweep axis in one layer), and the columns of the small boxes
+    and of the others (big or not finite)."""
     with np.errstate(invalid="ignore", over="ignore"):
-        c0 = np.floor((np.where(finite[:, None], lo, 0.0) - origin) / h).astype(np.int64)
-        c1 = np.floor((np.where(finite[:, None], hi, 0.0) - origin) / h).astype(np.int64)
-    small = finite & ((c1 - c0 + 1).prod(axis=1) <= _GRID_BIG)
+        c0 = np.floor((np.where(finite, lo, 0.0) - origin[:, None]) / h).astype(np.int64)
+        c1 = np.floor((np.where(finite, hi, 0.0) - origin[:, None]) / h).astype(np.int64)
+    c0[sweep] = c1[sweep] = 0
+    small = finite & ((c1 - c0 + 1).prod(axis=0) <= _GRID_BIG)
     return c0, c1, np.flatnonzero(small), np.flatnonzero(~small)
 
 
-def _grid_entries(c0, c1, rows, dims):
-    """One entry per (box, cell it covers) of the boxes ``rows``: the box and the cell's key in a grid of ``dims``."""
-    span = c1[rows] - c0[rows] + 1
-    owner, local = _runs(np.zeros(len(rows), dtype=np.int64), span[:, 0] * span[:, 1] * span[:, 2])
-    sy, sz = span[owner, 1], span[owner, 2]
-    x, y, z = (c0[rows, k][owner] for k in range(3))
-    return rows[owner], ((x + local // (sy * sz)) * dims[1] + y + (local // sz) % sy) * dims[2] + z + local % sz
+def _grid_entries(c0, c1, rows, dims, rank_lo, rank_hi, n_ranks):
+    """One entry per (box, cell it covers) of the boxes ``rows`` in a grid of ``dims``, sorted by cell and then by the
+    box's low end along the sweep: each entry's box and the keys (cell, rank) of its low and its high end."""
+    x, y, z = c0[:, rows]
+    sx, sy, sz = c1[:, rows] - c0[:, rows] + 1
+    owner, local = _runs(np.zeros(len(rows), dtype=np.int64), sx * sy * sz)
+    sy, sz = sy[owner], sz[owner]
+    cell = ((x[owner] + local // (sy * sz)) * dims[1] + y[owner] + (local // sz) % sy) * dims[2] + z[owner] + local % sz
+    box, cell = rows[owner], cell * n_ranks
+    order = np.argsort(cell + rank_lo[box])
+    box, cell = box[order], cell[order]
+    return box, cell + rank_lo[box], cell + rank_hi[box]
 
 
 def _overlaps_numpy(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join):
-    """Pairs ``(i, j)`` (sorted) of boxes that overlap or touch, sharing no vertex (``i < j`` in a self join), on
-    a uniform grid in whole arrays: the pairs of each cell tested exactly, the repeats of boxes that share several
-    cells dropped; boxes over more than :data:`_GRID_BIG` cells, or not finite, against every box of the other side."""
+    """Pairs ``(i, j)`` (sorted) of boxes that overlap or touch, sharing no vertex (``i < j`` in a self join), in
+    whole arrays: a uniform grid over two axes and in each cell a sweep along the third (each box with the boxes
+    starting within its span), the other two axes tested exactly, the repeats of boxes that share several cells
+    dropped; boxes over more than :data:`_GRID_BIG` cells, or not finite, against every box of the other side."""
     if not len(lo_a) or not len(lo_b):
         return np.empty((0, 2), dtype=np.int64)
-    fa = np.isfinite(lo_a).all(axis=1) & np.isfinite(hi_a).all(axis=1)
-    fb = np.isfinite(lo_b).all(axis=1) & np.isfinite(hi_b).all(axis=1)
-    lo, hi = np.concatenate([lo_a[fa], lo_b[fb]]), np.concatenate([hi_a[fa], hi_b[fb]])
-    origin, h = np.zeros(3), 1.0
-    if len(lo):  # as large as 9 in 10 boxes and an eighth of the largest: a few cells a box, 729 at most
-        origin, ext = lo.min(axis=0), (hi - lo).max(axis=1)
-        h = max(float(np.quantile(ext, 0.9)), float(ext.max()) / 8.0, float((hi.max(axis=0) - origin).max()) / 1024.0,
+    la, ha, lb, hb = (np.ascontiguousarray(c.T) for c in (lo_a, hi_a, lo_b, hi_b))  # rows x, y, z: fast reduces, gathers
+    fa = np.isfinite(la).all(axis=0) & np.isfinite(ha).all(axis=0)
+    fb = np.isfinite(lb).all(axis=0) & np.isfinite(hb).all(axis=0)
+    lo = np.concatenate([la.compress(fa, axis=1), lb.compress(fb, axis=1)], axis=1)
+    hi = np.concatenate([ha.compress(fa, axis=1), hb.compress(fb, axis=1)], axis=1)
+    origin, h, sweep = np.zeros(3), 1.0, 0
+    if lo.shape[1]:  # cells as large as 9 in 10 boxes and an eighth of the largest; the sweep along the thinnest axis
+        origin, span = lo.min(axis=1), hi - lo
+        ext = span.max(axis=0)
+        h = max(float(np.quantile(ext, 0.9)), float(ext.max()) / 8.0, float((hi.max(axis=1) - origin).max()) / 1024.0,
                 np.finfo(float).tiny)
-    a0, a1, small_a, big_a = _grid_cells(lo_a, hi_a, fa, origin, h)
-    b0, b1, small_b, big_b = _grid_cells(lo_b, hi_b, fb, origin, h)
-    dims = np.maximum(a1[small_a].max(axis=0, initial=0), b1[small_b].max(axis=0, initial=0)) + 1
-    jb, kb = _grid_entries(b0, b1, small_b, dims)
-    order = np.argsort(kb, kind="stable")
-    kb = kb[order]
-    if self_join:  # the same entries: each pair of a cell once, from the earlier of its two entries
-        e, r = _runs(np.arange(1, len(kb) + 1), np.searchsorted(kb, kb, "right"))
-        i, j = jb[order[e]], jb[order[r]]
-        i, j = np.minimum(i, j), np.maximum(i, j)
-    else:
-        ia, ka = _grid_entries(a0, a1, small_a, dims)
-        e, r = _runs(np.searchsorted(kb, ka, "left"), np.searchsorted(kb, ka, "right"))
-        i, j = ia[e], jb[order[r]]
-    for axis in range(3):  # the exact test, an axis at a time (contiguous columns): most candidates go
-        keep = (lo_a[:, axis][i] <= hi_b[:, axis][j]) & (lo_b[:, axis][j] <= hi_a[:, axis][i])
-        i, j = i[keep], j[keep]
-    parts = [i * len(lo_b) + j]
+        sweep = int(np.argmin(span.sum(axis=1)))
+    a0, a1, small_a, big_a = _grid_cells(la, ha, fa, origin, h, sweep)
+    b0, b1, small_b, big_b = _grid_cells(lb, hb, fb, origin, h, sweep)
+    dims = np.maximum(a1[:, small_a].max(axis=1, initial=0), b1[:, small_b].max(axis=1, initial=0)) + 1
+    # the ends' ranks along the sweep, low ends first and A's before B's on ties: lo <= hi exactly when rank < rank,
+    # and a tie of low ends counts as A's first (the runs below split on it)
+    ends = [lb[sweep], hb[sweep]] if self_join else [la[sweep], lb[sweep], ha[sweep], hb[sweep]]
+    rank = np.empty(sum(map(len, ends)), dtype=np.int64)
+    rank[np.argsort(np.concatenate(ends), kind="stable")] = np.arange(len(rank))
+    if self_join:  # each entry with the next ones of its cell that start within its span
+        jb, sb, tb = _grid_entries(b0, b1, small_b, dims, rank[:len(lo_b)], rank[len(lo_b):], len(rank))
+        e, r = _runs(np.arange(1, len(sb) + 1), np.searchsorted(sb, tb))
+        i, j = np.minimum(jb[e], jb[r]), np.maximum(jb[e], jb[r])
+    else:  # B's entries starting within the span of A's (a tie of low ends included), then A's within B's
+        rlo_a, rlo_b, rhi_a, rhi_b = np.split(rank, np.cumsum([len(lo_a), len(lo_b), len(lo_a)]))
+        ia, sa, ta = _grid_entries(a0, a1, small_a, dims, rlo_a, rhi_a, len(rank))
+        jb, sb, tb = _grid_entries(b0, b1, small_b, dims, rlo_b, rhi_b, len(rank))
+        e, r = _runs(np.searchsorted(sb, sa), np.searchsorted(sb, ta))
+        f, s = _runs(np.searchsorted(sa, sb), np.searchsorted(sa, tb))
+        i, j = np.concatenate([ia[e], ia[s]]), np.concatenate([jb[r], jb[f]])
+    for axis in (sweep + 1) % 3, (sweep + 2) % 3:  # the exact test on the other two axes
+        keep = (np.take(la[axis], i) <= np.take(hb[axis], j)) & (np.take(lb[axis], j) <= np.take(ha[axis], i))
+        i, j = np.compress(keep, i), np.compress(keep, j)  # np.compress: a boolean index is slower
+    parts_i, parts_j = [i], [j]
     for rows_a, rows_b in ((big_a, np.arange(len(lo_b))), (small_a, big_b)):  # big A with all of B, small A with big B
         block = max(1, 2_000_000 // max(1, len(rows_b)))
         for s in range(0, len(rows_a) if len(rows_b) else 0, block):
             ra = rows_a[s:s + block]
             x, y = np.nonzero(np.all((lo_a[ra, None] <= hi_b[None, rows_b]) & (lo_b[None, rows_b] <= hi_a[ra, None]), axis=-1))
-            parts.append(ra[x] * len(lo_b) + rows_b[y])
-    code = np.sort(np.concatenate(parts))
-    code = code[np.r_[True, code[1:] != code[:-1]][:len(code)]]  # a pair of boxes sharing several cells came once from each
-    i, j = code // len(lo_b), code % len(lo_b)
+            parts_i.append(ra[x])
+            parts_j.append(rows_b[y])
+    i, j = np.concatenate(parts_i), np.concatenate(parts_j)
     keep = (j > i) if self_join else np.ones(len(i), dtype=bool)
     for u in ea.T:  # sharing no vertex
         for v in eb.T:
-            keep &= u[i] != v[j]
-    return np.c_[i[keep], j[keep]].astype(np.int64)
+            keep &= np.take(u, i) != np.take(v, j)
+    code = np.sort(np.compress(keep, i) * len(lo_b) + np.compress(keep, j))
+    code = np.compress(np.r_[True, code[1:] != code[:-1]][:len(code)], code)  # a pair sharing several cells came once from each
+    return np.stack([code // len(lo_b), code % len(lo_b)], axis=1)
 
 
 def _box_pairs_numpy(lo_a, hi_a, ea, lo_b=None, hi_b=None, eb=None) -> np.ndarray:
