@@ -635,34 +635,36 @@ def _runs(starts, stops):
     """The concatenated ``arange(starts[k], stops[k])`` and each one's ``k``."""
     counts = np.maximum(stops - starts, 0)
     owner = np.repeat(np.arange(len(starts)), counts)
-    return owner, np.arange(len(owner)) - np.repeat(np.cumsum(counts) - counts - starts, counts)
+    value = np.repeat(starts - np.cumsum(counts) + counts, counts)
+    value += np.arange(len(owner))
+    return owner, value
 
 
 _GRID_BIG = 729  # a box over more cells than this (none that is finite) is compared with every box of the other side
 
 
 def _grid_cells(lo, hi, finite, origin, h, sweep):
-    """Each box's first and last cell (rows x, y, z; the sweep axis in one layer), and the columns of the small boxes
-    and of the others (big or not finite)."""
+    """Each box's first and last cell (rows x, y, z; the sweep axis in one layer; the origin's if not finite), which
+    boxes are small, and the columns of the others (big or not finite)."""
     with np.errstate(invalid="ignore", over="ignore"):
-        c0 = np.floor((np.where(finite, lo, 0.0) - origin[:, None]) / h).astype(np.int64)
-        c1 = np.floor((np.where(finite, hi, 0.0) - origin[:, None]) / h).astype(np.int64)
+        c0 = np.floor((np.where(finite, lo, origin[:, None]) - origin[:, None]) / h).astype(np.int64)
+        c1 = np.floor((np.where(finite, hi, origin[:, None]) - origin[:, None]) / h).astype(np.int64)
     c0[sweep] = c1[sweep] = 0
     small = finite & ((c1 - c0 + 1).prod(axis=0) <= _GRID_BIG)
-    return c0, c1, np.flatnonzero(small), np.flatnonzero(~small)
+    return c0, c1, small, np.flatnonzero(~small)
 
 
 def _grid_entries(c0, c1, rows, dims, rank_lo, rank_hi, n_ranks):
-    """One entry per (box, cell it covers) of the boxes ``rows`` in a grid of ``dims``, sorted by cell and then by the
-    box's low end along the sweep: each entry's box and the keys (cell, rank) of its low and its high end."""
-    x, y, z = c0[:, rows]
-    sx, sy, sz = c1[:, rows] - c0[:, rows] + 1
+    """One entry per (box, cell it covers) of the boxes ``rows`` (in the order of their low ends along the sweep) in a
+    grid of ``dims``, sorted by cell and then by low end: each entry's box and the keys (cell, rank) of its ends."""
+    x, y, z = np.take(c0, rows, axis=1)
+    sx, sy, sz = np.take(c1, rows, axis=1) - (x, y, z) + 1
     owner, local = _runs(np.zeros(len(rows), dtype=np.int64), sx * sy * sz)
     sy, sz = sy[owner], sz[owner]
     cell = ((x[owner] + local // (sy * sz)) * dims[1] + y[owner] + (local // sz) % sy) * dims[2] + z[owner] + local % sz
-    box, cell = rows[owner], cell * n_ranks
-    order = np.argsort(cell + rank_lo[box])
-    box, cell = box[order], cell[order]
+    # a stable sort by cell keeps the low ends' order within one (and is a radix sort of 16-bit keys)
+    order = np.argsort(cell.astype(np.uint16) if dims.prod() <= 1 << 16 else cell, kind="stable")
+    box, cell = rows[owner[order]], cell[order] * n_ranks
     return box, cell + rank_lo[box], cell + rank_hi[box]
 
 
@@ -673,7 +675,7 @@ def _overlaps_numpy(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join):
     dropped; boxes over more than :data:`_GRID_BIG` cells, or not finite, against every box of the other side."""
     if not len(lo_a) or not len(lo_b):
         return np.empty((0, 2), dtype=np.int64)
-    la, ha, lb, hb = (np.ascontiguousarray(c.T) for c in (lo_a, hi_a, lo_b, hi_b))  # rows x, y, z: fast reduces, gathers
+    la, ha, lb, hb = (np.ascontiguousarray(c.T) for c in (lo_a, hi_a, lo_b, hi_b))  # rows x, y, z: fast gathers
     fa = np.isfinite(la).all(axis=0) & np.isfinite(ha).all(axis=0)
     fb = np.isfinite(lb).all(axis=0) & np.isfinite(hb).all(axis=0)
     lo = np.concatenate([la.compress(fa, axis=1), lb.compress(fb, axis=1)], axis=1)
@@ -687,28 +689,37 @@ def _overlaps_numpy(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join):
         sweep = int(np.argmin(span.sum(axis=1)))
     a0, a1, small_a, big_a = _grid_cells(la, ha, fa, origin, h, sweep)
     b0, b1, small_b, big_b = _grid_cells(lb, hb, fb, origin, h, sweep)
-    dims = np.maximum(a1[:, small_a].max(axis=1, initial=0), b1[:, small_b].max(axis=1, initial=0)) + 1
+    dims = np.maximum(a1.max(axis=1), b1.max(axis=1)) + 1
     # the ends' ranks along the sweep, low ends first and A's before B's on ties: lo <= hi exactly when rank < rank,
     # and a tie of low ends counts as A's first (the runs below split on it)
     ends = [lb[sweep], hb[sweep]] if self_join else [la[sweep], lb[sweep], ha[sweep], hb[sweep]]
-    rank = np.empty(sum(map(len, ends)), dtype=np.int64)
-    rank[np.argsort(np.concatenate(ends), kind="stable")] = np.arange(len(rank))
+    by_end = np.argsort(np.concatenate(ends), kind="stable")
+    rank = np.empty(len(by_end), dtype=np.int64)
+    rank[by_end] = np.arange(len(rank))
+    na = 0 if self_join else len(lo_a)
+    rows_b = np.compress((by_end >= na) & (by_end < na + len(lo_b)), by_end) - na  # B's boxes by their low ends
+    rows_b = np.compress(small_b[rows_b], rows_b)  # the small ones
     if self_join:  # each entry with the next ones of its cell that start within its span
-        jb, sb, tb = _grid_entries(b0, b1, small_b, dims, rank[:len(lo_b)], rank[len(lo_b):], len(rank))
+        jb, sb, tb = _grid_entries(b0, b1, rows_b, dims, rank[:len(lo_b)], rank[len(lo_b):], len(rank))
         e, r = _runs(np.arange(1, len(sb) + 1), np.searchsorted(sb, tb))
-        i, j = np.minimum(jb[e], jb[r]), np.maximum(jb[e], jb[r])
+        i, j = jb[e], jb[r]
     else:  # B's entries starting within the span of A's (a tie of low ends included), then A's within B's
-        rlo_a, rlo_b, rhi_a, rhi_b = np.split(rank, np.cumsum([len(lo_a), len(lo_b), len(lo_a)]))
-        ia, sa, ta = _grid_entries(a0, a1, small_a, dims, rlo_a, rhi_a, len(rank))
-        jb, sb, tb = _grid_entries(b0, b1, small_b, dims, rlo_b, rhi_b, len(rank))
+        rlo_a, rlo_b, rhi_a, rhi_b = np.split(rank, np.cumsum([na, len(lo_b), na]))
+        rows_a = np.compress(by_end < na, by_end)
+        ia, sa, ta = _grid_entries(a0, a1, np.compress(small_a[rows_a], rows_a), dims, rlo_a, rhi_a, len(rank))
+        jb, sb, tb = _grid_entries(b0, b1, rows_b, dims, rlo_b, rhi_b, len(rank))
         e, r = _runs(np.searchsorted(sb, sa), np.searchsorted(sb, ta))
-        f, s = _runs(np.searchsorted(sa, sb), np.searchsorted(sa, tb))
-        i, j = np.concatenate([ia[e], ia[s]]), np.concatenate([jb[r], jb[f]])
+        i, j = ia[e], jb[r]
+        r, e = _runs(np.searchsorted(sa, sb), np.searchsorted(sa, tb))
+        i, j = np.concatenate([i, ia[e]]), np.concatenate([j, jb[r]])
+    del e, r  # the candidates' arrays are large: the fewer alive at once, the fewer fresh pages to fault in
     for axis in (sweep + 1) % 3, (sweep + 2) % 3:  # the exact test on the other two axes
-        keep = (np.take(la[axis], i) <= np.take(hb[axis], j)) & (np.take(lb[axis], j) <= np.take(ha[axis], i))
+        keep = np.take(la[axis], i) <= np.take(hb[axis], j)
+        keep &= np.take(lb[axis], j) <= np.take(ha[axis], i)
         i, j = np.compress(keep, i), np.compress(keep, j)  # np.compress: a boolean index is slower
     parts_i, parts_j = [i], [j]
-    for rows_a, rows_b in ((big_a, np.arange(len(lo_b))), (small_a, big_b)):  # big A with all of B, small A with big B
+    # big A with all of B, small A with big B
+    for rows_a, rows_b in ((big_a, np.arange(len(lo_b))), (np.flatnonzero(small_a), big_b)):
         block = max(1, 2_000_000 // max(1, len(rows_b)))
         for s in range(0, len(rows_a) if len(rows_b) else 0, block):
             ra = rows_a[s:s + block]
@@ -716,12 +727,14 @@ def _overlaps_numpy(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join):
             parts_i.append(ra[x])
             parts_j.append(rows_b[y])
     i, j = np.concatenate(parts_i), np.concatenate(parts_j)
+    if self_join:  # each pair once as (i < j); a box does not pair with itself
+        i, j = np.minimum(i, j), np.maximum(i, j)
     keep = (j > i) if self_join else np.ones(len(i), dtype=bool)
     for u in ea.T:  # sharing no vertex
         for v in eb.T:
             keep &= np.take(u, i) != np.take(v, j)
     code = np.sort(np.compress(keep, i) * len(lo_b) + np.compress(keep, j))
-    code = np.compress(np.r_[True, code[1:] != code[:-1]][:len(code)], code)  # a pair sharing several cells came once from each
+    code = np.compress(np.r_[True, code[1:] != code[:-1]][:len(code)], code)  # once from each cell a pair shares
     return np.stack([code // len(lo_b), code % len(lo_b)], axis=1)
 
 
