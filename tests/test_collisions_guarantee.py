@@ -151,6 +151,21 @@ def test_box_pairs_are_the_overlapping_pairs_sharing_no_vertex(data):
     assert pairs(lo_a, hi_a, ea).tolist() == [list(p) for p in _pairs_by_definition(lo_a, hi_a, ea, lo_a, hi_a, ea, True)]
 
 
+def test_box_pairs_on_a_grid_of_more_cells_than_16_bits_count():
+    """Small boxes spread over 1000 units: the grid's cells are about a unit (over 2^16 of them, so its entries are
+    sorted by their 64-bit cells), and each box has a neighbour shifted by up to a box, across cells' edges."""
+    rng = np.random.default_rng(7)
+    lo = np.repeat(rng.uniform(0.0, 1000.0, (60, 3)), 2, axis=0)
+    lo[1::2] += rng.uniform(-0.6, 0.6, (60, 3))
+    hi, ids = lo + 0.5, np.arange(120)[:, None]
+    assert np.ptp(lo, axis=0).min() / 1024 > 0.5  # cells larger than the boxes: the extent's 1024th
+    want = _pairs_by_definition(lo, hi, ids, lo, hi, ids, True)
+    assert 10 < len(want) and C.box_pairs(lo, hi, ids).tolist() == [list(p) for p in want]
+    a, b = lo[::2], lo[1::2]
+    assert C.box_pairs(a, a + 0.5, ids[::2], b, b + 0.5, ids[1::2]).tolist() == [
+        list(p) for p in _pairs_by_definition(a, a + 0.5, ids[::2], b, b + 0.5, ids[1::2], False)]
+
+
 @pytest.mark.parametrize("impl", ["numba", "numpy"])
 def test_boxes_and_pairs(impl):
     boxes, pairs = _kernel("primitive_boxes", impl), C.box_pairs
