@@ -17,6 +17,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from rotflow import TOL, RotationalFlow, StraightFlow, so2
+from rotflow import _kernels as kernels
 from rotflow._kernels import collide as C
 from rotflow.collisions import find_collisions, static_contacts, trajectory_of
 
@@ -117,6 +118,72 @@ def test_segment_pairs_parallel_crossed_and_degenerate(impl):
     np.testing.assert_allclose(d, [1.0, 0.5, 1.0, 1.0, np.sqrt(4 + 4), 2.0, 1.0, 1.0], rtol=1e-15)
     c = _kernel("closest_points", impl)(pairs[6:], seg, seg, x)  # across in 3D; a point against a short segment
     np.testing.assert_allclose(c, [[[1.0, 0, 0], [1.0, 1, 0]], [[0.0, 0, 5], [0.0, 1, 5]]], atol=1e-15)
+
+
+# numpy against the compiled kernels (under ROTFLOW_KERNELS=numpy the kernels' code runs as Python, on numpy
+# scalars: not the same roundings)
+compiled = pytest.mark.skipif(not kernels.available(), reason="the kernels are not compiled")
+
+
+# coordinates on a half-unit grid: coincident, collinear and coplanar elements, segments parallel, touches exactly
+# at tol; nudged off the grid's ties or not
+def _shape(draw, n, nan=True):
+    x = np.array(draw(st.lists(st.sampled_from([0.0, 0.5, 1.0, 1.5, 2.0, -0.5]), min_size=3 * n, max_size=3 * n)))
+    x = x.reshape(n, 3) + draw(st.sampled_from([0.0, 1e-12, 1e-3])) * np.sin(np.arange(3 * n)).reshape(n, 3)
+    if nan and draw(st.booleans()):  # a degenerate element
+        x[draw(st.integers(0, n - 1)), draw(st.integers(0, 2))] = np.nan
+    return x
+
+
+def _elements(draw, n, k, m):
+    return np.array(draw(st.lists(st.lists(st.integers(0, n - 1), min_size=k, max_size=k), min_size=m, max_size=m)),
+                    dtype=np.int64).reshape(m, k)
+
+
+@compiled
+@settings(max_examples=100, deadline=None)
+@given(data=st.data(), kinds=st.sampled_from([(1, 1), (1, 2), (1, 3), (2, 2)]), tol=st.sampled_from([1e-9, 0.5]))
+def test_the_numpy_references_give_the_kernels_distances_and_times_bit_for_bit(data, kinds, tol):
+    """numpy's batches keep the kernels' order of operations: the same distances, closest points and times of
+    advancement, bit for bit."""
+    n, m = data.draw(st.integers(3, 8)), data.draw(st.integers(0, 30))
+    x = _shape(data.draw, n)
+    ea, eb = _elements(data.draw, n, kinds[0], m), _elements(data.draw, n, kinds[1], m)
+    pairs = np.c_[np.arange(m), np.arange(m)].astype(np.int64)
+    for name in ("pair_distances", "closest_points"):
+        np.testing.assert_array_equal(*(_kernel(name, impl)(pairs, ea, eb, x) for impl in IMPLS))
+    xa, xb = _shape(data.draw, n, nan=False), _shape(data.draw, n, nan=False)
+    dev = np.array(data.draw(st.lists(st.sampled_from([0.0, 0.25]), min_size=n, max_size=n)))
+    max_iter = data.draw(st.sampled_from([1, 3, 10_000]))
+    toi = [_kernel("chord_ccd", impl)(pairs, ea, eb, xa, xb, dev, tol, max_iter) for impl in IMPLS]
+    np.testing.assert_array_equal(*toi)
+
+
+@compiled
+@settings(max_examples=100, deadline=None)
+@given(data=st.data(), tol=st.sampled_from([0.0, 1e-9, 0.5]))
+def test_the_numpy_segment_triangle_hits_are_the_kernels(data, tol):
+    """numpy tests an end or an edge only where the segment comes near the plane: it still finds every touch."""
+    n, m = data.draw(st.integers(3, 8)), data.draw(st.integers(0, 30))
+    x, edges, faces = _shape(data.draw, n), _elements(data.draw, n, 2, m), _elements(data.draw, n, 3, m)
+    pairs = np.c_[np.arange(m), np.arange(m)].astype(np.int64)
+    hits = [_kernel("segment_triangle_hits", impl)(pairs, edges, faces, x, tol).tolist() for impl in IMPLS]
+    assert hits[0] == hits[1]
+
+
+@compiled
+def test_the_numpy_references_on_the_cases_a_grid_rarely_draws():
+    """A segment crossing the plane beside the triangle but passing within tol of its edge (the edge test decides);
+    a triangle at a scale of 2^-256, whose squared area underflows to a subnormal (the degenerate branch): numpy
+    as numba, bit for bit."""
+    x = np.array([[0.0, 0, 0], [1.0, 0, 0], [0.0, 1, 0], [0.5, 3.0, 0.35], [0.5, -3.0, -0.25]])
+    hits = [_kernel("segment_triangle_hits", impl)(np.array([[0, 0]]), np.array([[3, 4]]), np.array([[0, 1, 2]]), x, 0.1)
+            for impl in IMPLS]
+    assert hits[0].tolist() == hits[1].tolist() == [True]
+    x = np.array([[0.0, 0, 0], [1.0, 0, 0], [0.0, 1, 0], [0.25, 0.25, 1.0]]) * 2.0**-256
+    d = [_kernel("pair_distances", impl)(np.array([[3, 0]]), np.arange(4)[:, None], np.array([[0, 1, 2]]), x) for impl in IMPLS]
+    np.testing.assert_array_equal(*d)
+    assert np.isfinite(d[1]).all()
 
 
 def _boxes(draw, n, k):

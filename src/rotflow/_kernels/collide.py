@@ -11,6 +11,7 @@ kernel and a numpy reference with one signature (``_name_numba``, ``_name_numpy`
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -496,133 +497,198 @@ def _chord_ccd_numba(pairs, ea, eb, xa, xb, dev, tol, max_iter):
 
 
 # -- numpy references: the same decisions on whole batches of pairs -----------------------------------------
-def _dot(a, b):
-    return np.einsum("...i,...i->...", a, b)
+# A batch of points is a tuple of three 1D arrays (x, y, z): a (3, m) or (m, k, 3) temporary of a few thousand
+# pairs is above malloc's mmap threshold (128 KiB), and its page faults cost more than its arithmetic. The formulas
+# keep the kernels' order of operations (the same roundings); a branch is computed only on the pairs that take it.
+def _sub(u, v):
+    return u[0] - v[0], u[1] - v[1], u[2] - v[2]
+
+
+def _dot(u, v):
+    return u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
+
+
+def _along(a, s, d):
+    """``a + s d``, s a number per pair."""
+    return a[0] + s * d[0], a[1] + s * d[1], a[2] + s * d[2]
+
+
+def _at(u, i):
+    return u[0][i], u[1][i], u[2][i]
+
+
+def _put(out, i, value):
+    for row, val in zip(out, value):
+        row[i] = val
+
+
+def _ratio(num, den, ok):
+    """``num / den`` where ``ok``, else 0."""
+    return np.divide(num, den, out=np.zeros(np.shape(num)), where=ok)
+
+
+def _unit(s):
+    """_clamp01 in place (NaN stays NaN)."""
+    return np.minimum(np.maximum(s, 0.0, out=s), 1.0, out=s)
 
 
 def _pt_seg_numpy(p, a, b):
-    d = b - a
+    d = _sub(b, a)
     dd = _dot(d, d)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s = np.where(dd > 0.0, np.clip(_dot(p - a, d) / np.where(dd > 0.0, dd, 1.0), 0.0, 1.0), 0.0)
-    return a + s[..., None] * d
+    return _along(a, _unit(_ratio(_dot(_sub(p, a), d), dd, dd > 0.0)), d)
 
 
 def _pt_tri_numpy(p, a, b, c):
-    """Ericson's regions (5.1.5) in the kernel's order: the first region that holds decides."""
-    ab, ac, ap, bp, cp = b - a, c - a, p - a, p - b, p - c
+    """Ericson's regions (5.1.5) in the kernel's order, each point's closest point from the first that holds."""
+    ab, ac, ap, bp, cp = _sub(b, a), _sub(c, a), _sub(p, a), _sub(p, b), _sub(p, c)
     d1, d2, d3, d4, d5, d6 = _dot(ab, ap), _dot(ac, ap), _dot(ab, bp), _dot(ac, bp), _dot(ab, cp), _dot(ac, cp)
     vc, vb, va = d1 * d4 - d3 * d2, d5 * d2 - d1 * d6, d3 * d6 - d5 * d4
-    s = va + vb + vc
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        v_ab = np.where(d1 != d3, d1 / (d1 - d3), 0.0)
-        w_ac = np.where(d2 != d6, d2 / (d2 - d6), 0.0)
-        den = (d4 - d3) + (d5 - d6)
-        w_bc = np.where(den > 0.0, (d4 - d3) / den, 0.0)
-        degenerate = ~(s > 0.0) | ~np.isfinite(1.0 / s)
-        inv = np.where(degenerate, 0.0, 1.0 / np.where(degenerate, 1.0, s))
-    q = [_pt_seg_numpy(p, a, b), _pt_seg_numpy(p, b, c), _pt_seg_numpy(p, c, a)]
-    e = [_dot(qi - p, qi - p) for qi in q]
-    nearest = np.where((e[0] <= e[1]) & (e[0] <= e[2]), 0, np.where(e[1] <= e[2], 1, 2))
-    edge = np.choose(nearest[..., None], q)
-    cases = [
-        (d1 <= 0.0) & (d2 <= 0.0), (d3 >= 0.0) & (d4 <= d3), (vc <= 0.0) & (d1 >= 0.0) & (d3 <= 0.0),
-        (d6 >= 0.0) & (d5 <= d6), (vb <= 0.0) & (d2 >= 0.0) & (d6 <= 0.0),
-        (va <= 0.0) & ((d4 - d3) >= 0.0) & ((d5 - d6) >= 0.0), degenerate,
-    ]
-    values = [a, b, a + v_ab[..., None] * ab, c, a + w_ac[..., None] * ac, b + w_bc[..., None] * (c - b), edge]
-    out = a + ab * (vb * inv)[..., None] + ac * (vc * inv)[..., None]
-    for case, value in zip(cases[::-1], values[::-1]):
-        out = np.where(case[..., None], value, out)
+    out = np.empty_like(p[0]), np.empty_like(p[0]), np.empty_like(p[0])
+    left = np.ones(len(p[0]), dtype=bool)  # not decided yet
+
+    def region(case):
+        i = np.flatnonzero(left & case)
+        left[i] = False
+        return i
+
+    i = region((d1 <= 0.0) & (d2 <= 0.0))
+    _put(out, i, _at(a, i))
+    i = region((d3 >= 0.0) & (d4 <= d3))
+    _put(out, i, _at(b, i))
+    i = region((vc <= 0.0) & (d1 >= 0.0) & (d3 <= 0.0))
+    _put(out, i, _along(_at(a, i), _ratio(d1[i], d1[i] - d3[i], d1[i] != d3[i]), _at(ab, i)))  # d1 = d3 = 0: a = b
+    i = region((d6 >= 0.0) & (d5 <= d6))
+    _put(out, i, _at(c, i))
+    i = region((vb <= 0.0) & (d2 >= 0.0) & (d6 <= 0.0))
+    _put(out, i, _along(_at(a, i), _ratio(d2[i], d2[i] - d6[i], d2[i] != d6[i]), _at(ac, i)))
+    i = region((va <= 0.0) & ((d4 - d3) >= 0.0) & ((d5 - d6) >= 0.0))
+    den = (d4[i] - d3[i]) + (d5[i] - d6[i])
+    _put(out, i, _along(_at(b, i), _ratio(d4[i] - d3[i], den, den > 0.0), _sub(_at(c, i), _at(b, i))))
+    i = np.flatnonzero(left)
+    s = va[i] + vb[i] + vc[i]
+    with np.errstate(divide="ignore", over="ignore"):
+        inv = 1.0 / s
+    flat = ~(s > 0.0) | ~np.isfinite(inv)
+    j, i, inv = i[flat], i[~flat], inv[~flat]
+    _put(out, i, _along(_along(_at(a, i), vb[i] * inv, _at(ab, i)), vc[i] * inv, _at(ac, i)))
+    # degenerate (collinear) triangle: the nearest of its three edges
+    p, a, b, c = (_at(u, j) for u in (p, a, b, c))
+    q = [_pt_seg_numpy(p, u, v) for u, v in ((a, b), (b, c), (c, a))]
+    e = [_dot(_sub(qk, p), _sub(qk, p)) for qk in q]
+    first, second = (e[0] <= e[1]) & (e[0] <= e[2]), e[1] <= e[2]
+    _put(out, j, [np.where(first, q0, np.where(second, q1, q2)) for q0, q1, q2 in zip(*q)])
     return out
 
 
 def _seg_seg_numpy(p1, q1, p2, q2):
-    d1, d2, r = q1 - p1, q2 - p2, p1 - p2
+    """Ericson 5.1.9 as the kernel: the general case on every pair, then the pairs with a point for a segment."""
+    d1, d2, r = _sub(q1, p1), _sub(q2, p2), _sub(p1, p2)
     a, e, f, c, b = _dot(d1, d1), _dot(d2, d2), _dot(d2, r), _dot(d1, r), _dot(d1, d2)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        safe_a, safe_e = np.where(a > 0.0, a, 1.0), np.where(e > 0.0, e, 1.0)
         denom = a * e - b * b
-        s = np.where(denom > _PARALLEL * a * e, np.clip((b * f - c * e) / np.where(denom != 0.0, denom, 1.0), 0.0, 1.0), 0.0)
-        t = (b * s + f) / safe_e
-        s = np.where(t < 0.0, np.clip(-c / safe_a, 0.0, 1.0), np.where(t > 1.0, np.clip((b - c) / safe_a, 0.0, 1.0), s))
-        t = np.clip(t, 0.0, 1.0)
-        # one segment a point (or both)
-        s = np.where(e <= 0.0, np.clip(-c / safe_a, 0.0, 1.0), s)
-        t = np.where(e <= 0.0, 0.0, t)
-        s = np.where(a <= 0.0, 0.0, s)
-        t = np.where(a <= 0.0, np.where(e <= 0.0, 0.0, np.clip(f / safe_e, 0.0, 1.0)), t)
-    return p1 + s[..., None] * d1, p2 + t[..., None] * d2
+        s = _unit(_ratio(b * f - c * e, denom, denom > _PARALLEL * a * e))
+        t = (b * s + f) / e
+        i = np.flatnonzero(t < 0.0)
+        s[i], t[i] = _unit(-c[i] / a[i]), 0.0
+        i = np.flatnonzero(t > 1.0)
+        s[i], t[i] = _unit((b[i] - c[i]) / a[i]), 1.0
+        i = np.flatnonzero(~(a <= 0.0) & (e <= 0.0))  # the second a point
+        s[i], t[i] = _unit(-c[i] / a[i]), 0.0
+        i = np.flatnonzero(a <= 0.0)  # the first a point (or both)
+        s[i], t[i] = 0.0, np.where(e[i] <= 0.0, 0.0, _unit(f[i] / e[i]))
+    return _along(p1, s, d1), _along(p2, t, d2)
 
 
 def _closest_numpy(ka, kb, P):
-    """Closest points of A (``P[:, :ka]``) and B (``P[:, ka:ka + kb]``) of every pair, ``P`` (m, ka + kb, 3)."""
+    """Closest points of A (``P[:ka]``) and B (``P[ka:ka + kb]``) of every pair, ``P`` a list of batches."""
     if ka == 1 and kb == 1:
-        return P[:, 0], P[:, 1]
+        return P[0], P[1]
     if ka == 1 and kb == 2:
-        return P[:, 0], _pt_seg_numpy(P[:, 0], P[:, 1], P[:, 2])
+        return P[0], _pt_seg_numpy(P[0], P[1], P[2])
     if ka == 1:
-        return P[:, 0], _pt_tri_numpy(P[:, 0], P[:, 1], P[:, 2], P[:, 3])
-    return _seg_seg_numpy(P[:, 0], P[:, 1], P[:, 2], P[:, 3])
+        return P[0], _pt_tri_numpy(P[0], P[1], P[2], P[3])
+    return _seg_seg_numpy(P[0], P[1], P[2], P[3])
 
 
-def _gather_numpy(pairs, ea, eb, x):
-    return np.concatenate([x[ea[pairs[:, 0]]], x[eb[pairs[:, 1]]]], axis=1)
+def _gather_numpy(pairs, ea, eb, *xs):
+    """The pairs' vertices (an array per corner: A's, then B's) and, for each of xs, the batches of their points."""
+    ia, ib = np.ascontiguousarray(pairs[:, 0]), np.ascontiguousarray(pairs[:, 1])
+    rows = [np.take(v, ia) for v in ea.T] + [np.take(v, ib) for v in eb.T]
+    return rows, *([tuple(np.take(col, v) for col in np.ascontiguousarray(x.T)) for v in rows] for x in xs)
 
 
 def _distance_numpy(ka, kb, P):
-    ca, cb = _closest_numpy(ka, kb, P)
-    return np.sqrt(_dot(ca - cb, ca - cb))
+    w = _sub(*_closest_numpy(ka, kb, P))
+    return np.sqrt(_dot(w, w))
 
 
 def _pair_distances_numpy(pairs, ea, eb, x):
-    return _distance_numpy(ea.shape[1], eb.shape[1], _gather_numpy(pairs, ea, eb, x))
+    return _distance_numpy(ea.shape[1], eb.shape[1], _gather_numpy(pairs, ea, eb, x)[1])
 
 
 def _closest_points_numpy(pairs, ea, eb, x):
-    return np.stack(_closest_numpy(ea.shape[1], eb.shape[1], _gather_numpy(pairs, ea, eb, x)), axis=1)
+    ca, cb = _closest_numpy(ea.shape[1], eb.shape[1], _gather_numpy(pairs, ea, eb, x)[1])
+    return np.stack([np.stack(ca, axis=1), np.stack(cb, axis=1)], axis=1)
 
 
 def _chord_ccd_numpy(pairs, ea, eb, xa, xb, dev, tol, max_iter):
     ka, kb = ea.shape[1], eb.shape[1]
-    p0, d = _gather_numpy(pairs, ea, eb, xa), _gather_numpy(pairs, ea, eb, xb) - _gather_numpy(pairs, ea, eb, xa)
-    slack = dev[ea[pairs[:, 0]]].max(axis=1, initial=0.0) + dev[eb[pairs[:, 1]]].max(axis=1, initial=0.0) + tol
-    r = np.sqrt(_dot(d - d.mean(axis=1, keepdims=True), d - d.mean(axis=1, keepdims=True)))
-    lp = r[:, :ka].max(axis=1) + r[:, ka:].max(axis=1)
+    rows, p0, d = _gather_numpy(pairs, ea, eb, xa, xb - xa)  # the kernel's displacements D, a vertex's once
+    dev = [np.take(dev, v) for v in rows]
+    slack = functools.reduce(np.maximum, dev[:ka], 0.0) + functools.reduce(np.maximum, dev[ka:], 0.0) + tol
+    mean = [sum(dj[c] for dj in d) / (ka + kb) for c in range(3)]
+    r = [np.sqrt(_dot(_sub(dj, mean), _sub(dj, mean))) for dj in d]  # each vertex's displacement about the mean
+    lp = functools.reduce(np.maximum, r[:ka]) + functools.reduce(np.maximum, r[ka:])
     out = np.full(len(pairs), NONE)
     t = np.zeros(len(pairs))
     live = np.arange(len(pairs))
     for it in range(max_iter + 1):
         if not len(live):
             break
-        gap = _distance_numpy(ka, kb, p0[live] + t[live, None, None] * d[live]) - slack[live]
+        gap = _distance_numpy(ka, kb, [_along(pj, t, dj) for pj, dj in zip(p0, d)]) - slack
         stop = ~(gap > tol) | (it == max_iter)  # NaN (a degenerate element): flagged, never cleared
-        out[live[stop]] = t[live[stop]]
-        go = ~stop & (lp[live] > 0.0)
-        live, gap = live[go], gap[go]
-        t[live] += gap / lp[live]
-        live = live[t[live] <= 1.0]
+        out[live[stop]] = t[stop]
+        go = np.flatnonzero(~stop & (lp > 0.0))
+        t = t[go] + gap[go] / lp[go]
+        go, t = go[t <= 1.0], t[t <= 1.0]
+        # the live pairs' arrays compacted once a step
+        live, slack, lp = live[go], slack[go], lp[go]
+        p0, d = [_at(pj, go) for pj in p0], [_at(dj, go) for dj in d]
     return out
 
 
 def _segment_triangle_hits_numpy(pairs, edges, faces, x, tol):
-    e, f = edges[pairs[:, 0]], faces[pairs[:, 1]]
-    p, q = x[e[:, 0]], x[e[:, 1]]
-    a, b, c = x[f[:, 0]], x[f[:, 1]], x[f[:, 2]]
-    n = np.cross(b - a, c - a)
-    sp, sq = _dot(n, p - a), _dot(n, q - a)
-    cross = ((sp < 0.0) & (0.0 < sq)) | ((sq < 0.0) & (0.0 < sp))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s = np.where(cross, sp / np.where(cross, sp - sq, 1.0), 0.0)
-    y = p + s[:, None] * (q - p)
+    """The kernel's tests, each only on the pairs it could decide: the crossing test where the segment crosses the
+    plane, the touching tests where an end is near the plane or the crossing point near the edge."""
+    p, q, a, b, c = _gather_numpy(pairs, edges, faces, x)[1]
+    ab, ac, pq = _sub(b, a), _sub(c, a), _sub(q, p)
+    n = ab[1] * ac[2] - ab[2] * ac[1], ab[2] * ac[0] - ab[0] * ac[2], ab[0] * ac[1] - ab[1] * ac[0]
+    sp, sq = _dot(n, _sub(p, a)), _dot(n, _sub(q, a))
     hit = np.zeros(len(pairs), dtype=bool)
-    k = np.flatnonzero(cross)  # where the segment crosses the plane: is the crossing point on the triangle?
-    w = _pt_tri_numpy(y[k], a[k], b[k], c[k]) - y[k]
+    k = np.flatnonzero(((sp < 0.0) & (0.0 < sq)) | ((sq < 0.0) & (0.0 < sp)))  # is the crossing point on the triangle?
+    y = _along(_at(p, k), sp[k] / (sp[k] - sq[k]), _at(pq, k))
+    w = _sub(_pt_tri_numpy(y, _at(a, k), _at(b, k), _at(c, k)), y)
     hit[k] = _dot(w, w) <= tol * tol
-    for end in (p, q):
-        hit |= _distance_numpy(1, 3, np.stack([end, a, b, c], axis=1)) <= tol
+    # A point within tol of the triangle is within tol of its plane: |sp| <= tol |n| at an end. The margin, a
+    # millionth of the coordinates (in sp, of |x| |ab| |ac|), lies far above the roundings of sp and the distances.
+    margin = 1e-6 * np.abs(x).max(initial=0.0)
+    with np.errstate(invalid="ignore", over="ignore"):
+        bound = (tol + margin) * np.sqrt(_dot(n, n)) + margin * np.sqrt(_dot(ab, ab) * _dot(ac, ac))
+        near = [~(np.abs(sp) > bound), ~(np.abs(sq) > bound)]  # NaN: near
+        # a crossing segment is that near the plane only within rho of the crossing point (twice the
+        # parameter's range: its roundings)
+        rho = 2.0 * bound[k] * np.sqrt(_dot(pq, pq)[k]) / np.abs(sp[k] - sq[k]) + (tol + margin)
+    for end, near_end in zip((p, q), near):
+        i = np.flatnonzero(near_end & ~hit)
+        w = _sub(_pt_tri_numpy(_at(end, i), _at(a, i), _at(b, i), _at(c, i)), _at(end, i))
+        hit[i] |= np.sqrt(_dot(w, w)) <= tol
     for u, v in ((a, b), (b, c), (c, a)):
-        hit |= _distance_numpy(2, 2, np.stack([p, q, u, v], axis=1)) <= tol
+        test = near[0] | near[1]
+        w = _sub(_pt_seg_numpy(y, _at(u, k), _at(v, k)), y)
+        test[k] |= ~(np.sqrt(_dot(w, w)) > rho)
+        i = np.flatnonzero(test & ~hit)
+        w = _sub(*_seg_seg_numpy(_at(p, i), _at(q, i), _at(u, i), _at(v, i)))
+        hit[i] |= np.sqrt(_dot(w, w)) <= tol
     return hit
 
 
