@@ -243,6 +243,8 @@ def test_chord_pass_flags_what_meets_and_leaves_out_exclusions(impl):
     assert pairs.tolist() == [[0, 1]] and round(float(toi[0]), 6) == 0.5
     pairs, toi = chord_pass(lo, hi, pts, lo, hi, pts, True, np.array([0 * 3 + 1]), xa, xb, np.zeros(3), 1e-9)
     assert pairs.shape == (0, 2) and toi.shape == (0,)
+    pairs, _ = chord_pass(lo, hi, pts, lo, hi, pts, True, np.array([0, 2, 7]), xa, xb, np.zeros(3), 1e-9)
+    assert pairs.tolist() == [[0, 1]]  # other codes, one past the last pair's, exclude nothing
     pairs, _ = chord_pass(lo, hi, pts, lo, hi, pts, False, None, xa, xb, np.zeros(3), 1e-9)
     assert sorted(map(tuple, pairs.tolist())) == [(0, 1), (1, 0)]
     assert chord_pass(lo[:0], hi[:0], pts[:0], lo, hi, pts, False, None, xa, xb, np.zeros(3), 1e-9)[0].shape == (0, 2)

@@ -781,8 +781,9 @@ def _box_pairs_numpy(lo_a, hi_a, ea, lo_b=None, hi_b=None, eb=None) -> np.ndarra
 
 def _chord_pass_numpy(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join, excluded, xa, xb, dev, tol):
     pairs = _overlaps_numpy(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join)
-    if excluded is not None and len(excluded):
-        pairs = pairs[~np.isin(pairs[:, 0] * len(eb) + pairs[:, 1], excluded)]
+    if excluded is not None and len(excluded):  # sorted codes: a binary search (np.isin sorts or hashes them anew)
+        code = pairs[:, 0] * len(eb) + pairs[:, 1]
+        pairs = pairs[excluded[np.minimum(np.searchsorted(excluded, code), len(excluded) - 1)] != code]
     toi = _chord_ccd_numpy(pairs, ea, eb, xa, xb, dev, tol, 10_000)
     hit = toi < NONE
     return pairs[hit], toi[hit]
