@@ -19,7 +19,7 @@ import numpy as np
 from ..tolerances import TOL
 from .backend import jit, pick, pjit, prange
 
-__all__ = ["NONE", "pair_distances", "closest_points", "chord_ccd", "segment_triangle_hits", "primitive_boxes",
+__all__ = ["NONE", "pair_distances", "closest_points", "chord_ccd", "segment_triangle_hits", "primitive_boxes", "kept_pairs",
            "box_pairs", "chord_pass"]
 
 #: Returned by :func:`chord_ccd` for a pair that does not come within the tolerance.
@@ -810,11 +810,17 @@ def _box_pairs_numpy(lo_a, hi_a, ea, lo_b=None, hi_b=None, eb=None) -> np.ndarra
     return _overlaps_numpy(lo_a, hi_a, ea, lo_b, hi_b, eb, False)
 
 
+def kept_pairs(pairs, mb: int, excluded) -> np.ndarray:
+    """The pairs ``(p, 2)`` whose codes ``i * mb + j`` are not in ``excluded`` (sorted codes, or None): a binary
+    search, where ``np.isin`` sorts or hashes the codes anew on every call."""
+    if excluded is None or not len(excluded):
+        return pairs
+    code = pairs[:, 0] * mb + pairs[:, 1]
+    return pairs[excluded[np.minimum(np.searchsorted(excluded, code), len(excluded) - 1)] != code]
+
+
 def _chord_pass_numpy(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join, excluded, xa, xb, dev, tol):
-    pairs = _overlaps_numpy(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join)
-    if excluded is not None and len(excluded):  # sorted codes: a binary search (np.isin sorts or hashes them anew)
-        code = pairs[:, 0] * len(eb) + pairs[:, 1]
-        pairs = pairs[excluded[np.minimum(np.searchsorted(excluded, code), len(excluded) - 1)] != code]
+    pairs = kept_pairs(_overlaps_numpy(lo_a, hi_a, ea, lo_b, hi_b, eb, self_join), len(eb), excluded)
     toi = _chord_ccd_numpy(pairs, ea, eb, xa, xb, dev, tol, 10_000)
     hit = toi < NONE
     return pairs[hit], toi[hit]

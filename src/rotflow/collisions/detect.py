@@ -183,9 +183,7 @@ def _flagged(g: _Group, lo_v, hi_v, xa, xb, dev, tol):
         lo_a, hi_a = primitive_boxes(lo_v, hi_v, g.ea)
         lo_b, hi_b = (lo_a, hi_a) if g.self_join else primitive_boxes(lo_v, hi_v, g.eb)
         return chord_pass(lo_a, hi_a, g.ea, lo_b, hi_b, g.eb, g.self_join, g.excluded, xa, xb, dev, tol)
-    extra = g.extra
-    if g.excluded is not None:
-        extra = extra[~np.isin(extra[:, 0] * len(g.eb) + extra[:, 1], g.excluded)]
+    extra = geo.kept_pairs(g.extra, len(g.eb), g.excluded)
     toi = geo.chord_ccd(extra, g.ea, g.eb, xa, xb, dev, tol, _CCD_STEPS)
     hit = toi < geo.NONE
     return extra[hit], toi[hit]
