@@ -113,9 +113,8 @@ def as_faces(name: str, value, n_points: int) -> np.ndarray:
             raise ValueError(f"{name}: vertex indices must be integers")
         arr = as_int
     arr = arr.astype(np.int64, copy=False)
-    out = (arr < 0) | (arr >= n_points)
-    if out.any():
-        idx = first_index(out)
+    if arr.size and (arr.min() < 0 or arr.max() >= n_points):  # two passes, no temporaries; the mask on failure
+        idx = first_index((arr < 0) | (arr >= n_points))
         raise ValueError(
             f"{name}: vertex index {int(arr[idx])} at face {idx[0]} is outside [0, {n_points}) for {n_points} points"
         )
