@@ -13,30 +13,9 @@ import numpy as np
 
 from .. import so3
 from .detect import CollisionReport, find_collisions
+from .errors import RepairError
 
 __all__ = ["repair", "RepairError", "RepairInfo"]
-
-
-class RepairError(RuntimeError):
-    """No collision-free flow was found; ``report`` is the detector's verdict on the original.
-
-    Parameters
-    ----------
-    message : str
-        What was tried and why it failed.
-    report : CollisionReport, optional
-        The detector's verdict on the flow that was to be repaired.
-
-    Examples
-    --------
-    >>> err = RepairError("repair: nothing worked")
-    >>> isinstance(err, RuntimeError), str(err), err.report is None
-    (True, 'repair: nothing worked', True)
-    """
-
-    def __init__(self, message: str, report: CollisionReport | None = None):
-        super().__init__(message)
-        self.report = report
 
 
 @dataclass
