@@ -17,6 +17,7 @@ EXTRA_OF = {
     "tqdm": "cli",
     "dask": "batch",
     "distributed": "batch",
+    "ipctk": "repair",
 }
 
 

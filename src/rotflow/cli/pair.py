@@ -494,6 +494,13 @@ def repair_line(note: dict | None) -> str | None:
         where = (f"within {note['rings']} rings of the contact" if note["method"] == "local blend" else "everywhere")
         how = (f"rotations of {plural(note['vertices_changed'], 'vertex')} {where} blended {note['blend']:.3g} of the way to the "
                f"shape's global rotation (at most {note['max_rotation_change_deg']:.1f} degrees)")
+    elif note["method"] == "constructed keys":
+        d = note["distortion"]
+        times = ", ".join(f"{t:.4g}" for t in note["key_times"])
+        how = (f"no candidate was free ({note['attempts'] - 1} tried), so {plural(note['keys'], 'key shape')} were constructed "
+               f"at t = {times} and joined by rotational flows (area within {100 * d['area']['path']:.2f} % of its linear "
+               f"trend, the original's {100 * d['area']['original']:.2f} %; edge strain at most "
+               f"{100 * d['edge_strain']['path']:.2f} %, the original's {100 * d['edge_strain']['original']:.2f} %)")
     else:
         how = f"replaced by the {note['method']} flow (blending rotations was not enough)"
     return f"repair: the path first collided at t = {was:.6g}; {how}; now collision-free (checked exactly), ends unchanged"

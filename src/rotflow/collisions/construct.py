@@ -99,7 +99,7 @@ class ConstructInfo:
                 "seconds": self.seconds}
 
 
-def _elements(pairs, limit: int = 3) -> str:
+def element_names(pairs, limit: int = 3) -> str:
     """``"edge 3-4 and triangle 7-8-9, ..."`` for the first ``limit`` element pairs."""
     text = ", ".join(" and ".join(f"{_NAMES.get(len(e), 'element')} {'-'.join(map(str, e))}" for e in pair)
                      for pair in pairs[:limit])
@@ -120,7 +120,7 @@ def end_contacts(p0: np.ndarray, p1: np.ndarray, faces: np.ndarray, tol: float |
 
 def refuse_touching_ends(in_source, in_target, report=None) -> None:
     """Raise :class:`RepairError` naming the elements when either end touches or crosses itself (no path can be free)."""
-    parts = [f"S[{i}] {len(pairs)} element pairs ({_elements(pairs)})" for i, pairs in ((0, in_source), (1, in_target))
+    parts = [f"S[{i}] {len(pairs)} element pairs ({element_names(pairs)})" for i, pairs in ((0, in_source), (1, in_target))
              if pairs]
     if parts:
         raise RepairError("repair: the ends themselves touch or cross, so every path between them does: "

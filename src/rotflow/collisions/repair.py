@@ -2,7 +2,8 @@
 
 Around the first contact (a region grown ring by ring) each vertex's rotation moves along the SO(d) geodesic
 toward the global rotation, ``exp((1 - lam w_i) log(R_i R_g^T)) R_g``; the smallest ``lam`` and region found
-collision-free is kept. Fallbacks: the rigidly prealigned flow, then the straight line.
+collision-free is kept. Fallbacks: the rigidly prealigned flow, then the straight line, and for a 3D triangle mesh
+with ipctk installed a path through constructed key shapes (:mod:`.construct`).
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ class RepairInfo:
     Attributes
     ----------
     method : str
-        "none", "local blend", "global blend", "rigid prealignment" or "straight line".
+        "none", "local blend", "global blend", "rigid prealignment", "straight line" or "constructed keys".
     blend : float
         The blend ``lam`` toward the global rotation (0 = unchanged, 1 = fully).
     rings : int or None
@@ -38,6 +39,9 @@ class RepairInfo:
         The detector's verdicts on the original and the repaired flow.
     attempts : list of dict
         Every candidate tried with its verdict (``method``, ``rings``, ``blend``, ``collision_free``, ``first_collision``).
+    construct : ConstructInfo or None
+        For "constructed keys": the keys, their times, the distortion and the certificate
+        (:class:`~rotflow.collisions.construct.ConstructInfo`).
 
     Examples
     --------
@@ -54,20 +58,31 @@ class RepairInfo:
     before: CollisionReport | None = None
     after: CollisionReport | None = None
     attempts: list = field(default_factory=list)
+    construct: object = None
 
     def to_dict(self) -> dict:
-        """A JSON-ready summary: the scalar fields, ``first_collision_before`` and the number of ``attempts``.
+        """A JSON-ready summary: the scalar fields, ``first_collision_before``, the number of ``attempts``, and ``keys``,
+        ``key_times``, ``distortion`` and ``certificate`` (the exact check of the result; 0, [] and None but the
+        certificate unless keys were constructed, when ``construction`` holds the rest of its record).
 
         Examples
         --------
         >>> sorted(RepairInfo("none").to_dict())  # doctest: +NORMALIZE_WHITESPACE
-        ['attempts', 'blend', 'first_collision_before', 'max_rotation_change_deg', 'method',
-         'rings', 'vertices_changed']
+        ['attempts', 'blend', 'certificate', 'distortion', 'first_collision_before', 'key_times', 'keys',
+         'max_rotation_change_deg', 'method', 'rings', 'vertices_changed']
         """
-        return {"method": self.method, "blend": self.blend, "rings": self.rings,
-                "vertices_changed": self.vertices_changed, "max_rotation_change_deg": self.max_rotation_change_deg,
-                "first_collision_before": None if self.before is None else self.before.first_collision,
-                "attempts": len(self.attempts)}
+        out = {"method": self.method, "blend": self.blend, "rings": self.rings,
+               "vertices_changed": self.vertices_changed, "max_rotation_change_deg": self.max_rotation_change_deg,
+               "first_collision_before": None if self.before is None else self.before.first_collision,
+               "attempts": len(self.attempts), "keys": 0, "key_times": [], "distortion": None,
+               "certificate": None if self.after is None else {"collision_free": self.after.collision_free,
+                                                               "first_collision": self.after.first_collision,
+                                                               "chords": self.after.stats.get("chords")}}
+        if self.construct is not None:
+            built = self.construct.to_dict()
+            out.update({k: built.pop(k) for k in ("keys", "key_times", "distortion", "certificate")})
+            out["construction"] = built
+        return out
 
 
 def _log_blend(rel: np.ndarray, rg: np.ndarray, keep: np.ndarray) -> np.ndarray:
@@ -105,7 +120,8 @@ def _rings(edges: np.ndarray, n: int, seeds: np.ndarray, k: int) -> np.ndarray:
 
 
 def repair(flow, *, faces=None, closed: bool | None = None, segments=None, edges=None, report=None,
-           max_rings: int | None = None, bisect_steps: int = 4, fallback: bool = True, **detect_options):
+           max_rings: int | None = None, bisect_steps: int = 4, fallback: bool = True, construct: bool = True,
+           **detect_options):
     """A collision-free flow with the same end shapes (an already free flow returned itself, method "none").
 
     Parameters
@@ -128,6 +144,9 @@ def repair(flow, *, faces=None, closed: bool | None = None, segments=None, edges
         Bisection steps on the blend once a collision-free one is found.
     fallback : bool
         Try the rigidly prealigned flow and the straight line when blending fails.
+    construct : bool
+        When no candidate is free, a 3D triangle mesh and ipctk installed: construct a path through key shapes
+        (:func:`~rotflow.collisions.construct.construct_path`, method "constructed keys").
     **detect_options
         Passed to :func:`~rotflow.collisions.find_collisions` (``tol``, ``time_tol``).
 
@@ -139,7 +158,8 @@ def repair(flow, *, faces=None, closed: bool | None = None, segments=None, edges
     Raises
     ------
     RepairError
-        When no candidate is collision-free, or for a flow class it cannot change.
+        When no candidate is collision-free and none could be constructed, when an end touches or crosses itself
+        (the elements named), or for a flow class it cannot change.
 
     Examples
     --------
@@ -171,8 +191,10 @@ def repair(flow, *, faces=None, closed: bool | None = None, segments=None, edges
         return flow
     inner = flow.inner if isinstance(flow, AlignedFlow) else flow
     if before.in_target:
-        raise RepairError(f"repair: S[1] itself touches or crosses itself ({len(before.in_target)} element pairs); "
-                          "every path to it collides", before)
+        from .construct import element_names
+
+        raise RepairError(f"repair: S[1] itself touches or crosses itself ({len(before.in_target)} element pairs: "
+                          f"{element_names(before.in_target)}); every path to it collides", before)
     if not isinstance(inner, RotationalFlow):
         raise RepairError(f"repair: cannot change a {type(inner).__name__}; give a rotational flow", before)
     n = inner.n_vertices
@@ -264,7 +286,24 @@ def repair(flow, *, faces=None, closed: bool | None = None, segments=None, edges
                 info.vertices_changed = n
                 cand.repair_info = info
                 return cand
-    raise RepairError(
-        f"repair: no collision-free flow found ({len(info.attempts)} candidates tried; the original first collides at "
-        f"t = {before.first_collision:.6g})", before)
+    gave_up = (f"repair: no collision-free flow found ({len(info.attempts)} candidates tried; the original first collides "
+               f"at t = {before.first_collision:.6g})")
+    if construct and faces is not None and inner.dim == 3:
+        import importlib.util
+
+        if importlib.util.find_spec("ipctk") is None:
+            raise RepairError(gave_up + "; with ipctk installed (pip install 'rotflow[repair]') a path through "
+                              "constructed key shapes would be tried", before)
+        from .construct import construct_path, refuse_touching_ends
+
+        refuse_touching_ends(before.in_source, before.in_target, before)
+        path = construct_path(flow, faces, report=before, **detect_options)
+        built = path.construct_info
+        info.method, info.after, info.construct = "constructed keys", built.certificate, built
+        info.vertices_changed = n
+        info.attempts.append({"method": "constructed keys", "rings": None, "blend": None, "collision_free": True,
+                              "first_collision": None})
+        path.repair_info = info
+        return path
+    raise RepairError(gave_up, before)
 
