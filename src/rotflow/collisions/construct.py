@@ -100,7 +100,9 @@ class ConstructInfo:
 
 
 def element_names(pairs, limit: int = 3) -> str:
-    """``"edge 3-4 and triangle 7-8-9, ..."`` for the first ``limit`` element pairs."""
+    """``"vertex 3 and edge 7-8, ..."`` for ``limit`` element pairs, the smallest elements first (a collapsed triangle's
+    vertex and edge, or two coincident vertices' vertex and triangle, before the edges dragged along with them)."""
+    pairs = sorted(pairs, key=lambda pair: (min(len(e) for e in pair), sum(len(e) for e in pair), pair))
     text = ", ".join(" and ".join(f"{_NAMES.get(len(e), 'element')} {'-'.join(map(str, e))}" for e in pair)
                      for pair in pairs[:limit])
     return text + (f" and {len(pairs) - limit} more" if len(pairs) > limit else "")
@@ -221,6 +223,20 @@ def _parts(faces: np.ndarray, n: int) -> list[np.ndarray]:
     adj = sparse.coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n, n))
     count, label = connected_components(adj, directed=False)
     return [np.flatnonzero(label == k) for k in range(count)]
+
+
+def _between_parts(cert: CollisionReport, parts) -> str:
+    """A note when the first contact is between two connected parts (whose relative motion stays rigid), else ""."""
+    if len(parts) < 2 or not cert.contacts:
+        return ""
+    label = np.empty(sum(len(p) for p in parts), dtype=np.int64)
+    for k, idx in enumerate(parts):
+        label[idx] = k
+    c = cert.contacts[0]
+    if label[c.first[0]] == label[c.second[0]]:
+        return ""
+    return ("; the contact is between two separate parts of the mesh, each of which the construction moves by its own "
+            "interpolated rigid motion, so it cannot steer them apart")
 
 
 def _posed(keys: dict, target: np.ndarray, parts) -> dict:
@@ -356,7 +372,7 @@ def construct_path(flow, faces, *, steps: int = 8, max_subdivisions: int = 4, re
             break
         if round_ == int(max_subdivisions):
             raise RepairError(f"repair: the constructed path still collides at t = {cert.first_collision:.6g} after "
-                              f"{max_subdivisions} subdivisions ({len(inner)} keys)", cert)
+                              f"{max_subdivisions} subdivisions ({len(inner)} keys){_between_parts(cert, parts)}", cert)
         ts = sorted(keys)
         j = min(max(int(np.searchsorted(ts, cert.first_collision, side="right")) - 1, 0), len(ts) - 2)
         mid = 0.5 * (ts[j] + ts[j + 1])
