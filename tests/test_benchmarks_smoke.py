@@ -39,3 +39,11 @@ def test_collisions_scale_script_runs():
                           text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
     assert "| 1,002 | 2,000 |" in proc.stdout and "collision-free |" in proc.stdout
+
+
+def test_construct_script_runs():
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "construct.py"), "--smoke"], capture_output=True,
+                          text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    assert "| case | vertices | time | keys | certificate |" in proc.stdout
+    assert "| small_body | 242 |" in proc.stdout and "| free | 0 (0); original" in proc.stdout
