@@ -33,12 +33,12 @@ CAUDATE = ROOT / "tests" / "data" / "caudate"
 N_DIST = 513
 
 
-def caudate(turn_deg: float):
-    """The caudate pair, b turned ``turn_deg`` about its centroid about (1, 2, 2) / 3."""
+def caudate(turn_deg: float, files=(CAUDATE / "caudate_a.vtk", CAUDATE / "caudate_b.vtk")):
+    """A real pair (default the caudates), b turned ``turn_deg`` about its centroid about (1, 2, 2) / 3."""
     from rotflow.io import read_shape
     from rotflow.so3 import matrix_from_axis_angle
 
-    a, b = read_shape(CAUDATE / "caudate_a.vtk"), read_shape(CAUDATE / "caudate_b.vtk")
+    a, b = (read_shape(f) for f in files)
     p0, p1 = np.asarray(a.points, float), np.asarray(b.points, float)
     c = p1.mean(axis=0)
     rot = matrix_from_axis_angle(np.array([1.0, 2.0, 2.0]) / 3.0, np.radians(turn_deg))
@@ -48,7 +48,9 @@ def caudate(turn_deg: float):
 def cases():
     from rotflow.examples import articulated_pair, bent_plate_pair
 
+    bent = (ROOT / "tests" / "data" / "bent" / "g01_bent00.vtk", ROOT / "tests" / "data" / "bent" / "g01_bent09.vtk")
     return {"body": articulated_pair, "caudate150": lambda: caudate(150.0), "caudate170": lambda: caudate(170.0),
+            "bent150": lambda: caudate(150.0, bent), "bent170": lambda: caudate(170.0, bent),
             "plate": bent_plate_pair, "small_body": lambda: articulated_pair(rings=20, around=12)}
 
 
@@ -78,8 +80,10 @@ def run_case(name, make):
         fixed = repair(flow, faces=f, report=before)
         repaired = fixed.repair_info.method
     except RepairError as exc:
-        repaired = f"refused: {exc}"
+        fixed, repaired = None, f"refused: {exc}"
     repair_s = time.perf_counter() - t
+    # what --repair gives (the old candidates where one is free): its distortion and ipctk's verdict beside
+    fixed_row = None if fixed is None else {"distortion": distortion(fixed, f, N_DIST), "ipctk_129": ipctk_hits(fixed, f, 129)}
     return {
         "case": name, "vertices": len(p0), "seconds": round(seconds, 1), "keys": info.keys,
         "key_times": [round(k, 4) for k in info.key_times], "rounds": info.rounds,
@@ -91,9 +95,17 @@ def run_case(name, make):
         "original_first_collision": before.first_collision,
         "straight_first_collision": find_collisions(straight, faces=f).first_collision,
         "original_ipctk_129": ipctk_hits(flow, f, 129), "straight_ipctk_129": ipctk_hits(straight, f, 129),
-        "repair": repaired, "repair_seconds": round(repair_s, 1),
+        "repair": repaired, "repair_seconds": round(repair_s, 1), "repaired": fixed_row,
         "solver": {k: getattr(info, k) for k in ("newton_steps", "ccd_cuts", "barrier_steps", "dhat", "end_residual")},
     }
+
+
+def _repaired(r, pct) -> str:
+    """What ``--repair`` gave, where it is not the constructed path: its area deviation and ipctk's hits."""
+    got = r.get("repaired")
+    if got is None or r["repair"] in ("constructed keys", "none"):
+        return ""
+    return f": area dev {pct(got['distortion']['area'])}, ipctk {got['ipctk_129']}/129"
 
 
 def table(rows) -> str:
@@ -109,13 +121,13 @@ def table(rows) -> str:
             f"{r['original_ipctk_129']}, straight {r['straight_ipctk_129']} | {r['ends_exact']} | "
             f"{pct(c['area'])}; {pct(o['area'])}; {pct(s['area'])} | {pct(c['volume'])}; {pct(o['volume'])}; "
             f"{pct(s['volume'])} | {pct(c['edge_strain'])}; {pct(o['edge_strain'])}; {pct(s['edge_strain'])} | "
-            f"{r['repair']} ({r['repair_seconds']:.1f} s) |")
+            f"{r['repair']} ({r['repair_seconds']:.1f} s){_repaired(r, pct)} |")
     return "\n".join(lines)
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--cases", nargs="*", default=["body", "caudate150", "caudate170", "plate"])
+    parser.add_argument("--cases", nargs="*", default=["body", "caudate150", "caudate170", "bent150", "bent170", "plate"])
     parser.add_argument("--json", type=Path)
     parser.add_argument("--smoke", action="store_true", help="the small body only")
     args = parser.parse_args(argv)
