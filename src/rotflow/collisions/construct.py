@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._optional import require
+from ..fit import centroid, fit_similarity
 from ..tolerances import TOL
 from .detect import CollisionReport, find_collisions, static_contacts
 from .errors import RepairError
@@ -206,14 +207,6 @@ class _KeySolver:
         return x
 
 
-def _kabsch(a: np.ndarray, b: np.ndarray):
-    """``(R, ca, cb)`` with ``R (a - ca) + cb`` the best rigid fit of ``a`` onto ``b``."""
-    ca, cb = a.mean(axis=0), b.mean(axis=0)
-    u, _, vt = np.linalg.svd((b - cb).T @ (a - ca))
-    d = np.diag([1.0, 1.0, np.sign(np.linalg.det(u @ vt))])
-    return u @ d @ vt, ca, cb
-
-
 def _parts(faces: np.ndarray, n: int) -> list[np.ndarray]:
     """The vertex sets of the mesh's connected parts (a vertex in no triangle is a part of its own)."""
     from scipy import sparse
@@ -246,8 +239,8 @@ def _posed(keys: dict, target: np.ndarray, parts) -> dict:
     out = {t: x.copy() for t, x in keys.items()}
     last = keys[1.0]
     for idx in parts:
-        r, ca, cb = _kabsch(last[idx], target[idx])
-        rv = Rotation.from_matrix(r).as_rotvec()
+        ca, cb = centroid(last[idx]), centroid(target[idx])
+        rv = Rotation.from_matrix(fit_similarity(last[idx], target[idx], scale=False).rotation).as_rotvec()
         for t, x in keys.items():
             rt = Rotation.from_rotvec(t * rv).as_matrix()
             c = x[idx].mean(axis=0)
