@@ -5,7 +5,7 @@ is sought (Kabsch). 2D: ``rot(atan2(sum a x b, sum a . b))``. 3D: Horn's unit qu
 of the largest eigenvalue ``l1`` of the traceless 4 x 4 ``N(M)`` (always proper: the det-corrected SVD):
 numba finds ``l1`` by Newton's method on N's characteristic polynomial from an upper bound and the
 eigenvector from the adjugate of ``N - l1 I`` (two steps of inverse iteration); the numpy path does the
-same on arrays, all neighbourhoods at once. ``gap = -trace(adj(N - l1 I)) / (12 |M|_F^3)`` bounds
+same on arrays, all neighbourhoods at once, Newton's steps from l1's closed form where l1 is a simple root. ``gap = -trace(adj(N - l1 I)) / (12 |M|_F^3)`` bounds
 ``(l1 - l2) / |M|_F`` from below; the caller refits vertices whose gap is small or NaN by the SVD (docs/frames.md).
 """
 
@@ -50,10 +50,6 @@ def _adjugate(a00, a01, a02, a03, a11, a12, a13, a22, a23, a33):  # pragma: no c
         a02 * s3 - a12 * s1 + a22 * s0,
         s0 * c5 - s1 * c4 + s2 * c3 + s3 * c2 - s4 * c1 + s5 * c0,
     )
-
-
-#: the same formulas on arrays, for the numpy path (the plain function under the compiled stand-in)
-_adjugate_arrays = getattr(_adjugate, "__wrapped__", _adjugate)
 
 
 @inline
@@ -354,47 +350,86 @@ def cross_covariances(p0: np.ndarray, p1: np.ndarray, indptr: np.ndarray, cols: 
     return cov
 
 
-def _centred_products(p0: np.ndarray, p1: np.ndarray, indptr: np.ndarray, cols: np.ndarray):
-    """The 3D sums ``M`` ``(3, 3, n)`` of :func:`cross_covariances` and ``sum_j |a_j|^2 + |b_j|^2`` ``(n,)``: every
-    row padded to the longest, coordinates by (row entry, vertex), so each sum runs over a short first axis."""
+def _centred_products(xy: np.ndarray, indptr: np.ndarray, cols: np.ndarray):
+    """The 3D sums ``M`` ``(3, 3, n)`` of :func:`cross_covariances` of the points ``xy`` ``(6, n)`` (both copies'
+    coordinates) and ``sum_j |a_j|^2 + |b_j|^2`` ``(n,)``: every row padded to the longest, coordinates by (row
+    entry, vertex), so each sum runs over a short first axis."""
     n = len(indptr) - 1
     deg = np.diff(indptr)
     k = int(deg.max(initial=0))
     if n * k > 4 * len(cols):  # a few rows much longer than the rest: segment sums, and no second bound of l1
-        return np.moveaxis(cross_covariances(p0, p1, indptr, cols), 0, -1), np.full(n, np.inf)
+        return np.moveaxis(cross_covariances(xy[:3].T, xy[3:].T, indptr, cols), 0, -1), np.full(n, np.inf)
     t = np.arange(k)[:, None]
-    ab = np.concatenate([p0.T, p1.T]).take(cols[np.minimum(indptr[:-1] + t, indptr[1:] - 1)], axis=1)  # (6, k, n)
-    pad = t >= deg  # the slots past a short row's end add nothing
+    ab = xy.take(cols[np.minimum(indptr[:-1] + t, indptr[1:] - 1)], axis=1)  # (6, k, n)
+    pad = np.flatnonzero(t >= deg)  # the slots past a short row's end add nothing (few: by flat index)
     with np.errstate(over="ignore", invalid="ignore"):  # an overflow is refused as not finite
-        ab[:, pad] = 0.0
+        ab.reshape(6, -1)[:, pad] = 0.0
         ab -= (ab.sum(axis=1) * (1.0 / deg))[:, None]
-        ab[:, pad] = 0.0
+        ab.reshape(6, -1)[:, pad] = 0.0
         return np.einsum("ikn,jkn->ijn", ab[:3], ab[3:]), np.einsum("ckn,ckn->n", ab, ab)
 
 
+# The numpy path keeps N's upper triangle as rows n00 n11 n22 n33 n01 n02 n03 n23 n13 n12 (the diagonal and
+# the differences and sums of M's off-diagonal pairs together); _ROW maps _adjugate's order n00 n01 .. n33 to it.
+_ROW = np.array([0, 4, 5, 6, 1, 9, 8, 2, 7, 3])
+#: _adjugate's minors s0 .. s5, c5 .. c1 (c0 is s5), each u v - w x of those entries (stacked: u, v, w, x)
+_MINORS = _ROW[[[0, 0, 0, 1, 1, 2, 7, 5, 5, 2, 2], [4, 5, 6, 5, 6, 6, 9, 9, 8, 9, 8],
+                [1, 1, 1, 4, 4, 5, 8, 6, 6, 3, 3], [1, 2, 3, 2, 3, 3, 8, 8, 7, 8, 7]]]
+#: its entries b00 b01 .. b33, each sign (e0 m0 - e1 m1 + e2 m2) of entries e and minors m (then stacked by t, row)
+_ADJ_E = [[4, 5, 6], [1, 2, 3], [6, 8, 9], [5, 7, 8], [0, 2, 3], [3, 8, 9], [2, 7, 8], [3, 6, 9], [2, 5, 8], [2, 5, 7]]
+_ADJ_M = [[6, 7, 8], [6, 7, 8], [5, 4, 3], [5, 4, 3], [6, 9, 10], [5, 2, 1], [5, 2, 1], [4, 2, 0], [4, 2, 0], [3, 1, 0]]
+_ADJ_E, _ADJ_M = _ROW[np.array(_ADJ_E)[_ROW.argsort()].T], np.array(_ADJ_M)[_ROW.argsort()].T
+_ADJ_SIGN = np.array([1.0, -1, 1, -1, 1, -1, 1, 1, -1, 1])[_ROW.argsort(), None]
+#: M's cofactors (row by row) as u v - w x of its entries sxx sxy .. szz: the products of the next two rows' entries
+_COF = np.array([[4, 5, 3, 7, 8, 6, 1, 2, 0], [8, 6, 7, 2, 0, 1, 5, 3, 4], [5, 3, 4, 8, 6, 7, 2, 0, 1], [7, 8, 6, 1, 2, 0, 4, 5, 3]])
+#: the symmetric 4 x 4 from those rows
+_FULL = _ROW[[[0, 1, 2, 3], [1, 4, 5, 6], [2, 5, 7, 8], [3, 6, 8, 9]]]
+
+
 def _horn_numpy(cov: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`_horn3_one` on arrays: ``cov`` the sums ``M`` ``(3, 3, n)``, ``g`` their ``|a|^2 + |b|^2`` (inf: none)."""
+    """:func:`_horn3_one` on arrays: ``cov`` the sums ``M`` ``(3, 3, n)``, ``g`` their ``|a|^2 + |b|^2`` (inf: none);
+    each formula a few operations on stacks ``(k, n)`` of its terms (numpy's cost is per call). Newton's method
+    starts at the closed form of ``l1``, ``s1 + s2 + sign(det M) s3`` (M's singular values), a step or two from
+    it, where that is well apart from ``l2`` (else at the kernel's bounds: near a double root its steps stop early)."""
     n = cov.shape[-1]
-    rot, gap = np.full((n, 3, 3), np.nan), np.full(n, np.nan)
-    m = np.abs(cov).max(axis=(0, 1), initial=0.0)
+    rot, gap = np.empty((n, 3, 3)), np.empty(n)
+    m = np.abs(cov).reshape(9, n).max(axis=0, initial=0.0)
     ok = (m > 0.0) & (m < np.inf)  # else zero (coincident points) or not finite: the SVD decides
-    ok = slice(None) if ok.all() else np.flatnonzero(ok)
+    if ok.all():
+        ok, r = slice(None), rot.reshape(n, 9).T  # the rotations' entries written in place
+    else:
+        rot[~ok], gap[~ok] = np.nan, np.nan
+        ok = np.flatnonzero(ok)
+        r = np.empty((9, len(ok)))
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):  # a subnormal M: NaN, the SVD decides
-        im = 1.0 / m[ok]
-        h = cov[:, :, ok] * im
-        (sxx, sxy, sxz), (syx, syy, syz), (szx, szy, szz) = h
-        # Horn's N, l^4 + c2 l^2 + c1 l + c0 its characteristic polynomial: c0 = det N = 2 |M^T M|_F^2 - |M|_F^4
-        n00, n01, n02, n03 = sxx + syy + szz, syz - szy, szx - sxz, sxy - syx
-        n11, n12, n13 = sxx - syy - szz, sxy + syx, szx + sxz
-        n22, n23, n33 = -sxx + syy - szz, syz + szy, -sxx - syy + szz
-        f2 = np.einsum("ijn,ijn->n", h, h)
-        mtm = np.einsum("kin,kjn->ijn", h, h)
-        c0 = 2.0 * np.einsum("ijn,ijn->n", mtm, mtm) - f2 * f2
-        c2 = -2.0 * f2
-        c1 = -8.0 * (sxx * (syy * szz - syz * szy) - sxy * (syx * szz - syz * szx) + sxz * (syx * szy - syy * szx))
-        lam = np.minimum(np.sqrt(3.0 * f2), 0.5 * g[ok] * im)  # upper bounds of l1, as in the kernel
-        todo, x, a2, b2, a1, a0 = np.arange(len(lam)), lam, c2, 2.0 * c2, c1, c0
-        for _ in range(_NEWTON):  # Newton's steps on the fits still moving, each stopping where the kernel's does
+        h = cov.reshape(9, n)[:, ok] * (1.0 / m[ok])
+        a = np.empty((10, h.shape[1]))
+        np.add(h[0], h[4], out=a[0])
+        a[0] += h[8]
+        np.subtract(2.0 * h[::4], a[0], out=a[1:4])
+        u, v = h[[5, 6, 1]], h[[7, 2, 3]]
+        np.subtract(u, v, out=a[4:7])
+        np.add(u, v, out=a[7:])
+        # l^4 + c2 l^2 + c1 l + c0 N's characteristic polynomial: c2 = -2 |M|_F^2, c1 = -8 det M, c0 = det N =
+        # |M|_F^4 - 4 e2, e2 = |cof M|_F^2 the sum of the products of pairs of M^T M's eigenvalues
+        f2 = np.einsum("in,in->n", h, h)
+        cof = h[_COF[0]] * h[_COF[1]]  # cofactor row i the cross product of rows i + 1, i + 2
+        cof -= h[_COF[2]] * h[_COF[3]]
+        dm, e2 = np.einsum("in,in->n", h[:3], cof[:3]), np.einsum("in,in->n", cof, cof)
+        # M^T M's largest eigenvalue z1 by the trigonometric form, the next two from their sum and product:
+        # l1 = s1 + s2 + det M / (s1 s2) up to rounding, s = sqrt(z), and (l1 - l2) / 2 = s2 + det M / (s1 s2)
+        q = f2 * (1.0 / 3.0)
+        p2 = (f2 * q - e2) * (1.0 / 3.0)  # |M^T M - q I|_F^2 / 6
+        chi = ((q - f2) * q + e2) * q - dm * dm  # M^T M's characteristic polynomial at q
+        z1 = q + 2.0 * np.sqrt(p2) * np.cos(np.arccos(np.clip(-0.5 * chi / (p2 * np.sqrt(p2)), -1.0, 1.0)) * (1.0 / 3.0))
+        z2 = f2 - z1
+        z2 = 0.5 * (z2 + np.sqrt(z2 * z2 - 4.0 * dm * dm / z1))
+        z1, z2 = np.sqrt(z1), np.sqrt(z2)
+        z2 += dm / (z1 * z2)
+        lam = np.minimum(np.sqrt(3.0 * f2), 0.5 * g[ok] * (1.0 / m[ok]))  # upper bounds of l1, as in the kernel
+        lam = np.where(z2 > 1e-3 * np.sqrt(f2), z1 + z2, lam)  # NaN: the bounds
+        todo, x, a2, b2, a1, a0 = np.arange(len(lam)), lam, -2.0 * f2, -4.0 * f2, -8.0 * dm, f2 * f2 - 4.0 * e2
+        for _ in range(_NEWTON):  # Newton's steps on the fits still moving, each stopping as the kernel's does
             xx = x * x
             dv = (4.0 * xx + b2) * x + a1
             step = (((xx + a2) * x + a1) * x + a0) / dv
@@ -407,28 +442,30 @@ def _horn_numpy(cov: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]
                 if not len(todo):
                     break
         lam[todo] = x
-        b00, b01, b02, b03, b11, b12, b13, b22, b23, b33, _ = _adjugate_arrays(
-            n00 - lam, n01, n02, n03, n11 - lam, n12, n13, n22 - lam, n23, n33 - lam
-        )
-        gap[ok] = -(b00 + b11 + b22 + b33) / (12.0 * f2 * np.sqrt(f2))
+        # the adjugate b of N - l1 I by _adjugate's formulas, each a few operations on stacks of its terms
+        a[:4] -= lam
+        s = a[_MINORS[0]] * a[_MINORS[1]]
+        s -= a[_MINORS[2]] * a[_MINORS[3]]
+        b = a[_ADJ_E[0]] * s[_ADJ_M[0]]
+        b -= a[_ADJ_E[1]] * s[_ADJ_M[1]]
+        b += a[_ADJ_E[2]] * s[_ADJ_M[2]]
+        b *= _ADJ_SIGN
+        gap[ok] = -b[:4].sum(axis=0) / (12.0 * f2 * np.sqrt(f2))
         # the column of the largest diagonal entry (the first of equal ones), then two steps of inverse iteration
-        b = np.array([[b00, b01, b02, b03], [b01, b11, b12, b13], [b02, b12, b22, b23], [b03, b13, b23, b33]])
-        q, big = b[0], np.abs(b00)
-        for c in (1, 2, 3):
-            d = np.abs(b[c, c])
-            pick = d > big
-            q, big = np.where(pick, b[c], q), np.where(pick, d, big)
+        c = np.abs(b[:4]).argmax(axis=0) * len(lam)
+        b = b[_FULL]
+        q = b.reshape(4, -1).take(c + np.arange(len(lam)), axis=1)
         for _ in range(2):
             q = np.einsum("rcn,cn->rn", b, q)
-        w, x, y, z = q * (1.0 / np.sqrt(np.einsum("rn,rn->n", q, q)))
-    rot[ok] = np.stack(
-        [
-            1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w),
-            2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w),
-            2.0 * (x * z - y * w), 2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + y * y),
-        ],
-        axis=-1,
-    ).reshape(-1, 3, 3)
+        # the rotation of the unit quaternion (w, x, y, z): diagonal 1 - 2 (y^2 + z^2) .., off it 2 (x y -+ z w) ..
+        q *= np.sqrt(2.0 / np.einsum("rn,rn->n", q, q))
+        sq = q[1:] * q[1:]
+        r[::4] = 1.0 - sq[[1, 0, 0]] - sq[[2, 2, 1]]
+        u, v = q[[1, 1, 2]] * q[[2, 3, 3]], q[0] * q[[3, 2, 1]]  # 2 (x y, x z, y z), 2 (z w, y w, x w)
+        r[[1, 6, 5]] = u - v
+        r[[3, 2, 7]] = u + v
+    if not isinstance(ok, slice):
+        rot.reshape(n, 9)[ok] = r.T
     return rot, gap
 
 
@@ -447,15 +484,16 @@ def _rotations_numba(p0: np.ndarray, p1: np.ndarray, indptr: np.ndarray, cols: n
 
 
 def _rotations_numpy(p0: np.ndarray, p1: np.ndarray, indptr: np.ndarray, cols: np.ndarray, scale: float = 1.0):
-    p0 = np.asarray(p0, dtype=np.float64) * scale
-    p1 = np.asarray(p1, dtype=np.float64) * scale
     if p0.shape[1] == 2:
-        cov = cross_covariances(p0, p1, indptr, cols)
+        cov = cross_covariances(np.asarray(p0, dtype=np.float64) * scale, np.asarray(p1, dtype=np.float64) * scale, indptr, cols)
         with np.errstate(invalid="ignore"):
             a = np.arctan2(cov[:, 0, 1] - cov[:, 1, 0], cov[:, 0, 0] + cov[:, 1, 1])
         c, s = np.cos(a), np.sin(a)
         return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2), np.full(len(cov), np.inf)
-    return _horn_numpy(*_centred_products(p0, p1, indptr, cols))
+    xy = np.empty((6, len(p0)))
+    np.multiply(np.asarray(p0).T, scale, out=xy[:3])
+    np.multiply(np.asarray(p1).T, scale, out=xy[3:])
+    return _horn_numpy(*_centred_products(xy, indptr, cols))
 
 
 #: ``one_rings(cells, n, cyclic=False)``: the CSR neighbourhoods ``(indptr, cols)`` of ``n`` vertices, each
