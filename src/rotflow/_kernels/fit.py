@@ -6,7 +6,8 @@ of the largest eigenvalue ``l1`` of the traceless 4 x 4 ``N(M)`` (always proper:
 numba finds ``l1`` by Newton's method on N's characteristic polynomial from an upper bound and the
 eigenvector from the adjugate of ``N - l1 I`` (two steps of inverse iteration); the numpy path does the
 same on arrays, all neighbourhoods at once, Newton's steps from l1's closed form where l1 is a simple root.
-``gap = -trace(adj(N - l1 I)) / (12 |M|_F^3)`` bounds ``(l1 - l2) / |M|_F`` from below; the caller refits vertices whose gap is small or NaN by the SVD (docs/frames.md).
+``gap = -trace(adj(N - l1 I)) / (12 |M|_F^3)`` bounds ``(l1 - l2) / |M|_F`` from below; the caller refits
+vertices whose gap is small or NaN by the SVD (docs/frames.md).
 """
 
 from __future__ import annotations
