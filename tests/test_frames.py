@@ -347,7 +347,8 @@ def test_fused_horn_equals_the_numpy_reference(tmp_path):
 def test_horn_on_arrays_equals_the_kernel_on_uneven_and_degenerate_neighbourhoods(seed, hub, bad):
     """The numpy path (every shape under 2x10^4 vertices by default) against the kernel's loop: rows of uneven
     length (padded), with a hub (summed by segments instead), and groups all to all whose points coincide
-    (M = 0), are not finite, lie on a line, or are a mirrored tetrahedron (three equal top eigenvalues)."""
+    (M = 0), are not finite, lie on a line (M of rank 1), or are a mirrored tetrahedron (three equal top
+    eigenvalues)."""
     rng = np.random.default_rng(seed)
     p0 = rng.normal(size=(36, 3))
     p1 = p0 @ Rotation.random(rng=rng).as_matrix().T + rng.choice([0.0, 0.01, 0.5]) * rng.normal(size=p0.shape)
@@ -359,11 +360,14 @@ def test_horn_on_arrays_equals_the_kernel_on_uneven_and_degenerate_neighbourhood
     groups = [np.array([(i, j) for i in range(g, g + 4) for j in range(i + 1, g + 4)]) for g in (20, 24, 28, 32)]
     e = np.vstack([rng.integers(0, 20, size=(30, 2)), np.c_[np.zeros(20 * hub, int), np.arange(20 * hub)], *groups])
     indptr, cols = fit_kernels.one_rings(e, 36)
-    rot, gap = fit_kernels._rotations_numpy(p0, p1, indptr, cols, 0.5)
+    rank = 3.0 * TOL.degenerate_singular ** 2  # as frames.rotations_on_rings passes it
+    rot, gap = fit_kernels._rotations_numpy(p0, p1, indptr, cols, 0.5, rank)
     with np.errstate(all="ignore"):  # without numba the kernel runs as Python on numpy scalars
-        want, want_gap = fit_kernels._rotations_numba(p0, p1, indptr, cols, 0.5)
+        want, want_gap = fit_kernels._rotations_numba(p0, p1, indptr, cols, 0.5, rank)
     np.testing.assert_array_equal(np.isnan(gap), np.isnan(want_gap))
-    assert np.isnan(gap[20:28]).all() and np.isnan(rot[np.isnan(gap)]).all()
+    # coincident, not finite, on a line: no gap figure, the SVD decides (a line's Newton steps gave either backend
+    # a figure as large as 16 before the rank test)
+    assert np.isnan(gap[20:32]).all() and np.isnan(rot[np.isnan(gap)]).all()
     fitted = gap >= TOL.horn_gap  # the others (ties, where the two may differ) go to the SVD
     np.testing.assert_array_equal(fitted, want_gap >= TOL.horn_gap)
     assert not fitted[20:].any()

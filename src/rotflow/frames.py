@@ -188,7 +188,8 @@ def rotations_on_rings(p0: np.ndarray, p1: np.ndarray, rings, smooth: int = 0) -
         p0, p1, shift = np.ldexp(p0, shift), np.ldexp(p1, shift), 0
     n = len(p0)
     indptr, cols = rings
-    rot, gap = fit_kernels.neighbourhood_rotations(p0, p1, indptr, cols, np.ldexp(1.0, shift))
+    # Horn's fit only where the SVD's rank test would pass too (s2 <= tol s1 gives |cof M|^2 <= 3 tol^2 |M|_F^4)
+    rot, gap = fit_kernels.neighbourhood_rotations(p0, p1, indptr, cols, np.ldexp(1.0, shift), 3.0 * TOL.degenerate_singular ** 2)
     redo = ~(gap >= TOL.horn_gap)  # also NaN: a zero or non-finite covariance
     if redo.any():
         # fits Horn cannot settle to 1e-10 go to the SVD, which also words the errors

@@ -54,7 +54,7 @@ def _adjugate(a00, a01, a02, a03, a11, a12, a13, a22, a23, a33):  # pragma: no c
 
 
 @inline
-def _horn3_one(p0, p1, sc, indptr, cols, rot, gap, i):  # pragma: no cover - compiled; measured through its results
+def _horn3_one(p0, p1, sc, indptr, cols, rot, gap, rank, i):  # pragma: no cover - compiled; measured through its results
     lo, hi = indptr[i], indptr[i + 1]
     k = hi - lo
     u0 = u1 = u2 = v0 = v1 = v2 = 0.0
@@ -107,6 +107,17 @@ def _horn3_one(p0, p1, sc, indptr, cols, rot, gap, i):  # pragma: no cover - com
     n33 = -sxx - syy + szz
     f2 = sxx * sxx + sxy * sxy + sxz * sxz + syx * syx + syy * syy + syz * syz + szx * szx + szy * szy + szz * szz
     det_m = sxx * (syy * szz - syz * szy) - sxy * (syx * szz - syz * szx) + sxz * (syx * szy - syy * szx)
+    # |cof M|_F^2 = s1^2 s2^2 + s1^2 s3^2 + s2^2 s3^2: at most rank |M|_F^4 where M is (near) rank 1 (points on a
+    # line): l1 = l2 there and no gap figure is trustworthy, so the SVD decides (and refuses, as its rank test does)
+    e2 = ((syy * szz - syz * szy) ** 2 + (syz * szx - syx * szz) ** 2 + (syx * szy - syy * szx) ** 2
+          + (szy * sxz - szz * sxy) ** 2 + (szz * sxx - szx * sxz) ** 2 + (szx * sxy - szy * sxx) ** 2
+          + (sxy * syz - sxz * syy) ** 2 + (sxz * syx - sxx * syz) ** 2 + (sxx * syy - sxy * syx) ** 2)
+    if not e2 > rank * f2 * f2:
+        gap[i] = np.nan
+        for r in range(3):
+            for c in range(3):
+                rot[i, r, c] = np.nan
+        return
     det_n = _adjugate(n00, n01, n02, n03, n11, n12, n13, n22, n23, n33)[10]
     c2, c1 = -2.0 * f2, -8.0 * det_m
     # upper bounds of l1 = max trace(R M): the nuclear norm <= sqrt(3) |M|_F, and (|a|^2 + |b|^2) / 2
@@ -153,10 +164,10 @@ def _horn3_one(p0, p1, sc, indptr, cols, rot, gap, i):  # pragma: no cover - com
 
 
 @sized(3)
-def _horn3(p0, p1, sc, indptr, cols, rot, gap):  # pragma: no cover - compiled; serial below backend.PARALLEL_FROM
+def _horn3(p0, p1, sc, indptr, cols, rot, gap, rank):  # pragma: no cover - compiled; serial below backend.PARALLEL_FROM
     n = indptr.shape[0] - 1
     for i in prange(n):
-        _horn3_one(p0, p1, sc, indptr, cols, rot, gap, i)
+        _horn3_one(p0, p1, sc, indptr, cols, rot, gap, rank, i)
 
 
 @inline
@@ -387,7 +398,7 @@ _COF = np.array([[4, 5, 3, 7, 8, 6, 1, 2, 0], [8, 6, 7, 2, 0, 1, 5, 3, 4], [5, 3
 _FULL = _ROW[[[0, 1, 2, 3], [1, 4, 5, 6], [2, 5, 7, 8], [3, 6, 8, 9]]]
 
 
-def _horn_numpy(cov: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _horn_numpy(cov: np.ndarray, g: np.ndarray, rank: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """:func:`_horn3_one` on arrays: ``cov`` the sums ``M`` ``(3, 3, n)``, ``g`` their ``|a|^2 + |b|^2`` (inf: none);
     each formula a few operations on stacks ``(k, n)`` of its terms (numpy's cost is per call). Newton's method
     starts at the closed form of ``l1``, ``s1 + s2 + sign(det M) s3`` (M's singular values), a step or two from
@@ -417,6 +428,7 @@ def _horn_numpy(cov: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]
         cof = h[_COF[0]] * h[_COF[1]]  # cofactor row i the cross product of rows i + 1, i + 2
         cof -= h[_COF[2]] * h[_COF[3]]
         dm, e2 = np.einsum("in,in->n", h[:3], cof[:3]), np.einsum("in,in->n", cof, cof)
+        line = ~(e2 > rank * f2 * f2)  # (near) rank 1, as in the kernel: the SVD decides
         # M^T M's largest eigenvalue z1 by the trigonometric form, the next two from their sum and product:
         # l1 = s1 + s2 + det M / (s1 s2) up to rounding, s = sqrt(z), and (l1 - l2) / 2 = s2 + det M / (s1 s2)
         q = f2 * (1.0 / 3.0)
@@ -451,7 +463,7 @@ def _horn_numpy(cov: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]
         b -= a[_ADJ_E[1]] * s[_ADJ_M[1]]
         b += a[_ADJ_E[2]] * s[_ADJ_M[2]]
         b *= _ADJ_SIGN
-        gap[ok] = -b[:4].sum(axis=0) / (12.0 * f2 * np.sqrt(f2))
+        gap[ok] = np.where(line, np.nan, -b[:4].sum(axis=0) / (12.0 * f2 * np.sqrt(f2)))
         # the column of the largest diagonal entry (the first of equal ones), then two steps of inverse iteration
         c = np.abs(b[:4]).argmax(axis=0) * len(lam)
         b = b[_FULL]
@@ -465,12 +477,14 @@ def _horn_numpy(cov: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]
         u, v = q[[1, 1, 2]] * q[[2, 3, 3]], q[0] * q[[3, 2, 1]]  # 2 (x y, x z, y z), 2 (z w, y w, x w)
         r[[1, 6, 5]] = u - v
         r[[3, 2, 7]] = u + v
+    r[:, line] = np.nan
     if not isinstance(ok, slice):
         rot.reshape(n, 9)[ok] = r.T
     return rot, gap
 
 
-def _rotations_numba(p0: np.ndarray, p1: np.ndarray, indptr: np.ndarray, cols: np.ndarray, scale: float = 1.0):
+def _rotations_numba(p0: np.ndarray, p1: np.ndarray, indptr: np.ndarray, cols: np.ndarray, scale: float = 1.0,
+                     rank: float = 0.0):
     p0 = np.ascontiguousarray(p0, dtype=np.float64)
     p1 = np.ascontiguousarray(p1, dtype=np.float64)
     n, d = len(indptr) - 1, p0.shape[1]
@@ -480,11 +494,12 @@ def _rotations_numba(p0: np.ndarray, p1: np.ndarray, indptr: np.ndarray, cols: n
         _turn2(p0, p1, float(scale), indptr, cols, rot)
         return rot, np.full(n, np.inf)
     gap = np.empty(n)
-    _horn3(p0, p1, float(scale), indptr, cols, rot, gap)
+    _horn3(p0, p1, float(scale), indptr, cols, rot, gap, float(rank))
     return rot, gap
 
 
-def _rotations_numpy(p0: np.ndarray, p1: np.ndarray, indptr: np.ndarray, cols: np.ndarray, scale: float = 1.0):
+def _rotations_numpy(p0: np.ndarray, p1: np.ndarray, indptr: np.ndarray, cols: np.ndarray, scale: float = 1.0,
+                     rank: float = 0.0):
     if p0.shape[1] == 2:
         cov = cross_covariances(np.asarray(p0, dtype=np.float64) * scale, np.asarray(p1, dtype=np.float64) * scale, indptr, cols)
         with np.errstate(invalid="ignore"):
@@ -494,7 +509,7 @@ def _rotations_numpy(p0: np.ndarray, p1: np.ndarray, indptr: np.ndarray, cols: n
     xy = np.empty((6, len(p0)))
     np.multiply(np.asarray(p0).T, scale, out=xy[:3])
     np.multiply(np.asarray(p1).T, scale, out=xy[3:])
-    return _horn_numpy(*_centred_products(xy, indptr, cols))
+    return _horn_numpy(*_centred_products(xy, indptr, cols), rank)
 
 
 #: ``one_rings(cells, n, cyclic=False)``: the CSR neighbourhoods ``(indptr, cols)`` of ``n`` vertices, each
@@ -503,7 +518,8 @@ def _rotations_numpy(p0: np.ndarray, p1: np.ndarray, indptr: np.ndarray, cols: n
 one_rings = pick(_one_rings_numba, _one_rings_numpy, size=lambda cells, n, cyclic=False: n)
 #: ``upper_edges(indptr, cols)``: the edges ``(i, j)``, ``i < j``, of sorted CSR one-rings, sorted.
 upper_edges = pick(_upper_edges_numba, _upper_edges_numpy, size=lambda indptr, cols: len(indptr) - 1)
-#: ``neighbourhood_rotations(p0, p1, indptr, cols, scale=1.0)``: best-fit rotations ``(n, d, d)`` of the CSR
-#: neighbourhoods (non-empty) of ``scale`` (a power of two) times the points, and gap figures ``(n,)``: 3D the
-#: lower bound of ``(l1 - l2) / |M|_F`` of the module, NaN (rotation NaN) where M is 0 or not finite; 2D inf.
+#: ``neighbourhood_rotations(p0, p1, indptr, cols, scale=1.0, rank=0.0)``: best-fit rotations ``(n, d, d)`` of the
+#: CSR neighbourhoods (non-empty) of ``scale`` (a power of two) times the points, and gap figures ``(n,)``: 3D the
+#: lower bound of ``(l1 - l2) / |M|_F`` of the module, NaN (rotation NaN) where M is 0, not finite or of rank 1
+#: (``|cof M|_F^2 <= rank |M|_F^4``); 2D inf.
 neighbourhood_rotations = pick(_rotations_numba, _rotations_numpy, size=lambda p0, *rest: len(p0))
