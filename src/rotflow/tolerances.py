@@ -53,6 +53,12 @@ class Tolerances:
         Relative agreement of a value a medial file stores twice: accepts float32 and text rounding.
     horn_gap : float
         Horn's quaternion fit is used from this eigen-gap figure (error ~1e-16 / gap, at most 1.1e-12); below it the SVD.
+    permutation_tie : float
+        A permuted group statistic within this fraction of its scale of the observed one counts as reaching it
+        (a relabelling that swaps two groups of equal size sums the same distances in another order).
+    symmetric_matrix : float
+        Largest ``|D - D^T|`` of a distance matrix, as a fraction of its largest entry (a matrix written as text and
+        read back keeps 17 digits; a matrix of the wrong layout is far from symmetric).
 
     Examples
     --------
@@ -82,6 +88,8 @@ class Tolerances:
     unit_length: float = 1e-12
     stored_twice: float = 1e-9
     horn_gap: float = 1e-4
+    permutation_tie: float = 1e-10
+    symmetric_matrix: float = 1e-9
 
 
 TOL = Tolerances()
