@@ -90,16 +90,14 @@ def _confined(output: str, root: Path, where: str) -> Path:
     return full
 
 
-def read_manifest(path, *, output_root=None) -> list[dict]:
-    """The manifest's rows (``source``, ``target``, ``output``, ``options``, ``line``), every one checked by the rules of
-    docs/cli.md; an InputError names the file and line."""
+def read_csv_records(path) -> tuple[list, list]:
+    """A CSV manifest's header and its ``(line, row dict)`` records, read with the manifests' guards (a regular file of
+    at most MAX_MANIFEST_BYTES, UTF-8 with or without a BOM, no NUL byte); an InputError names the file. Shared by
+    ``rotflow batch`` and ``rotflow test``."""
     from ..io import ShapeFileError
     from ..io.limits import regular_file
 
     path = Path(path)
-    root = Path(output_root) if output_root else path.parent
-    if output_root and os.path.exists(root) and not os.path.isdir(root):
-        raise InputError(f"{root}: the output root is not a folder")
     try:
         regular_file(path)  # a FIFO would block for ever
         if path.stat().st_size > MAX_MANIFEST_BYTES:
@@ -118,6 +116,17 @@ def read_manifest(path, *, output_root=None) -> list[dict]:
         records = [(reader.line_num, r) for r in reader]
     except csv.Error as exc:
         raise InputError(f"{path}: not a readable CSV manifest ({exc})") from exc
+    return fields, records
+
+
+def read_manifest(path, *, output_root=None) -> list[dict]:
+    """The manifest's rows (``source``, ``target``, ``output``, ``options``, ``line``), every one checked by the rules of
+    docs/cli.md; an InputError names the file and line."""
+    path = Path(path)
+    root = Path(output_root) if output_root else path.parent
+    if output_root and os.path.exists(root) and not os.path.isdir(root):
+        raise InputError(f"{root}: the output root is not a folder")
+    fields, records = read_csv_records(path)
     missing = {"source", "target", "output"} - set(fields)
     if missing:
         raise InputError(f"{path}: the manifest needs the columns source, target, output (missing: {', '.join(sorted(missing))})")

@@ -389,6 +389,30 @@ def _cohort_parsers(sub) -> None:
     modes.add_argument("--modes", type=int, default=None, metavar="K", help="modes whose shapes are written (default 3, "
                        "or all the cohort has if fewer)")
 
+    test = sub.add_parser("test", help="do groups of shapes differ? a permutation test on their flow distances",
+                          description="The global group test: the flow distances of the members (as rotflow distances "
+                          "computes them), PERMANOVA's pseudo-F on them (the headline p) and the energy statistic, each "
+                          "against the same random relabellings (group sizes kept); p = (1 + count) / (1 + N). MANIFEST.csv "
+                          "has a header with the columns path and group (paths relative to its folder, or absolute); two or "
+                          "more groups of at least two members. OUT holds result.json (the numbers, the seed that repeats "
+                          "them, each member's group) and distances.csv.")
+    test.add_argument("manifest", metavar="MANIFEST.csv", help="the members and their groups: a CSV with the columns path, group")
+    test.add_argument("-o", "--output", required=True, metavar="OUT", help="the output folder")
+    test.add_argument("--permutations", type=int, default=999, metavar="N", help="random relabellings (default 999; "
+                      "the smallest p is 1 / (N + 1))")
+    test.add_argument("--seed", type=int, default=None, metavar="S", help="seed of the relabellings (default: drawn, and "
+                      "written in result.json so the run can be repeated)")
+    test.add_argument("--align", choices=("none", "translate", "rigid", "similarity"), default="rigid",
+                      help=_ALIGN_HELP.format(how="each pair's later member is aligned onto the earlier one, as in rotflow distances"))
+    test.add_argument("--open", action="store_true", help="curves are open (default closed)")
+    test.add_argument("--max-vertices", type=int, default=None, metavar="N",
+                      help=f"refuse members with more vertices (default {MAX_VERTICES}, or {VERTICES_ENV})")
+    test.add_argument("--force", action="store_true", help="replace OUT if it exists and rotflow wrote it (inputs are never replaced)")
+    where = test.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, default=None, metavar="N", help="compute the distances on a local dask cluster of N worker processes")
+    where.add_argument("--scheduler", metavar="ADDRESS", help="compute the distances on an existing dask scheduler, e.g. tcp://host:8786")
+    _talk_options(test, "progress bar")
+
 
 def main(argv=None) -> int:
     """Run the command line and return the exit code: results on stdout, an error as one line on stderr with nothing
@@ -447,7 +471,7 @@ def _command(name: str):
         from . import outputs as module
     elif name in ("compare", "check"):
         module = pipeline
-    elif name in ("mean", "distances", "modes"):
+    elif name in ("mean", "distances", "modes", "test"):
         from . import cohort as module
     elif name == "warp":
         from . import warp as module
