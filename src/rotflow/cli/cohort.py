@@ -489,7 +489,8 @@ def read_group_manifest(path) -> tuple[list[str], list[str]]:
                 raise InputError(f"{where}: empty {key}")
         member = Path(file) if Path(file).is_absolute() else path.parent / file
         if not member.is_file():
-            raise InputError(f"{where}: no such file: {file}" + ("" if Path(file).is_absolute() else f" (in {path.parent})"))
+            raise InputError(f"{where}: no such file: {file}" + ("" if Path(file).is_absolute() else
+                                                                   " (a relative path is read from the manifest's folder)"))
         key = os.path.normcase(os.path.realpath(member))
         if key in seen:
             raise InputError(f"{where}: {file} is also line {seen[key]}; each member once (a member counted twice "
