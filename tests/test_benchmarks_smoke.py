@@ -47,3 +47,15 @@ def test_construct_script_runs():
     assert proc.returncode == 0, proc.stderr
     assert "| case | vertices | time | keys | certificate |" in proc.stdout
     assert "| small_body | 242 |" in proc.stdout and "| free | 0 (0); original" in proc.stdout
+
+
+def test_group_tests_script_runs(tmp_path):
+    out = tmp_path / "g.json"
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "group_tests.py"), "--quick", "--out", str(out)],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    import json
+
+    doc = json.loads(out.read_text())
+    assert doc["count"] == 10 and doc["calibration"]["splits"] == 40
+    assert 0 <= doc["calibration"]["pseudo-F"]["rate"] <= 1 and "random halvings (5 / 5)" in proc.stdout
