@@ -759,7 +759,8 @@ def cmd_test(args) -> int:
     from .batch import read_csv_records
 
     try:
-        k = sum(1 for _, r in read_csv_records(args.manifest)[1] if any((v or "").strip() for v in r.values() if isinstance(v, str)))
+        records = read_csv_records(args.manifest)[1]
+        k = sum(1 for _, r in records if any((v or "").strip() for v in r.values() if isinstance(v, str)))
     except InputError:
         k = 0  # group_test says what is wrong with the manifest
     bar = args.display.counter(k * (k - 1) // 2, "pairs", unit="pair") if k >= 2 else None

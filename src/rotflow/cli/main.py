@@ -403,14 +403,18 @@ def _cohort_parsers(sub) -> None:
     test.add_argument("--seed", type=int, default=None, metavar="S", help="seed of the relabellings (default: drawn, and "
                       "written in result.json so the run can be repeated)")
     test.add_argument("--align", choices=("none", "translate", "rigid", "similarity"), default="rigid",
-                      help=_ALIGN_HELP.format(how="each pair's later member is aligned onto the earlier one, as in rotflow distances"))
+                      help=_ALIGN_HELP.format(how="each pair's later member is aligned onto the earlier one, as in "
+                                                  "rotflow distances"))
     test.add_argument("--open", action="store_true", help="curves are open (default closed)")
     test.add_argument("--max-vertices", type=int, default=None, metavar="N",
                       help=f"refuse members with more vertices (default {MAX_VERTICES}, or {VERTICES_ENV})")
-    test.add_argument("--force", action="store_true", help="replace OUT if it exists and rotflow wrote it (inputs are never replaced)")
+    test.add_argument("--force", action="store_true",
+                      help="replace OUT if it exists and rotflow wrote it (inputs are never replaced)")
     where = test.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, default=None, metavar="N", help="compute the distances on a local dask cluster of N worker processes")
-    where.add_argument("--scheduler", metavar="ADDRESS", help="compute the distances on an existing dask scheduler, e.g. tcp://host:8786")
+    where.add_argument("--workers", type=int, default=None, metavar="N",
+                       help="compute the distances on a local dask cluster of N worker processes")
+    where.add_argument("--scheduler", metavar="ADDRESS",
+                       help="compute the distances on an existing dask scheduler, e.g. tcp://host:8786")
     _talk_options(test, "progress bar")
 
 
