@@ -419,6 +419,19 @@ def triangle_failures(distance) -> tuple[int, int, float]:
     return fails, k * (k - 1) * (k - 2) // 2, worst
 
 
+
+def _cohort_matrix(paths, align, open_curves, max_vertices, workers, scheduler, progress):
+    """The members (at least two), their size ``rho`` and their flow-distance matrix, as ``rotflow distances`` and
+    ``rotflow test`` use them; a library error about "member j" named by its file."""
+    cohort = load_cohort(paths, open_curves=open_curves, max_vertices=max_vertices, at_least=2)
+    rho = _cohort_size(cohort)
+    try:
+        return cohort, rho, _matrix(cohort, align, rho, workers=workers, scheduler=scheduler, progress=progress)
+    except InputError:
+        raise
+    except ValueError as exc:
+        raise _named(cohort, exc) from exc
+
 def distances(paths, output, *, align: str = "rigid", workers: int | None = None, scheduler=None, force: bool = False,
               open_curves: bool = False, max_vertices: int | None = None, progress=None, groups=None) -> dict:
     """``rotflow distances``: the matrix of flow distances of the members, a heatmap and an embedding."""
@@ -439,15 +452,8 @@ def distances(paths, output, *, align: str = "rigid", workers: int | None = None
     for o in outs[1:]:  # the pictures beside it: replaced only if rotflow wrote them (io.atomic.owned_file)
         check_output(o, force=force, inputs=inputs, folder=False, companion=True)
     require_for_output(outs[1], ".png")
-    cohort = load_cohort(paths, open_curves=open_curves, max_vertices=max_vertices, at_least=2)
+    cohort, rho, d = _cohort_matrix(paths, align, open_curves, max_vertices, workers, scheduler, progress)
     member_group = member_groups(cohort.paths, groups, cohort.names)
-    rho = _cohort_size(cohort)
-    try:
-        d = _matrix(cohort, align, rho, workers=workers, scheduler=scheduler, progress=progress)
-    except InputError:
-        raise
-    except ValueError as exc:
-        raise _named(cohort, exc) from exc
     begin(f"writing {out} and its pictures", f"wrote {out} and its pictures")
     coords, values = classical_mds(d)
     with atomic_paths(*outs, force=force, inputs=cohort.inputs + inputs[len(cohort.paths):],
@@ -535,14 +541,7 @@ def group_test(manifest, output, *, permutations: int = 999, align: str = "rigid
     paths, groups = read_group_manifest(manifest)
     inputs = [str(manifest)] + paths
     check_output(out, force=force, inputs=inputs, folder=True)  # before any work
-    cohort = load_cohort(paths, open_curves=open_curves, max_vertices=max_vertices, at_least=2)
-    rho = _cohort_size(cohort)
-    try:
-        d = _matrix(cohort, align, rho, workers=workers, scheduler=scheduler, progress=progress)
-    except InputError:
-        raise
-    except ValueError as exc:
-        raise _named(cohort, exc) from exc
+    cohort, rho, d = _cohort_matrix(paths, align, open_curves, max_vertices, workers, scheduler, progress)
     stage = begin(f"drawing {permutations} relabellings", f"drew {permutations} relabellings")
     try:
         r = test_groups(d, groups, permutations=int(permutations), seed=seed)
