@@ -21,6 +21,7 @@ import numpy as np
 
 from .._optional import require
 from ..fit import centroid, fit_similarity
+from ..neighbours import adjacency, mesh_edges
 from ..tolerances import TOL
 from .detect import CollisionReport, find_collisions, static_contacts
 from .errors import RepairError
@@ -154,7 +155,7 @@ class _KeySolver:
         from scipy import sparse
 
         self.ipctk = ipctk
-        edges = np.unique(np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1), axis=0)
+        edges = mesh_edges(faces, len(p0))
         self.scale = float(np.mean(np.linalg.norm(p0[edges[:, 1]] - p0[edges[:, 0]], axis=1)))
         self.origin = p0.mean(axis=0)
         self.q0, self.q1 = (p0 - self.origin) / self.scale, (p1 - self.origin) / self.scale
@@ -209,12 +210,9 @@ class _KeySolver:
 
 def _parts(faces: np.ndarray, n: int) -> list[np.ndarray]:
     """The vertex sets of the mesh's connected parts (a vertex in no triangle is a part of its own)."""
-    from scipy import sparse
     from scipy.sparse.csgraph import connected_components
 
-    e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]]])
-    adj = sparse.coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n, n))
-    count, label = connected_components(adj, directed=False)
+    count, label = connected_components(adjacency(mesh_edges(faces, n), n), directed=False)
     return [np.flatnonzero(label == k) for k in range(count)]
 
 
@@ -262,7 +260,6 @@ def _trend_deviation(values: np.ndarray, ts: np.ndarray) -> float:
 def distortion(flow, faces: np.ndarray, samples: int = 65) -> dict:
     """Area, volume and edge-length distortion of a mesh flow over ``samples`` evenly spaced times (ConstructInfo)."""
     from ..metrics import mesh_volume
-    from ..neighbours import mesh_edges
 
     ts = np.linspace(0.0, 1.0, samples)
     x = flow.positions(ts)

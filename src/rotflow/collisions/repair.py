@@ -294,10 +294,9 @@ def repair(flow, *, faces=None, closed: bool | None = None, segments=None, edges
         if importlib.util.find_spec("ipctk") is None:
             raise RepairError(gave_up + "; with ipctk installed (pip install 'rotflow[repair]') a path through "
                               "constructed key shapes would be tried", before)
-        from .construct import construct_path, refuse_touching_ends
+        from .construct import construct_path
 
-        refuse_touching_ends(before.in_source, before.in_target, before)
-        path = construct_path(flow, faces, report=before, **detect_options)
+        path = construct_path(flow, faces, report=before, **detect_options)  # refuses ends that touch, naming them
         built = path.construct_info
         info.method, info.after, info.construct = "constructed keys", built.certificate, built
         info.vertices_changed = n
