@@ -419,6 +419,13 @@ def triangle_failures(distance) -> tuple[int, int, float]:
     return fails, k * (k - 1) * (k - 2) // 2, worst
 
 
+def _check_workers(workers, scheduler) -> None:
+    """``--workers N`` (1 to 256) or ``--scheduler ADDR``, not both."""
+    if workers is not None and scheduler:
+        raise InputError("--workers and --scheduler: give one (a local cluster of N workers, or a running scheduler)")
+    if workers is not None and not 1 <= int(workers) <= 256:
+        raise InputError(f"--workers: expected 1 to 256, got {workers}")
+
 
 def _cohort_matrix(paths, align, open_curves, max_vertices, workers, scheduler, progress):
     """The members (at least two), their size ``rho`` and their flow-distance matrix, as ``rotflow distances`` and
@@ -432,6 +439,7 @@ def _cohort_matrix(paths, align, open_curves, max_vertices, workers, scheduler, 
     except ValueError as exc:
         raise _named(cohort, exc) from exc
 
+
 def distances(paths, output, *, align: str = "rigid", workers: int | None = None, scheduler=None, force: bool = False,
               open_curves: bool = False, max_vertices: int | None = None, progress=None, groups=None) -> dict:
     """``rotflow distances``: the matrix of flow distances of the members, a heatmap and an embedding."""
@@ -439,10 +447,7 @@ def distances(paths, output, *, align: str = "rigid", workers: int | None = None
     from .outputs import require_for_output
 
     _check_align(align)
-    if workers is not None and scheduler:
-        raise InputError("--workers and --scheduler: give one (a local cluster of N workers, or a running scheduler)")
-    if workers is not None and not 1 <= int(workers) <= 256:
-        raise InputError(f"--workers: expected 1 to 256, got {workers}")
+    _check_workers(workers, scheduler)
     out = Path(output)
     if out.suffix.lower() != ".csv":
         raise InputError(f"{out}: the distance matrix is written as a .csv file (its pictures beside it)")
@@ -520,17 +525,15 @@ def group_test(manifest, output, *, permutations: int = 999, align: str = "rigid
                workers: int | None = None, scheduler=None, force: bool = False, open_curves: bool = False,
                max_vertices: int | None = None, progress=None) -> dict:
     """``rotflow test``: the global group test (PERMANOVA's pseudo-F, the energy statistic) on the matrix of flow
-    distances that ``rotflow distances`` computes; OUT/result.json and OUT/distances.csv."""
+    distances that ``rotflow distances`` computes; OUT/result.json and OUT/distances.csv. ``progress``, if given,
+    is called with the number of member pairs once the manifest is read and returns the counter of their distances."""
     import json
 
     from ..io import atomic_paths, check_output
     from ..stats.groups import MAX_PERMUTATIONS, test_groups
 
     _check_align(align)
-    if workers is not None and scheduler:
-        raise InputError("--workers and --scheduler: give one (a local cluster of N workers, or a running scheduler)")
-    if workers is not None and not 1 <= int(workers) <= 256:
-        raise InputError(f"--workers: expected 1 to 256, got {workers}")
+    _check_workers(workers, scheduler)
     if not 1 <= int(permutations) <= MAX_PERMUTATIONS:
         raise InputError(f"--permutations: expected 1 to {MAX_PERMUTATIONS}, got {permutations}")
     if seed is not None and int(seed) < 0:
@@ -541,7 +544,8 @@ def group_test(manifest, output, *, permutations: int = 999, align: str = "rigid
     paths, groups = read_group_manifest(manifest)
     inputs = [str(manifest)] + paths
     check_output(out, force=force, inputs=inputs, folder=True)  # before any work
-    cohort, rho, d = _cohort_matrix(paths, align, open_curves, max_vertices, workers, scheduler, progress)
+    bar = None if progress is None else progress(len(paths) * (len(paths) - 1) // 2)
+    cohort, rho, d = _cohort_matrix(paths, align, open_curves, max_vertices, workers, scheduler, bar)
     stage = begin(f"drawing {permutations} relabellings", f"drew {permutations} relabellings")
     try:
         r = test_groups(d, groups, permutations=int(permutations), seed=seed)
@@ -755,16 +759,9 @@ def cmd_distances(args) -> int:
 
 def cmd_test(args) -> int:
     """``rotflow test``: write OUT/result.json and print the test's verdict in numbers."""
-    from .batch import read_csv_records
-
-    try:
-        records = read_csv_records(args.manifest)[1]
-        k = sum(1 for _, r in records if any((v or "").strip() for v in r.values() if isinstance(v, str)))
-    except InputError:
-        k = 0  # group_test says what is wrong with the manifest
-    bar = args.display.counter(k * (k - 1) // 2, "pairs", unit="pair") if k >= 2 else None
     info = group_test(args.manifest, args.output, permutations=args.permutations, seed=args.seed, workers=args.workers,
-                      scheduler=args.scheduler, progress=bar, **_cohort_kwargs(args))
+                      scheduler=args.scheduler, progress=lambda pairs: args.display.counter(pairs, "pairs", unit="pair"),
+                      **_cohort_kwargs(args))
     if args.json:
         print_json({k: v for k, v in info.items() if k != "files"})
     elif not args.quiet:
