@@ -73,7 +73,8 @@ _TAG_LINE = {".ply": rb"^comment[ \t][^\n]*?SPACE=(RAS|LPS)", ".obj": rb"^#[^\n]
 def _tagged(shape: Shape, path) -> Shape:
     fmt = Path(path).suffix.lower()
     with open(path, "rb") as fh:
-        head = fh.read(_STL_HEADER if fmt == ".stl" and _stl_is_binary(path) else _HEAD)
+        binary_stl = shape.meta.get("encoding", {}).get("stl") == "binary"  # read_stl has looked
+        head = fh.read(_STL_HEADER if binary_stl else _HEAD)
     if fmt == ".ply":
         head = head.split(b"end_header", 1)[0]
     found = re.search(_TAG_LINE[fmt], head, re.MULTILINE)
