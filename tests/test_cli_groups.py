@@ -9,6 +9,7 @@ import json
 import numpy as np
 import pytest
 
+import rotflow
 from rotflow import shapes
 from rotflow.cli.main import main
 from rotflow.io import Shape, write_shape
@@ -64,6 +65,7 @@ def test_a_planted_difference_is_found_and_the_outputs_agree_with_the_library(tm
     saved = json.loads((out / "result.json").read_text())
     assert {k: saved[k] for k in doc if k != "output"} == {k: doc[k] for k in doc if k != "output"}
     assert saved["member_groups"]["straight/c0.csv"] == "straight"
+    assert saved["rotflow"]["version"] == rotflow.__version__ and saved["rotflow"]["command"].startswith("rotflow test ")
     with open(out / "distances.csv", newline="") as f:
         table = list(csv.reader(f))
     d = np.array([[float(v) for v in r[1:]] for r in table[1:]])

@@ -529,7 +529,7 @@ def group_test(manifest, output, *, permutations: int = 999, align: str = "rigid
     is called with the number of member pairs once the manifest is read and returns the counter of their distances."""
     import json
 
-    from ..io import atomic_paths, check_output
+    from ..io import atomic_paths, check_output, provenance
     from ..stats.groups import MAX_PERMUTATIONS, test_groups
 
     _check_align(align)
@@ -559,7 +559,8 @@ def group_test(manifest, output, *, permutations: int = 999, align: str = "rigid
     with atomic_paths(out, force=force, inputs=cohort.inputs + [str(manifest)], folders=[True]) as (tmp,):
         _write_table(tmp / "distances.csv", ["member"] + cohort.names, cohort.names, d)
         with open(tmp / "result.json", "w", encoding="utf-8") as f:
-            json.dump(json_safe({**info, "member_groups": dict(zip(cohort.names, groups))}), f, indent=2, allow_nan=False)
+            json.dump(json_safe({**info, "member_groups": dict(zip(cohort.names, groups)), "rotflow": provenance.info()}),
+                      f, indent=2, allow_nan=False)
             f.write("\n")
     return {**info, "output": str(out), "files": ["result.json", "distances.csv"]}
 
