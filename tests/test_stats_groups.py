@@ -167,7 +167,7 @@ def test_relabelling_and_reordering_change_nothing_and_p_is_in_its_range(seed, s
 @pytest.mark.parametrize("labels, message", [
     (["a"] * 6, "every member is in group 'a'"),
     (["a"] * 5 + ["b"], "group 'b' has one member"),
-    (["a"] * 5, "got 5 group labels for a 6 x 6"),
+    (["a"] * 5, "got 5 group labels for 6 members"),
 ])
 def test_bad_groups_are_refused(labels, message):
     with pytest.raises(ValueError, match=message):

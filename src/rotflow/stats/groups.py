@@ -6,23 +6,21 @@ distances and ``X^T D X`` those of the distances. A permutation only changes ``X
 permutation costs two matrix products and the permutations are evaluated together, in blocks of
 :data:`_BLOCK` (no Python loop per permutation). The headline p-value is the pseudo-F's
 (docs/statistics.md, *Group tests (global)*, says why); the energy statistic is reported beside it.
+Given the pooled mean, the same relabellings also test the groups' means and every location
+(:mod:`.maps`).
 """
 
 from __future__ import annotations
 
-import numbers
 from typing import NamedTuple
 
 import numpy as np
 
 from ..tolerances import TOL
+from .maps import MeansTest, VertexMaps, check_fdr
+from .permutations import MAX_PERMUTATIONS, check_permutations, check_seed, label_codes, p_values, relabellings
 
-__all__ = ["GroupTest", "test_groups"]
-
-#: Permutations evaluated together (memory: two arrays of block x k x groups floats).
-_BLOCK = 1024
-#: The most permutations one test draws.
-MAX_PERMUTATIONS = 10**7
+__all__ = ["GroupTest", "test_groups", "MAX_PERMUTATIONS"]
 
 
 class GroupTest(NamedTuple):
@@ -44,6 +42,8 @@ class GroupTest(NamedTuple):
     energy: float  #: the energy statistic (Szekely and Rizzo's k-sample E, summed over pairs of groups)
     energy_p: float  #: its permutation p-value, from the same relabellings
     seed: int  #: the seed of numpy's default_rng that reproduces the relabellings (drawn when none was given)
+    means: MeansTest | None = None  #: the test of the groups' means (with ``mean``)
+    maps: VertexMaps | None = None  #: the per-vertex (per-spoke) maps (with ``mean``)
 
 
 def _check(distance, groups):
@@ -52,9 +52,7 @@ def _check(distance, groups):
     if d.ndim != 2 or d.shape[0] != d.shape[1]:
         raise ValueError(f"the distance matrix must be square (k x k), got shape {d.shape}")
     k = d.shape[0]
-    labels = list(groups)
-    if len(labels) != k:
-        raise ValueError(f"got {len(labels)} group labels for a {k} x {k} distance matrix; give one per member")
+    codes, names, counts = label_codes(groups, k)
     if not np.isfinite(d).all():
         bad = np.argwhere(~np.isfinite(d))[0]
         raise ValueError(f"the distance matrix holds a non-finite entry at ({bad[0]}, {bad[1]})")
@@ -71,16 +69,6 @@ def _check(distance, groups):
         raise ValueError(f"the distance matrix is not symmetric: ({i}, {j}) is {d[i, j]:.17g}, ({j}, {i}) is {d[j, i]:.17g}")
     d = 0.5 * (d + d.T)
     np.fill_diagonal(d, 0.0)
-    names = list(dict.fromkeys(labels))
-    code = {g: c for c, g in enumerate(names)}
-    codes = np.array([code[g] for g in labels], dtype=np.intp)
-    counts = np.bincount(codes, minlength=len(names))
-    if len(names) < 2:
-        raise ValueError(f"every member is in group {names[0]!r}; a test needs two or more groups" if names
-                         else "no members; a test needs two or more groups of at least two members")
-    small = [g for g, n in zip(names, counts) if n < 2]
-    if small:
-        raise ValueError(f"group {small[0]!r} has one member; each group needs at least two")
     if not d.any():
         raise ValueError(f"all {k} members are at distance 0 from each other: there is no difference to test")
     return d, codes, names, counts
@@ -107,8 +95,46 @@ def _statistics(d, d2, codes, counts):
     return ss_within, energy
 
 
-def test_groups(distance, groups, *, permutations: int = 999, seed: int | None = None) -> GroupTest:
-    """Do the groups differ? PERMANOVA's pseudo-F and the energy statistic, with permutation p-values.
+def member_distances(mean) -> np.ndarray:
+    """The ``(k, k)`` flow (medial) distances between the pooled mean's aligned members, at its length scale
+    (one alignment for all: each member as the pooled mean placed it)."""
+    from .distance import path_lengths
+    from .medial import MedialMean
+    from .medial_twists import medial_distance
+    from .modes import _default_rho
+
+    rho = _default_rho(mean)
+    k = len(mean.members)
+    d = np.zeros((k, k))
+    for i in range(k - 1):
+        if isinstance(mean, MedialMean):
+            d[i, i + 1:] = [medial_distance(mean.members[i], mean.members[j], rho) for j in range(i + 1, k)]
+        else:
+            lengths, angles = path_lengths(mean.members[i], mean.member_frames[i], mean.members[i + 1:], mean.member_frames[i + 1:])
+            d[i, i + 1:] = np.sqrt(np.mean(lengths**2 + (rho * angles) ** 2, axis=1))
+    return d + d.T
+
+
+def _mean_tests(mean, codes, counts):
+    """The tests of the means and of the locations for a pooled ``mean``: their counters, rows and scale."""
+    from .maps import _MapTest, _MeansTest, location_rows
+    from .modes import _default_rho, _rows
+
+    if len(mean.members) != len(codes):
+        raise ValueError(f"mean: it is the mean of {len(mean.members)} members, the labels name {len(codes)}")
+    w = np.asarray(mean.weights, dtype=np.float64)
+    if np.ptp(w) > 1e-12 * w.max():
+        raise ValueError("mean: a group test needs the unweighted mean of the members (weighted members are not exchangeable)")
+    rho = _default_rho(mean)
+    rows = _rows(mean, rho).rows
+    where_rows, where = location_rows(mean, rows)
+    return _MeansTest(rows, codes, counts), _MapTest(where_rows, codes, counts), where, rho
+
+
+def test_groups(distance, groups, *, mean=None, fdr: float = 0.05, permutations: int = 999,
+                seed: int | None = None) -> GroupTest:
+    """Do the groups differ, and where? PERMANOVA's pseudo-F and the energy statistic, with permutation p-values;
+    with the pooled mean, the test of the groups' means and per-vertex (per-spoke) maps.
 
     PERMANOVA (Anderson 2001): with ``SS_T = (1/k) sum_{i<j} d_ij^2`` (the trace of the Gower-centred
     matrix ``-J D^2 J / 2``) and ``SS_W = sum_g (1/n_g) sum_{i<j in g} d_ij^2``, the pseudo-F is
@@ -117,13 +143,21 @@ def test_groups(distance, groups, *, permutations: int = 999, seed: int | None =
     ``M_gh`` the mean distance between the members of ``g`` and ``h`` (zero diagonal included). Both are
     compared with the same ``permutations`` random relabellings (the group sizes kept); a p-value is
     ``(1 + #{permuted >= observed}) / (1 + permutations)``, so never 0 and at least ``1 / (1 + permutations)``.
+    With ``mean``, the same relabellings test the groups' mean tangent vectors and every location
+    (:mod:`rotflow.stats.maps`).
 
     Parameters
     ----------
-    distance : array_like, shape (k, k)
+    distance : array_like, shape (k, k), or None
         Symmetric, non-negative distances with a zero diagonal (e.g. flow distances: ``rotflow distances``).
+        None with ``mean``: the flow (medial) distances of the members as the pooled mean aligned them.
     groups : sequence, length k
         Each member's group label (any hashable); two or more groups, each of at least two members.
+    mean : ShapeMean or MedialMean, optional
+        The unweighted mean of all k members (:func:`rotflow.stats.mean_shape`, :func:`rotflow.stats.mean_medial`),
+        in the order of ``groups``: adds ``means`` and ``maps`` to the result.
+    fdr : float
+        The false discovery rate at which the maps' ``significant`` is thresholded (default 0.05).
     permutations : int
         The number of random relabellings (default 999; 1 to 10^7).
     seed : int, optional
@@ -134,13 +168,14 @@ def test_groups(distance, groups, *, permutations: int = 999, seed: int | None =
     -------
     GroupTest
         ``statistic`` ("pseudo-F"), ``value``, ``p`` (the headline p), ``permutations``, ``groups`` (label:
-        count), ``energy``, ``energy_p`` and ``seed``.
+        count), ``energy``, ``energy_p``, ``seed``, and with ``mean``, ``means`` and ``maps``.
 
     Raises
     ------
     ValueError
         A matrix that is not square, symmetric, finite and non-negative with a zero diagonal, labels of the
-        wrong length, a single group, a group of one member, or all members at distance 0.
+        wrong length, a single group, a group of one member, all members at distance 0, or a mean of
+        other or weighted members.
 
     Examples
     --------
@@ -150,37 +185,54 @@ def test_groups(distance, groups, *, permutations: int = 999, seed: int | None =
     >>> r = test_groups(d, ["a"] * 10 + ["b"] * 10, permutations=99, seed=1)
     >>> r.statistic, r.p, r.groups  # no relabelling of the 99 separates them as well: p = 1 / (1 + 99)
     ('pseudo-F', 0.01, {'a': 10, 'b': 10})
+
+    Meshes, without files: the pooled mean gives the distances, the means and the maps.
+
+    >>> from rotflow import shapes
+    >>> from rotflow.stats import mean_shape
+    >>> p, f = shapes.icosphere(1)
+    >>> rng = np.random.default_rng(0)
+    >>> members = np.stack([p * (1.0 + 0.05 * rng.normal()) + 0.01 * rng.normal(size=p.shape) for _ in range(12)])
+    >>> members[6:, :3] *= 1.3  # three vertices pushed out in the second group
+    >>> r = test_groups(None, [0] * 6 + [1] * 6, mean=mean_shape(members, faces=f, align="rigid"), permutations=199, seed=0)
+    >>> r.maps.statistic, sorted(np.flatnonzero(r.maps.significant).tolist())[:3]
+    ('Hotelling T2', [0, 1, 2])
     """
+    fdr = check_fdr(fdr)
+    if distance is None:
+        if mean is None:
+            raise ValueError("distance: give the distance matrix, or None with the pooled mean (mean=)")
+        distance = member_distances(mean)
     d, codes, names, counts = _check(distance, groups)
-    if isinstance(permutations, bool) or not isinstance(permutations, numbers.Integral) \
-            or not 1 <= permutations <= MAX_PERMUTATIONS:
-        raise ValueError(f"permutations: expected an integer from 1 to {MAX_PERMUTATIONS}, got {permutations!r}")
-    permutations = int(permutations)
-    if seed is None:
-        seed = int(np.random.SeedSequence().entropy)
-    elif isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0:
-        raise ValueError(f"seed: expected a non-negative integer, got {seed!r}")
-    seed = int(seed)
+    permutations, seed = check_permutations(permutations), check_seed(seed)
+    extra = _mean_tests(mean, codes, counts) if mean is not None else None
     k, a = len(codes), len(names)
     d2 = d * d
     ss_total = d2.sum() / (2.0 * k)
     ss_w, energy = (float(v[0]) for v in _statistics(d, d2, codes[None, :], counts))
-    rng = np.random.default_rng(seed)
     reach_f = reach_e = 0
     tie_f = TOL.permutation_tie * ss_total
     tie_e = TOL.permutation_tie * k * float(d.mean())
-    done = 0
-    while done < permutations:
-        m = min(_BLOCK, permutations - done)
-        perm = rng.permuted(np.broadcast_to(codes, (m, k)), axis=1)
+    for perm in relabellings(codes, permutations, seed):
         w, e = _statistics(d, d2, perm, counts)
         reach_f += int(np.count_nonzero(w <= ss_w + tie_f))  # F falls as SS_W grows (SS_T is fixed): compare SS_W
         reach_e += int(np.count_nonzero(e >= energy - tie_e))
-        done += m
+        if extra is not None:
+            extra[0].counter.update(perm)
+            extra[1].counter.update(perm)
     ss_a = ss_total - ss_w
     f = np.inf if ss_w <= tie_f else (ss_a / (a - 1)) / (ss_w / (k - a))
-    return GroupTest("pseudo-F", float(f), (1 + reach_f) / (1 + permutations), permutations,
-                     {g: int(n) for g, n in zip(names, counts)}, float(energy), (1 + reach_e) / (1 + permutations), seed)
+    means = maps = None
+    if extra is not None:
+        from .maps import group_means, location_points, _pairwise_largest
+
+        means_test, map_test, where, rho = extra
+        group = group_means(mean, codes, a)
+        means = means_test.result(permutations, group, rho)
+        maps = map_test.result(permutations, fdr, _pairwise_largest(np.stack([location_points(g) for g in group])), where)
+    return GroupTest("pseudo-F", float(f), float(p_values(reach_f, permutations)), permutations,
+                     {g: int(n) for g, n in zip(names, counts)}, float(energy), float(p_values(reach_e, permutations)), seed,
+                     means, maps)
 
 
 test_groups.__test__ = False  # its name starts with "test": pytest must not collect it where a test module imports it
