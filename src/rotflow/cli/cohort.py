@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import csv
-import os
 import re
 from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 
-from .pair import json_safe, print_json
+from .pair import print_json
 from .progress import say
 from .stages import begin
 from ..notes import plural
@@ -18,7 +17,7 @@ from ..errors import InputError
 from ..stats.procrustes import ALIGN_MODES  # the alignments of the cohort commands (``--align``)
 
 __all__ = ["Cohort", "load_cohort", "member_names", "member_groups", "parse_weights", "mean", "distances", "modes",
-           "distance_row", "classical_mds", "read_group_manifest", "group_test", "triangle_failures", "shown_modes", "ALIGN_MODES", "MODE_SDS", "SHOWN_SHARE"]
+           "distance_row", "classical_mds", "triangle_failures", "shown_modes", "ALIGN_MODES", "MODE_SDS", "SHOWN_SHARE"]
 
 #: The standard deviations at which ``rotflow modes`` writes each mode's shapes.
 MODE_SDS = (-3, -2, -1, 1, 2, 3)
@@ -473,98 +472,6 @@ def distances(paths, output, *, align: str = "rigid", workers: int | None = None
             "matrix": d, "triangle": triangle_failures(d), "kind": cohort.kind, "groups": member_group}
 
 
-def read_group_manifest(path) -> tuple[list[str], list[str]]:
-    """``rotflow test``'s manifest: the members' paths (relative to the manifest's folder, or absolute) and their
-    groups, each row checked; an InputError names the file and line (a missing file, a file named twice, a group of
-    one member, a single group)."""
-    from .batch import read_csv_records
-
-    path = Path(path)
-    fields, records = read_csv_records(path)
-    missing = [c for c in ("path", "group") if c not in [(f or "").strip() for f in fields]]
-    if missing:
-        got = ", ".join(f or "''" for f in fields) or "nothing"
-        raise InputError(f"{path}: the manifest needs a header with the columns path and group (missing: {', '.join(missing)}; "
-                         f"its header is {got})")
-    paths, groups, lines, seen = [], [], [], {}
-    for line, r in records:
-        r = {(k or "").strip() if isinstance(k, str) else k: v for k, v in r.items()}
-        where = f"{path}: line {line}"
-        if not any((v or "").strip() for v in r.values() if isinstance(v, str)):
-            continue
-        if None in r:
-            raise InputError(f"{where}: more cells than columns")
-        file, group = (r.get("path") or "").strip(), (r.get("group") or "").strip()
-        for key, value in (("path", file), ("group", group)):
-            if not value:
-                raise InputError(f"{where}: empty {key}")
-        member = Path(file) if Path(file).is_absolute() else path.parent / file
-        if not member.is_file():
-            raise InputError(f"{where}: no such file: {file}" + ("" if Path(file).is_absolute() else
-                                                                   " (a relative path is read from the manifest's folder)"))
-        key = os.path.normcase(os.path.realpath(member))
-        if key in seen:
-            raise InputError(f"{where}: {file} is also line {seen[key]}; each member once (a member counted twice "
-                             "is not exchangeable with the others)")
-        seen[key] = line
-        paths.append(str(member))
-        groups.append(group)
-        lines.append(line)
-    counts = {g: groups.count(g) for g in dict.fromkeys(groups)}
-    if not counts:
-        raise InputError(f"{path}: names no members; a test needs two or more groups of at least two members")
-    if len(counts) < 2:
-        raise InputError(f"{path}: every member is in group {groups[0]!r}; a test needs two or more groups")
-    for g, n in counts.items():
-        if n < 2:
-            raise InputError(f"{path}: line {lines[groups.index(g)]}: group {g!r} has one member; each group needs at least two")
-    return paths, groups
-
-
-def group_test(manifest, output, *, permutations: int = 999, align: str = "rigid", seed: int | None = None,
-               workers: int | None = None, scheduler=None, force: bool = False, open_curves: bool = False,
-               max_vertices: int | None = None, progress=None) -> dict:
-    """``rotflow test``: the global group test (PERMANOVA's pseudo-F, the energy statistic) on the matrix of flow
-    distances that ``rotflow distances`` computes; OUT/result.json and OUT/distances.csv. ``progress``, if given,
-    is called with the number of member pairs once the manifest is read and returns the counter of their distances."""
-    import json
-
-    from ..io import atomic_paths, check_output, provenance
-    from ..stats.groups import MAX_PERMUTATIONS, test_groups
-
-    _check_align(align)
-    _check_workers(workers, scheduler)
-    if not 1 <= int(permutations) <= MAX_PERMUTATIONS:
-        raise InputError(f"--permutations: expected 1 to {MAX_PERMUTATIONS}, got {permutations}")
-    if seed is not None and int(seed) < 0:
-        raise InputError(f"--seed: expected a non-negative integer, got {seed}")
-    out = Path(output)
-    if str(out) == "-" or out.suffix:
-        raise InputError(f"{out}: rotflow test writes a folder (result.json, distances.csv); give a name without a suffix")
-    paths, groups = read_group_manifest(manifest)
-    inputs = [str(manifest)] + paths
-    check_output(out, force=force, inputs=inputs, folder=True)  # before any work
-    bar = None if progress is None else progress(len(paths) * (len(paths) - 1) // 2)
-    cohort, rho, d = _cohort_matrix(paths, align, open_curves, max_vertices, workers, scheduler, bar)
-    stage = begin(f"drawing {permutations} relabellings", f"drew {permutations} relabellings")
-    try:
-        r = test_groups(d, groups, permutations=int(permutations), seed=seed)
-    except ValueError as exc:  # all members at distance 0
-        raise InputError(f"{manifest}: {exc}") from exc
-    stage.end(f"p = {r.p:.4g}")
-    info = {"groups": r.groups, "statistic": r.statistic, "value": r.value, "p": r.p, "permutations": r.permutations,
-            "energy": {"statistic": "energy", "value": r.energy, "p": r.energy_p}, "seed": r.seed, "align": align,
-            "members": len(paths), "kind": cohort.kind, "rho": rho, "manifest": str(manifest)}
-    begin(f"writing {out}", f"wrote {out}")
-    with atomic_paths(out, force=force, inputs=cohort.inputs + [str(manifest)], folders=[True]) as (tmp,):
-        _write_table(tmp / "distances.csv", ["member"] + cohort.names, cohort.names, d)
-        with open(tmp / "result.json", "w", encoding="utf-8") as f:
-            json.dump(json_safe({**info, "member_groups": dict(zip(cohort.names, groups)), "rotflow": provenance.info()}),
-                      f, indent=2, allow_nan=False)
-            f.write("\n")
-    return {**info, "output": str(out), "files": ["result.json", "distances.csv"]}
-
-
 def _write_table(path, header, names, rows) -> None:
     """A CSV of a header and one row per name, numbers as ``repr`` (every digit kept)."""
     with open(path, "w", newline="", encoding="utf-8") as f:
@@ -755,23 +662,6 @@ def cmd_distances(args) -> int:
         if triples:
             tail = f", by at most {100 * worst:.3g}%" if fails else ""
             print(f"triangle inequality: fails in {fails} of {triples} cases{tail} (the flow distance is not a metric)")
-    return 0
-
-
-def cmd_test(args) -> int:
-    """``rotflow test``: write OUT/result.json and print the test's verdict in numbers."""
-    info = group_test(args.manifest, args.output, permutations=args.permutations, seed=args.seed, workers=args.workers,
-                      scheduler=args.scheduler, progress=lambda pairs: args.display.counter(pairs, "pairs", unit="pair"),
-                      **_cohort_kwargs(args))
-    if args.json:
-        print_json({k: v for k, v in info.items() if k != "files"})
-    elif not args.quiet:
-        counts = ", ".join(f"{g} ({n})" for g, n in info["groups"].items())
-        e = info["energy"]
-        print(f"wrote {info['output']}/: result.json, distances.csv ({_members(info['members'], info['kind'])}, aligned "
-              f"{info['align']}; groups {counts})")
-        print(f"PERMANOVA pseudo-F = {info['value']:.6g}, p = {info['p']:.4g} ({info['permutations']} permutations, "
-              f"seed {info['seed']}); energy = {e['value']:.6g}, p = {e['p']:.4g}")
     return 0
 
 

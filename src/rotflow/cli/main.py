@@ -389,19 +389,27 @@ def _cohort_parsers(sub) -> None:
     modes.add_argument("--modes", type=int, default=None, metavar="K", help="modes whose shapes are written (default 3, "
                        "or all the cohort has if fewer)")
 
-    test = sub.add_parser("test", help="do groups of shapes differ? a permutation test on their flow distances",
-                          description="The global group test: the flow distances of the members (as rotflow distances "
-                          "computes them), PERMANOVA's pseudo-F on them (the headline p) and the energy statistic, each "
-                          "against the same random relabellings (group sizes kept); p = (1 + count) / (1 + N). MANIFEST.csv "
-                          "has a header with the columns path and group (paths relative to its folder, or absolute); two or "
-                          "more groups of at least two members. OUT holds result.json (the numbers, the seed that repeats "
-                          "them, each member's group) and distances.csv.")
+    test = sub.add_parser("test", help="do groups of shapes differ, and where? permutation tests on their flows",
+                          description="Group tests: the flow distances of the members (as rotflow distances computes "
+                          "them) with PERMANOVA's pseudo-F (the headline p) and the energy statistic; the distance between "
+                          "the groups' means; and per vertex (per spoke of a medial model) Hotelling's T2 on the members' "
+                          "tangent vectors at their pooled mean (as rotflow mean computes it), with Benjamini-Hochberg "
+                          "q-values and family-wise p-values; all against the same random relabellings (group sizes "
+                          "kept), p = (1 + count) / (1 + N). MANIFEST.csv has a header with the columns path and group "
+                          "(paths relative to its folder, or absolute); two or more groups of at least two members. OUT "
+                          "holds result.json (the numbers, the seed that repeats them, each member's group), "
+                          "distances.csv, the map (map.vtk: the pooled mean with the point arrays p, q, p_fwe, effect, "
+                          "statistic, significant; for medial models map.csv per spoke and the mean model's file), "
+                          "map.png, means.gif and means.html (the flow from one group's mean to the other's, coloured "
+                          "by q).")
     test.add_argument("manifest", metavar="MANIFEST.csv", help="the members and their groups: a CSV with the columns path, group")
     test.add_argument("-o", "--output", required=True, metavar="OUT", help="the output folder")
     test.add_argument("--permutations", type=int, default=999, metavar="N", help="random relabellings (default 999; "
                       "the smallest p is 1 / (N + 1))")
     test.add_argument("--seed", type=int, default=None, metavar="S", help="seed of the relabellings (default: drawn, and "
                       "written in result.json so the run can be repeated)")
+    test.add_argument("--fdr", type=float, default=0.05, metavar="Q", help="the false discovery rate of the maps' "
+                      "significant vertices (default 0.05)")
     test.add_argument("--align", choices=("none", "translate", "rigid", "similarity"), default="rigid",
                       help=_ALIGN_HELP.format(how="each pair's later member is aligned onto the earlier one, as in "
                                                   "rotflow distances"))
@@ -475,8 +483,10 @@ def _command(name: str):
         from . import outputs as module
     elif name in ("compare", "check"):
         module = pipeline
-    elif name in ("mean", "distances", "modes", "test"):
+    elif name in ("mean", "distances", "modes"):
         from . import cohort as module
+    elif name == "test":
+        from . import groups as module
     elif name == "warp":
         from . import warp as module
     elif name == "demo":
