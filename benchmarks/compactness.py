@@ -36,11 +36,19 @@ from rotflow.stats.medial import model_points
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def euclidean_pca(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The Euclidean PCA of (k, n, 3) aligned points: the mean (n 3,), the standard deviations (K,) of the
+    scores over the k members and the unit components (K, n 3), all of the flattened coordinates."""
+    flat = x.reshape(len(x), -1)
+    mean = flat.mean(axis=0)
+    _, s, vt = np.linalg.svd(flat - mean, full_matrices=False)
+    return mean, s / np.sqrt(len(x)), vt
+
+
 def euclidean_errors(x: np.ndarray, ks) -> list[float]:
     """RMS position error of the (k, n, 3) members rebuilt from k Euclidean modes, for each k."""
     flat = x.reshape(len(x), -1)
-    mean = flat.mean(axis=0)
-    _, _, vt = np.linalg.svd(flat - mean, full_matrices=False)
+    mean, _, vt = euclidean_pca(x)
     out = []
     for k in ks:
         v = vt[:k]
@@ -69,14 +77,22 @@ def compare(name, mean, pts, as_points, ks):
             "rotflow_better_at": [int(k) for k, f, e in zip(ks, flow, euclid) if f < e]}
 
 
-def mesh_cohort(folder: Path):
+def mesh_mean(folder: Path):
+    """The rigid ``mean_shape`` of the folder's .vtk meshes (in name order), its aligned members' points and
+    the meshes' (common) faces."""
     shapes = [read_shape(p) for p in sorted(folder.glob("*.vtk"))]
     mean = mean_shape(np.stack([s.points for s in shapes]), faces=shapes[0].faces, align="rigid")
-    pts = np.asarray(mean.members)
+    return mean, np.asarray(mean.members), shapes[0].faces
+
+
+def mesh_cohort(folder: Path):
+    mean, pts, _ = mesh_mean(folder)
     return compare(f"meshes/{folder.name}", mean, pts, lambda p: p, range(1, len(pts)))
 
 
-def srep_cohort(folder: Path, groups):
+def srep_mean(folder: Path, groups):
+    """The rigid ``mean_medial`` of the s-reps ``folder/group/prefix_*.vtk`` of each (group, prefix), the
+    turned top layouts re-indexed, and its aligned members' points (``model_points``: hubs, spoke ends)."""
     models = []
     ref = read_medial(folder / "control" / "top_srep_twist0.vtk")  # the reference of docs/statistics.md, section 2
     for group, prefix in groups:
@@ -86,7 +102,11 @@ def srep_cohort(folder: Path, groups):
                 m = best_half_turn(m, ref)[0]
             models.append(m)
     mean = mean_medial(models, align="rigid")
-    pts = np.stack([model_points(m) for m in mean.members])
+    return mean, np.stack([model_points(m) for m in mean.members])
+
+
+def srep_cohort(folder: Path, groups):
+    mean, pts = srep_mean(folder, groups)
     ks = [k for k in (1, 2, 3, 5, 10, 20, 40) if k < len(pts)]
     return compare("srep-twist/" + "+".join(f"{g}/{p}" for g, p in groups), mean, pts, model_points, ks)
 
