@@ -1,5 +1,6 @@
 """The benchmark scripts run (smoke size). Timing is never asserted in tests: see benchmarks/."""
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -49,13 +50,35 @@ def test_construct_script_runs():
     assert "| small_body | 242 |" in proc.stdout and "| free | 0 (0); original" in proc.stdout
 
 
-def test_group_tests_script_runs(tmp_path):
-    out = tmp_path / "g.json"
-    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "group_tests.py"), "--quick", "--out", str(out)],
+def _quick_json(script, tmp_path):
+    """Run ``benchmarks/script --quick`` with its JSON in tmp_path: the process and the JSON read back."""
+    out = tmp_path / "out.json"
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / script), "--quick", "--out", str(out)],
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
-    import json
+    return proc, json.loads(out.read_text())
 
-    doc = json.loads(out.read_text())
+
+def test_group_tests_script_runs(tmp_path):
+    proc, doc = _quick_json("group_tests.py", tmp_path)
     assert doc["count"] == 10 and doc["calibration"]["splits"] == 40
     assert 0 <= doc["calibration"]["pseudo-F"]["rate"] <= 1 and "random halvings (5 / 5)" in proc.stdout
+
+
+def test_mode_collisions_script_runs(tmp_path):
+    proc, doc = _quick_json("mode_collisions.py", tmp_path)
+    assert doc["modes"] == 1 and doc["sds"] == [-3, -2, -1, 1, 2, 3]
+    assert [c["cohort"] for c in doc["cohorts"]] == ["meshes/bent", "srep-twist/bent/top"]
+    # the radial s-reps store 11 spine atoms twice (22 boundary vertices welded); the meshes none
+    assert [c["welded_vertices"] for c in doc["cohorts"]] == [0, 22]
+    for cohort in doc["cohorts"]:
+        assert cohort["members_self_intersecting"] == 0 and cohort["mean_contacts"] == 0  # the baseline is clean
+        assert set(cohort["methods"]) == {"rotflow", "euclidean"}
+        for m in cohort["methods"].values():
+            assert m["shapes"] == len(m["rows"]) == 6 and [r["sd"] for r in m["rows"]] == doc["sds"]
+            for key in ("self_intersecting", "invalid", "ipctk_agrees", "pymeshlab_agrees"):
+                assert type(m[key]) is int and 0 <= m[key] <= m["shapes"], (key, m[key])
+            assert m["self_intersecting"] == len(m["which"]) == sum(r["contacts"] > 0 for r in m["rows"])
+            assert all(type(r["contacts"]) is int and r["contacts"] >= 0 for r in m["rows"])
+            assert set(m["beyond"]["first"]) == {"mode 1 +", "mode 1 -"}
+    assert "| meshes/bent (10) | rotflow |" in proc.stdout
