@@ -41,6 +41,7 @@ from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
+from compactness import ROOT, euclidean_pca, mesh_mean, srep_mean  # beside this script
 from scipy.spatial import cKDTree
 
 from rotflow.collisions import Trajectory, static_contacts
@@ -48,8 +49,6 @@ from rotflow.io.provenance import info
 from rotflow.medial.boundary import boundary_mesh
 from rotflow.stats import mode_shape, principal_modes
 from rotflow.tolerances import TOL
-
-from compactness import ROOT, euclidean_pca, mesh_mean, srep_mean  # beside this script
 
 SDS = (-3, -2, -1, 1, 2, 3)
 BEYOND = tuple(c for k in range(4, 11) for c in (-k, k))  # how far along each mode the first crossing is
@@ -260,9 +259,9 @@ def first_text(first: dict) -> str:
 
 def table(records) -> str:
     """The markdown table of docs/statistics.md, section 7."""
-    lines = [f"| cohort (members) | method | self-intersecting at ±1, 2, 3 SD | which | first self-intersection, "
-             f"±{min(map(abs, BEYOND))} to ±{max(BEYOND)} SD | ipctk / pymeshlab agree | seconds |",
-             "| --- | --- | --- | --- | --- | --- | --- |"]
+    head = (f"| cohort (members) | method | self-intersecting at ±1, 2, 3 SD | which | first self-intersection, "
+            f"±{min(map(abs, BEYOND))} to ±{max(BEYOND)} SD | ipctk / pymeshlab agree | seconds |")
+    lines = [head, "| --- | --- | --- | --- | --- | --- | --- |"]
     for rec in records:
         for method, m in rec["methods"].items():
             b = m["beyond"]
