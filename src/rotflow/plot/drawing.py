@@ -75,12 +75,14 @@ def setup_3d(ax, lo, hi, elev: float, azim: float) -> None:
 
 
 def shade(verts, base) -> np.ndarray:
-    """RGBA colours of triangles ``verts`` (m, 3, 3) of colour ``base`` lit by :data:`LIGHT`, two-sided so a fold stays visible (edge-on: 35%)."""
+    """RGBA colours of triangles ``verts`` (m, 3, 3) of colour ``base`` (one RGB(A), or one per triangle (m, 3 or 4)) lit
+    by :data:`LIGHT`, two-sided so a fold stays visible (edge-on: 35%)."""
     verts = np.asarray(verts, dtype=float)
     n = np.cross(verts[:, 1] - verts[:, 0], verts[:, 2] - verts[:, 0])
     n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
     lum = 0.35 + 0.65 * np.abs(n @ LIGHT)
-    rgb = np.clip(np.asarray(base, dtype=float)[None, :3] * lum[:, None], 0, 1)
+    base = np.asarray(base, dtype=float)
+    rgb = np.clip((base[:, :3] if base.ndim == 2 else base[None, :3]) * lum[:, None], 0, 1)
     return np.c_[rgb, np.ones(len(rgb))]
 
 

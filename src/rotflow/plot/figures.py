@@ -20,7 +20,7 @@ CENTRE_REACH = 1.0
 #: The most member names along each axis of the distance heatmap; more members: every m-th is named.
 HEATMAP_NAMES = 40
 
-__all__ = ["figure_curves", "figure_centers", "figure_snapshots"]
+__all__ = ["figure_curves", "figure_centers", "figure_snapshots", "figure_map"]
 
 
 def draw_curves(ax, pos, times, *, closed: bool = True, cmap="viridis", lo=None, hi=None) -> None:
@@ -229,6 +229,150 @@ def figure_collisions(shots: dict, *, faces=None, closed: bool = True, title: st
     return fig
 
 
+def border_edges(faces, significant) -> tuple[np.ndarray, np.ndarray]:
+    """The edges (k, 2) on the border of the significant region of a triangle mesh, and per edge one significant face
+    beside it (k,): a face is significant when its three vertices are (``significant``, bool per vertex); a border edge
+    has a significant face on one side and a non-significant face, or no face, on the other."""
+    f = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    sig_face = np.asarray(significant, dtype=bool)[f].all(axis=1)
+    if not sig_face.any():
+        return np.empty((0, 2), dtype=np.int64), np.empty(0, dtype=np.int64)
+    e = np.sort(f[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)  # face k's edges are rows 3k, 3k+1, 3k+2
+    owner = np.repeat(np.arange(len(f)), 3)
+    keys, first, inverse = np.unique(e, axis=0, return_index=True, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    marked = np.repeat(sig_face, 3)
+    on_sig = np.bincount(inverse, weights=marked, minlength=len(keys))
+    total = np.bincount(inverse, minlength=len(keys))
+    border = (on_sig > 0) & ((on_sig < total) | (total == 1))
+    side = np.full(len(keys), -1, dtype=np.int64)
+    side[inverse[marked]] = owner[marked]  # a significant face beside each edge that has one
+    return keys[border], side[border]
+
+
+def _map_norm(values):
+    """The colour scale's limits: the finite values' range (widened when they are all equal)."""
+    from matplotlib.colors import Normalize
+
+    finite = values[np.isfinite(values)]
+    lo, hi = (float(finite.min()), float(finite.max())) if len(finite) else (0.0, 1.0)
+    if hi <= lo:
+        pad = 0.05 * abs(lo) if lo != 0 else 0.5
+        lo, hi = lo - pad, hi + pad
+    return Normalize(vmin=lo, vmax=hi)
+
+
+def figure_map(points, faces, values, *, significant=None, closed: bool = True, title: str | None = None,
+               label: str = "effect (mm)", cmap="viridis", elev: float = 20.0, azim: float = -60.0):
+    """A shape coloured by a value per vertex (a group test's effect, a p-value, ...) with a colour bar, the region where
+    ``significant`` holds outlined.
+
+    A 3D mesh is drawn from two sides (the camera ``elev``/``azim`` and the opposite ``azim + 180``), each triangle in
+    the colour of its three vertices' mean value, shaded; the outline is the border of the significant triangles (a
+    triangle is significant when its three vertices are), black, each view drawing the border edges beside a
+    significant triangle that faces it. A 3D point set is drawn as coloured markers, significant ones edged in
+    black (they are a second set of markers, ``gid`` "significant"); a 2D curve as segments coloured by their two vertices' mean, significant vertices as black dots. Values
+    that are not finite are drawn grey.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 2) or (n, 3)
+    faces : array_like of int, shape (m, 3), or None
+        Triangles of a 3D mesh; None for a curve or a point set.
+    values : array_like, shape (n,)
+        The value per vertex; the colour bar spans their finite range.
+    significant : array_like of bool, shape (n,), optional
+        Where the outline is drawn; None or no True: no outline.
+    closed : bool
+        A 2D curve's last vertex joins its first.
+    title : str, optional
+        Drawn literally (:func:`~rotflow.plot.drawing.literal`).
+    label : str
+        The colour bar's label.
+    cmap : str or matplotlib colormap
+    elev, azim : float
+        Camera of the first 3D view, degrees.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> from rotflow import shapes
+    >>> from rotflow.plot.drawing import pyplot
+    >>> p, f = shapes.icosphere(2)
+    >>> fig = figure_map(p, f, p[:, 2], significant=p[:, 2] > 0.5, label="height")
+    >>> [ax.get_title() for ax in fig.axes[:2]], fig.axes[2].get_ylabel()
+    (['front', 'back'], 'height')
+    >>> pyplot().close(fig)
+    """
+    plt = pyplot()
+    from matplotlib.cm import ScalarMappable
+
+    p = np.asarray(points, dtype=float)
+    if p.ndim != 2 or p.shape[1] not in (2, 3):
+        raise ValueError(f"points: expected (n, 2) or (n, 3), got shape {p.shape}")
+    n, d = p.shape
+    v = np.asarray(values, dtype=float).reshape(-1)
+    if len(v) != n:
+        raise ValueError(f"values: expected {n} values (one per vertex), got {len(v)}")
+    sig = np.zeros(n, dtype=bool) if significant is None else np.asarray(significant, dtype=bool).reshape(-1)
+    if len(sig) != n:
+        raise ValueError(f"significant: expected {n} flags (one per vertex), got {len(sig)}")
+    cm = plt.get_cmap(cmap).with_extremes(bad="0.7")
+    norm = _map_norm(v)
+    if d == 3:
+        from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
+
+        fig = plt.figure(figsize=(9.6, 4.8))
+        axes = [fig.add_subplot(1, 2, k + 1, projection="3d") for k in range(2)]
+        lo, hi = limits([p])
+        if faces is not None:
+            f = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+            verts = p[f]
+            colours = shade(verts, cm(norm(v[f].mean(axis=1))))
+            edges, beside = border_edges(f, sig)
+            normal = np.cross(verts[:, 1] - verts[:, 0], verts[:, 2] - verts[:, 0])
+            if np.einsum("ij,ij->", verts[:, 0], normal) < 0:  # inward-facing triangles: turn the normals out
+                normal = -normal
+        for ax, az, name in ((axes[0], azim, "front"), (axes[1], azim + 180.0, "back")):
+            if faces is not None:
+                ax.computed_zorder = False  # the outline over the mesh (each sorts its own pieces), not sorted behind it
+                ax.add_collection3d(Poly3DCollection(verts, facecolors=colours, edgecolor="none", gid="map", zorder=1))
+                if len(edges):
+                    e, a = np.radians(elev), np.radians(az)
+                    eye = np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
+                    seen = normal[beside] @ eye >= 0
+                    if seen.any():
+                        ax.add_collection3d(Line3DCollection(p[edges[seen]], colors="k", linewidths=1.4, gid="outline",
+                                                             zorder=2))
+            else:
+                ax.scatter(*p[~sig].T, c=v[~sig], cmap=cm, norm=norm, s=12, edgecolors="none", gid="map")
+                if sig.any():
+                    ax.scatter(*p[sig].T, c=v[sig], cmap=cm, norm=norm, s=16, edgecolors="k", linewidths=0.8,
+                               gid="significant")
+            setup_3d(ax, lo, hi, elev, az)
+            ax.set_title(name, fontsize=9)
+    else:
+        from matplotlib.collections import LineCollection
+
+        fig, ax = plt.subplots(figsize=(5.8, 4.8))
+        axes = [ax]
+        i = np.arange(n)
+        pairs = np.c_[i, np.roll(i, -1)] if closed else np.c_[i[:-1], i[1:]]
+        lines = LineCollection(p[pairs], cmap=cm, norm=norm, linewidths=3.0, capstyle="round", gid="map")
+        lines.set_array(v[pairs].mean(axis=1))
+        ax.add_collection(lines)
+        if sig.any():
+            ax.scatter(*p[sig].T, s=10, c="k", zorder=3, gid="significant")
+        setup_2d(ax, *limits([p]))
+    fig.colorbar(ScalarMappable(norm=norm, cmap=cm), ax=axes, shrink=0.75, label=literal(label))
+    if title:
+        fig.suptitle(literal(title), fontsize=11)
+    return fig
+
+
 def group_colours(groups) -> dict:
     """A hex colour per group, in order of first appearance (tab10, then tab20)."""
     plt = pyplot()
@@ -373,13 +517,28 @@ def figure_explained(explained, members: int, *, shown: int, share: float):
 
 
 def animation_frames(paths: dict, times, *, faces=None, closed: bool = True, title: str | None = None, size=(8.0, 4.0), dpi=80,
-                     caption: str = "t = {:.2f}"):
+                     caption: str = "t = {:.2f}", values=None, value_range=None, value_cmap="viridis"):
     """Yield one RGB image ``(h, w, 3)`` per time, the methods (label -> (T, n, d)) side by side (the figure drawn once, the
-    geometry updated); ``size`` in inches, ``caption`` formatted with each time."""
+    geometry updated); ``size`` in inches, ``caption`` formatted with each time.
+
+    ``values`` (label -> (n,) per-vertex values, or None) colours a method's moving shape by them through
+    ``value_cmap`` over ``value_range`` ((lo, hi); default: the given values' finite range): a mesh's triangles by their
+    vertices' mean (shaded), a 2D curve's segments by their ends' mean; methods without values, and every method when
+    ``values`` is None, are drawn as before."""
     plt = pyplot()
     times = np.asarray(times)
     check_times(paths, times)
     labels = list(paths)
+    values = {k: np.asarray(v, dtype=float).reshape(-1) for k, v in (values or {}).items() if v is not None}
+    for k, v in values.items():
+        if k not in paths or len(v) != paths[k].shape[1]:
+            raise ValueError(f"values[{k!r}]: expected one value per vertex of paths[{k!r}]")
+    if values:
+        from matplotlib.colors import Normalize
+
+        vnorm = (_map_norm(np.concatenate(list(values.values()))) if value_range is None else
+                 Normalize(vmin=float(value_range[0]), vmax=float(value_range[1])))
+        vcmap = plt.get_cmap(value_cmap).with_extremes(bad="0.7")
     lo, hi = limits(list(paths.values()))
     three_d = next(iter(paths.values())).shape[-1] == 3
     fig = plt.figure(figsize=size, dpi=dpi)
@@ -396,14 +555,28 @@ def animation_frames(paths: dict, times, *, faces=None, closed: bool = True, tit
             coll = Poly3DCollection(pos[0][faces], edgecolor="none")
             ax.add_collection3d(coll)
             setup_3d(ax, lo, hi, 20.0, -60.0)
-            artists.append(("3d", coll, pos, plt.get_cmap(METHOD_COLOURS.get(label, "viridis"))))
+            if label in values:  # a colour per triangle, shaded as it moves
+                colour = vcmap(vnorm(values[label][np.asarray(faces)].mean(axis=1)))
+                artists.append(("3d", coll, pos, lambda _, colour=colour: colour))
+            else:
+                artists.append(("3d", coll, pos, plt.get_cmap(METHOD_COLOURS.get(label, "viridis"))))
         else:
             ax = fig.add_subplot(1, len(labels), i + 1)
             ax.plot(*closed_loop(pos[0], closed).T, color="0.75", lw=1.0)
             ax.plot(*closed_loop(pos[-1], closed).T, color="0.55", lw=1.0)
-            (line,) = ax.plot(*closed_loop(pos[0], closed).T, color="#1f6fb2", lw=2.2)
+            if label in values:  # segments coloured by their ends' mean value
+                from matplotlib.collections import LineCollection
+
+                j = np.arange(pos.shape[1])
+                pairs = np.c_[j, np.roll(j, -1)] if closed else np.c_[j[:-1], j[1:]]
+                line = LineCollection(pos[0][pairs], cmap=vcmap, norm=vnorm, linewidths=2.2, capstyle="round")
+                line.set_array(values[label][pairs].mean(axis=1))
+                ax.add_collection(line)
+                artists.append(("segments", line, pos, pairs))
+            else:
+                (line,) = ax.plot(*closed_loop(pos[0], closed).T, color="#1f6fb2", lw=2.2)
+                artists.append(("2d", line, pos, None))
             setup_2d(ax, lo, hi)
-            artists.append(("2d", line, pos, None))
         ax.set_title(literal(name), fontsize=10)
     label_text = fig.text(0.5, 0.02, "", ha="center", fontsize=10)
     if title:
@@ -414,6 +587,8 @@ def animation_frames(paths: dict, times, *, faces=None, closed: bool = True, tit
                 verts = pos[k][faces]
                 art.set_verts(verts)
                 art.set_facecolor(shade(verts, cmap(0.35)))
+            elif kind == "segments":
+                art.set_segments(pos[k][cmap])
             else:
                 art.set_data(*closed_loop(pos[k], closed).T)
         label_text.set_text(literal(caption.format(t)))
