@@ -4,6 +4,8 @@ shape by its values, and leave every other shape as it was."""
 
 from __future__ import annotations
 
+import base64
+import json
 import time
 
 import numpy as np
@@ -157,3 +159,63 @@ def test_animation_values_colour_only_their_method():
     assert a[0].shape == b[0].shape and (a[1] != b[1]).any()
     with pytest.raises(ValueError, match="values"):
         next(animation_frames(curves, [0.0, 1.0], values={"rotational": e[:5, 0]}))
+
+
+# -- the viewer page --------------------------------------------------------------------------------
+
+
+def _data(page: str) -> dict:
+    start = page.index('id="rotflow-data">') + len('id="rotflow-data">')
+    return json.loads(page[start:page.index("</script>", start)])
+
+
+def _blob(data, i):
+    b = data["blobs"][i]
+    return np.frombuffer(base64.b64decode(b["data"]), dtype="<f4" if b["dtype"] == "f4" else "<i4")
+
+
+def test_viewer_page_carries_the_intensity():
+    from rotflow.plot.viewer import page_bytes_bound, viewer_page
+
+    p, f = shapes.icosphere(3)
+    flows = {m: flow_between(p, 1.4 * p + [1.0, 0, 0], faces=f, method=m) for m in ("rotational", "straight")}
+    z = p[:, 2]
+    spec = {"values": z, "cmin": -1.0, "cmax": 1.0, "title": "effect <mm>", "colorscale": "viridis"}
+    page = viewer_page(flows, [0.0, 1.0], faces=f, colours={"rotational": spec})
+    data = _data(page)
+    rot, straight = data["panels"]
+    trace = data["traces"][rot["moving"]]
+    assert trace["type"] == "mesh3d" and "color" not in trace
+    assert trace["colorscale"] == "Viridis" and (trace["cmin"], trace["cmax"]) == (-1.0, 1.0)
+    assert trace["colorbar"]["title"]["text"] == "effect &lt;mm&gt;"
+    assert rot["colour"]["where"] == "intensity"
+    np.testing.assert_array_equal(_blob(data, rot["colour"]["values"]), z.astype(np.float32))
+    assert straight["colour"] is None and data["traces"][straight["moving"]]["color"] == "#c0392b"
+    both = viewer_page(flows, [0.0, 1.0], faces=f, colours={"rotational": spec, "straight": {**spec, "values": -z}})
+    assert len(both.encode()) <= page_bytes_bound(len(p), len(f), methods=2, coloured=2)
+    assert len(both) > len(viewer_page(flows, [0.0, 1.0], faces=f))
+    scale = [[0.0, "#000000"], [1.0, "#ff0000"]]
+    listed = _data(viewer_page(flows, [0.0, 1.0], faces=f, colours={"straight": {**spec, "colorscale": scale}}))
+    assert listed["traces"][listed["panels"][1]["moving"]]["colorscale"] == scale
+    for bad, match in (({**spec, "values": z[:10]}, "one per vertex"), ({**spec, "cmin": 2.0}, "cmin"),
+                       ({**spec, "colorscale": "nope"}, "colorscale"), ({**spec, "values": z * np.nan}, "finite")):
+        with pytest.raises(ValueError, match=match):
+            viewer_page(flows, [0.0, 1.0], faces=f, colours={"rotational": bad})
+    with pytest.raises(ValueError, match="no flow labelled"):
+        viewer_page(flows, [0.0, 1.0], faces=f, colours={"other": spec})
+
+
+def test_viewer_points_and_curves_are_coloured_by_markers():
+    from rotflow.plot.viewer import viewer_page
+
+    p, _ = shapes.icosphere(2)
+    data = _data(viewer_page({"rotational": flow_between(p, 1.2 * p, method="rotational")}, [0.0, 1.0],
+                             colours={"rotational": {"values": p[:, 0], "cmin": -1, "cmax": 1, "title": "x"}}))
+    trace = data["traces"][data["panels"][0]["moving"]]
+    assert trace["type"] == "scatter3d" and "color" not in trace["marker"] and data["panels"][0]["colour"]["where"] == "marker.color"
+    e = shapes.ellipse(20)
+    data = _data(viewer_page({"rotational": flow_between(e, 1.2 * e, method="rotational")}, [0.0, 1.0],
+                             colours={"rotational": {"values": e[:, 0], "cmin": -1, "cmax": 1, "title": "x"}}))
+    trace = data["traces"][data["panels"][0]["moving"]]
+    assert trace["type"] == "scatter" and trace["mode"] == "lines+markers" and trace["marker"]["colorscale"] == "Viridis"
+    np.testing.assert_array_equal(_blob(data, data["panels"][0]["colour"]["values"]), e[:, 0].astype(np.float32))

@@ -307,3 +307,82 @@ def test_a_100000_vertex_mesh_opens_and_plays(browser, tmp_path):
         _close(corners, expected[faces[pick][:, ::-1]], extent)  # per triangle, corners in reverse order
     page.clean()
     page.page.close()
+
+
+def _coloured(page, trace):
+    """What plotly holds for a trace's per-vertex colours: (its input's intensity or marker colours, its full data's,
+    whether the input has a constant colour)."""
+    return page.page.evaluate(
+        "(i) => { const gd = document.getElementById('rotflow-plot'), d = gd.data[i], f = gd._fullData[i];"
+        " const pick = (t) => Array.from(t.type === 'mesh3d' ? t.intensity || [] : (t.marker && t.marker.color) || []);"
+        " return [pick(d), pick(f), d.color !== undefined]; }", trace)
+
+
+def _yellow(png: bytes, right: int) -> int:
+    """Pixels of viridis's yellow end left of column ``right`` of a screenshot."""
+    from PIL import Image
+
+    img = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int)[:, :right]
+    return int(((img[..., 0] > 170) & (img[..., 1] > 170) & (img[..., 2] < 90)).sum())
+
+
+@pytest.mark.parametrize("fast", [False, True], ids=["restyle", "webgl-buffers"])
+def test_a_coloured_mesh_keeps_its_intensity_while_it_moves(browser, tmp_path, monkeypatch, fast):
+    """rotflow test's maps: the moving mesh coloured per vertex keeps its intensity through the slider and Play, by
+    plotly's restyle and by the fast path that writes plotly's WebGL buffers (made to run on a small mesh here)."""
+    from rotflow import shapes
+    from rotflow.plot import viewer
+
+    if fast:
+        monkeypatch.setattr(viewer, "FAST_VERTICES", 100)
+    p, f = shapes.icosphere(3)
+    flows = {m: flow_between(p, 1.4 * p + [1.0, 0.0, 0.0], faces=f, method=m) for m in ("rotational", "straight")}
+    z = p[:, 2]
+    out = tmp_path / "map.html"
+    viewer.write_viewer(out, flows, [0.0, 1.0], faces=f, title="map",
+                        colours={"rotational": {"values": z, "cmin": -1.0, "cmax": 1.0, "title": "effect (mm)"}})
+    page = Page(browser, out)
+    rot, straight = page.panels()
+    expected = z.astype(np.float32)
+    t = page.slide(0.37)
+    t = page.play_for(400)
+    assert 0.37 < t <= 1
+    assert page.page.evaluate("() => rotflowViewer.state.fast") is fast
+    _close(page.drawn(rot["moving"]), flows["rotational"].positions(t), _extent(p))
+    data, full, constant = _coloured(page, rot["moving"])
+    np.testing.assert_array_equal(np.array(data, np.float32), expected)
+    np.testing.assert_array_equal(np.array(full, np.float32), expected)
+    assert not constant
+    assert _coloured(page, straight["moving"])[0] == []  # the other method keeps its constant colour
+    if fast:  # the WebGL mesh object plotly draws from: its intensity too
+        held = page.page.evaluate(
+            "(i) => { const gd = document.getElementById('rotflow-plot'), fd = gd._fullData[i];"
+            " const o = gd._fullLayout[fd.scene]._scene.traces[fd.uid]; return Array.from(o.data.intensity); }",
+            rot["moving"])
+        np.testing.assert_array_equal(np.array(held, np.float32), expected)
+    shot = page.page.screenshot()
+    assert _yellow(shot, 450) > 200  # the coloured mesh's top (left of its colour bar) is still yellow
+    page.clean()
+    page.page.close()
+
+
+def test_a_coloured_curve_keeps_its_marker_colours(browser, tmp_path):
+    from rotflow import shapes
+    from rotflow.plot.viewer import write_viewer
+
+    e = shapes.ellipse(40)
+    flow = flow_between(e, 1.3 * e + 1.0, method="rotational")
+    out = tmp_path / "curve.html"
+    write_viewer(out, {"rotational": flow}, [0.0, 1.0],
+                 colours={"rotational": {"values": e[:, 0], "cmin": -1.0, "cmax": 1.0, "title": "x", "colorscale": "RdBu"}})
+    page = Page(browser, out)
+    (p,) = page.panels()
+    t = page.play_for(500)
+    t = page.slide(0.6)
+    data, full, _ = _coloured(page, p["moving"])
+    expected = np.r_[e[:, 0], e[0, 0]].astype(np.float32)  # closed: the first vertex again at the end
+    np.testing.assert_array_equal(np.array(data, np.float32), expected)
+    np.testing.assert_array_equal(np.array(full, np.float32), expected)
+    _close(page.drawn(p["moving"])[:-1], flow.positions(t), _extent(e))
+    page.clean()
+    page.page.close()

@@ -198,6 +198,15 @@
     for (let f = 0; f < m; f++) { fi[f] = faces[3 * f]; fj[f] = faces[3 * f + 1]; fk[f] = faces[3 * f + 2]; }
     Object.assign(traces[i], { i: fi, j: fj, k: fk });
   }
+  // per-vertex colours (plotly's mesh3d intensity, or marker colours): set once, never restyled, so both redraws
+  // below keep them (restyle only sends x, y, z; the fast path writes positions and normals, not the colour buffer)
+  for (const p of D.panels) {
+    if (!p.colour) continue;
+    const v = Array.from(blobs[p.colour.values]);
+    if (D.closed) v.push(v[0]);  // a closed curve repeats its first vertex
+    if (p.colour.where === "intensity") traces[p.moving].intensity = v;
+    else traces[p.moving].marker.color = v;
+  }
 
   const slider = document.getElementById("rotflow-t"), label = document.getElementById("rotflow-label");
   const button = document.getElementById("rotflow-play");

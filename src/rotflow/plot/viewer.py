@@ -181,6 +181,47 @@ def _trace(faces, dim, colour, opacity, name, showlegend=True) -> dict:
                 opacity=opacity, name=name, showlegend=showlegend)
 
 
+#: plotly.js's named colour scales (it falls back on its default, silently, for any other name)
+_COLORSCALES = ("Greys", "YlGnBu", "Greens", "YlOrRd", "Bluered", "RdBu", "Reds", "Blues", "Picnic", "Rainbow", "Portland",
+                "Jet", "Hot", "Blackbody", "Earth", "Electric", "Viridis", "Cividis")
+
+
+def _colour_trace(trace: dict, spec: dict, label, n: int, blobs: _Blobs, right: float) -> dict:
+    """Colour a panel's moving trace per vertex by ``spec`` (values, cmin, cmax, title, colorscale): plotly's keys set
+    on ``trace``; returns the page's note of it (the values' blob, filled in by viewer.js)."""
+    values = np.asarray(spec["values"], dtype=np.float64).reshape(-1)
+    if len(values) != n:
+        raise ValueError(f"colours[{label!r}]: expected {n} values (one per vertex), got {len(values)}")
+    if not np.all(np.isfinite(values)):
+        raise ValueError(f"colours[{label!r}]: the values must be finite")
+    cmin, cmax = float(spec["cmin"]), float(spec["cmax"])
+    if not (np.isfinite(cmin) and np.isfinite(cmax) and cmin < cmax):
+        raise ValueError(f"colours[{label!r}]: expected finite cmin < cmax, got {cmin!r}, {cmax!r}")
+    scale = spec.get("colorscale", "Viridis")
+    if isinstance(scale, str):
+        named = {s.lower(): s for s in _COLORSCALES}
+        if scale.lower() not in named:
+            raise ValueError(f"colours[{label!r}]: colorscale {scale!r} is not one of plotly's ({', '.join(_COLORSCALES)})")
+        scale = named[scale.lower()]
+    else:
+        scale = [[float(f), str(c)] for f, c in scale]
+    bar = {"title": {"text": html.escape(str(spec.get("title", "")))}, "x": right, "xanchor": "right", "len": 0.7,
+           "thickness": 14}
+    colour = {"colorscale": scale, "cmin": cmin, "cmax": cmax, "colorbar": bar, "showscale": True}
+    if trace["type"] == "mesh3d":
+        trace.pop("color", None)
+        trace.update(colour, intensitymode="vertex")  # "intensity": filled in by viewer.js
+        where = "intensity"
+    else:
+        marker = trace.setdefault("marker", {})
+        marker.pop("color", None)
+        marker.update(colour, size=marker.get("size", 6))
+        if trace["type"] == "scatter":  # the markers carry the colours, the line between them grey
+            trace.update(mode="lines+markers", line={**trace["line"], "color": "#95a5a6"})
+        where = "marker.color"
+    return {"values": blobs.add(values), "where": where}
+
+
 def _plotly_js() -> str:
     """plotly.js as the plotly package bundles it, read without importing plotly's Python side (0.1-0.3 s)."""
     try:
@@ -211,7 +252,7 @@ def _json_script(obj) -> str:
 
 
 def viewer_page(flows: dict, times, *, faces=None, closed: bool = True, title: str = "rotflow", marks=None,
-                spokes=None, seconds: float = 4.0, slider: str = "time") -> str:
+                spokes=None, seconds: float = 4.0, slider: str = "time", colours=None) -> str:
     """The viewer page's HTML: plotly.js, the flows' coefficients and the script ``viewer.js`` that evaluates them.
 
     Parameters
@@ -233,6 +274,16 @@ def viewer_page(flows: dict, times, *, faces=None, closed: bool = True, title: s
         How long Play takes from the first time to the last.
     slider : {"time", "sd"}
         Time t, or standard deviations along a mode (``rotflow modes``).
+    colours : dict of str -> dict, optional
+        Per method label, a colour per vertex of its moving shape: ``values`` (n,) finite, ``cmin`` < ``cmax`` (the
+        colour scale's ends), ``title`` (the colour bar's, HTML-escaped) and ``colorscale`` (one of plotly's names,
+        any case, or a plotly colour scale list ``[[0.0, "#440154"], ..., [1.0, "#fde725"]]``; default Viridis).
+        A mesh gets them as plotly's ``intensity``, points and 2D curves as marker colours. Methods not given keep
+        their constant colour.
+
+    Returns
+    -------
+    str
 
     Examples
     --------
@@ -255,6 +306,9 @@ def viewer_page(flows: dict, times, *, faces=None, closed: bool = True, title: s
     if len(times) == 0 or not np.all(np.isfinite(times)):
         raise ValueError("times: expected finite times")
     spokes = dict(spokes or {})
+    colours = dict(colours or {})
+    if set(colours) - set(flows):
+        raise ValueError(f"colours: no flow labelled {sorted(set(colours) - set(flows))[0]!r}")
     t0, t1 = float(times.min()), float(times.max())
     labels = list(flows)
     first = _positions_at(flows[labels[0]], t0, times)
@@ -304,6 +358,10 @@ def viewer_page(flows: dict, times, *, faces=None, closed: bool = True, title: s
             ghosts.append({"trace": len(traces) - 1, "t": t})
         traces.append(_trace(faces, d, _COLOURS.get(label, "#1f6fb2"), 1.0, names[c - 1]) | place)
         moving = len(traces) - 1
+        coloured = None
+        if label in colours:
+            right = c / len(labels) - 0.02 * (len(labels) - c) / len(labels)  # the panel's right edge (_panel)
+            coloured = _colour_trace(traces[moving], colours[label], label, n, blobs, right)
         if faces is not None and d == 3:
             mesh_traces += [g["trace"] for g in ghosts] + [moving]
         if label in marks and marks[label][0] is not None and len(marks[label][1]):
@@ -317,7 +375,7 @@ def viewer_page(flows: dict, times, *, faces=None, closed: bool = True, title: s
                 traces.append(dict(type="scatter3d", x=[], y=[], z=[], mode="lines", name=f"{name} spokes", showlegend=show,
                                    line=dict(color=_SPOKE_COLOURS[name], width=3), connectgaps=False) | place)
                 spoke_list.append({"trace": len(traces) - 1, "m": count, "flow": spec, "name": name})
-        panels.append({"label": label, "moving": moving, "ghosts": ghosts, "spokes": spoke_list,
+        panels.append({"label": label, "moving": moving, "ghosts": ghosts, "spokes": spoke_list, "colour": coloured,
                        "shape": _encode(flows[label], times, blobs, n, d)})
     figure = {"data": traces, "layout": layout}
     data = {"dim": d, "n": n, "closed": closed, "centre": centre.tolist(), "tiny": TOL.tiny_half_angle,
@@ -353,8 +411,9 @@ def _slider_text(value: float, slider: str) -> str:
     return f"t = {value:.3f}" if slider == "time" else f"{value:+.2f} SD"
 
 
-def page_bytes_bound(n: int, n_faces: int = 0, *, methods: int = 2, samples: int = 0) -> int:
-    """Upper bound of a page's bytes: plotly.js, 64 kB, ``4 (9 + 3 samples) n`` per method, 12 per triangle, times 4/3.
+def page_bytes_bound(n: int, n_faces: int = 0, *, methods: int = 2, samples: int = 0, coloured: int = 0) -> int:
+    """Upper bound of a page's bytes: plotly.js, 64 kB, ``4 (9 + 3 samples) n`` per method, ``4 n`` per coloured
+    method, 12 per triangle, times 4/3.
 
     Parameters
     ----------
@@ -364,24 +423,32 @@ def page_bytes_bound(n: int, n_faces: int = 0, *, methods: int = 2, samples: int
         Panels.
     samples : int
         Times sampled (0 when every flow is in closed form).
+    coloured : int
+        Panels coloured per vertex (``colours`` of :func:`viewer_page`).
+
+    Returns
+    -------
+    int
 
     Examples
     --------
     >>> page_bytes_bound(1000, 2000) - page_bytes_bound(0)  # 128 bytes per vertex of a closed mesh
     128000
+    >>> page_bytes_bound(1000, 2000, coloured=2) - page_bytes_bound(1000, 2000)  # float32 values, base64
+    10666
     """
-    raw = methods * 4 * (9 + 3 * samples) * n + 12 * n_faces
+    raw = methods * 4 * (9 + 3 * samples) * n + 4 * coloured * n + 12 * n_faces
     return len(_plotly_js().encode("utf-8")) + 65536 + (4 * raw) // 3 + 4
 
 
 def write_viewer(path, flows: dict, times, *, faces=None, closed: bool = True, title: str = "rotflow", marks=None,
-                 spokes=None, seconds: float = 4.0, slider: str = "time") -> None:
+                 spokes=None, seconds: float = 4.0, slider: str = "time", colours=None) -> None:
     """Write :func:`viewer_page` to ``path`` (overwritten); the page does not start playing on its own.
 
     Parameters
     ----------
     path : str or path-like
-    flows, times, faces, closed, title, marks, spokes, seconds, slider
+    flows, times, faces, closed, title, marks, spokes, seconds, slider, colours
         As for :func:`viewer_page`.
 
     Examples
@@ -389,6 +456,6 @@ def write_viewer(path, flows: dict, times, *, faces=None, closed: bool = True, t
     ``write_viewer("view.html", {"rotational": flow}, [0.0, 1.0])`` writes the file (tests/test_plot_files.py).
     """
     page = viewer_page(flows, times, faces=faces, closed=closed, title=title, marks=marks, spokes=spokes,
-                       seconds=seconds, slider=slider)
+                       seconds=seconds, slider=slider, colours=colours)
     with open(path, "w", encoding="utf-8") as f:
         f.write(page)
