@@ -12,8 +12,8 @@ import pytest
 import rotflow
 from rotflow import shapes
 from rotflow.cli.main import main
-from rotflow.io import Shape, write_shape
-from rotflow.stats import test_groups
+from rotflow.io import Shape, read_shape, write_shape
+from rotflow.stats import mean_shape, test_groups
 from conftest import DATA
 
 BENT = [p for p in sorted((DATA / "bent").glob("*.vtk"))]
@@ -66,11 +66,32 @@ def test_a_planted_difference_is_found_and_the_outputs_agree_with_the_library(tm
     assert {k: saved[k] for k in doc if k != "output"} == {k: doc[k] for k in doc if k != "output"}
     assert saved["member_groups"]["straight/c0.csv"] == "straight"
     assert saved["rotflow"]["version"] == rotflow.__version__ and saved["rotflow"]["command"].startswith("rotflow test ")
+    assert set(saved["files"]) == {"result.json", "distances.csv", "map.vtk", "map.png", "means.gif", "means.html"}
+    assert {p.name for p in out.iterdir() if not p.name.startswith(".")} == set(saved["files"])
     with open(out / "distances.csv", newline="") as f:
         table = list(csv.reader(f))
     d = np.array([[float(v) for v in r[1:]] for r in table[1:]])
-    r = test_groups(d, [g for _, g in rows], permutations=199, seed=3)
+    x = np.stack([read_shape(root / p).points for p, _ in rows])
+    r = test_groups(d, [g for _, g in rows], mean=mean_shape(x, closed=True, align="rigid"), permutations=199, seed=3)
     assert r.value == pytest.approx(doc["value"], rel=1e-12) and r.p == doc["p"]
+    # the means and the map: the library's, on the same relabellings; map.vtk read back by pyvista
+    assert doc["means"]["p"] == r.means.p and doc["means"]["value"] == pytest.approx(r.means.value, rel=1e-9)
+    assert doc["means"]["distances"]["straight - bent"] == pytest.approx(r.means.distances[0, 1], rel=1e-9)
+    v = doc["per_vertex"]
+    assert v == {"fdr": 0.05, "significant": int(r.maps.significant.sum()), "of": 40, "statistic": "Hotelling T2",
+                 "family_wise": int((r.maps.p_fwe <= 0.05).sum()), "locations": "vertices"}
+    assert v["significant"] >= 30  # a bend moves every vertex of the curve
+    import pyvista
+
+    grid = pyvista.read(out / "map.vtk")
+    assert grid.n_points == 40
+    for name in ("p", "q", "p_fwe", "effect", "statistic"):
+        np.testing.assert_allclose(grid.point_data[name], getattr(r.maps, {"statistic": "values"}.get(name, name)), rtol=1e-6)
+    assert (np.asarray(grid.point_data["significant"]) == r.maps.significant).all()
+    import imageio.v3 as iio
+
+    assert iio.imread(out / "map.png").ndim == 3 and len(iio.imread(out / "means.gif", index=None)) > 10
+    assert "intensity" in (out / "means.html").read_text() or "Magma" in (out / "means.html").read_text()
     # the same command again: refused without --force, repeated exactly with it
     code, _, err = run(["test", m, "-o", out, "--seed", "3"], capsys)
     assert code == 2 and "exists already; pass --force" in err
@@ -81,7 +102,31 @@ def test_a_planted_difference_is_found_and_the_outputs_agree_with_the_library(tm
     code, stdout, err = run(["test", mixed, "-o", tmp_path / "mixed", "--seed", "3"], capsys)
     assert code == 0, err
     assert "PERMANOVA pseudo-F = " in stdout and "999 permutations, seed 3" in stdout
-    assert json.loads((tmp_path / "mixed" / "result.json").read_text())["p"] > 0.05
+    mixed_result = json.loads((tmp_path / "mixed" / "result.json").read_text())
+    assert mixed_result["p"] > 0.05 and mixed_result["means"]["p"] > 0.05
+    assert mixed_result["per_vertex"]["significant"] <= 4
+
+
+def test_medial_members_get_a_per_spoke_map_and_the_mean_model(tmp_path, capsys):
+    from rotflow.io.medial import read_medial
+
+    twist = DATA / "cohorts" / "srep-twist"
+    rows = [(str(p), "bent") for p in sorted((twist / "bent").glob("*.vtk"))[:10]]
+    rows += [(str(p), "control") for p in sorted((twist / "control").glob("top_*.vtk"))[:10]]  # k - 2 > 13 components
+    m = manifest(tmp_path / "m.csv", rows)
+    out = tmp_path / "out"
+    code, stdout, err = run(["test", m, "-o", out, "--permutations", "199", "--seed", "0", "--json"], capsys)
+    assert code == 0, err
+    doc = json.loads(stdout)
+    assert doc["kind"] == "medial" and doc["per_vertex"]["locations"] == "spokes"
+    with open(out / "map.csv", newline="") as f:
+        table = list(csv.DictReader(f))
+    mean = read_medial(out / "mean.vtk")
+    assert len(table) == doc["per_vertex"]["of"] == 2 * mean.n_atoms + len(mean.crest_atoms)
+    assert [r["kind"] for r in table[:1] + table[mean.n_atoms:mean.n_atoms + 1] + table[-1:]] == ["up", "down", "crest"]
+    assert sum(int(r["significant"]) for r in table) == doc["per_vertex"]["significant"] > 0
+    assert all(0 < float(r["p"]) <= 1 and float(r["q"]) >= float(r["p"]) for r in table)
+    assert {"map.png", "means.gif", "means.html", "mean.vtk", "map.csv"} <= {p.name for p in out.iterdir()}
 
 
 def test_the_meshes_by_absolute_paths_with_a_drawn_seed(tmp_path, capsys):
@@ -134,6 +179,8 @@ def test_bad_options_are_refused(tmp_path, capsys, curves):
     m = manifest(root / "opts.csv", rows)
     _refused(capsys, ["test", m, "-o", tmp_path / "o", "--permutations", "0"], "--permutations: expected 1 to")
     _refused(capsys, ["test", m, "-o", tmp_path / "o", "--seed", "-1"], "--seed: expected a non-negative integer")
+    _refused(capsys, ["test", m, "-o", tmp_path / "o", "--fdr", "0"], "--fdr: expected a rate between 0 and 1")
+    _refused(capsys, ["test", m, "-o", tmp_path / "o", "--fdr", "1.5"], "--fdr: expected a rate between 0 and 1")
     _refused(capsys, ["test", m, "-o", tmp_path / "o.json"], "rotflow test writes a folder")
     _refused(capsys, ["test", m, "-o", tmp_path / "o", "--workers", "2", "--scheduler", "tcp://x:1"], "not allowed with")
     _refused(capsys, ["test", m, "-o", tmp_path / "o", "--workers", "0"], "--workers: expected 1 to 256")

@@ -92,11 +92,17 @@ def _check_options(permutations, seed, fdr, out: Path) -> None:
 
 def _drawn_mesh(cohort: Cohort, shape):
     """What is drawn of a location-carrying shape: ``(points (L, d), faces or None, closed)``; a medial model's
-    implied boundary mesh, whose vertices are its spokes' ends in the locations' order."""
+    implied boundary mesh, whose vertices are its spokes' ends in the locations' order, its faces joined where two
+    spokes end at the same point (a fold's twin atoms), so that the picture's outline has no seam. Only the faces
+    change: every location keeps its point and value."""
     if cohort.kind == "medial":
         from ..medial.boundary import boundary_mesh
 
-        return (*boundary_mesh(shape), True)
+        points, faces = boundary_mesh(shape)
+        scale = float(np.abs(points).max()) or 1.0
+        _, first, same = np.unique(np.round(points / (1e-9 * scale)), axis=0, return_index=True, return_inverse=True)
+        faces = first[same.reshape(-1)][faces]
+        return points, faces[(faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 0] != faces[:, 2])], True
     first = cohort.shapes[0]
     return np.asarray(shape), first.faces, first.closed
 
@@ -150,6 +156,15 @@ def _q_colour(q, permutations: int):
     return np.clip(-np.log10(np.maximum(q, 1e-300)), 0.0, top), (0.0, top)
 
 
+def _colorscale(name: str, steps: int = 9) -> list:
+    """A matplotlib colour map as a plotly.js colour scale, so the viewer's colours are the animation's."""
+    from matplotlib import colormaps
+    from matplotlib.colors import to_hex
+
+    cmap = colormaps[name]
+    return [[i / (steps - 1), to_hex(cmap(i / (steps - 1)))] for i in range(steps)]
+
+
 def _write_pictures(tmp: Path, cohort: Cohort, mean, result, names, fdr: float) -> tuple[list[str], list[str]]:
     """map.png, means.gif and means.html; the files written and notes on what was not drawn."""
     from ..plot import figures as plots, viewer
@@ -178,7 +193,7 @@ def _write_pictures(tmp: Path, cohort: Cohort, mean, result, names, fdr: float) 
     else:
         notes.append("means.gif: pictures of 3D point sets are not drawn; see means.html")
     viewer.write_viewer(tmp / "means.html", paths, times, faces=faces, closed=closed,
-                        colours={k: dict(values=colour, cmin=lo, cmax=hi, title="-log10 q", colorscale="Magma") for k in paths},
+                        colours={k: dict(values=colour, cmin=lo, cmax=hi, title="-log10 q", colorscale=_colorscale("magma")) for k in paths},
                         title=f"from the {names[0]} mean to the other group's: coloured by -log10 q "
                               f"(q <= {fdr:g} from {-np.log10(fdr):.2f})")
     files.append("means.html")
