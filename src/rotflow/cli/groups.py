@@ -206,7 +206,8 @@ def group_test(manifest, output, *, permutations: int = 999, align: str = "rigid
     """``rotflow test``: the global tests (PERMANOVA's pseudo-F, the energy statistic) on the matrix of flow distances
     that ``rotflow distances`` computes, the test of the groups' means and the per-vertex (per-spoke) maps at the pooled
     mean, all on the same relabellings; OUT holds the numbers, the map and its pictures. ``progress``, if given, is
-    called with the number of member pairs once the manifest is read and returns the counter of their distances."""
+    called as ``progress(total, description, unit=...)`` for the member pairs once the manifest is read and for the
+    relabellings, and returns the counter each updates (a progress bar's ``update(n)``)."""
     import json
 
     from ..io import atomic_paths, check_output, provenance
@@ -223,14 +224,15 @@ def group_test(manifest, output, *, permutations: int = 999, align: str = "rigid
     check_output(out, force=force, inputs=inputs, folder=True)  # before any work
     for form in (".png", ".gif", ".html"):
         require_for_output(out, form, medial=is_medial(paths[0]))
-    bar = None if progress is None else progress(len(paths) * (len(paths) - 1) // 2)
+    bar = None if progress is None else progress(len(paths) * (len(paths) - 1) // 2, "pairs", unit="pair")
     cohort, rho, d = _cohort_matrix(paths, align, open_curves, max_vertices, workers, scheduler, bar)
     mean = _cohort_mean(cohort, align)
     what = "spokes" if cohort.kind == "medial" else "vertices"
     stage = begin(f"drawing {permutations} relabellings (global, means and {what})",
-                  f"drew {permutations} relabellings")
+                  f"drew {permutations} relabellings", status=progress is None)
     try:
-        r = test_groups(d, groups, mean=mean, fdr=float(fdr), permutations=int(permutations), seed=seed)
+        r = test_groups(d, groups, mean=mean, fdr=float(fdr), permutations=int(permutations), seed=seed,
+                        progress=None if progress is None else progress(int(permutations), "relabellings", unit="relabelling"))
     except ValueError as exc:  # all members at distance 0
         raise _named(cohort, exc) from exc
     maps = r.maps
@@ -261,8 +263,7 @@ def group_test(manifest, output, *, permutations: int = 999, align: str = "rigid
 def cmd_test(args) -> int:
     """``rotflow test``: write OUT and print the tests' verdicts in numbers."""
     info = group_test(args.manifest, args.output, permutations=args.permutations, seed=args.seed, fdr=args.fdr,
-                      workers=args.workers, scheduler=args.scheduler,
-                      progress=lambda pairs: args.display.counter(pairs, "pairs", unit="pair"), **_cohort_kwargs(args))
+                      workers=args.workers, scheduler=args.scheduler, progress=args.display.counter, **_cohort_kwargs(args))
     if args.json:
         print_json({k: v for k, v in info.items() if k not in ("files", "notes")})
     elif not args.quiet:

@@ -132,7 +132,7 @@ def _mean_tests(mean, codes, counts):
 
 
 def test_groups(distance, groups, *, mean=None, fdr: float = 0.05, permutations: int = 999,
-                seed: int | None = None) -> GroupTest:
+                seed: int | None = None, progress=None) -> GroupTest:
     """Do the groups differ, and where? PERMANOVA's pseudo-F and the energy statistic, with permutation p-values;
     with the pooled mean, the test of the groups' means and per-vertex (per-spoke) maps.
 
@@ -163,6 +163,8 @@ def test_groups(distance, groups, *, mean=None, fdr: float = 0.05, permutations:
     seed : int, optional
         The seed of ``numpy.random.default_rng``; the same seed, matrix and labels give the same result.
         Without one a seed is drawn and returned in the result, so any run can be repeated.
+    progress : callable, optional
+        Called with the number of relabellings of each block once it is evaluated (a progress bar's update).
 
     Returns
     -------
@@ -220,6 +222,8 @@ def test_groups(distance, groups, *, mean=None, fdr: float = 0.05, permutations:
         if extra is not None:
             extra[0].counter.update(perm)
             extra[1].counter.update(perm)
+        if progress is not None:
+            progress(len(perm))
     ss_a = ss_total - ss_w
     f = np.inf if ss_w <= tie_f else (ss_a / (a - 1)) / (ss_w / (k - a))
     means = maps = None
