@@ -37,7 +37,7 @@ from .permutations import check_permutations, check_seed, label_codes, p_values,
 __all__ = ["VertexMaps", "MeansTest", "vertex_test", "benjamini_hochberg"]
 
 #: The ridge added to each location's total scatter, as a fraction of its mean eigenvalue.
-RIDGE = 1e-9
+RIDGE = 1e-12
 #: Entries of one relabelling product (relabellings x locations x components), ~64 MB of floats.
 _ENTRIES = 1 << 23
 
@@ -118,7 +118,7 @@ def _whitened(rows) -> np.ndarray:
     mean_eig = np.trace(t, axis1=1, axis2=2) / c
     floor = np.finfo(float).tiny + RIDGE * mean_eig  # a location with no spread: z = 0, V = 0 under every labelling
     scale = 1.0 / np.sqrt(np.maximum(values, 0.0) + floor[:, None])
-    return np.einsum("lcd,kld->klc", vectors * scale[:, None, :], x)  # (U diag(s))^T x, per location
+    return np.einsum("lcd,klc->kld", vectors * scale[:, None, :], x)  # (U diag(s))^T x, per location
 
 
 class _Counter:
