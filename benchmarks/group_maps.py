@@ -41,8 +41,10 @@ Every section prints a markdown table; the JSON (``--out``) holds everything, wi
 
 Usage::
 
-    python benchmarks/group_maps.py [--sections calibration,srep-twist,bump] [--splits 200] [--permutations 999]
-                                    [--cohorts 10] [--bump-permutations 1999] [--seed 0]
+    python benchmarks/group_maps.py [--sections calibration,srep-twist,bump] [--splits 400] [--permutations 999]
+                                    [--srep-permutations 9999] [--cohorts 20] [--bump-permutations 1999]
+                                    [--heights 0.05,0.08] [--jitters 0.004,0.012] [--radius 0.25]
+                                    [--members 24] [--vertices 1000] [--seed 0]
                                     [--out benchmarks/group_maps.json] [--quick]
 """
 
@@ -367,10 +369,10 @@ def bump_table(b) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--sections", default=",".join(SECTIONS), help=f"comma-separated, of {', '.join(SECTIONS)}")
-    ap.add_argument("--splits", type=int, default=200, help="calibration: random halvings per cohort")
+    ap.add_argument("--splits", type=int, default=400, help="calibration: random halvings per cohort")
     ap.add_argument("--permutations", type=int, default=999, help="calibration: permutations per split")
     ap.add_argument("--srep-permutations", type=int, default=9999)
-    ap.add_argument("--cohorts", type=int, default=10, help="bump: random cohorts")
+    ap.add_argument("--cohorts", type=int, default=20, help="bump: random cohorts")
     ap.add_argument("--bump-permutations", type=int, default=1999)
     ap.add_argument("--members", type=int, default=24, help="synthetic mesh cohorts: members")
     ap.add_argument("--vertices", type=int, default=1000, help="synthetic mesh cohorts: vertices")
