@@ -82,3 +82,28 @@ def test_mode_collisions_script_runs(tmp_path):
             assert all(type(r["contacts"]) is int and r["contacts"] >= 0 for r in m["rows"])
             assert set(m["beyond"]["first"]) == {"mode 1 +", "mode 1 -"}
     assert "| meshes/bent (10) | rotflow |" in proc.stdout
+
+
+def test_group_maps_script_runs(tmp_path):
+    proc, doc = _quick_json("group_maps.py", tmp_path)
+    assert "| method | components | any p_fwe <= 0.05 (FWER) |" in proc.stdout and "| rotflow | 13 |" in proc.stdout
+    medial, meshes = doc["calibration"]
+    assert medial["members"] == 45 and medial["locations"] == 168 and meshes["locations"] == 300
+    for c in doc["calibration"]:
+        assert set(c["maps"]) >= {"rotflow"} and len(c["maps"]) >= 2
+        for s in [*c["maps"].values(), *c["global"].values()]:
+            r = s.get("fwer", s)
+            assert r["of"] == c["splits"] == 8 and 0 <= r["count"] <= r["of"] and 0 <= r["rate"] <= 1
+            assert r["interval"][0] <= r["rate"] <= r["interval"][1]
+        assert all(0 <= s["share_p"] <= 1 and 0 <= s["any_q"]["rate"] <= 1 for s in c["maps"].values())
+    s = doc["srep-twist"]
+    assert s["members"] == [20, 45] and 0 < s["p"] <= 1 and s["means_distance"] > 0
+    assert set(s["maps"]) == {"rotflow", "euclidean hub+end", "euclidean end", "agreement_q"}
+    for m in ("rotflow", "euclidean hub+end", "euclidean end"):
+        r = s["maps"][m]
+        assert 0 <= r["fwe"] <= s["spokes"] and 0 <= r["q"] <= s["spokes"] and sum(r["q_by_kind"].values()) == r["q"]
+    for b in doc["bump"]:
+        assert b["cohorts"] == 2 and b["vertices"] == 300 and 0 < b["bump_vertices_mean"] < b["far_vertices_mean"] < 300
+        for r in b["methods"].values():
+            assert all(0 <= r[level][w]["min"] <= r[level][w]["mean"] <= r[level][w]["max"] <= 1 for level in ("q", "fwe")
+                       for w in ("bump", "far"))
