@@ -185,3 +185,18 @@ def test_bad_options_are_refused(tmp_path, capsys, curves):
     _refused(capsys, ["test", m, "-o", tmp_path / "o", "--workers", "2", "--scheduler", "tcp://x:1"], "not allowed with")
     _refused(capsys, ["test", m, "-o", tmp_path / "o", "--workers", "0"], "--workers: expected 1 to 256")
     assert not (tmp_path / "o").exists()
+
+
+def test_too_few_members_are_said_before_anyone_reads_a_p(tmp_path, capsys, curves):
+    root, rows = curves
+    m = manifest(root / "tiny.csv", rows[:2] + rows[8:10])
+    code, stdout, err = run(["test", m, "-o", tmp_path / "o", "--permutations", "99", "--seed", "1"], capsys)
+    assert code == 0, err
+    assert "note: 4 members in groups of 2, 2 have only 6 distinct labellings" in stdout
+    assert "note: the per-vertex test has no power: each vertex has 3 components and the members less the groups are 2" in stdout
+    saved = json.loads((tmp_path / "o" / "result.json").read_text())
+    assert len(saved["notes"]) == 2 and saved["p"] >= 1 / 6 and saved["per_vertex"]["significant"] == 0
+    # enough members: no note
+    code, stdout, _ = run(["test", manifest(root / "eight.csv", rows[:4] + rows[8:12]), "-o", tmp_path / "o8",
+                           "--permutations", "99", "--seed", "1"], capsys)
+    assert code == 0 and "note:" not in stdout

@@ -200,6 +200,23 @@ def _write_pictures(tmp: Path, cohort: Cohort, mean, result, names, fdr: float) 
     return files, notes
 
 
+def _power_notes(counts: dict, components: int, what: str) -> list[str]:
+    """What the members cannot show, said before anyone reads a p: too few labellings, too few members per component."""
+    from math import factorial, prod
+
+    k, a = sum(counts.values()), len(counts)
+    notes = []
+    distinct = factorial(k) // prod(factorial(n) for n in counts.values())
+    if distinct < 20:
+        notes.append(f"{plural(k, 'member')} in groups of {', '.join(str(n) for n in counts.values())} have only {distinct} "
+                     f"distinct labellings: no p can fall below about 1/{distinct} = {1 / distinct:.3g}, so no test here can "
+                     "reach 0.05")
+    if k - a < components:
+        notes.append(f"the per-{what} test has no power: each {what} has {components} components and the members less the "
+                     f"groups are {k - a}; it needs at least {components} (more members)")
+    return notes
+
+
 def group_test(manifest, output, *, permutations: int = 999, align: str = "rigid", seed: int | None = None,
                fdr: float = 0.05, workers: int | None = None, scheduler=None, force: bool = False,
                open_curves: bool = False, max_vertices: int | None = None, progress=None) -> dict:
@@ -247,14 +264,17 @@ def group_test(manifest, output, *, permutations: int = 999, align: str = "rigid
                            "family_wise": int(np.count_nonzero(maps.p_fwe <= fdr)), "statistic": maps.statistic,
                            "locations": what},
             "seed": r.seed, "align": align, "members": len(paths), "kind": cohort.kind, "rho": rho, "manifest": str(manifest)}
+    # a spoke has 10 components (13 at the crest), a 3D vertex 6, a 2D one 3
+    notes = _power_notes(r.groups, {"medial": 10, "curve": 3}.get(cohort.kind, 6), "spoke" if cohort.kind == "medial" else "vertex")
     begin(f"writing {out}", f"wrote {out}")
     with atomic_paths(out, force=force, inputs=cohort.inputs + [str(manifest)], folders=[True]) as (tmp,):
         _write_table(tmp / "distances.csv", ["member"] + cohort.names, cohort.names, d)
         files = ["result.json", "distances.csv"] + _write_map(tmp, cohort, mean, maps)
-        pictures, notes = _write_pictures(tmp, cohort, mean, r, names, float(fdr))
+        pictures, drawn = _write_pictures(tmp, cohort, mean, r, names, float(fdr))
         files += pictures
+        notes += drawn
         with open(tmp / "result.json", "w", encoding="utf-8") as f:
-            json.dump(json_safe({**info, "member_groups": dict(zip(cohort.names, groups)), "files": files,
+            json.dump(json_safe({**info, "member_groups": dict(zip(cohort.names, groups)), "files": files, "notes": notes,
                                  "rotflow": provenance.info()}), f, indent=2, allow_nan=False)
             f.write("\n")
     return {**info, "output": str(out), "files": files, "notes": notes}
