@@ -24,7 +24,7 @@ are followed on from ±4 to ±10 SD (``"beyond"``) to say where each first passe
 
 Usage::
 
-    python benchmarks/mode_collisions.py [--out benchmarks/mode_collisions.json] [--data ../shared/data]
+    python benchmarks/mode_collisions.py [--out benchmarks/mode_collisions.json] [--meshes tests/data/bent]
                                          [--sreps tests/data/cohorts/srep-twist] [--quick]
 
 ``--quick`` (a check that the script runs, about 2 s; tests/test_benchmarks_smoke.py): one mode, the 20
@@ -234,6 +234,8 @@ def cohort_record(cohort: Cohort, n_modes: int) -> dict:
 
 def mesh_cohort(folder: Path) -> Cohort:
     """The meshes of ``folder`` (their own faces)."""
+    if not any(Path(folder).glob("*.vtk")):
+        raise SystemExit(f"{folder}: no .vtk meshes here (--meshes names the folder of the bent meshes)")
     mean, pts, faces = mesh_mean(folder)
     return Cohort(f"meshes/{folder.name}", mean, mean.points, list(pts), lambda p: (np.asarray(p), faces), lambda p: p, pts)
 
@@ -275,14 +277,15 @@ def table(records) -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--data", default=str(ROOT.parent / "shared" / "data"))
+    ap.add_argument("--meshes", default=str(ROOT / "tests" / "data" / "bent"),
+                    help="the folder of the bent meshes (default: the project's copies, tests/data/bent)")
     ap.add_argument("--sreps", default=str(ROOT / "tests" / "data" / "cohorts" / "srep-twist"))
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "mode_collisions.json"))
     ap.add_argument("--quick", action="store_true", help="one mode, the 20 bent s-reps")
     args = ap.parse_args(argv)
     n_modes, groups = (1, SREP_GROUPS[:1]) if args.quick else (3, SREP_GROUPS)
     t0 = time.perf_counter()
-    records = [cohort_record(c, n_modes) for c in (mesh_cohort(Path(args.data) / "meshes" / "bent"),
+    records = [cohort_record(c, n_modes) for c in (mesh_cohort(Path(args.meshes)),
                                                     srep_cohort(Path(args.sreps), groups))]
     out = {"command": "python benchmarks/mode_collisions.py" + (" --quick" if args.quick else ""), "rotflow": info(),
            "sds": list(SDS), "beyond": list(BEYOND), "modes": n_modes, "cohorts": records, "seconds": time.perf_counter() - t0}
