@@ -15,12 +15,23 @@ from pathlib import Path
 
 import numpy as np
 
-from .cohort import (Cohort, _check_align, _check_workers, _cohort_kwargs, _cohort_matrix, _cohort_mean, _member_format,
-                     _members, _named, _write_member, _write_table)
-from .pair import json_safe, print_json
-from .stages import begin
 from ..errors import InputError
 from ..notes import plural
+from .cohort import (
+    Cohort,
+    _check_align,
+    _check_workers,
+    _cohort_kwargs,
+    _cohort_matrix,
+    _cohort_mean,
+    _member_format,
+    _members,
+    _named,
+    _write_member,
+    _write_table,
+)
+from .pair import json_safe, print_json
+from .stages import begin
 
 __all__ = ["read_group_manifest", "group_test", "cmd_test"]
 
@@ -167,7 +178,8 @@ def _colorscale(name: str, steps: int = 9) -> list:
 
 def _write_pictures(tmp: Path, cohort: Cohort, mean, result, names, fdr: float) -> tuple[list[str], list[str]]:
     """map.png, means.gif and means.html; the files written and notes on what was not drawn."""
-    from ..plot import figures as plots, viewer
+    from ..plot import figures as plots
+    from ..plot import viewer
     from ..plot.drawing import save_figure
 
     maps, files, notes = result.maps, [], []

@@ -18,7 +18,14 @@ import numpy as np
 
 from ..tolerances import TOL
 from .maps import MeansTest, VertexMaps, check_fdr
-from .permutations import MAX_PERMUTATIONS, check_permutations, check_seed, label_codes, p_values, relabellings
+from .permutations import (
+    MAX_PERMUTATIONS,
+    check_permutations,
+    check_seed,
+    label_codes,
+    p_values,
+    relabellings,
+)
 
 __all__ = ["GroupTest", "test_groups", "MAX_PERMUTATIONS"]
 
@@ -228,7 +235,7 @@ def test_groups(distance, groups, *, mean=None, fdr: float = 0.05, permutations:
     f = np.inf if ss_w <= tie_f else (ss_a / (a - 1)) / (ss_w / (k - a))
     means = maps = None
     if extra is not None:
-        from .maps import group_means, location_points, _pairwise_largest
+        from .maps import _pairwise_largest, group_means, location_points
 
         means_test, map_test, where, rho = extra
         group = group_means(mean, codes, a)

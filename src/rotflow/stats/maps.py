@@ -32,7 +32,13 @@ from typing import NamedTuple
 import numpy as np
 
 from ..tolerances import TOL
-from .permutations import check_permutations, check_seed, label_codes, p_values, relabellings
+from .permutations import (
+    check_permutations,
+    check_seed,
+    label_codes,
+    p_values,
+    relabellings,
+)
 
 __all__ = ["VertexMaps", "MeansTest", "vertex_test", "benjamini_hochberg"]
 
@@ -280,7 +286,7 @@ def _medial_locations(model):
 
     n, ca = model.n_atoms, np.asarray(model.crest_atoms)
     parts = medial_parts(n, len(ca))
-    col = lambda name, i, w: parts[name][0].start + w * i + np.arange(w)  # noqa: E731
+    col = lambda name, i, w: parts[name][0].start + w * i + np.arange(w)
     index, where = [], []
     for kind in ("up", "down"):
         for i in range(n):
