@@ -250,6 +250,12 @@ def border_edges(faces, significant) -> tuple[np.ndarray, np.ndarray]:
     return keys[border], side[border]
 
 
+def _segments(n: int, closed: bool) -> np.ndarray:
+    """A curve's segments ``(i, i + 1)`` in order, with ``(n - 1, 0)`` when closed: the pieces a value colours."""
+    i = np.arange(n)
+    return np.c_[i, np.roll(i, -1)] if closed else np.c_[i[:-1], i[1:]]
+
+
 def _map_norm(values):
     """The colour scale's limits: the finite values' range (widened when they are all equal)."""
     from matplotlib.colors import Normalize
@@ -359,8 +365,7 @@ def figure_map(points, faces, values, *, significant=None, closed: bool = True, 
 
         fig, ax = plt.subplots(figsize=(5.8, 4.8))
         axes = [ax]
-        i = np.arange(n)
-        pairs = np.c_[i, np.roll(i, -1)] if closed else np.c_[i[:-1], i[1:]]
+        pairs = _segments(n, closed)
         lines = LineCollection(p[pairs], cmap=cm, norm=norm, linewidths=3.0, capstyle="round", gid="map")
         lines.set_array(v[pairs].mean(axis=1))
         ax.add_collection(lines)
@@ -567,8 +572,7 @@ def animation_frames(paths: dict, times, *, faces=None, closed: bool = True, tit
             if label in values:  # segments coloured by their ends' mean value
                 from matplotlib.collections import LineCollection
 
-                j = np.arange(pos.shape[1])
-                pairs = np.c_[j, np.roll(j, -1)] if closed else np.c_[j[:-1], j[1:]]
+                pairs = _segments(pos.shape[1], closed)
                 line = LineCollection(pos[0][pairs], cmap=vcmap, norm=vnorm, linewidths=2.2, capstyle="round")
                 line.set_array(values[label][pairs].mean(axis=1))
                 ax.add_collection(line)

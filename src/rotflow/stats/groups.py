@@ -17,7 +17,17 @@ from typing import NamedTuple
 import numpy as np
 
 from ..tolerances import TOL
-from .maps import MeansTest, VertexMaps, check_fdr
+from .maps import (
+    MeansTest,
+    VertexMaps,
+    _MapTest,
+    _MeansTest,
+    _pairwise_largest,
+    check_fdr,
+    group_means,
+    location_points,
+    location_rows,
+)
 from .permutations import (
     MAX_PERMUTATIONS,
     check_permutations,
@@ -105,7 +115,7 @@ def _statistics(d, d2, codes, counts):
 def member_distances(mean) -> np.ndarray:
     """The ``(k, k)`` flow (medial) distances between the pooled mean's aligned members, at its length scale
     (one alignment for all: each member as the pooled mean placed it)."""
-    from .distance import path_lengths
+    from .distance import distance_from_lengths, path_lengths
     from .medial import MedialMean
     from .medial_twists import medial_distance
     from .modes import _default_rho
@@ -118,13 +128,12 @@ def member_distances(mean) -> np.ndarray:
             d[i, i + 1:] = [medial_distance(mean.members[i], mean.members[j], rho) for j in range(i + 1, k)]
         else:
             lengths, angles = path_lengths(mean.members[i], mean.member_frames[i], mean.members[i + 1:], mean.member_frames[i + 1:])
-            d[i, i + 1:] = np.sqrt(np.mean(lengths**2 + (rho * angles) ** 2, axis=1))
+            d[i, i + 1:] = [distance_from_lengths(ln, an, rho) for ln, an in zip(lengths, angles)]
     return d + d.T
 
 
 def _mean_tests(mean, codes, counts):
     """The tests of the means and of the locations for a pooled ``mean``: their counters, rows and scale."""
-    from .maps import _MapTest, _MeansTest, location_rows
     from .modes import _default_rho, _rows
 
     if len(mean.members) != len(codes):
@@ -235,8 +244,6 @@ def test_groups(distance, groups, *, mean=None, fdr: float = 0.05, permutations:
     f = np.inf if ss_w <= tie_f else (ss_a / (a - 1)) / (ss_w / (k - a))
     means = maps = None
     if extra is not None:
-        from .maps import _pairwise_largest, group_means, location_points
-
         means_test, map_test, where, rho = extra
         group = group_means(mean, codes, a)
         means = means_test.result(permutations, group, rho)
